@@ -36,7 +36,7 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
-            "loadopt_node = loadopt_ros.node:main",
+            "loadopt_node = loadopt_ros.ros.node:main",
             "loadopt = loadopt_ros.cli:main",
         ],
     },

@@ -11,7 +11,8 @@ Tasks: random (fixed seed) reachable poses (FK of a random configuration; the co
 q_init, then perturbed so the start is not the answer) on the shipped 7-joint robots yumi_right,
 yumi (left arm locked), ur5e_track and on panda from the PyPI package example-robot-data, plus the
 prismatic gantry; masks fully fixed / free rotation about the pushing axis (base z, the tool pushes
-down) / free x-y translation; objectives rms, max, force in turn; gravity on, every fourth task off.
+down) / free x-y translation; objectives rms, max, force in turn; gravity on, every fourth task
+off.
 """
 
 import argparse
@@ -26,13 +27,16 @@ from dataclasses import replace
 import numpy as np
 from scipy.optimize import minimize
 
-from loadopt_ros import objectives, search
+from loadopt_ros import search
 from loadopt_ros.model import RobotModel
-from loadopt_ros.task import LoadTask, TaskManifold
+from loadopt_ros.manifold import TaskManifold
+from loadopt_ros.task import LoadTask
 
 # the reference value of a task is the best of the reference search and this longer run with
 # another RNG seed (so that it is the best known value, not one more method)
-LONG_REFERENCE = replace(search.REFERENCE, seed=7, n_seeds=300, n_seeds_multistart=800, n_multistart=300)
+LONG_REFERENCE = replace(
+    search.REFERENCE, seed=7, n_seeds=300, n_seeds_multistart=800, n_multistart=300
+)
 MASKS = {"fixed": [1, 1, 1, 1, 1, 1], "free_rz": [1, 1, 1, 1, 1, 0], "free_xy": [0, 0, 1, 1, 1, 1]}
 OBJECTIVES = ("rms", "max", "force")
 PUSH = {"yumi_right": 5.0, "yumi": 5.0, "ur5e_track": 40.0, "panda": 20.0, "gantry": 100.0}
@@ -47,12 +51,18 @@ def panda_urdf():
 
 def load_robot(name, gravity=True):
     if name == "panda":
-        return RobotModel.from_urdf(panda_urdf(), "panda_hand_tcp", gravity=gravity,
-                                    locked_joints={"panda_finger_joint1": 0.02, "panda_finger_joint2": 0.02})
+        return RobotModel.from_urdf(
+            panda_urdf(),
+            "panda_hand_tcp",
+            gravity=gravity,
+            locked_joints={"panda_finger_joint1": 0.02, "panda_finger_joint2": 0.02},
+        )
     from loadopt_ros import robots
+
     info = robots.model_info(name)
-    return RobotModel.from_urdf(str(info.urdf_path), info.tcp_frame, info.base_frame, info.locked_joints,
-                                gravity=gravity)
+    return RobotModel.from_urdf(
+        str(info.urdf_path), info.tcp_frame, info.base_frame, info.locked_joints, gravity=gravity
+    )
 
 
 def suite(quick=False):
@@ -70,22 +80,36 @@ def suite(quick=False):
             q = rng.uniform(lo, hi)
             p, quat = m.tcp_pose(q)
             q_init = np.clip(q + rng.normal(scale=0.05, size=m.nq), lo, hi)
-            task = LoadTask(position=p, orientation=quat, wrench=[0, 0, -PUSH[name], 0, 0, 0],
-                            fixed_axes=MASKS[mask], objective=OBJECTIVES[k % 3], q_init=q_init)
+            task = LoadTask(
+                position=p,
+                orientation=quat,
+                wrench=[0, 0, -PUSH[name], 0, 0, 0],
+                fixed_axes=MASKS[mask],
+                objective=OBJECTIVES[k % 3],
+                q_init=q_init,
+            )
             out.append((name, gravity, mask, task))
     m = load_robot("gantry")
     for k in range(0 if quick else 2):
         q = rng.uniform(m.lower, m.upper)
         p, quat = m.tcp_pose(q)
-        out.append(("gantry", True, "fixed",
-                    LoadTask(position=p, orientation=quat, wrench=[0, 0, -PUSH["gantry"], 0, 0, 0], q_init=q)))
+        out.append(
+            (
+                "gantry",
+                True,
+                "fixed",
+                LoadTask(
+                    position=p, orientation=quat, wrench=[0, 0, -PUSH["gantry"], 0, 0, 0], q_init=q
+                ),
+            )
+        )
     return out
 
 
 def naive_slsqp(model, task, q0):
     """What a user would write: one SLSQP from the projected start, numeric gradients."""
     man = TaskManifold(model, task)
-    prob = search._Problem(model, task, deadline=time.perf_counter() + 60)
+    prob = search.Problem(model, task, deadline=time.perf_counter() + 60)
 
     def cost(q):
         e, J, G, a = prob.point(q)
@@ -96,9 +120,18 @@ def naive_slsqp(model, task, q0):
         return man.error(p, R)[man.fixed]
 
     t = time.perf_counter()
-    bounds = [(lo if np.isfinite(lo) else None, hi if np.isfinite(hi) else None) for lo, hi in zip(man.lo, man.hi)]
-    res = minimize(cost, q0, method="SLSQP", bounds=bounds, constraints=[{"type": "eq", "fun": held}],
-                   options={"maxiter": 200})
+    bounds = [
+        (lo if np.isfinite(lo) else None, hi if np.isfinite(hi) else None)
+        for lo, hi in zip(man.lo, man.hi)
+    ]
+    res = minimize(
+        cost,
+        q0,
+        method="SLSQP",
+        bounds=bounds,
+        constraints=[{"type": "eq", "fun": held}],
+        options={"maxiter": 200},
+    )
     dt = time.perf_counter() - t
     q = res.x
     c, e, J, ok = prob.evaluate(q)
@@ -125,21 +158,41 @@ def run(quick=False):
         res = search.solve(model, task)
         t_default, cpu_default = time.perf_counter() - t, time.process_time() - c
         meth = search.method_search(model, task)
-        row = {"robot": name, "nq": model.nq, "gravity": gravity, "mask": mask, "objective": task.objective,
-               "status": res.status.name, "ref_status": ref.status.name,
-               "initial": res.initial_cost, "ref": ref_cost, "ref_search": ref.cost, "ref_long": ref_long.cost,
-               "ref_long_time": ref_long.solve_time_s, "default": res.cost, "time": t_default,
-               "cpu": cpu_default,
-               "ref_time": ref.solve_time_s, "method": meth.cost, "method_time": meth.solve_time_s}
+        row = {
+            "robot": name,
+            "nq": model.nq,
+            "gravity": gravity,
+            "mask": mask,
+            "objective": task.objective,
+            "status": res.status.name,
+            "ref_status": ref.status.name,
+            "initial": res.initial_cost,
+            "ref": ref_cost,
+            "ref_search": ref.cost,
+            "ref_long": ref_long.cost,
+            "ref_long_time": ref_long.solve_time_s,
+            "default": res.cost,
+            "time": t_default,
+            "cpu": cpu_default,
+            "ref_time": ref.solve_time_s,
+            "method": meth.cost,
+            "method_time": meth.solve_time_s,
+        }
         if res.q_initial is not None:
             nv = naive_slsqp(model, task, res.q_initial)
-            row.update(naive=nv["cost"] if nv["admissible"] else float("nan"), naive_time=nv["time"],
-                       naive_admissible=nv["admissible"])
+            row.update(
+                naive=nv["cost"] if nv["admissible"] else float("nan"),
+                naive_time=nv["time"],
+                naive_admissible=nv["admissible"],
+            )
         rows.append(row)
-        print(f"{name:11s} {mask:8s} {task.objective:5s} g={int(gravity)} {res.status.name:22s} "
-              f"default {row['default']:10.5g} ({1e3 * t_default:6.1f} ms)  ref {row['ref']:10.5g} "
-              f"({row['ref_time']:5.2f} s)  method {row['method']:10.5g}  naive {row.get('naive', float('nan')):10.5g}",
-              flush=True)
+        print(
+            f"{name:11s} {mask:8s} {task.objective:5s} g={int(gravity)} {res.status.name:22s} "
+            f"default {row['default']:10.5g} ({1e3 * t_default:6.1f} ms)  ref {row['ref']:10.5g} "
+            f"({row['ref_time']:5.2f} s)  method {row['method']:10.5g}  naive "
+            f"{row.get('naive', float('nan')):10.5g}",
+            flush=True,
+        )
     return rows
 
 
@@ -147,15 +200,26 @@ def summary(rows):
     lines = []
     scored = [r for r in rows if r["status"] != "CONFIGURATION_INDEPENDENT"]
     ok = [within(r["default"], r["ref"], r["initial"]) for r in scored]
-    lines.append(f"- tasks: {len(rows)} ({len(scored)} configuration-dependent); default within 0.5 % of the "
-                 f"reference (or 1e-6 of the initial cost): **{sum(ok)}/{len(ok)} = {100 * np.mean(ok):.1f} %**")
+    lines.append(
+        f"- tasks: {len(rows)} ({len(scored)} configuration-dependent); default within 0.5 % of "
+        "the "
+        f"reference (or 1e-6 of the initial cost): **{sum(ok)}/{len(ok)} = "
+        f"{100 * np.mean(ok):.1f} %**"
+    )
     lines.append("")
-    lines.append("| robots | mask | tasks | default median ms | default p95 ms | default CPU median / p95 ms | "
-                 "within 0.5 % | method within 0.5 % | method median ms | naive SLSQP within 0.5 % | naive infeasible | "
-                 "naive median ms |")
+    lines.append(
+        "| robots | mask | tasks | default median ms | default p95 ms | default CPU median / p95 "
+        "ms | "
+        "within 0.5 % | method within 0.5 % | method median ms | naive SLSQP within 0.5 % | naive "
+        "infeasible | "
+        "naive median ms |"
+    )
     lines.append("|---|---|---|---|---|---|---|---|---|---|---|---|")
     for mask in MASKS:
-        for group, sel in (("7-joint", lambda r: r["nq"] == 7), ("gantry", lambda r: r["robot"] == "gantry")):
+        for group, sel in (
+            ("7-joint", lambda r: r["nq"] == 7),
+            ("gantry", lambda r: r["robot"] == "gantry"),
+        ):
             rs = [r for r in rows if r["mask"] == mask and sel(r)]
             if not rs:
                 continue
@@ -163,36 +227,60 @@ def summary(rows):
             tc = np.array([r.get("cpu", np.nan) for r in rs]) * 1e3
             w = [within(r["default"], r["ref"], r["initial"]) for r in rs]
             wm = [within(r["method"], r["ref"], r["initial"]) for r in rs]
-            wn = [np.isfinite(r.get("naive", np.nan)) and within(r["naive"], r["ref"], r["initial"]) for r in rs]
+            wn = [
+                np.isfinite(r.get("naive", np.nan)) and within(r["naive"], r["ref"], r["initial"])
+                for r in rs
+            ]
             ninf = sum(not r.get("naive_admissible", False) for r in rs)
             tm = np.median([r["method_time"] for r in rs]) * 1e3
             tn = np.median([r.get("naive_time", np.nan) for r in rs]) * 1e3
-            lines.append(f"| {group} | {mask} | {len(rs)} | {np.median(t):.1f} | {np.percentile(t, 95):.1f} | "
-                         f"{np.median(tc):.1f} / {np.percentile(tc, 95):.1f} | {sum(w)}/{len(w)} | {sum(wm)}/{len(wm)} | {tm:.1f} | {sum(wn)}/{len(wn)} | {ninf} | {tn:.1f} |")
+            lines.append(
+                f"| {group} | {mask} | {len(rs)} | {np.median(t):.1f} | "
+                f"{np.percentile(t, 95):.1f} | "
+                f"{np.median(tc):.1f} / {np.percentile(tc, 95):.1f} | {sum(w)}/{len(w)} | "
+                f"{sum(wm)}/{len(wm)} | {tm:.1f} | {sum(wn)}/{len(wn)} | {ninf} | {tn:.1f} |"
+            )
     gaps_m = [gap(r["method"], r["ref"]) for r in scored]
     gaps_n = [gap(r["naive"], r["ref"]) for r in scored if np.isfinite(r.get("naive", np.nan))]
     gaps_d = [gap(r["default"], r["ref"]) for r in scored]
     lines.append("")
-    lines.append(f"- cost gap to the reference, 100 (cost - ref) / |ref|, median / max: default "
-                 f"{np.median(gaps_d):.3f} / {np.max(gaps_d):.2f} %; method's search {np.median(gaps_m):.2f} / "
-                 f"{np.max(gaps_m):.1f} %; naive SLSQP (admissible results only) "
-                 f"{np.median(gaps_n) if gaps_n else float('nan'):.2f} / {np.max(gaps_n) if gaps_n else float('nan'):.1f} %")
-    lines.append(f"- reference solve time median {np.median([r['ref_time'] for r in rows]):.2f} s "
-                 f"(the longer check run: {np.median([r['ref_long_time'] for r in rows]):.2f} s)")
-    improved = [gap(r["ref_search"], r["ref_long"]) for r in scored
-                if r["ref_long"] < r["ref_search"] - 1e-6 * max(abs(r["ref_search"]), 1e-12)]
-    lines.append(f"- reference value = best of the reference search and the longer check run with another seed; "
-                 f"the check run improved on the reference search on {len(improved)} tasks"
-                 + (f" (by up to {max(improved):.2f} %)" if improved else ""))
+    lines.append(
+        f"- cost gap to the reference, 100 (cost - ref) / |ref|, median / max: default "
+        f"{np.median(gaps_d):.3f} / {np.max(gaps_d):.2f} %; method's search "
+        f"{np.median(gaps_m):.2f} / "
+        f"{np.max(gaps_m):.1f} %; naive SLSQP (admissible results only) "
+        f"{np.median(gaps_n) if gaps_n else float('nan'):.2f} / "
+        f"{np.max(gaps_n) if gaps_n else float('nan'):.1f} %"
+    )
+    lines.append(
+        f"- reference solve time median {np.median([r['ref_time'] for r in rows]):.2f} s "
+        f"(the longer check run: {np.median([r['ref_long_time'] for r in rows]):.2f} s)"
+    )
+    improved = [
+        gap(r["ref_search"], r["ref_long"])
+        for r in scored
+        if r["ref_long"] < r["ref_search"] - 1e-6 * max(abs(r["ref_search"]), 1e-12)
+    ]
+    lines.append(
+        "- reference value = best of the reference search and the longer check run with another "
+        "seed; "
+        f"the check run improved on the reference search on {len(improved)} tasks"
+        + (f" (by up to {max(improved):.2f} %)" if improved else "")
+    )
     # the reference must be the best known value: count where anything beat it
     beaten = []
     for r in scored:
         for key in ("default", "method", "naive"):
             v = r.get(key, np.nan)
             if np.isfinite(v) and v < r["ref"] - 1e-6 * max(abs(r["ref"]), 1e-12):
-                beaten.append(f"{r['robot']} {r['mask']} {r['objective']} ({key} {v:.6g} < ref {r['ref']:.6g})")
-    lines.append(f"- tasks where a method beat the reference by more than 1e-6 relative: {len(beaten)}"
-                 + (": " + "; ".join(beaten) if beaten else ""))
+                beaten.append(
+                    f"{r['robot']} {r['mask']} {r['objective']} ({key} {v:.6g} < ref "
+                    f"{r['ref']:.6g})"
+                )
+    lines.append(
+        f"- tasks where a method beat the reference by more than 1e-6 relative: {len(beaten)}"
+        + (": " + "; ".join(beaten) if beaten else "")
+    )
     return "\n".join(lines)
 
 
@@ -225,7 +313,11 @@ def main(argv=None):
     print(f"machine at the end: {machine()}; wall time {time.time() - t:.0f} s")
     print(text)
     with open(args.out, "w") as f:
-        json.dump({"machine": before, "machine_end": machine(), "rows": rows, "summary": text}, f, indent=1)
+        json.dump(
+            {"machine": before, "machine_end": machine(), "rows": rows, "summary": text},
+            f,
+            indent=1,
+        )
 
 
 if __name__ == "__main__":

@@ -3,7 +3,8 @@
 ``RobotModel`` wraps a pinocchio model built from a URDF (file path or XML string).
 
 - Locked joints (name -> value, rad or m) are reduced away with ``pinocchio.buildReducedModel``;
-  what remains are the *free joints*, in model (URDF tree) order. ``q`` always means the free joints
+  what remains are the *free joints*, in model (URDF tree) order. ``q`` always means the free
+  joints
   in that order, one value per joint: a continuous joint is ONE angle (rad) here even though
   pinocchio stores it as (cos, sin); the conversion is ``to_pinocchio`` / ``from_pinocchio``.
   Only revolute, continuous and prismatic joints may stay free (others raise ``ModelError``).
@@ -56,8 +57,20 @@ def _read_urdf(urdf: str) -> str:
 class RobotModel:
     """A robot reduced to its free joints. Build it with ``RobotModel.from_urdf``."""
 
-    def __init__(self, pin_model, urdf_xml, tcp_frame, base_frame, locked_joints, gravity,
-                 payload_mass, payload_com, lower, upper, effort_limit):
+    def __init__(
+        self,
+        pin_model,
+        urdf_xml,
+        tcp_frame,
+        base_frame,
+        locked_joints,
+        gravity,
+        payload_mass,
+        payload_com,
+        lower,
+        upper,
+        effort_limit,
+    ):
         self.pin_model = pin_model
         self.data = pin_model.createData()
         self.urdf_xml = urdf_xml
@@ -72,9 +85,12 @@ class RobotModel:
         self.joint_types = [_joint_kind(m.joints[j].shortname()) for j in range(1, m.njoints)]
         self.nq = len(self.joint_names)
         self._idx_q = np.array([m.joints[j].idx_q for j in range(1, m.njoints)], dtype=int)
-        self._cont = np.array([t == "continuous" for t in self.joint_types], dtype=bool)
-        self._plain = (not np.any(self._cont)) and np.array_equal(self._idx_q, np.arange(self.nq)) \
+        self.continuous = np.array([t == "continuous" for t in self.joint_types], dtype=bool)
+        self.plain_layout = (
+            (not np.any(self.continuous))
+            and np.array_equal(self._idx_q, np.arange(self.nq))
             and pin_model.nq == self.nq
+        )
         self.lower = np.asarray(lower, dtype=float)
         self.upper = np.asarray(upper, dtype=float)
         self.effort_limit = np.asarray(effort_limit, dtype=float)
@@ -84,8 +100,10 @@ class RobotModel:
         pin.framesForwardKinematics(m, self.data, pin.neutral(m))
         self.oMb = self.data.oMf[self.base_id].copy()
         self.R_base = self.oMb.rotation.copy()  # world <- base
-        self._base_identity = bool(np.allclose(self.R_base, np.eye(3), atol=0, rtol=0)
-                                   and not np.any(self.oMb.translation))
+        self.base_is_root = bool(
+            np.allclose(self.R_base, np.eye(3), atol=0, rtol=0)
+            and not np.any(self.oMb.translation)
+        )
         # ancestor[i, k] = 1 if free joint k is a strict ancestor of free joint i
         self.ancestor = np.zeros((self.nq, self.nq))
         for j in range(1, m.njoints):
@@ -95,12 +113,18 @@ class RobotModel:
 
     # ------------------------------------------------------------------ construction
     @classmethod
-    def from_urdf(cls, urdf: str, tcp_frame: str, base_frame: Optional[str] = None,
-                  locked_joints: Optional[Dict[str, float]] = None, gravity: bool = True,
-                  payload_mass: float = 0.0, payload_com: Sequence[float] = (0.0, 0.0, 0.0),
-                  effort_limits: Union[None, Dict[str, float], Sequence[float]] = None,
-                  position_limits: Union[None, Dict[str, Sequence[float]], Sequence] = None,
-                  ) -> "RobotModel":
+    def from_urdf(
+        cls,
+        urdf: str,
+        tcp_frame: str,
+        base_frame: Optional[str] = None,
+        locked_joints: Optional[Dict[str, float]] = None,
+        gravity: bool = True,
+        payload_mass: float = 0.0,
+        payload_com: Sequence[float] = (0.0, 0.0, 0.0),
+        effort_limits: Union[None, Dict[str, float], Sequence[float]] = None,
+        position_limits: Union[None, Dict[str, Sequence[float]], Sequence] = None,
+    ) -> "RobotModel":
         """Build the model. ``urdf`` is a file path or an XML string (starts with ``<``)."""
         xml = _read_urdf(urdf)
         try:
@@ -113,11 +137,15 @@ class RobotModel:
         lock_ids = []
         for name, value in locked_joints.items():
             if not full.existJointName(name):
-                raise JointNotFound(f"locked joint {name!r} is not a joint of the robot; joints are {all_joints}")
+                raise JointNotFound(
+                    f"locked joint {name!r} is not a joint of the robot; joints are {all_joints}"
+                )
             try:
                 value = float(value)
             except (TypeError, ValueError):
-                raise ModelError(f"locked joint {name!r} value {value!r} is not a number") from None
+                raise ModelError(
+                    f"locked joint {name!r} value {value!r} is not a number"
+                ) from None
             if not np.isfinite(value):
                 raise ModelError(f"locked joint {name!r} value {value} is not finite")
             jid = full.getJointId(name)
@@ -126,7 +154,7 @@ class RobotModel:
             if kind is None:
                 raise ModelError(f"locked joint {name!r} has unsupported type {jm.shortname()}")
             if jm.nq == 2:
-                q_ref[jm.idx_q:jm.idx_q + 2] = [np.cos(value), np.sin(value)]
+                q_ref[jm.idx_q : jm.idx_q + 2] = [np.cos(value), np.sin(value)]
             else:
                 q_ref[jm.idx_q] = value
             lock_ids.append(jid)
@@ -135,34 +163,46 @@ class RobotModel:
             if _joint_kind(model.joints[j].shortname()) is None or model.joints[j].nv != 1:
                 raise ModelError(
                     f"joint {model.names[j]!r} ({model.joints[j].shortname()}) is not revolute, "
-                    f"continuous or prismatic; lock it (locked_joints) to use this URDF")
+                    f"continuous or prismatic; lock it (locked_joints) to use this URDF"
+                )
         if model.njoints <= 1:
             raise ModelError(f"the robot has no free joints (locked: {sorted(locked_joints)})")
         frames = [f.name for f in model.frames]
         if not isinstance(tcp_frame, str) or not model.existFrame(tcp_frame):
-            raise FrameNotFound(f"tcp_frame {tcp_frame!r} is not a frame of the robot; frames are {frames}")
+            raise FrameNotFound(
+                f"tcp_frame {tcp_frame!r} is not a frame of the robot; frames are {frames}"
+            )
         if base_frame is None:
             base_frame = model.frames[1].name if len(model.frames) > 1 else "universe"
         if not isinstance(base_frame, str) or not model.existFrame(base_frame):
-            raise FrameNotFound(f"base_frame {base_frame!r} is not a frame of the robot; frames are {frames}")
+            raise FrameNotFound(
+                f"base_frame {base_frame!r} is not a frame of the robot; frames are {frames}"
+            )
         if model.frames[model.getFrameId(base_frame)].parentJoint != 0:
-            raise ModelError(f"base_frame {base_frame!r} moves with the free joints; choose a fixed frame "
-                             f"(or lock the joints below it)")
+            raise ModelError(
+                f"base_frame {base_frame!r} moves with the free joints; choose a fixed frame "
+                f"(or lock the joints below it)"
+            )
         # payload: a point mass on the TCP's parent body
         try:
             payload_mass = float(payload_mass)
             payload_com = np.asarray(payload_com, dtype=float).ravel()
         except (TypeError, ValueError):
-            raise ModelError(f"payload must be a mass and a 3-vector com, got {payload_mass!r}, {payload_com!r}") from None
+            raise ModelError(
+                f"payload must be a mass and a 3-vector com, got {payload_mass!r}, {payload_com!r}"
+            ) from None
         if not np.isfinite(payload_mass) or payload_mass < 0:
             raise ModelError(f"payload mass {payload_mass} must be finite and >= 0")
         if payload_com.size != 3 or not np.all(np.isfinite(payload_com)):
-            raise ModelError(f"payload com {list(payload_com)} must be 3 finite values (m, TCP frame)")
+            raise ModelError(
+                f"payload com {list(payload_com)} must be 3 finite values (m, TCP frame)"
+            )
         if payload_mass > 0:
             frame = model.frames[model.getFrameId(tcp_frame)]
             lever = frame.placement.act(payload_com)
             model.inertias[frame.parentJoint] = model.inertias[frame.parentJoint] + pin.Inertia(
-                payload_mass, lever, np.zeros((3, 3)))
+                payload_mass, lever, np.zeros((3, 3))
+            )
         model.gravity = pin.Motion(np.array([0, 0, -GRAVITY if gravity else 0.0, 0, 0, 0]))
         names = [model.names[j] for j in range(1, model.njoints)]
         kinds = [_joint_kind(model.joints[j].shortname()) for j in range(1, model.njoints)]
@@ -183,7 +223,9 @@ class RobotModel:
                 try:
                     v = float(v)
                 except (TypeError, ValueError):
-                    raise ModelError(f"effort_limits[{names[i]!r}] = {v!r} is not a number") from None
+                    raise ModelError(
+                        f"effort_limits[{names[i]!r}] = {v!r} is not a number"
+                    ) from None
                 if not v > 0:
                     raise ModelError(f"effort_limits[{names[i]!r}] = {v} must be > 0")
                 effort[i] = v
@@ -192,22 +234,37 @@ class RobotModel:
                 try:
                     lo, hi = (float(x) for x in v)
                 except (TypeError, ValueError):
-                    raise ModelError(f"position_limits[{names[i]!r}] = {v!r} must be [lower, upper]") from None
+                    raise ModelError(
+                        f"position_limits[{names[i]!r}] = {v!r} must be [lower, upper]"
+                    ) from None
                 if not lo < hi:
-                    raise ModelError(f"position_limits[{names[i]!r}] = [{lo}, {hi}]: lower must be < upper")
+                    raise ModelError(
+                        f"position_limits[{names[i]!r}] = [{lo}, {hi}]: lower must be < upper"
+                    )
                 lower[i], upper[i] = lo, hi
-        return cls(model, xml, tcp_frame, base_frame, locked_joints, gravity, payload_mass,
-                   tuple(payload_com), lower, upper, effort)
+        return cls(
+            model,
+            xml,
+            tcp_frame,
+            base_frame,
+            locked_joints,
+            gravity,
+            payload_mass,
+            tuple(payload_com),
+            lower,
+            upper,
+            effort,
+        )
 
     # ------------------------------------------------------------------ configuration
     def to_pinocchio(self, q) -> np.ndarray:
         """Our q (one value per free joint) -> pinocchio configuration vector."""
         q = np.asarray(q, dtype=float)
-        if self._plain:
+        if self.plain_layout:
             return q.copy()
         qp = np.empty(self.pin_model.nq)
         for i, iq in enumerate(self._idx_q):
-            if self._cont[i]:
+            if self.continuous[i]:
                 qp[iq], qp[iq + 1] = np.cos(q[i]), np.sin(q[i])
             else:
                 qp[iq] = q[i]
@@ -216,14 +273,18 @@ class RobotModel:
     def from_pinocchio(self, qp) -> np.ndarray:
         q = np.empty(self.nq)
         for i, iq in enumerate(self._idx_q):
-            q[i] = np.arctan2(qp[iq + 1], qp[iq]) if self._cont[i] else qp[iq]
+            q[i] = np.arctan2(qp[iq + 1], qp[iq]) if self.continuous[i] else qp[iq]
         return q
 
     def check_q(self, q, name="q") -> np.ndarray:
         q = np.asarray(q, dtype=float).ravel()
         if q.size != self.nq:
             from .exceptions import InvalidTask
-            raise InvalidTask(f"{name} has {q.size} values, the model has {self.nq} free joints {self.joint_names}")
+
+            raise InvalidTask(
+                f"{name} has {q.size} values, the model has {self.nq} free joints "
+                f"{self.joint_names}"
+            )
         return q
 
     def neutral(self) -> np.ndarray:
@@ -237,7 +298,10 @@ class RobotModel:
         """Pose of ``frame`` in the base frame: (position (3,) m, quaternion (4,) x y z w)."""
         m = self.pin_model
         if not m.existFrame(frame):
-            raise FrameNotFound(f"frame {frame!r} is not a frame of the robot; frames are {[f.name for f in m.frames]}")
+            raise FrameNotFound(
+                f"frame {frame!r} is not a frame of the robot; frames are "
+                f"{[f.name for f in m.frames]}"
+            )
         pin.framesForwardKinematics(m, self.data, self.to_pinocchio(self.check_q(q)))
         bMf = self.oMb.actInv(self.data.oMf[m.getFrameId(frame)])
         quat = pin.Quaternion(bMf.rotation).coeffs()  # x y z w
@@ -254,7 +318,7 @@ class RobotModel:
         pin.computeJointJacobians(m, d, qp)
         oMf = pin.updateFramePlacement(m, d, self.tcp_id)
         J = pin.getFrameJacobian(m, d, self.tcp_id, pin.LOCAL_WORLD_ALIGNED)
-        if self._base_identity:
+        if self.base_is_root:
             return oMf.translation.copy(), oMf.rotation.copy(), J
         Rb = self.R_base
         p = Rb.T @ (oMf.translation - self.oMb.translation)
@@ -269,7 +333,7 @@ class RobotModel:
         m, d = self.pin_model, self.data
         pin.forwardKinematics(m, d, self.to_pinocchio(q))
         oMf = pin.updateFramePlacement(m, d, self.tcp_id)
-        if self._base_identity:
+        if self.base_is_root:
             return oMf.translation.copy(), oMf.rotation.copy()
         Rb = self.R_base
         return Rb.T @ (oMf.translation - self.oMb.translation), Rb.T @ oMf.rotation
@@ -277,12 +341,15 @@ class RobotModel:
     def wrap(self, q) -> np.ndarray:
         """Continuous joints wrapped to (-pi, pi]."""
         q = np.array(q, dtype=float)
-        q[self._cont] = np.arctan2(np.sin(q[self._cont]), np.cos(q[self._cont]))
+        q[self.continuous] = np.arctan2(np.sin(q[self.continuous]), np.cos(q[self.continuous]))
         return q
 
     def __repr__(self):
-        return (f"RobotModel({len(self.joint_names)} free joints {self.joint_names}, tcp={self.tcp_frame!r}, "
-                f"base={self.base_frame!r})")
+        return (
+            f"RobotModel({len(self.joint_names)} free joints {self.joint_names}, "
+            f"tcp={self.tcp_frame!r}, "
+            f"base={self.base_frame!r})"
+        )
 
 
 def _overrides(values, names, what) -> Dict[int, object]:
@@ -291,10 +358,14 @@ def _overrides(values, names, what) -> Dict[int, object]:
         out = {}
         for name, v in values.items():
             if name not in names:
-                raise JointNotFound(f"{what}: {name!r} is not a free joint; free joints are {names}")
+                raise JointNotFound(
+                    f"{what}: {name!r} is not a free joint; free joints are {names}"
+                )
             out[names.index(name)] = v
         return out
     values = list(values)
     if len(values) != len(names):
-        raise ModelError(f"{what} has {len(values)} values, the model has {len(names)} free joints {names}")
+        raise ModelError(
+            f"{what} has {len(values)} values, the model has {len(names)} free joints {names}"
+        )
     return dict(enumerate(values))

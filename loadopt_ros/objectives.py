@@ -6,10 +6,11 @@ Lower cost is better for all three (so the search compares one number):
 - ``max``   cost = max_i lambda_i |tau_i| / tau_max_i (dimensionless utilisation; eq. 2).
 - ``force`` cost = -s(q), s(q) = the largest s >= 0 with |G_i + s a_i| <= tau_max_i for every joint
             with lambda_i > 0 (how many times w the tool can push within all effort limits).
-            Joint i allows s <= U_i = (tau_max_i - sign(a_i) G_i) / |a_i| (U_i = inf if a_i = 0), so
-            s(q) = min_i U_i when gravity alone is within every limit. When gravity alone exceeds a
-            limit no s is feasible; then s(q) := min(min_i U_i, 0) - max_i (|G_i| - tau_max_i) / tau_max_i
-            (negative, so such configurations rank below every feasible one).
+            Joint i allows s <= U_i = (tau_max_i - sign(a_i) G_i) / |a_i| (U_i = inf if
+            a_i = 0), so s(q) = min_i U_i when gravity alone is within every limit. When gravity
+            alone exceeds a limit no s is feasible; then
+            s(q) := min(min_i U_i, 0) - max_i (|G_i| - tau_max_i) / tau_max_i (negative,
+            so such configurations rank below every feasible one).
 
 ``max`` and ``force`` need a finite effort limit on every weighted joint (model.py: an unknown
 limit is ``inf``); ``check_objective`` says so by name. Gradients are exact where the cost is
@@ -24,11 +25,18 @@ from .exceptions import InvalidTask
 
 def check_objective(objective, weights, tau_max, joint_names, wrench):
     if objective in ("max", "force"):
-        bad = [joint_names[i] for i in range(len(weights)) if weights[i] > 0 and not np.isfinite(tau_max[i])]
+        bad = [
+            joint_names[i]
+            for i in range(len(weights))
+            if weights[i] > 0 and not np.isfinite(tau_max[i])
+        ]
         if bad:
             raise InvalidTask(
-                f"objective {objective!r} needs an effort limit for every weighted joint; {bad} have none "
-                f"(missing or zero in the URDF): give effort_limits or set their joint_weights to 0")
+                f"objective {objective!r} needs an effort limit for every weighted joint; {bad} "
+                "have none "
+                "(missing or zero in the URDF): give effort_limits or set their joint_weights to "
+                "0"
+            )
     if not np.any(np.asarray(weights) > 0):
         raise InvalidTask(f"joint_weights {list(weights)} are all zero: no joint to protect")
     if objective == "force" and not np.any(np.asarray(wrench) != 0):

@@ -25,7 +25,11 @@ class Status(IntEnum):
 
     @property
     def success(self) -> bool:
-        return self in (Status.SUCCESS, Status.TIME_BUDGET_REACHED, Status.CONFIGURATION_INDEPENDENT)
+        return self in (
+            Status.SUCCESS,
+            Status.TIME_BUDGET_REACHED,
+            Status.CONFIGURATION_INDEPENDENT,
+        )
 
 
 @dataclass
@@ -35,20 +39,22 @@ class SolveResult:
     status: Status
     message: str
     joint_names: List[str] = field(default_factory=list)
-    q: Optional[np.ndarray] = None            # best configuration
-    tau: Optional[np.ndarray] = None          # joint loads at q (N m | N)
-    cost: float = float("nan")                # objective value at q (lower is better)
-    initial_cost: float = float("nan")        # at the projected start
-    worst_cost: float = float("nan")          # worst found on the same manifold
-    reduction: float = 0.0                    # percent, 100 * (initial - cost) / initial
+    q: Optional[np.ndarray] = None  # best configuration
+    tau: Optional[np.ndarray] = None  # joint loads at q (N m | N)
+    cost: float = float("nan")  # objective value at q (lower is better)
+    initial_cost: float = float("nan")  # at the projected start
+    worst_cost: float = float("nan")  # worst found on the same manifold
+    reduction: float = 0.0  # percent, 100 * (initial - cost) / initial
     utilization: Optional[np.ndarray] = None  # |tau_i| / tau_max_i at q
-    force_scale: float = float("nan")         # s: largest push along w within all effort limits
-    pose_error: float = float("nan")          # max |Psi e(q)| (m or rad)
+    force_scale: float = float("nan")  # s: largest push along w within all effort limits
+    pose_error: float = float("nan")  # max |Psi e(q)| (m or rad)
     evaluations: int = 0
     solve_time_s: float = 0.0
-    q_initial: Optional[np.ndarray] = None    # the projected start
+    q_initial: Optional[np.ndarray] = None  # the projected start
     q_worst: Optional[np.ndarray] = None
-    self_motion: Optional[dict] = None        # {"s": [...], "cost": [...], "q": [[...]]} along a traced curve
+    self_motion: Optional[dict] = (
+        None  # {"s": [...], "cost": [...], "q": [[...]]} along a traced curve
+    )
     exceeds_limits: bool = False
 
     @property

@@ -1,4 +1,5 @@
-"""The shipped robot models: ``robots/<name>.urdf`` with the node parameter file ``config/<name>.yaml``.
+"""The shipped robot models: ``robots/<name>.urdf`` with the node parameter file
+``config/<name>.yaml``.
 
 The registry below holds only each model's name and one-line description. Everything a request
 needs (base and TCP frame, locked joints, default joint weights) is read from the model's
@@ -23,13 +24,17 @@ NODE_NAME = "loadopt_node"
 
 # name -> description. URDF robots/<name>.urdf, parameters config/<name>.yaml.
 _MODELS: Dict[str, str] = {
-    "yumi_right": "ABB YuMi IRB 14000 right arm: 7 revolute joints, fixed servo gripper, TCP yumi_tcp_r "
+    "yumi_right": "ABB YuMi IRB 14000 right arm: 7 revolute joints, fixed servo gripper, TCP "
+    "yumi_tcp_r "
     "(kinematics published; masses, inertias, effort limits estimated)",
-    "yumi": "ABB YuMi IRB 14000, both arms (14 revolute joints); the default request uses the right arm "
+    "yumi": "ABB YuMi IRB 14000, both arms (14 revolute joints); the default request uses the "
+    "right arm "
     "with the left arm locked",
-    "gantry": "Cartesian gantry x-y-z plus a z quill: 4 prismatic joints (project design); its joint "
+    "gantry": "Cartesian gantry x-y-z plus a z quill: 4 prismatic joints (project design); its "
+    "joint "
     "loads do not depend on the configuration",
-    "ur5e_track": "UR5e (published DH, masses, COMs, torque ratings) on a 2 m linear track: 1 prismatic "
+    "ur5e_track": "UR5e (published DH, masses, COMs, torque ratings) on a 2 m linear track: 1 "
+    "prismatic "
     "+ 6 revolute joints, redundant (track is a project design)",
 }
 
@@ -42,7 +47,8 @@ class ShippedModel:
     """One robot model and the defaults a request on it uses.
 
     ``base_frame`` / ``tcp_frame`` are frame names of the URDF (None for a user URDF that does not
-    say). ``locked_joints`` maps joint name -> position (rad or m) held fixed. ``default_joint_weights``
+    say). ``locked_joints`` maps joint name -> position (rad or m) held fixed.
+    ``default_joint_weights``
     has one weight per free joint in model order, or None for all 1.
     """
 
@@ -80,7 +86,11 @@ def _data_dir(sub: str) -> Path:
         return share / sub
     raise ModelError(
         f"cannot find the shipped {sub}/ folder: not at {source} (source tree) and "
-        f"{'not under ' + str(share) if share else 'ament_index_python not importable or no ' + PACKAGE + ' share directory'}"
+        + (
+            f"not under {share}"
+            if share
+            else f"ament_index_python not importable or no {PACKAGE} share directory"
+        )
     )
 
 
@@ -100,7 +110,8 @@ def _check_name(name: str) -> None:
 
 
 def load_parameters(name: str) -> dict:
-    """The ``ros__parameters`` of ``config/<name>.yaml`` as a flat dict (dotted names, e.g. ``locked_joints.names``)."""
+    """The ``ros__parameters`` of ``config/<name>.yaml`` as a flat dict (dotted names, e.g.
+    ``locked_joints.names``)."""
     _check_name(name)
     return parameters_from_file(config_dir() / f"{name}.yaml", what=f"of model {name!r}")
 
@@ -111,14 +122,17 @@ NODE_KEYS = (NODE_NAME, "/" + NODE_NAME, "/**/" + NODE_NAME, "/**")
 def parameters_from_file(path, what: str = "") -> dict:
     """The node's ``ros__parameters`` in a ROS 2 parameter file, flat (dotted names).
 
-    The node's entry may be keyed ``loadopt_node``, ``/loadopt_node``, ``/**/loadopt_node`` or ``/**``."""
+    The node's entry may be keyed ``loadopt_node``, ``/loadopt_node``, ``/**/loadopt_node`` or
+    ``/**``."""
     try:
         with open(path) as f:
             doc = yaml.safe_load(f)
         key = next(k for k in NODE_KEYS if isinstance(doc, dict) and k in doc)
         params = doc[key]["ros__parameters"]
     except StopIteration:
-        raise ModelError(f"parameter file {path} {what} has no entry for the node (one of {list(NODE_KEYS)})") from None
+        raise ModelError(
+            f"parameter file {path} {what} has no entry for the node (one of {list(NODE_KEYS)})"
+        ) from None
     except (OSError, yaml.YAMLError, KeyError, TypeError) as exc:
         raise ModelError(f"parameter file {path} {what} is unreadable: {exc}") from None
     return _flatten(params)
@@ -135,7 +149,8 @@ def _flatten(tree: dict, prefix: str = "") -> dict:
 
 
 def model_info(name: str) -> ShippedModel:
-    """The shipped model ``name``; raises ModelError (listing the valid names) for an unknown one."""
+    """The shipped model ``name``; raises ModelError (listing the valid names) for an unknown
+    one."""
     params = load_parameters(name)
     names = list(params.get("locked_joints.names", []))
     positions = [float(v) for v in params.get("locked_joints.positions", [])]
@@ -165,7 +180,9 @@ def resolve_model(name_or_path: Union[str, Path]) -> ShippedModel:
         return model_info(name_or_path)
     path = Path(name_or_path).expanduser()
     if path.suffix.lower() == ".urdf" and path.is_file():
-        return ShippedModel(name=path.stem, urdf_path=path.resolve(), description=f"user URDF {path}")
+        return ShippedModel(
+            name=path.stem, urdf_path=path.resolve(), description=f"user URDF {path}"
+        )
     raise ModelError(
         f"{str(name_or_path)!r} is neither a shipped robot model nor an existing .urdf file; "
         f"valid names: {model_names()}"

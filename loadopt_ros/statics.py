@@ -5,13 +5,15 @@ Conventions (the one place they are written for the loads; docs/solver.md repeat
 - q: the free joints of a ``RobotModel`` in model order (rad | m), see model.py.
 - w = [F; M] (N, N m): the wrench the tool EXERTS ON ITS ENVIRONMENT, base-frame axes, moment about
   the TCP origin.
-- J(q): the 6 x n TCP Jacobian [linear; angular], pinocchio's LOCAL_WORLD_ALIGNED (origin at the TCP,
+- J(q): the 6 x n TCP Jacobian [linear; angular], pinocchio's LOCAL_WORLD_ALIGNED (origin at the
+TCP,
   axes of the base frame).
 - tau(q) = G(q) + J(q)^T w (N m for revolute, N for prismatic joints): the joint torques the drives
   must produce to hold the robot still against gravity (payload included) while the tool pushes on
   the environment with w (the environment pushes back with -w).
 
-Derivatives (n x n, d tau_i / d q_k): dG/dq from ``pinocchio.computeGeneralizedGravityDerivatives``;
+Derivatives (n x n, d tau_i / d q_k): dG/dq from
+``pinocchio.computeGeneralizedGravityDerivatives``;
 d(J^T w)/dq from the spatial (WORLD) joint twists S_i that pinocchio's Jacobian gives: with the
 wrench moved to the world origin, W_o = [F; M + p x F], (J^T w)_i = S_i . W_o, and
 dS_i/dq_k = ad(S_k) S_i for k a strict ancestor of i (0 otherwise), dp/dq_k = J_lin,k.
@@ -26,6 +28,7 @@ def _check(model, q, wrench):
     w = np.asarray(wrench, dtype=float).ravel()
     if w.size != 6:
         from .exceptions import InvalidTask
+
         raise InvalidTask(f"wrench must have 6 values [Fx, Fy, Fz, Mx, My, Mz], got {w.size}")
     return q, w
 
@@ -91,7 +94,9 @@ def load_terms(model, q, wrench):
     dG = pin.computeGeneralizedGravityDerivatives(m, d, qp).copy()
     S, p, v, om, dp = _twists(model, qp)
     F, M = _world_wrench(model, w)
-    Mo = M + np.array([p[1] * F[2] - p[2] * F[1], p[2] * F[0] - p[0] * F[2], p[0] * F[1] - p[1] * F[0]])
+    Mo = M + np.array(
+        [p[1] * F[2] - p[2] * F[1], p[2] * F[0] - p[0] * F[2], p[0] * F[1] - p[1] * F[0]]
+    )
     a = v @ F + om @ Mo
     # ad(S_k) S_i . W_o for all (i, k) = (w_k x v_i + v_k x w_i) . F + (w_k x w_i) . Mo, written as
     # scalar triple products so that each term is an (n x 3) @ (3 x n) product
@@ -102,8 +107,14 @@ def load_terms(model, q, wrench):
     Rb = model.R_base
     oMf = d.oMf[model.tcp_id]
     return {
-        "G": G, "dG": dG, "a": a, "da": da, "tau": G + a, "dtau": dG + da,
-        "p": Rb.T @ (oMf.translation - model.oMb.translation), "R": Rb.T @ oMf.rotation,
+        "G": G,
+        "dG": dG,
+        "a": a,
+        "da": da,
+        "tau": G + a,
+        "dtau": dG + da,
+        "p": Rb.T @ (oMf.translation - model.oMb.translation),
+        "R": Rb.T @ oMf.rotation,
         "J": np.vstack((Rb.T @ dp.T, Rb.T @ om.T)),
     }
 
@@ -122,10 +133,12 @@ def jacobian_derivative(model, q):
     A = model.ancestor[:, :, None]
     wk, vk = om[None, :, :], v[None, :, :]
     vi, wi = v[:, None, :], om[:, None, :]
-    d_om = np.cross(wk, wi) * A                     # d w_i / d q_k
+    d_om = np.cross(wk, wi) * A  # d w_i / d q_k
     d_v = (np.cross(wk, vi) + np.cross(vk, wi)) * A  # d v_i / d q_k
     d_lin = d_v + np.cross(d_om, p) + np.cross(wi, dp[None, :, :])
     J = np.vstack(((v + np.cross(om, p)).T, om.T))
     Rb = model.R_base
-    dJ = np.concatenate((np.einsum("ab,ikb->aik", Rb.T, d_lin), np.einsum("ab,ikb->aik", Rb.T, d_om)))
+    dJ = np.concatenate(
+        (np.einsum("ab,ikb->aik", Rb.T, d_lin), np.einsum("ab,ikb->aik", Rb.T, d_om))
+    )
     return np.vstack((Rb.T @ J[:3], Rb.T @ J[3:])), dJ

@@ -3,8 +3,10 @@
 Keys (exactly these; unknown keys are an error, so that a typo is not silently ignored)::
 
     robot:
-      urdf: path/to/robot.urdf        # relative to the task file, or absolute; or `model: <shipped name>`
-      urdf_xml: "<robot ...>"         # extra: the URDF inline (what task_to_dict writes by default)
+      urdf: path/to/robot.urdf        # relative to the task file, or absolute; or `model: <shipped
+      name>`
+      urdf_xml: "<robot ...>"         # extra: the URDF inline (what task_to_dict writes by
+      default)
       tcp_frame: tool0
       base_frame: base_link           # optional, default the URDF root
       locked_joints: {finger_joint1: 0.0}   # optional
@@ -24,7 +26,8 @@ Keys (exactly these; unknown keys are an error, so that a typo is not silently i
 Exactly one of ``robot.urdf``, ``robot.urdf_xml``, ``robot.model`` is given. With ``model`` the
 shipped model's frames, locked joints and default weights are the defaults; keys given in the file
 override them. Export choice: ``task_to_dict`` writes the URDF inline as ``robot.urdf_xml`` (one
-self-contained file, what a log export needs); ``dump_task_file(..., urdf_path=...)`` instead writes
+self-contained file, what a log export needs); ``dump_task_file(..., urdf_path=...)`` instead
+writes
 the URDF next to the task file and refers to it with a relative ``robot.urdf``.
 
 Every bad value raises ``InvalidTask`` or a ``ModelError`` subclass whose message names it.
@@ -41,9 +44,29 @@ from .exceptions import InvalidTask, LoadoptError, ModelError
 from .model import RobotModel
 from .task import LoadTask
 
-TOP_KEYS = ("robot", "pose", "fixed_axes", "axis_tolerance", "wrench", "joint_weights", "objective",
-            "q_init", "zeta1", "zeta2", "time_budget")
-ROBOT_KEYS = ("urdf", "urdf_xml", "model", "tcp_frame", "base_frame", "locked_joints", "gravity", "payload")
+TOP_KEYS = (
+    "robot",
+    "pose",
+    "fixed_axes",
+    "axis_tolerance",
+    "wrench",
+    "joint_weights",
+    "objective",
+    "q_init",
+    "zeta1",
+    "zeta2",
+    "time_budget",
+)
+ROBOT_KEYS = (
+    "urdf",
+    "urdf_xml",
+    "model",
+    "tcp_frame",
+    "base_frame",
+    "locked_joints",
+    "gravity",
+    "payload",
+)
 
 
 def _unknown(d, allowed, where):
@@ -64,27 +87,36 @@ def _finite_number(v, where):
     return float(v)
 
 
-def _robot(d, base_dir) -> RobotModel:
+def _robot(d, base_dir):
+    """(RobotModel, the shipped model's default weights or None) from the ``robot`` mapping."""
     r = _mapping(d, "robot")
     _unknown(r, ROBOT_KEYS, "robot")
     sources = [k for k in ("urdf", "urdf_xml", "model") if k in r]
     if len(sources) != 1:
-        raise InvalidTask(f"robot needs exactly one of urdf, urdf_xml, model; got {sources or 'none'}")
+        raise InvalidTask(
+            f"robot needs exactly one of urdf, urdf_xml, model; got {sources or 'none'}"
+        )
     defaults = {"tcp_frame": None, "base_frame": None, "locked_joints": {}}
     if "model" in r:
         from . import robots  # lazily: the registry is optional for user URDFs
+
         name = r["model"]
         try:
             info = robots.model_info(name)
         except LoadoptError:
             raise
         except Exception:
-            raise ModelError(f"robot.model {name!r} is not a shipped model; shipped models are "
-                             f"{robots.model_names()}") from None
+            raise ModelError(
+                f"robot.model {name!r} is not a shipped model; shipped models are "
+                f"{robots.model_names()}"
+            ) from None
         urdf = str(info.urdf_path)
-        defaults = {"tcp_frame": info.tcp_frame, "base_frame": info.base_frame,
-                    "locked_joints": dict(info.locked_joints or {}),
-                    "weights": info.default_joint_weights}
+        defaults = {
+            "tcp_frame": info.tcp_frame,
+            "base_frame": info.base_frame,
+            "locked_joints": dict(info.locked_joints or {}),
+            "weights": info.default_joint_weights,
+        }
     elif "urdf" in r:
         if not isinstance(r["urdf"], str):
             raise InvalidTask(f"robot.urdf must be a file path, got {r['urdf']!r}")
@@ -112,11 +144,16 @@ def _robot(d, base_dir) -> RobotModel:
     if not isinstance(com, (list, tuple)) or len(com) != 3:
         raise InvalidTask(f"robot.payload.com must have 3 values, got {com!r}")
     com = [_finite_number(c, f"robot.payload.com[{i}]") for i, c in enumerate(com)]
-    model = RobotModel.from_urdf(urdf, tcp, base_frame=r.get("base_frame", defaults["base_frame"]),
-                                 locked_joints=locked, gravity=gravity, payload_mass=mass, payload_com=com)
-    model._file_default_weights = defaults.get("weights")
-    model._model_name = r.get("model")
-    return model
+    model = RobotModel.from_urdf(
+        urdf,
+        tcp,
+        base_frame=r.get("base_frame", defaults["base_frame"]),
+        locked_joints=locked,
+        gravity=gravity,
+        payload_mass=mass,
+        payload_com=com,
+    )
+    return model, defaults.get("weights")
 
 
 def _vector_key(d, key, length=None, required=False):
@@ -142,27 +179,38 @@ def task_from_dict(d, base_dir=".") -> Tuple[RobotModel, LoadTask]:
     _unknown(d, TOP_KEYS, "the task file")
     if "robot" not in d:
         raise InvalidTask("robot is missing")
-    model = _robot(d["robot"], base_dir)
+    model, default_weights = _robot(d["robot"], base_dir)
     pose = _mapping(d.get("pose"), "pose") if "pose" in d else None
     if pose is None:
         raise InvalidTask("pose is missing")
     _unknown(pose, ("position", "orientation"), "pose")
     position = _vector_key({"pose.position": pose.get("position")}, "pose.position", 3, True)
-    orientation = _vector_key({"pose.orientation": pose.get("orientation")}, "pose.orientation", 4, True)
+    orientation = _vector_key(
+        {"pose.orientation": pose.get("orientation")}, "pose.orientation", 4, True
+    )
     wrench = _vector_key(d, "wrench", 6, True)
     fixed = _vector_key(d, "fixed_axes", 6) or [1] * 6
     tol = _vector_key(d, "axis_tolerance", 6) or [0.0] * 6
     weights = _vector_key(d, "joint_weights")
-    if weights is None and getattr(model, "_file_default_weights", None) is not None:
-        weights = list(model._file_default_weights)
+    if weights is None and default_weights is not None:
+        weights = list(default_weights)
     q_init = _vector_key(d, "q_init")
     kw = {}
     for key in ("zeta1", "zeta2", "time_budget"):
         if key in d and d[key] is not None:
             kw[key] = _finite_number(d[key], key)
     objective = d.get("objective", "rms")
-    task = LoadTask(position=position, orientation=orientation, wrench=wrench, fixed_axes=fixed,
-                    axis_tolerance=tol, joint_weights=weights, objective=objective, q_init=q_init, **kw)
+    task = LoadTask(
+        position=position,
+        orientation=orientation,
+        wrench=wrench,
+        fixed_axes=fixed,
+        axis_tolerance=tol,
+        joint_weights=weights,
+        objective=objective,
+        q_init=q_init,
+        **kw,
+    )
     task.validate(model.joint_names)
     return model, task
 
@@ -184,18 +232,30 @@ def task_to_dict(model: RobotModel, task: LoadTask, urdf: str = None) -> dict:
     """The task-file dict of (model, task). The robot goes inline as ``urdf_xml`` unless ``urdf``
     (a path to write into ``robot.urdf``) is given."""
     robot = {"urdf": urdf} if urdf is not None else {"urdf_xml": model.urdf_xml}
-    robot.update({"tcp_frame": model.tcp_frame, "base_frame": model.base_frame,
-                  "locked_joints": {k: float(v) for k, v in model.locked_joints.items()},
-                  "gravity": bool(model.gravity),
-                  "payload": {"mass": float(model.payload_mass), "com": [float(c) for c in model.payload_com]}})
+    robot.update(
+        {
+            "tcp_frame": model.tcp_frame,
+            "base_frame": model.base_frame,
+            "locked_joints": {k: float(v) for k, v in model.locked_joints.items()},
+            "gravity": bool(model.gravity),
+            "payload": {
+                "mass": float(model.payload_mass),
+                "com": [float(c) for c in model.payload_com],
+            },
+        }
+    )
     fl = lambda a: [float(x) for x in np.asarray(a).ravel()]  # noqa: E731
-    d = {"robot": robot,
-         "pose": {"position": fl(task.position), "orientation": fl(task.orientation)},
-         "fixed_axes": [int(x) for x in task.fixed_axes],
-         "axis_tolerance": fl(task.axis_tolerance),
-         "wrench": fl(task.wrench),
-         "objective": task.objective,
-         "zeta1": float(task.zeta1), "zeta2": float(task.zeta2), "time_budget": float(task.time_budget)}
+    d = {
+        "robot": robot,
+        "pose": {"position": fl(task.position), "orientation": fl(task.orientation)},
+        "fixed_axes": [int(x) for x in task.fixed_axes],
+        "axis_tolerance": fl(task.axis_tolerance),
+        "wrench": fl(task.wrench),
+        "objective": task.objective,
+        "zeta1": float(task.zeta1),
+        "zeta2": float(task.zeta2),
+        "time_budget": float(task.time_budget),
+    }
     if task.joint_weights is not None:
         d["joint_weights"] = fl(task.joint_weights)
     if task.q_init is not None:
@@ -209,7 +269,11 @@ def dump_task_file(path, model: RobotModel, task: LoadTask, urdf_path: str = Non
     path = os.fspath(path)
     ref = None
     if urdf_path is not None:
-        full = urdf_path if os.path.isabs(urdf_path) else os.path.join(os.path.dirname(os.path.abspath(path)), urdf_path)
+        full = (
+            urdf_path
+            if os.path.isabs(urdf_path)
+            else os.path.join(os.path.dirname(os.path.abspath(path)), urdf_path)
+        )
         with open(full, "w", encoding="utf-8") as f:
             f.write(model.urdf_xml)
         ref = urdf_path

@@ -59,7 +59,7 @@ def rtps_udp(frame: bytes, linktype_lo: bool) -> bool:
         return False
     if proto != 17 or len(frame) < udp + 8 + 4:
         return False
-    return frame[udp + 8:udp + 12] == b"RTPS"
+    return frame[udp + 8 : udp + 12] == b"RTPS"
 
 
 def sniff(ifaces, seconds=None, until_file=None):
@@ -94,7 +94,9 @@ def sniff(ifaces, seconds=None, until_file=None):
                     if rtps_udp(frame, name == "lo"):
                         counts[name]["rtps"] += 1
                         if len(samples) < 5:
-                            samples.append({"iface": name, "bytes": len(frame), "head": frame[:64].hex()})
+                            samples.append(
+                                {"iface": name, "bytes": len(frame), "head": frame[:64].hex()}
+                            )
     finally:
         for s in list(socks):
             s.close()
@@ -102,13 +104,19 @@ def sniff(ifaces, seconds=None, until_file=None):
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--iface", action="append", help="interface to watch (repeatable); default: all but lo")
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    ap.add_argument(
+        "--iface", action="append", help="interface to watch (repeatable); default: all but lo"
+    )
     ap.add_argument("--seconds", type=float, help="capture this long")
     ap.add_argument("--until-file", help="capture until this file exists")
     ap.add_argument("--ready-file", help="create this file once the sockets are open")
     ap.add_argument("--report", help="write the JSON report here")
-    ap.add_argument("--expect-some", action="store_true", help="succeed only if RTPS frames were seen")
+    ap.add_argument(
+        "--expect-some", action="store_true", help="succeed only if RTPS frames were seen"
+    )
     args = ap.parse_args(argv)
     if args.seconds is None and not args.until_file:
         ap.error("give --seconds or --until-file")
@@ -121,7 +129,10 @@ def main(argv=None):
             open(args.ready_file, "w").close()
         counts, samples = sniff(ifaces, args.seconds, args.until_file)
     except PermissionError as exc:
-        print(f"dds_sniff: cannot open a packet socket ({exc}): run as root or with CAP_NET_RAW", file=sys.stderr)
+        print(
+            f"dds_sniff: cannot open a packet socket ({exc}): run as root or with CAP_NET_RAW",
+            file=sys.stderr,
+        )
         return 2
     total = sum(c["rtps"] for c in counts.values())
     report = {"interfaces": counts, "rtps_frames": total, "samples": samples}
@@ -129,8 +140,10 @@ def main(argv=None):
     if args.report:
         with open(args.report, "w") as f:
             f.write(text)
-    print(f"dds_sniff: {total} RTPS frame(s) on {', '.join(ifaces)}; frames per interface: "
-          + ", ".join(f"{n} {c['frames']} ({c['rtps']} RTPS)" for n, c in counts.items()))
+    print(
+        f"dds_sniff: {total} RTPS frame(s) on {', '.join(ifaces)}; frames per interface: "
+        + ", ".join(f"{n} {c['frames']} ({c['rtps']} RTPS)" for n, c in counts.items())
+    )
     if args.expect_some:
         return 0 if total > 0 else 1
     return 0 if total == 0 else 1

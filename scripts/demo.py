@@ -4,7 +4,8 @@
     make demo ROBOT=ur5e_track
 
 The call asks for the TCP pose of a fixed, generic start configuration (40 % of every joint range),
-the start itself as ``initial``, and a push of 5 N along base x. Loopback-only DDS, a private domain.
+the start itself as ``initial``, and a push of 5 N along base x. Loopback-only DDS, a private
+domain.
 """
 
 import argparse
@@ -21,20 +22,24 @@ REPO = Path(__file__).resolve().parent.parent
 
 
 def main():
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     ap.add_argument("--params-file", default=str(REPO / "config" / "yumi_right.yaml"))
     ap.add_argument("--push", type=float, default=5.0, help="force along base x (N)")
     args = ap.parse_args()
 
-    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = os.environ.get(
+        "ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST"
+    )
     os.environ.setdefault("ROS_DOMAIN_ID", str(200 + os.getpid() % 30))
 
     import numpy as np
     import rclpy
 
     from loadopt_interfaces.srv import ComputeBestConfiguration
-    from loadopt_ros.conversions import request_message
-    from loadopt_ros.node import model_from_parameters
+    from loadopt_ros.ros.conversions import request_message
+    from loadopt_ros.ros.node import model_from_parameters
     from loadopt_ros.robots import parameters_from_file
 
     model = model_from_parameters(parameters_from_file(args.params_file))
@@ -44,24 +49,37 @@ def main():
 
     log_dir = tempfile.mkdtemp(prefix="loadopt-demo-")
     exe = shutil.which("loadopt_node")
-    cmd = ([exe] if exe else [sys.executable, "-m", "loadopt_ros.node"]) + [
-        "--ros-args", "--params-file", args.params_file, "-p", f"log_dir:={log_dir}"]
-    print(f"[demo] starting: {' '.join(cmd)}  (ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']}, "
-          f"ROS_AUTOMATIC_DISCOVERY_RANGE={os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE']})", flush=True)
+    cmd = ([exe] if exe else [sys.executable, "-m", "loadopt_ros.ros.node"]) + [
+        "--ros-args",
+        "--params-file",
+        args.params_file,
+        "-p",
+        f"log_dir:={log_dir}",
+    ]
+    print(
+        f"[demo] starting: {' '.join(cmd)}  (ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']}, "
+        f"ROS_AUTOMATIC_DISCOVERY_RANGE={os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE']})",
+        flush=True,
+    )
     node_proc = subprocess.Popen(cmd)
     rclpy.init()
     code = 1
     try:
         client_node = rclpy.create_node("loadopt_demo_client")
-        cli = client_node.create_client(ComputeBestConfiguration, "/loadopt_node/compute_best_configuration")
+        cli = client_node.create_client(
+            ComputeBestConfiguration, "/loadopt_node/compute_best_configuration"
+        )
         deadline = time.monotonic() + 60
         while not cli.wait_for_service(timeout_sec=0.5):
             if node_proc.poll() is not None or time.monotonic() > deadline:
                 print("[demo] the node did not come up", file=sys.stderr)
                 return 1
-        time.sleep(0.5)  # let the node discover our response reader too (Fast DDS drops early responses)
-        req = request_message(pos, quat, wrench=(args.push, 0, 0, 0, 0, 0),
-                              initial=(model.joint_names, q0))
+        time.sleep(
+            0.5
+        )  # let the node discover our response reader too (Fast DDS drops early responses)
+        req = request_message(
+            pos, quat, wrench=(args.push, 0, 0, 0, 0, 0), initial=(model.joint_names, q0)
+        )
         t0 = time.perf_counter()
         fut = cli.call_async(req)
         rclpy.spin_until_future_complete(client_node, fut, timeout_sec=60)
@@ -70,14 +88,22 @@ def main():
             print("[demo] no answer within 60 s", file=sys.stderr)
             return 1
         r = fut.result()
-        print(f"[demo] answer in {rt * 1000:.1f} ms (solve {r.solve_time * 1000:.1f} ms): success={r.success} "
-              f"status={r.status}\n  message: {r.message}")
-        print(f"  cost {r.cost:.4f}  initial {r.initial_cost:.4f}  worst {r.worst_cost:.4f}  "
-              f"reduction {r.reduction:.1f} %  force scale {r.force_scale:.3g}  pose error {r.pose_error:.2e}")
+        print(
+            f"[demo] answer in {rt * 1000:.1f} ms (solve {r.solve_time * 1000:.1f} ms): "
+            f"success={r.success} "
+            f"status={r.status}\n  message: {r.message}"
+        )
+        print(
+            f"  cost {r.cost:.4f}  initial {r.initial_cost:.4f}  worst {r.worst_cost:.4f}  "
+            f"reduction {r.reduction:.1f} %  force scale {r.force_scale:.3g}  pose error "
+            f"{r.pose_error:.2e}"
+        )
         print(f"  {'joint':<18}{'start':>10}{'best':>10}{'load':>10}{'util':>8}")
         for i, name in enumerate(r.configuration.name):
-            print(f"  {name:<18}{q0[i]:>10.4f}{r.configuration.position[i]:>10.4f}"
-                  f"{r.configuration.effort[i]:>10.4f}{r.utilization[i]:>8.2f}")
+            print(
+                f"  {name:<18}{q0[i]:>10.4f}{r.configuration.position[i]:>10.4f}"
+                f"{r.configuration.effort[i]:>10.4f}{r.utilization[i]:>8.2f}"
+            )
         print(f"  logged: {r.logged} {r.log_message}  (log folder {log_dir})")
         code = 0 if r.success or r.status == r.STATUS_EFFORT_LIMIT_EXCEEDED else 1
     finally:

@@ -1,6 +1,7 @@
 """Rewrite the wheel builder's include folders in a venv's exported cmake files.
 
-The ROS 2 Jazzy wheels export cmake targets that name ``/opt/python/cp3XX-cp3XX/include/python3.XX``
+The ROS 2 Jazzy wheels export cmake targets that name
+``/opt/python/cp3XX-cp3XX/include/python3.XX``
 and ``/opt/python/cp3XX-cp3XX/lib/python3.XX/site-packages/numpy/_core/include``: folders of the
 machine that built the wheels. cmake's generate step fails on them (see ../shared/ros-wheels.md).
 This script replaces them with this interpreter's include folder and numpy's include folder.
@@ -14,7 +15,9 @@ import sysconfig
 
 import numpy
 
-NUMPY_RE = re.compile(r"/opt/python/cp3\d+-cp3\d+/lib/python3\.\d+/site-packages/numpy/_core/include")
+NUMPY_RE = re.compile(
+    r"/opt/python/cp3\d+-cp3\d+/lib/python3\.\d+/site-packages/numpy/_core/include"
+)
 PYINC_RE = re.compile(r"/opt/python/cp3\d+-cp3\d+/include/python3\.\d+")
 
 

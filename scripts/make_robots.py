@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """Generate the shipped robot models robots/*.urdf (plain URDF, no xacro, no mesh files).
 
-    python scripts/make_robots.py            # rewrites robots/{yumi_right,yumi,gantry,ur5e_track}.urdf
+    python scripts/make_robots.py            # rewrites
+    robots/{yumi_right,yumi,gantry,ur5e_track}.urdf
 
 Every figure below is either a published one (../shared/robots-facts.md, named as such) or an
 estimate of this project (named as such, with the method); robots/README.md lists them all. The
@@ -27,7 +28,8 @@ OUT = ROOT / "robots"
 G = 9.81
 PI = np.pi
 
-# -- small geometry helpers ------------------------------------------------------------------------
+# -- small geometry helpers
+# ------------------------------------------------------------------------
 
 
 def rot_x(a):
@@ -89,7 +91,8 @@ def check_inertia(name, I):
     assert a + b >= c - 1e-12, f"{name}: triangle inequality"
 
 
-# -- URDF building blocks --------------------------------------------------------------------------
+# -- URDF building blocks
+# --------------------------------------------------------------------------
 
 
 @dataclass
@@ -115,7 +118,9 @@ def segment(p0, p1, r):
     d = p1 - p0
     if np.linalg.norm(d) < 1e-6:
         return None
-    return Shape("cylinder", (r, float(np.linalg.norm(d))), tuple((p0 + p1) / 2), tuple(matrix_rpy(z_to(d))))
+    return Shape(
+        "cylinder", (r, float(np.linalg.norm(d))), tuple((p0 + p1) / 2), tuple(matrix_rpy(z_to(d)))
+    )
 
 
 @dataclass
@@ -137,7 +142,8 @@ class Link:
             I = self.inertia
             check_inertia(self.name, I)
             out.append(
-                f'    <inertial><origin xyz="{fmt(self.com)}" rpy="0 0 0"/><mass value="{self.mass:.6g}"/>'
+                f'    <inertial><origin xyz="{fmt(self.com)}" rpy="0 0 0"/><mass '
+                f'value="{self.mass:.6g}"/>'
                 f'<inertia ixx="{I[0, 0]:.6g}" ixy="{I[0, 1]:.6g}" ixz="{I[0, 2]:.6g}" '
                 f'iyy="{I[1, 1]:.6g}" iyz="{I[1, 2]:.6g}" izz="{I[2, 2]:.6g}"/></inertial>'
             )
@@ -194,7 +200,9 @@ MATERIALS = {
 
 
 def urdf(name, header, links, joints):
-    mats = "\n".join(f'  <material name="{k}"><color rgba="{fmt(v)}"/></material>' for k, v in MATERIALS.items())
+    mats = "\n".join(
+        f'  <material name="{k}"><color rgba="{fmt(v)}"/></material>' for k, v in MATERIALS.items()
+    )
     body = "\n".join([*(l.xml() for l in links), *(j.xml() for j in joints)])
     return (
         '<?xml version="1.0"?>\n'
@@ -204,9 +212,11 @@ def urdf(name, header, links, joints):
     )
 
 
-# -- YuMi IRB 14000 --------------------------------------------------------------------------------
+# -- YuMi IRB 14000
+# --------------------------------------------------------------------------------
 
-# Published (robots-facts.md): chain, origins, position limits. Chain order: ABB axes 1, 2, 7, 3, 4, 5, 6.
+# Published (robots-facts.md): chain, origins, position limits. Chain order: ABB axes 1, 2, 7, 3,
+# 4, 5, 6.
 YUMI_CHAIN = [
     # (joint suffix, origin xyz, origin rpy, lower deg, upper deg, ABB axis number)
     ("1", (0.05355, -0.0725, 0.41492), (-0.9795, -0.5682, -2.3155), -168.5, 168.5, 1),
@@ -245,7 +255,9 @@ def yumi_arm(side, efforts):
             xyz, rpy = YUMI_LEFT_J1
         child = f"yumi_link_{i + 1}_{side}"
         # the next joint's origin in this link's frame: the link's extent
-        nxt = np.array(YUMI_CHAIN[i + 1][1]) if i + 1 < len(YUMI_CHAIN) else np.array([0, 0, 0.007])
+        nxt = (
+            np.array(YUMI_CHAIN[i + 1][1]) if i + 1 < len(YUMI_CHAIN) else np.array([0, 0, 0.007])
+        )
         m, r = YUMI_LINK_MASS[i], YUMI_LINK_RADIUS[i]
         if i + 1 < len(YUMI_CHAIN):
             com = nxt / 2  # estimate: centre of the straight housing between the two joints
@@ -264,7 +276,8 @@ def yumi_arm(side, efforts):
                 I,
                 shapes,
                 "white" if i % 2 == 0 else "grey",
-                f"mass {m} kg ESTIMATE; COM mid-housing, inertia of a solid cylinder r={r} m (estimate)",
+                f"mass {m} kg ESTIMATE; COM mid-housing, inertia of a solid cylinder r={r} m "
+                "(estimate)",
             )
         )
         eff = 1e3 if efforts is None else efforts[i]
@@ -282,7 +295,8 @@ def yumi_arm(side, efforts):
                 eff,
                 np.deg2rad(YUMI_SPEED[axis_no]),
                 f"ABB axis {axis_no}; origin and limits published; velocity ABB product data; "
-                f"effort {eff:g} N m ESTIMATE (worst static gravity torque, arm + 0.5 kg payload, x 1.25)",
+                f"effort {eff:g} N m ESTIMATE (worst static gravity torque, arm + 0.5 kg payload, "
+                "x 1.25)",
             )
         )
         parent = child
@@ -343,12 +357,14 @@ def yumi_body():
         I,
         shapes,
         "grey",
-        "body with integrated controller: 17.4 kg ESTIMATE (38 kg published minus two arms); fixed base",
+        "body with integrated controller: 17.4 kg ESTIMATE (38 kg published minus two arms); "
+        "fixed base",
     )
 
 
 def yumi_efforts():
-    """Per-joint effort limits (N m): worst static gravity torque over the joint ranges, with 0.5 kg at the TCP."""
+    """Per-joint effort limits (N m): worst static gravity torque over the joint ranges, with 0.5
+    kg at the TCP."""
     import pinocchio as pin
 
     links, joints = yumi_arm("r", None)
@@ -384,12 +400,13 @@ def make_yumi(efforts):
     return right, both
 
 
-# -- Cartesian gantry (project design) -------------------------------------------------------------
+# -- Cartesian gantry (project design)
+# -------------------------------------------------------------
 
 # Design (all figures are this project's choice, robots/README.md):
 #   x: bridge travelling on two floor rails, 2.0 m stroke, moving mass 60 kg, 1500 N
 #   y: carriage on the bridge beam, 1.5 m stroke, 20 kg, 800 N
-#   z: vertical ram, 0.8 m stroke, 10 kg, 600 N (holds 10 + 3 + 2 kg and a 5 kg payload with margin)
+# z: vertical ram, 0.8 m stroke, 10 kg, 600 N (holds 10 + 3 + 2 kg and a 5 kg payload with margin)
 #   w: tool quill inside the ram, along z, 0.2 m stroke, 2 kg, 200 N (redundant with z on purpose)
 #   tool: 1 kg spindle/probe, TCP 0.15 m below the quill flange
 GANTRY_HEIGHT = 1.5  # m: the ram carriage's z at q_z = 0
@@ -414,8 +431,16 @@ def make_gantry():
             box_inertia(60.0, 0.2, 1.9, 0.2) + 0,
             [
                 Shape("box", (0.2, 1.9, 0.2), (0, 0.75, GANTRY_HEIGHT + 0.2)),
-                Shape("box", (0.15, 0.15, GANTRY_HEIGHT + 0.1), (0, -0.1, (GANTRY_HEIGHT + 0.1) / 2 + 0.1)),
-                Shape("box", (0.15, 0.15, GANTRY_HEIGHT + 0.1), (0, 1.6, (GANTRY_HEIGHT + 0.1) / 2 + 0.1)),
+                Shape(
+                    "box",
+                    (0.15, 0.15, GANTRY_HEIGHT + 0.1),
+                    (0, -0.1, (GANTRY_HEIGHT + 0.1) / 2 + 0.1),
+                ),
+                Shape(
+                    "box",
+                    (0.15, 0.15, GANTRY_HEIGHT + 0.1),
+                    (0, 1.6, (GANTRY_HEIGHT + 0.1) / 2 + 0.1),
+                ),
             ],
             "orange",
             "bridge with legs, 60 kg (design)",
@@ -452,31 +477,86 @@ def make_gantry():
             1.0,
             (0, 0, -0.07),
             cylinder_inertia(1.0, 0.025, 0.14),
-            [Shape("cylinder", (0.025, 0.13), (0, 0, -0.065)), Shape("sphere", (0.01,), (0, 0, -0.14))],
+            [
+                Shape("cylinder", (0.025, 0.13), (0, 0, -0.065)),
+                Shape("sphere", (0.01,), (0, 0, -0.14)),
+            ],
             "yellow",
             "tool (spindle or probe), 1 kg (design)",
         ),
         Link("gantry_tcp"),
     ]
     joints = [
-        Joint("gantry_x", "prismatic", "gantry_base", "gantry_bridge", axis=(1, 0, 0), lower=0, upper=2.0,
-              effort=1500, velocity=1.0, comment="x: 2.0 m stroke, 1500 N, 1.0 m/s (design)"),
-        Joint("gantry_y", "prismatic", "gantry_bridge", "gantry_carriage", axis=(0, 1, 0), lower=0, upper=1.5,
-              effort=800, velocity=1.0, comment="y: 1.5 m stroke, 800 N, 1.0 m/s (design)"),
-        Joint("gantry_z", "prismatic", "gantry_carriage", "gantry_ram", xyz=(0.25, 0, GANTRY_HEIGHT - 0.1),
-              axis=(0, 0, 1), lower=-0.8, upper=0.0, effort=600, velocity=0.5,
-              comment="z: 0.8 m stroke (0 = top, negative = down), 600 N, 0.5 m/s (design)"),
-        Joint("gantry_w", "prismatic", "gantry_ram", "gantry_quill", axis=(0, 0, 1), lower=-0.2, upper=0.0,
-              effort=200, velocity=0.2, comment="w: quill, 0.2 m stroke along z, 200 N, 0.2 m/s (design)"),
+        Joint(
+            "gantry_x",
+            "prismatic",
+            "gantry_base",
+            "gantry_bridge",
+            axis=(1, 0, 0),
+            lower=0,
+            upper=2.0,
+            effort=1500,
+            velocity=1.0,
+            comment="x: 2.0 m stroke, 1500 N, 1.0 m/s (design)",
+        ),
+        Joint(
+            "gantry_y",
+            "prismatic",
+            "gantry_bridge",
+            "gantry_carriage",
+            axis=(0, 1, 0),
+            lower=0,
+            upper=1.5,
+            effort=800,
+            velocity=1.0,
+            comment="y: 1.5 m stroke, 800 N, 1.0 m/s (design)",
+        ),
+        Joint(
+            "gantry_z",
+            "prismatic",
+            "gantry_carriage",
+            "gantry_ram",
+            xyz=(0.25, 0, GANTRY_HEIGHT - 0.1),
+            axis=(0, 0, 1),
+            lower=-0.8,
+            upper=0.0,
+            effort=600,
+            velocity=0.5,
+            comment="z: 0.8 m stroke (0 = top, negative = down), 600 N, 0.5 m/s (design)",
+        ),
+        Joint(
+            "gantry_w",
+            "prismatic",
+            "gantry_ram",
+            "gantry_quill",
+            axis=(0, 0, 1),
+            lower=-0.2,
+            upper=0.0,
+            effort=200,
+            velocity=0.2,
+            comment="w: quill, 0.2 m stroke along z, 200 N, 0.2 m/s (design)",
+        ),
         Joint("gantry_tool_joint", "fixed", "gantry_quill", "gantry_tool", xyz=(0, 0, -0.05)),
-        Joint("gantry_tcp_joint", "fixed", "gantry_tool", "gantry_tcp", xyz=(0, 0, -0.15),
-              rpy=(PI, 0, 0), comment="TCP at the tool tip, z pointing down (out of the tool)"),
+        Joint(
+            "gantry_tcp_joint",
+            "fixed",
+            "gantry_tool",
+            "gantry_tcp",
+            xyz=(0, 0, -0.15),
+            rpy=(PI, 0, 0),
+            comment="TCP at the tool tip, z pointing down (out of the tool)",
+        ),
     ]
-    return urdf("gantry", "Cartesian gantry x-y-z-w, all prismatic: a project design (robots/README.md).",
-                links, joints)
+    return urdf(
+        "gantry",
+        "Cartesian gantry x-y-z-w, all prismatic: a project design (robots/README.md).",
+        links,
+        joints,
+    )
 
 
-# -- UR5e on a linear track ------------------------------------------------------------------------
+# -- UR5e on a linear track
+# ------------------------------------------------------------------------
 
 # Published standard DH (robots-facts.md): T_i = Rz(theta_i) Tz(d_i) Tx(a_i) Rx(alpha_i).
 UR5E_DH = [  # a, d, alpha
@@ -499,11 +579,24 @@ UR5E_COM_DH = [  # published, in DH link frame i
 UR5E_EFFORT = [150, 150, 150, 28, 28, 28]  # N m, published
 UR5E_SPEED = np.deg2rad(180.0)  # rad/s, UR5e data sheet: 180 deg/s every joint
 UR5E_NAMES = ["shoulder_pan", "shoulder_lift", "elbow", "wrist_1", "wrist_2", "wrist_3"]
-UR5E_LINKS = ["shoulder_link", "upper_arm_link", "forearm_link", "wrist_1_link", "wrist_2_link", "wrist_3_link"]
+UR5E_LINKS = [
+    "shoulder_link",
+    "upper_arm_link",
+    "forearm_link",
+    "wrist_1_link",
+    "wrist_2_link",
+    "wrist_3_link",
+]
 # ESTIMATED inertias: solid cylinders (radius, length) about the COM; upper arm and forearm along
 # the DH x axis (the tube), the others along the joint housing axis (DH z of the link frame).
-UR5E_CYL = [(0.06, 0.15, "z"), (0.054, 0.50, "x"), (0.04, 0.45, "x"), (0.04, 0.12, "z"), (0.04, 0.12, "z"),
-            (0.032, 0.04, "z")]
+UR5E_CYL = [
+    (0.06, 0.15, "z"),
+    (0.054, 0.50, "x"),
+    (0.04, 0.45, "x"),
+    (0.04, 0.12, "z"),
+    (0.04, 0.12, "z"),
+    (0.032, 0.04, "z"),
+]
 UR5E_BASE_MASS = 2.9  # kg, estimate: 20.6 kg published arm weight minus the six link masses
 
 # Track design (robots-facts.md: a project choice): floor rail along x, 0 .. 2.0 m stroke,
@@ -524,21 +617,54 @@ def dh_transform(a, d, alpha, theta=0.0):
 
 def make_ur5e_track():
     links = [
-        Link("track_base", 0, shapes=[Shape("box", (TRACK_STROKE + 0.6, 0.3, 0.08), (TRACK_STROKE / 2, 0, 0.04))],
-             material="dark", comment="floor rail (fixed base), 2.0 m stroke"),
-        Link("track_carriage", TRACK_CARRIAGE_MASS, (0, 0, 0.165), box_inertia(TRACK_CARRIAGE_MASS, 0.5, 0.4, 0.17),
-             [Shape("box", (0.5, 0.4, 0.17), (0, 0, 0.165))], "orange",
-             "carriage 25 kg (design): from the rail top (0.08 m) to the UR base (0.25 m)"),
-        Link("base_link", UR5E_BASE_MASS, (0, 0, 0.03), cylinder_inertia(UR5E_BASE_MASS, 0.075, 0.09),
-             [Shape("cylinder", (0.075, 0.09), (0, 0, 0.045))], "blue",
-             "UR5e base = DH frame 0; mass 2.9 kg ESTIMATE (20.6 kg minus links)"),
+        Link(
+            "track_base",
+            0,
+            shapes=[Shape("box", (TRACK_STROKE + 0.6, 0.3, 0.08), (TRACK_STROKE / 2, 0, 0.04))],
+            material="dark",
+            comment="floor rail (fixed base), 2.0 m stroke",
+        ),
+        Link(
+            "track_carriage",
+            TRACK_CARRIAGE_MASS,
+            (0, 0, 0.165),
+            box_inertia(TRACK_CARRIAGE_MASS, 0.5, 0.4, 0.17),
+            [Shape("box", (0.5, 0.4, 0.17), (0, 0, 0.165))],
+            "orange",
+            "carriage 25 kg (design): from the rail top (0.08 m) to the UR base (0.25 m)",
+        ),
+        Link(
+            "base_link",
+            UR5E_BASE_MASS,
+            (0, 0, 0.03),
+            cylinder_inertia(UR5E_BASE_MASS, 0.075, 0.09),
+            [Shape("cylinder", (0.075, 0.09), (0, 0, 0.045))],
+            "blue",
+            "UR5e base = DH frame 0; mass 2.9 kg ESTIMATE (20.6 kg minus links)",
+        ),
     ]
     joints = [
-        Joint("track_joint", "prismatic", "track_base", "track_carriage", axis=(1, 0, 0), lower=0.0,
-              upper=TRACK_STROKE, effort=TRACK_FORCE, velocity=1.0,
-              comment="linear track: 2.0 m stroke, 1000 N, 1.0 m/s (design)"),
-        Joint("track_mount", "fixed", "track_carriage", "base_link", xyz=(0, 0, TRACK_HEIGHT),
-              comment="UR base (DH frame 0) 0.25 m above the track base frame, on the carriage top (design)"),
+        Joint(
+            "track_joint",
+            "prismatic",
+            "track_base",
+            "track_carriage",
+            axis=(1, 0, 0),
+            lower=0.0,
+            upper=TRACK_STROKE,
+            effort=TRACK_FORCE,
+            velocity=1.0,
+            comment="linear track: 2.0 m stroke, 1000 N, 1.0 m/s (design)",
+        ),
+        Joint(
+            "track_mount",
+            "fixed",
+            "track_carriage",
+            "base_link",
+            xyz=(0, 0, TRACK_HEIGHT),
+            comment="UR base (DH frame 0) 0.25 m above the track base frame, on the carriage top "
+            "(design)",
+        ),
     ]
     # URDF link i frame = DH frame i-1 turned by theta_i, so that joint i turns about its own z:
     # joint i origin = Tz(d_{i-1}) Tx(a_{i-1}) Rx(alpha_{i-1}) (identity for joint 1).
@@ -553,46 +679,116 @@ def make_ur5e_track():
         I = cylinder_inertia(UR5E_MASS[i], r, h, R_cyl)
         nxt = A[:3, 3]
         housing_r = 0.045 if i < 3 else 0.038
-        shapes = [Shape("cylinder", (housing_r, 0.12 if i < 3 else 0.09), (0, 0, 0)), segment((0, 0, 0), nxt, housing_r * 0.8)]
-        links.append(Link(UR5E_LINKS[i], UR5E_MASS[i], tuple(com), I, shapes, "grey" if i % 2 else "blue",
-                          f"mass and COM published (COM moved from DH frame {i + 1} into this frame); "
-                          f"inertia ESTIMATE: solid cylinder r={r} h={h} along DH {ax}"))
+        shapes = [
+            Shape("cylinder", (housing_r, 0.12 if i < 3 else 0.09), (0, 0, 0)),
+            segment((0, 0, 0), nxt, housing_r * 0.8),
+        ]
+        links.append(
+            Link(
+                UR5E_LINKS[i],
+                UR5E_MASS[i],
+                tuple(com),
+                I,
+                shapes,
+                "grey" if i % 2 else "blue",
+                f"mass and COM published (COM moved from DH frame {i + 1} into this frame); "
+                f"inertia ESTIMATE: solid cylinder r={r} h={h} along DH {ax}",
+            )
+        )
         pa, pd, palpha = prev
-        joints.append(Joint(f"{UR5E_NAMES[i]}_joint", "revolute", parent, UR5E_LINKS[i], (pa, 0, pd), (palpha, 0, 0),
-                            (0, 0, 1), -2 * PI, 2 * PI, UR5E_EFFORT[i], UR5E_SPEED,
-                            comment=f"DH joint {i + 1}: origin = DH row {i} (a, d, alpha); effort published"))
+        joints.append(
+            Joint(
+                f"{UR5E_NAMES[i]}_joint",
+                "revolute",
+                parent,
+                UR5E_LINKS[i],
+                (pa, 0, pd),
+                (palpha, 0, 0),
+                (0, 0, 1),
+                -2 * PI,
+                2 * PI,
+                UR5E_EFFORT[i],
+                UR5E_SPEED,
+                comment=f"DH joint {i + 1}: origin = DH row {i} (a, d, alpha); effort published",
+            )
+        )
         parent = UR5E_LINKS[i]
         prev = (a, d, alpha)
     a, d, alpha = prev
     links.append(Link("tool0"))
-    joints.append(Joint("wrist_3_link-tool0_fixed_joint", "fixed", "wrist_3_link", "tool0", (a, 0, d), (alpha, 0, 0),
-                        comment="tool0 = DH frame 6 (flange)"))
-    links.append(Link("tool", 0.3, (0, 0, 0.05), cylinder_inertia(0.3, 0.02, 0.1),
-                      [Shape("cylinder", (0.02, 0.1), (0, 0, 0.05))], "yellow", "generic 0.3 kg tool (design)"))
+    joints.append(
+        Joint(
+            "wrist_3_link-tool0_fixed_joint",
+            "fixed",
+            "wrist_3_link",
+            "tool0",
+            (a, 0, d),
+            (alpha, 0, 0),
+            comment="tool0 = DH frame 6 (flange)",
+        )
+    )
+    links.append(
+        Link(
+            "tool",
+            0.3,
+            (0, 0, 0.05),
+            cylinder_inertia(0.3, 0.02, 0.1),
+            [Shape("cylinder", (0.02, 0.1), (0, 0, 0.05))],
+            "yellow",
+            "generic 0.3 kg tool (design)",
+        )
+    )
     joints.append(Joint("tool0-tool_fixed_joint", "fixed", "tool0", "tool"))
     links.append(Link("tcp"))
-    joints.append(Joint("tool-tcp_fixed_joint", "fixed", "tool", "tcp", (0, 0, 0.1),
-                        comment="TCP 0.10 m along tool0 z (design)"))
-    return urdf("ur5e_track", "UR5e (published DH, masses, COMs, torques) on a linear track (design); "
-                "inertias ESTIMATES (robots/README.md).", links, joints)
+    joints.append(
+        Joint(
+            "tool-tcp_fixed_joint",
+            "fixed",
+            "tool",
+            "tcp",
+            (0, 0, 0.1),
+            comment="TCP 0.10 m along tool0 z (design)",
+        )
+    )
+    return urdf(
+        "ur5e_track",
+        "UR5e (published DH, masses, COMs, torques) on a linear track (design); "
+        "inertias ESTIMATES (robots/README.md).",
+        links,
+        joints,
+    )
 
 
 def yaml_safe(text: str) -> str:
     """Keep the URDF a valid YAML plain scalar, so that ``-p robot_description:="$(cat f.urdf)"``
     (rcl parses the value as YAML) works: no ': ' or ' #' in comments."""
+
     def fix(m):
         return "<!--" + m.group(1).replace(": ", " - ").replace(" #", " no. ") + "-->"
+
     text = re.sub(r"<!--(.*?)-->", fix, text, flags=re.S)
-    assert ": " not in text and " #" not in text, "a ': ' or ' #' outside comments breaks -p robot_description"
+    assert ": " not in text and " #" not in text, (
+        "a ': ' or ' #' outside comments breaks -p robot_description"
+    )
     return text
 
 
 def main():
     OUT.mkdir(exist_ok=True)
     efforts, worst = yumi_efforts()
-    print("yumi worst static gravity torque (N m):", np.round(worst, 3).tolist(), "-> effort", efforts)
+    print(
+        "yumi worst static gravity torque (N m):",
+        np.round(worst, 3).tolist(),
+        "-> effort",
+        efforts,
+    )
     right, both = make_yumi(efforts)
-    files = {"yumi_right": right, "yumi": both, "gantry": make_gantry(), "ur5e_track": make_ur5e_track()}
+    files = {
+        "yumi_right": right,
+        "yumi": both,
+        "gantry": make_gantry(),
+        "ur5e_track": make_ur5e_track(),
+    }
     for name, text in files.items():
         (OUT / f"{name}.urdf").write_text(yaml_safe(text))
         print("wrote", OUT / f"{name}.urdf")

@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """Re-record the solve-log fixtures test/data/<robot>.mcap with the project's own node.
 
-    source env.sh && python scripts/record_fixtures.py [--robots yumi_right gantry] [--out test/data]
+    source env.sh && python scripts/record_fixtures.py [--robots yumi_right gantry] [--out
+    test/data]
 
 For each shipped robot, starts ``loadopt_node`` with ``--params-file config/<robot>.yaml`` (plus
 ``log_enabled:=true`` and a temporary ``log_dir``), sends a fixed set of requests (objectives rms /
@@ -26,17 +27,19 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parent.parent
 ROBOTS = ("yumi_right", "yumi", "gantry", "ur5e_track")
-BUDGET = 10.0  # s: far above what these solves need, so none is cut by time (replay compares exactly)
+BUDGET = (
+    10.0  # s: far above what these solves need, so none is cut by time (replay compares exactly)
+)
 
 
 def node_command():
     exe = shutil.which("loadopt_node")
-    return [exe] if exe else [sys.executable, "-m", "loadopt_ros.node"]
+    return [exe] if exe else [sys.executable, "-m", "loadopt_ros.ros.node"]
 
 
 def served_model(robot):
     """The RobotModel the node builds from config/<robot>.yaml (same code path as the node)."""
-    from loadopt_ros.node import model_from_parameters
+    from loadopt_ros.ros.node import model_from_parameters
     from loadopt_ros.robots import load_parameters
 
     return model_from_parameters(load_parameters(robot))
@@ -48,14 +51,27 @@ def joint_state(names, q):
     return JointState(name=list(names), position=[float(v) for v in q])
 
 
-def request(model, q_pose, objective="rms", fixed=(True,) * 6, wrench=(5.0, 0.0, -10.0, 0.0, 0.0, 0.0),
-            initial=None):
+def request(
+    model,
+    q_pose,
+    objective="rms",
+    fixed=(True,) * 6,
+    wrench=(5.0, 0.0, -10.0, 0.0, 0.0, 0.0),
+    initial=None,
+):
     import numpy as np
-    from loadopt_ros.conversions import request_message
+    from loadopt_ros.ros.conversions import request_message
 
     pos, quat = model.tcp_pose(np.asarray(q_pose, dtype=float))
-    return request_message(pos, quat, wrench, fixed, objective,
-                           None if initial is None else (model.joint_names, initial), BUDGET)
+    return request_message(
+        pos,
+        quat,
+        wrench,
+        fixed,
+        objective,
+        None if initial is None else (model.joint_names, initial),
+        BUDGET,
+    )
 
 
 def configurations(model):
@@ -75,9 +91,17 @@ def record(robot, out_dir: Path, rclpy, domain_ns: str) -> Path:
     qa, qb, qc, qd = configurations(model)
     tmp = Path(tempfile.mkdtemp(prefix=f"loadopt-fixture-{robot}-"))
     ns = f"{domain_ns}_{robot}"
-    args = node_command() + ["--ros-args", "--params-file", str(REPO / "config" / f"{robot}.yaml"),
-                             "-p", "log_enabled:=true", "-p", f"log_dir:={tmp / 'log'}",
-                             "-r", f"__ns:=/{ns}"]
+    args = node_command() + [
+        "--ros-args",
+        "--params-file",
+        str(REPO / "config" / f"{robot}.yaml"),
+        "-p",
+        "log_enabled:=true",
+        "-p",
+        f"log_dir:={tmp / 'log'}",
+        "-r",
+        f"__ns:=/{ns}",
+    ]
     with open(tmp / "node.out", "w") as out:
         proc = subprocess.Popen(args, stdout=out, stderr=subprocess.STDOUT, cwd=str(REPO))
     node = rclpy.create_node(f"record_fixtures_{robot}")
@@ -90,8 +114,12 @@ def record(robot, out_dir: Path, rclpy, domain_ns: str) -> Path:
         deadline = time.monotonic() + 60
         while not client.wait_for_service(timeout_sec=0.5):
             if proc.poll() is not None or time.monotonic() > deadline:
-                raise RuntimeError(f"{srv} not offered; node output:\n{(tmp / 'node.out').read_text()}")
-        time.sleep(0.5)  # the node must discover our response reader too (Fast DDS drops early responses)
+                raise RuntimeError(
+                    f"{srv} not offered; node output:\n{(tmp / 'node.out').read_text()}"
+                )
+        time.sleep(
+            0.5
+        )  # the node must discover our response reader too (Fast DDS drops early responses)
 
         def call(req, label):
             fut = client.call_async(req)
@@ -107,8 +135,12 @@ def record(robot, out_dir: Path, rclpy, domain_ns: str) -> Path:
         # before any joint_states: the solver starts from its own IK seeds
         call(request(model, qa), "rms, no start (ik seeds)")
         call(request(model, qa, initial=qb), "rms, request.initial")
-        call(request(model, qb, objective="max", fixed=(True, True, True, True, True, False), initial=qa),
-             "max, rz free")
+        call(
+            request(
+                model, qb, objective="max", fixed=(True, True, True, True, True, False), initial=qa
+            ),
+            "max, rz free",
+        )
         call(request(model, qc, objective="force", initial=qd), "force")
         # joint_states at qd: published until the node has them, then the request without initial
         t_end = time.monotonic() + 2.0
@@ -157,8 +189,10 @@ def main(argv=None) -> int:
         for robot in args.robots:
             path = record(robot, out_dir, rclpy, f"fixtures{os.getpid()}")
             contents = read_solve_log(path)
-            print(f"{path}: {len(contents.solves)} solves, complete {contents.complete}, "
-                  f"{path.stat().st_size} bytes")
+            print(
+                f"{path}: {len(contents.solves)} solves, complete {contents.complete}, "
+                f"{path.stat().st_size} bytes"
+            )
     finally:
         rclpy.shutdown()
     return 0

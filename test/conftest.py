@@ -1,4 +1,5 @@
-"""Test harness: loopback-only DDS, a private ROS_DOMAIN_ID per test run, nodes in their own process.
+"""Test harness: loopback-only DDS, a private ROS_DOMAIN_ID per test run, nodes in their own
+process.
 
 Every test run holds an exclusive lock on one domain id (``/tmp/loadopt-ros-domain-<id>.lock``), so
 parallel runs on one machine never see each other; ``LOADOPT_TEST_DOMAIN_ID`` forces one.
@@ -47,13 +48,15 @@ def pytest_configure(config):
 
 
 def pytest_report_header(config):
-    return (f"ROS_DOMAIN_ID={os.environ.get('ROS_DOMAIN_ID')} "
-            f"ROS_AUTOMATIC_DISCOVERY_RANGE={os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE')}")
+    return (
+        f"ROS_DOMAIN_ID={os.environ.get('ROS_DOMAIN_ID')} "
+        f"ROS_AUTOMATIC_DISCOVERY_RANGE={os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE')}"
+    )
 
 
 def node_command():
     exe = shutil.which("loadopt_node")
-    return [exe] if exe else [sys.executable, "-m", "loadopt_ros.node"]
+    return [exe] if exe else [sys.executable, "-m", "loadopt_ros.ros.node"]
 
 
 class NodeProcess:
@@ -62,8 +65,13 @@ class NodeProcess:
     def __init__(self, ros_args, log_path: Path, name="loadopt_node"):
         self.log_path = log_path
         self.log = open(log_path, "w")
-        self.proc = subprocess.Popen(node_command() + ["--ros-args"] + list(ros_args), stdout=self.log,
-                                     stderr=subprocess.STDOUT, env=dict(os.environ), cwd=str(REPO))
+        self.proc = subprocess.Popen(
+            node_command() + ["--ros-args"] + list(ros_args),
+            stdout=self.log,
+            stderr=subprocess.STDOUT,
+            env=dict(os.environ),
+            cwd=str(REPO),
+        )
         self.name = name
 
     def output(self) -> str:
@@ -98,7 +106,8 @@ def ros():
 
 @pytest.fixture(scope="session")
 def start_node(tmp_path_factory, ros):
-    """Factory: start_node(*ros_args, ns=None) -> (NodeProcess, Client) with the service available."""
+    """Factory: start_node(*ros_args, ns=None) -> (NodeProcess, Client) with the service
+    available."""
     from loadopt_interfaces.srv import ComputeBestConfiguration
 
     started = []
@@ -135,12 +144,20 @@ def start_node(tmp_path_factory, ros):
 
 class NodeHandle:
     def __init__(self, proc, client_node, client, srv_name, tmp, ns):
-        self.proc, self.client_node, self.client, self.srv_name, self.tmp = proc, client_node, client, srv_name, tmp
+        self.proc, self.client_node, self.client, self.srv_name, self.tmp = (
+            proc,
+            client_node,
+            client,
+            srv_name,
+            tmp,
+        )
         self.fqn = srv_name.rsplit("/", 1)[0]
         self.ns = ns
         from rclpy.executors import SingleThreadedExecutor
 
-        self.executor = SingleThreadedExecutor()  # own executor: other tests' nodes never disturb it
+        self.executor = (
+            SingleThreadedExecutor()
+        )  # own executor: other tests' nodes never disturb it
         self.executor.add_node(client_node)
 
     def spin_until(self, future, timeout):
@@ -148,7 +165,11 @@ class NodeHandle:
 
     def topic(self, name: str) -> str:
         """Absolute name of a topic the node resolves as ``name`` (relative) in its namespace."""
-        return f"/{self.ns}/{name.lstrip('~/')}" if not name.startswith("~/") else f"{self.fqn}/{name[2:]}"
+        return (
+            f"/{self.ns}/{name.lstrip('~/')}"
+            if not name.startswith("~/")
+            else f"{self.fqn}/{name[2:]}"
+        )
 
     def call(self, request, timeout=60.0, resend_after=10.0):
         """Call the service; if no answer comes within ``resend_after`` s (longer than any solve a
@@ -160,15 +181,22 @@ class NodeHandle:
             self.client.remove_pending_request(future)
             future = self.client.call_async(request)
             self.spin_until(future, timeout - resend_after)
-        assert future.done(), f"no answer from {self.srv_name} within {timeout} s; node output:\n{self.proc.output()}"
+        assert future.done(), (
+            f"no answer from {self.srv_name} within {timeout} s; node "
+            f"output:\n{self.proc.output()}"
+        )
         return future.result()
 
     def set_parameters(self, params, timeout=30.0, atomically=False):
-        """params: list of rclpy.parameter.Parameter -> list of SetParametersResult (one if atomically)."""
+        """params: list of rclpy.parameter.Parameter -> list of SetParametersResult (one if
+        atomically)."""
         from rcl_interfaces.srv import SetParameters, SetParametersAtomically
 
-        srv_type, name = ((SetParametersAtomically, "set_parameters_atomically") if atomically
-                          else (SetParameters, "set_parameters"))
+        srv_type, name = (
+            (SetParametersAtomically, "set_parameters_atomically")
+            if atomically
+            else (SetParameters, "set_parameters")
+        )
         cli = self.client_node.create_client(srv_type, f"{self.fqn}/{name}")
         assert cli.wait_for_service(timeout_sec=10.0)
         req = srv_type.Request()

@@ -21,8 +21,11 @@ def panda_urdf() -> str:
 
 def shipped(name, **kw) -> RobotModel:
     from loadopt_ros import robots
+
     info = robots.model_info(name)
-    return RobotModel.from_urdf(str(info.urdf_path), info.tcp_frame, info.base_frame, info.locked_joints, **kw)
+    return RobotModel.from_urdf(
+        str(info.urdf_path), info.tcp_frame, info.base_frame, info.locked_joints, **kw
+    )
 
 
 def panda(**kw) -> RobotModel:
@@ -30,7 +33,9 @@ def panda(**kw) -> RobotModel:
 
 
 def rrc(**kw) -> RobotModel:
-    return RobotModel.from_urdf(os.path.join(DATA, "solver_rrc.urdf"), "tool", base_frame="base", **kw)
+    return RobotModel.from_urdf(
+        os.path.join(DATA, "solver_rrc.urdf"), "tool", base_frame="base", **kw
+    )
 
 
 def random_q(model, rng, margin=0.1):

@@ -1,4 +1,5 @@
-"""Batched IK (TaskManifold.project_many / error_jacobian_many), its vectorised log3 / Jlog3, and the
+"""Batched IK (TaskManifold.project_many / error_jacobian_many), its vectorised log3 / Jlog3, and
+the
 periodic handling of full-turn revolute joints in search.solve.
 
 Every expected value is computed here independently of the code under test: TCP pose and Jacobian
@@ -21,7 +22,8 @@ import pytest
 
 from loadopt_ros import search
 from loadopt_ros.result import Status
-from loadopt_ros.task import POSE_TOL, LoadTask, TaskManifold
+from loadopt_ros.manifold import POSE_TOL, TaskManifold
+from loadopt_ros.task import LoadTask
 
 from solver_common import rrc, shipped
 
@@ -38,6 +40,7 @@ def model_of(name):
 
 # ---------------------------------------------------------------------------------------------
 # independent references (pinocchio only)
+
 
 def pin_kinematics(model, q):
     """(p, R, J) of the TCP in base axes from pinocchio directly (own Data; J LOCAL_WORLD_ALIGNED
@@ -92,7 +95,10 @@ def rotated_task(model, q, angle, axis, **kw):
 def inner_q(model, rng, margin):
     lo, hi = pin_limits(model)
     margin = np.minimum(margin, 0.25 * (hi - lo))  # short prismatic ranges
-    lo, hi = np.where(np.isfinite(lo), lo + margin, -np.pi), np.where(np.isfinite(hi), hi - margin, np.pi)
+    lo, hi = (
+        np.where(np.isfinite(lo), lo + margin, -np.pi),
+        np.where(np.isfinite(hi), hi - margin, np.pi),
+    )
     return rng.uniform(lo, hi)
 
 
@@ -109,7 +115,8 @@ TARGETS = {
 @pytest.mark.parametrize("mask", sorted(MASKS))
 @pytest.mark.parametrize("name", sorted(TARGETS))
 def test_project_many_equals_project_when_no_limit_is_reached(name, mask):
-    """Seeds near the manifold, far from every limit: the batched iteration is the single-seed one."""
+    """Seeds near the manifold, far from every limit: the batched iteration is the single-seed
+    one."""
     model = model_of(name)
     q_t = TARGETS[name]
     task, p_t, R_t = pose_task(model, q_t, fixed_axes=MASKS[mask])
@@ -187,8 +194,21 @@ def test_project_many_equals_project_from_arbitrary_seeds(name, mask):
 
 # rotation-error angles, including both sides of the implementation's branch switches (small
 # angle below 1e-4, pinocchio's own log3 / Jlog3 above pi - 1e-3) and rotations very close to pi
-ANGLES = [0.0, 1e-9, 1e-6, 1e-4 * (1 - 1e-6), 1e-4 * (1 + 1e-6), 1e-2, 0.7, 2.0, 3.0,
-          np.pi - 1e-3 * (1 + 1e-6), np.pi - 1e-3 * (1 - 1e-6), np.pi - 1e-5, np.pi - 1e-8]
+ANGLES = [
+    0.0,
+    1e-9,
+    1e-6,
+    1e-4 * (1 - 1e-6),
+    1e-4 * (1 + 1e-6),
+    1e-2,
+    0.7,
+    2.0,
+    3.0,
+    np.pi - 1e-3 * (1 + 1e-6),
+    np.pi - 1e-3 * (1 - 1e-6),
+    np.pi - 1e-5,
+    np.pi - 1e-8,
+]
 ROBOTS = ["yumi_right", "ur5e_track", "rrc"]  # rrc: continuous joint and a rotated, offset base
 
 
@@ -234,26 +254,35 @@ def test_batched_jacobian_matches_finite_differences(name):
         Q = np.vstack([q0] + [inner_q(model, rng, 0.2) for _ in range(3)])
         _, JE, _ = man.error_jacobian_many(Q)
         for i, q in enumerate(Q):
-            assert np.pi - np.linalg.norm(pin_error(model, q, p_t, R_t)[3:]) > 4 * h  # no step crosses pi
+            assert (
+                np.pi - np.linalg.norm(pin_error(model, q, p_t, R_t)[3:]) > 4 * h
+            )  # no step crosses pi
             fd = np.empty((6, model.nq))
             for k in range(model.nq):
                 dq = np.zeros(model.nq)
                 dq[k] = h
-                fd[:, k] = (pin_error(model, q + dq, p_t, R_t) - pin_error(model, q - dq, p_t, R_t)) / (2 * h)
+                fd[:, k] = (
+                    pin_error(model, q + dq, p_t, R_t) - pin_error(model, q - dq, p_t, R_t)
+                ) / (2 * h)
             assert np.allclose(JE[i], fd, rtol=0, atol=1e-6), (angle, i, np.abs(JE[i] - fd).max())
 
 
 # ---------------------------------------------------------------------------------------------
 # 3. periodic joints (full-turn revolute ranges)
 
+
 @pytest.mark.parametrize("name", ["ur5e_track", "yumi_right"])
 def test_periodic_joints_are_the_full_turn_revolute_ones(name):
     model = model_of(name)
     task, _, _ = pose_task(model, TARGETS[name])
     lo, hi = pin_limits(model)
-    revolute = np.array([model.pin_model.joints[j].shortname() in ("JointModelRX", "JointModelRY", "JointModelRZ",
-                                                                  "JointModelRevoluteUnaligned")
-                         for j in range(1, model.pin_model.njoints)])
+    revolute = np.array(
+        [
+            model.pin_model.joints[j].shortname()
+            in ("JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned")
+            for j in range(1, model.pin_model.njoints)
+        ]
+    )
     expected = revolute & ((hi - task.zeta1) - (lo + task.zeta1) >= TWO_PI)
     assert np.array_equal(TaskManifold(model, task).periodic, expected)
     if name == "ur5e_track":
@@ -282,10 +311,17 @@ def assert_nearest_copy(q, start, periodic, lo, hi):
     for i in np.flatnonzero(periodic):
         copies = q[i] + TWO_PI * np.arange(-3, 4)
         copies = copies[(copies >= lo[i] - 1e-9) & (copies <= hi[i] + 1e-9)]
-        assert abs(q[i] - start[i]) <= np.min(np.abs(copies - start[i])) + 1e-9, (i, q[i], start[i], copies)
+        assert abs(q[i] - start[i]) <= np.min(np.abs(copies - start[i])) + 1e-9, (
+            i,
+            q[i],
+            start[i],
+            copies,
+        )
 
 
-@pytest.mark.parametrize("mask,joint", [("fixed", 1), ("fixed", 2), ("fixed", 4), ("fixed", 5), ("free_rz", 3)])
+@pytest.mark.parametrize(
+    "mask,joint", [("fixed", 1), ("fixed", 2), ("fixed", 4), ("fixed", 5), ("free_rz", 3)]
+)
 def test_shifted_start_gives_the_same_answer_moved_to_the_copy_nearest_the_start(mask, joint):
     model = model_of("ur5e_track")
     q0 = UR5E_START.copy()
@@ -303,7 +339,9 @@ def test_shifted_start_gives_the_same_answer_moved_to_the_copy_nearest_the_start
     check_result(model, task1, p_t, R_t, b)
     assert b.cost == pytest.approx(a.cost, rel=1e-9, abs=1e-12)
     periodic = TaskManifold(model, task).periodic
-    tol = 1e-6 if mask == "fixed" else 1e-5  # free rz: an equal-cost optimum is only reached to ~1e-7
+    tol = (
+        1e-6 if mask == "fixed" else 1e-5
+    )  # free rz: an equal-cost optimum is only reached to ~1e-7
     d = b.q - a.q
     assert np.all(np.abs(d[~periodic]) <= tol), d
     turns = np.round(d / TWO_PI)
@@ -311,7 +349,9 @@ def test_shifted_start_gives_the_same_answer_moved_to_the_copy_nearest_the_start
     assert_nearest_copy(a.q, q0, periodic, lo, hi)
     assert_nearest_copy(b.q, q1, periodic, lo, hi)
     if mask == "fixed":
-        assert turns[joint] != 0  # the inputs were chosen so that the shift changes the answer's copy
+        assert (
+            turns[joint] != 0
+        )  # the inputs were chosen so that the shift changes the answer's copy
 
 
 def test_periodic_solve_is_deterministic():

@@ -1,4 +1,4 @@
-"""Branch-neighbour seeding (search._flip_triples / _flip_seeds): the default search reaches
+"""Branch-neighbour seeding (search.flip_triples / _flip_seeds): the default search reaches
 self-motion branches that its random IK seeds rarely reach.
 
 Each case compares the default ``solve`` with the brute-force reference (``search.REFERENCE``,
@@ -23,7 +23,9 @@ NO_FLIPS = replace(search.DEFAULT, flip_points=0)
 
 
 def _seed_example():
-    spec = importlib.util.spec_from_file_location("seed_example", REPO / "scripts" / "seed_example.py")
+    spec = importlib.util.spec_from_file_location(
+        "seed_example", REPO / "scripts" / "seed_example.py"
+    )
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     return mod
@@ -43,15 +45,23 @@ def _yumi_left_task():
     q = np.array([0.5134, 0.5092, -1.8583, -1.7328, -3.9277, 0.0791, -0.9628])
     q_init = np.array([0.5407, 0.5283, -1.9016, -1.6319, -3.853, 0.0711, -0.9069])
     p, quat = model.tcp_pose(q)
-    return model, LoadTask(position=p, orientation=quat, wrench=[0, 0, -5, 0, 0, 0], objective="rms",
-                           q_init=q_init, time_budget=10.0)
+    return model, LoadTask(
+        position=p,
+        orientation=quat,
+        wrench=[0, 0, -5, 0, 0, 0],
+        objective="rms",
+        q_init=q_init,
+        time_budget=10.0,
+    )
 
 
 def _within(cost, ref):
     return cost <= ref + 0.005 * abs(ref)
 
 
-@pytest.mark.parametrize("make", [_seed_example_task, _yumi_left_task], ids=["seed_example", "yumi_left"])
+@pytest.mark.parametrize(
+    "make", [_seed_example_task, _yumi_left_task], ids=["seed_example", "yumi_left"]
+)
 def test_default_reaches_the_reference_branch(make):
     model, task = make()
     ref = search.solve(model, task, settings=search.REFERENCE)
@@ -67,13 +77,13 @@ def test_default_reaches_the_reference_branch(make):
 def test_flip_triples_are_the_spherical_ones():
     # YuMi: shoulder (joints 1, 2, 7) and wrist (5, 6, 7 in YuMi's names; chain 4..6) nearly
     # spherical; the UR5e on its track has none
-    assert search._flip_triples(shipped("yumi_right")) == [[0], [4], [0, 4]]
-    assert search._flip_triples(shipped("ur5e_track")) == []
+    assert search.flip_triples(shipped("yumi_right")) == [[0], [4], [0, 4]]
+    assert search.flip_triples(shipped("ur5e_track")) == []
     model = shipped("yumi_right")
     q = np.array([0.3, -0.5, 0.8, 0.6, -1.0, 0.7, 0.2])
     R0 = model.kinematics(q)[1]
-    for sub in search._flip_triples(model):
-        p1, R1 = model.kinematics(search._flip(q, sub))[:2]
+    for sub in search.flip_triples(model):
+        p1, R1 = model.kinematics(search.flip(q, sub))[:2]
         assert np.allclose(R1, R0, atol=1e-9)
         assert np.linalg.norm(p1 - model.kinematics(q)[0]) <= 2 * search.FLIP_OFFSET
 

@@ -1,4 +1,5 @@
-"""``loadopt solve``: table and JSON output, exit codes, bad task files give a message, not a traceback."""
+"""``loadopt solve``: table and JSON output, exit codes, bad task files give a message, not a
+traceback."""
 
 import json
 import os
@@ -28,17 +29,36 @@ def write(tmp_path, d, name="task.yaml"):
 def run(*args):
     """The console script as a user runs it (a subprocess, so that a traceback would show)."""
     env = dict(os.environ, PYTHONPATH=ROOT + os.pathsep + os.environ.get("PYTHONPATH", ""))
-    return subprocess.run([sys.executable, "-m", "loadopt_ros.cli", *args], capture_output=True, text=True,
-                          env=env, timeout=120)
+    return subprocess.run(
+        [sys.executable, "-m", "loadopt_ros.cli", *args],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=120,
+    )
 
 
 def test_solve_json_and_table(tmp_path, capsys):
     path = write(tmp_path, base_dict())
     assert cli.main(["solve", path, "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
-    assert set(out) == {"status", "success", "message", "joint_names", "q", "tau", "cost", "initial_cost",
-                        "worst_cost", "reduction", "utilization", "force_scale", "pose_error", "solve_time_s",
-                        "evaluations"}
+    assert set(out) == {
+        "status",
+        "success",
+        "message",
+        "joint_names",
+        "q",
+        "tau",
+        "cost",
+        "initial_cost",
+        "worst_cost",
+        "reduction",
+        "utilization",
+        "force_scale",
+        "pose_error",
+        "solve_time_s",
+        "evaluations",
+    }
     assert out["success"] and out["cost"] <= out["initial_cost"]
     assert out["utilization"][0] is None  # unknown effort limit -> null, not NaN
     assert cli.main(["solve", path]) == 0
@@ -62,9 +82,17 @@ def bad(d, what):
     return d
 
 
-@pytest.mark.parametrize("what, text", [("frame", "tool0"), ("joint", "elbow"), ("length", "wrench"),
-                                        ("nan", "pose.position[1]"), ("quaternion", "zero quaternion"),
-                                        ("unreachable", "no admissible configuration")])
+@pytest.mark.parametrize(
+    "what, text",
+    [
+        ("frame", "tool0"),
+        ("joint", "elbow"),
+        ("length", "wrench"),
+        ("nan", "pose.position[1]"),
+        ("quaternion", "zero quaternion"),
+        ("unreachable", "no admissible configuration"),
+    ],
+)
 def test_bad_task_file_exits_nonzero_with_message(tmp_path, what, text):
     path = write(tmp_path, bad(base_dict(), what))
     r = run("solve", path)

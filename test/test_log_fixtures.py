@@ -10,8 +10,14 @@ import pytest
 from rosbags.highlevel import AnyReader
 from rosbags.typesys.msg import normalize_msgtype
 
-from loadopt_ros import cli, replay, search
-from loadopt_ros.solve_log import MODEL_RECORD_TYPE, SERVICE_EVENT_TYPE, SOLVE_RECORD_TYPE, read_solve_log
+from loadopt_ros import cli, search
+from loadopt_ros.solve_log import replay
+from loadopt_ros.solve_log import (
+    MODEL_RECORD_TYPE,
+    SERVICE_EVENT_TYPE,
+    SOLVE_RECORD_TYPE,
+    read_solve_log,
+)
 
 DATA = Path(__file__).resolve().parent / "data"
 ROBOTS = ["yumi_right", "yumi", "gantry", "ur5e_track"]
@@ -29,7 +35,14 @@ def test_fixture_read_by_both_readers(robot):
     sources = [s.start_source for s in contents.solves]
     assert sources[:4] == ["ik seeds", "request.initial", "request.initial", "request.initial"]
     assert sources[4].startswith("joint_states (age ")
-    assert [s.request.objective for s in contents.solves] == ["rms", "rms", "max", "force", "rms", "fastest"]
+    assert [s.request.objective for s in contents.solves] == [
+        "rms",
+        "rms",
+        "max",
+        "force",
+        "rms",
+        "fastest",
+    ]
     assert contents.solves[5].status == 11 and contents.solves[5].task is None
     for s in contents.solves[:5]:
         assert s.response.logged is False  # the response is logged before the node sets these

@@ -9,11 +9,9 @@ from pathlib import Path
 from rosbags.highlevel import AnyReader
 from rosbags.typesys.msg import normalize_msgtype
 
-from loadopt_interfaces.srv import ComputeBestConfiguration as Srv
-from sensor_msgs.msg import JointState
 
-from loadopt_ros.conversions import request_message
-from loadopt_ros.node import model_from_parameters
+from loadopt_ros.ros.conversions import request_message
+from loadopt_ros.ros.node import model_from_parameters
 from loadopt_ros.robots import load_parameters
 from loadopt_ros.solve_log import SOLVE_RECORD_TYPE, read_solve_log
 
@@ -28,13 +26,19 @@ def served_model():
 def request(model, frac):
     q = model.lower + frac * (model.upper - model.lower)
     pos, quat = model.tcp_pose(q)
-    return request_message(pos, quat, (0, 0, -10.0, 0, 0, 0), initial=(model.joint_names, q), time_budget=5.0)
+    return request_message(
+        pos, quat, (0, 0, -10.0, 0, 0, 0), initial=(model.joint_names, q), time_budget=5.0
+    )
 
 
 def rosbags_solve_count(path):
     with AnyReader([path]) as reader:
-        return sum(1 for con, _t, raw in reader.messages()
-                   if con.msgtype == SOLVE_RECORD_TYPE and reader.deserialize(raw, normalize_msgtype(con.msgtype)))
+        return sum(
+            1
+            for con, _t, raw in reader.messages()
+            if con.msgtype == SOLVE_RECORD_TYPE
+            and reader.deserialize(raw, normalize_msgtype(con.msgtype))
+        )
 
 
 def test_node_killed_during_a_run_loses_at_most_the_solve_in_flight(start_node):
@@ -53,11 +57,16 @@ def test_node_killed_during_a_run_loses_at_most_the_solve_in_flight(start_node):
     own = read_solve_log(path)
     assert 4 <= len(own.solves) <= 5
     assert rosbags_solve_count(path) == len(own.solves)
-    seen = [(s.sequence_number, s.start_positions[:2], list(s.response.configuration.position[:2]))
-            for s in own.solves]
+    seen = [
+        (s.sequence_number, s.start_positions[:2], list(s.response.configuration.position[:2]))
+        for s in own.solves
+    ]
     for logged, resp in zip(own.solves, answered):
         assert list(logged.response.configuration.position) == list(resp.configuration.position), (
-            seen, [list(r.configuration.position[:2]) for r in answered], node.proc.output()[-3000:])
+            seen,
+            [list(r.configuration.position[:2]) for r in answered],
+            node.proc.output()[-3000:],
+        )
         assert logged.response.cost == resp.cost and logged.start_source == "request.initial"
     del fut
 
@@ -65,7 +74,9 @@ def test_node_killed_during_a_run_loses_at_most_the_solve_in_flight(start_node):
 def test_unwritable_log_dir_keeps_the_service_answering(start_node, tmp_path):
     blocker = tmp_path / "file"
     blocker.write_text("a file where the log folder should be")
-    node = start_node("--params-file", CONFIG, "-p", "log_enabled:=true", "-p", f"log_dir:={blocker / 'log'}")
+    node = start_node(
+        "--params-file", CONFIG, "-p", "log_enabled:=true", "-p", f"log_dir:={blocker / 'log'}"
+    )
     model = served_model()
     for frac in (0.4, 0.5):
         resp = node.call(request(model, frac))

@@ -9,7 +9,9 @@ import yaml
 from loadopt_interfaces.srv import ComputeBestConfiguration
 from sensor_msgs.msg import JointState
 
-from loadopt_ros import cli, conversions, replay
+from loadopt_ros import cli
+from loadopt_ros.ros import conversions
+from loadopt_ros.solve_log import replay
 from loadopt_ros.result import Status
 from loadopt_ros.search import solve
 from loadopt_ros.solve_log import SolveLog, read_solve_log
@@ -18,12 +20,19 @@ from loadopt_ros.taskfile import load_task_file, task_from_dict, task_to_dict
 
 def reachable_task(name, offset=0.1, **extra):
     """A task file dict for shipped model ``name`` whose pose is the TCP pose at a mid-range q."""
-    d = {"robot": {"model": name}, "pose": {"position": [0.0, 0.0, 0.0], "orientation": [0.0, 0.0, 0.0, 1.0]},
-         "wrench": [0.0, 0.0, -10.0, 0.0, 0.0, 0.0]}
+    d = {
+        "robot": {"model": name},
+        "pose": {"position": [0.0, 0.0, 0.0], "orientation": [0.0, 0.0, 0.0, 1.0]},
+        "wrench": [0.0, 0.0, -10.0, 0.0, 0.0, 0.0],
+    }
     model, _ = task_from_dict(d)
     q = 0.5 * (np.clip(model.lower, -3, 3) + np.clip(model.upper, -3, 3)) + offset
     p, o = model.tcp_pose(q)
-    d.update(pose={"position": p.tolist(), "orientation": o.tolist()}, q_init=q.tolist(), time_budget=2.0)
+    d.update(
+        pose={"position": p.tolist(), "orientation": o.tolist()},
+        q_init=q.tolist(),
+        time_budget=2.0,
+    )
     d.update(extra)
     return task_from_dict(d)
 
@@ -31,15 +40,26 @@ def reachable_task(name, offset=0.1, **extra):
 def log_real_solve(log, model, task, tamper=None, source="request.initial"):
     """Solve, fill the service response as the node does, log it; returns the SolveResult."""
     result = solve(model, task)
-    response = conversions.fill_response(ComputeBestConfiguration.Response(), result,
-                                         JointState().header.stamp)
+    response = conversions.fill_response(
+        ComputeBestConfiguration.Response(), result, JointState().header.stamp
+    )
     if tamper:
         tamper(response)
     start = (model.joint_names, task.q_init) if task.q_init is not None else None
-    assert log.log_solve(ComputeBestConfiguration.Request(), response, start, source,
-                         task_to_dict(model, task),
-                         {"evaluations": result.evaluations, "solve_time": result.solve_time_s,
-                          "status": int(result.status), "time_budget": task.time_budget}, "m0"), log.message
+    assert log.log_solve(
+        ComputeBestConfiguration.Request(),
+        response,
+        start,
+        source,
+        task_to_dict(model, task),
+        {
+            "evaluations": result.evaluations,
+            "solve_time": result.solve_time_s,
+            "status": int(result.status),
+            "time_budget": task.time_budget,
+        },
+        "m0",
+    ), log.message
     return result
 
 
@@ -49,7 +69,12 @@ def solved_log(tmp_path_factory):
     log = SolveLog(folder)
     log.log_model("m0", "<robot/>", {"robot_model": "yumi_right"})
     results = []
-    for name, offset in (("yumi_right", 0.1), ("yumi_right", -0.2), ("ur5e_track", 0.1), ("gantry", 0.1)):
+    for name, offset in (
+        ("yumi_right", 0.1),
+        ("yumi_right", -0.2),
+        ("ur5e_track", 0.1),
+        ("gantry", 0.1),
+    ):
         model, task = reachable_task(name, offset)
         results.append(log_real_solve(log, model, task))
     log.close()
@@ -93,10 +118,20 @@ def test_budget_limited_and_rejected_solves(tmp_path, capsys):
     model, task = reachable_task("ur5e_track", time_budget=1e-4)
     result = log_real_solve(log, model, task)
     assert result.status == Status.TIME_BUDGET_REACHED
-    bad = conversions.error_response(ComputeBestConfiguration.Response(), Status.INVALID_INPUT,
-                                     "objective 'fast' is not one of ['rms', 'max', 'force']")
-    assert log.log_solve(ComputeBestConfiguration.Request(), bad, None, "", None,
-                         {"status": int(Status.INVALID_INPUT)}, "m0")
+    bad = conversions.error_response(
+        ComputeBestConfiguration.Response(),
+        Status.INVALID_INPUT,
+        "objective 'fast' is not one of ['rms', 'max', 'force']",
+    )
+    assert log.log_solve(
+        ComputeBestConfiguration.Request(),
+        bad,
+        None,
+        "",
+        None,
+        {"status": int(Status.INVALID_INPUT)},
+        "m0",
+    )
     log.close()
     assert cli.main(["replay", str(log.path)]) == 0
     out = capsys.readouterr().out.splitlines()

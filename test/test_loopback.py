@@ -10,15 +10,22 @@ import sys
 import time
 from pathlib import Path
 
-import pytest
 
 from test_node import REPO, generic_q, make_request, shipped_model
 
 
 def _sniffer(tmp: Path, tag: str, ifaces):
     stop, ready, report = tmp / f"{tag}.stop", tmp / f"{tag}.ready", tmp / f"{tag}.json"
-    cmd = [sys.executable, str(REPO / "scripts" / "dds_sniff.py"), "--until-file", str(stop),
-           "--ready-file", str(ready), "--report", str(report)]
+    cmd = [
+        sys.executable,
+        str(REPO / "scripts" / "dds_sniff.py"),
+        "--until-file",
+        str(stop),
+        "--ready-file",
+        str(ready),
+        "--report",
+        str(report),
+    ]
     for i in ifaces:
         cmd += ["--iface", i]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
@@ -56,4 +63,6 @@ def test_dds_traffic_stays_on_loopback(start_node, tmp_path):
     outside_report = json.loads(out_report.read_text())
     lo_report_data = json.loads(lo_report.read_text())
     assert lo_report_data["rtps_frames"] > 0, f"control failed: no RTPS seen on lo ({lo_text})"
-    assert outside_report["rtps_frames"] == 0, f"DDS left loopback: {out_text} {outside_report['samples']}"
+    assert outside_report["rtps_frames"] == 0, (
+        f"DDS left loopback: {out_text} {outside_report['samples']}"
+    )

@@ -1,4 +1,5 @@
-"""RobotModel: URDF path or XML, locked joints, continuous joints, limits and their overrides, frames."""
+"""RobotModel: URDF path or XML, locked joints, continuous joints, limits and their overrides,
+frames."""
 
 import os
 
@@ -65,7 +66,9 @@ def test_unknown_frames_name_the_valid_ones():
     with pytest.raises(FrameNotFound, match="'tool0' is not a frame.*panda_hand_tcp"):
         RobotModel.from_urdf(panda_urdf(), "tool0", locked_joints=PANDA_LOCKED)
     with pytest.raises(FrameNotFound, match="base_frame 'nope'"):
-        RobotModel.from_urdf(panda_urdf(), "panda_hand_tcp", base_frame="nope", locked_joints=PANDA_LOCKED)
+        RobotModel.from_urdf(
+            panda_urdf(), "panda_hand_tcp", base_frame="nope", locked_joints=PANDA_LOCKED
+        )
 
 
 def test_effort_limits_unknown_and_overrides():

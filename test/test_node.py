@@ -11,10 +11,10 @@ from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 
 from loadopt_interfaces.srv import ComputeBestConfiguration as Srv
-from loadopt_ros.conversions import request_message
+from loadopt_ros.ros.conversions import request_message
 from loadopt_ros.model import RobotModel
-from loadopt_ros.node import model_from_parameters
-from loadopt_ros.robots import config_dir, load_parameters, model_info, robots_dir
+from loadopt_ros.ros.node import model_from_parameters
+from loadopt_ros.robots import load_parameters, model_info, robots_dir
 from loadopt_ros.statics import joint_loads
 
 REPO = Path(__file__).resolve().parent.parent
@@ -30,9 +30,13 @@ def generic_q(model, frac=0.4):
     return np.where(np.isfinite(q), q, 0.3)
 
 
-def make_request(model, q_pose, wrench=(5.0, 0, 0, 0, 0, 0), fixed=(1, 1, 1, 1, 1, 1), initial=None, **kw):
+def make_request(
+    model, q_pose, wrench=(5.0, 0, 0, 0, 0, 0), fixed=(1, 1, 1, 1, 1, 1), initial=None, **kw
+):
     pos, quat = model.tcp_pose(q_pose)
-    req = request_message(pos, quat, wrench, fixed, initial=None if initial is None else (model.joint_names, initial))
+    req = request_message(
+        pos, quat, wrench, fixed, initial=None if initial is None else (model.joint_names, initial)
+    )
     for k, v in kw.items():
         setattr(req, k, v)
     return req
@@ -60,11 +64,19 @@ def test_round_trip_on_each_shipped_config(start_node, robot):
     model = shipped_model(robot)
     q0 = generic_q(model)
     resp = node.call(make_request(model, q0, initial=q0))
-    assert resp.status in (Srv.Response.STATUS_SUCCESS, Srv.Response.STATUS_TIME_BUDGET_REACHED,
-                           Srv.Response.STATUS_CONFIGURATION_INDEPENDENT,
-                           Srv.Response.STATUS_EFFORT_LIMIT_EXCEEDED), resp.message
+    assert resp.status in (
+        Srv.Response.STATUS_SUCCESS,
+        Srv.Response.STATUS_TIME_BUDGET_REACHED,
+        Srv.Response.STATUS_CONFIGURATION_INDEPENDENT,
+        Srv.Response.STATUS_EFFORT_LIMIT_EXCEEDED,
+    ), resp.message
     assert list(resp.configuration.name) == list(model.joint_names)
-    assert len(resp.configuration.position) == model.nq == len(resp.configuration.effort) == len(resp.utilization)
+    assert (
+        len(resp.configuration.position)
+        == model.nq
+        == len(resp.configuration.effort)
+        == len(resp.utilization)
+    )
     q = np.array(resp.configuration.position)
     # the proposal holds the pose (independently: forward kinematics here)
     p_best, quat_best = model.tcp_pose(q)
@@ -72,8 +84,9 @@ def test_round_trip_on_each_shipped_config(start_node, robot):
     assert np.linalg.norm(p_best - p_goal) < 1e-5
     assert abs(abs(float(np.dot(quat_best, quat_goal))) - 1.0) < 1e-8
     # predicted loads are the loads of the proposed configuration
-    np.testing.assert_allclose(resp.configuration.effort, joint_loads(model, q, np.array([5.0, 0, 0, 0, 0, 0])),
-                               atol=1e-9)
+    np.testing.assert_allclose(
+        resp.configuration.effort, joint_loads(model, q, np.array([5.0, 0, 0, 0, 0, 0])), atol=1e-9
+    )
     assert resp.cost <= resp.initial_cost + 1e-9
     assert resp.initial_cost == pytest.approx(rms_cost(model, q0, [5, 0, 0, 0, 0, 0]), rel=1e-6)
     if robot == "gantry":
@@ -90,8 +103,10 @@ def test_start_from_published_joint_states(yumi_node, yumi_model, ros):
     pub = pub_node.create_publisher(JointState, yumi_node.topic("joint_states"), 10)
     # a joint_states message with the joints shuffled and an extra (other arm) joint
     order = list(reversed(range(model.nq)))
-    msg = JointState(name=[model.joint_names[i] for i in order] + ["yumi_joint_1_l"],
-                     position=[float(q_pub[i]) for i in order] + [0.3])
+    msg = JointState(
+        name=[model.joint_names[i] for i in order] + ["yumi_joint_1_l"],
+        position=[float(q_pub[i]) for i in order] + [0.3],
+    )
     stop = threading.Event()
 
     def publish():
@@ -117,10 +132,13 @@ def test_start_from_published_joint_states(yumi_node, yumi_model, ros):
 def test_initial_overrides_joint_states_and_stale_states_are_not_used(yumi_node, yumi_model, ros):
     model = yumi_model
     q_a = generic_q(model, 0.45)
-    # the same pose reached from another start: pick q_b on the same manifold via the solver's worst
+    # the same pose reached from another start: pick q_b on the same manifold via the solver's
+    # worst
     resp_a = yumi_node.call(make_request(model, q_a, initial=q_a))
     q_b = np.array(resp_a.configuration.position)
-    assert rms_cost(model, q_b, [5, 0, 0, 0, 0, 0]) != pytest.approx(rms_cost(model, q_a, [5, 0, 0, 0, 0, 0]))
+    assert rms_cost(model, q_b, [5, 0, 0, 0, 0, 0]) != pytest.approx(
+        rms_cost(model, q_a, [5, 0, 0, 0, 0, 0])
+    )
     pub_node = ros.create_node("test_js_publisher2")
     pub = pub_node.create_publisher(JointState, yumi_node.topic("joint_states"), 10)
     for _ in range(20):
@@ -129,7 +147,8 @@ def test_initial_overrides_joint_states_and_stale_states_are_not_used(yumi_node,
     resp = yumi_node.call(make_request(model, q_a, initial=q_b))
     assert "start: request.initial" in resp.message
     assert resp.initial_cost == pytest.approx(rms_cost(model, q_b, [5, 0, 0, 0, 0, 0]), rel=1e-6)
-    # joint_states now older than stale_joint_states_s (0.5 s): the solver starts from its own seeds
+    # joint_states now older than stale_joint_states_s (0.5 s): the solver starts from its own
+    # seeds
     time.sleep(1.0)
     resp = yumi_node.call(make_request(model, q_a))
     pub_node.destroy_node()
@@ -140,7 +159,9 @@ def test_initial_overrides_joint_states_and_stale_states_are_not_used(yumi_node,
 def test_result_published_on_best_configuration(yumi_node, yumi_model, ros):
     got = []
     sub_node = ros.create_node("test_best_sub")
-    sub_node.create_subscription(JointState, yumi_node.topic("~/best_configuration"), got.append, 10)
+    sub_node.create_subscription(
+        JointState, yumi_node.topic("~/best_configuration"), got.append, 10
+    )
     time.sleep(0.5)
     model = yumi_model
     q0 = generic_q(model)
@@ -155,8 +176,8 @@ def test_result_published_on_best_configuration(yumi_node, yumi_model, ros):
     ex.shutdown()
     sub_node.destroy_node()
     assert got, "nothing on ~/best_configuration"
-    assert list(got[-1].name)[:model.nq] == list(model.joint_names)
-    np.testing.assert_allclose(got[-1].position[:model.nq], resp.configuration.position)
+    assert list(got[-1].name)[: model.nq] == list(model.joint_names)
+    np.testing.assert_allclose(got[-1].position[: model.nq], resp.configuration.position)
 
 
 def _nan_pose(req):
@@ -181,15 +202,34 @@ INVALID = {
     "inf_wrench": (_inf_wrench, "wrench"),
     "zero_quaternion": (_zero_quat, "zero quaternion"),
     "unnormalised_quaternion": (_unnormalised_quat, "not normalised"),
-    "wrong_weight_length": (lambda r: setattr(r, "joint_weights", [1.0, 2.0]), "joint_weights has 2 values"),
-    "wrong_tolerance_length": (lambda r: setattr(r, "axis_tolerance", [0.1] * 5), "axis_tolerance"),
-    "unknown_pose_frame": (lambda r: setattr(r.tcp_pose.header, "frame_id", "no_such_frame"), "no_such_frame"),
+    "wrong_weight_length": (
+        lambda r: setattr(r, "joint_weights", [1.0, 2.0]),
+        "joint_weights has 2 values",
+    ),
+    "wrong_tolerance_length": (
+        lambda r: setattr(r, "axis_tolerance", [0.1] * 5),
+        "axis_tolerance",
+    ),
+    "unknown_pose_frame": (
+        lambda r: setattr(r.tcp_pose.header, "frame_id", "no_such_frame"),
+        "no_such_frame",
+    ),
     "unknown_wrench_frame": (lambda r: setattr(r.wrench.header, "frame_id", "nowhere"), "nowhere"),
-    "unknown_weight_joint": (lambda r: (setattr(r, "joint_weight_names", ["elbow"]),
-                                        setattr(r, "joint_weights", [1.0])), "'elbow'"),
-    "initial_missing_joints": (lambda r: setattr(r, "initial", JointState(name=["yumi_joint_1_r"], position=[0.0])),
-                               "lacks the model joints"),
-    "negative_weight": (lambda r: setattr(r, "joint_weights", [1.0, 1.0, 1.0, -1.0, 1.0, 1.0, 1.0]), "-1.0"),
+    "unknown_weight_joint": (
+        lambda r: (
+            setattr(r, "joint_weight_names", ["elbow"]),
+            setattr(r, "joint_weights", [1.0]),
+        ),
+        "'elbow'",
+    ),
+    "initial_missing_joints": (
+        lambda r: setattr(r, "initial", JointState(name=["yumi_joint_1_r"], position=[0.0])),
+        "lacks the model joints",
+    ),
+    "negative_weight": (
+        lambda r: setattr(r, "joint_weights", [1.0, 1.0, 1.0, -1.0, 1.0, 1.0, 1.0]),
+        "-1.0",
+    ),
     "unknown_objective": (lambda r: setattr(r, "objective", "fastest"), "'fastest'"),
     "negative_budget": (lambda r: setattr(r, "time_budget", -1.0), "time_budget"),
 }
@@ -221,7 +261,8 @@ def test_pose_and_wrench_in_other_frames(yumi_node, yumi_model):
     model = yumi_model
     q0 = generic_q(model)
     base = yumi_node.call(make_request(model, q0, wrench=(0, 0, 3.0, 0, 0, 0), initial=q0))
-    # the same wrench written in TCP axes (rotated with the desired orientation) gives the same answer
+    # the same wrench written in TCP axes (rotated with the desired orientation) gives the same
+    # answer
     pos, quat = model.tcp_pose(q0)
     import pinocchio as pin
 
@@ -232,20 +273,32 @@ def test_pose_and_wrench_in_other_frames(yumi_node, yumi_model):
     other = yumi_node.call(req)
     assert base.success and other.success, (base.message, other.message)
     assert other.cost == pytest.approx(base.cost, rel=1e-6)
-    np.testing.assert_allclose(other.configuration.position, base.configuration.position, atol=1e-7)
+    np.testing.assert_allclose(
+        other.configuration.position, base.configuration.position, atol=1e-7
+    )
 
 
 def test_concurrent_requests_and_joint_states_during_a_long_solve(start_node, ros):
     """Two requests in flight at once are both answered correctly; joint_states published while the
     first (long) solve runs reach the node: the second request, sent during it without `initial`,
     starts from them."""
-    node = start_node("--params-file", str(REPO / "config" / "yumi.yaml"), "-p", "time_budget:=3.0", "-p", "search_mode:=reference",
-                      "-p", "stale_joint_states_s:=1.0")
+    node = start_node(
+        "--params-file",
+        str(REPO / "config" / "yumi.yaml"),
+        "-p",
+        "time_budget:=3.0",
+        "-p",
+        "search_mode:=reference",
+        "-p",
+        "stale_joint_states_s:=1.0",
+    )
     model = shipped_model("yumi")
     q_a = generic_q(model, 0.4)
     q_b = generic_q(model, 0.45)
     # long: a 3-D free set (translation y, z and rotation about x free) with the max objective
-    long_req = make_request(model, q_a, fixed=(1, 0, 0, 0, 1, 1), initial=q_a, objective="max", time_budget=3.0)
+    long_req = make_request(
+        model, q_a, fixed=(1, 0, 0, 0, 1, 1), initial=q_a, objective="max", time_budget=3.0
+    )
     pub_node = ros.create_node("test_js_publisher3")
     pub = pub_node.create_publisher(JointState, node.topic("joint_states"), 10)
 
@@ -262,10 +315,14 @@ def test_concurrent_requests_and_joint_states_during_a_long_solve(start_node, ro
     r_long, r_short = f_long.result(), f_short.result()
     assert r_long is not None and r_short is not None
     assert r_long.solve_time > 0.3, f"the 'long' solve took only {r_long.solve_time:.3f} s"
-    assert r_long.success or r_long.status == Srv.Response.STATUS_EFFORT_LIMIT_EXCEEDED, r_long.message
+    assert r_long.success or r_long.status == Srv.Response.STATUS_EFFORT_LIMIT_EXCEEDED, (
+        r_long.message
+    )
     assert r_short.success, r_short.message
     assert "start: joint_states" in r_short.message, r_short.message
-    assert r_short.initial_cost == pytest.approx(rms_cost(model, q_b, [5, 0, 0, 0, 0, 0]), rel=1e-6)
+    assert r_short.initial_cost == pytest.approx(
+        rms_cost(model, q_b, [5, 0, 0, 0, 0, 0]), rel=1e-6
+    )
     assert time.monotonic() - t_sent > r_long.solve_time * 0.5
 
 
@@ -278,15 +335,22 @@ def test_parameter_change_rebuilds_model_and_invalid_change_is_rejected(start_no
     # an invalid value: rejected with a reason, the old model keeps serving
     res = node.set_parameters([Parameter("robot_model", Parameter.Type.STRING, "no_such_robot")])
     assert not res[0].successful and "no_such_robot" in res[0].reason
-    res = node.set_parameters([Parameter("effort_limits", Parameter.Type.DOUBLE_ARRAY, [1.0, 2.0])])
+    res = node.set_parameters(
+        [Parameter("effort_limits", Parameter.Type.DOUBLE_ARRAY, [1.0, 2.0])]
+    )
     assert not res[0].successful and "effort" in res[0].reason.lower(), res[0].reason
     r = node.call(make_request(ur, q, initial=q))
     assert list(r.configuration.name) == list(ur.joint_names) and r.success, r.message
     # a valid change: the whole model is swapped (frames come from the new shipped model)
     yumi = shipped_model("yumi_right")
-    res = node.set_parameters([Parameter("robot_model", Parameter.Type.STRING, "yumi_right"),
-                               Parameter("base_frame", Parameter.Type.STRING, ""),
-                               Parameter("tcp_frame", Parameter.Type.STRING, "")], atomically=True)
+    res = node.set_parameters(
+        [
+            Parameter("robot_model", Parameter.Type.STRING, "yumi_right"),
+            Parameter("base_frame", Parameter.Type.STRING, ""),
+            Parameter("tcp_frame", Parameter.Type.STRING, ""),
+        ],
+        atomically=True,
+    )
     assert all(x.successful for x in res), [x.reason for x in res]
     qy = generic_q(yumi)
     r = node.call(make_request(yumi, qy, initial=qy))
@@ -301,8 +365,14 @@ def test_start_with_robot_description_parameter(start_node):
     urdf = (robots_dir() / "yumi_right.urdf").read_text()
     info = model_info("yumi_right")
     # robot_description wins over robot_model (whose default, yumi_right, would be another model)
-    node = start_node("-p", f"robot_description:={urdf}", "-p", f"tcp_frame:={info.tcp_frame}",
-                      "-p", "robot_model:=ur5e_track")
+    node = start_node(
+        "-p",
+        f"robot_description:={urdf}",
+        "-p",
+        f"tcp_frame:={info.tcp_frame}",
+        "-p",
+        "robot_model:=ur5e_track",
+    )
     model = RobotModel.from_urdf(urdf, tcp_frame=info.tcp_frame)
     q0 = generic_q(model)
     r = node.call(make_request(model, q0, initial=q0))
@@ -346,12 +416,16 @@ def test_service_introspection_is_configurable(start_node, ros):
 
     try:
         assert call_and_collect() == []  # off by default
-        res = node.set_parameters([Parameter("service_introspection", Parameter.Type.STRING, "contents")])
+        res = node.set_parameters(
+            [Parameter("service_introspection", Parameter.Type.STRING, "contents")]
+        )
         assert res[0].successful, res[0].reason
         got = call_and_collect()
         assert len(got) >= 2, f"expected request and response events, got {len(got)}"
         assert any(len(e.request) == 1 for e in got) and any(len(e.response) == 1 for e in got)
-        res = node.set_parameters([Parameter("service_introspection", Parameter.Type.STRING, "loud")])
+        res = node.set_parameters(
+            [Parameter("service_introspection", Parameter.Type.STRING, "loud")]
+        )
         assert not res[0].successful and "loud" in res[0].reason
     finally:
         ex.shutdown()

@@ -48,7 +48,8 @@ def frame_pose(model, data, q, frame):
     return data.oMf[model.getFrameId(frame)].homogeneous
 
 
-# -- loading, joint types, frames, inertias --------------------------------------------------------
+# -- loading, joint types, frames, inertias
+# --------------------------------------------------------
 
 
 def test_registry_lists_the_four_models():
@@ -71,7 +72,12 @@ def test_model_loads_with_primitive_geometry(name):
 
 @pytest.mark.parametrize(
     "name, expected",
-    [("yumi_right", ["R"] * 7), ("yumi", ["R"] * 14), ("gantry", ["P"] * 4), ("ur5e_track", ["P"] + ["R"] * 6)],
+    [
+        ("yumi_right", ["R"] * 7),
+        ("yumi", ["R"] * 14),
+        ("gantry", ["P"] * 4),
+        ("ur5e_track", ["P"] + ["R"] * 6),
+    ],
 )
 def test_joint_types_and_counts(name, expected):
     model, _ = load(name)
@@ -96,14 +102,20 @@ def test_inertias_physically_valid_and_limits_set(name):
 
 def test_yumi_masses_add_up_to_published_total():
     model, _ = load("yumi")
-    assert sum(model.inertias[i].mass for i in range(model.njoints)) == pytest.approx(38.0, abs=1e-9)
+    assert sum(model.inertias[i].mass for i in range(model.njoints)) == pytest.approx(
+        38.0, abs=1e-9
+    )
 
 
 def test_yumi_right_limits_from_table():
     model, _ = load("yumi_right")
     deg = {  # robots-facts.md, chain order
-        "yumi_joint_1_r": (-168.5, 168.5), "yumi_joint_2_r": (-143.5, 43.5), "yumi_joint_7_r": (-168.5, 168.5),
-        "yumi_joint_3_r": (-123.5, 80.0), "yumi_joint_4_r": (-290, 290), "yumi_joint_5_r": (-88, 138),
+        "yumi_joint_1_r": (-168.5, 168.5),
+        "yumi_joint_2_r": (-143.5, 43.5),
+        "yumi_joint_7_r": (-168.5, 168.5),
+        "yumi_joint_3_r": (-123.5, 80.0),
+        "yumi_joint_4_r": (-290, 290),
+        "yumi_joint_5_r": (-88, 138),
         "yumi_joint_6_r": (-229, 229),
     }
     assert [model.names[i] for i in range(1, model.njoints)] == list(deg)
@@ -115,7 +127,8 @@ def test_yumi_right_limits_from_table():
     assert model.effortLimit[-3:].max() <= 5.0 and model.effortLimit[:2].min() >= 10.0
 
 
-# -- forward kinematics against independent computations -------------------------------------------
+# -- forward kinematics against independent computations
+# -------------------------------------------
 
 YUMI_TABLE = [  # robots-facts.md: origin xyz, rpy, chain order
     ((0.05355, -0.0725, 0.41492), (-0.9795, -0.5682, -2.3155)),
@@ -141,8 +154,14 @@ def test_yumi_right_fk_matches_the_origin_table():
     pin.forwardKinematics(model, data, pin.randomConfiguration(model))
     assert np.allclose(data.oMi[1].translation, [0.05355, -0.0725, 0.41492])
     rng = np.random.default_rng(4)
-    for q in [np.zeros(7), *(pin.randomConfiguration(model) for _ in range(3)), rng.uniform(-1, 1, 7)]:
-        assert np.allclose(frame_pose(model, data, q, "yumi_tcp_r"), yumi_tcp_by_hand(q), atol=1e-9)
+    for q in [
+        np.zeros(7),
+        *(pin.randomConfiguration(model) for _ in range(3)),
+        rng.uniform(-1, 1, 7),
+    ]:
+        assert np.allclose(
+            frame_pose(model, data, q, "yumi_tcp_r"), yumi_tcp_by_hand(q), atol=1e-9
+        )
 
 
 def test_yumi_tcp_is_0136_from_link7_along_z():
@@ -160,7 +179,9 @@ def test_yumi_both_arms_right_arm_is_yumi_right_and_left_mirrors_it():
     q = pin.neutral(both)
     for i in range(1, one.njoints):
         q[both.idx_qs[both.getJointId(one.names[i])]] = q1[one.idx_qs[i]]
-    assert np.allclose(frame_pose(both, dboth, q, "yumi_tcp_r"), frame_pose(one, done, q1, "yumi_tcp_r"))
+    assert np.allclose(
+        frame_pose(both, dboth, q, "yumi_tcp_r"), frame_pose(one, done, q1, "yumi_tcp_r")
+    )
     # at q = 0 the left TCP is (to the ~1 mrad of the published left rpy) the y-mirror of the right
     q0 = pin.neutral(both)
     r = frame_pose(both, dboth, q0, "yumi_tcp_r")[:3, 3]
@@ -168,14 +189,27 @@ def test_yumi_both_arms_right_arm_is_yumi_right_and_left_mirrors_it():
     assert np.allclose(l_, r * [1, -1, 1], atol=3e-3)
 
 
-UR5E_DH = [(0, 0.1625, np.pi / 2), (-0.425, 0, 0), (-0.3922, 0, 0), (0, 0.1333, np.pi / 2), (0, 0.0997, -np.pi / 2),
-           (0, 0.0996, 0)]
+UR5E_DH = [
+    (0, 0.1625, np.pi / 2),
+    (-0.425, 0, 0),
+    (-0.3922, 0, 0),
+    (0, 0.1333, np.pi / 2),
+    (0, 0.0997, -np.pi / 2),
+    (0, 0.0996, 0),
+]
 TRACK_HEIGHT = 0.25  # robots/README.md: UR base 0.25 m above track_base, track along x
 
 
 def dh(a, d, alpha, theta):
     ct, st, ca, sa = np.cos(theta), np.sin(theta), np.cos(alpha), np.sin(alpha)
-    return np.array([[ct, -st * ca, st * sa, a * ct], [st, ct * ca, -ct * sa, a * st], [0, sa, ca, d], [0, 0, 0, 1]])
+    return np.array(
+        [
+            [ct, -st * ca, st * sa, a * ct],
+            [st, ct * ca, -ct * sa, a * st],
+            [0, sa, ca, d],
+            [0, 0, 0, 1],
+        ]
+    )
 
 
 def ur5e_track_fk(q):
@@ -198,17 +232,26 @@ def test_ur5e_track_fk_matches_published_dh():
     ]
     for q in configs:
         assert np.allclose(frame_pose(model, data, q, "tool0"), ur5e_track_fk(q), atol=1e-6), q
-    # hand-checked: all zero -> the arm stretched along -x: x = -(0.425 + 0.3922), y = -(0.1333 + 0.0996)
+    # hand-checked: all zero -> the arm stretched along -x: x = -(0.425 + 0.3922), y = -(0.1333 +
+    # 0.0996)
     tool0 = frame_pose(model, data, np.zeros(7), "tool0")[:3, 3]
     assert np.allclose(tool0, [-0.8172, -0.2329, 0.25 + 0.1625 - 0.0997], atol=1e-9)
     tcp = frame_pose(model, data, np.zeros(7), "tcp")
-    assert np.allclose(tcp[:3, 3], tool0 + 0.10 * frame_pose(model, data, np.zeros(7), "tool0")[:3, 2])
+    assert np.allclose(
+        tcp[:3, 3], tool0 + 0.10 * frame_pose(model, data, np.zeros(7), "tool0")[:3, 2]
+    )
 
 
 def test_ur5e_coms_are_the_published_ones_in_dh_frames():
     model, data = load("ur5e_track")
-    coms = [(0, -0.02561, 0.00193), (0.2125, 0, 0.11336), (0.15, 0, 0.0265), (0, -0.0018, 0.01634),
-            (0, 0.0018, 0.01634), (0, 0, -0.001159)]
+    coms = [
+        (0, -0.02561, 0.00193),
+        (0.2125, 0, 0.11336),
+        (0.15, 0, 0.0265),
+        (0, -0.0018, 0.01634),
+        (0, 0.0018, 0.01634),
+        (0, 0, -0.001159),
+    ]
     masses = [3.761, 8.058, 2.846, 1.37, 1.3, 0.365]
     q = np.r_[0.7, 0.4, -1.0, 1.2, -0.5, 0.9, 0.3]
     pin.forwardKinematics(model, data, q)
@@ -216,9 +259,13 @@ def test_ur5e_coms_are_the_published_ones_in_dh_frames():
     T[:3, 3] = [q[0], 0, TRACK_HEIGHT]
     for i in range(6):
         T = T @ dh(*UR5E_DH[i], q[i + 1])
-        jid = model.getJointId(["shoulder_pan", "shoulder_lift", "elbow", "wrist_1", "wrist_2", "wrist_3"][i] + "_joint")
+        jid = model.getJointId(
+            ["shoulder_pan", "shoulder_lift", "elbow", "wrist_1", "wrist_2", "wrist_3"][i]
+            + "_joint"
+        )
         mass, com = masses[i], T[:3, :3] @ coms[i] + T[:3, 3]
-        if i == 5:  # pinocchio merges the fixed 0.3 kg tool (COM 0.05 m along tool0 z = DH z6) into wrist_3
+        # pinocchio merges the fixed 0.3 kg tool (COM 0.05 m along tool0 z = DH z6) into wrist_3
+        if i == 5:
             tool_com = T[:3, 3] + 0.05 * T[:3, 2]
             com = (mass * com + 0.3 * tool_com) / (mass + 0.3)
             mass += 0.3
@@ -252,7 +299,8 @@ def test_gantry_loads_do_not_depend_on_the_configuration():
     assert np.allclose(loads[0], [30, -20, 13 * 9.81 + 50, 3 * 9.81 + 50], atol=1e-9)
 
 
-# -- parameter files ---------------------------------------------------------------------------------
+# -- parameter files
+# ---------------------------------------------------------------------------------
 
 
 @pytest.mark.parametrize("name", NAMES)
@@ -262,7 +310,10 @@ def test_config_parses_and_names_existing_frames_and_joints(name):
     assert params["robot_model"] == name
     model, _ = load(name)
     assert model.existFrame(params["base_frame"]) and model.existFrame(params["tcp_frame"])
-    names, positions = params.get("locked_joints.names", []), params.get("locked_joints.positions", [])
+    names, positions = (
+        params.get("locked_joints.names", []),
+        params.get("locked_joints.positions", []),
+    )
     assert len(names) == len(positions)
     for joint, value in zip(names, positions):
         jid = model.getJointId(joint)
@@ -288,7 +339,8 @@ def test_yumi_locks_the_left_arm_and_uses_the_right_tcp():
     ]
 
 
-# -- registry behaviour ------------------------------------------------------------------------------
+# -- registry behaviour
+# ------------------------------------------------------------------------------
 
 
 def test_model_info_fields():
@@ -355,11 +407,12 @@ def test_source_tree_layout():
 def test_urdf_survives_ros_args_yaml(name):
     """`-p robot_description:="$(cat robots/X.urdf)"`: rcl parses the value as YAML; it must come
     back as one string that is still the same robot."""
-    import yaml
 
     text = (robots.robots_dir() / f"{name}.urdf").read_text()
     value = yaml.safe_load(text)
     assert isinstance(value, str)
     a = pin.buildModelFromXML(text)
     b = pin.buildModelFromXML(value)
-    assert a.nq == b.nq and [a.names[i] for i in range(a.njoints)] == [b.names[i] for i in range(b.njoints)]
+    assert a.nq == b.nq and [a.names[i] for i in range(a.njoints)] == [
+        b.names[i] for i in range(b.njoints)
+    ]

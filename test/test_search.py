@@ -9,7 +9,8 @@ from loadopt_ros import search, statics
 from loadopt_ros.exceptions import InvalidTask
 from loadopt_ros.model import RobotModel
 from loadopt_ros.result import Status
-from loadopt_ros.task import LoadTask, TaskManifold
+from loadopt_ros.manifold import TaskManifold
+from loadopt_ros.task import LoadTask
 
 from solver_common import DATA, panda, rrc, shipped
 
@@ -52,7 +53,15 @@ def test_fully_fixed_rms_fills_the_result_and_is_deterministic():
     assert len(sm["s"]) == len(sm["cost"]) == len(sm["q"]) > 5
     assert np.all(np.diff(sm["s"]) > 0)
     assert a.evaluations > 0 and a.solve_time_s > 0
-    assert set(a.to_dict()) >= {"status", "q", "tau", "cost", "reduction", "force_scale", "pose_error"}
+    assert set(a.to_dict()) >= {
+        "status",
+        "q",
+        "tau",
+        "cost",
+        "reduction",
+        "force_scale",
+        "pose_error",
+    }
 
 
 def test_optimum_on_another_branch_local_line_search_misses_it():
@@ -63,7 +72,7 @@ def test_optimum_on_another_branch_local_line_search_misses_it():
     assert_admissible(model, task, ours)
     assert ours.cost < 0.8 * local.cost
     # the best configuration is not on the start's self-motion curve (the line search traced it)
-    prob = search._Problem(model, task, deadline=1e9)
+    prob = search.Problem(model, task, deadline=1e9)
     _, Q, _, _ = search.trace_self_motion(prob, ours.q_initial, 0.02, 5000)
     assert np.min(np.linalg.norm(Q - ours.q, axis=1)) > 0.3
 
@@ -79,7 +88,9 @@ def test_purely_prismatic_robot_is_configuration_independent():
 
 def test_unreachable_pose():
     model = panda()
-    task = LoadTask(position=[3.0, 0, 0.5], orientation=[0, 0, 0, 1], wrench=np.zeros(6), time_budget=0.5)
+    task = LoadTask(
+        position=[3.0, 0, 0.5], orientation=[0, 0, 0, 1], wrench=np.zeros(6), time_budget=0.5
+    )
     res = search.solve(model, task)
     assert res.status == Status.UNREACHABLE and not res.success
     assert "no admissible configuration" in res.message and res.q is None
@@ -112,7 +123,9 @@ def test_force_objective_is_the_largest_feasible_push():
 def test_max_objective_and_free_rotation_mask():
     model = panda()
     q = np.array([0.3, -0.4, 0.2, -2.0, 0.1, 1.8, 0.6])
-    task = fk_task(model, q, wrench=[0, 0, -10, 0, 0, 0], objective="max", fixed_axes=[1, 1, 1, 1, 1, 0])
+    task = fk_task(
+        model, q, wrench=[0, 0, -10, 0, 0, 0], objective="max", fixed_axes=[1, 1, 1, 1, 1, 0]
+    )
     res = search.solve(model, task)
     assert_admissible(model, task, res)
     tau = statics.joint_loads(model, res.q, task.wrench)
@@ -130,7 +143,9 @@ def test_effort_limit_exceeded_is_reported():
 
 def test_max_objective_needs_known_limits():
     model = rrc()
-    task = fk_task(model, np.array([0.4, 0.2, 0.05, 0.3]), objective="max", fixed_axes=[1, 1, 1, 0, 0, 0])
+    task = fk_task(
+        model, np.array([0.4, 0.2, 0.05, 0.3]), objective="max", fixed_axes=[1, 1, 1, 0, 0, 0]
+    )
     with pytest.raises(InvalidTask, match="j_cont"):
         search.solve(model, task)
 

@@ -1,4 +1,5 @@
-"""The worked example (scripts/seed_example.py, docs/seed-example.md) in quick mode: its key shape claims.
+"""The worked example (scripts/seed_example.py, docs/seed-example.md) in quick mode: its key shape
+claims.
 
 Thresholds come from the full run (`make example`, docs/seed-example.md): gravity off, Psi = I
 reduces 15.8 % from the elbow-out-and-down start (the start is near the best of its pose on this
@@ -12,13 +13,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from loadopt_ros.task import task_error
+from loadopt_ros.manifold import task_error
 
 REPO = Path(__file__).resolve().parent.parent
 
 
 def _load_script():
-    spec = importlib.util.spec_from_file_location("seed_example", REPO / "scripts" / "seed_example.py")
+    spec = importlib.util.spec_from_file_location(
+        "seed_example", REPO / "scripts" / "seed_example.py"
+    )
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     return mod
@@ -75,7 +78,7 @@ def test_initial_configuration_is_as_documented(example):
     model = out["model"]
     p, R = model.fk(init["q"])
     assert np.allclose(p, mod.TCP_POSITION, atol=1e-6)
-    assert np.allclose(R[:, 2], [1.0, 0.0, 0.0], atol=1e-6)   # tool pointing forward
+    assert np.allclose(R[:, 2], [1.0, 0.0, 0.0], atol=1e-6)  # tool pointing forward
     assert abs(init["swivel_deg"] - mod.SWIVEL_TARGET_DEG) < 10.0
     assert init["margin"] >= mod.MARGIN - 1e-9
 

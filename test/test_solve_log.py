@@ -25,8 +25,14 @@ from loadopt_interfaces.srv import ComputeBestConfiguration
 from sensor_msgs.msg import JointState
 
 from loadopt_ros import solve_log
-from loadopt_ros.solve_log import (MODEL_RECORD_TYPE, SERVICE_EVENT_TYPE, SOLVE_RECORD_TYPE, SolveLog,
-                                   complete_definition, read_solve_log)
+from loadopt_ros.solve_log import (
+    MODEL_RECORD_TYPE,
+    SERVICE_EVENT_TYPE,
+    SOLVE_RECORD_TYPE,
+    SolveLog,
+    complete_definition,
+    read_solve_log,
+)
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -52,8 +58,9 @@ def make_response(i=0):
     res.success = True
     res.status = 0
     res.message = f"solve {i}"
-    res.configuration = JointState(name=["j1", "j2"], position=[0.1 + i / 3.0, 2.0 / 3.0],
-                                   effort=[12.5, -3.25])
+    res.configuration = JointState(
+        name=["j1", "j2"], position=[0.1 + i / 3.0, 2.0 / 3.0], effort=[12.5, -3.25]
+    )
     res.cost = 0.1234567890123456789 + i
     res.initial_cost = 0.9
     res.utilization = [0.3, 0.7]
@@ -61,20 +68,33 @@ def make_response(i=0):
     return res
 
 
-TASK = {"robot": {"urdf": "robots/yumi_right.urdf"},
-        "pose": {"position": [0.4, 0.1, 0.3], "orientation": [0.0, 0.0, 0.0, 1.0]},
-        "fixed_axes": [1, 1, 1, 0, 0, 1], "wrench": [0.0, 0.0, -20.0, 0.0, 0.0, 0.0],
-        "q_init": [0.1, 1.0 / 3.0]}
-PARAMS = {"robot_model": "yumi_right", "zeta1": 0.05, "default_joint_weights": [1.0, 0.5],
-          "gravity": True, "locked_joints.names": []}
+TASK = {
+    "robot": {"urdf": "robots/yumi_right.urdf"},
+    "pose": {"position": [0.4, 0.1, 0.3], "orientation": [0.0, 0.0, 0.0, 1.0]},
+    "fixed_axes": [1, 1, 1, 0, 0, 1],
+    "wrench": [0.0, 0.0, -20.0, 0.0, 0.0, 0.0],
+    "q_init": [0.1, 1.0 / 3.0],
+}
+PARAMS = {
+    "robot_model": "yumi_right",
+    "zeta1": 0.05,
+    "default_joint_weights": [1.0, 0.5],
+    "gravity": True,
+    "locked_joints.names": [],
+}
 
 
 def log_solves(log, n, model_id="m0", offset=0):
     for i in range(offset, offset + n):
-        ok = log.log_solve(make_request(i), make_response(i), (["j1", "j2"], [0.1, 1.0 / 3.0]),
-                           "request.initial", dict(TASK, index=i),
-                           {"evaluations": 100 + i, "solve_time": 0.0421, "status": 0,
-                            "time_budget": 0.25}, model_id)
+        ok = log.log_solve(
+            make_request(i),
+            make_response(i),
+            (["j1", "j2"], [0.1, 1.0 / 3.0]),
+            "request.initial",
+            dict(TASK, index=i),
+            {"evaluations": 100 + i, "solve_time": 0.0421, "status": 0, "time_budget": 0.25},
+            model_id,
+        )
         assert ok, log.message
 
 
@@ -85,7 +105,9 @@ def rosbags_messages(path):
         for con, _t, raw in reader.messages():
             # rosbags keys service types as pkg/srv/msg/Name; normalize_msgtype maps the channel's
             # pkg/srv/Name to that key (message types are unchanged by it).
-            out.append((con.topic, con.msgtype, reader.deserialize(raw, normalize_msgtype(con.msgtype))))
+            out.append(
+                (con.topic, con.msgtype, reader.deserialize(raw, normalize_msgtype(con.msgtype)))
+            )
     return out
 
 
@@ -113,8 +135,18 @@ def test_round_trip_both_readers(tmp_path):
         assert s.task == dict(TASK, index=2)  # floats exact through the YAML text
         assert s.evaluations == 102 and s.time_budget == 0.25 and s.status == 0 and s.success
         assert s.stats["evaluations"] == 102
-        assert s.request.objective == "max" and list(s.request.fixed_axes) == [True, True, True, False, False, True]
-        assert s.request.initial.name == ["j1", "j2"] and s.request.tcp_pose.header.frame_id == "base_link"
+        assert s.request.objective == "max" and list(s.request.fixed_axes) == [
+            True,
+            True,
+            True,
+            False,
+            False,
+            True,
+        ]
+        assert (
+            s.request.initial.name == ["j1", "j2"]
+            and s.request.tcp_pose.header.frame_id == "base_link"
+        )
         assert s.response.cost == 0.1234567890123456789 + 2
         assert list(s.response.configuration.position) == [0.1 + 2 / 3.0, 2.0 / 3.0]
         assert list(s.response.configuration.effort) == [12.5, -3.25]
@@ -128,10 +160,12 @@ def test_round_trip_both_readers(tmp_path):
         assert by_type[MODEL_RECORD_TYPE][0][1].urdf == "<robot name='r'/>"
         events = [m for _, m in by_type[SERVICE_EVENT_TYPE]]
         assert {t for t, _ in by_type[SERVICE_EVENT_TYPE]} == {
-            "/loadopt_node/compute_best_configuration/_service_event"}
-        assert [(e.info.event_type, e.info.sequence_number, len(e.request), len(e.response))
-                for e in events] == [(1, 1, 1, 0), (2, 1, 0, 1), (1, 2, 1, 0), (2, 2, 0, 1),
-                                     (1, 3, 1, 0), (2, 3, 0, 1)]
+            "/loadopt_node/compute_best_configuration/_service_event"
+        }
+        assert [
+            (e.info.event_type, e.info.sequence_number, len(e.request), len(e.response))
+            for e in events
+        ] == [(1, 1, 1, 0), (2, 1, 0, 1), (1, 2, 1, 0), (2, 2, 0, 1), (1, 3, 1, 0), (2, 3, 0, 1)]
         assert events[4].request[0].joint_weights.tolist() == [1.0, 0.5]
         assert events[5].response[0].cost == 0.1234567890123456789 + 2
         solves = [m for _, m in by_type[SOLVE_RECORD_TYPE]]
@@ -155,22 +189,36 @@ def test_rosbag2_layout_and_ros_deserialisation(tmp_path):
     channels = {r.id: r for r in records if isinstance(r, Channel)}
     assert {s.encoding for s in schemas.values()} == {"ros2msg"}
     assert sorted({s.name for s in schemas.values()}) == sorted(
-        [MODEL_RECORD_TYPE, SERVICE_EVENT_TYPE, SOLVE_RECORD_TYPE])
+        [MODEL_RECORD_TYPE, SERVICE_EVENT_TYPE, SOLVE_RECORD_TYPE]
+    )
     assert {c.message_encoding for c in channels.values()} == {"cdr"}
     topics = {c.topic: schemas[c.schema_id].name for c in channels.values()}
     assert len(topics) == 3 and len(set(topics.values())) == 3
     for c in channels.values():
         assert "reliability: reliable" in c.metadata["offered_qos_profiles"]
     event_text = next(s.data.decode() for s in schemas.values() if s.name == SERVICE_EVENT_TYPE)
-    for dep in ("service_msgs/msg/ServiceEventInfo", "loadopt_interfaces/srv/ComputeBestConfiguration_Request",
-                "loadopt_interfaces/srv/ComputeBestConfiguration_Response", "geometry_msgs/msg/PoseStamped",
-                "geometry_msgs/msg/WrenchStamped", "sensor_msgs/msg/JointState", "std_msgs/msg/Header",
-                "builtin_interfaces/msg/Time", "geometry_msgs/msg/Vector3"):
+    for dep in (
+        "service_msgs/msg/ServiceEventInfo",
+        "loadopt_interfaces/srv/ComputeBestConfiguration_Request",
+        "loadopt_interfaces/srv/ComputeBestConfiguration_Response",
+        "geometry_msgs/msg/PoseStamped",
+        "geometry_msgs/msg/WrenchStamped",
+        "sensor_msgs/msg/JointState",
+        "std_msgs/msg/Header",
+        "builtin_interfaces/msg/Time",
+        "geometry_msgs/msg/Vector3",
+    ):
         assert event_text.count(f"\nMSG: {dep}\n") == 1, dep
-    cls = {MODEL_RECORD_TYPE: ModelRecord, SOLVE_RECORD_TYPE: SolveRecord,
-           SERVICE_EVENT_TYPE: ComputeBestConfiguration.Event}
-    decoded = [deserialize_message(m.data, cls[schemas[channels[m.channel_id].schema_id].name])
-               for m in records if isinstance(m, Message)]
+    cls = {
+        MODEL_RECORD_TYPE: ModelRecord,
+        SOLVE_RECORD_TYPE: SolveRecord,
+        SERVICE_EVENT_TYPE: ComputeBestConfiguration.Event,
+    }
+    decoded = [
+        deserialize_message(m.data, cls[schemas[channels[m.channel_id].schema_id].name])
+        for m in records
+        if isinstance(m, Message)
+    ]
     assert len(decoded) == 1 + 2 * 3
     req_event = decoded[4]  # model, (request, response, record) of solve 1, then solve 2
     assert req_event.info.event_type == 1 and req_event.request[0].objective == "max"
@@ -178,6 +226,7 @@ def test_rosbag2_layout_and_ros_deserialisation(tmp_path):
     assert decoded[5].response[0].configuration.name == ["j1", "j2"]
     # the task text is JSON (a YAML subset), decoded here with rclpy's own types and json
     import json
+
     assert json.loads(decoded[6].task)["robot"] == {"urdf": "robots/yumi_right.urdf"}
     assert decoded[6].evaluations == 101
 
@@ -185,9 +234,16 @@ def test_rosbag2_layout_and_ros_deserialisation(tmp_path):
 def test_complete_definition_matches_installed_types():
     text = complete_definition(SOLVE_RECORD_TYPE)
     assert text.startswith("# Solve log")
-    for dep in ("sensor_msgs/msg/JointState", "std_msgs/msg/Header", "builtin_interfaces/msg/Time"):
+    for dep in (
+        "sensor_msgs/msg/JointState",
+        "std_msgs/msg/Header",
+        "builtin_interfaces/msg/Time",
+    ):
         assert text.count(f"\nMSG: {dep}\n") == 1
-    assert "================================================================================\nMSG: " in text
+    assert (
+        "================================================================================\nMSG: "
+        in text
+    )
     with pytest.raises(FileNotFoundError):
         complete_definition("no_such_pkg/msg/Nothing")
 
@@ -233,8 +289,11 @@ CHILD = textwrap.dedent("""
 def _child(tmp_path, n):
     script = tmp_path / "child.py"
     script.write_text(CHILD.format(test_dir=str(Path(__file__).parent)))
-    return subprocess.Popen([sys.executable, str(script), str(tmp_path / "log"), str(n)],
-                            stdout=subprocess.PIPE, text=True)
+    return subprocess.Popen(
+        [sys.executable, str(script), str(tmp_path / "log"), str(n)],
+        stdout=subprocess.PIPE,
+        text=True,
+    )
 
 
 def _count_both(path):
@@ -300,7 +359,9 @@ def test_unwritable_log_dir_switches_logging_off(tmp_path):
     assert "cannot open the solve log" in log.message and str(blocker) in log.message
     assert log.path is None
     assert log.log_model("m0", "<robot/>", PARAMS) is False
-    assert log.log_solve(make_request(), make_response(), None, "ik seeds", TASK, {}, "m0") is False
+    assert (
+        log.log_solve(make_request(), make_response(), None, "ik seeds", TASK, {}, "m0") is False
+    )
     log.close()  # no exception either
 
 
@@ -312,10 +373,14 @@ def test_disk_full_switches_logging_off_and_keeps_the_file(tmp_path, monkeypatch
     def full(fd, data, offset):
         raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
 
-    monkeypatch.setattr(solve_log, "_pwrite", full)
-    assert log.log_solve(make_request(), make_response(), None, "ik seeds", TASK, {}, "m0") is False
+    monkeypatch.setattr(solve_log.writer, "_pwrite", full)
+    assert (
+        log.log_solve(make_request(), make_response(), None, "ik seeds", TASK, {}, "m0") is False
+    )
     assert not log.ok and "No space left on device" in log.message
-    assert log.log_solve(make_request(), make_response(), None, "ik seeds", TASK, {}, "m0") is False
+    assert (
+        log.log_solve(make_request(), make_response(), None, "ik seeds", TASK, {}, "m0") is False
+    )
     log.close()
     own, theirs = _count_both(log.path)  # the two solves before the failure are intact
     assert len(own.solves) == 2 and theirs == 2
@@ -329,7 +394,12 @@ def test_disabled_and_bad_record(tmp_path):
 
     log = SolveLog(tmp_path / "on")
     # A task that YAML cannot represent loses this solve only; logging stays on.
-    assert log.log_solve(make_request(), make_response(), None, "ik seeds", {"bad": object()}, {}, "m0") is False
+    assert (
+        log.log_solve(
+            make_request(), make_response(), None, "ik seeds", {"bad": object()}, {}, "m0"
+        )
+        is False
+    )
     assert log.ok and "solve not logged" in log.message
     assert log.log_solve(make_request(), make_response(), None, "ik seeds", None, {}, "m0") is True
     log.close()
@@ -358,12 +428,17 @@ def test_concurrent_writers(tmp_path):
     contents = read_solve_log(tmp_path)
     assert sorted(s.sequence_number for s in contents.solves) == list(range(1, 61))
     assert sorted(s.task["index"] for s in contents.solves) == sorted(
-        100 * k + i for k in range(4) for i in range(15))
+        100 * k + i for k in range(4) for i in range(15)
+    )
     for s in contents.solves:  # request, response and record of one call stay together
-        assert s.request.tcp_pose.pose.position.x == pytest.approx(0.4 + 1e-3 * s.task["index"], abs=0)
+        assert s.request.tcp_pose.pose.position.x == pytest.approx(
+            0.4 + 1e-3 * s.task["index"], abs=0
+        )
         assert s.response.message == f"solve {s.task['index']}"
-    assert sum(sum(1 for _, t, _ in rosbags_messages(f) if t == SOLVE_RECORD_TYPE)
-               for f in log.paths) == 60
+    assert (
+        sum(sum(1 for _, t, _ in rosbags_messages(f) if t == SOLVE_RECORD_TYPE) for f in log.paths)
+        == 60
+    )
 
 
 def test_default_log_dir(monkeypatch, tmp_path):

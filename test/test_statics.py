@@ -1,11 +1,13 @@
-"""Loads tau = G + J^T w against independent computations, analytic derivatives against finite differences."""
+"""Loads tau = G + J^T w against independent computations, analytic derivatives against finite
+differences."""
 
 import numpy as np
 import pinocchio as pin
 import pytest
 
 from loadopt_ros import statics
-from loadopt_ros.task import LoadTask, pose_error_jacobian, task_error
+from loadopt_ros.manifold import pose_error_jacobian, task_error
+from loadopt_ros.task import LoadTask
 
 from solver_common import panda, random_q, rrc, shipped
 
@@ -20,11 +22,14 @@ ROBOTS = {
 
 
 def potential_energy(model, q):
-    """V(q) = -sum m_i g . c_i over the links, payload included (pinocchio's link masses and COMs)."""
+    """V(q) = -sum m_i g . c_i over the links, payload included (pinocchio's link masses and
+    COMs)."""
     m, d = model.pin_model, model.data
     pin.forwardKinematics(m, d, model.to_pinocchio(q))
     g = m.gravity.linear
-    return -sum(m.inertias[j].mass * g @ d.oMi[j].act(m.inertias[j].lever) for j in range(1, m.njoints))
+    return -sum(
+        m.inertias[j].mass * g @ d.oMi[j].act(m.inertias[j].lever) for j in range(1, m.njoints)
+    )
 
 
 def tcp_twist_fd(model, q, i, h=1e-6):
@@ -46,8 +51,12 @@ def test_gravity_is_gradient_of_potential_energy(name):
     for _ in range(3):
         q = random_q(model, rng)
         G = statics.gravity_loads(model, q)
-        fd = np.array([(potential_energy(model, q + h * e) - potential_energy(model, q - h * e)) / (2 * h)
-                       for e in np.eye(model.nq)])
+        fd = np.array(
+            [
+                (potential_energy(model, q + h * e) - potential_energy(model, q - h * e)) / (2 * h)
+                for e in np.eye(model.nq)
+            ]
+        )
         assert np.allclose(G, fd, atol=1e-5 * max(1.0, np.abs(G).max())), (G, fd)
 
 
@@ -71,7 +80,9 @@ def test_gravity_off_and_payload():
     dG = statics.gravity_loads(heavy, q) - statics.gravity_loads(light, q)
     # a point mass at the TCP origin pulls the tool down with m g: the same loads as the tool
     # exerting m g UPWARDS on its environment (w is what the tool exerts, see statics.py)
-    expected = statics.joint_loads(light, q, [0, 0, 2.0 * 9.81, 0, 0, 0]) - statics.gravity_loads(light, q)
+    expected = statics.joint_loads(light, q, [0, 0, 2.0 * 9.81, 0, 0, 0]) - statics.gravity_loads(
+        light, q
+    )
     assert np.allclose(dG, expected, atol=1e-9)
     assert np.abs(dG).max() > 1.0
 
@@ -85,15 +96,37 @@ def test_load_derivative_matches_finite_differences(name):
         q = random_q(model, rng)
         w = rng.normal(size=6) * [20, 20, 20, 2, 2, 2]
         t = statics.load_terms(model, q, w)
-        fd = np.array([(statics.joint_loads(model, q + h * e, w) - statics.joint_loads(model, q - h * e, w)) / (2 * h)
-                       for e in np.eye(model.nq)]).T
+        fd = np.array(
+            [
+                (
+                    statics.joint_loads(model, q + h * e, w)
+                    - statics.joint_loads(model, q - h * e, w)
+                )
+                / (2 * h)
+                for e in np.eye(model.nq)
+            ]
+        ).T
         assert np.allclose(t["dtau"], fd, atol=1e-5 * max(1.0, np.abs(fd).max()))
-        fdG = np.array([(statics.gravity_loads(model, q + h * e) - statics.gravity_loads(model, q - h * e)) / (2 * h)
-                        for e in np.eye(model.nq)]).T
+        fdG = np.array(
+            [
+                (statics.gravity_loads(model, q + h * e) - statics.gravity_loads(model, q - h * e))
+                / (2 * h)
+                for e in np.eye(model.nq)
+            ]
+        ).T
         assert np.allclose(t["dG"], fdG, atol=1e-5 * max(1.0, np.abs(fdG).max()))
         J, dJ = statics.jacobian_derivative(model, q)
-        fdJ = np.stack([(statics.loads_and_jacobian(model, q + h * e, w)[1]
-                         - statics.loads_and_jacobian(model, q - h * e, w)[1]) / (2 * h) for e in np.eye(model.nq)], axis=2)
+        fdJ = np.stack(
+            [
+                (
+                    statics.loads_and_jacobian(model, q + h * e, w)[1]
+                    - statics.loads_and_jacobian(model, q - h * e, w)[1]
+                )
+                / (2 * h)
+                for e in np.eye(model.nq)
+            ],
+            axis=2,
+        )
         assert np.allclose(dJ, fdJ, atol=1e-6)
         assert np.allclose(J, t["J"], atol=1e-12)
 
@@ -106,9 +139,14 @@ def test_task_error_jacobian_matches_finite_differences(name):
     p, quat = model.tcp_pose(random_q(model, rng))
     task = LoadTask(position=p, orientation=quat, wrench=np.zeros(6))
     _, R, J = model.kinematics(q)
-    from loadopt_ros.task import _quat_to_matrix
+    from loadopt_ros.manifold import quat_to_matrix as _quat_to_matrix
+
     Je = pose_error_jacobian(R, J, _quat_to_matrix(task.orientation))
     h = 1e-6
-    fd = np.array([(task_error(model, task, q + h * e) - task_error(model, task, q - h * e)) / (2 * h)
-                   for e in np.eye(model.nq)]).T
+    fd = np.array(
+        [
+            (task_error(model, task, q + h * e) - task_error(model, task, q - h * e)) / (2 * h)
+            for e in np.eye(model.nq)
+        ]
+    ).T
     assert np.allclose(Je, fd, atol=1e-6)

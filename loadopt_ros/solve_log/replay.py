@@ -13,7 +13,8 @@ replay
     short. A logged solve that *hit* its budget (status TIME_BUDGET_REACHED) stopped at a point
     that depends on the machine's speed: when the solver offers an evaluation cap
     (``SearchSettings.max_evaluations``) it is replayed capped at the logged number of evaluations
-    and compared; otherwise it is reported ``not reproducible`` (solved and shown, not compared, not
+    and compared; otherwise it is reported ``not reproducible`` (solved and shown, not compared,
+    not
     a mismatch).
 
 export
@@ -32,8 +33,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .result import Status
-from .solve_log import LoggedSolve, _dump_yaml, log_files, read_solve_log
+from ..result import Status
+from .encoding import dump_yaml
+from .reader import LoggedSolve, log_files, read_solve_log
 
 EXIT_OK, EXIT_MISMATCH, EXIT_INPUT = 0, 1, 2
 DEFAULT_TOL = 1e-9
@@ -65,22 +67,29 @@ def _close(a: float, b: float, tol: float) -> bool:
 
 
 def _evaluation_cap_supported() -> bool:
-    from .search import SearchSettings
+    from ..search import SearchSettings
 
     return "max_evaluations" in {f.name for f in dataclasses.fields(SearchSettings)}
 
 
-def replay_solve(solve: LoggedSolve, tol: float = DEFAULT_TOL,
-                 budget_factor: float = DEFAULT_BUDGET_FACTOR, base_dir: str = ".") -> ReplayOutcome:
+def replay_solve(
+    solve: LoggedSolve,
+    tol: float = DEFAULT_TOL,
+    budget_factor: float = DEFAULT_BUDGET_FACTOR,
+    base_dir: str = ".",
+) -> ReplayOutcome:
     """Solve ``solve``'s task again and compare with what the node answered."""
-    from . import search
-    from .taskfile import task_from_dict
+    from .. import search
+    from ..taskfile import task_from_dict
 
     task_dict = solve.task
     if task_dict is None:
-        return ReplayOutcome(solve, "skipped",
-                             f"no task logged (the request was answered {_status_name(solve.status)} "
-                             f"before a task existed)")
+        return ReplayOutcome(
+            solve,
+            "skipped",
+            f"no task logged (the request was answered {_status_name(solve.status)} "
+            f"before a task existed)",
+        )
     model, task = task_from_dict(task_dict, base_dir)
     hit_budget = int(solve.status) == int(Status.TIME_BUDGET_REACHED)
     settings = None
@@ -89,18 +98,26 @@ def replay_solve(solve: LoggedSolve, tol: float = DEFAULT_TOL,
         task.time_budget = max(task.time_budget * budget_factor, 60.0)
     elif not hit_budget:
         task.time_budget = task.time_budget * budget_factor
-    result = search.solve(model, task, settings=settings) if settings else search.solve(model, task)
+    result = (
+        search.solve(model, task, settings=settings) if settings else search.solve(model, task)
+    )
 
     logged = solve.response
     logged_q = [] if logged is None else [float(v) for v in logged.configuration.position]
     logged_cost = solve.cost if logged is None else float(logged.cost)
     new_q = [] if result.q is None else [float(v) for v in result.q]
-    summary = (f"logged {_status_name(solve.status)} cost {logged_cost:.12g}, "
-               f"replay {result.status.name} cost {float(result.cost):.12g}")
+    summary = (
+        f"logged {_status_name(solve.status)} cost {logged_cost:.12g}, "
+        f"replay {result.status.name} cost {float(result.cost):.12g}"
+    )
     if hit_budget and settings is None:
-        return ReplayOutcome(solve, "not reproducible",
-                             f"the logged solve hit its time budget ({solve.time_budget:g} s, "
-                             f"{solve.evaluations} evaluations): {summary}", result)
+        return ReplayOutcome(
+            solve,
+            "not reproducible",
+            f"the logged solve hit its time budget ({solve.time_budget:g} s, "
+            f"{solve.evaluations} evaluations): {summary}",
+            result,
+        )
     problems = []
     if int(result.status) != int(solve.status):
         problems.append(f"status {_status_name(solve.status)} -> {result.status.name}")
@@ -111,7 +128,9 @@ def replay_solve(solve: LoggedSolve, tol: float = DEFAULT_TOL,
         k = int(np.argmax(diff))
         if diff[k] > tol:
             name = result.joint_names[k] if k < len(result.joint_names) else str(k)
-            problems.append(f"q[{name}] {logged_q[k]:.12g} -> {new_q[k]:.12g} (|dq| {diff[k]:.3g})")
+            problems.append(
+                f"q[{name}] {logged_q[k]:.12g} -> {new_q[k]:.12g} (|dq| {diff[k]:.3g})"
+            )
     if not _close(float(result.cost), logged_cost, tol):
         problems.append(f"cost {logged_cost:.12g} -> {float(result.cost):.12g}")
     if problems:
@@ -120,7 +139,8 @@ def replay_solve(solve: LoggedSolve, tol: float = DEFAULT_TOL,
 
 
 def _read_logs(verb: str, paths, notes_to):
-    """The solves of the logs ``paths`` (files or folders), or None after saying why there are none.
+    """The solves of the logs ``paths`` (files or folders), or None after saying why there are
+    none.
     Reader notes (unfinished files) go to ``notes_to`` when given."""
     files = log_files(paths)
     missing = [str(f) for f in files if not f.is_file()]
@@ -137,8 +157,9 @@ def _read_logs(verb: str, paths, notes_to):
     return contents
 
 
-def replay(paths, tol: float = DEFAULT_TOL, budget_factor: float = DEFAULT_BUDGET_FACTOR,
-           out=None) -> int:
+def replay(
+    paths, tol: float = DEFAULT_TOL, budget_factor: float = DEFAULT_BUDGET_FACTOR, out=None
+) -> int:
     """Replay every solve in the files / folders ``paths``; print one line per solve and a
     summary; return the exit code."""
     out = out or sys.stdout
@@ -150,13 +171,20 @@ def replay(paths, tol: float = DEFAULT_TOL, budget_factor: float = DEFAULT_BUDGE
         try:
             outcome = replay_solve(solve, tol, budget_factor)
         except Exception as exc:  # noqa: BLE001 - a task that no longer loads is a mismatch
-            outcome = ReplayOutcome(solve, "mismatch", f"replay failed: {type(exc).__name__}: {exc}")
+            outcome = ReplayOutcome(
+                solve, "mismatch", f"replay failed: {type(exc).__name__}: {exc}"
+            )
         counts[outcome.verdict] = counts.get(outcome.verdict, 0) + 1
-        print(f"solve {solve.sequence_number} ({solve.file.name if solve.file else ''}, "
-              f"start {solve.start_source or '-'}): {outcome.verdict.upper()}: {outcome.detail}",
-              file=out)
+        print(
+            f"solve {solve.sequence_number} ({solve.file.name if solve.file else ''}, "
+            f"start {solve.start_source or '-'}): {outcome.verdict.upper()}: {outcome.detail}",
+            file=out,
+        )
     order = ("match", "mismatch", "not reproducible", "skipped")
-    print(f"{len(contents.solves)} solves: " + ", ".join(f"{counts.get(k, 0)} {k}" for k in order), file=out)
+    print(
+        f"{len(contents.solves)} solves: " + ", ".join(f"{counts.get(k, 0)} {k}" for k in order),
+        file=out,
+    )
     return EXIT_MISMATCH if counts.get("mismatch") else EXIT_OK
 
 
@@ -182,8 +210,11 @@ def export(paths, out_dir, urdf_files: bool = False, out=None) -> int:
     urdfs = {}
     for solve in contents.solves:
         task = solve.task
-        name = f"{_run_stem(solve.file)}_solve{solve.sequence_number:04d}" if solve.file else \
-            f"solve{solve.sequence_number:04d}"
+        name = (
+            f"{_run_stem(solve.file)}_solve{solve.sequence_number:04d}"
+            if solve.file
+            else f"solve{solve.sequence_number:04d}"
+        )
         if task is None:
             print(f"{name}: skipped: no task (answered {_status_name(solve.status)})", file=out)
             continue
@@ -203,47 +234,25 @@ def export(paths, out_dir, urdf_files: bool = False, out=None) -> int:
             robot = {"urdf": urdf_name, **{k: v for k, v in robot.items() if k != "urdf_xml"}}
             task = {**task, "robot": robot}
         response = solve.response
-        lines = [f"# Exported from {solve.file} (loadopt export): solve {solve.sequence_number}, "
-                 f"model {solve.model_id or '-'}",
-                 f"# start: {solve.start_source or '-'}",
-                 f"# node answered: {_status_name(solve.status)}, cost {solve.cost!r}, "
-                 f"{solve.evaluations} evaluations, {solve.solve_time:.4g} s"]
+        lines = [
+            f"# Exported from {solve.file} (loadopt export): solve {solve.sequence_number}, "
+            f"model {solve.model_id or '-'}",
+            f"# start: {solve.start_source or '-'}",
+            f"# node answered: {_status_name(solve.status)}, cost {solve.cost!r}, "
+            f"{solve.evaluations} evaluations, {solve.solve_time:.4g} s",
+        ]
         if response is not None and len(response.configuration.name):
-            lines.append("# configuration: " + ", ".join(
-                f"{n}={p!r}" for n, p in zip(response.configuration.name, response.configuration.position)))
-        text = "\n".join(lines) + "\n" + _dump_yaml(task)
+            lines.append(
+                "# configuration: "
+                + ", ".join(
+                    f"{n}={p!r}"
+                    for n, p in zip(response.configuration.name, response.configuration.position)
+                )
+            )
+        text = "\n".join(lines) + "\n" + dump_yaml(task)
         path = out_dir / f"{name}.yaml"
         path.write_text(text, encoding="utf-8")
         written += 1
         print(f"{path}", file=out)
     print(f"{written} task files written to {out_dir}", file=out)
     return EXIT_OK
-
-
-# ------------------------------------------------------------------------------------ CLI verbs
-def add_replay_parser(sub):
-    p = sub.add_parser("replay", help="solve every logged request again and compare (MCAP solve log)")
-    p.add_argument("logs", nargs="+", help="solve log .mcap files or folders of them")
-    p.add_argument("--tol", type=float, default=DEFAULT_TOL,
-                   help="match tolerance: configuration (rad | m) and cost (relative); default 1e-9")
-    p.add_argument("--budget-factor", type=float, default=DEFAULT_BUDGET_FACTOR,
-                   help="time budget multiplier for solves that finished within their budget (default 10)")
-    p.set_defaults(run=cmd_replay)
-
-
-def cmd_replay(args) -> int:
-    return replay(args.logs, args.tol, args.budget_factor)
-
-
-def add_export_parser(sub):
-    p = sub.add_parser("export", help="write each logged solve as a task file (MCAP solve log)")
-    p.add_argument("log", help="solve log .mcap file or a folder of them")
-    p.add_argument("dir", help="output folder (created)")
-    p.add_argument("--urdf-files", action="store_true",
-                   help="write each model's URDF once next to the task files and refer to it "
-                        "(default: inline in every task file)")
-    p.set_defaults(run=cmd_export)
-
-
-def cmd_export(args) -> int:
-    return export([args.log], args.dir, args.urdf_files)

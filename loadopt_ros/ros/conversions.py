@@ -5,16 +5,15 @@ the model's base frame here (conventions of the solver: loadopt_ros/task.py). A 
 with the robot is evaluated at the starting configuration, and the message says so.
 """
 
-from dataclasses import dataclass
-from typing import Dict, List, Optional, Sequence
+from typing import List, Optional, Sequence
 
 import numpy as np
 import pinocchio as pin
 
-from .exceptions import InvalidTask
-from .model import RobotModel
-from .result import SolveResult, Status
-from .task import LoadTask
+from ..exceptions import InvalidTask
+from ..model import RobotModel
+from ..result import SolveResult, Status
+from ..task import LoadTask
 
 AXES = ("x", "y", "z", "rx", "ry", "rz")
 
@@ -36,7 +35,9 @@ def pose_to_arrays(pose) -> (np.ndarray, np.ndarray):
     if n < 1e-9:
         raise InvalidTask(f"tcp_pose.pose.orientation {q.tolist()} is a zero quaternion")
     if abs(n - 1.0) > 1e-3:
-        raise InvalidTask(f"tcp_pose.pose.orientation {q.tolist()} is not normalised (norm {n:.6g})")
+        raise InvalidTask(
+            f"tcp_pose.pose.orientation {q.tolist()} is not normalised (norm {n:.6g})"
+        )
     return p, q / n
 
 
@@ -50,8 +51,7 @@ def joint_state_positions(msg, joint_names: Sequence[str], what: str) -> np.ndar
 
     Raises InvalidTask naming the missing joints or a bad value."""
     if len(msg.position) != len(msg.name):
-        raise InvalidTask(
-            f"{what}: {len(msg.name)} names but {len(msg.position)} positions")
+        raise InvalidTask(f"{what}: {len(msg.name)} names but {len(msg.position)} positions")
     index = {n: i for i, n in enumerate(msg.name)}
     missing = [n for n in joint_names if n not in index]
     if missing:
@@ -78,9 +78,17 @@ def frame_is_fixed(model: RobotModel, frame: str) -> bool:
     return m.frames[fid].parentJoint == 0
 
 
-def request_to_task(req, model: RobotModel, *, default_weights: Optional[Sequence[float]],
-                    default_objective: str, zeta1: float, zeta2: float, default_time_budget: float,
-                    q_start: Optional[np.ndarray]) -> (LoadTask, List[str]):
+def request_to_task(
+    req,
+    model: RobotModel,
+    *,
+    default_weights: Optional[Sequence[float]],
+    default_objective: str,
+    zeta1: float,
+    zeta2: float,
+    default_time_budget: float,
+    q_start: Optional[np.ndarray],
+) -> (LoadTask, List[str]):
     """Build the solver's LoadTask from a ComputeBestConfiguration request.
 
     Returns (task, notes): notes are remarks for the response message (frame conversions).
@@ -94,14 +102,19 @@ def request_to_task(req, model: RobotModel, *, default_weights: Optional[Sequenc
     pose_frame = req.tcp_pose.header.frame_id.lstrip("/")
     if pose_frame not in ("", base):
         if pose_frame not in frames:
-            raise InvalidTask(f"tcp_pose.header.frame_id {pose_frame!r} is not a frame of the model; "
-                              f"use '' or {base!r}, or one of {frames}")
+            raise InvalidTask(
+                f"tcp_pose.header.frame_id {pose_frame!r} is not a frame of the model; "
+                f"use '' or {base!r}, or one of {frames}"
+            )
         R, p = frame_rotation_translation(model, pose_frame, q_start)
         position = R @ position + p
         Rq = R @ pin.Quaternion(quat).toRotationMatrix()
         quat = np.array(pin.Quaternion(Rq).coeffs())
         if not frame_is_fixed(model, pose_frame):
-            notes.append(f"tcp_pose given in moving frame {pose_frame!r}: converted at the start configuration")
+            notes.append(
+                f"tcp_pose given in moving frame {pose_frame!r}: converted at the start "
+                "configuration"
+            )
 
     # --- wrench ---------------------------------------------------------------------------
     w = wrench_to_array(req.wrench.wrench)
@@ -112,10 +125,14 @@ def request_to_task(req, model: RobotModel, *, default_weights: Optional[Sequenc
         elif wframe in frames:
             R, _ = frame_rotation_translation(model, wframe, q_start)
             if not frame_is_fixed(model, wframe):
-                notes.append(f"wrench axes of moving frame {wframe!r} taken at the start configuration")
+                notes.append(
+                    f"wrench axes of moving frame {wframe!r} taken at the start configuration"
+                )
         else:
-            raise InvalidTask(f"wrench.header.frame_id {wframe!r} is not a frame of the model; use '', "
-                              f"{base!r} or {model.tcp_frame!r}")
+            raise InvalidTask(
+                f"wrench.header.frame_id {wframe!r} is not a frame of the model; use '', "
+                f"{base!r} or {model.tcp_frame!r}"
+            )
         w = np.concatenate([R @ w[:3], R @ w[3:]])
 
     # --- weights ----------------------------------------------------------------------------
@@ -125,17 +142,23 @@ def request_to_task(req, model: RobotModel, *, default_weights: Optional[Sequenc
         wv = _finite("joint_weights", req.joint_weights)
         if len(req.joint_weight_names):
             if len(req.joint_weight_names) != len(wv):
-                raise InvalidTask(f"joint_weight_names has {len(req.joint_weight_names)} names but "
-                                  f"joint_weights has {len(wv)} values")
+                raise InvalidTask(
+                    f"joint_weight_names has {len(req.joint_weight_names)} names but "
+                    f"joint_weights has {len(wv)} values"
+                )
             weights = np.zeros(len(names))
             for jn, v in zip(req.joint_weight_names, wv):
                 if jn not in names:
-                    raise InvalidTask(f"joint_weight_names: {jn!r} is not a free joint of the model {names}")
+                    raise InvalidTask(
+                        f"joint_weight_names: {jn!r} is not a free joint of the model {names}"
+                    )
                 weights[names.index(jn)] = v
         else:
             if len(wv) != len(names):
-                raise InvalidTask(f"joint_weights has {len(wv)} values, the model has {len(names)} free "
-                                  f"joints {names} (or name them in joint_weight_names)")
+                raise InvalidTask(
+                    f"joint_weights has {len(wv)} values, the model has {len(names)} free "
+                    f"joints {names} (or name them in joint_weight_names)"
+                )
             weights = wv
     elif len(req.joint_weight_names):
         raise InvalidTask("joint_weight_names given without joint_weights")
@@ -144,15 +167,19 @@ def request_to_task(req, model: RobotModel, *, default_weights: Optional[Sequenc
     if weights is not None:
         neg = [(names[i], float(v)) for i, v in enumerate(weights) if v < 0]
         if neg:
-            raise InvalidTask(f"joint_weights: weight of {neg[0][0]!r} is {neg[0][1]}: weights must be >= 0")
+            raise InvalidTask(
+                f"joint_weights: weight of {neg[0][0]!r} is {neg[0][1]}: weights must be >= 0"
+            )
 
     # --- mask and tolerances ------------------------------------------------------------------
     fixed = np.array([bool(v) for v in req.fixed_axes], dtype=bool)
     tol = np.zeros(6)
     if len(req.axis_tolerance):
         if len(req.axis_tolerance) != 6:
-            raise InvalidTask(f"axis_tolerance must be empty or have 6 values (x y z rx ry rz), "
-                              f"got {len(req.axis_tolerance)}")
+            raise InvalidTask(
+                f"axis_tolerance must be empty or have 6 values (x y z rx ry rz), "
+                f"got {len(req.axis_tolerance)}"
+            )
         tol = _finite("axis_tolerance", req.axis_tolerance)
 
     objective = req.objective.strip() or default_objective
@@ -162,9 +189,19 @@ def request_to_task(req, model: RobotModel, *, default_weights: Optional[Sequenc
     if budget == 0:
         budget = default_time_budget
 
-    task = LoadTask(position=position, orientation=quat, wrench=w, fixed_axes=fixed, axis_tolerance=tol,
-                    joint_weights=weights, objective=objective, q_init=q_start, zeta1=zeta1, zeta2=zeta2,
-                    time_budget=budget)
+    task = LoadTask(
+        position=position,
+        orientation=quat,
+        wrench=w,
+        fixed_axes=fixed,
+        axis_tolerance=tol,
+        joint_weights=weights,
+        objective=objective,
+        q_init=q_start,
+        zeta1=zeta1,
+        zeta2=zeta2,
+        time_budget=budget,
+    )
     task.validate(names)
     return task, notes
 
@@ -208,8 +245,13 @@ def _f(v) -> float:
         return float("nan")
 
 
-def joint_state_msg(msg_type, names: Sequence[str], positions: Sequence[float],
-                    efforts: Optional[Sequence[float]], stamp):
+def joint_state_msg(
+    msg_type,
+    names: Sequence[str],
+    positions: Sequence[float],
+    efforts: Optional[Sequence[float]],
+    stamp,
+):
     msg = msg_type()
     msg.header.stamp = stamp
     msg.name = list(names)
@@ -219,9 +261,20 @@ def joint_state_msg(msg_type, names: Sequence[str], positions: Sequence[float],
     return msg
 
 
-def request_message(position, orientation, wrench=(0.0,) * 6, fixed_axes=(True,) * 6, objective: str = "",
-                    initial: Optional[tuple] = None, time_budget: float = 0.0, axis_tolerance=(),
-                    joint_weights=(), joint_weight_names=(), pose_frame: str = "", wrench_frame: str = ""):
+def request_message(
+    position,
+    orientation,
+    wrench=(0.0,) * 6,
+    fixed_axes=(True,) * 6,
+    objective: str = "",
+    initial: Optional[tuple] = None,
+    time_budget: float = 0.0,
+    axis_tolerance=(),
+    joint_weights=(),
+    joint_weight_names=(),
+    pose_frame: str = "",
+    wrench_frame: str = "",
+):
     """A ComputeBestConfiguration request (the inverse of ``request_to_task``), for clients, tests
     and tools. ``initial``: (joint names, positions) or None (= the node uses joint_states)."""
     from loadopt_interfaces.srv import ComputeBestConfiguration
@@ -249,7 +302,14 @@ def request_message(position, orientation, wrench=(0.0,) * 6, fixed_axes=(True,)
 
 def request_from_task(task: LoadTask, joint_names: Sequence[str]):
     """The request that asks the node for ``task`` (start ``task.q_init`` as ``initial``)."""
-    return request_message(task.position, task.orientation, task.wrench, task.fixed_axes, task.objective,
-                           None if task.q_init is None else (joint_names, task.q_init), task.time_budget,
-                           task.axis_tolerance if np.any(task.axis_tolerance) else (),
-                           () if task.joint_weights is None else task.joint_weights)
+    return request_message(
+        task.position,
+        task.orientation,
+        task.wrench,
+        task.fixed_axes,
+        task.objective,
+        None if task.q_init is None else (joint_names, task.q_init),
+        task.time_budget,
+        task.axis_tolerance if np.any(task.axis_tolerance) else (),
+        () if task.joint_weights is None else task.joint_weights,
+    )

@@ -1,0 +1,54 @@
+"""``loadopt``: the offline command line front end.
+
+    loadopt solve TASK.yaml [--json] [--reference]   solve one task file, print the result
+    loadopt replay LOG... [--tol T]                  solve every logged request again and compare
+    loadopt export LOG DIR [--urdf-files]            write each logged solve as a task file
+
+One module per verb (``cli/<verb>.py``), each with ``add_parser(subparsers)`` (registers the verb
+and sets ``run``) and ``run(args) -> exit code``; ``VERBS`` lists them in help order. Adding a verb
+is one module plus one entry in ``VERBS``. Exit codes: 0 the solve succeeded (status SUCCESS,
+TIME_BUDGET_REACHED, CONFIGURATION_INDEPENDENT), 1 it ran but did not succeed
+(EFFORT_LIMIT_EXCEEDED, UNREACHABLE) or a replay mismatched, 2 bad input (task file, model, log),
+3 an internal error (one line, never a traceback).
+"""
+
+import argparse
+import sys
+
+from . import export, replay, solve
+from .common import EXIT_FAILED, EXIT_INPUT, EXIT_OK, format_result
+
+VERBS = [solve, replay, export]
+
+__all__ = [
+    "main",
+    "build_parser",
+    "VERBS",
+    "EXIT_OK",
+    "EXIT_FAILED",
+    "EXIT_INPUT",
+    "format_result",
+]
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The ``loadopt`` parser with every verb of ``VERBS``."""
+    parser = argparse.ArgumentParser(
+        prog="loadopt", description="load-minimising robot configurations"
+    )
+    sub = parser.add_subparsers(dest="verb", required=True)
+    for verb in VERBS:
+        verb.add_parser(sub)
+    return parser
+
+
+def main(argv=None) -> int:
+    """Run one verb; returns its exit code."""
+    args = build_parser().parse_args(argv)
+    try:
+        return args.run(args)
+    except KeyboardInterrupt:
+        return 130
+    except Exception as exc:  # a bug: say what, without a traceback
+        print(f"loadopt: internal error: {type(exc).__name__}: {exc}", file=sys.stderr)
+        return 3

@@ -1,0 +1,5 @@
+"""The ROS 2 front end: the node (``node``), its parameters (``params``) and the conversions
+between
+ROS messages and the solver's types (``conversions``). The only modules of the package that import
+rclpy or ROS message packages; ``loadopt_node`` is ``node.main``.
+"""

@@ -1,0 +1,121 @@
+"""Seeds of the search: batched IK from random configurations, and branch-neighbour seeds.
+
+Branch-neighbour seeds flip a nearly spherical shoulder or wrist (``flip_triples``) at points of
+the branches found so far, which lands on other branches of the same self-motion.
+"""
+
+import weakref
+from dataclasses import replace
+
+import numpy as np
+
+from ..manifold import TaskManifold
+from .problem import null_space
+from .tracing import curve_minima, trace_branches
+
+
+def ik_solutions(prob, seeds, chunk=64, max_iter=40):
+    """The admissible IK solutions (TaskManifold.project_many) of ``seeds``, in seed order."""
+    out = []
+    for i in range(0, len(seeds), chunk):
+        prob.check_time()
+        out += [q for q, _, _, ok in prob.man.project_many(seeds[i : i + chunk], max_iter) if ok]
+    return out
+
+
+FLIP_OFFSET = 0.1  # m, see flip_triples
+_FLIP_TRIPLES = weakref.WeakKeyDictionary()  # RobotModel -> flip_triples(model), computed once
+
+
+def flip_triples(model, n_checks=3):
+    """Runs of three consecutive revolute joints (i, i+1, i+2) for which the flip
+    (q_i + pi, -q_{i+1}, q_{i+2} + pi) keeps the TCP orientation and moves the TCP by at most
+    ``FLIP_OFFSET`` (a spherical or nearly spherical shoulder or wrist: the other solution of the
+    same orientation, exact up to the axis offsets), checked by forward kinematics at fixed
+    configurations. Every subset of non-overlapping ones, as index lists."""
+    cached = _FLIP_TRIPLES.get(model)
+    if cached is not None:
+        return cached
+    n = model.nq
+    rev = [t != "prismatic" for t in model.joint_types]
+    rng = np.random.default_rng(0)
+    Qc = rng.uniform(-2.0, 2.0, size=(n_checks, n))
+    ref = [model.kinematics(q)[:2] for q in Qc]
+    found = []
+    for i in range(n - 2):
+        if not (rev[i] and rev[i + 1] and rev[i + 2]):
+            continue
+        ok = True
+        for q, (p0, R0) in zip(Qc, ref):
+            p1, R1 = model.kinematics(flip(q, [i]))[:2]
+            if np.abs(p1 - p0).max() > FLIP_OFFSET or np.abs(R1 - R0).max() > 1e-9:
+                ok = False
+                break
+        if ok:
+            found.append(i)
+    subsets = []
+    for mask in range(1, 1 << len(found)):
+        sub = [found[k] for k in range(len(found)) if mask >> k & 1]
+        if all(b - a >= 3 for a, b in zip(sub, sub[1:])):
+            subsets.append(sub)
+    _FLIP_TRIPLES[model] = subsets
+    return subsets
+
+
+def flip(q, triples):
+    x = np.array(q, dtype=float)
+    for i in triples:
+        x[i] += np.pi
+        x[i + 1] = -x[i + 1]
+        x[i + 2] += np.pi
+    return x
+
+
+def flip_seeds(prob, curves, k, subsets):
+    """Branch-neighbour points: from ``k`` evenly spaced points of each curve, the flips of
+    ``subsets`` (``flip_triples``): the same TCP orientation, (nearly) the same position, on
+    another
+    branch of the self-motion; IK seeds (k x n). Revolute joints are taken modulo a turn into a
+    window around their range."""
+    man, n = prob.man, prob.n
+    rev = np.array([t != "prismatic" for t in prob.model.joint_types])
+    fin = np.isfinite(man.lo) & np.isfinite(man.hi) & ~man.periodic & rev
+    mid = np.where(fin, 0.5 * (man.lo + man.hi), 0.0)
+    out = []
+    for c in curves:
+        Q = c[1]
+        for j in np.unique(np.linspace(0, len(Q) - 1, k).round().astype(int)):
+            for sub in subsets:
+                x = flip(Q[j], sub)
+                x[rev] = mid[rev] + np.mod(x[rev] - mid[rev] + np.pi, 2 * np.pi) - np.pi
+                out.append(x)
+    return np.array(out).reshape(-1, n)
+
+
+def held_pose_minima(prob, q0, seeds, cfg, consider):
+    """d >= 2: the branches of the *fully held* target pose (all six components at their target
+    values: a 1-D subset of the manifold for a 7-joint arm, same cost, admissible there means
+    admissible here), traced like d = 1; returns their curves' discrete cost minima, best first, as
+    (cost, q). Empty when that pose has no 1-D self-motion or no admissible point."""
+    man = prob.man
+    task = prob.task
+    sub = TaskManifold(
+        prob.model, replace(task, fixed_axes=np.ones(6, dtype=bool), axis_tolerance=np.zeros(6))
+    )
+    prob.man = sub
+    try:
+        curves = []
+        pts = ik_solutions(prob, np.vstack(([q0], seeds)))
+        if not pts:
+            return []
+        _, Jf, _ = prob.held_jacobian(pts[0])
+        if null_space(Jf, prob.n).shape[0] != 1:
+            return []
+        trace_branches(prob, curves, pts, cfg, consider)
+    finally:
+        prob.man = man
+    cands = []
+    for S_, Q_, C_, OK_ in curves:
+        cands += [(C_[i], Q_[i]) for i in curve_minima(S_, C_, OK_)[: cfg.n_refine]]
+    cands.sort(key=lambda x: x[0])
+    return cands

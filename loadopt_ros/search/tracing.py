@@ -1,0 +1,157 @@
+"""Self-motion tracing: predictor-corrector continuation along the 1-D self-motion of a held pose.
+
+A *branch* is one connected self-motion curve; ``trace_branches`` traces every manifold point that
+lies on no curve traced so far. Arc length in rad | m (joint-space norm, periodic joints wrapped).
+"""
+
+import numpy as np
+from scipy.linalg import lapack
+
+from .problem import norm, null_space, wrapped_diff
+
+_dposv, _dgesv = lapack.dposv, lapack.dgesv
+
+# self-motion tracing
+
+
+def min_norm_step(Jf, r):
+    """-Jf^+ r for a full-row-rank Jf (normal equations; lstsq fallback near singularity)."""
+    x, info = _dposv(Jf.dot(Jf.T), r, overwrite_a=1)[1:]
+    if info != 0:
+        return -np.linalg.lstsq(Jf, r, rcond=None)[0]
+    return -x.dot(Jf)
+
+
+def correct(prob, q, iters=8, tol=1e-8):
+    """Min-norm Newton back onto the held rows; returns (q, e, Jf, J, ok) at the final q. Gives up
+    early when the residual does not contract (the predictor left the basin: the caller halves
+    h)."""
+    fixed = prob.man.fixed
+    prev = np.inf
+    for _ in range(iters):
+        e, Jf, J = prob.held_jacobian(q)
+        r = e[fixed]
+        rn = max(r.max(), -r.min())
+        if rn <= tol:
+            return q, e, Jf, J, True
+        if rn > 0.5 * prev:
+            return q, e, Jf, J, False
+        prev = rn
+        q = q + min_norm_step(Jf, r)
+    e, Jf, J = prob.held_jacobian(q)
+    return q, e, Jf, J, bool(np.abs(e[fixed]).max() <= tol * 100)
+
+
+def tangent(Jf, t_prev, n):
+    """Unit null-space direction of Jf closest to t_prev (d = 1: the curve tangent, oriented)."""
+    m = Jf.shape[0]
+    if m == n - 1:
+        A = np.empty((n, n))
+        A[:m] = Jf
+        A[m] = t_prev
+        b = np.zeros(n)
+        b[m] = 1.0
+        t, info = _dgesv(A, b)[2:]
+        if info != 0:
+            return None
+    else:
+        N = null_space(Jf, n)
+        if N.shape[0] == 0:
+            return None
+        t = N.T @ (N @ t_prev)
+    nt = norm(t)
+    if not np.isfinite(nt) or nt < 1e-9:
+        return None
+    return t / nt
+
+
+def trace_self_motion(prob, q0, step, max_steps, direction=None):
+    """Trace the self-motion through q0 in both directions.
+
+    Predictor: a step h along the unit null-space tangent (for d > 1 the projection of the previous
+    tangent, i.e. a smoothly continued direction). Corrector: min-norm Newton onto the held rows.
+    Stops at a joint limit, when the curve closes, after ``max_steps`` per direction, or when the
+    budget runs out. Returns (s, Q, C, ok): signed arc length (rad), points, costs and
+    admissibility, ordered by s."""
+    man = prob.man
+    n = prob.n
+    e, Jf, J = prob.held_jacobian(q0)
+    N = null_space(Jf, n)
+    c0, _, _, ok0 = prob.evaluate(q0)
+    if N.shape[0] == 0:
+        return np.zeros(1), np.array([q0]), np.array([c0]), np.array([ok0])
+    t0 = N[0] if direction is None else N.T @ (N @ direction)
+    t0 = t0 / np.linalg.norm(t0)
+    Jf0 = Jf
+    pts = {1: [], -1: []}
+    closed = False
+    for sign in (1, -1):
+        if closed:
+            break
+        q, t, s, Jf = q0.copy(), sign * t0, 0.0, Jf0
+        kappa = None  # curvature estimate dt/ds: second-order predictor, fewer corrector steps
+        h = step
+        for _ in range(max_steps):
+            prob.check_time()
+            qp = q + h * t if kappa is None else q + h * t + (0.5 * h * h) * kappa
+            qn, e, Jfn, Jn, okc = correct(prob, qp)
+            tn = tangent(Jfn, t, n) if okc else None
+            if tn is None or np.dot(tn, t) < 0.5:
+                if h > step / 16:
+                    h *= 0.5
+                    continue
+                break
+            if not man.in_box(qn):
+                break
+            ds = norm(wrapped_diff(man, qn, q))
+            s += sign * ds
+            if ds > 1e-12:
+                kappa = (tn - t) / ds
+            q, t = qn, tn
+            c, ok = prob.cost_at(q, e, Jn)
+            pts[sign].append((s, q.copy(), c, ok))
+            h = min(step, 1.5 * h)
+            if abs(s) > 3 * step and norm(wrapped_diff(man, q, q0)) < 0.75 * step:
+                closed = True
+                break
+    seq = pts[-1][::-1] + [(0.0, q0.copy(), c0, ok0)] + pts[1]
+    S = np.array([p[0] for p in seq])
+    Q = np.array([p[1] for p in seq])
+    C = np.array([p[2] for p in seq])
+    OK = np.array([p[3] for p in seq])
+    return S, Q, C, OK
+
+
+def on_curves(man, q, curves, radius):
+    for Q in curves:
+        d = wrapped_diff(man, Q, q)
+        if np.min(np.einsum("ij,ij->i", d, d)) < radius * radius:
+            return True
+    return False
+
+
+def curve_minima(S, C, OK):
+    """Indices of admissible discrete local minima along a traced curve, best first."""
+    idx = []
+    m = len(C)
+    for i in range(m):
+        if not OK[i]:
+            continue
+        left = C[i - 1] if i > 0 else np.inf
+        right = C[i + 1] if i < m - 1 else np.inf
+        if C[i] <= left and C[i] <= right:
+            idx.append(i)
+    return sorted(idx, key=lambda i: C[i])
+
+
+def trace_branches(prob, curves, points, cfg, consider):
+    """The branches of a 1-D self-motion: each manifold point of ``points`` off every traced curve
+    is
+    a new branch, traced at once and appended to ``curves``."""
+    for x in points:
+        prob.check_time()
+        if on_curves(prob.man, x, [c[1] for c in curves], 1.5 * cfg.trace_step):
+            continue
+        curves.append(trace_self_motion(prob, x, cfg.trace_step, cfg.max_trace_steps))
+        for qq, cc, oo in zip(curves[-1][1], curves[-1][2], curves[-1][3]):
+            consider(qq, cc, oo)

@@ -1,0 +1,152 @@
+"""Encoding of the solve log's records: plain values, JSON/YAML text fields, CDR from definitions.
+
+Writer and reader both work from complete definitions (definitions.py), not from rclpy, so that
+neither needs ROS at run time.
+"""
+
+import json
+from pathlib import Path
+from typing import Any, Dict
+
+import numpy as np
+import yaml
+
+from .definitions import SERVICE_PART, complete_definition
+
+# ---------------------------------------------------------------------------------------------
+# Plain values for YAML: numpy arrays and scalars become lists, floats, ints
+
+
+def plain(value: Any) -> Any:
+    """``value`` with numpy arrays / scalars and tuples turned into lists, floats, ints, bools."""
+    if isinstance(value, dict):
+        return {str(k): plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [plain(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return [plain(v) for v in value.tolist()]
+    if isinstance(value, np.bool_):
+        return bool(value)
+    if isinstance(value, np.integer):
+        return int(value)
+    if isinstance(value, np.floating):
+        return float(value)
+    if hasattr(value, "value") and hasattr(value, "name") and isinstance(value, int):  # IntEnum
+        return int(value)
+    if isinstance(value, Path):
+        return str(value)
+    return value
+
+
+_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
+
+def dump_json(value: Any) -> str:
+    """Per-solve records: JSON (a subset of YAML 1.2; ~20x faster to write than YAML here). Floats
+    are written with repr(), so they read back to the same doubles; NaN and inf as JSON's NaN /
+    Infinity tokens (Python's json reads them)."""
+    return json.dumps(plain(value), separators=(",", ":"))
+
+
+def load_text(text: str) -> Any:
+    """A record's text field: JSON (what the node writes per solve) or YAML (older logs)."""
+    if not text.strip():
+        return None
+    if text.lstrip().startswith(("{", "[")):
+        try:
+            return json.loads(text)
+        except ValueError:
+            pass
+    return yaml.load(text, Loader=_LOADER)
+
+
+def dump_yaml(value: Any) -> str:
+    # safe_dump writes floats with repr(): the text reads back to the same doubles.
+    # libyaml's emitter when present: the pure-Python one takes ~20 ms for a task with its URDF
+    dumper = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
+    return yaml.dump(
+        plain(value), Dumper=dumper, sort_keys=False, default_flow_style=None, width=100
+    )
+
+
+def message_to_dict(msg) -> Any:
+    """A ROS message object (rclpy generated class, or anything with the fields as attributes /
+    keys) as nested dicts and lists of plain values, the form the CDR encoder takes."""
+    if hasattr(msg, "get_fields_and_field_types"):
+        return {
+            name: message_to_dict(getattr(msg, name)) for name in msg.get_fields_and_field_types()
+        }
+    if isinstance(msg, dict):
+        return {k: message_to_dict(v) for k, v in msg.items()}
+    if isinstance(msg, (list, tuple)):
+        return [message_to_dict(v) for v in msg]
+    if isinstance(msg, np.ndarray) or type(msg).__name__ == "array":
+        return [message_to_dict(v) for v in msg.tolist()]
+    if isinstance(msg, (np.generic,)):
+        return msg.item()
+    return msg
+
+
+class Encoders:
+    """CDR encoders built from the same complete definitions the file's schemas hold
+    (mcap_ros2's dynamic encoder, with the service-part names joined as in ``Decoders``).
+
+    Encoding from the definition, not with ``rclpy.serialization``: rmw_fastrtps (Jazzy) returns
+    serialized messages with up to 8 trailing bytes of uninitialised memory after some types
+    (e.g. sensor_msgs/JointState), which strict readers (rosbags) reject as a size mismatch.
+    """
+
+    def __init__(self):
+        self._by_type: Dict[str, Any] = {}
+
+    def encode(self, type_name: str, value) -> bytes:
+        fn = self._by_type.get(type_name)
+        if fn is None:
+            from mcap_ros2._dynamic import serialize_dynamic
+
+            name = SERVICE_PART.sub(r"\1\2", type_name)
+            text = SERVICE_PART.sub(r"\1\2", complete_definition(type_name))
+            fn = self._by_type[type_name] = serialize_dynamic(name, text)[name]
+        return fn(message_to_dict(value))
+
+
+def ros_time(ns: int) -> dict:
+    return {"sec": int(ns // 1_000_000_000), "nanosec": int(ns % 1_000_000_000)}
+
+
+def joint_state_dict(start) -> dict:
+    if start is None:
+        return {}
+    if isinstance(start, (tuple, list)) and len(start) == 2:
+        names, positions = start
+        return {"name": [str(n) for n in names], "position": [float(v) for v in positions]}
+    return message_to_dict(start)
+
+
+def field_of(msg, name, default):
+    if isinstance(msg, dict):
+        return msg.get(name, default)
+    return getattr(msg, name, default)
+
+
+class Decoders:
+    """CDR decoders from the ros2msg schemas of a file (mcap_ros2's dynamic decoder).
+
+    mcap_ros2 checks type names against the .msg rule ``^[A-Z][A-Za-z0-9]*$``, which rejects the
+    names rosidl gives a service's parts (``Name_Request``, ``Name_Response``, ``Name_Event``);
+    the definition text is handed to it with those three suffixes joined (``NameRequest``). Only
+    the names change; the layout, and so the decoding, is the same.
+    """
+
+    def __init__(self):
+        self._by_schema: Dict[int, Any] = {}
+
+    def decode(self, schema, data: bytes):
+        fn = self._by_schema.get(schema.id)
+        if fn is None:
+            from mcap_ros2._dynamic import generate_dynamic
+
+            name = SERVICE_PART.sub(r"\1\2", schema.name)
+            text = SERVICE_PART.sub(r"\1\2", schema.data.decode())
+            fn = self._by_schema[schema.id] = generate_dynamic(name, text)[name]
+        return fn(data)

@@ -1,0 +1,185 @@
+"""The solve log reader (mcap + mcap_ros2; no ROS needed): models and solves of one or more files.
+
+Tolerates a file cut anywhere (a killed writer): every record before the cut is returned.
+"""
+
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Dict, Iterable, List, Optional
+
+import yaml
+
+from .definitions import (
+    MODEL_RECORD_TYPE,
+    REQUEST_RECEIVED,
+    RESPONSE_SENT,
+    SERVICE_EVENT_TYPE,
+    SOLVE_RECORD_TYPE,
+)
+from .encoding import Decoders, load_text
+
+
+@dataclass
+class LoggedModel:
+    model_id: str
+    node_name: str
+    urdf: str
+    parameters: dict  # the ros__parameters mapping
+    stamp_ns: int
+
+
+@dataclass
+class LoggedSolve:
+    """One logged call. ``request`` / ``response`` are decoded messages (attribute access, the
+    field names of ComputeBestConfiguration.srv); None if their event is missing."""
+
+    sequence_number: int
+    stamp_ns: int
+    model_id: str
+    start_names: List[str]
+    start_positions: List[float]
+    start_source: str
+    task_text: str
+    status: int
+    success: bool
+    cost: float
+    evaluations: int
+    solve_time: float
+    time_budget: float
+    stats: dict
+    request: Any = None
+    response: Any = None
+    file: Optional[Path] = None
+    model_urdf: str = ""  # the URDF of the solve's ModelRecord (model_id), if in the files read
+
+    @property
+    def task(self) -> Optional[dict]:
+        """The task-file mapping (None when the request was rejected before a task existed).
+
+        The node logs the task without its robot's URDF (the solve's ModelRecord holds it once);
+        here it is put back as ``robot.urdf_xml``, so the mapping is a complete task file."""
+        if not self.task_text.strip():
+            return None
+        task = load_text(self.task_text)
+        robot = task.get("robot") if isinstance(task, dict) else None
+        if (
+            isinstance(robot, dict)
+            and not ({"urdf", "urdf_xml", "model"} & set(robot))
+            and self.model_urdf
+        ):
+            task["robot"] = {"urdf_xml": self.model_urdf, **robot}
+        return task
+
+
+@dataclass
+class SolveLogContents:
+    models: Dict[str, LoggedModel] = field(default_factory=dict)
+    solves: List[LoggedSolve] = field(default_factory=list)
+    complete: bool = True  # every file ended with a footer (false: truncated, still read)
+    problems: List[str] = field(default_factory=list)
+
+
+def _file_order(path: Path):
+    """Sort key: the run's name, then the rotation index as a number (``_2`` before ``_10``)."""
+    m = re.match(r"^(.*)_(\d+)\.mcap$", path.name)
+    return (m.group(1), int(m.group(2))) if m else (path.stem, -1)
+
+
+def log_files(paths: Iterable) -> List[Path]:
+    """The ``.mcap`` files named, folders expanded to their ``*.mcap`` (run by run, each in
+    rotation order)."""
+    files: List[Path] = []
+    for p in paths:
+        p = Path(p)
+        files.extend(sorted(p.glob("*.mcap"), key=_file_order) if p.is_dir() else [p])
+    return files
+
+
+def read_solve_log(*paths) -> SolveLogContents:
+    """Read solve-log files (or folders of them). Tolerates a file cut anywhere (a killed
+    writer): every record before the cut is returned, ``complete`` turns false."""
+    from mcap.exceptions import McapError
+    from mcap.records import Channel, Footer, Message, Schema
+    from mcap.stream_reader import StreamReader
+
+    out = SolveLogContents()
+    for path in log_files(paths):
+        schemas: Dict[int, Schema] = {}
+        channels: Dict[int, Channel] = {}
+        decoders = Decoders()
+        events: Dict[int, Dict[int, Any]] = {}
+        records = []
+        saw_footer = False
+        with open(path, "rb") as f:
+            try:
+                for rec in StreamReader(f, record_size_limit=1 << 31).records:
+                    if isinstance(rec, Schema):
+                        schemas[rec.id] = rec
+                    elif isinstance(rec, Channel):
+                        channels[rec.id] = rec
+                    elif isinstance(rec, Footer):
+                        saw_footer = True
+                    elif isinstance(rec, Message):
+                        ch = channels[rec.channel_id]
+                        schema = schemas[ch.schema_id]
+                        msg = decoders.decode(schema, rec.data)
+                        if schema.name == MODEL_RECORD_TYPE:
+                            params = yaml.safe_load(msg.parameters) or {}
+                            inner = next(iter(params.values()), {}) if params else {}
+                            out.models[msg.model_id] = LoggedModel(
+                                msg.model_id,
+                                msg.node_name,
+                                msg.urdf,
+                                dict((inner or {}).get("ros__parameters", {})),
+                                msg.stamp.sec * 1_000_000_000 + msg.stamp.nanosec,
+                            )
+                        elif schema.name == SERVICE_EVENT_TYPE:
+                            info = msg.info
+                            slot = events.setdefault(info.sequence_number, {})
+                            if info.event_type == REQUEST_RECEIVED and msg.request:
+                                slot["request"] = msg.request[0]
+                            elif info.event_type == RESPONSE_SENT and msg.response:
+                                slot["response"] = msg.response[0]
+                        elif schema.name == SOLVE_RECORD_TYPE:
+                            records.append(msg)
+            except (McapError, EOFError, ValueError, KeyError, struct_error()) as exc:
+                out.problems.append(f"{path}: read stopped: {type(exc).__name__}: {exc}")
+        if not saw_footer:
+            out.complete = False
+            if not any(p.startswith(str(path)) for p in out.problems):
+                out.problems.append(f"{path}: no footer (file not closed)")
+        for msg in records:
+            ev = events.get(msg.sequence_number, {})
+            out.solves.append(
+                LoggedSolve(
+                    sequence_number=msg.sequence_number,
+                    stamp_ns=msg.stamp.sec * 1_000_000_000 + msg.stamp.nanosec,
+                    model_id=msg.model_id,
+                    start_names=list(msg.start.name),
+                    start_positions=[float(v) for v in msg.start.position],
+                    start_source=msg.start_source,
+                    task_text=msg.task,
+                    status=msg.status,
+                    success=msg.success,
+                    cost=msg.cost,
+                    evaluations=msg.evaluations,
+                    solve_time=msg.solve_time,
+                    time_budget=msg.time_budget,
+                    stats=load_text(msg.stats) or {},
+                    request=ev.get("request"),
+                    response=ev.get("response"),
+                    file=path,
+                )
+            )
+    for solve in out.solves:
+        model = out.models.get(solve.model_id)
+        if model is not None:
+            solve.model_urdf = model.urdf
+    return out
+
+
+def struct_error():
+    import struct
+
+    return struct.error
