@@ -22,6 +22,7 @@ class Status(IntEnum):
     INVALID_INPUT = 11
     MODEL_ERROR = 12
     INTERNAL_ERROR = 20
+    BUSY = 13  # the node's request queue is full (or the budget was spent waiting in it)
 
     @property
     def success(self) -> bool:

@@ -79,6 +79,10 @@ class LoadTask:
                     f"fixed_axes[{i}] ({AXES[i]}) is {v!r}: must be 0/1 or true/false"
                 )
         self.fixed_axes = fixed.astype(bool)
+        if not self.fixed_axes.any():
+            raise InvalidTask(
+                "fixed_axes holds no component (all six free): fix at least one of x y z rx ry rz"
+            )
         self.axis_tolerance = _vector("axis_tolerance", self.axis_tolerance, 6)
         if np.any(self.axis_tolerance < 0):
             i = int(np.argmax(self.axis_tolerance < 0))

@@ -1,8 +1,13 @@
 """ROS messages <-> numpy and the solver's types. The only module that knows both sides.
 
-Frames: a request's pose and wrench may be given in any frame of the model; they are turned into
-the model's base frame here (conventions of the solver: loadopt_ros/task.py). A frame that moves
-with the robot is evaluated at the starting configuration, and the message says so.
+Frames: a request's pose and wrench may be given in any link or fixed frame of the model; they
+are turned into the model's base frame here (conventions of the solver: loadopt_ros/task.py). A
+frame that moves with the robot is evaluated at the starting configuration, and the message says
+so. TF is not consulted: a frame outside the model (e.g. ``world`` of another tree) is an error.
+
+Limits: ``check_request_limits`` bounds every array and string of a request before any
+per-element work (``MAX_NAMES`` entries, ``MAX_TEXT`` characters), and messages echo at most
+``params.MAX_SHOWN`` values of any input ("…(N more)").
 """
 
 from typing import List, Optional, Sequence
@@ -14,8 +19,67 @@ from ..exceptions import InvalidTask
 from ..model import RobotModel
 from ..result import SolveResult, Status
 from ..task import LoadTask
+from .params import shown
 
 AXES = ("x", "y", "z", "rx", "ry", "rz")
+MAX_NAMES = 256  # entries of any array in a request (joint names, weights, positions)
+MAX_TEXT = 256  # characters of a joint or frame name, and of the objective
+MAX_ALTERNATIVES = 16
+MAX_MESSAGE = 4000  # characters of a response message
+
+
+def check_request_limits(req) -> None:
+    """Raise InvalidTask if an array or string of ``req`` exceeds the limits; only lengths are
+    looked at, so a huge request costs nothing more than its transport."""
+    arrays = {
+        "joint_weight_names": req.joint_weight_names,
+        "joint_weights": req.joint_weights,
+        "axis_tolerance": req.axis_tolerance,
+        "initial.name": req.initial.name,
+        "initial.position": req.initial.position,
+        "initial.velocity": req.initial.velocity,
+        "initial.effort": req.initial.effort,
+    }
+    for name, arr in arrays.items():
+        if len(arr) > MAX_NAMES:
+            raise InvalidTask(f"{name} has {len(arr)} entries: at most {MAX_NAMES}")
+    texts = {
+        "objective": req.objective,
+        "tcp_pose.header.frame_id": req.tcp_pose.header.frame_id,
+        "wrench.header.frame_id": req.wrench.header.frame_id,
+    }
+    texts.update({f"joint_weight_names[{i}]": n for i, n in enumerate(req.joint_weight_names)})
+    texts.update({f"initial.name[{i}]": n for i, n in enumerate(req.initial.name)})
+    for name, text in texts.items():
+        if len(text) > MAX_TEXT:
+            raise InvalidTask(f"{name} has {len(text)} characters: at most {MAX_TEXT}")
+    n_alt = int(getattr(req, "max_alternatives", 0))
+    if n_alt > MAX_ALTERNATIVES:
+        raise InvalidTask(f"max_alternatives is {n_alt}: at most {MAX_ALTERNATIVES}")
+
+
+def _no_duplicates(what: str, names: Sequence[str]) -> None:
+    seen, dup = set(), []
+    for n in names:
+        if n in seen and n not in dup:
+            dup.append(n)
+        seen.add(n)
+    if dup:
+        raise InvalidTask(f"{what} names a joint more than once: {shown(dup)}")
+
+
+def bounded_message(text: str, limit: int = MAX_MESSAGE) -> str:
+    """``text`` cut to ``limit`` characters, saying how many were left out."""
+    if len(text) <= limit:
+        return text
+    return text[:limit] + f"…({len(text) - limit} more characters)"
+
+
+def model_frames(model: RobotModel) -> List[str]:
+    """The frames a request may name: the model's links and added frames (not pinocchio's
+    ``universe`` or its joint frames)."""
+    kinds = (pin.FrameType.BODY, pin.FrameType.OP_FRAME)
+    return [f.name for f in model.pin_model.frames if f.type in kinds and f.name != "universe"]
 
 
 def _finite(name: str, values: Sequence[float]) -> np.ndarray:
@@ -33,10 +97,10 @@ def pose_to_arrays(pose) -> (np.ndarray, np.ndarray):
     q = _finite("tcp_pose.pose.orientation", [o.x, o.y, o.z, o.w])
     n = float(np.linalg.norm(q))
     if n < 1e-9:
-        raise InvalidTask(f"tcp_pose.pose.orientation {q.tolist()} is a zero quaternion")
+        raise InvalidTask(f"tcp_pose.pose.orientation {shown(q.tolist())} is a zero quaternion")
     if abs(n - 1.0) > 1e-3:
         raise InvalidTask(
-            f"tcp_pose.pose.orientation {q.tolist()} is not normalised (norm {n:.6g})"
+            f"tcp_pose.pose.orientation {shown(q.tolist())} is not normalised (norm {n:.6g})"
         )
     return p, q / n
 
@@ -52,10 +116,13 @@ def joint_state_positions(msg, joint_names: Sequence[str], what: str) -> np.ndar
     Raises InvalidTask naming the missing joints or a bad value."""
     if len(msg.position) != len(msg.name):
         raise InvalidTask(f"{what}: {len(msg.name)} names but {len(msg.position)} positions")
+    _no_duplicates(what, msg.name)
     index = {n: i for i, n in enumerate(msg.name)}
     missing = [n for n in joint_names if n not in index]
     if missing:
-        raise InvalidTask(f"{what} lacks the model joints {missing} (it has {list(msg.name)})")
+        raise InvalidTask(
+            f"{what} lacks the model joints {shown(missing)} (it has {shown(msg.name)})"
+        )
     q = np.array([msg.position[index[n]] for n in joint_names], dtype=float)
     for n, v in zip(joint_names, q):
         if not np.isfinite(v):
@@ -94,7 +161,7 @@ def request_to_task(
     Returns (task, notes): notes are remarks for the response message (frame conversions).
     Raises InvalidTask (or FrameNotFound) naming the bad field and value."""
     notes: List[str] = []
-    frames = [f.name for f in model.pin_model.frames]
+    frames = model_frames(model)
     base = model.base_frame
 
     # --- pose ---------------------------------------------------------------------------
@@ -103,8 +170,8 @@ def request_to_task(
     if pose_frame not in ("", base):
         if pose_frame not in frames:
             raise InvalidTask(
-                f"tcp_pose.header.frame_id {pose_frame!r} is not a frame of the model; "
-                f"use '' or {base!r}, or one of {frames}"
+                f"tcp_pose.header.frame_id {shown([pose_frame])[1:-1]} is not a frame of the "
+                f"model (TF is not consulted); use '' or {base!r}, or one of {shown(frames)}"
             )
         R, p = frame_rotation_translation(model, pose_frame, q_start)
         position = R @ position + p
@@ -130,8 +197,8 @@ def request_to_task(
                 )
         else:
             raise InvalidTask(
-                f"wrench.header.frame_id {wframe!r} is not a frame of the model; use '', "
-                f"{base!r} or {model.tcp_frame!r}"
+                f"wrench.header.frame_id {shown([wframe])[1:-1]} is not a frame of the model "
+                f"(TF is not consulted); use '', {base!r} or {model.tcp_frame!r}"
             )
         w = np.concatenate([R @ w[:3], R @ w[3:]])
 
@@ -146,18 +213,20 @@ def request_to_task(
                     f"joint_weight_names has {len(req.joint_weight_names)} names but "
                     f"joint_weights has {len(wv)} values"
                 )
+            _no_duplicates("joint_weight_names", req.joint_weight_names)
             weights = np.zeros(len(names))
             for jn, v in zip(req.joint_weight_names, wv):
                 if jn not in names:
                     raise InvalidTask(
-                        f"joint_weight_names: {jn!r} is not a free joint of the model {names}"
+                        f"joint_weight_names: {shown([jn])[1:-1]} is not a free joint of the "
+                        f"model {shown(names)}"
                     )
                 weights[names.index(jn)] = v
         else:
             if len(wv) != len(names):
                 raise InvalidTask(
                     f"joint_weights has {len(wv)} values, the model has {len(names)} free "
-                    f"joints {names} (or name them in joint_weight_names)"
+                    f"joints {shown(names)} (or name them in joint_weight_names)"
                 )
             weights = wv
     elif len(req.joint_weight_names):
@@ -183,13 +252,24 @@ def request_to_task(
         tol = _finite("axis_tolerance", req.axis_tolerance)
 
     objective = req.objective.strip() or default_objective
+    if objective not in ("rms", "max", "force"):
+        raise InvalidTask(
+            f"objective {shown([objective])[1:-1]} is not one of ['rms', 'max', 'force']"
+        )
     budget = float(req.time_budget)
     if not np.isfinite(budget) or budget < 0:
         raise InvalidTask(f"time_budget is {budget}: must be >= 0 s (0 = the node's default)")
     if budget == 0:
         budget = default_time_budget
 
+    extra = {}
+    n_alt = int(getattr(req, "max_alternatives", 0))
+    if n_alt and "max_alternatives" in LoadTask.__dataclass_fields__:
+        extra["max_alternatives"] = n_alt
+    elif n_alt:
+        notes.append("max_alternatives ignored: this solver returns no alternatives")
     task = LoadTask(
+        **extra,
         position=position,
         orientation=quat,
         wrench=w,
@@ -226,7 +306,21 @@ def fill_response(resp, result: SolveResult, stamp, extra_message: str = ""):
         resp.utilization = [float(v) for v in result.utilization]
     resp.pose_error = _f(result.pose_error)
     resp.solve_time = _f(result.solve_time_s)
+    fill_alternatives(resp, result, stamp)
     return resp
+
+
+def fill_alternatives(resp, result: SolveResult, stamp) -> None:
+    """``result.alternatives`` (NamedTuples q, tau, cost; absent in older solvers) into the
+    response's ``alternatives`` (JointState: names, positions, loads in effort) and
+    ``alternative_costs``."""
+    from sensor_msgs.msg import JointState
+
+    alts = list(getattr(result, "alternatives", None) or [])
+    resp.alternatives = [
+        joint_state_msg(JointState, result.joint_names, a.q, a.tau, stamp) for a in alts
+    ]
+    resp.alternative_costs = [_f(a.cost) for a in alts]
 
 
 def error_response(resp, status: Status, message: str):
@@ -274,6 +368,7 @@ def request_message(
     joint_weight_names=(),
     pose_frame: str = "",
     wrench_frame: str = "",
+    max_alternatives: int = 0,
 ):
     """A ComputeBestConfiguration request (the inverse of ``request_to_task``), for clients, tests
     and tools. ``initial``: (joint names, positions) or None (= the node uses joint_states)."""
@@ -297,6 +392,7 @@ def request_message(
     req.axis_tolerance = [float(v) for v in axis_tolerance]
     req.joint_weights = [float(v) for v in joint_weights]
     req.joint_weight_names = list(joint_weight_names)
+    req.max_alternatives = int(max_alternatives)
     return req
 
 

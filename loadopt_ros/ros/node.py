@@ -1,139 +1,332 @@
 """loadopt_node: the ROS 2 front end of the solver.
 
 Interfaces (all names relative, so remappable with ``--ros-args -r``):
-- service ``~/compute_best_configuration`` (loadopt_interfaces/srv/ComputeBestConfiguration)
-- subscription ``joint_states`` (sensor_msgs/JointState): the starting configuration, by name
-- publisher ``~/best_configuration`` (sensor_msgs/JointState): every solve's proposal, free and
-  locked joints, so that a robot_state_publisher on it lets RViz show it
+- service ``~/compute_best_configuration`` (loadopt_interfaces/srv/ComputeBestConfiguration),
+  QoS reliable, keep last ``service_queue_depth`` (default 1000): a burst is held by DDS, taken
+  by the executor at once, and waits in the node's own bounded queue (``max_queue``); beyond it
+  the answer is STATUS_BUSY
+- subscription ``joint_states`` (sensor_msgs/JointState), best effort: matches reliable and
+  best-effort (sensor-data) publishers alike; the starting configuration, by name
+- subscription ``robot_description`` (std_msgs/String), reliable + transient local, depth 1 (as
+  robot_state_publisher publishes it): the URDF when the robot_description parameter is empty
+- publisher ``~/best_configuration`` (sensor_msgs/JointState), reliable + transient local,
+  depth 1: every solve's proposal, free and locked joints (a late RViz still gets the last one)
 
-Parameters: declared in ``PARAMETERS`` below (name, default, description with units); the model is
-rebuilt and swapped atomically when a model parameter changes, an invalid value is rejected with a
-reason and the previous model keeps serving. The math lives in the solver modules; this node only
-converts (ros/conversions.py), calls ``search.solve`` and logs.
+Concurrency: every parameter change (and a robot_description message) builds one immutable
+``ServingState`` (model and worker copies, log handle, solve parameter values) and publishes it
+with one assignment; a request takes the state at its start and uses nothing else. A replaced
+log is closed only when the last solve that took it has written its record (``LogHandle``).
 """
 
+import os
+import queue
+import signal
 import sys
 import threading
 import time
 import traceback
-from dataclasses import replace
-from typing import Optional
+from dataclasses import dataclass, field
+from typing import Dict, Optional
 
 import rclpy
-from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    SetParametersResult,
+)
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
-from rclpy.qos import qos_profile_system_default
+from rclpy.qos import (
+    DurabilityPolicy,
+    HistoryPolicy,
+    QoSProfile,
+    ReliabilityPolicy,
+    qos_profile_system_default,
+)
+from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
+from std_msgs.msg import String
 
 from loadopt_interfaces.srv import ComputeBestConfiguration
 
 from ..exceptions import LoadoptError
-from ..model import RobotModel
 from ..result import Status
-from ..search import REFERENCE, solve
-from ..taskfile import task_to_dict
 from . import conversions
 from .params import (
     LOG_PARAMETERS,
     MODEL_PARAMETERS,
     NODE_NAME,
     PARAMETERS,
+    P,
     ServingModel,
-    _values,
     build_serving_model,
-    check_scalars,
+    check_values,
+    check_zeta1,
     model_from_parameters,
+    probe_log_dir,
+    raw_values,
 )
+from .solving import RequestContext, solve_request
 
-REFERENCE_WITHIN_BUDGET = replace(REFERENCE, min_budget=0.0)  # the request's budget still holds
 __all__ = ["LoadoptNode", "main", "model_from_parameters", "build_serving_model", "PARAMETERS"]
+P_DOUBLE = (P.PARAMETER_DOUBLE, P.PARAMETER_DOUBLE_ARRAY)
+
+
+class StartupError(Exception):
+    """An invalid start-up parameter value: the node exits non-zero with this one line."""
+
+
+class LogHandle:
+    """A SolveLog shared by the solves that took it: ``retire`` closes it once no solve uses it."""
+
+    def __init__(self, log):
+        self.log = log
+        self._users = 0
+        self._retired = False
+        self._lock = threading.Lock()
+
+    def acquire(self) -> None:
+        with self._lock:
+            self._users += 1
+
+    def release(self) -> None:
+        with self._lock:
+            self._users -= 1
+            close = self._retired and self._users == 0
+        if close:
+            self._close()
+
+    def retire(self) -> None:
+        with self._lock:
+            self._retired = True
+            close = self._users == 0
+        if close:
+            self._close()
+
+    def close_now(self) -> None:
+        """Close even though a solve still holds it (shutdown after the grace period)."""
+        self._close()
+
+    def _close(self) -> None:
+        try:
+            self.log.close()
+        except Exception:  # noqa: BLE001 - closing never raises into the node
+            pass
+
+
+@dataclass(frozen=True)
+class ServingState:
+    """Everything a solve uses, swapped as a whole: the model (None: ``model_error`` says why),
+    one model per worker (``pool``), the log (None: ``log_error`` says why) and the values."""
+
+    serving: Optional[ServingModel]
+    model_error: str
+    pool: Optional[queue.Queue]
+    log: Optional[LogHandle]
+    log_error: str
+    values: Dict[str, object] = field(default_factory=dict)
+
+
+def _descriptor(name: str) -> ParameterDescriptor:
+    spec = PARAMETERS[name]
+    desc = ParameterDescriptor(description=spec.text, read_only=spec.read_only)
+    desc.type = spec.ptype
+    # doubles and lists are dynamically typed: `-p time_budget:=2` (an integer) and empty lists
+    # (which ROS cannot type) are accepted by rcl and coerced and checked by params.check_values
+    desc.dynamic_typing = spec.ptype in P_DOUBLE or isinstance(spec.default, list)
+    if spec.lo is not None and spec.ptype == P.PARAMETER_INTEGER:
+        desc.integer_range = [IntegerRange(from_value=int(spec.lo), to_value=int(spec.hi), step=0)]
+    elif spec.lo is not None and spec.ptype == P.PARAMETER_DOUBLE:
+        desc.floating_point_range = [
+            FloatingPointRange(from_value=float(spec.lo), to_value=float(spec.hi), step=0.0)
+        ]
+    return desc
 
 
 class LoadoptNode(Node):
-    """Parameters, joint_states, the service and the result topic around ``search.solve``."""
+    """Parameters, joint_states, robot_description, the service and the result topic."""
 
     def __init__(self, **kwargs):
         super().__init__(NODE_NAME, **kwargs)
-        for name, (ptype, default, text) in PARAMETERS.items():
-            if isinstance(default, list) and not default:
-                # ROS cannot type an empty list (it becomes a byte array): such parameters are
-                # dynamically typed and checked when the model is built
-                desc = ParameterDescriptor(description=text, dynamic_typing=True)
-            else:
-                desc = ParameterDescriptor(type=ptype, description=text)
-            self.declare_parameter(name, default, desc)
-        self._serving: Optional[ServingModel] = None
-        self._model_error = ""
-        self._solve_lock = threading.Lock()
+        try:
+            for name, spec in PARAMETERS.items():
+                self.declare_parameter(name, spec.default, _descriptor(name))
+        except Exception as exc:  # rclpy's type/range refusal of a start-up value
+            raise StartupError(f"invalid parameter: {exc}") from None
+        values, problems = check_values(raw_values(self._parameters_now()))
+        if problems:
+            raise StartupError("invalid parameter: " + "; ".join(problems))
+        self.workers = int(values["solver_workers"])
+        self.max_queue = int(values["max_queue"])
+        self._slots = threading.Semaphore(self.workers)
+        self._admit_lock = threading.Lock()
+        self._in_service = 0  # requests between arrival and answer
+        self._closing = threading.Event()
+        self._state_lock = threading.RLock()
         self._js_lock = threading.Lock()
         self._joint_state: Optional[JointState] = None
         self._joint_state_time = 0.0
-        self._log = None
-        self._log_error = ""
-        values = _values({n: self.get_parameter(n) for n in PARAMETERS})
-        for problem in check_scalars(values):
-            self.get_logger().error(f"bad parameter: {problem}")
-        try:
-            self._serving = build_serving_model(values)
-            self.get_logger().info(f"serving {self._serving.model!r}")
-        except LoadoptError as exc:
-            self._model_error = str(exc)
-            self.get_logger().error(
-                f"no robot model: {exc}; requests get status MODEL_ERROR until a "
-                f"parameter change fixes it"
-            )
-        self._open_log(values)
+        self._topic_description = ""
+        self._state = ServingState(None, "not built yet", None, None, "")
+        self._start_state(values)
         self.add_on_set_parameters_callback(self._on_set_parameters)
-
-        self._js_group = MutuallyExclusiveCallbackGroup()
-        self._srv_group = ReentrantCallbackGroup()
-        self.create_subscription(
-            JointState, "joint_states", self._on_joint_states, 50, callback_group=self._js_group
+        self._create_interfaces(values)
+        self.get_logger().info(
+            f"ready: {self.get_fully_qualified_name()}/compute_best_configuration "
+            f"(solver_workers {self.workers}, max_queue {self.max_queue})"
         )
-        self._pub = self.create_publisher(JointState, "~/best_configuration", 10)
+
+    def _parameters_now(self):
+        return {n: self.get_parameter(n) for n in PARAMETERS}
+
+    def _start_state(self, values):
+        serving, error = self._try_model(values)
+        if serving is None:
+            self.get_logger().error(
+                f"no robot model: {error}; requests get status MODEL_ERROR until a "
+                "parameter change (or a robot_description message) fixes it"
+            )
+        else:
+            try:
+                check_zeta1(serving.model, float(values["zeta1"]))
+            except LoadoptError as exc:
+                raise StartupError(f"invalid parameter: {exc}") from None
+        if values["log_dir"]:
+            problem = probe_log_dir(str(values["log_dir"]))
+            if problem:
+                raise StartupError(f"invalid parameter: {problem}")
+        log, log_error = self._open_log(values, serving)
+        self._state = ServingState(
+            serving, error if serving is None else "", None, log, log_error, values
+        )
+        self._state = self._with_pool(self._state)
+
+    def _with_pool(self, state: ServingState) -> ServingState:
+        if state.serving is None:
+            return state
+        pool = queue.Queue()
+        for m in (state.serving.model,) + state.serving.copies:
+            pool.put(m)
+        return ServingState(state.serving, "", pool, state.log, state.log_error, state.values)
+
+    def _try_model(self, values):
+        """(ServingModel or None, error text); zeta1 is checked by the caller (a bad value, not a
+        bad model)."""
+        try:
+            serving = build_serving_model(
+                values, self._topic_description, self.workers - 1, check_zeta=False
+            )
+        except LoadoptError as exc:
+            text = str(exc)
+            return None, text
+        except Exception as exc:  # noqa: BLE001 - a model library failure must not kill the node
+            return None, f"model could not be built: {type(exc).__name__}: {exc}"
+        return serving, ""
+
+    def _create_interfaces(self, values):
+        js_group = MutuallyExclusiveCallbackGroup()
+        self._srv_group = ReentrantCallbackGroup()
+        best_effort = QoSProfile(
+            depth=10,
+            history=HistoryPolicy.KEEP_LAST,
+            reliability=ReliabilityPolicy.BEST_EFFORT,
+            durability=DurabilityPolicy.VOLATILE,
+        )
+        latched = QoSProfile(
+            depth=1,
+            history=HistoryPolicy.KEEP_LAST,
+            reliability=ReliabilityPolicy.RELIABLE,
+            durability=DurabilityPolicy.TRANSIENT_LOCAL,
+        )
+        self.create_subscription(
+            JointState, "joint_states", self._on_joint_states, best_effort, callback_group=js_group
+        )
+        self.create_subscription(
+            String,
+            "robot_description",
+            self._on_robot_description,
+            latched,
+            callback_group=MutuallyExclusiveCallbackGroup(),
+        )
+        self._pub = self.create_publisher(JointState, "~/best_configuration", latched)
+        service_qos = QoSProfile(
+            depth=int(values["service_queue_depth"]),
+            history=HistoryPolicy.KEEP_LAST,
+            reliability=ReliabilityPolicy.RELIABLE,
+            durability=DurabilityPolicy.VOLATILE,
+        )
         self._srv = self.create_service(
             ComputeBestConfiguration,
             "~/compute_best_configuration",
             self._on_request,
+            qos_profile=service_qos,
             callback_group=self._srv_group,
         )
         self._configure_introspection(str(values["service_introspection"]))
-        self.get_logger().info(
-            f"ready: {self.get_fully_qualified_name()}/compute_best_configuration"
-        )
+
+    @property
+    def executor_threads(self) -> int:
+        """Threads the executor needs: every admitted request may block one (waiting for a
+        solver), plus spares that answer BUSY, parameters and joint_states at once."""
+        return self.workers + self.max_queue + 4
 
     # ------------------------------------------------------------------ parameters
     def _on_set_parameters(self, params):
-        values = _values({n: self.get_parameter(n) for n in PARAMETERS})
-        changed = {p.name for p in params}
-        values.update(_values({p.name: p for p in params}))
-        problems = check_scalars(values)
-        if problems:
-            return SetParametersResult(successful=False, reason="; ".join(problems))
-        if changed & set(MODEL_PARAMETERS):
-            try:
-                serving = build_serving_model(values)
-            except LoadoptError as exc:
-                self.get_logger().warning(
-                    f"parameter change rejected, previous model keeps serving: {exc}"
-                )
-                return SetParametersResult(successful=False, reason=str(exc))
-            except Exception as exc:  # a model library failure must not kill the node
-                return SetParametersResult(
-                    successful=False, reason=f"model could not be built: {exc}"
-                )
-            self._serving = serving  # atomic swap: a solve in flight keeps its own reference
-            self._model_error = ""
-            self.get_logger().info(f"model rebuilt: {serving.model!r}")
-            if self._log is not None:
-                self._log_model(serving)
-        if changed & set(LOG_PARAMETERS):
-            self._open_log(values)
+        with self._state_lock:
+            old = self._state
+            raw = dict(old.values)
+            raw.update(raw_values({p.name: p for p in params}))
+            values, problems = check_values(raw)
+            if problems:
+                return SetParametersResult(successful=False, reason="; ".join(problems))
+            changed = {p.name for p in params}
+            new, reason = self._next_state(old, values, changed)
+            if new is None:
+                self.get_logger().warning(f"parameter change rejected, nothing changed: {reason}")
+                return SetParametersResult(successful=False, reason=reason)
+            self._publish(old, new)
         if "service_introspection" in changed:
             self._configure_introspection(str(values["service_introspection"]))
         return SetParametersResult(successful=True)
+
+    def _next_state(self, old: ServingState, values, changed):
+        """(the state for ``values``, "") or (None, reason): every check before anything
+        changes."""
+        serving, pool = old.serving, old.pool
+        if changed & set(MODEL_PARAMETERS):
+            serving, error = self._try_model(values)
+            if serving is None:
+                return None, error
+            pool = None
+        if serving is not None and changed & {"zeta1", *MODEL_PARAMETERS}:
+            try:
+                check_zeta1(serving.model, float(values["zeta1"]))
+            except LoadoptError as exc:
+                return None, str(exc)
+        log, log_error = old.log, old.log_error
+        if changed & set(LOG_PARAMETERS):
+            if values["log_enabled"] and values["log_dir"]:
+                problem = probe_log_dir(str(values["log_dir"]))
+                if problem:
+                    return None, problem
+            log, log_error = self._open_log(values, serving)
+            if values["log_enabled"] and log is None:
+                return None, f"{log_error}; the previous log stays open"
+        model_error = old.model_error if serving is None else ""
+        state = ServingState(serving, model_error, pool, log, log_error, values)
+        return (state if pool is not None else self._with_pool(state)), ""
+
+    def _publish(self, old: ServingState, new: ServingState) -> None:
+        """Make ``new`` the serving state; retire the old log if it was replaced."""
+        self._state = new
+        if new.serving is not old.serving and new.serving is not None:
+            self.get_logger().info(f"model rebuilt: {new.serving.model!r}")
+            if new.log is not None and new.log is old.log:
+                self._log_model(new.log, new.serving)
+        if old.log is not None and old.log is not new.log:
+            old.log.retire()
 
     def _configure_introspection(self, mode: str):
         try:
@@ -143,47 +336,59 @@ class LoadoptNode(Node):
         state = {"off": S.OFF, "metadata": S.METADATA, "contents": S.CONTENTS}[mode]
         self._srv.configure_introspection(self.get_clock(), qos_profile_system_default, state)
 
+    # ------------------------------------------------------------------ robot_description topic
+    def _on_robot_description(self, msg: String):
+        """A URDF on the topic: used when the robot_description parameter is empty (the
+        parameter wins); a change rebuilds the model like a parameter change."""
+        with self._state_lock:
+            old = self._state
+            previous, self._topic_description = self._topic_description, msg.data
+            if str(old.values.get("robot_description") or "").strip():
+                self.get_logger().info("robot_description topic received; the parameter wins")
+                return
+            serving, error = self._try_model(old.values)
+            if serving is None:
+                self._topic_description = previous if old.serving is not None else msg.data
+                self.get_logger().error(f"robot_description topic: model not rebuilt: {error}")
+                return
+            new = self._with_pool(
+                ServingState(serving, "", None, old.log, old.log_error, old.values)
+            )
+            self._publish(old, new)
+
     # ------------------------------------------------------------------ log
-    def _open_log(self, values):
-        if self._log is not None:
-            try:
-                self._log.close()
-            except Exception:
-                pass
-            self._log = None
-        self._log_error = ""
+    def _open_log(self, values, serving: Optional[ServingModel]):
+        """(LogHandle or None, the reason there is none)."""
         if not values["log_enabled"]:
-            self._log_error = "logging disabled (log_enabled=false)"
-            return
+            return None, "logging disabled (log_enabled=false)"
         try:
             from ..solve_log import SolveLog, default_log_dir
         except ImportError as exc:
-            self._log_error = f"solve log unavailable: {exc}"
-            return
-        log_dir = str(values["log_dir"]) or default_log_dir()
+            return None, f"solve log unavailable: {exc}"
+        kwargs = dict(
+            max_file_bytes=int(float(values["log_max_file_mb"]) * 2**20),
+            node_name=self.get_fully_qualified_name(),
+            fsync=bool(values["log_fsync"]),
+        )
+        if "max_total_bytes" in SolveLog.__init__.__code__.co_varnames:
+            kwargs["max_total_bytes"] = int(float(values["log_max_total_mb"]) * 2**20)
         try:
-            self._log = SolveLog(
-                log_dir,
-                max_file_bytes=int(float(values["log_max_file_mb"]) * 2**20),
-                node_name=self.get_fully_qualified_name(),
-                fsync=bool(values["log_fsync"]),
-            )
-        except Exception as exc:  # the log never stops the service
-            self._log = None
-            self._log_error = f"solve log off: {exc}"
-            self.get_logger().error(self._log_error)
-            return
-        if not self._log.ok:
-            self.get_logger().error(f"solve log off: {self._log.message}")
-        else:
-            self.get_logger().info(f"logging solves to {self._log.path}")
-        if self._serving is not None:
-            self._log_model(self._serving)
+            log = SolveLog(str(values["log_dir"]) or default_log_dir(), **kwargs)
+        except Exception as exc:  # noqa: BLE001 - the log never stops the service
+            return None, f"solve log off: {type(exc).__name__}: {exc}"
+        if not log.ok:
+            self.get_logger().error(log.message)
+            return None, log.message
+        self.get_logger().info(f"logging solves to {log.path}")
+        handle = LogHandle(log)
+        if serving is not None:
+            self._log_model(handle, serving)
+        return handle, ""
 
-    def _log_model(self, serving: ServingModel):
+    def _log_model(self, handle: LogHandle, serving: ServingModel):
         try:
-            self._log.log_model(serving.model_id, serving.model.urdf_xml, serving.parameters)
-        except Exception as exc:
+            handle.log.log_model(serving.model_id, serving.model.urdf_xml, serving.parameters)
+        except Exception as exc:  # noqa: BLE001
             self.get_logger().error(f"solve log: could not write the model record: {exc}")
 
     # ------------------------------------------------------------------ joint states
@@ -192,53 +397,58 @@ class LoadoptNode(Node):
             self._joint_state = msg
             self._joint_state_time = time.monotonic()
 
-    def _start_from_joint_states(self, model: RobotModel, stale_s: float):
-        """(q or None, source text, problem text)."""
+    def latest_joint_state(self):
+        """(the latest joint_states message or None, its age in s)."""
         with self._js_lock:
             msg, t = self._joint_state, self._joint_state_time
-        if msg is None:
-            return (
-                None,
-                "ik seeds",
-                "no joint_states received: started from the solver's own IK seeds",
-            )
-        age = time.monotonic() - t
-        if age > stale_s:
-            return (
-                None,
-                "ik seeds",
-                (
-                    f"joint_states are stale ({age:.2f} s old > stale_joint_states_s "
-                    f"{stale_s} s): started from the solver's own IK seeds"
-                ),
-            )
-        try:
-            q = conversions.joint_state_positions(msg, model.joint_names, "joint_states")
-        except LoadoptError as exc:
-            return None, "ik seeds", f"{exc}: started from the solver's own IK seeds"
-        return q, f"joint_states (age {age:.3f} s)", ""
+        return msg, time.monotonic() - t
 
     # ------------------------------------------------------------------ service
-    def _on_request(self, request, response):
-        t0 = time.perf_counter()
-        ctx = {"start_msg": JointState(), "source": "", "task_dict": None}
-        serving = self._serving
-        try:
-            if serving is None:
-                conversions.error_response(
-                    response, Status.MODEL_ERROR, f"no robot model: {self._model_error}"
+    def _admit(self) -> str:
+        """ "" if the request may wait for a solver, else why it is refused (BUSY)."""
+        with self._admit_lock:
+            if self._closing.is_set():
+                return "the node is shutting down"
+            if self._in_service >= self.workers + self.max_queue:
+                return (
+                    f"busy: {self._in_service} requests are solving or waiting (solver_workers "
+                    f"{self.workers} + max_queue {self.max_queue}); try again later"
                 )
-            else:
-                self._solve(request, response, serving, ctx)
-        except LoadoptError as exc:
-            conversions.error_response(response, Status.INVALID_INPUT, str(exc))
-        except Exception as exc:  # never die on a request; one line to the user, details at debug
-            self.get_logger().error(f"internal error: {type(exc).__name__}: {exc}")
-            self.get_logger().debug(traceback.format_exc())
-            conversions.error_response(
-                response, Status.INTERNAL_ERROR, f"internal error: {type(exc).__name__}: {exc}"
-            )
-        self._write_log(request, response, ctx, serving, time.perf_counter() - t0)
+            self._in_service += 1
+            return ""
+
+    def _leave(self) -> None:
+        with self._admit_lock:
+            self._in_service -= 1
+
+    def in_service(self) -> int:
+        with self._admit_lock:
+            return self._in_service
+
+    def _take_state(self) -> ServingState:
+        with self._state_lock:
+            state = self._state
+            if state.log is not None:
+                state.log.acquire()
+        return state
+
+    def _on_request(self, request, response):
+        arrival = time.monotonic()
+        refused = self._admit()
+        if refused:
+            conversions.error_response(response, Status.BUSY, refused)
+            response.log_message = "not logged: refused before solving"
+            self.get_logger().warning(f"status {int(Status.BUSY)}: {refused}")
+            return response
+        try:
+            state = self._take_state()
+            try:
+                self._serve(request, response, state, arrival)
+            finally:
+                if state.log is not None:
+                    state.log.release()
+        finally:
+            self._leave()
         text = f"status {response.status}: {response.message}"
         if response.success:
             self.get_logger().info(text)
@@ -246,130 +456,154 @@ class LoadoptNode(Node):
             self.get_logger().warning(text)
         return response
 
-    def _solve(self, request, response, serving: ServingModel, ctx: dict):
-        """Solve one request into ``response``; ``ctx`` receives the start and task for the log."""
-        model = serving.model
-        values = _values(
-            {
-                n: self.get_parameter(n)
-                for n in (
-                    "objective",
-                    "zeta1",
-                    "zeta2",
-                    "time_budget",
-                    "stale_joint_states_s",
-                    "search_mode",
-                )
-            }
-        )
-        notes = []
-        if len(request.initial.name):
-            q0 = conversions.joint_state_positions(request.initial, model.joint_names, "initial")
-            source = "request.initial"
-        else:
-            q0, source, note = self._start_from_joint_states(
-                model, float(values["stale_joint_states_s"])
+    def _serve(self, request, response, state: ServingState, arrival: float):
+        ctx = RequestContext(arrival=arrival)
+        try:
+            solve_request(self, request, response, state, ctx)
+        except LoadoptError as exc:
+            conversions.error_response(response, Status.INVALID_INPUT, str(exc))
+        except Exception as exc:  # noqa: BLE001 - never die on a request; details at debug
+            self.get_logger().error(f"internal error: {type(exc).__name__}: {exc}")
+            self.get_logger().debug(traceback.format_exc())
+            conversions.error_response(
+                response, Status.INTERNAL_ERROR, f"internal error: {type(exc).__name__}: {exc}"
             )
-            if note:
-                notes.append(note)
-        task, conv_notes = conversions.request_to_task(
-            request,
-            model,
-            default_weights=serving.default_weights,
-            default_objective=values["objective"],
-            zeta1=float(values["zeta1"]),
-            zeta2=float(values["zeta2"]),
-            default_time_budget=float(values["time_budget"]),
-            q_start=q0,
-        )
-        notes += conv_notes
-        start_msg = JointState()
-        if q0 is not None:
-            start_msg = conversions.joint_state_msg(
-                JointState, model.joint_names, q0, None, self.get_clock().now().to_msg()
-            )
-        task_dict = task_to_dict(model, task)
-        # the log's ModelRecord (model_id) holds the URDF once; readers put it back
-        task_dict["robot"].pop("urdf_xml", None)
-        ctx.update(
-            start_msg=start_msg, source=source, task_dict=task_dict, time_budget=task.time_budget
-        )
-        with self._solve_lock:  # the model's pinocchio data is not shared between threads
-            settings = REFERENCE_WITHIN_BUDGET if values["search_mode"] == "reference" else None
-            result = solve(model, task, settings=settings)
-        ctx["evaluations"] = result.evaluations
-        notes.insert(0, f"start: {source}")
-        conversions.fill_response(
-            response, result, self.get_clock().now().to_msg(), "; ".join(notes)
-        )
-        if result.q is not None:
-            names = list(model.joint_names) + list(model.locked_joints)
-            pos = list(result.q) + [float(v) for v in model.locked_joints.values()]
-            eff = (
-                list(result.tau) + [float("nan")] * len(model.locked_joints)
-                if result.tau is not None
-                else None
-            )
-            self._pub.publish(
-                conversions.joint_state_msg(
-                    JointState, names, pos, eff, self.get_clock().now().to_msg()
-                )
-            )
+        response.queue_wait = float(ctx.queue_wait)
+        response.message = conversions.bounded_message(response.message)
+        self._write_log(request, response, ctx, state, time.monotonic() - arrival)
 
-    def _write_log(self, request, response, ctx, serving, wall_s):
-        if self._log is None:
+    def wait_for_solver(self, deadline: float) -> bool:
+        """Take a solver slot before ``deadline`` (monotonic s); False if the budget ran out in
+        the queue or the node is shutting down."""
+        while not self._closing.is_set():
+            left = deadline - time.monotonic()
+            if left <= 0:
+                return False
+            if self._slots.acquire(timeout=min(left, 0.05)):
+                return True
+        return False
+
+    @property
+    def closing(self) -> bool:
+        return self._closing.is_set()
+
+    def release_solver(self) -> None:
+        self._slots.release()
+
+    def publish_proposal(self, msg: JointState) -> None:
+        self._pub.publish(msg)
+
+    def _write_log(self, request, response, ctx: RequestContext, state: ServingState, wall_s):
+        if state.log is None:
             response.logged = False
-            response.log_message = self._log_error or "solve log not open"
+            response.log_message = state.log_error or "solve log not open"
             return
+        log = state.log.log
         stats = {
             "wall_time_s": wall_s,
             "solve_time_s": response.solve_time,
             "status": int(response.status),
-            "evaluations": int(ctx.get("evaluations", 0)),
-            "time_budget": ctx.get("time_budget"),
+            "evaluations": int(ctx.evaluations),
+            "time_budget": ctx.time_budget,
+            "queue_wait_s": ctx.queue_wait,
         }
+        logged_request = ctx.logged_request or request
+        model_id = state.serving.model_id if state.serving else ""
         try:
-            ok = self._log.log_solve(
-                request,
-                response,
-                ctx["start_msg"],
-                ctx["source"],
-                ctx["task_dict"],
-                stats,
-                serving.model_id if serving else "",
+            ok = log.log_solve(
+                logged_request, response, ctx.start_msg, ctx.source, ctx.task_dict, stats, model_id
             )
-        except Exception as exc:
+        except Exception as exc:  # noqa: BLE001
             ok = False
             self.get_logger().error(f"solve log: {exc}")
         response.logged = bool(ok)
-        response.log_message = "" if ok else (self._log.message or "not logged")
-        if not ok and self._log is not None and not self._log.ok:
-            self.get_logger().error(f"solve log off: {self._log.message}")
+        response.log_message = "" if ok else (log.message or "not logged")
+        if ctx.log_note:
+            response.log_message = (response.log_message + "; " + ctx.log_note).lstrip("; ")
+        if not ok and not log.ok:
+            self.get_logger().error(log.message)
 
-    def destroy_node(self):
-        if self._log is not None:
-            try:
-                self._log.close()
-            except Exception:
-                pass
-        return super().destroy_node()
+    # ------------------------------------------------------------------ shutdown
+    def begin_shutdown(self, grace_s: float) -> int:
+        """Refuse new requests, let queued ones give up, wait up to ``grace_s`` for solves in
+        flight; returns how many were still in flight."""
+        self._closing.set()
+        deadline = time.monotonic() + grace_s
+        while self.in_service() and time.monotonic() < deadline:
+            time.sleep(0.02)
+        return self.in_service()
+
+    def close_log(self) -> None:
+        with self._state_lock:
+            state = self._state
+            self._state = ServingState(
+                state.serving, state.model_error, state.pool, None, "node shut down", state.values
+            )
+        if state.log is not None:
+            state.log.retire()
+            if self.in_service():  # a solve past the grace period: its record is lost, not torn
+                state.log.close_now()
+
+
+def _spin(executor, done: threading.Event):
+    try:
+        executor.spin()
+    except Exception:  # noqa: BLE001 - ExternalShutdownException, ShutdownException at exit
+        pass
+    finally:
+        done.set()
+
+
+def _install_signal_handlers(stop: threading.Event):
+    def handler(signum, _frame):
+        stop.set()
+
+    signal.signal(signal.SIGINT, handler)
+    signal.signal(signal.SIGTERM, handler)
+
+
+def _shutdown(node: LoadoptNode, executor, spin_thread: threading.Thread):
+    """Bounded: solves get 2 s, the log is closed with its summary, the executor stops; if ROS
+    teardown still hangs after that, the process exits anyway (nothing is left to lose)."""
+    left = node.begin_shutdown(grace_s=2.0)
+    node.close_log()
+    if left:
+        node.get_logger().warning(f"{left} solves were still running at shutdown")
+    watchdog = threading.Timer(3.0, lambda: os._exit(0))
+    watchdog.daemon = True
+    watchdog.start()
+    try:
+        executor.shutdown(timeout_sec=2.0)
+        spin_thread.join(timeout=1.0)
+        node.destroy_node()
+    except Exception:  # noqa: BLE001 - teardown errors after the log is closed are not fatal
+        pass
+    rclpy.try_shutdown()
 
 
 def main(args=None):
-    rclpy.init(args=args)
-    node = None
+    """Run the node until SIGINT or SIGTERM; exit 0 then, 2 on an invalid start-up value."""
+    stop = threading.Event()
+    _install_signal_handlers(stop)
+    try:
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    except Exception as exc:  # noqa: BLE001 - e.g. an unreadable --params-file
+        print(f"loadopt_node: {type(exc).__name__}: {str(exc).splitlines()[0]}", file=sys.stderr)
+        return 2
     try:
         node = LoadoptNode()
-        executor = MultiThreadedExecutor(num_threads=4)
-        executor.add_node(node)
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
+    except StartupError as exc:
+        print(f"loadopt_node: {exc}", file=sys.stderr)
+        rclpy.try_shutdown()
+        return 2
+    executor = MultiThreadedExecutor(num_threads=node.executor_threads)
+    executor.add_node(node)
+    done = threading.Event()
+    spin_thread = threading.Thread(target=_spin, args=(executor, done), daemon=True)
+    spin_thread.start()
+    while not stop.wait(0.2) and not done.is_set():
         pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
+    _shutdown(node, executor, spin_thread)
     return 0
 
 

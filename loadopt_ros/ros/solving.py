@@ -1,0 +1,179 @@
+"""One request through the node: limits, the queue, the start, the solve, the proposal.
+
+``solve_request(node, request, response, state, ctx)`` uses only the ``ServingState`` the request
+took at its arrival (model copies, parameter values) and the node's slot and publish methods. The
+time budget counts from arrival: the solver gets what the queue left of it, and a request whose
+budget ran out in the queue is answered at once (STATUS_BUSY, the message says so).
+"""
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Optional
+
+from sensor_msgs.msg import JointState
+
+from ..exceptions import InvalidTask, LoadoptError
+from ..result import Status
+from ..search import REFERENCE, solve
+from ..taskfile import task_to_dict
+from . import conversions
+
+MIN_BUDGET = 0.005  # s: a solve needs at least this much of its budget left to start
+
+
+def _reference_settings():
+    from dataclasses import replace
+
+    return replace(REFERENCE, min_budget=0.0)  # the request's budget still holds
+
+
+@dataclass
+class RequestContext:
+    """What the log needs about one request besides the request and the response."""
+
+    arrival: float  # time.monotonic() when the executor took the request
+    queue_wait: float = 0.0  # s until a solver took it
+    start_msg: JointState = field(default_factory=JointState)
+    source: str = ""
+    task_dict: Optional[dict] = None
+    time_budget: Optional[float] = None
+    evaluations: int = 0
+    logged_request: object = None  # a bounded copy when the request broke the limits
+    log_note: str = ""
+    joint_state: object = None  # the latest joint_states at arrival (or None)
+    joint_state_age: float = 0.0  # its age at arrival (s)
+
+
+def trimmed_request(req):
+    """A copy of ``req`` without the arrays and texts that exceed the limits (for the log)."""
+    out = type(req)()
+    out.tcp_pose, out.wrench, out.fixed_axes = req.tcp_pose, req.wrench, req.fixed_axes
+    out.time_budget = req.time_budget
+    for name in ("joint_weight_names", "joint_weights", "axis_tolerance"):
+        value = getattr(req, name)
+        if len(value) <= conversions.MAX_NAMES:
+            setattr(out, name, value)
+    if len(req.objective) <= conversions.MAX_TEXT:
+        out.objective = req.objective
+    if max(len(req.initial.name), len(req.initial.position)) <= conversions.MAX_NAMES:
+        out.initial.name, out.initial.position = req.initial.name, req.initial.position
+    for frame in (out.tcp_pose.header, out.wrench.header):
+        if len(frame.frame_id) > conversions.MAX_TEXT:
+            frame.frame_id = ""
+    return out
+
+
+def requested_budget(request, default_budget: float) -> float:
+    """The request's time budget (s), or the node's default for 0; InvalidTask if bad."""
+    budget = float(request.time_budget)
+    if not math.isfinite(budget) or budget < 0:
+        raise InvalidTask(f"time_budget is {budget}: must be >= 0 s (0 = the node's default)")
+    return budget or float(default_budget)
+
+
+def solve_request(node, request, response, state, ctx: RequestContext) -> None:
+    """Answer ``request`` into ``response`` with ``state``; raises LoadoptError for bad input."""
+    try:
+        conversions.check_request_limits(request)
+    except InvalidTask:
+        ctx.logged_request = trimmed_request(request)
+        ctx.log_note = "the request's oversized fields were left out of the log"
+        raise
+    if state.serving is None:
+        conversions.error_response(
+            response, Status.MODEL_ERROR, f"no robot model: {state.model_error}"
+        )
+        return
+    ctx.joint_state, ctx.joint_state_age = node.latest_joint_state()  # the start at arrival
+    budget = requested_budget(request, state.values["time_budget"])
+    deadline = ctx.arrival + budget
+    if not node.wait_for_solver(deadline - MIN_BUDGET):
+        ctx.queue_wait = time.monotonic() - ctx.arrival
+        conversions.error_response(response, Status.BUSY, _not_started(node, budget, ctx))
+        return
+    ctx.queue_wait = time.monotonic() - ctx.arrival
+    model = state.pool.get(timeout=10.0)
+    try:
+        _solve(node, request, response, state, model, ctx, deadline)
+    finally:
+        state.pool.put(model)
+        node.release_solver()
+
+
+def _not_started(node, budget: float, ctx: RequestContext) -> str:
+    if node.closing:
+        return "not solved: the node is shutting down"
+    return (
+        f"not solved: the time budget {budget:g} s was spent waiting {ctx.queue_wait:.3f} s in "
+        "the queue for a solver (the budget counts from arrival)"
+    )
+
+
+def start_configuration(ctx: RequestContext, request, model, stale_s: float):
+    """(q or None, source text, note): request.initial, else the joint_states that were fresh at
+    the request's arrival, else IK seeds."""
+    if len(request.initial.name):
+        q = conversions.joint_state_positions(request.initial, model.joint_names, "initial")
+        return q, "request.initial", ""
+    msg, age = ctx.joint_state, ctx.joint_state_age
+    seeds = "started from the solver's own IK seeds"
+    if msg is None:
+        return None, "ik seeds", f"no joint_states received: {seeds}"
+    if age > stale_s:
+        return (
+            None,
+            "ik seeds",
+            f"joint_states are stale ({age:.2f} s old > stale_joint_states_s {stale_s} s): "
+            f"{seeds}",
+        )
+    try:
+        q = conversions.joint_state_positions(msg, model.joint_names, "joint_states")
+    except LoadoptError as exc:
+        return None, "ik seeds", f"{exc}: {seeds}"
+    return q, f"joint_states (age {age:.3f} s at arrival)", ""
+
+
+def _solve(node, request, response, state, model, ctx: RequestContext, deadline: float):
+    values, serving = state.values, state.serving
+    q0, source, note = start_configuration(
+        ctx, request, model, float(values["stale_joint_states_s"])
+    )
+    notes = [note] if note else []
+    task, conv_notes = conversions.request_to_task(
+        request,
+        model,
+        default_weights=serving.default_weights,
+        default_objective=values["objective"],
+        zeta1=float(values["zeta1"]),
+        zeta2=float(values["zeta2"]),
+        default_time_budget=float(values["time_budget"]),
+        q_start=q0,
+    )
+    notes += conv_notes
+    task.time_budget = max(MIN_BUDGET, deadline - time.monotonic())  # what the queue left
+    stamp = node.get_clock().now().to_msg()
+    if q0 is not None:
+        ctx.start_msg = conversions.joint_state_msg(JointState, model.joint_names, q0, None, stamp)
+    task_dict = task_to_dict(model, task)
+    task_dict["robot"].pop("urdf_xml", None)  # the log's ModelRecord holds the URDF once
+    ctx.source, ctx.task_dict, ctx.time_budget = source, task_dict, task.time_budget
+    settings = _reference_settings() if values["search_mode"] == "reference" else None
+    result = solve(model, task, settings=settings)
+    ctx.evaluations = int(result.evaluations)
+    notes.insert(0, f"start: {source}")
+    if ctx.queue_wait > 0.01:
+        notes.append(f"waited {ctx.queue_wait:.3f} s in the queue")
+    conversions.fill_response(response, result, node.get_clock().now().to_msg(), "; ".join(notes))
+    if result.q is not None:
+        node.publish_proposal(_proposal(model, result, node.get_clock().now().to_msg()))
+
+
+def _proposal(model, result, stamp) -> JointState:
+    """The proposal on ~/best_configuration: free and locked joints (locked loads NaN)."""
+    names = list(model.joint_names) + list(model.locked_joints)
+    pos = list(result.q) + [float(v) for v in model.locked_joints.values()]
+    eff = None
+    if result.tau is not None:
+        eff = list(result.tau) + [float("nan")] * len(model.locked_joints)
+    return conversions.joint_state_msg(JointState, names, pos, eff, stamp)
