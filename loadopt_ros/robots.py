@@ -122,12 +122,15 @@ NODE_KEYS = (NODE_NAME, "/" + NODE_NAME, "/**/" + NODE_NAME, "/**")
 def parameters_from_file(path, what: str = "") -> dict:
     """The node's ``ros__parameters`` in a ROS 2 parameter file, flat (dotted names).
 
-    The node's entry may be keyed ``loadopt_node``, ``/loadopt_node``, ``/**/loadopt_node`` or
-    ``/**``."""
+    The node's entry may be keyed ``loadopt_node``, ``/loadopt_node``, ``/**/loadopt_node``,
+    ``/**`` or ``/<namespace>/loadopt_node`` (as ``ros2 param dump`` writes it)."""
     try:
         with open(path) as f:
             doc = yaml.safe_load(f)
-        key = next(k for k in NODE_KEYS if isinstance(doc, dict) and k in doc)
+        keys = (
+            [k for k in doc if str(k).endswith("/" + NODE_NAME)] if isinstance(doc, dict) else []
+        )
+        key = next(k for k in (*NODE_KEYS, *keys) if isinstance(doc, dict) and k in doc)
         params = doc[key]["ros__parameters"]
     except StopIteration:
         raise ModelError(

@@ -5,7 +5,10 @@
 
 The call asks for the TCP pose of a fixed, generic start configuration (40 % of every joint range),
 the start itself as ``initial``, and a push of 5 N along base x. Loopback-only DDS, a private
-domain.
+domain id in 1..100 (``domain_coordinator``), the parameter file read as rcl reads it
+(``rclpy.parameter.parameter_dict_from_yaml_file``; a ``ros2 param dump`` file keyed
+``/<ns>/loadopt_node`` starts the node in that namespace), and the demo's temporary log folder
+removed at the end (``--keep-log`` keeps it).
 """
 
 import argparse
@@ -27,12 +30,33 @@ def main():
     )
     ap.add_argument("--params-file", default=str(REPO / "config" / "yumi_right.yaml"))
     ap.add_argument("--push", type=float, default=5.0, help="force along base x (N)")
+    ap.add_argument("--keep-log", action="store_true", help="keep the temporary log folder")
     args = ap.parse_args()
 
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = os.environ.get(
         "ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST"
     )
-    os.environ.setdefault("ROS_DOMAIN_ID", str(200 + os.getpid() % 30))
+    if "ROS_DOMAIN_ID" in os.environ:
+        return run(args)
+    import domain_coordinator
+
+    with domain_coordinator.domain_id() as domain:
+        os.environ["ROS_DOMAIN_ID"] = str(domain)
+        return run(args)
+
+
+def run(args):
+    log_dir = tempfile.mkdtemp(prefix="loadopt-demo-")
+    try:
+        return demo(args, log_dir)
+    finally:
+        if args.keep_log:
+            print(f"[demo] log kept in {log_dir}")
+        else:
+            shutil.rmtree(log_dir, ignore_errors=True)
+
+
+def demo(args, log_dir):
 
     import numpy as np
     import rclpy
@@ -40,22 +64,26 @@ def main():
     from loadopt_interfaces.srv import ComputeBestConfiguration
     from loadopt_ros.ros.conversions import request_message
     from loadopt_ros.ros.node import model_from_parameters
-    from loadopt_ros.robots import parameters_from_file
+    from loadopt_ros.ros.params import parameters_from_yaml
 
-    model = model_from_parameters(parameters_from_file(args.params_file))
+    values, namespace = parameters_from_yaml(args.params_file)
+    model = model_from_parameters(values)
     q0 = model.lower + 0.4 * (model.upper - model.lower)
     q0 = np.where(np.isfinite(q0), q0, 0.3)
     pos, quat = model.tcp_pose(q0)
 
-    log_dir = tempfile.mkdtemp(prefix="loadopt-demo-")
     exe = shutil.which("loadopt_node")
-    cmd = ([exe] if exe else [sys.executable, "-m", "loadopt_ros.ros.node"]) + [
-        "--ros-args",
-        "--params-file",
-        args.params_file,
-        "-p",
-        f"log_dir:={log_dir}",
-    ]
+    cmd = (
+        ([exe] if exe else [sys.executable, "-m", "loadopt_ros.ros.node"])
+        + [
+            "--ros-args",
+            "--params-file",
+            args.params_file,
+            "-p",
+            f"log_dir:={log_dir}",
+        ]
+        + (["-r", f"__ns:={namespace}"] if namespace else [])
+    )
     print(
         f"[demo] starting: {' '.join(cmd)}  (ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']}, "
         f"ROS_AUTOMATIC_DISCOVERY_RANGE={os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE']})",
@@ -67,7 +95,7 @@ def main():
     try:
         client_node = rclpy.create_node("loadopt_demo_client")
         cli = client_node.create_client(
-            ComputeBestConfiguration, "/loadopt_node/compute_best_configuration"
+            ComputeBestConfiguration, f"{namespace}/loadopt_node/compute_best_configuration"
         )
         deadline = time.monotonic() + 60
         while not cli.wait_for_service(timeout_sec=0.5):

@@ -1,11 +1,10 @@
 """Test harness: loopback-only DDS, a private ROS_DOMAIN_ID per test run, nodes in their own
 process.
 
-Every test run holds an exclusive lock on one domain id (``/tmp/loadopt-ros-domain-<id>.lock``), so
-parallel runs on one machine never see each other; ``LOADOPT_TEST_DOMAIN_ID`` forces one.
+Every test run holds one domain id in 1..100 (``domain_coordinator``: a bound loopback port per
+id), so parallel runs on one machine never see each other; ``LOADOPT_TEST_DOMAIN_ID`` forces one.
 """
 
-import fcntl
 import os
 import shutil
 import signal
@@ -17,30 +16,25 @@ from pathlib import Path
 import pytest
 
 REPO = Path(__file__).resolve().parent.parent
-DOMAIN_RANGE = range(101, 200)
-_domain_lock = None
+_domain = None  # the domain_coordinator context, held until this process exits
 
 
 def _claim_domain_id() -> int:
-    global _domain_lock
+    """A ROS_DOMAIN_ID in 1..100 (inside the documented 0-101 range) that no other process on this
+    machine holds: ``domain_coordinator.domain_id()`` (from launch_testing) keeps a loopback port
+    bound for as long as the id is in use."""
+    global _domain
     forced = os.environ.get("LOADOPT_TEST_DOMAIN_ID")
     if forced:
         return int(forced)
-    start = os.getpid() % len(DOMAIN_RANGE)
-    ids = list(DOMAIN_RANGE)[start:] + list(DOMAIN_RANGE)[:start]
-    for domain in ids:
-        fh = open(f"/tmp/loadopt-ros-domain-{domain}.lock", "w")
-        try:
-            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            fh.close()
-            continue
-        _domain_lock = fh  # held until this process exits
-        return domain
-    raise RuntimeError(f"no free ROS_DOMAIN_ID in {DOMAIN_RANGE}")
+    import domain_coordinator
+
+    _domain = domain_coordinator.domain_id()
+    return _domain.__enter__()
 
 
 def pytest_configure(config):
+    config.addinivalue_line("markers", "slow: heavier reliability tests (run by make test and CI)")
     # Before any rclpy.init in this process or any node we start.
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     os.environ["ROS_DOMAIN_ID"] = str(_claim_domain_id())

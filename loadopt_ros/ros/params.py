@@ -245,9 +245,12 @@ def shown(values, limit: int = MAX_SHOWN) -> str:
     return f"[{text}" + (f", …({more} more)]" if more > 0 else "]")
 
 
-def _plain(v):
+def _plain(v, text_limit: int = 64):
+    """A numpy scalar as a Python number; a string cut to ``text_limit`` characters."""
     if isinstance(v, str):
-        return v if len(v) <= 64 else v[:64] + f"…({len(v) - 64} more characters)"
+        if len(v) <= text_limit:
+            return v
+        return v[:text_limit] + f"…({len(v) - text_limit} more characters)"
     return v.item() if hasattr(v, "item") else v
 
 
@@ -382,10 +385,11 @@ def _count_joints(xml: str, max_joints: int, source: str) -> int:
 
 
 def read_urdf_file(path: str, max_bytes: int) -> str:
-    """The text of a regular file of at most ``max_bytes``. One error text whether the file is
-    missing, unreadable, not a regular file or too large (a peer learns nothing about files)."""
+    """The text of a regular file of 1 to ``max_bytes`` bytes (files of /proc report 0 and are
+    never read). One error text whether the file is missing, unreadable, not a regular file, too
+    large or not URDF XML: a peer learns only whether a path holds a URDF."""
     refused = ModelError(
-        f"robot_model {_plain(path)!r} is neither a shipped robot model nor a readable regular "
+        f"robot_model {_plain(path, 256)!r} is neither a shipped robot model nor a readable regular "
         f"URDF file of at most max_urdf_bytes {max_bytes}"
     )
     try:
@@ -394,12 +398,16 @@ def read_urdf_file(path: str, max_bytes: int) -> str:
         raise refused from None
     try:
         info = os.fstat(fd)
-        if not stat.S_ISREG(info.st_mode) or info.st_size > max_bytes:
+        if not stat.S_ISREG(info.st_mode) or not 0 < info.st_size <= max_bytes:
             raise refused
         data = os.read(fd, max_bytes + 1)
-        if len(data) > max_bytes:
+        if len(data) > max_bytes or not data.lstrip().startswith(b"<"):
             raise refused
-        return data.decode("utf-8")
+        text = data.decode("utf-8")
+        _count_joints(text, 2**31, "robot_model")  # well-formed XML, else the same refusal
+        return text
+    except ModelError:
+        raise refused from None
     except (OSError, UnicodeDecodeError):
         raise refused from None
     finally:
@@ -578,7 +586,9 @@ def model_from_parameters(parameters: Dict[str, object]) -> RobotModel:
 def probe_log_dir(log_dir: str) -> str:
     """ "" if ``log_dir`` is (or can be made) a folder this process can create files in, else the
     reason, naming the value. Creates the folder and one temporary file, removed at once."""
-    where = f"log_dir {_plain(log_dir)!r}"
+    where = f"log_dir {_plain(log_dir, 256)!r}"
+    if os.path.lexists(log_dir) and not os.path.isdir(log_dir):
+        return f"{where} is not a folder"
     try:
         os.makedirs(log_dir, exist_ok=True)
     except OSError as exc:
@@ -593,3 +603,26 @@ def probe_log_dir(log_dir: str) -> str:
     except OSError as exc:
         return f"{where} is not writable: {exc.strerror or exc}"
     return ""
+
+
+# ---------------------------------------------------------------------------- parameter files
+def parameters_from_yaml(path) -> Tuple[Dict[str, object], str]:
+    """(flat parameter values, namespace) of a ROS 2 parameter file, read the way rcl reads it
+    (``rclpy.parameter.parameter_dict_from_yaml_file``: every node entry of the file, ``/**``
+    first). The namespace is that of the file's ``/<ns>/loadopt_node`` entry ("" if none), as
+    ``ros2 param dump`` writes it, so that a node started in it gets the file's values."""
+    import yaml
+    from rclpy.parameter import parameter_dict_from_yaml_file, parameter_value_to_python
+
+    msgs = parameter_dict_from_yaml_file(str(path), use_wildcard=True)
+    values = {name: parameter_value_to_python(m.value) for name, m in msgs.items()}
+    with open(path) as f:
+        keys = [k for k in (yaml.safe_load(f) or {}) if str(k).endswith("/" + NODE_NAME)]
+    namespace = ""
+    if keys and "*" not in keys[0]:
+        namespace = keys[0][: -len(NODE_NAME) - 1]
+    return raw_values({k: _Value(v) for k, v in values.items()}), namespace
+
+
+class _Value(NamedTuple):
+    value: object
