@@ -430,3 +430,176 @@ def test_service_introspection_is_configurable(start_node, ros):
     finally:
         ex.shutdown()
         sub_node.destroy_node()
+
+
+# ------------------------------------------------------------------ issue 13: conventions
+def _spin_for(ros_node, seconds, until=lambda: False):
+    from rclpy.executors import SingleThreadedExecutor
+
+    ex = SingleThreadedExecutor()
+    ex.add_node(ros_node)
+    deadline = time.monotonic() + seconds
+    while time.monotonic() < deadline and not until():
+        ex.spin_once(timeout_sec=0.05)
+    ex.shutdown()
+
+
+def test_best_effort_joint_states_publisher_is_used_as_the_start(yumi_node, yumi_model, ros):
+    from rclpy.qos import qos_profile_sensor_data
+
+    model = yumi_model
+    q_pub = generic_q(model, 0.42)
+    pub_node = ros.create_node("test_js_best_effort")
+    pub = pub_node.create_publisher(
+        JointState, yumi_node.topic("joint_states"), qos_profile_sensor_data
+    )
+    msg = JointState(name=list(model.joint_names), position=[float(v) for v in q_pub])
+    stop = threading.Event()
+
+    def publish():
+        while not stop.is_set():
+            pub.publish(msg)
+            time.sleep(0.02)
+
+    th = threading.Thread(target=publish, daemon=True)
+    th.start()
+    try:
+        time.sleep(1.0)
+        resp = yumi_node.call(make_request(model, q_pub))
+    finally:
+        stop.set()
+        th.join()
+        pub_node.destroy_node()
+    assert "start: joint_states" in resp.message, resp.message
+    assert resp.initial_cost == pytest.approx(rms_cost(model, q_pub, [5, 0, 0, 0, 0, 0]), rel=1e-6)
+
+
+def test_model_from_transient_local_robot_description_topic(start_node, ros):
+    from rclpy.qos import DurabilityPolicy, QoSProfile
+    from std_msgs.msg import String
+
+    info = model_info("gantry")
+    urdf = info.urdf_path.read_text()
+    latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    pub_node = ros.create_node("test_rsp_like")
+    pub = pub_node.create_publisher(String, "/rd0/robot_description", latched)
+    pub.publish(String(data=urdf))  # before the node exists, as robot_state_publisher does
+    try:
+        node = start_node("-p", "robot_model:=''", "-p", f"tcp_frame:={info.tcp_frame}", ns="rd0")
+        model = RobotModel.from_urdf(urdf, tcp_frame=info.tcp_frame)
+        q0 = generic_q(model)
+        deadline = time.monotonic() + 10
+        while True:
+            r = node.call(make_request(model, q0, initial=q0))
+            if r.status != Srv.Response.STATUS_MODEL_ERROR or time.monotonic() > deadline:
+                break
+            time.sleep(0.2)
+        assert r.success, r.message
+        assert list(r.configuration.name) == list(model.joint_names)
+        # a change on the topic rebuilds the model, like a parameter change
+        ur = model_info("ur5e_track")
+        res = node.set_parameters([Parameter("tcp_frame", value=ur.tcp_frame)])
+        assert not res[0].successful  # the gantry URDF has no such frame: rejected, still gantry
+        pub.publish(String(data=ur.urdf_path.read_text()))
+        time.sleep(1.0)
+        res = node.set_parameters([Parameter("tcp_frame", value=ur.tcp_frame)])
+        assert res[0].successful, res[0].reason
+        urm = RobotModel.from_urdf(str(ur.urdf_path), tcp_frame=ur.tcp_frame)
+        q1 = generic_q(urm)
+        r = node.call(make_request(urm, q1, initial=q1))
+        assert list(r.configuration.name) == list(urm.joint_names), r.message
+    finally:
+        pub_node.destroy_node()
+
+
+def test_late_subscriber_gets_the_last_proposal(yumi_node, yumi_model, ros):
+    from rclpy.qos import DurabilityPolicy, QoSProfile
+
+    q0 = generic_q(yumi_model, 0.38)
+    resp = yumi_node.call(make_request(yumi_model, q0, initial=q0))
+    assert resp.success
+    got = []
+    late = ros.create_node("test_late_rviz")
+    qos = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    late.create_subscription(JointState, yumi_node.topic("~/best_configuration"), got.append, qos)
+    _spin_for(late, 5.0, until=lambda: bool(got))
+    late.destroy_node()
+    assert got, "a late transient-local subscriber got no proposal"
+    np.testing.assert_allclose(got[-1].position[: yumi_model.nq], resp.configuration.position)
+
+
+def test_integer_values_accepted_for_double_parameters(start_node, yumi_model):
+    node = start_node(
+        "--params-file", str(REPO / "config" / "yumi_right.yaml"), "-p", "time_budget:=2"
+    )
+    res = node.set_parameters([Parameter("zeta1", Parameter.Type.INTEGER, 0)])
+    assert res[0].successful, res[0].reason
+    res = node.set_parameters([Parameter("payload_com", Parameter.Type.INTEGER_ARRAY, [0, 0, 1])])
+    assert res[0].successful, res[0].reason
+    res = node.set_parameters([Parameter("time_budget", Parameter.Type.BOOL, True)])
+    assert not res[0].successful and "must be a number" in res[0].reason
+    q0 = generic_q(yumi_model)
+    r = node.call(make_request(yumi_model, q0, initial=q0))
+    assert r.success, r.message
+
+
+def test_descriptors_have_ranges_and_read_only(yumi_node):
+    from rcl_interfaces.srv import DescribeParameters
+
+    cli = yumi_node.client_node.create_client(
+        DescribeParameters, f"{yumi_node.fqn}/describe_parameters"
+    )
+    assert cli.wait_for_service(timeout_sec=10)
+    fut = cli.call_async(DescribeParameters.Request(names=["time_budget", "max_queue", "zeta1"]))
+    yumi_node.spin_until(fut, 10)
+    d = {x.name: x for x in fut.result().descriptors}
+    yumi_node.client_node.destroy_client(cli)
+    assert d["time_budget"].floating_point_range[0].to_value == 3600.0
+    assert d["max_queue"].read_only and d["max_queue"].integer_range[0].to_value == 1000
+    assert not d["zeta1"].read_only and d["zeta1"].floating_point_range[0].from_value == 0.0
+
+
+@pytest.mark.parametrize(
+    "args, text",
+    [
+        (["-p", "zeta1:=-1.0"], "zeta1 out of range"),
+        (["-p", "zeta1:=9.0"], "leaves no position range"),
+        (["-p", "time_budget:=fast"], "time_budget"),
+        (["-p", "max_queue:=-3"], "max_queue"),
+        (["-p", "objective:=least"], "objective 'least'"),
+    ],
+)
+def test_invalid_startup_value_exits_nonzero_with_one_line(args, text, tmp_path):
+    import subprocess
+
+    from conftest import node_command
+
+    out = subprocess.run(
+        node_command() + ["--ros-args", "-p", f"log_dir:={tmp_path}"] + args,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    lines = [x for x in out.stderr.splitlines() if x.strip()]
+    assert out.returncode != 0
+    assert len(lines) == 1 and text in lines[0], out.stderr
+    assert "Traceback" not in out.stderr + out.stdout
+
+
+def test_param_dump_style_file_works(start_node, tmp_path):
+    from loadopt_ros.robots import parameters_from_file
+    from loadopt_ros.ros.params import parameters_from_yaml
+
+    src = (REPO / "config" / "ur5e_track.yaml").read_text()
+    dumped = tmp_path / "dump.yaml"
+    # `ros2 param dump` keys the entry with the node's full name
+    dumped.write_text(src.replace("/**/loadopt_node:", "/left_arm/loadopt_node:"))
+    assert "/left_arm/loadopt_node:" in dumped.read_text()
+    values, ns = parameters_from_yaml(dumped)
+    assert ns == "/left_arm" and values["tcp_frame"] == model_info("ur5e_track").tcp_frame
+    assert parameters_from_file(dumped)["tcp_frame"] == values["tcp_frame"]
+    node = start_node("--params-file", str(dumped), ns="left_arm")
+    ur = shipped_model("ur5e_track")
+    q = generic_q(ur)
+    r = node.call(make_request(ur, q, initial=q))
+    assert r.success and list(r.configuration.name) == list(ur.joint_names), r.message

@@ -342,14 +342,21 @@ class LoadoptNode(Node):
         parameter wins); a change rebuilds the model like a parameter change."""
         with self._state_lock:
             old = self._state
-            previous, self._topic_description = self._topic_description, msg.data
+            self._topic_description = msg.data  # kept: a later parameter change builds with it
             if str(old.values.get("robot_description") or "").strip():
                 self.get_logger().info("robot_description topic received; the parameter wins")
                 return
             serving, error = self._try_model(old.values)
+            if serving is not None:
+                try:
+                    check_zeta1(serving.model, float(old.values["zeta1"]))
+                except LoadoptError as exc:
+                    serving, error = None, str(exc)
             if serving is None:
-                self._topic_description = previous if old.serving is not None else msg.data
-                self.get_logger().error(f"robot_description topic: model not rebuilt: {error}")
+                self.get_logger().error(
+                    f"robot_description topic: model not rebuilt, the previous one keeps "
+                    f"serving: {error}"
+                )
                 return
             new = self._with_pool(
                 ServingState(serving, "", None, old.log, old.log_error, old.values)
@@ -596,6 +603,9 @@ def main(args=None):
         print(f"loadopt_node: {exc}", file=sys.stderr)
         rclpy.try_shutdown()
         return 2
+    # waiting requests, BUSY answers and the executor get the GIL from a running (Python) solve
+    # every 1 ms instead of 5 ms: docs/reliability.md measures what this bounds
+    sys.setswitchinterval(0.001)
     executor = MultiThreadedExecutor(num_threads=node.executor_threads)
     executor.add_node(node)
     done = threading.Event()

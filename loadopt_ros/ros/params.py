@@ -389,8 +389,8 @@ def read_urdf_file(path: str, max_bytes: int) -> str:
     never read). One error text whether the file is missing, unreadable, not a regular file, too
     large or not URDF XML: a peer learns only whether a path holds a URDF."""
     refused = ModelError(
-        f"robot_model {_plain(path, 256)!r} is neither a shipped robot model nor a readable regular "
-        f"URDF file of at most max_urdf_bytes {max_bytes}"
+        f"robot_model {_plain(path, 256)!r} is neither a shipped robot model nor a readable "
+        f"regular URDF file of at most max_urdf_bytes {max_bytes}"
     )
     try:
         fd = os.open(os.path.expanduser(path), os.O_RDONLY | os.O_NONBLOCK | os.O_NOCTTY)
