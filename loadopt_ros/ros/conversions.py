@@ -10,6 +10,7 @@ per-element work (``MAX_NAMES`` entries, ``MAX_TEXT`` characters), and messages 
 ``params.MAX_SHOWN`` values of any input ("…(N more)").
 """
 
+import re
 from typing import List, Optional, Sequence
 
 import numpy as np
@@ -68,8 +69,13 @@ def _no_duplicates(what: str, names: Sequence[str]) -> None:
         raise InvalidTask(f"{what} names a joint more than once: {shown(dup)}")
 
 
+_NUMPY_REPR = re.compile(r"np\.(?:float|int|uint|bool)\w*\(([^()]*)\)")
+
+
 def bounded_message(text: str, limit: int = MAX_MESSAGE) -> str:
-    """``text`` cut to ``limit`` characters, saying how many were left out."""
+    """``text`` without numpy reprs (``np.float64(0.5)`` -> ``0.5``), cut to ``limit``
+    characters, saying how many were left out."""
+    text = re.sub(r"np\.(True|False)_", r"\1", _NUMPY_REPR.sub(r"\1", text))
     if len(text) <= limit:
         return text
     return text[:limit] + f"…({len(text) - limit} more characters)"
