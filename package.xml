@@ -8,17 +8,30 @@
   <maintainer email="maintainers@loadopt.dev">loadopt_ros maintainers</maintainer>
   <license>Apache-2.0</license>
 
+  <!-- ROS packages (rosdep keys = package names) -->
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
-  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>service_msgs</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
   <exec_depend>loadopt_interfaces</exec_depend>
+  <!-- Python libraries (rosdep keys as in rosdistro's python.yaml; the versions this package is
+       tested with are pinned in requirements.lock: pin, numpy, scipy, pyyaml, mcap,
+       mcap-ros2-support). Where your rosdep has no key for the MCAP libraries, install them with
+       pip as the README says. -->
   <exec_depend>pinocchio</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-mcap</exec_depend>
+  <exec_depend>python3-mcap-ros2-support</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-rosbags</test_depend>
+  <test_depend>launch_testing</test_depend>  <!-- domain_coordinator: private test domain ids -->
+  <test_depend>ament_index_python</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

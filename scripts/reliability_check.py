@@ -147,20 +147,25 @@ def run_clients(rclpy, srv, model, clients, per_client, budget):
 
 
 def section_load(rclpy, tmp, model):
+    """Latency from send to answer (s), and how far queue wait + solve time went past the
+    budget; ``reference`` search runs every solve to its budget."""
     print(
-        "\n| clients x requests | workers | answered | lost | BUSY | p50 / p95 / max latency (s)"
-        " | max(queue_wait + solve_time) - budget (s) |"
+        "\n| clients x requests (budget 0.5 s) | workers | answered | lost | BUSY |"
+        " p50 / p95 / max latency (s) | max(queue_wait + solve_time) - budget (s) |"
     )
     print("|---|---|---|---|---|---|---|")
-    for clients, per, workers in ((1, 50, 1), (4, 50, 1), (4, 50, 2)):
-        node = Node(tmp, "--params-file", YUMI, "-p", f"solver_workers:={workers}")
+    rows = [(1, 50, 1, "default"), (4, 50, 1, "default"), (4, 50, 2, "default")]
+    rows += [(1, 20, 1, "reference"), (4, 20, 1, "reference"), (4, 20, 2, "reference")]
+    for clients, per, workers, mode in rows:
+        args = ["-p", f"solver_workers:={workers}", "-p", f"search_mode:={mode}"]
+        node = Node(tmp, "--params-file", YUMI, *args)
         lat, resps, lost = run_clients(rclpy, node.srv, model, clients, per, 0.5)
         node.stop()
         busy = sum(r.status == 13 for r in resps)
         over = max(r.queue_wait + r.solve_time for r in resps) - 0.5
         p50, p95, pmax = np.percentile(lat, 50), np.percentile(lat, 95), lat.max()
         print(
-            f"| {clients} x {per} (budget 0.5 s) | {workers} | {len(resps)} | {lost} | {busy} |"
+            f"| {clients} x {per}, {mode} search | {workers} | {len(resps)} | {lost} | {busy} |"
             f" {p50:.3f} / {p95:.3f} / {pmax:.3f} | {over:+.3f} |"
         )
 
