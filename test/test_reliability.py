@@ -77,11 +77,21 @@ class Caller:
         self.ex = SingleThreadedExecutor()
         self.ex.add_node(self.node)
         assert self.client.wait_for_service(timeout_sec=20)
-        time.sleep(0.5)  # the node discovers our response reader
+        time.sleep(1.0)  # the node discovers our response reader
+        self.resent = 0
 
-    def call(self, req, timeout=30.0):
+    def call(self, req, timeout=30.0, resend_after=10.0):
+        """The answer, or None. Like conftest's NodeHandle.call, a request is sent once more if
+        no answer came within ``resend_after`` s (Fast DDS can drop a response while the node has
+        not yet discovered this client's response reader); ``resent`` counts it."""
         fut = self.client.call_async(req)
-        self.ex.spin_until_future_complete(fut, timeout_sec=timeout)
+        self.ex.spin_until_future_complete(fut, timeout_sec=min(timeout, resend_after))
+        if not fut.done() and timeout > resend_after:
+            self.resent += 1
+            print("no answer within 10 s: sent once more")
+            self.client.remove_pending_request(fut)
+            fut = self.client.call_async(req)
+            self.ex.spin_until_future_complete(fut, timeout_sec=timeout - resend_after)
         return fut.result() if fut.done() else None
 
     def close(self):
@@ -318,6 +328,7 @@ def test_12_sigint_after_200_solves_exits_0_within_5_s_ten_times(ros, tmp_path):
         )
         c = Caller(ros, f"/{ns}/loadopt_node/compute_best_configuration", f"sig{run}")
         answered = sum(c.call(req) is not None for _ in range(200))
+        resent = c.resent
         c.close()
         t0 = time.monotonic()
         proc.proc.send_signal(sig)
@@ -328,7 +339,7 @@ def test_12_sigint_after_200_solves_exits_0_within_5_s_ten_times(ros, tmp_path):
         times.append(time.monotonic() - t0)
         out = proc.output()
         proc.stop()
-        assert answered == 200
+        assert answered == 200 and resent <= 1, (answered, resent)
         assert code == 0, f"run {run}: exit {code} after {times[-1]:.2f} s\n{out}"
         assert "Traceback" not in out and "RCLError" not in out, out
     print(f"exit after SIGINT/SIGTERM: max {max(times):.2f} s over 10 runs of 200 solves")
@@ -361,8 +372,9 @@ def test_13_oversized_requests_are_refused_and_bounded_in_log_and_message(start_
 def test_14_budget_counts_from_arrival(start_node, ros):
     node = start_node("--params-file", "config/yumi.yaml", "-p", "search_mode:=reference")
     model = model_from_parameters(load_parameters("yumi"))
-    long_req = request_for(model, budget=1.5, fixed_axes=[True, False, False, False, True, True])
-    long_req.objective = "max"
+    # rotation free, rms, reference search: ~2.9 s of a 3 s budget on the test machine
+    long_req = request_for(model, budget=3.0, fixed_axes=[True, True, True, False, False, False])
+    long_req.objective = "rms"
     c1, c2 = Caller(ros, node.srv_name, "long"), Caller(ros, node.srv_name, "short")
     f_long = c1.client.call_async(long_req)
     time.sleep(0.2)
@@ -372,9 +384,14 @@ def test_14_budget_counts_from_arrival(start_node, ros):
     c1.ex.spin_until_future_complete(f_long, timeout_sec=30)
     c1.close()
     c2.close()
-    print(f"0.2 s request behind a 1.5 s solve: answered after {latency:.3f} s: {r_short.message}")
-    assert r_short.status == S.STATUS_BUSY and "spent waiting" in r_short.message
-    # what bounds it: the GIL (the 1.5 s solve is Python) and DDS; docs/reliability.md measures it
-    assert 0.15 < r_short.queue_wait < 0.35 and latency < 0.8
     r_long = f_long.result()
-    assert r_long.solve_time <= 1.5 + 0.3, r_long.solve_time
+    print(
+        f"0.2 s request behind a {r_long.solve_time:.2f} s solve: answered after {latency:.3f} s: "
+        f"{r_short.message}"
+    )
+    assert r_short.status == S.STATUS_BUSY and "spent waiting" in r_short.message
+    # answered when its budget ran out, not when the long solve ended (before: 1.4 s after it
+    # was sent); what bounds it (the GIL shared with the running solve, DDS): docs/reliability.md
+    assert 0.15 < r_short.queue_wait < 0.4 and latency < 1.0
+    assert r_long.solve_time > latency + 0.5, (r_long.solve_time, latency)
+    assert r_long.solve_time <= 3.0 + 0.3, r_long.solve_time

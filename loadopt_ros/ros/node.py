@@ -193,10 +193,9 @@ class LoadoptNode(Node):
                 check_zeta1(serving.model, float(values["zeta1"]))
             except LoadoptError as exc:
                 raise StartupError(f"invalid parameter: {exc}") from None
-        if values["log_dir"]:
-            problem = probe_log_dir(str(values["log_dir"]))
-            if problem:
-                raise StartupError(f"invalid parameter: {problem}")
+        # an unusable log folder at start-up keeps the service up with logging off (the log
+        # never stops the service; every response says why it was not logged); a change to one
+        # at run time is refused
         log, log_error = self._open_log(values, serving)
         self._state = ServingState(
             serving, error if serving is None else "", None, log, log_error, values
