@@ -12,6 +12,7 @@ the result topic. Results go into docs/benchmarks.md, section "Node round trip".
 
 import argparse
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -28,7 +29,6 @@ BEGIN, END = "<!-- node-bench:begin -->", "<!-- node-bench:end -->"
 
 def run(quick=False, log=True, fsync=True):
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    os.environ.setdefault("ROS_DOMAIN_ID", str(230 - os.getpid() % 20))
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.parameter import Parameter
@@ -121,6 +121,7 @@ def run(quick=False, log=True, fsync=True):
                     proc.wait(10)
                 except subprocess.TimeoutExpired:
                     proc.kill()
+                shutil.rmtree(log_dir, ignore_errors=True)  # the bench leaves no folder behind
     finally:
         ex.shutdown()
         client_node.destroy_node()
@@ -192,7 +193,14 @@ def main(argv=None):
         "--no-write", action="store_true", help="print only, leave docs/benchmarks.md alone"
     )
     args = ap.parse_args(argv)
-    rows = run(args.quick, log=not args.no_log, fsync=not args.no_fsync)
+    if "ROS_DOMAIN_ID" in os.environ:
+        rows = run(args.quick, log=not args.no_log, fsync=not args.no_fsync)
+    else:  # a private domain id in 1..100 (inside the documented 0-101 range)
+        import domain_coordinator
+
+        with domain_coordinator.domain_id() as domain:
+            os.environ["ROS_DOMAIN_ID"] = str(domain)
+            rows = run(args.quick, log=not args.no_log, fsync=not args.no_fsync)
     section = summarise(rows, args.quick)
     print(section)
     if not args.no_write:
