@@ -603,3 +603,47 @@ def test_param_dump_style_file_works(start_node, tmp_path):
     q = generic_q(ur)
     r = node.call(make_request(ur, q, initial=q))
     assert r.success and list(r.configuration.name) == list(ur.joint_names), r.message
+
+
+def test_demo_leaves_no_log_folder_behind(tmp_path):
+    import os
+    import subprocess
+    import sys
+
+    env = dict(os.environ, TMPDIR=str(tmp_path))
+    out = subprocess.run(
+        [sys.executable, str(REPO / "scripts" / "demo.py")],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env=env,
+    )
+    assert out.returncode == 0, out.stdout + out.stderr
+    assert "logged: True" in out.stdout
+    assert not list(tmp_path.glob("loadopt-demo-*")), list(tmp_path.iterdir())
+
+
+def test_readme_parameter_table_matches_the_node():
+    """Every declared parameter is in the README's table, with the node's default."""
+    from loadopt_ros.ros.params import PARAMETERS
+
+    rows = {}
+    for line in (REPO / "README.md").read_text().splitlines():
+        cells = [c.strip() for c in line.split("|")[1:-1]]
+        if len(cells) == 3 and cells[0].startswith("`"):
+            names = [n.strip("` ") for n in cells[0].split(",")]
+            defaults = [d.strip("` ") for d in cells[1].split("`,")]
+            for i, n in enumerate(names):
+                rows[n] = (defaults[i] if len(defaults) == len(names) else cells[1], cells[2])
+    missing = sorted(set(PARAMETERS) - set(rows))
+    assert not missing, f"README lacks the parameters {missing}"
+    for name, spec in PARAMETERS.items():
+        shown = rows[name][0].strip("` ")
+        default = spec.default
+        if isinstance(default, bool):
+            assert shown == str(default).lower(), (name, shown)
+        elif isinstance(default, (int, float)):
+            assert float(shown) == float(default), (name, shown, default)
+        elif isinstance(default, str):
+            assert shown.strip('"') == default, (name, shown)
+    assert "shipped model's" in rows["default_joint_weights"][1]
