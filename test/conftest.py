@@ -153,6 +153,7 @@ class NodeHandle:
             SingleThreadedExecutor()
         )  # own executor: other tests' nodes never disturb it
         self.executor.add_node(client_node)
+        self._param_clients = {}
 
     def spin_until(self, future, timeout):
         self.executor.spin_until_future_complete(future, timeout_sec=timeout)
@@ -183,7 +184,9 @@ class NodeHandle:
 
     def set_parameters(self, params, timeout=30.0, atomically=False):
         """params: list of rclpy.parameter.Parameter -> list of SetParametersResult (one if
-        atomically)."""
+        atomically). One client per service, made once (a new client's first response can be
+        dropped while the node has not discovered it), and the request sent once more if no
+        answer came within 10 s, as ``call`` does."""
         from rcl_interfaces.srv import SetParameters, SetParametersAtomically
 
         srv_type, name = (
@@ -191,14 +194,21 @@ class NodeHandle:
             if atomically
             else (SetParameters, "set_parameters")
         )
-        cli = self.client_node.create_client(srv_type, f"{self.fqn}/{name}")
-        assert cli.wait_for_service(timeout_sec=10.0)
+        if name not in self._param_clients:
+            cli = self.client_node.create_client(srv_type, f"{self.fqn}/{name}")
+            assert cli.wait_for_service(timeout_sec=10.0)
+            time.sleep(0.5)  # the node discovers our response reader
+            self._param_clients[name] = cli
+        cli = self._param_clients[name]
         req = srv_type.Request()
         req.parameters = [p.to_parameter_msg() for p in params]
         fut = cli.call_async(req)
-        self.spin_until(fut, timeout)
+        self.spin_until(fut, min(timeout, 10.0))
+        if not fut.done() and timeout > 10.0:
+            cli.remove_pending_request(fut)
+            fut = cli.call_async(req)
+            self.spin_until(fut, timeout - 10.0)
         assert fut.done(), "set_parameters did not answer"
-        self.client_node.destroy_client(cli)
         result = fut.result()
         return [result.result] if atomically else result.results
 

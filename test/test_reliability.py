@@ -323,7 +323,15 @@ def test_12_sigint_after_200_solves_exits_0_within_5_s_ten_times(ros, tmp_path):
         sig = signal.SIGTERM if run == 9 else signal.SIGINT
         ns = f"sig{run}"
         proc = NodeProcess(
-            ["--params-file", GANTRY, "-p", f"log_dir:={tmp_path / 'log'}", "-r", f"__ns:=/{ns}"],
+            [
+                "--params-file",
+                GANTRY,
+                "-p",
+                f"log_dir:={tmp_path / 'log'}",
+                "-p",
+                "log_fsync:=false",
+            ]
+            + ["-r", f"__ns:=/{ns}"],
             tmp_path / f"node{run}.log",
         )
         c = Caller(ros, f"/{ns}/loadopt_node/compute_best_configuration", f"sig{run}")
