@@ -125,9 +125,12 @@ def start_node(tmp_path_factory, ros):
                 proc.stop()
                 raise AssertionError(f"loadopt_node did not offer {srv}; its output:\n{out}")
         # wait_for_service sees the node's request reader; the node must also have discovered our
-        # response reader, or Fast DDS drops the response ("failed to send response (timeout)")
-        time.sleep(0.5)
+        # response reader, or Fast DDS drops the response ("failed to send response (timeout)"):
+        # a parameter-service round trip shows the node's participant has discovered ours (under
+        # load that takes longer than a fixed sleep), then a short sleep for the endpoints
         handle = NodeHandle(proc, client_node, client, srv, tmp, ns)
+        handle.wait_until_answering(deadline)
+        time.sleep(0.3)
         started.append(handle)
         return handle
 
@@ -154,6 +157,23 @@ class NodeHandle:
         )  # own executor: other tests' nodes never disturb it
         self.executor.add_node(client_node)
         self._param_clients = {}
+
+    def wait_until_answering(self, deadline: float) -> None:
+        """Until the node answers a ``list_parameters`` call from this client node."""
+        from rcl_interfaces.srv import ListParameters
+
+        cli = self.client_node.create_client(ListParameters, f"{self.fqn}/list_parameters")
+        try:
+            while time.monotonic() < deadline:
+                if not cli.wait_for_service(timeout_sec=0.5):
+                    continue
+                fut = cli.call_async(ListParameters.Request())
+                self.spin_until(fut, 1.0)
+                if fut.done():
+                    return
+                cli.remove_pending_request(fut)
+        finally:
+            self.client_node.destroy_client(cli)
 
     def spin_until(self, future, timeout):
         self.executor.spin_until_future_complete(future, timeout_sec=timeout)

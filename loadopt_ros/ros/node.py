@@ -273,6 +273,16 @@ class LoadoptNode(Node):
 
     # ------------------------------------------------------------------ parameters
     def _on_set_parameters(self, params):
+        """Validate everything, then publish the new state; never raises into the executor."""
+        try:
+            return self._set_parameters(params)
+        except Exception as exc:  # noqa: BLE001 - a bad value never kills the node
+            self.get_logger().error(f"parameter change failed: {type(exc).__name__}: {exc}")
+            return SetParametersResult(
+                successful=False, reason=f"internal error: {type(exc).__name__}: {exc}"
+            )
+
+    def _set_parameters(self, params):
         with self._state_lock:
             old = self._state
             raw = dict(old.values)
@@ -339,6 +349,12 @@ class LoadoptNode(Node):
     def _on_robot_description(self, msg: String):
         """A URDF on the topic: used when the robot_description parameter is empty (the
         parameter wins); a change rebuilds the model like a parameter change."""
+        try:
+            self._take_robot_description(msg)
+        except Exception as exc:  # noqa: BLE001 - a bad message never kills the node
+            self.get_logger().error(f"robot_description topic: {type(exc).__name__}: {exc}")
+
+    def _take_robot_description(self, msg: String):
         with self._state_lock:
             old = self._state
             self._topic_description = msg.data  # kept: a later parameter change builds with it
@@ -513,7 +529,7 @@ class LoadoptNode(Node):
             "time_budget": ctx.time_budget,
             "queue_wait_s": ctx.queue_wait,
         }
-        logged_request = ctx.logged_request or request
+        logged_request = request if ctx.logged_request is None else ctx.logged_request
         model_id = state.serving.model_id if state.serving else ""
         try:
             ok = log.log_solve(
@@ -555,7 +571,7 @@ def _spin(executor, done: threading.Event):
     try:
         executor.spin()
     except Exception:  # noqa: BLE001 - ExternalShutdownException, ShutdownException at exit
-        pass
+        traceback.print_exc(limit=3)
     finally:
         done.set()
 
@@ -612,8 +628,11 @@ def main(args=None):
     spin_thread.start()
     while not stop.wait(0.2) and not done.is_set():
         pass
+    crashed = done.is_set() and not stop.is_set()
+    if crashed:
+        node.get_logger().error("the executor stopped unexpectedly; shutting down")
     _shutdown(node, executor, spin_thread)
-    return 0
+    return 1 if crashed else 0
 
 
 if __name__ == "__main__":
