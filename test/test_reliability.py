@@ -403,3 +403,14 @@ def test_14_budget_counts_from_arrival(start_node, ros):
     assert 0.15 < r_short.queue_wait < 0.4 and latency < 1.0
     assert r_long.solve_time > latency + 0.5, (r_long.solve_time, latency)
     assert r_long.solve_time <= 3.0 + 0.3, r_long.solve_time
+
+
+def test_log_messages_are_not_doubled(start_node, tmp_path):
+    blocker = tmp_path / "file"
+    blocker.write_text("a file where the log folder should be")
+    node = start_node("--params-file", YUMI, "-p", f"log_dir:={blocker / 'log'}")
+    r = node.call(request_for(yumi()))
+    assert r.success and not r.logged and "solve log off" in r.log_message
+    out = node.proc.output()
+    assert "solve log off" in out and "solve log off: solve log off" not in out, out
+    assert "solve log off: solve log off" not in r.log_message
