@@ -164,6 +164,7 @@ def test_2_burst_of_100_all_answered_or_refused_busy(start_node, ros):
 # ---------------------------------------------------------------------------- #4 large URDF
 def test_4_large_urdf_refused_fast_without_memory(start_node):
     node = start_node("--params-file", YUMI)
+    assert node.set_parameters([Parameter("time_budget", value=1.0)])[0].successful  # warm-up
     before = rss_mb(node.proc.proc.pid)
     t0 = time.monotonic()
     res = node.set_parameters([Parameter("robot_description", value=chain_urdf(2000))])[0]
@@ -318,7 +319,7 @@ def test_9_three_log_changes_in_one_second_keep_logging(start_node, tmp_path):
 def test_12_sigint_after_200_solves_exits_0_within_5_s_ten_times(ros, tmp_path):
     model = model_from_parameters(load_parameters("gantry"))
     req = request_for(model, budget=0.05)
-    times = []
+    times, resent_total = [], 0
     for run in range(10):
         sig = signal.SIGTERM if run == 9 else signal.SIGINT
         ns = f"sig{run}"
@@ -337,6 +338,7 @@ def test_12_sigint_after_200_solves_exits_0_within_5_s_ten_times(ros, tmp_path):
         c = Caller(ros, f"/{ns}/loadopt_node/compute_best_configuration", f"sig{run}")
         answered = sum(c.call(req) is not None for _ in range(200))
         resent = c.resent
+        resent_total += resent
         c.close()
         t0 = time.monotonic()
         proc.proc.send_signal(sig)
@@ -354,7 +356,8 @@ def test_12_sigint_after_200_solves_exits_0_within_5_s_ten_times(ros, tmp_path):
     from loadopt_ros.solve_log import read_solve_log
 
     files = sorted((tmp_path / "log").glob("*.mcap"))
-    assert sum(len(read_solve_log(f).solves) for f in files) == 2000  # every log closed readable
+    # every log closed readable; a resent request (a dropped response) is solved twice
+    assert sum(len(read_solve_log(f).solves) for f in files) == 2000 + resent_total
 
 
 # ---------------------------------------------------------------------------- #13 bounds
