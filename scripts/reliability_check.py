@@ -339,8 +339,12 @@ SECTIONS = {
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("sections", nargs="*", default=list(SECTIONS), choices=list(SECTIONS))
+    ap.add_argument("sections", nargs="*", help=f"some of {list(SECTIONS)} (default: all)")
     args = ap.parse_args()
+    bad = [x for x in args.sections if x not in SECTIONS]
+    if bad:
+        ap.error(f"unknown sections {bad}; choose from {list(SECTIONS)}")
+    args.sections = args.sections or list(SECTIONS)
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     import domain_coordinator
 

@@ -164,7 +164,8 @@ class LoadoptNode(Node):
         self._admit_lock = threading.Lock()
         self._in_service = 0  # requests between arrival and answer
         self._closing = threading.Event()
-        self._state_lock = threading.RLock()
+        self._state_lock = threading.Lock()  # held only to swap or take the state
+        self._change_lock = threading.RLock()  # held while a change is built and checked
         self._js_lock = threading.Lock()
         self._joint_state: Optional[JointState] = None
         self._joint_state_time = 0.0
@@ -283,7 +284,9 @@ class LoadoptNode(Node):
             )
 
     def _set_parameters(self, params):
-        with self._state_lock:
+        with self._change_lock:  # changes one at a time; requests keep taking the old state
+            if self._closing.is_set():
+                return SetParametersResult(successful=False, reason="the node is shutting down")
             old = self._state
             raw = dict(old.values)
             raw.update(raw_values({p.name: p for p in params}))
@@ -329,7 +332,8 @@ class LoadoptNode(Node):
 
     def _publish(self, old: ServingState, new: ServingState) -> None:
         """Make ``new`` the serving state; retire the old log if it was replaced."""
-        self._state = new
+        with self._state_lock:
+            self._state = new
         if new.serving is not old.serving and new.serving is not None:
             self.get_logger().info(f"model rebuilt: {new.serving.model!r}")
             if new.log is not None and new.log is old.log:
@@ -355,7 +359,7 @@ class LoadoptNode(Node):
             self.get_logger().error(f"robot_description topic: {type(exc).__name__}: {exc}")
 
     def _take_robot_description(self, msg: String):
-        with self._state_lock:
+        with self._change_lock:
             old = self._state
             self._topic_description = msg.data  # kept: a later parameter change builds with it
             if str(old.values.get("robot_description") or "").strip():
@@ -556,11 +560,15 @@ class LoadoptNode(Node):
         return self.in_service()
 
     def close_log(self) -> None:
+        """Close the log (its summary written); no change can reopen one afterwards."""
+        changing = self._change_lock.acquire(timeout=2.0)  # a change being built finishes first
         with self._state_lock:
             state = self._state
             self._state = ServingState(
                 state.serving, state.model_error, state.pool, None, "node shut down", state.values
             )
+        if changing:
+            self._change_lock.release()
         if state.log is not None:
             state.log.retire()
             if self.in_service():  # a solve past the grace period: its record is lost, not torn
