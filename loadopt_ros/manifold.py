@@ -6,24 +6,34 @@ zeta1, periodic joints modulo whole turns) and satisfies every constraint of
 ``loadopt_ros.constraints``.
 """
 
+from typing import NamedTuple
+
 import numpy as np
 import pinocchio as pin
+
 from scipy.linalg import lapack
 
+from . import constraints
 from .exceptions import InvalidTask
 from .task import LoadTask
 
-_dgesdd = lapack.dgesdd
 _dposv = lapack.dposv
+_EYE = [np.eye(m) for m in range(13)]
 
 
-def _spd_solve(A, b):
-    """x = A^-1 b for a small symmetric positive definite A (LAPACK directly: numpy's solve costs
-    ~10x more in call overhead at these sizes); least squares when A is numerically singular."""
-    x, info = _dposv(A, b)[1:]
-    if info != 0:
-        return np.linalg.lstsq(A, b, rcond=None)[0]
-    return x
+def _damped_steps(Je, res, lam):
+    """-Je^T (Je Je^T + lam I)^-1 res for each seed (Je: k x m x n, res: k x m, lam: k). One seed:
+    LAPACK's Cholesky directly (numpy's batched solve costs several times more in call overhead
+    there); least squares if numerically singular."""
+    if Je.shape[0] == 1:
+        J, r = Je[0], res[0]
+        A = J.dot(J.T) + lam[0] * _EYE[J.shape[0]]
+        x, info = _dposv(A, r)[1:]
+        if info != 0:
+            x = np.linalg.lstsq(A, r, rcond=None)[0]
+        return -x.dot(J)[None]
+    A = Je @ Je.transpose(0, 2, 1) + lam[:, None, None] * np.eye(res.shape[1])
+    return -np.einsum("kmn,km->kn", Je, np.linalg.solve(A, res[..., None])[..., 0])
 
 
 POSE_TOL = 1e-6  # m | rad: a held component is satisfied when |e_k| <= POSE_TOL
@@ -77,9 +87,23 @@ def task_error(model, task: "LoadTask", q) -> np.ndarray:
     return pose_error(p, R, task.position, quat_to_matrix(task.orientation))
 
 
+class Projection(NamedTuple):
+    """One IK result: the configuration, the task error and Jacobian there, and admissibility."""
+
+    q: np.ndarray  # free joints (rad | m)
+    e: np.ndarray  # task error at q (6; m, rad)
+    J: np.ndarray  # base-axes TCP Jacobian at q (6 x n)
+    ok: bool  # admissible: held components within POSE_TOL and every constraint satisfied
+
+
 class TaskManifold:
-    """The admissible task manifold of one (model, task): Psi e(q) = 0, |e_k| <= tol_k on bounded
-    free components, q in [lower + zeta1, upper - zeta1], sigma_min(J) >= zeta2."""
+    """The admissible task manifold of one (model, task): Psi e(q) = 0 (|e_k| <= POSE_TOL on the
+    held components) and every constraint of ``loadopt_ros.constraints`` (joint limits minus
+    zeta1, bounded free components within their tolerance, sigma_min(J) >= zeta2, ...).
+
+    Attributes used by the search: ``fixed`` / ``bounded`` (indices of the held and of the bounded
+    free components), ``lo`` / ``hi`` (limits minus zeta1), ``periodic`` (joints compared modulo
+    2 pi), ``seed_lo`` / ``seed_hi`` (the finite box IK seeds are drawn from), ``constraints``."""
 
     def __init__(self, model, task: "LoadTask"):
         task.validate(model.joint_names)
@@ -99,37 +123,43 @@ class TaskManifold:
                 f"(limits [{model.lower[i]}, {model.upper[i]}])"
             )
         self.zeta2 = task.zeta2
+        self._lo_in, self._hi_in = self.lo + 1e-12, self.hi - 1e-12  # "at a limit" in the IK
         self._RtT = np.ascontiguousarray(self.R_target.T)
-        self._eye = [np.eye(k) for k in range(7)]
-        # periodic joints: continuous, or revolute with a range of at least one turn (every angle
-        # has
-        # an admissible representative; the search treats them as continuous, results are moved by
-        # whole turns into the range, ``to_box``)
-        revolute = np.array([t == "revolute" for t in model.joint_types], dtype=bool)
-        self.periodic = model.continuous | (revolute & (self.hi - self.lo >= 2 * np.pi))
-        self._turn = revolute & self.periodic
-        self._box_lo = np.where(self.periodic, -np.inf, self.lo)
-        self._box_hi = np.where(self.periodic, np.inf, self.hi)
-        self._mid = np.zeros(model.nq)
-        self._mid[self._turn] = 0.5 * (self.lo[self._turn] + self.hi[self._turn])
+        self._periodic_joints(model)
         # a finite box to draw IK seeds from (continuous: +-pi, unlimited prismatic: +-1 m)
         rev = np.array([t != "prismatic" for t in model.joint_types])
         span = np.where(rev, np.pi, 1.0)
         self.seed_lo = np.where(np.isfinite(self.lo), self.lo, -span)
         self.seed_hi = np.where(np.isfinite(self.hi), self.hi, span)
+        self.constraints = constraints.build(self)
+        self._box = next(c for c in self.constraints if isinstance(c, constraints.JointMargin))
+        self._axis = next(
+            (c for c in self.constraints if isinstance(c, constraints.AxisTolerance)), None
+        )
+
+    def _periodic_joints(self, model):
+        """Periodic joints: continuous, or revolute with a range of at least one turn (every angle
+        has an admissible representative; the search treats them as continuous, results are moved
+        by whole turns into the range, ``to_box``)."""
+        revolute = np.array([t == "revolute" for t in model.joint_types], dtype=bool)
+        self.periodic = model.continuous | (revolute & (self.hi - self.lo >= 2 * np.pi))
+        self._turn = revolute & self.periodic
+        self.box_lo = np.where(self.periodic, -np.inf, self.lo)
+        self.box_hi = np.where(self.periodic, np.inf, self.hi)
+        self._mid = np.zeros(model.nq)
+        self._mid[self._turn] = 0.5 * (self.lo[self._turn] + self.hi[self._turn])
 
     def clamp(self, q):
         return np.minimum(np.maximum(q, self.lo), self.hi)
 
-    def in_box(self, q, slack=1e-9) -> bool:
+    def in_box(self, q) -> bool:
         """q within the limits minus zeta1, up to whole turns of the periodic joints."""
-        # max() of a difference: a fraction of the cost of np.all on these short vectors
-        return bool((self._box_lo - q).max() <= slack and (q - self._box_hi).max() <= slack)
+        return self._box.admissible(constraints.Point(q, None, None))
 
     def to_box(self, q, ref=None) -> np.ndarray:
         """q with each periodic revolute joint moved by whole turns into its range: to the
-        admissible
-        copy closest to ``ref`` (default: the middle of the range). Same pose, same loads."""
+        admissible copy closest to ``ref`` (default: the middle of the range). Same pose, same
+        loads."""
         q = np.array(q, dtype=float)
         if not self._turn.any():
             return q
@@ -171,89 +201,44 @@ class TaskManifold:
     def residual(self, e) -> float:
         """max |Psi e| and the excess of bounded components over their tolerance (m | rad)."""
         r = np.abs(e[self.fixed]).max() if self.fixed.size else 0.0
-        if self.bounded.size:
-            r = max(r, float(np.max(np.abs(e[self.bounded]) - self.tol[self.bounded])))
+        if self._axis is not None:
+            r = max(r, self._axis.excess(e))
         return float(r)
 
     def sigma_min(self, J) -> float:
-        if J.shape[1] < 1:
-            return 0.0
-        return float(_dgesdd(J, compute_uv=0)[1][-1])
+        return constraints.sigma_min(J)
 
     def admissible(self, q, e, J, tol=POSE_TOL) -> bool:
-        if not self.in_box(q):
+        """Held components within ``tol`` and every constraint satisfied at q."""
+        if self.fixed.size and np.abs(e[self.fixed]).max() > tol:
             return False
-        if self.residual(e) > tol:
-            return False
-        return self.zeta2 <= 0 or self.sigma_min(J) >= self.zeta2
+        point = constraints.Point(q, e, J)
+        return all(c.admissible(point) for c in self.constraints)
 
-    def project(self, q0, max_iter=40, tol=1e-10):
-        """Levenberg-Marquardt from q0 onto the manifold, clamped to the joint box.
+    def admissible_many(self, Q, E, J) -> np.ndarray:
+        """``admissible`` for the rows of Q (k x n), E (k x 6), J (k x 6 x n)."""
+        k = Q.shape[0]
+        ok = (
+            np.abs(E[:, self.fixed]).max(axis=1) <= POSE_TOL
+            if self.fixed.size
+            else np.ones(k, bool)
+        )
+        for c in self.constraints:
+            ok = c.admissible_many(Q, E, J, ok)
+        return ok
 
-        Damping lambda = 0.1 |r|^2 + 1e-9 (error-adaptive: Newton near the manifold, gradient-like
-        far away); a joint at its limit whose step points outward is frozen for that step (active
-        set), so that the others keep converging. A seed whose residual has not halved in 4
-        iterations is given up (another seed will do). Returns (q, e, J, ok);
-        ``ok`` means admissible (pose within POSE_TOL, in the box, sigma_min >= zeta2). Bounded
-        free
-        components are pulled back only when they exceed their tolerance."""
-        q = self.clamp(np.array(q0, dtype=float))
-        lo, hi = self.lo + 1e-12, self.hi - 1e-12
-        best = np.inf
-        stall = 0
-        fixed = self.fixed
-        simple = self.bounded.size == 0
-        full = simple and fixed.size == 6
-        for it in range(max_iter):
-            e, Je, J = self.error_jacobian(q)
-            if full:
-                rows, res = fixed, e
-            elif simple:
-                rows, res = fixed, e[fixed]
-            else:
-                rows, res = self._rows(e)
-            r2 = float(res @ res)
-            if r2 <= tol * tol:
-                return q, e, J, self.admissible(q, e, J)
-            if r2 < 0.5 * best:
-                best, stall = r2, 0
-            else:
-                stall += 1
-                if stall >= 4 and r2 > 1e-6:
-                    break  # not converging from this seed; another seed will do
-            if not full:
-                Je = Je[rows]
-            lam = 0.1 * r2 + 1e-9
-            at_lo, at_hi = q <= lo, q >= hi
-            Jr = Je
-            free = None
-            lam_eye = lam * self._eye[len(rows)]
-            for _ in range(
-                3
-            ):  # the full step, then up to two re-solves with joints frozen (as project_many)
-                dq = -_spd_solve(Jr.dot(Jr.T) + lam_eye, res).dot(Jr)
-                if free is None and not (at_lo.any() or at_hi.any()):
-                    break
-                out = (at_lo & (dq < 0)) | (at_hi & (dq > 0))
-                if free is not None:
-                    out &= free
-                if not out.any():
-                    break
-                free = ~out if free is None else free & ~out
-                Jr = Je * free
-            nrm = float(dq @ dq)
-            if nrm > 1.0:
-                dq *= 1.0 / np.sqrt(nrm)
-            q = self.clamp(q + dq)
-        e, Je, J = self.error_jacobian(q)
-        return q, e, J, self.admissible(q, e, J)
+    def project(self, q0, max_iter=40, tol=1e-10) -> Projection:
+        """``project_many`` for one seed."""
+        return self.project_many(np.asarray(q0, dtype=float)[None], max_iter, tol)[0]
 
-    def error_jacobian_many(self, Q):
+    def error_jacobian_many(self, Q, single=None):
         """``error_jacobian`` for the rows of Q (k x n): (E (k x 6), JE, J (k x 6 x n)). One
-        pinocchio
-        call per row for the frame Jacobian and placement; log3 and Jlog3 vectorised (pinocchio's
-        own
-        for rotation errors near pi)."""
+        pinocchio call per row for the frame Jacobian and placement; log3 and Jlog3 vectorised
+        (pinocchio's own for rotation errors near pi, and, with ``single``, for a batch of one
+        row: the IK's one-seed case, default ``Q.shape[0] == 1``)."""
+        if Q.shape[0] == 1 if single is None else single:
+            e, Je, J = self.error_jacobian(Q[0])
+            return e[None], Je[None], J[None]
         model = self.model
         m, d, tcp = model.pin_model, model.data, model.tcp_id
         k = Q.shape[0]
@@ -306,84 +291,113 @@ class TaskManifold:
         return E, JE, J
 
     def project_many(self, Q0, max_iter=40, tol=1e-10):
-        """``project`` for many seeds at once (k x n): the same iteration, with the small linear
-        algebra batched over the seeds (numpy's per-call overhead dominates at these sizes).
-        Returns
-        a list of (q, e, J, ok), one per seed, in order. Bounded components: one seed at a time."""
-        Q0 = np.atleast_2d(np.asarray(Q0, dtype=float))
-        if self.bounded.size or Q0.shape[0] <= 1:
-            return [self.project(q, max_iter, tol) for q in Q0]
-        k, n = Q0.shape
-        fixed = self.fixed
-        m = fixed.size
-        Q = self.clamp(Q0)
-        lo, hi = self.lo + 1e-12, self.hi - 1e-12
+        """Levenberg-Marquardt from each seed (rows of Q0, k x n) onto the manifold, clamped to the
+        joint box, all seeds at once (numpy's per-call overhead dominates at these sizes). The one
+        IK of the package: ``project`` is this for one seed.
+
+        Damping lambda = 0.1 |r|^2 + 1e-9 (error-adaptive: Newton near the manifold, gradient-like
+        far away); a joint at its limit whose step points outward is frozen for that step (active
+        set, up to two re-solves), so that the others keep converging. A seed whose residual has
+        not halved in 4 iterations is given up (another seed will do). Bounded free components are
+        pulled back only while they exceed their tolerance. Returns one ``Projection`` per seed, in
+        order; ``ok`` is ``admissible``."""
+        Q = self.clamp(np.atleast_2d(np.asarray(Q0, dtype=float)))
+        k = Q.shape[0]
+        if k == 1:
+            E, J = self._iterate_one(Q, max_iter, tol)
+        else:
+            E, J = self._iterate_batch(Q, max_iter, tol)
+        ok = self.admissible_many(Q, E, J)
+        return [Projection(Q[i], E[i], J[i], bool(ok[i])) for i in range(k)]
+
+    def _iterate_batch(self, Q, max_iter, tol):
+        """The LM iterations of ``project_many`` on the rows of Q (in place); (E, J) at the final
+        rows. Per-seed bookkeeping (best residual, stall count) as arrays."""
+        k = Q.shape[0]
+        E, J = np.empty((k, 6)), np.empty((k, 6, Q.shape[1]))
         best = np.full(k, np.inf)
         stall = np.zeros(k, dtype=int)
         active = np.ones(k, dtype=bool)
-        eye = np.eye(m)
         for _ in range(max_iter):
             idx = np.flatnonzero(active)
-            if idx.size == 0:
-                break
-            Eb, JEb, _ = self.error_jacobian_many(Q[idx])
-            res, Je = Eb[:, fixed], JEb[:, fixed]
+            Eb, JEb, Jb = self.error_jacobian_many(Q[idx], False)
+            E[idx], J[idx] = Eb, Jb
+            res, Je = self._held_rows(Eb, JEb)
             r2 = np.einsum("ij,ij->i", res, res)
-            done = r2 <= tol * tol
             better = r2 < 0.5 * best[idx]
             best[idx] = np.where(better, r2, best[idx])
-            st = np.where(better, 0, stall[idx] + 1)
-            stall[idx] = st
-            give_up = (st >= 4) & (r2 > 1e-6)  # not converging from this seed
-            stop = done | give_up
+            stall[idx] = np.where(better, 0, stall[idx] + 1)
+            # converged, or not converging from this seed (another seed will do)
+            stop = (r2 <= tol * tol) | ((stall[idx] >= 4) & (r2 > 1e-6))
             active[idx[stop]] = False
+            if stop.all():
+                return E, J
             keep = ~stop
-            if not keep.any():
-                break
-            idx, res, Je, r2 = idx[keep], res[keep], Je[keep], r2[keep]
-            q = Q[idx]
-            A = Je @ Je.transpose(0, 2, 1) + (0.1 * r2 + 1e-9)[:, None, None] * eye
-            dq = -np.einsum("kmn,km->kn", Je, np.linalg.solve(A, res[..., None])[..., 0])
-            at_lo, at_hi = q <= lo, q >= hi
-            out = (at_lo & (dq < 0)) | (at_hi & (dq > 0))
-            rows = np.flatnonzero(out.any(axis=1))
-            if rows.size:
-                # the active set, as in ``project``: freeze outward joints at a limit, solve again
-                free = ~out[rows]
-                for _ in range(2):
-                    Jr = Je[rows] * free[:, None, :]
-                    Ar = Jr @ Jr.transpose(0, 2, 1) + (0.1 * r2[rows] + 1e-9)[:, None, None] * eye
-                    dqr = -np.einsum(
-                        "kmn,km->kn", Jr, np.linalg.solve(Ar, res[rows][..., None])[..., 0]
-                    )
-                    dq[rows] = dqr
-                    o2 = ((at_lo[rows] & (dqr < 0)) | (at_hi[rows] & (dqr > 0))) & free
-                    if not o2.any():
-                        break
-                    free &= ~o2
-            nrm = np.einsum("ij,ij->i", dq, dq)
-            big = nrm > 1.0
-            if big.any():
-                dq[big] /= np.sqrt(nrm[big])[:, None]
-            Q[idx] = self.clamp(q + dq)
-        E, _, J = self.error_jacobian_many(Q)
-        res = np.abs(E[:, fixed]).max(axis=1) if m else np.zeros(k)
-        ok = (
-            (res <= POSE_TOL)
-            & ((self._box_lo - Q).max(axis=1) <= 1e-9)
-            & ((Q - self._box_hi).max(axis=1) <= 1e-9)
-        )
-        if self.zeta2 > 0:
-            ok &= np.array(
-                [self.sigma_min(J[i]) >= self.zeta2 if ok[i] else False for i in range(k)]
-            )
-        return [(Q[i], E[i], J[i], bool(ok[i])) for i in range(k)]
+            idx = idx[keep]
+            Q[idx] = self.clamp(Q[idx] + self._lm_step(Q[idx], Je[keep], res[keep], r2[keep]))
+        idx = np.flatnonzero(active)  # stepped in the last iteration: evaluate once more
+        E[idx], _, J[idx] = self.error_jacobian_many(Q[idx], False)
+        return E, J
 
-    def _rows(self, e):
-        rows = list(self.fixed)
-        res = list(e[self.fixed])
-        for k in self.bounded:
-            if abs(e[k]) > self.tol[k]:
-                rows.append(k)
-                res.append(e[k] - np.sign(e[k]) * self.tol[k])
-        return np.array(rows, dtype=int), np.array(res, dtype=float)
+    def _iterate_one(self, Q, max_iter, tol):
+        """``_iterate_batch`` for a single seed (Q: 1 x n): the same iteration and stopping rule,
+        with the bookkeeping in Python floats (a third of the call overhead for one seed)."""
+        best, stall = np.inf, 0
+        for _ in range(max_iter):
+            E, JE, J = self.error_jacobian_many(Q, True)
+            res, Je = self._held_rows(E, JE)
+            r2 = float(res[0].dot(res[0]))
+            if r2 < 0.5 * best:
+                best, stall = r2, 0
+            else:
+                stall += 1
+            if r2 <= tol * tol or (stall >= 4 and r2 > 1e-6):
+                return E, J
+            Q[0] = self.clamp(Q[0] + self._lm_step(Q, Je, res, np.array([r2]))[0])
+        E, _, J = self.error_jacobian_many(Q, True)
+        return E, J
+
+    def _held_rows(self, E, JE):
+        """The IK's residual rows (k x m) and their Jacobians (k x m x n): the held components,
+        then the bounded ones (zero rows while within their tolerance)."""
+        res, Je = E[:, self.fixed], JE[:, self.fixed]
+        if self._axis is None:
+            return res, Je
+        pulled, over = self._axis.pull_back(E)
+        Jb = JE[:, self._axis.rows] * over[:, :, None]
+        return np.concatenate((res, pulled), axis=1), np.concatenate((Je, Jb), axis=1)
+
+    def _lm_step(self, Q, Je, res, r2):
+        """Damped least-squares steps (k x n) with the joint-limit active set, length <= 1."""
+        lam = 0.1 * r2 + 1e-9
+        dq = _damped_steps(Je, res, lam)
+        at_lo, at_hi = Q <= self._lo_in, Q >= self._hi_in
+        if at_lo.any() or at_hi.any():
+            self._freeze_outward(dq, Je, res, lam, at_lo, at_hi)
+        if dq.shape[0] == 1:
+            nrm = float(dq[0].dot(dq[0]))
+            if nrm > 1.0:
+                dq *= 1.0 / np.sqrt(nrm)
+            return dq
+        nrm = np.einsum("ij,ij->i", dq, dq)
+        big = nrm > 1.0
+        if big.any():
+            dq[big] /= np.sqrt(nrm[big])[:, None]
+        return dq
+
+    @staticmethod
+    def _freeze_outward(dq, Je, res, lam, at_lo, at_hi):
+        """The active set (in place on dq): freeze the joints at a limit whose step points
+        outward and solve again, at most twice."""
+        out = (at_lo & (dq < 0)) | (at_hi & (dq > 0))
+        rows = np.flatnonzero(out.any(axis=1))
+        if not rows.size:
+            return
+        free = ~out[rows]
+        for _ in range(2):
+            dqr = _damped_steps(Je[rows] * free[:, None, :], res[rows], lam[rows])
+            dq[rows] = dqr
+            o2 = ((at_lo[rows] & (dqr < 0)) | (at_hi[rows] & (dqr > 0))) & free
+            if not o2.any():
+                break
+            free &= ~o2

@@ -16,31 +16,17 @@ Lower cost is better for all three (so the search compares one number):
 limit is ``inf``); ``check_objective`` says so by name. Gradients are exact where the cost is
 smooth; the search handles the nonsmooth ``max``/``force`` by their epigraph forms
 (``epigraph_constraints``).
+
+Each objective is an ``Objective`` in ``REGISTRY`` (name -> instance); ``get(name)`` returns it.
+Adding an objective: one subclass here (cost, its smooth SLSQP form, a message) and one entry in
+``REGISTRY``; the task, the node and the CLI take their list of names from ``NAMES``.
 """
+
+from typing import Callable, List, NamedTuple, Optional
 
 import numpy as np
 
 from .exceptions import InvalidTask
-
-
-def check_objective(objective, weights, tau_max, joint_names, wrench):
-    if objective in ("max", "force"):
-        bad = [
-            joint_names[i]
-            for i in range(len(weights))
-            if weights[i] > 0 and not np.isfinite(tau_max[i])
-        ]
-        if bad:
-            raise InvalidTask(
-                f"objective {objective!r} needs an effort limit for every weighted joint; {bad} "
-                "have none "
-                "(missing or zero in the URDF): give effort_limits or set their joint_weights to "
-                "0"
-            )
-    if not np.any(np.asarray(weights) > 0):
-        raise InvalidTask(f"joint_weights {list(weights)} are all zero: no joint to protect")
-    if objective == "force" and not np.any(np.asarray(wrench) != 0):
-        raise InvalidTask("objective 'force' needs a nonzero wrench (it scales w)")
 
 
 def rms(tau, weights) -> float:
@@ -74,12 +60,8 @@ def force_scale(G, a, weights, tau_max) -> float:
 
 
 def cost(objective, G, a, weights, tau_max) -> float:
-    tau = G + a
-    if objective == "rms":
-        return rms(tau, weights)
-    if objective == "max":
-        return max_utilization(tau, weights, tau_max)
-    return -force_scale(G, a, weights, tau_max)
+    """The cost of the objective named ``objective`` (see the module docstring)."""
+    return get(objective).cost(G, a, weights, tau_max)
 
 
 def epigraph_constraints(objective, G, dG, a, da, t, weights, tau_max):
@@ -104,3 +86,129 @@ def epigraph_constraints(objective, G, dG, a, da, t, weights, tau_max):
     dq = np.vstack((-dtau, dtau))
     dt = np.concatenate((-a[sel] / T, a[sel] / T))
     return c, dq, dt
+
+
+class SmoothForm(NamedTuple):
+    """An objective's smooth form for SLSQP over x = [q; extra variables]."""
+
+    x0: np.ndarray  # SLSQP start (n + n_extra)
+    fun: Callable  # (x, terms: statics.LoadTerms) -> (f, df/dx)
+    epigraph: Optional[Callable]  # (x, terms) -> (c, dc/dq, dc/dt) >= 0, or None
+    extra_bounds: List  # SLSQP bounds of the extra variables
+
+
+class Objective:
+    """One objective: ``cost`` (lower is better), its smooth form, the result message."""
+
+    name = ""
+    needs_limits = False  # every weighted joint needs a finite effort limit
+
+    def cost(self, G, a, weights, tau_max) -> float:
+        raise NotImplementedError
+
+    def smooth_form(self, q0, c_start, weights, tau_max) -> SmoothForm:
+        raise NotImplementedError
+
+    def summary(self, cost, initial) -> str:
+        """The result line's objective part, e.g. ``rms cost 10.9 (start 11.9)``."""
+        return f"{self.name} cost {cost:.6g} (start {initial:.6g})"
+
+
+class Rms(Objective):
+    """sqrt(tau^T Lambda tau) (N m | N); SLSQP minimises tau^T Lambda tau / c_start^2."""
+
+    name = "rms"
+
+    def cost(self, G, a, weights, tau_max):
+        return rms(G + a, weights)
+
+    def smooth_form(self, q0, c_start, weights, tau_max):
+        scale = max(c_start, 1e-6) ** 2
+
+        def fun(x, terms):
+            f, g = rms_squared_gradient(terms.tau, terms.dtau, weights)
+            return f / scale, g / scale
+
+        return SmoothForm(q0.copy(), fun, None, [])
+
+
+class _Epigraph(Objective):
+    """Nonsmooth objectives minimised as sign * t over x = [q; t] with epigraph constraints."""
+
+    needs_limits = True
+    sign = 1.0
+
+    def smooth_form(self, q0, c_start, weights, tau_max):
+        n = q0.size
+
+        def fun(x, terms):
+            g = np.zeros(n + 1)
+            g[n] = self.sign
+            return self.sign * x[n], g
+
+        def epigraph(x, terms):
+            t = terms
+            return epigraph_constraints(self.name, t.G, t.dG, t.a, t.da, x[n], weights, tau_max)
+
+        return SmoothForm(np.append(q0, self.sign * c_start), fun, epigraph, self.t_bounds())
+
+    def t_bounds(self):
+        return [(None, None)]
+
+
+class MaxUtilisation(_Epigraph):
+    """max_i lambda_i |tau_i| / tau_max_i (dimensionless); minimise t >= every term."""
+
+    name = "max"
+
+    def cost(self, G, a, weights, tau_max):
+        return max_utilization(G + a, weights, tau_max)
+
+
+class ForceCapability(_Epigraph):
+    """-s(q), s the force scale (dimensionless multiple of w); maximise s = t >= 0."""
+
+    name = "force"
+    sign = -1.0
+
+    def cost(self, G, a, weights, tau_max):
+        return -force_scale(G, a, weights, tau_max)
+
+    def t_bounds(self):
+        return [(0.0, None)]
+
+    def summary(self, cost, initial):
+        return f"force scale {-cost:.6g} (start {-initial:.6g})"
+
+
+REGISTRY = {o.name: o for o in (Rms(), MaxUtilisation(), ForceCapability())}
+NAMES = tuple(REGISTRY)
+
+
+def get(name) -> Objective:
+    """The registered objective ``name``; InvalidTask naming the valid ones otherwise."""
+    try:
+        return REGISTRY[name]
+    except (KeyError, TypeError):
+        raise InvalidTask(f"objective {name!r} is not one of {list(NAMES)}") from None
+
+
+def check_objective(objective, weights, tau_max, joint_names, wrench):
+    """InvalidTask unless ``objective`` can run with these weights, limits and wrench."""
+    obj = get(objective)
+    if obj.needs_limits:
+        bad = [
+            joint_names[i]
+            for i in range(len(weights))
+            if weights[i] > 0 and not np.isfinite(tau_max[i])
+        ]
+        if bad:
+            raise InvalidTask(
+                f"objective {objective!r} needs an effort limit for every weighted joint; {bad} "
+                f"have none (missing or zero in the URDF): give effort_limits or set their "
+                f"joint_weights to 0"
+            )
+    if not np.any(np.asarray(weights) > 0):
+        raise InvalidTask(f"joint_weights {list(weights)} are all zero: no joint to protect")
+    if objective == "force" and not np.any(np.asarray(wrench) != 0):
+        raise InvalidTask("objective 'force' needs a nonzero wrench (it scales w)")

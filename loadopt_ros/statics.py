@@ -19,6 +19,8 @@ wrench moved to the world origin, W_o = [F; M + p x F], (J^T w)_i = S_i . W_o, a
 dS_i/dq_k = ad(S_k) S_i for k a strict ancestor of i (0 otherwise), dp/dq_k = J_lin,k.
 """
 
+from typing import NamedTuple
+
 import numpy as np
 import pinocchio as pin
 
@@ -81,12 +83,22 @@ def _twists(model, qp):
     return S, p, v, om, dp
 
 
-def load_terms(model, q, wrench):
-    """Everything the search needs at q from one kinematics pass.
+class LoadTerms(NamedTuple):
+    """Everything the search needs at q from one kinematics pass (base axes throughout)."""
 
-    Returns a dict: ``G`` (n), ``dG`` (n x n), ``a`` = J^T w (n), ``da`` = d(J^T w)/dq (n x n),
-    ``tau`` = G + a, ``dtau``, ``p`` (3) and ``R`` (3 x 3) of the TCP and ``J`` (6 x n), all in
-    base axes."""
+    G: np.ndarray  # gravity loads (n; N m | N)
+    dG: np.ndarray  # d G / d q (n x n)
+    a: np.ndarray  # J^T w (n; N m | N)
+    da: np.ndarray  # d (J^T w) / d q (n x n)
+    tau: np.ndarray  # G + a
+    dtau: np.ndarray  # dG + da
+    p: np.ndarray  # TCP position (3; m)
+    R: np.ndarray  # TCP rotation (3 x 3)
+    J: np.ndarray  # TCP Jacobian [linear; angular] (6 x n), LOCAL_WORLD_ALIGNED
+
+
+def load_terms(model, q, wrench) -> LoadTerms:
+    """``LoadTerms`` at q (see the module docstring for the derivatives)."""
     q, w = _check(model, q, wrench)
     m, d = model.pin_model, model.data
     qp = model.to_pinocchio(q)
@@ -106,23 +118,23 @@ def load_terms(model, q, wrench):
     da = dS + dW
     Rb = model.R_base
     oMf = d.oMf[model.tcp_id]
-    return {
-        "G": G,
-        "dG": dG,
-        "a": a,
-        "da": da,
-        "tau": G + a,
-        "dtau": dG + da,
-        "p": Rb.T @ (oMf.translation - model.oMb.translation),
-        "R": Rb.T @ oMf.rotation,
-        "J": np.vstack((Rb.T @ dp.T, Rb.T @ om.T)),
-    }
+    return LoadTerms(
+        G=G,
+        dG=dG,
+        a=a,
+        da=da,
+        tau=G + a,
+        dtau=dG + da,
+        p=Rb.T @ (oMf.translation - model.oMb.translation),
+        R=Rb.T @ oMf.rotation,
+        J=np.vstack((Rb.T @ dp.T, Rb.T @ om.T)),
+    )
 
 
 def joint_loads_derivative(model, q, wrench):
     """(tau, dtau/dq) with dtau/dq[i, k] = d tau_i / d q_k (analytic, see module docstring)."""
     t = load_terms(model, q, wrench)
-    return t["tau"], t["dtau"]
+    return t.tau, t.dtau
 
 
 def jacobian_derivative(model, q):

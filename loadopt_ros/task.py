@@ -19,9 +19,10 @@ from typing import Optional, Sequence
 
 import numpy as np
 
+from . import objectives
 from .exceptions import InvalidTask
 
-OBJECTIVES = ("rms", "max", "force")
+OBJECTIVES = objectives.NAMES  # the registered objectives (objectives.REGISTRY)
 AXES = ("x", "y", "z", "rx", "ry", "rz")
 
 

@@ -106,7 +106,7 @@ def test_load_derivative_matches_finite_differences(name):
                 for e in np.eye(model.nq)
             ]
         ).T
-        assert np.allclose(t["dtau"], fd, atol=1e-5 * max(1.0, np.abs(fd).max()))
+        assert np.allclose(t.dtau, fd, atol=1e-5 * max(1.0, np.abs(fd).max()))
         fdG = np.array(
             [
                 (statics.gravity_loads(model, q + h * e) - statics.gravity_loads(model, q - h * e))
@@ -114,7 +114,7 @@ def test_load_derivative_matches_finite_differences(name):
                 for e in np.eye(model.nq)
             ]
         ).T
-        assert np.allclose(t["dG"], fdG, atol=1e-5 * max(1.0, np.abs(fdG).max()))
+        assert np.allclose(t.dG, fdG, atol=1e-5 * max(1.0, np.abs(fdG).max()))
         J, dJ = statics.jacobian_derivative(model, q)
         fdJ = np.stack(
             [
@@ -128,7 +128,7 @@ def test_load_derivative_matches_finite_differences(name):
             axis=2,
         )
         assert np.allclose(dJ, fdJ, atol=1e-6)
-        assert np.allclose(J, t["J"], atol=1e-12)
+        assert np.allclose(J, t.J, atol=1e-12)
 
 
 @pytest.mark.parametrize("name", ["yumi_right", "solver_rrc"])

@@ -13,6 +13,7 @@ from typing import Dict, Optional
 import numpy as np
 from rcl_interfaces.msg import ParameterType
 
+from .. import objectives
 from ..exceptions import LoadoptError
 from ..model import RobotModel
 
@@ -234,8 +235,10 @@ def model_from_parameters(parameters: Dict[str, object]) -> RobotModel:
 def check_scalars(values):
     """Problems (texts) of the non-model parameter values; empty when all are valid."""
     problems = []
-    if values["objective"] not in ("rms", "max", "force"):
-        problems.append(f"objective {values['objective']!r} is not one of ['rms', 'max', 'force']")
+    if values["objective"] not in objectives.NAMES:
+        problems.append(
+            f"objective {values['objective']!r} is not one of {list(objectives.NAMES)}"
+        )
     for n in ("zeta1", "zeta2", "time_budget", "stale_joint_states_s", "log_max_file_mb"):
         v = float(values[n])
         if not np.isfinite(v) or v < 0 or (n in ("time_budget", "log_max_file_mb") and v == 0):

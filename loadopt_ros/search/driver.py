@@ -19,6 +19,8 @@ from .tracing import curve_minima, trace_branches, trace_self_motion
 
 
 def finish(prob, model, task, status, message, q, q_init, c_init, t_start, self_motion=None):
+    """The SolveResult of a search that ends at ``q`` (None: no configuration) from the projected
+    start ``q_init`` of cost ``c_init``."""
     res = SolveResult(status=status, message=message, joint_names=list(model.joint_names))
     res.evaluations = prob.evaluations if prob else 0
     if q is not None:
@@ -54,11 +56,8 @@ def finish(prob, model, task, status, message, q, q_init, c_init, t_start, self_
 
 
 def status_and_message(res_exceeds, out_of_time, objective, cost, init):
-    parts = []
-    if objective == "force":
-        parts.append(f"force scale {-cost:.6g} (start {-init:.6g})")
-    else:
-        parts.append(f"{objective} cost {cost:.6g} (start {init:.6g})")
+    """(Status, message) of a finished search."""
+    parts = [objectives.get(objective).summary(cost, init)]
     if res_exceeds:
         st = Status.EFFORT_LIMIT_EXCEEDED
         parts.insert(0, "best configuration still exceeds an effort limit")
@@ -74,6 +73,7 @@ def status_and_message(res_exceeds, out_of_time, objective, cost, init):
 
 
 def self_motion_dict(S, Q, C):
+    """The load along a traced self-motion as plain lists (``SolveResult.self_motion``)."""
     return {
         "s": [float(v) for v in S],
         "cost": [float(v) for v in C],
@@ -81,33 +81,48 @@ def self_motion_dict(S, Q, C):
     }
 
 
-def solve(
-    model, task: LoadTask, reference: bool = False, settings: SearchSettings = None
-) -> SolveResult:
-    """Globally least-load configuration for ``task`` on ``model`` (see the module docstring)."""
-    t_start = time.perf_counter()
-    cfg = settings or (REFERENCE if reference else DEFAULT)
-    if not isinstance(task, LoadTask):
-        raise InvalidTask(f"task must be a LoadTask, got {type(task).__name__}")
-    budget = max(task.time_budget, cfg.min_budget)
-    prob = Problem(model, task, t_start + budget)
-    man = prob.man
-    q_start = model.neutral() if task.q_init is None else model.check_q(task.q_init, "q_init")
-    rng = np.random.default_rng(cfg.seed)
-    seeds = rng.uniform(
-        man.seed_lo, man.seed_hi, size=(max(cfg.n_seeds, cfg.n_seeds_multistart), prob.n)
-    )
-    seeds, extra_seeds = seeds[: cfg.n_seeds], seeds[cfg.n_seeds :]
+class Incumbent:
+    """The best admissible configuration so far; a candidate replaces it only when it is lower by
+    more than 1e-12 (ties keep the earlier one)."""
 
-    # 1. projected start
+    def __init__(self, q, c):
+        self.q, self.c = q.copy(), c
+
+    def consider(self, q, c, ok):
+        if ok and c < self.c - 1e-12:
+            self.q, self.c = np.array(q), c
+
+
+class _Search:
+    """What the stages of one solve share: the problem, settings, seeds and the incumbent."""
+
+    def __init__(self, model, task, cfg, t_start):
+        self.model, self.task, self.cfg = model, task, cfg
+        self.prob = Problem(model, task, t_start + max(task.time_budget, cfg.min_budget))
+        self.man = self.prob.man
+        self.rng = np.random.default_rng(cfg.seed)
+        n_all = max(cfg.n_seeds, cfg.n_seeds_multistart)
+        seeds = self.rng.uniform(self.man.seed_lo, self.man.seed_hi, size=(n_all, self.prob.n))
+        self.seeds, self.extra_seeds = seeds[: cfg.n_seeds], seeds[cfg.n_seeds :]
+        self.best = None  # Incumbent, once the start is projected
+
+    def distinct(self, q, others, radius=1e-2):
+        """q is farther than ``radius`` (rad | m, periodic joints wrapped) from every other."""
+        return all(np.linalg.norm(wrapped_diff(self.man, q, x)) > radius for x in others)
+
+
+def _project_start(sr, q_start):
+    """(q0, ok, sols): the start projected by IK; if that fails, the admissible IK solution of the
+    seeds closest to the start (``sols``: the seeds' solutions, reused by the search)."""
+    prob, man, cfg = sr.prob, sr.man, sr.cfg
     q0, _, _, ok = man.project(q_start)
     sols = []
     try:
         if not ok:
-            sols = ik_solutions(prob, seeds)
+            sols = ik_solutions(prob, sr.seeds)
             if not sols:
                 # a last, wider try before declaring the pose unreachable
-                for s in rng.uniform(man.seed_lo, man.seed_hi, size=(4 * cfg.n_seeds, prob.n)):
+                for s in sr.rng.uniform(man.seed_lo, man.seed_hi, size=(4 * cfg.n_seeds, prob.n)):
                     prob.check_time()
                     qs, _, _, oks = man.project(s)
                     if oks:
@@ -118,149 +133,196 @@ def solve(
                 ok = True
     except BudgetExceeded:
         pass
-    if not ok:
-        fl = lambda a: [round(float(x), 6) for x in a]  # noqa: E731
-        msg = (
-            f"no admissible configuration holds the pose (position {fl(task.position)}, "
-            f"orientation {fl(task.orientation)}, fixed_axes {[int(x) for x in task.fixed_axes]}) "
-            f"within the joint limits minus zeta1 = {task.zeta1}"
-            + (f" and sigma_min >= zeta2 = {task.zeta2}" if task.zeta2 > 0 else "")
-            + (": the time budget ran out" if prob.out_of_time else "")
-        )
-        return finish(prob, model, task, Status.UNREACHABLE, msg, None, None, np.nan, t_start)
-    c0, _, _, _ = prob.evaluate(q0)
+    return q0, ok, sols
 
-    # configuration independence: purely prismatic robots (J and G constant)
-    if all(t == "prismatic" for t in model.joint_types):
-        res = finish(
-            prob,
-            model,
-            task,
-            Status.CONFIGURATION_INDEPENDENT,
-            "the loads do not depend on the configuration here",
-            q0,
-            q0,
-            c0,
-            t_start,
-        )
-        res.reduction = 0.0
-        if res.exceeds_limits:
-            res.message += " (and they exceed an effort limit)"
-        res.self_motion = self_motion_dict([0.0], [q0], [c0])
-        return res
 
-    best_q, best_c = q0.copy(), c0
+def _unreachable_message(task, prob):
+    fl = lambda a: [round(float(x), 6) for x in a]  # noqa: E731
+    return (
+        f"no admissible configuration holds the pose (position {fl(task.position)}, "
+        f"orientation {fl(task.orientation)}, fixed_axes {[int(x) for x in task.fixed_axes]}) "
+        f"within the joint limits minus zeta1 = {task.zeta1}"
+        + (f" and sigma_min >= zeta2 = {task.zeta2}" if task.zeta2 > 0 else "")
+        + (": the time budget ran out" if prob.out_of_time else "")
+    )
+
+
+def _configuration_independent(sr, q0, c0, t_start):
+    """Purely prismatic robots: J and G are constant, every configuration loads the same."""
+    res = finish(
+        sr.prob,
+        sr.model,
+        sr.task,
+        Status.CONFIGURATION_INDEPENDENT,
+        "the loads do not depend on the configuration here",
+        q0,
+        q0,
+        c0,
+        t_start,
+    )
+    res.reduction = 0.0
+    if res.exceeds_limits:
+        res.message += " (and they exceed an effort limit)"
+    res.self_motion = self_motion_dict([0.0], [q0], [c0])
+    return res
+
+
+def _search_one_dimensional(sr, curves, sols):
+    """d = 1: trace every branch found from random IK seeds and (on robots with flip triples)
+    branch-neighbour seeds, then refine the best discrete minima along all curves."""
+    prob, cfg, consider = sr.prob, sr.cfg, sr.best.consider
+    # robots with flip triples: fewer random seeds, then branch-neighbour seeds from the branches
+    # found, for at most flip_rounds rounds while they find new branches
+    subsets = flip_triples(sr.model) if cfg.flip_points else []
+    n_random = cfg.n_seeds_1d if (subsets and cfg.n_seeds_1d) else cfg.n_seeds
+    trace_branches(prob, curves, sols + ik_solutions(prob, sr.seeds[:n_random]), cfg, consider)
+    done = 0
+    for _ in range(cfg.flip_rounds if subsets else 0):
+        k = len(curves)
+        flips = flip_seeds(prob, curves[done:], cfg.flip_points, subsets)
+        trace_branches(
+            prob, curves, ik_solutions(prob, flips, max_iter=cfg.flip_iter), cfg, consider
+        )
+        done = k
+        if len(curves) == k:
+            break
+    cands = []
+    for tr in curves:
+        cands += [(tr.C[i], tr.Q[i]) for i in curve_minima(tr.S, tr.C, tr.OK)[: cfg.n_refine]]
+    cands.sort(key=lambda x: x[0])
+    for _, qc in cands[: cfg.n_refine]:
+        prob.check_time()
+        consider(*refine(prob, qc, cfg.slsqp_iter))
+
+
+def _search_isolated(sr, sols):
+    """d = 0 without bounded components: the isolated IK solutions are compared."""
+    for qs in sols:
+        c, _, _, oks = sr.prob.evaluate(qs)
+        sr.best.consider(qs, c, oks)
+
+
+def _multistart_starts(sr, q0, sols):
+    """The SLSQP starts of the d >= 2 search: the start, the cost minima of the fully held pose's
+    branches, then the best distinct IK solutions."""
+    prob, cfg = sr.prob, sr.cfg
+    starts = [q0]
+    if cfg.held_pose_starts:
+        for c, qs in held_pose_minima(prob, q0, sr.seeds, cfg, sr.best.consider):
+            if len(starts) > cfg.held_pose_starts:
+                break
+            if sr.distinct(qs, starts):
+                starts.append(qs)
+    n_starts = len(starts) + cfg.n_multistart - 1
+    scored = sorted(((prob.evaluate(qs)[0], qs) for qs in sols), key=lambda x: x[0])
+    for c, qs in scored:
+        if len(starts) >= n_starts:
+            break
+        if sr.distinct(qs, starts):
+            starts.append(qs)
+    return starts
+
+
+def _polish(sr, results):
+    """The best ``n_polish`` distinct short runs continue to convergence."""
+    results.sort(key=lambda x: (x[0], x[1]))
+    polish = []
+    for _, _, q_ in results:
+        if len(polish) >= sr.cfg.n_polish:
+            break
+        if sr.distinct(q_, polish):
+            polish.append(q_)
+    for qs in polish:
+        sr.prob.check_time()
+        sr.best.consider(*refine(sr.prob, qs, sr.cfg.slsqp_iter))
+
+
+def _basin_hops(sr):
+    """Basin hopping from the best point: a random step in the null space of the held rows, back
+    onto the manifold, a short SLSQP; a better result becomes the centre."""
+    prob, cfg, best = sr.prob, sr.cfg, sr.best
+    hop_rng = np.random.default_rng(cfg.seed + 1)
+    for _ in range(cfg.n_hops):
+        prob.check_time()
+        _, Jf, _ = prob.held_jacobian(best.q)
+        N = null_space(Jf, prob.n)
+        step = N.T @ hop_rng.normal(
+            scale=cfg.hop_size / np.sqrt(max(N.shape[0], 1)), size=N.shape[0]
+        )
+        qh, _, _, okh = sr.man.project(best.q + step)
+        if not okh:
+            continue
+        c_before = best.c
+        best.consider(*refine(prob, qh, cfg.multistart_iter or cfg.slsqp_iter))
+        if best.c < c_before and cfg.multistart_iter:
+            best.consider(*refine(prob, best.q, cfg.slsqp_iter))
+
+
+def _search_multistart(sr, q0, sols):
+    """d >= 2 or bounded components: SLSQP from many starts, polish, basin hopping."""
+    prob, cfg = sr.prob, sr.cfg
+    sols = sols + ik_solutions(prob, sr.extra_seeds)
+    results = []
+    for qs in _multistart_starts(sr, q0, sols):
+        prob.check_time()
+        q_, c_, ok_ = refine(prob, qs, cfg.multistart_iter or cfg.slsqp_iter)
+        sr.best.consider(q_, c_, ok_)
+        if ok_:
+            results.append((c_, len(results), q_))
+    if cfg.multistart_iter:
+        _polish(sr, results)
+    if cfg.n_hops:
+        _basin_hops(sr)
+
+
+def _search(sr, q0, c0, sols):
+    """The global search from the projected start q0: the start's self-motion, then the search
+    for the null-space dimension d. Returns the start's self-motion (for plots) or None."""
+    prob, man, cfg = sr.prob, sr.man, sr.cfg
+    sr.best = Incumbent(q0, c0)
     _, Jf, _ = prob.held_jacobian(q0)
     d = null_space(Jf, prob.n).shape[0]
     self_motion = None
-
-    def consider(q, c, ok_):
-        nonlocal best_q, best_c
-        if ok_ and c < best_c - 1e-12:
-            best_q, best_c = np.array(q), c
-
     try:
         # the self-motion through the start (for plots; for d = 1 also the start's branch)
-        S, Q, C, OK = trace_self_motion(
-            prob, q0, cfg.trace_step, cfg.max_trace_steps if d == 1 else 40
-        )
-        self_motion = self_motion_dict(S, Q, C)
-        curves = [(S, Q, C, OK)]
-        for qq, cc, oo in zip(Q, C, OK):
-            consider(qq, cc, oo)
-        # 2. IK seeds, 3. per null-space dimension
+        tr = trace_self_motion(prob, q0, cfg.trace_step, cfg.max_trace_steps if d == 1 else 40)
+        self_motion = self_motion_dict(tr.S, tr.Q, tr.C)
+        for qq, cc, oo in zip(tr.Q, tr.C, tr.OK):
+            sr.best.consider(qq, cc, oo)
         if d == 1 and man.bounded.size == 0:
-            # robots with flip triples: fewer random seeds, then branch-neighbour seeds from the
-            # branches found, for at most flip_rounds rounds while they find new branches
-            subsets = flip_triples(model) if cfg.flip_points else []
-            n_random = cfg.n_seeds_1d if (subsets and cfg.n_seeds_1d) else cfg.n_seeds
-            trace_branches(
-                prob, curves, sols + ik_solutions(prob, seeds[:n_random]), cfg, consider
-            )
-            done = 0
-            for _ in range(cfg.flip_rounds if subsets else 0):
-                k = len(curves)
-                flips = flip_seeds(prob, curves[done:], cfg.flip_points, subsets)
-                trace_branches(
-                    prob, curves, ik_solutions(prob, flips, max_iter=cfg.flip_iter), cfg, consider
-                )
-                done = k
-                if len(curves) == k:
-                    break
-            cands = []
-            for S_, Q_, C_, OK_ in curves:
-                cands += [(C_[i], Q_[i]) for i in curve_minima(S_, C_, OK_)[: cfg.n_refine]]
-            cands.sort(key=lambda x: x[0])
-            for _, qc in cands[: cfg.n_refine]:
-                prob.check_time()
-                consider(*refine(prob, qc, cfg.slsqp_iter))
+            _search_one_dimensional(sr, [tr], sols)
         else:
-            sols += ik_solutions(prob, seeds)
+            sols = sols + ik_solutions(prob, sr.seeds)
             if d == 0 and man.bounded.size == 0:
-                for qs in sols:
-                    c, _, _, oks = prob.evaluate(qs)
-                    consider(qs, c, oks)
+                _search_isolated(sr, sols)
             else:
-                sols += ik_solutions(prob, extra_seeds)
-                starts = [q0]
-                if cfg.held_pose_starts:
-                    for c, qs in held_pose_minima(prob, q0, seeds, cfg, consider):
-                        if len(starts) > cfg.held_pose_starts:
-                            break
-                        if all(np.linalg.norm(wrapped_diff(man, qs, x)) > 1e-2 for x in starts):
-                            starts.append(qs)
-                n_starts = len(starts) + cfg.n_multistart - 1
-                scored = sorted(((prob.evaluate(qs)[0], qs) for qs in sols), key=lambda x: x[0])
-                for c, qs in scored:
-                    if len(starts) >= n_starts:
-                        break
-                    if all(np.linalg.norm(wrapped_diff(man, qs, x)) > 1e-2 for x in starts):
-                        starts.append(qs)
-                results = []
-                for qs in starts:
-                    prob.check_time()
-                    q_, c_, ok_ = refine(prob, qs, cfg.multistart_iter or cfg.slsqp_iter)
-                    consider(q_, c_, ok_)
-                    if ok_:
-                        results.append((c_, len(results), q_))
-                if cfg.multistart_iter:
-                    # the best few runs continue to convergence
-                    results.sort(key=lambda x: (x[0], x[1]))
-                    polish = []
-                    for _, _, q_ in results:
-                        if len(polish) >= cfg.n_polish:
-                            break
-                        if all(np.linalg.norm(wrapped_diff(man, q_, x)) > 1e-2 for x in polish):
-                            polish.append(q_)
-                    for qs in polish:
-                        prob.check_time()
-                        consider(*refine(prob, qs, cfg.slsqp_iter))
-                if cfg.n_hops:
-                    # basin hopping from the best point: a random step in the null space of the
-                    # held
-                    # rows, back onto the manifold, a short SLSQP; a better result becomes the
-                    # centre
-                    hop_rng = np.random.default_rng(cfg.seed + 1)
-                    for _ in range(cfg.n_hops):
-                        prob.check_time()
-                        _, Jf, _ = prob.held_jacobian(best_q)
-                        N = null_space(Jf, prob.n)
-                        step = N.T @ hop_rng.normal(
-                            scale=cfg.hop_size / np.sqrt(max(N.shape[0], 1)), size=N.shape[0]
-                        )
-                        qh, _, _, okh = man.project(best_q + step)
-                        if not okh:
-                            continue
-                        c_before = best_c
-                        q_, c_, ok_ = refine(prob, qh, cfg.multistart_iter or cfg.slsqp_iter)
-                        consider(q_, c_, ok_)
-                        if best_c < c_before and cfg.multistart_iter:
-                            consider(*refine(prob, best_q, cfg.slsqp_iter))
+                _search_multistart(sr, q0, sols)
     except BudgetExceeded:
         pass
+    return self_motion
 
-    res = finish(prob, model, task, Status.SUCCESS, "", best_q, q0, c0, t_start, self_motion)
+
+def solve(
+    model, task: LoadTask, reference: bool = False, settings: SearchSettings = None
+) -> SolveResult:
+    """Globally least-load configuration for ``task`` on ``model`` (see the package docstring).
+    ``reference``: the brute-force settings ``REFERENCE``; ``settings`` overrides both."""
+    t_start = time.perf_counter()
+    cfg = settings or (REFERENCE if reference else DEFAULT)
+    if not isinstance(task, LoadTask):
+        raise InvalidTask(f"task must be a LoadTask, got {type(task).__name__}")
+    sr = _Search(model, task, cfg, t_start)
+    q_start = model.neutral() if task.q_init is None else model.check_q(task.q_init, "q_init")
+    q0, ok, sols = _project_start(sr, q_start)
+    if not ok:
+        msg = _unreachable_message(task, sr.prob)
+        return finish(sr.prob, model, task, Status.UNREACHABLE, msg, None, None, np.nan, t_start)
+    c0, _, _, _ = sr.prob.evaluate(q0)
+    if all(t == "prismatic" for t in model.joint_types):
+        return _configuration_independent(sr, q0, c0, t_start)
+    self_motion = _search(sr, q0, c0, sols)
+    res = finish(sr.prob, model, task, Status.SUCCESS, "", sr.best.q, q0, c0, t_start, self_motion)
     res.status, res.message = status_and_message(
-        res.exceeds_limits, prob.out_of_time, task.objective, res.cost, c0
+        res.exceeds_limits, sr.prob.out_of_time, task.objective, res.cost, c0
     )
     return res

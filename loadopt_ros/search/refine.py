@@ -1,136 +1,136 @@
 """Local refinement: SLSQP on the smooth form of the objective, analytic gradients.
 
-The held task rows are equality constraints, the joint box (limits minus zeta1) is SLSQP's bounds,
-and every other constraint of the manifold (``loadopt_ros.constraints``) enters as an inequality
-``c(q) >= 0`` with its Jacobian.
+The held task rows are equality constraints; every constraint of the manifold
+(``loadopt_ros.constraints``) enters as SLSQP bounds (box constraints) or as inequalities
+``c(q) >= 0`` with their Jacobians; the objective's epigraph constraints (``max``, ``force``) come
+last. The result is projected back onto the manifold (IK) and evaluated.
 """
+
+from typing import NamedTuple
 
 import numpy as np
 from scipy.optimize import minimize
 
 from .. import objectives
+from ..constraints import Point
 from ..manifold import pose_error_jacobian
+from ..statics import load_terms
 
 
-def refine(prob, q0, maxiter=60):
-    """SLSQP from q0 on the smooth form of the objective, analytic gradients; then Newton polish.
-    Returns (q, cost, admissible)."""
-    man, n, obj = prob.man, prob.n, prob.objective
-    W, T = prob.weights, prob.tau_max
-    cache = {}
+class Refined(NamedTuple):
+    """A refinement's result."""
 
-    def terms(x):
+    q: np.ndarray  # configuration after SLSQP and the IK polish (rad | m)
+    cost: float  # objective value there
+    ok: bool  # admissible
+
+
+class _Evaluations:
+    """The load terms, task error and its Jacobian at the SLSQP iterate, computed once per x (SLSQP
+    asks for objective and constraints at the same x), and the epigraph constraints per x."""
+
+    def __init__(self, prob):
+        self.prob = prob
+        self._key = None
+        self._epi_key = None
+
+    def at(self, x) -> Point:
         key = x.tobytes()
-        if key not in cache:
-            from ..statics import load_terms
-
-            q = x[:n]
-            tr = load_terms(prob.model, q, prob.w)
-            e = man.error(tr["p"], tr["R"])
-            tr["e"] = e
-            tr["Je"] = pose_error_jacobian(tr["R"], tr["J"], man.R_target)
+        if key != self._key:
+            prob, man = self.prob, self.prob.man
+            q = x[: prob.n]
+            t = load_terms(prob.model, q, prob.w)
+            e = man.error(t.p, t.R)
+            self._point = Point(q, e, t.J, pose_error_jacobian(t.R, t.J, man.R_target), t)
             prob.evaluations += 1
-            cache.clear()
-            cache[key] = tr
-        return cache[key]
+            self._key = key
+        return self._point
 
-    q0 = man.to_box(q0)  # SLSQP keeps the box bounds: periodic joints far from them
-    c_start, _, _, _ = prob.evaluate(q0)
-    if obj == "rms":
-        scale = max(c_start, 1e-6) ** 2
-        x0 = q0.copy()
+    def epigraph(self, form, x):
+        key = x.tobytes()
+        if key != self._epi_key:
+            self._epi = form.epigraph(x, self.at(x).terms)
+            self._epi_key = key
+        return self._epi
 
-        def fun(x):
-            tr = terms(x)
-            f, g = objectives.rms_squared_gradient(tr["tau"], tr["dtau"], W)
-            return f / scale, g / scale
-    else:
-        x0 = np.append(q0, c_start if obj == "max" else -c_start)
-        sgn = 1.0 if obj == "max" else -1.0
 
-        def fun(x):
-            g = np.zeros(n + 1)
-            g[n] = sgn
-            return sgn * x[n], g
+def _padded(jac, extra):
+    """d c / d q padded with zero columns for the objective's extra SLSQP variables."""
+    return np.hstack((jac, np.zeros((jac.shape[0], extra)))) if extra else jac
 
-    extra = 0 if obj == "rms" else 1
-    cons = []
+
+def _slsqp_constraints(prob, ev, form, extra):
+    """SLSQP's constraint list: held task rows (eq), manifold constraints (ineq), epigraph."""
+    man, cons = prob.man, []
     if man.fixed.size:
+        rows = man.fixed
         cons.append(
             {
                 "type": "eq",
-                "fun": lambda x: terms(x)["e"][man.fixed],
+                "fun": lambda x: ev.at(x).e[rows],
+                "jac": lambda x: _padded(ev.at(x).Je[rows], extra),
+            }
+        )
+    for c in man.constraints:
+        if c.bounds() is not None:
+            continue
+
+        def fun(x, c=c):
+            return c.value(ev.at(x))
+
+        def jac(x, c=c):
+            return _padded(c.jacobian(ev.at(x)), extra)
+
+        cons.append({"type": "ineq", "fun": fun, "jac": jac})
+    if form.epigraph is not None:
+        cons.append(
+            {
+                "type": "ineq",
+                "fun": lambda x: ev.epigraph(form, x)[0],
                 "jac": lambda x: np.hstack(
-                    (terms(x)["Je"][man.fixed], np.zeros((man.fixed.size, extra)))
+                    (ev.epigraph(form, x)[1], ev.epigraph(form, x)[2][:, None])
                 ),
             }
         )
-    if man.bounded.size:
-        b, tol = man.bounded, man.tol[man.bounded]
-        cons.append(
-            {
-                "type": "ineq",
-                "fun": lambda x: np.concatenate((tol - terms(x)["e"][b], tol + terms(x)["e"][b])),
-                "jac": lambda x: np.hstack(
-                    (
-                        np.vstack((-terms(x)["Je"][b], terms(x)["Je"][b])),
-                        np.zeros((2 * b.size, extra)),
-                    )
-                ),
-            }
-        )
-    if obj != "rms":
+    return cons
 
-        def epi(x):
-            tr = terms(x)
-            if "epi" not in tr or tr["epi_t"] != x[n]:
-                tr["epi"] = objectives.epigraph_constraints(
-                    obj, tr["G"], tr["dG"], tr["a"], tr["da"], x[n], W, T
-                )
-                tr["epi_t"] = x[n]
-            return tr["epi"]
 
-        cons.append(
-            {
-                "type": "ineq",
-                "fun": lambda x: epi(x)[0],
-                "jac": lambda x: np.hstack((epi(x)[1], epi(x)[2][:, None])),
-            }
-        )
-    if man.zeta2 > 0:
-        from ..statics import jacobian_derivative
+def _slsqp_bounds(man, form):
+    """Box bounds of q (the intersection of every box constraint) and of the extra variables."""
+    lo, hi = np.full(man.model.nq, -np.inf), np.full(man.model.nq, np.inf)
+    for c in man.constraints:
+        box = c.bounds()
+        if box is not None:
+            lo, hi = np.maximum(lo, box[0]), np.minimum(hi, box[1])
+    q_bounds = [
+        (a if np.isfinite(a) else None, b if np.isfinite(b) else None) for a, b in zip(lo, hi)
+    ]
+    return q_bounds + list(form.extra_bounds)
 
-        def sig(x):
-            J, dJ = jacobian_derivative(prob.model, x[:n])
-            U, s, Vt = np.linalg.svd(J)
-            k = min(J.shape) - 1
-            grad = np.einsum("a,aik,i->k", U[:, k], dJ, Vt[k])
-            return s[k] - man.zeta2, np.append(grad, np.zeros(extra))
 
-        cons.append(
-            {
-                "type": "ineq",
-                "fun": lambda x: np.array([sig(x)[0]]),
-                "jac": lambda x: sig(x)[1][None, :],
-            }
-        )
-    lo = [v if np.isfinite(v) else None for v in man.lo]
-    hi = [v if np.isfinite(v) else None for v in man.hi]
-    bounds = list(zip(lo, hi)) + ([(0.0, None)] if obj == "force" else [(None, None)] * extra)
+def refine(prob, q0, maxiter=60) -> Refined:
+    """SLSQP from q0 on the smooth form of the objective, analytic gradients; then the IK polish.
+    ``maxiter``: SLSQP iterations."""
+    man = prob.man
+    q0 = man.to_box(q0)  # SLSQP keeps the box bounds: periodic joints far from them
+    c_start, _, _, _ = prob.evaluate(q0)
+    form = objectives.get(prob.objective).smooth_form(q0, c_start, prob.weights, prob.tau_max)
+    extra = form.x0.size - q0.size
+    ev = _Evaluations(prob)
     try:
         res = minimize(
-            fun,
-            x0,
+            lambda x: form.fun(x, ev.at(x).terms),
+            form.x0,
             jac=True,
             method="SLSQP",
-            constraints=cons,
-            bounds=bounds,
+            constraints=_slsqp_constraints(prob, ev, form, extra),
+            bounds=_slsqp_bounds(man, form),
             options={"maxiter": maxiter, "ftol": 1e-12},
         )
         x = res.x
     except (ValueError, np.linalg.LinAlgError):
-        x = x0
+        x = form.x0
     prob.check_time()
-    q, e, J, ok = man.project(x[:n])
-    c, e, J, ok = prob.evaluate(q)
-    return q, c, ok
+    q = man.project(x[: prob.n]).q
+    c, _, _, ok = prob.evaluate(q)
+    return Refined(q, c, ok)

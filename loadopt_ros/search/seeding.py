@@ -83,7 +83,7 @@ def flip_seeds(prob, curves, k, subsets):
     mid = np.where(fin, 0.5 * (man.lo + man.hi), 0.0)
     out = []
     for c in curves:
-        Q = c[1]
+        Q = c.Q
         for j in np.unique(np.linspace(0, len(Q) - 1, k).round().astype(int)):
             for sub in subsets:
                 x = flip(Q[j], sub)

@@ -4,12 +4,24 @@ A *branch* is one connected self-motion curve; ``trace_branches`` traces every m
 lies on no curve traced so far. Arc length in rad | m (joint-space norm, periodic joints wrapped).
 """
 
+from typing import NamedTuple
+
 import numpy as np
 from scipy.linalg import lapack
 
 from .problem import norm, null_space, wrapped_diff
 
 _dposv, _dgesv = lapack.dposv, lapack.dgesv
+
+
+class Trace(NamedTuple):
+    """A traced self-motion curve, ordered by arc length."""
+
+    S: np.ndarray  # signed arc length from the start point (rad | m, joint-space norm)
+    Q: np.ndarray  # points (k x n)
+    C: np.ndarray  # cost at each point
+    OK: np.ndarray  # admissibility of each point
+
 
 # self-motion tracing
 
@@ -79,7 +91,7 @@ def trace_self_motion(prob, q0, step, max_steps, direction=None):
     N = null_space(Jf, n)
     c0, _, _, ok0 = prob.evaluate(q0)
     if N.shape[0] == 0:
-        return np.zeros(1), np.array([q0]), np.array([c0]), np.array([ok0])
+        return Trace(np.zeros(1), np.array([q0]), np.array([c0]), np.array([ok0]))
     t0 = N[0] if direction is None else N.T @ (N @ direction)
     t0 = t0 / np.linalg.norm(t0)
     Jf0 = Jf
@@ -119,7 +131,7 @@ def trace_self_motion(prob, q0, step, max_steps, direction=None):
     Q = np.array([p[1] for p in seq])
     C = np.array([p[2] for p in seq])
     OK = np.array([p[3] for p in seq])
-    return S, Q, C, OK
+    return Trace(S, Q, C, OK)
 
 
 def on_curves(man, q, curves, radius):
@@ -150,8 +162,8 @@ def trace_branches(prob, curves, points, cfg, consider):
     a new branch, traced at once and appended to ``curves``."""
     for x in points:
         prob.check_time()
-        if on_curves(prob.man, x, [c[1] for c in curves], 1.5 * cfg.trace_step):
+        if on_curves(prob.man, x, [c.Q for c in curves], 1.5 * cfg.trace_step):
             continue
         curves.append(trace_self_motion(prob, x, cfg.trace_step, cfg.max_trace_steps))
-        for qq, cc, oo in zip(curves[-1][1], curves[-1][2], curves[-1][3]):
+        for qq, cc, oo in zip(curves[-1].Q, curves[-1].C, curves[-1].OK):
             consider(qq, cc, oo)

@@ -1,0 +1,39 @@
+"""Joint limits with margin zeta1: lower + zeta1 <= q <= upper - zeta1 (rad | m).
+
+A box: SLSQP gets it as bounds. Periodic joints (``TaskManifold.periodic``: continuous, or
+revolute with a range of a full turn or more) are admissible modulo whole turns, so the
+admissibility test leaves them out; the search moves answers into the range (``to_box``).
+"""
+
+from .base import Constraint
+
+
+class JointMargin(Constraint):
+    name = "joint limits"
+
+    def __init__(self, lo, hi, box_lo, box_hi, zeta1):
+        self.lo, self.hi = lo, hi  # limits minus the margin, every joint
+        self.box_lo, self.box_hi = box_lo, box_hi  # the same with periodic joints unbounded
+        self.zeta1 = zeta1
+
+    @classmethod
+    def from_task(cls, manifold):
+        return cls(manifold.lo, manifold.hi, manifold.box_lo, manifold.box_hi, manifold.task.zeta1)
+
+    def value(self, point):
+        return None
+
+    def bounds(self):
+        return self.lo, self.hi
+
+    def admissible(self, point, slack=1e-9):
+        # max() of a difference: a fraction of the cost of np.all on these short vectors
+        q = point.q
+        return bool((self.box_lo - q).max() <= slack and (q - self.box_hi).max() <= slack)
+
+    def admissible_many(self, Q, E, J, candidates):
+        inside = ((self.box_lo - Q).max(axis=1) <= 1e-9) & ((Q - self.box_hi).max(axis=1) <= 1e-9)
+        return inside & candidates
+
+    def describe(self):
+        return f"joint limits minus zeta1 = {self.zeta1}"

@@ -1,0 +1,52 @@
+"""Distance from singularities: sigma_min(J(q)) >= zeta2 (the smallest singular value of the
+6 x n TCP Jacobian; m/rad-mixed units as J's).
+
+c = sigma_min - zeta2; d sigma_min / d q_k = u^T (d J / d q_k) v with u, v the singular vectors of
+sigma_min (``statics.jacobian_derivative`` gives dJ).
+"""
+
+import numpy as np
+from scipy.linalg import lapack
+
+from .base import Constraint
+
+_dgesdd = lapack.dgesdd
+
+
+def sigma_min(J) -> float:
+    """Smallest singular value of J (0 for a Jacobian without columns)."""
+    if J.shape[1] < 1:
+        return 0.0
+    return float(_dgesdd(J, compute_uv=0)[1][-1])
+
+
+class SingularityMargin(Constraint):
+    name = "singularity margin"
+
+    def __init__(self, model, zeta2):
+        self.model, self.zeta2 = model, zeta2
+
+    @classmethod
+    def from_task(cls, manifold):
+        zeta2 = manifold.task.zeta2
+        return cls(manifold.model, zeta2) if zeta2 > 0 else None
+
+    def admissible(self, point):
+        return sigma_min(point.J) >= self.zeta2
+
+    def _svd(self, point):
+        from ..statics import jacobian_derivative
+
+        J, dJ = jacobian_derivative(self.model, point.q)
+        U, s, Vt = np.linalg.svd(J)
+        k = min(J.shape) - 1
+        return s[k], np.einsum("a,aik,i->k", U[:, k], dJ, Vt[k])
+
+    def value(self, point):
+        return np.array([self._svd(point)[0] - self.zeta2])
+
+    def jacobian(self, point):
+        return self._svd(point)[1][None, :]
+
+    def describe(self):
+        return f"sigma_min(J) >= zeta2 = {self.zeta2}"
