@@ -95,9 +95,12 @@ def _slsqp_constraints(prob, ev, form, extra):
     return cons
 
 
-def _slsqp_bounds(man, form):
-    """Box bounds of q (the intersection of every box constraint) and of the extra variables."""
+def _slsqp_bounds(man, form, box=None):
+    """Box bounds of q (the intersection of every box constraint and of ``box``) and of the extra
+    variables."""
     lo, hi = np.full(man.model.nq, -np.inf), np.full(man.model.nq, np.inf)
+    if box is not None:
+        lo, hi = np.maximum(lo, box[0]), np.minimum(hi, box[1])
     for c in man.constraints:
         box = c.bounds()
         if box is not None:
@@ -108,9 +111,10 @@ def _slsqp_bounds(man, form):
     return q_bounds + list(form.extra_bounds)
 
 
-def refine(prob, q0, maxiter=60) -> Refined:
+def refine(prob, q0, maxiter=60, box=None) -> Refined:
     """SLSQP from q0 on the smooth form of the objective, analytic gradients; then the IK polish.
-    ``maxiter``: SLSQP iterations."""
+    ``maxiter``: SLSQP iterations; ``box``: optional extra bounds (lo, hi) on q (rad | m, n each;
+    the path refinement's neighbour steps), in q0's representation of the periodic joints."""
     man = prob.man
     q0 = man.to_box(q0)  # SLSQP keeps the box bounds: periodic joints far from them
     c_start, _, _, _ = prob.evaluate(q0)
@@ -124,7 +128,7 @@ def refine(prob, q0, maxiter=60) -> Refined:
             jac=True,
             method="SLSQP",
             constraints=_slsqp_constraints(prob, ev, form, extra),
-            bounds=_slsqp_bounds(man, form),
+            bounds=_slsqp_bounds(man, form, box),
             options={"maxiter": maxiter, "ftol": 1e-12},
         )
         x = res.x

@@ -1,0 +1,132 @@
+"""Candidate configurations of one waypoint, over every self-motion branch (see settings.py for
+the sources and their order).
+
+The branch tracing is the solver's (``search.tracing.trace_branches``). With free mask components
+the branches are traced on sampled *fully held* poses: each free rotation component takes
+``free_samples`` angles over a full turn (bounded ones: evenly over +-axis_tolerance), each
+bounded free translation ``free_samples`` offsets over +-axis_tolerance, an unbounded free
+translation only its target value (with two or more sampled components: 3 values each); the
+projection and the refinement then move along the free components. Every candidate is checked
+admissible on the waypoint's own manifold (``TaskManifold.admissible``, so every constraint of
+``loadopt_ros.constraints`` applies).
+"""
+
+import itertools
+from dataclasses import replace
+from typing import NamedTuple
+
+import numpy as np
+import pinocchio as pin
+
+from ..search import DEFAULT, flip_triples
+from ..search.problem import BudgetExceeded, Problem
+from ..search.seeding import flip_seeds, ik_solutions
+from ..search.tracing import trace_branches
+from .report import step_matrix
+
+
+class Candidates(NamedTuple):
+    Q: np.ndarray  # admissible candidates (k x n), rad | m
+    C: np.ndarray  # their costs
+    traced: bool  # this waypoint's branches were traced
+
+
+def _offsets(task, k):
+    """The sampled values (list of 6-vectors) of the free components of ``task``."""
+    free = np.flatnonzero(~task.fixed_axes)
+    per = k if free.size <= 1 else 3
+    axes = []
+    for j in free:
+        tol = task.axis_tolerance[j]
+        if tol > 0:
+            axes.append(np.linspace(-tol, tol, per))
+        elif j >= 3:
+            axes.append(2 * np.pi * np.arange(per) / per)
+        else:
+            axes.append(np.zeros(1))
+    out = []
+    for combo in itertools.product(*axes):
+        v = np.zeros(6)
+        v[free] = combo
+        out.append(v)
+    return out
+
+
+def _held_task(task, offset):
+    """The fully held task at the target moved by ``offset`` (e = offset there, base axes)."""
+    if not (~task.fixed_axes).any():
+        return task
+    R = pin.exp3(offset[3:]) @ _matrix(task.orientation)
+    return replace(
+        task,
+        position=task.position + offset[:3],
+        orientation=np.asarray(pin.Quaternion(R).coeffs()),
+        fixed_axes=np.ones(6, dtype=bool),
+        axis_tolerance=np.zeros(6),
+    )
+
+
+def _matrix(quat_xyzw):
+    x, y, z, w = quat_xyzw
+    return pin.Quaternion(w, x, y, z).toRotationMatrix()
+
+
+def trace_points(prob, known, cfg, step, rng, deadline):
+    """(Q, C): the admissible points of every traced branch of ``prob``'s waypoint (k x n) and
+    their costs, over its sampled held poses; ``known``: points near the manifold (previous
+    candidates) traced first."""
+    search_cfg = replace(DEFAULT, trace_step=step, max_trace_steps=cfg.max_trace_steps)
+    subsets = flip_triples(prob.model) if cfg.flip_points else []
+    out, costs = [], []
+    for offset in _offsets(prob.task, cfg.free_samples):
+        sub = Problem(prob.model, _held_task(prob.task, offset), deadline)
+        curves = []
+        seeds = rng.uniform(sub.man.seed_lo, sub.man.seed_hi, size=(cfg.n_seeds, prob.n))
+        try:
+            pts = ik_solutions(sub, known, max_iter=10) if len(known) else []
+            trace_branches(sub, curves, pts + ik_solutions(sub, seeds), search_cfg, _noop)
+            if subsets and curves:
+                flips = flip_seeds(sub, curves, cfg.flip_points, subsets)
+                trace_branches(
+                    sub, curves, ik_solutions(sub, flips, max_iter=6), search_cfg, _noop
+                )
+        except BudgetExceeded:
+            pass
+        out += [tr.Q[tr.OK] for tr in curves]
+        costs += [tr.C[tr.OK] for tr in curves]
+    if not out:
+        return np.zeros((0, prob.n)), np.zeros(0)
+    Q, C = np.vstack(out), np.concatenate(costs)
+    if (~prob.task.fixed_axes).any():  # traced on held poses: check on the waypoint's manifold
+        C, OK = evaluate(prob, Q)
+        Q, C = Q[OK], C[OK]
+    return Q, C
+
+
+def _noop(q, c, ok):
+    pass
+
+
+def dedupe(Q, radius, periodic, cap):
+    """Indices of the rows of Q farther than ``radius`` (joint-space norm, periodic wrapped)
+    from every earlier kept row; the radius grows by half until at most ``cap`` rows are kept."""
+    if len(Q) == 0:
+        return np.zeros(0, dtype=int)
+    D = step_matrix(Q[:, None, :], Q[None, :, :], periodic)
+    dist = np.sqrt(np.einsum("ijk,ijk->ij", D, D))
+    while True:
+        keep = []
+        for i in range(len(Q)):
+            if not keep or dist[i, keep].min() > radius:
+                keep.append(i)
+        if len(keep) <= cap:
+            return np.array(keep, dtype=int)
+        radius *= 1.5
+
+
+def evaluate(prob, Q):
+    """(costs, admissible) of the rows of Q on the waypoint's own problem."""
+    C, OK = np.empty(len(Q)), np.zeros(len(Q), dtype=bool)
+    for i, q in enumerate(Q):
+        C[i], _, _, OK[i] = prob.evaluate(q)
+    return C, OK

@@ -1,0 +1,68 @@
+"""Continuous refinement of a joint path: each waypoint re-optimised (``search.refine``: SLSQP on
+the smooth objective, held rows as equalities, every constraint of the manifold) inside the box of
+its neighbours' step constraints, |q_i - q_{i +- 1}| <= max_joint_step per joint. A waypoint takes
+the refined configuration only when it is admissible, cheaper (by more than 1e-12) and within the
+step limits to both neighbours after the IK polish, so the path objective never increases
+(``sum`` and ``max`` alike) and no step exceeds the maximum.
+"""
+
+import time
+
+import numpy as np
+
+from ..search import refine
+from ..search.problem import BudgetExceeded
+from .report import step_matrix
+
+
+def neighbour_box(q, neighbours, max_step, periodic):
+    """(lo, hi): the box around each neighbour (rad | m), intersected, in q's representation of
+    the periodic joints."""
+    lo, hi = np.full(q.size, -np.inf), np.full(q.size, np.inf)
+    for qn in neighbours:
+        centre = q + step_matrix(qn, q, periodic)
+        lo, hi = np.maximum(lo, centre - max_step), np.minimum(hi, centre + max_step)
+    return lo, hi
+
+
+def within(q, neighbours, max_step, periodic) -> bool:
+    return all(
+        np.all(np.abs(step_matrix(q, qn, periodic)) <= max_step * (1 + 1e-9)) for qn in neighbours
+    )
+
+
+def refine_waypoint(prob, q, neighbours, max_step, iters):
+    """(q, cost) improved inside the neighbours' box, or None when nothing better is admissible."""
+    per = prob.man.periodic
+    q = prob.man.to_box(q)  # the representation refine() works in
+    c0, _, _, _ = prob.evaluate(q)
+    try:
+        r = refine(prob, q, iters, box=neighbour_box(q, neighbours, max_step, per))
+    except BudgetExceeded:
+        return None
+    if r.ok and r.cost < c0 - 1e-12 and within(r.q, neighbours, max_step, per):
+        return r.q, r.cost
+    return None
+
+
+def refine_path(probs, Q, C, max_step, cfg, stop, start=None):
+    """Gauss-Seidel passes over the path (Q: k x n, C: k, both updated in place). ``stop()`` is
+    checked before each waypoint; ``start``: a fixed neighbour of the first waypoint. Returns the
+    number of waypoints improved."""
+    improved = 0
+    for _ in range(cfg.refine_sweeps):
+        for i in range(len(Q)):
+            if stop():
+                return improved
+            nb = [Q[j] for j in (i - 1, i + 1) if 0 <= j < len(Q)]
+            if i == 0 and start is not None:
+                nb.append(start)
+            r = refine_waypoint(probs[i], Q[i], nb, max_step, cfg.refine_iter)
+            if r is not None:
+                Q[i], C[i] = r
+                improved += 1
+    return improved
+
+
+def deadline_passed(deadline) -> bool:
+    return time.perf_counter() > deadline

@@ -1,0 +1,138 @@
+"""The path result: per waypoint the configuration, loads, cost and utilisation; for the path its
+cost, the worst waypoint and the largest joint step (and where).
+
+Units: q in rad | m, tau in N m | N, costs in the objective's unit (``loadopt_ros.objectives``),
+steps in rad | m, times in s. Waypoint indices in the result are 0-based; messages count from 1
+("waypoint 17 of 40").
+
+Status codes: the numbers of ``result.Status`` where the meaning is the same (0, 1, 2, 10, 11, 20)
+plus ``CANCELLED`` (4: the cancel hook stopped the search, the best connected path found so far is
+returned, possibly a prefix) and ``NO_CONNECTION`` (14: a gap between two consecutive waypoints
+that no edge within ``max_joint_step`` bridges).
+"""
+
+from dataclasses import dataclass, field
+from enum import IntEnum
+from typing import List, NamedTuple, Optional
+
+import numpy as np
+
+
+class PathStatus(IntEnum):
+    SUCCESS = 0
+    EFFORT_LIMIT_EXCEEDED = 1
+    TIME_BUDGET_REACHED = 2
+    CANCELLED = 4
+    UNREACHABLE = 10
+    INVALID_INPUT = 11
+    NO_CONNECTION = 14
+    INTERNAL_ERROR = 20
+
+    @property
+    def success(self) -> bool:
+        return self in (PathStatus.SUCCESS, PathStatus.TIME_BUDGET_REACHED)
+
+
+class Progress(NamedTuple):
+    """What the progress callback receives (the CLI bar; the action's feedback)."""
+
+    waypoints_done: int  # waypoints with candidates and DP values so far
+    n_waypoints: int
+    best_cost: float  # path objective of the best connected path to the last done waypoint
+    elapsed_s: float
+    stage: str  # "candidates" | "refine"
+
+
+class Step(NamedTuple):
+    """The largest joint step of a path: its size, the joint, and the waypoint pair (i, i + 1)."""
+
+    size: float  # rad | m
+    joint: int  # index of the free joint
+    at: int  # the step goes from waypoint ``at`` to ``at + 1``
+
+
+def largest_step(Q, periodic) -> Optional[Step]:
+    """The largest |q_{i+1} - q_i| over joints and consecutive pairs of the rows of Q (periodic
+    joints' differences wrapped to (-pi, pi]); None for fewer than two rows."""
+    if len(Q) < 2:
+        return None
+    D = np.abs(step_matrix(Q[1:], Q[:-1], periodic))
+    at, joint = np.unravel_index(int(np.argmax(D)), D.shape)
+    return Step(float(D[at, joint]), int(joint), int(at))
+
+
+def step_matrix(A, B, periodic):
+    """A - B with the periodic joints' differences wrapped to (-pi, pi] (any leading shape)."""
+    d = np.asarray(A, dtype=float) - np.asarray(B, dtype=float)
+    if np.any(periodic):
+        d[..., periodic] = np.arctan2(np.sin(d[..., periodic]), np.cos(d[..., periodic]))
+    return d
+
+
+@dataclass
+class PathResult:
+    """What one path solve found. Rows of ``q``/``tau``/``utilization`` are waypoints, columns the
+    model's free joints."""
+
+    status: PathStatus
+    message: str
+    joint_names: List[str] = field(default_factory=list)
+    n_waypoints: int = 0
+    q: Optional[np.ndarray] = None  # (k x n) joint path, k = waypoints covered
+    tau: Optional[np.ndarray] = None  # (k x n) loads (N m | N)
+    costs: Optional[np.ndarray] = None  # (k,) each waypoint's objective value
+    utilization: Optional[np.ndarray] = None  # (k x n) |tau| / tau_max (nan: no limit)
+    path_cost: float = float("nan")  # sum or max of ``costs`` (``path_objective``)
+    path_objective: str = "sum"
+    worst_waypoint: int = -1
+    worst_cost: float = float("nan")
+    step: Optional[Step] = None  # the largest joint step
+    max_joint_step: Optional[np.ndarray] = None  # the limit used (rad | m per joint)
+    complete: bool = False  # q covers every waypoint
+    exceeds_limits: bool = False
+    candidates: List[int] = field(default_factory=list)  # candidates per waypoint
+    follower_cost: float = float("nan")  # path objective of the IK follower from the start
+    dp_cost: float = float("nan")  # path objective of the DP path before the refinement
+    solve_time_s: float = 0.0
+
+    @property
+    def success(self) -> bool:
+        return self.status.success
+
+    def to_dict(self) -> dict:
+        """The CLI's ``--json`` object (plain lists and floats; NaN stays NaN here)."""
+        rows = [] if self.q is None else range(len(self.q))
+        return {
+            "status": self.status.name,
+            "success": self.success,
+            "message": self.message,
+            "joint_names": list(self.joint_names),
+            "n_waypoints": self.n_waypoints,
+            "complete": self.complete,
+            "path_objective": self.path_objective,
+            "path_cost": float(self.path_cost),
+            "dp_cost": float(self.dp_cost),
+            "follower_cost": float(self.follower_cost),
+            "worst_waypoint": self.worst_waypoint,
+            "worst_cost": float(self.worst_cost),
+            "largest_step": None if self.step is None else self.step._asdict(),
+            "max_joint_step": _floats(self.max_joint_step),
+            "joint_path": [_floats(self.q[i]) for i in rows],
+            "waypoints": [self._waypoint(i) for i in rows],
+            "candidates": list(self.candidates),
+            "exceeds_limits": self.exceeds_limits,
+            "solve_time_s": float(self.solve_time_s),
+        }
+
+    def _waypoint(self, i) -> dict:
+        return {
+            "index": i,
+            "q": _floats(self.q[i]),
+            "tau": _floats(self.tau[i]),
+            "cost": float(self.costs[i]),
+            "utilization": _floats(self.utilization[i]),
+        }
+
+
+def _floats(x):
+    return None if x is None else [float(v) for v in np.asarray(x).ravel()]

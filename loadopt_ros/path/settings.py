@@ -1,0 +1,33 @@
+"""Settings of the path search (``solve_path``). Units: rad | m (joint-space norm for the trace
+step and the duplicate radius), s.
+
+Candidates of a waypoint come from three sources, in this order (earlier ones are kept when two
+are closer than the duplicate radius): the IK follower's point (the previous follower point
+projected, see ``follower``), the previous waypoint's candidates projected onto this waypoint
+(``propagate_iter`` IK iterations), and, at a *trace waypoint*, every self-motion branch traced
+from those points, from ``n_seeds`` random IK seeds (fixed RNG seed) and from branch-neighbour
+seeds (``search.seeding.flip_seeds``). Trace waypoints: the first, every ``retrace_every``-th, the
+last, and any waypoint where the projection lost more than half of the previous candidates.
+"""
+
+from dataclasses import dataclass
+from typing import Optional
+
+
+@dataclass
+class PathSettings:
+    seed: int = 20240607  # RNG seed of the IK seeds (one stream for the whole path)
+    n_seeds: int = 16  # random IK seeds at a trace waypoint (per sampled pose)
+    trace_step: Optional[float] = None  # None: min(0.5, smallest max_joint_step) (rad | m)
+    max_trace_steps: int = 300  # per direction and branch
+    flip_points: int = 3  # branch-neighbour seeds from this many points per branch (0: off)
+    retrace_every: int = 5  # a full branch trace every this many waypoints (1: every waypoint)
+    propagate_iter: int = 10  # IK iterations projecting the previous candidates
+    free_samples: int = 5  # sampled values per free rotation / bounded free component
+    max_candidates: int = 300  # per waypoint (the duplicate radius grows until it fits)
+    dedupe: float = 0.25  # duplicate radius as a fraction of the trace step
+    refine_sweeps: int = 1  # passes of the per-waypoint refinement over the path (0: none)
+    refine_iter: int = 30  # SLSQP iterations per waypoint and pass
+
+
+DEFAULT_PATH = PathSettings()

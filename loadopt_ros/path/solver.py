@@ -1,0 +1,262 @@
+"""``solve_path(model, path_task) -> PathResult``: one consistent least-load joint path.
+
+Method (deterministic: one fixed RNG stream, fixed order):
+
+1. Per waypoint, candidates (``candidates.py``, sources and order in ``settings.py``): the IK
+   follower's point, the previous waypoint's candidates projected, and at trace waypoints every
+   self-motion branch (sampled held poses for free mask components), admissible ones only,
+   duplicates removed.
+2. The layered graph (``graph.py``): edges within ``max_joint_step`` per joint, the least path
+   objective (``sum`` or ``max``) by forward dynamic programming, layer by layer.
+3. The continuous refinement of the chosen path (``refine.py``): each waypoint re-optimised
+   inside its neighbours' step box.
+
+The follower's points are candidates and the follower's steps are edges, so when the follower
+reaches every waypoint the DP path costs at most the follower's, and the refinement never raises
+a waypoint's cost.
+
+Hooks for a front end (the CLI bar, a ROS action): ``progress(Progress)`` after every waypoint and
+refined waypoint; ``cancel() -> bool`` checked before every waypoint and refined waypoint (True:
+stop and return the best connected path so far, status CANCELLED, possibly a prefix). The time
+budget ``path_task.time_budget`` (s): past it no more branches are traced and the refinement is
+skipped; the path is completed from the projected candidates (status TIME_BUDGET_REACHED).
+"""
+
+import time
+
+import numpy as np
+
+from ..exceptions import InvalidTask
+from ..search.problem import Problem
+from .candidates import Candidates, dedupe, trace_points
+from .follower import follow_step
+from .graph import LayeredGraph
+from .refine import refine_path
+from .report import PathResult, PathStatus, Progress, largest_step, step_matrix
+from .settings import DEFAULT_PATH
+from .spec import PathTask
+
+
+class _PathSearch:
+    """What the stages of one path solve share."""
+
+    def __init__(self, model, pt: PathTask, cfg, cancel, progress):
+        self.t0 = time.perf_counter()
+        self.model, self.pt, self.cfg = model, pt, cfg
+        self.deadline = self.t0 + pt.time_budget
+        self.cancel = cancel or (lambda: False)
+        self.progress = progress or (lambda p: None)
+        self.rng = np.random.default_rng(cfg.seed)
+        self.step = pt.max_joint_step
+        self.h = cfg.trace_step or min(0.5, float(self.step.min()))
+        self.probs, self.costs = [], []
+        q0 = model.neutral() if pt.q_start is None else model.check_q(pt.q_start, "q_start")
+        self.follower = [q0]  # the follower's configurations (the start first)
+        self.follower_costs = []
+        self.out_of_time = False
+        self.graph = None
+
+    def elapsed(self) -> float:
+        return time.perf_counter() - self.t0
+
+    def time_left(self) -> bool:
+        self.out_of_time = self.out_of_time or time.perf_counter() > self.deadline
+        return not self.out_of_time
+
+    def _follower_point(self, prob, i):
+        """The follower's next point as (Q, C) of 0 or 1 rows; the follower stops for good at its
+        first failure."""
+        if len(self.follower) != i + 1:
+            return np.zeros((0, prob.n)), np.zeros(0)
+        check = i > 0 or self.pt.connect_start
+        st = follow_step(prob.man, self.follower[-1], self.step, check)
+        if st.q is None:
+            return np.zeros((0, prob.n)), np.zeros(0)
+        c = prob.evaluate(st.q)[0]
+        self.follower.append(st.q)
+        self.follower_costs.append(c)
+        return st.q[None], np.array([c])
+
+    def _projected(self, prob, i):
+        """(Q, C) of the previous waypoint's candidates projected onto this one (admissible)."""
+        if i == 0:
+            return np.zeros((0, prob.n)), np.zeros(0)
+        rows = [
+            p
+            for p in prob.man.project_many(self.graph.candidates(i - 1), self.cfg.propagate_iter)
+            if p.ok
+        ]
+        Q = np.array([p.q for p in rows]).reshape(-1, prob.n)
+        return Q, np.array([prob.cost_at(p.q, p.e, p.J)[0] for p in rows])
+
+    def candidates(self, prob, i) -> Candidates:
+        """Waypoint i's admissible, distinct candidates in source order."""
+        cfg = self.cfg
+        parts = [self._follower_point(prob, i), self._projected(prob, i)]
+        n_prev = len(self.graph.candidates(i - 1)) if i > 0 else 0
+        lost = len(parts[1][1]) < 0.5 * n_prev
+        traced = i == 0 or i % cfg.retrace_every == 0 or i == self.pt.n - 1 or lost
+        if traced and self.time_left():
+            known = np.vstack([p[0] for p in parts])
+            parts.append(trace_points(prob, known, cfg, self.h, self.rng, self.deadline))
+        Q, C = np.vstack([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
+        keep = dedupe(Q, cfg.dedupe * self.h, prob.man.periodic, cfg.max_candidates)
+        return Candidates(Q[keep], C[keep], traced)
+
+
+def _unreachable(i, n, task):
+    fl = lambda a: [round(float(x), 6) for x in a]  # noqa: E731
+    return (
+        f"waypoint {i + 1} of {n} is unreachable: no admissible configuration holds its pose "
+        f"(position {fl(task.position)}, orientation {fl(task.orientation)}, fixed_axes "
+        f"{[int(x) for x in task.fixed_axes]}) within the joint limits minus zeta1 = {task.zeta1}"
+    )
+
+
+def _gap_message(i, model, gap, step):
+    unit = "m" if model.joint_types[gap.joint] == "prismatic" else "rad"
+    name = model.joint_names[gap.joint]
+    where = "the start and waypoint 1" if i < 0 else f"waypoints {i + 1} and {i + 2}"
+    return (
+        f"no connection between {where} within max_joint_step: smallest step {gap.size:.3g} "
+        f"{unit} on joint {gap.joint + 1} ({name}), max_joint_step there {step[gap.joint]:.3g} "
+        f"{unit}"
+    )
+
+
+def path_objective(costs, kind) -> float:
+    """``sum`` or ``max`` of the waypoints' costs (nan for none)."""
+    if len(costs) == 0:
+        return float("nan")
+    return float(np.sum(costs) if kind == "sum" else np.max(costs))
+
+
+def _continuous(sr, Q):
+    """The joint path with each periodic joint moved by whole turns next to its predecessor (the
+    admissible copy nearest it; continuous joints unwrapped), so the trajectory has no 2 pi
+    jumps."""
+    Q = np.array(Q, dtype=float)
+    ref = sr.pt.q_start
+    for i in range(len(Q)):
+        man = sr.probs[i].man
+        if ref is not None:
+            c = sr.model.continuous
+            Q[i, c] = ref[c] + step_matrix(Q[i], ref, man.periodic)[c]
+        Q[i] = man.to_box(Q[i], ref=ref)
+        ref = Q[i]
+    return Q
+
+
+def _report(sr, Q, status, message, complete):
+    """The PathResult of the joint path Q (k x n) over the first k waypoints."""
+    model, pt = sr.model, sr.pt
+    res = PathResult(status, message, list(model.joint_names), pt.n)
+    res.path_objective, res.max_joint_step = pt.path_objective, sr.step.copy()
+    res.candidates = [len(c) for c in sr.costs]
+    fc = sr.follower_costs
+    res.follower_cost = path_objective(fc, pt.path_objective) if len(fc) == pt.n else np.nan
+    res.solve_time_s = sr.elapsed()
+    if Q is None or len(Q) == 0:
+        return res
+    Q = _continuous(sr, Q)
+    T = model.effort_limit
+    tau, costs = np.empty_like(Q), np.empty(len(Q))
+    for i, q in enumerate(Q):
+        _, _, G, a = sr.probs[i].point(q)
+        tau[i], costs[i] = G + a, sr.probs[i].cost_of(G, a)
+    res.q, res.tau, res.costs, res.complete = Q, tau, costs, complete
+    with np.errstate(invalid="ignore", divide="ignore"):
+        res.utilization = np.where(np.isfinite(T), np.abs(tau) / T, np.nan)
+    res.exceeds_limits = bool(np.any(np.isfinite(T) & (np.abs(tau) > T)))
+    res.path_cost = path_objective(costs, pt.path_objective)
+    res.worst_waypoint = int(np.argmax(costs))
+    res.worst_cost = float(costs[res.worst_waypoint])
+    res.step = largest_step(Q, sr.probs[0].man.periodic)
+    res.solve_time_s = sr.elapsed()
+    return res
+
+
+def _dp_path(sr):
+    """The best connected path over the layers so far (k x n) and its DP path objective."""
+    idx = sr.graph.path()
+    Q = np.array([sr.graph.candidates(i)[j] for i, j in enumerate(idx)])
+    C = np.array([sr.costs[i][j] for i, j in enumerate(idx)])
+    return Q, C
+
+
+def _build_layers(sr):
+    """Steps 1-2 over every waypoint. Returns None when done, else (status, message) of a stop."""
+    pt = sr.pt
+    for i, task in enumerate(pt.tasks):
+        if sr.cancel():
+            return PathStatus.CANCELLED, f"cancelled after {i} of {pt.n} waypoints"
+        prob = Problem(sr.model, task, sr.deadline)
+        if sr.graph is None:
+            start = pt.q_start if pt.connect_start else None
+            sr.graph = LayeredGraph(sr.step, prob.man.periodic, pt.path_objective, start)
+        cand = sr.candidates(prob, i)
+        if len(cand.C) == 0:
+            return PathStatus.UNREACHABLE, _unreachable(i, pt.n, task)
+        gap = sr.graph.add(cand.Q, cand.C)
+        if gap is not None:
+            return PathStatus.NO_CONNECTION, _gap_message(i - 1, sr.model, gap, sr.step)
+        sr.probs.append(prob)
+        sr.costs.append(cand.C)
+        best = sr.graph.best()[1]
+        sr.progress(Progress(i + 1, pt.n, best, sr.elapsed(), "candidates"))
+    return None
+
+
+def _summary(res, model):
+    """The message of a finished path."""
+    parts = [f"{res.path_objective} of the waypoint costs {res.path_cost:.6g}"]
+    if np.isfinite(res.follower_cost):
+        parts.append(f"IK follower from the start {res.follower_cost:.6g}")
+    parts.append(f"worst waypoint {res.worst_waypoint + 1} ({res.worst_cost:.6g})")
+    if res.step is not None:
+        unit = "m" if model.joint_types[res.step.joint] == "prismatic" else "rad"
+        parts.append(
+            f"largest step {res.step.size:.3g} {unit} on joint {res.step.joint + 1} "
+            f"({model.joint_names[res.step.joint]}) between waypoints {res.step.at + 1} and "
+            f"{res.step.at + 2}"
+        )
+    return "; ".join(parts)
+
+
+def _final_status(sr, res):
+    if res.exceeds_limits:
+        return PathStatus.EFFORT_LIMIT_EXCEEDED, "a waypoint still exceeds an effort limit: "
+    if sr.out_of_time:
+        return PathStatus.TIME_BUDGET_REACHED, "time budget reached (no refinement/tracing): "
+    return PathStatus.SUCCESS, "least-load path found: "
+
+
+def solve_path(model, path_task: PathTask, settings=None, progress=None, cancel=None):
+    """The least-load joint path for ``path_task`` on ``model`` (module docstring). Raises
+    InvalidTask for a bad task; every other outcome is a PathResult with its status."""
+    if not isinstance(path_task, PathTask):
+        raise InvalidTask(f"path_task must be a PathTask, got {type(path_task).__name__}")
+    path_task.validate(model)
+    sr = _PathSearch(model, path_task, settings or DEFAULT_PATH, cancel, progress)
+    stop = _build_layers(sr)
+    if stop is not None and stop[0] != PathStatus.CANCELLED:
+        return _report(sr, None, stop[0], stop[1], False)
+    if sr.graph is None or sr.graph.n_waypoints == 0:
+        return _report(sr, None, stop[0], stop[1] + "; no path yet", False)
+    Q, C = _dp_path(sr)
+    dp_cost = path_objective(C, path_task.path_objective)
+    if stop is None and sr.time_left():
+        start = path_task.q_start if path_task.connect_start else None
+
+        def halt():
+            return sr.cancel() or not sr.time_left()
+
+        refine_path(sr.probs, Q, C, sr.step, sr.cfg, halt, start)
+        if sr.cancel():
+            stop = (PathStatus.CANCELLED, "cancelled during the refinement")
+    res = _report(sr, Q, PathStatus.SUCCESS, "", len(Q) == path_task.n)
+    res.dp_cost = dp_cost
+    status, head = stop if stop is not None else _final_status(sr, res)
+    res.status, res.message = status, (head + ": " if stop else head) + _summary(res, model)
+    sr.progress(Progress(len(Q), path_task.n, res.path_cost, sr.elapsed(), "done"))
+    return res

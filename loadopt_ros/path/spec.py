@@ -1,0 +1,155 @@
+"""The path task: a sequence of tool poses (waypoints) to hold one after the other.
+
+Conventions are those of one task (``loadopt_ros.task``): poses in the model's base frame (m, unit
+quaternion x y z w), mask ``fixed_axes`` over (x, y, z, rx, ry, rz), ``axis_tolerance`` (m | rad)
+for bounded free components, wrench [F, M] (N, N m, base axes, about the TCP) that the tool exerts.
+
+A ``Waypoint`` is one pose with its mask, tolerances and (optionally) its own wrench; the
+``PathTask`` holds the waypoints and what they share: the default wrench, the joint weights, the
+objective, the optional start, the maximum joint step between consecutive waypoints and the path
+objective (``sum`` of the waypoints' costs, or ``max``).
+
+``max_joint_step`` (per free joint, rad | m) default: ``default_max_step(model)`` =
+``STEP_FRACTION`` (5 %) of each joint's range (upper - lower), and 5 % of a full turn
+(0.314 rad) for a joint without finite limits (continuous) or 0.1 m for an unlimited prismatic
+joint.
+"""
+
+from dataclasses import dataclass, field
+from typing import List, Optional, Sequence
+
+import numpy as np
+
+from ..exceptions import InvalidTask
+from ..task import OBJECTIVES, LoadTask
+
+PATH_OBJECTIVES = ("sum", "max")
+STEP_FRACTION = 0.05  # default max_joint_step: this fraction of each joint's range
+UNLIMITED_STEP = {"revolute": 2 * np.pi * STEP_FRACTION, "prismatic": 0.1}  # rad, m
+
+
+def default_max_step(model) -> np.ndarray:
+    """The default ``max_joint_step`` of ``model`` (rad | m per free joint): STEP_FRACTION of each
+    joint's range; joints without a finite range: ``UNLIMITED_STEP`` by joint type."""
+    rng = model.upper - model.lower
+    kind = ["prismatic" if t == "prismatic" else "revolute" for t in model.joint_types]
+    unlimited = np.array([UNLIMITED_STEP[k] for k in kind])
+    return np.where(np.isfinite(rng) & (rng > 0), STEP_FRACTION * rng, unlimited)
+
+
+@dataclass
+class Waypoint:
+    """One tool pose of the path. ``wrench`` None: the path's wrench."""
+
+    position: np.ndarray
+    orientation: np.ndarray
+    fixed_axes: np.ndarray = field(default_factory=lambda: np.ones(6, dtype=bool))
+    axis_tolerance: np.ndarray = field(default_factory=lambda: np.zeros(6))
+    wrench: Optional[np.ndarray] = None
+
+
+@dataclass
+class PathTask:
+    """A least-load joint path request, independent of ROS; ``validate(model)`` checks it against
+    a model and fills ``max_joint_step`` when it is None."""
+
+    waypoints: List[Waypoint]
+    wrench: Optional[np.ndarray] = None  # N, N m: every waypoint without its own wrench
+    joint_weights: Optional[np.ndarray] = None
+    objective: str = "rms"
+    q_start: Optional[np.ndarray] = None  # rad | m: the start (seeds, follower baseline)
+    connect_start: bool = False  # the first waypoint must be within max_joint_step of q_start
+    max_joint_step: Optional[np.ndarray] = None  # rad | m per free joint
+    path_objective: str = "sum"
+    zeta1: float = 0.05
+    zeta2: float = 0.0
+    time_budget: float = 30.0  # s for the whole path
+
+    def __post_init__(self):
+        if not isinstance(self.waypoints, (list, tuple)) or not self.waypoints:
+            raise InvalidTask("waypoints must be a non-empty list")
+        if self.objective not in OBJECTIVES:
+            raise InvalidTask(f"objective {self.objective!r} is not one of {list(OBJECTIVES)}")
+        if self.path_objective not in PATH_OBJECTIVES:
+            raise InvalidTask(
+                f"path_objective {self.path_objective!r} is not one of {list(PATH_OBJECTIVES)}"
+            )
+        if not isinstance(self.connect_start, bool):
+            raise InvalidTask(f"connect_start is {self.connect_start!r}: must be true or false")
+        self.tasks = [self._task(i) for i in range(len(self.waypoints))]
+        if self.connect_start and self.q_start is None:
+            raise InvalidTask("connect_start is true but q_start is not given")
+        if self.max_joint_step is not None:
+            self.max_joint_step = _positive("max_joint_step", self.max_joint_step)
+
+    def _task(self, i) -> LoadTask:
+        """Waypoint i as a LoadTask (its validation names the waypoint)."""
+        wp = self.waypoints[i]
+        if not isinstance(wp, Waypoint):
+            raise InvalidTask(f"waypoints[{i}] must be a Waypoint, got {type(wp).__name__}")
+        wrench = wp.wrench if wp.wrench is not None else self.wrench
+        if wrench is None:
+            raise InvalidTask(f"waypoints[{i}] has no wrench and the path has none")
+        try:
+            return LoadTask(
+                position=wp.position,
+                orientation=wp.orientation,
+                wrench=wrench,
+                fixed_axes=wp.fixed_axes,
+                axis_tolerance=wp.axis_tolerance,
+                joint_weights=self.joint_weights,
+                objective=self.objective,
+                q_init=self.q_start,
+                zeta1=self.zeta1,
+                zeta2=self.zeta2,
+                time_budget=self.time_budget,
+            )
+        except InvalidTask as exc:
+            raise InvalidTask(f"waypoints[{i}]: {exc}") from None
+
+    def validate(self, model) -> None:
+        """Check lengths against the model's free joints; default ``max_joint_step``."""
+        names = model.joint_names
+        self.tasks[0].validate(names)
+        if self.max_joint_step is None:
+            self.max_joint_step = default_max_step(model)
+        elif self.max_joint_step.size == 1:
+            self.max_joint_step = np.full(len(names), float(self.max_joint_step[0]))
+        elif self.max_joint_step.size != len(names):
+            raise InvalidTask(
+                f"max_joint_step has {self.max_joint_step.size} values, the model has "
+                f"{len(names)} free joints {list(names)}"
+            )
+
+    @property
+    def n(self) -> int:
+        """Number of waypoints."""
+        return len(self.waypoints)
+
+
+def _positive(name, value) -> np.ndarray:
+    """A vector of finite numbers > 0 (the message names the bad entry)."""
+    try:
+        arr = np.asarray(value, dtype=float).ravel()
+    except (TypeError, ValueError):
+        raise InvalidTask(f"{name} must be a number or a list of numbers, got {value!r}") from None
+    bad = [i for i, v in enumerate(arr) if not (np.isfinite(v) and v > 0)]
+    if arr.size == 0 or bad:
+        i = bad[0] if bad else 0
+        raise InvalidTask(f"{name}[{i}] is {arr[i] if arr.size else 'missing'}: must be > 0")
+    return arr
+
+
+def line_waypoints(
+    start: Sequence[float], end: Sequence[float], count: int, orientation, **kw
+) -> List[Waypoint]:
+    """``count`` >= 2 waypoints evenly spaced on the straight line start -> end (m), all with the
+    same orientation and the keyword fields of ``Waypoint`` (fixed_axes, axis_tolerance,
+    wrench)."""
+    if isinstance(count, bool) or not isinstance(count, (int, np.integer)) or count < 2:
+        raise InvalidTask(f"line.count is {count!r}: must be an integer >= 2")
+    a, b = np.asarray(start, dtype=float), np.asarray(end, dtype=float)
+    return [
+        Waypoint(position=a + s * (b - a), orientation=np.asarray(orientation, float), **kw)
+        for s in np.linspace(0.0, 1.0, count)
+    ]
