@@ -279,3 +279,10 @@ def dump_task_file(path, model: RobotModel, task: LoadTask, urdf_path: str = Non
         ref = urdf_path
     with open(path, "w", encoding="utf-8") as f:
         yaml.safe_dump(task_to_dict(model, task, ref), f, sort_keys=False, default_flow_style=None)
+
+
+def robot_from_dict(d, base_dir=".") -> Tuple[RobotModel, object]:
+    """(RobotModel, the shipped model's default joint weights or None) from a ``robot`` mapping
+    with the keys above (relative paths against base_dir); path files share it
+    (``loadopt_ros.path.pathfile``)."""
+    return _robot(d, base_dir)

@@ -3,6 +3,7 @@
     loadopt solve TASK.yaml [--json] [--reference]   solve one task file, print the result
     loadopt replay LOG... [--tol T]                  solve every logged request again and compare
     loadopt export LOG DIR [--urdf-files]            write each logged solve as a task file
+    loadopt path PATHFILE [--json] [--quiet]         least-load joint path along a path file
 
 One module per verb (``cli/<verb>.py``), each with ``add_parser(subparsers)`` (registers the verb
 and sets ``run``) and ``run(args) -> exit code``; ``VERBS`` lists them in help order. Adding a verb
@@ -15,10 +16,10 @@ TIME_BUDGET_REACHED, CONFIGURATION_INDEPENDENT), 1 it ran but did not succeed
 import argparse
 import sys
 
-from . import export, replay, solve
+from . import export, path, replay, solve
 from .common import EXIT_FAILED, EXIT_INPUT, EXIT_OK, format_result
 
-VERBS = [solve, replay, export]
+VERBS = [solve, replay, export, path]
 
 __all__ = [
     "main",

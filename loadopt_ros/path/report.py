@@ -62,10 +62,13 @@ def largest_step(Q, periodic) -> Optional[Step]:
 
 
 def step_matrix(A, B, periodic):
-    """A - B with the periodic joints' differences wrapped to (-pi, pi] (any leading shape)."""
+    """A - B with the periodic joints' differences wrapped to [-pi, pi] (any leading shape)."""
     d = np.asarray(A, dtype=float) - np.asarray(B, dtype=float)
     if np.any(periodic):
-        d[..., periodic] = np.arctan2(np.sin(d[..., periodic]), np.cos(d[..., periodic]))
+        # whole turns off (to [-pi, pi]; +-pi alike): one multiply-round on the whole array is
+        # several times cheaper than arctan2(sin, cos) on the periodic columns
+        turns = np.round(d * (0.5 / np.pi)) * np.asarray(periodic, dtype=float)
+        d -= (2 * np.pi) * turns
     return d
 
 

@@ -7,21 +7,25 @@ projected, see ``follower``), the previous waypoint's candidates projected onto 
 (``propagate_iter`` IK iterations), and, at a *trace waypoint*, every self-motion branch traced
 from those points, from ``n_seeds`` random IK seeds (fixed RNG seed) and from branch-neighbour
 seeds (``search.seeding.flip_seeds``). Trace waypoints: the first, every ``retrace_every``-th, the
-last, and any waypoint where the projection lost more than half of the previous candidates.
+last, and any waypoint where the projection lost more than half of the previous candidates. A
+waypoint with no candidate at all gets one more trace with ``unreachable_seeds`` random seeds
+before it is reported unreachable.
 """
 
 from dataclasses import dataclass
-from typing import Optional
 
 
 @dataclass
 class PathSettings:
     seed: int = 20240607  # RNG seed of the IK seeds (one stream for the whole path)
     n_seeds: int = 16  # random IK seeds at a trace waypoint (per sampled pose)
-    trace_step: Optional[float] = None  # None: min(0.5, smallest max_joint_step) (rad | m)
+    trace_step: float = 0.3  # rad | m (joint-space norm) between traced candidates
     max_trace_steps: int = 300  # per direction and branch
     flip_points: int = 3  # branch-neighbour seeds from this many points per branch (0: off)
     retrace_every: int = 5  # a full branch trace every this many waypoints (1: every waypoint)
+    unreachable_seeds: int = (
+        128  # random IK seeds of the last try at a waypoint without candidates
+    )
     propagate_iter: int = 10  # IK iterations projecting the previous candidates
     free_samples: int = 5  # sampled values per free rotation / bounded free component
     max_candidates: int = 300  # per waypoint (the duplicate radius grows until it fits)

@@ -23,6 +23,7 @@ skipped; the path is completed from the projected candidates (status TIME_BUDGET
 """
 
 import time
+from dataclasses import replace
 
 import numpy as np
 
@@ -48,7 +49,7 @@ class _PathSearch:
         self.progress = progress or (lambda p: None)
         self.rng = np.random.default_rng(cfg.seed)
         self.step = pt.max_joint_step
-        self.h = cfg.trace_step or min(0.5, float(self.step.min()))
+        self.h = cfg.trace_step
         self.probs, self.costs = [], []
         q0 = model.neutral() if pt.q_start is None else model.check_q(pt.q_start, "q_start")
         self.follower = [q0]  # the follower's configurations (the start first)
@@ -100,6 +101,10 @@ class _PathSearch:
             known = np.vstack([p[0] for p in parts])
             parts.append(trace_points(prob, known, cfg, self.h, self.rng, self.deadline))
         Q, C = np.vstack([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
+        if len(C) == 0:  # a last, wider try before calling the waypoint unreachable
+            wide = replace(cfg, n_seeds=cfg.unreachable_seeds)
+            Q, C = trace_points(prob, Q, wide, self.h, self.rng, self.deadline)
+            traced = True
         keep = dedupe(Q, cfg.dedupe * self.h, prob.man.periodic, cfg.max_candidates)
         return Candidates(Q[keep], C[keep], traced)
 

@@ -77,6 +77,7 @@ class PathTask:
         if not isinstance(self.connect_start, bool):
             raise InvalidTask(f"connect_start is {self.connect_start!r}: must be true or false")
         self.tasks = [self._task(i) for i in range(len(self.waypoints))]
+        self.q_start = self.tasks[0].q_init  # validated by LoadTask (an array or None)
         if self.connect_start and self.q_start is None:
             raise InvalidTask("connect_start is true but q_start is not given")
         if self.max_joint_step is not None:

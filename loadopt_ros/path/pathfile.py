@@ -1,0 +1,204 @@
+"""Path files: the offline form of one path request (YAML; JSON is YAML too), in the task-file
+conventions (``loadopt_ros.taskfile``: the same ``robot`` mapping, units m, rad, N, N m, s;
+unknown keys are an error). docs/path.md documents every key::
+
+    robot: {model: yumi_right}         # exactly as in a task file
+    wrench: [Fx, Fy, Fz, Mx, My, Mz]    # every waypoint without its own
+    fixed_axes: [1, 1, 1, 1, 1, 1]      # optional default of every waypoint
+    axis_tolerance: [0, 0, 0, 0, 0, 0]  # optional default of every waypoint
+    orientation: [qx, qy, qz, qw]       # optional default of every waypoint (needed by line)
+    waypoints:                          # either this list ...
+      - {position: [x, y, z], orientation: [...], fixed_axes: [...], axis_tolerance: [...],
+         wrench: [...]}                 # all but position optional
+    line: {from: [x, y, z], to: [x, y, z], count: 40}   # ... or this generator
+    joint_weights: [...]                # optional
+    objective: rms                      # rms | max | force
+    path_objective: sum                 # sum | max
+    q_start: [...]                      # optional
+    connect_start: false                # optional
+    max_joint_step: 0.2                 # optional: one value or one per free joint (rad | m)
+    zeta1: 0.05                         # optional
+    zeta2: 0.0                          # optional
+    time_budget: 30.0                   # optional, seconds for the whole path
+
+Every bad value raises ``InvalidTask`` or a ``ModelError`` subclass whose message names its key.
+"""
+
+import math
+import os
+from typing import Tuple
+
+import numpy as np
+import yaml
+
+from ..exceptions import InvalidTask
+from ..model import RobotModel
+from ..taskfile import robot_from_dict
+from .spec import PathTask, Waypoint, line_waypoints
+
+TOP_KEYS = (
+    "robot",
+    "wrench",
+    "fixed_axes",
+    "axis_tolerance",
+    "orientation",
+    "waypoints",
+    "line",
+    "joint_weights",
+    "objective",
+    "path_objective",
+    "q_start",
+    "connect_start",
+    "max_joint_step",
+    "zeta1",
+    "zeta2",
+    "time_budget",
+)
+WAYPOINT_KEYS = ("position", "orientation", "fixed_axes", "axis_tolerance", "wrench")
+LINE_KEYS = ("from", "to", "count")
+
+
+def _mapping(v, where):
+    if not isinstance(v, dict):
+        raise InvalidTask(f"{where} must be a mapping, got {v!r}")
+    return v
+
+
+def _unknown(d, allowed, where):
+    extra = [k for k in d if k not in allowed]
+    if extra:
+        raise InvalidTask(f"unknown key {extra[0]!r} in {where}; allowed keys are {list(allowed)}")
+
+
+def _number(v, where):
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(float(v)):
+        raise InvalidTask(f"{where} is {v!r}: must be a finite number")
+    return float(v)
+
+
+def _vector(v, where, length=None, flags=False):
+    """A list of finite numbers (0/1/true/false with ``flags``) named ``where``; None stays."""
+    if v is None:
+        return None
+    if not isinstance(v, (list, tuple)):
+        raise InvalidTask(f"{where} must be a list, got {v!r}")
+    if length is not None and len(v) != length:
+        raise InvalidTask(f"{where} must have {length} values, got {len(v)}: {list(v)}")
+    for i, x in enumerate(v):
+        if not (flags and isinstance(x, bool)):
+            _number(x, f"{where}[{i}]")
+    return list(v)
+
+
+def _waypoint(w, i, defaults):
+    where = f"waypoints[{i}]"
+    w = _mapping(w, where)
+    _unknown(w, WAYPOINT_KEYS, where)
+    if "position" not in w:
+        raise InvalidTask(f"{where}.position is missing")
+    kw = {"position": _vector(w["position"], f"{where}.position", 3)}
+    for key, length in (("orientation", 4), ("fixed_axes", 6), ("axis_tolerance", 6)):
+        v = _vector(w.get(key), f"{where}.{key}", length, key == "fixed_axes")
+        v = defaults.get(key) if v is None else v
+        if v is not None:
+            kw[key] = v
+    if "orientation" not in kw:
+        raise InvalidTask(f"{where}.orientation is missing and the path has no orientation")
+    kw["wrench"] = _vector(w.get("wrench"), f"{where}.wrench", 6)
+    return Waypoint(**kw)
+
+
+def _line(d, defaults):
+    line = _mapping(d, "line")
+    _unknown(line, LINE_KEYS, "line")
+    for key in LINE_KEYS:
+        if key not in line:
+            raise InvalidTask(f"line.{key} is missing")
+    if defaults.get("orientation") is None:
+        raise InvalidTask("line needs the path's orientation (top-level key orientation)")
+    kw = {k: defaults[k] for k in ("fixed_axes", "axis_tolerance") if defaults.get(k) is not None}
+    return line_waypoints(
+        _vector(line["from"], "line.from", 3),
+        _vector(line["to"], "line.to", 3),
+        line["count"],
+        defaults["orientation"],
+        **kw,
+    )
+
+
+def _waypoints(d):
+    """The Waypoint list of a path file (``waypoints`` or ``line``, exactly one)."""
+    given = [k for k in ("waypoints", "line") if k in d]
+    if len(given) != 1:
+        raise InvalidTask(
+            f"a path file needs exactly one of waypoints, line; got {given or 'none'}"
+        )
+    defaults = {
+        "orientation": _vector(d.get("orientation"), "orientation", 4),
+        "fixed_axes": _vector(d.get("fixed_axes"), "fixed_axes", 6, True),
+        "axis_tolerance": _vector(d.get("axis_tolerance"), "axis_tolerance", 6),
+    }
+    if "line" in d:
+        return _line(d["line"], defaults)
+    wps = d["waypoints"]
+    if not isinstance(wps, list) or not wps:
+        raise InvalidTask(f"waypoints must be a non-empty list, got {wps!r}")
+    return [_waypoint(w, i, defaults) for i, w in enumerate(wps)]
+
+
+def _options(d):
+    """The PathTask keyword arguments other than waypoints and joint weights."""
+    kw = {}
+    for key in ("zeta1", "zeta2", "time_budget"):
+        if d.get(key) is not None:
+            kw[key] = _number(d[key], key)
+    for key in ("objective", "path_objective"):
+        if key in d:
+            kw[key] = d[key]
+    if "connect_start" in d:
+        kw["connect_start"] = d["connect_start"]
+    if d.get("max_joint_step") is not None:
+        v = d["max_joint_step"]
+        kw["max_joint_step"] = (
+            [_number(v, "max_joint_step")]
+            if not isinstance(v, list)
+            else (_vector(v, "max_joint_step"))
+        )
+    kw["q_start"] = _vector(d.get("q_start"), "q_start")
+    kw["wrench"] = _vector(d.get("wrench"), "wrench", 6)
+    return kw
+
+
+def path_from_dict(d, base_dir=".") -> Tuple[RobotModel, PathTask]:
+    """(RobotModel, PathTask) from a parsed path file; relative paths resolve against base_dir."""
+    d = _mapping(d, "the path file")
+    _unknown(d, TOP_KEYS, "the path file")
+    if "robot" not in d:
+        raise InvalidTask("robot is missing")
+    model, default_weights = robot_from_dict(d["robot"], base_dir)
+    weights = _vector(d.get("joint_weights"), "joint_weights")
+    if weights is None and default_weights is not None:
+        weights = list(default_weights)
+    pt = PathTask(waypoints=_waypoints(d), joint_weights=weights, **_options(d))
+    pt.validate(model)
+    if pt.q_start is not None:
+        model.check_q(pt.q_start, "q_start")
+    return model, pt
+
+
+def load_path_file(path) -> Tuple[RobotModel, PathTask]:
+    """Read a YAML/JSON path file."""
+    path = os.fspath(path)
+    try:
+        with open(path, "r", encoding="utf-8") as f:
+            d = yaml.safe_load(f)
+    except OSError as exc:
+        raise InvalidTask(f"cannot read path file {path!r}: {exc.strerror}") from None
+    except yaml.YAMLError as exc:
+        raise InvalidTask(f"path file {path!r} is not valid YAML: {exc}") from None
+    return path_from_dict(d, os.path.dirname(os.path.abspath(path)))
+
+
+def waypoint_positions(pt: PathTask) -> np.ndarray:
+    """The waypoints' positions (k x 3, m)."""
+    return np.array([w.position for w in pt.waypoints], dtype=float)
