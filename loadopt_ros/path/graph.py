@@ -2,14 +2,17 @@
 
 Layer i holds the candidate configurations of waypoint i (k_i x n) and their costs. An edge joins a
 candidate of layer i to one of layer i + 1 when every joint moves by at most ``max_step`` (rad | m
-per joint; periodic joints' differences wrapped to (-pi, pi]). The path objective is ``sum`` (the
+per joint; periodic joints' differences wrapped to [-pi, pi]). The path objective is ``sum`` (the
 sum of the candidates' costs) or ``max`` (the largest). An optional start configuration is a layer
-of its own before the first waypoint (value 0 for ``sum``, -1e300 for ``max``: it adds no cost).
+of its own before the first waypoint (it adds no cost).
 
-Tie-break (deterministic): among paths whose objective values agree within ``TIE_RTOL`` (relative,
-and 1e-12 absolute) the one with the smallest largest joint step (rad | m, over all joints and
-pairs) wins; then the lowest candidate index, decided from the last waypoint backwards (at the
-last layer, then at each predecessor).
+Order of paths (deterministic): the least objective value; values within ``TIE_RTOL`` (relative,
+plus 1e-12 absolute) are equal. For ``max``, among the paths of the least max value, the least
+sum of the costs (a second pass: the ``sum`` programme over the candidates whose cost is at most
+that max value). Then, among equal ones, the smallest largest joint step (rad | m, over all
+joints and pairs), then the lowest candidate index, decided from the last waypoint backwards (at
+the last layer, then at each predecessor). The tie-break is applied where the programme compares
+(at each candidate), which is the global order except for exactly equal partial values.
 
 The programme is forward and incremental: ``add`` processes one layer, so after any layer the
 best connected path to it is known (``best``, ``path``): what a cancel returns.
@@ -33,30 +36,51 @@ class Gap(NamedTuple):
     ratio: float  # size / max_step[joint] (> 1)
 
 
-class _Layer(NamedTuple):
-    Q: np.ndarray  # candidates (k x n)
-    V: np.ndarray  # path objective of the best path ending at each candidate (inf: none)
+class _Labels(NamedTuple):
+    V: np.ndarray  # objective value of the best path ending at each candidate (inf: none)
     B: np.ndarray  # its largest joint step
-    pred: np.ndarray  # index of the predecessor in the previous layer (-1: first layer)
+    pred: np.ndarray  # index of the predecessor in the previous layer (-1: none)
 
 
-def _ties(values, extra):
-    """Index of the tie-break winner: lowest ``values`` within TIE_RTOL, then lowest ``extra``,
-    then lowest index (values are finite where they count; inf never wins over finite)."""
-    best = np.min(values)
-    tie = values <= best + TIE_RTOL * abs(best) + 1e-12 if np.isfinite(best) else values == best
-    e = np.where(tie, extra, np.inf)
-    return int(np.flatnonzero(tie & (e <= np.min(e)))[0])
+def _tol(best):
+    return TIE_RTOL * np.abs(np.where(np.isfinite(best), best, 0.0)) + 1e-12
 
 
 def _row_ties(Vm, Bm):
-    """``_ties`` for every row of (Vm, Bm) at once (rows without a finite value: index 0)."""
+    """Per row of (Vm, Bm): the index of the lowest value within the tolerance, then the lowest
+    Bm, then the lowest index (rows without a finite value: index 0)."""
     best = Vm.min(axis=1, keepdims=True)
-    fin = np.isfinite(best)
-    tie = np.where(fin, Vm <= best + TIE_RTOL * np.abs(np.where(fin, best, 0)) + 1e-12, False)
+    tie = np.isfinite(best) & (Vm <= best + _tol(best))
     E = np.where(tie, Bm, np.inf)
-    win = tie & (E <= E.min(axis=1, keepdims=True))
-    return np.argmax(win, axis=1)
+    return np.argmax(tie & (E <= E.min(axis=1, keepdims=True)), axis=1)
+
+
+def _forward(prev, ok, D, C, objective):
+    """The labels of a layer (costs C) from those of the previous one over the edges ``ok`` with
+    joint steps D (k x kp x n)."""
+    ok = ok & (prev.V < np.inf)[None, :]
+    Vp = prev.V[None, :]
+    Vm = np.where(
+        ok, Vp + C[:, None] if objective == "sum" else np.maximum(Vp, C[:, None]), np.inf
+    )
+    Bm = np.maximum(prev.B[None, :], D.max(axis=2))
+    pred = _row_ties(Vm, Bm)
+    has, rows = ok.any(axis=1), np.arange(len(C))
+    return _Labels(
+        np.where(has, Vm[rows, pred], np.inf),
+        np.where(has, Bm[rows, pred], np.inf),
+        np.where(has, pred, -1),
+    )
+
+
+def _first(C, objective, has_start):
+    """Labels of the first layer: the start (adds nothing) or the first waypoint's costs."""
+    k = len(C)
+    if has_start:
+        v = np.zeros(k) if objective == "sum" else np.full(k, -np.inf)
+    else:
+        v = np.array(C, dtype=float)
+    return _Labels(v, np.zeros(k), np.full(k, -1))
 
 
 class LayeredGraph:
@@ -66,42 +90,40 @@ class LayeredGraph:
         self.max_step = np.asarray(max_step, dtype=float)
         self.periodic = np.asarray(periodic, dtype=bool)
         self.objective = objective
-        self.layers: List[_Layer] = []
+        self.Q: List[np.ndarray] = []  # candidates per layer (the start layer first, if any)
+        self.C: List[np.ndarray] = []
+        self.labels: List[_Labels] = []  # of the objective's own programme
         self.has_start = start is not None
         if self.has_start:
-            v0 = 0.0 if objective == "sum" else -1e300  # below every cost
-            q0 = np.asarray(start, dtype=float)[None]
-            self.layers.append(_Layer(q0, np.array([v0]), np.zeros(1), np.array([-1])))
+            self.Q.append(np.asarray(start, dtype=float)[None])
+            self.C.append(np.zeros(1))
+            self.labels.append(_first(self.C[0], objective, True))
 
-    def _combine(self, v_prev, c):
-        return v_prev + c if self.objective == "sum" else np.maximum(v_prev, c)
+    def _edges(self, l):
+        """(ok, D) between layer l - 1 and layer l: feasible edges (k x kp), |joint steps|."""
+        Q, Qp = self.Q[l], self.Q[l - 1]
+        D = np.abs(step_matrix(Q[:, None, :], Qp[None, :, :], self.periodic))
+        return np.all(D <= self.max_step * (1 + 1e-9), axis=2), D
 
     def add(self, Q, C) -> Optional[Gap]:
         """Add the next layer (candidates Q, k x n, costs C, k). Returns a Gap (and adds nothing)
         when none of Q is reachable from the previous layer."""
-        Q, C = np.asarray(Q, dtype=float), np.asarray(C, dtype=float)
-        if not self.layers:
-            k = len(C)
-            self.layers.append(_Layer(Q, C.copy(), np.zeros(k), np.full(k, -1)))
+        self.Q.append(np.asarray(Q, dtype=float))
+        self.C.append(np.asarray(C, dtype=float))
+        if len(self.Q) == 1:
+            self.labels.append(_first(self.C[0], self.objective, False))
             return None
-        prev = self.layers[-1]
-        D = np.abs(step_matrix(Q[:, None, :], prev.Q[None, :, :], self.periodic))
-        ok = np.all(D <= self.max_step * (1 + 1e-9), axis=2) & np.isfinite(prev.V)[None, :]
-        if not ok.any():
+        ok, D = self._edges(len(self.Q) - 1)
+        prev = self.labels[-1]
+        if not (ok & (prev.V < np.inf)[None, :]).any():
+            self.Q.pop(), self.C.pop()
             return self._gap(D, prev)
-        Vm = np.where(ok, prev.V[None, :], np.inf)
-        Bm = np.maximum(prev.B[None, :], D.max(axis=2))
-        pred = _row_ties(Vm, Bm)
-        rows = np.arange(len(C))
-        V = np.where(ok.any(axis=1), self._combine(prev.V[pred], C), np.inf)
-        B = np.where(ok.any(axis=1), Bm[rows, pred], np.inf)
-        pred = np.where(ok.any(axis=1), pred, -1)
-        self.layers.append(_Layer(Q, V, B, pred))
+        self.labels.append(_forward(prev, ok, D, self.C[-1], self.objective))
         return None
 
     def _gap(self, D, prev) -> Gap:
         R = D / self.max_step
-        R[:, ~np.isfinite(prev.V), :] = np.inf
+        R[:, ~(prev.V < np.inf), :] = np.inf
         worst = R.max(axis=2)
         b, a = np.unravel_index(int(np.argmin(worst)), worst.shape)
         j = int(np.argmax(R[b, a]))
@@ -110,22 +132,43 @@ class LayeredGraph:
     @property
     def n_waypoints(self) -> int:
         """Waypoint layers added (the start layer not counted)."""
-        return len(self.layers) - int(self.has_start)
+        return len(self.Q) - int(self.has_start)
 
     def best(self):
-        """(index in the last layer, its path objective) of the best path to the last layer."""
-        last = self.layers[-1]
-        e = _ties(last.V, last.B)
+        """(index in the last layer, objective value) of the best path to the last layer."""
+        last = self.labels[-1]
+        e = int(_row_ties(last.V[None], last.B[None])[0])
         return e, float(last.V[e])
+
+    def _labels(self):
+        """The labels the path is read from: the objective's own (sum), or for max the second
+        pass, the sum programme over the candidates of cost <= the least max value."""
+        if self.objective == "sum":
+            return self.labels
+        vmax = self.best()[1]
+        cap = vmax + TIE_RTOL * abs(vmax) + 1e-12
+        out = []
+        for l, C in enumerate(self.C):
+            Cc = np.where(C <= cap, C, np.inf)
+            if l == 0:
+                first = _first(Cc, "sum", self.has_start)
+                out.append(first)
+                continue
+            ok, D = self._edges(l)
+            lab = _forward(out[-1], ok & np.isfinite(Cc)[:, None], D, Cc, "sum")
+            out.append(lab)
+        return out
 
     def path(self) -> List[int]:
         """Candidate indices, one per waypoint layer, of the best path to the last layer."""
-        idx = [self.best()[0]]
-        for layer in self.layers[:0:-1]:
-            idx.append(int(layer.pred[idx[-1]]))
+        labels = self._labels()
+        last = labels[-1]
+        idx = [int(_row_ties(last.V[None], last.B[None])[0])]
+        for lab in labels[:0:-1]:
+            idx.append(int(lab.pred[idx[-1]]))
         idx = idx[::-1]
         return idx[1:] if self.has_start else idx
 
     def candidates(self, i) -> np.ndarray:
         """The candidates of waypoint layer i."""
-        return self.layers[i + int(self.has_start)].Q
+        return self.Q[i + int(self.has_start)]
