@@ -1,0 +1,219 @@
+"""The path solver (loadopt_ros.path.solve_path) on the shipped robots and panda, checked against
+independent computations: forward kinematics for the poses, statics.joint_loads and a plain rms
+for the loads and costs, an own IK follower for the baseline, own differences for the steps."""
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from loadopt_ros import search, statics
+from loadopt_ros.exceptions import InvalidTask
+from loadopt_ros.manifold import TaskManifold
+from loadopt_ros.path import PathStatus, PathTask, Waypoint, line_waypoints, solve_path
+
+from solver_common import panda, shipped
+
+
+@pytest.fixture(scope="module")
+def yumi():
+    return shipped("yumi_right")
+
+
+def line_path(model, seed, length=0.2, count=20, direction=(1.0, 0.5, 0.0), **kw):
+    """A straight line of ``count`` waypoints from the TCP pose of a random configuration (the
+    start), constant orientation, the tool pushing 5 N down."""
+    rng = np.random.default_rng(seed)
+    q0 = rng.uniform(model.lower + 0.3, model.upper - 0.3)
+    p, quat = model.tcp_pose(q0)
+    d = np.asarray(direction) / np.linalg.norm(direction)
+    fixed = kw.pop("fixed_axes", [1] * 6)
+    wps = line_waypoints(p, p + length * d, count, quat, fixed_axes=fixed)
+    kw.setdefault("wrench", [0, 0, -5.0, 0, 0, 0])
+    pt = PathTask(waypoints=wps, q_start=q0, **kw)
+    pt.validate(model)  # fills the default max_joint_step
+    return pt
+
+
+def own_steps(model, Q):
+    """|q_{i+1} - q_i| per joint, continuous joints wrapped by arctan2."""
+    d = np.diff(np.asarray(Q), axis=0)
+    c = model.continuous
+    d[:, c] = np.arctan2(np.sin(d[:, c]), np.cos(d[:, c]))
+    return np.abs(d)
+
+
+def own_rms(model, q, w, weights=None):
+    tau = statics.joint_loads(model, q, w)
+    lam = np.ones(len(tau)) if weights is None else np.asarray(weights)
+    return float(np.sqrt(np.sum(lam * tau * tau))), tau
+
+
+def assert_holds_the_path(model, pt, res, tol=1e-6):
+    """Every waypoint's held components, the joint limits minus zeta1, the steps, the loads."""
+    assert res.q is not None and len(res.q) == pt.n and res.complete
+    for i, (q, wp) in enumerate(zip(res.q, pt.waypoints)):
+        p, R = model.fk(q)
+        e = np.concatenate(
+            (
+                p - wp.position,
+                Rotation.from_matrix(
+                    R @ Rotation.from_quat(wp.orientation).as_matrix().T
+                ).as_rotvec(),
+            )
+        )
+        assert np.abs(e[np.asarray(wp.fixed_axes, bool)]).max() <= tol, i
+        assert np.all(q >= model.lower + pt.zeta1 - 1e-9) and np.all(
+            q <= model.upper - pt.zeta1 + 1e-9
+        )
+        c, tau = own_rms(model, q, pt.tasks[i].wrench, pt.joint_weights)
+        assert np.allclose(res.tau[i], tau, atol=1e-9) and res.costs[i] == pytest.approx(c)
+    assert np.all(own_steps(model, res.q) <= pt.max_joint_step * (1 + 1e-9))
+    big = own_steps(model, res.q).max()
+    assert res.step.size == pytest.approx(big)
+    assert res.path_cost == pytest.approx(
+        res.costs.sum() if pt.path_objective == "sum" else res.costs.max()
+    )
+    assert res.worst_cost == pytest.approx(res.costs.max())
+
+
+def own_follower(model, pt):
+    """The IK follower from q_start, jump threshold max_joint_step: (configurations, complete)."""
+    q, out = np.asarray(pt.q_start, float), []
+    for i, task in enumerate(pt.tasks):
+        proj = TaskManifold(model, task).project(q)
+        if not proj.ok or (i > 0 and np.any(own_steps(model, [q, proj.q]) > pt.max_joint_step)):
+            return out, False
+        q = proj.q
+        out.append(q)
+    return out, True
+
+
+def test_per_pose_optima_jump_branches_but_the_path_never_exceeds_the_step(yumi):
+    pt = line_path(yumi, 1)
+    alone = [search.solve(yumi, t) for t in pt.tasks]
+    # the scenario: solved one by one, the optima jump between self-motion branches
+    assert own_steps(yumi, [r.q for r in alone]).max() > 5 * pt.max_joint_step.max()
+    res = solve_path(yumi, pt)
+    assert res.status == PathStatus.SUCCESS, res.message
+    assert_holds_the_path(yumi, pt, res)
+    # the path pays for its continuity, but not much: within 10 % of the jumping per-pose sum
+    assert res.path_cost >= sum(r.cost for r in alone) * (1 - 1e-6)
+    assert res.path_cost <= 1.10 * sum(r.cost for r in alone)
+    again = solve_path(yumi, line_path(yumi, 1))
+    assert np.array_equal(again.q, res.q)  # deterministic
+
+
+@pytest.mark.parametrize(
+    "robot, seed, length",
+    [("yumi_right", 1, 0.2), ("yumi_right", 6, 0.15), ("panda", 2, 0.2), ("ur5e_track", 3, 0.6)],
+)
+def test_never_worse_than_following_the_start_branch(robot, seed, length):
+    model = panda() if robot == "panda" else shipped(robot)
+    pt = line_path(model, seed, length=length, count=25)
+    pt.validate(model)
+    fol, complete = own_follower(model, pt)
+    assert complete  # the comparison needs a feasible follower
+    fol_cost = sum(
+        own_rms(model, q, pt.tasks[i].wrench, pt.joint_weights)[0] for i, q in enumerate(fol)
+    )
+    res = solve_path(model, pt)
+    assert res.success, res.message
+    assert_holds_the_path(model, pt, res)
+    assert res.follower_cost == pytest.approx(fol_cost, rel=1e-9)
+    assert res.path_cost <= fol_cost * (1 + 1e-9)
+    assert res.path_cost <= res.dp_cost + 1e-12  # the refinement never raises the cost
+
+
+def test_max_objective_and_free_rotation(yumi):
+    pt = line_path(yumi, 1, count=15, path_objective="max", fixed_axes=[1, 1, 1, 1, 1, 0])
+    pt.validate(yumi)
+    res = solve_path(yumi, pt)
+    assert res.success, res.message
+    assert_holds_the_path(yumi, pt, res)
+    fol, complete = own_follower(yumi, pt)
+    assert complete
+    worst = max(own_rms(yumi, q, pt.tasks[i].wrench)[0] for i, q in enumerate(fol))
+    assert res.path_cost <= worst * (1 + 1e-9)
+
+
+def test_unreachable_waypoint_is_named(yumi):
+    pt = line_path(yumi, 1, count=6)
+    far = [
+        Waypoint(position=w.position + [3.0, 0, 0], orientation=w.orientation)
+        for w in pt.waypoints
+    ]
+    pt = PathTask(waypoints=pt.waypoints + far[:4], wrench=[0, 0, -5, 0, 0, 0], q_start=pt.q_start)
+    res = solve_path(yumi, pt)
+    assert res.status == PathStatus.UNREACHABLE and not res.success
+    assert res.message.startswith("waypoint 7 of 10 is unreachable"), res.message
+    assert res.q is None
+
+
+def test_unbridgeable_gap_is_named_with_its_smallest_step(yumi):
+    base = line_path(yumi, 1, count=2, length=0.3)
+    pt = PathTask(waypoints=base.waypoints, wrench=[0, 0, -5, 0, 0, 0], max_joint_step=0.05)
+    res = solve_path(yumi, pt)
+    assert res.status == PathStatus.NO_CONNECTION, res.message
+    head = "no connection between waypoints 1 and 2 within max_joint_step: smallest step "
+    assert res.message.startswith(head), res.message
+    size = float(res.message[len(head) :].split()[0])
+    joint = int(res.message.split(" on joint ")[1].split()[0])
+    assert size > 0.05 and 1 <= joint <= 7 and yumi.joint_names[joint - 1] in res.message
+    # the named step is the one that bridges: allowed (every joint), the gap is gone
+    wider = PathTask(
+        waypoints=base.waypoints, wrench=[0, 0, -5, 0, 0, 0], max_joint_step=size * 1.01
+    )
+    res2 = solve_path(yumi, wider)
+    assert res2.success, res2.message
+    assert own_steps(yumi, res2.q).max() <= size * 1.01 * (1 + 1e-9)
+
+
+def test_cancel_returns_the_best_connected_prefix_and_progress_reports(yumi):
+    pt = line_path(yumi, 1, count=12)
+    seen = []
+    res = solve_path(yumi, pt, progress=seen.append, cancel=lambda: len(seen) >= 4)
+    assert res.status == PathStatus.CANCELLED and not res.complete
+    assert len(res.q) == 4 and res.message.startswith("cancelled after 4 of 12 waypoints")
+    assert np.all(own_steps(yumi, res.q) <= pt.max_joint_step * (1 + 1e-9))
+    assert [p.waypoints_done for p in seen if p.stage == "candidates"] == [1, 2, 3, 4]
+    assert all(p.n_waypoints == 12 and np.isfinite(p.best_cost) for p in seen)
+    assert all(a.elapsed_s <= b.elapsed_s for a, b in zip(seen, seen[1:]))
+    # the prefix is the DP's best path over its waypoints (cost before refinement)
+    assert res.path_cost == pytest.approx(res.dp_cost)
+
+
+def test_connect_start_and_small_budget(yumi):
+    pt = line_path(yumi, 8, count=10, connect_start=True)
+    res = solve_path(yumi, pt)
+    assert res.success, res.message
+    assert np.all(own_steps(yumi, [pt.q_start, res.q[0]]) <= pt.max_joint_step * (1 + 1e-9))
+    fast = solve_path(yumi, line_path(yumi, 8, count=10, time_budget=1e-3))
+    assert fast.status == PathStatus.TIME_BUDGET_REACHED and fast.complete, fast.message
+    assert np.all(own_steps(yumi, fast.q) <= fast.max_joint_step * (1 + 1e-9))
+
+
+@pytest.mark.parametrize(
+    "kw, needle",
+    [
+        ({"waypoints": []}, "waypoints must be a non-empty list"),
+        ({"path_objective": "mean"}, "path_objective 'mean'"),
+        ({"max_joint_step": [0.1, -0.2]}, "max_joint_step[1] is -0.2"),
+        ({"connect_start": True}, "connect_start is true but q_start"),
+        ({"wrench": None}, "waypoints[0] has no wrench"),
+        ({"objective": "mean"}, "objective 'mean'"),
+    ],
+)
+def test_bad_path_tasks_name_the_value(kw, needle):
+    args = {"waypoints": [Waypoint([0.3, -0.2, 0.2], [1, 0, 0, 0])], "wrench": [0, 0, -5, 0, 0, 0]}
+    args.update(kw)
+    with pytest.raises(InvalidTask) as exc:
+        PathTask(**args)
+    assert needle in str(exc.value)
+
+
+def test_model_dependent_checks_name_the_value(yumi):
+    wp = [Waypoint([0.3, -0.2, 0.2], [1, 0, 0, 0])]
+    with pytest.raises(InvalidTask, match="max_joint_step has 3 values"):
+        solve_path(yumi, PathTask(waypoints=wp, wrench=[0] * 6, max_joint_step=[0.1] * 3))
+    with pytest.raises(InvalidTask, match="q_init has 2 values"):
+        solve_path(yumi, PathTask(waypoints=wp, wrench=[0] * 6, q_start=[0.0, 0.0]))
