@@ -5,8 +5,9 @@ Candidates of a waypoint come from three sources, in this order (earlier ones ar
 are closer than the duplicate radius): the IK follower's point (the previous follower point
 projected, see ``follower``), the previous waypoint's candidates projected onto this waypoint
 (``propagate_iter`` IK iterations), and, at a *trace waypoint*, every self-motion branch traced
-from those points, from ``n_seeds`` random IK seeds (fixed RNG seed) and from branch-neighbour
-seeds (``search.seeding.flip_seeds``). Trace waypoints: the first, every ``retrace_every``-th, the
+from those points, from ``n_seeds`` random IK seeds (``n_seeds_first`` at the first waypoint;
+one fixed RNG stream) and from branch-neighbour seeds (``search.seeding.flip_seeds``). Trace
+waypoints: the first, every ``retrace_every``-th, the
 last, and any waypoint where the projection lost more than half of the previous candidates. A
 waypoint with no candidate at all gets one more trace with ``unreachable_seeds`` random seeds
 before it is reported unreachable.
@@ -19,6 +20,7 @@ from dataclasses import dataclass
 class PathSettings:
     seed: int = 20240607  # RNG seed of the IK seeds (one stream for the whole path)
     n_seeds: int = 16  # random IK seeds at a trace waypoint (per sampled pose)
+    n_seeds_first: int = 64  # the same at the first waypoint (where every branch is new)
     trace_step: float = 0.3  # rad | m (joint-space norm) between traced candidates
     max_trace_steps: int = 300  # per direction and branch
     flip_points: int = 3  # branch-neighbour seeds from this many points per branch (0: off)

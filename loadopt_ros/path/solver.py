@@ -99,7 +99,8 @@ class _PathSearch:
         traced = i == 0 or i % cfg.retrace_every == 0 or i == self.pt.n - 1 or lost
         if traced and self.time_left():
             known = np.vstack([p[0] for p in parts])
-            parts.append(trace_points(prob, known, cfg, self.h, self.rng, self.deadline))
+            tcfg = replace(cfg, n_seeds=cfg.n_seeds_first) if i == 0 else cfg
+            parts.append(trace_points(prob, known, tcfg, self.h, self.rng, self.deadline))
         Q, C = np.vstack([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
         if len(C) == 0:  # a last, wider try before calling the waypoint unreachable
             wide = replace(cfg, n_seeds=cfg.unreachable_seeds)
