@@ -118,3 +118,53 @@ def test_unreachable_path_exits_1_and_loads_waypoints(tmp_path, capsys):
     assert out["status"] == "UNREACHABLE" and out["message"].startswith("waypoint 2 of 4")
     model, pt = load_path_file(YUMI_EDGE)
     assert pt.n == 41 and pt.path_objective == "sum" and model.nq == 7
+
+
+def test_progress_bar_draws_on_one_line():
+    import io
+
+    from loadopt_ros.cli.path import ProgressBar
+    from loadopt_ros.path import Progress
+
+    s = io.StringIO()
+    bar = ProgressBar(s)
+    bar(Progress(5, 10, 12.5, 0.25, "candidates"))
+    bar(Progress(10, 10, 11.0, 0.5, "done"))
+    out = s.getvalue()
+    assert out.startswith("\r[" + "#" * 15 + "." * 15 + "] 5/10 candidates best 12.5")
+    assert out.count("\r") == 2 and out.endswith("\n") and "10/10" in out
+
+
+def _stderr_on_a_terminal(argv):
+    """Run ``loadopt`` with stderr on a pseudo-terminal; returns (exit code, what it wrote)."""
+    import pty
+    import subprocess
+    import sys
+
+    master, slave = pty.openpty()
+    proc = subprocess.run(
+        [sys.executable, "-m", "loadopt_ros.cli", *argv],
+        stdout=subprocess.DEVNULL,
+        stderr=slave,
+        timeout=120,
+    )
+    os.close(slave)
+    chunks = []
+    while True:
+        try:
+            data = os.read(master, 65536)
+        except OSError:
+            break
+        if not data:
+            break
+        chunks.append(data)
+    os.close(master)
+    return proc.returncode, b"".join(chunks).decode()
+
+
+def test_progress_bar_only_on_a_terminal_and_not_with_quiet(tmp_path):
+    path = write(tmp_path, BASE)
+    code, err = _stderr_on_a_terminal(["path", path])
+    assert code == 0 and "[" + "#" * 30 + "] 3/3" in err, err
+    code, err = _stderr_on_a_terminal(["path", path, "--quiet"])
+    assert code == 0 and err == "", err
