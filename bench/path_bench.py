@@ -66,6 +66,7 @@ def path_figures(Q, costs, periodic, max_step):
 
 
 def run_baseline_a(model, pt):
+    """Baseline (a), the IK follower: figures and times, or None if it stops."""
     t, c = time.perf_counter(), time.process_time()
     f = follow(model, pt)
     dt, dc = time.perf_counter() - t, time.process_time() - c
@@ -79,6 +80,7 @@ def run_baseline_a(model, pt):
 
 
 def run_baseline_b(model, pt):
+    """Baseline (b), every waypoint alone by search.solve: figures and times."""
     t, c = time.perf_counter(), time.process_time()
     res = [search.solve(model, tk) for tk in pt.tasks]
     dt, dc = time.perf_counter() - t, time.process_time() - c
@@ -91,6 +93,7 @@ def run_baseline_b(model, pt):
 
 
 def run_path(model, pt):
+    """solve_path: status, figures (complete paths) and times."""
     t, c = time.perf_counter(), time.process_time()
     res = solve_path(model, pt)
     dt, dc = time.perf_counter() - t, time.process_time() - c
@@ -120,11 +123,13 @@ def make_paths(n_paths, quick, rng):
 
 
 def median(xs):
+    """Median of the non-None values (nan for none)."""
     xs = [x for x in xs if x is not None]
     return float(np.median(xs)) if xs else float("nan")
 
 
 def row_text(r):
+    """One printed row per path."""
     a, b, p = r["a"], r["b"], r["path"]
     bc = f"{b['cost']:9.2f} {b['largest_step']:5.2f}" if b.get("cost") is not None else " " * 15
     nan = float("nan")
@@ -175,6 +180,7 @@ def summary(rows, dropped_found, n_dropped):
 
 
 def main(argv=None):
+    """Run the suite, print rows and the summary, write the JSON."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="6 paths of 50 waypoints")
     ap.add_argument("--out", default=os.path.join(os.path.dirname(__file__), "path_bench.json"))

@@ -217,3 +217,19 @@ def test_model_dependent_checks_name_the_value(yumi):
         solve_path(yumi, PathTask(waypoints=wp, wrench=[0] * 6, max_joint_step=[0.1] * 3))
     with pytest.raises(InvalidTask, match="q_init has 2 values"):
         solve_path(yumi, PathTask(waypoints=wp, wrench=[0] * 6, q_start=[0.0, 0.0]))
+
+
+def test_connect_start_gap_names_the_start(yumi):
+    pt = line_path(yumi, 8, count=3)
+    far = PathTask(
+        waypoints=pt.waypoints,
+        wrench=[0, 0, -5, 0, 0, 0],
+        q_start=yumi.neutral(),  # not on the first waypoint's manifold, and far from it
+        connect_start=True,
+        max_joint_step=0.02,
+    )
+    res = solve_path(yumi, far)
+    assert res.status == PathStatus.NO_CONNECTION
+    assert res.message.startswith(
+        "no connection between the start and waypoint 1 within max_joint_step"
+    ), res.message

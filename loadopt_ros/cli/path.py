@@ -17,6 +17,7 @@ BAR_WIDTH = 30
 
 
 def add_parser(sub):
+    """Register the ``path`` verb."""
     p = sub.add_parser("path", help="least-load joint path along a path file (docs/path.md)")
     p.add_argument("pathfile", help="path file (YAML or JSON), see docs/path.md")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
@@ -73,6 +74,7 @@ def _nan(u):
 
 
 def run(args) -> int:
+    """Solve the path file; print; the exit code (module docstring)."""
     from ..path import solve_path
     from ..path.pathfile import load_path_file
 

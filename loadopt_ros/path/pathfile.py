@@ -28,7 +28,6 @@ import math
 import os
 from typing import Tuple
 
-import numpy as np
 import yaml
 
 from ..exceptions import InvalidTask
@@ -197,8 +196,3 @@ def load_path_file(path) -> Tuple[RobotModel, PathTask]:
     except yaml.YAMLError as exc:
         raise InvalidTask(f"path file {path!r} is not valid YAML: {exc}") from None
     return path_from_dict(d, os.path.dirname(os.path.abspath(path)))
-
-
-def waypoint_positions(pt: PathTask) -> np.ndarray:
-    """The waypoints' positions (k x 3, m)."""
-    return np.array([w.position for w in pt.waypoints], dtype=float)

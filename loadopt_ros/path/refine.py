@@ -6,8 +6,6 @@ step limits to both neighbours after the IK polish, so the path objective never 
 (``sum`` and ``max`` alike) and no step exceeds the maximum.
 """
 
-import time
-
 import numpy as np
 
 from ..search import refine
@@ -26,6 +24,7 @@ def neighbour_box(q, neighbours, max_step, periodic):
 
 
 def within(q, neighbours, max_step, periodic) -> bool:
+    """Every joint of q within max_step (rad | m) of every neighbour."""
     return all(
         np.all(np.abs(step_matrix(q, qn, periodic)) <= max_step * (1 + 1e-9)) for qn in neighbours
     )
@@ -62,7 +61,3 @@ def refine_path(probs, Q, C, max_step, cfg, stop, start=None):
                 Q[i], C[i] = r
                 improved += 1
     return improved
-
-
-def deadline_passed(deadline) -> bool:
-    return time.perf_counter() > deadline

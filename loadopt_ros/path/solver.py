@@ -58,9 +58,11 @@ class _PathSearch:
         self.graph = None
 
     def elapsed(self) -> float:
+        """s since the solve began."""
         return time.perf_counter() - self.t0
 
     def time_left(self) -> bool:
+        """The budget is not spent (once spent, it stays spent: ``out_of_time``)."""
         self.out_of_time = self.out_of_time or time.perf_counter() > self.deadline
         return not self.out_of_time
 
