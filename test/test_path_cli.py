@@ -168,3 +168,26 @@ def test_progress_bar_only_on_a_terminal_and_not_with_quiet(tmp_path):
     assert code == 0 and "[" + "#" * 30 + "] 3/3" in err, err
     code, err = _stderr_on_a_terminal(["path", path, "--quiet"])
     assert code == 0 and err == "", err
+
+
+def test_path_file_round_trip_gives_the_same_path(tmp_path):
+    from loadopt_ros.path import solve_path
+    from loadopt_ros.path.pathfile import path_to_dict
+
+    model, pt = load_path_file(YUMI_EDGE)
+    again_path = tmp_path / "again.yaml"
+    again_path.write_text(yaml.safe_dump(path_to_dict(model, pt), sort_keys=False))
+    model2, pt2 = load_path_file(again_path)
+    assert pt2.n == pt.n and model2.joint_names == model.joint_names
+    for a, b in zip(pt.tasks, pt2.tasks):
+        assert np.array_equal(a.position, b.position) and np.array_equal(a.wrench, b.wrench)
+        assert np.array_equal(a.orientation, b.orientation) and np.array_equal(a.q_init, b.q_init)
+    assert np.array_equal(pt.max_joint_step, pt2.max_joint_step)
+    r1, r2 = solve_path(model, pt), solve_path(model2, pt2)
+    assert r1.success and np.array_equal(r1.q, r2.q)
+
+
+def test_too_many_waypoints_is_refused(tmp_path, capsys):
+    d = dict(BASE, line={"from": [0, 0, 0], "to": [1, 0, 0], "count": 10**6})
+    assert cli.main(["path", write(tmp_path, d)]) == 2
+    assert "line.count is 1000000: at most 5000" in capsys.readouterr().err

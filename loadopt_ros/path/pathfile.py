@@ -28,11 +28,12 @@ import math
 import os
 from typing import Tuple
 
+import numpy as np
 import yaml
 
 from ..exceptions import InvalidTask
 from ..model import RobotModel
-from ..taskfile import robot_from_dict
+from ..taskfile import robot_from_dict, task_to_dict
 from .spec import PathTask, Waypoint, line_waypoints
 
 TOP_KEYS = (
@@ -196,3 +197,39 @@ def load_path_file(path) -> Tuple[RobotModel, PathTask]:
     except yaml.YAMLError as exc:
         raise InvalidTask(f"path file {path!r} is not valid YAML: {exc}") from None
     return path_from_dict(d, os.path.dirname(os.path.abspath(path)))
+
+
+def _floats(a):
+    return [float(x) for x in np.asarray(a, dtype=float).ravel()]
+
+
+def _waypoint_dict(wp, task):
+    d = {
+        "position": _floats(task.position),
+        "orientation": _floats(task.orientation),
+        "fixed_axes": [int(x) for x in task.fixed_axes],
+        "axis_tolerance": _floats(task.axis_tolerance),
+    }
+    if wp.wrench is not None:
+        d["wrench"] = _floats(task.wrench)
+    return d
+
+
+def path_to_dict(model: RobotModel, pt: PathTask) -> dict:
+    """The path-file dict of (model, path task): the robot inline (``robot.urdf_xml``, as
+    ``taskfile.task_to_dict``), every waypoint explicit; ``path_from_dict`` reads it back to the
+    same task."""
+    d = {"robot": task_to_dict(model, pt.tasks[0])["robot"]}
+    if pt.wrench is not None:
+        d["wrench"] = _floats(pt.wrench)
+    d["waypoints"] = [_waypoint_dict(w, t) for w, t in zip(pt.waypoints, pt.tasks)]
+    d.update(objective=pt.objective, path_objective=pt.path_objective)
+    d.update(connect_start=bool(pt.connect_start), zeta1=float(pt.zeta1), zeta2=float(pt.zeta2))
+    d["time_budget"] = float(pt.time_budget)
+    if pt.joint_weights is not None:
+        d["joint_weights"] = _floats(pt.joint_weights)
+    if pt.q_start is not None:
+        d["q_start"] = _floats(pt.q_start)
+    if pt.max_joint_step is not None:
+        d["max_joint_step"] = _floats(pt.max_joint_step)
+    return d

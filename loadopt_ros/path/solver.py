@@ -179,7 +179,7 @@ def _report(sr, Q, status, message, complete):
     res.path_cost = path_objective(costs, pt.path_objective)
     res.worst_waypoint = int(np.argmax(costs))
     res.worst_cost = float(costs[res.worst_waypoint])
-    res.step = largest_step(Q, sr.probs[0].man.periodic)
+    res.step = largest_step(Q, sr.model.continuous)  # the executed motion: whole turns count
     res.solve_time_s = sr.elapsed()
     return res
 

@@ -24,6 +24,7 @@ from ..exceptions import InvalidTask
 from ..task import OBJECTIVES, LoadTask
 
 PATH_OBJECTIVES = ("sum", "max")
+MAX_WAYPOINTS = 5000  # a request bound: memory and time grow linearly with the waypoints
 STEP_FRACTION = 0.05  # default max_joint_step: this fraction of each joint's range
 UNLIMITED_STEP = {"revolute": 2 * np.pi * STEP_FRACTION, "prismatic": 0.1}  # rad, m
 
@@ -68,6 +69,10 @@ class PathTask:
     def __post_init__(self):
         if not isinstance(self.waypoints, (list, tuple)) or not self.waypoints:
             raise InvalidTask("waypoints must be a non-empty list")
+        if len(self.waypoints) > MAX_WAYPOINTS:
+            raise InvalidTask(
+                f"{len(self.waypoints)} waypoints: at most {MAX_WAYPOINTS} per path (split it)"
+            )
         if self.objective not in OBJECTIVES:
             raise InvalidTask(f"objective {self.objective!r} is not one of {list(OBJECTIVES)}")
         if self.path_objective not in PATH_OBJECTIVES:
@@ -149,6 +154,8 @@ def line_waypoints(
     wrench)."""
     if isinstance(count, bool) or not isinstance(count, (int, np.integer)) or count < 2:
         raise InvalidTask(f"line.count is {count!r}: must be an integer >= 2")
+    if count > MAX_WAYPOINTS:
+        raise InvalidTask(f"line.count is {count}: at most {MAX_WAYPOINTS} waypoints per path")
     a, b = np.asarray(start, dtype=float), np.asarray(end, dtype=float)
     return [
         Waypoint(position=a + s * (b - a), orientation=np.asarray(orientation, float), **kw)
