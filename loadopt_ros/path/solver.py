@@ -228,6 +228,10 @@ def _summary(res, model):
             f"({model.joint_names[res.step.joint]}) between waypoints {res.step.at + 1} and "
             f"{res.step.at + 2}"
         )
+        if res.step.size > res.max_joint_step[res.step.joint] * (1 + 1e-9):
+            # the DP compares periodic joints modulo a turn; at a range limit the copy next to
+            # the predecessor may not exist, and the joint has to unwind: say so
+            parts.append("that step exceeds max_joint_step: the joint unwinds a turn at its limit")
     return "; ".join(parts)
 
 
