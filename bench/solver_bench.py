@@ -11,8 +11,8 @@ Tasks: random (fixed seed) reachable poses (FK of a random configuration; the co
 q_init, then perturbed so the start is not the answer) on the shipped 7-joint robots yumi_right,
 yumi (left arm locked), ur5e_track and on panda from the PyPI package example-robot-data, plus the
 prismatic gantry; masks fully fixed / free rotation about the pushing axis (base z, the tool pushes
-down) / free x-y translation; objectives rms, max, force in turn; gravity on, every fourth task
-off.
+down) / free x-y translation; objectives rms, max, force in turn; gravity on, every fourth
+task off.
 """
 
 import argparse

@@ -4,8 +4,7 @@
 
 - Locked joints (name -> value, rad or m) are reduced away with ``pinocchio.buildReducedModel``;
   what remains are the *free joints*, in model (URDF tree) order. ``q`` always means the free
-  joints
-  in that order, one value per joint: a continuous joint is ONE angle (rad) here even though
+  joints in that order, one value per joint: a continuous joint is ONE angle (rad) here even though
   pinocchio stores it as (cos, sin); the conversion is ``to_pinocchio`` / ``from_pinocchio``.
   Only revolute, continuous and prismatic joints may stay free (others raise ``ModelError``).
 - Base frame: ``base_frame`` (default the URDF root link). It must not move with the free joints.

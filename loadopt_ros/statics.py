@@ -5,9 +5,8 @@ Conventions (the one place they are written for the loads; docs/solver.md repeat
 - q: the free joints of a ``RobotModel`` in model order (rad | m), see model.py.
 - w = [F; M] (N, N m): the wrench the tool EXERTS ON ITS ENVIRONMENT, base-frame axes, moment about
   the TCP origin.
-- J(q): the 6 x n TCP Jacobian [linear; angular], pinocchio's LOCAL_WORLD_ALIGNED (origin at the
-TCP,
-  axes of the base frame).
+- J(q): the 6 x n TCP Jacobian [linear; angular], pinocchio's LOCAL_WORLD_ALIGNED (origin at
+  the TCP, axes of the base frame).
 - tau(q) = G(q) + J(q)^T w (N m for revolute, N for prismatic joints): the joint torques the drives
   must produce to hold the robot still against gravity (payload included) while the tool pushes on
   the environment with w (the environment pushes back with -w).

@@ -74,7 +74,7 @@ class LoadTask:
         fixed = np.asarray(self.fixed_axes).ravel()
         if fixed.size != 6:
             raise InvalidTask(f"fixed_axes must have 6 values (x y z rx ry rz), got {fixed.size}")
-        for i, v in enumerate(fixed):
+        for i, v in enumerate(fixed.tolist()):  # plain Python values for the message
             if v not in (0, 1, True, False):
                 raise InvalidTask(
                     f"fixed_axes[{i}] ({AXES[i]}) is {v!r}: must be 0/1 or true/false"

@@ -4,10 +4,8 @@ Keys (exactly these; unknown keys are an error, so that a typo is not silently i
 
     robot:
       urdf: path/to/robot.urdf        # relative to the task file, or absolute; or `model: <shipped
-      name>`
-      urdf_xml: "<robot ...>"         # extra: the URDF inline (what task_to_dict writes by
-      default)
-      tcp_frame: tool0
+      name>` urdf_xml: "<robot ...>"         # extra: the URDF inline (what task_to_dict writes by
+      default) tcp_frame: tool0
       base_frame: base_link           # optional, default the URDF root
       locked_joints: {finger_joint1: 0.0}   # optional
       gravity: true                   # optional, default true
@@ -27,8 +25,7 @@ Exactly one of ``robot.urdf``, ``robot.urdf_xml``, ``robot.model`` is given. Wit
 shipped model's frames, locked joints and default weights are the defaults; keys given in the file
 override them. Export choice: ``task_to_dict`` writes the URDF inline as ``robot.urdf_xml`` (one
 self-contained file, what a log export needs); ``dump_task_file(..., urdf_path=...)`` instead
-writes
-the URDF next to the task file and refers to it with a relative ``robot.urdf``.
+writes the URDF next to the task file and refers to it with a relative ``robot.urdf``.
 
 Every bad value raises ``InvalidTask`` or a ``ModelError`` subclass whose message names it.
 """

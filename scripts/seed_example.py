@@ -2,8 +2,7 @@
 """The method's worked example (paragraphs [0077]-[0097], Figs. 1-6) on the shipped YuMi right arm.
 
     python scripts/seed_example.py            # full run (``make example``): docs/seed-example.md +
-    PNGs
-    python scripts/seed_example.py --quick    # the test suite's run: no reference-mode solves
+    PNGs python scripts/seed_example.py --quick    # the test suite's run: no reference-mode solves
     python scripts/seed_example.py --out DIR  # write DIR/seed-example.md and
     DIR/img/seed-example/*.png
 

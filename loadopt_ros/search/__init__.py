@@ -1,8 +1,7 @@
 """The global search for the least-load configuration on the task manifold.
 
 Problem (conventions in task.py, manifold.py and statics.py): minimise cost(tau(q)) (objectives.py)
-over the
-admissible task manifold (manifold.TaskManifold).
+over the admissible task manifold (manifold.TaskManifold).
 
 Algorithm of ``solve`` (deterministic: fixed RNG seed, fixed order; bounded by
 ``task.time_budget``):
@@ -40,8 +39,7 @@ Algorithm of ``solve`` (deterministic: fixed RNG seed, fixed order; bounded by
 finer trace, more refinements, full SLSQP runs from many more starts and a long budget.
 
 ``method_search`` (search/reference.py) is the method's original search (a discretised line search
-along the
-self-motion from the start; hill climbing in higher dimensions), kept for comparison.
+along the self-motion from the start; hill climbing in higher dimensions), kept for comparison.
 
 Modules: ``settings`` (SearchSettings, DEFAULT, REFERENCE), ``problem`` (the problem object and
 vector helpers), ``seeding`` (IK seeds, branch-neighbour seeds), ``tracing`` (self-motion

@@ -24,8 +24,7 @@ def finish(prob, model, task, status, message, q, q_init, c_init, t_start, self_
     res = SolveResult(status=status, message=message, joint_names=list(model.joint_names))
     res.evaluations = prob.evaluations if prob else 0
     if q is not None:
-        # periodic joints: the admissible copy nearest the start (equal cost; replay needs one
-        # answer)
+        # periodic joints: the admissible copy nearest the start (equal cost; one answer)
         q = model.wrap(prob.man.to_box(q, ref=q_init))
         e, J, G, a = prob.point(q)
         tau = G + a

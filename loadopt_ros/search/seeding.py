@@ -74,8 +74,8 @@ def flip(q, triples):
 def flip_seeds(prob, curves, k, subsets):
     """Branch-neighbour points: from ``k`` evenly spaced points of each curve, the flips of
     ``subsets`` (``flip_triples``): the same TCP orientation, (nearly) the same position, on
-    another
-    branch of the self-motion; IK seeds (k x n). Revolute joints are taken modulo a turn into a
+    another branch of the self-motion; IK seeds (k x n). Revolute joints are taken modulo a turn
+    into a
     window around their range."""
     man, n = prob.man, prob.n
     rev = np.array([t != "prismatic" for t in prob.model.joint_types])

@@ -158,8 +158,7 @@ def curve_minima(S, C, OK):
 
 def trace_branches(prob, curves, points, cfg, consider):
     """The branches of a 1-D self-motion: each manifold point of ``points`` off every traced curve
-    is
-    a new branch, traced at once and appended to ``curves``."""
+    is a new branch, traced at once and appended to ``curves``."""
     for x in points:
         prob.check_time()
         if on_curves(prob.man, x, [c.Q for c in curves], 1.5 * cfg.trace_step):
