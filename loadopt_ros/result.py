@@ -8,7 +8,7 @@ utilisation; ``force``: the negated force scale), times in s.
 
 from dataclasses import dataclass, field
 from enum import IntEnum
-from typing import List, Optional
+from typing import List, NamedTuple, Optional
 
 import numpy as np
 
@@ -32,6 +32,20 @@ class Status(IntEnum):
         )
 
 
+class Alternative(NamedTuple):
+    """Another distinct admissible local optimum of a solve (``SolveResult.alternatives``):
+    q (rad | m, model order of the free joints), its joint loads tau (N m | N) and its cost (the
+    objective's unit, lower is better)."""
+
+    q: np.ndarray
+    tau: np.ndarray
+    cost: float
+
+
+def _arr(x):
+    return None if x is None else [float(v) for v in np.asarray(x).ravel()]
+
+
 @dataclass
 class SolveResult:
     """What one solve found. Arrays are in the model order of the free joints."""
@@ -45,42 +59,58 @@ class SolveResult:
     initial_cost: float = float("nan")  # at the projected start
     worst_cost: float = float("nan")  # worst found on the same manifold
     reduction: float = 0.0  # percent, 100 * (initial - cost) / initial
-    utilization: Optional[np.ndarray] = None  # |tau_i| / tau_max_i at q
+    utilization: Optional[np.ndarray] = None  # |tau_i| / tau_max_i at q (a fraction, 1 = limit)
     force_scale: float = float("nan")  # s: largest push along w within all effort limits
     pose_error: float = float("nan")  # max |Psi e(q)| (m or rad)
     evaluations: int = 0
-    solve_time_s: float = 0.0
+    solve_time: float = 0.0  # s (the srv's name; ``solve_time_s`` is the old name)
     q_initial: Optional[np.ndarray] = None  # the projected start
     q_worst: Optional[np.ndarray] = None
     self_motion: Optional[dict] = (
         None  # {"s": [...], "cost": [...], "q": [[...]]} along a traced curve
     )
     exceeds_limits: bool = False
+    # other distinct admissible local optima, best first (LoadTask.max_alternatives, default none)
+    alternatives: List[Alternative] = field(default_factory=list)
 
     @property
     def success(self) -> bool:
         return self.status.success
 
+    @property
+    def solve_time_s(self) -> float:
+        """The old name of ``solve_time`` (s)."""
+        return self.solve_time
+
+    @solve_time_s.setter
+    def solve_time_s(self, value: float) -> None:
+        self.solve_time = value
+
     def to_dict(self) -> dict:
-        """The CLI's ``--json`` object (plain lists and floats)."""
-
-        def arr(x):
-            return None if x is None else [float(v) for v in np.asarray(x).ravel()]
-
+        """The CLI's ``--json`` object (plain lists and floats). ``status`` is the name,
+        ``status_code`` the number (as in the srv); ``utilization`` is a fraction (1 = at the
+        limit); ``solve_time`` in s (the srv's name); ``q_initial`` is the projected start;
+        ``alternatives`` a list of {q, tau, cost}, best first."""
         return {
             "status": self.status.name,
+            "status_code": int(self.status),
             "success": self.success,
             "message": self.message,
             "joint_names": list(self.joint_names),
-            "q": arr(self.q),
-            "tau": arr(self.tau),
+            "q": _arr(self.q),
+            "q_initial": _arr(self.q_initial),
+            "tau": _arr(self.tau),
             "cost": float(self.cost),
             "initial_cost": float(self.initial_cost),
             "worst_cost": float(self.worst_cost),
             "reduction": float(self.reduction),
-            "utilization": arr(self.utilization),
+            "utilization": _arr(self.utilization),
             "force_scale": float(self.force_scale),
             "pose_error": float(self.pose_error),
-            "solve_time_s": float(self.solve_time_s),
+            "solve_time": float(self.solve_time),
             "evaluations": int(self.evaluations),
+            "alternatives": [
+                {"q": _arr(a.q), "tau": _arr(a.tau), "cost": float(a.cost)}
+                for a in self.alternatives
+            ],
         }

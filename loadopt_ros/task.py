@@ -23,6 +23,7 @@ from . import objectives
 from .exceptions import InvalidTask
 
 OBJECTIVES = objectives.NAMES  # the registered objectives (objectives.REGISTRY)
+MAX_ALTERNATIVES = 16  # the most alternatives one task may ask for
 AXES = ("x", "y", "z", "rx", "ry", "rz")
 
 
@@ -37,6 +38,15 @@ def _vector(name, value, length=None):
     if bad:
         raise InvalidTask(f"{name}[{bad[0]}] is {arr[bad[0]]}: every value must be finite")
     return arr
+
+
+def _count(name, value, most=MAX_ALTERNATIVES) -> int:
+    """``value`` as an int in 0..most (bools and fractions are refused)."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer, float, np.floating)):
+        raise InvalidTask(f"{name} must be an integer 0..{most}, got {value!r}")
+    if not float(value).is_integer() or not 0 <= value <= most:
+        raise InvalidTask(f"{name} is {value!r}: must be an integer 0..{most}")
+    return int(value)
 
 
 @dataclass
@@ -55,6 +65,7 @@ class LoadTask:
     zeta1: float = 0.05
     zeta2: float = 0.0
     time_budget: float = 1.0
+    max_alternatives: int = 0  # distinct other local optima to return (0..MAX_ALTERNATIVES)
 
     def __post_init__(self):
         self.position = _vector("pose.position", self.position, 3)
@@ -108,6 +119,7 @@ class LoadTask:
             setattr(self, name, v)
         if self.time_budget == 0:
             raise InvalidTask("time_budget is 0: must be > 0 s")
+        self.max_alternatives = _count("max_alternatives", self.max_alternatives)
 
     def validate(self, joint_names: Sequence[str]) -> None:
         """Check the lengths that depend on the model (weights, q_init) against its free joints."""

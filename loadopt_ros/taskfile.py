@@ -20,6 +20,7 @@ Keys (exactly these; unknown keys are an error, so that a typo is not silently i
     zeta1: 0.05                       # optional
     zeta2: 0.0                        # optional
     time_budget: 1.0                  # optional, seconds
+    max_alternatives: 0               # optional, 0..16: distinct other local optima to report
 
 Exactly one of ``robot.urdf``, ``robot.urdf_xml``, ``robot.model`` is given. With ``model`` the
 shipped model's frames, locked joints and default weights are the defaults; keys given in the file
@@ -53,6 +54,7 @@ TOP_KEYS = (
     "zeta1",
     "zeta2",
     "time_budget",
+    "max_alternatives",
 )
 ROBOT_KEYS = (
     "urdf",
@@ -197,6 +199,8 @@ def task_from_dict(d, base_dir=".") -> Tuple[RobotModel, LoadTask]:
         if key in d and d[key] is not None:
             kw[key] = _finite_number(d[key], key)
     objective = d.get("objective", "rms")
+    if d.get("max_alternatives") is not None:
+        kw["max_alternatives"] = d["max_alternatives"]  # LoadTask checks it (0..16)
     task = LoadTask(
         position=position,
         orientation=orientation,
@@ -257,6 +261,8 @@ def task_to_dict(model: RobotModel, task: LoadTask, urdf: str = None) -> dict:
         d["joint_weights"] = fl(task.joint_weights)
     if task.q_init is not None:
         d["q_init"] = fl(task.q_init)
+    if task.max_alternatives:
+        d["max_alternatives"] = int(task.max_alternatives)
     return d
 
 

@@ -44,10 +44,12 @@ def test_solve_json_and_table(tmp_path, capsys):
     out = json.loads(capsys.readouterr().out)
     assert set(out) == {
         "status",
+        "status_code",
         "success",
         "message",
         "joint_names",
         "q",
+        "q_initial",
         "tau",
         "cost",
         "initial_cost",
@@ -56,14 +58,72 @@ def test_solve_json_and_table(tmp_path, capsys):
         "utilization",
         "force_scale",
         "pose_error",
-        "solve_time_s",
+        "solve_time",
         "evaluations",
+        "alternatives",
     }
     assert out["success"] and out["cost"] <= out["initial_cost"]
+    assert out["status"] == "SUCCESS" and out["status_code"] == 0  # the srv's STATUS_SUCCESS
+    assert len(out["q_initial"]) == len(out["q"]) == len(out["joint_names"])
     assert out["utilization"][0] is None  # unknown effort limit -> null, not NaN
+    assert out["solve_time"] > 0 and out["alternatives"] == []
     assert cli.main(["solve", path]) == 0
     table = capsys.readouterr().out
     assert "status:" in table and "j_wrist" in table
+
+
+def test_utilisation_is_a_fraction_in_json_table_and_srv(tmp_path, capsys):
+    """One convention: |tau_i| / tau_max_i as a fraction (1 = at the limit), recomputed here from
+    the printed loads and the URDF's effort limits."""
+    from loadopt_interfaces.srv import ComputeBestConfiguration
+    from loadopt_ros.ros import conversions
+    from loadopt_ros.search import solve
+    from loadopt_ros.taskfile import load_task_file
+
+    path = write(tmp_path, base_dict())
+    assert cli.main(["solve", path, "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    model, task = load_task_file(path)
+    limits = model.effort_limit
+    for u, tau, limit in zip(out["utilization"], out["tau"], limits):
+        if u is not None:
+            assert u == pytest.approx(abs(tau) / limit, rel=1e-12)
+    assert cli.main(["solve", path]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    head = next(i for i, ln in enumerate(lines) if ln.startswith("joint"))
+    assert lines[head].split()[-1] == "util"
+    rows = [ln.split() for ln in lines[head + 1 : head + 1 + len(out["q"])]]
+    assert [r[0] for r in rows] == out["joint_names"]
+    for row, u in zip(rows, out["utilization"]):
+        if u is None:
+            assert row[-1] == "-"
+        else:
+            assert float(row[-1]) == pytest.approx(u, abs=5e-4)
+    from builtin_interfaces.msg import Time
+
+    resp = conversions.fill_response(
+        ComputeBestConfiguration.Response(), solve(model, task), Time()
+    )
+    assert [v for v in resp.utilization if v == v] == pytest.approx(
+        [u for u in out["utilization"] if u is not None], rel=1e-9
+    )
+
+
+def test_replay_into_a_closed_pipe_is_quiet(tmp_path):
+    """`loadopt replay LOG | head -1`: the reader closes the pipe after one line; the command
+    stops without a traceback or an 'internal error'."""
+    logs = " ".join(
+        os.path.join(ROOT, "test", "data", f"{r}.mcap") for r in ("gantry", "yumi_right", "yumi")
+    )
+    env = dict(os.environ, PYTHONPATH=ROOT + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    env["PYTHONUNBUFFERED"] = "1"  # every line is written at once: the pipe breaks mid-run
+    cmd = f"{sys.executable} -m loadopt_ros.cli replay {logs} | head -1"
+    r = subprocess.run(
+        ["bash", "-o", "pipefail", "-c", cmd], capture_output=True, text=True, env=env, timeout=120
+    )
+    assert r.stdout.startswith("solve 1 ") and r.stdout.count("\n") == 1
+    assert "internal error" not in r.stderr and "Traceback" not in r.stderr, r.stderr
+    assert r.returncode in (0, cli.EXIT_PIPE)
 
 
 def bad(d, what):
@@ -104,3 +164,20 @@ def test_bad_task_file_exits_nonzero_with_message(tmp_path, what, text):
 def test_unreadable_file(tmp_path):
     r = run("solve", str(tmp_path / "nope.yaml"))
     assert r.returncode == 2 and "nope.yaml" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_a_closed_stdout_is_exit_141_without_a_message(monkeypatch, capsys):
+    class ClosedPipe:
+        def write(self, text):
+            raise BrokenPipeError(32, "Broken pipe")
+
+        def flush(self):
+            pass
+
+        def fileno(self):
+            return os.open(os.devnull, os.O_WRONLY)
+
+    monkeypatch.setattr(sys, "stdout", ClosedPipe())
+    code = cli.main(["replay", os.path.join(ROOT, "test", "data", "gantry.mcap")])
+    assert code == cli.EXIT_PIPE == 141
+    assert capsys.readouterr().err == ""

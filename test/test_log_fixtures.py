@@ -64,7 +64,9 @@ def test_fixture_read_by_both_readers(robot):
 def test_fixture_replays_exactly(robot, capsys):
     assert cli.main(["replay", str(DATA / f"{robot}.mcap")]) == 0
     out = capsys.readouterr().out.splitlines()
-    assert out[-1] == "6 solves: 5 match, 0 mismatch, 0 not reproducible, 1 skipped"
+    assert out[-1] == (
+        "6 solves: 5 same answer, 0 equivalent answer, 0 mismatch, 0 not reproducible, 1 skipped"
+    )
 
 
 def test_a_changed_solver_fails_the_fixture_replay(monkeypatch, capsys):

@@ -11,7 +11,6 @@ from sensor_msgs.msg import JointState
 
 from loadopt_ros import cli
 from loadopt_ros.ros import conversions
-from loadopt_ros.solve_log import replay
 from loadopt_ros.result import Status
 from loadopt_ros.search import solve
 from loadopt_ros.solve_log import SolveLog, read_solve_log
@@ -86,8 +85,10 @@ def test_replay_matches_real_solves(solved_log, capsys):
     assert {r.status for r in results} >= {Status.SUCCESS, Status.CONFIGURATION_INDEPENDENT}
     assert cli.main(["replay", str(path)]) == 0
     out = capsys.readouterr().out.splitlines()
-    assert sum(": MATCH:" in line for line in out) == 4
-    assert out[-1] == "4 solves: 4 match, 0 mismatch, 0 not reproducible, 0 skipped"
+    assert sum(": SAME ANSWER:" in line for line in out) == 4
+    assert out[-1] == (
+        "4 solves: 4 same answer, 0 equivalent answer, 0 mismatch, 0 not reproducible, 0 skipped"
+    )
 
 
 def test_replay_detects_a_changed_result(tmp_path, capsys):
@@ -105,12 +106,49 @@ def test_replay_detects_a_changed_result(tmp_path, capsys):
     log.close()
     assert cli.main(["replay", str(log.path)]) == 1
     out = capsys.readouterr().out.splitlines()
-    assert ": MATCH:" in out[0]
+    assert ": SAME ANSWER:" in out[0]
+    # a configuration 1e-7 away has another cost there: not an equivalent answer
     assert ": MISMATCH: q[" in out[1] and "|dq| 1e-07" in out[1]
+    assert "(costs " in out[1] and "(logged) and " in out[1]
     assert ": MISMATCH: cost" in out[2]
-    assert out[-1].startswith("3 solves: 1 match, 2 mismatch")
+    assert out[-1].startswith("3 solves: 1 same answer, 0 equivalent answer, 2 mismatch")
     # a looser tolerance accepts the shifted configuration
     assert cli.main(["replay", "--tol", "1e-5", str(log.path)]) == 0
+
+
+def _turned(model, response, k):
+    """The logged configuration with joint k turned by a whole turn inside its limits."""
+    q = list(response.configuration.position)
+    turn = 2 * np.pi if q[k] + 2 * np.pi < model.upper[k] - 0.05 else -2 * np.pi
+    q[k] += turn
+    assert model.lower[k] + 0.05 < q[k] < model.upper[k] - 0.05
+    response.configuration.position = q
+
+
+def test_replay_tells_equivalent_answers_from_mismatches(tmp_path, capsys):
+    """The UR5e's shoulder pan has limits +-2 pi: the same answer turned by a whole turn is
+    another configuration of the same pose and loads (an equal-cost optimum). Replay calls it an
+    equivalent answer, checked independently: admissible, and its cost recomputed there."""
+    log = SolveLog(tmp_path)
+    model, task = reachable_task("ur5e_track", 0.1)
+    k = model.joint_names.index("shoulder_pan_joint")
+    log_real_solve(log, model, task, tamper=lambda r: _turned(model, r, k))
+    model, task = reachable_task("ur5e_track", 0.1)
+
+    def outside(resp):  # a configuration beyond the joint limits is never equivalent
+        q = list(resp.configuration.position)
+        q[k] = float(model.upper[k]) + 1.0
+        resp.configuration.position = q
+
+    log_real_solve(log, model, task, tamper=outside)
+    log.close()
+    assert cli.main(["replay", str(log.path)]) == 1
+    out = capsys.readouterr().out.splitlines()
+    assert ": EQUIVALENT ANSWER: q[shoulder_pan_joint]" in out[0], out
+    assert "both configurations admissible" in out[0]
+    assert ": MISMATCH: q[shoulder_pan_joint]" in out[1]
+    assert "logged configuration not admissible" in out[1]
+    assert out[-1].startswith("2 solves: 0 same answer, 1 equivalent answer, 1 mismatch")
 
 
 def test_budget_limited_and_rejected_solves(tmp_path, capsys):
@@ -135,10 +173,8 @@ def test_budget_limited_and_rejected_solves(tmp_path, capsys):
     log.close()
     assert cli.main(["replay", str(log.path)]) == 0
     out = capsys.readouterr().out.splitlines()
-    if replay._evaluation_cap_supported():  # the solver can stop after the logged evaluations
-        assert ": MATCH:" in out[0]
-    else:
-        assert ": NOT REPRODUCIBLE: the logged solve hit its time budget" in out[0]
+    # replayed with the evaluation cap at the logged count: the very same answer
+    assert ": SAME ANSWER: logged TIME_BUDGET_REACHED" in out[0], out
     assert ": SKIPPED: no task logged (the request was answered INVALID_INPUT" in out[1]
 
 

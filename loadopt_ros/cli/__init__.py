@@ -9,16 +9,19 @@ and sets ``run``) and ``run(args) -> exit code``; ``VERBS`` lists them in help o
 is one module plus one entry in ``VERBS``. Exit codes: 0 the solve succeeded (status SUCCESS,
 TIME_BUDGET_REACHED, CONFIGURATION_INDEPENDENT), 1 it ran but did not succeed
 (EFFORT_LIMIT_EXCEEDED, UNREACHABLE) or a replay mismatched, 2 bad input (task file, model, log),
-3 an internal error (one line, never a traceback).
+3 an internal error (one line, never a traceback), 141 stdout was closed by its reader (e.g.
+``| head -1``; nothing more is printed).
 """
 
 import argparse
+import os
 import sys
 
 from . import export, replay, solve
 from .common import EXIT_FAILED, EXIT_INPUT, EXIT_OK, format_result
 
 VERBS = [solve, replay, export]
+EXIT_PIPE = 141  # stdout closed by its reader: as a process ended by SIGPIPE (128 + 13)
 
 __all__ = [
     "main",
@@ -29,6 +32,15 @@ __all__ = [
     "EXIT_INPUT",
     "format_result",
 ]
+
+
+def _silence_stdout() -> None:
+    """Point stdout at /dev/null, so that the interpreter's final flush does not fail again."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError):
+        pass
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -49,6 +61,9 @@ def main(argv=None) -> int:
         return args.run(args)
     except KeyboardInterrupt:
         return 130
+    except BrokenPipeError:  # e.g. `loadopt replay LOG | head -1`: the reader has gone
+        _silence_stdout()
+        return EXIT_PIPE
     except Exception as exc:  # a bug: say what, without a traceback
         print(f"loadopt: internal error: {type(exc).__name__}: {exc}", file=sys.stderr)
         return 3

@@ -15,14 +15,18 @@ from .problem import BudgetExceeded, Problem, null_space, wrapped_diff
 from .refine import refine
 from .seeding import flip_seeds, flip_triples, held_pose_minima, ik_solutions
 from .settings import DEFAULT, REFERENCE, SearchSettings
+from .tiebreak import Candidates, alternatives, choose
 from .tracing import curve_minima, trace_branches, trace_self_motion
 
 
 def finish(prob, model, task, status, message, q, q_init, c_init, t_start, self_motion=None):
     """The SolveResult of a search that ends at ``q`` (None: no configuration) from the projected
-    start ``q_init`` of cost ``c_init``."""
+    start ``q_init`` of cost ``c_init``. The report's own evaluation is not the search's: it is
+    neither capped nor counted in ``evaluations``."""
+    n_search = prob.evaluations if prob else 0
+    if prob:
+        prob.cap_armed = False
     res = SolveResult(status=status, message=message, joint_names=list(model.joint_names))
-    res.evaluations = prob.evaluations if prob else 0
     if q is not None:
         # periodic joints: the admissible copy nearest the start (equal cost; one answer)
         q = model.wrap(prob.man.to_box(q, ref=q_init))
@@ -49,8 +53,8 @@ def finish(prob, model, task, status, message, q, q_init, c_init, t_start, self_
         if np.isfinite(c_init) and abs(c_init) > 1e-12:
             res.reduction = float(100.0 * (c_init - res.cost) / abs(c_init))
         res.self_motion = self_motion
-    res.solve_time_s = time.perf_counter() - t_start
-    res.evaluations = prob.evaluations if prob else 0
+    res.solve_time = time.perf_counter() - t_start
+    res.evaluations = n_search
     return res
 
 
@@ -82,14 +86,21 @@ def self_motion_dict(S, Q, C):
 
 class Incumbent:
     """The best admissible configuration so far; a candidate replaces it only when it is lower by
-    more than 1e-12 (ties keep the earlier one)."""
+    more than 1e-12 (ties keep the earlier one). ``kept``: every admissible point considered, for
+    the tie-break and the alternatives (search/tiebreak.py); ``optimum`` marks local optima."""
 
     def __init__(self, q, c):
         self.q, self.c = q.copy(), c
+        self.kept = Candidates()
 
-    def consider(self, q, c, ok):
+    def consider(self, q, c, ok, optimum=False):
+        if ok:
+            self.kept.add(q, c, optimum)
         if ok and c < self.c - 1e-12:
             self.q, self.c = np.array(q), c
+
+    def consider_optimum(self, q, c, ok):
+        self.consider(q, c, ok, optimum=True)
 
 
 class _Search:
@@ -97,7 +108,8 @@ class _Search:
 
     def __init__(self, model, task, cfg, t_start):
         self.model, self.task, self.cfg = model, task, cfg
-        self.prob = Problem(model, task, t_start + max(task.time_budget, cfg.min_budget))
+        deadline = t_start + max(task.time_budget, cfg.min_budget)
+        self.prob = Problem(model, task, deadline, cfg.max_evaluations)
         self.man = self.prob.man
         self.rng = np.random.default_rng(cfg.seed)
         n_all = max(cfg.n_seeds, cfg.n_seeds_multistart)
@@ -187,18 +199,21 @@ def _search_one_dimensional(sr, curves, sols):
             break
     cands = []
     for tr in curves:
-        cands += [(tr.C[i], tr.Q[i]) for i in curve_minima(tr.S, tr.C, tr.OK)[: cfg.n_refine]]
+        minima = curve_minima(tr.S, tr.C, tr.OK)
+        for i in minima:  # discrete minima along the branches: local optima there
+            sr.best.kept.add(tr.Q[i], tr.C[i], optimum=True)
+        cands += [(tr.C[i], tr.Q[i]) for i in minima[: cfg.n_refine]]
     cands.sort(key=lambda x: x[0])
     for _, qc in cands[: cfg.n_refine]:
         prob.check_time()
-        consider(*refine(prob, qc, cfg.slsqp_iter))
+        sr.best.consider_optimum(*refine(prob, qc, cfg.slsqp_iter))
 
 
 def _search_isolated(sr, sols):
     """d = 0 without bounded components: the isolated IK solutions are compared."""
     for qs in sols:
         c, _, _, oks = sr.prob.evaluate(qs)
-        sr.best.consider(qs, c, oks)
+        sr.best.consider_optimum(qs, c, oks)
 
 
 def _multistart_starts(sr, q0, sols):
@@ -233,7 +248,7 @@ def _polish(sr, results):
             polish.append(q_)
     for qs in polish:
         sr.prob.check_time()
-        sr.best.consider(*refine(sr.prob, qs, sr.cfg.slsqp_iter))
+        sr.best.consider_optimum(*refine(sr.prob, qs, sr.cfg.slsqp_iter))
 
 
 def _basin_hops(sr):
@@ -252,9 +267,9 @@ def _basin_hops(sr):
         if not okh:
             continue
         c_before = best.c
-        best.consider(*refine(prob, qh, cfg.multistart_iter or cfg.slsqp_iter))
+        best.consider_optimum(*refine(prob, qh, cfg.multistart_iter or cfg.slsqp_iter))
         if best.c < c_before and cfg.multistart_iter:
-            best.consider(*refine(prob, best.q, cfg.slsqp_iter))
+            best.consider_optimum(*refine(prob, best.q, cfg.slsqp_iter))
 
 
 def _search_multistart(sr, q0, sols):
@@ -265,7 +280,7 @@ def _search_multistart(sr, q0, sols):
     for qs in _multistart_starts(sr, q0, sols):
         prob.check_time()
         q_, c_, ok_ = refine(prob, qs, cfg.multistart_iter or cfg.slsqp_iter)
-        sr.best.consider(q_, c_, ok_)
+        sr.best.consider_optimum(q_, c_, ok_)
         if ok_:
             results.append((c_, len(results), q_))
     if cfg.multistart_iter:
@@ -282,6 +297,7 @@ def _search(sr, q0, c0, sols):
     _, Jf, _ = prob.held_jacobian(q0)
     d = null_space(Jf, prob.n).shape[0]
     self_motion = None
+    prob.cap_armed = True  # SearchSettings.max_evaluations counts from here
     try:
         # the self-motion through the start (for plots; for d = 1 also the start's branch)
         tr = trace_self_motion(prob, q0, cfg.trace_step, cfg.max_trace_steps if d == 1 else 40)
@@ -320,8 +336,12 @@ def solve(
     if all(t == "prismatic" for t in model.joint_types):
         return _configuration_independent(sr, q0, c0, t_start)
     self_motion = _search(sr, q0, c0, sols)
-    res = finish(sr.prob, model, task, Status.SUCCESS, "", sr.best.q, q0, c0, t_start, self_motion)
+    sr.prob.cap_armed = False
+    best = sr.best
+    answer = choose(sr.prob, best.kept, best.q, best.c, q0)  # equal-cost optima: tiebreak.py
+    res = finish(sr.prob, model, task, Status.SUCCESS, "", answer, q0, c0, t_start, self_motion)
     res.status, res.message = status_and_message(
         res.exceeds_limits, sr.prob.out_of_time, task.objective, res.cost, c0
     )
+    res.alternatives = alternatives(sr.prob, best.kept, res.q, task.max_alternatives)
     return res

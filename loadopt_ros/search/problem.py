@@ -20,9 +20,13 @@ class BudgetExceeded(Exception):
 
 
 class Problem:
-    """One (model, task): manifold, objective and the evaluation counter."""
+    """One (model, task): manifold, objective and the evaluation counter.
 
-    def __init__(self, model, task: LoadTask, deadline: float):
+    ``max_evaluations`` (None = none): once ``cap_armed`` is set (the driver arms it for the search
+    proper), counting an evaluation beyond the cap raises ``BudgetExceeded`` as the time budget
+    does, so a capped search stops after exactly that many evaluations."""
+
+    def __init__(self, model, task: LoadTask, deadline: float, max_evaluations=None):
         self.model, self.task = model, task
         self.man = TaskManifold(model, task)
         self.n = model.nq
@@ -34,10 +38,24 @@ class Problem:
             self.objective, self.weights, self.tau_max, model.joint_names, self.w
         )
         self.deadline = deadline
-        self.evaluations = 0
+        self.max_evaluations = None if max_evaluations is None else int(max_evaluations)
+        self.cap_armed = False
+        self._evaluations = 0
         self.out_of_time = False
         self.worst = (-np.inf, None)
         self.pm, self.pd = model.pin_model, model.data
+
+    @property
+    def evaluations(self) -> int:
+        return self._evaluations
+
+    @evaluations.setter
+    def evaluations(self, value: int) -> None:
+        cap = self.max_evaluations
+        if self.cap_armed and cap is not None and value > cap:
+            self.out_of_time = True
+            raise BudgetExceeded()
+        self._evaluations = value
 
     def check_time(self):
         if time.perf_counter() > self.deadline:

@@ -2,9 +2,15 @@
 
 ``DEFAULT`` is what the node and the CLI use; ``REFERENCE`` is the brute-force mode of the
 benchmarks. Units: ``trace_step`` and ``hop_size`` in rad (joint-space norm), ``min_budget`` in s.
+
+``max_evaluations`` (None = no cap) stops the search deterministically once it has made that many
+objective evaluations (``Problem.evaluations``): the next one ends the search as the time budget
+does (status TIME_BUDGET_REACHED, best so far). ``loadopt replay`` replays a solve that hit its
+time budget with the cap at its logged count, which reproduces it exactly.
 """
 
 from dataclasses import dataclass
+from typing import Optional
 
 
 @dataclass
@@ -32,6 +38,7 @@ class SearchSettings:
     flip_iter: int = 6  # IK iterations per branch-neighbour seed (they start near the manifold)
     flip_rounds: int = 1  # rounds of branch-neighbour seeds (the next from the new branches only,
     # while a round finds new ones)
+    max_evaluations: Optional[int] = None  # evaluation cap (None: none), see the docstring
 
 
 DEFAULT = SearchSettings()

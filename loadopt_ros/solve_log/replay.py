@@ -3,19 +3,27 @@
 replay
     Every logged solve that has a task is solved again with ``search.solve`` from its logged task
     (the task file of the request as the node resolved it: start ``q_init``, weights, objective,
-    zeta1/2, budget, and the robot inline). A solve *matches* when the status is the same, every
-    joint of the configuration is within ``--tol`` (default 1e-9, rad | m) of the logged one and
-    the cost is within ``--tol`` relative (``|c - c0| <= tol * max(1, |c0|)``).
+    zeta1/2, budget, and the robot inline), with the search settings of the node's
+    ``search_mode`` (from the solve's ModelRecord). Verdicts, one line per solve:
+
+    - ``same answer``: the same status, every joint of the configuration within ``--tol``
+      (default 1e-9, rad | m) of the logged one, the cost within ``--tol`` relative
+      (``|c - c0| <= tol * max(1, |c0|)``);
+    - ``equivalent answer``: the same status and cost within ``--tol``, another configuration,
+      and both configurations, evaluated afresh under the logged task, are admissible with costs
+      within ``--tol`` of each other (an equal-cost optimum; search/tiebreak.py says how the
+      solver picks one);
+    - ``mismatch``: anything else (exit code 1);
+    - ``not reproducible``: the solve hit its time budget and its log has no evaluation count;
+    - ``skipped``: the request was rejected before a task existed.
 
     Time budgets: the search is deterministic (fixed seeds, fixed order) except for where its time
     budget stops it. A logged solve that finished before its budget is replayed with
     ``budget_factor`` (default 10) times the budget, so that a slower machine does not cut it
-    short. A logged solve that *hit* its budget (status TIME_BUDGET_REACHED) stopped at a point
-    that depends on the machine's speed: when the solver offers an evaluation cap
-    (``SearchSettings.max_evaluations``) it is replayed capped at the logged number of evaluations
-    and compared; otherwise it is reported ``not reproducible`` (solved and shown, not compared,
-    not
-    a mismatch).
+    short. A logged solve that *hit* its budget (status TIME_BUDGET_REACHED) stopped after the
+    number of evaluations the log records (``SolveRecord.evaluations``); it is replayed with the
+    evaluation cap ``SearchSettings.max_evaluations`` at that number (and a budget of at least
+    60 s, so that the cap, not the clock, stops it), which stops the search at the same point.
 
 export
     Writes each logged solve as a task file (``taskfile`` format, URDF inline, or with
@@ -49,10 +57,14 @@ def _status_name(code: int) -> str:
         return f"status {code}"
 
 
+SAME, EQUIVALENT, MISMATCH = "same answer", "equivalent answer", "mismatch"
+NOT_REPRODUCIBLE, SKIPPED = "not reproducible", "skipped"
+VERDICTS = (SAME, EQUIVALENT, MISMATCH, NOT_REPRODUCIBLE, SKIPPED)
+
+
 @dataclasses.dataclass
 class ReplayOutcome:
-    """One logged solve replayed. ``verdict``: ``match``, ``mismatch``, ``not reproducible``
-    (hit its time budget, no evaluation cap to replay it exactly) or ``skipped`` (no task)."""
+    """One logged solve replayed. ``verdict``: one of ``VERDICTS`` (module docstring)."""
 
     solve: LoggedSolve
     verdict: str
@@ -66,61 +78,37 @@ def _close(a: float, b: float, tol: float) -> bool:
     return abs(a - b) <= tol * max(1.0, abs(b))
 
 
-def _evaluation_cap_supported() -> bool:
-    from ..search import SearchSettings
-
-    return "max_evaluations" in {f.name for f in dataclasses.fields(SearchSettings)}
-
-
-def replay_solve(
-    solve: LoggedSolve,
-    tol: float = DEFAULT_TOL,
-    budget_factor: float = DEFAULT_BUDGET_FACTOR,
-    base_dir: str = ".",
-) -> ReplayOutcome:
-    """Solve ``solve``'s task again and compare with what the node answered."""
+def _settings(solve: LoggedSolve, model_params: dict, hit_budget: bool):
+    """The search settings of the logged solve: the node's search mode, and for a solve that hit
+    its budget the evaluation cap at its logged count (None when nothing was logged)."""
     from .. import search
-    from ..taskfile import task_from_dict
 
-    task_dict = solve.task
-    if task_dict is None:
-        return ReplayOutcome(
-            solve,
-            "skipped",
-            f"no task logged (the request was answered {_status_name(solve.status)} "
-            f"before a task existed)",
-        )
-    model, task = task_from_dict(task_dict, base_dir)
-    hit_budget = int(solve.status) == int(Status.TIME_BUDGET_REACHED)
-    settings = None
-    if hit_budget and _evaluation_cap_supported() and solve.evaluations > 0:
-        settings = dataclasses.replace(search.DEFAULT, max_evaluations=int(solve.evaluations))
-        task.time_budget = max(task.time_budget * budget_factor, 60.0)
-    elif not hit_budget:
-        task.time_budget = task.time_budget * budget_factor
-    result = (
-        search.solve(model, task, settings=settings) if settings else search.solve(model, task)
-    )
+    cfg = search.DEFAULT
+    if (model_params or {}).get("search_mode") == "reference":
+        cfg = dataclasses.replace(search.REFERENCE, min_budget=0.0)  # as the node runs it
+    if hit_budget:
+        if solve.evaluations <= 0:
+            return None
+        cfg = dataclasses.replace(cfg, max_evaluations=int(solve.evaluations))
+    return cfg
 
-    logged = solve.response
-    logged_q = [] if logged is None else [float(v) for v in logged.configuration.position]
-    logged_cost = solve.cost if logged is None else float(logged.cost)
-    new_q = [] if result.q is None else [float(v) for v in result.q]
-    summary = (
-        f"logged {_status_name(solve.status)} cost {logged_cost:.12g}, "
-        f"replay {result.status.name} cost {float(result.cost):.12g}"
-    )
-    if hit_budget and settings is None:
-        return ReplayOutcome(
-            solve,
-            "not reproducible",
-            f"the logged solve hit its time budget ({solve.time_budget:g} s, "
-            f"{solve.evaluations} evaluations): {summary}",
-            result,
-        )
+
+def _point_cost(model, task, q):
+    """(cost, admissible) of configuration q under the logged task, evaluated afresh."""
+    from ..search import Problem
+
+    prob = Problem(model, task, math.inf)
+    c, _, _, ok = prob.evaluate(np.asarray(q, dtype=float))
+    return float(c), bool(ok)
+
+
+def _differences(solve, result, logged_q, logged_cost, tol):
+    """(status / length problems, configuration difference text or "", cost differs)."""
     problems = []
     if int(result.status) != int(solve.status):
         problems.append(f"status {_status_name(solve.status)} -> {result.status.name}")
+    new_q = [] if result.q is None else [float(v) for v in result.q]
+    q_diff = ""
     if len(new_q) != len(logged_q):
         problems.append(f"configuration has {len(new_q)} joints, logged {len(logged_q)}")
     elif new_q:
@@ -128,14 +116,86 @@ def replay_solve(
         k = int(np.argmax(diff))
         if diff[k] > tol:
             name = result.joint_names[k] if k < len(result.joint_names) else str(k)
-            problems.append(
-                f"q[{name}] {logged_q[k]:.12g} -> {new_q[k]:.12g} (|dq| {diff[k]:.3g})"
-            )
-    if not _close(float(result.cost), logged_cost, tol):
+            q_diff = f"q[{name}] {logged_q[k]:.12g} -> {new_q[k]:.12g} (|dq| {diff[k]:.3g})"
+    cost_differs = not _close(float(result.cost), logged_cost, tol)
+    return problems, q_diff, cost_differs
+
+
+def replay_solve(
+    solve: LoggedSolve,
+    tol: float = DEFAULT_TOL,
+    budget_factor: float = DEFAULT_BUDGET_FACTOR,
+    base_dir: str = ".",
+    model_params: dict = None,
+) -> ReplayOutcome:
+    """Solve ``solve``'s task again and compare with what the node answered (module docstring).
+    ``model_params``: the node parameters of the solve's ModelRecord (its ``search_mode``)."""
+    from .. import search
+    from ..taskfile import task_from_dict
+
+    task_dict = solve.task
+    if task_dict is None:
+        return ReplayOutcome(
+            solve,
+            SKIPPED,
+            f"no task logged (the request was answered {_status_name(solve.status)} "
+            f"before a task existed)",
+        )
+    model, task = task_from_dict(task_dict, base_dir)
+    hit_budget = int(solve.status) == int(Status.TIME_BUDGET_REACHED)
+    settings = _settings(solve, model_params, hit_budget)
+    if settings is not None and hit_budget:  # the cap stops it, not the clock
+        task.time_budget = max(task.time_budget * budget_factor, 60.0)
+    elif settings is not None:
+        task.time_budget = task.time_budget * budget_factor
+    result = search.solve(model, task, settings=settings or search.DEFAULT)
+
+    logged = solve.response
+    logged_q = [] if logged is None else [float(v) for v in logged.configuration.position]
+    logged_cost = solve.cost if logged is None else float(logged.cost)
+    summary = (
+        f"logged {_status_name(solve.status)} cost {logged_cost:.12g}, "
+        f"replay {result.status.name} cost {float(result.cost):.12g}"
+    )
+    if settings is None:
+        return ReplayOutcome(
+            solve,
+            NOT_REPRODUCIBLE,
+            f"the logged solve hit its time budget ({solve.time_budget:g} s) and logged no "
+            f"evaluation count: {summary}",
+            result,
+        )
+    problems, q_diff, cost_differs = _differences(solve, result, logged_q, logged_cost, tol)
+    if cost_differs:
         problems.append(f"cost {logged_cost:.12g} -> {float(result.cost):.12g}")
-    if problems:
-        return ReplayOutcome(solve, "mismatch", "; ".join(problems), result)
-    return ReplayOutcome(solve, "match", summary, result)
+    if problems or not q_diff:
+        verdict = MISMATCH if problems else SAME
+        return ReplayOutcome(
+            solve, verdict, "; ".join(problems + [q_diff]).strip("; ") or summary, result
+        )
+    # both configurations re-evaluated here, neither cost taken from the solver's report
+    cost_at_logged, admissible = _point_cost(model, task, logged_q)
+    cost_at_new, new_admissible = _point_cost(model, task, result.q)
+    if (
+        admissible
+        and new_admissible
+        and _close(cost_at_logged, cost_at_new, tol)
+        and _close(cost_at_new, logged_cost, tol)
+    ):
+        return ReplayOutcome(
+            solve,
+            EQUIVALENT,
+            f"{q_diff}; same cost within {tol:g} (both configurations admissible, cost "
+            f"{cost_at_logged:.12g} at the logged one): {summary}",
+            result,
+        )
+    if not admissible:
+        why = "logged configuration not admissible"
+    elif not new_admissible:
+        why = "replayed configuration not admissible"
+    else:
+        why = f"costs {cost_at_logged:.12g} (logged) and {cost_at_new:.12g} (replay) there"
+    return ReplayOutcome(solve, MISMATCH, f"{q_diff} ({why})", result)
 
 
 def _read_logs(verb: str, paths, notes_to):
@@ -168,24 +228,25 @@ def replay(
         return EXIT_INPUT
     counts = {}
     for solve in contents.solves:
+        model = contents.models.get(solve.model_id)
         try:
-            outcome = replay_solve(solve, tol, budget_factor)
-        except Exception as exc:  # noqa: BLE001 - a task that no longer loads is a mismatch
-            outcome = ReplayOutcome(
-                solve, "mismatch", f"replay failed: {type(exc).__name__}: {exc}"
+            outcome = replay_solve(
+                solve, tol, budget_factor, model_params=model.parameters if model else None
             )
+        except Exception as exc:  # noqa: BLE001 - a task that no longer loads is a mismatch
+            outcome = ReplayOutcome(solve, MISMATCH, f"replay failed: {type(exc).__name__}: {exc}")
         counts[outcome.verdict] = counts.get(outcome.verdict, 0) + 1
         print(
             f"solve {solve.sequence_number} ({solve.file.name if solve.file else ''}, "
             f"start {solve.start_source or '-'}): {outcome.verdict.upper()}: {outcome.detail}",
             file=out,
         )
-    order = ("match", "mismatch", "not reproducible", "skipped")
     print(
-        f"{len(contents.solves)} solves: " + ", ".join(f"{counts.get(k, 0)} {k}" for k in order),
+        f"{len(contents.solves)} solves: "
+        + ", ".join(f"{counts.get(k, 0)} {k}" for k in VERDICTS),
         file=out,
     )
-    return EXIT_MISMATCH if counts.get("mismatch") else EXIT_OK
+    return EXIT_MISMATCH if counts.get(MISMATCH) else EXIT_OK
 
 
 def _run_stem(path: Path) -> str:
