@@ -20,6 +20,11 @@ REQUEST_RECEIVED = 1
 RESPONSE_SENT = 2
 
 DEFAULT_MAX_FILE_BYTES = 64 * 1024 * 1024
+# One solve's records (its two service events and its SolveRecord) above this are logged
+# summarised (writer.SolveLog: arrays and strings cut, flagged in stats.log_truncated).
+DEFAULT_MAX_RECORD_BYTES = 1024 * 1024
+RECORD_MAX_ITEMS = 64  # values kept of an array of a summarised solve
+RECORD_MAX_CHARS = 4096  # characters kept of a string of a summarised solve
 DEFAULT_NODE_NAME = "/loadopt_node"
 DEFAULT_SERVICE = "compute_best_configuration"
 

@@ -11,7 +11,7 @@ from typing import Any, Dict
 import numpy as np
 import yaml
 
-from .definitions import SERVICE_PART, complete_definition
+from .definitions import RECORD_MAX_CHARS, RECORD_MAX_ITEMS, SERVICE_PART, complete_definition
 
 # ---------------------------------------------------------------------------------------------
 # Plain values for YAML: numpy arrays and scalars become lists, floats, ints
@@ -108,6 +108,23 @@ class Encoders:
             text = SERVICE_PART.sub(r"\1\2", complete_definition(type_name))
             fn = self._by_type[type_name] = serialize_dynamic(name, text)[name]
         return fn(message_to_dict(value))
+
+
+def bounded(value, path: str, cut: Dict[str, int], items=RECORD_MAX_ITEMS, chars=RECORD_MAX_CHARS):
+    """``value`` (plain dicts / lists / strings) with every list longer than ``items`` cut to its
+    first ``items`` values and every string longer than ``chars`` to its first ``chars``
+    characters; ``cut`` gets ``path -> original length`` of each (``a.b[2]`` paths)."""
+    if isinstance(value, dict):
+        return {k: bounded(v, f"{path}.{k}", cut, items, chars) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        if len(value) > items:
+            cut[path] = len(value)
+            value = value[:items]
+        return [bounded(v, f"{path}[{i}]", cut, items, chars) for i, v in enumerate(value)]
+    if isinstance(value, str) and len(value) > chars:
+        cut[path] = len(value)
+        return value[:chars]
+    return value
 
 
 def ros_time(ns: int) -> dict:

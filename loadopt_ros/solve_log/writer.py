@@ -13,6 +13,7 @@ from typing import Any, Dict, List, Optional, Sequence
 
 from .definitions import (
     DEFAULT_MAX_FILE_BYTES,
+    DEFAULT_MAX_RECORD_BYTES,
     DEFAULT_NODE_NAME,
     DEFAULT_SERVICE,
     MODEL_RECORD_TYPE,
@@ -22,7 +23,17 @@ from .definitions import (
     SOLVE_RECORD_TYPE,
     complete_definition,
 )
-from .encoding import dump_json, dump_yaml, Encoders, field_of, joint_state_dict, ros_time
+from .encoding import (
+    Encoders,
+    bounded,
+    dump_json,
+    dump_yaml,
+    field_of,
+    joint_state_dict,
+    load_text,
+    message_to_dict,
+    ros_time,
+)
 
 
 def default_log_dir() -> Path:
@@ -65,12 +76,13 @@ class _CommitFile:
     writes them, plus ``end`` (not counted as written), with one ``os.pwrite`` at the committed
     position, then fsyncs. The next commit starts where ``end`` started, overwriting it."""
 
-    def __init__(self, path: Path, fsync: bool):
+    def __init__(self, fd: int, path: Path, fsync: bool):
         self.path = path
-        self.fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
+        self.fd = fd
         self.position = 0
         self.pending = bytearray()
         self.fsync = fsync
+        self.end = b""  # the end written by the last commit (at ``position``)
 
     def write(self, data) -> int:
         self.pending += data
@@ -83,22 +95,72 @@ class _CommitFile:
         pass
 
     def commit(self, end: bytes = b"") -> None:
+        """Write the pending bytes and ``end`` at the committed position. On an OS error (disk
+        full, I/O error) the file is cut back to the last commit and that commit's end is
+        written again (``restore``), then the error is raised: the file stays a valid MCAP."""
         data = bytes(self.pending) + end
         offset = 0
-        while offset < len(data):
-            offset += _pwrite(self.fd, data[offset:], self.position + offset)
+        try:
+            while offset < len(data):
+                offset += _pwrite(self.fd, data[offset:], self.position + offset)
+            if not end:
+                os.ftruncate(self.fd, self.position + len(self.pending))
+            if self.fsync:
+                os.fsync(self.fd)
+        except OSError:
+            self.restore()
+            raise
         self.position += len(self.pending)
         self.pending.clear()
-        if not end:
-            os.ftruncate(self.fd, self.position)
-        if self.fsync:
+        self.end = end
+
+    def restore(self) -> None:
+        """Cut the file back to the last commit and rewrite that commit's end in place. The end's
+        bytes were on disk there already, so this needs no new space. Best effort."""
+        self.pending.clear()
+        try:
+            os.ftruncate(self.fd, self.position + len(self.end))
+            written = 0
+            while written < len(self.end):
+                written += os.pwrite(self.fd, self.end[written:], self.position + written)
             os.fsync(self.fd)
+        except OSError:
+            pass
 
     def close(self) -> None:
         os.close(self.fd)
 
 
 _pwrite = os.pwrite  # tests replace it to simulate a full disk
+
+
+def _stat(stats: dict, default, *names):
+    for key in names:
+        if key in stats and stats[key] is not None:
+            return stats[key]
+    return default
+
+
+def _solve_record(request, response, start, start_source, task_dict, stats, model_id, stamp_ns):
+    """The SolveRecord of one solve as a dict (``sequence_number`` is set by the caller)."""
+    status = _stat(stats, field_of(response, "status", 0), "status")
+    budget = _stat(stats, field_of(request, "time_budget", 0.0), "time_budget")
+    solve_time = _stat(stats, field_of(response, "solve_time", 0.0), "solve_time", "solve_time_s")
+    return {
+        "stamp": ros_time(stamp_ns),
+        "sequence_number": 0,
+        "model_id": model_id,
+        "start": joint_state_dict(start),
+        "start_source": str(start_source or ""),
+        "task": "" if task_dict is None else dump_json(task_dict),
+        "status": int(status),
+        "success": bool(_stat(stats, field_of(response, "success", False), "success")),
+        "cost": float(_stat(stats, field_of(response, "cost", math.nan), "cost")),
+        "evaluations": int(_stat(stats, 0, "evaluations")),
+        "solve_time": float(solve_time),
+        "time_budget": float(budget),
+        "stats": dump_json(stats),
+    }
 
 
 class SolveLog:
@@ -109,6 +171,14 @@ class SolveLog:
     None = ``<node_name>/compute_best_configuration`` (the service-event channel is
     ``<service_name>/_service_event``). With ``fsync=False`` a solve is handed to the OS
     (survives ``kill -9`` of the node, not a power loss) without waiting for the disk.
+    ``max_total_bytes`` (None = no cap): the folder's ``loadopt_*.mcap`` files are kept within it,
+    oldest removed first, never the current file (``removed`` lists what went).
+    ``max_record_bytes`` (default 1 MiB): a solve whose records (two service events and the
+    SolveRecord, CDR) are larger is logged summarised (arrays and strings cut, flagged in the
+    record's ``stats.log_truncated``).
+
+    A failed write (disk full, I/O error) cuts the file back to its last complete solve and
+    rewrites that solve's provisional end, so every reader still opens it; logging then stops.
 
     ``ok`` is true while records are written; ``status`` is ``"ok"``, ``"disabled"`` or
     ``"failed"``; ``message`` says what happened last (the file, or why logging is off);
@@ -123,6 +193,8 @@ class SolveLog:
         node_name: str = DEFAULT_NODE_NAME,
         service_name: Optional[str] = None,
         fsync: bool = True,
+        max_total_bytes: Optional[int] = None,
+        max_record_bytes: int = DEFAULT_MAX_RECORD_BYTES,
     ):
         self._lock = threading.RLock()
         self.node_name = node_name if node_name.startswith("/") else "/" + node_name
@@ -146,7 +218,12 @@ class SolveLog:
         self._solves_in_file = 0
         self._started = datetime.datetime.now()
         self._index = 0
+        self._stem = ""
         self._end = b""
+        self.max_total_bytes = None if max_total_bytes is None else int(max_total_bytes)
+        self.max_record_bytes = int(max_record_bytes)
+        self.removed: List[Path] = []  # files the total-size cap removed
+        self._others_bytes = 0  # the folder's other log files at the last scan
         if not enabled:
             return
         try:
@@ -173,17 +250,32 @@ class SolveLog:
         self._writer = None
 
     # -- file ---------------------------------------------------------------------------------
+    def _create(self):
+        """(fd, path) of a new file, created with O_EXCL so that no two writers share one.
+
+        The first file of a run is ``loadopt_<start time>_0.mcap``; when that name is taken
+        (another run, or another writer of this process, started in the same second) the stem
+        gets ``-<pid>``, then ``-<pid>-<k>`` (k = 2, 3, ...). Rotations keep the stem."""
+        flags = os.O_WRONLY | os.O_CREAT | os.O_EXCL
+        base = "loadopt_" + self._started.strftime("%Y_%m_%d-%H_%M_%S")
+        stems = [self._stem] if self._stem else [base, f"{base}-{os.getpid()}"]
+        stems += [f"{base}-{os.getpid()}-{k}" for k in range(2, 1000)]
+        for stem in stems:
+            path = self.log_dir / f"{stem}_{self._index}.mcap"
+            try:
+                fd = os.open(path, flags, 0o644)
+            except FileExistsError:
+                continue
+            self._stem = stem
+            return fd, path
+        raise FileExistsError(f"no free file name for {base} in {self.log_dir}")
+
     def _open_file(self) -> None:
         from mcap.writer import CompressionType, Writer
 
         self.log_dir.mkdir(parents=True, exist_ok=True)
-        stem = "loadopt_" + self._started.strftime("%Y_%m_%d-%H_%M_%S")
-        path = self.log_dir / f"{stem}_{self._index}.mcap"
-        if path.exists():  # two runs started within the same second
-            stem = f"{stem}-{os.getpid()}"
-            path = self.log_dir / f"{stem}_{self._index}.mcap"
-        self._stem = stem
-        self._file = _CommitFile(path, self.fsync)
+        fd, path = self._create()
+        self._file = _CommitFile(fd, path, self.fsync)
         self._writer = Writer(
             self._file, chunk_size=1 << 30, compression=CompressionType.NONE, use_chunking=True
         )
@@ -208,6 +300,40 @@ class SolveLog:
         self.paths.append(path)
         self.status = "ok"
         self.message = f"solve log: {path}"
+        self._enforce_total(rescan=True)
+
+    def _enforce_total(self, rescan: bool = False) -> None:
+        """Keep the folder's log files (``loadopt_*.mcap``, this writer's naming pattern) within
+        ``max_total_bytes``: the oldest (modification time, then name) are removed first; the
+        current file never is, even when it alone is over the cap. The folder is scanned when a
+        file is opened and whenever the last scan's total plus the current file passes the cap.
+        """
+        cap = self.max_total_bytes
+        if cap is None or self._file is None:
+            return
+        current = self._file.position
+        if not rescan and self._others_bytes + current <= cap:
+            return
+        others = []
+        for path in self.log_dir.glob("loadopt_*.mcap"):
+            try:
+                st = path.stat()
+            except OSError:
+                continue
+            if path != self.path and path.is_file():
+                others.append((st.st_mtime_ns, path.name, path, st.st_size))
+        others.sort()
+        total = current + sum(o[3] for o in others)
+        for _, _, path, size in others:
+            if total <= cap:
+                break
+            try:
+                path.unlink()
+            except FileNotFoundError:  # another writer removed it
+                pass
+            total -= size
+            self.removed.append(path)
+        self._others_bytes = total - current
 
     def _channel(
         self, topic: str, type_name: str, durability: str = "volatile", depth: int = 10
@@ -281,6 +407,7 @@ class SolveLog:
                 self._writer.flush()
                 self._file.commit(self._end)
                 self.message = f"solve log: {self.path}"
+                self._enforce_total()
                 return True
             except Exception as exc:  # noqa: BLE001
                 self._fail(f"writing to {self.path}", exc)
@@ -354,6 +481,7 @@ class SolveLog:
                 self._file.commit(self._end)
                 self._solves_in_file += 1
                 self.message = f"solve log: {self.path}"
+                self._enforce_total()
             except Exception as exc:  # noqa: BLE001
                 self._fail(f"writing to {self.path}", exc)
                 return False
@@ -377,61 +505,54 @@ class SolveLog:
         sequence_number,
         client_gid,
     ):
+        """[(topic, type, CDR bytes, log time)] of one solve: its two service events and its
+        SolveRecord, bounded by ``max_record_bytes`` (``_bounded_payloads``)."""
         gid = [int(b) for b in client_gid][:16]
         gid += [0] * (16 - len(gid))
-        event_topic = f"{self.service_name.rstrip('/')}/_service_event"
-        req_event = {
-            "info": {
-                "event_type": REQUEST_RECEIVED,
-                "stamp": ros_time(stamp_ns),
-                "client_gid": gid,
-                "sequence_number": sequence_number,
-            },
-            "request": [request],
-            "response": [],
-        }
-        res_event = {
-            "info": {
-                "event_type": RESPONSE_SENT,
-                "stamp": ros_time(now),
-                "client_gid": gid,
-                "sequence_number": sequence_number,
-            },
-            "request": [],
-            "response": [response],
-        }
+        info = {"client_gid": gid, "sequence_number": sequence_number}
+        req, res = message_to_dict(request), message_to_dict(response)
+        record = _solve_record(
+            request, response, start, start_source, task_dict, stats, model_id, stamp_ns
+        )
+        record["sequence_number"] = sequence_number
+        parts = (
+            dict(info, event_type=REQUEST_RECEIVED, stamp=ros_time(stamp_ns)),
+            dict(info, event_type=RESPONSE_SENT, stamp=ros_time(now)),
+        )
+        payloads = self._encode_solve(parts, req, res, record, now, stamp_ns)
+        if sum(len(p[2]) for p in payloads) <= self.max_record_bytes:
+            return payloads
+        return self._bounded_payloads(parts, req, res, record, now, stamp_ns)
 
-        def stat(name, *alternatives, default=None):
-            for key in (name,) + alternatives:
-                if key in stats and stats[key] is not None:
-                    return stats[key]
-            return default
-
-        status = stat("status", default=field_of(response, "status", 0))
-        budget = stat("time_budget", default=field_of(request, "time_budget", 0.0))
-        record = {
-            "stamp": ros_time(stamp_ns),
-            "sequence_number": sequence_number,
-            "model_id": model_id,
-            "start": joint_state_dict(start),
-            "start_source": str(start_source or ""),
-            "task": "" if task_dict is None else dump_json(task_dict),
-            "status": int(status),
-            "success": bool(stat("success", default=field_of(response, "success", False))),
-            "cost": float(stat("cost", default=field_of(response, "cost", math.nan))),
-            "evaluations": int(stat("evaluations", default=0)),
-            "solve_time": float(
-                stat("solve_time", "solve_time_s", default=field_of(response, "solve_time", 0.0))
-            ),
-            "time_budget": float(budget),
-            "stats": dump_json(stats),
-        }
+    def _encode_solve(self, parts, req, res, record, now, stamp_ns):
         enc = self._encoders.encode
+        topic = f"{self.service_name.rstrip('/')}/_service_event"
+        req_event = {"info": parts[0], "request": [req], "response": []}
+        res_event = {"info": parts[1], "request": [], "response": [res]}
         return [
-            (event_topic, SERVICE_EVENT_TYPE, enc(SERVICE_EVENT_TYPE, req_event), stamp_ns),
-            (event_topic, SERVICE_EVENT_TYPE, enc(SERVICE_EVENT_TYPE, res_event), now),
+            (topic, SERVICE_EVENT_TYPE, enc(SERVICE_EVENT_TYPE, req_event), stamp_ns),
+            (topic, SERVICE_EVENT_TYPE, enc(SERVICE_EVENT_TYPE, res_event), now),
             (self._topic("solve"), SOLVE_RECORD_TYPE, enc(SOLVE_RECORD_TYPE, record), now),
         ]
+
+    def _bounded_payloads(self, parts, req, res, record, now, stamp_ns):
+        """The solve summarised to fit ``max_record_bytes``: every array of the request, the
+        response and the start cut to its first ``RECORD_MAX_ITEMS`` values, every string to its
+        first ``RECORD_MAX_CHARS`` characters, the task dropped if it is over half the bound; the
+        stats say what was cut (``log_truncated``: field -> original length)."""
+        cut: Dict[str, int] = {}
+        req = bounded(req, "request", cut)
+        res = bounded(res, "response", cut)
+        record = dict(record, start=bounded(record["start"], "start", cut))
+        if len(record["task"]) > self.max_record_bytes // 2:
+            cut["task"] = len(record["task"])
+            record["task"] = ""
+        stats = load_text(record["stats"])
+        stats = bounded(stats, "stats", cut) if isinstance(stats, dict) else {}
+        stats["log_truncated"] = dict(cut)
+        stats["log_max_record_bytes"] = self.max_record_bytes
+        record["stats"] = dump_json(stats)
+        return self._encode_solve(parts, req, res, record, now, stamp_ns)
 
     def close(self) -> None:
         """Write the summary (index, statistics) and close the file. Idempotent."""
