@@ -197,16 +197,16 @@ def test_rosbag2_layout_and_ros_deserialisation(tmp_path):
     for c in channels.values():
         assert "reliability: reliable" in c.metadata["offered_qos_profiles"]
     event_text = next(s.data.decode() for s in schemas.values() if s.name == SERVICE_EVENT_TYPE)
-    for dep in (
-        "service_msgs/msg/ServiceEventInfo",
+    for dep in (  # named as the fields spell them (rosbag2's rule)
+        "service_msgs/ServiceEventInfo",
         "loadopt_interfaces/srv/ComputeBestConfiguration_Request",
         "loadopt_interfaces/srv/ComputeBestConfiguration_Response",
-        "geometry_msgs/msg/PoseStamped",
-        "geometry_msgs/msg/WrenchStamped",
-        "sensor_msgs/msg/JointState",
-        "std_msgs/msg/Header",
-        "builtin_interfaces/msg/Time",
-        "geometry_msgs/msg/Vector3",
+        "geometry_msgs/PoseStamped",
+        "geometry_msgs/WrenchStamped",
+        "sensor_msgs/JointState",
+        "std_msgs/Header",
+        "builtin_interfaces/Time",
+        "geometry_msgs/Vector3",
     ):
         assert event_text.count(f"\nMSG: {dep}\n") == 1, dep
     cls = {
@@ -234,11 +234,7 @@ def test_rosbag2_layout_and_ros_deserialisation(tmp_path):
 def test_complete_definition_matches_installed_types():
     text = complete_definition(SOLVE_RECORD_TYPE)
     assert text.startswith("# Solve log")
-    for dep in (
-        "sensor_msgs/msg/JointState",
-        "std_msgs/msg/Header",
-        "builtin_interfaces/msg/Time",
-    ):
+    for dep in ("sensor_msgs/JointState", "std_msgs/Header", "builtin_interfaces/Time"):
         assert text.count(f"\nMSG: {dep}\n") == 1
     assert (
         "================================================================================\nMSG: "

@@ -47,7 +47,6 @@ _PRIMITIVES = {
     "wstring",
 }
 SERVICE_PART = re.compile(r"\b([A-Z][A-Za-z0-9]*)_(Request|Response|Event)\b")
-_FIELD_TYPE = re.compile(r"^\s*([A-Za-z][A-Za-z0-9_/]*)(?:\[[^\]]*\])?\s+[A-Za-z]")
 
 # ---------------------------------------------------------------------------------------------
 # Complete message definitions (ros2msg), built from the installed interface files
@@ -88,76 +87,94 @@ def _interface_file(package: str, kind: str, name: str, ext: str) -> Path:
     )
 
 
+# rosbag2's rule (rosbag2_cpp LocalMessageDefinitionSource, MSG_FIELD_TYPE_REGEX): the first word
+# of a line, an optional array suffix, then white space, is a field type
+_ROSBAG2_FIELD = re.compile(r"(?:^|\n)\s*([a-zA-Z0-9_/]+)(?:\[[^\]]*\])?\s+")
+_ROSBAG2_PRIMITIVES = _PRIMITIVES - {"wstring"}
+
+
 def _dependencies(text: str, package: str) -> List[str]:
-    """Message types (``pkg/msg/Name``) named by the fields of a .msg text, sorted."""
+    """The types the fields of a .msg text use, named as rosbag2 names them: as the field spells
+    the type (``std_msgs/Header``), a bare name prefixed with ``package`` (``pkg/Name``); sorted
+    (rosbag2 keeps them in a ``std::set``)."""
     deps = set()
-    for line in text.splitlines():
-        line = line.split("#", 1)[0]
-        m = _FIELD_TYPE.match(line)
-        if not m or "=" in line:
-            continue
+    for m in _ROSBAG2_FIELD.finditer(text):
         typ = m.group(1)
-        if typ in _PRIMITIVES:
+        if typ in _ROSBAG2_PRIMITIVES or typ in _PRIMITIVES:
             continue
-        parts = typ.split("/")
-        if len(parts) == 1:
-            deps.add(f"{package}/msg/{parts[0]}")
-        elif len(parts) == 2:
-            deps.add(f"{parts[0]}/msg/{parts[1]}")
-        else:
-            deps.add(typ)
+        deps.add(typ if "/" in typ else f"{package}/{typ}")
     return sorted(deps)
 
 
+def _split_name(name: str):
+    """(package, kind, type) of ``pkg/Name``, ``pkg/msg/Name`` or ``pkg/srv/Name_Part``."""
+    parts = name.split("/")
+    if len(parts) == 2:
+        return parts[0], "msg", parts[1]
+    if len(parts) == 3:
+        return parts[0], parts[1], parts[2]
+    raise ValueError(f"type name {name!r} is not pkg/Name or pkg/kind/Name")
+
+
 def _msg_text(full_name: str) -> str:
-    package, kind, name = full_name.split("/")
-    if kind == "srv" and (name.endswith("_Request") or name.endswith("_Response")):
+    """The text of a type's interface file as rosbag2 reads it (the whole file), or for a
+    service's ``Name_Request`` / ``Name_Response`` (a ``pkg/srv/`` or a bare ``pkg/`` name) that
+    part of ``Name.srv``."""
+    package, kind, name = _split_name(full_name)
+    if name.endswith("_Request") or name.endswith("_Response"):
         service, part = name.rsplit("_", 1)
         text = _interface_file(package, "srv", service, "srv").read_text()
         request, _, response = text.partition("\n---")
-        return (request if part == "Request" else response.lstrip("-").lstrip("\n")).strip(
-            "\n"
-        ) + "\n"
+        body = request if part == "Request" else response.lstrip("-").lstrip("\n")
+        return body.strip("\n") + "\n"
     return _interface_file(package, kind, name, "msg").read_text()
+
+
+def _event_text(package: str, service: str) -> str:
+    """The fields rosidl gives a service's ``Name_Event``: service_msgs/ServiceEventInfo and at
+    most one request and one response, the parts spelled with their package and ``srv``
+    namespace (``pkg/srv/Name_Request``: the rosidl type name, and one that every reader resolves
+    alike; a bare ``Name_Request`` would be read as ``pkg/msg/...`` by some)."""
+    return (
+        "service_msgs/ServiceEventInfo info\n"
+        f"{package}/srv/{service}_Request[<=1] request\n"
+        f"{package}/srv/{service}_Response[<=1] response\n"
+    )
 
 
 def complete_definition(type_name: str) -> str:
     """The ``ros2msg`` complete definition of ``type_name`` (``pkg/msg/Name`` or a service's
-    ``pkg/srv/Name_Event``): its text, then every type it uses once, each after a line of 80 ``=``
-    and ``MSG: pkg/msg/Name`` (the rosbag2 layout, docs/message_definition_encoding.md of rosbag2).
+    ``pkg/srv/Name_Event``), in rosbag2's layout (rosbag2_cpp ``LocalMessageDefinitionSource``):
+    the type's text as in its file, then, depth first, every type it uses once, each after a
+    newline, a line of 80 ``=`` and ``MSG: <the type as the field spells it>`` (a bare name
+    with the package of the definition that uses it: ``MSG: std_msgs/Header``, and
+    ``MSG: geometry_msgs/Pose`` for PoseStamped's ``Pose pose``).
 
-    A service event's text is what rosidl generates for it: ``service_msgs/ServiceEventInfo info``
-    and bounded sequences ``Name_Request[<=1] request``, ``Name_Response[<=1] response``; the two
-    parts follow as ``MSG: pkg/srv/Name_Request`` / ``_Response``.
+    A service event's root text is what rosidl generates for it (``_event_text``); its request
+    and response follow as ``MSG: pkg/srv/Name_Request`` / ``_Response`` (as its fields spell
+    them) with their part of the .srv. (rosbag2 itself writes a service-event channel as
+    ``SRV: pkg/srv/Name`` with the whole .srv, a form that message-definition parsers do not
+    read as the event type.)
     """
     package, kind, name = type_name.split("/")
     if kind == "srv" and name.endswith("_Event"):
-        service = name[: -len("_Event")]
-        root = (
-            f"service_msgs/ServiceEventInfo info\n"
-            f"{service}_Request[<=1] request\n"
-            f"{service}_Response[<=1] response\n"
-        )
-        pending = [
-            "service_msgs/msg/ServiceEventInfo",
-            f"{package}/srv/{service}_Request",
-            f"{package}/srv/{service}_Response",
-        ]
+        root = _event_text(package, name[: -len("_Event")])
     else:
         root = _msg_text(type_name)
-        pending = _dependencies(root, package)
-    parts = [root.rstrip("\n")]
     seen = set()
 
-    def add(dep: str) -> None:
-        if dep in seen:
-            return
-        seen.add(dep)
-        text = _msg_text(dep)
-        parts.append(f"{_SEPARATOR}\nMSG: {dep}\n{text.rstrip(chr(10))}")
-        for sub in _dependencies(text, dep.split("/")[0]):
-            add(sub)
+    def expand(text: str, context: str) -> str:
+        out = text
+        for dep in _dependencies(text, context):
+            if dep in seen:
+                continue
+            seen.add(dep)
+            out += f"\n{_SEPARATOR}\nMSG: {dep}\n" + expand(_msg_text(dep), dep.split("/")[0])
+        return out
 
-    for dep in pending:
-        add(dep)
-    return "\n".join(parts) + "\n"
+    return expand(root, package)
+
+
+def msg_headers(text: str) -> List[str]:
+    """The type names of the ``MSG:`` lines of a complete definition, in order."""
+    return [ln[len("MSG: ") :].strip() for ln in text.splitlines() if ln.startswith("MSG: ")]

@@ -5,6 +5,7 @@ neither needs ROS at run time.
 """
 
 import json
+import re
 from pathlib import Path
 from typing import Any, Dict
 
@@ -87,27 +88,88 @@ def message_to_dict(msg) -> Any:
     return msg
 
 
+_DTYPES = {
+    "bool": np.bool_,
+    "byte": np.uint8,
+    "char": np.uint8,
+    "uint8": np.uint8,
+    "int8": np.int8,
+    "int16": np.int16,
+    "uint16": np.uint16,
+    "int32": np.int32,
+    "uint32": np.uint32,
+    "int64": np.int64,
+    "uint64": np.uint64,
+    "float32": np.float32,
+    "float64": np.float64,
+}
+
+
 class Encoders:
-    """CDR encoders built from the same complete definitions the file's schemas hold
-    (mcap_ros2's dynamic encoder, with the service-part names joined as in ``Decoders``).
+    """CDR encoders built from the same complete definitions the file's schemas hold, with the
+    public rosbags API (``get_types_from_msg``, ``typestore.serialize_cdr``); the bytes equal
+    mcap_ros2's dynamic encoder's (tested).
 
     Encoding from the definition, not with ``rclpy.serialization``: rmw_fastrtps (Jazzy) returns
     serialized messages with up to 8 trailing bytes of uninitialised memory after some types
     (e.g. sensor_msgs/JointState), which strict readers (rosbags) reject as a size mismatch.
+    A field a value does not give gets its type's default (0, "", false, empty).
     """
 
     def __init__(self):
-        self._by_type: Dict[str, Any] = {}
+        from rosbags.typesys import Stores, get_typestore
+
+        self._store = get_typestore(Stores.EMPTY)
+        self._known: Dict[str, str] = {}  # type name -> rosbags' name of it
+
+    def _name(self, type_name: str) -> str:
+        name = self._known.get(type_name)
+        if name is None:
+            from rosbags.typesys import get_types_from_msg
+            from rosbags.typesys.msg import normalize_msgtype
+
+            types = get_types_from_msg(complete_definition(type_name), type_name)
+            self._store.register({k: v for k, v in types.items() if k not in self._store.types})
+            name = self._known[type_name] = normalize_msgtype(type_name)
+        return name
 
     def encode(self, type_name: str, value) -> bytes:
-        fn = self._by_type.get(type_name)
-        if fn is None:
-            from mcap_ros2._dynamic import serialize_dynamic
+        name = self._name(type_name)
+        msg = self._build(name, message_to_dict(value))
+        return bytes(self._store.serialize_cdr(msg, name))
 
-            name = SERVICE_PART.sub(r"\1\2", type_name)
-            text = SERVICE_PART.sub(r"\1\2", complete_definition(type_name))
-            fn = self._by_type[type_name] = serialize_dynamic(name, text)[name]
-        return fn(message_to_dict(value))
+    def _build(self, name: str, value):
+        _consts, fields = self._store.fielddefs[name]
+        value = value or {}
+        return self._store.types[name](
+            **{f: self._value(kind, value.get(f)) for f, kind in fields}
+        )
+
+    def _value(self, kind, value):
+        """A field value in the form rosbags serialises (``kind``: its (Nodetype, args))."""
+        from rosbags.interfaces import Nodetype
+
+        nodetype, args = kind
+        if nodetype == Nodetype.BASE:
+            return _base(args[0], value)
+        if nodetype == Nodetype.NAME:
+            return self._build(args, value)
+        sub, _size = args
+        items = [] if value is None else list(value)
+        if sub[0] == Nodetype.BASE and sub[1][0] in _DTYPES:
+            return np.array([_base(sub[1][0], v) for v in items], dtype=_DTYPES[sub[1][0]])
+        return [self._value(sub, v) for v in items]
+
+
+def _base(typ: str, value):
+    """A primitive value of ROS type ``typ`` (None = its default)."""
+    if typ in ("string", "wstring"):
+        return "" if value is None else str(value)
+    if typ == "bool":
+        return bool(value) if value is not None else False
+    if typ in ("float32", "float64"):
+        return float(value) if value is not None else 0.0
+    return int(value) if value is not None else 0
 
 
 def bounded(value, path: str, cut: Dict[str, int], items=RECORD_MAX_ITEMS, chars=RECORD_MAX_CHARS):
@@ -146,13 +208,26 @@ def field_of(msg, name, default):
     return getattr(msg, name, default)
 
 
+_SRV_TYPE = re.compile(r"\b([a-zA-Z][a-zA-Z0-9_]*)/srv/([A-Z][A-Za-z0-9_]*)")
+
+
+def for_mcap_ros2(name: str, text: str):
+    """(name, text) of a schema in the form mcap_ros2's parser takes: a service part's name
+    joined (``Name_Request`` -> ``NameRequest``) and ``pkg/srv/Name`` spelled ``pkg/Name`` (its
+    .msg parser refuses both forms). Only names change; the layout, and so the decoding, is the
+    same. Old logs (bare ``Name_Request`` fields, ``MSG: pkg/srv/...`` / ``MSG: pkg/msg/...``
+    headers) and new ones (rosbag2's names) both come out readable."""
+    name = _SRV_TYPE.sub(r"\1/\2", SERVICE_PART.sub(r"\1\2", name))
+    text = _SRV_TYPE.sub(r"\1/\2", SERVICE_PART.sub(r"\1\2", text))
+    return name, text
+
+
 class Decoders:
     """CDR decoders from the ros2msg schemas of a file (mcap_ros2's dynamic decoder).
 
     mcap_ros2 checks type names against the .msg rule ``^[A-Z][A-Za-z0-9]*$``, which rejects the
-    names rosidl gives a service's parts (``Name_Request``, ``Name_Response``, ``Name_Event``);
-    the definition text is handed to it with those three suffixes joined (``NameRequest``). Only
-    the names change; the layout, and so the decoding, is the same.
+    names rosidl gives a service's parts (``Name_Request``, ``Name_Response``, ``Name_Event``),
+    and refuses ``pkg/srv/Name`` field types; ``for_mcap_ros2`` renames both.
     """
 
     def __init__(self):
@@ -163,7 +238,6 @@ class Decoders:
         if fn is None:
             from mcap_ros2._dynamic import generate_dynamic
 
-            name = SERVICE_PART.sub(r"\1\2", schema.name)
-            text = SERVICE_PART.sub(r"\1\2", schema.data.decode())
+            name, text = for_mcap_ros2(schema.name, schema.data.decode())
             fn = self._by_schema[schema.id] = generate_dynamic(name, text)[name]
         return fn(data)

@@ -1,0 +1,1 @@
+rosbag2_test_msgdefs/BasicMsg b
