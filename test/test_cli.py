@@ -181,3 +181,14 @@ def test_a_closed_stdout_is_exit_141_without_a_message(monkeypatch, capsys):
     code = cli.main(["replay", os.path.join(ROOT, "test", "data", "gantry.mcap")])
     assert code == cli.EXIT_PIPE == 141
     assert capsys.readouterr().err == ""
+
+
+def test_solver_and_logging_docs_stand_alone():
+    """docs/solver.md and docs/logging.md name no issue of the workplace and no file outside the
+    repository (they referred to 'issue 3')."""
+    import re
+
+    for name in ("solver.md", "logging.md"):
+        text = open(os.path.join(ROOT, "docs", name), encoding="utf-8").read()
+        assert not re.search(r"\bissue \d", text), name
+        assert "../" not in text, name

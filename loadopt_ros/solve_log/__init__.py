@@ -4,7 +4,8 @@ One file per node run under ``log_dir`` (default ``$ROS_LOG_DIR/loadopt``, else
 ``$ROS_HOME/log/loadopt``, else ``~/.ros/log/loadopt``), named by the start time
 (``loadopt_YYYY_MM_DD-HH_MM_SS_<n>.mcap``, ``n`` counting the size rotations). docs/logging.md
 describes the records; in short, profile ``ros2``, ``ros2msg`` schemas with the complete
-definitions, CDR messages.
+definitions in rosbag2's layout (``MSG:`` headers named as the fields spell the types), CDR
+messages.
 
 Channels (one per record kind):
 
@@ -23,10 +24,16 @@ provisional end. A killed process therefore leaves a valid MCAP file (no summary
 that holds every solve ``log_solve`` had returned for. ``close()`` writes the full summary.
 
 Failures never raise to the caller: an OS error (folder not writable, disk full) switches the log
-off; ``ok`` turns false and ``message`` says why. Neither the writer nor the reader imports ROS:
-the writer encodes CDR from the complete definitions it builds from the installed .msg/.srv files
-(``AMENT_PREFIX_PATH``; it takes rclpy message objects or dicts), the reader
-(``read_solve_log``) decodes with the schemas stored in the file. docs/logging.md has the details.
+off; ``ok`` turns false and ``message`` says why. A failed write first cuts the file back to its
+last complete solve and rewrites that solve's provisional end, so every reader still opens it.
+File names are created with O_EXCL (never shared); ``max_total_bytes`` caps the folder (oldest
+files first, never the current one); ``max_record_bytes`` bounds what one solve puts into the
+log (a larger one is logged summarised, flagged in ``stats.log_truncated``).
+
+Neither the writer nor the reader imports ROS: the writer encodes CDR (rosbags) from the complete
+definitions it builds from the installed .msg/.srv files (``AMENT_PREFIX_PATH``; it takes rclpy
+message objects or dicts), the reader (``read_solve_log``) decodes with the schemas stored in the
+file. docs/logging.md has the details.
 
 Modules: ``definitions`` (type names, complete definitions), ``encoding`` (plain values, text
 fields, CDR encoders and decoders), ``writer`` (``SolveLog``), ``reader`` (``read_solve_log``),
@@ -35,6 +42,7 @@ fields, CDR encoders and decoders), ``writer`` (``SolveLog``), ``reader`` (``rea
 
 from .definitions import (
     DEFAULT_MAX_FILE_BYTES,
+    DEFAULT_MAX_RECORD_BYTES,
     DEFAULT_NODE_NAME,
     DEFAULT_SERVICE,
     INTERFACE_PACKAGE,
@@ -70,6 +78,7 @@ __all__ = [
     "REQUEST_RECEIVED",
     "RESPONSE_SENT",
     "DEFAULT_MAX_FILE_BYTES",
+    "DEFAULT_MAX_RECORD_BYTES",
     "DEFAULT_NODE_NAME",
     "DEFAULT_SERVICE",
 ]
