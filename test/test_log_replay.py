@@ -11,6 +11,7 @@ from sensor_msgs.msg import JointState
 
 from loadopt_ros import cli
 from loadopt_ros.ros import conversions
+from loadopt_ros.solve_log import replay
 from loadopt_ros.result import Status
 from loadopt_ros.search import solve
 from loadopt_ros.solve_log import SolveLog, read_solve_log
@@ -212,3 +213,27 @@ def test_export_task_files_solve_to_the_logged_configuration(solved_log, tmp_pat
     assert "urdf_xml" not in d["robot"] and (linked / d["robot"]["urdf"]).is_file()
     model, task = load_task_file(first)
     assert np.array_equal(solve(model, task).q, results[0].q)
+
+
+def test_replay_uses_the_node_search_mode_and_the_logged_count():
+    """The settings replay solves with: the ModelRecord's search_mode (reference as the node runs
+    it, within the request's budget), and for a solve that hit its budget the cap at the logged
+    evaluations; an old log without a count cannot be capped."""
+    from loadopt_ros import search
+    from loadopt_ros.solve_log.reader import LoggedSolve
+
+    def logged(status, evaluations):
+        return LoggedSolve(
+            1, 0, "m0", [], [], "", "", status, True, 1.0, evaluations, 0.1, 1.0, {}
+        )
+
+    done, hit, old = logged(0, 500), logged(2, 321), logged(2, 0)
+    assert replay._settings(done, {"search_mode": "default"}, False) == search.DEFAULT
+    ref = replay._settings(done, {"search_mode": "reference"}, False)
+    assert ref.n_seeds == search.REFERENCE.n_seeds and ref.min_budget == 0.0
+    assert ref.max_evaluations is None
+    assert replay._settings(hit, None, True).max_evaluations == 321
+    assert replay._settings(hit, {"search_mode": "reference"}, True).n_multistart == (
+        search.REFERENCE.n_multistart
+    )
+    assert replay._settings(old, None, True) is None  # reported NOT REPRODUCIBLE
