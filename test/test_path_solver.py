@@ -233,3 +233,38 @@ def test_connect_start_gap_names_the_start(yumi):
     assert res.message.startswith(
         "no connection between the start and waypoint 1 within max_joint_step"
     ), res.message
+
+
+# a YuMi right-arm start whose own self-motion branch is far from the best one (the input of
+# test_search.py's branch test)
+BRANCH_START = np.array([-0.995, 0.066, -1.043, -1.556, 1.97, 0.244, 2.33])
+
+
+@pytest.mark.parametrize("robot, q", [("yumi_right", BRANCH_START), ("panda", None)])
+def test_one_waypoint_reaches_the_reference_optimum_over_every_branch(robot, q):
+    model = panda() if robot == "panda" else shipped(robot)
+    if q is None:
+        q = np.random.default_rng(4).uniform(model.lower + 0.3, model.upper - 0.3)
+    p, quat = model.tcp_pose(q)
+    pt = PathTask(waypoints=[Waypoint(p, quat)], wrench=[0, 0, -5, 0, 0, 0], q_start=q)
+    ref = search.solve(model, pt.tasks[0], reference=True)
+    res = solve_path(model, pt)
+    assert res.success and ref.success
+    # the candidates cover the branch of the reference optimum: within 0.5 % of it
+    assert res.path_cost <= ref.cost + 0.005 * abs(ref.cost), (res.path_cost, ref.cost)
+    assert res.path_cost < own_rms(model, q, pt.tasks[0].wrench)[0]  # the start's is worse
+
+
+def test_cancel_during_the_refinement_returns_the_whole_path(yumi):
+    pt = line_path(yumi, 1, count=8)
+    calls = []
+
+    def cancel():  # checked before each of the 8 waypoints, then before each refined one
+        calls.append(1)
+        return len(calls) > 8 + 3
+
+    res = solve_path(yumi, pt, cancel=cancel)
+    assert res.status == PathStatus.CANCELLED and res.complete and len(res.q) == 8
+    assert res.message.startswith("cancelled during the refinement")
+    assert_holds_the_path(yumi, pt, res)
+    assert res.path_cost <= res.dp_cost + 1e-12
