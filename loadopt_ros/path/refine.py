@@ -44,10 +44,10 @@ def refine_waypoint(prob, q, neighbours, max_step, iters):
     return None
 
 
-def refine_path(probs, Q, C, max_step, cfg, stop, start=None):
+def refine_path(probs, Q, C, max_step, cfg, stop, start=None, done=None):
     """Gauss-Seidel passes over the path (Q: k x n, C: k, both updated in place). ``stop()`` is
-    checked before each waypoint; ``start``: a fixed neighbour of the first waypoint. Returns the
-    number of waypoints improved."""
+    checked before each waypoint, ``done(i)`` called after waypoint i; ``start``: a fixed
+    neighbour of the first waypoint. Returns the number of waypoints improved."""
     improved = 0
     for _ in range(cfg.refine_sweeps):
         for i in range(len(Q)):
@@ -60,4 +60,6 @@ def refine_path(probs, Q, C, max_step, cfg, stop, start=None):
             if r is not None:
                 Q[i], C[i] = r
                 improved += 1
+            if done is not None:
+                done(i)
     return improved

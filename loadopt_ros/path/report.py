@@ -36,11 +36,12 @@ class PathStatus(IntEnum):
 class Progress(NamedTuple):
     """What the progress callback receives (the CLI bar; the action's feedback)."""
 
-    waypoints_done: int  # waypoints with candidates and DP values so far
+    waypoints_done: int  # candidates: waypoints with DP values so far; refine: waypoints refined
     n_waypoints: int
-    best_cost: float  # path objective of the best connected path to the last done waypoint
+    best_cost: float  # candidates: best connected path to the last done waypoint; refine, done:
+    # the whole path's objective so far
     elapsed_s: float
-    stage: str  # "candidates" | "refine"
+    stage: str  # "candidates" | "refine" | "done"
 
 
 class Step(NamedTuple):

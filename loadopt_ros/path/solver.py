@@ -15,11 +15,12 @@ The follower's points are candidates and the follower's steps are edges, so when
 reaches every waypoint the DP path costs at most the follower's, and the refinement never raises
 a waypoint's cost.
 
-Hooks for a front end (the CLI bar, a ROS action): ``progress(Progress)`` after every waypoint and
-refined waypoint; ``cancel() -> bool`` checked before every waypoint and refined waypoint (True:
-stop and return the best connected path so far, status CANCELLED, possibly a prefix). The time
-budget ``path_task.time_budget`` (s): past it no more branches are traced and the refinement is
-skipped; the path is completed from the projected candidates (status TIME_BUDGET_REACHED).
+Hooks for a front end (the CLI bar, a ROS action): ``progress(Progress)`` after every waypoint,
+every refined waypoint and at the end; ``cancel() -> bool`` checked before every waypoint and
+every refined waypoint (True: stop and return the best connected path so far, status CANCELLED,
+possibly a prefix). The time budget ``path_task.time_budget`` (s): past it no more branches are
+traced and the refinement stops; the path is completed from the projected candidates (status
+TIME_BUDGET_REACHED).
 """
 
 import time
@@ -263,7 +264,11 @@ def solve_path(model, path_task: PathTask, settings=None, progress=None, cancel=
         def halt():
             return sr.cancel() or not sr.time_left()
 
-        refine_path(sr.probs, Q, C, sr.step, sr.cfg, halt, start)
+        def done(i):
+            cost = path_objective(C, path_task.path_objective)
+            sr.progress(Progress(i + 1, path_task.n, cost, sr.elapsed(), "refine"))
+
+        refine_path(sr.probs, Q, C, sr.step, sr.cfg, halt, start, done)
         if sr.cancel():
             stop = (PathStatus.CANCELLED, "cancelled during the refinement")
     res = _report(sr, Q, PathStatus.SUCCESS, "", len(Q) == path_task.n)
