@@ -16,6 +16,7 @@ from typing import List, Optional, Sequence
 import numpy as np
 import pinocchio as pin
 
+from .. import objectives
 from ..exceptions import InvalidTask
 from ..model import RobotModel
 from ..result import SolveResult, Status
@@ -258,9 +259,9 @@ def request_to_task(
         tol = _finite("axis_tolerance", req.axis_tolerance)
 
     objective = req.objective.strip() or default_objective
-    if objective not in ("rms", "max", "force"):
+    if objective not in objectives.NAMES:
         raise InvalidTask(
-            f"objective {shown([objective])[1:-1]} is not one of ['rms', 'max', 'force']"
+            f"objective {shown([objective])[1:-1]} is not one of {list(objectives.NAMES)}"
         )
     budget = float(req.time_budget)
     if not np.isfinite(budget) or budget < 0:

@@ -21,6 +21,7 @@ from xml.parsers import expat
 import numpy as np
 from rcl_interfaces.msg import ParameterType
 
+from .. import objectives
 from ..exceptions import LoadoptError, ModelError
 from ..model import RobotModel
 
@@ -214,7 +215,7 @@ SOLVE_PARAMETERS = (
     "search_mode",
 )
 CHOICES = {
-    "objective": ("rms", "max", "force"),
+    "objective": tuple(objectives.NAMES),
     "search_mode": ("default", "reference"),
     "service_introspection": ("off", "metadata", "contents"),
 }
