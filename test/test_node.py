@@ -647,3 +647,30 @@ def test_readme_parameter_table_matches_the_node():
         elif isinstance(default, str):
             assert shown.strip('"') == default, (name, shown)
     assert "shipped model's" in rows["default_joint_weights"][1]
+
+
+def test_alternatives_over_dds(yumi_node, yumi_model):
+    """max_alternatives: distinct configurations that hold the pose (forward kinematics here),
+    with the loads of each (statics here) and costs no better than the best."""
+    model = yumi_model
+    q0 = generic_q(model)
+    req = make_request(model, q0, initial=q0)
+    req.max_alternatives = 3
+    r = yumi_node.call(req)
+    assert r.success, r.message
+    assert 1 <= len(r.alternatives) == len(r.alternative_costs) <= 3
+    p_goal, quat_goal = model.tcp_pose(q0)
+    best = np.array(r.configuration.position)
+    for alt, cost in zip(r.alternatives, r.alternative_costs):
+        q = np.array(alt.position)
+        assert list(alt.name) == list(model.joint_names)
+        p, quat = model.tcp_pose(q)
+        assert np.linalg.norm(p - p_goal) < 1e-5
+        assert abs(abs(float(np.dot(quat, quat_goal))) - 1.0) < 1e-8
+        np.testing.assert_allclose(
+            alt.effort, joint_loads(model, q, np.array([5.0, 0, 0, 0, 0, 0])), atol=1e-9
+        )
+        assert cost == pytest.approx(rms_cost(model, q, [5, 0, 0, 0, 0, 0]), rel=1e-6)
+        assert cost >= r.cost - 1e-9 and np.linalg.norm(q - best) > 1e-3
+    r0 = yumi_node.call(make_request(model, q0, initial=q0))
+    assert list(r0.alternatives) == [] and list(r0.alternative_costs) == []

@@ -417,3 +417,17 @@ def test_log_messages_are_not_doubled(start_node, tmp_path):
     out = node.proc.output()
     assert "solve log off" in out and "solve log off: solve log off" not in out, out
     assert "solve log off: solve log off" not in r.log_message
+
+
+def test_13_log_folder_total_size_is_capped(start_node):
+    node = start_node(
+        "--params-file", YUMI, "-p", "log_max_file_mb:=0.02", "-p", "log_max_total_mb:=0.06"
+    )
+    model = yumi()
+    for i in range(40):
+        assert node.call(request_for(model, 0.3 + 0.01 * i, budget=0.2)).logged
+    files = list((node.tmp / "log").glob("*.mcap"))
+    total = sum(f.stat().st_size for f in files)
+    print(f"log folder: {len(files)} files, {total} bytes (cap 0.06 MiB, files 0.02 MiB)")
+    assert total <= 0.06 * 2**20 + 0.05 * 2**20, total  # the cap, plus the file being written
+    assert not [f for f in files if f.name.endswith("_0.mcap")]  # rotated, the oldest removed
