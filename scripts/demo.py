@@ -132,7 +132,7 @@ def demo(args, log_dir):
                 f"  {name:<18}{q0[i]:>10.4f}{r.configuration.position[i]:>10.4f}"
                 f"{r.configuration.effort[i]:>10.4f}{r.utilization[i]:>8.2f}"
             )
-        print(f"  logged: {r.logged} {r.log_message}  (log folder {log_dir})")
+        print(f"  logged: {r.logged} {r.log_message}  (log folder {log_dir}, removed at the end)")
         code = 0 if r.success or r.status == r.STATUS_EFFORT_LIMIT_EXCEEDED else 1
     finally:
         node_proc.send_signal(signal.SIGINT)
