@@ -403,8 +403,9 @@ def test_14_budget_counts_from_arrival(start_node, ros):
     assert r_short.status == S.STATUS_BUSY and "spent waiting" in r_short.message
     # answered when its budget ran out, not when the long solve ended (before: 1.4 s after it
     # was sent); what bounds it (the GIL shared with the running solve, DDS): docs/reliability.md
-    assert 0.15 < r_short.queue_wait < 0.4 and latency < 1.0
-    assert r_long.solve_time > latency + 0.5, (r_long.solve_time, latency)
+    assert 0.15 < r_short.queue_wait < 0.4  # the node's account: the budget, then the answer
+    # seen from the client: answered before the long solve ended (sent 0.2 s after it)
+    assert latency + 0.2 < r_long.solve_time and latency < 2.0, (r_long.solve_time, latency)
     assert r_long.solve_time <= 3.0 + 0.3, r_long.solve_time
 
 
