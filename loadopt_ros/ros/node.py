@@ -496,6 +496,9 @@ class LoadoptNode(Node):
             )
         response.queue_wait = float(ctx.queue_wait)
         response.message = conversions.bounded_message(response.message)
+        if response.status == Status.BUSY:  # not solved: answered at once, like a full queue
+            response.logged, response.log_message = False, "not logged: refused before solving"
+            return
         self._write_log(request, response, ctx, state, time.monotonic() - arrival)
 
     def wait_for_solver(self, deadline: float) -> bool:
