@@ -124,8 +124,12 @@ class RobotModel:
         payload_com: Sequence[float] = (0.0, 0.0, 0.0),
         effort_limits: Union[None, Dict[str, float], Sequence[float]] = None,
         position_limits: Union[None, Dict[str, Sequence[float]], Sequence] = None,
+        srdf: Optional[str] = None,
+        package_dirs: Sequence[str] = (),
     ) -> "RobotModel":
-        """Build the model. ``urdf`` is a file path or an XML string (starts with ``<``)."""
+        """Build the model. ``urdf`` is a file path or an XML string (starts with ``<``).
+        ``srdf`` (XML or a path) and ``package_dirs`` are for the collision model
+        (``collision_model()``, built on first use; see ``loadopt_ros.collision``)."""
         xml = _read_urdf(urdf)
         try:
             full = pin.buildModelFromXML(xml)
@@ -242,7 +246,7 @@ class RobotModel:
                         f"position_limits[{names[i]!r}] = [{lo}, {hi}]: lower must be < upper"
                     )
                 lower[i], upper[i] = lo, hi
-        return cls(
+        out = cls(
             model,
             xml,
             tcp_frame,
@@ -255,6 +259,28 @@ class RobotModel:
             upper,
             effort,
         )
+        out.urdf_dir = None if urdf.lstrip().startswith("<") else os.path.dirname(urdf)
+        out.srdf, out.package_dirs = srdf, tuple(package_dirs)
+        if srdf is not None:
+            from .collision import read_srdf
+
+            read_srdf(srdf)  # a bad SRDF is an error when the model is built, not at a solve
+        return out
+
+    # ------------------------------------------------------------------ collision geometry
+    urdf_dir: Optional[str] = None  # the URDF file's folder (meshes, package:// lookup)
+    srdf: Optional[str] = None  # SRDF XML or path: disabled collision pairs
+    package_dirs: tuple = ()
+    _collision = False  # not built yet
+
+    def collision_model(self):
+        """The ``collision.CollisionModel`` (None: no ``<collision>`` elements), built on the
+        first call and kept."""
+        if self._collision is False:
+            from .collision import CollisionModel
+
+            self._collision = CollisionModel.build(self, self.srdf, self.package_dirs)
+        return self._collision
 
     # ------------------------------------------------------------------ configuration
     def to_pinocchio(self, q) -> np.ndarray:

@@ -8,7 +8,7 @@ utilisation; ``force``: the negated force scale), times in s.
 
 from dataclasses import dataclass, field
 from enum import IntEnum
-from typing import List, Optional
+from typing import List, Optional, Tuple
 
 import numpy as np
 
@@ -21,6 +21,7 @@ class Status(IntEnum):
     UNREACHABLE = 10
     INVALID_INPUT = 11
     MODEL_ERROR = 12
+    NO_ADMISSIBLE_CONFIGURATION = 14
     INTERNAL_ERROR = 20
 
     @property
@@ -56,6 +57,12 @@ class SolveResult:
         None  # {"s": [...], "cost": [...], "q": [[...]]} along a traced curve
     )
     exceeds_limits: bool = False
+    # collision report (m; NaN and empty names when no collision constraint is active): the
+    # smallest signed distance at q and its pair (link, link | obstacle id), the same at the start
+    min_distance: float = float("nan")
+    closest_pair: Tuple[str, str] = ("", "")
+    start_min_distance: float = float("nan")
+    start_closest_pair: Tuple[str, str] = ("", "")
 
     @property
     def success(self) -> bool:
@@ -83,4 +90,8 @@ class SolveResult:
             "pose_error": float(self.pose_error),
             "solve_time_s": float(self.solve_time_s),
             "evaluations": int(self.evaluations),
+            "min_distance": float(self.min_distance),
+            "closest_pair": list(self.closest_pair),
+            "start_min_distance": float(self.start_min_distance),
+            "start_closest_pair": list(self.start_closest_pair),
         }

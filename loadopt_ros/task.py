@@ -12,10 +12,15 @@ Conventions (the one place they are written; docs/solver.md repeats them):
 - Wrench w = [Fx, Fy, Fz, Mx, My, Mz] (N, N m): what the tool exerts on its environment, base
   axes, about the TCP origin.
 - Joint weights lambda_i >= 0 in the model order of the free joints (default all 1).
+- Collision (``loadopt_ros.collision``): with ``collision`` true (default) and a model with
+  collision geometry, every active pair (self pairs, robot vs each of ``obstacles``) keeps a
+  signed distance >= ``collision_margin`` (m, default 0.01).
+- Arm angle (``constraints/arm_angle.py``): optional ``arm_angle_limits`` (min, max) rad on the
+  elbow swivel angle of a shoulder-elbow-wrist arm.
 """
 
 from dataclasses import dataclass, field
-from typing import Optional, Sequence
+from typing import Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -55,6 +60,10 @@ class LoadTask:
     zeta1: float = 0.05
     zeta2: float = 0.0
     time_budget: float = 1.0
+    collision: bool = True
+    collision_margin: float = 0.01
+    obstacles: tuple = ()
+    arm_angle_limits: Optional[Tuple[float, float]] = None
 
     def __post_init__(self):
         self.position = _vector("pose.position", self.position, 3)
@@ -108,6 +117,40 @@ class LoadTask:
             setattr(self, name, v)
         if self.time_budget == 0:
             raise InvalidTask("time_budget is 0: must be > 0 s")
+        self._check_geometry()
+
+    def _check_geometry(self):
+        """collision, collision_margin, obstacles, arm_angle_limits (see the module docstring)."""
+        from .collision import MAX_OBSTACLES, Obstacle
+
+        if not isinstance(self.collision, (bool, np.bool_)):
+            raise InvalidTask(f"collision is {self.collision!r}: must be true or false")
+        self.collision = bool(self.collision)
+        m = self.collision_margin
+        if isinstance(m, bool) or not isinstance(m, (int, float, np.floating)):
+            raise InvalidTask(f"collision_margin must be a number (m), got {m!r}")
+        if not np.isfinite(m) or not 0 <= m <= 1.0:
+            raise InvalidTask(f"collision_margin is {m}: must be within [0, 1] m")
+        self.collision_margin = float(m)
+        obs = tuple(self.obstacles or ())
+        if len(obs) > MAX_OBSTACLES:
+            raise InvalidTask(f"{len(obs)} obstacles: at most {MAX_OBSTACLES}")
+        for i, ob in enumerate(obs):
+            if not isinstance(ob, Obstacle):
+                raise InvalidTask(f"obstacles[{i}] must be an Obstacle, got {ob!r}")
+        ids = [ob.id for ob in obs]
+        dup = sorted({x for x in ids if ids.count(x) > 1})
+        if dup:
+            raise InvalidTask(f"obstacle id {dup[0]!r} is used twice: ids must be unique")
+        self.obstacles = obs
+        if self.arm_angle_limits is not None:
+            lim = _vector("arm_angle_limits", self.arm_angle_limits, 2)
+            if not -np.pi <= lim[0] < lim[1] <= np.pi:
+                raise InvalidTask(
+                    f"arm_angle_limits {lim.tolist()} must be [min, max] rad with "
+                    "-pi <= min < max <= pi"
+                )
+            self.arm_angle_limits = (float(lim[0]), float(lim[1]))
 
     def validate(self, joint_names: Sequence[str]) -> None:
         """Check the lengths that depend on the model (weights, q_init) against its free joints."""

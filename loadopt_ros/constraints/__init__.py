@@ -8,12 +8,16 @@ the active ones for a task manifold. Adding a constraint: one file with a ``Cons
 from .axis_tolerance import AxisTolerance
 from .base import TOLERANCE, Constraint, Point
 from .joint_margin import JointMargin
+from .obstacles import Obstacles
+from .self_collision import SelfCollision
 from .singularity import SingularityMargin, sigma_min
 
 REGISTRY = [
     JointMargin,
     AxisTolerance,
     SingularityMargin,
+    SelfCollision,
+    Obstacles,
 ]
 
 __all__ = [
@@ -25,6 +29,8 @@ __all__ = [
     "JointMargin",
     "AxisTolerance",
     "SingularityMargin",
+    "SelfCollision",
+    "Obstacles",
     "sigma_min",
 ]
 

@@ -7,7 +7,7 @@ import time
 
 import numpy as np
 
-from .. import objectives
+from .. import collision, objectives
 from ..exceptions import InvalidTask
 from ..result import SolveResult, Status
 from ..task import LoadTask
@@ -112,10 +112,12 @@ class _Search:
 
 
 def _project_start(sr, q_start):
-    """(q0, ok, sols): the start projected by IK; if that fails, the admissible IK solution of the
-    seeds closest to the start (``sols``: the seeds' solutions, reused by the search)."""
+    """(q0, ok, sols, first): the start projected by IK; if that fails, the admissible IK solution
+    of the seeds closest to the start (``sols``: the seeds' solutions, reused by the search;
+    ``first``: the start's own projection, for the collision report)."""
     prob, man, cfg = sr.prob, sr.man, sr.cfg
-    q0, _, _, ok = man.project(q_start)
+    first = man.project(q_start)
+    q0, _, _, ok = first
     sols = []
     try:
         if not ok:
@@ -133,7 +135,7 @@ def _project_start(sr, q_start):
                 ok = True
     except BudgetExceeded:
         pass
-    return q0, ok, sols
+    return q0, ok, sols, first
 
 
 def _unreachable_message(task, prob):
@@ -313,8 +315,11 @@ def solve(
         raise InvalidTask(f"task must be a LoadTask, got {type(task).__name__}")
     sr = _Search(model, task, cfg, t_start)
     q_start = model.neutral() if task.q_init is None else model.check_q(task.q_init, "q_init")
-    q0, ok, sols = _project_start(sr, q_start)
+    q0, ok, sols, first = _project_start(sr, q_start)
     if not ok:
+        res = collision.no_admissible_result(sr.man, sr.seeds, t_start)
+        if res is not None:
+            return res
         msg = _unreachable_message(task, sr.prob)
         return finish(sr.prob, model, task, Status.UNREACHABLE, msg, None, None, np.nan, t_start)
     c0, _, _, _ = sr.prob.evaluate(q0)
@@ -325,4 +330,5 @@ def solve(
     res.status, res.message = status_and_message(
         res.exceeds_limits, sr.prob.out_of_time, task.objective, res.cost, c0
     )
+    collision.report(sr.man, res, first)
     return res

@@ -1,0 +1,50 @@
+"""The cell's obstacles: every robot geometry keeps a signed distance d >= collision_margin (m)
+from every obstacle of ``task.obstacles`` (except its ``touch_links``). Shapes, frames, pairs,
+gradients and culling: ``loadopt_ros.collision``.
+
+c = min(d, margin + CUTOFF) - margin per (link geometry, obstacle) pair; d c / d q from coal's
+witness points and normal. Active when ``task.collision`` is true, the task has obstacles and the
+model has collision geometry (an obstacle for a model without geometry is an error).
+"""
+
+from ..exceptions import InvalidTask
+from .base import Constraint
+
+
+class Obstacles(Constraint):
+    name = "obstacles"
+
+    def __init__(self, pairs, margin, ids):
+        self.pairs, self.margin, self.ids = pairs, margin, ids  # collision.PairSet, m, names
+
+    @classmethod
+    def from_task(cls, manifold):
+        task = manifold.task
+        if not task.collision or not task.obstacles:
+            return None
+        cm = manifold.model.collision_model()
+        if cm is None:
+            raise InvalidTask(
+                f"obstacle {task.obstacles[0].id!r}: the robot model has no collision geometry "
+                "(no <collision> elements), so obstacles cannot be checked"
+            )
+        pairs = cm.obstacle_pair_set(task.obstacles, task.collision_margin)
+        if not len(pairs):
+            return None
+        return cls(pairs, task.collision_margin, [ob.id for ob in task.obstacles])
+
+    def value(self, point):
+        return self.pairs.value(point.q)
+
+    def jacobian(self, point):
+        return self.pairs.jacobian(point.q)
+
+    def admissible(self, point):
+        return not self.pairs.collides(point.q)
+
+    def closest(self, q):
+        """``collision.Clearance`` of the closest (link, obstacle) pair at q."""
+        return self.pairs.closest(q)
+
+    def describe(self):
+        return f"obstacles {self.ids} >= {self.margin:g} m away"
