@@ -44,6 +44,7 @@ ALWAYS_FRACTION = 0.95
 SAMPLE_SEED = 14
 CUTOFF = 0.05  # m
 SLACK = 1e-5  # m: admissibility tolerance on d >= margin (the refinement's SLSQP accuracy)
+GJK_TOLERANCE = 1e-9  # m: coal's GJK/EPA tolerance for the exact distances
 SHAPES = ("box", "sphere", "cylinder", "plane")
 MAX_OBSTACLES = 256
 
@@ -246,7 +247,7 @@ def _package_dirs(urdf_dir, extra=()) -> List[str]:
     return [d for d in dirs if os.path.isdir(d)]
 
 
-def _geometry(full, xml, urdf_dir, package_dirs):
+def collision_geometry(full, xml, urdf_dir, package_dirs):
     """The full model's collision GeometryModel; meshes replaced by their convex hulls."""
     dirs = _package_dirs(urdf_dir, package_dirs)  # the URDF's folder first: relative paths
     try:
@@ -333,8 +334,18 @@ def _disabled(full, geom, xml, srdf) -> Tuple[set, str]:
         for a, b in pairs:
             for link in (a, b):
                 if link not in known:
-                    raise ModelError(f"SRDF disable_collisions names link {link!r}: not in the URDF")
+                    raise ModelError(
+                        f"SRDF disable_collisions names link {link!r}: not in the URDF"
+                    )
         return {tuple(sorted(p)) for p in pairs}, "srdf"
+    reasons = auto_disabled(full, geom, xml)
+    return set(reasons), "auto"
+
+
+def auto_disabled(full, geom, xml) -> dict:
+    """The automatic rule (module docstring): {(link a, link b) sorted: "Adjacent" | "Always"}
+    for the full model's geometry (what ``scripts/make_srdf.py`` writes)."""
+    links = _link_names(full, geom)
     off = _adjacent(xml, set(links))
     objs = geom.geometryObjects
     cand = [
@@ -345,7 +356,9 @@ def _disabled(full, geom, xml, srdf) -> Tuple[set, str]:
         and links[i] != links[j]
         and tuple(sorted((links[i], links[j]))) not in off
     ]
-    return off | _always_colliding(full, geom, links, cand), "auto"
+    out = {p: "Adjacent" for p in off}
+    out.update({p: "Always" for p in _always_colliding(full, geom, links, cand)})
+    return out
 
 
 class CollisionModel:
@@ -365,7 +378,7 @@ class CollisionModel:
         ``<collision>`` elements. ``srdf``: XML string or path (None: the automatic rule)."""
         xml = model.urdf_xml
         full = pin.buildModelFromXML(xml)
-        geom = _geometry(full, xml, model.urdf_dir, package_dirs)
+        geom = collision_geometry(full, xml, model.urdf_dir, package_dirs)
         if geom.ngeoms == 0:
             return None
         disabled, source = _disabled(full, geom, xml, srdf)
@@ -430,10 +443,6 @@ class CollisionModel:
         return f.parentJoint, f.placement * pose
 
 
-def _skew(v):
-    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
-
-
 class PairSet:
     """Signed distances of a fixed list of geometry pairs, with their gradients and a collision
     test (own pinocchio Data and GeometryData: the model's ``data`` is shared). Units: m."""
@@ -449,7 +458,24 @@ class PairSet:
         for req in self.gdata.collisionRequests:
             req.security_margin = self.margin - SLACK
             req.enable_contact = False
+        for req in self.gdata.distanceRequests:
+            req.gjk_tolerance = GJK_TOLERANCE  # the default 1e-6 leaves gradients too noisy
+        self._spheres(geom)
         self._key = None
+
+    def _spheres(self, geom):
+        """Bounding sphere of each geometry (centre in its joint's frame, radius; m) and the pair
+        index arrays: the broad phase of ``distances``."""
+        objs = geom.geometryObjects
+        c, r = np.zeros((len(objs), 3)), np.zeros(len(objs))
+        for g, o in enumerate(objs):
+            o.geometry.computeLocalAABB()
+            c[g] = o.placement.act(np.asarray(o.geometry.aabb_center))
+            r[g] = o.geometry.aabb_radius
+        self._c, self._r = c, r
+        self._joint = np.array([o.parentJoint for o in objs], dtype=int)
+        self._I = np.array([i for i, _ in self.pairs], dtype=int)
+        self._J = np.array([j for _, j in self.pairs], dtype=int)
 
     def __len__(self):
         return len(self.pairs)
@@ -463,16 +489,31 @@ class PairSet:
             )
         )
 
+    def _lower_bounds(self, q) -> np.ndarray:
+        """Sphere lower bounds of every pair's distance at q (m; -inf for unbounded shapes);
+        leaves the joint and geometry placements at q."""
+        m, d = self.model.pin_model, self.data
+        pin.forwardKinematics(m, d, self.model.to_pinocchio(q))
+        pin.updateGeometryPlacements(m, d, self.geom, self.gdata)
+        R = np.array([d.oMi[j].rotation for j in range(m.njoints)])
+        t = np.array([d.oMi[j].translation for j in range(m.njoints)])
+        jg = self._joint
+        centres = np.einsum("gab,gb->ga", R[jg], self._c) + t[jg]
+        gap = np.linalg.norm(centres[self._I] - centres[self._J], axis=1)
+        with np.errstate(invalid="ignore"):
+            lb = gap - self._r[self._I] - self._r[self._J]
+        return np.where(np.isnan(lb), -np.inf, lb)
+
     def distances(self, q) -> np.ndarray:
-        """Signed distance of every pair (m), computed once per q."""
+        """Signed distance of every pair within margin + CUTOFF of the sphere bound (m), and the
+        sphere lower bound (>= margin + CUTOFF) for the others; computed once per q."""
         key = np.asarray(q, dtype=float).tobytes()
         if key != self._key:
-            m = self.model
-            qp = m.to_pinocchio(q)
-            pin.computeDistances(m.pin_model, self.data, self.geom, self.gdata, qp)
-            self._d = np.array([r.min_distance for r in self.gdata.distanceResults])
-            self._jac = None
-            self._key = key
+            d = self._lower_bounds(q)
+            self._near = np.flatnonzero(d < self.margin + CUTOFF).tolist()
+            for k in self._near:
+                d[k] = pin.computeDistance(self.geom, self.gdata, k).min_distance
+            self._d, self._jac, self._key = d, None, key
         return self._d
 
     def value(self, q) -> np.ndarray:
@@ -485,34 +526,44 @@ class PairSet:
         if self._jac is None:
             m = self.model
             J = np.zeros((len(self.pairs), m.nq))
-            near = np.flatnonzero(d < self.margin + CUTOFF)
-            if near.size:
+            near = [k for k in self._near if d[k] < self.margin + CUTOFF]
+            if near:
                 pin.computeJointJacobians(m.pin_model, self.data, m.to_pinocchio(q))
+            jac = {}
             for k in near:
                 r = self.gdata.distanceResults[k]
                 i, j = self.pairs[k]
-                J[k] = r.normal.dot(
-                    self._point_jacobian(j, r.getNearestPoint2())
-                    - self._point_jacobian(i, r.getNearestPoint1())
+                n = np.asarray(r.normal)
+                J[k] = self._normal_row(j, r.getNearestPoint2(), n, jac) - self._normal_row(
+                    i, r.getNearestPoint1(), n, jac
                 )
             self._jac = J
         return self._jac
 
-    def _point_jacobian(self, g, p):
-        """Linear Jacobian (3 x n, world axes) of the point p (world) fixed to geometry g's body."""
-        joint = self.geom.geometryObjects[g].parentJoint
+    def _normal_row(self, g, p, n, cache):
+        """n . J_p (n,): J_p the linear Jacobian (world axes) of the point p (world) fixed to
+        geometry g's body; n . (v - r x w) = n . v - (n x r) . w with r = p - joint origin.
+        ``cache``: joint -> (joint Jacobian, origin) at this q."""
+        joint = int(self._joint[g])
         m = self.model.pin_model
         if joint == 0:
-            return np.zeros((3, m.nv))
-        Jj = pin.getJointJacobian(m, self.data, joint, pin.LOCAL_WORLD_ALIGNED)
-        o = self.data.oMi[joint].translation
-        return Jj[:3] - _skew(np.asarray(p) - o).dot(Jj[3:])
+            return np.zeros(m.nv)
+        if joint not in cache:
+            cache[joint] = (
+                pin.getJointJacobian(m, self.data, joint, pin.LOCAL_WORLD_ALIGNED),
+                self.data.oMi[joint].translation,
+            )
+        Jj, o = cache[joint]
+        return n.dot(Jj[:3]) - np.cross(n, np.asarray(p) - o).dot(Jj[3:])
 
     def closest(self, q) -> Optional[Clearance]:
         """The pair with the smallest signed distance at q (None without pairs)."""
         if not self.pairs:
             return None
-        d = self.distances(q)
+        m = self.model
+        pin.computeDistances(m.pin_model, self.data, self.geom, self.gdata, m.to_pinocchio(q))
+        d = np.array([r.min_distance for r in self.gdata.distanceResults])
+        self._key = None
         k = int(np.argmin(d))
         return Clearance(float(d[k]), *self.names[k])
 
@@ -561,22 +612,31 @@ def report(man, res, first) -> None:
         )
 
 
+def pose_solutions(man, seeds) -> list:
+    """IK solutions from ``seeds`` admissible but for collision (empty when no collision
+    constraint is active): the candidates when every admissible search found nothing."""
+    from dataclasses import replace
+
+    from .manifold import TaskManifold
+
+    task = man.task
+    if not task.collision or not any(hasattr(c, "closest") for c in man.constraints):
+        return []
+    free = TaskManifold(man.model, replace(task, collision=False))
+    return [p.q for p in free.project_many(seeds) if p.ok]
+
+
 def no_admissible_result(man, seeds, t_start):
     """The ``SolveResult`` of status NO_ADMISSIBLE_CONFIGURATION when the pose is reachable within
     the joint box but every IK solution from ``seeds`` collides (None otherwise: the caller
     reports UNREACHABLE). The message names the least-colliding candidate's closest pair; no
     configuration is returned."""
     import time
-    from dataclasses import replace
 
-    from .manifold import TaskManifold
     from .result import SolveResult, Status
 
     task = man.task
-    if not task.collision or not any(hasattr(c, "closest") for c in man.constraints):
-        return None
-    free = TaskManifold(man.model, replace(task, collision=False))
-    cands = [p.q for p in free.project_many(seeds) if p.ok]
+    cands = pose_solutions(man, seeds)
     if not cands:
         return None
     best = max((clearance(man.constraints, q) for q in cands), key=lambda x: x.distance)

@@ -22,6 +22,19 @@ Keys (exactly these; unknown keys are an error, so that a typo is not silently i
     zeta1: 0.05                       # optional
     zeta2: 0.0                        # optional
     time_budget: 1.0                  # optional, seconds
+    collision: true                   # optional: self-collision and obstacles (default on)
+    collision_margin: 0.01            # optional, m
+    arm_angle_limits: [-1.0, 0.5]     # optional, rad (constraints/arm_angle.py)
+    obstacles:                        # optional, the cell (loadopt_ros.collision.Obstacle)
+      - id: table
+        shape: plane                  # box | sphere | cylinder | plane
+        dimensions: [0, 0, 1, 0.0]    # box [x y z]; sphere [r]; cylinder [r, h]; plane [n, d]
+        pose: {position: [0, 0, 0], orientation: [0, 0, 0, 1]}
+        frame: ""                     # a frame of the model ("" = base frame)
+        touch_links: []               # links allowed to touch it
+
+``robot.srdf`` (a path, relative to the task file) or ``robot.srdf_xml`` (inline) gives the
+disabled collision pairs; with ``robot.model`` the shipped ``robots/<name>.srdf`` is the default.
 
 Exactly one of ``robot.urdf``, ``robot.urdf_xml``, ``robot.model`` is given. With ``model`` the
 shipped model's frames, locked joints and default weights are the defaults; keys given in the file
@@ -56,6 +69,10 @@ TOP_KEYS = (
     "zeta1",
     "zeta2",
     "time_budget",
+    "collision",
+    "collision_margin",
+    "obstacles",
+    "arm_angle_limits",
 )
 ROBOT_KEYS = (
     "urdf",
@@ -66,6 +83,8 @@ ROBOT_KEYS = (
     "locked_joints",
     "gravity",
     "payload",
+    "srdf",
+    "srdf_xml",
 )
 
 
@@ -117,6 +136,9 @@ def _robot(d, base_dir):
             "locked_joints": dict(info.locked_joints or {}),
             "weights": info.default_joint_weights,
         }
+        shipped_srdf = info.urdf_path.with_suffix(".srdf")
+        if shipped_srdf.is_file():
+            defaults["srdf"] = str(shipped_srdf)
     elif "urdf" in r:
         if not isinstance(r["urdf"], str):
             raise InvalidTask(f"robot.urdf must be a file path, got {r['urdf']!r}")
@@ -152,8 +174,49 @@ def _robot(d, base_dir):
         gravity=gravity,
         payload_mass=mass,
         payload_com=com,
+        srdf=_srdf(r, base_dir, defaults.get("srdf")),
     )
     return model, defaults.get("weights")
+
+
+def _srdf(r, base_dir, default):
+    """The SRDF (path or XML) of the robot mapping: ``srdf`` (path) or ``srdf_xml``."""
+    if "srdf" in r and "srdf_xml" in r:
+        raise InvalidTask("robot has both srdf and srdf_xml: give one")
+    if "srdf_xml" in r:
+        x = r["srdf_xml"]
+        if not isinstance(x, str) or not x.lstrip().startswith("<"):
+            raise InvalidTask("robot.srdf_xml must be the SRDF XML text")
+        return x
+    if "srdf" not in r:
+        return default
+    if not isinstance(r["srdf"], str):
+        raise InvalidTask(f"robot.srdf must be a file path, got {r['srdf']!r}")
+    path = r["srdf"] if os.path.isabs(r["srdf"]) else os.path.join(base_dir, r["srdf"])
+    if not os.path.isfile(path):
+        raise ModelError(f"robot.srdf {r['srdf']!r} does not exist (looked for {path})")
+    return path
+
+
+def _geometry_keys(d) -> dict:
+    """LoadTask keyword arguments of the keys collision, collision_margin, obstacles and
+    arm_angle_limits (validated by LoadTask)."""
+    from .collision import obstacle_from_dict
+
+    kw = {}
+    if d.get("collision") is not None:
+        kw["collision"] = d["collision"]
+    if d.get("collision_margin") is not None:
+        kw["collision_margin"] = _finite_number(d["collision_margin"], "collision_margin")
+    obs = d.get("obstacles")
+    if obs is not None:
+        if not isinstance(obs, (list, tuple)):
+            raise InvalidTask(f"obstacles must be a list of mappings, got {obs!r}")
+        kw["obstacles"] = tuple(obstacle_from_dict(o, i) for i, o in enumerate(obs))
+    lim = _vector_key(d, "arm_angle_limits", 2)
+    if lim is not None:
+        kw["arm_angle_limits"] = tuple(lim)
+    return kw
 
 
 def _vector_key(d, key, length=None, required=False):
@@ -210,6 +273,7 @@ def task_from_dict(d, base_dir=".") -> Tuple[RobotModel, LoadTask]:
         objective=objective,
         q_init=q_init,
         **kw,
+        **_geometry_keys(d),
     )
     task.validate(model.joint_names)
     return model, task
@@ -232,6 +296,8 @@ def task_to_dict(model: RobotModel, task: LoadTask, urdf: str = None) -> dict:
     """The task-file dict of (model, task). The robot goes inline as ``urdf_xml`` unless ``urdf``
     (a path to write into ``robot.urdf``) is given."""
     robot = {"urdf": urdf} if urdf is not None else {"urdf_xml": model.urdf_xml}
+    if model.srdf is not None:
+        robot["srdf_xml"] = _srdf_text(model.srdf)
     robot.update(
         {
             "tcp_frame": model.tcp_frame,
@@ -256,11 +322,25 @@ def task_to_dict(model: RobotModel, task: LoadTask, urdf: str = None) -> dict:
         "zeta2": float(task.zeta2),
         "time_budget": float(task.time_budget),
     }
+    d["collision"] = bool(task.collision)
+    d["collision_margin"] = float(task.collision_margin)
+    if task.obstacles:
+        d["obstacles"] = [ob.to_dict() for ob in task.obstacles]
+    if task.arm_angle_limits is not None:
+        d["arm_angle_limits"] = fl(task.arm_angle_limits)
     if task.joint_weights is not None:
         d["joint_weights"] = fl(task.joint_weights)
     if task.q_init is not None:
         d["q_init"] = fl(task.q_init)
     return d
+
+
+def _srdf_text(srdf: str) -> str:
+    """The SRDF XML of a model's ``srdf`` (XML already, or a path)."""
+    if srdf.lstrip().startswith("<"):
+        return srdf
+    with open(srdf, "r", encoding="utf-8") as f:
+        return f.read()
 
 
 def dump_task_file(path, model: RobotModel, task: LoadTask, urdf_path: str = None) -> None:

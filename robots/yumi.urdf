@@ -56,8 +56,8 @@
     <inertial><origin xyz="-0.0135 0 0.050195" rpy="0 0 0"/><mass value="1.2"/><inertia ixx="0.00152019" ixy="0" ixz="0.000150665" iyy="0.00156072" iyz="0" izz="0.00100052"/></inertial>
     <visual><origin xyz="0 0 0" rpy="0 0 0"/><geometry><sphere radius="0.04"/></geometry><material name="white"/></visual>
     <collision><origin xyz="0 0 0" rpy="0 0 0"/><geometry><sphere radius="0.04"/></geometry></collision>
-    <visual><origin xyz="-0.0135 0 0.050195" rpy="0.2627339373 0 -1.57079632679"/><geometry><cylinder radius="0.04" length="0.103957"/></geometry><material name="white"/></visual>
-    <collision><origin xyz="-0.0135 0 0.050195" rpy="0.2627339373 0 -1.57079632679"/><geometry><cylinder radius="0.04" length="0.103957"/></geometry></collision>
+    <visual><origin xyz="-0.00505904678301 0 0.0188102854276" rpy="0.2627339373 0 -1.57079632679"/><geometry><cylinder radius="0.04" length="0.0389575"/></geometry><material name="white"/></visual>
+    <collision><origin xyz="-0.00505904678301 0 0.0188102854276" rpy="0.2627339373 0 -1.57079632679"/><geometry><cylinder radius="0.04" length="0.0389575"/></geometry></collision>
   </link>
   <!-- mass 1.0 kg ESTIMATE; COM mid-housing, inertia of a solid cylinder r=0.035 m (estimate) -->
   <link name="yumi_link_6_r">
@@ -122,8 +122,8 @@
     <inertial><origin xyz="-0.0135 0 0.050195" rpy="0 0 0"/><mass value="1.2"/><inertia ixx="0.00152019" ixy="0" ixz="0.000150665" iyy="0.00156072" iyz="0" izz="0.00100052"/></inertial>
     <visual><origin xyz="0 0 0" rpy="0 0 0"/><geometry><sphere radius="0.04"/></geometry><material name="white"/></visual>
     <collision><origin xyz="0 0 0" rpy="0 0 0"/><geometry><sphere radius="0.04"/></geometry></collision>
-    <visual><origin xyz="-0.0135 0 0.050195" rpy="0.2627339373 0 -1.57079632679"/><geometry><cylinder radius="0.04" length="0.103957"/></geometry><material name="white"/></visual>
-    <collision><origin xyz="-0.0135 0 0.050195" rpy="0.2627339373 0 -1.57079632679"/><geometry><cylinder radius="0.04" length="0.103957"/></geometry></collision>
+    <visual><origin xyz="-0.00505904678301 0 0.0188102854276" rpy="0.2627339373 0 -1.57079632679"/><geometry><cylinder radius="0.04" length="0.0389575"/></geometry><material name="white"/></visual>
+    <collision><origin xyz="-0.00505904678301 0 0.0188102854276" rpy="0.2627339373 0 -1.57079632679"/><geometry><cylinder radius="0.04" length="0.0389575"/></geometry></collision>
   </link>
   <!-- mass 1.0 kg ESTIMATE; COM mid-housing, inertia of a solid cylinder r=0.035 m (estimate) -->
   <link name="yumi_link_6_l">

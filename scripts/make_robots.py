@@ -237,6 +237,12 @@ YUMI_SPEED = {1: 180, 2: 180, 3: 180, 4: 400, 5: 400, 6: 400, 7: 180}
 # largest), decreasing towards the wrist; the gripper is ABB's servo gripper class (~0.3 kg).
 YUMI_LINK_MASS = [2.0, 2.0, 1.7, 1.5, 1.2, 1.0, 0.6]  # link_1 .. link_7 (kg), estimates
 YUMI_LINK_RADIUS = [0.05, 0.05, 0.045, 0.045, 0.04, 0.035, 0.03]  # housing radius (m), estimates
+# Collision/visual housings: link_5's straight housing stops this far (m) short of the next joint
+# (ABB axis 5): the axis-5 joint housing is link_6's sphere, and the flange (link_7) and gripper
+# swing past the end of link_5 as on the real wrist. Before: link_5 reached the joint, and
+# link_5 / link_7 overlapped in 69.8 % of 2000 random configurations, after: < 0.3 % (link_5 /
+# gripper 17.1 -> 4.0 %; any pair 73.4 -> 15.7 %; robots/README.md).
+YUMI_HOUSING_SHORT = {4: 0.065}
 YUMI_GRIPPER_MASS = 0.3  # kg, estimate (servo gripper body + two fingers)
 YUMI_BODY_MASS = 17.4  # kg, estimate: 38 - 2 * 10.3
 YUMI_PAYLOAD = 0.5  # kg per arm, published
@@ -263,7 +269,9 @@ def yumi_arm(side, efforts):
             com = nxt / 2  # estimate: centre of the straight housing between the two joints
             length = max(float(np.linalg.norm(nxt)), 2 * r)
             I = cylinder_inertia(m, r, length, z_to(nxt))
-            shapes = [Shape("sphere", (r,)), segment((0, 0, 0), nxt, r)]
+            short = YUMI_HOUSING_SHORT.get(i, 0.0)
+            end = nxt * (1.0 - short / float(np.linalg.norm(nxt)))
+            shapes = [Shape("sphere", (r,)), segment((0, 0, 0), end, r)]
         else:  # link_7: a short flange below the gripper
             com = np.array([0, 0, -0.005])
             I = cylinder_inertia(m, r, 0.03)

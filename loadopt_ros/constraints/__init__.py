@@ -5,6 +5,7 @@ the active ones for a task manifold. Adding a constraint: one file with a ``Cons
 (its ``from_task`` reads what it needs from the manifold's model and task) and one line here.
 """
 
+from .arm_angle import ArmAngle
 from .axis_tolerance import AxisTolerance
 from .base import TOLERANCE, Constraint, Point
 from .joint_margin import JointMargin
@@ -16,6 +17,7 @@ REGISTRY = [
     JointMargin,
     AxisTolerance,
     SingularityMargin,
+    ArmAngle,
     SelfCollision,
     Obstacles,
 ]
@@ -29,6 +31,7 @@ __all__ = [
     "JointMargin",
     "AxisTolerance",
     "SingularityMargin",
+    "ArmAngle",
     "SelfCollision",
     "Obstacles",
     "sigma_min",

@@ -130,12 +130,26 @@ def _project_start(sr, q_start):
                     if oks:
                         sols.append(qs)
                         break
+            if not sols:
+                sols = _off_collision(sr)
             if sols:
                 q0 = min(sols, key=lambda x: np.linalg.norm(wrapped_diff(man, x, q_start)))
                 ok = True
     except BudgetExceeded:
         pass
     return q0, ok, sols, first
+
+
+def _off_collision(sr, n_curves=4):
+    """Admissible points on the self-motions of IK solutions that hold the pose but collide
+    (a colliding start and colliding seeds: the branches' collision-free pieces); [] if none."""
+    out = []
+    for q in collision.pose_solutions(sr.man, sr.seeds)[:n_curves]:
+        tr = trace_self_motion(sr.prob, q, sr.cfg.trace_step, sr.cfg.max_trace_steps)
+        out += [tr.Q[i] for i in np.flatnonzero(tr.OK)]
+        if out:
+            break
+    return out
 
 
 def _unreachable_message(task, prob):
