@@ -327,7 +327,6 @@ def _reference(full, locked):
 
 def _disabled(full, geom, xml, srdf) -> Tuple[set, str]:
     """(disabled link pairs (sorted tuples), "srdf" | "auto") for the full model's geometry."""
-    links = _link_names(full, geom)
     if srdf is not None:
         known = {f.name for f in full.frames}
         pairs = read_srdf(srdf)
