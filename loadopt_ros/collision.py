@@ -247,9 +247,34 @@ def _package_dirs(urdf_dir, extra=()) -> List[str]:
     return [d for d in dirs if os.path.isdir(d)]
 
 
+def _mesh_candidates(filename, dirs) -> List[str]:
+    if filename.startswith("package://"):
+        rest = filename[len("package://") :]
+        return [os.path.join(d, rest) for d in dirs]
+    if filename.startswith("file://"):
+        return [filename[len("file://") :]]
+    if os.path.isabs(filename):
+        return [filename]
+    return [os.path.join(d, filename) for d in dirs]
+
+
+def _check_meshes(xml, dirs) -> None:
+    """Every ``<collision>`` mesh of the URDF exists: else a ModelError naming it and its link."""
+    for link in ET.fromstring(xml).iter("link"):
+        for col in link.iter("collision"):
+            for mesh in col.iter("mesh"):
+                name = mesh.get("filename") or ""
+                if not any(os.path.isfile(c) for c in _mesh_candidates(name, dirs)):
+                    raise ModelError(
+                        f"collision mesh {name!r} of link {link.get('name')!r} not found "
+                        f"(package folders and the URDF's folder searched: {dirs})"
+                    )
+
+
 def collision_geometry(full, xml, urdf_dir, package_dirs):
     """The full model's collision GeometryModel; meshes replaced by their convex hulls."""
     dirs = _package_dirs(urdf_dir, package_dirs)  # the URDF's folder first: relative paths
+    _check_meshes(xml, dirs)
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
@@ -469,8 +494,9 @@ class PairSet:
         c, r = np.zeros((len(objs), 3)), np.zeros(len(objs))
         for g, o in enumerate(objs):
             o.geometry.computeLocalAABB()
-            c[g] = o.placement.act(np.asarray(o.geometry.aabb_center))
             r[g] = o.geometry.aabb_radius
+            if np.isfinite(r[g]):  # a half-space is unbounded: always an exact distance
+                c[g] = o.placement.act(np.asarray(o.geometry.aabb_center))
         self._c, self._r = c, r
         self._joint = np.array([o.parentJoint for o in objs], dtype=int)
         self._I = np.array([i for i, _ in self.pairs], dtype=int)
@@ -499,9 +525,7 @@ class PairSet:
         jg = self._joint
         centres = np.einsum("gab,gb->ga", R[jg], self._c) + t[jg]
         gap = np.linalg.norm(centres[self._I] - centres[self._J], axis=1)
-        with np.errstate(invalid="ignore"):
-            lb = gap - self._r[self._I] - self._r[self._J]
-        return np.where(np.isnan(lb), -np.inf, lb)
+        return gap - self._r[self._I] - self._r[self._J]  # -inf with a half-space
 
     def distances(self, q) -> np.ndarray:
         """Signed distance of every pair within margin + CUTOFF of the sphere bound (m), and the

@@ -2,6 +2,8 @@
 
     python scripts/solver_snapshot.py OUT.json          # record
     python scripts/solver_snapshot.py OUT.json --check  # compare against a recorded snapshot
+    python scripts/solver_snapshot.py OUT.json --check --no-collision   # collision: false in
+                                                        # every task (the pre-issue-14 solver)
 
 Runs the benchmark's full suite (bench/solver_bench.py) with the default settings and a
 generous time budget (so that no answer depends on timing), and records status, cost, q and the
@@ -19,13 +21,13 @@ from bench.solver_bench import suite
 from loadopt_ros import search
 
 
-def snapshot():
+def snapshot(collision=True):
     out = []
     for k, (name, gravity, mask, task) in enumerate(suite(quick=False)):
         from bench.solver_bench import load_robot
 
         model = load_robot(name, gravity)
-        res = search.solve(model, replace(task, time_budget=30.0))
+        res = search.solve(model, replace(task, time_budget=30.0, collision=collision))
         out.append(
             {
                 "task": k,
@@ -45,8 +47,9 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("path")
     ap.add_argument("--check", action="store_true")
+    ap.add_argument("--no-collision", action="store_true", help="collision: false in every task")
     args = ap.parse_args(argv)
-    snap = snapshot()
+    snap = snapshot(not args.no_collision)
     if not args.check:
         with open(args.path, "w") as f:
             json.dump(snap, f, indent=1)
