@@ -499,6 +499,10 @@ class PairSet:
                 c[g] = o.placement.act(np.asarray(o.geometry.aabb_center))
         self._c, self._r = c, r
         self._joint = np.array([o.parentJoint for o in objs], dtype=int)
+        m = self.model.pin_model
+        self._support = np.zeros((m.njoints, m.nv))  # joint -> its supporting joints' columns
+        for j in range(1, m.njoints):
+            self._support[j, [k - 1 for k in m.supports[j] if k > 0]] = 1.0
         self._I = np.array([i for i, _ in self.pairs], dtype=int)
         self._J = np.array([j for _, j in self.pairs], dtype=int)
 
@@ -506,13 +510,13 @@ class PairSet:
         return len(self.pairs)
 
     def collides(self, q) -> bool:
-        """Some pair closer than margin - SLACK (coal's collision test, stops at the first)."""
-        m = self.model
-        return bool(
-            pin.computeCollisions(
-                m.pin_model, self.data, self.geom, self.gdata, m.to_pinocchio(q), True
-            )
-        )
+        """Some pair closer than margin - SLACK: coal's collision test (security margin) on the
+        pairs whose sphere bound does not already clear it."""
+        lb = self._lower_bounds(q)
+        for k in np.flatnonzero(lb < self.margin).tolist():
+            if pin.computeCollision(self.geom, self.gdata, k):
+                return True
+        return False
 
     def _lower_bounds(self, q) -> np.ndarray:
         """Sphere lower bounds of every pair's distance at q (m; -inf for unbounded shapes);
@@ -551,33 +555,27 @@ class PairSet:
             J = np.zeros((len(self.pairs), m.nq))
             near = [k for k in self._near if d[k] < self.margin + CUTOFF]
             if near:
-                pin.computeJointJacobians(m.pin_model, self.data, m.to_pinocchio(q))
-            jac = {}
-            for k in near:
-                r = self.gdata.distanceResults[k]
-                i, j = self.pairs[k]
-                n = np.asarray(r.normal)
-                J[k] = self._normal_row(j, r.getNearestPoint2(), n, jac) - self._normal_row(
-                    i, r.getNearestPoint1(), n, jac
-                )
+                J[near] = self._rows(q, near)
             self._jac = J
         return self._jac
 
-    def _normal_row(self, g, p, n, cache):
-        """n . J_p (n,): J_p the linear Jacobian (world axes) of the point p (world) fixed to
-        geometry g's body; n . (v - r x w) = n . v - (n x r) . w with r = p - joint origin.
-        ``cache``: joint -> (joint Jacobian, origin) at this q."""
-        joint = int(self._joint[g])
-        m = self.model.pin_model
-        if joint == 0:
-            return np.zeros(m.nv)
-        if joint not in cache:
-            cache[joint] = (
-                pin.getJointJacobian(m, self.data, joint, pin.LOCAL_WORLD_ALIGNED),
-                self.data.oMi[joint].translation,
-            )
-        Jj, o = cache[joint]
-        return n.dot(Jj[:3]) - np.cross(n, np.asarray(p) - o).dot(Jj[3:])
+    def _rows(self, q, near):
+        """n . (J_p2 - J_p1) for the pairs ``near``. With pinocchio's WORLD-frame joint
+        Jacobian (linear part: velocity of the body point at the world origin) the velocity of a
+        body point p is v + w x p, so n . v_p = n . v + (p x n) . w, over the columns of the
+        body's supporting joints."""
+        m = self.model
+        pin.computeJointJacobians(m.pin_model, self.data, m.to_pinocchio(q))
+        Jw = self.data.J
+        res = [self.gdata.distanceResults[k] for k in near]
+        N = np.array([r.normal for r in res])
+        P1 = np.array([r.getNearestPoint1() for r in res])
+        P2 = np.array([r.getNearestPoint2() for r in res])
+        g1, g2 = self._I[near], self._J[near]
+        nv = N.dot(Jw[:3])
+        row2 = (nv + np.cross(P2, N).dot(Jw[3:])) * self._support[self._joint[g2]]
+        row1 = (nv + np.cross(P1, N).dot(Jw[3:])) * self._support[self._joint[g1]]
+        return row2 - row1
 
     def closest(self, q) -> Optional[Clearance]:
         """The pair with the smallest signed distance at q (None without pairs)."""
