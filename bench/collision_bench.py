@@ -265,7 +265,8 @@ def main(argv=None):
         rows.append(row)
         print(
             f"{name:10s} {mask:7s} {row['status']:28s} cost {row['cost']:.5g} ref "
-            f"{row['ref_cost']:.5g} gap {row['gap_pct']:.2f} % d {row.get('check_distance', 0):.4f}"
+            f"{row['ref_cost']:.5g} gap {row['gap_pct']:.2f} % "
+            f"d {row.get('check_distance', 0):.4f}"
             f" t {1000 * row['time']:.0f} ms (off {1000 * row['time_off']:.0f} ms)",
             flush=True,
         )
