@@ -15,7 +15,8 @@ Tasks (fixed seed): a random configuration that is collision-free with the margi
 and is the start; masks fully fixed and free rotation about base z alternate; tool pushing
 5 N (yumi), 40 N (ur5e_track), 20 N (panda) down. yumi: the right arm with the left locked as in
 config/yumi.yaml, and the left arm with the right arm locked in the mirrored pose; ur5e_track:
-table plane z = 0 (touching: track links) and a box workpiece under the TCP (touching: tool);
+a tool-down start, table plane z = 0 (touching: track links) and a box workpiece from the table
+up to the start's TCP (touching: tool);
 panda: floor plane z = 0 (touching: panda_link0).
 """
 
@@ -116,43 +117,42 @@ def check_distance(model, q, obstacles=()):
     return best
 
 
-def _cell(name, rng):
-    """(obstacles, TCP position or None) of a robot's cell."""
+def _cell(name, model, q):
+    """The obstacles of a robot's cell for the start q (the workpiece under q's TCP)."""
     if name == "ur5e_track":
-        x, y, h = rng.uniform(0.3, 0.6), rng.uniform(-0.5, 0.3), rng.uniform(0.05, 0.25)
+        p, _ = model.tcp_pose(q)
+        h = float(p[2])
         table = Obstacle(
             "table", "plane", (0, 0, 1, 0.0), touch_links=("track_base", "track_carriage")
         )
         work = Obstacle(
-            "workpiece", "box", (0.2, 0.2, h), position=(x, y, h / 2), touch_links=("tool",)
+            "workpiece", "box", (0.2, 0.2, h), position=(p[0], p[1], h / 2), touch_links=("tool",)
         )
-        return (table, work), np.array([x, y, h])
+        return (table, work)
     if name == "panda":
-        return (Obstacle("floor", "plane", (0, 0, 1, 0.0), touch_links=("panda_link0",)),), None
-    return (), None
+        return (Obstacle("floor", "plane", (0, 0, 1, 0.0), touch_links=("panda_link0",)),)
+    return ()
 
 
-def make_task(name, model, push, mask, rng, tries=400):
-    """One task: a start configuration collision-free with the margin and its pose."""
-    obstacles, tcp = _cell(name, rng)
+def _tool_down(model, q, max_tilt=0.5):
+    """ur5e_track: the tool's z axis within max_tilt rad of base -z and the TCP 0.05-0.4 m up."""
+    p, quat = model.tcp_pose(q)
+    x, y, z, w = quat
+    z_axis_z = 1 - 2 * (x * x + y * y)
+    return z_axis_z < -np.cos(max_tilt) and 0.05 <= p[2] <= 0.4
+
+
+def make_task(name, model, push, mask, rng, tries=20000):
+    """One task: a start configuration collision-free with the margin (with its cell) and its
+    pose; ur5e_track: a tool-down start with the workpiece under its TCP."""
     for _ in range(tries):
         q = rng.uniform(model.lower, model.upper)
-        p, quat = model.tcp_pose(q)
-        if tcp is not None:  # the TCP on the workpiece, tool down, a random roll
-            a = rng.uniform(-np.pi, np.pi)
-            quat = np.array([np.cos(a / 2), np.sin(a / 2), 0.0, 0.0])  # pi about (c, s, 0)
-            p = tcp
-            t = LoadTask(
-                position=p,
-                orientation=quat,
-                wrench=[0, 0, -push, 0, 0, 0],
-                fixed_axes=MASKS[mask],
-                obstacles=obstacles,
-                q_init=q,
-            )
-            return t
+        if name == "ur5e_track" and not _tool_down(model, q):
+            continue
+        obstacles = _cell(name, model, q)
         if check_distance(model, q, obstacles)[0] < MARGIN + 0.005:
             continue
+        p, quat = model.tcp_pose(q)
         return LoadTask(
             position=p,
             orientation=quat,

@@ -633,6 +633,31 @@ def report(man, res, first) -> None:
         )
 
 
+def active(man) -> bool:
+    """Some collision constraint (self-collision, obstacles) is active on the manifold."""
+    return any(hasattr(c, "closest") for c in man.constraints)
+
+
+def pose_points(man, projections) -> list:
+    """q of the IK results (``manifold.Projection``) that are admissible or fail only a collision
+    constraint: start points of self-motion traces (the trace marks the collision-free pieces)."""
+    out = []
+    for p in projections:
+        if p.ok:
+            out.append(p.q)
+        elif man.residual(p.e) <= 1e-6:
+            point = constraints_point(p)
+            if all(c.admissible(point) for c in man.constraints if not hasattr(c, "closest")):
+                out.append(p.q)
+    return out
+
+
+def constraints_point(p):
+    from .constraints import Point
+
+    return Point(p.q, p.e, p.J)
+
+
 def pose_solutions(man, seeds) -> list:
     """IK solutions from ``seeds`` admissible but for collision (empty when no collision
     constraint is active): the candidates when every admissible search found nothing."""

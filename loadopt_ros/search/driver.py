@@ -191,14 +191,12 @@ def _search_one_dimensional(sr, curves, sols):
     # found, for at most flip_rounds rounds while they find new branches
     subsets = flip_triples(sr.model) if cfg.flip_points else []
     n_random = cfg.n_seeds_1d if (subsets and cfg.n_seeds_1d) else cfg.n_seeds
-    trace_branches(prob, curves, sols + ik_solutions(prob, sr.seeds[:n_random]), cfg, consider)
+    trace_branches(prob, curves, sols + _branch_points(sr, sr.seeds[:n_random]), cfg, consider)
     done = 0
     for _ in range(cfg.flip_rounds if subsets else 0):
         k = len(curves)
         flips = flip_seeds(prob, curves[done:], cfg.flip_points, subsets)
-        trace_branches(
-            prob, curves, ik_solutions(prob, flips, max_iter=cfg.flip_iter), cfg, consider
-        )
+        trace_branches(prob, curves, _branch_points(sr, flips, cfg.flip_iter), cfg, consider)
         done = k
         if len(curves) == k:
             break
@@ -209,6 +207,18 @@ def _search_one_dimensional(sr, curves, sols):
     for _, qc in cands[: cfg.n_refine]:
         prob.check_time()
         consider(*refine(prob, qc, cfg.slsqp_iter))
+
+
+def _branch_points(sr, seeds, max_iter=40, chunk=64):
+    """Trace start points from ``seeds``: the admissible IK solutions and, with collision on,
+    also those that only collide (their branches' collision-free pieces count)."""
+    if not collision.active(sr.man):
+        return ik_solutions(sr.prob, seeds, max_iter=max_iter)
+    out = []
+    for i in range(0, len(seeds), chunk):
+        sr.prob.check_time()
+        out += collision.pose_points(sr.man, sr.man.project_many(seeds[i : i + chunk], max_iter))
+    return out
 
 
 def _search_isolated(sr, sols):
@@ -338,7 +348,9 @@ def solve(
         return finish(sr.prob, model, task, Status.UNREACHABLE, msg, None, None, np.nan, t_start)
     c0, _, _, _ = sr.prob.evaluate(q0)
     if all(t == "prismatic" for t in model.joint_types):
-        return _configuration_independent(sr, q0, c0, t_start)
+        res = _configuration_independent(sr, q0, c0, t_start)
+        collision.report(sr.man, res, first)
+        return res
     self_motion = _search(sr, q0, c0, sols)
     res = finish(sr.prob, model, task, Status.SUCCESS, "", sr.best.q, q0, c0, t_start, self_motion)
     res.status, res.message = status_and_message(

@@ -143,14 +143,16 @@ def on_curves(man, q, curves, radius):
 
 
 def curve_minima(S, C, OK):
-    """Indices of admissible discrete local minima along a traced curve, best first."""
+    """Indices of admissible discrete local minima along a traced curve, best first. The curve
+    splits into its admissible pieces: an inadmissible neighbour counts as +inf (a piece's
+    minimum may lie at its end, next to a collision)."""
     idx = []
     m = len(C)
     for i in range(m):
         if not OK[i]:
             continue
-        left = C[i - 1] if i > 0 else np.inf
-        right = C[i + 1] if i < m - 1 else np.inf
+        left = C[i - 1] if i > 0 and OK[i - 1] else np.inf
+        right = C[i + 1] if i < m - 1 and OK[i + 1] else np.inf
         if C[i] <= left and C[i] <= right:
             idx.append(i)
     return sorted(idx, key=lambda i: C[i])
