@@ -633,6 +633,18 @@ def report(man, res, first) -> None:
         )
 
 
+TRACE_STEP = 0.25  # rad: the self-motion trace step with collision on (the default's is 0.5)
+
+
+def search_settings(cfg):
+    """The search settings with collision on: a trace step of at most TRACE_STEP, so that short
+    collision-free pieces of a self-motion are not stepped over (bench/collision_bench.py: at
+    0.5 rad one ur5e_track task's best piece was missed, 5.4 % worse)."""
+    from dataclasses import replace
+
+    return replace(cfg, trace_step=min(cfg.trace_step, TRACE_STEP))
+
+
 def active(man) -> bool:
     """Some collision constraint (self-collision, obstacles) is active on the manifold."""
     return any(hasattr(c, "closest") for c in man.constraints)

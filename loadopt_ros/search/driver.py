@@ -100,6 +100,8 @@ class _Search:
         self.model, self.task, self.cfg = model, task, cfg
         self.prob = Problem(model, task, t_start + max(task.time_budget, cfg.min_budget))
         self.man = self.prob.man
+        if collision.active(self.man):
+            self.cfg = cfg = collision.search_settings(cfg)
         self.rng = np.random.default_rng(cfg.seed)
         n_all = max(cfg.n_seeds, cfg.n_seeds_multistart)
         seeds = self.rng.uniform(self.man.seed_lo, self.man.seed_hi, size=(n_all, self.prob.n))
