@@ -76,6 +76,10 @@ TOOL_ROLLS_DEG = (
     270,
     315,
 )  # tool x axis turned about base x from "down"
+# The example as documented (docs/seed-example.md) is solved without collision checking, as
+# before issue 14: its best configuration (Psi = I, gravity off) puts yumi_link_2_r into
+# yumi_link_4_r. The collision-aware version beside it is point 6 of issue 14 (not done yet).
+COLLISION = False
 SWIVEL_TARGET_DEG = -45.0  # elbow out (to -y) and down, halfway between "down" (0) and "out" (-90)
 MARGIN = 0.2  # rad, every joint at least this far from its limits
 N_IK_SEEDS = 60  # per tool roll
@@ -147,7 +151,9 @@ def rms_cost(model: RobotModel, q) -> float:
 def ik_samples(model: RobotModel, R, n_seeds: int, seed: int):
     """Admissible IK solutions (margin MARGIN) of the pose (TCP_POSITION, R) from random seeds."""
     quat = pin.Quaternion(R).coeffs()
-    task = LoadTask(position=TCP_POSITION, orientation=quat, wrench=WRENCH, zeta1=MARGIN)
+    task = LoadTask(
+        position=TCP_POSITION, orientation=quat, wrench=WRENCH, zeta1=MARGIN, collision=COLLISION
+    )
     man = TaskManifold(model, task)
     rng = np.random.default_rng(seed)
     out = []
@@ -211,6 +217,7 @@ def make_task(model: RobotModel, q0, mask) -> LoadTask:
         objective="rms",
         q_init=q0,
         time_budget=SOLVE_BUDGET,
+        collision=COLLISION,
     )
 
 

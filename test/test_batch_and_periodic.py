@@ -149,6 +149,7 @@ def test_project_many_random_seeds_are_in_the_box_and_flagged_honestly(name, mas
     already on the manifold comes back unchanged at its index)."""
     model = model_of(name)
     task, p_t, R_t = pose_task(model, TARGETS[name], fixed_axes=MASKS[mask])
+    task.collision = False  # the pose flag alone here (collision: test/test_collision*.py)
     man = TaskManifold(model, task)
     lo, hi = pin_limits(model)
     lo, hi = lo + task.zeta1, hi - task.zeta1

@@ -58,6 +58,10 @@ def test_solve_json_and_table(tmp_path, capsys):
         "pose_error",
         "solve_time_s",
         "evaluations",
+        "min_distance",  # issue 14: the collision report
+        "closest_pair",
+        "start_min_distance",
+        "start_closest_pair",
     }
     assert out["success"] and out["cost"] <= out["initial_cost"]
     assert out["utilization"][0] is None  # unknown effort limit -> null, not NaN
