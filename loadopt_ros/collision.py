@@ -467,6 +467,18 @@ class CollisionModel:
         return f.parentJoint, f.placement * pose
 
 
+def _cross(a, b):
+    """Row-wise a x b of k x 3 arrays (np.cross costs several times more at these sizes)."""
+    return np.stack(
+        (
+            a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1],
+            a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2],
+            a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0],
+        ),
+        axis=1,
+    )
+
+
 class PairSet:
     """Signed distances of a fixed list of geometry pairs, with their gradients and a collision
     test (own pinocchio Data and GeometryData: the model's ``data`` is shared). Units: m."""
@@ -573,8 +585,8 @@ class PairSet:
         P2 = np.array([r.getNearestPoint2() for r in res])
         g1, g2 = self._I[near], self._J[near]
         nv = N.dot(Jw[:3])
-        row2 = (nv + np.cross(P2, N).dot(Jw[3:])) * self._support[self._joint[g2]]
-        row1 = (nv + np.cross(P1, N).dot(Jw[3:])) * self._support[self._joint[g1]]
+        row2 = (nv + _cross(P2, N).dot(Jw[3:])) * self._support[self._joint[g2]]
+        row1 = (nv + _cross(P1, N).dot(Jw[3:])) * self._support[self._joint[g1]]
         return row2 - row1
 
     def closest(self, q) -> Optional[Clearance]:
