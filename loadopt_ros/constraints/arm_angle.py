@@ -7,10 +7,10 @@ its component along u; the reference "down" d = -z of the base frame minus its c
 u, normalised; side = u x d. Then psi = atan2(o . side, o . d): 0 = elbow straight down, for the
 YuMi right arm reaching forward -pi/2 = elbow straight out to the robot's right (base -y).
 
-c = [psi - min; max - psi]; d c / d q by central finite differences of psi (step ``FD_STEP``
-rad; psi is smooth away from the wrap at +-pi and from u parallel to the base z axis). Robots
-without a known shoulder-elbow-wrist structure among their free joints reject the limits with
-``InvalidTask``.
+c = [psi - min; max - psi]; d psi / d q analytic (``swivel_gradient``: the partial derivatives
+of psi in S, E, W times the joint origins' Jacobians; psi is smooth away from the wrap at +-pi and
+from u parallel to the base z axis). Robots without a known shoulder-elbow-wrist structure among
+their free joints reject the limits with ``InvalidTask``.
 """
 
 import numpy as np
@@ -25,7 +25,6 @@ STRUCTURES = (
     ("yumi_joint_2_l", "yumi_joint_3_l", "yumi_joint_5_l"),
     ("panda_joint2", "panda_joint4", "panda_joint6"),
 )
-FD_STEP = 1e-6  # rad | m
 
 
 def swivel(S, E, W) -> float:
@@ -35,6 +34,35 @@ def swivel(S, E, W) -> float:
     down = np.array([0.0, 0.0, -1.0]) - u * (-u[2])
     down /= np.linalg.norm(down)
     return float(np.arctan2(off @ np.cross(u, down), off @ down))
+
+
+def _skew(v):
+    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+
+
+def swivel_gradient(S, E, W):
+    """(d psi / d S, d psi / d E, d psi / d W) (3 each, rad/m). With r = E - S, x = d . r and
+    y = s . r (d, s are normal to u): d psi / d E = (x s - y d) / (x^2 + y^2); W moves only u
+    (du = (I - u u^T) dW / |W - S|, and d, s = u x d follow); psi is invariant to moving all
+    three points together, so d psi / d S = -(d psi / d E + d psi / d W)."""
+    w = W - S
+    u = w / np.linalg.norm(w)
+    zm = np.array([0.0, 0.0, -1.0])
+    dt = zm - u * (u @ zm)
+    d = dt / np.linalg.norm(dt)
+    s = np.cross(u, d)
+    r = E - S
+    x, y = d @ r, s @ r
+    h = x * x + y * y
+    A = (np.eye(3) - np.outer(u, u)) / np.linalg.norm(w)  # du / dW
+    B = -((u @ zm) * np.eye(3) + np.outer(u, zm))  # d dt / du
+    C = (np.eye(3) - np.outer(d, d)) / np.linalg.norm(dt)  # d d / d dt
+    dd = C @ B @ A  # d d / dW
+    dx = r @ dd
+    dy = r @ (-_skew(d) @ A + _skew(u) @ dd)
+    gW = (x * dy - y * dx) / h
+    gE = (x * s - y * d) / h
+    return -(gE + gW), gE, gW
 
 
 class ArmAngle(Constraint):
@@ -61,26 +89,33 @@ class ArmAngle(Constraint):
             f"among its free joints (known: {[list(s) for s in STRUCTURES]})"
         )
 
+    def _points(self, q, jacobians=False):
+        """S, E, W (base frame, m) and, with ``jacobians``, their 3 x n Jacobians."""
+        m, d = self.model.pin_model, self.data
+        qp = self.model.to_pinocchio(q)
+        if jacobians:
+            pin.computeJointJacobians(m, d, qp)
+        else:
+            pin.forwardKinematics(m, d, qp)
+        oMb = self.model.oMb
+        pts = [oMb.actInv(d.oMi[j].translation) for j in self.ids]
+        if not jacobians:
+            return pts
+        Rt = oMb.rotation.T
+        jac = [Rt @ pin.getJointJacobian(m, d, j, pin.LOCAL_WORLD_ALIGNED)[:3] for j in self.ids]
+        return pts, jac
+
     def angle(self, q) -> float:
         """psi(q) (rad), see the module docstring."""
-        m, d = self.model.pin_model, self.data
-        pin.forwardKinematics(m, d, self.model.to_pinocchio(q))
-        oMb = self.model.oMb
-        S, E, W = (oMb.actInv(d.oMi[j].translation) for j in self.ids)
-        return swivel(S, E, W)
+        return swivel(*self._points(q))
 
     def value(self, point):
         psi = self.angle(point.q)
         return np.array([psi - self.lo, self.hi - psi])
 
     def jacobian(self, point):
-        q, n = point.q, self.model.nq
-        g = np.empty(n)
-        for k in range(n):
-            dq = np.zeros(n)
-            dq[k] = FD_STEP
-            a, b = self.angle(q + dq), self.angle(q - dq)
-            g[k] = np.arctan2(np.sin(a - b), np.cos(a - b)) / (2 * FD_STEP)
+        pts, jac = self._points(point.q, jacobians=True)
+        g = sum(gp @ Jp for gp, Jp in zip(swivel_gradient(*pts), jac))
         return np.vstack((g, -g))
 
     def admissible(self, point):
