@@ -10,7 +10,7 @@ import yaml
 import coal
 from loadopt_ros import robots, search
 from loadopt_ros.collision import Obstacle
-from loadopt_ros.constraints import ArmAngle
+from loadopt_ros.constraints import ArmAngle, Point
 from loadopt_ros.exceptions import InvalidTask
 from loadopt_ros.manifold import TaskManifold
 from loadopt_ros.result import Status
@@ -174,6 +174,13 @@ def test_arm_angle_matches_the_seed_example_definition_and_bounds_the_answer():
         assert np.degrees(aa.angle(q)) == pytest.approx(
             seed_example.swivel_deg(model, q), abs=1e-9
         )
+        g, h = aa.jacobian(Point(q, None, None))[0], 1e-6
+        for k in range(model.nq):
+            dq = np.zeros(model.nq)
+            dq[k] = h
+            a, b = aa.angle(q + dq), aa.angle(q - dq)
+            fd = np.arctan2(np.sin(a - b), np.cos(a - b)) / (2 * h)
+            assert g[k] == pytest.approx(fd, abs=1e-6 * max(1.0, abs(fd)))
     res = search.solve(model, t)
     assert res.success
     assert -1.2 - 1e-5 <= aa.angle(res.q) <= -0.6 + 1e-5
