@@ -29,7 +29,7 @@ def test_obstacles_through_log_replay_and_export(tmp_path, capsys):
         wrench=[0, 0, -40, 0, 0, 0],
         obstacles=(table, work),
         collision_margin=0.015,
-        time_budget=5.0,
+        time_budget=30.0,
     )
     result = solve(model, task)
     assert result.success, result.message

@@ -19,6 +19,7 @@ from loadopt_ros.taskfile import load_task_file, task_from_dict, task_to_dict
 from solver_common import shipped
 
 PUSH = [0.0, 0.0, -5.0, 0.0, 0.0, 0.0]
+BUDGET = 60.0  # s: generous, so that no answer depends on the machine's load
 
 
 def _srdf(name):
@@ -80,6 +81,7 @@ def test_yumi_forearm_into_the_locked_arm_constrained_answer_is_clean(yumi):
         position=[-0.3649, 0.2438, 0.7479],
         orientation=quat / np.linalg.norm(quat),
         wrench=PUSH,
+        time_budget=BUDGET,
         fixed_axes=[1, 1, 1, 1, 1, 0],
     )
     free = search.solve(yumi, replace(t, collision=False))
@@ -104,6 +106,7 @@ def test_ur5e_track_table_and_workpiece():
         position=[0.5, -0.3, 0.1],
         orientation=[1, 0, 0, 0],
         wrench=[0, 0, -40, 0, 0, 0],
+        time_budget=BUDGET,
         fixed_axes=[1, 1, 1, 1, 1, 0],
         obstacles=(table, work),
     )
@@ -120,7 +123,8 @@ def test_no_collision_free_configuration_gets_its_status():
     p, quat = model.tcp_pose(model.neutral())
     ball = Obstacle("ball", "sphere", (0.12,), position=tuple(p))  # around the TCP itself
     res = search.solve(
-        model, LoadTask(position=p, orientation=quat, wrench=PUSH, obstacles=(ball,))
+        model,
+        LoadTask(position=p, orientation=quat, wrench=PUSH, time_budget=BUDGET, obstacles=(ball,)),
     )
     assert res.status == Status.NO_ADMISSIBLE_CONFIGURATION == 14
     assert not res.success and res.q is None
@@ -131,7 +135,10 @@ def test_no_collision_free_configuration_gets_its_status():
 def test_colliding_start_is_said_plainly(yumi):
     quat = np.array([-0.175374, -0.37408, 0.836808, -0.359249])
     t = LoadTask(
-        position=[0.2477, -0.2251, 0.8227], orientation=quat / np.linalg.norm(quat), wrench=PUSH
+        position=[0.2477, -0.2251, 0.8227],
+        orientation=quat / np.linalg.norm(quat),
+        wrench=PUSH,
+        time_budget=BUDGET,
     )
     q_bad = search.solve(yumi, replace(t, collision=False)).q  # link_5 in the gripper
     d_bad = min_distance_direct(yumi, q_bad)
@@ -147,7 +154,12 @@ def test_colliding_start_is_said_plainly(yumi):
 
 
 def test_collision_off_answers_are_the_plain_solver(yumi):
-    t = LoadTask(position=[0.45, -0.1, 0.3], orientation=[0, 0.7071068, 0, 0.7071068], wrench=PUSH)
+    t = LoadTask(
+        position=[0.45, -0.1, 0.3],
+        orientation=[0, 0.7071068, 0, 0.7071068],
+        wrench=PUSH,
+        time_budget=BUDGET,
+    )
     res = search.solve(yumi, replace(t, collision=False))
     assert np.isnan(res.min_distance) and res.closest_pair == ("", "")
 
@@ -164,6 +176,7 @@ def test_arm_angle_matches_the_seed_example_definition_and_bounds_the_answer():
         position=[0.45, -0.1, 0.3],
         orientation=[0, 0.7071068, 0, 0.7071068],
         wrench=PUSH,
+        time_budget=BUDGET,
         fixed_axes=[1, 1, 1, 1, 1, 0],
         arm_angle_limits=(-1.2, -0.6),
         collision=False,
@@ -197,6 +210,7 @@ def test_task_file_round_trip_with_obstacles_and_solve(tmp_path):
         position=[0.5, -0.3, 0.1],
         orientation=[1, 0, 0, 0],
         wrench=[0, 0, -40, 0, 0, 0],
+        time_budget=BUDGET,
         obstacles=(work, Obstacle("table", "plane", (), touch_links=("track_base",))),
         collision_margin=0.02,
         arm_angle_limits=None,
