@@ -180,8 +180,11 @@ def suite(quick):
 
 
 def run_task(name, model, mask, task, ref_budget):
+    c0 = time.process_time()
     res = search.solve(model, task)
+    c1 = time.process_time()
     off = search.solve(model, replace(task, collision=False))
+    c2 = time.process_time()
     ref = search.solve(
         model,
         replace(task, time_budget=ref_budget),
@@ -193,6 +196,8 @@ def run_task(name, model, mask, task, ref_budget):
         "status": res.status.name,
         "time": res.solve_time_s,
         "time_off": off.solve_time_s,
+        "cpu": c1 - c0,
+        "cpu_off": c2 - c1,
         "cost": float(res.cost),
         "cost_off": float(off.cost),
         "ref_cost": float(ref.cost),
@@ -219,6 +224,7 @@ def summary(rows):
     clean = [r for r in ok if r["check_distance"] >= MARGIN - CHECK_TOL]
     within = [r for r in ok if r["gap_pct"] <= 0.5]
     ratio = [r["time"] / r["time_off"] for r in rows if r["time_off"] > 0]
+    cpu_ratio = [r["cpu"] / r["cpu_off"] for r in rows if r["cpu_off"] > 0]
     fixed = [r["time"] for r in rows if r["mask"] == "fixed"]
     off_coll = [r for r in rows if r.get("off_distance", 1) < 0]
     return {
@@ -227,8 +233,10 @@ def summary(rows):
         "collision_free_with_margin": len(clean),
         "within_0.5pct_of_reference": len(within),
         "median_time_ratio_vs_no_collision": statistics.median(ratio),
+        "median_cpu_ratio_vs_no_collision": statistics.median(cpu_ratio),
         "median_time_s": statistics.median(r["time"] for r in rows),
         "median_time_fixed_s": statistics.median(fixed),
+        "median_cpu_fixed_s": statistics.median(r["cpu"] for r in rows if r["mask"] == "fixed"),
         "median_time_fixed_off_s": statistics.median(
             r["time_off"] for r in rows if r["mask"] == "fixed"
         ),
@@ -258,7 +266,7 @@ def main(argv=None):
     ap.add_argument("--ref-budget", type=float, default=None, help="s per reference solve")
     args = ap.parse_args(argv)
     ref_budget = args.ref_budget or (2.0 if args.quick else 6.0)
-    t0 = time.time()
+    t0, load0 = time.time(), os.getloadavg()
     rows = []
     for name, model, mask, task in suite(args.quick):
         row = run_task(name, model, mask, task, ref_budget)
@@ -267,18 +275,20 @@ def main(argv=None):
             f"{name:10s} {mask:7s} {row['status']:28s} cost {row['cost']:.5g} ref "
             f"{row['ref_cost']:.5g} gap {row['gap_pct']:.2f} % "
             f"d {row.get('check_distance', 0):.4f}"
-            f" t {1000 * row['time']:.0f} ms (off {1000 * row['time_off']:.0f} ms)",
+            f" t {1000 * row['time']:.0f} ms (off {1000 * row['time_off']:.0f} ms)"
+            f" cpu {1000 * row['cpu']:.0f} ms (off {1000 * row['cpu_off']:.0f} ms)",
             flush=True,
         )
     out = {
         "machine": machine(),
+        "load_at_start": load0,
         "ref_budget_s": ref_budget,
         "summary": summary(rows),
         "wall_s": time.time() - t0,
         "rows": rows,
     }
     print(json.dumps(out["summary"], indent=1))
-    print(json.dumps(out["machine"]))
+    print(json.dumps(out["machine"]), "load average at the start:", load0)
     if not args.quick:
         with open(OUT, "w") as f:
             json.dump(out, f, indent=1)
