@@ -58,9 +58,7 @@ class LoggedSolve:
         """The task-file mapping (None when the request was rejected before a task existed).
 
         The node logs the task without its robot's URDF (the solve's ModelRecord holds it once);
-        here it is put back as ``robot.urdf_xml``, so the mapping is a complete task file. A task
-        logged without the ``collision`` key (before issue 14) gets ``collision: false``: it was
-        solved without collision checking, and replay and export must say what was solved."""
+        here it is put back as ``robot.urdf_xml``, so the mapping is a complete task file."""
         if not self.task_text.strip():
             return None
         task = load_text(self.task_text)
@@ -71,8 +69,6 @@ class LoggedSolve:
             and self.model_urdf
         ):
             task["robot"] = {"urdf_xml": self.model_urdf, **robot}
-        if isinstance(task, dict) and "collision" not in task:
-            task["collision"] = False  # logged before issue 14: solved without collision
         return task
 
 

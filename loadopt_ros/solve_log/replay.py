@@ -72,6 +72,12 @@ def _evaluation_cap_supported() -> bool:
     return "max_evaluations" in {f.name for f in dataclasses.fields(SearchSettings)}
 
 
+def as_solved(task: dict) -> dict:
+    """A logged task as it was solved: one logged before issue 14 (no ``collision`` key) was
+    solved without collision checking, so it replays and exports with ``collision: false``."""
+    return task if "collision" in task else {**task, "collision": False}
+
+
 def replay_solve(
     solve: LoggedSolve,
     tol: float = DEFAULT_TOL,
@@ -90,7 +96,7 @@ def replay_solve(
             f"no task logged (the request was answered {_status_name(solve.status)} "
             f"before a task existed)",
         )
-    model, task = task_from_dict(task_dict, base_dir)
+    model, task = task_from_dict(as_solved(task_dict), base_dir)
     hit_budget = int(solve.status) == int(Status.TIME_BUDGET_REACHED)
     settings = None
     if hit_budget and _evaluation_cap_supported() and solve.evaluations > 0:
@@ -209,7 +215,7 @@ def export(paths, out_dir, urdf_files: bool = False, out=None) -> int:
     written = 0
     urdfs = {}
     for solve in contents.solves:
-        task = solve.task
+        task = None if solve.task is None else as_solved(solve.task)
         name = (
             f"{_run_stem(solve.file)}_solve{solve.sequence_number:04d}"
             if solve.file
