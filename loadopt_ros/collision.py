@@ -722,5 +722,5 @@ def no_admissible_result(man, seeds, t_start):
         joint_names=list(man.model.joint_names),
     )
     res.min_distance, res.closest_pair = best.distance, (best.name_a, best.name_b)
-    res.solve_time_s = time.perf_counter() - t_start
+    res.solve_time = time.perf_counter() - t_start
     return res

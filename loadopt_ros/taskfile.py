@@ -4,10 +4,8 @@ Keys (exactly these; unknown keys are an error, so that a typo is not silently i
 
     robot:
       urdf: path/to/robot.urdf        # relative to the task file, or absolute; or `model: <shipped
-      name>`
-      urdf_xml: "<robot ...>"         # extra: the URDF inline (what task_to_dict writes by
-      default)
-      tcp_frame: tool0
+      name>` urdf_xml: "<robot ...>"         # extra: the URDF inline (what task_to_dict writes by
+      default) tcp_frame: tool0
       base_frame: base_link           # optional, default the URDF root
       locked_joints: {finger_joint1: 0.0}   # optional
       gravity: true                   # optional, default true
@@ -35,13 +33,13 @@ Keys (exactly these; unknown keys are an error, so that a typo is not silently i
 
 ``robot.srdf`` (a path, relative to the task file) or ``robot.srdf_xml`` (inline) gives the
 disabled collision pairs; with ``robot.model`` the shipped ``robots/<name>.srdf`` is the default.
+    max_alternatives: 0               # optional, 0..16: distinct other local optima to report
 
 Exactly one of ``robot.urdf``, ``robot.urdf_xml``, ``robot.model`` is given. With ``model`` the
 shipped model's frames, locked joints and default weights are the defaults; keys given in the file
 override them. Export choice: ``task_to_dict`` writes the URDF inline as ``robot.urdf_xml`` (one
 self-contained file, what a log export needs); ``dump_task_file(..., urdf_path=...)`` instead
-writes
-the URDF next to the task file and refers to it with a relative ``robot.urdf``.
+writes the URDF next to the task file and refers to it with a relative ``robot.urdf``.
 
 Every bad value raises ``InvalidTask`` or a ``ModelError`` subclass whose message names it.
 """
@@ -73,6 +71,7 @@ TOP_KEYS = (
     "collision_margin",
     "obstacles",
     "arm_angle_limits",
+    "max_alternatives",
 )
 ROBOT_KEYS = (
     "urdf",
@@ -263,6 +262,8 @@ def task_from_dict(d, base_dir=".") -> Tuple[RobotModel, LoadTask]:
         if key in d and d[key] is not None:
             kw[key] = _finite_number(d[key], key)
     objective = d.get("objective", "rms")
+    if d.get("max_alternatives") is not None:
+        kw["max_alternatives"] = d["max_alternatives"]  # LoadTask checks it (0..16)
     task = LoadTask(
         position=position,
         orientation=orientation,
@@ -332,6 +333,8 @@ def task_to_dict(model: RobotModel, task: LoadTask, urdf: str = None) -> dict:
         d["joint_weights"] = fl(task.joint_weights)
     if task.q_init is not None:
         d["q_init"] = fl(task.q_init)
+    if task.max_alternatives:
+        d["max_alternatives"] = int(task.max_alternatives)
     return d
 
 

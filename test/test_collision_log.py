@@ -51,7 +51,7 @@ def test_obstacles_through_log_replay_and_export(tmp_path, capsys):
     ), log.message
     log.close()
     assert cli.main(["replay", str(log.path)]) == 0
-    assert "1 match" in capsys.readouterr().out
+    assert "1 same answer" in capsys.readouterr().out
     assert cli.main(["export", str(log.path), str(tmp_path / "out")]) == 0
     (path,) = glob.glob(os.path.join(tmp_path, "out", "*.yaml"))
     with open(path) as f:
