@@ -16,6 +16,7 @@ from solver_common import random_q, shipped
 def _task(model, q, **kw):
     p, quat = model.tcp_pose(q)
     kw.setdefault("wrench", [0, 0, -5, 0, 0, 0])
+    kw.setdefault("collision", False)  # these tests are about the other constraints
     return LoadTask(position=p, orientation=quat, q_init=q, **kw)
 
 

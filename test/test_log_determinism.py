@@ -18,6 +18,7 @@ from loadopt_ros.result import Status
 from loadopt_ros.search import tiebreak
 from loadopt_ros.search.problem import wrapped_diff
 from loadopt_ros.solve_log import read_solve_log
+from loadopt_ros.solve_log.replay import as_solved
 from loadopt_ros.statics import joint_loads
 from loadopt_ros.taskfile import task_from_dict, task_to_dict
 
@@ -27,7 +28,7 @@ DATA = Path(__file__).resolve().parent / "data"
 def fixture_task(robot, index):
     """(model, task) of solve ``index`` (0-based) of the fixture log of ``robot``."""
     solve = read_solve_log(DATA / f"{robot}.mcap").solves[index]
-    return task_from_dict(solve.task)
+    return task_from_dict(as_solved(solve.task))  # logged before issue 14: collision off
 
 
 def test_evaluation_cap_stops_after_exactly_that_many():
