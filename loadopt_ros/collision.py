@@ -47,7 +47,8 @@ CUTOFF = 0.05  # m
 SLACK = 1e-5  # m: admissibility tolerance on d >= margin (the refinement's SLSQP accuracy)
 GJK_TOLERANCE = 1e-9  # m: coal's GJK/EPA tolerance for the exact distances
 SHAPES = ("box", "sphere", "cylinder", "plane")
-MAX_OBSTACLES = 256
+MAX_OBSTACLES = 256  # obstacles per task, and touch_links per obstacle
+MAX_SIZE = 1000.0  # m: bound on obstacle dimensions and positions (any DDS peer may send them)
 
 
 class Clearance(NamedTuple):
@@ -110,6 +111,8 @@ class Obstacle:
                 raise InvalidTask(
                     f"{where}: {self.shape} dimensions {list(dims)} must be {n} values > 0 (m)"
                 )
+        if max((abs(x) for x in dims), default=0.0) > MAX_SIZE:
+            raise InvalidTask(f"{where}: dimensions {list(dims)} exceed {MAX_SIZE:g} m")
         quat = _floats(f"{where} orientation", self.orientation, 4)
         norm = math.sqrt(sum(c * c for c in quat))
         if abs(norm - 1.0) > 1e-3:
@@ -120,7 +123,13 @@ class Obstacle:
         if not all(isinstance(x, str) for x in links):
             raise InvalidTask(f"{where}: touch_links {list(links)} must be link names")
         object.__setattr__(self, "dimensions", dims)
-        object.__setattr__(self, "position", _floats(f"{where} position", self.position, 3))
+        position = _floats(f"{where} position", self.position, 3)
+        if max(abs(x) for x in position) > MAX_SIZE or len(links) > MAX_OBSTACLES:
+            raise InvalidTask(
+                f"{where}: position {list(position)} beyond {MAX_SIZE:g} m or more than "
+                f"{MAX_OBSTACLES} touch_links"
+            )
+        object.__setattr__(self, "position", position)
         object.__setattr__(self, "orientation", tuple(c / norm for c in quat))
         object.__setattr__(self, "touch_links", links)
 

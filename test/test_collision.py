@@ -209,6 +209,8 @@ def test_bad_srdf_is_a_clear_error(srdf, match):
         (dict(shape="cone", dimensions=(1.0,)), "not one of"),
         (dict(shape="box", dimensions=(1, 1, float("nan"))), "finite"),
         (dict(shape="box", dimensions=(1, 1, 1), orientation=(0, 0, 0, 2)), "unit quaternion"),
+        (dict(shape="sphere", dimensions=(1e9,)), "exceed"),
+        (dict(shape="sphere", dimensions=(1.0,), position=(0, 0, 1e6)), "beyond"),
     ],
 )
 def test_degenerate_obstacle_is_a_clear_error(kw, match):
