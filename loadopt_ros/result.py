@@ -8,7 +8,7 @@ utilisation; ``force``: the negated force scale), times in s.
 
 from dataclasses import dataclass, field
 from enum import IntEnum
-from typing import List, NamedTuple, Optional
+from typing import List, NamedTuple, Optional, Tuple
 
 import numpy as np
 
@@ -21,6 +21,7 @@ class Status(IntEnum):
     UNREACHABLE = 10
     INVALID_INPUT = 11
     MODEL_ERROR = 12
+    NO_ADMISSIBLE_CONFIGURATION = 14
     INTERNAL_ERROR = 20
 
     @property
@@ -70,6 +71,12 @@ class SolveResult:
         None  # {"s": [...], "cost": [...], "q": [[...]]} along a traced curve
     )
     exceeds_limits: bool = False
+    # collision report (m; NaN and empty names when no collision constraint is active): the
+    # smallest signed distance at q and its pair (link, link | obstacle id), the same at the start
+    min_distance: float = float("nan")
+    closest_pair: Tuple[str, str] = ("", "")
+    start_min_distance: float = float("nan")
+    start_closest_pair: Tuple[str, str] = ("", "")
     # other distinct admissible local optima, best first (LoadTask.max_alternatives, default none)
     alternatives: List[Alternative] = field(default_factory=list)
 
@@ -109,6 +116,10 @@ class SolveResult:
             "pose_error": float(self.pose_error),
             "solve_time": float(self.solve_time),
             "evaluations": int(self.evaluations),
+            "min_distance": float(self.min_distance),
+            "closest_pair": list(self.closest_pair),
+            "start_min_distance": float(self.start_min_distance),
+            "start_closest_pair": list(self.start_closest_pair),
             "alternatives": [
                 {"q": _arr(a.q), "tau": _arr(a.tau), "cost": float(a.cost)}
                 for a in self.alternatives

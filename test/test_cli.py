@@ -60,6 +60,10 @@ def test_solve_json_and_table(tmp_path, capsys):
         "pose_error",
         "solve_time",
         "evaluations",
+        "min_distance",  # issue 14: the collision report
+        "closest_pair",
+        "start_min_distance",
+        "start_closest_pair",
         "alternatives",
     }
     assert out["success"] and out["cost"] <= out["initial_cost"]

@@ -5,15 +5,21 @@ the active ones for a task manifold. Adding a constraint: one file with a ``Cons
 (its ``from_task`` reads what it needs from the manifold's model and task) and one line here.
 """
 
+from .arm_angle import ArmAngle
 from .axis_tolerance import AxisTolerance
 from .base import TOLERANCE, Constraint, Point
 from .joint_margin import JointMargin
+from .obstacles import Obstacles
+from .self_collision import SelfCollision
 from .singularity import SingularityMargin, sigma_min
 
 REGISTRY = [
     JointMargin,
     AxisTolerance,
     SingularityMargin,
+    ArmAngle,
+    SelfCollision,
+    Obstacles,
 ]
 
 __all__ = [
@@ -25,6 +31,9 @@ __all__ = [
     "JointMargin",
     "AxisTolerance",
     "SingularityMargin",
+    "ArmAngle",
+    "SelfCollision",
+    "Obstacles",
     "sigma_min",
 ]
 

@@ -7,7 +7,7 @@ import time
 
 import numpy as np
 
-from .. import objectives
+from .. import collision, objectives
 from ..exceptions import InvalidTask
 from ..result import SolveResult, Status
 from ..task import LoadTask
@@ -111,6 +111,8 @@ class _Search:
         deadline = t_start + max(task.time_budget, cfg.min_budget)
         self.prob = Problem(model, task, deadline, cfg.max_evaluations)
         self.man = self.prob.man
+        if collision.active(self.man):
+            self.cfg = cfg = collision.search_settings(cfg)
         self.rng = np.random.default_rng(cfg.seed)
         n_all = max(cfg.n_seeds, cfg.n_seeds_multistart)
         seeds = self.rng.uniform(self.man.seed_lo, self.man.seed_hi, size=(n_all, self.prob.n))
@@ -123,10 +125,12 @@ class _Search:
 
 
 def _project_start(sr, q_start):
-    """(q0, ok, sols): the start projected by IK; if that fails, the admissible IK solution of the
-    seeds closest to the start (``sols``: the seeds' solutions, reused by the search)."""
+    """(q0, ok, sols, first): the start projected by IK; if that fails, the admissible IK solution
+    of the seeds closest to the start (``sols``: the seeds' solutions, reused by the search;
+    ``first``: the start's own projection, for the collision report)."""
     prob, man, cfg = sr.prob, sr.man, sr.cfg
-    q0, _, _, ok = man.project(q_start)
+    first = man.project(q_start)
+    q0, _, _, ok = first
     sols = []
     try:
         if not ok:
@@ -139,12 +143,26 @@ def _project_start(sr, q_start):
                     if oks:
                         sols.append(qs)
                         break
+            if not sols:
+                sols = _off_collision(sr)
             if sols:
                 q0 = min(sols, key=lambda x: np.linalg.norm(wrapped_diff(man, x, q_start)))
                 ok = True
     except BudgetExceeded:
         pass
-    return q0, ok, sols
+    return q0, ok, sols, first
+
+
+def _off_collision(sr, n_curves=4):
+    """Admissible points on the self-motions of IK solutions that hold the pose but collide
+    (a colliding start and colliding seeds: the branches' collision-free pieces); [] if none."""
+    out = []
+    for q in collision.pose_solutions(sr.man, sr.seeds)[:n_curves]:
+        tr = trace_self_motion(sr.prob, q, sr.cfg.trace_step, sr.cfg.max_trace_steps)
+        out += [tr.Q[i] for i in np.flatnonzero(tr.OK)]
+        if out:
+            break
+    return out
 
 
 def _unreachable_message(task, prob):
@@ -186,14 +204,12 @@ def _search_one_dimensional(sr, curves, sols):
     # found, for at most flip_rounds rounds while they find new branches
     subsets = flip_triples(sr.model) if cfg.flip_points else []
     n_random = cfg.n_seeds_1d if (subsets and cfg.n_seeds_1d) else cfg.n_seeds
-    trace_branches(prob, curves, sols + ik_solutions(prob, sr.seeds[:n_random]), cfg, consider)
+    trace_branches(prob, curves, sols + _branch_points(sr, sr.seeds[:n_random]), cfg, consider)
     done = 0
     for _ in range(cfg.flip_rounds if subsets else 0):
         k = len(curves)
         flips = flip_seeds(prob, curves[done:], cfg.flip_points, subsets)
-        trace_branches(
-            prob, curves, ik_solutions(prob, flips, max_iter=cfg.flip_iter), cfg, consider
-        )
+        trace_branches(prob, curves, _branch_points(sr, flips, cfg.flip_iter), cfg, consider)
         done = k
         if len(curves) == k:
             break
@@ -207,6 +223,18 @@ def _search_one_dimensional(sr, curves, sols):
     for _, qc in cands[: cfg.n_refine]:
         prob.check_time()
         sr.best.consider_optimum(*refine(prob, qc, cfg.slsqp_iter))
+
+
+def _branch_points(sr, seeds, max_iter=40, chunk=64):
+    """Trace start points from ``seeds``: the admissible IK solutions and, with collision on,
+    also those that only collide (their branches' collision-free pieces count)."""
+    if not collision.active(sr.man):
+        return ik_solutions(sr.prob, seeds, max_iter=max_iter)
+    out = []
+    for i in range(0, len(seeds), chunk):
+        sr.prob.check_time()
+        out += collision.pose_points(sr.man, sr.man.project_many(seeds[i : i + chunk], max_iter))
+    return out
 
 
 def _search_isolated(sr, sols):
@@ -328,13 +356,18 @@ def solve(
         raise InvalidTask(f"task must be a LoadTask, got {type(task).__name__}")
     sr = _Search(model, task, cfg, t_start)
     q_start = model.neutral() if task.q_init is None else model.check_q(task.q_init, "q_init")
-    q0, ok, sols = _project_start(sr, q_start)
+    q0, ok, sols, first = _project_start(sr, q_start)
     if not ok:
+        res = collision.no_admissible_result(sr.man, sr.seeds, t_start)
+        if res is not None:
+            return res
         msg = _unreachable_message(task, sr.prob)
         return finish(sr.prob, model, task, Status.UNREACHABLE, msg, None, None, np.nan, t_start)
     c0, _, _, _ = sr.prob.evaluate(q0)
     if all(t == "prismatic" for t in model.joint_types):
-        return _configuration_independent(sr, q0, c0, t_start)
+        res = _configuration_independent(sr, q0, c0, t_start)
+        collision.report(sr.man, res, first)
+        return res
     self_motion = _search(sr, q0, c0, sols)
     sr.prob.cap_armed = False
     best = sr.best
@@ -343,5 +376,6 @@ def solve(
     res.status, res.message = status_and_message(
         res.exceeds_limits, sr.prob.out_of_time, task.objective, res.cost, c0
     )
+    collision.report(sr.man, res, first)
     res.alternatives = alternatives(sr.prob, best.kept, res.q, task.max_alternatives)
     return res
