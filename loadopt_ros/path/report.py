@@ -7,7 +7,7 @@ steps in rad | m, times in s. Waypoint indices in the result are 0-based; messag
 
 Status codes: the numbers of ``result.Status`` where the meaning is the same (0, 1, 2, 10, 11, 20)
 plus ``CANCELLED`` (4: the cancel hook stopped the search, the best connected path found so far is
-returned, possibly a prefix) and ``NO_CONNECTION`` (14: a gap between two consecutive waypoints
+returned, possibly a prefix) and ``NO_CONNECTION`` (15: a gap between two consecutive waypoints
 that no edge within ``max_joint_step`` bridges).
 """
 
@@ -25,7 +25,7 @@ class PathStatus(IntEnum):
     CANCELLED = 4
     UNREACHABLE = 10
     INVALID_INPUT = 11
-    NO_CONNECTION = 14
+    NO_CONNECTION = 15  # 14 is result.Status.NO_ADMISSIBLE_CONFIGURATION
     INTERNAL_ERROR = 20
 
     @property
