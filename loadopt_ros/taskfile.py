@@ -197,7 +197,7 @@ def _srdf(r, base_dir, default):
     return path
 
 
-def _geometry_keys(d) -> dict:
+def geometry_keys(d) -> dict:
     """LoadTask keyword arguments of the keys collision, collision_margin, obstacles and
     arm_angle_limits (validated by LoadTask)."""
     from .collision import obstacle_from_dict
@@ -274,7 +274,7 @@ def task_from_dict(d, base_dir=".") -> Tuple[RobotModel, LoadTask]:
         objective=objective,
         q_init=q_init,
         **kw,
-        **_geometry_keys(d),
+        **geometry_keys(d),
     )
     task.validate(model.joint_names)
     return model, task

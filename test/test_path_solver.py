@@ -109,7 +109,9 @@ def test_per_pose_optima_jump_branches_but_the_path_never_exceeds_the_step(yumi)
 )
 def test_never_worse_than_following_the_start_branch(robot, seed, length):
     model = panda() if robot == "panda" else shipped(robot)
-    pt = line_path(model, seed, length=length, count=25)
+    # the baseline is a plain IK follower from a random start, which may be in self-collision:
+    # the comparison is made without the collision constraints (the test below has them)
+    pt = line_path(model, seed, length=length, count=25, collision=False)
     pt.validate(model)
     fol, complete = own_follower(model, pt)
     assert complete  # the comparison needs a feasible follower
@@ -125,7 +127,9 @@ def test_never_worse_than_following_the_start_branch(robot, seed, length):
 
 
 def test_max_objective_and_free_rotation(yumi):
-    pt = line_path(yumi, 1, count=15, path_objective="max", fixed_axes=[1, 1, 1, 1, 1, 0])
+    pt = line_path(
+        yumi, 1, count=15, path_objective="max", fixed_axes=[1, 1, 1, 1, 1, 0], collision=False
+    )
     pt.validate(yumi)
     res = solve_path(yumi, pt)
     assert res.success, res.message
@@ -268,3 +272,30 @@ def test_cancel_during_the_refinement_returns_the_whole_path(yumi):
     assert res.message.startswith("cancelled during the refinement")
     assert_holds_the_path(yumi, pt, res)
     assert res.path_cost <= res.dp_cost + 1e-12
+
+
+def test_a_path_with_collision_on_keeps_the_margin_to_the_body_and_an_obstacle():
+    """Collision constraints apply to every waypoint of a path (the same admissibility test):
+    every configuration keeps the margin to the robot's own links and to an obstacle put where
+    the elbow of the obstacle-free path was, checked by coal called directly on each pair."""
+    from loadopt_ros.collision import Obstacle
+    from test_collision_search import min_distance_direct
+
+    model = shipped("yumi_right")
+    q0 = np.array([-0.995, 0.066, -1.043, -1.556, 1.97, 0.244, 2.33])
+    p, quat = model.tcp_pose(q0)
+    wps = line_waypoints(p, p + np.array([-0.06, 0.0, -0.03]), 10, quat)
+    free = solve_path(model, PathTask(waypoints=wps, q_start=q0, wrench=[0, 0, -5.0, 0, 0, 0]))
+    assert free.success, free.message
+    for q in free.q:
+        assert min_distance_direct(model, q) >= 0.01 - 1e-5
+    elbow, _ = model.frame_pose(free.q[5], "yumi_link_4_r")
+    ball = Obstacle(id="ball", shape="sphere", dimensions=(0.04,), position=tuple(elbow))
+    pt = PathTask(waypoints=wps, q_start=q0, wrench=[0, 0, -5.0, 0, 0, 0], obstacles=(ball,))
+    pt.validate(model)
+    res = solve_path(model, pt)
+    assert res.success, res.message
+    assert_holds_the_path(model, pt, res)
+    for q in res.q:
+        assert min_distance_direct(model, q, (ball,)) >= 0.01 - 1e-5
+    assert min_distance_direct(model, free.q[5], (ball,)) < 0  # the obstacle-free path hits it

@@ -20,7 +20,7 @@ import pinocchio as pin
 
 from ..search import DEFAULT, flip_triples
 from ..search.problem import BudgetExceeded, Problem
-from ..search.seeding import flip_seeds, ik_solutions
+from ..search.seeding import branch_points, flip_seeds
 from ..search.tracing import trace_branches
 from .report import step_matrix
 
@@ -83,12 +83,14 @@ def trace_points(prob, known, cfg, step, rng, deadline):
         curves = []
         seeds = rng.uniform(sub.man.seed_lo, sub.man.seed_hi, size=(cfg.n_seeds, prob.n))
         try:
-            pts = ik_solutions(sub, known, max_iter=10) if len(known) else []
-            trace_branches(sub, curves, pts + ik_solutions(sub, seeds), search_cfg, _noop)
+            # with collision on, IK solutions that only collide start traces too (their
+            # collision-free pieces count), as in search.solve
+            pts = branch_points(sub, known, max_iter=10) if len(known) else []
+            trace_branches(sub, curves, pts + branch_points(sub, seeds), search_cfg, _noop)
             if subsets and curves:
                 flips = flip_seeds(sub, curves, cfg.flip_points, subsets)
                 trace_branches(
-                    sub, curves, ik_solutions(sub, flips, max_iter=6), search_cfg, _noop
+                    sub, curves, branch_points(sub, flips, max_iter=6), search_cfg, _noop
                 )
         except BudgetExceeded:
             pass

@@ -20,6 +20,10 @@ unknown keys are an error). docs/path.md documents every key::
     zeta1: 0.05                         # optional
     zeta2: 0.0                          # optional
     time_budget: 30.0                   # optional, seconds for the whole path
+    collision: true                     # optional, as in a task file (self-collision, obstacles)
+    collision_margin: 0.01              # optional, m
+    obstacles: [...]                    # optional, the cell, as in a task file
+    arm_angle_limits: [min, max]        # optional, rad
 
 Every bad value raises ``InvalidTask`` or a ``ModelError`` subclass whose message names its key.
 """
@@ -33,7 +37,7 @@ import yaml
 
 from ..exceptions import InvalidTask
 from ..model import RobotModel
-from ..taskfile import robot_from_dict, task_to_dict
+from ..taskfile import geometry_keys, robot_from_dict, task_to_dict
 from .spec import PathTask, Waypoint, line_waypoints
 
 TOP_KEYS = (
@@ -53,6 +57,10 @@ TOP_KEYS = (
     "zeta1",
     "zeta2",
     "time_budget",
+    "collision",
+    "collision_margin",
+    "obstacles",
+    "arm_angle_limits",
 )
 WAYPOINT_KEYS = ("position", "orientation", "fixed_axes", "axis_tolerance", "wrench")
 LINE_KEYS = ("from", "to", "count")
@@ -164,6 +172,7 @@ def _options(d):
             if not isinstance(v, list)
             else (_vector(v, "max_joint_step"))
         )
+    kw.update(geometry_keys(d))  # collision, collision_margin, obstacles, arm_angle_limits
     kw["q_start"] = _vector(d.get("q_start"), "q_start")
     kw["wrench"] = _vector(d.get("wrench"), "wrench", 6)
     return kw
@@ -226,6 +235,10 @@ def path_to_dict(model: RobotModel, pt: PathTask) -> dict:
     d.update(objective=pt.objective, path_objective=pt.path_objective)
     d.update(connect_start=bool(pt.connect_start), zeta1=float(pt.zeta1), zeta2=float(pt.zeta2))
     d["time_budget"] = float(pt.time_budget)
+    geometry = task_to_dict(model, pt.tasks[0])
+    for key in ("collision", "collision_margin", "obstacles", "arm_angle_limits"):
+        if key in geometry:
+            d[key] = geometry[key]
     if pt.joint_weights is not None:
         d["joint_weights"] = _floats(pt.joint_weights)
     if pt.q_start is not None:

@@ -16,7 +16,7 @@ joint.
 """
 
 from dataclasses import dataclass, field
-from typing import List, Optional, Sequence
+from typing import List, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -65,6 +65,12 @@ class PathTask:
     zeta1: float = 0.05
     zeta2: float = 0.0
     time_budget: float = 30.0  # s for the whole path
+    # geometry, as in LoadTask (task.py): self-collision and obstacles with a margin (m), the
+    # arm-angle bounds (rad); every waypoint's task gets them
+    collision: bool = True
+    collision_margin: float = 0.01
+    obstacles: tuple = ()
+    arm_angle_limits: Optional[Tuple[float, float]] = None
 
     def __post_init__(self):
         if not isinstance(self.waypoints, (list, tuple)) or not self.waypoints:
@@ -109,6 +115,10 @@ class PathTask:
                 zeta1=self.zeta1,
                 zeta2=self.zeta2,
                 time_budget=self.time_budget,
+                collision=self.collision,
+                collision_margin=self.collision_margin,
+                obstacles=self.obstacles,
+                arm_angle_limits=self.arm_angle_limits,
             )
         except InvalidTask as exc:
             raise InvalidTask(f"waypoints[{i}]: {exc}") from None

@@ -13,7 +13,7 @@ from ..result import SolveResult, Status
 from ..task import LoadTask
 from .problem import BudgetExceeded, Problem, null_space, wrapped_diff
 from .refine import refine
-from .seeding import flip_seeds, flip_triples, held_pose_minima, ik_solutions
+from .seeding import branch_points, flip_seeds, flip_triples, held_pose_minima, ik_solutions
 from .settings import DEFAULT, REFERENCE, SearchSettings
 from .tiebreak import Candidates, alternatives, choose
 from .tracing import curve_minima, trace_branches, trace_self_motion
@@ -204,12 +204,12 @@ def _search_one_dimensional(sr, curves, sols):
     # found, for at most flip_rounds rounds while they find new branches
     subsets = flip_triples(sr.model) if cfg.flip_points else []
     n_random = cfg.n_seeds_1d if (subsets and cfg.n_seeds_1d) else cfg.n_seeds
-    trace_branches(prob, curves, sols + _branch_points(sr, sr.seeds[:n_random]), cfg, consider)
+    trace_branches(prob, curves, sols + branch_points(sr.prob, sr.seeds[:n_random]), cfg, consider)
     done = 0
     for _ in range(cfg.flip_rounds if subsets else 0):
         k = len(curves)
         flips = flip_seeds(prob, curves[done:], cfg.flip_points, subsets)
-        trace_branches(prob, curves, _branch_points(sr, flips, cfg.flip_iter), cfg, consider)
+        trace_branches(prob, curves, branch_points(sr.prob, flips, cfg.flip_iter), cfg, consider)
         done = k
         if len(curves) == k:
             break
@@ -223,18 +223,6 @@ def _search_one_dimensional(sr, curves, sols):
     for _, qc in cands[: cfg.n_refine]:
         prob.check_time()
         sr.best.consider_optimum(*refine(prob, qc, cfg.slsqp_iter))
-
-
-def _branch_points(sr, seeds, max_iter=40, chunk=64):
-    """Trace start points from ``seeds``: the admissible IK solutions and, with collision on,
-    also those that only collide (their branches' collision-free pieces count)."""
-    if not collision.active(sr.man):
-        return ik_solutions(sr.prob, seeds, max_iter=max_iter)
-    out = []
-    for i in range(0, len(seeds), chunk):
-        sr.prob.check_time()
-        out += collision.pose_points(sr.man, sr.man.project_many(seeds[i : i + chunk], max_iter))
-    return out
 
 
 def _search_isolated(sr, sols):

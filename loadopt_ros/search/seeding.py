@@ -14,6 +14,22 @@ from .problem import null_space
 from .tracing import curve_minima, trace_branches
 
 
+def branch_points(prob, seeds, max_iter=40, chunk=64):
+    """Trace start points from ``seeds``: the admissible IK solutions and, with a collision
+    constraint active, also those that only collide (their branches' collision-free pieces are
+    admissible; the trace marks them)."""
+    from .. import collision
+
+    man = prob.man
+    if not collision.active(man):
+        return ik_solutions(prob, seeds, max_iter=max_iter)
+    out = []
+    for i in range(0, len(seeds), chunk):
+        prob.check_time()
+        out += collision.pose_points(man, man.project_many(seeds[i : i + chunk], max_iter))
+    return out
+
+
 def ik_solutions(prob, seeds, chunk=64, max_iter=40):
     """The admissible IK solutions (TaskManifold.project_many) of ``seeds``, in seed order."""
     out = []
