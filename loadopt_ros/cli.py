@@ -81,6 +81,9 @@ from .replay import add_export_parser, add_replay_parser  # noqa: E402  (solve l
 
 _VERBS = [_add_solve, add_replay_parser, add_export_parser]
 
+from .study.cli import add_parser as add_study_parser  # noqa: E402  (loadopt study, issue 12)
+_VERBS.append(add_study_parser)
+
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="loadopt", description="load-minimising robot configurations")

@@ -1,0 +1,203 @@
+"""Pictures of a study output: heatmaps over the swept plane and a bar chart of placements.
+
+``plot_study(OUT.parquet, DIR)`` writes PNG files:
+
+- ``map_<tool>_<placement>.png``: one panel per combination of the other sweeps (objective,
+  mask, wrench, orientation, box layer). Colour: for objective ``force`` the force capability
+  s |F| (N, the largest push along the wrench direction within every effort limit); otherwise the
+  maximum joint utilisation max_i |tau_i| / tau_max_i (%). Grey: no configuration (unreachable or
+  error). The feasible region (status SUCCESS and utilisation <= ``limit``) is outlined in black.
+  Positions on a plane or box are drawn over the grid axes (u, v in m); a list of points as
+  coloured dots over x, y (m).
+- ``placements.png``: per tool, the share of feasible tasks (%) and the median utilisation of
+  the feasible ones (%), one bar per placement.
+"""
+
+import os
+import re
+from typing import Dict, List
+
+import numpy as np
+
+from ..exceptions import LoadoptError
+
+
+class PlotError(LoadoptError):
+    """The file is not a study output (or has nothing to draw); the message names it."""
+
+
+PANEL_KEYS = ("objective", "fixed_axes", "fx", "fy", "fz", "mx", "my", "mz", "qx", "qy", "qz",
+              "qw", "layer")
+MAX_PANELS = 12
+
+
+def _read(path: str) -> Dict[str, list]:
+    import pyarrow.parquet as pq
+    from .table import read_metadata
+    if not os.path.isfile(path):
+        raise PlotError(f"{path} does not exist")
+    try:
+        table = pq.read_table(path)
+    except Exception as exc:  # noqa: BLE001  (pyarrow raises several kinds for a bad file)
+        raise PlotError(f"{path} is not a Parquet file: {exc}") from None
+    if not read_metadata(table) or table.num_rows == 0:
+        raise PlotError(f"{path} is not the output of `loadopt study` (or has no rows)")
+    return table.to_pydict()
+
+
+def _safe(name: str) -> str:
+    return re.sub(r"[^A-Za-z0-9_.-]+", "_", name)
+
+
+def _metric(d, idx):
+    """(values, label) of the rows ``idx``: force capability (N) or max utilisation (%)."""
+    if d["objective"][idx[0]] == "force":
+        fnorm = np.array([np.linalg.norm([d[k][i] for k in ("fx", "fy", "fz")]) for i in idx])
+        return np.array([d["force_scale"][i] for i in idx]) * fnorm, "force capability s|F| (N)"
+    return 100.0 * np.array([d["max_utilization"][i] for i in idx]), "max joint utilisation (%)"
+
+
+def _feasible(d, idx, limit) -> np.ndarray:
+    return np.array([d["status"][i] == "SUCCESS" and d["max_utilization"][i] <= limit
+                     for i in idx])
+
+
+def _panel_title(d, i) -> str:
+    f = [d[k][i] for k in ("fx", "fy", "fz")]
+    return (f"{d['objective'][i]}, axes {d['fixed_axes'][i]}, F [{f[0]:.3g} {f[1]:.3g} {f[2]:.3g}] N"
+            + (f", layer {d['layer'][i]}" if d["layer"][i] else ""))
+
+
+def _cell_edges(uu, vv, ok) -> list:
+    """Line segments around the feasible cells (each cell edge with an infeasible neighbour)."""
+    hu = np.diff(uu).min() / 2 if uu.size > 1 else 0.5
+    hv = np.diff(vv).min() / 2 if vv.size > 1 else 0.5
+    nv, nu = ok.shape
+    segs = []
+    for j in range(nv):
+        for i in range(nu):
+            if not ok[j, i]:
+                continue
+            u0, u1, v0, v1 = uu[i] - hu, uu[i] + hu, vv[j] - hv, vv[j] + hv
+            if i == 0 or not ok[j, i - 1]:
+                segs.append([(u0, v0), (u0, v1)])
+            if i == nu - 1 or not ok[j, i + 1]:
+                segs.append([(u1, v0), (u1, v1)])
+            if j == 0 or not ok[j - 1, i]:
+                segs.append([(u0, v0), (u1, v0)])
+            if j == nv - 1 or not ok[j + 1, i]:
+                segs.append([(u0, v1), (u1, v1)])
+    return segs
+
+
+def _draw_grid(ax, d, idx, values, feasible):
+    from matplotlib.collections import LineCollection
+    gi = np.array([d["grid_i"][i] for i in idx])
+    gj = np.array([d["grid_j"][i] for i in idx])
+    nu, nv = gi.max() + 1, gj.max() + 1
+    z = np.full((nv, nu), np.nan)
+    ok = np.zeros((nv, nu), dtype=bool)
+    uu, vv = np.zeros(nu), np.zeros(nv)
+    for k, i in enumerate(idx):
+        z[gj[k], gi[k]] = values[k]
+        ok[gj[k], gi[k]] = bool(feasible[k])
+        uu[gi[k]], vv[gj[k]] = d["u"][i], d["v"][i]
+    ax.set_facecolor("0.82")
+    mesh = ax.pcolormesh(uu, vv, np.ma.masked_invalid(z), shading="nearest", cmap="viridis")
+    ax.add_collection(LineCollection(_cell_edges(uu, vv, ok), colors="k", linewidths=1.8))
+    ax.set_xlabel("u (m)")
+    ax.set_ylabel("v (m)")
+    return mesh
+
+
+def _draw_points(ax, d, idx, values, feasible):
+    x = np.array([d["x"][i] for i in idx])
+    y = np.array([d["y"][i] for i in idx])
+    ax.scatter(x[~np.isfinite(values)], y[~np.isfinite(values)], c="0.8", s=20)
+    fin = np.isfinite(values)
+    sc = ax.scatter(x[fin], y[fin], c=values[fin], cmap="viridis", s=30,
+                    edgecolors=np.where(feasible[fin], "k", "none"))
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    return sc
+
+
+def _panels(d, idx) -> List[List[int]]:
+    groups: Dict[tuple, List[int]] = {}
+    for i in idx:
+        groups.setdefault(tuple(d[k][i] for k in PANEL_KEYS), []).append(i)
+    return list(groups.values())[:MAX_PANELS]
+
+
+def _map_figure(d, idx, title, limit, path):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    panels = _panels(d, idx)
+    cols = min(3, len(panels))
+    rows = (len(panels) + cols - 1) // cols
+    fig, axes = plt.subplots(rows, cols, figsize=(5.4 * cols, 4.8 * rows), squeeze=False)
+    grid = d["grid_i"][idx[0]] >= 0
+    for ax, p in zip(axes.ravel(), panels):
+        values, label = _metric(d, p)
+        feas = _feasible(d, p, limit)
+        draw = _draw_grid if grid else _draw_points
+        art = draw(ax, d, p, values, feas)
+        fig.colorbar(art, ax=ax, label=label)
+        ax.set_title(_panel_title(d, p[0]) + f"\nfeasible {feas.sum()}/{len(p)}", fontsize=9)
+        ax.set_aspect("equal", adjustable="box")
+    for ax in axes.ravel()[len(panels):]:
+        ax.set_visible(False)
+    fig.suptitle(title + f"  (outline: SUCCESS and utilisation <= {100 * limit:.0f} %; grey: "
+                 f"no configuration)", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def _bars(d, limit, path):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    tools = list(dict.fromkeys(d["tool"]))
+    places = list(dict.fromkeys(d["placement"]))
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(max(8, 1.2 * len(places) * len(tools) + 4), 4.2))
+    width = 0.8 / len(tools)
+    x = np.arange(len(places))
+    for k, tool in enumerate(tools):
+        share, med = [], []
+        for pl in places:
+            idx = [i for i in range(len(d["task"])) if d["tool"][i] == tool and d["placement"][i] == pl]
+            feas = _feasible(d, idx, limit) if idx else np.zeros(0, bool)
+            share.append(100.0 * feas.mean() if idx else 0.0)
+            u = [100 * d["max_utilization"][i] for i, f in zip(idx, feas) if f]
+            med.append(float(np.median(u)) if u else np.nan)
+        a1.bar(x + k * width, share, width, label=tool)
+        a2.bar(x + k * width, med, width, label=tool)
+    for ax, label in ((a1, f"feasible tasks (%, utilisation <= {100 * limit:.0f} %)"),
+                      (a2, "median max utilisation of feasible tasks (%)")):
+        ax.set_xticks(x + width * (len(tools) - 1) / 2, places, rotation=30, ha="right")
+        ax.set_ylabel(label, fontsize=9)
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def plot_study(path: str, outdir: str, limit: float = 1.0) -> List[str]:
+    """Write the PNG files of a study output into ``outdir``; their paths."""
+    if not (limit > 0):
+        raise PlotError(f"--limit is {limit}: must be > 0 (a utilisation, 1.0 = 100 %)")
+    d = _read(path)
+    os.makedirs(outdir, exist_ok=True)
+    out = []
+    keys = list(dict.fromkeys(zip(d["tool"], d["placement"])))
+    for tool, place in keys:
+        idx = [i for i in range(len(d["task"])) if d["tool"][i] == tool and d["placement"][i] == place]
+        p = os.path.join(outdir, f"map_{_safe(tool)}_{_safe(place)}.png")
+        _map_figure(d, idx, f"{tool} at {place}", limit, p)
+        out.append(p)
+    p = os.path.join(outdir, "placements.png")
+    _bars(d, limit, p)
+    out.append(p)
+    return out
