@@ -66,6 +66,9 @@ class Journal:
                                  f"file changed; use --overwrite to start again")
         seen = set()
         for name in sorted(os.listdir(self.parts)):
+            if name.endswith(".tmp"):       # a part being written when the driver died
+                os.remove(os.path.join(self.parts, name))
+                continue
             if name.startswith("part-") and name.endswith(".parquet"):
                 self._seq = max(self._seq, int(name[5:-8]) + 1)
                 for r in table_to_rows(pq.read_table(os.path.join(self.parts, name))):
