@@ -122,6 +122,18 @@ def _draw_points(ax, d, idx, values, feasible):
     return sc
 
 
+def _even_out(art, values) -> None:
+    """A colour range of at least 1 % of the value (or 1e-3): a constant map stays one colour
+    instead of showing rounding noise."""
+    fin = values[np.isfinite(values)]
+    if fin.size:
+        lo, hi = float(fin.min()), float(fin.max())
+        span = max(0.01 * max(abs(lo), abs(hi)), 1e-3)
+        if hi - lo < span:
+            mid = 0.5 * (lo + hi)
+            art.set_clim(mid - span / 2, mid + span / 2)
+
+
 def _panels(d, idx) -> List[List[int]]:
     groups: Dict[tuple, List[int]] = {}
     for i in idx:
@@ -143,7 +155,9 @@ def _map_figure(d, idx, title, limit, path):
         feas = _feasible(d, p, limit)
         draw = _draw_grid if grid else _draw_points
         art = draw(ax, d, p, values, feas)
-        fig.colorbar(art, ax=ax, label=label)
+        _even_out(art, values)
+        cbar = fig.colorbar(art, ax=ax, label=label)
+        cbar.formatter.set_useOffset(False)
         ax.set_title(_panel_title(d, p[0]) + f"\nfeasible {feas.sum()}/{len(p)}", fontsize=9)
         ax.set_aspect("equal", adjustable="box")
     for ax in axes.ravel()[len(panels):]:
