@@ -85,8 +85,8 @@ def start_ray(settings: RunSettings, n_cpus: int) -> bool:
     if settings.address:
         ray.init(address=settings.address, **common)
     else:
-        ray.init(num_cpus=n_cpus, _node_ip_address=LOOPBACK, include_dashboard=False,
-                 object_store_memory=settings.object_store_mb * 1024 * 1024,
+        ray.init(address="local", num_cpus=n_cpus, _node_ip_address=LOOPBACK,
+                 include_dashboard=False, object_store_memory=settings.object_store_mb * 1024 * 1024,
                  _temp_dir=settings.temp_dir, **common)
     return True
 

@@ -1,0 +1,273 @@
+"""Study throughput: a 2,000-task study with 1 and 2 Ray workers against a plain in-process loop,
+and the same study path against a two-node Ray cluster on this machine.
+
+    source env.sh && python -m bench.study_bench [--tasks 2000] [--cluster-tasks 400] [--quick]
+
+The study is examples/yumi_plate_study.yaml reduced to one placement, with a finer plate
+(tasks = positions x 2 wrenches x 2 objectives). Measured:
+
+- ``loop``: every task built and solved by ``search.solve`` in this process, one after the other,
+  single-threaded BLAS (what each Ray worker uses; solving.single_threaded);
+- ``ray 1`` / ``ray 2``: ``run_study`` with 1 / 2 worker actors on a local Ray (2 CPUs, started
+  before and not timed; its start time is printed). The time includes creating the actors,
+  sending the chunks, writing every part file and the final Parquet file;
+- ``cluster``: a head node (``ray start --head``) and a second node (``ray start --address``),
+  1 CPU each, and ``run_study(address=...)`` with 2 workers (one per node). Ray refuses a second
+  node with the loopback-only switch of the local Ray (RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER=0), and
+  with any other node IP its gRPC servers listen on every interface; so this phase runs in a
+  private network namespace that has nothing but loopback (``unshare --net``, root), where the
+  node IP is 127.0.0.1. Every listening socket of both nodes is listed and checked.
+
+Scaling efficiency = rate(2) / (2 rate(1)); overhead = 1 - rate(ray 1) / rate(loop). Results:
+bench/study_bench.json; docs/benchmarks.md section "Studies" quotes them with the machine.
+"""
+
+import argparse
+import json
+import os
+import platform
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+REPO = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(REPO / "test"))
+
+
+def bench_study(n_tasks: int):
+    """The example study with one placement and a plate of n_tasks / 4 points."""
+    from loadopt_ros.study import study_from_dict
+    d = yaml.safe_load((REPO / "examples" / "yumi_plate_study.yaml").read_text())
+    n_pos = max(1, n_tasks // 4)
+    nv = max(1, int(round(np.sqrt(n_pos * 0.8))))
+    nu = max(1, n_pos // nv)
+    d["sweep"]["positions"]["plane"].update(nu=nu, nv=nv)
+    d["sweep"]["placements"] = [d["sweep"]["placements"][0]]
+    return study_from_dict(d, str(REPO / "examples"))
+
+
+def machine() -> dict:
+    model = ""
+    try:
+        out = subprocess.run(["lscpu"], capture_output=True, text=True).stdout
+        model = next((ln.split(":", 1)[1].strip() for ln in out.splitlines()
+                      if ln.startswith("Model name")), "")
+    except OSError:
+        pass
+    return {"cpu": model, "nproc": os.cpu_count(), "python": platform.python_version()}
+
+
+def load() -> list:
+    return [round(x, 2) for x in os.getloadavg()]
+
+
+def time_loop(study) -> dict:
+    """The plain in-process loop: build each task, solve it."""
+    from loadopt_ros.search import solve
+    from loadopt_ros.study.solving import ModelCache, build_task, single_threaded
+    cache = ModelCache([t.task_dict for t in study.tools], study.base_dir)
+    specs = study.specs()
+    la = load()
+    t0 = time.perf_counter()
+    with single_threaded():
+        for s in specs:
+            model, task = build_task(cache, s)
+            solve(model, task)
+    wall = time.perf_counter() - t0
+    return {"mode": "loop", "workers": 0, "tasks": len(specs), "wall_s": wall,
+            "rate": len(specs) / wall, "load_before": la, "load_after": load()}
+
+
+def time_ray(study, workers: int, out: str, address=None) -> dict:
+    from loadopt_ros.study import RunSettings, run_study
+    la = load()
+    t0 = time.perf_counter()
+    rep = run_study(study, out, RunSettings(workers=workers, address=address, progress=False),
+                    overwrite=True)
+    wall = time.perf_counter() - t0
+    return {"mode": "cluster" if address else f"ray {workers}", "workers": workers,
+            "tasks": study.n_tasks, "wall_s": wall, "rate": study.n_tasks / wall,
+            "load_before": la, "load_after": load(), "counts": rep.summary.counts}
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+class TwoNodeCluster:
+    """``ray start --head`` and ``ray start --address`` (1 CPU each, 127.0.0.1, no dashboard),
+    each with ``--block`` in its own session; stopped by SIGTERM to those two processes, then
+    SIGKILL to their process groups (nothing else on the machine is touched)."""
+
+    def __init__(self, logdir: str):
+        self.logdir = logdir
+        self.port = _free_port()
+        self.address = f"127.0.0.1:{self.port}"
+        self.procs = []
+
+    def _start(self, args, name):
+        env = dict(os.environ, RAY_USAGE_STATS_ENABLED="0")
+        env.pop("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER", None)
+        log = open(os.path.join(self.logdir, f"{name}.log"), "w")
+        cmd = ["ray", "start", "--block", "--node-ip-address=127.0.0.1", "--num-cpus=1",
+               "--object-store-memory=200000000", "--disable-usage-stats",
+               f"--dashboard-agent-listen-port={_free_port()}"] + args
+        self.procs.append(subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=env,
+                                           start_new_session=True))
+
+    def _wait_nodes(self, n, timeout=90.0):
+        import ray
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if sum(1 for nd in ray.nodes() if nd["Alive"]) >= n:
+                return
+            time.sleep(0.5)
+        raise RuntimeError(f"the cluster at {self.address} did not get {n} nodes")
+
+    def __enter__(self):
+        import ray
+        self._start(["--head", f"--port={self.port}", "--include-dashboard=false"], "head")
+        deadline = time.monotonic() + 60
+        while True:
+            try:
+                socket.create_connection(("127.0.0.1", self.port), 1).close()
+                break
+            except OSError:
+                if time.monotonic() > deadline or self.procs[0].poll() is not None:
+                    raise RuntimeError(f"ray head did not start (log {self.logdir}/head.log)")
+                time.sleep(0.3)
+        self._start([f"--address={self.address}"], "worker")
+        ray.init(address=self.address, log_to_driver=False, configure_logging=False)
+        self._wait_nodes(2)
+        return self
+
+    def listening(self) -> list:
+        from study_net import descendants, listening
+        pids = set()
+        for p in self.procs:
+            pids |= descendants(p.pid)
+        return listening(pids)
+
+    def __exit__(self, *exc):
+        import ray
+        ray.shutdown()
+        for p in reversed(self.procs):
+            p.send_signal(signal.SIGTERM)
+            try:
+                p.wait(30)
+            except subprocess.TimeoutExpired:
+                pass
+            try:
+                os.killpg(p.pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+
+
+def _same_file(a: str, b: str) -> bool:
+    return Path(a).read_bytes() == Path(b).read_bytes()
+
+
+def run_cluster(study, tmp: str, reference: str) -> dict:
+    import ray
+    from study_net import is_loopback
+    with TwoNodeCluster(tmp) as c:
+        nodes = [nd for nd in ray.nodes() if nd["Alive"]]
+        cpus = [nd["Resources"].get("CPU", 0) for nd in nodes]
+        addrs = c.listening()
+        res = time_ray(study, 2, os.path.join(tmp, "cluster.parquet"), address=c.address)
+    res.update({"nodes": len(nodes), "cpus_per_node": cpus, "listening": sorted(addrs),
+                "all_loopback": bool(addrs) and all(is_loopback(a) for a in addrs),
+                "equals_local_ray_2": _same_file(os.path.join(tmp, "cluster.parquet"),
+                                                 reference)})
+    return res
+
+
+def run_cluster_in_netns(n_tasks: int, tmp: str, reference: str) -> dict:
+    """``run_cluster`` in a child process inside a new network namespace (only loopback)."""
+    part = os.path.join(tmp, "cluster.json")
+    inner = (f"ip link set lo up && exec {sys.executable} -m bench.study_bench --tasks {n_tasks} "
+             f"--cluster-phase {tmp} --reference {reference}")
+    r = subprocess.run(["unshare", "--net", "--", "bash", "-c", inner], cwd=str(REPO))
+    if r.returncode != 0 or not os.path.exists(part):
+        raise RuntimeError(f"the cluster phase failed (exit {r.returncode}; logs in {tmp})")
+    with open(part) as f:
+        return json.load(f)
+
+
+def run_local(study, tmp: str) -> list:
+    import ray
+    from loadopt_ros.study.runner import LOOPBACK, ray_environment
+    out = [time_loop(study)]
+    ray_environment(None)
+    t0 = time.perf_counter()
+    ray.init(address="local", num_cpus=2, _node_ip_address=LOOPBACK,
+             include_dashboard=False, object_store_memory=200 * 1024 * 1024, log_to_driver=False, configure_logging=False)
+    start = time.perf_counter() - t0
+    try:
+        for w in (1, 2):
+            out.append(time_ray(study, w, os.path.join(tmp, f"ray{w}.parquet")))
+    finally:
+        ray.shutdown()
+    out[1]["ray_start_s"] = start
+    out[2]["equals_ray_1"] = _same_file(os.path.join(tmp, "ray1.parquet"),
+                                        os.path.join(tmp, "ray2.parquet"))
+    return out
+
+
+def report(results: list) -> dict:
+    rate = {r["mode"]: r["rate"] for r in results}
+    figures = {"scaling_efficiency": rate["ray 2"] / (2 * rate["ray 1"]),
+               "overhead_1_worker": 1 - rate["ray 1"] / rate["loop"],
+               "speedup_2_vs_loop": rate["ray 2"] / rate["loop"]}
+    for r in results:
+        print(f"{r['mode']:<8} {r['tasks']:>5} tasks  {r['wall_s']:7.1f} s  {r['rate']:6.1f} tasks/s"
+              f"  load {r['load_before']} -> {r['load_after']}")
+    print(", ".join(f"{k} {100 * v:.1f} %" if k != "speedup_2_vs_loop" else f"{k} {v:.2f}x"
+                    for k, v in figures.items()))
+    return figures
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--tasks", type=int, default=2000)
+    ap.add_argument("--no-cluster", action="store_true")
+    ap.add_argument("--quick", action="store_true", help="200 tasks, for a smoke run")
+    ap.add_argument("--json", default=str(REPO / "bench" / "study_bench.json"))
+    ap.add_argument("--cluster-phase", metavar="TMP", help=argparse.SUPPRESS)
+    ap.add_argument("--reference", help=argparse.SUPPRESS)
+    args = ap.parse_args(argv)
+    n_tasks = 200 if args.quick else args.tasks
+    study = bench_study(n_tasks)
+    if args.cluster_phase:                       # the child in its own network namespace
+        res = run_cluster(study, args.cluster_phase, args.reference)
+        with open(os.path.join(args.cluster_phase, "cluster.json"), "w") as f:
+            json.dump(res, f)
+        return 0
+    print(f"study {study.name}: {study.n_tasks} tasks; machine {machine()}; load {load()}")
+    with tempfile.TemporaryDirectory(prefix="sb-") as tmp:
+        results = run_local(study, tmp)
+        if not args.no_cluster:
+            results.append(run_cluster_in_netns(n_tasks, tmp, os.path.join(tmp, "ray2.parquet")))
+    figures = report(results)
+    if not args.no_cluster:
+        c = results[-1]
+        print(f"cluster: {c['nodes']} nodes, CPUs {c['cpus_per_node']}, listening "
+              f"{c['listening']}, all loopback {c['all_loopback']}, file equals local ray 2: "
+              f"{c['equals_local_ray_2']}")
+    with open(args.json, "w") as f:
+        json.dump({"machine": machine(), "results": results, "figures": figures}, f, indent=1)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
