@@ -95,7 +95,8 @@ def time_ray(study, workers: int, out: str, address=None) -> dict:
     wall = time.perf_counter() - t0
     return {"mode": "cluster" if address else f"ray {workers}", "workers": workers,
             "tasks": study.n_tasks, "wall_s": wall, "rate": study.n_tasks / wall,
-            "load_before": la, "load_after": load(), "counts": rep.summary.counts}
+            "first_rows_s": rep.first_rows_s, "load_before": la, "load_after": load(),
+            "counts": rep.summary.counts}
 
 
 def _free_port() -> int:
@@ -204,36 +205,57 @@ def run_cluster_in_netns(n_tasks: int, tmp: str, reference: str) -> dict:
         return json.load(f)
 
 
-def run_local(study, tmp: str) -> list:
+def run_local(study, tmp: str, rounds: int) -> list:
+    """``rounds`` rounds of loop, ray 1, ray 2 (interleaved, so that they see the same load of
+    a shared machine), on one local Ray (2 CPUs) started first."""
     import ray
     from loadopt_ros.study.runner import LOOPBACK, ray_environment
-    out = [time_loop(study)]
     ray_environment(None)
     t0 = time.perf_counter()
-    ray.init(address="local", num_cpus=2, _node_ip_address=LOOPBACK,
-             include_dashboard=False, object_store_memory=200 * 1024 * 1024, log_to_driver=False, configure_logging=False)
+    ray.init(address="local", num_cpus=2, _node_ip_address=LOOPBACK, include_dashboard=False,
+             object_store_memory=200 * 1024 * 1024, log_to_driver=False,
+             configure_logging=False)
     start = time.perf_counter() - t0
+    out = []
     try:
-        for w in (1, 2):
-            out.append(time_ray(study, w, os.path.join(tmp, f"ray{w}.parquet")))
+        for k in range(rounds):
+            out.append(dict(time_loop(study), round=k))
+            for w in (1, 2):
+                out.append(dict(time_ray(study, w, os.path.join(tmp, f"ray{w}.parquet")),
+                                round=k, ray_start_s=start))
+            out[-1]["equals_ray_1"] = _same_file(os.path.join(tmp, "ray1.parquet"),
+                                                 os.path.join(tmp, "ray2.parquet"))
     finally:
         ray.shutdown()
-    out[1]["ray_start_s"] = start
-    out[2]["equals_ray_1"] = _same_file(os.path.join(tmp, "ray1.parquet"),
-                                        os.path.join(tmp, "ray2.parquet"))
     return out
 
 
+def _figures(rate: dict) -> dict:
+    return {"scaling_efficiency": rate["ray 2"] / (2 * rate["ray 1"]),
+            "overhead_1_worker": 1 - rate["ray 1"] / rate["loop"],
+            "speedup_2_vs_loop": rate["ray 2"] / rate["loop"]}
+
+
 def report(results: list) -> dict:
-    rate = {r["mode"]: r["rate"] for r in results}
-    figures = {"scaling_efficiency": rate["ray 2"] / (2 * rate["ray 1"]),
-               "overhead_1_worker": 1 - rate["ray 1"] / rate["loop"],
-               "speedup_2_vs_loop": rate["ray 2"] / rate["loop"]}
+    """Per round and over the best rate of each mode (the least disturbed run)."""
     for r in results:
-        print(f"{r['mode']:<8} {r['tasks']:>5} tasks  {r['wall_s']:7.1f} s  {r['rate']:6.1f} tasks/s"
-              f"  load {r['load_before']} -> {r['load_after']}")
-    print(", ".join(f"{k} {100 * v:.1f} %" if k != "speedup_2_vs_loop" else f"{k} {v:.2f}x"
-                    for k, v in figures.items()))
+        extra = f"  first chunk after {r['first_rows_s']:.1f} s" if "first_rows_s" in r else ""
+        print(f"{r['mode']:<8} round {r.get('round', '-')}  {r['tasks']:>5} tasks "
+              f"{r['wall_s']:7.1f} s {r['rate']:6.1f} tasks/s  load {r['load_before']} -> "
+              f"{r['load_after']}{extra}")
+    figures = {}
+    for k in sorted({r["round"] for r in results if "round" in r}):
+        figures[f"round {k}"] = _figures({r["mode"]: r["rate"] for r in results
+                                          if r.get("round") == k})
+    best = {}
+    for r in results:
+        if "round" in r:
+            best[r["mode"]] = max(best.get(r["mode"], 0.0), r["rate"])
+    figures["best rates"] = _figures(best)
+    for name, f in figures.items():
+        print(f"{name}: scaling efficiency {100 * f['scaling_efficiency']:.1f} %, overhead of "
+              f"1 worker {100 * f['overhead_1_worker']:.1f} %, 2 workers / loop "
+              f"{f['speedup_2_vs_loop']:.2f}x")
     return figures
 
 
@@ -241,6 +263,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--tasks", type=int, default=2000)
     ap.add_argument("--no-cluster", action="store_true")
+    ap.add_argument("--rounds", type=int, default=2, help="rounds of loop, ray 1, ray 2")
     ap.add_argument("--quick", action="store_true", help="200 tasks, for a smoke run")
     ap.add_argument("--json", default=str(REPO / "bench" / "study_bench.json"))
     ap.add_argument("--cluster-phase", metavar="TMP", help=argparse.SUPPRESS)
@@ -255,7 +278,7 @@ def main(argv=None) -> int:
         return 0
     print(f"study {study.name}: {study.n_tasks} tasks; machine {machine()}; load {load()}")
     with tempfile.TemporaryDirectory(prefix="sb-") as tmp:
-        results = run_local(study, tmp)
+        results = run_local(study, tmp, args.rounds)
         if not args.no_cluster:
             results.append(run_cluster_in_netns(n_tasks, tmp, os.path.join(tmp, "ray2.parquet")))
     figures = report(results)

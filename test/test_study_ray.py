@@ -24,7 +24,8 @@ def local_ray():
     ray_environment(None)
     import ray
     ray.init(address="local", num_cpus=2, _node_ip_address=LOOPBACK,
-             include_dashboard=False, object_store_memory=200 * 1024 * 1024, log_to_driver=False, configure_logging=False)
+             include_dashboard=False, object_store_memory=200 * 1024 * 1024,
+             log_to_driver=False, configure_logging=False)
     try:
         yield ray
     finally:

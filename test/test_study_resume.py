@@ -57,7 +57,8 @@ def test_resume_after_kill_9_equals_uninterrupted_run(tmp_path):
     study_path = write_study(tmp_path, small_study(nu=5, nv=4))      # 80 tasks
     n_tasks = load_study(study_path).n_tasks
     out = tmp_path / "out.parquet"
-    args = ["study", study_path, "--output", str(out), "--workers", "2", "--chunk", "2", "--no-progress"]
+    args = ["study", study_path, "--output", str(out), "--workers", "2", "--chunk", "2",
+            "--no-progress"]
     with open(tmp_path / "run1.log", "w") as log:
         proc = _start(args, log)
         try:
@@ -101,14 +102,16 @@ def test_cli_run_summary_and_plot(tmp_path):
         assert (tmp_path / "img" / p).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     r = subprocess.run(CLI + ["study", "plot", study_path, "--output", str(tmp_path / "x")],
                        capture_output=True, text=True, env=_env(), timeout=120)
-    assert r.returncode == 2 and "is not a Parquet file" in r.stderr and "Traceback" not in r.stderr
+    assert r.returncode == 2 and "is not a Parquet file" in r.stderr
+    assert "Traceback" not in r.stderr
 
 
 def test_ctrl_c_keeps_finished_tasks(tmp_path):
     study_path = write_study(tmp_path, small_study(nu=5, nv=4))
     out = tmp_path / "out.parquet"
     with open(tmp_path / "run.log", "w") as log:
-        proc = _start(["study", study_path, "--output", str(out), "--workers", "0", "--no-progress"], log)
+        proc = _start(["study", study_path, "--output", str(out), "--workers", "0",
+                       "--no-progress"], log)
         try:
             _wait_for_parts(proc, out, 2)
             os.kill(proc.pid, signal.SIGINT)

@@ -27,7 +27,7 @@ def test_product_count_order_and_grid():
 
 def test_zip_takes_element_k_of_each_and_checks_lengths():
     d = small_study(nu=3, nv=1, combine="zip", objectives=["rms"],
-                    wrenches={"list": [[0, 0, -1, 0, 0, 0], [0, 0, -2, 0, 0, 0], [0, 0, -3, 0, 0, 0]]})
+                    wrenches={"list": [[0, 0, -k, 0, 0, 0] for k in (1, 2, 3)]})
     s = study_from_dict(d, str(REPO))
     assert s.n_tasks == 3
     assert [(t.wrench, t.position) for t in s.tasks] == [(0, 0), (1, 1), (2, 2)]
@@ -37,8 +37,8 @@ def test_zip_takes_element_k_of_each_and_checks_lengths():
 
 
 def test_box_list_and_files(tmp_path):
-    s = study_from_dict(small_study(positions={"box": {"min": [0.2, -0.4, 0.5], "max": [0.3, -0.2, 0.6],
-                                                       "n": [2, 3, 2]}}), str(REPO))
+    box = {"min": [0.2, -0.4, 0.5], "max": [0.3, -0.2, 0.6], "n": [2, 3, 2]}
+    s = study_from_dict(small_study(positions={"box": box}), str(REPO))
     assert len(s.positions.points) == 12
     assert np.allclose(s.positions.points[1], [0.3, -0.4, 0.5])      # x fastest
     assert s.positions.layer.tolist() == [0] * 6 + [1] * 6
@@ -86,11 +86,13 @@ def test_identity_placement_is_the_base_task_bit_for_bit():
 
 
 @pytest.mark.parametrize("sweep, key", [
-    ({"positions": {"plane": {"origin": [0, 0, 0], "u": [1, 0, 0], "v": [0, 1, 0], "nu": 0, "nv": 2}}},
+    ({"positions": {"plane": {"origin": [0, 0, 0], "u": [1, 0, 0], "v": [0, 1, 0], "nu": 0,
+                              "nv": 2}}},
      "sweep.positions.plane.nu"),
     ({"positions": {"grid": {}}}, "unknown key 'grid' in sweep.positions"),
     ({"positionz": {}}, "unknown key 'positionz' in sweep"),
-    ({"wrenches": {"directions": [[0, 0, 0]], "magnitudes": [1]}}, r"sweep.wrenches.directions\[0\]"),
+    ({"wrenches": {"directions": [[0, 0, 0]], "magnitudes": [1]}},
+     r"sweep.wrenches.directions\[0\]"),
     ({"objectives": ["least"]}, r"sweep.objectives\[0\] is 'least'"),
     ({"fixed_axes": [[1, 1, 1]]}, r"sweep.fixed_axes\[0\]"),
     ({"placements": [{"name": "tilted", "rpy": [0.2, 0, 0]}]}, r"sweep.placements\[0\] tilts"),
@@ -119,8 +121,8 @@ def test_bad_top_level_and_base_task(tmp_path):
 
 def test_cli_bad_study_exit_2_names_key(tmp_path, capsys):
     from loadopt_ros.cli import main
-    path = write_study(tmp_path, small_study(positions={"plane": {"origin": [0, 0, 0], "u": [1, 0, 0],
-                                                                  "v": [0, 1, 0], "nu": 2}}))
+    plane = {"origin": [0, 0, 0], "u": [1, 0, 0], "v": [0, 1, 0], "nu": 2}     # no nv
+    path = write_study(tmp_path, small_study(positions={"plane": plane}))
     rc = main(["study", path, "--output", str(tmp_path / "o.parquet"), "--workers", "0"])
     err = capsys.readouterr().err
     assert rc == 2

@@ -42,14 +42,16 @@ IDENTITY = Placement("base", np.zeros(3), np.eye(3))
 
 
 def rotation_from(rpy=None, quaternion=None, where="placement") -> np.ndarray:
-    """3 x 3 rotation from ``rpy`` (rad, URDF fixed-axis order) or a unit ``quaternion`` (x y z w)."""
+    """3 x 3 rotation from ``rpy`` (rad, URDF fixed-axis order) or a unit ``quaternion``
+    (x y z w)."""
     if rpy is not None and quaternion is not None:
         raise StudyError(f"{where}: give rpy or quaternion, not both")
     if quaternion is not None:
         q = np.asarray(quaternion, dtype=float)
         n = float(np.linalg.norm(q))
         if abs(n - 1.0) > 1e-3:
-            raise StudyError(f"{where}.quaternion {q.tolist()} is not a unit quaternion (norm {n:.6g})")
+            raise StudyError(f"{where}.quaternion {q.tolist()} is not a unit quaternion "
+                             f"(norm {n:.6g})")
         return Rotation.from_quat(q / n).as_matrix()
     if rpy is None:
         return np.eye(3)
@@ -64,7 +66,8 @@ def check_upright(rotation: np.ndarray, where: str) -> None:
     tilt = float(np.degrees(np.arccos(np.clip(rotation[2, 2], -1.0, 1.0))))
     if tilt > 1e-6:
         raise StudyError(f"{where} tilts the base by {tilt:.3g} deg: with gravity on, a placement "
-                         f"may only rotate about z (yaw); set robot.gravity false or use rpy [0, 0, yaw]")
+                         f"may only rotate about z (yaw); set robot.gravity false or use "
+                         f"rpy [0, 0, yaw]")
 
 
 def to_base(placement: Placement, position, orientation, wrench):

@@ -37,7 +37,8 @@ class Journal:
         self._seq = 0
 
     def open(self, resume: bool, overwrite: bool) -> None:
-        """Start a run: fresh (refusing to clobber an earlier one unless ``overwrite``) or resumed."""
+        """Start a run: fresh (refusing to clobber an earlier one unless ``overwrite``) or
+        resumed."""
         exists = os.path.exists(self.parts) or os.path.exists(self.output)
         if exists and overwrite:
             shutil.rmtree(self.parts, ignore_errors=True)

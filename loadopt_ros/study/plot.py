@@ -45,6 +45,11 @@ def _read(path: str) -> Dict[str, list]:
     return table.to_pydict()
 
 
+def _rows_of(d, tool: str, placement: str) -> List[int]:
+    return [i for i, (t, p) in enumerate(zip(d["tool"], d["placement"]))
+            if t == tool and p == placement]
+
+
 def _safe(name: str) -> str:
     return re.sub(r"[^A-Za-z0-9_.-]+", "_", name)
 
@@ -64,7 +69,8 @@ def _feasible(d, idx, limit) -> np.ndarray:
 
 def _panel_title(d, i) -> str:
     f = [d[k][i] for k in ("fx", "fy", "fz")]
-    return (f"{d['objective'][i]}, axes {d['fixed_axes'][i]}, F [{f[0]:.3g} {f[1]:.3g} {f[2]:.3g}] N"
+    return (f"{d['objective'][i]}, axes {d['fixed_axes'][i]}, "
+            f"F [{f[0]:.3g} {f[1]:.3g} {f[2]:.3g}] N"
             + (f", layer {d['layer'][i]}" if d["layer"][i] else ""))
 
 
@@ -181,7 +187,7 @@ def _bars(d, limit, path):
     for k, tool in enumerate(tools):
         share, med = [], []
         for pl in places:
-            idx = [i for i in range(len(d["task"])) if d["tool"][i] == tool and d["placement"][i] == pl]
+            idx = _rows_of(d, tool, pl)
             feas = _feasible(d, idx, limit) if idx else np.zeros(0, bool)
             share.append(100.0 * feas.mean() if idx else 0.0)
             u = [100 * d["max_utilization"][i] for i, f in zip(idx, feas) if f]
@@ -207,7 +213,7 @@ def plot_study(path: str, outdir: str, limit: float = 1.0) -> List[str]:
     out = []
     keys = list(dict.fromkeys(zip(d["tool"], d["placement"])))
     for tool, place in keys:
-        idx = [i for i in range(len(d["task"])) if d["tool"][i] == tool and d["placement"][i] == place]
+        idx = _rows_of(d, tool, place)
         p = os.path.join(outdir, f"map_{_safe(tool)}_{_safe(place)}.png")
         _map_figure(d, idx, f"{tool} at {place}", limit, p)
         out.append(p)

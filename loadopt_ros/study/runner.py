@@ -60,6 +60,7 @@ class RunReport:
     rate: float
     workers: int
     summary: StudySummary = field(repr=False, default=None)
+    first_rows_s: float = 0.0       # s from the start until the first chunk was back (startup)
 
 
 def is_loopback(address: Optional[str]) -> bool:
@@ -86,7 +87,8 @@ def start_ray(settings: RunSettings, n_cpus: int) -> bool:
         ray.init(address=settings.address, **common)
     else:
         ray.init(address="local", num_cpus=n_cpus, _node_ip_address=LOOPBACK,
-                 include_dashboard=False, object_store_memory=settings.object_store_mb * 1024 * 1024,
+                 include_dashboard=False,
+                 object_store_memory=settings.object_store_mb * 1024 * 1024,
                  _temp_dir=settings.temp_dir, **common)
     return True
 
@@ -232,7 +234,11 @@ def run_study(study: Study, output: str, settings: RunSettings = None, resume: b
     todo = [s for s in study.specs() if s.index not in done]
     progress = Progress(study.n_tasks, len(done), enabled=settings.progress)
 
+    first = []
+
     def on_rows(rows: List[TaskRow]) -> None:
+        if not first:
+            first.append(time.perf_counter() - t0)
         journal.write(rows)
         progress.update(len(rows))
 
@@ -244,4 +250,5 @@ def run_study(study: Study, output: str, settings: RunSettings = None, resume: b
     wall = time.perf_counter() - t0
     summ = _finish(study, journal)
     return RunReport(study.n_tasks, len(done), len(todo), wall,
-                     len(todo) / wall if wall > 0 else 0.0, workers, summ)
+                     len(todo) / wall if wall > 0 else 0.0, workers, summ,
+                     first[0] if first else 0.0)

@@ -85,7 +85,8 @@ def build_task(cache: ModelCache, spec: TaskSpec):
 
 
 def solve_spec(cache: ModelCache, spec: TaskSpec) -> TaskRow:
-    """Solve one task; every failure is a row (status INVALID_INPUT, MODEL_ERROR, INTERNAL_ERROR)."""
+    """Solve one task; every failure is a row (status INVALID_INPUT, MODEL_ERROR,
+    INTERNAL_ERROR)."""
     try:
         model, task = build_task(cache, spec)
         return row_from_result(spec.index, solve(model, task), model.joint_names)

@@ -3,7 +3,7 @@
 Study file (YAML; docs/studies.md)::
 
     name: yumi_plate_press            # optional, default the file name
-    task: yumi_push.yaml              # the base task: a task file (relative to this file) or inline
+    task: yumi_push.yaml              # the base task: a task file (relative to this file)
     sweep:
       combine: product                # product (every combination) | zip (element by element)
       positions: {plane: {...}}       # sweeps.py; default the base task's position
@@ -151,7 +151,7 @@ def _inline_urdf(robot, base_dir) -> dict:
     machine needs no file of this one."""
     robot = dict(robot)
     if isinstance(robot.get("urdf"), str):
-        path = robot["urdf"] if os.path.isabs(robot["urdf"]) else os.path.join(base_dir, robot["urdf"])
+        path = os.path.join(base_dir, robot["urdf"])       # an absolute path stays itself
         if os.path.isfile(path):
             with open(path, encoding="utf-8") as f:
                 robot["urdf_xml"] = f.read()

@@ -64,7 +64,8 @@ def _groups(d) -> List[GroupSummary]:
                                                                       d["placement"].index(k[1])))
     out = []
     for tool, place in keys:
-        idx = [i for i in range(len(d["task"])) if d["tool"][i] == tool and d["placement"][i] == place]
+        idx = [i for i, (t, p) in enumerate(zip(d["tool"], d["placement"]))
+               if t == tool and p == place]
         ok = [i for i in idx if d["status"][i] == "SUCCESS"]
         util = [d["max_utilization"][i] for i in ok]
         out.append(GroupSummary(tool, place, len(idx), len(ok), len(ok) / len(idx),

@@ -6,12 +6,14 @@
         # origin + a u + b v, a = i / (nu - 1), b = j / (nv - 1): a patch spanned by edges u, v
     box: {min: [x, y, z], max: [x, y, z], n: [nx, ny, nz]}   # a regular grid, x fastest
     list: [[x, y, z], ...]
-    file: points.csv            # CSV with a header naming x, y, z (or Parquet); relative to the study
+    file: points.csv            # CSV with a header naming x, y, z (or Parquet), relative
 
 ``wrenches``: ``{directions: [[dx, dy, dz], ...], magnitudes: [N, ...], moment: [Mx, My, Mz]}``
-(every direction, normalised, times every magnitude) or ``{list: [[Fx, Fy, Fz, Mx, My, Mz], ...]}``.
+(every direction, normalised, times every magnitude) or
+``{list: [[Fx, Fy, Fz, Mx, My, Mz], ...]}``.
 ``orientations``: quaternions ``[qx, qy, qz, qw]`` or ``{rpy: [r, p, y]}`` items. ``placements``:
-``{name, xyz, rpy | quaternion}`` items or ``{line: {from, to, n, rpy}}``. ``tools``: ``{name, ...}``
+``{name, xyz, rpy | quaternion}`` items or ``{line: {from, to, n, rpy}}``. ``tools``:
+``{name, ...}``
 items whose other keys override the base task's ``robot`` mapping (tcp_frame, payload,
 locked_joints, ...). ``fixed_axes``: 6-element masks. ``objectives``: rms | max | force.
 """
@@ -115,7 +117,8 @@ def positions(d, base_dir, where="sweep.positions") -> PositionSweep:
     kinds = [k for k in ("plane", "box", "list", "file") if k in d]
     checks.no_unknown(d, ("plane", "box", "list", "file"), where)
     if len(kinds) != 1:
-        raise StudyError(f"{where} needs exactly one of plane, box, list, file; got {kinds or 'none'}")
+        raise StudyError(f"{where} needs exactly one of plane, box, list, file; "
+                         f"got {kinds or 'none'}")
     kind = kinds[0]
     if kind == "plane":
         return _plane(d["plane"], f"{where}.plane")
@@ -139,7 +142,8 @@ def orientations(v, where="sweep.orientations") -> np.ndarray:
             if "rpy" not in item:
                 raise StudyError(f"{w} needs rpy: [roll, pitch, yaw] (rad)")
             from scipy.spatial.transform import Rotation
-            out.append(Rotation.from_euler("xyz", checks.vector(item["rpy"], 3, f"{w}.rpy")).as_quat())
+            rpy = checks.vector(item["rpy"], 3, f"{w}.rpy")
+            out.append(Rotation.from_euler("xyz", rpy).as_quat())
             continue
         q = checks.vector(item, 4, w)
         if abs(np.linalg.norm(q) - 1.0) > 1e-3:
@@ -181,7 +185,8 @@ def _placement_item(item, i, where, upright) -> Placement:
         raise StudyError(f"{w}.name must be a non-empty string, got {name!r}")
     xyz = checks.vector(item.get("xyz", [0, 0, 0]), 3, f"{w}.xyz")
     rpy = checks.vector(item["rpy"], 3, f"{w}.rpy") if "rpy" in item else None
-    quat = checks.vector(item["quaternion"], 4, f"{w}.quaternion") if "quaternion" in item else None
+    quat = (checks.vector(item["quaternion"], 4, f"{w}.quaternion") if "quaternion" in item
+            else None)
     rot = rotation_from(rpy, quat, w)
     if upright:
         check_upright(rot, w)

@@ -91,7 +91,8 @@ def study_table(study: Study, rows: Sequence[TaskRow], joint_names: Dict[str, li
     by_index = {r.index: r for r in rows}
     missing = [i for i in range(study.n_tasks) if i not in by_index]
     if missing or len(by_index) != study.n_tasks:
-        raise ValueError(f"{len(missing)} of {study.n_tasks} tasks have no result (first {missing[:3]})")
+        raise ValueError(f"{len(missing)} of {study.n_tasks} tasks have no result "
+                         f"(first {missing[:3]})")
     ordered = [by_index[i] for i in range(study.n_tasks)]
     cols = _input_columns(study)
     res = rows_to_table(ordered)
