@@ -121,8 +121,9 @@ def _draw_points(ax, d, idx, values, feasible):
     y = np.array([d["y"][i] for i in idx])
     ax.scatter(x[~np.isfinite(values)], y[~np.isfinite(values)], c="0.8", s=20)
     fin = np.isfinite(values)
-    sc = ax.scatter(x[fin], y[fin], c=values[fin], cmap="viridis", s=30,
+    sc = ax.scatter(x[fin], y[fin], c=values[fin], cmap="viridis", s=70, linewidths=1.8,
                     edgecolors=np.where(feasible[fin], "k", "none"))
+    ax.margins(0.15)
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     return sc
@@ -154,7 +155,8 @@ def _map_figure(d, idx, title, limit, path):
     panels = _panels(d, idx)
     cols = min(3, len(panels))
     rows = (len(panels) + cols - 1) // cols
-    fig, axes = plt.subplots(rows, cols, figsize=(5.4 * cols, 4.8 * rows), squeeze=False)
+    fig, axes = plt.subplots(rows, cols, figsize=(max(6.4, 5.4 * cols), 4.8 * rows),
+                             squeeze=False)
     grid = d["grid_i"][idx[0]] >= 0
     for ax, p in zip(axes.ravel(), panels):
         values, label = _metric(d, p)
@@ -165,11 +167,12 @@ def _map_figure(d, idx, title, limit, path):
         cbar = fig.colorbar(art, ax=ax, label=label)
         cbar.formatter.set_useOffset(False)
         ax.set_title(_panel_title(d, p[0]) + f"\nfeasible {feas.sum()}/{len(p)}", fontsize=9)
-        ax.set_aspect("equal", adjustable="box")
+        ax.set_aspect("equal", adjustable="box" if grid else "datalim")
     for ax in axes.ravel()[len(panels):]:
         ax.set_visible(False)
-    fig.suptitle(title + f"  (outline: SUCCESS and utilisation <= {100 * limit:.0f} %; grey: "
-                 f"no configuration)", fontsize=10)
+    what = "outline" if grid else "black ring"
+    fig.suptitle(f"{title}\n({what}: SUCCESS and utilisation <= {100 * limit:.0f} %; grey: no "
+                 f"configuration)", fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
