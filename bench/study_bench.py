@@ -69,6 +69,46 @@ def load() -> list:
     return [round(x, 2) for x in os.getloadavg()]
 
 
+class CpuMeter:
+    """CPU seconds (user + system) used by this process and every process below it (a local
+    Ray's daemons and workers) while running: sampled every 0.2 s from /proc, the last sample
+    of each process kept, so processes that end during the phase (the actors) still count."""
+
+    def __init__(self):
+        import threading
+        self._seen = {}
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self._tick = os.sysconf("SC_CLK_TCK")
+
+    def _sample(self):
+        from study_net import descendants
+        for pid in descendants(os.getpid()):
+            try:
+                with open(f"/proc/{pid}/stat") as f:
+                    fields = f.read().rsplit(")", 1)[1].split()
+                start = int(fields[19])
+                self._seen[(pid, start)] = (int(fields[11]) + int(fields[12])) / self._tick
+            except (OSError, IndexError, ValueError):
+                pass
+
+    def _run(self):
+        while not self._stop.wait(0.2):
+            self._sample()
+
+    def __enter__(self):
+        self._sample()
+        self._before = dict(self._seen)
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc):
+        self._stop.set()
+        self._thread.join()
+        self._sample()
+        self.cpu_s = sum(v - self._before.get(k, 0.0) for k, v in self._seen.items())
+
+
 def time_loop(study) -> dict:
     """The plain in-process loop: build each task, solve it."""
     from loadopt_ros.search import solve
@@ -77,25 +117,28 @@ def time_loop(study) -> dict:
     specs = study.specs()
     la = load()
     t0 = time.perf_counter()
-    with single_threaded():
+    with CpuMeter() as cpu, single_threaded():
         for s in specs:
             model, task = build_task(cache, s)
             solve(model, task)
     wall = time.perf_counter() - t0
     return {"mode": "loop", "workers": 0, "tasks": len(specs), "wall_s": wall,
-            "rate": len(specs) / wall, "load_before": la, "load_after": load()}
+            "rate": len(specs) / wall, "cpu_s": cpu.cpu_s, "load_before": la,
+            "load_after": load()}
 
 
 def time_ray(study, workers: int, out: str, address=None) -> dict:
     from loadopt_ros.study import RunSettings, run_study
     la = load()
     t0 = time.perf_counter()
-    rep = run_study(study, out, RunSettings(workers=workers, address=address, progress=False),
-                    overwrite=True)
+    with CpuMeter() as cpu:
+        rep = run_study(study, out, RunSettings(workers=workers, address=address,
+                                                progress=False), overwrite=True)
     wall = time.perf_counter() - t0
     return {"mode": "cluster" if address else f"ray {workers}", "workers": workers,
             "tasks": study.n_tasks, "wall_s": wall, "rate": study.n_tasks / wall,
-            "first_rows_s": rep.first_rows_s, "load_before": la, "load_after": load(),
+            "first_rows_s": rep.first_rows_s, "cpu_s": cpu.cpu_s, "load_before": la,
+            "load_after": load(),
             "counts": rep.summary.counts}
 
 
@@ -236,12 +279,28 @@ def _figures(rate: dict) -> dict:
             "speedup_2_vs_loop": rate["ray 2"] / rate["loop"]}
 
 
+def _cpu_figures(results: list) -> dict:
+    """CPU ms per task of each mode (median over rounds) and the CPU overhead over the loop:
+    what the load of other processes on a shared machine does not change."""
+    per = {}
+    for r in results:
+        if "round" in r and "cpu_s" in r:
+            per.setdefault(r["mode"], []).append(1e3 * r["cpu_s"] / r["tasks"])
+    ms = {k: float(np.median(v)) for k, v in per.items()}
+    out = {f"cpu_ms_per_task {k}": v for k, v in ms.items()}
+    for k in ("ray 1", "ray 2"):
+        if k in ms and "loop" in ms:
+            out[f"cpu_overhead {k}"] = ms[k] / ms["loop"] - 1
+    return out
+
+
 def report(results: list) -> dict:
     """Per round and over the best rate of each mode (the least disturbed run)."""
     for r in results:
         extra = f"  first chunk after {r['first_rows_s']:.1f} s" if "first_rows_s" in r else ""
+        cpu = f"  CPU {r['cpu_s']:.1f} s" if "cpu_s" in r else ""
         print(f"{r['mode']:<8} round {r.get('round', '-')}  {r['tasks']:>5} tasks "
-              f"{r['wall_s']:7.1f} s {r['rate']:6.1f} tasks/s  load {r['load_before']} -> "
+              f"{r['wall_s']:7.1f} s {r['rate']:6.1f} tasks/s{cpu}  load {r['load_before']} -> "
               f"{r['load_after']}{extra}")
     figures = {}
     for k in sorted({r["round"] for r in results if "round" in r}):
@@ -252,10 +311,14 @@ def report(results: list) -> dict:
         if "round" in r:
             best[r["mode"]] = max(best.get(r["mode"], 0.0), r["rate"])
     figures["best rates"] = _figures(best)
+    cpu = _cpu_figures(results)
     for name, f in figures.items():
         print(f"{name}: scaling efficiency {100 * f['scaling_efficiency']:.1f} %, overhead of "
               f"1 worker {100 * f['overhead_1_worker']:.1f} %, 2 workers / loop "
               f"{f['speedup_2_vs_loop']:.2f}x")
+    print("CPU: " + ", ".join(f"{k} {v:.2f}" if k.startswith("cpu_ms") else f"{k} {100 * v:.1f} %"
+                              for k, v in cpu.items()))
+    figures["cpu"] = cpu
     return figures
 
 

@@ -23,7 +23,7 @@ import copy
 import hashlib
 import json
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from itertools import product
 from typing import List, NamedTuple
 
@@ -89,6 +89,7 @@ class Study:
     orientations: np.ndarray
     positions: sweeps.PositionSweep
     tasks: List[StudyTask]
+    _specs: list = field(default=None, repr=False, compare=False)
 
     @property
     def n_tasks(self) -> int:
@@ -103,7 +104,10 @@ class Study:
                         tuple(int(x) for x in self.masks[t.fixed]), self.objectives[t.objective])
 
     def specs(self) -> List[TaskSpec]:
-        return [self.spec(t) for t in self.tasks]
+        """Every task's spec, in task order (computed once)."""
+        if self._specs is None:
+            self._specs = [self.spec(t) for t in self.tasks]
+        return self._specs
 
     def fingerprint(self) -> str:
         """sha256 of everything that is solved (tool task files, every task spec): a resumed run
