@@ -122,6 +122,21 @@ def test_ctrl_c_keeps_finished_tasks(tmp_path):
     assert len(_parts(out)) >= 2 and not out.exists()
 
 
+def test_unreachable_address_is_a_clear_error(tmp_path):
+    import socket
+    with socket.socket() as s:            # a loopback port nobody listens on
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    study_path = write_study(tmp_path, small_study(nu=2, nv=1))
+    r = subprocess.run(CLI + ["study", study_path, "--output", str(tmp_path / "o.parquet"),
+                              "--address", f"127.0.0.1:{port}"],
+                       capture_output=True, text=True, env=_env(), timeout=120)
+    assert r.returncode == 2, r.stderr
+    assert f"cannot reach the Ray cluster at --address 127.0.0.1:{port}" in r.stderr
+    assert "Traceback" not in r.stderr
+    assert not os.path.exists(tmp_path / "o.parquet.parts")
+
+
 def test_node_does_not_import_ray_or_pyarrow():
     code = ("import sys, loadopt_ros.node, loadopt_ros.cli; "
             "bad = [m for m in ('ray', 'pyarrow') if m in sys.modules]; print(bad); "

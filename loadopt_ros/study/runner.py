@@ -14,6 +14,7 @@ reports usage (RAY_USAGE_STATS_ENABLED=0); see ``ray_environment``.
 """
 
 import os
+import socket
 import time
 from collections import deque
 from dataclasses import dataclass, field
@@ -75,6 +76,18 @@ def ray_environment(address: Optional[str]) -> None:
         os.environ.update(RAY_ENV)
 
 
+def probe(address: str, timeout: float = 5.0) -> None:
+    """Fail fast (ConnectionError) when nothing listens at ``HOST:PORT``: Ray itself would keep
+    retrying for minutes. ``ray://`` client addresses are left to Ray."""
+    if address.startswith("ray://") or ":" not in address:
+        return
+    host, port = address.rsplit(":", 1)
+    try:
+        socket.create_connection((host.strip("[]"), int(port)), timeout).close()
+    except (OSError, ValueError) as exc:
+        raise ConnectionError(f"nothing answers at {address} ({exc})") from None
+
+
 def start_ray(settings: RunSettings, n_cpus: int) -> bool:
     """Connect to ``settings.address`` or start a local Ray on loopback; True if this call
     started or connected it (and so must shut it down)."""
@@ -84,6 +97,7 @@ def start_ray(settings: RunSettings, n_cpus: int) -> bool:
         return False
     common = {"log_to_driver": False, "configure_logging": False}
     if settings.address:
+        probe(settings.address)
         ray.init(address=settings.address, **common)
     else:
         ray.init(address="local", num_cpus=n_cpus, _node_ip_address=LOOPBACK,
@@ -229,6 +243,8 @@ def run_study(study: Study, output: str, settings: RunSettings = None, resume: b
         summ = _already_done(study, journal)
         if summ is not None:
             return RunReport(study.n_tasks, study.n_tasks, 0, 0.0, 0.0, 0, summ)
+    if settings.address and settings.workers != 0:
+        probe(settings.address)             # before any file is written
     journal.open(resume, overwrite)
     done = journal.done
     todo = [s for s in study.specs() if s.index not in done]
