@@ -82,7 +82,7 @@ class CpuMeter:
         self._tick = os.sysconf("SC_CLK_TCK")
 
     def _sample(self):
-        from study_net import descendants
+        from test_study_net import descendants
         for pid in descendants(os.getpid()):
             try:
                 with open(f"/proc/{pid}/stat") as f:
@@ -196,7 +196,7 @@ class TwoNodeCluster:
         return self
 
     def listening(self) -> list:
-        from study_net import descendants, listening
+        from test_study_net import descendants, listening
         pids = set()
         for p in self.procs:
             pids |= descendants(p.pid)
@@ -223,7 +223,7 @@ def _same_file(a: str, b: str) -> bool:
 
 def run_cluster(study, tmp: str, reference: str) -> dict:
     import ray
-    from study_net import is_loopback
+    from test_study_net import is_loopback
     with TwoNodeCluster(tmp) as c:
         nodes = [nd for nd in ray.nodes() if nd["Alive"]]
         cpus = [nd["Resources"].get("CPU", 0) for nd in nodes]

@@ -15,8 +15,8 @@ from loadopt_ros.search import solve
 from loadopt_ros.study import RunSettings, run_study, study_from_dict
 from loadopt_ros.study.runner import LOOPBACK, ray_environment
 from loadopt_ros.taskfile import task_from_dict
-from study_common import REPO, base_task, small_study
-from study_net import descendants, is_loopback, listening
+from test_study_common import REPO, base_task, small_study
+from test_study_net import descendants, is_loopback, listening
 
 
 @pytest.fixture(scope="module")

@@ -10,7 +10,7 @@ import time
 import pytest
 
 from loadopt_ros.study import RunSettings, load_study, run_study
-from study_common import small_study, write_study
+from test_study_common import small_study, write_study
 
 CLI = [sys.executable, "-m", "loadopt_ros.cli"]
 

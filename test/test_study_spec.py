@@ -8,7 +8,7 @@ from loadopt_ros.study import StudyError, load_study, study_from_dict
 from loadopt_ros.study.cli import describe
 from loadopt_ros.study.solving import ModelCache, build_task, solve_spec
 from loadopt_ros.search import solve
-from study_common import REPO, base_task, small_study, write_study
+from test_study_common import REPO, base_task, small_study, write_study
 
 
 def test_product_count_order_and_grid():
