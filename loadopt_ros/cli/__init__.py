@@ -4,6 +4,8 @@
     loadopt replay LOG... [--tol T]                  solve every logged request again and compare
     loadopt export LOG DIR [--urdf-files]            write each logged solve as a task file
     loadopt path PATHFILE [--json] [--quiet]         least-load joint path along a path file
+    loadopt study STUDY.yaml --output OUT.parquet    a study over many tasks, on Ray
+    loadopt study plot OUT.parquet --output DIR      its pictures
 
 One module per verb (``cli/<verb>.py``), each with ``add_parser(subparsers)`` (registers the verb
 and sets ``run``) and ``run(args) -> exit code``; ``VERBS`` lists them in help order. Adding a verb
@@ -18,10 +20,10 @@ import argparse
 import os
 import sys
 
-from . import export, path, replay, solve
+from . import export, path, replay, solve, study
 from .common import EXIT_FAILED, EXIT_INPUT, EXIT_OK, format_result
 
-VERBS = [solve, replay, export, path]
+VERBS = [solve, replay, export, path, study]
 EXIT_PIPE = 141  # stdout closed by its reader: as a process ended by SIGPIPE (128 + 13)
 
 __all__ = [
