@@ -121,6 +121,12 @@ def _differences(solve, result, logged_q, logged_cost, tol):
     return problems, q_diff, cost_differs
 
 
+def as_solved(task: dict) -> dict:
+    """A logged task as it was solved: one logged before issue 14 (no ``collision`` key) was
+    solved without collision checking, so it replays and exports with ``collision: false``."""
+    return task if "collision" in task else {**task, "collision": False}
+
+
 def replay_solve(
     solve: LoggedSolve,
     tol: float = DEFAULT_TOL,
@@ -141,7 +147,7 @@ def replay_solve(
             f"no task logged (the request was answered {_status_name(solve.status)} "
             f"before a task existed)",
         )
-    model, task = task_from_dict(task_dict, base_dir)
+    model, task = task_from_dict(as_solved(task_dict), base_dir)
     hit_budget = int(solve.status) == int(Status.TIME_BUDGET_REACHED)
     settings = _settings(solve, model_params, hit_budget)
     if settings is not None and hit_budget:  # the cap stops it, not the clock
@@ -270,7 +276,7 @@ def export(paths, out_dir, urdf_files: bool = False, out=None) -> int:
     written = 0
     urdfs = {}
     for solve in contents.solves:
-        task = solve.task
+        task = None if solve.task is None else as_solved(solve.task)
         name = (
             f"{_run_stem(solve.file)}_solve{solve.sequence_number:04d}"
             if solve.file
