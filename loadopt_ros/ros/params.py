@@ -55,6 +55,13 @@ PARAMETERS: Dict[str, Spec] = {
         "shipped model name (yumi_right, yumi, gantry, ur5e_track) or the path of a URDF file "
         "(a regular file of at most max_urdf_bytes); used when no robot_description is given",
     ),
+    "robot_description_semantic": Spec(
+        P.PARAMETER_STRING,
+        "",
+        "SRDF XML of the robot (the MoveIt convention): its disable_collisions pairs are not "
+        "checked. Empty: the shipped model's robots/<name>.srdf with robot_model, else adjacent "
+        "links and pairs in collision in nearly every configuration of a fixed sample",
+    ),
     "base_frame": Spec(
         P.PARAMETER_STRING,
         "",
@@ -194,6 +201,7 @@ PARAMETERS: Dict[str, Spec] = {
 }
 MODEL_PARAMETERS = (
     "robot_description",
+    "robot_description_semantic",
     "robot_model",
     "base_frame",
     "tcp_frame",
@@ -425,6 +433,7 @@ class ModelInputs(NamedTuple):
     base: Optional[str]
     locked: Dict[str, float]
     default_weights: List[float]
+    srdf: Optional[str] = None  # SRDF XML (disabled collision pairs), None: derived pairs
 
 
 def _locked_joints(values) -> Dict[str, float]:
@@ -457,6 +466,11 @@ def model_inputs(values: Dict[str, object], topic_description: str = "") -> Mode
     locked = _locked_joints(values)
     weights = list(values.get("default_joint_weights") or [])
     desc = str(values.get("robot_description") or "")
+    srdf = str(values.get("robot_description_semantic") or "").strip() or None
+    if srdf is not None and not srdf.startswith("<"):
+        raise LoadoptError("robot_description_semantic must be SRDF XML (starting with '<')")
+    if srdf is not None and len(srdf.encode()) > max_bytes:
+        raise LoadoptError(f"robot_description_semantic is larger than max_urdf_bytes {max_bytes}")
     if desc.strip():
         xml, source = desc, "the robot_description parameter"
     elif topic_description.strip():
@@ -473,6 +487,9 @@ def model_inputs(values: Dict[str, object], topic_description: str = "") -> Mode
             base, tcp = base or info.base_frame, tcp or info.tcp_frame
             locked = locked or dict(info.locked_joints or {})
             weights = weights or list(info.default_joint_weights or [])
+            shipped_srdf = info.urdf_path.with_suffix(".srdf")
+            if srdf is None and shipped_srdf.is_file():
+                srdf = read_urdf_file(str(shipped_srdf), max_bytes)
         else:
             xml = read_urdf_file(name, max_bytes)
         source = f"robot_model {_plain(name)!r}"
@@ -481,7 +498,7 @@ def model_inputs(values: Dict[str, object], topic_description: str = "") -> Mode
         raise LoadoptError(
             f"tcp_frame is empty: a model from {source} needs the tcp_frame parameter"
         )
-    return ModelInputs(xml, source, tcp, base, locked, weights)
+    return ModelInputs(xml, source, tcp, base, locked, weights, srdf)
 
 
 def _build(inputs: ModelInputs, values) -> RobotModel:
@@ -489,7 +506,7 @@ def _build(inputs: ModelInputs, values) -> RobotModel:
     if len(com) != 3:
         raise LoadoptError(f"payload_com must have 3 values (m, TCP frame), got {shown(com)}")
     effort = list(values.get("effort_limits") or []) or None
-    return RobotModel.from_urdf(
+    model = RobotModel.from_urdf(
         inputs.xml,
         tcp_frame=inputs.tcp,
         base_frame=inputs.base,
@@ -498,7 +515,12 @@ def _build(inputs: ModelInputs, values) -> RobotModel:
         payload_mass=float(values.get("payload_mass", 0.0)),
         payload_com=com,
         effort_limits=effort,
+        srdf=inputs.srdf,
     )
+    # the collision model now, so that a missing mesh or a bad SRDF is a model error when the
+    # parameter is set, not an invalid request at the first solve
+    model.collision_model()
+    return model
 
 
 def check_finite_loads(model: RobotModel) -> None:
