@@ -3,7 +3,8 @@
 The ROS 2 Jazzy wheels export cmake targets that name
 ``/opt/python/cp3XX-cp3XX/include/python3.XX``
 and ``/opt/python/cp3XX-cp3XX/lib/python3.XX/site-packages/numpy/_core/include``: folders of the
-machine that built the wheels. cmake's generate step fails on them (see ../shared/ros-wheels.md).
+machine that built the wheels. cmake's generate step fails on them (README: "What make setup
+does").
 This script replaces them with this interpreter's include folder and numpy's include folder.
 Usage: python scripts/fix_wheel_cmake.py VENV
 """

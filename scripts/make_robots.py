@@ -4,7 +4,7 @@
     python scripts/make_robots.py            # rewrites
     robots/{yumi_right,yumi,gantry,ur5e_track}.urdf
 
-Every figure below is either a published one (../shared/robots-facts.md, named as such) or an
+Every figure below is either a published one (manufacturer data, named as such) or an
 estimate of this project (named as such, with the method); robots/README.md lists them all. The
 YuMi effort limits are computed here with pinocchio (worst static gravity torque over random
 configurations, arm + 0.5 kg rated payload at the TCP, times a 1.25 margin), so the generator needs

@@ -82,6 +82,9 @@ def test_tie_break_is_the_documented_rule_whatever_the_order_and_rounding(monkey
     from loadopt_ros.search import driver
 
     model, task = fixture_task("ur5e_track", 3)
+    # without the collision constraints (on by default since the fixtures were re-recorded) the
+    # binding track makes this task degenerate
+    task = dataclasses.replace(task, collision=False)
     seen = {}
     real_choose = driver.choose
 

@@ -158,7 +158,9 @@ def test_2_burst_of_100_all_answered_or_refused_busy(start_node, ros):
     assert len(results) == 100
     assert len(solved) + len(busy) == 100
     assert busy and solved  # the queue bound is reached and said so
-    assert "max_queue 10" in busy[0].message and "busy" in busy[0].message
+    full = [r for r in busy if "max_queue 10" in r.message and "busy" in r.message]
+    spent = [r for r in busy if "spent waiting" in r.message]  # budget gone in the queue
+    assert full and len(full) + len(spent) == len(busy), [r.message for r in busy[:3]]
 
 
 # ---------------------------------------------------------------------------- #4 large URDF

@@ -1,7 +1,7 @@
 """Shipped robot models (robots/*.urdf, config/*.yaml) and their registry loadopt_ros.robots.
 
 Forward kinematics is checked against independent computations written here from the published
-figures (../shared/robots-facts.md): the YuMi origin table, the UR5e standard DH table.
+figures (robots/README.md): the YuMi origin table, the UR5e standard DH table.
 """
 
 import sys

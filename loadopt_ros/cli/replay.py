@@ -1,7 +1,7 @@
 """``loadopt replay LOG...``: solve every logged request again and compare
 (solve_log/replay.py)."""
 
-from ..solve_log.replay import DEFAULT_BUDGET_FACTOR, DEFAULT_TOL, replay
+from ..solve_log.replay import DEFAULT_BUDGET_FACTOR, DEFAULT_EQUIVALENT_TOL, DEFAULT_TOL, replay
 
 
 def add_parser(sub):
@@ -21,8 +21,15 @@ def add_parser(sub):
         default=DEFAULT_BUDGET_FACTOR,
         help="time budget multiplier for solves that finished within their budget (default 10)",
     )
+    p.add_argument(
+        "--equivalent-tol",
+        type=float,
+        default=DEFAULT_EQUIVALENT_TOL,
+        help="relative cost tolerance of an 'equivalent answer' (another admissible "
+        "configuration of the same cost); default 1e-7",
+    )
     p.set_defaults(run=run)
 
 
 def run(args) -> int:
-    return replay(args.logs, args.tol, args.budget_factor)
+    return replay(args.logs, args.tol, args.budget_factor, equivalent_tol=args.equivalent_tol)

@@ -9,10 +9,14 @@ replay
     - ``same answer``: the same status, every joint of the configuration within ``--tol``
       (default 1e-9, rad | m) of the logged one, the cost within ``--tol`` relative
       (``|c - c0| <= tol * max(1, |c0|)``);
-    - ``equivalent answer``: the same status and cost within ``--tol``, another configuration,
-      and both configurations, evaluated afresh under the logged task, are admissible with costs
-      within ``--tol`` of each other (an equal-cost optimum; search/tiebreak.py says how the
-      solver picks one);
+    - ``equivalent answer``: the same status, another configuration (or the cost off by more than
+      ``--tol``), and both configurations, evaluated afresh under the logged task, are admissible
+      with costs within ``--equivalent-tol`` (default 1e-7 relative) of each other and of the
+      logged cost: an equal-cost optimum (search/tiebreak.py says how the solver picks one), or
+      a flat one that the refinement resolves only to its precision. Measured: the ``max``
+      objective with a free rotation and an active collision constraint (ur5e_track fixture,
+      solve 3) ends 2.1e-8 relative apart under OpenBLAS's Haswell and SkylakeX kernels, its
+      configurations 1e-4 rad apart; both admissible;
     - ``mismatch``: anything else (exit code 1);
     - ``not reproducible``: the solve hit its time budget and its log has no evaluation count;
     - ``skipped``: the request was rejected before a task existed.
@@ -47,6 +51,7 @@ from .reader import LoggedSolve, log_files, read_solve_log
 
 EXIT_OK, EXIT_MISMATCH, EXIT_INPUT = 0, 1, 2
 DEFAULT_TOL = 1e-9
+DEFAULT_EQUIVALENT_TOL = 1e-7  # relative cost: the refinement's precision on flat optima
 DEFAULT_BUDGET_FACTOR = 10.0
 
 
@@ -133,6 +138,7 @@ def replay_solve(
     budget_factor: float = DEFAULT_BUDGET_FACTOR,
     base_dir: str = ".",
     model_params: dict = None,
+    equivalent_tol: float = DEFAULT_EQUIVALENT_TOL,
 ) -> ReplayOutcome:
     """Solve ``solve``'s task again and compare with what the node answered (module docstring).
     ``model_params``: the node parameters of the solve's ModelRecord (its ``search_mode``)."""
@@ -172,8 +178,11 @@ def replay_solve(
             result,
         )
     problems, q_diff, cost_differs = _differences(solve, result, logged_q, logged_cost, tol)
-    if cost_differs:
+    equiv = max(tol, equivalent_tol)
+    if not _close(float(result.cost), logged_cost, equiv):
         problems.append(f"cost {logged_cost:.12g} -> {float(result.cost):.12g}")
+    elif cost_differs and not q_diff:
+        q_diff = f"cost {logged_cost:.12g} -> {float(result.cost):.12g}"
     if problems or not q_diff:
         verdict = MISMATCH if problems else SAME
         return ReplayOutcome(
@@ -185,13 +194,13 @@ def replay_solve(
     if (
         admissible
         and new_admissible
-        and _close(cost_at_logged, cost_at_new, tol)
-        and _close(cost_at_new, logged_cost, tol)
+        and _close(cost_at_logged, cost_at_new, equiv)
+        and _close(cost_at_new, logged_cost, equiv)
     ):
         return ReplayOutcome(
             solve,
             EQUIVALENT,
-            f"{q_diff}; same cost within {tol:g} (both configurations admissible, cost "
+            f"{q_diff}; same cost within {equiv:g} (both configurations admissible, cost "
             f"{cost_at_logged:.12g} at the logged one): {summary}",
             result,
         )
@@ -224,7 +233,11 @@ def _read_logs(verb: str, paths, notes_to):
 
 
 def replay(
-    paths, tol: float = DEFAULT_TOL, budget_factor: float = DEFAULT_BUDGET_FACTOR, out=None
+    paths,
+    tol: float = DEFAULT_TOL,
+    budget_factor: float = DEFAULT_BUDGET_FACTOR,
+    out=None,
+    equivalent_tol: float = DEFAULT_EQUIVALENT_TOL,
 ) -> int:
     """Replay every solve in the files / folders ``paths``; print one line per solve and a
     summary; return the exit code."""
@@ -237,7 +250,11 @@ def replay(
         model = contents.models.get(solve.model_id)
         try:
             outcome = replay_solve(
-                solve, tol, budget_factor, model_params=model.parameters if model else None
+                solve,
+                tol,
+                budget_factor,
+                model_params=model.parameters if model else None,
+                equivalent_tol=equivalent_tol,
             )
         except Exception as exc:  # noqa: BLE001 - a task that no longer loads is a mismatch
             outcome = ReplayOutcome(solve, MISMATCH, f"replay failed: {type(exc).__name__}: {exc}")
