@@ -215,7 +215,7 @@ def urdf(name, header, links, joints):
 # -- YuMi IRB 14000
 # --------------------------------------------------------------------------------
 
-# Published (robots-facts.md): chain, origins, position limits. Chain order: ABB axes 1, 2, 7, 3,
+# Published (manufacturer data, robots/README.md): chain, origins, position limits. Chain order: ABB axes 1, 2, 7, 3,
 # 4, 5, 6.
 YUMI_CHAIN = [
     # (joint suffix, origin xyz, origin rpy, lower deg, upper deg, ABB axis number)
@@ -232,7 +232,7 @@ YUMI_LEFT_J1 = ((0.05355, 0.0725, 0.41492), (0.9781, -0.5716, 2.3180))
 # 180 deg/s, axes 4-6 400 deg/s.
 YUMI_SPEED = {1: 180, 2: 180, 3: 180, 4: 400, 5: 400, 6: 400, 7: 180}
 # ESTIMATES (ABB publishes no link masses): 38 kg total = 17.4 kg body + 2 x 10.3 kg arm
-# (robots-facts.md: "15 kg-class body"; the body holds the controller, so a little more).
+# (published: "15 kg-class body"; the body holds the controller, so a little more).
 # An arm's mass is split over its links roughly by the volume of each housing (shoulder links
 # largest), decreasing towards the wrist; the gripper is ABB's servo gripper class (~0.3 kg).
 YUMI_LINK_MASS = [2.0, 2.0, 1.7, 1.5, 1.2, 1.0, 0.6]  # link_1 .. link_7 (kg), estimates
@@ -566,7 +566,7 @@ def make_gantry():
 # -- UR5e on a linear track
 # ------------------------------------------------------------------------
 
-# Published standard DH (robots-facts.md): T_i = Rz(theta_i) Tz(d_i) Tx(a_i) Rx(alpha_i).
+# Published standard DH (Universal Robots): T_i = Rz(theta_i) Tz(d_i) Tx(a_i) Rx(alpha_i).
 UR5E_DH = [  # a, d, alpha
     (0.0, 0.1625, PI / 2),
     (-0.425, 0.0, 0.0),
@@ -607,7 +607,7 @@ UR5E_CYL = [
 ]
 UR5E_BASE_MASS = 2.9  # kg, estimate: 20.6 kg published arm weight minus the six link masses
 
-# Track design (robots-facts.md: a project choice): floor rail along x, 0 .. 2.0 m stroke,
+# Track design (a project choice): floor rail along x, 0 .. 2.0 m stroke,
 # carriage 25 kg (carriage + adapter plate), drive 1000 N continuous (rack and pinion class:
 # 46 kg moving at 2 m/s^2 is ~100 N, the rest is for process forces along the rail), 1.0 m/s.
 TRACK_STROKE = 2.0

@@ -109,7 +109,7 @@ def test_yumi_masses_add_up_to_published_total():
 
 def test_yumi_right_limits_from_table():
     model, _ = load("yumi_right")
-    deg = {  # robots-facts.md, chain order
+    deg = {  # published, chain order (robots/README.md)
         "yumi_joint_1_r": (-168.5, 168.5),
         "yumi_joint_2_r": (-143.5, 43.5),
         "yumi_joint_7_r": (-168.5, 168.5),
@@ -130,7 +130,7 @@ def test_yumi_right_limits_from_table():
 # -- forward kinematics against independent computations
 # -------------------------------------------
 
-YUMI_TABLE = [  # robots-facts.md: origin xyz, rpy, chain order
+YUMI_TABLE = [  # published origins xyz, rpy, chain order (robots/README.md)
     ((0.05355, -0.0725, 0.41492), (-0.9795, -0.5682, -2.3155)),
     ((0.03, 0.0, 0.1), (np.pi / 2, 0, 0)),
     ((-0.03, 0.17283, 0.0), (-np.pi / 2, 0, 0)),
