@@ -215,8 +215,8 @@ def urdf(name, header, links, joints):
 # -- YuMi IRB 14000
 # --------------------------------------------------------------------------------
 
-# Published (manufacturer data, robots/README.md): chain, origins, position limits. Chain order: ABB axes 1, 2, 7, 3,
-# 4, 5, 6.
+# Published (manufacturer data, robots/README.md): chain, origins, position limits.
+# Chain order: ABB axes 1, 2, 7, 3, 4, 5, 6.
 YUMI_CHAIN = [
     # (joint suffix, origin xyz, origin rpy, lower deg, upper deg, ABB axis number)
     ("1", (0.05355, -0.0725, 0.41492), (-0.9795, -0.5682, -2.3155), -168.5, 168.5, 1),
