@@ -110,7 +110,14 @@ def demo(args, log_dir):
         )
         t0 = time.perf_counter()
         fut = cli.call_async(req)
-        rclpy.spin_until_future_complete(client_node, fut, timeout_sec=60)
+        rclpy.spin_until_future_complete(client_node, fut, timeout_sec=10)
+        if not fut.done():
+            # Fast DDS can drop a response sent before the node discovered our response reader
+            # ("failed to send response (timeout)" in the node's output): ask once more
+            print("[demo] no answer within 10 s; asking once more", file=sys.stderr)
+            t0 = time.perf_counter()
+            fut = cli.call_async(req)
+            rclpy.spin_until_future_complete(client_node, fut, timeout_sec=50)
         rt = time.perf_counter() - t0
         if not fut.done():
             print("[demo] no answer within 60 s", file=sys.stderr)
