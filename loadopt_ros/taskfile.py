@@ -87,19 +87,22 @@ ROBOT_KEYS = (
 )
 
 
-def _unknown(d, allowed, where):
+def unknown_keys(d, allowed, where):
+    """InvalidTask naming the first key of ``d`` that is not ``allowed`` (in ``where``)."""
     extra = [k for k in d if k not in allowed]
     if extra:
         raise InvalidTask(f"unknown key {extra[0]!r} in {where}; allowed keys are {list(allowed)}")
 
 
-def _mapping(v, where):
+def mapping(v, where):
+    """``v`` if it is a mapping, else InvalidTask naming ``where``."""
     if not isinstance(v, dict):
         raise InvalidTask(f"{where} must be a mapping, got {v!r}")
     return v
 
 
-def _finite_number(v, where):
+def finite_number(v, where):
+    """``v`` as a float if it is a finite number (not a bool); else InvalidTask naming it."""
     if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(float(v)):
         raise InvalidTask(f"{where} is {v!r}: must be a finite number")
     return float(v)
@@ -107,8 +110,8 @@ def _finite_number(v, where):
 
 def _robot(d, base_dir):
     """(RobotModel, the shipped model's default weights or None) from the ``robot`` mapping."""
-    r = _mapping(d, "robot")
-    _unknown(r, ROBOT_KEYS, "robot")
+    r = mapping(d, "robot")
+    unknown_keys(r, ROBOT_KEYS, "robot")
     sources = [k for k in ("urdf", "urdf_xml", "model") if k in r]
     if len(sources) != 1:
         raise InvalidTask(
@@ -152,19 +155,19 @@ def _robot(d, base_dir):
     if tcp is None:
         raise InvalidTask("robot.tcp_frame is missing")
     locked = r.get("locked_joints", defaults["locked_joints"])
-    locked = {} if locked is None else _mapping(locked, "robot.locked_joints")
+    locked = {} if locked is None else mapping(locked, "robot.locked_joints")
     for name, v in locked.items():
-        _finite_number(v, f"robot.locked_joints.{name}")
+        finite_number(v, f"robot.locked_joints.{name}")
     gravity = r.get("gravity", True)
     if not isinstance(gravity, bool):
         raise InvalidTask(f"robot.gravity is {gravity!r}: must be true or false")
-    payload = _mapping(r.get("payload", {}) or {}, "robot.payload")
-    _unknown(payload, ("mass", "com"), "robot.payload")
-    mass = _finite_number(payload.get("mass", 0.0), "robot.payload.mass")
+    payload = mapping(r.get("payload", {}) or {}, "robot.payload")
+    unknown_keys(payload, ("mass", "com"), "robot.payload")
+    mass = finite_number(payload.get("mass", 0.0), "robot.payload.mass")
     com = payload.get("com", [0.0, 0.0, 0.0])
     if not isinstance(com, (list, tuple)) or len(com) != 3:
         raise InvalidTask(f"robot.payload.com must have 3 values, got {com!r}")
-    com = [_finite_number(c, f"robot.payload.com[{i}]") for i, c in enumerate(com)]
+    com = [finite_number(c, f"robot.payload.com[{i}]") for i, c in enumerate(com)]
     model = RobotModel.from_urdf(
         urdf,
         tcp,
@@ -206,7 +209,7 @@ def geometry_keys(d) -> dict:
     if d.get("collision") is not None:
         kw["collision"] = d["collision"]
     if d.get("collision_margin") is not None:
-        kw["collision_margin"] = _finite_number(d["collision_margin"], "collision_margin")
+        kw["collision_margin"] = finite_number(d["collision_margin"], "collision_margin")
     obs = d.get("obstacles")
     if obs is not None:
         if not isinstance(obs, (list, tuple)):
@@ -231,21 +234,21 @@ def _vector_key(d, key, length=None, required=False):
     for i, x in enumerate(v):
         if key == "fixed_axes" and isinstance(x, bool):
             continue
-        _finite_number(x, f"{key}[{i}]")
+        finite_number(x, f"{key}[{i}]")
     return list(v)
 
 
 def task_from_dict(d, base_dir=".") -> Tuple[RobotModel, LoadTask]:
     """(RobotModel, LoadTask) from a parsed task file; relative paths resolve against base_dir."""
-    d = _mapping(d, "the task file")
-    _unknown(d, TOP_KEYS, "the task file")
+    d = mapping(d, "the task file")
+    unknown_keys(d, TOP_KEYS, "the task file")
     if "robot" not in d:
         raise InvalidTask("robot is missing")
     model, default_weights = _robot(d["robot"], base_dir)
-    pose = _mapping(d.get("pose"), "pose") if "pose" in d else None
+    pose = mapping(d.get("pose"), "pose") if "pose" in d else None
     if pose is None:
         raise InvalidTask("pose is missing")
-    _unknown(pose, ("position", "orientation"), "pose")
+    unknown_keys(pose, ("position", "orientation"), "pose")
     position = _vector_key({"pose.position": pose.get("position")}, "pose.position", 3, True)
     orientation = _vector_key(
         {"pose.orientation": pose.get("orientation")}, "pose.orientation", 4, True
@@ -260,7 +263,7 @@ def task_from_dict(d, base_dir=".") -> Tuple[RobotModel, LoadTask]:
     kw = {}
     for key in ("zeta1", "zeta2", "time_budget"):
         if key in d and d[key] is not None:
-            kw[key] = _finite_number(d[key], key)
+            kw[key] = finite_number(d[key], key)
     objective = d.get("objective", "rms")
     if d.get("max_alternatives") is not None:
         kw["max_alternatives"] = d["max_alternatives"]  # LoadTask checks it (0..16)
@@ -282,15 +285,22 @@ def task_from_dict(d, base_dir=".") -> Tuple[RobotModel, LoadTask]:
 
 def load_task_file(path) -> Tuple[RobotModel, LoadTask]:
     """Read a YAML/JSON task file."""
+    d, base_dir = read_yaml(path, "task file")
+    return task_from_dict(d, base_dir)
+
+
+def read_yaml(path, what: str):
+    """(parsed YAML/JSON, its folder) of the file ``path``; InvalidTask naming ``what`` and the
+    path when it cannot be read or parsed. Relative paths inside resolve against the folder."""
     path = os.fspath(path)
     try:
         with open(path, "r", encoding="utf-8") as f:
             d = yaml.safe_load(f)
     except OSError as exc:
-        raise InvalidTask(f"cannot read task file {path!r}: {exc.strerror}") from None
+        raise InvalidTask(f"cannot read {what} {path!r}: {exc.strerror}") from None
     except yaml.YAMLError as exc:
-        raise InvalidTask(f"task file {path!r} is not valid YAML: {exc}") from None
-    return task_from_dict(d, os.path.dirname(os.path.abspath(path)))
+        raise InvalidTask(f"{what} {path!r} is not valid YAML: {exc}") from None
+    return d, os.path.dirname(os.path.abspath(path))
 
 
 def task_to_dict(model: RobotModel, task: LoadTask, urdf: str = None) -> dict:

@@ -28,16 +28,21 @@ unknown keys are an error). docs/path.md documents every key::
 Every bad value raises ``InvalidTask`` or a ``ModelError`` subclass whose message names its key.
 """
 
-import math
-import os
 from typing import Tuple
 
 import numpy as np
-import yaml
 
 from ..exceptions import InvalidTask
 from ..model import RobotModel
-from ..taskfile import geometry_keys, robot_from_dict, task_to_dict
+from ..taskfile import (
+    finite_number,
+    geometry_keys,
+    mapping,
+    read_yaml,
+    robot_from_dict,
+    task_to_dict,
+    unknown_keys,
+)
 from .spec import PathTask, Waypoint, line_waypoints
 
 TOP_KEYS = (
@@ -66,24 +71,6 @@ WAYPOINT_KEYS = ("position", "orientation", "fixed_axes", "axis_tolerance", "wre
 LINE_KEYS = ("from", "to", "count")
 
 
-def _mapping(v, where):
-    if not isinstance(v, dict):
-        raise InvalidTask(f"{where} must be a mapping, got {v!r}")
-    return v
-
-
-def _unknown(d, allowed, where):
-    extra = [k for k in d if k not in allowed]
-    if extra:
-        raise InvalidTask(f"unknown key {extra[0]!r} in {where}; allowed keys are {list(allowed)}")
-
-
-def _number(v, where):
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(float(v)):
-        raise InvalidTask(f"{where} is {v!r}: must be a finite number")
-    return float(v)
-
-
 def _vector(v, where, length=None, flags=False):
     """A list of finite numbers (0/1/true/false with ``flags``) named ``where``; None stays."""
     if v is None:
@@ -94,14 +81,14 @@ def _vector(v, where, length=None, flags=False):
         raise InvalidTask(f"{where} must have {length} values, got {len(v)}: {list(v)}")
     for i, x in enumerate(v):
         if not (flags and isinstance(x, bool)):
-            _number(x, f"{where}[{i}]")
+            finite_number(x, f"{where}[{i}]")
     return list(v)
 
 
 def _waypoint(w, i, defaults):
     where = f"waypoints[{i}]"
-    w = _mapping(w, where)
-    _unknown(w, WAYPOINT_KEYS, where)
+    w = mapping(w, where)
+    unknown_keys(w, WAYPOINT_KEYS, where)
     if "position" not in w:
         raise InvalidTask(f"{where}.position is missing")
     kw = {"position": _vector(w["position"], f"{where}.position", 3)}
@@ -117,8 +104,8 @@ def _waypoint(w, i, defaults):
 
 
 def _line(d, defaults):
-    line = _mapping(d, "line")
-    _unknown(line, LINE_KEYS, "line")
+    line = mapping(d, "line")
+    unknown_keys(line, LINE_KEYS, "line")
     for key in LINE_KEYS:
         if key not in line:
             raise InvalidTask(f"line.{key} is missing")
@@ -159,7 +146,7 @@ def _options(d):
     kw = {}
     for key in ("zeta1", "zeta2", "time_budget"):
         if d.get(key) is not None:
-            kw[key] = _number(d[key], key)
+            kw[key] = finite_number(d[key], key)
     for key in ("objective", "path_objective"):
         if key in d:
             kw[key] = d[key]
@@ -168,7 +155,7 @@ def _options(d):
     if d.get("max_joint_step") is not None:
         v = d["max_joint_step"]
         kw["max_joint_step"] = (
-            [_number(v, "max_joint_step")]
+            [finite_number(v, "max_joint_step")]
             if not isinstance(v, list)
             else (_vector(v, "max_joint_step"))
         )
@@ -180,8 +167,8 @@ def _options(d):
 
 def path_from_dict(d, base_dir=".") -> Tuple[RobotModel, PathTask]:
     """(RobotModel, PathTask) from a parsed path file; relative paths resolve against base_dir."""
-    d = _mapping(d, "the path file")
-    _unknown(d, TOP_KEYS, "the path file")
+    d = mapping(d, "the path file")
+    unknown_keys(d, TOP_KEYS, "the path file")
     if "robot" not in d:
         raise InvalidTask("robot is missing")
     model, default_weights = robot_from_dict(d["robot"], base_dir)
@@ -197,15 +184,8 @@ def path_from_dict(d, base_dir=".") -> Tuple[RobotModel, PathTask]:
 
 def load_path_file(path) -> Tuple[RobotModel, PathTask]:
     """Read a YAML/JSON path file."""
-    path = os.fspath(path)
-    try:
-        with open(path, "r", encoding="utf-8") as f:
-            d = yaml.safe_load(f)
-    except OSError as exc:
-        raise InvalidTask(f"cannot read path file {path!r}: {exc.strerror}") from None
-    except yaml.YAMLError as exc:
-        raise InvalidTask(f"path file {path!r} is not valid YAML: {exc}") from None
-    return path_from_dict(d, os.path.dirname(os.path.abspath(path)))
+    d, base_dir = read_yaml(path, "path file")
+    return path_from_dict(d, base_dir)
 
 
 def _floats(a):
