@@ -8,14 +8,15 @@ model has collision geometry (an obstacle for a model without geometry is an err
 """
 
 from ..exceptions import InvalidTask
-from .base import Constraint
+from .pair_distances import PairDistances
 
 
-class Obstacles(Constraint):
+class Obstacles(PairDistances):
     name = "obstacles"
 
     def __init__(self, pairs, margin, ids):
-        self.pairs, self.margin, self.ids = pairs, margin, ids  # collision.PairSet, m, names
+        super().__init__(pairs, margin)
+        self.ids = ids  # obstacle ids
 
     @classmethod
     def from_task(cls, manifold):
@@ -32,19 +33,6 @@ class Obstacles(Constraint):
         if not len(pairs):
             return None
         return cls(pairs, task.collision_margin, [ob.id for ob in task.obstacles])
-
-    def value(self, point):
-        return self.pairs.value(point.q)
-
-    def jacobian(self, point):
-        return self.pairs.jacobian(point.q)
-
-    def admissible(self, point):
-        return not self.pairs.collides(point.q)
-
-    def closest(self, q):
-        """``collision.Clearance`` of the closest (link, obstacle) pair at q."""
-        return self.pairs.closest(q)
 
     def describe(self):
         return f"obstacles {self.ids} >= {self.margin:g} m away"

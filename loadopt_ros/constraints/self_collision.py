@@ -6,14 +6,11 @@ points (zero beyond the cutoff). Active when ``task.collision`` is true and the 
 collision geometry with at least one pair.
 """
 
-from .base import Constraint
+from .pair_distances import PairDistances
 
 
-class SelfCollision(Constraint):
+class SelfCollision(PairDistances):
     name = "self-collision"
-
-    def __init__(self, pairs, margin):
-        self.pairs, self.margin = pairs, margin  # collision.PairSet, m
 
     @classmethod
     def from_task(cls, manifold):
@@ -24,19 +21,6 @@ class SelfCollision(Constraint):
         if cm is None or not cm.self_pairs:
             return None
         return cls(cm.self_pair_set(task.collision_margin), task.collision_margin)
-
-    def value(self, point):
-        return self.pairs.value(point.q)
-
-    def jacobian(self, point):
-        return self.pairs.jacobian(point.q)
-
-    def admissible(self, point):
-        return not self.pairs.collides(point.q)
-
-    def closest(self, q):
-        """``collision.Clearance`` of the closest self pair at q."""
-        return self.pairs.closest(q)
 
     def describe(self):
         return f"self-collision: {len(self.pairs)} link pairs >= {self.margin:g} m apart"

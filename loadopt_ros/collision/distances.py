@@ -1,0 +1,166 @@
+"""Signed distances of the active pairs and their gradients: ``PairSet``, ``Clearance``.
+
+Conventions: see the package docstring (``loadopt_ros.collision``).
+"""
+
+from typing import NamedTuple, Optional
+
+import numpy as np
+import pinocchio as pin
+
+
+CUTOFF = 0.05  # m
+SLACK = 1e-5  # m: admissibility tolerance on d >= margin (the refinement's SLSQP accuracy)
+GJK_TOLERANCE = 1e-9  # m: coal's GJK/EPA tolerance for the exact distances
+
+
+class Clearance(NamedTuple):
+    """The smallest signed distance at a configuration and the pair that has it."""
+
+    distance: float  # m (< 0: penetration)
+    name_a: str  # link
+    name_b: str  # link, or the obstacle id
+
+    def text(self) -> str:
+        return f"{self.name_a} with {self.name_b}, {1000 * self.distance:.1f} mm"
+
+
+# ------------------------------------------------------------------ obstacles
+
+
+def _cross(a, b):
+    """Row-wise a x b of k x 3 arrays (np.cross costs several times more at these sizes)."""
+    return np.stack(
+        (
+            a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1],
+            a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2],
+            a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0],
+        ),
+        axis=1,
+    )
+
+
+class PairSet:
+    """Signed distances of a fixed list of geometry pairs, with their gradients and a collision
+    test (own pinocchio Data and GeometryData: the model's ``data`` is shared). Units: m."""
+
+    def __init__(self, model, geom, pairs, names, margin):
+        self.model, self.geom, self.names = model, geom, names
+        self.pairs, self.margin = list(pairs), float(margin)
+        geom.removeAllCollisionPairs()
+        for i, j in self.pairs:
+            geom.addCollisionPair(pin.CollisionPair(i, j))
+        self.data = model.pin_model.createData()
+        self.gdata = pin.GeometryData(geom)
+        for req in self.gdata.collisionRequests:
+            req.security_margin = self.margin - SLACK
+            req.enable_contact = False
+        for req in self.gdata.distanceRequests:
+            req.gjk_tolerance = GJK_TOLERANCE  # the default 1e-6 leaves gradients too noisy
+        self._spheres(geom)
+        self._key = None
+
+    def _spheres(self, geom):
+        """Bounding sphere of each geometry (centre in its joint's frame, radius; m) and the pair
+        index arrays: the broad phase of ``distances``."""
+        objs = geom.geometryObjects
+        c, r = np.zeros((len(objs), 3)), np.zeros(len(objs))
+        for g, o in enumerate(objs):
+            o.geometry.computeLocalAABB()
+            r[g] = o.geometry.aabb_radius
+            if np.isfinite(r[g]):  # a half-space is unbounded: always an exact distance
+                c[g] = o.placement.act(np.asarray(o.geometry.aabb_center))
+        self._c, self._r = c, r
+        self._joint = np.array([o.parentJoint for o in objs], dtype=int)
+        m = self.model.pin_model
+        self._support = np.zeros((m.njoints, m.nv))  # joint -> its supporting joints' columns
+        for j in range(1, m.njoints):
+            self._support[j, [k - 1 for k in m.supports[j] if k > 0]] = 1.0
+        self._I = np.array([i for i, _ in self.pairs], dtype=int)
+        self._J = np.array([j for _, j in self.pairs], dtype=int)
+
+    def __len__(self):
+        return len(self.pairs)
+
+    def collides(self, q) -> bool:
+        """Some pair closer than margin - SLACK: coal's collision test with the margin as
+        security margin, every pair in one C++ call that stops at the first hit (2.5-4x faster
+        than this module's sphere broad phase in Python, measured on yumi and the Panda)."""
+        m = self.model
+        return bool(
+            pin.computeCollisions(
+                m.pin_model, self.data, self.geom, self.gdata, m.to_pinocchio(q), True
+            )
+        )
+
+    def _lower_bounds(self, q) -> np.ndarray:
+        """Sphere lower bounds of every pair's distance at q (m; -inf for unbounded shapes);
+        leaves the joint and geometry placements at q."""
+        m, d = self.model.pin_model, self.data
+        pin.forwardKinematics(m, d, self.model.to_pinocchio(q))
+        pin.updateGeometryPlacements(m, d, self.geom, self.gdata)
+        H = np.array([M.homogeneous for M in d.oMi])[self._joint]  # each geometry's joint
+        centres = np.einsum("gab,gb->ga", H[:, :3, :3], self._c) + H[:, :3, 3]
+        diff = centres[self._I] - centres[self._J]
+        gap = np.sqrt(np.einsum("ij,ij->i", diff, diff))
+        return gap - self._r[self._I] - self._r[self._J]  # -inf with a half-space
+
+    def distances(self, q) -> np.ndarray:
+        """Signed distance of every pair within margin + CUTOFF of the sphere bound (m), and the
+        sphere lower bound (>= margin + CUTOFF) for the others; computed once per q."""
+        key = np.asarray(q, dtype=float).tobytes()
+        if key != self._key:
+            d = self._lower_bounds(q)
+            self._near = np.flatnonzero(d < self.margin + CUTOFF).tolist()
+            for k in self._near:
+                d[k] = pin.computeDistance(self.geom, self.gdata, k).min_distance
+            self._d, self._jac, self._key = d, None, key
+        return self._d
+
+    def value(self, q) -> np.ndarray:
+        """min(d, margin + CUTOFF) - margin per pair (>= 0 where admissible)."""
+        return np.minimum(self.distances(q), self.margin + CUTOFF) - self.margin
+
+    def jacobian(self, q) -> np.ndarray:
+        """d value / d q (pairs x n): n . (J_p2 - J_p1) within the cutoff, 0 beyond."""
+        d = self.distances(q)
+        if self._jac is None:
+            m = self.model
+            J = np.zeros((len(self.pairs), m.nq))
+            near = [k for k in self._near if d[k] < self.margin + CUTOFF]
+            if near:
+                J[near] = self._rows(q, near)
+            self._jac = J
+        return self._jac
+
+    def _rows(self, q, near):
+        """n . (J_p2 - J_p1) for the pairs ``near``. With pinocchio's WORLD-frame joint
+        Jacobian (linear part: velocity of the body point at the world origin) the velocity of a
+        body point p is v + w x p, so n . v_p = n . v + (p x n) . w, over the columns of the
+        body's supporting joints."""
+        m = self.model
+        pin.computeJointJacobians(m.pin_model, self.data, m.to_pinocchio(q))
+        Jw = self.data.J
+        res = [self.gdata.distanceResults[k] for k in near]
+        N = np.array([r.normal for r in res])
+        P1 = np.array([r.getNearestPoint1() for r in res])
+        P2 = np.array([r.getNearestPoint2() for r in res])
+        g1, g2 = self._I[near], self._J[near]
+        nv = N.dot(Jw[:3])
+        row2 = (nv + _cross(P2, N).dot(Jw[3:])) * self._support[self._joint[g2]]
+        row1 = (nv + _cross(P1, N).dot(Jw[3:])) * self._support[self._joint[g1]]
+        return row2 - row1
+
+    def closest(self, q) -> Optional[Clearance]:
+        """The pair with the smallest signed distance at q (None without pairs)."""
+        if not self.pairs:
+            return None
+        m = self.model
+        pin.computeDistances(m.pin_model, self.data, self.geom, self.gdata, m.to_pinocchio(q))
+        d = np.array([r.min_distance for r in self.gdata.distanceResults])
+        self._key = None
+        k = int(np.argmin(d))
+        return Clearance(float(d[k]), *self.names[k])
+
+
+# ------------------------------------------------------------------ reports

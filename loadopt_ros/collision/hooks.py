@@ -1,0 +1,135 @@
+"""What the search and its report ask of the collision constraints (search/driver.py).
+
+Conventions: see the package docstring (``loadopt_ros.collision``).
+"""
+
+from typing import Optional
+
+
+from ..constraints.pair_distances import PairDistances
+from .distances import SLACK, Clearance
+
+
+def _is_distance(constraint) -> bool:
+    """A self-collision or obstacle constraint (the ones with a closest pair)."""
+    return isinstance(constraint, PairDistances)
+
+
+def clearance(constraints, q) -> Optional[Clearance]:
+    """The smallest ``Clearance`` at q over the constraints that have ``closest`` (self-collision,
+    obstacles); None when none is active."""
+    found = [c.closest(q) for c in constraints if _is_distance(c)]
+    found = [x for x in found if x is not None]
+    return min(found, key=lambda x: x.distance) if found else None
+
+
+def start_text(cl: Clearance, margin: float) -> str:
+    """The message part for a start closer than the margin (see ``search.driver``)."""
+    if cl.distance < 0:
+        return f"the start itself collides: {cl.text()}"
+    return f"the start is closer than collision_margin = {margin:g} m: {cl.text()}"
+
+
+def report(man, res, first) -> None:
+    """Fill the collision fields of a finished ``SolveResult`` (in place): the answer's smallest
+    distance and pair, and the start's: the start's own IK projection ``first`` when it holds
+    the pose within the joint box (even if it collides), else the start the search used. A start
+    closer than the margin is said in the message: the search then started from the nearest
+    admissible IK solution, and "never worse than the start" holds against that one."""
+    cons = man.constraints
+    if res.q is None or not any(_is_distance(c) for c in cons):
+        return
+    cl = clearance(cons, res.q)
+    if cl is not None:
+        res.min_distance, res.closest_pair = cl.distance, (cl.name_a, cl.name_b)
+    pose_ok = man.residual(first.e) <= 1e-6 and man.in_box(first.q)
+    q_start = first.q if pose_ok else res.q_initial
+    st = None if q_start is None else clearance(cons, q_start)
+    if st is None:
+        return
+    res.start_min_distance, res.start_closest_pair = st.distance, (st.name_a, st.name_b)
+    margin = man.task.collision_margin
+    if pose_ok and not first.ok and st.distance < margin - SLACK:
+        res.message += (
+            f"; {start_text(st, margin)}: the search started from the nearest collision-free IK "
+            "solution instead (cost compared with that one)"
+        )
+
+
+TRACE_STEP = 0.25  # rad: the self-motion trace step with collision on (the default's is 0.5)
+
+
+def search_settings(cfg):
+    """The search settings with collision on: a trace step of at most TRACE_STEP, so that short
+    collision-free pieces of a self-motion are not stepped over (bench/collision_bench.py: at
+    0.5 rad one ur5e_track task's best piece was missed, 5.4 % worse)."""
+    from dataclasses import replace
+
+    return replace(cfg, trace_step=min(cfg.trace_step, TRACE_STEP))
+
+
+def active(man) -> bool:
+    """Some collision constraint (self-collision, obstacles) is active on the manifold."""
+    return any(_is_distance(c) for c in man.constraints)
+
+
+def pose_points(man, projections) -> list:
+    """q of the IK results (``manifold.Projection``) that are admissible or fail only a collision
+    constraint: start points of self-motion traces (the trace marks the collision-free pieces)."""
+    out = []
+    for p in projections:
+        if p.ok:
+            out.append(p.q)
+        elif man.residual(p.e) <= 1e-6:
+            point = constraints_point(p)
+            if all(c.admissible(point) for c in man.constraints if not _is_distance(c)):
+                out.append(p.q)
+    return out
+
+
+def constraints_point(p):
+    from ..constraints import Point
+
+    return Point(p.q, p.e, p.J)
+
+
+def pose_solutions(man, seeds) -> list:
+    """IK solutions from ``seeds`` admissible but for collision (empty when no collision
+    constraint is active): the candidates when every admissible search found nothing."""
+    from dataclasses import replace
+
+    from ..manifold import TaskManifold
+
+    task = man.task
+    if not task.collision or not any(_is_distance(c) for c in man.constraints):
+        return []
+    free = TaskManifold(man.model, replace(task, collision=False))
+    return [p.q for p in free.project_many(seeds) if p.ok]
+
+
+def no_admissible_result(man, seeds, t_start):
+    """The ``SolveResult`` of status NO_ADMISSIBLE_CONFIGURATION when the pose is reachable within
+    the joint box but every IK solution from ``seeds`` collides (None otherwise: the caller
+    reports UNREACHABLE). The message names the least-colliding candidate's closest pair; no
+    configuration is returned."""
+    import time
+
+    from ..result import SolveResult, Status
+
+    task = man.task
+    cands = pose_solutions(man, seeds)
+    if not cands:
+        return None
+    best = max((clearance(man.constraints, q) for q in cands), key=lambda x: x.distance)
+    res = SolveResult(
+        status=Status.NO_ADMISSIBLE_CONFIGURATION,
+        message=(
+            f"no collision-free configuration holds the pose: {len(cands)} IK solutions all "
+            f"closer than collision_margin = {task.collision_margin:g} m; the best candidate's "
+            f"closest pair: {best.text()}"
+        ),
+        joint_names=list(man.model.joint_names),
+    )
+    res.min_distance, res.closest_pair = best.distance, (best.name_a, best.name_b)
+    res.solve_time = time.perf_counter() - t_start
+    return res
