@@ -21,7 +21,7 @@ from ..exceptions import InvalidTask
 from ..model import RobotModel
 from ..result import SolveResult, Status
 from ..task import LoadTask
-from .params import shown
+from .params import duplicates, shown
 
 AXES = ("x", "y", "z", "rx", "ry", "rz")
 MAX_NAMES = 256  # entries of any array in a request (joint names, weights, positions)
@@ -61,11 +61,7 @@ def check_request_limits(req) -> None:
 
 
 def _no_duplicates(what: str, names: Sequence[str]) -> None:
-    seen, dup = set(), []
-    for n in names:
-        if n in seen and n not in dup:
-            dup.append(n)
-        seen.add(n)
+    dup = duplicates(names)
     if dup:
         raise InvalidTask(f"{what} names a joint more than once: {shown(dup)}")
 

@@ -244,6 +244,16 @@ class ServingModel:
 
 
 # ---------------------------------------------------------------------------- values and types
+def duplicates(names) -> list:
+    """The names that occur more than once, each once, in order of their second occurrence."""
+    seen, dup = set(), []
+    for n in names:
+        if n in seen and n not in dup:
+            dup.append(n)
+        seen.add(n)
+    return dup
+
+
 def shown(values, limit: int = MAX_SHOWN) -> str:
     """``values`` for a message: plain Python numbers/strings (no numpy reprs), at most ``limit``
     of them, then "…(N more)"."""
@@ -444,11 +454,7 @@ def _locked_joints(values) -> Dict[str, float]:
             f"locked_joints.names has {len(names)} names but locked_joints.positions "
             f"has {len(pos)} values"
         )
-    seen, dup = set(), []
-    for n in names:
-        if n in seen and n not in dup:
-            dup.append(n)
-        seen.add(n)
+    dup = duplicates(names)
     if dup:
         raise LoadoptError(f"locked_joints.names has duplicates: {shown(dup)}")
     return dict(zip(names, pos))
