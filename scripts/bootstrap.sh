@@ -80,7 +80,7 @@ mv "$ROOT/env.sh.tmp" "$ROOT/env.sh"
 source "$ROOT/env.sh"
 
 # --- 5. interface package loadopt_interfaces (srv_defs/) -------------------------------------
-hs="$(hash_of requirements.lock srv_defs/CMakeLists.txt srv_defs/package.xml $(ls srv_defs/srv/*.srv srv_defs/msg/*.msg 2>/dev/null))"
+hs="$(hash_of requirements.lock srv_defs/CMakeLists.txt srv_defs/package.xml $(ls srv_defs/srv/*.srv srv_defs/msg/*.msg srv_defs/action/*.action 2>/dev/null))"
 if stamp_ok srv "$hs" && [ -d "$SITE/loadopt_interfaces" ]; then
   say "loadopt_interfaces: up to date"
 else

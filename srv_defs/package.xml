@@ -3,7 +3,7 @@
 <package format="3">
   <name>loadopt_interfaces</name>
   <version>0.1.0</version>
-  <description>Interfaces of loadopt_ros: the ComputeBestConfiguration service and the solve-log messages.</description>
+  <description>Interfaces of loadopt_ros: the ComputeBestConfiguration service, the ComputeBestPath action, the cell's Obstacle message and the solve-log messages.</description>
   <maintainer email="maintainers@loadopt.dev">loadopt_ros maintainers</maintainer>
   <license>Apache-2.0</license>
 
@@ -14,6 +14,10 @@
   <depend>std_msgs</depend>
   <depend>geometry_msgs</depend>
   <depend>sensor_msgs</depend>
+  <depend>shape_msgs</depend>
+  <depend>nav_msgs</depend>
+  <depend>trajectory_msgs</depend>
+  <depend>action_msgs</depend>
   <depend>service_msgs</depend>
 
   <exec_depend>rosidl_default_runtime</exec_depend>
