@@ -14,6 +14,13 @@ SERVICE_TYPE = "ComputeBestConfiguration"
 MODEL_RECORD_TYPE = f"{INTERFACE_PACKAGE}/msg/ModelRecord"
 SOLVE_RECORD_TYPE = f"{INTERFACE_PACKAGE}/msg/SolveRecord"
 SERVICE_EVENT_TYPE = f"{INTERFACE_PACKAGE}/srv/{SERVICE_TYPE}_Event"
+# The path action's records (solve_log/path_log.py): its goal and result, and the PathRecord.
+ACTION_TYPE = "ComputeBestPath"
+PATH_GOAL_TYPE = f"{INTERFACE_PACKAGE}/action/{ACTION_TYPE}_Goal"
+PATH_RESULT_TYPE = f"{INTERFACE_PACKAGE}/action/{ACTION_TYPE}_Result"
+PATH_FEEDBACK_TYPE = f"{INTERFACE_PACKAGE}/action/{ACTION_TYPE}_Feedback"
+PATH_RECORD_TYPE = f"{INTERFACE_PACKAGE}/msg/PathRecord"
+DEFAULT_ACTION = "compute_best_path"
 
 # service_msgs/msg/ServiceEventInfo event types.
 REQUEST_RECEIVED = 1
@@ -47,6 +54,8 @@ _PRIMITIVES = {
     "wstring",
 }
 SERVICE_PART = re.compile(r"\b([A-Z][A-Za-z0-9]*)_(Request|Response|Event)\b")
+ACTION_PART = re.compile(r"\b([A-Z][A-Za-z0-9]*)_(Goal|Result|Feedback)\b")
+ACTION_SECTIONS = ("Goal", "Result", "Feedback")  # the three parts of a .action file, in order
 
 # ---------------------------------------------------------------------------------------------
 # Complete message definitions (ros2msg), built from the installed interface files
@@ -107,7 +116,8 @@ def _dependencies(text: str, package: str) -> List[str]:
 
 
 def _split_name(name: str):
-    """(package, kind, type) of ``pkg/Name``, ``pkg/msg/Name`` or ``pkg/srv/Name_Part``."""
+    """(package, kind, type) of ``pkg/Name``, ``pkg/msg/Name``, ``pkg/srv/Name_Part`` or
+    ``pkg/action/Name_Part``."""
     parts = name.split("/")
     if len(parts) == 2:
         return parts[0], "msg", parts[1]
@@ -121,6 +131,8 @@ def _msg_text(full_name: str) -> str:
     service's ``Name_Request`` / ``Name_Response`` (a ``pkg/srv/`` or a bare ``pkg/`` name) that
     part of ``Name.srv``."""
     package, kind, name = _split_name(full_name)
+    if kind == "action":
+        return _action_text(package, name)
     if name.endswith("_Request") or name.endswith("_Response"):
         service, part = name.rsplit("_", 1)
         text = _interface_file(package, "srv", service, "srv").read_text()
@@ -128,6 +140,19 @@ def _msg_text(full_name: str) -> str:
         body = request if part == "Request" else response.lstrip("-").lstrip("\n")
         return body.strip("\n") + "\n"
     return _interface_file(package, kind, name, "msg").read_text()
+
+
+def _action_text(package: str, name: str) -> str:
+    """The ``Goal``, ``Result`` or ``Feedback`` part (``Name_Part``) of ``Name.action``: the text
+    between its ``---`` separator lines, as rosidl splits the file."""
+    action, _, part = name.rpartition("_")
+    if part not in ACTION_SECTIONS or not action:
+        raise ValueError(f"action type {name!r} is not Name_Goal, Name_Result or Name_Feedback")
+    text = _interface_file(package, "action", action, "action").read_text()
+    sections = re.split(r"(?m)^---[ \t]*$", text)
+    if len(sections) != 3:
+        raise ValueError(f"{package}/action/{action}.action has {len(sections)} parts, not 3")
+    return sections[ACTION_SECTIONS.index(part)].strip("\n") + "\n"
 
 
 def _event_text(package: str, service: str) -> str:
@@ -143,8 +168,10 @@ def _event_text(package: str, service: str) -> str:
 
 
 def complete_definition(type_name: str) -> str:
-    """The ``ros2msg`` complete definition of ``type_name`` (``pkg/msg/Name`` or a service's
-    ``pkg/srv/Name_Event``), in rosbag2's layout (rosbag2_cpp ``LocalMessageDefinitionSource``):
+    """The ``ros2msg`` complete definition of ``type_name`` (``pkg/msg/Name``, a service's
+    ``pkg/srv/Name_Event`` or an action's ``pkg/action/Name_Goal`` / ``_Result`` /
+    ``_Feedback``: that section of the .action file as the root text), in rosbag2's layout
+    (rosbag2_cpp ``LocalMessageDefinitionSource``):
     the type's text as in its file, then, depth first, every type it uses once, each after a
     newline, a line of 80 ``=`` and ``MSG: <the type as the field spells it>`` (a bare name
     with the package of the definition that uses it: ``MSG: std_msgs/Header``, and

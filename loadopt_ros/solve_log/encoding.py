@@ -12,7 +12,13 @@ from typing import Any, Dict
 import numpy as np
 import yaml
 
-from .definitions import RECORD_MAX_CHARS, RECORD_MAX_ITEMS, SERVICE_PART, complete_definition
+from .definitions import (
+    ACTION_PART,
+    RECORD_MAX_CHARS,
+    RECORD_MAX_ITEMS,
+    SERVICE_PART,
+    complete_definition,
+)
 
 # ---------------------------------------------------------------------------------------------
 # Plain values for YAML: numpy arrays and scalars become lists, floats, ints
@@ -208,18 +214,18 @@ def field_of(msg, name, default):
     return getattr(msg, name, default)
 
 
-_SRV_TYPE = re.compile(r"\b([a-zA-Z][a-zA-Z0-9_]*)/srv/([A-Z][A-Za-z0-9_]*)")
+_SRV_TYPE = re.compile(r"\b([a-zA-Z][a-zA-Z0-9_]*)/(?:srv|action)/([A-Z][A-Za-z0-9_]*)")
 
 
 def for_mcap_ros2(name: str, text: str):
     """(name, text) of a schema in the form mcap_ros2's parser takes: a service part's name
-    joined (``Name_Request`` -> ``NameRequest``) and ``pkg/srv/Name`` spelled ``pkg/Name`` (its
-    .msg parser refuses both forms). Only names change; the layout, and so the decoding, is the
+    joined (``Name_Request`` -> ``NameRequest``, likewise an action's ``Name_Goal``, ``_Result``,
+    ``_Feedback``) and ``pkg/srv/Name`` / ``pkg/action/Name`` spelled ``pkg/Name`` (its .msg
+    parser refuses both forms). Only names change; the layout, and so the decoding, is the
     same. Old logs (bare ``Name_Request`` fields, ``MSG: pkg/srv/...`` / ``MSG: pkg/msg/...``
     headers) and new ones (rosbag2's names) both come out readable."""
-    name = _SRV_TYPE.sub(r"\1/\2", SERVICE_PART.sub(r"\1\2", name))
-    text = _SRV_TYPE.sub(r"\1/\2", SERVICE_PART.sub(r"\1\2", text))
-    return name, text
+    name, text = (ACTION_PART.sub(r"\1\2", SERVICE_PART.sub(r"\1\2", x)) for x in (name, text))
+    return _SRV_TYPE.sub(r"\1/\2", name), _SRV_TYPE.sub(r"\1/\2", text)
 
 
 class Decoders:

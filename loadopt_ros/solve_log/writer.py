@@ -464,32 +464,51 @@ class SolveLog:
             except Exception as exc:  # noqa: BLE001 - a bad record loses this solve only
                 self.message = f"solve log: solve not logged: {type(exc).__name__}: {exc}"
                 return False
-            try:
-                if self._file is None:
-                    self._open_file()
-                if model_id and model_id in self._models and model_id not in self._models_in_file:
-                    self._write_model(model_id, now)
-                for topic, type_name, data, t in payloads:
-                    self._writer.add_message(
-                        self._channel(topic, type_name),
-                        t,
-                        data,
-                        t,
-                        sequence=int(sequence_number) & 0xFFFFFFFF,
-                    )
-                self._writer.flush()
-                self._file.commit(self._end)
-                self._solves_in_file += 1
-                self.message = f"solve log: {self.path}"
-                self._enforce_total()
-            except Exception as exc:  # noqa: BLE001
-                self._fail(f"writing to {self.path}", exc)
+            return self._commit_group(payloads, str(model_id), int(sequence_number), now)
+
+    def next_sequence(self) -> int:
+        """The next sequence number of the run (solves and paths share the counter)."""
+        with self._lock:
+            self._sequence += 1
+            return self._sequence
+
+    def log_records(self, payloads, model_id: str, sequence_number: int) -> bool:
+        """Commit one group of already encoded records ``[(topic, type name, CDR bytes, log time
+        ns)]`` (the path log's goal, result and PathRecord: ``path_log``) as one unit, with the
+        durability of ``log_solve``; the model record of ``model_id`` goes first if this file
+        lacks it. True once it is on disk; never raises."""
+        with self._lock:
+            if not self.ok:
                 return False
-            try:
-                self._rotate_if_full()
-            except Exception as exc:  # noqa: BLE001 - this solve is on disk; the next ones are not
-                self._fail(f"rotating to a new file in {self.log_dir}", exc)
-            return True
+            return self._commit_group(payloads, str(model_id), int(sequence_number), time.time_ns())
+
+    def _commit_group(self, payloads, model_id: str, sequence_number: int, now: int) -> bool:
+        try:
+            if self._file is None:
+                self._open_file()
+            if model_id and model_id in self._models and model_id not in self._models_in_file:
+                self._write_model(model_id, now)
+            for topic, type_name, data, t in payloads:
+                self._writer.add_message(
+                    self._channel(topic, type_name),
+                    t,
+                    data,
+                    t,
+                    sequence=int(sequence_number) & 0xFFFFFFFF,
+                )
+            self._writer.flush()
+            self._file.commit(self._end)
+            self._solves_in_file += 1
+            self.message = f"solve log: {self.path}"
+            self._enforce_total()
+        except Exception as exc:  # noqa: BLE001
+            self._fail(f"writing to {self.path}", exc)
+            return False
+        try:
+            self._rotate_if_full()
+        except Exception as exc:  # noqa: BLE001 - this group is on disk; the next ones are not
+            self._fail(f"rotating to a new file in {self.log_dir}", exc)
+        return True
 
     def _solve_payloads(
         self,

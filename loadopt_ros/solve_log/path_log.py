@@ -1,0 +1,116 @@
+"""The path action's records in the solve log: one ComputeBestPath goal and its result.
+
+Three records per goal, committed together by ``SolveLog.log_records`` (one MCAP chunk, the
+provisional end, fsync: the durability of a solve), all with the MCAP sequence number of the goal
+(``SolveLog.next_sequence``, shared with the solves):
+
+- ``<node>/compute_best_path/goal``: ``loadopt_interfaces/action/ComputeBestPath_Goal``, the goal
+  as the client sent it (log time: acceptance);
+- ``<node>/compute_best_path/result``: ``loadopt_interfaces/action/ComputeBestPath_Result``, the
+  result as sent (log time: the result);
+- ``<node>/solve_log/path``: ``loadopt_interfaces/msg/PathRecord``: the goal id, the model id
+  (its ModelRecord holds the URDF and the node's parameters), the start and its source, the path
+  task as the node resolved it (a path file, JSON, without the URDF), status, cost and statistics.
+
+Schemas: ``ros2msg`` complete definitions (``definitions.complete_definition``: an action part's
+root text is its section of the .action file, rosbag2's layout), CDR encoding.
+
+Bounds: a goal whose three records exceed ``SolveLog.max_record_bytes`` is logged summarised, as a
+solve is: every array cut to its first ``RECORD_MAX_ITEMS`` values, every string to
+``RECORD_MAX_CHARS`` characters, the path task dropped if it is over half the bound, and the
+record's ``stats.log_truncated`` says what was cut (such a path is not replayed). No function here
+raises: a record that cannot be encoded loses that goal's log entry only (``SolveLog.message`` says
+why), and the goal's result is sent all the same.
+"""
+
+import time
+from typing import Optional, Sequence
+
+from .definitions import DEFAULT_ACTION, PATH_GOAL_TYPE, PATH_RECORD_TYPE, PATH_RESULT_TYPE
+from .encoding import bounded, dump_json, joint_state_dict, load_text, message_to_dict, ros_time
+
+
+def action_topic(log, leaf: str) -> str:
+    """``<node>/compute_best_path/<leaf>`` of the log's node."""
+    return f"{log.node_name.rstrip('/')}/{DEFAULT_ACTION}/{leaf}"
+
+
+def path_record(
+    stamp_ns: int,
+    goal_id: Sequence[int],
+    model_id: str,
+    start,
+    start_source: str,
+    path_dict: Optional[dict],
+    result,
+    stats: dict,
+) -> dict:
+    """The PathRecord of one goal as a dict (``sequence_number`` set by ``log_path``).
+    ``result``: the ComputeBestPath result message (or its dict)."""
+    res = message_to_dict(result)
+    gid = [int(b) & 0xFF for b in goal_id][:16]
+    gid += [0] * (16 - len(gid))
+    points = (res.get("trajectory") or {}).get("points") or []
+    return {
+        "stamp": ros_time(stamp_ns),
+        "sequence_number": 0,
+        "goal_id": gid,
+        "model_id": str(model_id),
+        "start": joint_state_dict(start),
+        "start_source": str(start_source or ""),
+        "path": "" if path_dict is None else dump_json(path_dict),
+        "status": int(res.get("status", 0)),
+        "success": bool(res.get("success", False)),
+        "path_cost": float(res.get("path_cost", float("nan"))),
+        "n_waypoints": int(stats.get("n_waypoints", 0)),
+        "waypoints_covered": len(points),
+        "solve_time": float(res.get("solve_time", 0.0)),
+        "time_budget": float(stats.get("time_budget", 0.0)),
+        "stats": dump_json(stats),
+    }
+
+
+def _payloads(log, goal, result, record, stamp_ns, now):
+    enc = log._encoders.encode
+    return [
+        (action_topic(log, "goal"), PATH_GOAL_TYPE, enc(PATH_GOAL_TYPE, goal), stamp_ns),
+        (action_topic(log, "result"), PATH_RESULT_TYPE, enc(PATH_RESULT_TYPE, result), now),
+        (log._topic("path"), PATH_RECORD_TYPE, enc(PATH_RECORD_TYPE, record), now),
+    ]
+
+
+def _summarised(log, goal, result, record, stamp_ns, now):
+    cut = {}
+    goal = bounded(goal, "goal", cut)
+    result = bounded(result, "result", cut)
+    record = dict(record, start=bounded(record["start"], "start", cut))
+    if len(record["path"]) > log.max_record_bytes // 2:
+        cut["path"] = len(record["path"])
+        record["path"] = ""
+    stats = load_text(record["stats"])
+    stats = bounded(stats, "stats", cut) if isinstance(stats, dict) else {}
+    stats["log_truncated"] = dict(cut)
+    stats["log_max_record_bytes"] = log.max_record_bytes
+    record["stats"] = dump_json(stats)
+    return _payloads(log, goal, result, record, stamp_ns, now)
+
+
+def log_path(log, goal, result, record: dict, stamp_ns: Optional[int] = None) -> bool:
+    """Commit one goal's three records (module docstring) to the SolveLog ``log``; True once they
+    are on disk. ``goal`` / ``result``: the action's Goal and Result messages (or dicts);
+    ``record``: ``path_record(...)``. Never raises."""
+    if log is None or not log.ok:
+        return False
+    try:
+        now = time.time_ns()
+        stamp_ns = now if stamp_ns is None else int(stamp_ns)
+        seq = log.next_sequence()
+        record = dict(record, sequence_number=seq)
+        goal_d, result_d = message_to_dict(goal), message_to_dict(result)
+        payloads = _payloads(log, goal_d, result_d, record, stamp_ns, now)
+        if sum(len(p[2]) for p in payloads) > log.max_record_bytes:
+            payloads = _summarised(log, goal_d, result_d, record, stamp_ns, now)
+    except Exception as exc:  # noqa: BLE001 - a bad record loses this goal's entry only
+        log.message = f"solve log: path not logged: {type(exc).__name__}: {exc}"
+        return False
+    return log.log_records(payloads, str(record.get("model_id", "")), seq)
