@@ -1,0 +1,338 @@
+"""The cell and a request's geometry: ``loadopt_interfaces/Obstacle`` <-> ``collision.Obstacle``.
+
+Conventions of the message (``srv_defs/msg/Obstacle.msg``) against the task file's
+(``loadopt_ros.collision.Obstacle``, docs/collision.md):
+
+- ``primitive.type`` BOX (dimensions x, y, z: full side lengths, m), SPHERE (radius) and
+  CYLINDER (``[height, radius]`` in shape_msgs' order; the task file's cylinder is ``[r, h]``);
+  CONE and PRISM are refused; type 0 is a plane, given by ``plane.coef``.
+- The message's plane ``a x + b y + c z + d = 0`` with the solid ``a x + b y + c z + d <= 0``
+  is the task file's ``[nx, ny, nz, d'] = [a, b, c, -d]`` (solid ``n . x <= d'``). The task
+  file's ``[]`` (the pose's x-y plane, solid below) goes out as ``coef = [0, 0, 1, 0]``.
+- An all-zero quaternion is the identity; any other must be a unit quaternion (within 1e-3).
+- ``frame_id`` empty = the model's base frame (a leading "/" is dropped).
+
+Bounds (any DDS peer may send a request): ids of at most ``MAX_ID`` characters, frame and link
+names of at most ``MAX_NAME``, at most ``MAX_OBSTACLES`` obstacles (cell and request together)
+and ``MAX_OBSTACLES`` touch_links per obstacle. Frames and touch_links are checked against the
+model by ``check_obstacles`` (the solver checks them again when it builds the pairs).
+"""
+
+import math
+from typing import Dict, Sequence, Tuple
+
+from ..collision import MAX_OBSTACLES, Obstacle
+from ..exceptions import InvalidTask
+from .params import duplicates, shown
+
+MAX_ID = 128  # characters of an obstacle id
+MAX_NAME = 256  # characters of a frame or touch_links name
+COLLISION_DEFAULT, COLLISION_ON, COLLISION_OFF = 0, 1, 2  # the .srv constants
+# shape_msgs/SolidPrimitive
+BOX, SPHERE, CYLINDER, CONE, PRISM = 1, 2, 3, 4, 5
+_TYPE_NAMES = {BOX: "BOX", SPHERE: "SPHERE", CYLINDER: "CYLINDER", CONE: "CONE", PRISM: "PRISM"}
+_SHAPE_OF_TYPE = {BOX: "box", SPHERE: "sphere", CYLINDER: "cylinder"}
+_DIM_TEXT = {BOX: "[x, y, z]", SPHERE: "[radius]", CYLINDER: "[height, radius]"}
+_DIM_COUNT = {BOX: 3, SPHERE: 1, CYLINDER: 2}
+QUATERNION_TOLERANCE = 1e-3
+
+
+def _cut(text: str, limit: int = 64) -> str:
+    """``text`` for a message: at most ``limit`` characters, then how many were left out."""
+    if len(text) <= limit:
+        return repr(text)
+    return repr(text[:limit]) + f"…({len(text) - limit} more characters)"
+
+
+def _finite(where: str, values) -> Tuple[float, ...]:
+    out = tuple(float(v) for v in values)
+    for i, v in enumerate(out):
+        if not math.isfinite(v):
+            raise InvalidTask(f"{where}[{i}] is {v}: every value must be finite")
+    return out
+
+
+def check_obstacle_limits(obstacles: Sequence, what: str = "obstacles") -> None:
+    """Lengths only (before any per-element work): InvalidTask if ``obstacles`` (messages) or an
+    id, frame or touch_links list of one exceeds the bounds of the module docstring."""
+    if len(obstacles) > MAX_OBSTACLES:
+        raise InvalidTask(f"{what} has {len(obstacles)} entries: at most {MAX_OBSTACLES}")
+    for i, msg in enumerate(obstacles):
+        where = f"{what}[{i}]"
+        if len(msg.id) > MAX_ID:
+            raise InvalidTask(f"{where}.id has {len(msg.id)} characters: at most {MAX_ID}")
+        if len(msg.frame_id) > MAX_NAME:
+            raise InvalidTask(
+                f"{where}.frame_id has {len(msg.frame_id)} characters: at most {MAX_NAME}"
+            )
+        if len(msg.touch_links) > MAX_OBSTACLES:
+            raise InvalidTask(
+                f"{where}.touch_links has {len(msg.touch_links)} entries: at most {MAX_OBSTACLES}"
+            )
+        for k, link in enumerate(msg.touch_links):
+            if len(link) > MAX_NAME:
+                raise InvalidTask(
+                    f"{where}.touch_links[{k}] has {len(link)} characters: at most {MAX_NAME}"
+                )
+        if len(msg.primitive.dimensions) > 16:
+            raise InvalidTask(
+                f"{where}.primitive.dimensions has {len(msg.primitive.dimensions)} values: a "
+                "box has 3, a sphere 1, a cylinder 2"
+            )
+
+
+def obstacle_from_msg(msg, index: int = 0, what: str = "obstacles") -> Obstacle:
+    """The ``collision.Obstacle`` of a ``loadopt_interfaces/Obstacle`` message (``index``: its
+    place in the request, for the messages). Raises InvalidTask naming the obstacle and the bad
+    value."""
+    check_obstacle_limits([msg], what)
+    where = f"{what}[{index}] {_cut(msg.id)}"
+    if not msg.id:
+        raise InvalidTask(f"{what}[{index}].id is empty: every obstacle needs a unique id")
+    kind = int(msg.primitive.type)
+    dims = _finite(f"{where}: primitive.dimensions", msg.primitive.dimensions)
+    if kind == 0:
+        if dims:
+            raise InvalidTask(
+                f"{where}: primitive.type 0 (a plane, given by plane.coef) takes no "
+                f"primitive.dimensions, got {shown(dims)}"
+            )
+        a, b, c, d = _finite(f"{where}: plane.coef", msg.plane.coef)
+        if math.sqrt(a * a + b * b + c * c) < 1e-9:
+            raise InvalidTask(
+                f"{where}: plane.coef {shown([a, b, c, d])} has a zero normal (a, b, c): the "
+                "plane a x + b y + c z + d = 0 needs (a, b, c) != 0"
+            )
+        shape, dimensions = "plane", (a, b, c, -d)
+    elif kind in _SHAPE_OF_TYPE:
+        n = _DIM_COUNT[kind]
+        if len(dims) != n:
+            raise InvalidTask(
+                f"{where}: a {_TYPE_NAMES[kind]} has {n} primitive.dimensions "
+                f"{_DIM_TEXT[kind]} (m), got {len(dims)}: {shown(dims)}"
+            )
+        if min(dims) <= 0:
+            raise InvalidTask(
+                f"{where}: {_TYPE_NAMES[kind]} primitive.dimensions {_DIM_TEXT[kind]} = "
+                f"{shown(dims)}: every size must be > 0 m"
+            )
+        shape = _SHAPE_OF_TYPE[kind]
+        dimensions = (dims[1], dims[0]) if kind == CYLINDER else dims  # (r, h)
+    elif kind in (CONE, PRISM):
+        raise InvalidTask(
+            f"{where}: primitive.type {kind} ({_TYPE_NAMES[kind]}) is not supported: use BOX, "
+            "SPHERE, CYLINDER or 0 (a plane)"
+        )
+    else:
+        raise InvalidTask(
+            f"{where}: primitive.type {kind} is not a shape_msgs/SolidPrimitive type; use BOX "
+            f"({BOX}), SPHERE ({SPHERE}), CYLINDER ({CYLINDER}) or 0 (a plane)"
+        )
+    p, o = msg.pose.position, msg.pose.orientation
+    position = _finite(f"{where}: pose.position", (p.x, p.y, p.z))
+    quat = _finite(f"{where}: pose.orientation", (o.x, o.y, o.z, o.w))
+    norm = math.sqrt(sum(c * c for c in quat))
+    if norm == 0.0:
+        quat = (0.0, 0.0, 0.0, 1.0)
+    elif abs(norm - 1.0) > QUATERNION_TOLERANCE:
+        raise InvalidTask(
+            f"{where}: pose.orientation {shown(quat)} is not a unit quaternion (norm {norm:.6g}; "
+            "all zero = the identity)"
+        )
+    try:
+        return Obstacle(
+            id=msg.id,
+            shape=shape,
+            dimensions=dimensions,
+            position=position,
+            orientation=quat,
+            frame=msg.frame_id.lstrip("/"),
+            touch_links=tuple(msg.touch_links),
+        )
+    except InvalidTask as exc:
+        raise InvalidTask(f"{what}[{index}]: {exc}") from None
+
+
+def obstacle_to_msg(ob: Obstacle):
+    """The ``loadopt_interfaces/Obstacle`` message of ``ob`` (``obstacle_from_msg`` reads it
+    back to the same obstacle; a ``[]`` plane comes back as ``(0, 0, 1, 0)``, the same solid)."""
+    from loadopt_interfaces.msg import Obstacle as ObstacleMsg
+
+    msg = ObstacleMsg()
+    msg.id = ob.id
+    msg.frame_id = ob.frame
+    if ob.shape == "plane":
+        msg.primitive.type = 0
+        nx, ny, nz, d = ob.dimensions or (0.0, 0.0, 1.0, 0.0)
+        msg.plane.coef = [float(nx), float(ny), float(nz), float(-d)]
+    else:
+        kind = {v: k for k, v in _SHAPE_OF_TYPE.items()}[ob.shape]
+        msg.primitive.type = kind
+        dims = ob.dimensions
+        if kind == CYLINDER:
+            dims = (dims[1], dims[0])  # [height, radius]
+        msg.primitive.dimensions = [float(v) for v in dims]
+    p, o = msg.pose.position, msg.pose.orientation
+    p.x, p.y, p.z = (float(v) for v in ob.position)
+    o.x, o.y, o.z, o.w = (float(v) for v in ob.orientation)
+    msg.touch_links = list(ob.touch_links)
+    return msg
+
+
+def check_obstacles(model, obstacles: Sequence[Obstacle], what: str = "obstacle") -> None:
+    """InvalidTask if an obstacle's frame or one of its touch_links is not a frame or link of
+    ``model`` (a RobotModel)."""
+    m = model.pin_model
+    names = [f.name for f in m.frames if f.name != "universe"]
+    known = set(names)
+    for ob in obstacles:
+        frame = ob.frame or model.base_frame
+        if frame not in known:
+            raise InvalidTask(
+                f"{what} {ob.id!r}: frame {_cut(frame)} is not a frame of the model {shown(names)}"
+            )
+        for link in ob.touch_links:
+            if link not in known:
+                raise InvalidTask(
+                    f"{what} {ob.id!r}: touch_links names {_cut(link)}, not a link of the "
+                    f"model {shown(names)}"
+                )
+
+
+def _collision_switch(value: int, default: bool) -> bool:
+    if value == COLLISION_DEFAULT:
+        return bool(default)
+    if value in (COLLISION_ON, COLLISION_OFF):
+        return value == COLLISION_ON
+    raise InvalidTask(
+        f"collision is {value}: must be COLLISION_DEFAULT ({COLLISION_DEFAULT}), COLLISION_ON "
+        f"({COLLISION_ON}) or COLLISION_OFF ({COLLISION_OFF})"
+    )
+
+
+def arm_angle_bounds(values, what: str):
+    """None (no bound) or (min, max) rad from ``values`` (empty / 2 numbers); [-pi, pi] or wider
+    is no bound. InvalidTask naming ``what`` if bad."""
+    lim = _finite(what, values)
+    if not lim:
+        return None
+    if len(lim) != 2:
+        raise InvalidTask(
+            f"{what} has {len(lim)} values {shown(lim)}: give none or [min, max] (rad)"
+        )
+    lo, hi = lim
+    if not -math.pi - 1e-9 <= lo < hi <= math.pi + 1e-9:
+        raise InvalidTask(
+            f"{what} {shown(lim)} must be [min, max] rad with -pi <= min < max <= pi"
+        )
+    if lo <= -math.pi + 1e-12 and hi >= math.pi - 1e-12:
+        return None
+    return (max(lo, -math.pi), min(hi, math.pi))
+
+
+def request_geometry(msg, values: Dict[str, object], cell_obstacles: Sequence[Obstacle]) -> dict:
+    """The LoadTask keyword arguments ``collision``, ``collision_margin``, ``obstacles`` and
+    ``arm_angle_limits`` of a request or goal ``msg`` (any message with those four fields), the
+    node's parameter ``values`` (``collision``, ``collision_margin``, ``arm_angle_limits``) and
+    the cell's obstacles: the request's obstacles come after the cell's, an id used twice is an
+    InvalidTask."""
+    collision = _collision_switch(int(msg.collision), values.get("collision", True))
+    margin = float(msg.collision_margin)
+    if math.isnan(margin):
+        raise InvalidTask("collision_margin is nan: give [0, 1] m, or -1 for the node's default")
+    if margin < 0:
+        margin = float(values.get("collision_margin", 0.01))
+    elif margin > 1.0:
+        raise InvalidTask(
+            f"collision_margin is {margin}: must be within [0, 1] m (negative = the node's "
+            "collision_margin parameter)"
+        )
+    cell = tuple(cell_obstacles)
+    check_obstacle_limits(msg.obstacles)
+    if len(cell) + len(msg.obstacles) > MAX_OBSTACLES:
+        raise InvalidTask(
+            f"{len(msg.obstacles)} request obstacles and {len(cell)} cell obstacles: at most "
+            f"{MAX_OBSTACLES} in all"
+        )
+    own = tuple(obstacle_from_msg(o, i) for i, o in enumerate(msg.obstacles))
+    dup = duplicates([ob.id for ob in own])
+    if dup:
+        raise InvalidTask(f"obstacles: the ids {shown(dup)} are used more than once")
+    cell_ids = {ob.id for ob in cell}
+    clash = [ob.id for ob in own if ob.id in cell_ids]
+    if clash:
+        raise InvalidTask(
+            f"obstacles: the ids {shown(clash)} are already ids of the cell's obstacles "
+            "(parameter cell_obstacles_file): request ids must differ from the cell's"
+        )
+    if len(msg.arm_angle_limits):
+        limits = arm_angle_bounds(msg.arm_angle_limits, "arm_angle_limits")
+    else:
+        limits = arm_angle_bounds(values.get("arm_angle_limits") or [], "arm_angle_limits")
+    return {
+        "collision": collision,
+        "collision_margin": margin,
+        "obstacles": cell + own,
+        "arm_angle_limits": limits,
+    }
+
+
+CELL_KEYS = ("obstacles",)
+
+
+def read_cell_file(path: str, max_bytes: int) -> Tuple[Obstacle, ...]:
+    """The obstacles of a cell file: YAML (or JSON) with one key, ``obstacles``, a list in the
+    task file's form (``collision.obstacle_from_dict``, docs/collision.md). The file must be a
+    regular file of at most ``max_bytes`` bytes (a peer may name any path). Raises InvalidTask
+    naming the file and the bad value."""
+    import os
+    import stat
+
+    import yaml
+
+    from ..collision import obstacle_from_dict
+
+    where = f"cell_obstacles_file {_cut(path, 256)}"
+    try:
+        fd = os.open(os.path.expanduser(path), os.O_RDONLY | os.O_NONBLOCK | os.O_NOCTTY)
+    except (OSError, ValueError) as exc:
+        raise InvalidTask(
+            f"cannot read {where}: {getattr(exc, 'strerror', None) or exc}"
+        ) from None
+    try:
+        info = os.fstat(fd)
+        if not stat.S_ISREG(info.st_mode):
+            raise InvalidTask(f"{where} is not a regular file")
+        if info.st_size > max_bytes:
+            raise InvalidTask(f"{where} has {info.st_size} bytes: at most {max_bytes}")
+        data = os.read(fd, max_bytes + 1)
+    except OSError as exc:
+        raise InvalidTask(f"cannot read {where}: {exc.strerror or exc}") from None
+    finally:
+        os.close(fd)
+    if len(data) > max_bytes:
+        raise InvalidTask(f"{where} has more than {max_bytes} bytes")
+    try:
+        d = yaml.safe_load(data.decode("utf-8"))
+    except UnicodeDecodeError:
+        raise InvalidTask(f"{where} is not UTF-8 text") from None
+    except yaml.YAMLError as exc:
+        raise InvalidTask(f"{where} is not valid YAML: {exc}") from None
+    if not isinstance(d, dict):
+        raise InvalidTask(f"{where} must be a mapping with the key 'obstacles', got {d!r:.80}")
+    extra = [k for k in d if k not in CELL_KEYS]
+    if extra:
+        raise InvalidTask(f"{where}: unknown key {extra[0]!r:.80}; allowed {list(CELL_KEYS)}")
+    obs = d.get("obstacles") or []
+    if not isinstance(obs, list):
+        raise InvalidTask(f"{where}: obstacles must be a list of mappings, got {obs!r:.80}")
+    if len(obs) > MAX_OBSTACLES:
+        raise InvalidTask(f"{where}: {len(obs)} obstacles, at most {MAX_OBSTACLES}")
+    try:
+        out = tuple(obstacle_from_dict(o, i) for i, o in enumerate(obs))
+    except InvalidTask as exc:
+        raise InvalidTask(f"{where}: {exc}") from None
+    dup = duplicates([ob.id for ob in out])
+    if dup:
+        raise InvalidTask(f"{where}: the obstacle ids {shown(dup)} are used more than once")
+    return out
