@@ -11,6 +11,8 @@ Interfaces (all names relative, so remappable with ``--ros-args -r``):
   robot_state_publisher publishes it): the URDF when the robot_description parameter is empty
 - publisher ``~/best_configuration`` (sensor_msgs/JointState), reliable + transient local,
   depth 1: every solve's proposal, free and locked joints (a late RViz still gets the last one)
+- action ``~/compute_best_path`` (loadopt_interfaces/action/ComputeBestPath): one least-load
+  joint path at a time, its own callback group (``path_action``)
 
 Concurrency: every parameter change (and a robot_description message) builds one immutable
 ``ServingState`` (model and worker copies, log handle, solve parameter values) and publishes it
@@ -68,6 +70,7 @@ from .params import (
     probe_log_dir,
     raw_values,
 )
+from .path_action import PathAction
 from .solving import RequestContext, solve_request
 
 __all__ = ["LoadoptNode", "main", "model_from_parameters", "build_serving_model", "PARAMETERS"]
@@ -216,7 +219,7 @@ class LoadoptNode(Node):
         bad model)."""
         try:
             serving = build_serving_model(
-                values, self._topic_description, self.workers - 1, check_zeta=False
+                values, self._topic_description, self.workers - 1, check_zeta=False, path_copy=True
             )
         except LoadoptError as exc:
             text = str(exc)
@@ -265,12 +268,14 @@ class LoadoptNode(Node):
             callback_group=self._srv_group,
         )
         self._configure_introspection(str(values["service_introspection"]))
+        self._paths = PathAction(self)  # ~/compute_best_path, its own callback group
 
     @property
     def executor_threads(self) -> int:
         """Threads the executor needs: every admitted request may block one (waiting for a
-        solver), plus spares that answer BUSY, parameters and joint_states at once."""
-        return self.workers + self.max_queue + 4
+        solver), plus spares that answer BUSY, parameters and joint_states at once, plus the
+        running path goal and one answering a second goal BUSY."""
+        return self.workers + self.max_queue + 4 + 2
 
     # ------------------------------------------------------------------ parameters
     def _on_set_parameters(self, params):
@@ -558,9 +563,13 @@ class LoadoptNode(Node):
         flight; returns how many were still in flight."""
         self._closing.set()
         deadline = time.monotonic() + grace_s
-        while self.in_service() and time.monotonic() < deadline:
+        while self._busy_count() and time.monotonic() < deadline:
             time.sleep(0.02)
-        return self.in_service()
+        return self._busy_count()
+
+    def _busy_count(self) -> int:
+        """Requests and path goals between arrival and answer."""
+        return self.in_service() + self._paths.in_flight()
 
     def close_log(self) -> None:
         """Close the log (its summary written); no change can reopen one afterwards."""
@@ -574,7 +583,7 @@ class LoadoptNode(Node):
             self._change_lock.release()
         if state.log is not None:
             state.log.retire()
-            if self.in_service():  # a solve past the grace period: its record is lost, not torn
+            if self._busy_count():  # a solve past the grace period: its record is lost, not torn
                 state.log.close_now()
 
 

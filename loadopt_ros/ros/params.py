@@ -117,6 +117,13 @@ PARAMETERS: Dict[str, Spec] = {
     "time_budget": Spec(
         P.PARAMETER_DOUBLE, 1.0, "default time budget of a solve, from arrival (s)", 0.001, 3600.0
     ),
+    "path_time_budget": Spec(
+        P.PARAMETER_DOUBLE,
+        30.0,
+        "default time budget of a ComputeBestPath goal (its time_budget 0), from acceptance (s)",
+        0.01,
+        3600.0,
+    ),
     "search_mode": Spec(
         P.PARAMETER_STRING,
         "default",
@@ -219,6 +226,7 @@ SOLVE_PARAMETERS = (
     "zeta1",
     "zeta2",
     "time_budget",
+    "path_time_budget",
     "stale_joint_states_s",
     "search_mode",
 )
@@ -241,6 +249,7 @@ class ServingModel:
     model_id: str
     parameters: Dict[str, object]
     copies: Tuple[RobotModel, ...] = ()
+    path_model: Optional[RobotModel] = None  # the path action's own copy (ros/path_action.py)
 
 
 # ---------------------------------------------------------------------------- values and types
@@ -579,10 +588,15 @@ def _weights(default_weights: List[float], model: RobotModel) -> Optional[np.nda
 
 
 def build_serving_model(
-    values: Dict[str, object], topic_description: str = "", copies: int = 0, check_zeta=True
+    values: Dict[str, object],
+    topic_description: str = "",
+    copies: int = 0,
+    check_zeta=True,
+    path_copy: bool = False,
 ) -> ServingModel:
-    """Build the robot model (and ``copies`` more, for extra solver workers) from parameter values.
-    Raises LoadoptError with the reason."""
+    """Build the robot model (and ``copies`` more, for extra solver workers, and with
+    ``path_copy`` one more for the path action) from parameter values. Raises LoadoptError with
+    the reason."""
     inputs = model_inputs(values, topic_description)
     model = _build(inputs, values)
     check_finite_loads(model)
@@ -590,8 +604,9 @@ def build_serving_model(
         check_zeta1(model, float(values.get("zeta1", PARAMETERS["zeta1"].default)))
     weights = _weights(inputs.default_weights, model)
     extra = tuple(_build(inputs, values) for _ in range(copies))
+    path_model = _build(inputs, values) if path_copy else None
     model_id = model_content_id(model.urdf_xml, values)
-    return ServingModel(model, weights, model_id, dict(values), extra)
+    return ServingModel(model, weights, model_id, dict(values), extra, path_model)
 
 
 def model_content_id(urdf_xml: str, values: Dict[str, object]) -> str:

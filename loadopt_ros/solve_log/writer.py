@@ -480,7 +480,9 @@ class SolveLog:
         with self._lock:
             if not self.ok:
                 return False
-            return self._commit_group(payloads, str(model_id), int(sequence_number), time.time_ns())
+            return self._commit_group(
+                payloads, str(model_id), int(sequence_number), time.time_ns()
+            )
 
     def _commit_group(self, payloads, model_id: str, sequence_number: int, now: int) -> bool:
         try:

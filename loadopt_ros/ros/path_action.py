@@ -1,0 +1,306 @@
+"""The ``~/compute_best_path`` action server (loadopt_interfaces/action/ComputeBestPath).
+
+Serialisation (docs/path.md "From ROS"):
+
+- Paths run **one at a time**. A goal that arrives while another path runs is accepted and
+  answered at once with ``STATUS_BUSY`` (13; the message names the running goal), goal state
+  ABORTED, and logged; the client learns why, which a REJECT would not tell it.
+- A goal takes the ``ServingState`` (model, parameter values, log) and the latest joint_states
+  **at acceptance** (``handle_accepted_callback``): a parameter change while it runs does not
+  touch it; the state's log stays open until its record is written (``LogHandle``).
+- The path solves on the state's own path model copy (``ServingModel.path_model``, built with
+  the others on every model change): its pinocchio Data is not shared with the service's solver
+  pool, so a path and configuration solves run side by side (threads sharing the interpreter;
+  on 2 cores each runs at roughly half speed while both run).
+- The action server has its own ``ReentrantCallbackGroup``; the execute callback runs as an
+  executor task in one executor thread, so a long path never blocks the configuration service,
+  the parameter services or joint_states.
+
+Feedback: from the solver's progress callback, at most ``FEEDBACK_HZ`` (10) messages per second,
+plus always the last one (stage ``done``). Cancel: accepted at any time; the solver's cancel hook
+(checked before every waypoint and every refined waypoint) then returns true, and the result is
+the best connected path so far, ``STATUS_CANCELLED`` (goal state CANCELED). Shutdown: the same
+hook stops a running path (CANCELLED, the message says why); its record is written before the
+log closes (``LoadoptNode.begin_shutdown`` waits for it as for solves).
+
+Time budget: the goal's ``time_budget`` (0 = the ``path_time_budget`` parameter), counted from
+acceptance. Results are kept ``RESULT_TIMEOUT`` s for clients that ask late (bounded memory).
+Every goal, whatever its outcome, goes into the solve log (``solve_log.path_log``) before its
+result is sent; the result's ``logged`` / ``log_message`` say whether it is there.
+"""
+
+import threading
+import time
+import traceback
+from dataclasses import dataclass, field
+from typing import Optional
+
+from rclpy.action import ActionServer, CancelResponse, GoalResponse
+from rclpy.callback_groups import ReentrantCallbackGroup
+from sensor_msgs.msg import JointState
+
+from loadopt_interfaces.action import ComputeBestPath
+
+from ..exceptions import LoadoptError
+from ..path import PathStatus, solve_path
+from ..path.clearance import path_clearance
+from ..path.pathfile import path_to_dict
+from . import conversions, path_conversions
+
+FEEDBACK_HZ = 10.0
+RESULT_TIMEOUT = 120  # s a finished goal's result is kept for a late get_result
+MIN_BUDGET = 0.01  # s: a path gets at least this much of its budget
+R = ComputeBestPath.Result
+
+
+@dataclass
+class Accepted:
+    """What a goal took at acceptance."""
+
+    state: object  # node.ServingState (its log acquired)
+    arrival: float  # time.monotonic()
+    stamp_ns: int  # time.time_ns()
+    joint_state: Optional[JointState]
+    joint_state_age: float
+    start_msg: JointState = field(default_factory=JointState)
+    source: str = "none"
+    path_dict: Optional[dict] = None
+    time_budget: float = 0.0
+    feedback: int = 0
+    notes: list = field(default_factory=list)
+
+
+class PathAction:
+    """The action server of one node (created in ``LoadoptNode._create_interfaces``)."""
+
+    def __init__(self, node):
+        self.node = node
+        self._busy = threading.Lock()  # held while a path solves
+        self._running_id = ""
+        self._lock = threading.Lock()
+        self._accepted = {}  # goal id bytes -> Accepted (between acceptance and execution)
+        self._in_flight = 0
+        self.group = ReentrantCallbackGroup()
+        self.server = ActionServer(
+            node,
+            ComputeBestPath,
+            "~/compute_best_path",
+            execute_callback=self._execute,
+            goal_callback=self._on_goal,
+            handle_accepted_callback=self._on_accepted,
+            cancel_callback=self._on_cancel,
+            callback_group=self.group,
+            result_timeout=RESULT_TIMEOUT,
+        )
+
+    # ------------------------------------------------------------------ goal life cycle
+    def _on_goal(self, _goal) -> GoalResponse:
+        return GoalResponse.REJECT if self.node.closing else GoalResponse.ACCEPT
+
+    def _on_cancel(self, _goal_handle) -> CancelResponse:
+        return CancelResponse.ACCEPT
+
+    def _on_accepted(self, goal_handle) -> None:
+        """Take the serving state and joint_states now (acceptance), then execute."""
+        msg, age = self.node.latest_joint_state()
+        acc = Accepted(self.node._take_state(), time.monotonic(), time.time_ns(), msg, age)
+        with self._lock:
+            self._accepted[bytes(goal_handle.goal_id.uuid)] = acc
+            self._in_flight += 1
+        goal_handle.execute()
+
+    def in_flight(self) -> int:
+        """Goals accepted and not yet answered."""
+        with self._lock:
+            return self._in_flight
+
+    def _execute(self, goal_handle):
+        with self._lock:
+            acc = self._accepted.pop(bytes(goal_handle.goal_id.uuid))
+        result = R()
+        try:
+            self._answer(goal_handle, acc, result)
+            self._log(goal_handle, acc, result)
+            self._finish(goal_handle, result)
+        finally:
+            if acc.state.log is not None:
+                acc.state.log.release()
+            with self._lock:
+                self._in_flight -= 1
+        text = f"path goal {_short_id(goal_handle)}: status {result.status}: {result.message}"
+        if result.success:
+            self.node.get_logger().info(text[:600])
+        else:
+            self.node.get_logger().warning(text[:600])
+        return result
+
+    def _answer(self, goal_handle, acc: Accepted, result) -> None:
+        """Fill ``result``: BUSY, or the path, or the error; never raises."""
+        if not self._busy.acquire(blocking=False):
+            path_conversions.error_result(
+                result,
+                R.STATUS_BUSY,
+                f"busy: path goal {self._running_id} is running (paths run one at a time); "
+                "try again later",
+            )
+            return
+        self._running_id = _short_id(goal_handle)
+        try:
+            self._solve(goal_handle, acc, result)
+        except LoadoptError as exc:
+            path_conversions.error_result(result, R.STATUS_INVALID_INPUT, str(exc))
+        except Exception as exc:  # noqa: BLE001 - a goal never kills the node
+            self.node.get_logger().error(f"path goal: {type(exc).__name__}: {exc}")
+            self.node.get_logger().debug(traceback.format_exc())
+            path_conversions.error_result(
+                result, R.STATUS_INTERNAL_ERROR, f"internal error: {type(exc).__name__}: {exc}"
+            )
+        finally:
+            self._running_id = ""
+            self._busy.release()
+
+    def _solve(self, goal_handle, acc: Accepted, result) -> None:
+        goal, state = goal_handle.request, acc.state
+        path_conversions.check_goal_limits(goal)
+        if state.serving is None:
+            path_conversions.error_result(
+                result, R.STATUS_MODEL_ERROR, f"no robot model: {state.model_error}"
+            )
+            return
+        serving, values = state.serving, state.values
+        model = serving.path_model or serving.model
+        q0 = self._start(goal, acc, model, float(values["stale_joint_states_s"]))
+        pt, notes = path_conversions.goal_to_path_task(
+            goal,
+            model,
+            values=values,
+            default_weights=serving.default_weights,
+            cell_obstacles=getattr(state, "cell_obstacles", ()),
+            q_start=q0,
+        )
+        acc.notes += notes
+        acc.time_budget = pt.time_budget
+        path_dict = path_to_dict(model, pt)
+        path_dict["robot"].pop("urdf_xml", None)  # the ModelRecord holds the URDF once
+        acc.path_dict = path_dict
+        pt.time_budget = max(MIN_BUDGET, acc.time_budget - (time.monotonic() - acc.arrival))
+        res = solve_path(
+            model,
+            pt,
+            progress=self._feedback(goal_handle, acc),
+            cancel=lambda: goal_handle.is_cancel_requested or self.node.closing,
+        )
+        if self.node.closing and res.status == PathStatus.CANCELLED:
+            acc.notes.append("stopped: the node is shutting down")
+        clearance = path_clearance(model, pt, res.q) if pt.collision else None
+        path_conversions.fill_result(result, res, clearance, "; ".join(acc.notes))
+
+    def _start(self, goal, acc: Accepted, model, stale_s: float):
+        """The start (rad | m) or None: goal.initial, else the joint_states that were fresh at
+        acceptance; ``acc`` gets the source and the note."""
+        if len(goal.initial.name):
+            q = conversions.joint_state_positions(goal.initial, model.joint_names, "initial")
+            acc.source = "goal.initial"
+        else:
+            msg, age = acc.joint_state, acc.joint_state_age
+            why = (
+                "no joint_states received"
+                if msg is None
+                else f"joint_states are stale ({age:.2f} s old > stale_joint_states_s {stale_s} s)"
+                if age > stale_s
+                else ""
+            )
+            if why:
+                acc.notes.append(f"{why}: no start (the IK follower starts at the neutral pose)")
+                return None
+            try:
+                q = conversions.joint_state_positions(msg, model.joint_names, "joint_states")
+            except LoadoptError as exc:
+                acc.notes.append(f"{exc}: no start")
+                return None
+            acc.source = f"joint_states (age {age:.3f} s at acceptance)"
+        stamp = self.node.get_clock().now().to_msg()
+        acc.start_msg = conversions.joint_state_msg(JointState, model.joint_names, q, None, stamp)
+        acc.notes.insert(0, f"start: {acc.source}")
+        return q
+
+    def _feedback(self, goal_handle, acc: Accepted):
+        """The solver's progress callback: feedback at most FEEDBACK_HZ, and the last one."""
+        last = [-1.0]
+
+        def progress(p) -> None:
+            now = time.monotonic()
+            if p.stage != "done" and now - last[0] < 1.0 / FEEDBACK_HZ:
+                return
+            last[0] = now
+            fb = ComputeBestPath.Feedback()
+            fb.waypoints_done, fb.n_waypoints = int(p.waypoints_done), int(p.n_waypoints)
+            fb.best_cost, fb.stage = float(p.best_cost), str(p.stage)
+            fb.elapsed = now - acc.arrival
+            try:
+                goal_handle.publish_feedback(fb)
+                acc.feedback += 1
+            except Exception as exc:  # noqa: BLE001 - feedback never stops the path
+                self.node.get_logger().warning(f"path feedback not sent: {exc}")
+
+        return progress
+
+    # ------------------------------------------------------------------ log and end
+    def _log(self, goal_handle, acc: Accepted, result) -> None:
+        handle = acc.state.log
+        if handle is None:
+            result.logged, result.log_message = False, acc.state.log_error or "solve log not open"
+            return
+        from ..solve_log.path_log import log_path, path_record
+
+        log = handle.log
+        stats = {
+            "wall_time_s": time.monotonic() - acc.arrival,
+            "solve_time_s": result.solve_time,
+            "status": int(result.status),
+            "time_budget": acc.time_budget,
+            "n_waypoints": _n_waypoints(goal_handle.request),
+            "feedback_messages": acc.feedback,
+            "cancel_requested": bool(goal_handle.is_cancel_requested),
+        }
+        serving = acc.state.serving
+        try:
+            record = path_record(
+                acc.stamp_ns,
+                bytes(goal_handle.goal_id.uuid),
+                serving.model_id if serving else "",
+                acc.start_msg,
+                acc.source,
+                acc.path_dict,
+                result,
+                stats,
+            )
+            ok = log_path(log, goal_handle.request, result, record, acc.stamp_ns)
+        except Exception as exc:  # noqa: BLE001 - the log never stops a goal
+            ok = False
+            log.message = f"solve log: path not logged: {type(exc).__name__}: {exc}"
+        result.logged = bool(ok)
+        result.log_message = "" if ok else (log.message or "not logged")
+        if not ok:
+            self.node.get_logger().error(f"path goal not logged: {result.log_message}")
+
+    def _finish(self, goal_handle, result) -> None:
+        """The goal's terminal state: CANCELED for a cancelled path, SUCCEEDED for a success,
+        ABORTED otherwise."""
+        try:
+            if result.status == R.STATUS_CANCELLED and goal_handle.is_cancel_requested:
+                goal_handle.canceled()
+            elif result.success:
+                goal_handle.succeed()
+            else:
+                goal_handle.abort()
+        except Exception as exc:  # noqa: BLE001 - e.g. a state transition refused at shutdown
+            self.node.get_logger().warning(f"path goal state not set: {exc}")
+
+
+def _n_waypoints(goal) -> int:
+    return len(goal.waypoints) or len(goal.path.poses)
+
+
+def _short_id(goal_handle) -> str:
+    return bytes(goal_handle.goal_id.uuid).hex()[:8]

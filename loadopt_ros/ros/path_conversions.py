@@ -1,0 +1,378 @@
+"""ComputeBestPath goal -> ``PathTask``, ``PathResult`` -> ComputeBestPath result.
+
+Conventions of the goal (``srv_defs/action/ComputeBestPath.action``, docs/path.md "From ROS"):
+
+- Waypoints: ``waypoints`` (PoseStamped[]), or ``path.poses`` (nav_msgs/Path) when ``waypoints``
+  is empty (both given: an error). A pose's ``header.frame_id`` empty = the model's base frame
+  (for ``path``: the path's ``header.frame_id``, then the base frame); any frame of the model is
+  turned into the base frame as the service does (``conversions``: a frame that moves with the
+  robot is taken at the start configuration, and the notes say so). TF is not consulted.
+- ``fixed_axes`` / ``axis_tolerance``: empty (all held / no bound), 6 values (every waypoint)
+  or 6 per waypoint, waypoint after waypoint.
+- ``wrenches``: 1 (every waypoint) or one per waypoint. A wrench's frame: empty or the base (base
+  axes), the TCP frame (TCP axes at that waypoint's pose), any other frame of the model (its
+  axes, at the start configuration when it moves).
+- ``joint_weight_names`` / ``joint_weights`` / ``objective``: as in ComputeBestConfiguration
+  (empty: the node's defaults); ``path_objective`` empty = ``sum``.
+- ``max_joint_step``: empty (the default, ``path.spec.default_max_step``), one value (every
+  joint) or one per free joint (model order), rad | m, each > 0.
+- ``time_budget`` (s): 0 = the node's ``path_time_budget``; else within (0, MAX_TIME_BUDGET].
+- Geometry (``collision``, ``collision_margin``, ``obstacles``, ``arm_angle_limits``): converted
+  by ``cell.request_geometry`` with the node's parameters and the cell's obstacles.
+
+Bounds (any DDS peer may send a goal): ``check_goal_limits`` looks at lengths only, before any
+per-element work: at most ``path.spec.MAX_WAYPOINTS`` waypoints and wrenches, 6 per waypoint of
+``fixed_axes`` / ``axis_tolerance``, ``conversions.MAX_NAMES`` joint names / weights / steps /
+start entries, ``conversions.MAX_TEXT`` characters per name, frame and objective. Every error
+is an ``InvalidTask`` naming the field and the value (waypoint indices 0-based, as in the goal).
+"""
+
+import math
+from typing import List, Optional, Sequence, Tuple
+
+import numpy as np
+import pinocchio as pin
+
+from ..exceptions import InvalidTask
+from ..path import PathTask, Waypoint
+from ..path.spec import MAX_WAYPOINTS, PATH_OBJECTIVES
+from . import cell, conversions
+from .params import shown
+
+MAX_TIME_BUDGET = 3600.0  # s: a goal's time budget at most (the path_time_budget range too)
+NAN = float("nan")
+
+
+def _too_long(name: str, n: int, limit: int) -> None:
+    if n > limit:
+        raise InvalidTask(f"{name} has {n} entries: at most {limit}")
+
+
+def check_goal_limits(goal) -> None:
+    """Raise InvalidTask if an array or string of ``goal`` exceeds the bounds (module
+    docstring). Only lengths are looked at."""
+    n_max = MAX_WAYPOINTS
+    names = conversions.MAX_NAMES
+    arrays = {
+        "waypoints": (len(goal.waypoints), n_max),
+        "path.poses": (len(goal.path.poses), n_max),
+        "fixed_axes": (len(goal.fixed_axes), 6 * n_max),
+        "axis_tolerance": (len(goal.axis_tolerance), 6 * n_max),
+        "wrenches": (len(goal.wrenches), n_max),
+        "joint_weight_names": (len(goal.joint_weight_names), names),
+        "joint_weights": (len(goal.joint_weights), names),
+        "max_joint_step": (len(goal.max_joint_step), names),
+        "initial.name": (len(goal.initial.name), names),
+        "initial.position": (len(goal.initial.position), names),
+        "initial.velocity": (len(goal.initial.velocity), names),
+        "initial.effort": (len(goal.initial.effort), names),
+        "arm_angle_limits": (len(goal.arm_angle_limits), 2),
+    }
+    for name, (n, limit) in arrays.items():
+        _too_long(name, n, limit)
+    texts = {
+        "objective": goal.objective,
+        "path_objective": goal.path_objective,
+        "path.header.frame_id": goal.path.header.frame_id,
+    }
+    for key, seq in (("waypoints", goal.waypoints), ("path.poses", goal.path.poses)):
+        texts.update({f"{key}[{i}].header.frame_id": p.header.frame_id for i, p in enumerate(seq)})
+    texts.update(
+        {f"wrenches[{i}].header.frame_id": w.header.frame_id for i, w in enumerate(goal.wrenches)}
+    )
+    texts.update({f"joint_weight_names[{i}]": n for i, n in enumerate(goal.joint_weight_names)})
+    texts.update({f"initial.name[{i}]": n for i, n in enumerate(goal.initial.name)})
+    for name, text in texts.items():
+        if len(text) > conversions.MAX_TEXT:
+            raise InvalidTask(f"{name} has {len(text)} characters: at most {conversions.MAX_TEXT}")
+    cell.check_obstacle_limits(goal.obstacles)
+
+
+def _finite(where: str, values) -> np.ndarray:
+    arr = np.asarray([float(v) for v in values], dtype=float)
+    for i, v in enumerate(arr):
+        if not math.isfinite(v):
+            raise InvalidTask(f"{where}[{i}] is {v}: every value must be finite")
+    return arr
+
+
+def _pose_arrays(pose, where: str) -> Tuple[np.ndarray, np.ndarray]:
+    p = _finite(f"{where}.pose.position", (pose.position.x, pose.position.y, pose.position.z))
+    o = pose.orientation
+    q = _finite(f"{where}.pose.orientation", (o.x, o.y, o.z, o.w))
+    n = float(np.linalg.norm(q))
+    if n < 1e-9:
+        raise InvalidTask(f"{where}.pose.orientation {shown(q.tolist())} is a zero quaternion")
+    if abs(n - 1.0) > 1e-3:
+        raise InvalidTask(
+            f"{where}.pose.orientation {shown(q.tolist())} is not normalised (norm {n:.6g})"
+        )
+    return p, q / n
+
+
+class _Frames:
+    """Frame lookups of one goal: the model's frames, each frame's pose at the start, once."""
+
+    def __init__(self, model, q_start):
+        self.model, self.q_start = model, q_start
+        self.names = conversions.model_frames(model)
+        self.base = model.base_frame
+        self._cache = {}
+        self.moving = []  # frames that move with the robot (taken at the start)
+
+    def transform(self, frame: str, where: str):
+        """(R, p) of ``frame`` in the base frame, or None for the base frame itself."""
+        if frame in ("", self.base):
+            return None
+        if frame not in self._cache:
+            if frame not in self.names:
+                raise InvalidTask(
+                    f"{where} {shown([frame])[1:-1]} is not a frame of the model (TF is not "
+                    f"consulted); use '' or {self.base!r}, or one of {shown(self.names)}"
+                )
+            self._cache[frame] = conversions.frame_rotation_translation(
+                self.model, frame, self.q_start
+            )
+            if not conversions.frame_is_fixed(self.model, frame):
+                self.moving.append(frame)
+        return self._cache[frame]
+
+
+def _poses(goal) -> Tuple[list, str]:
+    """(the goal's PoseStamped list, its field name)."""
+    if len(goal.waypoints) and len(goal.path.poses):
+        raise InvalidTask(
+            f"give either waypoints ({len(goal.waypoints)}) or path ({len(goal.path.poses)} "
+            "poses), not both"
+        )
+    if len(goal.waypoints):
+        return list(goal.waypoints), "waypoints"
+    if len(goal.path.poses):
+        return list(goal.path.poses), "path.poses"
+    raise InvalidTask("no waypoints: waypoints and path.poses are both empty")
+
+
+def _per_waypoint(name: str, values, n: int, default, flags=False) -> List[np.ndarray]:
+    """Empty (``default`` for all), 6 (the same for all) or 6 n values, as n rows of 6."""
+    k = len(values)
+    if k == 0:
+        return [np.array(default) for _ in range(n)]
+    if k not in (6, 6 * n):
+        raise InvalidTask(
+            f"{name} has {k} values: give none, 6 (x y z rx ry rz, every waypoint) or 6 per "
+            f"waypoint ({6 * n} for {n} waypoints)"
+        )
+    arr = (np.array([bool(v) for v in values]) if flags else _finite(name, values)).reshape(-1, 6)
+    return [arr[0 if len(arr) == 1 else i].copy() for i in range(n)]
+
+
+def _wrench(msg, where: str, frames: _Frames, quat) -> np.ndarray:
+    f, t = msg.wrench.force, msg.wrench.torque
+    w = _finite(f"{where}.wrench", (f.x, f.y, f.z, t.x, t.y, t.z))
+    frame = msg.header.frame_id.lstrip("/")
+    if frame in ("", frames.base):
+        return w
+    if frame == frames.model.tcp_frame:
+        R = pin.Quaternion(np.asarray(quat)).toRotationMatrix()  # TCP axes at the pose
+    else:
+        R, _ = frames.transform(frame, f"{where}.header.frame_id")
+    return np.concatenate([R @ w[:3], R @ w[3:]])
+
+
+def _weights(goal, model, default_weights) -> Optional[np.ndarray]:
+    names = list(model.joint_names)
+    if len(goal.joint_weights) == 0:
+        if len(goal.joint_weight_names):
+            raise InvalidTask("joint_weight_names given without joint_weights")
+        return None if default_weights is None else np.asarray(default_weights, dtype=float)
+    wv = _finite("joint_weights", goal.joint_weights)
+    if len(goal.joint_weight_names) == 0:
+        if len(wv) != len(names):
+            raise InvalidTask(
+                f"joint_weights has {len(wv)} values, the model has {len(names)} free joints "
+                f"{shown(names)} (or name them in joint_weight_names)"
+            )
+        weights = wv
+    else:
+        if len(goal.joint_weight_names) != len(wv):
+            raise InvalidTask(
+                f"joint_weight_names has {len(goal.joint_weight_names)} names but "
+                f"joint_weights has {len(wv)} values"
+            )
+        conversions._no_duplicates("joint_weight_names", goal.joint_weight_names)
+        weights = np.zeros(len(names))
+        for jn, v in zip(goal.joint_weight_names, wv):
+            if jn not in names:
+                raise InvalidTask(
+                    f"joint_weight_names: {shown([jn])[1:-1]} is not a free joint of the model "
+                    f"{shown(names)}"
+                )
+            weights[names.index(jn)] = v
+    bad = [(names[i], float(v)) for i, v in enumerate(weights) if v < 0]
+    if bad:
+        raise InvalidTask(f"joint_weights: weight of {bad[0][0]!r} is {bad[0][1]}: must be >= 0")
+    return weights
+
+
+def _max_step(goal, model) -> Optional[np.ndarray]:
+    k = len(goal.max_joint_step)
+    if k == 0:
+        return None
+    if k not in (1, model.nq):
+        raise InvalidTask(
+            f"max_joint_step has {k} values: give none (the default), 1 (every joint) or one per "
+            f"free joint ({model.nq}: {shown(model.joint_names)}), rad | m"
+        )
+    step = _finite("max_joint_step", goal.max_joint_step)
+    bad = [i for i, v in enumerate(step) if v <= 0]
+    if bad:
+        raise InvalidTask(f"max_joint_step[{bad[0]}] is {step[bad[0]]}: must be > 0 (rad | m)")
+    return step
+
+
+def goal_budget(goal, default_budget: float) -> float:
+    """The goal's time budget (s), or the node's ``path_time_budget`` for 0."""
+    budget = float(goal.time_budget)
+    if not math.isfinite(budget) or budget < 0 or budget > MAX_TIME_BUDGET:
+        raise InvalidTask(
+            f"time_budget is {budget}: must be within [0, {MAX_TIME_BUDGET:g}] s (0 = the "
+            "node's path_time_budget)"
+        )
+    return budget or float(default_budget)
+
+
+def goal_to_path_task(
+    goal,
+    model,
+    *,
+    values: dict,
+    default_weights: Optional[Sequence[float]],
+    cell_obstacles: Sequence = (),
+    q_start: Optional[np.ndarray],
+) -> Tuple[PathTask, List[str]]:
+    """The ``PathTask`` of a ComputeBestPath goal (module docstring) and notes for the result
+    message (frame conversions). ``values``: the node's parameter values (``objective``,
+    ``zeta1``, ``zeta2``, ``path_time_budget`` and the geometry defaults); ``q_start``: the start
+    (``goal.initial`` or joint_states, resolved by the caller). Raises InvalidTask."""
+    check_goal_limits(goal)
+    poses, field = _poses(goal)
+    n = len(poses)
+    frames = _Frames(model, q_start)
+    fixed = _per_waypoint("fixed_axes", goal.fixed_axes, n, np.ones(6, dtype=bool), flags=True)
+    tol = _per_waypoint("axis_tolerance", goal.axis_tolerance, n, np.zeros(6))
+    if len(goal.wrenches) not in (1, n):
+        raise InvalidTask(
+            f"wrenches has {len(goal.wrenches)} entries: give 1 (every waypoint) or one per "
+            f"waypoint ({n})"
+        )
+    default_frame = goal.path.header.frame_id.lstrip("/") if field == "path.poses" else ""
+    waypoints = []
+    for i, ps in enumerate(poses):
+        where = f"{field}[{i}]"
+        position, quat = _pose_arrays(ps.pose, where)
+        frame = ps.header.frame_id.lstrip("/") or default_frame
+        tf = frames.transform(frame, f"{where}.header.frame_id")
+        if tf is not None:
+            R, p = tf
+            position = R @ position + p
+            quat = np.array(pin.Quaternion(R @ pin.Quaternion(quat).toRotationMatrix()).coeffs())
+        w = goal.wrenches[0 if len(goal.wrenches) == 1 else i]
+        wrench = _wrench(w, f"wrenches[{0 if len(goal.wrenches) == 1 else i}]", frames, quat)
+        waypoints.append(Waypoint(position, quat, fixed[i], tol[i], wrench))
+    objective = goal.objective.strip() or str(values["objective"])
+    path_objective = goal.path_objective.strip() or "sum"
+    if path_objective not in PATH_OBJECTIVES:
+        raise InvalidTask(
+            f"path_objective {shown([path_objective])[1:-1]} is not one of {list(PATH_OBJECTIVES)}"
+        )
+    if goal.connect_start and q_start is None:
+        raise InvalidTask(
+            "connect_start is true but there is no start: initial is empty and no fresh "
+            "joint_states were received"
+        )
+    geometry = cell.request_geometry(goal, values, cell_obstacles)
+    cell.check_obstacles(model, geometry["obstacles"])
+    pt = PathTask(
+        waypoints=waypoints,
+        joint_weights=_weights(goal, model, default_weights),
+        objective=objective,
+        q_start=q_start,
+        connect_start=bool(goal.connect_start),
+        max_joint_step=_max_step(goal, model),
+        path_objective=path_objective,
+        zeta1=float(values["zeta1"]),
+        zeta2=float(values["zeta2"]),
+        time_budget=goal_budget(goal, float(values["path_time_budget"])),
+        **geometry,
+    )
+    pt.validate(model)
+    notes = [
+        f"frame {f!r} moves with the robot: poses and wrench axes in it taken at the start"
+        for f in frames.moving
+    ]
+    return pt, notes
+
+
+def fill_result(res_msg, result, clearance=None, extra_message: str = ""):
+    """Copy a ``PathResult`` (and the path's ``PathClearance`` or None) into a ComputeBestPath
+    result message."""
+    res_msg.success = bool(result.success)
+    res_msg.status = int(result.status)
+    res_msg.message = conversions.bounded_message(
+        result.message + (("; " + extra_message) if extra_message else "")
+    )
+    traj = res_msg.trajectory
+    traj.joint_names = list(result.joint_names)
+    traj.points = []
+    if result.q is not None:
+        from trajectory_msgs.msg import JointTrajectoryPoint
+
+        for q, tau in zip(result.q, result.tau):
+            traj.points.append(
+                JointTrajectoryPoint(
+                    positions=[float(v) for v in q], effort=[float(v) for v in tau]
+                )
+            )
+        res_msg.waypoint_costs = [float(c) for c in result.costs]
+        res_msg.utilization = [float(v) for v in np.asarray(result.utilization).ravel()]
+    res_msg.complete = bool(result.complete)
+    res_msg.path_cost = float(result.path_cost)
+    res_msg.follower_cost = float(result.follower_cost)
+    res_msg.worst_waypoint = int(result.worst_waypoint)
+    res_msg.worst_cost = float(result.worst_cost)
+    if result.step is not None:
+        res_msg.largest_step = float(result.step.size)
+        res_msg.largest_step_joint = result.joint_names[result.step.joint]
+        res_msg.largest_step_at = int(result.step.at)
+    else:
+        res_msg.largest_step, res_msg.largest_step_joint, res_msg.largest_step_at = NAN, "", -1
+    if result.max_joint_step is not None:
+        res_msg.max_joint_step = [float(v) for v in result.max_joint_step]
+    fill_clearance(res_msg, clearance)
+    res_msg.solve_time = float(result.solve_time_s)
+    return res_msg
+
+
+def fill_clearance(res_msg, clearance) -> None:
+    """The result's distance fields: checked (smallest distance, pair, waypoint) or not (NaN,
+    empty, -1)."""
+    res_msg.collision_checked = clearance is not None
+    if clearance is None:
+        res_msg.min_distance, res_msg.closest_pair, res_msg.min_distance_waypoint = NAN, [], -1
+        return
+    res_msg.min_distance = float(clearance.distance)
+    res_msg.closest_pair = [clearance.name_a, clearance.name_b]
+    res_msg.min_distance_waypoint = int(clearance.waypoint)
+
+
+def error_result(res_msg, status: int, message: str):
+    """A result without a path: ``status`` and ``message`` (bounded), the numbers NaN."""
+    res_msg.success = False
+    res_msg.status = int(status)
+    res_msg.message = conversions.bounded_message(message)
+    res_msg.complete = False
+    for k in ("path_cost", "follower_cost", "worst_cost", "largest_step"):
+        setattr(res_msg, k, NAN)
+    res_msg.worst_waypoint = res_msg.largest_step_at = -1
+    fill_clearance(res_msg, None)
+    return res_msg
