@@ -376,3 +376,53 @@ def error_result(res_msg, status: int, message: str):
     res_msg.worst_waypoint = res_msg.largest_step_at = -1
     fill_clearance(res_msg, None)
     return res_msg
+
+
+def goal_from_path_task(pt: PathTask, joint_names: Sequence[str], time_budget: float = 0.0):
+    """The ComputeBestPath goal that asks the node for ``pt`` (poses and wrenches in the base
+    frame, the start ``pt.q_start`` as ``initial``, the task's geometry; the node adds its cell's
+    obstacles), for clients, tests and tools. ``time_budget`` 0: the node's
+    ``path_time_budget``."""
+    from geometry_msgs.msg import PoseStamped, WrenchStamped
+
+    from loadopt_interfaces.action import ComputeBestPath
+
+    goal = ComputeBestPath.Goal()
+    for wp, task in zip(pt.waypoints, pt.tasks):
+        ps = PoseStamped()
+        p, o = ps.pose.position, ps.pose.orientation
+        p.x, p.y, p.z = (float(v) for v in task.position)
+        o.x, o.y, o.z, o.w = (float(v) for v in task.orientation)
+        goal.waypoints.append(ps)
+    masks = [bool(v) for t in pt.tasks for v in t.fixed_axes]
+    goal.fixed_axes = [] if all(masks) else masks
+    tols = [float(v) for t in pt.tasks for v in t.axis_tolerance]
+    goal.axis_tolerance = tols if any(tols) else []
+    wrenches = [np.asarray(t.wrench, dtype=float) for t in pt.tasks]
+    same = all(np.array_equal(w, wrenches[0]) for w in wrenches)
+    for w in wrenches[:1] if same else wrenches:
+        ws = WrenchStamped()
+        f, t = ws.wrench.force, ws.wrench.torque
+        f.x, f.y, f.z, t.x, t.y, t.z = (float(v) for v in w)
+        goal.wrenches.append(ws)
+    if pt.joint_weights is not None:
+        goal.joint_weights = [float(v) for v in pt.joint_weights]
+    goal.objective, goal.path_objective = pt.objective, pt.path_objective
+    if pt.q_start is not None:
+        goal.initial = _joint_state(joint_names, pt.q_start)
+    goal.connect_start = bool(pt.connect_start)
+    if pt.max_joint_step is not None:
+        goal.max_joint_step = [float(v) for v in np.asarray(pt.max_joint_step).ravel()]
+    goal.time_budget = float(time_budget)
+    goal.collision = cell.COLLISION_ON if pt.collision else cell.COLLISION_OFF
+    goal.collision_margin = float(pt.collision_margin)
+    goal.obstacles = [cell.obstacle_to_msg(ob) for ob in pt.obstacles]
+    if pt.arm_angle_limits is not None:
+        goal.arm_angle_limits = [float(v) for v in pt.arm_angle_limits]
+    return goal
+
+
+def _joint_state(names, positions):
+    from sensor_msgs.msg import JointState
+
+    return JointState(name=list(names), position=[float(v) for v in positions])

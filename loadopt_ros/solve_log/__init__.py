@@ -15,7 +15,11 @@ Channels (one per record kind):
   (REQUEST_RECEIVED with the request, RESPONSE_SENT with the response: what rosbag2 records for
   a service);
 - ``<node>/solve_log/solve``: ``loadopt_interfaces/msg/SolveRecord`` (start, its source, the task
-  as a task file, statistics).
+  as a task file, statistics);
+- ``<node>/compute_best_path/goal`` and ``.../result``:
+  ``loadopt_interfaces/action/ComputeBestPath_Goal`` / ``_Result``, and ``<node>/solve_log/path``:
+  ``loadopt_interfaces/msg/PathRecord`` (goal id, start, the path task as a path file,
+  statistics): one ComputeBestPath goal (``path_log``).
 
 Durability: the records of one solve go into one MCAP chunk, followed by a provisional end of
 file (DataEnd, a Footer without summary, the closing magic); chunk and end are written with one
@@ -37,7 +41,8 @@ file. docs/logging.md has the details.
 
 Modules: ``definitions`` (type names, complete definitions), ``encoding`` (plain values, text
 fields, CDR encoders and decoders), ``writer`` (``SolveLog``), ``reader`` (``read_solve_log``),
-``replay`` (``loadopt replay`` / ``loadopt export``).
+``replay`` (``loadopt replay`` / ``loadopt export``), ``path_log`` (the path action's records),
+``path_replay`` (logged paths re-solved and exported).
 """
 
 from .definitions import (
@@ -47,6 +52,9 @@ from .definitions import (
     DEFAULT_SERVICE,
     INTERFACE_PACKAGE,
     MODEL_RECORD_TYPE,
+    PATH_GOAL_TYPE,
+    PATH_RECORD_TYPE,
+    PATH_RESULT_TYPE,
     REQUEST_RECEIVED,
     RESPONSE_SENT,
     SERVICE_EVENT_TYPE,
@@ -55,7 +63,14 @@ from .definitions import (
     complete_definition,
 )
 from .encoding import load_text, message_to_dict, plain
-from .reader import LoggedModel, LoggedSolve, SolveLogContents, log_files, read_solve_log
+from .reader import (
+    LoggedModel,
+    LoggedPath,
+    LoggedSolve,
+    SolveLogContents,
+    log_files,
+    read_solve_log,
+)
 from .writer import SolveLog, default_log_dir
 
 __all__ = [
@@ -65,6 +80,7 @@ __all__ = [
     "log_files",
     "LoggedModel",
     "LoggedSolve",
+    "LoggedPath",
     "SolveLogContents",
     "complete_definition",
     "load_text",
@@ -74,6 +90,9 @@ __all__ = [
     "SERVICE_TYPE",
     "MODEL_RECORD_TYPE",
     "SOLVE_RECORD_TYPE",
+    "PATH_GOAL_TYPE",
+    "PATH_RESULT_TYPE",
+    "PATH_RECORD_TYPE",
     "SERVICE_EVENT_TYPE",
     "REQUEST_RECEIVED",
     "RESPONSE_SENT",

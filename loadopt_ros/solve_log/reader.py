@@ -1,4 +1,5 @@
-"""The solve log reader (mcap + mcap_ros2; no ROS needed): models and solves of one or more files.
+"""The solve log reader (mcap + mcap_ros2; no ROS needed): models, solves and path goals of one or
+more files.
 
 Tolerates a file cut anywhere (a killed writer): every record before the cut is returned.
 """
@@ -12,6 +13,9 @@ import yaml
 
 from .definitions import (
     MODEL_RECORD_TYPE,
+    PATH_GOAL_TYPE,
+    PATH_RECORD_TYPE,
+    PATH_RESULT_TYPE,
     REQUEST_RECEIVED,
     RESPONSE_SENT,
     SERVICE_EVENT_TYPE,
@@ -73,9 +77,51 @@ class LoggedSolve:
 
 
 @dataclass
+class LoggedPath:
+    """One logged ComputeBestPath goal (solve_log/path_log.py). ``goal`` / ``result`` are
+    decoded messages (the field names of ComputeBestPath.action), None if missing; ``record``
+    the decoded PathRecord."""
+
+    sequence_number: int
+    stamp_ns: int
+    record: Any
+    goal: Any = None
+    result: Any = None
+    file: Optional[Path] = None
+    model_urdf: str = ""
+
+    @property
+    def model_id(self) -> str:
+        return self.record.model_id
+
+    @property
+    def status(self) -> int:
+        return int(self.record.status)
+
+    @property
+    def stats(self) -> dict:
+        return load_text(self.record.stats) or {}
+
+    @property
+    def path(self) -> Optional[dict]:
+        """The path-file mapping as the node resolved the goal (None when the goal was answered
+        before a path task existed), with the robot's URDF put back as ``robot.urdf_xml`` from
+        the goal's ModelRecord, so that it is a complete path file."""
+        if not self.record.path.strip():
+            return None
+        d = load_text(self.record.path)
+        robot = d.get("robot") if isinstance(d, dict) else None
+        if isinstance(robot, dict) and not ({"urdf", "urdf_xml", "model"} & set(robot)):
+            if self.model_urdf:
+                d["robot"] = {"urdf_xml": self.model_urdf, **robot}
+        return d
+
+
+@dataclass
 class SolveLogContents:
     models: Dict[str, LoggedModel] = field(default_factory=dict)
     solves: List[LoggedSolve] = field(default_factory=list)
+    paths: List[LoggedPath] = field(default_factory=list)
     complete: bool = True  # every file ended with a footer (false: truncated, still read)
     problems: List[str] = field(default_factory=list)
 
@@ -110,6 +156,7 @@ def read_solve_log(*paths) -> SolveLogContents:
         decoders = Decoders()
         events: Dict[int, Dict[int, Any]] = {}
         records = []
+        path_parts: Dict[int, Dict[str, Any]] = {}  # MCAP sequence -> goal / result / record
         saw_footer = False
         with open(path, "rb") as f:
             try:
@@ -143,6 +190,9 @@ def read_solve_log(*paths) -> SolveLogContents:
                                 slot["response"] = msg.response[0]
                         elif schema.name == SOLVE_RECORD_TYPE:
                             records.append(msg)
+                        elif schema.name in _PATH_PARTS:
+                            slot = path_parts.setdefault(rec.sequence, {})
+                            slot[_PATH_PARTS[schema.name]] = msg
             except (McapError, EOFError, ValueError, KeyError, struct_error()) as exc:
                 out.problems.append(f"{path}: read stopped: {type(exc).__name__}: {exc}")
         if not saw_footer:
@@ -172,11 +222,28 @@ def read_solve_log(*paths) -> SolveLogContents:
                     file=path,
                 )
             )
-    for solve in out.solves:
-        model = out.models.get(solve.model_id)
+        for seq, parts in path_parts.items():
+            if "record" in parts:
+                rec = parts["record"]
+                stamp = rec.stamp.sec * 1_000_000_000 + rec.stamp.nanosec
+                out.paths.append(
+                    LoggedPath(
+                        rec.sequence_number,
+                        stamp,
+                        rec,
+                        parts.get("goal"),
+                        parts.get("result"),
+                        path,
+                    )
+                )
+    for item in out.solves + out.paths:
+        model = out.models.get(item.model_id)
         if model is not None:
-            solve.model_urdf = model.urdf
+            item.model_urdf = model.urdf
     return out
+
+
+_PATH_PARTS = {PATH_GOAL_TYPE: "goal", PATH_RESULT_TYPE: "result", PATH_RECORD_TYPE: "record"}
 
 
 def struct_error():

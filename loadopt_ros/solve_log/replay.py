@@ -1,4 +1,6 @@
 """``loadopt replay`` and ``loadopt export``: logged solves (MCAP solve log) solved again offline.
+Logged ComputeBestPath goals likewise, with the same verdicts (``path_replay.py``): their lines
+and their summary ("N paths: ...") come before the solves' summary line.
 
 replay
     Every logged solve that has a task is solved again with ``search.solve`` from its logged task
@@ -226,8 +228,11 @@ def _read_logs(verb: str, paths, notes_to):
     if notes_to is not None:
         for problem in contents.problems:
             print(f"note: {problem}", file=notes_to)
-    if not contents.solves:
-        print(f"loadopt {verb}: no logged solves in {', '.join(map(str, files))}", file=sys.stderr)
+    if not contents.solves and not contents.paths:
+        print(
+            f"loadopt {verb}: no logged solves or paths in {', '.join(map(str, files))}",
+            file=sys.stderr,
+        )
         return None
     return contents
 
@@ -264,12 +269,17 @@ def replay(
             f"start {solve.start_source or '-'}): {outcome.verdict.upper()}: {outcome.detail}",
             file=out,
         )
+    path_counts = {}
+    if contents.paths:  # ComputeBestPath goals (path_replay.py)
+        from .path_replay import replay_paths
+
+        path_counts = replay_paths(contents.paths, tol, budget_factor, equivalent_tol, out)
     print(
         f"{len(contents.solves)} solves: "
         + ", ".join(f"{counts.get(k, 0)} {k}" for k in VERDICTS),
         file=out,
     )
-    return EXIT_MISMATCH if counts.get(MISMATCH) else EXIT_OK
+    return EXIT_MISMATCH if counts.get(MISMATCH) or path_counts.get(MISMATCH) else EXIT_OK
 
 
 def _run_stem(path: Path) -> str:
@@ -338,5 +348,10 @@ def export(paths, out_dir, urdf_files: bool = False, out=None) -> int:
         path.write_text(text, encoding="utf-8")
         written += 1
         print(f"{path}", file=out)
+    if contents.paths:  # ComputeBestPath goals as path files (path_replay.py)
+        from .path_replay import export_paths
+
+        n = export_paths(contents.paths, out_dir, out)
+        print(f"{n} path files written to {out_dir}", file=out)
     print(f"{written} task files written to {out_dir}", file=out)
     return EXIT_OK

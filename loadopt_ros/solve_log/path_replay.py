@@ -1,0 +1,214 @@
+"""Logged ComputeBestPath goals solved again offline (``loadopt replay``) and written as path files
+(``loadopt export``). ROS-free: the path task is rebuilt from the goal's PathRecord, which holds
+the goal as the node resolved it (a path file: poses in the base frame, the start, the weights,
+the node's zeta1/zeta2 and geometry defaults, max_joint_step, the budget), and the URDF of the
+goal's ModelRecord.
+
+replay
+    ``path.solve_path`` on the rebuilt task, the time budget multiplied by ``budget_factor``
+    (the path solve is deterministic except where its budget stops it), compared with the logged
+    result's trajectory. Verdicts (those of the solves, ``replay.py``):
+
+    - ``same answer``: the same status, as many waypoints, every joint of every waypoint within
+      ``tol`` (rad | m) and the path cost within ``tol`` relative;
+    - ``equivalent answer``: the same status and waypoints, another joint path whose path cost,
+      and the logged one's, both evaluated afresh under the logged task (every waypoint
+      admissible, every step within max_joint_step), agree with each other and with the logged
+      cost within ``equivalent_tol`` relative;
+    - ``mismatch``: anything else;
+    - ``not reproducible``: the logged goal was cancelled or hit its time budget (where it stopped
+      depends on the clock);
+    - ``skipped``: the goal was answered before a path task existed (BUSY, INVALID_INPUT, ...), or
+      its path task was left out of a summarised record.
+
+export
+    Each logged path task as a path file ``<run>_path<seq>.yaml`` (URDF inline), which
+    ``loadopt path`` runs; comment lines first say what the node answered.
+"""
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from .encoding import dump_yaml
+from .replay import (
+    DEFAULT_BUDGET_FACTOR,
+    DEFAULT_EQUIVALENT_TOL,
+    DEFAULT_TOL,
+    EQUIVALENT,
+    MISMATCH,
+    NOT_REPRODUCIBLE,
+    SAME,
+    SKIPPED,
+    VERDICTS,
+    ReplayOutcome,
+    _run_stem,
+)
+
+CANCELLED, TIME_BUDGET_REACHED = 4, 2  # ComputeBestPath result statuses
+
+
+def _status_name(code: int) -> str:
+    from ..path import PathStatus
+
+    try:
+        return PathStatus(int(code)).name
+    except ValueError:
+        return "BUSY" if int(code) == 13 else f"status {code}"
+
+
+def _close(a: float, b: float, tol: float) -> bool:
+    if math.isnan(a) and math.isnan(b):
+        return True
+    return abs(a - b) <= tol * max(1.0, abs(b))
+
+
+def logged_joint_path(lp) -> np.ndarray:
+    """The logged result's joint path (k x n), rad | m."""
+    points = [] if lp.result is None else list(lp.result.trajectory.points)
+    return np.array([[float(v) for v in p.positions] for p in points], dtype=float)
+
+
+def _fresh_cost(model, pt, Q):
+    """(path objective of Q under ``pt`` evaluated afresh, every waypoint admissible and every
+    step within max_joint_step)."""
+    from ..path.report import step_matrix
+    from ..path.solver import path_objective
+    from ..search import Problem
+
+    costs, ok = [], True
+    for task, q in zip(pt.tasks, Q):
+        c, _, _, adm = Problem(model, task, math.inf).evaluate(np.asarray(q, dtype=float))
+        costs.append(float(c))
+        ok = ok and bool(adm)
+    if len(Q) > 1:
+        steps = np.abs(step_matrix(Q[1:], Q[:-1], model.continuous))
+        ok = ok and bool(np.all(steps <= pt.max_joint_step * (1 + 1e-9) + 1e-12))
+    return path_objective(np.array(costs), pt.path_objective), ok
+
+
+def replay_path(
+    lp,
+    tol: float = DEFAULT_TOL,
+    budget_factor: float = DEFAULT_BUDGET_FACTOR,
+    equivalent_tol: float = DEFAULT_EQUIVALENT_TOL,
+) -> ReplayOutcome:
+    """Solve the logged path ``lp`` (reader.LoggedPath) again and compare (module docstring)."""
+    from ..path import solve_path
+    from ..path.pathfile import path_from_dict
+
+    d = lp.path
+    if d is None:
+        why = "left out of a summarised record" if lp.stats.get("log_truncated") else "none"
+        return ReplayOutcome(
+            lp, SKIPPED, f"no path task logged ({why}; answered {_status_name(lp.status)})"
+        )
+    model, pt = path_from_dict(d)
+    if lp.status in (CANCELLED, TIME_BUDGET_REACHED):
+        return ReplayOutcome(
+            lp,
+            NOT_REPRODUCIBLE,
+            f"the logged goal ended {_status_name(lp.status)}: where it stopped depends on the "
+            "clock",
+        )
+    pt.time_budget = pt.time_budget * budget_factor
+    res = solve_path(model, pt)
+    logged_Q = logged_joint_path(lp)
+    logged_cost = float(lp.result.path_cost) if lp.result is not None else float("nan")
+    summary = (
+        f"logged {_status_name(lp.status)} path cost {logged_cost:.12g}, replay "
+        f"{res.status.name} path cost {float(res.path_cost):.12g}"
+    )
+    problems = []
+    if int(res.status) != lp.status:
+        problems.append(f"status {_status_name(lp.status)} -> {res.status.name}")
+    new_Q = np.zeros((0, model.nq)) if res.q is None else np.asarray(res.q, dtype=float)
+    if new_Q.shape != logged_Q.reshape(-1, model.nq).shape:
+        problems.append(f"{len(new_Q)} waypoints covered, logged {len(logged_Q)}")
+    if problems:
+        return ReplayOutcome(lp, MISMATCH, "; ".join(problems) + f": {summary}", res)
+    if len(new_Q) == 0:
+        return ReplayOutcome(lp, SAME, summary, res)
+    diff = np.abs(new_Q - logged_Q)
+    i, j = np.unravel_index(int(np.argmax(diff)), diff.shape)
+    if diff[i, j] <= tol and _close(float(res.path_cost), logged_cost, tol):
+        return ReplayOutcome(lp, SAME, summary, res)
+    q_diff = (
+        f"waypoint {i + 1} q[{model.joint_names[j]}] {logged_Q[i, j]:.12g} -> "
+        f"{new_Q[i, j]:.12g} (|dq| {diff[i, j]:.3g})"
+    )
+    equiv = max(tol, equivalent_tol)
+    at_logged, logged_ok = _fresh_cost(model, pt, logged_Q)
+    at_new, new_ok = _fresh_cost(model, pt, new_Q)
+    if (
+        logged_ok
+        and new_ok
+        and _close(at_logged, at_new, equiv)
+        and _close(at_new, logged_cost, equiv)
+    ):
+        return ReplayOutcome(
+            lp,
+            EQUIVALENT,
+            f"{q_diff}; same path cost within {equiv:g} (both paths admissible and within "
+            f"max_joint_step, cost {at_logged:.12g} at the logged one): {summary}",
+            res,
+        )
+    why = (
+        "logged path not admissible or over max_joint_step"
+        if not logged_ok
+        else "replayed path not admissible or over max_joint_step"
+        if not new_ok
+        else f"path costs {at_logged:.12g} (logged) and {at_new:.12g} (replay)"
+    )
+    return ReplayOutcome(lp, MISMATCH, f"{q_diff} ({why}): {summary}", res)
+
+
+def replay_paths(paths, tol, budget_factor, equivalent_tol, out) -> dict:
+    """Replay every logged path, one line each, then the summary line; returns the verdict
+    counts."""
+    counts = {}
+    for lp in paths:
+        try:
+            outcome = replay_path(lp, tol, budget_factor, equivalent_tol)
+        except Exception as exc:  # noqa: BLE001 - a path that no longer loads is a mismatch
+            outcome = ReplayOutcome(lp, MISMATCH, f"replay failed: {type(exc).__name__}: {exc}")
+        counts[outcome.verdict] = counts.get(outcome.verdict, 0) + 1
+        print(
+            f"path {lp.sequence_number} ({lp.file.name if lp.file else ''}, start "
+            f"{lp.record.start_source or '-'}): {outcome.verdict.upper()}: {outcome.detail}",
+            file=out,
+        )
+    print(
+        f"{len(paths)} paths: " + ", ".join(f"{counts.get(k, 0)} {k}" for k in VERDICTS),
+        file=out,
+    )
+    return counts
+
+
+def export_paths(paths, out_dir: Path, out) -> int:
+    """Write each logged path task as a path file in ``out_dir``; returns how many."""
+    written = 0
+    for lp in paths:
+        stem = _run_stem(lp.file) + "_" if lp.file else ""
+        name = f"{stem}path{lp.sequence_number:04d}"
+        d = lp.path
+        if d is None:
+            print(f"{name}: skipped: no path task (answered {_status_name(lp.status)})", file=out)
+            continue
+        res = lp.result
+        lines = [
+            f"# Exported from {lp.file} (loadopt export): path goal {lp.sequence_number}, model "
+            f"{lp.model_id or '-'}, goal id {bytes(lp.record.goal_id).hex()}",
+            f"# start: {lp.record.start_source or '-'}",
+            f"# node answered: {_status_name(lp.status)}, path cost {lp.record.path_cost!r}, "
+            f"{lp.record.waypoints_covered} of {lp.record.n_waypoints} waypoints, "
+            f"{lp.record.solve_time:.4g} s",
+        ]
+        if res is not None and res.message:
+            lines.append("# message: " + res.message.splitlines()[0][:300])
+        path = out_dir / f"{name}.yaml"
+        path.write_text("\n".join(lines) + "\n" + dump_yaml(d), encoding="utf-8")
+        written += 1
+        print(f"{path}", file=out)
+    return written
