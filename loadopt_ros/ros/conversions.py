@@ -6,8 +6,11 @@ frame that moves with the robot is evaluated at the starting configuration, and 
 so. TF is not consulted: a frame outside the model (e.g. ``world`` of another tree) is an error.
 
 Limits: ``check_request_limits`` bounds every array and string of a request before any
-per-element work (``MAX_NAMES`` entries, ``MAX_TEXT`` characters), and messages echo at most
-``params.MAX_SHOWN`` values of any input ("…(N more)").
+per-element work (``MAX_NAMES`` entries, ``MAX_TEXT`` characters; obstacles: ``cell``'s
+bounds), and messages echo at most ``params.MAX_SHOWN`` values of any input ("…(N more)").
+
+Geometry (collision switch and margin, obstacles, arm angle limits): ``cell.request_geometry``
+turns the request's fields into LoadTask arguments; ``fill_response`` reports the distances.
 """
 
 import re
@@ -21,6 +24,7 @@ from ..exceptions import InvalidTask
 from ..model import RobotModel
 from ..result import SolveResult, Status
 from ..task import LoadTask
+from .cell import check_obstacle_limits, obstacle_to_msg
 from .params import duplicates, shown
 
 AXES = ("x", "y", "z", "rx", "ry", "rz")
@@ -41,6 +45,7 @@ def check_request_limits(req) -> None:
         "initial.position": req.initial.position,
         "initial.velocity": req.initial.velocity,
         "initial.effort": req.initial.effort,
+        "arm_angle_limits": getattr(req, "arm_angle_limits", ()),
     }
     for name, arr in arrays.items():
         if len(arr) > MAX_NAMES:
@@ -58,6 +63,7 @@ def check_request_limits(req) -> None:
     n_alt = int(getattr(req, "max_alternatives", 0))
     if n_alt > MAX_ALTERNATIVES:
         raise InvalidTask(f"max_alternatives is {n_alt}: at most {MAX_ALTERNATIVES}")
+    check_obstacle_limits(getattr(req, "obstacles", ()))
 
 
 def _no_duplicates(what: str, names: Sequence[str]) -> None:
@@ -158,8 +164,11 @@ def request_to_task(
     zeta2: float,
     default_time_budget: float,
     q_start: Optional[np.ndarray],
+    geometry: Optional[dict] = None,
 ) -> (LoadTask, List[str]):
-    """Build the solver's LoadTask from a ComputeBestConfiguration request.
+    """Build the solver's LoadTask from a ComputeBestConfiguration request. ``geometry``: the
+    LoadTask's collision, collision_margin, obstacles and arm_angle_limits
+    (``cell.request_geometry``; None: the LoadTask defaults).
 
     Returns (task, notes): notes are remarks for the response message (frame conversions).
     Raises InvalidTask (or FrameNotFound) naming the bad field and value."""
@@ -271,6 +280,7 @@ def request_to_task(
         extra["max_alternatives"] = n_alt
     elif n_alt:
         notes.append("max_alternatives ignored: this solver returns no alternatives")
+    extra.update(geometry or {})
     task = LoadTask(
         **extra,
         position=position,
@@ -289,8 +299,11 @@ def request_to_task(
     return task, notes
 
 
-def fill_response(resp, result: SolveResult, stamp, extra_message: str = ""):
-    """Copy a SolveResult into a ComputeBestConfiguration response."""
+def fill_response(
+    resp, result: SolveResult, stamp, extra_message: str = "", checked: bool = False
+):
+    """Copy a SolveResult into a ComputeBestConfiguration response; ``checked``: the collision
+    constraints were on (the distance report is filled)."""
     resp.success = bool(result.success)
     resp.status = int(result.status)
     resp.message = result.message + (("; " + extra_message) if extra_message else "")
@@ -310,7 +323,18 @@ def fill_response(resp, result: SolveResult, stamp, extra_message: str = ""):
     resp.pose_error = _f(result.pose_error)
     resp.solve_time = _f(result.solve_time_s)
     fill_alternatives(resp, result, stamp)
+    fill_distances(resp, result, checked)
     return resp
+
+
+def fill_distances(resp, result: SolveResult, checked: bool) -> None:
+    """The distance report: ``collision_checked`` and the answer's and the start's smallest
+    signed distance (m) and closest pair (NaN and no names when not checked or not known)."""
+    resp.collision_checked = bool(checked)
+    resp.min_distance = _f(result.min_distance) if checked else float("nan")
+    resp.start_min_distance = _f(result.start_min_distance) if checked else float("nan")
+    resp.closest_pair = [str(n) for n in result.closest_pair if n] if checked else []
+    resp.start_closest_pair = [str(n) for n in result.start_closest_pair if n] if checked else []
 
 
 def fill_alternatives(resp, result: SolveResult, stamp) -> None:
@@ -332,6 +356,10 @@ def error_response(resp, status: Status, message: str):
     resp.message = message
     for k in ("cost", "initial_cost", "worst_cost", "force_scale", "pose_error"):
         setattr(resp, k, float("nan"))
+    if hasattr(resp, "min_distance"):
+        resp.collision_checked = False
+        resp.min_distance = resp.start_min_distance = float("nan")
+        resp.closest_pair, resp.start_closest_pair = [], []
     return resp
 
 
@@ -372,9 +400,16 @@ def request_message(
     pose_frame: str = "",
     wrench_frame: str = "",
     max_alternatives: int = 0,
+    collision: Optional[bool] = None,
+    collision_margin: float = -1.0,
+    obstacles=(),
+    arm_angle_limits=(),
 ):
     """A ComputeBestConfiguration request (the inverse of ``request_to_task``), for clients, tests
-    and tools. ``initial``: (joint names, positions) or None (= the node uses joint_states)."""
+    and tools. ``initial``: (joint names, positions) or None (= the node uses joint_states).
+    ``collision``: None = COLLISION_DEFAULT, True / False = COLLISION_ON / OFF;
+    ``collision_margin`` < 0 = the node's; ``obstacles``: ``collision.Obstacle`` objects;
+    ``arm_angle_limits``: () = the node's, (min, max) rad."""
     from loadopt_interfaces.srv import ComputeBestConfiguration
     from sensor_msgs.msg import JointState
 
@@ -396,11 +431,38 @@ def request_message(
     req.joint_weights = [float(v) for v in joint_weights]
     req.joint_weight_names = list(joint_weight_names)
     req.max_alternatives = int(max_alternatives)
+    req.collision = {
+        None: req.COLLISION_DEFAULT,
+        True: req.COLLISION_ON,
+        False: req.COLLISION_OFF,
+    }[collision]
+    req.collision_margin = float(collision_margin)
+    req.obstacles = [obstacle_to_msg(ob) for ob in obstacles]
+    req.arm_angle_limits = [float(v) for v in arm_angle_limits]
     return req
 
 
-def request_from_task(task: LoadTask, joint_names: Sequence[str]):
-    """The request that asks the node for ``task`` (start ``task.q_init`` as ``initial``)."""
+def request_from_task(task: LoadTask, joint_names: Sequence[str], geometry: bool = False):
+    """The request that asks the node for ``task`` (start ``task.q_init`` as ``initial``); with
+    ``geometry`` also its collision switch, margin, obstacles and arm angle limits (with a node
+    that has no cell obstacles; without, the node's collision parameters apply)."""
+    if geometry:
+        lim = task.arm_angle_limits
+        return request_message(
+            task.position,
+            task.orientation,
+            task.wrench,
+            task.fixed_axes,
+            task.objective,
+            None if task.q_init is None else (joint_names, task.q_init),
+            task.time_budget,
+            task.axis_tolerance if np.any(task.axis_tolerance) else (),
+            () if task.joint_weights is None else task.joint_weights,
+            collision=bool(task.collision),
+            collision_margin=float(task.collision_margin),
+            obstacles=task.obstacles,
+            arm_angle_limits=(-np.pi, np.pi) if lim is None else lim,
+        )
     return request_message(
         task.position,
         task.orientation,

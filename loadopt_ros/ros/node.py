@@ -13,7 +13,8 @@ Interfaces (all names relative, so remappable with ``--ros-args -r``):
   depth 1: every solve's proposal, free and locked joints (a late RViz still gets the last one)
 
 Concurrency: every parameter change (and a robot_description message) builds one immutable
-``ServingState`` (model and worker copies, log handle, solve parameter values) and publishes it
+``ServingState`` (model and worker copies, log handle, solve parameter values, the cell's
+obstacles read from ``cell_obstacles_file``) and publishes it
 with one assignment; a request takes the state at its start and uses nothing else. A replaced
 log is closed only when the last solve that took it has written its record (``LogHandle``).
 """
@@ -25,7 +26,7 @@ import sys
 import threading
 import time
 import traceback
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Dict, Optional
 
 import rclpy
@@ -54,17 +55,22 @@ from loadopt_interfaces.srv import ComputeBestConfiguration
 from ..exceptions import LoadoptError
 from ..result import Status
 from . import conversions
+from .model_source import (
+    ServingModel,
+    build_serving_model,
+    check_arm_angle,
+    check_zeta1,
+    model_from_parameters,
+    read_cell,
+    with_cell,
+)
 from .params import (
     LOG_PARAMETERS,
     MODEL_PARAMETERS,
     NODE_NAME,
     PARAMETERS,
     P,
-    ServingModel,
-    build_serving_model,
     check_values,
-    check_zeta1,
-    model_from_parameters,
     probe_log_dir,
     raw_values,
 )
@@ -119,7 +125,8 @@ class LogHandle:
 @dataclass(frozen=True)
 class ServingState:
     """Everything a solve uses, swapped as a whole: the model (None: ``model_error`` says why),
-    one model per worker (``pool``), the log (None: ``log_error`` says why) and the values."""
+    one model per worker (``pool``), the log (None: ``log_error`` says why), the values and the
+    cell's obstacles (``cell``: of ``cell_obstacles_file``, checked against the model)."""
 
     serving: Optional[ServingModel]
     model_error: str
@@ -127,6 +134,7 @@ class ServingState:
     log: Optional[LogHandle]
     log_error: str
     values: Dict[str, object] = field(default_factory=dict)
+    cell: tuple = ()
 
 
 def _descriptor(name: str) -> ParameterDescriptor:
@@ -183,6 +191,10 @@ class LoadoptNode(Node):
         return {n: self.get_parameter(n) for n in PARAMETERS}
 
     def _start_state(self, values):
+        try:
+            cell = read_cell(values)
+        except LoadoptError as exc:
+            raise StartupError(f"invalid parameter: {exc}") from None
         serving, error = self._try_model(values)
         if serving is None:
             self.get_logger().error(
@@ -192,6 +204,8 @@ class LoadoptNode(Node):
         else:
             try:
                 check_zeta1(serving.model, float(values["zeta1"]))
+                check_arm_angle(serving.model, values["arm_angle_limits"])
+                serving = with_cell(serving, cell)
             except LoadoptError as exc:
                 raise StartupError(f"invalid parameter: {exc}") from None
         # an unusable log folder at start-up keeps the service up with logging off (the log
@@ -199,7 +213,7 @@ class LoadoptNode(Node):
         # at run time is refused
         log, log_error = self._open_log(values, serving)
         self._state = ServingState(
-            serving, error if serving is None else "", None, log, log_error, values
+            serving, error if serving is None else "", None, log, log_error, values, cell
         )
         self._state = self._with_pool(self._state)
 
@@ -209,14 +223,14 @@ class LoadoptNode(Node):
         pool = queue.Queue()
         for m in (state.serving.model,) + state.serving.copies:
             pool.put(m)
-        return ServingState(state.serving, "", pool, state.log, state.log_error, state.values)
+        return replace(state, model_error="", pool=pool)
 
     def _try_model(self, values):
         """(ServingModel or None, error text); zeta1 is checked by the caller (a bad value, not a
         bad model)."""
         try:
             serving = build_serving_model(
-                values, self._topic_description, self.workers - 1, check_zeta=False
+                values, self._topic_description, self.workers - 1, check_zeta=False, cell=()
             )
         except LoadoptError as exc:
             text = str(exc)
@@ -306,7 +320,12 @@ class LoadoptNode(Node):
     def _next_state(self, old: ServingState, values, changed):
         """(the state for ``values``, "") or (None, reason): every check before anything
         changes."""
-        serving, pool = old.serving, old.pool
+        serving, pool, cell = old.serving, old.pool, old.cell
+        try:
+            if "cell_obstacles_file" in changed:
+                cell = read_cell(values)
+        except LoadoptError as exc:
+            return None, f"{exc}; the previous cell stays"
         if changed & set(MODEL_PARAMETERS):
             serving, error = self._try_model(values)
             if serving is None:
@@ -315,6 +334,13 @@ class LoadoptNode(Node):
         if serving is not None and changed & {"zeta1", *MODEL_PARAMETERS}:
             try:
                 check_zeta1(serving.model, float(values["zeta1"]))
+            except LoadoptError as exc:
+                return None, str(exc)
+        geometry = {"arm_angle_limits", "cell_obstacles_file", *MODEL_PARAMETERS}
+        if serving is not None and changed & geometry:
+            try:
+                check_arm_angle(serving.model, values["arm_angle_limits"])
+                serving = with_cell(serving, cell)
             except LoadoptError as exc:
                 return None, str(exc)
         log, log_error = old.log, old.log_error
@@ -327,7 +353,7 @@ class LoadoptNode(Node):
             if values["log_enabled"] and log is None:
                 return None, f"{log_error}; the previous log stays open"
         model_error = old.model_error if serving is None else ""
-        state = ServingState(serving, model_error, pool, log, log_error, values)
+        state = ServingState(serving, model_error, pool, log, log_error, values, cell)
         return (state if pool is not None else self._with_pool(state)), ""
 
     def _publish(self, old: ServingState, new: ServingState) -> None:
@@ -335,7 +361,12 @@ class LoadoptNode(Node):
         with self._state_lock:
             self._state = new
         if new.serving is not old.serving and new.serving is not None:
-            self.get_logger().info(f"model rebuilt: {new.serving.model!r}")
+            if old.serving is not None and new.serving.model is old.serving.model:
+                self.get_logger().info(
+                    f"cell: {len(new.cell)} obstacles {[o.id for o in new.cell][:8]}"
+                )
+            else:
+                self.get_logger().info(f"model rebuilt: {new.serving.model!r}")
             if new.log is not None and new.log is old.log:
                 self._log_model(new.log, new.serving)
         if old.log is not None and old.log is not new.log:
@@ -369,6 +400,8 @@ class LoadoptNode(Node):
             if serving is not None:
                 try:
                     check_zeta1(serving.model, float(old.values["zeta1"]))
+                    check_arm_angle(serving.model, old.values["arm_angle_limits"])
+                    serving = with_cell(serving, old.cell)
                 except LoadoptError as exc:
                     serving, error = None, str(exc)
             if serving is None:
@@ -377,9 +410,7 @@ class LoadoptNode(Node):
                     f"serving: {error}"
                 )
                 return
-            new = self._with_pool(
-                ServingState(serving, "", None, old.log, old.log_error, old.values)
-            )
+            new = self._with_pool(replace(old, serving=serving, model_error="", pool=None))
             self._publish(old, new)
 
     # ------------------------------------------------------------------ log
@@ -567,9 +598,7 @@ class LoadoptNode(Node):
         changing = self._change_lock.acquire(timeout=2.0)  # a change being built finishes first
         with self._state_lock:
             state = self._state
-            self._state = ServingState(
-                state.serving, state.model_error, state.pool, None, "node shut down", state.values
-            )
+            self._state = replace(state, log=None, log_error="node shut down")
         if changing:
             self._change_lock.release()
         if state.log is not None:

@@ -5,25 +5,19 @@
 ``check_values``. Every value a DDS peer can set is checked here *before* it is used: types
 (an integer is accepted for a double), ranges, the URDF's size and joint count (before pinocchio
 sees it), loads that stay finite, a ``zeta1`` that leaves every joint a range, a writable
-``log_dir``. No rclpy here except the parameter type constants.
+``log_dir``. No rclpy here except the parameter type constants. Where the model comes from
+(URDF, SRDF, the cell file) and how it is built is ``model_source`` (its names are re-exported
+here).
 """
 
-import hashlib
-import json
 import math
 import os
-import stat
 import tempfile
-from dataclasses import dataclass
 from typing import Dict, List, NamedTuple, Optional, Tuple
-from xml.parsers import expat
 
-import numpy as np
 from rcl_interfaces.msg import ParameterType
 
 from .. import objectives
-from ..exceptions import LoadoptError, ModelError
-from ..model import RobotModel
 
 NODE_NAME = "loadopt_node"
 P = ParameterType
@@ -61,6 +55,35 @@ PARAMETERS: Dict[str, Spec] = {
         "SRDF XML of the robot (the MoveIt convention): its disable_collisions pairs are not "
         "checked. Empty: the shipped model's robots/<name>.srdf with robot_model, else adjacent "
         "links and pairs in collision in nearly every configuration of a fixed sample",
+    ),
+    "collision": Spec(
+        P.PARAMETER_BOOL,
+        True,
+        "check self-collision and obstacles (the cell's and the request's) whenever the model has "
+        "<collision> geometry; a request's collision field may override it",
+    ),
+    "collision_margin": Spec(
+        P.PARAMETER_DOUBLE,
+        0.01,
+        "smallest signed distance (m) every checked pair keeps; a request's collision_margin "
+        ">= 0 overrides it",
+        0.0,
+        1.0,
+    ),
+    "arm_angle_limits": Spec(
+        P.PARAMETER_DOUBLE_ARRAY,
+        [],
+        "bounds [min, max] (rad, -pi <= min < max <= pi) on the elbow's swivel angle of a "
+        "shoulder-elbow-wrist arm; empty = none; a request's arm_angle_limits overrides it",
+        -math.pi,
+        math.pi,
+    ),
+    "cell_obstacles_file": Spec(
+        P.PARAMETER_STRING,
+        "",
+        "YAML file of the cell's static obstacles (key obstacles: a list in the task file's "
+        "form, docs/collision.md), read when set; empty = none. Frames and touch_links must be "
+        "of the model",
     ),
     "base_frame": Spec(
         P.PARAMETER_STRING,
@@ -221,6 +244,9 @@ SOLVE_PARAMETERS = (
     "time_budget",
     "stale_joint_states_s",
     "search_mode",
+    "collision",
+    "collision_margin",
+    "arm_angle_limits",
 )
 CHOICES = {
     "objective": tuple(objectives.NAMES),
@@ -229,18 +255,6 @@ CHOICES = {
 }
 MAX_NAME_LIST = 1024  # entries of a string-array parameter
 MAX_SHOWN = 8  # values echoed in a message
-
-
-@dataclass(frozen=True)
-class ServingModel:
-    """What one model version serves with; swapped as a whole. ``copies`` are further models
-    built from the same inputs, one per extra solver worker (each has its own pinocchio Data)."""
-
-    model: RobotModel
-    default_weights: Optional[np.ndarray]
-    model_id: str
-    parameters: Dict[str, object]
-    copies: Tuple[RobotModel, ...] = ()
 
 
 # ---------------------------------------------------------------------------- values and types
@@ -336,7 +350,8 @@ def coerce(name: str, v) -> Tuple[object, str]:
 
 
 def check_values(values: Dict[str, object]) -> Tuple[Dict[str, object], List[str]]:
-    """(coerced values, problems): every parameter's type, range and choice."""
+    """(coerced values, problems): every parameter's type, range and choice, and the shape of
+    arm_angle_limits."""
     out, problems = {}, []
     for name, v in values.items():
         if name not in PARAMETERS:
@@ -344,271 +359,17 @@ def check_values(values: Dict[str, object]) -> Tuple[Dict[str, object], List[str
         out[name], problem = coerce(name, v)
         if problem:
             problems.append(problem)
+    lim = out.get("arm_angle_limits")
+    if isinstance(lim, list) and lim and not (len(lim) == 2 and lim[0] < lim[1]):
+        problems.append(
+            f"arm_angle_limits is {shown(lim)}: must be empty or [min, max] rad with min < max"
+        )
     return out, problems
 
 
 def check_scalars(values) -> List[str]:
     """Problems (texts) of the parameter values; empty when all are valid."""
     return check_values(values)[1]
-
-
-# ---------------------------------------------------------------------------- URDF limits
-class _Refused(Exception):
-    pass
-
-
-def check_urdf_text(xml: str, max_bytes: int, max_joints: int, source: str) -> None:
-    """Refuse a URDF that is not XML, larger than ``max_bytes``, declares entities, or has more
-    than ``max_joints`` ``<joint>`` elements under ``<robot>``: a streaming expat count, before
-    pinocchio builds anything. Raises ModelError naming ``source``."""
-    if len(xml) > max_bytes or len(xml.encode("utf-8", "replace")) > max_bytes:
-        raise ModelError(
-            f"{source} is {len(xml)} characters: more than max_urdf_bytes {max_bytes}"
-        )
-    if not xml.lstrip().startswith("<"):
-        raise ModelError(
-            f"{source} is not URDF XML (it does not start with '<'): robot_description holds "
-            "XML only; give a file path in robot_model"
-        )
-    count = _count_joints(xml, max_joints, source)
-    if count == 0:
-        raise ModelError(f"{source}: no <robot> with <joint> elements found")
-
-
-def _count_joints(xml: str, max_joints: int, source: str) -> int:
-    parser = expat.ParserCreate()
-    parser.SetParamEntityParsing(expat.XML_PARAM_ENTITY_PARSING_NEVER)
-    stack: List[str] = []
-    count = [0]
-
-    def start(name, _attrs):
-        if name == "joint" and stack == ["robot"]:
-            count[0] += 1
-            if count[0] > max_joints:
-                raise _Refused(f"{source} has more than max_joints {max_joints} joints")
-        stack.append(name)
-
-    def refuse_entity(*_args):
-        raise _Refused(f"{source} declares XML entities, which a URDF does not need")
-
-    parser.StartElementHandler = start
-    parser.EndElementHandler = lambda _name: stack.pop()
-    parser.EntityDeclHandler = refuse_entity
-    try:
-        parser.Parse(xml, True)
-    except _Refused as exc:
-        raise ModelError(str(exc)) from None
-    except expat.ExpatError as exc:
-        raise ModelError(f"{source} is not well-formed XML: {exc}") from None
-    return count[0]
-
-
-def read_urdf_file(path: str, max_bytes: int) -> str:
-    """The text of a regular file of 1 to ``max_bytes`` bytes (files of /proc report 0 and are
-    never read). One error text whether the file is missing, unreadable, not a regular file, too
-    large or not URDF XML: a peer learns only whether a path holds a URDF."""
-    refused = ModelError(
-        f"robot_model {_plain(path, 256)!r} is neither a shipped robot model nor a readable "
-        f"regular URDF file of at most max_urdf_bytes {max_bytes}"
-    )
-    try:
-        fd = os.open(os.path.expanduser(path), os.O_RDONLY | os.O_NONBLOCK | os.O_NOCTTY)
-    except (OSError, ValueError):
-        raise refused from None
-    try:
-        info = os.fstat(fd)
-        if not stat.S_ISREG(info.st_mode) or not 0 < info.st_size <= max_bytes:
-            raise refused
-        data = os.read(fd, max_bytes + 1)
-        if len(data) > max_bytes or not data.lstrip().startswith(b"<"):
-            raise refused
-        text = data.decode("utf-8")
-        _count_joints(text, 2**31, "robot_model")  # well-formed XML, else the same refusal
-        return text
-    except ModelError:
-        raise refused from None
-    except (OSError, UnicodeDecodeError):
-        raise refused from None
-    finally:
-        os.close(fd)
-
-
-# ---------------------------------------------------------------------------- model
-class ModelInputs(NamedTuple):
-    """Everything ``RobotModel.from_urdf`` gets, resolved from the parameter values."""
-
-    xml: str
-    source: str
-    tcp: Optional[str]
-    base: Optional[str]
-    locked: Dict[str, float]
-    default_weights: List[float]
-    srdf: Optional[str] = None  # SRDF XML (disabled collision pairs), None: derived pairs
-
-
-def _locked_joints(values) -> Dict[str, float]:
-    names = list(values.get("locked_joints.names") or [])
-    pos = list(values.get("locked_joints.positions") or [])
-    if len(names) != len(pos):
-        raise LoadoptError(
-            f"locked_joints.names has {len(names)} names but locked_joints.positions "
-            f"has {len(pos)} values"
-        )
-    dup = duplicates(names)
-    if dup:
-        raise LoadoptError(f"locked_joints.names has duplicates: {shown(dup)}")
-    return dict(zip(names, pos))
-
-
-def model_inputs(values: Dict[str, object], topic_description: str = "") -> ModelInputs:
-    """Resolve where the URDF comes from: the robot_description parameter, else the
-    robot_description topic, else robot_model (shipped name or a file). Limits checked here."""
-    from ..robots import model_names, resolve_model
-
-    max_bytes = int(values.get("max_urdf_bytes", PARAMETERS["max_urdf_bytes"].default))
-    max_joints = int(values.get("max_joints", PARAMETERS["max_joints"].default))
-    base = str(values.get("base_frame") or "") or None
-    tcp = str(values.get("tcp_frame") or "") or None
-    locked = _locked_joints(values)
-    weights = list(values.get("default_joint_weights") or [])
-    desc = str(values.get("robot_description") or "")
-    srdf = str(values.get("robot_description_semantic") or "").strip() or None
-    if srdf is not None and not srdf.startswith("<"):
-        raise LoadoptError("robot_description_semantic must be SRDF XML (starting with '<')")
-    if srdf is not None and len(srdf.encode()) > max_bytes:
-        raise LoadoptError(f"robot_description_semantic is larger than max_urdf_bytes {max_bytes}")
-    if desc.strip():
-        xml, source = desc, "the robot_description parameter"
-    elif topic_description.strip():
-        xml, source = topic_description, "the robot_description topic"
-    else:
-        name = str(values.get("robot_model") or "")
-        if not name:
-            raise LoadoptError(
-                "robot_description, the robot_description topic and robot_model are all empty"
-            )
-        if name in model_names():
-            info = resolve_model(name)
-            xml = read_urdf_file(str(info.urdf_path), max_bytes)
-            base, tcp = base or info.base_frame, tcp or info.tcp_frame
-            locked = locked or dict(info.locked_joints or {})
-            weights = weights or list(info.default_joint_weights or [])
-            shipped_srdf = info.urdf_path.with_suffix(".srdf")
-            if srdf is None and shipped_srdf.is_file():
-                srdf = read_urdf_file(str(shipped_srdf), max_bytes)
-        else:
-            xml = read_urdf_file(name, max_bytes)
-        source = f"robot_model {_plain(name)!r}"
-    check_urdf_text(xml, max_bytes, max_joints, source)
-    if not tcp:
-        raise LoadoptError(
-            f"tcp_frame is empty: a model from {source} needs the tcp_frame parameter"
-        )
-    return ModelInputs(xml, source, tcp, base, locked, weights, srdf)
-
-
-def _build(inputs: ModelInputs, values) -> RobotModel:
-    com = list(values.get("payload_com") or [0.0, 0.0, 0.0])
-    if len(com) != 3:
-        raise LoadoptError(f"payload_com must have 3 values (m, TCP frame), got {shown(com)}")
-    effort = list(values.get("effort_limits") or []) or None
-    model = RobotModel.from_urdf(
-        inputs.xml,
-        tcp_frame=inputs.tcp,
-        base_frame=inputs.base,
-        locked_joints=inputs.locked,
-        gravity=bool(values.get("gravity", True)),
-        payload_mass=float(values.get("payload_mass", 0.0)),
-        payload_com=com,
-        effort_limits=effort,
-        srdf=inputs.srdf,
-    )
-    # the collision model now, so that a missing mesh or a bad SRDF is a model error when the
-    # parameter is set, not an invalid request at the first solve
-    model.collision_model()
-    return model
-
-
-def check_finite_loads(model: RobotModel) -> None:
-    """Refuse a model whose gravity loads are not finite at the neutral configuration and at 25,
-    50 and 75 % of every joint range (e.g. payload_mass 1e308)."""
-    from ..statics import joint_loads
-
-    configs = [model.neutral()]
-    for frac in (0.25, 0.5, 0.75):
-        q = model.lower + frac * (model.upper - model.lower)
-        configs.append(np.where(np.isfinite(q), q, frac))
-    for q in configs:
-        tau = joint_loads(model, q, np.zeros(6))
-        if not np.all(np.isfinite(tau)):
-            raise LoadoptError(
-                f"the joint loads are not finite (G(q) = {shown(tau.tolist())} at q = "
-                f"{shown(q.tolist())}): check payload_mass {model.payload_mass} and payload_com"
-            )
-
-
-def check_zeta1(model: RobotModel, zeta1: float) -> None:
-    """Refuse a zeta1 that leaves a joint no admissible range (upper - lower <= 2 zeta1)."""
-    span = model.upper - model.lower
-    bad = [
-        f"{n} ({s:.4g})"
-        for n, s in zip(model.joint_names, span)
-        if np.isfinite(s) and s <= 2 * zeta1
-    ]
-    if bad:
-        raise LoadoptError(
-            f"zeta1 {zeta1} leaves no position range on the joints {shown(bad)} "
-            "(their range, rad | m, must exceed 2 zeta1)"
-        )
-
-
-def _weights(default_weights: List[float], model: RobotModel) -> Optional[np.ndarray]:
-    if not default_weights:
-        return None
-    if len(default_weights) != model.nq:
-        raise LoadoptError(
-            f"default_joint_weights has {len(default_weights)} values, the model has "
-            f"{model.nq} free joints {shown(model.joint_names)}"
-        )
-    weights = np.asarray(default_weights, dtype=float)
-    if np.any(weights < 0) or not np.all(np.isfinite(weights)):
-        raise LoadoptError(
-            f"default_joint_weights {shown(default_weights)}: every weight must be finite and >= 0"
-        )
-    return weights
-
-
-def build_serving_model(
-    values: Dict[str, object], topic_description: str = "", copies: int = 0, check_zeta=True
-) -> ServingModel:
-    """Build the robot model (and ``copies`` more, for extra solver workers) from parameter values.
-    Raises LoadoptError with the reason."""
-    inputs = model_inputs(values, topic_description)
-    model = _build(inputs, values)
-    check_finite_loads(model)
-    if check_zeta:
-        check_zeta1(model, float(values.get("zeta1", PARAMETERS["zeta1"].default)))
-    weights = _weights(inputs.default_weights, model)
-    extra = tuple(_build(inputs, values) for _ in range(copies))
-    model_id = model_content_id(model.urdf_xml, values)
-    return ServingModel(model, weights, model_id, dict(values), extra)
-
-
-def model_content_id(urdf_xml: str, values: Dict[str, object]) -> str:
-    """The model's id in the solve log: a content hash (SHA-256, 16 hex digits) of the URDF and
-    every parameter value, so the same model gets the same id in every process and run."""
-    text = json.dumps(
-        {"urdf": urdf_xml, "parameters": sorted((k, repr(v)) for k, v in values.items())}
-    )
-    return hashlib.sha256(text.encode()).hexdigest()[:16]
-
-
-def model_from_parameters(parameters: Dict[str, object]) -> RobotModel:
-    """The RobotModel the node builds from (flat, dotted) parameter values, e.g. a parameter file's
-    (``robots.parameters_from_file``); parameters not given take the node's defaults."""
-    values = {name: spec.default for name, spec in PARAMETERS.items()}
-    values.update(parameters)
-    return build_serving_model(values).model
 
 
 # ---------------------------------------------------------------------------- log folder
@@ -655,3 +416,31 @@ def parameters_from_yaml(path) -> Tuple[Dict[str, object], str]:
 
 class _Value(NamedTuple):
     value: object
+
+
+# ---------------------------------------------------------------------------- model source
+_MODEL_SOURCE_NAMES = (
+    "ServingModel",
+    "ModelInputs",
+    "check_urdf_text",
+    "read_urdf_file",
+    "model_inputs",
+    "check_finite_loads",
+    "check_zeta1",
+    "check_arm_angle",
+    "read_cell",
+    "with_cell",
+    "build_serving_model",
+    "model_content_id",
+    "model_from_parameters",
+)
+
+
+def __getattr__(name):
+    """The model-source names (moved to ``model_source``), still importable from here; looked up
+    on use so that either module may be imported first."""
+    if name in _MODEL_SOURCE_NAMES:
+        from . import model_source
+
+        return getattr(model_source, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -4,6 +4,11 @@
 took at its arrival (model copies, parameter values) and the node's slot and publish methods. The
 time budget counts from arrival: the solver gets what the queue left of it, and a request whose
 budget ran out in the queue is answered at once (STATUS_BUSY, the message says so).
+
+Geometry: the request's collision fields with the node's ``collision``, ``collision_margin`` and
+``arm_angle_limits`` values and the state's cell obstacles (``cell.request_geometry``) go into
+the LoadTask, so the logged task (and its replay and export) holds every obstacle it was solved
+with.
 """
 
 import math
@@ -17,7 +22,7 @@ from ..exceptions import InvalidTask, LoadoptError
 from ..result import Status
 from ..search import REFERENCE, solve
 from ..taskfile import task_to_dict
-from . import conversions
+from . import cell, conversions
 
 MIN_BUDGET = 0.005  # s: a solve needs at least this much of its budget left to start
 
@@ -50,6 +55,18 @@ def trimmed_request(req):
     out = type(req)()
     out.tcp_pose, out.wrench, out.fixed_axes = req.tcp_pose, req.wrench, req.fixed_axes
     out.time_budget = req.time_budget
+    out.collision, out.collision_margin = req.collision, req.collision_margin
+    if len(req.arm_angle_limits) <= conversions.MAX_NAMES:
+        out.arm_angle_limits = req.arm_angle_limits
+    if len(req.obstacles) <= cell.MAX_OBSTACLES:
+        kept = []
+        for ob in req.obstacles:
+            try:
+                cell.check_obstacle_limits([ob])
+            except InvalidTask:
+                continue
+            kept.append(ob)
+        out.obstacles = kept
     for name in ("joint_weight_names", "joint_weights", "axis_tolerance"):
         value = getattr(req, name)
         if len(value) <= conversions.MAX_NAMES:
@@ -87,6 +104,8 @@ def solve_request(node, request, response, state, ctx: RequestContext) -> None:
         return
     ctx.joint_state, ctx.joint_state_age = node.latest_joint_state()  # the start at arrival
     budget = requested_budget(request, state.values["time_budget"])
+    geometry = cell.request_geometry(request, state.values, state.cell)
+    cell.check_obstacles(state.serving.model, geometry["obstacles"][len(state.cell) :])
     deadline = ctx.arrival + budget
     if not node.wait_for_solver(deadline - MIN_BUDGET):
         ctx.queue_wait = time.monotonic() - ctx.arrival
@@ -95,7 +114,7 @@ def solve_request(node, request, response, state, ctx: RequestContext) -> None:
     ctx.queue_wait = time.monotonic() - ctx.arrival
     model = state.pool.get(timeout=10.0)
     try:
-        _solve(node, request, response, state, model, ctx, deadline)
+        _solve(node, request, response, state, model, ctx, deadline, geometry)
     finally:
         state.pool.put(model)
         node.release_solver()
@@ -134,7 +153,7 @@ def start_configuration(ctx: RequestContext, request, model, stale_s: float):
     return q, f"joint_states (age {age:.3f} s at arrival)", ""
 
 
-def _solve(node, request, response, state, model, ctx: RequestContext, deadline: float):
+def _solve(node, request, response, state, model, ctx: RequestContext, deadline, geometry):
     values, serving = state.values, state.serving
     q0, source, note = start_configuration(
         ctx, request, model, float(values["stale_joint_states_s"])
@@ -149,6 +168,7 @@ def _solve(node, request, response, state, model, ctx: RequestContext, deadline:
         zeta2=float(values["zeta2"]),
         default_time_budget=float(values["time_budget"]),
         q_start=q0,
+        geometry=geometry,
     )
     notes += conv_notes
     task.time_budget = max(MIN_BUDGET, deadline - time.monotonic())  # what the queue left
@@ -164,7 +184,9 @@ def _solve(node, request, response, state, model, ctx: RequestContext, deadline:
     notes.insert(0, f"start: {source}")
     if ctx.queue_wait > 0.01:
         notes.append(f"waited {ctx.queue_wait:.3f} s in the queue")
-    conversions.fill_response(response, result, node.get_clock().now().to_msg(), "; ".join(notes))
+    checked = task.collision and model.collision_model() is not None
+    stamp = node.get_clock().now().to_msg()
+    conversions.fill_response(response, result, stamp, "; ".join(notes), checked)
     if result.q is not None:
         node.publish_proposal(_proposal(model, result, node.get_clock().now().to_msg()))
 
