@@ -7,8 +7,10 @@
 For each shipped robot, starts ``loadopt_node`` with ``--params-file config/<robot>.yaml`` (plus
 ``log_enabled:=true`` and a temporary ``log_dir``), sends a fixed set of requests (objectives rms /
 max / force, a free rotation, starts from ``request.initial``, from published ``joint_states`` and
-from the solver's IK seeds, one invalid request), stops the node with SIGINT so that its log is
-closed with a summary, and copies the log to ``<out>/<robot>.mcap``.
+from the solver's IK seeds, one invalid request, then the geometry fields: one request with an
+obstacle of its own (a box, with touch_links and a 5 mm collision_margin) and one with
+COLLISION_OFF), stops the node with SIGINT so that its log is closed with a summary, and copies
+the log to ``<out>/<robot>.mcap``.
 
 Run it on purpose, when a solver change alters results intentionally: test/test_log_fixtures.py
 replays these files and fails on any difference until they are re-recorded. Loopback-only DDS and
@@ -58,6 +60,7 @@ def request(
     fixed=(True,) * 6,
     wrench=(5.0, 0.0, -10.0, 0.0, 0.0, 0.0),
     initial=None,
+    **geometry,
 ):
     import numpy as np
     from loadopt_ros.ros.conversions import request_message
@@ -71,6 +74,25 @@ def request(
         objective,
         None if initial is None else (model.joint_names, initial),
         BUDGET,
+        **geometry,
+    )
+
+
+def fixture_obstacle(model, q_pose):
+    """A box 1.5 m from the TCP target along the base frame's -x (the geometry fields in the log,
+    without making the pose infeasible), the TCP link allowed to touch it."""
+    import numpy as np
+    from loadopt_ros.collision import Obstacle
+
+    pos, _ = model.tcp_pose(np.asarray(q_pose, dtype=float))
+    centre = tuple(float(v) for v in pos + np.array([-1.5, 0.0, 0.0]))
+    return Obstacle(
+        "fixture_box",
+        "box",
+        (0.2, 0.3, 0.4),
+        position=centre,
+        orientation=(0.0, 0.0, 0.0, 1.0),
+        touch_links=(model.tcp_frame,),
     )
 
 
@@ -152,6 +174,12 @@ def record(robot, out_dir: Path, rclpy, domain_ns: str) -> Path:
         bad = request(model, qa, initial=qb)
         bad.objective = "fastest"
         call(bad, "invalid objective")
+        box = fixture_obstacle(model, qb)
+        call(
+            request(model, qb, initial=qa, obstacles=[box], collision_margin=0.005),
+            "rms, an obstacle of the request",
+        )
+        call(request(model, qd, initial=qc, collision=False), "rms, COLLISION_OFF")
     finally:
         node.destroy_node()
         if proc.poll() is None:

@@ -5,6 +5,7 @@ result fails here until the fixtures are re-recorded."""
 
 from pathlib import Path
 
+import math
 import re
 
 import numpy as np
@@ -33,9 +34,10 @@ def test_fixture_read_by_both_readers(robot):
     assert len(contents.models) == 1
     (model,) = contents.models.values()
     assert model.urdf.lstrip().startswith("<") and model.parameters["robot_model"] == robot
-    assert len(contents.solves) == 6
+    assert len(contents.solves) == 8
     sources = [s.start_source for s in contents.solves]
     assert sources[:4] == ["ik seeds", "request.initial", "request.initial", "request.initial"]
+    assert sources[6:] == ["request.initial", "request.initial"]
     assert sources[4].startswith("joint_states (age ")
     assert [s.request.objective for s in contents.solves] == [
         "rms",
@@ -44,9 +46,22 @@ def test_fixture_read_by_both_readers(robot):
         "force",
         "rms",
         "fastest",
+        "rms",
+        "rms",
     ]
     assert contents.solves[5].status == 11 and contents.solves[5].task is None
-    for s in contents.solves[:5]:
+    # the geometry fields: a request obstacle with a 5 mm margin, then COLLISION_OFF
+    box, off = contents.solves[6], contents.solves[7]
+    assert [o.id for o in box.request.obstacles] == ["fixture_box"]
+    assert box.request.collision_margin == 0.005 and box.task["collision_margin"] == 0.005
+    assert [o["id"] for o in box.task["obstacles"]] == ["fixture_box"]
+    assert box.task["obstacles"][0]["dimensions"] == [0.2, 0.3, 0.4]
+    assert off.request.collision == 2 and off.task["collision"] is False
+    assert not off.response.collision_checked and math.isnan(off.response.min_distance)
+    model_has_geometry = box.response.collision_checked
+    if model_has_geometry:
+        assert box.response.min_distance >= 0.005 - 1e-5 and len(box.response.closest_pair) == 2
+    for s in contents.solves[:5] + contents.solves[6:]:
         assert s.response.logged is False  # the response is logged before the node sets these
         # the logged start is the task's q_init (none when the solver used its IK seeds)
         assert s.task.get("q_init") == (s.start_positions or None)
@@ -59,7 +74,7 @@ def test_fixture_read_by_both_readers(robot):
             counts[con.msgtype] = counts.get(con.msgtype, 0) + 1
             if con.msgtype == SOLVE_RECORD_TYPE:
                 assert msg.model_id == model.model_id
-    assert counts == {MODEL_RECORD_TYPE: 1, SERVICE_EVENT_TYPE: 12, SOLVE_RECORD_TYPE: 6}
+    assert counts == {MODEL_RECORD_TYPE: 1, SERVICE_EVENT_TYPE: 16, SOLVE_RECORD_TYPE: 8}
 
 
 @pytest.mark.parametrize("robot", ROBOTS)
@@ -69,12 +84,12 @@ def test_fixture_replays_exactly(robot, capsys):
     # the same answer on the recording machine; on another CPU a flat optimum may come back as
     # another admissible configuration of the same cost (replay.py: "equivalent answer")
     m = re.match(
-        r"6 solves: (\d) same answer, (\d) equivalent answer, 0 mismatch, 0 not reproducible, "
+        r"8 solves: (\d) same answer, (\d) equivalent answer, 0 mismatch, 0 not reproducible, "
         r"1 skipped$",
         out[-1],
     )
-    assert m and int(m.group(1)) + int(m.group(2)) == 5, out[-1]
-    assert int(m.group(1)) >= 4, out[-1]
+    assert m and int(m.group(1)) + int(m.group(2)) == 7, out[-1]
+    assert int(m.group(1)) >= 6, out[-1]
 
 
 def test_a_changed_solver_fails_the_fixture_replay(monkeypatch, capsys):
@@ -89,5 +104,5 @@ def test_a_changed_solver_fails_the_fixture_replay(monkeypatch, capsys):
     monkeypatch.setattr(search, "solve", shifted)
     assert cli.main(["replay", str(DATA / "yumi_right.mcap")]) == 1
     out = capsys.readouterr().out
-    assert out.count(": MISMATCH: q[") == 5  # every solved request; the rejected one is skipped
+    assert out.count(": MISMATCH: q[") == 7  # every solved request; the rejected one is skipped
     assert replay.EXIT_MISMATCH == 1

@@ -285,7 +285,7 @@ def test_a_log_decoded_by_independent_readers():
                 assert len(msg.request[0].fixed_axes) == 6
             if con.msgtype == SOLVE_RECORD_TYPE:
                 assert msg.model_id
-    assert counts == {MODEL_RECORD_TYPE: 1, SERVICE_EVENT_TYPE: 12, SOLVE_RECORD_TYPE: 6}
+    assert counts == {MODEL_RECORD_TYPE: 1, SERVICE_EVENT_TYPE: 16, SOLVE_RECORD_TYPE: 8}
     with open(path, "rb") as f:
         reader = make_reader(f)
         summary = reader.get_summary()

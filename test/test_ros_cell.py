@@ -310,3 +310,79 @@ def test_constants_match_the_srv():
         cell.PRISM,
     )
     assert (S.CYLINDER_HEIGHT, S.CYLINDER_RADIUS) == (0, 1)
+
+
+def test_request_limits_and_the_log_copy_cover_the_geometry_fields():
+    from loadopt_ros.ros import conversions
+    from loadopt_ros.ros.solving import trimmed_request
+
+    req = ComputeBestConfiguration.Request()
+    req.arm_angle_limits = [0.0] * 300
+    with pytest.raises(InvalidTask, match="arm_angle_limits has 300 entries: at most 256"):
+        conversions.check_request_limits(req)
+    req.arm_angle_limits = [-1.0, 1.0]
+    big = msg_of("x" * 200)
+    req.obstacles = [msg_of("a", 2, (0.1,)), big, msg_of("b", 1)]
+    req.collision, req.collision_margin = 2, 0.02
+    with pytest.raises(InvalidTask, match=r"obstacles\[1\].id has 200 characters"):
+        conversions.check_request_limits(req)
+    copy = trimmed_request(req)  # the oversized obstacle left out, the rest kept
+    assert [o.id for o in copy.obstacles] == ["a", "b"]
+    assert (copy.collision, copy.collision_margin) == (2, 0.02)
+    assert copy.arm_angle_limits.tolist() == [-1.0, 1.0]
+    conversions.check_request_limits(copy)
+    req.obstacles = [msg_of(f"o{i}") for i in range(300)]
+    req.arm_angle_limits = [0.0] * 300
+    copy = trimmed_request(req)
+    assert len(copy.obstacles) == 0 and len(copy.arm_angle_limits) == 0
+
+
+def test_distance_report_in_the_response():
+    from loadopt_ros.result import SolveResult, Status
+    from loadopt_ros.ros import conversions
+
+    res = SolveResult(status=Status.SUCCESS, message="ok", joint_names=["j"], q=np.array([0.1]))
+    res.min_distance, res.closest_pair = 0.0125, ("link_a", "table")
+    res.start_min_distance, res.start_closest_pair = -0.004, ("link_a", "link_b")
+    resp = ComputeBestConfiguration.Response()
+    conversions.fill_response(resp, res, resp.configuration.header.stamp, "", True)
+    assert resp.collision_checked and resp.min_distance == 0.0125
+    assert list(resp.closest_pair) == ["link_a", "table"]
+    assert resp.start_min_distance == -0.004 and list(resp.start_closest_pair) == [
+        "link_a",
+        "link_b",
+    ]
+    resp = ComputeBestConfiguration.Response()
+    conversions.fill_response(resp, res, resp.configuration.header.stamp, "", False)
+    assert not resp.collision_checked and math.isnan(resp.min_distance)
+    assert math.isnan(resp.start_min_distance) and not resp.closest_pair
+    conversions.error_response(resp, Status.INVALID_INPUT, "bad")
+    assert math.isnan(resp.min_distance) and not resp.start_closest_pair
+    assert int(Status.NO_ADMISSIBLE_CONFIGURATION) == resp.STATUS_NO_ADMISSIBLE_CONFIGURATION
+
+
+def test_request_message_round_trips_the_geometry():
+    from loadopt_ros.ros.conversions import request_from_task, request_message
+    from loadopt_ros.task import LoadTask
+
+    ball = Obstacle("ball", "sphere", (0.1,), position=(0.4, 0.0, 0.3))
+    req = request_message((0.4, 0, 0.3), (0, 0, 0, 1), collision=False, obstacles=[ball])
+    assert req.collision == req.COLLISION_OFF and req.collision_margin == -1.0
+    got = request_geometry(req, VALUES, ())
+    assert got["obstacles"] == (ball,) and got["collision"] is False
+    task = LoadTask(
+        position=[0.4, 0, 0.3],
+        orientation=[0, 0, 0, 1],
+        wrench=[0.0] * 6,
+        obstacles=(ball,),
+        collision_margin=0.02,
+        arm_angle_limits=(-1.0, 0.5),
+    )
+    req = request_from_task(task, [], geometry=True)
+    got = request_geometry(req, {**VALUES, "collision": False}, ())
+    assert got == {
+        "collision": True,
+        "collision_margin": 0.02,
+        "obstacles": (ball,),
+        "arm_angle_limits": (-1.0, 0.5),
+    }
