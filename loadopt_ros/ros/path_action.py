@@ -175,7 +175,7 @@ class PathAction:
             model,
             values=values,
             default_weights=serving.default_weights,
-            cell_obstacles=getattr(state, "cell_obstacles", ()),
+            cell_obstacles=state.cell,
             q_start=q0,
         )
         acc.notes += notes
