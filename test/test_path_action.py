@@ -206,3 +206,42 @@ def test_the_node_survives_a_goal_at_the_bounds(node, client, model):
     r = client.result(client.send(goal), timeout=60.0).result
     assert r.status == R.STATUS_INVALID_INPUT and f"at most {MAX_WAYPOINTS}" in r.message
     assert node.proc.alive()
+
+
+def test_a_parameter_change_does_not_touch_a_running_path(node, client, model):
+    """The goal takes the serving state at acceptance: objective and path_time_budget changed while
+    it runs apply to the next goal only."""
+    from rclpy.parameter import Parameter
+
+    goal, _ = line_goal(model, 400, budget=0.0)  # time_budget 0: the node's path_time_budget
+    goal.objective = ""  # the node's objective (rms)
+    feedback = []
+    gh = client.send(goal, lambda m: feedback.append(m.feedback))
+    t0 = time.monotonic()
+    while not feedback and time.monotonic() - t0 < 60:
+        client.spin_for(0.05)
+    changed = node.set_parameters(
+        [
+            Parameter("objective", Parameter.Type.STRING, "max"),
+            Parameter("path_time_budget", Parameter.Type.DOUBLE, 7.5),
+        ]
+    )
+    try:
+        assert all(r.successful for r in changed), [r.reason for r in changed]
+        node.spin_until(gh.cancel_goal_async(), 10.0)
+        first = client.result(gh, timeout=30.0).result
+        nxt, _ = line_goal(model, 3, budget=0.0)
+        nxt.objective = ""
+        second = client.result(client.send(nxt), timeout=60.0).result
+    finally:
+        node.set_parameters(
+            [
+                Parameter("objective", Parameter.Type.STRING, "rms"),
+                Parameter("path_time_budget", Parameter.Type.DOUBLE, 30.0),
+            ]
+        )
+    assert first.status == R.STATUS_CANCELLED and second.status == R.STATUS_SUCCESS
+    (file,) = sorted((node.tmp / "log").glob("*.mcap"))
+    a, b = read_solve_log(file).paths[-2:]
+    assert a.path["objective"] == "rms" and a.path["time_budget"] == 30.0
+    assert b.path["objective"] == "max" and b.path["time_budget"] == 7.5

@@ -193,3 +193,23 @@ def test_fill_result_and_error_result(yumi):
     err = pc.error_result(ComputeBestPath.Result(), 13, "busy: x" * 1000)
     assert err.status == 13 and not err.success and len(err.message) < 4100
     assert np.isnan(err.path_cost) and err.worst_waypoint == -1 and not err.trajectory.points
+
+
+def test_the_cell_obstacles_come_first_and_ids_must_differ(yumi):
+    from loadopt_ros.collision import Obstacle
+
+    cell = (
+        Obstacle(id="table", shape="box", dimensions=(1.0, 1.0, 0.05), position=(0.5, 0, -0.1)),
+    )
+    ob = ObstacleMsg(id="fixture")
+    ob.primitive.type, ob.primitive.dimensions = 2, [0.05]
+    ob.pose.position.x, ob.pose.orientation.w = 0.45, 1.0
+    pt, _ = convert(yumi, goal(2, obstacles=[ob]), cell=cell)
+    assert [o.id for o in pt.obstacles] == ["table", "fixture"]
+    assert all([o.id for o in t.obstacles] == ["table", "fixture"] for t in pt.tasks)
+    ob.id = "table"
+    with pytest.raises(InvalidTask, match="already ids of the cell's obstacles"):
+        convert(yumi, goal(2, obstacles=[ob]), cell=cell)
+    ob.id, ob.frame_id = "fixture", "no_such_link"
+    with pytest.raises(InvalidTask, match="'no_such_link' is not a frame of the model"):
+        convert(yumi, goal(2, obstacles=[ob]), cell=cell)

@@ -24,7 +24,9 @@ hook stops a running path (CANCELLED, the message says why); its record is writt
 log closes (``LoadoptNode.begin_shutdown`` waits for it as for solves).
 
 Time budget: the goal's ``time_budget`` (0 = the ``path_time_budget`` parameter), counted from
-acceptance. Results are kept ``RESULT_TIMEOUT`` s for clients that ask late (bounded memory).
+acceptance. Bounded memory: results are kept ``RESULT_TIMEOUT`` (60) s for clients that ask late,
+and at most ``MAX_PENDING`` (8) goals are between acceptance and answer (a BUSY answer takes
+milliseconds); a goal beyond that, or during shutdown, is REJECTED.
 Every goal, whatever its outcome, goes into the solve log (``solve_log.path_log``) before its
 result is sent; the result's ``logged`` / ``log_message`` say whether it is there.
 """
@@ -48,7 +50,8 @@ from ..path.pathfile import path_to_dict
 from . import conversions, path_conversions
 
 FEEDBACK_HZ = 10.0
-RESULT_TIMEOUT = 120  # s a finished goal's result is kept for a late get_result
+RESULT_TIMEOUT = 60  # s a finished goal's result is kept for a late get_result
+MAX_PENDING = 8  # goals accepted and not yet answered; more are REJECTED (bounded memory)
 MIN_BUDGET = 0.01  # s: a path gets at least this much of its budget
 R = ComputeBestPath.Result
 
@@ -95,7 +98,11 @@ class PathAction:
 
     # ------------------------------------------------------------------ goal life cycle
     def _on_goal(self, _goal) -> GoalResponse:
-        return GoalResponse.REJECT if self.node.closing else GoalResponse.ACCEPT
+        """Accept (a second path is then answered BUSY), unless the node is shutting down or
+        MAX_PENDING goals are between acceptance and answer already."""
+        if self.node.closing or self.in_flight() >= MAX_PENDING:
+            return GoalResponse.REJECT
+        return GoalResponse.ACCEPT
 
     def _on_cancel(self, _goal_handle) -> CancelResponse:
         return CancelResponse.ACCEPT
