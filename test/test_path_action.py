@@ -153,6 +153,9 @@ def test_busy_service_and_cancel_while_a_long_path_runs(node, client, model):
     assert res.status == GoalStatus.STATUS_CANCELED and r.status == R.STATUS_CANCELLED, r.message
     assert cancel_s < 5.0, f"cancel took {cancel_s:.2f} s"
     assert service_s < 20.0 and n_fb >= 1
+    # feedback at most 10 per second (elapsed is the node's clock), plus the last one
+    gaps = np.diff([f.elapsed for f in feedback[:-1]])
+    assert np.all(gaps >= 0.1 - 1e-3), gaps
     Q = np.array([p.positions for p in r.trajectory.points])
     assert 1 <= len(Q) <= 400 and r.complete == (len(Q) == 400)
     assert np.all(np.abs(np.diff(Q, axis=0)) <= np.array(r.max_joint_step) + 1e-12)
@@ -205,7 +208,37 @@ def test_the_node_survives_a_goal_at_the_bounds(node, client, model):
     goal.waypoints = [goal.waypoints[0]] * (MAX_WAYPOINTS + 1)
     r = client.result(client.send(goal), timeout=60.0).result
     assert r.status == R.STATUS_INVALID_INPUT and f"at most {MAX_WAYPOINTS}" in r.message
+    goal, _ = line_goal(model, 2)
+    goal.joint_weights = [1.0] * 1_000_000  # 8 MB: refused by length, logged summarised
+    r = client.result(client.send(goal), timeout=60.0).result
+    assert r.status == R.STATUS_INVALID_INPUT and "joint_weights has 1000000 entries" in r.message
+    assert r.logged, r.log_message
+    (file,) = sorted((node.tmp / "log").glob("*.mcap"))
+    last = read_solve_log(file).paths[-1]
+    assert last.stats["log_truncated"]["goal.joint_weights"] == 1_000_000
     assert node.proc.alive()
+
+
+def test_shutdown_stops_a_running_path_and_logs_it(start_node, model):
+    """SIGINT while a path runs: the node stops within its bounded shutdown, and the path's
+    record (CANCELLED, the message says why) is in the closed log."""
+    handle = start_node("--params-file", str(REPO / "config" / "yumi_right.yaml"))
+    cl = Client(handle)
+    feedback = []
+    cl.send(line_goal(model, 400)[0], lambda m: feedback.append(m.feedback))
+    t0 = time.monotonic()
+    while not feedback and time.monotonic() - t0 < 60:
+        cl.spin_for(0.05)
+    assert feedback
+    t_stop = time.monotonic()
+    code = handle.proc.stop(timeout=15.0)
+    assert code == 0 and time.monotonic() - t_stop < 10.0
+    (file,) = sorted((handle.tmp / "log").glob("*.mcap"))
+    contents = read_solve_log(file)
+    assert contents.complete  # closed with its summary
+    (lp,) = contents.paths
+    assert lp.status == R.STATUS_CANCELLED and "shutting down" in lp.result.message
+    assert 1 <= lp.record.waypoints_covered < 400
 
 
 def test_a_parameter_change_does_not_touch_a_running_path(node, client, model):
