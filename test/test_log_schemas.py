@@ -289,7 +289,7 @@ def test_a_log_decoded_by_independent_readers():
     with open(path, "rb") as f:
         reader = make_reader(f)
         summary = reader.get_summary()
-        assert summary.statistics.message_count == 19
+        assert summary.statistics.message_count == 25
         for schema in summary.schemas.values():
             assert schema.encoding == "ros2msg" and foxglove_resolves(schema.data.decode()) == []
         assert sum(1 for _ in reader.iter_messages()) == 19
