@@ -292,4 +292,4 @@ def test_a_log_decoded_by_independent_readers():
         assert summary.statistics.message_count == 25
         for schema in summary.schemas.values():
             assert schema.encoding == "ros2msg" and foxglove_resolves(schema.data.decode()) == []
-        assert sum(1 for _ in reader.iter_messages()) == 19
+        assert sum(1 for _ in reader.iter_messages()) == 25
