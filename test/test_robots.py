@@ -379,7 +379,8 @@ def test_installed_layout_falls_back_to_ament_share(tmp_path, monkeypatch):
         (share / sub).mkdir(parents=True)
         src = getattr(robots, f"{sub}_dir")()
         for f in src.iterdir():
-            (share / sub / f.name).write_bytes(f.read_bytes())
+            if f.is_file():  # sub-folders (config/cells) are not needed here
+                (share / sub / f.name).write_bytes(f.read_bytes())
     fake = types.ModuleType("ament_index_python.packages")
     fake.get_package_share_directory = lambda pkg: str(share) if pkg == "loadopt_ros" else None
     monkeypatch.setitem(sys.modules, "ament_index_python", types.ModuleType("ament_index_python"))
