@@ -233,6 +233,17 @@ def test_bad_models_and_cells_at_run_time_are_refused(ur_cell_node, tmp_path):
     _refused(node, "cell_obstacles_file", str(bad), ["no_such_link", "cell obstacle 't'"])
     bad.write_text("obstacles:\n  - {id: t, shape: sphere, dimensions: [0.1], frame: nowhere}\n")
     _refused(node, "cell_obstacles_file", str(bad), ["frame 'nowhere'"])
+    # another robot: the cell's touch_links (track_base, ...) are not its links
+    res = node.set_parameters(
+        [
+            Parameter("robot_model", value="yumi_right"),
+            Parameter("base_frame", value=""),
+            Parameter("tcp_frame", value=""),
+        ],
+        atomically=True,
+    )
+    assert not res[0].successful
+    assert "cell obstacle 'table'" in res[0].reason and "'track_base'" in res[0].reason
     _refused(node, "collision_margin", 1.5, ["collision_margin"])
     _refused(node, "arm_angle_limits", [-1.0, 0.5], ["shoulder-elbow-wrist"])
     # the node still serves with its cell (the workpiece id is taken)
