@@ -274,6 +274,25 @@ def test_cell_file_change_at_run_time_and_margin_parameter(start_node, ur, cell,
     assert d >= 0.02 - 1e-5, (d, pair)
     resp = node.call(request_message(**ON_WORKPIECE, collision_margin=0.0))
     assert resp.status in OK and closest(ur, _q(resp), cell)[0] >= -1e-5, resp.message
+    # the log: the first solve's model record has no cell, the last one's has it
+    import json
+
+    from loadopt_ros.solve_log import read_solve_log
+
+    assert resp.logged, resp.log_message
+    assert node.close() == 0
+    (path,) = (node.tmp / "log").glob("*.mcap")
+    content = read_solve_log(path)
+    first, last = content.solves[0], content.solves[-1]
+    before, after = content.models[first.model_id], content.models[last.model_id]
+    assert (
+        before.parameters["cell_obstacles_file"] == ""
+        and before.parameters["cell_obstacles"] == "[]"
+    )
+    assert after.parameters["cell_obstacles_file"] == str(CELL)
+    assert json.loads(after.parameters["cell_obstacles"]) == [o.to_dict() for o in cell]
+    assert len(content.models) == 2  # the margin change is no new model
+    assert [o["id"] for o in last.task["obstacles"]] == ["table", "workpiece"]
 
 
 def test_bad_cell_file_at_start_up_exits_with_one_line(tmp_path):

@@ -281,7 +281,8 @@ def build_serving_model(
     extra = tuple(_build(inputs, values) for _ in range(copies))
     model_id = model_content_id(model.urdf_xml, values)
     serving = ServingModel(model, weights, model_id, dict(values), extra)
-    return with_cell(serving, read_cell(values) if cell is None else cell)
+    cell = read_cell(values) if cell is None else cell
+    return with_cell(serving, cell, str(values.get("cell_obstacles_file") or ""))
 
 
 def read_cell(values: Dict[str, object]) -> tuple:
@@ -294,12 +295,14 @@ def read_cell(values: Dict[str, object]) -> tuple:
     return read_cell_file(path, max_bytes)
 
 
-def with_cell(serving: ServingModel, cell: tuple) -> ServingModel:
-    """``serving`` serving the cell's obstacles ``cell``: their frames and touch_links checked
-    against the model (InvalidTask), the model record's parameters with ``cell_obstacles`` (the
-    obstacles' task-file form as JSON text) and a model id that covers them."""
+def with_cell(serving: ServingModel, cell: tuple, path: str) -> ServingModel:
+    """``serving`` serving the cell's obstacles ``cell`` (read from ``path``): their frames and
+    touch_links checked against the model (InvalidTask), the model record's parameters with
+    ``cell_obstacles_file`` = ``path`` and ``cell_obstacles`` (the obstacles' task-file form as
+    JSON text), and a model id that covers them."""
     check_obstacles(serving.model, cell, "cell obstacle")
     parameters = dict(serving.parameters)
+    parameters["cell_obstacles_file"] = str(path)
     parameters["cell_obstacles"] = json.dumps([ob.to_dict() for ob in cell])
     model_id = model_content_id(serving.model.urdf_xml, parameters)
     return replace(serving, model_id=model_id, parameters=parameters)

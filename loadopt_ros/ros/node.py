@@ -205,7 +205,7 @@ class LoadoptNode(Node):
             try:
                 check_zeta1(serving.model, float(values["zeta1"]))
                 check_arm_angle(serving.model, values["arm_angle_limits"])
-                serving = with_cell(serving, cell)
+                serving = with_cell(serving, cell, values["cell_obstacles_file"])
             except LoadoptError as exc:
                 raise StartupError(f"invalid parameter: {exc}") from None
         # an unusable log folder at start-up keeps the service up with logging off (the log
@@ -336,13 +336,13 @@ class LoadoptNode(Node):
                 check_zeta1(serving.model, float(values["zeta1"]))
             except LoadoptError as exc:
                 return None, str(exc)
-        geometry = {"arm_angle_limits", "cell_obstacles_file", *MODEL_PARAMETERS}
-        if serving is not None and changed & geometry:
-            try:
+        try:
+            if serving is not None and changed & {"arm_angle_limits", *MODEL_PARAMETERS}:
                 check_arm_angle(serving.model, values["arm_angle_limits"])
-                serving = with_cell(serving, cell)
-            except LoadoptError as exc:
-                return None, str(exc)
+            if serving is not None and changed & {"cell_obstacles_file", *MODEL_PARAMETERS}:
+                serving = with_cell(serving, cell, values["cell_obstacles_file"])
+        except LoadoptError as exc:
+            return None, str(exc)
         log, log_error = old.log, old.log_error
         if changed & set(LOG_PARAMETERS):
             if values["log_enabled"] and values["log_dir"]:
@@ -401,7 +401,7 @@ class LoadoptNode(Node):
                 try:
                     check_zeta1(serving.model, float(old.values["zeta1"]))
                     check_arm_angle(serving.model, old.values["arm_angle_limits"])
-                    serving = with_cell(serving, old.cell)
+                    serving = with_cell(serving, old.cell, old.values["cell_obstacles_file"])
                 except LoadoptError as exc:
                     serving, error = None, str(exc)
             if serving is None:
