@@ -266,6 +266,7 @@ def test_cell_file_change_at_run_time_and_margin_parameter(start_node, ur, cell,
     resp = node.call(request_message(**ON_WORKPIECE))
     assert resp.status == Srv.Response.STATUS_NO_ADMISSIBLE_CONFIGURATION == 14, resp.message
     assert not resp.success and "closest pair" in resp.message and not resp.configuration.name
+    assert resp.collision_checked and np.isnan(resp.min_distance) and not resp.closest_pair
     res = node.set_parameters([Parameter("collision_margin", value=0.02)])
     assert res[0].successful, res[0].reason
     resp = node.call(request_message(**ON_WORKPIECE))

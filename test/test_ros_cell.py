@@ -356,6 +356,12 @@ def test_distance_report_in_the_response():
     conversions.fill_response(resp, res, resp.configuration.header.stamp, "", False)
     assert not resp.collision_checked and math.isnan(resp.min_distance)
     assert math.isnan(resp.start_min_distance) and not resp.closest_pair
+    res.q = None  # NO_ADMISSIBLE_CONFIGURATION: no answer, the start still reported
+    res.status = Status.NO_ADMISSIBLE_CONFIGURATION
+    resp = ComputeBestConfiguration.Response()
+    conversions.fill_response(resp, res, resp.configuration.header.stamp, "", True)
+    assert resp.collision_checked and math.isnan(resp.min_distance) and not resp.closest_pair
+    assert resp.start_min_distance == -0.004 and resp.status == 14
     conversions.error_response(resp, Status.INVALID_INPUT, "bad")
     assert math.isnan(resp.min_distance) and not resp.start_closest_pair
     assert int(Status.NO_ADMISSIBLE_CONFIGURATION) == resp.STATUS_NO_ADMISSIBLE_CONFIGURATION

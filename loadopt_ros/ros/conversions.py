@@ -329,11 +329,14 @@ def fill_response(
 
 def fill_distances(resp, result: SolveResult, checked: bool) -> None:
     """The distance report: ``collision_checked`` and the answer's and the start's smallest
-    signed distance (m) and closest pair (NaN and no names when not checked or not known)."""
+    signed distance (m) and closest pair (NaN and no names when not checked or not known; the
+    answer's also when there is no configuration, as with NO_ADMISSIBLE_CONFIGURATION, whose
+    message names the best candidate's pair)."""
     resp.collision_checked = bool(checked)
-    resp.min_distance = _f(result.min_distance) if checked else float("nan")
+    answer = checked and result.q is not None
+    resp.min_distance = _f(result.min_distance) if answer else float("nan")
     resp.start_min_distance = _f(result.start_min_distance) if checked else float("nan")
-    resp.closest_pair = [str(n) for n in result.closest_pair if n] if checked else []
+    resp.closest_pair = [str(n) for n in result.closest_pair if n] if answer else []
     resp.start_closest_pair = [str(n) for n in result.start_closest_pair if n] if checked else []
 
 
