@@ -392,3 +392,16 @@ def test_request_message_round_trips_the_geometry():
         "obstacles": (ball,),
         "arm_angle_limits": (-1.0, 0.5),
     }
+
+
+def test_request_geometry_reads_a_path_goal():
+    from loadopt_interfaces.action import ComputeBestPath
+
+    goal = ComputeBestPath.Goal()
+    goal.collision = goal.COLLISION_OFF
+    goal.obstacles = [msg_of("ball", 2, (0.1,))]
+    goal.arm_angle_limits = [-1.0, 1.0]
+    got = request_geometry(goal, VALUES, (Obstacle("table", "plane", ()),))
+    assert got["collision"] is False and got["collision_margin"] == 0.01
+    assert [o.id for o in got["obstacles"]] == ["table", "ball"]
+    assert got["arm_angle_limits"] == (-1.0, 1.0)
