@@ -233,6 +233,17 @@ def test_bad_models_and_cells_at_run_time_are_refused(ur_cell_node, tmp_path):
     _refused(node, "cell_obstacles_file", str(bad), ["no_such_link", "cell obstacle 't'"])
     bad.write_text("obstacles:\n  - {id: t, shape: sphere, dimensions: [0.1], frame: nowhere}\n")
     _refused(node, "cell_obstacles_file", str(bad), ["frame 'nowhere'"])
+    # another robot: the cell's touch_links (track_base, ...) are not its links
+    res = node.set_parameters(
+        [
+            Parameter("robot_model", value="yumi_right"),
+            Parameter("base_frame", value=""),
+            Parameter("tcp_frame", value=""),
+        ],
+        atomically=True,
+    )
+    assert not res[0].successful
+    assert "cell obstacle 'table'" in res[0].reason and "'track_base'" in res[0].reason
     _refused(node, "collision_margin", 1.5, ["collision_margin"])
     _refused(node, "arm_angle_limits", [-1.0, 0.5], ["shoulder-elbow-wrist"])
     # the node still serves with its cell (the workpiece id is taken)
@@ -255,6 +266,7 @@ def test_cell_file_change_at_run_time_and_margin_parameter(start_node, ur, cell,
     resp = node.call(request_message(**ON_WORKPIECE))
     assert resp.status == Srv.Response.STATUS_NO_ADMISSIBLE_CONFIGURATION == 14, resp.message
     assert not resp.success and "closest pair" in resp.message and not resp.configuration.name
+    assert resp.collision_checked and np.isnan(resp.min_distance) and not resp.closest_pair
     res = node.set_parameters([Parameter("collision_margin", value=0.02)])
     assert res[0].successful, res[0].reason
     resp = node.call(request_message(**ON_WORKPIECE))
@@ -263,6 +275,25 @@ def test_cell_file_change_at_run_time_and_margin_parameter(start_node, ur, cell,
     assert d >= 0.02 - 1e-5, (d, pair)
     resp = node.call(request_message(**ON_WORKPIECE, collision_margin=0.0))
     assert resp.status in OK and closest(ur, _q(resp), cell)[0] >= -1e-5, resp.message
+    # the log: the first solve's model record has no cell, the last one's has it
+    import json
+
+    from loadopt_ros.solve_log import read_solve_log
+
+    assert resp.logged, resp.log_message
+    assert node.close() == 0
+    (path,) = (node.tmp / "log").glob("*.mcap")
+    content = read_solve_log(path)
+    first, last = content.solves[0], content.solves[-1]
+    before, after = content.models[first.model_id], content.models[last.model_id]
+    assert (
+        before.parameters["cell_obstacles_file"] == ""
+        and before.parameters["cell_obstacles"] == "[]"
+    )
+    assert after.parameters["cell_obstacles_file"] == str(CELL)
+    assert json.loads(after.parameters["cell_obstacles"]) == [o.to_dict() for o in cell]
+    assert len(content.models) == 2  # the margin change is no new model
+    assert [o["id"] for o in last.task["obstacles"]] == ["table", "workpiece"]
 
 
 def test_bad_cell_file_at_start_up_exits_with_one_line(tmp_path):
