@@ -17,6 +17,7 @@
     zeta1: 0.05                      # rad or m
     zeta2: 0.0                       # -
     time_budget: 1.0                 # s per request
+    path_time_budget: 30.0           # s per ComputeBestPath goal whose time_budget is 0
     stale_joint_states_s: 0.5        # s: joint_states older than this are not used as the start
     log_enabled: true                # MCAP solve log, one file per run under log_dir (default $ROS_LOG_DIR/loadopt or ~/.ros/log/loadopt)
     service_introspection: "off"     # off | metadata | contents
