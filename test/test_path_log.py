@@ -206,6 +206,15 @@ def test_export_writes_a_path_file_that_loadopt_path_runs(tmp_path, yumi, capsys
 
     d = json.loads(capsys.readouterr().out)
     assert np.allclose(d["joint_path"], res.q, atol=1e-9)
+    # --urdf-files: the URDF once next to the path file, referred to by name; the file still runs
+    assert cli.main(["export", "--urdf-files", str(file), str(tmp_path / "linked")]) == 0
+    (linked,) = sorted((tmp_path / "linked").glob("*_path*.yaml"))
+    (urdf,) = sorted((tmp_path / "linked").glob("*.urdf"))
+    assert f"urdf: {urdf.name}" in linked.read_text() and "urdf_xml" not in linked.read_text()
+    assert urdf.read_text() == yumi.urdf_xml
+    capsys.readouterr()
+    assert cli.main(["path", str(linked), "--json", "--quiet"]) == 0
+    assert np.allclose(json.loads(capsys.readouterr().out)["joint_path"], res.q, atol=1e-9)
 
 
 def test_an_oversized_goal_is_logged_summarised(tmp_path, yumi):

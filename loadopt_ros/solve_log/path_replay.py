@@ -22,8 +22,9 @@ replay
       its path task was left out of a summarised record.
 
 export
-    Each logged path task as a path file ``<run>_path<seq>.yaml`` (URDF inline), which
-    ``loadopt path`` runs; comment lines first say what the node answered.
+    Each logged path task as a path file ``<run>_path<seq>.yaml`` (URDF inline, or with
+    ``--urdf-files`` one file per model next to them), which ``loadopt path`` runs; comment lines
+    first say what the node answered.
 """
 
 import math
@@ -44,6 +45,7 @@ from .replay import (
     VERDICTS,
     ReplayOutcome,
     _run_stem,
+    with_urdf_file,
 )
 
 CANCELLED, TIME_BUDGET_REACHED = 4, 2  # ComputeBestPath result statuses
@@ -186,8 +188,10 @@ def replay_paths(paths, tol, budget_factor, equivalent_tol, out) -> dict:
     return counts
 
 
-def export_paths(paths, out_dir: Path, out) -> int:
-    """Write each logged path task as a path file in ``out_dir``; returns how many."""
+def export_paths(paths, out_dir: Path, out, urdfs=None) -> int:
+    """Write each logged path task as a path file in ``out_dir``; returns how many. ``urdfs``
+    (``--urdf-files``; URDF text -> file name, shared with the solves): each URDF once next to
+    them, referred to as ``robot.urdf``; None: inline."""
     written = 0
     for lp in paths:
         stem = _run_stem(lp.file) + "_" if lp.file else ""
@@ -196,6 +200,8 @@ def export_paths(paths, out_dir: Path, out) -> int:
         if d is None:
             print(f"{name}: skipped: no path task (answered {_status_name(lp.status)})", file=out)
             continue
+        if urdfs is not None:
+            d = with_urdf_file(d, lp.file, lp.model_id, urdfs, out_dir)
         res = lp.result
         lines = [
             f"# Exported from {lp.file} (loadopt export): path goal {lp.sequence_number}, model "

@@ -288,6 +288,28 @@ def _run_stem(path: Path) -> str:
     return head if tail.isdigit() and head else stem
 
 
+def with_urdf_file(d: dict, log_file, model_id: str, urdfs: dict, out_dir: Path) -> dict:
+    """A task or path file mapping ``d`` whose inline ``robot.urdf_xml`` is written once per
+    distinct URDF next to it (``<run>_<model>.urdf``, ``urdfs``: URDF text -> file name so far)
+    and referred to as ``robot.urdf``; ``d`` unchanged without an inline URDF."""
+    robot = d.get("robot", {})
+    if "urdf_xml" not in robot:
+        return d
+    urdf_name = urdfs.get(robot["urdf_xml"])
+    if urdf_name is None:  # one file per distinct URDF, named after its model
+        base = f"{_run_stem(log_file)}_{model_id or 'model'}"
+        taken = set(urdfs.values())
+        urdf_name = f"{base}.urdf"
+        n = 1
+        while urdf_name in taken:
+            n += 1
+            urdf_name = f"{base}-{n}.urdf"
+        urdfs[robot["urdf_xml"]] = urdf_name
+        (out_dir / urdf_name).write_text(robot["urdf_xml"], encoding="utf-8")
+    robot = {"urdf": urdf_name, **{k: v for k, v in robot.items() if k != "urdf_xml"}}
+    return {**d, "robot": robot}
+
+
 def export(paths, out_dir, urdf_files: bool = False, out=None) -> int:
     """Write each logged solve as a task file in ``out_dir``; return the exit code."""
     out = out or sys.stdout
@@ -312,21 +334,8 @@ def export(paths, out_dir, urdf_files: bool = False, out=None) -> int:
         if task is None:
             print(f"{name}: skipped: no task (answered {_status_name(solve.status)})", file=out)
             continue
-        robot = task.get("robot", {})
-        if urdf_files and "urdf_xml" in robot:
-            urdf_name = urdfs.get(robot["urdf_xml"])
-            if urdf_name is None:  # one file per distinct URDF, named after its model
-                base = f"{_run_stem(solve.file)}_{solve.model_id or 'model'}"
-                taken = set(urdfs.values())
-                urdf_name = f"{base}.urdf"
-                n = 1
-                while urdf_name in taken:
-                    n += 1
-                    urdf_name = f"{base}-{n}.urdf"
-                urdfs[robot["urdf_xml"]] = urdf_name
-                (out_dir / urdf_name).write_text(robot["urdf_xml"], encoding="utf-8")
-            robot = {"urdf": urdf_name, **{k: v for k, v in robot.items() if k != "urdf_xml"}}
-            task = {**task, "robot": robot}
+        if urdf_files:
+            task = with_urdf_file(task, solve.file, solve.model_id, urdfs, out_dir)
         response = solve.response
         lines = [
             f"# Exported from {solve.file} (loadopt export): solve {solve.sequence_number}, "
@@ -351,7 +360,7 @@ def export(paths, out_dir, urdf_files: bool = False, out=None) -> int:
     if contents.paths:  # ComputeBestPath goals as path files (path_replay.py)
         from .path_replay import export_paths
 
-        n = export_paths(contents.paths, out_dir, out)
+        n = export_paths(contents.paths, out_dir, out, urdfs if urdf_files else None)
         print(f"{n} path files written to {out_dir}", file=out)
     print(f"{written} task files written to {out_dir}", file=out)
     return EXIT_OK
