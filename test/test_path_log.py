@@ -240,3 +240,21 @@ def test_a_failed_log_loses_the_record_and_never_raises(tmp_path, yumi):
         path_record(0, [], "", None, "", None, {}, bad)
     assert not log_path(log, {"waypoints": "no"}, {}, {"model_id": ""})
     assert "path not logged" in log.message and log.ok  # the log itself stays usable
+
+
+def test_path_clearance_is_the_least_of_the_waypoints_own_distances(yumi):
+    from loadopt_ros.collision import SLACK, clearance
+    from loadopt_ros.manifold import TaskManifold
+
+    pt = short_path(yumi, n=4)
+    res = solve_path(yumi, pt)
+    got = path_clearance(yumi, pt, res.q)
+    # each waypoint with its own task's manifold (the function uses the first one's constraints)
+    own = [clearance(TaskManifold(yumi, t).constraints, q) for t, q in zip(pt.tasks, res.q)]
+    k = int(np.argmin([c.distance for c in own]))
+    assert got.waypoint == k and got.distance == own[k].distance
+    assert (got.name_a, got.name_b) == (own[k].name_a, own[k].name_b)
+    assert got.distance >= pt.collision_margin - SLACK  # the path is admissible
+    off = short_path(yumi, n=4, collision=False)
+    assert path_clearance(yumi, off, res.q) is None
+    assert path_clearance(yumi, pt, None) is None
