@@ -175,7 +175,9 @@ class PathAction:
             )
             return
         serving, values = state.serving, state.values
-        model = serving.path_model or serving.model
+        model = serving.path_model  # never the pool's models: their pinocchio Data is in use
+        if model is None:
+            raise RuntimeError("the serving state has no path model copy (path_copy=False)")
         q0 = self._start(goal, acc, model, float(values["stale_joint_states_s"]))
         pt, notes = path_conversions.goal_to_path_task(
             goal,
