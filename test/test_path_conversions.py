@@ -213,3 +213,14 @@ def test_the_cell_obstacles_come_first_and_ids_must_differ(yumi):
     ob.id, ob.frame_id = "fixture", "no_such_link"
     with pytest.raises(InvalidTask, match="'no_such_link' is not a frame of the model"):
         convert(yumi, goal(2, obstacles=[ob]), cell=cell)
+
+
+def test_the_result_status_constants_are_the_path_statuses():
+    from loadopt_ros.path import PathStatus
+    from loadopt_ros.result import Status
+
+    R = ComputeBestPath.Result
+    for status in PathStatus:
+        assert getattr(R, f"STATUS_{status.name}") == int(status), status
+    for name in ("MODEL_ERROR", "BUSY"):  # node-side statuses, as in the service
+        assert getattr(R, f"STATUS_{name}") == int(Status[name])
