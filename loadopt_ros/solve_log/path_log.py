@@ -23,16 +23,38 @@ raises: a record that cannot be encoded loses that goal's log entry only (``Solv
 why), and the goal's result is sent all the same.
 """
 
+import threading
 import time
 from typing import Optional, Sequence
 
 from .definitions import DEFAULT_ACTION, PATH_GOAL_TYPE, PATH_RECORD_TYPE, PATH_RESULT_TYPE
-from .encoding import bounded, dump_json, joint_state_dict, load_text, message_to_dict, ros_time
+from .encoding import (
+    Encoders,
+    bounded,
+    dump_json,
+    joint_state_dict,
+    load_text,
+    message_to_dict,
+    ros_time,
+)
+
+_ENCODERS = Encoders()  # the path records' CDR encoders (types registered on first use)
+_ENCODE_LOCK = threading.Lock()  # a BUSY answer may be logged while a path's record is
+
+
+def _encode(type_name: str, value) -> bytes:
+    with _ENCODE_LOCK:
+        return _ENCODERS.encode(type_name, value)
 
 
 def action_topic(log, leaf: str) -> str:
     """``<node>/compute_best_path/<leaf>`` of the log's node."""
     return f"{log.node_name.rstrip('/')}/{DEFAULT_ACTION}/{leaf}"
+
+
+def record_topic(log) -> str:
+    """``<node>/solve_log/path`` of the log's node."""
+    return f"{log.node_name.rstrip('/')}/solve_log/path"
 
 
 def path_record(
@@ -71,11 +93,10 @@ def path_record(
 
 
 def _payloads(log, goal, result, record, stamp_ns, now):
-    enc = log._encoders.encode
     return [
-        (action_topic(log, "goal"), PATH_GOAL_TYPE, enc(PATH_GOAL_TYPE, goal), stamp_ns),
-        (action_topic(log, "result"), PATH_RESULT_TYPE, enc(PATH_RESULT_TYPE, result), now),
-        (log._topic("path"), PATH_RECORD_TYPE, enc(PATH_RECORD_TYPE, record), now),
+        (action_topic(log, "goal"), PATH_GOAL_TYPE, _encode(PATH_GOAL_TYPE, goal), stamp_ns),
+        (action_topic(log, "result"), PATH_RESULT_TYPE, _encode(PATH_RESULT_TYPE, result), now),
+        (record_topic(log), PATH_RECORD_TYPE, _encode(PATH_RECORD_TYPE, record), now),
     ]
 
 
