@@ -258,3 +258,30 @@ def test_path_clearance_is_the_least_of_the_waypoints_own_distances(yumi):
     off = short_path(yumi, n=4, collision=False)
     assert path_clearance(yumi, off, res.q) is None
     assert path_clearance(yumi, pt, None) is None
+
+
+def test_a_torn_path_write_is_cut_back_and_the_goal_goes_on(tmp_path, yumi, monkeypatch):
+    """A full disk while a goal's records are written: log_path returns False (the result says
+    not logged, the goal is answered), the file is cut back to the last complete goal and every
+    reader still opens it."""
+    from loadopt_ros import solve_log
+
+    from test_log_writer_faults import half_then_full
+
+    pt = short_path(yumi, n=3)
+    res = solve_path(yumi, pt)
+    goal = path_conversions.goal_from_path_task(pt, yumi.joint_names, 10.0)
+    result = path_conversions.fill_result(ComputeBestPath.Result(), res)
+    log = SolveLog(tmp_path / "log")
+    log.log_model("m1", yumi.urdf_xml, {"robot_model": "yumi_right"})
+    record = path_record(1, [0] * 16, "m1", None, "none", None, result, {"n_waypoints": 3})
+    assert log_path(log, goal, result, record)
+    size = log.path.stat().st_size
+    monkeypatch.setattr(solve_log.writer, "_pwrite", half_then_full(0))
+    assert not log_path(log, goal, result, record)
+    assert not log.ok and "No space left on device" in log.message
+    assert log.path.stat().st_size == size  # the half-written chunk is gone
+    log.close()
+    assert len(read_solve_log(log.path).paths) == 1
+    with AnyReader([log.path]) as reader:
+        assert sum(1 for _ in reader.messages()) == 4  # the model and one goal's three records
