@@ -187,6 +187,17 @@ def test_a_bad_goal_is_invalid_input_naming_the_value_and_the_next_works(
     assert ok.status == R.STATUS_SUCCESS, ok.message
 
 
+def test_a_small_time_budget_gives_a_complete_path_time_budget_reached(node, client, model):
+    goal, _ = line_goal(model, 60, budget=0.05)
+    res = client.result(client.send(goal), timeout=60.0)
+    r = res.result
+    assert r.status == R.STATUS_TIME_BUDGET_REACHED and r.success, r.message
+    assert res.status == GoalStatus.STATUS_SUCCEEDED and r.complete
+    assert len(r.trajectory.points) == 60 and "time budget reached" in r.message
+    Q = np.array([p.positions for p in r.trajectory.points])
+    assert np.all(np.abs(np.diff(Q, axis=0)) <= np.array(r.max_joint_step) + 1e-12)
+
+
 def test_the_goals_and_results_are_in_the_mcap_log(node, client, model):
     goal, _ = line_goal(model, 3)
     r = client.result(client.send(goal)).result
