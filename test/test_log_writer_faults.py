@@ -147,13 +147,20 @@ def test_total_size_cap_removes_the_oldest_files_first(tmp_path):
     foreign = [tmp_path / "notes.txt", tmp_path / "other_robot.mcap"]
     for f in foreign:
         f.write_bytes(b"z" * 50_000)  # not this writer's pattern: never touched
-    cap = 40_000
-    log = SolveLog(tmp_path, max_file_bytes=8_000, max_total_bytes=cap)
+    # sizes relative to one closed file of one solve (mostly the schemas, which grow with the
+    # interfaces): files rotate at that size, the cap is three of them, 80 solves overflow it
+    probe_dir = tmp_path / "probe"
+    with SolveLog(probe_dir) as probe:
+        probe.log_model("m0", "<robot/>", PARAMS)
+        log_solves(probe, 1)
+    one = next(probe_dir.glob("*.mcap")).stat().st_size
+    cap, max_file = 3 * one, one
+    log = SolveLog(tmp_path, max_file_bytes=max_file, max_total_bytes=cap)
     log.log_model("m0", "<robot/>", PARAMS)
-    for i in range(40):
+    for i in range(80):
         log_solves(log, 1, offset=i)
         own = [p for p in tmp_path.glob("loadopt_*.mcap")]
-        assert sum(p.stat().st_size for p in own) <= cap + 8_000  # a rotation may be pending
+        assert sum(p.stat().st_size for p in own) <= cap + max_file  # a rotation may be pending
         if log.path is not None:
             assert log.path.exists()
     log.close()
@@ -164,7 +171,7 @@ def test_total_size_cap_removes_the_oldest_files_first(tmp_path):
     assert kept == log.paths[len(log.removed) :]
     assert all(f.stat().st_size == 50_000 for f in foreign)
     seqs = [s.sequence_number for s in read_solve_log(*kept).solves]
-    assert seqs == list(range(seqs[0], 41))  # the newest solves are kept, in order
+    assert seqs == list(range(seqs[0], 81))  # the newest solves are kept, in order
 
 
 def test_a_huge_request_is_logged_summarised(tmp_path):

@@ -306,12 +306,20 @@ class SolveLog:
         """Keep the folder's log files (``loadopt_*.mcap``, this writer's naming pattern) within
         ``max_total_bytes``: the oldest (modification time, then name) are removed first; the
         current file never is, even when it alone is over the cap. The folder is scanned when a
-        file is opened and whenever the last scan's total plus the current file passes the cap.
+        file is opened, whenever the last scan's total plus the current file passes the cap, and
+        once more when a file is finished (its summary lengthens it).
         """
         cap = self.max_total_bytes
-        if cap is None or self._file is None:
+        if cap is None or self.path is None:
             return
-        current = self._file.position
+        if self._file is not None:
+            current = self._file.position
+        else:  # just finished (closed): its summary is on disk, the size is the file's
+            try:
+                current = self.path.stat().st_size
+            except OSError:
+                return
+            rescan = True
         if not rescan and self._others_bytes + current <= cap:
             return
         others = []
@@ -371,6 +379,7 @@ class SolveLog:
         writer.finish()
         f.commit()
         f.close()
+        self._enforce_total()  # the summary has made the finished file longer
 
     # -- API ------------------------------------------------------------------------------------
     def log_model(self, model_id: str, urdf_xml: str, parameters: Dict[str, Any]) -> bool:
