@@ -217,6 +217,13 @@ def test_bad_models_and_cells_at_run_time_are_refused(ur_cell_node, tmp_path):
     _refused(node, "robot_description_semantic", "<robot name='ur5e_track'>", ["SRDF"])
     srdf = "<robot name='x'><disable_collisions link1='nope' link2='tool' reason='Never'/></robot>"
     _refused(node, "robot_description_semantic", srdf, ["nope"])
+    # a path: one that holds no file is refused, the shipped SRDF's path is taken
+    _refused(node, "robot_description_semantic", str(tmp_path / "none.srdf"), ["neither SRDF"])
+    shipped = str(REPO / "robots" / "ur5e_track.srdf")
+    res = node.set_parameters([Parameter("robot_description_semantic", value=shipped)])
+    assert res[0].successful, res[0].reason
+    res = node.set_parameters([Parameter("robot_description_semantic", value="")])
+    assert res[0].successful, res[0].reason  # back to the default for what follows
     # a URDF whose collision mesh does not exist
     urdf = (REPO / "robots" / "ur5e_track.urdf").read_text()
     missing = "package://loadopt_ros/meshes/no_such_tool.stl"

@@ -158,8 +158,15 @@ def model_inputs(values: Dict[str, object], topic_description: str = "") -> Mode
     weights = list(values.get("default_joint_weights") or [])
     desc = str(values.get("robot_description") or "")
     srdf = str(values.get("robot_description_semantic") or "").strip() or None
-    if srdf is not None and not srdf.startswith("<"):
-        raise LoadoptError("robot_description_semantic must be SRDF XML (starting with '<')")
+    if srdf is not None and not srdf.startswith("<"):  # a path to the SRDF file
+        try:
+            srdf = read_urdf_file(srdf, max_bytes).strip()
+        except LoadoptError:  # the same one text for every reason, as for robot_model
+            raise ModelError(
+                f"robot_description_semantic {_plain(srdf, 256)!r} is neither SRDF XML "
+                f"(starting with '<') nor a readable regular XML file of at most max_urdf_bytes "
+                f"{max_bytes}"
+            ) from None
     if srdf is not None and len(srdf.encode()) > max_bytes:
         raise LoadoptError(f"robot_description_semantic is larger than max_urdf_bytes {max_bytes}")
     if desc.strip():

@@ -52,9 +52,10 @@ PARAMETERS: Dict[str, Spec] = {
     "robot_description_semantic": Spec(
         P.PARAMETER_STRING,
         "",
-        "SRDF XML of the robot (the MoveIt convention): its disable_collisions pairs are not "
-        "checked. Empty: the shipped model's robots/<name>.srdf with robot_model, else adjacent "
-        "links and pairs in collision in nearly every configuration of a fixed sample",
+        "SRDF of the robot (the MoveIt convention), as XML or a path to the .srdf file: its "
+        "disable_collisions pairs are not checked. Empty: the shipped model's "
+        "robots/<name>.srdf with robot_model, else adjacent links and pairs in collision in "
+        "nearly every configuration of a fixed sample",
     ),
     "collision": Spec(
         P.PARAMETER_BOOL,
