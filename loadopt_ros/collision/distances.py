@@ -8,6 +8,8 @@ from typing import NamedTuple, Optional
 import numpy as np
 import pinocchio as pin
 
+from .broadphase import SphereBounds
+
 
 CUTOFF = 0.05  # m
 SLACK = 1e-5  # m: admissibility tolerance on d >= margin (the refinement's SLSQP accuracy)
@@ -61,23 +63,15 @@ class PairSet:
         self._key = None
 
     def _spheres(self, geom):
-        """Bounding sphere of each geometry (centre in its joint's frame, radius; m) and the pair
-        index arrays: the broad phase of ``distances``."""
-        objs = geom.geometryObjects
-        c, r = np.zeros((len(objs), 3)), np.zeros(len(objs))
-        for g, o in enumerate(objs):
-            o.geometry.computeLocalAABB()
-            r[g] = o.geometry.aabb_radius
-            if np.isfinite(r[g]):  # a half-space is unbounded: always an exact distance
-                c[g] = o.placement.act(np.asarray(o.geometry.aabb_center))
-        self._c, self._r = c, r
-        self._joint = np.array([o.parentJoint for o in objs], dtype=int)
+        """The broad phase (``broadphase.SphereBounds``) and the pair index arrays."""
         m = self.model.pin_model
+        self._joint = np.array([o.parentJoint for o in geom.geometryObjects], dtype=int)
         self._support = np.zeros((m.njoints, m.nv))  # joint -> its supporting joints' columns
         for j in range(1, m.njoints):
             self._support[j, [k - 1 for k in m.supports[j] if k > 0]] = 1.0
         self._I = np.array([i for i, _ in self.pairs], dtype=int)
         self._J = np.array([j for _, j in self.pairs], dtype=int)
+        self._bounds = SphereBounds(m, geom, self._I, self._J)
 
     def __len__(self):
         return len(self.pairs)
@@ -94,26 +88,26 @@ class PairSet:
         )
 
     def _lower_bounds(self, q) -> np.ndarray:
-        """Sphere lower bounds of every pair's distance at q (m; -inf for unbounded shapes);
-        leaves the joint and geometry placements at q."""
+        """Sphere lower bounds of every pair's distance at q (m; -inf for unbounded shapes),
+        fresh (no reuse); leaves the joint and geometry placements at q."""
         m, d = self.model.pin_model, self.data
         pin.forwardKinematics(m, d, self.model.to_pinocchio(q))
         pin.updateGeometryPlacements(m, d, self.geom, self.gdata)
-        H = np.array([M.homogeneous for M in d.oMi])[self._joint]  # each geometry's joint
-        centres = np.einsum("gab,gb->ga", H[:, :3, :3], self._c) + H[:, :3, 3]
-        diff = centres[self._I] - centres[self._J]
-        gap = np.sqrt(np.einsum("ij,ij->i", diff, diff))
-        return gap - self._r[self._I] - self._r[self._J]  # -inf with a half-space
+        return self._bounds.fresh(d)
 
     def distances(self, q) -> np.ndarray:
-        """Signed distance of every pair within margin + CUTOFF of the sphere bound (m), and the
-        sphere lower bound (>= margin + CUTOFF) for the others; computed once per q."""
+        """Signed distance of every pair whose broad-phase bound is below margin + CUTOFF (m),
+        and that lower bound (>= margin + CUTOFF) for the others; computed once per q."""
         key = np.asarray(q, dtype=float).tobytes()
         if key != self._key:
-            d = self._lower_bounds(q)
-            self._near = np.flatnonzero(d < self.margin + CUTOFF).tolist()
+            m, data, thr = self.model.pin_model, self.data, self.margin + CUTOFF
+            pin.forwardKinematics(m, data, self.model.to_pinocchio(q))
+            pin.updateGeometryPlacements(m, data, self.geom, self.gdata)
+            d = self._bounds.lower_bounds(q, data, thr)
+            self._near = np.flatnonzero(d < thr).tolist()
+            geom, gdata = self.geom, self.gdata
             for k in self._near:
-                d[k] = pin.computeDistance(self.geom, self.gdata, k).min_distance
+                d[k] = pin.computeDistance(geom, gdata, k).min_distance
             self._d, self._jac, self._key = d, None, key
         return self._d
 
@@ -141,14 +135,18 @@ class PairSet:
         m = self.model
         pin.computeJointJacobians(m.pin_model, self.data, m.to_pinocchio(q))
         Jw = self.data.J
-        res = [self.gdata.distanceResults[k] for k in near]
-        N = np.array([r.normal for r in res])
-        P1 = np.array([r.getNearestPoint1() for r in res])
-        P2 = np.array([r.getNearestPoint2() for r in res])
-        g1, g2 = self._I[near], self._J[near]
+        results = self.gdata.distanceResults
+        W = np.array(
+            [
+                (r.normal, r.getNearestPoint1(), r.getNearestPoint2())
+                for r in (results[k] for k in near)
+            ]
+        )  # pairs x (n, p1, p2) x 3
+        N, P1, P2 = W[:, 0], W[:, 1], W[:, 2]
         nv = N.dot(Jw[:3])
-        row2 = (nv + _cross(P2, N).dot(Jw[3:])) * self._support[self._joint[g2]]
-        row1 = (nv + _cross(P1, N).dot(Jw[3:])) * self._support[self._joint[g1]]
+        S = self._support
+        row2 = (nv + _cross(P2, N).dot(Jw[3:])) * S[self._joint[self._J[near]]]
+        row1 = (nv + _cross(P1, N).dot(Jw[3:])) * S[self._joint[self._I[near]]]
         return row2 - row1
 
     def closest(self, q) -> Optional[Clearance]:
