@@ -48,10 +48,29 @@ class PairSet:
 
     def __init__(self, model, geom, pairs, names, margin):
         self.model, self.geom, self.names = model, geom, names
-        self.pairs, self.margin = list(pairs), float(margin)
+        self.pairs = list(pairs)
         geom.removeAllCollisionPairs()
         for i, j in self.pairs:
             geom.addCollisionPair(pin.CollisionPair(i, j))
+        self._spheres(geom)
+        self._setup(margin)
+
+    def sibling(self, margin) -> "PairSet":
+        """A PairSet of the same pairs with its own Data, GeometryData and caches (the
+        GeometryModel and the broad phase's arrays are shared, read-only): what
+        ``CollisionModel.self_pair_set`` hands out for each solve, without rebuilding them."""
+        out = PairSet.__new__(PairSet)
+        out.model, out.geom, out.names, out.pairs = self.model, self.geom, self.names, self.pairs
+        out._joint, out._support, out._I, out._J = self._joint, self._support, self._I, self._J
+        out._S1, out._S2 = self._S1, self._S2
+        out._bounds = self._bounds
+        out._setup(margin)
+        return out
+
+    def _setup(self, margin):
+        """Own pinocchio Data and GeometryData, coal's requests for ``margin`` (m)."""
+        self.margin = float(margin)
+        model, geom = self.model, self.geom
         self.data = model.pin_model.createData()
         self.gdata = pin.GeometryData(geom)
         for req in self.gdata.collisionRequests:
@@ -59,7 +78,6 @@ class PairSet:
             req.enable_contact = False
         for req in self.gdata.distanceRequests:
             req.gjk_tolerance = GJK_TOLERANCE  # the default 1e-6 leaves gradients too noisy
-        self._spheres(geom)
         self._key = None
 
     def _spheres(self, geom):
@@ -71,7 +89,9 @@ class PairSet:
             self._support[j, [k - 1 for k in m.supports[j] if k > 0]] = 1.0
         self._I = np.array([i for i, _ in self.pairs], dtype=int)
         self._J = np.array([j for _, j in self.pairs], dtype=int)
-        self._bounds = SphereBounds(m, geom, self._I, self._J)
+        self._bounds = SphereBounds(geom, self._I, self._J)
+        support = self._support[self._joint]  # geometry -> its body's supporting joints' columns
+        self._S1, self._S2 = support[self._I], support[self._J]
 
     def __len__(self):
         return len(self.pairs)
@@ -88,12 +108,12 @@ class PairSet:
         )
 
     def _lower_bounds(self, q) -> np.ndarray:
-        """Sphere lower bounds of every pair's distance at q (m; -inf for unbounded shapes),
-        fresh (no reuse); leaves the joint and geometry placements at q."""
+        """Sphere lower bounds of every pair's distance at q (m; -inf for unbounded shapes);
+        leaves the joint and geometry placements at q."""
         m, d = self.model.pin_model, self.data
         pin.forwardKinematics(m, d, self.model.to_pinocchio(q))
         pin.updateGeometryPlacements(m, d, self.geom, self.gdata)
-        return self._bounds.fresh(d)
+        return self._bounds(d)
 
     def distances(self, q) -> np.ndarray:
         """Signed distance of every pair whose broad-phase bound is below margin + CUTOFF (m),
@@ -103,7 +123,7 @@ class PairSet:
             m, data, thr = self.model.pin_model, self.data, self.margin + CUTOFF
             pin.forwardKinematics(m, data, self.model.to_pinocchio(q))
             pin.updateGeometryPlacements(m, data, self.geom, self.gdata)
-            d = self._bounds.lower_bounds(q, data, thr)
+            d = self._bounds(data)
             self._near = np.flatnonzero(d < thr).tolist()
             geom, gdata = self.geom, self.gdata
             for k in self._near:
@@ -144,9 +164,9 @@ class PairSet:
         )  # pairs x (n, p1, p2) x 3
         N, P1, P2 = W[:, 0], W[:, 1], W[:, 2]
         nv = N.dot(Jw[:3])
-        S = self._support
-        row2 = (nv + _cross(P2, N).dot(Jw[3:])) * S[self._joint[self._J[near]]]
-        row1 = (nv + _cross(P1, N).dot(Jw[3:])) * S[self._joint[self._I[near]]]
+        Jw_ang = Jw[3:]
+        row2 = (nv + _cross(P2, N).dot(Jw_ang)) * self._S2[near]
+        row1 = (nv + _cross(P1, N).dot(Jw_ang)) * self._S1[near]
         return row2 - row1
 
     def closest(self, q) -> Optional[Clearance]:

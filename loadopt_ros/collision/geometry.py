@@ -237,6 +237,7 @@ class CollisionModel:
     def __init__(self, model, geom, links, self_pairs, disabled, source):
         self.model, self.geom, self.links = model, geom, links
         self.self_pairs, self.disabled, self.source = self_pairs, disabled, source
+        self._self_template = None  # PairSet of the self pairs (self_pair_set)
 
     @classmethod
     def build(cls, model, srdf=None, package_dirs=()) -> Optional["CollisionModel"]:
@@ -264,8 +265,14 @@ class CollisionModel:
         return cls(model, rgeom, links, pairs, disabled, source)
 
     def self_pair_set(self, margin) -> "PairSet":
-        names = [(self.links[i], self.links[j]) for i, j in self.self_pairs]
-        return PairSet(self.model, self.geom.copy(), self.self_pairs, names, margin)
+        """The self pairs' ``PairSet`` for ``margin`` (m): a sibling of one built on first use
+        (the pairs' GeometryModel and broad-phase arrays are built once per collision model)."""
+        if self._self_template is None:
+            names = [(self.links[i], self.links[j]) for i, j in self.self_pairs]
+            self._self_template = PairSet(
+                self.model, self.geom.copy(), self.self_pairs, names, margin
+            )
+        return self._self_template.sibling(margin)
 
     def obstacle_pair_set(self, obstacles: Sequence[Obstacle], margin) -> "PairSet":
         """Every robot geometry against every obstacle, except its touch_links and geometries on
