@@ -34,12 +34,16 @@ REPO = Path(__file__).resolve().parent.parent
 if str(REPO) not in sys.path:
     sys.path.insert(0, str(REPO))
 
+from bench.collision_bench import check_distance  # noqa: E402
 from loadopt_ros import search  # noqa: E402
 from loadopt_ros.model import RobotModel  # noqa: E402
 from loadopt_ros.robots import model_info  # noqa: E402
 from loadopt_ros.statics import joint_loads  # noqa: E402
 from loadopt_ros.manifold import TaskManifold  # noqa: E402
 from loadopt_ros.task import LoadTask  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import seed_collision  # noqa: E402
 
 ROBOT = "yumi_right"
 WRENCH = np.array([1.0, 0.0, 0.0, 0.0, 0.0, 0.0])
@@ -76,8 +80,8 @@ TOOL_ROLLS_DEG = (
     315,
 )  # tool x axis turned about base x from "down"
 # The example as documented (docs/seed-example.md) is solved without collision checking, as
-# before issue 14: its best configuration (Psi = I, gravity off) puts yumi_link_2_r into
-# yumi_link_4_r. The collision-aware version beside it is point 6 of issue 14 (not done yet).
+# the method does: its best configuration (Psi = I, gravity off) puts yumi_link_2_r into
+# yumi_link_4_r. The collision-aware answers beside it: scripts/seed_collision.py.
 COLLISION = False
 SWIVEL_TARGET_DEG = -45.0  # elbow out (to -y) and down, halfway between "down" (0) and "out" (-90)
 MARGIN = 0.2  # rad, every joint at least this far from its limits
@@ -245,10 +249,14 @@ def fine_self_motion(model: RobotModel, q0):
 # ------------------------------------------------------------------------------ pictures
 
 
-def draw_arm(ax, model: RobotModel, q, title: str):
+def draw_arm(ax, model: RobotModel, q, title: str, geometry=None):
+    """Stick figure of the arm at q with the body column (its collision boxes); ``geometry``:
+    also every collision primitive, the links named in it red (``seed_collision``)."""
     P = chain_points(model, q)
-    ax.plot([P[0, 0], P[0, 0]], [P[0, 1], P[0, 1]], [P[0, 2], P[1, 2]], color="0.6", lw=6)  # torso
-    ax.plot([P[0, 0], P[1, 0]], [P[0, 1], P[1, 1]], [P[1, 2], P[1, 2]], color="0.6", lw=3)
+    if geometry is None:
+        seed_collision.draw_body(ax, model, q)
+    else:
+        seed_collision.draw_geometry(ax, model, q, highlight=geometry)
     ax.plot(P[1:, 0], P[1:, 1], P[1:, 2], "-o", color="tab:blue", lw=3, ms=4)
     ax.scatter(*P[4], color="tab:orange", s=40, depthshade=False, label="axis 3 (elbow)")
     ax.scatter(*P[-1], color="tab:red", s=50, marker="*", depthshade=False, label="TCP")
@@ -267,10 +275,11 @@ def draw_arm(ax, model: RobotModel, q, title: str):
 
 
 def figure_case(path, model, confs, suptitle):
+    """One 3-D panel per (q, title[, highlighted links]) of ``confs``."""
     fig = plt.figure(figsize=(12, 4.4))
-    for i, (q, title) in enumerate(confs):
+    for i, (q, title, *geometry) in enumerate(confs):
         ax = fig.add_subplot(1, len(confs), i + 1, projection="3d")
-        draw_arm(ax, model, q, title)
+        draw_arm(ax, model, q, title, geometry[0] if geometry else None)
         if i == 0:
             ax.legend(loc="upper left", fontsize=7)
     fig.suptitle(
@@ -537,13 +546,15 @@ def write_markdown(path, ctx):
                 f"worst [{fmt_deg(r.q_worst)}]"
             )
     a("")
+    L.extend(seed_collision.markdown(ctx, CASES))
+    a("")
     a("## Pictures")
     a("")
     a(
-        "Stick figures from pinocchio forward kinematics of the model (grey: body; blue: the arm, "
-        "a dot per joint origin; orange: axis 3; red star: TCP; red arrow: the 1 N force along "
-        "base x; "
-        "green: the tool z axis), gravity-off run."
+        "Stick figures from pinocchio forward kinematics of the model (grey boxes: the body "
+        "column, its collision boxes; blue: the arm, a dot per joint origin; orange: axis 3; red "
+        "star: TCP; red arrow: the 1 N force along base x; green: the tool z axis), gravity-off "
+        "run; the last picture draws every collision primitive (section above)."
     )
     a("")
     for rel, caption in imgs:
@@ -672,7 +683,55 @@ def run(out_dir, quick: bool = False):
     )
     imgs.append((f"img/seed-example/{name}", "gravity on: the best configuration of each case"))
 
+    coll = seed_collision.solve_cases(build_model, make_task, CASES, q0)
+    coll_default = seed_collision.solve_cases(
+        build_model, make_task, CASES[:1], q0, seed_collision.DEFAULT_MARGIN
+    )
+    dense = seed_collision.dense_clearance(model0, make_task(model0, q0, CASES[0][1]))
+    off_check = {key: check_distance(model0, rf[key][0].q) for key, *_ in CASES}
+    start_check = check_distance(model0, q0)
+    free = coll[False]["fixed"]
+    name = "6_collision.png"
+    figure_case(
+        img_dir / name,
+        model0,
+        [
+            (
+                q0,
+                f"start: {start_check[1][0][5:]} / {start_check[1][1][5:]} "
+                f"{1000 * start_check[0]:.1f} mm",
+                start_check[1],
+            ),
+            (
+                rf["fixed"][0].q,
+                f"best without collision: {rf['fixed'][0].cost:.4f} N m, "
+                f"{1000 * off_check['fixed'][0]:.1f} mm",
+                off_check["fixed"][1],
+            ),
+            (
+                free[0].q,
+                f"collision-free best: {free[0].cost:.4f} N m, {1000 * free[2][0]:.1f} mm",
+                free[2][1],
+            ),
+        ],
+        "Psi = I, gravity off, collision primitives drawn (red: the closest pair, distance "
+        "by coal)",
+    )
+    imgs.append(
+        (
+            f"img/seed-example/{name}",
+            "Psi = I, gravity off: the start, the best configuration without collision checking "
+            "and the collision-free best (margin 0), with the collision primitives (red: the "
+            "closest pair)",
+        )
+    )
+
     ctx = {
+        "coll": coll,
+        "coll_default": coll_default,
+        "dense": dense,
+        "off_check": off_check,
+        "start_check": start_check,
         "init": init,
         "runs": runs,
         "ref": ref,
@@ -691,6 +750,10 @@ def run(out_dir, quick: bool = False):
         "markdown": md,
         "images": [out_dir / rel for rel, _ in imgs],
         "model": model0,
+        "collision": coll,
+        "collision_default": coll_default,
+        "dense": dense,
+        "off_check": off_check,
     }
 
 
