@@ -3,8 +3,10 @@ signed distance (m). ``SphereBounds``.
 
 Each geometry g has a bounding sphere: centre c_g (coal's local AABB centre, in its joint's
 frame) and radius r_g (coal's ``aabb_radius``, the radius of the sphere about that centre that
-holds the local AABB). The bound of a pair (a, b) is |c_a - c_b| - r_a - r_b <= d (m), -inf
-when a geometry is unbounded (a half-space). ``PairSet`` computes the exact distance only for
+holds the local AABB). The bound of a pair (a, b) is |c_a - c_b| - r_a - r_b <= d (m). For a
+half-space {x : n . x <= h} (coal's ``Halfspace``, n unit, an obstacle plane) against a bounded
+geometry b it is n . c_b - h - r_b <= d, the signed distance of b's sphere from the plane
+(both in world axes). A pair of two half-spaces has the bound -inf (always computed exactly). ``PairSet`` computes the exact distance only for
 the pairs whose bound is below margin + CUTOFF; ``test/test_collision_broadphase.py`` checks on
 random configurations that no pair closer than that is left out (against coal called on every
 pair).
@@ -30,6 +32,25 @@ class SphereBounds:
         self._joint = np.array([o.parentJoint for o in objs], dtype=int)
         self._I, self._J = np.asarray(I, dtype=int), np.asarray(J, dtype=int)
         self._rr = r[self._I] + r[self._J]
+        self._planes(objs, r)
+
+    def _planes(self, objs, r):
+        """The pairs of a half-space with a bounded geometry: their indices, the plane (normal,
+        offset in its joint's frame) and the other geometry."""
+        k, plane, other, n, h = [], [], [], [], []
+        for p, (i, j) in enumerate(zip(self._I.tolist(), self._J.tolist())):
+            for a, b in ((i, j), (j, i)):
+                g = objs[a].geometry
+                if not np.isfinite(r[a]) and np.isfinite(r[b]) and hasattr(g, "n"):
+                    M = objs[a].placement
+                    nj = M.rotation @ np.asarray(g.n)
+                    k.append(p), plane.append(a), other.append(b)
+                    n.append(nj), h.append(float(g.d) + float(nj @ M.translation))
+                    break
+        self._pk = np.array(k, dtype=int)
+        self._pplane, self._pother = np.array(plane, dtype=int), np.array(other, dtype=int)
+        self._pn, self._ph = np.array(n).reshape(-1, 3), np.array(h)
+        self._rother = r[self._pother]
 
     def __call__(self, data) -> np.ndarray:
         """The bound of every pair (m) at the joint placements of ``data`` (pinocchio Data after
@@ -38,4 +59,11 @@ class SphereBounds:
         H = np.array([M.homogeneous for M in data.oMi.tolist()])[self._joint]
         centres = np.matmul(H, self._c1)[:, :3, 0]
         diff = centres[self._I] - centres[self._J]
-        return np.sqrt(np.einsum("ij,ij->i", diff, diff)) - self._rr  # -inf with a half-space
+        bound = np.sqrt(np.einsum("ij,ij->i", diff, diff)) - self._rr  # -inf with a half-space
+        if len(self._pk):
+            Hp = H[self._pplane]  # the planes' joint placements
+            n = np.einsum("gab,gb->ga", Hp[:, :3, :3], self._pn)  # world normals
+            h = self._ph + np.einsum("ga,ga->g", n, Hp[:, :3, 3])
+            c = centres[self._pother]
+            bound[self._pk] = np.einsum("ga,ga->g", n, c) - h - self._rother
+        return bound
