@@ -117,6 +117,33 @@ def check_distance(model, q, obstacles=()):
     return best
 
 
+def dense_clearance(model, task, n_seeds=3000, seed=7):
+    """An independent look at whether a pose has a configuration that keeps the margin: IK
+    (collision off) from ``n_seeds`` random seeds (fixed RNG), every solution judged by
+    ``check_distance`` (coal directly, the task's obstacles). Returns a dict: ``solutions``,
+    ``best`` (the largest smallest-distance among them, m), ``pair`` (its closest pair),
+    ``free`` (fraction with d >= 0), ``kept`` (fraction with d >= task.collision_margin - 1e-5).
+    A sample, not a proof: its density is the number of solutions over the self-motion."""
+    from loadopt_ros.manifold import TaskManifold
+
+    man = TaskManifold(model, replace(task, collision=False))
+    rng = np.random.default_rng(seed)
+    seeds = rng.uniform(man.seed_lo, man.seed_hi, size=(n_seeds, model.nq))
+    sols = [p.q for p in man.project_many(seeds) if p.ok]
+    found = [check_distance(model, q, task.obstacles) for q in sols]
+    if not found:
+        return {"solutions": 0, "best": float("nan"), "pair": None, "free": 0.0, "kept": 0.0}
+    best = max(found, key=lambda x: x[0])
+    d = np.array([x[0] for x in found])
+    return {
+        "solutions": len(sols),
+        "best": float(best[0]),
+        "pair": list(best[1]),
+        "free": float(np.mean(d >= 0)),
+        "kept": float(np.mean(d >= task.collision_margin - CHECK_TOL)),
+    }
+
+
 def _cell(name, model, q):
     """The obstacles of a robot's cell for the start q (the workpiece under q's TCP)."""
     if name == "ur5e_track":

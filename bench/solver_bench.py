@@ -1,8 +1,11 @@
 """Solver benchmark: default solve vs the brute-force reference, the method's original search and a
 naive scipy SLSQP, on a deterministic suite of tasks.
 
-    python -m bench.solver_bench            # full suite (50 tasks), writes bench/solver_bench.json
-    python -m bench.solver_bench --quick    # 12 tasks, a shorter reference budget
+    python -m bench.solver_bench                 # full suite (50 tasks), collision on (the
+                                                 # default): bench/solver_bench_collision.json
+    python -m bench.solver_bench --no-collision  # the same tasks with ``collision: false`` (the
+                                                 # suite before issue 14): bench/solver_bench.json
+    python -m bench.solver_bench --quick         # 12 tasks, a shorter reference budget
 
 The reference value of each task is the best of ``search.solve(reference=True)`` and a longer
 run (``LONG_REFERENCE``: twice the seeds and starts, another RNG seed).
@@ -13,6 +16,14 @@ yumi (left arm locked), ur5e_track and on panda from the PyPI package example-ro
 prismatic gantry; masks fully fixed / free rotation about the pushing axis (base z, the tool pushes
 down) / free x-y translation; objectives rms, max, force in turn; gravity on, every fourth
 task off.
+
+With the collision constraints on, some of these poses (FK of random configurations, drawn
+without regard to collision) have no configuration that keeps the margin: the default solve
+answers NO_ADMISSIBLE_CONFIGURATION there. Such a task is scored separately, not as a miss: it is
+*confirmed* when the collision-aware reference finds no admissible configuration either and a
+dense independent sample (``bench.collision_bench.dense_clearance``: IK from ``DENSE_SEEDS``
+random seeds without collision, every solution judged by coal directly) has no configuration
+that keeps the margin; the quality figure is over the tasks that have an admissible answer.
 """
 
 import argparse
@@ -39,6 +50,7 @@ LONG_REFERENCE = replace(
 )
 MASKS = {"fixed": [1, 1, 1, 1, 1, 1], "free_rz": [1, 1, 1, 1, 1, 0], "free_xy": [0, 0, 1, 1, 1, 1]}
 OBJECTIVES = ("rms", "max", "force")
+DENSE_SEEDS = 4000  # IK seeds of the dense check of a NO_ADMISSIBLE_CONFIGURATION task
 PUSH = {"yumi_right": 5.0, "yumi": 5.0, "ur5e_track": 40.0, "panda": 20.0, "gantry": 100.0}
 
 
@@ -146,14 +158,16 @@ def gap(cost, ref):
     return 100.0 * (cost - ref) / max(abs(ref), 1e-12)
 
 
-def run(quick=False):
+def run(quick=False, collision=True):
     rows = []
     for name, gravity, mask, task in suite(quick):
         model = load_robot(name, gravity)
+        task = replace(task, collision=collision)
         ref_task = task
         ref = search.solve(model, ref_task, reference=True)
         ref_long = search.solve(model, ref_task, settings=LONG_REFERENCE)
-        ref_cost = float(np.nanmin([ref.cost, ref_long.cost]))
+        costs = [c for c in (ref.cost, ref_long.cost) if np.isfinite(c)]
+        ref_cost = float(min(costs)) if costs else float("nan")
         t, c = time.perf_counter(), time.process_time()
         res = search.solve(model, task)
         t_default, cpu_default = time.perf_counter() - t, time.process_time() - c
@@ -178,6 +192,10 @@ def run(quick=False):
             "method": meth.cost,
             "method_time": meth.solve_time_s,
         }
+        if res.status.name == "NO_ADMISSIBLE_CONFIGURATION":
+            from bench.collision_bench import dense_clearance
+
+            row["dense"] = dense_clearance(model, task, DENSE_SEEDS)
         if res.q_initial is not None:
             nv = naive_slsqp(model, task, res.q_initial)
             row.update(
@@ -196,16 +214,44 @@ def run(quick=False):
     return rows
 
 
+def no_admissible(r):
+    """The default answered NO_ADMISSIBLE_CONFIGURATION and the reference found nothing either."""
+    return r["status"] == "NO_ADMISSIBLE_CONFIGURATION" and not np.isfinite(r["ref"])
+
+
+def confirmed(r):
+    """``no_admissible`` and the dense sample has no configuration that keeps the margin."""
+    return no_admissible(r) and "dense" in r and r["dense"]["kept"] == 0.0
+
+
 def summary(rows):
     lines = []
-    scored = [r for r in rows if r["status"] != "CONFIGURATION_INDEPENDENT"]
+    dep = [r for r in rows if r["status"] != "CONFIGURATION_INDEPENDENT"]
+    none = [r for r in dep if no_admissible(r)]
+    scored = [r for r in dep if not no_admissible(r)]
     ok = [within(r["default"], r["ref"], r["initial"]) for r in scored]
     lines.append(
-        f"- tasks: {len(rows)} ({len(scored)} configuration-dependent); default within 0.5 % of "
-        "the "
-        f"reference (or 1e-6 of the initial cost): **{sum(ok)}/{len(ok)} = "
-        f"{100 * np.mean(ok):.1f} %**"
+        f"- tasks: {len(rows)} ({len(dep)} configuration-dependent"
+        + (f", of which {len(none)} without an admissible configuration" if none else "")
+        + "); default within 0.5 % of the reference (or 1e-6 of the initial cost)"
+        + (" on the tasks with an admissible answer" if none else "")
+        + f": **{sum(ok)}/{len(ok)} = {100 * np.mean(ok):.1f} %**"
     )
+    if none:
+        c = [r for r in none if confirmed(r)]
+        lines.append(
+            f"- NO_ADMISSIBLE_CONFIGURATION with the reference finding none either: {len(none)} "
+            f"tasks, {len(c)} of them confirmed by the dense check ({DENSE_SEEDS} IK seeds "
+            "without collision, coal on every solution: none keeps the margin): "
+            + "; ".join(
+                f"{r['robot']} {r['mask']} {r['objective']} (best of "
+                f"{r['dense']['solutions']} IK solutions {1000 * r['dense']['best']:.1f} mm, "
+                f"{' / '.join(r['dense']['pair'] or [])}; {100 * r['dense']['free']:.0f} % "
+                "free of overlap)"
+                for r in none
+                if "dense" in r
+            )
+        )
     lines.append("")
     lines.append(
         "| robots | mask | tasks | default median ms | default p95 ms | default CPU median / p95 "
@@ -220,11 +266,12 @@ def summary(rows):
             ("7-joint", lambda r: r["nq"] == 7),
             ("gantry", lambda r: r["robot"] == "gantry"),
         ):
-            rs = [r for r in rows if r["mask"] == mask and sel(r)]
-            if not rs:
+            rs_all = [r for r in rows if r["mask"] == mask and sel(r)]
+            if not rs_all:
                 continue
-            t = np.array([r["time"] for r in rs]) * 1e3
-            tc = np.array([r.get("cpu", np.nan) for r in rs]) * 1e3
+            t = np.array([r["time"] for r in rs_all]) * 1e3  # every solve, also NO_ADMISSIBLE
+            tc = np.array([r.get("cpu", np.nan) for r in rs_all]) * 1e3
+            rs = [r for r in rs_all if not no_admissible(r)]  # quality: admissible tasks only
             w = [within(r["default"], r["ref"], r["initial"]) for r in rs]
             wm = [within(r["method"], r["ref"], r["initial"]) for r in rs]
             wn = [
@@ -235,14 +282,15 @@ def summary(rows):
             tm = np.median([r["method_time"] for r in rs]) * 1e3
             tn = np.median([r.get("naive_time", np.nan) for r in rs]) * 1e3
             lines.append(
-                f"| {group} | {mask} | {len(rs)} | {np.median(t):.1f} | "
+                f"| {group} | {mask} | {len(rs_all)} | {np.median(t):.1f} | "
                 f"{np.percentile(t, 95):.1f} | "
                 f"{np.median(tc):.1f} / {np.percentile(tc, 95):.1f} | {sum(w)}/{len(w)} | "
                 f"{sum(wm)}/{len(wm)} | {tm:.1f} | {sum(wn)}/{len(wn)} | {ninf} | {tn:.1f} |"
             )
     gaps_m = [gap(r["method"], r["ref"]) for r in scored]
+    gaps_m = [g for g in gaps_m if np.isfinite(g)]
     gaps_n = [gap(r["naive"], r["ref"]) for r in scored if np.isfinite(r.get("naive", np.nan))]
-    gaps_d = [gap(r["default"], r["ref"]) for r in scored]
+    gaps_d = [g for g in (gap(r["default"], r["ref"]) for r in scored) if np.isfinite(g)]
     lines.append("")
     lines.append(
         f"- cost gap to the reference, 100 (cost - ref) / |ref|, median / max: default "
@@ -302,17 +350,26 @@ def machine():
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="12 tasks only")
-    ap.add_argument("--out", default=os.path.join(os.path.dirname(__file__), "solver_bench.json"))
+    ap.add_argument(
+        "--no-collision",
+        action="store_true",
+        help="collision: false in every task (the suite's figures before issue 14)",
+    )
+    ap.add_argument("--out", default=None, help="JSON output (default: see the docstring)")
     args = ap.parse_args(argv)
+    here = os.path.dirname(__file__)
+    out = args.out or os.path.join(
+        here, "solver_bench.json" if args.no_collision else "solver_bench_collision.json"
+    )
     t = time.time()
     before = machine()
-    rows = run(args.quick)
+    rows = run(args.quick, collision=not args.no_collision)
     text = summary(rows)
     print()
     print(f"machine at the start: {before}")
     print(f"machine at the end: {machine()}; wall time {time.time() - t:.0f} s")
     print(text)
-    with open(args.out, "w") as f:
+    with open(out, "w") as f:
         json.dump(
             {"machine": before, "machine_end": machine(), "rows": rows, "summary": text},
             f,

@@ -18,9 +18,9 @@ import time
 import numpy as np
 import pinocchio as pin
 
+from bench import collision_bench
 from bench.collision_bench import check_distance
 from loadopt_ros import search
-from loadopt_ros.manifold import TaskManifold
 
 MARGIN = 0.0  # m: the collision-free answers of the pictures (d >= 0: no overlap)
 DEFAULT_MARGIN = 0.01  # m: LoadTask's default collision_margin, reported beside
@@ -49,16 +49,11 @@ def solve_cases(build_model, make_task, cases, q0, margin=MARGIN):
 
 def dense_clearance(model, task):
     """(number of IK solutions, the largest smallest-distance among them (m), its pair, the
-    fraction with d >= 0) over ``DENSE_SEEDS`` random seeds of the pose of ``task`` without
-    collision constraints, every distance by coal directly (``check_distance``): an independent
-    look at how much clearance the pose's self-motion offers at best."""
-    man = TaskManifold(model, dataclasses.replace(task, collision=False))
-    rng = np.random.default_rng(DENSE_SEED)
-    seeds = rng.uniform(man.seed_lo, man.seed_hi, size=(DENSE_SEEDS, model.nq))
-    sols = [p.q for p in man.project_many(seeds) if p.ok]
-    found = [check_distance(model, q) for q in sols]
-    best = max(found, key=lambda x: x[0])
-    return len(sols), float(best[0]), best[1], float(np.mean([d >= 0 for d, _ in found]))
+    fraction with d >= 0) of the pose of ``task``: ``bench.collision_bench.dense_clearance``
+    with ``DENSE_SEEDS`` seeds (coal directly on every pair): how much clearance the pose's
+    self-motion offers at best."""
+    r = collision_bench.dense_clearance(model, task, DENSE_SEEDS, DENSE_SEED)
+    return r["solutions"], r["best"], tuple(r["pair"]), r["free"]
 
 
 # ------------------------------------------------------------------ drawing
