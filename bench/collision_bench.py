@@ -272,6 +272,39 @@ def summary(rows):
     }
 
 
+ROBOT_LABELS = {"yumi_r": "yumi right", "yumi_l": "yumi left"}
+
+
+def table(rows) -> str:
+    """The per robot and mask table of docs/benchmarks.md (markdown), from the rows."""
+    out = [
+        "| robot | mask | tasks | collision-free (check) | within 0.5 % | smallest checked "
+        "distance (m) | median wall ms (off) | median CPU ms (off) | CPU ratio | answers off "
+        "that collide |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for robot in dict.fromkeys(r["robot"] for r in rows):
+        for mask in MASKS:
+            rs = [r for r in rows if r["robot"] == robot and r["mask"] == mask]
+            if not rs:
+                continue
+            ok = [r for r in rs if "check_distance" in r]
+            med = statistics.median
+            out.append(
+                f"| {ROBOT_LABELS.get(robot, robot)} | {mask} | {len(rs)} | "
+                f"{sum(r['check_distance'] >= MARGIN - CHECK_TOL for r in ok)} | "
+                f"{sum(r['gap_pct'] <= 0.5 for r in ok)} | "
+                f"{min(r['check_distance'] for r in ok):.4f} | "
+                f"{1000 * med(r['time'] for r in rs):.0f} "
+                f"({1000 * med(r['time_off'] for r in rs):.0f}) | "
+                f"{1000 * med(r['cpu'] for r in rs):.0f} "
+                f"({1000 * med(r['cpu_off'] for r in rs):.0f}) | "
+                f"{med(r['cpu'] / r['cpu_off'] for r in rs):.2f} | "
+                f"{sum(r.get('off_distance', 1) < 0 for r in rs)} |"
+            )
+    return "\n".join(out)
+
+
 def machine():
     model = ""
     try:
@@ -315,6 +348,7 @@ def main(argv=None):
         "rows": rows,
     }
     print(json.dumps(out["summary"], indent=1))
+    print(table(rows))
     print(json.dumps(out["machine"]), "load average at the start:", load0)
     if not args.quick:
         with open(OUT, "w") as f:

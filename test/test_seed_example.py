@@ -90,8 +90,40 @@ def test_markdown_and_pictures_written(example):
     assert "0.2926" in md and "64.1 %" in md
     r = _results(example, False)["fixed"]
     assert f"{r.cost:.4f}" in md and f"{r.initial_cost:.4f}" in md
-    assert len(out["images"]) == 5
+    assert len(out["images"]) == 6
     for img in out["images"]:
         assert img.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", img
         assert img.stat().st_size > 10_000, img
         assert img.relative_to(out["markdown"].parent).as_posix() in md
+
+
+def test_collision_free_answers_beside_the_colliding_one(example):
+    """Issue 14 point 6: the unconstrained best of Psi = I (gravity off) collides, the
+    collision-aware answer (margin 0) does not, by coal called directly, and costs more."""
+    from bench.collision_bench import check_distance
+
+    mod, out = example
+    model = out["model"]
+    r_off = _results(example, False)["fixed"]
+    d_off, pair_off = check_distance(model, r_off.q)
+    assert d_off < 0 and set(pair_off) == {"yumi_link_2_r", "yumi_link_4_r"}
+    assert out["off_check"]["fixed"][0] == pytest.approx(d_off)
+    for gravity in (False, True):
+        for key, *_ in mod.CASES:
+            res, _, (d, pair) = out["collision"][gravity][key]
+            assert res.success, (gravity, key, res.message)
+            model_g = mod.build_model(gravity)
+            assert check_distance(model_g, res.q)[0] == pytest.approx(d)
+            assert d >= mod.seed_collision.MARGIN - 1e-5, (gravity, key, pair, d)
+    free = out["collision"][False]["fixed"][0]
+    assert free.cost > r_off.cost
+    # the default margin (0.01 m): no configuration of this pose keeps it, and the dense check
+    # agrees (the largest clearance of its IK sample is below the margin)
+    assert out["collision_default"][False]["fixed"][0].status.name == (
+        "NO_ADMISSIBLE_CONFIGURATION"
+    )
+    n, best, _, free_frac = out["dense"]
+    assert n > 500 and 0 < best < mod.seed_collision.DEFAULT_MARGIN and 0 < free_frac < 1
+    md = out["markdown"].read_text()
+    assert "## With the collision constraints" in md and "6_collision.png" in md
+    assert f"{free.cost:.4f}" in md

@@ -20,14 +20,18 @@ Conventions (written once here; docs and the constraints refer to this docstring
   nearest ancestor link with geometry) and the pairs in collision in at least
   ``ALWAYS_FRACTION`` = 95 % of ``SAMPLES`` = 1000 configurations drawn uniformly within the
   joint limits of the full URDF (seed ``SAMPLE_SEED`` = 14), as MoveIt's setup assistant does.
-- Culling: in the refinement, a bounding-sphere lower bound per pair (vectorised) selects the
-  pairs within margin + ``CUTOFF`` (0.05 m); only those get the exact distance and a gradient
-  row, the others a constant value and a zero row. ``admissible`` runs coal's collision test
-  with the margin as security margin (one C++ call for every pair, stop at the first hit), not
-  the exact distance.
+- Culling: in the refinement, a bounding-sphere lower bound per pair (vectorised,
+  ``broadphase.SphereBounds``; for a half-space obstacle the signed distance of the other
+  geometry's sphere from the plane) selects the pairs within margin + ``CUTOFF`` (0.05 m); only
+  those get the exact distance and a gradient row, the others a constant value and a zero row.
+  ``admissible`` runs coal's collision test with the margin as security margin (one C++ call
+  for every pair, stop at the first hit), not the exact distance. The self pairs' GeometryModel
+  and broad-phase arrays are built once per collision model; each solve gets its own pinocchio
+  Data and GeometryData (``PairSet.sibling``).
 
 Modules: ``obstacles`` (Obstacle, obstacle_from_dict), ``geometry`` (meshes, SRDF, disabled pairs,
-CollisionModel), ``distances`` (PairSet, Clearance), ``hooks`` (what the search driver asks).
+CollisionModel), ``broadphase`` (SphereBounds), ``distances`` (PairSet, Clearance), ``hooks``
+(what the search driver asks).
 """
 
 from .distances import CUTOFF, GJK_TOLERANCE, SLACK, Clearance, PairSet

@@ -64,20 +64,26 @@ class PairSet:
         out._joint, out._support, out._I, out._J = self._joint, self._support, self._I, self._J
         out._S1, out._S2 = self._S1, self._S2
         out._bounds = self._bounds
-        out._setup(margin)
+        out._setup(margin, self)
         return out
 
-    def _setup(self, margin):
-        """Own pinocchio Data and GeometryData, coal's requests for ``margin`` (m)."""
+    def _setup(self, margin, template=None):
+        """Own pinocchio Data and GeometryData, coal's requests for ``margin`` (m); copied from
+        ``template`` (a PairSet of the same pairs and margin) when given: one C++ vector copy
+        instead of a Python loop over every pair."""
         self.margin = float(margin)
         model, geom = self.model, self.geom
         self.data = model.pin_model.createData()
         self.gdata = pin.GeometryData(geom)
-        for req in self.gdata.collisionRequests:
-            req.security_margin = self.margin - SLACK
-            req.enable_contact = False
-        for req in self.gdata.distanceRequests:
-            req.gjk_tolerance = GJK_TOLERANCE  # the default 1e-6 leaves gradients too noisy
+        if template is not None and template.margin == self.margin:
+            self.gdata.collisionRequests = template.gdata.collisionRequests
+            self.gdata.distanceRequests = template.gdata.distanceRequests
+        else:
+            for req in self.gdata.collisionRequests:
+                req.security_margin = self.margin - SLACK
+                req.enable_contact = False
+            for req in self.gdata.distanceRequests:
+                req.gjk_tolerance = GJK_TOLERANCE  # the default 1e-6 leaves gradients too noisy
         self._key = None
 
     def _spheres(self, geom):
@@ -170,15 +176,22 @@ class PairSet:
         return row2 - row1
 
     def closest(self, q) -> Optional[Clearance]:
-        """The pair with the smallest signed distance at q (None without pairs)."""
+        """The pair with the smallest signed distance at q (None without pairs): exact distances
+        in the order of the broad-phase bounds, until the next bound is not below the smallest
+        distance found (every pair left has a larger distance)."""
         if not self.pairs:
             return None
-        m = self.model
-        pin.computeDistances(m.pin_model, self.data, self.geom, self.gdata, m.to_pinocchio(q))
-        d = np.array([r.min_distance for r in self.gdata.distanceResults])
+        bound = self._lower_bounds(q)
+        geom, gdata = self.geom, self.gdata
+        best, best_k = np.inf, -1
+        for k in np.argsort(bound, kind="stable").tolist():
+            if bound[k] >= best:
+                break
+            d = pin.computeDistance(geom, gdata, k).min_distance
+            if d < best:
+                best, best_k = d, k
         self._key = None
-        k = int(np.argmin(d))
-        return Clearance(float(d[k]), *self.names[k])
+        return Clearance(float(best), *self.names[best_k])
 
 
 # ------------------------------------------------------------------ reports

@@ -1,0 +1,146 @@
+"""The distance constraints' broad phase (loadopt_ros/collision/broadphase.py) and the shared
+self-pair template (CollisionModel.self_pair_set): the culling never drops a pair that is within
+margin + CUTOFF, checked against coal called on every pair (all-pairs, independent of PairSet),
+on random configurations of every robot kind the benchmark uses (primitives, meshes' convex
+hulls, boxes, spheres, cylinders and half-space obstacles).
+"""
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import coal
+from loadopt_ros import collision
+from loadopt_ros.collision import Obstacle
+from solver_common import panda, panda_urdf, shipped
+
+OBSTACLES = (
+    Obstacle("table", "plane", (0, 0, 1, 0.05)),
+    Obstacle("tilted", "plane", (0.3, -0.2, 1.0, 0.1), position=(0.2, 0.0, 0.0)),
+    Obstacle("box", "box", (0.2, 0.3, 0.1), position=(0.4, -0.2, 0.25)),
+    Obstacle("ball", "sphere", (0.08,), position=(0.3, 0.1, 0.4)),
+    Obstacle("post", "cylinder", (0.04, 0.5), position=(0.25, -0.3, 0.25)),
+)
+
+
+def _all_pairs_coal(ps, model, q):
+    """Signed distance of every pair of ``ps`` by coal directly (geometry placed from a fresh
+    pinocchio forward kinematics), m."""
+    m = model.pin_model
+    d = m.createData()
+    pin.forwardKinematics(m, d, model.to_pinocchio(q))
+    objs = ps.geom.geometryObjects
+    out = np.empty(len(ps.pairs))
+    for k, (i, j) in enumerate(ps.pairs):
+        tf = []
+        for o in (objs[i], objs[j]):
+            M = d.oMi[o.parentJoint] * o.placement
+            tf.append(coal.Transform3s(M.rotation, M.translation))
+        req, res = coal.DistanceRequest(), coal.DistanceResult()
+        req.gjk_tolerance = collision.GJK_TOLERANCE
+        out[k] = coal.distance(objs[i].geometry, tf[0], objs[j].geometry, tf[1], req, res)
+    return out
+
+
+def _models():
+    srdf = panda_urdf().replace("urdf/panda.urdf", "srdf/panda.srdf")
+    return {
+        "yumi": shipped("yumi"),
+        "ur5e_track": shipped("ur5e_track"),
+        "panda": panda(srdf=srdf),
+    }
+
+
+@pytest.fixture(scope="module")
+def models():
+    return _models()
+
+
+@pytest.mark.parametrize("name", ["yumi", "ur5e_track", "panda"])
+@pytest.mark.parametrize("kind", ["self", "obstacles"])
+def test_culling_never_drops_a_pair_within_the_cutoff(models, name, kind):
+    model = models[name]
+    cm = model.collision_model()
+    margin = 0.01
+    ps = cm.self_pair_set(margin) if kind == "self" else cm.obstacle_pair_set(OBSTACLES, margin)
+    thr = margin + collision.CUTOFF
+    rng = np.random.default_rng(11)
+    n_near = n_culled = n_planes = 0
+    for q in rng.uniform(model.lower, model.upper, size=(40, model.nq)):
+        ref = _all_pairs_coal(ps, model, q)
+        bound = ps._lower_bounds(q)
+        # a lower bound of every separated pair's distance (GJK: exact to 1e-9 m); coal's
+        # penetration depth of some shape pairs (sphere in a cylinder) is not the smallest
+        # translation, so a penetrating pair may have coal's d below the bound: it is never
+        # culled either (its bound is below 0)
+        sep = ref >= 0
+        assert np.all(bound[sep] <= ref[sep] + 1e-9), np.array(ps.names)[sep][
+            bound[sep] > ref[sep] + 1e-9
+        ]
+        assert np.all(bound[~sep] < 0)
+        d = ps.distances(q)
+        near = ref < thr
+        # every pair within the cutoff has its exact distance ...
+        assert np.allclose(d[near], ref[near], atol=1e-6), np.array(ps.names)[near]
+        # ... the others a lower bound at or above the cutoff: value() is the constant CUTOFF
+        assert np.all(d[~near] <= ref[~near] + 1e-6)  # exact (GJK tolerance) or a bound
+        assert np.all(np.minimum(d, thr)[~near] == pytest.approx(thr))
+        n_near += int(near.sum())
+        n_culled += int((bound >= thr).sum())
+        n_planes += sum(1 for k in np.flatnonzero(bound >= thr) if ps.names[k][1] in ("table",))
+    assert n_near > 0 and n_culled > 0
+    if kind == "obstacles":
+        assert n_planes > 0  # the half-space bound culls links far above the table
+
+
+def test_half_space_bound_is_the_sphere_distance_from_the_plane(models):
+    model = models["ur5e_track"]
+    ps = model.collision_model().obstacle_pair_set(OBSTACLES[:1], 0.0)
+    b = ps._bounds
+    q = model.neutral()
+    bound = ps._lower_bounds(q)
+    m, d = model.pin_model, model.pin_model.createData()
+    pin.forwardKinematics(m, d, model.to_pinocchio(q))
+    objs = ps.geom.geometryObjects
+    for k, (i, j) in enumerate(ps.pairs):
+        o = objs[i]  # the robot geometry; j is the plane on the base
+        centre = (d.oMi[o.parentJoint] * o.placement).act(np.asarray(o.geometry.aabb_center))
+        plane_z = (d.oMi[objs[j].parentJoint] * objs[j].placement).translation[2] + 0.05
+        assert bound[k] == pytest.approx(centre[2] - plane_z - b.radii[i], abs=1e-12)
+
+
+def test_self_pair_set_siblings_share_geometry_but_not_state(models):
+    model = models["yumi"]
+    cm = model.collision_model()
+    a, b = cm.self_pair_set(0.01), cm.self_pair_set(0.02)
+    assert a is not b and a.geom is b.geom and a._bounds is b._bounds
+    assert a.data is not b.data and a.gdata is not b.gdata
+    names = [(cm.links[i], cm.links[j]) for i, j in cm.self_pairs]
+    fresh = collision.PairSet(model, cm.geom.copy(), cm.self_pairs, names, 0.02)
+    rng = np.random.default_rng(12)
+    q1, q2 = rng.uniform(model.lower, model.upper, size=(2, model.nq))
+    va = a.value(q1).copy()
+    vb = b.value(q2).copy()
+    assert np.array_equal(a.value(q1), va)  # b's call left a's cache alone
+    assert np.array_equal(vb, fresh.value(q2))
+    assert np.array_equal(b.jacobian(q2), fresh.jacobian(q2))
+    assert a.margin == 0.01 and b.margin == 0.02
+    assert a.gdata.collisionRequests[0].security_margin == pytest.approx(0.01 - collision.SLACK)
+    assert b.gdata.collisionRequests[0].security_margin == pytest.approx(0.02 - collision.SLACK)
+
+
+@pytest.mark.parametrize("name", ["yumi", "panda"])
+def test_closest_pair_is_the_all_pairs_minimum(models, name):
+    """``closest`` stops early on the broad-phase bounds; it must still find the minimum of
+    coal over every pair (with obstacles: a plane and a box)."""
+    model = models[name]
+    cm = model.collision_model()
+    rng = np.random.default_rng(13)
+    for ps in (cm.self_pair_set(0.01), cm.obstacle_pair_set(OBSTACLES[:3], 0.01)):
+        for q in rng.uniform(model.lower, model.upper, size=(15, model.nq)):
+            ref = _all_pairs_coal(ps, model, q)
+            cl = ps.closest(q)
+            assert cl.distance == pytest.approx(ref.min(), abs=1e-6)
+            assert (cl.name_a, cl.name_b) == ps.names[int(np.argmin(ref))] or abs(
+                ref[ps.names.index((cl.name_a, cl.name_b))] - ref.min()
+            ) <= 1e-6
