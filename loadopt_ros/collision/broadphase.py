@@ -6,10 +6,10 @@ frame) and radius r_g (coal's ``aabb_radius``, the radius of the sphere about th
 holds the local AABB). The bound of a pair (a, b) is |c_a - c_b| - r_a - r_b <= d (m). For a
 half-space {x : n . x <= h} (coal's ``Halfspace``, n unit, an obstacle plane) against a bounded
 geometry b it is n . c_b - h - r_b <= d, the signed distance of b's sphere from the plane
-(both in world axes). A pair of two half-spaces has the bound -inf (always computed exactly). ``PairSet`` computes the exact distance only for
-the pairs whose bound is below margin + CUTOFF; ``test/test_collision_broadphase.py`` checks on
-random configurations that no pair closer than that is left out (against coal called on every
-pair).
+(both in world axes). A pair of two half-spaces has the bound -inf (always computed exactly).
+``PairSet`` computes the exact distance only for the pairs whose bound is below margin + CUTOFF;
+``test/test_collision_broadphase.py`` checks on random configurations that no pair closer than
+that is left out (against coal called on every pair).
 """
 
 import numpy as np

@@ -56,16 +56,18 @@ def report(man, res, first) -> None:
         )
 
 
-TRACE_STEP = 0.25  # rad: the self-motion trace step with collision on (the default's is 0.5)
+TRACE_STEP = 0.25  # rad: the self-motion trace step after an inadmissible point, collision on
 
 
 def search_settings(cfg):
-    """The search settings with collision on: a trace step of at most TRACE_STEP, so that short
-    collision-free pieces of a self-motion are not stepped over (bench/collision_bench.py: at
-    0.5 rad one ur5e_track task's best piece was missed, 5.4 % worse)."""
+    """The search settings with collision on: after an inadmissible traced point the step is at
+    most TRACE_STEP until the next admissible one (``SearchSettings.colliding_step``), so that
+    short collision-free pieces inside colliding stretches are not stepped over
+    (bench/collision_bench.py: at 0.5 rad everywhere one ur5e_track task's best piece was
+    missed, 5.4 % worse); free stretches keep the default step, as with collision off."""
     from dataclasses import replace
 
-    return replace(cfg, trace_step=min(cfg.trace_step, TRACE_STEP))
+    return replace(cfg, colliding_step=min(cfg.trace_step, TRACE_STEP))
 
 
 def active(man) -> bool:

@@ -158,7 +158,9 @@ def _off_collision(sr, n_curves=4):
     (a colliding start and colliding seeds: the branches' collision-free pieces); [] if none."""
     out = []
     for q in collision.pose_solutions(sr.man, sr.seeds)[:n_curves]:
-        tr = trace_self_motion(sr.prob, q, sr.cfg.trace_step, sr.cfg.max_trace_steps)
+        tr = trace_self_motion(
+            sr.prob, q, sr.cfg.trace_step, sr.cfg.max_trace_steps, fine=sr.cfg.colliding_step
+        )
         out += [tr.Q[i] for i in np.flatnonzero(tr.OK)]
         if out:
             break
@@ -316,7 +318,13 @@ def _search(sr, q0, c0, sols):
     prob.cap_armed = True  # SearchSettings.max_evaluations counts from here
     try:
         # the self-motion through the start (for plots; for d = 1 also the start's branch)
-        tr = trace_self_motion(prob, q0, cfg.trace_step, cfg.max_trace_steps if d == 1 else 40)
+        tr = trace_self_motion(
+            prob,
+            q0,
+            cfg.trace_step,
+            cfg.max_trace_steps if d == 1 else 40,
+            fine=cfg.colliding_step,
+        )
         self_motion = self_motion_dict(tr.S, tr.Q, tr.C)
         for qq, cc, oo in zip(tr.Q, tr.C, tr.OK):
             sr.best.consider(qq, cc, oo)

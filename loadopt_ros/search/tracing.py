@@ -77,8 +77,12 @@ def tangent(Jf, t_prev, n):
     return t / nt
 
 
-def trace_self_motion(prob, q0, step, max_steps, direction=None):
+def trace_self_motion(prob, q0, step, max_steps, direction=None, fine=None):
     """Trace the self-motion through q0 in both directions.
+
+    ``fine`` (rad, optional): after an inadmissible point the step is at most ``fine`` until the
+    next admissible one (collision on: short admissible pieces inside colliding stretches are not
+    stepped over, while free stretches keep ``step``).
 
     Predictor: a step h along the unit null-space tangent (for d > 1 the projection of the previous
     tangent, i.e. a smoothly continued direction). Corrector: min-norm Newton onto the held rows.
@@ -122,7 +126,7 @@ def trace_self_motion(prob, q0, step, max_steps, direction=None):
             q, t = qn, tn
             c, ok = prob.cost_at(q, e, Jn)
             pts[sign].append((s, q.copy(), c, ok))
-            h = min(step, 1.5 * h)
+            h = min(step if ok or fine is None else min(step, fine), 1.5 * h)
             if abs(s) > 3 * step and norm(wrapped_diff(man, q, q0)) < 0.75 * step:
                 closed = True
                 break
@@ -165,6 +169,10 @@ def trace_branches(prob, curves, points, cfg, consider):
         prob.check_time()
         if on_curves(prob.man, x, [c.Q for c in curves], 1.5 * cfg.trace_step):
             continue
-        curves.append(trace_self_motion(prob, x, cfg.trace_step, cfg.max_trace_steps))
+        curves.append(
+            trace_self_motion(
+                prob, x, cfg.trace_step, cfg.max_trace_steps, fine=cfg.colliding_step
+            )
+        )
         for qq, cc, oo in zip(curves[-1].Q, curves[-1].C, curves[-1].OK):
             consider(qq, cc, oo)
