@@ -80,9 +80,10 @@ def tangent(Jf, t_prev, n):
 def trace_self_motion(prob, q0, step, max_steps, direction=None, fine=None):
     """Trace the self-motion through q0 in both directions.
 
-    ``fine`` (rad, optional): after an inadmissible point the step is at most ``fine`` until the
-    next admissible one (collision on: short admissible pieces inside colliding stretches are not
-    stepped over, while free stretches keep ``step``).
+    ``fine`` (rad, optional): a step from an admissible to an inadmissible point is redone at
+    ``fine``, and after an inadmissible point the step is at most ``fine`` until the next
+    admissible one (collision on: the transitions and the short admissible pieces inside
+    colliding stretches are sampled at ``fine``, free stretches at ``step``).
 
     Predictor: a step h along the unit null-space tangent (for d > 1 the projection of the previous
     tangent, i.e. a smoothly continued direction). Corrector: min-norm Newton onto the held rows.
@@ -107,6 +108,7 @@ def trace_self_motion(prob, q0, step, max_steps, direction=None, fine=None):
         q, t, s, Jf = q0.copy(), sign * t0, 0.0, Jf0
         kappa = None  # curvature estimate dt/ds: second-order predictor, fewer corrector steps
         h = step
+        ok_prev = ok0
         for _ in range(max_steps):
             prob.check_time()
             qp = q + h * t if kappa is None else q + h * t + (0.5 * h * h) * kappa
@@ -119,13 +121,17 @@ def trace_self_motion(prob, q0, step, max_steps, direction=None, fine=None):
                 break
             if not man.in_box(qn):
                 break
+            c, ok = prob.cost_at(qn, e, Jn)
+            if fine is not None and ok_prev and not ok and h > fine:
+                h = fine  # admissible -> inadmissible: cross again at the fine step
+                continue
             ds = norm(wrapped_diff(man, qn, q))
             s += sign * ds
             if ds > 1e-12:
                 kappa = (tn - t) / ds
             q, t = qn, tn
-            c, ok = prob.cost_at(q, e, Jn)
             pts[sign].append((s, q.copy(), c, ok))
+            ok_prev = ok
             h = min(step if ok or fine is None else min(step, fine), 1.5 * h)
             if abs(s) > 3 * step and norm(wrapped_diff(man, q, q0)) < 0.75 * step:
                 closed = True
