@@ -151,6 +151,10 @@ def naive_slsqp(model, task, q0):
 
 
 def within(cost, ref, init):
+    """Within 0.5 % of the reference (or 1e-6 of the initial cost); an admissible answer where
+    the reference found none is within (nothing better is known; ``summary`` lists it)."""
+    if not np.isfinite(ref):
+        return bool(np.isfinite(cost))
     return cost <= ref + 0.005 * abs(ref) or abs(cost - ref) <= 1e-6 * abs(init)
 
 
@@ -320,7 +324,12 @@ def summary(rows):
     for r in scored:
         for key in ("default", "method", "naive"):
             v = r.get(key, np.nan)
-            if np.isfinite(v) and v < r["ref"] - 1e-6 * max(abs(r["ref"]), 1e-12):
+            if np.isfinite(v) and not np.isfinite(r["ref"]):
+                beaten.append(
+                    f"{r['robot']} {r['mask']} {r['objective']} ({key} {v:.6g}: admissible, the "
+                    "reference found no admissible configuration)"
+                )
+            elif np.isfinite(v) and v < r["ref"] - 1e-6 * max(abs(r["ref"]), 1e-12):
                 beaten.append(
                     f"{r['robot']} {r['mask']} {r['objective']} ({key} {v:.6g} < ref "
                     f"{r['ref']:.6g})"
@@ -356,7 +365,16 @@ def main(argv=None):
         help="collision: false in every task (the suite's figures before issue 14)",
     )
     ap.add_argument("--out", default=None, help="JSON output (default: see the docstring)")
+    ap.add_argument(
+        "--summary-of",
+        metavar="JSON",
+        help="print the summary of the rows of an earlier run's JSON (no solving)",
+    )
     args = ap.parse_args(argv)
+    if args.summary_of:
+        with open(args.summary_of) as f:
+            print(summary(json.load(f)["rows"]))
+        return
     here = os.path.dirname(__file__)
     out = args.out or os.path.join(
         here, "solver_bench.json" if args.no_collision else "solver_bench_collision.json"
