@@ -29,8 +29,9 @@ DENSE_SEED = 7
 BODY = "yumi_body"
 
 
-def solve_cases(build_model, make_task, cases, q0, margin=MARGIN):
-    """{gravity: {case key: (SolveResult, s, checked (distance m, pair))}} with collision on."""
+def solve_cases(build_model, make_task, cases, q0, margin=MARGIN, reference=False):
+    """{gravity: {case key: (SolveResult, s, checked (distance m, pair)[, reference
+    SolveResult])}} with collision on; ``reference``: also ``solve(..., reference=True)``."""
     out = {}
     for gravity in (False, True):
         model = build_model(gravity)
@@ -44,6 +45,8 @@ def solve_cases(build_model, make_task, cases, q0, margin=MARGIN):
             dt = time.perf_counter() - t0
             checked = check_distance(model, res.q) if res.q is not None else (np.nan, None)
             out[gravity][key] = (res, dt, checked)
+            if reference:
+                out[gravity][key] += (search.solve(model, task, reference=True),)
     return out
 
 
@@ -193,17 +196,19 @@ def markdown(ctx, cases) -> list:
         f"`collision_margin: {MARGIN:g}` (no overlap)."
     )
     L.append("")
+    has_ref = len(next(iter(coll[False].values()))) > 3
     L.append(
         "| case | gravity | best without collision (N m) | its closest pair, mm | "
         "collision-free best (N m) | status | its closest pair, mm | cost increase | time (s) |"
+        + (" reference mode, collision on (N m) |" if has_ref else "")
     )
-    L.append("|---|---|---|---|---|---|---|---|---|")
+    L.append("|---|---|---|---|---|---|---|---|---|" + ("---|" if has_ref else ""))
     worst = np.inf
     for key, mask, label, *_ in cases:
         for gravity in (False, True):
             r0 = runs[gravity][key][0]
             d0 = check_distance_of(ctx, gravity, key)
-            r, dt, (d, pair) = coll[gravity][key]
+            r, dt, (d, pair), *rr = coll[gravity][key]
             worst = min(worst, d)
             inc = 100 * (r.cost - r0.cost) / abs(r0.cost) if abs(r0.cost) > 1e-9 else np.nan
             inc_txt = f"{inc:+.1f} %" if np.isfinite(inc) else f"{r.cost - r0.cost:+.1e} N m"
@@ -211,10 +216,16 @@ def markdown(ctx, cases) -> list:
                 f"| {label} | {'on' if gravity else 'off'} | {r0.cost:.4f} | "
                 f"{_pair(d0[1])}, {1000 * d0[0]:.1f} | {r.cost:.4f} | {r.status.name} | "
                 f"{_pair(pair)}, {1000 * d:.1f} | {inc_txt} | {dt:.2f} |"
+                + (f" {rr[0].cost:.4f} |" if rr else "")
             )
     L.append("")
+    if not has_ref:
+        L.append(
+            "The reference-mode check of these answers runs in the full mode (`make example`)."
+        )
+        L.append("")
     L.append(
-        f"Smallest distance of the collision-free answers by coal: {1000 * worst:.3f} mm (the "
+        f"Smallest distance of the collision-free answers by coal: {worst:.2e} m (the "
         "solver accepts d >= margin - 1e-5 m). The start collides, so each of these solves "
         "started from the nearest collision-free IK solution and its message says so "
         '("the start itself collides: ..."); "never worse than the start" refers to that '

@@ -683,7 +683,7 @@ def run(out_dir, quick: bool = False):
     )
     imgs.append((f"img/seed-example/{name}", "gravity on: the best configuration of each case"))
 
-    coll = seed_collision.solve_cases(build_model, make_task, CASES, q0)
+    coll = seed_collision.solve_cases(build_model, make_task, CASES, q0, reference=not quick)
     coll_default = seed_collision.solve_cases(
         build_model, make_task, CASES[:1], q0, seed_collision.DEFAULT_MARGIN
     )

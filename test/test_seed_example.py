@@ -110,7 +110,7 @@ def test_collision_free_answers_beside_the_colliding_one(example):
     assert out["off_check"]["fixed"][0] == pytest.approx(d_off)
     for gravity in (False, True):
         for key, *_ in mod.CASES:
-            res, _, (d, pair) = out["collision"][gravity][key]
+            res, _, (d, pair), *_ = out["collision"][gravity][key]
             assert res.success, (gravity, key, res.message)
             model_g = mod.build_model(gravity)
             assert check_distance(model_g, res.q)[0] == pytest.approx(d)
