@@ -59,6 +59,56 @@ def dense_clearance(model, task):
     return r["solutions"], r["best"], tuple(r["pair"]), r["free"]
 
 
+def run(model0, q0, runs, build_model, make_task, cases, img_dir, figure_case, quick):
+    """The collision part of scripts/seed_example.py's run: the solves, the checks and the
+    picture ``6_collision.png`` (``figure_case`` of the script). Returns the context keys of
+    ``markdown`` and "image" (its path relative to the document and caption)."""
+    rf = runs[False]
+    coll = solve_cases(build_model, make_task, cases, q0, reference=not quick)
+    coll_default = solve_cases(build_model, make_task, cases[:1], q0, DEFAULT_MARGIN)
+    dense = dense_clearance(model0, make_task(model0, q0, cases[0][1]))
+    off_check = {key: check_distance(model0, rf[key][0].q) for key, *_ in cases}
+    start = check_distance(model0, q0)
+    free, best_off = coll[False]["fixed"], rf["fixed"][0]
+    name = "6_collision.png"
+    figure_case(
+        img_dir / name,
+        model0,
+        [
+            (
+                q0,
+                f"start: {start[1][0][5:]} / {start[1][1][5:]} {1000 * start[0]:.1f} mm",
+                start[1],
+            ),
+            (
+                best_off.q,
+                f"best without collision: {best_off.cost:.4f} N m, "
+                f"{1000 * off_check['fixed'][0]:.1f} mm",
+                off_check["fixed"][1],
+            ),
+            (
+                free[0].q,
+                f"collision-free best: {free[0].cost:.4f} N m, {1000 * free[2][0]:.1f} mm",
+                free[2][1],
+            ),
+        ],
+        "Psi = I, gravity off, collision primitives drawn (red: the closest pair, distance "
+        "by coal)",
+    )
+    caption = (
+        "Psi = I, gravity off: the start, the best configuration without collision checking and "
+        "the collision-free best (margin 0), with the collision primitives (red: the closest pair)"
+    )
+    return {
+        "coll": coll,
+        "coll_default": coll_default,
+        "dense": dense,
+        "off_check": off_check,
+        "start_check": start,
+        "image": (f"img/seed-example/{name}", caption),
+    }
+
+
 # ------------------------------------------------------------------ drawing
 
 

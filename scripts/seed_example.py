@@ -34,7 +34,6 @@ REPO = Path(__file__).resolve().parent.parent
 if str(REPO) not in sys.path:
     sys.path.insert(0, str(REPO))
 
-from bench.collision_bench import check_distance  # noqa: E402
 from loadopt_ros import search  # noqa: E402
 from loadopt_ros.model import RobotModel  # noqa: E402
 from loadopt_ros.robots import model_info  # noqa: E402
@@ -683,55 +682,13 @@ def run(out_dir, quick: bool = False):
     )
     imgs.append((f"img/seed-example/{name}", "gravity on: the best configuration of each case"))
 
-    coll = seed_collision.solve_cases(build_model, make_task, CASES, q0, reference=not quick)
-    coll_default = seed_collision.solve_cases(
-        build_model, make_task, CASES[:1], q0, seed_collision.DEFAULT_MARGIN
+    collision = seed_collision.run(
+        model0, q0, runs, build_model, make_task, CASES, img_dir, figure_case, quick
     )
-    dense = seed_collision.dense_clearance(model0, make_task(model0, q0, CASES[0][1]))
-    off_check = {key: check_distance(model0, rf[key][0].q) for key, *_ in CASES}
-    start_check = check_distance(model0, q0)
-    free = coll[False]["fixed"]
-    name = "6_collision.png"
-    figure_case(
-        img_dir / name,
-        model0,
-        [
-            (
-                q0,
-                f"start: {start_check[1][0][5:]} / {start_check[1][1][5:]} "
-                f"{1000 * start_check[0]:.1f} mm",
-                start_check[1],
-            ),
-            (
-                rf["fixed"][0].q,
-                f"best without collision: {rf['fixed'][0].cost:.4f} N m, "
-                f"{1000 * off_check['fixed'][0]:.1f} mm",
-                off_check["fixed"][1],
-            ),
-            (
-                free[0].q,
-                f"collision-free best: {free[0].cost:.4f} N m, {1000 * free[2][0]:.1f} mm",
-                free[2][1],
-            ),
-        ],
-        "Psi = I, gravity off, collision primitives drawn (red: the closest pair, distance "
-        "by coal)",
-    )
-    imgs.append(
-        (
-            f"img/seed-example/{name}",
-            "Psi = I, gravity off: the start, the best configuration without collision checking "
-            "and the collision-free best (margin 0), with the collision primitives (red: the "
-            "closest pair)",
-        )
-    )
+    imgs.append(collision.pop("image"))
 
     ctx = {
-        "coll": coll,
-        "coll_default": coll_default,
-        "dense": dense,
-        "off_check": off_check,
-        "start_check": start_check,
+        **collision,
         "init": init,
         "runs": runs,
         "ref": ref,
@@ -750,10 +707,10 @@ def run(out_dir, quick: bool = False):
         "markdown": md,
         "images": [out_dir / rel for rel, _ in imgs],
         "model": model0,
-        "collision": coll,
-        "collision_default": coll_default,
-        "dense": dense,
-        "off_check": off_check,
+        "collision": collision["coll"],
+        "collision_default": collision["coll_default"],
+        "dense": collision["dense"],
+        "off_check": collision["off_check"],
     }
 
 
