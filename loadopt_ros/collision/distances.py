@@ -8,6 +8,8 @@ from typing import NamedTuple, Optional
 import numpy as np
 import pinocchio as pin
 
+from .broadphase import SphereBounds
+
 
 CUTOFF = 0.05  # m
 SLACK = 1e-5  # m: admissibility tolerance on d >= margin (the refinement's SLSQP accuracy)
@@ -46,38 +48,56 @@ class PairSet:
 
     def __init__(self, model, geom, pairs, names, margin):
         self.model, self.geom, self.names = model, geom, names
-        self.pairs, self.margin = list(pairs), float(margin)
+        self.pairs = list(pairs)
         geom.removeAllCollisionPairs()
         for i, j in self.pairs:
             geom.addCollisionPair(pin.CollisionPair(i, j))
+        self._spheres(geom)
+        self._setup(margin)
+
+    def sibling(self, margin) -> "PairSet":
+        """A PairSet of the same pairs with its own Data, GeometryData and caches (the
+        GeometryModel and the broad phase's arrays are shared, read-only): what
+        ``CollisionModel.self_pair_set`` hands out for each solve, without rebuilding them."""
+        out = PairSet.__new__(PairSet)
+        out.model, out.geom, out.names, out.pairs = self.model, self.geom, self.names, self.pairs
+        out._joint, out._support, out._I, out._J = self._joint, self._support, self._I, self._J
+        out._S1, out._S2 = self._S1, self._S2
+        out._bounds = self._bounds
+        out._setup(margin, self)
+        return out
+
+    def _setup(self, margin, template=None):
+        """Own pinocchio Data and GeometryData, coal's requests for ``margin`` (m); copied from
+        ``template`` (a PairSet of the same pairs and margin) when given: one C++ vector copy
+        instead of a Python loop over every pair."""
+        self.margin = float(margin)
+        model, geom = self.model, self.geom
         self.data = model.pin_model.createData()
         self.gdata = pin.GeometryData(geom)
-        for req in self.gdata.collisionRequests:
-            req.security_margin = self.margin - SLACK
-            req.enable_contact = False
-        for req in self.gdata.distanceRequests:
-            req.gjk_tolerance = GJK_TOLERANCE  # the default 1e-6 leaves gradients too noisy
-        self._spheres(geom)
+        if template is not None and template.margin == self.margin:
+            self.gdata.collisionRequests = template.gdata.collisionRequests
+            self.gdata.distanceRequests = template.gdata.distanceRequests
+        else:
+            for req in self.gdata.collisionRequests:
+                req.security_margin = self.margin - SLACK
+                req.enable_contact = False
+            for req in self.gdata.distanceRequests:
+                req.gjk_tolerance = GJK_TOLERANCE  # the default 1e-6 leaves gradients too noisy
         self._key = None
 
     def _spheres(self, geom):
-        """Bounding sphere of each geometry (centre in its joint's frame, radius; m) and the pair
-        index arrays: the broad phase of ``distances``."""
-        objs = geom.geometryObjects
-        c, r = np.zeros((len(objs), 3)), np.zeros(len(objs))
-        for g, o in enumerate(objs):
-            o.geometry.computeLocalAABB()
-            r[g] = o.geometry.aabb_radius
-            if np.isfinite(r[g]):  # a half-space is unbounded: always an exact distance
-                c[g] = o.placement.act(np.asarray(o.geometry.aabb_center))
-        self._c, self._r = c, r
-        self._joint = np.array([o.parentJoint for o in objs], dtype=int)
+        """The broad phase (``broadphase.SphereBounds``) and the pair index arrays."""
         m = self.model.pin_model
+        self._joint = np.array([o.parentJoint for o in geom.geometryObjects], dtype=int)
         self._support = np.zeros((m.njoints, m.nv))  # joint -> its supporting joints' columns
         for j in range(1, m.njoints):
             self._support[j, [k - 1 for k in m.supports[j] if k > 0]] = 1.0
         self._I = np.array([i for i, _ in self.pairs], dtype=int)
         self._J = np.array([j for _, j in self.pairs], dtype=int)
+        self._bounds = SphereBounds(geom, self._I, self._J)
+        support = self._support[self._joint]  # geometry -> its body's supporting joints' columns
+        self._S1, self._S2 = support[self._I], support[self._J]
 
     def __len__(self):
         return len(self.pairs)
@@ -99,21 +119,21 @@ class PairSet:
         m, d = self.model.pin_model, self.data
         pin.forwardKinematics(m, d, self.model.to_pinocchio(q))
         pin.updateGeometryPlacements(m, d, self.geom, self.gdata)
-        H = np.array([M.homogeneous for M in d.oMi])[self._joint]  # each geometry's joint
-        centres = np.einsum("gab,gb->ga", H[:, :3, :3], self._c) + H[:, :3, 3]
-        diff = centres[self._I] - centres[self._J]
-        gap = np.sqrt(np.einsum("ij,ij->i", diff, diff))
-        return gap - self._r[self._I] - self._r[self._J]  # -inf with a half-space
+        return self._bounds(d)
 
     def distances(self, q) -> np.ndarray:
-        """Signed distance of every pair within margin + CUTOFF of the sphere bound (m), and the
-        sphere lower bound (>= margin + CUTOFF) for the others; computed once per q."""
+        """Signed distance of every pair whose broad-phase bound is below margin + CUTOFF (m),
+        and that lower bound (>= margin + CUTOFF) for the others; computed once per q."""
         key = np.asarray(q, dtype=float).tobytes()
         if key != self._key:
-            d = self._lower_bounds(q)
-            self._near = np.flatnonzero(d < self.margin + CUTOFF).tolist()
+            m, data, thr = self.model.pin_model, self.data, self.margin + CUTOFF
+            pin.forwardKinematics(m, data, self.model.to_pinocchio(q))
+            pin.updateGeometryPlacements(m, data, self.geom, self.gdata)
+            d = self._bounds(data)
+            self._near = np.flatnonzero(d < thr).tolist()
+            geom, gdata = self.geom, self.gdata
             for k in self._near:
-                d[k] = pin.computeDistance(self.geom, self.gdata, k).min_distance
+                d[k] = pin.computeDistance(geom, gdata, k).min_distance
             self._d, self._jac, self._key = d, None, key
         return self._d
 
@@ -141,26 +161,37 @@ class PairSet:
         m = self.model
         pin.computeJointJacobians(m.pin_model, self.data, m.to_pinocchio(q))
         Jw = self.data.J
-        res = [self.gdata.distanceResults[k] for k in near]
-        N = np.array([r.normal for r in res])
-        P1 = np.array([r.getNearestPoint1() for r in res])
-        P2 = np.array([r.getNearestPoint2() for r in res])
-        g1, g2 = self._I[near], self._J[near]
+        results = self.gdata.distanceResults
+        W = np.array(
+            [
+                (r.normal, r.getNearestPoint1(), r.getNearestPoint2())
+                for r in (results[k] for k in near)
+            ]
+        )  # pairs x (n, p1, p2) x 3
+        N, P1, P2 = W[:, 0], W[:, 1], W[:, 2]
         nv = N.dot(Jw[:3])
-        row2 = (nv + _cross(P2, N).dot(Jw[3:])) * self._support[self._joint[g2]]
-        row1 = (nv + _cross(P1, N).dot(Jw[3:])) * self._support[self._joint[g1]]
+        Jw_ang = Jw[3:]
+        row2 = (nv + _cross(P2, N).dot(Jw_ang)) * self._S2[near]
+        row1 = (nv + _cross(P1, N).dot(Jw_ang)) * self._S1[near]
         return row2 - row1
 
     def closest(self, q) -> Optional[Clearance]:
-        """The pair with the smallest signed distance at q (None without pairs)."""
+        """The pair with the smallest signed distance at q (None without pairs): exact distances
+        in the order of the broad-phase bounds, until the next bound is not below the smallest
+        distance found (every pair left has a larger distance)."""
         if not self.pairs:
             return None
-        m = self.model
-        pin.computeDistances(m.pin_model, self.data, self.geom, self.gdata, m.to_pinocchio(q))
-        d = np.array([r.min_distance for r in self.gdata.distanceResults])
+        bound = self._lower_bounds(q)
+        geom, gdata = self.geom, self.gdata
+        best, best_k = np.inf, -1
+        for k in np.argsort(bound, kind="stable").tolist():
+            if bound[k] >= best:
+                break
+            d = pin.computeDistance(geom, gdata, k).min_distance
+            if d < best:
+                best, best_k = d, k
         self._key = None
-        k = int(np.argmin(d))
-        return Clearance(float(d[k]), *self.names[k])
+        return Clearance(float(best), *self.names[best_k])
 
 
 # ------------------------------------------------------------------ reports
