@@ -16,22 +16,19 @@ Interfaces (all names relative, so remappable with ``--ros-args -r``):
 
 Concurrency: every parameter change (and a robot_description message) builds one immutable
 ``ServingState`` (model and worker copies, log handle, solve parameter values, the cell's
-obstacles read from ``cell_obstacles_file``) and publishes it
+obstacles read from ``cell_obstacles_file``; built and checked in ``serving``) and publishes it
 with one assignment; a request takes the state at its start and uses nothing else. A replaced
-log is closed only when the last solve that took it has written its record (``LogHandle``).
+log is closed only when the last solve that took it has written its record (``LogHandle``,
+``node_log``). One request's solve is ``solving``; signals and shutdown are ``lifecycle``.
 """
 
-import os
-import queue
-import signal
 import sys
 import threading
 import time
 import traceback
-from dataclasses import dataclass, field, replace
-from typing import Dict, Optional
+from dataclasses import replace
+from typing import Optional
 
-import rclpy
 from rcl_interfaces.msg import (
     FloatingPointRange,
     IntegerRange,
@@ -39,7 +36,6 @@ from rcl_interfaces.msg import (
     SetParametersResult,
 )
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
-from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import (
     DurabilityPolicy,
@@ -48,7 +44,6 @@ from rclpy.qos import (
     ReliabilityPolicy,
     qos_profile_system_default,
 )
-from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
@@ -56,88 +51,26 @@ from loadopt_interfaces.srv import ComputeBestConfiguration
 
 from ..exceptions import LoadoptError
 from ..result import Status
-from . import conversions
-from .model_source import (
-    ServingModel,
-    build_serving_model,
-    check_arm_angle,
-    check_zeta1,
-    model_from_parameters,
-    read_cell,
-    with_cell,
-)
-from .params import (
-    LOG_PARAMETERS,
-    MODEL_PARAMETERS,
-    NODE_NAME,
-    PARAMETERS,
-    P,
-    check_values,
-    probe_log_dir,
-    raw_values,
-)
+from . import conversions, lifecycle, node_log
+from .lifecycle import StartupError
+from .model_source import build_serving_model, model_from_parameters, read_cell
+from .node_log import LogHandle
+from .params import NODE_NAME, PARAMETERS, P, check_values, raw_values
 from .path_action import PathAction
+from .serving import ServingState, checked, next_state, try_model, with_pool
 from .solving import RequestContext, solve_request
 
-__all__ = ["LoadoptNode", "main", "model_from_parameters", "build_serving_model", "PARAMETERS"]
+__all__ = [
+    "LoadoptNode",
+    "main",
+    "model_from_parameters",
+    "build_serving_model",
+    "PARAMETERS",
+    "ServingState",
+    "LogHandle",
+    "StartupError",
+]
 P_DOUBLE = (P.PARAMETER_DOUBLE, P.PARAMETER_DOUBLE_ARRAY)
-
-
-class StartupError(Exception):
-    """An invalid start-up parameter value: the node exits non-zero with this one line."""
-
-
-class LogHandle:
-    """A SolveLog shared by the solves that took it: ``retire`` closes it once no solve uses it."""
-
-    def __init__(self, log):
-        self.log = log
-        self._users = 0
-        self._retired = False
-        self._lock = threading.Lock()
-
-    def acquire(self) -> None:
-        with self._lock:
-            self._users += 1
-
-    def release(self) -> None:
-        with self._lock:
-            self._users -= 1
-            close = self._retired and self._users == 0
-        if close:
-            self._close()
-
-    def retire(self) -> None:
-        with self._lock:
-            self._retired = True
-            close = self._users == 0
-        if close:
-            self._close()
-
-    def close_now(self) -> None:
-        """Close even though a solve still holds it (shutdown after the grace period)."""
-        self._close()
-
-    def _close(self) -> None:
-        try:
-            self.log.close()
-        except Exception:  # noqa: BLE001 - closing never raises into the node
-            pass
-
-
-@dataclass(frozen=True)
-class ServingState:
-    """Everything a solve uses, swapped as a whole: the model (None: ``model_error`` says why),
-    one model per worker (``pool``), the log (None: ``log_error`` says why), the values and the
-    cell's obstacles (``cell``: of ``cell_obstacles_file``, checked against the model)."""
-
-    serving: Optional[ServingModel]
-    model_error: str
-    pool: Optional[queue.Queue]
-    log: Optional[LogHandle]
-    log_error: str
-    values: Dict[str, object] = field(default_factory=dict)
-    cell: tuple = ()
 
 
 def _descriptor(name: str) -> ParameterDescriptor:
@@ -206,46 +139,28 @@ class LoadoptNode(Node):
             )
         else:
             try:
-                check_zeta1(serving.model, float(values["zeta1"]))
-                check_arm_angle(serving.model, values["arm_angle_limits"])
-                serving = with_cell(serving, cell, values["cell_obstacles_file"])
+                serving = checked(serving, values, cell)
             except LoadoptError as exc:
                 raise StartupError(f"invalid parameter: {exc}") from None
         # an unusable log folder at start-up keeps the service up with logging off (the log
         # never stops the service; every response says why it was not logged); a change to one
         # at run time is refused
         log, log_error = self._open_log(values, serving)
-        self._state = ServingState(
-            serving, error if serving is None else "", None, log, log_error, values, cell
+        self._state = with_pool(
+            ServingState(
+                serving, error if serving is None else "", None, log, log_error, values, cell
+            )
         )
-        self._state = self._with_pool(self._state)
-
-    def _with_pool(self, state: ServingState) -> ServingState:
-        if state.serving is None:
-            return state
-        pool = queue.Queue()
-        for m in (state.serving.model,) + state.serving.copies:
-            pool.put(m)
-        return replace(state, model_error="", pool=pool)
 
     def _try_model(self, values):
-        """(ServingModel or None, error text); zeta1 is checked by the caller (a bad value, not a
-        bad model)."""
-        try:
-            serving = build_serving_model(
-                values,
-                self._topic_description,
-                self.workers - 1,
-                check_zeta=False,
-                cell=(),
-                path_copy=True,
-            )
-        except LoadoptError as exc:
-            text = str(exc)
-            return None, text
-        except Exception as exc:  # noqa: BLE001 - a model library failure must not kill the node
-            return None, f"model could not be built: {type(exc).__name__}: {exc}"
-        return serving, ""
+        """(ServingModel or None, error text) from the values and the last robot_description."""
+        return try_model(values, self._topic_description, self.workers - 1)
+
+    def _open_log(self, values, serving):
+        """(LogHandle or None, the reason there is none): ``node_log.open_log``."""
+        return node_log.open_log(
+            values, serving, self.get_fully_qualified_name(), self.get_logger()
+        )
 
     def _create_interfaces(self, values):
         js_group = MutuallyExclusiveCallbackGroup()
@@ -318,7 +233,7 @@ class LoadoptNode(Node):
             if problems:
                 return SetParametersResult(successful=False, reason="; ".join(problems))
             changed = {p.name for p in params}
-            new, reason = self._next_state(old, values, changed)
+            new, reason = next_state(old, values, changed, self._try_model, self._open_log)
             if new is None:
                 self.get_logger().warning(f"parameter change rejected, nothing changed: {reason}")
                 return SetParametersResult(successful=False, reason=reason)
@@ -326,45 +241,6 @@ class LoadoptNode(Node):
         if "service_introspection" in changed:
             self._configure_introspection(str(values["service_introspection"]))
         return SetParametersResult(successful=True)
-
-    def _next_state(self, old: ServingState, values, changed):
-        """(the state for ``values``, "") or (None, reason): every check before anything
-        changes."""
-        serving, pool, cell = old.serving, old.pool, old.cell
-        try:
-            if "cell_obstacles_file" in changed:
-                cell = read_cell(values)
-        except LoadoptError as exc:
-            return None, f"{exc}; the previous cell stays"
-        if changed & set(MODEL_PARAMETERS):
-            serving, error = self._try_model(values)
-            if serving is None:
-                return None, error
-            pool = None
-        if serving is not None and changed & {"zeta1", *MODEL_PARAMETERS}:
-            try:
-                check_zeta1(serving.model, float(values["zeta1"]))
-            except LoadoptError as exc:
-                return None, str(exc)
-        try:
-            if serving is not None and changed & {"arm_angle_limits", *MODEL_PARAMETERS}:
-                check_arm_angle(serving.model, values["arm_angle_limits"])
-            if serving is not None and changed & {"cell_obstacles_file", *MODEL_PARAMETERS}:
-                serving = with_cell(serving, cell, values["cell_obstacles_file"])
-        except LoadoptError as exc:
-            return None, str(exc)
-        log, log_error = old.log, old.log_error
-        if changed & set(LOG_PARAMETERS):
-            if values["log_enabled"] and values["log_dir"]:
-                problem = probe_log_dir(str(values["log_dir"]))
-                if problem:
-                    return None, problem
-            log, log_error = self._open_log(values, serving)
-            if values["log_enabled"] and log is None:
-                return None, f"{log_error}; the previous log stays open"
-        model_error = old.model_error if serving is None else ""
-        state = ServingState(serving, model_error, pool, log, log_error, values, cell)
-        return (state if pool is not None else self._with_pool(state)), ""
 
     def _publish(self, old: ServingState, new: ServingState) -> None:
         """Make ``new`` the serving state; retire the old log if it was replaced."""
@@ -378,7 +254,7 @@ class LoadoptNode(Node):
             else:
                 self.get_logger().info(f"model rebuilt: {new.serving.model!r}")
             if new.log is not None and new.log is old.log:
-                self._log_model(new.log, new.serving)
+                node_log.log_model(new.log, new.serving, self.get_logger())
         if old.log is not None and old.log is not new.log:
             old.log.retire()
 
@@ -409,9 +285,7 @@ class LoadoptNode(Node):
             serving, error = self._try_model(old.values)
             if serving is not None:
                 try:
-                    check_zeta1(serving.model, float(old.values["zeta1"]))
-                    check_arm_angle(serving.model, old.values["arm_angle_limits"])
-                    serving = with_cell(serving, old.cell, old.values["cell_obstacles_file"])
+                    serving = checked(serving, old.values, old.cell)
                 except LoadoptError as exc:
                     serving, error = None, str(exc)
             if serving is None:
@@ -420,43 +294,8 @@ class LoadoptNode(Node):
                     f"serving: {error}"
                 )
                 return
-            new = self._with_pool(replace(old, serving=serving, model_error="", pool=None))
+            new = with_pool(replace(old, serving=serving, model_error="", pool=None))
             self._publish(old, new)
-
-    # ------------------------------------------------------------------ log
-    def _open_log(self, values, serving: Optional[ServingModel]):
-        """(LogHandle or None, the reason there is none)."""
-        if not values["log_enabled"]:
-            return None, "logging disabled (log_enabled=false)"
-        try:
-            from ..solve_log import SolveLog, default_log_dir
-        except ImportError as exc:
-            return None, f"solve log unavailable: {exc}"
-        kwargs = dict(
-            max_file_bytes=int(float(values["log_max_file_mb"]) * 2**20),
-            node_name=self.get_fully_qualified_name(),
-            fsync=bool(values["log_fsync"]),
-        )
-        if "max_total_bytes" in SolveLog.__init__.__code__.co_varnames:
-            kwargs["max_total_bytes"] = int(float(values["log_max_total_mb"]) * 2**20)
-        try:
-            log = SolveLog(str(values["log_dir"]) or default_log_dir(), **kwargs)
-        except Exception as exc:  # noqa: BLE001 - the log never stops the service
-            return None, f"solve log off: {type(exc).__name__}: {exc}"
-        if not log.ok:
-            self.get_logger().error(log.message)
-            return None, log.message
-        self.get_logger().info(f"logging solves to {log.path}")
-        handle = LogHandle(log)
-        if serving is not None:
-            self._log_model(handle, serving)
-        return handle, ""
-
-    def _log_model(self, handle: LogHandle, serving: ServingModel):
-        try:
-            handle.log.log_model(serving.model_id, serving.model.urdf_xml, serving.parameters)
-        except Exception as exc:  # noqa: BLE001
-            self.get_logger().error(f"solve log: could not write the model record: {exc}")
 
     # ------------------------------------------------------------------ joint states
     def _on_joint_states(self, msg: JointState):
@@ -540,7 +379,8 @@ class LoadoptNode(Node):
         if response.status == Status.BUSY:  # not solved: answered at once, like a full queue
             response.logged, response.log_message = False, "not logged: refused before solving"
             return
-        self._write_log(request, response, ctx, state, time.monotonic() - arrival)
+        wall_s = time.monotonic() - arrival
+        node_log.write_log(request, response, ctx, state, wall_s, self.get_logger())
 
     def wait_for_solver(self, deadline: float) -> bool:
         """Take a solver slot before ``deadline`` (monotonic s); False if the budget ran out in
@@ -562,36 +402,6 @@ class LoadoptNode(Node):
 
     def publish_proposal(self, msg: JointState) -> None:
         self._pub.publish(msg)
-
-    def _write_log(self, request, response, ctx: RequestContext, state: ServingState, wall_s):
-        if state.log is None:
-            response.logged = False
-            response.log_message = state.log_error or "solve log not open"
-            return
-        log = state.log.log
-        stats = {
-            "wall_time_s": wall_s,
-            "solve_time_s": response.solve_time,
-            "status": int(response.status),
-            "evaluations": int(ctx.evaluations),
-            "time_budget": ctx.time_budget,
-            "queue_wait_s": ctx.queue_wait,
-        }
-        logged_request = request if ctx.logged_request is None else ctx.logged_request
-        model_id = state.serving.model_id if state.serving else ""
-        try:
-            ok = log.log_solve(
-                logged_request, response, ctx.start_msg, ctx.source, ctx.task_dict, stats, model_id
-            )
-        except Exception as exc:  # noqa: BLE001
-            ok = False
-            self.get_logger().error(f"solve log: {exc}")
-        response.logged = bool(ok)
-        response.log_message = "" if ok else (log.message or "not logged")
-        if ctx.log_note:
-            response.log_message = (response.log_message + "; " + ctx.log_note).lstrip("; ")
-        if not ok and not log.ok:
-            self.get_logger().error(log.message)
 
     # ------------------------------------------------------------------ shutdown
     def begin_shutdown(self, grace_s: float) -> int:
@@ -621,72 +431,10 @@ class LoadoptNode(Node):
                 state.log.close_now()
 
 
-def _spin(executor, done: threading.Event):
-    try:
-        executor.spin()
-    except Exception:  # noqa: BLE001 - ExternalShutdownException, ShutdownException at exit
-        traceback.print_exc(limit=3)
-    finally:
-        done.set()
-
-
-def _install_signal_handlers(stop: threading.Event):
-    def handler(signum, _frame):
-        stop.set()
-
-    signal.signal(signal.SIGINT, handler)
-    signal.signal(signal.SIGTERM, handler)
-
-
-def _shutdown(node: LoadoptNode, executor, spin_thread: threading.Thread):
-    """Bounded: solves get 2 s, the log is closed with its summary, the executor stops; if ROS
-    teardown still hangs after that, the process exits anyway (nothing is left to lose)."""
-    left = node.begin_shutdown(grace_s=2.0)
-    node.close_log()
-    if left:
-        node.get_logger().warning(f"{left} solves were still running at shutdown")
-    watchdog = threading.Timer(3.0, lambda: os._exit(0))
-    watchdog.daemon = True
-    watchdog.start()
-    try:
-        executor.shutdown(timeout_sec=2.0)
-        spin_thread.join(timeout=1.0)
-        node.destroy_node()
-    except Exception:  # noqa: BLE001 - teardown errors after the log is closed are not fatal
-        pass
-    rclpy.try_shutdown()
-
-
 def main(args=None):
-    """Run the node until SIGINT or SIGTERM; exit 0 then, 2 on an invalid start-up value."""
-    stop = threading.Event()
-    _install_signal_handlers(stop)
-    try:
-        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    except Exception as exc:  # noqa: BLE001 - e.g. an unreadable --params-file
-        print(f"loadopt_node: {type(exc).__name__}: {str(exc).splitlines()[0]}", file=sys.stderr)
-        return 2
-    try:
-        node = LoadoptNode()
-    except StartupError as exc:
-        print(f"loadopt_node: {exc}", file=sys.stderr)
-        rclpy.try_shutdown()
-        return 2
-    # waiting requests, BUSY answers and the executor get the GIL from a running (Python) solve
-    # every 1 ms instead of 5 ms: docs/reliability.md measures what this bounds
-    sys.setswitchinterval(0.001)
-    executor = MultiThreadedExecutor(num_threads=node.executor_threads)
-    executor.add_node(node)
-    done = threading.Event()
-    spin_thread = threading.Thread(target=_spin, args=(executor, done), daemon=True)
-    spin_thread.start()
-    while not stop.wait(0.2) and not done.is_set():
-        pass
-    crashed = done.is_set() and not stop.is_set()
-    if crashed:
-        node.get_logger().error("the executor stopped unexpectedly; shutting down")
-    _shutdown(node, executor, spin_thread)
-    return 1 if crashed else 0
+    """Run the node until SIGINT or SIGTERM; exit 0 then, 2 on an invalid start-up value
+    (``lifecycle.run``)."""
+    return lifecycle.run(LoadoptNode, args)
 
 
 if __name__ == "__main__":
