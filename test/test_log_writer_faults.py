@@ -93,7 +93,7 @@ def test_full_disk_leaves_a_file_every_reader_opens(monkeypatch):
     with small_disk() as folder:
         if folder is None:  # no mount here: the same fault, injected
             folder = Path(tempfile.mkdtemp(prefix="loadopt-full-sim-"))
-            monkeypatch.setattr(solve_log.writer, "_pwrite", half_then_full(30))
+            monkeypatch.setattr(solve_log.files, "_pwrite", half_then_full(30))
         log = SolveLog(folder, fsync=True)
         assert log.log_model("m0", "<robot/>", PARAMS), log.message
         logged = fill_until_it_fails(log)
@@ -110,7 +110,7 @@ def test_a_torn_write_is_cut_back_to_the_last_solve(tmp_path, monkeypatch):
     log.log_model("m0", "<robot/>", PARAMS)
     log_solves(log, 3)
     size = log.path.stat().st_size
-    monkeypatch.setattr(solve_log.writer, "_pwrite", half_then_full(0))
+    monkeypatch.setattr(solve_log.files, "_pwrite", half_then_full(0))
     assert fill_until_it_fails(log) == 0
     assert log.path.stat().st_size == size  # the half-written chunk is gone
     assert solves_by_every_reader(log.path)[:3] == (3, 3, 3)
@@ -120,7 +120,7 @@ def test_a_failed_summary_at_close_keeps_the_file_readable(tmp_path, monkeypatch
     log = SolveLog(tmp_path)
     log.log_model("m0", "<robot/>", PARAMS)
     log_solves(log, 4)
-    monkeypatch.setattr(solve_log.writer, "_pwrite", half_then_full(0))
+    monkeypatch.setattr(solve_log.files, "_pwrite", half_then_full(0))
     log.close()
     assert log.status == "failed" and "No space left" in log.message
     assert solves_by_every_reader(log.path)[:3] == (4, 4, 4)
@@ -203,7 +203,7 @@ def test_a_huge_request_is_logged_summarised(tmp_path):
 
 @pytest.mark.parametrize("bad", [0, 1])
 def test_a_full_disk_at_the_first_write_switches_logging_off(tmp_path, monkeypatch, bad):
-    monkeypatch.setattr(solve_log.writer, "_pwrite", half_then_full(bad))
+    monkeypatch.setattr(solve_log.files, "_pwrite", half_then_full(bad))
     log = SolveLog(tmp_path)
     if bad:
         assert log.ok

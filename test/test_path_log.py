@@ -277,7 +277,7 @@ def test_a_torn_path_write_is_cut_back_and_the_goal_goes_on(tmp_path, yumi, monk
     record = path_record(1, [0] * 16, "m1", None, "none", None, result, {"n_waypoints": 3})
     assert log_path(log, goal, result, record)
     size = log.path.stat().st_size
-    monkeypatch.setattr(solve_log.writer, "_pwrite", half_then_full(0))
+    monkeypatch.setattr(solve_log.files, "_pwrite", half_then_full(0))
     assert not log_path(log, goal, result, record)
     assert not log.ok and "No space left on device" in log.message
     assert log.path.stat().st_size == size  # the half-written chunk is gone

@@ -369,7 +369,7 @@ def test_disk_full_switches_logging_off_and_keeps_the_file(tmp_path, monkeypatch
     def full(fd, data, offset):
         raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
 
-    monkeypatch.setattr(solve_log.writer, "_pwrite", full)
+    monkeypatch.setattr(solve_log.files, "_pwrite", full)
     assert (
         log.log_solve(make_request(), make_response(), None, "ik seeds", TASK, {}, "m0") is False
     )

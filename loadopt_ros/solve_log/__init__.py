@@ -40,7 +40,9 @@ message objects or dicts), the reader (``read_solve_log``) decodes with the sche
 file. docs/logging.md has the details.
 
 Modules: ``definitions`` (type names, complete definitions), ``encoding`` (plain values, text
-fields, CDR encoders and decoders), ``writer`` (``SolveLog``), ``reader`` (``read_solve_log``),
+fields, CDR encoders and decoders), ``writer`` (``SolveLog``), ``files`` (the committing stream,
+file names, the folder's size cap), ``solve_record`` (one solve's records, encoded and bounded),
+``reader`` (``read_solve_log``),
 ``replay`` (``loadopt replay`` / ``loadopt export``), ``path_log`` (the path action's records),
 ``path_replay`` (logged paths re-solved and exported).
 """

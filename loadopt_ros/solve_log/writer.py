@@ -1,10 +1,12 @@
 """The solve log writer: one MCAP file per node run, each solve committed durably.
 
 See the package docstring (``loadopt_ros.solve_log``) for the layout and the durability rule.
+``SolveLog`` holds the run's state (files, channels, the models, the sequence counter) and its
+API; the committing stream, file names and the folder's size cap are ``files``, the encoding of
+one solve's records ``solve_record``.
 """
 
 import datetime
-import math
 import os
 import threading
 import time
@@ -17,23 +19,11 @@ from .definitions import (
     DEFAULT_NODE_NAME,
     DEFAULT_SERVICE,
     MODEL_RECORD_TYPE,
-    REQUEST_RECEIVED,
-    RESPONSE_SENT,
-    SERVICE_EVENT_TYPE,
-    SOLVE_RECORD_TYPE,
     complete_definition,
 )
-from .encoding import (
-    Encoders,
-    bounded,
-    dump_json,
-    dump_yaml,
-    field_of,
-    joint_state_dict,
-    load_text,
-    message_to_dict,
-    ros_time,
-)
+from .encoding import Encoders, dump_yaml, ros_time
+from .files import CommitFile, create_file, provisional_end, trim_folder
+from .solve_record import solve_payloads
 
 
 def default_log_dir() -> Path:
@@ -48,9 +38,6 @@ def default_log_dir() -> Path:
     return base.expanduser() / "loadopt"
 
 
-# ---------------------------------------------------------------------------------------------
-# The file: MCAP written through a buffer, committed with one pwrite plus a provisional end
-
 _QOS_TEMPLATE = (
     "- history: keep_last\n  depth: {depth}\n  reliability: reliable\n  durability: {durability}\n"
     "  deadline:\n    sec: 9223372036\n    nsec: 854775807\n"
@@ -59,108 +46,6 @@ _QOS_TEMPLATE = (
     "  liveliness_lease_duration:\n    sec: 9223372036\n    nsec: 854775807\n"
     "  avoid_ros_namespace_conventions: false\n"
 )
-
-
-def _provisional_end() -> bytes:
-    from mcap.data_stream import RecordBuilder
-    from mcap.records import DataEnd, Footer
-
-    builder = RecordBuilder()
-    DataEnd(data_section_crc=0).write(builder)
-    Footer(summary_start=0, summary_offset_start=0, summary_crc=0).write(builder)
-    return builder.end() + b"\x89MCAP0\r\n"
-
-
-class _CommitFile:
-    """The stream ``mcap.writer.Writer`` writes into: bytes collect in memory; ``commit(end)``
-    writes them, plus ``end`` (not counted as written), with one ``os.pwrite`` at the committed
-    position, then fsyncs. The next commit starts where ``end`` started, overwriting it."""
-
-    def __init__(self, fd: int, path: Path, fsync: bool):
-        self.path = path
-        self.fd = fd
-        self.position = 0
-        self.pending = bytearray()
-        self.fsync = fsync
-        self.end = b""  # the end written by the last commit (at ``position``)
-
-    def write(self, data) -> int:
-        self.pending += data
-        return len(data)
-
-    def tell(self) -> int:
-        return self.position + len(self.pending)
-
-    def flush(self) -> None:  # mcap's Writer.flush() calls it; commit() does the real work
-        pass
-
-    def commit(self, end: bytes = b"") -> None:
-        """Write the pending bytes and ``end`` at the committed position. On an OS error (disk
-        full, I/O error) the file is cut back to the last commit and that commit's end is
-        written again (``restore``), then the error is raised: the file stays a valid MCAP."""
-        data = bytes(self.pending) + end
-        offset = 0
-        try:
-            while offset < len(data):
-                offset += _pwrite(self.fd, data[offset:], self.position + offset)
-            if not end:
-                os.ftruncate(self.fd, self.position + len(self.pending))
-            if self.fsync:
-                os.fsync(self.fd)
-        except OSError:
-            self.restore()
-            raise
-        self.position += len(self.pending)
-        self.pending.clear()
-        self.end = end
-
-    def restore(self) -> None:
-        """Cut the file back to the last commit and rewrite that commit's end in place. The end's
-        bytes were on disk there already, so this needs no new space. Best effort."""
-        self.pending.clear()
-        try:
-            os.ftruncate(self.fd, self.position + len(self.end))
-            written = 0
-            while written < len(self.end):
-                written += os.pwrite(self.fd, self.end[written:], self.position + written)
-            os.fsync(self.fd)
-        except OSError:
-            pass
-
-    def close(self) -> None:
-        os.close(self.fd)
-
-
-_pwrite = os.pwrite  # tests replace it to simulate a full disk
-
-
-def _stat(stats: dict, default, *names):
-    for key in names:
-        if key in stats and stats[key] is not None:
-            return stats[key]
-    return default
-
-
-def _solve_record(request, response, start, start_source, task_dict, stats, model_id, stamp_ns):
-    """The SolveRecord of one solve as a dict (``sequence_number`` is set by the caller)."""
-    status = _stat(stats, field_of(response, "status", 0), "status")
-    budget = _stat(stats, field_of(request, "time_budget", 0.0), "time_budget")
-    solve_time = _stat(stats, field_of(response, "solve_time", 0.0), "solve_time", "solve_time_s")
-    return {
-        "stamp": ros_time(stamp_ns),
-        "sequence_number": 0,
-        "model_id": model_id,
-        "start": joint_state_dict(start),
-        "start_source": str(start_source or ""),
-        "task": "" if task_dict is None else dump_json(task_dict),
-        "status": int(status),
-        "success": bool(_stat(stats, field_of(response, "success", False), "success")),
-        "cost": float(_stat(stats, field_of(response, "cost", math.nan), "cost")),
-        "evaluations": int(_stat(stats, 0, "evaluations")),
-        "solve_time": float(solve_time),
-        "time_budget": float(budget),
-        "stats": dump_json(stats),
-    }
 
 
 class SolveLog:
@@ -207,7 +92,7 @@ class SolveLog:
         self.paths: List[Path] = []
         self.status = "disabled"
         self.message = "solve log disabled (log_enabled is false)"
-        self._file: Optional[_CommitFile] = None
+        self._file: Optional[CommitFile] = None
         self._writer = None
         self._schemas: Dict[str, int] = {}
         self._channels: Dict[str, int] = {}
@@ -227,7 +112,7 @@ class SolveLog:
         if not enabled:
             return
         try:
-            self._end = _provisional_end()
+            self._end = provisional_end()
             self._open_file()
         except Exception as exc:  # noqa: BLE001 - a log failure must not stop the node
             self._fail(f"cannot open the solve log in {self.log_dir}", exc)
@@ -250,32 +135,12 @@ class SolveLog:
         self._writer = None
 
     # -- file ---------------------------------------------------------------------------------
-    def _create(self):
-        """(fd, path) of a new file, created with O_EXCL so that no two writers share one.
-
-        The first file of a run is ``loadopt_<start time>_0.mcap``; when that name is taken
-        (another run, or another writer of this process, started in the same second) the stem
-        gets ``-<pid>``, then ``-<pid>-<k>`` (k = 2, 3, ...). Rotations keep the stem."""
-        flags = os.O_WRONLY | os.O_CREAT | os.O_EXCL
-        base = "loadopt_" + self._started.strftime("%Y_%m_%d-%H_%M_%S")
-        stems = [self._stem] if self._stem else [base, f"{base}-{os.getpid()}"]
-        stems += [f"{base}-{os.getpid()}-{k}" for k in range(2, 1000)]
-        for stem in stems:
-            path = self.log_dir / f"{stem}_{self._index}.mcap"
-            try:
-                fd = os.open(path, flags, 0o644)
-            except FileExistsError:
-                continue
-            self._stem = stem
-            return fd, path
-        raise FileExistsError(f"no free file name for {base} in {self.log_dir}")
-
     def _open_file(self) -> None:
         from mcap.writer import CompressionType, Writer
 
         self.log_dir.mkdir(parents=True, exist_ok=True)
-        fd, path = self._create()
-        self._file = _CommitFile(fd, path, self.fsync)
+        fd, path, self._stem = create_file(self.log_dir, self._started, self._stem, self._index)
+        self._file = CommitFile(fd, path, self.fsync)
         self._writer = Writer(
             self._file, chunk_size=1 << 30, compression=CompressionType.NONE, use_chunking=True
         )
@@ -322,26 +187,7 @@ class SolveLog:
             rescan = True
         if not rescan and self._others_bytes + current <= cap:
             return
-        others = []
-        for path in self.log_dir.glob("loadopt_*.mcap"):
-            try:
-                st = path.stat()
-            except OSError:
-                continue
-            if path != self.path and path.is_file():
-                others.append((st.st_mtime_ns, path.name, path, st.st_size))
-        others.sort()
-        total = current + sum(o[3] for o in others)
-        for _, _, path, size in others:
-            if total <= cap:
-                break
-            try:
-                path.unlink()
-            except FileNotFoundError:  # another writer removed it
-                pass
-            total -= size
-            self.removed.append(path)
-        self._others_bytes = total - current
+        self._others_bytes = trim_folder(self.log_dir, self.path, current, cap, self.removed)
 
     def _channel(
         self, topic: str, type_name: str, durability: str = "volatile", depth: int = 10
@@ -457,7 +303,9 @@ class SolveLog:
                     sequence_number = self._sequence
                 else:
                     self._sequence = max(self._sequence, int(sequence_number))
-                payloads = self._solve_payloads(
+                payloads = solve_payloads(
+                    self,
+                    self._encoders,
                     request,
                     response,
                     start_joint_state,
@@ -520,69 +368,6 @@ class SolveLog:
         except Exception as exc:  # noqa: BLE001 - this group is on disk; the next ones are not
             self._fail(f"rotating to a new file in {self.log_dir}", exc)
         return True
-
-    def _solve_payloads(
-        self,
-        request,
-        response,
-        start,
-        start_source,
-        task_dict,
-        stats,
-        model_id,
-        stamp_ns,
-        now,
-        sequence_number,
-        client_gid,
-    ):
-        """[(topic, type, CDR bytes, log time)] of one solve: its two service events and its
-        SolveRecord, bounded by ``max_record_bytes`` (``_bounded_payloads``)."""
-        gid = [int(b) for b in client_gid][:16]
-        gid += [0] * (16 - len(gid))
-        info = {"client_gid": gid, "sequence_number": sequence_number}
-        req, res = message_to_dict(request), message_to_dict(response)
-        record = _solve_record(
-            request, response, start, start_source, task_dict, stats, model_id, stamp_ns
-        )
-        record["sequence_number"] = sequence_number
-        parts = (
-            dict(info, event_type=REQUEST_RECEIVED, stamp=ros_time(stamp_ns)),
-            dict(info, event_type=RESPONSE_SENT, stamp=ros_time(now)),
-        )
-        payloads = self._encode_solve(parts, req, res, record, now, stamp_ns)
-        if sum(len(p[2]) for p in payloads) <= self.max_record_bytes:
-            return payloads
-        return self._bounded_payloads(parts, req, res, record, now, stamp_ns)
-
-    def _encode_solve(self, parts, req, res, record, now, stamp_ns):
-        enc = self._encoders.encode
-        topic = f"{self.service_name.rstrip('/')}/_service_event"
-        req_event = {"info": parts[0], "request": [req], "response": []}
-        res_event = {"info": parts[1], "request": [], "response": [res]}
-        return [
-            (topic, SERVICE_EVENT_TYPE, enc(SERVICE_EVENT_TYPE, req_event), stamp_ns),
-            (topic, SERVICE_EVENT_TYPE, enc(SERVICE_EVENT_TYPE, res_event), now),
-            (self._topic("solve"), SOLVE_RECORD_TYPE, enc(SOLVE_RECORD_TYPE, record), now),
-        ]
-
-    def _bounded_payloads(self, parts, req, res, record, now, stamp_ns):
-        """The solve summarised to fit ``max_record_bytes``: every array of the request, the
-        response and the start cut to its first ``RECORD_MAX_ITEMS`` values, every string to its
-        first ``RECORD_MAX_CHARS`` characters, the task dropped if it is over half the bound; the
-        stats say what was cut (``log_truncated``: field -> original length)."""
-        cut: Dict[str, int] = {}
-        req = bounded(req, "request", cut)
-        res = bounded(res, "response", cut)
-        record = dict(record, start=bounded(record["start"], "start", cut))
-        if len(record["task"]) > self.max_record_bytes // 2:
-            cut["task"] = len(record["task"])
-            record["task"] = ""
-        stats = load_text(record["stats"])
-        stats = bounded(stats, "stats", cut) if isinstance(stats, dict) else {}
-        stats["log_truncated"] = dict(cut)
-        stats["log_max_record_bytes"] = self.max_record_bytes
-        record["stats"] = dump_json(stats)
-        return self._encode_solve(parts, req, res, record, now, stamp_ns)
 
     def close(self) -> None:
         """Write the summary (index, statistics) and close the file. Idempotent."""
