@@ -195,6 +195,27 @@ def bounded(value, path: str, cut: Dict[str, int], items=RECORD_MAX_ITEMS, chars
     return value
 
 
+def summarised(messages, record: dict, text_field: str, max_record_bytes: int):
+    """One record group (a solve's or a path goal's) summarised to fit ``max_record_bytes``:
+    ``messages`` ``[(name, plain value)]`` (the request and response, or the goal and result)
+    ``bounded`` under their names, the record's ``start`` bounded, its ``text_field`` (the task or
+    path JSON) dropped if over half the bound, its ``stats`` bounded and told what was cut
+    (``log_truncated``: field -> original length; ``log_max_record_bytes``). Returns (the
+    bounded messages in order, the record)."""
+    cut: Dict[str, int] = {}
+    out = [bounded(value, name, cut) for name, value in messages]
+    record = dict(record, start=bounded(record["start"], "start", cut))
+    if len(record[text_field]) > max_record_bytes // 2:
+        cut[text_field] = len(record[text_field])
+        record[text_field] = ""
+    stats = load_text(record["stats"])
+    stats = bounded(stats, "stats", cut) if isinstance(stats, dict) else {}
+    stats["log_truncated"] = dict(cut)
+    stats["log_max_record_bytes"] = max_record_bytes
+    record["stats"] = dump_json(stats)
+    return out, record
+
+
 def ros_time(ns: int) -> dict:
     return {"sec": int(ns // 1_000_000_000), "nanosec": int(ns % 1_000_000_000)}
 

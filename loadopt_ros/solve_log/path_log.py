@@ -30,12 +30,11 @@ from typing import Optional, Sequence
 from .definitions import DEFAULT_ACTION, PATH_GOAL_TYPE, PATH_RECORD_TYPE, PATH_RESULT_TYPE
 from .encoding import (
     Encoders,
-    bounded,
     dump_json,
     joint_state_dict,
-    load_text,
     message_to_dict,
     ros_time,
+    summarised,
 )
 
 _ENCODERS = Encoders()  # the path records' CDR encoders (types registered on first use)
@@ -101,18 +100,9 @@ def _payloads(log, goal, result, record, stamp_ns, now):
 
 
 def _summarised(log, goal, result, record, stamp_ns, now):
-    cut = {}
-    goal = bounded(goal, "goal", cut)
-    result = bounded(result, "result", cut)
-    record = dict(record, start=bounded(record["start"], "start", cut))
-    if len(record["path"]) > log.max_record_bytes // 2:
-        cut["path"] = len(record["path"])
-        record["path"] = ""
-    stats = load_text(record["stats"])
-    stats = bounded(stats, "stats", cut) if isinstance(stats, dict) else {}
-    stats["log_truncated"] = dict(cut)
-    stats["log_max_record_bytes"] = log.max_record_bytes
-    record["stats"] = dump_json(stats)
+    (goal, result), record = summarised(
+        (("goal", goal), ("result", result)), record, "path", log.max_record_bytes
+    )
     return _payloads(log, goal, result, record, stamp_ns, now)
 
 

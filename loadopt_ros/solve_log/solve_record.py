@@ -9,18 +9,15 @@ cut, the task dropped when it is over half the bound, what was cut named in the 
 """
 
 import math
-from typing import Dict
-
 from .definitions import REQUEST_RECEIVED, RESPONSE_SENT, SERVICE_EVENT_TYPE, SOLVE_RECORD_TYPE
 from .encoding import (
     Encoders,
-    bounded,
     dump_json,
     field_of,
     joint_state_dict,
-    load_text,
     message_to_dict,
     ros_time,
+    summarised,
 )
 
 
@@ -116,16 +113,7 @@ def _bounded_payloads(log, encoders, parts, req, res, record, now, stamp_ns):
     response and the start cut to its first ``RECORD_MAX_ITEMS`` values, every string to its
     first ``RECORD_MAX_CHARS`` characters, the task dropped if it is over half the bound; the
     stats say what was cut (``log_truncated``: field -> original length)."""
-    cut: Dict[str, int] = {}
-    req = bounded(req, "request", cut)
-    res = bounded(res, "response", cut)
-    record = dict(record, start=bounded(record["start"], "start", cut))
-    if len(record["task"]) > log.max_record_bytes // 2:
-        cut["task"] = len(record["task"])
-        record["task"] = ""
-    stats = load_text(record["stats"])
-    stats = bounded(stats, "stats", cut) if isinstance(stats, dict) else {}
-    stats["log_truncated"] = dict(cut)
-    stats["log_max_record_bytes"] = log.max_record_bytes
-    record["stats"] = dump_json(stats)
+    (req, res), record = summarised(
+        (("request", req), ("response", res)), record, "task", log.max_record_bytes
+    )
     return _encode_solve(log, encoders, parts, req, res, record, now, stamp_ns)
