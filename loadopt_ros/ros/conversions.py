@@ -91,7 +91,8 @@ def model_frames(model: RobotModel) -> List[str]:
     return [f.name for f in model.pin_model.frames if f.type in kinds and f.name != "universe"]
 
 
-def _finite(name: str, values: Sequence[float]) -> np.ndarray:
+def finite(name: str, values: Sequence[float]) -> np.ndarray:
+    """``values`` as a float array; InvalidTask naming ``name[i]`` of the first non-finite one."""
     arr = np.asarray(list(values), dtype=float)
     for i, v in enumerate(arr):
         if not np.isfinite(v):
@@ -99,24 +100,25 @@ def _finite(name: str, values: Sequence[float]) -> np.ndarray:
     return arr
 
 
-def pose_to_arrays(pose) -> (np.ndarray, np.ndarray):
-    """geometry_msgs/Pose -> (position (3,), quaternion x y z w (4,)), checked finite."""
-    p = _finite("tcp_pose.pose.position", [pose.position.x, pose.position.y, pose.position.z])
+def pose_to_arrays(pose, where: str = "tcp_pose") -> (np.ndarray, np.ndarray):
+    """geometry_msgs/Pose -> (position (3,), quaternion x y z w (4,)), checked finite and unit
+    (within 1e-3, then normalised); errors name ``<where>.pose.position`` / ``.orientation``."""
+    p = finite(f"{where}.pose.position", [pose.position.x, pose.position.y, pose.position.z])
     o = pose.orientation
-    q = _finite("tcp_pose.pose.orientation", [o.x, o.y, o.z, o.w])
+    q = finite(f"{where}.pose.orientation", [o.x, o.y, o.z, o.w])
     n = float(np.linalg.norm(q))
     if n < 1e-9:
-        raise InvalidTask(f"tcp_pose.pose.orientation {shown(q.tolist())} is a zero quaternion")
+        raise InvalidTask(f"{where}.pose.orientation {shown(q.tolist())} is a zero quaternion")
     if abs(n - 1.0) > 1e-3:
         raise InvalidTask(
-            f"tcp_pose.pose.orientation {shown(q.tolist())} is not normalised (norm {n:.6g})"
+            f"{where}.pose.orientation {shown(q.tolist())} is not normalised (norm {n:.6g})"
         )
     return p, q / n
 
 
 def wrench_to_array(wrench) -> np.ndarray:
     f, t = wrench.force, wrench.torque
-    return _finite("wrench.wrench", [f.x, f.y, f.z, t.x, t.y, t.z])
+    return finite("wrench.wrench", [f.x, f.y, f.z, t.x, t.y, t.z])
 
 
 def joint_state_positions(msg, joint_names: Sequence[str], what: str) -> np.ndarray:
@@ -218,7 +220,7 @@ def request_to_task(
     names = list(model.joint_names)
     weights = None
     if len(req.joint_weights):
-        wv = _finite("joint_weights", req.joint_weights)
+        wv = finite("joint_weights", req.joint_weights)
         if len(req.joint_weight_names):
             if len(req.joint_weight_names) != len(wv):
                 raise InvalidTask(
@@ -261,7 +263,7 @@ def request_to_task(
                 f"axis_tolerance must be empty or have 6 values (x y z rx ry rz), "
                 f"got {len(req.axis_tolerance)}"
             )
-        tol = _finite("axis_tolerance", req.axis_tolerance)
+        tol = finite("axis_tolerance", req.axis_tolerance)
 
     objective = req.objective.strip() or default_objective
     if objective not in objectives.NAMES:
@@ -449,18 +451,10 @@ def request_from_task(task: LoadTask, joint_names: Sequence[str], geometry: bool
     """The request that asks the node for ``task`` (start ``task.q_init`` as ``initial``); with
     ``geometry`` also its collision switch, margin, obstacles and arm angle limits (with a node
     that has no cell obstacles; without, the node's collision parameters apply)."""
+    extra = {}
     if geometry:
         lim = task.arm_angle_limits
-        return request_message(
-            task.position,
-            task.orientation,
-            task.wrench,
-            task.fixed_axes,
-            task.objective,
-            None if task.q_init is None else (joint_names, task.q_init),
-            task.time_budget,
-            task.axis_tolerance if np.any(task.axis_tolerance) else (),
-            () if task.joint_weights is None else task.joint_weights,
+        extra = dict(
             collision=bool(task.collision),
             collision_margin=float(task.collision_margin),
             obstacles=task.obstacles,
@@ -476,4 +470,5 @@ def request_from_task(task: LoadTask, joint_names: Sequence[str], geometry: bool
         task.time_budget,
         task.axis_tolerance if np.any(task.axis_tolerance) else (),
         () if task.joint_weights is None else task.joint_weights,
+        **extra,
     )

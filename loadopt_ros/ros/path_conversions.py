@@ -37,6 +37,7 @@ from ..exceptions import InvalidTask
 from ..path import PathTask, Waypoint
 from ..path.spec import MAX_WAYPOINTS, PATH_OBJECTIVES
 from . import cell, conversions
+from .conversions import finite
 from .params import shown
 
 MAX_TIME_BUDGET = 3600.0  # s: a goal's time budget at most (the path_time_budget range too)
@@ -86,28 +87,6 @@ def check_goal_limits(goal) -> None:
         if len(text) > conversions.MAX_TEXT:
             raise InvalidTask(f"{name} has {len(text)} characters: at most {conversions.MAX_TEXT}")
     cell.check_obstacle_limits(goal.obstacles)
-
-
-def _finite(where: str, values) -> np.ndarray:
-    arr = np.asarray([float(v) for v in values], dtype=float)
-    for i, v in enumerate(arr):
-        if not math.isfinite(v):
-            raise InvalidTask(f"{where}[{i}] is {v}: every value must be finite")
-    return arr
-
-
-def _pose_arrays(pose, where: str) -> Tuple[np.ndarray, np.ndarray]:
-    p = _finite(f"{where}.pose.position", (pose.position.x, pose.position.y, pose.position.z))
-    o = pose.orientation
-    q = _finite(f"{where}.pose.orientation", (o.x, o.y, o.z, o.w))
-    n = float(np.linalg.norm(q))
-    if n < 1e-9:
-        raise InvalidTask(f"{where}.pose.orientation {shown(q.tolist())} is a zero quaternion")
-    if abs(n - 1.0) > 1e-3:
-        raise InvalidTask(
-            f"{where}.pose.orientation {shown(q.tolist())} is not normalised (norm {n:.6g})"
-        )
-    return p, q / n
 
 
 class _Frames:
@@ -162,13 +141,13 @@ def _per_waypoint(name: str, values, n: int, default, flags=False) -> List[np.nd
             f"{name} has {k} values: give none, 6 (x y z rx ry rz, every waypoint) or 6 per "
             f"waypoint ({6 * n} for {n} waypoints)"
         )
-    arr = (np.array([bool(v) for v in values]) if flags else _finite(name, values)).reshape(-1, 6)
+    arr = (np.array([bool(v) for v in values]) if flags else finite(name, values)).reshape(-1, 6)
     return [arr[0 if len(arr) == 1 else i].copy() for i in range(n)]
 
 
 def _wrench(msg, where: str, frames: _Frames, quat) -> np.ndarray:
     f, t = msg.wrench.force, msg.wrench.torque
-    w = _finite(f"{where}.wrench", (f.x, f.y, f.z, t.x, t.y, t.z))
+    w = finite(f"{where}.wrench", (f.x, f.y, f.z, t.x, t.y, t.z))
     frame = msg.header.frame_id.lstrip("/")
     if frame in ("", frames.base):
         return w
@@ -185,7 +164,7 @@ def _weights(goal, model, default_weights) -> Optional[np.ndarray]:
         if len(goal.joint_weight_names):
             raise InvalidTask("joint_weight_names given without joint_weights")
         return None if default_weights is None else np.asarray(default_weights, dtype=float)
-    wv = _finite("joint_weights", goal.joint_weights)
+    wv = finite("joint_weights", goal.joint_weights)
     if len(goal.joint_weight_names) == 0:
         if len(wv) != len(names):
             raise InvalidTask(
@@ -223,7 +202,7 @@ def _max_step(goal, model) -> Optional[np.ndarray]:
             f"max_joint_step has {k} values: give none (the default), 1 (every joint) or one per "
             f"free joint ({model.nq}: {shown(model.joint_names)}), rad | m"
         )
-    step = _finite("max_joint_step", goal.max_joint_step)
+    step = finite("max_joint_step", goal.max_joint_step)
     bad = [i for i, v in enumerate(step) if v <= 0]
     if bad:
         raise InvalidTask(f"max_joint_step[{bad[0]}] is {step[bad[0]]}: must be > 0 (rad | m)")
@@ -269,7 +248,7 @@ def goal_to_path_task(
     waypoints = []
     for i, ps in enumerate(poses):
         where = f"{field}[{i}]"
-        position, quat = _pose_arrays(ps.pose, where)
+        position, quat = conversions.pose_to_arrays(ps.pose, where)
         frame = ps.header.frame_id.lstrip("/") or default_frame
         tf = frames.transform(frame, f"{where}.header.frame_id")
         if tf is not None:
