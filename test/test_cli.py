@@ -196,3 +196,24 @@ def test_solver_and_logging_docs_stand_alone():
         text = open(os.path.join(ROOT, "docs", name), encoding="utf-8").read()
         assert not re.search(r"\bissue \d", text), name
         assert "../" not in text, name
+
+
+@pytest.mark.parametrize(
+    "verb, text, prefix",
+    [
+        ("solve", "robot: {model: nope}\n", "loadopt: model error in "),
+        ("solve", "robot: {model: yumi}\nbogus: 1\n", "loadopt: invalid task in "),
+        ("path", "robot: {model: nope}\n", "loadopt: model error "),
+        ("path", "robot: {model: yumi}\nbogus: 1\n", "loadopt: invalid path file "),
+    ],
+)
+def test_solving_verbs_name_bad_input_and_exit_2(tmp_path, capsys, verb, text, prefix):
+    """The one end of both solving verbs (cli.common.solve_and_print): the kind of bad input,
+    the file, the reason, exit 2, nothing on stdout."""
+    path = tmp_path / "bad.yaml"
+    path.write_text(text)
+    assert cli.main([verb, str(path)]) == 2
+    out = capsys.readouterr()
+    assert out.out == ""
+    assert out.err.startswith(prefix + str(path) + ": "), out.err
+    assert ("nope" in out.err) if "nope" in text else ("bogus" in out.err)

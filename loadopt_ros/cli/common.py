@@ -1,6 +1,10 @@
-"""What the CLI verbs share: exit codes, JSON cleaning, the result table."""
+"""What the CLI verbs share: exit codes, JSON cleaning, the result table, a solving run."""
 
+import json
 import math
+import sys
+
+from ..exceptions import InvalidTask, LoadoptError, ModelError
 
 EXIT_OK, EXIT_FAILED, EXIT_INPUT = 0, 1, 2
 
@@ -14,6 +18,24 @@ def _clean(v):
     if isinstance(v, dict):
         return {k: _clean(x) for k, x in v.items()}
     return v
+
+
+def solve_and_print(compute, table, as_json: bool, bad_input) -> int:
+    """The run of a solving verb (``solve``, ``path``): ``compute()`` returns the result (a
+    ``to_dict()`` and ``success``); a bad input it raises (InvalidTask, ModelError, LoadoptError)
+    prints ``loadopt: <bad_input(exc)>`` on stderr and returns EXIT_INPUT. Else the result is
+    printed as one JSON object (``as_json``; NaN/inf as null) or as ``table(result)``, and the exit
+    code is EXIT_OK on success, EXIT_FAILED otherwise."""
+    try:
+        res = compute()
+    except (InvalidTask, ModelError, LoadoptError) as exc:
+        print(f"loadopt: {bad_input(exc)}", file=sys.stderr)
+        return EXIT_INPUT
+    if as_json:
+        print(json.dumps(_clean(res.to_dict())))
+    else:
+        print(table(res))
+    return EXIT_OK if res.success else EXIT_FAILED
 
 
 def format_result(res) -> str:

@@ -4,14 +4,13 @@ is a terminal (not with ``--quiet``). Exit codes as ``loadopt solve``: 0 success
 TIME_BUDGET_REACHED), 1 ran without success (EFFORT_LIMIT_EXCEEDED, UNREACHABLE, NO_CONNECTION,
 CANCELLED), 2 bad input, 3 internal error."""
 
-import json
 import math
 import sys
 
 import numpy as np
 
-from ..exceptions import InvalidTask, LoadoptError, ModelError
-from .common import EXIT_FAILED, EXIT_INPUT, EXIT_OK, _clean
+from ..exceptions import InvalidTask
+from .common import solve_and_print
 
 BAR_WIDTH = 30
 
@@ -78,16 +77,13 @@ def run(args) -> int:
     from ..path import solve_path
     from ..path.pathfile import load_path_file
 
-    try:
+    def compute():
         model, pt = load_path_file(args.pathfile)
         bar = None if args.quiet or not sys.stderr.isatty() else ProgressBar(sys.stderr)
-        res = solve_path(model, pt, progress=bar)
-    except (InvalidTask, ModelError, LoadoptError) as exc:
+        return solve_path(model, pt, progress=bar)
+
+    def bad_input(exc):
         kind = "invalid path file" if isinstance(exc, InvalidTask) else "model error"
-        print(f"loadopt: {kind} {args.pathfile}: {exc}", file=sys.stderr)
-        return EXIT_INPUT
-    if args.json:
-        print(json.dumps(_clean(res.to_dict())))
-    else:
-        print(format_path(res))
-    return EXIT_OK if res.success else EXIT_FAILED
+        return f"{kind} {args.pathfile}: {exc}"
+
+    return solve_and_print(compute, format_path, args.json, bad_input)

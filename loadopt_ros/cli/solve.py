@@ -1,10 +1,7 @@
 """``loadopt solve TASK.yaml [--json] [--reference]``: solve one task file, print the result."""
 
-import json
-import sys
-
-from ..exceptions import InvalidTask, LoadoptError, ModelError
-from .common import EXIT_FAILED, EXIT_INPUT, EXIT_OK, _clean, format_result
+from ..exceptions import InvalidTask
+from .common import format_result, solve_and_print
 
 
 def add_parser(sub):
@@ -19,15 +16,12 @@ def run(args) -> int:
     from ..search import solve
     from ..taskfile import load_task_file
 
-    try:
+    def compute():
         model, task = load_task_file(args.task)
-        res = solve(model, task, reference=args.reference)
-    except (InvalidTask, ModelError, LoadoptError) as exc:
+        return solve(model, task, reference=args.reference)
+
+    def bad_input(exc):
         kind = "invalid task" if isinstance(exc, InvalidTask) else "model error"
-        print(f"loadopt: {kind} in {args.task}: {exc}", file=sys.stderr)
-        return EXIT_INPUT
-    if args.json:
-        print(json.dumps(_clean(res.to_dict())))
-    else:
-        print(format_result(res))
-    return EXIT_OK if res.success else EXIT_FAILED
+        return f"{kind} in {args.task}: {exc}"
+
+    return solve_and_print(compute, format_result, args.json, bad_input)
