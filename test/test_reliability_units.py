@@ -129,3 +129,31 @@ def test_zeta1_that_leaves_no_range_is_refused():
     half = float(np.min(model.upper - model.lower)) / 2
     with pytest.raises(Exception, match="leaves no position range"):
         P.check_zeta1(model, half)
+
+
+@pytest.mark.parametrize(
+    "weights, names, error",
+    [
+        ([1.0, 2.0], ["yumi_joint_1_r"], "joint_weight_names has 1 names but joint_weights has 2"),
+        ([1.0, 2.0], ["yumi_joint_1_r"] * 2, "joint_weight_names"),
+        ([1.0], ["nope"], "'nope' is not a free joint of the model"),
+        ([1.0, 2.0], [], "joint_weights has 2 values, the model has 7 free joints"),
+        ([1.0], ["yumi_joint_3_r"], None),
+    ],
+)
+def test_request_weights_by_name(weights, names, error):
+    """The service's joint_weights / joint_weight_names (conversions.weights_by_name, shared with
+    the path action): a named weight lands on its joint, every other joint gets 0."""
+    model = model_from_parameters(load_parameters("yumi_right"))
+    pos, quat = model.tcp_pose(model.neutral())
+    req = C.request_message(pos, quat, joint_weights=weights, joint_weight_names=names)
+    kw = dict(default_weights=None, default_objective="rms", zeta1=0.05, zeta2=0.0)
+    kw.update(default_time_budget=1.0, q_start=None)
+    if error is not None:
+        with pytest.raises(InvalidTask, match=error):
+            C.request_to_task(req, model, **kw)
+        return
+    task = C.request_to_task(req, model, **kw)[0]
+    expected = np.zeros(model.nq)
+    expected[list(model.joint_names).index("yumi_joint_3_r")] = 1.0
+    assert np.array_equal(task.joint_weights, expected)

@@ -100,6 +100,36 @@ def finite(name: str, values: Sequence[float]) -> np.ndarray:
     return arr
 
 
+def weights_by_name(values: np.ndarray, weight_names: Sequence[str], names: Sequence[str]):
+    """The weight of each of ``names`` (the model's free joints) from ``values`` (checked finite
+    by the caller), given for ``weight_names``: one each, no duplicates, every one a free joint
+    (a joint not named gets 0); with no ``weight_names``, one value per joint in model order.
+    InvalidTask naming the mismatch."""
+    names = list(names)
+    if len(weight_names) == 0:
+        if len(values) != len(names):
+            raise InvalidTask(
+                f"joint_weights has {len(values)} values, the model has {len(names)} free "
+                f"joints {shown(names)} (or name them in joint_weight_names)"
+            )
+        return values
+    if len(weight_names) != len(values):
+        raise InvalidTask(
+            f"joint_weight_names has {len(weight_names)} names but "
+            f"joint_weights has {len(values)} values"
+        )
+    _no_duplicates("joint_weight_names", weight_names)
+    weights = np.zeros(len(names))
+    for jn, v in zip(weight_names, values):
+        if jn not in names:
+            raise InvalidTask(
+                f"joint_weight_names: {shown([jn])[1:-1]} is not a free joint of the "
+                f"model {shown(names)}"
+            )
+        weights[names.index(jn)] = v
+    return weights
+
+
 def pose_to_arrays(pose, where: str = "tcp_pose") -> (np.ndarray, np.ndarray):
     """geometry_msgs/Pose -> (position (3,), quaternion x y z w (4,)), checked finite and unit
     (within 1e-3, then normalised); errors name ``<where>.pose.position`` / ``.orientation``."""
@@ -221,28 +251,7 @@ def request_to_task(
     weights = None
     if len(req.joint_weights):
         wv = finite("joint_weights", req.joint_weights)
-        if len(req.joint_weight_names):
-            if len(req.joint_weight_names) != len(wv):
-                raise InvalidTask(
-                    f"joint_weight_names has {len(req.joint_weight_names)} names but "
-                    f"joint_weights has {len(wv)} values"
-                )
-            _no_duplicates("joint_weight_names", req.joint_weight_names)
-            weights = np.zeros(len(names))
-            for jn, v in zip(req.joint_weight_names, wv):
-                if jn not in names:
-                    raise InvalidTask(
-                        f"joint_weight_names: {shown([jn])[1:-1]} is not a free joint of the "
-                        f"model {shown(names)}"
-                    )
-                weights[names.index(jn)] = v
-        else:
-            if len(wv) != len(names):
-                raise InvalidTask(
-                    f"joint_weights has {len(wv)} values, the model has {len(names)} free "
-                    f"joints {shown(names)} (or name them in joint_weight_names)"
-                )
-            weights = wv
+        weights = weights_by_name(wv, req.joint_weight_names, names)
     elif len(req.joint_weight_names):
         raise InvalidTask("joint_weight_names given without joint_weights")
     elif default_weights is not None and len(default_weights):

@@ -165,28 +165,7 @@ def _weights(goal, model, default_weights) -> Optional[np.ndarray]:
             raise InvalidTask("joint_weight_names given without joint_weights")
         return None if default_weights is None else np.asarray(default_weights, dtype=float)
     wv = finite("joint_weights", goal.joint_weights)
-    if len(goal.joint_weight_names) == 0:
-        if len(wv) != len(names):
-            raise InvalidTask(
-                f"joint_weights has {len(wv)} values, the model has {len(names)} free joints "
-                f"{shown(names)} (or name them in joint_weight_names)"
-            )
-        weights = wv
-    else:
-        if len(goal.joint_weight_names) != len(wv):
-            raise InvalidTask(
-                f"joint_weight_names has {len(goal.joint_weight_names)} names but "
-                f"joint_weights has {len(wv)} values"
-            )
-        conversions._no_duplicates("joint_weight_names", goal.joint_weight_names)
-        weights = np.zeros(len(names))
-        for jn, v in zip(goal.joint_weight_names, wv):
-            if jn not in names:
-                raise InvalidTask(
-                    f"joint_weight_names: {shown([jn])[1:-1]} is not a free joint of the model "
-                    f"{shown(names)}"
-                )
-            weights[names.index(jn)] = v
+    weights = conversions.weights_by_name(wv, goal.joint_weight_names, names)
     bad = [(names[i], float(v)) for i, v in enumerate(weights) if v < 0]
     if bad:
         raise InvalidTask(f"joint_weights: weight of {bad[0][0]!r} is {bad[0][1]}: must be >= 0")
