@@ -41,6 +41,9 @@ from loadopt_ros.statics import joint_loads  # noqa: E402
 from loadopt_ros.manifold import TaskManifold  # noqa: E402
 from loadopt_ros.task import LoadTask  # noqa: E402
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import seed_collision  # noqa: E402
+
 ROBOT = "yumi_right"
 WRENCH = np.array([1.0, 0.0, 0.0, 0.0, 0.0, 0.0])
 WEIGHTS = np.array([0.0, 0.0, 0.0, 1.0, 1.0, 0.0, 0.0])
@@ -76,8 +79,8 @@ TOOL_ROLLS_DEG = (
     315,
 )  # tool x axis turned about base x from "down"
 # The example as documented (docs/seed-example.md) is solved without collision checking, as
-# before issue 14: its best configuration (Psi = I, gravity off) puts yumi_link_2_r into
-# yumi_link_4_r. The collision-aware version beside it is point 6 of issue 14 (not done yet).
+# the method does: its best configuration (Psi = I, gravity off) puts yumi_link_2_r into
+# yumi_link_4_r. The collision-aware answers beside it: scripts/seed_collision.py.
 COLLISION = False
 SWIVEL_TARGET_DEG = -45.0  # elbow out (to -y) and down, halfway between "down" (0) and "out" (-90)
 MARGIN = 0.2  # rad, every joint at least this far from its limits
@@ -245,10 +248,14 @@ def fine_self_motion(model: RobotModel, q0):
 # ------------------------------------------------------------------------------ pictures
 
 
-def draw_arm(ax, model: RobotModel, q, title: str):
+def draw_arm(ax, model: RobotModel, q, title: str, geometry=None):
+    """Stick figure of the arm at q with the body column (its collision boxes); ``geometry``:
+    also every collision primitive, the links named in it red (``seed_collision``)."""
     P = chain_points(model, q)
-    ax.plot([P[0, 0], P[0, 0]], [P[0, 1], P[0, 1]], [P[0, 2], P[1, 2]], color="0.6", lw=6)  # torso
-    ax.plot([P[0, 0], P[1, 0]], [P[0, 1], P[1, 1]], [P[1, 2], P[1, 2]], color="0.6", lw=3)
+    if geometry is None:
+        seed_collision.draw_body(ax, model, q)
+    else:
+        seed_collision.draw_geometry(ax, model, q, highlight=geometry)
     ax.plot(P[1:, 0], P[1:, 1], P[1:, 2], "-o", color="tab:blue", lw=3, ms=4)
     ax.scatter(*P[4], color="tab:orange", s=40, depthshade=False, label="axis 3 (elbow)")
     ax.scatter(*P[-1], color="tab:red", s=50, marker="*", depthshade=False, label="TCP")
@@ -267,10 +274,11 @@ def draw_arm(ax, model: RobotModel, q, title: str):
 
 
 def figure_case(path, model, confs, suptitle):
+    """One 3-D panel per (q, title[, highlighted links]) of ``confs``."""
     fig = plt.figure(figsize=(12, 4.4))
-    for i, (q, title) in enumerate(confs):
+    for i, (q, title, *geometry) in enumerate(confs):
         ax = fig.add_subplot(1, len(confs), i + 1, projection="3d")
-        draw_arm(ax, model, q, title)
+        draw_arm(ax, model, q, title, geometry[0] if geometry else None)
         if i == 0:
             ax.legend(loc="upper left", fontsize=7)
     fig.suptitle(
@@ -537,13 +545,15 @@ def write_markdown(path, ctx):
                 f"worst [{fmt_deg(r.q_worst)}]"
             )
     a("")
+    L.extend(seed_collision.markdown(ctx, CASES))
+    a("")
     a("## Pictures")
     a("")
     a(
-        "Stick figures from pinocchio forward kinematics of the model (grey: body; blue: the arm, "
-        "a dot per joint origin; orange: axis 3; red star: TCP; red arrow: the 1 N force along "
-        "base x; "
-        "green: the tool z axis), gravity-off run."
+        "Stick figures from pinocchio forward kinematics of the model (grey boxes: the body "
+        "column, its collision boxes; blue: the arm, a dot per joint origin; orange: axis 3; red "
+        "star: TCP; red arrow: the 1 N force along base x; green: the tool z axis), gravity-off "
+        "run; the last picture draws every collision primitive (section above)."
     )
     a("")
     for rel, caption in imgs:
@@ -672,7 +682,13 @@ def run(out_dir, quick: bool = False):
     )
     imgs.append((f"img/seed-example/{name}", "gravity on: the best configuration of each case"))
 
+    collision = seed_collision.run(
+        model0, q0, runs, build_model, make_task, CASES, img_dir, figure_case, quick
+    )
+    imgs.append(collision.pop("image"))
+
     ctx = {
+        **collision,
         "init": init,
         "runs": runs,
         "ref": ref,
@@ -691,6 +707,10 @@ def run(out_dir, quick: bool = False):
         "markdown": md,
         "images": [out_dir / rel for rel, _ in imgs],
         "model": model0,
+        "collision": collision["coll"],
+        "collision_default": collision["coll_default"],
+        "dense": collision["dense"],
+        "off_check": collision["off_check"],
     }
 
 
