@@ -55,6 +55,7 @@ from .exceptions import InvalidTask, LoadoptError, ModelError
 from .model import RobotModel
 from .task import LoadTask
 
+GEOMETRY_KEYS = ("collision", "collision_margin", "obstacles", "arm_angle_limits")  # geometry_keys
 TOP_KEYS = (
     "robot",
     "pose",
@@ -67,10 +68,7 @@ TOP_KEYS = (
     "zeta1",
     "zeta2",
     "time_budget",
-    "collision",
-    "collision_margin",
-    "obstacles",
-    "arm_angle_limits",
+    *GEOMETRY_KEYS,
     "max_alternatives",
 )
 ROBOT_KEYS = (

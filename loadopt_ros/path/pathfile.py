@@ -35,6 +35,7 @@ import numpy as np
 from ..exceptions import InvalidTask
 from ..model import RobotModel
 from ..taskfile import (
+    GEOMETRY_KEYS,
     finite_number,
     geometry_keys,
     mapping,
@@ -62,10 +63,7 @@ TOP_KEYS = (
     "zeta1",
     "zeta2",
     "time_budget",
-    "collision",
-    "collision_margin",
-    "obstacles",
-    "arm_angle_limits",
+    *GEOMETRY_KEYS,
 )
 WAYPOINT_KEYS = ("position", "orientation", "fixed_axes", "axis_tolerance", "wrench")
 LINE_KEYS = ("from", "to", "count")
@@ -208,17 +206,15 @@ def path_to_dict(model: RobotModel, pt: PathTask) -> dict:
     """The path-file dict of (model, path task): the robot inline (``robot.urdf_xml``, as
     ``taskfile.task_to_dict``), every waypoint explicit; ``path_from_dict`` reads it back to the
     same task."""
-    d = {"robot": task_to_dict(model, pt.tasks[0])["robot"]}
+    first = task_to_dict(model, pt.tasks[0])
+    d = {"robot": first["robot"]}
     if pt.wrench is not None:
         d["wrench"] = _floats(pt.wrench)
     d["waypoints"] = [_waypoint_dict(w, t) for w, t in zip(pt.waypoints, pt.tasks)]
     d.update(objective=pt.objective, path_objective=pt.path_objective)
     d.update(connect_start=bool(pt.connect_start), zeta1=float(pt.zeta1), zeta2=float(pt.zeta2))
     d["time_budget"] = float(pt.time_budget)
-    geometry = task_to_dict(model, pt.tasks[0])
-    for key in ("collision", "collision_margin", "obstacles", "arm_angle_limits"):
-        if key in geometry:
-            d[key] = geometry[key]
+    d.update({key: first[key] for key in GEOMETRY_KEYS if key in first})
     if pt.joint_weights is not None:
         d["joint_weights"] = _floats(pt.joint_weights)
     if pt.q_start is not None:
