@@ -44,6 +44,7 @@ from .replay import (
     SKIPPED,
     VERDICTS,
     ReplayOutcome,
+    _close,
     _run_stem,
     with_urdf_file,
 )
@@ -58,12 +59,6 @@ def _status_name(code: int) -> str:
         return PathStatus(int(code)).name
     except ValueError:
         return "BUSY" if int(code) == 13 else f"status {code}"
-
-
-def _close(a: float, b: float, tol: float) -> bool:
-    if math.isnan(a) and math.isnan(b):
-        return True
-    return abs(a - b) <= tol * max(1.0, abs(b))
 
 
 def logged_joint_path(lp) -> np.ndarray:
