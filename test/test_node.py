@@ -308,7 +308,9 @@ def test_concurrent_requests_and_joint_states_during_a_long_solve(start_node, ro
     for _ in range(10):
         pub.publish(JointState(name=list(model.joint_names), position=[float(v) for v in q_b]))
         time.sleep(0.02)
-    f_short = node.client.call_async(make_request(model, q_b))
+    # one solver worker: the short request waits for the long one (3 s budget, which a loaded
+    # machine overruns), so its own budget, counted from arrival, must outlast that wait
+    f_short = node.client.call_async(make_request(model, q_b, time_budget=10.0))
     node.spin_until(f_short, 30)
     node.spin_until(f_long, 30)
     pub_node.destroy_node()
