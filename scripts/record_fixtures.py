@@ -247,19 +247,7 @@ def record(robot, out_dir: Path, rclpy, domain_ns: str) -> Path:
     qa, qb, qc, qd = configurations(model)
     tmp = Path(tempfile.mkdtemp(prefix=f"loadopt-fixture-{robot}-"))
     ns = f"{domain_ns}_{robot}"
-    args = node_command() + [
-        "--ros-args",
-        "--params-file",
-        str(REPO / "config" / f"{robot}.yaml"),
-        "-p",
-        "log_enabled:=true",
-        "-p",
-        f"log_dir:={tmp / 'log'}",
-        "-r",
-        f"__ns:=/{ns}",
-    ]
-    with open(tmp / "node.out", "w") as out:
-        proc = subprocess.Popen(args, stdout=out, stderr=subprocess.STDOUT, cwd=str(REPO))
+    proc = start_node(robot, tmp, ns)
     node = rclpy.create_node(f"record_fixtures_{robot}")
     executor = SingleThreadedExecutor()
     executor.add_node(node)

@@ -63,17 +63,7 @@ class LoggedSolve:
 
         The node logs the task without its robot's URDF (the solve's ModelRecord holds it once);
         here it is put back as ``robot.urdf_xml``, so the mapping is a complete task file."""
-        if not self.task_text.strip():
-            return None
-        task = load_text(self.task_text)
-        robot = task.get("robot") if isinstance(task, dict) else None
-        if (
-            isinstance(robot, dict)
-            and not ({"urdf", "urdf_xml", "model"} & set(robot))
-            and self.model_urdf
-        ):
-            task["robot"] = {"urdf_xml": self.model_urdf, **robot}
-        return task
+        return _with_model_urdf(self.task_text, self.model_urdf)
 
 
 @dataclass
@@ -107,14 +97,19 @@ class LoggedPath:
         """The path-file mapping as the node resolved the goal (None when the goal was answered
         before a path task existed), with the robot's URDF put back as ``robot.urdf_xml`` from
         the goal's ModelRecord, so that it is a complete path file."""
-        if not self.record.path.strip():
-            return None
-        d = load_text(self.record.path)
-        robot = d.get("robot") if isinstance(d, dict) else None
-        if isinstance(robot, dict) and not ({"urdf", "urdf_xml", "model"} & set(robot)):
-            if self.model_urdf:
-                d["robot"] = {"urdf_xml": self.model_urdf, **robot}
-        return d
+        return _with_model_urdf(self.record.path, self.model_urdf)
+
+
+def _with_model_urdf(text: str, model_urdf: str) -> Optional[dict]:
+    """The logged task or path file mapping of ``text`` (None when empty), with the model
+    record's URDF put back as ``robot.urdf_xml`` when its robot names no model of its own."""
+    if not text.strip():
+        return None
+    d = load_text(text)
+    robot = d.get("robot") if isinstance(d, dict) else None
+    if isinstance(robot, dict) and not ({"urdf", "urdf_xml", "model"} & set(robot)) and model_urdf:
+        d["robot"] = {"urdf_xml": model_urdf, **robot}
+    return d
 
 
 @dataclass
