@@ -36,7 +36,7 @@ def run(quick=False, log=True, fsync=True):
 
     from loadopt_interfaces.srv import ComputeBestConfiguration as Srv
 
-    from loadopt_ros.ros.conversions import request_from_task
+    from loadopt_ros.ros.requests import request_from_task
 
     from .solver_bench import load_robot, suite
 

@@ -62,7 +62,7 @@ def demo(args, log_dir):
     import rclpy
 
     from loadopt_interfaces.srv import ComputeBestConfiguration
-    from loadopt_ros.ros.conversions import request_message
+    from loadopt_ros.ros.requests import request_message
     from loadopt_ros.ros.node import model_from_parameters
     from loadopt_ros.ros.params import parameters_from_yaml
 

@@ -69,7 +69,7 @@ def request(
     **geometry,
 ):
     import numpy as np
-    from loadopt_ros.ros.conversions import request_message
+    from loadopt_ros.ros.requests import request_message
 
     pos, quat = model.tcp_pose(np.asarray(q_pose, dtype=float))
     return request_message(

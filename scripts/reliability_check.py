@@ -106,7 +106,7 @@ class Caller:
 
 def requests(model, n: int, budget: float):
     """``n`` requests for poses of configurations spread over the joint ranges."""
-    from loadopt_ros.ros.conversions import request_message
+    from loadopt_ros.ros.requests import request_message
 
     out = []
     for i in range(n):

@@ -11,7 +11,7 @@ from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 
 from loadopt_interfaces.srv import ComputeBestConfiguration as Srv
-from loadopt_ros.ros.conversions import request_message
+from loadopt_ros.ros.requests import request_message
 from loadopt_ros.model import RobotModel
 from loadopt_ros.ros.node import model_from_parameters
 from loadopt_ros.robots import load_parameters, model_info, robots_dir

@@ -16,9 +16,9 @@ from conftest import node_command
 from loadopt_interfaces.srv import ComputeBestConfiguration as Srv
 from loadopt_ros.collision import Obstacle
 from loadopt_ros.robots import load_parameters
-from loadopt_ros.ros.conversions import request_message
+from loadopt_ros.ros.requests import request_message
 from loadopt_ros.ros.node import model_from_parameters
-from loadopt_ros.ros.params import read_cell
+from loadopt_ros.ros.model_source import read_cell
 
 REPO = Path(__file__).resolve().parent.parent
 CELL = REPO / "config" / "cells" / "ur5e_track_cell.yaml"

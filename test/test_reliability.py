@@ -18,7 +18,7 @@ from rclpy.qos import QoSProfile
 
 from conftest import REPO, NodeProcess
 from loadopt_interfaces.srv import ComputeBestConfiguration as Srv
-from loadopt_ros.ros.conversions import request_message
+from loadopt_ros.ros.requests import request_message
 from loadopt_ros.ros.node import model_from_parameters
 from loadopt_ros.robots import load_parameters
 
@@ -290,7 +290,7 @@ def test_10_loads_checked_at_several_configurations():
     finite loads, while 1e308 kg (outside the descriptor's range, built directly) does not."""
     from loadopt_ros.exceptions import LoadoptError
     from loadopt_ros.model import RobotModel
-    from loadopt_ros.ros.params import check_finite_loads
+    from loadopt_ros.ros.model_source import check_finite_loads
 
     from loadopt_ros.robots import model_info
 

@@ -12,8 +12,11 @@ from loadopt_interfaces.srv import ComputeBestConfiguration as Srv
 from loadopt_ros.exceptions import InvalidTask, ModelError
 from loadopt_ros.result import SolveResult, Status
 from loadopt_ros.ros import conversions as C
+from loadopt_ros.ros import model_source as M
 from loadopt_ros.ros import params as P
+from loadopt_ros.ros import text as T
 from loadopt_ros.ros.node import model_from_parameters
+from loadopt_ros.ros.requests import request_message
 from loadopt_ros.robots import load_parameters
 
 
@@ -39,8 +42,8 @@ def test_request_limits_look_at_lengths_only():
 
 
 def test_messages_are_bounded_and_plain():
-    assert P.shown(list(range(20))) == "[0, 1, 2, 3, 4, 5, 6, 7, …(12 more)]"
-    assert P.shown([np.float64(0.5), np.int64(2)]) == "[0.5, 2]"
+    assert T.shown(list(range(20))) == "[0, 1, 2, 3, 4, 5, 6, 7, …(12 more)]"
+    assert T.shown([np.float64(0.5), np.int64(2)]) == "[0.5, 2]"
     text = C.bounded_message("x" * 5000)
     assert len(text) < 4100 and text.endswith("…(1000 more characters)")
     assert C.bounded_message(f"{[np.float64(0.25), np.True_]}") == "[0.25, True]"
@@ -52,7 +55,7 @@ def test_frames_offered_are_the_models_links_not_pinocchio_internals():
     assert "universe" not in frames and not set(frames) & set(model.joint_names)
     assert model.base_frame in frames and model.tcp_frame in frames
     pos, quat = model.tcp_pose(model.neutral())
-    req = C.request_message(pos, quat, pose_frame="world")
+    req = request_message(pos, quat, pose_frame="world")
     with pytest.raises(InvalidTask, match="TF is not consulted") as exc:
         C.request_to_task(
             req,
@@ -87,16 +90,16 @@ def test_alternatives_mapped_into_the_response():
 def test_urdf_limits_before_any_model_is_built():
     joint = '<joint name="j" type="fixed"><parent link="a"/><child link="b"/></joint>'
     ok = f'<robot name="r"><link name="a"/><link name="b"/>{joint}</robot>'
-    P.check_urdf_text(ok, 10**6, 1, "x")
+    M.check_urdf_text(ok, 10**6, 1, "x")
     with pytest.raises(ModelError, match="more than max_joints 1"):
-        P.check_urdf_text(ok.replace("</robot>", joint + "</robot>"), 10**6, 1, "x")
+        M.check_urdf_text(ok.replace("</robot>", joint + "</robot>"), 10**6, 1, "x")
     with pytest.raises(ModelError, match="more than max_urdf_bytes 50"):
-        P.check_urdf_text(ok, 50, 10, "x")
+        M.check_urdf_text(ok, 50, 10, "x")
     with pytest.raises(ModelError, match="not URDF XML"):
-        P.check_urdf_text("/tmp/robot.urdf", 10**6, 10, "robot_description")
+        M.check_urdf_text("/tmp/robot.urdf", 10**6, 10, "robot_description")
     laughs = '<!DOCTYPE r [<!ENTITY a "aa"><!ENTITY b "&a;&a;">]><robot>&b;</robot>'
     with pytest.raises(ModelError, match="entities"):
-        P.check_urdf_text(laughs, 10**6, 10, "x")
+        M.check_urdf_text(laughs, 10**6, 10, "x")
 
 
 def test_log_dir_probe(tmp_path):
@@ -125,10 +128,10 @@ def test_parameter_coercion():
 
 def test_zeta1_that_leaves_no_range_is_refused():
     model = model_from_parameters(load_parameters("yumi_right"))
-    P.check_zeta1(model, 0.05)
+    M.check_zeta1(model, 0.05)
     half = float(np.min(model.upper - model.lower)) / 2
     with pytest.raises(Exception, match="leaves no position range"):
-        P.check_zeta1(model, half)
+        M.check_zeta1(model, half)
 
 
 @pytest.mark.parametrize(
@@ -146,7 +149,7 @@ def test_request_weights_by_name(weights, names, error):
     the path action): a named weight lands on its joint, every other joint gets 0."""
     model = model_from_parameters(load_parameters("yumi_right"))
     pos, quat = model.tcp_pose(model.neutral())
-    req = C.request_message(pos, quat, joint_weights=weights, joint_weight_names=names)
+    req = request_message(pos, quat, joint_weights=weights, joint_weight_names=names)
     kw = dict(default_weights=None, default_objective="rms", zeta1=0.05, zeta2=0.0)
     kw.update(default_time_budget=1.0, q_start=None)
     if error is not None:

@@ -14,7 +14,7 @@ from loadopt_interfaces.srv import ComputeBestConfiguration
 from loadopt_ros.collision import Obstacle, obstacle_from_dict
 from loadopt_ros.collision.geometry import _obstacle_geometry
 from loadopt_ros.exceptions import InvalidTask
-from loadopt_ros.ros.params import model_from_parameters
+from loadopt_ros.ros.model_source import model_from_parameters
 from loadopt_ros.ros import cell
 from loadopt_ros.ros.cell import (
     check_obstacles,
@@ -368,7 +368,7 @@ def test_distance_report_in_the_response():
 
 
 def test_request_message_round_trips_the_geometry():
-    from loadopt_ros.ros.conversions import request_from_task, request_message
+    from loadopt_ros.ros.requests import request_from_task, request_message
     from loadopt_ros.task import LoadTask
 
     ball = Obstacle("ball", "sphere", (0.1,), position=(0.4, 0.0, 0.3))

@@ -23,7 +23,7 @@ from typing import Dict, Sequence, Tuple
 
 from ..collision import MAX_OBSTACLES, Obstacle
 from ..exceptions import InvalidTask
-from .params import duplicates, shown
+from .text import duplicates, shown
 
 MAX_ID = 128  # characters of an obstacle id
 MAX_NAME = 256  # characters of a frame or touch_links name

@@ -21,7 +21,8 @@ import numpy as np
 from ..exceptions import InvalidTask, LoadoptError, ModelError
 from ..model import RobotModel
 from .cell import check_obstacles, read_cell_file
-from .params import PARAMETERS, _plain, duplicates, shown
+from .params import PARAMETERS
+from .text import duplicates, plain, shown
 
 
 @dataclass(frozen=True)
@@ -93,7 +94,7 @@ def read_urdf_file(path: str, max_bytes: int) -> str:
     never read). One error text whether the file is missing, unreadable, not a regular file, too
     large or not URDF XML: a peer learns only whether a path holds a URDF."""
     refused = ModelError(
-        f"robot_model {_plain(path, 256)!r} is neither a shipped robot model nor a readable "
+        f"robot_model {plain(path, 256)!r} is neither a shipped robot model nor a readable "
         f"regular URDF file of at most max_urdf_bytes {max_bytes}"
     )
     try:
@@ -163,7 +164,7 @@ def model_inputs(values: Dict[str, object], topic_description: str = "") -> Mode
             srdf = read_urdf_file(srdf, max_bytes).strip()
         except LoadoptError:  # the same one text for every reason, as for robot_model
             raise ModelError(
-                f"robot_description_semantic {_plain(srdf, 256)!r} is neither SRDF XML "
+                f"robot_description_semantic {plain(srdf, 256)!r} is neither SRDF XML "
                 f"(starting with '<') nor a readable regular XML file of at most max_urdf_bytes "
                 f"{max_bytes}"
             ) from None
@@ -190,7 +191,7 @@ def model_inputs(values: Dict[str, object], topic_description: str = "") -> Mode
                 srdf = read_urdf_file(str(shipped_srdf), max_bytes)
         else:
             xml = read_urdf_file(name, max_bytes)
-        source = f"robot_model {_plain(name)!r}"
+        source = f"robot_model {plain(name)!r}"
     check_urdf_text(xml, max_bytes, max_joints, source)
     if not tcp:
         raise LoadoptError(

@@ -6,8 +6,8 @@
 (an integer is accepted for a double), ranges, the URDF's size and joint count (before pinocchio
 sees it), loads that stay finite, a ``zeta1`` that leaves every joint a range, a writable
 ``log_dir``. No rclpy here except the parameter type constants. Where the model comes from
-(URDF, SRDF, the cell file) and how it is built is ``model_source`` (its names are re-exported
-here).
+(URDF, SRDF, the cell file) and how it is built is ``model_source``; what messages echo of a
+value is ``text``.
 """
 
 import math
@@ -18,6 +18,7 @@ from typing import Dict, List, NamedTuple, Optional, Tuple
 from rcl_interfaces.msg import ParameterType
 
 from .. import objectives
+from .text import plain, shown
 
 NODE_NAME = "loadopt_node"
 P = ParameterType
@@ -263,37 +264,6 @@ CHOICES = {
     "service_introspection": ("off", "metadata", "contents"),
 }
 MAX_NAME_LIST = 1024  # entries of a string-array parameter
-MAX_SHOWN = 8  # values echoed in a message
-
-
-# ---------------------------------------------------------------------------- values and types
-def duplicates(names) -> list:
-    """The names that occur more than once, each once, in order of their second occurrence."""
-    seen, dup = set(), []
-    for n in names:
-        if n in seen and n not in dup:
-            dup.append(n)
-        seen.add(n)
-    return dup
-
-
-def shown(values, limit: int = MAX_SHOWN) -> str:
-    """``values`` for a message: plain Python numbers/strings (no numpy reprs), at most ``limit``
-    of them, then "…(N more)"."""
-    items = list(values)
-    head = [_plain(v) for v in items[:limit]]
-    text = ", ".join(repr(v) if isinstance(v, str) else str(v) for v in head)
-    more = len(items) - limit
-    return f"[{text}" + (f", …({more} more)]" if more > 0 else "]")
-
-
-def _plain(v, text_limit: int = 64):
-    """A numpy scalar as a Python number; a string cut to ``text_limit`` characters."""
-    if isinstance(v, str):
-        if len(v) <= text_limit:
-            return v
-        return v[:text_limit] + f"…({len(v) - text_limit} more characters)"
-    return v.item() if hasattr(v, "item") else v
 
 
 def raw_values(params) -> Dict[str, object]:
@@ -315,7 +285,7 @@ def raw_values(params) -> Dict[str, object]:
 
 def _number(name: str, v, spec: Spec) -> Tuple[object, str]:
     if isinstance(v, bool) or not isinstance(v, (int, float)):
-        return v, f"{name} is {_plain(v)!r}: must be a number"
+        return v, f"{name} is {plain(v)!r}: must be a number"
     if spec.ptype == P.PARAMETER_INTEGER and not isinstance(v, int):
         return v, f"{name} is {v}: must be an integer"
     x = float(v)
@@ -326,7 +296,7 @@ def _number(name: str, v, spec: Spec) -> Tuple[object, str]:
 
 def _array(name: str, v, spec: Spec) -> Tuple[object, str]:
     if not isinstance(v, (list, tuple)):
-        return v, f"{name} is {_plain(v)!r}: must be a list"
+        return v, f"{name} is {plain(v)!r}: must be a list"
     if len(v) > MAX_NAME_LIST:
         return v, f"{name} has {len(v)} entries: at most {MAX_NAME_LIST}"
     if spec.ptype == P.PARAMETER_STRING_ARRAY:
@@ -350,11 +320,11 @@ def coerce(name: str, v) -> Tuple[object, str]:
     if spec.ptype in (P.PARAMETER_DOUBLE_ARRAY, P.PARAMETER_STRING_ARRAY):
         return _array(name, v, spec)
     if spec.ptype == P.PARAMETER_BOOL and not isinstance(v, bool):
-        return v, f"{name} is {_plain(v)!r}: must be true or false"
+        return v, f"{name} is {plain(v)!r}: must be true or false"
     if spec.ptype == P.PARAMETER_STRING and not isinstance(v, str):
-        return v, f"{name} is {_plain(v)!r}: must be a string"
+        return v, f"{name} is {plain(v)!r}: must be a string"
     if name in CHOICES and v not in CHOICES[name]:
-        return v, f"{name} {_plain(v)!r} is not one of {list(CHOICES[name])}"
+        return v, f"{name} {plain(v)!r} is not one of {list(CHOICES[name])}"
     return v, ""
 
 
@@ -385,7 +355,7 @@ def check_scalars(values) -> List[str]:
 def probe_log_dir(log_dir: str) -> str:
     """ "" if ``log_dir`` is (or can be made) a folder this process can create files in, else the
     reason, naming the value. Creates the folder and one temporary file, removed at once."""
-    where = f"log_dir {_plain(log_dir, 256)!r}"
+    where = f"log_dir {plain(log_dir, 256)!r}"
     if os.path.lexists(log_dir) and not os.path.isdir(log_dir):
         return f"{where} is not a folder"
     try:
@@ -425,31 +395,3 @@ def parameters_from_yaml(path) -> Tuple[Dict[str, object], str]:
 
 class _Value(NamedTuple):
     value: object
-
-
-# ---------------------------------------------------------------------------- model source
-_MODEL_SOURCE_NAMES = (
-    "ServingModel",
-    "ModelInputs",
-    "check_urdf_text",
-    "read_urdf_file",
-    "model_inputs",
-    "check_finite_loads",
-    "check_zeta1",
-    "check_arm_angle",
-    "read_cell",
-    "with_cell",
-    "build_serving_model",
-    "model_content_id",
-    "model_from_parameters",
-)
-
-
-def __getattr__(name):
-    """The model-source names (moved to ``model_source``), still importable from here; looked up
-    on use so that either module may be imported first."""
-    if name in _MODEL_SOURCE_NAMES:
-        from . import model_source
-
-        return getattr(model_source, name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -38,7 +38,7 @@ from ..path import PathTask, Waypoint
 from ..path.spec import MAX_WAYPOINTS, PATH_OBJECTIVES
 from . import cell, conversions
 from .conversions import finite
-from .params import shown
+from .text import shown
 
 MAX_TIME_BUDGET = 3600.0  # s: a goal's time budget at most (the path_time_budget range too)
 NAN = float("nan")
