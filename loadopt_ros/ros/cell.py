@@ -23,7 +23,7 @@ from typing import Dict, Sequence, Tuple
 
 from ..collision import MAX_OBSTACLES, Obstacle
 from ..exceptions import InvalidTask
-from .text import duplicates, shown
+from .text import duplicates, plain, shown
 
 MAX_ID = 128  # characters of an obstacle id
 MAX_NAME = 256  # characters of a frame or touch_links name
@@ -35,13 +35,6 @@ _SHAPE_OF_TYPE = {BOX: "box", SPHERE: "sphere", CYLINDER: "cylinder"}
 _DIM_TEXT = {BOX: "[x, y, z]", SPHERE: "[radius]", CYLINDER: "[height, radius]"}
 _DIM_COUNT = {BOX: 3, SPHERE: 1, CYLINDER: 2}
 QUATERNION_TOLERANCE = 1e-3
-
-
-def _cut(text: str, limit: int = 64) -> str:
-    """``text`` for a message: at most ``limit`` characters, then how many were left out."""
-    if len(text) <= limit:
-        return repr(text)
-    return repr(text[:limit]) + f"…({len(text) - limit} more characters)"
 
 
 def _finite(where: str, values) -> Tuple[float, ...]:
@@ -86,7 +79,7 @@ def obstacle_from_msg(msg, index: int = 0, what: str = "obstacles") -> Obstacle:
     place in the request, for the messages). Raises InvalidTask naming the obstacle and the bad
     value."""
     check_obstacle_limits([msg], what)
-    where = f"{what}[{index}] {_cut(msg.id)}"
+    where = f"{what}[{index}] {plain(msg.id)!r}"
     if not msg.id:
         raise InvalidTask(f"{what}[{index}].id is empty: every obstacle needs a unique id")
     kind = int(msg.primitive.type)
@@ -189,12 +182,13 @@ def check_obstacles(model, obstacles: Sequence[Obstacle], what: str = "obstacle"
         frame = ob.frame or model.base_frame
         if frame not in known:
             raise InvalidTask(
-                f"{what} {ob.id!r}: frame {_cut(frame)} is not a frame of the model {shown(names)}"
+                f"{what} {ob.id!r}: frame {plain(frame)!r} is not a frame of the model "
+                f"{shown(names)}"
             )
         for link in ob.touch_links:
             if link not in known:
                 raise InvalidTask(
-                    f"{what} {ob.id!r}: touch_links names {_cut(link)}, not a link of the "
+                    f"{what} {ob.id!r}: touch_links names {plain(link)!r}, not a link of the "
                     f"model {shown(names)}"
                 )
 
@@ -292,7 +286,7 @@ def read_cell_file(path: str, max_bytes: int) -> Tuple[Obstacle, ...]:
 
     from ..collision import obstacle_from_dict
 
-    where = f"cell_obstacles_file {_cut(path, 256)}"
+    where = f"cell_obstacles_file {plain(path, 256)!r}"
     try:
         fd = os.open(os.path.expanduser(path), os.O_RDONLY | os.O_NONBLOCK | os.O_NOCTTY)
     except (OSError, ValueError) as exc:
