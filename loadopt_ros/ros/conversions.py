@@ -186,6 +186,80 @@ def frame_is_fixed(model: RobotModel, frame: str) -> bool:
     return m.frames[fid].parentJoint == 0
 
 
+class Frames:
+    """Frame lookups of one request or goal: ``transform`` gives (R, p) of a model frame in the
+    base frame at the start configuration (the neutral one without a start), once per frame;
+    ``moving`` lists the frames looked up that move with the robot."""
+
+    def __init__(self, model: RobotModel, q_start: Optional[np.ndarray]):
+        self.model, self.q_start = model, q_start
+        self.names = model_frames(model)
+        self.base = model.base_frame
+        self._cache = {}
+        self.moving: List[str] = []
+
+    def transform(self, frame: str, where: str):
+        """(R, p) of ``frame``, or None for the base frame itself ("" or its name); InvalidTask
+        naming ``where`` for a frame the model does not have (TF is not consulted)."""
+        if frame in ("", self.base):
+            return None
+        if frame not in self._cache:
+            if frame not in self.names:
+                raise InvalidTask(
+                    f"{where} {shown([frame])[1:-1]} is not a frame of the model (TF is not "
+                    f"consulted); use '' or {self.base!r}, or one of {shown(self.names)}"
+                )
+            self._cache[frame] = frame_rotation_translation(self.model, frame, self.q_start)
+            if not frame_is_fixed(self.model, frame):
+                self.moving.append(frame)
+        return self._cache[frame]
+
+    def is_moving(self, frame: str) -> bool:
+        return frame in self.moving
+
+
+def pose_in_base(position, quat, frame: str, frames: Frames, where: str):
+    """(position, quaternion x y z w) of a pose given in ``frame``, in the base frame."""
+    tf = frames.transform(frame, where)
+    if tf is None:
+        return position, quat
+    R, p = tf
+    Rq = R @ pin.Quaternion(np.asarray(quat)).toRotationMatrix()
+    return R @ position + p, np.array(pin.Quaternion(Rq).coeffs())
+
+
+def wrench_in_base(w, frame: str, frames: Frames, quat, where: str) -> np.ndarray:
+    """A wrench [F, M] given in the axes of ``frame``, in base axes: "" or the base as is, the
+    TCP frame in the TCP axes at the desired pose ``quat``, any other model frame in its axes."""
+    if frame in ("", frames.base):
+        return w
+    if frame == frames.model.tcp_frame:
+        R = pin.Quaternion(np.asarray(quat)).toRotationMatrix()
+    else:
+        R, _ = frames.transform(frame, where)
+    return np.concatenate([R @ w[:3], R @ w[3:]])
+
+
+def joint_weights(msg, names: Sequence[str], default_weights) -> Optional[np.ndarray]:
+    """The weights of a request or goal (``joint_weights`` / ``joint_weight_names``), or the
+    node's defaults when none are given (None: every joint 1); InvalidTask for a negative one."""
+    weights = None
+    if len(msg.joint_weights):
+        wv = finite("joint_weights", msg.joint_weights)
+        weights = weights_by_name(wv, msg.joint_weight_names, names)
+    elif len(msg.joint_weight_names):
+        raise InvalidTask("joint_weight_names given without joint_weights")
+    elif default_weights is not None and len(default_weights):
+        weights = np.asarray(default_weights, dtype=float)
+    if weights is not None:
+        neg = [(names[i], float(v)) for i, v in enumerate(weights) if v < 0]
+        if neg:
+            raise InvalidTask(
+                f"joint_weights: weight of {neg[0][0]!r} is {neg[0][1]}: weights must be >= 0"
+            )
+    return weights
+
+
 def request_to_task(
     req,
     model: RobotModel,
@@ -205,63 +279,24 @@ def request_to_task(
     Returns (task, notes): notes are remarks for the response message (frame conversions).
     Raises InvalidTask (or FrameNotFound) naming the bad field and value."""
     notes: List[str] = []
-    frames = model_frames(model)
-    base = model.base_frame
+    frames = Frames(model, q_start)
+    names = list(model.joint_names)
 
-    # --- pose ---------------------------------------------------------------------------
+    # --- pose and wrench ------------------------------------------------------------------
     position, quat = pose_to_arrays(req.tcp_pose.pose)
     pose_frame = req.tcp_pose.header.frame_id.lstrip("/")
-    if pose_frame not in ("", base):
-        if pose_frame not in frames:
-            raise InvalidTask(
-                f"tcp_pose.header.frame_id {shown([pose_frame])[1:-1]} is not a frame of the "
-                f"model (TF is not consulted); use '' or {base!r}, or one of {shown(frames)}"
-            )
-        R, p = frame_rotation_translation(model, pose_frame, q_start)
-        position = R @ position + p
-        Rq = R @ pin.Quaternion(quat).toRotationMatrix()
-        quat = np.array(pin.Quaternion(Rq).coeffs())
-        if not frame_is_fixed(model, pose_frame):
-            notes.append(
-                f"tcp_pose given in moving frame {pose_frame!r}: converted at the start "
-                "configuration"
-            )
-
-    # --- wrench ---------------------------------------------------------------------------
-    w = wrench_to_array(req.wrench.wrench)
+    position, quat = pose_in_base(position, quat, pose_frame, frames, "tcp_pose.header.frame_id")
+    if frames.is_moving(pose_frame):
+        notes.append(
+            f"tcp_pose given in moving frame {pose_frame!r}: converted at the start configuration"
+        )
     wframe = req.wrench.header.frame_id.lstrip("/")
-    if wframe not in ("", base):
-        if wframe == model.tcp_frame:
-            R = pin.Quaternion(quat).toRotationMatrix()  # TCP axes at the desired pose
-        elif wframe in frames:
-            R, _ = frame_rotation_translation(model, wframe, q_start)
-            if not frame_is_fixed(model, wframe):
-                notes.append(
-                    f"wrench axes of moving frame {wframe!r} taken at the start configuration"
-                )
-        else:
-            raise InvalidTask(
-                f"wrench.header.frame_id {shown([wframe])[1:-1]} is not a frame of the model "
-                f"(TF is not consulted); use '', {base!r} or {model.tcp_frame!r}"
-            )
-        w = np.concatenate([R @ w[:3], R @ w[3:]])
-
-    # --- weights ----------------------------------------------------------------------------
-    names = list(model.joint_names)
-    weights = None
-    if len(req.joint_weights):
-        wv = finite("joint_weights", req.joint_weights)
-        weights = weights_by_name(wv, req.joint_weight_names, names)
-    elif len(req.joint_weight_names):
-        raise InvalidTask("joint_weight_names given without joint_weights")
-    elif default_weights is not None and len(default_weights):
-        weights = np.asarray(default_weights, dtype=float)
-    if weights is not None:
-        neg = [(names[i], float(v)) for i, v in enumerate(weights) if v < 0]
-        if neg:
-            raise InvalidTask(
-                f"joint_weights: weight of {neg[0][0]!r} is {neg[0][1]}: weights must be >= 0"
-            )
+    w = wrench_in_base(
+        wrench_to_array(req.wrench.wrench), wframe, frames, quat, "wrench.header.frame_id"
+    )
+    if wframe != model.tcp_frame and frames.is_moving(wframe):
+        notes.append(f"wrench axes of moving frame {wframe!r} taken at the start configuration")
+    weights = joint_weights(req, names, default_weights)
 
     # --- mask and tolerances ------------------------------------------------------------------
     fixed = np.array([bool(v) for v in req.fixed_axes], dtype=bool)

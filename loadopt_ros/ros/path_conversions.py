@@ -31,7 +31,6 @@ import math
 from typing import List, Optional, Sequence, Tuple
 
 import numpy as np
-import pinocchio as pin
 
 from ..exceptions import InvalidTask
 from ..path import PathTask, Waypoint
@@ -89,34 +88,6 @@ def check_goal_limits(goal) -> None:
     cell.check_obstacle_limits(goal.obstacles)
 
 
-class _Frames:
-    """Frame lookups of one goal: the model's frames, each frame's pose at the start, once."""
-
-    def __init__(self, model, q_start):
-        self.model, self.q_start = model, q_start
-        self.names = conversions.model_frames(model)
-        self.base = model.base_frame
-        self._cache = {}
-        self.moving = []  # frames that move with the robot (taken at the start)
-
-    def transform(self, frame: str, where: str):
-        """(R, p) of ``frame`` in the base frame, or None for the base frame itself."""
-        if frame in ("", self.base):
-            return None
-        if frame not in self._cache:
-            if frame not in self.names:
-                raise InvalidTask(
-                    f"{where} {shown([frame])[1:-1]} is not a frame of the model (TF is not "
-                    f"consulted); use '' or {self.base!r}, or one of {shown(self.names)}"
-                )
-            self._cache[frame] = conversions.frame_rotation_translation(
-                self.model, frame, self.q_start
-            )
-            if not conversions.frame_is_fixed(self.model, frame):
-                self.moving.append(frame)
-        return self._cache[frame]
-
-
 def _poses(goal) -> Tuple[list, str]:
     """(the goal's PoseStamped list, its field name)."""
     if len(goal.waypoints) and len(goal.path.poses):
@@ -143,33 +114,6 @@ def _per_waypoint(name: str, values, n: int, default, flags=False) -> List[np.nd
         )
     arr = (np.array([bool(v) for v in values]) if flags else finite(name, values)).reshape(-1, 6)
     return [arr[0 if len(arr) == 1 else i].copy() for i in range(n)]
-
-
-def _wrench(msg, where: str, frames: _Frames, quat) -> np.ndarray:
-    f, t = msg.wrench.force, msg.wrench.torque
-    w = finite(f"{where}.wrench", (f.x, f.y, f.z, t.x, t.y, t.z))
-    frame = msg.header.frame_id.lstrip("/")
-    if frame in ("", frames.base):
-        return w
-    if frame == frames.model.tcp_frame:
-        R = pin.Quaternion(np.asarray(quat)).toRotationMatrix()  # TCP axes at the pose
-    else:
-        R, _ = frames.transform(frame, f"{where}.header.frame_id")
-    return np.concatenate([R @ w[:3], R @ w[3:]])
-
-
-def _weights(goal, model, default_weights) -> Optional[np.ndarray]:
-    names = list(model.joint_names)
-    if len(goal.joint_weights) == 0:
-        if len(goal.joint_weight_names):
-            raise InvalidTask("joint_weight_names given without joint_weights")
-        return None if default_weights is None else np.asarray(default_weights, dtype=float)
-    wv = finite("joint_weights", goal.joint_weights)
-    weights = conversions.weights_by_name(wv, goal.joint_weight_names, names)
-    bad = [(names[i], float(v)) for i, v in enumerate(weights) if v < 0]
-    if bad:
-        raise InvalidTask(f"joint_weights: weight of {bad[0][0]!r} is {bad[0][1]}: must be >= 0")
-    return weights
 
 
 def _max_step(goal, model) -> Optional[np.ndarray]:
@@ -215,7 +159,7 @@ def goal_to_path_task(
     check_goal_limits(goal)
     poses, field = _poses(goal)
     n = len(poses)
-    frames = _Frames(model, q_start)
+    frames = conversions.Frames(model, q_start)
     fixed = _per_waypoint("fixed_axes", goal.fixed_axes, n, np.ones(6, dtype=bool), flags=True)
     tol = _per_waypoint("axis_tolerance", goal.axis_tolerance, n, np.zeros(6))
     if len(goal.wrenches) not in (1, n):
@@ -229,13 +173,18 @@ def goal_to_path_task(
         where = f"{field}[{i}]"
         position, quat = conversions.pose_to_arrays(ps.pose, where)
         frame = ps.header.frame_id.lstrip("/") or default_frame
-        tf = frames.transform(frame, f"{where}.header.frame_id")
-        if tf is not None:
-            R, p = tf
-            position = R @ position + p
-            quat = np.array(pin.Quaternion(R @ pin.Quaternion(quat).toRotationMatrix()).coeffs())
-        w = goal.wrenches[0 if len(goal.wrenches) == 1 else i]
-        wrench = _wrench(w, f"wrenches[{0 if len(goal.wrenches) == 1 else i}]", frames, quat)
+        position, quat = conversions.pose_in_base(
+            position, quat, frame, frames, f"{where}.header.frame_id"
+        )
+        k = 0 if len(goal.wrenches) == 1 else i
+        f, t = goal.wrenches[k].wrench.force, goal.wrenches[k].wrench.torque
+        wrench = conversions.wrench_in_base(
+            finite(f"wrenches[{k}].wrench", (f.x, f.y, f.z, t.x, t.y, t.z)),
+            goal.wrenches[k].header.frame_id.lstrip("/"),
+            frames,
+            quat,
+            f"wrenches[{k}].header.frame_id",
+        )
         waypoints.append(Waypoint(position, quat, fixed[i], tol[i], wrench))
     objective = goal.objective.strip() or str(values["objective"])
     path_objective = goal.path_objective.strip() or "sum"
@@ -252,7 +201,7 @@ def goal_to_path_task(
     cell.check_obstacles(model, geometry["obstacles"])
     pt = PathTask(
         waypoints=waypoints,
-        joint_weights=_weights(goal, model, default_weights),
+        joint_weights=conversions.joint_weights(goal, list(model.joint_names), default_weights),
         objective=objective,
         q_start=q_start,
         connect_start=bool(goal.connect_start),
