@@ -3,11 +3,12 @@
 Conventions (written once here; docs and the constraints refer to this docstring):
 
 - Geometry: pinocchio ``GeometryModel`` (COLLISION) from the URDF's ``<collision>`` elements, with
-  coal. Meshes are resolved through ``package://`` (package folders: every ancestor folder of the
-  URDF file, the ``share`` folders of ``AMENT_PREFIX_PATH``, and any ``package_dirs`` given) and
-  relative paths; a mesh that cannot be found is a ``ModelError`` naming it. Every mesh is
-  replaced by its convex hull (coal, qhull), so that every pair has a signed distance (GJK/EPA):
-  conservative, the hull contains the mesh.
+  coal. Meshes are found by ``mesh_paths.resolve_mesh`` (the one lookup: ``package://`` through
+  the package folders given, every ancestor folder of the URDF file and the ament index's
+  ``share`` folders; relative paths against the URDF's folder); a mesh that cannot be found is a
+  ``ModelError`` naming it, raised only when the collision model is built (collision on). Every
+  mesh is replaced by its convex hull (coal, qhull), so that every pair has a signed distance
+  (GJK/EPA): conservative, the hull contains the mesh.
 - Locked joints: the geometry is reduced with the model (``pinocchio.buildReducedModel``); two
   geometries on the same body after the reduction never move relative to each other and are no
   pair.
@@ -16,10 +17,10 @@ Conventions (written once here; docs and the constraints refer to this docstring
   d d / d q = n . (J_p2 - J_p1) with J_p the linear Jacobian of the witness point as a point of
   its body (world axes). A pair is *admissible* when d >= margin - ``SLACK``.
 - Disabled pairs: from an SRDF (MoveIt's ``<disable_collisions link1= link2= reason=/>``; any
-  reason) when one is given; without an SRDF: adjacent links (each link with geometry and its
-  nearest ancestor link with geometry) and the pairs in collision in at least
-  ``ALWAYS_FRACTION`` = 95 % of ``SAMPLES`` = 1000 configurations drawn uniformly within the
-  joint limits of the full URDF (seed ``SAMPLE_SEED`` = 14), as MoveIt's setup assistant does.
+  reason) when one is given; without an SRDF the automatic rule of ``pair_rule`` (MoveIt's
+  setup assistant's Adjacent, Default and Always, plus Margin: pairs closer than the collision
+  margin in nearly every configuration of a fixed sample of 1000, seed 14). Its pairs depend on
+  the margin: every solve checks the pairs of its own ``collision_margin``.
 - Culling: in the refinement, a bounding-sphere lower bound per pair (vectorised,
   ``broadphase.SphereBounds``; for a half-space obstacle the signed distance of the other
   geometry's sphere from the plane) selects the pairs within margin + ``CUTOFF`` (0.05 m); only
@@ -29,21 +30,27 @@ Conventions (written once here; docs and the constraints refer to this docstring
   and broad-phase arrays are built once per collision model; each solve gets its own pinocchio
   Data and GeometryData (``PairSet.sibling``).
 
-Modules: ``obstacles`` (Obstacle, obstacle_from_dict), ``geometry`` (meshes, SRDF, disabled pairs,
-CollisionModel), ``broadphase`` (SphereBounds), ``distances`` (PairSet, Clearance), ``hooks``
-(what the search driver asks).
+Modules: ``obstacles`` (Obstacle, obstacle_from_dict), ``mesh_paths`` (where meshes are),
+``pair_rule`` (the automatic disabled pairs and their reasons), ``srdf`` (SRDF read and written),
+``geometry`` (CollisionModel), ``broadphase`` (SphereBounds), ``distances`` (PairSet,
+Clearance), ``hooks`` (what the search driver asks).
 """
 
 from .distances import CUTOFF, GJK_TOLERANCE, SLACK, Clearance, PairSet
-from .geometry import (
+from .geometry import CollisionModel, auto_disabled, collision_geometry, load_geometry
+from .mesh_paths import package_folders, resolve_mesh
+from .pair_rule import (
     ALWAYS_FRACTION,
+    DEFAULT_MARGIN,
+    REASONS,
     SAMPLE_SEED,
     SAMPLES,
-    CollisionModel,
-    auto_disabled,
-    collision_geometry,
-    read_srdf,
+    TOLERANCE,
+    PairRule,
+    PairStats,
+    compute_rule,
 )
+from .srdf import read_srdf, read_srdf_reasons, srdf_text
 from .hooks import (
     TRACE_STEP,
     active,
@@ -67,11 +74,22 @@ __all__ = [
     "MAX_SIZE",
     "CollisionModel",
     "read_srdf",
+    "read_srdf_reasons",
+    "srdf_text",
     "collision_geometry",
+    "load_geometry",
+    "resolve_mesh",
+    "package_folders",
     "auto_disabled",
+    "compute_rule",
+    "PairRule",
+    "PairStats",
+    "REASONS",
     "SAMPLES",
     "ALWAYS_FRACTION",
     "SAMPLE_SEED",
+    "TOLERANCE",
+    "DEFAULT_MARGIN",
     "PairSet",
     "Clearance",
     "CUTOFF",

@@ -3,22 +3,21 @@
 Conventions: see the package docstring (``loadopt_ros.collision``).
 """
 
-import os
-import re
 import warnings
-import xml.etree.ElementTree as ET
-from typing import List, Optional, Sequence, Tuple
+from collections import OrderedDict
+from typing import Dict, List, Optional, Sequence
 
 import numpy as np
 import pinocchio as pin
 
 from ..exceptions import InvalidTask, ModelError
 from .distances import PairSet
+from .mesh_paths import collision_urdf
 from .obstacles import Obstacle
+from .pair_rule import DEFAULT_MARGIN, PairStats, compute_rule, sampled_range
+from .srdf import read_srdf_reasons
 
-SAMPLES = 1000
-ALWAYS_FRACTION = 0.95
-SAMPLE_SEED = 14
+_TEMPLATES = 8  # self-pair PairSet templates kept per collision model (one per distinct pair set)
 
 
 def _obstacle_geometry(ob: Obstacle):
@@ -38,143 +37,35 @@ def _obstacle_geometry(ob: Obstacle):
     return coal.Halfspace(n, dims[3] / np.linalg.norm(dims[:3])), pin.SE3.Identity()
 
 
-# ------------------------------------------------------------------ SRDF
-
-
-def read_srdf(srdf) -> List[Tuple[str, str]]:
-    """The ``disable_collisions`` pairs (link1, link2) of an SRDF (XML string or a path).
-    Entity declarations are refused (no expansion); a malformed SRDF is a ``ModelError``."""
-    if not isinstance(srdf, str) or not srdf.strip():
-        raise ModelError(f"srdf must be an SRDF XML string or a file path, got {srdf!r}")
-    text = srdf
-    if not srdf.lstrip().startswith("<"):
-        if not os.path.isfile(srdf):
-            raise ModelError(f"SRDF file {srdf!r} does not exist")
-        with open(srdf, "r", encoding="utf-8") as f:
-            text = f.read()
-    if re.search(r"<!(DOCTYPE|ENTITY)", text):
-        raise ModelError("the SRDF declares a DOCTYPE or ENTITY: not allowed (no expansion)")
-    try:
-        root = ET.fromstring(text)
-    except ET.ParseError as exc:
-        raise ModelError(f"the SRDF could not be parsed: {exc}") from None
-    if root.tag != "robot":
-        raise ModelError(f"the SRDF's root element is <{root.tag}>, expected <robot>")
-    pairs = []
-    for el in root.iter("disable_collisions"):
-        a, b = el.get("link1"), el.get("link2")
-        if not a or not b:
-            raise ModelError(f"SRDF disable_collisions without link1/link2: {el.attrib}")
-        pairs.append((a, b))
-    return pairs
-
-
 # ------------------------------------------------------------------ building
 
 
-def _package_dirs(urdf_dir, extra=()) -> List[str]:
-    """Folders ``package://NAME/...`` is looked up in (see the module docstring)."""
-    dirs = list(extra)
-    if urdf_dir:
-        d = os.path.abspath(urdf_dir)
-        while True:
-            dirs.append(d)
-            up = os.path.dirname(d)
-            if up == d:
-                break
-            d = up
-    for prefix in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep):
-        if prefix:
-            dirs.append(os.path.join(prefix, "share"))
-    return [d for d in dirs if os.path.isdir(d)]
-
-
-def _mesh_candidates(filename, dirs) -> List[str]:
-    if filename.startswith("package://"):
-        rest = filename[len("package://") :]
-        return [os.path.join(d, rest) for d in dirs]
-    if filename.startswith("file://"):
-        return [filename[len("file://") :]]
-    if os.path.isabs(filename):
-        return [filename]
-    return [os.path.join(d, filename) for d in dirs]
-
-
-def _check_meshes(xml, dirs) -> None:
-    """Every ``<collision>`` mesh of the URDF exists: else a ModelError naming it and its link."""
-    for link in ET.fromstring(xml).iter("link"):
-        for col in link.iter("collision"):
-            for mesh in col.iter("mesh"):
-                name = mesh.get("filename") or ""
-                if not any(os.path.isfile(c) for c in _mesh_candidates(name, dirs)):
-                    raise ModelError(
-                        f"collision mesh {name!r} of link {link.get('name')!r} not found "
-                        f"(package folders and the URDF's folder searched: {dirs})"
-                    )
-
-
-def collision_geometry(full, xml, urdf_dir, package_dirs):
-    """The full model's collision GeometryModel; meshes replaced by their convex hulls."""
-    dirs = _package_dirs(urdf_dir, package_dirs)  # the URDF's folder first: relative paths
-    _check_meshes(xml, dirs)
+def load_geometry(full, xml, urdf_dir, package_dirs):
+    """(the full model's collision GeometryModel, the mesh files read): meshes found by
+    ``mesh_paths`` (a mesh not found is a ModelError naming it) and replaced by their convex
+    hulls."""
+    resolved, meshes = collision_urdf(xml, urdf_dir, package_dirs)
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            geom = pin.buildGeomFromUrdfString(full, xml, pin.GeometryType.COLLISION, dirs)
+            geom = pin.buildGeomFromUrdfString(full, resolved, pin.GeometryType.COLLISION, [])
     except ValueError as exc:
-        raise ModelError(f"collision geometry: {exc} (looked in {dirs})") from None
+        raise ModelError(f"collision geometry: {exc}") from None
     for obj in geom.geometryObjects:
         g = obj.geometry
         if hasattr(g, "buildConvexHull"):
             g.buildConvexHull(True, "Qt")
             obj.geometry = g.convex
-    return geom
+    return geom, meshes
+
+
+def collision_geometry(full, xml, urdf_dir, package_dirs):
+    """The full model's collision GeometryModel (``load_geometry`` without the mesh list)."""
+    return load_geometry(full, xml, urdf_dir, package_dirs)[0]
 
 
 def _link_names(model, geom) -> List[str]:
     return [model.frames[o.parentFrame].name for o in geom.geometryObjects]
-
-
-def _adjacent(xml, links_with_geometry) -> set:
-    """Pairs (a, b) sorted: each link with geometry and its nearest ancestor link with geometry."""
-    root = ET.fromstring(xml)
-    parent = {}
-    for j in root.iter("joint"):
-        p, c = j.find("parent"), j.find("child")
-        if p is not None and c is not None:
-            parent[c.get("link")] = p.get("link")
-    out = set()
-    for link in links_with_geometry:
-        up = parent.get(link)
-        while up is not None and up not in links_with_geometry:
-            up = parent.get(up)
-        if up is not None:
-            out.add(tuple(sorted((link, up))))
-    return out
-
-
-def _always_colliding(full, geom, links, candidates) -> set:
-    """Link pairs in collision in >= ALWAYS_FRACTION of SAMPLES random full configurations."""
-    if not candidates:
-        return set()
-    gm = geom.copy()
-    gm.removeAllCollisionPairs()
-    for i, j in candidates:
-        gm.addCollisionPair(pin.CollisionPair(i, j))
-    data, gdata = full.createData(), pin.GeometryData(gm)
-    rng = np.random.default_rng(SAMPLE_SEED)
-    lo = np.where(np.isfinite(full.lowerPositionLimit), full.lowerPositionLimit, -np.pi)
-    hi = np.where(np.isfinite(full.upperPositionLimit), full.upperPositionLimit, np.pi)
-    keys = sorted({tuple(sorted((links[i], links[j]))) for i, j in candidates})
-    col = np.array([keys.index(tuple(sorted((links[i], links[j])))) for i, j in candidates])
-    hits = np.zeros(len(keys))
-    for _ in range(SAMPLES):
-        q = pin.normalize(full, rng.uniform(lo, hi))
-        pin.computeCollisions(full, data, gm, gdata, q, False)
-        hit = np.zeros(len(keys), dtype=bool)
-        hit[col[[r.isCollision() for r in gdata.collisionResults]]] = True
-        hits += hit
-    return {k for k, h in zip(keys, hits) if h >= ALWAYS_FRACTION * SAMPLES}
 
 
 def _reference(full, locked):
@@ -192,52 +83,46 @@ def _reference(full, locked):
     return sorted(ids), q_ref
 
 
-def _disabled(full, geom, xml, srdf) -> Tuple[set, str]:
-    """(disabled link pairs (sorted tuples), "srdf" | "auto") for the full model's geometry."""
-    if srdf is not None:
-        known = {f.name for f in full.frames}
-        pairs = read_srdf(srdf)
-        for a, b in pairs:
-            for link in (a, b):
-                if link not in known:
-                    raise ModelError(
-                        f"SRDF disable_collisions names link {link!r}: not in the URDF"
-                    )
-        return {tuple(sorted(p)) for p in pairs}, "srdf"
-    reasons = auto_disabled(full, geom, xml)
-    return set(reasons), "auto"
+def _srdf_reasons(full, srdf) -> dict:
+    """{pair: reason} of an SRDF, every link checked against the URDF."""
+    known = {f.name for f in full.frames}
+    reasons = read_srdf_reasons(srdf)
+    for pair in reasons:
+        for link in pair:
+            if link not in known:
+                raise ModelError(f"SRDF disable_collisions names link {link!r}: not in the URDF")
+    return reasons
 
 
-def auto_disabled(full, geom, xml) -> dict:
-    """The automatic rule (module docstring): {(link a, link b) sorted: "Adjacent" | "Always"}
-    for the full model's geometry (what ``scripts/make_srdf.py`` writes)."""
-    links = _link_names(full, geom)
-    off = _adjacent(xml, set(links))
-    objs = geom.geometryObjects
-    cand = [
-        (i, j)
-        for i in range(len(objs))
-        for j in range(i + 1, len(objs))
-        if objs[i].parentJoint != objs[j].parentJoint
-        and links[i] != links[j]
-        and tuple(sorted((links[i], links[j]))) not in off
-    ]
-    out = {p: "Adjacent" for p in off}
-    out.update({p: "Always" for p in _always_colliding(full, geom, links, cand)})
-    return out
+def auto_disabled(full, geom, xml, margin=DEFAULT_MARGIN, never=False, meshes=()) -> dict:
+    """The automatic rule (``pair_rule``) at ``margin`` (m): {(link a, link b) sorted: reason}
+    for the full model's geometry (what ``loadopt srdf`` and ``scripts/make_srdf.py`` write)."""
+    return compute_rule(full, geom, xml, meshes=meshes).reasons(margin, never)
 
 
 class CollisionModel:
     """A ``RobotModel``'s collision geometry, reduced like the model, and its self pairs.
 
     ``geom`` (pinocchio GeometryModel on ``model.pin_model``'s joints), ``links`` (link name of
-    each geometry), ``self_pairs`` (index pairs checked for self-collision), ``disabled`` (link
-    pairs not checked) and ``source`` ("srdf" or "auto", see the module docstring)."""
+    each geometry), ``source`` ("srdf" or "auto"), ``rule`` (the automatic rule's
+    ``pair_rule.PairRule``, None with an SRDF) and ``srdf_reasons`` ({pair: reason} of the SRDF,
+    None without). Which pairs are checked depends on the collision margin with the automatic
+    rule (``pair_rule``): ``reasons_at(margin)``, ``disabled_at(margin)``,
+    ``self_pairs_at(margin)`` (geometry index pairs checked); ``reasons``, ``disabled`` and
+    ``self_pairs`` are those at ``pair_rule.DEFAULT_MARGIN`` (0.01 m)."""
 
-    def __init__(self, model, geom, links, self_pairs, disabled, source):
-        self.model, self.geom, self.links = model, geom, links
-        self.self_pairs, self.disabled, self.source = self_pairs, disabled, source
-        self._self_template = None  # PairSet of the self pairs (self_pair_set)
+    def __init__(self, model, geom, links, source, rule=None, srdf_reasons=None):
+        self.model, self.geom, self.links, self.source = model, geom, links, source
+        self.rule, self.srdf_reasons = rule, srdf_reasons
+        objs = geom.geometryObjects
+        self._moving = [
+            (i, j)
+            for i in range(len(objs))
+            for j in range(i + 1, len(objs))
+            if objs[i].parentJoint != objs[j].parentJoint
+        ]
+        self._templates: "OrderedDict[tuple, PairSet]" = OrderedDict()
+        self._ranges: Dict[tuple, Optional[PairStats]] = {}
 
     @classmethod
     def build(cls, model, srdf=None, package_dirs=()) -> Optional["CollisionModel"]:
@@ -245,34 +130,70 @@ class CollisionModel:
         ``<collision>`` elements. ``srdf``: XML string or path (None: the automatic rule)."""
         xml = model.urdf_xml
         full = pin.buildModelFromXML(xml)
-        geom = collision_geometry(full, xml, model.urdf_dir, package_dirs)
+        geom, meshes = load_geometry(full, xml, model.urdf_dir, package_dirs)
         if geom.ngeoms == 0:
             return None
-        disabled, source = _disabled(full, geom, xml, srdf)
+        if srdf is not None:
+            rule, reasons, source = None, _srdf_reasons(full, srdf), "srdf"
+        else:
+            rule, reasons, source = compute_rule(full, geom, xml, meshes=meshes), None, "auto"
         ids, q_ref = _reference(full, model.locked_joints)
         red, rgeom = pin.buildReducedModel(full, geom, ids, q_ref) if ids else (full, geom)
         if list(red.names) != list(model.pin_model.names):
             raise ModelError("collision geometry: the reduced joints differ from the model's")
-        links = _link_names(red, rgeom)
-        objs = rgeom.geometryObjects
-        pairs = [
-            (i, j)
-            for i in range(len(objs))
-            for j in range(i + 1, len(objs))
-            if objs[i].parentJoint != objs[j].parentJoint
-            and tuple(sorted((links[i], links[j]))) not in disabled
-        ]
-        return cls(model, rgeom, links, pairs, disabled, source)
+        return cls(model, rgeom, _link_names(red, rgeom), source, rule, reasons)
+
+    # ------------------------------------------------------------------ pairs per margin
+    def reasons_at(self, margin: float = DEFAULT_MARGIN, never: bool = False) -> dict:
+        """{(link a, link b) sorted: reason} of the pairs not checked at ``margin`` (m)."""
+        if self.rule is None:
+            return dict(self.srdf_reasons)
+        return self.rule.reasons(margin, never)
+
+    def disabled_at(self, margin: float = DEFAULT_MARGIN) -> frozenset:
+        """The link pairs not checked at ``margin`` (m)."""
+        return frozenset(self.reasons_at(margin))
+
+    def self_pairs_at(self, margin: float = DEFAULT_MARGIN) -> List[tuple]:
+        """Geometry index pairs checked for self-collision at ``margin`` (m)."""
+        off, links = self.disabled_at(margin), self.links
+        return [(i, j) for i, j in self._moving if tuple(sorted((links[i], links[j]))) not in off]
+
+    @property
+    def reasons(self) -> dict:
+        return self.reasons_at(DEFAULT_MARGIN)
+
+    @property
+    def disabled(self) -> frozenset:
+        return self.disabled_at(DEFAULT_MARGIN)
+
+    @property
+    def self_pairs(self) -> List[tuple]:
+        return self.self_pairs_at(DEFAULT_MARGIN)
 
     def self_pair_set(self, margin) -> "PairSet":
-        """The self pairs' ``PairSet`` for ``margin`` (m): a sibling of one built on first use
-        (the pairs' GeometryModel and broad-phase arrays are built once per collision model)."""
-        if self._self_template is None:
-            names = [(self.links[i], self.links[j]) for i, j in self.self_pairs]
-            self._self_template = PairSet(
-                self.model, self.geom.copy(), self.self_pairs, names, margin
-            )
-        return self._self_template.sibling(margin)
+        """The self pairs' ``PairSet`` for ``margin`` (m): a sibling of a template built on first
+        use for that set of pairs (its GeometryModel and broad-phase arrays are built once; at
+        most 8 templates are kept, one per distinct set of checked pairs)."""
+        pairs = self.self_pairs_at(margin)
+        key = tuple(pairs)
+        template = self._templates.get(key)
+        if template is None:
+            names = [(self.links[i], self.links[j]) for i, j in pairs]
+            template = PairSet(self.model, self.geom.copy(), pairs, names, margin)
+            self._templates[key] = template
+            while len(self._templates) > _TEMPLATES:
+                self._templates.popitem(last=False)
+        self._templates.move_to_end(key)
+        return template.sibling(margin)
+
+    def sampled_range(self, link_a: str, link_b: str) -> Optional[PairStats]:
+        """The pair's signed distances over the rule's sample of the model's free joints
+        (``pair_rule.sampled_range``; kept), None for a pair without geometry on two bodies."""
+        key = tuple(sorted((link_a, link_b)))
+        if key not in self._ranges:
+            self._ranges[key] = sampled_range(self.model, self.geom, self.links, key)
+        return self._ranges[key]
 
     def obstacle_pair_set(self, obstacles: Sequence[Obstacle], margin) -> "PairSet":
         """Every robot geometry against every obstacle, except its touch_links and geometries on

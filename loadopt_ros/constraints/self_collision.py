@@ -3,7 +3,8 @@ d >= collision_margin (m). Pairs, distances, gradients and culling: ``loadopt_ro
 
 c = min(d, margin + CUTOFF) - margin per pair; d c / d q = n . (J_p2 - J_p1) from coal's witness
 points (zero beyond the cutoff). Active when ``task.collision`` is true and the model has
-collision geometry with at least one pair.
+collision geometry with at least one pair checked at the task's margin (the automatic rule's
+pairs depend on it: ``collision.pair_rule``).
 """
 
 from .pair_distances import PairDistances
@@ -18,7 +19,7 @@ class SelfCollision(PairDistances):
         if not task.collision:
             return None
         cm = manifold.model.collision_model()
-        if cm is None or not cm.self_pairs:
+        if cm is None or not cm.self_pairs_at(task.collision_margin):
             return None
         return cls(cm.self_pair_set(task.collision_margin), task.collision_margin)
 

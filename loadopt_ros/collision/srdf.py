@@ -1,0 +1,140 @@
+"""SRDF files (MoveIt's format): the ``disable_collisions`` pairs read, and the automatic rule's
+pairs written (``srdf_text``: what ``loadopt srdf`` and ``scripts/make_srdf.py`` write).
+
+Only ``<disable_collisions link1= link2= reason=/>`` is read (any reason; other elements such as
+groups are ignored here); entity declarations are refused (no expansion).
+"""
+
+import os
+import re
+import xml.etree.ElementTree as ET
+from typing import Dict, List, Optional, Tuple
+from xml.sax.saxutils import quoteattr
+
+from ..exceptions import ModelError
+
+
+def _srdf_root(srdf):
+    if not isinstance(srdf, str) or not srdf.strip():
+        raise ModelError(f"srdf must be an SRDF XML string or a file path, got {srdf!r}")
+    text = srdf
+    if not srdf.lstrip().startswith("<"):
+        if not os.path.isfile(srdf):
+            raise ModelError(f"SRDF file {srdf!r} does not exist")
+        with open(srdf, "r", encoding="utf-8") as f:
+            text = f.read()
+    if re.search(r"<!(DOCTYPE|ENTITY)", text):
+        raise ModelError("the SRDF declares a DOCTYPE or ENTITY: not allowed (no expansion)")
+    try:
+        root = ET.fromstring(text)
+    except ET.ParseError as exc:
+        raise ModelError(f"the SRDF could not be parsed: {exc}") from None
+    if root.tag != "robot":
+        raise ModelError(f"the SRDF's root element is <{root.tag}>, expected <robot>")
+    return root
+
+
+def read_srdf_reasons(srdf) -> Dict[Tuple[str, str], str]:
+    """{(link1, link2) sorted: reason} of an SRDF's ``disable_collisions`` (XML string or a
+    path; a missing reason is ""). A malformed SRDF is a ``ModelError``."""
+    out = {}
+    for el in _srdf_root(srdf).iter("disable_collisions"):
+        a, b = el.get("link1"), el.get("link2")
+        if not a or not b:
+            raise ModelError(f"SRDF disable_collisions without link1/link2: {el.attrib}")
+        out[tuple(sorted((a, b)))] = el.get("reason") or ""
+    return out
+
+
+def read_srdf(srdf) -> List[Tuple[str, str]]:
+    """The ``disable_collisions`` pairs (link1, link2) of an SRDF (XML string or a path), sorted
+    pairs in file order. Entity declarations are refused; a malformed SRDF is a ``ModelError``."""
+    return list(read_srdf_reasons(srdf))
+
+
+def robot_name(urdf_xml: str) -> str:
+    """The ``name`` of the URDF's ``<robot>`` (MoveIt matches the SRDF's against it)."""
+    try:
+        return ET.fromstring(urdf_xml).get("name") or "robot"
+    except ET.ParseError:
+        return "robot"
+
+
+def srdf_text(
+    name: str,
+    reasons: Dict[Tuple[str, str], str],
+    header: str = "",
+    notes: Optional[Dict[Tuple[str, str], str]] = None,
+) -> str:
+    """An SRDF in MoveIt's format: ``<robot name=name>`` with one ``<disable_collisions link1=
+    link2= reason=/>`` per pair of ``reasons`` (sorted), ``header`` as a comment at the top and
+    ``notes[pair]`` as a comment after its entry."""
+    notes = notes or {}
+    lines = ['<?xml version="1.0"?>']
+    if header:
+        lines.append(f"<!-- {_comment(header)} -->")
+    lines.append(f"<robot name={quoteattr(name)}>")
+    for (a, b), reason in sorted(reasons.items()):
+        entry = (
+            f"  <disable_collisions link1={quoteattr(a)} link2={quoteattr(b)} "
+            f"reason={quoteattr(reason)}/>"
+        )
+        note = notes.get((a, b))
+        lines.append(entry + (f"  <!-- {_comment(note)} -->" if note else ""))
+    lines.append("</robot>")
+    return "\n".join(lines) + "\n"
+
+
+def _comment(text: str) -> str:
+    """Text safe inside an XML comment (no "--")."""
+    return text.replace("--", "- -").rstrip("-")
+
+
+def auto_srdf(
+    urdf: str,
+    margin: float,
+    samples: Optional[int] = None,
+    seed: Optional[int] = None,
+    never: bool = False,
+    package_dirs=(),
+    generator: str = "loadopt srdf",
+) -> Tuple[str, dict]:
+    """(the SRDF text of the automatic rule, {pair: reason}) for a URDF (a path, or XML text
+    whose relative meshes are then looked up in ``package_dirs`` only) at collision margin
+    ``margin`` (m): every pair ``collision.pair_rule`` disables, with its reason, and for a
+    sampled pair its distance range as a comment. ``samples``/``seed``: the rule's sample
+    (default ``pair_rule.SAMPLES``, ``SAMPLE_SEED``). A URDF without collision geometry gives an
+    SRDF without pairs. Raises ModelError (a bad URDF, a missing mesh)."""
+    import pinocchio as pin
+
+    from . import pair_rule as pr
+    from .geometry import load_geometry
+
+    samples = pr.SAMPLES if samples is None else int(samples)
+    seed = pr.SAMPLE_SEED if seed is None else int(seed)
+    if urdf.lstrip().startswith("<"):
+        xml, urdf_dir = urdf, None
+    else:
+        with open(urdf, "r", encoding="utf-8") as f:
+            xml = f.read()
+        urdf_dir = os.path.dirname(os.path.abspath(urdf))
+    try:
+        full = pin.buildModelFromXML(xml)
+    except Exception as exc:  # pinocchio raises ValueError/RuntimeError on bad XML
+        raise ModelError(f"the URDF could not be parsed: {exc}") from None
+    geom, meshes = load_geometry(full, xml, urdf_dir, package_dirs)
+    reasons, notes = {}, {}
+    if geom.ngeoms:
+        rule = pr.compute_rule(full, geom, xml, samples, seed, meshes)
+        reasons = rule.reasons(margin, never)
+        notes = {p: rule.stats[p].text() for p in reasons if p in rule.stats}
+    header = (
+        f"generated by {generator} (loadopt_ros.collision.pair_rule) at collision_margin "
+        f"{margin:g} m: Adjacent links; Default: in collision at the default configuration; "
+        f"Always: in collision in >= {100 * pr.ALWAYS_FRACTION:g} % of {samples} configurations "
+        f"(uniform within the joint limits, seed {seed}); Margin: closer than the margin "
+        f"(+ {1000 * pr.TOLERANCE:g} mm) in >= {100 * pr.ALWAYS_FRACTION:g} % of them"
+        + ("; Never: never closer than the margin in the sample" if never else "")
+        + ". Distances are signed (m; < 0 penetrating), over the convex hulls of the meshes."
+    )
+    return srdf_text(robot_name(xml), reasons, header, notes), reasons
