@@ -125,10 +125,13 @@ class RobotModel:
         position_limits: Union[None, Dict[str, Sequence[float]], Sequence] = None,
         srdf: Optional[str] = None,
         package_dirs: Sequence[str] = (),
+        urdf_dir: Optional[str] = None,
     ) -> "RobotModel":
         """Build the model. ``urdf`` is a file path or an XML string (starts with ``<``).
-        ``srdf`` (XML or a path) and ``package_dirs`` are for the collision model
-        (``collision_model()``, built on first use; see ``loadopt_ros.collision``)."""
+        ``srdf`` (XML or a path), ``package_dirs`` and ``urdf_dir`` (the folder relative mesh
+        paths are relative to; default the URDF file's folder, none for XML text) are for the
+        collision model (``collision_model()``, built on first use; meshes:
+        ``loadopt_ros.collision.mesh_paths``)."""
         xml = _read_urdf(urdf)
         try:
             full = pin.buildModelFromXML(xml)
@@ -258,7 +261,9 @@ class RobotModel:
             upper,
             effort,
         )
-        out.urdf_dir = None if urdf.lstrip().startswith("<") else os.path.dirname(urdf)
+        if urdf_dir is None and not urdf.lstrip().startswith("<"):
+            urdf_dir = os.path.dirname(os.path.abspath(urdf))
+        out.urdf_dir = urdf_dir
         out.srdf, out.package_dirs = srdf, tuple(package_dirs)
         if srdf is not None:
             from .collision import read_srdf
@@ -274,11 +279,17 @@ class RobotModel:
 
     def collision_model(self):
         """The ``collision.CollisionModel`` (None: no ``<collision>`` elements), built on the
-        first call and kept."""
+        first call and kept; a ModelError (a missing mesh, a bad SRDF) is kept and raised again
+        at every call."""
         if self._collision is False:
             from .collision import CollisionModel
 
-            self._collision = CollisionModel.build(self, self.srdf, self.package_dirs)
+            try:
+                self._collision = CollisionModel.build(self, self.srdf, self.package_dirs)
+            except ModelError as exc:
+                self._collision = exc
+        if isinstance(self._collision, ModelError):
+            raise ModelError(str(self._collision))
         return self._collision
 
     # ------------------------------------------------------------------ configuration

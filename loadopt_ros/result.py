@@ -80,6 +80,9 @@ class SolveResult:
     start_closest_pair: Tuple[str, str] = ("", "")
     # other distinct admissible local optima, best first (LoadTask.max_alternatives, default none)
     alternatives: List[Alternative] = field(default_factory=list)
+    # the collision constraints were on: collision asked for and the model has <collision>
+    # geometry (asked for on a model without geometry: false, and the message says so)
+    collision_checked: bool = False
 
     @property
     def success(self) -> bool:
@@ -98,7 +101,8 @@ class SolveResult:
         """The CLI's ``--json`` object (plain lists and floats). ``status`` is the name,
         ``status_code`` the number (as in the srv); ``utilization`` is a fraction (1 = at the
         limit); ``solve_time`` in s (the srv's name); ``q_initial`` is the projected start;
-        ``alternatives`` a list of {q, tau, cost}, best first."""
+        ``alternatives`` a list of {q, tau, cost}, best first; ``collision_checked`` whether the
+        collision constraints were on."""
         return {
             "status": self.status.name,
             "status_code": int(self.status),
@@ -125,4 +129,5 @@ class SolveResult:
                 {"q": _arr(a.q), "tau": _arr(a.tau), "cost": float(a.cost)}
                 for a in self.alternatives
             ],
+            "collision_checked": bool(self.collision_checked),
         }

@@ -65,7 +65,11 @@ def test_solve_json_and_table(tmp_path, capsys):
         "start_min_distance",
         "start_closest_pair",
         "alternatives",
+        "collision_checked",  # issue 18
     }
+    # solver_rrc.urdf has no <collision> elements: collision (on by default) is not checked
+    assert out["collision_checked"] is False
+    assert "collision not checked: the robot model has no <collision> geometry" in out["message"]
     assert out["success"] and out["cost"] <= out["initial_cost"]
     assert out["status"] == "SUCCESS" and out["status_code"] == 0  # the srv's STATUS_SUCCESS
     assert len(out["q_initial"]) == len(out["q"]) == len(out["joint_names"])

@@ -8,6 +8,7 @@ from typing import Optional
 
 from ..constraints.pair_distances import PairDistances
 from .distances import SLACK, Clearance
+from .pair_rule import SAMPLES
 
 
 def _is_distance(constraint) -> bool:
@@ -70,6 +71,20 @@ def search_settings(cfg):
     return replace(cfg, colliding_step=min(cfg.trace_step, TRACE_STEP))
 
 
+def mark_checked(model, task, res) -> None:
+    """Set ``res.collision_checked`` (collision asked for and the model has collision geometry);
+    when asked for on a model without ``<collision>`` elements, say so in the message."""
+    if not task.collision:
+        res.collision_checked = False
+        return
+    res.collision_checked = model.collision_model() is not None
+    if not res.collision_checked:
+        res.message += (
+            "; collision not checked: the robot model has no <collision> geometry (its URDF "
+            "has no <collision> elements)"
+        )
+
+
 def active(man) -> bool:
     """Some collision constraint (self-collision, obstacles) is active on the manifold."""
     return any(_is_distance(c) for c in man.constraints)
@@ -112,7 +127,8 @@ def pose_solutions(man, seeds) -> list:
 def no_admissible_result(man, seeds, t_start):
     """The ``SolveResult`` of status NO_ADMISSIBLE_CONFIGURATION when the pose is reachable within
     the joint box but every IK solution from ``seeds`` collides (None otherwise: the caller
-    reports UNREACHABLE). The message names the least-colliding candidate's closest pair; no
+    reports UNREACHABLE). The message names the least-colliding candidate's closest pair, its
+    distance range over a sample of the free joints and the remedy (``blocking_text``); no
     configuration is returned."""
     import time
 
@@ -128,10 +144,55 @@ def no_admissible_result(man, seeds, t_start):
         message=(
             f"no collision-free configuration holds the pose: {len(cands)} IK solutions all "
             f"closer than collision_margin = {task.collision_margin:g} m; the best candidate's "
-            f"closest pair: {best.text()}"
+            f"closest pair: {best.text()}. {blocking_text(man.model, best, task.collision_margin)}"
         ),
         joint_names=list(man.model.joint_names),
     )
     res.min_distance, res.closest_pair = best.distance, (best.name_a, best.name_b)
     res.solve_time = time.perf_counter() - t_start
     return res
+
+
+def blocking_text(model, best: Clearance, margin: float) -> str:
+    """What blocks a status-14 answer and the remedy: for a self pair its signed distance range
+    over the rule's sample of the free joints (``CollisionModel.sampled_range``) and an SRDF
+    ``disable_collisions`` entry; for an obstacle its touch_links; and a smaller margin when the
+    best candidate does not penetrate."""
+    a, b = best.name_a, best.name_b
+    smaller = (
+        f" or a collision_margin below {1000 * best.distance:.1f} mm (the best candidate's "
+        "distance)"
+        if best.distance > 0
+        else " (a smaller collision_margin does not help: the pair penetrates in every candidate)"
+    )
+    cm = model.collision_model()
+    if b not in cm.links:  # an obstacle
+        return (
+            f"Remedy: move obstacle {b!r}, add {a!r} to its touch_links if the contact is "
+            f"intended,{smaller}"
+        )
+    stats = cm.sampled_range(a, b)
+    entry = f'<disable_collisions link1="{a}" link2="{b}" reason="User"/>'
+    where = (
+        "robot_description_semantic or the task file's robot.srdf; `loadopt srdf URDF` writes "
+        "the automatic rule's SRDF to start from"
+    )
+    kept = "the SRDF given keeps it" if cm.source == "srdf" else "the automatic pair rule keeps it"
+    if stats is not None and stats.high < margin:
+        return (
+            f"Over {SAMPLES} sampled configurations of the free joints that pair is "
+            f"{1000 * stats.low:.1f} to {1000 * stats.high:.1f} mm apart: no configuration "
+            f"keeps it {1000 * margin:g} mm apart ({kept}). Remedy: disable the pair ({entry} "
+            f"in {where}){smaller}"
+        )
+    spread = (
+        ""
+        if stats is None
+        else f"Over {SAMPLES} sampled configurations of the free joints that pair is "
+        f"{1000 * stats.low:.1f} to {1000 * stats.high:.1f} mm apart: other configurations "
+        "separate it, this pose does not. "
+    )
+    return (
+        f"{spread}Remedy: another pose or more free axes (fixed_axes, axis_tolerance); if the "
+        f"contact is intended, disable the pair ({entry} in {where}){smaller}"
+    )

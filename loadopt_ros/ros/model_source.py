@@ -130,6 +130,7 @@ class ModelInputs(NamedTuple):
     locked: Dict[str, float]
     default_weights: List[float]
     srdf: Optional[str] = None  # SRDF XML (disabled collision pairs), None: derived pairs
+    urdf_dir: Optional[str] = None  # the URDF file's folder (relative mesh paths), None for XML
 
 
 def _locked_joints(values) -> Dict[str, float]:
@@ -170,6 +171,7 @@ def model_inputs(values: Dict[str, object], topic_description: str = "") -> Mode
             ) from None
     if srdf is not None and len(srdf.encode()) > max_bytes:
         raise LoadoptError(f"robot_description_semantic is larger than max_urdf_bytes {max_bytes}")
+    urdf_dir = None
     if desc.strip():
         xml, source = desc, "the robot_description parameter"
     elif topic_description.strip():
@@ -189,15 +191,17 @@ def model_inputs(values: Dict[str, object], topic_description: str = "") -> Mode
             shipped_srdf = info.urdf_path.with_suffix(".srdf")
             if srdf is None and shipped_srdf.is_file():
                 srdf = read_urdf_file(str(shipped_srdf), max_bytes)
+            urdf_dir = str(info.urdf_path.parent)
         else:
             xml = read_urdf_file(name, max_bytes)
+            urdf_dir = os.path.dirname(os.path.abspath(os.path.expanduser(name)))
         source = f"robot_model {plain(name)!r}"
     check_urdf_text(xml, max_bytes, max_joints, source)
     if not tcp:
         raise LoadoptError(
             f"tcp_frame is empty: a model from {source} needs the tcp_frame parameter"
         )
-    return ModelInputs(xml, source, tcp, base, locked, weights, srdf)
+    return ModelInputs(xml, source, tcp, base, locked, weights, srdf, urdf_dir)
 
 
 def _build(inputs: ModelInputs, values) -> RobotModel:
@@ -215,10 +219,13 @@ def _build(inputs: ModelInputs, values) -> RobotModel:
         payload_com=com,
         effort_limits=effort,
         srdf=inputs.srdf,
+        urdf_dir=inputs.urdf_dir,
     )
-    # the collision model now, so that a missing mesh or a bad SRDF is a model error when the
-    # parameter is set, not an invalid request at the first solve
-    model.collision_model()
+    # with collision on, the collision model now, so that a missing mesh or a bad SRDF is a model
+    # error when the parameter is set, not an error at the first solve; with collision off a
+    # missing mesh is no error (a request asking for collision is then answered MODEL_ERROR)
+    if values.get("collision", True):
+        model.collision_model()
     return model
 
 

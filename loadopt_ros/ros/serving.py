@@ -99,6 +99,13 @@ def next_state(
         if serving is None:
             return None, error
         pool = None
+    if serving is not None and "collision" in changed and values["collision"]:
+        try:  # the collision model (meshes, SRDF) when collision is switched on
+            for m in (serving.model,) + serving.copies + (serving.path_model,):
+                if m is not None:
+                    m.collision_model()
+        except LoadoptError as exc:
+            return None, f"collision cannot be switched on: {exc}"
     if serving is not None and changed & {"zeta1", *MODEL_PARAMETERS}:
         try:
             check_zeta1(serving.model, float(values["zeta1"]))

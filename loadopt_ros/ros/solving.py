@@ -184,7 +184,7 @@ def _solve(node, request, response, state, model, ctx: RequestContext, deadline,
     notes.insert(0, f"start: {source}")
     if ctx.queue_wait > 0.01:
         notes.append(f"waited {ctx.queue_wait:.3f} s in the queue")
-    checked = task.collision and model.collision_model() is not None
+    checked = result.collision_checked
     stamp = node.get_clock().now().to_msg()
     conversions.fill_response(response, result, stamp, "; ".join(notes), checked)
     if result.q is not None:

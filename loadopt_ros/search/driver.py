@@ -350,6 +350,12 @@ def solve(
     cfg = settings or (REFERENCE if reference else DEFAULT)
     if not isinstance(task, LoadTask):
         raise InvalidTask(f"task must be a LoadTask, got {type(task).__name__}")
+    res = _solve(model, task, cfg, t_start)
+    collision.mark_checked(model, task, res)
+    return res
+
+
+def _solve(model, task, cfg, t_start) -> SolveResult:
     sr = _Search(model, task, cfg, t_start)
     q_start = model.neutral() if task.q_init is None else model.check_q(task.q_init, "q_init")
     q0, ok, sols, first = _project_start(sr, q_start)
