@@ -19,14 +19,14 @@ OUT = pathlib.Path(__file__).resolve().parent.parent / "robots"
 def srdf_text(name: str) -> str:
     """The SRDF of one shipped robot (the full URDF: locked joints are a task's choice)."""
     path = robots.model_info(name).urdf_path
-    text, _ = auto_srdf(str(path), DEFAULT_MARGIN, generator="scripts/make_srdf.py")
+    text, _, _ = auto_srdf(str(path), DEFAULT_MARGIN, generator="scripts/make_srdf.py")
     return text
 
 
 def main() -> int:
     for name in robots.model_names():
         path = robots.model_info(name).urdf_path
-        text, reasons = auto_srdf(str(path), DEFAULT_MARGIN, generator="scripts/make_srdf.py")
+        text, reasons, _ = auto_srdf(str(path), DEFAULT_MARGIN, generator="scripts/make_srdf.py")
         (OUT / f"{name}.srdf").write_text(text, encoding="utf-8")
         counts = ", ".join(f"{r} {n}" for r, n in sorted(Counter(reasons.values()).items()))
         print(f"wrote robots/{name}.srdf: {len(reasons)} disabled pairs ({counts})")

@@ -11,12 +11,18 @@ DATA = os.path.join(os.path.dirname(os.path.abspath(__file__)), "data")
 PANDA_LOCKED = {"panda_finger_joint1": 0.02, "panda_finger_joint2": 0.02}
 
 
+def erd_file(rel: str) -> str:
+    """A file of the PyPI package example-robot-data (pinned), e.g.
+    ``tiago_description/robots/tiago_no_hand.urdf``, found through its file list."""
+    for f in importlib.metadata.files("example-robot-data"):
+        if str(f).endswith("robots/" + rel):
+            return str(f.locate())
+    raise FileNotFoundError(f"example-robot-data has no {rel}")
+
+
 def panda_urdf() -> str:
     """panda.urdf shipped by the PyPI package example-robot-data, found through its file list."""
-    for f in importlib.metadata.files("example-robot-data"):
-        if str(f).endswith("panda_description/urdf/panda.urdf"):
-            return str(f.locate())
-    raise FileNotFoundError("example-robot-data has no panda.urdf")
+    return erd_file("panda_description/urdf/panda.urdf")
 
 
 def shipped(name, **kw) -> RobotModel:

@@ -4,6 +4,7 @@
     loadopt replay LOG... [--tol T]                  solve every logged request again and compare
     loadopt export LOG DIR [--urdf-files]            write each logged solve as a task file
     loadopt path PATHFILE [--json] [--quiet]         least-load joint path along a path file
+    loadopt srdf URDF [--output FILE] [--margin M]   the automatic collision-pair rule's SRDF
     loadopt study STUDY.yaml --output OUT.parquet    a study over many tasks, on Ray
     loadopt study plot OUT.parquet --output DIR      its pictures
 
@@ -20,10 +21,10 @@ import argparse
 import os
 import sys
 
-from . import export, path, replay, solve, study
+from . import export, path, replay, solve, srdf, study
 from .common import EXIT_FAILED, EXIT_INPUT, EXIT_OK, format_result
 
-VERBS = [solve, replay, export, path, study]
+VERBS = [solve, replay, export, path, srdf, study]
 EXIT_PIPE = 141  # stdout closed by its reader: as a process ended by SIGPIPE (128 + 13)
 
 __all__ = [

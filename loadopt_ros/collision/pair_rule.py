@@ -237,7 +237,10 @@ def _link_pairs(full, geom) -> Tuple[List[str], Dict[Pair, List[Tuple[int, int]]
 
 def pair_distances(full, geom, groups: Sequence[List[Tuple[int, int]]], Q) -> np.ndarray:
     """Signed distance (m) of each group of geometry pairs (its smallest) at each configuration
-    of ``Q`` (rows: pinocchio configurations): len(Q) x len(groups)."""
+    of ``Q`` (rows: pinocchio configurations): len(Q) x len(groups). coal starts GJK from the
+    previous call's result (pinocchio keeps it in the requests): the guesses are reset before
+    each configuration, so that a distance does not depend on the ones computed before it (it
+    did, by up to 2e-8 m on TIAGo) and the sample's order does not matter."""
     from .distances import GJK_TOLERANCE
 
     flat = [p for g in groups for p in g]
@@ -248,12 +251,16 @@ def pair_distances(full, geom, groups: Sequence[List[Tuple[int, int]]], Q) -> np
     for i, j in flat:
         gm.addCollisionPair(pin.CollisionPair(i, j))
     data, gdata = full.createData(), pin.GeometryData(gm)
-    for req in gdata.distanceRequests:
+    requests = list(gdata.distanceRequests)
+    for req in requests:
         req.gjk_tolerance = GJK_TOLERANCE
+    guess = [(r.cached_gjk_guess.copy(), r.cached_support_func_guess.copy()) for r in requests]
     starts = np.cumsum([0] + [len(g) for g in groups[:-1]])
     out = np.empty((len(Q), len(groups)))
     results = gdata.distanceResults
     for k, q in enumerate(Q):
+        for req, (g, s) in zip(requests, guess):
+            req.cached_gjk_guess, req.cached_support_func_guess = g, s
         pin.computeDistances(full, data, gm, gdata, np.asarray(q))
         d = np.fromiter((r.min_distance for r in results), float, len(flat))
         out[k] = np.minimum.reduceat(d, starts)

@@ -1,0 +1,119 @@
+"""``loadopt srdf URDF [--output FILE]``: the SRDF of the automatic collision-pair rule.
+
+Writes, in MoveIt's format, every link pair ``loadopt_ros.collision.pair_rule`` does not check
+for this URDF at the given collision margin, with MoveIt's reason words (Adjacent, Default,
+Always; Margin is ours; Never only with ``--never``) and each sampled pair's distance range as a
+comment, so that a user can review it, edit it and pass it back (node parameter
+``robot_description_semantic``, task-file key ``robot.srdf``). Without ``--output`` the SRDF goes
+to stdout; the summary (pairs per reason, pairs kept) always goes to stderr.
+"""
+
+import math
+import os
+import sys
+from collections import Counter
+
+from ..exceptions import LoadoptError
+from .common import EXIT_INPUT, EXIT_OK
+
+MAX_SAMPLES = 100_000  # the sample costs ~1 ms per configuration on a 25-link robot
+
+
+def add_parser(sub):
+    from ..collision.pair_rule import DEFAULT_MARGIN, SAMPLE_SEED, SAMPLES
+
+    p = sub.add_parser(
+        "srdf", help="write the SRDF of the automatic collision-pair rule for a URDF"
+    )
+    p.add_argument("urdf", help="URDF file, or the name of a shipped model")
+    p.add_argument("--output", "-o", help="SRDF file to write (default: stdout)")
+    p.add_argument(
+        "--margin",
+        type=float,
+        default=DEFAULT_MARGIN,
+        help=f"collision margin the Margin rule uses, m, 0..1 (default {DEFAULT_MARGIN:g}, the "
+        "default collision_margin)",
+    )
+    p.add_argument(
+        "--samples",
+        type=int,
+        default=SAMPLES,
+        help=f"configurations sampled, 1..{MAX_SAMPLES} (default {SAMPLES})",
+    )
+    p.add_argument(
+        "--seed", type=int, default=SAMPLE_SEED, help=f"sample seed (default {SAMPLE_SEED})"
+    )
+    p.add_argument(
+        "--never",
+        action="store_true",
+        help="also disable pairs never closer than the margin in the sample (MoveIt's Never; a "
+        "speed-up that drops real constraints, off in the automatic rule)",
+    )
+    p.add_argument(
+        "--package-dir",
+        action="append",
+        default=[],
+        metavar="DIR",
+        help="folder holding the packages package:// meshes name (repeatable; the URDF's "
+        "ancestor folders and the ament index are searched anyway)",
+    )
+    p.set_defaults(run=run)
+
+
+def _check(args) -> str:
+    """The problem with the arguments, "" if none."""
+    if not (math.isfinite(args.margin) and 0.0 <= args.margin <= 1.0):
+        return f"--margin {args.margin}: must be within 0..1 m"
+    if not 1 <= args.samples <= MAX_SAMPLES:
+        return f"--samples {args.samples}: must be within 1..{MAX_SAMPLES}"
+    if args.seed < 0:
+        return f"--seed {args.seed}: must be >= 0"
+    return ""
+
+
+def _urdf_path(name: str) -> str:
+    """A URDF file, or a shipped model's URDF; LoadoptError when neither."""
+    if os.path.isfile(name):
+        return name
+    from .. import robots
+
+    if name in robots.model_names():
+        return str(robots.model_info(name).urdf_path)
+    raise LoadoptError(
+        f"{name!r} is neither a URDF file nor a shipped model ({robots.model_names()})"
+    )
+
+
+def run(args) -> int:
+    from ..collision.srdf import auto_srdf
+
+    problem = _check(args)
+    if problem:
+        print(f"loadopt: {problem}", file=sys.stderr)
+        return EXIT_INPUT
+    try:
+        path = _urdf_path(args.urdf)
+        text, reasons, checked = auto_srdf(
+            path, args.margin, args.samples, args.seed, args.never, args.package_dir
+        )
+    except (LoadoptError, OSError, UnicodeDecodeError) as exc:
+        print(f"loadopt: {args.urdf}: {exc}", file=sys.stderr)
+        return EXIT_INPUT
+    if args.output:
+        try:
+            with open(args.output, "w", encoding="utf-8") as f:
+                f.write(text)
+        except OSError as exc:
+            print(f"loadopt: cannot write {args.output}: {exc}", file=sys.stderr)
+            return EXIT_INPUT
+    else:
+        sys.stdout.write(text)
+    counts = ", ".join(f"{r} {n}" for r, n in sorted(Counter(reasons.values()).items()))
+    where = args.output or "stdout"
+    print(
+        f"loadopt srdf: {where}: {len(reasons)} link pairs disabled ({counts or 'none'}), "
+        f"{checked} checked, at collision_margin {args.margin:g} m over {args.samples} "
+        f"configurations (seed {args.seed})",
+        file=sys.stderr,
+    )
+    return EXIT_OK
