@@ -55,8 +55,9 @@ PARAMETERS: Dict[str, Spec] = {
         "",
         "SRDF of the robot (the MoveIt convention), as XML or a path to the .srdf file: its "
         "disable_collisions pairs are not checked. Empty: the shipped model's "
-        "robots/<name>.srdf with robot_model, else adjacent links and pairs in collision in "
-        "nearly every configuration of a fixed sample",
+        "robots/<name>.srdf with robot_model, else the automatic pair rule (MoveIt's Adjacent, "
+        "Default, Always, plus pairs closer than the collision margin in nearly every "
+        "configuration of a fixed sample; `loadopt srdf URDF` writes it)",
     ),
     "collision": Spec(
         P.PARAMETER_BOOL,
