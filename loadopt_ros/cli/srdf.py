@@ -5,12 +5,14 @@ for this URDF at the given collision margin, with MoveIt's reason words (Adjacen
 Always; Margin is ours; Never only with ``--never``) and each sampled pair's distance range as a
 comment, so that a user can review it, edit it and pass it back (node parameter
 ``robot_description_semantic``, task-file key ``robot.srdf``). Without ``--output`` the SRDF goes
-to stdout; the summary (pairs per reason, pairs kept) always goes to stderr.
+to stdout; the summary (pairs per reason, pairs kept, the time the geometry and the sample took)
+always goes to stderr.
 """
 
 import math
 import os
 import sys
+import time
 from collections import Counter
 
 from ..exceptions import LoadoptError
@@ -91,6 +93,7 @@ def run(args) -> int:
     if problem:
         print(f"loadopt: {problem}", file=sys.stderr)
         return EXIT_INPUT
+    t0 = time.perf_counter()
     try:
         path = _urdf_path(args.urdf)
         text, reasons, checked = auto_srdf(
@@ -113,7 +116,7 @@ def run(args) -> int:
     print(
         f"loadopt srdf: {where}: {len(reasons)} link pairs disabled ({counts or 'none'}), "
         f"{checked} checked, at collision_margin {args.margin:g} m over {args.samples} "
-        f"configurations (seed {args.seed})",
+        f"configurations (seed {args.seed}), {time.perf_counter() - t0:.2f} s",
         file=sys.stderr,
     )
     return EXIT_OK
