@@ -13,6 +13,7 @@ from loadopt_interfaces.msg import Obstacle as ObstacleMsg
 from loadopt_ros.exceptions import InvalidTask
 from loadopt_ros.path import PathTask, line_waypoints, solve_path
 from loadopt_ros.path.spec import MAX_WAYPOINTS
+from loadopt_ros.path.timing import time_path
 from loadopt_ros.ros import path_conversions as pc
 
 from solver_common import shipped
@@ -183,16 +184,32 @@ def test_fill_result_and_error_result(yumi):
     wps = line_waypoints([0.40, -0.10, 0.20], [0.40, -0.12, 0.20], 3, [1, 0, 0, 0])
     pt = PathTask(waypoints=wps, wrench=[0, 0, -10.0, 0, 0, 0], q_start=Q_START)
     res = solve_path(yumi, pt)
-    msg = pc.fill_result(ComputeBestPath.Result(), res, None, "start: goal.initial")
+    timed = time_path(yumi, pt, res)
+    msg = pc.fill_result(
+        ComputeBestPath.Result(), res, None, "start: goal.initial", timed, yumi, False
+    )
     assert msg.status == 0 and msg.success and msg.message.endswith("; start: goal.initial")
-    assert [list(p.positions) for p in msg.trajectory.points] == res.q.tolist()
-    assert [list(p.effort) for p in msg.trajectory.points] == res.tau.tolist()
+    points = msg.trajectory.points
+    assert [list(points[k].positions) for k in msg.waypoint_points] == res.q.tolist()
+    assert all(not len(p.effort) and not len(p.accelerations) for p in points)
+    assert np.array(msg.waypoint_positions).reshape(-1, 7).tolist() == res.q.tolist()
+    assert np.array(msg.waypoint_loads).reshape(-1, 7).tolist() == res.tau.tolist()
+    assert list(msg.load_joint_names) == yumi.joint_names == list(msg.trajectory.joint_names)
+    assert len(msg.point_loads) == 7 * len(points) and msg.timing_status == msg.TIMING_OK
+    assert msg.duration == pytest.approx(timed.duration) and msg.limited_by == "acceleration"
+    assert msg.limited_by_joint in yumi.joint_names and 0 < msg.limited_by_share <= 1
+    # ns resolution, strictly increasing
+    ns = [p.time_from_start.sec * 10**9 + p.time_from_start.nanosec for p in points]
+    assert ns[0] == 0 and all(b > a for a, b in zip(ns, ns[1:]))
+    untimed = pc.fill_result(ComputeBestPath.Result(), res, None, "")
+    assert untimed.timing_status == untimed.TIMING_NOT_TIMED and not untimed.trajectory.points
     assert list(msg.utilization) == pytest.approx(res.utilization.ravel().tolist(), nan_ok=True)
     assert msg.largest_step_at == res.step.at and not msg.collision_checked
     assert np.isnan(msg.min_distance) and msg.min_distance_waypoint == -1
     err = pc.error_result(ComputeBestPath.Result(), 13, "busy: x" * 1000)
     assert err.status == 13 and not err.success and len(err.message) < 4100
     assert np.isnan(err.path_cost) and err.worst_waypoint == -1 and not err.trajectory.points
+    assert err.timing_status == err.TIMING_NOT_TIMED and np.isnan(err.duration)
 
 
 def test_the_cell_obstacles_come_first_and_ids_must_differ(yumi):
@@ -224,3 +241,26 @@ def test_the_result_status_constants_are_the_path_statuses():
         assert getattr(R, f"STATUS_{status.name}") == int(status), status
     for name in ("MODEL_ERROR", "BUSY"):  # node-side statuses, as in the service
         assert getattr(R, f"STATUS_{name}") == int(Status[name])
+
+
+def test_the_timing_fields_of_a_goal(yumi):
+    pt, _ = convert(yumi, goal(3))
+    assert pt.max_acceleration is None and not pt.free_joints_only
+    g = goal(3)
+    g.max_acceleration, g.free_joints_only = [4.0], True
+    pt, _ = convert(yumi, g)
+    assert list(pt.max_acceleration) == [4.0] and pt.free_joints_only
+    back, _ = convert(yumi, pc.goal_from_path_task(pt, yumi.joint_names))
+    assert list(back.max_acceleration) == [4.0] and back.free_joints_only
+    node_default = dict(VALUES, path_max_acceleration=[3.0] * 7)
+    pt, _ = pc.goal_to_path_task(
+        goal(3), yumi, values=node_default, default_weights=None, q_start=Q_START
+    )
+    assert list(pt.max_acceleration) == [3.0] * 7
+    for bad, text in (([0.0], r"max_acceleration\[0\] is 0.0"), ([1.0, 2.0], "2 values")):
+        g.max_acceleration = bad
+        with pytest.raises(InvalidTask, match=text):
+            convert(yumi, g)
+    g.max_acceleration = [1.0] * 300
+    with pytest.raises(InvalidTask, match="max_acceleration has 300 entries"):
+        pc.check_goal_limits(g)

@@ -1,6 +1,11 @@
-"""``loadopt path PATHFILE.yaml [--json] [--quiet]``: the least-load joint path along a path file
-(format: docs/path.md), printed as a table or one JSON object; a progress bar on stderr when stderr
-is a terminal (not with ``--quiet``). Exit codes as ``loadopt solve``: 0 success (SUCCESS,
+"""``loadopt path PATHFILE.yaml [--json] [--quiet] [--timed]``: the least-load joint path along a
+path file (format: docs/path.md), timed (``path/timing.py``), printed as a table or one JSON
+object (with ``trajectory``: joint_names and points with positions, velocities and
+time_from_start in s, as a JointTrajectoryController takes them (no accelerations:
+``ros/trajectory.py`` says why), and ``timing``: what
+limited it, the loads along it); ``--timed`` adds the timing's table (per joint: the limits and
+the highest utilisation of each). A progress bar on stderr when stderr is a terminal (not with
+``--quiet``). Exit codes as ``loadopt solve``: 0 success (SUCCESS,
 TIME_BUDGET_REACHED), 1 ran without success (EFFORT_LIMIT_EXCEEDED, UNREACHABLE, NO_CONNECTION,
 CANCELLED), 2 bad input, 3 internal error."""
 
@@ -21,7 +26,68 @@ def add_parser(sub):
     p.add_argument("pathfile", help="path file (YAML or JSON), see docs/path.md")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
     p.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
+    p.add_argument(
+        "--timed",
+        action="store_true",
+        help="also print the timing table: per joint its limits and highest utilisations",
+    )
     p.set_defaults(run=run)
+
+
+class TimedRun:
+    """A path result with its timing: what ``solve_and_print`` prints."""
+
+    def __init__(self, model, pt, res, timed, table_timing=False):
+        self.model, self.pt, self.res, self.timed = model, pt, res, timed
+        self.table_timing = table_timing
+
+    @property
+    def success(self) -> bool:
+        return self.res.success
+
+    def to_dict(self) -> dict:
+        d = self.res.to_dict()
+        d["trajectory"] = trajectory_dict(self.model, self.timed, self.pt.free_joints_only)
+        d["timing"] = self.timed.to_dict()
+        return d
+
+
+def trajectory_dict(model, timed, free_only: bool) -> dict:
+    """The trajectory as a JointTrajectory-like dict (time_from_start in s)."""
+    if not timed.timed:
+        return {"joint_names": list(timed.joint_names), "points": []}
+    names, P, V, _ = timed.rows(model, free_only)
+    points = [
+        {"positions": P[k].tolist(), "velocities": V[k].tolist(), "time_from_start": float(t)}
+        for k, t in enumerate(timed.times)
+    ]
+    return {"joint_names": names, "points": points}
+
+
+def format_timing(timed) -> str:
+    """The timing table: per free joint its limits and the highest utilisation of each kind
+    (fractions, 1 = at the limit) along the timed trajectory."""
+    lines = [f"timing:   {timed.summary()}"]
+    if not timed.timed:
+        return "\n".join(lines)
+    lim = timed.limits
+    vel = np.max(np.abs(timed.velocities), axis=0) / lim.velocity
+    acc = np.max(np.abs(timed.accelerations), axis=0) / lim.acceleration
+    eff = np.max(np.abs(timed.loads), axis=0) / lim.effort
+    lines += [
+        "",
+        f"{'joint':<24} {'v max':>8} {'a max':>8} {'tau max':>9} {'util v':>7} {'util a':>7} "
+        f"{'util tau':>8}",
+    ]
+    for j, name in enumerate(timed.joint_names):
+        cells = [_num(lim.velocity[j], 8), _num(lim.acceleration[j], 8), _num(lim.effort[j], 9)]
+        utils = [_num(u, 7, ".3f") for u in (vel[j], acc[j])] + [_num(eff[j], 8, ".3f")]
+        lines.append(f"{name:<24} " + " ".join(cells + utils))
+    return "\n".join(lines)
+
+
+def _num(v, width, fmt=".4g") -> str:
+    return f"{v:{width}{fmt}}" if np.isfinite(v) and v != 0 or v == 0 else f"{'-':>{width}}"
 
 
 class ProgressBar:
@@ -76,14 +142,21 @@ def run(args) -> int:
     """Solve the path file; print; the exit code (module docstring)."""
     from ..path import solve_path
     from ..path.pathfile import load_path_file
+    from ..path.timing import time_path
 
     def compute():
         model, pt = load_path_file(args.pathfile)
         bar = None if args.quiet or not sys.stderr.isatty() else ProgressBar(sys.stderr)
-        return solve_path(model, pt, progress=bar)
+        res = solve_path(model, pt, progress=bar)
+        return TimedRun(model, pt, res, time_path(model, pt, res), args.timed)
 
     def bad_input(exc):
         kind = "invalid path file" if isinstance(exc, InvalidTask) else "model error"
         return f"{kind} {args.pathfile}: {exc}"
 
-    return solve_and_print(compute, format_path, args.json, bad_input)
+    def table(run_):
+        if run_.table_timing:
+            return format_path(run_.res) + "\n\n" + format_timing(run_.timed)
+        return format_path(run_.res) + "\n\ntiming:   " + run_.timed.summary()
+
+    return solve_and_print(compute, table, args.json, bad_input)

@@ -24,6 +24,9 @@ unknown keys are an error). docs/path.md documents every key::
     collision_margin: 0.01              # optional, m
     obstacles: [...]                    # optional, the cell, as in a task file
     arm_angle_limits: [min, max]        # optional, rad
+    max_acceleration: 2.0               # optional: the trajectory's acceleration limits, one
+                                        # value or one per free joint (rad/s^2 | m/s^2)
+    free_joints_only: false             # optional: the trajectory lists the free joints only
 
 Every bad value raises ``InvalidTask`` or a ``ModelError`` subclass whose message names its key.
 """
@@ -64,6 +67,8 @@ TOP_KEYS = (
     "zeta2",
     "time_budget",
     *GEOMETRY_KEYS,
+    "max_acceleration",
+    "free_joints_only",
 )
 WAYPOINT_KEYS = ("position", "orientation", "fixed_axes", "axis_tolerance", "wrench")
 LINE_KEYS = ("from", "to", "count")
@@ -150,13 +155,12 @@ def _options(d):
             kw[key] = d[key]
     if "connect_start" in d:
         kw["connect_start"] = d["connect_start"]
-    if d.get("max_joint_step") is not None:
-        v = d["max_joint_step"]
-        kw["max_joint_step"] = (
-            [finite_number(v, "max_joint_step")]
-            if not isinstance(v, list)
-            else (_vector(v, "max_joint_step"))
-        )
+    for key in ("max_joint_step", "max_acceleration"):
+        if d.get(key) is not None:
+            v = d[key]
+            kw[key] = [finite_number(v, key)] if not isinstance(v, list) else _vector(v, key)
+    if "free_joints_only" in d:
+        kw["free_joints_only"] = d["free_joints_only"]
     kw.update(geometry_keys(d))  # collision, collision_margin, obstacles, arm_angle_limits
     kw["q_start"] = _vector(d.get("q_start"), "q_start")
     kw["wrench"] = _vector(d.get("wrench"), "wrench", 6)
@@ -221,4 +225,8 @@ def path_to_dict(model: RobotModel, pt: PathTask) -> dict:
         d["q_start"] = _floats(pt.q_start)
     if pt.max_joint_step is not None:
         d["max_joint_step"] = _floats(pt.max_joint_step)
+    if pt.max_acceleration is not None:
+        d["max_acceleration"] = _floats(pt.max_acceleration)
+    if pt.free_joints_only:
+        d["free_joints_only"] = True
     return d

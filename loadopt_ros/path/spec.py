@@ -71,6 +71,11 @@ class PathTask:
     collision_margin: float = 0.01
     obstacles: tuple = ()
     arm_angle_limits: Optional[Tuple[float, float]] = None
+    # timing of the returned trajectory (path/timing.py): acceleration limits (rad/s^2 | m/s^2;
+    # None = the defaults by joint type, 1 value = every free joint, or one per free joint) and
+    # whether the trajectory lists the free joints only (else every joint, locked ones held)
+    max_acceleration: Optional[np.ndarray] = None
+    free_joints_only: bool = False
 
     def __post_init__(self):
         if not isinstance(self.waypoints, (list, tuple)) or not self.waypoints:
@@ -93,6 +98,12 @@ class PathTask:
             raise InvalidTask("connect_start is true but q_start is not given")
         if self.max_joint_step is not None:
             self.max_joint_step = _positive("max_joint_step", self.max_joint_step)
+        if self.max_acceleration is not None:
+            self.max_acceleration = _positive("max_acceleration", self.max_acceleration)
+        if not isinstance(self.free_joints_only, bool):
+            raise InvalidTask(
+                f"free_joints_only is {self.free_joints_only!r}: must be true or false"
+            )
 
     def _task(self, i) -> LoadTask:
         """Waypoint i as a LoadTask (its validation names the waypoint)."""
@@ -135,6 +146,11 @@ class PathTask:
             raise InvalidTask(
                 f"max_joint_step has {self.max_joint_step.size} values, the model has "
                 f"{len(names)} free joints {list(names)}"
+            )
+        if self.max_acceleration is not None and self.max_acceleration.size not in (1, len(names)):
+            raise InvalidTask(
+                f"max_acceleration has {self.max_acceleration.size} values: give 1 (every joint) "
+                f"or one per free joint ({len(names)}: {list(names)}), rad/s^2 | m/s^2"
             )
 
     @property

@@ -10,6 +10,7 @@ sees it), loads that stay finite, a ``zeta1`` that leaves every joint a range, a
 value is ``text``.
 """
 
+import copy
 import math
 import os
 import tempfile
@@ -149,6 +150,15 @@ PARAMETERS: Dict[str, Spec] = {
         0.01,
         3600.0,
     ),
+    "path_max_acceleration": Spec(
+        P.PARAMETER_DOUBLE_ARRAY,
+        [],
+        "acceleration limits of a ComputeBestPath trajectory when its goal gives none "
+        "(rad/s^2 | m/s^2): 1 value (every free joint) or one per free joint; empty = 2 rad/s^2 "
+        "revolute, 1 m/s^2 prismatic",
+        1e-6,
+        1e6,
+    ),
     "search_mode": Spec(
         P.PARAMETER_STRING,
         "default",
@@ -252,6 +262,7 @@ SOLVE_PARAMETERS = (
     "zeta2",
     "time_budget",
     "path_time_budget",
+    "path_max_acceleration",
     "stale_joint_states_s",
     "search_mode",
     "collision",
@@ -267,10 +278,14 @@ MAX_NAME_LIST = 1024  # entries of a string-array parameter
 
 
 def raw_values(params) -> Dict[str, object]:
-    """{name: plain Python value} of rclpy Parameter objects (empty byte arrays -> [])."""
+    """{name: plain Python value} of rclpy Parameter objects (empty byte arrays -> []). An unset
+    value (PARAMETER_NOT_SET, None: what rcl makes of a parameter file's empty array ``[]``, as
+    ``ros2 param dump`` writes it) is the parameter's default."""
     out = {}
     for name, p in params.items():
         v = p.value
+        if v is None and name in PARAMETERS:
+            v = copy.deepcopy(PARAMETERS[name].default)
         if isinstance(v, (bytes, bytearray)) or (
             isinstance(v, (list, tuple)) and v and isinstance(v[0], bytes)
         ):

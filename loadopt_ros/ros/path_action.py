@@ -47,6 +47,7 @@ from ..exceptions import LoadoptError
 from ..path import PathStatus, solve_path
 from ..path.clearance import path_clearance
 from ..path.pathfile import path_to_dict
+from ..path.timing import time_path
 from . import conversions, path_conversions
 
 FEEDBACK_HZ = 10.0
@@ -202,7 +203,10 @@ class PathAction:
         if self.node.closing and res.status == PathStatus.CANCELLED:
             acc.notes.append("stopped: the node is shutting down")
         clearance = path_clearance(model, pt, res.q) if pt.collision else None
-        path_conversions.fill_result(result, res, clearance, "; ".join(acc.notes))
+        timed = time_path(model, pt, res)  # the trajectory's timing (path/timing.py)
+        path_conversions.fill_result(
+            result, res, clearance, "; ".join(acc.notes), timed, model, pt.free_joints_only
+        )
 
     def _start(self, goal, acc: Accepted, model, stale_s: float):
         """The start (rad | m) or None: goal.initial, else the joint_states that were fresh at

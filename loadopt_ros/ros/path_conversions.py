@@ -19,6 +19,9 @@ Conventions of the goal (``srv_defs/action/ComputeBestPath.action``, docs/path.m
 - ``time_budget`` (s): 0 = the node's ``path_time_budget``; else within (0, MAX_TIME_BUDGET].
 - Geometry (``collision``, ``collision_margin``, ``obstacles``, ``arm_angle_limits``): converted
   by ``cell.request_geometry`` with the node's parameters and the cell's obstacles.
+- Timing (``ros/trajectory.py``, ``path/timing.py``): ``max_acceleration`` empty = the node's
+  ``path_max_acceleration`` (empty: the defaults by joint type), 1 value or one per free joint,
+  rad/s^2 | m/s^2, each > 0; ``free_joints_only``.
 
 Bounds (any DDS peer may send a goal): ``check_goal_limits`` looks at lengths only, before any
 per-element work: at most ``path.spec.MAX_WAYPOINTS`` waypoints and wrenches, 6 per waypoint of
@@ -35,7 +38,7 @@ import numpy as np
 from ..exceptions import InvalidTask
 from ..path import PathTask, Waypoint
 from ..path.spec import MAX_WAYPOINTS, PATH_OBJECTIVES
-from . import cell, conversions
+from . import cell, conversions, trajectory
 from .conversions import finite
 from .text import shown
 
@@ -67,6 +70,7 @@ def check_goal_limits(goal) -> None:
         "initial.velocity": (len(goal.initial.velocity), names),
         "initial.effort": (len(goal.initial.effort), names),
         "arm_angle_limits": (len(goal.arm_angle_limits), 2),
+        "max_acceleration": (len(goal.max_acceleration), names),
     }
     for name, (n, limit) in arrays.items():
         _too_long(name, n, limit)
@@ -130,6 +134,20 @@ def _max_step(goal, model) -> Optional[np.ndarray]:
     if bad:
         raise InvalidTask(f"max_joint_step[{bad[0]}] is {step[bad[0]]}: must be > 0 (rad | m)")
     return step
+
+
+def _max_acceleration(goal, values) -> Optional[np.ndarray]:
+    """The goal's acceleration limits, else the node's ``path_max_acceleration``; None: the
+    defaults (``path.timing.DEFAULT_ACCELERATION``)."""
+    given = list(goal.max_acceleration) or list(values.get("path_max_acceleration") or [])
+    name = "max_acceleration" if len(goal.max_acceleration) else "path_max_acceleration"
+    if not given:
+        return None
+    acc = finite(name, given)
+    bad = [i for i, v in enumerate(acc) if v <= 0]
+    if bad:
+        raise InvalidTask(f"{name}[{bad[0]}] is {acc[bad[0]]}: must be > 0 (rad/s^2 | m/s^2)")
+    return acc
 
 
 def goal_budget(goal, default_budget: float) -> float:
@@ -210,6 +228,8 @@ def goal_to_path_task(
         zeta1=float(values["zeta1"]),
         zeta2=float(values["zeta2"]),
         time_budget=goal_budget(goal, float(values["path_time_budget"])),
+        max_acceleration=_max_acceleration(goal, values),
+        free_joints_only=bool(goal.free_joints_only),
         **geometry,
     )
     pt.validate(model)
@@ -220,26 +240,28 @@ def goal_to_path_task(
     return pt, notes
 
 
-def fill_result(res_msg, result, clearance=None, extra_message: str = ""):
-    """Copy a ``PathResult`` (and the path's ``PathClearance`` or None) into a ComputeBestPath
-    result message."""
+def fill_result(
+    res_msg,
+    result,
+    clearance=None,
+    extra_message: str = "",
+    timed=None,
+    model=None,
+    free_only=False,
+):
+    """Copy a ``PathResult`` (the path's ``PathClearance`` or None, its ``TimedPath`` or None
+    and the model the trajectory's locked joints come from) into a ComputeBestPath result
+    message (``ros/trajectory.py``)."""
     res_msg.success = bool(result.success)
     res_msg.status = int(result.status)
     res_msg.message = conversions.bounded_message(
         result.message + (("; " + extra_message) if extra_message else "")
     )
-    traj = res_msg.trajectory
-    traj.joint_names = list(result.joint_names)
-    traj.points = []
+    trajectory.fill_trajectory(res_msg.trajectory, model, timed, free_only)
+    if timed is None:
+        res_msg.trajectory.joint_names = list(result.joint_names)
+    trajectory.fill_timing(res_msg, result, timed if result.q is not None else None)
     if result.q is not None:
-        from trajectory_msgs.msg import JointTrajectoryPoint
-
-        for q, tau in zip(result.q, result.tau):
-            traj.points.append(
-                JointTrajectoryPoint(
-                    positions=[float(v) for v in q], effort=[float(v) for v in tau]
-                )
-            )
         res_msg.waypoint_costs = [float(c) for c in result.costs]
         res_msg.utilization = [float(v) for v in np.asarray(result.utilization).ravel()]
     res_msg.complete = bool(result.complete)
@@ -282,6 +304,9 @@ def error_result(res_msg, status: int, message: str):
         setattr(res_msg, k, NAN)
     res_msg.worst_waypoint = res_msg.largest_step_at = -1
     fill_clearance(res_msg, None)
+    res_msg.timing_status = res_msg.TIMING_NOT_TIMED
+    res_msg.duration = res_msg.limited_by_share = NAN
+    res_msg.limited_by_from = res_msg.limited_by_to = -1
     return res_msg
 
 
@@ -326,6 +351,9 @@ def goal_from_path_task(pt: PathTask, joint_names: Sequence[str], time_budget: f
     goal.obstacles = [cell.obstacle_to_msg(ob) for ob in pt.obstacles]
     if pt.arm_angle_limits is not None:
         goal.arm_angle_limits = [float(v) for v in pt.arm_angle_limits]
+    if pt.max_acceleration is not None:
+        goal.max_acceleration = [float(v) for v in np.asarray(pt.max_acceleration).ravel()]
+    goal.free_joints_only = bool(pt.free_joints_only)
     return goal
 
 

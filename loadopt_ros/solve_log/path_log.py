@@ -71,7 +71,6 @@ def path_record(
     res = message_to_dict(result)
     gid = [int(b) & 0xFF for b in goal_id][:16]
     gid += [0] * (16 - len(gid))
-    points = (res.get("trajectory") or {}).get("points") or []
     return {
         "stamp": ros_time(stamp_ns),
         "sequence_number": 0,
@@ -84,11 +83,21 @@ def path_record(
         "success": bool(res.get("success", False)),
         "path_cost": float(res.get("path_cost", float("nan"))),
         "n_waypoints": int(stats.get("n_waypoints", 0)),
-        "waypoints_covered": len(points),
+        "waypoints_covered": waypoints_covered(res),
         "solve_time": float(res.get("solve_time", 0.0)),
         "time_budget": float(stats.get("time_budget", 0.0)),
         "stats": dump_json(stats),
     }
+
+
+def waypoints_covered(res: dict) -> int:
+    """Waypoints a result (as a dict) covers: its ``waypoint_positions`` rows (the result
+    schema with a timed trajectory), else, in the older schema, its trajectory's points (one
+    per waypoint then)."""
+    names = res.get("load_joint_names") or []
+    if names:
+        return len(res.get("waypoint_positions") or []) // len(names)
+    return len((res.get("trajectory") or {}).get("points") or [])
 
 
 def _payloads(log, goal, result, record, stamp_ns, now):

@@ -62,8 +62,16 @@ def _status_name(code: int) -> str:
 
 
 def logged_joint_path(lp) -> np.ndarray:
-    """The logged result's joint path (k x n), rad | m."""
-    points = [] if lp.result is None else list(lp.result.trajectory.points)
+    """The logged result's joint path (k x n, one row per waypoint covered), rad | m: its
+    ``waypoint_positions`` (the result schema with a timed trajectory), or, in logs of the older
+    schema (no ``load_joint_names``), its trajectory's points (one per waypoint there)."""
+    if lp.result is None:
+        return np.array([], dtype=float)
+    names = list(getattr(lp.result, "load_joint_names", None) or [])
+    if names:
+        flat = [float(v) for v in lp.result.waypoint_positions]
+        return np.array(flat, dtype=float).reshape(-1, len(names))
+    points = list(lp.result.trajectory.points)
     return np.array([[float(v) for v in p.positions] for p in points], dtype=float)
 
 
