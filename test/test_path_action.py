@@ -16,7 +16,9 @@ from loadopt_ros.path import PathTask, line_waypoints
 from loadopt_ros.ros.path_conversions import goal_from_path_task
 from loadopt_ros.solve_log import read_solve_log
 
+from loadopt_ros.path.timing import timing_limits
 from test_node import REPO, generic_q, make_request, shipped_model
+from trajectory_checks import executed_utilisation, validate
 
 R = ComputeBestPath.Result
 Q_START = np.array([-0.5882, -1.199, -0.5882, -0.7348, -1.0123, 0.0419, -0.7994])
@@ -105,12 +107,29 @@ def test_a_goal_gets_feedback_and_a_result_with_the_loads(node, client, model):
     assert cand == sorted(cand) and all(1 <= k <= 10 for k in cand)
     assert [f.elapsed for f in feedback] == sorted(f.elapsed for f in feedback)
     traj = r.trajectory
-    assert list(traj.joint_names) == list(model.joint_names) and len(traj.points) == 10
-    Q = np.array([p.positions for p in traj.points])
-    for q, p, wp in zip(Q, traj.points, wps):
-        assert np.allclose(p.effort, own_loads(model, q, WRENCH), rtol=0, atol=1e-9)
+    # a JointTrajectoryController over the model's joints takes it as it is
+    assert validate(traj.joint_names, traj.points, controller_joints=model.joint_names) == []
+    assert len(r.waypoint_points) == 10 and r.timing_status == R.TIMING_OK, r.timing_message
+    assert list(r.load_joint_names) == list(model.joint_names)
+    Q = np.array(r.waypoint_positions).reshape(10, model.nq)
+    loads = np.array(r.waypoint_loads).reshape(10, model.nq)
+    for k, q, tau, wp in zip(r.waypoint_points, Q, loads, wps):
+        assert list(traj.points[k].positions) == list(q)  # the solved configuration
+        assert np.allclose(tau, own_loads(model, q, WRENCH), rtol=0, atol=1e-9)
         pos, _ = model.tcp_pose(q)
         assert np.linalg.norm(pos - wp.position) < 1e-5
+    # the timing, re-checked independently against every limit along what a controller executes
+    T = [p.time_from_start.sec + 1e-9 * p.time_from_start.nanosec for p in traj.points]
+    P = np.array([p.positions for p in traj.points])
+    V = np.array([p.velocities for p in traj.points])
+    limits = timing_limits(model)
+    util = executed_utilisation(model, T, P, V, WRENCH, limits)
+    assert all(np.all(u[np.isfinite(u)] <= 1.01) for u in util.values()), util
+    assert r.limited_by in ("velocity", "acceleration", "effort") and r.limited_by_joint
+    assert util[r.limited_by][model.joint_names.index(r.limited_by_joint)] > 0.98
+    assert r.duration == pytest.approx(T[-1], abs=1e-9) and "limited by" in r.timing_message
+    assert list(r.effort_limits) == list(limits.effort)
+    assert list(r.acceleration_limits) == [2.0] * model.nq and not r.effort_unconstrained_joints
     steps = np.abs(np.diff(Q, axis=0))
     assert np.all(steps <= np.array(r.max_joint_step) + 1e-12)
     assert r.largest_step == pytest.approx(steps.max(), abs=1e-12)
@@ -156,8 +175,9 @@ def test_busy_service_and_cancel_while_a_long_path_runs(node, client, model):
     # feedback at most 10 per second (elapsed is the node's clock), plus the last one
     gaps = np.diff([f.elapsed for f in feedback[:-1]])
     assert np.all(gaps >= 0.1 - 1e-3), gaps
-    Q = np.array([p.positions for p in r.trajectory.points])
+    Q = np.array(r.waypoint_positions).reshape(-1, model.nq)
     assert 1 <= len(Q) <= 400 and r.complete == (len(Q) == 400)
+    assert len(r.waypoint_points) == len(Q) and r.trajectory.points  # the prefix is timed
     assert np.all(np.abs(np.diff(Q, axis=0)) <= np.array(r.max_joint_step) + 1e-12)
     assert r.logged, r.log_message
 
@@ -193,8 +213,8 @@ def test_a_small_time_budget_gives_a_complete_path_time_budget_reached(node, cli
     r = res.result
     assert r.status == R.STATUS_TIME_BUDGET_REACHED and r.success, r.message
     assert res.status == GoalStatus.STATUS_SUCCEEDED and r.complete
-    assert len(r.trajectory.points) == 60 and "time budget reached" in r.message
-    Q = np.array([p.positions for p in r.trajectory.points])
+    assert len(r.waypoint_points) == 60 and "time budget reached" in r.message
+    Q = np.array(r.waypoint_positions).reshape(60, -1)
     assert np.all(np.abs(np.diff(Q, axis=0)) <= np.array(r.max_joint_step) + 1e-12)
 
 

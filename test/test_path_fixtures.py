@@ -27,6 +27,14 @@ DATA = Path(__file__).resolve().parent / "data"
 ROBOTS = ["yumi_right", "ur5e_track"]
 
 
+def logged_loads(lp) -> np.ndarray:
+    """The waypoints' loads of a logged result, in either result schema."""
+    names = list(getattr(lp.result, "load_joint_names", None) or [])
+    if names:
+        return np.array(lp.result.waypoint_loads, dtype=float).reshape(-1, len(names))
+    return np.array([list(p.effort) for p in lp.result.trajectory.points], dtype=float)
+
+
 @pytest.mark.parametrize("robot", ROBOTS)
 def test_path_fixture_read_by_both_readers(robot):
     path = DATA / f"path_{robot}.mcap"
@@ -42,13 +50,15 @@ def test_path_fixture_read_by_both_readers(robot):
     assert second.goal.path_objective == "max" and not len(second.goal.waypoints)
     assert "fixed_axes has 7 values" in bad.result.message and bad.path is None
     for lp in (first, second):
-        # every trajectory point's effort is the load at its positions: tau = G + J^T w, here
+        # every waypoint's logged load is the load at its configuration: tau = G + J^T w, here;
+        # the loads are the trajectory points' effort in fixtures of the result schema before
+        # the timed trajectory, and waypoint_loads after it
         m, pt = path_from_dict(lp.path)
         Q = logged_joint_path(lp)
         assert len(Q) == pt.n == lp.record.waypoints_covered
-        for q, point, task in zip(Q, lp.result.trajectory.points, pt.tasks):
+        for q, tau_logged, task in zip(Q, logged_loads(lp), pt.tasks):
             tau = joint_loads(m, q, np.asarray(task.wrench))
-            assert np.allclose(point.effort, tau, rtol=0, atol=1e-9)
+            assert np.allclose(tau_logged, tau, rtol=0, atol=1e-9)
         steps = np.abs(np.diff(Q, axis=0))
         assert np.all(steps <= pt.max_joint_step + 1e-9)
     counts = {}

@@ -14,6 +14,7 @@ from loadopt_ros import cli
 from loadopt_ros.path import PathTask, line_waypoints, solve_path
 from loadopt_ros.path.clearance import path_clearance
 from loadopt_ros.path.pathfile import path_from_dict, path_to_dict
+from loadopt_ros.path.timing import time_path
 from solver_common import shipped
 from loadopt_ros.ros import path_conversions
 from loadopt_ros.solve_log import (
@@ -76,8 +77,9 @@ def short_path(model, n=5, **kw):
 def logged(tmp_path, model, pt, res, status=None, path_dict=True, max_record_bytes=None):
     """Log one goal as the node does (goal, result, PathRecord) and read it back."""
     goal = path_conversions.goal_from_path_task(pt, model.joint_names, 10.0)
+    timed = time_path(model, pt, res)
     result = path_conversions.fill_result(
-        ComputeBestPath.Result(), res, path_clearance(model, pt, res.q)
+        ComputeBestPath.Result(), res, path_clearance(model, pt, res.q), "", timed, model
     )
     if status is not None:
         result.status = status
@@ -108,7 +110,10 @@ def test_a_logged_path_reads_back_and_replays_the_same(tmp_path, yumi, capsys):
     (lp,) = contents.paths
     assert bytes(lp.record.goal_id) == bytes(range(16)) and lp.model_id == "m1"
     assert lp.record.start_source == "goal.initial" and lp.record.waypoints_covered == pt.n
-    assert len(lp.goal.waypoints) == pt.n and len(lp.result.trajectory.points) == pt.n
+    assert len(lp.goal.waypoints) == pt.n
+    assert len(lp.result.trajectory.points) == len(result.trajectory.points) > pt.n
+    assert list(lp.result.waypoint_points) == list(result.waypoint_points)
+    assert not any(len(p.effort) for p in lp.result.trajectory.points)
     assert np.allclose(path_replay.logged_joint_path(lp), res.q, atol=0, rtol=0)
     # the logged path file, with the model record's URDF, is the task that was solved
     model2, pt2 = path_from_dict(lp.path)
@@ -220,10 +225,12 @@ def test_export_writes_a_path_file_that_loadopt_path_runs(tmp_path, yumi, capsys
 def test_an_oversized_goal_is_logged_summarised(tmp_path, yumi):
     pt = short_path(yumi, n=70)  # 70 waypoints: every array over RECORD_MAX_ITEMS (64)
     res = solve_path(yumi, pt)
-    file, _, _ = logged(tmp_path, yumi, pt, res, max_record_bytes=20_000)
+    file, _, result = logged(tmp_path, yumi, pt, res, max_record_bytes=20_000)
     (lp,) = read_solve_log(file).paths
     cut = lp.stats["log_truncated"]
-    assert cut["goal.waypoints"] == 70 and cut["result.trajectory.points"] == 70
+    assert cut["goal.waypoints"] == 70
+    assert cut["result.trajectory.points"] == len(result.trajectory.points) > 70
+    assert cut["result.waypoint_positions"] == 70 * yumi.nq
     assert len(lp.goal.waypoints) == 64 and lp.path is None and "path" in cut
     out = path_replay.replay_path(lp)
     assert out.verdict == replay.SKIPPED and "summarised" in out.detail

@@ -203,7 +203,8 @@ class PathAction:
         if self.node.closing and res.status == PathStatus.CANCELLED:
             acc.notes.append("stopped: the node is shutting down")
         clearance = path_clearance(model, pt, res.q) if pt.collision else None
-        timed = time_path(model, pt, res)  # the trajectory's timing (path/timing.py)
+        # the trajectory's timing (path/timing.py); not during shutdown (its grace is short)
+        timed = None if self.node.closing else time_path(model, pt, res)
         path_conversions.fill_result(
             result, res, clearance, "; ".join(acc.notes), timed, model, pt.free_joints_only
         )

@@ -71,7 +71,7 @@ def fill_timing(res_msg, path_result, timed) -> None:
     res_msg.waypoint_positions = _flat(path_result.q)
     if timed is None:
         res_msg.timing_status = res_msg.TIMING_NOT_TIMED
-        res_msg.timing_message = "not timed: no joint path"
+        res_msg.timing_message = "not timed" if path_result.q is not None else "no joint path"
         res_msg.duration, res_msg.limited_by_share = NAN, NAN
         res_msg.limited_by_from = res_msg.limited_by_to = -1
         return
