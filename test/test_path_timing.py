@@ -23,7 +23,12 @@ from loadopt_ros.path.timed import TimingStatus
 from loadopt_ros.path.timing import acceleration_limits, time_path, timing_limits
 
 from test_node import shipped_model
-from trajectory_checks import executed_utilisation, independent_torques, validate
+from trajectory_checks import (
+    executed_utilisation,
+    independent_torques,
+    quintic_hermite,
+    validate,
+)
 
 TOL = 0.01
 Q_START = np.array([-0.5882, -1.199, -0.5882, -0.7348, -1.0123, 0.0419, -0.7994])
@@ -238,3 +243,23 @@ def test_loadopt_path_json_is_a_controller_trajectory(tmp_path, capsys, yumi):
     assert cli.main(["path", str(f), "--quiet", "--timed"]) == 0
     out = capsys.readouterr().out
     assert "timing:   timed:" in out and "limited by" in out and "util tau" in out
+
+
+def test_with_accelerations_a_quintic_controller_would_overshoot(yumi, solved):
+    """Why the trajectory has no accelerations: the timing's accelerations jump at the points,
+    and a controller given them interpolates quintic through the jump values."""
+    pt, res = solved
+    tp = time_path(yumi, pt, res)
+    T, P, V, A = tp.times, tp.positions, tp.velocities, tp.accelerations
+    ts, qs = [], []
+    for k in range(len(T) - 1):
+        h = T[k + 1] - T[k]
+        for t in np.linspace(0, h, 16, endpoint=False):
+            ts.append(T[k] + t)
+            qs.append(quintic_hermite(P[k], V[k], A[k], P[k + 1], V[k + 1], A[k + 1], h, t))
+    qd = np.gradient(np.array(qs), ts, axis=0, edge_order=2)
+    qdd = np.gradient(qd, ts, axis=0, edge_order=2)
+    quintic = np.max(np.abs(qdd) / tp.limits.acceleration)
+    cubic = check_executed(yumi, tp)["acceleration"].max()
+    print(f"acceleration / limit: quintic {quintic:.3f}, cubic {cubic:.4f}")
+    assert quintic > 1.1 and cubic <= 1 + TOL

@@ -130,3 +130,13 @@ def executed_utilisation(model, times, P, V, wrench, limits, per_step=16):
         "acceleration": np.max(np.abs(qdd), axis=0) / limits.acceleration,
         "effort": np.max(np.abs(tau), axis=0) / limits.effort,
     }
+
+
+def quintic_hermite(p0, v0, a0, p1, v1, a1, h, t):
+    """The controller's interpolation between two points with positions, velocities and
+    accelerations."""
+    d = p1 - p0
+    c3 = (20 * d - (8 * v1 + 12 * v0) * h - (3 * a0 - a1) * h**2) / (2 * h**3)
+    c4 = (-30 * d + (14 * v1 + 16 * v0) * h + (3 * a0 - 2 * a1) * h**2) / (2 * h**4)
+    c5 = (12 * d - 6 * (v1 + v0) * h + (a1 - a0) * h**2) / (2 * h**5)
+    return p0 + v0 * t + a0 / 2 * t**2 + c3 * t**3 + c4 * t**4 + c5 * t**5

@@ -1,5 +1,5 @@
-"""``loadopt path PATHFILE.yaml [--json] [--quiet] [--timed]``: the least-load joint path along a
-path file (format: docs/path.md), timed (``path/timing.py``), printed as a table or one JSON
+"""``loadopt path PATHFILE.yaml [--json] [--quiet] [--timed] [--max-acceleration A ...]``: the
+least-load joint path along a path file (format: docs/path.md), timed (``path/timing.py``), printed as a table or one JSON
 object (with ``trajectory``: joint_names and points with positions, velocities and
 time_from_start in s, as a JointTrajectoryController takes them (no accelerations:
 ``ros/trajectory.py`` says why), and ``timing``: what
@@ -30,6 +30,14 @@ def add_parser(sub):
         "--timed",
         action="store_true",
         help="also print the timing table: per joint its limits and highest utilisations",
+    )
+    p.add_argument(
+        "--max-acceleration",
+        type=float,
+        nargs="+",
+        metavar="A",
+        help="the trajectory's acceleration limits instead of the file's max_acceleration: one "
+        "value (every free joint) or one per free joint, rad/s^2 | m/s^2",
     )
     p.set_defaults(run=run)
 
@@ -148,7 +156,8 @@ def run(args) -> int:
         model, pt = load_path_file(args.pathfile)
         bar = None if args.quiet or not sys.stderr.isatty() else ProgressBar(sys.stderr)
         res = solve_path(model, pt, progress=bar)
-        return TimedRun(model, pt, res, time_path(model, pt, res), args.timed)
+        timed = time_path(model, pt, res, max_acceleration=args.max_acceleration)
+        return TimedRun(model, pt, res, timed, args.timed)
 
     def bad_input(exc):
         kind = "invalid path file" if isinstance(exc, InvalidTask) else "model error"
