@@ -263,3 +263,17 @@ def test_with_accelerations_a_quintic_controller_would_overshoot(yumi, solved):
     cubic = check_executed(yumi, tp)["acceleration"].max()
     print(f"acceleration / limit: quintic {quintic:.3f}, cubic {cubic:.4f}")
     assert quintic > 1.1 and cubic <= 1 + TOL
+
+
+def test_an_unexpected_timing_error_keeps_the_path_and_says_why(yumi, solved, monkeypatch):
+    from loadopt_ros.path import timing
+
+    pt, res = solved
+
+    def broken(*_a, **_k):
+        raise RuntimeError("solver wrapper exploded")
+
+    monkeypatch.setattr(timing, "_toppra", broken)
+    tp = time_path(yumi, pt, res)
+    assert not tp.timed and tp.status == TimingStatus.NOT_TIMED
+    assert "timing failed: RuntimeError: solver wrapper exploded" in tp.summary()

@@ -1,6 +1,6 @@
 """``loadopt path PATHFILE.yaml [--json] [--quiet] [--timed] [--max-acceleration A ...]``: the
-least-load joint path along a path file (format: docs/path.md), timed (``path/timing.py``), printed as a table or one JSON
-object (with ``trajectory``: joint_names and points with positions, velocities and
+least-load joint path along a path file (format: docs/path.md), timed (``path/timing.py``),
+printed as a table or one JSON object (with ``trajectory``: joint_names and points with positions, velocities and
 time_from_start in s, as a JointTrajectoryController takes them (no accelerations:
 ``ros/trajectory.py`` says why), and ``timing``: what
 limited it, the loads along it); ``--timed`` adds the timing's table (per joint: the limits and

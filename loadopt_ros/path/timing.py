@@ -34,6 +34,7 @@ trajectory may exceed a limit by a small amount, which ``test/test_path_timing.p
 an independent check.
 """
 
+import logging
 import math
 import time
 import numpy as np
@@ -127,7 +128,6 @@ def static_loads(ids, path, wrench, grid) -> np.ndarray:
 
 def _toppra(path, grid, limits, ids, wrench, effort_joints):
     """(sd, sdd) of the time-optimal rest-to-rest parameterisation, or None."""
-    import toppra
     import toppra.algorithm as algo
     import toppra.constraint as constraint
 
@@ -155,7 +155,7 @@ def _toppra(path, grid, limits, ids, wrench, effort_joints):
                 discretization_scheme=constraint.DiscretizationType.Interpolation,
             )
         )
-    toppra.setup_logging("CRITICAL") if hasattr(toppra, "setup_logging") else None
+    logging.getLogger("toppra").setLevel(logging.ERROR)  # its retries are not our warnings
     inst = algo.TOPPRA(cons, path, gridpoints=grid, solver_wrapper="seidel")
     sdd, sd, _ = inst.compute_parameterization(0.0, 0.0)
     if sd is None or sdd is None or not np.all(np.isfinite(sd)) or not np.all(np.isfinite(sdd)):
@@ -182,13 +182,24 @@ def _exceeded_text(names, limits, c, grid, s_wp, joints) -> str:
 
 def time_path(model, path_task, path_result, max_acceleration=None) -> TimedPath:
     """Time ``path_result.q`` (module docstring). ``max_acceleration``: overrides the task's
-    ``max_acceleration`` when given. Never raises for a path it cannot time: the result's
-    status and message say why."""
-    import toppra
+    ``max_acceleration`` when given (a bad one raises InvalidTask). Never raises for a path it
+    cannot time: the result's status and message say why (an unexpected error too: the path
+    is still returned, untimed)."""
+    import toppra  # noqa: F401 - imported before the clock starts (~1 s the first time)
 
     t0 = time.perf_counter()
     acc = path_task.max_acceleration if max_acceleration is None else max_acceleration
     limits = timing_limits(model, acc)
+    try:
+        return _time_path(model, path_task, path_result, limits, t0)
+    except Exception as exc:  # noqa: BLE001 - the timing never loses the solved path
+        text = f"timing failed: {type(exc).__name__}: {exc}"
+        return TimedPath.empty(model.joint_names, limits, text)
+
+
+def _time_path(model, path_task, path_result, limits, t0) -> TimedPath:
+    import toppra
+
     names = list(model.joint_names)
     if path_result.q is None or len(path_result.q) == 0:
         return TimedPath.empty(names, limits, "no joint path to time")
