@@ -1,13 +1,13 @@
 """``loadopt path PATHFILE.yaml [--json] [--quiet] [--timed] [--max-acceleration A ...]``: the
 least-load joint path along a path file (format: docs/path.md), timed (``path/timing.py``),
-printed as a table or one JSON object (with ``trajectory``: joint_names and points with positions, velocities and
-time_from_start in s, as a JointTrajectoryController takes them (no accelerations:
-``ros/trajectory.py`` says why), and ``timing``: what
-limited it, the loads along it); ``--timed`` adds the timing's table (per joint: the limits and
-the highest utilisation of each). A progress bar on stderr when stderr is a terminal (not with
-``--quiet``). Exit codes as ``loadopt solve``: 0 success (SUCCESS,
-TIME_BUDGET_REACHED), 1 ran without success (EFFORT_LIMIT_EXCEEDED, UNREACHABLE, NO_CONNECTION,
-CANCELLED), 2 bad input, 3 internal error."""
+printed as a table or one JSON object (with ``trajectory``: joint_names and points with
+positions, velocities and time_from_start in s, as a JointTrajectoryController takes them, no
+accelerations: ``ros/trajectory.py`` says why; and ``timing``: what limited it, the loads along
+it). ``--timed`` adds the timing's table (per joint: the limits and the highest utilisation of
+each); ``--max-acceleration`` overrides the file's ``max_acceleration``. A progress bar on
+stderr when stderr is a terminal (not with ``--quiet``). Exit codes as ``loadopt solve``: 0
+success (SUCCESS, TIME_BUDGET_REACHED), 1 ran without success (EFFORT_LIMIT_EXCEEDED,
+UNREACHABLE, NO_CONNECTION, CANCELLED), 2 bad input, 3 internal error."""
 
 import math
 import sys
