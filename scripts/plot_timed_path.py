@@ -61,7 +61,8 @@ def main(argv=None) -> int:
     fig.legend(handles, labels, loc="upper center", ncol=7, fontsize=7, bbox_to_anchor=(0.5, 0.97))
     axes[-1].set_xlabel("time (s); grey lines: the waypoints")
     top = tp.bindings[0] if tp.bindings else None
-    title = f"{args.pathfile}: {tp.duration:.3g} s"
+    acc = "default" if args.max_acceleration is None else args.max_acceleration
+    title = f"{args.pathfile} (max acceleration {acc} rad/s^2): {tp.duration:.3g} s"
     if top is not None:
         title += f", limited mostly by {top.kind} of {tp.joint_names[top.joint]}"
     fig.suptitle(title, fontsize=10)
