@@ -277,3 +277,30 @@ def test_an_unexpected_timing_error_keeps_the_path_and_says_why(yumi, solved, mo
     tp = time_path(yumi, pt, res)
     assert not tp.timed and tp.status == TimingStatus.NOT_TIMED
     assert "timing failed: RuntimeError: solver wrapper exploded" in tp.summary()
+
+
+def test_the_path_file_keys_of_the_timing_read_and_write_back():
+    from loadopt_ros.path.pathfile import path_from_dict, path_to_dict
+
+    d = {
+        "robot": {"model": "yumi_right"},
+        "orientation": [1, 0, 0, 0],
+        "line": {"from": [0.40, -0.10, 0.20], "to": [0.40, -0.12, 0.20], "count": 3},
+        "wrench": [0, 0, -10.0, 0, 0, 0],
+        "max_acceleration": 3.0,
+        "free_joints_only": True,
+    }
+    model, pt = path_from_dict(d)
+    assert list(pt.max_acceleration) == [3.0] and pt.free_joints_only
+    back = path_to_dict(model, pt)
+    assert back["max_acceleration"] == [3.0] and back["free_joints_only"] is True
+    _, pt2 = path_from_dict(back)
+    assert list(pt2.max_acceleration) == [3.0] and pt2.free_joints_only
+    with pytest.raises(InvalidTask, match="max_acceleration has 2 values"):
+        path_from_dict(dict(d, max_acceleration=[1.0, 2.0]))
+    with pytest.raises(InvalidTask, match="free_joints_only"):
+        path_from_dict(dict(d, free_joints_only="yes"))
+    _, plain = path_from_dict(
+        {k: v for k, v in d.items() if k not in ("max_acceleration", "free_joints_only")}
+    )
+    assert plain.max_acceleration is None and "max_acceleration" not in path_to_dict(model, plain)
