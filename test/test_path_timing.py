@@ -304,3 +304,13 @@ def test_the_path_file_keys_of_the_timing_read_and_write_back():
         {k: v for k, v in d.items() if k not in ("max_acceleration", "free_joints_only")}
     )
     assert plain.max_acceleration is None and "max_acceleration" not in path_to_dict(model, plain)
+
+
+def test_a_spline_outside_the_position_limits_is_said(yumi, solved):
+    pt, res = solved
+    tight = copy.copy(yumi)
+    tight.upper = yumi.upper.copy()
+    tight.upper[3] = res.q[:, 3].max() - 1e-3  # the path now leaves joint 4's range
+    tp = time_path(tight, pt, res)
+    assert tp.timed and f"leaves the position limits of {yumi.joint_names[3]}" in tp.summary()
+    assert "position limits" not in time_path(yumi, pt, res).summary()

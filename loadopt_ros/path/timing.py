@@ -126,6 +126,22 @@ def static_loads(ids, path, wrench, grid) -> np.ndarray:
     return np.array([ids.torque(path(s), zero, zero, wrench(s)) for s in grid])
 
 
+def position_note(model, path, grid, s_wp) -> str:
+    """ "" if the spline stays within the position limits at every grid point, else a note
+    naming the joint, how far and between which waypoints (1-based) it leaves them."""
+    P = path(grid)
+    over = np.maximum(P - model.upper, model.lower - P)  # > 0 outside (rad | m); nan-free
+    over = np.where(np.isfinite(over), over, -np.inf)
+    if not np.any(over > 1e-9):
+        return ""
+    k, j = np.unravel_index(int(np.argmax(over)), over.shape)
+    wp = int(np.clip(np.searchsorted(s_wp, grid[k], side="right"), 1, len(s_wp) - 1))
+    return (
+        f"the spline between waypoints {wp} and {wp + 1} leaves the position limits of "
+        f"{model.joint_names[j]} by {over[k, j]:.3g} (rad | m)"
+    )
+
+
 def _toppra(path, grid, limits, ids, wrench, effort_joints):
     """(sd, sdd) of the time-optimal rest-to-rest parameterisation, or None."""
     import toppra.algorithm as algo
@@ -218,7 +234,7 @@ def _time_path(model, path_task, path_result, limits, t0) -> TimedPath:
     exceeded = [j for j in range(len(names)) if over[:, j].any()]
     effort_joints = [j for j in range(len(names)) if np.isfinite(limits.effort[j])]
     effort_joints = [j for j in effort_joints if j not in exceeded]
-    notes, status = [], TimingStatus.OK
+    notes, status = [position_note(model, path, grid, s_wp)], TimingStatus.OK
     if exceeded:
         status = TimingStatus.EFFORT_LIMIT_EXCEEDED
         notes.append(_exceeded_text(names, limits, c, grid, s_wp, exceeded))
@@ -232,8 +248,8 @@ def _time_path(model, path_task, path_result, limits, t0) -> TimedPath:
         effort_joints = []
         sol = _toppra(path, grid, limits, ids, wrench, effort_joints)
     if sol is None:
-        return TimedPath.empty(names, limits, "toppra found no timing: " + "; ".join(notes))
+        text = "; ".join(n for n in notes if n)
+        return TimedPath.empty(names, limits, "toppra found no timing: " + text)
     par = Parameterisation(path, grid, wp_grid, keep, sol[0], sol[1], wrench, effort_joints)
-    return build_timed(
-        model, Q, W, point_of, limits, par, ids, status, "; ".join(notes), exceeded, t0
-    )
+    text = "; ".join(n for n in notes if n)
+    return build_timed(model, Q, W, point_of, limits, par, ids, status, text, exceeded, t0)
