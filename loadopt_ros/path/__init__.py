@@ -4,7 +4,9 @@
 ``spec`` (PathTask, Waypoint, default_max_step, line_waypoints), ``settings`` (PathSettings),
 ``candidates`` (per-waypoint candidates over every self-motion branch), ``graph`` (the layered
 graph and its dynamic programme), ``follower`` (the IK follower baseline), ``refine`` (the
-continuous refinement), ``report`` (PathResult, PathStatus, Progress), ``pathfile`` (path files).
+continuous refinement), ``report`` (PathResult, PathStatus, Progress), ``pathfile`` (path files),
+``timing`` (``time_path``: the solved path timed by toppra under velocity, acceleration and effort
+limits), ``timed`` (TimedPath, what limited the timing), ``dynamics`` (RNEA + J^T w along it).
 """
 
 from .graph import LayeredGraph
