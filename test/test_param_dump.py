@@ -93,5 +93,11 @@ def test_a_param_dump_file_with_empty_arrays_starts_the_node(start_node, ros, tm
         assert r.success and list(r.configuration.name) == list(model.joint_names), r.message
         assert np.isfinite(r.cost) and r.logged, r.log_message
         assert (tmp_path / "log2").is_dir()
+        # the unset values are the defaults, and get_parameters says so
+        names = ["arm_angle_limits", "locked_joints.names", "effort_limits", "tcp_frame"]
+        got = _call(handle, GetParameters, "get_parameters", GetParameters.Request(names=names))
+        values = [parameter_value_to_python(v) for v in got.values]
+        assert [list(v) for v in values[:3]] == [[], [], []] and values[3] == params["tcp_frame"]
+        assert all(v.type != 0 for v in got.values)  # not PARAMETER_NOT_SET
     finally:
         handle.close()

@@ -99,6 +99,7 @@ class LoadoptNode(Node):
                 self.declare_parameter(name, spec.default, _descriptor(name))
         except Exception as exc:  # rclpy's type/range refusal of a start-up value
             raise StartupError(f"invalid parameter: {exc}") from None
+        self._unset_to_defaults()
         values, problems = check_values(raw_values(self._parameters_now()))
         if problems:
             raise StartupError("invalid parameter: " + "; ".join(problems))
@@ -122,6 +123,15 @@ class LoadoptNode(Node):
             f"ready: {self.get_fully_qualified_name()}/compute_best_configuration "
             f"(solver_workers {self.workers}, max_queue {self.max_queue})"
         )
+
+    def _unset_to_defaults(self):
+        """A parameter rcl hands over unset (a parameter file's ``[]``, as ``ros2 param dump``
+        writes empty arrays) takes its default, so that get_parameters shows what is used."""
+        from rclpy.parameter import Parameter
+
+        unset = [n for n in PARAMETERS if self.get_parameter(n).type_ == Parameter.Type.NOT_SET]
+        if unset:
+            self.set_parameters([Parameter(n, value=PARAMETERS[n].default) for n in unset])
 
     def _parameters_now(self):
         return {n: self.get_parameter(n) for n in PARAMETERS}
