@@ -257,6 +257,9 @@ def test_the_timing_fields_of_a_goal(yumi):
         goal(3), yumi, values=node_default, default_weights=None, q_start=Q_START
     )
     assert list(pt.max_acceleration) == [3.0] * 7
+    wrong = dict(VALUES, path_max_acceleration=[3.0] * 3)
+    with pytest.raises(InvalidTask, match="the node's path_max_acceleration has 3 values"):
+        pc.goal_to_path_task(goal(3), yumi, values=wrong, default_weights=None, q_start=Q_START)
     for bad, text in (([0.0], r"max_acceleration\[0\] is 0.0"), ([1.0, 2.0], "2 values")):
         g.max_acceleration = bad
         with pytest.raises(InvalidTask, match=text):

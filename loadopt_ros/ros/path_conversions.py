@@ -136,13 +136,19 @@ def _max_step(goal, model) -> Optional[np.ndarray]:
     return step
 
 
-def _max_acceleration(goal, values) -> Optional[np.ndarray]:
+def _max_acceleration(goal, values, model) -> Optional[np.ndarray]:
     """The goal's acceleration limits, else the node's ``path_max_acceleration``; None: the
-    defaults (``path.timing.DEFAULT_ACCELERATION``)."""
+    defaults (``path.timing.DEFAULT_ACCELERATION``). The parameter's length is checked here,
+    against the model of the goal (a parameter change cannot know the next model)."""
     given = list(goal.max_acceleration) or list(values.get("path_max_acceleration") or [])
     name = "max_acceleration" if len(goal.max_acceleration) else "path_max_acceleration"
     if not given:
         return None
+    if name == "path_max_acceleration" and len(given) not in (1, model.nq):
+        raise InvalidTask(
+            f"the node's path_max_acceleration has {len(given)} values: set it to none, 1 or "
+            f"one per free joint ({model.nq}), or give the goal's max_acceleration"
+        )
     acc = finite(name, given)
     bad = [i for i, v in enumerate(acc) if v <= 0]
     if bad:
@@ -228,7 +234,7 @@ def goal_to_path_task(
         zeta1=float(values["zeta1"]),
         zeta2=float(values["zeta2"]),
         time_budget=goal_budget(goal, float(values["path_time_budget"])),
-        max_acceleration=_max_acceleration(goal, values),
+        max_acceleration=_max_acceleration(goal, values, model),
         free_joints_only=bool(goal.free_joints_only),
         **geometry,
     )
