@@ -1,0 +1,64 @@
+"""The load-descent direction of one cycle in the self-motion coordinates z (dq = N z).
+
+Every objective is turned into a (weighted) least-squares model of the loads linearised at the
+configuration after the pose correction, tau(q + dq) ~ tau + dtau dq, and one Levenberg-Marquardt
+step of it is taken in the null space N of the held task rows:
+
+- ``rms``: r = Lambda^(1/2) tau, the exact Gauss-Newton model of cost^2 = r^T r.
+- ``max``: iteratively reweighted least squares for max_i k_i |tau_i| (k_i = lambda_i /
+  tau_max_i): r_i = sqrt(omega_i) k_i tau_i with omega_i = (u_i / max u)^(P_MAX - 2), u_i =
+  k_i |tau_i|: the minimiser of the P_MAX-norm, which weighs the largest utilisations.
+- ``force``: the largest s with |G + s a| <= tau_max is limited by the joints with the smallest
+  U_i (objectives.py); a step that lowers their utilisation at the current wrench raises s, so
+  the same IRLS model is used on u_i = |G_i + s a_i| / tau_max_i (at the current s), weighing
+  the joints that bound s.
+- ``target`` (a branch switch, global.py): r = q - q_target (rad | m), moving along the
+  self-motion towards a configuration.
+
+``lm_step`` returns z = -(B^T B + mu I)^-1 B^T r (B = dr/dq N), mu = damping * trace(B^T B) / d
++ 1e-12 (scale-free Levenberg damping).
+"""
+
+import numpy as np
+
+P_MAX = 12.0  # the p of the p-norm that stands for the max in ``max`` and ``force``
+
+
+def residual_model(objective, terms, weights, tau_max, dq_t, q=None, q_target=None):
+    """(r, R) with r the residual after the pose correction dq_t and R = d r / d q (k x n)."""
+    if objective == "target":
+        return q + dq_t - q_target, np.eye(q.size)
+    tau = terms.tau + terms.dtau @ dq_t
+    if objective == "rms":
+        s = np.sqrt(weights)
+        return s * tau, s[:, None] * terms.dtau
+    sel = (weights > 0) & np.isfinite(tau_max)
+    if objective == "max":
+        k = np.where(sel, weights / np.where(sel, tau_max, 1.0), 0.0)
+        r_full, R_full = k * tau, k[:, None] * terms.dtau
+    else:  # force: utilisation at the current force scale
+        from ..objectives import force_scale
+
+        s = force_scale(terms.G, terms.a, weights, tau_max)
+        s = 1.0 if not np.isfinite(s) else max(s, 0.0)
+        k = np.where(sel, 1.0 / np.where(sel, tau_max, 1.0), 0.0)
+        G = terms.G + terms.dG @ dq_t
+        a = terms.a + terms.da @ dq_t
+        r_full, R_full = k * (G + s * a), k[:, None] * (terms.dG + s * terms.da)
+    u = np.abs(r_full)
+    top = float(u.max()) if u.size else 0.0
+    if top <= 0.0:
+        return r_full, R_full
+    omega = np.sqrt((u / top) ** (P_MAX - 2.0))
+    return omega * r_full, omega[:, None] * R_full
+
+
+def lm_step(r, R, N, damping) -> np.ndarray:
+    """z = -(B^T B + mu I)^-1 B^T r with B = R N (see the module docstring)."""
+    d = N.shape[1]
+    if d == 0:
+        return np.zeros(0)
+    B = R @ N
+    H = B.T @ B
+    mu = damping * float(np.trace(H)) / d + 1e-12
+    return -np.linalg.solve(H + mu * np.eye(d), B.T @ r)

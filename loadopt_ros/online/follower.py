@@ -1,0 +1,222 @@
+"""One cycle of the follow mode: correct the pose, then step down the load along the self-motion.
+
+At q (rad | m) with the commanded pose (p*, R*) and the wrench w (the solver's convention,
+statics.py), one cycle of time dt:
+
+1. Pose correction (damped least squares on the held rows Je_f of the task Jacobian,
+   manifold.py): dq_t = -gain Je_f^T (Je_f Je_f^T + lambda I)^-1 e_f, lambda = damping +
+   max(0, SIGMA_DAMP^2 - sigma_min(Je_f)^2) (more damping near a singularity).
+2. Load step in the null space N of Je_f (the self-motion and the free pose components): one
+   Levenberg-Marquardt step z of the objective's least-squares model (descent.py), dq_n = N z.
+3. Limits as linear rows G dq <= h, all with h >= 0 at the start of the step: every joint's step
+   within +-v_max dt, the joint limits minus zeta1 (a joint already outside may only move back),
+   and every other constraint of the task's admissible set (constraints/: bounded free
+   components, sigma_min >= zeta2, the arm angle, self-collision and obstacles with the margin)
+   linearised, c + A dq >= min(c, 0). dq_t is scaled into them first (the pose correction is
+   never traded for load); then the largest alpha in [0, 1] keeps dq_t + alpha dq_n inside; a
+   row that blocks at once is an active constraint: z is projected onto its tangent (at most
+   ``ACTIVE_ITERATIONS`` times) and the step taken along what remains.
+4. Branch check: the held pose error at q + dq must stay within 2 |predicted| + branch_tolerance
+   and every constraint must hold there (``admissible``); otherwise the load step is halved (up
+   to ``HALVINGS`` times, then dropped). A step of at most v_max dt per joint whose first-order
+   model holds stays on the self-motion branch it started on.
+
+``Follower.step`` returns a ``Step``; it keeps no state between cycles (the session does), so
+the same inputs give the same step.
+"""
+
+from typing import NamedTuple, Optional
+
+import numpy as np
+
+from .. import objectives
+from ..constraints import Point
+from ..manifold import TaskManifold, pose_error_jacobian, quat_to_matrix
+from ..search.problem import null_space
+from ..statics import load_terms
+from .descent import lm_step, residual_model
+from .settings import FollowSettings
+
+SIGMA_DAMP = 0.02  # sigma_min of Je_f below which the pose correction is damped more
+ACTIVE_ITERATIONS = 3
+HALVINGS = 4
+ACTIVE_EPS = 1e-9  # rad | m: a limit row with less room than this blocks at once
+
+
+class Step(NamedTuple):
+    """One cycle's result (rad | m, N m | N, m, rad)."""
+
+    q_next: np.ndarray  # the command
+    dq: np.ndarray  # q_next - q
+    cost: float  # objective at q (objectives.py units)
+    tau: np.ndarray  # loads at q
+    position_error: float  # m, held position components at q
+    rotation_error: float  # rad, held rotation components at q
+    at_optimum: bool  # the load step (before any limit) is below settings.optimum_step
+    active: str  # the constraint that limited the load step ("" if none)
+    pose_limited: bool  # the pose correction was scaled down by a limit
+    overloaded: tuple  # names of the joints whose |tau| exceeds the effort limit at q
+    step_norm: float  # the unlimited load step's largest joint component (rad | m)
+
+
+class Follower:
+    """The cycle of one follow session's task options (model, mask, bounds, weights, objective,
+    zeta1, zeta2, collision, margin, obstacles, arm-angle limits: a ``LoadTask`` whose pose and
+    wrench are only the first target; ``set_target`` and ``step``'s wrench replace them)."""
+
+    def __init__(self, model, task, settings: Optional[FollowSettings] = None):
+        self.model, self.task = model, task
+        self.settings = settings or FollowSettings()
+        self.man = TaskManifold(model, task)
+        self.n = model.nq
+        self.weights = task.weights(self.n)
+        self.tau_max = model.effort_limit
+        self.objective = task.objective
+        # the "force needs a nonzero wrench" check is per cycle here (a zero wrench: no step)
+        objectives.check_objective(
+            self.objective, self.weights, self.tau_max, model.joint_names, np.ones(6)
+        )
+        self.vmax = self.settings.joint_velocities(model)
+        self.ineq = [c for c in self.man.constraints if c.bounds() is None]
+        self.lo, self.hi = self.man.box_lo, self.man.box_hi  # periodic joints unbounded
+
+    def set_target(self, position, orientation_xyzw) -> None:
+        """The commanded pose (m; unit quaternion x y z w), base frame."""
+        man = self.man
+        man.p_target = np.asarray(position, dtype=float).copy()
+        man.R_target = quat_to_matrix(orientation_xyzw)
+        man._RtT = np.ascontiguousarray(man.R_target.T)
+
+    # ------------------------------------------------------------------ the cycle
+    def step(self, q, wrench, objective=None, q_target=None) -> Step:
+        """One cycle from q (see the module docstring). ``objective`` overrides the task's
+        (``"target"`` with ``q_target``: move along the self-motion towards q_target)."""
+        cfg, man = self.settings, self.man
+        q = np.asarray(q, dtype=float)
+        w = np.asarray(wrench, dtype=float)
+        terms = load_terms(self.model, q, w)
+        e = man.error(terms.p, terms.R)
+        Je = pose_error_jacobian(terms.R, terms.J, man.R_target)
+        f = man.fixed
+        Jf, ef = Je[f], e[f]
+        dq_t = self._pose_correction(Jf, ef)
+        G, h, names = self._limit_rows(q, Point(q, e, terms.J, Je, terms))
+        s_t = _fraction(G @ dq_t, h)
+        dq_t = s_t * dq_t
+        N = null_space(Jf, self.n).T  # n x d
+        obj = objective or self.objective
+        r, R = residual_model(obj, terms, self.weights, self.tau_max, dq_t, q, q_target)
+        dq_n = N @ lm_step(r, R, N, cfg.step_damping) if np.any(R) else np.zeros(self.n)
+        step_norm = float(np.max(np.abs(dq_n))) if dq_n.size else 0.0
+        dq_n, active = self._limited(N, dq_n, G, h - G @ dq_t, names)
+        q_next, dq_n = self._branch_checked(q, dq_t, dq_n, ef, f)
+        cost = objectives.cost(self.objective, terms.G, terms.a, self.weights, self.tau_max)
+        pos = [k for k in f if k < 3]
+        rot = [k for k in f if k >= 3]
+        over = np.isfinite(self.tau_max) & (np.abs(terms.tau) > self.tau_max)
+        return Step(
+            q_next=q_next,
+            dq=q_next - q,
+            cost=float(cost),
+            tau=terms.tau,
+            position_error=float(np.linalg.norm(e[pos])) if pos else 0.0,
+            rotation_error=float(np.linalg.norm(e[rot])) if rot else 0.0,
+            at_optimum=step_norm <= cfg.optimum_step or (bool(active) and not np.any(dq_n)),
+            active=active,
+            pose_limited=s_t < 1.0,
+            overloaded=tuple(self.model.joint_names[i] for i in np.flatnonzero(over)),
+            step_norm=step_norm,
+        )
+
+    def _pose_correction(self, Jf, ef) -> np.ndarray:
+        """dq_t of step 1 (rad | m)."""
+        if not ef.size:
+            return np.zeros(self.n)
+        A = Jf @ Jf.T
+        sig2 = float(np.linalg.eigvalsh(A)[0]) if A.size else 1.0
+        lam = self.settings.damping + max(0.0, SIGMA_DAMP**2 - max(sig2, 0.0))
+        x = np.linalg.solve(A + lam * np.eye(ef.size), ef)
+        return -self.settings.pose_gain * (Jf.T @ x)
+
+    def _limit_rows(self, q, point):
+        """(G, h, names): the rows G dq <= h of step 3 (h >= 0) and the name of each row."""
+        vdt = self.vmax * self.settings.dt
+        lo = np.maximum(-vdt, np.minimum(self.lo - q, 0.0))
+        hi = np.minimum(vdt, np.maximum(self.hi - q, 0.0))
+        eye = np.eye(self.n)
+        rows, rhs = [eye, -eye], [hi, -lo]
+        names = [f"velocity or limit of {j}" for j in self.model.joint_names] * 2
+        for c in self.ineq:
+            v = np.asarray(c.value(point), dtype=float)
+            A = np.asarray(c.jacobian(point), dtype=float)
+            rows.append(-A)
+            rhs.append(np.maximum(v, 0.0))  # c + A dq >= min(c, 0)
+            names += [c.name] * v.size
+        return np.vstack(rows), np.concatenate(rhs), names
+
+    def _limited(self, N, dq_n, G, room, names):
+        """(the load step inside the rows, the name of the blocking constraint or "")."""
+        if not np.any(dq_n):
+            return dq_n, ""
+        z = N.T @ dq_n
+        blocked = []
+        active = ""
+        for _ in range(ACTIVE_ITERATIONS):
+            d = N @ z
+            g = G @ d
+            grow = g > 0
+            if not grow.any():
+                return d, active
+            ratio = np.full(g.size, np.inf)
+            ratio[grow] = room[grow] / g[grow]
+            k = int(np.argmin(ratio))
+            alpha = float(ratio[k])
+            active = _label(names[k])
+            if alpha >= 1.0:
+                return d, ""
+            if room[k] > ACTIVE_EPS or N.shape[1] < 2:
+                return alpha * d, active
+            blocked.append(G[k] @ N)  # an active row: slide along it
+            B = np.array(blocked)
+            z = z - B.T @ np.linalg.lstsq(B @ B.T, B @ z, rcond=None)[0]
+            if not np.any(np.abs(z) > 1e-15):
+                return np.zeros(self.n), active
+        d = N @ z
+        g = G @ d
+        grow = g > 0
+        alpha = min(1.0, float(np.min(room[grow] / g[grow]))) if grow.any() else 1.0
+        return max(alpha, 0.0) * d, active
+
+    def _branch_checked(self, q, dq_t, dq_n, ef, f):
+        """(q + dq_t + dq_n', dq_n') with dq_n' halved until the branch check of step 4 passes
+        (dropped after HALVINGS)."""
+        man, tol = self.man, self.settings.branch_tolerance
+        predicted = np.abs(ef + 0.0)
+        for _ in range(HALVINGS + 1):
+            q_next = q + dq_t + dq_n
+            e, _, J = man.error_jacobian(q_next)
+            lin = float(np.max(np.abs(e[f]))) if f.size else 0.0
+            if lin <= 2.0 * float(np.max(predicted, initial=0.0)) + tol and self._admissible(
+                q_next, e, J
+            ):
+                return q_next, dq_n
+            if not np.any(dq_n):
+                return q_next, dq_n
+            dq_n = 0.5 * dq_n
+        return q + dq_t, np.zeros(self.n)
+
+    def _admissible(self, q, e, J) -> bool:
+        point = Point(q, e, J)
+        return all(c.admissible(point) for c in self.ineq if c.name != "axis tolerance")
+
+
+def _fraction(g, h) -> float:
+    """The largest s in [0, 1] with s g <= h (h >= 0)."""
+    grow = g > h
+    if not grow.any():
+        return 1.0
+    return float(max(0.0, min(1.0, np.min(h[grow] / g[grow]))))
+
+
+def _label(name: str) -> str:
+    return name

@@ -1,0 +1,103 @@
+"""``FollowSettings``: the rate, the step limits and the stream timeouts of a follow session.
+
+Units: Hz, s, rad | m (per joint, model order of the free joints), rad/s | m/s.
+"""
+
+from dataclasses import dataclass
+from typing import Optional, Sequence
+
+import numpy as np
+
+from ..exceptions import InvalidTask
+
+DEFAULT_RATE_HZ = 100.0
+DEFAULT_VELOCITY = 1.0  # rad/s | m/s for a joint whose URDF gives no (or a zero) velocity limit
+
+
+@dataclass
+class FollowSettings:
+    """How a follow session steps (docs/online.md "Each cycle").
+
+    - ``rate_hz``: cycles per second; the cycle time dt = 1 / rate_hz is also the step's time
+      (replay uses it, never the wall clock).
+    - ``velocity_limits``: rad/s | m/s per free joint (None: the URDF's ``velocity``, a missing
+      or zero one ``DEFAULT_VELOCITY``); ``velocity_scale`` (0, 1] multiplies them. Every joint's
+      step is within velocity_scale * limit * dt.
+    - ``pose_gain`` (0, 1]: the fraction of the held pose error corrected per cycle.
+    - ``damping``: lambda^2 of the damped least squares pose correction (grows near
+      singularities, see follower.py); ``step_damping``: the Levenberg term of the load step.
+    - ``optimum_step``: rad | m; the load step (before the velocity limit) below which the local
+      optimum counts as reached.
+    - ``joint_states_timeout``, ``wrench_timeout``: s; older inputs make the cycle hold.
+    - ``resync_tolerance``: rad | m; the cycle integrates its own last command (so that a
+      controller's lag does not slow the loop) and starts again from the measured joint_states
+      when they differ from it by more than this.
+    - ``branch_tolerance``: m | rad; after a step the held pose error at the new configuration
+      must stay within 2 x the predicted one + this (else the step is halved: the first-order
+      model failed, the step could leave the branch).
+    """
+
+    rate_hz: float = DEFAULT_RATE_HZ
+    velocity_limits: Optional[Sequence[float]] = None
+    velocity_scale: float = 1.0
+    pose_gain: float = 1.0
+    damping: float = 1e-6
+    step_damping: float = 1e-3
+    optimum_step: float = 2e-5
+    joint_states_timeout: float = 0.2
+    wrench_timeout: float = 0.5
+    resync_tolerance: float = 0.05
+    branch_tolerance: float = 1e-4
+
+    def __post_init__(self):
+        for name, lo, hi in (
+            ("rate_hz", 1.0, 2000.0),
+            ("velocity_scale", 1e-6, 1.0),
+            ("pose_gain", 1e-6, 1.0),
+            ("damping", 0.0, 1.0),
+            ("step_damping", 0.0, 1e6),
+            ("optimum_step", 0.0, 1.0),
+            ("joint_states_timeout", 1e-3, 3600.0),
+            ("wrench_timeout", 1e-3, 3600.0),
+            ("resync_tolerance", 1e-6, 10.0),
+            ("branch_tolerance", 1e-9, 1.0),
+        ):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)):
+                raise InvalidTask(f"{name} must be a number, got {v!r}")
+            if not np.isfinite(v) or not lo <= v <= hi:
+                raise InvalidTask(f"{name} is {v}: must be within [{lo:g}, {hi:g}]")
+            setattr(self, name, float(v))
+
+    @property
+    def dt(self) -> float:
+        """The cycle time (s)."""
+        return 1.0 / self.rate_hz
+
+    def joint_velocities(self, model) -> np.ndarray:
+        """Velocity limits (rad/s | m/s, model order) times ``velocity_scale``; InvalidTask for a
+        wrong count or a non-positive value."""
+        if self.velocity_limits is None or len(self.velocity_limits) == 0:
+            v = urdf_velocities(model)
+        else:
+            v = np.asarray(self.velocity_limits, dtype=float).ravel()
+            if v.size != model.nq:
+                raise InvalidTask(
+                    f"velocity_limits has {v.size} values, the model has {model.nq} free joints "
+                    f"{list(model.joint_names)}"
+                )
+            bad = np.flatnonzero(~np.isfinite(v) | (v <= 0))
+            if bad.size:
+                i = int(bad[0])
+                raise InvalidTask(
+                    f"velocity_limits[{i}] ({model.joint_names[i]}) is {v[i]}: must be > 0"
+                )
+        return v * self.velocity_scale
+
+
+def urdf_velocities(model) -> np.ndarray:
+    """The URDF's ``<limit velocity=>`` per free joint (rad/s | m/s); ``DEFAULT_VELOCITY`` where it
+    is missing or zero."""
+    m = model.pin_model
+    v = np.array([m.velocityLimit[m.joints[j].idx_v] for j in range(1, m.njoints)], dtype=float)
+    return np.where(np.isfinite(v) & (v > 0), v, DEFAULT_VELOCITY)

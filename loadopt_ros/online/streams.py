@@ -1,0 +1,127 @@
+"""The input streams of a follow session as plain values, and their conversion to the solver's
+conventions (task.py, statics.py).
+
+- ``PoseInput``: the commanded TCP pose in ``frame`` ("" = the model's base frame, or any frame of
+  the model that does not move with the free joints: a target fixed in the cell). Position m,
+  orientation a quaternion x y z w (normalised here when its norm is within ``QUAT_SLACK`` of 1).
+- ``WrenchInput``: a wrench [F; M] (N, N m) in the axes of ``frame``, moment about that frame's
+  origin ("" = the base frame, moment about the TCP). ``frame`` may move with the robot (a
+  force/torque sensor in the flange or the TCP frame): it is placed at the configuration the
+  cycle starts from.
+
+Sign (the one place it is written for the follow mode): a force/torque sensor between flange
+and tool reports, with the tool's weight compensated, the wrench the ENVIRONMENT exerts on the
+tool (pressing down on a table with 20 N reads +20 N up). The solver's w is the wrench the tool
+exerts on the environment, base axes, about the TCP (statics.py). So, with R, p the sensor frame
+in the base frame and p_tcp the TCP position:
+
+    w = sign * [R F;  R M + (p - p_tcp) x (R F)],   sign = -1 for a sensor (``measured=True``,
+                                                    the default), +1 when the stream already
+                                                    carries the wrench the tool exerts
+
+(the moment about the TCP of a force F acting at p is M + (p - p_tcp) x F).
+"""
+
+from typing import NamedTuple, Optional, Tuple
+
+import numpy as np
+import pinocchio as pin
+
+QUAT_SLACK = 1e-2  # |norm - 1| up to this is normalised; beyond it the pose is refused
+
+
+class PoseInput(NamedTuple):
+    frame: str
+    position: Tuple[float, float, float]  # m
+    orientation: Tuple[float, float, float, float]  # x y z w
+    time: float  # s, when it arrived (the session's clock)
+
+
+class WrenchInput(NamedTuple):
+    frame: str
+    force: Tuple[float, float, float]  # N
+    torque: Tuple[float, float, float]  # N m, about the frame's origin
+    time: float  # s, when it arrived
+
+
+class StreamError(ValueError):
+    """A stream value the cycle cannot use; the message says which and why."""
+
+
+def _frame_id(model, frame: str, what: str) -> int:
+    m = model.pin_model
+    kinds = (pin.FrameType.BODY, pin.FrameType.OP_FRAME)
+    if frame in ("", model.base_frame):
+        return -1
+    if not m.existFrame(frame) or m.frames[m.getFrameId(frame)].type not in kinds:
+        names = [f.name for f in m.frames if f.type in kinds and f.name != "universe"]
+        raise StreamError(
+            f"{what} frame {frame[:64]!r} is not a frame of the model (TF is not consulted); "
+            f"use '' or {model.base_frame!r}, or one of {names[:8]}"
+        )
+    return m.getFrameId(frame)
+
+
+def _finite(what: str, values) -> np.ndarray:
+    arr = np.asarray(values, dtype=float).ravel()
+    bad = np.flatnonzero(~np.isfinite(arr))
+    if bad.size:
+        raise StreamError(f"{what}[{int(bad[0])}] is {arr[bad[0]]}: every value must be finite")
+    return arr
+
+
+def pose_in_base(model, pose: PoseInput) -> Tuple[np.ndarray, np.ndarray]:
+    """(position m, quaternion x y z w) of the commanded pose in the base frame; StreamError for
+    a non-finite value, a bad quaternion, a frame not in the model or one that moves."""
+    p = _finite("pose.position", pose.position)
+    quat = _finite("pose.orientation", pose.orientation)
+    norm = float(np.linalg.norm(quat))
+    if abs(norm - 1.0) > QUAT_SLACK:
+        raise StreamError(f"pose.orientation {quat.tolist()} is not a unit quaternion ({norm:.4g})")
+    quat = quat / norm
+    fid = _frame_id(model, pose.frame, "pose")
+    if fid < 0:
+        return p, quat
+    m = model.pin_model
+    if m.frames[fid].parentJoint != 0:
+        raise StreamError(
+            f"pose frame {pose.frame!r} moves with the robot's joints: a commanded pose must be "
+            "given in a frame fixed to the base"
+        )
+    fp, fq = model.frame_pose(model.neutral(), pose.frame)
+    R = pin.Quaternion(np.asarray(fq)).toRotationMatrix()
+    Rq = R @ pin.Quaternion(quat).toRotationMatrix()
+    return R @ p + fp, np.array(pin.Quaternion(Rq).coeffs())
+
+
+def tool_wrench(model, q, wrench: WrenchInput, measured: bool = True) -> np.ndarray:
+    """w (6: N, N m; base axes, about the TCP, exerted by the tool) from a wrench stream value at
+    configuration q (the module docstring's formula); StreamError for a bad value or frame."""
+    F = _finite("wrench.force", wrench.force)
+    M = _finite("wrench.torque", wrench.torque)
+    sign = -1.0 if measured else 1.0
+    fid = _frame_id(model, wrench.frame, "wrench")
+    if fid < 0:
+        return sign * np.concatenate((F, M))
+    p, quat = model.frame_pose(q, wrench.frame)
+    R = pin.Quaternion(np.asarray(quat)).toRotationMatrix()
+    p_tcp, _ = model.frame_pose(q, model.tcp_frame)
+    Fb = R @ F
+    Mb = R @ M + np.cross(p - p_tcp, Fb)
+    return sign * np.concatenate((Fb, Mb))
+
+
+def joint_positions(names, positions, joint_names) -> Optional[np.ndarray]:
+    """The free joints' positions (model order) from a joint_states (names, positions);
+    StreamError naming a missing joint or a non-finite value."""
+    index = {n: i for i, n in enumerate(names)}
+    missing = [j for j in joint_names if j not in index]
+    if missing:
+        raise StreamError(f"joint_states lack the joints {missing[:8]}")
+    if len(positions) < len(names):
+        raise StreamError(f"joint_states has {len(names)} names and {len(positions)} positions")
+    q = np.array([positions[index[j]] for j in joint_names], dtype=float)
+    bad = np.flatnonzero(~np.isfinite(q))
+    if bad.size:
+        raise StreamError(f"joint_states position of {joint_names[int(bad[0])]!r} is {q[bad[0]]}")
+    return q
