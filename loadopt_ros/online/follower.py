@@ -11,14 +11,19 @@ statics.py), one cycle of time dt:
 3. Limits as linear rows G dq <= h, all with h >= 0 at the start of the step: every joint's step
    within +-v_max dt, the joint limits minus zeta1 (a joint already outside may only move back),
    and every other constraint of the task's admissible set (constraints/: bounded free
-   components, sigma_min >= zeta2, the arm angle, self-collision and obstacles with the margin)
-   linearised, c + A dq >= min(c, 0). dq_t is scaled into them first (the pose correction is
+   components, sigma_min >= zeta2, the arm angle, self-collision and obstacles with the margin;
+   and sigma_min(J) >= ``sigma_floor`` for the load step when zeta2 is smaller, evaluated only
+   within 3 x sigma_floor: the load often falls towards a stretched, singular arm, where the
+   pose correction would need large joint speeds) linearised, c + A dq >= min(c, 0). dq_t is scaled into them first (the pose correction is
    never traded for load); then the largest alpha in [0, 1] keeps dq_t + alpha dq_n inside; a
    row that blocks at once is an active constraint: z is projected onto its tangent (at most
    ``ACTIVE_ITERATIONS`` times) and the step taken along what remains.
-4. Branch check: the held pose error at q + dq must stay within 2 |predicted| + branch_tolerance
-   and every constraint must hold there (``admissible``); otherwise the load step is halved (up
-   to ``HALVINGS`` times, then dropped). A step of at most v_max dt per joint whose first-order
+4. Re-projection and branch check: one more damped least-squares correction of the held rows
+   at q + dq (the load step's second-order drift; kept in the velocity box), then the held pose
+   error there must be within branch_tolerance, or within 2 |e_f(q)| + branch_tolerance with
+   the correction not cut by the velocity box, and every constraint must hold
+   (``admissible``); otherwise the load step is halved (up to ``HALVINGS`` times, then
+   dropped). A step of at most v_max dt per joint whose first-order
    model holds stays on the self-motion branch it started on.
 
 ``Follower.step`` returns a ``Step``; it keeps no state between cycles (the session does), so
@@ -30,14 +35,14 @@ from typing import NamedTuple, Optional
 import numpy as np
 
 from .. import objectives
-from ..constraints import Point
+from ..constraints import Point, SingularityMargin, sigma_min
 from ..manifold import TaskManifold, pose_error_jacobian, quat_to_matrix
 from ..search.problem import null_space
 from ..statics import load_terms
 from .descent import lm_step, residual_model
 from .settings import FollowSettings
 
-SIGMA_DAMP = 0.02  # sigma_min of Je_f below which the pose correction is damped more
+SIGMA_DAMP = 0.005  # sigma_min of Je_f below which the pose correction is damped more
 ACTIVE_ITERATIONS = 3
 HALVINGS = 4
 ACTIVE_EPS = 1e-9  # rad | m: a limit row with less room than this blocks at once
@@ -50,8 +55,8 @@ class Step(NamedTuple):
     dq: np.ndarray  # q_next - q
     cost: float  # objective at q (objectives.py units)
     tau: np.ndarray  # loads at q
-    position_error: float  # m, held position components at q
-    rotation_error: float  # rad, held rotation components at q
+    position_error: float  # m, held position components at the command q_next
+    rotation_error: float  # rad, held rotation components at the command q_next
     at_optimum: bool  # the load step (before any limit) is below settings.optimum_step
     active: str  # the constraint that limited the load step ("" if none)
     pose_limited: bool  # the pose correction was scaled down by a limit
@@ -78,6 +83,8 @@ class Follower:
         )
         self.vmax = self.settings.joint_velocities(model)
         self.ineq = [c for c in self.man.constraints if c.bounds() is None]
+        floor = self.settings.sigma_floor
+        self.floor = SingularityMargin(model, floor) if task.zeta2 < floor else None
         self.lo, self.hi = self.man.box_lo, self.man.box_hi  # periodic joints unbounded
 
     def set_target(self, position, orientation_xyzw) -> None:
@@ -109,7 +116,7 @@ class Follower:
         dq_n = N @ lm_step(r, R, N, cfg.step_damping) if np.any(R) else np.zeros(self.n)
         step_norm = float(np.max(np.abs(dq_n))) if dq_n.size else 0.0
         dq_n, active = self._limited(N, dq_n, G, h - G @ dq_t, names)
-        q_next, dq_n = self._branch_checked(q, dq_t, dq_n, ef, f)
+        q_next, dq_n, e_next = self._branch_checked(q, dq_t, dq_n, ef, f)
         cost = objectives.cost(self.objective, terms.G, terms.a, self.weights, self.tau_max)
         pos = [k for k in f if k < 3]
         rot = [k for k in f if k >= 3]
@@ -119,8 +126,8 @@ class Follower:
             dq=q_next - q,
             cost=float(cost),
             tau=terms.tau,
-            position_error=float(np.linalg.norm(e[pos])) if pos else 0.0,
-            rotation_error=float(np.linalg.norm(e[rot])) if rot else 0.0,
+            position_error=float(np.linalg.norm(e_next[pos])) if pos else 0.0,
+            rotation_error=float(np.linalg.norm(e_next[rot])) if rot else 0.0,
             at_optimum=step_norm <= cfg.optimum_step or (bool(active) and not np.any(dq_n)),
             active=active,
             pose_limited=s_t < 1.0,
@@ -152,6 +159,11 @@ class Follower:
             rows.append(-A)
             rhs.append(np.maximum(v, 0.0))  # c + A dq >= min(c, 0)
             names += [c.name] * v.size
+        if self.floor is not None and sigma_min(point.J) < 3.0 * self.floor.zeta2:
+            c = self.floor
+            rows.append(-c.jacobian(point))
+            rhs.append(np.maximum(c.value(point), 0.0))
+            names.append(f"sigma_floor {c.zeta2:g}")
         return np.vstack(rows), np.concatenate(rhs), names
 
     def _limited(self, N, dq_n, G, room, names):
@@ -188,25 +200,50 @@ class Follower:
         return max(alpha, 0.0) * d, active
 
     def _branch_checked(self, q, dq_t, dq_n, ef, f):
-        """(q + dq_t + dq_n', dq_n') with dq_n' halved until the branch check of step 4 passes
-        (dropped after HALVINGS)."""
-        man, tol = self.man, self.settings.branch_tolerance
-        predicted = np.abs(ef + 0.0)
+        """(q_next, dq_n', e_next) with dq_n' halved until the branch check of step 4 passes
+        (dropped after HALVINGS); q_next includes one Newton re-projection of the held rows at
+        q + dq (the second-order drift of the load step), kept inside the velocity box."""
+        tol = self.settings.branch_tolerance
+        allowed = 2.0 * float(np.max(np.abs(ef), initial=0.0)) + tol
         for _ in range(HALVINGS + 1):
-            q_next = q + dq_t + dq_n
-            e, _, J = man.error_jacobian(q_next)
+            q_next, e = self._reprojected(q, q + dq_t + dq_n, f)
             lin = float(np.max(np.abs(e[f]))) if f.size else 0.0
-            if lin <= 2.0 * float(np.max(predicted, initial=0.0)) + tol and self._admissible(
-                q_next, e, J
-            ):
-                return q_next, dq_n
+            fits = lin <= tol or (lin <= allowed and not self._clipped)
+            if fits and self._admissible(q_next, e):
+                return q_next, dq_n, e
             if not np.any(dq_n):
-                return q_next, dq_n
+                return q_next, dq_n, e
             dq_n = 0.5 * dq_n
-        return q + dq_t, np.zeros(self.n)
+        q_next, e = self._reprojected(q, q + dq_t, f)
+        return q_next, np.zeros(self.n), e
 
-    def _admissible(self, q, e, J) -> bool:
-        point = Point(q, e, J)
+    def _reprojected(self, q, q1, f):
+        """(q1 + c dq_c, e there): one damped least-squares correction of the held rows at q1,
+        c <= 1 so that every joint stays within its velocity and position box around q."""
+        e, Je, _ = self.man.error_jacobian(q1)
+        self._clipped = False
+        if not f.size:
+            self._J_next = _
+            return q1, e
+        dq_c = self._pose_correction(Je[f], e[f])
+        vdt = self.vmax * self.settings.dt
+        lo = np.maximum(q - vdt, np.minimum(self.lo, q))
+        hi = np.minimum(q + vdt, np.maximum(self.hi, q))
+        c = 1.0
+        up, down = dq_c > 0, dq_c < 0
+        if up.any():
+            c = min(c, float(np.min((hi[up] - q1[up]) / dq_c[up])))
+        if down.any():
+            c = min(c, float(np.min((lo[down] - q1[down]) / dq_c[down])))
+        c = max(0.0, c)
+        self._clipped = c < 1.0
+        q2 = q1 + c * dq_c
+        e2, _, J2 = self.man.error_jacobian(q2)
+        self._J_next = J2
+        return q2, e2
+
+    def _admissible(self, q, e) -> bool:
+        point = Point(q, e, self._J_next)
         return all(c.admissible(point) for c in self.ineq if c.name != "axis tolerance")
 
 

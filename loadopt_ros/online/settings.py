@@ -35,6 +35,8 @@ class FollowSettings:
     - ``branch_tolerance``: m | rad; after a step the held pose error at the new configuration
       must stay within 2 x the predicted one + this (else the step is halved: the first-order
       model failed, the step could leave the branch).
+    - ``sigma_floor``: the smallest sigma_min(J) the load step may move to when the task's zeta2
+      is smaller (0: none); the pose correction is never held back by it.
     """
 
     rate_hz: float = DEFAULT_RATE_HZ
@@ -48,6 +50,7 @@ class FollowSettings:
     wrench_timeout: float = 0.5
     resync_tolerance: float = 0.05
     branch_tolerance: float = 1e-4
+    sigma_floor: float = 0.01
 
     def __post_init__(self):
         for name, lo, hi in (
@@ -61,6 +64,7 @@ class FollowSettings:
             ("wrench_timeout", 1e-3, 3600.0),
             ("resync_tolerance", 1e-6, 10.0),
             ("branch_tolerance", 1e-9, 1.0),
+            ("sigma_floor", 0.0, 1.0),
         ):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)):

@@ -1,0 +1,120 @@
+"""The global view of a follow session: the global solver (``loadopt_ros.solve``) on the current
+task in a background process, and the branch proposals it gives.
+
+The follow cycle only walks downhill on its own self-motion branch. ``GlobalView`` solves the
+session's current task (the latest commanded pose and wrench, the session's options, the current
+configuration as the start) again and again in one worker process (spawned, so that the cycle's
+process keeps its interpreter to itself: a solve never delays a cycle through the GIL). When the
+global answer is better than the configuration the cycle holds by more than ``threshold``
+(relative gain (c_now - c_global) / |c_now|) and lies more than ``min_distance`` (rad | m, the
+largest joint difference) away, ``poll`` returns a ``Proposal``. What to do with it is the
+session's choice (session.py ``switch_to``; only when the user enables it).
+"""
+
+import multiprocessing
+import time
+from concurrent.futures import ProcessPoolExecutor
+from typing import NamedTuple, Optional
+
+import numpy as np
+
+_MODEL = None
+
+
+class Proposal(NamedTuple):
+    """A better configuration found by the global solver (rad | m; objective units)."""
+
+    q: np.ndarray
+    cost: float  # at q
+    current_cost: float  # what the cycle held when the result came
+    gain: float  # (current_cost - cost) / |current_cost|
+    distance: float  # max |q - q_now| (rad | m)
+    solve_time: float  # s
+    message: str
+
+
+def _init(robot: dict, effort_limits, position_limits) -> None:
+    global _MODEL
+    from ..taskfile import robot_from_dict
+
+    model, _ = robot_from_dict(robot)
+    model.effort_limit = np.asarray(effort_limits, dtype=float)
+    model.lower, model.upper = (np.asarray(v, dtype=float) for v in position_limits)
+    _MODEL = model
+
+
+def _solve(task):
+    from ..search import solve
+
+    res = solve(_MODEL, task)
+    q = None if res.q is None else np.asarray(res.q, dtype=float)
+    return q, float(res.cost), int(res.status), res.message, float(res.solve_time)
+
+
+def robot_dict(model) -> dict:
+    """The task-file ``robot`` mapping of a model (URDF and SRDF inline)."""
+    from ..taskfile import task_to_dict
+    from ..task import LoadTask
+
+    probe = LoadTask(position=np.zeros(3), orientation=[0, 0, 0, 1], wrench=np.zeros(6))
+    return task_to_dict(model, probe)["robot"]
+
+
+class GlobalView:
+    """One worker process solving the follow session's task in the background."""
+
+    def __init__(self, model, threshold: float = 0.05, min_distance: float = 0.05):
+        self.threshold, self.min_distance = float(threshold), float(min_distance)
+        ctx = multiprocessing.get_context("spawn")
+        self._pool = ProcessPoolExecutor(
+            1,
+            mp_context=ctx,
+            initializer=_init,
+            initargs=(robot_dict(model), model.effort_limit, (model.lower, model.upper)),
+        )
+        self._future = None
+        self._submitted = 0.0
+        self.solves = 0
+
+    @property
+    def busy(self) -> bool:
+        return self._future is not None and not self._future.done()
+
+    def submit(self, task) -> bool:
+        """Start a global solve of ``task`` (a LoadTask) unless one runs; True if started."""
+        if self._future is not None:
+            return False
+        self._future = self._pool.submit(_solve, task)
+        self._submitted = time.monotonic()
+        return True
+
+    def poll(self, q_now, current_cost: float) -> Optional[Proposal]:
+        """The finished solve's proposal (None while it runs, when it is not better by the
+        threshold, or too close to q_now); the next ``submit`` may start afterwards."""
+        fut = self._future
+        if fut is None or not fut.done():
+            return None
+        self._future = None
+        self.solves += 1
+        try:
+            q, cost, status, message, solve_time = fut.result()
+        except Exception:  # noqa: BLE001 - a failed background solve proposes nothing
+            return None
+        return proposal(q, cost, q_now, current_cost, self.threshold, self.min_distance,
+                        solve_time, message)
+
+    def close(self) -> None:
+        self._pool.shutdown(wait=False, cancel_futures=True)
+
+
+def proposal(q, cost, q_now, current_cost, threshold, min_distance, solve_time=0.0, message=""):
+    """The ``Proposal`` of a global answer (q, cost) against the held (q_now, current_cost), or
+    None (no answer, not better by ``threshold``, or within ``min_distance``)."""
+    if q is None or not np.isfinite(cost) or not np.isfinite(current_cost):
+        return None
+    gain = (current_cost - cost) / max(abs(current_cost), 1e-12)
+    dist = float(np.max(np.abs(np.asarray(q) - np.asarray(q_now))))
+    if gain <= threshold or dist <= min_distance:
+        return None
+    return Proposal(np.asarray(q, dtype=float), float(cost), float(current_cost), float(gain),
+                    dist, float(solve_time), message)
