@@ -19,6 +19,7 @@ list(SORT LOADOPT_MSGS)
 rosidl_generate_interfaces(${PROJECT_NAME}
   "srv/ComputeBestConfiguration.srv"
   "action/ComputeBestPath.action"
+  "action/Follow.action"
   ${LOADOPT_MSGS}
   DEPENDENCIES builtin_interfaces std_msgs geometry_msgs sensor_msgs shape_msgs nav_msgs
     trajectory_msgs action_msgs

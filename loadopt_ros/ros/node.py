@@ -56,6 +56,7 @@ from .lifecycle import StartupError
 from .model_source import build_serving_model, model_from_parameters, read_cell
 from .node_log import LogHandle
 from .params import NODE_NAME, PARAMETERS, P, check_values, raw_values
+from .follow_action import FollowAction
 from .path_action import PathAction
 from .serving import ServingState, checked, next_state, try_model, with_pool
 from .solving import RequestContext, solve_request
@@ -203,13 +204,14 @@ class LoadoptNode(Node):
         )
         self._configure_introspection(str(values["service_introspection"]))
         self._paths = PathAction(self)  # ~/compute_best_path, its own callback group
+        self._follow = FollowAction(self)  # ~/follow (follow_action.py)
 
     @property
     def executor_threads(self) -> int:
         """Threads the executor needs: every admitted request may block one (waiting for a
         solver), plus spares that answer BUSY, parameters and joint_states at once, plus the
         running path goal and one answering a second goal BUSY."""
-        return self.workers + self.max_queue + 4 + 2
+        return self.workers + self.max_queue + 4 + 2 + 2  # + the follow loop and its BUSY
 
     # ------------------------------------------------------------------ parameters
     def _on_set_parameters(self, params):
@@ -415,7 +417,7 @@ class LoadoptNode(Node):
 
     def _busy_count(self) -> int:
         """Requests and path goals between arrival and answer."""
-        return self.in_service() + self._paths.in_flight()
+        return self.in_service() + self._paths.in_flight() + self._follow.in_flight()
 
     def close_log(self) -> None:
         """Close the log (its summary written); no change can reopen one afterwards."""

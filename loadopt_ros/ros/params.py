@@ -230,6 +230,26 @@ PARAMETERS: Dict[str, Spec] = {
         10000,
         True,
     ),
+    "follow_rate_hz": Spec(
+        P.PARAMETER_DOUBLE, 100.0, "Follow goals: cycle rate when the goal's rate_hz is 0 (Hz)",
+        1.0, 1000.0,
+    ),
+    "follow_joint_states_timeout": Spec(
+        P.PARAMETER_DOUBLE, 0.2, "Follow: joint_states older than this hold the command (s)",
+        0.001, 60.0,
+    ),
+    "follow_wrench_timeout": Spec(
+        P.PARAMETER_DOUBLE, 0.5, "Follow: a wrench older than this holds the command (s)",
+        0.001, 60.0,
+    ),
+    "follow_proposal_threshold": Spec(
+        P.PARAMETER_DOUBLE, 0.05,
+        "Follow: relative load gain above which another branch is proposed (0..1)", 0.0, 1.0,
+    ),
+    "follow_log_every": Spec(
+        P.PARAMETER_INTEGER, 10, "Follow: log every n-th cycle (inputs, state, command)", 1,
+        100000,
+    ),
 }
 MODEL_PARAMETERS = (
     "robot_description",

@@ -1,0 +1,172 @@
+"""The ``~/follow`` action server (loadopt_interfaces/action/Follow): the follow mode over DDS.
+
+Why an action and not a service pair: a follow session is a long-running goal with a stream of
+state (the feedback is the per-cycle ``FollowStatus``), a clean stop (cancel: the session ends
+after the cycle in flight, the robot keeps the last command) and a final report (the result);
+an action gives all three with standard client tooling, and a second session can be refused
+with a reason (``STATUS_BUSY``) rather than silently replacing the first.
+
+Interfaces (relative names: remappable with ``--ros-args -r``):
+- subscriptions ``target_pose`` (geometry_msgs/PoseStamped) and ``wrench``
+  (geometry_msgs/WrenchStamped), best effort depth 10 (match reliable and sensor-data
+  publishers); conventions: ``loadopt_ros.online.streams``;
+- publishers ``~/joint_commands`` (std_msgs/Float64MultiArray: the free joints in model order,
+  rad | m: a forward position controller's ``commands``), ``~/joint_trajectory``
+  (trajectory_msgs/JointTrajectory: one point, time_from_start = the cycle, joint_names set),
+  ``~/follow_status`` (loadopt_interfaces/FollowStatus, every cycle), reliable depth 10;
+  ``~/branch_proposal`` (loadopt_interfaces/BranchProposal), reliable transient local depth 1.
+
+The loop runs in the goal's executor thread at the goal's rate (a monotonic schedule; a cycle
+that overruns is counted and the next starts at once, never two to catch up). It reads the
+latest inputs the subscriptions stored and ``LoadoptNode.latest_joint_state``; the cycle itself
+is ``online.FollowSession`` on the action's own model copy (built from the serving state at the
+goal's start). Feedback is every ``FEEDBACK_EVERY``-th status. The session's cycles go into the
+solve log (``solve_log.follow_log``) every ``follow_log_every`` cycles, from a writer thread.
+"""
+
+import threading
+import time
+import traceback
+
+from geometry_msgs.msg import PoseStamped, WrenchStamped
+from rclpy.action import ActionServer, CancelResponse, GoalResponse
+from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from std_msgs.msg import Float64MultiArray
+from trajectory_msgs.msg import JointTrajectory
+
+from loadopt_interfaces.action import Follow
+from loadopt_interfaces.msg import BranchProposal, FollowStatus
+
+from ..exceptions import LoadoptError
+from ..online import CycleInputs, PoseInput, WrenchInput
+
+FEEDBACK_EVERY = 10
+GLOBAL_PERIOD = 1.0  # s between background global solves
+R = Follow.Result
+
+
+class FollowAction:
+    """The follow action server, its topics and the running session (one at a time)."""
+
+    def __init__(self, node):
+        self.node = node
+        self.group = ReentrantCallbackGroup()
+        self._lock = threading.Lock()
+        self._busy = threading.Lock()
+        self._pose = None
+        self._wrench = None
+        self._models = {}  # model_id -> the action's own RobotModel
+        sensor = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST,
+                            reliability=ReliabilityPolicy.BEST_EFFORT,
+                            durability=DurabilityPolicy.VOLATILE)
+        latched = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
+                             reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        node.create_subscription(PoseStamped, "target_pose", self._on_pose, sensor,
+                                 callback_group=self.group)
+        node.create_subscription(WrenchStamped, "wrench", self._on_wrench, sensor,
+                                 callback_group=self.group)
+        self.pub_cmd = node.create_publisher(Float64MultiArray, "~/joint_commands", 10)
+        self.pub_traj = node.create_publisher(JointTrajectory, "~/joint_trajectory", 10)
+        self.pub_status = node.create_publisher(FollowStatus, "~/follow_status", 10)
+        self.pub_proposal = node.create_publisher(BranchProposal, "~/branch_proposal", latched)
+        self.server = ActionServer(
+            node, Follow, "~/follow", execute_callback=self._execute,
+            goal_callback=lambda _g: GoalResponse.REJECT if node.closing else GoalResponse.ACCEPT,
+            cancel_callback=lambda _g: CancelResponse.ACCEPT, callback_group=self.group,
+            result_timeout=60,
+        )
+        self._running = 0
+
+    def in_flight(self) -> int:
+        return self._running
+
+    # ------------------------------------------------------------------ inputs
+    def _on_pose(self, msg: PoseStamped) -> None:
+        p, o = msg.pose.position, msg.pose.orientation
+        value = PoseInput(msg.header.frame_id.lstrip("/"), (p.x, p.y, p.z), (o.x, o.y, o.z, o.w),
+                          time.monotonic())
+        with self._lock:
+            self._pose = value
+
+    def _on_wrench(self, msg: WrenchStamped) -> None:
+        f, m = msg.wrench.force, msg.wrench.torque
+        value = WrenchInput(msg.header.frame_id.lstrip("/"), (f.x, f.y, f.z), (m.x, m.y, m.z),
+                            time.monotonic())
+        with self._lock:
+            self._wrench = value
+
+    def _inputs(self, t0: float) -> CycleInputs:
+        """The latest inputs, times relative to the session's start t0 (s)."""
+        now = time.monotonic()
+        with self._lock:
+            pose, wrench = self._pose, self._wrench
+        js, age = self.node.latest_joint_state()
+        names, positions, js_t = (), (), float("nan")
+        if js is not None:
+            names, positions, js_t = tuple(js.name), tuple(js.position), now - age - t0
+        return CycleInputs(
+            now - t0, names, positions, js_t,
+            None if pose is None else pose._replace(time=pose.time - t0),
+            None if wrench is None else wrench._replace(time=wrench.time - t0),
+        )
+
+    # ------------------------------------------------------------------ the goal
+    def _execute(self, goal_handle):
+        result = R()
+        if not self._busy.acquire(blocking=False):
+            _error(result, R.STATUS_BUSY, "busy: a follow session is running (one at a time)")
+            goal_handle.abort()
+            return result
+        self._running += 1
+        state = self.node._take_state()
+        try:
+            self._run(goal_handle, state, result)
+        except LoadoptError as exc:
+            _error(result, R.STATUS_INVALID_INPUT, str(exc))
+        except Exception as exc:  # noqa: BLE001 - a goal never kills the node
+            self.node.get_logger().error(f"follow: {type(exc).__name__}: {exc}")
+            self.node.get_logger().debug(traceback.format_exc())
+            _error(result, R.STATUS_INTERNAL_ERROR, f"internal error: {type(exc).__name__}: {exc}")
+        finally:
+            if state.log is not None:
+                state.log.release()
+            self._running -= 1
+            self._busy.release()
+        _finish(goal_handle, result)
+        self.node.get_logger().info(f"follow: status {result.status}: {result.message[:400]}")
+        return result
+
+    def _session(self, goal, state):
+        """(FollowSession, model, task options) for the goal; LoadoptError for a bad option."""
+        from .follow_setup import session_for_goal
+
+        return session_for_goal(self, goal, state)
+
+    def _run(self, goal_handle, state, result) -> None:
+        if state.serving is None:
+            _error(result, R.STATUS_MODEL_ERROR, f"no robot model: {state.model_error}")
+            return
+        goal = goal_handle.request
+        session, model, options = self._session(goal, state)
+        from .follow_loop import run_loop
+
+        run_loop(self, goal_handle, goal, state, session, model, options, result)
+
+
+def _error(result, status, message) -> None:
+    result.success, result.status, result.message = False, int(status), str(message)[:2000]
+
+
+def _finish(goal_handle, result) -> None:
+    try:
+        if result.status == R.STATUS_CANCELLED:
+            goal_handle.canceled()
+        elif result.success:
+            goal_handle.succeed()
+        else:
+            goal_handle.abort()
+    except Exception:  # noqa: BLE001 - e.g. a state transition refused at shutdown
+        pass
+

@@ -1,0 +1,40 @@
+"""The Follow goal's side of the solve log (solve_log/follow_log.py): the session record at the
+start, every ``follow_log_every``-th cycle with its status, every proposal."""
+
+import os
+import uuid
+from dataclasses import asdict
+
+from ..online.replay import inputs_to_dict
+from ..solve_log.follow_log import PROPOSAL_TYPE, STATUS_TYPE, FollowLogWriter
+from ..taskfile import task_to_dict
+
+
+class FollowLogger:
+    def __init__(self, state, goal, session, model, options, node):
+        self.every = int(state.values["follow_log_every"])
+        self.id = uuid.UUID(bytes=os.urandom(16)).hex[:12]
+        self.names = list(model.joint_names)
+        self.w = FollowLogWriter(state.log.log, state.serving.model_id)
+        task = task_to_dict(model, options)
+        task.pop("robot", None)
+        settings = asdict(session.settings)
+        settings["measured_wrench"] = session.measured_wrench
+        self.w.record(self.id, "session", 0, settings, task, None, False, "")
+
+    def cycle(self, k, state_before, inp, c, status_msg) -> None:
+        if (k - 1) % self.every:
+            return
+        self.w.record(self.id, "cycle", k, state_before, inputs_to_dict(inp),
+                      None if c.q is None else [float(v) for v in c.q], c.held, c.reason)
+        self.w.put("status", STATUS_TYPE, status_msg)
+
+    def proposal(self, prop, switching) -> None:
+        self.w.put("proposal", PROPOSAL_TYPE, {
+            "joint_names": self.names, "positions": [float(v) for v in prop.q],
+            "cost": prop.cost, "current_cost": prop.current_cost, "gain": prop.gain,
+            "distance": prop.distance, "switching": bool(switching),
+        })
+
+    def close(self):
+        return self.w.close()

@@ -1,0 +1,84 @@
+"""A Follow goal -> the session: the options as a LoadTask (the request conversion of the
+service, so every field means and is checked the same), the settings, the action's own model.
+
+The options' pose is the TCP pose at the latest joint_states (the first target until
+``target_pose`` arrives; it only builds the task's constraints) and their wrench is zero: both
+come from the streams each cycle.
+"""
+
+import numpy as np
+
+from loadopt_interfaces.srv import ComputeBestConfiguration
+
+from ..exceptions import InvalidTask
+from ..online import FollowSession, FollowSettings
+from . import cell, conversions
+from .model_source import build_serving_model
+
+OPTION_FIELDS = ("fixed_axes", "axis_tolerance", "joint_weight_names", "joint_weights",
+                 "objective", "collision", "collision_margin", "obstacles", "arm_angle_limits")
+MAX_VELOCITY_VALUES = 256
+
+
+def follow_model(action, state):
+    """The action's own RobotModel for the state's model (built once per model id: its pinocchio
+    Data is never the solver pool's)."""
+    serving = state.serving
+    model = action._models.get(serving.model_id)
+    if model is None:
+        built = build_serving_model(dict(state.values), action.node._topic_description, 0)
+        model = built.model
+        action._models = {serving.model_id: model}
+    return model
+
+
+def options_request(goal, model, q_now):
+    """A ComputeBestConfiguration request holding the goal's options, the TCP pose at q_now."""
+    req = ComputeBestConfiguration.Request()
+    for name in OPTION_FIELDS:
+        setattr(req, name, getattr(goal, name))
+    if not any(bool(v) for v in goal.fixed_axes):
+        req.fixed_axes = [True] * 6  # all false (the message default): every component held
+    p, quat = model.tcp_pose(q_now)
+    pose = req.tcp_pose.pose
+    pose.position.x, pose.position.y, pose.position.z = (float(v) for v in p)
+    o = pose.orientation
+    o.x, o.y, o.z, o.w = (float(v) for v in quat)
+    return req
+
+
+def settings_for_goal(goal, values) -> FollowSettings:
+    vl = list(goal.velocity_limits)
+    if len(vl) > MAX_VELOCITY_VALUES:
+        raise InvalidTask(f"velocity_limits has {len(vl)} values: at most {MAX_VELOCITY_VALUES}")
+    return FollowSettings(
+        rate_hz=float(goal.rate_hz) if goal.rate_hz > 0 else float(values["follow_rate_hz"]),
+        velocity_limits=vl or None,
+        velocity_scale=float(goal.velocity_scale) if goal.velocity_scale != 0 else 1.0,
+        joint_states_timeout=float(values["follow_joint_states_timeout"]),
+        wrench_timeout=float(values["follow_wrench_timeout"]),
+    )
+
+
+def session_for_goal(action, goal, state):
+    """(FollowSession, model, options LoadTask) of a goal; InvalidTask naming a bad option."""
+    if goal.duration < 0 or not np.isfinite(goal.duration):
+        raise InvalidTask(f"duration is {goal.duration}: must be >= 0 s (0 = until cancelled)")
+    model = follow_model(action, state)
+    values = state.values
+    msg, age = action.node.latest_joint_state()
+    q_now = model.neutral()
+    if msg is not None:
+        q_now = conversions.joint_state_positions(msg, model.joint_names, "joint_states")
+    req = options_request(goal, model, q_now)
+    geometry = cell.request_geometry(req, values, state.cell)
+    cell.check_obstacles(model, geometry["obstacles"][len(state.cell):])
+    task, _ = conversions.request_to_task(
+        req, model, default_weights=state.serving.default_weights,
+        default_objective=values["objective"], zeta1=float(values["zeta1"]),
+        zeta2=float(values["zeta2"]), default_time_budget=float(values["time_budget"]),
+        q_start=q_now, geometry=geometry,
+    )
+    settings = settings_for_goal(goal, values)
+    session = FollowSession(model, task, settings, measured_wrench=not goal.wrench_is_exerted)
+    return session, model, task

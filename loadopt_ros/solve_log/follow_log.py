@@ -1,0 +1,120 @@
+"""A follow session in the solve log: its start, its cycles (every ``log_every``-th), its
+statuses and branch proposals, and reading them back for replay (online/replay.py).
+
+Channels (CDR, ros2msg complete definitions, as every channel of the log):
+
+- ``<node>/follow/record``: ``loadopt_interfaces/msg/FollowRecord`` (kind "session": the options
+  as a task-file dict without the URDF (the ModelRecord of ``model_id`` holds it) and the
+  settings; kind "cycle": the state before the cycle, its inputs, its command);
+- ``<node>/follow/status``: ``loadopt_interfaces/msg/FollowStatus`` of each logged cycle;
+- ``<node>/follow/proposal``: ``loadopt_interfaces/msg/BranchProposal``, every proposal.
+
+``FollowLogWriter`` queues encoded records and commits them in groups from its own thread (at
+most every ``COMMIT_PERIOD`` s), so that the cycle never waits for the disk; a record that
+cannot be encoded is counted and dropped, never raised.
+"""
+
+import json
+import queue
+import threading
+import time
+
+from .encoding import Encoders, message_to_dict, ros_time
+
+RECORD_TYPE = "loadopt_interfaces/msg/FollowRecord"
+STATUS_TYPE = "loadopt_interfaces/msg/FollowStatus"
+PROPOSAL_TYPE = "loadopt_interfaces/msg/BranchProposal"
+COMMIT_PERIOD = 0.5  # s
+MAX_QUEUE = 10000  # records waiting; more are dropped (counted)
+
+
+def _topic(log, leaf):
+    return f"{log.node_name.rstrip('/')}/follow/{leaf}"
+
+
+class FollowLogWriter:
+    """Queued, grouped commits of one session's records to a ``SolveLog``."""
+
+    def __init__(self, log, model_id: str):
+        self.log, self.model_id = log, model_id
+        self._enc = Encoders()
+        self._q = queue.Queue(MAX_QUEUE)
+        self.dropped = 0
+        self.written = 0
+        self._thread = threading.Thread(target=self._run, name="follow-log", daemon=True)
+        self._thread.start()
+
+    def put(self, leaf: str, type_name: str, value) -> None:
+        try:
+            self._q.put_nowait((leaf, type_name, message_to_dict(value), time.time_ns()))
+        except queue.Full:
+            self.dropped += 1
+
+    def record(self, session_id, kind, cycle, state, inputs, command, held, reason) -> None:
+        self.put("record", RECORD_TYPE, {
+            "stamp": ros_time(time.time_ns()), "session_id": session_id, "kind": kind,
+            "cycle": int(cycle), "model_id": self.model_id, "state": json.dumps(state),
+            "inputs": json.dumps(inputs), "command": [] if command is None else list(command),
+            "held": bool(held), "reason": str(reason)[:2000],
+        })
+
+    def _run(self):
+        stop = False
+        while not stop:
+            batch = []
+            deadline = time.monotonic() + COMMIT_PERIOD
+            while time.monotonic() < deadline:
+                try:
+                    item = self._q.get(timeout=max(0.0, deadline - time.monotonic()))
+                except queue.Empty:
+                    break
+                if item is None:
+                    stop = True
+                    break
+                batch.append(item)
+            if batch:
+                self._commit(batch)
+
+    def _commit(self, batch):
+        payloads = []
+        for leaf, type_name, value, t in batch:
+            try:
+                payloads.append((_topic(self.log, leaf), type_name,
+                                 self._enc.encode(type_name, value), t))
+            except Exception:  # noqa: BLE001 - a bad record is dropped, counted
+                self.dropped += 1
+        if payloads and self.log.log_records(payloads, self.model_id, self.log.next_sequence()):
+            self.written += len(payloads)
+        else:
+            self.dropped += len(payloads)
+
+    def close(self, timeout=5.0):
+        """Commit what is queued; (ok, message)."""
+        self._q.put(None)
+        self._thread.join(timeout)
+        msg = f"{self.written} follow records in {self.log.path}"
+        if self.dropped:
+            msg += f"; {self.dropped} dropped"
+        return self.dropped == 0, msg
+
+
+def read_follow_records(paths):
+    """(session records, cycle records) of the log files ``paths``, decoded: dicts with the
+    FollowRecord fields, ``state`` and ``inputs`` parsed from JSON."""
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    sessions, cycles = [], []
+    for path in [paths] if isinstance(paths, str) else paths:
+        with open(path, "rb") as f:
+            reader = make_reader(f, decoder_factories=[DecoderFactory()])
+            for schema, channel, msg, dec in reader.iter_decoded_messages():
+                if schema.name != RECORD_TYPE:
+                    continue
+                d = {k: getattr(dec, k) for k in ("session_id", "kind", "cycle", "model_id",
+                                                  "held", "reason")}
+                d["state"] = json.loads(dec.state)
+                d["inputs"] = json.loads(dec.inputs)
+                d["command"] = list(dec.command) or None
+                (sessions if dec.kind == "session" else cycles).append(d)
+    return sessions, cycles

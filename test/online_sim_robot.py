@@ -1,0 +1,50 @@
+"""A simulated position-controlled robot for the follow-mode DDS test (its own process):
+publishes ``joint_states`` at RATE Hz with the latest command taken from a Float64MultiArray
+topic (the free joints in model order), like an ideal forward position controller.
+
+    python test/online_sim_robot.py NAMESPACE COMMAND_TOPIC JOINT,... Q0,...
+"""
+
+import sys
+import time
+
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+
+RATE = 100.0
+
+
+def main():
+    ns, topic, names, q0 = sys.argv[1], sys.argv[2], sys.argv[3].split(","), sys.argv[4]
+    q = [float(v) for v in q0.split(",")]
+    rclpy.init()
+    node = rclpy.create_node("sim_robot", namespace=ns)
+    pub = node.create_publisher(JointState, "joint_states", QoSProfile(depth=10))
+    state = {"q": q}
+
+    def on_command(msg):
+        if len(msg.data) == len(names):
+            state["q"] = list(msg.data)
+
+    node.create_subscription(Float64MultiArray, topic, on_command,
+                             QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
+
+    def tick():
+        js = JointState()
+        js.header.stamp = node.get_clock().now().to_msg()
+        js.name, js.position = names, state["q"]
+        pub.publish(js)
+
+    node.create_timer(1.0 / RATE, tick)
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    time.sleep(0.0)
+
+
+if __name__ == "__main__":
+    main()
