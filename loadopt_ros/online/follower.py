@@ -107,15 +107,15 @@ class Follower:
         f = man.fixed
         Jf, ef = Je[f], e[f]
         dq_t = self._pose_correction(Jf, ef)
-        G, h, names = self._limit_rows(q, Point(q, e, terms.J, Je, terms))
-        s_t = _fraction(G @ dq_t, h)
+        G, h, names, pose_rows = self._limit_rows(q, Point(q, e, terms.J, Je, terms))
+        s_t = _fraction(G[pose_rows] @ dq_t, h[pose_rows])
         dq_t = s_t * dq_t
         N = null_space(Jf, self.n).T  # n x d
         obj = objective or self.objective
         r, R = residual_model(obj, terms, self.weights, self.tau_max, dq_t, q, q_target)
         dq_n = N @ lm_step(r, R, N, cfg.step_damping) if np.any(R) else np.zeros(self.n)
         step_norm = float(np.max(np.abs(dq_n))) if dq_n.size else 0.0
-        dq_n, active = self._limited(N, dq_n, G, h - G @ dq_t, names)
+        dq_n, active = self._limited(N, dq_n, G, np.maximum(h - G @ dq_t, 0.0), names)
         q_next, dq_n, e_next = self._branch_checked(q, dq_t, dq_n, ef, f)
         cost = objectives.cost(self.objective, terms.G, terms.a, self.weights, self.tau_max)
         pos = [k for k in f if k < 3]
@@ -146,7 +146,8 @@ class Follower:
         return -self.settings.pose_gain * (Jf.T @ x)
 
     def _limit_rows(self, q, point):
-        """(G, h, names): the rows G dq <= h of step 3 (h >= 0) and the name of each row."""
+        """(G, h, names, pose_rows): the rows G dq <= h of step 3 (h >= 0), the name of each row
+        and which rows also bound the pose correction (all but the sigma floor)."""
         vdt = self.vmax * self.settings.dt
         lo = np.maximum(-vdt, np.minimum(self.lo - q, 0.0))
         hi = np.minimum(vdt, np.maximum(self.hi - q, 0.0))
@@ -164,7 +165,11 @@ class Follower:
             rows.append(-c.jacobian(point))
             rhs.append(np.maximum(c.value(point), 0.0))
             names.append(f"sigma_floor {c.zeta2:g}")
-        return np.vstack(rows), np.concatenate(rhs), names
+        h = np.concatenate(rhs)
+        pose_rows = np.ones(h.size, dtype=bool)
+        if len(names) > h.size - 1 and names[-1].startswith("sigma_floor"):
+            pose_rows[-1] = False  # the floor holds back the load step only
+        return np.vstack(rows), h, names, pose_rows
 
     def _limited(self, N, dq_n, G, room, names):
         """(the load step inside the rows, the name of the blocking constraint or "")."""

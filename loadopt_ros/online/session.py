@@ -5,8 +5,9 @@ joint_states, pose and wrench with their arrival times) and returns a ``Cycle`` 
 the status). The rules (docs/online.md "Bad streams"):
 
 - The cycle integrates its own last command (``q_ref``), so that a position controller's lag does
-  not slow the loop; it takes the measured joint_states at the start and whenever they differ
-  from ``q_ref`` by more than ``resync_tolerance`` (a robot that did not follow).
+  not slow the loop; it takes the measured joint_states at the start and whenever a joint
+  differs from ``q_ref`` by more than ``resync_tolerance`` + v_max (age + LAG_CYCLES dt) (a
+  robot that did not follow; the command may lead joint_states of age ``age`` by that much).
 - A cycle HOLDS (the command stays the last safe one; ``Cycle.held``, ``reason`` says why)
   when joint_states are missing, stale (older than ``joint_states_timeout``) or bad; when the
   pose is missing or bad (NaN, a frame not in the model, a moving frame, not a unit
@@ -36,6 +37,7 @@ from .settings import FollowSettings
 from .streams import PoseInput, StreamError, WrenchInput, joint_positions, pose_in_base
 from .streams import tool_wrench
 
+LAG_CYCLES = 5  # cycles a position controller and the network may lag the command by
 SWITCH_DONE = 1e-3
 SWITCH_PROGRESS = 0.01
 SWITCH_STALL = 1.0
@@ -155,7 +157,9 @@ class FollowSession:
         q = self.q_ref
         notes = []
         tracking = 0.0 if q is None else float(np.max(np.abs(q_meas - q)))
-        if q is None or tracking > cfg.resync_tolerance:
+        # the command may run ahead of joint_states that are ``age`` old by the joints' speed
+        lead = self.follower.vmax * (max(age, 0.0) + LAG_CYCLES * cfg.dt)
+        if q is None or np.any(np.abs(q_meas - q) > cfg.resync_tolerance + lead):
             if q is not None:
                 notes.append(f"resynchronised to joint_states ({tracking:.3g} off the command)")
             q = q_meas

@@ -1,0 +1,265 @@
+"""The follow mode over DDS on loopback (issue 21): the node's ~/follow action with a simulated
+position-controlled robot in its own process (test/online_sim_robot.py) that integrates the
+commands into joint_states. Timing assertions have margins for a shared 2-core machine (the exact
+ones are in test_online.py): convergence after a wrench step within 3 s (target 2 s), the pose
+error, every command step within the URDF velocity limit times the cycle, overload reported,
+bad streams held with a reason, cancel, and the session in the MCAP log replaying to the same
+commands."""
+
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from geometry_msgs.msg import PoseStamped, WrenchStamped
+from rclpy.action import ActionClient
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from std_msgs.msg import Float64MultiArray
+
+import solver_common as sc
+from loadopt_interfaces.action import Follow
+from loadopt_interfaces.msg import FollowStatus
+from test_online import Q0, local_optimum, urdf_velocities
+
+HERE = Path(__file__).resolve().parent
+DT = 0.01
+
+
+@pytest.fixture(scope="module")
+def yumi():
+    return sc.shipped("yumi_right")
+
+
+class Rig:
+    """The node, the simulated robot, the pose and wrench publishers, the recorders."""
+
+    def __init__(self, handle, model, q0):
+        self.h, self.model = handle, model
+        ns = handle.ns
+        self.start_sim(q0)
+        node = handle.client_node
+        self.pub_pose = node.create_publisher(PoseStamped, f"/{ns}/target_pose", 10)
+        self.pub_wrench = node.create_publisher(WrenchStamped, f"/{ns}/wrench", 10)
+        self.status, self.commands = [], []
+        node.create_subscription(FollowStatus, f"{handle.fqn}/follow_status",
+                                 lambda m: self.status.append((time.monotonic(), m)), 100)
+        node.create_subscription(
+            Float64MultiArray, f"{handle.fqn}/joint_commands",
+            lambda m: self.commands.append((time.monotonic(), np.array(m.data))),
+            QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
+        self.ac = ActionClient(node, Follow, f"{handle.fqn}/follow")
+        assert self.ac.wait_for_server(timeout_sec=30)
+        time.sleep(0.5)
+
+    def start_sim(self, q0):
+        """The simulated robot process, starting at q0 (a running one is stopped first)."""
+        if getattr(self, "sim", None) is not None and self.sim.poll() is None:
+            self.sim.terminate()
+            self.sim.wait(10)
+        self.sim = subprocess.Popen(
+            [sys.executable, str(HERE / "online_sim_robot.py"), f"/{self.h.ns}",
+             f"{self.h.fqn}/joint_commands", ",".join(self.model.joint_names),
+             ",".join(str(v) for v in q0)]
+        )
+
+    def wait_for_sim(self, timeout=30.0):
+        """Until the robot process subscribes to the commands and publishes joint_states (a
+        robot that misses the first commands does not follow, and the session resynchronises)."""
+        node, end = self.h.client_node, time.monotonic() + timeout
+        while time.monotonic() < end:
+            if (node.count_subscribers(f"{self.h.fqn}/joint_commands") >= 2
+                    and node.count_publishers(f"/{self.h.ns}/joint_states") >= 1):
+                time.sleep(0.5)
+                return
+            self.spin(0.1)
+        raise AssertionError("the simulated robot did not come up")
+
+    def publish(self, position, quat, force):
+        ps = PoseStamped()
+        ps.pose.position.x, ps.pose.position.y, ps.pose.position.z = (float(v) for v in position)
+        o = ps.pose.orientation
+        o.x, o.y, o.z, o.w = (float(v) for v in quat)
+        self.pub_pose.publish(ps)
+        ws = WrenchStamped()
+        ws.wrench.force.x, ws.wrench.force.y, ws.wrench.force.z = (float(v) for v in force)
+        self.pub_wrench.publish(ws)
+
+    def spin(self, seconds, stream=None):
+        """Spin for ``seconds``; ``stream(t)`` publishes every 10 ms (t from the call)."""
+        t0 = time.monotonic()
+        next_pub = t0
+        while (now := time.monotonic()) - t0 < seconds:
+            if stream is not None and now >= next_pub:
+                stream(now - t0)
+                next_pub += 0.01
+            self.h.executor.spin_once(timeout_sec=0.002)
+
+    def spin_until_commands(self, stream, timeout=20.0):
+        """Spin (publishing) until the session commands (it waits for joint_states, the pose and
+        the wrench first), then 0.5 s more."""
+        end = time.monotonic() + timeout
+        while not self.commands and time.monotonic() < end:
+            self.spin(0.1, stream)
+        assert self.commands, [m.reason for _, m in self.status[-3:]]
+        self.spin(0.5, stream)
+
+    def spin_until_reason(self, text, stream, timeout=10.0):
+        """Spin (publishing) until a status says ``text``; that status (timing-tolerant: the
+        node may lag on a loaded machine)."""
+        n0, end = len(self.status), time.monotonic() + timeout
+        while time.monotonic() < end:
+            self.spin(0.05, stream)
+            hits = [m for _, m in self.status[n0:] if text in m.reason]
+            if hits:
+                return hits[-1]
+        raise AssertionError(f"no status said {text!r}: {[m.reason for _, m in self.status[-3:]]}")
+
+    def send(self, goal):
+        fut = self.ac.send_goal_async(goal)
+        self.h.spin_until(fut, 20.0)
+        assert fut.done() and fut.result().accepted
+        return fut.result()
+
+    def result(self, gh, timeout=30.0):
+        fut = gh.get_result_async()
+        self.h.spin_until(fut, timeout)
+        assert fut.done(), self.h.proc.output()[-3000:]
+        return fut.result().result
+
+    def close(self):
+        self.sim.terminate()
+        self.sim.wait(10)
+
+
+@pytest.fixture(scope="module")
+def rig(start_node, yumi):
+    h = start_node("-p", "follow_log_every:=1")
+    r = Rig(h, yumi, Q0)
+    yield r
+    r.close()
+
+
+def _commands_between(rig, t_a, t_b):
+    return np.array([q for t, q in rig.commands if t_a <= t <= t_b])
+
+
+def test_follow_wrench_step_overload_bad_streams_cancel(rig, yumi):
+    p, quat = yumi.tcp_pose(Q0)
+    w1, w2, big = np.array([-5.0, 0, 0]), np.array([0.0, 0, 20.0]), np.array([0.0, 0, 3000.0])
+    rig.wait_for_sim()
+    goal = Follow.Goal()
+    goal.duration = 0.0
+    gh = rig.send(goal)
+    rig.spin_until_commands(lambda t: rig.publish(p, quat, w1))
+    rig.spin(1.0, lambda t: rig.publish(p, quat, w1))
+    t_step = time.monotonic()
+    q_step = rig.commands[-1][1]
+    rig.spin(3.5, lambda t: rig.publish(p, quat, w2))
+    best, _ = local_optimum(yumi, p, quat, -np.r_[w2, 0, 0, 0], q_step)
+    after = [(t, m) for t, m in rig.status if t >= t_step + 3.0 and not m.held]
+    assert after, "no status 3 s after the step"
+    assert after[0][1].cost <= 1.01 * best, (after[0][1].cost, best)
+    moving = [m for t, m in rig.status if not m.held]
+    assert max(m.position_error for m in moving) < 1e-3
+    assert max(m.rotation_error for m in moving) < 0.01
+    cmds = np.array([q for _, q in rig.commands])
+    steps = np.abs(np.diff(cmds, axis=0))
+    assert not [m for _, m in rig.status if "resynchronised" in m.reason]
+    assert np.all(steps <= urdf_velocities(yumi) * DT * (1 + 1e-9))
+    # overload: reported, the loop goes on
+    last = rig.spin_until_reason("effort limit exceeded", lambda t: rig.publish(p, quat, big))
+    assert list(last.overloaded) and not last.held
+    assert rig.h.proc.alive()
+    # a NaN pose: held, with the reason, the same command
+    held = rig.spin_until_reason("pose.position[1] is nan",
+                                 lambda t: rig.publish([p[0], float("nan"), p[2]], quat, w2))
+    assert held.held and held.mode == "hold"
+    # a stale wrench: publish the pose only
+    held = rig.spin_until_reason("wrench stale", lambda t: rig.pub_pose.publish(_pose_msg(p, quat)))
+    assert held.held
+    rig.spin(0.3, lambda t: rig.pub_pose.publish(_pose_msg(p, quat)))
+    q_hold = rig.commands[-1][1]
+    # joint_states that stop: the robot process goes away
+    rig.sim.terminate()
+    rig.sim.wait(10)
+    held = rig.spin_until_reason("joint_states stopped", lambda t: rig.publish(p, quat, w2))
+    assert held.held
+    rig.spin(0.3, lambda t: rig.publish(p, quat, w2))
+    assert np.array_equal(rig.commands[-1][1], q_hold)  # held: the very same command
+    fut = gh.cancel_goal_async()
+    rig.h.spin_until(fut, 10.0)
+    res = rig.result(gh)
+    assert res.status == Follow.Result.STATUS_CANCELLED
+    assert res.cycles > 100 and res.held_cycles > 0
+    assert res.logged, res.log_message
+    _replay_log(rig, yumi, res.cycles)
+
+
+def _pose_msg(p, quat):
+    ps = PoseStamped()
+    ps.pose.position.x, ps.pose.position.y, ps.pose.position.z = (float(v) for v in p)
+    o = ps.pose.orientation
+    o.x, o.y, o.z, o.w = (float(v) for v in quat)
+    return ps
+
+
+def _replay_log(rig, yumi, res_cycles):
+    from loadopt_ros.online import FollowSettings
+    from loadopt_ros.online.replay import replay
+    from loadopt_ros.solve_log.follow_log import read_follow_records
+    from loadopt_ros.taskfile import task_from_dict, task_to_dict
+
+    files = sorted((rig.h.tmp / "log").glob("*.mcap"))
+    assert files
+    sessions, cycles = read_follow_records([str(f) for f in files])
+    assert len(sessions) == 1 and len(cycles) == res_cycles
+    s = sessions[0]
+    settings = dict(s["state"])
+    measured = settings.pop("measured_wrench")
+    d = dict(s["inputs"])
+    d["robot"] = task_to_dict(yumi, _probe())["robot"]
+    model, options = task_from_dict(d)
+    res = replay(model, options, FollowSettings(**settings), cycles, measured)
+    assert res.cycles == len(cycles) and not res.mismatches, res
+
+
+def _probe():
+    from loadopt_ros.task import LoadTask
+
+    return LoadTask(position=np.zeros(3), orientation=[0, 0, 0, 1], wrench=np.zeros(6))
+
+
+def test_follow_moving_pose(rig, yumi):
+    """A 10 cm line at 5 cm/s: the pose error stays below 1 mm / 0.01 rad, velocity steps hold."""
+    rig.start_sim(Q0)
+    rig.status.clear()
+    rig.commands.clear()
+    p, quat = yumi.tcp_pose(Q0)
+    w = np.array([0.0, 0, 20.0])
+    rig.wait_for_sim()
+    goal = Follow.Goal()
+    goal.duration = 0.0
+    gh = rig.send(goal)
+    rig.spin_until_commands(lambda t: rig.publish(p, quat, w))
+    end = p + np.array([0.0, 0.1, 0.0])
+    rig.spin(2.5, lambda t: rig.publish(p + min(1.0, 0.05 * t / 0.1) * (end - p), quat, w))
+    rig.spin(0.5, lambda t: rig.publish(end, quat, w))
+    fut = gh.cancel_goal_async()
+    rig.h.spin_until(fut, 10.0)
+    res = rig.result(gh)
+    assert res.status == Follow.Result.STATUS_CANCELLED
+    moving = [m for _, m in rig.status if not m.held]
+    assert len(moving) > 30, (res, len(rig.status), sorted({m.reason[:60] for _, m in rig.status}))
+    # tolerant timing: the target moves 5 cm/s, so a loop starved by a loaded machine for a gap
+    # of g s (from the status stamps) lets it run g * 5 cm ahead; the bound is 1 mm plus that
+    stamps = np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in moving])
+    gap = float(np.max(np.diff(stamps)))
+    assert max(m.position_error for m in moving) < 1e-3 + 0.05 * max(0.0, gap - DT), gap
+    assert max(m.rotation_error for m in moving) < 0.01
+    assert moving[-1].position_error < 1e-3  # the line's end, held
+    cmds = np.array([q for _, q in rig.commands])
+    assert np.all(np.abs(np.diff(cmds, axis=0)) <= urdf_velocities(yumi) * DT * (1 + 1e-9))
+    pf, _ = yumi.tcp_pose(cmds[-1])
+    assert np.linalg.norm(pf - end) < 1e-3
