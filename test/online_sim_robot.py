@@ -29,8 +29,12 @@ def main():
         if len(msg.data) == len(names):
             state["q"] = list(msg.data)
 
-    node.create_subscription(Float64MultiArray, topic, on_command,
-                             QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
+    node.create_subscription(
+        Float64MultiArray,
+        topic,
+        on_command,
+        QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE),
+    )
 
     def tick():
         js = JointState()

@@ -38,8 +38,11 @@ def _options(model, q0, **kw):
 def urdf_velocities(model):
     """<limit velocity=> of each free joint, read from the URDF text (not through pinocchio)."""
     root = ET.fromstring(model.urdf_xml)
-    v = {j.get("name"): float(j.find("limit").get("velocity")) for j in root.iter("joint")
-         if j.find("limit") is not None and j.find("limit").get("velocity")}
+    v = {
+        j.get("name"): float(j.find("limit").get("velocity"))
+        for j in root.iter("joint")
+        if j.find("limit") is not None and j.find("limit").get("velocity")
+    }
     return np.array([v[n] for n in model.joint_names])
 
 
@@ -56,8 +59,13 @@ def test_wrench_step_converges_on_its_branch(yumi):
     opts, p, quat = _options(yumi, Q0)
     session = FollowSession(yumi, opts, FollowSettings())
     robot = sim.PositionRobot(yumi.joint_names, Q0)
-    tr = sim.run(session, robot, T_STEP + 2.0, sim.constant_pose("", p, quat),
-                 sim.step_wrench("", W1, W2, T_STEP))
+    tr = sim.run(
+        session,
+        robot,
+        T_STEP + 2.0,
+        sim.constant_pose("", p, quat),
+        sim.step_wrench("", W1, W2, T_STEP),
+    )
     k_step = int(T_STEP * 100)
     assert not tr.held.any()
     best, q_best = local_optimum(yumi, p, quat, -W2, tr.q[k_step - 1])
@@ -79,8 +87,13 @@ def test_moving_pose_is_tracked(yumi):
     session = FollowSession(yumi, opts, FollowSettings())
     robot = sim.PositionRobot(yumi.joint_names, Q0)
     end = p + np.array([0.0, 0.1, 0.0])
-    tr = sim.run(session, robot, 2.5, sim.line_pose("", p, end, 0.05, quat),
-                 sim.step_wrench("", W2, W2, 0.0))
+    tr = sim.run(
+        session,
+        robot,
+        2.5,
+        sim.line_pose("", p, end, 0.05, quat),
+        sim.step_wrench("", W2, W2, 0.0),
+    )
     assert not tr.held.any()
     assert np.max(tr.position_error) < 1e-3 and np.max(tr.rotation_error) < 0.01
     pf, _ = yumi.tcp_pose(tr.q[-1])
@@ -96,8 +109,9 @@ def test_overload_is_reported_not_failed(yumi):
     session = FollowSession(yumi, opts, FollowSettings())
     robot = sim.PositionRobot(yumi.joint_names, Q0)
     big = np.array([0.0, 0.0, 2000.0, 0, 0, 0])
-    tr = sim.run(session, robot, 0.3, sim.constant_pose("", p, quat),
-                 sim.step_wrench("", big, big, 0.0))
+    tr = sim.run(
+        session, robot, 0.3, sim.constant_pose("", p, quat), sim.step_wrench("", big, big, 0.0)
+    )
     last = tr.cycles[-1]
     assert not last.held and last.overloaded
     assert "effort limit exceeded" in last.reason
@@ -109,8 +123,9 @@ def test_overload_is_reported_not_failed(yumi):
 def _inputs(model, q, t, pose, wrench, js_time=None):
     from loadopt_ros.online import CycleInputs
 
-    return CycleInputs(t, tuple(model.joint_names), tuple(q), t if js_time is None else js_time,
-                       pose, wrench)
+    return CycleInputs(
+        t, tuple(model.joint_names), tuple(q), t if js_time is None else js_time, pose, wrench
+    )
 
 
 @pytest.mark.parametrize(
@@ -199,8 +214,9 @@ def test_other_objectives_descend(yumi, objective):
     opts, p, quat = _options(yumi, Q0, objective=objective)
     session = FollowSession(yumi, opts, FollowSettings())
     robot = sim.PositionRobot(yumi.joint_names, Q0)
-    tr = sim.run(session, robot, 2.0, sim.constant_pose("", p, quat),
-                 sim.step_wrench("", W2, W2, 0.0))
+    tr = sim.run(
+        session, robot, 2.0, sim.constant_pose("", p, quat), sim.step_wrench("", W2, W2, 0.0)
+    )
     best, _ = local_optimum(yumi, p, quat, -W2, Q0, objective=objective)
     assert tr.cost[-1] < tr.cost[0]
     assert tr.cost[-1] <= best + 0.02 * abs(best)

@@ -43,12 +43,18 @@ class Rig:
         self.pub_pose = node.create_publisher(PoseStamped, f"/{ns}/target_pose", 10)
         self.pub_wrench = node.create_publisher(WrenchStamped, f"/{ns}/wrench", 10)
         self.status, self.commands = [], []
-        node.create_subscription(FollowStatus, f"{handle.fqn}/follow_status",
-                                 lambda m: self.status.append((time.monotonic(), m)), 100)
         node.create_subscription(
-            Float64MultiArray, f"{handle.fqn}/joint_commands",
+            FollowStatus,
+            f"{handle.fqn}/follow_status",
+            lambda m: self.status.append((time.monotonic(), m)),
+            100,
+        )
+        node.create_subscription(
+            Float64MultiArray,
+            f"{handle.fqn}/joint_commands",
             lambda m: self.commands.append((time.monotonic(), np.array(m.data))),
-            QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
+            QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE),
+        )
         self.ac = ActionClient(node, Follow, f"{handle.fqn}/follow")
         assert self.ac.wait_for_server(timeout_sec=30)
         time.sleep(0.5)
@@ -59,9 +65,14 @@ class Rig:
             self.sim.terminate()
             self.sim.wait(10)
         self.sim = subprocess.Popen(
-            [sys.executable, str(HERE / "online_sim_robot.py"), f"/{self.h.ns}",
-             f"{self.h.fqn}/joint_commands", ",".join(self.model.joint_names),
-             ",".join(str(v) for v in q0)]
+            [
+                sys.executable,
+                str(HERE / "online_sim_robot.py"),
+                f"/{self.h.ns}",
+                f"{self.h.fqn}/joint_commands",
+                ",".join(self.model.joint_names),
+                ",".join(str(v) for v in q0),
+            ]
         )
 
     def wait_for_sim(self, timeout=30.0):
@@ -69,8 +80,10 @@ class Rig:
         robot that misses the first commands does not follow, and the session resynchronises)."""
         node, end = self.h.client_node, time.monotonic() + timeout
         while time.monotonic() < end:
-            if (node.count_subscribers(f"{self.h.fqn}/joint_commands") >= 2
-                    and node.count_publishers(f"/{self.h.ns}/joint_states") >= 1):
+            if (
+                node.count_subscribers(f"{self.h.fqn}/joint_commands") >= 2
+                and node.count_publishers(f"/{self.h.ns}/joint_states") >= 1
+            ):
                 time.sleep(0.5)
                 return
             self.spin(0.1)
@@ -173,11 +186,14 @@ def test_follow_wrench_step_overload_bad_streams_cancel(rig, yumi):
     assert list(last.overloaded) and not last.held
     assert rig.h.proc.alive()
     # a NaN pose: held, with the reason, the same command
-    held = rig.spin_until_reason("pose.position[1] is nan",
-                                 lambda t: rig.publish([p[0], float("nan"), p[2]], quat, w2))
+    held = rig.spin_until_reason(
+        "pose.position[1] is nan", lambda t: rig.publish([p[0], float("nan"), p[2]], quat, w2)
+    )
     assert held.held and held.mode == "hold"
     # a stale wrench: publish the pose only
-    held = rig.spin_until_reason("wrench stale", lambda t: rig.pub_pose.publish(_pose_msg(p, quat)))
+    held = rig.spin_until_reason(
+        "wrench stale", lambda t: rig.pub_pose.publish(_pose_msg(p, quat))
+    )
     assert held.held
     rig.spin(0.3, lambda t: rig.pub_pose.publish(_pose_msg(p, quat)))
     q_hold = rig.commands[-1][1]

@@ -14,8 +14,9 @@ statics.py), one cycle of time dt:
    components, sigma_min >= zeta2, the arm angle, self-collision and obstacles with the margin;
    and sigma_min(J) >= ``sigma_floor`` for the load step when zeta2 is smaller, evaluated only
    within 3 x sigma_floor: the load often falls towards a stretched, singular arm, where the
-   pose correction would need large joint speeds) linearised, c + A dq >= min(c, 0). dq_t is scaled into them first (the pose correction is
-   never traded for load); then the largest alpha in [0, 1] keeps dq_t + alpha dq_n inside; a
+   pose correction would need large joint speeds) linearised, c + A dq >= min(c, 0). dq_t is
+   scaled into them first (all but the floor: the pose correction is never traded for load);
+   then the largest alpha in [0, 1] keeps dq_t + alpha dq_n inside; a
    row that blocks at once is an active constraint: z is projected onto its tangent (at most
    ``ACTIVE_ITERATIONS`` times) and the step taken along what remains.
 4. Re-projection and branch check: one more damped least-squares correction of the held rows

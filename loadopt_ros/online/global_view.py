@@ -100,8 +100,9 @@ class GlobalView:
             q, cost, status, message, solve_time = fut.result()
         except Exception:  # noqa: BLE001 - a failed background solve proposes nothing
             return None
-        return proposal(q, cost, q_now, current_cost, self.threshold, self.min_distance,
-                        solve_time, message)
+        return proposal(
+            q, cost, q_now, current_cost, self.threshold, self.min_distance, solve_time, message
+        )
 
     def close(self) -> None:
         self._pool.shutdown(wait=False, cancel_futures=True)
@@ -116,5 +117,12 @@ def proposal(q, cost, q_now, current_cost, threshold, min_distance, solve_time=0
     dist = float(np.max(np.abs(np.asarray(q) - np.asarray(q_now))))
     if gain <= threshold or dist <= min_distance:
         return None
-    return Proposal(np.asarray(q, dtype=float), float(cost), float(current_cost), float(gain),
-                    dist, float(solve_time), message)
+    return Proposal(
+        np.asarray(q, dtype=float),
+        float(cost),
+        float(current_cost),
+        float(gain),
+        dist,
+        float(solve_time),
+        message,
+    )

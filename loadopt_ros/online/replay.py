@@ -47,9 +47,9 @@ def inputs_from_dict(d: dict) -> CycleInputs:
         tuple(d["joint_positions"]),
         float(d["joint_time"]),
         None if pose is None else PoseInput(pose[0], tuple(pose[1]), tuple(pose[2]), pose[3]),
-        None if wrench is None else WrenchInput(
-            wrench[0], tuple(wrench[1]), tuple(wrench[2]), wrench[3]
-        ),
+        None
+        if wrench is None
+        else WrenchInput(wrench[0], tuple(wrench[1]), tuple(wrench[2]), wrench[3]),
     )
 
 
@@ -59,8 +59,9 @@ class ReplayResult(NamedTuple):
     max_difference: float  # rad | m, largest |command - logged| (0 if none)
 
 
-def replay(model, options, settings, records, measured_wrench=True,
-           tolerance: Optional[float] = 0.0) -> ReplayResult:
+def replay(
+    model, options, settings, records, measured_wrench=True, tolerance: Optional[float] = 0.0
+) -> ReplayResult:
     """Run every record's cycle again (see the module docstring); ``tolerance`` rad | m."""
     session = FollowSession(model, options, settings, measured_wrench)
     bad, worst = [], 0.0

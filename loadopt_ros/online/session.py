@@ -88,8 +88,13 @@ class Cycle(NamedTuple):
 class FollowSession:
     """One follow session over a ``Follower`` (the task options) and its settings."""
 
-    def __init__(self, model, options, settings: Optional[FollowSettings] = None,
-                 measured_wrench: bool = True):
+    def __init__(
+        self,
+        model,
+        options,
+        settings: Optional[FollowSettings] = None,
+        measured_wrench: bool = True,
+    ):
         self.model = model
         self.settings = settings or FollowSettings()
         self.follower = Follower(model, options, self.settings)
@@ -174,15 +179,28 @@ class FollowSession:
         if mode == "switch":
             notes.append(self._switch_progress(step.q_next, inp.t))
         if step.overloaded:
-            notes.append(f"effort limit exceeded at {list(step.overloaded)}: cannot hold the "
-                         "wrench within the limits here; reducing the load as far as it goes")
+            notes.append(
+                f"effort limit exceeded at {list(step.overloaded)}: cannot hold the "
+                "wrench within the limits here; reducing the load as far as it goes"
+            )
         if step.pose_limited:
             notes.append("the pose correction is limited by the joint velocity or a constraint")
         s.q_ref = [float(v) for v in step.q_next]
         return Cycle(
-            step.q_next, False, "; ".join(n for n in notes if n), mode, step.cost,
-            step.at_optimum and mode == "follow", step.active, step.position_error,
-            step.rotation_error, step.overloaded, tracking, w, step.tau, 0.0,
+            step.q_next,
+            False,
+            "; ".join(n for n in notes if n),
+            mode,
+            step.cost,
+            step.at_optimum and mode == "follow",
+            step.active,
+            step.position_error,
+            step.rotation_error,
+            step.overloaded,
+            tracking,
+            w,
+            step.tau,
+            0.0,
         )
 
     def _switch_progress(self, q_next, t) -> str:

@@ -66,9 +66,7 @@ def run(
         t = k * dt
         if joint_states is None or joint_states(t):
             js_time, js_q = t, robot.q.copy()
-        inp = CycleInputs(
-            t, robot.joint_names, tuple(js_q.tolist()), js_time, pose(t), wrench(t)
-        )
+        inp = CycleInputs(t, robot.joint_names, tuple(js_q.tolist()), js_time, pose(t), wrench(t))
         c = session.cycle(inp)
         robot.command(c.q)
         out_t.append(t)
@@ -80,8 +78,14 @@ def run(
         cycles.append(c)
         inputs.append(inp)
     return Trace(
-        np.array(out_t), np.array(out_q), np.array(cost), np.array(pe), np.array(re),
-        np.array(held), cycles, inputs,
+        np.array(out_t),
+        np.array(out_q),
+        np.array(cost),
+        np.array(pe),
+        np.array(re),
+        np.array(held),
+        cycles,
+        inputs,
     )
 
 

@@ -77,7 +77,9 @@ def pose_in_base(model, pose: PoseInput) -> Tuple[np.ndarray, np.ndarray]:
     quat = _finite("pose.orientation", pose.orientation)
     norm = float(np.linalg.norm(quat))
     if abs(norm - 1.0) > QUAT_SLACK:
-        raise StreamError(f"pose.orientation {quat.tolist()} is not a unit quaternion ({norm:.4g})")
+        raise StreamError(
+            f"pose.orientation {quat.tolist()} is not a unit quaternion ({norm:.4g})"
+        )
     quat = quat / norm
     fid = _frame_id(model, pose.frame, "pose")
     if fid < 0:

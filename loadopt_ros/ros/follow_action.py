@@ -57,24 +57,36 @@ class FollowAction:
         self._pose = None
         self._wrench = None
         self._models = {}  # model_id -> the action's own RobotModel
-        sensor = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST,
-                            reliability=ReliabilityPolicy.BEST_EFFORT,
-                            durability=DurabilityPolicy.VOLATILE)
-        latched = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
-                             reliability=ReliabilityPolicy.RELIABLE,
-                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        node.create_subscription(PoseStamped, "target_pose", self._on_pose, sensor,
-                                 callback_group=self.group)
-        node.create_subscription(WrenchStamped, "wrench", self._on_wrench, sensor,
-                                 callback_group=self.group)
+        sensor = QoSProfile(
+            depth=10,
+            history=HistoryPolicy.KEEP_LAST,
+            reliability=ReliabilityPolicy.BEST_EFFORT,
+            durability=DurabilityPolicy.VOLATILE,
+        )
+        latched = QoSProfile(
+            depth=1,
+            history=HistoryPolicy.KEEP_LAST,
+            reliability=ReliabilityPolicy.RELIABLE,
+            durability=DurabilityPolicy.TRANSIENT_LOCAL,
+        )
+        node.create_subscription(
+            PoseStamped, "target_pose", self._on_pose, sensor, callback_group=self.group
+        )
+        node.create_subscription(
+            WrenchStamped, "wrench", self._on_wrench, sensor, callback_group=self.group
+        )
         self.pub_cmd = node.create_publisher(Float64MultiArray, "~/joint_commands", 10)
         self.pub_traj = node.create_publisher(JointTrajectory, "~/joint_trajectory", 10)
         self.pub_status = node.create_publisher(FollowStatus, "~/follow_status", 10)
         self.pub_proposal = node.create_publisher(BranchProposal, "~/branch_proposal", latched)
         self.server = ActionServer(
-            node, Follow, "~/follow", execute_callback=self._execute,
+            node,
+            Follow,
+            "~/follow",
+            execute_callback=self._execute,
             goal_callback=lambda _g: GoalResponse.REJECT if node.closing else GoalResponse.ACCEPT,
-            cancel_callback=lambda _g: CancelResponse.ACCEPT, callback_group=self.group,
+            cancel_callback=lambda _g: CancelResponse.ACCEPT,
+            callback_group=self.group,
             result_timeout=60,
         )
         self._running = 0
@@ -85,15 +97,20 @@ class FollowAction:
     # ------------------------------------------------------------------ inputs
     def _on_pose(self, msg: PoseStamped) -> None:
         p, o = msg.pose.position, msg.pose.orientation
-        value = PoseInput(msg.header.frame_id.lstrip("/"), (p.x, p.y, p.z), (o.x, o.y, o.z, o.w),
-                          time.monotonic())
+        value = PoseInput(
+            msg.header.frame_id.lstrip("/"),
+            (p.x, p.y, p.z),
+            (o.x, o.y, o.z, o.w),
+            time.monotonic(),
+        )
         with self._lock:
             self._pose = value
 
     def _on_wrench(self, msg: WrenchStamped) -> None:
         f, m = msg.wrench.force, msg.wrench.torque
-        value = WrenchInput(msg.header.frame_id.lstrip("/"), (f.x, f.y, f.z), (m.x, m.y, m.z),
-                            time.monotonic())
+        value = WrenchInput(
+            msg.header.frame_id.lstrip("/"), (f.x, f.y, f.z), (m.x, m.y, m.z), time.monotonic()
+        )
         with self._lock:
             self._wrench = value
 
@@ -107,7 +124,10 @@ class FollowAction:
         if js is not None:
             names, positions, js_t = tuple(js.name), tuple(js.position), now - age - t0
         return CycleInputs(
-            now - t0, names, positions, js_t,
+            now - t0,
+            names,
+            positions,
+            js_t,
             None if pose is None else pose._replace(time=pose.time - t0),
             None if wrench is None else wrench._replace(time=wrench.time - t0),
         )
@@ -169,4 +189,3 @@ def _finish(goal_handle, result) -> None:
             goal_handle.abort()
     except Exception:  # noqa: BLE001 - e.g. a state transition refused at shutdown
         pass
-

@@ -25,16 +25,32 @@ class FollowLogger:
     def cycle(self, k, state_before, inp, c, status_msg) -> None:
         if (k - 1) % self.every:
             return
-        self.w.record(self.id, "cycle", k, state_before, inputs_to_dict(inp),
-                      None if c.q is None else [float(v) for v in c.q], c.held, c.reason)
+        self.w.record(
+            self.id,
+            "cycle",
+            k,
+            state_before,
+            inputs_to_dict(inp),
+            None if c.q is None else [float(v) for v in c.q],
+            c.held,
+            c.reason,
+        )
         self.w.put("status", STATUS_TYPE, status_msg)
 
     def proposal(self, prop, switching) -> None:
-        self.w.put("proposal", PROPOSAL_TYPE, {
-            "joint_names": self.names, "positions": [float(v) for v in prop.q],
-            "cost": prop.cost, "current_cost": prop.current_cost, "gain": prop.gain,
-            "distance": prop.distance, "switching": bool(switching),
-        })
+        self.w.put(
+            "proposal",
+            PROPOSAL_TYPE,
+            {
+                "joint_names": self.names,
+                "positions": [float(v) for v in prop.q],
+                "cost": prop.cost,
+                "current_cost": prop.current_cost,
+                "gain": prop.gain,
+                "distance": prop.distance,
+                "switching": bool(switching),
+            },
+        )
 
     def close(self):
         return self.w.close()

@@ -78,8 +78,15 @@ class _Global:
             import pinocchio as pin
 
             quat = np.array(pin.Quaternion(man.R_target).coeffs())
-            task = LoadTask(**{**self.options.__dict__, "position": pos, "orientation": quat,
-                               "wrench": cycle.wrench, "q_init": session.q_ref})
+            task = LoadTask(
+                **{
+                    **self.options.__dict__,
+                    "position": pos,
+                    "orientation": quat,
+                    "wrench": cycle.wrench,
+                    "q_init": session.q_ref,
+                }
+            )
             if self.view.submit(task):
                 self.last = t
         if prop is not None:

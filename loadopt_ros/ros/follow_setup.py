@@ -15,8 +15,17 @@ from ..online import FollowSession, FollowSettings
 from . import cell, conversions
 from .model_source import build_serving_model
 
-OPTION_FIELDS = ("fixed_axes", "axis_tolerance", "joint_weight_names", "joint_weights",
-                 "objective", "collision", "collision_margin", "obstacles", "arm_angle_limits")
+OPTION_FIELDS = (
+    "fixed_axes",
+    "axis_tolerance",
+    "joint_weight_names",
+    "joint_weights",
+    "objective",
+    "collision",
+    "collision_margin",
+    "obstacles",
+    "arm_angle_limits",
+)
 MAX_VELOCITY_VALUES = 256
 
 
@@ -72,12 +81,17 @@ def session_for_goal(action, goal, state):
         q_now = conversions.joint_state_positions(msg, model.joint_names, "joint_states")
     req = options_request(goal, model, q_now)
     geometry = cell.request_geometry(req, values, state.cell)
-    cell.check_obstacles(model, geometry["obstacles"][len(state.cell):])
+    cell.check_obstacles(model, geometry["obstacles"][len(state.cell) :])
     task, _ = conversions.request_to_task(
-        req, model, default_weights=state.serving.default_weights,
-        default_objective=values["objective"], zeta1=float(values["zeta1"]),
-        zeta2=float(values["zeta2"]), default_time_budget=float(values["time_budget"]),
-        q_start=q_now, geometry=geometry,
+        req,
+        model,
+        default_weights=state.serving.default_weights,
+        default_objective=values["objective"],
+        zeta1=float(values["zeta1"]),
+        zeta2=float(values["zeta2"]),
+        default_time_budget=float(values["time_budget"]),
+        q_start=q_now,
+        geometry=geometry,
     )
     settings = settings_for_goal(goal, values)
     session = FollowSession(model, task, settings, measured_wrench=not goal.wrench_is_exerted)

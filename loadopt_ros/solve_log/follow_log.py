@@ -51,12 +51,22 @@ class FollowLogWriter:
             self.dropped += 1
 
     def record(self, session_id, kind, cycle, state, inputs, command, held, reason) -> None:
-        self.put("record", RECORD_TYPE, {
-            "stamp": ros_time(time.time_ns()), "session_id": session_id, "kind": kind,
-            "cycle": int(cycle), "model_id": self.model_id, "state": json.dumps(state),
-            "inputs": json.dumps(inputs), "command": [] if command is None else list(command),
-            "held": bool(held), "reason": str(reason)[:2000],
-        })
+        self.put(
+            "record",
+            RECORD_TYPE,
+            {
+                "stamp": ros_time(time.time_ns()),
+                "session_id": session_id,
+                "kind": kind,
+                "cycle": int(cycle),
+                "model_id": self.model_id,
+                "state": json.dumps(state),
+                "inputs": json.dumps(inputs),
+                "command": [] if command is None else list(command),
+                "held": bool(held),
+                "reason": str(reason)[:2000],
+            },
+        )
 
     def _run(self):
         stop = False
@@ -79,8 +89,9 @@ class FollowLogWriter:
         payloads = []
         for leaf, type_name, value, t in batch:
             try:
-                payloads.append((_topic(self.log, leaf), type_name,
-                                 self._enc.encode(type_name, value), t))
+                payloads.append(
+                    (_topic(self.log, leaf), type_name, self._enc.encode(type_name, value), t)
+                )
             except Exception:  # noqa: BLE001 - a bad record is dropped, counted
                 self.dropped += 1
         if payloads and self.log.log_records(payloads, self.model_id, self.log.next_sequence()):
@@ -111,8 +122,10 @@ def read_follow_records(paths):
             for schema, channel, msg, dec in reader.iter_decoded_messages():
                 if schema.name != RECORD_TYPE:
                     continue
-                d = {k: getattr(dec, k) for k in ("session_id", "kind", "cycle", "model_id",
-                                                  "held", "reason")}
+                d = {
+                    k: getattr(dec, k)
+                    for k in ("session_id", "kind", "cycle", "model_id", "held", "reason")
+                }
                 d["state"] = json.loads(dec.state)
                 d["inputs"] = json.loads(dec.inputs)
                 d["command"] = list(dec.command) or None
