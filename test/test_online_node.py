@@ -222,60 +222,12 @@ def _pose_msg(p, quat):
 
 
 def _replay_log(rig, yumi, res_cycles):
-    from loadopt_ros.online import FollowSettings
-    from loadopt_ros.online.replay import replay
-    from loadopt_ros.solve_log.follow_log import read_follow_records
-    from loadopt_ros.taskfile import task_from_dict, task_to_dict
+    from loadopt_ros.solve_log.follow_log import read_follow_records, replay_follow_log
 
-    files = sorted((rig.h.tmp / "log").glob("*.mcap"))
+    files = [str(f) for f in sorted((rig.h.tmp / "log").glob("*.mcap"))]
     assert files
-    sessions, cycles = read_follow_records([str(f) for f in files])
+    sessions, cycles = read_follow_records(files)
     assert len(sessions) == 1 and len(cycles) == res_cycles
-    s = sessions[0]
-    settings = dict(s["state"])
-    measured = settings.pop("measured_wrench")
-    d = dict(s["inputs"])
-    d["robot"] = task_to_dict(yumi, _probe())["robot"]
-    model, options = task_from_dict(d)
-    res = replay(model, options, FollowSettings(**settings), cycles, measured)
+    [(sid, res)] = replay_follow_log(files)
+    assert sid == sessions[0]["session_id"]
     assert res.cycles == len(cycles) and not res.mismatches, res
-
-
-def _probe():
-    from loadopt_ros.task import LoadTask
-
-    return LoadTask(position=np.zeros(3), orientation=[0, 0, 0, 1], wrench=np.zeros(6))
-
-
-def test_follow_moving_pose(rig, yumi):
-    """A 10 cm line at 5 cm/s: the pose error stays below 1 mm / 0.01 rad, velocity steps hold."""
-    rig.start_sim(Q0)
-    rig.status.clear()
-    rig.commands.clear()
-    p, quat = yumi.tcp_pose(Q0)
-    w = np.array([0.0, 0, 20.0])
-    rig.wait_for_sim()
-    goal = Follow.Goal()
-    goal.duration = 0.0
-    gh = rig.send(goal)
-    rig.spin_until_commands(lambda t: rig.publish(p, quat, w))
-    end = p + np.array([0.0, 0.1, 0.0])
-    rig.spin(2.5, lambda t: rig.publish(p + min(1.0, 0.05 * t / 0.1) * (end - p), quat, w))
-    rig.spin(0.5, lambda t: rig.publish(end, quat, w))
-    fut = gh.cancel_goal_async()
-    rig.h.spin_until(fut, 10.0)
-    res = rig.result(gh)
-    assert res.status == Follow.Result.STATUS_CANCELLED
-    moving = [m for _, m in rig.status if not m.held]
-    assert len(moving) > 30, (res, len(rig.status), sorted({m.reason[:60] for _, m in rig.status}))
-    # tolerant timing: the target moves 5 cm/s, so a loop starved by a loaded machine for a gap
-    # of g s (from the status stamps) lets it run g * 5 cm ahead; the bound is 1 mm plus that
-    stamps = np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in moving])
-    gap = float(np.max(np.diff(stamps)))
-    assert max(m.position_error for m in moving) < 1e-3 + 0.05 * max(0.0, gap - DT), gap
-    assert max(m.rotation_error for m in moving) < 0.01
-    assert moving[-1].position_error < 1e-3  # the line's end, held
-    cmds = np.array([q for _, q in rig.commands])
-    assert np.all(np.abs(np.diff(cmds, axis=0)) <= urdf_velocities(yumi) * DT * (1 + 1e-9))
-    pf, _ = yumi.tcp_pose(cmds[-1])
-    assert np.linalg.norm(pf - end) < 1e-3

@@ -137,28 +137,38 @@ class FollowSession:
             s.held += 1
         return out._replace(compute_time=time.perf_counter() - t0)
 
-    def _cycle(self, inp: CycleInputs) -> Cycle:
-        cfg, s = self.settings, self._state
+    def _checked(self, inp: CycleInputs):
+        """(q_measured, pose position, quaternion, joint_states age) of good inputs, or the
+        reason to hold (str); StreamError for a bad value."""
+        cfg = self.settings
         if not len(inp.joint_names):
-            return self._hold("no joint_states received")
+            return "no joint_states received"
         age = inp.t - inp.joint_time
         if not age <= cfg.joint_states_timeout:
-            return self._hold(
+            return (
                 f"joint_states stopped: the last is {age:.3f} s old > "
                 f"joint_states_timeout {cfg.joint_states_timeout:g} s"
             )
         q_meas = joint_positions(inp.joint_names, inp.joint_positions, self.model.joint_names)
         if inp.pose is None:
-            return self._hold("no pose received")
+            return "no pose received"
         p, quat = pose_in_base(self.model, inp.pose)
         if inp.wrench is None:
-            return self._hold("no wrench received")
+            return "no wrench received"
         w_age = inp.t - inp.wrench.time
         if not w_age <= cfg.wrench_timeout:
-            return self._hold(
+            return (
                 f"wrench stale: the last is {w_age:.3f} s old > wrench_timeout "
                 f"{cfg.wrench_timeout:g} s"
             )
+        return q_meas, p, quat, age
+
+    def _cycle(self, inp: CycleInputs) -> Cycle:
+        cfg, s = self.settings, self._state
+        checked = self._checked(inp)
+        if isinstance(checked, str):
+            return self._hold(checked)
+        q_meas, p, quat, age = checked
         q = self.q_ref
         notes = []
         tracking = 0.0 if q is None else float(np.max(np.abs(q_meas - q)))

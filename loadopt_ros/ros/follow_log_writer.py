@@ -6,8 +6,7 @@ import uuid
 from dataclasses import asdict
 
 from ..online.replay import inputs_to_dict
-from ..solve_log.follow_log import PROPOSAL_TYPE, STATUS_TYPE, FollowLogWriter
-from ..taskfile import task_to_dict
+from ..solve_log.follow_log import PROPOSAL_TYPE, STATUS_TYPE, FollowLogWriter, session_inputs
 
 
 class FollowLogger:
@@ -16,11 +15,11 @@ class FollowLogger:
         self.id = uuid.UUID(bytes=os.urandom(16)).hex[:12]
         self.names = list(model.joint_names)
         self.w = FollowLogWriter(state.log.log, state.serving.model_id)
-        task = task_to_dict(model, options)
-        task.pop("robot", None)
         settings = asdict(session.settings)
         settings["measured_wrench"] = session.measured_wrench
-        self.w.record(self.id, "session", 0, settings, task, None, False, "")
+        self.w.record(
+            self.id, "session", 0, settings, session_inputs(model, options), None, False, ""
+        )
 
     def cycle(self, k, state_before, inp, c, status_msg) -> None:
         if (k - 1) % self.every:

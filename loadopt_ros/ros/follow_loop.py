@@ -94,79 +94,109 @@ class _Global:
         return prop
 
 
-def run_loop(action, goal_handle, goal, state, session, model, options, result) -> None:
-    """Cycle until the duration, a cancel or shutdown; fill ``result``."""
-    node = action.node
-    dt = session.settings.dt
-    names = list(model.joint_names)
-    glob = None
-    if goal.global_view:
-        threshold = goal.proposal_threshold or float(state.values["follow_proposal_threshold"])
-        glob = _Global(model, options, threshold)
-    logger = None
-    if state.log is not None:
-        from .follow_log_writer import FollowLogger
+class _Loop:
+    """One goal's loop state: the session, its publishers' owner, the counters."""
 
-        logger = FollowLogger(state, goal, session, model, options, node)
-    t0 = time.monotonic()
-    next_t = t0
-    k = overruns = 0
-    times, last = [], None
+    def __init__(self, action, goal_handle, goal, state, session, model, options):
+        self.action, self.gh, self.goal, self.session = action, goal_handle, goal, session
+        self.node = action.node
+        self.dt = session.settings.dt
+        self.names = list(model.joint_names)
+        self.glob = None
+        if goal.global_view:
+            threshold = goal.proposal_threshold or float(state.values["follow_proposal_threshold"])
+            self.glob = _Global(model, options, threshold)
+        self.logger = None
+        if state.log is not None:
+            from .follow_log_writer import FollowLogger
+
+            self.logger = FollowLogger(state, goal, session, model, options, self.node)
+        self.k = self.overruns = 0
+        self.times, self.last = [], None
+
+    def stop_reason(self, t0):
+        """(status, message) when the loop must end, else None."""
+        gh = self.gh
+        if gh.is_cancel_requested or self.node.closing or not gh.is_active:
+            return R.STATUS_CANCELLED, "cancelled"
+        if self.goal.duration > 0 and time.monotonic() - t0 >= self.goal.duration:
+            return R.STATUS_DONE, f"done: {self.goal.duration:g} s"
+        return None
+
+    def one_cycle(self, t0) -> None:
+        """Inputs, the cycle, the command, status, feedback, the global view, the log."""
+        action, session = self.action, self.session
+        inp = action._inputs(t0)
+        state_before = session.state() if self.logger is not None else None
+        c = session.cycle(inp)
+        self.k += 1
+        self.times.append(c.compute_time)
+        if c.compute_time > self.dt:
+            self.overruns += 1
+        stamp = self.node.get_clock().now().to_msg()
+        if c.q is not None:
+            cmd, traj = _command_msgs(self.names, c.q, self.dt)
+            traj.header.stamp = stamp
+            action.pub_cmd.publish(cmd)
+            action.pub_traj.publish(traj)
+        st = status_msg(c, self.k, self.overruns, stamp)
+        action.pub_status.publish(st)
+        if self.k % FEEDBACK_EVERY == 1:
+            fb = Follow.Feedback()
+            fb.status = st
+            self.gh.publish_feedback(fb)
+        if self.glob is not None:
+            self.global_view(c, inp, stamp)
+        if self.logger is not None:
+            self.logger.cycle(self.k, state_before, inp, c, st)
+        self.last = c
+
+    def global_view(self, c, inp, stamp) -> None:
+        prop = self.glob.tick(self.session, c, inp, inp.t)
+        if prop is None:
+            return
+        switching = bool(self.goal.allow_switch) and not self.session.switching
+        if switching:
+            self.session.switch_to(prop.q, inp.t)
+        self.action.pub_proposal.publish(proposal_msg(self.names, prop, switching, stamp))
+        if self.logger is not None:
+            self.logger.proposal(prop, switching)
+
+    def close(self, result) -> None:
+        if self.glob is not None:
+            self.glob.view.close()
+        if self.logger is not None:
+            result.logged, result.log_message = self.logger.close()
+
+    def fill(self, result) -> None:
+        result.success = result.status == R.STATUS_DONE
+        result.cycles, result.overruns = self.k, self.overruns
+        result.held_cycles = int(self.session.state()["held"])
+        result.final_cost = float(self.last.cost) if self.last is not None else float("nan")
+        result.proposals = self.glob.proposals if self.glob is not None else 0
+        if self.times:
+            result.compute_time_median = float(statistics.median(self.times))
+            result.compute_time_max = float(max(self.times))
+
+
+def run_loop(action, goal_handle, goal, state, session, model, options, result) -> None:
+    """Cycle at the session's rate until the duration, a cancel or shutdown (a monotonic
+    schedule: an overrun cycle is followed at once, never by two); fill ``result``."""
+    loop = _Loop(action, goal_handle, goal, state, session, model, options)
+    t0 = next_t = time.monotonic()
     try:
         while True:
-            if goal_handle.is_cancel_requested or node.closing or not goal_handle.is_active:
-                result.status, result.message = R.STATUS_CANCELLED, "cancelled"
+            stop = loop.stop_reason(t0)
+            if stop is not None:
+                result.status, result.message = stop
                 break
-            if goal.duration > 0 and time.monotonic() - t0 >= goal.duration:
-                result.status, result.message = R.STATUS_DONE, f"done: {goal.duration:g} s"
-                break
-            inp = action._inputs(t0)
-            state_before = session.state() if logger is not None else None
-            c = session.cycle(inp)
-            k += 1
-            times.append(c.compute_time)
-            if c.compute_time > dt:
-                overruns += 1
-            stamp = node.get_clock().now().to_msg()
-            if c.q is not None:
-                cmd, traj = _command_msgs(names, c.q, dt)
-                traj.header.stamp = stamp
-                action.pub_cmd.publish(cmd)
-                action.pub_traj.publish(traj)
-            st = status_msg(c, k, overruns, stamp)
-            action.pub_status.publish(st)
-            if k % FEEDBACK_EVERY == 1:
-                fb = Follow.Feedback()
-                fb.status = st
-                goal_handle.publish_feedback(fb)
-            if glob is not None:
-                prop = glob.tick(session, c, inp, inp.t)
-                if prop is not None:
-                    switching = bool(goal.allow_switch) and not session.switching
-                    if switching:
-                        session.switch_to(prop.q, inp.t)
-                    action.pub_proposal.publish(proposal_msg(names, prop, switching, stamp))
-                    if logger is not None:
-                        logger.proposal(prop, switching)
-            if logger is not None:
-                logger.cycle(k, state_before, inp, c, st)
-            last = c
-            next_t += dt
+            loop.one_cycle(t0)
+            next_t += loop.dt
             sleep = next_t - time.monotonic()
             if sleep > 0:
                 time.sleep(sleep)
             else:
                 next_t = time.monotonic()
     finally:
-        if glob is not None:
-            glob.view.close()
-        if logger is not None:
-            result.logged, result.log_message = logger.close()
-    result.success = result.status == R.STATUS_DONE
-    result.cycles, result.overruns = k, overruns
-    result.held_cycles = int(session.state()["held"])
-    result.final_cost = float(last.cost) if last is not None else float("nan")
-    result.proposals = glob.proposals if glob is not None else 0
-    if times:
-        result.compute_time_median = float(statistics.median(times))
-        result.compute_time_max = float(max(times))
+        loop.close(result)
+    loop.fill(result)

@@ -4,7 +4,7 @@ statuses and branch proposals, and reading them back for replay (online/replay.p
 Channels (CDR, ros2msg complete definitions, as every channel of the log):
 
 - ``<node>/follow/record``: ``loadopt_interfaces/msg/FollowRecord`` (kind "session": the options
-  as a task-file dict without the URDF (the ModelRecord of ``model_id`` holds it) and the
+  as a task-file dict with the robot inline and the model's limits (``session_inputs``) and the
   settings; kind "cycle": the state before the cycle, its inputs, its command);
 - ``<node>/follow/status``: ``loadopt_interfaces/msg/FollowStatus`` of each logged cycle;
 - ``<node>/follow/proposal``: ``loadopt_interfaces/msg/BranchProposal``, every proposal.
@@ -107,6 +107,50 @@ class FollowLogWriter:
         if self.dropped:
             msg += f"; {self.dropped} dropped"
         return self.dropped == 0, msg
+
+
+def session_inputs(model, options) -> dict:
+    """What a session record keeps to rebuild the session offline: the options as a task-file
+    dict with the robot inline (URDF, SRDF) and the model's effort and position limits (the
+    node's overrides are not part of a task file)."""
+    from ..taskfile import task_to_dict
+
+    fl = lambda a: [float(v) for v in a]  # noqa: E731
+    return {
+        "task": task_to_dict(model, options),
+        "effort_limits": fl(model.effort_limit),
+        "lower": fl(model.lower),
+        "upper": fl(model.upper),
+    }
+
+
+def session_from_record(record: dict):
+    """(model, options, FollowSettings, measured_wrench) of a decoded session record."""
+    import numpy as np
+
+    from ..online import FollowSettings
+    from ..taskfile import task_from_dict
+
+    d = record["inputs"]
+    model, options = task_from_dict(d["task"])
+    model.effort_limit = np.array(d["effort_limits"], dtype=float)
+    model.lower, model.upper = np.array(d["lower"]), np.array(d["upper"])
+    settings = dict(record["state"])
+    measured = bool(settings.pop("measured_wrench", True))
+    return model, options, FollowSettings(**settings), measured
+
+
+def replay_follow_log(paths):
+    """Every logged follow session of ``paths`` run again: [(session id, ReplayResult)]."""
+    from ..online.replay import replay
+
+    sessions, cycles = read_follow_records(paths)
+    out = []
+    for s in sessions:
+        model, options, settings, measured = session_from_record(s)
+        mine = [c for c in cycles if c["session_id"] == s["session_id"]]
+        out.append((s["session_id"], replay(model, options, settings, mine, measured)))
+    return out
 
 
 def read_follow_records(paths):
