@@ -19,6 +19,7 @@ from typing import NamedTuple, Optional
 import numpy as np
 
 _MODEL = None
+BUDGET = 5.0  # s per background solve (it delays no cycle; a better answer is worth waiting for)
 
 
 class Proposal(NamedTuple):
@@ -63,8 +64,11 @@ def robot_dict(model) -> dict:
 class GlobalView:
     """One worker process solving the follow session's task in the background."""
 
-    def __init__(self, model, threshold: float = 0.05, min_distance: float = 0.05):
+    def __init__(
+        self, model, threshold: float = 0.05, min_distance: float = 0.05, budget: float = BUDGET
+    ):
         self.threshold, self.min_distance = float(threshold), float(min_distance)
+        self.budget = float(budget)
         ctx = multiprocessing.get_context("spawn")
         self._pool = ProcessPoolExecutor(
             1,
@@ -81,10 +85,13 @@ class GlobalView:
         return self._future is not None and not self._future.done()
 
     def submit(self, task) -> bool:
-        """Start a global solve of ``task`` (a LoadTask) unless one runs; True if started."""
+        """Start a global solve of ``task`` (a LoadTask; its time budget replaced by ``budget``
+        s) unless one runs; True if started."""
         if self._future is not None:
             return False
-        self._future = self._pool.submit(_solve, task)
+        from dataclasses import replace
+
+        self._future = self._pool.submit(_solve, replace(task, time_budget=self.budget))
         self._submitted = time.monotonic()
         return True
 
