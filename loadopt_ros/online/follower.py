@@ -163,8 +163,9 @@ class Follower:
             names += [c.name] * v.size
         if self.floor is not None and sigma_min(point.J) < 3.0 * self.floor.zeta2:
             c = self.floor
-            rows.append(-c.jacobian(point))
-            rhs.append(np.maximum(c.value(point), 0.0))
+            sig, grad = c._svd(point)  # sigma_min and its exact gradient in one pass
+            rows.append(-grad[None, :])
+            rhs.append(np.array([max(sig - c.zeta2, 0.0)]))
             names.append(f"sigma_floor {c.zeta2:g}")
         h = np.concatenate(rhs)
         pose_rows = np.ones(h.size, dtype=bool)

@@ -82,7 +82,8 @@ class Cycle(NamedTuple):
     tracking_error: float  # max |q_measured - q_ref| (rad | m)
     wrench: Optional[np.ndarray]  # the solver's w used (N, N m)
     tau: Optional[np.ndarray]
-    compute_time: float  # s of this cycle's computation (not part of replay)
+    compute_time: float  # s of this cycle's computation, wall clock (not part of replay)
+    cpu_time: float = 0.0  # s of CPU time of the cycle's thread (what a loaded machine hides)
 
 
 class FollowSession:
@@ -126,7 +127,7 @@ class FollowSession:
 
     # ------------------------------------------------------------------ the cycle
     def cycle(self, inp: CycleInputs) -> Cycle:
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.thread_time()
         s = self._state
         s.cycles += 1
         try:
@@ -135,7 +136,9 @@ class FollowSession:
             out = self._hold(str(exc))
         if out.held:
             s.held += 1
-        return out._replace(compute_time=time.perf_counter() - t0)
+        return out._replace(
+            compute_time=time.perf_counter() - t0, cpu_time=time.thread_time() - c0
+        )
 
     def _checked(self, inp: CycleInputs):
         """(q_measured, pose position, quaternion, joint_states age) of good inputs, or the
