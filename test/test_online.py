@@ -246,3 +246,33 @@ def test_replay_gives_the_same_commands(yumi):
     rec["inputs"]["pose"][1] = [v + 0.001 for v in rec["inputs"]["pose"][1]]
     res = replay(yumi, opts, settings, records)
     assert res.mismatches == [10]
+
+
+def test_panda_with_a_floor_keeps_the_margin_and_converges():
+    """Another 7-joint arm, collision on (SRDF, a floor plane): the wrench step converges on its
+    branch and every command keeps every pair >= the margin (coal's exact distances)."""
+    from loadopt_ros.collision import Obstacle
+
+    srdf = sc.panda_urdf().replace("urdf/panda.urdf", "srdf/panda.srdf")
+    panda = sc.panda(srdf=srdf)
+    floor = (Obstacle("floor", "plane", (0, 0, 1, 0.0), touch_links=("panda_link0",)),)
+    q0 = np.array([0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.785])
+    opts, p, quat = _options(panda, q0, obstacles=floor)
+    session = FollowSession(panda, opts, FollowSettings())
+    robot = sim.PositionRobot(panda.joint_names, q0)
+    down, side = np.array([0.0, 0, 20.0, 0, 0, 0]), np.array([0.0, 15.0, 0, 0, 0, 0])
+    tr = sim.run(
+        session, robot, 2.5, sim.constant_pose("", p, quat), sim.step_wrench("", down, side, 0.5)
+    )
+    assert not tr.held.any()
+    best, _ = local_optimum(panda, p, quat, -side, tr.q[49], obstacles=floor)
+    assert tr.cost[-1] <= 1.01 * best
+    assert np.max(tr.position_error) < 1e-3 and np.max(tr.rotation_error) < 0.01
+    dq = np.diff(np.vstack((q0, tr.q)), axis=0) / session.settings.dt
+    assert np.all(np.abs(dq) <= urdf_velocities(panda) * (1 + 1e-9))
+    man = session.follower.man
+    pairs = [c for c in man.constraints if hasattr(c, "closest")]
+    assert pairs  # self-collision and the floor are checked
+    for q in tr.q[::10]:
+        for c in pairs:
+            assert c.closest(q).distance >= opts.collision_margin - 1e-5

@@ -87,6 +87,11 @@ class Follower:
         floor = self.settings.sigma_floor
         self.floor = SingularityMargin(model, floor) if task.zeta2 < floor else None
         self.lo, self.hi = self.man.box_lo, self.man.box_hi  # periodic joints unbounded
+        joints = list(model.joint_names) * 2
+        self._names = (
+            [f"velocity limit of {j}" for j in joints],
+            [f"position limit of {j} (minus zeta1)" for j in joints],
+        )
 
     def set_target(self, position, orientation_xyzw) -> None:
         """The commanded pose (m; unit quaternion x y z w), base frame."""
@@ -154,7 +159,10 @@ class Follower:
         hi = np.minimum(vdt, np.maximum(self.hi - q, 0.0))
         eye = np.eye(self.n)
         rows, rhs = [eye, -eye], [hi, -lo]
-        names = [f"velocity or limit of {j}" for j in self.model.joint_names] * 2
+        by_speed = np.concatenate((hi >= vdt, lo <= -vdt))  # else a position limit binds
+        names = [
+            self._names[0][i] if by_speed[i] else self._names[1][i] for i in range(2 * self.n)
+        ]
         for c in self.ineq:
             v = np.asarray(c.value(point), dtype=float)
             A = np.asarray(c.jacobian(point), dtype=float)
@@ -190,7 +198,7 @@ class Follower:
             ratio[grow] = room[grow] / g[grow]
             k = int(np.argmin(ratio))
             alpha = float(ratio[k])
-            active = _label(names[k])
+            active = names[k]
             if alpha >= 1.0:
                 return d, ""
             if room[k] > ACTIVE_EPS or N.shape[1] < 2:
@@ -260,7 +268,3 @@ def _fraction(g, h) -> float:
     if not grow.any():
         return 1.0
     return float(max(0.0, min(1.0, np.min(h[grow] / g[grow]))))
-
-
-def _label(name: str) -> str:
-    return name

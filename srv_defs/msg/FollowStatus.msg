@@ -11,7 +11,8 @@ string reason
 float64 cost
 # the local optimum on the current self-motion branch is reached (the load step is ~0)
 bool at_optimum
-# the constraint that limited the load step ("" = none): a joint's velocity or limit,
+# the constraint that limited the load step ("" = none): "velocity limit of <joint>",
+# "position limit of <joint> (minus zeta1)",
 # "self-collision", "obstacles", "singularity margin", "arm angle", "axis tolerance", ...
 string active_constraint
 # held pose error at the command against the commanded pose (m, rad)
