@@ -22,10 +22,11 @@ statics.py), one cycle of time dt:
 4. Re-projection and branch check: one more damped least-squares correction of the held rows
    at q + dq (the load step's second-order drift; kept in the velocity box), then the held pose
    error there must be within branch_tolerance, or within 2 |e_f(q)| + branch_tolerance with
-   the correction not cut by the velocity box, and every constraint must hold
-   (``admissible``); otherwise the load step is halved (up to ``HALVINGS`` times, then
-   dropped). A step of at most v_max dt per joint whose first-order
-   model holds stays on the self-motion branch it started on.
+   the correction not cut by the velocity box, every constraint must hold (``admissible``) and
+   the objective must not be above its value after the pose correction alone (a backtracking
+   line search); otherwise the load step is halved (up to ``HALVINGS`` times, then dropped).
+   A step of at most v_max dt per joint whose first-order model holds stays on the
+   self-motion branch it started on.
 
 ``Follower.step`` returns a ``Step``; it keeps no state between cycles (the session does), so
 the same inputs give the same step.
@@ -34,6 +35,7 @@ the same inputs give the same step.
 from typing import NamedTuple, Optional
 
 import numpy as np
+import pinocchio as pin
 
 from .. import objectives
 from ..constraints import Point, SingularityMargin, sigma_min
@@ -45,7 +47,7 @@ from .settings import FollowSettings
 
 SIGMA_DAMP = 0.005  # sigma_min of Je_f below which the pose correction is damped more
 ACTIVE_ITERATIONS = 3
-HALVINGS = 4
+HALVINGS = 6
 ACTIVE_EPS = 1e-9  # rad | m: a limit row with less room than this blocks at once
 
 
@@ -122,7 +124,8 @@ class Follower:
         dq_n = N @ lm_step(r, R, N, cfg.step_damping) if np.any(R) else np.zeros(self.n)
         step_norm = float(np.max(np.abs(dq_n))) if dq_n.size else 0.0
         dq_n, active = self._limited(N, dq_n, G, np.maximum(h - G @ dq_t, 0.0), names)
-        q_next, dq_n, e_next = self._branch_checked(q, dq_t, dq_n, ef, f)
+        cost_at = self._cost_function(w, obj, q_target)
+        q_next, dq_n, e_next = self._branch_checked(q, dq_t, dq_n, ef, f, cost_at)
         cost = objectives.cost(self.objective, terms.G, terms.a, self.weights, self.tau_max)
         pos = [k for k in f if k < 3]
         rot = [k for k in f if k >= 3]
@@ -140,6 +143,21 @@ class Follower:
             overloaded=tuple(self.model.joint_names[i] for i in np.flatnonzero(over)),
             step_norm=step_norm,
         )
+
+    def _cost_function(self, w, objective, q_target):
+        """cost(q, J): the objective the load step lowers (the distance to q_target for a
+        switch), from the base-axes TCP Jacobian J at q and G(q)."""
+        if objective == "target":
+            return lambda q, J: float(np.sum((q - q_target) ** 2))
+        model, name = self.model, self.objective
+        pm, data = model.pin_model, model.data
+
+        def cost(q, J):
+            qp = q if model.plain_layout else model.to_pinocchio(q)
+            G = pin.computeGeneralizedGravity(pm, data, qp)
+            return objectives.cost(name, G, w.dot(J), self.weights, self.tau_max)
+
+        return cost
 
     def _pose_correction(self, Jf, ef) -> np.ndarray:
         """dq_t of step 1 (rad | m)."""
@@ -214,23 +232,26 @@ class Follower:
         alpha = min(1.0, float(np.min(room[grow] / g[grow]))) if grow.any() else 1.0
         return max(alpha, 0.0) * d, active
 
-    def _branch_checked(self, q, dq_t, dq_n, ef, f):
-        """(q_next, dq_n', e_next) with dq_n' halved until the branch check of step 4 passes
-        (dropped after HALVINGS); q_next includes one Newton re-projection of the held rows at
-        q + dq (the second-order drift of the load step), kept inside the velocity box."""
+    def _branch_checked(self, q, dq_t, dq_n, ef, f, cost_at):
+        """(q_next, dq_n', e_next) with dq_n' halved until step 4 passes (dropped after
+        HALVINGS): the branch check, and no increase of ``cost_at`` (the objective at a
+        configuration, from the J the re-projection computed) against the pose correction
+        alone (a backtracking line search: the Gauss-Newton model overshoots where the loads
+        are far from zero). q_next includes the re-projection, kept inside the velocity box."""
         tol = self.settings.branch_tolerance
         allowed = 2.0 * float(np.max(np.abs(ef), initial=0.0)) + tol
+        q_t, e_t = self._reprojected(q, q + dq_t, f)
+        if not np.any(dq_n):
+            return q_t, dq_n, e_t
+        c_t = cost_at(q_t, self._J_next)
         for _ in range(HALVINGS + 1):
             q_next, e = self._reprojected(q, q + dq_t + dq_n, f)
             lin = float(np.max(np.abs(e[f]))) if f.size else 0.0
             fits = lin <= tol or (lin <= allowed and not self._clipped)
-            if fits and self._admissible(q_next, e):
-                return q_next, dq_n, e
-            if not np.any(dq_n):
+            if fits and self._admissible(q_next, e) and cost_at(q_next, self._J_next) <= c_t:
                 return q_next, dq_n, e
             dq_n = 0.5 * dq_n
-        q_next, e = self._reprojected(q, q + dq_t, f)
-        return q_next, np.zeros(self.n), e
+        return q_t, np.zeros(self.n), e_t
 
     def _reprojected(self, q, q1, f):
         """(q1 + c dq_c, e there): one damped least-squares correction of the held rows at q1,
