@@ -1,10 +1,10 @@
 """The follow mode over DDS on loopback (issue 21): the node's ~/follow action with a simulated
 position-controlled robot in its own process (test/online_sim_robot.py) that integrates the
 commands into joint_states. Timing assertions have margins for a shared 2-core machine (the exact
-ones are in test_online.py): convergence after a wrench step within 3 s (target 2 s), the pose
-error, every command step within the URDF velocity limit times the cycle, overload reported,
-bad streams held with a reason, cancel, and the session in the MCAP log replaying to the same
-commands."""
+ones are in test_online.py): convergence after a wrench step within 2.2 s of loop time (220
+cycles, however long the machine takes to run them), the pose error, every command step within
+the URDF velocity limit times the cycle, overload reported, bad streams held with a reason,
+cancel, and the session in the MCAP log replaying to the same commands."""
 
 import subprocess
 import sys
@@ -167,13 +167,17 @@ def test_follow_wrench_step_overload_bad_streams_cancel(rig, yumi):
     gh = rig.send(goal)
     rig.spin_until_commands(lambda t: rig.publish(p, quat, w1))
     rig.spin(1.0, lambda t: rig.publish(p, quat, w1))
-    t_step = time.monotonic()
     q_step = rig.commands[-1][1]
-    rig.spin(3.5, lambda t: rig.publish(p, quat, w2))
+    c_step = rig.status[-1][1].cycle
+    # 2 s of loop time after the step (200 cycles at 100 Hz; + 20 for the wrench's delivery),
+    # however long a loaded machine takes to run them (the wall time is the benchmark's)
+    end = time.monotonic() + 60.0
+    while time.monotonic() < end and rig.status[-1][1].cycle < c_step + 240:
+        rig.spin(0.1, lambda t: rig.publish(p, quat, w2))
     best, _ = local_optimum(yumi, p, quat, -np.r_[w2, 0, 0, 0], q_step)
-    after = [(t, m) for t, m in rig.status if t >= t_step + 3.0 and not m.held]
-    assert after, "no status 3 s after the step"
-    assert after[0][1].cost <= 1.01 * best, (after[0][1].cost, best)
+    after = [m for _, m in rig.status if m.cycle >= c_step + 220 and not m.held]
+    assert after, "no status 2.2 s of loop time after the step"
+    assert after[0].cost <= 1.01 * best, (after[0].cost, best)
     moving = [m for t, m in rig.status if not m.held]
     assert max(m.position_error for m in moving) < 1e-3
     assert max(m.rotation_error for m in moving) < 0.01
@@ -195,15 +199,17 @@ def test_follow_wrench_step_overload_bad_streams_cancel(rig, yumi):
         "wrench stale", lambda t: rig.pub_pose.publish(_pose_msg(p, quat))
     )
     assert held.held
-    rig.spin(0.3, lambda t: rig.pub_pose.publish(_pose_msg(p, quat)))
-    q_hold = rig.commands[-1][1]
     # joint_states that stop: the robot process goes away
     rig.sim.terminate()
     rig.sim.wait(10)
     held = rig.spin_until_reason("joint_states stopped", lambda t: rig.publish(p, quat, w2))
     assert held.held
     rig.spin(0.3, lambda t: rig.publish(p, quat, w2))
-    assert np.array_equal(rig.commands[-1][1], q_hold)  # held: the very same command
+    n_cmd = len(rig.commands)
+    q_hold = rig.commands[-1][1]
+    rig.spin(0.5, lambda t: rig.publish(p, quat, w2))
+    assert len(rig.commands) > n_cmd  # still published while holding
+    assert all(np.array_equal(q, q_hold) for _, q in rig.commands[n_cmd:])  # the very same
     fut = gh.cancel_goal_async()
     rig.h.spin_until(fut, 10.0)
     res = rig.result(gh)
@@ -231,3 +237,37 @@ def _replay_log(rig, yumi, res_cycles):
     [(sid, res)] = replay_follow_log(files)
     assert sid == sessions[0]["session_id"]
     assert res.cycles == len(cycles) and not res.mismatches, res
+
+
+def test_follow_moving_pose(rig, yumi):
+    """A 10 cm line at 5 cm/s: the pose error stays below 1 mm / 0.01 rad, velocity steps hold."""
+    rig.start_sim(Q0)
+    rig.status.clear()
+    rig.commands.clear()
+    p, quat = yumi.tcp_pose(Q0)
+    w = np.array([0.0, 0, 20.0])
+    rig.wait_for_sim()
+    goal = Follow.Goal()
+    goal.duration = 0.0
+    gh = rig.send(goal)
+    rig.spin_until_commands(lambda t: rig.publish(p, quat, w))
+    end = p + np.array([0.0, 0.1, 0.0])
+    rig.spin(2.5, lambda t: rig.publish(p + min(1.0, 0.05 * t / 0.1) * (end - p), quat, w))
+    rig.spin(0.5, lambda t: rig.publish(end, quat, w))
+    fut = gh.cancel_goal_async()
+    rig.h.spin_until(fut, 10.0)
+    res = rig.result(gh)
+    assert res.status == Follow.Result.STATUS_CANCELLED
+    moving = [m for _, m in rig.status if not m.held]
+    assert len(moving) > 30, (res, len(rig.status), sorted({m.reason[:60] for _, m in rig.status}))
+    # tolerant timing: the target moves 5 cm/s, so a loop starved by a loaded machine for a gap
+    # of g s (from the status stamps) lets it run g * 5 cm ahead; the bound is 1 mm plus that
+    stamps = np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in moving])
+    gap = float(np.max(np.diff(stamps)))
+    assert max(m.position_error for m in moving) < 1e-3 + 0.05 * max(0.0, gap - DT), gap
+    assert max(m.rotation_error for m in moving) < 0.01
+    assert moving[-1].position_error < 1e-3  # the line's end, held
+    cmds = np.array([q for _, q in rig.commands])
+    assert np.all(np.abs(np.diff(cmds, axis=0)) <= urdf_velocities(yumi) * DT * (1 + 1e-9))
+    pf, _ = yumi.tcp_pose(cmds[-1])
+    assert np.linalg.norm(pf - end) < 1e-3
