@@ -12,13 +12,14 @@ statics.py), one cycle of time dt:
    within +-v_max dt, the joint limits minus zeta1 (a joint already outside may only move back),
    and every other constraint of the task's admissible set (constraints/: bounded free
    components, sigma_min >= zeta2, the arm angle, self-collision and obstacles with the margin;
-   and sigma_min(J) >= ``sigma_floor`` for the load step when zeta2 is smaller, evaluated only
-   within 3 x sigma_floor: the load often falls towards a stretched, singular arm, where the
-   pose correction would need large joint speeds) linearised, c + A dq >= min(c, 0). dq_t is
-   scaled into them first (all but the floor: the pose correction is never traded for load);
-   then the largest alpha in [0, 1] keeps dq_t + alpha dq_n inside; a
-   row that blocks at once is an active constraint: z is projected onto its tangent (at most
-   ``ACTIVE_ITERATIONS`` times) and the step taken along what remains.
+   and sigma_min(J) >= ``sigma_floor`` for the load step when zeta2 is smaller, linearised
+   within ``FLOOR_BAND`` x sigma_floor and checked exactly at the step's end: the load often
+   falls towards a stretched, singular arm, where the pose correction would need large joint
+   speeds) linearised, c + A dq >= min(c, 0). dq_t is scaled into them first (all but the
+   floor: the pose correction is never traded for load); then the largest alpha in [0, 1]
+   keeps dq_t + alpha dq_n inside; a row that blocks at once is an active constraint: z is
+   projected onto its tangent (at most ``ACTIVE_ITERATIONS`` times) and the step taken along
+   what remains.
 4. Re-projection and branch check: one more damped least-squares correction of the held rows
    at q + dq (the load step's second-order drift; kept in the velocity box), then the held pose
    error there must be within branch_tolerance, or within 2 |e_f(q)| + branch_tolerance with
@@ -48,6 +49,7 @@ from .settings import FollowSettings
 SIGMA_DAMP = 0.005  # sigma_min of Je_f below which the pose correction is damped more
 ACTIVE_ITERATIONS = 3
 HALVINGS = 6
+FLOOR_BAND = 1.5  # the sigma floor's row is linearised within 1.5 x sigma_floor (checked always)
 ACTIVE_EPS = 1e-9  # rad | m: a limit row with less room than this blocks at once
 
 
@@ -88,6 +90,7 @@ class Follower:
         self.ineq = [c for c in self.man.constraints if c.bounds() is None]
         floor = self.settings.sigma_floor
         self.floor = SingularityMargin(model, floor) if task.zeta2 < floor else None
+        self.floor_value = floor if self.floor is not None else 0.0
         self.lo, self.hi = self.man.box_lo, self.man.box_hi  # periodic joints unbounded
         joints = list(model.joint_names) * 2
         self._names = (
@@ -123,6 +126,8 @@ class Follower:
         r, R = residual_model(obj, terms, self.weights, self.tau_max, dq_t, q, q_target)
         dq_n = N @ lm_step(r, R, N, cfg.step_damping) if np.any(R) else np.zeros(self.n)
         step_norm = float(np.max(np.abs(dq_n))) if dq_n.size else 0.0
+        if step_norm <= cfg.optimum_step:
+            dq_n = np.zeros(self.n)  # at the optimum: no load step (and no line search)
         dq_n, active = self._limited(N, dq_n, G, np.maximum(h - G @ dq_t, 0.0), names)
         cost_at = self._cost_function(w, obj, q_target)
         q_next, dq_n, e_next = self._branch_checked(q, dq_t, dq_n, ef, f, cost_at)
@@ -187,7 +192,8 @@ class Follower:
             rows.append(-A)
             rhs.append(np.maximum(v, 0.0))  # c + A dq >= min(c, 0)
             names += [c.name] * v.size
-        if self.floor is not None and sigma_min(point.J) < 3.0 * self.floor.zeta2:
+        self._sigma = sigma_min(point.J) if self.floor is not None else np.inf
+        if self._sigma < FLOOR_BAND * self.floor_value:
             c = self.floor
             sig, grad = c._svd(point)  # sigma_min and its exact gradient in one pass
             rows.append(-grad[None, :])
@@ -279,8 +285,15 @@ class Follower:
         return q2, e2
 
     def _admissible(self, q, e) -> bool:
+        """Every constraint at q (the axis tolerance is the pose correction's), and the sigma
+        floor unless the cycle started below it."""
         point = Point(q, e, self._J_next)
-        return all(c.admissible(point) for c in self.ineq if c.name != "axis tolerance")
+        if not all(c.admissible(point) for c in self.ineq if c.name != "axis tolerance"):
+            return False
+        floor = self.floor_value
+        if self.floor is None or self._sigma < floor:
+            return True
+        return sigma_min(self._J_next) >= floor
 
 
 def _fraction(g, h) -> float:
