@@ -2,7 +2,7 @@
 
     python -m bench.online_bench              # 3 starts per robot; bench/online_bench.json
     python -m bench.online_bench --quick      # 1 start per robot
-    python -m bench.online_bench --plot docs/img/online_run.png   # also the picture of one run
+    python -m bench.online_bench --plot docs/img/online_run.png   # + the run of largest reduction
 
 Robots: the 7-joint arms yumi_right (shipped; SRDF) and the Franka Panda of example-robot-data
 (its SRDF; a floor plane z = 0 touching panda_link0), collision on (margin 0.01 m), objective
@@ -166,7 +166,9 @@ def main(argv=None):
         cases = []
         for q0 in starts(model, obstacles, 1 if args.quick else 3):
             case = run_case(model, obstacles, q0)
-            first = first or (case, name)
+            gain = 1.0 - case["cost_5s"] / case["cost_hold_still"]
+            if first is None or gain > first[2]:  # the picture: the largest reduction
+                first = (case, name, gain)
             cases.append(case)
         times = np.concatenate([[c["compute_ms_median"]] for c in cases])
         result["robots"][name] = {
