@@ -271,3 +271,41 @@ def test_follow_moving_pose(rig, yumi):
     assert np.all(np.abs(np.diff(cmds, axis=0)) <= urdf_velocities(yumi) * DT * (1 + 1e-9))
     pf, _ = yumi.tcp_pose(cmds[-1])
     assert np.linalg.norm(pf - end) < 1e-3
+
+
+def test_follow_global_view_proposes(rig, yumi):
+    """global_view: the background solver (its own process in the node) publishes a
+    BranchProposal on ~/branch_proposal for a case whose global optimum is on another branch,
+    and the session's log holds it."""
+    from loadopt_interfaces.msg import BranchProposal
+
+    proposals = []
+    rig.h.client_node.create_subscription(
+        BranchProposal,
+        f"{rig.h.fqn}/branch_proposal",
+        proposals.append,
+        QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE),
+    )
+    rig.start_sim(Q0)
+    rig.status.clear()
+    rig.commands.clear()
+    p, quat = yumi.tcp_pose(Q0)
+    w = np.array([0.0, 0, 20.0])
+    rig.wait_for_sim()
+    goal = Follow.Goal()
+    goal.global_view = True
+    gh = rig.send(goal)
+    rig.spin_until_commands(lambda t: rig.publish(p, quat, w))
+    end = time.monotonic() + 90.0
+    while not proposals and time.monotonic() < end:
+        rig.spin(0.2, lambda t: rig.publish(p, quat, w))
+    fut = gh.cancel_goal_async()
+    rig.h.spin_until(fut, 10.0)
+    res = rig.result(gh)
+    assert proposals, (res, rig.h.proc.output()[-2000:])
+    prop = proposals[0]
+    assert prop.gain > 0.05 and prop.cost < prop.current_cost and not prop.switching
+    assert list(prop.joint_names) == list(yumi.joint_names)
+    pf, _ = yumi.tcp_pose(np.array(prop.positions))
+    assert np.linalg.norm(pf - p) < 1e-4  # the proposal holds the commanded pose
+    assert res.proposals >= 1
