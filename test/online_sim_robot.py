@@ -1,12 +1,14 @@
 """A simulated position-controlled robot for the follow-mode DDS test (its own process):
 publishes ``joint_states`` at RATE Hz with the latest command taken from a Float64MultiArray
-topic (the free joints in model order), like an ideal forward position controller.
+topic (the free joints in model order), like an ideal forward position controller. It exits
+when the test process that started it is gone (a stray one would publish joint_states into a
+later run that reuses the domain id).
 
     python test/online_sim_robot.py NAMESPACE COMMAND_TOPIC JOINT,... Q0,...
 """
 
+import os
 import sys
-import time
 
 import rclpy
 from rclpy.executors import ExternalShutdownException
@@ -36,7 +38,11 @@ def main():
         QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE),
     )
 
+    parent = os.getppid()
+
     def tick():
+        if os.getppid() != parent:  # the test process is gone: never outlive it
+            raise KeyboardInterrupt
         js = JointState()
         js.header.stamp = node.get_clock().now().to_msg()
         js.name, js.position = names, state["q"]
@@ -47,7 +53,6 @@ def main():
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    time.sleep(0.0)
 
 
 if __name__ == "__main__":

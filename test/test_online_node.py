@@ -25,6 +25,7 @@ from test_online import Q0, local_optimum, urdf_velocities
 
 HERE = Path(__file__).resolve().parent
 DT = 0.01
+LAG_ALLOWANCE = 0.5  # s: a pose published late by a starved test process, delivered late
 
 
 @pytest.fixture(scope="module")
@@ -240,7 +241,9 @@ def _replay_log(rig, yumi, res_cycles):
 
 
 def test_follow_moving_pose(rig, yumi):
-    """A 10 cm line at 5 cm/s: the pose error stays below 1 mm / 0.01 rad, velocity steps hold."""
+    """A 10 cm line at 5 cm/s: the pose error stays below 1 mm / 0.01 rad where the loop keeps
+    its rate (a starved loop's lag bounded by what it explains), the end pose held within 1 mm,
+    velocity steps hold."""
     rig.start_sim(Q0)
     rig.status.clear()
     rig.commands.clear()
@@ -260,11 +263,21 @@ def test_follow_moving_pose(rig, yumi):
     assert res.status == Follow.Result.STATUS_CANCELLED
     moving = [m for _, m in rig.status if not m.held]
     assert len(moving) > 30, (res, len(rig.status), sorted({m.reason[:60] for _, m in rig.status}))
-    # tolerant timing: the target moves 5 cm/s, so a loop starved by a loaded machine for a gap
-    # of g s (from the status stamps) lets it run g * 5 cm ahead; the bound is 1 mm plus that
+    # tolerant timing: the target moves 5 cm/s and each cycle moves the joints at most v_max
+    # times the nominal cycle, so a loop starved by a loaded machine falls behind the target; the
+    # error must be what that lag explains: below 1 mm + 5 cm/s x (the time since the loop last
+    # was within 1 mm + LAG_ALLOWANCE, the pose's delivery from a starved publisher); and below
+    # 1 mm wherever the loop kept its rate for the previous 0.5 s
     stamps = np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in moving])
-    gap = float(np.max(np.diff(stamps)))
-    assert max(m.position_error for m in moving) < 1e-3 + 0.05 * max(0.0, gap - DT), gap
+    last_ok = stamps[0]
+    for i, m in enumerate(moving):
+        lag = stamps[i] - last_ok + LAG_ALLOWANCE
+        assert m.position_error < 1e-3 + 0.05 * lag, (i, m.position_error)
+        if m.position_error < 1e-3:
+            last_ok = stamps[i]
+        window = stamps[max(0, i - 50) : i + 1]
+        if i >= 50 and np.max(np.diff(window)) <= 1.5 * DT:
+            assert m.position_error < 1e-3, (i, m.position_error)
     assert max(m.rotation_error for m in moving) < 0.01
     assert moving[-1].position_error < 1e-3  # the line's end, held
     cmds = np.array([q for _, q in rig.commands])
