@@ -1,0 +1,202 @@
+"""The loop of one Follow goal: cycles at the goal's rate, commands, status, feedback, the global
+view and the log (follow_action.py has the interfaces)."""
+
+import statistics
+import time
+
+import numpy as np
+from builtin_interfaces.msg import Duration
+from std_msgs.msg import Float64MultiArray
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+from loadopt_interfaces.action import Follow
+from loadopt_interfaces.msg import BranchProposal, FollowStatus
+
+from ..online.global_view import GlobalView
+from ..task import LoadTask
+
+R = Follow.Result
+FEEDBACK_EVERY = 10
+
+
+def status_msg(cycle, k, overruns, stamp) -> FollowStatus:
+    """The FollowStatus of cycle number k (``online.Cycle``)."""
+    m = FollowStatus()
+    m.header.stamp = stamp
+    m.cycle, m.mode, m.held, m.reason = int(k), cycle.mode, bool(cycle.held), cycle.reason[:1000]
+    m.cost, m.at_optimum = float(cycle.cost), bool(cycle.at_optimum)
+    m.active_constraint = cycle.active
+    m.position_error, m.rotation_error = float(cycle.position_error), float(cycle.rotation_error)
+    m.tracking_error = float(cycle.tracking_error)
+    m.overloaded = list(cycle.overloaded)
+    m.compute_time, m.overruns = float(cycle.compute_time), int(overruns)
+    return m
+
+
+def _command_msgs(names, q, dt):
+    cmd = Float64MultiArray()
+    cmd.data = [float(v) for v in q]
+    traj = JointTrajectory()
+    traj.joint_names = list(names)
+    pt = JointTrajectoryPoint()
+    pt.positions = cmd.data
+    sec = int(dt)
+    pt.time_from_start = Duration(sec=sec, nanosec=int(round((dt - sec) * 1e9)))
+    traj.points = [pt]
+    return cmd, traj
+
+
+def proposal_msg(names, prop, switching, stamp) -> BranchProposal:
+    m = BranchProposal()
+    m.header.stamp = stamp
+    m.joint_names = list(names)
+    m.positions = [float(v) for v in prop.q]
+    m.cost, m.current_cost, m.gain = float(prop.cost), float(prop.current_cost), float(prop.gain)
+    m.distance, m.switching = float(prop.distance), bool(switching)
+    return m
+
+
+class _Global:
+    """The goal's global view: a background solve every GLOBAL_PERIOD s."""
+
+    PERIOD = 1.0
+
+    def __init__(self, model, options, threshold):
+        self.view = GlobalView(model, threshold)
+        self.options = options
+        self.last = -1e9
+        self.proposals = 0
+
+    def tick(self, session, cycle, inp, t):
+        """A Proposal or None; submits the next solve when due."""
+        prop = None
+        if session.q_ref is not None and np.isfinite(cycle.cost):
+            prop = self.view.poll(session.q_ref, cycle.cost)
+        if t - self.last >= self.PERIOD and not self.view.busy and cycle.wrench is not None:
+            man = session.follower.man
+            pos = man.p_target
+            import pinocchio as pin
+
+            quat = np.array(pin.Quaternion(man.R_target).coeffs())
+            task = LoadTask(
+                **{
+                    **self.options.__dict__,
+                    "position": pos,
+                    "orientation": quat,
+                    "wrench": cycle.wrench,
+                    "q_init": session.q_ref,
+                }
+            )
+            if self.view.submit(task):
+                self.last = t
+        if prop is not None:
+            self.proposals += 1
+        return prop
+
+
+class _Loop:
+    """One goal's loop state: the session, its publishers' owner, the counters."""
+
+    def __init__(self, action, goal_handle, goal, state, session, model, options):
+        self.action, self.gh, self.goal, self.session = action, goal_handle, goal, session
+        self.node = action.node
+        self.dt = session.settings.dt
+        self.names = list(model.joint_names)
+        self.glob = None
+        if goal.global_view:
+            threshold = goal.proposal_threshold or float(state.values["follow_proposal_threshold"])
+            self.glob = _Global(model, options, threshold)
+        self.logger = None
+        if state.log is not None:
+            from .follow_log_writer import FollowLogger
+
+            self.logger = FollowLogger(state, goal, session, model, options, self.node)
+        self.k = self.overruns = 0
+        self.times, self.last = [], None
+
+    def stop_reason(self, t0):
+        """(status, message) when the loop must end, else None."""
+        gh = self.gh
+        if gh.is_cancel_requested or self.node.closing or not gh.is_active:
+            return R.STATUS_CANCELLED, "cancelled"
+        if self.goal.duration > 0 and time.monotonic() - t0 >= self.goal.duration:
+            return R.STATUS_DONE, f"done: {self.goal.duration:g} s"
+        return None
+
+    def one_cycle(self, t0) -> None:
+        """Inputs, the cycle, the command, status, feedback, the global view, the log."""
+        action, session = self.action, self.session
+        inp = action._inputs(t0)
+        state_before = session.state() if self.logger is not None else None
+        c = session.cycle(inp)
+        self.k += 1
+        self.times.append(c.compute_time)
+        if c.compute_time > self.dt:
+            self.overruns += 1
+        stamp = self.node.get_clock().now().to_msg()
+        if c.q is not None:
+            cmd, traj = _command_msgs(self.names, c.q, self.dt)
+            traj.header.stamp = stamp
+            action.pub_cmd.publish(cmd)
+            action.pub_traj.publish(traj)
+        st = status_msg(c, self.k, self.overruns, stamp)
+        action.pub_status.publish(st)
+        if self.k % FEEDBACK_EVERY == 1:
+            fb = Follow.Feedback()
+            fb.status = st
+            self.gh.publish_feedback(fb)
+        if self.glob is not None:
+            self.global_view(c, inp, stamp)
+        if self.logger is not None:
+            self.logger.cycle(self.k, state_before, inp, c, st)
+        self.last = c
+
+    def global_view(self, c, inp, stamp) -> None:
+        prop = self.glob.tick(self.session, c, inp, inp.t)
+        if prop is None:
+            return
+        switching = bool(self.goal.allow_switch) and not self.session.switching
+        if switching:
+            self.session.switch_to(prop.q, inp.t)
+        self.action.pub_proposal.publish(proposal_msg(self.names, prop, switching, stamp))
+        if self.logger is not None:
+            self.logger.proposal(prop, switching)
+
+    def close(self, result) -> None:
+        if self.glob is not None:
+            self.glob.view.close()
+        if self.logger is not None:
+            result.logged, result.log_message = self.logger.close()
+
+    def fill(self, result) -> None:
+        result.success = result.status == R.STATUS_DONE
+        result.cycles, result.overruns = self.k, self.overruns
+        result.held_cycles = int(self.session.state()["held"])
+        result.final_cost = float(self.last.cost) if self.last is not None else float("nan")
+        result.proposals = self.glob.proposals if self.glob is not None else 0
+        if self.times:
+            result.compute_time_median = float(statistics.median(self.times))
+            result.compute_time_max = float(max(self.times))
+
+
+def run_loop(action, goal_handle, goal, state, session, model, options, result) -> None:
+    """Cycle at the session's rate until the duration, a cancel or shutdown (a monotonic
+    schedule: an overrun cycle is followed at once, never by two); fill ``result``."""
+    loop = _Loop(action, goal_handle, goal, state, session, model, options)
+    t0 = next_t = time.monotonic()
+    try:
+        while True:
+            stop = loop.stop_reason(t0)
+            if stop is not None:
+                result.status, result.message = stop
+                break
+            loop.one_cycle(t0)
+            next_t += loop.dt
+            sleep = next_t - time.monotonic()
+            if sleep > 0:
+                time.sleep(sleep)
+            else:
+                next_t = time.monotonic()
+    finally:
+        loop.close(result)
+    loop.fill(result)
