@@ -104,6 +104,11 @@ class Caller:
 def test_1_log_dir_race_three_clients_for_ten_seconds(start_node, ros, tmp_path):
     node = start_node("--params-file", YUMI)
     model = yumi()
+    dirs = [tmp_path / "a", tmp_path / "b"]
+    # the first switch before the first request: a client that is ready before the switcher's
+    # first answer would otherwise log into the node's start-up folder (the flake of issue 20:
+    # 38 records in a/ and b/ for 41 answers, 3 of them, one per client, in node.tmp/log)
+    assert node.set_parameters([Parameter("log_dir", value=str(dirs[1]))])[0].successful
     stop = threading.Event()
     answers, lost = [], []
 
@@ -117,7 +122,7 @@ def test_1_log_dir_race_three_clients_for_ten_seconds(start_node, ros, tmp_path)
     threads = [threading.Thread(target=client, args=(i,)) for i in range(3)]
     for t in threads:
         t.start()
-    dirs, switches, t_end = [tmp_path / "a", tmp_path / "b"], 0, time.monotonic() + 10.0
+    switches, t_end = 0, time.monotonic() + 10.0
     while time.monotonic() < t_end:
         node.set_parameters([Parameter("log_dir", value=str(dirs[switches % 2]))])
         switches += 1
@@ -135,9 +140,11 @@ def test_1_log_dir_race_three_clients_for_ten_seconds(start_node, ros, tmp_path)
     assert logged == len(answers), [r.log_message for r in answers if not r.logged][:3]
     from loadopt_ros.solve_log import read_solve_log
 
+    # read while the node runs (live files without a summary): every committed solve is there
     files = sorted(dirs[0].glob("*.mcap")) + sorted(dirs[1].glob("*.mcap"))
     solves = sum(len(read_solve_log(f).solves) for f in files)
     assert solves == len(answers), (solves, len(answers))
+    assert not read_solve_log(node.tmp / "log").solves  # none before the first switch
 
 
 # ---------------------------------------------------------------------------- #2 burst
