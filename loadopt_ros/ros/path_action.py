@@ -39,6 +39,7 @@ from typing import Optional
 
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
 from loadopt_interfaces.action import ComputeBestPath
@@ -84,6 +85,7 @@ class PathAction:
         self._accepted = {}  # goal id bytes -> Accepted (between acceptance and execution)
         self._in_flight = 0
         self.group = ReentrantCallbackGroup()
+        qos = action_qos(_queue_depth(node))
         self.server = ActionServer(
             node,
             ComputeBestPath,
@@ -94,6 +96,7 @@ class PathAction:
             cancel_callback=self._on_cancel,
             callback_group=self.group,
             result_timeout=RESULT_TIMEOUT,
+            **qos,
         )
 
     # ------------------------------------------------------------------ goal life cycle
@@ -305,6 +308,42 @@ class PathAction:
                 goal_handle.abort()
         except Exception as exc:  # noqa: BLE001 - e.g. a state transition refused at shutdown
             self.node.get_logger().warning(f"path goal state not set: {exc}")
+
+
+FEEDBACK_DEPTH = 100  # feedback messages held per reader (10 per second: 10 s of them)
+
+
+def action_qos(depth: int) -> dict:
+    """The action server's QoS keyword arguments (README's interface table): the goal, result
+    and cancel services reliable, volatile, keep last ``depth`` (``service_queue_depth``, 1000)
+    so that a burst of goals, result requests or cancels is held by DDS until the executor takes
+    it (rclpy's default, keep last 10, dropped the rest: issue 20's N4); feedback reliable, keep
+    last ``FEEDBACK_DEPTH``; status reliable, transient local, keep last 1 (each status message
+    is the complete list of goals, so the latest one is all a late client needs)."""
+
+    def profile(n, durability=DurabilityPolicy.VOLATILE):
+        return QoSProfile(
+            depth=int(n),
+            history=HistoryPolicy.KEEP_LAST,
+            reliability=ReliabilityPolicy.RELIABLE,
+            durability=durability,
+        )
+
+    return {
+        "goal_service_qos_profile": profile(depth),
+        "result_service_qos_profile": profile(depth),
+        "cancel_service_qos_profile": profile(depth),
+        "feedback_pub_qos_profile": profile(FEEDBACK_DEPTH),
+        "status_pub_qos_profile": profile(1, DurabilityPolicy.TRANSIENT_LOCAL),
+    }
+
+
+def _queue_depth(node) -> int:
+    """The node's ``service_queue_depth`` parameter (read-only), 1000 if it is not declared."""
+    try:
+        return int(node.get_parameter("service_queue_depth").value)
+    except Exception:  # noqa: BLE001 - a node without the parameter (tests) gets the default
+        return 1000
 
 
 def _n_waypoints(goal) -> int:
