@@ -5,9 +5,10 @@ provisional end, fsync: the durability of a solve), all with the MCAP sequence n
 (``SolveLog.next_sequence``, shared with the solves):
 
 - ``<node>/compute_best_path/goal``: ``loadopt_interfaces/action/ComputeBestPath_Goal``, the goal
-  as the client sent it (log time: acceptance);
+  as the client sent it (publish time: acceptance; the log time of all three is when they are
+  written, ``SolveLog._log_time``);
 - ``<node>/compute_best_path/result``: ``loadopt_interfaces/action/ComputeBestPath_Result``, the
-  result as sent (log time: the result);
+  result as sent (publish time: the result);
 - ``<node>/solve_log/path``: ``loadopt_interfaces/msg/PathRecord``: the goal id, the model id
   (its ModelRecord holds the URDF and the node's parameters), the start and its source, the path
   task as the node resolved it (a path file, JSON, without the URDF), status, cost and statistics.

@@ -1,6 +1,6 @@
 """One solve's records: its two service events and its SolveRecord, encoded and bounded.
 
-``solve_payloads(log, encoders, ...)`` returns ``[(topic, type name, CDR bytes, log time ns)]``
+``solve_payloads(log, encoders, ...)`` returns ``[(topic, type name, CDR bytes, publish time ns)]``
 for one answered call: the request event (at arrival) and the response event on
 ``<service>/_service_event``, the SolveRecord on ``<node>/solve_log/solve`` (both at ``now``). A
 solve whose three records are over ``max_record_bytes`` is logged summarised: arrays and strings
@@ -75,7 +75,7 @@ def solve_payloads(
     sequence_number,
     client_gid,
 ):
-    """[(topic, type, CDR bytes, log time)] of one solve for the SolveLog ``log`` (its
+    """[(topic, type, CDR bytes, publish time)] of one solve for the SolveLog ``log`` (its
     ``node_name``, ``service_name``, ``max_record_bytes``): its two service events and its
     SolveRecord, summarised when over ``max_record_bytes`` (``_bounded_payloads``)."""
     gid = [int(b) for b in client_gid][:16]

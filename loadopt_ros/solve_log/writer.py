@@ -101,6 +101,7 @@ class SolveLog:
         self._sequence = 0
         self._encoders = Encoders()
         self._solves_in_file = 0
+        self._last_log_time = 0  # ns: the log time of the file's last record (_log_time)
         self._started = datetime.datetime.now()
         self._index = 0
         self._stem = ""
@@ -149,6 +150,7 @@ class SolveLog:
         self._channels.clear()
         self._models_in_file.clear()
         self._solves_in_file = 0
+        self._last_log_time = 0
         self._writer.add_metadata(
             "loadopt_solve_log",
             {
@@ -208,9 +210,17 @@ class SolveLog:
     def _topic(self, leaf: str) -> str:
         return f"{self.node_name.rstrip('/')}/solve_log/{leaf}"
 
+    def _log_time(self, now: int) -> int:
+        """The MCAP log time of records written now: the write time, never before the file's
+        last one (a wall clock stepped back by NTP included). Readers of a file without a summary
+        (a killed node's; rosbags) need the messages in log-time order, so a record's own time
+        (a request's arrival, a path goal's acceptance) is its publish time and in its stamp."""
+        self._last_log_time = max(int(now), self._last_log_time)
+        return self._last_log_time
+
     def _write_model(self, model_id: str, now: int) -> None:
         ch = self._channel(self._topic("model"), MODEL_RECORD_TYPE, "transient_local", 1)
-        self._writer.add_message(ch, now, self._models[model_id], now)
+        self._writer.add_message(ch, self._log_time(now), self._models[model_id], now)
         self._models_in_file.add(model_id)
 
     def _rotate_if_full(self) -> None:
@@ -330,9 +340,9 @@ class SolveLog:
             return self._sequence
 
     def log_records(self, payloads, model_id: str, sequence_number: int) -> bool:
-        """Commit one group of already encoded records ``[(topic, type name, CDR bytes, log time
-        ns)]`` (the path log's goal, result and PathRecord: ``path_log``) as one unit, with the
-        durability of ``log_solve``; the model record of ``model_id`` goes first if this file
+        """Commit one group of already encoded records ``[(topic, type name, CDR bytes, publish
+        time ns)]`` (the path log's goal, result and PathRecord: ``path_log``) as one unit, with
+        the durability of ``log_solve`` (log time: now, ``_log_time``); the model record of ``model_id`` goes first if this file
         lacks it. True once it is on disk; never raises."""
         with self._lock:
             if not self.ok:
@@ -347,12 +357,13 @@ class SolveLog:
                 self._open_file()
             if model_id and model_id in self._models and model_id not in self._models_in_file:
                 self._write_model(model_id, now)
+            log_time = self._log_time(now)
             for topic, type_name, data, t in payloads:
                 self._writer.add_message(
                     self._channel(topic, type_name),
-                    t,
+                    log_time,
                     data,
-                    t,
+                    int(t),
                     sequence=int(sequence_number) & 0xFFFFFFFF,
                 )
             self._writer.flush()
