@@ -34,6 +34,11 @@ class PathSettings:
     dedupe: float = 0.25  # duplicate radius as a fraction of the trace step
     refine_sweeps: int = 1  # passes of the per-waypoint refinement over the path (0: none)
     refine_iter: int = 30  # SLSQP iterations per waypoint and pass
+    # the time budget (solver.py): the search (tracing, refinement) stops this long per waypoint
+    # before the budget, which the completion from projected candidates then uses; past the
+    # budget itself the path stops at the waypoint reached (a prefix, TIME_BUDGET_REACHED)
+    complete_s_per_waypoint: float = 0.006  # s (measured: docs/path.md "Time budget")
+    after_budget_candidates: int = 4  # previous candidates projected once the search stopped
 
 
 DEFAULT_PATH = PathSettings()

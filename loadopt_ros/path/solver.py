@@ -20,7 +20,11 @@ every refined waypoint and at the end; ``cancel() -> bool`` checked before every
 every refined waypoint (True: stop and return the best connected path so far, status CANCELLED,
 possibly a prefix). The time budget ``path_task.time_budget`` (s): past it no more branches are
 traced and the refinement stops; the path is completed from the projected candidates (status
-TIME_BUDGET_REACHED).
+TIME_BUDGET_REACHED). The search stops ``complete_s_per_waypoint`` (settings.py) per waypoint
+before the budget, so that the completion, which then projects only the ``after_budget_candidates``
+best ends, fits in it; should the budget itself pass, the path stops at the waypoint reached and
+the best connected prefix is returned (TIME_BUDGET_REACHED, ``complete`` false): the budget holds
+whatever the number of waypoints (docs/path.md "Time budget").
 """
 
 import time
@@ -29,6 +33,7 @@ from dataclasses import replace
 import numpy as np
 
 from ..exceptions import InvalidTask
+from ..constraints.pair_distances import PairDistances
 from ..search.problem import Problem
 from .candidates import Candidates, dedupe, trace_points
 from .follower import follow_step
@@ -45,7 +50,9 @@ class _PathSearch:
     def __init__(self, model, pt: PathTask, cfg, cancel, progress):
         self.t0 = time.perf_counter()
         self.model, self.pt, self.cfg = model, pt, cfg
-        self.deadline = self.t0 + pt.time_budget
+        reserve = pt.n * cfg.complete_s_per_waypoint  # the completion's share of the budget
+        self.deadline = self.t0 + max(0.0, pt.time_budget - reserve)  # tracing, refinement
+        self.hard_deadline = self.t0 + pt.time_budget  # past it: the prefix reached so far
         self.cancel = cancel or (lambda: False)
         self.progress = progress or (lambda p: None)
         self.rng = np.random.default_rng(cfg.seed)
@@ -57,6 +64,20 @@ class _PathSearch:
         self.follower_costs = []
         self.out_of_time = False
         self.graph = None
+        self.pair_sets = {}  # (constraint class, margin, obstacle ids) -> the shared PairSet
+
+    def problem(self, task) -> Problem:
+        """Waypoint ``task``'s Problem, its distance constraints sharing the first waypoint's
+        ``collision.PairSet`` (same pairs, margin and obstacles on every waypoint of a path; one
+        thread uses them). A PairSet owns a pinocchio Data and a GeometryData with a result per
+        pair (~0.8 MB for yumi_right); one per waypoint kept 0.85 MB per waypoint for the whole
+        goal (issue 20 N2: 5000 waypoints, 4.3 GB)."""
+        prob = Problem(self.model, task, self.deadline)
+        for c in prob.man.constraints:
+            if isinstance(c, PairDistances):
+                key = (type(c), c.margin, tuple(ob.id for ob in task.obstacles))
+                c.pairs = self.pair_sets.setdefault(key, c.pairs)
+        return prob
 
     def elapsed(self) -> float:
         """s since the solve began."""
@@ -85,11 +106,13 @@ class _PathSearch:
         """(Q, C) of the previous waypoint's candidates projected onto this one (admissible)."""
         if i == 0:
             return np.zeros((0, prob.n)), np.zeros(0)
-        rows = [
-            p
-            for p in prob.man.project_many(self.graph.candidates(i - 1), self.cfg.propagate_iter)
-            if p.ok
-        ]
+        prev = self.graph.candidates(i - 1)
+        if not self.time_left() and len(prev) > self.cfg.after_budget_candidates:
+            # the search has stopped: only the ends of the best paths so far go on (bounded time
+            # per waypoint whatever the number of candidates traced before)
+            V = self.graph.labels[-1].V
+            prev = prev[np.argsort(V, kind="stable")[: self.cfg.after_budget_candidates]]
+        rows = [p for p in prob.man.project_many(prev, self.cfg.propagate_iter) if p.ok]
         Q = np.array([p.q for p in rows]).reshape(-1, prob.n)
         return Q, np.array([prob.cost_at(p.q, p.e, p.J)[0] for p in rows])
 
@@ -107,7 +130,7 @@ class _PathSearch:
         Q, C = np.vstack([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
         if len(C) == 0:  # a last, wider try before calling the waypoint unreachable
             wide = replace(cfg, n_seeds=cfg.unreachable_seeds)
-            Q, C = trace_points(prob, Q, wide, self.h, self.rng, self.deadline)
+            Q, C = trace_points(prob, Q, wide, self.h, self.rng, self.hard_deadline)
             traced = True
         keep = dedupe(Q, cfg.dedupe * self.h, prob.man.periodic, cfg.max_candidates)
         return Candidates(Q[keep], C[keep], traced)
@@ -199,7 +222,13 @@ def _build_layers(sr):
     for i, task in enumerate(pt.tasks):
         if sr.cancel():
             return PathStatus.CANCELLED, f"cancelled after {i} of {pt.n} waypoints"
-        prob = Problem(sr.model, task, sr.deadline)
+        if i > 0 and time.perf_counter() > sr.hard_deadline:
+            sr.out_of_time = True
+            return PathStatus.TIME_BUDGET_REACHED, (
+                f"time budget {pt.time_budget:g} s spent after {i} of {pt.n} waypoints: the "
+                "path is the best connected prefix"
+            )
+        prob = sr.problem(task)
         if sr.graph is None:
             start = pt.q_start if pt.connect_start else None
             sr.graph = LayeredGraph(sr.step, prob.man.periodic, pt.path_objective, start)
@@ -252,7 +281,7 @@ def solve_path(model, path_task: PathTask, settings=None, progress=None, cancel=
     path_task.validate(model)
     sr = _PathSearch(model, path_task, settings or DEFAULT_PATH, cancel, progress)
     stop = _build_layers(sr)
-    if stop is not None and stop[0] != PathStatus.CANCELLED:
+    if stop is not None and stop[0] not in (PathStatus.CANCELLED, PathStatus.TIME_BUDGET_REACHED):
         return _report(sr, None, stop[0], stop[1], False)
     if sr.graph is None or sr.graph.n_waypoints == 0:
         return _report(sr, None, stop[0], stop[1] + "; no path yet", False)

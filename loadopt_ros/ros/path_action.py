@@ -54,6 +54,7 @@ FEEDBACK_HZ = 10.0
 RESULT_TIMEOUT = 60  # s a finished goal's result is kept for a late get_result
 MAX_PENDING = 8  # goals accepted and not yet answered; more are REJECTED (bounded memory)
 MIN_BUDGET = 0.01  # s: a path gets at least this much of its budget
+POST_S_PER_WAYPOINT = 0.001  # s per waypoint kept from the solve for clearance, result and log
 R = ComputeBestPath.Result
 
 
@@ -195,7 +196,12 @@ class PathAction:
         path_dict = path_to_dict(model, pt)
         path_dict["robot"].pop("urdf_xml", None)  # the ModelRecord holds the URDF once
         acc.path_dict = path_dict
-        pt.time_budget = max(MIN_BUDGET, acc.time_budget - (time.monotonic() - acc.arrival))
+        # the budget counts from acceptance and covers what follows the solve too (clearance,
+        # result, log record: POST_S_PER_WAYPOINT per waypoint, docs/path.md "Time budget")
+        post = _n_waypoints(goal) * POST_S_PER_WAYPOINT
+        pt.time_budget = max(
+            MIN_BUDGET, acc.time_budget - (time.monotonic() - acc.arrival) - post
+        )
         res = solve_path(
             model,
             pt,
