@@ -225,8 +225,8 @@ def _build_layers(sr):
         if i > 0 and time.perf_counter() > sr.hard_deadline:
             sr.out_of_time = True
             return PathStatus.TIME_BUDGET_REACHED, (
-                f"time budget {pt.time_budget:g} s spent after {i} of {pt.n} waypoints: the "
-                "path is the best connected prefix"
+                f"time budget spent after {i} of {pt.n} waypoints: the path is the best "
+                "connected prefix (a complete path needs a larger time_budget)"
             )
         prob = sr.problem(task)
         if sr.graph is None:

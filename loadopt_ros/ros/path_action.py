@@ -44,7 +44,7 @@ from sensor_msgs.msg import JointState
 
 from loadopt_interfaces.action import ComputeBestPath
 
-from ..exceptions import LoadoptError
+from ..exceptions import InvalidTask, LoadoptError
 from ..path import PathStatus, solve_path
 from ..path.clearance import path_clearance
 from ..path.pathfile import path_to_dict
@@ -55,6 +55,7 @@ RESULT_TIMEOUT = 60  # s a finished goal's result is kept for a late get_result
 MAX_PENDING = 8  # goals accepted and not yet answered; more are REJECTED (bounded memory)
 MIN_BUDGET = 0.01  # s: a path gets at least this much of its budget
 POST_S_PER_WAYPOINT = 0.001  # s per waypoint kept from the solve for clearance, result and log
+MIN_S_PER_WAYPOINT = 0.002  # s per waypoint: a smaller budget is refused (it cannot be held)
 R = ComputeBestPath.Result
 
 
@@ -193,6 +194,7 @@ class PathAction:
         )
         acc.notes += notes
         acc.time_budget = pt.time_budget
+        _check_budget(pt.time_budget, pt.n)
         path_dict = path_to_dict(model, pt)
         path_dict["robot"].pop("urdf_xml", None)  # the ModelRecord holds the URDF once
         acc.path_dict = path_dict
@@ -314,6 +316,18 @@ class PathAction:
                 goal_handle.abort()
         except Exception as exc:  # noqa: BLE001 - e.g. a state transition refused at shutdown
             self.node.get_logger().warning(f"path goal state not set: {exc}")
+
+
+def _check_budget(budget: float, n: int) -> None:
+    """Refuse (InvalidTask: INVALID_INPUT) a budget (s) below ``MIN_S_PER_WAYPOINT`` per waypoint:
+    the goal's conversion, the result and the log record alone take ~0.75 ms per waypoint
+    (docs/path.md "Time budget"), so such a budget could not be held."""
+    need = n * MIN_S_PER_WAYPOINT
+    if budget < need:
+        raise InvalidTask(
+            f"time_budget {budget:g} s is too short for {n} waypoints: a path goal needs at "
+            f"least {MIN_S_PER_WAYPOINT * 1000:g} ms per waypoint ({need:g} s)"
+        )
 
 
 FEEDBACK_DEPTH = 100  # feedback messages held per reader (10 per second: 10 s of them)

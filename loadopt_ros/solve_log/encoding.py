@@ -250,21 +250,51 @@ def for_mcap_ros2(name: str, text: str):
 
 
 class Decoders:
-    """CDR decoders from the ros2msg schemas of a file (mcap_ros2's dynamic decoder).
+    """CDR decoders from the ros2msg schemas of one file, with rosbags' public API (as its
+    ``AnyReader`` does): each schema's types registered from its text (``get_types_from_msg``)
+    into the file's own typestore, messages read with ``typestore.deserialize_cdr``. rosbags
+    reads every file this project wrote: the service-event channel (``Name_Event`` with
+    ``pkg/srv/Name_Request`` fields), the action parts, old logs' ``MSG: pkg/msg/Name`` headers.
 
-    mcap_ros2 checks type names against the .msg rule ``^[A-Z][A-Za-z0-9]*$``, which rejects the
-    names rosidl gives a service's parts (``Name_Request``, ``Name_Response``, ``Name_Event``),
-    and refuses ``pkg/srv/Name`` field types; ``for_mcap_ros2`` renames both.
+    A decoded message is a ``types.SimpleNamespace`` of plain values (primitive arrays as lists
+    of Python numbers, uint8 arrays as lists of ints), so that callers see the same values
+    whichever reader wrote them. One ``Decoders`` per file: a type's definition may differ
+    between files (older logs), never within one.
     """
 
     def __init__(self):
-        self._by_schema: Dict[int, Any] = {}
+        from rosbags.typesys import Stores, get_typestore
+
+        self._store = get_typestore(Stores.EMPTY)
+        self._by_schema: Dict[int, str] = {}  # schema id -> the rosbags type name
+
+    def _name(self, schema) -> str:
+        name = self._by_schema.get(schema.id)
+        if name is None:
+            from rosbags.typesys import get_types_from_msg
+            from rosbags.typesys.msg import normalize_msgtype
+
+            types = get_types_from_msg(schema.data.decode(), schema.name)
+            self._store.register({k: v for k, v in types.items() if k not in self._store.types})
+            name = self._by_schema[schema.id] = normalize_msgtype(schema.name)
+        return name
 
     def decode(self, schema, data: bytes):
-        fn = self._by_schema.get(schema.id)
-        if fn is None:
-            from mcap_ros2._dynamic import generate_dynamic
+        """The message of CDR ``data`` under ``schema`` (an mcap Schema record)."""
+        return _plain_message(self._store.deserialize_cdr(bytes(data), self._name(schema)))
 
-            name, text = for_mcap_ros2(schema.name, schema.data.decode())
-            fn = self._by_schema[schema.id] = generate_dynamic(name, text)[name]
-        return fn(data)
+
+def _plain_message(value):
+    """A rosbags message (dataclass) as nested SimpleNamespaces of plain values."""
+    from types import SimpleNamespace
+
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, (list, tuple)):
+        return [_plain_message(v) for v in value]
+    fields = getattr(value, "__dataclass_fields__", None)
+    if fields is None:
+        return value.item() if isinstance(value, np.generic) else value
+    return SimpleNamespace(
+        **{k: _plain_message(getattr(value, k)) for k in fields if k != "__msgtype__"}
+    )

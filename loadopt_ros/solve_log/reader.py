@@ -1,4 +1,4 @@
-"""The solve log reader (mcap + mcap_ros2; no ROS needed): models, solves and path goals of one or
+"""The solve log reader (mcap's stream reader, rosbags' typestore to decode; no ROS needed): models, solves and path goals of one or
 more files.
 
 Tolerates a file cut anywhere (a killed writer): every record before the cut is returned.
