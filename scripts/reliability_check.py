@@ -4,6 +4,7 @@
     source env.sh && python scripts/reliability_check.py load burst # some of them
 
 Sections: ``load`` (clients x requests against yumi_right, 0.5 s budget, solver_workers 1 and 2),
+``budget`` / ``budget_nofsync`` (4 x 100 requests, 0.5 s: where the time goes, issue 20 N10),
 ``burst`` (100 requests at once, max_queue 32), ``faults`` (kill -9 under load, log_dir race,
 rotation), ``inputs`` (bad requests and parameters by kind). Every node runs in its own process
 on loopback DDS, a private domain id (domain_coordinator). Prints markdown rows and the machine.
@@ -329,8 +330,48 @@ def section_inputs(rclpy, tmp, model):
     )
 
 
+def section_budget(rclpy, tmp, model, clients=4, per_client=100, budget=0.5, fsync="true"):
+    """Issue 20 N10: where a 0.5 s budget's time goes with 4 clients on 1 worker (yumi_right,
+    collision on as its config has it). Per answer: the node's account (queue_wait +
+    solve_time), the log's wall time (arrival to the record, ``stats.wall_time_s``) and the
+    client's latency (send to answer); the differences are the solver's overshoot, the work
+    after the solve before the log (result, message), and the log write + response + DDS +
+    the client's own thread."""
+    from loadopt_ros.solve_log import read_solve_log
+
+    print(f"\n{clients} clients x {per_client} requests, budget {budget} s, log_fsync {fsync}:")
+    node = Node(tmp, "--params-file", YUMI, "-p", f"log_fsync:={fsync}")
+    lat, resps, lost = run_clients(rclpy, node.srv, model, clients, per_client, budget)
+    node.stop()
+    walls = [s.stats.get("wall_time_s", np.nan) for s in read_solve_log(node.log_dir).solves]
+    account = np.array([r.queue_wait + r.solve_time for r in resps if r.status != 13])
+    wall = np.array(walls)
+    busy = sum(r.status == 13 for r in resps)
+    over = lambda a, t: int(np.sum(a > t))  # noqa: E731
+    print(f"answered {len(resps)}, lost {lost}, BUSY {busy}")
+    print(
+        f"| measure | p50 | p95 | max | over {budget + 0.1:g} s |\n|---|---|---|---|---|\n"
+        + "\n".join(
+            f"| {name} | {np.percentile(a, 50):.3f} | {np.percentile(a, 95):.3f} |"
+            f" {a.max():.3f} | {over(a, budget + 0.1)} of {len(a)} |"
+            for name, a in (
+                ("node: queue_wait + solve_time (s)", account),
+                ("node: arrival to log record (s)", wall),
+                ("client: send to answer (s)", lat),
+            )
+            if len(a)
+        )
+    )
+
+
+def section_budget_nofsync(rclpy, tmp, model):
+    section_budget(rclpy, tmp, model, fsync="false")
+
+
 SECTIONS = {
     "load": section_load,
+    "budget": section_budget,
+    "budget_nofsync": section_budget_nofsync,
     "burst": section_burst,
     "faults": section_faults,
     "inputs": section_inputs,

@@ -47,8 +47,6 @@ def test_every_fixture_reads_without_mcap_ros2():
     assert sum(int(line.split()[0]) for line in lines if line) >= 30
 
 
-
-
 def _ns_dict(ns):
     """A decoded SimpleNamespace message as plain dicts and lists."""
     if hasattr(ns, "__dict__"):
@@ -87,7 +85,8 @@ def test_decoded_service_events_equal_rosbags_anyreader():
                 ev = reader.deserialize(raw, normalize_msgtype(con.msgtype))
                 for part in ("request", "response"):
                     if getattr(ev, part):
-                        theirs[(ev.info.sequence_number, part)] = _rosbags_dict(getattr(ev, part)[0])
+                        key = (ev.info.sequence_number, part)
+                        theirs[key] = _rosbags_dict(getattr(ev, part)[0])
         assert own.keys() <= theirs.keys(), path.name
         compared += len(own)
         for key, value in own.items():

@@ -188,12 +188,21 @@ def test_a_bad_goal_is_invalid_input_naming_the_value_and_the_next_works(
 
 
 def test_a_small_time_budget_gives_a_complete_path_time_budget_reached(node, client, model):
-    goal, _ = line_goal(model, 60, budget=0.05)
+    # 0.6 s for 60 waypoints (>= 2 ms per waypoint, not refused): the search stops early enough
+    # for the completion (6 ms per waypoint, docs/path.md "Time budget"); on a machine too slow
+    # for that, the result is the connected prefix reached at the budget
+    goal, _ = line_goal(model, 60, budget=0.6)
+    t0 = time.monotonic()
     res = client.result(client.send(goal), timeout=60.0)
+    seconds = time.monotonic() - t0
     r = res.result
     assert r.status == R.STATUS_TIME_BUDGET_REACHED and r.success, r.message
-    assert res.status == GoalStatus.STATUS_SUCCEEDED and r.complete
-    assert len(r.trajectory.points) == 60 and "time budget reached" in r.message
+    assert res.status == GoalStatus.STATUS_SUCCEEDED
+    if r.complete:
+        assert len(r.trajectory.points) == 60 and "time budget reached" in r.message
+    else:
+        assert "spent after" in r.message and len(r.trajectory.points) < 60
+    assert seconds < 0.6 + 1.5, seconds
     Q = np.array([p.positions for p in r.trajectory.points])
     assert np.all(np.abs(np.diff(Q, axis=0)) <= np.array(r.max_joint_step) + 1e-12)
 

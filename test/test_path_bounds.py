@@ -77,8 +77,8 @@ def test_n3_the_budget_is_held_whatever_the_waypoint_count(node, client, n, budg
     model = shipped_model("yumi_right")
     goal, _ = line_goal(model, n, budget=budget)
     r, seconds = timed_goal(client, goal)
-    print(f"{n} waypoints, budget {budget} s: result after {seconds:.2f} s, {len(r.trajectory.points)} "
-          f"waypoints, status {r.status}: {r.message[:120]}")
+    k = len(r.trajectory.points)
+    print(f"{n} waypoints, budget {budget} s: result after {seconds:.2f} s, {k} waypoints")
     assert r.status in (R.STATUS_SUCCESS, R.STATUS_TIME_BUDGET_REACHED), r.message
     assert seconds < budget + OVERSHOOT_S, (seconds, budget)
     assert r.logged, r.log_message

@@ -201,9 +201,7 @@ class PathAction:
         # the budget counts from acceptance and covers what follows the solve too (clearance,
         # result, log record: POST_S_PER_WAYPOINT per waypoint, docs/path.md "Time budget")
         post = _n_waypoints(goal) * POST_S_PER_WAYPOINT
-        pt.time_budget = max(
-            MIN_BUDGET, acc.time_budget - (time.monotonic() - acc.arrival) - post
-        )
+        pt.time_budget = max(MIN_BUDGET, acc.time_budget - (time.monotonic() - acc.arrival) - post)
         res = solve_path(
             model,
             pt,

@@ -1,5 +1,5 @@
-"""The solve log reader (mcap's stream reader, rosbags' typestore to decode; no ROS needed): models, solves and path goals of one or
-more files.
+"""The solve log reader (mcap's stream reader, rosbags' typestore to decode; no ROS needed):
+models, solves and path goals of one or more files.
 
 Tolerates a file cut anywhere (a killed writer): every record before the cut is returned.
 """

@@ -342,8 +342,8 @@ class SolveLog:
     def log_records(self, payloads, model_id: str, sequence_number: int) -> bool:
         """Commit one group of already encoded records ``[(topic, type name, CDR bytes, publish
         time ns)]`` (the path log's goal, result and PathRecord: ``path_log``) as one unit, with
-        the durability of ``log_solve`` (log time: now, ``_log_time``); the model record of ``model_id`` goes first if this file
-        lacks it. True once it is on disk; never raises."""
+        the durability of ``log_solve`` (log time: now, ``_log_time``); the model record of
+        ``model_id`` goes first if this file lacks it. True once it is on disk; never raises."""
         with self._lock:
             if not self.ok:
                 return False
