@@ -24,22 +24,13 @@ def rss_mb() -> float:
         return next(int(line.split()[1]) / 1024 for line in f if line.startswith("VmRSS"))
 
 
-def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("waypoints", type=int)
-    ap.add_argument("budget", type=float, help="s")
-    ap.add_argument("--free-rz", action="store_true", help="rotation about z free")
-    a = ap.parse_args()
-    from loadopt_interfaces.action import ComputeBestPath
-    from loadopt_ros.path import PathTask, line_waypoints, solve_path
-    from loadopt_ros.path.clearance import path_clearance
-    from loadopt_ros.path.pathfile import path_to_dict
+def _goal(a):
+    """(model, node parameter values, the goal, the start) of the run's arguments ``a``."""
+    from loadopt_ros.path import PathTask, line_waypoints
     from loadopt_ros.robots import load_parameters
     from loadopt_ros.ros import path_conversions as pc
     from loadopt_ros.ros.node import model_from_parameters
     from loadopt_ros.ros.params import PARAMETERS
-    from loadopt_ros.solve_log import SolveLog
-    from loadopt_ros.solve_log.path_log import log_path, path_record
 
     params = load_parameters("yumi_right")
     model = model_from_parameters(params)
@@ -47,10 +38,28 @@ def main() -> int:
     values.update(params)
     q0 = np.array([-0.5882, -1.199, -0.5882, -0.7348, -1.0123, 0.0419, -0.7994])
     wps = line_waypoints((0.40, -0.10, 0.20), (0.40, -0.30, 0.20), a.waypoints, [1, 0, 0, 0])
-    goal = pc.goal_from_path_task(PathTask(waypoints=wps, q_start=q0), model.joint_names, a.budget)
-    goal.wrench.wrench.force.z = -10.0
+    pt = PathTask(waypoints=wps, wrench=np.array([0, 0, -10.0, 0, 0, 0]), q_start=q0)
+    goal = pc.goal_from_path_task(pt, model.joint_names, a.budget)
     goal.collision, goal.collision_margin = 0, -1.0  # the node's defaults (collision on)
     goal.fixed_axes = [True] * 5 + [not a.free_rz]
+    return model, values, goal, q0
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("waypoints", type=int)
+    ap.add_argument("budget", type=float, help="s")
+    ap.add_argument("--free-rz", action="store_true", help="rotation about z free")
+    a = ap.parse_args()
+    from loadopt_interfaces.action import ComputeBestPath
+    from loadopt_ros.path import solve_path
+    from loadopt_ros.path.clearance import path_clearance
+    from loadopt_ros.path.pathfile import path_to_dict
+    from loadopt_ros.ros import path_conversions as pc
+    from loadopt_ros.solve_log import SolveLog
+    from loadopt_ros.solve_log.path_log import log_path, path_record
+
+    model, values, goal, q0 = _goal(a)
     T, t = {}, time.perf_counter()
 
     def lap(name):
