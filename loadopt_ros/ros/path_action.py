@@ -26,9 +26,10 @@ log closes (``LoadoptNode.begin_shutdown`` waits for it as for solves).
 Time budget: the goal's ``time_budget`` (0 = the ``path_time_budget`` parameter), counted from
 acceptance to the result: below ``MIN_S_PER_WAYPOINT`` per waypoint it is refused (INVALID_INPUT);
 the solver gets what is left minus ``POST_S_PER_WAYPOINT`` per waypoint for the clearance, the
-result and the log record (docs/path.md "Time budget"). QoS: ``action_qos`` (README's table). Bounded memory: results are kept ``RESULT_TIMEOUT`` (60) s for clients that ask late,
-and at most ``MAX_PENDING`` (8) goals are between acceptance and answer (a BUSY answer takes
-milliseconds); a goal beyond that, or during shutdown, is REJECTED.
+result and the log record (docs/path.md "Time budget"). QoS: ``action_qos`` (README's table).
+Bounded memory: results are kept ``RESULT_TIMEOUT`` (60) s for clients that ask late, and at most
+``MAX_PENDING`` (8) goals are between acceptance and answer (a BUSY answer takes milliseconds);
+a goal beyond that, or during shutdown, is REJECTED.
 Every goal, whatever its outcome, goes into the solve log (``solve_log.path_log``) before its
 result is sent; the result's ``logged`` / ``log_message`` say whether it is there.
 """
