@@ -338,7 +338,7 @@ def action_qos(depth: int) -> dict:
     """The action server's QoS keyword arguments (README's interface table): the goal, result
     and cancel services reliable, volatile, keep last ``depth`` (``service_queue_depth``, 1000)
     so that a burst of goals, result requests or cancels is held by DDS until the executor takes
-    it (rclpy's default, keep last 10, dropped the rest: issue 20's N4); feedback reliable, keep
+    it (rclpy's default, keep last 10, dropped the rest); feedback reliable, keep
     last ``FEEDBACK_DEPTH``; status reliable, transient local, keep last 1 (each status message
     is the complete list of goals, so the latest one is all a late client needs)."""
 
