@@ -24,9 +24,12 @@ hook stops a running path (CANCELLED, the message says why); its record is writt
 log closes (``LoadoptNode.begin_shutdown`` waits for it as for solves).
 
 Time budget: the goal's ``time_budget`` (0 = the ``path_time_budget`` parameter), counted from
-acceptance. Bounded memory: results are kept ``RESULT_TIMEOUT`` (60) s for clients that ask late,
-and at most ``MAX_PENDING`` (8) goals are between acceptance and answer (a BUSY answer takes
-milliseconds); a goal beyond that, or during shutdown, is REJECTED.
+acceptance to the result: below ``MIN_S_PER_WAYPOINT`` per waypoint it is refused (INVALID_INPUT);
+the solver gets what is left minus ``POST_S_PER_WAYPOINT`` per waypoint for the clearance, the
+result and the log record (docs/path.md "Time budget"). QoS: ``action_qos`` (README's table).
+Bounded memory: results are kept ``RESULT_TIMEOUT`` (60) s for clients that ask late, and at most
+``MAX_PENDING`` (8) goals are between acceptance and answer (a BUSY answer takes milliseconds);
+a goal beyond that, or during shutdown, is REJECTED.
 Every goal, whatever its outcome, goes into the solve log (``solve_log.path_log``) before its
 result is sent; the result's ``logged`` / ``log_message`` say whether it is there.
 """
@@ -39,11 +42,12 @@ from typing import Optional
 
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
 from loadopt_interfaces.action import ComputeBestPath
 
-from ..exceptions import LoadoptError
+from ..exceptions import InvalidTask, LoadoptError
 from ..path import PathStatus, solve_path
 from ..path.clearance import path_clearance
 from ..path.pathfile import path_to_dict
@@ -54,6 +58,8 @@ FEEDBACK_HZ = 10.0
 RESULT_TIMEOUT = 60  # s a finished goal's result is kept for a late get_result
 MAX_PENDING = 8  # goals accepted and not yet answered; more are REJECTED (bounded memory)
 MIN_BUDGET = 0.01  # s: a path gets at least this much of its budget
+POST_S_PER_WAYPOINT = 0.001  # s per waypoint kept from the solve for clearance, result and log
+MIN_S_PER_WAYPOINT = 0.002  # s per waypoint: a smaller budget is refused (it cannot be held)
 R = ComputeBestPath.Result
 
 
@@ -85,6 +91,7 @@ class PathAction:
         self._accepted = {}  # goal id bytes -> Accepted (between acceptance and execution)
         self._in_flight = 0
         self.group = ReentrantCallbackGroup()
+        qos = action_qos(_queue_depth(node))
         self.server = ActionServer(
             node,
             ComputeBestPath,
@@ -95,6 +102,7 @@ class PathAction:
             cancel_callback=self._on_cancel,
             callback_group=self.group,
             result_timeout=RESULT_TIMEOUT,
+            **qos,
         )
 
     # ------------------------------------------------------------------ goal life cycle
@@ -190,10 +198,14 @@ class PathAction:
         )
         acc.notes += notes
         acc.time_budget = pt.time_budget
+        _check_budget(pt.time_budget, pt.n)
         path_dict = path_to_dict(model, pt)
         path_dict["robot"].pop("urdf_xml", None)  # the ModelRecord holds the URDF once
         acc.path_dict = path_dict
-        pt.time_budget = max(MIN_BUDGET, acc.time_budget - (time.monotonic() - acc.arrival))
+        # the budget counts from acceptance and covers what follows the solve too (clearance,
+        # result, log record: POST_S_PER_WAYPOINT per waypoint, docs/path.md "Time budget")
+        post = _n_waypoints(goal) * POST_S_PER_WAYPOINT
+        pt.time_budget = max(MIN_BUDGET, acc.time_budget - (time.monotonic() - acc.arrival) - post)
         res = solve_path(
             model,
             pt,
@@ -310,6 +322,54 @@ class PathAction:
                 goal_handle.abort()
         except Exception as exc:  # noqa: BLE001 - e.g. a state transition refused at shutdown
             self.node.get_logger().warning(f"path goal state not set: {exc}")
+
+
+def _check_budget(budget: float, n: int) -> None:
+    """Refuse (InvalidTask: INVALID_INPUT) a budget (s) below ``MIN_S_PER_WAYPOINT`` per waypoint:
+    the goal's conversion, the result and the log record alone take ~0.75 ms per waypoint
+    (docs/path.md "Time budget"), so such a budget could not be held."""
+    need = n * MIN_S_PER_WAYPOINT
+    if budget < need:
+        raise InvalidTask(
+            f"time_budget {budget:g} s is too short for {n} waypoints: a path goal needs at "
+            f"least {MIN_S_PER_WAYPOINT * 1000:g} ms per waypoint ({need:g} s)"
+        )
+
+
+FEEDBACK_DEPTH = 100  # feedback messages held per reader (10 per second: 10 s of them)
+
+
+def action_qos(depth: int) -> dict:
+    """The action server's QoS keyword arguments (README's interface table): the goal, result
+    and cancel services reliable, volatile, keep last ``depth`` (``service_queue_depth``, 1000)
+    so that a burst of goals, result requests or cancels is held by DDS until the executor takes
+    it (rclpy's default, keep last 10, dropped the rest); feedback reliable, keep
+    last ``FEEDBACK_DEPTH``; status reliable, transient local, keep last 1 (each status message
+    is the complete list of goals, so the latest one is all a late client needs)."""
+
+    def profile(n, durability=DurabilityPolicy.VOLATILE):
+        return QoSProfile(
+            depth=int(n),
+            history=HistoryPolicy.KEEP_LAST,
+            reliability=ReliabilityPolicy.RELIABLE,
+            durability=durability,
+        )
+
+    return {
+        "goal_service_qos_profile": profile(depth),
+        "result_service_qos_profile": profile(depth),
+        "cancel_service_qos_profile": profile(depth),
+        "feedback_pub_qos_profile": profile(FEEDBACK_DEPTH),
+        "status_pub_qos_profile": profile(1, DurabilityPolicy.TRANSIENT_LOCAL),
+    }
+
+
+def _queue_depth(node) -> int:
+    """The node's ``service_queue_depth`` parameter (read-only), 1000 if it is not declared."""
+    try:
+        return int(node.get_parameter("service_queue_depth").value)
+    except Exception:  # noqa: BLE001 - a node without the parameter (tests) gets the default
+        return 1000
 
 
 def _n_waypoints(goal) -> int:
