@@ -1,0 +1,133 @@
+"""The robot zoo: every arm of six or more joints that example-robot-data ships, as a user loads it.
+
+One table (``ROBOTS``) shared by the zoo tests (``test/test_zoo.py``) and the zoo benchmark
+(``bench/zoo_bench.py``): the URDF (a path inside example-robot-data's ``robots`` folder), the TCP
+frame (the flange or end-effector link the package names), the base frame when the URDF's root is
+not the one a user would pick, and the joints a user would lock explicitly (only where the robot
+has a second arm that the task does not move). Nothing else: no SRDF, no joint weights, no
+effort limits, no collision settings. Collision is on (the default) and the product's automatic
+pair rule decides which pairs are checked, as for a user's own URDF.
+
+What example-robot-data 6.0.0 ships and what the zoo does with it (``SHIPPED`` lists the URDFs
+that are not zoo entries and why): fixed-base arms (Panda, UR3/UR5/UR10, Kinova Jaco2 j2s6s200 (the
+package has no Gen3), xArm7, Z1, SO-101, the TALOS left arm), mobile manipulators (TIAGo, TIAGo Pro,
+PR2, Baxter), arms mounted on legged robots (ANYmal + Kinova, B1 + Z1).
+
+Every entry either works (``expected_failure`` None) or says why it cannot
+(``expected_failure``: the reason; the test asserts that it fails that way).
+"""
+
+import importlib.metadata
+import os
+from dataclasses import dataclass, field
+from typing import Dict, Optional
+
+PACKAGE = "example-robot-data"
+
+
+@dataclass(frozen=True)
+class ZooRobot:
+    """One arm of the zoo. ``urdf``: relative to example-robot-data's ``robots`` folder;
+    ``locked``: joint name -> value (rad | m) a user would lock; ``push``: N, the force the tool
+    exerts in the zoo's tasks (a light press that the arm's effort limits carry);
+    ``expected_failure``: None, or why this robot cannot work (the tests assert that it fails
+    with a message containing ``match``)."""
+
+    name: str
+    urdf: str
+    tcp_frame: str
+    base_frame: Optional[str] = None
+    locked: Dict[str, float] = field(default_factory=dict)
+    push: float = 10.0
+    expected_failure: Optional[str] = None
+    match: str = ""  # with expected_failure: a text the failure's message contains
+    note: str = ""
+
+
+_BAXTER_LEFT = ("left_s0", "left_s1", "left_e0", "left_e1", "left_w0", "left_w1", "left_w2")
+# Baxter's left arm held where the robot's own "tucked"-like neutral keeps it clear of the torso
+# (s1 -1.0 rad raises the shoulder; e1 2.0 rad folds the elbow)
+BAXTER_LEFT_TUCKED = dict(zip(_BAXTER_LEFT, (0.0, -1.0, 0.0, 2.0, 0.0, 0.0, 0.0)))
+
+ROBOTS = (
+    ZooRobot("panda", "panda_description/urdf/panda.urdf", "panda_hand_tcp", push=20.0),
+    ZooRobot("ur3", "ur_description/urdf/ur3_robot.urdf", "tool0", push=10.0),
+    ZooRobot("ur5", "ur_description/urdf/ur5_robot.urdf", "tool0", push=20.0),
+    ZooRobot("ur10", "ur_description/urdf/ur10_robot.urdf", "tool0", push=20.0),
+    ZooRobot(
+        "kinova_j2s6s200",
+        "kinova_description/robots/kinova.urdf",
+        "j2s6s200_end_effector",
+        push=10.0,
+    ),
+    ZooRobot("xarm7", "xarm_description/urdf/xarm7.urdf", "link_eef", push=10.0),
+    ZooRobot("z1", "z1_description/urdf/z1.urdf", "gripperStator", push=5.0),
+    ZooRobot("so101", "so_arm_description/urdf/so101.urdf", "gripper_frame_link", push=0.5),
+    ZooRobot(
+        "talos_left_arm",
+        "talos_data/robots/talos_left_arm.urdf",
+        "gripper_left_base_link",
+        push=10.0,
+    ),
+    ZooRobot("tiago", "tiago_description/robots/tiago_no_hand.urdf", "arm_tool_link", push=10.0),
+    ZooRobot(
+        "tiago_pro", "tiago_pro_description/robots/tiago_pro.urdf", "arm_right_tool_link", push=10.0
+    ),
+    ZooRobot("pr2_right", "pr2_description/urdf/pr2.urdf", "r_gripper_tool_frame", push=10.0),
+    ZooRobot(
+        "baxter_right",
+        "baxter_description/urdf/baxter.urdf",
+        "right_gripper",
+        locked=BAXTER_LEFT_TUCKED,
+        push=10.0,
+    ),
+    ZooRobot(
+        "anymal_kinova",
+        "anymal_b_simple_description/robots/anymal-kinova.urdf",
+        "j2s6s200_end_effector",
+        push=10.0,
+    ),
+    ZooRobot("b1_z1", "b1_description/urdf/b1-z1.urdf", "gripperStator", push=5.0),
+)
+BY_NAME = {r.name: r for r in ROBOTS}
+
+# URDFs of the package that are no zoo entry, and why (the zoo's docstring and docs/benchmarks.md)
+SHIPPED = {
+    "ur_description/urdf/ur3.urdf": "an empty robot (no joints)",
+    "ur_description/urdf/ur*_joint_limited_robot.urdf, ur*_gripper.urdf": "the same UR arms "
+    "with +-pi limits or a gripper: the zoo takes the full-range *_robot.urdf",
+    "tiago_description/robots/tiago.urdf, tiago_dual.urdf": "the TIAGo arm of tiago_no_hand.urdf "
+    "with a hand (and a second arm): the issue's case is tiago_no_hand.urdf",
+    "talos_data, romeo, icub, g1, alex, centauro (whole robots)": "humanoids: their arms are "
+    "7-joint chains like TALOS's left arm, which the zoo takes",
+    "legged robots, hands, flying arms, pendulums, human": "no arm of six or more joints",
+}
+
+
+def share_folder() -> str:
+    """example-robot-data's ``share`` folder (what ``package://example-robot-data/`` means)."""
+    for f in importlib.metadata.files(PACKAGE):
+        s = str(f)
+        if s.endswith("robots/panda_description/urdf/panda.urdf"):
+            return str(f.locate()).split(os.sep + "example-robot-data" + os.sep)[0]
+    raise FileNotFoundError(f"{PACKAGE} is not installed (requirements.lock pins it)")
+
+
+def urdf_path(robot: ZooRobot) -> str:
+    """The absolute path of the robot's URDF file."""
+    path = os.path.join(share_folder(), PACKAGE, "robots", robot.urdf)
+    if not os.path.isfile(path):
+        raise FileNotFoundError(f"{PACKAGE} has no {robot.urdf}")
+    return path
+
+
+def load(robot: ZooRobot, **kw):
+    """The robot as a user loads it: ``RobotModel.from_urdf(URDF file, tcp_frame)`` (+ the base
+    frame and locked joints of the table), no SRDF; keyword arguments go to ``from_urdf``
+    (``locked_joints`` adds to the table's)."""
+    from loadopt_ros.model import RobotModel
+
+    locked = {**robot.locked, **(kw.pop("locked_joints", None) or {})}
+    return RobotModel.from_urdf(
+        urdf_path(robot), robot.tcp_frame, robot.base_frame, locked or None, **kw
+    )
