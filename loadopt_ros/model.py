@@ -42,6 +42,14 @@ def _joint_kind(shortname: str) -> Optional[str]:
     return None
 
 
+def frame_id(model, name: str) -> int:
+    """The id of frame ``name`` of a pinocchio model: the link (BODY frame) of that name when a
+    joint has the same name too (Z1's ``gripperStator``), else the one frame of that name."""
+    if model.existFrame(name, pin.BODY):
+        return model.getFrameId(name, pin.BODY)
+    return model.getFrameId(name)
+
+
 def _read_urdf(urdf: str) -> str:
     if not isinstance(urdf, str) or not urdf.strip():
         raise ModelError(f"urdf must be a file path or URDF XML string, got {urdf!r}")
@@ -93,8 +101,8 @@ class RobotModel:
         self.lower = np.asarray(lower, dtype=float)
         self.upper = np.asarray(upper, dtype=float)
         self.effort_limit = np.asarray(effort_limit, dtype=float)
-        self.tcp_id = m.getFrameId(tcp_frame)
-        self.base_id = m.getFrameId(base_frame)
+        self.tcp_id = frame_id(m, tcp_frame)
+        self.base_id = frame_id(m, base_frame)
         # base pose in the world (root) frame; constant because base_frame is fixed
         pin.framesForwardKinematics(m, self.data, pin.neutral(m))
         self.oMb = self.data.oMf[self.base_id].copy()
@@ -181,7 +189,7 @@ class RobotModel:
             raise FrameNotFound(
                 f"base_frame {base_frame!r} is not a frame of the robot; frames are {frames}"
             )
-        if model.frames[model.getFrameId(base_frame)].parentJoint != 0:
+        if model.frames[frame_id(model, base_frame)].parentJoint != 0:
             raise ModelError(
                 f"base_frame {base_frame!r} moves with the free joints; choose a fixed frame "
                 f"(or lock the joints below it)"
@@ -201,7 +209,7 @@ class RobotModel:
                 f"payload com {list(payload_com)} must be 3 finite values (m, TCP frame)"
             )
         if payload_mass > 0:
-            frame = model.frames[model.getFrameId(tcp_frame)]
+            frame = model.frames[frame_id(model, tcp_frame)]
             lever = frame.placement.act(payload_com)
             model.inertias[frame.parentJoint] = model.inertias[frame.parentJoint] + pin.Inertia(
                 payload_mass, lever, np.zeros((3, 3))
@@ -328,7 +336,7 @@ class RobotModel:
                 f"{[f.name for f in m.frames]}"
             )
         pin.framesForwardKinematics(m, self.data, self.to_pinocchio(self.check_q(q)))
-        bMf = self.oMb.actInv(self.data.oMf[m.getFrameId(frame)])
+        bMf = self.oMb.actInv(self.data.oMf[frame_id(m, frame)])
         quat = pin.Quaternion(bMf.rotation).coeffs()  # x y z w
         return bMf.translation.copy(), np.array(quat)
 

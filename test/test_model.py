@@ -93,3 +93,19 @@ def test_bad_urdf_is_a_model_error():
         RobotModel.from_urdf("<robot name='x'><link name='a'/><joint/></robot>", "a")
     with pytest.raises(ModelError, match="does not exist"):
         RobotModel.from_urdf("/nonexistent/robot.urdf", "tool")
+
+
+def test_tcp_link_named_like_a_joint():
+    """Z1's URDF names a link and the fixed joint to it ``gripperStator``: the link is the
+    frame (pinocchio alone says "Several frames match")."""
+    xml = (
+        '<robot name="r"><link name="base"/><link name="arm"/><link name="tool"/>'
+        '<joint name="j" type="revolute"><parent link="base"/><child link="arm"/>'
+        '<axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>'
+        '<joint name="tool" type="fixed"><parent link="arm"/><child link="tool"/>'
+        '<origin xyz="0.5 0 0"/></joint></robot>'
+    )
+    m = RobotModel.from_urdf(xml, "tool")
+    p, _ = m.tcp_pose([np.pi / 2])
+    np.testing.assert_allclose(p, [0.0, 0.5, 0.0], atol=1e-12)
+    np.testing.assert_allclose(m.frame_pose([0.0], "tool")[0], [0.5, 0.0, 0.0], atol=1e-12)

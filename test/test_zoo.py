@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from bench.zoo import BY_NAME, ROBOTS, load, urdf_path
-from bench.zoo_check import checker, reachable_configurations
+from bench.zoo_check import checker, reachable_configurations, sample_range
 from loadopt_ros import search
 from loadopt_ros.path import PathTask, Waypoint, solve_path
 from loadopt_ros.result import Status
@@ -101,7 +101,7 @@ def _path_configurations(check, model, q0, rng, count=4, step=0.04, tries=30):
     """``count`` configurations from q0 along one random joint direction, ``step`` rad (or m)
     per joint and waypoint at most, each collision-free by the test's check with 12 mm to spare
     on the pairs that are apart at q0 by more than that (see reachable_configurations)."""
-    lo, hi = model.lower, model.upper
+    lo, hi = sample_range(model)
     need = np.where(check.distances(q0) >= 0.012, 0.012, 0.0)
     for _ in range(tries):
         dq = rng.uniform(-step, step, size=model.nq)

@@ -13,6 +13,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..exceptions import InvalidTask, ModelError
+from ..model import frame_id
 from .distances import PairSet
 from .obstacles import Obstacle
 
@@ -310,7 +311,7 @@ class CollisionModel:
                     f"obstacle {ob.id!r}: touch_links names {link!r}, not a link of the robot; "
                     f"links with geometry are {sorted(set(self.links))}"
                 )
-        f = m.frames[m.getFrameId(frame)]
+        f = m.frames[frame_id(m, frame)]
         x, y, z, w = ob.orientation
         pose = pin.SE3(pin.Quaternion(w, x, y, z).matrix(), np.array(ob.position))
         return f.parentJoint, f.placement * pose

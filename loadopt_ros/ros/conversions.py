@@ -21,7 +21,7 @@ import pinocchio as pin
 
 from .. import objectives
 from ..exceptions import InvalidTask
-from ..model import RobotModel
+from ..model import RobotModel, frame_id
 from ..result import SolveResult, Status
 from ..task import LoadTask
 from .cell import check_obstacle_limits
@@ -182,7 +182,7 @@ def frame_rotation_translation(model: RobotModel, frame: str, q: Optional[np.nda
 def frame_is_fixed(model: RobotModel, frame: str) -> bool:
     """True if ``frame`` does not move with any free joint (fixed to the base)."""
     m = model.pin_model
-    fid = m.getFrameId(frame)
+    fid = frame_id(m, frame)
     return m.frames[fid].parentJoint == 0
 
 
