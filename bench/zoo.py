@@ -1,4 +1,4 @@
-"""The robot zoo: every arm of six or more joints that example-robot-data ships, as a user loads it.
+"""The robot zoo: every arm of six or more joints of example-robot-data, as a user loads it.
 
 One table (``ROBOTS``) shared by the zoo tests (``test/test_zoo.py``) and the zoo benchmark
 (``bench/zoo_bench.py``): the URDF (a path inside example-robot-data's ``robots`` folder), the TCP
@@ -9,9 +9,9 @@ effort limits, no collision settings. Collision is on (the default) and the prod
 pair rule decides which pairs are checked, as for a user's own URDF.
 
 What example-robot-data 6.0.0 ships and what the zoo does with it (``SHIPPED`` lists the URDFs
-that are not zoo entries and why): fixed-base arms (Panda, UR3/UR5/UR10, Kinova Jaco2 j2s6s200 (the
-package has no Gen3), xArm7, Z1, SO-101, the TALOS left arm), mobile manipulators (TIAGo, TIAGo Pro,
-PR2, Baxter), arms mounted on legged robots (ANYmal + Kinova, B1 + Z1).
+that are not zoo entries and why): fixed-base arms (Panda, UR3/UR5/UR10, Kinova Jaco2 j2s6s200
+(the package has no Gen3), xArm7, Z1, SO-101, the TALOS left arm), mobile manipulators (TIAGo,
+TIAGo Pro, PR2, Baxter), arms mounted on legged robots (ANYmal + Kinova, B1 + Z1).
 
 Every entry either works (``expected_failure`` None) or says why it cannot
 (``expected_failure``: the reason; the test asserts that it fails that way).
@@ -71,7 +71,10 @@ ROBOTS = (
     ),
     ZooRobot("tiago", "tiago_description/robots/tiago_no_hand.urdf", "arm_tool_link", push=10.0),
     ZooRobot(
-        "tiago_pro", "tiago_pro_description/robots/tiago_pro.urdf", "arm_right_tool_link", push=10.0
+        "tiago_pro",
+        "tiago_pro_description/robots/tiago_pro.urdf",
+        "arm_right_tool_link",
+        push=10.0,
     ),
     ZooRobot("pr2_right", "pr2_description/urdf/pr2.urdf", "r_gripper_tool_frame", push=10.0),
     ZooRobot(

@@ -13,8 +13,10 @@ down with the robot's ``push``, objective rms, pose fully held):
   pose and is collision-free by the test's check;
 - the collision-off optimum: the best of the product's solve with collision off (default
   settings) and a multi-start reference (the product's ``REFERENCE`` settings, collision off,
-  ``--reference-budget`` s); where that optimum is collision-free by the test's check, the
-  collision-on answer should be within 0.5 % of it ("within 0.5 %" counts those);
+  ``--reference-budget`` s); where that optimum is collision-free by the test's check and keeps
+  the task's 0.01 m margin on every pair that can keep it (``zoo_check.keeps_margin``: the
+  collision-on answer may not come closer), the collision-on answer should be within 0.5 % of
+  it ("within 0.5 %" counts those; "optimum collision-free" counts the optima free of overlap);
 - median solve time with and without collision (s, wall).
 
 Writes ``bench/zoo_bench.json`` and the table between the zoo markers of ``docs/benchmarks.md``.
@@ -31,7 +33,7 @@ import numpy as np
 
 from bench.solver_bench import machine
 from bench.zoo import ROBOTS, load
-from bench.zoo_check import checker, reachable_configurations
+from bench.zoo_check import checker, keeps_margin, reachable_configurations, separable
 from loadopt_ros import search
 from loadopt_ros.task import LoadTask
 
@@ -69,7 +71,7 @@ def _full_joints(model):
     return full.njoints - 1
 
 
-def _one_task(robot, model, check, q, ref_settings, ref_budget):
+def _one_task(robot, model, check, far, q, ref_settings, ref_budget):
     """Collision on / off / reference on the pose of q: one row of the table's counts."""
     p, quat = model.tcp_pose(q)
     task = LoadTask(position=p, orientation=quat, wrench=[0, 0, -robot.push, 0, 0, 0])
@@ -87,7 +89,8 @@ def _one_task(robot, model, check, q, ref_settings, ref_budget):
     }
     row["clearance_on"] = float(check.clearance(on.q)[0]) if on.q is not None else None
     row["answered"] = bool(
-        on.status.name in ANSWERED and row["clearance_on"] is not None
+        on.status.name in ANSWERED
+        and row["clearance_on"] is not None
         and row["clearance_on"] >= -CHECK_TOL
     )
     best = min((r for r in (off, ref) if r.q is not None), key=lambda r: r.cost, default=None)
@@ -95,6 +98,7 @@ def _one_task(robot, model, check, q, ref_settings, ref_budget):
         d, pair = check.clearance(best.q)
         row.update(optimum=float(best.cost), optimum_clearance=float(d), optimum_pair=pair)
         row["optimum_free"] = bool(d >= -CHECK_TOL)
+        row["optimum_keeps_margin"] = keeps_margin(check, far, best.q, task.collision_margin)
         if row["answered"]:
             gap = (on.cost - best.cost) / max(abs(best.cost), 1e-12)
             row["gap"] = float(gap)
@@ -110,9 +114,10 @@ def bench_robot(robot, n_tasks, ref_settings, ref_budget):
     check = checker(robot, model)
     rng = np.random.default_rng(sum(map(ord, robot.name)) + 1000)
     qs = reachable_configurations(check, model, rng, n_tasks, margin=0.01)
-    rows = [_one_task(robot, model, check, q, ref_settings, ref_budget) for q in qs]
-    comparable = [r for r in rows if r.get("optimum_free") and "gap" in r]
-    free_opt = [r for r in rows if r.get("optimum_free")]
+    far = separable(check, model, np.random.default_rng(0))
+    rows = [_one_task(robot, model, check, far, q, ref_settings, ref_budget) for q in qs]
+    free_opt = [r for r in rows if r.get("optimum_keeps_margin")]
+    comparable = [r for r in free_opt if "gap" in r]
     return {
         "robot": robot.name,
         "urdf": robot.urdf,
@@ -125,7 +130,8 @@ def bench_robot(robot, n_tasks, ref_settings, ref_budget):
         "model_build_s": build,
         "tasks": len(rows),
         "answered": sum(r["answered"] for r in rows),
-        "optimum_collision_free": len(free_opt),
+        "optimum_collision_free": sum(1 for r in rows if r.get("optimum_free")),
+        "optimum_keeps_margin": len(free_opt),
         "within": sum(1 for r in comparable if r["gap"] <= WITHIN),
         "compared": len(free_opt),
         "median_on_s": statistics.median([r["time_on"] for r in rows]) if rows else None,
@@ -139,9 +145,10 @@ def table(results):
     """The markdown table of the zoo benchmark."""
     head = (
         "| robot | joints total / free | pairs kept | disabled by reason (product) | own rule "
-        "kept / Adjacent / Default / Always | answered | within 0.5 % of the collision-off optimum"
-        " (optimum collision-free) | median ms on / off | statuses |\n"
-        "|---|---|---|---|---|---|---|---|---|\n"
+        "kept / Adjacent / Default / Always | answered | optimum collision-free / keeps the "
+        "margin | within 0.5 % of the collision-off optimum (where it keeps the margin) | median ms on /"
+        " off | statuses |\n"
+        "|---|---|---|---|---|---|---|---|---|---|\n"
     )
     lines = []
     for r in results:
@@ -154,7 +161,8 @@ def table(results):
         lines.append(
             f"| {r['robot']} | {r['joints']} / {r['free']} | {kept} | {dis} | "
             f"{o['kept']} / {o['Adjacent']} / {o['Default']} / {o['Always']} | "
-            f"{r['answered']}/{r['tasks']} | {r['within']}/{r['compared']} | {on} / {off} | "
+            f"{r['answered']}/{r['tasks']} | {r['optimum_collision_free']} / "
+            f"{r['optimum_keeps_margin']} | {r['within']}/{r['compared']} | {on} / {off} | "
             f"{', '.join(r['statuses'])} |"
         )
     return head + "\n".join(lines) + "\n"
@@ -201,7 +209,12 @@ def main(argv=None):
         )
         results.append(r)
     wall = time.perf_counter() - t0
-    meta = {"started": started, "wall_s": wall, "machine_start": at_start, "machine_end": machine()}
+    meta = {
+        "started": started,
+        "wall_s": wall,
+        "machine_start": at_start,
+        "machine_end": machine(),
+    }
     with open(args.out, "w", encoding="utf-8") as f:
         json.dump({"meta": meta, "robots": results}, f, indent=1, default=str)
     rows = [r for r in results if "expected_failure" not in r]

@@ -43,7 +43,9 @@ def _geometry(full, urdf, package_dir):
 
 def _parents(urdf) -> Dict[str, str]:
     root = ET.parse(urdf).getroot()
-    return {j.find("child").get("link"): j.find("parent").get("link") for j in root.findall("joint")}
+    return {
+        j.find("child").get("link"): j.find("parent").get("link") for j in root.findall("joint")
+    }
 
 
 def default_configuration(full) -> np.ndarray:
@@ -112,7 +114,9 @@ class Checker:
 
         def colliding(q) -> set:
             pin.computeCollisions(self.full, self.fdata, gm, gd, q, False)
-            return {self._key(*pairs[k]) for k, r in enumerate(gd.collisionResults) if r.isCollision()}
+            return {
+                self._key(*pairs[k]) for k, r in enumerate(gd.collisionResults) if r.isCollision()
+            }
 
         for key in colliding(default_configuration(self.full)):
             out.setdefault(key, "Default")
@@ -240,21 +244,31 @@ def sample_range(model, margin=0.1):
     return lo, hi
 
 
+def separable(check, model, rng, margin=0.01, probe=60) -> np.ndarray:
+    """Per kept pair: whether it is farther apart than ``margin`` + 2 mm in at least one of
+    ``probe`` random configurations (``rng``). A pair that never is (e.g. a wrist whose
+    primitives are always 6 mm apart) cannot keep a 10 mm margin anywhere."""
+    lo, hi = sample_range(model)
+    far = np.zeros(len(check.kept), dtype=bool)
+    for _ in range(probe if check.kept else 0):
+        far |= check.distances(rng.uniform(lo, hi)) >= margin + 0.002
+    return far
+
+
+def keeps_margin(check, far, q, margin=0.01, tol=1e-4) -> bool:
+    """Whether q keeps ``margin`` (m) on every separable kept pair (``far``) and is
+    collision-free on the others, by the test's check (``tol``: coal's GJK tolerance)."""
+    return bool(np.all(check.distances(q) >= np.where(far, margin, 0.0) - tol))
+
+
 def reachable_configurations(check, model, rng, count, margin=0.01, tries=400, probe=60):
     """``count`` configurations of the free joints, uniform within ``sample_range`` (``rng``),
     that an arm holding the ``margin`` (m) can be asked for: collision-free on every kept pair,
-    and at least ``margin`` + 2 mm apart on every kept pair that is farther than that in some of
-    ``probe`` random configurations (a pair that never is, e.g. a wrist whose primitives are
-    always 6 mm apart, cannot keep a 10 mm margin anywhere: it only has to be free). Fewer
-    when ``tries`` draws do not give ``count``."""
+    and at least ``margin`` + 2 mm apart on every ``separable`` one. Fewer when ``tries`` draws
+    do not give ``count``."""
     lo, hi = sample_range(model)
-    want = margin + 0.002
-    if not check.kept:
-        return [rng.uniform(lo, hi) for _ in range(count)]
-    far = np.zeros(len(check.kept), dtype=bool)
-    for _ in range(probe):
-        far |= check.distances(rng.uniform(lo, hi)) >= want
-    need = np.where(far, want, 0.0)
+    far = separable(check, model, rng, margin, probe)
+    need = np.where(far, margin + 0.002, 0.0)
     out = []
     for _ in range(tries):
         q = rng.uniform(lo, hi)
@@ -263,4 +277,3 @@ def reachable_configurations(check, model, rng, count, margin=0.01, tries=400, p
             if len(out) == count:
                 break
     return out
-

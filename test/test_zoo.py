@@ -152,3 +152,29 @@ def test_zoo_table_names_real_frames():
         assert name in BY_NAME
     assert any(n.startswith("kinova") for n in BY_NAME)
     assert any(n.startswith(("baxter", "pr2")) for n in BY_NAME)
+
+
+def test_tiago_through_the_node_from_its_urdf_file(start_node):
+    """TIAGo as a ROS user starts it: ``robot_model`` (the URDF file of example-robot-data, no
+    SRDF), ``tcp_frame``, every other parameter at its default (collision on). Reachable poses are
+    answered over DDS and the answers are collision-free by the test's own check."""
+    from loadopt_ros.ros.requests import request_message
+
+    robot = BY_NAME["tiago"]
+    model, check = _robot(robot)
+    handle = start_node(
+        "-p", f"robot_model:={urdf_path(robot)}", "-p", f"tcp_frame:={robot.tcp_frame}"
+    )
+    rng = np.random.default_rng(1818)
+    qs = reachable_configurations(check, model, rng, POSES, margin=0.01)
+    assert len(qs) == POSES
+    for q in qs:
+        task = _task(model, robot, q)
+        req = request_message(task.position, task.orientation, task.wrench, time_budget=2.0)
+        resp = handle.call(req, timeout=60.0)
+        assert resp.success, f"status {resp.status}: {resp.message}"
+        assert resp.collision_checked, resp.message
+        by_name = dict(zip(resp.configuration.name, resp.configuration.position))
+        q_answer = np.array([by_name[n] for n in model.joint_names])
+        _check_answer(robot, model, check, task, q_answer)
+        assert np.isfinite(resp.reduction) and resp.cost <= resp.initial_cost + 1e-9
