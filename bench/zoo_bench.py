@@ -146,8 +146,8 @@ def table(results):
     head = (
         "| robot | joints total / free | pairs kept | disabled by reason (product) | own rule "
         "kept / Adjacent / Default / Always | answered | optimum collision-free / keeps the "
-        "margin | within 0.5 % of the collision-off optimum (where it keeps the margin) | median ms on /"
-        " off | statuses |\n"
+        "margin | within 0.5 % of the collision-off optimum (where it keeps the margin) | "
+        "median ms on / off | statuses |\n"
         "|---|---|---|---|---|---|---|---|---|---|\n"
     )
     lines = []
