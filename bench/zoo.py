@@ -41,6 +41,7 @@ class ZooRobot:
     push: float = 10.0
     expected_failure: Optional[str] = None
     match: str = ""  # with expected_failure: a text the failure's message contains
+    srdf: Optional[str] = None  # the package's SRDF (robots/ relative): bench comparison only
     note: str = ""
 
 
@@ -50,7 +51,13 @@ _BAXTER_LEFT = ("left_s0", "left_s1", "left_e0", "left_e1", "left_w0", "left_w1"
 BAXTER_LEFT_TUCKED = dict(zip(_BAXTER_LEFT, (0.0, -1.0, 0.0, 2.0, 0.0, 0.0, 0.0)))
 
 ROBOTS = (
-    ZooRobot("panda", "panda_description/urdf/panda.urdf", "panda_hand_tcp", push=20.0),
+    ZooRobot(
+        "panda",
+        "panda_description/urdf/panda.urdf",
+        "panda_hand_tcp",
+        push=20.0,
+        srdf="panda_description/srdf/panda.srdf",
+    ),
     ZooRobot("ur3", "ur_description/urdf/ur3_robot.urdf", "tool0", push=10.0),
     ZooRobot("ur5", "ur_description/urdf/ur5_robot.urdf", "tool0", push=20.0),
     ZooRobot("ur10", "ur_description/urdf/ur10_robot.urdf", "tool0", push=20.0),
@@ -116,11 +123,12 @@ def share_folder() -> str:
     raise FileNotFoundError(f"{PACKAGE} is not installed (requirements.lock pins it)")
 
 
-def urdf_path(robot: ZooRobot) -> str:
-    """The absolute path of the robot's URDF file."""
-    path = os.path.join(share_folder(), PACKAGE, "robots", robot.urdf)
+def urdf_path(robot: ZooRobot, relative: Optional[str] = None) -> str:
+    """The absolute path of the robot's URDF file (or of another file of the package)."""
+    relative = relative or robot.urdf
+    path = os.path.join(share_folder(), PACKAGE, "robots", relative)
     if not os.path.isfile(path):
-        raise FileNotFoundError(f"{PACKAGE} has no {robot.urdf}")
+        raise FileNotFoundError(f"{PACKAGE} has no {relative}")
     return path
 
 

@@ -32,7 +32,7 @@ from dataclasses import replace
 import numpy as np
 
 from bench.solver_bench import machine
-from bench.zoo import ROBOTS, load
+from bench.zoo import ROBOTS, load, urdf_path
 from bench.zoo_check import checker, keeps_margin, reachable_configurations, separable
 from loadopt_ros import search
 from loadopt_ros.task import LoadTask
@@ -71,11 +71,16 @@ def _full_joints(model):
     return full.njoints - 1
 
 
-def _one_task(robot, model, check, far, q, ref_settings, ref_budget):
-    """Collision on / off / reference on the pose of q: one row of the table's counts."""
+def _one_task(robot, model, check, far, q, ref_settings, ref_budget, with_srdf=None):
+    """Collision on / off / reference on the pose of q: one row of the table's counts
+    (``with_srdf``: the same robot loaded with its package's SRDF, solved too)."""
     p, quat = model.tcp_pose(q)
     task = LoadTask(position=p, orientation=quat, wrench=[0, 0, -robot.push, 0, 0, 0])
     on = search.solve(model, task)
+    srdf_cost = None
+    if with_srdf is not None:
+        srdf = search.solve(with_srdf, task)
+        srdf_cost = float(srdf.cost) if srdf.q is not None else None
     off_task = replace(task, collision=False)
     off = search.solve(model, off_task)
     ref = search.solve(model, replace(off_task, time_budget=ref_budget), settings=ref_settings)
@@ -86,6 +91,7 @@ def _one_task(robot, model, check, far, q, ref_settings, ref_budget):
         "cost_on": float(on.cost),
         "cost_off": float(off.cost),
         "cost_ref": float(ref.cost),
+        "cost_srdf": srdf_cost,
     }
     row["clearance_on"] = float(check.clearance(on.q)[0]) if on.q is not None else None
     row["answered"] = bool(
@@ -102,6 +108,8 @@ def _one_task(robot, model, check, far, q, ref_settings, ref_budget):
         if row["answered"]:
             gap = (on.cost - best.cost) / max(abs(best.cost), 1e-12)
             row["gap"] = float(gap)
+    if row["answered"] and srdf_cost is not None:
+        row["gap_srdf"] = float((on.cost - srdf_cost) / max(abs(srdf_cost), 1e-12))
     return row
 
 
@@ -115,7 +123,10 @@ def bench_robot(robot, n_tasks, ref_settings, ref_budget):
     rng = np.random.default_rng(sum(map(ord, robot.name)) + 1000)
     qs = reachable_configurations(check, model, rng, n_tasks, margin=0.01)
     far = separable(check, model, np.random.default_rng(0))
-    rows = [_one_task(robot, model, check, far, q, ref_settings, ref_budget) for q in qs]
+    with_srdf = load(robot, srdf=urdf_path(robot, robot.srdf)) if robot.srdf else None
+    rows = [
+        _one_task(robot, model, check, far, q, ref_settings, ref_budget, with_srdf) for q in qs
+    ]
     free_opt = [r for r in rows if r.get("optimum_keeps_margin")]
     comparable = [r for r in free_opt if "gap" in r]
     return {
@@ -137,6 +148,9 @@ def bench_robot(robot, n_tasks, ref_settings, ref_budget):
         "median_on_s": statistics.median([r["time_on"] for r in rows]) if rows else None,
         "median_off_s": statistics.median([r["time_off"] for r in rows]) if rows else None,
         "statuses": sorted({r["status"] for r in rows}),
+        "srdf_compared": sum(1 for r in rows if "gap_srdf" in r),
+        "srdf_within": sum(1 for r in rows if r.get("gap_srdf", 1.0) <= WITHIN),
+        "srdf_worst_gap": max((r["gap_srdf"] for r in rows if "gap_srdf" in r), default=None),
         "rows": rows,
     }
 
@@ -223,6 +237,14 @@ def main(argv=None):
         f"{meta['machine_end']}. Command: `python -m bench.zoo_bench"
         f"{' --quick' if args.quick else ''}` (JSON: `bench/zoo_bench.json`).\n\n" + table(rows)
     )
+    for r in rows:
+        if r["srdf_compared"]:
+            text += (
+                f"\n- {r['robot']} without its SRDF against the same robot with the package's "
+                f"SRDF (both collision on, default settings): {r['srdf_within']}/"
+                f"{r['srdf_compared']} within 0.5 %, the largest gap "
+                f"{100 * r['srdf_worst_gap']:+.2f} %.\n"
+            )
     for r in results:
         if "expected_failure" in r:
             text += f"\n- {r['robot']}: not run: {r['expected_failure']}\n"
