@@ -73,7 +73,7 @@ def run_baseline_a(model, pt):
     if not f.complete:
         return None
     costs = [search.Problem(model, tk, np.inf).evaluate(q)[0] for tk, q in zip(pt.tasks, f.Q)]
-    per = search.Problem(model, pt.tasks[0], np.inf).man.periodic
+    per = model.continuous  # real steps: multi-turn joints are not wrapped (joints.py)
     out = path_figures(f.Q, costs, per, pt.max_joint_step)
     out.update(time=dt, cpu=dc)
     return out
@@ -86,7 +86,7 @@ def run_baseline_b(model, pt):
     dt, dc = time.perf_counter() - t, time.process_time() - c
     if any(r.q is None for r in res):
         return {"cost": None, "time": dt, "cpu": dc}
-    per = search.Problem(model, pt.tasks[0], np.inf).man.periodic
+    per = model.continuous  # real steps: multi-turn joints are not wrapped (joints.py)
     out = path_figures(np.array([r.q for r in res]), [r.cost for r in res], per, pt.max_joint_step)
     out.update(time=dt, cpu=dc)
     return out
@@ -99,7 +99,7 @@ def run_path(model, pt):
     dt, dc = time.perf_counter() - t, time.process_time() - c
     out = {"status": res.status.name, "time": dt, "cpu": dc, "dp_cost": res.dp_cost}
     if res.q is not None and res.complete:
-        per = search.Problem(model, pt.tasks[0], np.inf).man.periodic
+        per = model.continuous  # real steps: multi-turn joints are not wrapped (joints.py)
         out.update(path_figures(res.q, res.costs, per, pt.max_joint_step))
         out["candidates_median"] = float(np.median(res.candidates))
     return out

@@ -13,7 +13,7 @@ import pinocchio as pin
 
 from scipy.linalg import lapack
 
-from . import constraints
+from . import constraints, joints
 from .exceptions import InvalidTask
 from .task import LoadTask
 
@@ -103,7 +103,8 @@ class TaskManifold:
 
     Attributes used by the search: ``fixed`` / ``bounded`` (indices of the held and of the bounded
     free components), ``lo`` / ``hi`` (limits minus zeta1), ``periodic`` (joints compared modulo
-    2 pi), ``seed_lo`` / ``seed_hi`` (the finite box IK seeds are drawn from), ``constraints``."""
+    2 pi by the single-pose search: ``multi_turn`` | ``continuous``, see ``loadopt_ros.joints``),
+    ``seed_lo`` / ``seed_hi`` (the finite box IK seeds are drawn from), ``constraints``."""
 
     def __init__(self, model, task: "LoadTask"):
         task.validate(model.joint_names)
@@ -141,9 +142,13 @@ class TaskManifold:
         """Periodic joints: continuous, or revolute with a range of at least one turn (every angle
         has an admissible representative; the search treats them as continuous, results are moved
         by whole turns into the range, ``to_box``)."""
-        revolute = np.array([t == "revolute" for t in model.joint_types], dtype=bool)
-        self.periodic = model.continuous | (revolute & (self.hi - self.lo >= 2 * np.pi))
-        self._turn = revolute & self.periodic
+        classes = joints.classify(model.joint_types, self.lo, self.hi)
+        # multi_turn: real values within [lo, hi] (a path, a step, a distance); continuous:
+        # differences wrapped (joints.py). The single-pose search takes both modulo a turn.
+        self.multi_turn = joints.mask(classes, joints.JointClass.MULTI_TURN)
+        self.continuous = joints.mask(classes, joints.JointClass.CONTINUOUS)
+        self.periodic = self.continuous | self.multi_turn
+        self._turn = self.multi_turn
         self.box_lo = np.where(self.periodic, -np.inf, self.lo)
         self.box_hi = np.where(self.periodic, np.inf, self.hi)
         self._mid = np.zeros(model.nq)

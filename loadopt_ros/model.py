@@ -27,6 +27,7 @@ from typing import Dict, Optional, Sequence, Union
 import numpy as np
 import pinocchio as pin
 
+from . import joints
 from .exceptions import FrameNotFound, JointNotFound, ModelError
 
 GRAVITY = 9.81
@@ -93,6 +94,9 @@ class RobotModel:
         self.lower = np.asarray(lower, dtype=float)
         self.upper = np.asarray(upper, dtype=float)
         self.effort_limit = np.asarray(effort_limit, dtype=float)
+        # bounded | multi_turn | continuous by the URDF limits (loadopt_ros.joints)
+        self.joint_classes = joints.classify(self.joint_types, self.lower, self.upper)
+        self.multi_turn = joints.mask(self.joint_classes, joints.JointClass.MULTI_TURN)
         self.tcp_id = m.getFrameId(tcp_frame)
         self.base_id = m.getFrameId(base_frame)
         # base pose in the world (root) frame; constant because base_frame is fixed

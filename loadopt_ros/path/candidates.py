@@ -109,12 +109,14 @@ def _noop(q, c, ok):
     pass
 
 
-def dedupe(Q, radius, periodic, cap):
-    """Indices of the rows of Q farther than ``radius`` (joint-space norm, periodic wrapped)
-    from every earlier kept row; the radius grows by half until at most ``cap`` rows are kept."""
+def dedupe(Q, radius, continuous, cap):
+    """Indices of the rows of Q farther than ``radius`` (joint-space norm of the real
+    difference, only ``continuous`` joints wrapped: two copies of a multi-turn joint a turn
+    apart are two candidates) from every earlier kept row; the radius grows by half until at
+    most ``cap`` rows are kept."""
     if len(Q) == 0:
         return np.zeros(0, dtype=int)
-    D = step_matrix(Q[:, None, :], Q[None, :, :], periodic)
+    D = step_matrix(Q[:, None, :], Q[None, :, :], continuous)
     dist = np.sqrt(np.einsum("ijk,ijk->ij", D, D))
     while True:
         keep = []

@@ -8,6 +8,7 @@ from typing import NamedTuple, Optional
 
 import numpy as np
 
+from ..joints import nearest_copy
 from ..manifold import TaskManifold
 from .report import step_matrix
 
@@ -18,13 +19,18 @@ class FollowStep(NamedTuple):
 
 
 def follow_step(man, q_prev, max_step, check_jump=True) -> FollowStep:
-    """One follower step onto the manifold ``man`` from ``q_prev`` (rad | m)."""
+    """One follower step onto the manifold ``man`` from ``q_prev`` (rad | m): the projection,
+    multi-turn joints at their copy within the limits nearest ``q_prev`` (``loadopt_ros.joints``),
+    a "jump" when a real step exceeds ``max_step``."""
     p = man.project(q_prev)
     if not p.ok:
         return FollowStep(None, "ik")
-    if check_jump and np.any(np.abs(step_matrix(p.q, q_prev, man.periodic)) > max_step):
+    # the IK takes multi-turn joints modulo a turn: the real copy within the limits nearest
+    # q_prev is the one the robot reaches, and its real step is what the jump check sees
+    q = nearest_copy(p.q, q_prev, man.lo, man.hi, man.multi_turn)
+    if check_jump and np.any(np.abs(step_matrix(q, q_prev, man.continuous)) > max_step):
         return FollowStep(None, "jump")
-    return FollowStep(p.q, "")
+    return FollowStep(q, "")
 
 
 class Followed(NamedTuple):

@@ -2,9 +2,11 @@
 
 Layer i holds the candidate configurations of waypoint i (k_i x n) and their costs. An edge joins a
 candidate of layer i to one of layer i + 1 when every joint moves by at most ``max_step`` (rad | m
-per joint; periodic joints' differences wrapped to [-pi, pi]). The path objective is ``sum`` (the
-sum of the candidates' costs) or ``max`` (the largest). An optional start configuration is a layer
-of its own before the first waypoint (it adds no cost).
+per joint) by its real values: only continuous joints' differences are wrapped to [-pi, pi]; a
+multi-turn joint (``loadopt_ros.joints``) moves from one real value to the other, so its two
+copies a turn apart are two candidates and an edge never unwinds a turn. The path objective is
+``sum`` (the sum of the candidates' costs) or ``max`` (the largest). An optional start
+configuration is a layer of its own before the first waypoint (it adds no cost).
 
 Order of paths (deterministic): the least objective value; values within ``TIE_RTOL`` (relative,
 plus 1e-12 absolute) are equal. For ``max``, among the paths of the least max value, the least
@@ -29,11 +31,15 @@ TIE_RTOL = 1e-9
 
 class Gap(NamedTuple):
     """No edge joins the reachable candidates of layer i to any of layer i + 1: the pair with the
-    smallest relative excess, its largest joint step (rad | m) and that joint's index."""
+    smallest relative excess, its largest joint step (rad | m) and that joint's index. When some
+    pair would be joined modulo a turn of its multi-turn joints (``unwind``), that pair instead:
+    the path would have to unwind ``joint`` by a turn between the two waypoints."""
 
     size: float
     joint: int
     ratio: float  # size / max_step[joint] (> 1)
+    modular: float  # that step taken modulo a turn (rad; = size unless the joint is multi-turn)
+    unwind: bool = False  # within max_step modulo a turn: only the joint's limit is in the way
 
 
 class _Labels(NamedTuple):
@@ -86,9 +92,12 @@ def _first(C, objective, has_start):
 class LayeredGraph:
     """The forward dynamic programme over the layers added so far."""
 
-    def __init__(self, max_step, periodic, objective="sum", start=None):
+    def __init__(self, max_step, continuous, objective="sum", start=None, multi_turn=None):
         self.max_step = np.asarray(max_step, dtype=float)
-        self.periodic = np.asarray(periodic, dtype=bool)
+        self.continuous = np.asarray(continuous, dtype=bool)  # wrapped (joints.steps)
+        self.multi_turn = (
+            np.zeros_like(self.continuous) if multi_turn is None else np.asarray(multi_turn, bool)
+        )  # only for the Gap's modular step
         self.objective = objective
         self.Q: List[np.ndarray] = []  # candidates per layer (the start layer first, if any)
         self.C: List[np.ndarray] = []
@@ -102,7 +111,7 @@ class LayeredGraph:
     def _edges(self, l):
         """(ok, D) between layer l - 1 and layer l: feasible edges (k x kp), |joint steps|."""
         Q, Qp = self.Q[l], self.Q[l - 1]
-        D = np.abs(step_matrix(Q[:, None, :], Qp[None, :, :], self.periodic))
+        D = np.abs(step_matrix(Q[:, None, :], Qp[None, :, :], self.continuous))
         return np.all(D <= self.max_step * (1 + 1e-9), axis=2), D
 
     def add(self, Q, C) -> Optional[Gap]:
@@ -124,10 +133,19 @@ class LayeredGraph:
     def _gap(self, D, prev) -> Gap:
         R = D / self.max_step
         R[:, ~(prev.V < np.inf), :] = np.inf
+        unwind = False
+        if self.multi_turn.any():
+            # the pairs an edge would join modulo a turn: only a multi-turn limit is in the way
+            Dm = np.where(self.multi_turn, np.abs(D - 2 * np.pi * np.round(D / (2 * np.pi))), D)
+            near = np.all(Dm <= self.max_step * (1 + 1e-9), axis=2) & np.isfinite(R.max(axis=2))
+            if near.any():
+                R, unwind = np.where(near[:, :, None], R, np.inf), True
         worst = R.max(axis=2)
         b, a = np.unravel_index(int(np.argmin(worst)), worst.shape)
         j = int(np.argmax(R[b, a]))
-        return Gap(float(D[b, a, j]), j, float(R[b, a, j]))
+        d = float(D[b, a, j])
+        modular = abs(d - 2 * np.pi * round(d / (2 * np.pi))) if self.multi_turn[j] else d
+        return Gap(d, j, float(R[b, a, j]), modular, unwind)
 
     @property
     def n_waypoints(self) -> int:

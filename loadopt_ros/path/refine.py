@@ -1,6 +1,7 @@
 """Continuous refinement of a joint path: each waypoint re-optimised (``search.refine``: SLSQP on
 the smooth objective, held rows as equalities, every constraint of the manifold) inside the box of
-its neighbours' step constraints, |q_i - q_{i +- 1}| <= max_joint_step per joint. A waypoint takes
+its neighbours' step constraints, |q_i - q_{i +- 1}| <= max_joint_step per joint (real steps:
+multi-turn joints keep their copy, ``loadopt_ros.joints``). A waypoint takes
 the refined configuration only when it is admissible, cheaper (by more than 1e-12) and within the
 step limits to both neighbours after the IK polish, so the path objective never increases
 (``sum`` and ``max`` alike) and no step exceeds the maximum.
@@ -8,39 +9,48 @@ step limits to both neighbours after the IK polish, so the path objective never 
 
 import numpy as np
 
+from ..joints import nearest_copy, within_limits
 from ..search import refine
 from ..search.problem import BudgetExceeded
 from .report import step_matrix
 
 
-def neighbour_box(q, neighbours, max_step, periodic):
+def neighbour_box(q, neighbours, max_step, continuous):
     """(lo, hi): the box around each neighbour (rad | m), intersected, in q's representation of
-    the periodic joints."""
+    the continuous joints (multi-turn joints by their real values: ``loadopt_ros.joints``)."""
     lo, hi = np.full(q.size, -np.inf), np.full(q.size, np.inf)
     for qn in neighbours:
-        centre = q + step_matrix(qn, q, periodic)
+        centre = q + step_matrix(qn, q, continuous)
         lo, hi = np.maximum(lo, centre - max_step), np.minimum(hi, centre + max_step)
     return lo, hi
 
 
-def within(q, neighbours, max_step, periodic) -> bool:
-    """Every joint of q within max_step (rad | m) of every neighbour."""
+def within(q, neighbours, max_step, continuous) -> bool:
+    """Every joint of q within max_step (rad | m) of every neighbour, by the real steps."""
     return all(
-        np.all(np.abs(step_matrix(q, qn, periodic)) <= max_step * (1 + 1e-9)) for qn in neighbours
+        np.all(np.abs(step_matrix(q, qn, continuous)) <= max_step * (1 + 1e-9))
+        for qn in neighbours
     )
 
 
 def refine_waypoint(prob, q, neighbours, max_step, iters):
-    """(q, cost) improved inside the neighbours' box, or None when nothing better is admissible."""
-    per = prob.man.periodic
-    q = prob.man.to_box(q)  # the representation refine() works in
+    """(q, cost) improved inside the neighbours' box, or None when nothing better is admissible.
+    q and the answer are real values (multi-turn joints within their limits, not moved by a
+    turn: the path's copy is kept)."""
+    man = prob.man
     c0, _, _, _ = prob.evaluate(q)
     try:
-        r = refine(prob, q, iters, box=neighbour_box(q, neighbours, max_step, per))
+        r = refine(prob, q, iters, box=neighbour_box(q, neighbours, max_step, man.continuous))
     except BudgetExceeded:
         return None
-    if r.ok and r.cost < c0 - 1e-12 and within(r.q, neighbours, max_step, per):
-        return r.q, r.cost
+    if not (r.ok and r.cost < c0 - 1e-12):
+        return None
+    # the final IK polish takes multi-turn joints modulo a turn: back to the copy next to q
+    qr = nearest_copy(r.q, q, man.lo, man.hi, man.multi_turn)
+    if within_limits(qr, man.lo, man.hi, man.multi_turn) and within(
+        qr, neighbours, max_step, man.continuous
+    ):
+        return qr, r.cost
     return None
 
 

@@ -17,6 +17,8 @@ from typing import List, NamedTuple, Optional
 
 import numpy as np
 
+from .. import joints
+
 
 class PathStatus(IntEnum):
     SUCCESS = 0
@@ -52,25 +54,22 @@ class Step(NamedTuple):
     at: int  # the step goes from waypoint ``at`` to ``at + 1``
 
 
-def largest_step(Q, periodic) -> Optional[Step]:
-    """The largest |q_{i+1} - q_i| over joints and consecutive pairs of the rows of Q (periodic
-    joints' differences wrapped to (-pi, pi]); None for fewer than two rows."""
+def largest_step(Q, continuous) -> Optional[Step]:
+    """The largest |q_{i+1} - q_i| over joints and consecutive pairs of the rows of Q: real
+    differences, only the ``continuous`` joints' (mask) wrapped to [-pi, pi]
+    (``loadopt_ros.joints.steps``); None for fewer than two rows."""
     if len(Q) < 2:
         return None
-    D = np.abs(step_matrix(Q[1:], Q[:-1], periodic))
+    D = np.abs(step_matrix(Q[1:], Q[:-1], continuous))
     at, joint = np.unravel_index(int(np.argmax(D)), D.shape)
     return Step(float(D[at, joint]), int(joint), int(at))
 
 
-def step_matrix(A, B, periodic):
-    """A - B with the periodic joints' differences wrapped to [-pi, pi] (any leading shape)."""
-    d = np.asarray(A, dtype=float) - np.asarray(B, dtype=float)
-    if np.any(periodic):
-        # whole turns off (to [-pi, pi]; +-pi alike): one multiply-round on the whole array is
-        # several times cheaper than arctan2(sin, cos) on the periodic columns
-        turns = np.round(d * (0.5 / np.pi)) * np.asarray(periodic, dtype=float)
-        d -= (2 * np.pi) * turns
-    return d
+def step_matrix(A, B, continuous):
+    """A - B with only the ``continuous`` joints' (mask) differences wrapped to [-pi, pi] (any
+    leading shape): ``loadopt_ros.joints.steps``. Pass ``TaskManifold.continuous`` (or
+    ``RobotModel.continuous``), never ``periodic``: a multi-turn joint's step is its real one."""
+    return joints.steps(A, B, continuous)
 
 
 @dataclass

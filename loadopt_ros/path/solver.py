@@ -28,6 +28,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from .. import joints
 from ..exceptions import InvalidTask
 from ..search.problem import Problem
 from .candidates import Candidates, dedupe, trace_points
@@ -109,8 +110,28 @@ class _PathSearch:
             wide = replace(cfg, n_seeds=cfg.unreachable_seeds)
             Q, C = trace_points(prob, Q, wide, self.h, self.rng, self.deadline)
             traced = True
-        keep = dedupe(Q, cfg.dedupe * self.h, prob.man.periodic, cfg.max_candidates)
+        Q, C = real_copies(prob.man, Q, C)
+        keep = dedupe(Q, cfg.dedupe * self.h, prob.man.continuous, cfg.max_candidates)
         return Candidates(Q[keep], C[keep], traced)
+
+
+def real_copies(man, Q, C):
+    """(Q, C) in real values: every copy of each candidate with its multi-turn joints within
+    the limits minus zeta1 (one or two per such joint, ``joints.copies``; same pose, same cost),
+    continuous joints wrapped to (-pi, pi]. The graph then compares real positions."""
+    if len(Q) == 0 or not (man.multi_turn.any() or man.continuous.any()):
+        return Q, C
+    Q = np.array(Q, dtype=float)
+    c = man.continuous
+    Q[:, c] = np.arctan2(np.sin(Q[:, c]), np.cos(Q[:, c]))
+    if not man.multi_turn.any():
+        return Q, C
+    rows, costs = [], []
+    for q, cost in zip(Q, C):
+        K = joints.copies(q[None], man.lo, man.hi, man.multi_turn)
+        rows.append(K)
+        costs.append(np.full(len(K), cost))
+    return np.vstack(rows), np.concatenate(costs)
 
 
 def _unreachable(i, n, task):
@@ -124,12 +145,19 @@ def _unreachable(i, n, task):
 
 def _gap_message(i, model, gap, step):
     unit = "m" if model.joint_types[gap.joint] == "prismatic" else "rad"
-    name = model.joint_names[gap.joint]
+    j, name = gap.joint, model.joint_names[gap.joint]
     where = "the start and waypoint 1" if i < 0 else f"waypoints {i + 1} and {i + 2}"
+    if gap.unwind:
+        return (
+            f"no connection between {where} within max_joint_step: the path would have to "
+            f"unwind joint {j + 1} ({name}) by a turn there: it spans more than one turn (limits "
+            f"[{model.lower[j]:.4g}, {model.upper[j]:.4g}] rad) and the position "
+            f"{gap.modular:.3g} rad away modulo a turn lies outside them, so its real step is "
+            f"{gap.size:.3g} rad, max_joint_step there {step[j]:.3g} rad"
+        )
     return (
         f"no connection between {where} within max_joint_step: smallest step {gap.size:.3g} "
-        f"{unit} on joint {gap.joint + 1} ({name}), max_joint_step there {step[gap.joint]:.3g} "
-        f"{unit}"
+        f"{unit} on joint {j + 1} ({name}), max_joint_step there {step[j]:.3g} {unit}"
     )
 
 
@@ -141,17 +169,17 @@ def path_objective(costs, kind) -> float:
 
 
 def _continuous(sr, Q):
-    """The joint path with each periodic joint moved by whole turns next to its predecessor (the
-    admissible copy nearest it; continuous joints unwrapped), so the trajectory has no 2 pi
-    jumps."""
+    """The joint path with each continuous joint unwrapped next to its predecessor (so the
+    trajectory has no 2 pi jumps). Multi-turn joints keep the real values the graph chose (within
+    their limits); moving them by a turn would change the path's steps."""
     Q = np.array(Q, dtype=float)
+    c = sr.probs[0].man.continuous if sr.probs else sr.model.continuous
+    if not c.any():
+        return Q
     ref = sr.pt.q_start
     for i in range(len(Q)):
-        man = sr.probs[i].man
         if ref is not None:
-            c = sr.model.continuous
-            Q[i, c] = ref[c] + step_matrix(Q[i], ref, man.periodic)[c]
-        Q[i] = man.to_box(Q[i], ref=ref)
+            Q[i, c] = ref[c] + step_matrix(Q[i], ref, c)[c]
         ref = Q[i]
     return Q
 
@@ -180,7 +208,7 @@ def _report(sr, Q, status, message, complete):
     res.path_cost = path_objective(costs, pt.path_objective)
     res.worst_waypoint = int(np.argmax(costs))
     res.worst_cost = float(costs[res.worst_waypoint])
-    res.step = largest_step(Q, sr.model.continuous)  # the executed motion: whole turns count
+    res.step = largest_step(Q, sr.model.continuous)  # the executed motion: real steps
     res.solve_time_s = sr.elapsed()
     return res
 
@@ -202,7 +230,10 @@ def _build_layers(sr):
         prob = Problem(sr.model, task, sr.deadline)
         if sr.graph is None:
             start = pt.q_start if pt.connect_start else None
-            sr.graph = LayeredGraph(sr.step, prob.man.periodic, pt.path_objective, start)
+            man = prob.man
+            sr.graph = LayeredGraph(
+                sr.step, man.continuous, pt.path_objective, start, man.multi_turn
+            )
         cand = sr.candidates(prob, i)
         if len(cand.C) == 0:
             return PathStatus.UNREACHABLE, _unreachable(i, pt.n, task)
@@ -229,14 +260,26 @@ def _summary(res, model):
             f"({model.joint_names[res.step.joint]}) between waypoints {res.step.at + 1} and "
             f"{res.step.at + 2}"
         )
-        if res.step.size > res.max_joint_step[res.step.joint] * (1 + 1e-9):
-            # the DP compares periodic joints modulo a turn; at a range limit the copy next to
-            # the predecessor may not exist, and the joint has to unwind: say so
-            parts.append("that step exceeds max_joint_step: the joint unwinds a turn at its limit")
     return "; ".join(parts)
 
 
+def _over_step(res, model):
+    """(NO_CONNECTION, head) when a real step of the path exceeds max_joint_step, else None: a
+    guard, since every edge and refined waypoint is within it."""
+    if res.step is None or res.step.size <= res.max_joint_step[res.step.joint] * (1 + 1e-9):
+        return None
+    j, at = res.step.joint, res.step.at
+    return PathStatus.NO_CONNECTION, (
+        f"the path steps {res.step.size:.3g} on joint {j + 1} ({model.joint_names[j]}) between "
+        f"waypoints {at + 1} and {at + 2}, more than max_joint_step "
+        f"{res.max_joint_step[j]:.3g}: "
+    )
+
+
 def _final_status(sr, res):
+    over = _over_step(res, sr.model)
+    if over is not None:
+        return over
     if res.exceeds_limits:
         return PathStatus.EFFORT_LIMIT_EXCEEDED, "a waypoint still exceeds an effort limit: "
     if sr.out_of_time:

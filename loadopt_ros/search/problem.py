@@ -10,7 +10,7 @@ import time
 import numpy as np
 import pinocchio as pin
 
-from .. import objectives
+from .. import joints, objectives
 from ..task import LoadTask
 from ..manifold import TaskManifold
 
@@ -110,6 +110,15 @@ def wrapped_diff(man, a, b):
     if c.any():
         d[..., c] = np.arctan2(np.sin(d[..., c]), np.cos(d[..., c]))
     return d
+
+
+def real_diff(man, a, b):
+    """a - b as joint positions: a's multi-turn joints moved by whole turns to the copy within
+    the limits nearest b (the copy the answer would take), continuous joints wrapped to
+    [-pi, pi] (``loadopt_ros.joints``). Unlike ``wrapped_diff`` it never takes a multi-turn
+    joint across its limit: the distance the robot would really move."""
+    a = joints.nearest_copy(a, b, man.lo, man.hi, man.multi_turn)
+    return joints.steps(a, b, man.continuous)
 
 
 def norm(v):

@@ -114,9 +114,12 @@ def _slsqp_bounds(man, form, box=None):
 def refine(prob, q0, maxiter=60, box=None) -> Refined:
     """SLSQP from q0 on the smooth form of the objective, analytic gradients; then the IK polish.
     ``maxiter``: SLSQP iterations; ``box``: optional extra bounds (lo, hi) on q (rad | m, n each;
-    the path refinement's neighbour steps), in q0's representation of the periodic joints."""
+    the path refinement's neighbour steps), in q0's representation of the periodic joints. With
+    ``box`` q0 is taken as it is (the path's real values, multi-turn joints within their limits);
+    without, multi-turn joints are first moved into their range (``to_box``)."""
     man = prob.man
-    q0 = man.to_box(q0)  # SLSQP keeps the box bounds: periodic joints far from them
+    if box is None:
+        q0 = man.to_box(q0)  # SLSQP keeps the box bounds: periodic joints far from them
     c_start, _, _, _ = prob.evaluate(q0)
     form = objectives.get(prob.objective).smooth_form(q0, c_start, prob.weights, prob.tau_max)
     extra = form.x0.size - q0.size

@@ -13,16 +13,19 @@ evaluated: traced points, IK solutions, refined optima):
    (``c <= c_best + TIE_RTOL * max(1, |c_best|)``) of the best cost found;
 2. among them the least weighted RMS load ``sqrt(tau^T Lambda tau)`` (N m | N), compared with the
    same relative tolerance (values within it count as equal);
-3. then the one nearest the start (Euclidean norm of the joint difference, periodic joints
-   wrapped, rad | m), again within ``TIE_RTOL``;
+3. then the one nearest the start (Euclidean norm of the joint difference as positions,
+   ``problem.real_diff``: a multi-turn joint at its copy within the limits nearest the start,
+   continuous joints wrapped; rad | m), again within ``TIE_RTOL``;
 4. then the lexicographically smallest q.
 
 The chosen configuration's cost is within ``TIE_RTOL`` of the best found, never worse.
 
 Alternatives (``alternatives``): the candidates marked as local optima (refined results, discrete
-minima along traced self-motion branches, isolated IK solutions), best first, each at a joint-space
-distance of more than ``ALT_MIN_DISTANCE`` (Euclidean norm of the wrapped difference, rad | m)
-from the answer and from every alternative before it.
+minima along traced self-motion branches, isolated IK solutions), best first, each in its output
+form (multi-turn joints at the copy within the limits nearest the answer, continuous joints
+wrapped) at a joint-space distance of more than ``ALT_MIN_DISTANCE`` (Euclidean norm of the real
+difference, continuous joints wrapped, rad | m) from the answer and from every alternative before
+it.
 """
 
 from typing import List, NamedTuple
@@ -30,12 +33,13 @@ from typing import List, NamedTuple
 import numpy as np
 
 from .. import objectives
+from ..joints import steps
 from ..result import Alternative
 from ..statics import joint_loads
-from .problem import wrapped_diff
+from .problem import real_diff
 
 TIE_RTOL = 1e-9
-ALT_MIN_DISTANCE = 0.1  # rad | m, Euclidean norm of the wrapped joint difference
+ALT_MIN_DISTANCE = 0.1  # rad | m, Euclidean norm of the real joint difference
 
 
 class Candidate(NamedTuple):
@@ -68,7 +72,7 @@ def _rank_keys(prob, items: List[Candidate], q_start):
     for cand in items:
         tau = joint_loads(prob.model, cand.q, prob.w)
         rms = objectives.rms(tau, prob.weights)
-        dist = float(np.linalg.norm(wrapped_diff(prob.man, cand.q, q_start)))
+        dist = float(np.linalg.norm(real_diff(prob.man, cand.q, q_start)))
         out.append((rms, dist))
     return out
 
@@ -104,14 +108,13 @@ def alternatives(prob, candidates: Candidates, answer_q, count: int) -> List[Alt
     order = sorted(
         (c for c in candidates.items if c.optimum), key=lambda c: (c.cost, tuple(c.q.tolist()))
     )
+    cont = prob.man.continuous
     for cand in order:
         if len(out) >= count:
             break
-        if all(
-            np.linalg.norm(wrapped_diff(prob.man, cand.q, q)) > ALT_MIN_DISTANCE for q in chosen
-        ):
-            chosen.append(cand.q)
-            q = prob.model.wrap(prob.man.to_box(cand.q, ref=answer_q))
+        q = prob.model.wrap(prob.man.to_box(cand.q, ref=answer_q))
+        if all(np.linalg.norm(steps(q, c, cont)) > ALT_MIN_DISTANCE for c in chosen):
+            chosen.append(q)
             tau = joint_loads(prob.model, q, prob.w)
             out.append(Alternative(q=q, tau=tau, cost=cand.cost))
     return out

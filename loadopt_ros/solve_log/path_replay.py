@@ -32,6 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..joints import steps, within_limits
 from .encoding import dump_yaml
 from .replay import (
     DEFAULT_BUDGET_FACTOR,
@@ -70,18 +71,20 @@ def logged_joint_path(lp) -> np.ndarray:
 def _fresh_cost(model, pt, Q):
     """(path objective of Q under ``pt`` evaluated afresh, every waypoint admissible and every
     step within max_joint_step)."""
-    from ..path.report import step_matrix
     from ..path.solver import path_objective
     from ..search import Problem
 
     costs, ok = [], True
     for task, q in zip(pt.tasks, Q):
-        c, _, _, adm = Problem(model, task, math.inf).evaluate(np.asarray(q, dtype=float))
+        prob = Problem(model, task, math.inf)
+        c, _, _, adm = prob.evaluate(np.asarray(q, dtype=float))
         costs.append(float(c))
-        ok = ok and bool(adm)
+        # the manifold takes multi-turn joints modulo a turn; the path's values are real
+        man = prob.man
+        ok = ok and bool(adm) and within_limits(q, man.lo, man.hi, man.multi_turn)
     if len(Q) > 1:
-        steps = np.abs(step_matrix(Q[1:], Q[:-1], model.continuous))
-        ok = ok and bool(np.all(steps <= pt.max_joint_step * (1 + 1e-9) + 1e-12))
+        dq = np.abs(steps(Q[1:], Q[:-1], model.continuous))
+        ok = ok and bool(np.all(dq <= pt.max_joint_step * (1 + 1e-9) + 1e-12))
     return path_objective(np.array(costs), pt.path_objective), ok
 
 
@@ -127,7 +130,7 @@ def replay_path(
         return ReplayOutcome(lp, MISMATCH, "; ".join(problems) + f": {summary}", res)
     if len(new_Q) == 0:
         return ReplayOutcome(lp, SAME, summary, res)
-    diff = np.abs(new_Q - logged_Q)
+    diff = np.abs(steps(new_Q, logged_Q.reshape(new_Q.shape), model.continuous))
     i, j = np.unravel_index(int(np.argmax(diff)), diff.shape)
     if diff[i, j] <= tol and _close(float(res.path_cost), logged_cost, tol):
         return ReplayOutcome(lp, SAME, summary, res)

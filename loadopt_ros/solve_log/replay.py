@@ -47,6 +47,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import joints
 from ..result import Status
 from .encoding import dump_yaml
 from .reader import LoggedSolve, log_files, read_solve_log
@@ -105,11 +106,14 @@ def _point_cost(model, task, q):
     from ..search import Problem
 
     prob = Problem(model, task, math.inf)
-    c, _, _, ok = prob.evaluate(np.asarray(q, dtype=float))
-    return float(c), bool(ok)
+    q = np.asarray(q, dtype=float)
+    c, _, _, ok = prob.evaluate(q)
+    # the manifold takes multi-turn joints modulo a turn; a logged position is real
+    man = prob.man
+    return float(c), bool(ok) and joints.within_limits(q, man.lo, man.hi, man.multi_turn)
 
 
-def _differences(solve, result, logged_q, logged_cost, tol):
+def _differences(model, solve, result, logged_q, logged_cost, tol):
     """(status / length problems, configuration difference text or "", cost differs)."""
     problems = []
     if int(result.status) != int(solve.status):
@@ -119,7 +123,8 @@ def _differences(solve, result, logged_q, logged_cost, tol):
     if len(new_q) != len(logged_q):
         problems.append(f"configuration has {len(new_q)} joints, logged {len(logged_q)}")
     elif new_q:
-        diff = np.abs(np.array(new_q) - np.array(logged_q))
+        # real differences (multi-turn joints are positions), continuous joints wrapped
+        diff = np.abs(joints.steps(new_q, logged_q, model.continuous))
         k = int(np.argmax(diff))
         if diff[k] > tol:
             name = result.joint_names[k] if k < len(result.joint_names) else str(k)
@@ -179,7 +184,7 @@ def replay_solve(
             f"evaluation count: {summary}",
             result,
         )
-    problems, q_diff, cost_differs = _differences(solve, result, logged_q, logged_cost, tol)
+    problems, q_diff, cost_differs = _differences(model, solve, result, logged_q, logged_cost, tol)
     equiv = max(tol, equivalent_tol)
     if not _close(float(result.cost), logged_cost, equiv):
         problems.append(f"cost {logged_cost:.12g} -> {float(result.cost):.12g}")
