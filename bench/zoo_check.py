@@ -20,7 +20,6 @@ import warnings
 import xml.etree.ElementTree as ET
 from typing import Dict, List, Tuple
 
-import coal
 import numpy as np
 import pinocchio as pin
 
@@ -168,20 +167,12 @@ class Checker:
         return out
 
     def distances(self, q) -> np.ndarray:
-        """Signed distance (m, coal GJK/EPA) of every kept pair at free values ``q``."""
-        pin.forwardKinematics(self.full, self.fdata, self.full_q(q))
-        pin.updateGeometryPlacements(self.full, self.fdata, self.geom, self.gdata)
-        req = coal.DistanceRequest()
-        req.enable_signed_distance = True
-        objs, oMg = self.geom.geometryObjects, self.gdata.oMg
-        out = np.empty(len(self.kept))
-        for k, (i, j) in enumerate(self.kept):
-            t1 = coal.Transform3s(oMg[i].rotation, oMg[i].translation)
-            t2 = coal.Transform3s(oMg[j].rotation, oMg[j].translation)
-            out[k] = coal.distance(
-                objs[i].geometry, t1, objs[j].geometry, t2, req, coal.DistanceResult()
-            )
-        return out
+        """Signed distance (m, coal GJK/EPA: < 0 penetrating) of every kept pair at free values
+        ``q`` (pinocchio's loop over the pairs; coal's requests compute signed distances)."""
+        for req in self.gdata.distanceRequests:
+            req.enable_signed_distance = True
+        pin.computeDistances(self.full, self.fdata, self.geom, self.gdata, self.full_q(q))
+        return np.array([r.min_distance for r in self.gdata.distanceResults])
 
     def clearance(self, q) -> Tuple[float, Tuple[str, str]]:
         """(smallest signed distance over the kept pairs (m), its pair) at free values ``q``."""
