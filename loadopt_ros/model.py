@@ -27,7 +27,7 @@ from typing import Dict, Optional, Sequence, Union
 import numpy as np
 import pinocchio as pin
 
-from . import joints
+from . import groups, joints
 from .exceptions import FrameNotFound, JointNotFound, ModelError
 
 GRAVITY = 9.81
@@ -129,10 +129,16 @@ class RobotModel:
         position_limits: Union[None, Dict[str, Sequence[float]], Sequence] = None,
         srdf: Optional[str] = None,
         package_dirs: Sequence[str] = (),
+        group: Optional[str] = None,
+        held_values: Optional[Dict[str, float]] = None,
     ) -> "RobotModel":
         """Build the model. ``urdf`` is a file path or an XML string (starts with ``<``).
         ``srdf`` (XML or a path) and ``package_dirs`` are for the collision model
-        (``collision_model()``, built on first use; see ``loadopt_ros.collision``)."""
+        (``collision_model()``, built on first use; see ``loadopt_ros.collision``).
+        Free joints (``loadopt_ros.groups``): the chain from ``base_frame`` to ``tcp_frame``,
+        or the SRDF planning group ``group``, minus ``locked_joints``; every other joint is held
+        at ``held_values[name]`` (rad | m) if given, else at 0 clipped into its limits
+        (``held_joints`` says which and where)."""
         xml = _read_urdf(urdf)
         try:
             full = pin.buildModelFromXML(xml)
@@ -165,6 +171,14 @@ class RobotModel:
             else:
                 q_ref[jm.idx_q] = value
             lock_ids.append(jid)
+        held = _held_joints(full, tcp_frame, base_frame, group, srdf, held_values, locked_joints)
+        for name, value in held.items():
+            jm = full.joints[full.getJointId(name)]
+            if jm.nq == 2:
+                q_ref[jm.idx_q : jm.idx_q + 2] = [np.cos(value), np.sin(value)]
+            elif jm.nq == 1:
+                q_ref[jm.idx_q] = value
+            lock_ids.append(full.getJointId(name))
         model = pin.buildReducedModel(full, sorted(lock_ids), q_ref) if lock_ids else full
         for j in range(1, model.njoints):
             if _joint_kind(model.joints[j].shortname()) is None or model.joints[j].nv != 1:
@@ -262,6 +276,7 @@ class RobotModel:
             upper,
             effort,
         )
+        out.held_joints, out.group = held, group or None
         out.urdf_dir = None if urdf.lstrip().startswith("<") else os.path.dirname(urdf)
         out.srdf, out.package_dirs = srdf, tuple(package_dirs)
         if srdf is not None:
@@ -269,6 +284,10 @@ class RobotModel:
 
             read_srdf(srdf)  # a bad SRDF is an error when the model is built, not at a solve
         return out
+
+    # ------------------------------------------------------------------ joint selection
+    held_joints: Dict[str, float] = {}  # off the chain / group, held at these values (rad | m)
+    group: Optional[str] = None  # the SRDF planning group the free joints come from (None: chain)
 
     # ------------------------------------------------------------------ collision geometry
     urdf_dir: Optional[str] = None  # the URDF file's folder (meshes, package:// lookup)
@@ -379,6 +398,30 @@ class RobotModel:
             f"tcp={self.tcp_frame!r}, "
             f"base={self.base_frame!r})"
         )
+
+
+def _held_joints(
+    full, tcp_frame, base_frame, group, srdf, held_values, locked
+) -> Dict[str, float]:
+    """{name: value} of the joints off the chain / group (``loadopt_ros.groups``), not locked.
+    Nothing when the frames are unknown (the frame checks after the reduction say so)."""
+    groups.check_names(full, held_values, "held_values")
+    if base_frame is None:
+        base_frame = full.frames[1].name if len(full.frames) > 1 else "universe"
+    if not group and not (
+        isinstance(tcp_frame, str)
+        and isinstance(base_frame, str)
+        and full.existFrame(tcp_frame)
+        and full.existFrame(base_frame)
+    ):
+        return {}
+    free = set(groups.free_joint_names(full, base_frame, tcp_frame, group, srdf))
+    names = [full.names[j] for j in range(1, full.njoints)]
+    return {
+        n: groups.held_value(full, n, held_values)
+        for n in names
+        if n not in free and n not in locked
+    }
 
 
 def _overrides(values, names, what) -> Dict[int, object]:

@@ -50,8 +50,11 @@ def test_base_frame_pose_is_relative_to_base():
     assert not np.allclose(pw, pb)
     p_base_in_world, _ = world.frame_pose(q, "base")
     assert np.allclose(p_base_in_world, [0.3, -0.2, 0.5])
-    with pytest.raises(ModelError, match="moves with the free joints"):
-        RobotModel.from_urdf(RRC, "tool", base_frame="l2")
+    # a base frame on a moving link: the joints above it are off the chain, so they are held
+    # (at 0 clipped into the limits, loadopt_ros.groups) and the chain below it is free
+    below = RobotModel.from_urdf(RRC, "tool", base_frame="l2")
+    assert set(below.held_joints) | set(below.joint_names) == set(world.joint_names)
+    assert below.held_joints and not set(below.held_joints) & set(below.joint_names)
 
 
 def test_locked_joints_are_reduced_away():
