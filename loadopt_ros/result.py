@@ -8,7 +8,7 @@ utilisation; ``force``: the negated force scale), times in s.
 
 from dataclasses import dataclass, field
 from enum import IntEnum
-from typing import List, NamedTuple, Optional, Tuple
+from typing import Dict, List, NamedTuple, Optional, Tuple
 
 import numpy as np
 
@@ -80,6 +80,8 @@ class SolveResult:
     start_closest_pair: Tuple[str, str] = ("", "")
     # other distinct admissible local optima, best first (LoadTask.max_alternatives, default none)
     alternatives: List[Alternative] = field(default_factory=list)
+    # joints off the chain / SRDF group, held at these values (rad | m; RobotModel.held_joints)
+    held_joints: Dict[str, float] = field(default_factory=dict)
 
     @property
     def success(self) -> bool:
@@ -105,6 +107,7 @@ class SolveResult:
             "success": self.success,
             "message": self.message,
             "joint_names": list(self.joint_names),
+            "held_joints": {k: float(v) for k, v in self.held_joints.items()},
             "q": _arr(self.q),
             "q_initial": _arr(self.q_initial),
             "tau": _arr(self.tau),

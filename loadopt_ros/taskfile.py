@@ -8,6 +8,10 @@ Keys (exactly these; unknown keys are an error, so that a typo is not silently i
       default) tcp_frame: tool0
       base_frame: base_link           # optional, default the URDF root
       locked_joints: {finger_joint1: 0.0}   # optional
+      group: arm                      # optional: an SRDF planning group (default: the chain
+                                      # base_frame -> tcp_frame moves, loadopt_ros/groups.py)
+      held_joints: {head_1_joint: 0.0}  # optional: values of joints off the chain / group
+                                      # (default 0 clipped into the limits), rad | m
       gravity: true                   # optional, default true
       payload: {mass: 0.0, com: [0, 0, 0]}  # optional
     pose: {position: [x, y, z], orientation: [qx, qy, qz, qw]}
@@ -82,6 +86,8 @@ ROBOT_KEYS = (
     "payload",
     "srdf",
     "srdf_xml",
+    "group",
+    "held_joints",
 )
 
 
@@ -175,8 +181,24 @@ def _robot(d, base_dir):
         payload_mass=mass,
         payload_com=com,
         srdf=_srdf(r, base_dir, defaults.get("srdf")),
+        group=_group(r),
+        held_values=_held(r),
     )
     return model, defaults.get("weights")
+
+
+def _group(r):
+    """``robot.group``: an SRDF planning group name, or None (the chain base -> tcp)."""
+    g = r.get("group")
+    if g is not None and (not isinstance(g, str) or not g.strip()):
+        raise InvalidTask(f"robot.group is {g!r}: must be an SRDF group name")
+    return g or None
+
+
+def _held(r):
+    """``robot.held_joints``: {joint: value} for joints off the chain / group (rad | m)."""
+    held = mapping(r.get("held_joints", {}) or {}, "robot.held_joints")
+    return {n: finite_number(v, f"robot.held_joints.{n}") for n, v in held.items()}
 
 
 def _srdf(r, base_dir, default):
@@ -319,6 +341,10 @@ def task_to_dict(model: RobotModel, task: LoadTask, urdf: str = None) -> dict:
             },
         }
     )
+    if model.group:
+        robot["group"] = model.group
+    if model.held_joints:  # the values the joints off the chain / group were held at
+        robot["held_joints"] = {k: float(v) for k, v in model.held_joints.items()}
     fl = lambda a: [float(x) for x in np.asarray(a).ravel()]  # noqa: E731
     d = {
         "robot": robot,

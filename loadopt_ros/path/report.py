@@ -97,6 +97,8 @@ class PathResult:
     follower_cost: float = float("nan")  # path objective of the IK follower from the start
     dp_cost: float = float("nan")  # path objective of the DP path before the refinement
     solve_time_s: float = 0.0
+    # joints off the chain / SRDF group, held at these values (rad | m; RobotModel.held_joints)
+    held_joints: dict = field(default_factory=dict)
 
     @property
     def success(self) -> bool:
@@ -110,6 +112,7 @@ class PathResult:
             "success": self.success,
             "message": self.message,
             "joint_names": list(self.joint_names),
+            "held_joints": {k: float(v) for k, v in self.held_joints.items()},
             "n_waypoints": self.n_waypoints,
             "complete": self.complete,
             "path_objective": self.path_objective,

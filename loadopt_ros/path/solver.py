@@ -30,6 +30,7 @@ import numpy as np
 
 from .. import joints
 from ..exceptions import InvalidTask
+from ..search.driver import held_note
 from ..search.problem import Problem
 from .candidates import Candidates, dedupe, trace_points
 from .follower import follow_step
@@ -187,7 +188,10 @@ def _continuous(sr, Q):
 def _report(sr, Q, status, message, complete):
     """The PathResult of the joint path Q (k x n) over the first k waypoints."""
     model, pt = sr.model, sr.pt
+    if model.held_joints:
+        message = held_note(message, model)
     res = PathResult(status, message, list(model.joint_names), pt.n)
+    res.held_joints = dict(model.held_joints)
     res.path_objective, res.max_joint_step = pt.path_objective, sr.step.copy()
     res.candidates = [len(c) for c in sr.costs]
     fc = sr.follower_costs
@@ -277,9 +281,8 @@ def _over_step(res, model):
 
 
 def _final_status(sr, res):
-    over = _over_step(res, sr.model)
-    if over is not None:
-        return over
+    if _over_step(res, sr.model) is not None:
+        return _over_step(res, sr.model)
     if res.exceeds_limits:
         return PathStatus.EFFORT_LIMIT_EXCEEDED, "a waypoint still exceeds an effort limit: "
     if sr.out_of_time:
@@ -318,5 +321,6 @@ def solve_path(model, path_task: PathTask, settings=None, progress=None, cancel=
     res.dp_cost = dp_cost
     status, head = stop if stop is not None else _final_status(sr, res)
     res.status, res.message = status, (head + ": " if stop else head) + _summary(res, model)
+    res.message = held_note(res.message, model) if model.held_joints else res.message
     sr.progress(Progress(len(Q), path_task.n, res.path_cost, sr.elapsed(), "done"))
     return res

@@ -345,7 +345,28 @@ def solve(
     model, task: LoadTask, reference: bool = False, settings: SearchSettings = None
 ) -> SolveResult:
     """Globally least-load configuration for ``task`` on ``model`` (see the package docstring).
-    ``reference``: the brute-force settings ``REFERENCE``; ``settings`` overrides both."""
+    ``reference``: the brute-force settings ``REFERENCE``; ``settings`` overrides both. The
+    answer names the joints the model holds (``RobotModel.held_joints``)."""
+    res = _solve(model, task, reference, settings)
+    held = getattr(model, "held_joints", None) or {}
+    if held:
+        res.held_joints = dict(held)
+        res.message = held_note(res.message, model)
+    return res
+
+
+def held_note(message: str, model) -> str:
+    """``message`` with the held joints named (the joints off the chain / group, at which value,
+    rad | m), shortened past 8 names."""
+    held = model.held_joints
+    names = [f"{n} {v:.4g}" for n, v in list(held.items())[:8]]
+    more = f" and {len(held) - 8} more" if len(held) > 8 else ""
+    what = f"group {model.group!r}" if model.group else "the chain base_frame -> tcp_frame"
+    note = f"held (not in {what}): {', '.join(names)}{more}"
+    return f"{message}; {note}" if message else note
+
+
+def _solve(model, task, reference, settings) -> SolveResult:
     t_start = time.perf_counter()
     cfg = settings or (REFERENCE if reference else DEFAULT)
     if not isinstance(task, LoadTask):
