@@ -277,6 +277,12 @@ class RobotModel:
             effort,
         )
         out.held_joints, out.group = held, group or None
+        out.build_args = dict(  # what groups.reselect builds another joint selection from
+            urdf=xml, tcp_frame=tcp_frame, base_frame=base_frame, locked_joints=locked_joints,
+            gravity=gravity, payload_mass=payload_mass, payload_com=tuple(payload_com),
+            srdf=srdf, package_dirs=tuple(package_dirs),
+            effort=dict(zip(names, effort)), position=dict(zip(names, zip(lower, upper))),
+        )  # fmt: skip
         out.urdf_dir = None if urdf.lstrip().startswith("<") else os.path.dirname(urdf)
         out.srdf, out.package_dirs = srdf, tuple(package_dirs)
         if srdf is not None:

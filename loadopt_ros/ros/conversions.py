@@ -54,6 +54,7 @@ def check_request_limits(req) -> None:
         "objective": req.objective,
         "tcp_pose.header.frame_id": req.tcp_pose.header.frame_id,
         "wrench.header.frame_id": req.wrench.header.frame_id,
+        "group": getattr(req, "group", ""),
     }
     texts.update({f"joint_weight_names[{i}]": n for i, n in enumerate(req.joint_weight_names)})
     texts.update({f"initial.name[{i}]": n for i, n in enumerate(req.initial.name)})

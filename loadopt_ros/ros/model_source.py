@@ -130,6 +130,7 @@ class ModelInputs(NamedTuple):
     locked: Dict[str, float]
     default_weights: List[float]
     srdf: Optional[str] = None  # SRDF XML (disabled collision pairs), None: derived pairs
+    group: Optional[str] = None  # SRDF planning group of the free joints (None: the chain)
 
 
 def _locked_joints(values) -> Dict[str, float]:
@@ -197,7 +198,8 @@ def model_inputs(values: Dict[str, object], topic_description: str = "") -> Mode
         raise LoadoptError(
             f"tcp_frame is empty: a model from {source} needs the tcp_frame parameter"
         )
-    return ModelInputs(xml, source, tcp, base, locked, weights, srdf)
+    group = str(values.get("group") or "").strip() or None
+    return ModelInputs(xml, source, tcp, base, locked, weights, srdf, group)
 
 
 def _build(inputs: ModelInputs, values) -> RobotModel:
@@ -215,6 +217,7 @@ def _build(inputs: ModelInputs, values) -> RobotModel:
         payload_com=com,
         effort_limits=effort,
         srdf=inputs.srdf,
+        group=inputs.group,
     )
     # the collision model now, so that a missing mesh or a bad SRDF is a model error when the
     # parameter is set, not an invalid request at the first solve

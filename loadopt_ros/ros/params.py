@@ -230,6 +230,13 @@ PARAMETERS: Dict[str, Spec] = {
         10000,
         True,
     ),
+    "group": Spec(
+        P.PARAMETER_STRING,
+        "",
+        "SRDF planning group whose joints move (robot_description_semantic, MoveIt's <group>); "
+        "empty = the joints on the chain base_frame -> tcp_frame. The others are held at their "
+        "latest joint_states value, else 0 clipped into their limits",
+    ),
 }
 MODEL_PARAMETERS = (
     "robot_description",
@@ -244,6 +251,7 @@ MODEL_PARAMETERS = (
     "payload_com",
     "effort_limits",
     "default_joint_weights",
+    "group",
 )
 LOG_PARAMETERS = ("log_dir", "log_enabled", "log_max_file_mb", "log_max_total_mb", "log_fsync")
 SOLVE_PARAMETERS = (

@@ -47,7 +47,7 @@ from ..exceptions import LoadoptError
 from ..path import PathStatus, solve_path
 from ..path.clearance import path_clearance
 from ..path.pathfile import path_to_dict
-from . import conversions, path_conversions
+from . import conversions, path_conversions, variants
 
 FEEDBACK_HZ = 10.0
 RESULT_TIMEOUT = 60  # s a finished goal's result is kept for a late get_result
@@ -178,6 +178,8 @@ class PathAction:
         model = serving.path_model  # never the pool's models: their pinocchio Data is in use
         if model is None:
             raise RuntimeError("the serving state has no path model copy (path_copy=False)")
+        model, variant = variants.model_for(model, goal.group, acc.joint_state)
+        acc.notes += [variant] if variant else []
         q0 = self._start(goal, acc, model, float(values["stale_joint_states_s"]))
         pt, notes = path_conversions.goal_to_path_task(
             goal,

@@ -22,7 +22,7 @@ from ..exceptions import InvalidTask, LoadoptError
 from ..result import Status
 from ..search import REFERENCE, solve
 from ..taskfile import task_to_dict
-from . import cell, conversions
+from . import cell, conversions, variants
 
 MIN_BUDGET = 0.005  # s: a solve needs at least this much of its budget left to start
 
@@ -55,6 +55,7 @@ def trimmed_request(req):
     out = type(req)()
     out.tcp_pose, out.wrench, out.fixed_axes = req.tcp_pose, req.wrench, req.fixed_axes
     out.time_budget = req.time_budget
+    out.group = req.group if len(req.group) <= conversions.MAX_TEXT else ""
     out.collision, out.collision_margin = req.collision, req.collision_margin
     if len(req.arm_angle_limits) <= conversions.MAX_NAMES:
         out.arm_angle_limits = req.arm_angle_limits
@@ -155,10 +156,12 @@ def start_configuration(ctx: RequestContext, request, model, stale_s: float):
 
 def _solve(node, request, response, state, model, ctx: RequestContext, deadline, geometry):
     values, serving = state.values, state.serving
+    # the request's group, the held joints at their joint_states values (variants.py)
+    model, variant = variants.model_for(model, request.group, ctx.joint_state)
     q0, source, note = start_configuration(
         ctx, request, model, float(values["stale_joint_states_s"])
     )
-    notes = [note] if note else []
+    notes = [n for n in (variant, note) if n]
     task, conv_notes = conversions.request_to_task(
         request,
         model,
@@ -192,10 +195,11 @@ def _solve(node, request, response, state, model, ctx: RequestContext, deadline,
 
 
 def _proposal(model, result, stamp) -> JointState:
-    """The proposal on ~/best_configuration: free and locked joints (locked loads NaN)."""
-    names = list(model.joint_names) + list(model.locked_joints)
-    pos = list(result.q) + [float(v) for v in model.locked_joints.values()]
+    """The proposal on ~/best_configuration: free, locked and held joints (their loads NaN)."""
+    fixed = {**model.locked_joints, **model.held_joints}
+    names = list(model.joint_names) + list(fixed)
+    pos = list(result.q) + [float(v) for v in fixed.values()]
     eff = None
     if result.tau is not None:
-        eff = list(result.tau) + [float("nan")] * len(model.locked_joints)
+        eff = list(result.tau) + [float("nan")] * len(fixed)
     return conversions.joint_state_msg(JointState, names, pos, eff, stamp)
