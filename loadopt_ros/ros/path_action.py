@@ -185,7 +185,7 @@ class PathAction:
             goal,
             model,
             values=values,
-            default_weights=serving.default_weights,
+            default_weights=variants.default_weights(serving, model),
             cell_obstacles=state.cell,
             q_start=q0,
         )

@@ -28,12 +28,13 @@ def request_message(
     collision_margin: float = -1.0,
     obstacles=(),
     arm_angle_limits=(),
+    group: str = "",
 ):
     """A ComputeBestConfiguration request (the inverse of ``request_to_task``), for clients, tests
     and tools. ``initial``: (joint names, positions) or None (= the node uses joint_states).
     ``collision``: None = COLLISION_DEFAULT, True / False = COLLISION_ON / OFF;
     ``collision_margin`` < 0 = the node's; ``obstacles``: ``collision.Obstacle`` objects;
-    ``arm_angle_limits``: () = the node's, (min, max) rad."""
+    ``arm_angle_limits``: () = the node's, (min, max) rad; ``group``: "" = the node's."""
     from loadopt_interfaces.srv import ComputeBestConfiguration
     from sensor_msgs.msg import JointState
 
@@ -63,6 +64,7 @@ def request_message(
     req.collision_margin = float(collision_margin)
     req.obstacles = [obstacle_to_msg(ob) for ob in obstacles]
     req.arm_angle_limits = [float(v) for v in arm_angle_limits]
+    req.group = group
     return req
 
 

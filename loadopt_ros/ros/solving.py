@@ -165,7 +165,7 @@ def _solve(node, request, response, state, model, ctx: RequestContext, deadline,
     task, conv_notes = conversions.request_to_task(
         request,
         model,
-        default_weights=serving.default_weights,
+        default_weights=variants.default_weights(serving, model),
         default_objective=values["objective"],
         zeta1=float(values["zeta1"]),
         zeta2=float(values["zeta2"]),

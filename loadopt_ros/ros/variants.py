@@ -16,7 +16,9 @@ another joint selection or other held values (``loadopt_ros.groups``).
 Variants are cached per worker model (each worker solves on its own model, one request at a
 time, so the cache needs no lock): a least-recently-used cache of ``MAX_VARIANTS`` models keyed
 by (group, quantised held values). The serving state is rebuilt on a parameter change, and its
-caches with it.
+caches with it. The first request on a new variant also builds its collision geometry (within
+its time budget). ``default_joint_weights`` (one per free joint of the serving model) apply to a
+variant of the same free joints only; another group's request gives its own weights or gets 1.
 """
 
 from collections import OrderedDict
@@ -90,3 +92,11 @@ def model_for(model: RobotModel, group: str, msg) -> Tuple[RobotModel, Optional[
         base, _ = _cached(model, key, lambda: groups.reselect(model, group, values))
         notes.append("held joints at their joint_states values")
     return base, ("; ".join(notes) or None)
+
+
+def default_weights(serving, model):
+    """The node's default joint weights when ``model`` has the serving model's free joints,
+    else None (all 1)."""
+    if list(model.joint_names) == list(serving.model.joint_names):
+        return serving.default_weights
+    return None

@@ -117,8 +117,17 @@ def real_diff(man, a, b):
     the limits nearest b (the copy the answer would take), continuous joints wrapped to
     [-pi, pi] (``loadopt_ros.joints``). Unlike ``wrapped_diff`` it never takes a multi-turn
     joint across its limit: the distance the robot would really move."""
-    a = joints.nearest_copy(a, b, man.lo, man.hi, man.multi_turn)
-    return joints.steps(a, b, man.continuous)
+    d = wrapped_diff(man, a, b)
+    mt = man.multi_turn
+    if mt.any():
+        # where the nearest copy modulo a turn lies outside the limits, the real nearest one
+        # (elsewhere the wrapped difference as it is: the same numbers as before, bit for bit)
+        b = np.asarray(b, dtype=float)
+        out = mt & ((b + d < man.lo - 1e-9) | (b + d > man.hi + 1e-9))
+        if out.any():
+            near = joints.nearest_copy(a, b, man.lo, man.hi, mt) - b
+            d = np.where(out, near, d)
+    return d
 
 
 def norm(v):
