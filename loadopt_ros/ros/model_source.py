@@ -131,6 +131,7 @@ class ModelInputs(NamedTuple):
     default_weights: List[float]
     srdf: Optional[str] = None  # SRDF XML (disabled collision pairs), None: derived pairs
     urdf_dir: Optional[str] = None  # the URDF file's folder (relative mesh paths), None for XML
+    group: Optional[str] = None  # SRDF planning group of the free joints (None: the chain)
 
 
 def _locked_joints(values) -> Dict[str, float]:
@@ -201,7 +202,8 @@ def model_inputs(values: Dict[str, object], topic_description: str = "") -> Mode
         raise LoadoptError(
             f"tcp_frame is empty: a model from {source} needs the tcp_frame parameter"
         )
-    return ModelInputs(xml, source, tcp, base, locked, weights, srdf, urdf_dir)
+    group = str(values.get("group") or "").strip() or None
+    return ModelInputs(xml, source, tcp, base, locked, weights, srdf, urdf_dir, group)
 
 
 def _build(inputs: ModelInputs, values) -> RobotModel:
@@ -220,6 +222,7 @@ def _build(inputs: ModelInputs, values) -> RobotModel:
         effort_limits=effort,
         srdf=inputs.srdf,
         urdf_dir=inputs.urdf_dir,
+        group=inputs.group,
     )
     # with collision on, the collision model now, so that a missing mesh or a bad SRDF is a model
     # error when the parameter is set, not an error at the first solve; with collision off a
