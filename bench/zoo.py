@@ -11,7 +11,8 @@ pair rule decides which pairs are checked, as for a user's own URDF.
 What example-robot-data 6.0.0 ships and what the zoo does with it (``SHIPPED`` lists the URDFs
 that are not zoo entries and why): fixed-base arms (Panda, UR3/UR5/UR10, Kinova Jaco2 j2s6s200
 (the package has no Gen3), xArm7, Z1, SO-101, the TALOS left arm), mobile manipulators (TIAGo,
-TIAGo Pro, PR2, Baxter), arms mounted on legged robots (ANYmal + Kinova, B1 + Z1).
+TIAGo Pro, PR2, Baxter), arms mounted on legged robots (ANYmal + Kinova, B1 + Z1) and the arms
+of the humanoids (TALOS, Romeo, iCub, G1, Centauro, Alex), each from the URDF's root link.
 
 Every entry either works (``expected_failure`` None) or says why it cannot
 (``expected_failure``: the reason; the test asserts that it fails that way).
@@ -98,6 +99,15 @@ ROBOTS = (
         push=10.0,
     ),
     ZooRobot("b1_z1", "b1_description/urdf/b1-z1.urdf", "gripperStator", push=5.0),
+    # humanoids: one arm each, from the root link (the torso / waist joints on the way move too)
+    ZooRobot(
+        "talos_arm", "talos_data/robots/talos_reduced.urdf", "gripper_left_base_link", push=10.0
+    ),
+    ZooRobot("romeo_arm", "romeo_description/urdf/romeo_small.urdf", "l_wrist", push=5.0),
+    ZooRobot("icub_arm", "icub_description/robots/icub_reduced.urdf", "l_hand", push=2.0),
+    ZooRobot("g1_arm", "g1_description/urdf/g1_29dof_rev_1_0.urdf", "left_rubber_hand", push=5.0),
+    ZooRobot("centauro_arm", "centauro_description/urdf/centauro.urdf", "arm1_8", push=10.0),
+    ZooRobot("alex_arm", "alex_description/urdf/alex_nub_hands.urdf", "leftNub", push=5.0),
 )
 BY_NAME = {r.name: r for r in ROBOTS}
 
@@ -108,8 +118,9 @@ SHIPPED = {
     "with +-pi limits or a gripper: the zoo takes the full-range *_robot.urdf",
     "tiago_description/robots/tiago.urdf, tiago_dual.urdf": "the TIAGo arm of tiago_no_hand.urdf "
     "with a hand (and a second arm): the issue's case is tiago_no_hand.urdf",
-    "talos_data, romeo, icub, g1, alex, centauro (whole robots)": "humanoids: their arms are "
-    "7-joint chains like TALOS's left arm, which the zoo takes",
+    "talos_full_v2*.urdf, talos_reduced_*.urdf, romeo.urdf, romeo_laas_small.urdf, icub.urdf, "
+    "g1_29dof_with_hand_rev_1_0.urdf, alex_psyonic_hands.urdf, alex_sake_hands.urdf": "other "
+    "variants of the humanoids whose arm the zoo takes (more hand joints, other shapes)",
     "legged robots, hands, flying arms, pendulums, human": "no arm of six or more joints",
 }
 

@@ -134,9 +134,11 @@ class Checker:
 
     def _held_values(self, model) -> np.ndarray:
         """The full configuration with every joint the product does not move at the value it
-        holds it at (``model.locked_joints``; else 0, the URDF reduction's neutral)."""
+        holds it at (``model.locked_joints`` and ``model.held_joints``; else pinocchio's
+        neutral)."""
         q = pin.neutral(self.full)
-        for name, value in getattr(model, "locked_joints", {}).items():
+        fixed = {**getattr(model, "held_joints", {}), **model.locked_joints}
+        for name, value in fixed.items():
             self._set(q, name, value)
         return q
 

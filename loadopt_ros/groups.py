@@ -67,7 +67,9 @@ def _body_joint(model, link, where) -> int:
     """The joint a link (body frame) hangs from (0: the root), or ModelError naming ``where``."""
     if not model.existFrame(link):
         raise ModelError(f"{where}: link {link!r} is not a link of the URDF")
-    return model.frames[model.getFrameId(link)].parentJoint
+    from .model import frame_id  # model imports this module
+
+    return model.frames[frame_id(model, link)].parentJoint
 
 
 def _between(model, base_link, tip_link, where) -> List[int]:

@@ -138,7 +138,8 @@ class CollisionModel:
             rule, reasons, source = None, _srdf_reasons(full, srdf), "srdf"
         else:
             rule, reasons, source = compute_rule(full, geom, xml, meshes=meshes), None, "auto"
-        ids, q_ref = _reference(full, model.locked_joints)
+        held = {**getattr(model, "held_joints", {}), **model.locked_joints}
+        ids, q_ref = _reference(full, held)  # every joint the model does not move
         red, rgeom = pin.buildReducedModel(full, geom, ids, q_ref) if ids else (full, geom)
         if list(red.names) != list(model.pin_model.names):
             raise ModelError("collision geometry: the reduced joints differ from the model's")

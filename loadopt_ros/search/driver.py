@@ -347,7 +347,12 @@ def solve(
     """Globally least-load configuration for ``task`` on ``model`` (see the package docstring).
     ``reference``: the brute-force settings ``REFERENCE``; ``settings`` overrides both. The
     answer names the joints the model holds (``RobotModel.held_joints``)."""
-    res = _solve(model, task, reference, settings)
+    t_start = time.perf_counter()
+    cfg = settings or (REFERENCE if reference else DEFAULT)
+    if not isinstance(task, LoadTask):
+        raise InvalidTask(f"task must be a LoadTask, got {type(task).__name__}")
+    res = _solve(model, task, cfg, t_start)
+    collision.mark_checked(model, task, res)
     held = getattr(model, "held_joints", None) or {}
     if held:
         res.held_joints = dict(held)
@@ -364,16 +369,6 @@ def held_note(message: str, model) -> str:
     what = f"group {model.group!r}" if model.group else "the chain base_frame -> tcp_frame"
     note = f"held (not in {what}): {', '.join(names)}{more}"
     return f"{message}; {note}" if message else note
-
-
-def _solve(model, task, reference, settings) -> SolveResult:
-    t_start = time.perf_counter()
-    cfg = settings or (REFERENCE if reference else DEFAULT)
-    if not isinstance(task, LoadTask):
-        raise InvalidTask(f"task must be a LoadTask, got {type(task).__name__}")
-    res = _solve(model, task, cfg, t_start)
-    collision.mark_checked(model, task, res)
-    return res
 
 
 def _solve(model, task, cfg, t_start) -> SolveResult:
