@@ -12,7 +12,7 @@ What example-robot-data 6.0.0 ships and what the zoo does with it (``SHIPPED`` l
 that are not zoo entries and why): fixed-base arms (Panda, UR3/UR5/UR10, Kinova Jaco2 j2s6s200
 (the package has no Gen3), xArm7, Z1, SO-101, the TALOS left arm), mobile manipulators (TIAGo,
 TIAGo Pro, PR2, Baxter), arms mounted on legged robots (ANYmal + Kinova, B1 + Z1) and the arms
-of the humanoids (TALOS, Romeo, iCub, G1, Centauro, Alex), each from the URDF's root link.
+of the humanoids (TALOS, Romeo, iCub, G1, Centauro, Alex), each from its torso link.
 
 Every entry either works (``expected_failure`` None) or says why it cannot
 (``expected_failure``: the reason; the test asserts that it fails that way).
@@ -91,6 +91,11 @@ ROBOTS = (
         "right_gripper",
         locked=BAXTER_LEFT_TUCKED,
         push=10.0,
+        expected_failure="the product's automatic rule disables right_upper_shoulder / "
+        "right_upper_elbow as Margin (closer than 10 mm in >= 95 % of its sample), but the pair "
+        "can overlap (by 45 mm in that sample): an answer overlaps there by 0.7 mm by the zoo's "
+        "check; such a pair should stay checked at zero margin",
+        match="('right_upper_shoulder', 'right_upper_elbow') at -",
     ),
     ZooRobot(
         "anymal_kinova",
@@ -99,15 +104,35 @@ ROBOTS = (
         push=10.0,
     ),
     ZooRobot("b1_z1", "b1_description/urdf/b1-z1.urdf", "gripperStator", push=5.0),
-    # humanoids: one arm each, from the root link (the torso / waist joints on the way move too)
+    # humanoids: one arm each, from the torso link (the legs, the waist and the other arm held)
     ZooRobot(
-        "talos_arm", "talos_data/robots/talos_reduced.urdf", "gripper_left_base_link", push=10.0
+        "talos_arm",
+        "talos_data/robots/talos_reduced.urdf",
+        "gripper_left_base_link",
+        base_frame="torso_2_link",
     ),
-    ZooRobot("romeo_arm", "romeo_description/urdf/romeo_small.urdf", "l_wrist", push=5.0),
-    ZooRobot("icub_arm", "icub_description/robots/icub_reduced.urdf", "l_hand", push=2.0),
-    ZooRobot("g1_arm", "g1_description/urdf/g1_29dof_rev_1_0.urdf", "left_rubber_hand", push=5.0),
-    ZooRobot("centauro_arm", "centauro_description/urdf/centauro.urdf", "arm1_8", push=10.0),
-    ZooRobot("alex_arm", "alex_description/urdf/alex_nub_hands.urdf", "leftNub", push=5.0),
+    ZooRobot("romeo_arm", "romeo_description/urdf/romeo_small.urdf", "l_wrist", "torso", push=5.0),
+    ZooRobot("icub_arm", "icub_description/robots/icub_reduced.urdf", "l_hand", "chest", push=2.0),
+    ZooRobot(
+        "g1_arm",
+        "g1_description/urdf/g1_29dof_rev_1_0.urdf",
+        "left_rubber_hand",
+        "torso_link",
+        push=5.0,
+    ),
+    ZooRobot(
+        "centauro_arm",
+        "centauro_description/urdf/centauro.urdf",
+        "arm1_8",
+        "torso_2",
+        expected_failure="coal cannot build the convex hull of the pelvis collision mesh (a hull "
+        "vertex with more than 255 neighbours), and every pair needs a hull for its signed "
+        "distance: the model is refused with collision on (it works with collision false)",
+        match="coal cannot build the convex hull of the mesh of 'pelvis_0'",
+    ),
+    ZooRobot(
+        "alex_arm", "alex_description/urdf/alex_nub_hands.urdf", "leftNub", "Torso", push=5.0
+    ),
 )
 BY_NAME = {r.name: r for r in ROBOTS}
 

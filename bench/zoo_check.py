@@ -29,13 +29,17 @@ SEED = 18
 
 
 def _geometry(full, urdf, package_dir):
-    """The full model's collision geometry, meshes as convex hulls (coal, qhull)."""
+    """The full model's collision geometry, meshes as convex hulls (coal, qhull; a mesh whose
+    hull qhull cannot build stays the mesh: coal's exact triangle tests, distance >= 0)."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         geom = pin.buildGeomFromUrdf(full, urdf, pin.GeometryType.COLLISION, [package_dir])
     for obj in geom.geometryObjects:
         if hasattr(obj.geometry, "buildConvexHull"):
-            obj.geometry.buildConvexHull(True, "Qt")
+            try:
+                obj.geometry.buildConvexHull(True, "Qt")
+            except RuntimeError:
+                continue
             obj.geometry = obj.geometry.convex
     return geom
 
@@ -229,12 +233,14 @@ def checker(robot, model, samples=SAMPLES) -> Checker:
 
 
 def sample_range(model, margin=0.1):
-    """(low, high) of the free joints' sample box: the limits less ``margin`` (rad | m, at most a
-    quarter of the range), one turn for a joint without limits."""
-    inner = np.minimum(margin, 0.25 * (model.upper - model.lower))
+    """(low, high) of the free joints' sample box: the limits less ``margin`` (rad | m; a quarter
+    of the range where that is less, but at least 0.06, beyond the default zeta1 = 0.05), one
+    turn for a joint without limits."""
+    inner = np.minimum(margin, np.maximum(0.06, 0.25 * (model.upper - model.lower)))
     lo = np.where(np.isfinite(model.lower), model.lower + inner, -np.pi)
     hi = np.where(np.isfinite(model.upper), model.upper - inner, np.pi)
-    return lo, hi
+    mid = 0.5 * (lo + hi)
+    return np.minimum(lo, mid), np.maximum(hi, mid)
 
 
 def separable(check, model, rng, margin=0.01, probe=60) -> np.ndarray:

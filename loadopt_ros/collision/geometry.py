@@ -55,7 +55,15 @@ def load_geometry(full, xml, urdf_dir, package_dirs):
     for obj in geom.geometryObjects:
         g = obj.geometry
         if hasattr(g, "buildConvexHull"):
-            g.buildConvexHull(True, "Qt")
+            try:
+                g.buildConvexHull(True, "Qt")
+            except RuntimeError as exc:  # coal: e.g. "Too many neighbors" (> 255 at a vertex)
+                why = str(exc).strip().splitlines()[-1].replace("message: ", "")
+                raise ModelError(
+                    f"collision geometry: coal cannot build the convex hull of the mesh of "
+                    f"{obj.name!r} (link {full.frames[obj.parentFrame].name!r}): {why}; "
+                    "simplify that mesh or replace it by a primitive, or set collision false"
+                ) from None
             obj.geometry = g.convex
     return geom, meshes
 
