@@ -12,7 +12,7 @@ from loadopt_ros import robots
 from loadopt_ros.model import RobotModel
 from loadopt_ros.path import PathStatus, PathTask, Waypoint, solve_path
 from loadopt_ros.path.graph import LayeredGraph
-from loadopt_ros.path.solver import real_copies
+from loadopt_ros.path.turns import MAX_COMBINATIONS, real_candidates
 from loadopt_ros.search.problem import Problem
 
 TURN = 2 * np.pi
@@ -128,7 +128,7 @@ def test_graph_compares_multi_turn_joints_by_their_real_values():
     assert not g.add(np.array([[1.0]]), np.array([1.0])).unwind
 
 
-def test_candidates_get_every_copy_within_the_limits(yumi):
+def test_candidates_get_the_copies_an_edge_can_reach(yumi):
     j = yumi.joint_names.index("yumi_joint_6_r")
     q = np.array([0.3, -0.9, -1.2, 0.4, 0.2, 0.6, 1.0])
     p, quat = yumi.tcp_pose(q)
@@ -136,12 +136,31 @@ def test_candidates_get_every_copy_within_the_limits(yumi):
     man = Problem(yumi, pt.tasks[0], np.inf).man
     qa = q.copy()
     qa[j] = 1.0 + TURN  # as the search may hold it: modulo a turn, outside the range
-    Q, C = real_copies(man, qa[None], np.array([2.0]))
-    # joint 4 (+-5.01 after zeta1) at 0.2 has two copies (0.2 - 2 pi = -6.08 is out: one),
-    # joint 6 at 1.0 has one (1.0 - 2 pi = -5.28 < -3.95)
+    # first layer: joint 4 at 0.2 and joint 6 at 1.0 have one copy each within the limits
+    Q, C = real_candidates(man, qa[None], np.array([2.0]))
     assert np.allclose(Q, [q]) and np.allclose(C, [2.0])
     qb = q.copy()
-    qb[j] = 3.5
-    Q, C = real_copies(man, qb[None], np.array([2.0]))
+    qb[j] = 3.5  # joint 6 at 3.5 has two: 3.5 and 3.5 - 2 pi
+    Q, C = real_candidates(man, qb[None], np.array([2.0]))
     assert sorted(np.round(Q[:, j], 6)) == sorted(np.round([3.5, 3.5 - TURN], 6))
     assert np.allclose(np.delete(Q, j, axis=1), np.delete(qb, j)) and np.allclose(C, 2.0)
+    # later layers: the copy nearest each predecessor, once
+    prev = np.array([qb, qb, np.where(np.arange(7) == j, 3.5 - TURN + 0.1, qb)])
+    Q, _ = real_candidates(man, (qb + 0.01)[None], np.array([1.0]), prev)
+    assert sorted(np.round(Q[:, j], 6)) == sorted(np.round([3.51, 3.51 - TURN], 6))
+    Q, _ = real_candidates(man, (qb + 0.01)[None], np.array([1.0]), prev[:2])
+    assert np.allclose(Q, [qb + 0.01])
+
+
+def test_many_multi_turn_joints_keep_the_first_layer_bounded():
+    """A UR arm's six +-360 deg joints at 1 rad (each has 2 copies): 1 + 6 first-layer copies,
+    not 2^6."""
+    from types import SimpleNamespace
+
+    lo, hi = np.full(6, -TURN + 0.05), np.full(6, TURN - 0.05)
+    man = SimpleNamespace(lo=lo, hi=hi, multi_turn=np.ones(6, bool), continuous=np.zeros(6, bool))
+    Q, _ = real_candidates(man, np.ones((1, 6)), np.ones(1))
+    assert len(Q) == 7 and 2**6 > MAX_COMBINATIONS
+    assert np.all(Q >= lo) and np.all(Q <= hi) and np.allclose(Q[0], 1.0)
+    assert len({tuple(r) for r in np.round(Q, 9)}) == 7
+    assert np.allclose(np.sort(np.abs(Q[1:] - 1.0).max(axis=1)), TURN)  # one joint a turn away

@@ -28,7 +28,6 @@ from dataclasses import replace
 
 import numpy as np
 
-from .. import joints
 from ..exceptions import InvalidTask
 from ..search.driver import held_note
 from ..search.problem import Problem
@@ -39,6 +38,7 @@ from .refine import refine_path
 from .report import PathResult, PathStatus, Progress, largest_step, step_matrix
 from .settings import DEFAULT_PATH
 from .spec import PathTask
+from .turns import real_candidates
 
 
 class _PathSearch:
@@ -111,28 +111,12 @@ class _PathSearch:
             wide = replace(cfg, n_seeds=cfg.unreachable_seeds)
             Q, C = trace_points(prob, Q, wide, self.h, self.rng, self.deadline)
             traced = True
-        Q, C = real_copies(prob.man, Q, C)
+        # duplicates modulo a turn first (bounded memory), then the real copies (turns.py)
+        keep = dedupe(Q, cfg.dedupe * self.h, prob.man.periodic, cfg.max_candidates)
+        prev = self.graph.Q[-1] if self.graph.Q else None
+        Q, C = real_candidates(prob.man, Q[keep], C[keep], prev, self.pt.q_start)
         keep = dedupe(Q, cfg.dedupe * self.h, prob.man.continuous, cfg.max_candidates)
         return Candidates(Q[keep], C[keep], traced)
-
-
-def real_copies(man, Q, C):
-    """(Q, C) in real values: every copy of each candidate with its multi-turn joints within
-    the limits minus zeta1 (one or two per such joint, ``joints.copies``; same pose, same cost),
-    continuous joints wrapped to (-pi, pi]. The graph then compares real positions."""
-    if len(Q) == 0 or not (man.multi_turn.any() or man.continuous.any()):
-        return Q, C
-    Q = np.array(Q, dtype=float)
-    c = man.continuous
-    Q[:, c] = np.arctan2(np.sin(Q[:, c]), np.cos(Q[:, c]))
-    if not man.multi_turn.any():
-        return Q, C
-    rows, costs = [], []
-    for q, cost in zip(Q, C):
-        K = joints.copies(q[None], man.lo, man.hi, man.multi_turn)
-        rows.append(K)
-        costs.append(np.full(len(K), cost))
-    return np.vstack(rows), np.concatenate(costs)
 
 
 def _unreachable(i, n, task):
