@@ -92,18 +92,19 @@ def _turning_in_place(yumi, j6_start, dth, n):
 
 
 def test_a_path_that_must_unwind_is_no_connection_naming_the_joint_and_waypoints(yumi):
-    """From joint 6 at -3.6 rad the tool turns 0.4 rad per waypoint the way that drives joint 6
-    below its -3.997 rad limit: the path cannot continue without unwinding the joint."""
-    res = solve_path(yumi, _turning_in_place(yumi, -3.6, -0.4, 8))
+    """From joint 6 at -3.6 rad the tool turns 0.3 rad per waypoint the way that drives joint 6
+    below its -3.997 rad limit: the path cannot continue without unwinding the joint (before,
+    the message named a 1.51 rad "smallest step" of joint 6, not the unwind)."""
+    res = solve_path(yumi, _turning_in_place(yumi, -3.6, -0.3, 8))
     assert res.status == PathStatus.NO_CONNECTION
-    assert "yumi_joint_6_r" in res.message and "unwind" in res.message
-    assert "between waypoints 4 and 5" in res.message
+    assert "unwind joint 7 (yumi_joint_6_r) by a turn" in res.message
+    assert "between waypoints 6 and 7" in res.message
     assert res.q is None and not res.success
 
 
 def test_the_same_turn_the_other_way_is_a_success(yumi):
     """Turning the other way joint 6 runs away from its limit: SUCCESS, real steps <= 0.6."""
-    pt = _turning_in_place(yumi, -3.6, 0.4, 8)
+    pt = _turning_in_place(yumi, -3.6, 0.3, 8)
     res = solve_path(yumi, pt)
     assert res.status == PathStatus.SUCCESS, res.message
     steps = _real_steps(np.vstack([pt.q_start, res.q]))
@@ -144,23 +145,31 @@ def test_candidates_get_the_copies_an_edge_can_reach(yumi):
     Q, C = real_candidates(man, qb[None], np.array([2.0]))
     assert sorted(np.round(Q[:, j], 6)) == sorted(np.round([3.5, 3.5 - TURN], 6))
     assert np.allclose(np.delete(Q, j, axis=1), np.delete(qb, j)) and np.allclose(C, 2.0)
-    # later layers: the copy nearest each predecessor, once
-    prev = np.array([qb, qb, np.where(np.arange(7) == j, 3.5 - TURN + 0.1, qb)])
-    Q, _ = real_candidates(man, (qb + 0.01)[None], np.array([1.0]), prev)
+    # later layers: the copy nearest each predecessor joined to it modulo a turn, once; a far
+    # predecessor (joint 1 moved by 1 rad) adds nothing
+    step = np.full(7, 0.3)
+    other = np.where(np.arange(7) == j, 3.5 - TURN + 0.1, qb)
+    far = np.where(np.arange(7) == 0, qb[0] + 1.0, other)
+    prev = np.array([qb, qb, other, far])
+    Q, _ = real_candidates(man, (qb + 0.01)[None], np.array([1.0]), prev, None, step)
     assert sorted(np.round(Q[:, j], 6)) == sorted(np.round([3.51, 3.51 - TURN], 6))
-    Q, _ = real_candidates(man, (qb + 0.01)[None], np.array([1.0]), prev[:2])
+    Q, _ = real_candidates(man, (qb + 0.01)[None], np.array([1.0]), prev[[0, 1, 3]], None, step)
     assert np.allclose(Q, [qb + 0.01])
 
 
 def test_many_multi_turn_joints_keep_the_first_layer_bounded():
-    """A UR arm's six +-360 deg joints at 1 rad (each has 2 copies): 1 + 6 first-layer copies,
-    not 2^6."""
+    """A UR arm's six +-360 deg joints at 1 rad (each has 2 copies, 2^6 combinations): only the
+    copy nearest the reference; two joints (4 combinations): all of them."""
     from types import SimpleNamespace
 
     lo, hi = np.full(6, -TURN + 0.05), np.full(6, TURN - 0.05)
-    man = SimpleNamespace(lo=lo, hi=hi, multi_turn=np.ones(6, bool), continuous=np.zeros(6, bool))
-    Q, _ = real_candidates(man, np.ones((1, 6)), np.ones(1))
-    assert len(Q) == 7 and 2**6 > MAX_COMBINATIONS
-    assert np.all(Q >= lo) and np.all(Q <= hi) and np.allclose(Q[0], 1.0)
-    assert len({tuple(r) for r in np.round(Q, 9)}) == 7
-    assert np.allclose(np.sort(np.abs(Q[1:] - 1.0).max(axis=1)), TURN)  # one joint a turn away
+
+    def man(mt):
+        return SimpleNamespace(lo=lo, hi=hi, multi_turn=mt, continuous=np.zeros(6, bool))
+
+    Q, _ = real_candidates(man(np.ones(6, bool)), np.ones((1, 6)), np.ones(1), ref=np.zeros(6))
+    assert len(Q) == 1 and np.allclose(Q, 1.0) and 2**6 > MAX_COMBINATIONS
+    two = np.array([True, True, False, False, False, False])
+    Q, _ = real_candidates(man(two), np.ones((1, 6)), np.ones(1), ref=np.zeros(6))
+    assert len(Q) == 4 and len({tuple(r) for r in np.round(Q, 9)}) == 4
+    assert np.all(Q >= lo) and np.all(Q <= hi) and np.allclose(Q[:, 2:], 1.0)

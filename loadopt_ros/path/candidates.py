@@ -116,13 +116,16 @@ def dedupe(Q, radius, continuous, cap):
     most ``cap`` rows are kept."""
     if len(Q) == 0:
         return np.zeros(0, dtype=int)
-    D = step_matrix(Q[:, None, :], Q[None, :, :], continuous)
-    dist = np.sqrt(np.einsum("ijk,ijk->ij", D, D))
+    Q = np.asarray(Q, dtype=float)
     while True:
-        keep = []
-        for i in range(len(Q)):
-            if not keep or dist[i, keep].min() > radius:
+        keep = [0]
+        for i in range(1, len(Q)):
+            # distances to the kept rows only: memory k x cap, not k x k
+            D = step_matrix(Q[i][None, :], Q[keep], continuous)
+            if np.sqrt(np.einsum("jk,jk->j", D, D)).min() > radius:
                 keep.append(i)
+                if len(keep) > cap:
+                    break
         if len(keep) <= cap:
             return np.array(keep, dtype=int)
         radius *= 1.5

@@ -114,7 +114,7 @@ class _PathSearch:
         # duplicates modulo a turn first (bounded memory), then the real copies (turns.py)
         keep = dedupe(Q, cfg.dedupe * self.h, prob.man.periodic, cfg.max_candidates)
         prev = self.graph.Q[-1] if self.graph.Q else None
-        Q, C = real_candidates(prob.man, Q[keep], C[keep], prev, self.pt.q_start)
+        Q, C = real_candidates(prob.man, Q[keep], C[keep], prev, self.pt.q_start, self.step)
         keep = dedupe(Q, cfg.dedupe * self.h, prob.man.continuous, cfg.max_candidates)
         return Candidates(Q[keep], C[keep], traced)
 

@@ -3,14 +3,13 @@
 The search holds multi-turn joints modulo a turn; the graph needs real positions within the
 limits. Which copies of a candidate enter the graph:
 
-- after the first layer, the copies nearest each candidate of the previous layer (the only ones
-  an edge can reach, since ``max_joint_step`` < pi: a copy that is nearest no predecessor has no
-  incoming edge and could never be on a path); distinct copies only;
-- at the first layer (no predecessor): the copy nearest the reference (``q_start``, else the
-  middle of the range) and, per multi-turn joint, its other copies within the limits with the
-  other joints at the reference's copy; every combination when there are at most
-  ``MAX_COMBINATIONS`` (YuMi: 2 multi-turn joints, <= 4 combinations; a UR arm's 6 joints of
-  +-360 deg would give up to 729, hence the bound).
+- after the first layer, the copies nearest those candidates of the previous layer that could
+  be joined to it modulo a turn (every joint within ``max_joint_step`` modulo a turn): the only
+  copies an edge can reach (``max_joint_step`` < pi); distinct copies only;
+- at the first layer (no predecessor): every combination of copies within the limits when there
+  are at most ``MAX_COMBINATIONS`` (YuMi: 2 multi-turn joints, <= 4), so that a path may start on
+  either side of a joint's extra turn; else (a UR arm's six +-360 deg joints: up to 729) only the
+  copy nearest the reference (``q_start``, else the middle of the range).
 
 Continuous joints are wrapped to (-pi, pi]. Copies have the same pose and the same cost.
 """
@@ -36,45 +35,47 @@ def _nearest_each(man, Q, P):
 
 def _first_layer(man, q, ref):
     """The copies of q at the first layer (module docstring), nearest-to-ref first."""
+    base = joints.nearest_copy(q, ref, man.lo, man.hi, man.multi_turn)
+    every = joints.copies(base[None], man.lo, man.hi, man.multi_turn)
+    return every if len(every) <= MAX_COMBINATIONS else base[None]
+
+
+def _later_layer(man, Q, prev, max_step):
+    """Per row of Q: its copies nearest the rows of ``prev`` joined to it modulo a turn."""
     mt = man.multi_turn
-    base = joints.nearest_copy(q, ref, man.lo, man.hi, mt)
-    every = joints.copies(base[None], man.lo, man.hi, mt)
-    if len(every) <= MAX_COMBINATIONS:
-        return every
-    rows = [base]
-    for i in np.flatnonzero(mt):
-        single = np.zeros_like(mt)
-        single[i] = True
-        rows += [r for r in joints.copies(base[None], man.lo, man.hi, single) if r[i] != base[i]]
-    return np.array(rows)
+    D = np.abs(joints.steps(Q[:, None, :], prev[None, :, :], man.periodic))
+    joinable = np.all(D <= max_step * (1 + 1e-9), axis=2)  # k x kp
+    near = _nearest_each(man, Q, prev)
+    out = []
+    worst = D.max(axis=2)  # k x kp
+    for q, values, ok, w in zip(Q, near, joinable, worst):
+        if not ok.any():  # joined to none: the copy nearest its nearest predecessor (gap report)
+            ok = np.arange(len(w)) == int(np.argmin(w))
+        rows = []
+        for v in np.unique(np.round(values[ok], 12), axis=0):
+            r = q.copy()
+            r[mt] = v
+            rows.append(r)
+        out.append(np.array(rows))
+    return out
 
 
-def real_candidates(man, Q, C, prev=None, ref=None):
+def real_candidates(man, Q, C, prev=None, ref=None, max_step=None):
     """(Q, C) in real values (module docstring). ``prev``: the previous layer's candidates (real,
-    k' x n) or None at the first layer; ``ref``: the first layer's reference (None: the middle)."""
+    k' x n) or None at the first layer; ``ref``: the first layer's reference (None: the middle);
+    ``max_step``: rad | m per joint. A candidate joined to no predecessor keeps one copy, the one
+    nearest its nearest predecessor (it cannot be on a path, but the gap report sees it)."""
     if len(Q) == 0 or not (man.multi_turn.any() or man.continuous.any()):
         return Q, C
     Q = np.array(Q, dtype=float)
     c = man.continuous
     Q[:, c] = np.arctan2(np.sin(Q[:, c]), np.cos(Q[:, c]))
-    mt = man.multi_turn
-    if not mt.any():
+    if not man.multi_turn.any():
         return Q, C
-    rows, costs = [], []
     if prev is None or len(prev) == 0:
         mid = 0.5 * (man.lo + man.hi) if ref is None else np.asarray(ref, dtype=float)
-        for q, cost in zip(Q, C):
-            K = _first_layer(man, q, mid)
-            rows.append(K)
-            costs.append(np.full(len(K), cost))
+        groups = [_first_layer(man, q, mid) for q in Q]
     else:
-        near = _nearest_each(man, Q, np.asarray(prev, dtype=float))
-        for q, cost, values in zip(Q, C, near):
-            K = np.repeat(q[None], 0, axis=0)
-            for v in np.unique(np.round(values, 12), axis=0):
-                r = q.copy()
-                r[mt] = v
-                K = np.vstack([K, r[None]])
-            rows.append(K)
-            costs.append(np.full(len(K), cost))
-    return np.vstack(rows), np.concatenate(costs)
+        groups = _later_layer(man, Q, np.asarray(prev, dtype=float), max_step)
+    rows = np.vstack(groups)
+    return rows, np.repeat(np.asarray(C, dtype=float), [len(g) for g in groups])
