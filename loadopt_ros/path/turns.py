@@ -52,7 +52,11 @@ def _later_layer(man, Q, prev, max_step):
         if not ok.any():  # joined to none: the copy nearest its nearest predecessor (gap report)
             ok = np.arange(len(w)) == int(np.argmin(w))
         rows = []
-        for v in np.unique(np.round(values[ok], 12), axis=0):
+        # distinct copies in the order of the predecessors (so the DP's lowest-index tie-break
+        # keeps following the copy the first layer put first: the one nearest q_start)
+        vals = np.round(values[ok], 12)
+        _, first = np.unique(vals, axis=0, return_index=True)
+        for v in vals[np.sort(first)]:
             r = q.copy()
             r[mt] = v
             rows.append(r)
