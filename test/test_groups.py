@@ -157,3 +157,47 @@ def test_task_file_keys_group_and_held_joints_round_trip(tmp_path):
         task_from_dict({**d, "robot": {**d["robot"], "held_joints": {"torso_lift_joint": "x"}}})
     with pytest.raises(Exception, match="held_values: 'nope' is not a joint"):
         task_from_dict({**d, "robot": {**d["robot"], "held_joints": {"nope": 0.0}}})
+
+
+def test_cli_json_names_the_held_joints(tmp_path, capsys):
+    """``loadopt solve --json`` and ``loadopt path --json`` carry ``held_joints``."""
+    import json
+
+    import yaml
+
+    from loadopt_ros import cli
+
+    model = RobotModel.from_urdf(tiago_urdf(), "arm_tool_link")
+    q = 0.5 * (model.lower + model.upper) + 0.1
+    p, quat = model.tcp_pose(q)
+    robot = {
+        "urdf": tiago_urdf(),
+        "tcp_frame": "arm_tool_link",
+        "held_joints": {"head_1_joint": 0.3},
+    }
+    task = {
+        "robot": robot,
+        "pose": {"position": [float(x) for x in p], "orientation": [float(x) for x in quat]},
+        "wrench": [0, 0, -5, 0, 0, 0],
+        "collision": False,
+    }
+    (tmp_path / "t.yaml").write_text(yaml.safe_dump(task))
+    assert cli.main(["solve", str(tmp_path / "t.yaml"), "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert set(out["held_joints"]) == OFF_CHAIN and out["held_joints"]["head_1_joint"] == 0.3
+    assert out["joint_names"] == ["torso_lift_joint"] + ARM
+    path = {
+        "robot": robot,
+        "orientation": [float(x) for x in quat],
+        "line": {
+            "from": [float(x) for x in p],
+            "to": [float(p[0]), float(p[1]) + 0.02, float(p[2])],
+            "count": 3,
+        },
+        "wrench": [0, 0, -5, 0, 0, 0],
+        "collision": False,
+    }
+    (tmp_path / "p.yaml").write_text(yaml.safe_dump(path))
+    assert cli.main(["path", str(tmp_path / "p.yaml"), "--json"]) in (0, 1)
+    out = json.loads(capsys.readouterr().out)
+    assert set(out["held_joints"]) == OFF_CHAIN and "held (not in the chain" in out["message"]
