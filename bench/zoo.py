@@ -111,8 +111,29 @@ ROBOTS = (
         "gripper_left_base_link",
         base_frame="torso_2_link",
     ),
-    ZooRobot("romeo_arm", "romeo_description/urdf/romeo_small.urdf", "l_wrist", "torso", push=5.0),
-    ZooRobot("icub_arm", "icub_description/robots/icub_reduced.urdf", "l_hand", "chest", push=2.0),
+    ZooRobot(
+        "romeo_arm",
+        "romeo_description/urdf/romeo_small.urdf",
+        "l_wrist",
+        "torso",
+        push=5.0,
+        expected_failure="as Baxter's: LElbowYawLink / l_wrist is disabled as Margin (never more "
+        "than 6.2 mm apart in the rule's sample) but can overlap (-1.4 mm there): an answer "
+        "overlaps by 0.3 mm by the zoo's check",
+        match="('LElbowYawLink', 'l_wrist') at -",
+    ),
+    ZooRobot(
+        "icub_arm",
+        "icub_description/robots/icub_reduced.urdf",
+        "l_hand",
+        "chest",
+        push=2.0,
+        expected_failure="the convex hull of iCub's chest mesh reaches far into the space in "
+        "front of the chest, and the product keeps chest / l_forearm (4 joints apart; MoveIt's "
+        "rule drops it as Default): configurations free by the zoo's check overlap that hull by "
+        "50 mm, so the short path's waypoints have no admissible configuration",
+        match="icub_arm: UNREACHABLE",
+    ),
     ZooRobot(
         "g1_arm",
         "g1_description/urdf/g1_29dof_rev_1_0.urdf",

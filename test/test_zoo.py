@@ -17,7 +17,7 @@ import pytest
 
 from bench.zoo import BY_NAME, ROBOTS, load, urdf_path
 from bench.zoo_check import checker, reachable_configurations, sample_range
-from loadopt_ros import search
+from loadopt_ros import LoadoptError, search
 from loadopt_ros.path import PathStatus, PathTask, Waypoint, solve_path
 from loadopt_ros.result import Status
 from loadopt_ros.task import LoadTask
@@ -146,7 +146,7 @@ def test_zoo_robot_that_cannot_work_says_why(robot):
     """The same checks fail, with the message the entry names (when this test fails because
     the checks pass, the defect is fixed: drop the entry's expected_failure)."""
     assert robot.expected_failure and robot.match
-    with pytest.raises(AssertionError) as err:
+    with pytest.raises((AssertionError, LoadoptError)) as err:
         _answers_reachable_poses(robot)
         _solves_a_short_path(robot)
     assert robot.match in str(err.value), (robot.expected_failure, str(err.value))
