@@ -34,7 +34,7 @@ import numpy as np
 from bench.solver_bench import machine
 from bench.zoo import ROBOTS, load, urdf_path
 from bench.zoo_check import checker, keeps_margin, reachable_configurations, separable
-from loadopt_ros import search
+from loadopt_ros import LoadoptError, search
 from loadopt_ros.task import LoadTask
 
 HERE = os.path.dirname(os.path.abspath(__file__))
@@ -212,10 +212,13 @@ def main(argv=None):
     results = []
     for robot in robots:
         n = 2 if args.quick else TASKS.get(robot.name, args.tasks)
-        if robot.expected_failure is not None:
-            results.append({"robot": robot.name, "expected_failure": robot.expected_failure})
+        try:
+            r = bench_robot(robot, n, ref_settings, budget)
+        except LoadoptError as exc:  # the model cannot be built (the zoo's expected failures)
+            print(f"{robot.name}: {exc}", flush=True)
+            results.append({"robot": robot.name, "error": str(exc)})
             continue
-        r = bench_robot(robot, n, ref_settings, budget)
+        r["expected_failure"] = robot.expected_failure
         print(
             f"{r['robot']}: {r['answered']}/{r['tasks']} answered, {r['within']}/{r['compared']}"
             f" within 0.5 %, pairs {r['pairs']}, {time.perf_counter() - t0:.0f} s",
@@ -231,7 +234,7 @@ def main(argv=None):
     }
     with open(args.out, "w", encoding="utf-8") as f:
         json.dump({"meta": meta, "robots": results}, f, indent=1, default=str)
-    rows = [r for r in results if "expected_failure" not in r]
+    rows = [r for r in results if "error" not in r]
     text = (
         f"Run of {started}, wall {wall:.0f} s; machine at the start: {at_start}; at the end: "
         f"{meta['machine_end']}. Command: `python -m bench.zoo_bench"
@@ -246,8 +249,11 @@ def main(argv=None):
                 f"{100 * r['srdf_worst_gap']:+.2f} %.\n"
             )
     for r in results:
-        if "expected_failure" in r:
-            text += f"\n- {r['robot']}: not run: {r['expected_failure']}\n"
+        if "error" in r:
+            text += f"\n- {r['robot']}: not run, the model cannot be built: {r['error']}\n"
+        elif r.get("expected_failure"):
+            why = r["expected_failure"]
+            text += f"\n- {r['robot']}: an expected failure of the zoo tests: {why}\n"
     print(text)
     if not args.no_doc:
         write_doc(text)
