@@ -65,7 +65,9 @@ def test_solve_json_and_table(tmp_path, capsys):
         "start_min_distance",
         "start_closest_pair",
         "alternatives",
+        "held_joints",  # issue 18: joints off the chain (none here)
     }
+    assert out["held_joints"] == {}
     assert out["success"] and out["cost"] <= out["initial_cost"]
     assert out["status"] == "SUCCESS" and out["status_code"] == 0  # the srv's STATUS_SUCCESS
     assert len(out["q_initial"]) == len(out["q"]) == len(out["joint_names"])

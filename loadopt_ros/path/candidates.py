@@ -109,6 +109,9 @@ def _noop(q, c, ok):
     pass
 
 
+FULL_MATRIX_ROWS = 1500  # up to this many rows one k x k distance matrix (<= 126 MB at n = 7)
+
+
 def dedupe(Q, radius, continuous, cap):
     """Indices of the rows of Q farther than ``radius`` (joint-space norm of the real
     difference, only ``continuous`` joints wrapped: two copies of a multi-turn joint a turn
@@ -117,12 +120,20 @@ def dedupe(Q, radius, continuous, cap):
     if len(Q) == 0:
         return np.zeros(0, dtype=int)
     Q = np.asarray(Q, dtype=float)
+    if len(Q) <= FULL_MATRIX_ROWS:
+        D = step_matrix(Q[:, None, :], Q[None, :, :], continuous)
+        dist = np.sqrt(np.einsum("ijk,ijk->ij", D, D))
+        row = lambda i, keep: dist[i, keep]  # noqa: E731
+    else:  # distances to the kept rows only: memory k x cap, not k x k
+
+        def row(i, keep):
+            D = step_matrix(Q[i][None, :], Q[keep], continuous)
+            return np.sqrt(np.einsum("jk,jk->j", D, D))
+
     while True:
         keep = [0]
         for i in range(1, len(Q)):
-            # distances to the kept rows only: memory k x cap, not k x k
-            D = step_matrix(Q[i][None, :], Q[keep], continuous)
-            if np.sqrt(np.einsum("jk,jk->j", D, D)).min() > radius:
+            if row(i, keep).min() > radius:
                 keep.append(i)
                 if len(keep) > cap:
                     break

@@ -38,7 +38,7 @@ from .refine import refine_path
 from .report import PathResult, PathStatus, Progress, largest_step, step_matrix
 from .settings import DEFAULT_PATH
 from .spec import PathTask
-from .turns import real_candidates
+from .turns import modular_unique, real_candidates
 
 
 class _PathSearch:
@@ -87,11 +87,8 @@ class _PathSearch:
         """(Q, C) of the previous waypoint's candidates projected onto this one (admissible)."""
         if i == 0:
             return np.zeros((0, prob.n)), np.zeros(0)
-        rows = [
-            p
-            for p in prob.man.project_many(self.graph.candidates(i - 1), self.cfg.propagate_iter)
-            if p.ok
-        ]
+        prev = modular_unique(prob.man, self.graph.candidates(i - 1))  # copies project alike
+        rows = [p for p in prob.man.project_many(prev, self.cfg.propagate_iter) if p.ok]
         Q = np.array([p.q for p in rows]).reshape(-1, prob.n)
         return Q, np.array([prob.cost_at(p.q, p.e, p.J)[0] for p in rows])
 

@@ -22,15 +22,15 @@ MAX_COMBINATIONS = 8
 TWO_PI = 2 * np.pi
 
 
-def _nearest_each(man, Q, P):
-    """(k x kp x m) the multi-turn values of each row of Q at its copy nearest each row of P."""
+def _nearest_turns(man, Q, P):
+    """(k x kp x m) integer turns moving each row of Q's multi-turn joints to the copy within the
+    limits nearest each row of P."""
     mt = man.multi_turn
     lo, hi = man.lo[mt], man.hi[mt]
     q, p = Q[:, None, mt], P[None, :, mt]
     k_lo = np.ceil((lo - q) / TWO_PI - 1e-12)
     k_hi = np.floor((hi - q) / TWO_PI + 1e-12)
-    k = np.clip(np.round((p - q) / TWO_PI), k_lo, k_hi)
-    return q + TWO_PI * k
+    return np.clip(np.round((p - q) / TWO_PI), k_lo, k_hi).astype(np.int64)
 
 
 def _first_layer(man, q, ref):
@@ -41,26 +41,26 @@ def _first_layer(man, q, ref):
 
 
 def _later_layer(man, Q, prev, max_step):
-    """Per row of Q: its copies nearest the rows of ``prev`` joined to it modulo a turn."""
+    """Per row of Q: its copies nearest the rows of ``prev`` joined to it modulo a turn, in the
+    order of the predecessors (so the DP's lowest-index tie-break keeps following the copy the
+    first layer put first: the one nearest q_start)."""
     mt = man.multi_turn
     D = np.abs(joints.steps(Q[:, None, :], prev[None, :, :], man.periodic))
-    joinable = np.all(D <= max_step * (1 + 1e-9), axis=2)  # k x kp
-    near = _nearest_each(man, Q, prev)
-    out = []
     worst = D.max(axis=2)  # k x kp
-    for q, values, ok, w in zip(Q, near, joinable, worst):
+    joinable = np.all(D <= max_step * (1 + 1e-9), axis=2)
+    turns = _nearest_turns(man, Q, prev)  # k x kp x m
+    # one integer per turn vector (turns are within +-3 for a range below seven turns)
+    codes = (turns + 3) @ (7 ** np.arange(int(mt.sum()), dtype=np.int64))
+    out = []
+    for q, t, c, ok, w in zip(Q, turns, codes, joinable, worst):
         if not ok.any():  # joined to none: the copy nearest its nearest predecessor (gap report)
             ok = np.arange(len(w)) == int(np.argmin(w))
-        rows = []
-        # distinct copies in the order of the predecessors (so the DP's lowest-index tie-break
-        # keeps following the copy the first layer put first: the one nearest q_start)
-        vals = np.round(values[ok], 12)
-        _, first = np.unique(vals, axis=0, return_index=True)
-        for v in vals[np.sort(first)]:
-            r = q.copy()
-            r[mt] = v
-            rows.append(r)
-        out.append(np.array(rows))
+        idx = np.flatnonzero(ok)
+        first = list(dict.fromkeys(c[idx].tolist()).keys())
+        pick = [idx[int(np.argmax(c[idx] == code))] for code in first]
+        rows = np.repeat(q[None], len(pick), axis=0)
+        rows[:, mt] = q[mt] + TWO_PI * t[pick]
+        out.append(rows)
     return out
 
 
@@ -83,3 +83,16 @@ def real_candidates(man, Q, C, prev=None, ref=None, max_step=None):
         groups = _later_layer(man, Q, np.asarray(prev, dtype=float), max_step)
     rows = np.vstack(groups)
     return rows, np.repeat(np.asarray(C, dtype=float), [len(g) for g in groups])
+
+
+def modular_unique(man, Q):
+    """The rows of Q (real, k x n) that differ modulo a turn of the multi-turn joints, first
+    occurrences in order: a candidate's copies project onto the next waypoint alike."""
+    Q = np.asarray(Q, dtype=float)
+    if len(Q) < 2 or not man.multi_turn.any():
+        return Q
+    W = Q.copy()
+    mt = man.multi_turn
+    W[:, mt] = np.round((W[:, mt] + np.pi) % TWO_PI, 9)
+    _, first = np.unique(np.round(W, 9), axis=0, return_index=True)
+    return Q[np.sort(first)]
