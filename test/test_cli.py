@@ -66,10 +66,12 @@ def test_solve_json_and_table(tmp_path, capsys):
         "start_closest_pair",
         "alternatives",
         "collision_checked",  # issue 18
+        "held_joints",  # issue 18: joints off the chain (none here)
     }
     # solver_rrc.urdf has no <collision> elements: collision (on by default) is not checked
     assert out["collision_checked"] is False
     assert "collision not checked: the robot model has no <collision> geometry" in out["message"]
+    assert out["held_joints"] == {}
     assert out["success"] and out["cost"] <= out["initial_cost"]
     assert out["status"] == "SUCCESS" and out["status_code"] == 0  # the srv's STATUS_SUCCESS
     assert len(out["q_initial"]) == len(out["q"]) == len(out["joint_names"])
