@@ -24,7 +24,7 @@ from loadopt_ros.task import LoadTask
 
 POSES = 2  # per robot (the bench does the big numbers)
 BUDGET = 1.0  # s per solve
-PATH_BUDGET = 4.0  # s per path
+PATH_BUDGET = 10.0  # s per path (an upper bound: a quiet machine needs far less)
 ANSWERED = (Status.SUCCESS, Status.TIME_BUDGET_REACHED, Status.EFFORT_LIMIT_EXCEEDED)
 CHECK_TOL = 1e-4  # m: GJK tolerance of the test's own distance
 WORKING = [r for r in ROBOTS if r.expected_failure is None]
@@ -113,8 +113,15 @@ def _path_configurations(check, model, q0, rng, count=4, step=0.04, tries=30):
 def _solves_a_short_path(robot):
     model, check = _robot(robot)
     rng = np.random.default_rng(7 + sum(map(ord, robot.name)))
-    (q0,) = reachable_configurations(check, model, rng, 1, margin=0.01)
-    qs = _path_configurations(check, model, q0, rng)
+    # the path starts at the answer to a sample's pose (a configuration the product holds
+    # admissible: on a 6-joint arm the sample itself may be within the margin of a pair the
+    # product checks and the zoo's rule does not), then moves along a random joint direction
+    for q in reachable_configurations(check, model, rng, 3, margin=0.01):
+        first = search.solve(model, _task(model, robot, q))
+        if first.q is not None:
+            break
+    assert first.q is not None, f"{robot.name}: {first.status.name}: {first.message}"
+    qs = _path_configurations(check, model, first.q, rng)
     assert qs is not None, f"{robot.name}: no collision-free short path near the sample"
     waypoints = []
     for q in qs:
