@@ -128,11 +128,8 @@ ROBOTS = (
         "l_hand",
         "chest",
         push=2.0,
-        expected_failure="the convex hull of iCub's chest mesh reaches far into the space in "
-        "front of the chest, and the product keeps chest / l_forearm (4 joints apart; MoveIt's "
-        "rule drops it as Default): configurations free by the zoo's check overlap that hull by "
-        "50 mm, so the short path's waypoints have no admissible configuration",
-        match="icub_arm: UNREACHABLE",
+        note="the convex hull of the chest mesh covers much of the space in front of the chest "
+        "and chest / l_forearm is kept: some poses are NO_ADMISSIBLE (zoo bench)",
     ),
     ZooRobot(
         "g1_arm",
