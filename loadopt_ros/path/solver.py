@@ -96,7 +96,8 @@ class _PathSearch:
         """Waypoint i's admissible, distinct candidates in source order."""
         cfg = self.cfg
         parts = [self._follower_point(prob, i), self._projected(prob, i)]
-        n_prev = len(self.graph.candidates(i - 1)) if i > 0 else 0
+        # the previous candidates as projected: one per class modulo a turn (copies alike)
+        n_prev = len(modular_unique(prob.man, self.graph.candidates(i - 1))) if i > 0 else 0
         lost = len(parts[1][1]) < 0.5 * n_prev
         traced = i == 0 or i % cfg.retrace_every == 0 or i == self.pt.n - 1 or lost
         if traced and self.time_left():
