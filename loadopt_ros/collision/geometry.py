@@ -11,6 +11,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..exceptions import InvalidTask, ModelError
+from ..model import frame_id
 from .distances import PairSet
 from .mesh_paths import collision_urdf
 from .obstacles import Obstacle
@@ -54,7 +55,15 @@ def load_geometry(full, xml, urdf_dir, package_dirs):
     for obj in geom.geometryObjects:
         g = obj.geometry
         if hasattr(g, "buildConvexHull"):
-            g.buildConvexHull(True, "Qt")
+            try:
+                g.buildConvexHull(True, "Qt")
+            except RuntimeError as exc:  # coal: e.g. "Too many neighbors" (> 255 at a vertex)
+                why = str(exc).strip().splitlines()[-1].replace("message: ", "")
+                raise ModelError(
+                    f"collision geometry: coal cannot build the convex hull of the mesh of "
+                    f"{obj.name!r} (link {full.frames[obj.parentFrame].name!r}): {why}; "
+                    "simplify that mesh or replace it by a primitive, or set collision false"
+                ) from None
             obj.geometry = g.convex
     return geom, meshes
 
@@ -137,7 +146,8 @@ class CollisionModel:
             rule, reasons, source = None, _srdf_reasons(full, srdf), "srdf"
         else:
             rule, reasons, source = compute_rule(full, geom, xml, meshes=meshes), None, "auto"
-        ids, q_ref = _reference(full, model.locked_joints)
+        held = {**getattr(model, "held_joints", {}), **model.locked_joints}
+        ids, q_ref = _reference(full, held)  # every joint the model does not move
         red, rgeom = pin.buildReducedModel(full, geom, ids, q_ref) if ids else (full, geom)
         if list(red.names) != list(model.pin_model.names):
             raise ModelError("collision geometry: the reduced joints differ from the model's")
@@ -231,7 +241,7 @@ class CollisionModel:
                     f"obstacle {ob.id!r}: touch_links names {link!r}, not a link of the robot; "
                     f"links with geometry are {sorted(set(self.links))}"
                 )
-        f = m.frames[m.getFrameId(frame)]
+        f = m.frames[frame_id(m, frame)]
         x, y, z, w = ob.orientation
         pose = pin.SE3(pin.Quaternion(w, x, y, z).matrix(), np.array(ob.position))
         return f.parentJoint, f.placement * pose

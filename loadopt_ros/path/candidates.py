@@ -109,18 +109,34 @@ def _noop(q, c, ok):
     pass
 
 
-def dedupe(Q, radius, periodic, cap):
-    """Indices of the rows of Q farther than ``radius`` (joint-space norm, periodic wrapped)
-    from every earlier kept row; the radius grows by half until at most ``cap`` rows are kept."""
+FULL_MATRIX_ROWS = 1500  # up to this many rows one k x k distance matrix (<= 126 MB at n = 7)
+
+
+def dedupe(Q, radius, continuous, cap):
+    """Indices of the rows of Q farther than ``radius`` (joint-space norm of the real
+    difference, only ``continuous`` joints wrapped: two copies of a multi-turn joint a turn
+    apart are two candidates) from every earlier kept row; the radius grows by half until at
+    most ``cap`` rows are kept."""
     if len(Q) == 0:
         return np.zeros(0, dtype=int)
-    D = step_matrix(Q[:, None, :], Q[None, :, :], periodic)
-    dist = np.sqrt(np.einsum("ijk,ijk->ij", D, D))
+    Q = np.asarray(Q, dtype=float)
+    if len(Q) <= FULL_MATRIX_ROWS:
+        D = step_matrix(Q[:, None, :], Q[None, :, :], continuous)
+        dist = np.sqrt(np.einsum("ijk,ijk->ij", D, D))
+        row = lambda i, keep: dist[i, keep]  # noqa: E731
+    else:  # distances to the kept rows only: memory k x cap, not k x k
+
+        def row(i, keep):
+            D = step_matrix(Q[i][None, :], Q[keep], continuous)
+            return np.sqrt(np.einsum("jk,jk->j", D, D))
+
     while True:
-        keep = []
-        for i in range(len(Q)):
-            if not keep or dist[i, keep].min() > radius:
+        keep = [0]
+        for i in range(1, len(Q)):
+            if row(i, keep).min() > radius:
                 keep.append(i)
+                if len(keep) > cap:
+                    break
         if len(keep) <= cap:
             return np.array(keep, dtype=int)
         radius *= 1.5

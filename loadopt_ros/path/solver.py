@@ -34,6 +34,7 @@ import numpy as np
 
 from ..exceptions import InvalidTask
 from ..constraints.pair_distances import PairDistances
+from ..search.driver import held_note
 from ..search.problem import Problem
 from .candidates import Candidates, dedupe, trace_points
 from .follower import follow_step
@@ -42,6 +43,7 @@ from .refine import refine_path
 from .report import PathResult, PathStatus, Progress, largest_step, step_matrix
 from .settings import DEFAULT_PATH
 from .spec import PathTask
+from .turns import modular_unique, real_candidates
 
 
 class _PathSearch:
@@ -112,6 +114,7 @@ class _PathSearch:
             # per waypoint whatever the number of candidates traced before)
             V = self.graph.labels[-1].V
             prev = prev[np.argsort(V, kind="stable")[: self.cfg.after_budget_candidates]]
+        prev = modular_unique(prob.man, prev)  # copies project alike
         rows = [p for p in prob.man.project_many(prev, self.cfg.propagate_iter) if p.ok]
         Q = np.array([p.q for p in rows]).reshape(-1, prob.n)
         return Q, np.array([prob.cost_at(p.q, p.e, p.J)[0] for p in rows])
@@ -120,7 +123,8 @@ class _PathSearch:
         """Waypoint i's admissible, distinct candidates in source order."""
         cfg = self.cfg
         parts = [self._follower_point(prob, i), self._projected(prob, i)]
-        n_prev = len(self.graph.candidates(i - 1)) if i > 0 else 0
+        # the previous candidates as projected: one per class modulo a turn (copies alike)
+        n_prev = len(modular_unique(prob.man, self.graph.candidates(i - 1))) if i > 0 else 0
         lost = len(parts[1][1]) < 0.5 * n_prev
         traced = i == 0 or i % cfg.retrace_every == 0 or i == self.pt.n - 1 or lost
         if traced and self.time_left():
@@ -132,7 +136,11 @@ class _PathSearch:
             wide = replace(cfg, n_seeds=cfg.unreachable_seeds)
             Q, C = trace_points(prob, Q, wide, self.h, self.rng, self.hard_deadline)
             traced = True
+        # duplicates modulo a turn first (bounded memory), then the real copies (turns.py)
         keep = dedupe(Q, cfg.dedupe * self.h, prob.man.periodic, cfg.max_candidates)
+        prev = self.graph.Q[-1] if self.graph.Q else None
+        Q, C = real_candidates(prob.man, Q[keep], C[keep], prev, self.pt.q_start, self.step)
+        keep = dedupe(Q, cfg.dedupe * self.h, prob.man.continuous, cfg.max_candidates)
         return Candidates(Q[keep], C[keep], traced)
 
 
@@ -147,12 +155,19 @@ def _unreachable(i, n, task):
 
 def _gap_message(i, model, gap, step):
     unit = "m" if model.joint_types[gap.joint] == "prismatic" else "rad"
-    name = model.joint_names[gap.joint]
+    j, name = gap.joint, model.joint_names[gap.joint]
     where = "the start and waypoint 1" if i < 0 else f"waypoints {i + 1} and {i + 2}"
+    if gap.unwind:
+        return (
+            f"no connection between {where} within max_joint_step: the path would have to "
+            f"unwind joint {j + 1} ({name}) by a turn there: it spans more than one turn (limits "
+            f"[{model.lower[j]:.4g}, {model.upper[j]:.4g}] rad) and the position "
+            f"{gap.modular:.3g} rad away modulo a turn lies outside them, so its real step is "
+            f"{gap.size:.3g} rad, max_joint_step there {step[j]:.3g} rad"
+        )
     return (
         f"no connection between {where} within max_joint_step: smallest step {gap.size:.3g} "
-        f"{unit} on joint {gap.joint + 1} ({name}), max_joint_step there {step[gap.joint]:.3g} "
-        f"{unit}"
+        f"{unit} on joint {j + 1} ({name}), max_joint_step there {step[j]:.3g} {unit}"
     )
 
 
@@ -164,17 +179,17 @@ def path_objective(costs, kind) -> float:
 
 
 def _continuous(sr, Q):
-    """The joint path with each periodic joint moved by whole turns next to its predecessor (the
-    admissible copy nearest it; continuous joints unwrapped), so the trajectory has no 2 pi
-    jumps."""
+    """The joint path with each continuous joint unwrapped next to its predecessor (so the
+    trajectory has no 2 pi jumps). Multi-turn joints keep the real values the graph chose (within
+    their limits); moving them by a turn would change the path's steps."""
     Q = np.array(Q, dtype=float)
+    c = sr.probs[0].man.continuous if sr.probs else sr.model.continuous
+    if not c.any():
+        return Q
     ref = sr.pt.q_start
     for i in range(len(Q)):
-        man = sr.probs[i].man
         if ref is not None:
-            c = sr.model.continuous
-            Q[i, c] = ref[c] + step_matrix(Q[i], ref, man.periodic)[c]
-        Q[i] = man.to_box(Q[i], ref=ref)
+            Q[i, c] = ref[c] + step_matrix(Q[i], ref, c)[c]
         ref = Q[i]
     return Q
 
@@ -182,7 +197,10 @@ def _continuous(sr, Q):
 def _report(sr, Q, status, message, complete):
     """The PathResult of the joint path Q (k x n) over the first k waypoints."""
     model, pt = sr.model, sr.pt
+    if model.held_joints:
+        message = held_note(message, model)
     res = PathResult(status, message, list(model.joint_names), pt.n)
+    res.held_joints = dict(model.held_joints)
     res.path_objective, res.max_joint_step = pt.path_objective, sr.step.copy()
     res.candidates = [len(c) for c in sr.costs]
     fc = sr.follower_costs
@@ -203,7 +221,7 @@ def _report(sr, Q, status, message, complete):
     res.path_cost = path_objective(costs, pt.path_objective)
     res.worst_waypoint = int(np.argmax(costs))
     res.worst_cost = float(costs[res.worst_waypoint])
-    res.step = largest_step(Q, sr.model.continuous)  # the executed motion: whole turns count
+    res.step = largest_step(Q, sr.model.continuous)  # the executed motion: real steps
     res.solve_time_s = sr.elapsed()
     return res
 
@@ -231,7 +249,10 @@ def _build_layers(sr):
         prob = sr.problem(task)
         if sr.graph is None:
             start = pt.q_start if pt.connect_start else None
-            sr.graph = LayeredGraph(sr.step, prob.man.periodic, pt.path_objective, start)
+            man = prob.man
+            sr.graph = LayeredGraph(
+                sr.step, man.continuous, pt.path_objective, start, man.multi_turn
+            )
         cand = sr.candidates(prob, i)
         if len(cand.C) == 0:
             return PathStatus.UNREACHABLE, _unreachable(i, pt.n, task)
@@ -258,14 +279,25 @@ def _summary(res, model):
             f"({model.joint_names[res.step.joint]}) between waypoints {res.step.at + 1} and "
             f"{res.step.at + 2}"
         )
-        if res.step.size > res.max_joint_step[res.step.joint] * (1 + 1e-9):
-            # the DP compares periodic joints modulo a turn; at a range limit the copy next to
-            # the predecessor may not exist, and the joint has to unwind: say so
-            parts.append("that step exceeds max_joint_step: the joint unwinds a turn at its limit")
     return "; ".join(parts)
 
 
+def _over_step(res, model):
+    """(NO_CONNECTION, head) when a real step of the path exceeds max_joint_step, else None: a
+    guard, since every edge and refined waypoint is within it."""
+    if res.step is None or res.step.size <= res.max_joint_step[res.step.joint] * (1 + 1e-9):
+        return None
+    j, at = res.step.joint, res.step.at
+    return PathStatus.NO_CONNECTION, (
+        f"the path steps {res.step.size:.3g} on joint {j + 1} ({model.joint_names[j]}) between "
+        f"waypoints {at + 1} and {at + 2}, more than max_joint_step "
+        f"{res.max_joint_step[j]:.3g}: "
+    )
+
+
 def _final_status(sr, res):
+    if _over_step(res, sr.model) is not None:
+        return _over_step(res, sr.model)
     if res.exceeds_limits:
         return PathStatus.EFFORT_LIMIT_EXCEEDED, "a waypoint still exceeds an effort limit: "
     if sr.out_of_time:
@@ -304,5 +336,6 @@ def solve_path(model, path_task: PathTask, settings=None, progress=None, cancel=
     res.dp_cost = dp_cost
     status, head = stop if stop is not None else _final_status(sr, res)
     res.status, res.message = status, (head + ": " if stop else head) + _summary(res, model)
+    res.message = held_note(res.message, model) if model.held_joints else res.message
     sr.progress(Progress(len(Q), path_task.n, res.path_cost, sr.elapsed(), "done"))
     return res

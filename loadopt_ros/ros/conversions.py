@@ -21,7 +21,7 @@ import pinocchio as pin
 
 from .. import objectives
 from ..exceptions import InvalidTask
-from ..model import RobotModel
+from ..model import RobotModel, frame_id
 from ..result import SolveResult, Status
 from ..task import LoadTask
 from .cell import check_obstacle_limits
@@ -54,6 +54,7 @@ def check_request_limits(req) -> None:
         "objective": req.objective,
         "tcp_pose.header.frame_id": req.tcp_pose.header.frame_id,
         "wrench.header.frame_id": req.wrench.header.frame_id,
+        "group": getattr(req, "group", ""),
     }
     texts.update({f"joint_weight_names[{i}]": n for i, n in enumerate(req.joint_weight_names)})
     texts.update({f"initial.name[{i}]": n for i, n in enumerate(req.initial.name)})
@@ -182,7 +183,7 @@ def frame_rotation_translation(model: RobotModel, frame: str, q: Optional[np.nda
 def frame_is_fixed(model: RobotModel, frame: str) -> bool:
     """True if ``frame`` does not move with any free joint (fixed to the base)."""
     m = model.pin_model
-    fid = m.getFrameId(frame)
+    fid = frame_id(m, frame)
     return m.frames[fid].parentJoint == 0
 
 

@@ -10,7 +10,7 @@ import time
 import numpy as np
 import pinocchio as pin
 
-from .. import objectives
+from .. import joints, objectives
 from ..task import LoadTask
 from ..manifold import TaskManifold
 
@@ -109,6 +109,24 @@ def wrapped_diff(man, a, b):
     c = man.periodic
     if c.any():
         d[..., c] = np.arctan2(np.sin(d[..., c]), np.cos(d[..., c]))
+    return d
+
+
+def real_diff(man, a, b):
+    """a - b as joint positions: a's multi-turn joints moved by whole turns to the copy within
+    the limits nearest b (the copy the answer would take), continuous joints wrapped to
+    [-pi, pi] (``loadopt_ros.joints``). Unlike ``wrapped_diff`` it never takes a multi-turn
+    joint across its limit: the distance the robot would really move."""
+    d = wrapped_diff(man, a, b)
+    mt = man.multi_turn
+    if mt.any():
+        # where the nearest copy modulo a turn lies outside the limits, the real nearest one
+        # (elsewhere the wrapped difference as it is: the same numbers as before, bit for bit)
+        b = np.asarray(b, dtype=float)
+        out = mt & ((b + d < man.lo - 1e-9) | (b + d > man.hi + 1e-9))
+        if out.any():
+            near = joints.nearest_copy(a, b, man.lo, man.hi, mt) - b
+            d = np.where(out, near, d)
     return d
 
 
