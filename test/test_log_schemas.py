@@ -31,12 +31,15 @@ from loadopt_ros.solve_log import (
     read_solve_log,
     replay,
 )
+from loadopt_ros.solve_log.definitions import STRING_TYPE, TF_TYPE
 from loadopt_ros.solve_log.encoding import Encoders, for_mcap_ros2
 
 from test_solve_log import make_request, make_response
 
 DATA = Path(__file__).resolve().parent / "data"
 TYPES = (MODEL_RECORD_TYPE, SERVICE_EVENT_TYPE, SOLVE_RECORD_TYPE)
+VIEW_TYPES = (STRING_TYPE, TF_TYPE)  # /robot_description and /tf (solve_log/tf_records.py)
+SHIPPED_DEFS = Path(__file__).resolve().parent.parent / "loadopt_ros" / "solve_log" / "interfaces"
 SEP = "=" * 80
 PRIMITIVE = set(
     "bool byte char float32 float64 int8 uint8 int16 uint16 int32 uint32 int64 uint64 "
@@ -121,6 +124,7 @@ def expected_definition(type_name):
     """The complete definition built here from the interface files (own code path)."""
     share = [Path(p) / "share" for p in os.environ["AMENT_PREFIX_PATH"].split(os.pathsep) if p]
     share.append(Path(__file__).resolve().parent.parent / "srv_defs")  # the source tree
+    share.append(SHIPPED_DEFS)  # tf2_msgs, which the ROS wheels lack
 
     def text_of(name):
         parts = name.split("/")
@@ -161,7 +165,7 @@ def expected_definition(type_name):
     return grow(root, pkg)
 
 
-@pytest.mark.parametrize("type_name", TYPES)
+@pytest.mark.parametrize("type_name", TYPES + VIEW_TYPES)
 def test_every_header_is_named_as_its_field_spells_it(type_name):
     text = complete_definition(type_name)
     assert text == expected_definition(type_name)
@@ -200,7 +204,8 @@ def test_the_old_headers_break_the_foxglove_rule_and_the_new_ones_do_not():
     for robot in ("yumi_right", "yumi", "gantry", "ur5e_track"):
         with open(DATA / f"{robot}.mcap", "rb") as f:
             schemas = make_reader(f).get_summary().schemas.values()
-            assert sorted(s.name for s in schemas) == sorted(TYPES)
+            # the three record types; /robot_description and /tf once re-recorded
+            assert set(TYPES) <= {s.name for s in schemas} <= set(TYPES + VIEW_TYPES)
             for s in schemas:
                 assert foxglove_resolves(s.data.decode()) == [], (robot, s.name)
                 assert s.data.decode() == complete_definition(s.name)
@@ -285,11 +290,14 @@ def test_a_log_decoded_by_independent_readers():
                 assert len(msg.request[0].fixed_axes) == 6
             if con.msgtype == SOLVE_RECORD_TYPE:
                 assert msg.model_id
-    assert counts == {MODEL_RECORD_TYPE: 1, SERVICE_EVENT_TYPE: 16, SOLVE_RECORD_TYPE: 8}
+    records = {k: v for k, v in counts.items() if k in TYPES}
+    assert records == {MODEL_RECORD_TYPE: 1, SERVICE_EVENT_TYPE: 16, SOLVE_RECORD_TYPE: 8}
+    assert set(counts) <= set(TYPES + VIEW_TYPES)  # a fixture recorded with /tf has those too
+    total = sum(counts.values())
     with open(path, "rb") as f:
         reader = make_reader(f)
         summary = reader.get_summary()
-        assert summary.statistics.message_count == 25
+        assert summary.statistics.message_count == total
         for schema in summary.schemas.values():
             assert schema.encoding == "ros2msg" and foxglove_resolves(schema.data.decode()) == []
-        assert sum(1 for _ in reader.iter_messages()) == 25
+        assert sum(1 for _ in reader.iter_messages()) == total

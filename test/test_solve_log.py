@@ -25,6 +25,7 @@ from loadopt_interfaces.srv import ComputeBestConfiguration
 from sensor_msgs.msg import JointState
 
 from loadopt_ros import solve_log
+from loadopt_ros.solve_log.definitions import STRING_TYPE
 from loadopt_ros.solve_log import (
     MODEL_RECORD_TYPE,
     SERVICE_EVENT_TYPE,
@@ -152,12 +153,15 @@ def test_round_trip_both_readers(tmp_path):
         assert list(s.response.configuration.effort) == [12.5, -3.25]
 
         msgs = rosbags_messages(log.path)
-        assert len(msgs) == 1 + 3 * 3
+        assert len(msgs) == 2 + 3 * 3  # the model, its /robot_description, 3 solves
         by_type = {}
         for topic, msgtype, msg in msgs:
             by_type.setdefault(msgtype, []).append((topic, msg))
         assert [t for t, _ in by_type[MODEL_RECORD_TYPE]] == ["/loadopt_node/solve_log/model"]
         assert by_type[MODEL_RECORD_TYPE][0][1].urdf == "<robot name='r'/>"
+        assert [(t, m.data) for t, m in by_type[STRING_TYPE]] == [
+            ("/robot_description", "<robot name='r'/>")
+        ]  # and no /tf: that URDF has no link
         events = [m for _, m in by_type[SERVICE_EVENT_TYPE]]
         assert {t for t, _ in by_type[SERVICE_EVENT_TYPE]} == {
             "/loadopt_node/compute_best_configuration/_service_event"
@@ -178,6 +182,7 @@ def test_rosbag2_layout_and_ros_deserialisation(tmp_path):
     rclpy deserialises the bytes to the generated classes (what ros2 bag play publishes)."""
     from rclpy.serialization import deserialize_message
     from loadopt_interfaces.msg import ModelRecord, SolveRecord
+    from std_msgs.msg import String
 
     with SolveLog(tmp_path) as log:
         log.log_model("m0", "<robot/>", PARAMS)
@@ -189,11 +194,11 @@ def test_rosbag2_layout_and_ros_deserialisation(tmp_path):
     channels = {r.id: r for r in records if isinstance(r, Channel)}
     assert {s.encoding for s in schemas.values()} == {"ros2msg"}
     assert sorted({s.name for s in schemas.values()}) == sorted(
-        [MODEL_RECORD_TYPE, SERVICE_EVENT_TYPE, SOLVE_RECORD_TYPE]
+        [MODEL_RECORD_TYPE, SERVICE_EVENT_TYPE, SOLVE_RECORD_TYPE, STRING_TYPE]
     )
     assert {c.message_encoding for c in channels.values()} == {"cdr"}
     topics = {c.topic: schemas[c.schema_id].name for c in channels.values()}
-    assert len(topics) == 3 and len(set(topics.values())) == 3
+    assert len(topics) == 4 and len(set(topics.values())) == 4
     for c in channels.values():
         assert "reliability: reliable" in c.metadata["offered_qos_profiles"]
     event_text = next(s.data.decode() for s in schemas.values() if s.name == SERVICE_EVENT_TYPE)
@@ -213,22 +218,24 @@ def test_rosbag2_layout_and_ros_deserialisation(tmp_path):
         MODEL_RECORD_TYPE: ModelRecord,
         SOLVE_RECORD_TYPE: SolveRecord,
         SERVICE_EVENT_TYPE: ComputeBestConfiguration.Event,
+        STRING_TYPE: String,
     }
     decoded = [
         deserialize_message(m.data, cls[schemas[channels[m.channel_id].schema_id].name])
         for m in records
         if isinstance(m, Message)
     ]
-    assert len(decoded) == 1 + 2 * 3
-    req_event = decoded[4]  # model, (request, response, record) of solve 1, then solve 2
+    assert len(decoded) == 2 + 2 * 3
+    assert decoded[1].data == "<robot/>"  # /robot_description after the model record
+    req_event = decoded[5]  # model, URDF, (request, response, record) of solve 1, then solve 2
     assert req_event.info.event_type == 1 and req_event.request[0].objective == "max"
     assert list(req_event.request[0].axis_tolerance) == [0.0, 0.0, 0.0, 0.2, 0.2, 0.0]
-    assert decoded[5].response[0].configuration.name == ["j1", "j2"]
+    assert decoded[6].response[0].configuration.name == ["j1", "j2"]
     # the task text is JSON (a YAML subset), decoded here with rclpy's own types and json
     import json
 
-    assert json.loads(decoded[6].task)["robot"] == {"urdf": "robots/yumi_right.urdf"}
-    assert decoded[6].evaluations == 101
+    assert json.loads(decoded[7].task)["robot"] == {"urdf": "robots/yumi_right.urdf"}
+    assert decoded[7].evaluations == 101
 
 
 def test_complete_definition_matches_installed_types():

@@ -86,7 +86,12 @@ def open_log(values, serving: Optional[ServingModel], node_name: str, logger):
 def log_model(handle: LogHandle, serving: ServingModel, logger) -> None:
     """The model record of ``serving`` (its URDF and parameter values) into the log."""
     try:
-        handle.log.log_model(serving.model_id, serving.model.urdf_xml, serving.parameters)
+        handle.log.log_model(
+            serving.model_id,
+            serving.model.urdf_xml,
+            serving.parameters,
+            locked_joints=serving.model.locked_joints,
+        )
     except Exception as exc:  # noqa: BLE001
         logger.error(f"solve log: could not write the model record: {exc}")
 

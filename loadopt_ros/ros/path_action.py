@@ -261,6 +261,7 @@ class PathAction:
             result.logged, result.log_message = False, acc.state.log_error or "solve log not open"
             return
         from ..solve_log.path_log import log_path, path_record
+        from ..solve_log.tf_records import log_path_poses
 
         log = handle.log
         stats = {
@@ -285,6 +286,8 @@ class PathAction:
                 stats,
             )
             ok = log_path(log, goal_handle.request, result, record, acc.stamp_ns)
+            if ok and serving is not None:  # the waypoints on /tf (solve_log.tf_records)
+                log_path_poses(log, serving.model_id, result, acc.stamp_ns, time.time_ns())
         except Exception as exc:  # noqa: BLE001 - the log never stops a goal
             ok = False
             log.message = f"solve log: path not logged: {type(exc).__name__}: {exc}"

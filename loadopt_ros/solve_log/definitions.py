@@ -20,6 +20,13 @@ PATH_GOAL_TYPE = f"{INTERFACE_PACKAGE}/action/{ACTION_TYPE}_Goal"
 PATH_RESULT_TYPE = f"{INTERFACE_PACKAGE}/action/{ACTION_TYPE}_Result"
 PATH_FEEDBACK_TYPE = f"{INTERFACE_PACKAGE}/action/{ACTION_TYPE}_Feedback"
 PATH_RECORD_TYPE = f"{INTERFACE_PACKAGE}/msg/PathRecord"
+# What Foxglove / RViz draw from a log (solve_log/tf_records.py): the URDF once per model, the
+# proposal as TF under a frame prefix.
+STRING_TYPE = "std_msgs/msg/String"
+TF_TYPE = "tf2_msgs/msg/TFMessage"
+DESCRIPTION_TOPIC = "/robot_description"
+TF_TOPIC = "/tf"
+DEFAULT_TF_PREFIX = "loadopt/"
 DEFAULT_ACTION = "compute_best_path"
 
 # service_msgs/msg/ServiceEventInfo event types.
@@ -82,6 +89,9 @@ def _interface_file(package: str, kind: str, name: str, ext: str) -> Path:
         path = Path(__file__).resolve().parent.parent / "srv_defs" / kind / f"{name}.{ext}"
         if path.is_file():
             return path
+    shipped = Path(__file__).resolve().parent / "interfaces" / package / kind / f"{name}.{ext}"
+    if shipped.is_file():  # a type of a package the ROS wheels lack (interfaces/README.md)
+        return shipped
     try:  # a colcon workspace that is sourced differently
         from ament_index_python.packages import get_package_share_directory
 

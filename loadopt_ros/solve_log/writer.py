@@ -18,12 +18,21 @@ from .definitions import (
     DEFAULT_MAX_RECORD_BYTES,
     DEFAULT_NODE_NAME,
     DEFAULT_SERVICE,
+    DEFAULT_TF_PREFIX,
+    DESCRIPTION_TOPIC,
     MODEL_RECORD_TYPE,
+    STRING_TYPE,
     complete_definition,
 )
 from .encoding import Encoders, dump_yaml, ros_time
 from .files import CommitFile, create_file, provisional_end, trim_folder
 from .solve_record import solve_payloads
+from .tf_records import (
+    ModelFrames,
+    description_payload,
+    solve_configuration,
+    tf_payloads,
+)
 
 
 def default_log_dir() -> Path:
@@ -61,6 +70,8 @@ class SolveLog:
     ``max_record_bytes`` (default 1 MiB): a solve whose records (two service events and the
     SolveRecord, CDR) are larger is logged summarised (arrays and strings cut, flagged in the
     record's ``stats.log_truncated``).
+    ``tf_prefix`` (default ``loadopt/``): the frame prefix of the proposals on ``/tf``; each
+    model's URDF goes to ``/robot_description`` (``tf_records``).
 
     A failed write (disk full, I/O error) cuts the file back to its last complete solve and
     rewrites that solve's provisional end, so every reader still opens it; logging then stops.
@@ -80,6 +91,7 @@ class SolveLog:
         fsync: bool = True,
         max_total_bytes: Optional[int] = None,
         max_record_bytes: int = DEFAULT_MAX_RECORD_BYTES,
+        tf_prefix: str = DEFAULT_TF_PREFIX,
     ):
         self._lock = threading.RLock()
         self.node_name = node_name if node_name.startswith("/") else "/" + node_name
@@ -109,6 +121,9 @@ class SolveLog:
         self.max_record_bytes = int(max_record_bytes)
         self.removed: List[Path] = []  # files the total-size cap removed
         self._others_bytes = 0  # the folder's other log files at the last scan
+        self.tf_prefix = str(tf_prefix)
+        self._frames: Dict[str, ModelFrames] = {}  # model_id -> its URDF tree (for /tf)
+        self._descriptions: Dict[str, bytes] = {}  # model_id -> its /robot_description CDR
         if not enabled:
             return
         try:
@@ -211,6 +226,9 @@ class SolveLog:
     def _write_model(self, model_id: str, now: int) -> None:
         ch = self._channel(self._topic("model"), MODEL_RECORD_TYPE, "transient_local", 1)
         self._writer.add_message(ch, now, self._models[model_id], now)
+        if model_id in self._descriptions:
+            ch = self._channel(DESCRIPTION_TOPIC, STRING_TYPE, "transient_local", 1)
+            self._writer.add_message(ch, now, self._descriptions[model_id], now)
         self._models_in_file.add(model_id)
 
     def _rotate_if_full(self) -> None:
@@ -228,9 +246,17 @@ class SolveLog:
         self._enforce_total()  # the summary has made the finished file longer
 
     # -- API ------------------------------------------------------------------------------------
-    def log_model(self, model_id: str, urdf_xml: str, parameters: Dict[str, Any]) -> bool:
-        """Record a model the node built: its URDF and every node parameter value. Returns
-        whether it is on disk. Solves refer to it by ``model_id``."""
+    def log_model(
+        self,
+        model_id: str,
+        urdf_xml: str,
+        parameters: Dict[str, Any],
+        locked_joints: Optional[Dict[str, float]] = None,
+    ) -> bool:
+        """Record a model the node built: its URDF and every node parameter value (and the URDF
+        on ``/robot_description``). Returns whether it is on disk. Solves refer to it by
+        ``model_id``. ``locked_joints`` (name -> rad | m): the values the model holds them at,
+        for the proposals' ``/tf``."""
         with self._lock:
             if not self.ok:
                 return False
@@ -250,6 +276,7 @@ class SolveLog:
                     "parameters": params_text,
                 }
                 self._models[str(model_id)] = self._encoders.encode(MODEL_RECORD_TYPE, record)
+                self._add_frames(str(model_id), str(urdf_xml or ""), locked_joints, now)
             except Exception as exc:  # noqa: BLE001
                 self.message = (
                     f"solve log: model {model_id!r} not logged: {type(exc).__name__}: {exc}"
@@ -318,10 +345,34 @@ class SolveLog:
                     int(sequence_number),
                     client_gid,
                 )
+                conf = solve_configuration(response)
+                payloads += self._tf(str(model_id), [conf] if conf else [], now, now)
             except Exception as exc:  # noqa: BLE001 - a bad record loses this solve only
                 self.message = f"solve log: solve not logged: {type(exc).__name__}: {exc}"
                 return False
             return self._commit_group(payloads, str(model_id), int(sequence_number), now)
+
+    def _add_frames(self, model_id: str, urdf_xml: str, locked, now: int) -> None:
+        """The model's /robot_description record and URDF tree; a URDF the tree cannot read
+        keeps the model record and logs no /tf for it (``message`` says why)."""
+        self._descriptions[model_id] = description_payload(self._encoders, urdf_xml, now)[2]
+        try:
+            self._frames[model_id] = ModelFrames(urdf_xml, locked)
+        except Exception as exc:  # noqa: BLE001 - the model record is logged all the same
+            self._frames.pop(model_id, None)
+            self.message = f"solve log: no /tf for model {model_id!r}: {exc}"
+
+    def _tf(self, model_id: str, configurations, start_ns: int, end_ns: int):
+        frames = self._frames.get(model_id)
+        if frames is None or not configurations:
+            return []
+        return tf_payloads(
+            self._encoders, frames, configurations, self.tf_prefix, start_ns, end_ns
+        )
+
+    def model_frames(self, model_id: str) -> Optional[ModelFrames]:
+        """The URDF tree of a logged model (None: not logged, or its URDF has no tree)."""
+        return self._frames.get(str(model_id))
 
     def next_sequence(self) -> int:
         """The next sequence number of the run (solves and paths share the counter)."""
