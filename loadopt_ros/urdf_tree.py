@@ -144,7 +144,9 @@ def _visual(link: str, v, colours: Dict[str, tuple]) -> Optional[Visual]:
         size = tuple(_floats(g.get("scale"), (1, 1, 1), 3))
         return Visual(link, _origin(v), "mesh", size, g.get("filename", ""), rgba)
     if g.tag == "box":
-        return Visual(link, _origin(v), "box", tuple(_floats(g.get("size"), (0, 0, 0), 3)), "", rgba)
+        return Visual(
+            link, _origin(v), "box", tuple(_floats(g.get("size"), (0, 0, 0), 3)), "", rgba
+        )
     if g.tag == "cylinder":
         size = (float(g.get("radius", 0)), float(g.get("length", 0)))
         return Visual(link, _origin(v), "cylinder", size, "", rgba)
@@ -156,7 +158,9 @@ def _visual(link: str, v, colours: Dict[str, tuple]) -> Optional[Visual]:
 class UrdfTree:
     """The links and joints of a URDF, joints in tree order (every parent before its child)."""
 
-    def __init__(self, root: str, joints: List[TreeJoint], visuals: List[Visual], links: List[str]):
+    def __init__(
+        self, root: str, joints: List[TreeJoint], visuals: List[Visual], links: List[str]
+    ):
         self.root = root
         self.joints = joints
         self.visuals = visuals
@@ -213,7 +217,9 @@ class UrdfTree:
                 values[j.name] = mult * values.get(leader, 0.0) + offset
         return values
 
-    def local_transforms(self, positions: Mapping[str, float]) -> List[Tuple[str, str, np.ndarray]]:
+    def local_transforms(
+        self, positions: Mapping[str, float]
+    ) -> List[Tuple[str, str, np.ndarray]]:
         """[(parent link, child link, 4 x 4 parent -> child)] of every joint, tree order."""
         values = self.joint_values(positions)
         return [(j.parent, j.child, j.origin @ j.motion(values[j.name])) for j in self.joints]

@@ -116,8 +116,13 @@ def read_tf(path):
                 assert con.msgtype == TF_TYPE
                 msg = reader.deserialize(raw, con.msgtype)
                 tfs.append(
-                    (t, {tr.child_frame_id: (tr.header.frame_id, to_matrix(tr.transform))
-                         for tr in msg.transforms})
+                    (
+                        t,
+                        {
+                            tr.child_frame_id: (tr.header.frame_id, to_matrix(tr.transform))
+                            for tr in msg.transforms
+                        },
+                    )
                 )
             elif con.topic == "/robot_description":
                 assert con.msgtype == "std_msgs/msg/String"
