@@ -11,6 +11,9 @@ Interfaces (all names relative, so remappable with ``--ros-args -r``):
   robot_state_publisher publishes it): the URDF when the robot_description parameter is empty
 - publisher ``~/best_configuration`` (sensor_msgs/JointState), reliable + transient local,
   depth 1: every solve's proposal, free and locked joints (a late RViz still gets the last one)
+- publishers ``~/best_configuration_markers`` and ``~/best_path_markers``
+  (visualization_msgs/MarkerArray), latched like ``~/best_configuration``: ghosts of the
+  proposal and of a path, coloured by joint utilisation (``markers``)
 - action ``~/compute_best_path`` (loadopt_interfaces/action/ComputeBestPath): one least-load
   joint path at a time, its own callback group (``path_action``)
 
@@ -53,6 +56,7 @@ from ..exceptions import LoadoptError
 from ..result import Status
 from . import conversions, lifecycle, node_log
 from .lifecycle import StartupError
+from .markers import GhostPublisher
 from .model_source import build_serving_model, model_from_parameters, read_cell
 from .node_log import LogHandle
 from .params import NODE_NAME, PARAMETERS, P, check_values, raw_values
@@ -188,6 +192,7 @@ class LoadoptNode(Node):
             callback_group=MutuallyExclusiveCallbackGroup(),
         )
         self._pub = self.create_publisher(JointState, "~/best_configuration", latched)
+        self.ghosts = GhostPublisher(self, latched)  # ~/best_configuration_markers, path markers
         service_qos = QoSProfile(
             depth=int(values["service_queue_depth"]),
             history=HistoryPolicy.KEEP_LAST,

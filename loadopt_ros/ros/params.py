@@ -18,6 +18,7 @@ from typing import Dict, List, NamedTuple, Optional, Tuple
 from rcl_interfaces.msg import ParameterType
 
 from .. import objectives
+from .markers import frame_prefix_problem
 from .text import plain, shown
 
 NODE_NAME = "loadopt_node"
@@ -230,6 +231,12 @@ PARAMETERS: Dict[str, Spec] = {
         10000,
         True,
     ),
+    "marker_frame_prefix": Spec(
+        P.PARAMETER_STRING,
+        "",
+        "prefix of the ghost markers' frame id (the model's base frame), e.g. 'loadopt/' for a "
+        "ghost robot_state_publisher with frame_prefix; empty: the real robot's base frame",
+    ),
 }
 MODEL_PARAMETERS = (
     "robot_description",
@@ -343,6 +350,9 @@ def check_values(values: Dict[str, object]) -> Tuple[Dict[str, object], List[str
         problems.append(
             f"arm_angle_limits is {shown(lim)}: must be empty or [min, max] rad with min < max"
         )
+    prefix = out.get("marker_frame_prefix")
+    if isinstance(prefix, str) and frame_prefix_problem(prefix):
+        problems.append(frame_prefix_problem(prefix))
     return out, problems
 
 

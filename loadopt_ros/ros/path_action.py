@@ -203,6 +203,9 @@ class PathAction:
             acc.notes.append("stopped: the node is shutting down")
         clearance = path_clearance(model, pt, res.q) if pt.collision else None
         path_conversions.fill_result(result, res, clearance, "; ".join(acc.notes))
+        if res.q is not None and len(res.q):
+            prefix = str(values.get("marker_frame_prefix", ""))
+            self.node.ghosts.path(model, res.q, res.utilization, prefix)
 
     def _start(self, goal, acc: Accepted, model, stale_s: float):
         """The start (rad | m) or None: goal.initial, else the joint_states that were fresh at

@@ -189,6 +189,9 @@ def _solve(node, request, response, state, model, ctx: RequestContext, deadline,
     conversions.fill_response(response, result, stamp, "; ".join(notes), checked)
     if result.q is not None:
         node.publish_proposal(_proposal(model, result, node.get_clock().now().to_msg()))
+        node.ghosts.configuration(
+            model, result.q, result.utilization, str(values.get("marker_frame_prefix", ""))
+        )
 
 
 def _proposal(model, result, stamp) -> JointState:

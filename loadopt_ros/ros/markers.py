@@ -1,0 +1,225 @@
+"""Ghost markers of the answers: ``~/best_configuration_markers`` and ``~/best_path_markers``.
+
+Both are ``visualization_msgs/MarkerArray``, published latched (reliable, transient local, depth
+1) after every answer that has a configuration, in the model's base frame with the
+``marker_frame_prefix`` parameter in front (default "": the ghost overlays the real robot's base;
+``loadopt/`` with the ``frame_prefix`` recipe of the README). Every array starts with a
+DELETEALL, so a ghost of an earlier, different model does not linger.
+
+- **Configuration ghost** (namespace ``configuration``): every ``<visual>`` of the URDF at the
+  proposed configuration, locked joints at their values: meshes as MESH_RESOURCE with the
+  mesh's URI as the URDF gives it (``package://`` or ``file://``: RViz resolves it) and its
+  scale, boxes, cylinders and spheres as CUBE, CYLINDER and SPHERE.
+- **Colour = utilisation** |tau_i| / tau_max_i (a fraction of the effort limit) of the joint
+  that moves the link (the nearest revolute / continuous / prismatic joint at or above it):
+  ``utilisation_colour``: green (0) -> yellow (0.5) -> red (>= 1), RGB = (min(1, 2u),
+  min(1, 2 (1 - u)), 0); grey for links no free joint moves (the base, locked joints) and for a
+  joint without an effort limit (NaN). Alpha ``GHOST_ALPHA``.
+- **Path** (``~/best_path_markers``): the TCP trace (namespace ``path_trace``, a LINE_STRIP
+  through the TCP positions of every waypoint, each vertex coloured by that waypoint's largest
+  utilisation), and ghosts (namespace ``waypoint_<k>``, k from 1) of at most ``MAX_PATH_GHOSTS``
+  waypoints: the first, the worst (largest utilisation) and the last, each with a text label.
+"""
+
+import math
+from functools import lru_cache
+from typing import List, Optional, Sequence
+
+import numpy as np
+from geometry_msgs.msg import Point
+from std_msgs.msg import ColorRGBA
+from visualization_msgs.msg import Marker, MarkerArray
+
+from ..urdf_tree import UrdfTree, quaternion_xyzw
+
+GHOST_ALPHA = 0.6
+NO_LOAD_GREY = (0.6, 0.6, 0.6)
+MAX_PATH_GHOSTS = 3  # first, worst, last
+TRACE_WIDTH = 0.005  # m, the LINE_STRIP's line width
+LABEL_HEIGHT = 0.03  # m, the waypoint labels' text height
+MAX_PREFIX_CHARS = 128
+_KIND = {"box": Marker.CUBE, "cylinder": Marker.CYLINDER, "sphere": Marker.SPHERE}
+
+
+def frame_prefix_problem(prefix: str) -> str:
+    """Why ``prefix`` cannot prefix a frame id ("" when it can): at most 128 characters of
+    letters, digits, ``_`` and ``/``, not starting with ``/`` (tf2 refuses a leading slash)."""
+    if len(prefix) > MAX_PREFIX_CHARS:
+        return f"marker_frame_prefix has {len(prefix)} characters: at most {MAX_PREFIX_CHARS}"
+    bad = sorted({c for c in prefix if not (c.isascii() and (c.isalnum() or c in "_/"))})
+    if bad or prefix.startswith("/"):
+        return (
+            f"marker_frame_prefix {prefix[:32]!r}: only letters, digits, '_' and '/' (not "
+            "first), e.g. 'loadopt/'"
+        )
+    return ""
+
+
+@lru_cache(maxsize=4)
+def tree_of(urdf_xml: str) -> UrdfTree:
+    """The URDF tree of a model's URDF (cached: the same text for every solve of a model)."""
+    return UrdfTree.from_urdf(urdf_xml)
+
+
+def utilisation_colour(u: float, alpha: float = GHOST_ALPHA) -> ColorRGBA:
+    """Green (u = 0) -> yellow (0.5) -> red (u >= 1); grey for NaN (module docstring)."""
+    if u is None or not math.isfinite(u):
+        return ColorRGBA(r=NO_LOAD_GREY[0], g=NO_LOAD_GREY[1], b=NO_LOAD_GREY[2], a=alpha)
+    u = min(max(float(u), 0.0), 1.0)
+    return ColorRGBA(r=min(1.0, 2.0 * u), g=min(1.0, 2.0 * (1.0 - u)), b=0.0, a=alpha)
+
+
+def _pose(marker: Marker, T: np.ndarray) -> None:
+    p, q = marker.pose.position, marker.pose.orientation
+    p.x, p.y, p.z = (float(v) for v in T[:3, 3])
+    q.x, q.y, q.z, q.w = quaternion_xyzw(T[:3, :3])
+
+
+def _visual_marker(vis, T: np.ndarray, colour: ColorRGBA) -> Marker:
+    m = Marker()
+    if vis.kind == "mesh":
+        m.type = Marker.MESH_RESOURCE
+        m.mesh_resource = vis.filename
+        m.scale.x, m.scale.y, m.scale.z = (float(v) for v in vis.size)
+    else:
+        m.type = _KIND[vis.kind]
+        if vis.kind == "box":
+            m.scale.x, m.scale.y, m.scale.z = (float(v) for v in vis.size)
+        elif vis.kind == "cylinder":
+            m.scale.x = m.scale.y = 2.0 * vis.size[0]
+            m.scale.z = float(vis.size[1])
+        else:
+            m.scale.x = m.scale.y = m.scale.z = 2.0 * vis.size[0]
+    _pose(m, T)
+    m.color = colour
+    return m
+
+
+def ghost(model, q, utilization, ns: str, frame_id: str, stamp) -> List[Marker]:
+    """The markers of one configuration ``q`` (free joints, model order, rad | m) of the
+    solver's RobotModel ``model``; ``utilization`` per free joint (a fraction, NaN: no limit)."""
+    tree = tree_of(model.urdf_xml)
+    values = dict(model.locked_joints, **{n: float(v) for n, v in zip(model.joint_names, q)})
+    poses = tree.link_poses(values)
+    base = poses.get(model.base_frame, np.eye(4))
+    to_base = np.linalg.inv(base)
+    util = dict(zip(model.joint_names, [float(u) for u in np.ravel(utilization)]))
+    out = []
+    for vis in tree.visuals:
+        colour = utilisation_colour(util.get(tree.moving_joint_of(vis.link), math.nan))
+        m = _visual_marker(vis, to_base @ poses[vis.link] @ vis.origin, colour)
+        m.header.frame_id, m.header.stamp, m.ns, m.id = frame_id, stamp, ns, len(out)
+        out.append(m)
+    return out
+
+
+def base_frame_id(model, prefix: str) -> str:
+    """The markers' frame: the prefix and the model's base frame (the URDF root if the base
+    frame is not a link of the URDF)."""
+    tree = tree_of(model.urdf_xml)
+    base = model.base_frame if model.base_frame in tree.links else tree.root
+    return prefix + base
+
+
+def _delete_all(frame_id: str, stamp) -> Marker:
+    m = Marker(action=Marker.DELETEALL)
+    m.header.frame_id, m.header.stamp = frame_id, stamp
+    return m
+
+
+def configuration_markers(model, q, utilization, prefix: str, stamp) -> MarkerArray:
+    """``~/best_configuration_markers``: DELETEALL, then the ghost of ``q``."""
+    frame_id = base_frame_id(model, prefix)
+    markers = [_delete_all(frame_id, stamp)]
+    markers += ghost(model, q, utilization, "configuration", frame_id, stamp)
+    return MarkerArray(markers=markers)
+
+
+def chosen_waypoints(utilization: np.ndarray) -> List[int]:
+    """0-based indices of the ghosted waypoints: first, worst (largest utilisation; NaN
+    ignored), last; each once, in order, at most ``MAX_PATH_GHOSTS``."""
+    k = len(utilization)
+    if k == 0:
+        return []
+    worst = _row_max(utilization)
+    finite = [i for i in range(k) if math.isfinite(worst[i])]
+    chosen = {0, k - 1}
+    if finite:
+        chosen.add(max(finite, key=lambda i: worst[i]))
+    return sorted(chosen)[:MAX_PATH_GHOSTS]
+
+
+def _row_max(utilization) -> List[float]:
+    rows = []
+    for row in np.atleast_2d(np.asarray(utilization, dtype=float)):
+        finite = row[np.isfinite(row)]
+        rows.append(float(finite.max()) if finite.size else math.nan)
+    return rows
+
+
+def path_markers(
+    model, qs: Sequence, utilization, prefix: str, stamp, labels: Optional[bool] = True
+) -> MarkerArray:
+    """``~/best_path_markers`` of a path's waypoints ``qs`` (k x n, rad | m) and their
+    ``utilization`` (k x n fractions): DELETEALL, the TCP trace, the chosen waypoints' ghosts."""
+    frame_id = base_frame_id(model, prefix)
+    markers = [_delete_all(frame_id, stamp)]
+    util = np.atleast_2d(np.asarray(utilization, dtype=float))
+    worst = _row_max(util)
+    trace = Marker(type=Marker.LINE_STRIP, ns="path_trace", id=0)
+    trace.header.frame_id, trace.header.stamp = frame_id, stamp
+    trace.pose.orientation.w = 1.0
+    trace.scale.x = TRACE_WIDTH
+    for q, u in zip(qs, worst):
+        p, _R = model.fk(np.asarray(q, dtype=float))
+        trace.points.append(Point(x=float(p[0]), y=float(p[1]), z=float(p[2])))
+        trace.colors.append(utilisation_colour(u, 1.0))
+    trace.color = utilisation_colour(max([u for u in worst if math.isfinite(u)], default=0), 1)
+    markers.append(trace)
+    for i in chosen_waypoints(util):
+        ns = f"waypoint_{i + 1}"
+        markers += ghost(model, qs[i], util[i], ns, frame_id, stamp)
+        if labels:
+            markers.append(_label(model, qs[i], worst[i], ns, i, frame_id, stamp))
+    return MarkerArray(markers=markers)
+
+
+def _label(model, q, worst: float, ns: str, i: int, frame_id: str, stamp) -> Marker:
+    m = Marker(type=Marker.TEXT_VIEW_FACING, ns=ns, id=100000)
+    m.header.frame_id, m.header.stamp = frame_id, stamp
+    p, _R = model.fk(np.asarray(q, dtype=float))
+    m.pose.position.x, m.pose.position.y = float(p[0]), float(p[1])
+    m.pose.position.z = float(p[2]) + 2 * LABEL_HEIGHT
+    m.pose.orientation.w = 1.0
+    m.scale.z = LABEL_HEIGHT
+    m.color = ColorRGBA(r=1.0, g=1.0, b=1.0, a=1.0)
+    u = f"{worst:.3f}" if math.isfinite(worst) else "-"
+    m.text = f"waypoint {i + 1}: max utilisation {u}"
+    return m
+
+
+class GhostPublisher:
+    """The two latched MarkerArray publishers of ``node`` (``qos``: reliable, transient local,
+    depth 1). Publishing never raises into a solve: a failure is a warning in the node's log."""
+
+    def __init__(self, node, qos):
+        self.node = node
+        self.configuration_pub = node.create_publisher(
+            MarkerArray, "~/best_configuration_markers", qos
+        )
+        self.path_pub = node.create_publisher(MarkerArray, "~/best_path_markers", qos)
+
+    def configuration(self, model, q, utilization, prefix: str) -> None:
+        """The ghost of a solve's configuration ``q`` on ``~/best_configuration_markers``."""
+        self._publish(self.configuration_pub, configuration_markers, model, q, utilization, prefix)
+
+    def path(self, model, qs, utilization, prefix: str) -> None:
+        """The trace and chosen ghosts of a path's waypoints on ``~/best_path_markers``."""
+        self._publish(self.path_pub, path_markers, model, qs, utilization, prefix)
+
+    def _publish(self, pub, build, model, q, utilization, prefix) -> None:
+        try:
+            util = np.full(np.shape(q), math.nan) if utilization is None else utilization
+            pub.publish(build(model, q, util, prefix, self.node.get_clock().now().to_msg()))
+        except Exception as exc:  # noqa: BLE001 - a ghost never fails an answer
+            self.node.get_logger().warning(f"markers not published: {type(exc).__name__}: {exc}")
