@@ -17,6 +17,13 @@
   <exec_depend>service_msgs</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>loadopt_interfaces</exec_depend>
+  <exec_depend>visualization_msgs</exec_depend>
+  <!-- launch/loadopt_ghost.launch.py (a ROS workspace; not in the PyPI wheels) -->
+  <exec_depend>launch</exec_depend>
+  <exec_depend>launch_ros</exec_depend>
+  <exec_depend>robot_state_publisher</exec_depend>
+  <exec_depend>tf2_ros</exec_depend>
+  <exec_depend>rviz2</exec_depend>
   <!-- Python libraries (rosdep keys as in rosdistro's python.yaml; the versions this package is
        tested with are pinned in requirements.lock: pin, numpy, scipy, pyyaml, mcap,
        mcap-ros2-support). Where your rosdep has no key for the MCAP libraries, install them with

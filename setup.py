@@ -22,12 +22,15 @@ setup(
     name=PACKAGE,
     version="0.1.0",
     packages=find_packages(include=[PACKAGE, PACKAGE + ".*"]),
+    # the interface files the solve log writes that the ROS wheels lack (tf2_msgs)
+    package_data={PACKAGE + ".solve_log": ["interfaces/*/msg/*.msg", "interfaces/README.md"]},
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + PACKAGE]),
         ("share/" + PACKAGE, ["package.xml"]),
     ]
     + _tree("config")
-    + _tree("robots"),
+    + _tree("robots")
+    + _tree("launch"),  # loadopt_ghost.launch.py (needs a ROS workspace) and its .rviz
     install_requires=["setuptools"],
     zip_safe=True,
     maintainer="loadopt_ros maintainers",
