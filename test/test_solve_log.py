@@ -453,3 +453,13 @@ def test_default_log_dir(monkeypatch, tmp_path):
     monkeypatch.delenv("ROS_HOME")
     monkeypatch.setenv("HOME", str(tmp_path))
     assert solve_log.default_log_dir() == tmp_path / ".ros" / "log" / "loadopt"
+
+
+def test_read_solve_log_expands_the_home_folder(tmp_path, monkeypatch):
+    """``read_solve_log("~/...")`` as docs/logging.md writes it: ``~`` is the home folder."""
+    monkeypatch.setenv("HOME", str(tmp_path))
+    with SolveLog(tmp_path / "logs") as log:
+        log.log_model("m0", "<robot/>", PARAMS)
+        log_solves(log, 1)
+    assert len(read_solve_log(f"~/logs/{log.path.name}").solves) == 1
+    assert len(read_solve_log("~/logs").solves) == 1  # a folder too

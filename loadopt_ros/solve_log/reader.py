@@ -129,10 +129,10 @@ def _file_order(path: Path):
 
 def log_files(paths: Iterable) -> List[Path]:
     """The ``.mcap`` files named, folders expanded to their ``*.mcap`` (run by run, each in
-    rotation order)."""
+    rotation order); a leading ``~`` is the home folder."""
     files: List[Path] = []
     for p in paths:
-        p = Path(p)
+        p = Path(p).expanduser()  # "~/.ros/log/loadopt" as the shell would read it
         files.extend(sorted(p.glob("*.mcap"), key=_file_order) if p.is_dir() else [p])
     return files
 
