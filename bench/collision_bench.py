@@ -1,4 +1,4 @@
-"""Collision benchmark (issue 14): collision-aware answers on yumi (both arms), ur5e_track with a
+"""Collision benchmark: collision-aware answers on yumi (both arms), ur5e_track with a
 table and a workpiece, and the Franka Panda of example-robot-data (its meshes and SRDF).
 
     python -m bench.collision_bench            # 40 tasks, writes bench/collision_bench.json

@@ -4,7 +4,7 @@ naive scipy SLSQP, on a deterministic suite of tasks.
     python -m bench.solver_bench                 # full suite (50 tasks), collision on (the
                                                  # default): bench/solver_bench_collision.json
     python -m bench.solver_bench --no-collision  # the same tasks with ``collision: false`` (the
-                                                 # suite before issue 14): bench/solver_bench.json
+                                                 # older suite): bench/solver_bench.json
     python -m bench.solver_bench --quick         # 12 tasks, a shorter reference budget
 
 The reference value of each task is the best of ``search.solve(reference=True)`` and a longer
@@ -362,7 +362,7 @@ def main(argv=None):
     ap.add_argument(
         "--no-collision",
         action="store_true",
-        help="collision: false in every task (the suite's figures before issue 14)",
+        help="collision: false in every task (the suite's figures before collision checking)",
     )
     ap.add_argument("--out", default=None, help="JSON output (default: see the docstring)")
     ap.add_argument(

@@ -1,4 +1,4 @@
-"""The worked example with the collision constraints (issue 14 point 6): scripts/seed_example.py.
+"""The worked example with the collision constraints: scripts/seed_example.py.
 
 The example itself (docs/seed-example.md) is solved without collision checking, as the method
 does; this module adds, for the same start and the same three masks (gravity off and on), the
@@ -212,7 +212,7 @@ def markdown(ctx, cases) -> list:
     n_ik, best_d, best_pair, free_frac = ctx["dense"]
     st, off = ctx["start_check"], ctx["off_check"]
     r_off = runs[False]["fixed"][0]
-    L = ["## With the collision constraints (issue 14)", ""]
+    L = ["## With the collision constraints", ""]
     L.append(
         "The example above is solved without collision checking, as the method's is. The same "
         "start and masks with the collision constraints on (`collision: true`; the model's "

@@ -60,7 +60,7 @@ def test_solve_json_and_table(tmp_path, capsys):
         "pose_error",
         "solve_time",
         "evaluations",
-        "min_distance",  # issue 14: the collision report
+        "min_distance",  # the collision report
         "closest_pair",
         "start_min_distance",
         "start_closest_pair",
@@ -188,8 +188,8 @@ def test_a_closed_stdout_is_exit_141_without_a_message(monkeypatch, capsys):
 
 
 def test_solver_and_logging_docs_stand_alone():
-    """docs/solver.md and docs/logging.md name no issue of the workplace and no file outside the
-    repository (they referred to 'issue 3')."""
+    """docs/solver.md and docs/logging.md cite no issue tracker (the repository has none) and
+    no file outside the repository."""
     import re
 
     for name in ("solver.md", "logging.md"):

@@ -1,4 +1,4 @@
-"""Collision model, distances and their gradients, obstacles, the SRDF (issue 14).
+"""Collision model, distances and their gradients, obstacles, the SRDF.
 
 Independent checks: coal called directly on the geometry placed by the model's own forward
 kinematics, closed-form sphere distances, central finite differences of the distances.
@@ -131,7 +131,7 @@ def test_auto_rule_disables_adjacent_links_and_matches_the_shipped_srdf():
 
 
 def test_yumi_wrist_geometry_is_tight():
-    """Issue 14: link_5 / link_7 overlapped in 69 % of random configurations."""
+    """The wrist as first modelled: link_5 / link_7 overlapped in 69 % of random configurations."""
     model = shipped("yumi_right")
     ps = model.collision_model().self_pair_set(0.0)
     k = ps.names.index(("yumi_link_5_r", "yumi_link_7_r"))

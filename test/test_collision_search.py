@@ -1,4 +1,4 @@
-"""Collision in the search (issue 14): answers are collision-free, checked by coal directly."""
+"""Collision in the search: answers are collision-free, checked by coal directly."""
 
 from dataclasses import replace
 

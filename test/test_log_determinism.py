@@ -28,7 +28,7 @@ DATA = Path(__file__).resolve().parent / "data"
 def fixture_task(robot, index):
     """(model, task) of solve ``index`` (0-based) of the fixture log of ``robot``."""
     solve = read_solve_log(DATA / f"{robot}.mcap").solves[index]
-    return task_from_dict(as_solved(solve.task))  # logged before issue 14: collision off
+    return task_from_dict(as_solved(solve.task))  # logged before collision checking: off
 
 
 def test_evaluation_cap_stops_after_exactly_that_many():

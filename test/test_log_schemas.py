@@ -1,4 +1,4 @@
-"""The log's schemas as Foxglove / Lichtblick and rosbag2 read them (issue 13, "Log schemas").
+"""The log's schemas as Foxglove / Lichtblick and rosbag2 read them.
 
 - Foxglove's message-definition parser (``@foxglove/rosmsg``, ``parse(text, {ros2: true})``)
   resolves a field type by matching it against the ``MSG:`` headers: a name with a ``/`` must end
@@ -190,7 +190,7 @@ def test_rosbag2_layout_fixtures_written_by_hand(monkeypatch):
 
 def test_the_old_headers_break_the_foxglove_rule_and_the_new_ones_do_not():
     """The fixture recorded before the change (``MSG: pkg/msg/Name`` headers) fails the rule
-    exactly as issue 13 says; today's fixtures pass it for every schema."""
+    exactly as Foxglove reported ("found 0"); today's fixtures pass it for every schema."""
     with open(DATA / "old_headers" / "ur5e_track_2026_12_13.mcap", "rb") as f:
         old = {s.name: s.data.decode() for s in make_reader(f).get_summary().schemas.values()}
     assert any(

@@ -1,6 +1,7 @@
-"""The solve log under faults and limits (issue 10 #3, #9, #13): a full disk never tears the
-file (mcap's reader, rosbags and the project's reader all open it), rotation names never collide,
-a total-size cap on the folder, and a bound on what one request can put into the log."""
+"""The solve log under faults and limits (attack items #3, #9, #13 of docs/reliability.md): a
+full disk never tears the file (mcap's reader, rosbags and the project's reader all open it),
+rotation names never collide, a total-size cap on the folder, and a bound on what one request can
+put into the log."""
 
 import contextlib
 import errno
@@ -175,7 +176,7 @@ def test_total_size_cap_removes_the_oldest_files_first(tmp_path):
 
 
 def test_a_huge_request_is_logged_summarised(tmp_path):
-    """10^6 joint weights (issue 10 #13 put 8 MB into the log): the solve is logged within the
+    """10^6 joint weights (attack item #13 put 8 MB into the log): the solve is logged within the
     bound, flagged, and both readers read it."""
     log = SolveLog(tmp_path, max_record_bytes=256_000)
     log.log_model("m0", "<robot/>", PARAMS)

@@ -434,7 +434,7 @@ def test_service_introspection_is_configurable(start_node, ros):
         sub_node.destroy_node()
 
 
-# ------------------------------------------------------------------ issue 13: conventions
+# ------------------------------------------------------------------ ROS conventions
 def _spin_for(ros_node, seconds, until=lambda: False):
     from rclpy.executors import SingleThreadedExecutor
 

@@ -1,4 +1,4 @@
-"""loadopt_node's collision interface over real DDS on loopback (issue 14): request obstacles,
+"""loadopt_node's collision interface over real DDS on loopback: request obstacles,
 the collision switch and margin, the cell file parameter, the distance report, bad geometry and
 bad models at run time. Every distance is checked here independently: coal called on each
 (link, link) and (link, obstacle) pair at pinocchio's placements, not the response's number."""

@@ -1,5 +1,6 @@
-"""Issue 10, reproduced over loopback DDS and shown fixed: every numbered failure the attack found
-(except #3, the full-disk log, which is the log writer's), with the node in its own process.
+"""The attack of docs/reliability.md, reproduced over loopback DDS and shown fixed: every
+numbered failure it found (except #3, the full-disk log, which is the log writer's), with the
+node in its own process.
 
 Heavier tests are marked ``slow`` (still run by ``make test``, as CI does)."""
 

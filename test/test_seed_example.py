@@ -98,8 +98,8 @@ def test_markdown_and_pictures_written(example):
 
 
 def test_collision_free_answers_beside_the_colliding_one(example):
-    """Issue 14 point 6: the unconstrained best of Psi = I (gravity off) collides, the
-    collision-aware answer (margin 0) does not, by coal called directly, and costs more."""
+    """With the collision constraints: the unconstrained best of Psi = I (gravity off) collides,
+    the collision-aware answer (margin 0) does not, by coal called directly, and costs more."""
     from bench.collision_bench import check_distance
 
     mod, out = example

@@ -1,4 +1,4 @@
-"""Along a path (issue 11): one consistent least-load joint path for a sequence of tool poses.
+"""Along a path: one consistent least-load joint path for a sequence of tool poses.
 
 ``solve_path(model, PathTask) -> PathResult`` (solver.py; method and hooks there). Modules:
 ``spec`` (PathTask, Waypoint, default_max_step, line_waypoints), ``settings`` (PathSettings),

@@ -129,8 +129,8 @@ def _differences(solve, result, logged_q, logged_cost, tol):
 
 
 def as_solved(task: dict) -> dict:
-    """A logged task as it was solved: one logged before issue 14 (no ``collision`` key) was
-    solved without collision checking, so it replays and exports with ``collision: false``."""
+    """A logged task as it was solved: one logged before collision checking (no ``collision``
+    key) was solved without it, so it replays and exports with ``collision: false``."""
     return task if "collision" in task else {**task, "collision": False}
 
 
