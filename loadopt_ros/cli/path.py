@@ -44,7 +44,8 @@ class ProgressBar:
 
 
 def format_path(res) -> str:
-    """Human-readable table of a PathResult."""
+    """Human-readable table of a PathResult; ``max util`` is the waypoint's largest utilisation,
+    a fraction of the effort limit (1.000 = at the limit), as everywhere."""
     lines = [f"status:   {res.status.name} ({int(res.status)})", f"message:  {res.message}"]
     if res.q is None:
         return "\n".join(lines)
@@ -52,12 +53,13 @@ def format_path(res) -> str:
         f"time:     {res.solve_time_s:.2f} s, candidates per waypoint {min(res.candidates)}-"
         f"{max(res.candidates)}",
         "",
-        f"{'wp':>4} {'cost':>11} {'max util %':>10} {'step to next':>13}  q",
+        f"{'wp':>4} {'cost':>11} {'max util':>10} {'step to next':>13}  q",
     ]
     per = res.max_joint_step is not None
     for i in range(len(res.q)):
         u = res.utilization[i]
-        umax = f"{100 * max(u[~_nan(u)]):10.1f}" if (~_nan(u)).any() else f"{'-':>10}"
+        # a fraction of the effort limit (1 = at the limit), as in `loadopt solve` and the action
+        umax = f"{max(u[~_nan(u)]):10.3f}" if (~_nan(u)).any() else f"{'-':>10}"
         nxt = (
             f"{abs(res.q[i + 1] - res.q[i]).max():13.4f}"
             if per and i + 1 < len(res.q)

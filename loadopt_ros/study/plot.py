@@ -5,12 +5,15 @@
 - ``map_<tool>_<placement>.png``: one panel per combination of the other sweeps (objective,
   mask, wrench, orientation, box layer). Colour: for objective ``force`` the force capability
   s |F| (N, the largest push along the wrench direction within every effort limit); otherwise the
-  maximum joint utilisation max_i |tau_i| / tau_max_i (%). Grey: no configuration (unreachable or
-  error). The feasible region (status SUCCESS and utilisation <= ``limit``) is outlined in black.
+  maximum joint utilisation max_i |tau_i| / tau_max_i (a fraction of the effort limit, 1 = at the
+  limit, as everywhere in loadopt_ros). **One colour scale per quantity** across every map of the
+  file (all tools and placements; ``colour_scales``), so placements compare by colour. Grey: no
+  configuration (unreachable or error). The feasible region (status SUCCESS and utilisation <=
+  ``limit``) is outlined in black.
   Positions on a plane or box are drawn over the grid axes (u, v in m); a list of points as
   coloured dots over x, y (m).
 - ``placements.png``: per tool, the share of feasible tasks (%) and the median utilisation of
-  the feasible ones (%), one bar per placement.
+  the feasible ones (a fraction), one bar per placement.
 """
 
 import os
@@ -42,6 +45,7 @@ PANEL_KEYS = (
     "layer",
 )
 MAX_PANELS = 12
+UTILISATION_LABEL = "max joint utilisation (fraction of the effort limit)"
 
 
 def _read(path: str) -> Dict[str, list]:
@@ -72,11 +76,12 @@ def _safe(name: str) -> str:
 
 
 def _metric(d, idx):
-    """(values, label) of the rows ``idx``: force capability (N) or max utilisation (%)."""
+    """(values, label) of the rows ``idx``: force capability (N) or max utilisation (fraction)."""
     if d["objective"][idx[0]] == "force":
         fnorm = np.array([np.linalg.norm([d[k][i] for k in ("fx", "fy", "fz")]) for i in idx])
         return np.array([d["force_scale"][i] for i in idx]) * fnorm, "force capability s|F| (N)"
-    return 100.0 * np.array([d["max_utilization"][i] for i in idx]), "max joint utilisation (%)"
+    values = np.array([d["max_utilization"][i] for i in idx], dtype=float)
+    return values, UTILISATION_LABEL
 
 
 def _feasible(d, idx, limit) -> np.ndarray:
@@ -157,16 +162,34 @@ def _draw_points(ax, d, idx, values, feasible):
     return sc
 
 
-def _even_out(art, values) -> None:
-    """A colour range of at least 1 % of the value (or 1e-3): a constant map stays one colour
-    instead of showing rounding noise."""
+def _clim(values):
+    """(lo, hi) of the finite ``values``, at least 1 % of the value (or 1e-3) wide, so that a
+    constant quantity stays one colour instead of showing rounding noise; None if none is
+    finite."""
     fin = values[np.isfinite(values)]
-    if fin.size:
-        lo, hi = float(fin.min()), float(fin.max())
-        span = max(0.01 * max(abs(lo), abs(hi)), 1e-3)
-        if hi - lo < span:
-            mid = 0.5 * (lo + hi)
-            art.set_clim(mid - span / 2, mid + span / 2)
+    if not fin.size:
+        return None
+    lo, hi = float(fin.min()), float(fin.max())
+    span = max(0.01 * max(abs(lo), abs(hi)), 1e-3)
+    if hi - lo < span:
+        mid = 0.5 * (lo + hi)
+        return mid - span / 2, mid + span / 2
+    return lo, hi
+
+
+def colour_scales(d) -> Dict[str, tuple]:
+    """{quantity label: (lo, hi)}: one colour range per quantity (force capability, utilisation)
+    over every row of the study, whatever its tool or placement."""
+    groups: Dict[bool, List[int]] = {}
+    for i, objective in enumerate(d["objective"]):
+        groups.setdefault(objective == "force", []).append(i)
+    scales = {}
+    for idx in groups.values():
+        values, label = _metric(d, idx)
+        clim = _clim(values)
+        if clim is not None:
+            scales[label] = clim
+    return scales
 
 
 def _panels(d, idx) -> List[List[int]]:
@@ -176,7 +199,7 @@ def _panels(d, idx) -> List[List[int]]:
     return list(groups.values())[:MAX_PANELS]
 
 
-def _map_figure(d, idx, title, limit, path):
+def _map_figure(d, idx, title, limit, path, scales):
     import matplotlib
 
     matplotlib.use("Agg")
@@ -192,7 +215,8 @@ def _map_figure(d, idx, title, limit, path):
         feas = _feasible(d, p, limit)
         draw = _draw_grid if grid else _draw_points
         art = draw(ax, d, p, values, feas)
-        _even_out(art, values)
+        if label in scales:
+            art.set_clim(*scales[label])
         cbar = fig.colorbar(art, ax=ax, label=label)
         cbar.formatter.set_useOffset(False)
         ax.set_title(_panel_title(d, p[0]) + f"\nfeasible {feas.sum()}/{len(p)}", fontsize=9)
@@ -201,8 +225,8 @@ def _map_figure(d, idx, title, limit, path):
         ax.set_visible(False)
     what = "outline" if grid else "black ring"
     fig.suptitle(
-        f"{title}\n({what}: SUCCESS and utilisation <= {100 * limit:.0f} %; grey: no "
-        f"configuration)",
+        f"{title}\n({what}: SUCCESS and utilisation <= {limit:g}; grey: no configuration; "
+        "one colour scale per quantity for every map of the study)",
         fontsize=10,
     )
     fig.tight_layout()
@@ -227,13 +251,13 @@ def _bars(d, limit, path):
             idx = _rows_of(d, tool, pl)
             feas = _feasible(d, idx, limit) if idx else np.zeros(0, bool)
             share.append(100.0 * feas.mean() if idx else 0.0)
-            u = [100 * d["max_utilization"][i] for i, f in zip(idx, feas) if f]
+            u = [d["max_utilization"][i] for i, f in zip(idx, feas) if f]
             med.append(float(np.median(u)) if u else np.nan)
         a1.bar(x + k * width, share, width, label=tool)
         a2.bar(x + k * width, med, width, label=tool)
     for ax, label in (
-        (a1, f"feasible tasks (%, utilisation <= {100 * limit:.0f} %)"),
-        (a2, "median max utilisation of feasible tasks (%)"),
+        (a1, f"feasible tasks (%, utilisation <= {limit:g})"),
+        (a2, "median max utilisation of feasible tasks (fraction)"),
     ):
         ax.set_xticks(x + width * (len(tools) - 1) / 2, places, rotation=30, ha="right")
         ax.set_ylabel(label, fontsize=9)
@@ -246,15 +270,16 @@ def _bars(d, limit, path):
 def plot_study(path: str, outdir: str, limit: float = 1.0) -> List[str]:
     """Write the PNG files of a study output into ``outdir``; their paths."""
     if not (limit > 0):
-        raise PlotError(f"--limit is {limit}: must be > 0 (a utilisation, 1.0 = 100 %)")
+        raise PlotError(f"--limit is {limit}: must be > 0 (a utilisation, 1.0 = at the limit)")
     d = _read(path)
     os.makedirs(outdir, exist_ok=True)
     out = []
     keys = list(dict.fromkeys(zip(d["tool"], d["placement"])))
+    scales = colour_scales(d)
     for tool, place in keys:
         idx = _rows_of(d, tool, place)
         p = os.path.join(outdir, f"map_{_safe(tool)}_{_safe(place)}.png")
-        _map_figure(d, idx, f"{tool} at {place}", limit, p)
+        _map_figure(d, idx, f"{tool} at {place}", limit, p, scales)
         out.append(p)
     p = os.path.join(outdir, "placements.png")
     _bars(d, limit, p)
