@@ -1,5 +1,6 @@
 # loadopt_node parameters for the shipped model gantry (Cartesian x-y-z-w, 4 prismatic joints).
-#   ros2 run loadopt_ros loadopt_node --ros-args --params-file config/gantry.yaml
+#   source env.sh && loadopt_node --ros-args --params-file config/gantry.yaml
+#   (in a ROS workspace: ros2 run loadopt_ros loadopt_node --ros-args --params-file ...)
 # Parameter names and meanings: docs/architecture.md. Model figures: robots/README.md.
 # All joints are prismatic, so the joint loads G + J^T w are the same at every configuration: a
 # request answers CONFIGURATION_INDEPENDENT (status 3) and reports the loads.

@@ -1,5 +1,6 @@
 # loadopt_node parameters for the shipped model ur5e_track (UR5e on a linear track, 1P + 6R).
-#   ros2 run loadopt_ros loadopt_node --ros-args --params-file config/ur5e_track.yaml
+#   source env.sh && loadopt_node --ros-args --params-file config/ur5e_track.yaml
+#   (in a ROS workspace: ros2 run loadopt_ros loadopt_node --ros-args --params-file ...)
 # Parameter names and meanings: docs/architecture.md. Model figures: robots/README.md.
 # 7 free joints (track_joint in m, then the six UR joints in rad): redundant for a 6-D pose.
 # Empty arrays are omitted on purpose (ROS 2 cannot type an empty list): node defaults are

@@ -1,5 +1,6 @@
 # loadopt_node parameters for the shipped model yumi (ABB YuMi IRB 14000, both arms, 14 joints).
-#   ros2 run loadopt_ros loadopt_node --ros-args --params-file config/yumi.yaml
+#   source env.sh && loadopt_node --ros-args --params-file config/yumi.yaml
+#   (in a ROS workspace: ros2 run loadopt_ros loadopt_node --ros-args --params-file ...)
 # Parameter names and meanings: docs/architecture.md. Model figures: robots/README.md.
 # A request moves one arm: the left arm is locked here in ABB's tucked "sync" pose, the right arm
 # (7 free joints, chain order) works at yumi_tcp_r. To use the left arm instead, lock the _r joints

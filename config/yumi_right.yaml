@@ -1,5 +1,6 @@
 # loadopt_node parameters for the shipped model yumi_right (ABB YuMi IRB 14000, right arm).
-#   ros2 run loadopt_ros loadopt_node --ros-args --params-file config/yumi_right.yaml
+#   source env.sh && loadopt_node --ros-args --params-file config/yumi_right.yaml
+#   (in a ROS workspace: ros2 run loadopt_ros loadopt_node --ros-args --params-file ...)
 # Parameter names and meanings: docs/architecture.md. Model figures: robots/README.md.
 # Empty arrays are omitted on purpose (ROS 2 cannot type an empty list): the node's defaults are
 # default_joint_weights = all 1, effort_limits = the URDF's (estimates for YuMi: override them with

@@ -1,6 +1,6 @@
 # The cell of the shipped ur5e_track (UR5e on a 2 m linear track), for the node parameter
 # cell_obstacles_file (docs/collision.md, "From ROS"):
-#   ros2 run loadopt_ros loadopt_node --ros-args --params-file config/ur5e_track.yaml \
+#   source env.sh && loadopt_node --ros-args --params-file config/ur5e_track.yaml \
 #     -p cell_obstacles_file:=config/cells/ur5e_track_cell.yaml
 # Same form as a task file's obstacles: list (loadopt_ros.collision.Obstacle). Units: m; poses in
 # the model's base frame (track_base: on the floor at the track's start, x along the rail, z up)
