@@ -51,7 +51,20 @@ def run_study(study: str, out: Path, workers: int) -> tuple:
     wall = time.monotonic() - t0
     if res.returncode != 0:
         sys.exit(f"{' '.join(cmd)} failed ({res.returncode}):\n{res.stdout}\n{res.stderr}")
-    return res.stdout.rstrip("\n"), wall, before, os.getloadavg()[0]
+    # what the study printed, without Ray's own log lines (worker restarts, deduplication notes)
+    lines = [ln for ln in res.stdout.splitlines() if "\x1b[" not in ln and "(raylet)" not in ln]
+    return "\n".join(lines), wall, before, os.getloadavg()[0]
+
+
+def check_run(d: dict, study: str) -> None:
+    """Refuse a run the machine spoiled: a task that failed inside Ray (a worker killed for lack
+    of memory, say) is INTERNAL_ERROR and says nothing about the study; the doc stays as it is."""
+    bad = [m for s, m in zip(d["status"], d["message"]) if s == "INTERNAL_ERROR"]
+    if bad:
+        sys.exit(
+            f"{study}: {len(bad)} tasks ended INTERNAL_ERROR (first: {bad[0][:160]}); "
+            "docs/studies.md not rewritten: run again on a machine with memory to spare"
+        )
 
 
 def read(path: Path) -> dict:
@@ -173,10 +186,11 @@ def main(argv=None) -> int:
 
     plate = folder / "yumi_plate.parquet"
     printed, wall, before, after = run_study("examples/yumi_plate_study.yaml", plate, args.workers)
+    d = read(plate)
+    check_run(d, "examples/yumi_plate_study.yaml")
     subprocess.run(
         ["loadopt", "study", "plot", str(plate), "--output", str(IMG)], cwd=REPO, check=True
     )
-    d = read(plate)
     body = "\n".join(
         [
             run_line(wall, len(d["task"]), before, after, args.workers) + " It printed:",
@@ -195,6 +209,7 @@ def main(argv=None) -> int:
     track = folder / "ur5e_track.parquet"
     printed, wall, before, after = run_study("examples/ur5e_track_study.yaml", track, args.workers)
     d = read(track)
+    check_run(d, "examples/ur5e_track_study.yaml")
     body = "\n".join(
         [
             run_line(wall, len(d["task"]), before, after, args.workers),
