@@ -134,6 +134,9 @@ def test_path_markers_trace_and_chosen_waypoints():
     assert chosen_waypoints(util) == [0, 3, 5]
     assert chosen_waypoints(util[:1]) == [0] and chosen_waypoints(np.zeros((0, 7))) == []
     arr = path_markers(model, qs, util, "loadopt/", None)
+    tcp = np.array([model.fk(q)[0] for q in qs])
+    again = path_markers(model, qs, util, "loadopt/", None, tcp=tcp)
+    assert [m.points for m in again.markers] == [m.points for m in arr.markers]
     trace = [m for m in arr.markers if m.ns == "path_trace"]
     assert len(trace) == 1 and trace[0].type == Marker.LINE_STRIP
     for pt, q in zip(trace[0].points, qs):

@@ -22,6 +22,7 @@ DELETEALL, so a ghost of an earlier, different model does not linger.
 """
 
 import math
+import threading
 from functools import lru_cache
 from typing import List, Optional, Sequence
 
@@ -157,11 +158,19 @@ def _row_max(utilization) -> List[float]:
     return rows
 
 
+def tcp_points(model, qs: Sequence) -> np.ndarray:
+    """The TCP position (m, base frame) of every waypoint, by the solver's forward kinematics
+    (uses the model's pinocchio Data: call it in the thread that owns the model)."""
+    return np.array([model.fk(np.asarray(q, dtype=float))[0] for q in qs]).reshape(-1, 3)
+
+
 def path_markers(
-    model, qs: Sequence, utilization, prefix: str, stamp, labels: Optional[bool] = True
+    model, qs: Sequence, utilization, prefix: str, stamp, tcp: Optional[np.ndarray] = None
 ) -> MarkerArray:
     """``~/best_path_markers`` of a path's waypoints ``qs`` (k x n, rad | m) and their
-    ``utilization`` (k x n fractions): DELETEALL, the TCP trace, the chosen waypoints' ghosts."""
+    ``utilization`` (k x n fractions): DELETEALL, the TCP trace, the chosen waypoints' ghosts.
+    ``tcp``: the waypoints' TCP positions (``tcp_points``; computed here when None)."""
+    tcp = tcp_points(model, qs) if tcp is None else tcp
     frame_id = base_frame_id(model, prefix)
     markers = [_delete_all(frame_id, stamp)]
     util = np.atleast_2d(np.asarray(utilization, dtype=float))
@@ -170,8 +179,7 @@ def path_markers(
     trace.header.frame_id, trace.header.stamp = frame_id, stamp
     trace.pose.orientation.w = 1.0
     trace.scale.x = TRACE_WIDTH
-    for q, u in zip(qs, worst):
-        p, _R = model.fk(np.asarray(q, dtype=float))
+    for p, u in zip(tcp, worst):
         trace.points.append(Point(x=float(p[0]), y=float(p[1]), z=float(p[2])))
         trace.colors.append(utilisation_colour(u, 1.0))
     trace.color = utilisation_colour(max([u for u in worst if math.isfinite(u)], default=0), 1)
@@ -179,15 +187,13 @@ def path_markers(
     for i in chosen_waypoints(util):
         ns = f"waypoint_{i + 1}"
         markers += ghost(model, qs[i], util[i], ns, frame_id, stamp)
-        if labels:
-            markers.append(_label(model, qs[i], worst[i], ns, i, frame_id, stamp))
+        markers.append(_label(tcp[i], worst[i], ns, i, frame_id, stamp))
     return MarkerArray(markers=markers)
 
 
-def _label(model, q, worst: float, ns: str, i: int, frame_id: str, stamp) -> Marker:
+def _label(p, worst: float, ns: str, i: int, frame_id: str, stamp) -> Marker:
     m = Marker(type=Marker.TEXT_VIEW_FACING, ns=ns, id=100000)
     m.header.frame_id, m.header.stamp = frame_id, stamp
-    p, _R = model.fk(np.asarray(q, dtype=float))
     m.pose.position.x, m.pose.position.y = float(p[0]), float(p[1])
     m.pose.position.z = float(p[2]) + 2 * LABEL_HEIGHT
     m.pose.orientation.w = 1.0
@@ -200,7 +206,13 @@ def _label(model, q, worst: float, ns: str, i: int, frame_id: str, stamp) -> Mar
 
 class GhostPublisher:
     """The two latched MarkerArray publishers of ``node`` (``qos``: reliable, transient local,
-    depth 1). Publishing never raises into a solve: a failure is a warning in the node's log."""
+    depth 1). An answer's markers are built only while someone subscribes (building the yumi
+    ghost takes a few ms, which a solve's response should not wait for when nobody looks); the
+    latest answer's inputs are kept and published within ``FLUSH_S`` when a subscriber appears,
+    so a late RViz still gets the last ghost. Never raises into a solve: a failure is a warning
+    in the node's log."""
+
+    FLUSH_S = 0.5
 
     def __init__(self, node, qos):
         self.node = node
@@ -208,14 +220,45 @@ class GhostPublisher:
             MarkerArray, "~/best_configuration_markers", qos
         )
         self.path_pub = node.create_publisher(MarkerArray, "~/best_path_markers", qos)
+        self._pending = {}  # publisher -> (builder, arguments) of its latest unpublished answer
+        self._lock = threading.Lock()
+        self._publishing = threading.Lock()  # answers go out in the order they were offered
+        self._timer = node.create_timer(self.FLUSH_S, self.flush)
 
     def configuration(self, model, q, utilization, prefix: str) -> None:
-        """The ghost of a solve's configuration ``q`` on ``~/best_configuration_markers``."""
-        self._publish(self.configuration_pub, configuration_markers, model, q, utilization, prefix)
+        """The ghost of a solve's configuration ``q`` on ``~/best_configuration_markers``
+        (the ghost reads the model's URDF and attributes only, never its pinocchio Data)."""
+        q = np.array(q, dtype=float)
+        self._offer(self.configuration_pub, configuration_markers, (model, q, utilization, prefix))
 
     def path(self, model, qs, utilization, prefix: str) -> None:
-        """The trace and chosen ghosts of a path's waypoints on ``~/best_path_markers``."""
-        self._publish(self.path_pub, path_markers, model, qs, utilization, prefix)
+        """The trace and chosen ghosts of a path's waypoints on ``~/best_path_markers``; the TCP
+        positions are computed here, in the thread that owns ``model``."""
+        try:
+            tcp = tcp_points(model, qs)
+        except Exception as exc:  # noqa: BLE001 - a ghost never fails an answer
+            self.node.get_logger().warning(f"path markers not built: {exc}")
+            return
+        args = (model, np.array(qs, dtype=float), utilization, prefix)
+        self._offer(self.path_pub, lambda *a, **k: path_markers(*a, tcp=tcp, **k), args)
+
+    def _offer(self, pub, build, args) -> None:
+        with self._lock:
+            self._pending[pub] = (build, args)
+        if pub.get_subscription_count() > 0:
+            self.flush()
+
+    def flush(self) -> None:
+        """Publish every kept answer whose topic has a subscriber now."""
+        with self._publishing:
+            with self._lock:
+                ready = [
+                    (p, v) for p, v in self._pending.items() if p.get_subscription_count() > 0
+                ]
+                for p, _v in ready:
+                    del self._pending[p]
+            for pub, (build, args) in ready:
+                self._publish(pub, build, *args)
 
     def _publish(self, pub, build, model, q, utilization, prefix) -> None:
         try:
