@@ -116,8 +116,8 @@ def track_table(d: dict) -> str:
     """Per rail placement and hole row (y): reachable holes and the largest utilisation, and the
     joint that has it."""
     rows = [
-        "| rail placement | row y (m) | reachable | max utilisation | at joint |",
-        "|---|---|---|---|---|",
+        "| rail placement | rail offset y (m) | row y (m) | reachable | max utilisation | joint |",
+        "|---|---|---|---|---|---|",
     ]
     for pl in dict.fromkeys(d["placement"]):
         for y in sorted(set(round(v, 3) for v in d["y"])):
@@ -129,11 +129,11 @@ def track_table(d: dict) -> str:
             ok = [i for i in idx if d["status"][i] != "UNREACHABLE"]
             util = [d["max_utilization"][i] for i in ok]
             worst = max(ok, key=lambda i: d["max_utilization"][i]) if ok else None
+            head = f"| {pl} | {d['place_y'][idx[0]]:+.2f} | {y:.2f} | {len(ok)}/{len(idx)} | "
             rows.append(
-                f"| {pl} | {y:.2f} | {len(ok)}/{len(idx)} | "
-                f"{max(util):.3f} | {d['max_util_joint'][worst]} |"
+                head + f"{max(util):.3f} | {d['max_util_joint'][worst]} |"
                 if ok
-                else f"| {pl} | {y:.2f} | 0/{len(idx)} | - | - |"
+                else head + "- | - |"
             )
     return "\n".join(rows)
 
@@ -170,8 +170,8 @@ def run_line(wall, n, before, after, workers) -> str:
     return (
         f"Run by `python scripts/studies_example.py` on {day}, {machine()}, {workers} workers: "
         f"{wall:.1f} s wall for {n} tasks ({n / wall:.1f} tasks/s; load average {before:.1f} "
-        f"before, {after:.1f} after: the machine is shared, so the time varies, the answers do "
-        "not)."
+        f"before, {after:.1f} after: the machine is shared, so the time varies, and so may a task "
+        "that reaches its 5 s budget, TIME_BUDGET_REACHED; every other answer does not)."
     )
 
 
@@ -179,13 +179,26 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--workers", type=int, default=2, help="Ray workers (default 2)")
     ap.add_argument("--keep", help="folder for the Parquet outputs (default a temporary one)")
+    ap.add_argument(
+        "--only", choices=("plate", "ur5e_track"), help="regenerate one of the two examples"
+    )
     args = ap.parse_args(argv)
     folder = Path(args.keep or tempfile.mkdtemp(prefix="studies_example_"))
     folder.mkdir(parents=True, exist_ok=True)
     text = DOC.read_text()
 
+    if args.only != "ur5e_track":
+        text = plate_block(text, folder, args.workers)
+    if args.only != "plate":
+        text = track_block(text, folder, args.workers)
+    DOC.write_text(text)
+    print(f"rewrote {DOC.relative_to(REPO)} and {IMG.relative_to(REPO)}/ ({folder})")
+    return 0
+
+
+def plate_block(text: str, folder: Path, workers: int) -> str:
     plate = folder / "yumi_plate.parquet"
-    printed, wall, before, after = run_study("examples/yumi_plate_study.yaml", plate, args.workers)
+    printed, wall, before, after = run_study("examples/yumi_plate_study.yaml", plate, workers)
     d = read(plate)
     check_run(d, "examples/yumi_plate_study.yaml")
     subprocess.run(
@@ -193,7 +206,7 @@ def main(argv=None) -> int:
     )
     body = "\n".join(
         [
-            run_line(wall, len(d["task"]), before, after, args.workers) + " It printed:",
+            run_line(wall, len(d["task"]), before, after, workers) + " It printed:",
             "",
             "```",
             printed.replace(str(folder) + "/", ""),
@@ -204,23 +217,22 @@ def main(argv=None) -> int:
             plate_table(d),
         ]
     )
-    text = replace_block(text, "plate", body)
+    return replace_block(text, "plate", body)
 
+
+def track_block(text: str, folder: Path, workers: int) -> str:
     track = folder / "ur5e_track.parquet"
-    printed, wall, before, after = run_study("examples/ur5e_track_study.yaml", track, args.workers)
+    printed, wall, before, after = run_study("examples/ur5e_track_study.yaml", track, workers)
     d = read(track)
     check_run(d, "examples/ur5e_track_study.yaml")
     body = "\n".join(
         [
-            run_line(wall, len(d["task"]), before, after, args.workers),
+            run_line(wall, len(d["task"]), before, after, workers),
             "",
             track_table(d),
         ]
     )
-    text = replace_block(text, "ur5e_track", body)
-    DOC.write_text(text)
-    print(f"rewrote {DOC.relative_to(REPO)} and {IMG.relative_to(REPO)}/ ({folder})")
-    return 0
+    return replace_block(text, "ur5e_track", body)
 
 
 if __name__ == "__main__":
