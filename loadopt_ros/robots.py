@@ -17,6 +17,7 @@ from typing import Dict, List, Optional, Union
 
 import yaml
 
+from . import yamltext
 from .exceptions import ModelError
 
 PACKAGE = "loadopt_ros"
@@ -126,7 +127,7 @@ def parameters_from_file(path, what: str = "") -> dict:
     ``/**`` or ``/<namespace>/loadopt_node`` (as ``ros2 param dump`` writes it)."""
     try:
         with open(path) as f:
-            doc = yaml.safe_load(f)
+            doc = yamltext.load(f.read())
         keys = (
             [k for k in doc if str(k).endswith("/" + NODE_NAME)] if isinstance(doc, dict) else []
         )
@@ -136,7 +137,11 @@ def parameters_from_file(path, what: str = "") -> dict:
         raise ModelError(
             f"parameter file {path} {what} has no entry for the node (one of {list(NODE_KEYS)})"
         ) from None
-    except (OSError, yaml.YAMLError, KeyError, TypeError) as exc:
+    except yaml.YAMLError as exc:
+        raise ModelError(
+            f"parameter file {path} {what} is not valid YAML: {yamltext.describe_error(exc)}"
+        ) from None
+    except (OSError, KeyError, TypeError) as exc:
         raise ModelError(f"parameter file {path} {what} is unreadable: {exc}") from None
     return _flatten(params)
 

@@ -51,6 +51,7 @@ from typing import Tuple
 import numpy as np
 import yaml
 
+from . import yamltext
 from .exceptions import InvalidTask, LoadoptError, ModelError
 from .model import RobotModel
 from .task import LoadTask
@@ -293,11 +294,13 @@ def read_yaml(path, what: str):
     path = os.fspath(path)
     try:
         with open(path, "r", encoding="utf-8") as f:
-            d = yaml.safe_load(f)
+            d = yamltext.load(f.read())
     except OSError as exc:
         raise InvalidTask(f"cannot read {what} {path!r}: {exc.strerror}") from None
     except yaml.YAMLError as exc:
-        raise InvalidTask(f"{what} {path!r} is not valid YAML: {exc}") from None
+        raise InvalidTask(
+            f"{what} {path!r} is not valid YAML: {yamltext.describe_error(exc)}"
+        ) from None
     return d, os.path.dirname(os.path.abspath(path))
 
 

@@ -6,6 +6,7 @@
     loadopt path PATHFILE [--json] [--quiet]         least-load joint path along a path file
     loadopt study STUDY.yaml --output OUT.parquet    a study over many tasks, on Ray
     loadopt study plot OUT.parquet --output DIR      its pictures
+    loadopt cell FILE                                check a cell file, name what is wrong
 
 One module per verb (``cli/<verb>.py``), each with ``add_parser(subparsers)`` (registers the verb
 and sets ``run``) and ``run(args) -> exit code``; ``VERBS`` lists them in help order. Adding a verb
@@ -20,10 +21,10 @@ import argparse
 import os
 import sys
 
-from . import export, path, replay, solve, study
+from . import cell, export, path, replay, solve, study
 from .common import EXIT_FAILED, EXIT_INPUT, EXIT_OK, format_result
 
-VERBS = [solve, replay, export, path, study]
+VERBS = [solve, replay, export, path, study, cell]
 EXIT_PIPE = 141  # stdout closed by its reader: as a process ended by SIGPIPE (128 + 13)
 
 __all__ = [

@@ -89,40 +89,65 @@ def _package_dirs(urdf_dir, extra=()) -> List[str]:
     return [d for d in dirs if os.path.isdir(d)]
 
 
-def _mesh_candidates(filename, dirs) -> List[str]:
+def _mesh_candidates(filename, dirs, urdf_dir, explicit) -> List[Tuple[str, List[str]]]:
+    """(path, its allowed roots) to try for a URDF mesh ``filename`` (``meshfiles`` docstring):
+    ``package://NAME/rest`` in each package folder ``<d>/NAME`` (with a package.xml unless ``d``
+    is an ``explicit`` package_dirs folder), a relative path in the URDF's folder, an absolute
+    or ``file://`` path below the URDF's folder or an explicit package_dirs folder."""
     if filename.startswith("package://"):
-        rest = filename[len("package://") :]
-        return [os.path.join(d, rest) for d in dirs]
-    if filename.startswith("file://"):
-        return [filename[len("file://") :]]
-    if os.path.isabs(filename):
-        return [filename]
-    return [os.path.join(d, filename) for d in dirs]
+        name, _, rest = filename[len("package://") :].partition("/")
+        if name in ("", ".", "..") or not rest:
+            return []
+        out = []
+        for d in dirs:
+            pkg = os.path.join(d, name)
+            if d in explicit or os.path.isfile(os.path.join(pkg, "package.xml")):
+                out.append((os.path.join(pkg, rest), [pkg]))
+        return out
+    path = filename[len("file://") :] if filename.startswith("file://") else filename
+    roots = [urdf_dir] if urdf_dir else []
+    if os.path.isabs(path):
+        return [(path, roots + list(explicit))]
+    return [(os.path.join(urdf_dir, path), roots)] if urdf_dir else []
 
 
-def _check_meshes(xml, dirs) -> None:
-    """Every ``<collision>`` mesh of the URDF exists: else a ModelError naming it and its link."""
-    for link in ET.fromstring(xml).iter("link"):
+def _resolve_meshes(xml, dirs, urdf_dir, explicit, reader) -> str:
+    """The URDF with every ``<collision>`` mesh filename replaced by the real path of the file
+    ``reader`` (a ``meshfiles.MeshReader``) allowed, so that pinocchio opens exactly that file;
+    the one ``meshfiles.refusal`` error for a mesh that is not allowed."""
+    root = ET.fromstring(xml)
+    found = False
+    for link in root.iter("link"):
         for col in link.iter("collision"):
             for mesh in col.iter("mesh"):
                 name = mesh.get("filename") or ""
-                if not any(os.path.isfile(c) for c in _mesh_candidates(name, dirs)):
-                    raise ModelError(
-                        f"collision mesh {name!r} of link {link.get('name')!r} not found "
-                        f"(package folders and the URDF's folder searched: {dirs})"
-                    )
+                candidates = _mesh_candidates(name, dirs, urdf_dir, explicit)
+                mesh.set("filename", reader.check(name, link.get("name") or "", candidates))
+                found = True
+    return ET.tostring(root, encoding="unicode") if found else xml
 
 
-def collision_geometry(full, xml, urdf_dir, package_dirs):
-    """The full model's collision GeometryModel; meshes replaced by their convex hulls."""
+def collision_geometry(full, xml, urdf_dir, package_dirs, limits=None):
+    """The full model's collision GeometryModel; meshes (checked by ``meshfiles`` against
+    ``limits``, a MeshLimits) replaced by their convex hulls."""
+    from .meshfiles import DEFAULT, MeshReader
+
+    reader = MeshReader(limits or DEFAULT)
     dirs = _package_dirs(urdf_dir, package_dirs)  # the URDF's folder first: relative paths
-    _check_meshes(xml, dirs)
+    explicit = [d for d in package_dirs if os.path.isdir(d)]
+    urdf_dir = os.path.abspath(urdf_dir) if urdf_dir else None
+    xml = _resolve_meshes(xml, dirs, urdf_dir, explicit, reader)
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             geom = pin.buildGeomFromUrdfString(full, xml, pin.GeometryType.COLLISION, dirs)
-    except ValueError as exc:
-        raise ModelError(f"collision geometry: {exc} (looked in {dirs})") from None
+    except ValueError:
+        raise ModelError("collision geometry: a <collision> mesh could not be loaded") from None
+    reader.check_loaded(
+        (obj.meshPath, full.frames[obj.parentFrame].name, getattr(obj.geometry, "num_tris", 0))
+        for obj in geom.geometryObjects
+        if obj.meshPath
+    )
     for obj in geom.geometryObjects:
         g = obj.geometry
         if hasattr(g, "buildConvexHull"):
@@ -245,7 +270,8 @@ class CollisionModel:
         ``<collision>`` elements. ``srdf``: XML string or path (None: the automatic rule)."""
         xml = model.urdf_xml
         full = pin.buildModelFromXML(xml)
-        geom = collision_geometry(full, xml, model.urdf_dir, package_dirs)
+        limits = getattr(model, "mesh_limits", None)
+        geom = collision_geometry(full, xml, model.urdf_dir, package_dirs, limits)
         if geom.ngeoms == 0:
             return None
         disabled, source = _disabled(full, geom, xml, srdf)

@@ -22,6 +22,7 @@ import math
 from typing import Dict, Sequence, Tuple
 
 from ..collision import MAX_OBSTACLES, Obstacle
+from ..collision.cellfile import CELL_KEYS, cell_file_refusal, read_cell_file  # noqa: F401
 from ..exceptions import InvalidTask
 from .text import duplicates, plain, shown
 
@@ -269,64 +270,3 @@ def request_geometry(msg, values: Dict[str, object], cell_obstacles: Sequence[Ob
         "obstacles": cell + own,
         "arm_angle_limits": limits,
     }
-
-
-CELL_KEYS = ("obstacles",)
-
-
-def read_cell_file(path: str, max_bytes: int) -> Tuple[Obstacle, ...]:
-    """The obstacles of a cell file: YAML (or JSON) with one key, ``obstacles``, a list in the
-    task file's form (``collision.obstacle_from_dict``, docs/collision.md). The file must be a
-    regular file of at most ``max_bytes`` bytes (a peer may name any path). Raises InvalidTask
-    naming the file and the bad value."""
-    import os
-    import stat
-
-    import yaml
-
-    from ..collision import obstacle_from_dict
-
-    where = f"cell_obstacles_file {plain(path, 256)!r}"
-    try:
-        fd = os.open(os.path.expanduser(path), os.O_RDONLY | os.O_NONBLOCK | os.O_NOCTTY)
-    except (OSError, ValueError) as exc:
-        raise InvalidTask(
-            f"cannot read {where}: {getattr(exc, 'strerror', None) or exc}"
-        ) from None
-    try:
-        info = os.fstat(fd)
-        if not stat.S_ISREG(info.st_mode):
-            raise InvalidTask(f"{where} is not a regular file")
-        if info.st_size > max_bytes:
-            raise InvalidTask(f"{where} has {info.st_size} bytes: at most {max_bytes}")
-        data = os.read(fd, max_bytes + 1)
-    except OSError as exc:
-        raise InvalidTask(f"cannot read {where}: {exc.strerror or exc}") from None
-    finally:
-        os.close(fd)
-    if len(data) > max_bytes:
-        raise InvalidTask(f"{where} has more than {max_bytes} bytes")
-    try:
-        d = yaml.safe_load(data.decode("utf-8"))
-    except UnicodeDecodeError:
-        raise InvalidTask(f"{where} is not UTF-8 text") from None
-    except yaml.YAMLError as exc:
-        raise InvalidTask(f"{where} is not valid YAML: {exc}") from None
-    if not isinstance(d, dict):
-        raise InvalidTask(f"{where} must be a mapping with the key 'obstacles', got {d!r:.80}")
-    extra = [k for k in d if k not in CELL_KEYS]
-    if extra:
-        raise InvalidTask(f"{where}: unknown key {extra[0]!r:.80}; allowed {list(CELL_KEYS)}")
-    obs = d.get("obstacles") or []
-    if not isinstance(obs, list):
-        raise InvalidTask(f"{where}: obstacles must be a list of mappings, got {obs!r:.80}")
-    if len(obs) > MAX_OBSTACLES:
-        raise InvalidTask(f"{where}: {len(obs)} obstacles, at most {MAX_OBSTACLES}")
-    try:
-        out = tuple(obstacle_from_dict(o, i) for i, o in enumerate(obs))
-    except InvalidTask as exc:
-        raise InvalidTask(f"{where}: {exc}") from None
-    dup = duplicates([ob.id for ob in out])
-    if dup:
-        raise InvalidTask(f"{where}: the obstacle ids {shown(dup)} are used more than once")
-    return out

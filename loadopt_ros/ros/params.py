@@ -380,13 +380,14 @@ def parameters_from_yaml(path) -> Tuple[Dict[str, object], str]:
     (``rclpy.parameter.parameter_dict_from_yaml_file``: every node entry of the file, ``/**``
     first). The namespace is that of the file's ``/<ns>/loadopt_node`` entry ("" if none), as
     ``ros2 param dump`` writes it, so that a node started in it gets the file's values."""
-    import yaml
     from rclpy.parameter import parameter_dict_from_yaml_file, parameter_value_to_python
+
+    from .. import yamltext
 
     msgs = parameter_dict_from_yaml_file(str(path), use_wildcard=True)
     values = {name: parameter_value_to_python(m.value) for name, m in msgs.items()}
     with open(path) as f:
-        keys = [k for k in (yaml.safe_load(f) or {}) if str(k).endswith("/" + NODE_NAME)]
+        keys = [k for k in (yamltext.load(f.read()) or {}) if str(k).endswith("/" + NODE_NAME)]
     namespace = ""
     if keys and "*" not in keys[0]:
         namespace = keys[0][: -len(NODE_NAME) - 1]

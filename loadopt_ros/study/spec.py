@@ -30,6 +30,7 @@ from typing import List, NamedTuple
 import numpy as np
 import yaml
 
+from .. import yamltext
 from ..exceptions import LoadoptError
 from ..taskfile import task_from_dict
 from . import checks, sweeps
@@ -164,11 +165,13 @@ def _base_task(v, study_dir):
         path = v if os.path.isabs(v) else os.path.join(study_dir, v)
         try:
             with open(path, encoding="utf-8") as f:
-                d = yaml.safe_load(f)
+                d = yamltext.load(f.read())
         except OSError as exc:
             raise StudyError(f"task: cannot read {v!r} ({exc.strerror})") from None
         except yaml.YAMLError as exc:
-            raise StudyError(f"task: {v!r} is not valid YAML: {exc}") from None
+            raise StudyError(
+                f"task: {v!r} is not valid YAML: {yamltext.describe_error(exc)}"
+            ) from None
         return checks.mapping(d, f"task ({v})"), os.path.dirname(os.path.abspath(path))
     return checks.mapping(v, "task"), study_dir
 
@@ -298,10 +301,12 @@ def load_study(path) -> Study:
     path = os.fspath(path)
     try:
         with open(path, encoding="utf-8") as f:
-            d = yaml.safe_load(f)
+            d = yamltext.load(f.read())
     except OSError as exc:
         raise StudyError(f"cannot read study file {path!r}: {exc.strerror}") from None
     except yaml.YAMLError as exc:
-        raise StudyError(f"study file {path!r} is not valid YAML: {exc}") from None
+        raise StudyError(
+            f"study file {path!r} is not valid YAML: {yamltext.describe_error(exc)}"
+        ) from None
     stem = os.path.splitext(os.path.basename(path))[0]
     return study_from_dict(d, os.path.dirname(os.path.abspath(path)), stem)

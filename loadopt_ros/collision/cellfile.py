@@ -1,0 +1,114 @@
+"""The cell file: the cell's static obstacles (``cell_obstacles_file``), read so that a DDS peer
+who names any path learns nothing of the file.
+
+A cell file is YAML (or JSON; aliases refused, ``yamltext``) with one key, ``obstacles``: a list
+in the task file's form (``obstacles.obstacle_from_dict``, docs/collision.md). It is read only if
+it is a regular file of at most ``max_bytes`` bytes (opened ``O_NONBLOCK``, checked with
+``fstat``: a FIFO never blocks, a device or a /proc file is never read).
+"""
+
+from typing import Tuple
+
+from ..exceptions import InvalidTask
+from .obstacles import MAX_OBSTACLES, Obstacle
+
+
+def _plain(text: str, limit: int = 256) -> str:
+    return text if len(text) <= limit else text[:limit] + f"…({len(text) - limit} more characters)"
+
+
+CELL_KEYS = ("obstacles",)
+
+
+def read_cell_file(path: str, max_bytes: int, detail: bool = False) -> Tuple[Obstacle, ...]:
+    """The obstacles of a cell file: YAML (or JSON, aliases refused: ``yamltext``) with one key,
+    ``obstacles``, a list in the task file's form (``collision.obstacle_from_dict``,
+    docs/collision.md). The file must be a regular file of at most ``max_bytes`` bytes.
+
+    A DDS peer may name any path, so by default every reason (missing, unreadable, special,
+    too large, not UTF-8, not YAML, not a cell file, a bad obstacle) raises the one InvalidTask
+    text ``cell_file_refusal``, which echoes nothing of the file: a peer learns only whether a
+    path holds a valid cell file. ``detail=True`` (the operator, ``loadopt cell FILE``) names the
+    reason and the bad value."""
+    try:
+        return _read_cell(path, max_bytes)
+    except InvalidTask:
+        if detail:
+            raise
+        raise InvalidTask(cell_file_refusal(path, max_bytes)) from None
+
+
+def cell_file_refusal(path: str, max_bytes: int) -> str:
+    """The one refusal text of a cell file a peer named (``read_cell_file``)."""
+    return (
+        f"cell_obstacles_file {_plain(path)!r} is not a readable cell file (a regular "
+        f"UTF-8 YAML file of at most {max_bytes} bytes holding only the key 'obstacles', a list "
+        "of valid obstacles; docs/collision.md); `loadopt cell FILE` on the node's host names "
+        "the reason"
+    )
+
+
+def _read_bounded(path: str, max_bytes: int, where: str) -> bytes:
+    """The bytes of a regular file of at most ``max_bytes`` (O_NONBLOCK: a FIFO never blocks)."""
+    import os
+    import stat
+
+    try:
+        fd = os.open(os.path.expanduser(path), os.O_RDONLY | os.O_NONBLOCK | os.O_NOCTTY)
+    except (OSError, ValueError) as exc:
+        raise InvalidTask(
+            f"cannot read {where}: {getattr(exc, 'strerror', None) or exc}"
+        ) from None
+    try:
+        info = os.fstat(fd)
+        if not stat.S_ISREG(info.st_mode):
+            raise InvalidTask(f"{where} is not a regular file")
+        if info.st_size > max_bytes:
+            raise InvalidTask(f"{where} has {info.st_size} bytes: at most {max_bytes}")
+        data = os.read(fd, max_bytes + 1)
+    except OSError as exc:
+        raise InvalidTask(f"cannot read {where}: {exc.strerror or exc}") from None
+    finally:
+        os.close(fd)
+    if len(data) > max_bytes:
+        raise InvalidTask(f"{where} has more than {max_bytes} bytes")
+    return data
+
+
+def _read_cell(path: str, max_bytes: int) -> Tuple[Obstacle, ...]:
+    """``read_cell_file`` with the detailed reasons."""
+    import yaml
+
+    from .. import yamltext
+    from ..collision import obstacle_from_dict
+
+    where = f"cell_obstacles_file {_plain(path)!r}"
+    data = _read_bounded(path, max_bytes, where)
+    try:
+        d = yamltext.load(data.decode("utf-8"))
+    except UnicodeDecodeError:
+        raise InvalidTask(f"{where} is not UTF-8 text") from None
+    except yaml.YAMLError as exc:
+        raise InvalidTask(f"{where} is not valid YAML: {yamltext.describe_error(exc)}") from None
+    if not isinstance(d, dict):
+        raise InvalidTask(f"{where} must be a mapping with the key 'obstacles'")
+    extra = [k for k in d if k not in CELL_KEYS]
+    if extra:
+        raise InvalidTask(
+            f"{where}: unknown key {_plain(str(extra[0]), 64)!r}; allowed {list(CELL_KEYS)}"
+        )
+    obs = d.get("obstacles") or []
+    if not isinstance(obs, list):
+        raise InvalidTask(f"{where}: obstacles must be a list of mappings")
+    if len(obs) > MAX_OBSTACLES:
+        raise InvalidTask(f"{where}: {len(obs)} obstacles, at most {MAX_OBSTACLES}")
+    try:
+        out = tuple(obstacle_from_dict(o, i) for i, o in enumerate(obs))
+    except InvalidTask as exc:
+        raise InvalidTask(f"{where}: {exc}") from None
+    ids = [ob.id for ob in out]
+    dup = sorted({i for i in ids if ids.count(i) > 1})
+    if dup:
+        shown = ", ".join(repr(_plain(i, 64)) for i in dup[:8])
+        raise InvalidTask(f"{where}: the obstacle ids [{shown}] are used more than once")
+    return out
