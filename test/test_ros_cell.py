@@ -275,22 +275,34 @@ def test_cell_file(tmp_path):
     assert [o.id for o in obs] == ["table", "part"] and obs[1].position == (0.5, 0.0, 0.05)
     path.write_text("obstacles:\n  - {id: t, shape: cone, dimensions: [1]}\n")
     with pytest.raises(InvalidTask, match=r"cell_obstacles_file .*shape 'cone' is not one of"):
-        read_cell_file(str(path), 2**20)
+        read_cell_file(str(path), 2**20, detail=True)
     path.write_text("obstacle: []\n")
     with pytest.raises(InvalidTask, match=r"unknown key 'obstacle'"):
-        read_cell_file(str(path), 2**20)
+        read_cell_file(str(path), 2**20, detail=True)
     path.write_text("obstacles: [\n")
     with pytest.raises(InvalidTask, match="is not valid YAML"):
-        read_cell_file(str(path), 2**20)
+        read_cell_file(str(path), 2**20, detail=True)
     path.write_text("obstacles:\n" + "  - {id: a, shape: sphere, dimensions: [0.1]}\n" * 2)
     with pytest.raises(InvalidTask, match=r"ids \['a'\] are used more than once"):
-        read_cell_file(str(path), 2**20)
+        read_cell_file(str(path), 2**20, detail=True)
     with pytest.raises(InvalidTask, match="at most 10"):
-        read_cell_file(str(path), 10)
+        read_cell_file(str(path), 10, detail=True)
     with pytest.raises(InvalidTask, match="cannot read cell_obstacles_file"):
-        read_cell_file(str(tmp_path / "missing.yaml"), 2**20)
+        read_cell_file(str(tmp_path / "missing.yaml"), 2**20, detail=True)
     with pytest.raises(InvalidTask, match="is not a regular file"):
-        read_cell_file(str(tmp_path), 2**20)
+        read_cell_file(str(tmp_path), 2**20, detail=True)
+    # without detail (what the node tells a peer): one text whatever the reason, no content
+    texts = set()
+    for content in ("obstacle: []\n", "obstacles: [\n", "secret: 1\n", b"\xff\xfe"):
+        path.write_bytes(content if isinstance(content, bytes) else content.encode())
+        with pytest.raises(InvalidTask) as exc:
+            read_cell_file(str(path), 2**20)
+        texts.add(str(exc.value))
+    for other in (tmp_path / "missing.yaml", tmp_path):
+        with pytest.raises(InvalidTask) as exc:
+            read_cell_file(str(other), 2**20)
+        texts.add(str(exc.value).replace(repr(str(other)), repr(str(path))))
+    assert len(texts) == 1 and "secret" not in texts.pop()
 
 
 def test_constants_match_the_srv():

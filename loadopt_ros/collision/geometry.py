@@ -14,6 +14,7 @@ import pinocchio as pin
 
 from ..exceptions import InvalidTask, ModelError
 from .distances import PairSet
+from .meshfiles import DEFAULT as DEFAULT_LIMITS
 from .obstacles import Obstacle
 
 SAMPLES = 1000
@@ -156,6 +157,24 @@ def collision_geometry(full, xml, urdf_dir, package_dirs, limits=None):
     return geom
 
 
+def _check_pair_bound(geom, bound: int, max_pairs: int) -> None:
+    """ModelError if the geometries on different bodies make more than ``bound`` pairs, counted
+    arithmetically (n (n - 1) / 2 minus the pairs on one body) before any pair is listed or
+    sampled; ``bound`` is ``max_pairs`` for the automatic rule (it samples every pair), larger
+    with an SRDF (its disabled pairs are taken off before ``max_pairs`` is checked)."""
+    per_body = {}
+    for o in geom.geometryObjects:
+        per_body[o.parentJoint] = per_body.get(o.parentJoint, 0) + 1
+    n = geom.ngeoms
+    pairs = n * (n - 1) // 2 - sum(k * (k - 1) // 2 for k in per_body.values())
+    if pairs > bound:
+        raise ModelError(
+            f"the collision geometry has {n} geometries on {len(per_body)} bodies, {pairs} pairs "
+            f"on different bodies: more than max_collision_pairs {max_pairs} could be checked"
+            + (" (an SRDF may disable some)" if bound == max_pairs else "")
+        )
+
+
 def _link_names(model, geom) -> List[str]:
     return [model.frames[o.parentFrame].name for o in geom.geometryObjects]
 
@@ -179,25 +198,35 @@ def _adjacent(xml, links_with_geometry) -> set:
 
 
 def _always_colliding(full, geom, links, candidates) -> set:
-    """Link pairs in collision in >= ALWAYS_FRACTION of SAMPLES random full configurations."""
+    """Link pairs in collision in >= ALWAYS_FRACTION of SAMPLES random full configurations.
+    A pair that has missed more than (1 - ALWAYS_FRACTION) SAMPLES can no longer qualify and is
+    no longer checked (the same result, a few per cent of the work for most pairs)."""
     if not candidates:
         return set()
-    gm = geom.copy()
-    gm.removeAllCollisionPairs()
-    for i, j in candidates:
-        gm.addCollisionPair(pin.CollisionPair(i, j))
-    data, gdata = full.createData(), pin.GeometryData(gm)
+    data = full.createData()
     rng = np.random.default_rng(SAMPLE_SEED)
     lo = np.where(np.isfinite(full.lowerPositionLimit), full.lowerPositionLimit, -np.pi)
     hi = np.where(np.isfinite(full.upperPositionLimit), full.upperPositionLimit, np.pi)
     keys = sorted({tuple(sorted((links[i], links[j]))) for i, j in candidates})
     col = np.array([keys.index(tuple(sorted((links[i], links[j])))) for i, j in candidates])
     hits = np.zeros(len(keys))
-    for _ in range(SAMPLES):
+    allowed_misses = (1.0 - ALWAYS_FRACTION) * SAMPLES
+    live = np.arange(len(candidates))
+    gm = gdata = None
+    for s in range(SAMPLES):
         q = pin.normalize(full, rng.uniform(lo, hi))
+        if s % 25 == 0:  # drop the pairs that can no longer qualify
+            live = live[s - hits[col[live]] <= allowed_misses]
+            if not len(live):
+                break
+            gm = geom.copy()
+            gm.removeAllCollisionPairs()
+            for k in live:
+                gm.addCollisionPair(pin.CollisionPair(*candidates[k]))
+            gdata = pin.GeometryData(gm)
         pin.computeCollisions(full, data, gm, gdata, q, False)
         hit = np.zeros(len(keys), dtype=bool)
-        hit[col[[r.isCollision() for r in gdata.collisionResults]]] = True
+        hit[col[live[[r.isCollision() for r in gdata.collisionResults]]]] = True
         hits += hit
     return {k for k, h in zip(keys, hits) if h >= ALWAYS_FRACTION * SAMPLES}
 
@@ -274,6 +303,8 @@ class CollisionModel:
         geom = collision_geometry(full, xml, model.urdf_dir, package_dirs, limits)
         if geom.ngeoms == 0:
             return None
+        max_pairs = (limits or DEFAULT_LIMITS).max_pairs
+        _check_pair_bound(geom, max_pairs * (1 if srdf is None else 50), max_pairs)
         disabled, source = _disabled(full, geom, xml, srdf)
         ids, q_ref = _reference(full, model.locked_joints)
         red, rgeom = pin.buildReducedModel(full, geom, ids, q_ref) if ids else (full, geom)
@@ -288,6 +319,11 @@ class CollisionModel:
             if objs[i].parentJoint != objs[j].parentJoint
             and tuple(sorted((links[i], links[j]))) not in disabled
         ]
+        if len(pairs) > max_pairs:
+            raise ModelError(
+                f"the collision geometry has {len(pairs)} self pairs to check after the "
+                f"disabled pairs: more than max_collision_pairs {max_pairs}"
+            )
         return cls(model, rgeom, links, pairs, disabled, source)
 
     def self_pair_set(self, margin) -> "PairSet":

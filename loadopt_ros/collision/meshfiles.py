@@ -28,14 +28,18 @@ from ..exceptions import ModelError
 
 MAX_MESH_BYTES = 32 * 2**20  # bytes of all collision mesh files of a model
 MAX_MESH_TRIANGLES = 1_000_000  # triangles of all collision meshes of a model
+MAX_PAIRS = 20_000  # collision pairs a model (self pairs and obstacle pairs) may have checked
 
 
 class MeshLimits(NamedTuple):
-    """Bounds on the collision meshes of one model (see the module docstring)."""
+    """Bounds on the collision geometry of one model: its meshes (module docstring) and the
+    number of pairs checked (``max_pairs``: self pairs, and robot geometries x obstacles;
+    ``geometry.CollisionModel.build``, ``pair_count``)."""
 
     max_bytes: int = MAX_MESH_BYTES
     max_triangles: int = MAX_MESH_TRIANGLES
     roots: Tuple[str, ...] = ()  # further folders absolute mesh paths may lie below
+    max_pairs: int = MAX_PAIRS
 
 
 DEFAULT = MeshLimits()

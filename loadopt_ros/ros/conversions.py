@@ -34,9 +34,17 @@ MAX_ALTERNATIVES = 16
 MAX_MESSAGE = 4000  # characters of a response message
 
 
-def check_request_limits(req) -> None:
-    """Raise InvalidTask if an array or string of ``req`` exceeds the limits; only lengths are
-    looked at, so a huge request costs nothing more than its transport."""
+def name_limit(values) -> int:
+    """Entries allowed in a request's name arrays for the node's parameter ``values``:
+    ``MAX_NAMES``, or ``max_joints`` when that is larger (a model of 300 joints takes requests
+    naming all of them)."""
+    return max(MAX_NAMES, int(values.get("max_joints", 0) or 0))
+
+
+def check_request_limits(req, max_names: int = MAX_NAMES) -> None:
+    """Raise InvalidTask if an array or string of ``req`` exceeds the limits (``max_names``
+    entries per array: ``name_limit``); only lengths are looked at, so a huge request costs
+    nothing more than its transport."""
     arrays = {
         "joint_weight_names": req.joint_weight_names,
         "joint_weights": req.joint_weights,
@@ -48,8 +56,8 @@ def check_request_limits(req) -> None:
         "arm_angle_limits": getattr(req, "arm_angle_limits", ()),
     }
     for name, arr in arrays.items():
-        if len(arr) > MAX_NAMES:
-            raise InvalidTask(f"{name} has {len(arr)} entries: at most {MAX_NAMES}")
+        if len(arr) > max_names:
+            raise InvalidTask(f"{name} has {len(arr)} entries: at most {max_names}")
     texts = {
         "objective": req.objective,
         "tcp_pose.header.frame_id": req.tcp_pose.header.frame_id,

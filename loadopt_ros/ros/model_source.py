@@ -216,10 +216,47 @@ def _build(inputs: ModelInputs, values) -> RobotModel:
         effort_limits=effort,
         srdf=inputs.srdf,
     )
+    model.mesh_limits = mesh_limits(values)
     # the collision model now, so that a missing mesh or a bad SRDF is a model error when the
     # parameter is set, not an invalid request at the first solve
     model.collision_model()
     return model
+
+
+def mesh_limits(values: Dict[str, object]):
+    """The ``collision.meshfiles.MeshLimits`` of the read-only parameters ``max_mesh_bytes``,
+    ``max_mesh_triangles``, ``mesh_roots`` and ``max_collision_pairs``."""
+    from ..collision.meshfiles import MeshLimits
+
+    def get(name):
+        return values.get(name, PARAMETERS[name].default)
+
+    roots = tuple(os.path.abspath(os.path.expanduser(r)) for r in get("mesh_roots") or () if r)
+    return MeshLimits(
+        int(get("max_mesh_bytes")),
+        int(get("max_mesh_triangles")),
+        roots,
+        int(get("max_collision_pairs")),
+    )
+
+
+def check_pair_count(model: RobotModel, n_obstacles: int, what: str = "obstacles") -> None:
+    """InvalidTask if the self pairs and the robot geometries x ``n_obstacles`` obstacles (an
+    upper bound of the obstacle pairs: touch_links are not taken off) exceed the model's
+    ``max_collision_pairs`` (its ``mesh_limits.max_pairs``)."""
+    cm = model.collision_model()
+    if cm is None or not n_obstacles:
+        return
+    from ..collision.meshfiles import DEFAULT
+
+    bound = (getattr(model, "mesh_limits", None) or DEFAULT).max_pairs
+    n = len(cm.self_pairs) + cm.geom.ngeoms * n_obstacles
+    if n > bound:
+        raise InvalidTask(
+            f"{n_obstacles} {what} give {n} collision pairs to check ({len(cm.self_pairs)} self "
+            f"pairs + {cm.geom.ngeoms} robot geometries x {n_obstacles} obstacles): more than "
+            f"max_collision_pairs {bound}"
+        )
 
 
 def check_finite_loads(model: RobotModel) -> None:
@@ -312,6 +349,7 @@ def with_cell(serving: ServingModel, cell: tuple, path: str) -> ServingModel:
     ``cell_obstacles_file`` = ``path`` and ``cell_obstacles`` (the obstacles' task-file form as
     JSON text), and a model id that covers them."""
     check_obstacles(serving.model, cell, "cell obstacle")
+    check_pair_count(serving.model, len(cell), "cell obstacles")
     parameters = dict(serving.parameters)
     parameters["cell_obstacles_file"] = str(path)
     parameters["cell_obstacles"] = json.dumps([ob.to_dict() for ob in cell])

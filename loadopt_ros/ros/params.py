@@ -230,6 +230,40 @@ PARAMETERS: Dict[str, Spec] = {
         10000,
         True,
     ),
+    "max_mesh_bytes": Spec(
+        P.PARAMETER_INTEGER,
+        32 * MiB,
+        "bytes of all collision mesh files of a model together, checked before a mesh is "
+        "loaded; start-up only",
+        0,
+        1024 * MiB,
+        True,
+    ),
+    "max_mesh_triangles": Spec(
+        P.PARAMETER_INTEGER,
+        1_000_000,
+        "triangles of all collision meshes of a model together (STL: counted before loading); "
+        "start-up only",
+        0,
+        100_000_000,
+        True,
+    ),
+    "mesh_roots": Spec(
+        P.PARAMETER_STRING_ARRAY,
+        [],
+        "further folders an absolute collision mesh path may lie below (beside the URDF file's "
+        "folder and ROS package folders); start-up only",
+        read_only=True,
+    ),
+    "max_collision_pairs": Spec(
+        P.PARAMETER_INTEGER,
+        20_000,
+        "most collision pairs checked in one solve (self pairs plus robot geometries times "
+        "obstacles); a model or request with more is refused; start-up only",
+        1,
+        1_000_000,
+        True,
+    ),
 }
 MODEL_PARAMETERS = (
     "robot_description",

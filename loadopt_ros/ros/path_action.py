@@ -168,7 +168,7 @@ class PathAction:
 
     def _solve(self, goal_handle, acc: Accepted, result) -> None:
         goal, state = goal_handle.request, acc.state
-        path_conversions.check_goal_limits(goal)
+        path_conversions.check_goal_limits(goal, conversions.name_limit(state.values))
         if state.serving is None:
             path_conversions.error_result(
                 result, R.STATUS_MODEL_ERROR, f"no robot model: {state.model_error}"

@@ -48,11 +48,11 @@ def _too_long(name: str, n: int, limit: int) -> None:
         raise InvalidTask(f"{name} has {n} entries: at most {limit}")
 
 
-def check_goal_limits(goal) -> None:
+def check_goal_limits(goal, names: int = conversions.MAX_NAMES) -> None:
     """Raise InvalidTask if an array or string of ``goal`` exceeds the bounds (module
-    docstring). Only lengths are looked at."""
+    docstring; ``names``: entries per name array, ``conversions.name_limit``). Only lengths are
+    looked at."""
     n_max = MAX_WAYPOINTS
-    names = conversions.MAX_NAMES
     arrays = {
         "waypoints": (len(goal.waypoints), n_max),
         "path.poses": (len(goal.path.poses), n_max),
@@ -156,7 +156,7 @@ def goal_to_path_task(
     message (frame conversions). ``values``: the node's parameter values (``objective``,
     ``zeta1``, ``zeta2``, ``path_time_budget`` and the geometry defaults); ``q_start``: the start
     (``goal.initial`` or joint_states, resolved by the caller). Raises InvalidTask."""
-    check_goal_limits(goal)
+    check_goal_limits(goal, conversions.name_limit(values))
     poses, field = _poses(goal)
     n = len(poses)
     frames = conversions.Frames(model, q_start)

@@ -23,6 +23,7 @@ from ..result import Status
 from ..search import REFERENCE, solve
 from ..taskfile import task_to_dict
 from . import cell, conversions
+from .model_source import check_pair_count
 
 MIN_BUDGET = 0.005  # s: a solve needs at least this much of its budget left to start
 
@@ -50,13 +51,13 @@ class RequestContext:
     joint_state_age: float = 0.0  # its age at arrival (s)
 
 
-def trimmed_request(req):
+def trimmed_request(req, max_names: int = conversions.MAX_NAMES):
     """A copy of ``req`` without the arrays and texts that exceed the limits (for the log)."""
     out = type(req)()
     out.tcp_pose, out.wrench, out.fixed_axes = req.tcp_pose, req.wrench, req.fixed_axes
     out.time_budget = req.time_budget
     out.collision, out.collision_margin = req.collision, req.collision_margin
-    if len(req.arm_angle_limits) <= conversions.MAX_NAMES:
+    if len(req.arm_angle_limits) <= max_names:
         out.arm_angle_limits = req.arm_angle_limits
     if len(req.obstacles) <= cell.MAX_OBSTACLES:
         kept = []
@@ -69,11 +70,11 @@ def trimmed_request(req):
         out.obstacles = kept
     for name in ("joint_weight_names", "joint_weights", "axis_tolerance"):
         value = getattr(req, name)
-        if len(value) <= conversions.MAX_NAMES:
+        if len(value) <= max_names:
             setattr(out, name, value)
     if len(req.objective) <= conversions.MAX_TEXT:
         out.objective = req.objective
-    if max(len(req.initial.name), len(req.initial.position)) <= conversions.MAX_NAMES:
+    if max(len(req.initial.name), len(req.initial.position)) <= max_names:
         out.initial.name, out.initial.position = req.initial.name, req.initial.position
     for frame in (out.tcp_pose.header, out.wrench.header):
         if len(frame.frame_id) > conversions.MAX_TEXT:
@@ -91,10 +92,11 @@ def requested_budget(request, default_budget: float) -> float:
 
 def solve_request(node, request, response, state, ctx: RequestContext) -> None:
     """Answer ``request`` into ``response`` with ``state``; raises LoadoptError for bad input."""
+    max_names = conversions.name_limit(state.values)
     try:
-        conversions.check_request_limits(request)
+        conversions.check_request_limits(request, max_names)
     except InvalidTask:
-        ctx.logged_request = trimmed_request(request)
+        ctx.logged_request = trimmed_request(request, max_names)
         ctx.log_note = "the request's oversized fields were left out of the log"
         raise
     if state.serving is None:
@@ -106,6 +108,8 @@ def solve_request(node, request, response, state, ctx: RequestContext) -> None:
     budget = requested_budget(request, state.values["time_budget"])
     geometry = cell.request_geometry(request, state.values, state.cell)
     cell.check_obstacles(state.serving.model, geometry["obstacles"][len(state.cell) :])
+    if geometry["collision"]:
+        check_pair_count(state.serving.model, len(geometry["obstacles"]))
     deadline = ctx.arrival + budget
     if not node.wait_for_solver(deadline - MIN_BUDGET):
         ctx.queue_wait = time.monotonic() - ctx.arrival
