@@ -6,10 +6,27 @@ import numpy as np
 
 from .errors import StudyError
 
+MAX_TASKS = 1_000_000  # tasks of one study (and elements of one sweep), counted before expanding
+MAX_SHOWN = 80  # characters of a value echoed in a message
+
+
+def shown(v) -> str:
+    """``repr(v)`` cut to ``MAX_SHOWN`` characters (a message never repeats a whole input)."""
+    text = repr(v)
+    return text if len(text) <= MAX_SHOWN else text[:MAX_SHOWN] + f"…({len(text)} characters)"
+
+
+def at_most(n: int, where: str, limit: int = MAX_TASKS, what: str = "elements") -> int:
+    """``n`` (a count computed from the file's numbers, before anything is expanded), or
+    StudyError if it exceeds ``limit``."""
+    if n > limit:
+        raise StudyError(f"{where} makes {n} {what}: at most {limit}")
+    return n
+
 
 def mapping(v, where) -> dict:
     if not isinstance(v, dict):
-        raise StudyError(f"{where} must be a mapping, got {v!r}")
+        raise StudyError(f"{where} must be a mapping, got {shown(v)}")
     return v
 
 
@@ -21,25 +38,25 @@ def no_unknown(d, allowed, where) -> None:
 
 def number(v, where) -> float:
     if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(float(v)):
-        raise StudyError(f"{where} is {v!r}: must be a finite number")
+        raise StudyError(f"{where} is {shown(v)}: must be a finite number")
     return float(v)
 
 
 def count(v, where) -> int:
     if isinstance(v, bool) or not isinstance(v, int) or v < 1:
-        raise StudyError(f"{where} is {v!r}: must be an integer >= 1")
+        raise StudyError(f"{where} is {shown(v)}: must be an integer >= 1")
     return v
 
 
 def vector(v, n, where) -> np.ndarray:
     if not isinstance(v, (list, tuple)):
-        raise StudyError(f"{where} must be a list of {n} numbers, got {v!r}")
+        raise StudyError(f"{where} must be a list of {n} numbers, got {shown(v)}")
     if len(v) != n:
-        raise StudyError(f"{where} must have {n} values, got {len(v)}: {list(v)}")
+        raise StudyError(f"{where} must have {n} values, got {len(v)}: {shown(list(v))}")
     return np.array([number(x, f"{where}[{i}]") for i, x in enumerate(v)], dtype=float)
 
 
 def nonempty_list(v, where) -> list:
     if not isinstance(v, (list, tuple)) or len(v) == 0:
-        raise StudyError(f"{where} must be a non-empty list, got {v!r}")
+        raise StudyError(f"{where} must be a non-empty list, got {shown(v)}")
     return list(v)

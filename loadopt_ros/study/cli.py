@@ -98,6 +98,22 @@ def _run_plot(args) -> int:
     return EXIT_OK
 
 
+def _dry_run(study) -> int:
+    """Every task checked as a worker checks it before solving (``solving.invalid_tasks``):
+    exit 2 naming the first bad task and the count if any would fail as a row."""
+    from .solving import invalid_tasks
+
+    bad = invalid_tasks(study, study.base_dir)
+    if bad:
+        index, message = bad[0]
+        return _err(
+            f"{len(bad)} of {study.n_tasks} tasks are invalid; the first, task {index}: "
+            f"{message[:400]}"
+        )
+    print(f"all {study.n_tasks} tasks are valid")
+    return EXIT_OK
+
+
 def _run_study(args) -> int:
     from .errors import StudyError
     from .runner import RunSettings, run_study, summary_path
@@ -113,7 +129,7 @@ def _run_study(args) -> int:
         return _err(f"bad study file {args.study}: {exc}")
     print(describe(study), flush=True)
     if args.dry_run:
-        return EXIT_OK
+        return _dry_run(study)
     settings = RunSettings(
         address=args.address,
         workers=args.workers,

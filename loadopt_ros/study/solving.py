@@ -101,6 +101,27 @@ def build_task(cache: ModelCache, spec: TaskSpec):
     return model, task
 
 
+def invalid_tasks(study, base_dir: str = ".") -> List[tuple]:
+    """(task index, message) of every task that would be an INVALID_INPUT or MODEL_ERROR row:
+    ``build_task`` and ``LoadTask.validate``, as ``solve_spec`` does before solving (what
+    ``--dry-run`` checks). Tasks that differ only in their position (finite by the sweep's
+    checks) are checked once, on the first of them; the others get the same verdict."""
+    cache = ModelCache([t.task_dict for t in study.tools], base_dir)
+    verdict, out = {}, []
+    for t in study.tasks:
+        key = t[1:-1]  # every index but the task's own and the position's
+        if key not in verdict:
+            try:
+                model, task = build_task(cache, study.spec(t))
+                task.validate(model.joint_names)
+                verdict[key] = None
+            except LoadoptError as exc:
+                verdict[key] = str(exc)
+        if verdict[key] is not None:
+            out.append((t.index, verdict[key]))
+    return out
+
+
 def solve_spec(cache: ModelCache, spec: TaskSpec) -> TaskRow:
     """Solve one task; every failure is a row (status INVALID_INPUT, MODEL_ERROR,
     INTERNAL_ERROR)."""

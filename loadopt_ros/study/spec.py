@@ -209,7 +209,7 @@ def _tools(v, base, base_dir) -> List[Tool]:
         checks.mapping(item, where)
         name = item.get("name")
         if not isinstance(name, str) or not name:
-            raise StudyError(f"{where}.name must be a non-empty string, got {name!r}")
+            raise StudyError(f"{where}.name must be a non-empty string, got {checks.shown(name)}")
         robot = dict(checks.mapping(base.get("robot", {}), "task.robot"))
         over = {k: copy.deepcopy(x) for k, x in item.items() if k != "name"}
         if any(k in over for k in ("urdf", "urdf_xml", "model")):
@@ -222,7 +222,7 @@ def _tools(v, base, base_dir) -> List[Tool]:
     names = [t.name for t in out]
     dup = [n for n in names if names.count(n) > 1]
     if dup:
-        raise StudyError(f"sweep.tools: tool name {dup[0]!r} is used twice")
+        raise StudyError(f"sweep.tools: tool name {checks.shown(dup[0])} is used twice")
     return out
 
 
@@ -271,12 +271,12 @@ def study_from_dict(d, base_dir=".", default_name="study") -> Study:
         raise StudyError("task is missing (the base task: a task file path or mapping)")
     name = d.get("name", default_name)
     if not isinstance(name, str) or not name:
-        raise StudyError(f"name must be a non-empty string, got {name!r}")
+        raise StudyError(f"name must be a non-empty string, got {checks.shown(name)}")
     sw = checks.mapping(d.get("sweep", {}) or {}, "sweep")
     checks.no_unknown(sw, SWEEP_KEYS, "sweep")
     combine = sw.get("combine", "product")
     if combine not in ("product", "zip"):
-        raise StudyError(f"sweep.combine is {combine!r}: must be product or zip")
+        raise StudyError(f"sweep.combine is {checks.shown(combine)}: must be product or zip")
     base, task_dir = _base_task(d["task"], base_dir)
     tools = _tools(sw.get("tools"), base, task_dir)
     v = _sweep_values(sw, tools, base_dir, task_dir)
@@ -292,6 +292,8 @@ def study_from_dict(d, base_dir=".", default_name="study") -> Study:
     }
     if combine == "zip":
         _check_zip(sizes)
+    n = int(np.prod([sizes[k] for k in order], dtype=object)) if combine == "product" else 0
+    checks.at_most(n or max(sizes.values()), "the study (" + " x ".join(order) + ")", what="tasks")
     tasks = _enumerate([sizes[k] for k in order], combine)
     return Study(name, task_dir, combine, tools, tasks=tasks, **v)
 

@@ -59,6 +59,7 @@ def _plane(d, where) -> PositionSweep:
             raise StudyError(f"{where}.{key} is missing")
     o, u, v = (checks.vector(d[k], 3, f"{where}.{k}") for k in ("origin", "u", "v"))
     nu, nv = checks.count(d["nu"], f"{where}.nu"), checks.count(d["nv"], f"{where}.nv")
+    checks.at_most(nu * nv, f"{where} (nu x nv)")
     a = np.linspace(0.0, 1.0, nu) if nu > 1 else np.zeros(1)
     b = np.linspace(0.0, 1.0, nv) if nv > 1 else np.zeros(1)
     jj, ii = np.meshgrid(np.arange(nv), np.arange(nu), indexing="ij")  # i (along u) fastest
@@ -78,8 +79,9 @@ def _box(d, where) -> PositionSweep:
     lo, hi = checks.vector(d["min"], 3, f"{where}.min"), checks.vector(d["max"], 3, f"{where}.max")
     n = d["n"]
     if not isinstance(n, (list, tuple)) or len(n) != 3:
-        raise StudyError(f"{where}.n must be 3 counts [nx, ny, nz], got {n!r}")
+        raise StudyError(f"{where}.n must be 3 counts [nx, ny, nz], got {checks.shown(n)}")
     n = [checks.count(c, f"{where}.n[{i}]") for i, c in enumerate(n)]
+    checks.at_most(n[0] * n[1] * n[2], f"{where}.n (nx x ny x nz)")
     axes = [np.linspace(lo[k], hi[k], n[k]) if n[k] > 1 else np.array([lo[k]]) for k in range(3)]
     kk, jj, ii = (g.ravel() for g in np.meshgrid(*(np.arange(c) for c in n[::-1]), indexing="ij"))
     points = np.stack([axes[0][ii], axes[1][jj], axes[2][kk]], axis=1)
@@ -108,7 +110,9 @@ def _read_points_file(path, where) -> np.ndarray:
         cols = {k.strip(): [r[k] for r in rows] for k in (rows[0].keys() if rows else [])}
     missing = [c for c in ("x", "y", "z") if c not in cols]
     if missing:
-        raise StudyError(f"{where}: {path!r} has no column {missing[0]!r} (needs x, y, z in m)")
+        raise StudyError(
+            f"{where}: {path!r} has no column {checks.shown(missing[0])} (needs x, y, z in m)"
+        )
     try:
         pts = np.array([[float(v) for v in cols[c]] for c in ("x", "y", "z")]).T
     except (TypeError, ValueError) as exc:
@@ -173,6 +177,9 @@ def wrenches(d, where="sweep.wrenches") -> np.ndarray:
     if "directions" not in d or "magnitudes" not in d:
         raise StudyError(f"{where} needs directions and magnitudes (or list)")
     moment = checks.vector(d.get("moment", [0, 0, 0]), 3, f"{where}.moment")
+    dirs = checks.nonempty_list(d["directions"], f"{where}.directions")
+    mags = checks.nonempty_list(d["magnitudes"], f"{where}.magnitudes")
+    checks.at_most(len(dirs) * len(mags), f"{where} (directions x magnitudes)")
     out = []
     for i, dv in enumerate(checks.nonempty_list(d["directions"], f"{where}.directions")):
         dv = checks.vector(dv, 3, f"{where}.directions[{i}]")
@@ -191,7 +198,7 @@ def _placement_item(item, i, where, upright) -> Placement:
     checks.no_unknown(item, ("name", "xyz", "rpy", "quaternion"), w)
     name = item.get("name", f"p{i}")
     if not isinstance(name, str) or not name:
-        raise StudyError(f"{w}.name must be a non-empty string, got {name!r}")
+        raise StudyError(f"{w}.name must be a non-empty string, got {checks.shown(name)}")
     xyz = checks.vector(item.get("xyz", [0, 0, 0]), 3, f"{w}.xyz")
     rpy = checks.vector(item["rpy"], 3, f"{w}.rpy") if "rpy" in item else None
     quat = (
@@ -210,7 +217,7 @@ def _placement_line(d, where, upright) -> List[Placement]:
         if key not in d:
             raise StudyError(f"{where}.{key} is missing")
     a, b = checks.vector(d["from"], 3, f"{where}.from"), checks.vector(d["to"], 3, f"{where}.to")
-    n = checks.count(d["n"], f"{where}.n")
+    n = checks.at_most(checks.count(d["n"], f"{where}.n"), f"{where}.n")
     prefix = d.get("name", "p")
     rpy = d.get("rpy", [0, 0, 0])
     out = []
@@ -232,7 +239,7 @@ def placements(v, upright: bool, where="sweep.placements") -> List[Placement]:
     names = [p.name for p in out]
     dup = [n for n in names if names.count(n) > 1]
     if dup:
-        raise StudyError(f"{where}: placement name {dup[0]!r} is used twice")
+        raise StudyError(f"{where}: placement name {checks.shown(dup[0])} is used twice")
     return out
 
 
@@ -241,7 +248,9 @@ def masks(v, where="sweep.fixed_axes") -> np.ndarray:
     out = []
     for i, m in enumerate(checks.nonempty_list(v, where)):
         if not isinstance(m, (list, tuple)) or len(m) != 6 or any(x not in (0, 1) for x in m):
-            raise StudyError(f"{where}[{i}] is {m!r}: must be 6 values 0/1 (x y z rx ry rz)")
+            raise StudyError(
+                f"{where}[{i}] is {checks.shown(m)}: must be 6 values 0/1 (x y z rx ry rz)"
+            )
         out.append([int(x) for x in m])
     return np.array(out, dtype=np.int8)
 
@@ -251,5 +260,5 @@ def objectives(v, where="sweep.objectives") -> List[str]:
     out = checks.nonempty_list(v, where)
     for i, o in enumerate(out):
         if o not in allowed:
-            raise StudyError(f"{where}[{i}] is {o!r}: must be one of {list(allowed)}")
+            raise StudyError(f"{where}[{i}] is {checks.shown(o)}: must be one of {list(allowed)}")
     return out
