@@ -42,15 +42,21 @@ def _obstacle_geometry(ob: Obstacle):
 # ------------------------------------------------------------------ SRDF
 
 
+def _cut(text, limit: int = 64) -> str:
+    """A name from the URDF or SRDF for a message: at most ``limit`` characters."""
+    text = str(text)
+    return text if len(text) <= limit else text[:limit] + f"…({len(text) - limit} more characters)"
+
+
 def read_srdf(srdf) -> List[Tuple[str, str]]:
     """The ``disable_collisions`` pairs (link1, link2) of an SRDF (XML string or a path).
     Entity declarations are refused (no expansion); a malformed SRDF is a ``ModelError``."""
     if not isinstance(srdf, str) or not srdf.strip():
-        raise ModelError(f"srdf must be an SRDF XML string or a file path, got {srdf!r}")
+        raise ModelError(f"srdf must be an SRDF XML string or a file path, got {_cut(repr(srdf))}")
     text = srdf
     if not srdf.lstrip().startswith("<"):
         if not os.path.isfile(srdf):
-            raise ModelError(f"SRDF file {srdf!r} does not exist")
+            raise ModelError(f"SRDF file {_cut(srdf, 256)!r} does not exist")
         with open(srdf, "r", encoding="utf-8") as f:
             text = f.read()
     if re.search(r"<!(DOCTYPE|ENTITY)", text):
@@ -60,12 +66,14 @@ def read_srdf(srdf) -> List[Tuple[str, str]]:
     except ET.ParseError as exc:
         raise ModelError(f"the SRDF could not be parsed: {exc}") from None
     if root.tag != "robot":
-        raise ModelError(f"the SRDF's root element is <{root.tag}>, expected <robot>")
+        raise ModelError(f"the SRDF's root element is <{_cut(root.tag)}>, expected <robot>")
     pairs = []
     for el in root.iter("disable_collisions"):
         a, b = el.get("link1"), el.get("link2")
         if not a or not b:
-            raise ModelError(f"SRDF disable_collisions without link1/link2: {el.attrib}")
+            raise ModelError(
+                f"SRDF disable_collisions without link1/link2: {_cut(repr(el.attrib), 200)}"
+            )
         pairs.append((a, b))
     return pairs
 
@@ -255,7 +263,7 @@ def _disabled(full, geom, xml, srdf) -> Tuple[set, str]:
             for link in (a, b):
                 if link not in known:
                     raise ModelError(
-                        f"SRDF disable_collisions names link {link!r}: not in the URDF"
+                        f"SRDF disable_collisions names link {_cut(link)!r}: not in the URDF"
                     )
         return {tuple(sorted(p)) for p in pairs}, "srdf"
     reasons = auto_disabled(full, geom, xml)
@@ -362,15 +370,16 @@ class CollisionModel:
         frame = ob.frame or model.base_frame
         if not m.existFrame(frame):
             raise InvalidTask(
-                f"obstacle {ob.id!r}: frame {frame!r} is not a frame of the robot; frames are "
-                f"{[f.name for f in m.frames]}"
+                f"obstacle {_cut(ob.id)!r}: frame {_cut(frame)!r} is not a frame of the robot; "
+                f"frames are {[_cut(f.name) for f in list(m.frames)[:8]]}…"
             )
         known = set(self.links) | {f.name for f in m.frames}
         for link in ob.touch_links:
             if link not in known:
+                some = [_cut(n) for n in sorted(set(self.links))[:8]]
                 raise InvalidTask(
-                    f"obstacle {ob.id!r}: touch_links names {link!r}, not a link of the robot; "
-                    f"links with geometry are {sorted(set(self.links))}"
+                    f"obstacle {_cut(ob.id)!r}: touch_links names {_cut(link)!r}, not a link of "
+                    f"the robot; links with geometry are {some}"
                 )
         f = m.frames[m.getFrameId(frame)]
         x, y, z, w = ob.orientation

@@ -217,10 +217,9 @@ class LoadoptNode(Node):
         try:
             return self._set_parameters(params)
         except Exception as exc:  # noqa: BLE001 - a bad value never kills the node
-            self.get_logger().error(f"parameter change failed: {type(exc).__name__}: {exc}")
-            return SetParametersResult(
-                successful=False, reason=f"internal error: {type(exc).__name__}: {exc}"
-            )
+            text = conversions.bounded_message(f"{type(exc).__name__}: {exc}", 1000)
+            self.get_logger().error(f"parameter change failed: {text}")
+            return SetParametersResult(successful=False, reason=f"internal error: {text}")
 
     def _set_parameters(self, params):
         with self._change_lock:  # changes one at a time; requests keep taking the old state
@@ -231,10 +230,12 @@ class LoadoptNode(Node):
             raw.update(raw_values({p.name: p for p in params}))
             values, problems = check_values(raw)
             if problems:
-                return SetParametersResult(successful=False, reason="; ".join(problems))
+                reason = conversions.bounded_message("; ".join(problems))
+                return SetParametersResult(successful=False, reason=reason)
             changed = {p.name for p in params}
             new, reason = next_state(old, values, changed, self._try_model, self._open_log)
             if new is None:
+                reason = conversions.bounded_message(reason)  # a peer's 100 kB name stays cut
                 self.get_logger().warning(f"parameter change rejected, nothing changed: {reason}")
                 return SetParametersResult(successful=False, reason=reason)
             self._publish(old, new)
