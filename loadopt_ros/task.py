@@ -16,7 +16,9 @@ Conventions (the one place they are written; docs/solver.md repeats them):
   collision geometry, every active pair (self pairs, robot vs each of ``obstacles``) keeps a
   signed distance >= ``collision_margin`` (m, default 0.01).
 - Arm angle (``constraints/arm_angle.py``): optional ``arm_angle_limits`` (min, max) rad on the
-  elbow swivel angle of a shoulder-elbow-wrist arm.
+  elbow swivel angle of a shoulder-elbow-wrist arm, at least ``MIN_ARM_ANGLE_WIDTH`` wide (a
+  narrower band is almost never met by an IK seed: on examples/yumi_push.yaml 0.05 rad around
+  the free optimum's angle gave UNREACHABLE, 0.2 rad SUCCESS at three centres).
 """
 
 from dataclasses import dataclass, field
@@ -30,6 +32,7 @@ from .exceptions import InvalidTask
 OBJECTIVES = objectives.NAMES  # the registered objectives (objectives.REGISTRY)
 MAX_ALTERNATIVES = 16  # the most alternatives one task may ask for
 AXES = ("x", "y", "z", "rx", "ry", "rz")
+MIN_ARM_ANGLE_WIDTH = 0.2  # rad: the narrowest arm_angle_limits band accepted
 
 
 def _vector(name, value, length=None):
@@ -52,6 +55,14 @@ def _count(name, value, most=MAX_ALTERNATIVES) -> int:
     if not float(value).is_integer() or not 0 <= value <= most:
         raise InvalidTask(f"{name} is {value!r}: must be an integer 0..{most}")
     return int(value)
+
+
+def arm_angle_too_narrow(lim) -> str:
+    """The refusal of an arm_angle_limits band narrower than MIN_ARM_ANGLE_WIDTH."""
+    return (
+        f"arm_angle_limits {list(lim)} is {lim[1] - lim[0]:.4g} rad wide: at least "
+        f"{MIN_ARM_ANGLE_WIDTH} rad (a narrower band leaves almost no configuration admissible)"
+    )
 
 
 @dataclass
@@ -166,6 +177,8 @@ class LoadTask:
                     f"arm_angle_limits {lim.tolist()} must be [min, max] rad with "
                     "-pi <= min < max <= pi"
                 )
+            if lim[1] - lim[0] < MIN_ARM_ANGLE_WIDTH - 1e-9:
+                raise InvalidTask(arm_angle_too_narrow(lim.tolist()))
             self.arm_angle_limits = (float(lim[0]), float(lim[1]))
 
     def validate(self, joint_names: Sequence[str]) -> None:

@@ -124,3 +124,27 @@ class ArmAngle(Constraint):
 
     def describe(self):
         return f"arm angle within [{self.lo:g}, {self.hi:g}] rad ({'/'.join(self.joints)})"
+
+
+def blocking_note(man, seeds, max_seeds: int = 64) -> str:
+    """The part of an UNREACHABLE message that says the arm angle blocks: "" unless the task has
+    ``arm_angle_limits`` and IK from (at most ``max_seeds`` of) ``seeds`` finds configurations
+    that hold the pose and meet every other constraint; then their arm angles' range."""
+    from dataclasses import replace
+
+    from ..manifold import TaskManifold
+
+    lim = man.task.arm_angle_limits
+    if lim is None:
+        return ""
+    free = TaskManifold(man.model, replace(man.task, arm_angle_limits=None))
+    found = [p.q for p in free.project_many(np.asarray(seeds)[:max_seeds]) if p.ok]
+    if not found:
+        return ""
+    angle = ArmAngle.from_task(man).angle
+    psi = [angle(q) for q in found]
+    return (
+        f"; the arm angle blocks: {len(found)} IK solutions hold the pose within every other "
+        f"limit, with arm angles in [{min(psi):.3f}, {max(psi):.3f}] rad, none within "
+        f"arm_angle_limits [{lim[0]:g}, {lim[1]:g}] rad"
+    )

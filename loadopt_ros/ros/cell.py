@@ -24,6 +24,7 @@ from typing import Dict, Sequence, Tuple
 from ..collision import MAX_OBSTACLES, Obstacle
 from ..collision.cellfile import CELL_KEYS, cell_file_refusal, read_cell_file  # noqa: F401
 from ..exceptions import InvalidTask
+from ..task import MIN_ARM_ANGLE_WIDTH, arm_angle_too_narrow
 from .text import duplicates, plain, shown
 
 MAX_ID = 128  # characters of an obstacle id
@@ -222,6 +223,8 @@ def arm_angle_bounds(values, what: str):
         )
     if lo <= -math.pi + 1e-12 and hi >= math.pi - 1e-12:
         return None
+    if hi - lo < MIN_ARM_ANGLE_WIDTH - 1e-9:
+        raise InvalidTask(f"{arm_angle_too_narrow([lo, hi])}")
     return (max(lo, -math.pi), min(hi, math.pi))
 
 

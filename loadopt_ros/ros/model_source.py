@@ -357,6 +357,33 @@ def with_cell(serving: ServingModel, cell: tuple, path: str) -> ServingModel:
     return replace(serving, model_id=model_id, parameters=parameters)
 
 
+def check_some_admissible(model: RobotModel, values: Dict[str, object], cell: tuple) -> None:
+    """LoadoptError if, with collision on, a checked pair (self, or against the cell's
+    obstacles) is closer than ``collision_margin`` in every sampled configuration
+    (``collision.always``): every later request would fail. Names the pair and the way out."""
+    from ..collision.always import SAMPLES, always_closer
+
+    if not values.get("collision", True):
+        return
+    margin = float(values.get("collision_margin", PARAMETERS["collision_margin"].default))
+    pair = always_closer(model, margin, cell)
+    if pair is None:
+        return
+    a, b = (plain(x) for x in pair)
+    is_obstacle = b in {ob.id for ob in cell}
+    way_out = (
+        f"add {a!r} to the touch_links of obstacle {b!r} (cell_obstacles_file) or move it"
+        if is_obstacle
+        else "disable the pair in the SRDF (robot_description_semantic, disable_collisions) if "
+        "the links may touch"
+    )
+    raise LoadoptError(
+        f"{a!r} and {b!r} are closer than collision_margin {margin:g} m in all {SAMPLES} sampled "
+        f"configurations within the joint limits, so every request would fail: {way_out}, or "
+        "lower collision_margin"
+    )
+
+
 def check_arm_angle(model: RobotModel, limits) -> None:
     """InvalidTask if ``limits`` (the arm_angle_limits parameter) is not empty and the model has
     no known shoulder-elbow-wrist structure among its free joints."""

@@ -18,6 +18,7 @@ from typing import Dict, List, NamedTuple, Optional, Tuple
 from rcl_interfaces.msg import ParameterType
 
 from .. import objectives
+from ..task import MIN_ARM_ANGLE_WIDTH, arm_angle_too_narrow
 from .text import plain, shown
 
 NODE_NAME = "loadopt_node"
@@ -377,6 +378,8 @@ def check_values(values: Dict[str, object]) -> Tuple[Dict[str, object], List[str
         problems.append(
             f"arm_angle_limits is {shown(lim)}: must be empty or [min, max] rad with min < max"
         )
+    elif isinstance(lim, list) and lim and lim[1] - lim[0] < MIN_ARM_ANGLE_WIDTH - 1e-9:
+        problems.append(arm_angle_too_narrow(lim))
     return out, problems
 
 

@@ -16,12 +16,22 @@ from .model_source import (
     ServingModel,
     build_serving_model,
     check_arm_angle,
+    check_some_admissible,
     check_zeta1,
     read_cell,
     with_cell,
 )
 from .node_log import LogHandle
 from .params import LOG_PARAMETERS, MODEL_PARAMETERS, probe_log_dir
+
+
+# a change of these is checked to leave some configuration collision-free (check_some_admissible)
+ADMISSIBILITY_PARAMETERS = (
+    "collision",
+    "collision_margin",
+    "cell_obstacles_file",
+    *MODEL_PARAMETERS,
+)
 
 
 @dataclass(frozen=True)
@@ -75,6 +85,7 @@ def checked(serving: ServingModel, values, cell: tuple) -> ServingModel:
     ``zeta1``, ``arm_angle_limits``, the cell's frames (LoadoptError naming the bad value)."""
     check_zeta1(serving.model, float(values["zeta1"]))
     check_arm_angle(serving.model, values["arm_angle_limits"])
+    check_some_admissible(serving.model, values, cell)
     return with_cell(serving, cell, values["cell_obstacles_file"])
 
 
@@ -109,6 +120,8 @@ def next_state(
             check_arm_angle(serving.model, values["arm_angle_limits"])
         if serving is not None and changed & {"cell_obstacles_file", *MODEL_PARAMETERS}:
             serving = with_cell(serving, cell, values["cell_obstacles_file"])
+        if serving is not None and changed & set(ADMISSIBILITY_PARAMETERS):
+            check_some_admissible(serving.model, values, cell)
     except LoadoptError as exc:
         return None, str(exc)
     log, log_error = old.log, old.log_error

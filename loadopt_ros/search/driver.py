@@ -8,6 +8,7 @@ import time
 import numpy as np
 
 from .. import collision, objectives
+from ..constraints.arm_angle import blocking_note
 from ..exceptions import InvalidTask
 from ..result import SolveResult, Status
 from ..task import LoadTask
@@ -357,7 +358,7 @@ def solve(
         res = collision.no_admissible_result(sr.man, sr.seeds, t_start)
         if res is not None:
             return res
-        msg = _unreachable_message(task, sr.prob)
+        msg = _unreachable_message(task, sr.prob) + blocking_note(sr.man, sr.seeds)
         return finish(sr.prob, model, task, Status.UNREACHABLE, msg, None, None, np.nan, t_start)
     c0, _, _, _ = sr.prob.evaluate(q0)
     if all(t == "prismatic" for t in model.joint_types):
