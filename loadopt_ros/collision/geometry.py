@@ -300,6 +300,7 @@ class CollisionModel:
         self.model, self.geom, self.links = model, geom, links
         self.self_pairs, self.disabled, self.source = self_pairs, disabled, source
         self._self_template = None  # PairSet of the self pairs (self_pair_set)
+        self._siblings = {}  # margin -> the PairSet last handed out (at most 2 margins)
 
     @classmethod
     def build(cls, model, srdf=None, package_dirs=()) -> Optional["CollisionModel"]:
@@ -336,13 +337,20 @@ class CollisionModel:
 
     def self_pair_set(self, margin) -> "PairSet":
         """The self pairs' ``PairSet`` for ``margin`` (m): a sibling of one built on first use
-        (the pairs' GeometryModel and broad-phase arrays are built once per collision model)."""
+        (the pairs' GeometryModel and broad-phase arrays are built once per collision model),
+        kept for the next call with the same margin: its GeometryData costs 0.13 s with 40,000
+        pairs. A model serves one solve at a time (the node's pool), as its pinocchio Data."""
         if self._self_template is None:
             names = [(self.links[i], self.links[j]) for i, j in self.self_pairs]
             self._self_template = PairSet(
                 self.model, self.geom.copy(), self.self_pairs, names, margin
             )
-        return self._self_template.sibling(margin)
+        key = float(margin)
+        if key not in self._siblings:
+            if len(self._siblings) >= 2:
+                self._siblings.pop(next(iter(self._siblings)))
+            self._siblings[key] = self._self_template.sibling(margin)
+        return self._siblings[key]
 
     def obstacle_pair_set(self, obstacles: Sequence[Obstacle], margin) -> "PairSet":
         """Every robot geometry against every obstacle, except its touch_links and geometries on

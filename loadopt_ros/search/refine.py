@@ -38,6 +38,7 @@ class _Evaluations:
         key = x.tobytes()
         if key != self._key:
             prob, man = self.prob, self.prob.man
+            prob.check_time()  # every SLSQP iterate: one iteration with many pairs costs 0.1 s
             q = x[: prob.n]
             t = load_terms(prob.model, q, prob.w)
             e = man.error(t.p, t.R)
@@ -59,8 +60,24 @@ def _padded(jac, extra):
     return np.hstack((jac, np.zeros((jac.shape[0], extra)))) if extra else jac
 
 
+MAX_ROWS = 1000  # inequality rows one constraint gives SLSQP (the closest pairs at the start)
+
+
+def _rows(c, ev, x0):
+    """Row indices of constraint ``c`` SLSQP sees: all, or for a constraint of more than
+    ``MAX_ROWS`` rows (thousands of collision pairs) the ``MAX_ROWS`` smallest at ``x0``. One
+    SLSQP iteration costs O(rows n^2): 0.8 s with 43,000 pairs and 64 joints, not interruptible.
+    The rows left out are not lost: the refined point's admissibility is checked on every pair
+    (``prob.evaluate``)."""
+    value = c.value(ev.at(x0))
+    if value is None or len(value) <= MAX_ROWS:
+        return None
+    return np.sort(np.argsort(value, kind="stable")[:MAX_ROWS])
+
+
 def _slsqp_constraints(prob, ev, form, extra):
-    """SLSQP's constraint list: held task rows (eq), manifold constraints (ineq), epigraph."""
+    """SLSQP's constraint list: held task rows (eq), manifold constraints (ineq; ``_rows``),
+    epigraph."""
     man, cons = prob.man, []
     if man.fixed.size:
         rows = man.fixed
@@ -73,6 +90,17 @@ def _slsqp_constraints(prob, ev, form, extra):
         )
     for c in man.constraints:
         if c.bounds() is not None:
+            continue
+        keep = _rows(c, ev, form.x0)
+        if keep is not None:
+
+            def fun(x, c=c, keep=keep):
+                return c.value(ev.at(x))[keep]
+
+            def jac(x, c=c, keep=keep):
+                return _padded(c.jacobian(ev.at(x))[keep], extra)
+
+            cons.append({"type": "ineq", "fun": fun, "jac": jac})
             continue
 
         def fun(x, c=c):
