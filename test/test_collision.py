@@ -159,7 +159,9 @@ def test_missing_mesh_is_a_clear_error(tmp_path):
 
     share = panda_urdf().split("example-robot-data")[0]
     model = RobotModel.from_urdf(str(path), "panda_hand_tcp", package_dirs=[share])
-    with pytest.raises(ModelError, match="nope3.stl' of link 'panda_link3' is not a readable mesh file"):
+    with pytest.raises(
+        ModelError, match="nope3.stl' of link 'panda_link3' is not a readable mesh file"
+    ):
         model.collision_model()
 
 

@@ -63,6 +63,8 @@ def _read_bounded(path: str, max_bytes: int, where: str) -> bytes:
         info = os.fstat(fd)
         if not stat.S_ISREG(info.st_mode):
             raise InvalidTask(f"{where} is not a regular file")
+        if info.st_size == 0:  # /proc files report 0 bytes: never read
+            raise InvalidTask(f"{where} is empty")
         if info.st_size > max_bytes:
             raise InvalidTask(f"{where} has {info.st_size} bytes: at most {max_bytes}")
         data = os.read(fd, max_bytes + 1)
