@@ -5,8 +5,7 @@ boxes, solves with budgets 0.2 s and 1.0 s, wall time per solve against its budg
     python -m bench.pairs_budget --boxes 300 --solves 6
 
 The model is built as the node builds it with ``max_collision_pairs`` raised to 50,000 (the
-default 20,000 refuses 300 boxes); the first solve after the build is measured too (the self
-pairs' PairSet is built on first use). Starts: random configurations within +-0.3 rad (seed 1),
+default 20,000 refuses 300 boxes), the self pairs' PairSet built with it (as the node does). Starts: random configurations within +-0.3 rad (seed 1),
 their TCP pose held, 5 N along x. Writes bench/pairs_budget.json.
 """
 
@@ -36,6 +35,7 @@ def run(boxes: int, solves: int) -> dict:
     model.mesh_limits = MeshLimits(max_pairs=50_000)
     t0 = time.perf_counter()
     cm = model.collision_model()
+    cm.self_pair_set(0.01)  # as the node does when it builds the model
     build = time.perf_counter() - t0
     rng = np.random.default_rng(1)
     out = {"boxes": boxes, "pairs": len(cm.self_pairs), "build_s": round(build, 3)}

@@ -218,8 +218,11 @@ def _build(inputs: ModelInputs, values) -> RobotModel:
     )
     model.mesh_limits = mesh_limits(values)
     # the collision model now, so that a missing mesh or a bad SRDF is a model error when the
-    # parameter is set, not an invalid request at the first solve
-    model.collision_model()
+    # parameter is set, not an invalid request at the first solve; its self pairs' PairSet too
+    # (0.7 s with 43,000 pairs: not in the first request's budget)
+    cm = model.collision_model()
+    if cm is not None and cm.self_pairs:
+        cm.self_pair_set(float(values.get("collision_margin", 0.01)))
     return model
 
 
