@@ -5,8 +5,9 @@ boxes, solves with budgets 0.2 s and 1.0 s, wall time per solve against its budg
     python -m bench.pairs_budget --boxes 300 --solves 6
 
 The model is built as the node builds it with ``max_collision_pairs`` raised to 50,000 (the
-default 20,000 refuses 300 boxes), the self pairs' PairSet built with it (as the node does). Starts: random configurations within +-0.3 rad (seed 1),
-their TCP pose held, 5 N along x. Writes bench/pairs_budget.json.
+default 20,000 refuses 300 boxes), the self pairs' PairSet built with it (as the node does).
+Starts: random configurations within +-0.3 rad (seed 1), their TCP pose held, 5 N along x.
+Writes bench/pairs_budget.json.
 """
 
 import argparse
