@@ -232,7 +232,7 @@ def test_bad_models_and_cells_at_run_time_are_refused(ur_cell_node, tmp_path):
     urdf = urdf.replace(one, f'<geometry><mesh filename="{missing}"/></geometry></collision>')
     _refused(node, "robot_description", urdf, ["no_such_tool.stl"])
     # cell files: missing, an unknown touch_links link, and a frame the model lacks
-    _refused(node, "cell_obstacles_file", str(tmp_path / "none.yaml"), ["cannot read"])
+    _refused(node, "cell_obstacles_file", str(tmp_path / "none.yaml"), ["not a readable cell file"])
     bad = tmp_path / "bad_cell.yaml"
     bad.write_text(
         "obstacles:\n  - {id: t, shape: plane, dimensions: [], touch_links: [no_such_link]}\n"
