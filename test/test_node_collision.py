@@ -232,7 +232,9 @@ def test_bad_models_and_cells_at_run_time_are_refused(ur_cell_node, tmp_path):
     urdf = urdf.replace(one, f'<geometry><mesh filename="{missing}"/></geometry></collision>')
     _refused(node, "robot_description", urdf, ["no_such_tool.stl"])
     # cell files: missing, an unknown touch_links link, and a frame the model lacks
-    _refused(node, "cell_obstacles_file", str(tmp_path / "none.yaml"), ["not a readable cell file"])
+    _refused(
+        node, "cell_obstacles_file", str(tmp_path / "none.yaml"), ["not a readable cell file"]
+    )
     bad = tmp_path / "bad_cell.yaml"
     bad.write_text(
         "obstacles:\n  - {id: t, shape: plane, dimensions: [], touch_links: [no_such_link]}\n"
@@ -267,10 +269,11 @@ def test_cell_file_change_at_run_time_and_margin_parameter(start_node, ur, cell,
     assert closest(ur, _q(free), cell)[0] < MARGIN  # without the cell the answer hits it
     res = node.set_parameters([Parameter("cell_obstacles_file", value=str(CELL))])
     assert res[0].successful, res[0].reason
-    # 30 mm: the arm's own base_link - upper_arm_link pair is closer in every IK solution
+    # 30 mm: the arm's own base_link - upper_arm_link pair is closer in every configuration, so
+    # the parameter is refused naming the pair (issue 20, N12); a request may still ask for it
     res = node.set_parameters([Parameter("collision_margin", value=0.03)])
-    assert res[0].successful, res[0].reason
-    resp = node.call(request_message(**ON_WORKPIECE))
+    assert not res[0].successful and "'base_link' and 'upper_arm_link'" in res[0].reason
+    resp = node.call(request_message(**ON_WORKPIECE, collision_margin=0.03))
     assert resp.status == Srv.Response.STATUS_NO_ADMISSIBLE_CONFIGURATION == 14, resp.message
     assert not resp.success and "closest pair" in resp.message and not resp.configuration.name
     assert resp.collision_checked and np.isnan(resp.min_distance) and not resp.closest_pair

@@ -336,14 +336,16 @@ def build_serving_model(
     return with_cell(serving, cell, str(values.get("cell_obstacles_file") or ""))
 
 
-def read_cell(values: Dict[str, object]) -> tuple:
-    """The obstacles of the ``cell_obstacles_file`` parameter (() when empty); InvalidTask naming
-    the file and the bad value. The file may have at most ``max_urdf_bytes`` bytes."""
+def read_cell(values: Dict[str, object], detail: bool = False) -> tuple:
+    """The obstacles of the ``cell_obstacles_file`` parameter (() when empty), a file of at most
+    ``max_urdf_bytes`` bytes; InvalidTask with the one refusal text of ``read_cell_file`` (a
+    change from a DDS peer), or with ``detail`` the reason and the bad value (start-up: the
+    operator's own command line or parameter file)."""
     path = str(values.get("cell_obstacles_file") or "")
     if not path.strip():
         return ()
     max_bytes = int(values.get("max_urdf_bytes", PARAMETERS["max_urdf_bytes"].default))
-    return read_cell_file(path, max_bytes)
+    return read_cell_file(path, max_bytes, detail=detail)
 
 
 def with_cell(serving: ServingModel, cell: tuple, path: str) -> ServingModel:

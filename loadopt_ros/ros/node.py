@@ -128,7 +128,7 @@ class LoadoptNode(Node):
 
     def _start_state(self, values):
         try:
-            cell = read_cell(values)
+            cell = read_cell(values, detail=True)  # the operator's own start-up values
         except LoadoptError as exc:
             raise StartupError(f"invalid parameter: {exc}") from None
         serving, error = self._try_model(values)
