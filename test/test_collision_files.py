@@ -84,3 +84,11 @@ def test_always_closer_names_the_pair_for_poisoned_values():
     assert always_closer(model, 1.0) == ("yumi_body", "yumi_link_2_r")
     srdf = "<robot name='yumi_right'/>"  # disables nothing: adjacent links touch
     assert always_closer(shipped("yumi_right", srdf=srdf), 0.01) == ("yumi_body", "yumi_link_1_r")
+
+
+def test_a_namespaced_urdf_cannot_hide_its_meshes(tmp_path):
+    """ElementTree sees ``{ns}link`` where pinocchio sees ``link``: refused, not unchecked."""
+    xml = mesh_robot("/etc/passwd").replace('<robot name="r">', '<robot name="r" xmlns="urn:x">')
+    model = RobotModel.from_urdf(xml, "b")
+    with pytest.raises(ModelError, match="XML namespace"):
+        model.collision_model()

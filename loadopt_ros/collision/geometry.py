@@ -125,6 +125,8 @@ def _resolve_meshes(xml, dirs, urdf_dir, explicit, reader) -> str:
     ``reader`` (a ``meshfiles.MeshReader``) allowed, so that pinocchio opens exactly that file;
     the one ``meshfiles.refusal`` error for a mesh that is not allowed."""
     root = ET.fromstring(xml)
+    if any("}" in el.tag for el in root.iter()):  # pinocchio ignores namespaces, iter() does not
+        raise ModelError("the URDF's elements are in an XML namespace (xmlns=...): not supported")
     found = False
     for link in root.iter("link"):
         for col in link.iter("collision"):
