@@ -79,7 +79,12 @@ def test_byte_and_pair_bounds(tmp_path):
 
 
 def test_always_closer_names_the_pair_for_poisoned_values():
-    model = shipped("yumi_right")
+    from loadopt_ros import robots
+
+    srdf = str(robots.model_info("yumi_right").urdf_path.with_suffix(".srdf"))
+    model = shipped(
+        "yumi_right", srdf=srdf
+    )  # the node's model: its pairs do not follow the margin
     assert always_closer(model, 0.01) is None
     assert always_closer(model, 1.0) == ("yumi_body", "yumi_link_2_r")
     srdf = "<robot name='yumi_right'/>"  # disables nothing: adjacent links touch

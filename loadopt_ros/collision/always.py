@@ -58,9 +58,10 @@ def always_closer(model, margin: float, obstacles: Sequence = ()) -> Optional[Tu
     cm = model.collision_model()
     if cm is None:
         return None
-    k = _closer_everywhere(model, cm.geom, cm.self_pairs, margin) if cm.self_pairs else None
+    pairs = cm.self_pairs_at(margin) if hasattr(cm, "self_pairs_at") else cm.self_pairs
+    k = _closer_everywhere(model, cm.geom, pairs, margin) if pairs else None
     if k is not None:
-        i, j = cm.self_pairs[k]
+        i, j = pairs[k]
         return cm.links[i], cm.links[j]
     if obstacles:
         ps = cm.obstacle_pair_set(obstacles, margin)

@@ -3,23 +3,23 @@
 Conventions: see the package docstring (``loadopt_ros.collision``).
 """
 
-import os
-import re
 import warnings
-import xml.etree.ElementTree as ET
-from typing import List, Optional, Sequence, Tuple
+from collections import OrderedDict
+from typing import Dict, List, Optional, Sequence
 
 import numpy as np
 import pinocchio as pin
 
 from ..exceptions import InvalidTask, ModelError
 from .distances import PairSet
-from .meshfiles import DEFAULT as DEFAULT_LIMITS
+from .mesh_paths import collision_urdf
 from .obstacles import Obstacle
+from .pair_rule import DEFAULT_MARGIN, PairStats, compute_rule, sampled_range
+from .meshfiles import DEFAULT as DEFAULT_LIMITS
+from .meshfiles import MeshReader
+from .srdf import cut, read_srdf_reasons
 
-SAMPLES = 1000
-ALWAYS_FRACTION = 0.95
-SAMPLE_SEED = 14
+_TEMPLATES = 8  # self-pair PairSet templates kept per collision model (one per distinct pair set)
 
 
 def _obstacle_geometry(ob: Obstacle):
@@ -39,119 +39,20 @@ def _obstacle_geometry(ob: Obstacle):
     return coal.Halfspace(n, dims[3] / np.linalg.norm(dims[:3])), pin.SE3.Identity()
 
 
-# ------------------------------------------------------------------ SRDF
-
-
-def _cut(text, limit: int = 64) -> str:
-    """A name from the URDF or SRDF for a message: at most ``limit`` characters."""
-    text = str(text)
-    return text if len(text) <= limit else text[:limit] + f"…({len(text) - limit} more characters)"
-
-
-def read_srdf(srdf) -> List[Tuple[str, str]]:
-    """The ``disable_collisions`` pairs (link1, link2) of an SRDF (XML string or a path).
-    Entity declarations are refused (no expansion); a malformed SRDF is a ``ModelError``."""
-    if not isinstance(srdf, str) or not srdf.strip():
-        raise ModelError(f"srdf must be an SRDF XML string or a file path, got {_cut(repr(srdf))}")
-    text = srdf
-    if not srdf.lstrip().startswith("<"):
-        if not os.path.isfile(srdf):
-            raise ModelError(f"SRDF file {_cut(srdf, 256)!r} does not exist")
-        with open(srdf, "r", encoding="utf-8") as f:
-            text = f.read()
-    if re.search(r"<!(DOCTYPE|ENTITY)", text):
-        raise ModelError("the SRDF declares a DOCTYPE or ENTITY: not allowed (no expansion)")
-    try:
-        root = ET.fromstring(text)
-    except ET.ParseError as exc:
-        raise ModelError(f"the SRDF could not be parsed: {exc}") from None
-    if root.tag != "robot":
-        raise ModelError(f"the SRDF's root element is <{_cut(root.tag)}>, expected <robot>")
-    pairs = []
-    for el in root.iter("disable_collisions"):
-        a, b = el.get("link1"), el.get("link2")
-        if not a or not b:
-            raise ModelError(
-                f"SRDF disable_collisions without link1/link2: {_cut(repr(el.attrib), 200)}"
-            )
-        pairs.append((a, b))
-    return pairs
-
-
 # ------------------------------------------------------------------ building
 
 
-def _package_dirs(urdf_dir, extra=()) -> List[str]:
-    """Folders ``package://NAME/...`` is looked up in (see the module docstring)."""
-    dirs = list(extra)
-    if urdf_dir:
-        d = os.path.abspath(urdf_dir)
-        while True:
-            dirs.append(d)
-            up = os.path.dirname(d)
-            if up == d:
-                break
-            d = up
-    for prefix in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep):
-        if prefix:
-            dirs.append(os.path.join(prefix, "share"))
-    return [d for d in dirs if os.path.isdir(d)]
-
-
-def _mesh_candidates(filename, dirs, urdf_dir, explicit) -> List[Tuple[str, List[str]]]:
-    """(path, its allowed roots) to try for a URDF mesh ``filename`` (``meshfiles`` docstring):
-    ``package://NAME/rest`` in each package folder ``<d>/NAME`` (with a package.xml unless ``d``
-    is an ``explicit`` package_dirs folder), a relative path in the URDF's folder, an absolute
-    or ``file://`` path below the URDF's folder or an explicit package_dirs folder."""
-    if filename.startswith("package://"):
-        name, _, rest = filename[len("package://") :].partition("/")
-        if name in ("", ".", "..") or not rest:
-            return []
-        out = []
-        for d in dirs:
-            pkg = os.path.join(d, name)
-            if d in explicit or os.path.isfile(os.path.join(pkg, "package.xml")):
-                out.append((os.path.join(pkg, rest), [pkg]))
-        return out
-    path = filename[len("file://") :] if filename.startswith("file://") else filename
-    roots = [urdf_dir] if urdf_dir else []
-    if os.path.isabs(path):
-        return [(path, roots + list(explicit))]
-    return [(os.path.join(urdf_dir, path), roots)] if urdf_dir else []
-
-
-def _resolve_meshes(xml, dirs, urdf_dir, explicit, reader) -> str:
-    """The URDF with every ``<collision>`` mesh filename replaced by the real path of the file
-    ``reader`` (a ``meshfiles.MeshReader``) allowed, so that pinocchio opens exactly that file;
-    the one ``meshfiles.refusal`` error for a mesh that is not allowed."""
-    root = ET.fromstring(xml)
-    if any("}" in el.tag for el in root.iter()):  # pinocchio ignores namespaces, iter() does not
-        raise ModelError("the URDF's elements are in an XML namespace (xmlns=...): not supported")
-    found = False
-    for link in root.iter("link"):
-        for col in link.iter("collision"):
-            for mesh in col.iter("mesh"):
-                name = mesh.get("filename") or ""
-                candidates = _mesh_candidates(name, dirs, urdf_dir, explicit)
-                mesh.set("filename", reader.check(name, link.get("name") or "", candidates))
-                found = True
-    return ET.tostring(root, encoding="unicode") if found else xml
-
-
-def collision_geometry(full, xml, urdf_dir, package_dirs, limits=None):
-    """The full model's collision GeometryModel; meshes (checked by ``meshfiles`` against
-    ``limits``, a MeshLimits) replaced by their convex hulls."""
-    from .meshfiles import DEFAULT, MeshReader
-
-    reader = MeshReader(limits or DEFAULT)
-    dirs = _package_dirs(urdf_dir, package_dirs)  # the URDF's folder first: relative paths
-    explicit = [d for d in package_dirs if os.path.isdir(d)]
-    urdf_dir = os.path.abspath(urdf_dir) if urdf_dir else None
-    xml = _resolve_meshes(xml, dirs, urdf_dir, explicit, reader)
+def load_geometry(full, xml, urdf_dir, package_dirs, limits=None):
+    """(the full model's collision GeometryModel, the mesh files read): meshes found by
+    ``mesh_paths`` and checked by ``meshfiles`` against ``limits`` (a MeshLimits; a mesh not
+    found or not allowed is the one ``meshfiles.refusal`` ModelError), replaced by their convex
+    hulls."""
+    reader = MeshReader(limits or DEFAULT_LIMITS)
+    resolved, meshes = collision_urdf(xml, urdf_dir, package_dirs, reader)
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            geom = pin.buildGeomFromUrdfString(full, xml, pin.GeometryType.COLLISION, dirs)
+            geom = pin.buildGeomFromUrdfString(full, resolved, pin.GeometryType.COLLISION, [])
     except ValueError:
         raise ModelError("collision geometry: a <collision> mesh could not be loaded") from None
     reader.check_loaded(
@@ -164,7 +65,12 @@ def collision_geometry(full, xml, urdf_dir, package_dirs, limits=None):
         if hasattr(g, "buildConvexHull"):
             g.buildConvexHull(True, "Qt")
             obj.geometry = g.convex
-    return geom
+    return geom, meshes
+
+
+def collision_geometry(full, xml, urdf_dir, package_dirs):
+    """The full model's collision GeometryModel (``load_geometry`` without the mesh list)."""
+    return load_geometry(full, xml, urdf_dir, package_dirs)[0]
 
 
 def _check_pair_bound(geom, bound: int, max_pairs: int) -> None:
@@ -189,58 +95,6 @@ def _link_names(model, geom) -> List[str]:
     return [model.frames[o.parentFrame].name for o in geom.geometryObjects]
 
 
-def _adjacent(xml, links_with_geometry) -> set:
-    """Pairs (a, b) sorted: each link with geometry and its nearest ancestor link with geometry."""
-    root = ET.fromstring(xml)
-    parent = {}
-    for j in root.iter("joint"):
-        p, c = j.find("parent"), j.find("child")
-        if p is not None and c is not None:
-            parent[c.get("link")] = p.get("link")
-    out = set()
-    for link in links_with_geometry:
-        up = parent.get(link)
-        while up is not None and up not in links_with_geometry:
-            up = parent.get(up)
-        if up is not None:
-            out.add(tuple(sorted((link, up))))
-    return out
-
-
-def _always_colliding(full, geom, links, candidates) -> set:
-    """Link pairs in collision in >= ALWAYS_FRACTION of SAMPLES random full configurations.
-    A pair that has missed more than (1 - ALWAYS_FRACTION) SAMPLES can no longer qualify and is
-    no longer checked (the same result, a few per cent of the work for most pairs)."""
-    if not candidates:
-        return set()
-    data = full.createData()
-    rng = np.random.default_rng(SAMPLE_SEED)
-    lo = np.where(np.isfinite(full.lowerPositionLimit), full.lowerPositionLimit, -np.pi)
-    hi = np.where(np.isfinite(full.upperPositionLimit), full.upperPositionLimit, np.pi)
-    keys = sorted({tuple(sorted((links[i], links[j]))) for i, j in candidates})
-    col = np.array([keys.index(tuple(sorted((links[i], links[j])))) for i, j in candidates])
-    hits = np.zeros(len(keys))
-    allowed_misses = (1.0 - ALWAYS_FRACTION) * SAMPLES
-    live = np.arange(len(candidates))
-    gm = gdata = None
-    for s in range(SAMPLES):
-        q = pin.normalize(full, rng.uniform(lo, hi))
-        if s % 25 == 0:  # drop the pairs that can no longer qualify
-            live = live[s - hits[col[live]] <= allowed_misses]
-            if not len(live):
-                break
-            gm = geom.copy()
-            gm.removeAllCollisionPairs()
-            for k in live:
-                gm.addCollisionPair(pin.CollisionPair(*candidates[k]))
-            gdata = pin.GeometryData(gm)
-        pin.computeCollisions(full, data, gm, gdata, q, False)
-        hit = np.zeros(len(keys), dtype=bool)
-        hit[col[live[[r.isCollision() for r in gdata.collisionResults]]]] = True
-        hits += hit
-    return {k for k, h in zip(keys, hits) if h >= ALWAYS_FRACTION * SAMPLES}
-
-
 def _reference(full, locked):
     """(joint ids to lock, the full configuration with the locked values) as model.py does."""
     q_ref = pin.neutral(full)
@@ -256,53 +110,48 @@ def _reference(full, locked):
     return sorted(ids), q_ref
 
 
-def _disabled(full, geom, xml, srdf) -> Tuple[set, str]:
-    """(disabled link pairs (sorted tuples), "srdf" | "auto") for the full model's geometry."""
-    if srdf is not None:
-        known = {f.name for f in full.frames}
-        pairs = read_srdf(srdf)
-        for a, b in pairs:
-            for link in (a, b):
-                if link not in known:
-                    raise ModelError(
-                        f"SRDF disable_collisions names link {_cut(link)!r}: not in the URDF"
-                    )
-        return {tuple(sorted(p)) for p in pairs}, "srdf"
-    reasons = auto_disabled(full, geom, xml)
-    return set(reasons), "auto"
+def _srdf_reasons(full, srdf) -> dict:
+    """{pair: reason} of an SRDF, every link checked against the URDF."""
+    known = {f.name for f in full.frames}
+    reasons = read_srdf_reasons(srdf)
+    for pair in reasons:
+        for link in pair:
+            if link not in known:
+                raise ModelError(
+                    f"SRDF disable_collisions names link {cut(link)!r}: not in the URDF"
+                )
+    return reasons
 
 
-def auto_disabled(full, geom, xml) -> dict:
-    """The automatic rule (module docstring): {(link a, link b) sorted: "Adjacent" | "Always"}
-    for the full model's geometry (what ``scripts/make_srdf.py`` writes)."""
-    links = _link_names(full, geom)
-    off = _adjacent(xml, set(links))
-    objs = geom.geometryObjects
-    cand = [
-        (i, j)
-        for i in range(len(objs))
-        for j in range(i + 1, len(objs))
-        if objs[i].parentJoint != objs[j].parentJoint
-        and links[i] != links[j]
-        and tuple(sorted((links[i], links[j]))) not in off
-    ]
-    out = {p: "Adjacent" for p in off}
-    out.update({p: "Always" for p in _always_colliding(full, geom, links, cand)})
-    return out
+def auto_disabled(full, geom, xml, margin=DEFAULT_MARGIN, never=False, meshes=()) -> dict:
+    """The automatic rule (``pair_rule``) at ``margin`` (m): {(link a, link b) sorted: reason}
+    for the full model's geometry (what ``loadopt srdf`` and ``scripts/make_srdf.py`` write)."""
+    return compute_rule(full, geom, xml, meshes=meshes).reasons(margin, never)
 
 
 class CollisionModel:
     """A ``RobotModel``'s collision geometry, reduced like the model, and its self pairs.
 
     ``geom`` (pinocchio GeometryModel on ``model.pin_model``'s joints), ``links`` (link name of
-    each geometry), ``self_pairs`` (index pairs checked for self-collision), ``disabled`` (link
-    pairs not checked) and ``source`` ("srdf" or "auto", see the module docstring)."""
+    each geometry), ``source`` ("srdf" or "auto"), ``rule`` (the automatic rule's
+    ``pair_rule.PairRule``, None with an SRDF) and ``srdf_reasons`` ({pair: reason} of the SRDF,
+    None without). Which pairs are checked depends on the collision margin with the automatic
+    rule (``pair_rule``): ``reasons_at(margin)``, ``disabled_at(margin)``,
+    ``self_pairs_at(margin)`` (geometry index pairs checked); ``reasons``, ``disabled`` and
+    ``self_pairs`` are those at ``pair_rule.DEFAULT_MARGIN`` (0.01 m)."""
 
-    def __init__(self, model, geom, links, self_pairs, disabled, source):
-        self.model, self.geom, self.links = model, geom, links
-        self.self_pairs, self.disabled, self.source = self_pairs, disabled, source
-        self._self_template = None  # PairSet of the self pairs (self_pair_set)
-        self._siblings = {}  # margin -> the PairSet last handed out (at most 2 margins)
+    def __init__(self, model, geom, links, source, rule=None, srdf_reasons=None):
+        self.model, self.geom, self.links, self.source = model, geom, links, source
+        self.rule, self.srdf_reasons = rule, srdf_reasons
+        objs = geom.geometryObjects
+        self._moving = [
+            (i, j)
+            for i in range(len(objs))
+            for j in range(i + 1, len(objs))
+            if objs[i].parentJoint != objs[j].parentJoint
+        ]
+        self._templates: "OrderedDict[tuple, PairSet]" = OrderedDict()
+        self._ranges: Dict[tuple, Optional[PairStats]] = {}
 
     @classmethod
     def build(cls, model, srdf=None, package_dirs=()) -> Optional["CollisionModel"]:
@@ -310,49 +159,78 @@ class CollisionModel:
         ``<collision>`` elements. ``srdf``: XML string or path (None: the automatic rule)."""
         xml = model.urdf_xml
         full = pin.buildModelFromXML(xml)
-        limits = getattr(model, "mesh_limits", None)
-        geom = collision_geometry(full, xml, model.urdf_dir, package_dirs, limits)
+        limits = getattr(model, "mesh_limits", None) or DEFAULT_LIMITS
+        geom, meshes = load_geometry(full, xml, model.urdf_dir, package_dirs, limits)
         if geom.ngeoms == 0:
             return None
-        max_pairs = (limits or DEFAULT_LIMITS).max_pairs
-        _check_pair_bound(geom, max_pairs * (1 if srdf is None else 50), max_pairs)
-        disabled, source = _disabled(full, geom, xml, srdf)
+        _check_pair_bound(geom, limits.max_pairs * (1 if srdf is None else 50), limits.max_pairs)
+        if srdf is not None:
+            rule, reasons, source = None, _srdf_reasons(full, srdf), "srdf"
+        else:
+            rule, reasons, source = compute_rule(full, geom, xml, meshes=meshes), None, "auto"
         ids, q_ref = _reference(full, model.locked_joints)
         red, rgeom = pin.buildReducedModel(full, geom, ids, q_ref) if ids else (full, geom)
         if list(red.names) != list(model.pin_model.names):
             raise ModelError("collision geometry: the reduced joints differ from the model's")
-        links = _link_names(red, rgeom)
-        objs = rgeom.geometryObjects
-        pairs = [
-            (i, j)
-            for i in range(len(objs))
-            for j in range(i + 1, len(objs))
-            if objs[i].parentJoint != objs[j].parentJoint
-            and tuple(sorted((links[i], links[j]))) not in disabled
-        ]
-        if len(pairs) > max_pairs:
+        out = cls(model, rgeom, _link_names(red, rgeom), source, rule, reasons)
+        if len(out.self_pairs) > limits.max_pairs:
             raise ModelError(
-                f"the collision geometry has {len(pairs)} self pairs to check after the "
-                f"disabled pairs: more than max_collision_pairs {max_pairs}"
+                f"the collision geometry has {len(out.self_pairs)} self pairs to check after the "
+                f"disabled pairs: more than max_collision_pairs {limits.max_pairs}"
             )
-        return cls(model, rgeom, links, pairs, disabled, source)
+        return out
+
+    # ------------------------------------------------------------------ pairs per margin
+    def reasons_at(self, margin: float = DEFAULT_MARGIN, never: bool = False) -> dict:
+        """{(link a, link b) sorted: reason} of the pairs not checked at ``margin`` (m)."""
+        if self.rule is None:
+            return dict(self.srdf_reasons)
+        return self.rule.reasons(margin, never)
+
+    def disabled_at(self, margin: float = DEFAULT_MARGIN) -> frozenset:
+        """The link pairs not checked at ``margin`` (m)."""
+        return frozenset(self.reasons_at(margin))
+
+    def self_pairs_at(self, margin: float = DEFAULT_MARGIN) -> List[tuple]:
+        """Geometry index pairs checked for self-collision at ``margin`` (m)."""
+        off, links = self.disabled_at(margin), self.links
+        return [(i, j) for i, j in self._moving if tuple(sorted((links[i], links[j]))) not in off]
+
+    @property
+    def reasons(self) -> dict:
+        return self.reasons_at(DEFAULT_MARGIN)
+
+    @property
+    def disabled(self) -> frozenset:
+        return self.disabled_at(DEFAULT_MARGIN)
+
+    @property
+    def self_pairs(self) -> List[tuple]:
+        return self.self_pairs_at(DEFAULT_MARGIN)
 
     def self_pair_set(self, margin) -> "PairSet":
-        """The self pairs' ``PairSet`` for ``margin`` (m): a sibling of one built on first use
-        (the pairs' GeometryModel and broad-phase arrays are built once per collision model),
-        kept for the next call with the same margin: its GeometryData costs 0.13 s with 40,000
-        pairs. A model serves one solve at a time (the node's pool), as its pinocchio Data."""
-        if self._self_template is None:
-            names = [(self.links[i], self.links[j]) for i, j in self.self_pairs]
-            self._self_template = PairSet(
-                self.model, self.geom.copy(), self.self_pairs, names, margin
-            )
-        key = float(margin)
-        if key not in self._siblings:
-            if len(self._siblings) >= 2:
-                self._siblings.pop(next(iter(self._siblings)))
-            self._siblings[key] = self._self_template.sibling(margin)
-        return self._siblings[key]
+        """The self pairs' ``PairSet`` for ``margin`` (m): a sibling of a template built on first
+        use for that set of pairs (its GeometryModel and broad-phase arrays are built once; at
+        most 8 templates are kept, one per distinct set of checked pairs)."""
+        pairs = self.self_pairs_at(margin)
+        key = tuple(pairs)
+        template = self._templates.get(key)
+        if template is None:
+            names = [(self.links[i], self.links[j]) for i, j in pairs]
+            template = PairSet(self.model, self.geom.copy(), pairs, names, margin)
+            self._templates[key] = template
+            while len(self._templates) > _TEMPLATES:
+                self._templates.popitem(last=False)
+        self._templates.move_to_end(key)
+        return template.sibling(margin)
+
+    def sampled_range(self, link_a: str, link_b: str) -> Optional[PairStats]:
+        """The pair's signed distances over the rule's sample of the model's free joints
+        (``pair_rule.sampled_range``; kept), None for a pair without geometry on two bodies."""
+        key = tuple(sorted((link_a, link_b)))
+        if key not in self._ranges:
+            self._ranges[key] = sampled_range(self.model, self.geom, self.links, key)
+        return self._ranges[key]
 
     def obstacle_pair_set(self, obstacles: Sequence[Obstacle], margin) -> "PairSet":
         """Every robot geometry against every obstacle, except its touch_links and geometries on
@@ -380,15 +258,15 @@ class CollisionModel:
         frame = ob.frame or model.base_frame
         if not m.existFrame(frame):
             raise InvalidTask(
-                f"obstacle {_cut(ob.id)!r}: frame {_cut(frame)!r} is not a frame of the robot; "
-                f"frames are {[_cut(f.name) for f in list(m.frames)[:8]]}…"
+                f"obstacle {cut(ob.id)!r}: frame {cut(frame)!r} is not a frame of the robot; "
+                f"frames are {[cut(f.name) for f in list(m.frames)[:8]]}"
             )
         known = set(self.links) | {f.name for f in m.frames}
         for link in ob.touch_links:
             if link not in known:
-                some = [_cut(n) for n in sorted(set(self.links))[:8]]
+                some = [cut(n) for n in sorted(set(self.links))[:8]]
                 raise InvalidTask(
-                    f"obstacle {_cut(ob.id)!r}: touch_links names {_cut(link)!r}, not a link of "
+                    f"obstacle {cut(ob.id)!r}: touch_links names {cut(link)!r}, not a link of "
                     f"the robot; links with geometry are {some}"
                 )
         f = m.frames[m.getFrameId(frame)]

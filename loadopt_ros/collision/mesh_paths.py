@@ -1,0 +1,125 @@
+"""Where a URDF's collision meshes are: the one lookup of the CLI, the node and the library.
+
+A ``<mesh filename=...>`` is found by ``resolve_mesh``:
+
+- ``package://NAME/rest``: ``NAME/rest`` under each package folder (``package_folders``): the
+  folders given (``package_dirs``: folders that hold package folders, or a package folder named
+  ``NAME`` itself), every ancestor folder of the URDF's folder (a source tree or an installed
+  ``share`` folder holding ``NAME``), then the ``share`` folder of every prefix of
+  ``AMENT_PREFIX_PATH`` (the ament index: ``<prefix>/share/NAME``);
+- ``file:///abs/path`` and an absolute path: that file;
+- a relative path: relative to the URDF's folder, then to each folder given.
+
+The first regular file found wins. A URDF given as XML text (``robot_description``) has no folder
+unless one is given (``RobotModel.from_urdf(urdf_dir=...)``; the node gives the folder of a
+``robot_model`` file). ``collision_urdf`` rewrites the ``<collision>`` meshes of a URDF to the
+files found, so that pinocchio reads exactly those, after ``meshfiles`` has checked them (below
+an allowed folder, regular, within the byte and triangle bounds); a mesh not found or not allowed
+is the one ``meshfiles.refusal`` ``ModelError`` naming it and its link (no folders).
+"""
+
+import os
+import xml.etree.ElementTree as ET
+from typing import List, Optional, Sequence, Tuple
+
+from ..exceptions import ModelError
+
+
+def package_folders(urdf_dir: Optional[str], package_dirs: Sequence[str] = ()) -> List[str]:
+    """The folders ``package://NAME/...`` is looked up in, in order (module docstring)."""
+    dirs = [os.path.abspath(d) for d in package_dirs]
+    if urdf_dir:
+        d = os.path.abspath(urdf_dir)
+        while True:
+            dirs.append(d)
+            up = os.path.dirname(d)
+            if up == d:
+                break
+            d = up
+    for prefix in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep):
+        if prefix:
+            dirs.append(os.path.join(os.path.abspath(prefix), "share"))
+    out = []
+    for d in dirs:
+        if d not in out and os.path.isdir(d):
+            out.append(d)
+    return out
+
+
+def _candidates(filename: str, urdf_dir, package_dirs, folders) -> List[str]:
+    if filename.startswith("package://"):
+        rest = filename[len("package://") :]
+        name = rest.split("/", 1)[0]
+        tail = rest[len(name) + 1 :]
+        own = [d for d in package_dirs if os.path.basename(os.path.normpath(d)) == name]
+        return [os.path.join(d, tail) for d in own] + [os.path.join(d, rest) for d in folders]
+    if filename.startswith("file://"):
+        return [filename[len("file://") :]]
+    if os.path.isabs(filename):
+        return [filename]
+    roots = ([urdf_dir] if urdf_dir else []) + list(package_dirs)
+    return [os.path.join(os.path.abspath(d), filename) for d in roots]
+
+
+def resolve_mesh(
+    filename: str,
+    urdf_dir: Optional[str],
+    package_dirs: Sequence[str] = (),
+    folders: Optional[List[str]] = None,
+) -> Optional[str]:
+    """The file a URDF mesh ``filename`` names (absolute path), None if none is found.
+    ``folders``: ``package_folders(urdf_dir, package_dirs)`` when already computed."""
+    if folders is None:
+        folders = package_folders(urdf_dir, package_dirs)
+    for path in _candidates(filename, urdf_dir, package_dirs, folders):
+        if os.path.isfile(path):
+            return os.path.abspath(path)
+    return None
+
+
+def allowed_roots(filename: str, urdf_dir, package_dirs, folders) -> List[str]:
+    """The folders a mesh ``filename`` may resolve below (``meshfiles``): for
+    ``package://NAME/...`` the package folders ``<d>/NAME`` that hold a ``package.xml`` (any for a
+    ``package_dirs`` folder, and a given folder named NAME itself); else the URDF's folder and
+    the ``package_dirs`` folders (``meshfiles.MeshLimits.roots`` are added by the reader)."""
+    given = [os.path.abspath(d) for d in package_dirs]
+    if filename.startswith("package://"):
+        name = filename[len("package://") :].split("/", 1)[0]
+        if name in ("", ".", ".."):
+            return []
+        roots = [d for d in given if os.path.basename(os.path.normpath(d)) == name]
+        for d in folders:
+            pkg = os.path.join(d, name)
+            if d in given or os.path.isfile(os.path.join(pkg, "package.xml")):
+                roots.append(pkg)
+        return roots
+    return ([os.path.abspath(urdf_dir)] if urdf_dir else []) + given
+
+
+def collision_urdf(xml: str, urdf_dir, package_dirs=(), reader=None) -> Tuple[str, List[str]]:
+    """(the URDF with every ``<collision>`` mesh's filename replaced by the file found and
+    allowed, those files in document order). ``reader``: a ``meshfiles.MeshReader`` (default
+    bounds) that checks each candidate against its ``allowed_roots`` and the bounds; a mesh not
+    found or not allowed is its one refusal (no folders named). ``<visual>`` elements are left as
+    they are (not read). A URDF in an XML namespace is refused (ElementTree would not see its
+    meshes, pinocchio would load them)."""
+    from .meshfiles import MeshReader
+
+    reader = reader or MeshReader()
+    root = ET.fromstring(xml)
+    if any("}" in el.tag for el in root.iter()):
+        raise ModelError("the URDF's elements are in an XML namespace (xmlns=...): not supported")
+    folders = package_folders(urdf_dir, package_dirs)
+    found = []
+    for link in root.iter("link"):
+        for col in link.iter("collision"):
+            for mesh in col.iter("mesh"):
+                name = mesh.get("filename") or ""
+                roots = allowed_roots(name, urdf_dir, package_dirs, folders)
+                cands = [(c, roots) for c in _candidates(name, urdf_dir, package_dirs, folders)]
+                path = reader.check(name, link.get("name") or "", cands)
+                mesh.set("filename", path)
+                found.append(path)
+    if not found:
+        return xml, []
+    return ET.tostring(root, encoding="unicode"), found
