@@ -254,8 +254,10 @@ def check_pair_count(model: RobotModel, n_obstacles: int, what: str = "obstacles
     """InvalidTask if the self pairs and the robot geometries x ``n_obstacles`` obstacles (an
     upper bound of the obstacle pairs: touch_links are not taken off) exceed the model's
     ``max_collision_pairs`` (its ``mesh_limits.max_pairs``)."""
+    if not n_obstacles:
+        return
     cm = model.collision_model()
-    if cm is None or not n_obstacles:
+    if cm is None:
         return
     from ..collision.meshfiles import DEFAULT
 
