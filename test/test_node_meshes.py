@@ -57,7 +57,7 @@ def test_a_missing_mesh_with_collision_off_is_no_error(start_node, tmp_path):
     resp = node.call(pose_request(model))
     assert resp.status in OK and not resp.collision_checked, resp.message
     on = node.call(pose_request(model, collision=True))
-    assert not on.success and "'meshes/gone.stl' of link 'l4' not found" in on.message
+    assert not on.success and "'meshes/gone.stl' of link 'l4' is not a readable mesh" in on.message
     res = node.set_parameters([Parameter("collision", value=True)])
     assert not res[0].successful and "gone.stl" in res[0].reason
     assert node.call(pose_request(model)).status in OK  # still serving, collision off
