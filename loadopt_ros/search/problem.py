@@ -38,9 +38,6 @@ class Problem:
             self.objective, self.weights, self.tau_max, model.joint_names, self.w
         )
         self.deadline = deadline
-        for c in self.man.constraints:  # the collision tests' loops stop at the budget too
-            if hasattr(c, "deadline"):
-                c.deadline = deadline
         self.max_evaluations = None if max_evaluations is None else int(max_evaluations)
         self.cap_armed = False
         self._evaluations = 0
