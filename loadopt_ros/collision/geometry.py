@@ -151,6 +151,7 @@ class CollisionModel:
             if objs[i].parentJoint != objs[j].parentJoint
         ]
         self._templates: "OrderedDict[tuple, PairSet]" = OrderedDict()
+        self._siblings: Dict[float, PairSet] = {}  # margin -> the PairSet last handed out
         self._ranges: Dict[tuple, Optional[PairStats]] = {}
 
     @classmethod
@@ -212,6 +213,9 @@ class CollisionModel:
         """The self pairs' ``PairSet`` for ``margin`` (m): a sibling of a template built on first
         use for that set of pairs (its GeometryModel and broad-phase arrays are built once; at
         most 8 templates are kept, one per distinct set of checked pairs)."""
+        cached = self._siblings.get(float(margin))
+        if cached is not None:  # a model serves one solve at a time (the node's pool)
+            return cached
         pairs = self.self_pairs_at(margin)
         key = tuple(pairs)
         template = self._templates.get(key)
@@ -222,7 +226,11 @@ class CollisionModel:
             while len(self._templates) > _TEMPLATES:
                 self._templates.popitem(last=False)
         self._templates.move_to_end(key)
-        return template.sibling(margin)
+        out = template.sibling(margin)
+        if len(self._siblings) >= 2:  # the last two margins: GeometryData costs 0.13-0.26 s with
+            self._siblings.pop(next(iter(self._siblings)))  # 20,000-43,000 pairs per solve
+        self._siblings[float(margin)] = out
+        return out
 
     def sampled_range(self, link_a: str, link_b: str) -> Optional[PairStats]:
         """The pair's signed distances over the rule's sample of the model's free joints
