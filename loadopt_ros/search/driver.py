@@ -346,7 +346,11 @@ def solve(
     model, task: LoadTask, reference: bool = False, settings: SearchSettings = None
 ) -> SolveResult:
     """Globally least-load configuration for ``task`` on ``model`` (see the package docstring).
-    ``reference``: the brute-force settings ``REFERENCE``; ``settings`` overrides both."""
+    ``reference``: the brute-force settings ``REFERENCE``; ``settings`` overrides both. The
+    model's collision model is built (once per model) before the budget starts, as the node
+    builds it with the model."""
+    if getattr(task, "collision", False):
+        model.collision_model()
     t_start = time.perf_counter()
     cfg = settings or (REFERENCE if reference else DEFAULT)
     if not isinstance(task, LoadTask):
