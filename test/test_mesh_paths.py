@@ -65,7 +65,10 @@ def test_relative_paths_resolve_against_the_urdf_folder_only(tmp_path):
         path.read_text(), "tool", base_frame="base", urdf_dir=str(path.parent)
     )
     assert model.collision_model().geom.ngeoms == 3
-    with pytest.raises(ModelError, match=r"collision mesh 'meshes/l1.stl' of link 'l1' not found"):
+    with pytest.raises(
+        ModelError,
+        match=r"collision mesh 'meshes/l1.stl' of link 'l1' is not a readable mesh file",
+    ):
         RobotModel.from_urdf(path.read_text(), "tool", base_frame="base").collision_model()
 
 
@@ -95,7 +98,9 @@ def test_a_missing_mesh_is_no_error_with_collision_off(tmp_path):
     p, R = model.tcp_pose(q)
     res = solve(model, LoadTask(p, R, np.zeros(6), collision=False))
     assert res.success and not res.collision_checked
-    with pytest.raises(ModelError, match="'meshes/gone.stl' of link 'l4' not found"):
+    with pytest.raises(
+        ModelError, match="'meshes/gone.stl' of link 'l4' is not a readable mesh file"
+    ):
         solve(model, LoadTask(p, R, np.zeros(6)))
     with pytest.raises(ModelError, match="gone.stl"):  # kept, raised again
         model.collision_model()

@@ -7,6 +7,7 @@
     loadopt srdf URDF [--output FILE] [--margin M]   the automatic collision-pair rule's SRDF
     loadopt study STUDY.yaml --output OUT.parquet    a study over many tasks, on Ray
     loadopt study plot OUT.parquet --output DIR      its pictures
+    loadopt cell FILE                                check a cell file, name what is wrong
 
 One module per verb (``cli/<verb>.py``), each with ``add_parser(subparsers)`` (registers the verb
 and sets ``run``) and ``run(args) -> exit code``; ``VERBS`` lists them in help order. Adding a verb
@@ -21,10 +22,10 @@ import argparse
 import os
 import sys
 
-from . import export, path, replay, solve, srdf, study
+from . import cell, export, path, replay, solve, srdf, study
 from .common import EXIT_FAILED, EXIT_INPUT, EXIT_OK, format_result
 
-VERBS = [solve, replay, export, path, srdf, study]
+VERBS = [solve, replay, export, path, srdf, study, cell]
 EXIT_PIPE = 141  # stdout closed by its reader: as a process ended by SIGPIPE (128 + 13)
 
 __all__ = [

@@ -16,7 +16,9 @@ from .distances import PairSet
 from .mesh_paths import collision_urdf
 from .obstacles import Obstacle
 from .pair_rule import DEFAULT_MARGIN, PairStats, compute_rule, sampled_range
-from .srdf import read_srdf_reasons
+from .meshfiles import DEFAULT as DEFAULT_LIMITS
+from .meshfiles import MeshReader
+from .srdf import cut, read_srdf_reasons
 
 _TEMPLATES = 8  # self-pair PairSet templates kept per collision model (one per distinct pair set)
 
@@ -41,17 +43,24 @@ def _obstacle_geometry(ob: Obstacle):
 # ------------------------------------------------------------------ building
 
 
-def load_geometry(full, xml, urdf_dir, package_dirs):
+def load_geometry(full, xml, urdf_dir, package_dirs, limits=None):
     """(the full model's collision GeometryModel, the mesh files read): meshes found by
-    ``mesh_paths`` (a mesh not found is a ModelError naming it) and replaced by their convex
+    ``mesh_paths`` and checked by ``meshfiles`` against ``limits`` (a MeshLimits; a mesh not
+    found or not allowed is the one ``meshfiles.refusal`` ModelError), replaced by their convex
     hulls."""
-    resolved, meshes = collision_urdf(xml, urdf_dir, package_dirs)
+    reader = MeshReader(limits or DEFAULT_LIMITS)
+    resolved, meshes = collision_urdf(xml, urdf_dir, package_dirs, reader)
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             geom = pin.buildGeomFromUrdfString(full, resolved, pin.GeometryType.COLLISION, [])
-    except ValueError as exc:
-        raise ModelError(f"collision geometry: {exc}") from None
+    except ValueError:
+        raise ModelError("collision geometry: a <collision> mesh could not be loaded") from None
+    reader.check_loaded(
+        (obj.meshPath, full.frames[obj.parentFrame].name, getattr(obj.geometry, "num_tris", 0))
+        for obj in geom.geometryObjects
+        if obj.meshPath
+    )
     for obj in geom.geometryObjects:
         g = obj.geometry
         if hasattr(g, "buildConvexHull"):
@@ -71,6 +80,24 @@ def load_geometry(full, xml, urdf_dir, package_dirs):
 def collision_geometry(full, xml, urdf_dir, package_dirs):
     """The full model's collision GeometryModel (``load_geometry`` without the mesh list)."""
     return load_geometry(full, xml, urdf_dir, package_dirs)[0]
+
+
+def _check_pair_bound(geom, bound: int, max_pairs: int) -> None:
+    """ModelError if the geometries on different bodies make more than ``bound`` pairs, counted
+    arithmetically (n (n - 1) / 2 minus the pairs on one body) before any pair is listed or
+    sampled; ``bound`` is ``max_pairs`` for the automatic rule (it samples every pair), larger
+    with an SRDF (its disabled pairs are taken off before ``max_pairs`` is checked)."""
+    per_body = {}
+    for o in geom.geometryObjects:
+        per_body[o.parentJoint] = per_body.get(o.parentJoint, 0) + 1
+    n = geom.ngeoms
+    pairs = n * (n - 1) // 2 - sum(k * (k - 1) // 2 for k in per_body.values())
+    if pairs > bound:
+        raise ModelError(
+            f"the collision geometry has {n} geometries on {len(per_body)} bodies, {pairs} pairs "
+            f"on different bodies: more than max_collision_pairs {max_pairs} could be checked"
+            + (" (an SRDF may disable some)" if bound == max_pairs else "")
+        )
 
 
 def _link_names(model, geom) -> List[str]:
@@ -99,7 +126,9 @@ def _srdf_reasons(full, srdf) -> dict:
     for pair in reasons:
         for link in pair:
             if link not in known:
-                raise ModelError(f"SRDF disable_collisions names link {link!r}: not in the URDF")
+                raise ModelError(
+                    f"SRDF disable_collisions names link {cut(link)!r}: not in the URDF"
+                )
     return reasons
 
 
@@ -131,6 +160,7 @@ class CollisionModel:
             if objs[i].parentJoint != objs[j].parentJoint
         ]
         self._templates: "OrderedDict[tuple, PairSet]" = OrderedDict()
+        self._siblings: Dict[float, PairSet] = {}  # margin -> the PairSet last handed out
         self._ranges: Dict[tuple, Optional[PairStats]] = {}
 
     @classmethod
@@ -139,9 +169,11 @@ class CollisionModel:
         ``<collision>`` elements. ``srdf``: XML string or path (None: the automatic rule)."""
         xml = model.urdf_xml
         full = pin.buildModelFromXML(xml)
-        geom, meshes = load_geometry(full, xml, model.urdf_dir, package_dirs)
+        limits = getattr(model, "mesh_limits", None) or DEFAULT_LIMITS
+        geom, meshes = load_geometry(full, xml, model.urdf_dir, package_dirs, limits)
         if geom.ngeoms == 0:
             return None
+        _check_pair_bound(geom, limits.max_pairs * (1 if srdf is None else 50), limits.max_pairs)
         if srdf is not None:
             rule, reasons, source = None, _srdf_reasons(full, srdf), "srdf"
         else:
@@ -151,7 +183,13 @@ class CollisionModel:
         red, rgeom = pin.buildReducedModel(full, geom, ids, q_ref) if ids else (full, geom)
         if list(red.names) != list(model.pin_model.names):
             raise ModelError("collision geometry: the reduced joints differ from the model's")
-        return cls(model, rgeom, _link_names(red, rgeom), source, rule, reasons)
+        out = cls(model, rgeom, _link_names(red, rgeom), source, rule, reasons)
+        if len(out.self_pairs) > limits.max_pairs:
+            raise ModelError(
+                f"the collision geometry has {len(out.self_pairs)} self pairs to check after the "
+                f"disabled pairs: more than max_collision_pairs {limits.max_pairs}"
+            )
+        return out
 
     # ------------------------------------------------------------------ pairs per margin
     def reasons_at(self, margin: float = DEFAULT_MARGIN, never: bool = False) -> dict:
@@ -185,6 +223,9 @@ class CollisionModel:
         """The self pairs' ``PairSet`` for ``margin`` (m): a sibling of a template built on first
         use for that set of pairs (its GeometryModel and broad-phase arrays are built once; at
         most 8 templates are kept, one per distinct set of checked pairs)."""
+        cached = self._siblings.get(float(margin))
+        if cached is not None:  # a model serves one solve at a time (the node's pool)
+            return cached
         pairs = self.self_pairs_at(margin)
         key = tuple(pairs)
         template = self._templates.get(key)
@@ -195,7 +236,11 @@ class CollisionModel:
             while len(self._templates) > _TEMPLATES:
                 self._templates.popitem(last=False)
         self._templates.move_to_end(key)
-        return template.sibling(margin)
+        out = template.sibling(margin)
+        if len(self._siblings) >= 2:  # the last two margins: GeometryData costs 0.13-0.26 s with
+            self._siblings.pop(next(iter(self._siblings)))  # 20,000-43,000 pairs per solve
+        self._siblings[float(margin)] = out
+        return out
 
     def sampled_range(self, link_a: str, link_b: str) -> Optional[PairStats]:
         """The pair's signed distances over the rule's sample of the model's free joints
@@ -231,15 +276,16 @@ class CollisionModel:
         frame = ob.frame or model.base_frame
         if not m.existFrame(frame):
             raise InvalidTask(
-                f"obstacle {ob.id!r}: frame {frame!r} is not a frame of the robot; frames are "
-                f"{[f.name for f in m.frames]}"
+                f"obstacle {cut(ob.id)!r}: frame {cut(frame)!r} is not a frame of the robot; "
+                f"frames are {[cut(f.name) for f in list(m.frames)[:8]]}"
             )
         known = set(self.links) | {f.name for f in m.frames}
         for link in ob.touch_links:
             if link not in known:
+                some = [cut(n) for n in sorted(set(self.links))[:8]]
                 raise InvalidTask(
-                    f"obstacle {ob.id!r}: touch_links names {link!r}, not a link of the robot; "
-                    f"links with geometry are {sorted(set(self.links))}"
+                    f"obstacle {cut(ob.id)!r}: touch_links names {cut(link)!r}, not a link of "
+                    f"the robot; links with geometry are {some}"
                 )
         f = m.frames[frame_id(m, frame)]
         x, y, z, w = ob.orientation

@@ -13,8 +13,9 @@ A ``<mesh filename=...>`` is found by ``resolve_mesh``:
 The first regular file found wins. A URDF given as XML text (``robot_description``) has no folder
 unless one is given (``RobotModel.from_urdf(urdf_dir=...)``; the node gives the folder of a
 ``robot_model`` file). ``collision_urdf`` rewrites the ``<collision>`` meshes of a URDF to the
-files found, so that pinocchio reads exactly those; a mesh not found is a ``ModelError`` naming
-it, its link and the folders searched.
+files found, so that pinocchio reads exactly those, after ``meshfiles`` has checked them (below
+an allowed folder, regular, within the byte and triangle bounds); a mesh not found or not allowed
+is the one ``meshfiles.refusal`` ``ModelError`` naming it and its link (no folders).
 """
 
 import os
@@ -76,23 +77,47 @@ def resolve_mesh(
     return None
 
 
-def collision_urdf(xml: str, urdf_dir, package_dirs=()) -> Tuple[str, List[str]]:
-    """(the URDF with every ``<collision>`` mesh's filename replaced by the file found, those
-    files in document order). A mesh not found: ModelError naming it, its link and the folders
-    searched. ``<visual>`` elements are left as they are (not read)."""
+def allowed_roots(filename: str, urdf_dir, package_dirs, folders) -> List[str]:
+    """The folders a mesh ``filename`` may resolve below (``meshfiles``): for
+    ``package://NAME/...`` the package folders ``<d>/NAME`` that hold a ``package.xml`` (any for a
+    ``package_dirs`` folder, and a given folder named NAME itself); else the URDF's folder and
+    the ``package_dirs`` folders (``meshfiles.MeshLimits.roots`` are added by the reader)."""
+    given = [os.path.abspath(d) for d in package_dirs]
+    if filename.startswith("package://"):
+        name = filename[len("package://") :].split("/", 1)[0]
+        if name in ("", ".", ".."):
+            return []
+        roots = [d for d in given if os.path.basename(os.path.normpath(d)) == name]
+        for d in folders:
+            pkg = os.path.join(d, name)
+            if d in given or os.path.isfile(os.path.join(pkg, "package.xml")):
+                roots.append(pkg)
+        return roots
+    return ([os.path.abspath(urdf_dir)] if urdf_dir else []) + given
+
+
+def collision_urdf(xml: str, urdf_dir, package_dirs=(), reader=None) -> Tuple[str, List[str]]:
+    """(the URDF with every ``<collision>`` mesh's filename replaced by the file found and
+    allowed, those files in document order). ``reader``: a ``meshfiles.MeshReader`` (default
+    bounds) that checks each candidate against its ``allowed_roots`` and the bounds; a mesh not
+    found or not allowed is its one refusal (no folders named). ``<visual>`` elements are left as
+    they are (not read). A URDF in an XML namespace is refused (ElementTree would not see its
+    meshes, pinocchio would load them)."""
+    from .meshfiles import MeshReader
+
+    reader = reader or MeshReader()
     root = ET.fromstring(xml)
+    if any("}" in el.tag for el in root.iter()):
+        raise ModelError("the URDF's elements are in an XML namespace (xmlns=...): not supported")
     folders = package_folders(urdf_dir, package_dirs)
     found = []
     for link in root.iter("link"):
         for col in link.iter("collision"):
             for mesh in col.iter("mesh"):
                 name = mesh.get("filename") or ""
-                path = resolve_mesh(name, urdf_dir, package_dirs, folders)
-                if path is None:
-                    raise ModelError(
-                        f"collision mesh {name!r} of link {link.get('name')!r} not found "
-                        f"(the URDF's folder {urdf_dir!r}, package folders searched: {folders})"
-                    )
+                roots = allowed_roots(name, urdf_dir, package_dirs, folders)
+                cands = [(c, roots) for c in _candidates(name, urdf_dir, package_dirs, folders)]
+                path = reader.check(name, link.get("name") or "", cands)
                 mesh.set("filename", path)
                 found.append(path)
     if not found:

@@ -14,13 +14,19 @@ from xml.sax.saxutils import quoteattr
 from ..exceptions import ModelError
 
 
+def cut(text, limit: int = 64) -> str:
+    """A name from a URDF or SRDF for a message: at most ``limit`` characters."""
+    text = str(text)
+    return text if len(text) <= limit else text[:limit] + f"…({len(text) - limit} more characters)"
+
+
 def _srdf_root(srdf):
     if not isinstance(srdf, str) or not srdf.strip():
-        raise ModelError(f"srdf must be an SRDF XML string or a file path, got {srdf!r}")
+        raise ModelError(f"srdf must be an SRDF XML string or a file path, got {cut(repr(srdf))}")
     text = srdf
     if not srdf.lstrip().startswith("<"):
         if not os.path.isfile(srdf):
-            raise ModelError(f"SRDF file {srdf!r} does not exist")
+            raise ModelError(f"SRDF file {cut(srdf, 256)!r} does not exist")
         with open(srdf, "r", encoding="utf-8") as f:
             text = f.read()
     if re.search(r"<!(DOCTYPE|ENTITY)", text):
@@ -30,7 +36,7 @@ def _srdf_root(srdf):
     except ET.ParseError as exc:
         raise ModelError(f"the SRDF could not be parsed: {exc}") from None
     if root.tag != "robot":
-        raise ModelError(f"the SRDF's root element is <{root.tag}>, expected <robot>")
+        raise ModelError(f"the SRDF's root element is <{cut(root.tag)}>, expected <robot>")
     return root
 
 
@@ -41,7 +47,9 @@ def read_srdf_reasons(srdf) -> Dict[Tuple[str, str], str]:
     for el in _srdf_root(srdf).iter("disable_collisions"):
         a, b = el.get("link1"), el.get("link2")
         if not a or not b:
-            raise ModelError(f"SRDF disable_collisions without link1/link2: {el.attrib}")
+            raise ModelError(
+                f"SRDF disable_collisions without link1/link2: {cut(repr(el.attrib), 200)}"
+            )
         out[tuple(sorted((a, b)))] = el.get("reason") or ""
     return out
 

@@ -224,12 +224,54 @@ def _build(inputs: ModelInputs, values) -> RobotModel:
         urdf_dir=inputs.urdf_dir,
         group=inputs.group,
     )
+    model.mesh_limits = mesh_limits(values)
     # with collision on, the collision model now, so that a missing mesh or a bad SRDF is a model
     # error when the parameter is set, not an error at the first solve; with collision off a
-    # missing mesh is no error (a request asking for collision is then answered MODEL_ERROR)
+    # missing mesh is no error (a request asking for collision is then answered MODEL_ERROR);
+    # its self pairs' PairSet too (0.7 s with 43,000 pairs: not in the first request's budget)
     if values.get("collision", True):
-        model.collision_model()
+        cm = model.collision_model()
+        if cm is not None and cm.self_pairs:
+            cm.self_pair_set(float(values.get("collision_margin", 0.01)))
     return model
+
+
+def mesh_limits(values: Dict[str, object]):
+    """The ``collision.meshfiles.MeshLimits`` of the read-only parameters ``max_mesh_bytes``,
+    ``max_mesh_triangles``, ``mesh_roots`` and ``max_collision_pairs``."""
+    from ..collision.meshfiles import MeshLimits
+
+    def get(name):
+        return values.get(name, PARAMETERS[name].default)
+
+    roots = tuple(os.path.abspath(os.path.expanduser(r)) for r in get("mesh_roots") or () if r)
+    return MeshLimits(
+        int(get("max_mesh_bytes")),
+        int(get("max_mesh_triangles")),
+        roots,
+        int(get("max_collision_pairs")),
+    )
+
+
+def check_pair_count(model: RobotModel, n_obstacles: int, what: str = "obstacles") -> None:
+    """InvalidTask if the self pairs and the robot geometries x ``n_obstacles`` obstacles (an
+    upper bound of the obstacle pairs: touch_links are not taken off) exceed the model's
+    ``max_collision_pairs`` (its ``mesh_limits.max_pairs``)."""
+    if not n_obstacles:
+        return
+    cm = model.collision_model()
+    if cm is None:
+        return
+    from ..collision.meshfiles import DEFAULT
+
+    bound = (getattr(model, "mesh_limits", None) or DEFAULT).max_pairs
+    n = len(cm.self_pairs) + cm.geom.ngeoms * n_obstacles
+    if n > bound:
+        raise InvalidTask(
+            f"{n_obstacles} {what} give {n} collision pairs to check ({len(cm.self_pairs)} self "
+            f"pairs + {cm.geom.ngeoms} robot geometries x {n_obstacles} obstacles): more than "
+            f"max_collision_pairs {bound}"
+        )
 
 
 def check_finite_loads(model: RobotModel) -> None:
@@ -306,14 +348,16 @@ def build_serving_model(
     return with_cell(serving, cell, str(values.get("cell_obstacles_file") or ""))
 
 
-def read_cell(values: Dict[str, object]) -> tuple:
-    """The obstacles of the ``cell_obstacles_file`` parameter (() when empty); InvalidTask naming
-    the file and the bad value. The file may have at most ``max_urdf_bytes`` bytes."""
+def read_cell(values: Dict[str, object], detail: bool = False) -> tuple:
+    """The obstacles of the ``cell_obstacles_file`` parameter (() when empty), a file of at most
+    ``max_urdf_bytes`` bytes; InvalidTask with the one refusal text of ``read_cell_file`` (a
+    change from a DDS peer), or with ``detail`` the reason and the bad value (start-up: the
+    operator's own command line or parameter file)."""
     path = str(values.get("cell_obstacles_file") or "")
     if not path.strip():
         return ()
     max_bytes = int(values.get("max_urdf_bytes", PARAMETERS["max_urdf_bytes"].default))
-    return read_cell_file(path, max_bytes)
+    return read_cell_file(path, max_bytes, detail=detail)
 
 
 def with_cell(serving: ServingModel, cell: tuple, path: str) -> ServingModel:
@@ -322,11 +366,39 @@ def with_cell(serving: ServingModel, cell: tuple, path: str) -> ServingModel:
     ``cell_obstacles_file`` = ``path`` and ``cell_obstacles`` (the obstacles' task-file form as
     JSON text), and a model id that covers them."""
     check_obstacles(serving.model, cell, "cell obstacle")
+    check_pair_count(serving.model, len(cell), "cell obstacles")
     parameters = dict(serving.parameters)
     parameters["cell_obstacles_file"] = str(path)
     parameters["cell_obstacles"] = json.dumps([ob.to_dict() for ob in cell])
     model_id = model_content_id(serving.model.urdf_xml, parameters)
     return replace(serving, model_id=model_id, parameters=parameters)
+
+
+def check_some_admissible(model: RobotModel, values: Dict[str, object], cell: tuple) -> None:
+    """LoadoptError if, with collision on, a checked pair (self, or against the cell's
+    obstacles) is closer than ``collision_margin`` in every sampled configuration
+    (``collision.always``): every later request would fail. Names the pair and the way out."""
+    from ..collision.always import SAMPLES, always_closer
+
+    if not values.get("collision", True):
+        return
+    margin = float(values.get("collision_margin", PARAMETERS["collision_margin"].default))
+    pair = always_closer(model, margin, cell)
+    if pair is None:
+        return
+    a, b = (plain(x) for x in pair)
+    is_obstacle = b in {ob.id for ob in cell}
+    way_out = (
+        f"add {a!r} to the touch_links of obstacle {b!r} (cell_obstacles_file) or move it"
+        if is_obstacle
+        else "disable the pair in the SRDF (robot_description_semantic, disable_collisions) if "
+        "the links may touch"
+    )
+    raise LoadoptError(
+        f"{a!r} and {b!r} are closer than collision_margin {margin:g} m in all {SAMPLES} sampled "
+        f"configurations within the joint limits, so every request would fail: {way_out}, or "
+        "lower collision_margin"
+    )
 
 
 def check_arm_angle(model: RobotModel, limits) -> None:

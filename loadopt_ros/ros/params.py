@@ -20,6 +20,7 @@ from rcl_interfaces.msg import ParameterType
 
 from .. import objectives
 from .markers import frame_prefix_problem
+from ..task import MIN_ARM_ANGLE_WIDTH, arm_angle_too_narrow
 from .text import plain, shown
 
 NODE_NAME = "loadopt_node"
@@ -290,6 +291,40 @@ PARAMETERS: Dict[str, Spec] = {
         "prefix of the ghost markers' frame id (the model's base frame), e.g. 'loadopt/' for a "
         "ghost robot_state_publisher with frame_prefix; empty: the real robot's base frame",
     ),
+    "max_mesh_bytes": Spec(
+        P.PARAMETER_INTEGER,
+        32 * MiB,
+        "bytes of all collision mesh files of a model together, checked before a mesh is "
+        "loaded; start-up only",
+        0,
+        1024 * MiB,
+        True,
+    ),
+    "max_mesh_triangles": Spec(
+        P.PARAMETER_INTEGER,
+        1_000_000,
+        "triangles of all collision meshes of a model together (STL: counted before loading); "
+        "start-up only",
+        0,
+        100_000_000,
+        True,
+    ),
+    "mesh_roots": Spec(
+        P.PARAMETER_STRING_ARRAY,
+        [],
+        "further folders an absolute collision mesh path may lie below (beside the URDF file's "
+        "folder and ROS package folders); start-up only",
+        read_only=True,
+    ),
+    "max_collision_pairs": Spec(
+        P.PARAMETER_INTEGER,
+        20_000,
+        "most collision pairs checked in one solve (self pairs plus robot geometries times "
+        "obstacles); a model or request with more is refused; start-up only",
+        1,
+        1_000_000,
+        True,
+    ),
 }
 MODEL_PARAMETERS = (
     "robot_description",
@@ -409,6 +444,8 @@ def check_values(values: Dict[str, object]) -> Tuple[Dict[str, object], List[str
         problems.append(
             f"arm_angle_limits is {shown(lim)}: must be empty or [min, max] rad with min < max"
         )
+    elif isinstance(lim, list) and lim and lim[1] - lim[0] < MIN_ARM_ANGLE_WIDTH - 1e-9:
+        problems.append(arm_angle_too_narrow(lim))
     prefix = out.get("marker_frame_prefix")
     if isinstance(prefix, str) and frame_prefix_problem(prefix):
         problems.append(frame_prefix_problem(prefix))
@@ -449,13 +486,14 @@ def parameters_from_yaml(path) -> Tuple[Dict[str, object], str]:
     (``rclpy.parameter.parameter_dict_from_yaml_file``: every node entry of the file, ``/**``
     first). The namespace is that of the file's ``/<ns>/loadopt_node`` entry ("" if none), as
     ``ros2 param dump`` writes it, so that a node started in it gets the file's values."""
-    import yaml
     from rclpy.parameter import parameter_dict_from_yaml_file, parameter_value_to_python
+
+    from .. import yamltext
 
     msgs = parameter_dict_from_yaml_file(str(path), use_wildcard=True)
     values = {name: parameter_value_to_python(m.value) for name, m in msgs.items()}
     with open(path) as f:
-        keys = [k for k in (yaml.safe_load(f) or {}) if str(k).endswith("/" + NODE_NAME)]
+        keys = [k for k in (yamltext.load(f.read()) or {}) if str(k).endswith("/" + NODE_NAME)]
     namespace = ""
     if keys and "*" not in keys[0]:
         namespace = keys[0][: -len(NODE_NAME) - 1]

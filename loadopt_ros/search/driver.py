@@ -8,6 +8,7 @@ import time
 import numpy as np
 
 from .. import collision, objectives
+from ..constraints.arm_angle import blocking_note
 from ..exceptions import InvalidTask
 from ..result import SolveResult, Status
 from ..task import LoadTask
@@ -346,7 +347,11 @@ def solve(
 ) -> SolveResult:
     """Globally least-load configuration for ``task`` on ``model`` (see the package docstring).
     ``reference``: the brute-force settings ``REFERENCE``; ``settings`` overrides both. The
-    answer names the joints the model holds (``RobotModel.held_joints``)."""
+    answer names the joints the model holds (``RobotModel.held_joints``). The model's collision
+    model is built (once per model) before the budget starts, as the node builds it with the
+    model."""
+    if getattr(task, "collision", False):
+        model.collision_model()
     t_start = time.perf_counter()
     cfg = settings or (REFERENCE if reference else DEFAULT)
     if not isinstance(task, LoadTask):
@@ -379,7 +384,7 @@ def _solve(model, task, cfg, t_start) -> SolveResult:
         res = collision.no_admissible_result(sr.man, sr.seeds, t_start)
         if res is not None:
             return res
-        msg = _unreachable_message(task, sr.prob)
+        msg = _unreachable_message(task, sr.prob) + blocking_note(sr.man, sr.seeds)
         return finish(sr.prob, model, task, Status.UNREACHABLE, msg, None, None, np.nan, t_start)
     c0, _, _, _ = sr.prob.evaluate(q0)
     if all(t == "prismatic" for t in model.joint_types):

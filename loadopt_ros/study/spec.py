@@ -30,6 +30,7 @@ from typing import List, NamedTuple
 import numpy as np
 import yaml
 
+from .. import yamltext
 from ..exceptions import LoadoptError
 from ..taskfile import task_from_dict
 from . import checks, sweeps
@@ -164,11 +165,13 @@ def _base_task(v, study_dir):
         path = v if os.path.isabs(v) else os.path.join(study_dir, v)
         try:
             with open(path, encoding="utf-8") as f:
-                d = yaml.safe_load(f)
+                d = yamltext.load(f.read())
         except OSError as exc:
             raise StudyError(f"task: cannot read {v!r} ({exc.strerror})") from None
         except yaml.YAMLError as exc:
-            raise StudyError(f"task: {v!r} is not valid YAML: {exc}") from None
+            raise StudyError(
+                f"task: {v!r} is not valid YAML: {yamltext.describe_error(exc)}"
+            ) from None
         return checks.mapping(d, f"task ({v})"), os.path.dirname(os.path.abspath(path))
     return checks.mapping(v, "task"), study_dir
 
@@ -206,7 +209,7 @@ def _tools(v, base, base_dir) -> List[Tool]:
         checks.mapping(item, where)
         name = item.get("name")
         if not isinstance(name, str) or not name:
-            raise StudyError(f"{where}.name must be a non-empty string, got {name!r}")
+            raise StudyError(f"{where}.name must be a non-empty string, got {checks.shown(name)}")
         robot = dict(checks.mapping(base.get("robot", {}), "task.robot"))
         over = {k: copy.deepcopy(x) for k, x in item.items() if k != "name"}
         if any(k in over for k in ("urdf", "urdf_xml", "model")):
@@ -219,7 +222,7 @@ def _tools(v, base, base_dir) -> List[Tool]:
     names = [t.name for t in out]
     dup = [n for n in names if names.count(n) > 1]
     if dup:
-        raise StudyError(f"sweep.tools: tool name {dup[0]!r} is used twice")
+        raise StudyError(f"sweep.tools: tool name {checks.shown(dup[0])} is used twice")
     return out
 
 
@@ -268,12 +271,12 @@ def study_from_dict(d, base_dir=".", default_name="study") -> Study:
         raise StudyError("task is missing (the base task: a task file path or mapping)")
     name = d.get("name", default_name)
     if not isinstance(name, str) or not name:
-        raise StudyError(f"name must be a non-empty string, got {name!r}")
+        raise StudyError(f"name must be a non-empty string, got {checks.shown(name)}")
     sw = checks.mapping(d.get("sweep", {}) or {}, "sweep")
     checks.no_unknown(sw, SWEEP_KEYS, "sweep")
     combine = sw.get("combine", "product")
     if combine not in ("product", "zip"):
-        raise StudyError(f"sweep.combine is {combine!r}: must be product or zip")
+        raise StudyError(f"sweep.combine is {checks.shown(combine)}: must be product or zip")
     base, task_dir = _base_task(d["task"], base_dir)
     tools = _tools(sw.get("tools"), base, task_dir)
     v = _sweep_values(sw, tools, base_dir, task_dir)
@@ -289,6 +292,8 @@ def study_from_dict(d, base_dir=".", default_name="study") -> Study:
     }
     if combine == "zip":
         _check_zip(sizes)
+    n = int(np.prod([sizes[k] for k in order], dtype=object)) if combine == "product" else 0
+    checks.at_most(n or max(sizes.values()), "the study (" + " x ".join(order) + ")", what="tasks")
     tasks = _enumerate([sizes[k] for k in order], combine)
     return Study(name, task_dir, combine, tools, tasks=tasks, **v)
 
@@ -298,10 +303,12 @@ def load_study(path) -> Study:
     path = os.fspath(path)
     try:
         with open(path, encoding="utf-8") as f:
-            d = yaml.safe_load(f)
+            d = yamltext.load(f.read())
     except OSError as exc:
         raise StudyError(f"cannot read study file {path!r}: {exc.strerror}") from None
     except yaml.YAMLError as exc:
-        raise StudyError(f"study file {path!r} is not valid YAML: {exc}") from None
+        raise StudyError(
+            f"study file {path!r} is not valid YAML: {yamltext.describe_error(exc)}"
+        ) from None
     stem = os.path.splitext(os.path.basename(path))[0]
     return study_from_dict(d, os.path.dirname(os.path.abspath(path)), stem)
