@@ -1,4 +1,4 @@
-"""Follow-mode benchmark (issue 21): cycle compute time and the load reached, ROS-free.
+"""Follow-mode benchmark: cycle compute time and the load reached, ROS-free.
 
     python -m bench.online_bench              # 3 starts per robot; bench/online_bench.json
     python -m bench.online_bench --quick      # 1 start per robot

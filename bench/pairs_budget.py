@@ -1,4 +1,4 @@
-"""Budget with many collision pairs (issue 20, N11): a 64-joint chain carrying N small collision
+"""Budget with many collision pairs (reliability N11): a 64-joint chain carrying N small collision
 boxes, solves with budgets 0.2 s and 1.0 s, wall time per solve against its budget.
 
     python -m bench.pairs_budget                 # 300 boxes (42,891 pairs) and 200 (19,065)

@@ -1,4 +1,4 @@
-"""What one ComputeBestPath goal costs the node, stage by stage, without DDS (issue 20 N2, N3).
+"""What one ComputeBestPath goal costs the node, stage by stage, without DDS (reliability N2, N3).
 
     source env.sh && python scripts/path_goal_costs.py 1000 5          # waypoints, budget (s)
     source env.sh && python scripts/path_goal_costs.py 300 5 --free-rz  # rz free on every waypoint

@@ -4,7 +4,7 @@
     source env.sh && python scripts/reliability_check.py load burst # some of them
 
 Sections: ``load`` (clients x requests against yumi_right, 0.5 s budget, solver_workers 1 and 2),
-``budget`` / ``budget_nofsync`` (4 x 100 requests, 0.5 s: where the time goes, issue 20 N10),
+``budget`` / ``budget_nofsync`` (4 x 100 requests, 0.5 s: where the time goes, reliability N10),
 ``burst`` (100 requests at once, max_queue 32), ``faults`` (kill -9 under load, log_dir race,
 rotation), ``inputs`` (bad requests and parameters by kind). Every node runs in its own process
 on loopback DDS, a private domain id (domain_coordinator). Prints markdown rows and the machine.
@@ -331,7 +331,7 @@ def section_inputs(rclpy, tmp, model):
 
 
 def section_budget(rclpy, tmp, model, clients=4, per_client=100, budget=0.5, fsync="true"):
-    """Issue 20 N10: where a 0.5 s budget's time goes with 4 clients on 1 worker (yumi_right,
+    """Reliability N10: where a 0.5 s budget's time goes with 4 clients on 1 worker (yumi_right,
     collision on as its config has it). Per answer: the node's account (queue_wait +
     solve_time), the log's wall time (arrival to the record, ``stats.wall_time_s``) and the
     client's latency (send to answer); the differences are the solver's overshoot, the work

@@ -65,8 +65,8 @@ def test_solve_json_and_table(tmp_path, capsys):
         "start_min_distance",
         "start_closest_pair",
         "alternatives",
-        "collision_checked",  # issue 18
-        "held_joints",  # issue 18: joints off the chain (none here)
+        "collision_checked",
+        "held_joints",  # joints off the chain (none here)
     }
     # solver_rrc.urdf has no <collision> elements: collision (on by default) is not checked
     assert out["collision_checked"] is False

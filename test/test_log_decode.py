@@ -1,4 +1,4 @@
-"""Issue 20 N15: the project's reader decodes with rosbags' public API (``Decoders``:
+"""Reliability N15: the project's reader decodes with rosbags' public API (``Decoders``:
 ``get_types_from_msg`` from each schema's text, ``deserialize_cdr``), not mcap_ros2's private
 dynamic decoder. Shown by reading every committed fixture with mcap_ros2 blocked, and by the
 decoded requests and responses equalling rosbags AnyReader's, field by field."""

@@ -1,4 +1,4 @@
-"""Issue 20 N7 over DDS: ``kill -9`` of a node whose log holds a path goal leaves a file rosbags
+"""Reliability N7 over DDS: ``kill -9`` of a node whose log holds a path goal leaves a file rosbags
 reads as well as the project's reader. Solves answered while the path ran are written before the
 goal's records; the goal's acceptance is its publish time and in its PathRecord, its log time is
 when it was written (docs/logging.md "Times"), so the file without a summary is in log-time order

@@ -1,4 +1,4 @@
-"""A live solve log read while its node writes (issue 20, the flaky log_dir race): a reader that
+"""A live solve log read while its node writes (the flaky log_dir race): a reader that
 tails the current file (no summary yet, the provisional end) finds every solve committed before
 it opened the file, whatever the moment, and never fails on the file's last commit being
 overwritten under it."""

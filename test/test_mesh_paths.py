@@ -1,4 +1,4 @@
-"""The one mesh lookup (collision/mesh_paths.py, issue 18): relative paths against the URDF's
+"""The one mesh lookup (collision/mesh_paths.py): relative paths against the URDF's
 folder, ``package://`` through given package folders (holding the package, or the package
 itself), the URDF's ancestor folders and the ament index; a URDF given as text with its folder;
 a missing mesh is no error with collision off. The node side: test/test_node_meshes.py."""

@@ -270,7 +270,7 @@ def test_cell_file_change_at_run_time_and_margin_parameter(start_node, ur, cell,
     res = node.set_parameters([Parameter("cell_obstacles_file", value=str(CELL))])
     assert res[0].successful, res[0].reason
     # 30 mm: the arm's own base_link - upper_arm_link pair is closer in every configuration, so
-    # the parameter is refused naming the pair (issue 20, N12); a request may still ask for it
+    # the parameter is refused naming the pair (reliability N12); a request may still ask for it
     res = node.set_parameters([Parameter("collision_margin", value=0.03)])
     assert not res[0].successful and "'base_link' and 'upper_arm_link'" in res[0].reason
     resp = node.call(request_message(**ON_WORKPIECE, collision_margin=0.03))

@@ -1,4 +1,4 @@
-"""loadopt_node and the robot's meshes over real DDS (issue 18): a URDF file in a folder of its
+"""loadopt_node and the robot's meshes over real DDS: a URDF file in a folder of its
 own with relative mesh paths (the node looks in the URDF's folder, as ``loadopt solve`` does), a
 missing mesh with collision off (the node serves; asking for collision then names the mesh),
 and collision asked for on a model without ``<collision>`` geometry (said in the message and in

@@ -1,4 +1,4 @@
-"""The follow mode over DDS on loopback (issue 21): the node's ~/follow action with a simulated
+"""The follow mode over DDS on loopback: the node's ~/follow action with a simulated
 position-controlled robot in its own process (test/online_sim_robot.py) that integrates the
 commands into joint_states. Timing assertions have margins for a shared 2-core machine (the exact
 ones are in test_online.py): convergence after a wrench step within 2.2 s of loop time (220

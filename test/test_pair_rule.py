@@ -1,4 +1,4 @@
-"""The automatic collision-pair rule (collision/pair_rule.py, issue 18): its pairs and reasons on
+"""The automatic collision-pair rule (collision/pair_rule.py): its pairs and reasons on
 TIAGo and the Panda from their URDFs alone (example-robot-data, pinned), checked against the
 Franka SRDF and against distances computed here independently (pinocchio's own URDF and mesh
 loading, our own sample, coal called directly); determinism; the tolerance at the margin; pairs

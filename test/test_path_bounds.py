@@ -1,4 +1,4 @@
-"""Issue 20 N2 and N3 over DDS: a large path goal's memory and time are bounded.
+"""Reliability N2 and N3 over DDS: a large path goal's memory and time are bounded.
 
 - N2: a 1000-waypoint goal took ~0.85 MB per waypoint (one collision PairSet, with its own
   pinocchio Data and GeometryData, per waypoint), and RSS stayed there. Now the path shares one

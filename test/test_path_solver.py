@@ -191,7 +191,7 @@ def test_connect_start_and_small_budget(yumi):
     res = solve_path(yumi, pt)
     assert res.success, res.message
     assert np.all(own_steps(yumi, [pt.q_start, res.q[0]]) <= pt.max_joint_step * (1 + 1e-9))
-    # a budget far below what 10 waypoints need: held, the best connected prefix (issue 20 N3;
+    # a budget far below what 10 waypoints need: held, the best connected prefix (reliability N3;
     # before, the path was completed whatever that took)
     fast = solve_path(yumi, line_path(yumi, 8, count=10, time_budget=1e-3))
     assert fast.status == PathStatus.TIME_BUDGET_REACHED, fast.message

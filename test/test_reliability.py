@@ -107,7 +107,7 @@ def test_1_log_dir_race_three_clients_for_ten_seconds(start_node, ros, tmp_path)
     model = yumi()
     dirs = [tmp_path / "a", tmp_path / "b"]
     # the first switch before the first request: a client that is ready before the switcher's
-    # first answer would otherwise log into the node's start-up folder (the flake of issue 20:
+    # first answer would otherwise log into the node's start-up folder (the old flake:
     # 38 records in a/ and b/ for 41 answers, 3 of them, one per client, in node.tmp/log)
     assert node.set_parameters([Parameter("log_dir", value=str(dirs[1]))])[0].successful
     stop = threading.Event()

@@ -1,4 +1,4 @@
-"""``loadopt srdf`` (cli/srdf.py, issue 18): the automatic rule's SRDF round trip (its output
+"""``loadopt srdf`` (cli/srdf.py): the automatic rule's SRDF round trip (its output
 passed back as an SRDF, or through a task file's robot.srdf, gives the same pairs), its options
 and bad input, the shipped SRDFs made by the same code, and the status-14 report naming the
 blocking pair, its distance range and the remedy."""

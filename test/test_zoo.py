@@ -1,4 +1,4 @@
-"""The robot zoo (issue 18): every arm of six or more joints of example-robot-data, loaded from its
+"""The robot zoo: every arm of six or more joints of example-robot-data, loaded from its
 URDF alone (no SRDF), collision on by default, as a user would (``bench/zoo.py`` has the table).
 
 Per robot: its collision geometry loads (every ``<collision>`` element of the URDF, meshes through

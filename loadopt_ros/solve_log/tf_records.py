@@ -85,8 +85,10 @@ def path_configurations(result) -> List[Dict[str, float]]:
     names = list(traj["joint_names"] if isinstance(traj, dict) else traj.joint_names)
     points = list(traj["points"] if isinstance(traj, dict) else traj.points)
     # a timed trajectory has points between the waypoints: only the waypoints' own points
-    at = result.get("waypoint_points") if isinstance(result, dict) else getattr(
-        result, "waypoint_points", None
+    at = (
+        result.get("waypoint_points")
+        if isinstance(result, dict)
+        else getattr(result, "waypoint_points", None)
     )
     if at is not None and len(at):
         points = [points[int(i)] for i in at if 0 <= int(i) < len(points)]
