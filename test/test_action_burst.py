@@ -1,4 +1,4 @@
-"""Reliability N4 over DDS: the path action loses nothing in a burst. 100 goals sent at once each get
+"""N4 over DDS: the path action loses nothing in a burst. 100 goals sent at once each get
 a goal response (accepted or rejected), every accepted goal's result arrives, and 400 cancel
 requests sent at once each get an answer. With rclpy's default action QoS (keep last 10) the
 node's DDS readers dropped most of them (63 of 100 goals unanswered, 10 of 30 results, 17 of 400

@@ -1,4 +1,4 @@
-"""The files and bounds part of the reliability list: N1, N5, N6, N8, N9, N11 (pair and request bounds), N12,
+"""Files and bounds (docs/reliability.md): N1, N5, N6, N8, N9, N11 (pair and request bounds), N12,
 N13, N14, reproduced as a hostile DDS peer (parameters through the standard parameter services)
 or a user of the CLI would, and shown fixed. Each failed on the main branch before this change.
 
