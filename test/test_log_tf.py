@@ -108,16 +108,23 @@ def test_urdf_tree_poses_match_pinocchio_for_every_link(name):
 
 
 def read_tf(path):
-    """[(log time, {child: (parent, T)})] of /tf, and the /robot_description texts, by rosbags."""
-    tfs, descriptions = [], []
+    """[(header stamp ns, {child: (parent, T)})] of /tf, and the /robot_description texts, by
+    rosbags. The log times (write times) never decrease, as a reader of a killed node's file
+    needs; the stamps carry the proposal's own time."""
+    tfs, descriptions, log_times = [], [], []
     with AnyReader([Path(path)]) as reader:
         for con, t, raw in reader.messages():
+            log_times.append(t)
             if con.topic == "/tf":
                 assert con.msgtype == TF_TYPE
                 msg = reader.deserialize(raw, con.msgtype)
+                stamps = {
+                    tr.header.stamp.sec * 10**9 + tr.header.stamp.nanosec for tr in msg.transforms
+                }
+                assert len(stamps) == 1, stamps  # one proposal, one time
                 tfs.append(
                     (
-                        t,
+                        stamps.pop(),
                         {
                             tr.child_frame_id: (tr.header.frame_id, to_matrix(tr.transform))
                             for tr in msg.transforms
@@ -127,6 +134,7 @@ def read_tf(path):
             elif con.topic == "/robot_description":
                 assert con.msgtype == "std_msgs/msg/String"
                 descriptions.append(reader.deserialize(raw, con.msgtype).data)
+    assert log_times == sorted(log_times)
     return tfs, descriptions
 
 

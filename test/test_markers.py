@@ -223,7 +223,9 @@ def test_node_publishes_latched_ghosts_and_logs_tf_and_the_urdf(start_node, ros)
     T = chain(tfs[0][1], base, tcp)
     assert np.allclose(T[:3, 3], p, atol=1e-9) and np.allclose(T[:3, :3], R, atol=1e-9)
     names = list(res.trajectory.joint_names)
-    for (_t, transforms), point in zip(tfs[1:], res.trajectory.points):
+    waypoints = [res.trajectory.points[i] for i in res.waypoint_points]  # timed: points between
+    assert len(waypoints) == 4
+    for (_t, transforms), point in zip(tfs[1:], waypoints):
         q = dict(zip(names, point.positions))
         p, _R = model.fk(np.array([q[n] for n in model.joint_names]))
         assert np.allclose(chain(transforms, base, tcp)[:3, 3], p, atol=1e-9)

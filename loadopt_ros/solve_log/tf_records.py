@@ -5,8 +5,9 @@ Foxglove's 3D panel (and any tool that reads ``/tf`` and a URDF) shows the robot
 - ``/robot_description``: ``std_msgs/msg/String``, the model's URDF, once per model and file
   (next to its ModelRecord; QoS transient local, as robot_state_publisher offers it);
 - ``/tf``: ``tf2_msgs/msg/TFMessage``, one per solve that returned a configuration (log time:
-  the response), and one per waypoint of a path (log times spread evenly from the goal's
-  acceptance to its result, waypoint 1 first). Each holds the transform of every link of the
+  the response), and one per waypoint of a path (header stamps spread evenly from the goal's
+  acceptance to its result, waypoint 1 first; the log time of all of them is the write time,
+  as for every record: ``SolveLog._log_time``). Each holds the transform of every link of the
   URDF tree relative to its parent (``urdf_tree.UrdfTree``), frame ids prefixed with the log's
   TF prefix (default ``loadopt/``: ``loadopt/base_link`` -> ``loadopt/link_1``), so that they
   never clash with a real robot's TF in the same viewer. The root link is the tree's top frame
@@ -108,8 +109,9 @@ def tf_payloads(
     start_ns: int,
     end_ns: int,
 ) -> List[Tuple[str, str, bytes, int]]:
-    """[(topic, type, CDR, log time)]: one ``/tf`` message per configuration, log times (and
-    header stamps) spread evenly over [start_ns, end_ns] (a single one at ``end_ns``)."""
+    """[(topic, type, CDR, publish time)]: one ``/tf`` message per configuration, publish times
+    and header stamps spread evenly over [start_ns, end_ns] (a single one at ``end_ns``); the
+    writer gives the group its write time as log time."""
     n = len(configurations)
     out = []
     for i, conf in enumerate(configurations):
@@ -121,8 +123,8 @@ def tf_payloads(
 
 def log_path_poses(log, model_id: str, result, start_ns: int, end_ns: int) -> bool:
     """The waypoints of a path ``result`` (its trajectory's positions, by joint name) on ``/tf``
-    of the SolveLog ``log``, log times spread over [start_ns, end_ns] (the goal's acceptance to
-    its result), committed as one group. True once on disk (False: nothing to log, the model has
+    of the SolveLog ``log``, stamps spread over [start_ns, end_ns] (the goal's acceptance to
+    its result), committed as one group (log time: the write time). True once on disk (False: nothing to log, the model has
     no tree, or the log is off); never raises."""
     if log is None or not log.ok:
         return False
