@@ -77,9 +77,9 @@ def test_n3_the_budget_is_held_whatever_the_waypoint_count(node, client, n, budg
     model = shipped_model("yumi_right")
     goal, _ = line_goal(model, n, budget=budget)
     r, seconds = timed_goal(client, goal)
-    k = len(r.trajectory.points)
+    k = len(r.waypoint_points)  # the timed trajectory has points between the waypoints
     print(f"{n} waypoints, budget {budget} s: result after {seconds:.2f} s, {k} waypoints")
     assert r.status in (R.STATUS_SUCCESS, R.STATUS_TIME_BUDGET_REACHED), r.message
     assert seconds < budget + OVERSHOOT_S, (seconds, budget)
     assert r.logged, r.log_message
-    assert 1 <= len(r.trajectory.points) <= n and r.complete == (len(r.trajectory.points) == n)
+    assert 1 <= k <= n and r.complete == (k == n)

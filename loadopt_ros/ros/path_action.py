@@ -26,7 +26,8 @@ log closes (``LoadoptNode.begin_shutdown`` waits for it as for solves).
 Time budget: the goal's ``time_budget`` (0 = the ``path_time_budget`` parameter), counted from
 acceptance to the result: below ``MIN_S_PER_WAYPOINT`` per waypoint it is refused (INVALID_INPUT);
 the solver gets what is left minus ``POST_S_PER_WAYPOINT`` per waypoint for the clearance, the
-result and the log record (docs/path.md "Time budget"). QoS: ``action_qos`` (README's table).
+result and the log record and ``TIMING_S_PER_WAYPOINT`` for the trajectory's timing, together at
+most ``POST_SHARE`` of the budget (docs/path.md "Time budget"). QoS: ``action_qos`` (README's table).
 Bounded memory: results are kept ``RESULT_TIMEOUT`` (60) s for clients that ask late, and at most
 ``MAX_PENDING`` (8) goals are between acceptance and answer (a BUSY answer takes milliseconds);
 a goal beyond that, or during shutdown, is REJECTED.
@@ -59,6 +60,8 @@ RESULT_TIMEOUT = 60  # s a finished goal's result is kept for a late get_result
 MAX_PENDING = 8  # goals accepted and not yet answered; more are REJECTED (bounded memory)
 MIN_BUDGET = 0.01  # s: a path gets at least this much of its budget
 POST_S_PER_WAYPOINT = 0.001  # s per waypoint kept from the solve for clearance, result and log
+TIMING_S_PER_WAYPOINT = 0.0015  # s per waypoint kept from the solve for the timing (toppra)
+POST_SHARE = 0.6  # at most this share of the budget is kept from the solve for what follows it
 MIN_S_PER_WAYPOINT = 0.002  # s per waypoint: a smaller budget is refused (it cannot be held)
 R = ComputeBestPath.Result
 
@@ -206,7 +209,11 @@ class PathAction:
         acc.path_dict = path_dict
         # the budget counts from acceptance and covers what follows the solve too (clearance,
         # result, log record: POST_S_PER_WAYPOINT per waypoint, docs/path.md "Time budget")
-        post = _n_waypoints(goal) * POST_S_PER_WAYPOINT
+        # and the trajectory's timing (TIMING_S_PER_WAYPOINT), together at most POST_SHARE of it
+        post = min(
+            POST_SHARE * acc.time_budget,
+            _n_waypoints(goal) * (POST_S_PER_WAYPOINT + TIMING_S_PER_WAYPOINT),
+        )
         pt.time_budget = max(MIN_BUDGET, acc.time_budget - (time.monotonic() - acc.arrival) - post)
         res = solve_path(
             model,
