@@ -259,7 +259,9 @@ def test_path_clearance_is_the_least_of_the_waypoints_own_distances(yumi):
     # each waypoint with its own task's manifold (the function uses the first one's constraints)
     own = [clearance(TaskManifold(yumi, t).constraints, q) for t, q in zip(pt.tasks, res.q)]
     k = int(np.argmin([c.distance for c in own]))
-    assert got.waypoint == k and got.distance == own[k].distance
+    # GJK's warm start (the guess left by the pair's previous query) moves a distance in its last
+    # bits: the path's shared PairSet and a fresh one per waypoint agree to 1e-9 m, not bit for bit
+    assert got.waypoint == k and abs(got.distance - own[k].distance) <= 1e-9
     assert (got.name_a, got.name_b) == (own[k].name_a, own[k].name_b)
     assert got.distance >= pt.collision_margin - SLACK  # the path is admissible
     off = short_path(yumi, n=4, collision=False)
