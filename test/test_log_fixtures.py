@@ -74,7 +74,16 @@ def test_fixture_read_by_both_readers(robot):
             counts[con.msgtype] = counts.get(con.msgtype, 0) + 1
             if con.msgtype == SOLVE_RECORD_TYPE:
                 assert msg.model_id == model.model_id
-    assert counts == {MODEL_RECORD_TYPE: 1, SERVICE_EVENT_TYPE: 16, SOLVE_RECORD_TYPE: 8}
+    # the Foxglove channels: the URDF once, and one /tf per solve that returned a configuration
+    proposals = sum(1 for s in contents.solves if len(s.response.configuration.position))
+    assert 0 < proposals < 8  # the invalid request has none
+    assert counts == {
+        MODEL_RECORD_TYPE: 1,
+        SERVICE_EVENT_TYPE: 16,
+        SOLVE_RECORD_TYPE: 8,
+        "std_msgs/msg/String": 1,
+        "tf2_msgs/msg/TFMessage": proposals,
+    }
 
 
 @pytest.mark.parametrize("robot", ROBOTS)

@@ -71,6 +71,9 @@ def test_path_fixture_read_by_both_readers(robot):
         PATH_GOAL_TYPE: 3,
         PATH_RESULT_TYPE: 3,
         PATH_RECORD_TYPE: 3,
+        # the Foxglove channels: the URDF once, one /tf per waypoint of the two answered paths
+        "std_msgs/msg/String": 1,
+        "tf2_msgs/msg/TFMessage": first.record.waypoints_covered + second.record.waypoints_covered,
     }
 
 
