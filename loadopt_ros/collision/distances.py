@@ -85,6 +85,24 @@ class PairSet:
             for req in self.gdata.distanceRequests:
                 req.gjk_tolerance = GJK_TOLERANCE  # the default 1e-6 leaves gradients too noisy
         self._key = None
+        self._guesses = None
+
+    def fresh(self) -> "PairSet":
+        """This PairSet with coal's warm starts as new (returns self). coal starts GJK from the
+        result its request kept from the pair's previous query, so a distance moves in its last
+        bits with the queries before it; a PairSet kept for the next solve starts every solve
+        from the same guesses, so that a solve's answer depends on its inputs only (a study
+        worker, a replay and a node that solved other requests before give the same bits)."""
+        requests = list(self.gdata.collisionRequests) + list(self.gdata.distanceRequests)
+        if self._guesses is None:  # first solve: the guesses as pinocchio made them
+            self._guesses = [
+                (r.cached_gjk_guess.copy(), r.cached_support_func_guess.copy()) for r in requests
+            ]
+        else:
+            for req, (g, sf) in zip(requests, self._guesses):
+                req.cached_gjk_guess, req.cached_support_func_guess = g, sf
+        self._key = None  # no distances cached from the previous solve either
+        return self
 
     def _spheres(self, geom):
         """The broad phase (``broadphase.SphereBounds``) and the pair index arrays."""

@@ -225,7 +225,7 @@ class CollisionModel:
         most 8 templates are kept, one per distinct set of checked pairs)."""
         cached = self._siblings.get(float(margin))
         if cached is not None:  # a model serves one solve at a time (the node's pool)
-            return cached
+            return cached.fresh()
         pairs = self.self_pairs_at(margin)
         key = tuple(pairs)
         template = self._templates.get(key)
@@ -240,7 +240,7 @@ class CollisionModel:
         if len(self._siblings) >= 2:  # the last two margins: GeometryData costs 0.13-0.26 s with
             self._siblings.pop(next(iter(self._siblings)))  # 20,000-43,000 pairs per solve
         self._siblings[float(margin)] = out
-        return out
+        return out.fresh()
 
     def sampled_range(self, link_a: str, link_b: str) -> Optional[PairStats]:
         """The pair's signed distances over the rule's sample of the model's free joints
