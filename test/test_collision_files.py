@@ -97,3 +97,18 @@ def test_a_namespaced_urdf_cannot_hide_its_meshes(tmp_path):
     model = RobotModel.from_urdf(xml, "b")
     with pytest.raises(ModelError, match="XML namespace"):
         model.collision_model()
+
+
+def test_namespaced_extension_elements_are_fine():
+    """PR2's URDF declares Gazebo namespaces (``xmlns:controller=...``) for extension elements:
+    its links are plain URDF, so the mesh walk sees them and the URDF is accepted."""
+    from loadopt_ros.collision.mesh_paths import collision_urdf
+
+    xml = (
+        '<robot name="r" xmlns:gz="urn:g"><gz:plugin name="p"/>'
+        '<link name="a"><collision><geometry><box size="1 1 1"/></geometry></collision></link>'
+        "</robot>"
+    )
+    assert collision_urdf(xml, None) == (xml, [])
+    with pytest.raises(ModelError, match="XML namespace"):
+        collision_urdf(xml.replace('xmlns:gz="urn:g"', 'xmlns="urn:x" xmlns:gz="urn:g"'), None)

@@ -101,13 +101,14 @@ def collision_urdf(xml: str, urdf_dir, package_dirs=(), reader=None) -> Tuple[st
     allowed, those files in document order). ``reader``: a ``meshfiles.MeshReader`` (default
     bounds) that checks each candidate against its ``allowed_roots`` and the bounds; a mesh not
     found or not allowed is its one refusal (no folders named). ``<visual>`` elements are left as
-    they are (not read). A URDF in an XML namespace is refused (ElementTree would not see its
-    meshes, pinocchio would load them)."""
+    they are (not read). A URDF whose robot, link, collision, geometry or mesh elements are in an
+    XML namespace is refused (ElementTree would not see those meshes, pinocchio would load them);
+    namespaced extension elements (Gazebo's, PR2's ``controller:`` ...) are fine."""
     from .meshfiles import MeshReader
 
     reader = reader or MeshReader()
     root = ET.fromstring(xml)
-    if any("}" in el.tag for el in root.iter()):
+    if any(_namespaced_urdf_tag(el.tag) for el in root.iter()):
         raise ModelError("the URDF's elements are in an XML namespace (xmlns=...): not supported")
     folders = package_folders(urdf_dir, package_dirs)
     found = []
@@ -123,3 +124,11 @@ def collision_urdf(xml: str, urdf_dir, package_dirs=(), reader=None) -> Tuple[st
     if not found:
         return xml, []
     return ET.tostring(root, encoding="unicode"), found
+
+
+_URDF_TAGS = ("robot", "link", "collision", "geometry", "mesh")
+
+
+def _namespaced_urdf_tag(tag) -> bool:
+    """True for a URDF element of ``collision_urdf``'s walk in an XML namespace (``{uri}link``)."""
+    return isinstance(tag, str) and tag.startswith("{") and tag.split("}", 1)[1] in _URDF_TAGS

@@ -27,7 +27,8 @@ Time budget: the goal's ``time_budget`` (0 = the ``path_time_budget`` parameter)
 acceptance to the result: below ``MIN_S_PER_WAYPOINT`` per waypoint it is refused (INVALID_INPUT);
 the solver gets what is left minus ``POST_S_PER_WAYPOINT`` per waypoint for the clearance, the
 result and the log record and ``TIMING_S_PER_WAYPOINT`` for the trajectory's timing, together at
-most ``POST_SHARE`` of the budget (docs/path.md "Time budget"). QoS: ``action_qos`` (README's table).
+most ``POST_SHARE`` of the budget (docs/path.md "Time budget").
+QoS: ``action_qos`` (README's table).
 Bounded memory: results are kept ``RESULT_TIMEOUT`` (60) s for clients that ask late, and at most
 ``MAX_PENDING`` (8) goals are between acceptance and answer (a BUSY answer takes milliseconds);
 a goal beyond that, or during shutdown, is REJECTED.

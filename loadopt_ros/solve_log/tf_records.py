@@ -124,8 +124,8 @@ def tf_payloads(
 def log_path_poses(log, model_id: str, result, start_ns: int, end_ns: int) -> bool:
     """The waypoints of a path ``result`` (its trajectory's positions, by joint name) on ``/tf``
     of the SolveLog ``log``, stamps spread over [start_ns, end_ns] (the goal's acceptance to
-    its result), committed as one group (log time: the write time). True once on disk (False: nothing to log, the model has
-    no tree, or the log is off); never raises."""
+    its result), committed as one group (log time: the write time). True once on disk (False:
+    nothing to log, the model has no tree, or the log is off); never raises."""
     if log is None or not log.ok:
         return False
     try:
