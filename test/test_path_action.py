@@ -23,7 +23,6 @@ from trajectory_checks import executed_utilisation, validate
 R = ComputeBestPath.Result
 Q_START = np.array([-0.5882, -1.199, -0.5882, -0.7348, -1.0123, 0.0419, -0.7994])
 WRENCH = np.array([0.0, 0.0, -10.0, 0.0, 0.0, 0.0])
-SEEN = []  # the status of every result this module received, in order
 
 
 @pytest.fixture(scope="module")
@@ -46,6 +45,9 @@ class Client:
         )
         assert self.ac.wait_for_server(timeout_sec=20)
         time.sleep(0.5)  # the node discovers our readers (Fast DDS drops early responses)
+        # the status of every result this client received, in order (its own list: other test
+        # modules make Clients of their own nodes)
+        self.seen = []
 
     def send(self, goal, feedback=None, timeout=30.0):
         fut = self.ac.send_goal_async(goal, feedback_callback=feedback)
@@ -59,7 +61,7 @@ class Client:
         fut = gh.get_result_async()
         self.h.spin_until(fut, timeout)
         assert fut.done(), f"no result within {timeout} s; node output:\n{self.h.proc.output()}"
-        SEEN.append(fut.result().result.status)
+        self.seen.append(fut.result().result.status)
         return fut.result()
 
     def spin_for(self, seconds):
@@ -236,7 +238,7 @@ def test_the_goals_and_results_are_in_the_mcap_log(node, client, model):
     last = paths[-1]
     assert last.result.path_cost == r.path_cost and len(last.goal.waypoints) == 3
     assert last.record.start_source == "goal.initial" and last.path["waypoints"]
-    assert [p.status for p in paths] == SEEN  # every goal of this module, in order
+    assert [p.status for p in paths] == client.seen  # every goal of this module, in order
     assert len({p.sequence_number for p in paths}) == len(paths)
 
 
