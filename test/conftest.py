@@ -69,7 +69,8 @@ class NodeProcess:
         self.name = name
 
     def output(self) -> str:
-        self.log.flush()
+        if not self.log.closed:
+            self.log.flush()
         return self.log_path.read_text()
 
     def alive(self) -> bool:
@@ -98,13 +99,41 @@ def ros():
         rclpy.shutdown()
 
 
+# every node handle start_node made, in order; nodes are stopped when the test (or the module,
+# for a module fixture's node) that started them ends, so that a long run does not carry dozens
+# of idle node processes and their DDS discovery traffic into later tests
+_STARTED: list = []
+
+
+def _close_from(n0: int) -> None:
+    for h in _STARTED[n0:]:
+        h.close()
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _close_module_nodes():
+    """Stops, at the end of a test module, the nodes its module fixtures started."""
+    n0 = len(_STARTED)
+    yield
+    _close_from(n0)
+
+
+@pytest.fixture(autouse=True)
+def _close_test_nodes():
+    """Stops, at the end of a test, the nodes the test itself started (module fixtures are set up
+    before this fixture, so theirs are not counted here)."""
+    n0 = len(_STARTED)
+    yield
+    _close_from(n0)
+
+
 @pytest.fixture(scope="session")
 def start_node(tmp_path_factory, ros):
     """Factory: start_node(*ros_args, ns=None) -> (NodeProcess, Client) with the service
     available."""
     from loadopt_interfaces.srv import ComputeBestConfiguration
 
-    started = []
+    started = _STARTED
 
     def factory(*ros_args, ns=None, wait=45.0):
         # every node gets its own namespace, so that nodes of earlier tests never answer
@@ -233,6 +262,9 @@ class NodeHandle:
         return [result.result] if atomically else result.results
 
     def close(self):
+        if getattr(self, "_closed", False):
+            return self.proc.proc.returncode
+        self._closed = True
         code = self.proc.stop()
         try:
             self.executor.shutdown()

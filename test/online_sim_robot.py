@@ -31,11 +31,14 @@ def main():
         if len(msg.data) == len(names):
             state["q"] = list(msg.data)
 
+    # best effort, newest only, like a real-time controller's command input: each command is an
+    # absolute position, so a sample lost on a loaded machine is replaced by the next one 10 ms
+    # later instead of stalling the later ones until a reliable repair (hundreds of ms under load)
     node.create_subscription(
         Float64MultiArray,
         topic,
         on_command,
-        QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE),
+        QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT),
     )
 
     parent = os.getppid()

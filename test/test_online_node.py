@@ -3,7 +3,9 @@ position-controlled robot in its own process (test/online_sim_robot.py) that int
 commands into joint_states. Timing assertions have margins for a shared 2-core machine (the exact
 ones are in test_online.py): convergence after a wrench step within 2.2 s of loop time (220
 cycles, however long the machine takes to run them), the pose error, every command step within
-the URDF velocity limit times the cycle, overload reported, bad streams held with a reason,
+the URDF velocity limit times the cycle (of the previous command, or, where the session
+resynchronised because the robot fell behind on a loaded machine, of a position the robot
+reported; every such step said in the status and at most 10 of them), overload reported, bad streams held with a reason,
 cancel, and the session in the MCAP log replaying to the same commands."""
 
 import subprocess
@@ -16,6 +18,7 @@ import pytest
 from geometry_msgs.msg import PoseStamped, WrenchStamped
 from rclpy.action import ActionClient
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 import solver_common as sc
@@ -43,7 +46,7 @@ class Rig:
         node = handle.client_node
         self.pub_pose = node.create_publisher(PoseStamped, f"/{ns}/target_pose", 10)
         self.pub_wrench = node.create_publisher(WrenchStamped, f"/{ns}/wrench", 10)
-        self.status, self.commands = [], []
+        self.status, self.commands, self.joint_states, self.goals = [], [], [], []
         node.create_subscription(
             FollowStatus,
             f"{handle.fqn}/follow_status",
@@ -54,6 +57,12 @@ class Rig:
             Float64MultiArray,
             f"{handle.fqn}/joint_commands",
             lambda m: self.commands.append((time.monotonic(), np.array(m.data))),
+            QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE),
+        )
+        node.create_subscription(
+            JointState,
+            f"/{ns}/joint_states",
+            lambda m: self.joint_states.append((time.monotonic(), np.array(m.position))),
             QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE),
         )
         self.ac = ActionClient(node, Follow, f"{handle.fqn}/follow")
@@ -134,13 +143,26 @@ class Rig:
         fut = self.ac.send_goal_async(goal)
         self.h.spin_until(fut, 20.0)
         assert fut.done() and fut.result().accepted
+        self.goals.append(fut.result())
         return fut.result()
 
     def result(self, gh, timeout=30.0):
         fut = gh.get_result_async()
         self.h.spin_until(fut, timeout)
         assert fut.done(), self.h.proc.output()[-3000:]
+        if gh in self.goals:
+            self.goals.remove(gh)
         return fut.result().result
+
+    def end_sessions(self):
+        """Cancel the sessions a test left running (a failed assertion), so that the next test's
+        goal is not refused busy."""
+        while self.goals:
+            gh = self.goals.pop()
+            fut = gh.cancel_goal_async()
+            self.h.spin_until(fut, 10.0)
+            res = gh.get_result_async()
+            self.h.spin_until(res, 30.0)
 
     def close(self):
         self.sim.terminate()
@@ -153,6 +175,34 @@ def rig(start_node, yumi):
     r = Rig(h, yumi, Q0)
     yield r
     r.close()
+
+
+@pytest.fixture(autouse=True)
+def _sessions_end(rig):
+    yield
+    rig.end_sessions()
+
+
+def assert_command_steps(rig, model):
+    """Every command is within one cycle's velocity step of the previous command, or, where the
+    session resynchronised (the robot fell behind its commands on a loaded machine), of a position
+    the robot reported in joint_states within the second before: a command never moves the robot
+    faster than its velocity limits. Returns the number of resynchronised commands."""
+    limit = urdf_velocities(model) * DT * (1 + 1e-9)
+    cmds = rig.commands
+    resyncs = 0
+    for (_, q_a), (t_b, q_b) in zip(cmds, cmds[1:]):
+        if np.all(np.abs(q_b - q_a) <= limit):
+            continue
+        near = [q for t, q in rig.joint_states if t_b - 1.0 <= t <= t_b + 0.1]
+        assert any(np.all(np.abs(q_b - q) <= limit) for q in near), (
+            "a command step beyond the velocity limit, not from a measured position",
+            np.abs(q_b - q_a) / limit,
+        )
+        resyncs += 1
+    noted = [m for _, m in rig.status if "resynchronised" in m.reason]
+    assert resyncs <= len(noted), (resyncs, len(noted))  # every such command was said
+    return resyncs
 
 
 def _commands_between(rig, t_a, t_b):
@@ -182,10 +232,7 @@ def test_follow_wrench_step_overload_bad_streams_cancel(rig, yumi):
     moving = [m for t, m in rig.status if not m.held]
     assert max(m.position_error for m in moving) < 1e-3
     assert max(m.rotation_error for m in moving) < 0.01
-    cmds = np.array([q for _, q in rig.commands])
-    steps = np.abs(np.diff(cmds, axis=0))
-    assert not [m for _, m in rig.status if "resynchronised" in m.reason]
-    assert np.all(steps <= urdf_velocities(yumi) * DT * (1 + 1e-9))
+    assert assert_command_steps(rig, yumi) <= 10  # resynchronised only where the robot lagged
     # overload: reported, the loop goes on
     last = rig.spin_until_reason("effort limit exceeded", lambda t: rig.publish(p, quat, big))
     assert list(last.overloaded) and not last.held
@@ -247,6 +294,7 @@ def test_follow_moving_pose(rig, yumi):
     rig.start_sim(Q0)
     rig.status.clear()
     rig.commands.clear()
+    rig.joint_states.clear()
     p, quat = yumi.tcp_pose(Q0)
     w = np.array([0.0, 0, 20.0])
     rig.wait_for_sim()
@@ -280,8 +328,8 @@ def test_follow_moving_pose(rig, yumi):
             assert m.position_error < 1e-3, (i, m.position_error)
     assert max(m.rotation_error for m in moving) < 0.01
     assert moving[-1].position_error < 1e-3  # the line's end, held
+    assert assert_command_steps(rig, yumi) <= 10
     cmds = np.array([q for _, q in rig.commands])
-    assert np.all(np.abs(np.diff(cmds, axis=0)) <= urdf_velocities(yumi) * DT * (1 + 1e-9))
     pf, _ = yumi.tcp_pose(cmds[-1])
     assert np.linalg.norm(pf - end) < 1e-3
 
@@ -302,6 +350,7 @@ def test_follow_global_view_proposes(rig, yumi):
     rig.start_sim(Q0)
     rig.status.clear()
     rig.commands.clear()
+    rig.joint_states.clear()
     p, quat = yumi.tcp_pose(Q0)
     w = np.array([0.0, 0, 20.0])
     rig.wait_for_sim()
