@@ -5,8 +5,9 @@ ones are in test_online.py): convergence after a wrench step within 2.2 s of loo
 cycles, however long the machine takes to run them), the pose error, every command step within
 the URDF velocity limit times the cycle (of the previous command, or, where the session
 resynchronised because the robot fell behind on a loaded machine, of a position the robot
-reported; every such step said in the status and at most 10 of them), overload reported, bad streams held with a reason,
-cancel, and the session in the MCAP log replaying to the same commands."""
+reported; every such step said in the status and at most 10 of them), overload reported, bad
+streams held with a reason, cancel, and the session in the MCAP log replaying to the same
+commands."""
 
 import subprocess
 import sys
