@@ -13,7 +13,7 @@ import pinocchio as pin
 
 from scipy.linalg import lapack
 
-from . import constraints, joints
+from . import constraints, joints, rules
 from .exceptions import InvalidTask
 from .task import LoadTask
 
@@ -116,7 +116,7 @@ class TaskManifold:
         self.tol = task.axis_tolerance
         self.lo = model.lower + task.zeta1
         self.hi = model.upper - task.zeta1
-        bad = np.flatnonzero(self.lo > self.hi)
+        bad = rules.joints_without_range(model.lower, model.upper, task.zeta1)
         if bad.size:
             i = int(bad[0])
             raise InvalidTask(

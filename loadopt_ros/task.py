@@ -16,9 +16,11 @@ Conventions (the one place they are written; docs/solver.md repeats them):
   collision geometry, every active pair (self pairs, robot vs each of ``obstacles``) keeps a
   signed distance >= ``collision_margin`` (m, default 0.01).
 - Arm angle (``constraints/arm_angle.py``): optional ``arm_angle_limits`` (min, max) rad on the
-  elbow swivel angle of a shoulder-elbow-wrist arm, at least ``MIN_ARM_ANGLE_WIDTH`` wide (a
-  narrower band is almost never met by an IK seed: on examples/yumi_push.yaml 0.05 rad around
-  the free optimum's angle gave UNREACHABLE, 0.2 rad SUCCESS at three centres).
+  elbow swivel angle of a shoulder-elbow-wrist arm, at least ``MIN_ARM_ANGLE_WIDTH`` wide (the
+  range rule of every front end: ``loadopt_ros/rules.py``). A narrower band is almost never met
+  by an IK seed: on examples/yumi_push.yaml 0.05 rad around the free optimum's angle gave
+  UNREACHABLE, 0.2 rad SUCCESS at three centres.
+- Axes, unit quaternion, zeta1 range, time budget: the rules in ``loadopt_ros/rules.py``.
 """
 
 from dataclasses import dataclass, field
@@ -26,13 +28,12 @@ from typing import Optional, Sequence, Tuple
 
 import numpy as np
 
-from . import objectives
+from . import objectives, rules
 from .exceptions import InvalidTask
+from .rules import AXES, MIN_ARM_ANGLE_WIDTH  # noqa: F401  (MIN_ARM_ANGLE_WIDTH: re-exported)
 
 OBJECTIVES = objectives.NAMES  # the registered objectives (objectives.REGISTRY)
 MAX_ALTERNATIVES = 16  # the most alternatives one task may ask for
-AXES = ("x", "y", "z", "rx", "ry", "rz")
-MIN_ARM_ANGLE_WIDTH = 0.2  # rad: the narrowest arm_angle_limits band accepted
 
 
 def _vector(name, value, length=None):
@@ -55,14 +56,6 @@ def _count(name, value, most=MAX_ALTERNATIVES) -> int:
     if not float(value).is_integer() or not 0 <= value <= most:
         raise InvalidTask(f"{name} is {value!r}: must be an integer 0..{most}")
     return int(value)
-
-
-def arm_angle_too_narrow(lim) -> str:
-    """The refusal of an arm_angle_limits band narrower than MIN_ARM_ANGLE_WIDTH."""
-    return (
-        f"arm_angle_limits {list(lim)} is {lim[1] - lim[0]:.4g} rad wide: at least "
-        f"{MIN_ARM_ANGLE_WIDTH} rad (a narrower band leaves almost no configuration admissible)"
-    )
 
 
 @dataclass
@@ -90,10 +83,10 @@ class LoadTask:
     def __post_init__(self):
         self.position = _vector("pose.position", self.position, 3)
         self.orientation = _vector("pose.orientation", self.orientation, 4)
-        norm = float(np.linalg.norm(self.orientation))
+        norm = rules.quaternion_norm(self.orientation)
         if norm < 1e-9:
             raise InvalidTask(f"pose.orientation {self.orientation.tolist()} is a zero quaternion")
-        if abs(norm - 1.0) > 1e-3:
+        if not rules.is_unit_norm(norm):
             raise InvalidTask(
                 f"pose.orientation {self.orientation.tolist()} is not normalised (norm {norm:.6g})"
             )
@@ -172,14 +165,7 @@ class LoadTask:
         self.obstacles = obs
         if self.arm_angle_limits is not None:
             lim = _vector("arm_angle_limits", self.arm_angle_limits, 2)
-            if not -np.pi <= lim[0] < lim[1] <= np.pi:
-                raise InvalidTask(
-                    f"arm_angle_limits {lim.tolist()} must be [min, max] rad with "
-                    "-pi <= min < max <= pi"
-                )
-            if lim[1] - lim[0] < MIN_ARM_ANGLE_WIDTH - 1e-9:
-                raise InvalidTask(arm_angle_too_narrow(lim.tolist()))
-            self.arm_angle_limits = (float(lim[0]), float(lim[1]))
+            self.arm_angle_limits = rules.arm_angle_range(lim[0], lim[1])
 
     def validate(self, joint_names: Sequence[str]) -> None:
         """Check the lengths that depend on the model (weights, q_init) against its free joints."""

@@ -162,3 +162,19 @@ def test_failing_task_is_a_row_with_its_status():
     rows = [solve_spec(cache, s.spec(t)) for t in s.tasks]
     assert [r.status for r in rows] == ["INVALID_INPUT", "INVALID_INPUT"]
     assert all("nonzero wrench" in r.message and not r.success for r in rows)
+
+
+def test_a_registered_objective_is_accepted_in_a_study_file(monkeypatch):
+    from loadopt_ros import objectives
+
+    class Dummy(objectives.Rms):
+        name = "dummy_objective"
+
+    d = small_study(objectives=["rms", "dummy_objective"])
+    with pytest.raises(StudyError, match="dummy_objective"):
+        study_from_dict(d, str(REPO))
+    monkeypatch.setitem(objectives.REGISTRY, Dummy.name, Dummy())  # removed again at the end
+    s = study_from_dict(d, str(REPO))
+    assert s.n_tasks == 2 * 2 * 4 * 4 and "dummy_objective" in s.objectives
+    monkeypatch.undo()
+    assert "dummy_objective" not in objectives.REGISTRY

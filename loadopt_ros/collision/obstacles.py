@@ -8,6 +8,7 @@ from dataclasses import dataclass
 from typing import Tuple
 
 
+from .. import rules
 from ..exceptions import InvalidTask
 
 SHAPES = ("box", "sphere", "cylinder", "plane")
@@ -64,8 +65,9 @@ class Obstacle:
         if max((abs(x) for x in dims), default=0.0) > MAX_SIZE:
             raise InvalidTask(f"{where}: dimensions {list(dims)} exceed {MAX_SIZE:g} m")
         quat = _floats(f"{where} orientation", self.orientation, 4)
+        # this sum, not rules.quaternion_norm, divides below: the logged orientation keeps its bits
         norm = math.sqrt(sum(c * c for c in quat))
-        if abs(norm - 1.0) > 1e-3:
+        if not rules.is_unit_norm(norm):
             raise InvalidTask(f"{where}: orientation {list(quat)} is not a unit quaternion")
         if not isinstance(self.frame, str):
             raise InvalidTask(f"{where}: frame {self.frame!r} must be a string")

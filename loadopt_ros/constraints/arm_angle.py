@@ -13,6 +13,8 @@ from u parallel to the base z axis). Robots without a known shoulder-elbow-wrist
 their free joints reject the limits with ``InvalidTask``.
 """
 
+from typing import Optional, Sequence, Tuple
+
 import numpy as np
 import pinocchio as pin
 
@@ -25,6 +27,14 @@ STRUCTURES = (
     ("yumi_joint_2_l", "yumi_joint_3_l", "yumi_joint_5_l"),
     ("panda_joint2", "panda_joint4", "panda_joint6"),
 )
+
+
+def find_structure(joint_names: Sequence[str]) -> Optional[Tuple[str, str, str]]:
+    """The first of ``STRUCTURES`` whose (shoulder, elbow, wrist) joints are all among
+    ``joint_names`` (the model's free joints), or None: the one structure search of the
+    constraint and the node's start-up check."""
+    free = set(joint_names)
+    return next((s for s in STRUCTURES if all(j in free for j in s)), None)
 
 
 def swivel(S, E, W) -> float:
@@ -80,10 +90,9 @@ class ArmAngle(Constraint):
         if lim is None:
             return None
         model = manifold.model
-        free = set(model.joint_names)
-        for joints in STRUCTURES:
-            if all(j in free for j in joints):
-                return cls(model, joints, lim[0], lim[1])
+        joints = find_structure(model.joint_names)
+        if joints is not None:
+            return cls(model, joints, lim[0], lim[1])
         raise InvalidTask(
             f"arm_angle_limits {list(lim)}: the robot has no shoulder-elbow-wrist structure "
             f"among its free joints (known: {[list(s) for s in STRUCTURES]})"

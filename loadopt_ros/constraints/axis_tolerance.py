@@ -7,9 +7,8 @@ while it exceeds its tolerance (``pull_back``).
 
 import numpy as np
 
+from ..rules import AXES
 from .base import TOLERANCE, Constraint
-
-AXES = ("x", "y", "z", "rx", "ry", "rz")
 
 
 class AxisTolerance(Constraint):

@@ -27,7 +27,9 @@ from typing import NamedTuple, Optional, Tuple
 import numpy as np
 import pinocchio as pin
 
-QUAT_SLACK = 1e-2  # |norm - 1| up to this is normalised; beyond it the pose is refused
+from .. import rules
+
+QUAT_SLACK = 1e-2  # |norm - 1| normalised (a stream: wider than rules.QUATERNION_TOLERANCE)
 
 
 class PoseInput(NamedTuple):
@@ -75,8 +77,8 @@ def pose_in_base(model, pose: PoseInput) -> Tuple[np.ndarray, np.ndarray]:
     a non-finite value, a bad quaternion, a frame not in the model or one that moves."""
     p = _finite("pose.position", pose.position)
     quat = _finite("pose.orientation", pose.orientation)
-    norm = float(np.linalg.norm(quat))
-    if abs(norm - 1.0) > QUAT_SLACK:
+    norm = rules.quaternion_norm(quat)
+    if not rules.is_unit_norm(norm, QUAT_SLACK):
         raise StreamError(
             f"pose.orientation {quat.tolist()} is not a unit quaternion ({norm:.4g})"
         )

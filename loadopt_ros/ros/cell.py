@@ -9,7 +9,8 @@ Conventions of the message (``srv_defs/msg/Obstacle.msg``) against the task file
 - The message's plane ``a x + b y + c z + d = 0`` with the solid ``a x + b y + c z + d <= 0``
   is the task file's ``[nx, ny, nz, d'] = [a, b, c, -d]`` (solid ``n . x <= d'``). The task
   file's ``[]`` (the pose's x-y plane, solid below) goes out as ``coef = [0, 0, 1, 0]``.
-- An all-zero quaternion is the identity; any other must be a unit quaternion (within 1e-3).
+- An all-zero quaternion is the identity; any other must be a unit quaternion
+  (``rules.is_unit_norm``).
 - ``frame_id`` empty = the model's base frame (a leading "/" is dropped).
 
 Bounds (any DDS peer may send a request): ids of at most ``MAX_ID`` characters, frame and link
@@ -21,10 +22,10 @@ model by ``check_obstacles`` (the solver checks them again when it builds the pa
 import math
 from typing import Dict, Sequence, Tuple
 
+from .. import rules
 from ..collision import MAX_OBSTACLES, Obstacle
 from ..collision.cellfile import CELL_KEYS, cell_file_refusal, read_cell_file  # noqa: F401
 from ..exceptions import InvalidTask
-from ..task import MIN_ARM_ANGLE_WIDTH, arm_angle_too_narrow
 from .text import duplicates, plain, shown
 
 MAX_ID = 128  # characters of an obstacle id
@@ -36,7 +37,7 @@ _TYPE_NAMES = {BOX: "BOX", SPHERE: "SPHERE", CYLINDER: "CYLINDER", CONE: "CONE",
 _SHAPE_OF_TYPE = {BOX: "box", SPHERE: "sphere", CYLINDER: "cylinder"}
 _DIM_TEXT = {BOX: "[x, y, z]", SPHERE: "[radius]", CYLINDER: "[height, radius]"}
 _DIM_COUNT = {BOX: 3, SPHERE: 1, CYLINDER: 2}
-QUATERNION_TOLERANCE = 1e-3
+QUATERNION_TOLERANCE = rules.QUATERNION_TOLERANCE
 
 
 def _finite(where: str, values) -> Tuple[float, ...]:
@@ -126,10 +127,10 @@ def obstacle_from_msg(msg, index: int = 0, what: str = "obstacles") -> Obstacle:
     p, o = msg.pose.position, msg.pose.orientation
     position = _finite(f"{where}: pose.position", (p.x, p.y, p.z))
     quat = _finite(f"{where}: pose.orientation", (o.x, o.y, o.z, o.w))
-    norm = math.sqrt(sum(c * c for c in quat))
+    norm = rules.quaternion_norm(quat)
     if norm == 0.0:
         quat = (0.0, 0.0, 0.0, 1.0)
-    elif abs(norm - 1.0) > QUATERNION_TOLERANCE:
+    elif not rules.is_unit_norm(norm):
         raise InvalidTask(
             f"{where}: pose.orientation {shown(quat)} is not a unit quaternion (norm {norm:.6g}; "
             "all zero = the identity)"
@@ -208,7 +209,7 @@ def _collision_switch(value: int, default: bool) -> bool:
 
 def arm_angle_bounds(values, what: str):
     """None (no bound) or (min, max) rad from ``values`` (empty / 2 numbers); [-pi, pi] or wider
-    is no bound. InvalidTask naming ``what`` if bad."""
+    is no bound, otherwise ``rules.arm_angle_range``. InvalidTask naming ``what`` if bad."""
     lim = _finite(what, values)
     if not lim:
         return None
@@ -216,16 +217,8 @@ def arm_angle_bounds(values, what: str):
         raise InvalidTask(
             f"{what} has {len(lim)} values {shown(lim)}: give none or [min, max] (rad)"
         )
-    lo, hi = lim
-    if not -math.pi - 1e-9 <= lo < hi <= math.pi + 1e-9:
-        raise InvalidTask(
-            f"{what} {shown(lim)} must be [min, max] rad with -pi <= min < max <= pi"
-        )
-    if lo <= -math.pi + 1e-12 and hi >= math.pi - 1e-12:
-        return None
-    if hi - lo < MIN_ARM_ANGLE_WIDTH - 1e-9:
-        raise InvalidTask(f"{arm_angle_too_narrow([lo, hi])}")
-    return (max(lo, -math.pi), min(hi, math.pi))
+    lo, hi = rules.arm_angle_range(*lim, what=what, shown=shown)
+    return None if rules.is_whole_circle(lo, hi) else (lo, hi)
 
 
 def request_geometry(msg, values: Dict[str, object], cell_obstacles: Sequence[Obstacle]) -> dict:

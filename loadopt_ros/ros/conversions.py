@@ -1,9 +1,10 @@
 """ROS messages <-> numpy and the solver's types. The only module that knows both sides.
 
 Frames: a request's pose and wrench may be given in any link or fixed frame of the model; they
-are turned into the model's base frame here (conventions of the solver: loadopt_ros/task.py). A
-frame that moves with the robot is evaluated at the starting configuration, and the message says
-so. TF is not consulted: a frame outside the model (e.g. ``world`` of another tree) is an error.
+are turned into the model's base frame by ``loadopt_ros/frames.py`` (the geometry, for every
+front end). A frame that moves with the robot is evaluated at the starting configuration, and the
+message says so. TF is not consulted: a frame outside the model (e.g. ``world`` of another tree)
+is an error.
 
 Limits: ``check_request_limits`` bounds every array and string of a request before any
 per-element work (``MAX_NAMES`` entries, ``MAX_TEXT`` characters; obstacles: ``cell``'s
@@ -17,17 +18,17 @@ import re
 from typing import List, Optional, Sequence
 
 import numpy as np
-import pinocchio as pin
 
-from .. import objectives
+from .. import frames, objectives, rules
 from ..exceptions import InvalidTask
-from ..model import RobotModel, frame_id
+from ..frames import model_frames, pose_in_base, wrench_in_base  # noqa: F401  (re-exported)
+from ..model import RobotModel
 from ..result import SolveResult, Status
 from ..task import LoadTask
 from .cell import check_obstacle_limits
 from .text import duplicates, shown
 
-AXES = ("x", "y", "z", "rx", "ry", "rz")
+AXES = rules.AXES
 MAX_NAMES = 256  # entries of any array in a request (joint names, weights, positions)
 MAX_TEXT = 256  # characters of a joint or frame name, and of the objective
 MAX_ALTERNATIVES = 16
@@ -93,13 +94,6 @@ def bounded_message(text: str, limit: int = MAX_MESSAGE) -> str:
     return text[:limit] + f"…({len(text) - limit} more characters)"
 
 
-def model_frames(model: RobotModel) -> List[str]:
-    """The frames a request may name: the model's links and added frames (not pinocchio's
-    ``universe`` or its joint frames)."""
-    kinds = (pin.FrameType.BODY, pin.FrameType.OP_FRAME)
-    return [f.name for f in model.pin_model.frames if f.type in kinds and f.name != "universe"]
-
-
 def finite(name: str, values: Sequence[float]) -> np.ndarray:
     """``values`` as a float array; InvalidTask naming ``name[i]`` of the first non-finite one."""
     arr = np.asarray(list(values), dtype=float)
@@ -141,14 +135,15 @@ def weights_by_name(values: np.ndarray, weight_names: Sequence[str], names: Sequ
 
 def pose_to_arrays(pose, where: str = "tcp_pose") -> (np.ndarray, np.ndarray):
     """geometry_msgs/Pose -> (position (3,), quaternion x y z w (4,)), checked finite and unit
-    (within 1e-3, then normalised); errors name ``<where>.pose.position`` / ``.orientation``."""
+    (``rules.is_unit_norm``, then normalised); errors name ``<where>.pose.position`` /
+    ``.orientation``."""
     p = finite(f"{where}.pose.position", [pose.position.x, pose.position.y, pose.position.z])
     o = pose.orientation
     q = finite(f"{where}.pose.orientation", [o.x, o.y, o.z, o.w])
-    n = float(np.linalg.norm(q))
+    n = rules.quaternion_norm(q)
     if n < 1e-9:
         raise InvalidTask(f"{where}.pose.orientation {shown(q.tolist())} is a zero quaternion")
-    if abs(n - 1.0) > 1e-3:
+    if not rules.is_unit_norm(n):
         raise InvalidTask(
             f"{where}.pose.orientation {shown(q.tolist())} is not normalised (norm {n:.6g})"
         )
@@ -180,73 +175,12 @@ def joint_state_positions(msg, joint_names: Sequence[str], what: str) -> np.ndar
     return q
 
 
-def frame_rotation_translation(model: RobotModel, frame: str, q: Optional[np.ndarray]):
-    """(R, p) of ``frame`` in the base frame at q (neutral if q is None)."""
-    qq = model.neutral() if q is None else q
-    p, quat = model.frame_pose(qq, frame)
-    R = pin.Quaternion(np.array(quat)).toRotationMatrix()
-    return R, p
-
-
-def frame_is_fixed(model: RobotModel, frame: str) -> bool:
-    """True if ``frame`` does not move with any free joint (fixed to the base)."""
-    m = model.pin_model
-    fid = frame_id(m, frame)
-    return m.frames[fid].parentJoint == 0
-
-
-class Frames:
-    """Frame lookups of one request or goal: ``transform`` gives (R, p) of a model frame in the
-    base frame at the start configuration (the neutral one without a start), once per frame;
-    ``moving`` lists the frames looked up that move with the robot."""
+class Frames(frames.Frames):
+    """``frames.Frames`` whose refusals echo at most ``text.MAX_SHOWN`` names (``shown``): the
+    frame lookups of one request or goal."""
 
     def __init__(self, model: RobotModel, q_start: Optional[np.ndarray]):
-        self.model, self.q_start = model, q_start
-        self.names = model_frames(model)
-        self.base = model.base_frame
-        self._cache = {}
-        self.moving: List[str] = []
-
-    def transform(self, frame: str, where: str):
-        """(R, p) of ``frame``, or None for the base frame itself ("" or its name); InvalidTask
-        naming ``where`` for a frame the model does not have (TF is not consulted)."""
-        if frame in ("", self.base):
-            return None
-        if frame not in self._cache:
-            if frame not in self.names:
-                raise InvalidTask(
-                    f"{where} {shown([frame])[1:-1]} is not a frame of the model (TF is not "
-                    f"consulted); use '' or {self.base!r}, or one of {shown(self.names)}"
-                )
-            self._cache[frame] = frame_rotation_translation(self.model, frame, self.q_start)
-            if not frame_is_fixed(self.model, frame):
-                self.moving.append(frame)
-        return self._cache[frame]
-
-    def is_moving(self, frame: str) -> bool:
-        return frame in self.moving
-
-
-def pose_in_base(position, quat, frame: str, frames: Frames, where: str):
-    """(position, quaternion x y z w) of a pose given in ``frame``, in the base frame."""
-    tf = frames.transform(frame, where)
-    if tf is None:
-        return position, quat
-    R, p = tf
-    Rq = R @ pin.Quaternion(np.asarray(quat)).toRotationMatrix()
-    return R @ position + p, np.array(pin.Quaternion(Rq).coeffs())
-
-
-def wrench_in_base(w, frame: str, frames: Frames, quat, where: str) -> np.ndarray:
-    """A wrench [F, M] given in the axes of ``frame``, in base axes: "" or the base as is, the
-    TCP frame in the TCP axes at the desired pose ``quat``, any other model frame in its axes."""
-    if frame in ("", frames.base):
-        return w
-    if frame == frames.model.tcp_frame:
-        R = pin.Quaternion(np.asarray(quat)).toRotationMatrix()
-    else:
-        R, _ = frames.transform(frame, where)
-    return np.concatenate([R @ w[:3], R @ w[3:]])
+        super().__init__(model, q_start, shown=shown)
 
 
 def joint_weights(msg, names: Sequence[str], default_weights) -> Optional[np.ndarray]:
@@ -323,11 +257,7 @@ def request_to_task(
         raise InvalidTask(
             f"objective {shown([objective])[1:-1]} is not one of {list(objectives.NAMES)}"
         )
-    budget = float(req.time_budget)
-    if not np.isfinite(budget) or budget < 0:
-        raise InvalidTask(f"time_budget is {budget}: must be >= 0 s (0 = the node's default)")
-    if budget == 0:
-        budget = default_time_budget
+    budget = rules.time_budget(req.time_budget, default_time_budget)
 
     extra = {}
     n_alt = int(getattr(req, "max_alternatives", 0))

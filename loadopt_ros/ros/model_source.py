@@ -18,6 +18,7 @@ from xml.parsers import expat
 
 import numpy as np
 
+from .. import rules
 from ..exceptions import InvalidTask, LoadoptError, ModelError
 from ..model import RobotModel
 from .cell import check_obstacles, read_cell_file
@@ -293,12 +294,12 @@ def check_finite_loads(model: RobotModel) -> None:
 
 
 def check_zeta1(model: RobotModel, zeta1: float) -> None:
-    """Refuse a zeta1 that leaves a joint no admissible range (upper - lower <= 2 zeta1)."""
+    """Refuse a zeta1 that leaves a joint no admissible range (``rules.joints_without_range``:
+    upper - lower <= 2 zeta1); LoadoptError naming the joints and their range (rad | m)."""
     span = model.upper - model.lower
     bad = [
-        f"{n} ({s:.4g})"
-        for n, s in zip(model.joint_names, span)
-        if np.isfinite(s) and s <= 2 * zeta1
+        f"{model.joint_names[i]} ({span[i]:.4g})"
+        for i in rules.joints_without_range(model.lower, model.upper, zeta1)
     ]
     if bad:
         raise LoadoptError(
@@ -404,12 +405,11 @@ def check_some_admissible(model: RobotModel, values: Dict[str, object], cell: tu
 def check_arm_angle(model: RobotModel, limits) -> None:
     """InvalidTask if ``limits`` (the arm_angle_limits parameter) is not empty and the model has
     no known shoulder-elbow-wrist structure among its free joints."""
-    from ..constraints.arm_angle import STRUCTURES
+    from ..constraints.arm_angle import STRUCTURES, find_structure
 
     if not limits:
         return
-    free = set(model.joint_names)
-    if not any(all(j in free for j in joints) for joints in STRUCTURES):
+    if find_structure(model.joint_names) is None:
         raise InvalidTask(
             f"arm_angle_limits {shown(limits)}: the robot has no shoulder-elbow-wrist structure "
             f"among its free joints (known: {[list(s) for s in STRUCTURES]}); leave it empty"

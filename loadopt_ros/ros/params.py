@@ -18,9 +18,9 @@ from typing import Dict, List, NamedTuple, Optional, Tuple
 
 from rcl_interfaces.msg import ParameterType
 
-from .. import objectives
+from .. import objectives, rules
+from ..exceptions import InvalidTask
 from .markers import frame_prefix_problem
-from ..task import MIN_ARM_ANGLE_WIDTH, arm_angle_too_narrow
 from .text import plain, shown
 
 NODE_NAME = "loadopt_node"
@@ -81,8 +81,8 @@ PARAMETERS: Dict[str, Spec] = {
         [],
         "bounds [min, max] (rad, -pi <= min < max <= pi) on the elbow's swivel angle of a "
         "shoulder-elbow-wrist arm; empty = none; a request's arm_angle_limits overrides it",
-        -math.pi,
-        math.pi,
+        -math.pi - rules.ARM_ANGLE_SLACK,  # rules.arm_angle_range: the range of every front end
+        math.pi + rules.ARM_ANGLE_SLACK,
     ),
     "cell_obstacles_file": Spec(
         P.PARAMETER_STRING,
@@ -444,8 +444,11 @@ def check_values(values: Dict[str, object]) -> Tuple[Dict[str, object], List[str
         problems.append(
             f"arm_angle_limits is {shown(lim)}: must be empty or [min, max] rad with min < max"
         )
-    elif isinstance(lim, list) and lim and lim[1] - lim[0] < MIN_ARM_ANGLE_WIDTH - 1e-9:
-        problems.append(arm_angle_too_narrow(lim))
+    elif isinstance(lim, list) and lim:
+        try:
+            rules.arm_angle_range(*lim, shown=shown)
+        except InvalidTask as e:
+            problems.append(str(e))
     prefix = out.get("marker_frame_prefix")
     if isinstance(prefix, str) and frame_prefix_problem(prefix):
         problems.append(frame_prefix_problem(prefix))

@@ -30,11 +30,11 @@ start entries, ``conversions.MAX_TEXT`` characters per name, frame and objective
 is an ``InvalidTask`` naming the field and the value (waypoint indices 0-based, as in the goal).
 """
 
-import math
 from typing import List, Optional, Sequence, Tuple
 
 import numpy as np
 
+from .. import rules
 from ..exceptions import InvalidTask
 from ..path import PathTask, Waypoint
 from ..path.spec import MAX_WAYPOINTS, PATH_OBJECTIVES
@@ -159,13 +159,7 @@ def _max_acceleration(goal, values, model) -> Optional[np.ndarray]:
 
 def goal_budget(goal, default_budget: float) -> float:
     """The goal's time budget (s), or the node's ``path_time_budget`` for 0."""
-    budget = float(goal.time_budget)
-    if not math.isfinite(budget) or budget < 0 or budget > MAX_TIME_BUDGET:
-        raise InvalidTask(
-            f"time_budget is {budget}: must be within [0, {MAX_TIME_BUDGET:g}] s (0 = the "
-            "node's path_time_budget)"
-        )
-    return budget or float(default_budget)
+    return rules.time_budget(goal.time_budget, default_budget, MAX_TIME_BUDGET, "path_time_budget")
 
 
 def goal_to_path_task(

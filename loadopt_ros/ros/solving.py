@@ -11,13 +11,13 @@ the LoadTask, so the logged task (and its replay and export) holds every obstacl
 with.
 """
 
-import math
 import time
 from dataclasses import dataclass, field
 from typing import Optional
 
 from sensor_msgs.msg import JointState
 
+from .. import rules
 from ..exceptions import InvalidTask, LoadoptError
 from ..result import Status
 from ..search import REFERENCE, solve
@@ -85,10 +85,7 @@ def trimmed_request(req, max_names: int = conversions.MAX_NAMES):
 
 def requested_budget(request, default_budget: float) -> float:
     """The request's time budget (s), or the node's default for 0; InvalidTask if bad."""
-    budget = float(request.time_budget)
-    if not math.isfinite(budget) or budget < 0:
-        raise InvalidTask(f"time_budget is {budget}: must be >= 0 s (0 = the node's default)")
-    return budget or float(default_budget)
+    return rules.time_budget(request.time_budget, default_budget)
 
 
 def solve_request(node, request, response, state, ctx: RequestContext) -> None:

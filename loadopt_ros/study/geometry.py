@@ -19,6 +19,7 @@ from typing import NamedTuple
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from .. import rules
 from .errors import StudyError
 
 
@@ -48,8 +49,8 @@ def rotation_from(rpy=None, quaternion=None, where="placement") -> np.ndarray:
         raise StudyError(f"{where}: give rpy or quaternion, not both")
     if quaternion is not None:
         q = np.asarray(quaternion, dtype=float)
-        n = float(np.linalg.norm(q))
-        if abs(n - 1.0) > 1e-3:
+        n = rules.quaternion_norm(q)
+        if not rules.is_unit_norm(n):
             raise StudyError(
                 f"{where}.quaternion {q.tolist()} is not a unit quaternion (norm {n:.6g})"
             )

@@ -15,7 +15,8 @@
 ``{name, xyz, rpy | quaternion}`` items or ``{line: {from, to, n, rpy}}``. ``tools``:
 ``{name, ...}``
 items whose other keys override the base task's ``robot`` mapping (tcp_frame, payload,
-locked_joints, ...). ``fixed_axes``: 6-element masks. ``objectives``: rms | max | force.
+locked_joints, ...). ``fixed_axes``: 6-element masks. ``objectives``: names registered in
+``objectives.REGISTRY`` (rms | max | force).
 """
 
 import csv
@@ -24,6 +25,7 @@ from typing import List, NamedTuple
 
 import numpy as np
 
+from .. import rules
 from . import checks
 from .errors import StudyError
 from .geometry import Placement, check_upright, rotation_from
@@ -159,7 +161,7 @@ def orientations(v, where="sweep.orientations") -> np.ndarray:
             out.append(Rotation.from_euler("xyz", rpy).as_quat())
             continue
         q = checks.vector(item, 4, w)
-        if abs(np.linalg.norm(q) - 1.0) > 1e-3:
+        if not rules.is_unit_norm(rules.quaternion_norm(q)):
             raise StudyError(f"{w} {q.tolist()} is not a unit quaternion [qx, qy, qz, qw]")
         out.append(q)
     return np.array(out)
@@ -256,7 +258,11 @@ def masks(v, where="sweep.fixed_axes") -> np.ndarray:
 
 
 def objectives(v, where="sweep.objectives") -> List[str]:
-    allowed = ("rms", "max", "force")
+    """The objective names of a sweep, each one registered in ``objectives.REGISTRY`` (read at
+    call time, so an objective registered after import is accepted); StudyError otherwise."""
+    from .. import objectives as registry
+
+    allowed = tuple(registry.REGISTRY)
     out = checks.nonempty_list(v, where)
     for i, o in enumerate(out):
         if o not in allowed:
