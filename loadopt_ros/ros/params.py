@@ -432,19 +432,21 @@ def coerce(name: str, v) -> Tuple[object, str]:
 def check_values(values: Dict[str, object]) -> Tuple[Dict[str, object], List[str]]:
     """(coerced values, problems): every parameter's type, range and choice, and the shape of
     arm_angle_limits."""
-    out, problems = {}, []
+    out, problems, typed = {}, [], set()
     for name, v in values.items():
         if name not in PARAMETERS:
             continue
         out[name], problem = coerce(name, v)
         if problem:
             problems.append(problem)
+        else:
+            typed.add(name)
     lim = out.get("arm_angle_limits")
     if isinstance(lim, list) and lim and not (len(lim) == 2 and lim[0] < lim[1]):
         problems.append(
             f"arm_angle_limits is {shown(lim)}: must be empty or [min, max] rad with min < max"
         )
-    elif isinstance(lim, list) and lim:
+    elif isinstance(lim, list) and lim and "arm_angle_limits" in typed:
         try:
             rules.arm_angle_range(*lim, shown=shown)
         except InvalidTask as e:
