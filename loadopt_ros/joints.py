@@ -21,7 +21,7 @@ Units: rad for revolute joints, m for prismatic ones.
 """
 
 from enum import Enum
-from typing import Sequence
+from typing import Optional, Sequence
 
 import numpy as np
 
@@ -34,7 +34,7 @@ class JointClass(str, Enum):
     CONTINUOUS = "continuous"  # revolute without limits
 
 
-def classify(types: Sequence[str], lower, upper) -> list:
+def classify(types: Sequence[Optional[str]], lower, upper) -> list:
     """The ``JointClass`` of each joint from its type (``"revolute"`` | ``"continuous"`` |
     ``"prismatic"``, as ``RobotModel.joint_types``) and its limits (rad | m; a continuous joint's
     are infinite). A revolute joint with an infinite limit counts as continuous."""

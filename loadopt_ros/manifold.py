@@ -6,7 +6,7 @@ zeta1, periodic joints modulo whole turns) and satisfies every constraint of
 ``loadopt_ros.constraints``.
 """
 
-from typing import NamedTuple
+from typing import TYPE_CHECKING, List, NamedTuple, Optional, Sequence
 
 import numpy as np
 import pinocchio as pin
@@ -14,14 +14,18 @@ import pinocchio as pin
 from scipy.linalg import lapack
 
 from . import constraints, joints, rules
+from .arrays import ArrayLike, Mask, Matrix, Vector
 from .exceptions import InvalidTask
 from .task import LoadTask
+
+if TYPE_CHECKING:
+    from .model import RobotModel
 
 _dposv = lapack.dposv
 _EYE = [np.eye(m) for m in range(13)]
 
 
-def _damped_steps(Je, res, lam):
+def _damped_steps(Je: Matrix, res: Matrix, lam: Vector) -> Matrix:
     """-Je^T (Je Je^T + lam I)^-1 res for each seed (Je: k x m x n, res: k x m, lam: k). One seed:
     LAPACK's Cholesky directly (numpy's batched solve costs several times more in call overhead
     there); least squares if numerically singular."""
@@ -39,7 +43,8 @@ def _damped_steps(Je, res, lam):
 POSE_TOL = 1e-6  # m | rad: a held component is satisfied when |e_k| <= POSE_TOL
 
 
-def quat_to_matrix(quat_xyzw) -> np.ndarray:
+def quat_to_matrix(quat_xyzw: Sequence[float] | Vector) -> Matrix:
+    """Returns the rotation matrix (3 x 3) of a unit quaternion (x, y, z, w)."""
     x, y, z, w = quat_xyzw
     return np.array(
         [
@@ -50,29 +55,29 @@ def quat_to_matrix(quat_xyzw) -> np.ndarray:
     )
 
 
-def _log3(R) -> np.ndarray:
+def _log3(R: Matrix) -> Vector:
     import pinocchio as pin
 
     return np.asarray(pin.log3(R))
 
 
-def _jlog3(R) -> np.ndarray:
+def _jlog3(R: Matrix) -> Matrix:
     import pinocchio as pin
 
     return np.asarray(pin.Jlog3(R))
 
 
-def pose_error(p, R, p_target, R_target) -> np.ndarray:
-    """e = [p - p*, log3(R R*^T)] (m, rad), base axes."""
+def pose_error(p: Vector, R: Matrix, p_target: Vector, R_target: Matrix) -> Vector:
+    """Returns e = [p - p*, log3(R R*^T)] (6; m, rad), base axes."""
     e = np.empty(6)
     e[:3] = p - p_target
     e[3:] = _log3(R @ R_target.T)
     return e
 
 
-def pose_error_jacobian(R, J, R_target) -> np.ndarray:
-    """de/dq (6 x n) from the base-axes LOCAL_WORLD_ALIGNED Jacobian J (left perturbation:
-    d(log3(R_e)) = Jlog3(R_e) R_e^T omega)."""
+def pose_error_jacobian(R: Matrix, J: Matrix, R_target: Matrix) -> Matrix:
+    """Returns de/dq (6 x n; m | rad per rad | m) from the base-axes LOCAL_WORLD_ALIGNED Jacobian J
+    (left perturbation: d(log3(R_e)) = Jlog3(R_e) R_e^T omega)."""
     Re = R @ R_target.T
     out = np.empty_like(J)
     out[:3] = J[:3]
@@ -80,9 +85,9 @@ def pose_error_jacobian(R, J, R_target) -> np.ndarray:
     return out
 
 
-def task_error(model, task: "LoadTask", q) -> np.ndarray:
-    """e(q) = [p(q) - p*, log3(R(q) R*^T)] (m, rad) in base axes, all six components (apply the
-    mask Psi = ``task.fixed_axes`` yourself)."""
+def task_error(model: "RobotModel", task: "LoadTask", q: ArrayLike) -> Vector:
+    """Returns e(q) = [p(q) - p*, log3(R(q) R*^T)] (m, rad) in base axes, all six components (apply
+    the mask Psi = ``task.fixed_axes`` yourself)."""
     p, R, _ = model.kinematics(model.check_q(q))
     return pose_error(p, R, task.position, quat_to_matrix(task.orientation))
 
@@ -90,10 +95,19 @@ def task_error(model, task: "LoadTask", q) -> np.ndarray:
 class Projection(NamedTuple):
     """One IK result: the configuration, the task error and Jacobian there, and admissibility."""
 
-    q: np.ndarray  # free joints (rad | m)
-    e: np.ndarray  # task error at q (6; m, rad)
-    J: np.ndarray  # base-axes TCP Jacobian at q (6 x n)
+    q: Vector  # free joints (rad | m)
+    e: Vector  # task error at q (6; m, rad)
+    J: Matrix  # base-axes TCP Jacobian at q (6 x n)
     ok: bool  # admissible: held components within POSE_TOL and every constraint satisfied
+
+
+class ErrorJacobian(NamedTuple):
+    """The task error, its Jacobian and the TCP Jacobian at q (a tuple: ``e, Je, J = ...``); for
+    a batch of k configurations each field has a leading k axis."""
+
+    e: Vector  # task error (6; m, rad)
+    Je: Matrix  # de/dq (6 x n)
+    J: Matrix  # base-axes LOCAL_WORLD_ALIGNED TCP Jacobian (6 x n)
 
 
 class TaskManifold:
@@ -106,7 +120,7 @@ class TaskManifold:
     2 pi by the single-pose search: ``multi_turn`` | ``continuous``, see ``loadopt_ros.joints``),
     ``seed_lo`` / ``seed_hi`` (the finite box IK seeds are drawn from), ``constraints``."""
 
-    def __init__(self, model, task: "LoadTask"):
+    def __init__(self, model: "RobotModel", task: "LoadTask") -> None:
         task.validate(model.joint_names)
         self.model, self.task = model, task
         self.p_target = np.asarray(task.position, dtype=float)
@@ -138,7 +152,7 @@ class TaskManifold:
             (c for c in self.constraints if isinstance(c, constraints.AxisTolerance)), None
         )
 
-    def _periodic_joints(self, model):
+    def _periodic_joints(self, model: "RobotModel") -> None:
         """Periodic joints: continuous, or revolute with a range of at least one turn (every angle
         has an admissible representative; the search treats them as continuous, results are moved
         by whole turns into the range, ``to_box``)."""
@@ -154,17 +168,19 @@ class TaskManifold:
         self._mid = np.zeros(model.nq)
         self._mid[self._turn] = 0.5 * (self.lo[self._turn] + self.hi[self._turn])
 
-    def clamp(self, q):
+    def clamp(self, q: Vector) -> Vector:
+        """Returns q (rad | m; rows or one vector) clipped to the limits minus zeta1."""
         return np.minimum(np.maximum(q, self.lo), self.hi)
 
-    def in_box(self, q) -> bool:
-        """q within the limits minus zeta1, up to whole turns of the periodic joints."""
+    def in_box(self, q: Vector) -> bool:
+        """Returns whether q (rad | m) is within the limits minus zeta1, up to whole turns of the
+        periodic joints."""
         return self._box.admissible(constraints.Point(q, None, None))
 
-    def to_box(self, q, ref=None) -> np.ndarray:
-        """q with each periodic revolute joint moved by whole turns into its range: to the
-        admissible copy closest to ``ref`` (default: the middle of the range). Same pose, same
-        loads."""
+    def to_box(self, q: ArrayLike, ref: Optional[Vector] = None) -> Vector:
+        """Returns q (rad | m) with each periodic revolute joint moved by whole turns into its
+        range: to the admissible copy closest to ``ref`` (default: the middle of the range). Same
+        pose, same loads."""
         q = np.array(q, dtype=float)
         if not self._turn.any():
             return q
@@ -179,12 +195,14 @@ class TaskManifold:
             q[i] += two_pi * k
         return q
 
-    def error(self, p, R) -> np.ndarray:
+    def error(self, p: Vector, R: Matrix) -> Vector:
+        """Returns the task error (6; m, rad) of the TCP pose (p (m), R), base axes."""
         return pose_error(p, R, self.p_target, self.R_target)
 
-    def error_jacobian(self, q):
-        """(e, Je, J) at q from one pinocchio pass (the frame Jacobian with the TCP placement):
-        e the task error, Je = de/dq (6 x n), J the base-axes LOCAL_WORLD_ALIGNED Jacobian."""
+    def error_jacobian(self, q: Vector) -> ErrorJacobian:
+        """Returns ``ErrorJacobian`` (e, Je, J) at q (rad | m) from one pinocchio pass (the frame
+        Jacobian with the TCP placement): e the task error, Je = de/dq (6 x n), J the base-axes
+        LOCAL_WORLD_ALIGNED Jacobian."""
         model = self.model
         m, d = model.pin_model, model.data
         qp = q if model.plain_layout else model.to_pinocchio(q)
@@ -201,27 +219,31 @@ class TaskManifold:
         Re = R.dot(self._RtT)
         e = np.concatenate((p - self.p_target, pin.log3(Re)))
         Je = np.concatenate((J[:3], pin.Jlog3(Re).dot(Re.T).dot(J[3:])))
-        return e, Je, J
+        return ErrorJacobian(e, Je, J)
 
-    def residual(self, e) -> float:
-        """max |Psi e| and the excess of bounded components over their tolerance (m | rad)."""
+    def residual(self, e: Vector) -> float:
+        """Returns max |Psi e| and the excess of bounded components over their tolerance (m |
+        rad)."""
         r = np.abs(e[self.fixed]).max() if self.fixed.size else 0.0
         if self._axis is not None:
             r = max(r, self._axis.excess(e))
         return float(r)
 
-    def sigma_min(self, J) -> float:
+    def sigma_min(self, J: Matrix) -> float:
+        """Returns the smallest singular value of J (m | 1, see ``constraints.sigma_min``)."""
         return constraints.sigma_min(J)
 
-    def admissible(self, q, e, J, tol=POSE_TOL) -> bool:
-        """Held components within ``tol`` and every constraint satisfied at q."""
+    def admissible(self, q: Vector, e: Vector, J: Matrix, tol: float = POSE_TOL) -> bool:
+        """Returns whether the held components are within ``tol`` and every constraint satisfied at
+        q."""
         if self.fixed.size and np.abs(e[self.fixed]).max() > tol:
             return False
         point = constraints.Point(q, e, J)
         return all(c.admissible(point) for c in self.constraints)
 
-    def admissible_many(self, Q, E, J) -> np.ndarray:
-        """``admissible`` for the rows of Q (k x n), E (k x 6), J (k x 6 x n)."""
+    def admissible_many(self, Q: Matrix, E: Matrix, J: Matrix) -> Mask:
+        """Returns ``admissible`` (k booleans) for the rows of Q (k x n), E (k x 6), J (k x 6 x
+        n)."""
         k = Q.shape[0]
         ok = (
             np.abs(E[:, self.fixed]).max(axis=1) <= POSE_TOL
@@ -232,18 +254,18 @@ class TaskManifold:
             ok = c.admissible_many(Q, E, J, ok)
         return ok
 
-    def project(self, q0, max_iter=40, tol=1e-10) -> Projection:
-        """``project_many`` for one seed."""
+    def project(self, q0: ArrayLike, max_iter: int = 40, tol: float = 1e-10) -> Projection:
+        """Returns ``project_many``'s ``Projection`` for one seed q0 (rad | m)."""
         return self.project_many(np.asarray(q0, dtype=float)[None], max_iter, tol)[0]
 
-    def error_jacobian_many(self, Q, single=None):
-        """``error_jacobian`` for the rows of Q (k x n): (E (k x 6), JE, J (k x 6 x n)). One
+    def error_jacobian_many(self, Q: Matrix, single: Optional[bool] = None) -> ErrorJacobian:
+        """Returns ``error_jacobian`` for the rows of Q (k x n): E (k x 6), JE, J (k x 6 x n). One
         pinocchio call per row for the frame Jacobian and placement; log3 and Jlog3 vectorised
         (pinocchio's own for rotation errors near pi, and, with ``single``, for a batch of one
         row: the IK's one-seed case, default ``Q.shape[0] == 1``)."""
         if Q.shape[0] == 1 if single is None else single:
             e, Je, J = self.error_jacobian(Q[0])
-            return e[None], Je[None], J[None]
+            return ErrorJacobian(e[None], Je[None], J[None])
         model = self.model
         m, d, tcp = model.pin_model, model.data, model.tcp_id
         k = Q.shape[0]
@@ -273,8 +295,8 @@ class TaskManifold:
         f = np.where(small, 0.5 + th * th / 12.0, th / (2.0 * np.where(small, 1.0, sn)))
         r = w * f[:, None]  # log3(Re)
         near_pi = th > np.pi - 1e-3
-        for i in np.flatnonzero(near_pi):
-            r[i] = pin.log3(Re[i])
+        for j in np.flatnonzero(near_pi):
+            r[j] = pin.log3(Re[j])
         # Jlog3 = a I + b r r^T + [r]x / 2, a = (th/2) cot(th/2), b = (1 - a) / th^2
         h = 0.5 * th
         a = np.where(small, 1.0 - th * th / 12.0, h * np.cos(h) / np.where(small, 1.0, np.sin(h)))
@@ -289,13 +311,15 @@ class TaskManifold:
         Jl[:, 2, 0] -= 0.5 * r[:, 1]
         Jl[:, 1, 2] -= 0.5 * r[:, 0]
         Jl[:, 2, 1] += 0.5 * r[:, 0]
-        for i in np.flatnonzero(near_pi):
-            Jl[i] = pin.Jlog3(Re[i])
+        for j in np.flatnonzero(near_pi):
+            Jl[j] = pin.Jlog3(Re[j])
         E = np.concatenate((p - self.p_target, r), axis=1)
         JE = np.concatenate((J[:, :3], (Jl @ Re.transpose(0, 2, 1)) @ J[:, 3:]), axis=1)
-        return E, JE, J
+        return ErrorJacobian(E, JE, J)
 
-    def project_many(self, Q0, max_iter=40, tol=1e-10):
+    def project_many(
+        self, Q0: ArrayLike, max_iter: int = 40, tol: float = 1e-10
+    ) -> List[Projection]:
         """Levenberg-Marquardt from each seed (rows of Q0, k x n) onto the manifold, clamped to the
         joint box, all seeds at once (numpy's per-call overhead dominates at these sizes). The one
         IK of the package: ``project`` is this for one seed.
@@ -315,7 +339,7 @@ class TaskManifold:
         ok = self.admissible_many(Q, E, J)
         return [Projection(Q[i], E[i], J[i], bool(ok[i])) for i in range(k)]
 
-    def _iterate_batch(self, Q, max_iter, tol):
+    def _iterate_batch(self, Q: Matrix, max_iter: int, tol: float) -> tuple[Matrix, Matrix]:
         """The LM iterations of ``project_many`` on the rows of Q (in place); (E, J) at the final
         rows. Per-seed bookkeeping (best residual, stall count) as arrays."""
         k = Q.shape[0]
@@ -344,7 +368,7 @@ class TaskManifold:
         E[idx], _, J[idx] = self.error_jacobian_many(Q[idx], False)
         return E, J
 
-    def _iterate_one(self, Q, max_iter, tol):
+    def _iterate_one(self, Q: Matrix, max_iter: int, tol: float) -> tuple[Matrix, Matrix]:
         """``_iterate_batch`` for a single seed (Q: 1 x n): the same iteration and stopping rule,
         with the bookkeeping in Python floats (a third of the call overhead for one seed)."""
         best, stall = np.inf, 0
@@ -362,7 +386,7 @@ class TaskManifold:
         E, _, J = self.error_jacobian_many(Q, True)
         return E, J
 
-    def _held_rows(self, E, JE):
+    def _held_rows(self, E: Matrix, JE: Matrix) -> tuple[Matrix, Matrix]:
         """The IK's residual rows (k x m) and their Jacobians (k x m x n): the held components,
         then the bounded ones (zero rows while within their tolerance)."""
         res, Je = E[:, self.fixed], JE[:, self.fixed]
@@ -372,7 +396,7 @@ class TaskManifold:
         Jb = JE[:, self._axis.rows] * over[:, :, None]
         return np.concatenate((res, pulled), axis=1), np.concatenate((Je, Jb), axis=1)
 
-    def _lm_step(self, Q, Je, res, r2):
+    def _lm_step(self, Q: Matrix, Je: Matrix, res: Matrix, r2: Vector) -> Matrix:
         """Damped least-squares steps (k x n) with the joint-limit active set, length <= 1."""
         lam = 0.1 * r2 + 1e-9
         dq = _damped_steps(Je, res, lam)
@@ -391,7 +415,9 @@ class TaskManifold:
         return dq
 
     @staticmethod
-    def _freeze_outward(dq, Je, res, lam, at_lo, at_hi):
+    def _freeze_outward(
+        dq: Matrix, Je: Matrix, res: Matrix, lam: Vector, at_lo: Mask, at_hi: Mask
+    ) -> None:
         """The active set (in place on dq): freeze the joints at a limit whose step points
         outward and solve again, at most twice."""
         out = (at_lo & (dq < 0)) | (at_hi & (dq > 0))

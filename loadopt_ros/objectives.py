@@ -22,30 +22,38 @@ Adding an objective: one subclass here (cost, its smooth SLSQP form, a message) 
 ``REGISTRY``; the task, the node and the CLI take their list of names from ``NAMES``.
 """
 
-from typing import Callable, List, NamedTuple, Optional
+from typing import TYPE_CHECKING, Callable, List, NamedTuple, Optional, Sequence
 
 import numpy as np
 
+from .arrays import ArrayLike, Matrix, Vector
 from .exceptions import InvalidTask
 
+if TYPE_CHECKING:
+    from .statics import LoadTerms
 
-def rms(tau, weights) -> float:
+
+def rms(tau: Vector, weights: Vector) -> float:
+    """Returns sqrt(tau^T Lambda tau) (N m | N), Lambda = diag(weights)."""
     return float(np.sqrt(weights.dot(tau * tau)))
 
 
-def rms_squared_gradient(tau, dtau, weights):
-    """(tau^T Lambda tau, its gradient 2 tau^T Lambda dtau/dq)."""
+def rms_squared_gradient(tau: Vector, dtau: Matrix, weights: Vector) -> tuple[float, Vector]:
+    """Returns (tau^T Lambda tau ((N m)^2), its gradient 2 tau^T Lambda dtau/dq (n; per rad |
+    m))."""
     lt = weights * tau
     return float(np.dot(lt, tau)), 2.0 * lt @ dtau
 
 
-def max_utilization(tau, weights, tau_max) -> float:
+def max_utilization(tau: Vector, weights: Vector, tau_max: Vector) -> float:
+    """Returns max_i lambda_i |tau_i| / tau_max_i (dimensionless)."""
     return float(np.max(weights * np.abs(tau) / tau_max))
 
 
-def force_scale(G, a, weights, tau_max) -> float:
-    """s(q) of the module docstring (may be negative when gravity alone exceeds a limit); joints
-    without a known limit are ignored."""
+def force_scale(G: Vector, a: Vector, weights: Vector, tau_max: Vector) -> float:
+    """Returns s(q) of the module docstring (a multiple of w, dimensionless; may be negative when
+    gravity alone exceeds a limit, inf without any limited weighted joint); joints without a known
+    limit are ignored."""
     sel = (weights > 0) & np.isfinite(tau_max)
     if not np.any(sel):
         return float("inf")
@@ -59,13 +67,23 @@ def force_scale(G, a, weights, tau_max) -> float:
     return s
 
 
-def cost(objective, G, a, weights, tau_max) -> float:
-    """The cost of the objective named ``objective`` (see the module docstring)."""
+def cost(objective: str, G: Vector, a: Vector, weights: Vector, tau_max: Vector) -> float:
+    """Returns the cost of the objective named ``objective`` (its unit: module docstring)."""
     return get(objective).cost(G, a, weights, tau_max)
 
 
-def epigraph_constraints(objective, G, dG, a, da, t, weights, tau_max):
-    """Smooth inequality constraints c >= 0 of the epigraph form, with d c / d q and d c / d t.
+def epigraph_constraints(
+    objective: str,
+    G: Vector,
+    dG: Matrix,
+    a: Vector,
+    da: Matrix,
+    t: float,
+    weights: Vector,
+    tau_max: Vector,
+) -> "Epigraph":
+    """Returns the smooth inequality constraints c >= 0 of the epigraph form (dimensionless), with
+    d c / d q (per rad | m) and d c / d t, as an ``Epigraph``.
 
     ``max``:   minimise t  s.t.  t -+ lambda_i tau_i / tau_max_i >= 0.
     ``force``: minimise -t s.t.  1 -+ (G_i + t a_i) / tau_max_i >= 0   (t = s).
@@ -79,22 +97,33 @@ def epigraph_constraints(objective, G, dG, a, da, t, weights, tau_max):
         c = np.concatenate((t - k * tau, t + k * tau))
         dq = np.vstack((-(k[:, None] * dtau), k[:, None] * dtau))
         dt = np.ones(2 * sel.size)
-        return c, dq, dt
+        return Epigraph(c, dq, dt)
     tau = (G + t * a)[sel] / T
     dtau = (dG + t * da)[sel] / T[:, None]
     c = np.concatenate((1.0 - tau, 1.0 + tau))
     dq = np.vstack((-dtau, dtau))
     dt = np.concatenate((-a[sel] / T, a[sel] / T))
-    return c, dq, dt
+    return Epigraph(c, dq, dt)
+
+
+Bound = tuple[Optional[float], Optional[float]]
+
+
+class Epigraph(NamedTuple):
+    """The epigraph rows c >= 0 and their derivatives (a tuple: ``c, dq, dt = ...``)."""
+
+    c: Vector  # constraint values (dimensionless)
+    dq: Matrix  # d c / d q (rows x n)
+    dt: Vector  # d c / d t
 
 
 class SmoothForm(NamedTuple):
     """An objective's smooth form for SLSQP over x = [q; extra variables]."""
 
-    x0: np.ndarray  # SLSQP start (n + n_extra)
-    fun: Callable  # (x, terms: statics.LoadTerms) -> (f, df/dx)
-    epigraph: Optional[Callable]  # (x, terms) -> (c, dc/dq, dc/dt) >= 0, or None
-    extra_bounds: List  # SLSQP bounds of the extra variables
+    x0: Vector  # SLSQP start (n + n_extra)
+    fun: Callable[[Vector, "LoadTerms"], tuple[float, Vector]]  # (x, terms) -> (f, df/dx)
+    epigraph: Optional[Callable[[Vector, "LoadTerms"], Epigraph]]  # (x, terms) -> c >= 0, or None
+    extra_bounds: List[Bound]  # SLSQP bounds of the extra variables
 
 
 class Objective:
@@ -103,14 +132,18 @@ class Objective:
     name = ""
     needs_limits = False  # every weighted joint needs a finite effort limit
 
-    def cost(self, G, a, weights, tau_max) -> float:
+    def cost(self, G: Vector, a: Vector, weights: Vector, tau_max: Vector) -> float:
+        """Returns the cost at tau = G + a (lower is better; unit: module docstring)."""
         raise NotImplementedError
 
-    def smooth_form(self, q0, c_start, weights, tau_max) -> SmoothForm:
+    def smooth_form(
+        self, q0: Vector, c_start: float, weights: Vector, tau_max: Vector
+    ) -> SmoothForm:
+        """Returns the SLSQP form started at q0 (rad | m) whose cost at the start is c_start."""
         raise NotImplementedError
 
-    def summary(self, cost, initial) -> str:
-        """The result line's objective part, e.g. ``rms cost 10.9 (start 11.9)``."""
+    def summary(self, cost: float, initial: float) -> str:
+        """Returns the result line's objective part, e.g. ``rms cost 10.9 (start 11.9)``."""
         return f"{self.name} cost {cost:.6g} (start {initial:.6g})"
 
 
@@ -119,13 +152,15 @@ class Rms(Objective):
 
     name = "rms"
 
-    def cost(self, G, a, weights, tau_max):
+    def cost(self, G: Vector, a: Vector, weights: Vector, tau_max: Vector) -> float:
         return rms(G + a, weights)
 
-    def smooth_form(self, q0, c_start, weights, tau_max):
+    def smooth_form(
+        self, q0: Vector, c_start: float, weights: Vector, tau_max: Vector
+    ) -> SmoothForm:
         scale = max(c_start, 1e-6) ** 2
 
-        def fun(x, terms):
+        def fun(x: Vector, terms: "LoadTerms") -> tuple[float, Vector]:
             f, g = rms_squared_gradient(terms.tau, terms.dtau, weights)
             return f / scale, g / scale
 
@@ -138,21 +173,24 @@ class _Epigraph(Objective):
     needs_limits = True
     sign = 1.0
 
-    def smooth_form(self, q0, c_start, weights, tau_max):
+    def smooth_form(
+        self, q0: Vector, c_start: float, weights: Vector, tau_max: Vector
+    ) -> SmoothForm:
         n = q0.size
 
-        def fun(x, terms):
+        def fun(x: Vector, terms: "LoadTerms") -> tuple[float, Vector]:
             g = np.zeros(n + 1)
             g[n] = self.sign
             return self.sign * x[n], g
 
-        def epigraph(x, terms):
+        def epigraph(x: Vector, terms: "LoadTerms") -> Epigraph:
             t = terms
             return epigraph_constraints(self.name, t.G, t.dG, t.a, t.da, x[n], weights, tau_max)
 
         return SmoothForm(np.append(q0, self.sign * c_start), fun, epigraph, self.t_bounds())
 
-    def t_bounds(self):
+    def t_bounds(self) -> List[Bound]:
+        """Returns the SLSQP bound of t (dimensionless; None: unbounded)."""
         return [(None, None)]
 
 
@@ -161,7 +199,7 @@ class MaxUtilisation(_Epigraph):
 
     name = "max"
 
-    def cost(self, G, a, weights, tau_max):
+    def cost(self, G: Vector, a: Vector, weights: Vector, tau_max: Vector) -> float:
         return max_utilization(G + a, weights, tau_max)
 
 
@@ -171,13 +209,13 @@ class ForceCapability(_Epigraph):
     name = "force"
     sign = -1.0
 
-    def cost(self, G, a, weights, tau_max):
+    def cost(self, G: Vector, a: Vector, weights: Vector, tau_max: Vector) -> float:
         return -force_scale(G, a, weights, tau_max)
 
-    def t_bounds(self):
+    def t_bounds(self) -> List[Bound]:
         return [(0.0, None)]
 
-    def summary(self, cost, initial):
+    def summary(self, cost: float, initial: float) -> str:
         return f"force scale {-cost:.6g} (start {-initial:.6g})"
 
 
@@ -185,16 +223,23 @@ REGISTRY = {o.name: o for o in (Rms(), MaxUtilisation(), ForceCapability())}
 NAMES = tuple(REGISTRY)
 
 
-def get(name) -> Objective:
-    """The registered objective ``name``; InvalidTask naming the valid ones otherwise."""
+def get(name: str) -> Objective:
+    """Returns the registered objective ``name``; InvalidTask naming the valid ones otherwise."""
     try:
         return REGISTRY[name]
     except (KeyError, TypeError):
         raise InvalidTask(f"objective {name!r} is not one of {list(NAMES)}") from None
 
 
-def check_objective(objective, weights, tau_max, joint_names, wrench):
-    """InvalidTask unless ``objective`` can run with these weights, limits and wrench."""
+def check_objective(
+    objective: str,
+    weights: Vector,
+    tau_max: Vector,
+    joint_names: Sequence[str],
+    wrench: ArrayLike,
+) -> None:
+    """Returns None; raises InvalidTask unless ``objective`` can run with these weights (1),
+    effort limits (N m | N) and wrench (N, N m)."""
     obj = get(objective)
     if obj.needs_limits:
         bad = [

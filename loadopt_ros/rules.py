@@ -16,10 +16,11 @@ node's requests, goals and parameters, studies, the CLI call these; none copies 
 """
 
 import math
-from typing import Callable, Optional, Sequence, Tuple
+from typing import Callable, Optional, Tuple
 
 import numpy as np
 
+from .arrays import ArrayLike
 from .exceptions import InvalidTask
 
 AXES = ("x", "y", "z", "rx", "ry", "rz")
@@ -28,7 +29,7 @@ MIN_ARM_ANGLE_WIDTH = 0.2  # rad: the narrowest arm_angle_limits band accepted
 ARM_ANGLE_SLACK = 1e-9  # rad: bounds this far beyond +-pi are taken as +-pi
 
 
-def quaternion_norm(values: Sequence[float]) -> float:
+def quaternion_norm(values: ArrayLike) -> float:
     """The Euclidean norm (-) of a quaternion x y z w, as every front end computes it."""
     return float(np.linalg.norm(np.asarray(values, dtype=float)))
 

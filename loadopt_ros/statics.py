@@ -18,13 +18,18 @@ wrench moved to the world origin, W_o = [F; M + p x F], (J^T w)_i = S_i . W_o, a
 dS_i/dq_k = ad(S_k) S_i for k a strict ancestor of i (0 otherwise), dp/dq_k = J_lin,k.
 """
 
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 import pinocchio as pin
 
+from .arrays import ArrayLike, Matrix, Vector
 
-def _check(model, q, wrench):
+if TYPE_CHECKING:
+    from .model import RobotModel
+
+
+def _check(model: "RobotModel", q: ArrayLike, wrench: ArrayLike) -> tuple[Vector, Vector]:
     q = model.check_q(q)
     w = np.asarray(wrench, dtype=float).ravel()
     if w.size != 6:
@@ -34,24 +39,25 @@ def _check(model, q, wrench):
     return q, w
 
 
-def _world_wrench(model, w):
+def _world_wrench(model: "RobotModel", w: Vector) -> tuple[Vector, Vector]:
     Rb = model.R_base
     return Rb @ w[:3], Rb @ w[3:]
 
 
-def gravity_loads(model, q) -> np.ndarray:
-    """G(q) (N m | N), payload included; zero when the model's gravity is off."""
+def gravity_loads(model: "RobotModel", q: ArrayLike) -> Vector:
+    """Returns G(q) (n; N m | N), payload included; zero when the model's gravity is off."""
     q = model.check_q(q)
     return pin.computeGeneralizedGravity(model.pin_model, model.data, model.to_pinocchio(q)).copy()
 
 
-def joint_loads(model, q, wrench) -> np.ndarray:
-    """tau(q) = G(q) + J(q)^T w, see the module docstring."""
+def joint_loads(model: "RobotModel", q: ArrayLike, wrench: ArrayLike) -> Vector:
+    """Returns tau(q) = G(q) + J(q)^T w (n; N m | N), see the module docstring."""
     return loads_and_jacobian(model, q, wrench)[0]
 
 
-def loads_and_jacobian(model, q, wrench):
-    """(tau, J) at q; J is the base-axes LOCAL_WORLD_ALIGNED TCP Jacobian (6 x n)."""
+def loads_and_jacobian(model: "RobotModel", q: ArrayLike, wrench: ArrayLike) -> "LoadsJacobian":
+    """Returns ``LoadsJacobian`` (tau (n; N m | N), J) at q; J is the base-axes LOCAL_WORLD_ALIGNED
+    TCP Jacobian (6 x n; m/rad | 1 for linear rows, 1 | 0 for angular rows)."""
     q, w = _check(model, q, wrench)
     m, d = model.pin_model, model.data
     qp = model.to_pinocchio(q)
@@ -62,15 +68,15 @@ def loads_and_jacobian(model, q, wrench):
     F, M = _world_wrench(model, w)
     tau = g + J[:3].T @ F + J[3:].T @ M
     Rb = model.R_base
-    return tau, np.vstack((Rb.T @ J[:3], Rb.T @ J[3:]))
+    return LoadsJacobian(tau, np.vstack((Rb.T @ J[:3], Rb.T @ J[3:])))
 
 
-def _skew(a):
+def _skew(a: Vector) -> Matrix:
     """[a]x, so that X @ _skew(a) = X x a row-wise and X @ _skew(a).T = a x X (X: k x 3)."""
     return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
 
 
-def _twists(model, qp):
+def _twists(model: "RobotModel", qp: Vector) -> tuple[Matrix, Vector, Matrix, Matrix, Matrix]:
     """World twists S (6 x n), TCP position p (world) and LOCAL_WORLD_ALIGNED linear part at p."""
     m, d = model.pin_model, model.data
     pin.computeJointJacobians(m, d, qp)
@@ -85,19 +91,40 @@ def _twists(model, qp):
 class LoadTerms(NamedTuple):
     """Everything the search needs at q from one kinematics pass (base axes throughout)."""
 
-    G: np.ndarray  # gravity loads (n; N m | N)
-    dG: np.ndarray  # d G / d q (n x n)
-    a: np.ndarray  # J^T w (n; N m | N)
-    da: np.ndarray  # d (J^T w) / d q (n x n)
-    tau: np.ndarray  # G + a
-    dtau: np.ndarray  # dG + da
-    p: np.ndarray  # TCP position (3; m)
-    R: np.ndarray  # TCP rotation (3 x 3)
-    J: np.ndarray  # TCP Jacobian [linear; angular] (6 x n), LOCAL_WORLD_ALIGNED
+    G: Vector  # gravity loads (n; N m | N)
+    dG: Matrix  # d G / d q (n x n)
+    a: Vector  # J^T w (n; N m | N)
+    da: Matrix  # d (J^T w) / d q (n x n)
+    tau: Vector  # G + a
+    dtau: Matrix  # dG + da
+    p: Vector  # TCP position (3; m)
+    R: Matrix  # TCP rotation (3 x 3)
+    J: Matrix  # TCP Jacobian [linear; angular] (6 x n), LOCAL_WORLD_ALIGNED
 
 
-def load_terms(model, q, wrench) -> LoadTerms:
-    """``LoadTerms`` at q (see the module docstring for the derivatives)."""
+class LoadsJacobian(NamedTuple):
+    """tau and the TCP Jacobian at q (a tuple: ``tau, J = ...`` unpacks it)."""
+
+    tau: Vector  # joint loads (n; N m | N)
+    J: Matrix  # TCP Jacobian [linear; angular] (6 x n), LOCAL_WORLD_ALIGNED, base axes
+
+
+class LoadsDerivative(NamedTuple):
+    """tau and its analytic derivative at q (a tuple)."""
+
+    tau: Vector  # joint loads (n; N m | N)
+    dtau: Matrix  # d tau_i / d q_k (n x n; N m | N per rad | m)
+
+
+class JacobianDerivative(NamedTuple):
+    """The TCP Jacobian and its derivative at q (a tuple)."""
+
+    J: Matrix  # (6 x n), LOCAL_WORLD_ALIGNED, base axes
+    dJ: Matrix  # d J[:, i] / d q_k (6 x n x n)
+
+
+def load_terms(model: "RobotModel", q: ArrayLike, wrench: ArrayLike) -> LoadTerms:
+    """Returns the ``LoadTerms`` at q (units in its fields; derivatives: module docstring)."""
     q, w = _check(model, q, wrench)
     m, d = model.pin_model, model.data
     qp = model.to_pinocchio(q)
@@ -130,15 +157,18 @@ def load_terms(model, q, wrench) -> LoadTerms:
     )
 
 
-def joint_loads_derivative(model, q, wrench):
-    """(tau, dtau/dq) with dtau/dq[i, k] = d tau_i / d q_k (analytic, see module docstring)."""
+def joint_loads_derivative(
+    model: "RobotModel", q: ArrayLike, wrench: ArrayLike
+) -> "LoadsDerivative":
+    """Returns ``LoadsDerivative`` (tau (n; N m | N), dtau (n x n; N m/rad ...)) with
+    dtau[i, k] = d tau_i / d q_k (analytic, see module docstring)."""
     t = load_terms(model, q, wrench)
-    return t.tau, t.dtau
+    return LoadsDerivative(t.tau, t.dtau)
 
 
-def jacobian_derivative(model, q):
-    """(J, dJ) with J the base-axes LOCAL_WORLD_ALIGNED TCP Jacobian (6 x n) and
-    dJ[:, i, k] = d J[:, i] / d q_k (6 x n x n)."""
+def jacobian_derivative(model: "RobotModel", q: ArrayLike) -> "JacobianDerivative":
+    """Returns ``JacobianDerivative`` (J, dJ): J the base-axes LOCAL_WORLD_ALIGNED TCP Jacobian
+    (6 x n) and dJ[:, i, k] = d J[:, i] / d q_k (6 x n x n; per rad | m of joint k)."""
     q = model.check_q(q)
     S, p, v, om, dp = _twists(model, model.to_pinocchio(q))
     A = model.ancestor[:, :, None]
@@ -152,4 +182,4 @@ def jacobian_derivative(model, q):
     dJ = np.concatenate(
         (np.einsum("ab,ikb->aik", Rb.T, d_lin), np.einsum("ab,ikb->aik", Rb.T, d_om))
     )
-    return np.vstack((Rb.T @ J[:3], Rb.T @ J[3:])), dJ
+    return JacobianDerivative(np.vstack((Rb.T @ J[:3], Rb.T @ J[3:])), dJ)

@@ -24,19 +24,23 @@ Conventions (the one place they are written; docs/solver.md repeats them):
 """
 
 from dataclasses import dataclass, field
-from typing import Optional, Sequence, Tuple
+from typing import TYPE_CHECKING, Any, Optional, Sequence, Tuple
 
 import numpy as np
 
 from . import objectives, rules
+from .arrays import Mask, Vector
 from .exceptions import InvalidTask
 from .rules import AXES, MIN_ARM_ANGLE_WIDTH  # noqa: F401  (MIN_ARM_ANGLE_WIDTH: re-exported)
+
+if TYPE_CHECKING:
+    from .collision import Obstacle
 
 OBJECTIVES = objectives.NAMES  # the registered objectives (objectives.REGISTRY)
 MAX_ALTERNATIVES = 16  # the most alternatives one task may ask for
 
 
-def _vector(name, value, length=None):
+def _vector(name: str, value: Any, length: Optional[int] = None) -> Vector:
     try:
         arr = np.asarray(value, dtype=float).ravel()
     except (TypeError, ValueError):
@@ -49,7 +53,7 @@ def _vector(name, value, length=None):
     return arr
 
 
-def _count(name, value, most=MAX_ALTERNATIVES) -> int:
+def _count(name: str, value: Any, most: int = MAX_ALTERNATIVES) -> int:
     """``value`` as an int in 0..most (bools and fractions are refused)."""
     if isinstance(value, bool) or not isinstance(value, (int, np.integer, float, np.floating)):
         raise InvalidTask(f"{name} must be an integer 0..{most}, got {value!r}")
@@ -63,24 +67,24 @@ class LoadTask:
     """One load-minimisation request, independent of ROS. ``validate(n)`` checks it against a
     model."""
 
-    position: np.ndarray
-    orientation: np.ndarray
-    wrench: np.ndarray
-    fixed_axes: np.ndarray = field(default_factory=lambda: np.ones(6, dtype=bool))
-    axis_tolerance: np.ndarray = field(default_factory=lambda: np.zeros(6))
-    joint_weights: Optional[np.ndarray] = None
+    position: Vector  # TCP position, base axes (3; m)
+    orientation: Vector  # TCP orientation, unit quaternion (x, y, z, w)
+    wrench: Vector  # w = [F; M] the tool exerts (6; N, N m), base axes
+    fixed_axes: Mask = field(default_factory=lambda: np.ones(6, dtype=bool))
+    axis_tolerance: Vector = field(default_factory=lambda: np.zeros(6))  # (6; m | rad)
+    joint_weights: Optional[Vector] = None
     objective: str = "rms"
-    q_init: Optional[np.ndarray] = None
+    q_init: Optional[Vector] = None  # (n; rad | m)
     zeta1: float = 0.05
     zeta2: float = 0.0
     time_budget: float = 1.0
     collision: bool = True
     collision_margin: float = 0.01
-    obstacles: tuple = ()
+    obstacles: Tuple["Obstacle", ...] = ()
     arm_angle_limits: Optional[Tuple[float, float]] = None
     max_alternatives: int = 0  # distinct other local optima to return (0..MAX_ALTERNATIVES)
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         self.position = _vector("pose.position", self.position, 3)
         self.orientation = _vector("pose.orientation", self.orientation, 4)
         norm = rules.quaternion_norm(self.orientation)
@@ -98,10 +102,10 @@ class LoadTask:
         fixed = np.asarray(self.fixed_axes).ravel()
         if fixed.size != 6:
             raise InvalidTask(f"fixed_axes must have 6 values (x y z rx ry rz), got {fixed.size}")
-        for i, v in enumerate(fixed.tolist()):  # plain Python values for the message
-            if v not in (0, 1, True, False):
+        for i, flag in enumerate(fixed.tolist()):  # plain Python values for the message
+            if flag not in (0, 1, True, False):
                 raise InvalidTask(
-                    f"fixed_axes[{i}] ({AXES[i]}) is {v!r}: must be 0/1 or true/false"
+                    f"fixed_axes[{i}] ({AXES[i]}) is {flag!r}: must be 0/1 or true/false"
                 )
         self.fixed_axes = fixed.astype(bool)
         if not self.fixed_axes.any():
@@ -139,7 +143,7 @@ class LoadTask:
         self.max_alternatives = _count("max_alternatives", self.max_alternatives)
         self._check_geometry()
 
-    def _check_geometry(self):
+    def _check_geometry(self) -> None:
         """collision, collision_margin, obstacles, arm_angle_limits (see the module docstring)."""
         from .collision import MAX_OBSTACLES, Obstacle
 
@@ -168,7 +172,8 @@ class LoadTask:
             self.arm_angle_limits = rules.arm_angle_range(lim[0], lim[1])
 
     def validate(self, joint_names: Sequence[str]) -> None:
-        """Check the lengths that depend on the model (weights, q_init) against its free joints."""
+        """Returns None; raises InvalidTask unless the lengths that depend on the model (weights,
+        q_init) match its free joints."""
         n = len(joint_names)
         if self.joint_weights is not None and self.joint_weights.size != n:
             raise InvalidTask(
@@ -182,5 +187,6 @@ class LoadTask:
                 f"{list(joint_names)}"
             )
 
-    def weights(self, n: int) -> np.ndarray:
+    def weights(self, n: int) -> Vector:
+        """Returns the joint weights lambda (n; dimensionless): ``joint_weights`` or ones."""
         return np.ones(n) if self.joint_weights is None else self.joint_weights

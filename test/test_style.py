@@ -1,5 +1,6 @@
-"""Gates: the style check (ruff, pinned in requirements.lock) and the architecture rule that only
-``loadopt_ros.ros`` imports rclpy."""
+"""Gates: the style check (ruff, pinned in requirements.lock), the type check of the core (mypy,
+pinned too; mypy.ini says what it checks) and the architecture rule that only ``loadopt_ros.ros``
+imports rclpy."""
 
 import os
 import subprocess
@@ -77,3 +78,70 @@ def test_everything_outside_ros_imports_without_rclpy():
         timeout=120,
     )
     assert res.returncode == 0 and res.stdout.startswith("ok"), res.stdout + res.stderr
+
+
+def _mypy_sections():
+    """The mypy.ini section names (``mypy-<modules>``) with their options."""
+    import configparser
+
+    cfg = configparser.ConfigParser()
+    cfg.read(os.path.join(ROOT, "mypy.ini"))
+    return cfg
+
+
+def test_mypy_clean(tmp_path):
+    """The type checker (mypy, pinned in requirements.lock) finds no error in the modules mypy.ini
+    checks (its header says which are checked, which strict and which not yet)."""
+    res = subprocess.run(
+        [sys.executable, "-m", "mypy", "--config-file", "mypy.ini", "--cache-dir", str(tmp_path)],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert res.returncode == 0 and "Success" in res.stdout, res.stdout + res.stderr
+
+
+def _strict_modules():
+    cfg = _mypy_sections()
+    out = []
+    for section in cfg.sections():
+        if section.startswith("mypy-") and cfg[section].getboolean("disallow_untyped_defs"):
+            out += [m.strip() for m in section[len("mypy-") :].split(",")]
+    return out
+
+
+def _module_file(module):
+    rel = module.replace(".", os.sep)
+    if os.path.isdir(os.path.join(ROOT, rel)):
+        return os.path.join(rel, "__init__.py")
+    return rel + ".py"
+
+
+# checked modules whose public signatures are all hinted though private helpers are not (yet)
+PUBLIC_HINTED = ["loadopt_ros.search.driver", "loadopt_ros.search.reference"]
+
+
+def test_strict_modules_fully_hinted():
+    """Every module mypy.ini marks strict has every argument and return hinted, and the modules of
+    ``PUBLIC_HINTED`` every public one (scripts/type_coverage.py counts them with ast)."""
+    sys.path.insert(0, os.path.join(ROOT, "scripts"))
+    try:
+        import type_coverage
+    finally:
+        sys.path.pop(0)
+    strict = _strict_modules()
+    assert len(strict) >= 10, strict
+    files = [f.strip() for f in _mypy_sections()["mypy"]["files"].split(",") if f.strip()]
+    short = []
+    for module in strict + PUBLIC_HINTED:
+        path = _module_file(module)
+        assert os.path.isfile(os.path.join(ROOT, path)), path
+        assert any(path == f or path.startswith(f.rstrip("/") + os.sep) for f in files), (
+            f"{module} is not among the files mypy.ini checks"
+        )
+        cov = type_coverage.module_coverage(path)
+        counts = cov.every if module in strict else cov.public
+        if counts.hinted != counts.total:
+            short.append(f"{module}: {counts.hinted}/{counts.total}")
+    assert not short, short

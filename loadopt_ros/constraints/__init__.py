@@ -5,6 +5,8 @@ the active ones for a task manifold. Adding a constraint: one file with a ``Cons
 (its ``from_task`` reads what it needs from the manifold's model and task) and one line here.
 """
 
+from typing import TYPE_CHECKING, List, Type
+
 from .arm_angle import ArmAngle
 from .axis_tolerance import AxisTolerance
 from .base import TOLERANCE, Constraint, Point
@@ -13,7 +15,10 @@ from .obstacles import Obstacles
 from .self_collision import SelfCollision
 from .singularity import SingularityMargin, sigma_min
 
-REGISTRY = [
+if TYPE_CHECKING:
+    from ..manifold import TaskManifold
+
+REGISTRY: List[Type[Constraint]] = [
     JointMargin,
     AxisTolerance,
     SingularityMargin,
@@ -38,8 +43,8 @@ __all__ = [
 ]
 
 
-def build(manifold):
-    """The active constraints of ``manifold`` (a ``TaskManifold``), in registry order."""
+def build(manifold: "TaskManifold") -> List[Constraint]:
+    """Returns the active constraints of ``manifold`` (a ``TaskManifold``), in registry order."""
     out = []
     for cls in REGISTRY:
         c = cls.from_task(manifold)

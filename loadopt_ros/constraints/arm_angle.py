@@ -13,13 +13,18 @@ from u parallel to the base z axis). Robots without a known shoulder-elbow-wrist
 their free joints reject the limits with ``InvalidTask``.
 """
 
-from typing import Optional, Sequence, Tuple
+from typing import TYPE_CHECKING, List, Optional, Sequence, Tuple
 
 import numpy as np
 import pinocchio as pin
 
+from ..arrays import ArrayLike, Matrix, Vector
 from ..exceptions import InvalidTask
-from .base import TOLERANCE, Constraint
+from .base import TOLERANCE, Constraint, Point
+
+if TYPE_CHECKING:
+    from ..manifold import TaskManifold
+    from ..model import RobotModel
 
 # (shoulder, elbow, wrist) joints whose origins define psi
 STRUCTURES = (
@@ -30,15 +35,15 @@ STRUCTURES = (
 
 
 def find_structure(joint_names: Sequence[str]) -> Optional[Tuple[str, str, str]]:
-    """The first of ``STRUCTURES`` whose (shoulder, elbow, wrist) joints are all among
+    """Returns the first of ``STRUCTURES`` whose (shoulder, elbow, wrist) joints are all among
     ``joint_names`` (the model's free joints), or None: the one structure search of the
     constraint and the node's start-up check."""
     free = set(joint_names)
     return next((s for s in STRUCTURES if all(j in free for j in s)), None)
 
 
-def swivel(S, E, W) -> float:
-    """psi (rad) of shoulder, elbow and wrist points S, E, W (base frame, m)."""
+def swivel(S: Vector, E: Vector, W: Vector) -> float:
+    """Returns psi (rad) of shoulder, elbow and wrist points S, E, W (base frame, m)."""
     u = (W - S) / np.linalg.norm(W - S)
     off = (E - S) - u * ((E - S) @ u)
     down = np.array([0.0, 0.0, -1.0]) - u * (-u[2])
@@ -46,15 +51,15 @@ def swivel(S, E, W) -> float:
     return float(np.arctan2(off @ np.cross(u, down), off @ down))
 
 
-def _skew(v):
+def _skew(v: Vector) -> Matrix:
     return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
 
 
-def swivel_gradient(S, E, W):
-    """(d psi / d S, d psi / d E, d psi / d W) (3 each, rad/m). With r = E - S, x = d . r and
-    y = s . r (d, s are normal to u): d psi / d E = (x s - y d) / (x^2 + y^2); W moves only u
-    (du = (I - u u^T) dW / |W - S|, and d, s = u x d follow); psi is invariant to moving all
-    three points together, so d psi / d S = -(d psi / d E + d psi / d W)."""
+def swivel_gradient(S: Vector, E: Vector, W: Vector) -> Tuple[Vector, Vector, Vector]:
+    """Returns (d psi / d S, d psi / d E, d psi / d W) (3 each, rad/m). With r = E - S, x = d . r
+    and y = s . r (d, s are normal to u): d psi / d E = (x s - y d) / (x^2 + y^2); W moves only u
+    (du = (I - u u^T) dW / |W - S|, and d, s = u x d follow); psi is invariant to moving all three
+    points together, so d psi / d S = -(d psi / d E + d psi / d W)."""
     w = W - S
     u = w / np.linalg.norm(w)
     zm = np.array([0.0, 0.0, -1.0])
@@ -76,16 +81,18 @@ def swivel_gradient(S, E, W):
 
 
 class ArmAngle(Constraint):
+    """[psi - min; max - psi] >= 0 (rad), psi the elbow swivel angle."""
+
     name = "arm angle"
 
-    def __init__(self, model, joints, lo, hi):
+    def __init__(self, model: "RobotModel", joints: Sequence[str], lo: float, hi: float) -> None:
         self.model, self.lo, self.hi = model, lo, hi
         self.ids = [model.pin_model.getJointId(j) for j in joints]
         self.joints = joints
         self.data = model.pin_model.createData()  # own data: model.data is shared
 
     @classmethod
-    def from_task(cls, manifold):
+    def from_task(cls, manifold: "TaskManifold") -> Optional["ArmAngle"]:
         lim = manifold.task.arm_angle_limits
         if lim is None:
             return None
@@ -98,7 +105,7 @@ class ArmAngle(Constraint):
             f"among its free joints (known: {[list(s) for s in STRUCTURES]})"
         )
 
-    def _points(self, q, jacobians=False):
+    def _points(self, q: Vector, jacobians: bool = False) -> Tuple[List[Vector], List[Matrix]]:
         """S, E, W (base frame, m) and, with ``jacobians``, their 3 x n Jacobians."""
         m, d = self.model.pin_model, self.data
         qp = self.model.to_pinocchio(q)
@@ -109,25 +116,25 @@ class ArmAngle(Constraint):
         oMb = self.model.oMb
         pts = [oMb.actInv(d.oMi[j].translation) for j in self.ids]
         if not jacobians:
-            return pts
+            return pts, []
         Rt = oMb.rotation.T
         jac = [Rt @ pin.getJointJacobian(m, d, j, pin.LOCAL_WORLD_ALIGNED)[:3] for j in self.ids]
         return pts, jac
 
-    def angle(self, q) -> float:
-        """psi(q) (rad), see the module docstring."""
-        return swivel(*self._points(q))
+    def angle(self, q: Vector) -> float:
+        """Returns psi(q) (rad), see the module docstring."""
+        return swivel(*self._points(q)[0])
 
-    def value(self, point):
+    def value(self, point: Point) -> Vector:
         psi = self.angle(point.q)
         return np.array([psi - self.lo, self.hi - psi])
 
-    def jacobian(self, point):
+    def jacobian(self, point: Point) -> Matrix:
         pts, jac = self._points(point.q, jacobians=True)
         g = sum(gp @ Jp for gp, Jp in zip(swivel_gradient(*pts), jac))
         return np.vstack((g, -g))
 
-    def admissible(self, point):
+    def admissible(self, point: Point) -> bool:
         psi = self.angle(point.q)
         return bool(self.lo - TOLERANCE <= psi <= self.hi + TOLERANCE)
 
@@ -135,8 +142,9 @@ class ArmAngle(Constraint):
         return f"arm angle within [{self.lo:g}, {self.hi:g}] rad ({'/'.join(self.joints)})"
 
 
-def blocking_note(man, seeds, max_seeds: int = 64) -> str:
-    """The part of an UNREACHABLE message that says the arm angle blocks: "" unless the task has
+def blocking_note(man: "TaskManifold", seeds: ArrayLike, max_seeds: int = 64) -> str:
+    """Returns the part of an UNREACHABLE message that says the arm angle blocks: "" unless the
+    task has
     ``arm_angle_limits`` and IK from (at most ``max_seeds`` of) ``seeds`` finds configurations
     that hold the pose and meet every other constraint; then their arm angles' range."""
     from dataclasses import replace
@@ -150,7 +158,9 @@ def blocking_note(man, seeds, max_seeds: int = 64) -> str:
     found = [p.q for p in free.project_many(np.asarray(seeds)[:max_seeds]) if p.ok]
     if not found:
         return ""
-    angle = ArmAngle.from_task(man).angle
+    arm = ArmAngle.from_task(man)
+    assert arm is not None  # the task has arm_angle_limits
+    angle = arm.angle
     psi = [angle(q) for q in found]
     return (
         f"; the arm angle blocks: {len(found)} IK solutions hold the pose within every other "

@@ -16,9 +16,15 @@ only in the refinement). Constraints must be deterministic and cheap in ``admiss
 for every traced point.
 """
 
-from typing import NamedTuple, Optional, Tuple
+from typing import TYPE_CHECKING, NamedTuple, Optional, Tuple
 
 import numpy as np
+
+from ..arrays import Mask, Matrix, Vector
+
+if TYPE_CHECKING:
+    from ..manifold import TaskManifold
+    from ..statics import LoadTerms
 
 TOLERANCE = 1e-6  # m | rad: slack of ``admissible`` on smooth constraints (as the pose tolerance)
 
@@ -26,11 +32,11 @@ TOLERANCE = 1e-6  # m | rad: slack of ``admissible`` on smooth constraints (as t
 class Point(NamedTuple):
     """One configuration with what the kinematics pass at it gave."""
 
-    q: np.ndarray  # free joints (rad | m)
-    e: np.ndarray  # task error [p - p*, log3(R R*^T)] (m, rad), base axes
-    J: np.ndarray  # TCP Jacobian (6 x n), base axes, LOCAL_WORLD_ALIGNED
-    Je: Optional[np.ndarray] = None  # d e / d q (6 x n); the refinement sets it
-    terms: Optional[object] = None  # statics.LoadTerms at q; the refinement sets it
+    q: Vector  # free joints (rad | m)
+    e: Optional[Vector]  # task error [p - p*, log3(R R*^T)] (m, rad), base axes; None: box only
+    J: Optional[Matrix]  # TCP Jacobian (6 x n), base axes, LOCAL_WORLD_ALIGNED; None: box only
+    Je: Optional[Matrix] = None  # d e / d q (6 x n); the refinement sets it
+    terms: Optional["LoadTerms"] = None  # statics.LoadTerms at q; the refinement sets it
 
 
 class Constraint:
@@ -46,27 +52,34 @@ class Constraint:
     name = "constraint"
 
     @classmethod
-    def from_task(cls, manifold) -> Optional["Constraint"]:
+    def from_task(cls, manifold: "TaskManifold") -> Optional["Constraint"]:
+        """Returns the constraint for this manifold's task, or None when inactive there."""
         raise NotImplementedError
 
-    def value(self, point: Point) -> Optional[np.ndarray]:
-        """c(q) (k,), >= 0 where satisfied; None for a box-only constraint (see ``bounds``)."""
+    def value(self, point: Point) -> Optional[Vector]:
+        """Returns c(q) (k; the constraint's unit, m | rad | 1), >= 0 where satisfied; None for a
+        box-only constraint (see ``bounds``)."""
         raise NotImplementedError
 
-    def jacobian(self, point: Point) -> np.ndarray:
-        """d c / d q (k x n), exact."""
+    def jacobian(self, point: Point) -> Matrix:
+        """Returns d c / d q (k x n; per rad | m), exact."""
         raise NotImplementedError
 
-    def bounds(self) -> Optional[Tuple[np.ndarray, np.ndarray]]:
-        """(lower, upper) on q (n each, +-inf where unbounded) for box-type constraints, else
-        None. The refinement passes them to SLSQP as bounds instead of as inequalities."""
+    def bounds(self) -> Optional[Tuple[Vector, Vector]]:
+        """Returns (lower, upper) on q (n each, rad | m, +-inf where unbounded) for box-type
+        constraints, else None. The refinement passes them to SLSQP as bounds instead of as
+        inequalities."""
         return None
 
     def admissible(self, point: Point) -> bool:
-        return bool(np.min(self.value(point)) >= -TOLERANCE)
+        """Returns whether c(q) >= -TOLERANCE componentwise."""
+        value = self.value(point)
+        assert value is not None, "a box-only constraint overrides admissible"
+        return bool(np.min(value) >= -TOLERANCE)
 
-    def admissible_many(self, Q, E, J, candidates) -> np.ndarray:
-        """``admissible`` for the rows i of Q (k x n), E (k x 6), J (k x 6 x n) where
+    def admissible_many(self, Q: Matrix, E: Matrix, J: Matrix, candidates: Mask) -> Mask:
+        """Returns ``admissible`` (k booleans) for the rows i of Q (k x n), E (k x 6), J (k x 6 x
+        n) where
         ``candidates[i]`` is true (the others stay false). Override to vectorise."""
         out = np.zeros(len(Q), dtype=bool)
         for i in np.flatnonzero(candidates):

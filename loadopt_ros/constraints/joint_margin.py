@@ -5,33 +5,43 @@ revolute with a range of a full turn or more) are admissible modulo whole turns,
 admissibility test leaves them out; the search moves answers into the range (``to_box``).
 """
 
-from .base import Constraint
+from typing import TYPE_CHECKING, Tuple
+
+from ..arrays import Mask, Matrix, Vector
+from .base import Constraint, Point
+
+if TYPE_CHECKING:
+    from ..manifold import TaskManifold
 
 
 class JointMargin(Constraint):
+    """The joint box [lower + zeta1, upper - zeta1] (rad | m): SLSQP bounds, no rows."""
+
     name = "joint limits"
 
-    def __init__(self, lo, hi, box_lo, box_hi, zeta1):
+    def __init__(
+        self, lo: Vector, hi: Vector, box_lo: Vector, box_hi: Vector, zeta1: float
+    ) -> None:
         self.lo, self.hi = lo, hi  # limits minus the margin, every joint
         self.box_lo, self.box_hi = box_lo, box_hi  # the same with periodic joints unbounded
         self.zeta1 = zeta1
 
     @classmethod
-    def from_task(cls, manifold):
+    def from_task(cls, manifold: "TaskManifold") -> "JointMargin":
         return cls(manifold.lo, manifold.hi, manifold.box_lo, manifold.box_hi, manifold.task.zeta1)
 
-    def value(self, point):
+    def value(self, point: Point) -> None:
         return None
 
-    def bounds(self):
+    def bounds(self) -> Tuple[Vector, Vector]:
         return self.lo, self.hi
 
-    def admissible(self, point, slack=1e-9):
+    def admissible(self, point: Point, slack: float = 1e-9) -> bool:
         # max() of a difference: a fraction of the cost of np.all on these short vectors
         q = point.q
         return bool((self.box_lo - q).max() <= slack and (q - self.box_hi).max() <= slack)
 
-    def admissible_many(self, Q, E, J, candidates):
+    def admissible_many(self, Q: Matrix, E: Matrix, J: Matrix, candidates: Mask) -> Mask:
         inside = ((self.box_lo - Q).max(axis=1) <= 1e-9) & ((Q - self.box_hi).max(axis=1) <= 1e-9)
         return inside & candidates
 

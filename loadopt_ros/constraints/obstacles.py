@@ -7,19 +7,27 @@ witness points and normal. Active when ``task.collision`` is true, the task has 
 model has collision geometry (an obstacle for a model without geometry is an error).
 """
 
+from typing import TYPE_CHECKING, List, Optional
+
 from ..exceptions import InvalidTask
 from .pair_distances import PairDistances
 
+if TYPE_CHECKING:
+    from ..collision import PairSet
+    from ..manifold import TaskManifold
+
 
 class Obstacles(PairDistances):
+    """min(d, margin + CUTOFF) - margin >= 0 per (link geometry, obstacle) pair (m)."""
+
     name = "obstacles"
 
-    def __init__(self, pairs, margin, ids):
+    def __init__(self, pairs: "PairSet", margin: float, ids: List[str]) -> None:
         super().__init__(pairs, margin)
         self.ids = ids  # obstacle ids
 
     @classmethod
-    def from_task(cls, manifold):
+    def from_task(cls, manifold: "TaskManifold") -> Optional["Obstacles"]:
         task = manifold.task
         if not task.collision or not task.obstacles:
             return None

@@ -7,14 +7,21 @@ collision geometry with at least one pair checked at the task's margin (the auto
 pairs depend on it: ``collision.pair_rule``).
 """
 
+from typing import TYPE_CHECKING, Optional
+
 from .pair_distances import PairDistances
+
+if TYPE_CHECKING:
+    from ..manifold import TaskManifold
 
 
 class SelfCollision(PairDistances):
+    """min(d, margin + CUTOFF) - margin >= 0 per self pair (m)."""
+
     name = "self-collision"
 
     @classmethod
-    def from_task(cls, manifold):
+    def from_task(cls, manifold: "TaskManifold") -> Optional["SelfCollision"]:
         task = manifold.task
         if not task.collision:
             return None

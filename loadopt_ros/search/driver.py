@@ -4,10 +4,12 @@ See ``loadopt_ros.search`` for the algorithm.
 """
 
 import time
+from typing import TYPE_CHECKING, Any, Dict, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
 from .. import collision, objectives
+from ..arrays import ArrayLike, Matrix, Vector
 from ..constraints.arm_angle import blocking_note
 from ..exceptions import InvalidTask
 from ..result import SolveResult, Status
@@ -19,16 +21,31 @@ from .settings import DEFAULT, REFERENCE, SearchSettings
 from .tiebreak import Candidates, alternatives, choose
 from .tracing import curve_minima, trace_branches, trace_self_motion
 
+if TYPE_CHECKING:
+    from ..model import RobotModel
 
-def finish(prob, model, task, status, message, q, q_init, c_init, t_start, self_motion=None):
-    """The SolveResult of a search that ends at ``q`` (None: no configuration) from the projected
-    start ``q_init`` of cost ``c_init``. The report's own evaluation is not the search's: it is
-    neither capped nor counted in ``evaluations``."""
+
+def finish(
+    prob: Optional[Problem],
+    model: "RobotModel",
+    task: LoadTask,
+    status: Status,
+    message: str,
+    q: Optional[ArrayLike],
+    q_init: Optional[Vector],
+    c_init: float,
+    t_start: float,
+    self_motion: Optional[Dict[str, Any]] = None,
+) -> SolveResult:
+    """Returns the SolveResult of a search that ends at ``q`` (None: no configuration) from the
+    projected start ``q_init`` of cost ``c_init``. The report's own evaluation is not the search's:
+    it is neither capped nor counted in ``evaluations``."""
     n_search = prob.evaluations if prob else 0
     if prob:
         prob.cap_armed = False
     res = SolveResult(status=status, message=message, joint_names=list(model.joint_names))
     if q is not None:
+        assert prob is not None, "a configuration comes from a problem"
         # periodic joints: the admissible copy nearest the start (equal cost; one answer)
         q = model.wrap(prob.man.to_box(q, ref=q_init))
         e, J, G, a = prob.point(q)
@@ -59,8 +76,10 @@ def finish(prob, model, task, status, message, q, q_init, c_init, t_start, self_
     return res
 
 
-def status_and_message(res_exceeds, out_of_time, objective, cost, init):
-    """(Status, message) of a finished search."""
+def status_and_message(
+    res_exceeds: bool, out_of_time: bool, objective: str, cost: float, init: float
+) -> Tuple[Status, str]:
+    """Returns (Status, message) of a finished search (costs in the objective's unit)."""
     parts = [objectives.get(objective).summary(cost, init)]
     if res_exceeds:
         st = Status.EFFORT_LIMIT_EXCEEDED
@@ -76,8 +95,12 @@ def status_and_message(res_exceeds, out_of_time, objective, cost, init):
     return st, ": ".join(parts[:1]) + ("; " + "; ".join(parts[1:]) if len(parts) > 1 else "")
 
 
-def self_motion_dict(S, Q, C):
-    """The load along a traced self-motion as plain lists (``SolveResult.self_motion``)."""
+def self_motion_dict(
+    S: Union[Vector, Sequence[float]],
+    Q: Union[Matrix, Sequence[Vector]],
+    C: Union[Vector, Sequence[float]],
+) -> Dict[str, Any]:
+    """Returns the load along a traced self-motion as plain lists (``SolveResult.self_motion``)."""
     return {
         "s": [float(v) for v in S],
         "cost": [float(v) for v in C],
@@ -90,17 +113,19 @@ class Incumbent:
     more than 1e-12 (ties keep the earlier one). ``kept``: every admissible point considered, for
     the tie-break and the alternatives (search/tiebreak.py); ``optimum`` marks local optima."""
 
-    def __init__(self, q, c):
+    def __init__(self, q: Vector, c: float) -> None:
         self.q, self.c = q.copy(), c
         self.kept = Candidates()
 
-    def consider(self, q, c, ok, optimum=False):
+    def consider(self, q: ArrayLike, c: float, ok: bool, optimum: bool = False) -> None:
+        """Returns None; keeps an admissible q (rad | m) and takes it when lower by > 1e-12."""
         if ok:
             self.kept.add(q, c, optimum)
         if ok and c < self.c - 1e-12:
             self.q, self.c = np.array(q), c
 
-    def consider_optimum(self, q, c, ok):
+    def consider_optimum(self, q: ArrayLike, c: float, ok: bool) -> None:
+        """Returns None; ``consider`` for a local optimum."""
         self.consider(q, c, ok, optimum=True)
 
 
@@ -118,7 +143,7 @@ class _Search:
         n_all = max(cfg.n_seeds, cfg.n_seeds_multistart)
         seeds = self.rng.uniform(self.man.seed_lo, self.man.seed_hi, size=(n_all, self.prob.n))
         self.seeds, self.extra_seeds = seeds[: cfg.n_seeds], seeds[cfg.n_seeds :]
-        self.best = None  # Incumbent, once the start is projected
+        self.best: Optional[Incumbent] = None  # once the start is projected
 
     def distinct(self, q, others, radius=1e-2):
         """q is farther than ``radius`` (rad | m, periodic joints wrapped) from every other."""
@@ -259,7 +284,7 @@ def _multistart_starts(sr, q0, sols):
 def _polish(sr, results):
     """The best ``n_polish`` distinct short runs continue to convergence."""
     results.sort(key=lambda x: (x[0], x[1]))
-    polish = []
+    polish: List[Vector] = []
     for _, _, q_ in results:
         if len(polish) >= sr.cfg.n_polish:
             break
@@ -295,7 +320,7 @@ def _search_multistart(sr, q0, sols):
     """d >= 2 or bounded components: SLSQP from many starts, polish, basin hopping."""
     prob, cfg = sr.prob, sr.cfg
     sols = sols + ik_solutions(prob, sr.extra_seeds)
-    results = []
+    results: List[Tuple[float, int, Vector]] = []
     for qs in _multistart_starts(sr, q0, sols):
         prob.check_time()
         q_, c_, ok_ = refine(prob, qs, cfg.multistart_iter or cfg.slsqp_iter)
@@ -343,9 +368,13 @@ def _search(sr, q0, c0, sols):
 
 
 def solve(
-    model, task: LoadTask, reference: bool = False, settings: SearchSettings = None
+    model: "RobotModel",
+    task: LoadTask,
+    reference: bool = False,
+    settings: Optional[SearchSettings] = None,
 ) -> SolveResult:
-    """Globally least-load configuration for ``task`` on ``model`` (see the package docstring).
+    """Returns the ``SolveResult`` of the globally least-load configuration for ``task`` on
+    ``model`` (see the package docstring).
     ``reference``: the brute-force settings ``REFERENCE``; ``settings`` overrides both. The
     answer names the joints the model holds (``RobotModel.held_joints``). The model's collision
     model is built (once per model) before the budget starts, as the node builds it with the
@@ -365,9 +394,9 @@ def solve(
     return res
 
 
-def held_note(message: str, model) -> str:
-    """``message`` with the held joints named (the joints off the chain / group, at which value,
-    rad | m), shortened past 8 names."""
+def held_note(message: str, model: "RobotModel") -> str:
+    """Returns ``message`` with the held joints named (the joints off the chain / group, at which
+    value, rad | m), shortened past 8 names."""
     held = model.held_joints
     names = [f"{n} {v:.4g}" for n, v in list(held.items())[:8]]
     more = f" and {len(held) - 8} more" if len(held) > 8 else ""
@@ -376,7 +405,9 @@ def held_note(message: str, model) -> str:
     return f"{message}; {note}" if message else note
 
 
-def _solve(model, task, cfg, t_start) -> SolveResult:
+def _solve(
+    model: "RobotModel", task: LoadTask, cfg: SearchSettings, t_start: float
+) -> SolveResult:
     sr = _Search(model, task, cfg, t_start)
     q_start = model.neutral() if task.q_init is None else model.check_q(task.q_init, "q_init")
     q0, ok, sols, first = _project_start(sr, q_start)
@@ -394,11 +425,13 @@ def _solve(model, task, cfg, t_start) -> SolveResult:
     self_motion = _search(sr, q0, c0, sols)
     sr.prob.cap_armed = False
     best = sr.best
+    assert best is not None  # set with the projected start
     answer = choose(sr.prob, best.kept, best.q, best.c, q0)  # equal-cost optima: tiebreak.py
     res = finish(sr.prob, model, task, Status.SUCCESS, "", answer, q0, c0, t_start, self_motion)
     res.status, res.message = status_and_message(
         res.exceeds_limits, sr.prob.out_of_time, task.objective, res.cost, c0
     )
     collision.report(sr.man, res, first)
+    assert res.q is not None  # finish sets it for a configuration
     res.alternatives = alternatives(sr.prob, best.kept, res.q, task.max_alternatives)
     return res

@@ -6,17 +6,55 @@ budget is spent. The small vector helpers here respect periodic joints
 """
 
 import time
+from typing import TYPE_CHECKING, NamedTuple, Optional, Tuple
 
 import numpy as np
 import pinocchio as pin
 
 from .. import joints, objectives
+from ..arrays import ArrayLike, Matrix, Vector
 from ..task import LoadTask
 from ..manifold import TaskManifold
 
+if TYPE_CHECKING:
+    from ..model import RobotModel
+
 
 class BudgetExceeded(Exception):
-    pass
+    """The time budget or the evaluation cap is spent: unwinds the running search stage."""
+
+
+class PointTerms(NamedTuple):
+    """``Problem.point``: the cheap evaluation at q (a tuple: ``e, J, G, a = ...``)."""
+
+    e: Vector  # task error (6; m, rad)
+    J: Matrix  # base-axes TCP Jacobian (6 x n)
+    G: Vector  # gravity loads (n; N m | N)
+    a: Vector  # J^T w (n; N m | N)
+
+
+class Evaluation(NamedTuple):
+    """``Problem.evaluate``: cost and admissibility at q (a tuple: ``c, e, J, ok = ...``)."""
+
+    cost: float  # the objective's cost (its unit: objectives.py)
+    e: Vector  # task error (6; m, rad)
+    J: Matrix  # base-axes TCP Jacobian (6 x n)
+    ok: bool  # admissible (manifold.TaskManifold.admissible)
+
+
+class CostAt(NamedTuple):
+    """``Problem.cost_at``: cost and admissibility at q (a tuple: ``c, ok = ...``)."""
+
+    cost: float  # the objective's cost
+    ok: bool  # admissible
+
+
+class HeldJacobian(NamedTuple):
+    """``Problem.held_jacobian`` (a tuple: ``e, Jf, J = ...``)."""
+
+    e: Vector  # task error (6; m, rad)
+    Jf: Matrix  # de/dq of the held components (m x n)
+    J: Matrix  # base-axes TCP Jacobian (6 x n)
 
 
 class Problem:
@@ -26,7 +64,13 @@ class Problem:
     proper), counting an evaluation beyond the cap raises ``BudgetExceeded`` as the time budget
     does, so a capped search stops after exactly that many evaluations."""
 
-    def __init__(self, model, task: LoadTask, deadline: float, max_evaluations=None):
+    def __init__(
+        self,
+        model: "RobotModel",
+        task: LoadTask,
+        deadline: float,
+        max_evaluations: Optional[int] = None,
+    ) -> None:
         self.model, self.task = model, task
         self.man = TaskManifold(model, task)
         self.n = model.nq
@@ -42,11 +86,13 @@ class Problem:
         self.cap_armed = False
         self._evaluations = 0
         self.out_of_time = False
-        self.worst = (-np.inf, None)
+        self.worst: Tuple[float, Optional[Vector]] = (-np.inf, None)
         self.pm, self.pd = model.pin_model, model.data
 
     @property
     def evaluations(self) -> int:
+        """Returns the number of evaluations so far (count); setting it past an armed cap
+        raises."""
         return self._evaluations
 
     @evaluations.setter
@@ -57,37 +103,43 @@ class Problem:
             raise BudgetExceeded()
         self._evaluations = value
 
-    def check_time(self):
+    def check_time(self) -> None:
+        """Returns None; raises ``BudgetExceeded`` past the deadline (``time.perf_counter``, s)."""
         if time.perf_counter() > self.deadline:
             self.out_of_time = True
             raise BudgetExceeded()
 
     # cheap evaluation: kinematics + loads, no derivatives
-    def point(self, q):
+    def point(self, q: Vector) -> PointTerms:
+        """Returns ``PointTerms`` at q (rad | m): e, J, G and a = J^T w (N m | N); counts one."""
         e, _, J = self.man.error_jacobian(q)
         G = pin.computeGeneralizedGravity(self.pm, self.pd, self.model.to_pinocchio(q)).copy()
         a = J.T @ self.w
         self.evaluations += 1
-        return e, J, G, a
+        return PointTerms(e, J, G, a)
 
-    def cost_of(self, G, a) -> float:
+    def cost_of(self, G: Vector, a: Vector) -> float:
+        """Returns the objective's cost at tau = G + a (its unit: objectives.py)."""
         return objectives.cost(self.objective, G, a, self.weights, self.tau_max)
 
-    def record(self, q, c):
+    def record(self, q: ArrayLike, c: float) -> None:
+        """Returns None; keeps (c, q) as ``worst`` when c is the highest cost so far."""
         if c > self.worst[0]:
             self.worst = (c, np.array(q))
 
-    def evaluate(self, q):
-        """(cost, e, J, admissible) at q, recording the worst admissible point."""
+    def evaluate(self, q: Vector) -> Evaluation:
+        """Returns the ``Evaluation`` (cost, e, J, admissible) at q (rad | m), recording the worst
+        admissible point."""
         e, J, G, a = self.point(q)
         c = self.cost_of(G, a)
         ok = self.man.admissible(q, e, J)
         if ok:
             self.record(q, c)
-        return c, e, J, ok
+        return Evaluation(c, e, J, ok)
 
-    def cost_at(self, q, e, J):
-        """(cost, admissible) at q whose error e and Jacobian J are already known."""
+    def cost_at(self, q: Vector, e: Vector, J: Matrix) -> CostAt:
+        """Returns ``CostAt`` (cost, admissible) at q whose error e and Jacobian J are already
+        known."""
         qp = q if self.model.plain_layout else self.model.to_pinocchio(q)
         G = pin.computeGeneralizedGravity(self.pm, self.pd, qp)
         c = self.cost_of(G, self.w.dot(J))
@@ -95,16 +147,18 @@ class Problem:
         ok = self.man.admissible(q, e, J)
         if ok:
             self.record(q, c)
-        return c, ok
+        return CostAt(c, ok)
 
-    def held_jacobian(self, q):
+    def held_jacobian(self, q: Vector) -> HeldJacobian:
+        """Returns ``HeldJacobian`` at q: e, the held rows of de/dq (m x n) and J."""
         man = self.man
         e, Je, J = man.error_jacobian(q)
-        return e, (Je if man.fixed.size == 6 else Je[man.fixed]), J
+        return HeldJacobian(e, (Je if man.fixed.size == 6 else Je[man.fixed]), J)
 
 
-def wrapped_diff(man, a, b):
-    """a - b with the periodic joints' differences wrapped to (-pi, pi] (TaskManifold.periodic)."""
+def wrapped_diff(man: TaskManifold, a: ArrayLike, b: ArrayLike) -> Vector:
+    """Returns a - b (rad | m) with the periodic joints' differences wrapped to (-pi, pi]
+    (TaskManifold.periodic)."""
     d = np.asarray(a) - np.asarray(b)
     c = man.periodic
     if c.any():
@@ -112,11 +166,11 @@ def wrapped_diff(man, a, b):
     return d
 
 
-def real_diff(man, a, b):
-    """a - b as joint positions: a's multi-turn joints moved by whole turns to the copy within
-    the limits nearest b (the copy the answer would take), continuous joints wrapped to
-    [-pi, pi] (``loadopt_ros.joints``). Unlike ``wrapped_diff`` it never takes a multi-turn
-    joint across its limit: the distance the robot would really move."""
+def real_diff(man: TaskManifold, a: ArrayLike, b: ArrayLike) -> Vector:
+    """Returns a - b (rad | m) as joint positions: a's multi-turn joints moved by whole turns to
+    the copy within the limits nearest b (the copy the answer would take), continuous joints
+    wrapped to [-pi, pi] (``loadopt_ros.joints``). Unlike ``wrapped_diff`` it never takes a
+    multi-turn joint across its limit: the distance the robot would really move."""
     d = wrapped_diff(man, a, b)
     mt = man.multi_turn
     if mt.any():
@@ -130,12 +184,13 @@ def real_diff(man, a, b):
     return d
 
 
-def norm(v):
+def norm(v: Vector) -> float:
+    """Returns the Euclidean norm of v (v's unit)."""
     return float(np.sqrt(v.dot(v)))
 
 
-def null_space(Jf, n):
-    """Orthonormal basis (d x n) of the null space of the held rows Jf (m x n)."""
+def null_space(Jf: Matrix, n: int) -> Matrix:
+    """Returns an orthonormal basis (d x n) of the null space of the held rows Jf (m x n)."""
     if Jf.shape[0] == 0:
         return np.eye(n)
     _, s, Vt = np.linalg.svd(Jf)

@@ -4,6 +4,7 @@ Kept for comparison in the benchmarks and the worked example; ``solve`` does not
 """
 
 import time
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -13,12 +14,18 @@ from .driver import finish, status_and_message
 from .problem import Problem, null_space
 from .tracing import correct, trace_self_motion
 
+if TYPE_CHECKING:
+    from ..model import RobotModel
 
-def method_search(model, task: LoadTask, step: float = 0.05, max_steps: int = 2000) -> SolveResult:
-    """The method's search from the projected start only: for a 1-D null space a discretised
-    line search along the self-motion (both directions, step ``step`` rad) keeping the best point;
-    for more dimensions hill climbing (+-step along each null-space direction, halving the step
-    when nothing improves). Local by construction: it never leaves the start's branch."""
+
+def method_search(
+    model: "RobotModel", task: LoadTask, step: float = 0.05, max_steps: int = 2000
+) -> SolveResult:
+    """Returns the ``SolveResult`` of the method's search from the projected start only: for a 1-D
+    null space a discretised line search along the self-motion (both directions, step ``step`` rad)
+    keeping the best point; for more dimensions hill climbing (+-step along each null-space
+    direction, halving the step when nothing improves). Local by construction: it never leaves the
+    start's branch."""
     t_start = time.perf_counter()
     prob = Problem(model, task, t_start + max(task.time_budget, 60.0))
     man = prob.man

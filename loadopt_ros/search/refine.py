@@ -6,21 +6,27 @@ The held task rows are equality constraints; every constraint of the manifold
 last. The result is projected back onto the manifold (IK) and evaluated.
 """
 
-from typing import NamedTuple
+from typing import TYPE_CHECKING, Any, Dict, List, NamedTuple, Optional, Tuple
 
 import numpy as np
 from scipy.optimize import minimize
 
 from .. import objectives
-from ..constraints import Point
+from ..arrays import Matrix, NDArray, Vector
+from ..constraints import Constraint, Point
 from ..manifold import pose_error_jacobian
 from ..statics import load_terms
+from .problem import Problem
+
+if TYPE_CHECKING:
+    from ..manifold import TaskManifold
+    from ..statics import LoadTerms
 
 
 class Refined(NamedTuple):
     """A refinement's result."""
 
-    q: np.ndarray  # configuration after SLSQP and the IK polish (rad | m)
+    q: Vector  # configuration after SLSQP and the IK polish (rad | m)
     cost: float  # objective value there
     ok: bool  # admissible
 
@@ -29,12 +35,13 @@ class _Evaluations:
     """The load terms, task error and its Jacobian at the SLSQP iterate, computed once per x (SLSQP
     asks for objective and constraints at the same x), and the epigraph constraints per x."""
 
-    def __init__(self, prob):
+    def __init__(self, prob: Problem) -> None:
         self.prob = prob
-        self._key = None
-        self._epi_key = None
+        self._key: Optional[bytes] = None
+        self._epi_key: Optional[bytes] = None
 
-    def at(self, x) -> Point:
+    def at(self, x: Vector) -> Point:
+        """Returns the ``Point`` at the iterate x (q = x[:n], with Je and the load terms)."""
         key = x.tobytes()
         if key != self._key:
             prob, man = self.prob, self.prob.man
@@ -47,15 +54,36 @@ class _Evaluations:
             self._key = key
         return self._point
 
-    def epigraph(self, form, x):
+    def terms(self, x: Vector) -> "LoadTerms":
+        """Returns the load terms at the iterate x."""
+        terms = self.at(x).terms
+        assert terms is not None
+        return terms
+
+    def error(self, x: Vector) -> Tuple[Vector, Matrix]:
+        """Returns the task error (6; m, rad) and its Jacobian de/dq (6 x n) at the iterate x."""
+        point = self.at(x)
+        assert point.e is not None and point.Je is not None
+        return point.e, point.Je
+
+    def epigraph(self, form: objectives.SmoothForm, x: Vector) -> objectives.Epigraph:
+        """Returns the objective's epigraph rows at x (computed once per x)."""
+        assert form.epigraph is not None
         key = x.tobytes()
         if key != self._epi_key:
-            self._epi = form.epigraph(x, self.at(x).terms)
+            self._epi = form.epigraph(x, self.terms(x))
             self._epi_key = key
         return self._epi
 
 
-def _padded(jac, extra):
+def _value(c: Constraint, point: Point) -> Vector:
+    """c(q) of a constraint with rows (not a box)."""
+    value = c.value(point)
+    assert value is not None
+    return value
+
+
+def _padded(jac: Matrix, extra: int) -> Matrix:
     """d c / d q padded with zero columns for the objective's extra SLSQP variables."""
     return np.hstack((jac, np.zeros((jac.shape[0], extra)))) if extra else jac
 
@@ -63,7 +91,7 @@ def _padded(jac, extra):
 MAX_ROWS = 1000  # inequality rows one constraint gives SLSQP (the closest pairs at the start)
 
 
-def _rows(c, ev, x0):
+def _rows(c: Constraint, ev: _Evaluations, x0: Vector) -> Optional[NDArray[np.intp]]:
     """Row indices of constraint ``c`` SLSQP sees: all, or for a constraint of more than
     ``MAX_ROWS`` rows (thousands of collision pairs) the ``MAX_ROWS`` smallest at ``x0``. One
     SLSQP iteration costs O(rows n^2): 0.8 s with 43,000 pairs and 64 joints, not interruptible.
@@ -75,17 +103,20 @@ def _rows(c, ev, x0):
     return np.sort(np.argsort(value, kind="stable")[:MAX_ROWS])
 
 
-def _slsqp_constraints(prob, ev, form, extra):
+def _slsqp_constraints(
+    prob: Problem, ev: _Evaluations, form: objectives.SmoothForm, extra: int
+) -> List[Dict[str, Any]]:
     """SLSQP's constraint list: held task rows (eq), manifold constraints (ineq; ``_rows``),
     epigraph."""
-    man, cons = prob.man, []
+    man = prob.man
+    cons: List[Dict[str, Any]] = []
     if man.fixed.size:
         rows = man.fixed
         cons.append(
             {
                 "type": "eq",
-                "fun": lambda x: ev.at(x).e[rows],
-                "jac": lambda x: _padded(ev.at(x).Je[rows], extra),
+                "fun": lambda x: ev.error(x)[0][rows],
+                "jac": lambda x: _padded(ev.error(x)[1][rows], extra),
             }
         )
     for c in man.constraints:
@@ -93,20 +124,21 @@ def _slsqp_constraints(prob, ev, form, extra):
             continue
         keep = _rows(c, ev, form.x0)
         if keep is not None:
+            kept: NDArray[np.intp] = keep
 
-            def fun(x, c=c, keep=keep):
-                return c.value(ev.at(x))[keep]
+            def kept_fun(x: Vector, c: Constraint = c, keep: NDArray[np.intp] = kept) -> Vector:
+                return _value(c, ev.at(x))[keep]
 
-            def jac(x, c=c, keep=keep):
+            def kept_jac(x: Vector, c: Constraint = c, keep: NDArray[np.intp] = kept) -> Matrix:
                 return _padded(c.jacobian(ev.at(x))[keep], extra)
 
-            cons.append({"type": "ineq", "fun": fun, "jac": jac})
+            cons.append({"type": "ineq", "fun": kept_fun, "jac": kept_jac})
             continue
 
-        def fun(x, c=c):
-            return c.value(ev.at(x))
+        def fun(x: Vector, c: Constraint = c) -> Vector:
+            return _value(c, ev.at(x))
 
-        def jac(x, c=c):
+        def jac(x: Vector, c: Constraint = c) -> Matrix:
             return _padded(c.jacobian(ev.at(x)), extra)
 
         cons.append({"type": "ineq", "fun": fun, "jac": jac})
@@ -123,7 +155,11 @@ def _slsqp_constraints(prob, ev, form, extra):
     return cons
 
 
-def _slsqp_bounds(man, form, box=None):
+def _slsqp_bounds(
+    man: "TaskManifold",
+    form: objectives.SmoothForm,
+    box: Optional[Tuple[Vector, Vector]] = None,
+) -> List[objectives.Bound]:
     """Box bounds of q (the intersection of every box constraint and of ``box``) and of the extra
     variables."""
     lo, hi = np.full(man.model.nq, -np.inf), np.full(man.model.nq, np.inf)
@@ -139,8 +175,14 @@ def _slsqp_bounds(man, form, box=None):
     return q_bounds + list(form.extra_bounds)
 
 
-def refine(prob, q0, maxiter=60, box=None) -> Refined:
-    """SLSQP from q0 on the smooth form of the objective, analytic gradients; then the IK polish.
+def refine(
+    prob: Problem,
+    q0: Vector,
+    maxiter: int = 60,
+    box: Optional[Tuple[Vector, Vector]] = None,
+) -> Refined:
+    """Returns the ``Refined`` point (q in rad | m, cost, admissible) of SLSQP from q0 on the
+    smooth form of the objective, analytic gradients, then the IK polish.
     ``maxiter``: SLSQP iterations; ``box``: optional extra bounds (lo, hi) on q (rad | m, n each;
     the path refinement's neighbour steps), in q0's representation of the periodic joints. With
     ``box`` q0 is taken as it is (the path's real values, multi-turn joints within their limits);
@@ -154,7 +196,7 @@ def refine(prob, q0, maxiter=60, box=None) -> Refined:
     ev = _Evaluations(prob)
     try:
         res = minimize(
-            lambda x: form.fun(x, ev.at(x).terms),
+            lambda x: form.fun(x, ev.terms(x)),
             form.x0,
             jac=True,
             method="SLSQP",

@@ -6,33 +6,44 @@ the branches found so far, which lands on other branches of the same self-motion
 
 import weakref
 from dataclasses import replace
+from typing import TYPE_CHECKING, List, Sequence, Tuple
 
 import numpy as np
 
+from ..arrays import ArrayLike, Matrix, Vector
 from ..manifold import TaskManifold
-from .problem import null_space
-from .tracing import curve_minima, trace_branches
+from .problem import Problem, null_space
+from .tracing import Consider, Trace, curve_minima, trace_branches
+
+if TYPE_CHECKING:
+    from ..model import RobotModel
+    from .settings import SearchSettings
 
 
-def branch_points(prob, seeds, max_iter=40, chunk=64):
-    """Trace start points from ``seeds``: the admissible IK solutions and, with a collision
-    constraint active, also those that only collide (their branches' collision-free pieces are
-    admissible; the trace marks them)."""
+def branch_points(
+    prob: Problem, seeds: Matrix, max_iter: int = 40, chunk: int = 64
+) -> List[Vector]:
+    """Returns the trace start points (rad | m) from ``seeds``: the admissible IK solutions and,
+    with a collision constraint active, also those that only collide (their branches'
+    collision-free pieces are admissible; the trace marks them)."""
     from .. import collision
 
     man = prob.man
     if not collision.active(man):
         return ik_solutions(prob, seeds, max_iter=max_iter)
-    out = []
+    out: List[Vector] = []
     for i in range(0, len(seeds), chunk):
         prob.check_time()
         out += collision.pose_points(man, man.project_many(seeds[i : i + chunk], max_iter))
     return out
 
 
-def ik_solutions(prob, seeds, chunk=64, max_iter=40):
-    """The admissible IK solutions (TaskManifold.project_many) of ``seeds``, in seed order."""
-    out = []
+def ik_solutions(
+    prob: Problem, seeds: Matrix, chunk: int = 64, max_iter: int = 40
+) -> List[Vector]:
+    """Returns the admissible IK solutions (rad | m) (TaskManifold.project_many) of ``seeds``, in
+    seed order."""
+    out: List[Vector] = []
     for i in range(0, len(seeds), chunk):
         prob.check_time()
         out += [q for q, _, _, ok in prob.man.project_many(seeds[i : i + chunk], max_iter) if ok]
@@ -40,11 +51,14 @@ def ik_solutions(prob, seeds, chunk=64, max_iter=40):
 
 
 FLIP_OFFSET = 0.1  # m, see flip_triples
-_FLIP_TRIPLES = weakref.WeakKeyDictionary()  # RobotModel -> flip_triples(model), computed once
+# RobotModel -> flip_triples(model), computed once
+_FLIP_TRIPLES: "weakref.WeakKeyDictionary[RobotModel, List[List[int]]]" = (
+    weakref.WeakKeyDictionary()
+)
 
 
-def flip_triples(model, n_checks=3):
-    """Runs of three consecutive revolute joints (i, i+1, i+2) for which the flip
+def flip_triples(model: "RobotModel", n_checks: int = 3) -> List[List[int]]:
+    """Returns the runs of three consecutive revolute joints (i, i+1, i+2) for which the flip
     (q_i + pi, -q_{i+1}, q_{i+2} + pi) keeps the TCP orientation and moves the TCP by at most
     ``FLIP_OFFSET`` (a spherical or nearly spherical shoulder or wrist: the other solution of the
     same orientation, exact up to the axis offsets), checked by forward kinematics at fixed
@@ -78,7 +92,8 @@ def flip_triples(model, n_checks=3):
     return subsets
 
 
-def flip(q, triples):
+def flip(q: ArrayLike, triples: Sequence[int]) -> Vector:
+    """Returns q (rad) with each triple (i, i+1, i+2) flipped: q_i + pi, -q_{i+1}, q_{i+2} + pi."""
     x = np.array(q, dtype=float)
     for i in triples:
         x[i] += np.pi
@@ -87,8 +102,11 @@ def flip(q, triples):
     return x
 
 
-def flip_seeds(prob, curves, k, subsets):
-    """Branch-neighbour points: from ``k`` evenly spaced points of each curve, the flips of
+def flip_seeds(
+    prob: Problem, curves: Sequence[Trace], k: int, subsets: Sequence[Sequence[int]]
+) -> Matrix:
+    """Returns the branch-neighbour points (rad | m): from ``k`` evenly spaced points of each
+    curve, the flips of
     ``subsets`` (``flip_triples``): the same TCP orientation, (nearly) the same position, on
     another branch of the self-motion; IK seeds (k x n). Revolute joints are taken modulo a turn
     into a
@@ -108,7 +126,9 @@ def flip_seeds(prob, curves, k, subsets):
     return np.array(out).reshape(-1, n)
 
 
-def held_pose_minima(prob, q0, seeds, cfg, consider):
+def held_pose_minima(
+    prob: Problem, q0: Vector, seeds: Matrix, cfg: "SearchSettings", consider: Consider
+) -> List[Tuple[float, Vector]]:
     """d >= 2: the branches of the *fully held* target pose (all six components at their target
     values: a 1-D subset of the manifold for a 7-joint arm, same cost, admissible there means
     admissible here), traced like d = 1; returns their curves' discrete cost minima, best first, as
@@ -120,7 +140,7 @@ def held_pose_minima(prob, q0, seeds, cfg, consider):
     )
     prob.man = sub
     try:
-        curves = []
+        curves: List[Trace] = []
         pts = ik_solutions(prob, np.vstack(([q0], seeds)))
         if not pts:
             return []

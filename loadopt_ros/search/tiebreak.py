@@ -28,15 +28,16 @@ difference, continuous joints wrapped, rad | m) from the answer and from every a
 it.
 """
 
-from typing import List, NamedTuple
+from typing import List, NamedTuple, Sequence, Tuple
 
 import numpy as np
 
 from .. import objectives
+from ..arrays import ArrayLike, Vector
 from ..joints import steps
 from ..result import Alternative
 from ..statics import joint_loads
-from .problem import real_diff
+from .problem import Problem, real_diff
 
 TIE_RTOL = 1e-9
 ALT_MIN_DISTANCE = 0.1  # rad | m, Euclidean norm of the real joint difference
@@ -46,7 +47,7 @@ class Candidate(NamedTuple):
     """One admissible point the search evaluated: q (rad | m), cost, and whether it is a local
     optimum (refined, a discrete minimum along a branch, or an isolated IK solution)."""
 
-    q: np.ndarray
+    q: Vector
     cost: float
     optimum: bool
 
@@ -54,10 +55,11 @@ class Candidate(NamedTuple):
 class Candidates:
     """The admissible points one solve kept, in the order the search met them."""
 
-    def __init__(self):
+    def __init__(self) -> None:
         self.items: List[Candidate] = []
 
-    def add(self, q, cost: float, optimum: bool = False) -> None:
+    def add(self, q: ArrayLike, cost: float, optimum: bool = False) -> None:
+        """Returns None; keeps (q (rad | m), cost, optimum) when the cost is finite."""
         if np.isfinite(cost):
             self.items.append(Candidate(np.array(q, dtype=float), float(cost), bool(optimum)))
 
@@ -66,7 +68,9 @@ def _within(value: float, best: float) -> bool:
     return value <= best + TIE_RTOL * max(1.0, abs(best))
 
 
-def _rank_keys(prob, items: List[Candidate], q_start):
+def _rank_keys(
+    prob: Problem, items: List[Candidate], q_start: ArrayLike
+) -> List[Tuple[float, float]]:
     """(weighted RMS load, distance to the start) of each candidate."""
     out = []
     for cand in items:
@@ -77,15 +81,18 @@ def _rank_keys(prob, items: List[Candidate], q_start):
     return out
 
 
-def _narrow(items, values):
+def _narrow(items: List[Candidate], values: Sequence[float]) -> Tuple[List[Candidate], List[int]]:
     """The items whose value is within TIE_RTOL of the least value."""
     least = min(values)
     keep = [i for i, v in enumerate(values) if _within(v, least)]
     return [items[i] for i in keep], keep
 
 
-def choose(prob, candidates: Candidates, best_q, best_c: float, q_start) -> np.ndarray:
-    """The configuration the solve answers with, by the rule of the module docstring."""
+def choose(
+    prob: Problem, candidates: Candidates, best_q: ArrayLike, best_c: float, q_start: ArrayLike
+) -> Vector:
+    """Returns the configuration (rad | m) the solve answers with, by the rule of the module
+    docstring."""
     pool = list(candidates.items) + [Candidate(np.array(best_q, dtype=float), best_c, True)]
     least = min(c.cost for c in pool)
     tied = [c for c in pool if _within(c.cost, least)]
@@ -98,12 +105,14 @@ def choose(prob, candidates: Candidates, best_q, best_c: float, q_start) -> np.n
     return min(tied, key=lambda c: tuple(c.q.tolist())).q
 
 
-def alternatives(prob, candidates: Candidates, answer_q, count: int) -> List[Alternative]:
-    """Up to ``count`` distinct local optima other than ``answer_q``, best first (see the module
-    docstring); q in the solver's output form (periodic joints moved next to the answer)."""
+def alternatives(
+    prob: Problem, candidates: Candidates, answer_q: Vector, count: int
+) -> List[Alternative]:
+    """Returns up to ``count`` distinct local optima other than ``answer_q``, best first (see the
+    module docstring); q in the solver's output form (periodic joints moved next to the answer)."""
     if count <= 0:
         return []
-    chosen: List[np.ndarray] = [np.asarray(answer_q, dtype=float)]
+    chosen: List[Vector] = [np.asarray(answer_q, dtype=float)]
     out: List[Alternative] = []
     order = sorted(
         (c for c in candidates.items if c.optimum), key=lambda c: (c.cost, tuple(c.q.tolist()))

@@ -4,12 +4,20 @@ A *branch* is one connected self-motion curve; ``trace_branches`` traces every m
 lies on no curve traced so far. Arc length in rad | m (joint-space norm, periodic joints wrapped).
 """
 
-from typing import NamedTuple
+from typing import TYPE_CHECKING, Callable, Dict, List, NamedTuple, Optional, Sequence, Tuple, cast
 
 import numpy as np
 from scipy.linalg import lapack
 
-from .problem import norm, null_space, wrapped_diff
+from ..arrays import Mask, Matrix, Vector
+from .problem import Problem, norm, null_space, wrapped_diff
+
+if TYPE_CHECKING:
+    from ..manifold import TaskManifold
+    from .settings import SearchSettings
+
+# what a search stage calls for every evaluated point: consider(q, cost, admissible)
+Consider = Callable[[Vector, float, bool], None]
 
 _dposv, _dgesv = lapack.dposv, lapack.dgesv
 
@@ -17,27 +25,38 @@ _dposv, _dgesv = lapack.dposv, lapack.dgesv
 class Trace(NamedTuple):
     """A traced self-motion curve, ordered by arc length."""
 
-    S: np.ndarray  # signed arc length from the start point (rad | m, joint-space norm)
-    Q: np.ndarray  # points (k x n)
-    C: np.ndarray  # cost at each point
-    OK: np.ndarray  # admissibility of each point
+    S: Vector  # signed arc length from the start point (rad | m, joint-space norm)
+    Q: Matrix  # points (k x n)
+    C: Vector  # cost at each point
+    OK: Mask  # admissibility of each point
+
+
+class Corrected(NamedTuple):
+    """``correct``'s result at the final q (a tuple: ``q, e, Jf, J, ok = ...``)."""
+
+    q: Vector  # configuration (rad | m)
+    e: Vector  # task error (6; m, rad)
+    Jf: Matrix  # de/dq of the held components (m x n)
+    J: Matrix  # base-axes TCP Jacobian (6 x n)
+    ok: bool  # the held components converged
 
 
 # self-motion tracing
 
 
-def min_norm_step(Jf, r):
-    """-Jf^+ r for a full-row-rank Jf (normal equations; lstsq fallback near singularity)."""
+def min_norm_step(Jf: Matrix, r: Vector) -> Vector:
+    """Returns -Jf^+ r (rad | m) for a full-row-rank Jf (normal equations; lstsq fallback near
+    singularity)."""
     x, info = _dposv(Jf.dot(Jf.T), r, overwrite_a=1)[1:]
     if info != 0:
-        return -np.linalg.lstsq(Jf, r, rcond=None)[0]
+        return cast(Vector, -np.linalg.lstsq(Jf, r, rcond=None)[0])
     return -x.dot(Jf)
 
 
-def correct(prob, q, iters=8, tol=1e-8):
-    """Min-norm Newton back onto the held rows; returns (q, e, Jf, J, ok) at the final q. Gives up
-    early when the residual does not contract (the predictor left the basin: the caller halves
-    h)."""
+def correct(prob: Problem, q: Vector, iters: int = 8, tol: float = 1e-8) -> Corrected:
+    """Min-norm Newton back onto the held rows; returns ``Corrected`` (q, e, Jf, J, ok) at the
+    final q. Gives up early when the residual does not contract (the predictor left the basin: the
+    caller halves h)."""
     fixed = prob.man.fixed
     prev = np.inf
     for _ in range(iters):
@@ -45,17 +64,18 @@ def correct(prob, q, iters=8, tol=1e-8):
         r = e[fixed]
         rn = max(r.max(), -r.min())
         if rn <= tol:
-            return q, e, Jf, J, True
+            return Corrected(q, e, Jf, J, True)
         if rn > 0.5 * prev:
-            return q, e, Jf, J, False
+            return Corrected(q, e, Jf, J, False)
         prev = rn
         q = q + min_norm_step(Jf, r)
     e, Jf, J = prob.held_jacobian(q)
-    return q, e, Jf, J, bool(np.abs(e[fixed]).max() <= tol * 100)
+    return Corrected(q, e, Jf, J, bool(np.abs(e[fixed]).max() <= tol * 100))
 
 
-def tangent(Jf, t_prev, n):
-    """Unit null-space direction of Jf closest to t_prev (d = 1: the curve tangent, oriented)."""
+def tangent(Jf: Matrix, t_prev: Vector, n: int) -> Optional[Vector]:
+    """Returns the unit null-space direction of Jf closest to t_prev (d = 1: the curve tangent,
+    oriented; dimensionless), or None where there is none."""
     m = Jf.shape[0]
     if m == n - 1:
         A = np.empty((n, n))
@@ -77,7 +97,14 @@ def tangent(Jf, t_prev, n):
     return t / nt
 
 
-def trace_self_motion(prob, q0, step, max_steps, direction=None, fine=None):
+def trace_self_motion(
+    prob: Problem,
+    q0: Vector,
+    step: float,
+    max_steps: int,
+    direction: Optional[Vector] = None,
+    fine: Optional[float] = None,
+) -> Trace:
     """Trace the self-motion through q0 in both directions.
 
     ``fine`` (rad, optional): a step from an admissible to an inadmissible point is redone at
@@ -88,7 +115,7 @@ def trace_self_motion(prob, q0, step, max_steps, direction=None, fine=None):
     Predictor: a step h along the unit null-space tangent (for d > 1 the projection of the previous
     tangent, i.e. a smoothly continued direction). Corrector: min-norm Newton onto the held rows.
     Stops at a joint limit, when the curve closes, after ``max_steps`` per direction, or when the
-    budget runs out. Returns (s, Q, C, ok): signed arc length (rad), points, costs and
+    budget runs out. Returns a ``Trace`` (s, Q, C, ok): signed arc length (rad), points, costs and
     admissibility, ordered by s."""
     man = prob.man
     n = prob.n
@@ -100,7 +127,7 @@ def trace_self_motion(prob, q0, step, max_steps, direction=None, fine=None):
     t0 = N[0] if direction is None else N.T @ (N @ direction)
     t0 = t0 / np.linalg.norm(t0)
     Jf0 = Jf
-    pts = {1: [], -1: []}
+    pts: Dict[int, List[Tuple[float, Vector, float, bool]]] = {1: [], -1: []}
     closed = False
     for sign in (1, -1):
         if closed:
@@ -144,7 +171,8 @@ def trace_self_motion(prob, q0, step, max_steps, direction=None, fine=None):
     return Trace(S, Q, C, OK)
 
 
-def on_curves(man, q, curves, radius):
+def on_curves(man: "TaskManifold", q: Vector, curves: Sequence[Matrix], radius: float) -> bool:
+    """Returns whether q lies within ``radius`` (rad | m) of a point of one of ``curves``."""
     for Q in curves:
         d = wrapped_diff(man, Q, q)
         if np.min(np.einsum("ij,ij->i", d, d)) < radius * radius:
@@ -152,10 +180,10 @@ def on_curves(man, q, curves, radius):
     return False
 
 
-def curve_minima(S, C, OK):
-    """Indices of admissible discrete local minima along a traced curve, best first. The curve
-    splits into its admissible pieces: an inadmissible neighbour counts as +inf (a piece's
-    minimum may lie at its end, next to a collision)."""
+def curve_minima(S: Vector, C: Vector, OK: Mask) -> List[int]:
+    """Returns the indices of admissible discrete local minima along a traced curve, best first.
+    The curve splits into its admissible pieces: an inadmissible neighbour counts as +inf (a
+    piece's minimum may lie at its end, next to a collision)."""
     idx = []
     m = len(C)
     for i in range(m):
@@ -168,9 +196,15 @@ def curve_minima(S, C, OK):
     return sorted(idx, key=lambda i: C[i])
 
 
-def trace_branches(prob, curves, points, cfg, consider):
-    """The branches of a 1-D self-motion: each manifold point of ``points`` off every traced curve
-    is a new branch, traced at once and appended to ``curves``."""
+def trace_branches(
+    prob: Problem,
+    curves: List[Trace],
+    points: Sequence[Vector],
+    cfg: "SearchSettings",
+    consider: Consider,
+) -> None:
+    """Returns None; the branches of a 1-D self-motion: each manifold point of ``points`` off every
+    traced curve is a new branch, traced at once and appended to ``curves``."""
     for x in points:
         prob.check_time()
         if on_curves(prob.man, x, [c.Q for c in curves], 1.5 * cfg.trace_step):
