@@ -13,25 +13,30 @@ admissible on the waypoint's own manifold (``TaskManifold.admissible``, so every
 
 import itertools
 from dataclasses import replace
-from typing import NamedTuple
+from typing import Callable, List, NamedTuple, Sequence, Tuple
 
 import numpy as np
 import pinocchio as pin
 
+from ..arrays import Mask, Matrix, NDArray, Vector
 from ..search import DEFAULT, flip_triples
 from ..search.problem import BudgetExceeded, Problem
 from ..search.seeding import branch_points, flip_seeds
-from ..search.tracing import trace_branches
+from ..search.tracing import Trace, trace_branches
+from ..task import LoadTask
 from .report import step_matrix
+from .settings import PathSettings
 
 
 class Candidates(NamedTuple):
-    Q: np.ndarray  # admissible candidates (k x n), rad | m
-    C: np.ndarray  # their costs
+    """One waypoint's candidates."""
+
+    Q: Matrix  # admissible candidates (k x n), rad | m
+    C: Vector  # their costs
     traced: bool  # this waypoint's branches were traced
 
 
-def _offsets(task, k):
+def _offsets(task: LoadTask, k: int) -> List[Vector]:
     """The sampled values (list of 6-vectors) of the free components of ``task``."""
     free = np.flatnonzero(~task.fixed_axes)
     per = k if free.size <= 1 else 3
@@ -52,7 +57,7 @@ def _offsets(task, k):
     return out
 
 
-def _held_task(task, offset):
+def _held_task(task: LoadTask, offset: Vector) -> LoadTask:
     """The fully held task at the target moved by ``offset`` (e = offset there, base axes)."""
     if not (~task.fixed_axes).any():
         return task
@@ -66,21 +71,29 @@ def _held_task(task, offset):
     )
 
 
-def _matrix(quat_xyzw):
+def _matrix(quat_xyzw: Sequence[float] | Vector) -> Matrix:
     x, y, z, w = quat_xyzw
     return pin.Quaternion(w, x, y, z).toRotationMatrix()
 
 
-def trace_points(prob, known, cfg, step, rng, deadline):
-    """(Q, C): the admissible points of every traced branch of ``prob``'s waypoint (k x n) and
-    their costs, over its sampled held poses; ``known``: points near the manifold (previous
-    candidates) traced first."""
+def trace_points(
+    prob: Problem,
+    known: Matrix,
+    cfg: PathSettings,
+    step: float,
+    rng: np.random.Generator,
+    deadline: float,
+) -> Tuple[Matrix, Vector]:
+    """Returns (Q (rad | m), C): the admissible points of every traced branch of ``prob``'s
+    waypoint (k x n) and their costs, over its sampled held poses; ``known``: points near the
+    manifold (previous candidates) traced first."""
     search_cfg = replace(DEFAULT, trace_step=step, max_trace_steps=cfg.max_trace_steps)
     subsets = flip_triples(prob.model) if cfg.flip_points else []
-    out, costs = [], []
+    out: List[Matrix] = []
+    costs: List[Vector] = []
     for offset in _offsets(prob.task, cfg.free_samples):
         sub = Problem(prob.model, _held_task(prob.task, offset), deadline)
-        curves = []
+        curves: List[Trace] = []
         seeds = rng.uniform(sub.man.seed_lo, sub.man.seed_hi, size=(cfg.n_seeds, prob.n))
         try:
             # with collision on, IK solutions that only collide start traces too (their
@@ -105,15 +118,15 @@ def trace_points(prob, known, cfg, step, rng, deadline):
     return Q, C
 
 
-def _noop(q, c, ok):
+def _noop(q: Vector, c: float, ok: bool) -> None:
     pass
 
 
 FULL_MATRIX_ROWS = 1500  # up to this many rows one k x k distance matrix (<= 126 MB at n = 7)
 
 
-def dedupe(Q, radius, continuous, cap):
-    """Indices of the rows of Q farther than ``radius`` (joint-space norm of the real
+def dedupe(Q: Matrix, radius: float, continuous: Mask, cap: int) -> NDArray[np.int_]:
+    """Returns the indices of the rows of Q farther than ``radius`` (joint-space norm of the real
     difference, only ``continuous`` joints wrapped: two copies of a multi-turn joint a turn
     apart are two candidates) from every earlier kept row; the radius grows by half until at
     most ``cap`` rows are kept."""
@@ -123,10 +136,10 @@ def dedupe(Q, radius, continuous, cap):
     if len(Q) <= FULL_MATRIX_ROWS:
         D = step_matrix(Q[:, None, :], Q[None, :, :], continuous)
         dist = np.sqrt(np.einsum("ijk,ijk->ij", D, D))
-        row = lambda i, keep: dist[i, keep]  # noqa: E731
+        row: Callable[[int, List[int]], Vector] = lambda i, keep: dist[i, keep]  # noqa: E731
     else:  # distances to the kept rows only: memory k x cap, not k x k
 
-        def row(i, keep):
+        def row(i: int, keep: List[int]) -> Vector:
             D = step_matrix(Q[i][None, :], Q[keep], continuous)
             return np.sqrt(np.einsum("jk,jk->j", D, D))
 
@@ -142,8 +155,8 @@ def dedupe(Q, radius, continuous, cap):
         radius *= 1.5
 
 
-def evaluate(prob, Q):
-    """(costs, admissible) of the rows of Q on the waypoint's own problem."""
+def evaluate(prob: Problem, Q: Matrix) -> Tuple[Vector, Mask]:
+    """Returns (costs, admissible) of the rows of Q on the waypoint's own problem."""
     C, OK = np.empty(len(Q)), np.zeros(len(Q), dtype=bool)
     for i, q in enumerate(Q):
         C[i], _, _, OK[i] = prob.evaluate(q)

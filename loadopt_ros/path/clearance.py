@@ -7,13 +7,17 @@ distances come from ``collision.clearance`` (coal's exact signed distances, conv
 ``loadopt_ros.collision``), evaluated at each configuration of the path.
 """
 
-from typing import NamedTuple, Optional
+from typing import TYPE_CHECKING, NamedTuple, Optional
 
 import numpy as np
 
+from ..arrays import Matrix
 from ..collision import clearance
 from ..manifold import TaskManifold
 from .spec import PathTask
+
+if TYPE_CHECKING:
+    from ..model import RobotModel
 
 
 class PathClearance(NamedTuple):
@@ -25,10 +29,12 @@ class PathClearance(NamedTuple):
     waypoint: int  # 0-based
 
 
-def path_clearance(model, path_task: PathTask, Q) -> Optional[PathClearance]:
-    """The smallest signed distance over the rows of ``Q`` (k x n, the first k waypoints) and
-    where; None when the task checks no distance pair (collision off, or a model without
-    collision geometry) or ``Q`` is empty."""
+def path_clearance(
+    model: "RobotModel", path_task: PathTask, Q: Optional[Matrix]
+) -> Optional[PathClearance]:
+    """Returns the ``PathClearance``: the smallest signed distance (m) over the rows of ``Q`` (k x
+    n, the first k waypoints) and where; None when the task checks no distance pair (collision off,
+    or a model without collision geometry) or ``Q`` is empty."""
     if Q is None or len(Q) == 0:
         return None
     constraints = TaskManifold(model, path_task.tasks[0]).constraints

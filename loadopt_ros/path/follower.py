@@ -4,24 +4,33 @@ a candidate source of ``solve_path``, so the path answer is never worse than fol
 branch waypoint by waypoint when that is feasible.
 """
 
-from typing import NamedTuple, Optional
+from typing import TYPE_CHECKING, List, NamedTuple, Optional
 
 import numpy as np
 
+from ..arrays import Matrix, Vector
 from ..joints import nearest_copy
 from ..manifold import TaskManifold
 from .report import step_matrix
 
+if TYPE_CHECKING:
+    from ..model import RobotModel
+    from .spec import PathTask
+
 
 class FollowStep(NamedTuple):
-    q: Optional[np.ndarray]  # the next configuration; None: the follower stops here
+    """One follower step: the next configuration or why there is none."""
+
+    q: Optional[Vector]  # the next configuration; None: the follower stops here
     reason: str  # "" | "ik" (no admissible IK solution) | "jump" (a step above max_step)
 
 
-def follow_step(man, q_prev, max_step, check_jump=True) -> FollowStep:
-    """One follower step onto the manifold ``man`` from ``q_prev`` (rad | m): the projection,
-    multi-turn joints at their copy within the limits nearest ``q_prev`` (``loadopt_ros.joints``),
-    a "jump" when a real step exceeds ``max_step``."""
+def follow_step(
+    man: TaskManifold, q_prev: Vector, max_step: Vector, check_jump: bool = True
+) -> FollowStep:
+    """Returns the ``FollowStep`` of one follower step onto the manifold ``man`` from ``q_prev``
+    (rad | m): the projection, multi-turn joints at their copy within the limits nearest ``q_prev``
+    (``loadopt_ros.joints``), a "jump" when a real step exceeds ``max_step``."""
     p = man.project(q_prev)
     if not p.ok:
         return FollowStep(None, "ik")
@@ -34,19 +43,24 @@ def follow_step(man, q_prev, max_step, check_jump=True) -> FollowStep:
 
 
 class Followed(NamedTuple):
-    Q: np.ndarray  # (k x n) the configurations reached, k <= number of waypoints
+    """The follower's path: the configurations reached and whether it got to the end."""
+
+    Q: Matrix  # (k x n) the configurations reached, k <= number of waypoints
     complete: bool
     reason: str  # why it stopped at waypoint k ("" when complete)
 
 
-def follow(model, path_task) -> Followed:
-    """The follower over a validated ``PathTask`` from ``q_start`` (default: the model's mid-range
-    configuration); the first step is jump-checked only with ``connect_start``."""
+def follow(model: "RobotModel", path_task: "PathTask") -> Followed:
+    """Returns the ``Followed`` path (rad | m) of the follower over a validated ``PathTask`` from
+    ``q_start`` (default: the model's mid-range configuration); the first step is jump-checked only
+    with ``connect_start``."""
     q = model.neutral() if path_task.q_start is None else np.asarray(path_task.q_start, float)
-    out = []
+    max_step = path_task.max_joint_step
+    assert max_step is not None, "PathTask.validate sets max_joint_step"
+    out: List[Vector] = []
     for i, task in enumerate(path_task.tasks):
         man = TaskManifold(model, task)
-        st = follow_step(man, q, path_task.max_joint_step, i > 0 or path_task.connect_start)
+        st = follow_step(man, q, max_step, i > 0 or path_task.connect_start)
         if st.q is None:
             return Followed(np.array(out).reshape(-1, model.nq), False, st.reason)
         q = st.q

@@ -20,10 +20,11 @@ The programme is forward and incremental: ``add`` processes one layer, so after 
 best connected path to it is known (``best``, ``path``): what a cancel returns.
 """
 
-from typing import List, NamedTuple, Optional
+from typing import List, NamedTuple, Optional, Tuple
 
 import numpy as np
 
+from ..arrays import ArrayLike, Mask, Matrix, NDArray, Vector
 from .report import step_matrix
 
 TIE_RTOL = 1e-9
@@ -43,16 +44,16 @@ class Gap(NamedTuple):
 
 
 class _Labels(NamedTuple):
-    V: np.ndarray  # objective value of the best path ending at each candidate (inf: none)
-    B: np.ndarray  # its largest joint step
-    pred: np.ndarray  # index of the predecessor in the previous layer (-1: none)
+    V: Vector  # objective value of the best path ending at each candidate (inf: none)
+    B: Vector  # its largest joint step
+    pred: NDArray[np.intp]  # index of the predecessor in the previous layer (-1: none)
 
 
-def _tol(best):
+def _tol(best: Matrix) -> Matrix:
     return TIE_RTOL * np.abs(np.where(np.isfinite(best), best, 0.0)) + 1e-12
 
 
-def _row_ties(Vm, Bm):
+def _row_ties(Vm: Matrix, Bm: Matrix) -> NDArray[np.intp]:
     """Per row of (Vm, Bm): the index of the lowest value within the tolerance, then the lowest
     Bm, then the lowest index (rows without a finite value: index 0)."""
     best = Vm.min(axis=1, keepdims=True)
@@ -61,7 +62,7 @@ def _row_ties(Vm, Bm):
     return np.argmax(tie & (E <= E.min(axis=1, keepdims=True)), axis=1)
 
 
-def _forward(prev, ok, D, C, objective):
+def _forward(prev: _Labels, ok: Mask, D: Matrix, C: Vector, objective: str) -> _Labels:
     """The labels of a layer (costs C) from those of the previous one over the edges ``ok`` with
     joint steps D (k x kp x n)."""
     ok = ok & (prev.V < np.inf)[None, :]
@@ -79,7 +80,7 @@ def _forward(prev, ok, D, C, objective):
     )
 
 
-def _first(C, objective, has_start):
+def _first(C: Vector, objective: str, has_start: bool) -> _Labels:
     """Labels of the first layer: the start (adds nothing) or the first waypoint's costs."""
     k = len(C)
     if has_start:
@@ -92,15 +93,22 @@ def _first(C, objective, has_start):
 class LayeredGraph:
     """The forward dynamic programme over the layers added so far."""
 
-    def __init__(self, max_step, continuous, objective="sum", start=None, multi_turn=None):
+    def __init__(
+        self,
+        max_step: ArrayLike,
+        continuous: ArrayLike,
+        objective: str = "sum",
+        start: Optional[ArrayLike] = None,
+        multi_turn: Optional[ArrayLike] = None,
+    ) -> None:
         self.max_step = np.asarray(max_step, dtype=float)
         self.continuous = np.asarray(continuous, dtype=bool)  # wrapped (joints.steps)
         self.multi_turn = (
             np.zeros_like(self.continuous) if multi_turn is None else np.asarray(multi_turn, bool)
         )  # only for the Gap's modular step
         self.objective = objective
-        self.Q: List[np.ndarray] = []  # candidates per layer (the start layer first, if any)
-        self.C: List[np.ndarray] = []
+        self.Q: List[Matrix] = []  # candidates per layer (the start layer first, if any)
+        self.C: List[Vector] = []
         self.labels: List[_Labels] = []  # of the objective's own programme
         self.has_start = start is not None
         if self.has_start:
@@ -108,14 +116,14 @@ class LayeredGraph:
             self.C.append(np.zeros(1))
             self.labels.append(_first(self.C[0], objective, True))
 
-    def _edges(self, l):
+    def _edges(self, l: int) -> Tuple[Mask, Matrix]:
         """(ok, D) between layer l - 1 and layer l: feasible edges (k x kp), |joint steps|."""
         Q, Qp = self.Q[l], self.Q[l - 1]
         D = np.abs(step_matrix(Q[:, None, :], Qp[None, :, :], self.continuous))
         return np.all(D <= self.max_step * (1 + 1e-9), axis=2), D
 
-    def add(self, Q, C) -> Optional[Gap]:
-        """Add the next layer (candidates Q, k x n, costs C, k). Returns a Gap (and adds nothing)
+    def add(self, Q: ArrayLike, C: ArrayLike) -> Optional[Gap]:
+        """Adds the next layer (candidates Q, k x n, costs C, k). Returns a Gap (and adds nothing)
         when none of Q is reachable from the previous layer."""
         self.Q.append(np.asarray(Q, dtype=float))
         self.C.append(np.asarray(C, dtype=float))
@@ -130,7 +138,7 @@ class LayeredGraph:
         self.labels.append(_forward(prev, ok, D, self.C[-1], self.objective))
         return None
 
-    def _gap(self, D, prev) -> Gap:
+    def _gap(self, D: Matrix, prev: _Labels) -> Gap:
         R = D / self.max_step
         R[:, ~(prev.V < np.inf), :] = np.inf
         unwind = False
@@ -149,16 +157,17 @@ class LayeredGraph:
 
     @property
     def n_waypoints(self) -> int:
-        """Waypoint layers added (the start layer not counted)."""
+        """Returns the number of waypoint layers added (the start layer not counted)."""
         return len(self.Q) - int(self.has_start)
 
-    def best(self):
-        """(index in the last layer, objective value) of the best path to the last layer."""
+    def best(self) -> Tuple[int, float]:
+        """Returns (index in the last layer, objective value) of the best path to the last
+        layer."""
         last = self.labels[-1]
         e = int(_row_ties(last.V[None], last.B[None])[0])
         return e, float(last.V[e])
 
-    def _labels(self):
+    def _labels(self) -> List[_Labels]:
         """The labels the path is read from: the objective's own (sum), or for max the second
         pass, the sum programme over the candidates of cost <= the least max value."""
         if self.objective == "sum":
@@ -178,7 +187,8 @@ class LayeredGraph:
         return out
 
     def path(self) -> List[int]:
-        """Candidate indices, one per waypoint layer, of the best path to the last layer."""
+        """Returns the candidate indices, one per waypoint layer, of the best path to the last
+        layer."""
         labels = self._labels()
         last = labels[-1]
         idx = [int(_row_ties(last.V[None], last.B[None])[0])]
@@ -187,6 +197,6 @@ class LayeredGraph:
         idx = idx[::-1]
         return idx[1:] if self.has_start else idx
 
-    def candidates(self, i) -> np.ndarray:
-        """The candidates of waypoint layer i."""
+    def candidates(self, i: int) -> Matrix:
+        """Returns the candidates (k x n; rad | m) of waypoint layer i."""
         return self.Q[i + int(self.has_start)]

@@ -7,17 +7,24 @@ step limits to both neighbours after the IK polish, so the path objective never 
 (``sum`` and ``max`` alike) and no step exceeds the maximum.
 """
 
+from typing import Callable, Optional, Sequence, Tuple
+
 import numpy as np
 
+from ..arrays import Mask, Matrix, Vector
 from ..joints import nearest_copy, within_limits
 from ..search import refine
-from ..search.problem import BudgetExceeded
+from ..search.problem import BudgetExceeded, Problem
 from .report import step_matrix
+from .settings import PathSettings
 
 
-def neighbour_box(q, neighbours, max_step, continuous):
-    """(lo, hi): the box around each neighbour (rad | m), intersected, in q's representation of
-    the continuous joints (multi-turn joints by their real values: ``loadopt_ros.joints``)."""
+def neighbour_box(
+    q: Vector, neighbours: Sequence[Vector], max_step: Vector, continuous: Mask
+) -> Tuple[Vector, Vector]:
+    """Returns (lo, hi): the box around each neighbour (rad | m), intersected, in q's
+    representation of the continuous joints (multi-turn joints by their real values:
+    ``loadopt_ros.joints``)."""
     lo, hi = np.full(q.size, -np.inf), np.full(q.size, np.inf)
     for qn in neighbours:
         centre = q + step_matrix(qn, q, continuous)
@@ -25,18 +32,21 @@ def neighbour_box(q, neighbours, max_step, continuous):
     return lo, hi
 
 
-def within(q, neighbours, max_step, continuous) -> bool:
-    """Every joint of q within max_step (rad | m) of every neighbour, by the real steps."""
+def within(q: Vector, neighbours: Sequence[Vector], max_step: Vector, continuous: Mask) -> bool:
+    """Returns whether every joint of q is within max_step (rad | m) of every neighbour, by the
+    real steps."""
     return all(
         np.all(np.abs(step_matrix(q, qn, continuous)) <= max_step * (1 + 1e-9))
         for qn in neighbours
     )
 
 
-def refine_waypoint(prob, q, neighbours, max_step, iters):
-    """(q, cost) improved inside the neighbours' box, or None when nothing better is admissible.
-    q and the answer are real values (multi-turn joints within their limits, not moved by a
-    turn: the path's copy is kept)."""
+def refine_waypoint(
+    prob: Problem, q: Vector, neighbours: Sequence[Vector], max_step: Vector, iters: int
+) -> Optional[Tuple[Vector, float]]:
+    """Returns (q (rad | m), cost) improved inside the neighbours' box, or None when nothing better
+    is admissible. q and the answer are real values (multi-turn joints within their limits, not
+    moved by a turn: the path's copy is kept)."""
     man = prob.man
     c0, _, _, _ = prob.evaluate(q)
     try:
@@ -54,7 +64,16 @@ def refine_waypoint(prob, q, neighbours, max_step, iters):
     return None
 
 
-def refine_path(probs, Q, C, max_step, cfg, stop, start=None, done=None):
+def refine_path(
+    probs: Sequence[Problem],
+    Q: Matrix,
+    C: Vector,
+    max_step: Vector,
+    cfg: PathSettings,
+    stop: Callable[[], bool],
+    start: Optional[Vector] = None,
+    done: Optional[Callable[[int], None]] = None,
+) -> int:
     """Gauss-Seidel passes over the path (Q: k x n, C: k, both updated in place). ``stop()`` is
     checked before each waypoint, ``done(i)`` called after waypoint i; ``start``: a fixed
     neighbour of the first waypoint. Returns the number of waypoints improved."""

@@ -13,11 +13,12 @@ that no edge within ``max_joint_step`` bridges).
 
 from dataclasses import dataclass, field
 from enum import IntEnum
-from typing import List, NamedTuple, Optional
+from typing import Any, Dict, List, NamedTuple, Optional
 
 import numpy as np
 
 from .. import joints
+from ..arrays import ArrayLike, Matrix
 
 
 class PathStatus(IntEnum):
@@ -54,9 +55,9 @@ class Step(NamedTuple):
     at: int  # the step goes from waypoint ``at`` to ``at + 1``
 
 
-def largest_step(Q, continuous) -> Optional[Step]:
-    """The largest |q_{i+1} - q_i| over joints and consecutive pairs of the rows of Q: real
-    differences, only the ``continuous`` joints' (mask) wrapped to [-pi, pi]
+def largest_step(Q: Matrix, continuous: ArrayLike) -> Optional[Step]:
+    """Returns the ``Step`` of the largest |q_{i+1} - q_i| over joints and consecutive pairs of the
+    rows of Q: real differences, only the ``continuous`` joints' (mask) wrapped to [-pi, pi]
     (``loadopt_ros.joints.steps``); None for fewer than two rows."""
     if len(Q) < 2:
         return None
@@ -65,9 +66,10 @@ def largest_step(Q, continuous) -> Optional[Step]:
     return Step(float(D[at, joint]), int(joint), int(at))
 
 
-def step_matrix(A, B, continuous):
-    """A - B with only the ``continuous`` joints' (mask) differences wrapped to [-pi, pi] (any
-    leading shape): ``loadopt_ros.joints.steps``. Pass ``TaskManifold.continuous`` (or
+def step_matrix(A: ArrayLike, B: ArrayLike, continuous: ArrayLike) -> Matrix:
+    """Returns A - B (rad | m) with only the ``continuous`` joints' (mask) differences wrapped to
+    [-pi, pi] (any leading shape): ``loadopt_ros.joints.steps``. Pass ``TaskManifold.continuous``
+    (or
     ``RobotModel.continuous``), never ``periodic``: a multi-turn joint's step is its real one."""
     return joints.steps(A, B, continuous)
 
@@ -81,16 +83,16 @@ class PathResult:
     message: str
     joint_names: List[str] = field(default_factory=list)
     n_waypoints: int = 0
-    q: Optional[np.ndarray] = None  # (k x n) joint path, k = waypoints covered
-    tau: Optional[np.ndarray] = None  # (k x n) loads (N m | N)
-    costs: Optional[np.ndarray] = None  # (k,) each waypoint's objective value
-    utilization: Optional[np.ndarray] = None  # (k x n) |tau| / tau_max (nan: no limit)
+    q: Optional[Matrix] = None  # (k x n) joint path, k = waypoints covered
+    tau: Optional[Matrix] = None  # (k x n) loads (N m | N)
+    costs: Optional[Matrix] = None  # (k,) each waypoint's objective value
+    utilization: Optional[Matrix] = None  # (k x n) |tau| / tau_max (nan: no limit)
     path_cost: float = float("nan")  # sum or max of ``costs`` (``path_objective``)
     path_objective: str = "sum"
     worst_waypoint: int = -1
     worst_cost: float = float("nan")
     step: Optional[Step] = None  # the largest joint step
-    max_joint_step: Optional[np.ndarray] = None  # the limit used (rad | m per joint)
+    max_joint_step: Optional[Matrix] = None  # the limit used (rad | m per joint)
     complete: bool = False  # q covers every waypoint
     exceeds_limits: bool = False
     candidates: List[int] = field(default_factory=list)  # candidates per waypoint
@@ -102,10 +104,11 @@ class PathResult:
 
     @property
     def success(self) -> bool:
+        """Returns whether the status is a success (``PathStatus.success``)."""
         return self.status.success
 
-    def to_dict(self) -> dict:
-        """The CLI's ``--json`` object (plain lists and floats; NaN stays NaN here)."""
+    def to_dict(self) -> Dict[str, Any]:
+        """Returns the CLI's ``--json`` object (plain lists and floats; NaN stays NaN here)."""
         rows = [] if self.q is None else range(len(self.q))
         return {
             "status": self.status.name,
@@ -123,22 +126,28 @@ class PathResult:
             "worst_cost": float(self.worst_cost),
             "largest_step": None if self.step is None else self.step._asdict(),
             "max_joint_step": _floats(self.max_joint_step),
-            "joint_path": [_floats(self.q[i]) for i in rows],
+            "joint_path": [_floats(_row(self.q, i)) for i in rows],
             "waypoints": [self._waypoint(i) for i in rows],
             "candidates": list(self.candidates),
             "exceeds_limits": self.exceeds_limits,
             "solve_time_s": float(self.solve_time_s),
         }
 
-    def _waypoint(self, i) -> dict:
+    def _waypoint(self, i: int) -> Dict[str, Any]:
         return {
             "index": i,
-            "q": _floats(self.q[i]),
-            "tau": _floats(self.tau[i]),
-            "cost": float(self.costs[i]),
-            "utilization": _floats(self.utilization[i]),
+            "q": _floats(_row(self.q, i)),
+            "tau": _floats(_row(self.tau, i)),
+            "cost": float(_row(self.costs, i)),
+            "utilization": _floats(_row(self.utilization, i)),
         }
 
 
-def _floats(x):
+def _row(rows: Optional[Matrix], i: int) -> Any:
+    """rows[i] of a field that a result with waypoints has."""
+    assert rows is not None
+    return rows[i]
+
+
+def _floats(x: Optional[ArrayLike]) -> Optional[List[float]]:
     return None if x is None else [float(v) for v in np.asarray(x).ravel()]

@@ -16,12 +16,17 @@ joint.
 """
 
 from dataclasses import dataclass, field
-from typing import List, Optional, Sequence, Tuple
+from typing import TYPE_CHECKING, Any, List, Optional, Sequence, Tuple
 
 import numpy as np
 
+from ..arrays import ArrayLike, Vector
 from ..exceptions import InvalidTask
 from ..task import OBJECTIVES, LoadTask
+
+if TYPE_CHECKING:
+    from ..collision import Obstacle
+    from ..model import RobotModel
 
 PATH_OBJECTIVES = ("sum", "max")
 MAX_WAYPOINTS = 5000  # a request bound: memory and time grow linearly with the waypoints
@@ -29,9 +34,9 @@ STEP_FRACTION = 0.05  # default max_joint_step: this fraction of each joint's ra
 UNLIMITED_STEP = {"revolute": 2 * np.pi * STEP_FRACTION, "prismatic": 0.1}  # rad, m
 
 
-def default_max_step(model) -> np.ndarray:
-    """The default ``max_joint_step`` of ``model`` (rad | m per free joint): STEP_FRACTION of each
-    joint's range; joints without a finite range: ``UNLIMITED_STEP`` by joint type."""
+def default_max_step(model: "RobotModel") -> Vector:
+    """Returns the default ``max_joint_step`` of ``model`` (rad | m per free joint): STEP_FRACTION
+    of each joint's range; joints without a finite range: ``UNLIMITED_STEP`` by joint type."""
     rng = model.upper - model.lower
     kind = ["prismatic" if t == "prismatic" else "revolute" for t in model.joint_types]
     unlimited = np.array([UNLIMITED_STEP[k] for k in kind])
@@ -69,7 +74,7 @@ class PathTask:
     # arm-angle bounds (rad); every waypoint's task gets them
     collision: bool = True
     collision_margin: float = 0.01
-    obstacles: tuple = ()
+    obstacles: Tuple["Obstacle", ...] = ()
     arm_angle_limits: Optional[Tuple[float, float]] = None
     # timing of the returned trajectory (path/timing.py): acceleration limits (rad/s^2 | m/s^2;
     # None = the defaults by joint type, 1 value = every free joint, or one per free joint) and
@@ -77,7 +82,7 @@ class PathTask:
     max_acceleration: Optional[np.ndarray] = None
     free_joints_only: bool = False
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         if not isinstance(self.waypoints, (list, tuple)) or not self.waypoints:
             raise InvalidTask("waypoints must be a non-empty list")
         if len(self.waypoints) > MAX_WAYPOINTS:
@@ -105,7 +110,7 @@ class PathTask:
                 f"free_joints_only is {self.free_joints_only!r}: must be true or false"
             )
 
-    def _task(self, i) -> LoadTask:
+    def _task(self, i: int) -> LoadTask:
         """Waypoint i as a LoadTask (its validation names the waypoint)."""
         wp = self.waypoints[i]
         if not isinstance(wp, Waypoint):
@@ -134,8 +139,9 @@ class PathTask:
         except InvalidTask as exc:
             raise InvalidTask(f"waypoints[{i}]: {exc}") from None
 
-    def validate(self, model) -> None:
-        """Check lengths against the model's free joints; default ``max_joint_step``."""
+    def validate(self, model: "RobotModel") -> None:
+        """Returns None; checks lengths against the model's free joints; default
+        ``max_joint_step``."""
         names = model.joint_names
         self.tasks[0].validate(names)
         if self.max_joint_step is None:
@@ -155,11 +161,11 @@ class PathTask:
 
     @property
     def n(self) -> int:
-        """Number of waypoints."""
+        """Returns the number of waypoints."""
         return len(self.waypoints)
 
 
-def _positive(name, value) -> np.ndarray:
+def _positive(name: str, value: ArrayLike) -> Vector:
     """A vector of finite numbers > 0 (the message names the bad entry)."""
     try:
         arr = np.asarray(value, dtype=float).ravel()
@@ -173,10 +179,10 @@ def _positive(name, value) -> np.ndarray:
 
 
 def line_waypoints(
-    start: Sequence[float], end: Sequence[float], count: int, orientation, **kw
+    start: Sequence[float], end: Sequence[float], count: int, orientation: ArrayLike, **kw: Any
 ) -> List[Waypoint]:
-    """``count`` >= 2 waypoints evenly spaced on the straight line start -> end (m), all with the
-    same orientation and the keyword fields of ``Waypoint`` (fixed_axes, axis_tolerance,
+    """Returns ``count`` >= 2 waypoints evenly spaced on the straight line start -> end (m), all
+    with the same orientation and the keyword fields of ``Waypoint`` (fixed_axes, axis_tolerance,
     wrench)."""
     if isinstance(count, bool) or not isinstance(count, (int, np.integer)) or count < 2:
         raise InvalidTask(f"line.count is {count!r}: must be an integer >= 2")

@@ -14,15 +14,21 @@ limits. Which copies of a candidate enter the graph:
 Continuous joints are wrapped to (-pi, pi]. Copies have the same pose and the same cost.
 """
 
+from typing import TYPE_CHECKING, List, Optional, Tuple
+
 import numpy as np
 
 from .. import joints
+from ..arrays import ArrayLike, Matrix, NDArray, Vector
+
+if TYPE_CHECKING:
+    from ..manifold import TaskManifold
 
 MAX_COMBINATIONS = 8
 TWO_PI = 2 * np.pi
 
 
-def _nearest_turns(man, Q, P):
+def _nearest_turns(man: "TaskManifold", Q: Matrix, P: Matrix) -> NDArray[np.int64]:
     """(k x kp x m) integer turns moving each row of Q's multi-turn joints to the copy within the
     limits nearest each row of P."""
     mt = man.multi_turn
@@ -33,14 +39,14 @@ def _nearest_turns(man, Q, P):
     return np.clip(np.round((p - q) / TWO_PI), k_lo, k_hi).astype(np.int64)
 
 
-def _first_layer(man, q, ref):
+def _first_layer(man: "TaskManifold", q: Vector, ref: Vector) -> Matrix:
     """The copies of q at the first layer (module docstring), nearest-to-ref first."""
     base = joints.nearest_copy(q, ref, man.lo, man.hi, man.multi_turn)
     every = joints.copies(base[None], man.lo, man.hi, man.multi_turn)
     return every if len(every) <= MAX_COMBINATIONS else base[None]
 
 
-def _later_layer(man, Q, prev, max_step):
+def _later_layer(man: "TaskManifold", Q: Matrix, prev: Matrix, max_step: Vector) -> List[Matrix]:
     """Per row of Q: its copies nearest the rows of ``prev`` joined to it modulo a turn, in the
     order of the predecessors (so the DP's lowest-index tie-break keeps following the copy the
     first layer put first: the one nearest q_start)."""
@@ -64,11 +70,19 @@ def _later_layer(man, Q, prev, max_step):
     return out
 
 
-def real_candidates(man, Q, C, prev=None, ref=None, max_step=None):
-    """(Q, C) in real values (module docstring). ``prev``: the previous layer's candidates (real,
-    k' x n) or None at the first layer; ``ref``: the first layer's reference (None: the middle);
-    ``max_step``: rad | m per joint. A candidate joined to no predecessor keeps one copy, the one
-    nearest its nearest predecessor (it cannot be on a path, but the gap report sees it)."""
+def real_candidates(
+    man: "TaskManifold",
+    Q: Matrix,
+    C: Vector,
+    prev: Optional[Matrix] = None,
+    ref: Optional[ArrayLike] = None,
+    max_step: Optional[Vector] = None,
+) -> Tuple[Matrix, Vector]:
+    """Returns (Q (rad | m), C) in real values (module docstring). ``prev``: the previous layer's
+    candidates (real, k' x n) or None at the first layer; ``ref``: the first layer's reference
+    (None: the middle); ``max_step``: rad | m per joint. A candidate joined to no predecessor
+    keeps one copy, the one nearest its nearest predecessor (it cannot be on a path, but the gap
+    report sees it)."""
     if len(Q) == 0 or not (man.multi_turn.any() or man.continuous.any()):
         return Q, C
     Q = np.array(Q, dtype=float)
@@ -80,14 +94,15 @@ def real_candidates(man, Q, C, prev=None, ref=None, max_step=None):
         mid = 0.5 * (man.lo + man.hi) if ref is None else np.asarray(ref, dtype=float)
         groups = [_first_layer(man, q, mid) for q in Q]
     else:
+        assert max_step is not None, "a later layer needs max_step"
         groups = _later_layer(man, Q, np.asarray(prev, dtype=float), max_step)
     rows = np.vstack(groups)
     return rows, np.repeat(np.asarray(C, dtype=float), [len(g) for g in groups])
 
 
-def modular_unique(man, Q):
-    """The rows of Q (real, k x n) that differ modulo a turn of the multi-turn joints, first
-    occurrences in order: a candidate's copies project onto the next waypoint alike."""
+def modular_unique(man: "TaskManifold", Q: ArrayLike) -> Matrix:
+    """Returns the rows of Q (real, k x n) that differ modulo a turn of the multi-turn joints,
+    first occurrences in order: a candidate's copies project onto the next waypoint alike."""
     Q = np.asarray(Q, dtype=float)
     if len(Q) < 2 or not man.multi_turn.any():
         return Q
