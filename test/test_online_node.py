@@ -221,6 +221,7 @@ def test_follow_wrench_step_overload_bad_streams_cancel(rig, yumi):
     rig.spin(1.0, lambda t: rig.publish(p, quat, w1))
     q_step = rig.commands[-1][1]
     c_step = rig.status[-1][1].cycle
+    t_step = rig.h.client_node.get_clock().now().nanoseconds * 1e-9  # the stamps' clock
     # 2 s of loop time after the step (200 cycles at 100 Hz; + 20 for the wrench's delivery),
     # however long a loaded machine takes to run them (the wall time is the benchmark's)
     end = time.monotonic() + 60.0
@@ -230,6 +231,7 @@ def test_follow_wrench_step_overload_bad_streams_cancel(rig, yumi):
     after = [m for _, m in rig.status if m.cycle >= c_step + 220 and not m.held]
     assert after, "no status 2.2 s of loop time after the step"
     assert after[0].cost <= 1.01 * best, (after[0].cost, best)
+    _converged_within_2s_where_the_loop_kept_its_rate(rig, t_step, best)
     moving = [m for t, m in rig.status if not m.held]
     assert max(m.position_error for m in moving) < 1e-3
     assert max(m.rotation_error for m in moving) < 0.01
@@ -266,6 +268,32 @@ def test_follow_wrench_step_overload_bad_streams_cancel(rig, yumi):
     assert res.cycles > 100 and res.held_cycles > 0
     assert res.logged, res.log_message
     _replay_log(rig, yumi, res.cycles)
+
+
+def _stamp(m):
+    return m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec
+
+
+def _converged_within_2s_where_the_loop_kept_its_rate(rig, t_step, best):
+    """Wall time: the first status within 1 % of the branch optimum comes at most 2 s after the
+    step was published (status stamps and t_step are the same system clock), wherever the loop
+    kept its 100 Hz rate from the step to that status (no two statuses more than 1.5 cycles
+    apart). The new wrench has arrived once the cost first exceeds 1.01 x the optimum (the old
+    posture under the new wrench); if it never does, nothing was to converge. A starved loop is
+    held to the 220-cycle check above instead. Returns the convergence time in s or None."""
+    moving = [m for _, m in rig.status if _stamp(m) >= t_step and not m.held]
+    first_high = next((i for i, m in enumerate(moving) if m.cost > 1.01 * best), None)
+    if first_high is None:
+        return None
+    conv = next((m for m in moving[first_high:] if m.cost <= 1.01 * best), None)
+    assert conv is not None, "never within 1 % of the branch optimum after the step"
+    stamps = [_stamp(m) for m in moving if _stamp(m) <= _stamp(conv)]
+    kept_rate = len(stamps) > 1 and np.max(np.diff(stamps)) <= 1.5 * DT
+    took = _stamp(conv) - t_step
+    print(f"wrench step: within 1 % after {took:.3f} s (loop kept its rate: {kept_rate})")
+    if kept_rate:
+        assert took <= 2.0, f"converged {took:.3f} s after the step at the full loop rate"
+    return took
 
 
 def _pose_msg(p, quat):
