@@ -140,102 +140,140 @@ def log_files(paths: Iterable) -> List[Path]:
 def read_solve_log(*paths) -> SolveLogContents:
     """Read solve-log files (or folders of them). Tolerates a file cut anywhere (a killed
     writer): every record before the cut is returned, ``complete`` turns false."""
-    from mcap.exceptions import McapError
-    from mcap.records import Channel, Footer, Message, Schema
-    from mcap.stream_reader import StreamReader
-
     out = SolveLogContents()
     for path in log_files(paths):
-        schemas: Dict[int, Schema] = {}
-        channels: Dict[int, Channel] = {}
-        decoders = Decoders()
-        events: Dict[int, Dict[int, Any]] = {}
-        records = []
-        path_parts: Dict[int, Dict[str, Any]] = {}  # MCAP sequence -> goal / result / record
-        saw_footer = False
-        with open(path, "rb") as f:
-            try:
-                for rec in StreamReader(f, record_size_limit=1 << 31).records:
-                    if isinstance(rec, Schema):
-                        schemas[rec.id] = rec
-                    elif isinstance(rec, Channel):
-                        channels[rec.id] = rec
-                    elif isinstance(rec, Footer):
-                        saw_footer = True
-                    elif isinstance(rec, Message):
-                        ch = channels[rec.channel_id]
-                        schema = schemas[ch.schema_id]
-                        msg = decoders.decode(schema, rec.data)
-                        if schema.name == MODEL_RECORD_TYPE:
-                            params = yaml.safe_load(msg.parameters) or {}
-                            inner = next(iter(params.values()), {}) if params else {}
-                            out.models[msg.model_id] = LoggedModel(
-                                msg.model_id,
-                                msg.node_name,
-                                msg.urdf,
-                                dict((inner or {}).get("ros__parameters", {})),
-                                msg.stamp.sec * 1_000_000_000 + msg.stamp.nanosec,
-                            )
-                        elif schema.name == SERVICE_EVENT_TYPE:
-                            info = msg.info
-                            slot = events.setdefault(info.sequence_number, {})
-                            if info.event_type == REQUEST_RECEIVED and msg.request:
-                                slot["request"] = msg.request[0]
-                            elif info.event_type == RESPONSE_SENT and msg.response:
-                                slot["response"] = msg.response[0]
-                        elif schema.name == SOLVE_RECORD_TYPE:
-                            records.append(msg)
-                        elif schema.name in _PATH_PARTS:
-                            slot = path_parts.setdefault(rec.sequence, {})
-                            slot[_PATH_PARTS[schema.name]] = msg
-            except (McapError, EOFError, ValueError, KeyError, struct_error()) as exc:
-                out.problems.append(f"{path}: read stopped: {type(exc).__name__}: {exc}")
-        if not saw_footer:
+        found = _read_file(path, out)
+        if not found.saw_footer:
             out.complete = False
             if not any(p.startswith(str(path)) for p in out.problems):
                 out.problems.append(f"{path}: no footer (file not closed)")
-        for msg in records:
-            ev = events.get(msg.sequence_number, {})
-            out.solves.append(
-                LoggedSolve(
-                    sequence_number=msg.sequence_number,
-                    stamp_ns=msg.stamp.sec * 1_000_000_000 + msg.stamp.nanosec,
-                    model_id=msg.model_id,
-                    start_names=list(msg.start.name),
-                    start_positions=[float(v) for v in msg.start.position],
-                    start_source=msg.start_source,
-                    task_text=msg.task,
-                    status=msg.status,
-                    success=msg.success,
-                    cost=msg.cost,
-                    evaluations=msg.evaluations,
-                    solve_time=msg.solve_time,
-                    time_budget=msg.time_budget,
-                    stats=load_text(msg.stats) or {},
-                    request=ev.get("request"),
-                    response=ev.get("response"),
-                    file=path,
-                )
-            )
-        for seq, parts in path_parts.items():
-            if "record" in parts:
-                rec = parts["record"]
-                stamp = rec.stamp.sec * 1_000_000_000 + rec.stamp.nanosec
-                out.paths.append(
-                    LoggedPath(
-                        rec.sequence_number,
-                        stamp,
-                        rec,
-                        parts.get("goal"),
-                        parts.get("result"),
-                        path,
-                    )
-                )
+        for msg in found.records:
+            out.solves.append(_logged_solve(msg, found.events.get(msg.sequence_number, {}), path))
+        out.paths.extend(_logged_paths(found.path_parts, path))
     for item in out.solves + out.paths:
         model = out.models.get(item.model_id)
         if model is not None:
             item.model_urdf = model.urdf
     return out
+
+
+@dataclass
+class _FileRecords:
+    """What one file's stream holds so far: its schemas and channels by id, the service events
+    by sequence number (``request`` / ``response``), the SolveRecords, the path action's parts
+    by MCAP sequence (``goal`` / ``result`` / ``record``) and whether its footer was seen."""
+
+    schemas: Dict[int, Any] = field(default_factory=dict)
+    channels: Dict[int, Any] = field(default_factory=dict)
+    decoders: Decoders = field(default_factory=Decoders)
+    events: Dict[int, Dict[str, Any]] = field(default_factory=dict)
+    records: List[Any] = field(default_factory=list)
+    path_parts: Dict[int, Dict[str, Any]] = field(default_factory=dict)
+    saw_footer: bool = False
+
+
+def _read_file(path: Path, out: SolveLogContents) -> _FileRecords:
+    """Every record of the file ``path`` up to its end or its cut; the models go straight into
+    ``out.models``, a cut into ``out.problems``. Returns the file's other records."""
+    from mcap.exceptions import McapError
+    from mcap.records import Channel, Footer, Message, Schema
+    from mcap.stream_reader import StreamReader
+
+    found = _FileRecords()
+    with open(path, "rb") as f:
+        try:
+            for rec in StreamReader(f, record_size_limit=1 << 31).records:
+                if isinstance(rec, Schema):
+                    found.schemas[rec.id] = rec
+                elif isinstance(rec, Channel):
+                    found.channels[rec.id] = rec
+                elif isinstance(rec, Footer):
+                    found.saw_footer = True
+                elif isinstance(rec, Message):
+                    _take_message(found, rec, out)
+        except (McapError, EOFError, ValueError, KeyError, struct_error()) as exc:
+            out.problems.append(f"{path}: read stopped: {type(exc).__name__}: {exc}")
+    return found
+
+
+def _take_message(found: _FileRecords, rec, out: SolveLogContents) -> None:
+    """Decode one MCAP message and file it by its schema: a model into ``out.models``, a service
+    event, a SolveRecord or a path part into ``found`` (other types are skipped)."""
+    schema = found.schemas[found.channels[rec.channel_id].schema_id]
+    msg = found.decoders.decode(schema, rec.data)
+    if schema.name == MODEL_RECORD_TYPE:
+        out.models[msg.model_id] = _logged_model(msg)
+    elif schema.name == SERVICE_EVENT_TYPE:
+        info = msg.info
+        slot = found.events.setdefault(info.sequence_number, {})
+        if info.event_type == REQUEST_RECEIVED and msg.request:
+            slot["request"] = msg.request[0]
+        elif info.event_type == RESPONSE_SENT and msg.response:
+            slot["response"] = msg.response[0]
+    elif schema.name == SOLVE_RECORD_TYPE:
+        found.records.append(msg)
+    elif schema.name in _PATH_PARTS:
+        found.path_parts.setdefault(rec.sequence, {})[_PATH_PARTS[schema.name]] = msg
+
+
+def _stamp_ns(stamp) -> int:
+    """A builtin_interfaces Time as integer nanoseconds."""
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+def _logged_model(msg) -> LoggedModel:
+    """A decoded ModelRecord as a LoggedModel (its parameters: the ros__parameters mapping of
+    the first node entry, empty when none)."""
+    params = yaml.safe_load(msg.parameters) or {}
+    inner = next(iter(params.values()), {}) if params else {}
+    return LoggedModel(
+        msg.model_id,
+        msg.node_name,
+        msg.urdf,
+        dict((inner or {}).get("ros__parameters", {})),
+        _stamp_ns(msg.stamp),
+    )
+
+
+def _logged_solve(msg, event: Dict[str, Any], path: Path) -> LoggedSolve:
+    """A decoded SolveRecord with its service ``event`` (``request`` / ``response``, each may be
+    missing) as a LoggedSolve of the file ``path``."""
+    return LoggedSolve(
+        sequence_number=msg.sequence_number,
+        stamp_ns=_stamp_ns(msg.stamp),
+        model_id=msg.model_id,
+        start_names=list(msg.start.name),
+        start_positions=[float(v) for v in msg.start.position],
+        start_source=msg.start_source,
+        task_text=msg.task,
+        status=msg.status,
+        success=msg.success,
+        cost=msg.cost,
+        evaluations=msg.evaluations,
+        solve_time=msg.solve_time,
+        time_budget=msg.time_budget,
+        stats=load_text(msg.stats) or {},
+        request=event.get("request"),
+        response=event.get("response"),
+        file=path,
+    )
+
+
+def _logged_paths(path_parts: Dict[int, Dict[str, Any]], path: Path) -> List[LoggedPath]:
+    """The path goals of the file ``path`` that have a PathRecord, in MCAP sequence order of
+    first appearance, each with its goal and result when logged."""
+    return [
+        LoggedPath(
+            parts["record"].sequence_number,
+            _stamp_ns(parts["record"].stamp),
+            parts["record"],
+            parts.get("goal"),
+            parts.get("result"),
+            path,
+        )
+        for parts in path_parts.values()
+        if "record" in parts
+    ]
 
 
 _PATH_PARTS = {PATH_GOAL_TYPE: "goal", PATH_RESULT_TYPE: "result", PATH_RECORD_TYPE: "record"}
