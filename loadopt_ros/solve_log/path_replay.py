@@ -108,10 +108,7 @@ def replay_path(
 
     d = lp.path
     if d is None:
-        why = "left out of a summarised record" if lp.stats.get("log_truncated") else "none"
-        return ReplayOutcome(
-            lp, SKIPPED, f"no path task logged ({why}; answered {_status_name(lp.status)})"
-        )
+        return _no_path_task(lp)
     model, pt = path_from_dict(d)
     if lp.status in (CANCELLED, TIME_BUDGET_REACHED):
         return ReplayOutcome(
@@ -138,6 +135,27 @@ def replay_path(
         return ReplayOutcome(lp, MISMATCH, "; ".join(problems) + f": {summary}", res)
     if len(new_Q) == 0:
         return ReplayOutcome(lp, SAME, summary, res)
+    return _compare_paths(
+        lp, (model, pt, res), new_Q, logged_Q, logged_cost, summary, (tol, equivalent_tol)
+    )
+
+
+def _no_path_task(lp) -> ReplayOutcome:
+    """The SKIPPED outcome of a logged goal without a path task (answered before one existed,
+    or left out of a summarised record)."""
+    why = "left out of a summarised record" if lp.stats.get("log_truncated") else "none"
+    return ReplayOutcome(
+        lp, SKIPPED, f"no path task logged ({why}; answered {_status_name(lp.status)})"
+    )
+
+
+def _compare_paths(lp, replayed, new_Q, logged_Q, logged_cost, summary, tols) -> ReplayOutcome:
+    """The verdict on a replayed path of the logged shape: SAME within ``tol`` (rad or m on the joints,
+    relative above 1 on the path cost), EQUIVALENT when both paths are admissible and their fresh path
+    costs agree within ``equivalent_tol``, else MISMATCH naming the largest joint difference
+    and why. ``replayed`` is (model, path task, PathResult), ``tols`` (tol, equivalent_tol)."""
+    model, pt, res = replayed
+    tol, equivalent_tol = tols
     diff = np.abs(steps(new_Q, logged_Q.reshape(new_Q.shape), model.continuous))
     i, j = np.unravel_index(int(np.argmax(diff)), diff.shape)
     if diff[i, j] <= tol and _close(float(res.path_cost), logged_cost, tol):
