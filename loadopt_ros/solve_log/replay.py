@@ -195,6 +195,17 @@ def replay_solve(
         return ReplayOutcome(
             solve, verdict, "; ".join(problems + [q_diff]).strip("; ") or summary, result
         )
+    logged = (logged_q, logged_cost)
+    return _fresh_verdict(solve, (model, task, result), logged, q_diff, summary, equiv)
+
+
+def _fresh_verdict(solve, replayed, logged, q_diff, summary, equiv) -> ReplayOutcome:
+    """The verdict on a replayed configuration that differs from the logged one by ``q_diff``:
+    EQUIVALENT when both are admissible and their costs, evaluated afresh, agree with each other
+    and with the logged cost within the relative tolerance ``equiv``, else MISMATCH saying why.
+    ``replayed`` is (model, task, SolveResult), ``logged`` (configuration, cost)."""
+    model, task, result = replayed
+    logged_q, logged_cost = logged
     # both configurations re-evaluated here, neither cost taken from the solver's report
     cost_at_logged, admissible = _point_cost(model, task, logged_q)
     cost_at_new, new_admissible = _point_cost(model, task, result.q)
