@@ -122,6 +122,37 @@ def _robot(d, base_dir):
         raise InvalidTask(
             f"robot needs exactly one of urdf, urdf_xml, model; got {sources or 'none'}"
         )
+    urdf, defaults = _urdf_source(r, base_dir)
+    tcp = r.get("tcp_frame", defaults["tcp_frame"])
+    if tcp is None:
+        raise InvalidTask("robot.tcp_frame is missing")
+    locked = r.get("locked_joints", defaults["locked_joints"])
+    locked = {} if locked is None else mapping(locked, "robot.locked_joints")
+    for name, v in locked.items():
+        finite_number(v, f"robot.locked_joints.{name}")
+    gravity = r.get("gravity", True)
+    if not isinstance(gravity, bool):
+        raise InvalidTask(f"robot.gravity is {gravity!r}: must be true or false")
+    mass, com = _payload(r)
+    model = RobotModel.from_urdf(
+        urdf,
+        tcp,
+        base_frame=r.get("base_frame", defaults["base_frame"]),
+        locked_joints=locked,
+        gravity=gravity,
+        payload_mass=mass,
+        payload_com=com,
+        srdf=_srdf(r, base_dir, defaults.get("srdf")),
+        group=_group(r),
+        held_values=_held(r),
+    )
+    return model, defaults.get("weights")
+
+
+def _urdf_source(r, base_dir):
+    """(URDF path or XML text, defaults) from the one source key of the ``robot`` mapping
+    (``model``, ``urdf`` or ``urdf_xml``). The defaults hold ``tcp_frame``, ``base_frame`` and
+    ``locked_joints``, for a shipped model also its ``weights`` and, if it has one, ``srdf``."""
     defaults = {"tcp_frame": None, "base_frame": None, "locked_joints": {}}
     if "model" in r:
         from . import robots  # lazily: the registry is optional for user URDFs
@@ -156,16 +187,11 @@ def _robot(d, base_dir):
         urdf = r["urdf_xml"]
         if not isinstance(urdf, str) or not urdf.lstrip().startswith("<"):
             raise InvalidTask("robot.urdf_xml must be the URDF XML text")
-    tcp = r.get("tcp_frame", defaults["tcp_frame"])
-    if tcp is None:
-        raise InvalidTask("robot.tcp_frame is missing")
-    locked = r.get("locked_joints", defaults["locked_joints"])
-    locked = {} if locked is None else mapping(locked, "robot.locked_joints")
-    for name, v in locked.items():
-        finite_number(v, f"robot.locked_joints.{name}")
-    gravity = r.get("gravity", True)
-    if not isinstance(gravity, bool):
-        raise InvalidTask(f"robot.gravity is {gravity!r}: must be true or false")
+    return urdf, defaults
+
+
+def _payload(r):
+    """(mass in kg, centre of mass [x, y, z] in m in the TCP frame) from ``robot.payload``."""
     payload = mapping(r.get("payload", {}) or {}, "robot.payload")
     unknown_keys(payload, ("mass", "com"), "robot.payload")
     mass = finite_number(payload.get("mass", 0.0), "robot.payload.mass")
@@ -173,19 +199,7 @@ def _robot(d, base_dir):
     if not isinstance(com, (list, tuple)) or len(com) != 3:
         raise InvalidTask(f"robot.payload.com must have 3 values, got {com!r}")
     com = [finite_number(c, f"robot.payload.com[{i}]") for i, c in enumerate(com)]
-    model = RobotModel.from_urdf(
-        urdf,
-        tcp,
-        base_frame=r.get("base_frame", defaults["base_frame"]),
-        locked_joints=locked,
-        gravity=gravity,
-        payload_mass=mass,
-        payload_com=com,
-        srdf=_srdf(r, base_dir, defaults.get("srdf")),
-        group=_group(r),
-        held_values=_held(r),
-    )
-    return model, defaults.get("weights")
+    return mass, com
 
 
 def _group(r):
