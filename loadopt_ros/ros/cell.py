@@ -76,14 +76,10 @@ def check_obstacle_limits(obstacles: Sequence, what: str = "obstacles") -> None:
             )
 
 
-def obstacle_from_msg(msg, index: int = 0, what: str = "obstacles") -> Obstacle:
-    """The ``collision.Obstacle`` of a ``loadopt_interfaces/Obstacle`` message (``index``: its
-    place in the request, for the messages). Raises InvalidTask naming the obstacle and the bad
-    value."""
-    check_obstacle_limits([msg], what)
-    where = f"{what}[{index}] {plain(msg.id)!r}"
-    if not msg.id:
-        raise InvalidTask(f"{what}[{index}].id is empty: every obstacle needs a unique id")
+def _shape(msg, where: str):
+    """(shape name, dimensions) of an Obstacle message's primitive in the task file's form: a
+    box [x, y, z], a sphere [r], a cylinder (r, h) in m, a plane (a, b, c, -d) from
+    ``plane.coef``. Raises InvalidTask naming ``where`` for an unsupported type or bad sizes."""
     kind = int(msg.primitive.type)
     dims = _finite(f"{where}: primitive.dimensions", msg.primitive.dimensions)
     if kind == 0:
@@ -123,6 +119,18 @@ def obstacle_from_msg(msg, index: int = 0, what: str = "obstacles") -> Obstacle:
             f"{where}: primitive.type {kind} is not a shape_msgs/SolidPrimitive type; use BOX "
             f"({BOX}), SPHERE ({SPHERE}), CYLINDER ({CYLINDER}) or 0 (a plane)"
         )
+    return shape, dimensions
+
+
+def obstacle_from_msg(msg, index: int = 0, what: str = "obstacles") -> Obstacle:
+    """The ``collision.Obstacle`` of a ``loadopt_interfaces/Obstacle`` message (``index``: its
+    place in the request, for the messages). Raises InvalidTask naming the obstacle and the bad
+    value."""
+    check_obstacle_limits([msg], what)
+    where = f"{what}[{index}] {plain(msg.id)!r}"
+    if not msg.id:
+        raise InvalidTask(f"{what}[{index}].id is empty: every obstacle needs a unique id")
+    shape, dimensions = _shape(msg, where)
     p, o = msg.pose.position, msg.pose.orientation
     position = _finite(f"{where}: pose.position", (p.x, p.y, p.z))
     quat = _finite(f"{where}: pose.orientation", (o.x, o.y, o.z, o.w))
