@@ -168,23 +168,11 @@ def goal_budget(goal, default_budget: float) -> float:
     return budget or float(default_budget)
 
 
-def goal_to_path_task(
-    goal,
-    model,
-    *,
-    values: dict,
-    default_weights: Optional[Sequence[float]],
-    cell_obstacles: Sequence = (),
-    q_start: Optional[np.ndarray],
-) -> Tuple[PathTask, List[str]]:
-    """The ``PathTask`` of a ComputeBestPath goal (module docstring) and notes for the result
-    message (frame conversions). ``values``: the node's parameter values (``objective``,
-    ``zeta1``, ``zeta2``, ``path_time_budget`` and the geometry defaults); ``q_start``: the start
-    (``goal.initial`` or joint_states, resolved by the caller). Raises InvalidTask."""
-    check_goal_limits(goal, conversions.name_limit(values))
-    poses, field = _poses(goal)
+def _waypoints(goal, poses, field: str, frames) -> List[Waypoint]:
+    """The goal's waypoints: each pose of ``poses`` (the goal's ``field``) and its wrench in the
+    model's base axes (``frames``: a conversions.Frames at the start), with the waypoint's
+    fixed axes and axis tolerances. Raises InvalidTask naming the waypoint and field."""
     n = len(poses)
-    frames = conversions.Frames(model, q_start)
     fixed = _per_waypoint("fixed_axes", goal.fixed_axes, n, np.ones(6, dtype=bool), flags=True)
     tol = _per_waypoint("axis_tolerance", goal.axis_tolerance, n, np.zeros(6))
     if len(goal.wrenches) not in (1, n):
@@ -211,6 +199,26 @@ def goal_to_path_task(
             f"wrenches[{k}].header.frame_id",
         )
         waypoints.append(Waypoint(position, quat, fixed[i], tol[i], wrench))
+    return waypoints
+
+
+def goal_to_path_task(
+    goal,
+    model,
+    *,
+    values: dict,
+    default_weights: Optional[Sequence[float]],
+    cell_obstacles: Sequence = (),
+    q_start: Optional[np.ndarray],
+) -> Tuple[PathTask, List[str]]:
+    """The ``PathTask`` of a ComputeBestPath goal (module docstring) and notes for the result
+    message (frame conversions). ``values``: the node's parameter values (``objective``,
+    ``zeta1``, ``zeta2``, ``path_time_budget`` and the geometry defaults); ``q_start``: the start
+    (``goal.initial`` or joint_states, resolved by the caller). Raises InvalidTask."""
+    check_goal_limits(goal, conversions.name_limit(values))
+    poses, field = _poses(goal)
+    frames = conversions.Frames(model, q_start)
+    waypoints = _waypoints(goal, poses, field, frames)
     objective = goal.objective.strip() or str(values["objective"])
     path_objective = goal.path_objective.strip() or "sum"
     if path_objective not in PATH_OBJECTIVES:
