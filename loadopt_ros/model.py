@@ -27,39 +27,12 @@ from typing import Dict, Optional, Sequence, Union
 import numpy as np
 import pinocchio as pin
 
-from . import groups, joints
-from .exceptions import FrameNotFound, JointNotFound, ModelError
+from . import joints, model_build
+from .exceptions import FrameNotFound, ModelError
+from .model_build import frame_id  # noqa: F401  (the frame lookup other modules import here)
+from .model_build import joint_kind as _joint_kind
 
 GRAVITY = 9.81
-
-
-def _joint_kind(shortname: str) -> Optional[str]:
-    if "RevoluteUnbounded" in shortname or shortname.startswith("JointModelRUB"):
-        return "continuous"
-    if shortname.startswith("JointModelR"):
-        return "revolute"
-    if shortname.startswith("JointModelP") and "Planar" not in shortname:
-        return "prismatic"
-    return None
-
-
-def frame_id(model, name: str) -> int:
-    """The id of frame ``name`` of a pinocchio model: the link (BODY frame) of that name when a
-    joint has the same name too (Z1's ``gripperStator``), else the one frame of that name."""
-    if model.existFrame(name, pin.BODY):
-        return model.getFrameId(name, pin.BODY)
-    return model.getFrameId(name)
-
-
-def _read_urdf(urdf: str) -> str:
-    if not isinstance(urdf, str) or not urdf.strip():
-        raise ModelError(f"urdf must be a file path or URDF XML string, got {urdf!r}")
-    if urdf.lstrip().startswith("<"):
-        return urdf
-    if not os.path.isfile(urdf):
-        raise ModelError(f"URDF file {urdf!r} does not exist")
-    with open(urdf, "r", encoding="utf-8") as f:
-        return f.read()
 
 
 class RobotModel:
@@ -150,130 +123,22 @@ class RobotModel:
         or the SRDF planning group ``group``, minus ``locked_joints``; every other joint is held
         at ``held_values[name]`` (rad | m) if given, else at 0 clipped into its limits
         (``held_joints`` says which and where)."""
-        xml = _read_urdf(urdf)
-        try:
-            full = pin.buildModelFromXML(xml)
-        except Exception as exc:  # pinocchio raises ValueError/RuntimeError on bad XML
-            raise ModelError(f"the URDF could not be parsed: {exc}") from None
+        xml, full = model_build.parse_urdf(urdf)
         locked_joints = dict(locked_joints or {})
-        all_joints = [full.names[j] for j in range(1, full.njoints)]
-        q_ref = pin.neutral(full)
-        lock_ids = []
-        for name, value in locked_joints.items():
-            if not full.existJointName(name):
-                raise JointNotFound(
-                    f"locked joint {name!r} is not a joint of the robot; joints are {all_joints}"
-                )
-            try:
-                value = float(value)
-            except (TypeError, ValueError):
-                raise ModelError(
-                    f"locked joint {name!r} value {value!r} is not a number"
-                ) from None
-            if not np.isfinite(value):
-                raise ModelError(f"locked joint {name!r} value {value} is not finite")
-            jid = full.getJointId(name)
-            jm = full.joints[jid]
-            kind = _joint_kind(jm.shortname())
-            if kind is None:
-                raise ModelError(f"locked joint {name!r} has unsupported type {jm.shortname()}")
-            if jm.nq == 2:
-                q_ref[jm.idx_q : jm.idx_q + 2] = [np.cos(value), np.sin(value)]
-            else:
-                q_ref[jm.idx_q] = value
-            lock_ids.append(jid)
-        held = _held_joints(full, tcp_frame, base_frame, group, srdf, held_values, locked_joints)
-        for name, value in held.items():
-            jm = full.joints[full.getJointId(name)]
-            if jm.nq == 2:
-                q_ref[jm.idx_q : jm.idx_q + 2] = [np.cos(value), np.sin(value)]
-            elif jm.nq == 1:
-                q_ref[jm.idx_q] = value
-            lock_ids.append(full.getJointId(name))
-        model = pin.buildReducedModel(full, sorted(lock_ids), q_ref) if lock_ids else full
-        for j in range(1, model.njoints):
-            if _joint_kind(model.joints[j].shortname()) is None or model.joints[j].nv != 1:
-                raise ModelError(
-                    f"joint {model.names[j]!r} ({model.joints[j].shortname()}) is not revolute, "
-                    f"continuous or prismatic; lock it (locked_joints) to use this URDF"
-                )
-        if model.njoints <= 1:
-            raise ModelError(f"the robot has no free joints (locked: {sorted(locked_joints)})")
-        frames = [f.name for f in model.frames]
-        if not isinstance(tcp_frame, str) or not model.existFrame(tcp_frame):
-            raise FrameNotFound(
-                f"tcp_frame {tcp_frame!r} is not a frame of the robot; frames are {frames}"
-            )
-        if base_frame is None:
-            base_frame = model.frames[1].name if len(model.frames) > 1 else "universe"
-        if not isinstance(base_frame, str) or not model.existFrame(base_frame):
-            raise FrameNotFound(
-                f"base_frame {base_frame!r} is not a frame of the robot; frames are {frames}"
-            )
-        if model.frames[frame_id(model, base_frame)].parentJoint != 0:
-            raise ModelError(
-                f"base_frame {base_frame!r} moves with the free joints; choose a fixed frame "
-                f"(or lock the joints below it)"
-            )
-        # payload: a point mass on the TCP's parent body
-        try:
-            payload_mass = float(payload_mass)
-            payload_com = np.asarray(payload_com, dtype=float).ravel()
-        except (TypeError, ValueError):
-            raise ModelError(
-                f"payload must be a mass and a 3-vector com, got {payload_mass!r}, {payload_com!r}"
-            ) from None
-        if not np.isfinite(payload_mass) or payload_mass < 0:
-            raise ModelError(f"payload mass {payload_mass} must be finite and >= 0")
-        if payload_com.size != 3 or not np.all(np.isfinite(payload_com)):
-            raise ModelError(
-                f"payload com {list(payload_com)} must be 3 finite values (m, TCP frame)"
-            )
-        if payload_mass > 0:
-            frame = model.frames[frame_id(model, tcp_frame)]
-            lever = frame.placement.act(payload_com)
-            model.inertias[frame.parentJoint] = model.inertias[frame.parentJoint] + pin.Inertia(
-                payload_mass, lever, np.zeros((3, 3))
-            )
+        q_ref, lock_ids = model_build.locked_reference(full, locked_joints)
+        held = model_build.held_joints(
+            full, tcp_frame, base_frame, group, srdf, held_values, locked_joints
+        )
+        model_build.hold_joints(full, held, q_ref, lock_ids)
+        model = model_build.reduce_model(full, lock_ids, q_ref, locked_joints)
+        base_frame = model_build.checked_frames(model, tcp_frame, base_frame)
+        payload_mass, payload_com = model_build.add_payload(
+            model, tcp_frame, payload_mass, payload_com
+        )
         model.gravity = pin.Motion(np.array([0, 0, -GRAVITY if gravity else 0.0, 0, 0, 0]))
-        names = [model.names[j] for j in range(1, model.njoints)]
-        kinds = [_joint_kind(model.joints[j].shortname()) for j in range(1, model.njoints)]
-        lower = np.empty(len(names))
-        upper = np.empty(len(names))
-        effort = np.empty(len(names))
-        for i, j in enumerate(range(1, model.njoints)):
-            jm = model.joints[j]
-            if kinds[i] == "continuous":
-                lower[i], upper[i] = -np.inf, np.inf
-            else:
-                lower[i] = model.lowerPositionLimit[jm.idx_q]
-                upper[i] = model.upperPositionLimit[jm.idx_q]
-            e = model.effortLimit[jm.idx_v]
-            effort[i] = np.inf if (not np.isfinite(e) or e <= 0) else e
-        if effort_limits is not None:
-            for i, v in _overrides(effort_limits, names, "effort_limits").items():
-                try:
-                    v = float(v)
-                except (TypeError, ValueError):
-                    raise ModelError(
-                        f"effort_limits[{names[i]!r}] = {v!r} is not a number"
-                    ) from None
-                if not v > 0:
-                    raise ModelError(f"effort_limits[{names[i]!r}] = {v} must be > 0")
-                effort[i] = v
-        if position_limits is not None:
-            for i, v in _overrides(position_limits, names, "position_limits").items():
-                try:
-                    lo, hi = (float(x) for x in v)
-                except (TypeError, ValueError):
-                    raise ModelError(
-                        f"position_limits[{names[i]!r}] = {v!r} must be [lower, upper]"
-                    ) from None
-                if not lo < hi:
-                    raise ModelError(
-                        f"position_limits[{names[i]!r}] = [{lo}, {hi}]: lower must be < upper"
-                    )
-                lower[i], upper[i] = lo, hi
+        names, lower, upper, effort = model_build.joint_limits(
+            model, effort_limits, position_limits
+        )
         out = cls(
             model,
             xml,
@@ -423,46 +288,3 @@ class RobotModel:
             f"tcp={self.tcp_frame!r}, "
             f"base={self.base_frame!r})"
         )
-
-
-def _held_joints(
-    full, tcp_frame, base_frame, group, srdf, held_values, locked
-) -> Dict[str, float]:
-    """{name: value} of the joints off the chain / group (``loadopt_ros.groups``), not locked.
-    Nothing when the frames are unknown (the frame checks after the reduction say so)."""
-    groups.check_names(full, held_values, "held_values")
-    if base_frame is None:
-        base_frame = full.frames[1].name if len(full.frames) > 1 else "universe"
-    if not group and not (
-        isinstance(tcp_frame, str)
-        and isinstance(base_frame, str)
-        and full.existFrame(tcp_frame)
-        and full.existFrame(base_frame)
-    ):
-        return {}
-    free = set(groups.free_joint_names(full, base_frame, tcp_frame, group, srdf))
-    names = [full.names[j] for j in range(1, full.njoints)]
-    return {
-        n: groups.held_value(full, n, held_values)
-        for n in names
-        if n not in free and n not in locked
-    }
-
-
-def _overrides(values, names, what) -> Dict[int, object]:
-    """dict name -> value or a sequence in model order -> {index: value}."""
-    if isinstance(values, dict):
-        out = {}
-        for name, v in values.items():
-            if name not in names:
-                raise JointNotFound(
-                    f"{what}: {name!r} is not a free joint; free joints are {names}"
-                )
-            out[names.index(name)] = v
-        return out
-    values = list(values)
-    if len(values) != len(names):
-        raise ModelError(
-            f"{what} has {len(values)} values, the model has {len(names)} free joints {names}"
-        )
-    return dict(enumerate(values))
