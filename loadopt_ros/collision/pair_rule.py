@@ -191,21 +191,28 @@ def adjacent_pairs(xml: str, links_with_geometry, rigid: Sequence[Pair] = ()) ->
     while changed:
         changed = False
         for link in sorted(graph):
-            if link in links_with_geometry:
-                continue
-            near = sorted(graph[link])
-            for i, a in enumerate(near):
-                for b in near[i + 1 :]:
-                    if b not in graph[a]:
-                        graph[a].add(b)
-                        graph[b].add(a)
-                        changed = True
+            if link not in links_with_geometry:
+                changed = _join_neighbours(graph, link) or changed
     out = {tuple(sorted(p)) for p in rigid}
     for a, near in graph.items():
         for b in near:
             if a != b and a in links_with_geometry and b in links_with_geometry:
                 out.add(tuple(sorted((a, b))))
     return out
+
+
+def _join_neighbours(graph: Dict[str, set], link: str) -> bool:
+    """Connect every two neighbours of ``link`` in the link graph (a link without geometry
+    passes adjacency through). Returns True when an edge was added."""
+    changed = False
+    near = sorted(graph[link])
+    for i, a in enumerate(near):
+        for b in near[i + 1 :]:
+            if b not in graph[a]:
+                graph[a].add(b)
+                graph[b].add(a)
+                changed = True
+    return changed
 
 
 # ------------------------------------------------------------------ distances

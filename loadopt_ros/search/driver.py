@@ -129,7 +129,7 @@ def _project_start(sr, q_start):
     """(q0, ok, sols, first): the start projected by IK; if that fails, the admissible IK solution
     of the seeds closest to the start (``sols``: the seeds' solutions, reused by the search;
     ``first``: the start's own projection, for the collision report)."""
-    prob, man, cfg = sr.prob, sr.man, sr.cfg
+    prob, man = sr.prob, sr.man
     first = man.project(q_start)
     q0, _, _, ok = first
     sols = []
@@ -137,13 +137,7 @@ def _project_start(sr, q_start):
         if not ok:
             sols = ik_solutions(prob, sr.seeds)
             if not sols:
-                # a last, wider try before declaring the pose unreachable
-                for s in sr.rng.uniform(man.seed_lo, man.seed_hi, size=(4 * cfg.n_seeds, prob.n)):
-                    prob.check_time()
-                    qs, _, _, oks = man.project(s)
-                    if oks:
-                        sols.append(qs)
-                        break
+                sols = _random_seed_solution(sr)
             if not sols:
                 sols = _off_collision(sr)
             if sols:
@@ -152,6 +146,19 @@ def _project_start(sr, q_start):
     except BudgetExceeded:
         pass
     return q0, ok, sols, first
+
+
+def _random_seed_solution(sr):
+    """A last, wider try before declaring the pose unreachable: [the first admissible IK
+    solution from 4 * n_seeds uniform random seeds], or [] when none projects. Raises
+    BudgetExceeded when the budget runs out."""
+    prob, man, cfg = sr.prob, sr.man, sr.cfg
+    for s in sr.rng.uniform(man.seed_lo, man.seed_hi, size=(4 * cfg.n_seeds, prob.n)):
+        prob.check_time()
+        qs, _, _, oks = man.project(s)
+        if oks:
+            return [qs]
+    return []
 
 
 def _off_collision(sr, n_curves=4):

@@ -48,22 +48,7 @@ def method_search(model, task: LoadTask, step: float = 0.05, max_steps: int = 20
     elif d >= 1 or man.bounded.size:
         h = 0.2
         while h > 1e-3:
-            _, Jf, _ = prob.held_jacobian(best_q)
-            N = null_space(Jf, prob.n) if man.fixed.size else np.eye(prob.n)
-            improved = False
-            for v in N:
-                for sg in (1, -1):
-                    if man.fixed.size:
-                        q, _, _, _, okc = correct(prob, best_q + sg * h * v)
-                    else:
-                        q, okc = best_q + sg * h * v, True
-                    if not okc:
-                        continue
-                    if man.bounded.size:
-                        q, _, _, okc = man.project(q)
-                    c, _, _, oo = prob.evaluate(q)
-                    if oo and c < best_c - 1e-12:
-                        best_q, best_c, improved = q, c, True
+            best_q, best_c, improved = _climb(prob, best_q, best_c, h)
             if not improved:
                 h *= 0.5
     res = finish(prob, model, task, Status.SUCCESS, "", best_q, q0, c0, t_start)
@@ -71,3 +56,28 @@ def method_search(model, task: LoadTask, step: float = 0.05, max_steps: int = 20
         res.exceeds_limits, False, task.objective, res.cost, c0
     )
     return res
+
+
+def _climb(prob, best_q, best_c, h):
+    """One hill-climbing sweep of ``method_search``: steps of +-``h`` (rad | m) along each
+    null-space direction at ``best_q`` (each joint direction when no pose axis is fixed),
+    corrected back onto the task manifold, keeping every admissible improvement in turn.
+    Returns (best q, its cost, whether any step improved)."""
+    man = prob.man
+    _, Jf, _ = prob.held_jacobian(best_q)
+    N = null_space(Jf, prob.n) if man.fixed.size else np.eye(prob.n)
+    improved = False
+    for v in N:
+        for sg in (1, -1):
+            if man.fixed.size:
+                q, _, _, _, okc = correct(prob, best_q + sg * h * v)
+            else:
+                q, okc = best_q + sg * h * v, True
+            if not okc:
+                continue
+            if man.bounded.size:
+                q, _, _, okc = man.project(q)
+            c, _, _, oo = prob.evaluate(q)
+            if oo and c < best_c - 1e-12:
+                best_q, best_c, improved = q, c, True
+    return best_q, best_c, improved

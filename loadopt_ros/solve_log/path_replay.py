@@ -150,10 +150,11 @@ def _no_path_task(lp) -> ReplayOutcome:
 
 
 def _compare_paths(lp, replayed, new_Q, logged_Q, logged_cost, summary, tols) -> ReplayOutcome:
-    """The verdict on a replayed path of the logged shape: SAME within ``tol`` (rad or m on the joints,
-    relative above 1 on the path cost), EQUIVALENT when both paths are admissible and their fresh path
-    costs agree within ``equivalent_tol``, else MISMATCH naming the largest joint difference
-    and why. ``replayed`` is (model, path task, PathResult), ``tols`` (tol, equivalent_tol)."""
+    """The verdict on a replayed path of the logged shape: SAME within ``tol`` (rad or m on the
+    joints, relative above 1 on the path cost), EQUIVALENT when both paths are admissible and
+    their fresh path costs agree within ``equivalent_tol``, else MISMATCH naming the largest
+    joint difference and why. ``replayed`` is (model, path task, PathResult), ``tols`` (tol,
+    equivalent_tol)."""
     model, pt, res = replayed
     tol, equivalent_tol = tols
     diff = np.abs(steps(new_Q, logged_Q.reshape(new_Q.shape), model.continuous))
