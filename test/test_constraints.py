@@ -100,9 +100,6 @@ class _FirstJointLoadBound(constraints.Constraint):
         _, dtau = statics.joint_loads_derivative(self.model, point.q, self.wrench)
         return np.vstack((-dtau[0], dtau[0]))
 
-    def describe(self):
-        return f"|tau_0| <= {self.LIMIT} N m"
-
 
 def test_a_new_constraint_is_one_class_and_one_registry_line(monkeypatch):
     model = shipped("yumi_right")

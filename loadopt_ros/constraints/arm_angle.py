@@ -122,9 +122,6 @@ class ArmAngle(Constraint):
         psi = self.angle(point.q)
         return bool(self.lo - TOLERANCE <= psi <= self.hi + TOLERANCE)
 
-    def describe(self):
-        return f"arm angle within [{self.lo:g}, {self.hi:g}] rad ({'/'.join(self.joints)})"
-
 
 def blocking_note(man, seeds, max_seeds: int = 64) -> str:
     """The part of an UNREACHABLE message that says the arm angle blocks: "" unless the task has

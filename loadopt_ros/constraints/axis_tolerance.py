@@ -9,8 +9,6 @@ import numpy as np
 
 from .base import TOLERANCE, Constraint
 
-AXES = ("x", "y", "z", "rx", "ry", "rz")
-
 
 class AxisTolerance(Constraint):
     name = "axis tolerance"
@@ -45,7 +43,3 @@ class AxisTolerance(Constraint):
         Eb = E[:, self.rows]
         over = np.abs(Eb) > self.tol
         return np.where(over, Eb - np.sign(Eb) * self.tol, 0.0), over
-
-    def describe(self):
-        parts = [f"|{AXES[k]}| <= {t:g}" for k, t in zip(self.rows, self.tol)]
-        return "axis tolerance " + ", ".join(parts)

@@ -6,8 +6,7 @@ through this interface:
 - IK acceptance and the self-motion trace: ``admissible(point)`` (or ``admissible_many`` for a
   batch of IK results) decides whether a configuration may be an answer;
 - the local refinement (SLSQP): ``value(point) >= 0`` with ``jacobian(point)`` (d value / d q,
-  k x n) as inequality constraints, and ``bounds()`` for box-type constraints;
-- messages: ``describe()``, one line naming the constraint and its numbers.
+  k x n) as inequality constraints, and ``bounds()`` for box-type constraints.
 
 A ``Point`` carries what one kinematics pass gives at q, so that a constraint computes nothing
 twice: ``q`` (n, rad | m), ``e`` (6, the task error, m | rad), ``J`` (6 x n, the base-axes TCP
@@ -34,8 +33,8 @@ class Point(NamedTuple):
 
 
 class Constraint:
-    """Base class: c(q) >= 0 componentwise. Subclasses set ``name`` and implement ``value``,
-    ``jacobian`` (or ``bounds`` for a box) and ``describe``; ``admissible`` defaults to
+    """Base class: c(q) >= 0 componentwise. Subclasses set ``name`` and implement ``value`` and
+    ``jacobian`` (or ``bounds`` for a box); ``admissible`` defaults to
     ``min(value) >= -TOLERANCE``.
 
     ``from_task(manifold)`` is the factory the registry calls (``constraints/__init__.py``): it
@@ -72,6 +71,3 @@ class Constraint:
         for i in np.flatnonzero(candidates):
             out[i] = self.admissible(Point(Q[i], E[i], J[i]))
         return out
-
-    def describe(self) -> str:
-        return self.name

@@ -34,6 +34,3 @@ class JointMargin(Constraint):
     def admissible_many(self, Q, E, J, candidates):
         inside = ((self.box_lo - Q).max(axis=1) <= 1e-9) & ((Q - self.box_hi).max(axis=1) <= 1e-9)
         return inside & candidates
-
-    def describe(self):
-        return f"joint limits minus zeta1 = {self.zeta1}"

@@ -33,6 +33,3 @@ class Obstacles(PairDistances):
         if not len(pairs):
             return None
         return cls(pairs, task.collision_margin, [ob.id for ob in task.obstacles])
-
-    def describe(self):
-        return f"obstacles {self.ids} >= {self.margin:g} m away"

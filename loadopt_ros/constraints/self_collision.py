@@ -22,6 +22,3 @@ class SelfCollision(PairDistances):
         if cm is None or not cm.self_pairs_at(task.collision_margin):
             return None
         return cls(cm.self_pair_set(task.collision_margin), task.collision_margin)
-
-    def describe(self):
-        return f"self-collision: {len(self.pairs)} link pairs >= {self.margin:g} m apart"

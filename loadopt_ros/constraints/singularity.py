@@ -47,6 +47,3 @@ class SingularityMargin(Constraint):
 
     def jacobian(self, point):
         return self._svd(point)[1][None, :]
-
-    def describe(self):
-        return f"sigma_min(J) >= zeta2 = {self.zeta2}"
