@@ -452,11 +452,6 @@ def check_values(values: Dict[str, object]) -> Tuple[Dict[str, object], List[str
     return out, problems
 
 
-def check_scalars(values) -> List[str]:
-    """Problems (texts) of the parameter values; empty when all are valid."""
-    return check_values(values)[1]
-
-
 # ---------------------------------------------------------------------------- log folder
 def probe_log_dir(log_dir: str) -> str:
     """ "" if ``log_dir`` is (or can be made) a folder this process can create files in, else the

@@ -210,8 +210,3 @@ def complete_definition(type_name: str) -> str:
         return out
 
     return expand(root, package)
-
-
-def msg_headers(text: str) -> List[str]:
-    """The type names of the ``MSG:`` lines of a complete definition, in order."""
-    return [ln[len("MSG: ") :].strip() for ln in text.splitlines() if ln.startswith("MSG: ")]

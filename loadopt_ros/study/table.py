@@ -13,7 +13,7 @@ No column depends on time or on which worker solved the task, so two runs of a s
 """
 
 import json
-from dataclasses import asdict, fields
+from dataclasses import fields
 from typing import Dict, List, Sequence
 
 import numpy as np
@@ -127,7 +127,3 @@ def read_metadata(table_or_schema) -> dict:
     schema = getattr(table_or_schema, "schema", table_or_schema)
     raw = (schema.metadata or {}).get(b"loadopt.study")
     return json.loads(raw) if raw else {}
-
-
-def row_dicts(rows: Sequence[TaskRow]) -> List[dict]:
-    return [asdict(r) for r in rows]
