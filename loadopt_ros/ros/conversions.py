@@ -53,7 +53,7 @@ def check_request_limits(req, max_names: int = MAX_NAMES) -> None:
         "initial.position": req.initial.position,
         "initial.velocity": req.initial.velocity,
         "initial.effort": req.initial.effort,
-        "arm_angle_limits": getattr(req, "arm_angle_limits", ()),
+        "arm_angle_limits": req.arm_angle_limits,
     }
     for name, arr in arrays.items():
         if len(arr) > max_names:
@@ -62,17 +62,17 @@ def check_request_limits(req, max_names: int = MAX_NAMES) -> None:
         "objective": req.objective,
         "tcp_pose.header.frame_id": req.tcp_pose.header.frame_id,
         "wrench.header.frame_id": req.wrench.header.frame_id,
-        "group": getattr(req, "group", ""),
+        "group": req.group,
     }
     texts.update({f"joint_weight_names[{i}]": n for i, n in enumerate(req.joint_weight_names)})
     texts.update({f"initial.name[{i}]": n for i, n in enumerate(req.initial.name)})
     for name, text in texts.items():
         if len(text) > MAX_TEXT:
             raise InvalidTask(f"{name} has {len(text)} characters: at most {MAX_TEXT}")
-    n_alt = int(getattr(req, "max_alternatives", 0))
+    n_alt = int(req.max_alternatives)
     if n_alt > MAX_ALTERNATIVES:
         raise InvalidTask(f"max_alternatives is {n_alt}: at most {MAX_ALTERNATIVES}")
-    check_obstacle_limits(getattr(req, "obstacles", ()))
+    check_obstacle_limits(req.obstacles)
 
 
 def _no_duplicates(what: str, names: Sequence[str]) -> None:
@@ -330,7 +330,7 @@ def request_to_task(
         budget = default_time_budget
 
     extra = {}
-    n_alt = int(getattr(req, "max_alternatives", 0))
+    n_alt = int(req.max_alternatives)
     if n_alt and "max_alternatives" in LoadTask.__dataclass_fields__:
         extra["max_alternatives"] = n_alt
     elif n_alt:
@@ -396,12 +396,11 @@ def fill_distances(resp, result: SolveResult, checked: bool) -> None:
 
 
 def fill_alternatives(resp, result: SolveResult, stamp) -> None:
-    """``result.alternatives`` (NamedTuples q, tau, cost; absent in older solvers) into the
-    response's ``alternatives`` (JointState: names, positions, loads in effort) and
-    ``alternative_costs``."""
+    """``result.alternatives`` (NamedTuples q, tau, cost) into the response's ``alternatives``
+    (JointState: names, positions, loads in effort) and ``alternative_costs``."""
     from sensor_msgs.msg import JointState
 
-    alts = list(getattr(result, "alternatives", None) or [])
+    alts = list(result.alternatives or [])
     resp.alternatives = [
         joint_state_msg(JointState, result.joint_names, a.q, a.tau, stamp) for a in alts
     ]
@@ -414,10 +413,9 @@ def error_response(resp, status: Status, message: str):
     resp.message = message
     for k in ("cost", "initial_cost", "worst_cost", "force_scale", "pose_error"):
         setattr(resp, k, float("nan"))
-    if hasattr(resp, "min_distance"):
-        resp.collision_checked = False
-        resp.min_distance = resp.start_min_distance = float("nan")
-        resp.closest_pair, resp.start_closest_pair = [], []
+    resp.collision_checked = False
+    resp.min_distance = resp.start_min_distance = float("nan")
+    resp.closest_pair, resp.start_closest_pair = [], []
     return resp
 
 
