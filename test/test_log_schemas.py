@@ -208,7 +208,16 @@ def test_the_old_headers_break_the_foxglove_rule_and_the_new_ones_do_not():
             assert set(TYPES) <= {s.name for s in schemas} <= set(TYPES + VIEW_TYPES)
             for s in schemas:
                 assert foxglove_resolves(s.data.decode()) == [], (robot, s.name)
-                assert s.data.decode() == complete_definition(s.name)
+                # comment lines aside: the fixtures keep the comments of the interface files
+                # they were recorded with (a corrected channel name in a .msg comment)
+                logged = _without_comment_lines(s.data.decode())
+                assert logged == _without_comment_lines(complete_definition(s.name))
+
+
+def _without_comment_lines(definition: str) -> str:
+    """A message definition without its whole-line ``#`` comments (fields, constants, the
+    ``MSG:`` headers and separators stay)."""
+    return "\n".join(ln for ln in definition.split("\n") if not ln.lstrip().startswith("#"))
 
 
 def test_old_logs_stay_readable_and_replay():
