@@ -1,4 +1,4 @@
-# Solve log (MCAP, channel /loadopt/model): the robot model the loadopt node solves with.
+# Solve log (MCAP, channel <node>/solve_log/model): the robot model the loadopt node solves with.
 # Written once per model the node builds (start-up and every accepted parameter change) and
 # repeated at the start of every log file that has a solve with this model, so each file stands
 # alone. SolveRecord.model_id refers to model_id.

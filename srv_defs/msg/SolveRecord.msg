@@ -1,4 +1,4 @@
-# Solve log (MCAP, channel /loadopt/solve): one answered ComputeBestConfiguration call.
+# Solve log (MCAP, channel <node>/solve_log/solve): one answered ComputeBestConfiguration call.
 # The request and the response of the same call are on the service-event channel
 # (<service>/_service_event, loadopt_interfaces/srv/ComputeBestConfiguration_Event) with the
 # same sequence_number. Units: rad | m, s.
