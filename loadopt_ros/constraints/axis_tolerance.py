@@ -7,7 +7,6 @@ while it exceeds its tolerance (``pull_back``).
 
 import numpy as np
 
-from ..rules import AXES
 from .base import TOLERANCE, Constraint
 
 
