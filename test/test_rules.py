@@ -14,7 +14,6 @@ import yaml
 
 from loadopt_ros import frames, rules, task
 from loadopt_ros.collision import obstacle_from_dict
-from loadopt_ros.constraints import axis_tolerance
 from loadopt_ros.constraints.arm_angle import STRUCTURES, find_structure
 from loadopt_ros.exceptions import InvalidTask, LoadoptError
 from loadopt_ros.manifold import TaskManifold
@@ -88,7 +87,7 @@ def test_unit_quaternion_same_verdict_in_every_front_end(norm, yumi):
 
 def test_the_axes_are_one_tuple():
     assert rules.AXES == ("x", "y", "z", "rx", "ry", "rz")
-    assert task.AXES is axis_tolerance.AXES is conversions.AXES is rules.AXES
+    assert task.AXES is conversions.AXES is rules.AXES
 
 
 def _limited(model, zeta1):
