@@ -103,12 +103,23 @@ def test_mypy_clean(tmp_path):
 
 
 def _strict_modules():
+    """The module names of the sections with disallow_untyped_defs (``pkg.*``: every module of
+    the package)."""
     cfg = _mypy_sections()
     out = []
     for section in cfg.sections():
         if section.startswith("mypy-") and cfg[section].getboolean("disallow_untyped_defs"):
-            out += [m.strip() for m in section[len("mypy-") :].split(",")]
-    return out
+            for name in (m.strip() for m in section[len("mypy-") :].split(",")):
+                if not name.endswith(".*"):
+                    out.append(name)
+                    continue
+                folder = os.path.join(ROOT, *name[:-2].split("."))
+                out += [
+                    f"{name[:-2]}.{f[:-3]}"
+                    for f in sorted(os.listdir(folder))
+                    if f.endswith(".py") and f != "__init__.py"
+                ]
+    return sorted(set(out))
 
 
 def _module_file(module):
@@ -119,7 +130,7 @@ def _module_file(module):
 
 
 # checked modules whose public signatures are all hinted though private helpers are not (yet)
-PUBLIC_HINTED = ["loadopt_ros.search.driver", "loadopt_ros.search.reference"]
+PUBLIC_HINTED = ["loadopt_ros.search.driver"]
 
 
 def test_strict_modules_fully_hinted():

@@ -138,9 +138,6 @@ class ArmAngle(Constraint):
         psi = self.angle(point.q)
         return bool(self.lo - TOLERANCE <= psi <= self.hi + TOLERANCE)
 
-    def describe(self):
-        return f"arm angle within [{self.lo:g}, {self.hi:g}] rad ({'/'.join(self.joints)})"
-
 
 def blocking_note(man: "TaskManifold", seeds: ArrayLike, max_seeds: int = 64) -> str:
     """Returns the part of an UNREACHABLE message that says the arm angle blocks: "" unless the

@@ -10,7 +10,6 @@ from typing import TYPE_CHECKING, Optional, Tuple
 import numpy as np
 
 from ..arrays import Mask, Matrix, NDArray, Vector
-from ..rules import AXES
 from .base import TOLERANCE, Constraint, Point
 
 if TYPE_CHECKING:
@@ -57,7 +56,3 @@ class AxisTolerance(Constraint):
         Eb = E[:, self.rows]
         over = np.abs(Eb) > self.tol
         return np.where(over, Eb - np.sign(Eb) * self.tol, 0.0), over
-
-    def describe(self):
-        parts = [f"|{AXES[k]}| <= {t:g}" for k, t in zip(self.rows, self.tol)]
-        return "axis tolerance " + ", ".join(parts)

@@ -44,6 +44,3 @@ class JointMargin(Constraint):
     def admissible_many(self, Q: Matrix, E: Matrix, J: Matrix, candidates: Mask) -> Mask:
         inside = ((self.box_lo - Q).max(axis=1) <= 1e-9) & ((Q - self.box_hi).max(axis=1) <= 1e-9)
         return inside & candidates
-
-    def describe(self):
-        return f"joint limits minus zeta1 = {self.zeta1}"

@@ -58,6 +58,3 @@ class SingularityMargin(Constraint):
 
     def jacobian(self, point: Point) -> Matrix:
         return self._svd(point)[1][None, :]
-
-    def describe(self):
-        return f"sigma_min(J) >= zeta2 = {self.zeta2}"
