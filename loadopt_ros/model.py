@@ -22,15 +22,42 @@
 """
 
 import os
-from typing import Dict, Optional, Sequence, Union
+from typing import TYPE_CHECKING, Any, Dict, Literal, NamedTuple, Optional, Sequence, Union
 
 import numpy as np
 import pinocchio as pin
 
 from . import joints, model_build
+from .arrays import ArrayLike, Matrix, Vector
 from .exceptions import FrameNotFound, ModelError
 from .model_build import frame_id  # noqa: F401  (the frame lookup other modules import here)
 from .model_build import joint_kind as _joint_kind
+
+if TYPE_CHECKING:
+    from .collision import CollisionModel
+
+
+class FramePose(NamedTuple):
+    """A frame's pose in the base frame (a tuple: ``p, quat = ...``)."""
+
+    position: Vector  # (3; m)
+    orientation: Vector  # unit quaternion (4; x y z w)
+
+
+class Placement(NamedTuple):
+    """The TCP placement in the base frame (a tuple: ``p, R = ...``)."""
+
+    p: Vector  # position (3; m)
+    R: Matrix  # rotation (3 x 3)
+
+
+class Kinematics(NamedTuple):
+    """The TCP placement and Jacobian in base axes (a tuple: ``p, R, J = ...``)."""
+
+    p: Vector  # position (3; m)
+    R: Matrix  # rotation (3 x 3)
+    J: Matrix  # [linear; angular] (6 x n), LOCAL_WORLD_ALIGNED rotated into base axes
+
 
 GRAVITY = 9.81
 
@@ -40,18 +67,18 @@ class RobotModel:
 
     def __init__(
         self,
-        pin_model,
-        urdf_xml,
-        tcp_frame,
-        base_frame,
-        locked_joints,
-        gravity,
-        payload_mass,
-        payload_com,
-        lower,
-        upper,
-        effort_limit,
-    ):
+        pin_model: Any,
+        urdf_xml: str,
+        tcp_frame: str,
+        base_frame: str,
+        locked_joints: Dict[str, float],
+        gravity: bool,
+        payload_mass: float,
+        payload_com: Sequence[float],
+        lower: ArrayLike,
+        upper: ArrayLike,
+        effort_limit: ArrayLike,
+    ) -> None:
         self.pin_model = pin_model
         self.data = pin_model.createData()
         self.urdf_xml = urdf_xml
@@ -105,7 +132,7 @@ class RobotModel:
         locked_joints: Optional[Dict[str, float]] = None,
         gravity: bool = True,
         payload_mass: float = 0.0,
-        payload_com: Sequence[float] = (0.0, 0.0, 0.0),
+        payload_com: Union[Sequence[float], Vector] = (0.0, 0.0, 0.0),
         effort_limits: Union[None, Dict[str, float], Sequence[float]] = None,
         position_limits: Union[None, Dict[str, Sequence[float]], Sequence] = None,
         srdf: Optional[str] = None,
@@ -177,11 +204,13 @@ class RobotModel:
     urdf_dir: Optional[str] = None  # the URDF file's folder (meshes, package:// lookup)
     srdf: Optional[str] = None  # SRDF XML or path: disabled collision pairs
     package_dirs: tuple = ()
-    _collision = False  # not built yet
+    _collision: Union[Literal[False], "CollisionModel", None, ModelError] = False  # not built yet
+    # set by from_urdf: what groups.reselect builds another joint selection from
+    build_args: Dict[str, Any]
 
-    def collision_model(self):
-        """The ``collision.CollisionModel`` (None: no ``<collision>`` elements), built on the
-        first call and kept; a ModelError (a missing mesh, a bad SRDF) is kept and raised again
+    def collision_model(self) -> Optional["CollisionModel"]:
+        """Returns the ``collision.CollisionModel`` (None: no ``<collision>`` elements), built on
+        the first call and kept; a ModelError (a missing mesh, a bad SRDF) is kept and raised again
         at every call."""
         if self._collision is False:
             from .collision import CollisionModel
@@ -192,11 +221,13 @@ class RobotModel:
                 self._collision = exc
         if isinstance(self._collision, ModelError):
             raise ModelError(str(self._collision))
+        assert self._collision is not False
         return self._collision
 
     # ------------------------------------------------------------------ configuration
-    def to_pinocchio(self, q) -> np.ndarray:
-        """Our q (one value per free joint) -> pinocchio configuration vector."""
+    def to_pinocchio(self, q: ArrayLike) -> Vector:
+        """Returns the pinocchio configuration vector (nq; rad | m, cos/sin of continuous joints)
+        of our q (one value per free joint, rad | m)."""
         q = np.asarray(q, dtype=float)
         if self.plain_layout:
             return q.copy()
@@ -208,13 +239,16 @@ class RobotModel:
                 qp[iq] = q[i]
         return qp
 
-    def from_pinocchio(self, qp) -> np.ndarray:
+    def from_pinocchio(self, qp: Vector) -> Vector:
+        """Returns our q (n; rad | m) of a pinocchio configuration vector."""
         q = np.empty(self.nq)
         for i, iq in enumerate(self._idx_q):
             q[i] = np.arctan2(qp[iq + 1], qp[iq]) if self.continuous[i] else qp[iq]
         return q
 
-    def check_q(self, q, name="q") -> np.ndarray:
+    def check_q(self, q: ArrayLike, name: str = "q") -> Vector:
+        """Returns q as a float vector (n; rad | m); InvalidTask naming ``name`` if not n
+        values."""
         q = np.asarray(q, dtype=float).ravel()
         if q.size != self.nq:
             from .exceptions import InvalidTask
@@ -225,15 +259,16 @@ class RobotModel:
             )
         return q
 
-    def neutral(self) -> np.ndarray:
-        """Mid-range of finite limits, 0 where a limit is infinite."""
+    def neutral(self) -> Vector:
+        """Returns the mid-range (n; rad | m) of finite limits, 0 where a limit is infinite."""
         lo, hi = self.lower, self.upper
         mid = np.where(np.isfinite(lo) & np.isfinite(hi), 0.5 * (lo + hi), 0.0)
         return mid
 
     # ------------------------------------------------------------------ kinematics
-    def frame_pose(self, q, frame: str):
-        """Pose of ``frame`` in the base frame: (position (3,) m, quaternion (4,) x y z w)."""
+    def frame_pose(self, q: ArrayLike, frame: str) -> FramePose:
+        """Returns the ``FramePose`` of ``frame`` in the base frame: (position (3,) m, quaternion
+        (4,) x y z w)."""
         m = self.pin_model
         if not m.existFrame(frame):
             raise FrameNotFound(
@@ -243,46 +278,47 @@ class RobotModel:
         pin.framesForwardKinematics(m, self.data, self.to_pinocchio(self.check_q(q)))
         bMf = self.oMb.actInv(self.data.oMf[frame_id(m, frame)])
         quat = pin.Quaternion(bMf.rotation).coeffs()  # x y z w
-        return bMf.translation.copy(), np.array(quat)
+        return FramePose(bMf.translation.copy(), np.array(quat))
 
-    def tcp_pose(self, q):
+    def tcp_pose(self, q: ArrayLike) -> FramePose:
+        """Returns the TCP's ``FramePose`` (position m, quaternion x y z w) in the base frame."""
         return self.frame_pose(q, self.tcp_frame)
 
-    def kinematics(self, q):
-        """(p, R, J) of the TCP: position and rotation in base axes, and the 6 x n Jacobian
-        LOCAL_WORLD_ALIGNED rotated into base axes ([linear; angular])."""
+    def kinematics(self, q: ArrayLike) -> Kinematics:
+        """Returns ``Kinematics`` (p (m), R, J) of the TCP: position and rotation in base axes, and
+        the 6 x n Jacobian LOCAL_WORLD_ALIGNED rotated into base axes ([linear; angular])."""
         m, d = self.pin_model, self.data
         qp = self.to_pinocchio(q)
         pin.computeJointJacobians(m, d, qp)
         oMf = pin.updateFramePlacement(m, d, self.tcp_id)
         J = pin.getFrameJacobian(m, d, self.tcp_id, pin.LOCAL_WORLD_ALIGNED)
         if self.base_is_root:
-            return oMf.translation.copy(), oMf.rotation.copy(), J
+            return Kinematics(oMf.translation.copy(), oMf.rotation.copy(), J)
         Rb = self.R_base
         p = Rb.T @ (oMf.translation - self.oMb.translation)
         R = Rb.T @ oMf.rotation
         Jb = np.empty_like(J)
         Jb[:3] = Rb.T @ J[:3]
         Jb[3:] = Rb.T @ J[3:]
-        return p, R, Jb
+        return Kinematics(p, R, Jb)
 
-    def fk(self, q):
-        """(p, R) of the TCP in the base frame (no Jacobian)."""
+    def fk(self, q: ArrayLike) -> Placement:
+        """Returns the ``Placement`` (p (m), R) of the TCP in the base frame (no Jacobian)."""
         m, d = self.pin_model, self.data
         pin.forwardKinematics(m, d, self.to_pinocchio(q))
         oMf = pin.updateFramePlacement(m, d, self.tcp_id)
         if self.base_is_root:
-            return oMf.translation.copy(), oMf.rotation.copy()
+            return Placement(oMf.translation.copy(), oMf.rotation.copy())
         Rb = self.R_base
-        return Rb.T @ (oMf.translation - self.oMb.translation), Rb.T @ oMf.rotation
+        return Placement(Rb.T @ (oMf.translation - self.oMb.translation), Rb.T @ oMf.rotation)
 
-    def wrap(self, q) -> np.ndarray:
-        """Continuous joints wrapped to (-pi, pi]."""
+    def wrap(self, q: ArrayLike) -> Vector:
+        """Returns q (rad | m) with the continuous joints wrapped to (-pi, pi]."""
         q = np.array(q, dtype=float)
         q[self.continuous] = np.arctan2(np.sin(q[self.continuous]), np.cos(q[self.continuous]))
         return q
 
-    def __repr__(self):
+    def __repr__(self) -> str:
         return (
             f"RobotModel({len(self.joint_names)} free joints {self.joint_names}, "
             f"tcp={self.tcp_frame!r}, "
