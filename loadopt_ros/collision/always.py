@@ -12,25 +12,32 @@ margin as security margin) in every one of them. A pair is dropped at its first 
 after the first samples only the few pairs still closer are tested.
 """
 
-from typing import Optional, Sequence, Tuple
+from typing import TYPE_CHECKING, Any, Optional, Sequence, Tuple
 
 import numpy as np
 import pinocchio as pin
 
+from ..arrays import Matrix
 from .distances import SLACK
+
+if TYPE_CHECKING:
+    from ..model import RobotModel
+    from .obstacles import Obstacle
 
 SAMPLES = 100
 SAMPLE_SEED = 20
 
 
-def _samples(model) -> np.ndarray:
+def _samples(model: "RobotModel") -> Matrix:
     """SAMPLES configurations (our q, one value per free joint) within the joint limits."""
     lo = np.where(np.isfinite(model.lower), model.lower, -np.pi)
     hi = np.where(np.isfinite(model.upper), model.upper, np.pi)
     return np.random.default_rng(SAMPLE_SEED).uniform(lo, hi, (SAMPLES, model.nq))
 
 
-def _closer_everywhere(model, geom, pairs, margin) -> Optional[int]:
+def _closer_everywhere(
+    model: "RobotModel", geom: Any, pairs: Sequence[Tuple[int, int]], margin: float
+) -> Optional[int]:
     """Index into ``pairs`` (geometry index pairs of ``geom``) of one pair closer than ``margin``
     (m) at every sample, None if each pair has a sample where it is not."""
     live = list(range(len(pairs)))
@@ -51,10 +58,12 @@ def _closer_everywhere(model, geom, pairs, margin) -> Optional[int]:
     return live[0]
 
 
-def always_closer(model, margin: float, obstacles: Sequence = ()) -> Optional[Tuple[str, str]]:
-    """(link, link or obstacle id) of a checked pair closer than ``margin`` (m) in every sampled
-    configuration of ``model`` (a RobotModel), self pairs first, then the ``obstacles``' pairs;
-    None when there is none (or the model has no collision geometry)."""
+def always_closer(
+    model: "RobotModel", margin: float, obstacles: Sequence["Obstacle"] = ()
+) -> Optional[Tuple[str, str]]:
+    """Returns (link, link or obstacle id) of a checked pair closer than ``margin`` (m) in every
+    sampled configuration of ``model`` (a RobotModel), self pairs first, then the ``obstacles``'
+    pairs; None when there is none (or the model has no collision geometry)."""
     cm = model.collision_model()
     if cm is None:
         return None

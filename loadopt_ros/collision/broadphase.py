@@ -12,14 +12,18 @@ geometry b it is n . c_b - h - r_b <= d, the signed distance of b's sphere from 
 that is left out (against coal called on every pair).
 """
 
+from typing import Any, List
+
 import numpy as np
+
+from ..arrays import ArrayLike, Vector
 
 
 class SphereBounds:
     """Sphere lower bounds of the pairs (I[k], J[k]) of a pinocchio GeometryModel (m). The
     arrays are read-only after construction: one instance serves every PairSet of the pairs."""
 
-    def __init__(self, geom, I, J):
+    def __init__(self, geom: Any, I: ArrayLike, J: ArrayLike) -> None:
         objs = geom.geometryObjects
         c, r = np.zeros((len(objs), 3)), np.zeros(len(objs))
         for g, o in enumerate(objs):
@@ -34,27 +38,34 @@ class SphereBounds:
         self._rr = r[self._I] + r[self._J]
         self._planes(objs, r)
 
-    def _planes(self, objs, r):
+    def _planes(self, objs: Any, r: Vector) -> None:
         """The pairs of a half-space with a bounded geometry: their indices, the plane (normal,
         offset in its joint's frame) and the other geometry."""
-        k, plane, other, n, h = [], [], [], [], []
+        k: List[int] = []
+        plane: List[int] = []
+        other: List[int] = []
+        n: List[Vector] = []
+        h: List[float] = []
         for p, (i, j) in enumerate(zip(self._I.tolist(), self._J.tolist())):
             for a, b in ((i, j), (j, i)):
                 g = objs[a].geometry
                 if not np.isfinite(r[a]) and np.isfinite(r[b]) and hasattr(g, "n"):
                     M = objs[a].placement
                     nj = M.rotation @ np.asarray(g.n)
-                    k.append(p), plane.append(a), other.append(b)
-                    n.append(nj), h.append(float(g.d) + float(nj @ M.translation))
+                    k.append(p)
+                    plane.append(a)
+                    other.append(b)
+                    n.append(nj)
+                    h.append(float(g.d) + float(nj @ M.translation))
                     break
         self._pk = np.array(k, dtype=int)
         self._pplane, self._pother = np.array(plane, dtype=int), np.array(other, dtype=int)
         self._pn, self._ph = np.array(n).reshape(-1, 3), np.array(h)
         self._rother = r[self._pother]
 
-    def __call__(self, data) -> np.ndarray:
-        """The bound of every pair (m) at the joint placements of ``data`` (pinocchio Data after
-        forwardKinematics). ``oMi.tolist()``: iterating pinocchio's vector wrapper directly
+    def __call__(self, data: Any) -> Vector:
+        """Returns the bound of every pair (m) at the joint placements of ``data`` (pinocchio Data
+        after forwardKinematics). ``oMi.tolist()``: iterating pinocchio's vector wrapper directly
         costs ~6 us more for 8 joints."""
         H = np.array([M.homogeneous for M in data.oMi.tolist()])[self._joint]
         centres = np.matmul(H, self._c1)[:, :3, 0]

@@ -3,12 +3,16 @@
 Conventions: see the package docstring (``loadopt_ros.collision``).
 """
 
-from typing import NamedTuple, Optional
+from typing import TYPE_CHECKING, Any, List, NamedTuple, Optional, Sequence, Tuple
 
 import numpy as np
 import pinocchio as pin
 
+from ..arrays import ArrayLike, Matrix, Vector
 from .broadphase import SphereBounds
+
+if TYPE_CHECKING:
+    from ..model import RobotModel
 
 
 CUTOFF = 0.05  # m
@@ -24,13 +28,14 @@ class Clearance(NamedTuple):
     name_b: str  # link, or the obstacle id
 
     def text(self) -> str:
+        """Returns "a with b, d mm" (the distance in mm)."""
         return f"{self.name_a} with {self.name_b}, {1000 * self.distance:.1f} mm"
 
 
 # ------------------------------------------------------------------ obstacles
 
 
-def _cross(a, b):
+def _cross(a: Matrix, b: Matrix) -> Matrix:
     """Row-wise a x b of k x 3 arrays (np.cross costs several times more at these sizes)."""
     return np.stack(
         (
@@ -46,7 +51,18 @@ class PairSet:
     """Signed distances of a fixed list of geometry pairs, with their gradients and a collision
     test (own pinocchio Data and GeometryData: the model's ``data`` is shared). Units: m."""
 
-    def __init__(self, model, geom, pairs, names, margin):
+    _key: Optional[bytes]  # the q of the cached distances
+    _guesses: Optional[List[Tuple[Any, Any]]]  # coal's first warm starts (``fresh``)
+    _jac: Optional[Matrix]  # the Jacobian at the cached q, once asked for
+
+    def __init__(
+        self,
+        model: "RobotModel",
+        geom: Any,
+        pairs: Sequence[Tuple[int, int]],
+        names: Sequence[Tuple[str, str]],
+        margin: float,
+    ) -> None:
         self.model, self.geom, self.names = model, geom, names
         self.pairs = list(pairs)
         geom.removeAllCollisionPairs()
@@ -55,8 +71,8 @@ class PairSet:
         self._spheres(geom)
         self._setup(margin)
 
-    def sibling(self, margin) -> "PairSet":
-        """A PairSet of the same pairs with its own Data, GeometryData and caches (the
+    def sibling(self, margin: float) -> "PairSet":
+        """Returns a PairSet of the same pairs with its own Data, GeometryData and caches (the
         GeometryModel and the broad phase's arrays are shared, read-only): what
         ``CollisionModel.self_pair_set`` hands out for each solve, without rebuilding them."""
         out = PairSet.__new__(PairSet)
@@ -67,7 +83,7 @@ class PairSet:
         out._setup(margin, self)
         return out
 
-    def _setup(self, margin, template=None):
+    def _setup(self, margin: float, template: Optional["PairSet"] = None) -> None:
         """Own pinocchio Data and GeometryData, coal's requests for ``margin`` (m); copied from
         ``template`` (a PairSet of the same pairs and margin) when given: one C++ vector copy
         instead of a Python loop over every pair."""
@@ -88,11 +104,11 @@ class PairSet:
         self._guesses = None
 
     def fresh(self) -> "PairSet":
-        """This PairSet with coal's warm starts as new (returns self). coal starts GJK from the
-        result its request kept from the pair's previous query, so a distance moves in its last
-        bits with the queries before it; a PairSet kept for the next solve starts every solve
-        from the same guesses, so that a solve's answer depends on its inputs only (a study
-        worker, a replay and a node that solved other requests before give the same bits)."""
+        """Returns this PairSet with coal's warm starts as new (returns self). coal starts GJK from
+        the result its request kept from the pair's previous query, so a distance moves in its last
+        bits with the queries before it; a PairSet kept for the next solve starts every solve from
+        the same guesses, so that a solve's answer depends on its inputs only (a study worker, a
+        replay and a node that solved other requests before give the same bits)."""
         requests = list(self.gdata.collisionRequests) + list(self.gdata.distanceRequests)
         if self._guesses is None:  # first solve: the guesses as pinocchio made them
             self._guesses = [
@@ -104,7 +120,7 @@ class PairSet:
         self._key = None  # no distances cached from the previous solve either
         return self
 
-    def _spheres(self, geom):
+    def _spheres(self, geom: Any) -> None:
         """The broad phase (``broadphase.SphereBounds``) and the pair index arrays."""
         m = self.model.pin_model
         self._joint = np.array([o.parentJoint for o in geom.geometryObjects], dtype=int)
@@ -117,13 +133,13 @@ class PairSet:
         support = self._support[self._joint]  # geometry -> its body's supporting joints' columns
         self._S1, self._S2 = support[self._I], support[self._J]
 
-    def __len__(self):
+    def __len__(self) -> int:
         return len(self.pairs)
 
-    def collides(self, q) -> bool:
-        """Some pair closer than margin - SLACK: coal's collision test with the margin as
-        security margin, every pair in one C++ call that stops at the first hit (2.5-4x faster
-        than this module's sphere broad phase in Python, measured on yumi and the Panda)."""
+    def collides(self, q: ArrayLike) -> bool:
+        """Returns whether some pair is closer than margin - SLACK: coal's collision test with the
+        margin as security margin, every pair in one C++ call that stops at the first hit (2.5-4x
+        faster than this module's sphere broad phase in Python, measured on yumi and the Panda)."""
         m = self.model
         return bool(
             pin.computeCollisions(
@@ -131,7 +147,7 @@ class PairSet:
             )
         )
 
-    def _lower_bounds(self, q) -> np.ndarray:
+    def _lower_bounds(self, q: ArrayLike) -> Vector:
         """Sphere lower bounds of every pair's distance at q (m; -inf for unbounded shapes);
         leaves the joint and geometry placements at q."""
         m, d = self.model.pin_model, self.data
@@ -139,9 +155,10 @@ class PairSet:
         pin.updateGeometryPlacements(m, d, self.geom, self.gdata)
         return self._bounds(d)
 
-    def distances(self, q) -> np.ndarray:
-        """Signed distance of every pair whose broad-phase bound is below margin + CUTOFF (m),
-        and that lower bound (>= margin + CUTOFF) for the others; computed once per q."""
+    def distances(self, q: ArrayLike) -> Vector:
+        """Returns the signed distance of every pair whose broad-phase bound is below margin +
+        CUTOFF (m), and that lower bound (>= margin + CUTOFF) for the others; computed once per
+        q."""
         key = np.asarray(q, dtype=float).tobytes()
         if key != self._key:
             m, data, thr = self.model.pin_model, self.data, self.margin + CUTOFF
@@ -155,12 +172,12 @@ class PairSet:
             self._d, self._jac, self._key = d, None, key
         return self._d
 
-    def value(self, q) -> np.ndarray:
-        """min(d, margin + CUTOFF) - margin per pair (>= 0 where admissible)."""
+    def value(self, q: ArrayLike) -> Vector:
+        """Returns min(d, margin + CUTOFF) - margin per pair (>= 0 where admissible)."""
         return np.minimum(self.distances(q), self.margin + CUTOFF) - self.margin
 
-    def jacobian(self, q) -> np.ndarray:
-        """d value / d q (pairs x n): n . (J_p2 - J_p1) within the cutoff, 0 beyond."""
+    def jacobian(self, q: ArrayLike) -> Matrix:
+        """Returns d value / d q (pairs x n): n . (J_p2 - J_p1) within the cutoff, 0 beyond."""
         d = self.distances(q)
         if self._jac is None:
             m = self.model
@@ -171,7 +188,7 @@ class PairSet:
             self._jac = J
         return self._jac
 
-    def _rows(self, q, near):
+    def _rows(self, q: ArrayLike, near: List[int]) -> Matrix:
         """n . (J_p2 - J_p1) for the pairs ``near``. With pinocchio's WORLD-frame joint
         Jacobian (linear part: velocity of the body point at the world origin) the velocity of a
         body point p is v + w x p, so n . v_p = n . v + (p x n) . w, over the columns of the
@@ -193,10 +210,10 @@ class PairSet:
         row1 = (nv + _cross(P1, N).dot(Jw_ang)) * self._S1[near]
         return row2 - row1
 
-    def closest(self, q) -> Optional[Clearance]:
-        """The pair with the smallest signed distance at q (None without pairs): exact distances
-        in the order of the broad-phase bounds, until the next bound is not below the smallest
-        distance found (every pair left has a larger distance)."""
+    def closest(self, q: ArrayLike) -> Optional[Clearance]:
+        """Returns the ``Clearance`` of the pair with the smallest signed distance at q (None
+        without pairs): exact distances in the order of the broad-phase bounds, until the next
+        bound is not below the smallest distance found (every pair left has a larger distance)."""
         if not self.pairs:
             return None
         bound = self._lower_bounds(q)

@@ -3,40 +3,49 @@
 Conventions: see the package docstring (``loadopt_ros.collision``).
 """
 
-from typing import Optional
+from typing import TYPE_CHECKING, List, Optional, Sequence
 
 
+from ..arrays import Matrix, Vector
 from ..constraints.pair_distances import PairDistances
 from .distances import SLACK, Clearance
 from .pair_rule import SAMPLES
 
+if TYPE_CHECKING:
+    from ..constraints import Constraint, Point
+    from ..manifold import Projection, TaskManifold
+    from ..model import RobotModel
+    from ..result import SolveResult
+    from ..search.settings import SearchSettings
+    from ..task import LoadTask
 
-def _is_distance(constraint) -> bool:
+
+def _is_distance(constraint: "Constraint") -> bool:
     """A self-collision or obstacle constraint (the ones with a closest pair)."""
     return isinstance(constraint, PairDistances)
 
 
-def clearance(constraints, q) -> Optional[Clearance]:
-    """The smallest ``Clearance`` at q over the constraints that have ``closest`` (self-collision,
-    obstacles); None when none is active."""
-    found = [c.closest(q) for c in constraints if _is_distance(c)]
-    found = [x for x in found if x is not None]
+def clearance(constraints: Sequence["Constraint"], q: Vector) -> Optional[Clearance]:
+    """Returns the smallest ``Clearance`` at q over the constraints that have ``closest``
+    (self-collision, obstacles); None when none is active."""
+    near = [c.closest(q) for c in constraints if isinstance(c, PairDistances)]
+    found = [x for x in near if x is not None]
     return min(found, key=lambda x: x.distance) if found else None
 
 
 def start_text(cl: Clearance, margin: float) -> str:
-    """The message part for a start closer than the margin (see ``search.driver``)."""
+    """Returns the message part for a start closer than the margin (see ``search.driver``)."""
     if cl.distance < 0:
         return f"the start itself collides: {cl.text()}"
     return f"the start is closer than collision_margin = {margin:g} m: {cl.text()}"
 
 
-def report(man, res, first) -> None:
-    """Fill the collision fields of a finished ``SolveResult`` (in place): the answer's smallest
-    distance and pair, and the start's: the start's own IK projection ``first`` when it holds
-    the pose within the joint box (even if it collides), else the start the search used. A start
-    closer than the margin is said in the message: the search then started from the nearest
-    admissible IK solution, and "never worse than the start" holds against that one."""
+def report(man: "TaskManifold", res: "SolveResult", first: "Projection") -> None:
+    """Returns None; fills the collision fields of a finished ``SolveResult`` (in place): the
+    answer's smallest distance and pair, and the start's: the start's own IK projection ``first``
+    when it holds the pose within the joint box (even if it collides), else the start the search
+    used. A start closer than the margin is said in the message: the search then started from the
+    nearest admissible IK solution, and "never worse than the start" holds against that one."""
     cons = man.constraints
     if res.q is None or not any(_is_distance(c) for c in cons):
         return
@@ -60,20 +69,21 @@ def report(man, res, first) -> None:
 TRACE_STEP = 0.25  # rad: the self-motion trace step after an inadmissible point, collision on
 
 
-def search_settings(cfg):
-    """The search settings with collision on: after an inadmissible traced point the step is at
-    most TRACE_STEP until the next admissible one (``SearchSettings.colliding_step``), so that
-    short collision-free pieces inside colliding stretches are not stepped over
-    (bench/collision_bench.py: at 0.5 rad everywhere one ur5e_track task's best piece was
-    missed, 5.4 % worse); free stretches keep the default step, as with collision off."""
+def search_settings(cfg: "SearchSettings") -> "SearchSettings":
+    """Returns the search settings with collision on: after an inadmissible traced point the step
+    is at most TRACE_STEP until the next admissible one (``SearchSettings.colliding_step``), so
+    that short collision-free pieces inside colliding stretches are not stepped over
+    (bench/collision_bench.py: at 0.5 rad everywhere one ur5e_track task's best piece was missed,
+    5.4 % worse); free stretches keep the default step, as with collision off."""
     from dataclasses import replace
 
     return replace(cfg, colliding_step=min(cfg.trace_step, TRACE_STEP))
 
 
-def mark_checked(model, task, res) -> None:
-    """Set ``res.collision_checked`` (collision asked for and the model has collision geometry);
-    when asked for on a model without ``<collision>`` elements, say so in the message."""
+def mark_checked(model: "RobotModel", task: "LoadTask", res: "SolveResult") -> None:
+    """Returns None; sets ``res.collision_checked`` (collision asked for and the model has
+    collision geometry); when asked for on a model without ``<collision>`` elements, say so in the
+    message."""
     if not task.collision:
         res.collision_checked = False
         return
@@ -85,15 +95,17 @@ def mark_checked(model, task, res) -> None:
         )
 
 
-def active(man) -> bool:
-    """Some collision constraint (self-collision, obstacles) is active on the manifold."""
+def active(man: "TaskManifold") -> bool:
+    """Returns whether some collision constraint (self-collision, obstacles) is active on the
+    manifold."""
     return any(_is_distance(c) for c in man.constraints)
 
 
-def pose_points(man, projections) -> list:
-    """q of the IK results (``manifold.Projection``) that are admissible or fail only a collision
-    constraint: start points of self-motion traces (the trace marks the collision-free pieces)."""
-    out = []
+def pose_points(man: "TaskManifold", projections: Sequence["Projection"]) -> List[Vector]:
+    """Returns q (rad | m) of the IK results (``manifold.Projection``) that are admissible or fail
+    only a collision constraint: start points of self-motion traces (the trace marks the
+    collision-free pieces)."""
+    out: List[Vector] = []
     for p in projections:
         if p.ok:
             out.append(p.q)
@@ -104,15 +116,17 @@ def pose_points(man, projections) -> list:
     return out
 
 
-def constraints_point(p):
+def constraints_point(p: "Projection") -> "Point":
+    """Returns the constraints' ``Point`` (q, e, J) of an IK result."""
     from ..constraints import Point
 
     return Point(p.q, p.e, p.J)
 
 
-def pose_solutions(man, seeds) -> list:
-    """IK solutions from ``seeds`` admissible but for collision (empty when no collision
-    constraint is active): the candidates when every admissible search found nothing."""
+def pose_solutions(man: "TaskManifold", seeds: Matrix) -> List[Vector]:
+    """Returns the IK solutions (rad | m) from ``seeds`` admissible but for collision (empty when
+    no collision constraint is active): the candidates when every admissible search found
+    nothing."""
     from dataclasses import replace
 
     from ..manifold import TaskManifold
@@ -124,9 +138,11 @@ def pose_solutions(man, seeds) -> list:
     return [p.q for p in free.project_many(seeds) if p.ok]
 
 
-def no_admissible_result(man, seeds, t_start):
-    """The ``SolveResult`` of status NO_ADMISSIBLE_CONFIGURATION when the pose is reachable within
-    the joint box but every IK solution from ``seeds`` collides (None otherwise: the caller
+def no_admissible_result(
+    man: "TaskManifold", seeds: Matrix, t_start: float
+) -> Optional["SolveResult"]:
+    """Returns the ``SolveResult`` of status NO_ADMISSIBLE_CONFIGURATION when the pose is reachable
+    within the joint box but every IK solution from ``seeds`` collides (None otherwise: the caller
     reports UNREACHABLE). The message names the least-colliding candidate's closest pair, its
     distance range over a sample of the free joints and the remedy (``blocking_text``); no
     configuration is returned."""
@@ -138,7 +154,8 @@ def no_admissible_result(man, seeds, t_start):
     cands = pose_solutions(man, seeds)
     if not cands:
         return None
-    best = max((clearance(man.constraints, q) for q in cands), key=lambda x: x.distance)
+    found = [clearance(man.constraints, q) for q in cands]  # a distance constraint is active
+    best = max((c for c in found if c is not None), key=lambda x: x.distance)
     res = SolveResult(
         status=Status.NO_ADMISSIBLE_CONFIGURATION,
         message=(
@@ -153,9 +170,9 @@ def no_admissible_result(man, seeds, t_start):
     return res
 
 
-def blocking_text(model, best: Clearance, margin: float) -> str:
-    """What blocks a status-14 answer and the remedy: for a self pair its signed distance range
-    over the rule's sample of the free joints (``CollisionModel.sampled_range``) and an SRDF
+def blocking_text(model: "RobotModel", best: Clearance, margin: float) -> str:
+    """Returns what blocks a status-14 answer and the remedy: for a self pair its signed distance
+    range over the rule's sample of the free joints (``CollisionModel.sampled_range``) and an SRDF
     ``disable_collisions`` entry; for an obstacle its touch_links; and a smaller margin when the
     best candidate does not penetrate."""
     a, b = best.name_a, best.name_b
@@ -166,6 +183,7 @@ def blocking_text(model, best: Clearance, margin: float) -> str:
         else " (a smaller collision_margin does not help: the pair penetrates in every candidate)"
     )
     cm = model.collision_model()
+    assert cm is not None  # a pair was checked
     if b not in cm.links:  # an obstacle
         return (
             f"Remedy: move obstacle {b!r}, add {a!r} to its touch_links if the contact is "

@@ -5,7 +5,7 @@ Conventions: see the package docstring (``loadopt_ros.collision``).
 
 import math
 from dataclasses import dataclass
-from typing import Tuple
+from typing import Any, Dict, Optional, Tuple
 
 
 from .. import rules
@@ -16,7 +16,7 @@ MAX_OBSTACLES = 256  # obstacles per task, and touch_links per obstacle
 MAX_SIZE = 1000.0  # m: bound on obstacle dimensions and positions (any DDS peer may send them)
 
 
-def _floats(what, v, n=None):
+def _floats(what: str, v: Any, n: Optional[int] = None) -> Tuple[float, ...]:
     try:
         arr = [float(x) for x in v]
     except (TypeError, ValueError):
@@ -47,7 +47,7 @@ class Obstacle:
     frame: str = ""
     touch_links: Tuple[str, ...] = ()
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         where = f"obstacle {self.id!r}"
         if not isinstance(self.id, str) or not self.id or len(self.id) > 128:
             raise InvalidTask(f"obstacle id {self.id!r} must be a non-empty string (<= 128)")
@@ -85,8 +85,8 @@ class Obstacle:
         object.__setattr__(self, "orientation", tuple(c / norm for c in quat))
         object.__setattr__(self, "touch_links", links)
 
-    def to_dict(self) -> dict:
-        """The task-file mapping (``obstacle_from_dict`` reads it back)."""
+    def to_dict(self) -> Dict[str, Any]:
+        """Returns the task-file mapping (``obstacle_from_dict`` reads it back)."""
         return {
             "id": self.id,
             "shape": self.shape,
@@ -97,7 +97,7 @@ class Obstacle:
         }
 
 
-def _check_plane(where, dims):
+def _check_plane(where: str, dims: Tuple[float, ...]) -> None:
     if len(dims) == 0:
         return
     if len(dims) != 4 or math.sqrt(sum(c * c for c in dims[:3])) < 1e-9:
@@ -110,8 +110,8 @@ def _check_plane(where, dims):
 OBSTACLE_KEYS = ("id", "shape", "dimensions", "pose", "frame", "touch_links")
 
 
-def obstacle_from_dict(d, index=0) -> Obstacle:
-    """An ``Obstacle`` from a task-file mapping (keys ``OBSTACLE_KEYS``)."""
+def obstacle_from_dict(d: Any, index: int = 0) -> Obstacle:
+    """Returns the ``Obstacle`` of a task-file mapping (keys ``OBSTACLE_KEYS``)."""
     where = f"obstacles[{index}]"
     if not isinstance(d, dict):
         raise InvalidTask(f"{where} must be a mapping, got {d!r}")
