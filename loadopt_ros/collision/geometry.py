@@ -5,7 +5,7 @@ Conventions: see the package docstring (``loadopt_ros.collision``).
 
 import warnings
 from collections import OrderedDict
-from typing import Dict, List, Optional, Sequence
+from typing import TYPE_CHECKING, Any, Dict, List, Optional, Sequence, Tuple, cast
 
 import numpy as np
 import pinocchio as pin
@@ -15,16 +15,22 @@ from ..model import frame_id
 from .distances import PairSet
 from .mesh_paths import collision_urdf
 from .obstacles import Obstacle
-from .pair_rule import DEFAULT_MARGIN, PairStats, compute_rule, sampled_range
+from .pair_rule import DEFAULT_MARGIN, PairRule, PairStats, compute_rule, sampled_range
 from .meshfiles import DEFAULT as DEFAULT_LIMITS
 from .meshfiles import MeshReader
 from .srdf import cut, read_srdf_reasons
 
+if TYPE_CHECKING:
+    from ..model import RobotModel
+    from .meshfiles import MeshLimits
+
+Pair = Tuple[str, str]  # (link a, link b) sorted
+
 _TEMPLATES = 8  # self-pair PairSet templates kept per collision model (one per distinct pair set)
 
 
-def _obstacle_geometry(ob: Obstacle):
-    """(coal geometry, placement in the obstacle's pose) of an obstacle."""
+def _obstacle_geometry(ob: Obstacle) -> Tuple[Any, Any]:
+    """Returns (coal geometry, placement in the obstacle's pose) of an obstacle."""
     import coal
 
     dims = ob.dimensions
@@ -43,8 +49,14 @@ def _obstacle_geometry(ob: Obstacle):
 # ------------------------------------------------------------------ building
 
 
-def load_geometry(full, xml, urdf_dir, package_dirs, limits=None):
-    """(the full model's collision GeometryModel, the mesh files read): meshes found by
+def load_geometry(
+    full: Any,
+    xml: str,
+    urdf_dir: Optional[str],
+    package_dirs: Sequence[str],
+    limits: Optional["MeshLimits"] = None,
+) -> Tuple[Any, Any]:
+    """Returns (the full model's collision GeometryModel, the mesh files read): meshes found by
     ``mesh_paths`` and checked by ``meshfiles`` against ``limits`` (a MeshLimits; a mesh not
     found or not allowed is the one ``meshfiles.refusal`` ModelError), replaced by their convex
     hulls."""
@@ -77,17 +89,20 @@ def load_geometry(full, xml, urdf_dir, package_dirs, limits=None):
     return geom, meshes
 
 
-def collision_geometry(full, xml, urdf_dir, package_dirs):
-    """The full model's collision GeometryModel (``load_geometry`` without the mesh list)."""
+def collision_geometry(
+    full: Any, xml: str, urdf_dir: Optional[str], package_dirs: Sequence[str]
+) -> Any:
+    """Returns the full model's collision GeometryModel (``load_geometry`` without the mesh
+    list)."""
     return load_geometry(full, xml, urdf_dir, package_dirs)[0]
 
 
-def _check_pair_bound(geom, bound: int, max_pairs: int) -> None:
+def _check_pair_bound(geom: Any, bound: int, max_pairs: int) -> None:
     """ModelError if the geometries on different bodies make more than ``bound`` pairs, counted
     arithmetically (n (n - 1) / 2 minus the pairs on one body) before any pair is listed or
     sampled; ``bound`` is ``max_pairs`` for the automatic rule (it samples every pair), larger
     with an SRDF (its disabled pairs are taken off before ``max_pairs`` is checked)."""
-    per_body = {}
+    per_body: Dict[int, int] = {}
     for o in geom.geometryObjects:
         per_body[o.parentJoint] = per_body.get(o.parentJoint, 0) + 1
     n = geom.ngeoms
@@ -100,11 +115,11 @@ def _check_pair_bound(geom, bound: int, max_pairs: int) -> None:
         )
 
 
-def _link_names(model, geom) -> List[str]:
+def _link_names(model: Any, geom: Any) -> List[str]:
     return [model.frames[o.parentFrame].name for o in geom.geometryObjects]
 
 
-def _reference(full, locked):
+def _reference(full: Any, locked: Dict[str, float]) -> Tuple[List[int], Any]:
     """(joint ids to lock, the full configuration with the locked values) as model.py does."""
     q_ref = pin.neutral(full)
     ids = []
@@ -119,7 +134,7 @@ def _reference(full, locked):
     return sorted(ids), q_ref
 
 
-def _srdf_reasons(full, srdf) -> dict:
+def _srdf_reasons(full: Any, srdf: str) -> Dict[Pair, str]:
     """{pair: reason} of an SRDF, every link checked against the URDF."""
     known = {f.name for f in full.frames}
     reasons = read_srdf_reasons(srdf)
@@ -132,9 +147,17 @@ def _srdf_reasons(full, srdf) -> dict:
     return reasons
 
 
-def auto_disabled(full, geom, xml, margin=DEFAULT_MARGIN, never=False, meshes=()) -> dict:
-    """The automatic rule (``pair_rule``) at ``margin`` (m): {(link a, link b) sorted: reason}
-    for the full model's geometry (what ``loadopt srdf`` and ``scripts/make_srdf.py`` write)."""
+def auto_disabled(
+    full: Any,
+    geom: Any,
+    xml: str,
+    margin: float = DEFAULT_MARGIN,
+    never: bool = False,
+    meshes: Any = (),
+) -> Dict[Pair, str]:
+    """Returns the automatic rule (``pair_rule``) at ``margin`` (m): {(link a, link b) sorted:
+    reason} for the full model's geometry (what ``loadopt srdf`` and ``scripts/make_srdf.py``
+    write)."""
     return compute_rule(full, geom, xml, meshes=meshes).reasons(margin, never)
 
 
@@ -149,7 +172,15 @@ class CollisionModel:
     ``self_pairs_at(margin)`` (geometry index pairs checked); ``reasons``, ``disabled`` and
     ``self_pairs`` are those at ``pair_rule.DEFAULT_MARGIN`` (0.01 m)."""
 
-    def __init__(self, model, geom, links, source, rule=None, srdf_reasons=None):
+    def __init__(
+        self,
+        model: "RobotModel",
+        geom: Any,
+        links: List[str],
+        source: str,
+        rule: Optional[PairRule] = None,
+        srdf_reasons: Optional[Dict[Pair, str]] = None,
+    ) -> None:
         self.model, self.geom, self.links, self.source = model, geom, links, source
         self.rule, self.srdf_reasons = rule, srdf_reasons
         objs = geom.geometryObjects
@@ -164,8 +195,10 @@ class CollisionModel:
         self._ranges: Dict[tuple, Optional[PairStats]] = {}
 
     @classmethod
-    def build(cls, model, srdf=None, package_dirs=()) -> Optional["CollisionModel"]:
-        """The collision model of ``model`` (a RobotModel), None if its URDF has no
+    def build(
+        cls, model: "RobotModel", srdf: Optional[str] = None, package_dirs: Sequence[str] = ()
+    ) -> Optional["CollisionModel"]:
+        """Returns the collision model of ``model`` (a RobotModel), None if its URDF has no
         ``<collision>`` elements. ``srdf``: XML string or path (None: the automatic rule)."""
         xml = model.urdf_xml
         full = pin.buildModelFromXML(xml)
@@ -192,37 +225,41 @@ class CollisionModel:
         return out
 
     # ------------------------------------------------------------------ pairs per margin
-    def reasons_at(self, margin: float = DEFAULT_MARGIN, never: bool = False) -> dict:
-        """{(link a, link b) sorted: reason} of the pairs not checked at ``margin`` (m)."""
+    def reasons_at(self, margin: float = DEFAULT_MARGIN, never: bool = False) -> Dict[Pair, str]:
+        """Returns {(link a, link b) sorted: reason} of the pairs not checked at ``margin`` (m)."""
         if self.rule is None:
+            assert self.srdf_reasons is not None  # the SRDF's
             return dict(self.srdf_reasons)
         return self.rule.reasons(margin, never)
 
     def disabled_at(self, margin: float = DEFAULT_MARGIN) -> frozenset:
-        """The link pairs not checked at ``margin`` (m)."""
+        """Returns the link pairs not checked at ``margin`` (m)."""
         return frozenset(self.reasons_at(margin))
 
     def self_pairs_at(self, margin: float = DEFAULT_MARGIN) -> List[tuple]:
-        """Geometry index pairs checked for self-collision at ``margin`` (m)."""
+        """Returns the geometry index pairs checked for self-collision at ``margin`` (m)."""
         off, links = self.disabled_at(margin), self.links
         return [(i, j) for i, j in self._moving if tuple(sorted((links[i], links[j]))) not in off]
 
     @property
-    def reasons(self) -> dict:
+    def reasons(self) -> Dict[Pair, str]:
+        """Returns ``reasons_at`` the default margin."""
         return self.reasons_at(DEFAULT_MARGIN)
 
     @property
     def disabled(self) -> frozenset:
+        """Returns ``disabled_at`` the default margin."""
         return self.disabled_at(DEFAULT_MARGIN)
 
     @property
     def self_pairs(self) -> List[tuple]:
+        """Returns ``self_pairs_at`` the default margin."""
         return self.self_pairs_at(DEFAULT_MARGIN)
 
-    def self_pair_set(self, margin) -> "PairSet":
-        """The self pairs' ``PairSet`` for ``margin`` (m): a sibling of a template built on first
-        use for that set of pairs (its GeometryModel and broad-phase arrays are built once; at
-        most 8 templates are kept, one per distinct set of checked pairs)."""
+    def self_pair_set(self, margin: float) -> "PairSet":
+        """Returns the self pairs' ``PairSet`` for ``margin`` (m): a sibling of a template built on
+        first use for that set of pairs (its GeometryModel and broad-phase arrays are built once;
+        at most 8 templates are kept, one per distinct set of checked pairs)."""
         cached = self._siblings.get(float(margin))
         if cached is not None:  # a model serves one solve at a time (the node's pool)
             return cached.fresh()
@@ -243,19 +280,22 @@ class CollisionModel:
         return out.fresh()
 
     def sampled_range(self, link_a: str, link_b: str) -> Optional[PairStats]:
-        """The pair's signed distances over the rule's sample of the model's free joints
-        (``pair_rule.sampled_range``; kept), None for a pair without geometry on two bodies."""
-        key = tuple(sorted((link_a, link_b)))
+        """Returns the pair's signed distances (m) over the rule's sample of the model's free
+        joints (``pair_rule.sampled_range``; kept), None for a pair without geometry on two
+        bodies."""
+        key = cast(Pair, tuple(sorted((link_a, link_b))))
         if key not in self._ranges:
             self._ranges[key] = sampled_range(self.model, self.geom, self.links, key)
         return self._ranges[key]
 
-    def obstacle_pair_set(self, obstacles: Sequence[Obstacle], margin) -> "PairSet":
-        """Every robot geometry against every obstacle, except its touch_links and geometries on
-        the obstacle's own body; unknown frames and links are ``InvalidTask`` errors."""
+    def obstacle_pair_set(self, obstacles: Sequence[Obstacle], margin: float) -> "PairSet":
+        """Returns the ``PairSet`` of every robot geometry against every obstacle, except its
+        touch_links and geometries on the obstacle's own body; unknown frames and links are
+        ``InvalidTask`` errors."""
         gm = self.geom.copy()
         n_robot = gm.ngeoms
-        pairs, names = [], []
+        pairs: List[Tuple[int, int]] = []
+        names: List[Tuple[str, str]] = []
         for ob in obstacles:
             joint, placement = self._obstacle_placement(ob)
             shape, local = _obstacle_geometry(ob)
@@ -269,7 +309,7 @@ class CollisionModel:
                 names.append((self.links[i], ob.id))
         return PairSet(self.model, gm, pairs, names, margin)
 
-    def _obstacle_placement(self, ob: Obstacle):
+    def _obstacle_placement(self, ob: Obstacle) -> Tuple[int, Any]:
         """(parent joint, placement in that joint's frame) of an obstacle; checks its names."""
         model = self.model
         m = model.pin_model
