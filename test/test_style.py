@@ -130,7 +130,7 @@ def _module_file(module):
 
 
 # checked modules whose public signatures are all hinted though private helpers are not (yet)
-PUBLIC_HINTED = ["loadopt_ros.search.driver"]
+PUBLIC_HINTED: list = []  # none at present: every checked module is strict
 
 
 def test_strict_modules_fully_hinted():

@@ -19,9 +19,10 @@ from .refine import refine
 from .seeding import branch_points, flip_seeds, flip_triples, held_pose_minima, ik_solutions
 from .settings import DEFAULT, REFERENCE, SearchSettings
 from .tiebreak import Candidates, alternatives, choose
-from .tracing import curve_minima, trace_branches, trace_self_motion
+from .tracing import Trace, curve_minima, trace_branches, trace_self_motion
 
 if TYPE_CHECKING:
+    from ..manifold import Projection
     from ..model import RobotModel
 
 
@@ -132,7 +133,9 @@ class Incumbent:
 class _Search:
     """What the stages of one solve share: the problem, settings, seeds and the incumbent."""
 
-    def __init__(self, model, task, cfg, t_start):
+    def __init__(
+        self, model: "RobotModel", task: LoadTask, cfg: SearchSettings, t_start: float
+    ) -> None:
         self.model, self.task, self.cfg = model, task, cfg
         deadline = t_start + max(task.time_budget, cfg.min_budget)
         self.prob = Problem(model, task, deadline, cfg.max_evaluations)
@@ -145,12 +148,20 @@ class _Search:
         self.seeds, self.extra_seeds = seeds[: cfg.n_seeds], seeds[cfg.n_seeds :]
         self.best: Optional[Incumbent] = None  # once the start is projected
 
-    def distinct(self, q, others, radius=1e-2):
+    @property
+    def incumbent(self) -> Incumbent:
+        """Returns ``best``, the incumbent (set once the start is projected)."""
+        assert self.best is not None
+        return self.best
+
+    def distinct(self, q: Vector, others: Sequence[Vector], radius: float = 1e-2) -> bool:
         """q is farther than ``radius`` (rad | m, periodic joints wrapped) from every other."""
         return all(np.linalg.norm(wrapped_diff(self.man, q, x)) > radius for x in others)
 
 
-def _project_start(sr, q_start):
+def _project_start(
+    sr: _Search, q_start: Vector
+) -> Tuple[Vector, bool, List[Vector], "Projection"]:
     """(q0, ok, sols, first): the start projected by IK; if that fails, the admissible IK solution
     of the seeds closest to the start (``sols``: the seeds' solutions, reused by the search;
     ``first``: the start's own projection, for the collision report)."""
@@ -173,7 +184,7 @@ def _project_start(sr, q_start):
     return q0, ok, sols, first
 
 
-def _random_seed_solution(sr):
+def _random_seed_solution(sr: _Search) -> List[Vector]:
     """A last, wider try before declaring the pose unreachable: [the first admissible IK
     solution from 4 * n_seeds uniform random seeds], or [] when none projects. Raises
     BudgetExceeded when the budget runs out."""
@@ -186,7 +197,7 @@ def _random_seed_solution(sr):
     return []
 
 
-def _off_collision(sr, n_curves=4):
+def _off_collision(sr: _Search, n_curves: int = 4) -> List[Vector]:
     """Admissible points on the self-motions of IK solutions that hold the pose but collide
     (a colliding start and colliding seeds: the branches' collision-free pieces); [] if none."""
     out = []
@@ -200,7 +211,7 @@ def _off_collision(sr, n_curves=4):
     return out
 
 
-def _unreachable_message(task, prob):
+def _unreachable_message(task: LoadTask, prob: Problem) -> str:
     fl = lambda a: [round(float(x), 6) for x in a]  # noqa: E731
     return (
         f"no admissible configuration holds the pose (position {fl(task.position)}, "
@@ -211,7 +222,7 @@ def _unreachable_message(task, prob):
     )
 
 
-def _configuration_independent(sr, q0, c0, t_start):
+def _configuration_independent(sr: _Search, q0: Vector, c0: float, t_start: float) -> SolveResult:
     """Purely prismatic robots: J and G are constant, every configuration loads the same."""
     res = finish(
         sr.prob,
@@ -231,10 +242,10 @@ def _configuration_independent(sr, q0, c0, t_start):
     return res
 
 
-def _search_one_dimensional(sr, curves, sols):
+def _search_one_dimensional(sr: _Search, curves: List[Trace], sols: List[Vector]) -> None:
     """d = 1: trace every branch found from random IK seeds and (on robots with flip triples)
     branch-neighbour seeds, then refine the best discrete minima along all curves."""
-    prob, cfg, consider = sr.prob, sr.cfg, sr.best.consider
+    prob, cfg, consider = sr.prob, sr.cfg, sr.incumbent.consider
     # robots with flip triples: fewer random seeds, then branch-neighbour seeds from the branches
     # found, for at most flip_rounds rounds while they find new branches
     subsets = flip_triples(sr.model) if cfg.flip_points else []
@@ -252,28 +263,28 @@ def _search_one_dimensional(sr, curves, sols):
     for tr in curves:
         minima = curve_minima(tr.S, tr.C, tr.OK)
         for i in minima:  # discrete minima along the branches: local optima there
-            sr.best.kept.add(tr.Q[i], tr.C[i], optimum=True)
+            sr.incumbent.kept.add(tr.Q[i], tr.C[i], optimum=True)
         cands += [(tr.C[i], tr.Q[i]) for i in minima[: cfg.n_refine]]
     cands.sort(key=lambda x: x[0])
     for _, qc in cands[: cfg.n_refine]:
         prob.check_time()
-        sr.best.consider_optimum(*refine(prob, qc, cfg.slsqp_iter))
+        sr.incumbent.consider_optimum(*refine(prob, qc, cfg.slsqp_iter))
 
 
-def _search_isolated(sr, sols):
+def _search_isolated(sr: _Search, sols: List[Vector]) -> None:
     """d = 0 without bounded components: the isolated IK solutions are compared."""
     for qs in sols:
         c, _, _, oks = sr.prob.evaluate(qs)
-        sr.best.consider_optimum(qs, c, oks)
+        sr.incumbent.consider_optimum(qs, c, oks)
 
 
-def _multistart_starts(sr, q0, sols):
+def _multistart_starts(sr: _Search, q0: Vector, sols: List[Vector]) -> List[Vector]:
     """The SLSQP starts of the d >= 2 search: the start, the cost minima of the fully held pose's
     branches, then the best distinct IK solutions."""
     prob, cfg = sr.prob, sr.cfg
     starts = [q0]
     if cfg.held_pose_starts:
-        for c, qs in held_pose_minima(prob, q0, sr.seeds, cfg, sr.best.consider):
+        for c, qs in held_pose_minima(prob, q0, sr.seeds, cfg, sr.incumbent.consider):
             if len(starts) > cfg.held_pose_starts:
                 break
             if sr.distinct(qs, starts):
@@ -288,7 +299,7 @@ def _multistart_starts(sr, q0, sols):
     return starts
 
 
-def _polish(sr, results):
+def _polish(sr: _Search, results: List[Tuple[float, int, Vector]]) -> None:
     """The best ``n_polish`` distinct short runs continue to convergence."""
     results.sort(key=lambda x: (x[0], x[1]))
     polish: List[Vector] = []
@@ -299,13 +310,13 @@ def _polish(sr, results):
             polish.append(q_)
     for qs in polish:
         sr.prob.check_time()
-        sr.best.consider_optimum(*refine(sr.prob, qs, sr.cfg.slsqp_iter))
+        sr.incumbent.consider_optimum(*refine(sr.prob, qs, sr.cfg.slsqp_iter))
 
 
-def _basin_hops(sr):
+def _basin_hops(sr: _Search) -> None:
     """Basin hopping from the best point: a random step in the null space of the held rows, back
     onto the manifold, a short SLSQP; a better result becomes the centre."""
-    prob, cfg, best = sr.prob, sr.cfg, sr.best
+    prob, cfg, best = sr.prob, sr.cfg, sr.incumbent
     hop_rng = np.random.default_rng(cfg.seed + 1)
     for _ in range(cfg.n_hops):
         prob.check_time()
@@ -323,7 +334,7 @@ def _basin_hops(sr):
             best.consider_optimum(*refine(prob, best.q, cfg.slsqp_iter))
 
 
-def _search_multistart(sr, q0, sols):
+def _search_multistart(sr: _Search, q0: Vector, sols: List[Vector]) -> None:
     """d >= 2 or bounded components: SLSQP from many starts, polish, basin hopping."""
     prob, cfg = sr.prob, sr.cfg
     sols = sols + ik_solutions(prob, sr.extra_seeds)
@@ -331,7 +342,7 @@ def _search_multistart(sr, q0, sols):
     for qs in _multistart_starts(sr, q0, sols):
         prob.check_time()
         q_, c_, ok_ = refine(prob, qs, cfg.multistart_iter or cfg.slsqp_iter)
-        sr.best.consider_optimum(q_, c_, ok_)
+        sr.incumbent.consider_optimum(q_, c_, ok_)
         if ok_:
             results.append((c_, len(results), q_))
     if cfg.multistart_iter:
@@ -340,7 +351,7 @@ def _search_multistart(sr, q0, sols):
         _basin_hops(sr)
 
 
-def _search(sr, q0, c0, sols):
+def _search(sr: _Search, q0: Vector, c0: float, sols: List[Vector]) -> Optional[Dict[str, Any]]:
     """The global search from the projected start q0: the start's self-motion, then the search
     for the null-space dimension d. Returns the start's self-motion (for plots) or None."""
     prob, man, cfg = sr.prob, sr.man, sr.cfg
@@ -360,7 +371,7 @@ def _search(sr, q0, c0, sols):
         )
         self_motion = self_motion_dict(tr.S, tr.Q, tr.C)
         for qq, cc, oo in zip(tr.Q, tr.C, tr.OK):
-            sr.best.consider(qq, cc, oo)
+            sr.incumbent.consider(qq, cc, oo)
         if d == 1 and man.bounded.size == 0:
             _search_one_dimensional(sr, [tr], sols)
         else:
