@@ -20,9 +20,12 @@ is the one ``meshfiles.refusal`` ``ModelError`` naming it and its link (no folde
 
 import os
 import xml.etree.ElementTree as ET
-from typing import List, Optional, Sequence, Tuple
+from typing import TYPE_CHECKING, Any, List, Optional, Sequence, Tuple
 
 from ..exceptions import ModelError
+
+if TYPE_CHECKING:
+    from .meshfiles import MeshReader
 
 
 def package_folders(urdf_dir: Optional[str], package_dirs: Sequence[str] = ()) -> List[str]:
@@ -46,7 +49,9 @@ def package_folders(urdf_dir: Optional[str], package_dirs: Sequence[str] = ()) -
     return out
 
 
-def _candidates(filename: str, urdf_dir, package_dirs, folders) -> List[str]:
+def _candidates(
+    filename: str, urdf_dir: Optional[str], package_dirs: Sequence[str], folders: List[str]
+) -> List[str]:
     if filename.startswith("package://"):
         rest = filename[len("package://") :]
         name = rest.split("/", 1)[0]
@@ -77,7 +82,9 @@ def resolve_mesh(
     return None
 
 
-def allowed_roots(filename: str, urdf_dir, package_dirs, folders) -> List[str]:
+def allowed_roots(
+    filename: str, urdf_dir: Optional[str], package_dirs: Sequence[str], folders: List[str]
+) -> List[str]:
     """The folders a mesh ``filename`` may resolve below (``meshfiles``): for
     ``package://NAME/...`` the package folders ``<d>/NAME`` that hold a ``package.xml`` (any for a
     ``package_dirs`` folder, and a given folder named NAME itself); else the URDF's folder and
@@ -96,8 +103,13 @@ def allowed_roots(filename: str, urdf_dir, package_dirs, folders) -> List[str]:
     return ([os.path.abspath(urdf_dir)] if urdf_dir else []) + given
 
 
-def collision_urdf(xml: str, urdf_dir, package_dirs=(), reader=None) -> Tuple[str, List[str]]:
-    """(the URDF with every ``<collision>`` mesh's filename replaced by the file found and
+def collision_urdf(
+    xml: str,
+    urdf_dir: Optional[str],
+    package_dirs: Sequence[str] = (),
+    reader: Optional["MeshReader"] = None,
+) -> Tuple[str, List[str]]:
+    """Returns (the URDF with every ``<collision>`` mesh's filename replaced by the file found and
     allowed, those files in document order). ``reader``: a ``meshfiles.MeshReader`` (default
     bounds) that checks each candidate against its ``allowed_roots`` and the bounds; a mesh not
     found or not allowed is its one refusal (no folders named). ``<visual>`` elements are left as
@@ -129,6 +141,6 @@ def collision_urdf(xml: str, urdf_dir, package_dirs=(), reader=None) -> Tuple[st
 _URDF_TAGS = ("robot", "link", "collision", "geometry", "mesh")
 
 
-def _namespaced_urdf_tag(tag) -> bool:
+def _namespaced_urdf_tag(tag: Any) -> bool:
     """True for a URDF element of ``collision_urdf``'s walk in an XML namespace (``{uri}link``)."""
     return isinstance(tag, str) and tag.startswith("{") and tag.split("}", 1)[1] in _URDF_TAGS

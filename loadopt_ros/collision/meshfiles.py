@@ -22,7 +22,7 @@ folder of this machine, so that a peer learns nothing about which files exist.
 
 import os
 import stat
-from typing import Iterable, List, NamedTuple, Optional, Tuple
+from typing import Callable, Dict, Iterable, List, NamedTuple, Optional, Tuple
 
 from ..exceptions import ModelError
 
@@ -62,9 +62,9 @@ def below(path: str, root: str) -> bool:
     return path == root or path.startswith(root.rstrip(os.sep) + os.sep)
 
 
-def stl_triangles(head: bytes, size: int, data_reader) -> Optional[int]:
-    """Triangles of an STL file of ``size`` bytes whose first 84 bytes are ``head``: the binary
-    count when the size matches it, else (an ASCII STL) the ``facet`` lines read with
+def stl_triangles(head: bytes, size: int, data_reader: Callable[[], bytes]) -> Optional[int]:
+    """Returns the triangles of an STL file of ``size`` bytes whose first 84 bytes are ``head``:
+    the binary count when the size matches it, else (an ASCII STL) the ``facet`` lines read with
     ``data_reader()`` (the whole file); None if it is no STL."""
     if len(head) >= 84:
         n = int.from_bytes(head[80:84], "little")
@@ -79,11 +79,11 @@ class MeshReader:
     """Checks each mesh a model's lookup found against the roots and the bounds, keeping the
     totals (one reader per model build)."""
 
-    def __init__(self, limits: MeshLimits = DEFAULT):
+    def __init__(self, limits: MeshLimits = DEFAULT) -> None:
         self.limits = limits
         self.bytes = 0
         self.triangles = 0
-        self._seen = {}
+        self._seen: Dict[str, Optional[int]] = {}  # real path -> triangles (None: not counted)
 
     def check(self, filename: str, link: str, candidates: Iterable[Tuple[str, List[str]]]) -> str:
         """The real path of the first candidate (path, its roots) that is an allowed regular

@@ -8,19 +8,19 @@ groups are ignored here); entity declarations are refused (no expansion).
 import os
 import re
 import xml.etree.ElementTree as ET
-from typing import Dict, List, Optional, Tuple
+from typing import Any, Dict, List, Optional, Sequence, Tuple, cast
 from xml.sax.saxutils import quoteattr
 
 from ..exceptions import ModelError
 
 
-def cut(text, limit: int = 64) -> str:
-    """A name from a URDF or SRDF for a message: at most ``limit`` characters."""
+def cut(text: Any, limit: int = 64) -> str:
+    """Returns a name from a URDF or SRDF for a message: at most ``limit`` characters."""
     text = str(text)
     return text if len(text) <= limit else text[:limit] + f"…({len(text) - limit} more characters)"
 
 
-def _srdf_root(srdf):
+def _srdf_root(srdf: Any) -> ET.Element:
     if not isinstance(srdf, str) or not srdf.strip():
         raise ModelError(f"srdf must be an SRDF XML string or a file path, got {cut(repr(srdf))}")
     text = srdf
@@ -40,23 +40,24 @@ def _srdf_root(srdf):
     return root
 
 
-def read_srdf_reasons(srdf) -> Dict[Tuple[str, str], str]:
-    """{(link1, link2) sorted: reason} of an SRDF's ``disable_collisions`` (XML string or a
+def read_srdf_reasons(srdf: str) -> Dict[Tuple[str, str], str]:
+    """Returns {(link1, link2) sorted: reason} of an SRDF's ``disable_collisions`` (XML string or a
     path; a missing reason is ""). A malformed SRDF is a ``ModelError``."""
-    out = {}
+    out: Dict[Tuple[str, str], str] = {}
     for el in _srdf_root(srdf).iter("disable_collisions"):
         a, b = el.get("link1"), el.get("link2")
         if not a or not b:
             raise ModelError(
                 f"SRDF disable_collisions without link1/link2: {cut(repr(el.attrib), 200)}"
             )
-        out[tuple(sorted((a, b)))] = el.get("reason") or ""
+        out[cast(Tuple[str, str], tuple(sorted((a, b))))] = el.get("reason") or ""
     return out
 
 
-def read_srdf(srdf) -> List[Tuple[str, str]]:
-    """The ``disable_collisions`` pairs (link1, link2) of an SRDF (XML string or a path), sorted
-    pairs in file order. Entity declarations are refused; a malformed SRDF is a ``ModelError``."""
+def read_srdf(srdf: str) -> List[Tuple[str, str]]:
+    """Returns the ``disable_collisions`` pairs (link1, link2) of an SRDF (XML string or a path),
+    sorted pairs in file order. Entity declarations are refused; a malformed SRDF is a
+    ``ModelError``."""
     return list(read_srdf_reasons(srdf))
 
 
@@ -104,12 +105,12 @@ def auto_srdf(
     samples: Optional[int] = None,
     seed: Optional[int] = None,
     never: bool = False,
-    package_dirs=(),
+    package_dirs: Sequence[str] = (),
     generator: str = "loadopt srdf",
 ) -> Tuple[str, dict, int]:
-    """(the SRDF text of the automatic rule, {pair: reason}, the number of link pairs it keeps
-    checked) for a URDF (a path, or XML text
-    whose relative meshes are then looked up in ``package_dirs`` only) at collision margin
+    """Returns (the SRDF text of the automatic rule, {pair: reason}, the number of link pairs it
+    keeps checked) for a URDF (a path, or XML text whose relative meshes are then looked up in
+    ``package_dirs`` only) at collision margin
     ``margin`` (m): every pair ``collision.pair_rule`` disables, with its reason, and for a
     sampled pair its distance range as a comment. ``samples``/``seed``: the rule's sample
     (default ``pair_rule.SAMPLES``, ``SAMPLE_SEED``). A URDF without collision geometry gives an
