@@ -46,10 +46,27 @@ import os
 import threading
 import xml.etree.ElementTree as ET
 from collections import OrderedDict
-from typing import Dict, List, NamedTuple, Optional, Sequence, Tuple
+from typing import (
+    TYPE_CHECKING,
+    Any,
+    Dict,
+    List,
+    NamedTuple,
+    Optional,
+    Sequence,
+    Set,
+    Tuple,
+    Union,
+    cast,
+)
 
 import numpy as np
 import pinocchio as pin
+
+from ..arrays import Matrix, Vector
+
+if TYPE_CHECKING:
+    from ..model import RobotModel
 
 SAMPLES = 1000
 SAMPLE_SEED = 14
@@ -76,6 +93,7 @@ class PairStats(NamedTuple):
     joints: int = 0
 
     def text(self) -> str:
+        """Returns the pair's distances as one line (mm)."""
         return (
             f"{1000 * self.low:.1f} to {1000 * self.high:.1f} mm over the sample "
             f"(<= {1000 * self.near:.1f} mm in 95 %), {1000 * self.default:.1f} mm at the "
@@ -88,12 +106,19 @@ class PairRule:
     (pairs), ``stats`` ({pair: PairStats} of every other pair of links on different bodies),
     ``samples`` and ``seed``. ``reasons(margin)`` applies the rule (module docstring)."""
 
-    def __init__(self, links, adjacent, stats, samples, seed):
+    def __init__(
+        self,
+        links: List[str],
+        adjacent: Set[Pair],
+        stats: Dict[Pair, PairStats],
+        samples: int,
+        seed: int,
+    ) -> None:
         self.links, self.adjacent, self.stats = links, adjacent, stats
         self.samples, self.seed = samples, seed
 
     def reasons(self, margin: float = DEFAULT_MARGIN, never: bool = False) -> Dict[Pair, str]:
-        """{pair: reason} of the disabled pairs at collision margin ``margin`` (m)."""
+        """Returns {pair: reason} of the disabled pairs at collision margin ``margin`` (m)."""
         out = {p: "Adjacent" for p in self.adjacent}
         for p, s in self.stats.items():
             reason = classify(s, margin, never)
@@ -102,12 +127,12 @@ class PairRule:
         return dict(sorted(out.items()))
 
     def disabled(self, margin: float = DEFAULT_MARGIN) -> frozenset:
-        """The disabled pairs at ``margin`` (m)."""
+        """Returns the disabled pairs at ``margin`` (m)."""
         return frozenset(self.reasons(margin))
 
 
 def classify(s: PairStats, margin: float, never: bool = False) -> str:
-    """The reason a sampled pair is disabled at ``margin`` (m), "" when it is checked."""
+    """Returns the reason a sampled pair is disabled at ``margin`` (m), "" when it is checked."""
     if s.default < TOLERANCE and s.joints <= DEFAULT_JOINTS:
         return "Default"
     if s.near < TOLERANCE:
@@ -122,10 +147,10 @@ def classify(s: PairStats, margin: float, never: bool = False) -> str:
 # ------------------------------------------------------------------ configurations
 
 
-def _joint_box(full):
+def _joint_box(full: Any) -> List[Optional[Tuple[int, int, float, float]]]:
     """Per joint of ``full`` (1..njoints-1): (idx_q, nq, lower, upper) of its one value; None for
     a joint that is not one value (planar, spherical, free: held at neutral)."""
-    out = []
+    out: List[Optional[Tuple[int, int, float, float]]] = []
     for j in range(1, full.njoints):
         jm = full.joints[j]
         if jm.nv != 1:
@@ -141,7 +166,11 @@ def _joint_box(full):
     return out
 
 
-def _put(full, box, values) -> np.ndarray:
+def _put(
+    full: Any,
+    box: List[Optional[Tuple[int, int, float, float]]],
+    values: Union[Sequence[float], Vector],
+) -> Vector:
     q = pin.neutral(full)
     for b, v in zip(box, values):
         if b is None:
@@ -154,17 +183,17 @@ def _put(full, box, values) -> np.ndarray:
     return q
 
 
-def default_configuration(full) -> np.ndarray:
-    """MoveIt's default state: each joint at 0, or at the middle of its range when 0 is not in
-    it (pinocchio configuration vector)."""
+def default_configuration(full: Any) -> Vector:
+    """Returns MoveIt's default state: each joint at 0, or at the middle of its range when 0 is not
+    in it (pinocchio configuration vector)."""
     box = _joint_box(full)
     vals = [0.0 if b is None or b[2] <= 0.0 <= b[3] else 0.5 * (b[2] + b[3]) for b in box]
     return _put(full, box, vals)
 
 
-def sample_configurations(full, n: int = SAMPLES, seed: int = SAMPLE_SEED) -> np.ndarray:
-    """``n`` configurations (n x full.nq) uniform within the joint limits (continuous joints and
-    joints without finite limits over [-pi, pi]), numpy PCG64 seeded ``seed``."""
+def sample_configurations(full: Any, n: int = SAMPLES, seed: int = SAMPLE_SEED) -> Matrix:
+    """Returns ``n`` configurations (n x full.nq) uniform within the joint limits (continuous
+    joints and joints without finite limits over [-pi, pi]), numpy PCG64 seeded ``seed``."""
     box = _joint_box(full)
     u = np.random.default_rng(seed).random((n, len(box)))
     lo = np.array([b[2] if b else 0.0 for b in box])
@@ -176,15 +205,17 @@ def sample_configurations(full, n: int = SAMPLES, seed: int = SAMPLE_SEED) -> np
 # ------------------------------------------------------------------ adjacency
 
 
-def adjacent_pairs(xml: str, links_with_geometry, rigid: Sequence[Pair] = ()) -> set:
-    """MoveIt's adjacent pairs over the URDF's joint graph (module docstring), plus ``rigid``
-    (pairs on one rigid body)."""
+def adjacent_pairs(
+    xml: str, links_with_geometry: Set[str], rigid: Sequence[Pair] = ()
+) -> Set[Pair]:
+    """Returns MoveIt's adjacent pairs over the URDF's joint graph (module docstring), plus
+    ``rigid`` (pairs on one rigid body)."""
     graph: Dict[str, set] = {}
     for j in ET.fromstring(xml).iter("joint"):
         p, c = j.find("parent"), j.find("child")
         if p is None or c is None:
             continue
-        a, b = p.get("link"), c.get("link")
+        a, b = cast(str, p.get("link")), cast(str, c.get("link"))
         graph.setdefault(a, set()).add(b)
         graph.setdefault(b, set()).add(a)
     changed = True
@@ -198,7 +229,7 @@ def adjacent_pairs(xml: str, links_with_geometry, rigid: Sequence[Pair] = ()) ->
         for b in near:
             if a != b and a in links_with_geometry and b in links_with_geometry:
                 out.add(tuple(sorted((a, b))))
-    return out
+    return cast(Set[Pair], out)
 
 
 def _join_neighbours(graph: Dict[str, set], link: str) -> bool:
@@ -218,12 +249,15 @@ def _join_neighbours(graph: Dict[str, set], link: str) -> bool:
 # ------------------------------------------------------------------ distances
 
 
-def joints_between(full, joint_a: int, joint_b: int) -> int:
-    """The moving joints on the kinematic tree's path between two joints (bodies) of ``full``."""
+def joints_between(full: Any, joint_a: int, joint_b: int) -> int:
+    """Returns the number of moving joints on the kinematic tree's path between two joints (bodies)
+    of ``full``."""
     return len(set(full.supports[joint_a]) ^ set(full.supports[joint_b]))
 
 
-def _link_pairs(full, geom) -> Tuple[List[str], Dict[Pair, List[Tuple[int, int]]], List[Pair]]:
+def _link_pairs(
+    full: Any, geom: Any
+) -> Tuple[List[str], Dict[Pair, List[Tuple[int, int]]], List[Pair]]:
     """(link name per geometry, {link pair: geometry index pairs} on different bodies, link
     pairs on one body)."""
     objs = geom.geometryObjects
@@ -242,12 +276,17 @@ def _link_pairs(full, geom) -> Tuple[List[str], Dict[Pair, List[Tuple[int, int]]
     return links, moving, sorted(rigid - set(moving))
 
 
-def pair_distances(full, geom, groups: Sequence[List[Tuple[int, int]]], Q) -> np.ndarray:
-    """Signed distance (m) of each group of geometry pairs (its smallest) at each configuration
-    of ``Q`` (rows: pinocchio configurations): len(Q) x len(groups). coal starts GJK from the
-    previous call's result (pinocchio keeps it in the requests): the guesses are reset before
-    each configuration, so that a distance does not depend on the ones computed before it (it
-    did, by up to 2e-8 m on TIAGo) and the sample's order does not matter."""
+def pair_distances(
+    full: Any,
+    geom: Any,
+    groups: Sequence[List[Tuple[int, int]]],
+    Q: Union[Matrix, Sequence[Vector]],
+) -> Matrix:
+    """Returns the signed distance (m) of each group of geometry pairs (its smallest) at each
+    configuration of ``Q`` (rows: pinocchio configurations): len(Q) x len(groups). coal starts GJK
+    from the previous call's result (pinocchio keeps it in the requests): the guesses are reset
+    before each configuration, so that a distance does not depend on the ones computed before it
+    (it did, by up to 2e-8 m on TIAGo) and the sample's order does not matter."""
     from .distances import GJK_TOLERANCE
 
     flat = [p for g in groups for p in g]
@@ -274,9 +313,11 @@ def pair_distances(full, geom, groups: Sequence[List[Tuple[int, int]]], Q) -> np
     return out
 
 
-def statistics(D: np.ndarray, d_default: np.ndarray, joints=None) -> List[PairStats]:
-    """``PairStats`` per column of the sampled distances ``D`` (samples x pairs, m), with the
-    default distances ``d_default`` and the joints between (``joints``, default 0)."""
+def statistics(
+    D: Matrix, d_default: Vector, joints: Optional[Sequence[int]] = None
+) -> List[PairStats]:
+    """Returns the ``PairStats`` per column of the sampled distances ``D`` (samples x pairs, m),
+    with the default distances ``d_default`` and the joints between (``joints``, default 0)."""
     n = D.shape[0]
     k = max(1, math.ceil(ALWAYS_FRACTION * n - 1e-9))  # count >= 0.95 n  <=>  k-th smallest
     srt = np.sort(D, axis=0)
@@ -311,11 +352,16 @@ def _key(xml: str, meshes: Sequence[str], samples: int, seed: int) -> tuple:
 
 
 def compute_rule(
-    full, geom, xml: str, samples: int = SAMPLES, seed: int = SAMPLE_SEED, meshes=()
+    full: Any,
+    geom: Any,
+    xml: str,
+    samples: int = SAMPLES,
+    seed: int = SAMPLE_SEED,
+    meshes: Sequence[str] = (),
 ) -> PairRule:
-    """The rule's sample for the full model ``full`` and its collision ``geom`` (built from the
-    URDF ``xml`` with the mesh files ``meshes``); kept per process (the same URDF, meshes, sample
-    size and seed give the same sample), at most 8 URDFs."""
+    """Returns the rule's sample for the full model ``full`` and its collision ``geom`` (built from
+    the URDF ``xml`` with the mesh files ``meshes``); kept per process (the same URDF, meshes,
+    sample size and seed give the same sample), at most 8 URDFs."""
     key = _key(xml, meshes, samples, seed)
     with _cache_lock:
         if key in _cache:
@@ -340,10 +386,13 @@ def compute_rule(
     return rule
 
 
-def sampled_range(model, geom, links, pair: Pair, samples: int = SAMPLES) -> Optional[PairStats]:
-    """``PairStats`` of one link pair over ``samples`` configurations of a ``RobotModel``'s free
-    joints (its reduced model and ``geom``; the rule's seed), None if the pair has no geometry
-    pair on different bodies. For the status-14 report: can the free joints separate the pair?"""
+def sampled_range(
+    model: "RobotModel", geom: Any, links: List[str], pair: Pair, samples: int = SAMPLES
+) -> Optional[PairStats]:
+    """Returns the ``PairStats`` of one link pair over ``samples`` configurations of a
+    ``RobotModel``'s free joints (its reduced model and ``geom``; the rule's seed), None if the
+    pair has no geometry pair on different bodies. For the status-14 report: can the free joints
+    separate the pair?"""
     m = model.pin_model
     objs = geom.geometryObjects
     want = set(pair)
