@@ -4,12 +4,13 @@ frames, the payload and the joint limits.
 """
 
 import os
-from typing import Dict, Optional, Tuple
+from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 import pinocchio as pin
 
 from . import groups
+from .arrays import Vector
 from .exceptions import FrameNotFound, JointNotFound, ModelError
 
 
@@ -25,16 +26,17 @@ def joint_kind(shortname: str) -> Optional[str]:
     return None
 
 
-def frame_id(model, name: str) -> int:
-    """The id of frame ``name`` of a pinocchio model: the link (BODY frame) of that name when a
-    joint has the same name too (Z1's ``gripperStator``), else the one frame of that name."""
+def frame_id(model: Any, name: str) -> int:
+    """Returns the id of frame ``name`` of a pinocchio model: the link (BODY frame) of that name
+    when a joint has the same name too (Z1's ``gripperStator``), else the one frame of that
+    name."""
     if model.existFrame(name, pin.BODY):
         return model.getFrameId(name, pin.BODY)
     return model.getFrameId(name)
 
 
 def read_urdf(urdf: str) -> str:
-    """The URDF XML text of ``urdf`` (a file path or the XML itself). Raises ModelError."""
+    """Returns the URDF XML text of ``urdf`` (a file path or the XML itself). Raises ModelError."""
     if not isinstance(urdf, str) or not urdf.strip():
         raise ModelError(f"urdf must be a file path or URDF XML string, got {urdf!r}")
     if urdf.lstrip().startswith("<"):
@@ -45,8 +47,8 @@ def read_urdf(urdf: str) -> str:
         return f.read()
 
 
-def parse_urdf(urdf: str):
-    """(URDF XML text, the full pinocchio model) of ``urdf`` (a path or XML). Raises
+def parse_urdf(urdf: str) -> Tuple[str, Any]:
+    """Returns (URDF XML text, the full pinocchio model) of ``urdf`` (a path or XML). Raises
     ModelError when it cannot be read or parsed."""
     xml = read_urdf(urdf)
     try:
@@ -56,9 +58,9 @@ def parse_urdf(urdf: str):
     return xml, full
 
 
-def locked_reference(full, locked_joints: Dict[str, float]):
-    """(q_ref, lock_ids): the full model's neutral configuration with each locked joint at its
-    value (rad | m; (cos, sin) for a continuous joint) and the ids of those joints. Raises
+def locked_reference(full: Any, locked_joints: Dict[str, float]) -> Tuple[Vector, List[int]]:
+    """Returns (q_ref, lock_ids): the full model's neutral configuration with each locked joint at
+    its value (rad | m; (cos, sin) for a continuous joint) and the ids of those joints. Raises
     JointNotFound / ModelError naming a bad joint or value."""
     all_joints = [full.names[j] for j in range(1, full.njoints)]
     q_ref = pin.neutral(full)
@@ -87,8 +89,9 @@ def locked_reference(full, locked_joints: Dict[str, float]):
     return q_ref, lock_ids
 
 
-def hold_joints(full, held: Dict[str, float], q_ref, lock_ids) -> None:
-    """Put the held joints' values (rad | m) into ``q_ref`` and their ids into ``lock_ids``."""
+def hold_joints(full: Any, held: Dict[str, float], q_ref: Vector, lock_ids: List[int]) -> None:
+    """Returns None; puts the held joints' values (rad | m) into ``q_ref`` and their ids into
+    ``lock_ids``."""
     for name, value in held.items():
         jm = full.joints[full.getJointId(name)]
         if jm.nq == 2:
@@ -98,10 +101,12 @@ def hold_joints(full, held: Dict[str, float], q_ref, lock_ids) -> None:
         lock_ids.append(full.getJointId(name))
 
 
-def reduce_model(full, lock_ids, q_ref, locked_joints):
-    """The full model reduced at ``q_ref`` by the joints ``lock_ids`` (the full model itself when
-    none). Raises ModelError when a remaining joint is not revolute, continuous or prismatic, or
-    when none remains."""
+def reduce_model(
+    full: Any, lock_ids: List[int], q_ref: Vector, locked_joints: Dict[str, float]
+) -> Any:
+    """Returns the full model reduced at ``q_ref`` by the joints ``lock_ids`` (the full model
+    itself when none). Raises ModelError when a remaining joint is not revolute, continuous or
+    prismatic, or when none remains."""
     model = pin.buildReducedModel(full, sorted(lock_ids), q_ref) if lock_ids else full
     for j in range(1, model.njoints):
         if joint_kind(model.joints[j].shortname()) is None or model.joints[j].nv != 1:
@@ -114,8 +119,8 @@ def reduce_model(full, lock_ids, q_ref, locked_joints):
     return model
 
 
-def checked_frames(model, tcp_frame, base_frame) -> str:
-    """The base frame's name (``base_frame``, default the model's first frame after the
+def checked_frames(model: Any, tcp_frame: Any, base_frame: Any) -> str:
+    """Returns the base frame's name (``base_frame``, default the model's first frame after the
     universe) once ``tcp_frame`` and it are frames of ``model`` and the base is fixed. Raises
     FrameNotFound / ModelError."""
     frames = [f.name for f in model.frames]
@@ -137,8 +142,10 @@ def checked_frames(model, tcp_frame, base_frame) -> str:
     return base_frame
 
 
-def add_payload(model, tcp_frame: str, payload_mass, payload_com) -> Tuple[float, np.ndarray]:
-    """Add the payload to ``model`` (a point mass on the TCP's parent body) and return it as
+def add_payload(
+    model: Any, tcp_frame: str, payload_mass: Any, payload_com: Any
+) -> Tuple[float, Vector]:
+    """Adds the payload to ``model`` (a point mass on the TCP's parent body) and returns it as
     (mass in kg, com in m in the TCP frame, a 3-array). Raises ModelError for bad values."""
     try:
         payload_mass = float(payload_mass)
@@ -160,11 +167,15 @@ def add_payload(model, tcp_frame: str, payload_mass, payload_com) -> Tuple[float
     return payload_mass, payload_com
 
 
-def joint_limits(model, effort_limits, position_limits):
-    """(names, lower, upper, effort) of the reduced model's joints: the URDF's position limits
-    (rad | m; infinite for continuous joints) and effort limits (N m | N; inf when missing or
-    zero), with the ``effort_limits`` and ``position_limits`` overrides applied (a dict by
-    name or a sequence in joint order). Raises JointNotFound / ModelError."""
+def joint_limits(
+    model: Any,
+    effort_limits: Union[None, Dict[str, Any], Sequence[Any]],
+    position_limits: Union[None, Dict[str, Any], Sequence[Any]],
+) -> Tuple[List[str], Vector, Vector, Vector]:
+    """Returns (names, lower, upper, effort) of the reduced model's joints: the URDF's position
+    limits (rad | m; infinite for continuous joints) and effort limits (N m | N; inf when missing
+    or zero), with the ``effort_limits`` and ``position_limits`` overrides applied (a dict by name
+    or a sequence in joint order). Raises JointNotFound / ModelError."""
     names = [model.names[j] for j in range(1, model.njoints)]
     kinds = [joint_kind(model.joints[j].shortname()) for j in range(1, model.njoints)]
     lower = np.empty(len(names))
@@ -204,9 +215,17 @@ def joint_limits(model, effort_limits, position_limits):
     return names, lower, upper, effort
 
 
-def held_joints(full, tcp_frame, base_frame, group, srdf, held_values, locked) -> Dict[str, float]:
-    """{name: value} of the joints off the chain / group (``loadopt_ros.groups``), not locked.
-    Nothing when the frames are unknown (the frame checks after the reduction say so)."""
+def held_joints(
+    full: Any,
+    tcp_frame: Any,
+    base_frame: Optional[str],
+    group: Optional[str],
+    srdf: Optional[str],
+    held_values: Optional[Dict[str, float]],
+    locked: Dict[str, float],
+) -> Dict[str, float]:
+    """Returns {name: value} of the joints off the chain / group (``loadopt_ros.groups``), not
+    locked. Nothing when the frames are unknown (the frame checks after the reduction say so)."""
     groups.check_names(full, held_values, "held_values")
     if base_frame is None:
         base_frame = full.frames[1].name if len(full.frames) > 1 else "universe"
@@ -226,10 +245,12 @@ def held_joints(full, tcp_frame, base_frame, group, srdf, held_values, locked) -
     }
 
 
-def overrides(values, names, what) -> Dict[int, object]:
-    """dict name -> value or a sequence in model order -> {index: value}."""
+def overrides(
+    values: Union[Dict[str, Any], Sequence[Any]], names: List[str], what: str
+) -> Dict[int, Any]:
+    """Returns {joint index: value} of a dict name -> value or of a sequence in model order."""
     if isinstance(values, dict):
-        out = {}
+        out: Dict[int, Any] = {}
         for name, v in values.items():
             if name not in names:
                 raise JointNotFound(
