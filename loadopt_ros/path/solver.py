@@ -29,8 +29,11 @@ whatever the number of waypoints (docs/path.md "Time budget").
 
 import time
 from dataclasses import replace
+from typing import TYPE_CHECKING, Callable, Dict, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
+
+from ..arrays import Matrix, Vector
 
 from ..exceptions import InvalidTask
 from ..constraints.pair_distances import PairDistances
@@ -38,38 +41,66 @@ from ..search.driver import held_note
 from ..search.problem import Problem
 from .candidates import Candidates, dedupe, trace_points
 from .follower import follow_step
-from .graph import LayeredGraph
+from .graph import Gap, LayeredGraph
 from .refine import refine_path
 from .report import PathResult, PathStatus, Progress, largest_step, step_matrix
-from .settings import DEFAULT_PATH
+from .settings import DEFAULT_PATH, PathSettings
 from .spec import PathTask
 from .turns import modular_unique, real_candidates
+
+if TYPE_CHECKING:
+    from ..collision import PairSet
+    from ..model import RobotModel
+    from ..task import LoadTask
+
+Cancel = Callable[[], bool]
+ProgressCallback = Callable[[Progress], None]
+Stop = Tuple[PathStatus, str]  # a stop's status and message
 
 
 class _PathSearch:
     """What the stages of one path solve share."""
 
-    def __init__(self, model, pt: PathTask, cfg, cancel, progress):
+    def __init__(
+        self,
+        model: "RobotModel",
+        pt: PathTask,
+        cfg: PathSettings,
+        cancel: Optional[Cancel],
+        progress: Optional[ProgressCallback],
+    ) -> None:
         self.t0 = time.perf_counter()
         self.model, self.pt, self.cfg = model, pt, cfg
         reserve = pt.n * cfg.complete_s_per_waypoint  # the completion's share of the budget
         self.deadline = self.t0 + max(0.0, pt.time_budget - reserve)  # tracing, refinement
         self.hard_deadline = self.t0 + pt.time_budget  # past it: the prefix reached so far
-        self.cancel = cancel or (lambda: False)
-        self.progress = progress or (lambda p: None)
+        self.cancel: Cancel = cancel or (lambda: False)
+        self.progress: ProgressCallback = progress or (lambda p: None)
         self.rng = np.random.default_rng(cfg.seed)
-        self.step = pt.max_joint_step
+        step = pt.max_joint_step
+        assert step is not None  # PathTask.validate sets it
+        self.step: Vector = step
         self.h = cfg.trace_step
-        self.probs, self.costs = [], []
+        self.probs: List[Problem] = []
+        self.costs: List[Vector] = []
         q0 = model.neutral() if pt.q_start is None else model.check_q(pt.q_start, "q_start")
         self.follower = [q0]  # the follower's configurations (the start first)
-        self.follower_costs = []
+        self.follower_costs: List[float] = []
         self.out_of_time = False
-        self.graph = None
-        self.pair_sets = {}  # (constraint class, margin, obstacle ids) -> the shared PairSet
+        self.graph: Optional[LayeredGraph] = None
+        self.pair_sets: Dict[
+            tuple, "PairSet"
+        ] = {}  # (constraint class, margin, obstacle ids) -> the shared PairSet
 
-    def problem(self, task) -> Problem:
-        """Waypoint ``task``'s Problem, its distance constraints sharing the first waypoint's
+    @property
+    def layers(self) -> LayeredGraph:
+        """Returns ``graph``, the layered graph (made with the first waypoint's problem)."""
+        assert self.graph is not None
+        return self.graph
+
+    def problem(self, task: "LoadTask") -> Problem:
+        """Returns waypoint ``task``'s Problem, its distance constraints sharing the first
+        waypoint's
         ``collision.PairSet`` (same pairs, margin and obstacles on every waypoint of a path; one
         thread uses them). A PairSet owns a pinocchio Data and a GeometryData with a result per
         pair (~0.8 MB for yumi_right); one per waypoint kept 0.85 MB per waypoint for the whole
@@ -82,15 +113,16 @@ class _PathSearch:
         return prob
 
     def elapsed(self) -> float:
-        """s since the solve began."""
+        """Returns the time since the solve began (s)."""
         return time.perf_counter() - self.t0
 
     def time_left(self) -> bool:
-        """The budget is not spent (once spent, it stays spent: ``out_of_time``)."""
+        """Returns whether the budget is not spent (once spent, it stays spent:
+        ``out_of_time``)."""
         self.out_of_time = self.out_of_time or time.perf_counter() > self.deadline
         return not self.out_of_time
 
-    def _follower_point(self, prob, i):
+    def _follower_point(self, prob: Problem, i: int) -> Tuple[Matrix, Vector]:
         """The follower's next point as (Q, C) of 0 or 1 rows; the follower stops for good at its
         first failure."""
         if len(self.follower) != i + 1:
@@ -104,27 +136,27 @@ class _PathSearch:
         self.follower_costs.append(c)
         return st.q[None], np.array([c])
 
-    def _projected(self, prob, i):
+    def _projected(self, prob: Problem, i: int) -> Tuple[Matrix, Vector]:
         """(Q, C) of the previous waypoint's candidates projected onto this one (admissible)."""
         if i == 0:
             return np.zeros((0, prob.n)), np.zeros(0)
-        prev = self.graph.candidates(i - 1)
+        prev = self.layers.candidates(i - 1)
         if not self.time_left() and len(prev) > self.cfg.after_budget_candidates:
             # the search has stopped: only the ends of the best paths so far go on (bounded time
             # per waypoint whatever the number of candidates traced before)
-            V = self.graph.labels[-1].V
+            V = self.layers.labels[-1].V
             prev = prev[np.argsort(V, kind="stable")[: self.cfg.after_budget_candidates]]
         prev = modular_unique(prob.man, prev)  # copies project alike
         rows = [p for p in prob.man.project_many(prev, self.cfg.propagate_iter) if p.ok]
         Q = np.array([p.q for p in rows]).reshape(-1, prob.n)
         return Q, np.array([prob.cost_at(p.q, p.e, p.J)[0] for p in rows])
 
-    def candidates(self, prob, i) -> Candidates:
-        """Waypoint i's admissible, distinct candidates in source order."""
+    def candidates(self, prob: Problem, i: int) -> Candidates:
+        """Returns waypoint i's admissible, distinct candidates in source order."""
         cfg = self.cfg
         parts = [self._follower_point(prob, i), self._projected(prob, i)]
         # the previous candidates as projected: one per class modulo a turn (copies alike)
-        n_prev = len(modular_unique(prob.man, self.graph.candidates(i - 1))) if i > 0 else 0
+        n_prev = len(modular_unique(prob.man, self.layers.candidates(i - 1))) if i > 0 else 0
         lost = len(parts[1][1]) < 0.5 * n_prev
         traced = i == 0 or i % cfg.retrace_every == 0 or i == self.pt.n - 1 or lost
         if traced and self.time_left():
@@ -138,13 +170,13 @@ class _PathSearch:
             traced = True
         # duplicates modulo a turn first (bounded memory), then the real copies (turns.py)
         keep = dedupe(Q, cfg.dedupe * self.h, prob.man.periodic, cfg.max_candidates)
-        prev = self.graph.Q[-1] if self.graph.Q else None
+        prev = self.layers.Q[-1] if self.layers.Q else None
         Q, C = real_candidates(prob.man, Q[keep], C[keep], prev, self.pt.q_start, self.step)
         keep = dedupe(Q, cfg.dedupe * self.h, prob.man.continuous, cfg.max_candidates)
         return Candidates(Q[keep], C[keep], traced)
 
 
-def _unreachable(i, n, task):
+def _unreachable(i: int, n: int, task: "LoadTask") -> str:
     fl = lambda a: [round(float(x), 6) for x in a]  # noqa: E731
     return (
         f"waypoint {i + 1} of {n} is unreachable: no admissible configuration holds its pose "
@@ -153,7 +185,7 @@ def _unreachable(i, n, task):
     )
 
 
-def _gap_message(i, model, gap, step):
+def _gap_message(i: int, model: "RobotModel", gap: Gap, step: Vector) -> str:
     unit = "m" if model.joint_types[gap.joint] == "prismatic" else "rad"
     j, name = gap.joint, model.joint_names[gap.joint]
     where = "the start and waypoint 1" if i < 0 else f"waypoints {i + 1} and {i + 2}"
@@ -171,14 +203,14 @@ def _gap_message(i, model, gap, step):
     )
 
 
-def path_objective(costs, kind) -> float:
-    """``sum`` or ``max`` of the waypoints' costs (nan for none)."""
+def path_objective(costs: Union[Sequence[float], Vector], kind: str) -> float:
+    """Returns the ``sum`` or ``max`` of the waypoints' costs (nan for none)."""
     if len(costs) == 0:
         return float("nan")
     return float(np.sum(costs) if kind == "sum" else np.max(costs))
 
 
-def _continuous(sr, Q):
+def _continuous(sr: _PathSearch, Q: Matrix) -> Matrix:
     """The joint path with each continuous joint unwrapped next to its predecessor (so the
     trajectory has no 2 pi jumps). Multi-turn joints keep the real values the graph chose (within
     their limits); moving them by a turn would change the path's steps."""
@@ -194,7 +226,9 @@ def _continuous(sr, Q):
     return Q
 
 
-def _report(sr, Q, status, message, complete):
+def _report(
+    sr: _PathSearch, Q: Optional[Matrix], status: PathStatus, message: str, complete: bool
+) -> PathResult:
     """The PathResult of the joint path Q (k x n) over the first k waypoints."""
     model, pt = sr.model, sr.pt
     if model.held_joints:
@@ -226,15 +260,15 @@ def _report(sr, Q, status, message, complete):
     return res
 
 
-def _dp_path(sr):
+def _dp_path(sr: _PathSearch) -> Tuple[Matrix, Vector]:
     """The best connected path over the layers so far (k x n) and its DP path objective."""
-    idx = sr.graph.path()
-    Q = np.array([sr.graph.candidates(i)[j] for i, j in enumerate(idx)])
+    idx = sr.layers.path()
+    Q = np.array([sr.layers.candidates(i)[j] for i, j in enumerate(idx)])
     C = np.array([sr.costs[i][j] for i, j in enumerate(idx)])
     return Q, C
 
 
-def _build_layers(sr):
+def _build_layers(sr: _PathSearch) -> Optional[Stop]:
     """Steps 1-2 over every waypoint. Returns None when done, else (status, message) of a stop."""
     pt = sr.pt
     for i, task in enumerate(pt.tasks):
@@ -256,17 +290,17 @@ def _build_layers(sr):
         cand = sr.candidates(prob, i)
         if len(cand.C) == 0:
             return PathStatus.UNREACHABLE, _unreachable(i, pt.n, task)
-        gap = sr.graph.add(cand.Q, cand.C)
+        gap = sr.layers.add(cand.Q, cand.C)
         if gap is not None:
             return PathStatus.NO_CONNECTION, _gap_message(i - 1, sr.model, gap, sr.step)
         sr.probs.append(prob)
         sr.costs.append(cand.C)
-        best = sr.graph.best()[1]
+        best = sr.layers.best()[1]
         sr.progress(Progress(i + 1, pt.n, best, sr.elapsed(), "candidates"))
     return None
 
 
-def _summary(res, model):
+def _summary(res: PathResult, model: "RobotModel") -> str:
     """The message of a finished path."""
     parts = [f"{res.path_objective} of the waypoint costs {res.path_cost:.6g}"]
     if np.isfinite(res.follower_cost):
@@ -282,9 +316,10 @@ def _summary(res, model):
     return "; ".join(parts)
 
 
-def _over_step(res, model):
+def _over_step(res: PathResult, model: "RobotModel") -> Optional[Stop]:
     """(NO_CONNECTION, head) when a real step of the path exceeds max_joint_step, else None: a
     guard, since every edge and refined waypoint is within it."""
+    assert res.max_joint_step is not None  # _report sets it
     if res.step is None or res.step.size <= res.max_joint_step[res.step.joint] * (1 + 1e-9):
         return None
     j, at = res.step.joint, res.step.at
@@ -295,9 +330,10 @@ def _over_step(res, model):
     )
 
 
-def _final_status(sr, res):
-    if _over_step(res, sr.model) is not None:
-        return _over_step(res, sr.model)
+def _final_status(sr: _PathSearch, res: PathResult) -> Stop:
+    over = _over_step(res, sr.model)
+    if over is not None:
+        return over
     if res.exceeds_limits:
         return PathStatus.EFFORT_LIMIT_EXCEEDED, "a waypoint still exceeds an effort limit: "
     if sr.out_of_time:
@@ -305,9 +341,16 @@ def _final_status(sr, res):
     return PathStatus.SUCCESS, "least-load path found: "
 
 
-def solve_path(model, path_task: PathTask, settings=None, progress=None, cancel=None):
-    """The least-load joint path for ``path_task`` on ``model`` (module docstring). Raises
-    InvalidTask for a bad task; every other outcome is a PathResult with its status."""
+def solve_path(
+    model: "RobotModel",
+    path_task: PathTask,
+    settings: Optional[PathSettings] = None,
+    progress: Optional[ProgressCallback] = None,
+    cancel: Optional[Cancel] = None,
+) -> PathResult:
+    """Returns the ``PathResult`` of the least-load joint path for ``path_task`` on ``model``
+    (module docstring). Raises InvalidTask for a bad task; every other outcome is a PathResult with
+    its status."""
     if not isinstance(path_task, PathTask):
         raise InvalidTask(f"path_task must be a PathTask, got {type(path_task).__name__}")
     path_task.validate(model)
@@ -316,16 +359,17 @@ def solve_path(model, path_task: PathTask, settings=None, progress=None, cancel=
     if stop is not None and stop[0] not in (PathStatus.CANCELLED, PathStatus.TIME_BUDGET_REACHED):
         return _report(sr, None, stop[0], stop[1], False)
     if sr.graph is None or sr.graph.n_waypoints == 0:
+        assert stop is not None  # every waypoint added: a graph with layers
         return _report(sr, None, stop[0], stop[1] + "; no path yet", False)
     Q, C = _dp_path(sr)
     dp_cost = path_objective(C, path_task.path_objective)
     if stop is None and sr.time_left():
         start = path_task.q_start if path_task.connect_start else None
 
-        def halt():
+        def halt() -> bool:
             return sr.cancel() or not sr.time_left()
 
-        def done(i):
+        def done(i: int) -> None:
             cost = path_objective(C, path_task.path_objective)
             sr.progress(Progress(i + 1, path_task.n, cost, sr.elapsed(), "refine"))
 
