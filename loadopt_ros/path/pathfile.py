@@ -31,7 +31,7 @@ unknown keys are an error). docs/path.md documents every key::
 Every bad value raises ``InvalidTask`` or a ``ModelError`` subclass whose message names its key.
 """
 
-from typing import Tuple
+from typing import Any, Dict, List, Optional, Tuple, cast
 
 import numpy as np
 
@@ -47,6 +47,7 @@ from ..taskfile import (
     task_to_dict,
     unknown_keys,
 )
+from ..task import LoadTask
 from .spec import PathTask, Waypoint, line_waypoints
 
 TOP_KEYS = (
@@ -74,8 +75,9 @@ WAYPOINT_KEYS = ("position", "orientation", "fixed_axes", "axis_tolerance", "wre
 LINE_KEYS = ("from", "to", "count")
 
 
-def _vector(v, where, length=None, flags=False):
-    """A list of finite numbers (0/1/true/false with ``flags``) named ``where``; None stays."""
+def _vector(v: Any, where: str, length: Optional[int] = None, flags: bool = False) -> Any:
+    """Returns a list of finite numbers (0/1/true/false with ``flags``) named ``where``; None
+    stays."""
     if v is None:
         return None
     if not isinstance(v, (list, tuple)):
@@ -88,7 +90,7 @@ def _vector(v, where, length=None, flags=False):
     return list(v)
 
 
-def _waypoint(w, i, defaults):
+def _waypoint(w: Any, i: int, defaults: Dict[str, Any]) -> Waypoint:
     where = f"waypoints[{i}]"
     w = mapping(w, where)
     unknown_keys(w, WAYPOINT_KEYS, where)
@@ -106,7 +108,7 @@ def _waypoint(w, i, defaults):
     return Waypoint(**kw)
 
 
-def _line(d, defaults):
+def _line(d: Any, defaults: Dict[str, Any]) -> List[Waypoint]:
     line = mapping(d, "line")
     unknown_keys(line, LINE_KEYS, "line")
     for key in LINE_KEYS:
@@ -124,8 +126,8 @@ def _line(d, defaults):
     )
 
 
-def _waypoints(d):
-    """The Waypoint list of a path file (``waypoints`` or ``line``, exactly one)."""
+def _waypoints(d: Dict[str, Any]) -> List[Waypoint]:
+    """Returns the Waypoint list of a path file (``waypoints`` or ``line``, exactly one)."""
     given = [k for k in ("waypoints", "line") if k in d]
     if len(given) != 1:
         raise InvalidTask(
@@ -144,9 +146,9 @@ def _waypoints(d):
     return [_waypoint(w, i, defaults) for i, w in enumerate(wps)]
 
 
-def _options(d):
-    """The PathTask keyword arguments other than waypoints and joint weights."""
-    kw = {}
+def _options(d: Dict[str, Any]) -> Dict[str, Any]:
+    """Returns the PathTask keyword arguments other than waypoints and joint weights."""
+    kw: Dict[str, Any] = {}
     for key in ("zeta1", "zeta2", "time_budget"):
         if d.get(key) is not None:
             kw[key] = finite_number(d[key], key)
@@ -167,16 +169,17 @@ def _options(d):
     return kw
 
 
-def path_from_dict(d, base_dir=".") -> Tuple[RobotModel, PathTask]:
-    """(RobotModel, PathTask) from a parsed path file; relative paths resolve against base_dir."""
+def path_from_dict(d: Any, base_dir: str = ".") -> Tuple[RobotModel, PathTask]:
+    """Returns (RobotModel, PathTask) from a parsed path file; relative paths resolve against
+    base_dir."""
     d = mapping(d, "the path file")
     unknown_keys(d, TOP_KEYS, "the path file")
     if "robot" not in d:
         raise InvalidTask("robot is missing")
     model, default_weights = robot_from_dict(d["robot"], base_dir)
-    weights = _vector(d.get("joint_weights"), "joint_weights")
+    weights: Any = _vector(d.get("joint_weights"), "joint_weights")
     if weights is None and default_weights is not None:
-        weights = list(default_weights)
+        weights = list(cast(Any, default_weights))
     pt = PathTask(waypoints=_waypoints(d), joint_weights=weights, **_options(d))
     pt.validate(model)
     if pt.q_start is not None:
@@ -184,18 +187,18 @@ def path_from_dict(d, base_dir=".") -> Tuple[RobotModel, PathTask]:
     return model, pt
 
 
-def load_path_file(path) -> Tuple[RobotModel, PathTask]:
-    """Read a YAML/JSON path file."""
+def load_path_file(path: str) -> Tuple[RobotModel, PathTask]:
+    """Returns (RobotModel, PathTask) of a YAML/JSON path file."""
     d, base_dir = read_yaml(path, "path file")
     return path_from_dict(d, base_dir)
 
 
-def _floats(a):
+def _floats(a: Any) -> List[float]:
     return [float(x) for x in np.asarray(a, dtype=float).ravel()]
 
 
-def _waypoint_dict(wp, task):
-    d = {
+def _waypoint_dict(wp: Waypoint, task: LoadTask) -> Dict[str, Any]:
+    d: Dict[str, Any] = {
         "position": _floats(task.position),
         "orientation": _floats(task.orientation),
         "fixed_axes": [int(x) for x in task.fixed_axes],
@@ -206,12 +209,12 @@ def _waypoint_dict(wp, task):
     return d
 
 
-def path_to_dict(model: RobotModel, pt: PathTask) -> dict:
-    """The path-file dict of (model, path task): the robot inline (``robot.urdf_xml``, as
+def path_to_dict(model: RobotModel, pt: PathTask) -> Dict[str, Any]:
+    """Returns the path-file dict of (model, path task): the robot inline (``robot.urdf_xml``, as
     ``taskfile.task_to_dict``), every waypoint explicit; ``path_from_dict`` reads it back to the
     same task."""
     first = task_to_dict(model, pt.tasks[0])
-    d = {"robot": first["robot"]}
+    d: Dict[str, Any] = {"robot": first["robot"]}
     if pt.wrench is not None:
         d["wrench"] = _floats(pt.wrench)
     d["waypoints"] = [_waypoint_dict(w, t) for w, t in zip(pt.waypoints, pt.tasks)]
