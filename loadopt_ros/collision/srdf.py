@@ -110,11 +110,11 @@ def auto_srdf(
 ) -> Tuple[str, dict, int]:
     """Returns (the SRDF text of the automatic rule, {pair: reason}, the number of link pairs it
     keeps checked) for a URDF (a path, or XML text whose relative meshes are then looked up in
-    ``package_dirs`` only) at collision margin
-    ``margin`` (m): every pair ``collision.pair_rule`` disables, with its reason, and for a
-    sampled pair its distance range as a comment. ``samples``/``seed``: the rule's sample
-    (default ``pair_rule.SAMPLES``, ``SAMPLE_SEED``). A URDF without collision geometry gives an
-    SRDF without pairs. Raises ModelError (a bad URDF, a missing mesh)."""
+    ``package_dirs`` only) at collision margin ``margin`` (m): every pair ``collision.pair_rule``
+    disables, with its reason, and for a sampled pair its distance range as a comment.
+    ``samples``/``seed``: the rule's sample (default ``pair_rule.SAMPLES``, ``SAMPLE_SEED``). A
+    URDF without collision geometry gives an SRDF without pairs. Raises ModelError (a bad URDF, a
+    missing mesh)."""
     import pinocchio as pin
 
     from . import pair_rule as pr

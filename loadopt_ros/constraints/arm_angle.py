@@ -141,9 +141,9 @@ class ArmAngle(Constraint):
 
 def blocking_note(man: "TaskManifold", seeds: ArrayLike, max_seeds: int = 64) -> str:
     """Returns the part of an UNREACHABLE message that says the arm angle blocks: "" unless the
-    task has
-    ``arm_angle_limits`` and IK from (at most ``max_seeds`` of) ``seeds`` finds configurations
-    that hold the pose and meet every other constraint; then their arm angles' range."""
+    task has ``arm_angle_limits`` and IK from (at most ``max_seeds`` of) ``seeds`` finds
+    configurations that hold the pose and meet every other constraint; then their arm angles'
+    range."""
     from dataclasses import replace
 
     from ..manifold import TaskManifold

@@ -78,8 +78,7 @@ class Constraint:
 
     def admissible_many(self, Q: Matrix, E: Matrix, J: Matrix, candidates: Mask) -> Mask:
         """Returns ``admissible`` (k booleans) for the rows i of Q (k x n), E (k x 6), J (k x 6 x
-        n) where
-        ``candidates[i]`` is true (the others stay false). Override to vectorise."""
+        n) where ``candidates[i]`` is true (the others stay false). Override to vectorise."""
         out = np.zeros(len(Q), dtype=bool)
         for i in np.flatnonzero(candidates):
             out[i] = self.admissible(Point(Q[i], E[i], J[i]))

@@ -69,8 +69,8 @@ def largest_step(Q: Matrix, continuous: ArrayLike) -> Optional[Step]:
 def step_matrix(A: ArrayLike, B: ArrayLike, continuous: ArrayLike) -> Matrix:
     """Returns A - B (rad | m) with only the ``continuous`` joints' (mask) differences wrapped to
     [-pi, pi] (any leading shape): ``loadopt_ros.joints.steps``. Pass ``TaskManifold.continuous``
-    (or
-    ``RobotModel.continuous``), never ``periodic``: a multi-turn joint's step is its real one."""
+    (or ``RobotModel.continuous``), never ``periodic``: a multi-turn joint's step is its real
+    one."""
     return joints.steps(A, B, continuous)
 
 

@@ -100,11 +100,10 @@ class _PathSearch:
 
     def problem(self, task: "LoadTask") -> Problem:
         """Returns waypoint ``task``'s Problem, its distance constraints sharing the first
-        waypoint's
-        ``collision.PairSet`` (same pairs, margin and obstacles on every waypoint of a path; one
-        thread uses them). A PairSet owns a pinocchio Data and a GeometryData with a result per
-        pair (~0.8 MB for yumi_right); one per waypoint kept 0.85 MB per waypoint for the whole
-        goal (5000 waypoints: 4.3 GB)."""
+        waypoint's ``collision.PairSet`` (same pairs, margin and obstacles on every waypoint of a
+        path; one thread uses them). A PairSet owns a pinocchio Data and a GeometryData with a
+        result per pair (~0.8 MB for yumi_right); one per waypoint kept 0.85 MB per waypoint for
+        the whole goal (5000 waypoints: 4.3 GB)."""
         prob = Problem(self.model, task, self.deadline)
         for c in prob.man.constraints:
             if isinstance(c, PairDistances):

@@ -4,12 +4,12 @@ See ``loadopt_ros.search`` for the algorithm.
 """
 
 import time
-from typing import TYPE_CHECKING, Any, Dict, List, Optional, Sequence, Tuple, Union
+from typing import TYPE_CHECKING, Any, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
 from .. import collision, objectives
-from ..arrays import ArrayLike, Matrix, Vector
+from ..arrays import ArrayLike, Floats, Rows, Vector
 from ..constraints.arm_angle import blocking_note
 from ..exceptions import InvalidTask
 from ..result import SolveResult, Status
@@ -96,11 +96,7 @@ def status_and_message(
     return st, ": ".join(parts[:1]) + ("; " + "; ".join(parts[1:]) if len(parts) > 1 else "")
 
 
-def self_motion_dict(
-    S: Union[Vector, Sequence[float]],
-    Q: Union[Matrix, Sequence[Vector]],
-    C: Union[Vector, Sequence[float]],
-) -> Dict[str, Any]:
+def self_motion_dict(S: Floats, Q: Rows, C: Floats) -> Dict[str, Any]:
     """Returns the load along a traced self-motion as plain lists (``SolveResult.self_motion``)."""
     return {
         "s": [float(v) for v in S],
@@ -392,11 +388,10 @@ def solve(
     settings: Optional[SearchSettings] = None,
 ) -> SolveResult:
     """Returns the ``SolveResult`` of the globally least-load configuration for ``task`` on
-    ``model`` (see the package docstring).
-    ``reference``: the brute-force settings ``REFERENCE``; ``settings`` overrides both. The
-    answer names the joints the model holds (``RobotModel.held_joints``). The model's collision
-    model is built (once per model) before the budget starts, as the node builds it with the
-    model."""
+    ``model`` (see the package docstring). ``reference``: the brute-force settings ``REFERENCE``;
+    ``settings`` overrides both. The answer names the joints the model holds
+    (``RobotModel.held_joints``). The model's collision model is built (once per model) before the
+    budget starts, as the node builds it with the model."""
     if getattr(task, "collision", False):
         model.collision_model()
     t_start = time.perf_counter()

@@ -106,11 +106,9 @@ def flip_seeds(
     prob: Problem, curves: Sequence[Trace], k: int, subsets: Sequence[Sequence[int]]
 ) -> Matrix:
     """Returns the branch-neighbour points (rad | m): from ``k`` evenly spaced points of each
-    curve, the flips of
-    ``subsets`` (``flip_triples``): the same TCP orientation, (nearly) the same position, on
-    another branch of the self-motion; IK seeds (k x n). Revolute joints are taken modulo a turn
-    into a
-    window around their range."""
+    curve, the flips of ``subsets`` (``flip_triples``): the same TCP orientation, (nearly) the same
+    position, on another branch of the self-motion; IK seeds (k x n). Revolute joints are taken
+    modulo a turn into a window around their range."""
     man, n = prob.man, prob.n
     rev = np.array([t != "prismatic" for t in prob.model.joint_types])
     fin = np.isfinite(man.lo) & np.isfinite(man.hi) & ~man.periodic & rev
