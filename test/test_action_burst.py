@@ -24,6 +24,22 @@ def spin_until_all(handle, futures, timeout):
     return [f for f in futures if f.done()]
 
 
+def _probe(node, ac, goal, attempts=6):
+    """One goal, its result and a cancel answered before the burst: Fast DDS drops a response
+    to a reader the node has not discovered yet (a fixed sleep was not enough on a loaded
+    machine), so the burst must start once the goal, result and cancel responses all reach us."""
+    for _ in range(attempts):
+        fut = ac.send_goal_async(goal)
+        if not spin_until_all(node, [fut], 10):
+            continue  # the goal response was dropped: discovery not finished, send again
+        gh = fut.result()
+        if gh.accepted and not spin_until_all(node, [gh.get_result_async()], 30):
+            continue
+        if spin_until_all(node, [gh.cancel_goal_async()], 10):
+            return
+    raise AssertionError("the node never answered a probe goal, its result and a cancel")
+
+
 @pytest.mark.slow
 def test_a_burst_of_100_goals_and_400_cancels_is_answered_in_full(start_node):
     node = start_node("--params-file", str(REPO / "config" / "yumi_right.yaml"))
@@ -38,8 +54,8 @@ def test_a_burst_of_100_goals_and_400_cancels_is_answered_in_full(start_node):
         feedback_sub_qos_profile=DEEP,
     )
     assert ac.wait_for_server(timeout_sec=20)
-    time.sleep(1.0)  # the node discovers our response readers
     goal, _ = line_goal(model, 3, budget=0.5)
+    _probe(node, ac, goal)
     sent = [ac.send_goal_async(goal) for _ in range(100)]
     answered = spin_until_all(node, sent, 90)
     handles = [f.result() for f in answered]
@@ -50,8 +66,9 @@ def test_a_burst_of_100_goals_and_400_cancels_is_answered_in_full(start_node):
     results = spin_until_all(node, [h.get_result_async() for h in accepted], 120)
     print(f"results: {len(results)} of {len(accepted)} accepted goals")
     assert len(results) == len(accepted)
-    statuses = [r.result().result.status for r in results]
-    assert set(statuses) <= {0, 2, 13}, statuses  # success, budget reached, BUSY
+    # success, budget reached (a goal that waited in the queue has less of it), BUSY
+    odd = [r.result().result for r in results if r.result().result.status not in (0, 2, 13)]
+    assert not odd, [(r.status, r.message[:300]) for r in odd[:3]]
     cancels = [handles[i % len(handles)].cancel_goal_async() for i in range(400)]
     cancelled = spin_until_all(node, cancels, 90)
     print(f"400 cancels at once: {len(cancelled)} answered")

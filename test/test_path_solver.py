@@ -303,3 +303,52 @@ def test_a_path_with_collision_on_keeps_the_margin_to_the_body_and_an_obstacle()
     for q in res.q:
         assert min_distance_direct(model, q, (ball,)) >= 0.01 - 1e-5
     assert min_distance_direct(model, free.q[5], (ball,)) < 0  # the obstacle-free path hits it
+
+
+def _deadline_passes_at(monkeypatch, waypoint):
+    """The budget's search deadline passes while ``waypoint`` (0-based) is searched."""
+    from loadopt_ros.path import solver as ps
+
+    searched = ps._PathSearch.candidates
+
+    def late(self, prob, i):
+        cand = searched(self, prob, i)
+        if i == waypoint:
+            self.deadline = 0.0
+        return cand
+
+    monkeypatch.setattr(ps._PathSearch, "candidates", late)
+
+
+def test_a_gap_met_after_the_budget_is_spent_is_time_budget_reached(yumi, monkeypatch):
+    # the task of the unbridgeable-gap test: with the search cut short by the budget, the gap is
+    # not established, so the answer is the budget's with the connected prefix, not status 15
+    base = line_path(yumi, 1, count=2, length=0.3)
+    pt = PathTask(waypoints=base.waypoints, wrench=[0, 0, -5, 0, 0, 0], max_joint_step=0.05)
+    _deadline_passes_at(monkeypatch, 1)
+    res = solve_path(yumi, pt)
+    assert res.status == PathStatus.TIME_BUDGET_REACHED, res.message
+    assert res.message.startswith(
+        "time budget spent at waypoint 2 of 2 before its search finished (no connection between "
+        "waypoints 1 and 2 within max_joint_step"
+    ), res.message
+    assert not res.complete and res.q.shape == (1, 7)
+
+
+def test_an_unreachable_waypoint_met_after_the_budget_is_spent_is_time_budget_reached(
+    yumi, monkeypatch
+):
+    pt = line_path(yumi, 1, count=6)
+    far = [
+        Waypoint(position=w.position + [3.0, 0, 0], orientation=w.orientation)
+        for w in pt.waypoints
+    ]
+    pt = PathTask(waypoints=pt.waypoints + far[:4], wrench=[0, 0, -5, 0, 0, 0], q_start=pt.q_start)
+    _deadline_passes_at(monkeypatch, 6)
+    res = solve_path(yumi, pt)
+    assert res.status == PathStatus.TIME_BUDGET_REACHED, res.message
+    assert res.message.startswith(
+        "time budget spent at waypoint 7 of 10 before its search finished (no admissible "
+        "configuration of it found in time)"
+    ), res.message
+    assert not res.complete and len(res.q) == 6

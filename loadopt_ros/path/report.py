@@ -8,7 +8,9 @@ steps in rad | m, times in s. Waypoint indices in the result are 0-based; messag
 Status codes: the numbers of ``result.Status`` where the meaning is the same (0, 1, 2, 10, 11, 20)
 plus ``CANCELLED`` (4: the cancel hook stopped the search, the best connected path found so far is
 returned, possibly a prefix) and ``NO_CONNECTION`` (15: a gap between two consecutive waypoints
-that no edge within ``max_joint_step`` bridges).
+that no edge within ``max_joint_step`` bridges). ``UNREACHABLE`` and ``NO_CONNECTION`` are said
+only after a waypoint's full search; when the budget cut it short, the status is
+``TIME_BUDGET_REACHED`` with the connected prefix.
 """
 
 from dataclasses import dataclass, field

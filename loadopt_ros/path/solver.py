@@ -255,15 +255,34 @@ def _build_layers(sr):
             )
         cand = sr.candidates(prob, i)
         if len(cand.C) == 0:
+            if _search_cut(sr):
+                return _cut_short(i, pt.n, "no admissible configuration of it found in time")
             return PathStatus.UNREACHABLE, _unreachable(i, pt.n, task)
         gap = sr.graph.add(cand.Q, cand.C)
         if gap is not None:
+            if _search_cut(sr):
+                return _cut_short(i, pt.n, _gap_message(i - 1, sr.model, gap, sr.step))
             return PathStatus.NO_CONNECTION, _gap_message(i - 1, sr.model, gap, sr.step)
         sr.probs.append(prob)
         sr.costs.append(cand.C)
         best = sr.graph.best()[1]
         sr.progress(Progress(i + 1, pt.n, best, sr.elapsed(), "candidates"))
     return None
+
+
+def _search_cut(sr) -> bool:
+    """True when the budget's search deadline has passed: a waypoint's candidates were then
+    searched in part only, so neither "unreachable" nor "no connection" is established."""
+    sr.out_of_time = sr.out_of_time or time.perf_counter() > sr.deadline
+    return sr.out_of_time
+
+
+def _cut_short(i, n, what):
+    """(TIME_BUDGET_REACHED, message) for waypoint i (0-based) of n whose search the budget cut."""
+    return PathStatus.TIME_BUDGET_REACHED, (
+        f"time budget spent at waypoint {i + 1} of {n} before its search finished ({what}): "
+        "the path is the best connected prefix (a complete path needs a larger time_budget)"
+    )
 
 
 def _summary(res, model):
