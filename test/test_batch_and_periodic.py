@@ -75,10 +75,14 @@ def pin_rms_cost(model, q, wrench):
 
 
 def pose_task(model, q, **kw):
-    """A task holding the TCP pose of q (pose from pinocchio), and that pose (p, R)."""
+    """A task holding the TCP pose of q (pose from pinocchio), and that pose (p, R). Its time
+    budget is 60 s unless given: the searches here end on their own well within 1 s, and the
+    default 1 s was reached on a machine running three test suites, so that an answer depended
+    on the machine's load."""
     p, R, _ = pin_kinematics(model, q)
     quat = pin.Quaternion(R).coeffs()  # x y z w
     kw.setdefault("wrench", np.zeros(6))
+    kw.setdefault("time_budget", 60.0)
     return LoadTask(position=p, orientation=np.array(quat), **kw), p, R
 
 
