@@ -24,69 +24,37 @@ Conventions (the one place they are written; docs/solver.md repeats them):
 """
 
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, Optional, Sequence, Tuple
+from typing import Optional, Sequence
 
 import numpy as np
 
 from . import objectives, rules
 from .arrays import Mask, Vector
 from .exceptions import InvalidTask
+from .options import MAX_ALTERNATIVES, TaskOptions, vector  # noqa: F401  (re-exported)
 from .rules import AXES, MIN_ARM_ANGLE_WIDTH  # noqa: F401  (MIN_ARM_ANGLE_WIDTH: re-exported)
 
-if TYPE_CHECKING:
-    from .collision import Obstacle
-
 OBJECTIVES = objectives.NAMES  # the registered objectives (objectives.REGISTRY)
-MAX_ALTERNATIVES = 16  # the most alternatives one task may ask for
-
-
-def _vector(name: str, value: Any, length: Optional[int] = None) -> Vector:
-    try:
-        arr = np.asarray(value, dtype=float).ravel()
-    except (TypeError, ValueError):
-        raise InvalidTask(f"{name} must be a list of numbers, got {value!r}") from None
-    if length is not None and arr.size != length:
-        raise InvalidTask(f"{name} must have {length} values, got {arr.size}: {arr.tolist()}")
-    bad = [i for i, v in enumerate(arr) if not np.isfinite(v)]
-    if bad:
-        raise InvalidTask(f"{name}[{bad[0]}] is {arr[bad[0]]}: every value must be finite")
-    return arr
-
-
-def _count(name: str, value: Any, most: int = MAX_ALTERNATIVES) -> int:
-    """``value`` as an int in 0..most (bools and fractions are refused)."""
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer, float, np.floating)):
-        raise InvalidTask(f"{name} must be an integer 0..{most}, got {value!r}")
-    if not float(value).is_integer() or not 0 <= value <= most:
-        raise InvalidTask(f"{name} is {value!r}: must be an integer 0..{most}")
-    return int(value)
 
 
 @dataclass
-class LoadTask:
-    """One load-minimisation request, independent of ROS. ``validate(n)`` checks it against a
-    model."""
+class LoadTask(TaskOptions):
+    """One load-minimisation request, independent of ROS: a pose, its mask and tolerances, the
+    wrench and the start, with the options of ``TaskOptions`` (``loadopt_ros/options.py``:
+    objective, joint_weights, zeta1, zeta2, time_budget, collision, collision_margin,
+    obstacles, arm_angle_limits, max_alternatives; keyword-only). ``validate(names)`` checks it
+    against a model."""
 
     position: Vector  # TCP position, base axes (3; m)
     orientation: Vector  # TCP orientation, unit quaternion (x, y, z, w)
     wrench: Vector  # w = [F; M] the tool exerts (6; N, N m), base axes
     fixed_axes: Mask = field(default_factory=lambda: np.ones(6, dtype=bool))
     axis_tolerance: Vector = field(default_factory=lambda: np.zeros(6))  # (6; m | rad)
-    joint_weights: Optional[Vector] = None
-    objective: str = "rms"
     q_init: Optional[Vector] = None  # (n; rad | m)
-    zeta1: float = 0.05
-    zeta2: float = 0.0
-    time_budget: float = 1.0
-    collision: bool = True
-    collision_margin: float = 0.01
-    obstacles: Tuple["Obstacle", ...] = ()
-    arm_angle_limits: Optional[Tuple[float, float]] = None
-    max_alternatives: int = 0  # distinct other local optima to return (0..MAX_ALTERNATIVES)
 
     def __post_init__(self) -> None:
-        self.position = _vector("pose.position", self.position, 3)
-        self.orientation = _vector("pose.orientation", self.orientation, 4)
+        self.position = vector("pose.position", self.position, 3)
+        self.orientation = vector("pose.orientation", self.orientation, 4)
         norm = rules.quaternion_norm(self.orientation)
         if norm < 1e-9:
             raise InvalidTask(f"pose.orientation {self.orientation.tolist()} is a zero quaternion")
@@ -98,7 +66,14 @@ class LoadTask:
             # normalise only what is not already unit: re-normalising a unit quaternion changes its
             # last bits, and a log replay must see the very task the node solved
             self.orientation = self.orientation / norm
-        self.wrench = _vector("wrench", self.wrench, 6)
+        self.wrench = vector("wrench", self.wrench, 6)
+        self._check_mask()
+        super().__post_init__()  # the options (options.py validators)
+        if self.q_init is not None:
+            self.q_init = vector("q_init", self.q_init)
+
+    def _check_mask(self) -> None:
+        """fixed_axes (6 flags, at least one held) and axis_tolerance (6 values >= 0)."""
         fixed = np.asarray(self.fixed_axes).ravel()
         if fixed.size != 6:
             raise InvalidTask(f"fixed_axes must have 6 values (x y z rx ry rz), got {fixed.size}")
@@ -112,64 +87,12 @@ class LoadTask:
             raise InvalidTask(
                 "fixed_axes holds no component (all six free): fix at least one of x y z rx ry rz"
             )
-        self.axis_tolerance = _vector("axis_tolerance", self.axis_tolerance, 6)
+        self.axis_tolerance = vector("axis_tolerance", self.axis_tolerance, 6)
         if np.any(self.axis_tolerance < 0):
             i = int(np.argmax(self.axis_tolerance < 0))
             raise InvalidTask(
                 f"axis_tolerance[{i}] ({AXES[i]}) is {self.axis_tolerance[i]}: must be >= 0"
             )
-        if self.joint_weights is not None:
-            self.joint_weights = _vector("joint_weights", self.joint_weights)
-            if np.any(self.joint_weights < 0):
-                i = int(np.argmax(self.joint_weights < 0))
-                raise InvalidTask(
-                    f"joint_weights[{i}] is {self.joint_weights[i]}: weights must be >= 0"
-                )
-        if self.objective not in OBJECTIVES:
-            raise InvalidTask(f"objective {self.objective!r} is not one of {list(OBJECTIVES)}")
-        if self.q_init is not None:
-            self.q_init = _vector("q_init", self.q_init)
-        for name in ("zeta1", "zeta2", "time_budget"):
-            v = getattr(self, name)
-            try:
-                v = float(v)
-            except (TypeError, ValueError):
-                raise InvalidTask(f"{name} must be a number, got {v!r}") from None
-            if not np.isfinite(v) or v < 0:
-                raise InvalidTask(f"{name} is {v}: must be finite and >= 0")
-            setattr(self, name, v)
-        if self.time_budget == 0:
-            raise InvalidTask("time_budget is 0: must be > 0 s")
-        self.max_alternatives = _count("max_alternatives", self.max_alternatives)
-        self._check_geometry()
-
-    def _check_geometry(self) -> None:
-        """collision, collision_margin, obstacles, arm_angle_limits (see the module docstring)."""
-        from .collision import MAX_OBSTACLES, Obstacle
-
-        if not isinstance(self.collision, (bool, np.bool_)):
-            raise InvalidTask(f"collision is {self.collision!r}: must be true or false")
-        self.collision = bool(self.collision)
-        m = self.collision_margin
-        if isinstance(m, bool) or not isinstance(m, (int, float, np.floating)):
-            raise InvalidTask(f"collision_margin must be a number (m), got {m!r}")
-        if not np.isfinite(m) or not 0 <= m <= 1.0:
-            raise InvalidTask(f"collision_margin is {m}: must be within [0, 1] m")
-        self.collision_margin = float(m)
-        obs = tuple(self.obstacles or ())
-        if len(obs) > MAX_OBSTACLES:
-            raise InvalidTask(f"{len(obs)} obstacles: at most {MAX_OBSTACLES}")
-        for i, ob in enumerate(obs):
-            if not isinstance(ob, Obstacle):
-                raise InvalidTask(f"obstacles[{i}] must be an Obstacle, got {ob!r}")
-        ids = [ob.id for ob in obs]
-        dup = sorted({x for x in ids if ids.count(x) > 1})
-        if dup:
-            raise InvalidTask(f"obstacle id {dup[0]!r} is used twice: ids must be unique")
-        self.obstacles = obs
-        if self.arm_angle_limits is not None:
-            lim = _vector("arm_angle_limits", self.arm_angle_limits, 2)
-            self.arm_angle_limits = rules.arm_angle_range(lim[0], lim[1])
 
     def validate(self, joint_names: Sequence[str]) -> None:
         """Returns None; raises InvalidTask unless the lengths that depend on the model (weights,

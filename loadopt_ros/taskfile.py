@@ -48,33 +48,28 @@ writes the URDF next to the task file and refers to it with a relative ``robot.u
 Every bad value raises ``InvalidTask`` or a ``ModelError`` subclass whose message names it.
 """
 
-import math
 import os
 from typing import Tuple
 
 import numpy as np
 import yaml
 
-from . import yamltext
+from . import options, yamltext
 from .exceptions import InvalidTask, LoadoptError, ModelError
 from .model import RobotModel
+from .options import file_list, finite_number  # noqa: F401  (re-exported: path files)
 from .task import LoadTask
 
-GEOMETRY_KEYS = ("collision", "collision_margin", "obstacles", "arm_angle_limits")  # geometry_keys
+# the keys besides the options (options.file_keys(TASK): objective, zeta1, zeta2, time_budget,
+# collision, collision_margin, obstacles, arm_angle_limits, joint_weights, max_alternatives)
 TOP_KEYS = (
     "robot",
     "pose",
     "fixed_axes",
     "axis_tolerance",
     "wrench",
-    "joint_weights",
-    "objective",
     "q_init",
-    "zeta1",
-    "zeta2",
-    "time_budget",
-    *GEOMETRY_KEYS,
-    "max_alternatives",
+    *options.file_keys(options.TASK),
 )
 ROBOT_KEYS = (
     "urdf",
@@ -104,13 +99,6 @@ def mapping(v, where):
     if not isinstance(v, dict):
         raise InvalidTask(f"{where} must be a mapping, got {v!r}")
     return v
-
-
-def finite_number(v, where):
-    """``v`` as a float if it is a finite number (not a bool); else InvalidTask naming it."""
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(float(v)):
-        raise InvalidTask(f"{where} is {v!r}: must be a finite number")
-    return float(v)
 
 
 def _robot(d, base_dir):
@@ -235,42 +223,14 @@ def _srdf(r, base_dir, default):
     return path
 
 
-def geometry_keys(d) -> dict:
-    """LoadTask keyword arguments of the keys collision, collision_margin, obstacles and
-    arm_angle_limits (validated by LoadTask)."""
-    from .collision import obstacle_from_dict
-
-    kw = {}
-    if d.get("collision") is not None:
-        kw["collision"] = d["collision"]
-    if d.get("collision_margin") is not None:
-        kw["collision_margin"] = finite_number(d["collision_margin"], "collision_margin")
-    obs = d.get("obstacles")
-    if obs is not None:
-        if not isinstance(obs, (list, tuple)):
-            raise InvalidTask(f"obstacles must be a list of mappings, got {obs!r}")
-        kw["obstacles"] = tuple(obstacle_from_dict(o, i) for i, o in enumerate(obs))
-    lim = _vector_key(d, "arm_angle_limits", 2)
-    if lim is not None:
-        kw["arm_angle_limits"] = tuple(lim)
-    return kw
-
-
 def _vector_key(d, key, length=None, required=False):
+    """The list at ``d[key]`` (``options.file_list``: finite numbers, 0/1/true/false for
+    fixed_axes); None when missing, InvalidTask when ``required``."""
     if key not in d or d[key] is None:
         if required:
             raise InvalidTask(f"{key} is missing")
         return None
-    v = d[key]
-    if not isinstance(v, (list, tuple)):
-        raise InvalidTask(f"{key} must be a list, got {v!r}")
-    if length is not None and len(v) != length:
-        raise InvalidTask(f"{key} must have {length} values, got {len(v)}: {list(v)}")
-    for i, x in enumerate(v):
-        if key == "fixed_axes" and isinstance(x, bool):
-            continue
-        finite_number(x, f"{key}[{i}]")
-    return list(v)
+    return file_list(d[key], key, length, key == "fixed_axes")
 
 
 def task_from_dict(d, base_dir=".") -> Tuple[RobotModel, LoadTask]:
@@ -291,28 +251,17 @@ def task_from_dict(d, base_dir=".") -> Tuple[RobotModel, LoadTask]:
     wrench = _vector_key(d, "wrench", 6, True)
     fixed = _vector_key(d, "fixed_axes", 6) or [1] * 6
     tol = _vector_key(d, "axis_tolerance", 6) or [0.0] * 6
-    weights = _vector_key(d, "joint_weights")
-    if weights is None and default_weights is not None:
-        weights = list(default_weights)
-    q_init = _vector_key(d, "q_init")
-    kw = {}
-    for key in ("zeta1", "zeta2", "time_budget"):
-        if key in d and d[key] is not None:
-            kw[key] = finite_number(d[key], key)
-    objective = d.get("objective", "rms")
-    if d.get("max_alternatives") is not None:
-        kw["max_alternatives"] = d["max_alternatives"]  # LoadTask checks it (0..16)
+    kw = options.read_file(d, options.TASK)
+    if "joint_weights" not in kw and default_weights is not None:
+        kw["joint_weights"] = list(default_weights)
     task = LoadTask(
         position=position,
         orientation=orientation,
         wrench=wrench,
         fixed_axes=fixed,
         axis_tolerance=tol,
-        joint_weights=weights,
-        objective=objective,
-        q_init=q_init,
+        q_init=_vector_key(d, "q_init"),
         **kw,
-        **geometry_keys(d),
     )
     task.validate(model.joint_names)
     return model, task
@@ -369,23 +318,10 @@ def task_to_dict(model: RobotModel, task: LoadTask, urdf: str = None) -> dict:
         "fixed_axes": [int(x) for x in task.fixed_axes],
         "axis_tolerance": fl(task.axis_tolerance),
         "wrench": fl(task.wrench),
-        "objective": task.objective,
-        "zeta1": float(task.zeta1),
-        "zeta2": float(task.zeta2),
-        "time_budget": float(task.time_budget),
     }
-    d["collision"] = bool(task.collision)
-    d["collision_margin"] = float(task.collision_margin)
-    if task.obstacles:
-        d["obstacles"] = [ob.to_dict() for ob in task.obstacles]
-    if task.arm_angle_limits is not None:
-        d["arm_angle_limits"] = fl(task.arm_angle_limits)
-    if task.joint_weights is not None:
-        d["joint_weights"] = fl(task.joint_weights)
+    d.update(options.write_file(task, options.TASK))
     if task.q_init is not None:
         d["q_init"] = fl(task.q_init)
-    if task.max_alternatives:
-        d["max_alternatives"] = int(task.max_alternatives)
     return d
 
 

@@ -77,7 +77,7 @@ def main() -> int:
     res = solve_path(model, pt)
     grown = rss_mb() - before
     lap("solve")
-    cl = path_clearance(model, pt, res.q) if pt.collision else None
+    cl = path_clearance(model, pt, res.q) if pt.template.collision else None
     lap("clearance")
     result = ComputeBestPath.Result()
     pc.fill_result(result, res, cl, "")
@@ -93,7 +93,7 @@ def main() -> int:
     covered = 0 if res.q is None else len(res.q)
     print(
         f"{a.waypoints} waypoints, budget {a.budget:g} s, rz free {a.free_rz}, collision "
-        f"{pt.collision}: {res.status.name}, {covered} waypoints covered, logged {ok}"
+        f"{pt.template.collision}: {res.status.name}, {covered} waypoints covered, logged {ok}"
     )
     print(
         "  s: "

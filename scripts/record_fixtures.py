@@ -155,14 +155,14 @@ def take_log(robot, tmp: Path, target: Path) -> Path:
 
 def path_goals(robot):
     """[(label, goal, joint_states to publish first or None)] of the path fixture of ``robot``."""
-    from loadopt_ros.path import PathTask
+    from loadopt_ros.path import path_task
     from loadopt_ros.path.pathfile import load_path_file
     from loadopt_ros.ros.path_conversions import goal_from_path_task
     from nav_msgs.msg import Path as PathMsg
 
     name, count = PATH_EXAMPLES[robot]
     model, example = load_path_file(REPO / "examples" / name)
-    pt = PathTask(
+    pt = path_task(
         waypoints=example.waypoints[:count],
         wrench=example.wrench,
         objective=example.objective,

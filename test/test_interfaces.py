@@ -15,7 +15,8 @@ def test_status_constants_match_result_status():
 
 
 def test_request_and_path_goal_share_the_geometry_fields():
-    """``ros.cell.request_geometry`` reads both: the four fields have the same types and defaults
+    """``ros.task_options.request_geometry`` reads both: the four
+    fields have the same types and defaults
     in the service request and the path action's goal, and the switch's constants agree."""
     from loadopt_interfaces.action import ComputeBestPath
 

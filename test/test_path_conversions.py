@@ -61,8 +61,8 @@ def convert(model, g, q_start=Q_START, cell=()):
 
 def test_defaults_and_per_waypoint_fields(yumi):
     pt, notes = convert(yumi, goal(3))
-    assert pt.n == 3 and pt.objective == "rms" and pt.path_objective == "sum"
-    assert pt.time_budget == 12.5 and pt.collision and notes == []
+    assert pt.n == 3 and pt.template.objective == "rms" and pt.path_objective == "sum"
+    assert pt.template.time_budget == 12.5 and pt.template.collision and notes == []
     assert np.array_equal(pt.max_joint_step, pt.max_joint_step)  # filled by validate
     assert all(t.fixed_axes.all() and not t.axis_tolerance.any() for t in pt.tasks)
     masks = [True] * 6 + [True] * 5 + [False] + [False] + [True] * 5
@@ -162,13 +162,15 @@ def test_more_bad_goals(yumi):
 def test_weights_by_name_geometry_and_obstacles(yumi):
     g = goal(2, joint_weight_names=["yumi_joint_3_r"], joint_weights=[2.5], collision=2)
     pt, _ = convert(yumi, g)
-    assert pt.joint_weights[yumi.joint_names.index("yumi_joint_3_r")] == 2.5
-    assert pt.joint_weights.sum() == 2.5 and not pt.collision
+    assert pt.template.joint_weights[yumi.joint_names.index("yumi_joint_3_r")] == 2.5
+    assert pt.template.joint_weights.sum() == 2.5 and not pt.template.collision
     ob = ObstacleMsg(id="box")
     ob.primitive.type, ob.primitive.dimensions = 1, [0.1, 0.1, 0.1]
     ob.pose.position.x, ob.pose.orientation.w = 0.4, 1.0
     pt, _ = convert(yumi, goal(2, obstacles=[ob], collision_margin=0.02))
-    assert [o.id for o in pt.obstacles] == ["box"] and pt.collision_margin == 0.02
+    assert [o.id for o in pt.template.obstacles] == [
+        "box"
+    ] and pt.template.collision_margin == 0.02
 
 
 def test_the_goal_of_a_path_task_converts_back_to_it(yumi):
@@ -177,7 +179,10 @@ def test_the_goal_of_a_path_task_converts_back_to_it(yumi):
     back, _ = convert(yumi, pc.goal_from_path_task(pt, yumi.joint_names, 5.0))
     for a, b in zip(pt.tasks, back.tasks):
         assert np.allclose(a.position, b.position) and np.allclose(a.wrench, b.wrench)
-    assert back.time_budget == 5.0 and back.collision_margin == pt.collision_margin
+    assert (
+        back.template.time_budget == 5.0
+        and back.template.collision_margin == pt.template.collision_margin
+    )
 
 
 def test_fill_result_and_error_result(yumi):
@@ -222,7 +227,7 @@ def test_the_cell_obstacles_come_first_and_ids_must_differ(yumi):
     ob.primitive.type, ob.primitive.dimensions = 2, [0.05]
     ob.pose.position.x, ob.pose.orientation.w = 0.45, 1.0
     pt, _ = convert(yumi, goal(2, obstacles=[ob]), cell=cell)
-    assert [o.id for o in pt.obstacles] == ["table", "fixture"]
+    assert [o.id for o in pt.template.obstacles] == ["table", "fixture"]
     assert all([o.id for o in t.obstacles] == ["table", "fixture"] for t in pt.tasks)
     ob.id = "table"
     with pytest.raises(InvalidTask, match="already ids of the cell's obstacles"):

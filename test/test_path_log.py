@@ -11,7 +11,7 @@ from rosbags.typesys.msg import normalize_msgtype
 
 from loadopt_interfaces.action import ComputeBestPath
 from loadopt_ros import cli
-from loadopt_ros.path import PathTask, line_waypoints, solve_path
+from loadopt_ros.path import path_task, line_waypoints, solve_path
 from loadopt_ros.path.clearance import path_clearance
 from loadopt_ros.path.pathfile import path_from_dict, path_to_dict
 from loadopt_ros.path.timing import time_path
@@ -71,7 +71,7 @@ def yumi():
 def short_path(model, n=5, **kw):
     q0 = np.array([-0.5882, -1.199, -0.5882, -0.7348, -1.0123, 0.0419, -0.7994])
     wps = line_waypoints([0.40, -0.10, 0.20], [0.40, -0.14, 0.20], n, [1, 0, 0, 0])
-    return PathTask(waypoints=wps, wrench=[0, 0, -10.0, 0, 0, 0], q_start=q0, **kw)
+    return path_task(waypoints=wps, wrench=[0, 0, -10.0, 0, 0, 0], q_start=q0, **kw)
 
 
 def logged(tmp_path, model, pt, res, status=None, path_dict=True, max_record_bytes=None):
@@ -90,7 +90,7 @@ def logged(tmp_path, model, pt, res, status=None, path_dict=True, max_record_byt
     log = SolveLog(tmp_path / "log", **kw)
     log.log_model("m1", model.urdf_xml, {"robot_model": "yumi_right"})
     start = (model.joint_names, pt.q_start)
-    stats = {"n_waypoints": pt.n, "time_budget": pt.time_budget}
+    stats = {"n_waypoints": pt.n, "time_budget": pt.template.time_budget}
     record = path_record(1, bytes(range(16)), "m1", start, "goal.initial", d, result, stats)
     assert log_path(log, goal, result, record)
     file = log.path
@@ -263,7 +263,7 @@ def test_path_clearance_is_the_least_of_the_waypoints_own_distances(yumi):
     # bits: the path's shared PairSet and a fresh one per waypoint agree to 1e-9 m, not bit for bit
     assert got.waypoint == k and abs(got.distance - own[k].distance) <= 1e-9
     assert (got.name_a, got.name_b) == (own[k].name_a, own[k].name_b)
-    assert got.distance >= pt.collision_margin - SLACK  # the path is admissible
+    assert got.distance >= pt.template.collision_margin - SLACK  # the path is admissible
     off = short_path(yumi, n=4, collision=False)
     assert path_clearance(yumi, off, res.q) is None
     assert path_clearance(yumi, pt, None) is None

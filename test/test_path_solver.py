@@ -9,7 +9,7 @@ from scipy.spatial.transform import Rotation
 from loadopt_ros import search, statics
 from loadopt_ros.exceptions import InvalidTask
 from loadopt_ros.manifold import TaskManifold
-from loadopt_ros.path import PathStatus, PathTask, Waypoint, line_waypoints, solve_path
+from loadopt_ros.path import PathStatus, path_task, Waypoint, line_waypoints, solve_path
 
 from solver_common import panda, shipped
 
@@ -29,7 +29,7 @@ def line_path(model, seed, length=0.2, count=20, direction=(1.0, 0.5, 0.0), **kw
     fixed = kw.pop("fixed_axes", [1] * 6)
     wps = line_waypoints(p, p + length * d, count, quat, fixed_axes=fixed)
     kw.setdefault("wrench", [0, 0, -5.0, 0, 0, 0])
-    pt = PathTask(waypoints=wps, q_start=q0, **kw)
+    pt = path_task(waypoints=wps, q_start=q0, **kw)
     pt.validate(model)  # fills the default max_joint_step
     return pt
 
@@ -62,10 +62,10 @@ def assert_holds_the_path(model, pt, res, tol=1e-6):
             )
         )
         assert np.abs(e[np.asarray(wp.fixed_axes, bool)]).max() <= tol, i
-        assert np.all(q >= model.lower + pt.zeta1 - 1e-9) and np.all(
-            q <= model.upper - pt.zeta1 + 1e-9
+        assert np.all(q >= model.lower + pt.template.zeta1 - 1e-9) and np.all(
+            q <= model.upper - pt.template.zeta1 + 1e-9
         )
-        c, tau = own_rms(model, q, pt.tasks[i].wrench, pt.joint_weights)
+        c, tau = own_rms(model, q, pt.tasks[i].wrench, pt.template.joint_weights)
         assert np.allclose(res.tau[i], tau, atol=1e-9) and res.costs[i] == pytest.approx(c)
     assert np.all(own_steps(model, res.q) <= pt.max_joint_step * (1 + 1e-9))
     big = own_steps(model, res.q).max()
@@ -116,7 +116,8 @@ def test_never_worse_than_following_the_start_branch(robot, seed, length):
     fol, complete = own_follower(model, pt)
     assert complete  # the comparison needs a feasible follower
     fol_cost = sum(
-        own_rms(model, q, pt.tasks[i].wrench, pt.joint_weights)[0] for i, q in enumerate(fol)
+        own_rms(model, q, pt.tasks[i].wrench, pt.template.joint_weights)[0]
+        for i, q in enumerate(fol)
     )
     res = solve_path(model, pt)
     assert res.success, res.message
@@ -146,7 +147,9 @@ def test_unreachable_waypoint_is_named(yumi):
         Waypoint(position=w.position + [3.0, 0, 0], orientation=w.orientation)
         for w in pt.waypoints
     ]
-    pt = PathTask(waypoints=pt.waypoints + far[:4], wrench=[0, 0, -5, 0, 0, 0], q_start=pt.q_start)
+    pt = path_task(
+        waypoints=pt.waypoints + far[:4], wrench=[0, 0, -5, 0, 0, 0], q_start=pt.q_start
+    )
     res = solve_path(yumi, pt)
     assert res.status == PathStatus.UNREACHABLE and not res.success
     assert res.message.startswith("waypoint 7 of 10 is unreachable"), res.message
@@ -155,7 +158,7 @@ def test_unreachable_waypoint_is_named(yumi):
 
 def test_unbridgeable_gap_is_named_with_its_smallest_step(yumi):
     base = line_path(yumi, 1, count=2, length=0.3)
-    pt = PathTask(waypoints=base.waypoints, wrench=[0, 0, -5, 0, 0, 0], max_joint_step=0.05)
+    pt = path_task(waypoints=base.waypoints, wrench=[0, 0, -5, 0, 0, 0], max_joint_step=0.05)
     res = solve_path(yumi, pt)
     assert res.status == PathStatus.NO_CONNECTION, res.message
     head = "no connection between waypoints 1 and 2 within max_joint_step: smallest step "
@@ -164,7 +167,7 @@ def test_unbridgeable_gap_is_named_with_its_smallest_step(yumi):
     joint = int(res.message.split(" on joint ")[1].split()[0])
     assert size > 0.05 and 1 <= joint <= 7 and yumi.joint_names[joint - 1] in res.message
     # the named step is the one that bridges: allowed (every joint), the gap is gone
-    wider = PathTask(
+    wider = path_task(
         waypoints=base.waypoints, wrench=[0, 0, -5, 0, 0, 0], max_joint_step=size * 1.01
     )
     res2 = solve_path(yumi, wider)
@@ -215,21 +218,21 @@ def test_bad_path_tasks_name_the_value(kw, needle):
     args = {"waypoints": [Waypoint([0.3, -0.2, 0.2], [1, 0, 0, 0])], "wrench": [0, 0, -5, 0, 0, 0]}
     args.update(kw)
     with pytest.raises(InvalidTask) as exc:
-        PathTask(**args)
+        path_task(**args)
     assert needle in str(exc.value)
 
 
 def test_model_dependent_checks_name_the_value(yumi):
     wp = [Waypoint([0.3, -0.2, 0.2], [1, 0, 0, 0])]
     with pytest.raises(InvalidTask, match="max_joint_step has 3 values"):
-        solve_path(yumi, PathTask(waypoints=wp, wrench=[0] * 6, max_joint_step=[0.1] * 3))
+        solve_path(yumi, path_task(waypoints=wp, wrench=[0] * 6, max_joint_step=[0.1] * 3))
     with pytest.raises(InvalidTask, match="q_init has 2 values"):
-        solve_path(yumi, PathTask(waypoints=wp, wrench=[0] * 6, q_start=[0.0, 0.0]))
+        solve_path(yumi, path_task(waypoints=wp, wrench=[0] * 6, q_start=[0.0, 0.0]))
 
 
 def test_connect_start_gap_names_the_start(yumi):
     pt = line_path(yumi, 8, count=3)
-    far = PathTask(
+    far = path_task(
         waypoints=pt.waypoints,
         wrench=[0, 0, -5, 0, 0, 0],
         q_start=yumi.neutral(),  # not on the first waypoint's manifold, and far from it
@@ -254,7 +257,7 @@ def test_one_waypoint_reaches_the_reference_optimum_over_every_branch(robot, q):
     if q is None:
         q = np.random.default_rng(4).uniform(model.lower + 0.3, model.upper - 0.3)
     p, quat = model.tcp_pose(q)
-    pt = PathTask(waypoints=[Waypoint(p, quat)], wrench=[0, 0, -5, 0, 0, 0], q_start=q)
+    pt = path_task(waypoints=[Waypoint(p, quat)], wrench=[0, 0, -5, 0, 0, 0], q_start=q)
     ref = search.solve(model, pt.tasks[0], reference=True)
     res = solve_path(model, pt)
     assert res.success and ref.success
@@ -289,13 +292,13 @@ def test_a_path_with_collision_on_keeps_the_margin_to_the_body_and_an_obstacle()
     q0 = np.array([-0.995, 0.066, -1.043, -1.556, 1.97, 0.244, 2.33])
     p, quat = model.tcp_pose(q0)
     wps = line_waypoints(p, p + np.array([-0.06, 0.0, -0.03]), 10, quat)
-    free = solve_path(model, PathTask(waypoints=wps, q_start=q0, wrench=[0, 0, -5.0, 0, 0, 0]))
+    free = solve_path(model, path_task(waypoints=wps, q_start=q0, wrench=[0, 0, -5.0, 0, 0, 0]))
     assert free.success, free.message
     for q in free.q:
         assert min_distance_direct(model, q) >= 0.01 - 1e-5
     elbow, _ = model.frame_pose(free.q[5], "yumi_link_4_r")
     ball = Obstacle(id="ball", shape="sphere", dimensions=(0.04,), position=tuple(elbow))
-    pt = PathTask(waypoints=wps, q_start=q0, wrench=[0, 0, -5.0, 0, 0, 0], obstacles=(ball,))
+    pt = path_task(waypoints=wps, q_start=q0, wrench=[0, 0, -5.0, 0, 0, 0], obstacles=(ball,))
     pt.validate(model)
     res = solve_path(model, pt)
     assert res.success, res.message
@@ -324,7 +327,7 @@ def test_a_gap_met_after_the_budget_is_spent_is_time_budget_reached(yumi, monkey
     # the task of the unbridgeable-gap test: with the search cut short by the budget, the gap is
     # not established, so the answer is the budget's with the connected prefix, not status 15
     base = line_path(yumi, 1, count=2, length=0.3)
-    pt = PathTask(waypoints=base.waypoints, wrench=[0, 0, -5, 0, 0, 0], max_joint_step=0.05)
+    pt = path_task(waypoints=base.waypoints, wrench=[0, 0, -5, 0, 0, 0], max_joint_step=0.05)
     _deadline_passes_at(monkeypatch, 1)
     res = solve_path(yumi, pt)
     assert res.status == PathStatus.TIME_BUDGET_REACHED, res.message
@@ -343,7 +346,9 @@ def test_an_unreachable_waypoint_met_after_the_budget_is_spent_is_time_budget_re
         Waypoint(position=w.position + [3.0, 0, 0], orientation=w.orientation)
         for w in pt.waypoints
     ]
-    pt = PathTask(waypoints=pt.waypoints + far[:4], wrench=[0, 0, -5, 0, 0, 0], q_start=pt.q_start)
+    pt = path_task(
+        waypoints=pt.waypoints + far[:4], wrench=[0, 0, -5, 0, 0, 0], q_start=pt.q_start
+    )
     _deadline_passes_at(monkeypatch, 6)
     res = solve_path(yumi, pt)
     assert res.status == PathStatus.TIME_BUDGET_REACHED, res.message

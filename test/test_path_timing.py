@@ -17,7 +17,7 @@ import pytest
 
 from loadopt_ros import cli
 from loadopt_ros.exceptions import InvalidTask
-from loadopt_ros.path import PathTask, Waypoint, line_waypoints, solve_path
+from loadopt_ros.path import path_task, Waypoint, line_waypoints, solve_path
 from loadopt_ros.path.report import PathResult, PathStatus
 from loadopt_ros.path.timed import TimingStatus
 from loadopt_ros.path.timing import acceleration_limits, time_path, timing_limits
@@ -42,7 +42,7 @@ def yumi():
 
 def edge_task(n=9, wrench=WRENCH, **kw):
     wps = line_waypoints([0.40, -0.10, 0.20], [0.40, -0.14, 0.20], n, [1, 0, 0, 0])
-    return PathTask(waypoints=wps, wrench=wrench, q_start=Q_START, collision=False, **kw)
+    return path_task(waypoints=wps, wrench=wrench, q_start=Q_START, collision=False, **kw)
 
 
 @pytest.fixture(scope="module")
@@ -107,7 +107,7 @@ def test_a_wrench_that_changes_along_the_path_is_each_waypoints_at_its_point(yum
         Waypoint(np.array([0.40, y, 0.20]), np.array([1.0, 0, 0, 0]), wrench=w)
         for y, w in zip(np.linspace(-0.10, -0.13, 7), wrenches)
     ]
-    pt = PathTask(waypoints=wps, q_start=Q_START, collision=False)
+    pt = path_task(waypoints=wps, q_start=Q_START, collision=False)
     res = solve_path(yumi, pt)
     assert res.success, res.message
     tp = time_path(yumi, pt, res, max_acceleration=[150.0])

@@ -10,7 +10,7 @@ import pytest
 
 from loadopt_ros import robots
 from loadopt_ros.model import RobotModel
-from loadopt_ros.path import PathStatus, PathTask, Waypoint, solve_path
+from loadopt_ros.path import PathStatus, path_task, Waypoint, solve_path
 from loadopt_ros.path.graph import LayeredGraph
 from loadopt_ros.path.turns import MAX_COMBINATIONS, real_candidates
 from loadopt_ros.search.problem import Problem
@@ -39,7 +39,7 @@ def _grid_with_turning_tool():
         for j in range(6) if i % 2 == 0 else range(5, -1, -1):
             pos = np.array([0.33 + 0.02 * i, -0.17 - 0.02 * j, 0.2])
             wps.append(Waypoint(position=pos, orientation=_turned(down, 0.2 * len(wps))))
-    return PathTask(wps, wrench=[0, 0, -10.0, 0, 0, 0], max_joint_step=[0.3], collision=False)
+    return path_task(wps, wrench=[0, 0, -10.0, 0, 0, 0], max_joint_step=[0.3], collision=False)
 
 
 def _real_steps(Q):
@@ -56,8 +56,8 @@ def test_a_grid_whose_tool_turns_needs_no_unwind_and_no_step_is_over_the_limit(y
     steps = _real_steps(res.q)
     assert steps.max() <= 0.3 * (1 + 1e-9), steps.max(axis=0)
     assert res.step.size == pytest.approx(steps.max())
-    assert np.all(res.q >= yumi.lower + pt.zeta1 - 1e-9)
-    assert np.all(res.q <= yumi.upper - pt.zeta1 + 1e-9)
+    assert np.all(res.q >= yumi.lower + pt.template.zeta1 - 1e-9)
+    assert np.all(res.q <= yumi.upper - pt.template.zeta1 + 1e-9)
     j6 = yumi.joint_names.index("yumi_joint_6_r")
     assert np.ptp(res.q[:, j6]) > 4.0  # joint 6 really runs along its range
     # each waypoint holds its pose (independent FK) at the reported configuration
@@ -81,7 +81,7 @@ def _turning_in_place(yumi, j6_start, dth, n):
         )
         for k in range(n)
     ]
-    return PathTask(
+    return path_task(
         wps,
         wrench=[0, 0, -5.0, 0, 0, 0],
         max_joint_step=[0.6],
@@ -133,7 +133,7 @@ def test_candidates_get_the_copies_an_edge_can_reach(yumi):
     j = yumi.joint_names.index("yumi_joint_6_r")
     q = np.array([0.3, -0.9, -1.2, 0.4, 0.2, 0.6, 1.0])
     p, quat = yumi.tcp_pose(q)
-    pt = PathTask([Waypoint(position=p, orientation=quat)], wrench=np.zeros(6), collision=False)
+    pt = path_task([Waypoint(position=p, orientation=quat)], wrench=np.zeros(6), collision=False)
     man = Problem(yumi, pt.tasks[0], np.inf).man
     qa = q.copy()
     qa[j] = 1.0 + TURN  # as the search may hold it: modulo a turn, outside the range

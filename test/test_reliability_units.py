@@ -17,6 +17,7 @@ from loadopt_ros.ros import params as P
 from loadopt_ros.ros import text as T
 from loadopt_ros.ros.node import model_from_parameters
 from loadopt_ros.ros.requests import request_message
+from loadopt_ros.ros.task_options import Defaults
 from loadopt_ros.robots import load_parameters
 
 
@@ -60,11 +61,7 @@ def test_frames_offered_are_the_models_links_not_pinocchio_internals():
         C.request_to_task(
             req,
             model,
-            default_weights=None,
-            default_objective="rms",
-            zeta1=0.05,
-            zeta2=0.0,
-            default_time_budget=1.0,
+            defaults=Defaults({"objective": "rms", "zeta1": 0.05, "zeta2": 0.0}),
             q_start=None,
         )
     assert "universe" not in str(exc.value)
@@ -150,8 +147,7 @@ def test_request_weights_by_name(weights, names, error):
     model = model_from_parameters(load_parameters("yumi_right"))
     pos, quat = model.tcp_pose(model.neutral())
     req = request_message(pos, quat, joint_weights=weights, joint_weight_names=names)
-    kw = dict(default_weights=None, default_objective="rms", zeta1=0.05, zeta2=0.0)
-    kw.update(default_time_budget=1.0, q_start=None)
+    kw = dict(defaults=Defaults({"objective": "rms", "zeta1": 0.05, "zeta2": 0.0}), q_start=None)
     if error is not None:
         with pytest.raises(InvalidTask, match=error):
             C.request_to_task(req, model, **kw)

@@ -21,8 +21,8 @@ from loadopt_ros.ros.cell import (
     obstacle_from_msg,
     obstacle_to_msg,
     read_cell_file,
-    request_geometry,
 )
+from loadopt_ros.ros.task_options import request_geometry
 
 VALUES = {"collision": True, "collision_margin": 0.01, "arm_angle_limits": []}
 

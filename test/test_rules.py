@@ -18,7 +18,15 @@ from loadopt_ros.constraints.arm_angle import STRUCTURES, find_structure
 from loadopt_ros.exceptions import InvalidTask, LoadoptError
 from loadopt_ros.manifold import TaskManifold
 from loadopt_ros.path.pathfile import path_from_dict
-from loadopt_ros.ros import cell, conversions, model_source, params, path_conversions, solving
+from loadopt_ros.ros import (
+    cell,
+    conversions,
+    model_source,
+    params,
+    path_conversions,
+    solving,
+    task_options,
+)
 from loadopt_ros.ros.requests import request_message
 from loadopt_ros.study import StudyError, geometry, sweeps
 from loadopt_ros.taskfile import task_from_dict
@@ -61,13 +69,13 @@ def _quaternion_front_ends(q, model):
     msg.pose.orientation.x, msg.pose.orientation.y = float(q[0]), float(q[1])
     msg.pose.orientation.z, msg.pose.orientation.w = float(q[2]), float(q[3])
     req = request_message(d["pose"]["position"], q.tolist())
-    kw = dict(default_weights=None, default_objective="rms", zeta1=0.05, zeta2=0.0)
+    defaults = task_options.Defaults({"objective": "rms", "zeta1": 0.05, "zeta2": 0.0})
     return {
         "task file": lambda: task_from_dict(d, str(EXAMPLES)),
         "path file": lambda: path_from_dict(p, str(EXAMPLES)),
         "task-file obstacle": lambda: obstacle_from_dict(ob),
         "service request": lambda: conversions.request_to_task(
-            req, model, default_time_budget=1.0, q_start=None, **kw
+            req, model, defaults=defaults, q_start=None
         ),
         "path goal pose": lambda: conversions.pose_to_arrays(req.tcp_pose.pose, "poses[0]"),
         "request obstacle": lambda: cell.obstacle_from_msg(msg),
@@ -184,14 +192,16 @@ def test_time_budget_same_rule_for_requests_and_goals(budget, request_answer, go
             assert str(e).startswith(f"time_budget is {float(budget)}: must be ")
             return None
 
-    kw = dict(default_weights=None, default_objective="rms", zeta1=0.05, zeta2=0.0)
+    values = {"time_budget": 7.0, "objective": "rms", "zeta1": 0.05, "zeta2": 0.0}
+    defaults = task_options.Defaults(values)
 
     def service():
-        return conversions.request_to_task(req, yumi, default_time_budget=7.0, q_start=None, **kw)[
+        return conversions.request_to_task(req, yumi, defaults=defaults, q_start=None)[
             0
         ].time_budget
 
-    assert answer(lambda: solving.requested_budget(req, 7.0)) == request_answer
+    state = SimpleNamespace(values=values, cell=())
+    assert answer(lambda: solving.early_options(req, state)["time_budget"]) == request_answer
     assert answer(service) == request_answer
     assert answer(lambda: path_conversions.goal_budget(goal, 7.0)) == goal_answer
     assert answer(lambda: rules.time_budget(budget, 7.0)) == request_answer

@@ -18,7 +18,7 @@ import pytest
 from bench.zoo import BY_NAME, ROBOTS, load, urdf_path
 from bench.zoo_check import checker, reachable_configurations, sample_range
 from loadopt_ros import LoadoptError, search
-from loadopt_ros.path import PathStatus, PathTask, Waypoint, solve_path
+from loadopt_ros.path import PathStatus, path_task, Waypoint, solve_path
 from loadopt_ros.result import Status
 from loadopt_ros.task import LoadTask
 
@@ -127,7 +127,7 @@ def _solves_a_short_path(robot):
     for q in qs:
         p, quat = model.tcp_pose(q)
         waypoints.append(Waypoint(position=p, orientation=quat))
-    task = PathTask(waypoints, wrench=[0, 0, -robot.push, 0, 0, 0], time_budget=PATH_BUDGET)
+    task = path_task(waypoints, wrench=[0, 0, -robot.push, 0, 0, 0], time_budget=PATH_BUDGET)
     res = solve_path(model, task)
     # EFFORT_LIMIT_EXCEEDED is an answer too (PR2's URDF limits leave out its counterbalance)
     ok = res.success or res.status == PathStatus.EFFORT_LIMIT_EXCEEDED

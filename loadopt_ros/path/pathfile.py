@@ -35,21 +35,16 @@ from typing import Any, Dict, List, Optional, Tuple, cast
 
 import numpy as np
 
+from .. import options
 from ..exceptions import InvalidTask
 from ..model import RobotModel
-from ..taskfile import (
-    GEOMETRY_KEYS,
-    finite_number,
-    geometry_keys,
-    mapping,
-    read_yaml,
-    robot_from_dict,
-    task_to_dict,
-    unknown_keys,
-)
+from ..options import file_list, finite_number
+from ..taskfile import mapping, read_yaml, robot_from_dict, task_to_dict, unknown_keys
 from ..task import LoadTask
 from .spec import PathTask, Waypoint, line_waypoints
 
+# the keys besides the options (options.file_keys(PATH): those of a task file but
+# max_alternatives)
 TOP_KEYS = (
     "robot",
     "wrench",
@@ -58,18 +53,13 @@ TOP_KEYS = (
     "orientation",
     "waypoints",
     "line",
-    "joint_weights",
-    "objective",
     "path_objective",
     "q_start",
     "connect_start",
     "max_joint_step",
-    "zeta1",
-    "zeta2",
-    "time_budget",
-    *GEOMETRY_KEYS,
     "max_acceleration",
     "free_joints_only",
+    *options.file_keys(options.PATH),
 )
 WAYPOINT_KEYS = ("position", "orientation", "fixed_axes", "axis_tolerance", "wrench")
 LINE_KEYS = ("from", "to", "count")
@@ -77,17 +67,8 @@ LINE_KEYS = ("from", "to", "count")
 
 def _vector(v: Any, where: str, length: Optional[int] = None, flags: bool = False) -> Any:
     """Returns a list of finite numbers (0/1/true/false with ``flags``) named ``where``; None
-    stays."""
-    if v is None:
-        return None
-    if not isinstance(v, (list, tuple)):
-        raise InvalidTask(f"{where} must be a list, got {v!r}")
-    if length is not None and len(v) != length:
-        raise InvalidTask(f"{where} must have {length} values, got {len(v)}: {list(v)}")
-    for i, x in enumerate(v):
-        if not (flags and isinstance(x, bool)):
-            finite_number(x, f"{where}[{i}]")
-    return list(v)
+    stays (``options.file_list``)."""
+    return file_list(v, where, length, flags)
 
 
 def _waypoint(w: Any, i: int, defaults: Dict[str, Any]) -> Waypoint:
@@ -146,24 +127,16 @@ def _waypoints(d: Dict[str, Any]) -> List[Waypoint]:
     return [_waypoint(w, i, defaults) for i, w in enumerate(wps)]
 
 
-def _options(d: Dict[str, Any]) -> Dict[str, Any]:
-    """Returns the PathTask keyword arguments other than waypoints and joint weights."""
+def _path_keys(d: Dict[str, Any]) -> Dict[str, Any]:
+    """Returns the PathTask keyword arguments other than waypoints and the template."""
     kw: Dict[str, Any] = {}
-    for key in ("zeta1", "zeta2", "time_budget"):
-        if d.get(key) is not None:
-            kw[key] = finite_number(d[key], key)
-    for key in ("objective", "path_objective"):
+    for key in ("path_objective", "connect_start", "free_joints_only"):
         if key in d:
             kw[key] = d[key]
-    if "connect_start" in d:
-        kw["connect_start"] = d["connect_start"]
     for key in ("max_joint_step", "max_acceleration"):
         if d.get(key) is not None:
             v = d[key]
             kw[key] = [finite_number(v, key)] if not isinstance(v, list) else _vector(v, key)
-    if "free_joints_only" in d:
-        kw["free_joints_only"] = d["free_joints_only"]
-    kw.update(geometry_keys(d))  # collision, collision_margin, obstacles, arm_angle_limits
     kw["q_start"] = _vector(d.get("q_start"), "q_start")
     kw["wrench"] = _vector(d.get("wrench"), "wrench", 6)
     return kw
@@ -177,10 +150,11 @@ def path_from_dict(d: Any, base_dir: str = ".") -> Tuple[RobotModel, PathTask]:
     if "robot" not in d:
         raise InvalidTask("robot is missing")
     model, default_weights = robot_from_dict(d["robot"], base_dir)
-    weights: Any = _vector(d.get("joint_weights"), "joint_weights")
-    if weights is None and default_weights is not None:
-        weights = list(cast(Any, default_weights))
-    pt = PathTask(waypoints=_waypoints(d), joint_weights=weights, **_options(d))
+    kw = options.read_file(d, options.PATH)
+    if "joint_weights" not in kw and default_weights is not None:
+        kw["joint_weights"] = list(cast(Any, default_weights))
+    template = options.make(options.PATH, **kw)
+    pt = PathTask(waypoints=_waypoints(d), template=template, **_path_keys(d))
     pt.validate(model)
     if pt.q_start is not None:
         model.check_q(pt.q_start, "q_start")
@@ -218,12 +192,8 @@ def path_to_dict(model: RobotModel, pt: PathTask) -> Dict[str, Any]:
     if pt.wrench is not None:
         d["wrench"] = _floats(pt.wrench)
     d["waypoints"] = [_waypoint_dict(w, t) for w, t in zip(pt.waypoints, pt.tasks)]
-    d.update(objective=pt.objective, path_objective=pt.path_objective)
-    d.update(connect_start=bool(pt.connect_start), zeta1=float(pt.zeta1), zeta2=float(pt.zeta2))
-    d["time_budget"] = float(pt.time_budget)
-    d.update({key: first[key] for key in GEOMETRY_KEYS if key in first})
-    if pt.joint_weights is not None:
-        d["joint_weights"] = _floats(pt.joint_weights)
+    d.update(path_objective=pt.path_objective, connect_start=bool(pt.connect_start))
+    d.update(options.write_file(pt.template, options.PATH))
     if pt.q_start is not None:
         d["q_start"] = _floats(pt.q_start)
     if pt.max_joint_step is not None:

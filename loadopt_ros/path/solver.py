@@ -18,13 +18,14 @@ a waypoint's cost.
 Hooks for a front end (the CLI bar, a ROS action): ``progress(Progress)`` after every waypoint,
 every refined waypoint and at the end; ``cancel() -> bool`` checked before every waypoint and
 every refined waypoint (True: stop and return the best connected path so far, status CANCELLED,
-possibly a prefix). The time budget ``path_task.time_budget`` (s): past it no more branches are
-traced and the refinement stops; the path is completed from the projected candidates (status
-TIME_BUDGET_REACHED). The search stops ``complete_s_per_waypoint`` (settings.py) per waypoint
-before the budget, so that the completion, which then projects only the ``after_budget_candidates``
-best ends, fits in it; should the budget itself pass, the path stops at the waypoint reached and
-the best connected prefix is returned (TIME_BUDGET_REACHED, ``complete`` false): the budget holds
-whatever the number of waypoints (docs/path.md "Time budget").
+possibly a prefix). The time budget ``path_task.template.time_budget`` (s): past it no more
+branches are traced and the refinement stops; the path is completed from the projected
+candidates (status TIME_BUDGET_REACHED). The search stops ``complete_s_per_waypoint``
+(settings.py) per waypoint before the budget, so that the completion, which then projects only
+the ``after_budget_candidates`` best ends, fits in it; should the budget itself pass, the path
+stops at the waypoint reached and the best connected prefix is returned (TIME_BUDGET_REACHED,
+``complete`` false): the budget holds whatever the number of waypoints (docs/path.md "Time
+budget").
 """
 
 import time
@@ -72,8 +73,12 @@ class _PathSearch:
         self.t0 = time.perf_counter()
         self.model, self.pt, self.cfg = model, pt, cfg
         reserve = pt.n * cfg.complete_s_per_waypoint  # the completion's share of the budget
-        self.deadline = self.t0 + max(0.0, pt.time_budget - reserve)  # tracing, refinement
-        self.hard_deadline = self.t0 + pt.time_budget  # past it: the prefix reached so far
+        self.deadline = self.t0 + max(
+            0.0, pt.template.time_budget - reserve
+        )  # tracing, refinement
+        self.hard_deadline = (
+            self.t0 + pt.template.time_budget
+        )  # past it: the prefix reached so far
         self.cancel: Cancel = cancel or (lambda: False)
         self.progress: ProgressCallback = progress or (lambda p: None)
         self.rng = np.random.default_rng(cfg.seed)

@@ -5,9 +5,12 @@ quaternion x y z w), mask ``fixed_axes`` over (x, y, z, rx, ry, rz), ``axis_tole
 for bounded free components, wrench [F, M] (N, N m, base axes, about the TCP) that the tool exerts.
 
 A ``Waypoint`` is one pose with its mask, tolerances and (optionally) its own wrench; the
-``PathTask`` holds the waypoints and what they share: the default wrench, the joint weights, the
-objective, the optional start, the maximum joint step between consecutive waypoints and the path
-objective (``sum`` of the waypoints' costs, or ``max``).
+``PathTask`` holds the waypoints and what they share: the ``template`` (a ``TaskOptions``,
+``loadopt_ros/options.py``: objective, joint weights, zeta1, zeta2, the time budget of the whole
+path, collision, margin, obstacles, arm-angle limits) that every waypoint's ``LoadTask`` gets,
+the default wrench, the optional start, the maximum joint step between consecutive waypoints
+and the path objective (``sum`` of the waypoints' costs, or ``max``). ``path_task(waypoints,
+**kw)`` builds one from option and path keywords together.
 
 ``max_joint_step`` (per free joint, rad | m) default: ``default_max_step(model)`` =
 ``STEP_FRACTION`` (5 %) of each joint's range (upper - lower), and 5 % of a full turn
@@ -16,16 +19,17 @@ joint.
 """
 
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, List, Optional, Sequence, Tuple
+from typing import TYPE_CHECKING, Any, List, Optional, Sequence
 
 import numpy as np
 
+from .. import options
 from ..arrays import ArrayLike, Vector
 from ..exceptions import InvalidTask
-from ..task import OBJECTIVES, LoadTask
+from ..options import TaskOptions
+from ..task import LoadTask
 
 if TYPE_CHECKING:
-    from ..collision import Obstacle
     from ..model import RobotModel
 
 PATH_OBJECTIVES = ("sum", "max")
@@ -60,22 +64,13 @@ class PathTask:
     a model and fills ``max_joint_step`` when it is None."""
 
     waypoints: List[Waypoint]
+    # the options every waypoint's task gets (time_budget: s for the whole path)
+    template: TaskOptions = field(default_factory=lambda: options.make(options.PATH))
     wrench: Optional[np.ndarray] = None  # N, N m: every waypoint without its own wrench
-    joint_weights: Optional[np.ndarray] = None
-    objective: str = "rms"
     q_start: Optional[np.ndarray] = None  # rad | m: the start (seeds, follower baseline)
     connect_start: bool = False  # the first waypoint must be within max_joint_step of q_start
     max_joint_step: Optional[np.ndarray] = None  # rad | m per free joint
     path_objective: str = "sum"
-    zeta1: float = 0.05
-    zeta2: float = 0.0
-    time_budget: float = 30.0  # s for the whole path
-    # geometry, as in LoadTask (task.py): self-collision and obstacles with a margin (m), the
-    # arm-angle bounds (rad); every waypoint's task gets them
-    collision: bool = True
-    collision_margin: float = 0.01
-    obstacles: Tuple["Obstacle", ...] = ()
-    arm_angle_limits: Optional[Tuple[float, float]] = None
     # timing of the returned trajectory (path/timing.py): acceleration limits (rad/s^2 | m/s^2;
     # None = the defaults by joint type, 1 value = every free joint, or one per free joint) and
     # whether the trajectory lists the free joints only (else every joint, locked ones held)
@@ -89,8 +84,13 @@ class PathTask:
             raise InvalidTask(
                 f"{len(self.waypoints)} waypoints: at most {MAX_WAYPOINTS} per path (split it)"
             )
-        if self.objective not in OBJECTIVES:
-            raise InvalidTask(f"objective {self.objective!r} is not one of {list(OBJECTIVES)}")
+        if not isinstance(self.template, TaskOptions):
+            raise InvalidTask(
+                f"template must be a TaskOptions, got {type(self.template).__name__}"
+            )
+        for opt in options.OPTIONS:
+            if not opt.path and getattr(self.template, opt.name) != options.default(opt.name):
+                raise InvalidTask(f"{opt.name} is not an option of a path")
         if self.path_objective not in PATH_OBJECTIVES:
             raise InvalidTask(
                 f"path_objective {self.path_objective!r} is not one of {list(PATH_OBJECTIVES)}"
@@ -125,16 +125,8 @@ class PathTask:
                 wrench=wrench,
                 fixed_axes=wp.fixed_axes,
                 axis_tolerance=wp.axis_tolerance,
-                joint_weights=self.joint_weights,
-                objective=self.objective,
                 q_init=self.q_start,
-                zeta1=self.zeta1,
-                zeta2=self.zeta2,
-                time_budget=self.time_budget,
-                collision=self.collision,
-                collision_margin=self.collision_margin,
-                obstacles=self.obstacles,
-                arm_angle_limits=self.arm_angle_limits,
+                **options.values(self.template, options.PATH),
             )
         except InvalidTask as exc:
             raise InvalidTask(f"waypoints[{i}]: {exc}") from None
@@ -163,6 +155,14 @@ class PathTask:
     def n(self) -> int:
         """Returns the number of waypoints."""
         return len(self.waypoints)
+
+
+def path_task(waypoints: List[Waypoint], **kw: Any) -> PathTask:
+    """Returns the PathTask of ``waypoints`` and keywords ``kw``: the option names
+    (``options.NAMES``: zeta1, collision, time_budget, ...) go into its template (the others at
+    a path's defaults), the rest are PathTask's own (wrench, q_start, max_joint_step, ...)."""
+    given, own = options.split(kw)
+    return PathTask(waypoints=waypoints, template=options.make(options.PATH, **given), **own)
 
 
 def _positive(name: str, value: ArrayLike) -> Vector:

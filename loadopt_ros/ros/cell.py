@@ -1,4 +1,5 @@
-"""The cell and a request's geometry: ``loadopt_interfaces/Obstacle`` <-> ``collision.Obstacle``.
+"""The cell and the obstacles of requests: ``loadopt_interfaces/Obstacle`` <->
+``collision.Obstacle``.
 
 Conventions of the message (``srv_defs/msg/Obstacle.msg``) against the task file's
 (``loadopt_ros.collision.Obstacle``, docs/collision.md):
@@ -20,13 +21,13 @@ model by ``check_obstacles`` (the solver checks them again when it builds the pa
 """
 
 import math
-from typing import Dict, Sequence, Tuple
+from typing import Sequence, Tuple
 
 from .. import rules
 from ..collision import MAX_OBSTACLES, Obstacle
 from ..collision.cellfile import CELL_KEYS, cell_file_refusal, read_cell_file  # noqa: F401
 from ..exceptions import InvalidTask
-from .text import duplicates, plain, shown
+from .text import plain, shown
 
 MAX_ID = 128  # characters of an obstacle id
 MAX_NAME = 256  # characters of a frame or touch_links name
@@ -204,17 +205,6 @@ def check_obstacles(model, obstacles: Sequence[Obstacle], what: str = "obstacle"
                 )
 
 
-def _collision_switch(value: int, default: bool) -> bool:
-    if value == COLLISION_DEFAULT:
-        return bool(default)
-    if value in (COLLISION_ON, COLLISION_OFF):
-        return value == COLLISION_ON
-    raise InvalidTask(
-        f"collision is {value}: must be COLLISION_DEFAULT ({COLLISION_DEFAULT}), COLLISION_ON "
-        f"({COLLISION_ON}) or COLLISION_OFF ({COLLISION_OFF})"
-    )
-
-
 def arm_angle_bounds(values, what: str):
     """None (no bound) or (min, max) rad from ``values`` (empty / 2 numbers); [-pi, pi] or wider
     is no bound, otherwise ``rules.arm_angle_range``. InvalidTask naming ``what`` if bad."""
@@ -227,50 +217,3 @@ def arm_angle_bounds(values, what: str):
         )
     lo, hi = rules.arm_angle_range(*lim, what=what, shown=shown)
     return None if rules.is_whole_circle(lo, hi) else (lo, hi)
-
-
-def request_geometry(msg, values: Dict[str, object], cell_obstacles: Sequence[Obstacle]) -> dict:
-    """The LoadTask keyword arguments ``collision``, ``collision_margin``, ``obstacles`` and
-    ``arm_angle_limits`` of a request or goal ``msg`` (any message with those four fields), the
-    node's parameter ``values`` (``collision``, ``collision_margin``, ``arm_angle_limits``) and
-    the cell's obstacles: the request's obstacles come after the cell's, an id used twice is an
-    InvalidTask."""
-    collision = _collision_switch(int(msg.collision), values.get("collision", True))
-    margin = float(msg.collision_margin)
-    if math.isnan(margin):
-        raise InvalidTask("collision_margin is nan: give [0, 1] m, or -1 for the node's default")
-    if margin < 0:
-        margin = float(values.get("collision_margin", 0.01))
-    elif margin > 1.0:
-        raise InvalidTask(
-            f"collision_margin is {margin}: must be within [0, 1] m (negative = the node's "
-            "collision_margin parameter)"
-        )
-    cell = tuple(cell_obstacles)
-    check_obstacle_limits(msg.obstacles)
-    if len(cell) + len(msg.obstacles) > MAX_OBSTACLES:
-        raise InvalidTask(
-            f"{len(msg.obstacles)} request obstacles and {len(cell)} cell obstacles: at most "
-            f"{MAX_OBSTACLES} in all"
-        )
-    own = tuple(obstacle_from_msg(o, i) for i, o in enumerate(msg.obstacles))
-    dup = duplicates([ob.id for ob in own])
-    if dup:
-        raise InvalidTask(f"obstacles: the ids {shown(dup)} are used more than once")
-    cell_ids = {ob.id for ob in cell}
-    clash = [ob.id for ob in own if ob.id in cell_ids]
-    if clash:
-        raise InvalidTask(
-            f"obstacles: the ids {shown(clash)} are already ids of the cell's obstacles "
-            "(parameter cell_obstacles_file): request ids must differ from the cell's"
-        )
-    if len(msg.arm_angle_limits):
-        limits = arm_angle_bounds(msg.arm_angle_limits, "arm_angle_limits")
-    else:
-        limits = arm_angle_bounds(values.get("arm_angle_limits") or [], "arm_angle_limits")
-    return {
-        "collision": collision,
-        "collision_margin": margin,
-        "obstacles": cell + own,
-        "arm_angle_limits": limits,
-    }

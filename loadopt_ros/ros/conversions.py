@@ -19,19 +19,20 @@ from typing import List, Optional, Sequence
 
 import numpy as np
 
-from .. import frames, objectives, rules
+from .. import frames, rules
 from ..exceptions import InvalidTask
 from ..frames import model_frames, pose_in_base, wrench_in_base  # noqa: F401  (re-exported)
 from ..model import RobotModel
+from ..options import MAX_ALTERNATIVES
 from ..result import SolveResult, Status
 from ..task import LoadTask
+from . import task_options
 from .cell import check_obstacle_limits
 from .text import duplicates, shown
 
 AXES = rules.AXES
 MAX_NAMES = 256  # entries of any array in a request (joint names, weights, positions)
 MAX_TEXT = 256  # characters of a joint or frame name, and of the objective
-MAX_ALTERNATIVES = 16
 MAX_MESSAGE = 4000  # characters of a response message
 
 
@@ -207,17 +208,14 @@ def request_to_task(
     req,
     model: RobotModel,
     *,
-    default_weights: Optional[Sequence[float]],
-    default_objective: str,
-    zeta1: float,
-    zeta2: float,
-    default_time_budget: float,
+    defaults: "task_options.Defaults",
     q_start: Optional[np.ndarray],
-    geometry: Optional[dict] = None,
+    given: Optional[dict] = None,
 ) -> (LoadTask, List[str]):
-    """Build the solver's LoadTask from a ComputeBestConfiguration request. ``geometry``: the
-    LoadTask's collision, collision_margin, obstacles and arm_angle_limits
-    (``cell.request_geometry``; None: the LoadTask defaults).
+    """Build the solver's LoadTask from a ComputeBestConfiguration request: the pose and wrench
+    (in base axes), the mask, the start ``q_start`` and every option by its request rule
+    (``task_options.from_request`` with ``defaults``, the model's joint names filled in;
+    ``given``: options already resolved, e.g. the geometry checked before the queue).
 
     Returns (task, notes): notes are remarks for the response message (frame conversions).
     Raises InvalidTask (or FrameNotFound) naming the bad field and value."""
@@ -239,7 +237,6 @@ def request_to_task(
     )
     if wframe != model.tcp_frame and frames.is_moving(wframe):
         notes.append(f"wrench axes of moving frame {wframe!r} taken at the start configuration")
-    weights = joint_weights(req, names, default_weights)
 
     # --- mask and tolerances ------------------------------------------------------------------
     fixed = np.array([bool(v) for v in req.fixed_axes], dtype=bool)
@@ -252,33 +249,15 @@ def request_to_task(
             )
         tol = finite("axis_tolerance", req.axis_tolerance)
 
-    objective = req.objective.strip() or default_objective
-    if objective not in objectives.NAMES:
-        raise InvalidTask(
-            f"objective {shown([objective])[1:-1]} is not one of {list(objectives.NAMES)}"
-        )
-    budget = rules.time_budget(req.time_budget, default_time_budget)
-
-    extra = {}
-    n_alt = int(req.max_alternatives)
-    if n_alt and "max_alternatives" in LoadTask.__dataclass_fields__:
-        extra["max_alternatives"] = n_alt
-    elif n_alt:
-        notes.append("max_alternatives ignored: this solver returns no alternatives")
-    extra.update(geometry or {})
+    opts = task_options.from_request(req, defaults._replace(names=names), given=given)
     task = LoadTask(
-        **extra,
         position=position,
         orientation=quat,
         wrench=w,
         fixed_axes=fixed,
         axis_tolerance=tol,
-        joint_weights=weights,
-        objective=objective,
         q_init=q_start,
-        zeta1=zeta1,
-        zeta2=zeta2,
-        time_budget=budget,
+        **opts,
     )
     task.validate(names)
     return task, notes

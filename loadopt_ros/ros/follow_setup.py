@@ -10,22 +10,15 @@ import numpy as np
 
 from loadopt_interfaces.srv import ComputeBestConfiguration
 
+from .. import options
 from ..exceptions import InvalidTask
 from ..online import FollowSession, FollowSettings
-from . import cell, conversions
+from . import cell, conversions, task_options
 from .model_source import build_serving_model
 
-OPTION_FIELDS = (
-    "fixed_axes",
-    "axis_tolerance",
-    "joint_weight_names",
-    "joint_weights",
-    "objective",
-    "collision",
-    "collision_margin",
-    "obstacles",
-    "arm_angle_limits",
-)
+# the goal's fields that go into its options request: the mask, the weights' names and every
+# task option the Follow goal has a field for (options.py; time_budget and max_alternatives not)
+MASK_FIELDS = ("fixed_axes", "axis_tolerance", "joint_weight_names")
 MAX_VELOCITY_VALUES = 256
 
 
@@ -44,8 +37,10 @@ def follow_model(action, state):
 def options_request(goal, model, q_now):
     """A ComputeBestConfiguration request holding the goal's options, the TCP pose at q_now."""
     req = ComputeBestConfiguration.Request()
-    for name in OPTION_FIELDS:
-        setattr(req, name, getattr(goal, name))
+    fields = goal.get_fields_and_field_types()
+    for name in (*MASK_FIELDS, *options.NAMES):
+        if name in fields:
+            setattr(req, name, getattr(goal, name))
     if not any(bool(v) for v in goal.fixed_axes):
         req.fixed_axes = [True] * 6  # all false (the message default): every component held
     p, quat = model.tcp_pose(q_now)
@@ -80,18 +75,13 @@ def session_for_goal(action, goal, state):
     if msg is not None:
         q_now = conversions.joint_state_positions(msg, model.joint_names, "joint_states")
     req = options_request(goal, model, q_now)
-    geometry = cell.request_geometry(req, values, state.cell)
+    defaults = task_options.Defaults(
+        values, default_weights=state.serving.default_weights, cell=state.cell
+    )
+    geometry = task_options.from_request(req, defaults, task_options.GEOMETRY)
     cell.check_obstacles(model, geometry["obstacles"][len(state.cell) :])
     task, _ = conversions.request_to_task(
-        req,
-        model,
-        default_weights=state.serving.default_weights,
-        default_objective=values["objective"],
-        zeta1=float(values["zeta1"]),
-        zeta2=float(values["zeta2"]),
-        default_time_budget=float(values["time_budget"]),
-        q_start=q_now,
-        geometry=geometry,
+        req, model, defaults=defaults, q_start=q_now, given=geometry
     )
     settings = settings_for_goal(goal, values)
     session = FollowSession(model, task, settings, measured_wrench=not goal.wrench_is_exerted)

@@ -18,7 +18,7 @@ from typing import Dict, List, NamedTuple, Optional, Tuple
 
 from rcl_interfaces.msg import ParameterType
 
-from .. import objectives, rules
+from .. import objectives, options, rules
 from ..exceptions import InvalidTask
 from .markers import frame_prefix_problem
 from .text import plain, shown
@@ -61,28 +61,6 @@ PARAMETERS: Dict[str, Spec] = {
         "robots/<name>.srdf with robot_model, else the automatic pair rule (MoveIt's Adjacent, "
         "Default, Always, plus pairs closer than the collision margin in nearly every "
         "configuration of a fixed sample; `loadopt srdf URDF` writes it)",
-    ),
-    "collision": Spec(
-        P.PARAMETER_BOOL,
-        True,
-        "check self-collision and obstacles (the cell's and the request's) whenever the model has "
-        "<collision> geometry; a request's collision field may override it",
-    ),
-    "collision_margin": Spec(
-        P.PARAMETER_DOUBLE,
-        0.01,
-        "smallest signed distance (m) every checked pair keeps; a request's collision_margin "
-        ">= 0 overrides it",
-        0.0,
-        1.0,
-    ),
-    "arm_angle_limits": Spec(
-        P.PARAMETER_DOUBLE_ARRAY,
-        [],
-        "bounds [min, max] (rad, -pi <= min < max <= pi) on the elbow's swivel angle of a "
-        "shoulder-elbow-wrist arm; empty = none; a request's arm_angle_limits overrides it",
-        -math.pi - rules.ARM_ANGLE_SLACK,  # rules.arm_angle_range: the range of every front end
-        math.pi + rules.ARM_ANGLE_SLACK,
     ),
     "cell_obstacles_file": Spec(
         P.PARAMETER_STRING,
@@ -131,27 +109,6 @@ PARAMETERS: Dict[str, Spec] = {
         "else all 1",
         0.0,
         1.0e9,
-    ),
-    "objective": Spec(P.PARAMETER_STRING, "rms", "default objective: rms | max | force"),
-    "zeta1": Spec(
-        P.PARAMETER_DOUBLE,
-        0.05,
-        "margin to the joint position limits (rad | m); must leave every joint a range",
-        0.0,
-        10.0,
-    ),
-    "zeta2": Spec(
-        P.PARAMETER_DOUBLE, 0.0, "lower bound on sigma_min(J) (singularity distance, -)", 0.0, 1e3
-    ),
-    "time_budget": Spec(
-        P.PARAMETER_DOUBLE, 1.0, "default time budget of a solve, from arrival (s)", 0.001, 3600.0
-    ),
-    "path_time_budget": Spec(
-        P.PARAMETER_DOUBLE,
-        30.0,
-        "default time budget of a ComputeBestPath goal (its time_budget 0), from acceptance (s)",
-        0.01,
-        3600.0,
     ),
     "path_max_acceleration": Spec(
         P.PARAMETER_DOUBLE_ARRAY,
@@ -326,6 +283,25 @@ PARAMETERS: Dict[str, Spec] = {
         True,
     ),
 }
+_KINDS = {
+    "double": P.PARAMETER_DOUBLE,
+    "bool": P.PARAMETER_BOOL,
+    "string": P.PARAMETER_STRING,
+    "double_array": P.PARAMETER_DOUBLE_ARRAY,
+}
+
+
+def option_parameters() -> Dict[str, Spec]:
+    """Returns the parameters of the task options (``loadopt_ros/options.py``, ``Option.node``):
+    objective, zeta1, zeta2, time_budget, path_time_budget, collision, collision_margin,
+    arm_angle_limits, each with the option's default in its scope."""
+    return {
+        p.name: Spec(_KINDS[p.kind], options.parameter_default(o, p), p.text, p.lo, p.hi)
+        for o, p in options.node_parameters()
+    }
+
+
+PARAMETERS.update(option_parameters())
 MODEL_PARAMETERS = (
     "robot_description",
     "robot_description_semantic",
@@ -343,17 +319,10 @@ MODEL_PARAMETERS = (
 )
 LOG_PARAMETERS = ("log_dir", "log_enabled", "log_max_file_mb", "log_max_total_mb", "log_fsync")
 SOLVE_PARAMETERS = (
-    "objective",
-    "zeta1",
-    "zeta2",
-    "time_budget",
-    "path_time_budget",
+    *option_parameters(),
     "path_max_acceleration",
     "stale_joint_states_s",
     "search_mode",
-    "collision",
-    "collision_margin",
-    "arm_angle_limits",
 )
 CHOICES = {
     "objective": tuple(objectives.NAMES),

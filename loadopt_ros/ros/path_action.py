@@ -203,8 +203,8 @@ class PathAction:
             q_start=q0,
         )
         acc.notes += notes
-        acc.time_budget = pt.time_budget
-        _check_budget(pt.time_budget, pt.n)
+        acc.time_budget = pt.template.time_budget
+        _check_budget(pt.template.time_budget, pt.n)
         path_dict = path_to_dict(model, pt)
         path_dict["robot"].pop("urdf_xml", None)  # the ModelRecord holds the URDF once
         acc.path_dict = path_dict
@@ -215,7 +215,9 @@ class PathAction:
             POST_SHARE * acc.time_budget,
             _n_waypoints(goal) * (POST_S_PER_WAYPOINT + TIMING_S_PER_WAYPOINT),
         )
-        pt.time_budget = max(MIN_BUDGET, acc.time_budget - (time.monotonic() - acc.arrival) - post)
+        pt.template.time_budget = max(
+            MIN_BUDGET, acc.time_budget - (time.monotonic() - acc.arrival) - post
+        )
         res = solve_path(
             model,
             pt,
@@ -224,7 +226,7 @@ class PathAction:
         )
         if self.node.closing and res.status == PathStatus.CANCELLED:
             acc.notes.append("stopped: the node is shutting down")
-        clearance = path_clearance(model, pt, res.q) if pt.collision else None
+        clearance = path_clearance(model, pt, res.q) if pt.template.collision else None
         # the trajectory's timing (path/timing.py); not during shutdown (its grace is short)
         timed = None if self.node.closing else time_path(model, pt, res)
         path_conversions.fill_result(

@@ -17,8 +17,10 @@ Conventions of the goal (``srv_defs/action/ComputeBestPath.action``, docs/path.m
 - ``max_joint_step``: empty (the default, ``path.spec.default_max_step``), one value (every
   joint) or one per free joint (model order), rad | m, each > 0.
 - ``time_budget`` (s): 0 = the node's ``path_time_budget``; else within (0, MAX_TIME_BUDGET].
-- Geometry (``collision``, ``collision_margin``, ``obstacles``, ``arm_angle_limits``): converted
-  by ``cell.request_geometry`` with the node's parameters and the cell's obstacles.
+- The options (``objective``, ``joint_weights``, ``time_budget``, the geometry ``collision``,
+  ``collision_margin``, ``obstacles``, ``arm_angle_limits``; zeta1 and zeta2 are the node's):
+  ``task_options.from_request`` in the path scope, with the node's parameters and the cell's
+  obstacles, into the PathTask's template.
 - Timing (``ros/trajectory.py``, ``path/timing.py``): ``max_acceleration`` empty = the node's
   ``path_max_acceleration`` (empty: the defaults by joint type), 1 value or one per free joint,
   rad/s^2 | m/s^2, each > 0; ``free_joints_only``.
@@ -34,15 +36,15 @@ from typing import List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from .. import rules
+from .. import options
 from ..exceptions import InvalidTask
 from ..path import PathTask, Waypoint
 from ..path.spec import MAX_WAYPOINTS, PATH_OBJECTIVES
-from . import cell, conversions, trajectory
+from . import cell, conversions, task_options, trajectory
 from .conversions import finite
+from .task_options import MAX_TIME_BUDGET  # noqa: F401  (re-exported)
 from .text import shown
 
-MAX_TIME_BUDGET = 3600.0  # s: a goal's time budget at most (the path_time_budget range too)
 NAN = float("nan")
 
 
@@ -159,7 +161,8 @@ def _max_acceleration(goal, values, model) -> Optional[np.ndarray]:
 
 def goal_budget(goal, default_budget: float) -> float:
     """The goal's time budget (s), or the node's ``path_time_budget`` for 0."""
-    return rules.time_budget(goal.time_budget, default_budget, MAX_TIME_BUDGET, "path_time_budget")
+    defaults = task_options.Defaults({"path_time_budget": default_budget}, options.PATH)
+    return task_options.from_request(goal, defaults, ("time_budget",))["time_budget"]
 
 
 def _waypoints(goal, poses, field: str, frames) -> List[Waypoint]:
@@ -213,7 +216,6 @@ def goal_to_path_task(
     poses, field = _poses(goal)
     frames = conversions.Frames(model, q_start)
     waypoints = _waypoints(goal, poses, field, frames)
-    objective = goal.objective.strip() or str(values["objective"])
     path_objective = goal.path_objective.strip() or "sum"
     if path_objective not in PATH_OBJECTIVES:
         raise InvalidTask(
@@ -224,22 +226,21 @@ def goal_to_path_task(
             "connect_start is true but there is no start: initial is empty and no fresh "
             "joint_states were received"
         )
-    geometry = cell.request_geometry(goal, values, cell_obstacles)
-    cell.check_obstacles(model, geometry["obstacles"])
+    defaults = task_options.Defaults(
+        values, options.PATH, list(model.joint_names), default_weights, tuple(cell_obstacles)
+    )
+    given = task_options.from_request(goal, defaults, task_options.GEOMETRY)
+    cell.check_obstacles(model, given["obstacles"])
+    template = options.make(options.PATH, **task_options.from_request(goal, defaults, None, given))
     pt = PathTask(
         waypoints=waypoints,
-        joint_weights=conversions.joint_weights(goal, list(model.joint_names), default_weights),
-        objective=objective,
+        template=template,
         q_start=q_start,
         connect_start=bool(goal.connect_start),
         max_joint_step=_max_step(goal, model),
         path_objective=path_objective,
-        zeta1=float(values["zeta1"]),
-        zeta2=float(values["zeta2"]),
-        time_budget=goal_budget(goal, float(values["path_time_budget"])),
         max_acceleration=_max_acceleration(goal, values, model),
         free_joints_only=bool(goal.free_joints_only),
-        **geometry,
     )
     pt.validate(model)
     notes = [
@@ -346,20 +347,14 @@ def goal_from_path_task(pt: PathTask, joint_names: Sequence[str], time_budget: f
         f, t = ws.wrench.force, ws.wrench.torque
         f.x, f.y, f.z, t.x, t.y, t.z = (float(v) for v in w)
         goal.wrenches.append(ws)
-    if pt.joint_weights is not None:
-        goal.joint_weights = [float(v) for v in pt.joint_weights]
-    goal.objective, goal.path_objective = pt.objective, pt.path_objective
+    task_options.to_request(goal, pt.template, options.PATH, skip=("time_budget",))
+    goal.path_objective = pt.path_objective
     if pt.q_start is not None:
         goal.initial = _joint_state(joint_names, pt.q_start)
     goal.connect_start = bool(pt.connect_start)
     if pt.max_joint_step is not None:
         goal.max_joint_step = [float(v) for v in np.asarray(pt.max_joint_step).ravel()]
     goal.time_budget = float(time_budget)
-    goal.collision = cell.COLLISION_ON if pt.collision else cell.COLLISION_OFF
-    goal.collision_margin = float(pt.collision_margin)
-    goal.obstacles = [cell.obstacle_to_msg(ob) for ob in pt.obstacles]
-    if pt.arm_angle_limits is not None:
-        goal.arm_angle_limits = [float(v) for v in pt.arm_angle_limits]
     if pt.max_acceleration is not None:
         goal.max_acceleration = [float(v) for v in np.asarray(pt.max_acceleration).ravel()]
     goal.free_joints_only = bool(pt.free_joints_only)

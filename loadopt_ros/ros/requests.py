@@ -7,6 +7,7 @@ from typing import Optional, Sequence
 import numpy as np
 
 from ..task import LoadTask
+from . import task_options
 from .cell import obstacle_to_msg
 
 
@@ -69,27 +70,18 @@ def request_message(
 
 
 def request_from_task(task: LoadTask, joint_names: Sequence[str], geometry: bool = False):
-    """The request that asks the node for ``task`` (start ``task.q_init`` as ``initial``); with
-    ``geometry`` also its collision switch, margin, obstacles and arm angle limits (with a node
-    that has no cell obstacles; without, the node's collision parameters apply)."""
-    extra = {}
-    if geometry:
-        lim = task.arm_angle_limits
-        extra = dict(
-            collision=bool(task.collision),
-            collision_margin=float(task.collision_margin),
-            obstacles=task.obstacles,
-            arm_angle_limits=(-np.pi, np.pi) if lim is None else lim,
-        )
-    return request_message(
+    """The request that asks the node for ``task`` (start ``task.q_init`` as ``initial``): its
+    pose, mask and wrench, and its options by their request rules (``task_options.to_request``;
+    zeta1 and zeta2 are the node's). Without ``geometry`` the collision switch, margin,
+    obstacles and arm angle limits are left to the node's parameters; with it they are the
+    task's (no arm-angle bound goes out as [-pi, pi], for a node that has no cell obstacles)."""
+    req = request_message(
         task.position,
         task.orientation,
         task.wrench,
         task.fixed_axes,
-        task.objective,
-        None if task.q_init is None else (joint_names, task.q_init),
-        task.time_budget,
-        task.axis_tolerance if np.any(task.axis_tolerance) else (),
-        () if task.joint_weights is None else task.joint_weights,
-        **extra,
+        initial=None if task.q_init is None else (joint_names, task.q_init),
+        axis_tolerance=task.axis_tolerance if np.any(task.axis_tolerance) else (),
     )
+    skip = () if geometry else task_options.GEOMETRY
+    return task_options.to_request(req, task, skip=skip, whole_circle=True)

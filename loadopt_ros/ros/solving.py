@@ -17,12 +17,11 @@ from typing import Optional
 
 from sensor_msgs.msg import JointState
 
-from .. import rules
 from ..exceptions import InvalidTask, LoadoptError
 from ..result import Status
 from ..search import REFERENCE, solve
 from ..taskfile import task_to_dict
-from . import cell, conversions, variants
+from . import cell, conversions, task_options, variants
 from .model_source import check_pair_count
 
 MIN_BUDGET = 0.005  # s: a solve needs at least this much of its budget left to start
@@ -83,9 +82,12 @@ def trimmed_request(req, max_names: int = conversions.MAX_NAMES):
     return out
 
 
-def requested_budget(request, default_budget: float) -> float:
-    """The request's time budget (s), or the node's default for 0; InvalidTask if bad."""
-    return rules.time_budget(request.time_budget, default_budget)
+def early_options(request, state) -> dict:
+    """The request's time budget (s; the node's default for 0) and geometry (collision,
+    margin, obstacles after the cell's, arm-angle limits), resolved at arrival: the budget
+    sets the deadline, the geometry is checked before the request waits for a solver."""
+    defaults = task_options.Defaults(state.values, cell=state.cell)
+    return task_options.from_request(request, defaults, ("time_budget", *task_options.GEOMETRY))
 
 
 def solve_request(node, request, response, state, ctx: RequestContext) -> None:
@@ -103,8 +105,8 @@ def solve_request(node, request, response, state, ctx: RequestContext) -> None:
         )
         return
     ctx.joint_state, ctx.joint_state_age = node.latest_joint_state()  # the start at arrival
-    budget = requested_budget(request, state.values["time_budget"])
-    geometry = cell.request_geometry(request, state.values, state.cell)
+    geometry = early_options(request, state)
+    budget = geometry["time_budget"]
     cell.check_obstacles(state.serving.model, geometry["obstacles"][len(state.cell) :])
     if geometry["collision"]:
         check_pair_count(state.serving.model, len(geometry["obstacles"]))
@@ -166,13 +168,11 @@ def _solve(node, request, response, state, model, ctx: RequestContext, deadline,
     task, conv_notes = conversions.request_to_task(
         request,
         model,
-        default_weights=variants.default_weights(serving, model),
-        default_objective=values["objective"],
-        zeta1=float(values["zeta1"]),
-        zeta2=float(values["zeta2"]),
-        default_time_budget=float(values["time_budget"]),
+        defaults=task_options.Defaults(
+            values, default_weights=variants.default_weights(serving, model)
+        ),
         q_start=q0,
-        geometry=geometry,
+        given=geometry,
     )
     notes += conv_notes
     task.time_budget = max(MIN_BUDGET, deadline - time.monotonic())  # what the queue left

@@ -117,7 +117,7 @@ def replay_path(
             f"the logged goal ended {_status_name(lp.status)}: where it stopped depends on the "
             "clock",
         )
-    pt.time_budget = pt.time_budget * budget_factor
+    pt.template.time_budget = pt.template.time_budget * budget_factor
     res = solve_path(model, pt)
     logged_Q = logged_joint_path(lp)
     logged_cost = float(lp.result.path_cost) if lp.result is not None else float("nan")
