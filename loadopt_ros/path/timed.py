@@ -22,9 +22,15 @@ the joint, the time).
 import time
 from dataclasses import dataclass, field
 from enum import IntEnum
-from typing import Dict, List, NamedTuple, Optional
+from typing import TYPE_CHECKING, Any, Dict, List, NamedTuple, Optional, Protocol, Sequence
 
 import numpy as np
+
+from ..arrays import ArrayLike, Matrix, NDArray, Vector
+
+if TYPE_CHECKING:
+    from ..model import RobotModel
+    from .dynamics import InverseDynamics, WrenchAlongPath
 
 KINDS = ("velocity", "acceleration", "effort")
 
@@ -38,9 +44,9 @@ class TimingStatus(IntEnum):
 class TimingLimits(NamedTuple):
     """Per free joint; inf = no limit."""
 
-    velocity: np.ndarray  # rad/s | m/s (URDF)
-    acceleration: np.ndarray  # rad/s^2 | m/s^2
-    effort: np.ndarray  # N m | N
+    velocity: Vector  # rad/s | m/s (URDF)
+    acceleration: Vector  # rad/s^2 | m/s^2
+    effort: Vector  # N m | N
 
 
 class Binding(NamedTuple):
@@ -51,17 +57,46 @@ class Binding(NamedTuple):
     last_waypoint: int
 
 
+class Peak(NamedTuple):
+    """The highest utilisation of one kind along the trajectory."""
+
+    utilization: float  # |value| / limit (fraction, 1 = at the limit)
+    joint: int  # free joint index
+    time_s: float  # s: the start of the step where it is reached
+
+
+class TrajectoryRows(NamedTuple):
+    """The trajectory's joints and points (rows: points; ``TimedPath.rows``); the arrays are
+    None when the path is not timed."""
+
+    joint_names: List[str]
+    positions: Optional[Matrix]  # rad | m
+    velocities: Optional[Matrix]  # rad/s | m/s
+    accelerations: Optional[Matrix]  # rad/s^2 | m/s^2
+
+
+class SplinePath(Protocol):
+    """The geometric path p(s) (toppra's ``SplineInterpolator``, ``path/timing.py``)."""
+
+    dof: int  # free joints
+
+    def __call__(self, path_positions: ArrayLike, order: int = 0) -> Matrix:
+        """Returns p(s) (rad | m), p'(s) or p''(s) (``order`` 1, 2) at s: one row per s of an
+        array, a vector for one s."""
+        ...
+
+
 class Parameterisation(NamedTuple):
     """What toppra returned, on the grid (``path/timing.py``)."""
 
-    path: object  # the geometric path p(s) (toppra SplineInterpolator)
-    grid: np.ndarray  # s of the grid points
-    wp_grid: np.ndarray  # grid index of each distinct waypoint
-    keep: np.ndarray  # waypoint index of each distinct waypoint
-    sd: np.ndarray  # path velocity at the grid points
-    sdd: np.ndarray  # path acceleration of each step
-    wrench: object  # w(s)
-    effort_joints: list  # joints under the effort constraint
+    path: SplinePath  # the geometric path p(s) (toppra SplineInterpolator)
+    grid: Vector  # s of the grid points
+    wp_grid: NDArray[np.int_]  # grid index of each distinct waypoint
+    keep: NDArray[np.int_]  # waypoint index of each distinct waypoint
+    sd: Vector  # path velocity at the grid points
+    sdd: Vector  # path acceleration of each step
+    wrench: "WrenchAlongPath"  # w(s)
+    effort_joints: List[int]  # joints under the effort constraint
 
 
 @dataclass
@@ -70,57 +105,64 @@ class TimedPath:
     message: str
     joint_names: List[str]
     limits: TimingLimits
-    times: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    positions: Optional[np.ndarray] = None
-    velocities: Optional[np.ndarray] = None
-    accelerations: Optional[np.ndarray] = None
-    loads: Optional[np.ndarray] = None
-    waypoint_points: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
+    times: Vector = field(default_factory=lambda: np.zeros(0))  # s
+    positions: Optional[Matrix] = None  # rad | m
+    velocities: Optional[Matrix] = None  # rad/s | m/s
+    accelerations: Optional[Matrix] = None  # rad/s^2 | m/s^2
+    loads: Optional[Matrix] = None  # N m | N
+    waypoint_points: NDArray[np.int_] = field(default_factory=lambda: np.zeros(0, dtype=int))
     bindings: List[Binding] = field(default_factory=list)
-    peaks: Dict[str, tuple] = field(default_factory=dict)  # kind -> (util, joint, time)
+    peaks: Dict[str, Peak] = field(default_factory=dict)  # kind -> its peak
     effort_exceeded: List[int] = field(default_factory=list)  # joints: static load over limit
     effort_joints: List[int] = field(default_factory=list)  # joints under the effort constraint
     compute_time_s: float = 0.0
+    # the inverse dynamics, only while ``build_timed`` fills the path (then back to None)
+    _ids: Optional["InverseDynamics"] = field(default=None, init=False, repr=False, compare=False)
 
     @classmethod
-    def empty(cls, names, limits, message):
+    def empty(cls, names: Sequence[str], limits: TimingLimits, message: str) -> "TimedPath":
+        """Returns an untimed path (``NOT_TIMED``, no trajectory) saying ``message``."""
         return cls(TimingStatus.NOT_TIMED, message, list(names), limits)
 
     @property
     def timed(self) -> bool:
+        """Returns whether the path has a trajectory."""
         return self.positions is not None
 
     @property
     def duration(self) -> float:
+        """Returns the duration (s; nan without a trajectory)."""
         return float(self.times[-1]) if len(self.times) else float("nan")
 
     @property
     def effort_unconstrained(self) -> List[str]:
-        """Free joints without an effort limit (no effort constraint)."""
+        """Returns the free joints without an effort limit (no effort constraint)."""
         return [n for n, e in zip(self.joint_names, self.limits.effort) if not np.isfinite(e)]
 
-    def rows(self, model, free_only: bool):
-        """(joint names, positions, velocities, accelerations) of the trajectory (rows:
-        points): the free joints, then the model's locked joints held at their values (velocity
-        and acceleration 0) unless ``free_only``."""
+    def rows(self, model: "RobotModel", free_only: bool) -> TrajectoryRows:
+        """Returns the ``TrajectoryRows`` (joint names, positions rad | m, velocities rad/s | m/s,
+        accelerations rad/s^2 | m/s^2; rows: points): the free joints, then the model's locked
+        joints held at their values (velocity and acceleration 0) unless ``free_only``."""
         names = list(self.joint_names)
         P, V, A = self.positions, self.velocities, self.accelerations
         locked = {} if free_only else dict(model.locked_joints)
         if locked:
+            assert P is not None and V is not None and A is not None, "not timed"
             held = np.tile(np.array([float(v) for v in locked.values()]), (len(P), 1))
             zero = np.zeros_like(held)
             names += list(locked)
             P, V, A = np.hstack((P, held)), np.hstack((V, zero)), np.hstack((A, zero))
-        return names, P, V, A
+        return TrajectoryRows(names, P, V, A)
 
     def binding_text(self, b: Binding) -> str:
+        """Returns one binding in words (its share in %, the duration in s, waypoints from 1)."""
         return (
             f"{b.kind} of {self.joint_names[b.joint]} for {100 * b.share:.0f} % of the "
             f"{self.duration:.3g} s (waypoints {b.first_waypoint + 1}-{b.last_waypoint + 1})"
         )
 
     def summary(self) -> str:
-        """One line: duration and what limited it (messages count waypoints from 1)."""
+        """Returns one line: the duration (s) and what limited it (waypoints counted from 1)."""
         if not self.timed:
             return f"not timed: {self.message}"
         if not self.bindings:
@@ -135,8 +177,9 @@ class TimedPath:
             )
         return text + (f"; {self.message}" if self.message else "")
 
-    def to_dict(self) -> dict:
-        """Plain values for the CLI's JSON (``trajectory`` and ``timing``)."""
+    def to_dict(self) -> Dict[str, Any]:
+        """Returns plain values for the CLI's JSON (``trajectory`` and ``timing``; s, rad | m,
+        N m | N, fractions)."""
         f = _rows
         return {
             "status": self.status.name,
@@ -169,12 +212,12 @@ class TimedPath:
         }
 
 
-def _rows(a):
+def _rows(a: Optional[Matrix]) -> Optional[List[List[float]]]:
     return None if a is None else [[float(v) for v in row] for row in a]
 
 
-def _utilisations(tp: TimedPath, par: Parameterisation):
-    """(kind -> (steps x n) utilisation of each step, at its worse end)."""
+def _utilisations(tp: TimedPath, par: Parameterisation) -> Dict[str, Matrix]:
+    """Returns kind -> (steps x n) utilisation of each step (fraction), at its worse end."""
     p, grid, sd, u = par.path, par.grid, par.sd, par.sdd
     ps, pss = p(grid, 1), p(grid, 2)
     x = sd**2
@@ -203,17 +246,17 @@ def _utilisations(tp: TimedPath, par: Parameterisation):
 class _Ids:
     """Loads at grid point k with a given qdd (the point's q and qd)."""
 
-    def __init__(self, tp, par):
-        self.tp, self.par = tp, par
+    def __init__(self, tp: TimedPath, par: Parameterisation) -> None:
+        assert tp._ids is not None and tp.positions is not None and tp.velocities is not None
+        self.ids, self.P, self.V, self.par = tp._ids, tp.positions, tp.velocities, par
 
-    def at(self, k, qdd):
+    def at(self, k: int, qdd: Vector) -> Vector:
+        """Returns tau (N m | N) at grid point k with the path acceleration's qdd."""
         par = self.par
-        return self.tp._ids.torque(
-            self.tp.positions[k], self.tp.velocities[k], qdd, par.wrench(par.grid[k])
-        )
+        return self.ids.torque(self.P[k], self.V[k], qdd, par.wrench(par.grid[k]))
 
 
-def _bindings(tp: TimedPath, par: Parameterisation, util) -> List[Binding]:
+def _bindings(tp: TimedPath, par: Parameterisation, util: Dict[str, Matrix]) -> List[Binding]:
     kinds = [k for k in KINDS if k in util]
     stack = np.stack([util[k] for k in kinds])  # (kinds, steps, n)
     steps, n = stack.shape[1:]
@@ -232,19 +275,31 @@ def _bindings(tp: TimedPath, par: Parameterisation, util) -> List[Binding]:
     return sorted(out, key=lambda b: (-b.share, b.kind, b.joint))
 
 
-def _peaks(tp: TimedPath, util) -> dict:
+def _peaks(tp: TimedPath, util: Dict[str, Matrix]) -> Dict[str, Peak]:
     out = {}
     for kind, u in util.items():
         k, j = np.unravel_index(int(np.argmax(u)), u.shape)
-        out[kind] = (float(u[k, j]), int(j), float(tp.times[k]))
+        out[kind] = Peak(float(u[k, j]), int(j), float(tp.times[k]))
     return out
 
 
-def build_timed(model, Q, W, point_of, limits, par, ids, status, message, exceeded, t0):
-    """The TimedPath of the solved waypoints Q (k x n, wrenches W k x 6) and the
-    parameterisation ``par`` (None: a single configuration, one point at time 0).
+def build_timed(
+    model: "RobotModel",
+    Q: Matrix,
+    W: Matrix,
+    point_of: NDArray[np.int_],
+    limits: TimingLimits,
+    par: Optional[Parameterisation],
+    ids: "InverseDynamics",
+    status: TimingStatus,
+    message: str,
+    exceeded: Optional[Sequence[int]],
+    t0: float,
+) -> TimedPath:
+    """Returns the TimedPath of the solved waypoints Q (k x n, rad | m; wrenches W k x 6, N and
+    N m) and the parameterisation ``par`` (None: a single configuration, one point at time 0).
     ``point_of``: the distinct-waypoint index of every waypoint; ``exceeded``: joints whose
-    static load exceeds the limit."""
+    static load exceeds the limit; ``t0``: the ``time.perf_counter()`` (s) the timing started."""
     tp = TimedPath(status, message, list(model.joint_names), limits)
     tp._ids = ids
     if par is None:
@@ -260,27 +315,25 @@ def build_timed(model, Q, W, point_of, limits, par, ids, status, message, exceed
         tp.effort_joints = list(par.effort_joints)
     tp.effort_exceeded = list(exceeded or [])
     tp.compute_time_s = time.perf_counter() - t0
-    del tp._ids
+    del tp._ids  # back to the class default None: the path does not keep the model's data
     return tp
 
 
-def _fill(tp: TimedPath, Q, point_of, par: Parameterisation) -> None:
+def _fill(tp: TimedPath, Q: Matrix, point_of: NDArray[np.int_], par: Parameterisation) -> None:
+    ids = tp._ids
+    assert ids is not None
     p, grid, sd, u = par.path, par.grid, par.sd, par.sdd
     x = sd**2
-    tp.positions = np.asarray(p(grid), dtype=float).copy()
-    tp.positions[par.wp_grid] = Q[par.keep]  # the solved configurations, bit-exact
+    P = np.asarray(p(grid), dtype=float).copy()
+    P[par.wp_grid] = Q[par.keep]  # the solved configurations, bit-exact
     ps, pss = p(grid, 1), p(grid, 2)
-    tp.velocities = ps * sd[:, None]
+    V = ps * sd[:, None]
     u_pt = np.concatenate((u, u[-1:]))
-    tp.accelerations = pss * x[:, None] + ps * u_pt[:, None]
+    A = pss * x[:, None] + ps * u_pt[:, None]
+    tp.positions, tp.velocities, tp.accelerations = P, V, A
     dt = 2.0 * np.diff(grid) / (sd[:-1] + sd[1:])
     tp.times = np.concatenate(([0.0], np.cumsum(dt)))
     tp.waypoint_points = par.wp_grid[np.asarray(point_of)]
     tp.loads = np.array(
-        [
-            tp._ids.torque(
-                tp.positions[k], tp.velocities[k], tp.accelerations[k], par.wrench(grid[k])
-            )
-            for k in range(len(grid))
-        ]
+        [ids.torque(P[k], V[k], A[k], par.wrench(grid[k])) for k in range(len(grid))]
     )

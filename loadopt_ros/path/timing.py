@@ -37,11 +37,26 @@ an independent check.
 import logging
 import math
 import time
+from typing import TYPE_CHECKING, List, Optional, Sequence, Tuple
+
 import numpy as np
 
+from ..arrays import ArrayLike, Matrix, NDArray, Vector
 from ..exceptions import InvalidTask
 from .dynamics import InverseDynamics, WrenchAlongPath
-from .timed import Parameterisation, TimedPath, TimingLimits, TimingStatus, build_timed
+from .timed import (
+    Parameterisation,
+    SplinePath,
+    TimedPath,
+    TimingLimits,
+    TimingStatus,
+    build_timed,
+)
+
+if TYPE_CHECKING:
+    from ..model import RobotModel
+    from .report import PathResult
+    from .spec import PathTask
 
 DEFAULT_ACCELERATION = {"revolute": 2.0, "prismatic": 1.0}  # rad/s^2, m/s^2
 UNLIMITED_VELOCITY = 1e3  # rad/s | m/s: the bound of a joint without a URDF velocity limit
@@ -51,10 +66,12 @@ GRID_MAX = 20000  # grid steps in all, at most (then fewer per segment, at least
 MIN_SEGMENT = 1e-12  # rad | m: consecutive configurations closer than this share one point
 
 
-def acceleration_limits(model, max_acceleration=None) -> np.ndarray:
-    """The acceleration limit per free joint (rad/s^2 | m/s^2): ``max_acceleration`` None or
-    empty = ``DEFAULT_ACCELERATION`` by joint type; one value = every joint; else one per free
-    joint. Raises InvalidTask naming the bad value."""
+def acceleration_limits(
+    model: "RobotModel", max_acceleration: Optional[ArrayLike] = None
+) -> Vector:
+    """Returns the acceleration limit per free joint (rad/s^2 | m/s^2): ``max_acceleration``
+    None or empty = ``DEFAULT_ACCELERATION`` by joint type; one value = every joint; else one per
+    free joint. Raises InvalidTask naming the bad value."""
     kinds = ["prismatic" if t == "prismatic" else "revolute" for t in model.joint_types]
     default = np.array([DEFAULT_ACCELERATION[k] for k in kinds])
     if max_acceleration is None:
@@ -80,16 +97,19 @@ def acceleration_limits(model, max_acceleration=None) -> np.ndarray:
     return np.full(model.nq, a[0]) if a.size == 1 else a
 
 
-def velocity_limits(model) -> np.ndarray:
-    """The URDF's velocity limit per free joint (rad/s | m/s); inf where it has none (0 or
+def velocity_limits(model: "RobotModel") -> Vector:
+    """Returns the URDF's velocity limit per free joint (rad/s | m/s); inf where it has none (0 or
     missing)."""
     m = model.pin_model
     v = np.array([m.velocityLimit[m.joints[j].idx_v] for j in range(1, m.njoints)], dtype=float)
     return np.where(np.isfinite(v) & (v > 0), v, np.inf)
 
 
-def timing_limits(model, max_acceleration=None) -> TimingLimits:
-    """Velocity, acceleration and effort limits of the model's free joints (inf: none)."""
+def timing_limits(
+    model: "RobotModel", max_acceleration: Optional[ArrayLike] = None
+) -> TimingLimits:
+    """Returns the velocity (rad/s | m/s), acceleration (rad/s^2 | m/s^2) and effort (N m | N)
+    limits of the model's free joints (inf: none)."""
     effort = np.asarray(model.effort_limit, dtype=float)
     return TimingLimits(
         velocity_limits(model),
@@ -98,8 +118,8 @@ def timing_limits(model, max_acceleration=None) -> TimingLimits:
     )
 
 
-def _unique_waypoints(Q):
-    """(indices of the distinct consecutive configurations, waypoint -> point index, s)."""
+def _unique_waypoints(Q: Matrix) -> Tuple[NDArray[np.int_], NDArray[np.int_], Vector]:
+    """Returns (indices of the distinct consecutive configurations, waypoint -> point index, s)."""
     keep, point_of = [0], [0]
     for i in range(1, len(Q)):
         if np.linalg.norm(Q[i] - Q[keep[-1]]) > MIN_SEGMENT:
@@ -109,9 +129,9 @@ def _unique_waypoints(Q):
     return np.array(keep), np.array(point_of), np.concatenate(([0.0], np.cumsum(d)))
 
 
-def _grid(s):
-    """The grid: every waypoint's s and equal steps between (module docstring); and the grid
-    index of each waypoint."""
+def _grid(s: Vector) -> Tuple[Vector, NDArray[np.int_]]:
+    """Returns the grid (s, rad | m): every waypoint's s and equal steps between (module
+    docstring); and the grid index of each waypoint."""
     n_seg = len(s) - 1
     per = max(SUBDIVISIONS, math.ceil(GRID_MIN / n_seg))
     per = max(1, min(per, GRID_MAX // n_seg))
@@ -120,14 +140,16 @@ def _grid(s):
     return grid, np.arange(len(s)) * per
 
 
-def static_loads(ids, path, wrench, grid) -> np.ndarray:
-    """G + J^T w(s) at every grid point (N m | N), (len(grid) x n)."""
+def static_loads(
+    ids: InverseDynamics, path: SplinePath, wrench: WrenchAlongPath, grid: Vector
+) -> Matrix:
+    """Returns G + J^T w(s) at every grid point (N m | N), (len(grid) x n)."""
     zero = np.zeros(path.dof)
     return np.array([ids.torque(path(s), zero, zero, wrench(s)) for s in grid])
 
 
-def position_note(model, path, grid, s_wp) -> str:
-    """ "" if the spline stays within the position limits at every grid point, else a note
+def position_note(model: "RobotModel", path: SplinePath, grid: Vector, s_wp: Vector) -> str:
+    """Returns "" if the spline stays within the position limits at every grid point, else a note
     naming the joint, how far and between which waypoints (1-based) it leaves them."""
     P = path(grid)
     over = np.maximum(P - model.upper, model.lower - P)  # > 0 outside (rad | m); nan-free
@@ -142,8 +164,15 @@ def position_note(model, path, grid, s_wp) -> str:
     )
 
 
-def _toppra(path, grid, limits, ids, wrench, effort_joints):
-    """(sd, sdd) of the time-optimal rest-to-rest parameterisation, or None."""
+def _toppra(
+    path: SplinePath,
+    grid: Vector,
+    limits: TimingLimits,
+    ids: InverseDynamics,
+    wrench: WrenchAlongPath,
+    effort_joints: List[int],
+) -> Optional[Tuple[Vector, Vector]]:
+    """Returns (sd, sdd) of the time-optimal rest-to-rest parameterisation, or None."""
     import toppra.algorithm as algo
     import toppra.constraint as constraint
 
@@ -179,7 +208,14 @@ def _toppra(path, grid, limits, ids, wrench, effort_joints):
     return np.asarray(sd, dtype=float), np.asarray(sdd, dtype=float)
 
 
-def _exceeded_text(names, limits, c, grid, s_wp, joints) -> str:
+def _exceeded_text(
+    names: List[str],
+    limits: TimingLimits,
+    c: Matrix,
+    grid: Vector,
+    s_wp: Vector,
+    joints: Sequence[int],
+) -> str:
     parts = []
     for j in joints:
         k = int(np.argmax(np.abs(c[:, j]) / limits.effort[j]))
@@ -196,11 +232,16 @@ def _exceeded_text(names, limits, c, grid, s_wp, joints) -> str:
     )
 
 
-def time_path(model, path_task, path_result, max_acceleration=None) -> TimedPath:
-    """Time ``path_result.q`` (module docstring). ``max_acceleration``: overrides the task's
-    ``max_acceleration`` when given (a bad one raises InvalidTask). Never raises for a path it
-    cannot time: the result's status and message say why (an unexpected error too: the path
-    is still returned, untimed)."""
+def time_path(
+    model: "RobotModel",
+    path_task: "PathTask",
+    path_result: "PathResult",
+    max_acceleration: Optional[ArrayLike] = None,
+) -> TimedPath:
+    """Returns the ``TimedPath`` of ``path_result.q`` (s, rad | m; module docstring).
+    ``max_acceleration``: overrides the task's ``max_acceleration`` when given (a bad one raises
+    InvalidTask). Never raises for a path it cannot time: the result's status and message say why
+    (an unexpected error too: the path is still returned, untimed)."""
     import toppra  # noqa: F401 - imported before the clock starts (~1 s the first time)
 
     t0 = time.perf_counter()
@@ -213,7 +254,13 @@ def time_path(model, path_task, path_result, max_acceleration=None) -> TimedPath
         return TimedPath.empty(model.joint_names, limits, text)
 
 
-def _time_path(model, path_task, path_result, limits, t0) -> TimedPath:
+def _time_path(
+    model: "RobotModel",
+    path_task: "PathTask",
+    path_result: "PathResult",
+    limits: TimingLimits,
+    t0: float,
+) -> TimedPath:
     import toppra
 
     names = list(model.joint_names)
