@@ -164,11 +164,18 @@ def _check_budget(v: Any) -> float:
     return v
 
 
+def objective_names() -> Tuple[str, ...]:
+    """Returns the registered objectives' names, read at call time (``objectives.REGISTRY``: an
+    objective registered after import is accepted by tasks, files and studies alike)."""
+    return tuple(objectives.REGISTRY)
+
+
 def check_objective(v: Any) -> str:
-    """Returns ``v`` if it names a registered objective (``objectives.REGISTRY``); InvalidTask
+    """Returns ``v`` if it names a registered objective (``objective_names``); InvalidTask
     otherwise."""
-    if not isinstance(v, str) or v not in objectives.NAMES:
-        raise InvalidTask(f"objective {v!r} is not one of {list(objectives.NAMES)}")
+    names = objective_names()
+    if not isinstance(v, str) or v not in names:
+        raise InvalidTask(f"objective {v!r} is not one of {list(names)}")
     return v
 
 

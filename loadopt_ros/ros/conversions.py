@@ -10,8 +10,9 @@ Limits: ``check_request_limits`` bounds every array and string of a request befo
 per-element work (``MAX_NAMES`` entries, ``MAX_TEXT`` characters; obstacles: ``cell``'s
 bounds), and messages echo at most ``text.MAX_SHOWN`` values of any input ("…(N more)").
 
-Geometry (collision switch and margin, obstacles, arm angle limits): ``cell.request_geometry``
-turns the request's fields into LoadTask arguments; ``fill_response`` reports the distances.
+Options (objective, weights, budget, collision switch and margin, obstacles, arm angle limits,
+alternatives; zeta1 and zeta2 from the node): ``task_options.from_request`` turns the request's
+fields into LoadTask arguments; ``fill_response`` reports the distances.
 """
 
 import re

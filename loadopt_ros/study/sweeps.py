@@ -258,11 +258,12 @@ def masks(v, where="sweep.fixed_axes") -> np.ndarray:
 
 
 def objectives(v, where="sweep.objectives") -> List[str]:
-    """The objective names of a sweep, each one registered in ``objectives.REGISTRY`` (read at
-    call time, so an objective registered after import is accepted); StudyError otherwise."""
-    from .. import objectives as registry
+    """The objective names of a sweep, each one registered (``options.objective_names``, the
+    rule of the task option: read at call time, so an objective registered after import is
+    accepted); StudyError otherwise."""
+    from ..options import objective_names
 
-    allowed = tuple(registry.REGISTRY)
+    allowed = objective_names()
     out = checks.nonempty_list(v, where)
     for i, o in enumerate(out):
         if o not in allowed:
