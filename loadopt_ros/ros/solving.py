@@ -8,8 +8,8 @@ budget ran out in the queue is answered at once (STATUS_BUSY, the message says s
 Options: the request's budget and geometry (collision fields with the node's ``collision``,
 ``collision_margin`` and ``arm_angle_limits`` values and the state's cell obstacles) are
 resolved at arrival (``early_options``), the other options with the model's weights when the
-solve starts (``task_options.from_request``); all go into the LoadTask, so the logged task (and its replay and export) holds every obstacle it was solved
-with.
+solve starts (``task_options.from_request``); all go into the LoadTask, so the logged task (and
+its replay and export) holds every obstacle it was solved with.
 """
 
 import time
