@@ -175,7 +175,8 @@ def check_objective(v: Any) -> str:
     otherwise."""
     names = objective_names()
     if not isinstance(v, str) or v not in names:
-        raise InvalidTask(f"objective {v!r} is not one of {list(names)}")
+        echo = repr(rules.cut_text(v)) if isinstance(v, str) else repr(v)
+        raise InvalidTask(f"objective {echo} is not one of {list(names)}")
     return v
 
 

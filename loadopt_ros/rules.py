@@ -27,6 +27,15 @@ AXES = ("x", "y", "z", "rx", "ry", "rz")
 QUATERNION_TOLERANCE = 1e-3  # |norm - 1| accepted (then normalised)
 MIN_ARM_ANGLE_WIDTH = 0.2  # rad: the narrowest arm_angle_limits band accepted
 ARM_ANGLE_SLACK = 1e-9  # rad: bounds this far beyond +-pi are taken as +-pi
+TEXT_LIMIT = 64  # characters of a text a message echoes
+
+
+def cut_text(text: str, limit: int = TEXT_LIMIT) -> str:
+    """Returns ``text`` for a message: cut to ``limit`` characters, saying how many were left
+    out (any peer may send a long text; a refusal repeats a bounded part of it)."""
+    if len(text) <= limit:
+        return text
+    return text[:limit] + f"…({len(text) - limit} more characters)"
 
 
 def quaternion_norm(values: ArrayLike) -> float:

@@ -52,35 +52,42 @@ class RequestContext:
 
 
 def trimmed_request(req, max_names: int = conversions.MAX_NAMES):
-    """A copy of ``req`` without the arrays and texts that exceed the limits (for the log)."""
+    """A copy of ``req`` without the arrays and texts that exceed the limits (for the log): every
+    field of the request is copied (a field added to the .srv too) but a text over
+    ``MAX_TEXT`` characters, an array over ``max_names`` entries, an obstacle over its bounds and
+    a frame id over ``MAX_TEXT``; of ``initial`` the names and positions."""
     out = type(req)()
-    out.tcp_pose, out.wrench, out.fixed_axes = req.tcp_pose, req.wrench, req.fixed_axes
-    out.time_budget = req.time_budget
-    out.group = req.group if len(req.group) <= conversions.MAX_TEXT else ""
-    out.collision, out.collision_margin = req.collision, req.collision_margin
-    if len(req.arm_angle_limits) <= max_names:
-        out.arm_angle_limits = req.arm_angle_limits
-    if len(req.obstacles) <= cell.MAX_OBSTACLES:
-        kept = []
-        for ob in req.obstacles:
-            try:
-                cell.check_obstacle_limits([ob])
-            except InvalidTask:
-                continue
-            kept.append(ob)
-        out.obstacles = kept
-    for name in ("joint_weight_names", "joint_weights", "axis_tolerance"):
+    for name in type(req).get_fields_and_field_types():
         value = getattr(req, name)
-        if len(value) <= max_names:
-            setattr(out, name, value)
-    if len(req.objective) <= conversions.MAX_TEXT:
-        out.objective = req.objective
-    if max(len(req.initial.name), len(req.initial.position)) <= max_names:
-        out.initial.name, out.initial.position = req.initial.name, req.initial.position
+        if name == "obstacles":
+            value = _kept_obstacles(value)
+        elif name == "initial":
+            if max(len(value.name), len(value.position)) <= max_names:
+                out.initial.name, out.initial.position = value.name, value.position
+            continue
+        elif isinstance(value, str) and len(value) > conversions.MAX_TEXT:
+            continue
+        elif hasattr(value, "__len__") and not isinstance(value, str) and len(value) > max_names:
+            continue
+        setattr(out, name, value)
     for frame in (out.tcp_pose.header, out.wrench.header):
         if len(frame.frame_id) > conversions.MAX_TEXT:
             frame.frame_id = ""
     return out
+
+
+def _kept_obstacles(obstacles) -> list:
+    """The obstacle messages within their bounds (none when there are too many)."""
+    if len(obstacles) > cell.MAX_OBSTACLES:
+        return []
+    kept = []
+    for ob in obstacles:
+        try:
+            cell.check_obstacle_limits([ob])
+        except InvalidTask:
+            continue
+        kept.append(ob)
+    return kept
 
 
 def early_options(request, state) -> dict:

@@ -1,6 +1,8 @@
 """What a message echoes of an input: plain numbers, at most ``MAX_SHOWN`` values, long texts
 cut (any DDS peer may send megabytes; an error message repeats only a bounded part of it)."""
 
+from .. import rules
+
 MAX_SHOWN = 8  # values echoed in a message
 
 
@@ -24,10 +26,8 @@ def shown(values, limit: int = MAX_SHOWN) -> str:
     return f"[{text}" + (f", …({more} more)]" if more > 0 else "]")
 
 
-def plain(v, text_limit: int = 64):
+def plain(v, text_limit: int = rules.TEXT_LIMIT):
     """A numpy scalar as a Python number; a string cut to ``text_limit`` characters."""
     if isinstance(v, str):
-        if len(v) <= text_limit:
-            return v
-        return v[:text_limit] + f"…({len(v) - text_limit} more characters)"
+        return rules.cut_text(v, text_limit)
     return v.item() if hasattr(v, "item") else v
