@@ -13,7 +13,9 @@ alternatives. Everything that carries them derives from this one declaration:
 - The node (``ros/params.py``): ``Option.node`` declares its parameter (name, type, range, text);
   the service and the action (``ros/task_options.py``) take a request's field of the option's
   name with the rule ``Option.request`` (how the request says "the node's default").
-- Studies read their base task as a task file; a sweep's objectives use ``Option.check``.
+- Studies read their base task as a task file; a sweep's objectives use ``objective_names``.
+
+The validators, readers and writers themselves are in ``option_checks.py``.
 
 Adding an option: one field below (type, default, unit, validator, request rule, node
 parameter), plus its field in the ``.srv`` / ``.action`` when a request may set it.
@@ -21,19 +23,25 @@ parameter), plus its field in the ``.srv`` / ``.action`` when a request may set 
 
 import math
 from dataclasses import MISSING, Field, dataclass, field, fields
-from typing import Any, Callable, Dict, List, NamedTuple, Optional, Tuple
+from typing import Any, Callable, Dict, NamedTuple, Optional, Tuple
 
-import numpy as np
-
-from . import objectives, rules
+from . import option_checks as checks
+from . import rules
 from .arrays import Vector
 from .exceptions import InvalidTask
+from .option_checks import (  # noqa: F401  (re-exported: the front ends use them from here)
+    MAX_ALTERNATIVES,
+    OMIT,
+    UNSET,
+    check_objective,
+    file_list,
+    finite_number,
+    objective_names,
+    vector,
+)
 
 TASK, PATH = "task", "path"  # the two scopes: one solve, a whole path
 PATH_TIME_BUDGET = 30.0  # s: a path's default time budget (the whole path)
-MAX_ALTERNATIVES = 16  # the most alternatives one task may ask for
-OMIT = object()  # Option.write: the file leaves the key out (the value is the default)
-UNSET = object()  # Option.read: the file leaves the option at its default
 
 
 class NodeParam(NamedTuple):
@@ -79,178 +87,6 @@ def option(default: Any, **kw: Any) -> Any:
     return field(default=default, metadata={"option": Option(**kw)})
 
 
-# --- readers, writers and validators ---------------------------------------------------------
-
-
-def finite_number(v: Any, where: str) -> float:
-    """Returns ``v`` as a float if it is a finite number (not a bool); else InvalidTask naming
-    ``where``."""
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(float(v)):
-        raise InvalidTask(f"{where} is {v!r}: must be a finite number")
-    return float(v)
-
-
-def file_list(v: Any, where: str, length: Optional[int] = None, flags: bool = False) -> Any:
-    """Returns a file's list of finite numbers (0/1/true/false with ``flags``) named ``where``,
-    as a list; None stays None. InvalidTask naming the bad entry."""
-    if v is None:
-        return None
-    if not isinstance(v, (list, tuple)):
-        raise InvalidTask(f"{where} must be a list, got {v!r}")
-    if length is not None and len(v) != length:
-        raise InvalidTask(f"{where} must have {length} values, got {len(v)}: {list(v)}")
-    for i, x in enumerate(v):
-        if not (flags and isinstance(x, bool)):
-            finite_number(x, f"{where}[{i}]")
-    return list(v)
-
-
-def vector(name: str, value: Any, length: Optional[int] = None) -> Vector:
-    """Returns ``value`` as a float vector (of ``length`` values when given); InvalidTask naming
-    ``name`` for a non-number, a wrong length or a non-finite entry."""
-    try:
-        arr = np.asarray(value, dtype=float).ravel()
-    except (TypeError, ValueError):
-        raise InvalidTask(f"{name} must be a list of numbers, got {value!r}") from None
-    if length is not None and arr.size != length:
-        raise InvalidTask(f"{name} must have {length} values, got {arr.size}: {arr.tolist()}")
-    bad = [i for i, v in enumerate(arr) if not np.isfinite(v)]
-    if bad:
-        raise InvalidTask(f"{name}[{bad[0]}] is {arr[bad[0]]}: every value must be finite")
-    return arr
-
-
-def _floats(a: Any) -> List[float]:
-    return [float(x) for x in np.asarray(a, dtype=float).ravel()]
-
-
-def _as_is(v: Any, key: str) -> Any:
-    return v
-
-
-def _unless_none(v: Any, key: str) -> Any:
-    return UNSET if v is None else v
-
-
-def _number_or_unset(v: Any, key: str) -> Any:
-    return UNSET if v is None else finite_number(v, key)
-
-
-def _list_or_unset(length: Optional[int]) -> Callable[[Any, str], Any]:
-    def read(v: Any, key: str) -> Any:
-        got = file_list(v, key, length)
-        return UNSET if got is None else got
-
-    return read
-
-
-def _non_negative(name: str) -> Callable[[Any], float]:
-    def check(v: Any) -> float:
-        try:
-            v = float(v)
-        except (TypeError, ValueError):
-            raise InvalidTask(f"{name} must be a number, got {v!r}") from None
-        if not np.isfinite(v) or v < 0:
-            raise InvalidTask(f"{name} is {v}: must be finite and >= 0")
-        return v
-
-    return check
-
-
-def _check_budget(v: Any) -> float:
-    v = _non_negative("time_budget")(v)
-    if v == 0:
-        raise InvalidTask("time_budget is 0: must be > 0 s")
-    return v
-
-
-def objective_names() -> Tuple[str, ...]:
-    """Returns the registered objectives' names, read at call time (``objectives.REGISTRY``: an
-    objective registered after import is accepted by tasks, files and studies alike)."""
-    return tuple(objectives.REGISTRY)
-
-
-def check_objective(v: Any) -> str:
-    """Returns ``v`` if it names a registered objective (``objective_names``); InvalidTask
-    otherwise."""
-    names = objective_names()
-    if not isinstance(v, str) or v not in names:
-        echo = repr(rules.cut_text(v)) if isinstance(v, str) else repr(v)
-        raise InvalidTask(f"objective {echo} is not one of {list(names)}")
-    return v
-
-
-def _check_weights(v: Any) -> Optional[Vector]:
-    if v is None:
-        return None
-    w = vector("joint_weights", v)
-    if np.any(w < 0):
-        i = int(np.argmax(w < 0))
-        raise InvalidTask(f"joint_weights[{i}] is {w[i]}: weights must be >= 0")
-    return w
-
-
-def _check_switch(v: Any) -> bool:
-    if not isinstance(v, (bool, np.bool_)):
-        raise InvalidTask(f"collision is {v!r}: must be true or false")
-    return bool(v)
-
-
-def _check_margin(m: Any) -> float:
-    if isinstance(m, bool) or not isinstance(m, (int, float, np.floating)):
-        raise InvalidTask(f"collision_margin must be a number (m), got {m!r}")
-    if not np.isfinite(m) or not 0 <= m <= 1.0:
-        raise InvalidTask(f"collision_margin is {m}: must be within [0, 1] m")
-    return float(m)
-
-
-def _check_obstacles(v: Any) -> Tuple[Any, ...]:
-    from .collision import MAX_OBSTACLES, Obstacle
-
-    obs = tuple(v or ())
-    if len(obs) > MAX_OBSTACLES:
-        raise InvalidTask(f"{len(obs)} obstacles: at most {MAX_OBSTACLES}")
-    for i, ob in enumerate(obs):
-        if not isinstance(ob, Obstacle):
-            raise InvalidTask(f"obstacles[{i}] must be an Obstacle, got {ob!r}")
-    ids = [ob.id for ob in obs]
-    dup = sorted({x for x in ids if ids.count(x) > 1})
-    if dup:
-        raise InvalidTask(f"obstacle id {dup[0]!r} is used twice: ids must be unique")
-    return obs
-
-
-def _read_obstacles(v: Any, key: str) -> Any:
-    from .collision import obstacle_from_dict
-
-    if v is None:
-        return UNSET
-    if not isinstance(v, (list, tuple)):
-        raise InvalidTask(f"obstacles must be a list of mappings, got {v!r}")
-    return tuple(obstacle_from_dict(o, i) for i, o in enumerate(v))
-
-
-def _check_arm_angle(v: Any) -> Optional[Tuple[float, float]]:
-    if v is None:
-        return None
-    lim = vector("arm_angle_limits", v, 2)
-    return rules.arm_angle_range(lim[0], lim[1])
-
-
-def _check_count(v: Any) -> int:
-    """``v`` as an int in 0..MAX_ALTERNATIVES (bools and fractions are refused)."""
-    most = MAX_ALTERNATIVES
-    if isinstance(v, bool) or not isinstance(v, (int, np.integer, float, np.floating)):
-        raise InvalidTask(f"max_alternatives must be an integer 0..{most}, got {v!r}")
-    if not float(v).is_integer() or not 0 <= v <= most:
-        raise InvalidTask(f"max_alternatives is {v!r}: must be an integer 0..{most}")
-    return int(v)
-
-
-def _write_list_or_omit(v: Any) -> Any:
-    return OMIT if v is None else _floats(v)
-
-
 # --- the declaration ---------------------------------------------------------------------------
 
 
@@ -263,7 +99,7 @@ class TaskOptions:
         unit="-",
         text="the objective: rms | max | force (objectives.REGISTRY)",
         check=check_objective,
-        read=_as_is,
+        read=checks.as_is,
         write=str,
         request="text",
         node=(NodeParam("objective", "string", "default objective: rms | max | force"),),
@@ -272,8 +108,8 @@ class TaskOptions:
         0.05,
         unit="rad | m",
         text="margin to the joint position limits",
-        check=_non_negative("zeta1"),
-        read=_number_or_unset,
+        check=checks.non_negative("zeta1"),
+        read=checks.number_or_unset,
         write=float,
         request="node",
         node=(
@@ -290,8 +126,8 @@ class TaskOptions:
         0.0,
         unit="-",
         text="lower bound on sigma_min(J), the singularity distance",
-        check=_non_negative("zeta2"),
-        read=_number_or_unset,
+        check=checks.non_negative("zeta2"),
+        read=checks.number_or_unset,
         write=float,
         request="node",
         node=(
@@ -308,8 +144,8 @@ class TaskOptions:
         1.0,
         unit="s",
         text="time budget of the solve (of the whole path)",
-        check=_check_budget,
-        read=_number_or_unset,
+        check=checks.check_budget,
+        read=checks.number_or_unset,
         write=float,
         request="budget",
         path_default=PATH_TIME_BUDGET,
@@ -336,8 +172,8 @@ class TaskOptions:
         True,
         unit="-",
         text="check self-collision and obstacles",
-        check=_check_switch,
-        read=_unless_none,
+        check=checks.check_switch,
+        read=checks.unless_none,
         write=bool,
         request="switch",
         node=(
@@ -353,8 +189,8 @@ class TaskOptions:
         0.01,
         unit="m",
         text="smallest signed distance every checked pair keeps",
-        check=_check_margin,
-        read=_number_or_unset,
+        check=checks.check_margin,
+        read=checks.number_or_unset,
         write=float,
         request="margin",
         node=(
@@ -372,8 +208,8 @@ class TaskOptions:
         (),
         unit="m",
         text="the cell: collision.Obstacle objects",
-        check=_check_obstacles,
-        read=_read_obstacles,
+        check=checks.check_obstacles,
+        read=checks.read_obstacles,
         write=lambda v: [ob.to_dict() for ob in v] if v else OMIT,
         request="obstacles",
     )
@@ -381,9 +217,9 @@ class TaskOptions:
         None,
         unit="rad",
         text="bounds (min, max) on the elbow swivel angle (constraints/arm_angle.py)",
-        check=_check_arm_angle,
-        read=_list_or_unset(2),
-        write=_write_list_or_omit,
+        check=checks.check_arm_angle,
+        read=checks.list_or_unset(2),
+        write=checks.write_list_or_omit,
         request="limits",
         node=(
             NodeParam(
@@ -402,17 +238,17 @@ class TaskOptions:
         None,
         unit="-",
         text="lambda_i >= 0 per free joint in model order (None: all 1)",
-        check=_check_weights,
-        read=_list_or_unset(None),
-        write=_write_list_or_omit,
+        check=checks.check_weights,
+        read=checks.list_or_unset(None),
+        write=checks.write_list_or_omit,
         request="weights",
     )
     max_alternatives: int = option(
         0,
         unit="-",
         text="distinct other local optima to return (0..16)",
-        check=_check_count,
-        read=_unless_none,
+        check=checks.check_count,
+        read=checks.unless_none,
         write=lambda v: int(v) if v else OMIT,
         request="count",
         path=False,
