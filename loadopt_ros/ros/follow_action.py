@@ -31,7 +31,6 @@ import traceback
 from geometry_msgs.msg import PoseStamped, WrenchStamped
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import ReentrantCallbackGroup
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 
@@ -40,6 +39,7 @@ from loadopt_interfaces.msg import BranchProposal, FollowStatus
 
 from ..exceptions import LoadoptError
 from ..online import CycleInputs, PoseInput, WrenchInput
+from . import qos
 
 FEEDBACK_EVERY = 10
 GLOBAL_PERIOD = 1.0  # s between background global solves
@@ -57,18 +57,7 @@ class FollowAction:
         self._pose = None
         self._wrench = None
         self._models = {}  # model_id -> the action's own RobotModel
-        sensor = QoSProfile(
-            depth=10,
-            history=HistoryPolicy.KEEP_LAST,
-            reliability=ReliabilityPolicy.BEST_EFFORT,
-            durability=DurabilityPolicy.VOLATILE,
-        )
-        latched = QoSProfile(
-            depth=1,
-            history=HistoryPolicy.KEEP_LAST,
-            reliability=ReliabilityPolicy.RELIABLE,
-            durability=DurabilityPolicy.TRANSIENT_LOCAL,
-        )
+        sensor, latched = qos.sensor(), qos.latched()
         node.create_subscription(
             PoseStamped, "target_pose", self._on_pose, sensor, callback_group=self.group
         )

@@ -40,13 +40,7 @@ from rcl_interfaces.msg import (
 )
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.node import Node
-from rclpy.qos import (
-    DurabilityPolicy,
-    HistoryPolicy,
-    QoSProfile,
-    ReliabilityPolicy,
-    qos_profile_system_default,
-)
+from rclpy.qos import qos_profile_system_default
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
@@ -54,7 +48,7 @@ from loadopt_interfaces.srv import ComputeBestConfiguration
 
 from ..exceptions import LoadoptError
 from ..result import Status
-from . import conversions, lifecycle, node_log
+from . import conversions, lifecycle, node_log, qos
 from .lifecycle import StartupError
 from .markers import GhostPublisher
 from .model_source import build_serving_model, model_from_parameters, read_cell
@@ -180,18 +174,7 @@ class LoadoptNode(Node):
     def _create_interfaces(self, values):
         js_group = MutuallyExclusiveCallbackGroup()
         self._srv_group = ReentrantCallbackGroup()
-        best_effort = QoSProfile(
-            depth=10,
-            history=HistoryPolicy.KEEP_LAST,
-            reliability=ReliabilityPolicy.BEST_EFFORT,
-            durability=DurabilityPolicy.VOLATILE,
-        )
-        latched = QoSProfile(
-            depth=1,
-            history=HistoryPolicy.KEEP_LAST,
-            reliability=ReliabilityPolicy.RELIABLE,
-            durability=DurabilityPolicy.TRANSIENT_LOCAL,
-        )
+        best_effort, latched = qos.sensor(), qos.latched()
         self.create_subscription(
             JointState, "joint_states", self._on_joint_states, best_effort, callback_group=js_group
         )
@@ -204,12 +187,7 @@ class LoadoptNode(Node):
         )
         self._pub = self.create_publisher(JointState, "~/best_configuration", latched)
         self.ghosts = GhostPublisher(self, latched)  # ~/best_configuration_markers, path markers
-        service_qos = QoSProfile(
-            depth=int(values["service_queue_depth"]),
-            history=HistoryPolicy.KEEP_LAST,
-            reliability=ReliabilityPolicy.RELIABLE,
-            durability=DurabilityPolicy.VOLATILE,
-        )
+        service_qos = qos.service(values["service_queue_depth"])
         self._srv = self.create_service(
             ComputeBestConfiguration,
             "~/compute_best_configuration",
