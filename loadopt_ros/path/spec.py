@@ -61,7 +61,9 @@ class Waypoint:
 @dataclass
 class PathTask:
     """A least-load joint path request, independent of ROS; ``validate(model)`` checks it against
-    a model and fills ``max_joint_step`` when it is None."""
+    a model and fills ``max_joint_step`` when it is None. ``template``: the task options every
+    waypoint's ``LoadTask`` gets (a ``TaskOptions``; a ``LoadTask`` serves too, its pose unused),
+    ``tasks``: those LoadTasks, one per waypoint."""
 
     waypoints: List[Waypoint]
     # the options every waypoint's task gets (time_budget: s for the whole path)
