@@ -64,7 +64,7 @@ def demo(args, log_dir):
     from loadopt_interfaces.srv import ComputeBestConfiguration
     from loadopt_ros.ros.requests import request_message
     from loadopt_ros.ros.node import model_from_parameters
-    from loadopt_ros.ros.params import parameters_from_yaml
+    from loadopt_ros.ros.param_files import parameters_from_yaml
 
     values, namespace = parameters_from_yaml(args.params_file)
     model = model_from_parameters(values)

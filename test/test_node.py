@@ -590,7 +590,7 @@ def test_invalid_startup_value_exits_nonzero_with_one_line(args, text, tmp_path)
 
 def test_param_dump_style_file_works(start_node, tmp_path):
     from loadopt_ros.robots import parameters_from_file
-    from loadopt_ros.ros.params import parameters_from_yaml
+    from loadopt_ros.ros.param_files import parameters_from_yaml
 
     src = (REPO / "config" / "ur5e_track.yaml").read_text()
     dumped = tmp_path / "dump.yaml"

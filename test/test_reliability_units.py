@@ -13,6 +13,7 @@ from loadopt_ros.exceptions import InvalidTask, ModelError
 from loadopt_ros.result import SolveResult, Status
 from loadopt_ros.ros import conversions as C
 from loadopt_ros.ros import model_source as M
+from loadopt_ros.ros import param_files as PF
 from loadopt_ros.ros import params as P
 from loadopt_ros.ros import text as T
 from loadopt_ros.ros.node import model_from_parameters
@@ -100,15 +101,15 @@ def test_urdf_limits_before_any_model_is_built():
 
 
 def test_log_dir_probe(tmp_path):
-    assert P.probe_log_dir(str(tmp_path / "new" / "dir")) == ""
+    assert PF.probe_log_dir(str(tmp_path / "new" / "dir")) == ""
     f = tmp_path / "file"
     f.write_text("x")
-    assert "is not a folder" in P.probe_log_dir(str(f))
+    assert "is not a folder" in PF.probe_log_dir(str(f))
     if os.geteuid() != 0:  # root may write anywhere but /proc
         ro = tmp_path / "ro"
         ro.mkdir(mode=0o500)
-        assert "not writable" in P.probe_log_dir(str(ro))
-    assert "cannot be created" in P.probe_log_dir("/proc/forbidden")
+        assert "not writable" in PF.probe_log_dir(str(ro))
+    assert "cannot be created" in PF.probe_log_dir("/proc/forbidden")
 
 
 def test_parameter_coercion():

@@ -22,7 +22,8 @@ from .model_source import (
     with_cell,
 )
 from .node_log import LogHandle
-from .params import LOG_PARAMETERS, MODEL_PARAMETERS, probe_log_dir
+from .param_files import probe_log_dir
+from .params import LOG_PARAMETERS, MODEL_PARAMETERS
 
 
 # a change of these is checked to leave some configuration collision-free (check_some_admissible)

@@ -73,7 +73,8 @@ from .reader import (
     log_files,
     read_solve_log,
 )
-from .writer import SolveLog, default_log_dir
+from .files import default_log_dir
+from .writer import SolveLog
 
 __all__ = [
     "SolveLog",

@@ -210,3 +210,14 @@ def complete_definition(type_name: str) -> str:
         return out
 
     return expand(root, package)
+
+
+# the offered_qos_profiles text of a channel (rosbag2's form; depth and durability filled in)
+CHANNEL_QOS = (
+    "- history: keep_last\n  depth: {depth}\n  reliability: reliable\n  durability: {durability}\n"
+    "  deadline:\n    sec: 9223372036\n    nsec: 854775807\n"
+    "  lifespan:\n    sec: 9223372036\n    nsec: 854775807\n"
+    "  liveliness: automatic\n"
+    "  liveliness_lease_duration:\n    sec: 9223372036\n    nsec: 854775807\n"
+    "  avoid_ros_namespace_conventions: false\n"
+)

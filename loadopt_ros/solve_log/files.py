@@ -7,6 +7,7 @@ provisional end (a DataEnd and a Footer without summary, ``provisional_end``) wi
 write cuts the file back to the last commit and rewrites its end: every reader still opens the
 file. ``create_file`` names a run's files (``loadopt_<start>[-<pid>[-<k>]]_<index>.mcap``, never
 taking an existing one) and ``trim_folder`` keeps the folder's log files within a total size.
+``default_log_dir`` is the folder when none is given (the ROS log area's ``loadopt``).
 """
 
 import datetime
@@ -135,3 +136,15 @@ def trim_folder(log_dir: Path, current: Path, current_bytes: int, cap: int, remo
         total -= size
         removed.append(path)
     return total - current_bytes
+
+
+def default_log_dir() -> Path:
+    """The ROS log area's ``loadopt`` folder: ``$ROS_LOG_DIR``, ``$ROS_HOME/log`` or
+    ``~/.ros/log``."""
+    if os.environ.get("ROS_LOG_DIR"):
+        base = Path(os.environ["ROS_LOG_DIR"])
+    elif os.environ.get("ROS_HOME"):
+        base = Path(os.environ["ROS_HOME"]) / "log"
+    else:
+        base = Path.home() / ".ros" / "log"
+    return base.expanduser() / "loadopt"

@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any, Dict, List, Optional, Sequence
 
 from .definitions import (
+    CHANNEL_QOS,
     DEFAULT_MAX_FILE_BYTES,
     DEFAULT_MAX_RECORD_BYTES,
     DEFAULT_NODE_NAME,
@@ -25,35 +26,13 @@ from .definitions import (
     complete_definition,
 )
 from .encoding import Encoders, dump_yaml, ros_time
-from .files import CommitFile, create_file, provisional_end, trim_folder
+from .files import CommitFile, create_file, default_log_dir, provisional_end, trim_folder
 from .solve_record import solve_payloads
 from .tf_records import (
     ModelFrames,
     description_payload,
     solve_configuration,
     tf_payloads,
-)
-
-
-def default_log_dir() -> Path:
-    """The ROS log area's ``loadopt`` folder: ``$ROS_LOG_DIR``, ``$ROS_HOME/log`` or
-    ``~/.ros/log``."""
-    if os.environ.get("ROS_LOG_DIR"):
-        base = Path(os.environ["ROS_LOG_DIR"])
-    elif os.environ.get("ROS_HOME"):
-        base = Path(os.environ["ROS_HOME"]) / "log"
-    else:
-        base = Path.home() / ".ros" / "log"
-    return base.expanduser() / "loadopt"
-
-
-_QOS_TEMPLATE = (
-    "- history: keep_last\n  depth: {depth}\n  reliability: reliable\n  durability: {durability}\n"
-    "  deadline:\n    sec: 9223372036\n    nsec: 854775807\n"
-    "  lifespan:\n    sec: 9223372036\n    nsec: 854775807\n"
-    "  liveliness: automatic\n"
-    "  liveliness_lease_duration:\n    sec: 9223372036\n    nsec: 854775807\n"
-    "  avoid_ros_namespace_conventions: false\n"
 )
 
 
@@ -218,7 +197,7 @@ class SolveLog:
                 topic,
                 "cdr",
                 self._schemas[type_name],
-                {"offered_qos_profiles": _QOS_TEMPLATE.format(depth=depth, durability=durability)},
+                {"offered_qos_profiles": CHANNEL_QOS.format(depth=depth, durability=durability)},
             )
         return self._channels[topic]
 
