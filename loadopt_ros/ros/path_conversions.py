@@ -79,7 +79,7 @@ def check_goal_limits(goal, names: int = conversions.MAX_NAMES) -> None:
     texts = {
         "objective": goal.objective,
         "path_objective": goal.path_objective,
-        "group": getattr(goal, "group", ""),
+        "group": goal.group,
         "path.header.frame_id": goal.path.header.frame_id,
     }
     for key, seq in (("waypoints", goal.waypoints), ("path.poses", goal.path.poses)):
