@@ -7,6 +7,13 @@ comment, so that a user can review it, edit it and pass it back (node parameter
 ``robot_description_semantic``, task-file key ``robot.srdf``). Without ``--output`` the SRDF goes
 to stdout; the summary (pairs per reason, pairs kept, the time the geometry and the sample took)
 always goes to stderr.
+
+Bounded before any work as the node is (``urdf_bounds``: a file of at most 4 MiB, read only after
+its size is known; at most 64 joints, 1024 visuals and 1024 collisions; at most
+``max_collision_pairs`` = 20,000 pairs to sample), and in time: ``--time-budget`` (s, default
+``DEFAULT_BUDGET``) bounds the sample, refused at once when the rate measured over its first
+configurations says it cannot finish in time; a sample that runs longer than ``PROGRESS_S``
+prints a progress line on stderr every ``PROGRESS_S``. Exit code 2 for every bad file or flag.
 """
 
 import math
@@ -19,6 +26,10 @@ from ..exceptions import LoadoptError
 from .common import EXIT_INPUT, EXIT_OK
 
 MAX_SAMPLES = 100_000  # the sample costs ~1 ms per configuration on a 25-link robot
+DEFAULT_BUDGET = 600.0  # s: --time-budget
+MAX_BUDGET = 86_400.0  # s
+PROGRESS_S = 5.0  # s between two progress lines
+ESTIMATE_AFTER = 20  # configurations measured before the time the sample needs is estimated
 
 
 def add_parser(sub):
@@ -46,6 +57,13 @@ def add_parser(sub):
         "--seed", type=int, default=SAMPLE_SEED, help=f"sample seed (default {SAMPLE_SEED})"
     )
     p.add_argument(
+        "--time-budget",
+        type=float,
+        default=DEFAULT_BUDGET,
+        help=f"most time the sample may take, s, 0..{MAX_BUDGET:g} (default {DEFAULT_BUDGET:g}; "
+        "refused at once when the measured rate says it cannot finish in time)",
+    )
+    p.add_argument(
         "--never",
         action="store_true",
         help="also disable pairs never closer than the margin in the sample (MoveIt's Never; a "
@@ -70,12 +88,45 @@ def _check(args) -> str:
         return f"--samples {args.samples}: must be within 1..{MAX_SAMPLES}"
     if args.seed < 0:
         return f"--seed {args.seed}: must be >= 0"
+    if not (math.isfinite(args.time_budget) and 0.0 < args.time_budget <= MAX_BUDGET):
+        return f"--time-budget {args.time_budget}: must be within 0..{MAX_BUDGET:g} s"
     return ""
+
+
+class SampleProgress:
+    """The sample's progress callback (``pair_rule.pair_distances``): a line on stderr every
+    ``PROGRESS_S`` s; ModelError when the budget ``budget`` (s) is spent, or at once when the
+    rate over the first ``ESTIMATE_AFTER`` configurations says the sample needs more."""
+
+    def __init__(self, budget: float, out=None) -> None:
+        self.budget, self.out = budget, out or sys.stderr
+        self.t0 = self.last = time.perf_counter()
+        self.lines = 0
+
+    def __call__(self, done: int, total: int) -> None:
+        now = time.perf_counter()
+        spent = now - self.t0
+        need = spent / done * total
+        if spent > self.budget or (done >= ESTIMATE_AFTER and need > self.budget):
+            raise LoadoptError(
+                f"the sample of {total} configurations needs about {need:.0f} s ({done} took "
+                f"{spent:.2f} s): more than --time-budget {self.budget:g} s; lower --samples or "
+                "raise --time-budget"
+            )
+        if now - self.last >= PROGRESS_S:
+            self.last = now
+            self.lines += 1
+            print(
+                f"loadopt srdf: {done} of {total} configurations sampled, {spent:.0f} s, about "
+                f"{need - spent:.0f} s left",
+                file=self.out,
+                flush=True,
+            )
 
 
 def _urdf_path(name: str) -> str:
     """A URDF file, or a shipped model's URDF; LoadoptError when neither."""
-    if os.path.isfile(name):
+    if os.path.exists(name):  # a file of any kind: urdf_bounds says what is wrong with it
         return name
     from .. import robots
 
@@ -97,7 +148,13 @@ def run(args) -> int:
     try:
         path = _urdf_path(args.urdf)
         text, reasons, checked = auto_srdf(
-            path, args.margin, args.samples, args.seed, args.never, args.package_dir
+            path,
+            args.margin,
+            args.samples,
+            args.seed,
+            args.never,
+            args.package_dir,
+            progress=SampleProgress(args.time_budget),
         )
     except (LoadoptError, OSError, UnicodeDecodeError) as exc:
         print(f"loadopt: {args.urdf}: {exc}", file=sys.stderr)

@@ -4,7 +4,11 @@ who names any path learns nothing of the file.
 A cell file is YAML (or JSON; aliases refused, ``yamltext``) with one key, ``obstacles``: a list
 in the task file's form (``obstacles.obstacle_from_dict``, docs/collision.md). It is read only if
 it is a regular file of at most ``max_bytes`` bytes (opened ``O_NONBLOCK``, checked with
-``fstat``: a FIFO never blocks, a device or a /proc file is never read).
+``fstat``: a FIFO never blocks, a device or a /proc file is never read), and parsed only after a
+streaming count of its values (``yamltext.check_shape``) has found at most ``MAX_OBSTACLES``
+entries in every list or mapping, at most ``MAX_DEPTH`` nested collections and at most
+``MAX_VALUES`` values: a file of 50,000 obstacles is refused at its 257th, a 100,000-deep nesting
+at its 9th level, each with the one refusal text of a bad cell file.
 """
 
 from typing import Tuple
@@ -18,6 +22,8 @@ def _plain(text: str, limit: int = 256) -> str:
 
 
 CELL_KEYS = ("obstacles",)
+MAX_DEPTH = 8  # nested collections: the file, obstacles, an obstacle, its lists (4 used)
+MAX_VALUES = MAX_OBSTACLES * (MAX_OBSTACLES + 64)  # values of a file (a full cell has fewer)
 
 
 def read_cell_file(path: str, max_bytes: int, detail: bool = False) -> Tuple[Obstacle, ...]:
@@ -67,7 +73,7 @@ def _read_bounded(path: str, max_bytes: int, where: str) -> bytes:
             raise InvalidTask(f"{where} is empty")
         if info.st_size > max_bytes:
             raise InvalidTask(f"{where} has {info.st_size} bytes: at most {max_bytes}")
-        data = os.read(fd, max_bytes + 1)
+        data = os.read(fd, info.st_size + 1)  # never a buffer of max_bytes (it may be 1e12)
     except OSError as exc:
         raise InvalidTask(f"cannot read {where}: {exc.strerror or exc}") from None
     finally:
@@ -87,9 +93,16 @@ def _read_cell(path: str, max_bytes: int) -> Tuple[Obstacle, ...]:
     where = f"cell_obstacles_file {_plain(path)!r}"
     data = _read_bounded(path, max_bytes, where)
     try:
-        d = yamltext.load(data.decode("utf-8"))
+        text = data.decode("utf-8")
+        yamltext.check_shape(text, MAX_DEPTH, MAX_OBSTACLES, MAX_VALUES)
+        d = yamltext.load(text)
     except UnicodeDecodeError:
         raise InvalidTask(f"{where} is not UTF-8 text") from None
+    except yamltext.ShapeRefused as exc:
+        raise InvalidTask(
+            f"{where} has {exc} (counted before parsing; a cell file holds at most "
+            f"{MAX_OBSTACLES} obstacles, {MAX_DEPTH} levels, {MAX_VALUES} values)"
+        ) from None
     except yaml.YAMLError as exc:
         raise InvalidTask(f"{where} is not valid YAML: {yamltext.describe_error(exc)}") from None
     if not isinstance(d, dict):

@@ -49,6 +49,7 @@ from collections import OrderedDict
 from typing import (
     TYPE_CHECKING,
     Any,
+    Callable,
     Dict,
     List,
     NamedTuple,
@@ -76,6 +77,7 @@ DEFAULT_JOINTS = 2  # most moving joints between the links of a Default pair
 DEFAULT_MARGIN = 0.01  # m: LoadTask's default collision_margin (the shipped SRDFs' margin)
 REASONS = ("Adjacent", "Default", "Always", "Margin", "Never")
 _CACHE_SIZE = 8  # rules kept per process (the node builds a model per worker)
+PROGRESS_EVERY = 10  # configurations between two progress calls of the sample
 
 Pair = Tuple[str, str]  # link names, sorted
 
@@ -281,12 +283,15 @@ def pair_distances(
     geom: Any,
     groups: Sequence[List[Tuple[int, int]]],
     Q: Union[Matrix, Sequence[Vector]],
+    progress: Optional[Callable[[int, int], None]] = None,
 ) -> Matrix:
     """Returns the signed distance (m) of each group of geometry pairs (its smallest) at each
     configuration of ``Q`` (rows: pinocchio configurations): len(Q) x len(groups). coal starts GJK
     from the previous call's result (pinocchio keeps it in the requests): the guesses are reset
     before each configuration, so that a distance does not depend on the ones computed before it
-    (it did, by up to 2e-8 m on TIAGo) and the sample's order does not matter."""
+    (it did, by up to 2e-8 m on TIAGo) and the sample's order does not matter. ``progress(k,
+    n)`` is called after every ``PROGRESS_EVERY`` configurations (k done of n); it may raise to
+    stop the sample (``loadopt srdf``'s time budget)."""
     from .distances import GJK_TOLERANCE
 
     flat = [p for g in groups for p in g]
@@ -310,6 +315,8 @@ def pair_distances(
         pin.computeDistances(full, data, gm, gdata, np.asarray(q))
         d = np.fromiter((r.min_distance for r in results), float, len(flat))
         out[k] = np.minimum.reduceat(d, starts)
+        if progress is not None and (k + 1) % PROGRESS_EVERY == 0:
+            progress(k + 1, len(Q))
     return out
 
 
@@ -358,10 +365,12 @@ def compute_rule(
     samples: int = SAMPLES,
     seed: int = SAMPLE_SEED,
     meshes: Sequence[str] = (),
+    progress: Optional[Callable[[int, int], None]] = None,
 ) -> PairRule:
     """Returns the rule's sample for the full model ``full`` and its collision ``geom`` (built from
     the URDF ``xml`` with the mesh files ``meshes``); kept per process (the same URDF, meshes,
-    sample size and seed give the same sample), at most 8 URDFs."""
+    sample size and seed give the same sample), at most 8 URDFs. ``progress``: as
+    ``pair_distances``'s, over the sample."""
     key = _key(xml, meshes, samples, seed)
     with _cache_lock:
         if key in _cache:
@@ -377,7 +386,7 @@ def compute_rule(
     apart = [
         joints_between(full, objs[g[0][0]].parentJoint, objs[g[0][1]].parentJoint) for g in groups
     ]
-    stats = statistics(pair_distances(full, geom, groups, Q), d0, apart)
+    stats = statistics(pair_distances(full, geom, groups, Q, progress), d0, apart)
     rule = PairRule(sorted(set(links)), adjacent, dict(zip(sampled, stats)), samples, seed)
     with _cache_lock:
         _cache[key] = rule

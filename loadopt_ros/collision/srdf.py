@@ -8,7 +8,7 @@ groups are ignored here); entity declarations are refused (no expansion).
 import os
 import re
 import xml.etree.ElementTree as ET
-from typing import Any, Dict, List, Optional, Sequence, Tuple, cast
+from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple, cast
 from xml.sax.saxutils import quoteattr
 
 from ..exceptions import ModelError
@@ -25,10 +25,15 @@ def _srdf_root(srdf: Any) -> ET.Element:
         raise ModelError(f"srdf must be an SRDF XML string or a file path, got {cut(repr(srdf))}")
     text = srdf
     if not srdf.lstrip().startswith("<"):
+        from ..urdf_bounds import MAX_URDF_BYTES, read_bounded
+
         if not os.path.isfile(srdf):
             raise ModelError(f"SRDF file {cut(srdf, 256)!r} does not exist")
-        with open(srdf, "r", encoding="utf-8") as f:
-            text = f.read()
+        what = f"SRDF file {cut(srdf, 256)!r}"
+        try:
+            text = read_bounded(srdf, MAX_URDF_BYTES, what).decode("utf-8")
+        except UnicodeDecodeError:
+            raise ModelError(f"{what} is not UTF-8 text") from None
     if re.search(r"<!(DOCTYPE|ENTITY)", text):
         raise ModelError("the SRDF declares a DOCTYPE or ENTITY: not allowed (no expansion)")
     try:
@@ -107,35 +112,44 @@ def auto_srdf(
     never: bool = False,
     package_dirs: Sequence[str] = (),
     generator: str = "loadopt srdf",
+    progress: Optional[Callable[[int, int], None]] = None,
+    max_pairs: Optional[int] = None,
 ) -> Tuple[str, dict, int]:
     """Returns (the SRDF text of the automatic rule, {pair: reason}, the number of link pairs it
     keeps checked) for a URDF (a path, or XML text whose relative meshes are then looked up in
     ``package_dirs`` only) at collision margin ``margin`` (m): every pair ``collision.pair_rule``
     disables, with its reason, and for a sampled pair its distance range as a comment.
     ``samples``/``seed``: the rule's sample (default ``pair_rule.SAMPLES``, ``SAMPLE_SEED``). A
-    URDF without collision geometry gives an SRDF without pairs. Raises ModelError (a bad URDF, a
-    missing mesh)."""
+    URDF without collision geometry gives an SRDF without pairs. The node's bounds hold before any
+    work: the file's size (``urdf_bounds``: 4 MiB), its joints, links, visuals and collisions
+    (``urdf_bounds.count_urdf``) and the pairs the sample would measure (``max_pairs``, default
+    the node's ``max_collision_pairs``). ``progress``: called during the sample
+    (``pair_rule.pair_distances``). Raises ModelError (a bad URDF, a missing mesh, a bound)."""
     import pinocchio as pin
 
+    from ..urdf_bounds import count_urdf, read_urdf
     from . import pair_rule as pr
-    from .geometry import load_geometry
+    from .geometry import _check_pair_bound, load_geometry
+    from .meshfiles import DEFAULT
 
     samples = pr.SAMPLES if samples is None else int(samples)
     seed = pr.SAMPLE_SEED if seed is None else int(seed)
     if urdf.lstrip().startswith("<"):
         xml, urdf_dir = urdf, None
+        count_urdf(xml, "the URDF")
     else:
-        with open(urdf, "r", encoding="utf-8") as f:
-            xml = f.read()
+        xml = read_urdf(urdf, f"the URDF {cut(urdf, 256)!r}")
         urdf_dir = os.path.dirname(os.path.abspath(urdf))
     try:
         full = pin.buildModelFromXML(xml)
     except Exception as exc:  # pinocchio raises ValueError/RuntimeError on bad XML
         raise ModelError(f"the URDF could not be parsed: {exc}") from None
     geom, meshes = load_geometry(full, xml, urdf_dir, package_dirs)
+    bound = DEFAULT.max_pairs if max_pairs is None else int(max_pairs)
+    _check_pair_bound(geom, bound, bound)
     reasons, notes, checked = {}, {}, 0
     if geom.ngeoms:
-        rule = pr.compute_rule(full, geom, xml, samples, seed, meshes)
+        rule = pr.compute_rule(full, geom, xml, samples, seed, meshes, progress)
         reasons = rule.reasons(margin, never)
         notes = {p: rule.stats[p].text() for p in reasons if p in rule.stats}
         checked = sum(1 for p in rule.stats if p not in reasons)

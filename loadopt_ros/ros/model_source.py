@@ -14,13 +14,13 @@ import os
 import stat
 from dataclasses import dataclass, replace
 from typing import Dict, List, NamedTuple, Optional, Tuple
-from xml.parsers import expat
 
 import numpy as np
 
 from .. import rules
 from ..exceptions import InvalidTask, LoadoptError, ModelError
 from ..model import RobotModel
+from ..urdf_bounds import count_urdf
 from .cell import check_obstacles, read_cell_file
 from .params import PARAMETERS
 from .text import duplicates, plain, shown
@@ -40,14 +40,11 @@ class ServingModel:
 
 
 # ---------------------------------------------------------------------------- URDF limits
-class _Refused(Exception):
-    pass
-
-
 def check_urdf_text(xml: str, max_bytes: int, max_joints: int, source: str) -> None:
     """Refuse a URDF that is not XML, larger than ``max_bytes``, declares entities, or has more
-    than ``max_joints`` ``<joint>`` elements under ``<robot>``: a streaming expat count, before
-    pinocchio builds anything. Raises ModelError naming ``source``."""
+    than ``max_joints`` ``<joint>`` elements under ``<robot>`` (or more links, visuals or
+    collisions than ``urdf_bounds`` allows): a streaming expat count, before pinocchio builds
+    anything. Raises ModelError naming ``source``."""
     if len(xml) > max_bytes or len(xml.encode("utf-8", "replace")) > max_bytes:
         raise ModelError(
             f"{source} is {len(xml)} characters: more than max_urdf_bytes {max_bytes}"
@@ -57,37 +54,8 @@ def check_urdf_text(xml: str, max_bytes: int, max_joints: int, source: str) -> N
             f"{source} is not URDF XML (it does not start with '<'): robot_description holds "
             "XML only; give a file path in robot_model"
         )
-    count = _count_joints(xml, max_joints, source)
-    if count == 0:
+    if count_urdf(xml, source, max_joints).joints == 0:
         raise ModelError(f"{source}: no <robot> with <joint> elements found")
-
-
-def _count_joints(xml: str, max_joints: int, source: str) -> int:
-    parser = expat.ParserCreate()
-    parser.SetParamEntityParsing(expat.XML_PARAM_ENTITY_PARSING_NEVER)
-    stack: List[str] = []
-    count = [0]
-
-    def start(name, _attrs):
-        if name == "joint" and stack == ["robot"]:
-            count[0] += 1
-            if count[0] > max_joints:
-                raise _Refused(f"{source} has more than max_joints {max_joints} joints")
-        stack.append(name)
-
-    def refuse_entity(*_args):
-        raise _Refused(f"{source} declares XML entities, which a URDF does not need")
-
-    parser.StartElementHandler = start
-    parser.EndElementHandler = lambda _name: stack.pop()
-    parser.EntityDeclHandler = refuse_entity
-    try:
-        parser.Parse(xml, True)
-    except _Refused as exc:
-        raise ModelError(str(exc)) from None
-    except expat.ExpatError as exc:
-        raise ModelError(f"{source} is not well-formed XML: {exc}") from None
-    return count[0]
 
 
 def read_urdf_file(path: str, max_bytes: int) -> str:
@@ -110,7 +78,7 @@ def read_urdf_file(path: str, max_bytes: int) -> str:
         if len(data) > max_bytes or not data.lstrip().startswith(b"<"):
             raise refused
         text = data.decode("utf-8")
-        _count_joints(text, 2**31, "robot_model")  # well-formed XML, else the same refusal
+        count_urdf(text, "robot_model", 2**31)  # well-formed XML, else the same refusal
         return text
     except ModelError:
         raise refused from None

@@ -23,7 +23,9 @@ Conventions of the goal (``srv_defs/action/ComputeBestPath.action``, docs/path.m
   obstacles, into the PathTask's template.
 - Timing (``ros/trajectory.py``, ``path/timing.py``): ``max_acceleration`` empty = the node's
   ``path_max_acceleration`` (empty: the defaults by joint type), 1 value or one per free joint,
-  rad/s^2 | m/s^2, each > 0; ``free_joints_only``.
+  rad/s^2 | m/s^2, each within the parameter's range [``ACCELERATION_RANGE``] (1e-6 .. 1e6: a
+  goal cannot ask for what the parameter refuses); ``free_joints_only``. The parameter's length
+  is checked when it is set and when the model changes (``check_path_max_acceleration``).
 
 Bounds (any DDS peer may send a goal): ``check_goal_limits`` looks at lengths only, before any
 per-element work: at most ``path.spec.MAX_WAYPOINTS`` waypoints and wrenches, 6 per waypoint of
@@ -139,10 +141,32 @@ def _max_step(goal, model) -> Optional[np.ndarray]:
     return step
 
 
+def acceleration_range() -> Tuple[float, float]:
+    """(lowest, highest) acceleration limit (rad/s^2 | m/s^2): ``path_max_acceleration``'s
+    declared range, which a goal's ``max_acceleration`` is held to as well."""
+    from .params import PARAMETERS
+
+    spec = PARAMETERS["path_max_acceleration"]
+    return float(spec.lo), float(spec.hi)
+
+
+def check_path_max_acceleration(model, values) -> None:
+    """InvalidTask unless the node's ``path_max_acceleration`` is empty, 1 value or one per free
+    joint of ``model``: checked when the parameter is set and when the model changes, so that a
+    value that would fail every later goal is refused where it is set."""
+    given = list(values.get("path_max_acceleration") or [])
+    if given and len(given) not in (1, model.nq):
+        raise InvalidTask(
+            f"path_max_acceleration has {len(given)} values: give none, 1 (every free joint) or "
+            f"one per free joint ({model.nq}: {shown(list(model.joint_names))})"
+        )
+
+
 def _max_acceleration(goal, values, model) -> Optional[np.ndarray]:
     """The goal's acceleration limits, else the node's ``path_max_acceleration``; None: the
-    defaults (``path.timing.DEFAULT_ACCELERATION``). The parameter's length is checked here,
-    against the model of the goal (a parameter change cannot know the next model)."""
+    defaults (``path.timing.DEFAULT_ACCELERATION``). Each within ``acceleration_range``. The
+    parameter's length is checked again here (``check_path_max_acceleration`` refuses it when
+    set)."""
     given = list(goal.max_acceleration) or list(values.get("path_max_acceleration") or [])
     name = "max_acceleration" if len(goal.max_acceleration) else "path_max_acceleration"
     if not given:
@@ -153,9 +177,13 @@ def _max_acceleration(goal, values, model) -> Optional[np.ndarray]:
             f"one per free joint ({model.nq}), or give the goal's max_acceleration"
         )
     acc = finite(name, given)
-    bad = [i for i, v in enumerate(acc) if v <= 0]
+    lo, hi = acceleration_range()
+    bad = [i for i, v in enumerate(acc) if not lo <= v <= hi]
     if bad:
-        raise InvalidTask(f"{name}[{bad[0]}] is {acc[bad[0]]}: must be > 0 (rad/s^2 | m/s^2)")
+        raise InvalidTask(
+            f"{name}[{bad[0]}] is {acc[bad[0]]:g}: must be within [{lo:g}, {hi:g}] "
+            "(rad/s^2 | m/s^2, the range of the path_max_acceleration parameter)"
+        )
     return acc
 
 

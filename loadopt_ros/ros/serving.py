@@ -24,6 +24,7 @@ from .model_source import (
 from .node_log import LogHandle
 from .param_files import probe_log_dir
 from .params import LOG_PARAMETERS, MODEL_PARAMETERS
+from .path_conversions import check_path_max_acceleration
 
 
 # a change of these is checked to leave some configuration collision-free (check_some_admissible)
@@ -83,9 +84,11 @@ def try_model(values, topic_description: str, copies: int):
 
 def checked(serving: ServingModel, values, cell: tuple) -> ServingModel:
     """``serving`` with the cell ``cell``, after every check of the values against the model:
-    ``zeta1``, ``arm_angle_limits``, the cell's frames (LoadoptError naming the bad value)."""
+    ``zeta1``, ``arm_angle_limits``, ``path_max_acceleration``'s length, the cell's frames
+    (LoadoptError naming the bad value)."""
     check_zeta1(serving.model, float(values["zeta1"]))
     check_arm_angle(serving.model, values["arm_angle_limits"])
+    check_path_max_acceleration(serving.model, values)
     check_some_admissible(serving.model, values, cell)
     return with_cell(serving, cell, values["cell_obstacles_file"])
 
@@ -126,6 +129,8 @@ def next_state(
     try:
         if serving is not None and changed & {"arm_angle_limits", *MODEL_PARAMETERS}:
             check_arm_angle(serving.model, values["arm_angle_limits"])
+        if serving is not None and changed & {"path_max_acceleration", *MODEL_PARAMETERS}:
+            check_path_max_acceleration(serving.model, values)
         if serving is not None and changed & {"cell_obstacles_file", *MODEL_PARAMETERS}:
             serving = with_cell(serving, cell, values["cell_obstacles_file"])
         if serving is not None and changed & set(ADMISSIBILITY_PARAMETERS):

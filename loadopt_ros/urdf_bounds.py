@@ -1,0 +1,115 @@
+"""A URDF's size counted before anything builds from it: the one streaming pass (expat) that the
+node (``ros/model_source.py``) and the CLI verbs (``loadopt srdf``, task files) run first.
+
+Counted under ``<robot>``: ``<joint>`` elements (at most ``max_joints``, the node's read-only
+parameter, default 64), ``<link>`` elements (at most ``max_joints + 1``: a tree of n joints has
+n + 1 links), ``<visual>`` elements (at most ``MAX_VISUALS`` = 1024: the ghost's markers, one per
+visual) and ``<collision>`` elements (at most ``MAX_COLLISIONS`` = 1024). XML entity declarations
+(a DOCTYPE with ``<!ENTITY``: the billion laughs, external entities such as ``file:///etc/passwd``)
+are refused at the declaration, before anything is expanded or fetched. The pass stops at the
+first bound passed, so a 4 MB URDF of 60,000 visuals is refused after reading only its first
+1025. Files are read only as regular files of at most ``max_bytes`` (``read_bounded``: the size
+from ``fstat`` before any byte is read, ``O_NONBLOCK``: a FIFO never blocks).
+"""
+
+import os
+import stat
+from typing import Dict, NamedTuple
+from xml.parsers import expat
+
+from .exceptions import ModelError
+
+MAX_URDF_BYTES = 4 * 2**20  # the node's max_urdf_bytes default
+MAX_JOINTS = 64  # the node's max_joints default
+MAX_VISUALS = 1024  # <visual> elements (markers of a ghost)
+MAX_COLLISIONS = 1024  # <collision> elements
+
+
+class UrdfCounts(NamedTuple):
+    """Elements directly under ``<robot>`` (joints, links) and anywhere below (visuals,
+    collisions) of one URDF."""
+
+    joints: int
+    links: int
+    visuals: int
+    collisions: int
+
+
+class _Refused(Exception):
+    pass
+
+
+def count_urdf(xml: str, source: str, max_joints: int = MAX_JOINTS) -> UrdfCounts:
+    """Returns the counts of ``xml`` (URDF text) after one expat pass that stops at the first
+    bound passed (module docstring). Raises ModelError naming ``source`` and the bound: for
+    entities, for more than ``max_joints`` joints, ``max_joints + 1`` links, ``MAX_VISUALS``
+    visuals or ``MAX_COLLISIONS`` collisions, and for XML that is not well formed."""
+    bounds = {
+        "joint": (max_joints, "max_joints"),
+        "link": (max_joints + 1, "max_joints + 1"),
+        "visual": (MAX_VISUALS, "MAX_VISUALS"),
+        "collision": (MAX_COLLISIONS, "MAX_COLLISIONS"),
+    }
+    counts: Dict[str, int] = dict.fromkeys(bounds, 0)
+    stack = []
+
+    def start(name, _attrs):
+        if name in counts and stack and stack[0] == "robot":
+            if name in ("visual", "collision") or len(stack) == 1:
+                counts[name] += 1
+                bound, what = bounds[name]
+                if counts[name] > bound:
+                    raise _Refused(f"{source} has more than {what} {bound} <{name}> elements")
+        stack.append(name)
+
+    def refuse_entity(*_args):
+        raise _Refused(f"{source} declares XML entities, which a URDF does not need")
+
+    parser = expat.ParserCreate()
+    parser.SetParamEntityParsing(expat.XML_PARAM_ENTITY_PARSING_NEVER)
+    parser.StartElementHandler = start
+    parser.EndElementHandler = lambda _name: stack.pop()
+    parser.EntityDeclHandler = refuse_entity
+    parser.ExternalEntityRefHandler = lambda *_a: refuse_entity()
+    try:
+        parser.Parse(xml, True)
+    except _Refused as exc:
+        raise ModelError(str(exc)) from None
+    except expat.ExpatError as exc:
+        raise ModelError(f"{source} is not well-formed XML: {exc}") from None
+    return UrdfCounts(counts["joint"], counts["link"], counts["visual"], counts["collision"])
+
+
+def read_bounded(path: str, max_bytes: int, what: str) -> bytes:
+    """Returns the bytes of the regular file ``path`` of 1 to ``max_bytes`` bytes, its size taken
+    from ``fstat`` before anything is read (a 1 GB file costs nothing). Raises ModelError naming
+    ``what`` (missing, unreadable, not a regular file, empty as /proc files report, too large)."""
+    try:
+        fd = os.open(os.path.expanduser(path), os.O_RDONLY | os.O_NONBLOCK | os.O_NOCTTY)
+    except (OSError, ValueError) as exc:
+        raise ModelError(f"cannot read {what}: {getattr(exc, 'strerror', None) or exc}") from None
+    try:
+        info = os.fstat(fd)
+        if not stat.S_ISREG(info.st_mode):
+            raise ModelError(f"{what} is not a regular file")
+        if not 0 < info.st_size <= max_bytes:
+            raise ModelError(f"{what} has {info.st_size} bytes: 1 to {max_bytes} allowed")
+        data = os.read(fd, info.st_size + 1)
+    except OSError as exc:
+        raise ModelError(f"cannot read {what}: {exc.strerror or exc}") from None
+    finally:
+        os.close(fd)
+    if len(data) > max_bytes:
+        raise ModelError(f"{what} has more than {max_bytes} bytes")
+    return data
+
+
+def read_urdf(path: str, what: str, max_bytes: int = MAX_URDF_BYTES) -> str:
+    """Returns the text of a URDF file after ``read_bounded`` and ``count_urdf`` (ModelError
+    naming ``what`` otherwise, also for text that is not UTF-8)."""
+    try:
+        xml = read_bounded(path, max_bytes, what).decode("utf-8")
+    except UnicodeDecodeError:
+        raise ModelError(f"{what} is not UTF-8 text") from None
+    count_urdf(xml, what)
+    return xml
