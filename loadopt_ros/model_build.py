@@ -36,15 +36,21 @@ def frame_id(model: Any, name: str) -> int:
 
 
 def read_urdf(urdf: str) -> str:
-    """Returns the URDF XML text of ``urdf`` (a file path or the XML itself). Raises ModelError."""
+    """Returns the URDF XML text of ``urdf`` (a file path or the XML itself), after the size and
+    element counts of ``urdf_bounds`` (a file's size before it is read; entity declarations, such
+    as an external entity, refused before anything is expanded; joints are not bounded here, the
+    node bounds them). Raises ModelError."""
+    from .urdf_bounds import count_urdf
+    from .urdf_bounds import read_urdf as read_bounded_urdf
+
     if not isinstance(urdf, str) or not urdf.strip():
         raise ModelError(f"urdf must be a file path or URDF XML string, got {urdf!r}")
     if urdf.lstrip().startswith("<"):
+        count_urdf(urdf, "the URDF", 2**31)
         return urdf
     if not os.path.isfile(urdf):
         raise ModelError(f"URDF file {urdf!r} does not exist")
-    with open(urdf, "r", encoding="utf-8") as f:
-        return f.read()
+    return read_bounded_urdf(urdf, f"URDF file {urdf!r}", max_joints=2**31)
 
 
 def parse_urdf(urdf: str) -> Tuple[str, Any]:

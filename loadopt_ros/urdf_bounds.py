@@ -104,12 +104,14 @@ def read_bounded(path: str, max_bytes: int, what: str) -> bytes:
     return data
 
 
-def read_urdf(path: str, what: str, max_bytes: int = MAX_URDF_BYTES) -> str:
+def read_urdf(
+    path: str, what: str, max_bytes: int = MAX_URDF_BYTES, max_joints: int = MAX_JOINTS
+) -> str:
     """Returns the text of a URDF file after ``read_bounded`` and ``count_urdf`` (ModelError
     naming ``what`` otherwise, also for text that is not UTF-8)."""
     try:
         xml = read_bounded(path, max_bytes, what).decode("utf-8")
     except UnicodeDecodeError:
         raise ModelError(f"{what} is not UTF-8 text") from None
-    count_urdf(xml, what)
+    count_urdf(xml, what, max_joints)
     return xml

@@ -112,6 +112,17 @@ def check_shape(text, max_depth: int, max_entries: int, max_nodes: int) -> None:
             open_.append([0, per * max_entries])
 
 
+def load(text) -> Any:
+    """The value of YAML (or JSON) ``text`` (str or bytes), aliases refused and nesting bounded
+    (``MAX_DEPTH``). Raises ``yaml.YAMLError`` (``AliasRefused`` for an alias, ``ShapeRefused``
+    for the nesting); ``describe_error`` gives its text."""
+    loader = _NoAliasLoader(text)
+    try:
+        return loader.get_single_data()
+    finally:
+        loader.dispose()
+
+
 def describe_error(exc: yaml.YAMLError) -> str:
     """A bounded text of a YAML error without the file's content: the problem (cut to
     ``MAX_PROBLEM`` characters) and where (line, column)."""

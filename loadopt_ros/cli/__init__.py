@@ -13,8 +13,9 @@ One module per verb (``cli/<verb>.py``), each with ``add_parser(subparsers)`` (r
 and sets ``run``) and ``run(args) -> exit code``; ``VERBS`` lists them in help order. Adding a verb
 is one module plus one entry in ``VERBS``. Exit codes: 0 the solve succeeded (status SUCCESS,
 TIME_BUDGET_REACHED, CONFIGURATION_INDEPENDENT), 1 it ran but did not succeed
-(EFFORT_LIMIT_EXCEEDED, UNREACHABLE) or a replay mismatched, 2 bad input (task file, model, log),
-3 an internal error (one line, never a traceback), 141 stdout was closed by its reader (e.g.
+(EFFORT_LIMIT_EXCEEDED, UNREACHABLE) or a replay mismatched, 2 bad input (task file, model, log, a flag;
+also an input so large or so deeply nested that it exhausts memory or the recursion limit), 3 an
+internal error (one line, never a traceback), 141 stdout was closed by its reader (e.g.
 ``| head -1``; nothing more is printed).
 """
 
@@ -23,6 +24,7 @@ import os
 import sys
 
 from . import cell, export, path, replay, solve, srdf, study
+from ..exceptions import LoadoptError
 from .common import EXIT_FAILED, EXIT_INPUT, EXIT_OK, format_result
 
 VERBS = [solve, replay, export, path, srdf, study, cell]
@@ -69,6 +71,15 @@ def main(argv=None) -> int:
     except BrokenPipeError:  # e.g. `loadopt replay LOG | head -1`: the reader has gone
         _silence_stdout()
         return EXIT_PIPE
+    except LoadoptError as exc:  # a bad input a verb did not catch itself
+        print(f"loadopt: {exc}", file=sys.stderr)
+        return EXIT_INPUT
+    except (MemoryError, RecursionError) as exc:  # the bounds should have caught the input
+        print(
+            f"loadopt: the input is too large or too deeply nested ({type(exc).__name__})",
+            file=sys.stderr,
+        )
+        return EXIT_INPUT
     except Exception as exc:  # a bug: say what, without a traceback
         print(f"loadopt: internal error: {type(exc).__name__}: {exc}", file=sys.stderr)
         return 3

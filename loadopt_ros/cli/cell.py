@@ -11,6 +11,24 @@ from ..exceptions import InvalidTask
 from .common import EXIT_INPUT, EXIT_OK
 
 DEFAULT_MAX_BYTES = 4 * 2**20  # the node's max_urdf_bytes default, which bounds cell files
+MAX_MAX_BYTES = 2**30  # the largest --max-bytes (the node's max_urdf_bytes allows as much)
+
+
+def byte_count(text: str) -> int:
+    """``--max-bytes``: a whole number of bytes, written as an integer or as 1e6; 1 to
+    ``MAX_MAX_BYTES`` (argparse's error, exit 2, otherwise)."""
+    import argparse
+    import math
+
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number of bytes") from None
+    if not (math.isfinite(value) and value == int(value) and 1 <= value <= MAX_MAX_BYTES):
+        raise argparse.ArgumentTypeError(
+            f"{text!r}: must be a whole number of bytes within 1..{MAX_MAX_BYTES}"
+        )
+    return int(value)
 
 
 def add_parser(sub):
@@ -18,7 +36,7 @@ def add_parser(sub):
     p.add_argument("file", help="cell file (YAML or JSON with the key 'obstacles')")
     p.add_argument(
         "--max-bytes",
-        type=int,
+        type=byte_count,
         default=DEFAULT_MAX_BYTES,
         help=f"largest file accepted, bytes (the node's max_urdf_bytes; {DEFAULT_MAX_BYTES})",
     )

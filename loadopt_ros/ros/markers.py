@@ -19,6 +19,10 @@ DELETEALL, so a ghost of an earlier, different model does not linger.
   through the TCP positions of every waypoint, each vertex coloured by that waypoint's largest
   utilisation), and ghosts (namespace ``waypoint_<k>``, k from 1) of at most ``MAX_PATH_GHOSTS``
   waypoints: the first, the worst (largest utilisation) and the last, each with a text label.
+
+Bounded: a URDF has at most ``urdf_bounds.MAX_VISUALS`` (1024) ``<visual>`` elements, counted
+before the model is built, so a ghost has at most 1025 markers, a path's at most 3 x 1024 + 5;
+they are built and published off the answering thread (``GhostPublisher``).
 """
 
 import math
@@ -243,10 +247,13 @@ class GhostPublisher:
         self._offer(self.path_pub, lambda *a, **k: path_markers(*a, tcp=tcp, **k), args)
 
     def _offer(self, pub, build, args) -> None:
+        """Keep the answer's inputs; with a subscriber, build and publish them in a thread of
+        their own, so that marker building never holds an answer back (a ghost has at most
+        ``urdf_bounds.MAX_VISUALS`` markers)."""
         with self._lock:
             self._pending[pub] = (build, args)
         if pub.get_subscription_count() > 0:
-            self.flush()
+            threading.Thread(target=self.flush, name="loadopt-markers", daemon=True).start()
 
     def flush(self) -> None:
         """Publish every kept answer whose topic has a subscriber now."""
