@@ -45,10 +45,14 @@ def count_urdf(xml: str, source: str, max_joints: int = MAX_JOINTS) -> UrdfCount
     entities, for more than ``max_joints`` joints, ``max_joints + 1`` links, ``MAX_VISUALS``
     visuals or ``MAX_COLLISIONS`` collisions, and for XML that is not well formed."""
     bounds = {
-        "joint": (max_joints, "max_joints"),
-        "link": (max_joints + 1, "max_joints + 1"),
-        "visual": (MAX_VISUALS, "MAX_VISUALS"),
-        "collision": (MAX_COLLISIONS, "MAX_COLLISIONS"),
+        "joint": (max_joints, f"max_joints {max_joints} joints"),
+        "link": (
+            max_joints + 1,
+            f"{max_joints + 1} links (max_joints {max_joints} joints join at most "
+            f"{max_joints + 1})",
+        ),
+        "visual": (MAX_VISUALS, f"MAX_VISUALS {MAX_VISUALS} <visual> elements"),
+        "collision": (MAX_COLLISIONS, f"MAX_COLLISIONS {MAX_COLLISIONS} <collision> elements"),
     }
     counts: Dict[str, int] = dict.fromkeys(bounds, 0)
     stack = []
@@ -59,7 +63,7 @@ def count_urdf(xml: str, source: str, max_joints: int = MAX_JOINTS) -> UrdfCount
                 counts[name] += 1
                 bound, what = bounds[name]
                 if counts[name] > bound:
-                    raise _Refused(f"{source} has more than {what} {bound} <{name}> elements")
+                    raise _Refused(f"{source} has more than {what}")
         stack.append(name)
 
     def refuse_entity(*_args):

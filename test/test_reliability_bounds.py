@@ -1,0 +1,246 @@
+"""Round 4 of the reliability attack (docs/reliability.md "Sizes before the work"): every size
+counted before it is parsed or expanded, the CLI's exit code 2 for every bad file or flag, values
+that would fail later requests refused where they are set. Each test failed on main (b3b5c21 /
+548af6d) for the reason in its docstring.
+
+Big inputs are generated in ``tmp_path``; the node runs in its own process and is attacked
+through the standard parameter services, as a DDS peer would; CLI cases run in a subprocess under
+the address-space limit of ``test_reliability_files``."""
+
+import json
+import time
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+from rclpy.parameter import Parameter
+
+from loadopt_ros import urdf_bounds, yamltext
+from loadopt_ros.collision import cellfile
+from loadopt_ros.exceptions import InvalidTask, ModelError
+from loadopt_ros.ros import path_conversions
+from test_reliability import YUMI, chain_urdf, request_for, rss_mb, yumi
+from test_reliability_files import run_cli
+
+OBSTACLE = "- {id: b%d, shape: sphere, dimensions: [0.1], pose: {position: [1, 0, 0.5]}}\n"
+
+
+def many_obstacles(path, n=50_000):
+    """A cell file of ``n`` obstacles (3.8 MB for 50,000: under max_urdf_bytes)."""
+    path.write_text("obstacles:\n" + "".join(OBSTACLE % i for i in range(n)))
+    return path
+
+
+def deep_yaml(path, depth=100_000):
+    path.write_text("obstacles: " + "[" * depth + "]" * depth + "\n")
+    return path
+
+
+def deep_json(path, depth=100_000):
+    path.write_text('{"obstacles": ' + '{"a": ' * depth + "1" + "}" * depth + "}")
+    return path
+
+
+def visuals_urdf(n=60_000) -> str:
+    """A 6-joint chain whose last link has ``n`` ``<visual><box/>`` elements (3.96 MB for
+    60,000: under max_urdf_bytes)."""
+    vis = '<visual><geometry><box size="0.01 0.01 0.01"/></geometry></visual>'
+    return chain_urdf(6).replace('<link name="l6">', '<link name="l6">' + vis * n)
+
+
+# ---------------------------------------------------------------------------- cell files
+def test_cell_file_counted_before_parsing(tmp_path, monkeypatch):
+    """main: 50,000 obstacles were parsed whole (62.9 s, 792 MB on the node) before "50000
+    obstacles, at most 256"; a 100,000-deep nesting gave RecursionError."""
+    composed = []
+    real_load = yamltext.load
+    monkeypatch.setattr(yamltext, "load", lambda text: composed.append(1) or real_load(text))
+    big = many_obstacles(tmp_path / "big.yaml")
+    assert big.stat().st_size < 4 * 2**20
+    for path in (big, deep_yaml(tmp_path / "deep.yaml"), deep_json(tmp_path / "deep.json")):
+        with pytest.raises(InvalidTask) as err:
+            cellfile.read_cell_file(str(path), 4 * 2**20, detail=True)
+        assert "counted before parsing" in str(err.value) or "nesting" in str(err.value), err
+        with pytest.raises(InvalidTask) as err:  # a peer's text: the one refusal
+            cellfile.read_cell_file(str(path), 4 * 2**20)
+        assert str(err.value) == cellfile.cell_file_refusal(str(path), 4 * 2**20)
+    assert composed == [], "a refused cell file was composed"
+    ok = tmp_path / "ok.yaml"
+    many_obstacles(ok, 256)
+    assert len(cellfile.read_cell_file(str(ok), 4 * 2**20)) == 256  # the bound itself passes
+
+
+def test_check_shape_bounds_each_kind():
+    """Independent of cell files: each bound of ``yamltext.check_shape`` and where it stops."""
+    yamltext.check_shape("a: [1, 2, 3]\nb: {c: 1}\n", 3, 3, 10)
+    with pytest.raises(yamltext.ShapeRefused, match="more than 2 entries"):
+        yamltext.check_shape("a: [1, 2, 3]\n", 3, 2, 100)
+    with pytest.raises(yamltext.ShapeRefused, match="more than 2 entries"):
+        yamltext.check_shape("{a: 1, b: 2, c: 3}", 3, 2, 100)  # a mapping's entries, not values
+    with pytest.raises(yamltext.ShapeRefused, match="nested more than 2 deep"):
+        yamltext.check_shape("a: [[1]]\n", 2, 10, 100)
+    with pytest.raises(yamltext.ShapeRefused, match="more than 4 values"):
+        yamltext.check_shape("a: [1, 2]\nb: [3]\n", 5, 10, 4)
+    with pytest.raises(yamltext.AliasRefused):
+        yamltext.check_shape("a: &x 1\nb: *x\n", 5, 10, 100)
+
+
+def test_yaml_nesting_bounded_for_every_user_file():
+    """main: ``yamltext.load`` of a 100,000-deep JSON raised RecursionError (every task, path,
+    study and parameter file goes through it)."""
+    with pytest.raises(yamltext.ShapeRefused, match=f"more than {yamltext.MAX_DEPTH} deep"):
+        yamltext.load('{"a": ' * 100_000 + "1" + "}" * 100_000)
+    value = yamltext.load("a: " + "[" * 60 + "]" * 60)  # 61 levels: within the bound
+    depth = 0
+    while isinstance(value, (dict, list)) and value:
+        value = value["a"] if isinstance(value, dict) else value[0]
+        depth += 1
+    assert depth == 60
+
+
+def test_cli_cell_exit_2_for_deep_and_huge_files_and_flags(tmp_path):
+    """main: exit 3 ("internal error: RecursionError") on a deep file; no answer in 120 s on
+    50,000 obstacles; exit 3 (MemoryError) on --max-bytes 1000000000000."""
+    cases = [
+        [str(deep_yaml(tmp_path / "deep.yaml"))],
+        [str(deep_json(tmp_path / "deep.json"))],
+        [str(many_obstacles(tmp_path / "big.yaml"))],
+        ["--max-bytes", "1000000000000", str(tmp_path / "big.yaml")],
+        ["--max-bytes", "1e12", str(tmp_path / "big.yaml")],
+        ["--max-bytes", "0", str(tmp_path / "big.yaml")],
+    ]
+    for args in cases:
+        rc, _out, err = run_cli("cell", *args, timeout=60)
+        assert rc == 2, (args, rc, err)
+        assert "internal error" not in err and len(err) < 2000, err
+
+
+# ---------------------------------------------------------------------------- URDFs
+XXE = (
+    '<?xml version="1.0"?>\n<!DOCTYPE robot [<!ENTITY x SYSTEM "file:///etc/passwd">]>\n'
+    '<robot name="r"><link name="a">&x;</link><link name="b"/><joint name="j" type="revolute">'
+    '<parent link="a"/><child link="b"/><limit lower="-1" upper="1" effort="1" velocity="1"/>'
+    "</joint></robot>"
+)
+
+
+def test_urdf_counts_stop_at_the_first_bound():
+    counts = urdf_bounds.count_urdf(chain_urdf(6), "x")
+    assert counts == urdf_bounds.UrdfCounts(6, 7, 0, 0)
+    with pytest.raises(ModelError, match="MAX_VISUALS 1024 <visual>"):
+        urdf_bounds.count_urdf(visuals_urdf(1025), "x")
+    urdf_bounds.count_urdf(visuals_urdf(1024), "x")
+    with pytest.raises(ModelError, match="max_joints 64"):
+        urdf_bounds.count_urdf(chain_urdf(65), "x")
+    with pytest.raises(ModelError, match="entities"):
+        urdf_bounds.count_urdf(XXE, "x")
+
+
+def test_cli_exit_2_on_xxe_big_and_long_urdfs(tmp_path):
+    """main: ``loadopt srdf`` exited 3 on an XXE URDF ("internal error: ParseError"), read a 1 GB
+    sparse file whole (46.9 s, 3.28 GB) before "could not be parsed", and took a 500-joint chain
+    to 7.84 GB without output."""
+    xxe = tmp_path / "xxe.urdf"
+    xxe.write_text(XXE)
+    sparse = tmp_path / "sparse.urdf"
+    with open(sparse, "wb") as f:
+        f.truncate(2**30)
+    chain = tmp_path / "chain.urdf"
+    chain.write_text(chain_urdf(500))
+    task = tmp_path / "task.yaml"
+    task.write_text(
+        json.dumps(
+            {
+                "robot": {"urdf": str(xxe), "tcp_frame": "b"},
+                "pose": {"position": [0, 0, 0], "orientation": [0, 0, 0, 1]},
+                "wrench": [0, 0, 0, 0, 0, 0],
+            }
+        )
+    )
+    cases = [
+        (["srdf", str(xxe)], "entities"),
+        (["srdf", str(sparse)], f"{2**30} bytes"),
+        (["srdf", str(chain)], "max_joints 64"),
+        (["solve", str(task)], "entities"),
+        (["srdf", "yumi_right", "--time-budget", "-1"], "--time-budget"),
+    ]
+    for args, text in cases:
+        rc, _out, err = run_cli(*args, timeout=60)
+        assert rc == 2 and text in err, (args, rc, err)
+
+
+def test_srdf_time_budget_refuses_at_once_and_progress_lines(capsys, monkeypatch):
+    """main: ``loadopt srdf yumi_right --samples 100000`` gave no output in 120 s and had no time
+    budget. Now the rate over the first configurations refuses a sample that cannot finish in
+    the budget, and a long sample prints progress lines (``PROGRESS_S`` set to 0 here)."""
+    from loadopt_ros import cli
+    from loadopt_ros.cli import srdf as verb
+
+    rc = cli.main(["srdf", "yumi_right", "--samples", "100000", "--time-budget", "1"])
+    err = capsys.readouterr().err
+    assert rc == 2 and "more than --time-budget 1 s" in err and "needs about" in err, err
+    monkeypatch.setattr(verb, "PROGRESS_S", 0.0)
+    rc = cli.main(["srdf", "yumi_right", "--samples", "40", "--seed", "3"])
+    out, err = capsys.readouterr()
+    assert rc == 0 and "<robot" in out
+    lines = [ln for ln in err.splitlines() if "configurations sampled" in ln]
+    assert [ln.split()[2] for ln in lines] == ["10", "20", "30", "40"], err
+
+
+# ---------------------------------------------------------------------------- the node
+def test_node_refuses_big_inputs_before_the_work(start_node, tmp_path):
+    """main: a 3.96 MB URDF of 60,000 visuals was accepted after 17.5 s (then one MarkerArray of
+    60,001 markers held a 0.5 s answer 44.4 s); a cell file of 50,000 obstacles blocked the
+    parameter set 62.9 s at 792 MB; a 100,000-deep cell file gave "internal error:
+    RecursionError"."""
+    node = start_node("--params-file", YUMI)
+    assert node.set_parameters([Parameter("time_budget", value=0.5)])[0].successful  # warm-up
+    before = rss_mb(node.proc.proc.pid)
+    urdf = visuals_urdf()
+    assert len(urdf) < 4 * 2**20
+    t0 = time.monotonic()
+    res = node.set_parameters([Parameter("robot_description", value=urdf)])[0]
+    dt = time.monotonic() - t0
+    print(f"60,000-visual URDF refused in {dt:.3f} s: {res.reason[:120]}")
+    assert not res.successful and "MAX_VISUALS 1024" in res.reason and dt < 1.0, res.reason
+    files = [many_obstacles(tmp_path / "big.yaml")]
+    files += [deep_yaml(tmp_path / "deep.yaml"), deep_json(tmp_path / "deep.json")]
+    for path in files:
+        t0 = time.monotonic()
+        res = node.set_parameters([Parameter("cell_obstacles_file", value=str(path))])[0]
+        dt = time.monotonic() - t0
+        print(f"{path.name} refused in {dt:.3f} s")
+        refusal = cellfile.cell_file_refusal(str(path), 4 * 2**20)
+        assert not res.successful and refusal in res.reason and dt < 1.0, res.reason
+    after = rss_mb(node.proc.proc.pid)
+    print(f"RSS {before:.0f} -> {after:.0f} MB")
+    assert after - before < 50.0
+    assert node.call(request_for(yumi(), budget=0.5)).success  # the old model keeps serving
+
+
+def test_path_max_acceleration_length_refused_when_set(start_node):
+    """main: ``path_max_acceleration:=[1, 1, 1]`` on the 7-joint yumi_right was accepted, and
+    every later path goal without its own limit failed (status 11)."""
+    node = start_node("--params-file", YUMI)
+    res = node.set_parameters([Parameter("path_max_acceleration", value=[1.0, 1.0, 1.0])])[0]
+    assert not res.successful and "path_max_acceleration has 3 values" in res.reason, res.reason
+    for ok in ([2.0], [1.0] * 7, []):
+        value = Parameter("path_max_acceleration", Parameter.Type.DOUBLE_ARRAY, ok)
+        assert node.set_parameters([value])[0].successful, ok
+
+
+def test_goal_max_acceleration_within_the_parameter_range():
+    """main: a goal's max_acceleration 1e-7 (the parameter refuses it) gave a 7,190 s
+    trajectory, and 1e12 was accepted likewise."""
+    model = SimpleNamespace(nq=7, joint_names=[f"j{i}" for i in range(7)])
+    lo, hi = path_conversions.acceleration_range()
+    assert (lo, hi) == (1e-6, 1e6)
+    for bad in (1e-7, 1e12, 0.0, -1.0):
+        goal = SimpleNamespace(max_acceleration=[bad])
+        with pytest.raises(InvalidTask, match=r"max_acceleration\[0\].*within \[1e-06, 1e\+06\]"):
+            path_conversions._max_acceleration(goal, {}, model)
+    for ok in ([lo], [hi], [2.0] * 7):
+        acc = path_conversions._max_acceleration(SimpleNamespace(max_acceleration=ok), {}, model)
+        assert np.allclose(acc, ok)
+    with pytest.raises(InvalidTask, match="path_max_acceleration has 3 values"):
+        path_conversions.check_path_max_acceleration(model, {"path_max_acceleration": [1.0] * 3})
