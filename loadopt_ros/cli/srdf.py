@@ -145,6 +145,7 @@ def run(args) -> int:
         print(f"loadopt: {problem}", file=sys.stderr)
         return EXIT_INPUT
     t0 = time.perf_counter()
+    reduced: dict = {}
     try:
         path = _urdf_path(args.urdf)
         text, reasons, checked = auto_srdf(
@@ -155,6 +156,7 @@ def run(args) -> int:
             args.never,
             args.package_dir,
             progress=SampleProgress(args.time_budget),
+            reduced_out=reduced,
         )
     except (LoadoptError, OSError, UnicodeDecodeError) as exc:
         print(f"loadopt: {args.urdf}: {exc}", file=sys.stderr)
@@ -176,4 +178,11 @@ def run(args) -> int:
         f"configurations (seed {args.seed}), {time.perf_counter() - t0:.2f} s",
         file=sys.stderr,
     )
+    for (a, b), (m, text) in sorted(reduced.items()):
+        print(
+            f"loadopt srdf: {a} / {b} checked at margin {1000 * m:g} mm, not "
+            f"{1000 * args.margin:g} mm: close in >= 95 % of the sample but it can "
+            f"interpenetrate ({text})",
+            file=sys.stderr,
+        )
     return EXIT_OK

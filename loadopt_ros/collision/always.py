@@ -12,7 +12,7 @@ margin as security margin) in every one of them. A pair is dropped at its first 
 after the first samples only the few pairs still closer are tested.
 """
 
-from typing import TYPE_CHECKING, Any, Optional, Sequence, Tuple
+from typing import TYPE_CHECKING, Any, Optional, Sequence, Tuple, Union
 
 import numpy as np
 import pinocchio as pin
@@ -36,10 +36,15 @@ def _samples(model: "RobotModel") -> Matrix:
 
 
 def _closer_everywhere(
-    model: "RobotModel", geom: Any, pairs: Sequence[Tuple[int, int]], margin: float
+    model: "RobotModel",
+    geom: Any,
+    pairs: Sequence[Tuple[int, int]],
+    margin: Union[float, Sequence[float]],
 ) -> Optional[int]:
     """Index into ``pairs`` (geometry index pairs of ``geom``) of one pair closer than ``margin``
-    (m) at every sample, None if each pair has a sample where it is not."""
+    (m; one for all, or one per pair) at every sample, None if each pair has a sample where it
+    is not."""
+    margins = [float(margin)] * len(pairs) if np.ndim(margin) == 0 else list(margin)
     live = list(range(len(pairs)))
     data = model.pin_model.createData()
     for q in _samples(model):
@@ -48,8 +53,8 @@ def _closer_everywhere(
         for k in live:
             gm.addCollisionPair(pin.CollisionPair(*pairs[k]))
         gdata = pin.GeometryData(gm)
-        for req in gdata.collisionRequests:
-            req.security_margin = margin - SLACK
+        for req, k in zip(gdata.collisionRequests, live):
+            req.security_margin = margins[k] - SLACK
             req.enable_contact = False
         pin.computeCollisions(model.pin_model, data, gm, gdata, model.to_pinocchio(q), False)
         live = [k for k, r in zip(live, gdata.collisionResults) if r.isCollision()]
@@ -68,7 +73,8 @@ def always_closer(
     if cm is None:
         return None
     pairs = cm.self_pairs_at(margin) if hasattr(cm, "self_pairs_at") else cm.self_pairs
-    k = _closer_everywhere(model, cm.geom, pairs, margin) if pairs else None
+    own = cm.self_margins_at(margin) if hasattr(cm, "self_margins_at") else margin
+    k = _closer_everywhere(model, cm.geom, pairs, own) if pairs else None
     if k is not None:
         i, j = pairs[k]
         return cm.links[i], cm.links[j]

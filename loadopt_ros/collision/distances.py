@@ -49,7 +49,11 @@ def _cross(a: Matrix, b: Matrix) -> Matrix:
 
 class PairSet:
     """Signed distances of a fixed list of geometry pairs, with their gradients and a collision
-    test (own pinocchio Data and GeometryData: the model's ``data`` is shared). Units: m."""
+    test (own pinocchio Data and GeometryData: the model's ``data`` is shared). Units: m.
+
+    ``margin`` is the task's collision margin; ``margins`` (one per pair) the margin each pair is
+    held to: ``margin`` for every pair unless given (the automatic rule's close pairs that can
+    interpenetrate keep ``pair_rule.REDUCED_MARGIN``, ``CollisionModel.self_pair_set``)."""
 
     _key: Optional[bytes]  # the q of the cached distances
     _guesses: Optional[List[Tuple[Any, Any]]]  # coal's first warm starts (``fresh``)
@@ -62,6 +66,7 @@ class PairSet:
         pairs: Sequence[Tuple[int, int]],
         names: Sequence[Tuple[str, str]],
         margin: float,
+        margins: Optional[Sequence[float]] = None,
     ) -> None:
         self.model, self.geom, self.names = model, geom, names
         self.pairs = list(pairs)
@@ -69,9 +74,9 @@ class PairSet:
         for i, j in self.pairs:
             geom.addCollisionPair(pin.CollisionPair(i, j))
         self._spheres(geom)
-        self._setup(margin)
+        self._setup(margin, None, margins)
 
-    def sibling(self, margin: float) -> "PairSet":
+    def sibling(self, margin: float, margins: Optional[Sequence[float]] = None) -> "PairSet":
         """Returns a PairSet of the same pairs with its own Data, GeometryData and caches (the
         GeometryModel and the broad phase's arrays are shared, read-only): what
         ``CollisionModel.self_pair_set`` hands out for each solve, without rebuilding them."""
@@ -80,23 +85,32 @@ class PairSet:
         out._joint, out._support, out._I, out._J = self._joint, self._support, self._I, self._J
         out._S1, out._S2 = self._S1, self._S2
         out._bounds = self._bounds
-        out._setup(margin, self)
+        out._setup(margin, self, margins)
         return out
 
-    def _setup(self, margin: float, template: Optional["PairSet"] = None) -> None:
+    def _setup(
+        self,
+        margin: float,
+        template: Optional["PairSet"] = None,
+        margins: Optional[Sequence[float]] = None,
+    ) -> None:
         """Own pinocchio Data and GeometryData, coal's requests for ``margin`` (m); copied from
         ``template`` (a PairSet of the same pairs and margin) when given: one C++ vector copy
         instead of a Python loop over every pair."""
         self.margin = float(margin)
+        n = len(self.pairs)
+        self.margins = np.full(n, self.margin) if margins is None else np.array(margins, float)
+        if self.margins.shape != (n,):
+            raise ValueError(f"PairSet: {self.margins.size} margins for {n} pairs")
         model, geom = self.model, self.geom
         self.data = model.pin_model.createData()
         self.gdata = pin.GeometryData(geom)
-        if template is not None and template.margin == self.margin:
+        if template is not None and np.array_equal(template.margins, self.margins):
             self.gdata.collisionRequests = template.gdata.collisionRequests
             self.gdata.distanceRequests = template.gdata.distanceRequests
         else:
-            for req in self.gdata.collisionRequests:
-                req.security_margin = self.margin - SLACK
+            for req, m in zip(self.gdata.collisionRequests, self.margins.tolist()):
+                req.security_margin = m - SLACK
                 req.enable_contact = False
             for req in self.gdata.distanceRequests:
                 req.gjk_tolerance = GJK_TOLERANCE  # the default 1e-6 leaves gradients too noisy
@@ -137,7 +151,7 @@ class PairSet:
         return len(self.pairs)
 
     def collides(self, q: ArrayLike) -> bool:
-        """Returns whether some pair is closer than margin - SLACK: coal's collision test with the
+        """Returns whether some pair is closer than its margin - SLACK: coal's collision test with the
         margin as security margin, every pair in one C++ call that stops at the first hit (2.5-4x
         faster than this module's sphere broad phase in Python, measured on yumi and the Panda)."""
         m = self.model
@@ -156,12 +170,12 @@ class PairSet:
         return self._bounds(d)
 
     def distances(self, q: ArrayLike) -> Vector:
-        """Returns the signed distance of every pair whose broad-phase bound is below margin +
-        CUTOFF (m), and that lower bound (>= margin + CUTOFF) for the others; computed once per
-        q."""
+        """Returns the signed distance of every pair whose broad-phase bound is below its margin +
+        CUTOFF (m), and that lower bound (>= its margin + CUTOFF) for the others; computed once
+        per q."""
         key = np.asarray(q, dtype=float).tobytes()
         if key != self._key:
-            m, data, thr = self.model.pin_model, self.data, self.margin + CUTOFF
+            m, data, thr = self.model.pin_model, self.data, self.margins + CUTOFF
             pin.forwardKinematics(m, data, self.model.to_pinocchio(q))
             pin.updateGeometryPlacements(m, data, self.geom, self.gdata)
             d = self._bounds(data)
@@ -173,8 +187,9 @@ class PairSet:
         return self._d
 
     def value(self, q: ArrayLike) -> Vector:
-        """Returns min(d, margin + CUTOFF) - margin per pair (>= 0 where admissible)."""
-        return np.minimum(self.distances(q), self.margin + CUTOFF) - self.margin
+        """Returns min(d, margin + CUTOFF) - margin per pair, each with its own margin (>= 0
+        where admissible)."""
+        return np.minimum(self.distances(q), self.margins + CUTOFF) - self.margins
 
     def jacobian(self, q: ArrayLike) -> Matrix:
         """Returns d value / d q (pairs x n): n . (J_p2 - J_p1) within the cutoff, 0 beyond."""
@@ -182,7 +197,7 @@ class PairSet:
         if self._jac is None:
             m = self.model
             J = np.zeros((len(self.pairs), m.nq))
-            near = [k for k in self._near if d[k] < self.margin + CUTOFF]
+            near = [k for k in self._near if d[k] < self.margins[k] + CUTOFF]
             if near:
                 J[near] = self._rows(q, near)
             self._jac = J

@@ -241,6 +241,22 @@ class CollisionModel:
         off, links = self.disabled_at(margin), self.links
         return [(i, j) for i, j in self._moving if tuple(sorted((links[i], links[j]))) not in off]
 
+    def reduced_at(self, margin: float = DEFAULT_MARGIN) -> Dict[Pair, float]:
+        """Returns {(link a, link b) sorted: its own margin (m)} of the checked pairs held to less
+        than ``margin``: the automatic rule's close pairs that can interpenetrate
+        (``pair_rule.PairRule.reduced``); none with an SRDF (every pair it keeps gets the
+        margin)."""
+        return {} if self.rule is None else self.rule.reduced(margin)
+
+    def self_margins_at(self, margin: float = DEFAULT_MARGIN) -> List[float]:
+        """Returns the margin (m) of each pair of ``self_pairs_at(margin)``: ``margin``, or the
+        pair's own from ``reduced_at``."""
+        own, links = self.reduced_at(margin), self.links
+        return [
+            own.get(cast(Pair, tuple(sorted((links[i], links[j])))), float(margin))
+            for i, j in self.self_pairs_at(margin)
+        ]
+
     @property
     def reasons(self) -> Dict[Pair, str]:
         """Returns ``reasons_at`` the default margin."""
@@ -268,12 +284,13 @@ class CollisionModel:
         template = self._templates.get(key)
         if template is None:
             names = [(self.links[i], self.links[j]) for i, j in pairs]
-            template = PairSet(self.model, self.geom.copy(), pairs, names, margin)
+            margins = self.self_margins_at(margin)
+            template = PairSet(self.model, self.geom.copy(), pairs, names, margin, margins)
             self._templates[key] = template
             while len(self._templates) > _TEMPLATES:
                 self._templates.popitem(last=False)
         self._templates.move_to_end(key)
-        out = template.sibling(margin)
+        out = template.sibling(margin, self.self_margins_at(margin))
         if len(self._siblings) >= 2:  # the last two margins: GeometryData costs 0.13-0.26 s with
             self._siblings.pop(next(iter(self._siblings)))  # 20,000-43,000 pairs per solve
         self._siblings[float(margin)] = out

@@ -18,9 +18,15 @@ reason wins, when it is
 - ``Always``: in collision in at least ``ALWAYS_FRACTION`` = 95 % of ``SAMPLES`` = 1000
   configurations drawn uniformly within the joint limits (continuous joints over [-pi, pi]) with
   numpy's PCG64 generator seeded ``SAMPLE_SEED`` = 14;
-- ``Margin`` (ours): closer than the collision margin in at least 95 % of the same sample: a pair
-  that cannot be separated by the margin is not a constraint the robot can meet (e.g. the TIAGo
-  wrist, arm_5_link / arm_tool_link, never more than ~6 mm apart);
+- ``Margin`` (ours): closer than the collision margin in at least 95 % of the same sample, and
+  never in collision in it: a pair that cannot be separated by the margin is not a constraint
+  the robot can meet (e.g. the TIAGo wrist, arm_5_link / arm_tool_link, never more than ~6 mm
+  apart). A pair that is as close but *can interpenetrate* (in collision somewhere in the sample:
+  Baxter's right_upper_shoulder / right_upper_elbow, -45 ... +4 mm; Romeo's LElbowYawLink /
+  l_wrist, -1.4 ... +6.2 mm) is not dropped: it is checked at ``REDUCED_MARGIN`` = 0 m, the
+  largest margin its free configurations allow (a larger one would hold in fewer than 5 % of
+  them), so that it never penetrates (``PairRule.reduced``, ``loadopt srdf``'s comments,
+  ``CollisionModel.reduced_at``);
 - ``Never`` (only when asked for, ``never=True``; the verb ``loadopt srdf --never``): never
   closer than the margin in the sample. MoveIt disables these to save time; here the broad phase
   (``broadphase.py``) already makes far pairs cheap, and a finite sample can miss the
@@ -75,6 +81,7 @@ ALWAYS_FRACTION = 0.95
 TOLERANCE = 1e-4  # m
 DEFAULT_JOINTS = 2  # most moving joints between the links of a Default pair
 DEFAULT_MARGIN = 0.01  # m: LoadTask's default collision_margin (the shipped SRDFs' margin)
+REDUCED_MARGIN = 0.0  # m: the margin of a close pair that can interpenetrate (module docstring)
 REASONS = ("Adjacent", "Default", "Always", "Margin", "Never")
 _CACHE_SIZE = 8  # rules kept per process (the node builds a model per worker)
 PROGRESS_EVERY = 10  # configurations between two progress calls of the sample
@@ -132,6 +139,16 @@ class PairRule:
         """Returns the disabled pairs at ``margin`` (m)."""
         return frozenset(self.reasons(margin))
 
+    def reduced(self, margin: float = DEFAULT_MARGIN) -> Dict[Pair, float]:
+        """Returns {pair: its own margin (m)} of the checked pairs that keep less than
+        ``margin``: close in >= 95 % of the sample but in collision somewhere in it (module
+        docstring), checked at ``REDUCED_MARGIN``."""
+        return {
+            p: min(REDUCED_MARGIN, margin)
+            for p, s in sorted(self.stats.items())
+            if not classify(s, margin) and reduced(s, margin)
+        }
+
 
 def classify(s: PairStats, margin: float, never: bool = False) -> str:
     """Returns the reason a sampled pair is disabled at ``margin`` (m), "" when it is checked."""
@@ -139,11 +156,17 @@ def classify(s: PairStats, margin: float, never: bool = False) -> str:
         return "Default"
     if s.near < TOLERANCE:
         return "Always"
-    if s.near < margin + TOLERANCE:
+    if s.near < margin + TOLERANCE and not s.low < TOLERANCE:  # never in collision
         return "Margin"
     if never and s.low >= margin + TOLERANCE:
         return "Never"
     return ""
+
+
+def reduced(s: PairStats, margin: float) -> bool:
+    """Whether a checked pair keeps ``REDUCED_MARGIN`` instead of ``margin`` (m): closer than
+    the margin in >= 95 % of the sample and in collision somewhere in it."""
+    return s.near < margin + TOLERANCE and s.low < TOLERANCE
 
 
 # ------------------------------------------------------------------ configurations
