@@ -91,11 +91,9 @@ ROBOTS = (
         "right_gripper",
         locked=BAXTER_LEFT_TUCKED,
         push=10.0,
-        expected_failure="the product's automatic rule disables right_upper_shoulder / "
-        "right_upper_elbow as Margin (closer than 10 mm in >= 95 % of its sample), but the pair "
-        "can overlap (by 45 mm in that sample): an answer overlaps there by 0.7 mm by the zoo's "
-        "check; such a pair should stay checked at zero margin",
-        match="('right_upper_shoulder', 'right_upper_elbow') at -",
+        note="right_upper_shoulder / right_upper_elbow is closer than 10 mm in >= 95 % of the "
+        "rule's sample but can overlap (-45 mm there): checked at margin 0 "
+        "(pair_rule.REDUCED_MARGIN), not dropped",
     ),
     ZooRobot(
         "anymal_kinova",
@@ -117,10 +115,8 @@ ROBOTS = (
         "l_wrist",
         "torso",
         push=5.0,
-        expected_failure="as Baxter's: LElbowYawLink / l_wrist is disabled as Margin (never more "
-        "than 6.2 mm apart in the rule's sample) but can overlap (-1.4 mm there): an answer "
-        "overlaps by 0.3 mm by the zoo's check",
-        match="('LElbowYawLink', 'l_wrist') at -",
+        note="as Baxter's: LElbowYawLink / l_wrist is never more than 6.2 mm apart in the rule's "
+        "sample but can overlap (-1.4 mm there): checked at margin 0, not dropped",
     ),
     ZooRobot(
         "icub_arm",
