@@ -80,7 +80,7 @@ def count_urdf(xml: str, source: str, max_joints: int = MAX_JOINTS) -> UrdfCount
     except _Refused as exc:
         raise ModelError(str(exc)) from None
     except expat.ExpatError as exc:
-        raise ModelError(f"{source} is not well-formed XML: {exc}") from None
+        raise ModelError(f"{source} could not be parsed: not well-formed XML: {exc}") from None
     return UrdfCounts(counts["joint"], counts["link"], counts["visual"], counts["collision"])
 
 

@@ -244,3 +244,36 @@ def test_goal_max_acceleration_within_the_parameter_range():
         assert np.allclose(acc, ok)
     with pytest.raises(InvalidTask, match="path_max_acceleration has 3 values"):
         path_conversions.check_path_max_acceleration(model, {"path_max_acceleration": [1.0] * 3})
+
+
+# ---------------------------------------------------------------------------- path budgets
+def test_path_budget_refused_at_once_and_a_prefix_says_so(start_node):
+    """main: a budget below 2 ms per waypoint took 4.9-8.7 s to refuse (every waypoint was
+    converted first), and 5000 waypoints with 10 s returned 10 of them with no word on what a
+    complete path needs. The refusal now comes before any conversion; a prefix result says
+    "INCOMPLETE: k of n" and the budget a complete path needs."""
+    from test_node import shipped_model
+    from test_path_action import Client, line_goal
+    from test_path_bounds import R, timed_goal
+
+    node = start_node("--params-file", YUMI)
+    client = Client(node)
+    model = shipped_model("yumi_right")
+    r, _ = timed_goal(client, line_goal(model, 20, budget=2.0)[0])  # warm-up
+    assert r.status in (R.STATUS_SUCCESS, R.STATUS_TIME_BUDGET_REACHED), r.message
+    goal = line_goal(model, 5000, budget=1.0)[0]
+    r, seconds = timed_goal(client, goal)
+    node_s = float(r.message.split("refused ")[1].split(" s after acceptance")[0])
+    print(
+        f"5000 waypoints, budget 1 s: refused {node_s:.4f} s after acceptance, "
+        f"{seconds:.3f} s from send to result (the rest: rclpy's (de)serialisation and DDS)"
+    )
+    assert r.status == R.STATUS_INVALID_INPUT and "too short for 5000 waypoints" in r.message
+    assert node_s < 0.1 and seconds < 2.0, (node_s, seconds)
+    r, seconds = timed_goal(client, line_goal(model, 2000, budget=4.5)[0])
+    k = len(r.waypoint_points)
+    print(f"2000 waypoints, budget 4.5 s: {k} waypoints after {seconds:.2f} s: {r.message[:300]}")
+    assert r.status == R.STATUS_TIME_BUDGET_REACHED and not r.complete, r.message
+    assert f"INCOMPLETE: {k} of 2000 waypoints" in r.message, r.message
+    assert "a complete path of 2000 waypoints needs about 17 s" in r.message, r.message
+    assert seconds < 2 * 4.5 + 1.5, seconds  # test_path_bounds' LOAD_FACTOR and OVERSHOOT_S

@@ -53,6 +53,7 @@ from ..exceptions import InvalidTask, LoadoptError
 from ..path import PathStatus, solve_path
 from ..path.clearance import path_clearance
 from ..path.pathfile import path_to_dict
+from ..path.settings import PathSettings
 from ..path.timing import time_path
 from . import conversions, path_conversions, variants
 
@@ -64,6 +65,10 @@ POST_S_PER_WAYPOINT = 0.001  # s per waypoint kept from the solve for clearance,
 TIMING_S_PER_WAYPOINT = 0.0015  # s per waypoint kept from the solve for the timing (toppra)
 POST_SHARE = 0.6  # at most this share of the budget is kept from the solve for what follows it
 MIN_S_PER_WAYPOINT = 0.002  # s per waypoint: a smaller budget is refused (it cannot be held)
+# s per waypoint a complete path needs: the solver's completion reserve and the two above
+COMPLETE_S_PER_WAYPOINT = (
+    PathSettings().complete_s_per_waypoint + POST_S_PER_WAYPOINT + TIMING_S_PER_WAYPOINT
+)
 R = ComputeBestPath.Result
 
 
@@ -182,6 +187,11 @@ class PathAction:
     def _solve(self, goal_handle, acc: Accepted, result) -> None:
         goal, state = goal_handle.request, acc.state
         path_conversions.check_goal_limits(goal, conversions.name_limit(state.values))
+        # refused at once: the budget and the waypoint count are known before any conversion
+        acc.time_budget = path_conversions.goal_budget(
+            goal, float(state.values["path_time_budget"])
+        )
+        _check_budget(acc.time_budget, _n_waypoints(goal), time.monotonic() - acc.arrival)
         if state.serving is None:
             path_conversions.error_result(
                 result, R.STATUS_MODEL_ERROR, f"no robot model: {state.model_error}"
@@ -204,7 +214,6 @@ class PathAction:
         )
         acc.notes += notes
         acc.time_budget = pt.template.time_budget
-        _check_budget(pt.template.time_budget, pt.n)
         path_dict = path_to_dict(model, pt)
         path_dict["robot"].pop("urdf_xml", None)  # the ModelRecord holds the URDF once
         acc.path_dict = path_dict
@@ -224,6 +233,8 @@ class PathAction:
             progress=self._feedback(goal_handle, acc),
             cancel=lambda: goal_handle.is_cancel_requested or self.node.closing,
         )
+        if res.status == PathStatus.TIME_BUDGET_REACHED and not res.complete:
+            acc.notes.append(_prefix_note(res, pt.n, acc.time_budget))
         if self.node.closing and res.status == PathStatus.CANCELLED:
             acc.notes.append("stopped: the node is shutting down")
         clearance = path_clearance(model, pt, res.q) if pt.template.collision else None
@@ -342,19 +353,35 @@ class PathAction:
             self.node.get_logger().warning(f"path goal state not set: {exc}")
 
 
-def _check_budget(budget: float, n: int) -> None:
+def _check_budget(budget: float, n: int, elapsed: Optional[float] = None) -> None:
     """Refuse (InvalidTask: INVALID_INPUT) a budget (s) below ``MIN_S_PER_WAYPOINT`` per waypoint:
     the goal's conversion, the result and the log record alone take ~0.75 ms per waypoint
-    (docs/path.md "Time budget"), so such a budget could not be held."""
+    (docs/path.md "Time budget"), so such a budget could not be held. Checked before the goal is
+    converted; ``elapsed`` (s since acceptance) is said in the refusal, so that the node's share
+    of the time to the answer is told apart from rclpy's (de)serialisation and DDS."""
     need = n * MIN_S_PER_WAYPOINT
     if budget < need:
+        when = f"; refused {elapsed:.4f} s after acceptance" if elapsed is not None else ""
         raise InvalidTask(
             f"time_budget {budget:g} s is too short for {n} waypoints: a path goal needs at "
-            f"least {MIN_S_PER_WAYPOINT * 1000:g} ms per waypoint ({need:g} s)"
+            f"least {MIN_S_PER_WAYPOINT * 1000:g} ms per waypoint ({need:g} s){when}"
         )
 
 
 FEEDBACK_DEPTH = 100  # feedback messages held per reader (10 per second: 10 s of them)
+
+
+def _prefix_note(res, n: int, budget: float) -> str:
+    """The note of a result that is a prefix only: how many waypoints, and the budget a complete
+    path would roughly need (``COMPLETE_S_PER_WAYPOINT`` per waypoint), so that a prefix is never
+    mistaken for the path."""
+    k = 0 if res.q is None else len(res.q)
+    need = n * COMPLETE_S_PER_WAYPOINT
+    return (
+        f"INCOMPLETE: {k} of {n} waypoints within time_budget {budget:g} s; a complete path of "
+        f"{n} waypoints needs about {need:.3g} s ({1000 * COMPLETE_S_PER_WAYPOINT:g} ms per "
+        "waypoint at nominal speed, docs/path.md \"Time budget\")"
+    )
 
 
 def action_qos(depth: int) -> dict:
