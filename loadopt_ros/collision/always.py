@@ -44,7 +44,10 @@ def _closer_everywhere(
     """Index into ``pairs`` (geometry index pairs of ``geom``) of one pair closer than ``margin``
     (m; one for all, or one per pair) at every sample, None if each pair has a sample where it
     is not."""
-    margins = [float(margin)] * len(pairs) if np.ndim(margin) == 0 else list(margin)
+    if isinstance(margin, (int, float)):
+        margins = [float(margin)] * len(pairs)
+    else:
+        margins = [float(m) for m in margin]
     live = list(range(len(pairs)))
     data = model.pin_model.createData()
     for q in _samples(model):

@@ -151,9 +151,10 @@ class PairSet:
         return len(self.pairs)
 
     def collides(self, q: ArrayLike) -> bool:
-        """Returns whether some pair is closer than its margin - SLACK: coal's collision test with the
-        margin as security margin, every pair in one C++ call that stops at the first hit (2.5-4x
-        faster than this module's sphere broad phase in Python, measured on yumi and the Panda)."""
+        """Returns whether some pair is closer than its margin - SLACK: coal's collision test with
+        the margin as security margin, every pair in one C++ call that stops at the first hit
+        (2.5-4x faster than this module's sphere broad phase in Python, measured on yumi and the
+        Panda)."""
         m = self.model
         return bool(
             pin.computeCollisions(
