@@ -5,6 +5,8 @@
 
 Sections: ``load`` (clients x requests against yumi_right, 0.5 s budget, solver_workers 1 and 2),
 ``budget`` / ``budget_nofsync`` (4 x 100 requests, 0.5 s: where the time goes, reliability N10),
+``mixed`` (4 x 50 mixed requests, 0.5 s, joint_states at 100 Hz, with the machine's slowdown
+measured beside it: round 4 item 3),
 ``burst`` (100 requests at once, max_queue 32), ``faults`` (kill -9 under load, log_dir race,
 rotation), ``inputs`` (bad requests and parameters by kind). Every node runs in its own process
 on loopback DDS, a private domain id (domain_coordinator). Prints markdown rows and the machine.
@@ -368,10 +370,144 @@ def section_budget_nofsync(rclpy, tmp, model):
     section_budget(rclpy, tmp, model, fsync="false")
 
 
+def mixed_requests(model, n: int, budget: float, seed: int):
+    """``n`` requests of four kinds in turn: a plain solve from ``initial``; one from the
+    node's joint_states (no ``initial``); collision off; 3 alternatives asked for."""
+    out = requests(model, n, budget)
+    for i, req in enumerate(out):
+        kind = (i + seed) % 4
+        if kind == 1:
+            req.initial.name, req.initial.position = [], []
+        elif kind == 2:
+            req.collision = req.COLLISION_OFF
+        elif kind == 3:
+            req.max_alternatives = 3
+    return out
+
+
+class JointStates:
+    """``joint_states`` published at ``rate`` Hz (a mid-range configuration of ``model``) from
+    its own rclpy node and thread, as a robot driver would while clients call the service."""
+
+    def __init__(self, rclpy, model, ns: str, rate=100.0):
+        from rclpy.executors import SingleThreadedExecutor
+        from sensor_msgs.msg import JointState
+
+        self.node = rclpy.create_node(f"relcheck_js_{os.getpid()}_{time.monotonic_ns()}")
+        self.pub = self.node.create_publisher(JointState, f"/{ns}/joint_states", 10)
+        q = np.where(np.isfinite(model.lower), 0.5 * (model.lower + model.upper), 0.3)
+        self.msg = JointState(name=list(model.joint_names), position=[float(v) for v in q])
+        self.count = 0
+        self.timer = self.node.create_timer(1.0 / rate, self._tick)
+        self.ex = SingleThreadedExecutor()
+        self.ex.add_node(self.node)
+        self.thread = threading.Thread(target=self.ex.spin, daemon=True)
+        self.thread.start()
+
+    def _tick(self):
+        self.msg.header.stamp = self.node.get_clock().now().to_msg()
+        self.pub.publish(self.msg)
+        self.count += 1
+
+    def close(self):
+        self.ex.shutdown()
+        self.node.destroy_node()
+
+
+PROBE = """
+import sys, time
+while True:
+    time.sleep(float(sys.argv[1]))
+    t0 = time.perf_counter()
+    x = 0
+    for i in range(int(sys.argv[2])):
+        x += i
+    print(time.perf_counter() - t0, flush=True)
+"""
+
+
+class CpuProbe:
+    """The machine's share for one thread, measured beside the run in a process of its own (so
+    that it shares the cores, not an interpreter lock, with the node and the clients): every
+    ``period`` s a fixed piece of pure-Python work (``WORK`` loop steps) is timed;
+    ``close()`` returns each piece's wall time over the fastest piece's. A node that overshoots
+    while the probe shows the machine at nominal speed is the node's fault; an overshoot that
+    follows the probe's slowdown is the machine's (docs/reliability.md "Under load")."""
+
+    WORK = 200_000
+
+    def __init__(self, period=0.05):
+        cmd = [sys.executable, "-c", PROBE, str(period), str(self.WORK)]
+        self.proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, text=True)
+
+    def close(self) -> np.ndarray:
+        self.proc.terminate()
+        out, _ = self.proc.communicate(timeout=10)
+        t = np.array([float(x) for x in out.split()])
+        return t / t.min() if len(t) else np.ones(1)
+
+
+def section_mixed(rclpy, tmp, model, clients=4, per_client=50, budget=0.5):
+    """Reliability round 4, item 3: 4 clients x 50 mixed requests (``mixed_requests``), budget
+    0.5 s, 1 worker, joint_states at 100 Hz, yumi_right with collision on. Per answer the node's
+    account (queue_wait + solve_time) against budget + 0.15 s, the client's latency, and the
+    machine's slowdown during the run (``CpuProbe``, in this process: it shares the cores with
+    the node and the clients)."""
+    print(f"\n{clients} clients x {per_client} mixed requests, budget {budget} s, joint_states")
+    node = Node(tmp, "--params-file", YUMI)
+    js = JointStates(rclpy, model, node.ns)
+    time.sleep(1.0)  # the node has a fresh joint state before the first request
+    probe = CpuProbe()
+    lat, resps, lost = run_mixed(rclpy, node.srv, model, clients, per_client, budget)
+    slow = probe.close()
+    js.close()
+    node.stop()
+    solved = [r for r in resps if r.status != 13]
+    account = np.array([r.queue_wait + r.solve_time for r in solved])
+    over = account - budget
+    print(
+        f"answered {len(resps)}, lost {lost}, BUSY {len(resps) - len(solved)}, joint_states "
+        f"sent {js.count}; node's account: p50 {np.percentile(account, 50):.3f} s, max "
+        f"{account.max():.3f} s, {int(np.sum(over > 0.15))} of {len(account)} over budget + "
+        f"0.15 s; client: p50 {np.percentile(lat, 50):.3f} s, max {lat.max():.3f} s, "
+        f"{int(np.sum(lat > budget + 0.1))} of {len(lat)} over {budget + 0.1:g} s; machine "
+        f"slowdown (CpuProbe) p50 {np.percentile(slow, 50):.2f}x, p95 "
+        f"{np.percentile(slow, 95):.2f}x, max {slow.max():.2f}x"
+    )
+    return account, lat, slow
+
+
+def run_mixed(rclpy, srv, model, clients, per_client, budget):
+    """``run_clients`` with ``mixed_requests`` (each client starts at another kind)."""
+    lat, resps, lost, lock = [], [], [0], threading.Lock()
+    callers = [Caller(rclpy, srv, f"m{i}_{time.monotonic_ns()}") for i in range(clients)]
+
+    def work(i, c):
+        for req in mixed_requests(model, per_client, budget, i):
+            t0 = time.monotonic()
+            r = c.call(req)
+            with lock:
+                if r is None:
+                    lost[0] += 1
+                else:
+                    lat.append(time.monotonic() - t0)
+                    resps.append(r)
+
+    threads = [threading.Thread(target=work, args=(i, c)) for i, c in enumerate(callers)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    for c in callers:
+        c.close()
+    return np.array(lat), resps, lost[0]
+
+
 SECTIONS = {
     "load": section_load,
     "budget": section_budget,
     "budget_nofsync": section_budget_nofsync,
+    "mixed": section_mixed,
     "burst": section_burst,
     "faults": section_faults,
     "inputs": section_inputs,
@@ -381,7 +517,13 @@ SECTIONS = {
 def main():
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("sections", nargs="*", help=f"some of {list(SECTIONS)} (default: all)")
+    ap.add_argument(
+        "--per-client", type=int, default=50, help="requests per client of ``mixed`` (50)"
+    )
     args = ap.parse_args()
+    if args.per_client < 1:
+        ap.error(f"--per-client {args.per_client}: at least 1")
+    SECTIONS["mixed"] = lambda r, t, m: section_mixed(r, t, m, per_client=args.per_client)
     bad = [x for x in args.sections if x not in SECTIONS]
     if bad:
         ap.error(f"unknown sections {bad}; choose from {list(SECTIONS)}")

@@ -277,3 +277,41 @@ def test_path_budget_refused_at_once_and_a_prefix_says_so(start_node):
     assert f"INCOMPLETE: {k} of 2000 waypoints" in r.message, r.message
     assert "a complete path of 2000 waypoints needs about 17 s" in r.message, r.message
     assert seconds < 2 * 4.5 + 1.5, seconds  # test_path_bounds' LOAD_FACTOR and OVERSHOOT_S
+
+
+# ---------------------------------------------------------------------------- budget under load
+LOAD_TOLERANCE_S = 0.15  # s past the budget in the node's own account (issue 29 item 3)
+
+
+def test_budget_held_under_mixed_load_with_joint_states(ros, start_node):
+    """The load of ``scripts/reliability_check.py mixed`` in short: 4 clients x 12 mixed
+    requests (from initial, from joint_states, collision off, 3 alternatives), budget 0.5 s,
+    joint_states at 100 Hz, 1 worker. Every solved answer's account (queue_wait + solve_time) is
+    within the budget + ``LOAD_TOLERANCE_S``; the machine's slowdown over the run is printed
+    beside it (``CpuProbe``, its own process). main: 87 of 200 answers over 0.6 s at the full
+    4 x 50, the node's account up to 0.75 s."""
+    import sys
+
+    from conftest import REPO
+
+    sys.path.insert(0, str(REPO / "scripts"))
+    import reliability_check as rc
+
+    node = start_node("--params-file", YUMI)
+    model = yumi()
+    js = rc.JointStates(ros, model, node.ns)
+    time.sleep(1.0)
+    probe = rc.CpuProbe()
+    lat, resps, lost = rc.run_mixed(ros, node.srv_name, model, 4, 12, 0.5)
+    slow = probe.close()
+    js.close()
+    solved = [r for r in resps if r.status != 13]
+    account = np.array([r.queue_wait + r.solve_time for r in solved])
+    print(
+        f"{len(resps)} answered, {lost} lost, {len(resps) - len(solved)} BUSY; account max "
+        f"{account.max():.3f} s; client max {lat.max():.3f} s; slowdown p50 "
+        f"{np.percentile(slow, 50):.2f}x max {slow.max():.2f}x; joint_states {js.count}"
+    )
+    assert lost == 0 and len(resps) == 48 and js.count > 100
+    assert all(r.success for r in solved), [r.message for r in solved if not r.success][:2]
+    assert account.max() <= 0.5 + LOAD_TOLERANCE_S, sorted(account)[-5:]
