@@ -4,7 +4,8 @@ boxes, solves with budgets 0.2 s and 1.0 s, wall time per solve against its budg
     python -m bench.pairs_budget                 # 300 boxes (42,891 pairs) and 200 (19,065)
     python -m bench.pairs_budget --boxes 300 --solves 6
 
-The model is built as the node builds it with ``max_collision_pairs`` raised to 50,000 (the
+The model is built as the node builds it with ``max_collision_pairs`` and the automatic rule's
+``max_rule_pairs`` (5,000) raised to 50,000 (the
 default 20,000 refuses 300 boxes), the self pairs' PairSet built with it (as the node does).
 Starts: random configurations within +-0.3 rad (seed 1), their TCP pose held, 5 N along x.
 Writes bench/pairs_budget.json.
@@ -33,7 +34,7 @@ def run(boxes: int, solves: int) -> dict:
     from loadopt_ros.task import LoadTask
 
     model = RobotModel.from_urdf(box_chain(64, boxes), tcp_frame="l64")
-    model.mesh_limits = MeshLimits(max_pairs=50_000)
+    model.mesh_limits = MeshLimits(max_pairs=50_000, max_rule_pairs=50_000)
     t0 = time.perf_counter()
     cm = model.collision_model()
     cm.self_pair_set(0.01)  # as the node does when it builds the model

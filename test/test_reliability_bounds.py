@@ -20,7 +20,7 @@ from loadopt_ros.collision import cellfile
 from loadopt_ros.exceptions import InvalidTask, ModelError
 from loadopt_ros.ros import path_conversions
 from test_reliability import YUMI, chain_urdf, request_for, rss_mb, yumi
-from test_reliability_files import run_cli
+from test_reliability_files import box_chain, run_cli
 
 OBSTACLE = "- {id: b%d, shape: sphere, dimensions: [0.1], pose: {position: [1, 0, 0.5]}}\n"
 
@@ -190,7 +190,8 @@ def test_srdf_time_budget_refuses_at_once_and_progress_lines(capsys, monkeypatch
 # ---------------------------------------------------------------------------- the node
 def test_node_refuses_big_inputs_before_the_work(start_node, tmp_path):
     """main: a 3.96 MB URDF of 60,000 visuals was accepted after 17.5 s (then one MarkerArray of
-    60,001 markers held a 0.5 s answer 44.4 s); a cell file of 50,000 obstacles blocked the
+    60,001 markers held a 0.5 s answer 44.4 s); 64 joints with 199 collision boxes (19,488 pairs on different bodies,
+    under max_collision_pairs) were accepted after 74 s at 921 MB; a cell file of 50,000 obstacles blocked the
     parameter set 62.9 s at 792 MB; a 100,000-deep cell file gave "internal error:
     RecursionError"."""
     node = start_node("--params-file", YUMI)
@@ -203,6 +204,19 @@ def test_node_refuses_big_inputs_before_the_work(start_node, tmp_path):
     dt = time.monotonic() - t0
     print(f"60,000-visual URDF refused in {dt:.3f} s: {res.reason[:120]}")
     assert not res.successful and "MAX_VISUALS 1024" in res.reason and dt < 1.0, res.reason
+    t0 = time.monotonic()
+    res = node.set_parameters(
+        [
+            Parameter("robot_description", value=box_chain(64, 199)),
+            Parameter("tcp_frame", value="l64"),
+            Parameter("base_frame", value="l0"),
+        ],
+        atomically=True,
+    )[0]
+    dt = time.monotonic() - t0
+    print(f"64 joints, 199 boxes refused in {dt:.3f} s: {res.reason[:160]}")
+    assert not res.successful and "would sample 19488 geometry pairs" in res.reason, res.reason
+    assert dt < 5.0
     files = [many_obstacles(tmp_path / "big.yaml")]
     files += [deep_yaml(tmp_path / "deep.yaml"), deep_json(tmp_path / "deep.json")]
     for path in files:

@@ -17,6 +17,7 @@ from .mesh_paths import collision_urdf
 from .obstacles import Obstacle
 from .pair_rule import DEFAULT_MARGIN, PairRule, PairStats, compute_rule, sampled_range
 from .meshfiles import DEFAULT as DEFAULT_LIMITS
+from .meshfiles import MAX_RULE_PAIRS
 from .meshfiles import MeshReader
 from .srdf import cut, read_srdf_reasons
 
@@ -97,19 +98,39 @@ def collision_geometry(
     return load_geometry(full, xml, urdf_dir, package_dirs)[0]
 
 
+def _pair_count(geom: Any) -> Tuple[int, int, int]:
+    """(geometries, bodies, geometry pairs on different bodies), counted arithmetically
+    (n (n - 1) / 2 minus the pairs on one body) before any pair is listed."""
+    per_body: Dict[int, int] = {}
+    for o in geom.geometryObjects:
+        per_body[o.parentJoint] = per_body.get(o.parentJoint, 0) + 1
+    n = geom.ngeoms
+    return n, len(per_body), n * (n - 1) // 2 - sum(k * (k - 1) // 2 for k in per_body.values())
+
+
+def check_rule_bound(geom: Any, max_rule_pairs: int) -> None:
+    """ModelError if the automatic pair rule would sample more than ``max_rule_pairs`` geometry
+    pairs (``meshfiles.MAX_RULE_PAIRS``; each in 1000 configurations), counted before any pair is
+    listed: 199 boxes on a 64-joint chain (19,488 pairs) took 74 s and 921 MB to accept."""
+    n, bodies, pairs = _pair_count(geom)
+    if pairs > max_rule_pairs:
+        raise ModelError(
+            f"the automatic collision-pair rule would sample {pairs} geometry pairs ({n} "
+            f"geometries on {bodies} bodies) in 1000 configurations each: at most "
+            f"{max_rule_pairs}; give an SRDF that disables pairs (robot_description_semantic, "
+            "`loadopt srdf URDF` writes one), or fewer <collision> elements"
+        )
+
+
 def _check_pair_bound(geom: Any, bound: int, max_pairs: int) -> None:
     """ModelError if the geometries on different bodies make more than ``bound`` pairs, counted
     arithmetically (n (n - 1) / 2 minus the pairs on one body) before any pair is listed or
     sampled; ``bound`` is ``max_pairs`` for the automatic rule (it samples every pair), larger
     with an SRDF (its disabled pairs are taken off before ``max_pairs`` is checked)."""
-    per_body: Dict[int, int] = {}
-    for o in geom.geometryObjects:
-        per_body[o.parentJoint] = per_body.get(o.parentJoint, 0) + 1
-    n = geom.ngeoms
-    pairs = n * (n - 1) // 2 - sum(k * (k - 1) // 2 for k in per_body.values())
+    n, bodies, pairs = _pair_count(geom)
     if pairs > bound:
         raise ModelError(
-            f"the collision geometry has {n} geometries on {len(per_body)} bodies, {pairs} pairs "
+            f"the collision geometry has {n} geometries on {bodies} bodies, {pairs} pairs "
             f"on different bodies: more than max_collision_pairs {max_pairs} could be checked"
             + (" (an SRDF may disable some)" if bound == max_pairs else "")
         )
@@ -210,6 +231,7 @@ class CollisionModel:
         if srdf is not None:
             rule, reasons, source = None, _srdf_reasons(full, srdf), "srdf"
         else:
+            check_rule_bound(geom, getattr(limits, "max_rule_pairs", MAX_RULE_PAIRS))
             rule, reasons, source = compute_rule(full, geom, xml, meshes=meshes), None, "auto"
         held = {**getattr(model, "held_joints", {}), **model.locked_joints}
         ids, q_ref = _reference(full, held)  # every joint the model does not move

@@ -29,6 +29,9 @@ from ..exceptions import ModelError
 MAX_MESH_BYTES = 32 * 2**20  # bytes of all collision mesh files of a model
 MAX_MESH_TRIANGLES = 1_000_000  # triangles of all collision meshes of a model
 MAX_PAIRS = 20_000  # collision pairs a model (self pairs and obstacle pairs) may have checked
+# geometry pairs on different bodies the automatic pair rule samples (no SRDF): 1000
+# configurations each; the zoo's largest robot has 1,221 (ANYmal + Kinova), 199 boxes 19,488
+MAX_RULE_PAIRS = 5_000
 
 
 class MeshLimits(NamedTuple):
@@ -40,6 +43,7 @@ class MeshLimits(NamedTuple):
     max_triangles: int = MAX_MESH_TRIANGLES
     roots: Tuple[str, ...] = ()  # further folders absolute mesh paths may lie below
     max_pairs: int = MAX_PAIRS
+    max_rule_pairs: int = MAX_RULE_PAIRS  # pairs the automatic rule may sample (no SRDF)
 
 
 DEFAULT = MeshLimits()
