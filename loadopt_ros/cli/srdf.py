@@ -21,6 +21,7 @@ import os
 import sys
 import time
 from collections import Counter
+from typing import Optional, Tuple
 
 from ..exceptions import LoadoptError
 from .common import EXIT_INPUT, EXIT_OK
@@ -95,19 +96,27 @@ def _check(args) -> str:
 
 class SampleProgress:
     """The sample's progress callback (``pair_rule.pair_distances``): a line on stderr every
-    ``PROGRESS_S`` s; ModelError when the budget ``budget`` (s) is spent, or at once when the
-    rate over the first ``ESTIMATE_AFTER`` configurations says the sample needs more."""
+    ``PROGRESS_S`` s; ModelError when the budget ``budget`` (s, counted from this object's
+    creation: the geometry's loading counts) is spent, or at once when the rate over
+    ``ESTIMATE_AFTER`` configurations after the first progress call (the sample's own set-up
+    left out) says the sample needs more."""
 
     def __init__(self, budget: float, out=None) -> None:
         self.budget, self.out = budget, out or sys.stderr
         self.t0 = self.last = time.perf_counter()
+        self.first: Optional[Tuple[int, float]] = None  # (configurations, time) at the first call
         self.lines = 0
 
     def __call__(self, done: int, total: int) -> None:
         now = time.perf_counter()
         spent = now - self.t0
-        need = spent / done * total
-        if spent > self.budget or (done >= ESTIMATE_AFTER and need > self.budget):
+        if self.first is None:
+            self.first = (done, now)
+        k0, t_first = self.first
+        need = spent
+        if done > k0:
+            need += (now - t_first) / (done - k0) * (total - done)
+        if spent > self.budget or (done - k0 >= ESTIMATE_AFTER and need > self.budget):
             raise LoadoptError(
                 f"the sample of {total} configurations needs about {need:.0f} s ({done} took "
                 f"{spent:.2f} s): more than --time-budget {self.budget:g} s; lower --samples or "
