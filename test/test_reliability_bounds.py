@@ -294,7 +294,7 @@ def test_path_budget_refused_at_once_and_a_prefix_says_so(start_node):
 
 
 # ---------------------------------------------------------------------------- budget under load
-LOAD_TOLERANCE_S = 0.15  # s past the budget in the node's own account (issue 29 item 3)
+LOAD_TOLERANCE_S = 0.15  # s past the budget in the node's own account (round 4, item 3)
 
 
 def test_budget_held_under_mixed_load_with_joint_states(ros, start_node):
