@@ -190,10 +190,10 @@ def test_srdf_time_budget_refuses_at_once_and_progress_lines(capsys, monkeypatch
 # ---------------------------------------------------------------------------- the node
 def test_node_refuses_big_inputs_before_the_work(start_node, tmp_path):
     """main: a 3.96 MB URDF of 60,000 visuals was accepted after 17.5 s (then one MarkerArray of
-    60,001 markers held a 0.5 s answer 44.4 s); 64 joints with 199 collision boxes (19,488 pairs on different bodies,
-    under max_collision_pairs) were accepted after 74 s at 921 MB; a cell file of 50,000 obstacles blocked the
-    parameter set 62.9 s at 792 MB; a 100,000-deep cell file gave "internal error:
-    RecursionError"."""
+    60,001 markers held a 0.5 s answer 44.4 s); 64 joints with 199 collision boxes (19,488 pairs
+    on different bodies, under max_collision_pairs) were accepted after 74 s at 921 MB; a cell
+    file of 50,000 obstacles blocked the parameter set 62.9 s at 792 MB; a 100,000-deep cell file
+    gave "internal error: RecursionError"."""
     node = start_node("--params-file", YUMI)
     assert node.set_parameters([Parameter("time_budget", value=0.5)])[0].successful  # warm-up
     before = rss_mb(node.proc.proc.pid)
