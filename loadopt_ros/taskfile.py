@@ -278,8 +278,7 @@ def read_yaml(path, what: str):
     path when it cannot be read or parsed. Relative paths inside resolve against the folder."""
     path = os.fspath(path)
     try:
-        with open(path, "r", encoding="utf-8") as f:
-            d = yamltext.load(f.read())
+        d = yamltext.load(yamltext.read_text(path))
     except OSError as exc:
         raise InvalidTask(f"cannot read {what} {path!r}: {exc.strerror}") from None
     except yaml.YAMLError as exc:

@@ -22,6 +22,7 @@ import yaml
 
 MAX_PROBLEM = 120  # characters of PyYAML's problem text in an error message
 MAX_DEPTH = 64  # collections nested in any user file
+MAX_FILE_BYTES = 16 * 2**20  # a user file (task, path, study); a 5000-waypoint path is ~1 MB
 _BASE = yaml.SafeLoader  # the pure-Python composer: compose_node can be overridden
 
 
@@ -110,6 +111,32 @@ def check_shape(text, max_depth: int, max_entries: int, max_nodes: int) -> None:
                 raise _refuse(f"collections nested more than {max_depth} deep", ev.start_mark)
             per = 2 if isinstance(ev, yaml.MappingStartEvent) else 1
             open_.append([0, per * max_entries])
+
+
+def read_text(path, max_bytes: int = MAX_FILE_BYTES) -> str:
+    """The UTF-8 text of the regular file ``path`` of at most ``max_bytes`` bytes, its size taken
+    from ``fstat`` before anything is read (a 1 GB file costs nothing). Raises OSError, whose
+    ``strerror`` says what is wrong (missing, not a regular file, too large, not UTF-8)."""
+    import errno
+    import os
+    import stat
+
+    fd = os.open(os.fspath(path), os.O_RDONLY | os.O_NONBLOCK | os.O_NOCTTY)
+    try:
+        info = os.fstat(fd)
+        if not stat.S_ISREG(info.st_mode):
+            raise OSError(errno.EINVAL, "not a regular file")
+        if info.st_size > max_bytes:
+            raise OSError(errno.EFBIG, f"{info.st_size} bytes: at most {max_bytes}")
+        data = os.read(fd, info.st_size + 1)
+    finally:
+        os.close(fd)
+    if len(data) > max_bytes:
+        raise OSError(errno.EFBIG, f"more than {max_bytes} bytes")
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError:
+        raise OSError(errno.EILSEQ, "not UTF-8 text") from None
 
 
 def load(text) -> Any:

@@ -329,3 +329,22 @@ def test_budget_held_under_mixed_load_with_joint_states(ros, start_node):
     assert lost == 0 and len(resps) == 48 and js.count > 100
     assert all(r.success for r in solved), [r.message for r in solved if not r.success][:2]
     assert account.max() <= 0.5 + LOAD_TOLERANCE_S, sorted(account)[-5:]
+
+
+def test_cli_user_files_sized_before_reading_and_nesting_bounded(tmp_path):
+    """main: ``loadopt path`` on a 3000-deep JSON path file exited 3 (RecursionError); a 1 GB
+    sparse task, path or study file was read whole before the YAML error."""
+    deep = tmp_path / "deep.json"
+    deep.write_text('{"a": ' + "[" * 3000 + "1" + "]" * 3000 + "}")
+    sparse = tmp_path / "sparse.yaml"
+    with open(sparse, "wb") as f:
+        f.truncate(2**30)
+    cases = [
+        (["path", str(deep)], f"nested more than {yamltext.MAX_DEPTH} deep"),
+        (["solve", str(sparse)], f"{2**30} bytes: at most {yamltext.MAX_FILE_BYTES}"),
+        (["path", str(sparse)], f"{2**30} bytes: at most {yamltext.MAX_FILE_BYTES}"),
+        (["study", str(sparse), "--output", str(tmp_path / "o.parquet"), "--dry-run"], "bytes"),
+    ]
+    for args, text in cases:
+        rc, _out, err = run_cli(*args, timeout=60)
+        assert rc == 2 and text in err, (args, rc, err)

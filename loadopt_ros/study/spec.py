@@ -164,8 +164,7 @@ def _base_task(v, study_dir):
     if isinstance(v, str):
         path = v if os.path.isabs(v) else os.path.join(study_dir, v)
         try:
-            with open(path, encoding="utf-8") as f:
-                d = yamltext.load(f.read())
+            d = yamltext.load(yamltext.read_text(path))
         except OSError as exc:
             raise StudyError(f"task: cannot read {v!r} ({exc.strerror})") from None
         except yaml.YAMLError as exc:
@@ -302,8 +301,7 @@ def load_study(path) -> Study:
     """Read a study file (YAML); every bad key or value raises ``StudyError`` naming it."""
     path = os.fspath(path)
     try:
-        with open(path, encoding="utf-8") as f:
-            d = yamltext.load(f.read())
+        d = yamltext.load(yamltext.read_text(path))
     except OSError as exc:
         raise StudyError(f"cannot read study file {path!r}: {exc.strerror}") from None
     except yaml.YAMLError as exc:
