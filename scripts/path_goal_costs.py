@@ -5,8 +5,10 @@
 
 Runs the node's own functions in this process on yumi_right (collision on, its config's
 defaults): ``check_goal_limits`` + ``goal_to_path_task`` (convert), ``path_to_dict``,
-``solve_path`` (the whole budget given to it), ``path_clearance``, ``fill_result``,
-``path_record`` and ``log_path`` (a SolveLog in a temporary folder, fsync off). Prints the seconds
+``solve_path`` (the whole budget given to it), ``path_clearance``, ``time_path`` (timing, the
+trajectory), ``fill_result``,
+``path_record`` and ``log_path`` (a SolveLog in a temporary folder, fsync off) and rclpy's
+serialisation of the result (what sending it costs before DDS). Prints the seconds
 of each stage and the growth of this process's RSS during the solve, per waypoint (MB -> kB), and
 the machine (docs/path.md, docs/reliability.md quote it).
 """
@@ -55,6 +57,7 @@ def main() -> int:
     from loadopt_ros.path import solve_path
     from loadopt_ros.path.clearance import path_clearance
     from loadopt_ros.path.pathfile import path_to_dict
+    from loadopt_ros.path.timing import time_path
     from loadopt_ros.ros import path_conversions as pc
     from loadopt_ros.solve_log import SolveLog
     from loadopt_ros.solve_log.path_log import log_path, path_record
@@ -79,8 +82,10 @@ def main() -> int:
     lap("solve")
     cl = path_clearance(model, pt, res.q) if pt.template.collision else None
     lap("clearance")
+    timed = time_path(model, pt, res)
+    lap("timing")
     result = ComputeBestPath.Result()
-    pc.fill_result(result, res, cl, "")
+    pc.fill_result(result, res, cl, "", timed, model, pt.free_joints_only)
     lap("result")
     log = SolveLog(tempfile.mkdtemp(prefix="loadopt-pathcost-"), fsync=False)
     rec = path_record(
@@ -89,6 +94,10 @@ def main() -> int:
     lap("record")
     ok = log_path(log, goal, result, rec)
     lap("log")
+    from rclpy.serialization import serialize_message
+
+    wire = serialize_message(result)  # what rclpy does to send the result (Python -> CDR)
+    lap("serialize")
     log.close()
     covered = 0 if res.q is None else len(res.q)
     print(
@@ -100,6 +109,7 @@ def main() -> int:
         + ", ".join(f"{k} {v:.3f}" for k, v in T.items())
         + f"; total {sum(T.values()):.2f}"
     )
+    print(f"  result: {len(result.trajectory.points)} trajectory points, {len(wire)} bytes")
     print(
         f"  RSS +{grown:.0f} MB during the solve ({grown * 1024 / a.waypoints:.0f} kB per "
         "waypoint)"
