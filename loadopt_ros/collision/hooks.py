@@ -52,6 +52,7 @@ def report(man: "TaskManifold", res: "SolveResult", first: "Projection") -> None
     cl = clearance(cons, res.q)
     if cl is not None:
         res.min_distance, res.closest_pair = cl.distance, (cl.name_a, cl.name_b)
+        res.message += reduced_text(man, cl)
     pose_ok = man.residual(first.e) <= 1e-6 and man.in_box(first.q)
     q_start = first.q if pose_ok else res.q_initial
     st = None if q_start is None else clearance(cons, q_start)
@@ -64,6 +65,25 @@ def report(man: "TaskManifold", res: "SolveResult", first: "Projection") -> None
             f"; {start_text(st, margin)}: the search started from the nearest collision-free IK "
             "solution instead (cost compared with that one)"
         )
+
+
+def reduced_text(man: "TaskManifold", cl: Clearance) -> str:
+    """The message part for an answer whose closest pair is closer than the collision margin
+    because the automatic rule holds it to a smaller one (``pair_rule.REDUCED_MARGIN``: close,
+    but it can interpenetrate); "" otherwise."""
+    margin = man.task.collision_margin
+    cm = man.model.collision_model() if cl.distance < margin - SLACK else None
+    if cm is None or not hasattr(cm, "reduced_at"):
+        return ""
+    a, b = sorted((cl.name_a, cl.name_b))
+    own = cm.reduced_at(margin).get((a, b))
+    if own is None:
+        return ""
+    return (
+        f"; the closest pair {cl.name_a} / {cl.name_b} ({1000 * cl.distance:.1f} mm) is checked "
+        f"at margin {1000 * own:g} mm, not {1000 * margin:g} mm: the automatic rule's pair that "
+        "is closer than the margin nearly everywhere but can interpenetrate (docs/collision.md)"
+    )
 
 
 TRACE_STEP = 0.25  # rad: the self-motion trace step after an inadmissible point, collision on
