@@ -181,7 +181,7 @@ def _max_acceleration(goal, values, model) -> Optional[np.ndarray]:
     bad = [i for i, v in enumerate(acc) if not lo <= v <= hi]
     if bad:
         raise InvalidTask(
-            f"{name}[{bad[0]}] is {acc[bad[0]]:g}: must be within [{lo:g}, {hi:g}] "
+            f"{name}[{bad[0]}] is {acc[bad[0]]}: must be within [{lo:g}, {hi:g}] "
             "(rad/s^2 | m/s^2, the range of the path_max_acceleration parameter)"
         )
     return acc
