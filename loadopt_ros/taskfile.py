@@ -328,8 +328,9 @@ def _srdf_text(srdf: str) -> str:
     """The SRDF XML of a model's ``srdf`` (XML already, or a path)."""
     if srdf.lstrip().startswith("<"):
         return srdf
-    with open(srdf, "r", encoding="utf-8") as f:
-        return f.read()
+    from .urdf_bounds import MAX_URDF_BYTES, read_bounded
+
+    return read_bounded(srdf, MAX_URDF_BYTES, f"SRDF file {srdf!r}").decode("utf-8", "replace")
 
 
 def dump_task_file(path, model: RobotModel, task: LoadTask, urdf_path: str = None) -> None:
