@@ -126,6 +126,8 @@ def read_text(path, max_bytes: int = MAX_FILE_BYTES) -> str:
         info = os.fstat(fd)
         if not stat.S_ISREG(info.st_mode):
             raise OSError(errno.EINVAL, "not a regular file")
+        if info.st_size == 0:  # empty, or a /proc file (they report 0 bytes): never read
+            raise OSError(errno.ENODATA, "an empty file (0 bytes)")
         if info.st_size > max_bytes:
             raise OSError(errno.EFBIG, f"{info.st_size} bytes: at most {max_bytes}")
         data = os.read(fd, info.st_size + 1)

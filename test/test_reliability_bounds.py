@@ -333,7 +333,8 @@ def test_budget_held_under_mixed_load_with_joint_states(ros, start_node):
 
 def test_cli_user_files_sized_before_reading_and_nesting_bounded(tmp_path):
     """main: ``loadopt path`` on a 3000-deep JSON path file exited 3 (RecursionError); a 1 GB
-    sparse task, path or study file was read whole before the YAML error."""
+    sparse task, path or study file was read whole before the YAML error; /proc files were read;
+    ``replay --tol nan`` exited 1 (every solve a mismatch) and ``--tol -1`` 0."""
     deep = tmp_path / "deep.json"
     deep.write_text('{"a": ' + "[" * 3000 + "1" + "]" * 3000 + "}")
     sparse = tmp_path / "sparse.yaml"
@@ -344,6 +345,9 @@ def test_cli_user_files_sized_before_reading_and_nesting_bounded(tmp_path):
         (["solve", str(sparse)], f"{2**30} bytes: at most {yamltext.MAX_FILE_BYTES}"),
         (["path", str(sparse)], f"{2**30} bytes: at most {yamltext.MAX_FILE_BYTES}"),
         (["study", str(sparse), "--output", str(tmp_path / "o.parquet"), "--dry-run"], "bytes"),
+        (["path", "/proc/self/environ"], "an empty file (0 bytes)"),  # main: read it
+        (["replay", "test/data/yumi.mcap", "--tol", "nan"], "finite"),  # main: exit 1
+        (["replay", "test/data/yumi.mcap", "--tol", "-1"], "finite"),  # main: exit 0
     ]
     for args, text in cases:
         rc, _out, err = run_cli(*args, timeout=60)

@@ -1,7 +1,28 @@
 """``loadopt replay LOG...``: solve every logged request again and compare
-(solve_log/replay.py)."""
+(solve_log/replay.py). A tolerance or budget factor that is not a finite number >= 0 (> 0 for
+the factor) is a bad flag: exit 2, before any log is read."""
+
+import argparse
+import math
 
 from ..solve_log.replay import DEFAULT_BUDGET_FACTOR, DEFAULT_EQUIVALENT_TOL, DEFAULT_TOL, replay
+
+
+def _number(positive: bool):
+    """An argparse type: a finite float >= 0 (> 0 with ``positive``)."""
+
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+        if not math.isfinite(value) or value < 0 or (positive and value == 0):
+            raise argparse.ArgumentTypeError(
+                f"{text!r}: must be a finite number {'> 0' if positive else '>= 0'}"
+            )
+        return value
+
+    return parse
 
 
 def add_parser(sub):
@@ -11,19 +32,19 @@ def add_parser(sub):
     p.add_argument("logs", nargs="+", help="solve log .mcap files or folders of them")
     p.add_argument(
         "--tol",
-        type=float,
+        type=_number(False),
         default=DEFAULT_TOL,
         help="match tolerance: configuration (rad | m) and cost (relative); default 1e-9",
     )
     p.add_argument(
         "--budget-factor",
-        type=float,
+        type=_number(True),
         default=DEFAULT_BUDGET_FACTOR,
         help="time budget multiplier for solves that finished within their budget (default 10)",
     )
     p.add_argument(
         "--equivalent-tol",
-        type=float,
+        type=_number(False),
         default=DEFAULT_EQUIVALENT_TOL,
         help="relative cost tolerance of an 'equivalent answer' (another admissible "
         "configuration of the same cost); default 1e-7",
