@@ -18,6 +18,7 @@ from rclpy.parameter import Parameter
 from loadopt_ros import urdf_bounds, yamltext
 from loadopt_ros.collision import cellfile
 from loadopt_ros.exceptions import InvalidTask, ModelError
+from loadopt_ros.path.spec import ACCELERATION_RANGE
 from loadopt_ros.ros import path_conversions
 from test_reliability import YUMI, chain_urdf, request_for, rss_mb, yumi
 from test_reliability_files import box_chain, run_cli
@@ -248,7 +249,7 @@ def test_goal_max_acceleration_within_the_parameter_range():
     trajectory, and 1e12 was accepted likewise."""
     model = SimpleNamespace(nq=7, joint_names=[f"j{i}" for i in range(7)])
     lo, hi = path_conversions.acceleration_range()
-    assert (lo, hi) == (1e-6, 1e6)
+    assert (lo, hi) == (1e-6, 1e6) == ACCELERATION_RANGE  # the parameter's, the path file's
     for bad in (1e-7, 1e12, 0.0, -1.0):
         goal = SimpleNamespace(max_acceleration=[bad])
         with pytest.raises(InvalidTask, match=r"max_acceleration\[0\].*within \[1e-06, 1e\+06\]"):
@@ -352,3 +353,14 @@ def test_cli_user_files_sized_before_reading_and_nesting_bounded(tmp_path):
     for args, text in cases:
         rc, _out, err = run_cli(*args, timeout=60)
         assert rc == 2 and text in err, (args, rc, err)
+
+
+def test_path_file_max_acceleration_within_the_range(tmp_path):
+    """main: ``loadopt path FILE --max-acceleration 1e-9`` printed a 72,700 s trajectory and
+    exit 0; 1e12 likewise."""
+    from conftest import REPO
+
+    path = str(REPO / "examples" / "yumi_path_press_edge.yaml")
+    for bad in ("1e-9", "1e12"):
+        rc, _out, err = run_cli("path", path, "--max-acceleration", bad, "--quiet", timeout=120)
+        assert rc == 2 and "must be within [1e-06, 1e+06]" in err, (bad, rc, err)

@@ -33,13 +33,32 @@ def add_parser(sub):
     )
     p.add_argument(
         "--max-acceleration",
-        type=float,
+        type=_acceleration,
         nargs="+",
         metavar="A",
         help="the trajectory's acceleration limits instead of the file's max_acceleration: one "
         "value (every free joint) or one per free joint, rad/s^2 | m/s^2",
     )
     p.set_defaults(run=run)
+
+
+def _acceleration(text: str) -> float:
+    """``--max-acceleration``'s type: a number within ``path.spec.ACCELERATION_RANGE``
+    (argparse's error, exit 2, before anything is solved)."""
+    import argparse
+
+    from ..path.spec import ACCELERATION_RANGE
+
+    lo, hi = ACCELERATION_RANGE
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not lo <= value <= hi:  # NaN fails too
+        raise argparse.ArgumentTypeError(
+            f"{text!r}: must be within [{lo:g}, {hi:g}] rad/s^2 | m/s^2"
+        )
+    return value
 
 
 class TimedRun:

@@ -34,6 +34,9 @@ if TYPE_CHECKING:
 
 PATH_OBJECTIVES = ("sum", "max")
 MAX_WAYPOINTS = 5000  # a request bound: memory and time grow linearly with the waypoints
+# rad/s^2 | m/s^2: a max_acceleration's range (the node's path_max_acceleration has the same):
+# 1e-7 gave a 7,190 s trajectory, 1e-9 a 72,700 s one
+ACCELERATION_RANGE = (1e-6, 1e6)
 STEP_FRACTION = 0.05  # default max_joint_step: this fraction of each joint's range
 UNLIMITED_STEP = {"revolute": 2 * np.pi * STEP_FRACTION, "prismatic": 0.1}  # rad, m
 
@@ -106,7 +109,15 @@ class PathTask:
         if self.max_joint_step is not None:
             self.max_joint_step = _positive("max_joint_step", self.max_joint_step)
         if self.max_acceleration is not None:
-            self.max_acceleration = _positive("max_acceleration", self.max_acceleration)
+            acc = _positive("max_acceleration", self.max_acceleration)
+            lo, hi = ACCELERATION_RANGE
+            bad = [i for i, v in enumerate(acc) if not lo <= v <= hi]
+            if bad:
+                raise InvalidTask(
+                    f"max_acceleration[{bad[0]}] is {acc[bad[0]]}: must be within [{lo:g}, "
+                    f"{hi:g}] rad/s^2 | m/s^2"
+                )
+            self.max_acceleration = acc
         if not isinstance(self.free_joints_only, bool):
             raise InvalidTask(
                 f"free_joints_only is {self.free_joints_only!r}: must be true or false"

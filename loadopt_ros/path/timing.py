@@ -89,10 +89,14 @@ def acceleration_limits(
             f"max_acceleration has {a.size} values: give none (the defaults), 1 (every joint) or "
             f"one per free joint ({model.nq}), rad/s^2 | m/s^2"
         )
-    bad = [i for i, v in enumerate(a) if not (math.isfinite(v) and v > 0)]
+    from .spec import ACCELERATION_RANGE
+
+    lo, hi = ACCELERATION_RANGE
+    bad = [i for i, v in enumerate(a) if not (math.isfinite(v) and lo <= v <= hi)]
     if bad:
         raise InvalidTask(
-            f"max_acceleration[{bad[0]}] is {a[bad[0]]}: must be > 0 (rad/s^2 | m/s^2)"
+            f"max_acceleration[{bad[0]}] is {a[bad[0]]}: must be > 0 and within [{lo:g}, "
+            f"{hi:g}] (rad/s^2 | m/s^2)"
         )
     return np.full(model.nq, a[0]) if a.size == 1 else a
 
