@@ -15,6 +15,14 @@ the status). The rules (docs/online.md "Bad streams"):
   itself is not finite. Before the first good cycle there is no command (``q`` None).
 - A wrench that overloads a joint is no error: the cycle goes on (the least load it can reach is
   what helps) and ``overloaded`` names the joints.
+- Every command goes through ``limiter.CommandLimiter`` (velocity and acceleration limits and
+  braking before the joint limits) from the previous command: a resynchronisation ramps to the
+  measured position, a hold or a stop brakes at the acceleration limit instead of stopping dead.
+- UNREACHABLE (``mode`` "unreachable", the command brakes and holds) when the commanded position
+  lies outside the arm's reach sphere (reach.py), or the held pose error stays above
+  ``STALL_POSITION`` m / ``STALL_ROTATION`` rad without shrinking by ``STALL_PROGRESS`` for
+  ``STALL_TIME`` s (the arm is at the nearest it gets); a new target ends it.
+- ``at_optimum`` also needs the pose reached (within ``STALL_POSITION`` and ``STALL_ROTATION``).
 - ``switch_to(q)``: move along the self-motion towards q (a better branch's configuration from
   the global view, global_view.py) with the objective ``target``; the switch ends when q is
   reached (``SWITCH_DONE`` rad | m), or is given up when the distance has not shrunk by
@@ -33,6 +41,8 @@ from typing import NamedTuple, Optional
 import numpy as np
 
 from .follower import Follower
+from .limiter import CommandLimiter
+from .reach import reach_sphere
 from .settings import FollowSettings
 from .streams import PoseInput, StreamError, WrenchInput, joint_positions, pose_in_base
 from .streams import tool_wrench
@@ -41,6 +51,11 @@ LAG_CYCLES = 5  # cycles a position controller and the network may lag the comma
 SWITCH_DONE = 1e-3
 SWITCH_PROGRESS = 0.01
 SWITCH_STALL = 1.0
+STALL_POSITION = 1e-3  # m
+STALL_ROTATION = 1e-2  # rad
+STALL_PROGRESS = 0.05  # the relative shrink of the pose error that counts as progress
+STALL_TIME = 1.0  # s
+TARGET_CHANGE = 1e-6  # m | rad: a target that moves by more is a new one
 
 
 class CycleInputs(NamedTuple):
@@ -59,6 +74,11 @@ class SessionState:
     """The session's memory between cycles (rad | m, s)."""
 
     q_ref: Optional[list] = None  # last command
+    d_prev: Optional[list] = None  # last command step (rad | m per cycle)
+    target: Optional[list] = None  # the commanded pose of the last cycle (m, quaternion xyzw)
+    stall_best: float = float("inf")  # the smallest pose error since the target came
+    stall_since: float = 0.0
+    unreachable: str = ""  # why the current target is unreachable ("" while it is not)
     cycles: int = 0
     held: int = 0  # cycles that held
     switch_target: Optional[list] = None
@@ -102,6 +122,14 @@ class FollowSession:
         self.measured_wrench = bool(measured_wrench)
         self._state = SessionState()
         self.switch_note = ""
+        f = self.follower
+        vmax = f.vmax
+        self.limiter = CommandLimiter(
+            vmax, self.settings.joint_accelerations(model), f.lo, f.hi, self.settings.dt
+        )
+        self.reach = reach_sphere(model)
+        held = set(int(k) for k in f.man.fixed)
+        self._position_held = {0, 1, 2} <= held
 
     # ------------------------------------------------------------------ state
     def state(self) -> dict:
@@ -134,11 +162,21 @@ class FollowSession:
             out = self._cycle(inp)
         except StreamError as exc:
             out = self._hold(str(exc))
+        except (np.linalg.LinAlgError, FloatingPointError, OverflowError) as exc:
+            out = self._hold(f"numerical failure ({type(exc).__name__}: {exc}); holding")
         if out.held:
             s.held += 1
         return out._replace(
             compute_time=time.perf_counter() - t0, cpu_time=time.thread_time() - c0
         )
+
+    def stop(self) -> Optional[Cycle]:
+        """One braking command towards a stop (the end of a session: cancel, duration, shutdown),
+        or None when the last command already stopped (or there is none)."""
+        s = self._state
+        if s.q_ref is None or s.d_prev is None or self.limiter.stopped(s.d_prev):
+            return None
+        return self._hold("stopping")
 
     def _checked(self, inp: CycleInputs):
         """(q_measured, pose position, quaternion, joint_states age) of good inputs, or the
@@ -155,6 +193,12 @@ class FollowSession:
         q_meas = joint_positions(inp.joint_names, inp.joint_positions, self.model.joint_names)
         if inp.pose is None:
             return "no pose received"
+        p_age = inp.t - inp.pose.time
+        if cfg.pose_timeout > 0 and not p_age <= cfg.pose_timeout:
+            return (
+                f"pose stream stopped: the last is {p_age:.3f} s old > pose_timeout "
+                f"{cfg.pose_timeout:g} s"
+            )
         p, quat = pose_in_base(self.model, inp.pose)
         if inp.wrench is None:
             return "no wrench received"
@@ -166,21 +210,36 @@ class FollowSession:
             )
         return q_meas, p, quat, age
 
+    def _start_point(self, q_meas, age, notes):
+        """The configuration the step starts from: the last command, or the measured one at the
+        start and when the robot did not follow (a resynchronisation, said in ``notes``)."""
+        cfg, q = self.settings, self.q_ref
+        if q is None:
+            return q_meas
+        # the command may run ahead of joint_states that are ``age`` old by the joints' speed
+        lead = self.follower.vmax * (max(age, 0.0) + LAG_CYCLES * cfg.dt)
+        off = np.abs(q_meas - q)
+        if np.any(off > cfg.resync_tolerance + lead):
+            notes.append(
+                f"resynchronised to joint_states ({float(np.max(off)):.3g} off the command; "
+                "the command ramps there within the limits)"
+            )
+            return q_meas
+        return q
+
     def _cycle(self, inp: CycleInputs) -> Cycle:
-        cfg, s = self.settings, self._state
+        s = self._state
         checked = self._checked(inp)
         if isinstance(checked, str):
             return self._hold(checked)
         q_meas, p, quat, age = checked
-        q = self.q_ref
-        notes = []
-        tracking = 0.0 if q is None else float(np.max(np.abs(q_meas - q)))
-        # the command may run ahead of joint_states that are ``age`` old by the joints' speed
-        lead = self.follower.vmax * (max(age, 0.0) + LAG_CYCLES * cfg.dt)
-        if q is None or np.any(np.abs(q_meas - q) > cfg.resync_tolerance + lead):
-            if q is not None:
-                notes.append(f"resynchronised to joint_states ({tracking:.3g} off the command)")
-            q = q_meas
+        self._new_target(p, quat, inp.t)
+        why = s.unreachable or self._outside_reach(p)
+        if why:
+            return self._hold(why, "unreachable")
+        notes: list = []
+        tracking = 0.0 if s.q_ref is None else float(np.max(np.abs(q_meas - self.q_ref)))
+        q = self._start_point(q_meas, age, notes)
         w = tool_wrench(self.model, q, inp.wrench, self.measured_wrench)
         self.follower.set_target(p, quat)
         mode, objective, target = "follow", None, None
@@ -198,23 +257,84 @@ class FollowSession:
             )
         if step.pose_limited:
             notes.append("the pose correction is limited by the joint velocity or a constraint")
-        s.q_ref = [float(v) for v in step.q_next]
+        q_cmd = self._command(q_meas, step.q_next)
+        pe, re = step.position_error, step.rotation_error
+        if np.max(np.abs(q_cmd - step.q_next)) > 1e-12:
+            pe, re = self._pose_errors(q_cmd)
+            notes.append("the command is limited by the acceleration limits")
+        self._watch_stall(pe, re, inp.t)
+        at_pose = pe <= STALL_POSITION and re <= STALL_ROTATION
         return Cycle(
-            step.q_next,
+            q_cmd,
             False,
             "; ".join(n for n in notes if n),
             mode,
             step.cost,
-            step.at_optimum and mode == "follow",
+            step.at_optimum and mode == "follow" and at_pose,
             step.active,
-            step.position_error,
-            step.rotation_error,
+            pe,
+            re,
             step.overloaded,
             tracking,
             w,
             step.tau,
             0.0,
         )
+
+    def _command(self, q_meas, q_wanted) -> np.ndarray:
+        """The limited command towards q_wanted (from the last command, or from the measured
+        position at rest for the first); it becomes the last command."""
+        s = self._state
+        q_prev = q_meas if s.q_ref is None else self.q_ref
+        d_prev = np.zeros(q_prev.size) if s.d_prev is None else np.array(s.d_prev)
+        q_cmd, d = self.limiter.limit(q_prev, d_prev, q_wanted)
+        s.q_ref, s.d_prev = [float(v) for v in q_cmd], [float(v) for v in d]
+        return q_cmd
+
+    def _pose_errors(self, q):
+        """(position m, rotation rad) of the held components of the pose error at q."""
+        man = self.follower.man
+        e = man.error_jacobian(q)[0]
+        f = man.fixed
+        pos, rot = [k for k in f if k < 3], [k for k in f if k >= 3]
+        return (
+            float(np.linalg.norm(e[pos])) if pos else 0.0,
+            float(np.linalg.norm(e[rot])) if rot else 0.0,
+        )
+
+    def _new_target(self, p, quat, t) -> None:
+        """A target that moved ends an unreachable state and restarts the stall watch."""
+        s = self._state
+        key = [float(v) for v in np.concatenate((p, quat))]
+        if s.target is not None and np.max(np.abs(np.subtract(key, s.target))) <= TARGET_CHANGE:
+            return
+        s.target, s.unreachable = key, ""
+        s.stall_best, s.stall_since = float("inf"), float(t)
+
+    def _outside_reach(self, p) -> str:
+        if not self._position_held:
+            return ""
+        r = self.reach
+        dist = float(np.linalg.norm(np.asarray(p) - r.center))
+        if dist <= r.radius:
+            return ""
+        return (
+            f"target unreachable: {dist:.4g} m from the arm's first joint, which reaches at "
+            f"most {r.radius:.4g} m; holding until a new target comes"
+        )
+
+    def _watch_stall(self, pe, re, t) -> None:
+        """Unreachable when the pose error stays large without shrinking (module docstring)."""
+        s = self._state
+        err = max(pe / STALL_POSITION, re / STALL_ROTATION)
+        if err <= 1.0 or err < (1.0 - STALL_PROGRESS) * s.stall_best:
+            s.stall_best, s.stall_since = min(err, s.stall_best), float(t)
+        elif t - s.stall_since > STALL_TIME:
+            s.unreachable = (
+                f"target unreachable: the pose error stays at {pe:.4g} m, {re:.4g} rad "
+                f"(no progress for {STALL_TIME:g} s: the nearest the arm gets); holding until a "
+                "new target comes"
+            )
 
     def _switch_progress(self, q_next, t) -> str:
         s = self._state
@@ -234,9 +354,13 @@ class FollowSession:
             return self.switch_note
         return f"switching: {dist:.3g} rad | m to go"
 
-    def _hold(self, why: str) -> Cycle:
-        q = self.q_ref
-        mode = "wait" if q is None else "hold"
-        text = why if q is None else f"holding the last command: {why}"
+    def _hold(self, why: str, mode: str = "hold") -> Cycle:
+        """The last command again, braked to a stop at the acceleration limit."""
+        s = self._state
+        if s.q_ref is None:
+            mode, text, q = "wait", why, None
+        else:
+            q = self._command(None, self.q_ref)
+            text = why if mode == "unreachable" else f"holding the last command: {why}"
         nan = float("nan")
         return Cycle(q, True, text, mode, nan, False, "", nan, nan, (), nan, None, None, 0.0)

@@ -1,6 +1,6 @@
 """``FollowSettings``: the rate, the step limits and the stream timeouts of a follow session.
 
-Units: Hz, s, rad | m (per joint, model order of the free joints), rad/s | m/s.
+Units: Hz, s, rad | m (per joint, model order of the free joints), rad/s | m/s, rad/s^2 | m/s^2.
 """
 
 from dataclasses import dataclass
@@ -12,6 +12,8 @@ from ..exceptions import InvalidTask
 
 DEFAULT_RATE_HZ = 100.0
 DEFAULT_VELOCITY = 1.0  # rad/s | m/s for a joint whose URDF gives no (or a zero) velocity limit
+RAMP_TIME = 0.2  # s: the default acceleration limit takes a joint from rest to its URDF velocity
+MAX_RATE_HZ = 1000.0
 
 
 @dataclass
@@ -21,14 +23,20 @@ class FollowSettings:
     - ``rate_hz``: cycles per second; the cycle time dt = 1 / rate_hz is also the step's time
       (replay uses it, never the wall clock).
     - ``velocity_limits``: rad/s | m/s per free joint (None: the URDF's ``velocity``, a missing
-      or zero one ``DEFAULT_VELOCITY``); ``velocity_scale`` (0, 1] multiplies them. Every joint's
-      step is within velocity_scale * limit * dt.
+      or zero one ``DEFAULT_VELOCITY``); a goal's value above the URDF's is lowered to it (a goal
+      can only lower the limits); ``velocity_scale`` (0, 1] multiplies them. Every joint's
+      command step is within velocity_scale * limit * dt.
+    - ``acceleration_limits``: rad/s^2 | m/s^2 per free joint (None: the URDF velocity /
+      ``RAMP_TIME``, which is also the upper bound of a given value). Consecutive command steps
+      differ by at most limit * dt^2 (limiter.py).
     - ``pose_gain`` (0, 1]: the fraction of the held pose error corrected per cycle.
     - ``damping``: lambda^2 of the damped least squares pose correction (grows near
       singularities, see follower.py); ``step_damping``: the Levenberg term of the load step.
     - ``optimum_step``: rad | m; the load step (before the velocity limit) below which the local
       optimum counts as reached.
     - ``joint_states_timeout``, ``wrench_timeout``: s; older inputs make the cycle hold.
+      ``pose_timeout``: s, the same for the pose stream (0: none, a pose sent once is a target
+      held for good).
     - ``resync_tolerance``: rad | m; the cycle integrates its own last command (so that a
       controller's lag does not slow the loop) and starts again from the measured joint_states
       when they differ from it by more than this.
@@ -42,19 +50,21 @@ class FollowSettings:
     rate_hz: float = DEFAULT_RATE_HZ
     velocity_limits: Optional[Sequence[float]] = None
     velocity_scale: float = 1.0
+    acceleration_limits: Optional[Sequence[float]] = None
     pose_gain: float = 1.0
     damping: float = 1e-6
     step_damping: float = 1e-3
     optimum_step: float = 2e-5
     joint_states_timeout: float = 0.2
     wrench_timeout: float = 0.5
+    pose_timeout: float = 0.0
     resync_tolerance: float = 0.05
     branch_tolerance: float = 1e-4
     sigma_floor: float = 0.01
 
     def __post_init__(self):
         for name, lo, hi in (
-            ("rate_hz", 1.0, 2000.0),
+            ("rate_hz", 1.0, MAX_RATE_HZ),
             ("velocity_scale", 1e-6, 1.0),
             ("pose_gain", 1e-6, 1.0),
             ("damping", 0.0, 1.0),
@@ -62,6 +72,7 @@ class FollowSettings:
             ("optimum_step", 0.0, 1.0),
             ("joint_states_timeout", 1e-3, 3600.0),
             ("wrench_timeout", 1e-3, 3600.0),
+            ("pose_timeout", 0.0, 3600.0),
             ("resync_tolerance", 1e-6, 10.0),
             ("branch_tolerance", 1e-9, 1.0),
             ("sigma_floor", 0.0, 1.0),
@@ -79,24 +90,36 @@ class FollowSettings:
         return 1.0 / self.rate_hz
 
     def joint_velocities(self, model) -> np.ndarray:
-        """Velocity limits (rad/s | m/s, model order) times ``velocity_scale``; InvalidTask for a
-        wrong count or a non-positive value."""
-        if self.velocity_limits is None or len(self.velocity_limits) == 0:
-            v = urdf_velocities(model)
-        else:
-            v = np.asarray(self.velocity_limits, dtype=float).ravel()
-            if v.size != model.nq:
-                raise InvalidTask(
-                    f"velocity_limits has {v.size} values, the model has {model.nq} free joints "
-                    f"{list(model.joint_names)}"
-                )
-            bad = np.flatnonzero(~np.isfinite(v) | (v <= 0))
-            if bad.size:
-                i = int(bad[0])
-                raise InvalidTask(
-                    f"velocity_limits[{i}] ({model.joint_names[i]}) is {v[i]}: must be > 0"
-                )
-        return v * self.velocity_scale
+        """Velocity limits (rad/s | m/s, model order): the goal's, each at most the URDF's, times
+        ``velocity_scale``; InvalidTask for a wrong count or a non-positive value."""
+        urdf = urdf_velocities(model)
+        v = _per_joint("velocity_limits", self.velocity_limits, model)
+        return (urdf if v is None else np.minimum(v, urdf)) * self.velocity_scale
+
+    def joint_accelerations(self, model) -> np.ndarray:
+        """Acceleration limits (rad/s^2 | m/s^2, model order): the given ones, each at most the
+        default urdf velocity / RAMP_TIME (also used where none is given)."""
+        top = urdf_velocities(model) / RAMP_TIME
+        a = _per_joint("acceleration_limits", self.acceleration_limits, model)
+        return top if a is None else np.minimum(a, top)
+
+
+def _per_joint(name, values, model) -> Optional[np.ndarray]:
+    """values as a model-order array (None when not given); InvalidTask naming a wrong count or
+    a value that is not finite and > 0."""
+    if values is None or len(values) == 0:
+        return None
+    v = np.asarray(values, dtype=float).ravel()
+    if v.size != model.nq:
+        raise InvalidTask(
+            f"{name} has {v.size} values, the model has {model.nq} free joints "
+            f"{list(model.joint_names)}"
+        )
+    bad = np.flatnonzero(~np.isfinite(v) | (v <= 0))
+    if bad.size:
+        i = int(bad[0])
+        raise InvalidTask(f"{name}[{i}] ({model.joint_names[i]}) is {v[i]}: must be > 0")
+    return v
 
 
 def urdf_velocities(model) -> np.ndarray:

@@ -30,6 +30,10 @@ import pinocchio as pin
 from .. import rules
 
 QUAT_SLACK = 1e-2  # |norm - 1| normalised (a stream: wider than rules.QUATERNION_TOLERANCE)
+# beyond these a stream value is no physical reading for an arm (the cycle holds, saying so)
+MAX_FORCE = 1e5  # N
+MAX_TORQUE = 1e5  # N m
+MAX_POSITION = 1e3  # m from the frame's origin
 
 
 class PoseInput(NamedTuple):
@@ -64,18 +68,24 @@ def _frame_id(model, frame: str, what: str) -> int:
     return m.getFrameId(frame)
 
 
-def _finite(what: str, values) -> np.ndarray:
+def _finite(what: str, values, bound: float = np.inf, unit: str = "") -> np.ndarray:
     arr = np.asarray(values, dtype=float).ravel()
     bad = np.flatnonzero(~np.isfinite(arr))
     if bad.size:
         raise StreamError(f"{what}[{int(bad[0])}] is {arr[bad[0]]}: every value must be finite")
+    norm = float(np.linalg.norm(arr))
+    if norm > bound:
+        raise StreamError(
+            f"{what} {arr.tolist()} has the norm {norm:.4g} {unit} > {bound:g} {unit}: not a "
+            "physical value for an arm"
+        )
     return arr
 
 
 def pose_in_base(model, pose: PoseInput) -> Tuple[np.ndarray, np.ndarray]:
     """(position m, quaternion x y z w) of the commanded pose in the base frame; StreamError for
     a non-finite value, a bad quaternion, a frame not in the model or one that moves."""
-    p = _finite("pose.position", pose.position)
+    p = _finite("pose.position", pose.position, MAX_POSITION, "m")
     quat = _finite("pose.orientation", pose.orientation)
     norm = rules.quaternion_norm(quat)
     if not rules.is_unit_norm(norm, QUAT_SLACK):
@@ -101,8 +111,8 @@ def pose_in_base(model, pose: PoseInput) -> Tuple[np.ndarray, np.ndarray]:
 def tool_wrench(model, q, wrench: WrenchInput, measured: bool = True) -> np.ndarray:
     """w (6: N, N m; base axes, about the TCP, exerted by the tool) from a wrench stream value at
     configuration q (the module docstring's formula); StreamError for a bad value or frame."""
-    F = _finite("wrench.force", wrench.force)
-    M = _finite("wrench.torque", wrench.torque)
+    F = _finite("wrench.force", wrench.force, MAX_FORCE, "N")
+    M = _finite("wrench.torque", wrench.torque, MAX_TORQUE, "N m")
     sign = -1.0 if measured else 1.0
     fid = _frame_id(model, wrench.frame, "wrench")
     if fid < 0:

@@ -40,6 +40,7 @@ from loadopt_interfaces.msg import BranchProposal, FollowStatus
 from ..exceptions import LoadoptError
 from ..online import CycleInputs, PoseInput, WrenchInput
 from . import qos
+from .path_action import _queue_depth, action_qos
 
 FEEDBACK_EVERY = 10
 GLOBAL_PERIOD = 1.0  # s between background global solves
@@ -77,6 +78,7 @@ class FollowAction:
             cancel_callback=lambda _g: CancelResponse.ACCEPT,
             callback_group=self.group,
             result_timeout=60,
+            **action_qos(_queue_depth(node)),
         )
         self._running = 0
 
@@ -111,6 +113,7 @@ class FollowAction:
         js, age = self.node.latest_joint_state()
         names, positions, js_t = (), (), float("nan")
         if js is not None:
+            age = max(age, self._stamp_age(js))
             names, positions, js_t = tuple(js.name), tuple(js.position), now - age - t0
         return CycleInputs(
             now - t0,
@@ -120,6 +123,15 @@ class FollowAction:
             None if pose is None else pose._replace(time=pose.time - t0),
             None if wrench is None else wrench._replace(time=wrench.time - t0),
         )
+
+    def _stamp_age(self, js) -> float:
+        """s since the joint_states header stamp (the node's clock); a zero stamp (a publisher
+        that sets none): 0, so that the arrival time counts (docs/online.md)."""
+        st = js.header.stamp
+        if st.sec == 0 and st.nanosec == 0:
+            return 0.0
+        now = self.node.get_clock().now().nanoseconds
+        return (now - (st.sec * 1_000_000_000 + st.nanosec)) * 1e-9
 
     # ------------------------------------------------------------------ the goal
     def _execute(self, goal_handle):
@@ -169,8 +181,10 @@ def _error(result, status, message) -> None:
 
 
 def _finish(goal_handle, result) -> None:
+    """CANCELED for a cancelled goal, SUCCEEDED for a success, ABORTED otherwise (also a session
+    that node shutdown stopped: the client did not cancel it)."""
     try:
-        if result.status == R.STATUS_CANCELLED:
+        if result.status == R.STATUS_CANCELLED and goal_handle.is_cancel_requested:
             goal_handle.canceled()
         elif result.success:
             goal_handle.succeed()

@@ -21,8 +21,12 @@ class FollowLogger:
             self.id, "session", 0, settings, session_inputs(model, options), None, False, ""
         )
 
+    def wants(self, k) -> bool:
+        """Whether cycle k is logged (every ``follow_log_every``-th, the first included)."""
+        return (k - 1) % self.every == 0
+
     def cycle(self, k, state_before, inp, c, status_msg) -> None:
-        if (k - 1) % self.every:
+        if not self.wants(k):
             return
         self.w.record(
             self.id,

@@ -1,6 +1,7 @@
 """The loop of one Follow goal: cycles at the goal's rate, commands, status, feedback, the global
 view and the log (follow_action.py has the interfaces)."""
 
+import array
 import statistics
 import time
 
@@ -14,6 +15,7 @@ from loadopt_interfaces.msg import BranchProposal, FollowStatus
 
 from ..online.global_view import GlobalView
 from ..task import LoadTask
+from .follow_setup import proposal_threshold
 
 R = Follow.Result
 FEEDBACK_EVERY = 10
@@ -33,17 +35,25 @@ def status_msg(cycle, k, overruns, stamp) -> FollowStatus:
     return m
 
 
-def _command_msgs(names, q, dt):
-    cmd = Float64MultiArray()
-    cmd.data = [float(v) for v in q]
-    traj = JointTrajectory()
-    traj.joint_names = list(names)
-    pt = JointTrajectoryPoint()
-    pt.positions = cmd.data
-    sec = int(dt)
-    pt.time_from_start = Duration(sec=sec, nanosec=int(round((dt - sec) * 1e9)))
-    traj.points = [pt]
-    return cmd, traj
+class _Commands:
+    """The command messages of one goal, built once and refilled every cycle (a new message and
+    its Duration per cycle cost more than the cycle's maths)."""
+
+    def __init__(self, names, dt):
+        self.cmd = Float64MultiArray()
+        self.traj = JointTrajectory()
+        self.traj.joint_names = list(names)
+        self.point = JointTrajectoryPoint()
+        sec = int(dt)
+        self.point.time_from_start = Duration(sec=sec, nanosec=int(round((dt - sec) * 1e9)))
+        self.traj.points = [self.point]
+
+    def fill(self, q, stamp):
+        data = array.array("d", np.asarray(q, dtype=float).tobytes())
+        self.cmd.data = data
+        self.point.positions = data
+        self.traj.header.stamp = stamp
+        return self.cmd, self.traj
 
 
 def proposal_msg(names, prop, switching, stamp) -> BranchProposal:
@@ -104,7 +114,7 @@ class _Loop:
         self.names = list(model.joint_names)
         self.glob = None
         if goal.global_view:
-            threshold = goal.proposal_threshold or float(state.values["follow_proposal_threshold"])
+            threshold = proposal_threshold(goal, state.values)
             self.glob = _Global(model, options, threshold)
         self.logger = None
         if state.log is not None:
@@ -113,11 +123,14 @@ class _Loop:
             self.logger = FollowLogger(state, goal, session, model, options, self.node)
         self.k = self.overruns = 0
         self.times, self.last = [], None
+        self.commands = _Commands(self.names, self.dt)
 
     def stop_reason(self, t0):
         """(status, message) when the loop must end, else None."""
         gh = self.gh
-        if gh.is_cancel_requested or self.node.closing or not gh.is_active:
+        if self.node.closing and not gh.is_cancel_requested:
+            return R.STATUS_CANCELLED, "stopped: the node is shutting down"
+        if gh.is_cancel_requested or not gh.is_active:
             return R.STATUS_CANCELLED, "cancelled"
         if self.goal.duration > 0 and time.monotonic() - t0 >= self.goal.duration:
             return R.STATUS_DONE, f"done: {self.goal.duration:g} s"
@@ -125,18 +138,29 @@ class _Loop:
 
     def one_cycle(self, t0) -> None:
         """Inputs, the cycle, the command, status, feedback, the global view, the log."""
-        action, session = self.action, self.session
-        inp = action._inputs(t0)
-        state_before = session.state() if self.logger is not None else None
+        session = self.session
+        inp = self.action._inputs(t0)
+        logged = self.logger is not None and self.logger.wants(self.k + 1)
+        state_before = session.state() if logged else None
         c = session.cycle(inp)
         self.k += 1
         self.times.append(c.compute_time)
         if c.compute_time > self.dt:
             self.overruns += 1
         stamp = self.node.get_clock().now().to_msg()
+        st = self.publish(c, stamp)
+        if self.glob is not None:
+            self.global_view(c, inp, stamp)
+        if logged:
+            self.logger.cycle(self.k, state_before, inp, c, st)
+        self.last = c
+
+    def publish(self, c, stamp):
+        """The command (if any), the status and every FEEDBACK_EVERY-th feedback of cycle c;
+        returns the status message."""
+        action = self.action
         if c.q is not None:
-            cmd, traj = _command_msgs(self.names, c.q, self.dt)
-            traj.header.stamp = stamp
+            cmd, traj = self.commands.fill(c.q, stamp)
             action.pub_cmd.publish(cmd)
             action.pub_traj.publish(traj)
         st = status_msg(c, self.k, self.overruns, stamp)
@@ -145,11 +169,19 @@ class _Loop:
             fb = Follow.Feedback()
             fb.status = st
             self.gh.publish_feedback(fb)
-        if self.glob is not None:
-            self.global_view(c, inp, stamp)
-        if self.logger is not None:
-            self.logger.cycle(self.k, state_before, inp, c, st)
-        self.last = c
+        return st
+
+    def brake(self) -> None:
+        """At the session's end: braking commands at the acceleration limit until the robot is
+        commanded to rest (session.stop), at the goal's rate; the last command is then held."""
+        next_t = time.monotonic()
+        while (c := self.session.stop()) is not None:
+            self.k += 1
+            self.publish(c, self.node.get_clock().now().to_msg())
+            next_t += self.dt
+            sleep = next_t - time.monotonic()
+            if sleep > 0:
+                time.sleep(sleep)
 
     def global_view(self, c, inp, stamp) -> None:
         prop = self.glob.tick(self.session, c, inp, inp.t)
@@ -197,6 +229,7 @@ def run_loop(action, goal_handle, goal, state, session, model, options, result) 
                 time.sleep(sleep)
             else:
                 next_t = time.monotonic()
+        loop.brake()
     finally:
         loop.close(result)
     loop.fill(result)

@@ -13,6 +13,7 @@ from loadopt_interfaces.srv import ComputeBestConfiguration
 from .. import options
 from ..exceptions import InvalidTask
 from ..online import FollowSession, FollowSettings
+from ..online.settings import MAX_RATE_HZ
 from . import cell, conversions, task_options
 from .model_source import build_serving_model
 
@@ -51,17 +52,47 @@ def options_request(goal, model, q_now):
     return req
 
 
+def _goal_number(goal, name, lo, hi, zero_means=None) -> float:
+    """The goal's field ``name`` as a float within [lo, hi] (``zero_means`` replaces 0);
+    InvalidTask naming the field for NaN or a value out of range."""
+    v = float(getattr(goal, name))
+    if v == 0.0 and zero_means is not None:
+        return float(zero_means)
+    if not np.isfinite(v) or not lo <= v <= hi:
+        unset = "" if zero_means is None else ", or 0 for the default"
+        raise InvalidTask(f"{name} is {v}: must be within [{lo:g}, {hi:g}]{unset}")
+    return v
+
+
+def _goal_limits(goal, name):
+    values = list(getattr(goal, name))
+    if len(values) > MAX_VELOCITY_VALUES:
+        raise InvalidTask(f"{name} has {len(values)} values: at most {MAX_VELOCITY_VALUES}")
+    return values or None
+
+
 def settings_for_goal(goal, values) -> FollowSettings:
-    vl = list(goal.velocity_limits)
-    if len(vl) > MAX_VELOCITY_VALUES:
-        raise InvalidTask(f"velocity_limits has {len(vl)} values: at most {MAX_VELOCITY_VALUES}")
+    """The goal's FollowSettings: every number bounded as docs/online.md says, NaN refused with
+    the field named (InvalidTask)."""
+    rate = _goal_number(goal, "rate_hz", 1.0, MAX_RATE_HZ, values["follow_rate_hz"])
+    scale = goal.velocity_scale
+    if not np.isfinite(scale) or not 0.0 < scale <= 1.0:
+        raise InvalidTask(f"velocity_scale is {scale}: must be within (0, 1]")
     return FollowSettings(
-        rate_hz=float(goal.rate_hz) if goal.rate_hz > 0 else float(values["follow_rate_hz"]),
-        velocity_limits=vl or None,
-        velocity_scale=float(goal.velocity_scale) if goal.velocity_scale != 0 else 1.0,
+        rate_hz=rate,
+        velocity_limits=_goal_limits(goal, "velocity_limits"),
+        velocity_scale=float(scale),
+        acceleration_limits=_goal_limits(goal, "acceleration_limits"),
         joint_states_timeout=float(values["follow_joint_states_timeout"]),
         wrench_timeout=float(values["follow_wrench_timeout"]),
+        pose_timeout=float(values["follow_pose_timeout"]),
     )
+
+
+def proposal_threshold(goal, values) -> float:
+    """The goal's proposal_threshold in [0, 1] (0: the follow_proposal_threshold parameter)."""
+    default = values["follow_proposal_threshold"]
+    return _goal_number(goal, "proposal_threshold", 0.0, 1.0, default)
 
 
 def session_for_goal(action, goal, state):
@@ -84,5 +115,7 @@ def session_for_goal(action, goal, state):
         req, model, defaults=defaults, q_start=q_now, given=geometry
     )
     settings = settings_for_goal(goal, values)
+    if goal.global_view:
+        proposal_threshold(goal, values)
     session = FollowSession(model, task, settings, measured_wrench=not goal.wrench_is_exerted)
     return session, model, task

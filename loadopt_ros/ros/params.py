@@ -221,6 +221,13 @@ PARAMETERS: Dict[str, Spec] = {
         0.001,
         60.0,
     ),
+    "follow_pose_timeout": Spec(
+        P.PARAMETER_DOUBLE,
+        0.5,
+        "Follow: a target_pose older than this holds the command (s; 0 = none: a pose sent once)",
+        0.0,
+        60.0,
+    ),
     "follow_proposal_threshold": Spec(
         P.PARAMETER_DOUBLE,
         0.05,

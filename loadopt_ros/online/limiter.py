@@ -1,0 +1,77 @@
+"""The last stage of every cycle: the command a position-controlled robot takes.
+
+Whatever the cycle wants (a follow step, a resynchronisation to joint_states, a branch switch, a
+jump of the target, a hold after a stream loss, the stop after a cancel), the command sent is
+``CommandLimiter.limit(q_prev, d_prev, q_wanted)``: from the previous command q_prev and the
+previous command step d_prev = q_prev - q_prev2 (rad | m per cycle; 0 at the first command: the
+robot is taken to be at rest), per joint i,
+
+    |d_i| <= v_i dt                  (the velocity limits, settings.joint_velocities)
+    |d_i - d_prev_i| <= a_i dt^2     (the acceleration limits, settings.joint_accelerations)
+    d_i <= s_up_i, -d_i <= s_down_i  (braking: the joint can still stop inside its limits)
+
+with d = q_cmd - q_prev. The wanted step d* = q_wanted - q_prev is approached along the segment
+d_prev + s (d* - d_prev), s in [0, 1] the largest that keeps every joint inside (the direction of
+the change is kept, so the pose drifts least); a joint whose box does not hold d_prev (only
+after a change of the limits) is clipped into its box. The braking bound for a joint with room r
+to its position limit (lo, hi: the cycle's joint limits) is the largest step s with s + s^2 /
+(2 a dt^2) + s / 2 <= r (the step, then a stop at a dt^2 per cycle). Where braking and the
+acceleration bound disagree (a joint that came too fast towards a limit: only after a limit
+change) the position limit wins.
+
+A hold is ``limit(q_prev, d_prev, q_prev)``: the robot brakes at the acceleration limit to a
+stop, never stops dead (``stopped`` says when it has).
+"""
+
+import numpy as np
+
+STOPPED = 1e-12  # rad | m per cycle: a step below this is a stop
+
+
+class CommandLimiter:
+    """The step limits of one session: velocity (rad/s | m/s), acceleration (rad/s^2 | m/s^2),
+    joint limits (rad | m, +-inf for none), the cycle time dt (s)."""
+
+    def __init__(self, vmax, amax, lo, hi, dt: float):
+        self.vdt = np.asarray(vmax, dtype=float) * dt
+        self.adt2 = np.asarray(amax, dtype=float) * dt * dt
+        self.lo, self.hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
+
+    def _braking(self, room) -> np.ndarray:
+        """The largest step towards a limit with ``room`` left that can still stop before it."""
+        a = self.adt2
+        room = np.maximum(room, 0.0)
+        with np.errstate(invalid="ignore", over="ignore"):
+            s = a * (np.sqrt(2.25 + 2.0 * room / a) - 1.5)
+        return np.where(np.isfinite(room), s, np.inf)
+
+    def box(self, q_prev, d_prev):
+        """(lo, hi): the bounds on this cycle's step d (rad | m)."""
+        up, down = self._braking(self.hi - q_prev), self._braking(q_prev - self.lo)
+        lo = np.maximum(np.maximum(-self.vdt, d_prev - self.adt2), -down)
+        hi = np.minimum(np.minimum(self.vdt, d_prev + self.adt2), up)
+        # a joint whose bounds cross (too fast towards a limit): the position limit wins
+        bad = lo > hi
+        lo = np.where(bad, np.maximum(-self.vdt, -down), lo)
+        hi = np.where(bad, np.minimum(self.vdt, up), hi)
+        return lo, np.maximum(hi, lo)
+
+    def limit(self, q_prev, d_prev, q_wanted):
+        """(q_cmd, d): the command next to q_wanted that the limits allow, and its step."""
+        q_prev = np.asarray(q_prev, dtype=float)
+        d_prev = np.asarray(d_prev, dtype=float)
+        want = np.asarray(q_wanted, dtype=float) - q_prev
+        lo, hi = self.box(q_prev, d_prev)
+        inside = (d_prev >= lo) & (d_prev <= hi)
+        change = want - d_prev
+        s = 1.0
+        for sel, bound in ((change > 0, hi), (change < 0, lo)):
+            sel = sel & inside
+            if sel.any():
+                s = min(s, float(np.min((bound[sel] - d_prev[sel]) / change[sel])))
+        d = np.clip(d_prev + max(s, 0.0) * change, lo, hi)
+        return q_prev + d, d
+
+    @staticmethod
+    def stopped(d) -> bool:
+        return bool(np.all(np.abs(np.asarray(d, dtype=float)) <= STOPPED))
