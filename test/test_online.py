@@ -147,10 +147,11 @@ def test_bad_streams_hold_the_last_command(yumi, bad, why):
     pose = PoseInput("", tuple(p), tuple(quat), 0.0)
     wrench = WrenchInput("", tuple(W2[:3]), (0.0, 0.0, 0.0), 0.0)
     q = Q0.copy()
+    prev = Q0.copy()
     for k in range(5):
         c = session.cycle(_inputs(yumi, q, k * 0.01, pose, wrench._replace(time=k * 0.01)))
         assert not c.held
-        q = c.q
+        prev, q = q, c.q
     last = c.q.copy()
     t = 0.05
     js_time = t
@@ -173,7 +174,14 @@ def test_bad_streams_hold_the_last_command(yumi, bad, why):
     c = session.cycle(_inputs(yumi, q_in, t, pose, wrench, js_time))
     assert c.held and c.mode == "hold"
     assert why in c.reason, c.reason
-    assert np.array_equal(c.q, last)
+    # a hold brakes (docs/online.md): the step shrinks towards 0, never grows or turns, by at
+    # most the acceleration limit (URDF velocity / 0.1 s) x cycle^2, until the command stands
+    d_prev, d = last - prev, c.q - last
+    assert np.all(np.abs(d) <= np.abs(d_prev) + 1e-15) and np.all(d * d_prev >= 0)
+    assert np.all(np.abs(d - d_prev) <= urdf_velocities(yumi) / 0.1 * 1e-4 + 1e-12)
+    for k in range(30):
+        last, c = c.q, session.cycle(_inputs(yumi, q_in, t + 0.01 * k, pose, wrench, js_time))
+    assert c.held and np.array_equal(c.q, last)
 
 
 def test_no_command_before_the_first_good_cycle(yumi):

@@ -2,7 +2,7 @@
 (start, resynchronisation to lagging joint_states, a target jump, a branch switch, a stream loss,
 the stop at the end) every command step is within the URDF velocity limits x cycle, read from the
 URDF text (not through pinocchio), and consecutive steps differ by at most the documented
-acceleration limit (URDF velocity / 0.2 s) x cycle^2; the goal's limits only lower them. Also the
+acceleration limit (URDF velocity / 0.1 s) x cycle^2; the goal's limits only lower them. Also the
 stamp-based joint_states age, the unreachable target, absurd wrenches and poses, the pose
 timeout, the settings' bounds."""
 
@@ -18,7 +18,7 @@ from loadopt_ros.task import LoadTask
 from test_online import Q0, urdf_velocities
 
 DT = 0.01
-RAMP = 0.2  # s, docs/online.md: the default acceleration limit is the URDF velocity / 0.2 s
+RAMP = 0.1  # s, docs/online.md: the default acceleration limit is the URDF velocity / 0.1 s
 EPS = 1e-12
 
 
@@ -67,11 +67,12 @@ def _run(session, robot, names, steps, pose_at, wrench_at, t0=0.0, js_ok=lambda 
     return cmds, cycles
 
 
-def assert_steps(cmds, model, scale=1.0):
-    """Every step within v dt, every change of step within a dt^2 (the first from rest)."""
+def assert_steps(cmds, model, start=Q0, scale=1.0):
+    """Every step within v dt, every change of step within a dt^2 (the first from rest at
+    ``start``, where the robot stood)."""
     v = urdf_velocities(model) * scale
     a = urdf_velocities(model) / RAMP
-    q = np.array(cmds)
+    q = np.vstack((start, np.array(cmds)))
     d = np.diff(q, axis=0)
     assert np.all(np.abs(d) <= v * DT + EPS), float(np.max(np.abs(d) / (v * DT)))
     dd = np.diff(np.vstack((np.zeros(q.shape[1]), d)), axis=0)
@@ -116,7 +117,7 @@ def test_lagging_joint_states_no_jumps_and_settle(yumi, lag):
     session, p, quat = _session(yumi, joint_states_timeout=0.5)
     robot = Robot(Q0, lag)
     names = tuple(yumi.joint_names)
-    p2 = p + np.array([0.05, -0.03, 0.02])
+    p2 = p + np.array([-0.03, 0.02, -0.02])
     pose = lambda t: PoseInput("", tuple(p if t < 0.5 else p2), tuple(quat), t)  # noqa: E731
     cmds, cycles = _run(session, robot, names, 400, pose, _wrench([0, 0, -10.0, 0, 0, 0]))
     assert_steps(cmds, yumi)

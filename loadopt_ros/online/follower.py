@@ -67,6 +67,8 @@ class Step(NamedTuple):
     pose_limited: bool  # the pose correction was scaled down by a limit
     overloaded: tuple  # names of the joints whose |tau| exceeds the effort limit at q
     step_norm: float  # the unlimited load step's largest joint component (rad | m)
+    remaining: np.ndarray  # the unlimited step (pose correction + load step, before any limit):
+    # how far the cycle's equilibrium lies, to first order (rad | m; the limiter brakes on it)
 
 
 class Follower:
@@ -118,6 +120,7 @@ class Follower:
         f = man.fixed
         Jf, ef = Je[f], e[f]
         dq_t = self._pose_correction(Jf, ef)
+        dq_full = dq_t
         G, h, names, pose_rows = self._limit_rows(q, Point(q, e, terms.J, Je, terms))
         s_t = _fraction(G[pose_rows] @ dq_t, h[pose_rows])
         dq_t = s_t * dq_t
@@ -128,6 +131,7 @@ class Follower:
         step_norm = float(np.max(np.abs(dq_n))) if dq_n.size else 0.0
         if step_norm <= cfg.optimum_step:
             dq_n = np.zeros(self.n)  # at the optimum: no load step (and no line search)
+        remaining = dq_full + dq_n
         dq_n, active = self._limited(N, dq_n, G, np.maximum(h - G @ dq_t, 0.0), names)
         cost_at = self._cost_function(w, obj, q_target)
         q_next, dq_n, e_next = self._branch_checked(q, dq_t, dq_n, ef, f, cost_at)
@@ -147,6 +151,7 @@ class Follower:
             pose_limited=s_t < 1.0,
             overloaded=tuple(self.model.joint_names[i] for i in np.flatnonzero(over)),
             step_norm=step_norm,
+            remaining=remaining,
         )
 
     def _cost_function(self, w, objective, q_target):

@@ -19,6 +19,14 @@ to its position limit (lo, hi: the cycle's joint limits) is the largest step s w
 acceleration bound disagree (a joint that came too fast towards a limit: only after a limit
 change) the position limit wins.
 
+Approach (``approach``): a cycle's step aims at an equilibrium (the pose reached, the load at its
+optimum) that lies ``r`` away (rad | m, the cycle's unlimited step); a step that the robot could
+not stop from before reaching it overshoots, and a deadbeat correction with an acceleration
+limit rings. So the wanted step d* is scaled to at most sigma ||r|| (Euclidean), sigma the
+largest step (as a fraction of r) from which a stop at the path acceleration A = min_i a_i dt^2
+/ |r_i| still ends within r: sigma = A (sqrt(2.25 + 2 / A) - 1.5) (the braking formula above
+with room 1).
+
 A hold is ``limit(q_prev, d_prev, q_prev)``: the robot brakes at the acceleration limit to a
 stop, never stops dead (``stopped`` says when it has).
 """
@@ -26,6 +34,7 @@ stop, never stops dead (``stopped`` says when it has).
 import numpy as np
 
 STOPPED = 1e-12  # rad | m per cycle: a step below this is a stop
+REGULARISE = 1e-4  # m^2 per rad^2: the joint-space term of the pose-weighted projection
 
 
 class CommandLimiter:
@@ -56,12 +65,31 @@ class CommandLimiter:
         hi = np.where(bad, np.minimum(self.vdt, up), hi)
         return lo, np.maximum(hi, lo)
 
-    def limit(self, q_prev, d_prev, q_wanted):
-        """(q_cmd, d): the command next to q_wanted that the limits allow, and its step."""
+    def approach(self, want, remaining) -> np.ndarray:
+        """The wanted step ``want`` scaled so that the robot can still stop within
+        ``remaining`` (module docstring; rad | m)."""
+        want, r = np.asarray(want, dtype=float), np.abs(np.asarray(remaining, dtype=float))
+        nw, nr = float(np.linalg.norm(want)), float(np.linalg.norm(r))
+        if nw == 0.0 or nr == 0.0:
+            return want if nr > 0.0 else np.zeros_like(want)
+        moving = r > 0
+        A = float(np.min(self.adt2[moving] / r[moving]))
+        sigma = A * (np.sqrt(2.25 + 2.0 / A) - 1.5)
+        return want * min(1.0, sigma * nr / nw)
+
+    def limit(self, q_prev, d_prev, q_wanted, J=None):
+        """(q_cmd, d): the command next to q_wanted that the limits allow, and its step. With
+        J (k x n, the held rows of the task Jacobian) "next to" is measured by the pose: d
+        minimises |J (d - d*)|^2 + REGULARISE |d - d*|^2 in the box (``box_qp``), so that a
+        step the box cuts keeps the pose and gives up self-motion first."""
         q_prev = np.asarray(q_prev, dtype=float)
         d_prev = np.asarray(d_prev, dtype=float)
         want = np.asarray(q_wanted, dtype=float) - q_prev
         lo, hi = self.box(q_prev, d_prev)
+        if J is not None and np.size(J):
+            H = J.T @ J + REGULARISE * np.eye(want.size)
+            d = box_qp(H, want, lo, hi)
+            return q_prev + d, d
         inside = (d_prev >= lo) & (d_prev <= hi)
         change = want - d_prev
         s = 1.0
@@ -75,3 +103,33 @@ class CommandLimiter:
     @staticmethod
     def stopped(d) -> bool:
         return bool(np.all(np.abs(np.asarray(d, dtype=float)) <= STOPPED))
+
+
+def box_qp(H, target, lo, hi, iterations: int = 20) -> np.ndarray:
+    """x in [lo, hi] minimising (x - target)^T H (x - target) (H positive definite): an active
+    set on the bounds (a bound is released when the gradient points inside); always feasible."""
+    x = np.clip(target, lo, hi)
+    n = x.size
+    at_lo, at_hi = x <= lo, x >= hi
+    for _ in range(iterations):
+        free = ~(at_lo | at_hi)
+        x_new = x.copy()
+        if free.any():
+            fixed = ~free
+            rhs = H[np.ix_(free, free)] @ target[free]
+            if fixed.any():
+                rhs -= H[np.ix_(free, fixed)] @ (x[fixed] - target[fixed])
+            x_new[free] = np.linalg.solve(H[np.ix_(free, free)], rhs)
+        out_lo, out_hi = free & (x_new < lo), free & (x_new > hi)
+        if out_lo.any() or out_hi.any():
+            x = np.clip(x_new, lo, hi)
+            at_lo, at_hi = at_lo | out_lo, at_hi | out_hi
+            continue
+        x = x_new
+        grad = H @ (x - target)
+        release = (at_lo & (grad < 0)) | (at_hi & (grad > 0))
+        if not release.any():
+            break
+        k = int(np.argmax(np.abs(np.where(release, grad, 0.0))))
+        at_lo[k] = at_hi[k] = False
+    return np.clip(x, lo, hi) if n else x

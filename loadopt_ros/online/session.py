@@ -257,7 +257,10 @@ class FollowSession:
             )
         if step.pose_limited:
             notes.append("the pose correction is limited by the joint velocity or a constraint")
-        q_cmd = self._command(q_meas, step.q_next)
+        q_prev = q_meas if s.q_ref is None else self.q_ref
+        r = q + step.remaining - q_prev
+        want = q_prev + self.limiter.approach(step.q_next - q_prev, r)
+        q_cmd = self._command(q_meas, want, self._held_jacobian(q_prev))
         pe, re = step.position_error, step.rotation_error
         if np.max(np.abs(q_cmd - step.q_next)) > 1e-12:
             pe, re = self._pose_errors(q_cmd)
@@ -281,13 +284,18 @@ class FollowSession:
             0.0,
         )
 
-    def _command(self, q_meas, q_wanted) -> np.ndarray:
+    def _held_jacobian(self, q):
+        """The held rows of the task Jacobian at q (the limiter keeps the pose by them)."""
+        man = self.follower.man
+        return man.error_jacobian(q)[1][man.fixed]
+
+    def _command(self, q_meas, q_wanted, J=None) -> np.ndarray:
         """The limited command towards q_wanted (from the last command, or from the measured
         position at rest for the first); it becomes the last command."""
         s = self._state
         q_prev = q_meas if s.q_ref is None else self.q_ref
         d_prev = np.zeros(q_prev.size) if s.d_prev is None else np.array(s.d_prev)
-        q_cmd, d = self.limiter.limit(q_prev, d_prev, q_wanted)
+        q_cmd, d = self.limiter.limit(q_prev, d_prev, q_wanted, J)
         s.q_ref, s.d_prev = [float(v) for v in q_cmd], [float(v) for v in d]
         return q_cmd
 

@@ -12,7 +12,7 @@ from ..exceptions import InvalidTask
 
 DEFAULT_RATE_HZ = 100.0
 DEFAULT_VELOCITY = 1.0  # rad/s | m/s for a joint whose URDF gives no (or a zero) velocity limit
-RAMP_TIME = 0.2  # s: the default acceleration limit takes a joint from rest to its URDF velocity
+RAMP_TIME = 0.1  # s: the default acceleration limit takes a joint from rest to its URDF velocity
 MAX_RATE_HZ = 1000.0
 
 
