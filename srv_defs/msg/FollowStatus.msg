@@ -3,7 +3,8 @@
 std_msgs/Header header
 uint64 cycle
 # "follow" (load descent), "hold" (the last safe command repeated: reason says why), "switch"
-# (moving along the self-motion to a proposed configuration), "wait" (no command yet)
+# (moving along the self-motion to a proposed configuration), "wait" (no command yet),
+# "unreachable" (the target is out of reach: the command brakes and holds until a new target)
 string mode
 bool held
 string reason
