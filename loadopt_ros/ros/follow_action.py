@@ -9,7 +9,8 @@ with a reason (``STATUS_BUSY``) rather than silently replacing the first.
 Interfaces (relative names: remappable with ``--ros-args -r``):
 - subscriptions ``target_pose`` (geometry_msgs/PoseStamped) and ``wrench``
   (geometry_msgs/WrenchStamped), best effort depth 10 (match reliable and sensor-data
-  publishers); conventions: ``loadopt_ros.online.streams``;
+  publishers), on the node's stream reader (follow_streams.py); conventions:
+  ``loadopt_ros.online.streams``;
 - publishers ``~/joint_commands`` (std_msgs/Float64MultiArray: the free joints in model order,
   rad | m: a forward position controller's ``commands``), ``~/joint_trajectory``
   (trajectory_msgs/JointTrajectory: one point, time_from_start = the cycle, joint_names set),
@@ -59,12 +60,9 @@ class FollowAction:
         self._wrench = None
         self._models = {}  # model_id -> the action's own RobotModel
         sensor, latched = qos.sensor(), qos.latched()
-        node.create_subscription(
-            PoseStamped, "target_pose", self._on_pose, sensor, callback_group=self.group
-        )
-        node.create_subscription(
-            WrenchStamped, "wrench", self._on_wrench, sensor, callback_group=self.group
-        )
+        # on the node's stream reader (follow_streams.py), not its executor
+        node.streams.subscribe(PoseStamped, "target_pose", self._on_pose, sensor)
+        node.streams.subscribe(WrenchStamped, "wrench", self._on_wrench, sensor)
         self.pub_cmd = node.create_publisher(Float64MultiArray, "~/joint_commands", 10)
         self.pub_traj = node.create_publisher(JointTrajectory, "~/joint_trajectory", 10)
         self.pub_status = node.create_publisher(FollowStatus, "~/follow_status", 10)

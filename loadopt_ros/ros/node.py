@@ -6,7 +6,8 @@ Interfaces (all names relative, so remappable with ``--ros-args -r``):
   by the executor at once, and waits in the node's own bounded queue (``max_queue``); beyond it
   the answer is STATUS_BUSY
 - subscription ``joint_states`` (sensor_msgs/JointState), best effort: matches reliable and
-  best-effort (sensor-data) publishers alike; the starting configuration, by name
+  best-effort (sensor-data) publishers alike; the starting configuration, by name; taken by the
+  node's stream reader ``<name>_streams`` (follow_streams.py), not the executor
 - subscription ``robot_description`` (std_msgs/String), reliable + transient local, depth 1 (as
   robot_state_publisher publishes it): the URDF when the robot_description parameter is empty
 - publisher ``~/best_configuration`` (sensor_msgs/JointState), reliable + transient local,
@@ -55,6 +56,7 @@ from .model_source import build_serving_model, model_from_parameters, read_cell
 from .node_log import LogHandle
 from .params import NODE_NAME, PARAMETERS, P, check_values, raw_values
 from .follow_action import FollowAction
+from .follow_streams import StreamReader
 from .path_action import PathAction
 from .serving import ServingState, checked, next_state, try_model, with_pool
 from .solving import RequestContext, solve_request
@@ -172,12 +174,11 @@ class LoadoptNode(Node):
         )
 
     def _create_interfaces(self, values):
-        js_group = MutuallyExclusiveCallbackGroup()
         self._srv_group = ReentrantCallbackGroup()
         best_effort, latched = qos.sensor(), qos.latched()
-        self.create_subscription(
-            JointState, "joint_states", self._on_joint_states, best_effort, callback_group=js_group
-        )
+        # the 100 Hz streams on a reader of their own (follow_streams.py: not this executor)
+        self.streams = StreamReader(self)
+        self.streams.subscribe(JointState, "joint_states", self._on_joint_states, best_effort)
         self.create_subscription(
             String,
             "robot_description",
@@ -400,6 +401,10 @@ class LoadoptNode(Node):
         self._pub.publish(msg)
 
     # ------------------------------------------------------------------ shutdown
+    def destroy_node(self):
+        self.streams.close()
+        return super().destroy_node()
+
     def begin_shutdown(self, grace_s: float) -> int:
         """Refuse new requests, let queued ones give up, wait up to ``grace_s`` for solves in
         flight; returns how many were still in flight."""
