@@ -16,7 +16,9 @@ up on the tool: the tool presses down) at 100 Hz each, and sends one Follow goal
 - the node's whole process CPU per cycle (user + system from /proc/<pid>/stat over the goal,
   divided by the cycles), and its CPU share with the three streams running and no goal (the
   3 s before the goal);
-- the node's result (median / max compute time of the cycle, overruns, held cycles).
+- the node's result (median / max compute time of the cycle, overruns, held cycles);
+- where the node's CPU goes: each of its threads' CPU per cycle (/proc/<pid>/task; Python
+  threads show as the interpreter's name, DDS threads by their own names).
 
 ``--json`` writes them (default bench/follow_node_bench.json); ``--write`` also puts the table
 into docs/benchmarks.md ("Follow mode over DDS"). The figures mean something only on a machine
@@ -49,6 +51,30 @@ def proc_cpu(pid: int) -> float:
     with open(f"/proc/{pid}/stat") as f:
         fields = f.read().rsplit(")", 1)[1].split()
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def thread_cpu(pid: int) -> dict:
+    """{thread id: (name, user + system CPU s)} of process pid (/proc/<pid>/task)."""
+    out = {}
+    for tid in os.listdir(f"/proc/{pid}/task"):
+        try:
+            with open(f"/proc/{pid}/task/{tid}/comm") as f:
+                name = f.read().strip()
+            with open(f"/proc/{pid}/task/{tid}/stat") as f:
+                fields = f.read().rsplit(")", 1)[1].split()
+        except OSError:  # the thread ended
+            continue
+        out[tid] = (name, (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK"))
+    return out
+
+
+def thread_shares(before: dict, after: dict, cycles: int) -> list:
+    """The threads' CPU per cycle (ms) over the goal, largest first (name, ms)."""
+    rows = []
+    for tid, (name, t1) in after.items():
+        t0 = before.get(tid, (name, 0.0))[1]
+        rows.append((name, 1000.0 * (t1 - t0) / max(cycles, 1)))
+    return sorted(rows, key=lambda r: -r[1])[:8]
 
 
 def start_node(robot: str, log_dir: str):
@@ -100,7 +126,18 @@ class Robot:
             self._on_command,
             QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE),
         )
+        # a monitor as an application has one: the status every cycle (the node publishes it
+        # either way; ~/joint_trajectory has no reader here, the robot takes ~/joint_commands)
+        from loadopt_interfaces.msg import FollowStatus
+
+        self.statuses = 0
+        node.create_subscription(
+            FollowStatus, f"{NS}/loadopt_node/follow_status", self._on_status, 100
+        )
         node.create_timer(1.0 / rate, self._tick)
+
+    def _on_status(self, _msg):
+        self.statuses += 1
 
     def _on_command(self, msg):
         self.arrivals.append(time.monotonic())
@@ -154,10 +191,10 @@ def run(robot: str, seconds: float, rate: float) -> dict:
         ex.spin_until_future_complete(fut, timeout_sec=60)
         gh = fut.result()
         assert gh is not None and gh.accepted, "the follow goal was not accepted"
-        c0, n0 = proc_cpu(proc.pid), len(sim.arrivals)
+        c0, n0, th0 = proc_cpu(proc.pid), len(sim.arrivals), thread_cpu(proc.pid)
         res_fut = gh.get_result_async()
         ex.spin_until_future_complete(res_fut, timeout_sec=seconds + 60)
-        cpu = proc_cpu(proc.pid) - c0
+        cpu, th1 = proc_cpu(proc.pid) - c0, thread_cpu(proc.pid)
         result = res_fut.result().result
         arrivals = np.array(sim.arrivals[n0:])
     finally:
@@ -170,7 +207,9 @@ def run(robot: str, seconds: float, rate: float) -> dict:
         node.destroy_node()
         rclpy.shutdown()
         shutil.rmtree(log_dir, ignore_errors=True)
-    return figures(robot, seconds, rate, arrivals, cpu, idle_share, result)
+    f = figures(robot, seconds, rate, arrivals, cpu, idle_share, result)
+    f["threads_ms_per_cycle"] = thread_shares(th0, th1, int(result.cycles))
+    return f
 
 
 def _spin(ex, seconds):

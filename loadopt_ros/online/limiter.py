@@ -86,6 +86,8 @@ class CommandLimiter:
         d_prev = np.asarray(d_prev, dtype=float)
         want = np.asarray(q_wanted, dtype=float) - q_prev
         lo, hi = self.box(q_prev, d_prev)
+        if np.all((want >= lo) & (want <= hi)):
+            return q_prev + want, want
         if J is not None and np.size(J):
             H = J.T @ J + REGULARISE * np.eye(want.size)
             d = box_qp(H, want, lo, hi)

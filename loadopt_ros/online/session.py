@@ -210,11 +210,11 @@ class FollowSession:
             )
         return q_meas, p, quat, age
 
-    def _start_point(self, q_meas, age, notes):
-        """The configuration the step starts from: the last command, or the measured one at the
+    def _start_point(self, q_meas, q, age, notes):
+        """The configuration the step starts from: the last command q, or the measured one at the
         start and when the robot did not follow (a resynchronisation, said in ``notes``)."""
-        cfg, q = self.settings, self.q_ref
-        if q is None:
+        cfg = self.settings
+        if self._state.q_ref is None:
             return q_meas
         # the command may run ahead of joint_states that are ``age`` old by the joints' speed
         lead = self.follower.vmax * (max(age, 0.0) + LAG_CYCLES * cfg.dt)
@@ -238,8 +238,9 @@ class FollowSession:
         if why:
             return self._hold(why, "unreachable")
         notes: list = []
-        tracking = 0.0 if s.q_ref is None else float(np.max(np.abs(q_meas - self.q_ref)))
-        q = self._start_point(q_meas, age, notes)
+        q_prev = q_meas if s.q_ref is None else self.q_ref
+        tracking = float(np.max(np.abs(q_meas - q_prev)))
+        q = self._start_point(q_meas, q_prev, age, notes)
         w = tool_wrench(self.model, q, inp.wrench, self.measured_wrench)
         self.follower.set_target(p, quat)
         mode, objective, target = "follow", None, None
@@ -257,10 +258,10 @@ class FollowSession:
             )
         if step.pose_limited:
             notes.append("the pose correction is limited by the joint velocity or a constraint")
-        q_prev = q_meas if s.q_ref is None else self.q_ref
         r = q + step.remaining - q_prev
         want = q_prev + self.limiter.approach(step.q_next - q_prev, r)
-        q_cmd = self._command(q_meas, want, self._held_jacobian(q_prev))
+        Jf = self.follower.held_jacobian if q is q_prev else self._held_jacobian(q_prev)
+        q_cmd = self._command(q_meas, want, Jf)
         pe, re = step.position_error, step.rotation_error
         if np.max(np.abs(q_cmd - step.q_next)) > 1e-12:
             pe, re = self._pose_errors(q_cmd)

@@ -105,6 +105,7 @@ class FollowAction:
 
     def _inputs(self, t0: float) -> CycleInputs:
         """The latest inputs, times relative to the session's start t0 (s)."""
+        self.node.streams.poll()
         now = time.monotonic()
         with self._lock:
             pose, wrench = self._pose, self._wrench

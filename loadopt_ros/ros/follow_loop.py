@@ -162,7 +162,9 @@ class _Loop:
         if c.q is not None:
             cmd, traj = self.commands.fill(c.q, stamp)
             action.pub_cmd.publish(cmd)
-            action.pub_traj.publish(traj)
+            # a robot takes one of the two: a message nobody reads is not built into DDS
+            if action.pub_traj.get_subscription_count():
+                action.pub_traj.publish(traj)
         st = status_msg(c, self.k, self.overruns, stamp)
         action.pub_status.publish(st)
         if self.k % FEEDBACK_EVERY == 1:
