@@ -70,8 +70,9 @@ class Rig:
         assert self.ac.wait_for_server(timeout_sec=30)
         time.sleep(0.5)
 
-    def start_sim(self, q0):
-        """The simulated robot process, starting at q0 (a running one is stopped first)."""
+    def start_sim(self, q0, delay=0.0):
+        """The simulated robot process, starting at q0 (a running one is stopped first); its
+        joint_states ``delay`` s late, stamped when true (online_sim_robot.py)."""
         if getattr(self, "sim", None) is not None and self.sim.poll() is None:
             self.sim.terminate()
             self.sim.wait(10)
@@ -83,6 +84,7 @@ class Rig:
                 f"{self.h.fqn}/joint_commands",
                 ",".join(self.model.joint_names),
                 ",".join(str(v) for v in q0),
+                str(delay),
             ]
         )
 
