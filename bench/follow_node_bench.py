@@ -165,8 +165,10 @@ def run(robot: str, seconds: float, rate: float) -> dict:
     from .solver_bench import load_robot
 
     model = load_robot(robot)
-    q0 = model.neutral() if robot != "yumi_right" else np.array(
-        [-0.5882, -1.199, -0.5882, -0.7348, -1.0123, 0.0419, -0.7994]
+    q0 = (
+        model.neutral()
+        if robot != "yumi_right"
+        else np.array([-0.5882, -1.199, -0.5882, -0.7348, -1.0123, 0.0419, -0.7994])
     )
     log_dir = tempfile.mkdtemp(prefix="loadopt-follow-bench-")
     proc = start_node(robot, log_dir)
@@ -270,7 +272,8 @@ def table(f: dict, command: str) -> str:
             "|---|---|---|",
             f"| cycles lost (commands received) | {f['cycles_lost_pct']:.2f} % | <= 1 % |",
             f"| cycles lost (node's count) | {f['node_cycles_lost_pct']:.2f} % | |",
-            f"| command inter-arrival median | {f['inter_arrival_median_ms']:.2f} ms | <= 10.5 ms |",
+            f"| command inter-arrival median | {f['inter_arrival_median_ms']:.2f} ms "
+            "| <= 10.5 ms |",
             f"| command inter-arrival p99 | {f['inter_arrival_p99_ms']:.2f} ms | <= 20 ms |",
             f"| command inter-arrival max | {f['inter_arrival_max_ms']:.1f} ms | |",
             f"| node process CPU per cycle | {f['node_cpu_per_cycle_ms']:.2f} ms | <= 2 ms |",

@@ -119,7 +119,7 @@ class Follower:
         Je = pose_error_jacobian(terms.R, terms.J, man.R_target)
         f = man.fixed
         Jf, ef = Je[f], e[f]
-        self.held_jacobian = Jf  # the held rows at q (the session's limiter keeps the pose by them)
+        self.held_jacobian = Jf  # the held rows at q (the session's limiter keeps the pose)
         dq_t = self._pose_correction(Jf, ef)
         dq_full = dq_t
         G, h, names, pose_rows = self._limit_rows(q, Point(q, e, terms.J, Je, terms))

@@ -1,9 +1,10 @@
-"""The node's 100 Hz input streams (``joint_states``, a Follow goal's ``target_pose`` and ``wrench``)
-on a reader of their own: a second, parameter-less rclpy node ``<name>_streams`` in the same
-namespace and context whose subscriptions no executor waits on: a thread takes what arrived every
-``POLL_PERIOD`` s, and the follow loop takes it at the start of each cycle (``poll``), so a cycle
-sees the newest message without waiting for the thread (which pauses while a loop takes: at
-most ``LOOP_QUIET`` s of joint_states for a service call during a session).
+"""The node's 100 Hz input streams (``joint_states``, a Follow goal's ``target_pose`` and
+``wrench``) on a reader of their own: a second, parameter-less rclpy node ``<name>_streams`` in
+the same namespace and context whose subscriptions no executor waits on: a thread takes what
+arrived every ``POLL_PERIOD`` s, and the follow loop takes it at the start of each cycle
+(``poll``), so a cycle sees the newest message without waiting for the thread (which pauses
+while a loop takes: at most ``LOOP_QUIET`` s of joint_states for a service call during a
+session).
 
 Why: an rclpy executor costs far more per message than the message itself. The node's
 multi-threaded executor waits on every entity of the node (the service, two actions, the
@@ -67,13 +68,7 @@ class StreamReader:
             if loop:
                 self._loop_poll = time.monotonic()
             for sub, callback in self._subs:
-                newest = None
-                try:
-                    with sub.handle:
-                        while (taken := sub.handle.take_message(sub.msg_type, sub.raw)) is not None:
-                            newest = taken[0]
-                except InvalidHandle:  # destroyed at shutdown
-                    continue
+                newest = _newest(sub)
                 if newest is not None:
                     callback(newest)
 
@@ -97,3 +92,15 @@ class StreamReader:
             self.node.destroy_node()
         except Exception:  # noqa: BLE001 - teardown at shutdown is best effort
             pass
+
+
+def _newest(sub):
+    """The newest message waiting on ``sub`` (the older ones are dropped), or None."""
+    newest = None
+    try:
+        with sub.handle:
+            while (taken := sub.handle.take_message(sub.msg_type, sub.raw)) is not None:
+                newest = taken[0]
+    except InvalidHandle:  # destroyed at shutdown
+        return None
+    return newest
