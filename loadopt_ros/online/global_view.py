@@ -9,6 +9,13 @@ global answer is better than the configuration the cycle holds by more than ``th
 (relative gain (c_now - c_global) / |c_now|) and lies more than ``min_distance`` (rad | m, the
 largest joint difference) away, ``poll`` returns a ``Proposal``. What to do with it is the
 session's choice (session.py ``switch_to``; only when the user enables it).
+
+A solve takes up to ``BUDGET`` s; by the time it ends the pose and the wrench may have moved.
+``recheck`` therefore evaluates a proposal again against the task NOW (the follower's current
+target, the cycle's wrench, the held configuration's cost at that wrench) before it is published
+or switched to: its pose error must be within ``POSE_POSITION`` m / ``POSE_ROTATION`` rad of the
+current target and its gain at the current wrench must still exceed the threshold; else it is
+dropped as stale (the reason says which).
 """
 
 import multiprocessing
@@ -20,6 +27,8 @@ import numpy as np
 
 _MODEL = None
 BUDGET = 5.0  # s per background solve (it delays no cycle; a better answer is worth waiting for)
+POSE_POSITION = 1e-3  # m: a proposal farther off the current target is stale
+POSE_ROTATION = 1e-2  # rad
 
 
 class Proposal(NamedTuple):
@@ -133,3 +142,41 @@ def proposal(q, cost, q_now, current_cost, threshold, min_distance, solve_time=0
         float(solve_time),
         message,
     )
+
+
+def recheck(prop: Proposal, follower, q_now, wrench, threshold: float):
+    """(the proposal with its costs and gain at the current task, "") or (None, why it is stale):
+    the module docstring's test, with ``follower`` holding the current target, w the solver's
+    wrench (N, N m) now and q_now the configuration the cycle holds."""
+    from .. import objectives
+
+    man, model = follower.man, follower.model
+    e, _, J = man.error_jacobian(np.asarray(prop.q, dtype=float))
+    f = man.fixed
+    pos = float(np.linalg.norm(e[[k for k in f if k < 3]])) if f.size else 0.0
+    rot = float(np.linalg.norm(e[[k for k in f if k >= 3]])) if f.size else 0.0
+    if pos > POSE_POSITION or rot > POSE_ROTATION:
+        return None, (
+            f"proposal dropped: solved for an earlier target, {pos:.3g} m / {rot:.3g} rad off "
+            "the current one"
+        )
+
+    def cost(q, J_q):
+        import pinocchio as pin
+
+        qp = q if model.plain_layout else model.to_pinocchio(q)
+        G = pin.computeGeneralizedGravity(model.pin_model, model.data, qp)
+        w = np.asarray(wrench, dtype=float)
+        return float(
+            objectives.cost(follower.objective, G, w.dot(J_q), follower.weights, follower.tau_max)
+        )
+
+    c_prop = cost(np.asarray(prop.q, dtype=float), J)
+    c_now = cost(np.asarray(q_now, dtype=float), man.error_jacobian(np.asarray(q_now))[2])
+    fresh = proposal(prop.q, c_prop, q_now, c_now, threshold, 0.0, prop.solve_time, prop.message)
+    if fresh is None:
+        return None, (
+            f"proposal dropped: at the current wrench it costs {c_prop:.4g} against "
+            f"{c_now:.4g} now (gain below {threshold:g})"
+        )
+    return fresh._replace(distance=prop.distance), ""

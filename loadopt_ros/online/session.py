@@ -27,7 +27,8 @@ the status). The rules (docs/online.md "Bad streams"):
   the global view, global_view.py) with the objective ``target``; the switch ends when q is
   reached (``SWITCH_DONE`` rad | m), or is given up when the distance has not shrunk by
   ``SWITCH_PROGRESS`` within ``SWITCH_STALL`` s (q is on another branch: not reachable while
-  holding the pose); then the load objective resumes.
+  holding the pose); then the load objective resumes. ``may_switch_to`` refuses a new switch
+  towards (nearly) the configuration given up while the pose and the wrench stay the same.
 
 Everything a cycle depends on is in ``CycleInputs`` and ``SessionState`` (``state()`` /
 ``restore()``), never the wall clock: replay.py runs the logged cycles again and gets the same
@@ -56,6 +57,11 @@ STALL_ROTATION = 1e-2  # rad
 STALL_PROGRESS = 0.05  # the relative shrink of the pose error that counts as progress
 STALL_TIME = 1.0  # s
 TARGET_CHANGE = 1e-6  # m | rad: a target that moves by more is a new one
+# a given-up switch is not tried again towards a configuration within GIVEN_UP_RADIUS (rad | m)
+# of it until the pose moves by TASK_POSE (m | quaternion components) or the wrench by TASK_WRENCH
+GIVEN_UP_RADIUS = 0.05
+TASK_POSE = 1e-3
+TASK_WRENCH = 0.5  # N | N m
 
 
 class CycleInputs(NamedTuple):
@@ -128,6 +134,8 @@ class FollowSession:
             vmax, self.settings.joint_accelerations(model), f.lo, f.hi, self.settings.dt
         )
         self.reach = reach_sphere(model)
+        self.given_up = None  # (q, task key) of the last switch given up
+        self._task_key = None  # position, quaternion, wrench of the last cycle that stepped
         held = set(int(k) for k in f.man.fixed)
         self._position_held = {0, 1, 2} <= held
 
@@ -148,6 +156,22 @@ class FollowSession:
         s = self._state
         s.switch_target = [float(v) for v in np.asarray(q_target, dtype=float)]
         s.switch_best, s.switch_since = float("inf"), float(t)
+
+    def may_switch_to(self, q_target) -> str:
+        """"" if a switch towards q_target may start, else why not: one towards (nearly) the
+        same configuration was given up and the task (pose, wrench) has not changed since."""
+        if self.given_up is None or self._task_key is None:
+            return ""
+        q_given, key = self.given_up
+        if float(np.max(np.abs(np.asarray(q_target) - q_given))) > GIVEN_UP_RADIUS:
+            return ""
+        d = np.abs(self._task_key - key)
+        if np.any(d[:7] > TASK_POSE) or np.any(d[7:] > TASK_WRENCH):
+            return ""
+        return (
+            "a switch towards this configuration was given up at this pose and wrench; not "
+            "tried again until the task changes"
+        )
 
     @property
     def switching(self) -> bool:
@@ -242,6 +266,7 @@ class FollowSession:
         tracking = float(np.max(np.abs(q_meas - q_prev)))
         q = self._start_point(q_meas, q_prev, age, notes)
         w = tool_wrench(self.model, q, inp.wrench, self.measured_wrench)
+        self._task_key = np.concatenate((p, quat, w))
         self.follower.set_target(p, quat)
         mode, objective, target = "follow", None, None
         if s.switch_target is not None:
@@ -355,6 +380,7 @@ class FollowSession:
         if dist < s.switch_best - SWITCH_PROGRESS:
             s.switch_best, s.switch_since = dist, t
         elif t - s.switch_since > SWITCH_STALL:
+            self.given_up = (np.array(s.switch_target), self._task_key)
             s.switch_target = None
             self.switch_note = (
                 f"switch given up: {dist:.3g} rad | m from the proposal with no progress for "

@@ -15,7 +15,8 @@ Interfaces (relative names: remappable with ``--ros-args -r``):
   rad | m: a forward position controller's ``commands``), ``~/joint_trajectory``
   (trajectory_msgs/JointTrajectory: one point, time_from_start = the cycle, joint_names set),
   ``~/follow_status`` (loadopt_interfaces/FollowStatus, every cycle), reliable depth 10;
-  ``~/branch_proposal`` (loadopt_interfaces/BranchProposal), reliable transient local depth 1.
+  ``~/branch_proposal`` (loadopt_interfaces/BranchProposal), reliable volatile depth 10 (a new
+  goal never receives an earlier goal's proposal).
 
 The loop runs in the goal's executor thread at the goal's rate (a monotonic schedule; a cycle
 that overruns is counted and the next starts at once, never two to catch up). It reads the
@@ -59,14 +60,15 @@ class FollowAction:
         self._pose = None
         self._wrench = None
         self._models = {}  # model_id -> the action's own RobotModel
-        sensor, latched = qos.sensor(), qos.latched()
+        sensor = qos.sensor()
         # on the node's stream reader (follow_streams.py), not its executor
         node.streams.subscribe(PoseStamped, "target_pose", self._on_pose, sensor)
         node.streams.subscribe(WrenchStamped, "wrench", self._on_wrench, sensor)
         self.pub_cmd = node.create_publisher(Float64MultiArray, "~/joint_commands", 10)
         self.pub_traj = node.create_publisher(JointTrajectory, "~/joint_trajectory", 10)
         self.pub_status = node.create_publisher(FollowStatus, "~/follow_status", 10)
-        self.pub_proposal = node.create_publisher(BranchProposal, "~/branch_proposal", latched)
+        # volatile: a later goal must never receive an earlier goal's proposal
+        self.pub_proposal = node.create_publisher(BranchProposal, "~/branch_proposal", 10)
         self.server = ActionServer(
             node,
             Follow,

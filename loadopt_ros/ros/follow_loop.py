@@ -13,7 +13,7 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from loadopt_interfaces.action import Follow
 from loadopt_interfaces.msg import BranchProposal, FollowStatus
 
-from ..online.global_view import GlobalView
+from ..online.global_view import GlobalView, recheck
 from ..task import LoadTask
 from .follow_setup import proposal_threshold
 
@@ -72,10 +72,15 @@ class _Global:
     PERIOD = 1.0
 
     def __init__(self, model, options, threshold):
-        self.view = GlobalView(model, threshold)
+        # the threshold is applied by ``recheck`` at the task of the result's arrival, not at
+        # the task the solve started from
+        self.view = GlobalView(model, -np.inf)
+        self.threshold = threshold
         self.options = options
         self.last = -1e9
         self.proposals = 0
+        self.dropped = 0
+        self.note = ""
 
     def tick(self, session, cycle, inp, t):
         """A Proposal or None; submits the next solve when due."""
@@ -99,6 +104,14 @@ class _Global:
             )
             if self.view.submit(task):
                 self.last = t
+        if prop is not None:
+            prop, why = recheck(
+                prop, session.follower, session.q_ref, cycle.wrench, self.threshold
+            )
+            why = why or (session.may_switch_to(prop.q) if prop is not None else "")
+            if why:
+                prop, self.note = None, why
+                self.dropped += 1
         if prop is not None:
             self.proposals += 1
         return prop
