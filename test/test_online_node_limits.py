@@ -161,3 +161,68 @@ def test_sigint_during_a_session_ends_it_aborted_with_the_reason(start_node):
     assert res.status == GoalStatus.STATUS_ABORTED
     assert res.result.status == R.STATUS_CANCELLED and "shutting down" in res.result.message
     assert "Goal state not set" not in h.proc.output()
+
+
+Q_START = np.array([0.0, -1.2, 0.0, 0.6, 0.0, 0.7, 0.0])  # the issue's gravity-only start
+
+
+def _gravity_rms(model, q):
+    """sqrt(sum G_i^2) at q straight from pinocchio (rms, unit weights, no wrench)."""
+    import pinocchio as pin
+
+    m = model.pin_model
+    G = pin.computeGeneralizedGravity(m, m.createData(), model.to_pinocchio(q))
+    return float(np.sqrt(np.sum(G**2)))
+
+
+def test_start_up_reaches_the_offline_optimum_by_a_switch(lag_rig, yumi):
+    """yumi_right holding the TCP pose of (0, -1.2, 0, 0.6, 0, 0.7, 0) under gravity only, with
+    global_view and allow_switch: the session ends at the offline optimum for that pose (the
+    local descent alone stops 6 % above it), its load computed here with pinocchio; a goal
+    started afterwards receives no proposal of this one."""
+    from loadopt_interfaces.msg import BranchProposal
+    from loadopt_ros import solve
+    from loadopt_ros.task import LoadTask
+    from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
+
+    rig = lag_rig
+    rig.start_sim(Q_START)
+    rig.status.clear()
+    rig.commands.clear()
+    rig.wait_for_sim()
+    p, quat = yumi.tcp_pose(Q_START)
+    goal = Follow.Goal()
+    goal.global_view = goal.allow_switch = True
+    gh = rig.send(goal)
+    stream = lambda t: rig.publish(p, quat, [0.0, 0, 0])  # noqa: E731
+    rig.spin_until_commands(stream)
+    rig.spin_until_reason("switch done", stream, timeout=60.0)
+    rig.spin(1.0, stream)
+    fut = gh.cancel_goal_async()
+    rig.h.spin_until(fut, 10.0)
+    res = rig.result(gh)
+    assert res.proposals >= 1, res
+    q_end = rig.commands[-1][1]
+    ref = solve(yumi, LoadTask(position=p, orientation=quat, wrench=np.zeros(6), q_init=Q_START))
+    best = _gravity_rms(yumi, ref.q)
+    assert _gravity_rms(yumi, q_end) <= 1.005 * best, (_gravity_rms(yumi, q_end), best)
+    assert _gravity_rms(yumi, Q_START) > 1.05 * best  # the case is one where the switch matters
+    pf, _ = yumi.tcp_pose(q_end)
+    assert np.linalg.norm(pf - p) < 1e-3
+    # a late reader of ~/branch_proposal (transient local, as the issue's client) gets nothing:
+    # the node publishes it volatile
+    late = []
+    rig.h.client_node.create_subscription(
+        BranchProposal,
+        f"{rig.h.fqn}/branch_proposal",
+        late.append,
+        QoSProfile(
+            depth=10,
+            reliability=ReliabilityPolicy.RELIABLE,
+            durability=DurabilityPolicy.TRANSIENT_LOCAL,
+        ),
+    )
+    rig.spin(1.0)
+    assert not late
+    info = rig.h.client_node.get_publishers_info_by_topic(f"{rig.h.fqn}/branch_proposal")
+    assert info and all(i.qos_profile.durability == DurabilityPolicy.VOLATILE for i in info)
