@@ -70,7 +70,7 @@ class CycleInputs(NamedTuple):
     t: float
     joint_names: tuple = ()
     joint_positions: tuple = ()
-    joint_time: float = float("nan")
+    joint_time: float = float("nan")  # when the positions were true (the node: the header stamp)
     pose: Optional[PoseInput] = None
     wrench: Optional[WrenchInput] = None
 
