@@ -2,7 +2,7 @@
 
 Why an action and not a service pair: a follow session is a long-running goal with a stream of
 state (the feedback is the per-cycle ``FollowStatus``), a clean stop (cancel: the session ends
-after the cycle in flight, the robot keeps the last command) and a final report (the result);
+after the cycle in flight, the command brakes to rest and stays) and a final report (the result);
 an action gives all three with standard client tooling, and a second session can be refused
 with a reason (``STATUS_BUSY``) rather than silently replacing the first.
 

@@ -2,8 +2,9 @@
 # cycle and as the Follow action's feedback. Units: m, rad, s; cost in the objective's units.
 std_msgs/Header header
 uint64 cycle
-# "follow" (load descent), "hold" (the last safe command repeated: reason says why), "switch"
-# (moving along the self-motion to a proposed configuration), "wait" (no command yet),
+# "follow" (load descent), "hold" (braking to the last safe command, then repeating it: reason
+# says why), "switch" (moving along the self-motion to a proposed configuration), "wait" (no
+# command yet),
 # "unreachable" (the target is out of reach: the command brakes and holds until a new target)
 string mode
 bool held
