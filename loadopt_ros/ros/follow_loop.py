@@ -137,6 +137,7 @@ class _Loop:
         self.k = self.overruns = 0
         self.times, self.last = [], None
         self.commands = _Commands(self.names, self.dt)
+        self.braking = 0  # the braking cycles after the loop (brake)
 
     def stop_reason(self, t0):
         """(status, message) when the loop must end, else None."""
@@ -192,6 +193,7 @@ class _Loop:
         next_t = time.monotonic()
         while (c := self.session.stop()) is not None:
             self.k += 1
+            self.braking += 1
             self.publish(c, self.node.get_clock().now().to_msg())
             next_t += self.dt
             sleep = next_t - time.monotonic()
@@ -217,10 +219,14 @@ class _Loop:
 
     def fill(self, result) -> None:
         result.success = result.status == R.STATUS_DONE
-        result.cycles, result.overruns = self.k, self.overruns
+        result.cycles, result.overruns = self.k - self.braking, self.overruns  # loop cycles
         result.held_cycles = int(self.session.state()["held"])
         result.final_cost = float(self.last.cost) if self.last is not None else float("nan")
         result.proposals = self.glob.proposals if self.glob is not None else 0
+        if self.glob is not None and self.glob.dropped:
+            result.message += (
+                f"; {self.glob.dropped} global answers not proposed (last: {self.glob.note})"
+            )
         if self.times:
             result.compute_time_median = float(statistics.median(self.times))
             result.compute_time_max = float(max(self.times))
