@@ -158,8 +158,8 @@ class FollowSession:
         s.switch_best, s.switch_since = float("inf"), float(t)
 
     def may_switch_to(self, q_target) -> str:
-        """"" if a switch towards q_target may start, else why not: one towards (nearly) the
-        same configuration was given up and the task (pose, wrench) has not changed since."""
+        """Returns "" if a switch towards q_target may start, else why not: one towards (nearly)
+        the same configuration was given up and the task (pose, wrench) has not changed since."""
         if self.given_up is None or self._task_key is None:
             return ""
         q_given, key = self.given_up
