@@ -51,14 +51,21 @@ def test_lagging_joint_states_commands_within_limits(lag_rig, yumi):
     p2 = p + np.array([-0.03, 0.02, -0.02])
     gh = rig.send(Follow.Goal())
     rig.spin_until_commands(lambda t: rig.publish(p, quat, [0.0, 0, 0]))
-    rig.spin(3.0, lambda t: rig.publish(p2, quat, [0.0, 0, 10.0 if t > 1.0 else 0.0]))
+    # 300 cycles of loop time after the jump (however long a loaded machine takes for them)
+    k0, end = rig.status[-1][1].cycle, time.monotonic() + 60.0
+    t_jump = time.monotonic()
+    while rig.status[-1][1].cycle < k0 + 300 and time.monotonic() < end:
+        rig.spin(
+            0.2,
+            lambda t: rig.publish(p2, quat, [0, 0, 10.0 if time.monotonic() > t_jump + 1 else 0]),
+        )
     fut = gh.cancel_goal_async()
     rig.h.spin_until(fut, 10.0)
     res = rig.result(gh)
     rig.spin(0.3)
     assert res.status == R.STATUS_CANCELLED, res.message
     q = np.array([c for _, c in rig.commands])
-    assert len(q) > 200, len(q)
+    assert len(q) > 250, len(q)
     v, a = urdf_velocities(yumi) * DT, urdf_velocities(yumi) / RAMP * DT * DT
     d = np.diff(q, axis=0)
     dd = np.diff(d, axis=0)

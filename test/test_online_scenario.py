@@ -83,6 +83,13 @@ class Streams:
 
         self.rig.spin(seconds, stream)
 
+    def settle(self, cycles, timeout=60.0):
+        """Spin publishing until the node has run ``cycles`` more cycles (loop time, however
+        long a loaded machine takes for it)."""
+        k0, end = self.rig.status[-1][1].cycle, time.monotonic() + timeout
+        while self.rig.status[-1][1].cycle < k0 + cycles and time.monotonic() < end:
+            self.rig.spin(0.1, self)
+
 
 @pytest.fixture(scope="module")
 def scenario_rig(start_node, yumi):
@@ -131,17 +138,17 @@ def test_a_robot_session(scenario_rig, yumi):
     rig.spin_until_commands(st)
     # 1. a wrench ramp 0 -> 20 N (the tool pressed down: the sensor reads +z) over 1 s, settle
     st.run(1.0, lambda t: setattr(st, "force", np.array([0, 0, 20.0 * min(1.0, t)])))
-    st.run(2.0)
+    st.settle(200)
     _settled_load(rig, model, st, "after the ramp")
     # 2. the wrench turns at once to 20 N along y
     st.force = np.array([0.0, 20.0, 0.0])
-    st.run(2.5)
+    st.settle(250)
     _settled_load(rig, model, st, "after the direction change")
     # 3. a 4 cm line at 2 cm/s, then held
     a, b = p0.copy(), p0 + np.array([0.0, 0.04, 0.0])
     t_line = time.monotonic()
     st.run(2.0, lambda t: setattr(st, "p", a + min(1.0, t / 2.0) * (b - a)))
-    st.run(1.5)
+    st.settle(150)
 
     def to_line(x):
         s = np.clip(np.dot(x - a, b - a) / np.dot(b - a, b - a), 0, 1)
@@ -167,7 +174,7 @@ def test_a_robot_session(scenario_rig, yumi):
     _near_path(model, rig.commands, t_circle, time.monotonic(), to_circle, 0.032, "circle")
     # 5. a 3 cm pose jump, settled
     st.p = st.p + np.array([-0.03, 0.0, -0.02])
-    st.run(2.5)
+    st.settle(250)
     _settled_load(rig, model, st, "after the jump")
     # 6. the wrench stream stops: held with the reason, then resumes
     st.wrench_on = False
@@ -191,7 +198,7 @@ def test_a_robot_session(scenario_rig, yumi):
     st.run(0.5)
     assert np.max(np.abs(rig.commands[-1][1] - q_stop)) < 1e-9  # stood still
     st.p = p_ok
-    st.run(2.0)
+    st.settle(250)
     _settled_load(rig, model, st, "back from unreachable")
     fut = gh.cancel_goal_async()
     rig.h.spin_until(fut, 10.0)
