@@ -248,3 +248,23 @@ def test_acceleration_limits_refused_naming_the_joint(yumi):
     s = FollowSettings(acceleration_limits=[1.0] * 6 + [float("nan")])
     with pytest.raises(InvalidTask, match=r"acceleration_limits\[6\]"):
         s.joint_accelerations(yumi)
+
+
+@pytest.mark.parametrize("robot, tight", [("yumi_right", 0.8), ("ur5e_track", 0.7)])
+def test_reach_sphere_holds_every_sampled_tcp(robot, tight):
+    """Brute force: 2000 random configurations within the joint limits; every TCP lies inside
+    the reach sphere, and the sphere is not loose (the farthest sample reaches ``tight`` of it;
+    less on the track, whose sphere is centred at the track's origin)."""
+    from loadopt_ros.online.reach import reach_sphere
+
+    model = sc.shipped(robot)
+    r = reach_sphere(model)
+    rng = np.random.default_rng(3)
+    lo = np.where(np.isfinite(model.lower), model.lower, -np.pi)
+    hi = np.where(np.isfinite(model.upper), model.upper, np.pi)
+    far = 0.0
+    for _ in range(2000):
+        p, _ = model.tcp_pose(rng.uniform(lo, hi))
+        far = max(far, float(np.linalg.norm(p - r.center)))
+    assert far <= r.radius + 1e-9, (far, r.radius)
+    assert far >= tight * r.radius, (far, r.radius)
