@@ -2,19 +2,21 @@
 
 Why an action and not a service pair: a follow session is a long-running goal with a stream of
 state (the feedback is the per-cycle ``FollowStatus``), a clean stop (cancel: the session ends
-after the cycle in flight, the robot keeps the last command) and a final report (the result);
+after the cycle in flight, the command brakes to rest and stays) and a final report (the result);
 an action gives all three with standard client tooling, and a second session can be refused
 with a reason (``STATUS_BUSY``) rather than silently replacing the first.
 
 Interfaces (relative names: remappable with ``--ros-args -r``):
 - subscriptions ``target_pose`` (geometry_msgs/PoseStamped) and ``wrench``
   (geometry_msgs/WrenchStamped), best effort depth 10 (match reliable and sensor-data
-  publishers); conventions: ``loadopt_ros.online.streams``;
+  publishers), on the node's stream reader (follow_streams.py); conventions:
+  ``loadopt_ros.online.streams``;
 - publishers ``~/joint_commands`` (std_msgs/Float64MultiArray: the free joints in model order,
   rad | m: a forward position controller's ``commands``), ``~/joint_trajectory``
   (trajectory_msgs/JointTrajectory: one point, time_from_start = the cycle, joint_names set),
   ``~/follow_status`` (loadopt_interfaces/FollowStatus, every cycle), reliable depth 10;
-  ``~/branch_proposal`` (loadopt_interfaces/BranchProposal), reliable transient local depth 1.
+  ``~/branch_proposal`` (loadopt_interfaces/BranchProposal), reliable volatile depth 10 (a new
+  goal never receives an earlier goal's proposal).
 
 The loop runs in the goal's executor thread at the goal's rate (a monotonic schedule; a cycle
 that overruns is counted and the next starts at once, never two to catch up). It reads the
@@ -40,6 +42,7 @@ from loadopt_interfaces.msg import BranchProposal, FollowStatus
 from ..exceptions import LoadoptError
 from ..online import CycleInputs, PoseInput, WrenchInput
 from . import qos
+from .path_action import _queue_depth, action_qos
 
 FEEDBACK_EVERY = 10
 GLOBAL_PERIOD = 1.0  # s between background global solves
@@ -57,17 +60,15 @@ class FollowAction:
         self._pose = None
         self._wrench = None
         self._models = {}  # model_id -> the action's own RobotModel
-        sensor, latched = qos.sensor(), qos.latched()
-        node.create_subscription(
-            PoseStamped, "target_pose", self._on_pose, sensor, callback_group=self.group
-        )
-        node.create_subscription(
-            WrenchStamped, "wrench", self._on_wrench, sensor, callback_group=self.group
-        )
+        sensor = qos.sensor()
+        # on the node's stream reader (follow_streams.py), not its executor
+        node.streams.subscribe(PoseStamped, "target_pose", self._on_pose, sensor)
+        node.streams.subscribe(WrenchStamped, "wrench", self._on_wrench, sensor)
         self.pub_cmd = node.create_publisher(Float64MultiArray, "~/joint_commands", 10)
         self.pub_traj = node.create_publisher(JointTrajectory, "~/joint_trajectory", 10)
         self.pub_status = node.create_publisher(FollowStatus, "~/follow_status", 10)
-        self.pub_proposal = node.create_publisher(BranchProposal, "~/branch_proposal", latched)
+        # volatile: a later goal must never receive an earlier goal's proposal
+        self.pub_proposal = node.create_publisher(BranchProposal, "~/branch_proposal", 10)
         self.server = ActionServer(
             node,
             Follow,
@@ -77,6 +78,7 @@ class FollowAction:
             cancel_callback=lambda _g: CancelResponse.ACCEPT,
             callback_group=self.group,
             result_timeout=60,
+            **action_qos(_queue_depth(node)),
         )
         self._running = 0
 
@@ -105,12 +107,14 @@ class FollowAction:
 
     def _inputs(self, t0: float) -> CycleInputs:
         """The latest inputs, times relative to the session's start t0 (s)."""
+        self.node.streams.poll()
         now = time.monotonic()
         with self._lock:
             pose, wrench = self._pose, self._wrench
         js, age = self.node.latest_joint_state()
         names, positions, js_t = (), (), float("nan")
         if js is not None:
+            age = max(age, self._stamp_age(js))
             names, positions, js_t = tuple(js.name), tuple(js.position), now - age - t0
         return CycleInputs(
             now - t0,
@@ -120,6 +124,15 @@ class FollowAction:
             None if pose is None else pose._replace(time=pose.time - t0),
             None if wrench is None else wrench._replace(time=wrench.time - t0),
         )
+
+    def _stamp_age(self, js) -> float:
+        """s since the joint_states header stamp (the node's clock); a zero stamp (a publisher
+        that sets none): 0, so that the arrival time counts (docs/online.md)."""
+        st = js.header.stamp
+        if st.sec == 0 and st.nanosec == 0:
+            return 0.0
+        now = self.node.get_clock().now().nanoseconds
+        return (now - (st.sec * 1_000_000_000 + st.nanosec)) * 1e-9
 
     # ------------------------------------------------------------------ the goal
     def _execute(self, goal_handle):
@@ -169,8 +182,10 @@ def _error(result, status, message) -> None:
 
 
 def _finish(goal_handle, result) -> None:
+    """CANCELED for a cancelled goal, SUCCEEDED for a success, ABORTED otherwise (also a session
+    that node shutdown stopped: the client did not cancel it)."""
     try:
-        if result.status == R.STATUS_CANCELLED:
+        if result.status == R.STATUS_CANCELLED and goal_handle.is_cancel_requested:
             goal_handle.canceled()
         elif result.success:
             goal_handle.succeed()

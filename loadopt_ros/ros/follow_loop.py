@@ -1,6 +1,7 @@
 """The loop of one Follow goal: cycles at the goal's rate, commands, status, feedback, the global
 view and the log (follow_action.py has the interfaces)."""
 
+import array
 import statistics
 import time
 
@@ -12,8 +13,9 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from loadopt_interfaces.action import Follow
 from loadopt_interfaces.msg import BranchProposal, FollowStatus
 
-from ..online.global_view import GlobalView
+from ..online.global_view import GlobalView, recheck
 from ..task import LoadTask
+from .follow_setup import proposal_threshold
 
 R = Follow.Result
 FEEDBACK_EVERY = 10
@@ -33,17 +35,25 @@ def status_msg(cycle, k, overruns, stamp) -> FollowStatus:
     return m
 
 
-def _command_msgs(names, q, dt):
-    cmd = Float64MultiArray()
-    cmd.data = [float(v) for v in q]
-    traj = JointTrajectory()
-    traj.joint_names = list(names)
-    pt = JointTrajectoryPoint()
-    pt.positions = cmd.data
-    sec = int(dt)
-    pt.time_from_start = Duration(sec=sec, nanosec=int(round((dt - sec) * 1e9)))
-    traj.points = [pt]
-    return cmd, traj
+class _Commands:
+    """The command messages of one goal, built once and refilled every cycle (a new message and
+    its Duration per cycle cost more than the cycle's maths)."""
+
+    def __init__(self, names, dt):
+        self.cmd = Float64MultiArray()
+        self.traj = JointTrajectory()
+        self.traj.joint_names = list(names)
+        self.point = JointTrajectoryPoint()
+        sec = int(dt)
+        self.point.time_from_start = Duration(sec=sec, nanosec=int(round((dt - sec) * 1e9)))
+        self.traj.points = [self.point]
+
+    def fill(self, q, stamp):
+        data = array.array("d", np.asarray(q, dtype=float).tobytes())
+        self.cmd.data = data
+        self.point.positions = data
+        self.traj.header.stamp = stamp
+        return self.cmd, self.traj
 
 
 def proposal_msg(names, prop, switching, stamp) -> BranchProposal:
@@ -62,10 +72,15 @@ class _Global:
     PERIOD = 1.0
 
     def __init__(self, model, options, threshold):
-        self.view = GlobalView(model, threshold)
+        # the threshold is applied by ``recheck`` at the task of the result's arrival, not at
+        # the task the solve started from
+        self.view = GlobalView(model, -np.inf)
+        self.threshold = threshold
         self.options = options
         self.last = -1e9
         self.proposals = 0
+        self.dropped = 0
+        self.note = ""
 
     def tick(self, session, cycle, inp, t):
         """A Proposal or None; submits the next solve when due."""
@@ -90,6 +105,14 @@ class _Global:
             if self.view.submit(task):
                 self.last = t
         if prop is not None:
+            prop, why = recheck(
+                prop, session.follower, session.q_ref, cycle.wrench, self.threshold
+            )
+            why = why or (session.may_switch_to(prop.q) if prop is not None else "")
+            if why:
+                prop, self.note = None, why
+                self.dropped += 1
+        if prop is not None:
             self.proposals += 1
         return prop
 
@@ -104,7 +127,7 @@ class _Loop:
         self.names = list(model.joint_names)
         self.glob = None
         if goal.global_view:
-            threshold = goal.proposal_threshold or float(state.values["follow_proposal_threshold"])
+            threshold = proposal_threshold(goal, state.values)
             self.glob = _Global(model, options, threshold)
         self.logger = None
         if state.log is not None:
@@ -113,11 +136,15 @@ class _Loop:
             self.logger = FollowLogger(state, goal, session, model, options, self.node)
         self.k = self.overruns = 0
         self.times, self.last = [], None
+        self.commands = _Commands(self.names, self.dt)
+        self.braking = 0  # the braking cycles after the loop (brake)
 
     def stop_reason(self, t0):
         """(status, message) when the loop must end, else None."""
         gh = self.gh
-        if gh.is_cancel_requested or self.node.closing or not gh.is_active:
+        if self.node.closing and not gh.is_cancel_requested:
+            return R.STATUS_CANCELLED, "stopped: the node is shutting down"
+        if gh.is_cancel_requested or not gh.is_active:
             return R.STATUS_CANCELLED, "cancelled"
         if self.goal.duration > 0 and time.monotonic() - t0 >= self.goal.duration:
             return R.STATUS_DONE, f"done: {self.goal.duration:g} s"
@@ -125,31 +152,53 @@ class _Loop:
 
     def one_cycle(self, t0) -> None:
         """Inputs, the cycle, the command, status, feedback, the global view, the log."""
-        action, session = self.action, self.session
-        inp = action._inputs(t0)
-        state_before = session.state() if self.logger is not None else None
+        session = self.session
+        inp = self.action._inputs(t0)
+        logged = self.logger is not None and self.logger.wants(self.k + 1)
+        state_before = session.state() if logged else None
         c = session.cycle(inp)
         self.k += 1
         self.times.append(c.compute_time)
         if c.compute_time > self.dt:
             self.overruns += 1
         stamp = self.node.get_clock().now().to_msg()
+        st = self.publish(c, stamp)
+        if self.glob is not None:
+            self.global_view(c, inp, stamp)
+        if logged:
+            self.logger.cycle(self.k, state_before, inp, c, st)
+        self.last = c
+
+    def publish(self, c, stamp):
+        """The command (if any), the status and every FEEDBACK_EVERY-th feedback of cycle c;
+        returns the status message."""
+        action = self.action
         if c.q is not None:
-            cmd, traj = _command_msgs(self.names, c.q, self.dt)
-            traj.header.stamp = stamp
+            cmd, traj = self.commands.fill(c.q, stamp)
             action.pub_cmd.publish(cmd)
-            action.pub_traj.publish(traj)
+            # a robot takes one of the two: a message nobody reads is not built into DDS
+            if action.pub_traj.get_subscription_count():
+                action.pub_traj.publish(traj)
         st = status_msg(c, self.k, self.overruns, stamp)
         action.pub_status.publish(st)
         if self.k % FEEDBACK_EVERY == 1:
             fb = Follow.Feedback()
             fb.status = st
             self.gh.publish_feedback(fb)
-        if self.glob is not None:
-            self.global_view(c, inp, stamp)
-        if self.logger is not None:
-            self.logger.cycle(self.k, state_before, inp, c, st)
-        self.last = c
+        return st
+
+    def brake(self) -> None:
+        """At the session's end: braking commands at the acceleration limit until the robot is
+        commanded to rest (session.stop), at the goal's rate; the last command is then held."""
+        next_t = time.monotonic()
+        while (c := self.session.stop()) is not None:
+            self.k += 1
+            self.braking += 1
+            self.publish(c, self.node.get_clock().now().to_msg())
+            next_t += self.dt
+            sleep = next_t - time.monotonic()
+            if sleep > 0:
+                time.sleep(sleep)
 
     def global_view(self, c, inp, stamp) -> None:
         prop = self.glob.tick(self.session, c, inp, inp.t)
@@ -170,10 +219,14 @@ class _Loop:
 
     def fill(self, result) -> None:
         result.success = result.status == R.STATUS_DONE
-        result.cycles, result.overruns = self.k, self.overruns
+        result.cycles, result.overruns = self.k - self.braking, self.overruns  # loop cycles
         result.held_cycles = int(self.session.state()["held"])
         result.final_cost = float(self.last.cost) if self.last is not None else float("nan")
         result.proposals = self.glob.proposals if self.glob is not None else 0
+        if self.glob is not None and self.glob.dropped:
+            result.message += (
+                f"; {self.glob.dropped} global answers not proposed (last: {self.glob.note})"
+            )
         if self.times:
             result.compute_time_median = float(statistics.median(self.times))
             result.compute_time_max = float(max(self.times))
@@ -197,6 +250,7 @@ def run_loop(action, goal_handle, goal, state, session, model, options, result) 
                 time.sleep(sleep)
             else:
                 next_t = time.monotonic()
+        loop.brake()
     finally:
         loop.close(result)
     loop.fill(result)
