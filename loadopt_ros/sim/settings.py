@@ -12,14 +12,12 @@ class SimSettings:
 
     Servo gains per joint i (``servo.py``): kp_i = m_i (2 pi f)^2, kv_i = 2 zeta m_i (2 pi f),
     with m_i the joint's diagonal inertia at the start posture (MuJoCo's mass matrix, plus the
-    armature) and f = ``servo_bandwidth``; the integral term adds (q_ref - q) / ``servo_integral_time``
-    per second to the position the actuator is given.
+    armature) and f = ``servo_bandwidth``, plus the feed-forward of MuJoCo's own gravity and Coriolis forces.
     """
 
     timestep: float = 0.001  # s, MuJoCo's step (implicitfast integrator)
-    servo_bandwidth: float = 8.0  # Hz, f of the joint servos
+    servo_bandwidth: float = 15.0  # Hz, f of the joint servos
     servo_damping: float = 1.0  # -, zeta of the joint servos
-    servo_integral_time: float = 0.15  # s, integral time of the servos (0: no integral term)
     armature: float = 0.05  # kg m^2 | kg, reflected rotor inertia added to every joint
     tip_radius: float = 0.01  # m, the tool tip sphere
     surface_size: float = 0.15  # m, half side of the square surface
@@ -27,7 +25,7 @@ class SimSettings:
     friction: float = 0.0  # -, tip-surface friction coefficient; 0: frictionless (condim 1)
     contact_timeconst: float = 0.005  # s, MuJoCo solref time constant of the tip contact
     force_target: float = 30.0  # N, the contact force the force loop brings the tool to
-    force_gain: float = 0.0004  # m/s per N: admittance, TCP reference speed per N of force error
+    force_gain: float = 0.001  # m/s per N: admittance, TCP reference speed per N of force error
     force_max_speed: float = 0.05  # m/s, largest speed of the TCP reference along the axis
     standoff: float = 0.003  # m, the tip starts this far from the surface
     ramp_time: float = 0.5  # s, the force target ramps 0 -> force_target over this time
@@ -58,7 +56,7 @@ class SimSettings:
             v = getattr(self, name)
             if not (v > 0 and v < float("inf")):
                 raise ValueError(f"sim setting {name} must be > 0 and finite, got {v!r}")
-        for name in ("servo_integral_time", "armature", "friction", "standoff", "settle_time"):
+        for name in ("armature", "friction", "standoff", "settle_time"):
             v = getattr(self, name)
             if not (v >= 0 and v < float("inf")):
                 raise ValueError(f"sim setting {name} must be >= 0 and finite, got {v!r}")
