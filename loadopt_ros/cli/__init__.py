@@ -8,6 +8,7 @@
     loadopt study STUDY.yaml --output OUT.parquet    a study over many tasks, on Ray
     loadopt study plot OUT.parquet --output DIR      its pictures
     loadopt cell FILE                                check a cell file, name what is wrong
+    loadopt sim [SCENARIO ...]                       press in MuJoCo: torques measured vs predicted
 
 One module per verb (``cli/<verb>.py``), each with ``add_parser(subparsers)`` (registers the verb
 and sets ``run``) and ``run(args) -> exit code``; ``VERBS`` lists them in help order. Adding a verb
@@ -22,10 +23,10 @@ import argparse
 import os
 import sys
 
-from . import cell, export, path, replay, solve, srdf, study
+from . import cell, export, path, replay, sim, solve, srdf, study
 from .common import EXIT_FAILED, EXIT_INPUT, EXIT_OK, format_result
 
-VERBS = [solve, replay, export, path, srdf, study, cell]
+VERBS = [solve, replay, export, path, srdf, study, cell, sim]
 EXIT_PIPE = 141  # stdout closed by its reader: as a process ended by SIGPIPE (128 + 13)
 
 __all__ = [

@@ -1,9 +1,13 @@
 """The F/T reading in the task's convention, and the admittance force loop along the press axis.
 
 Admittance (d = the unit direction the tool pushes, base axes; f = w_F . d the measured force
-along it, N; F*(t) the target, ramped 0 -> ``force_target`` over ``ramp_time``):
+along it, N; F*(t) the target, ramped 0 -> ``force_target`` over ``ramp_time`` from the first
+instant f exceeds ``contact_force``):
 
-    ds/dt = clip(k_a (F*(t) - f), -v_max, v_max)     (k_a = ``force_gain``, m/s per N)
+    before contact: ds/dt = ``approach_speed``
+    in contact:     ds/dt = clip(k_a (F*(t) - f), -v_max, v_max)
+
+(k_a = ``force_gain``, m/s per N; v_max = ``force_max_speed``)
 
 s (m) is the TCP reference's offset along d from the task's TCP position. The joint reference
 follows it through MuJoCo's TCP Jacobian J (6 x n_free, world axes, [linear; angular]):
@@ -23,10 +27,10 @@ DAMPING = 1e-3  # lambda of the damped least squares (m | rad)
 
 def ft_wrench(sim: SimRobot) -> np.ndarray:
     """The F/T sensor's reading as the wrench the tool exerts on its environment (N, N m), base
-    axes, about the TCP (statics.py's convention). MuJoCo's force / torque sensors give the
-    force and moment the tip body exerts on its parent (the TCP body) in the site's axes: that
-    is the environment's push on the tip handed on; the tool exerts its opposite... handed on
-    unchanged, since the tip is massless (sign checked against ``mj_contactForce`` by
+    axes, about the TCP (statics.py's convention). MuJoCo's force / torque sensors give, in the
+    site's axes, the wrench the parent body (the TCP link) exerts on the site's body (the tip);
+    the tip is massless, so at every instant that wrench is the one the tip hands on to the
+    surface: the tool's push w itself (the sign is checked against ``contact_wrench`` by
     test/test_sim.py)."""
     m, d = sim.model, sim.data
     sid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, FT_SITE)
@@ -34,10 +38,7 @@ def ft_wrench(sim: SimRobot) -> np.ndarray:
     f = R_site @ d.sensordata[sim.force_adr : sim.force_adr + 3]
     t = R_site @ d.sensordata[sim.torque_adr : sim.torque_adr + 3]
     Rb = sim.base_rotation()
-    return np.concatenate([Rb.T @ f, Rb.T @ t]) * SENSOR_SIGN
-
-
-SENSOR_SIGN = 1.0  # MuJoCo's sensor gives the force on the parent, which the tool exerts (see above)
+    return np.concatenate([Rb.T @ f, Rb.T @ t])
 
 
 def contact_wrench(sim: SimRobot) -> np.ndarray:
@@ -52,11 +53,12 @@ def contact_wrench(sim: SimRobot) -> np.ndarray:
         if sim.tip_geom not in (c.geom1, c.geom2):
             continue
         mujoco.mj_contactForce(m, d, i, buf)
-        frame = c.frame.reshape(3, 3)  # rows: the contact frame's axes (world)
-        f_world = frame.T @ buf[:3]  # the force geom1 exerts on geom2... as MuJoCo defines it
-        if c.geom2 == sim.tip_geom:  # make it the force the tip exerts on the surface
+        # contact frame rows: the normal (from geom1 to geom2) and two tangents, world axes;
+        # the force in that frame is the one geom1 exerts on geom2 (a positive normal force
+        # pushes geom2 away from geom1)
+        f_world = c.frame.reshape(3, 3).T @ buf[:3]
+        if c.geom2 == sim.tip_geom:  # then it is the surface's push on the tip: turn it round
             f_world = -f_world
-        # mj_contactForce gives the force of geom2 on geom1 along the normal from geom1 to geom2
         total[:3] += f_world
         total[3:] += np.cross(c.pos - p_tcp, f_world)
     Rb = sim.base_rotation()
@@ -72,23 +74,38 @@ class ForceLoop:
         d = np.asarray(direction_base, dtype=float)
         self.d_base = d / np.linalg.norm(d)
         self.offset = 0.0  # s, m
-        self.target = 0.0  # N, F*(t) of the last step
+        self.contact_time = None  # s, when f first exceeded contact_force (None: not yet)
 
     def force(self) -> float:
         """f: the measured force along d (N)."""
         return float(ft_wrench(self.sim)[:3] @ self.d_base)
 
-    def step(self, reference: np.ndarray, target: float) -> np.ndarray:
-        """One step of the loop: the offset moves by ds, the reference (``joint_names``) by dr."""
+    def target(self, t: float) -> float:
+        """F*(t) (N): 0 before contact, then the ramp to ``force_target``."""
         s = self.settings
-        self.target = target
-        speed = np.clip(s.force_gain * (target - self.force()), -s.force_max_speed, s.force_max_speed)
-        ds = float(speed) * s.timestep
+        if self.contact_time is None:
+            return 0.0
+        return s.force_target * min(1.0, (t - self.contact_time) / s.ramp_time)
+
+    def step(self, reference: np.ndarray, t: float) -> np.ndarray:
+        """One step at time t (s): the offset moves by ds, the reference (``joint_names``)
+        by dr."""
+        s = self.settings
+        f = self.force()
+        if self.contact_time is None and f > s.contact_force:
+            self.contact_time = t
+        if self.contact_time is None:
+            speed = s.approach_speed
+        else:
+            err = self.target(t) - f
+            speed = float(np.clip(s.force_gain * err, -s.force_max_speed, s.force_max_speed))
+        ds = speed * s.timestep
         self.offset += ds
         return reference + self.joint_step(ds)
 
     def jacobian(self) -> np.ndarray:
-        """MuJoCo's TCP Jacobian (6 x n_free; world axes, [linear; angular]) at the current state."""
+        """MuJoCo's TCP Jacobian (6 x n_free; world axes, [linear; angular]) at the current
+        state."""
         sim = self.sim
         m, d = sim.model, sim.data
         jp = np.zeros((3, m.nv))
@@ -108,7 +125,8 @@ class ForceLoop:
         return out
 
     def joint_step(self, ds: float) -> np.ndarray:
-        """dr for a TCP move of ds (m) along d (``joint_names`` order; zeros off the free joints)."""
+        """dr for a TCP move of ds (m) along d (``joint_names`` order; zeros off the free
+        joints)."""
         sim = self.sim
         J = self.jacobian()
         twist = np.concatenate([sim.base_rotation() @ self.d_base * ds, np.zeros(3)])

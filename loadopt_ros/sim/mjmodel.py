@@ -225,9 +225,7 @@ def _indexed(robot: "RobotModel", model, names: List[str]) -> SimRobot:
         if np.isfinite(e) and e > 0:
             model.actuator_forcelimited[a] = 1
             model.actuator_forcerange[a] = [-e, e]
-    sensor = {
-        model.sensor(i).name: int(model.sensor_adr[i]) for i in range(model.nsensor)
-    }
+    sensor = {model.sensor(i).name: int(model.sensor_adr[i]) for i in range(model.nsensor)}
     body = lambda n: mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, n)  # noqa: E731
     geom = lambda n: mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, n)  # noqa: E731
     if body(robot.base_frame) < 0:

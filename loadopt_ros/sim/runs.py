@@ -9,8 +9,9 @@ One run (``press``), from a start configuration q_s to the press configuration q
    the way is recorded (``approach_clearance``: < 0 means the move would have crossed the
    surface, which is off during the move so that a joint-space move cannot strike it);
 3. it settles for ``settle_time`` (s), the surface's contacts are switched on, and the force
-   loop (``force_loop.ForceLoop``) brings the contact force to ``force_target`` (ramp
-   ``ramp_time``, then held ``hold_time``);
+   loop (``force_loop.ForceLoop``) advances the tool at ``approach_speed`` until contact, then
+   brings the contact force to ``force_target`` (ramp ``ramp_time``, then held; the press
+   lasts 2 standoff / approach_speed + ramp_time + hold_time);
 4. the steady-contact figures are means over the last ``average_time`` (s): joint torques
    ``data.actuator_force`` (N m | N), the F/T wrench, MuJoCo's configuration.
 
@@ -71,12 +72,17 @@ class PressRun:
         return self.torque - self.predicted
 
 
-def move_trajectory(q0: np.ndarray, q1: np.ndarray, vmax: np.ndarray, speed: float):
+def move_trajectory(
+    q0: np.ndarray, q1: np.ndarray, vmax: np.ndarray, speed: float, min_time: float = 0.0
+):
     """(duration s, r(t)): a quintic rest-to-rest move q0 -> q1 whose peak speed
-    (15/8 |dq| / T) is at most ``speed`` x vmax on every joint; T = 0 when q0 == q1."""
+    (15/8 |dq| / T) is at most ``speed`` x vmax on every joint, lasting at least ``min_time``
+    (s); T = 0 when q0 == q1."""
     dq = q1 - q0
     limit = speed * np.where(np.isfinite(vmax) & (vmax > 0), vmax, 1.0)
     T = float(np.max(15.0 / 8.0 * np.abs(dq) / limit)) if dq.size else 0.0
+    if T > 0:
+        T = max(T, min_time)
 
     def at(t: float) -> np.ndarray:
         if T <= 0 or t >= T:
@@ -140,13 +146,14 @@ def _simulate_move(sim, servos, ref_at, T: float, surface: Surface, s: SimSettin
 
 
 def _simulate_press(sim, servos, loop: ForceLoop, ref, t0: float, s: SimSettings, rec) -> None:
-    """Steps the press: the ramp, the hold; the last ``average_time`` is the steady window."""
-    steps = int(round((s.ramp_time + s.hold_time) / s.timestep))
+    """Steps the press: approach, ramp, hold; the last ``average_time`` is the steady window."""
+    duration = 2 * s.standoff / s.approach_speed + s.ramp_time + s.hold_time
+    steps = int(round(duration / s.timestep))
     window = int(round(s.average_time / s.timestep))
     effort = servos.effort[: sim.n_free]
     for k in range(steps):
         t = k * s.timestep
-        ref = loop.step(ref, s.force_target * min(1.0, t / s.ramp_time))
+        ref = loop.step(ref, t)
         servos.command(ref, loop.contact_load())
         mujoco.mj_step(sim.model, sim.data)
         tau = servos.torques()[: sim.n_free]
@@ -181,7 +188,7 @@ def press(
     servos = JointServos(sim, s)
     servos.set_gains()
     vmax = _velocity_limits(robot, sim)
-    T, ref_at = move_trajectory(start, target, vmax, s.move_speed)
+    T, ref_at = move_trajectory(start, target, vmax, s.move_speed, s.min_move_time)
     rec = _Recorder(log_every)
     clearance = _simulate_move(sim, servos, ref_at, T, surface, s, rec)
     sim.surface_contact(True)

@@ -35,7 +35,9 @@ class JointServos:
         self.kv = np.zeros(n)
         self.effort = np.array(
             [
-                sim.model.actuator_forcerange[a, 1] if sim.model.actuator_forcelimited[a] else np.inf
+                sim.model.actuator_forcerange[a, 1]
+                if sim.model.actuator_forcelimited[a]
+                else np.inf
                 for a in sim.actuators
             ]
         )

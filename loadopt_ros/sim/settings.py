@@ -12,7 +12,8 @@ class SimSettings:
 
     Servo gains per joint i (``servo.py``): kp_i = m_i (2 pi f)^2, kv_i = 2 zeta m_i (2 pi f),
     with m_i the joint's diagonal inertia at the start posture (MuJoCo's mass matrix, plus the
-    armature) and f = ``servo_bandwidth``, plus the feed-forward of MuJoCo's own gravity and Coriolis forces.
+    armature) and f = ``servo_bandwidth``, plus the feed-forward of MuJoCo's own gravity and
+    Coriolis forces and of the measured contact load.
     """
 
     timestep: float = 0.001  # s, MuJoCo's step (implicitfast integrator)
@@ -28,10 +29,13 @@ class SimSettings:
     force_gain: float = 0.001  # m/s per N: admittance, TCP reference speed per N of force error
     force_max_speed: float = 0.05  # m/s, largest speed of the TCP reference along the axis
     standoff: float = 0.003  # m, the tip starts this far from the surface
+    approach_speed: float = 0.005  # m/s, the TCP reference's speed to the surface before contact
+    contact_force: float = 1.0  # N, a measured force above this is contact: the ramp starts
     ramp_time: float = 0.5  # s, the force target ramps 0 -> force_target over this time
     hold_time: float = 1.5  # s, then held
     average_time: float = 0.3  # s, the steady-contact figures: means over the last this much
-    move_speed: float = 0.5  # -, the approach trajectory's speed, fraction of velocity limits
+    move_speed: float = 0.5  # -, the move's peak speed, fraction of the velocity limits
+    min_move_time: float = 0.5  # s, the shortest move (a tiny move is not a jerk)
     settle_time: float = 0.5  # s, at rest before the press
 
     def check(self) -> "SimSettings":
@@ -51,12 +55,14 @@ class SimSettings:
             "hold_time",
             "average_time",
             "move_speed",
+            "approach_speed",
+            "contact_force",
         )
         for name in positive:
             v = getattr(self, name)
             if not (v > 0 and v < float("inf")):
                 raise ValueError(f"sim setting {name} must be > 0 and finite, got {v!r}")
-        for name in ("armature", "friction", "standoff", "settle_time"):
+        for name in ("armature", "friction", "standoff", "settle_time", "min_move_time"):
             v = getattr(self, name)
             if not (v >= 0 and v < float("inf")):
                 raise ValueError(f"sim setting {name} must be >= 0 and finite, got {v!r}")
