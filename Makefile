@@ -6,7 +6,7 @@ PARAMS ?= config/$(ROBOT).yaml
 ENV := source ./env.sh && export ROS_AUTOMATIC_DISCOVERY_RANGE=$${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}
 PYTEST_ARGS ?= -q -p no:cacheprovider
 
-.PHONY: setup run demo test bench colcon-check example clean
+.PHONY: setup run demo test bench colcon-check example sim-demo clean
 
 setup:
 	@bash scripts/bootstrap.sh
@@ -34,6 +34,10 @@ colcon-check: setup
 ## The method's worked example on the YuMi model -> docs/seed-example.md and docs/img/.
 example: setup
 	@$(ENV) && python scripts/seed_example.py
+
+## The robot in MuJoCo: start posture vs the service's answer, torques measured (docs/sim.md).
+sim-demo: setup
+	@$(ENV) && loadopt sim
 
 clean:
 	rm -rf build install .stamps env.sh

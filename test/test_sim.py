@@ -61,7 +61,7 @@ def test_contact_force_reached_and_sensor_matches_contacts(yumi):
         # the F/T sensor against MuJoCo's contact list (mj_contactForce): same wrench
         np.testing.assert_allclose(run.wrench, run.contact, atol=1e-6)
     assert yumi.b.move_time > 0.5
-    assert yumi.b.approach_clearance < 0  # the joint move crosses the plane: contacts were off
+    assert yumi.b.approach_clearance < -0.005  # the move crosses the plane: contacts were off
 
 
 def test_mujoco_gravity_equals_pinocchio_gravity():

@@ -126,10 +126,17 @@ def markdown(result: ScenarioResult) -> str:
         f"{r.predicted_reduction:.1f} %). Contact force (F/T, along the press axis): "
         f"(a) {_force(a):.2f} N, (b) {_force(b):.2f} N (target {a.force_target:g} N). "
         f"Worst |MuJoCo - predicted|: {100 * r.worst_agreement():.2f} % of the joint's limit. "
-        f"Move to (b): {b.move_time:.2f} s, tip's least distance from the surface plane on "
-        f"the way {1000 * b.approach_clearance:+.1f} mm.",
+        f"Move to (b): {b.move_time:.2f} s; {_crossing(b)}.",
     ]
     return "\n".join(lines)
+
+
+def _crossing(run: PressRun) -> str:
+    """How deep the tip went through the surface's plane on the move (contacts off then)."""
+    depth = -run.approach_clearance
+    if not depth > 1e-4:
+        return "the tip stays in front of the surface's plane on the way"
+    return f"on the way the tip passes {1000 * depth:.1f} mm through the surface's plane"
 
 
 def _force(run: PressRun) -> float:

@@ -86,11 +86,11 @@ SCENARIOS: Dict[str, Scenario] = {
         Scenario(
             "ur5e_track",
             _shipped("ur5e_track"),
-            (0.2, 0.0, -1.57, 1.57, -1.57, -1.57, 0.0),
+            (0.5, 0.0, -0.6, 1.0, -1.97, -1.57, 0.0),
             (0.0, 0.0, -1.0),
             40.0,
-            "the UR5e on its track, at the start of examples/ur5e_track_path_sanding.yaml, "
-            "presses 40 N down (base -z)",
+            "the UR5e on its track (0.5 m along it), reaching out low, presses 40 N down "
+            "(base -z)",
         ),
     )
 }
