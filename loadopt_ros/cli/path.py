@@ -4,8 +4,10 @@ printed as a table or one JSON object (with ``trajectory``: joint_names and poin
 positions, velocities and time_from_start in s, as a JointTrajectoryController takes them, no
 accelerations: ``ros/trajectory.py`` says why; and ``timing``: what limited it, the loads along
 it). ``--timed`` adds the timing's table (per joint: the limits and the highest utilisation of
-each); ``--max-acceleration`` overrides the file's ``max_acceleration``. A progress bar on
-stderr when stderr is a terminal (not with ``--quiet``). Exit codes as ``loadopt solve``: 0
+each); ``--max-acceleration`` overrides the file's ``max_acceleration``. With a ``q_start`` the
+trajectory begins there, with the approach to the first waypoint (``path/approach.py``);
+``--no-approach`` (or the file's ``approach: false``) begins it at the first waypoint. A progress
+bar on stderr when stderr is a terminal (not with ``--quiet``). Exit codes as ``loadopt solve``: 0
 success (SUCCESS, TIME_BUDGET_REACHED), 1 ran without success (EFFORT_LIMIT_EXCEEDED,
 UNREACHABLE, NO_CONNECTION, CANCELLED), 2 bad input, 3 internal error."""
 
@@ -38,6 +40,11 @@ def add_parser(sub):
         metavar="A",
         help="the trajectory's acceleration limits instead of the file's max_acceleration: one "
         "value (every free joint) or one per free joint, rad/s^2 | m/s^2",
+    )
+    p.add_argument(
+        "--no-approach",
+        action="store_true",
+        help="begin the trajectory at the first waypoint, not with the approach from q_start",
     )
     p.set_defaults(run=run)
 
@@ -156,6 +163,8 @@ def run(args) -> int:
 
     def compute():
         model, pt = load_path_file(args.pathfile)
+        if args.no_approach:
+            pt.approach = False
         bar = None if args.quiet or not sys.stderr.isatty() else ProgressBar(sys.stderr)
         res = solve_path(model, pt, progress=bar)
         timed = time_path(model, pt, res, max_acceleration=args.max_acceleration)

@@ -27,6 +27,8 @@ unknown keys are an error). docs/path.md documents every key::
     max_acceleration: 2.0               # optional: the trajectory's acceleration limits, one
                                         # value or one per free joint (rad/s^2 | m/s^2)
     free_joints_only: false             # optional: the trajectory lists the free joints only
+    approach: true                      # optional: the trajectory begins at q_start
+                                        # (the approach, path/approach.py)
 
 Every bad value raises ``InvalidTask`` or a ``ModelError`` subclass whose message names its key.
 """
@@ -59,6 +61,7 @@ TOP_KEYS = (
     "max_joint_step",
     "max_acceleration",
     "free_joints_only",
+    "approach",
     *options.file_keys(options.PATH),
 )
 WAYPOINT_KEYS = ("position", "orientation", "fixed_axes", "axis_tolerance", "wrench")
@@ -130,7 +133,7 @@ def _waypoints(d: Dict[str, Any]) -> List[Waypoint]:
 def _path_keys(d: Dict[str, Any]) -> Dict[str, Any]:
     """Returns the PathTask keyword arguments other than waypoints and the template."""
     kw: Dict[str, Any] = {}
-    for key in ("path_objective", "connect_start", "free_joints_only"):
+    for key in ("path_objective", "connect_start", "free_joints_only", "approach"):
         if key in d:
             kw[key] = d[key]
     for key in ("max_joint_step", "max_acceleration"):
@@ -202,4 +205,6 @@ def path_to_dict(model: RobotModel, pt: PathTask) -> Dict[str, Any]:
         d["max_acceleration"] = _floats(pt.max_acceleration)
     if pt.free_joints_only:
         d["free_joints_only"] = True
+    if not pt.approach:
+        d["approach"] = False
     return d

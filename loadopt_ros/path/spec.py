@@ -78,6 +78,9 @@ class PathTask:
     # whether the trajectory lists the free joints only (else every joint, locked ones held)
     max_acceleration: Optional[np.ndarray] = None
     free_joints_only: bool = False
+    # the trajectory begins with the timed, checked approach from q_start to waypoint 0
+    # (path/approach.py); without q_start it begins at waypoint 0 whatever this says
+    approach: bool = True
 
     def __post_init__(self) -> None:
         if not isinstance(self.waypoints, (list, tuple)) or not self.waypoints:
@@ -107,6 +110,8 @@ class PathTask:
             self.max_joint_step = _positive("max_joint_step", self.max_joint_step)
         if self.max_acceleration is not None:
             self.max_acceleration = _positive("max_acceleration", self.max_acceleration)
+        if not isinstance(self.approach, bool):
+            raise InvalidTask(f"approach is {self.approach!r}: must be true or false")
         if not isinstance(self.free_joints_only, bool):
             raise InvalidTask(
                 f"free_joints_only is {self.free_joints_only!r}: must be true or false"

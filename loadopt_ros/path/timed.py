@@ -116,6 +116,8 @@ class TimedPath:
     effort_exceeded: List[int] = field(default_factory=list)  # joints: static load over limit
     effort_joints: List[int] = field(default_factory=list)  # joints under the effort constraint
     compute_time_s: float = 0.0
+    # s: the approach from the start before waypoint 0 (path/approach.py; 0 = none)
+    approach_duration: float = 0.0
     # the inverse dynamics, only while ``build_timed`` fills the path (then back to None)
     _ids: Optional["InverseDynamics"] = field(default=None, init=False, repr=False, compare=False)
 
@@ -209,6 +211,7 @@ class TimedPath:
                 for k, (u, j, t) in self.peaks.items()
             },
             "compute_time_s": self.compute_time_s,
+            "approach_duration_s": self.approach_duration,
         }
 
 

@@ -43,6 +43,7 @@ import numpy as np
 
 from ..arrays import ArrayLike, Matrix, NDArray, Vector
 from ..exceptions import InvalidTask
+from . import approach
 from .dynamics import InverseDynamics, WrenchAlongPath
 from .timed import (
     Parameterisation,
@@ -248,10 +249,39 @@ def time_path(
     acc = path_task.max_acceleration if max_acceleration is None else max_acceleration
     limits = timing_limits(model, acc)
     try:
-        return _time_path(model, path_task, path_result, limits, t0)
+        timed = _time_path(model, path_task, path_result, limits, t0)
     except Exception as exc:  # noqa: BLE001 - the timing never loses the solved path
         text = f"timing failed: {type(exc).__name__}: {exc}"
         return TimedPath.empty(model.joint_names, limits, text)
+    return _with_approach(model, path_task, timed, limits)
+
+
+def _with_approach(
+    model: "RobotModel", path_task: "PathTask", timed: TimedPath, limits: TimingLimits
+) -> TimedPath:
+    """The timed path preceded by the approach from the start (``path/approach.py``) when the
+    task asks for one and the line passes its check; else the path, its message saying why
+    not."""
+    why = approach.needs_approach(path_task, timed)
+    if why is not None:
+        return approach.no_approach(timed, why) if why else timed
+    assert path_task.q_start is not None and timed.positions is not None
+    q_start = np.asarray(path_task.q_start, dtype=float)
+    q0 = timed.positions[0]
+    check = approach.check_approach(model, path_task, q_start, q0)
+    if not check.ok:
+        return approach.no_approach(timed, check.problem)
+    try:
+        a = time_configurations(
+            model, np.vstack((q_start, q0)), np.zeros((2, 6)), limits, time.perf_counter()
+        )
+    except Exception as exc:  # noqa: BLE001 - the path stays, without the approach
+        return approach.no_approach(timed, f"timing failed: {type(exc).__name__}: {exc}")
+    if not a.timed:
+        return approach.no_approach(timed, f"the approach is not timed: {a.message}")
+    joined = approach.join(a, timed)
+    joined.message = "; ".join(x for x in (approach.approach_text(a), timed.message) if x)
+    return joined
 
 
 def _time_path(
@@ -261,13 +291,22 @@ def _time_path(
     limits: TimingLimits,
     t0: float,
 ) -> TimedPath:
-    import toppra
-
     names = list(model.joint_names)
     if path_result.q is None or len(path_result.q) == 0:
         return TimedPath.empty(names, limits, "no joint path to time")
     Q = np.asarray(path_result.q, dtype=float)
     W = np.array([t.wrench for t in path_task.tasks[: len(Q)]], dtype=float)
+    return time_configurations(model, Q, W, limits, t0)
+
+
+def time_configurations(
+    model: "RobotModel", Q: Matrix, W: Matrix, limits: TimingLimits, t0: float
+) -> TimedPath:
+    """Returns the ``TimedPath`` through the rows of Q (k x n, rad | m) with the wrenches W (k x 6,
+    N and N m), rest to rest (module docstring); ``t0``: ``time.perf_counter()`` at the start."""
+    import toppra
+
+    names = list(model.joint_names)
     keep, point_of, s_wp = _unique_waypoints(Q)
     ids = InverseDynamics(model)
     if len(keep) == 1:

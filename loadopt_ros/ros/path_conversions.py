@@ -23,7 +23,8 @@ Conventions of the goal (``srv_defs/action/ComputeBestPath.action``, docs/path.m
   obstacles, into the PathTask's template.
 - Timing (``ros/trajectory.py``, ``path/timing.py``): ``max_acceleration`` empty = the node's
   ``path_max_acceleration`` (empty: the defaults by joint type), 1 value or one per free joint,
-  rad/s^2 | m/s^2, each > 0; ``free_joints_only``.
+  rad/s^2 | m/s^2, each > 0; ``free_joints_only``; ``approach`` (DEFAULT / ON: the trajectory
+  begins at the start, ``path/approach.py``; OFF: at the first waypoint).
 
 Bounds (any DDS peer may send a goal): ``check_goal_limits`` looks at lengths only, before any
 per-element work: at most ``path.spec.MAX_WAYPOINTS`` waypoints and wrenches, 6 per waypoint of
@@ -241,6 +242,7 @@ def goal_to_path_task(
         path_objective=path_objective,
         max_acceleration=_max_acceleration(goal, values, model),
         free_joints_only=bool(goal.free_joints_only),
+        approach=_approach(goal),
     )
     pt.validate(model)
     notes = [
@@ -248,6 +250,17 @@ def goal_to_path_task(
         for f in frames.moving
     ]
     return pt, notes
+
+
+def _approach(goal) -> bool:
+    """The goal's approach: DEFAULT and ON -> True, OFF -> False; another value is refused."""
+    allowed = (goal.APPROACH_DEFAULT, goal.APPROACH_ON, goal.APPROACH_OFF)
+    if goal.approach not in allowed:
+        raise InvalidTask(
+            f"approach {goal.approach} is not one of {goal.APPROACH_DEFAULT} (default: on), "
+            f"{goal.APPROACH_ON} (on), {goal.APPROACH_OFF} (off)"
+        )
+    return goal.approach != goal.APPROACH_OFF
 
 
 def fill_result(
@@ -289,6 +302,7 @@ def fill_result(
         res_msg.max_joint_step = [float(v) for v in result.max_joint_step]
     fill_clearance(res_msg, clearance)
     res_msg.solve_time = float(result.solve_time_s)
+    res_msg.approach_duration = float(timed.approach_duration) if timed is not None else 0.0
     return res_msg
 
 
@@ -358,6 +372,7 @@ def goal_from_path_task(pt: PathTask, joint_names: Sequence[str], time_budget: f
     if pt.max_acceleration is not None:
         goal.max_acceleration = [float(v) for v in np.asarray(pt.max_acceleration).ravel()]
     goal.free_joints_only = bool(pt.free_joints_only)
+    goal.approach = goal.APPROACH_DEFAULT if pt.approach else goal.APPROACH_OFF
     return goal
 
 
