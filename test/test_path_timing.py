@@ -41,7 +41,9 @@ def yumi():
 
 
 def edge_task(n=9, wrench=WRENCH, **kw):
+    """The path's own timing (no approach from the start: test/test_path_approach.py)."""
     wps = line_waypoints([0.40, -0.10, 0.20], [0.40, -0.14, 0.20], n, [1, 0, 0, 0])
+    kw.setdefault("approach", False)
     return path_task(waypoints=wps, wrench=wrench, q_start=Q_START, collision=False, **kw)
 
 
@@ -237,9 +239,15 @@ def test_loadopt_path_json_is_a_controller_trajectory(tmp_path, capsys, yumi):
         assert pts[k]["positions"][: yumi.nq] == d["joint_path"][i]
     P = np.array([p["positions"][: yumi.nq] for p in pts])
     V = np.array([p["velocities"][: yumi.nq] for p in pts])
-    T = [p["time_from_start"] for p in pts]
-    util = executed_utilisation(yumi, T, P, V, WRENCH, timing_limits(yumi, [150.0]))
-    assert all(np.all(u[np.isfinite(u)] <= 1 + TOL) for u in util.values()), util
+    T = np.array([p["time_from_start"] for p in pts])
+    # the approach from q_start (no wrench: the tool touches nothing yet), then the path; both
+    # end at rest at waypoint 1, so each part is executed on its own
+    k0 = timing["waypoint_points"][0]
+    assert k0 > 0 and np.array_equal(P[0], Q_START) and timing["approach_duration_s"] > 0
+    for part, w in ((slice(0, k0 + 1), np.zeros(6)), (slice(k0, None), WRENCH)):
+        lim = timing_limits(yumi, [150.0])
+        util = executed_utilisation(yumi, T[part] - T[part][0], P[part], V[part], w, lim)
+        assert all(np.all(u[np.isfinite(u)] <= 1 + TOL) for u in util.values()), util
     assert cli.main(["path", str(f), "--quiet", "--timed"]) == 0
     out = capsys.readouterr().out
     assert "timing:   timed:" in out and "limited by" in out and "util tau" in out

@@ -19,19 +19,19 @@ default), the timed trajectory is: the approach from q_start to waypoint 0, then
   point, at rest, then carries waypoint 0's wrench).
 - Joined: the approach's points, then the path's, shifted by the approach's duration; the
   junction (waypoint 0, at rest) is one point. ``waypoint_points`` count from the first point;
-  ``bindings`` remain the path's (shares of the whole duration), the approach's own binding is
-  in the message; ``peaks`` cover both.
+  ``bindings`` are both parts' as shares of the whole duration, the approach's from waypoint -1
+  (the start) to 0; ``peaks`` cover both.
 """
 
 import math
-from typing import TYPE_CHECKING, NamedTuple, Optional
+from typing import TYPE_CHECKING, List, NamedTuple, Optional
 
 import numpy as np
 
 from ..arrays import Matrix, Vector
 from ..collision import clearance
 from ..manifold import TaskManifold
-from .timed import Peak, TimedPath, TimingStatus
+from .timed import Binding, Peak, TimedPath, TimingStatus
 
 if TYPE_CHECKING:
     from ..model import RobotModel
@@ -109,6 +109,15 @@ def _merge_peaks(a: TimedPath, p: TimedPath) -> dict:
     return out
 
 
+def _bindings(a: TimedPath, p: TimedPath, scale: float) -> List[Binding]:
+    """Both parts' bindings as shares of the whole duration; the approach's run from waypoint
+    -1 (the start) to 0."""
+    out = [b._replace(share=b.share * scale) for b in p.bindings]
+    out += [b._replace(share=b.share * (1 - scale), first_waypoint=-1, last_waypoint=0)
+            for b in a.bindings]  # fmt: skip
+    return sorted(out, key=lambda b: (-b.share, b.kind, b.joint))
+
+
 def join(a: TimedPath, p: TimedPath) -> TimedPath:
     """Returns the approach ``a`` followed by the path ``p`` (module docstring): one
     ``TimedPath``; ``p``'s arrays are not changed."""
@@ -130,7 +139,7 @@ def join(a: TimedPath, p: TimedPath) -> TimedPath:
         accelerations=np.vstack((a.accelerations[:-1], p.accelerations)),
         loads=np.vstack((a.loads[:-1], p.loads)),
         waypoint_points=p.waypoint_points + n_a,
-        bindings=[b._replace(share=b.share * scale) for b in p.bindings],
+        bindings=_bindings(a, p, scale),
         peaks=_merge_peaks(a, p),
         effort_exceeded=sorted(set(p.effort_exceeded) | set(a.effort_exceeded)),
         effort_joints=list(p.effort_joints),
