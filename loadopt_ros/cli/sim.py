@@ -9,6 +9,7 @@ Exit codes: 0 every difference MuJoCo - predicted is within 2 % of its joint's e
 1 one is not (the table says which), 2 bad input.
 """
 
+import os
 import re
 import sys
 
@@ -25,6 +26,14 @@ def add_parser(sub):
     )
     p.add_argument("scenarios", nargs="*", help="scenario names (default: all)")
     p.add_argument("--force", type=float, help="contact force target, N (default: the scenario's)")
+    p.add_argument(
+        "--path",
+        metavar="PATHFILE",
+        action="append",
+        default=[],
+        help="also solve, time and execute this path file in MuJoCo while pressing along it "
+        "(repeatable; docs/sim.md 'Paths')",
+    )
     p.add_argument("--json", metavar="FILE", help="write every figure as JSON")
     p.add_argument("--plots", metavar="DIR", help="write the PNG plots into DIR")
     p.add_argument(
@@ -38,7 +47,7 @@ def add_parser(sub):
 def _names(args):
     from ..sim.scenarios import SCENARIOS
 
-    names = args.scenarios or list(SCENARIOS)
+    names = args.scenarios or ([] if args.path else list(SCENARIOS))
     bad = [n for n in names if n not in SCENARIOS]
     if bad:
         raise LoadoptError(f"no sim scenario {bad[0]!r}; scenarios are {sorted(SCENARIOS)}")
@@ -78,17 +87,49 @@ def run(args) -> int:
         if args.plots:
             for path in report.plot(result, args.plots):
                 print(f"wrote {path}", file=sys.stderr)
+    paths = []
+    for path_file in args.path:
+        run_, text, figs = report.run_path_file(path_file)
+        paths.append(figs)
+        print(f"{path_file}: {text}", flush=True)
+        if args.plots:
+            name = os.path.splitext(os.path.basename(path_file))[0]
+            print(f"wrote {report.plot_path(run_, name, args.plots)}", file=sys.stderr)
     if args.json:
-        report.write_json(results, args.json)
+        report.write_json(results, args.json, paths)
     if args.update_doc:
-        body = "\n\n".join(report.markdown(r) for r in results)
+        body = "\n\n".join([report.markdown(r) for r in results] + _path_lines(paths))
         try:
             update_doc(args.update_doc, body)
         except (LoadoptError, OSError) as exc:
             print(f"loadopt sim: {exc}", file=sys.stderr)
             return EXIT_INPUT
-    worst = max(r.worst_agreement() for r in results)
+    worst = max([r.worst_agreement() for r in results], default=0.0)
     return EXIT_OK if worst <= report.AGREEMENT_TARGET else EXIT_FAILED
+
+
+def _path_lines(paths):
+    if not paths:
+        return []
+    rows = [
+        "**Paths executed** (`--path`):",
+        "",
+        "| path file | duration (approach) | peak util. measured / predicted | largest "
+        "\\|MuJoCo - predicted\\| / limit (median over time) | tracking error "
+        "| TCP off the path | force error max / rms |",
+        "|---|---:|---:|---:|---:|---:|---:|",
+    ]
+    for f in paths:
+        rows.append(
+            f"| `{f['path_file']}` | {f['duration']:.2f} s ({f['approach_duration']:.2f} s) "
+            f"| {100 * f['peak_utilization_measured']:.1f} % / "
+            f"{100 * f['peak_utilization_predicted']:.1f} % "
+            f"| {100 * f['max_torque_difference_share']:.2f} % "
+            f"({100 * f['median_torque_difference_share']:.2f} %) "
+            f"| {f['max_tracking_error']:.2e} rad | {1000 * f['max_path_error']:.2f} mm "
+            f"| {f['max_force_error']:.2f} / {f['rms_force_error']:.2f} N |"
+        )
+    return ["\n".join(rows)]
 
 
 __all__ = ["add_parser", "run", "update_doc", "BEGIN", "END"]

@@ -8,7 +8,7 @@ actuators, the sensor, the tip and the surface).
 
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Dict, List, NamedTuple
+from typing import TYPE_CHECKING, Dict, List, NamedTuple, Optional
 
 import mujoco
 import numpy as np
@@ -26,11 +26,13 @@ SURFACE = "loadopt_surface"
 
 
 class Surface(NamedTuple):
-    """A flat surface: its face passes through ``point`` (m, world) with outward unit ``normal``
-    (pointing towards the tool, world axes)."""
+    """A flat surface: its face passes through ``point`` (m, world; the face's centre) with
+    outward unit ``normal`` (pointing towards the tool, world axes); ``half_size`` (m): half its
+    side (None: ``SimSettings.surface_size``)."""
 
     point: np.ndarray
     normal: np.ndarray
+    half_size: Optional[float] = None
 
 
 @dataclass
@@ -163,10 +165,11 @@ def _add_surface(spec, surface: Surface, s: SimSettings) -> None:
     n = n / np.linalg.norm(n)
     # the box's +z face is the surface: its centre lies half a thickness behind the face
     centre = np.asarray(surface.point, dtype=float) - s.surface_thickness * n
+    half = surface.half_size if surface.half_size is not None else s.surface_size
     spec.worldbody.add_geom(
         name=SURFACE,
         type=mujoco.mjtGeom.mjGEOM_BOX,
-        size=[s.surface_size, s.surface_size, s.surface_thickness],
+        size=[half, half, s.surface_thickness],
         pos=centre.tolist(),
         quat=_quat_z_to(n).tolist(),
         contype=1,

@@ -168,9 +168,10 @@ def text(result: ScenarioResult) -> str:
     return "\n".join(rows)
 
 
-def write_json(results: List[ScenarioResult], path: str) -> None:
+def write_json(results: List[ScenarioResult], path: str, paths: Optional[List] = None) -> None:
+    """The scenarios' figures (and the path runs', ``paths``) as one JSON object."""
     with open(path, "w", encoding="utf-8") as f:
-        json.dump([r.to_dict() for r in results], f, indent=1)
+        json.dump({"scenarios": [r.to_dict() for r in results], "paths": paths or []}, f, indent=1)
         f.write("\n")
 
 
@@ -217,6 +218,56 @@ def _bars(result: ScenarioResult, folder: str, plt) -> str:
     ax.legend(fontsize=7)
     fig.tight_layout()
     path = os.path.join(folder, f"sim_{result.name}_utilization.png")
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return path
+
+
+def run_path_file(path_file: str, settings: Optional[SimSettings] = None):
+    """(PathRun, summary text, figures) of a path file solved, timed and executed in MuJoCo
+    (``path_run``)."""
+    from ..path import solve_path
+    from ..path.pathfile import load_path_file
+    from ..path.timing import time_path
+    from .path_run import run_path, summary
+
+    model, pt = load_path_file(path_file)
+    res = solve_path(model, pt)
+    if res.q is None or not len(res.q):
+        raise RuntimeError(f"{path_file}: no joint path: {res.message}")
+    timed = time_path(model, pt, res)
+    run = run_path(model, pt, timed, settings or SimSettings())
+    text, figs = summary(run)
+    figs.update(path_file=path_file, duration=float(timed.duration),
+                approach_duration=float(timed.approach_duration))  # fmt: skip
+    return run, text, figs
+
+
+def plot_path(run, name: str, folder: str) -> str:
+    """One PNG: MuJoCo's torques and the predicted loads (utilisation) over the path, and the
+    contact force against its target."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    os.makedirs(folder, exist_ok=True)
+    fig, axes = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    for i, j in enumerate(run.joint_names):
+        (line,) = axes[0].plot(run.times, 100 * run.utilization[:, i], label=j)
+        axes[0].plot(
+            run.times, 100 * run.predicted_utilization[:, i], "--", color=line.get_color()
+        )
+    axes[0].set_ylabel("|tau| / limit (%)")
+    axes[0].set_title(f"{name} in MuJoCo: measured (solid) vs predicted (dashed)")
+    axes[0].legend(fontsize=6, ncol=4)
+    axes[1].plot(run.times, run.force, label="measured (F/T)")
+    axes[1].plot(run.times, run.force_target, "--", label="target")
+    axes[1].set_ylabel("contact force (N)")
+    axes[1].set_xlabel("trajectory time (s)")
+    axes[1].legend(fontsize=7)
+    fig.tight_layout()
+    path = os.path.join(folder, f"sim_path_{name}.png")
     fig.savefig(path, dpi=90)
     plt.close(fig)
     return path

@@ -19,7 +19,7 @@ class SimSettings:
     timestep: float = 0.001  # s, MuJoCo's step (implicitfast integrator)
     servo_bandwidth: float = 15.0  # Hz, f of the joint servos
     servo_damping: float = 1.0  # -, zeta of the joint servos
-    armature: float = 0.05  # kg m^2 | kg, reflected rotor inertia added to every joint
+    armature: float = 0.0  # kg m^2 | kg, rotor inertia added to every joint (the URDFs: none)
     tip_radius: float = 0.01  # m, the tool tip sphere
     surface_size: float = 0.15  # m, half side of the square surface
     surface_thickness: float = 0.02  # m, half thickness of the surface box
