@@ -37,7 +37,7 @@ example: setup
 
 ## The robot in MuJoCo: start posture vs the service's answer, torques measured (docs/sim.md).
 sim-demo: setup
-	@$(ENV) && loadopt sim
+	@$(ENV) && loadopt sim --path examples/yumi_path_press_edge.yaml
 
 clean:
 	rm -rf build install .stamps env.sh
