@@ -41,6 +41,7 @@ setup(
         "console_scripts": [
             "loadopt_node = loadopt_ros.ros.node:main",
             "loadopt = loadopt_ros.cli:main",
+            "loadopt_sim_robot = loadopt_ros.ros.sim_robot:main",
         ],
     },
 )
