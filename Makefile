@@ -35,9 +35,10 @@ colcon-check: setup
 example: setup
 	@$(ENV) && python scripts/seed_example.py
 
-## The robot in MuJoCo: start posture vs the service's answer, torques measured (docs/sim.md).
+## The robot in MuJoCo: start posture vs the service's answer, torques measured, offline and
+## over ROS (the simulated robot as a process; docs/sim.md).
 sim-demo: setup
-	@$(ENV) && loadopt sim --path examples/yumi_path_press_edge.yaml
+	@$(ENV) && loadopt sim --path examples/yumi_path_press_edge.yaml && python scripts/sim_demo.py
 
 clean:
 	rm -rf build install .stamps env.sh

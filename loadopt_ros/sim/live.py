@@ -6,9 +6,10 @@ scenario's press pose and stands it at the scenario's start, 3 mm withdrawn. Com
 
 - ``command_positions(q)``: the free joints' reference (rad | m, model order), held;
 - ``command_trajectory(times, P, V)``: a trajectory from now (cubic Hermite, as a
-  JointTrajectoryController samples positions and velocities; ``path_run.hermite``);
+  JointTrajectoryController samples positions and velocities; ``path_run.hermite``); the
+  surface's contacts are off until it has ended and settled (``settle_time``), as in the runs;
 - ``set_force(F)``: the force loop's target along the scenario's press axis (N); 0 switches the
-  loop off (the reference is then followed as commanded).
+  loop off and withdraws the tool ``standoff`` from the commanded pose.
 
 ``advance(dt)`` steps MuJoCo by dt (s). Readings: ``joint_state()`` (names, positions,
 velocities, efforts = MuJoCo's actuator forces, N m | N) and ``sensor_wrench()``: the F/T
@@ -50,8 +51,10 @@ class LiveRobot:
         self.servos.set_gains()
         self.settings = s
         self.time = 0.0
-        self._hold = q.copy()
-        self._traj: Optional[Tuple[float, object]] = None  # (start time, sampler)
+        self._hold = _full(self.sim, task.q_init)
+        self.loop.offset = -s.standoff
+        # (start time s, sampler, duration s) of the trajectory being followed
+        self._traj: Optional[Tuple[float, object, float]] = None
         self.force_target = 0.0
 
     @property
@@ -79,8 +82,9 @@ class LiveRobot:
         P = np.array([_full(self.sim, p) for p in np.asarray(P, dtype=float)])
         extra = P.shape[1] - self.model.nq
         V = np.hstack((np.asarray(V, dtype=float), np.zeros((len(P), extra))))
-        self._traj = (self.time, hermite(times, P, V))
+        self._traj = (self.time, hermite(times, P, V), float(times[-1]))
         self._hold = P[-1].copy()
+        self.sim.surface_contact(False)  # a joint-space move may cross the surface (runs.py)
 
     def set_force(self, force: float) -> None:
         """The force loop's target (N, >= 0 and finite; 0: off)."""
@@ -88,13 +92,19 @@ class LiveRobot:
             raise ValueError(f"force target must be in [0, 1000] N, got {force!r}")
         if force > 0 and self.force_target == 0:
             self.loop.contact_time = None  # approach, then ramp, as in the runs
+        if force == 0:
+            self.loop.offset = -self.settings.standoff  # off: the tool withdraws
         self.force_target = float(force)
         self.loop.settings = replace(self.settings, force_target=max(force, 1e-9))
 
     def _reference(self) -> Tuple[np.ndarray, np.ndarray]:
         if self._traj is None:
             return self._hold, np.zeros_like(self._hold)
-        t0, at = self._traj
+        t0, at, duration = self._traj
+        if self.time - t0 > duration + self.settings.settle_time:
+            self._traj = None  # arrived and settled: the surface is there again
+            self.sim.surface_contact(True)
+            return self._hold, np.zeros_like(self._hold)
         return at(self.time - t0)  # type: ignore[operator]
 
     def advance(self, dt: float) -> None:

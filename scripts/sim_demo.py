@@ -1,0 +1,206 @@
+"""Demo: the service on a robot that pushes back (docs/sim.md "As a ROS robot").
+
+    make sim-demo                      # offline runs and the YuMi edge path, then this demo
+    python scripts/sim_demo.py [--scenario yumi_right]
+
+Starts ``loadopt_sim_robot`` (MuJoCo, the scenario's robot and surface) and ``loadopt_node``
+(the scenario's shipped parameter file) in their own processes, in one namespace, so that the
+node's start is the simulated ``joint_states``. Then, over ROS only: the robot presses with the
+scenario's force in its start posture (a); the service is asked for the scenario's task (its
+start: the latest joint_states); the tool withdraws, a JointTrajectory takes the robot to the
+answer, and it presses again (b). Prints per joint the efforts the simulated robot published
+(MuJoCo's actuator forces) in (a) and (b) and the loads the project predicts at the answer.
+Loopback-only DDS, a private domain id (``domain_coordinator``).
+"""
+
+import argparse
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parent.parent
+NS = "/simdemo"
+
+
+def _start(cmd, log):
+    return subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=dict(os.environ))
+
+
+class Client:
+    """The demo's ROS side: joint_states in; force target and trajectory out; the service."""
+
+    def __init__(self, rclpy):
+        from loadopt_interfaces.srv import ComputeBestConfiguration
+        from sensor_msgs.msg import JointState
+        from std_msgs.msg import Float64
+        from trajectory_msgs.msg import JointTrajectory
+
+        from loadopt_ros.ros import qos
+
+        self.rclpy = rclpy
+        self.node = rclpy.create_node("sim_demo_client")
+        self.js = None
+        self.node.create_subscription(JointState, f"{NS}/joint_states", self._on_js, qos.sensor())
+        self.force = self.node.create_publisher(
+            Float64, f"{NS}/loadopt_sim_robot/force_target", 10
+        )
+        self.traj = self.node.create_publisher(
+            JointTrajectory, f"{NS}/loadopt_sim_robot/joint_trajectory", 10
+        )
+        self.srv = self.node.create_client(
+            ComputeBestConfiguration, f"{NS}/loadopt_node/compute_best_configuration"
+        )
+
+    def _on_js(self, msg):
+        self.js = msg
+
+    def spin(self, seconds):
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            self.rclpy.spin_once(self.node, timeout_sec=0.02)
+
+    def efforts(self, n, seconds=0.5):
+        """Mean of the published efforts of the first n joints over ``seconds``."""
+        rows, end = [], time.monotonic() + seconds
+        while time.monotonic() < end:
+            self.rclpy.spin_once(self.node, timeout_sec=0.02)
+            rows.append(list(self.js.effort[:n]))
+        return np.mean(rows, axis=0)
+
+    def press(self, force):
+        from std_msgs.msg import Float64
+
+        self.force.publish(Float64(data=float(force)))
+
+
+def _request(model, task):
+    from loadopt_interfaces.srv import ComputeBestConfiguration
+
+    req = ComputeBestConfiguration.Request()
+    p, o = req.tcp_pose.pose.position, req.tcp_pose.pose.orientation
+    p.x, p.y, p.z = (float(v) for v in task.position)
+    o.x, o.y, o.z, o.w = (float(v) for v in task.orientation)
+    f, t = req.wrench.wrench.force, req.wrench.wrench.torque
+    f.x, f.y, f.z, t.x, t.y, t.z = (float(v) for v in task.wrench)
+    req.fixed_axes = [True] * 6
+    req.time_budget = 5.0
+    return req
+
+
+def _move(client, names, q0, q1, vmax):
+    """A two-point JointTrajectory q0 -> q1 (rest to rest: the controller's cubic), its peak
+    speed (1.5 |dq| / T) within half the velocity limits; returns its duration (s)."""
+    from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+    T = max(1.0, float(np.max(1.5 * np.abs(q1 - q0) / (0.5 * vmax))))
+    msg = JointTrajectory(joint_names=list(names))
+    for t, q in ((0.0, q0), (T, q1)):
+        pt = JointTrajectoryPoint(positions=[float(v) for v in q], velocities=[0.0] * len(q))
+        pt.time_from_start.sec, pt.time_from_start.nanosec = int(t), int((t % 1) * 1e9)
+        msg.points.append(pt)
+    client.traj.publish(msg)
+    return T
+
+
+def demo(args, logs):
+    import rclpy
+
+    from loadopt_ros.path.timing import velocity_limits
+    from loadopt_ros.sim.scenarios import scenario_task
+    from loadopt_ros.statics import joint_loads
+
+    sc, model, task = scenario_task(args.scenario)
+    rclpy.init()
+    client = Client(rclpy)
+    while client.js is None or not client.srv.service_is_ready():
+        client.spin(0.2)
+    n = model.nq
+    client.press(sc.force)
+    client.spin(4.0)
+    tau_a = client.efforts(n)
+    fut = client.srv.call_async(_request(model, task))
+    rclpy.spin_until_future_complete(client.node, fut, timeout_sec=30.0)
+    resp = fut.result()
+    print(f"[sim-demo] service: {resp.message if resp is not None else 'no answer'}")
+    if resp is None or not resp.success:
+        return 1
+    names = list(resp.configuration.name)
+    q_star = np.array([resp.configuration.position[names.index(j)] for j in model.joint_names])
+    client.press(0.0)
+    client.spin(1.0)
+    q_now = np.array(client.js.position[:n])
+    T = _move(client, model.joint_names, q_now, q_star, velocity_limits(model))
+    client.spin(T + 1.0)
+    client.press(sc.force)
+    client.spin(4.0)
+    tau_b = client.efforts(n)
+    pred = joint_loads(model, q_star, task.wrench)
+    _table(model, tau_a, tau_b, pred)
+    client.node.destroy_node()
+    rclpy.shutdown()
+    return 0
+
+
+def _table(model, tau_a, tau_b, pred):
+    print(f"{'joint':<22}{'limit':>7}{'(a) start':>11}{'(b) answer':>12}{'predicted':>11}")
+    for i, j in enumerate(model.joint_names):
+        print(
+            f"{j:<22}{model.effort_limit[i]:>7g}{tau_a[i]:>11.3f}{tau_b[i]:>12.3f}{pred[i]:>11.3f}"
+        )
+    ra, rb = np.linalg.norm(tau_a), np.linalg.norm(tau_b)
+    print(f"[sim-demo] rms of the published efforts: (a) {ra:.3f} (b) {rb:.3f}: "
+          f"{100 * (ra - rb) / ra:.1f} % lower")  # fmt: skip
+
+
+def run(args):
+    logs = {k: open(f"/tmp/loadopt-sim-demo-{k}-{os.getpid()}.log", "w") for k in ("sim", "node")}
+    sim_args = ["-r", f"__ns:={NS}", "-p", f"scenario:={args.scenario}"]
+    sim = _start(["loadopt_sim_robot", "--ros-args", *sim_args], logs["sim"])
+    params = REPO / "config" / f"{args.scenario}.yaml"
+    node = _start(
+        ["loadopt_node", "--ros-args", "--params-file", str(params), "-r", f"__ns:={NS}",
+         "-p", "log_enabled:=false"],
+        logs["node"],
+    )  # fmt: skip
+    try:
+        return demo(args, logs)
+    finally:
+        for p in (node, sim):
+            p.send_signal(signal.SIGINT)
+            try:
+                p.wait(10)
+            except subprocess.TimeoutExpired:
+                p.kill()
+
+
+def main():
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawTextHelpFormatter
+    )
+    ap.add_argument("--scenario", default="yumi_right", help="yumi_right or ur5e_track (a "
+                    "shipped model with its config/ file)")  # fmt: skip
+    args = ap.parse_args()
+    if not (REPO / "config" / f"{args.scenario}.yaml").is_file():
+        print(
+            f"sim_demo: no config/{args.scenario}.yaml (yumi_right, ur5e_track)", file=sys.stderr
+        )
+        return 2
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = os.environ.get(
+        "ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST"
+    )
+    if "ROS_DOMAIN_ID" in os.environ:
+        return run(args)
+    import domain_coordinator
+
+    with domain_coordinator.domain_id() as domain:
+        os.environ["ROS_DOMAIN_ID"] = str(domain)
+        return run(args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
