@@ -55,14 +55,39 @@ class Client:
         self.srv = self.node.create_client(
             ComputeBestConfiguration, f"{NS}/loadopt_node/compute_best_configuration"
         )
+        from geometry_msgs.msg import PoseStamped
+        from rclpy.action import ActionClient
+
+        from loadopt_interfaces.action import Follow
+
+        self.pose_pub = self.node.create_publisher(PoseStamped, f"{NS}/target_pose", 10)
+        self.pose = None  # PoseStamped published every spin while set
+        self.follow = ActionClient(self.node, Follow, f"{NS}/loadopt_node/follow")
+        from std_msgs.msg import Float64MultiArray
+
+        self.commands = 0  # the follow mode's joint commands seen on the sim robot's topic
+        self.node.create_subscription(
+            Float64MultiArray, f"{NS}/loadopt_sim_robot/joint_commands", self._on_cmd, 10
+        )
+
+    def _on_cmd(self, _msg):
+        self.commands += 1
 
     def _on_js(self, msg):
         self.js = msg
 
-    def spin(self, seconds):
-        end = time.monotonic() + seconds
+    def spin(self, seconds, ramp=None):
+        """Spins ``seconds``; ``ramp`` (F0, F1 N): the force target goes linearly F0 -> F1 over
+        the first half, then stays."""
+        t0 = time.monotonic()
+        end = t0 + seconds
         while time.monotonic() < end:
             self.rclpy.spin_once(self.node, timeout_sec=0.02)
+            if self.pose is not None:
+                self.pose_pub.publish(self.pose)
+            if ramp is not None:
+                x = min(1.0, (time.monotonic() - t0) / (0.5 * seconds))
+                self.press(ramp[0] + x * (ramp[1] - ramp[0]))
 
     def efforts(self, n, seconds=0.5):
         """Mean of the published efforts of the first n joints over ``seconds``."""
@@ -110,7 +135,6 @@ def _move(client, names, q0, q1, vmax):
 def demo(args, logs):
     import rclpy
 
-    from loadopt_ros.path.timing import velocity_limits
     from loadopt_ros.sim.scenarios import scenario_task
     from loadopt_ros.statics import joint_loads
 
@@ -131,30 +155,90 @@ def demo(args, logs):
         return 1
     names = list(resp.configuration.name)
     q_star = np.array([resp.configuration.position[names.index(j)] for j in model.joint_names])
-    client.press(0.0)
-    client.spin(1.0)
-    q_now = np.array(client.js.position[:n])
-    T = _move(client, model.joint_names, q_now, q_star, velocity_limits(model))
-    client.spin(T + 1.0)
-    client.press(sc.force)
-    client.spin(4.0)
-    tau_b = client.efforts(n)
+    tau_b = _move_and_press(client, model, q_star, sc.force)
+    tau_c = None
+    if args.follow:  # (c): back to the start, then the follow mode
+        _move_and_press(client, model, np.asarray(task.q_init), 0.0)
+        tau_c = _follow(client, task, sc.force, n)
     pred = joint_loads(model, q_star, task.wrench)
-    _table(model, tau_a, tau_b, pred)
+    _table(model, tau_a, tau_b, tau_c, pred)
     client.node.destroy_node()
     rclpy.shutdown()
     return 0
 
 
-def _table(model, tau_a, tau_b, pred):
-    print(f"{'joint':<22}{'limit':>7}{'(a) start':>11}{'(b) answer':>12}{'predicted':>11}")
+def _move_and_press(client, model, q_target, force):
+    """Withdraw, a trajectory to q_target, press with ``force`` (0: none); returns the
+    published efforts of the free joints after 4 s."""
+    from loadopt_ros.path.timing import velocity_limits
+
+    n = model.nq
+    client.press(0.0)
+    client.spin(1.0)
+    q_now = np.array(client.js.position[:n])
+    T = _move(client, model.joint_names, q_now, q_target, velocity_limits(model))
+    client.spin(T + 1.0)
+    client.press(force)
+    client.spin(4.0)
+    return client.efforts(n)
+
+
+def _follow(client, task, force, n):
+    """Run (c): the follow mode over ROS from the start posture while the force ramps from a
+    quarter of ``force`` to it (the sim's force loop presses, its F/T reading is the node's
+    ``wrench``); returns the published efforts at the end (mean over 0.5 s)."""
+    from geometry_msgs.msg import PoseStamped
+
+    from loadopt_interfaces.action import Follow
+
+    ps = PoseStamped()
+    p, o = ps.pose.position, ps.pose.orientation
+    p.x, p.y, p.z = (float(v) for v in task.position)
+    o.x, o.y, o.z, o.w = (float(v) for v in task.orientation)
+    client.pose = ps
+    client.press(0.25 * force)
+    client.spin(2.0)
+    if not client.follow.wait_for_server(timeout_sec=10.0):
+        raise RuntimeError("no ~/follow action server")
+    goal = Follow.Goal()
+    goal.duration = 8.0
+    sent = client.follow.send_goal_async(goal)
+    client.rclpy.spin_until_future_complete(client.node, sent, timeout_sec=10.0)
+    handle = sent.result()
+    if handle is None or not handle.accepted:
+        raise RuntimeError("the follow goal was not accepted")
+    result = handle.get_result_async()
+    client.spin(8.0, ramp=(0.25 * force, force))
+    client.rclpy.spin_until_future_complete(client.node, result, timeout_sec=10.0)
+    res = result.result().result
+    print(
+        f"[sim-demo] follow: {res.message} ({res.cycles} cycles, final cost "
+        f"{res.final_cost:.4g}; {client.commands} joint commands reached the robot)"
+    )
+    client.pose = None
+    client.spin(1.0)
+    return client.efforts(n)
+
+
+def _table(model, tau_a, tau_b, tau_c, pred):
+    c = tau_c is not None
+    print(
+        f"{'joint':<22}{'limit':>7}{'(a) start':>11}{'(b) answer':>12}"
+        + (f"{'(c) follow':>12}" if c else "")
+        + f"{'predicted (b)':>15}"
+    )
     for i, j in enumerate(model.joint_names):
         print(
-            f"{j:<22}{model.effort_limit[i]:>7g}{tau_a[i]:>11.3f}{tau_b[i]:>12.3f}{pred[i]:>11.3f}"
+            f"{j:<22}{model.effort_limit[i]:>7g}{tau_a[i]:>11.3f}{tau_b[i]:>12.3f}"
+            + (f"{tau_c[i]:>12.3f}" if c else "")
+            + f"{pred[i]:>15.3f}"
         )
-    ra, rb = np.linalg.norm(tau_a), np.linalg.norm(tau_b)
-    print(f"[sim-demo] rms of the published efforts: (a) {ra:.3f} (b) {rb:.3f}: "
-          f"{100 * (ra - rb) / ra:.1f} % lower")  # fmt: skip
+    ra, rb = (float(np.linalg.norm(t)) for t in (tau_a, tau_b))
+    text = f"(a) {ra:.3f} (b) {rb:.3f} ({100 * (ra - rb) / ra:.1f} % lower)"
+    if c:
+        rc = float(np.linalg.norm(tau_c))
+        text += f" (c) {rc:.3f} ({100 * (ra - rc) / ra:.1f} % lower)"
+    print(f"[sim-demo] rms of the published efforts: {text}")
 
 
 def run(args):
@@ -164,7 +248,9 @@ def run(args):
     params = REPO / "config" / f"{args.scenario}.yaml"
     node = _start(
         ["loadopt_node", "--ros-args", "--params-file", str(params), "-r", f"__ns:={NS}",
-         "-p", "log_enabled:=false"],
+         "-p", "log_enabled:=false",
+         "-r", f"wrench:={NS}/loadopt_sim_robot/wrench",
+         "-r", f"loadopt_node/joint_commands:={NS}/loadopt_sim_robot/joint_commands"],
         logs["node"],
     )  # fmt: skip
     try:
@@ -184,6 +270,12 @@ def main():
     )
     ap.add_argument("--scenario", default="yumi_right", help="yumi_right or ur5e_track (a "
                     "shipped model with its config/ file)")  # fmt: skip
+    ap.add_argument(
+        "--follow",
+        action="store_true",
+        help="also run (c): back to the start, then the follow mode over ROS while the force "
+        "ramps (docs/sim.md: not yet a reduction)",
+    )
     args = ap.parse_args()
     if not (REPO / "config" / f"{args.scenario}.yaml").is_file():
         print(
