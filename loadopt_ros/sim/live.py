@@ -9,7 +9,8 @@ scenario's press pose and stands it at the scenario's start, 3 mm withdrawn. Com
   JointTrajectoryController samples positions and velocities; ``path_run.hermite``); the
   surface's contacts are off until it has ended and settled (``settle_time``), as in the runs;
 - ``set_force(F)``: the force loop's target along the scenario's press axis (N); 0 switches the
-  loop off and withdraws the tool ``standoff`` from the commanded pose.
+  loop off and withdraws the tool ``standoff`` from the commanded pose (as it stands at the
+  start) until the next command, which is then followed as given.
 
 ``advance(dt)`` steps MuJoCo by dt (s). Readings: ``joint_state()`` (names, positions,
 velocities, efforts = MuJoCo's actuator forces, N m | N) and ``sensor_wrench()``: the F/T
@@ -72,6 +73,8 @@ class LiveRobot:
             )
         self._traj = None
         self._hold = _full(self.sim, q)
+        if self.force_target == 0:
+            self.loop.offset = 0.0  # not pressing: the command itself, not withdrawn
 
     def command_trajectory(self, times: np.ndarray, P: np.ndarray, V: np.ndarray) -> None:
         """Follow the points (times s from now, strictly increasing; P, V rows over the free
@@ -85,6 +88,8 @@ class LiveRobot:
         self._traj = (self.time, hermite(times, P, V), float(times[-1]))
         self._hold = P[-1].copy()
         self.sim.surface_contact(False)  # a joint-space move may cross the surface (runs.py)
+        if self.force_target == 0:
+            self.loop.offset = 0.0
 
     def set_force(self, force: float) -> None:
         """The force loop's target (N, >= 0 and finite; 0: off)."""
