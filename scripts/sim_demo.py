@@ -70,8 +70,9 @@ class Client:
             Float64MultiArray, f"{NS}/loadopt_sim_robot/joint_commands", self._on_cmd, 10
         )
 
-    def _on_cmd(self, _msg):
+    def _on_cmd(self, msg):
         self.commands += 1
+        self.last_command = np.array(msg.data)
 
     def _on_js(self, msg):
         self.js = msg
@@ -213,10 +214,13 @@ def _follow(client, task, force, n):
     res = result.result().result
     print(
         f"[sim-demo] follow: {res.message} ({res.cycles} cycles, final cost "
-        f"{res.final_cost:.4g}; {client.commands} joint commands reached the robot)"
+        f"{res.final_cost:.4g}, {res.held_cycles} held, {res.overruns} overruns; "
+        f"{client.commands} joint commands reached the robot)"
     )
     client.pose = None
     client.spin(1.0)
+    off = np.max(np.abs(np.array(client.js.position[:n]) - client.last_command))
+    print(f"[sim-demo] follow: the robot stands within {off:.2g} rad of the last command")
     return client.efforts(n)
 
 

@@ -7,7 +7,8 @@ MuJoCo by 1 / rate_hz s, so the simulation runs at wall-clock speed when the cyc
 
 Publishes: ``joint_states`` (sensor_msgs/JointState: every joint, positions rad | m, velocities,
 efforts = MuJoCo's actuator forces N m | N), ``~/wrench`` (geometry_msgs/WrenchStamped: the F/T
-sensor's reading, the wrench the environment exerts on the tool, base frame, about the TCP: what
+sensor's reading, the wrench the environment exerts on the tool, base axes, about the TCP, frame
+id "" as the follow mode reads that (docs/online.md "Inputs and conventions"): what
 the follow mode's ``wrench`` topic takes with ``wrench_is_exerted`` false).
 Subscribes: ``~/joint_commands`` (std_msgs/Float64MultiArray: the free joints, model order; the
 follow mode's ``~/joint_commands``), ``~/joint_trajectory`` (trajectory_msgs/JointTrajectory:
@@ -101,7 +102,8 @@ class SimRobotNode(Node):
         js.header.stamp = stamp
         self.pub_js.publish(js)
         ws = WrenchStamped()
-        ws.header.stamp, ws.header.frame_id = stamp, self.base_frame
+        # frame "": base axes, about the TCP (a named frame would mean about its origin)
+        ws.header.stamp, ws.header.frame_id = stamp, ""
         f, t = ws.wrench.force, ws.wrench.torque
         f.x, f.y, f.z, t.x, t.y, t.z = (float(v) for v in w)
         self.pub_w.publish(ws)
