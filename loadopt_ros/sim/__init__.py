@@ -20,16 +20,18 @@ Conventions (written once here; docs/sim.md refers to this docstring):
   ``ft_wrench`` turns the reading into the task's convention (statics.py): the wrench the tool
   exerts on its environment, base axes, about the TCP.
 - Joint servos (``servo.py``): one MuJoCo ``position`` actuator per joint (implicit damping),
-  gains from the joint's own inertia at the start posture, plus an integral term (the
-  reference is shifted by the integrated error) so that the steady-state position error is 0
-  under load; force range = the joint's effort limit (the actuator saturates there).
+  gains from the joint's own inertia at the start posture, with the feed-forward of MuJoCo's
+  gravity and Coriolis forces, of the measured contact load and of the reference's velocity (so
+  the steady-state position error is 0 under load); force range = the joint's effort limit (the
+  actuator saturates there).
 - Force loop (``force_loop.py``): admittance along the pressing axis n = F / |F|: the TCP
   reference moves along n at a speed proportional to the force error; the joint reference
   follows it through MuJoCo's own TCP Jacobian (damped least squares, orientation held).
 
 Modules: ``settings`` (SimSettings), ``mjmodel`` (the MuJoCo model), ``servo``, ``force_loop``,
 ``scenarios`` (the press tasks of each robot), ``runs`` (the runs a / b and their figures),
-``report`` (table and plots).
+``path_run`` (a timed path executed while pressing), ``report`` (tables, JSON, plots), ``live``
+(the simulation stepped by a process: ``loadopt_ros/ros/sim_robot.py``).
 """
 
 from .settings import SimSettings
