@@ -160,7 +160,7 @@ def demo(args, logs):
     tau_c = None
     if args.follow:  # (c): back to the start, then the follow mode
         _move_and_press(client, model, np.asarray(task.q_init), 0.0)
-        tau_c = _follow(client, task, sc.force, n)
+        tau_c = _follow(client, task, sc.force, n, args.switch)
     pred = joint_loads(model, q_star, task.wrench)
     _table(model, tau_a, tau_b, tau_c, pred)
     client.node.destroy_node()
@@ -184,7 +184,7 @@ def _move_and_press(client, model, q_target, force):
     return client.efforts(n)
 
 
-def _follow(client, task, force, n):
+def _follow(client, task, force, n, switch=False):
     """Run (c): the follow mode over ROS from the start posture while the force ramps from a
     quarter of ``force`` to it (the sim's force loop presses, its F/T reading is the node's
     ``wrench``); returns the published efforts at the end (mean over 0.5 s)."""
@@ -203,6 +203,7 @@ def _follow(client, task, force, n):
         raise RuntimeError("no ~/follow action server")
     goal = Follow.Goal()
     goal.duration = 8.0
+    goal.global_view = goal.allow_switch = bool(switch)
     sent = client.follow.send_goal_async(goal)
     client.rclpy.spin_until_future_complete(client.node, sent, timeout_sec=10.0)
     handle = sent.result()
@@ -213,7 +214,8 @@ def _follow(client, task, force, n):
     client.rclpy.spin_until_future_complete(client.node, result, timeout_sec=10.0)
     res = result.result().result
     print(
-        f"[sim-demo] follow: {res.message} ({res.cycles} cycles, final cost "
+        f"[sim-demo] follow: {res.message} ({res.cycles} cycles, {res.proposals} proposals, "
+        f"final cost "
         f"{res.final_cost:.4g}, {res.held_cycles} held, {res.overruns} overruns; "
         f"{client.commands} joint commands reached the robot)"
     )
@@ -279,6 +281,11 @@ def main():
         action="store_true",
         help="also run (c): back to the start, then the follow mode over ROS while the force "
         "ramps (docs/sim.md: not yet a reduction)",
+    )
+    ap.add_argument(
+        "--switch",
+        action="store_true",
+        help="with --follow: the goal's global_view and allow_switch (move to a better branch)",
     )
     args = ap.parse_args()
     if not (REPO / "config" / f"{args.scenario}.yaml").is_file():
