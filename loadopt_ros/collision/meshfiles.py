@@ -8,7 +8,10 @@ open any file the process can read. A mesh file is read only when
   ``package.xml``, ``d`` an ancestor of the URDF file's folder or a ``share`` folder of the ament
   prefixes, or any ``<d>/NAME`` for a ``package_dirs`` folder the caller gave); for a relative path
   the URDF file's folder; for an absolute or ``file://`` path any of those, or a folder the
-  operator allowed (``MeshLimits.roots``, the node's read-only ``mesh_roots``);
+  operator allowed (``MeshLimits.roots``, the node's read-only ``mesh_roots``); a symlink
+  whose path as written lies below one of those folders is followed into a folder of the same
+  ROS package as that path's (``mesh_paths.followed_into_package``: a ``--symlink-install``
+  workspace), nowhere else;
 - it is a regular file (``fstat`` after ``O_NONBLOCK`` open: no FIFO, device or /proc file);
 - the model's collision mesh files hold at most ``max_bytes`` bytes and ``max_triangles``
   triangles in all. Triangles are counted before the mesh is loaded for STL (the binary header's
@@ -25,6 +28,7 @@ import stat
 from typing import Callable, Dict, Iterable, List, NamedTuple, Optional, Tuple
 
 from ..exceptions import ModelError
+from .mesh_paths import followed_into_package
 
 MAX_MESH_BYTES = 32 * 2**20  # bytes of all collision mesh files of a model
 MAX_MESH_TRIANGLES = 1_000_000  # triangles of all collision meshes of a model
@@ -91,7 +95,9 @@ class MeshReader:
         for path, roots in candidates:
             real = os.path.realpath(path)
             allowed = [os.path.realpath(r) for r in (*roots, *self.limits.roots) if r]
-            if not any(below(real, r) for r in allowed):
+            if not any(below(real, r) for r in allowed) and not followed_into_package(
+                path, real, (*roots, *self.limits.roots)
+            ):
                 continue
             if real in self._seen or self._take(real):
                 return real

@@ -7,9 +7,10 @@ Both are ``visualization_msgs/MarkerArray``, published latched (reliable, transi
 DELETEALL, so a ghost of an earlier, different model does not linger.
 
 - **Configuration ghost** (namespace ``configuration``): every ``<visual>`` of the URDF at the
-  proposed configuration, locked joints at their values: meshes as MESH_RESOURCE with the
-  mesh's URI as the URDF gives it (``package://`` or ``file://``: RViz resolves it) and its
-  scale, boxes, cylinders and spheres as CUBE, CYLINDER and SPHERE.
+  proposed configuration, locked joints at their values: meshes as MESH_RESOURCE with a URI
+  RViz can load (``collision.mesh_paths.mesh_uri``: ``package://`` of a package in the ament
+  index as given, else ``file://`` and the file found for relative, absolute and other
+  ``package://`` paths) and its scale, boxes, cylinders and spheres as CUBE, CYLINDER and SPHERE.
 - **Colour = utilisation** |tau_i| / tau_max_i (a fraction of the effort limit) of the joint
   that moves the link (the nearest revolute / continuous / prismatic joint at or above it):
   ``utilisation_colour``: green (0) -> yellow (0.5) -> red (>= 1), RGB = (min(1, 2u),
@@ -31,6 +32,7 @@ from geometry_msgs.msg import Point
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
+from ..collision.mesh_paths import mesh_uri
 from ..urdf_tree import UrdfTree, quaternion_xyzw
 
 GHOST_ALPHA = 0.6
@@ -76,11 +78,13 @@ def _pose(marker: Marker, T: np.ndarray) -> None:
     q.x, q.y, q.z, q.w = quaternion_xyzw(T[:3, :3])
 
 
-def _visual_marker(vis, T: np.ndarray, colour: ColorRGBA) -> Marker:
+def _visual_marker(
+    vis, T: np.ndarray, colour: ColorRGBA, urdf_dir=None, package_dirs=()
+) -> Marker:
     m = Marker()
     if vis.kind == "mesh":
         m.type = Marker.MESH_RESOURCE
-        m.mesh_resource = vis.filename
+        m.mesh_resource = mesh_uri(vis.filename, urdf_dir, package_dirs)
         m.scale.x, m.scale.y, m.scale.z = (float(v) for v in vis.size)
     else:
         m.type = _KIND[vis.kind]
@@ -108,7 +112,8 @@ def ghost(model, q, utilization, ns: str, frame_id: str, stamp) -> List[Marker]:
     out = []
     for vis in tree.visuals:
         colour = utilisation_colour(util.get(tree.moving_joint_of(vis.link), math.nan))
-        m = _visual_marker(vis, to_base @ poses[vis.link] @ vis.origin, colour)
+        T = to_base @ poses[vis.link] @ vis.origin
+        m = _visual_marker(vis, T, colour, model.urdf_dir, model.package_dirs)
         m.header.frame_id, m.header.stamp, m.ns, m.id = frame_id, stamp, ns, len(out)
         out.append(m)
     return out

@@ -37,6 +37,7 @@ class ServingModel:
     parameters: Dict[str, object]
     copies: Tuple[RobotModel, ...] = ()
     path_model: Optional[RobotModel] = None  # the path action's own copy (ros/path_action.py)
+    source: str = ""  # where the URDF and the SRDF came from (ModelInputs.source, srdf_source)
 
 
 # ---------------------------------------------------------------------------- URDF limits
@@ -133,6 +134,7 @@ class ModelInputs(NamedTuple):
     srdf: Optional[str] = None  # SRDF XML (disabled collision pairs), None: derived pairs
     urdf_dir: Optional[str] = None  # the URDF file's folder (relative mesh paths), None for XML
     group: Optional[str] = None  # SRDF planning group of the free joints (None: the chain)
+    srdf_source: str = ""  # where the SRDF came from (parameter, topic, shipped file, none)
 
 
 def _locked_joints(values) -> Dict[str, float]:
@@ -149,7 +151,9 @@ def _locked_joints(values) -> Dict[str, float]:
     return dict(zip(names, pos))
 
 
-def model_inputs(values: Dict[str, object], topic_description: str = "") -> ModelInputs:
+def model_inputs(
+    values: Dict[str, object], topic_description: str = "", topic_semantic: str = ""
+) -> ModelInputs:
     """Resolve where the URDF comes from: the robot_description parameter, else the
     robot_description topic, else robot_model (shipped name or a file). Limits checked here."""
     from ..robots import model_names, resolve_model
@@ -161,18 +165,7 @@ def model_inputs(values: Dict[str, object], topic_description: str = "") -> Mode
     locked = _locked_joints(values)
     weights = list(values.get("default_joint_weights") or [])
     desc = str(values.get("robot_description") or "")
-    srdf = str(values.get("robot_description_semantic") or "").strip() or None
-    if srdf is not None and not srdf.startswith("<"):  # a path to the SRDF file
-        try:
-            srdf = read_urdf_file(srdf, max_bytes).strip()
-        except LoadoptError:  # the same one text for every reason, as for robot_model
-            raise ModelError(
-                f"robot_description_semantic {plain(srdf, 256)!r} is neither SRDF XML "
-                f"(starting with '<') nor a readable regular XML file of at most max_urdf_bytes "
-                f"{max_bytes}"
-            ) from None
-    if srdf is not None and len(srdf.encode()) > max_bytes:
-        raise LoadoptError(f"robot_description_semantic is larger than max_urdf_bytes {max_bytes}")
+    srdf, srdf_source = _semantic(values, topic_semantic, max_bytes)
     urdf_dir = None
     if desc.strip():
         xml, source = desc, "the robot_description parameter"
@@ -193,6 +186,7 @@ def model_inputs(values: Dict[str, object], topic_description: str = "") -> Mode
             shipped_srdf = info.urdf_path.with_suffix(".srdf")
             if srdf is None and shipped_srdf.is_file():
                 srdf = read_urdf_file(str(shipped_srdf), max_bytes)
+                srdf_source = f"the shipped robots/{shipped_srdf.name}"
             urdf_dir = str(info.urdf_path.parent)
         else:
             xml = read_urdf_file(name, max_bytes)
@@ -204,7 +198,36 @@ def model_inputs(values: Dict[str, object], topic_description: str = "") -> Mode
             f"tcp_frame is empty: a model from {source} needs the tcp_frame parameter"
         )
     group = str(values.get("group") or "").strip() or None
-    return ModelInputs(xml, source, tcp, base, locked, weights, srdf, urdf_dir, group)
+    inputs = ModelInputs(xml, source, tcp, base, locked, weights, srdf, urdf_dir, group)
+    return inputs._replace(srdf_source=srdf_source)
+
+
+def _semantic(values, topic_semantic: str, max_bytes: int) -> Tuple[Optional[str], str]:
+    """(the SRDF XML or None, where it came from): the robot_description_semantic parameter
+    (XML or a file path), else the latest robot_description_semantic topic message (XML only:
+    a peer's text never names a file), else None (the caller's shipped SRDF or the automatic
+    pair rule)."""
+    srdf = str(values.get("robot_description_semantic") or "").strip() or None
+    source = "the robot_description_semantic parameter"
+    if srdf is None and topic_semantic.strip():
+        srdf, source = topic_semantic.strip(), "the robot_description_semantic topic"
+        if not srdf.startswith("<"):
+            raise ModelError(
+                f"the robot_description_semantic topic's message {plain(srdf, 64)!r} is not "
+                "SRDF XML (it must start with '<')"
+            )
+    elif srdf is not None and not srdf.startswith("<"):  # a path to the SRDF file
+        try:
+            srdf = read_urdf_file(srdf, max_bytes).strip()
+        except LoadoptError:  # the same one text for every reason, as for robot_model
+            raise ModelError(
+                f"robot_description_semantic {plain(srdf, 256)!r} is neither SRDF XML "
+                f"(starting with '<') nor a readable regular XML file of at most max_urdf_bytes "
+                f"{max_bytes}"
+            ) from None
+    if srdf is not None and len(srdf.encode()) > max_bytes:
+        raise LoadoptError(f"{source[4:]} is larger than max_urdf_bytes {max_bytes}")
+    return srdf, (source if srdf is not None else "none (the automatic pair rule)")
 
 
 def _build(inputs: ModelInputs, values) -> RobotModel:
@@ -331,11 +354,12 @@ def build_serving_model(
     check_zeta=True,
     cell: Optional[tuple] = None,
     path_copy: bool = False,
+    topic_semantic: str = "",
 ) -> ServingModel:
     """Build the robot model (and ``copies`` more, for extra solver workers, and with
     ``path_copy`` one more for the path action) from parameter values, with the cell's obstacles
     ``cell`` (None: read ``cell_obstacles_file``). Raises LoadoptError with the reason."""
-    inputs = model_inputs(values, topic_description)
+    inputs = model_inputs(values, topic_description, topic_semantic)
     model = _build(inputs, values)
     check_finite_loads(model)
     if check_zeta:
@@ -344,7 +368,8 @@ def build_serving_model(
     extra = tuple(_build(inputs, values) for _ in range(copies))
     path_model = _build(inputs, values) if path_copy else None
     model_id = model_content_id(model.urdf_xml, values)
-    serving = ServingModel(model, weights, model_id, dict(values), extra, path_model)
+    source = f"{inputs.source}; SRDF: {inputs.srdf_source}"
+    serving = ServingModel(model, weights, model_id, dict(values), extra, path_model, source)
     cell = read_cell(values) if cell is None else cell
     return with_cell(serving, cell, str(values.get("cell_obstacles_file") or ""))
 

@@ -32,12 +32,7 @@ import traceback
 from dataclasses import replace
 from typing import Optional
 
-from rcl_interfaces.msg import (
-    FloatingPointRange,
-    IntegerRange,
-    ParameterDescriptor,
-    SetParametersResult,
-)
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.node import Node
 from rclpy.qos import qos_profile_system_default
@@ -48,12 +43,12 @@ from loadopt_interfaces.srv import ComputeBestConfiguration
 
 from ..exceptions import LoadoptError
 from ..result import Status
-from . import conversions, lifecycle, node_log, qos
+from . import conversions, lifecycle, node_log, param_types, qos
 from .lifecycle import StartupError
 from .markers import GhostPublisher
 from .model_source import build_serving_model, model_from_parameters, read_cell
 from .node_log import LogHandle
-from .params import NODE_NAME, PARAMETERS, P, check_values, raw_values
+from .params import NODE_NAME, PARAMETERS, check_values, raw_values
 from .follow_action import FollowAction
 from .path_action import PathAction
 from .serving import ServingState, checked, next_state, try_model, with_pool
@@ -69,35 +64,21 @@ __all__ = [
     "LogHandle",
     "StartupError",
 ]
-P_DOUBLE = (P.PARAMETER_DOUBLE, P.PARAMETER_DOUBLE_ARRAY)
-
-
-def _descriptor(name: str) -> ParameterDescriptor:
-    spec = PARAMETERS[name]
-    desc = ParameterDescriptor(description=spec.text, read_only=spec.read_only)
-    desc.type = spec.ptype
-    # doubles and lists are dynamically typed: `-p time_budget:=2` (an integer) and empty lists
-    # (which ROS cannot type) are accepted by rcl and coerced and checked by params.check_values
-    desc.dynamic_typing = spec.ptype in P_DOUBLE or isinstance(spec.default, list)
-    if spec.lo is not None and spec.ptype == P.PARAMETER_INTEGER:
-        desc.integer_range = [IntegerRange(from_value=int(spec.lo), to_value=int(spec.hi), step=0)]
-    elif spec.lo is not None and spec.ptype == P.PARAMETER_DOUBLE:
-        desc.floating_point_range = [
-            FloatingPointRange(from_value=float(spec.lo), to_value=float(spec.hi), step=0.0)
-        ]
-    return desc
-
-
 class LoadoptNode(Node):
     """Parameters, joint_states, robot_description, the service and the result topic."""
 
     def __init__(self, **kwargs):
         super().__init__(NODE_NAME, **kwargs)
+        # static types (param_types): an integer start-up value of a double is taken as it
+        param_types.retype_overrides(getattr(self, "_parameter_overrides", {}))
         try:
-            for name, spec in PARAMETERS.items():
-                self.declare_parameter(name, spec.default, _descriptor(name))
+            for name in PARAMETERS:
+                self.declare_parameter(
+                    name, param_types.default_value(name), param_types.descriptor(name)
+                )
         except Exception as exc:  # rclpy's type/range refusal of a start-up value
             raise StartupError(f"invalid parameter: {exc}") from None
+        self.add_pre_set_parameters_callback(param_types.retyped)
         self._unset_to_defaults()
         values, problems = check_values(raw_values(self._parameters_now()))
         if problems:
@@ -125,12 +106,9 @@ class LoadoptNode(Node):
 
     def _unset_to_defaults(self):
         """A parameter rcl hands over unset (a parameter file's ``[]``, as ``ros2 param dump``
-        writes empty arrays) takes its default, so that get_parameters shows what is used."""
-        from rclpy.parameter import Parameter
-
-        unset = [n for n in PARAMETERS if self.get_parameter(n).type_ == Parameter.Type.NOT_SET]
-        if unset:
-            self.set_parameters([Parameter(n, value=PARAMETERS[n].default) for n in unset])
+        writes empty arrays; an empty-array default) takes its default, typed, so that
+        get_parameters shows what is used (``param_types.fill_unset``)."""
+        param_types.fill_unset(self)
 
     def _parameters_now(self):
         return {n: self.get_parameter(n) for n in PARAMETERS}
