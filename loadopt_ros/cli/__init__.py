@@ -8,6 +8,7 @@
     loadopt study STUDY.yaml --output OUT.parquet    a study over many tasks, on Ray
     loadopt study plot OUT.parquet --output DIR      its pictures
     loadopt cell FILE                                check a cell file, name what is wrong
+    loadopt --version                                the installed version
 
 One module per verb (``cli/<verb>.py``), each with ``add_parser(subparsers)`` (registers the verb
 and sets ``run``) and ``run(args) -> exit code``; ``VERBS`` lists them in help order. Adding a verb
@@ -48,11 +49,23 @@ def _silence_stdout() -> None:
         pass
 
 
+def version() -> str:
+    """The installed loadopt_ros distribution's version (setup.py, package.xml)."""
+    from importlib.metadata import PackageNotFoundError
+    from importlib.metadata import version as dist_version
+
+    try:
+        return dist_version("loadopt_ros")
+    except PackageNotFoundError:  # a source tree on PYTHONPATH, not installed
+        return "unknown (not installed)"
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The ``loadopt`` parser with every verb of ``VERBS``."""
     parser = argparse.ArgumentParser(
         prog="loadopt", description="load-minimising robot configurations"
     )
+    parser.add_argument("--version", action="version", version=f"loadopt {version()}")
     sub = parser.add_subparsers(dest="verb", required=True)
     for verb in VERBS:
         verb.add_parser(sub)

@@ -41,6 +41,7 @@ from typing import TYPE_CHECKING, List, Optional, Sequence, Tuple
 
 import numpy as np
 
+from .. import optional
 from ..arrays import ArrayLike, Matrix, NDArray, Vector
 from ..exceptions import InvalidTask
 from .dynamics import InverseDynamics, WrenchAlongPath
@@ -242,11 +243,15 @@ def time_path(
     ``max_acceleration``: overrides the task's ``max_acceleration`` when given (a bad one raises
     InvalidTask). Never raises for a path it cannot time: the result's status and message say why
     (an unexpected error too: the path is still returned, untimed)."""
+    acc = path_task.max_acceleration if max_acceleration is None else max_acceleration
+    limits = timing_limits(model, acc)
+    try:
+        optional.require("toppra")  # without it: the path, untimed, and the reason
+    except optional.MissingDependency as exc:
+        return TimedPath.empty(model.joint_names, limits, f"not timed: {exc}")
     import toppra  # noqa: F401 - imported before the clock starts (~1 s the first time)
 
     t0 = time.perf_counter()
-    acc = path_task.max_acceleration if max_acceleration is None else max_acceleration
-    limits = timing_limits(model, acc)
     try:
         return _time_path(model, path_task, path_result, limits, t0)
     except Exception as exc:  # noqa: BLE001 - the timing never loses the solved path

@@ -5,11 +5,12 @@ diagnostics panels read the topic): the absolute topic ``/diagnostics``, reliabl
 one ``DiagnosticArray`` every ``PERIOD_S`` s. Each array holds five ``DiagnosticStatus`` entries,
 named ``<node's full name>: <part>``, ``hardware_id`` the node's full name:
 
-- ``model``: OK with a model (values: ``source``, ``robot``, ``joints``, ``base_frame``,
+- ``model``: OK with a model (values: ``source`` (URDF and SRDF), ``joints``, ``base_frame``,
   ``tcp_frame``, ``model_id``), ERROR without one (message: why; requests get MODEL_ERROR);
 - ``solves``: the ComputeBestConfiguration answers since start-up: ``served``, ``succeeded``,
   ``failed``, ``busy`` (STATUS_BUSY answers), ``budget_reached`` (STATUS_TIME_BUDGET_REACHED),
-  ``over_budget`` (answered later than the request's time budget after arrival), and
+  ``over_budget`` (answered more than ``OVERRUN_S`` after the request's time budget counted
+  from arrival: docs/reliability.md measured at most 0.033 s by the node's own account), and
   ``in_service`` now; WARN while the last period had a BUSY answer or an answer over budget;
 - ``paths``: the ComputeBestPath goals answered (``served``, ``succeeded``, ``failed``,
   ``busy``) and ``in_flight``; WARN while the last period had a BUSY answer;
@@ -17,8 +18,7 @@ named ``<node's full name>: <part>``, ``hardware_id`` the node's full name:
   ``folder``, ``free_mib`` (free space of the log folder's file system, MiB); OK when logging or
   disabled on purpose, WARN when it is off for another reason (the message says why) or less
   than ``LOW_FREE_MIB`` MiB are free;
-- ``follow``: the follow session: ``state`` (``running`` or ``idle``), ``sessions`` (goals
-  executed since start-up); always OK.
+- ``follow``: the follow session: ``state`` (``running`` or ``idle``); always OK.
 
 Counting is thread-safe (solver threads, the path and follow actions and the timer).
 """
@@ -36,6 +36,15 @@ PERIOD_S = 1.0  # s between two arrays
 LOW_FREE_MIB = 100.0  # MiB: less free space in the log folder is a warning
 TOPIC = "/diagnostics"
 OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
+
+
+OVERRUN_S = 0.1  # s: an answer this much later than its budget after arrival is over budget
+
+
+def over_budget(wall_s: float, queue_wait: float, solver_budget) -> bool:
+    """True if an answer ``wall_s`` s after arrival is more than ``OVERRUN_S`` past its budget
+    (``queue_wait`` + the ``solver_budget`` the queue left, s; None: no solve started)."""
+    return solver_budget is not None and wall_s > queue_wait + solver_budget + OVERRUN_S
 
 
 class Counts:
@@ -65,7 +74,11 @@ def _kv(values: Dict[str, object]) -> List[KeyValue]:
 
 def _status(name: str, hw: str, level, message: str, values: Dict[str, object]):
     return DiagnosticStatus(
-        level=level, name=f"{hw}: {name}", message=message[:1000], hardware_id=hw, values=_kv(values)
+        level=level,
+        name=f"{hw}: {name}",
+        message=message[:1000],
+        hardware_id=hw,
+        values=_kv(values),
     )
 
 
@@ -76,7 +89,6 @@ class NodeDiagnostics:
         self.node = node
         self.solves = Counts()
         self.paths = Counts()
-        self.follow_sessions = 0
         self.pub = node.create_publisher(DiagnosticArray, TOPIC, 10)
         self._timer = node.create_timer(PERIOD_S, self.publish)
 
@@ -118,10 +130,7 @@ class NodeDiagnostics:
                 hw,
                 OK,
                 "running" if self.node._follow.in_flight() else "idle",
-                {
-                    "state": "running" if self.node._follow.in_flight() else "idle",
-                    "sessions": self.follow_sessions,
-                },
+                {"state": "running" if self.node._follow.in_flight() else "idle"},
             ),
         ]
         return out
@@ -161,7 +170,6 @@ def model_status(hw: str, state) -> DiagnosticStatus:
     model = state.serving.model
     values = {
         "source": state.serving.source,
-        "robot": getattr(model, "name", ""),
         "joints": len(model.joint_names),
         "base_frame": model.base_frame,
         "tcp_frame": model.tcp_frame,

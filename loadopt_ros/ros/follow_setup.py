@@ -28,7 +28,10 @@ def follow_model(action, state):
     serving = state.serving
     model = action._models.get(serving.model_id)
     if model is None:
-        built = build_serving_model(dict(state.values), action.node._topic_description, 0)
+        node = action.node
+        built = build_serving_model(
+            dict(state.values), node._topic_description, 0, topic_semantic=node._topic_semantic
+        )
         model = built.model
         action._models = {serving.model_id: model}
     return model

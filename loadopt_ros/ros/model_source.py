@@ -202,6 +202,9 @@ def model_inputs(
     return inputs._replace(srdf_source=srdf_source)
 
 
+TOPIC_SRDF = "the robot_description_semantic topic"
+
+
 def _semantic(values, topic_semantic: str, max_bytes: int) -> Tuple[Optional[str], str]:
     """(the SRDF XML or None, where it came from): the robot_description_semantic parameter
     (XML or a file path), else the latest robot_description_semantic topic message (XML only:
@@ -210,7 +213,7 @@ def _semantic(values, topic_semantic: str, max_bytes: int) -> Tuple[Optional[str
     srdf = str(values.get("robot_description_semantic") or "").strip() or None
     source = "the robot_description_semantic parameter"
     if srdf is None and topic_semantic.strip():
-        srdf, source = topic_semantic.strip(), "the robot_description_semantic topic"
+        srdf, source = topic_semantic.strip(), TOPIC_SRDF
         if not srdf.startswith("<"):
             raise ModelError(
                 f"the robot_description_semantic topic's message {plain(srdf, 64)!r} is not "
@@ -367,9 +370,12 @@ def build_serving_model(
     weights = _weights(inputs.default_weights, model)
     extra = tuple(_build(inputs, values) for _ in range(copies))
     path_model = _build(inputs, values) if path_copy else None
-    model_id = model_content_id(model.urdf_xml, values)
+    params = dict(values)
+    if inputs.srdf_source == TOPIC_SRDF:  # the record (and the id) carry the SRDF used
+        params["robot_description_semantic"] = inputs.srdf
+    model_id = model_content_id(model.urdf_xml, params)
     source = f"{inputs.source}; SRDF: {inputs.srdf_source}"
-    serving = ServingModel(model, weights, model_id, dict(values), extra, path_model, source)
+    serving = ServingModel(model, weights, model_id, params, extra, path_model, source)
     cell = read_cell(values) if cell is None else cell
     return with_cell(serving, cell, str(values.get("cell_obstacles_file") or ""))
 

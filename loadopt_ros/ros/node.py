@@ -41,10 +41,12 @@ from std_msgs.msg import String
 
 from loadopt_interfaces.srv import ComputeBestConfiguration
 
+from .. import optional
 from ..exceptions import LoadoptError
 from ..result import Status
 from . import conversions, lifecycle, node_log, param_types, qos
 from .lifecycle import StartupError
+from .diagnostics import NodeDiagnostics, over_budget
 from .markers import GhostPublisher
 from .model_source import build_serving_model, model_from_parameters, read_cell
 from .node_log import LogHandle
@@ -64,6 +66,8 @@ __all__ = [
     "LogHandle",
     "StartupError",
 ]
+
+
 class LoadoptNode(Node):
     """Parameters, joint_states, robot_description, the service and the result topic."""
 
@@ -95,10 +99,13 @@ class LoadoptNode(Node):
         self._joint_state: Optional[JointState] = None
         self._joint_state_time = 0.0
         self._topic_description = ""
+        self._topic_semantic = ""  # the last robot_description_semantic message
         self._state = ServingState(None, "not built yet", None, None, "")
         self._start_state(values)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self._create_interfaces(values)
+        for name in optional.missing(optional.NODE_OPTIONAL):  # one warning each, at start-up
+            self.get_logger().warning(optional.warning(name))
         self.get_logger().info(
             f"ready: {self.get_fully_qualified_name()}/compute_best_configuration "
             f"(solver_workers {self.workers}, max_queue {self.max_queue})"
@@ -141,7 +148,7 @@ class LoadoptNode(Node):
 
     def _try_model(self, values):
         """(ServingModel or None, error text) from the values and the last robot_description."""
-        return try_model(values, self._topic_description, self.workers - 1)
+        return try_model(values, self._topic_description, self.workers - 1, self._topic_semantic)
 
     def _open_log(self, values, serving):
         """(LogHandle or None, the reason there is none): ``node_log.open_log``."""
@@ -163,6 +170,13 @@ class LoadoptNode(Node):
             latched,
             callback_group=MutuallyExclusiveCallbackGroup(),
         )
+        self.create_subscription(
+            String,
+            "robot_description_semantic",
+            self._on_robot_description_semantic,
+            qos.latched(),
+            callback_group=MutuallyExclusiveCallbackGroup(),
+        )
         self._pub = self.create_publisher(JointState, "~/best_configuration", latched)
         self.ghosts = GhostPublisher(self, latched)  # ~/best_configuration_markers, path markers
         service_qos = qos.service(values["service_queue_depth"])
@@ -176,6 +190,7 @@ class LoadoptNode(Node):
         self._configure_introspection(str(values["service_introspection"]))
         self._paths = PathAction(self)  # ~/compute_best_path, its own callback group
         self._follow = FollowAction(self)  # ~/follow (follow_action.py)
+        self.diagnostics = NodeDiagnostics(self)  # /diagnostics at 1 Hz (diagnostics.py)
 
     @property
     def executor_threads(self) -> int:
@@ -245,16 +260,30 @@ class LoadoptNode(Node):
         """A URDF on the topic: used when the robot_description parameter is empty (the
         parameter wins); a change rebuilds the model like a parameter change."""
         try:
-            self._take_robot_description(msg)
+            self._take_robot_description(msg, "robot_description")
         except Exception as exc:  # noqa: BLE001 - a bad message never kills the node
             self.get_logger().error(f"robot_description topic: {type(exc).__name__}: {exc}")
 
-    def _take_robot_description(self, msg: String):
+    def _on_robot_description_semantic(self, msg: String):
+        """An SRDF on the topic (latched, as MoveIt's move_group publishes it): used when the
+        robot_description_semantic parameter is empty, with the same checks and rebuild."""
+        try:
+            self._take_robot_description(msg, "robot_description_semantic")
+        except Exception as exc:  # noqa: BLE001 - a bad message never kills the node
+            self.get_logger().error(
+                f"robot_description_semantic topic: {type(exc).__name__}: {exc}"
+            )
+
+    def _take_robot_description(self, msg: String, topic: str):
         with self._change_lock:
             old = self._state
-            self._topic_description = msg.data  # kept: a later parameter change builds with it
-            if str(old.values.get("robot_description") or "").strip():
-                self.get_logger().info("robot_description topic received; the parameter wins")
+            # kept: a later parameter change builds with it
+            if topic == "robot_description":
+                self._topic_description = msg.data
+            else:
+                self._topic_semantic = msg.data
+            if str(old.values.get(topic) or "").strip():
+                self.get_logger().info(f"{topic} topic received; the parameter wins")
                 return
             serving, error = self._try_model(old.values)
             if serving is not None:
@@ -264,8 +293,7 @@ class LoadoptNode(Node):
                     serving, error = None, str(exc)
             if serving is None:
                 self.get_logger().error(
-                    f"robot_description topic: model not rebuilt, the previous one keeps "
-                    f"serving: {error}"
+                    f"{topic} topic: model not rebuilt, the previous one keeps serving: {error}"
                 )
                 return
             new = with_pool(replace(old, serving=serving, model_error="", pool=None))
@@ -318,6 +346,7 @@ class LoadoptNode(Node):
         if refused:
             conversions.error_response(response, Status.BUSY, refused)
             response.log_message = "not logged: refused before solving"
+            self.diagnostics.count_solve(int(Status.BUSY), False)
             self.get_logger().warning(f"status {int(Status.BUSY)}: {refused}")
             return response
         try:
@@ -350,6 +379,8 @@ class LoadoptNode(Node):
             )
         response.queue_wait = float(ctx.queue_wait)
         response.message = conversions.bounded_message(response.message)
+        late = over_budget(time.monotonic() - arrival, ctx.queue_wait, ctx.time_budget)
+        self.diagnostics.count_solve(int(response.status), late)
         if response.status == Status.BUSY:  # not solved: answered at once, like a full queue
             response.logged, response.log_message = False, "not logged: refused before solving"
             return

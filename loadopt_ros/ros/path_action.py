@@ -147,6 +147,9 @@ class PathAction:
                 acc.state.log.release()
             with self._lock:
                 self._in_flight -= 1
+        diagnostics = getattr(self.node, "diagnostics", None)  # /diagnostics (diagnostics.py)
+        if diagnostics is not None:
+            diagnostics.count_path(bool(result.success), result.status == R.STATUS_BUSY)
         text = f"path goal {_short_id(goal_handle)}: status {result.status}: {result.message}"
         if result.success:
             self.node.get_logger().info(text[:600])

@@ -60,10 +60,11 @@ def with_pool(state: ServingState) -> ServingState:
     return replace(state, model_error="", pool=pool)
 
 
-def try_model(values, topic_description: str, copies: int):
-    """(ServingModel or None, error text) for the parameter ``values`` (``topic_description``:
-    the last robot_description message, used when the parameter is empty; ``copies``: worker
-    copies besides the model). zeta1 is checked by the caller (a bad value, not a bad model)."""
+def try_model(values, topic_description: str, copies: int, topic_semantic: str = ""):
+    """(ServingModel or None, error text) for the parameter ``values`` (``topic_description``,
+    ``topic_semantic``: the last robot_description / robot_description_semantic message, used
+    when the parameter is empty; ``copies``: worker copies besides the model). zeta1 is checked
+    by the caller (a bad value, not a bad model)."""
     try:
         serving = build_serving_model(
             values,
@@ -72,6 +73,7 @@ def try_model(values, topic_description: str, copies: int):
             check_zeta=False,
             cell=(),
             path_copy=True,
+            topic_semantic=topic_semantic,
         )
     except LoadoptError as exc:
         text = str(exc)

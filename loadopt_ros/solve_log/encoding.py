@@ -123,6 +123,9 @@ class Encoders:
     """
 
     def __init__(self):
+        from .. import optional
+
+        optional.require("rosbags")  # MissingDependency: the log says why it is off
         from rosbags.typesys import Stores, get_typestore
 
         self._store = get_typestore(Stores.EMPTY)
@@ -263,6 +266,9 @@ class Decoders:
     """
 
     def __init__(self):
+        from .. import optional
+
+        optional.require("rosbags")  # MissingDependency: the log says why it is off
         from rosbags.typesys import Stores, get_typestore
 
         self._store = get_typestore(Stores.EMPTY)
