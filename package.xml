@@ -24,19 +24,24 @@
   <exec_depend>robot_state_publisher</exec_depend>
   <exec_depend>tf2_ros</exec_depend>
   <exec_depend>rviz2</exec_depend>
-  <!-- Python libraries (rosdep keys as in rosdistro's python.yaml; the versions this package is
-       tested with are pinned in requirements.lock: pin, numpy, scipy, pyyaml, mcap,
-       mcap-ros2-support). Where your rosdep has no key for the MCAP libraries, install them with
-       pip as the README says. -->
+  <exec_depend>builtin_interfaces</exec_depend>
+  <exec_depend>trajectory_msgs</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>      <!-- /diagnostics -->
+  <!-- Python libraries, with the rosdep keys rosdistro's rosdep/python.yaml has (checked against
+       ros/rosdistro, 2026-08); the versions this package is tested with are pinned in
+       requirements.lock. pin (pinocchio's PyPI name, with coal), mcap, mcap-ros2-support, ray,
+       pyarrow and threadpoolctl have no rosdep key: install them with pip as the README's workspace section says.
+       Optional ones (loadopt_ros/optional.py): a missing one is one warning at start-up and its
+       feature says why it is off. -->
   <exec_depend>pinocchio</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
-  <exec_depend>python3-mcap</exec_depend>
-  <exec_depend>python3-mcap-ros2-support</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>      <!-- loadopt study plot -->
+  <exec_depend>python3-toppra-pip</exec_depend>      <!-- the path action's timing -->
+  <exec_depend>python3-rosbags-pip</exec_depend>     <!-- the MCAP solve log's CDR encoding -->
 
   <test_depend>python3-pytest</test_depend>
-  <test_depend>python3-rosbags</test_depend>
   <test_depend>launch_testing</test_depend>  <!-- domain_coordinator: private test domain ids -->
   <test_depend>ament_index_python</test_depend>
 

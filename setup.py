@@ -31,7 +31,25 @@ setup(
     + _tree("config")
     + _tree("robots")
     + _tree("launch"),  # loadopt_ghost.launch.py (needs a ROS workspace) and its .rviz
-    install_requires=["setuptools"],
+    # what the code imports besides ROS (the ROS packages are package.xml's); the tested versions
+    # are pinned in requirements.lock. Optional at run time (loadopt_ros/optional.py): the
+    # "study" extra; toppra and rosbags are needed for the path timing and the solve log.
+    install_requires=[
+        "setuptools",
+        "numpy",
+        "scipy",
+        "pyyaml",
+        "pin",
+        "coal",
+        "mcap",
+        "mcap-ros2-support",
+        "toppra",
+        "rosbags",
+    ],
+    extras_require={
+        "study": ["ray", "pyarrow", "matplotlib", "threadpoolctl"],
+        "test": ["pytest"],
+    },
     zip_safe=True,
     maintainer="loadopt_ros maintainers",
     maintainer_email="maintainers@loadopt.dev",
