@@ -231,3 +231,45 @@ def test_missing_toppra_one_warning_and_an_untimed_path(without_toppra, start_no
     q0 = generic_q(model)
     r = handle.call(make_request(model, q0, initial=q0))
     assert r.status != Srv.Response.STATUS_INTERNAL_ERROR and r.success, r.message
+
+
+def readme_interfaces():
+    """(kind, name) of every row of the README's interface table, in order."""
+    rows = []
+    for line in (REPO / "README.md").read_text().splitlines():
+        cells = [c.strip() for c in line.split("|")[1:-1]]
+        kinds = ("service", "subscription", "publisher", "action", "service events")
+        if len(cells) == 4 and cells[0] in kinds:
+            for name in cells[1].split("` (")[0].split(","):
+                rows.append((cells[0], name.strip().strip("`")))
+    return rows
+
+
+def test_readme_interface_table_one_row_per_interface_each_real(node):
+    """No interface twice, and each one the README names is offered by the running node (the
+    ROS graph: publishers, subscriptions, services of the node; an action by its services)."""
+    rows = readme_interfaces()
+    assert len(rows) == len(set(rows)) >= 14, rows
+    n, fqn = node.client_node, node.fqn
+    name, ns = fqn.rsplit("/", 1)[1], fqn.rsplit("/", 1)[0]
+    deadline = time.monotonic() + 20
+    while time.monotonic() < deadline:
+        pubs = {t for t, _ in n.get_publisher_names_and_types_by_node(name, ns)}
+        subs = {t for t, _ in n.get_subscriber_names_and_types_by_node(name, ns)}
+        srvs = {t for t, _ in n.get_service_names_and_types_by_node(name, ns)}
+        if "/diagnostics" in pubs and f"{fqn}/follow/_action/send_goal" in srvs:
+            break
+        time.sleep(0.2)
+
+    def absolute(x):
+        return x if x.startswith("/") else node.topic(x)
+
+    for kind, x in rows:
+        if kind == "service":
+            assert absolute(x) in srvs, x
+        elif kind == "action":
+            assert absolute(x) + "/_action/send_goal" in srvs, x
+        elif kind == "publisher":
+            assert absolute(x) in pubs, (x, sorted(pubs))
+        elif kind == "subscription":
+            assert absolute(x) in subs, (x, sorted(subs))

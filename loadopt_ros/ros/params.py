@@ -57,7 +57,8 @@ PARAMETERS: Dict[str, Spec] = {
         P.PARAMETER_STRING,
         "",
         "SRDF of the robot (the MoveIt convention), as XML or a path to the .srdf file: its "
-        "disable_collisions pairs are not checked. Empty: the shipped model's "
+        "disable_collisions pairs are not checked. Empty: the robot_description_semantic "
+        "topic's latest message (XML only), else the shipped model's "
         "robots/<name>.srdf with robot_model, else the automatic pair rule (MoveIt's Adjacent, "
         "Default, Always, plus pairs closer than the collision margin in nearly every "
         "configuration of a fixed sample; `loadopt srdf URDF` writes it)",
