@@ -59,6 +59,7 @@ def test_solve_json_and_table(tmp_path, capsys):
         "force_scale",
         "pose_error",
         "solve_time",
+        "solve_time_s",  # the same, under the key `loadopt path --json` uses
         "evaluations",
         "min_distance",  # the collision report
         "closest_pair",
@@ -77,6 +78,7 @@ def test_solve_json_and_table(tmp_path, capsys):
     assert len(out["q_initial"]) == len(out["q"]) == len(out["joint_names"])
     assert out["utilization"][0] is None  # unknown effort limit -> null, not NaN
     assert out["solve_time"] > 0 and out["alternatives"] == []
+    assert out["solve_time_s"] == out["solve_time"]
     assert cli.main(["solve", path]) == 0
     table = capsys.readouterr().out
     assert "status:" in table and "j_wrist" in table
