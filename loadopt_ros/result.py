@@ -102,8 +102,8 @@ class SolveResult:
     def to_dict(self) -> dict:
         """The CLI's ``--json`` object (plain lists and floats). ``status`` is the name,
         ``status_code`` the number (as in the srv); ``utilization`` is a fraction (1 = at the
-        limit); ``solve_time`` in s (the srv's name) and the same as ``solve_time_s`` (the name of
-        ``loadopt path --json``, and of the other s-valued keys); ``q_initial`` is the projected start;
+        limit); ``solve_time`` in s (the srv's name) and the same as ``solve_time_s`` (the key
+        of ``loadopt path --json``); ``q_initial`` is the projected start;
         ``alternatives`` a list of {q, tau, cost}, best first; ``collision_checked`` whether the
         collision constraints were on."""
         return {

@@ -107,6 +107,14 @@ def test_urdf_tree_poses_match_pinocchio_for_every_link(name):
             assert np.allclose(T, pin_pose(model, data, q, tree.root, link), atol=1e-9), link
 
 
+STATIC: dict = {}  # path -> {child: (parent, T)} of its /tf_static
+
+
+def with_static(path, transforms):
+    """A proposal's /tf transforms and the file's /tf_static ones (a viewer's whole tree)."""
+    return dict(STATIC.get(str(path), {}), **transforms)
+
+
 def read_tf(path):
     """[(header stamp ns, {child: (parent, T)})] of /tf, and the /robot_description texts, by
     rosbags. The log times (write times) never decrease, as a reader of a killed node's file
@@ -115,6 +123,13 @@ def read_tf(path):
     with AnyReader([Path(path)]) as reader:
         for con, t, raw in reader.messages():
             log_times.append(t)
+            if con.topic == "/tf_static":  # the fixed joints, before any proposal
+                assert con.msgtype == TF_TYPE and not tfs
+                msg = reader.deserialize(raw, con.msgtype)
+                STATIC[str(path)] = {
+                    tr.child_frame_id: (tr.header.frame_id, to_matrix(tr.transform))
+                    for tr in msg.transforms
+                }
             if con.topic == "/tf":
                 assert con.msgtype == TF_TYPE
                 msg = reader.deserialize(raw, con.msgtype)
@@ -157,9 +172,13 @@ def test_a_logged_solve_on_tf_reproduces_its_tcp_pose(tmp_path):
     tfs, descriptions = read_tf(log.path)
     assert descriptions == [urdf]
     assert len(tfs) == 1  # only the answer with a configuration
-    transforms = tfs[0][1]
+    joints = UrdfTree.from_urdf(urdf).joints
+    moving, fixed = tfs[0][1], STATIC[str(log.path)]
+    assert {c.split("/", 1)[1] for c in moving} == {j.child for j in joints if j.type != "fixed"}
+    assert {c.split("/", 1)[1] for c in fixed} == {j.child for j in joints if j.type == "fixed"}
+    assert fixed and len(moving) + len(fixed) == len(joints)
+    transforms = with_static(log.path, moving)
     assert all(child.startswith("loadopt/") for child in transforms)
-    assert len(transforms) == len(UrdfTree.from_urdf(urdf).joints)
     T = chain(transforms, "loadopt/" + info.base_frame, "loadopt/" + info.tcp_frame)
     full, data = pin_full(urdf)
     positions = dict(model.locked_joints, **dict(zip(model.joint_names, result.q)))
@@ -198,6 +217,7 @@ def test_path_waypoints_on_tf_in_order_with_locked_joints(tmp_path):
     assert [t for t, _ in tfs] == [1_000_000_000, 1_100_000_000, 1_200_000_000, 1_300_000_000]
     full, data = pin_full(model.urdf_xml)
     for (_t, transforms), q in zip(tfs, qs):
+        transforms = with_static(log.path, transforms)
         T = chain(transforms, "ghost/" + info.base_frame, "ghost/" + info.tcp_frame)
         p, R = model.fk(q)
         assert np.allclose(T[:3, 3], p, atol=1e-9) and np.allclose(T[:3, :3], R, atol=1e-9)

@@ -27,7 +27,7 @@ from loadopt_ros.ros.markers import (
 from loadopt_ros.urdf_tree import UrdfTree
 
 from solver_common import random_q, shipped
-from test_log_tf import chain, pin_full, pin_pose, pin_q, read_tf
+from test_log_tf import chain, pin_full, pin_pose, pin_q, read_tf, with_static
 
 REPO = Path(__file__).resolve().parent.parent
 MESH_URDF = """<robot name="meshy">
@@ -220,7 +220,7 @@ def test_node_publishes_latched_ghosts_and_logs_tf_and_the_urdf(start_node, ros)
     assert len(tfs) == 1 + 4  # the solve, then the path's four waypoints
     base, tcp = "loadopt/" + model.base_frame, "loadopt/" + model.tcp_frame
     p, R = model.fk(np.asarray(resp.configuration.position))
-    T = chain(tfs[0][1], base, tcp)
+    T = chain(with_static(logs[0], tfs[0][1]), base, tcp)
     assert np.allclose(T[:3, 3], p, atol=1e-9) and np.allclose(T[:3, :3], R, atol=1e-9)
     names = list(res.trajectory.joint_names)
     waypoints = [res.trajectory.points[i] for i in res.waypoint_points]  # timed: points between
@@ -228,9 +228,10 @@ def test_node_publishes_latched_ghosts_and_logs_tf_and_the_urdf(start_node, ros)
     for (_t, transforms), point in zip(tfs[1:], waypoints):
         q = dict(zip(names, point.positions))
         p, _R = model.fk(np.array([q[n] for n in model.joint_names]))
-        assert np.allclose(chain(transforms, base, tcp)[:3, 3], p, atol=1e-9)
+        T = chain(with_static(logs[0], transforms), base, tcp)
+        assert np.allclose(T[:3, 3], p, atol=1e-9)
     with AnyReader([logs[0]]) as reader:  # every message decodes, the topics are the viewer's
         topics = {c.topic: c.msgtype for c in reader.connections}
         assert sum(1 for _ in reader.messages()) > 0
-    assert topics["/tf"] == "tf2_msgs/msg/TFMessage"
+    assert topics["/tf"] == topics["/tf_static"] == "tf2_msgs/msg/TFMessage"
     assert topics["/robot_description"] == "std_msgs/msg/String"

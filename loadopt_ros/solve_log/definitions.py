@@ -26,6 +26,7 @@ STRING_TYPE = "std_msgs/msg/String"
 TF_TYPE = "tf2_msgs/msg/TFMessage"
 DESCRIPTION_TOPIC = "/robot_description"
 TF_TOPIC = "/tf"
+TF_STATIC_TOPIC = "/tf_static"  # the fixed joints, once per model and file (transient local)
 DEFAULT_TF_PREFIX = "loadopt/"
 DEFAULT_ACTION = "compute_best_path"
 

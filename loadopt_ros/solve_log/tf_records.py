@@ -1,4 +1,5 @@
-"""What a viewer draws from the solve log: ``/robot_description`` and the proposals on ``/tf``.
+"""What a viewer draws from the solve log: ``/robot_description``, ``/tf_static`` and the
+proposals on ``/tf``.
 
 Foxglove's 3D panel (and any tool that reads ``/tf`` and a URDF) shows the robot at every answer:
 
@@ -8,11 +9,15 @@ Foxglove's 3D panel (and any tool that reads ``/tf`` and a URDF) shows the robot
   the response), and one per waypoint of a path (header stamps spread evenly from the goal's
   acceptance to its result, waypoint 1 first; the log time of all of them is the write time,
   as for every record: ``SolveLog._log_time``). Each holds the transform of every link of the
-  URDF tree relative to its parent (``urdf_tree.UrdfTree``), frame ids prefixed with the log's
+  URDF tree whose joint moves, relative to its parent (``urdf_tree.UrdfTree``), frame ids
+  prefixed with the log's
   TF prefix (default ``loadopt/``: ``loadopt/base_link`` -> ``loadopt/link_1``), so that they
   never clash with a real robot's TF in the same viewer. The root link is the tree's top frame
   (``loadopt/<root>``). Joints take the configuration's values by name, locked joints the
-  model's locked values, any other joint 0.
+  model's locked values, any other joint 0;
+- ``/tf_static``: the same for the URDF's fixed joints, once per model and file next to its
+  ``/robot_description`` (transient local, as tf2's static broadcaster offers it), so that a viewer
+  holds them without their being repeated in every proposal.
 
 Schemas are ros2msg complete definitions as for the other records (``definitions``);
 ``tf2_msgs/msg/TFMessage`` is not in the PyPI ROS wheels and its file ships in
@@ -37,13 +42,20 @@ class ModelFrames:
         self.tree = UrdfTree.from_urdf(urdf_xml)
         self.locked = {str(k): float(v) for k, v in (locked or {}).items()}
 
-    def tf_message(self, positions: Mapping[str, float], prefix: str, stamp_ns: int) -> dict:
-        """The TFMessage (a dict) of the configuration ``positions`` (joint name -> value)."""
+    def tf_message(
+        self, positions: Mapping[str, float], prefix: str, stamp_ns: int, static: bool = False
+    ) -> dict:
+        """The TFMessage (a dict) of the configuration ``positions`` (joint name -> value): the
+        transforms of the joints that move (``static``: of the URDF's fixed joints, for
+        ``/tf_static``; they do not depend on ``positions``)."""
         values = dict(self.locked)
         values.update({str(k): float(v) for k, v in positions.items()})
         stamp = ros_time(stamp_ns)
         transforms = []
-        for parent, child, T in self.tree.local_transforms(values):
+        local = self.tree.local_transforms(values)
+        for joint, (parent, child, T) in zip(self.tree.joints, local):
+            if (joint.type == "fixed") != static:
+                continue
             x, y, z, w = quaternion_xyzw(T[:3, :3])
             transforms.append(
                 {
@@ -56,6 +68,11 @@ class ModelFrames:
                 }
             )
         return {"transforms": transforms}
+
+
+def static_payload(encoders, frames: "ModelFrames", prefix: str, now: int) -> bytes:
+    """The CDR of the model's ``/tf_static`` message (its fixed joints, stamp ``now``)."""
+    return encoders.encode(TF_TYPE, frames.tf_message({}, prefix, now, static=True))
 
 
 def description_payload(encoders, urdf_xml: str, now: int) -> Tuple[str, str, bytes, int]:

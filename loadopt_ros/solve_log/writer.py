@@ -23,6 +23,8 @@ from .definitions import (
     DESCRIPTION_TOPIC,
     MODEL_RECORD_TYPE,
     STRING_TYPE,
+    TF_STATIC_TOPIC,
+    TF_TYPE,
     complete_definition,
 )
 from .encoding import Encoders, dump_yaml, ros_time
@@ -32,6 +34,7 @@ from .tf_records import (
     ModelFrames,
     description_payload,
     solve_configuration,
+    static_payload,
     tf_payloads,
 )
 
@@ -218,6 +221,10 @@ class SolveLog:
         if model_id in self._descriptions:
             ch = self._channel(DESCRIPTION_TOPIC, STRING_TYPE, "transient_local", 1)
             self._writer.add_message(ch, self._log_time(now), self._descriptions[model_id], now)
+        if model_id in self._frames:  # the fixed joints, once per model and file
+            data = static_payload(self._encoders, self._frames[model_id], self.tf_prefix, now)
+            ch = self._channel(TF_STATIC_TOPIC, TF_TYPE, "transient_local", 1)
+            self._writer.add_message(ch, self._log_time(now), data, now)
         self._models_in_file.add(model_id)
 
     def _rotate_if_full(self) -> None:
