@@ -12,6 +12,7 @@ end can say so. Only the model's own frames are known: no TF, no other tree.
   frame's axes are those of the desired pose, not of the start.
 """
 
+import difflib
 from typing import Callable, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
@@ -45,6 +46,15 @@ def frame_is_fixed(model: RobotModel, frame: str) -> bool:
     return m.frames[fid].parentJoint == 0
 
 
+def frames_for_message(model: RobotModel, names: Sequence[str], wrong: str) -> List[str]:
+    """``names`` in the order a refusal of the frame ``wrong`` lists them, the likely ones
+    first (a bounded message may show only its first few): the TCP and base frames, the names
+    closest to ``wrong`` (difflib), then the others in model order."""
+    close = difflib.get_close_matches(str(wrong), list(names), n=len(names), cutoff=0.6)
+    first = [f for f in (model.tcp_frame, model.base_frame, *close) if f in names]
+    return list(dict.fromkeys(first + list(names)))
+
+
 def _listed(values: Sequence) -> str:
     return str(list(values))
 
@@ -75,7 +85,8 @@ class Frames:
             if frame not in self.names:
                 raise InvalidTask(
                     f"{where} {self.shown([frame])[1:-1]} is not a frame of the model (TF is "
-                    f"not consulted); use '' or {self.base!r}, or one of {self.shown(self.names)}"
+                    f"not consulted); use '' or {self.base!r}, or one of "
+                    f"{self.shown(frames_for_message(self.model, self.names, frame))}"
                 )
             self._cache[frame] = frame_rotation_translation(self.model, frame, self.q_start)
             if not frame_is_fixed(self.model, frame):

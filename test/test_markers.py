@@ -17,6 +17,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from loadopt_ros.model import RobotModel
 from loadopt_ros.ros.markers import (
+    GHOST_ALPHA,
     MAX_PATH_GHOSTS,
     chosen_waypoints,
     configuration_markers,
@@ -151,6 +152,23 @@ def test_path_markers_trace_and_chosen_waypoints():
         "waypoint 4: max utilisation 0.900",
         "waypoint 6: max utilisation -",
     ]
+
+
+def test_marker_colours_survive_serialisation():
+    """What RViz receives: every colour's alpha as sent (an int alpha is sent as 0)."""
+    from builtin_interfaces.msg import Time
+    from rclpy.serialization import deserialize_message, serialize_message
+
+    model = shipped("yumi_right")
+    qs = np.array([random_q(model, np.random.default_rng(3)) for _ in range(3)])
+    arr = path_markers(model, qs, np.full((3, model.nq), 0.2), "", Time())
+    back = deserialize_message(serialize_message(arr), MarkerArray)
+    trace = next(m for m in back.markers if m.ns == "path_trace")
+    assert trace.color.a == 1.0 and all(c.a == 1.0 for c in trace.colors)
+    ghosts = [
+        m for m in back.markers if m.ns.startswith("waypoint_") and m.type != m.TEXT_VIEW_FACING
+    ]
+    assert ghosts and all(abs(m.color.a - GHOST_ALPHA) < 1e-6 for m in ghosts)
 
 
 # ------------------------------------------------------------------ over DDS, and a fresh log

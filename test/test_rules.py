@@ -246,3 +246,19 @@ def test_unknown_frame_refused_in_the_core_and_bounded_in_the_node(yumi):
     with pytest.raises(InvalidTask, match="more") as node:
         conversions.Frames(yumi, None).transform("world2", "pose")
     assert str(core.value).startswith(str(node.value).split(", or one of")[0])
+
+
+def test_unknown_frame_lists_the_likely_frames_first(yumi):
+    """The node shows 8 of the model's frames: the TCP and base frames and the names close
+    to the wrong one come first, not the first links of the model."""
+    with pytest.raises(InvalidTask) as exc:
+        conversions.Frames(yumi, None).transform("world", "pose")
+    listed = str(exc.value).split("or one of [")[1]
+    assert listed.startswith(f"{yumi.tcp_frame!r}, {yumi.base_frame!r}"), listed
+    assert "more)" in listed  # still bounded
+    with pytest.raises(InvalidTask) as exc:
+        conversions.Frames(yumi, None).transform("yumi_link_7", "pose")
+    listed = str(exc.value).split("or one of [")[1].split(", ")
+    assert "'yumi_link_7_r'" in listed[:3], listed  # the close name among the first
+    everything = frames.frames_for_message(yumi, frames.model_frames(yumi), "x")
+    assert sorted(everything) == sorted(frames.model_frames(yumi))  # each frame once

@@ -66,6 +66,7 @@ def tree_of(urdf_xml: str) -> UrdfTree:
 
 def utilisation_colour(u: float, alpha: float = GHOST_ALPHA) -> ColorRGBA:
     """Green (u = 0) -> yellow (0.5) -> red (u >= 1); grey for NaN (module docstring)."""
+    alpha = float(alpha)  # an int would be sent as 0 (rosidl reads the field as a C double)
     if u is None or not math.isfinite(u):
         return ColorRGBA(r=NO_LOAD_GREY[0], g=NO_LOAD_GREY[1], b=NO_LOAD_GREY[2], a=alpha)
     u = min(max(float(u), 0.0), 1.0)
@@ -187,7 +188,7 @@ def path_markers(
     for p, u in zip(tcp, worst):
         trace.points.append(Point(x=float(p[0]), y=float(p[1]), z=float(p[2])))
         trace.colors.append(utilisation_colour(u, 1.0))
-    trace.color = utilisation_colour(max([u for u in worst if math.isfinite(u)], default=0), 1)
+    trace.color = utilisation_colour(max([u for u in worst if math.isfinite(u)], default=0), 1.0)
     markers.append(trace)
     for i in chosen_waypoints(util):
         ns = f"waypoint_{i + 1}"
