@@ -31,8 +31,9 @@ OPTIONAL: Dict[str, Tuple[str, str]] = {
 NODE_OPTIONAL = ("toppra", "rosbags", "mcap", "mcap_ros2")  # what the node's features use
 
 
-class MissingDependency(LoadoptError):
-    """A feature was used whose optional package is not installed."""
+class MissingDependency(LoadoptError, ImportError):
+    """A feature was used whose optional package is not installed (an ImportError too, so
+    that code which already handles a failed import handles it)."""
 
 
 def found(name: str) -> bool:

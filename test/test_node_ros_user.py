@@ -198,15 +198,19 @@ sys.meta_path.insert(0, _Blocked())
 """
 
 
-@pytest.fixture
-def without_toppra(tmp_path, monkeypatch):
-    """Python processes started from here cannot import toppra (a sitecustomize blocker)."""
-    (tmp_path / "blocker").mkdir()
-    (tmp_path / "blocker" / "sitecustomize.py").write_text(BLOCKER)
+def block(tmp_path, monkeypatch, module):
+    """Python processes started from here cannot import ``module`` (a sitecustomize blocker)."""
     import os
 
+    (tmp_path / "blocker").mkdir()
+    (tmp_path / "blocker" / "sitecustomize.py").write_text(BLOCKER)
     monkeypatch.setenv("PYTHONPATH", f"{tmp_path / 'blocker'}:{os.environ.get('PYTHONPATH', '')}")
-    monkeypatch.setenv("LOADOPT_TEST_BLOCK", "toppra")
+    monkeypatch.setenv("LOADOPT_TEST_BLOCK", module)
+
+
+@pytest.fixture
+def without_toppra(tmp_path, monkeypatch):
+    block(tmp_path, monkeypatch, "toppra")
 
 
 def test_missing_toppra_one_warning_and_an_untimed_path(without_toppra, start_node):
@@ -273,3 +277,19 @@ def test_readme_interface_table_one_row_per_interface_each_real(node):
             assert absolute(x) in pubs, (x, sorted(pubs))
         elif kind == "subscription":
             assert absolute(x) in subs, (x, sorted(subs))
+
+
+def test_missing_rosbags_one_warning_and_each_response_says_why(tmp_path, monkeypatch, start_node):
+    block(tmp_path, monkeypatch, "rosbags")
+    handle = start_node("--params-file", str(REPO / "config" / "yumi_right.yaml"))
+    lines = [x for x in handle.proc.output().splitlines() if "rosbags is not installed" in x]
+    assert len(lines) == 1 and "WARN" in lines[0] and "solve log" in lines[0], lines
+    model = shipped_model("yumi_right")
+    q0 = generic_q(model)
+    r = handle.call(make_request(model, q0, initial=q0))
+    assert r.success and not r.logged, r.message
+    assert "needs rosbags, which is not installed" in r.log_message, r.log_message
+    arrays = _diagnostics(handle, lambda a: len(a) >= 1)
+    level, values = _entry(arrays[-1], "log")
+    assert level.level == DiagnosticStatus.WARN and values["state"] == "off"
+    assert "rosbags" in level.message
