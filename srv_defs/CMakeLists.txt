@@ -3,6 +3,25 @@ project(loadopt_interfaces)
 
 find_package(ament_cmake REQUIRED)
 find_package(rosidl_default_generators REQUIRED)
+# LOADOPT_PYTHON_ONLY (the venv set-up, scripts/bootstrap.sh): only what rclpy uses (the C
+# structs, the C type supports for Fast DDS and introspection, the Python module), none of the
+# C++ code, which is most of the compile time: the C++ generators, found above, are taken off
+# rosidl's extension list before it runs. A ROS workspace build (OFF) generates everything.
+option(LOADOPT_PYTHON_ONLY "generate only the C and Python interfaces rclpy uses" OFF)
+if(LOADOPT_PYTHON_ONLY)
+  set(_cpp_generators rosidl_generator_cpp rosidl_typesupport_cpp
+    rosidl_typesupport_fastrtps_cpp rosidl_typesupport_introspection_cpp)
+  set(_kept "")
+  foreach(_extension IN LISTS AMENT_EXTENSIONS_rosidl_generate_idl_interfaces)
+    string(REPLACE ":" ";" _parts "${_extension}")
+    list(GET _parts 0 _package)
+    if(NOT _package IN_LIST _cpp_generators)
+      list(APPEND _kept "${_extension}")
+    endif()
+  endforeach()
+  set(AMENT_EXTENSIONS_rosidl_generate_idl_interfaces ${_kept})
+  message(STATUS "LOADOPT_PYTHON_ONLY: rosidl generators ${_kept}")
+endif()
 find_package(builtin_interfaces REQUIRED)
 find_package(std_msgs REQUIRED)
 find_package(geometry_msgs REQUIRED)

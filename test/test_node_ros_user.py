@@ -168,11 +168,15 @@ def test_robot_description_semantic_topic(start_node, ros):
         assert "SRDF: the robot_description_semantic topic" in source()
         # the same checks as the parameter: a path is no SRDF, an SRDF that disables nothing
         # leaves adjacent links closer than the margin: refused, the previous model serves
-        pub.publish(String(data="/etc/hostname"))
-        pub.publish(String(data="<robot name='yumi_right'/>"))
-        time.sleep(2.0)
-        out = handle.proc.output()
-        assert "is not SRDF XML" in out and "closer than" in out, out[-3000:]
+        for text, said in (
+            ("/etc/hostname", "is not SRDF XML"),
+            ("<robot name='r'/>", "closer than"),
+        ):
+            pub.publish(String(data=text))  # one at a time: the topic keeps the last one only
+            deadline = time.monotonic() + 20
+            while said not in handle.proc.output() and time.monotonic() < deadline:
+                time.sleep(0.1)
+            assert said in handle.proc.output(), handle.proc.output()[-3000:]
         model = shipped_model("yumi_right")
         q0 = generic_q(model)
         r = handle.call(make_request(model, q0, initial=q0))
