@@ -84,10 +84,12 @@ hs="$(hash_of requirements.lock srv_defs/CMakeLists.txt srv_defs/package.xml $(l
 if stamp_ok srv "$hs" && [ -d "$SITE/loadopt_interfaces" ]; then
   say "loadopt_interfaces: up to date"
 else
-  say "building loadopt_interfaces (srv_defs/) with cmake into install/"
+  say "building loadopt_interfaces (srv_defs/) with cmake into install/ (C and Python only)"
+  t0=$(date +%s)
   rm -rf "$BUILD"; mkdir -p "$BUILD"
   cmake -S srv_defs -B "$BUILD" -DCMAKE_INSTALL_PREFIX="$PREFIX" -DCMAKE_PREFIX_PATH="$VENV" \
-    -DPython3_EXECUTABLE="$VPY" -DBUILD_TESTING=OFF -DCMAKE_BUILD_TYPE=Release > "$BUILD.log" 2>&1 \
+    -DPython3_EXECUTABLE="$VPY" -DBUILD_TESTING=OFF -DCMAKE_BUILD_TYPE=Release \
+    -DLOADOPT_PYTHON_ONLY=ON > "$BUILD.log" 2>&1 \
     || { cat "$BUILD.log" >&2; echo "[bootstrap] error: cmake configure/generate of srv_defs failed (log above)" >&2; exit 1; }
   cmake --build "$BUILD" -j"$(nproc)" >> "$BUILD.log" 2>&1 \
     || { tail -50 "$BUILD.log" >&2; echo "[bootstrap] error: build of srv_defs failed (log: $BUILD.log)" >&2; exit 1; }
@@ -95,6 +97,7 @@ else
     || { tail -20 "$BUILD.log" >&2; echo "[bootstrap] error: install of srv_defs failed" >&2; exit 1; }
   "$VPY" -c 'from loadopt_interfaces.srv import ComputeBestConfiguration' \
     || { echo "[bootstrap] error: loadopt_interfaces built but does not import" >&2; exit 1; }
+  say "loadopt_interfaces built in $(( $(date +%s) - t0 )) s"
   echo "$hs" > "$STAMPS/srv"
 fi
 
