@@ -94,3 +94,34 @@ def test_every_optional_module_is_declared():
     for module, (dist, feature) in optional.OPTIONAL.items():
         assert dist in required | extras and feature, module
     assert optional.missing(optional.NODE_OPTIONAL) == []  # this venv has them all
+
+
+def test_a_missing_optional_package_is_one_clear_line_not_an_internal_error(tmp_path):
+    """``loadopt study`` without ray (and ``study plot`` without matplotlib): exit code 2, one
+    line naming the package and the install command."""
+    import subprocess
+
+    from test_node_ros_user import BLOCKER
+
+    (tmp_path / "blocker").mkdir()
+    (tmp_path / "blocker" / "sitecustomize.py").write_text(BLOCKER)
+    base = dict(
+        os.environ, PYTHONPATH=f"{tmp_path / 'blocker'}:{os.environ.get('PYTHONPATH', '')}"
+    )
+    study = str(REPO / "examples" / "yumi_plate_study.yaml")
+    for blocked, args in (
+        ("ray", ["study", study, "--output", str(tmp_path / "out.parquet")]),
+        ("matplotlib", ["study", "plot", str(tmp_path / "out.parquet"), "--output", "x"]),
+    ):
+        env = dict(base, LOADOPT_TEST_BLOCK=blocked)
+        out = subprocess.run(
+            [sys.executable, "-m", "loadopt_ros.cli", *args],
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=300,
+            cwd=tmp_path,
+        )
+        assert out.returncode == 2, out.stderr
+        assert "internal error" not in out.stderr and "Traceback" not in out.stderr, out.stderr
+        assert f"needs {blocked}, which is not installed: pip install {blocked}" in out.stderr

@@ -162,7 +162,16 @@ def _run_study(args) -> int:
 
 
 def run(args) -> int:
-    """Entry of ``loadopt study`` (both forms)."""
-    if args.study == "plot":
-        return _run_plot(args)
-    return _run_study(args)
+    """Entry of ``loadopt study`` (both forms). A missing optional package (pyarrow, matplotlib,
+    ray: ``loadopt_ros/optional.py``) is one line naming it and the install command."""
+    from .. import optional
+
+    try:
+        if args.study == "plot":
+            optional.require("pyarrow")
+            optional.require("matplotlib")
+            return _run_plot(args)
+        optional.require("pyarrow")
+        return _run_study(args)
+    except optional.MissingDependency as exc:
+        return _err(str(exc))

@@ -91,6 +91,9 @@ def probe(address: str, timeout: float = 5.0) -> None:
 def start_ray(settings: RunSettings, n_cpus: int) -> bool:
     """Connect to ``settings.address`` or start a local Ray on loopback; True if this call
     started or connected it (and so must shut it down)."""
+    from .. import optional
+
+    optional.require("ray")  # MissingDependency: loadopt study says which and how to install
     ray_environment(settings.address)
     import ray
 
