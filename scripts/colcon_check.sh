@@ -3,6 +3,7 @@
 # throw-away workspace, the way a ROS user would after cloning into <ws>/src, against the venv's ROS
 # prefix only (the repo's own install/ is taken off the paths), then checks what was installed.
 # Usage: scripts/colcon_check.sh [WORKSPACE_DIR]   (default: a new temporary folder, removed after)
+#        COLCON_ARGS=--symlink-install scripts/colcon_check.sh   (further `colcon build` arguments)
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 VENV="$ROOT/.venv"
@@ -22,8 +23,9 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 
 cd "$WS"
 echo "[colcon-check] workspace $WS"
-echo "[colcon-check] colcon build --base-paths src src/loadopt_ros/srv_defs"
-colcon --log-base log build --base-paths src src/loadopt_ros/srv_defs \
+echo "[colcon-check] colcon build --base-paths src src/loadopt_ros/srv_defs ${COLCON_ARGS:-}"
+# shellcheck disable=SC2086
+colcon --log-base log build --base-paths src src/loadopt_ros/srv_defs ${COLCON_ARGS:-} \
   --cmake-args -DPython3_EXECUTABLE="$VENV/bin/python" -DBUILD_TESTING=OFF \
   --event-handlers console_cohesion- summary+ 2>&1 | tail -n 20
 test -x install/loadopt_ros/lib/loadopt_ros/loadopt_node || { echo "[colcon-check] error: lib/loadopt_ros/loadopt_node missing (ros2 run looks there)"; exit 1; }
@@ -36,12 +38,19 @@ set +u
 source install/setup.bash
 set -u
 cd /
-python - <<'PY'
+WS="$WS" COLCON_ARGS="${COLCON_ARGS:-}" python - <<'PY'
+import os
 import loadopt_ros, loadopt_interfaces
 from loadopt_interfaces.srv import ComputeBestConfiguration
 from loadopt_ros.robots import model_info
 info = model_info("yumi_right")
-assert "/install/" in loadopt_ros.__file__, loadopt_ros.__file__
+ws = os.path.realpath(os.environ["WS"])
+# a plain build imports the installed copy; --symlink-install the workspace's build/ (colcon's
+# develop mode), which links back to src/: either way the workspace's, not this repository's
+symlinked = "--symlink-install" in os.environ["COLCON_ARGS"]
+where = ("/install/", "/build/") if symlinked else ("/install/",)
+assert any(w in loadopt_ros.__file__ for w in where), loadopt_ros.__file__
+assert os.path.realpath(loadopt_ros.__file__).startswith(ws), loadopt_ros.__file__
 assert "/install/" in str(info.urdf_path), info.urdf_path
 print("[colcon-check] imports from", loadopt_ros.__file__, "and", loadopt_interfaces.__file__)
 print("[colcon-check] shipped model from", info.urdf_path)
