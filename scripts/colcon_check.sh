@@ -51,7 +51,8 @@ symlinked = "--symlink-install" in os.environ["COLCON_ARGS"]
 where = ("/install/", "/build/") if symlinked else ("/install/",)
 assert any(w in loadopt_ros.__file__ for w in where), loadopt_ros.__file__
 assert os.path.realpath(loadopt_ros.__file__).startswith(ws), loadopt_ros.__file__
-assert "/install/" in str(info.urdf_path), info.urdf_path
+assert os.path.realpath(str(info.urdf_path)).startswith(ws), info.urdf_path
+assert symlinked or "/install/" in str(info.urdf_path), info.urdf_path
 print("[colcon-check] imports from", loadopt_ros.__file__, "and", loadopt_interfaces.__file__)
 print("[colcon-check] shipped model from", info.urdf_path)
 PY
