@@ -97,8 +97,8 @@ def test_every_optional_module_is_declared():
 
 
 def test_a_missing_optional_package_is_one_clear_line_not_an_internal_error(tmp_path):
-    """``loadopt study`` without ray (and ``study plot`` without matplotlib): exit code 2, one
-    line naming the package and the install command."""
+    """``loadopt study`` without ray, ``study plot`` without matplotlib, ``replay`` without
+    rosbags or mcap: exit code 2, one line naming the package and the install command."""
     import subprocess
 
     from test_node_ros_user import BLOCKER
@@ -112,6 +112,8 @@ def test_a_missing_optional_package_is_one_clear_line_not_an_internal_error(tmp_
     for blocked, args in (
         ("ray", ["study", study, "--output", str(tmp_path / "out.parquet")]),
         ("matplotlib", ["study", "plot", str(tmp_path / "out.parquet"), "--output", "x"]),
+        ("rosbags", ["replay", str(REPO / "test" / "data" / "gantry.mcap")]),
+        ("mcap", ["replay", str(REPO / "test" / "data" / "gantry.mcap")]),
     ):
         env = dict(base, LOADOPT_TEST_BLOCK=blocked)
         out = subprocess.run(

@@ -82,6 +82,26 @@ def main(argv=None) -> int:
     except BrokenPipeError:  # e.g. `loadopt replay LOG | head -1`: the reader has gone
         _silence_stdout()
         return EXIT_PIPE
+    except ImportError as exc:  # an optional package missing (loadopt_ros/optional.py)
+        missing = _missing_optional(exc)
+        if not missing:
+            print(f"loadopt: internal error: {type(exc).__name__}: {exc}", file=sys.stderr)
+            return 3
+        print(f"loadopt: {missing}", file=sys.stderr)
+        return EXIT_INPUT
     except Exception as exc:  # a bug: say what, without a traceback
         print(f"loadopt: internal error: {type(exc).__name__}: {exc}", file=sys.stderr)
         return 3
+
+
+def _missing_optional(exc: ImportError) -> str:
+    """The one line of an optional package that is not installed, "" for another ImportError."""
+    from .. import optional
+
+    if isinstance(exc, optional.MissingDependency):
+        return str(exc)
+    name = (getattr(exc, "name", None) or "").split(".")[0]
+    if name in optional.OPTIONAL and not optional.found(name):
+        dist, feature = optional.OPTIONAL[name]
+        return f"{feature} needs {dist}, which is not installed: pip install {dist}"
+    return ""

@@ -31,7 +31,7 @@ from ..urdf_tree import UrdfTree, quaternion_xyzw
 from .definitions import DESCRIPTION_TOPIC, STRING_TYPE, TF_TOPIC, TF_TYPE
 from .encoding import Encoders, ros_time
 
-_ENCODERS = Encoders()  # the path poses' encoders (the writer's own are used under its lock)
+_ENCODERS: List[Encoders] = []  # the path poses' encoders, made at first use (needs rosbags)
 _ENCODE_LOCK = threading.Lock()
 
 
@@ -138,6 +138,14 @@ def tf_payloads(
     return out
 
 
+def _path_encoders() -> Encoders:
+    """The path poses' Encoders (the writer's own are used under its lock); call under
+    ``_ENCODE_LOCK``."""
+    if not _ENCODERS:
+        _ENCODERS.append(Encoders())
+    return _ENCODERS[0]
+
+
 def log_path_poses(log, model_id: str, result, start_ns: int, end_ns: int) -> bool:
     """The waypoints of a path ``result`` (its trajectory's positions, by joint name) on ``/tf``
     of the SolveLog ``log``, stamps spread over [start_ns, end_ns] (the goal's acceptance to
@@ -152,7 +160,7 @@ def log_path_poses(log, model_id: str, result, start_ns: int, end_ns: int) -> bo
             return False
         with _ENCODE_LOCK:
             payloads = tf_payloads(
-                _ENCODERS, frames, configurations, log.tf_prefix, start_ns, end_ns
+                _path_encoders(), frames, configurations, log.tf_prefix, start_ns, end_ns
             )
     except Exception as exc:  # noqa: BLE001 - a bad result loses its /tf only
         log.message = f"solve log: path /tf not logged: {type(exc).__name__}: {exc}"
