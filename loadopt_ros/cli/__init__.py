@@ -14,7 +14,8 @@ One module per verb (``cli/<verb>.py``), each with ``add_parser(subparsers)`` (r
 and sets ``run``) and ``run(args) -> exit code``; ``VERBS`` lists them in help order. Adding a verb
 is one module plus one entry in ``VERBS``. Exit codes: 0 the solve succeeded (status SUCCESS,
 TIME_BUDGET_REACHED, CONFIGURATION_INDEPENDENT), 1 it ran but did not succeed
-(EFFORT_LIMIT_EXCEEDED, UNREACHABLE) or a replay mismatched, 2 bad input (task file, model, log),
+(EFFORT_LIMIT_EXCEEDED, UNREACHABLE) or a replay mismatched, 2 bad input (task file, model, log)
+or an optional package the verb needs is not installed (one line naming it, ``optional.py``),
 3 an internal error (one line, never a traceback), 141 stdout was closed by its reader (e.g.
 ``| head -1``; nothing more is printed).
 """
