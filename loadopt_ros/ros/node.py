@@ -101,11 +101,11 @@ class LoadoptNode(Node):
         self._topic_description = ""
         self._topic_semantic = ""  # the last robot_description_semantic message
         self._state = ServingState(None, "not built yet", None, None, "")
+        for name in optional.missing(optional.NODE_OPTIONAL):  # one warning each, at start-up
+            self.get_logger().warning(optional.warning(name))
         self._start_state(values)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self._create_interfaces(values)
-        for name in optional.missing(optional.NODE_OPTIONAL):  # one warning each, at start-up
-            self.get_logger().warning(optional.warning(name))
         self.get_logger().info(
             f"ready: {self.get_fully_qualified_name()}/compute_best_configuration "
             f"(solver_workers {self.workers}, max_queue {self.max_queue})"
