@@ -100,16 +100,22 @@ def test_set_keeps_doubles_doubles(node):
 
 
 def _diagnostics(handle, until, timeout=15.0):
-    """The DiagnosticArrays of ``handle``'s node until ``until(arrays)`` or ``timeout`` s."""
+    """The DiagnosticArrays of ``handle``'s node (other nodes' left out) until ``until(arrays)``
+    or ``timeout`` s."""
     got = []
-    sub = handle.client_node.create_subscription(DiagnosticArray, "/diagnostics", got.append, 10)
+
+    def take(msg):
+        if msg.status and msg.status[0].hardware_id == handle.fqn:
+            got.append(msg)
+
+    sub = handle.client_node.create_subscription(DiagnosticArray, "/diagnostics", take, 10)
     try:
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline and not until(got):
             handle.executor.spin_once(timeout_sec=0.1)
     finally:
         handle.client_node.destroy_subscription(sub)
-    return [a for a in got if a.status and a.status[0].hardware_id == handle.fqn]
+    return list(got)
 
 
 def _entry(array, part):
