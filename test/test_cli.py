@@ -2,6 +2,7 @@
 traceback."""
 
 import json
+from pathlib import Path
 import os
 import subprocess
 import sys
@@ -225,3 +226,18 @@ def test_solving_verbs_name_bad_input_and_exit_2(tmp_path, capsys, verb, text, p
     assert out.out == ""
     assert out.err.startswith(prefix + str(path) + ": "), out.err
     assert ("nope" in out.err) if "nope" in text else ("bogus" in out.err)
+
+
+def test_version(capsys):
+    """``loadopt --version``: the installed distribution's version, the one setup.py and
+    package.xml declare."""
+    import re
+    import xml.etree.ElementTree as ET
+
+    repo = Path(__file__).resolve().parent.parent
+    with pytest.raises(SystemExit) as exc:
+        cli.main(["--version"])
+    assert exc.value.code == 0
+    declared = ET.parse(repo / "package.xml").getroot().findtext("version")
+    assert re.search(r'version="([^"]+)"', (repo / "setup.py").read_text()).group(1) == declared
+    assert capsys.readouterr().out.strip() == f"loadopt {declared}"
