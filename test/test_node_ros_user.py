@@ -303,3 +303,22 @@ def test_missing_rosbags_one_warning_and_each_response_says_why(tmp_path, monkey
     level, values = _entry(arrays[-1], "log")
     assert level.level == DiagnosticStatus.WARN and values["state"] == "off"
     assert "rosbags" in level.message
+
+
+def test_diagnostics_counting_rules(tmp_path):
+    """The pure parts of ros/diagnostics.py: the overrun rule, the counters' periods, free space
+    (checked against os.statvfs of the same file system)."""
+    import os
+
+    from loadopt_ros.ros import diagnostics as d
+
+    assert not d.over_budget(1.05, 0.0, 1.0) and d.over_budget(1.2, 0.0, 1.0)
+    assert d.over_budget(1.0, 0.5, 0.3) and not d.over_budget(5.0, 0.0, None)  # None: not solved
+    c = d.Counts()
+    c.add("served", "busy")
+    c.add("served")
+    assert c.take() == ({"served": 2, "busy": 1}, {"served": 2, "busy": 1})
+    assert c.take() == ({"served": 2, "busy": 1}, {})  # a new period
+    st = os.statvfs(tmp_path)
+    free = d.free_mib(str(tmp_path / "not" / "yet"))  # the nearest existing folder's
+    assert abs(free - st.f_bavail * st.f_frsize / 2**20) < 64
