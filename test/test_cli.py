@@ -2,6 +2,7 @@
 traceback."""
 
 import json
+from pathlib import Path
 import os
 import subprocess
 import sys
@@ -59,6 +60,7 @@ def test_solve_json_and_table(tmp_path, capsys):
         "force_scale",
         "pose_error",
         "solve_time",
+        "solve_time_s",  # the same, under the key `loadopt path --json` uses
         "evaluations",
         "min_distance",  # the collision report
         "closest_pair",
@@ -77,6 +79,7 @@ def test_solve_json_and_table(tmp_path, capsys):
     assert len(out["q_initial"]) == len(out["q"]) == len(out["joint_names"])
     assert out["utilization"][0] is None  # unknown effort limit -> null, not NaN
     assert out["solve_time"] > 0 and out["alternatives"] == []
+    assert out["solve_time_s"] == out["solve_time"]
     assert cli.main(["solve", path]) == 0
     table = capsys.readouterr().out
     assert "status:" in table and "j_wrist" in table
@@ -223,3 +226,18 @@ def test_solving_verbs_name_bad_input_and_exit_2(tmp_path, capsys, verb, text, p
     assert out.out == ""
     assert out.err.startswith(prefix + str(path) + ": "), out.err
     assert ("nope" in out.err) if "nope" in text else ("bogus" in out.err)
+
+
+def test_version(capsys):
+    """``loadopt --version``: the installed distribution's version, the one setup.py and
+    package.xml declare."""
+    import re
+    import xml.etree.ElementTree as ET
+
+    repo = Path(__file__).resolve().parent.parent
+    with pytest.raises(SystemExit) as exc:
+        cli.main(["--version"])
+    assert exc.value.code == 0
+    declared = ET.parse(repo / "package.xml").getroot().findtext("version")
+    assert re.search(r'version="([^"]+)"', (repo / "setup.py").read_text()).group(1) == declared
+    assert capsys.readouterr().out.strip() == f"loadopt {declared}"

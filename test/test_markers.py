@@ -17,6 +17,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from loadopt_ros.model import RobotModel
 from loadopt_ros.ros.markers import (
+    GHOST_ALPHA,
     MAX_PATH_GHOSTS,
     chosen_waypoints,
     configuration_markers,
@@ -27,7 +28,7 @@ from loadopt_ros.ros.markers import (
 from loadopt_ros.urdf_tree import UrdfTree
 
 from solver_common import random_q, shipped
-from test_log_tf import chain, pin_full, pin_pose, pin_q, read_tf
+from test_log_tf import chain, pin_full, pin_pose, pin_q, read_tf, with_static
 
 REPO = Path(__file__).resolve().parent.parent
 MESH_URDF = """<robot name="meshy">
@@ -153,6 +154,23 @@ def test_path_markers_trace_and_chosen_waypoints():
     ]
 
 
+def test_marker_colours_survive_serialisation():
+    """What RViz receives: every colour's alpha as sent (an int alpha is sent as 0)."""
+    from builtin_interfaces.msg import Time
+    from rclpy.serialization import deserialize_message, serialize_message
+
+    model = shipped("yumi_right")
+    qs = np.array([random_q(model, np.random.default_rng(3)) for _ in range(3)])
+    arr = path_markers(model, qs, np.full((3, model.nq), 0.2), "", Time())
+    back = deserialize_message(serialize_message(arr), MarkerArray)
+    trace = next(m for m in back.markers if m.ns == "path_trace")
+    assert trace.color.a == 1.0 and all(c.a == 1.0 for c in trace.colors)
+    ghosts = [
+        m for m in back.markers if m.ns.startswith("waypoint_") and m.type != m.TEXT_VIEW_FACING
+    ]
+    assert ghosts and all(abs(m.color.a - GHOST_ALPHA) < 1e-6 for m in ghosts)
+
+
 # ------------------------------------------------------------------ over DDS, and a fresh log
 def _latched(ros, handle, topic, msg_type, until, seconds=10.0):
     from rclpy.executors import SingleThreadedExecutor
@@ -220,7 +238,7 @@ def test_node_publishes_latched_ghosts_and_logs_tf_and_the_urdf(start_node, ros)
     assert len(tfs) == 1 + 4  # the solve, then the path's four waypoints
     base, tcp = "loadopt/" + model.base_frame, "loadopt/" + model.tcp_frame
     p, R = model.fk(np.asarray(resp.configuration.position))
-    T = chain(tfs[0][1], base, tcp)
+    T = chain(with_static(logs[0], tfs[0][1]), base, tcp)
     assert np.allclose(T[:3, 3], p, atol=1e-9) and np.allclose(T[:3, :3], R, atol=1e-9)
     names = list(res.trajectory.joint_names)
     waypoints = [res.trajectory.points[i] for i in res.waypoint_points]  # timed: points between
@@ -228,9 +246,10 @@ def test_node_publishes_latched_ghosts_and_logs_tf_and_the_urdf(start_node, ros)
     for (_t, transforms), point in zip(tfs[1:], waypoints):
         q = dict(zip(names, point.positions))
         p, _R = model.fk(np.array([q[n] for n in model.joint_names]))
-        assert np.allclose(chain(transforms, base, tcp)[:3, 3], p, atol=1e-9)
+        T = chain(with_static(logs[0], transforms), base, tcp)
+        assert np.allclose(T[:3, 3], p, atol=1e-9)
     with AnyReader([logs[0]]) as reader:  # every message decodes, the topics are the viewer's
         topics = {c.topic: c.msgtype for c in reader.connections}
         assert sum(1 for _ in reader.messages()) > 0
-    assert topics["/tf"] == "tf2_msgs/msg/TFMessage"
+    assert topics["/tf"] == topics["/tf_static"] == "tf2_msgs/msg/TFMessage"
     assert topics["/robot_description"] == "std_msgs/msg/String"

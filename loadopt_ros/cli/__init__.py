@@ -9,6 +9,7 @@
     loadopt study plot OUT.parquet --output DIR      its pictures
     loadopt cell FILE                                check a cell file, name what is wrong
     loadopt sim [SCENARIO ...]                       press in MuJoCo: torques measured vs predicted
+    loadopt --version                                the installed version
 
 One module per verb (``cli/<verb>.py``), each with ``add_parser(subparsers)`` (registers the verb
 and sets ``run``) and ``run(args) -> exit code``; ``VERBS`` lists them in help order. Adding a verb
@@ -16,8 +17,9 @@ is one module plus one entry in ``VERBS``. Exit codes: 0 the solve succeeded (st
 TIME_BUDGET_REACHED, CONFIGURATION_INDEPENDENT), 1 it ran but did not succeed
 (EFFORT_LIMIT_EXCEEDED, UNREACHABLE) or a replay mismatched, 2 bad input (task file, model,
 log, a flag; also an input so large or so deeply nested that it exhausts memory or the recursion
-limit), 3 an internal error (one line, never a traceback), 141 stdout was closed by its reader
-(e.g. ``| head -1``; nothing more is printed).
+limit) or an optional package the verb needs is not installed (one line naming it, ``optional.py``),
+3 an internal error (one line, never a traceback), 141 stdout was closed by its reader (e.g.
+``| head -1``; nothing more is printed).
 """
 
 import argparse
@@ -51,11 +53,23 @@ def _silence_stdout() -> None:
         pass
 
 
+def version() -> str:
+    """The installed loadopt_ros distribution's version (setup.py, package.xml)."""
+    from importlib.metadata import PackageNotFoundError
+    from importlib.metadata import version as dist_version
+
+    try:
+        return dist_version("loadopt_ros")
+    except PackageNotFoundError:  # a source tree on PYTHONPATH, not installed
+        return "unknown (not installed)"
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The ``loadopt`` parser with every verb of ``VERBS``."""
     parser = argparse.ArgumentParser(
         prog="loadopt", description="load-minimising robot configurations"
     )
+    parser.add_argument("--version", action="version", version=f"loadopt {version()}")
     sub = parser.add_subparsers(dest="verb", required=True)
     for verb in VERBS:
         verb.add_parser(sub)
@@ -72,6 +86,13 @@ def main(argv=None) -> int:
     except BrokenPipeError:  # e.g. `loadopt replay LOG | head -1`: the reader has gone
         _silence_stdout()
         return EXIT_PIPE
+    except ImportError as exc:  # an optional package missing (loadopt_ros/optional.py)
+        missing = _missing_optional(exc)
+        if not missing:
+            print(f"loadopt: internal error: {type(exc).__name__}: {exc}", file=sys.stderr)
+            return 3
+        print(f"loadopt: {missing}", file=sys.stderr)
+        return EXIT_INPUT
     except LoadoptError as exc:  # a bad input a verb did not catch itself
         print(f"loadopt: {exc}", file=sys.stderr)
         return EXIT_INPUT
@@ -84,3 +105,16 @@ def main(argv=None) -> int:
     except Exception as exc:  # a bug: say what, without a traceback
         print(f"loadopt: internal error: {type(exc).__name__}: {exc}", file=sys.stderr)
         return 3
+
+
+def _missing_optional(exc: ImportError) -> str:
+    """The one line of an optional package that is not installed, "" for another ImportError."""
+    from .. import optional
+
+    if isinstance(exc, optional.MissingDependency):
+        return str(exc)
+    name = (getattr(exc, "name", None) or "").split(".")[0]
+    if name in optional.OPTIONAL and not optional.found(name):
+        dist, feature = optional.OPTIONAL[name]
+        return f"{feature} needs {dist}, which is not installed: pip install {dist}"
+    return ""

@@ -7,9 +7,10 @@ Both are ``visualization_msgs/MarkerArray``, published latched (reliable, transi
 DELETEALL, so a ghost of an earlier, different model does not linger.
 
 - **Configuration ghost** (namespace ``configuration``): every ``<visual>`` of the URDF at the
-  proposed configuration, locked joints at their values: meshes as MESH_RESOURCE with the
-  mesh's URI as the URDF gives it (``package://`` or ``file://``: RViz resolves it) and its
-  scale, boxes, cylinders and spheres as CUBE, CYLINDER and SPHERE.
+  proposed configuration, locked joints at their values: meshes as MESH_RESOURCE with a URI
+  RViz can load (``collision.mesh_paths.mesh_uri``: ``package://`` of a package in the ament
+  index as given, else ``file://`` and the file found for relative, absolute and other
+  ``package://`` paths) and its scale, boxes, cylinders and spheres as CUBE, CYLINDER and SPHERE.
 - **Colour = utilisation** |tau_i| / tau_max_i (a fraction of the effort limit) of the joint
   that moves the link (the nearest revolute / continuous / prismatic joint at or above it):
   ``utilisation_colour``: green (0) -> yellow (0.5) -> red (>= 1), RGB = (min(1, 2u),
@@ -35,6 +36,7 @@ from geometry_msgs.msg import Point
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
+from ..collision.mesh_paths import mesh_uri
 from ..urdf_tree import UrdfTree, quaternion_xyzw
 
 GHOST_ALPHA = 0.6
@@ -68,6 +70,7 @@ def tree_of(urdf_xml: str) -> UrdfTree:
 
 def utilisation_colour(u: float, alpha: float = GHOST_ALPHA) -> ColorRGBA:
     """Green (u = 0) -> yellow (0.5) -> red (u >= 1); grey for NaN (module docstring)."""
+    alpha = float(alpha)  # an int would be sent as 0 (rosidl reads the field as a C double)
     if u is None or not math.isfinite(u):
         return ColorRGBA(r=NO_LOAD_GREY[0], g=NO_LOAD_GREY[1], b=NO_LOAD_GREY[2], a=alpha)
     u = min(max(float(u), 0.0), 1.0)
@@ -80,11 +83,13 @@ def _pose(marker: Marker, T: np.ndarray) -> None:
     q.x, q.y, q.z, q.w = quaternion_xyzw(T[:3, :3])
 
 
-def _visual_marker(vis, T: np.ndarray, colour: ColorRGBA) -> Marker:
+def _visual_marker(
+    vis, T: np.ndarray, colour: ColorRGBA, urdf_dir=None, package_dirs=()
+) -> Marker:
     m = Marker()
     if vis.kind == "mesh":
         m.type = Marker.MESH_RESOURCE
-        m.mesh_resource = vis.filename
+        m.mesh_resource = mesh_uri(vis.filename, urdf_dir, package_dirs)
         m.scale.x, m.scale.y, m.scale.z = (float(v) for v in vis.size)
     else:
         m.type = _KIND[vis.kind]
@@ -112,7 +117,8 @@ def ghost(model, q, utilization, ns: str, frame_id: str, stamp) -> List[Marker]:
     out = []
     for vis in tree.visuals:
         colour = utilisation_colour(util.get(tree.moving_joint_of(vis.link), math.nan))
-        m = _visual_marker(vis, to_base @ poses[vis.link] @ vis.origin, colour)
+        T = to_base @ poses[vis.link] @ vis.origin
+        m = _visual_marker(vis, T, colour, model.urdf_dir, model.package_dirs)
         m.header.frame_id, m.header.stamp, m.ns, m.id = frame_id, stamp, ns, len(out)
         out.append(m)
     return out
@@ -186,7 +192,7 @@ def path_markers(
     for p, u in zip(tcp, worst):
         trace.points.append(Point(x=float(p[0]), y=float(p[1]), z=float(p[2])))
         trace.colors.append(utilisation_colour(u, 1.0))
-    trace.color = utilisation_colour(max([u for u in worst if math.isfinite(u)], default=0), 1)
+    trace.color = utilisation_colour(max([u for u in worst if math.isfinite(u)], default=0), 1.0)
     markers.append(trace)
     for i in chosen_waypoints(util):
         ns = f"waypoint_{i + 1}"

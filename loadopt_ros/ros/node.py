@@ -33,12 +33,7 @@ import traceback
 from dataclasses import replace
 from typing import Optional
 
-from rcl_interfaces.msg import (
-    FloatingPointRange,
-    IntegerRange,
-    ParameterDescriptor,
-    SetParametersResult,
-)
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.node import Node
 from rclpy.qos import qos_profile_system_default
@@ -47,14 +42,16 @@ from std_msgs.msg import String
 
 from loadopt_interfaces.srv import ComputeBestConfiguration
 
+from .. import optional
 from ..exceptions import LoadoptError
 from ..result import Status
-from . import conversions, lifecycle, node_log, qos
+from . import conversions, lifecycle, node_log, param_types, qos
 from .lifecycle import StartupError
+from .diagnostics import NodeDiagnostics, over_budget
 from .markers import GhostPublisher
 from .model_source import build_serving_model, model_from_parameters, read_cell
 from .node_log import LogHandle
-from .params import NODE_NAME, PARAMETERS, P, check_values, raw_values
+from .params import NODE_NAME, PARAMETERS, check_values, raw_values
 from .follow_action import FollowAction
 from .follow_streams import StreamReader
 from .path_action import PathAction
@@ -71,23 +68,6 @@ __all__ = [
     "LogHandle",
     "StartupError",
 ]
-P_DOUBLE = (P.PARAMETER_DOUBLE, P.PARAMETER_DOUBLE_ARRAY)
-
-
-def _descriptor(name: str) -> ParameterDescriptor:
-    spec = PARAMETERS[name]
-    desc = ParameterDescriptor(description=spec.text, read_only=spec.read_only)
-    desc.type = spec.ptype
-    # doubles and lists are dynamically typed: `-p time_budget:=2` (an integer) and empty lists
-    # (which ROS cannot type) are accepted by rcl and coerced and checked by params.check_values
-    desc.dynamic_typing = spec.ptype in P_DOUBLE or isinstance(spec.default, list)
-    if spec.lo is not None and spec.ptype == P.PARAMETER_INTEGER:
-        desc.integer_range = [IntegerRange(from_value=int(spec.lo), to_value=int(spec.hi), step=0)]
-    elif spec.lo is not None and spec.ptype == P.PARAMETER_DOUBLE:
-        desc.floating_point_range = [
-            FloatingPointRange(from_value=float(spec.lo), to_value=float(spec.hi), step=0.0)
-        ]
-    return desc
 
 
 class LoadoptNode(Node):
@@ -95,11 +75,16 @@ class LoadoptNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__(NODE_NAME, **kwargs)
+        # static types (param_types): an integer start-up value of a double is taken as it
+        param_types.retype_overrides(getattr(self, "_parameter_overrides", {}))
         try:
-            for name, spec in PARAMETERS.items():
-                self.declare_parameter(name, spec.default, _descriptor(name))
+            for name in PARAMETERS:
+                self.declare_parameter(
+                    name, param_types.default_value(name), param_types.descriptor(name)
+                )
         except Exception as exc:  # rclpy's type/range refusal of a start-up value
             raise StartupError(f"invalid parameter: {exc}") from None
+        self.add_pre_set_parameters_callback(param_types.retyped)
         self._unset_to_defaults()
         values, problems = check_values(raw_values(self._parameters_now()))
         if problems:
@@ -116,7 +101,10 @@ class LoadoptNode(Node):
         self._joint_state: Optional[JointState] = None
         self._joint_state_time = 0.0
         self._topic_description = ""
+        self._topic_semantic = ""  # the last robot_description_semantic message
         self._state = ServingState(None, "not built yet", None, None, "")
+        for name in optional.missing(optional.NODE_OPTIONAL):  # one warning each, at start-up
+            self.get_logger().warning(optional.warning(name))
         self._start_state(values)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self._create_interfaces(values)
@@ -127,12 +115,9 @@ class LoadoptNode(Node):
 
     def _unset_to_defaults(self):
         """A parameter rcl hands over unset (a parameter file's ``[]``, as ``ros2 param dump``
-        writes empty arrays) takes its default, so that get_parameters shows what is used."""
-        from rclpy.parameter import Parameter
-
-        unset = [n for n in PARAMETERS if self.get_parameter(n).type_ == Parameter.Type.NOT_SET]
-        if unset:
-            self.set_parameters([Parameter(n, value=PARAMETERS[n].default) for n in unset])
+        writes empty arrays; an empty-array default) takes its default, typed, so that
+        get_parameters shows what is used (``param_types.fill_unset``)."""
+        param_types.fill_unset(self)
 
     def _parameters_now(self):
         return {n: self.get_parameter(n) for n in PARAMETERS}
@@ -165,7 +150,7 @@ class LoadoptNode(Node):
 
     def _try_model(self, values):
         """(ServingModel or None, error text) from the values and the last robot_description."""
-        return try_model(values, self._topic_description, self.workers - 1)
+        return try_model(values, self._topic_description, self.workers - 1, self._topic_semantic)
 
     def _open_log(self, values, serving):
         """(LogHandle or None, the reason there is none): ``node_log.open_log``."""
@@ -186,6 +171,13 @@ class LoadoptNode(Node):
             latched,
             callback_group=MutuallyExclusiveCallbackGroup(),
         )
+        self.create_subscription(
+            String,
+            "robot_description_semantic",
+            self._on_robot_description_semantic,
+            qos.latched(),
+            callback_group=MutuallyExclusiveCallbackGroup(),
+        )
         self._pub = self.create_publisher(JointState, "~/best_configuration", latched)
         self.ghosts = GhostPublisher(self, latched)  # ~/best_configuration_markers, path markers
         service_qos = qos.service(values["service_queue_depth"])
@@ -199,6 +191,7 @@ class LoadoptNode(Node):
         self._configure_introspection(str(values["service_introspection"]))
         self._paths = PathAction(self)  # ~/compute_best_path, its own callback group
         self._follow = FollowAction(self)  # ~/follow (follow_action.py)
+        self.diagnostics = NodeDiagnostics(self)  # /diagnostics at 1 Hz (diagnostics.py)
 
     @property
     def executor_threads(self) -> int:
@@ -268,16 +261,30 @@ class LoadoptNode(Node):
         """A URDF on the topic: used when the robot_description parameter is empty (the
         parameter wins); a change rebuilds the model like a parameter change."""
         try:
-            self._take_robot_description(msg)
+            self._take_robot_description(msg, "robot_description")
         except Exception as exc:  # noqa: BLE001 - a bad message never kills the node
             self.get_logger().error(f"robot_description topic: {type(exc).__name__}: {exc}")
 
-    def _take_robot_description(self, msg: String):
+    def _on_robot_description_semantic(self, msg: String):
+        """An SRDF on the topic (latched, as MoveIt's move_group publishes it): used when the
+        robot_description_semantic parameter is empty, with the same checks and rebuild."""
+        try:
+            self._take_robot_description(msg, "robot_description_semantic")
+        except Exception as exc:  # noqa: BLE001 - a bad message never kills the node
+            self.get_logger().error(
+                f"robot_description_semantic topic: {type(exc).__name__}: {exc}"
+            )
+
+    def _take_robot_description(self, msg: String, topic: str):
         with self._change_lock:
             old = self._state
-            self._topic_description = msg.data  # kept: a later parameter change builds with it
-            if str(old.values.get("robot_description") or "").strip():
-                self.get_logger().info("robot_description topic received; the parameter wins")
+            # kept: a later parameter change builds with it
+            if topic == "robot_description":
+                self._topic_description = msg.data
+            else:
+                self._topic_semantic = msg.data
+            if str(old.values.get(topic) or "").strip():
+                self.get_logger().info(f"{topic} topic received; the parameter wins")
                 return
             serving, error = self._try_model(old.values)
             if serving is not None:
@@ -287,8 +294,7 @@ class LoadoptNode(Node):
                     serving, error = None, str(exc)
             if serving is None:
                 self.get_logger().error(
-                    f"robot_description topic: model not rebuilt, the previous one keeps "
-                    f"serving: {error}"
+                    f"{topic} topic: model not rebuilt, the previous one keeps serving: {error}"
                 )
                 return
             new = with_pool(replace(old, serving=serving, model_error="", pool=None))
@@ -341,6 +347,7 @@ class LoadoptNode(Node):
         if refused:
             conversions.error_response(response, Status.BUSY, refused)
             response.log_message = "not logged: refused before solving"
+            self.diagnostics.count_solve(int(Status.BUSY), False)
             self.get_logger().warning(f"status {int(Status.BUSY)}: {refused}")
             return response
         try:
@@ -373,6 +380,8 @@ class LoadoptNode(Node):
             )
         response.queue_wait = float(ctx.queue_wait)
         response.message = conversions.bounded_message(response.message)
+        late = over_budget(time.monotonic() - arrival, ctx.queue_wait, ctx.time_budget)
+        self.diagnostics.count_solve(int(response.status), late)
         if response.status == Status.BUSY:  # not solved: answered at once, like a full queue
             response.logged, response.log_message = False, "not logged: refused before solving"
             return
