@@ -41,7 +41,6 @@ import pinocchio as pin
 from .. import objectives
 from ..constraints import Point, SingularityMargin, sigma_min
 from ..manifold import TaskManifold, pose_error_jacobian, quat_to_matrix
-from ..search.problem import null_space
 from ..statics import load_terms
 from .descent import lm_step, residual_model
 from .settings import FollowSettings
@@ -94,6 +93,7 @@ class Follower:
         self.floor = SingularityMargin(model, floor) if task.zeta2 < floor else None
         self.floor_value = floor if self.floor is not None else 0.0
         self.lo, self.hi = self.man.box_lo, self.man.box_hi  # periodic joints unbounded
+        self._eye = np.eye(self.n)
         joints = list(model.joint_names) * 2
         self._names = (
             [f"velocity limit of {j}" for j in joints],
@@ -120,12 +120,12 @@ class Follower:
         f = man.fixed
         Jf, ef = Je[f], e[f]
         self.held_jacobian = Jf  # the held rows at q (the session's limiter keeps the pose)
-        dq_t = self._pose_correction(Jf, ef)
+        N, sig2 = _null_space(Jf, self.n, self._eye)  # n x d; sigma_min(Jf)^2
+        dq_t = self._pose_correction(Jf, ef, sig2)
         dq_full = dq_t
         G, h, names, pose_rows = self._limit_rows(q, Point(q, e, terms.J, Je, terms))
         s_t = _fraction(G[pose_rows] @ dq_t, h[pose_rows])
         dq_t = s_t * dq_t
-        N = null_space(Jf, self.n).T  # n x d
         obj = objective or self.objective
         r, R = residual_model(obj, terms, self.weights, self.tau_max, dq_t, q, q_target)
         dq_n = N @ lm_step(r, R, N, cfg.step_damping) if np.any(R) else np.zeros(self.n)
@@ -170,15 +170,18 @@ class Follower:
 
         return cost
 
-    def _pose_correction(self, Jf, ef) -> np.ndarray:
-        """dq_t of step 1 (rad | m)."""
+    def _pose_correction(self, Jf, ef, sig2=None) -> np.ndarray:
+        """dq_t of step 1 (rad | m); ``sig2`` the smallest eigenvalue of Jf Jf^T
+        (sigma_min(Jf)^2) when the caller has it."""
         if not ef.size:
             return np.zeros(self.n)
-        A = Jf @ Jf.T
-        sig2 = float(np.linalg.eigvalsh(A)[0]) if A.size else 1.0
+        A = Jf.dot(Jf.T)
+        if sig2 is None:
+            sig2 = float(np.linalg.eigvalsh(A)[0])
         lam = self.settings.damping + max(0.0, SIGMA_DAMP**2 - max(sig2, 0.0))
-        x = np.linalg.solve(A + lam * np.eye(ef.size), ef)
-        return -self.settings.pose_gain * (Jf.T @ x)
+        A.flat[:: ef.size + 1] += lam  # A + lam I
+        x = np.linalg.solve(A, ef)
+        return -self.settings.pose_gain * (Jf.T.dot(x))
 
     def _limit_rows(self, q, point):
         """(G, h, names, pose_rows): the rows G dq <= h of step 3 (h >= 0), the name of each row
@@ -186,8 +189,7 @@ class Follower:
         vdt = self.vmax * self.settings.dt
         lo = np.maximum(-vdt, np.minimum(self.lo - q, 0.0))
         hi = np.minimum(vdt, np.maximum(self.hi - q, 0.0))
-        eye = np.eye(self.n)
-        rows, rhs = [eye, -eye], [hi, -lo]
+        rows, rhs = [self._eye, -self._eye], [hi, -lo]
         by_speed = np.concatenate((hi >= vdt, lo <= -vdt))  # else a position limit binds
         names = [
             self._names[0][i] if by_speed[i] else self._names[1][i] for i in range(2 * self.n)
@@ -273,7 +275,9 @@ class Follower:
         if not f.size:
             self._J_next = _
             return q1, e
-        dq_c = self._pose_correction(Je[f], e[f])
+        Jc = Je[f]
+        sig = sigma_min(Jc) if f.size <= self.n else 0.0
+        dq_c = self._pose_correction(Jc, e[f], sig * sig)
         vdt = self.vmax * self.settings.dt
         lo = np.maximum(q - vdt, np.minimum(self.lo, q))
         hi = np.minimum(q + vdt, np.maximum(self.hi, q))
@@ -300,6 +304,18 @@ class Follower:
         if self.floor is None or self._sigma < floor:
             return True
         return sigma_min(self._J_next) >= floor
+
+
+def _null_space(Jf, n, eye):
+    """(N, sig2): an orthonormal basis N (n x d, columns) of the null space of the held rows Jf
+    (m x n; the rank rule of search.problem.null_space) and sigma_min(Jf)^2 (1.0 without rows),
+    from one SVD (the pose correction's damping needs the second, the load step the first)."""
+    if Jf.shape[0] == 0:
+        return eye, 1.0
+    _, s, Vt = np.linalg.svd(Jf)
+    rank = int(np.sum(s > 1e-9 * max(1.0, s[0])))
+    smin = float(s[-1]) if Jf.shape[0] <= n else 0.0
+    return Vt[rank:].T, smin * smin
 
 
 def _fraction(g, h) -> float:

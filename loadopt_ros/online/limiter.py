@@ -50,9 +50,13 @@ class CommandLimiter:
         """The largest step towards a limit with ``room`` left that can still stop before it."""
         a = self.adt2
         room = np.maximum(room, 0.0)
-        with np.errstate(invalid="ignore", over="ignore"):
-            s = a * (np.sqrt(2.25 + 2.0 * room / a) - 1.5)
-        return np.where(np.isfinite(room), s, np.inf)
+        finite = np.isfinite(room)
+        if finite.all():  # the usual case: no np.errstate (it costs more than the formula)
+            return a * (np.sqrt(2.25 + 2.0 * room / a) - 1.5)
+        s = np.full(room.shape, np.inf)
+        a_f = a[finite]
+        s[finite] = a_f * (np.sqrt(2.25 + 2.0 * room[finite] / a_f) - 1.5)
+        return s
 
     def box(self, q_prev, d_prev):
         """(lo, hi): the bounds on this cycle's step d (rad | m)."""

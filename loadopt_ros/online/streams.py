@@ -24,6 +24,8 @@ in the base frame and p_tcp the TCP position:
 
 from typing import NamedTuple, Optional, Tuple
 
+import math
+
 import numpy as np
 import pinocchio as pin
 
@@ -70,10 +72,11 @@ def _frame_id(model, frame: str, what: str) -> int:
 
 def _finite(what: str, values, bound: float = np.inf, unit: str = "") -> np.ndarray:
     arr = np.asarray(values, dtype=float).ravel()
-    bad = np.flatnonzero(~np.isfinite(arr))
-    if bad.size:
-        raise StreamError(f"{what}[{int(bad[0])}] is {arr[bad[0]]}: every value must be finite")
-    norm = float(np.linalg.norm(arr))
+    finite = np.isfinite(arr)
+    if not finite.all():
+        bad = int(np.flatnonzero(~finite)[0])
+        raise StreamError(f"{what}[{bad}] is {arr[bad]}: every value must be finite")
+    norm = math.sqrt(float(arr.dot(arr)))  # np.linalg.norm's own formula for a vector
     if norm > bound:
         raise StreamError(
             f"{what} {arr.tolist()} has the norm {norm:.4g} {unit} > {bound:g} {unit}: not a "
