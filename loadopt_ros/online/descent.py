@@ -20,6 +20,7 @@ step of it is taken in the null space N of the held task rows:
 """
 
 import numpy as np
+from scipy.linalg import lapack
 
 P_MAX = 12.0  # the p of the p-norm that stands for the max in ``max`` and ``force``
 
@@ -61,4 +62,16 @@ def lm_step(r, R, N, damping) -> np.ndarray:
     B = R @ N
     H = B.T @ B
     mu = damping * float(np.trace(H)) / d + 1e-12
-    return -np.linalg.solve(H + mu * np.eye(d), B.T @ r)
+    H.flat[:: d + 1] += mu  # H + mu I
+    return -spd_solve(H, B.T.dot(r))
+
+
+def spd_solve(A, b) -> np.ndarray:
+    """x = A^-1 b for a symmetric positive definite A: a Cholesky solve straight through LAPACK
+    (dposv; a quarter of np.linalg.solve's cost at these sizes, where the wrapper is most of
+    it), np.linalg.solve where the factorisation fails (A not positive definite in floating
+    point: LinAlgError for a singular one, as before)."""
+    _, x, info = lapack.dposv(A, b)
+    if info != 0:
+        return np.linalg.solve(A, b)
+    return x

@@ -37,12 +37,13 @@ from typing import NamedTuple, Optional
 
 import numpy as np
 import pinocchio as pin
+from scipy.linalg import lapack
 
 from .. import objectives
 from ..constraints import Point, SingularityMargin, sigma_min
 from ..manifold import TaskManifold, pose_error_jacobian, quat_to_matrix
 from ..statics import load_terms
-from .descent import lm_step, residual_model
+from .descent import lm_step, residual_model, spd_solve
 from .settings import FollowSettings
 
 SIGMA_DAMP = 0.005  # sigma_min of Je_f below which the pose correction is damped more
@@ -180,7 +181,7 @@ class Follower:
             sig2 = float(np.linalg.eigvalsh(A)[0])
         lam = self.settings.damping + max(0.0, SIGMA_DAMP**2 - max(sig2, 0.0))
         A.flat[:: ef.size + 1] += lam  # A + lam I
-        x = np.linalg.solve(A, ef)
+        x = spd_solve(A, ef)
         return -self.settings.pose_gain * (Jf.T.dot(x))
 
     def _limit_rows(self, q, point):
@@ -312,7 +313,9 @@ def _null_space(Jf, n, eye):
     from one SVD (the pose correction's damping needs the second, the load step the first)."""
     if Jf.shape[0] == 0:
         return eye, 1.0
-    _, s, Vt = np.linalg.svd(Jf)
+    _, s, Vt, info = lapack.dgesdd(Jf)  # what np.linalg.svd calls, without its wrapper
+    if info != 0:
+        _, s, Vt = np.linalg.svd(Jf)  # LinAlgError where LAPACK did not converge
     rank = int(np.sum(s > 1e-9 * max(1.0, s[0])))
     smin = float(s[-1]) if Jf.shape[0] <= n else 0.0
     return Vt[rank:].T, smin * smin
