@@ -96,12 +96,52 @@ def test_moving_pose_is_tracked(yumi):
     )
     assert not tr.held.any()
     assert np.max(tr.position_error) < 1e-3 and np.max(tr.rotation_error) < 0.01
+    # at its rate the tool hardly turns (test_moving_pose_starved_loop: a starved loop's turn)
+    assert max(_rotation_angle(yumi, q, quat) for q in tr.q) < 1e-3
     pf, _ = yumi.tcp_pose(tr.q[-1])
     assert np.linalg.norm(pf - end) < 1e-3
     dq = np.diff(np.vstack((Q0, tr.q)), axis=0) / session.settings.dt
     assert np.all(np.abs(dq) <= urdf_velocities(yumi) * (1 + 1e-9))
     # downhill while moving: the load ends below holding the start posture's branch still
     assert tr.cost[-1] < tr.cost[1]
+
+
+def _rotation_angle(model, q, quat):
+    """rad between the TCP orientation at q and quat (forward kinematics, quaternion angle)."""
+    _, qq = model.tcp_pose(q)
+    return 2.0 * float(np.arccos(min(1.0, abs(float(np.dot(qq, quat))))))
+
+
+def test_moving_pose_starved_loop(yumi):
+    """The 10 cm line at 5 cm/s with a starved loop: every other cycle starts 50 ms after the
+    previous one instead of 10 ms (a loop on a loaded machine; the joints still move at most
+    v_max x the nominal cycle). The target then advances up to 2.5 mm per cycle and the
+    acceleration-limited catch-up turns the tool: about 0.010 rad at the line's start, where a
+    loop at its rate stays below 0.001 rad (test_moving_pose_is_tracked). This is why the
+    DDS test (test_online_node.py::test_follow_moving_pose) holds 0.01 rad only where the loop
+    kept its rate and 0.02 rad elsewhere. Checked by forward kinematics of the commands."""
+    opts, p, quat = _options(yumi, Q0)
+    session = FollowSession(yumi, opts, FollowSettings())
+    end = p + np.array([0.0, 0.1, 0.0])
+    wrench = WrenchInput("", tuple(W2[:3]), (0.0, 0.0, 0.0), 0.0)
+    q, t, k, rot, pos, steps = Q0.copy(), 0.0, 0, [], [], []
+    while t < 3.5:
+        target = p + min(1.0, 0.05 * t / 0.1) * (end - p)
+        pose = PoseInput("", tuple(target), tuple(quat), t)
+        c = session.cycle(_inputs(yumi, q, t, pose, wrench._replace(time=t)))
+        assert not c.held, c.reason
+        steps.append(np.abs(c.q - q))
+        q = c.q
+        rot.append(_rotation_angle(yumi, q, quat))
+        pos.append(float(np.linalg.norm(yumi.tcp_pose(q)[0] - target)))
+        t += (0.05, 0.01)[k % 2]
+        k += 1
+    rot = np.array(rot)
+    assert rot.max() > 0.002  # the starvation shows (a loop at its rate: < 0.001 rad)
+    assert rot.max() < 0.02
+    assert pos[-1] < 1e-4 and rot[-1] < 1e-3  # the line's end, held
+    dt = session.settings.dt
+    assert np.all(np.array(steps) <= urdf_velocities(yumi) * dt * (1 + 1e-9))
 
 
 def test_overload_is_reported_not_failed(yumi):

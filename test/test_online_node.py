@@ -320,8 +320,8 @@ def _replay_log(rig, yumi, res_cycles):
 
 def test_follow_moving_pose(rig, yumi):
     """A 10 cm line at 5 cm/s: the pose error stays below 1 mm / 0.01 rad where the loop keeps
-    its rate (a starved loop's lag bounded by what it explains), the end pose held within 1 mm,
-    velocity steps hold."""
+    its rate (a starved loop's lag bounded by what it explains, its turn by 0.02 rad), the end
+    pose held within 1 mm / 0.001 rad, velocity steps hold."""
     rig.start_sim(Q0)
     rig.status.clear()
     rig.commands.clear()
@@ -354,11 +354,17 @@ def test_follow_moving_pose(rig, yumi):
         assert m.position_error < 1e-3 + 0.05 * lag, (i, m.position_error)
         if m.position_error < 1e-3:
             last_ok = stamps[i]
+        # the tool's turn: 0.01 rad where the loop kept its rate, 0.02 rad where it was starved
+        # (the acceleration-limited catch-up of a target that advanced several cycles' worth:
+        # 0.010 rad in the library with every other cycle 40 ms late,
+        # test_online.py::test_moving_pose_starved_loop; 0.0005 rad at the rate)
+        assert m.rotation_error < 0.02, (i, m.rotation_error)
         window = stamps[max(0, i - 50) : i + 1]
         if i >= 50 and np.max(np.diff(window)) <= 1.5 * DT:
             assert m.position_error < 1e-3, (i, m.position_error)
-    assert max(m.rotation_error for m in moving) < 0.01
+            assert m.rotation_error < 0.01, (i, m.rotation_error)
     assert moving[-1].position_error < 1e-3  # the line's end, held
+    assert moving[-1].rotation_error < 1e-3
     assert assert_command_steps(rig, yumi) <= 10
     cmds = np.array([q for _, q in rig.commands])
     pf, _ = yumi.tcp_pose(cmds[-1])
