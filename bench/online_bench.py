@@ -14,8 +14,9 @@ time (wall clock, ``time.perf_counter`` around ``FollowSession.cycle``, and the 
 its thread, ``time.thread_time``: on a shared machine the wall clock includes the time the
 process waited for a core), the cost at the start (holding the
 posture still), after 1 s and after 5 s, the optimum on the start's branch (the offline SLSQP
-refinement, search.refine, from the start) and the offline global optimum (search.solve from the
-same start, default settings, 10 s budget).
+refinement, search.refine, from the start), the time until the cost stays within 1 % of that
+optimum (``settle_1pct_s``) and the offline global optimum (search.solve from the same start,
+default settings, 10 s budget).
 """
 
 import argparse
@@ -109,12 +110,23 @@ def run_case(model, obstacles, q0):
         "cost_1s": float(tr.cost[100]),
         "cost_5s": float(tr.cost[500]),
         "cost_branch_optimum": float(branch.cost),
+        "settle_1pct_s": settle_time(tr.t, tr.cost, branch.cost),
         "cost_global_optimum": float(glob.cost),
         "max_position_error_m": float(np.nanmax(tr.position_error)),
         "max_rotation_error_rad": float(np.nanmax(tr.rotation_error)),
         "held_cycles": int(tr.held.sum()),
         "trace": tr,
     }
+
+
+def settle_time(t, cost, optimum, within=0.01) -> float:
+    """s from t = 0 until the cost stays within ``within`` (relative) of ``optimum`` to the end
+    (nan if it never does)."""
+    ok = np.asarray(cost) <= (1.0 + within) * optimum
+    if not ok[-1]:
+        return float("nan")
+    bad = np.flatnonzero(~ok)
+    return float(t[bad[-1] + 1]) if bad.size else float(t[0])
 
 
 def machine():
