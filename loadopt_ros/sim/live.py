@@ -42,7 +42,8 @@ class LiveRobot:
         d = np.asarray(sc.direction, dtype=float)
         self.d = d / np.linalg.norm(d)
         R, p0 = self.model.oMb.rotation, self.model.oMb.translation
-        point = p0 + R @ task.position + s.tip_radius * (R @ self.d)
+        self.centre = p0 + R @ task.position  # m, world: the tip sphere's centre at the task pose
+        point = self.centre + s.tip_radius * (R @ self.d)
         self.sim = build(self.model, s, Surface(point=point, normal=-(R @ self.d)))
         self.loop = ForceLoop(self.sim, s, self.d)
         assert task.q_init is not None
@@ -101,6 +102,27 @@ class LiveRobot:
             self.loop.offset = -self.settings.standoff  # off: the tool withdraws
         self.force_target = float(force)
         self.loop.settings = replace(self.settings, force_target=max(force, 1e-9))
+
+    def tilt_surface(self, angle: float, axis_base: np.ndarray) -> np.ndarray:
+        """Turns the surface by ``angle`` (rad) from the scenario's, about ``axis_base`` (base
+        axes, perpendicular to the press axis) through the tip sphere's centre: the tip stays
+        on the face, the contact normal (and so the force on a frictionless face) turns by
+        ``angle``; the force loop presses along the new normal. Returns the new press axis
+        (unit, base axes)."""
+        if not np.isfinite(angle) or abs(angle) > 0.5 * np.pi:
+            raise ValueError(f"surface tilt must be within +-pi/2 rad, got {angle!r}")
+        a = np.asarray(axis_base, dtype=float)
+        a = a - (a @ self.d) * self.d
+        if np.linalg.norm(a) < 1e-9:
+            raise ValueError(f"tilt axis {axis_base!r} is along the press axis")
+        a = a / np.linalg.norm(a)
+        # Rodrigues: the press axis turned about a
+        d = self.d * np.cos(angle) + np.cross(a, self.d) * np.sin(angle)
+        R = self.sim.base_rotation()
+        r = self.settings.tip_radius
+        self.sim.place_surface(self.centre + r * (R @ d), -(R @ d), self.settings.surface_thickness)
+        self.loop.d_base = d
+        return d
 
     def _reference(self) -> Tuple[np.ndarray, np.ndarray]:
         if self._traj is None:

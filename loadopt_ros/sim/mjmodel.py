@@ -77,6 +77,15 @@ class SimRobot:
         """The TCP's position (m, world)."""
         return self.data.xpos[self.tcp_body].copy()
 
+    def place_surface(self, point: np.ndarray, normal: np.ndarray, thickness: float) -> None:
+        """Moves the surface so that its face passes through ``point`` (m, world) with outward
+        unit ``normal`` (world axes; ``thickness``: the box's half thickness, m); takes effect
+        at the next step (MuJoCo recomputes a world geom's placement every step)."""
+        n = np.asarray(normal, dtype=float)
+        n = n / np.linalg.norm(n)
+        self.model.geom_pos[self.surface_geom] = np.asarray(point, dtype=float) - thickness * n
+        self.model.geom_quat[self.surface_geom] = _quat_z_to(n)
+
     def surface_contact(self, on: bool) -> None:
         """Switches the surface's contacts on or off (off while the robot moves to its press
         posture: see docs/sim.md "Runs")."""
