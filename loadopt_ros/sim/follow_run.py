@@ -6,7 +6,7 @@ and the F/T reading (the environment's wrench on the tool, frame "": base axes a
 as the ROS robot publishes it); its command is the simulated robot's joint reference for the
 next 1 / rate_hz s of MuJoCo. Over the first ``ramp_fraction`` of ``duration`` the force loop's
 target ramps from ``start_fraction`` x the scenario's force to the force and the surface turns
-by ``turn`` (rad, about ``turn_axis``, base axes, through the tip's centre at the task pose: the
+by ``turn`` (rad, about ``turn_axis``, base axes; default x, or z for a press along x; through the tip's centre at the task pose: the
 face stays under the tip, its normal and so the contact force turn); then both stay. The
 session's clock is the simulation's: nothing depends on the machine's speed or load.
 
@@ -57,6 +57,13 @@ class FollowRun:
     distance_to_global: float = 0.0  # rad | m, max |q_last - q_service|
 
 
+def _turn_axis(direction) -> np.ndarray:
+    """The default turn axis: base x, or base z when the press axis is along x."""
+    d = np.asarray(direction, dtype=float)
+    d = d / np.linalg.norm(d)
+    return np.array([0.0, 0.0, 1.0]) if abs(d[0]) > 0.9 else np.array([1.0, 0.0, 0.0])
+
+
 def _ramp(t: float, duration: float, fraction: float) -> float:
     return min(1.0, t / (fraction * duration))
 
@@ -88,7 +95,7 @@ def run_follow(
     scenario: str,
     duration: float = 8.0,
     turn: float = np.deg2rad(20.0),
-    turn_axis=(1.0, 0.0, 0.0),
+    turn_axis=None,
     rate_hz: float = 100.0,
     start_fraction: float = 0.25,
     ramp_fraction: float = 0.5,
@@ -100,7 +107,7 @@ def run_follow(
     from ..task import LoadTask
 
     sc, model, task = scenario_task(scenario)
-    axis = np.asarray(turn_axis, dtype=float)
+    axis = _turn_axis(sc.direction) if turn_axis is None else np.asarray(turn_axis, float)
     robot = LiveRobot(scenario)
     robot.set_force(start_fraction * sc.force)
     _press_steady(robot, 2.0, 0.1)  # approach and the first press, in the start posture

@@ -80,11 +80,12 @@ class SimRobot:
     def place_surface(self, point: np.ndarray, normal: np.ndarray, thickness: float) -> None:
         """Moves the surface so that its face passes through ``point`` (m, world) with outward
         unit ``normal`` (world axes; ``thickness``: the box's half thickness, m); takes effect
-        at the next step (MuJoCo recomputes a world geom's placement every step)."""
+        at the next step (the surface is a mocap body)."""
         n = np.asarray(normal, dtype=float)
         n = n / np.linalg.norm(n)
-        self.model.geom_pos[self.surface_geom] = np.asarray(point, dtype=float) - thickness * n
-        self.model.geom_quat[self.surface_geom] = _quat_z_to(n)
+        mocap = self.model.body_mocapid[self.model.geom_bodyid[self.surface_geom]]
+        self.data.mocap_pos[mocap] = np.asarray(point, dtype=float) - thickness * n
+        self.data.mocap_quat[mocap] = _quat_z_to(n)
 
     def surface_contact(self, on: bool) -> None:
         """Switches the surface's contacts on or off (off while the robot moves to its press
@@ -175,12 +176,15 @@ def _add_surface(spec, surface: Surface, s: SimSettings) -> None:
     # the box's +z face is the surface: its centre lies half a thickness behind the face
     centre = np.asarray(surface.point, dtype=float) - s.surface_thickness * n
     half = surface.half_size if surface.half_size is not None else s.surface_size
-    spec.worldbody.add_geom(
+    # a mocap body: fixed in the world, but placeable between steps (place_surface); MuJoCo
+    # never recomputes a world geom's placement after compiling
+    body = spec.worldbody.add_body(
+        name=SURFACE + "_body", mocap=True, pos=centre.tolist(), quat=_quat_z_to(n).tolist()
+    )
+    body.add_geom(
         name=SURFACE,
         type=mujoco.mjtGeom.mjGEOM_BOX,
         size=[half, half, s.surface_thickness],
-        pos=centre.tolist(),
-        quat=_quat_z_to(n).tolist(),
         contype=1,
         conaffinity=1,
         condim=1 if s.friction == 0 else 3,
