@@ -49,6 +49,7 @@ class Client:
         self.force = self.node.create_publisher(
             Float64, f"{NS}/loadopt_sim_robot/force_target", 10
         )
+        self.tilt = self.node.create_publisher(Float64, f"{NS}/loadopt_sim_robot/surface_tilt", 10)
         self.traj = self.node.create_publisher(
             JointTrajectory, f"{NS}/loadopt_sim_robot/joint_trajectory", 10
         )
@@ -77,9 +78,11 @@ class Client:
     def _on_js(self, msg):
         self.js = msg
 
-    def spin(self, seconds, ramp=None):
-        """Spins ``seconds``; ``ramp`` (F0, F1 N): the force target goes linearly F0 -> F1 over
-        the first half, then stays."""
+    def spin(self, seconds, ramp=None, turn=0.0):
+        """Spins ``seconds``; ``ramp`` (F0, F1 N): the force target goes linearly F0 -> F1 and
+        the surface turns 0 -> ``turn`` rad over the first half, then they stay."""
+        from std_msgs.msg import Float64
+
         t0 = time.monotonic()
         end = t0 + seconds
         while time.monotonic() < end:
@@ -89,6 +92,7 @@ class Client:
             if ramp is not None:
                 x = min(1.0, (time.monotonic() - t0) / (0.5 * seconds))
                 self.press(ramp[0] + x * (ramp[1] - ramp[0]))
+                self.tilt.publish(Float64(data=float(x * turn)))
 
     def efforts(self, n, seconds=0.5):
         """Mean of the published efforts of the first n joints over ``seconds``."""
@@ -157,12 +161,17 @@ def demo(args, logs):
     names = list(resp.configuration.name)
     q_star = np.array([resp.configuration.position[names.index(j)] for j in model.joint_names])
     tau_b = _move_and_press(client, model, q_star, sc.force)
-    tau_c = None
-    if args.follow:  # (c): back to the start, then the follow mode
-        _move_and_press(client, model, np.asarray(task.q_init), 0.0)
-        tau_c = _follow(client, task, sc.force, n, args.switch)
+    tau_c = tau_a2 = None
+    if args.follow:  # (a'): the start presses the turned force; (c): the follow mode
+        turn = np.deg2rad(args.turn_deg)
+        _tilt(client, turn)
+        tau_a2 = _move_and_press(client, model, np.asarray(task.q_init), sc.force)
+        _tilt(client, 0.0)
+        tau_c = _follow(client, task, sc.force, n, args.switch, turn)
     pred = joint_loads(model, q_star, task.wrench)
-    _table(model, tau_a, tau_b, tau_c, pred)
+    _table(model, tau_a, tau_b, pred)
+    if tau_c is not None:
+        _table_follow(model, tau_a2, tau_c)
     client.node.destroy_node()
     rclpy.shutdown()
     return 0
@@ -184,10 +193,18 @@ def _move_and_press(client, model, q_target, force):
     return client.efforts(n)
 
 
-def _follow(client, task, force, n, switch=False):
+def _tilt(client, angle):
+    from std_msgs.msg import Float64
+
+    client.tilt.publish(Float64(data=float(angle)))
+    client.spin(0.2)
+
+
+def _follow(client, task, force, n, switch=False, turn=0.0):
     """Run (c): the follow mode over ROS from the start posture while the force ramps from a
-    quarter of ``force`` to it (the sim's force loop presses, its F/T reading is the node's
-    ``wrench``); returns the published efforts at the end (mean over 0.5 s)."""
+    quarter of ``force`` to it and the surface turns by ``turn`` rad (the sim's force loop
+    presses along its normal, its F/T reading is the node's ``wrench``); returns the published
+    efforts at the end (mean over 0.5 s)."""
     from geometry_msgs.msg import PoseStamped
 
     from loadopt_interfaces.action import Follow
@@ -210,7 +227,7 @@ def _follow(client, task, force, n, switch=False):
     if handle is None or not handle.accepted:
         raise RuntimeError("the follow goal was not accepted")
     result = handle.get_result_async()
-    client.spin(8.0, ramp=(0.25 * force, force))
+    client.spin(8.0, ramp=(0.25 * force, force), turn=turn)
     client.rclpy.spin_until_future_complete(client.node, result, timeout_sec=10.0)
     res = result.result().result
     print(
@@ -226,25 +243,25 @@ def _follow(client, task, force, n, switch=False):
     return client.efforts(n)
 
 
-def _table(model, tau_a, tau_b, tau_c, pred):
-    c = tau_c is not None
-    print(
-        f"{'joint':<22}{'limit':>7}{'(a) start':>11}{'(b) answer':>12}"
-        + (f"{'(c) follow':>12}" if c else "")
-        + f"{'predicted (b)':>15}"
-    )
+def _table(model, tau_a, tau_b, pred):
+    print(f"{'joint':<22}{'limit':>7}{'(a) start':>11}{'(b) answer':>12}{'predicted (b)':>15}")
     for i, j in enumerate(model.joint_names):
         print(
-            f"{j:<22}{model.effort_limit[i]:>7g}{tau_a[i]:>11.3f}{tau_b[i]:>12.3f}"
-            + (f"{tau_c[i]:>12.3f}" if c else "")
-            + f"{pred[i]:>15.3f}"
+            f"{j:<22}{model.effort_limit[i]:>7g}{tau_a[i]:>11.3f}{tau_b[i]:>12.3f}{pred[i]:>15.3f}"
         )
     ra, rb = (float(np.linalg.norm(t)) for t in (tau_a, tau_b))
-    text = f"(a) {ra:.3f} (b) {rb:.3f} ({100 * (ra - rb) / ra:.1f} % lower)"
-    if c:
-        rc = float(np.linalg.norm(tau_c))
-        text += f" (c) {rc:.3f} ({100 * (ra - rc) / ra:.1f} % lower)"
-    print(f"[sim-demo] rms of the published efforts: {text}")
+    print(f"[sim-demo] rms of the published efforts: (a) {ra:.3f} (b) {rb:.3f} "
+          f"({100 * (ra - rb) / ra:.1f} % lower)")  # fmt: skip
+
+
+def _table_follow(model, tau_a2, tau_c):
+    head = "(a') start"
+    print(f"{'joint':<22}{'limit':>7}{head:>11}{'(c) follow':>12}")
+    for i, j in enumerate(model.joint_names):
+        print(f"{j:<22}{model.effort_limit[i]:>7g}{tau_a2[i]:>11.3f}{tau_c[i]:>12.3f}")
+    ra, rc = (float(np.linalg.norm(t)) for t in (tau_a2, tau_c))
+    print(f"[sim-demo] rms at the turned force: (a') {ra:.3f} (c) {rc:.3f} "
+          f"({100 * (ra - rc) / ra:.1f} % lower)")  # fmt: skip
 
 
 def run(args):
@@ -279,8 +296,14 @@ def main():
     ap.add_argument(
         "--follow",
         action="store_true",
-        help="also run (c): back to the start, then the follow mode over ROS while the force "
-        "ramps (docs/sim.md: not yet a reduction)",
+        help="also run (c): the start presses the turned force (a'), then the follow mode over "
+        "ROS from the start while the force ramps and turns (docs/sim.md \"Run (c)\")",
+    )
+    ap.add_argument(
+        "--turn-deg",
+        type=float,
+        default=20.0,
+        help="with --follow: the surface's (the force's) turn, degrees (|.| <= 60)",
     )
     ap.add_argument(
         "--switch",
@@ -288,6 +311,9 @@ def main():
         help="with --follow: the goal's global_view and allow_switch (move to a better branch)",
     )
     args = ap.parse_args()
+    if not (np.isfinite(args.turn_deg) and abs(args.turn_deg) <= 60):
+        print(f"sim_demo: --turn-deg {args.turn_deg} is not within +-60", file=sys.stderr)
+        return 2
     if not (REPO / "config" / f"{args.scenario}.yaml").is_file():
         print(
             f"sim_demo: no config/{args.scenario}.yaml (yumi_right, ur5e_track)", file=sys.stderr

@@ -115,9 +115,9 @@ def _path_lines(paths):
         "**Paths executed** (`--path`):",
         "",
         "| path file | duration (approach) | peak util. measured / predicted | largest "
-        "\\|MuJoCo - predicted\\| / limit (median over time) | tracking error "
-        "| TCP off the path | force error max / rms |",
-        "|---|---:|---:|---:|---:|---:|---:|",
+        "\\|MuJoCo - predicted\\| / limit (median over time) | the same against the sampled "
+        "trajectory's accelerations | tracking error | TCP off the path | force error max / rms |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for f in paths:
         rows.append(
@@ -126,6 +126,7 @@ def _path_lines(paths):
             f"{100 * f['peak_utilization_predicted']:.1f} % "
             f"| {100 * f['max_torque_difference_share']:.2f} % "
             f"({100 * f['median_torque_difference_share']:.2f} %) "
+            f"| {100 * f['max_torque_difference_sampled_share']:.2f} % "
             f"| {f['max_tracking_error']:.2e} rad | {1000 * f['max_path_error']:.2f} mm "
             f"| {f['max_force_error']:.2f} / {f['rms_force_error']:.2f} N |"
         )

@@ -13,7 +13,10 @@ the follow mode's ``wrench`` topic takes with ``wrench_is_exerted`` false).
 Subscribes: ``~/joint_commands`` (std_msgs/Float64MultiArray: the free joints, model order; the
 follow mode's ``~/joint_commands``), ``~/joint_trajectory`` (trajectory_msgs/JointTrajectory:
 positions and velocities by joint name, started on arrival), ``~/force_target`` (std_msgs/Float64,
-N: the force loop's target along the scenario's press axis; 0 = off). A bad command is logged
+N: the force loop's target along the scenario's press axis; 0 = off), ``~/surface_tilt``
+(std_msgs/Float64, rad within +-pi/2: the surface turned about the tip's centre at the task
+pose, about base x, or base z for a press along x; the force loop presses along the turned
+normal, so the contact force turns). A bad command is logged
 with the bad value and ignored; it never stops the process.
 """
 
@@ -57,6 +60,7 @@ class SimRobotNode(Node):
         self.create_subscription(Float64MultiArray, "~/joint_commands", self._on_command, 10)
         self.create_subscription(JointTrajectory, "~/joint_trajectory", self._on_trajectory, 10)
         self.create_subscription(Float64, "~/force_target", self._on_force, 10)
+        self.create_subscription(Float64, "~/surface_tilt", self._on_tilt, 10)
         self.create_timer(self.dt, self._cycle)
         self.get_logger().info(
             f"ready: scenario {scenario}, joints {self.robot.free_joints}, {rate:g} Hz"
@@ -91,6 +95,16 @@ class SimRobotNode(Node):
                 self.robot.set_force(float(msg.data))
         except ValueError as exc:
             self.get_logger().warning(f"force target ignored: {exc}")
+
+    def _on_tilt(self, msg: Float64) -> None:
+        from ..sim.live import default_turn_axis
+
+        try:
+            with self.lock:
+                axis = default_turn_axis(self.robot.d)
+                self.robot.tilt_surface(float(msg.data), axis)
+        except ValueError as exc:
+            self.get_logger().warning(f"surface tilt ignored: {exc}")
 
     def _cycle(self) -> None:
         with self.lock:

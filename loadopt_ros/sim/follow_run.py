@@ -6,9 +6,10 @@ and the F/T reading (the environment's wrench on the tool, frame "": base axes a
 as the ROS robot publishes it); its command is the simulated robot's joint reference for the
 next 1 / rate_hz s of MuJoCo. Over the first ``ramp_fraction`` of ``duration`` the force loop's
 target ramps from ``start_fraction`` x the scenario's force to the force and the surface turns
-by ``turn`` (rad, about ``turn_axis``, base axes; default x, or z for a press along x; through the tip's centre at the task pose: the
-face stays under the tip, its normal and so the contact force turn); then both stay. The
-session's clock is the simulation's: nothing depends on the machine's speed or load.
+by ``turn`` (rad, about ``turn_axis``, base axes, default ``live.default_turn_axis``; through
+the tip's centre at the task pose: the face stays under the tip, its normal and so the
+contact force turn); then both stay. The session's clock is the simulation's: nothing depends
+on the machine's speed or load.
 
 Reference (a'): the start posture pressing the final (turned, full) force, measured the same
 way. Predicted: ``statics.joint_loads`` at the last command with the final task wrench, and
@@ -28,7 +29,7 @@ from typing import Dict, List, Optional
 import numpy as np
 
 from ..statics import joint_loads
-from .live import LiveRobot
+from .live import LiveRobot, default_turn_axis
 from .scenarios import SCENARIOS, scenario_task
 
 MARK_BEGIN, MARK_END = "<!-- sim-follow-results:begin -->", "<!-- sim-follow-results:end -->"
@@ -55,13 +56,6 @@ class FollowRun:
     last_reason: str = ""
     max_pose_error: float = 0.0  # m, the session's held pose error, largest after the first 1 s
     distance_to_global: float = 0.0  # rad | m, max |q_last - q_service|
-
-
-def _turn_axis(direction) -> np.ndarray:
-    """The default turn axis: base x, or base z when the press axis is along x."""
-    d = np.asarray(direction, dtype=float)
-    d = d / np.linalg.norm(d)
-    return np.array([0.0, 0.0, 1.0]) if abs(d[0]) > 0.9 else np.array([1.0, 0.0, 0.0])
 
 
 def _ramp(t: float, duration: float, fraction: float) -> float:
@@ -107,7 +101,7 @@ def run_follow(
     from ..task import LoadTask
 
     sc, model, task = scenario_task(scenario)
-    axis = _turn_axis(sc.direction) if turn_axis is None else np.asarray(turn_axis, float)
+    axis = default_turn_axis(sc.direction) if turn_axis is None else np.asarray(turn_axis, float)
     robot = LiveRobot(scenario)
     robot.set_force(start_fraction * sc.force)
     _press_steady(robot, 2.0, 0.1)  # approach and the first press, in the start posture

@@ -8,6 +8,8 @@ scenario's press pose and stands it at the scenario's start, 3 mm withdrawn. Com
 - ``command_trajectory(times, P, V)``: a trajectory from now (cubic Hermite, as a
   JointTrajectoryController samples positions and velocities; ``path_run.hermite``); the
   surface's contacts are off until it has ended and settled (``settle_time``), as in the runs;
+- ``tilt_surface(angle, axis)``: turns the surface about the tip's centre at the task pose
+  (rad; ``default_turn_axis``): the contact normal, and with it the force, turns;
 - ``set_force(F)``: the force loop's target along the scenario's press axis (N); 0 switches the
   loop off and withdraws the tool ``standoff`` from the commanded pose (as it stands at the
   start) until the next command, which is then followed as given.
@@ -31,6 +33,14 @@ from .runs import _full, _withdrawn
 from .scenarios import scenario_task
 from .servo import JointServos
 from .settings import SimSettings
+
+
+def default_turn_axis(direction) -> np.ndarray:
+    """The axis a scenario's surface turns about (base axes): base x, or base z when the press
+    axis is along x."""
+    d = np.asarray(direction, dtype=float)
+    d = d / np.linalg.norm(d)
+    return np.array([0.0, 0.0, 1.0]) if abs(d[0]) > 0.9 else np.array([1.0, 0.0, 0.0])
 
 
 class LiveRobot:
@@ -119,8 +129,8 @@ class LiveRobot:
         # Rodrigues: the press axis turned about a
         d = self.d * np.cos(angle) + np.cross(a, self.d) * np.sin(angle)
         R = self.sim.base_rotation()
-        r = self.settings.tip_radius
-        self.sim.place_surface(self.centre + r * (R @ d), -(R @ d), self.settings.surface_thickness)
+        s = self.settings
+        self.sim.place_surface(self.centre + s.tip_radius * (R @ d), -(R @ d), s.surface_thickness)
         self.loop.d_base = d
         return d
 

@@ -15,7 +15,9 @@ their positions and velocities (``hermite``). The run:
    waypoints' |w| linear in time between their points; ``settle_time`` at the end.
 
 Recorded along the path part (every ``log_every`` steps): MuJoCo's actuator torques, the
-predicted loads (the timed path's ``loads``, linear in time between its points), the joint
+predicted loads (the timed path's ``loads``, linear in time between its points; and the
+load of the difference between the sampled trajectory's accelerations and the timing's,
+``sampled_correction``: the JTC's cubic Hermite is not the timing's profile), the joint
 tracking error (|q - r| of the trajectory, without the force loop's offset; rad | m), the TCP's
 distance from the waypoints' polyline (m) and the contact force error (N).
 The surface is the plane through the first waypoint's TCP position normal to its force; the
@@ -76,6 +78,10 @@ class PathRun:
     times: np.ndarray  # s, the trajectory's clock (0 = its first point)
     torque: np.ndarray  # N m | N, MuJoCo's actuator forces
     predicted: np.ndarray  # N m | N, the timed path's loads at those times
+    # N m | N: M(r) (r'' - q''): the joint load of the difference between the sampled
+    # trajectory's acceleration r'' (the cubic Hermite's) and the timing's q'' (interpolated
+    # linearly between its points, as the predicted loads are)
+    sampled_correction: np.ndarray
     effort: np.ndarray  # N m | N
     tracking_error: np.ndarray  # rad | m, max over joints of |q - r(t)|
     path_error: np.ndarray  # m, the TCP's distance from the waypoints' polyline
@@ -148,12 +154,27 @@ class _PathSim:
         full = np.array([_full(self.sim, q) for q in timed.positions])
         vel = np.hstack((timed.velocities, np.zeros((len(full), full.shape[1] - robot.nq))))
         self.ref = hermite(timed.times, full, vel)
+        from ..path.dynamics import InverseDynamics
+
+        self.ids = InverseDynamics(robot)
         self.sim.surface_contact(False)
         self.sim.set_q(full[0])
         self.servos = JointServos(self.sim, s)
         self.servos.set_gains()
         self.loop.offset = -s.standoff
         self.sim.set_q(_withdrawn(self.sim, self.loop, full[0], s.standoff))
+
+    def sampled_correction(self, t: float, h: float = 1e-5) -> np.ndarray:
+        """M(r(t)) (r''(t) - q''(t)) (N m | N, free joints): r'' the Hermite's acceleration
+        (central difference of r', one segment's cubic: exact to rounding), q'' the timing's
+        accelerations interpolated linearly in time."""
+        n, timed = self.robot.nq, self.timed
+        r = self.ref(t)[0][:n]
+        acc_h = (self.ref(t + h)[1][:n] - self.ref(t - h)[1][:n]) / (2 * h)
+        A = timed.accelerations
+        acc_t = np.array([np.interp(t, timed.times, A[:, j]) for j in range(n)])
+        zero = np.zeros(n)
+        return self.ids.rnea(r, zero, acc_h - acc_t) - self.ids.rnea(r, zero, zero)
 
     def step(self, rv: Tuple[np.ndarray, np.ndarray], t_clock: float, pressing: bool) -> None:
         """One step towards r + J^+ d s (rv = (r, r'); s: the force loop's offset, advanced when
@@ -200,7 +221,7 @@ def run_path(
     target = _force_target(timed, path_task, ps.d)
     t_press = _run_approach_and_press(ps, t_wp0, target(t_wp0))
     tcp_pts = np.array([np.asarray(t.position, dtype=float) for t in path_task.tasks])
-    rows: dict = {k: [] for k in ("t", "tau", "pred", "trk", "pth", "f", "ft")}
+    rows: dict = {k: [] for k in ("t", "tau", "pred", "corr", "trk", "pth", "f", "ft")}
     sat = False
     n_steps = int(round((t_end - t_wp0 + s.settle_time) / s.timestep))
     ps.loop.contact_time = -np.inf  # in contact: the target follows the path's forces
@@ -229,6 +250,7 @@ def _log(rows, ps: _PathSim, t: float, tau, tcp_pts, f_target: float, robot) -> 
     rows["t"].append(t)
     rows["tau"].append(tau)
     rows["pred"].append(_loads_at(ps.timed, t))
+    rows["corr"].append(ps.sampled_correction(t))
     rows["trk"].append(float(np.max(np.abs(sim.q()[: robot.nq] - r))))
     rows["pth"].append(_polyline_distance(p_base, tcp_pts))
     rows["f"].append(ps.loop.force())
@@ -249,6 +271,7 @@ def _path_result(rows, robot, timed, sat: bool) -> PathRun:
         times=a["t"],
         torque=a["tau"],
         predicted=a["pred"],
+        sampled_correction=a["corr"],
         effort=np.asarray(timed.limits.effort, dtype=float),
         tracking_error=a["trk"],
         path_error=a["pth"],
@@ -261,6 +284,7 @@ def _path_result(rows, robot, timed, sat: bool) -> PathRun:
 def summary(run: PathRun) -> Tuple[str, dict]:
     """One line and its figures: peak utilisation measured / predicted, tracking error, TCP
     distance from the path, force error (max and rms)."""
+    sampled = run.torque - run.predicted - run.sampled_correction
     figs = {
         "peak_utilization_measured": float(np.max(run.utilization)),
         "peak_utilization_predicted": float(np.max(run.predicted_utilization)),
@@ -270,6 +294,9 @@ def summary(run: PathRun) -> Tuple[str, dict]:
         "median_torque_difference_share": float(
             np.median(np.max(np.abs(run.torque - run.predicted) / run.effort, axis=1))
         ),
+        # against the loads of the trajectory the robot is given (the Hermite's accelerations)
+        "max_torque_difference_sampled_share": float(np.max(np.abs(sampled) / run.effort)),
+        "max_sampling_share": float(np.max(np.abs(run.sampled_correction) / run.effort)),
         "max_tracking_error": float(np.max(run.tracking_error)),
         "max_path_error": float(np.max(run.path_error)),
         "max_force_error": float(np.max(np.abs(run.force - run.force_target))),
@@ -280,7 +307,9 @@ def summary(run: PathRun) -> Tuple[str, dict]:
         f"path in MuJoCo: peak utilisation {100 * figs['peak_utilization_measured']:.1f} % "
         f"(predicted {100 * figs['peak_utilization_predicted']:.1f} %), largest |MuJoCo - "
         f"predicted| {100 * figs['max_torque_difference_share']:.2f} % of a limit (median "
-        f"{100 * figs['median_torque_difference_share']:.2f} %); tracking "
+        f"{100 * figs['median_torque_difference_share']:.2f} %; against the sampled "
+        f"trajectory's accelerations {100 * figs['max_torque_difference_sampled_share']:.2f} %, "
+        f"the sampling itself up to {100 * figs['max_sampling_share']:.2f} %); tracking "
         f"error <= {figs['max_tracking_error']:.2e} rad | m, TCP <= "
         f"{1000 * figs['max_path_error']:.2f} mm from the path; force error <= "
         f"{figs['max_force_error']:.2f} N (rms {figs['rms_force_error']:.2f} N)"
