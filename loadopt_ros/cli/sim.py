@@ -2,7 +2,9 @@
 
 For each scenario (default: all of ``loadopt_ros.sim.scenarios.SCENARIOS``) the service's answer
 is solved, then run (a) (the start posture presses) and run (b) (the answer, reached by a timed
-move, presses) in MuJoCo; the per-joint table goes to stdout. ``--json FILE`` writes every
+move, presses) in MuJoCo; with ``--follow`` also run (c) (``sim.follow_run``: the follow
+mode's session in lockstep with MuJoCo while the force ramps and turns); the per-joint table
+goes to stdout. ``--json FILE`` writes every
 figure, ``--plots DIR`` the pictures, ``--update-doc FILE`` replaces the part of FILE between
 ``<!-- sim-results:begin -->`` and ``<!-- sim-results:end -->`` with the Markdown tables.
 Exit codes: 0 every difference MuJoCo - predicted is within 2 % of its joint's effort limit,
@@ -33,6 +35,12 @@ def add_parser(sub):
         default=[],
         help="also solve, time and execute this path file in MuJoCo while pressing along it "
         "(repeatable; docs/sim.md 'Paths')",
+    )
+    p.add_argument(
+        "--follow",
+        action="store_true",
+        help="also run (c) per scenario: the follow mode's session in lockstep with MuJoCo "
+        "while the force ramps and turns (docs/sim.md 'Run (c)')",
     )
     p.add_argument("--json", metavar="FILE", help="write every figure as JSON")
     p.add_argument("--plots", metavar="DIR", help="write the PNG plots into DIR")
@@ -87,6 +95,13 @@ def run(args) -> int:
         if args.plots:
             for path in report.plot(result, args.plots):
                 print(f"wrote {path}", file=sys.stderr)
+    follows = []
+    if args.follow:
+        from ..sim import follow_run
+
+        for name in names:
+            follows.append(follow_run.run_follow(name))
+            print(follow_run.markdown(follows[-1]), flush=True)
     paths = []
     for path_file in args.path:
         run_, text, figs = report.run_path_file(path_file)
@@ -98,14 +113,30 @@ def run(args) -> int:
     if args.json:
         report.write_json(results, args.json, paths)
     if args.update_doc:
-        body = "\n\n".join([report.markdown(r) for r in results] + _path_lines(paths))
+        body = "\n\n".join(
+            [report.markdown(r) for r in results] + _follow_lines(follows) + _path_lines(paths)
+        )
         try:
             update_doc(args.update_doc, body)
         except (LoadoptError, OSError) as exc:
             print(f"loadopt sim: {exc}", file=sys.stderr)
             return EXIT_INPUT
-    worst = max([r.worst_agreement() for r in results], default=0.0)
+    worst = max([r.worst_agreement() for r in results] + _follow_worst(follows), default=0.0)
     return EXIT_OK if worst <= report.AGREEMENT_TARGET else EXIT_FAILED
+
+
+def _follow_lines(follows):
+    from ..sim import follow_run
+
+    if not follows:
+        return []
+    return ["**Run (c)** (`--follow`):"] + [follow_run.markdown(r) for r in follows]
+
+
+def _follow_worst(follows):
+    from ..sim import follow_run
+
+    return [follow_run.worst_agreement(r) for r in follows]
 
 
 def _path_lines(paths):

@@ -13,11 +13,11 @@ on the machine's speed or load.
 
 Reference (a'): the start posture pressing the final (turned, full) force, measured the same
 way. Predicted: ``statics.joint_loads`` at the last command with the final task wrench, and
-the optimum of the start's self-motion branch there (``search.refine`` from the start: where
-the follow mode's descent can go at most, docs/online.md) and the global answer
-(``search.solve``: what the service answers).
+SLSQP's local optimum from the start there (``search.refine``: an optimum of the start's
+self-motion branch, docs/online.md; the follow mode's descent may reach another one) and the
+global answer (``search.solve``: what the service answers).
 
-    python -m loadopt_ros.sim.follow_run [SCENARIO ...] [--turn-deg 20] [--update-doc docs/sim.md]
+    python -m loadopt_ros.sim.follow_run [SCENARIO ...] [--turn-deg 20]  # or: loadopt sim --follow
 """
 
 import argparse
@@ -32,8 +32,6 @@ from ..statics import joint_loads
 from .live import LiveRobot, default_turn_axis
 from .scenarios import SCENARIOS, scenario_task
 
-MARK_BEGIN, MARK_END = "<!-- sim-follow-results:begin -->", "<!-- sim-follow-results:end -->"
-
 
 @dataclass
 class FollowRun:
@@ -45,11 +43,12 @@ class FollowRun:
     torque_start: np.ndarray  # (a'): the start posture pressing the final wrench, MuJoCo
     torque_follow: np.ndarray  # (c): at the end of the follow run, MuJoCo
     predicted_follow: np.ndarray  # joint_loads at the last command, final wrench
-    predicted_branch: np.ndarray  # joint_loads at the start branch's optimum
+    predicted_branch: np.ndarray  # joint_loads at SLSQP's local optimum from the start
     predicted_global: np.ndarray  # joint_loads at the service's answer
     wrench_final: np.ndarray  # the task convention's w (N, N m) at the end
     force_measured: float  # N, |F| of the F/T reading at the end (mean)
     turn: float  # rad
+    duration: float  # s
     cycles: int
     held: int
     modes: Dict[str, int] = field(default_factory=dict)
@@ -135,10 +134,11 @@ def run_follow(
     tau_c, w_env = _press_steady(robot, 1.0, 0.3)  # the last command held: steady contact
     st = session.state()
     return _result(scenario, model, task, robot, q_cmd, tau_c, w_env, turn, axis, st, modes,
-                   reason, pe)  # fmt: skip
+                   reason, pe, duration)  # fmt: skip
 
 
-def _result(scenario, model, task, robot, q_cmd, tau_c, w_env, turn, axis, st, modes, reason, pe):
+def _result(scenario, model, task, robot, q_cmd, tau_c, w_env, turn, axis, st, modes, reason, pe,
+            duration):  # fmt: skip
     from .. import solve
     from ..search.problem import Problem
     from ..search.refine import refine
@@ -163,6 +163,7 @@ def _result(scenario, model, task, robot, q_cmd, tau_c, w_env, turn, axis, st, m
         wrench_final=w_final,
         force_measured=float(np.linalg.norm(w_env[:3])),
         turn=float(turn),
+        duration=float(duration),
         cycles=int(st["cycles"]),
         held=int(st["held"]),
         modes=modes,
@@ -170,6 +171,11 @@ def _result(scenario, model, task, robot, q_cmd, tau_c, w_env, turn, axis, st, m
         max_pose_error=float(np.nanmax(pe)) if pe else float("nan"),
         distance_to_global=float(np.max(np.abs(q_cmd - glob.q))),
     )
+
+
+def worst_agreement(r: FollowRun) -> float:
+    """The largest |tau_MuJoCo - tau_predicted| / effort of (c) (fraction)."""
+    return float(np.max(np.abs(r.torque_follow - r.predicted_follow) / r.effort))
 
 
 def _pct(a: np.ndarray, b: np.ndarray) -> float:
@@ -182,11 +188,11 @@ def markdown(r: FollowRun) -> str:
     sc = SCENARIOS[r.scenario]
     rows = [
         f"**{r.scenario}** (c): {sc.force:g} N, ramped from a quarter and turned "
-        f"{np.rad2deg(r.turn):.0f}° in the first half of 8 s; final push (base axes) "
+        f"{np.rad2deg(r.turn):.0f}° in the first half of {r.duration:g} s; final push (base axes) "
         f"[{r.wrench_final[0]:.2f}, {r.wrench_final[1]:.2f}, {r.wrench_final[2]:.2f}] N.",
         "",
         "| joint | limit | (a') tau | (c) tau | (c) util | reduction | (c) MuJoCo - predicted "
-        "| branch optimum | service's answer |",
+        "| SLSQP from the start | service's answer |",
         "|---|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for i, j in enumerate(r.joint_names):
@@ -196,13 +202,13 @@ def markdown(r: FollowRun) -> str:
             f"{abs(a) - abs(c):+.3f} | {100 * (c - r.predicted_follow[i]) / lim:+.3f} % | "
             f"{r.predicted_branch[i]:.3f} | {r.predicted_global[i]:.3f} |"
         )
-    worst = float(np.max(np.abs(r.torque_follow - r.predicted_follow) / r.effort))
+    worst = worst_agreement(r)
     modes = ", ".join(f"{k} {v}" for k, v in sorted(r.modes.items()))
     rows += [
         "",
         f"rms of MuJoCo's torques: (a') {np.linalg.norm(r.torque_start):.3f}, (c) "
         f"{np.linalg.norm(r.torque_follow):.3f}: measured reduction "
-        f"{_pct(r.torque_start, r.torque_follow):.1f} % (the start branch's optimum "
+        f"{_pct(r.torque_start, r.torque_follow):.1f} % (SLSQP from the start "
         f"{_pct(r.torque_start, r.predicted_branch):.1f} %, the service's answer "
         f"{_pct(r.torque_start, r.predicted_global):.1f} %). Worst |MuJoCo - predicted|: "
         f"{100 * worst:.2f} % of the joint's limit. F/T at the end {r.force_measured:.2f} N. "
@@ -214,22 +220,10 @@ def markdown(r: FollowRun) -> str:
     return "\n".join(rows) + "\n"
 
 
-def update_doc(path: str, text: str) -> None:
-    """Writes ``text`` between the sim-follow-results markers of ``path``."""
-    doc = open(path, encoding="utf-8").read()
-    if MARK_BEGIN not in doc or MARK_END not in doc:
-        raise ValueError(f"{path} has no {MARK_BEGIN} ... {MARK_END} markers")
-    head, rest = doc.split(MARK_BEGIN, 1)
-    _, tail = rest.split(MARK_END, 1)
-    with open(path, "w", encoding="utf-8") as f:
-        f.write(head + MARK_BEGIN + "\n" + text + MARK_END + tail)
-
-
 def main(argv: Optional[List[str]] = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("scenarios", nargs="*", default=list(SCENARIOS), help="sim scenarios")
     ap.add_argument("--turn-deg", type=float, default=20.0, help="the force's turn, degrees")
-    ap.add_argument("--update-doc", help="write the tables between the sim-follow-results markers")
     args = ap.parse_args(argv)
     bad = [s for s in args.scenarios if s not in SCENARIOS]
     if bad or not (0 <= abs(args.turn_deg) <= 60):
@@ -239,8 +233,6 @@ def main(argv: Optional[List[str]] = None) -> int:
     parts = [markdown(run_follow(s, turn=np.deg2rad(args.turn_deg))) for s in args.scenarios]
     text = "\n".join(parts)
     print(text)
-    if args.update_doc:
-        update_doc(args.update_doc, text)
     return 0
 
 
