@@ -47,6 +47,7 @@ class FollowRun:
     predicted_global: np.ndarray  # joint_loads at the service's answer
     wrench_final: np.ndarray  # the task convention's w (N, N m) at the end
     force_measured: float  # N, |F| of the F/T reading at the end (mean)
+    wrench_measured: np.ndarray  # N, N m: the F/T reading's mean at the end, as the tool's push
     turn: float  # rad
     duration: float  # s
     cycles: int
@@ -92,8 +93,9 @@ def run_follow(
     rate_hz: float = 100.0,
     start_fraction: float = 0.25,
     ramp_fraction: float = 0.5,
+    solve_budget: float = 10.0,
 ) -> FollowRun:
-    """Run (c) of ``scenario`` (module docstring)."""
+    """Run (c) of ``scenario`` (module docstring); ``solve_budget`` (s): the global solve's."""
     from ..online import FollowSession, FollowSettings
     from ..online.session import CycleInputs
     from ..online.streams import PoseInput, WrenchInput
@@ -134,11 +136,11 @@ def run_follow(
     tau_c, w_env = _press_steady(robot, 1.0, 0.3)  # the last command held: steady contact
     st = session.state()
     return _result(scenario, model, task, robot, q_cmd, tau_c, w_env, turn, axis, st, modes,
-                   reason, pe, duration)  # fmt: skip
+                   reason, pe, duration, solve_budget)  # fmt: skip
 
 
 def _result(scenario, model, task, robot, q_cmd, tau_c, w_env, turn, axis, st, modes, reason, pe,
-            duration):  # fmt: skip
+            duration, budget):  # fmt: skip
     from .. import solve
     from ..search.problem import Problem
     from ..search.refine import refine
@@ -148,7 +150,7 @@ def _result(scenario, model, task, robot, q_cmd, tau_c, w_env, turn, axis, st, m
     d = robot.loop.d_base
     w_final = np.r_[sc.force * d, 0.0, 0.0, 0.0]  # the task convention: the tool's push
     final = LoadTask(position=task.position, orientation=task.orientation, wrench=w_final,
-                     q_init=np.asarray(task.q_init), time_budget=10.0)  # fmt: skip
+                     q_init=np.asarray(task.q_init), time_budget=budget)  # fmt: skip
     branch = refine(Problem(model, final, time.perf_counter() + 60), final.q_init, maxiter=300)
     glob = solve(model, final)
     return FollowRun(
@@ -162,6 +164,7 @@ def _result(scenario, model, task, robot, q_cmd, tau_c, w_env, turn, axis, st, m
         predicted_global=joint_loads(model, glob.q, w_final),
         wrench_final=w_final,
         force_measured=float(np.linalg.norm(w_env[:3])),
+        wrench_measured=-np.asarray(w_env, dtype=float),
         turn=float(turn),
         duration=float(duration),
         cycles=int(st["cycles"]),
