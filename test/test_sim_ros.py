@@ -53,6 +53,7 @@ def probe(ros, sim_node):
     pubs = {
         "cmd": node.create_publisher(Float64MultiArray, ns + "joint_commands", 10),
         "force": node.create_publisher(Float64, ns + "force_target", 10),
+        "tilt": node.create_publisher(Float64, ns + "surface_tilt", 10),
     }
 
     def spin(seconds, until=None):
@@ -107,8 +108,28 @@ def test_it_presses_with_the_force_target(probe):
     assert spin(30, pressing), latest["w"].wrench.force
 
 
+def test_the_surface_tilt_turns_the_wrench(probe):
+    """~/surface_tilt 0.3 rad: the published F/T force turns by 0.3 rad from the press axis (the
+    force loop presses along the turned normal) and keeps the target's magnitude."""
+    from std_msgs.msg import Float64
+
+    latest, pubs, spin = probe
+    pubs["force"].publish(Float64(data=20.0))
+    pubs["tilt"].publish(Float64(data=0.3))
+    d = np.array(SCENARIOS["yumi_right"].direction)
+
+    def turned():
+        f = latest["w"].wrench.force
+        f = -np.array([f.x, f.y, f.z])  # the tool's push
+        n = np.linalg.norm(f)
+        return abs(n - 20.0) < 0.5 and abs(np.arccos(f @ d / n) - 0.3) < 0.01
+
+    assert spin(30, turned), latest["w"].wrench.force
+    pubs["tilt"].publish(Float64(data=0.0))
+
+
 def test_a_bad_command_is_ignored_with_its_value(probe, sim_node):
-    from std_msgs.msg import Float64MultiArray
+    from std_msgs.msg import Float64, Float64MultiArray
 
     _, pubs, spin = probe
     proc, log = sim_node
@@ -116,3 +137,6 @@ def test_a_bad_command_is_ignored_with_its_value(probe, sim_node):
     assert spin(10, lambda: "joint command ignored" in log.read_text())
     assert proc.poll() is None
     assert "needs 7 finite values" in log.read_text()
+    pubs["tilt"].publish(Float64(data=float("nan")))
+    assert spin(10, lambda: "surface tilt ignored" in log.read_text())
+    assert proc.poll() is None
