@@ -111,7 +111,7 @@ def run(args) -> int:
             name = os.path.splitext(os.path.basename(path_file))[0]
             print(f"wrote {report.plot_path(run_, name, args.plots)}", file=sys.stderr)
     if args.json:
-        report.write_json(results, args.json, paths)
+        report.write_json(results, args.json, paths, follows)
     if args.update_doc:
         body = "\n\n".join(
             [report.markdown(r) for r in results] + _follow_lines(follows) + _path_lines(paths)

@@ -168,11 +168,29 @@ def text(result: ScenarioResult) -> str:
     return "\n".join(rows)
 
 
-def write_json(results: List[ScenarioResult], path: str, paths: Optional[List] = None) -> None:
-    """The scenarios' figures (and the path runs', ``paths``) as one JSON object."""
+def write_json(
+    results: List[ScenarioResult],
+    path: str,
+    paths: Optional[List] = None,
+    follows: Optional[List] = None,
+) -> None:
+    """The scenarios' figures (and the path runs', ``paths``, and the runs (c), ``follows``:
+    ``follow_run.FollowRun``) as one JSON object."""
+    data = {
+        "scenarios": [r.to_dict() for r in results],
+        "paths": paths or [],
+        "follow": [_follow_dict(r) for r in follows or []],
+    }
     with open(path, "w", encoding="utf-8") as f:
-        json.dump({"scenarios": [r.to_dict() for r in results], "paths": paths or []}, f, indent=1)
+        json.dump(data, f, indent=1)
         f.write("\n")
+
+
+def _follow_dict(r) -> Dict:
+    out = {}
+    for k, v in vars(r).items():
+        out[k] = v.tolist() if isinstance(v, np.ndarray) else v
+    return out
 
 
 def plot(result: ScenarioResult, folder: str) -> List[str]:
