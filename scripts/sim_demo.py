@@ -67,6 +67,13 @@ class Client:
         from std_msgs.msg import Float64MultiArray
 
         self.commands = 0  # the follow mode's joint commands seen on the sim robot's topic
+        from loadopt_interfaces.msg import FollowStatus
+
+        self.holds = {}  # the follow status's hold reasons (first 60 characters) -> cycles
+        self.js_count = 0  # joint_states received (their rate: the simulated robot's)
+        self.node.create_subscription(
+            FollowStatus, f"{NS}/loadopt_node/follow_status", self._on_status, 100
+        )
         self.node.create_subscription(
             Float64MultiArray, f"{NS}/loadopt_sim_robot/joint_commands", self._on_cmd, 10
         )
@@ -77,6 +84,12 @@ class Client:
 
     def _on_js(self, msg):
         self.js = msg
+        self.js_count += 1
+
+    def _on_status(self, msg):
+        if msg.held:
+            key = f"{msg.mode}: {msg.reason[:60]}"
+            self.holds[key] = self.holds.get(key, 0) + 1
 
     def spin(self, seconds, ramp=None, turn=0.0):
         """Spins ``seconds``; ``ramp`` (F0, F1 N): the force target goes linearly F0 -> F1 and
@@ -227,14 +240,22 @@ def _follow(client, task, force, n, switch=False, turn=0.0):
     if handle is None or not handle.accepted:
         raise RuntimeError("the follow goal was not accepted")
     result = handle.get_result_async()
+    js0, t0 = client.js_count, time.monotonic()
     client.spin(8.0, ramp=(0.25 * force, force), turn=turn)
+    js_rate = (client.js_count - js0) / (time.monotonic() - t0)
     client.rclpy.spin_until_future_complete(client.node, result, timeout_sec=10.0)
     res = result.result().result
     print(
         f"[sim-demo] follow: {res.message} ({res.cycles} cycles, {res.proposals} proposals, "
         f"final cost "
-        f"{res.final_cost:.4g}, {res.held_cycles} held, {res.overruns} overruns; "
+        f"{res.final_cost:.4g}, {res.held_cycles} held, {res.overruns} overruns, cycle compute "
+        f"time median {1e3 * res.compute_time_median:.1f} ms, max "
+        f"{1e3 * res.compute_time_max:.0f} ms; "
         f"{client.commands} joint commands reached the robot)"
+    )
+    print(
+        f"[sim-demo] follow: joint_states arrived at {js_rate:.0f} Hz (the robot's 100 Hz); "
+        f"held cycles by reason: {client.holds or 'none'}"
     )
     client.pose = None
     client.spin(1.0)
