@@ -37,6 +37,13 @@ def add_parser(sub):
         "(repeatable; docs/sim.md 'Paths')",
     )
     p.add_argument(
+        "--servo-bandwidth",
+        type=float,
+        metavar="HZ",
+        help="the joint servos' bandwidth, Hz (default: SimSettings' 15 Hz; docs/sim.md 'Measured "
+        "against predicted')",
+    )
+    p.add_argument(
         "--follow",
         action="store_true",
         help="also run (c) per scenario: the follow mode's session in lockstep with MuJoCo "
@@ -61,7 +68,18 @@ def _names(args):
         raise LoadoptError(f"no sim scenario {bad[0]!r}; scenarios are {sorted(SCENARIOS)}")
     if args.force is not None and not (0 < args.force <= 1000):
         raise LoadoptError(f"--force must be in (0, 1000] N, got {args.force:g}")
+    bw = args.servo_bandwidth
+    if bw is not None and not (0 < bw <= 200):
+        raise LoadoptError(f"--servo-bandwidth must be in (0, 200] Hz, got {bw:g}")
     return names
+
+
+def _settings(args, **kw):
+    from ..sim import SimSettings
+
+    if args.servo_bandwidth is not None:
+        kw["servo_bandwidth"] = args.servo_bandwidth
+    return SimSettings(**kw)
 
 
 def update_doc(path: str, body: str) -> None:
@@ -77,7 +95,7 @@ def update_doc(path: str, body: str) -> None:
 
 
 def run(args) -> int:
-    from ..sim import SimSettings, report
+    from ..sim import report
     from ..sim.scenarios import SCENARIOS
 
     try:
@@ -88,7 +106,7 @@ def run(args) -> int:
     results = []
     for name in names:
         force = args.force if args.force is not None else SCENARIOS[name].force
-        result = report.run_scenario(name, SimSettings(force_target=force))
+        result = report.run_scenario(name, _settings(args, force_target=force))
         results.append(result)
         print(report.text(result), flush=True)
         print()
@@ -104,7 +122,7 @@ def run(args) -> int:
             print(follow_run.markdown(follows[-1]), flush=True)
     paths = []
     for path_file in args.path:
-        run_, text, figs = report.run_path_file(path_file)
+        run_, text, figs = report.run_path_file(path_file, _settings(args))
         paths.append(figs)
         print(f"{path_file}: {text}", flush=True)
         if args.plots:
