@@ -44,6 +44,13 @@ def add_parser(sub):
         "against predicted')",
     )
     p.add_argument(
+        "--sampling",
+        choices=("cubic", "quintic"),
+        help="how --path points are sampled: cubic Hermite from positions and velocities (the "
+        "default, a JointTrajectoryController without accelerations) or quintic with the "
+        "timing's accelerations",
+    )
+    p.add_argument(
         "--follow",
         action="store_true",
         help="also run (c) per scenario: the follow mode's session in lockstep with MuJoCo "
@@ -79,6 +86,8 @@ def _settings(args, **kw):
 
     if args.servo_bandwidth is not None:
         kw["servo_bandwidth"] = args.servo_bandwidth
+    if args.sampling is not None:
+        kw["sampling"] = args.sampling
     return SimSettings(**kw)
 
 
@@ -164,8 +173,8 @@ def _path_lines(paths):
         "**Paths executed** (`--path`):",
         "",
         "| path file | duration (approach) | peak util. measured / predicted | largest "
-        "\\|MuJoCo - predicted\\| / limit (median over time) | the same against the sampled "
-        "trajectory's accelerations | tracking error | TCP off the path | force error max / rms |",
+        "\\|MuJoCo - predicted\\| / limit (median over time) | the same farther than 50 ms from "
+        "the load steps (steps) | tracking error | TCP off the path | force error max / rms |",
         "|---|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for f in paths:
@@ -175,7 +184,7 @@ def _path_lines(paths):
             f"{100 * f['peak_utilization_predicted']:.1f} % "
             f"| {100 * f['max_torque_difference_share']:.2f} % "
             f"({100 * f['median_torque_difference_share']:.2f} %) "
-            f"| {100 * f['max_torque_difference_sampled_share']:.2f} % "
+            f"| {100 * f['max_torque_difference_off_steps_share']:.2f} % ({f['load_steps']}) "
             f"| {f['max_tracking_error']:.2e} rad | {1000 * f['max_path_error']:.2f} mm "
             f"| {f['max_force_error']:.2f} / {f['rms_force_error']:.2f} N |"
         )

@@ -15,9 +15,9 @@ their positions and velocities (``hermite``). The run:
    waypoints' |w| linear in time between their points; ``settle_time`` at the end.
 
 Recorded along the path part (every ``log_every`` steps): MuJoCo's actuator torques, the
-predicted loads (the timed path's ``loads``, linear in time between its points; and the
-load of the difference between the sampled trajectory's accelerations and the timing's,
-``sampled_correction``: the JTC's cubic Hermite is not the timing's profile), the joint
+predicted loads (the timed path's ``loads``, linear in time between its points; the times
+where they step, ``step_times``: the time-optimal timing's acceleration jumps, the path part's
+start and end), the joint
 tracking error (|q - r| of the trajectory, without the force loop's offset; rad | m), the TCP's
 distance from the waypoints' polyline (m) and the contact force error (N).
 The surface is the plane through the first waypoint's TCP position normal to its force; the
@@ -43,6 +43,9 @@ if TYPE_CHECKING:
     from ..path.timed import TimedPath
 
 PLANE_TOLERANCE = 1e-3  # m: the waypoints' distance from the surface plane, at most
+STEP_SHARE = 0.01  # a predicted load that changes by more than this share of a limit between
+# two consecutive points is a step (the timing's acceleration jumps there)
+STEP_WINDOW = 0.05  # s: "away from the steps" = farther than this from every step time
 
 
 def hermite(
@@ -70,6 +73,46 @@ def hermite(
     return at
 
 
+def quintic(
+    times: np.ndarray, P: np.ndarray, V: np.ndarray, A: np.ndarray
+) -> Callable[[float], Tuple[np.ndarray, np.ndarray]]:
+    """(r(t), r'(t)): the quintic Hermite interpolation of the points (positions P, velocities
+    V, accelerations A): what a JointTrajectoryController samples when the points carry
+    accelerations; held at rest at the ends outside [times[0], times[-1]]."""
+
+    def at(t: float) -> Tuple[np.ndarray, np.ndarray]:
+        if t <= times[0]:
+            return P[0].copy(), np.zeros_like(P[0])
+        if t >= times[-1]:
+            return P[-1].copy(), np.zeros_like(P[-1])
+        k = int(np.searchsorted(times, t, side="right")) - 1
+        h = times[k + 1] - times[k]
+        x = (t - times[k]) / h
+        x2, x3, x4, x5 = x**2, x**3, x**4, x**5
+        c = (P[k], h * V[k], h * h * A[k], h * h * A[k + 1], h * V[k + 1], P[k + 1])
+        H = (
+            1 - 10 * x3 + 15 * x4 - 6 * x5,
+            x - 6 * x3 + 8 * x4 - 3 * x5,
+            0.5 * (x2 - 3 * x3 + 3 * x4 - x5),
+            0.5 * (x3 - 2 * x4 + x5),
+            -4 * x3 + 7 * x4 - 3 * x5,
+            10 * x3 - 15 * x4 + 6 * x5,
+        )
+        dH = (
+            -30 * x2 + 60 * x3 - 30 * x4,
+            1 - 18 * x2 + 32 * x3 - 15 * x4,
+            0.5 * (2 * x - 9 * x2 + 12 * x3 - 5 * x4),
+            0.5 * (3 * x2 - 8 * x3 + 5 * x4),
+            -12 * x2 + 28 * x3 - 15 * x4,
+            30 * x2 - 60 * x3 + 30 * x4,
+        )
+        r = sum(hi * ci for hi, ci in zip(H, c))
+        rd = sum(di * ci for di, ci in zip(dH, c)) / h
+        return r, rd
+
+    return at
+
+
 @dataclass
 class PathRun:
     """What the path run measured along the path part (rows: log times)."""
@@ -78,10 +121,9 @@ class PathRun:
     times: np.ndarray  # s, the trajectory's clock (0 = its first point)
     torque: np.ndarray  # N m | N, MuJoCo's actuator forces
     predicted: np.ndarray  # N m | N, the timed path's loads at those times
-    # N m | N: M(r) (r'' - q''): the joint load of the difference between the sampled
-    # trajectory's acceleration r'' (the cubic Hermite's) and the timing's q'' (interpolated
-    # linearly between its points, as the predicted loads are)
-    sampled_correction: np.ndarray
+    # s: where the predicted loads step (more than STEP_SHARE of a limit between two points:
+    # an acceleration jump of the time-optimal timing), and the path part's start and end
+    step_times: np.ndarray
     effort: np.ndarray  # N m | N
     tracking_error: np.ndarray  # rad | m, max over joints of |q - r(t)|
     path_error: np.ndarray  # m, the TCP's distance from the waypoints' polyline
@@ -153,28 +195,17 @@ class _PathSim:
         self.s, self.timed, self.robot = s, timed, robot
         full = np.array([_full(self.sim, q) for q in timed.positions])
         vel = np.hstack((timed.velocities, np.zeros((len(full), full.shape[1] - robot.nq))))
-        self.ref = hermite(timed.times, full, vel)
-        from ..path.dynamics import InverseDynamics
-
-        self.ids = InverseDynamics(robot)
+        if s.sampling == "quintic":
+            acc = np.hstack((timed.accelerations, np.zeros_like(vel[:, robot.nq :])))
+            self.ref = quintic(timed.times, full, vel, acc)
+        else:
+            self.ref = hermite(timed.times, full, vel)
         self.sim.surface_contact(False)
         self.sim.set_q(full[0])
         self.servos = JointServos(self.sim, s)
         self.servos.set_gains()
         self.loop.offset = -s.standoff
         self.sim.set_q(_withdrawn(self.sim, self.loop, full[0], s.standoff))
-
-    def sampled_correction(self, t: float, h: float = 1e-5) -> np.ndarray:
-        """M(r(t)) (r''(t) - q''(t)) (N m | N, free joints): r'' the Hermite's acceleration
-        (central difference of r', one segment's cubic: exact to rounding), q'' the timing's
-        accelerations interpolated linearly in time."""
-        n, timed = self.robot.nq, self.timed
-        r = self.ref(t)[0][:n]
-        acc_h = (self.ref(t + h)[1][:n] - self.ref(t - h)[1][:n]) / (2 * h)
-        A = timed.accelerations
-        acc_t = np.array([np.interp(t, timed.times, A[:, j]) for j in range(n)])
-        zero = np.zeros(n)
-        return self.ids.rnea(r, zero, acc_h - acc_t) - self.ids.rnea(r, zero, zero)
 
     def step(self, rv: Tuple[np.ndarray, np.ndarray], t_clock: float, pressing: bool) -> None:
         """One step towards r + J^+ d s (rv = (r, r'); s: the force loop's offset, advanced when
@@ -221,7 +252,7 @@ def run_path(
     target = _force_target(timed, path_task, ps.d)
     t_press = _run_approach_and_press(ps, t_wp0, target(t_wp0))
     tcp_pts = np.array([np.asarray(t.position, dtype=float) for t in path_task.tasks])
-    rows: dict = {k: [] for k in ("t", "tau", "pred", "corr", "trk", "pth", "f", "ft")}
+    rows: dict = {k: [] for k in ("t", "tau", "pred", "trk", "pth", "f", "ft")}
     sat = False
     n_steps = int(round((t_end - t_wp0 + s.settle_time) / s.timestep))
     ps.loop.contact_time = -np.inf  # in contact: the target follows the path's forces
@@ -250,7 +281,6 @@ def _log(rows, ps: _PathSim, t: float, tau, tcp_pts, f_target: float, robot) -> 
     rows["t"].append(t)
     rows["tau"].append(tau)
     rows["pred"].append(_loads_at(ps.timed, t))
-    rows["corr"].append(ps.sampled_correction(t))
     rows["trk"].append(float(np.max(np.abs(sim.q()[: robot.nq] - r))))
     rows["pth"].append(_polyline_distance(p_base, tcp_pts))
     rows["f"].append(ps.loop.force())
@@ -264,6 +294,15 @@ def _loads_at(timed: "TimedPath", t: float) -> np.ndarray:
     )
 
 
+def _step_times(timed: "TimedPath") -> np.ndarray:
+    assert timed.loads is not None
+    T = np.asarray(timed.times, dtype=float)
+    eff = np.asarray(timed.limits.effort, dtype=float)
+    jump = np.max(np.abs(np.diff(timed.loads, axis=0)) / eff, axis=1) > STEP_SHARE
+    k0 = int(timed.waypoint_points[0])
+    return np.unique(np.r_[T[k0], T[:-1][jump], T[-1]])
+
+
 def _path_result(rows, robot, timed, sat: bool) -> PathRun:
     a = {k: np.array(v) for k, v in rows.items()}
     return PathRun(
@@ -271,7 +310,7 @@ def _path_result(rows, robot, timed, sat: bool) -> PathRun:
         times=a["t"],
         torque=a["tau"],
         predicted=a["pred"],
-        sampled_correction=a["corr"],
+        step_times=_step_times(timed),
         effort=np.asarray(timed.limits.effort, dtype=float),
         tracking_error=a["trk"],
         path_error=a["pth"],
@@ -284,7 +323,8 @@ def _path_result(rows, robot, timed, sat: bool) -> PathRun:
 def summary(run: PathRun) -> Tuple[str, dict]:
     """One line and its figures: peak utilisation measured / predicted, tracking error, TCP
     distance from the path, force error (max and rms)."""
-    sampled = run.torque - run.predicted - run.sampled_correction
+    diff = np.abs(run.torque - run.predicted) / run.effort
+    near = np.min(np.abs(run.times[:, None] - run.step_times[None, :]), axis=1) <= STEP_WINDOW
     figs = {
         "peak_utilization_measured": float(np.max(run.utilization)),
         "peak_utilization_predicted": float(np.max(run.predicted_utilization)),
@@ -294,9 +334,11 @@ def summary(run: PathRun) -> Tuple[str, dict]:
         "median_torque_difference_share": float(
             np.median(np.max(np.abs(run.torque - run.predicted) / run.effort, axis=1))
         ),
-        # against the loads of the trajectory the robot is given (the Hermite's accelerations)
-        "max_torque_difference_sampled_share": float(np.max(np.abs(sampled) / run.effort)),
-        "max_sampling_share": float(np.max(np.abs(run.sampled_correction) / run.effort)),
+        # farther than STEP_WINDOW from every step of the predicted loads
+        "max_torque_difference_off_steps_share": float(np.max(diff[~near]))
+        if np.any(~near)
+        else 0.0,
+        "load_steps": int(len(run.step_times)),
         "max_tracking_error": float(np.max(run.tracking_error)),
         "max_path_error": float(np.max(run.path_error)),
         "max_force_error": float(np.max(np.abs(run.force - run.force_target))),
@@ -307,9 +349,10 @@ def summary(run: PathRun) -> Tuple[str, dict]:
         f"path in MuJoCo: peak utilisation {100 * figs['peak_utilization_measured']:.1f} % "
         f"(predicted {100 * figs['peak_utilization_predicted']:.1f} %), largest |MuJoCo - "
         f"predicted| {100 * figs['max_torque_difference_share']:.2f} % of a limit (median "
-        f"{100 * figs['median_torque_difference_share']:.2f} %; against the sampled "
-        f"trajectory's accelerations {100 * figs['max_torque_difference_sampled_share']:.2f} %, "
-        f"the sampling itself up to {100 * figs['max_sampling_share']:.2f} %); tracking "
+        f"{100 * figs['median_torque_difference_share']:.2f} %; "
+        f"{100 * figs['max_torque_difference_off_steps_share']:.2f} % farther than "
+        f"{1000 * STEP_WINDOW:.0f} ms from the {figs['load_steps']} steps of the predicted "
+        f"loads); tracking "
         f"error <= {figs['max_tracking_error']:.2e} rad | m, TCP <= "
         f"{1000 * figs['max_path_error']:.2f} mm from the path; force error <= "
         f"{figs['max_force_error']:.2f} N (rms {figs['rms_force_error']:.2f} N)"

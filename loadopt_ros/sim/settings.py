@@ -37,6 +37,9 @@ class SimSettings:
     move_speed: float = 0.5  # -, the move's peak speed, fraction of the velocity limits
     min_move_time: float = 0.5  # s, the shortest move (a tiny move is not a jerk)
     settle_time: float = 0.5  # s, at rest before the press
+    # how a path's points are sampled (a JointTrajectoryController's interpolation): "cubic"
+    # (positions and velocities, the default) or "quintic" (with the timing's accelerations)
+    sampling: str = "cubic"
 
     def check(self) -> "SimSettings":
         """Returns self; raises ValueError naming the first bad value."""
@@ -70,6 +73,10 @@ class SimSettings:
             raise ValueError(
                 f"sim setting average_time ({self.average_time}) must be at most hold_time "
                 f"({self.hold_time})"
+            )
+        if self.sampling not in ("cubic", "quintic"):
+            raise ValueError(
+                f"sim setting sampling must be cubic or quintic, got {self.sampling!r}"
             )
         if self.move_speed > 1:
             raise ValueError(f"sim setting move_speed must be at most 1, got {self.move_speed}")
