@@ -200,6 +200,7 @@ class _PathSim:
             self.ref = quintic(timed.times, full, vel, acc)
         else:
             self.ref = hermite(timed.times, full, vel)
+        self.rest_loads = _rest_loads(robot, timed)
         self.sim.surface_contact(False)
         self.sim.set_q(full[0])
         self.servos = JointServos(self.sim, s)
@@ -280,18 +281,35 @@ def _log(rows, ps: _PathSim, t: float, tau, tcp_pts, f_target: float, robot) -> 
     p_base = R.T @ (sim.tcp_position() - t0)
     rows["t"].append(t)
     rows["tau"].append(tau)
-    rows["pred"].append(_loads_at(ps.timed, t))
+    rows["pred"].append(_loads_at(ps.timed, t, ps.rest_loads))
     rows["trk"].append(float(np.max(np.abs(sim.q()[: robot.nq] - r))))
     rows["pth"].append(_polyline_distance(p_base, tcp_pts))
     rows["f"].append(ps.loop.force())
     rows["ft"].append(f_target)
 
 
-def _loads_at(timed: "TimedPath", t: float) -> np.ndarray:
+def _loads_at(timed: "TimedPath", t: float, rest: np.ndarray) -> np.ndarray:
+    """The timed path's loads at t, linear between its points; after the end the robot stands:
+    ``rest``, the last point's loads without its inertial term."""
     assert timed.loads is not None
+    if t > timed.times[-1]:
+        return rest
     return np.array(
         [np.interp(t, timed.times, timed.loads[:, j]) for j in range(timed.loads.shape[1])]
     )
+
+
+def _rest_loads(robot, timed: "TimedPath") -> np.ndarray:
+    """The last point's loads minus M(q) a there (its velocity is 0): the load at rest after the
+    end (the time-optimal timing reaches the last point still decelerating)."""
+    from ..path.dynamics import InverseDynamics
+
+    assert timed.loads is not None and timed.positions is not None
+    assert timed.accelerations is not None
+    ids, q = InverseDynamics(robot), timed.positions[-1]
+    zero = np.zeros(robot.nq)
+    inertial = ids.rnea(q, zero, timed.accelerations[-1]) - ids.rnea(q, zero, zero)
+    return np.asarray(timed.loads[-1], dtype=float) - inertial
 
 
 def _step_times(timed: "TimedPath") -> np.ndarray:
