@@ -38,7 +38,7 @@ example: setup
 ## The robot in MuJoCo: start posture vs the service's answer, torques measured, offline and
 ## over ROS (the simulated robot as a process; docs/sim.md).
 sim-demo: setup
-	@$(ENV) && loadopt sim --path examples/yumi_path_press_edge.yaml && python scripts/sim_demo.py
+	@$(ENV) && loadopt sim --path examples/yumi_path_press_edge.yaml && python scripts/sim_demo.py --follow
 
 clean:
 	rm -rf build install .stamps env.sh

@@ -10,6 +10,10 @@ scenario's force in its start posture (a); the service is asked for the scenario
 start: the latest joint_states); the tool withdraws, a JointTrajectory takes the robot to the
 answer, and it presses again (b). Prints per joint the efforts the simulated robot published
 (MuJoCo's actuator forces) in (a) and (b) and the loads the project predicts at the answer.
+With ``--follow``: the start presses the force turned by ``--turn-deg`` (a'), then the node's
+``~/follow`` runs 8 s from the start while the force ramps from a quarter and the surface
+(``~/surface_tilt``) turns over the first 4 s (c); prints (a') and (c) per joint, the follow
+result (cycles, held cycles by reason, overruns, compute times) and the joint_states rate.
 Loopback-only DDS, a private domain id (``domain_coordinator``).
 """
 
