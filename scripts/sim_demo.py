@@ -75,6 +75,7 @@ class Client:
 
         self.holds = {}  # the follow status's hold reasons (first 60 characters) -> cycles
         self.js_count = 0  # joint_states received (their rate: the simulated robot's)
+        self.record = None  # a list: every joint_states' efforts are appended
         self.node.create_subscription(
             FollowStatus, f"{NS}/loadopt_node/follow_status", self._on_status, 100
         )
@@ -89,6 +90,8 @@ class Client:
     def _on_js(self, msg):
         self.js = msg
         self.js_count += 1
+        if self.record is not None:
+            self.record.append(list(msg.effort))
 
     def _on_status(self, msg):
         if msg.held:
@@ -189,6 +192,8 @@ def demo(args, logs):
     _table(model, tau_a, tau_b, pred)
     if tau_c is not None:
         _table_follow(model, tau_a2, tau_c)
+    if args.path:
+        _path(client, model, args.path)
     client.node.destroy_node()
     rclpy.shutdown()
     return 0
@@ -268,6 +273,66 @@ def _follow(client, task, force, n, switch=False, turn=0.0):
     return client.efforts(n)
 
 
+def _path(client, model, path_file):
+    """The path action over ROS on the simulated robot: a ComputeBestPath goal for the path file
+    with the start left empty (the node takes the simulated joint_states, so the trajectory's
+    approach begins where the robot stands); its trajectory is sent to the robot's
+    ``~/joint_trajectory`` and executed in free motion (the ROS robot's surface is the
+    scenario's, its contacts off during a trajectory: no pressing along the path here)."""
+    from rclpy.action import ActionClient
+    from sensor_msgs.msg import JointState
+
+    from loadopt_interfaces.action import ComputeBestPath
+    from loadopt_ros.path.pathfile import load_path_file
+    from loadopt_ros.ros.path_conversions import goal_from_path_task
+
+    n = model.nq
+    _, pt = load_path_file(str(REPO / path_file))
+    goal = goal_from_path_task(pt, model.joint_names, time_budget=10.0)
+    goal.initial = JointState()  # the start: the latest joint_states
+    ac = ActionClient(client.node, ComputeBestPath, f"{NS}/loadopt_node/compute_best_path")
+    if not ac.wait_for_server(timeout_sec=10.0):
+        raise RuntimeError("no ~/compute_best_path action server")
+    client.press(0.0)
+    client.spin(1.0)
+    q_now = np.array(client.js.position[:n])
+    sent = ac.send_goal_async(goal)
+    client.rclpy.spin_until_future_complete(client.node, sent, timeout_sec=10.0)
+    result = sent.result().get_result_async()
+    client.rclpy.spin_until_future_complete(client.node, result, timeout_sec=90.0)
+    res = result.result().result
+    traj = res.trajectory
+    print(f"[sim-demo] path: {res.message} ({len(traj.points)} points, approach "
+          f"{res.approach_duration:.2f} s)")  # fmt: skip
+    if not traj.points:
+        return
+    cols = [list(traj.joint_names).index(j) for j in model.joint_names]
+    first = np.array([traj.points[0].positions[c] for c in cols])
+    last = np.array([traj.points[-1].positions[c] for c in cols])
+    end = traj.points[-1].time_from_start
+    duration = end.sec + 1e-9 * end.nanosec
+    client.record = []
+    client.traj.publish(traj)
+    client.spin(duration)
+    deadline = (
+        time.monotonic() + 3 * duration + 5.0
+    )  # the simulation may run slower than real time
+    while time.monotonic() < deadline:
+        client.spin(0.5)
+        if np.max(np.abs(np.array(client.js.position[:n]) - last)) < 1e-3:
+            break
+    client.spin(1.0)
+    eff = np.abs(np.array(client.record)[:, :n]) / np.asarray(model.effort_limit)
+    client.record = None
+    off = np.max(np.abs(np.array(client.js.position[:n]) - last))
+    print(
+        f"[sim-demo] path: first point {np.max(np.abs(first - q_now)):.2g} rad from where the "
+        f"robot stood; executed {duration:.2f} s; peak measured |effort| / limit "
+        f"{100 * eff.max():.1f} % ({model.joint_names[int(np.argmax(eff.max(axis=0)))]}; free "
+        f"motion); at the end {off:.2g} rad from the last point"
+    )
+
+
 def _table(model, tau_a, tau_b, pred):
     print(f"{'joint':<22}{'limit':>7}{'(a) start':>11}{'(b) answer':>12}{'predicted (b)':>15}")
     for i, j in enumerate(model.joint_names):
@@ -329,6 +394,12 @@ def main():
         type=float,
         default=20.0,
         help="with --follow: the surface's (the force's) turn, degrees (|.| <= 60)",
+    )
+    ap.add_argument(
+        "--path",
+        metavar="PATHFILE",
+        help="at the end: the path action over ROS for this path file (the scenario's robot), "
+        "its trajectory executed by the simulated robot from where it stands (free motion)",
     )
     ap.add_argument(
         "--switch",
