@@ -10,6 +10,10 @@ scenario's force in its start posture (a); the service is asked for the scenario
 start: the latest joint_states); the tool withdraws, a JointTrajectory takes the robot to the
 answer, and it presses again (b). Prints per joint the efforts the simulated robot published
 (MuJoCo's actuator forces) in (a) and (b) and the loads the project predicts at the answer.
+With ``--follow``: the start presses the force turned by ``--turn-deg`` (a'), then the node's
+``~/follow`` runs 8 s from the start while the force ramps from a quarter and the surface
+(``~/surface_tilt``) turns over the first 4 s (c); prints (a') and (c) per joint, the follow
+result (cycles, held cycles by reason, overruns, compute times) and the joint_states rate.
 Loopback-only DDS, a private domain id (``domain_coordinator``).
 """
 
@@ -49,6 +53,7 @@ class Client:
         self.force = self.node.create_publisher(
             Float64, f"{NS}/loadopt_sim_robot/force_target", 10
         )
+        self.tilt = self.node.create_publisher(Float64, f"{NS}/loadopt_sim_robot/surface_tilt", 10)
         self.traj = self.node.create_publisher(
             JointTrajectory, f"{NS}/loadopt_sim_robot/joint_trajectory", 10
         )
@@ -66,6 +71,14 @@ class Client:
         from std_msgs.msg import Float64MultiArray
 
         self.commands = 0  # the follow mode's joint commands seen on the sim robot's topic
+        from loadopt_interfaces.msg import FollowStatus
+
+        self.holds = {}  # the follow status's hold reasons (first 60 characters) -> cycles
+        self.js_count = 0  # joint_states received (their rate: the simulated robot's)
+        self.record = None  # a list: every joint_states' efforts are appended
+        self.node.create_subscription(
+            FollowStatus, f"{NS}/loadopt_node/follow_status", self._on_status, 100
+        )
         self.node.create_subscription(
             Float64MultiArray, f"{NS}/loadopt_sim_robot/joint_commands", self._on_cmd, 10
         )
@@ -76,10 +89,20 @@ class Client:
 
     def _on_js(self, msg):
         self.js = msg
+        self.js_count += 1
+        if self.record is not None:
+            self.record.append(list(msg.effort))
 
-    def spin(self, seconds, ramp=None):
-        """Spins ``seconds``; ``ramp`` (F0, F1 N): the force target goes linearly F0 -> F1 over
-        the first half, then stays."""
+    def _on_status(self, msg):
+        if msg.held:
+            key = f"{msg.mode}: {msg.reason[:60]}"
+            self.holds[key] = self.holds.get(key, 0) + 1
+
+    def spin(self, seconds, ramp=None, turn=0.0):
+        """Spins ``seconds``; ``ramp`` (F0, F1 N): the force target goes linearly F0 -> F1 and
+        the surface turns 0 -> ``turn`` rad over the first half, then they stay."""
+        from std_msgs.msg import Float64
+
         t0 = time.monotonic()
         end = t0 + seconds
         while time.monotonic() < end:
@@ -89,6 +112,7 @@ class Client:
             if ramp is not None:
                 x = min(1.0, (time.monotonic() - t0) / (0.5 * seconds))
                 self.press(ramp[0] + x * (ramp[1] - ramp[0]))
+                self.tilt.publish(Float64(data=float(x * turn)))
 
     def efforts(self, n, seconds=0.5):
         """Mean of the published efforts of the first n joints over ``seconds``."""
@@ -157,12 +181,19 @@ def demo(args, logs):
     names = list(resp.configuration.name)
     q_star = np.array([resp.configuration.position[names.index(j)] for j in model.joint_names])
     tau_b = _move_and_press(client, model, q_star, sc.force)
-    tau_c = None
-    if args.follow:  # (c): back to the start, then the follow mode
-        _move_and_press(client, model, np.asarray(task.q_init), 0.0)
-        tau_c = _follow(client, task, sc.force, n, args.switch)
+    tau_c = tau_a2 = None
+    if args.follow:  # (a'): the start presses the turned force; (c): the follow mode
+        turn = np.deg2rad(args.turn_deg)
+        _tilt(client, turn)
+        tau_a2 = _move_and_press(client, model, np.asarray(task.q_init), sc.force)
+        _tilt(client, 0.0)
+        tau_c = _follow(client, task, sc.force, n, args.switch, turn)
     pred = joint_loads(model, q_star, task.wrench)
-    _table(model, tau_a, tau_b, tau_c, pred)
+    _table(model, tau_a, tau_b, pred)
+    if tau_c is not None:
+        _table_follow(model, tau_a2, tau_c)
+    if args.path:
+        _path(client, model, args.path)
     client.node.destroy_node()
     rclpy.shutdown()
     return 0
@@ -184,10 +215,18 @@ def _move_and_press(client, model, q_target, force):
     return client.efforts(n)
 
 
-def _follow(client, task, force, n, switch=False):
+def _tilt(client, angle):
+    from std_msgs.msg import Float64
+
+    client.tilt.publish(Float64(data=float(angle)))
+    client.spin(0.2)
+
+
+def _follow(client, task, force, n, switch=False, turn=0.0):
     """Run (c): the follow mode over ROS from the start posture while the force ramps from a
-    quarter of ``force`` to it (the sim's force loop presses, its F/T reading is the node's
-    ``wrench``); returns the published efforts at the end (mean over 0.5 s)."""
+    quarter of ``force`` to it and the surface turns by ``turn`` rad (the sim's force loop
+    presses along its normal, its F/T reading is the node's ``wrench``); returns the published
+    efforts at the end (mean over 0.5 s)."""
     from geometry_msgs.msg import PoseStamped
 
     from loadopt_interfaces.action import Follow
@@ -210,14 +249,22 @@ def _follow(client, task, force, n, switch=False):
     if handle is None or not handle.accepted:
         raise RuntimeError("the follow goal was not accepted")
     result = handle.get_result_async()
-    client.spin(8.0, ramp=(0.25 * force, force))
+    js0, t0 = client.js_count, time.monotonic()
+    client.spin(8.0, ramp=(0.25 * force, force), turn=turn)
+    js_rate = (client.js_count - js0) / (time.monotonic() - t0)
     client.rclpy.spin_until_future_complete(client.node, result, timeout_sec=10.0)
     res = result.result().result
     print(
         f"[sim-demo] follow: {res.message} ({res.cycles} cycles, {res.proposals} proposals, "
         f"final cost "
-        f"{res.final_cost:.4g}, {res.held_cycles} held, {res.overruns} overruns; "
+        f"{res.final_cost:.4g}, {res.held_cycles} held, {res.overruns} overruns, cycle compute "
+        f"time median {1e3 * res.compute_time_median:.1f} ms, max "
+        f"{1e3 * res.compute_time_max:.0f} ms; "
         f"{client.commands} joint commands reached the robot)"
+    )
+    print(
+        f"[sim-demo] follow: joint_states arrived at {js_rate:.0f} Hz (the robot's 100 Hz); "
+        f"held cycles by reason: {client.holds or 'none'}"
     )
     client.pose = None
     client.spin(1.0)
@@ -226,25 +273,85 @@ def _follow(client, task, force, n, switch=False):
     return client.efforts(n)
 
 
-def _table(model, tau_a, tau_b, tau_c, pred):
-    c = tau_c is not None
+def _path(client, model, path_file):
+    """The path action over ROS on the simulated robot: a ComputeBestPath goal for the path file
+    with the start left empty (the node takes the simulated joint_states, so the trajectory's
+    approach begins where the robot stands); its trajectory is sent to the robot's
+    ``~/joint_trajectory`` and executed in free motion (the ROS robot's surface is the
+    scenario's, its contacts off during a trajectory: no pressing along the path here)."""
+    from rclpy.action import ActionClient
+    from sensor_msgs.msg import JointState
+
+    from loadopt_interfaces.action import ComputeBestPath
+    from loadopt_ros.path.pathfile import load_path_file
+    from loadopt_ros.ros.path_conversions import goal_from_path_task
+
+    n = model.nq
+    _, pt = load_path_file(str(REPO / path_file))
+    goal = goal_from_path_task(pt, model.joint_names, time_budget=10.0)
+    goal.initial = JointState()  # the start: the latest joint_states
+    ac = ActionClient(client.node, ComputeBestPath, f"{NS}/loadopt_node/compute_best_path")
+    if not ac.wait_for_server(timeout_sec=10.0):
+        raise RuntimeError("no ~/compute_best_path action server")
+    client.press(0.0)
+    client.spin(1.0)
+    q_now = np.array(client.js.position[:n])
+    sent = ac.send_goal_async(goal)
+    client.rclpy.spin_until_future_complete(client.node, sent, timeout_sec=10.0)
+    result = sent.result().get_result_async()
+    client.rclpy.spin_until_future_complete(client.node, result, timeout_sec=90.0)
+    res = result.result().result
+    traj = res.trajectory
+    print(f"[sim-demo] path: {res.message} ({len(traj.points)} points, approach "
+          f"{res.approach_duration:.2f} s)")  # fmt: skip
+    if not traj.points:
+        return
+    cols = [list(traj.joint_names).index(j) for j in model.joint_names]
+    first = np.array([traj.points[0].positions[c] for c in cols])
+    last = np.array([traj.points[-1].positions[c] for c in cols])
+    end = traj.points[-1].time_from_start
+    duration = end.sec + 1e-9 * end.nanosec
+    client.record = []
+    client.traj.publish(traj)
+    client.spin(duration)
+    deadline = (
+        time.monotonic() + 3 * duration + 5.0
+    )  # the simulation may run slower than real time
+    while time.monotonic() < deadline:
+        client.spin(0.5)
+        if np.max(np.abs(np.array(client.js.position[:n]) - last)) < 1e-3:
+            break
+    client.spin(1.0)
+    eff = np.abs(np.array(client.record)[:, :n]) / np.asarray(model.effort_limit)
+    client.record = None
+    off = np.max(np.abs(np.array(client.js.position[:n]) - last))
     print(
-        f"{'joint':<22}{'limit':>7}{'(a) start':>11}{'(b) answer':>12}"
-        + (f"{'(c) follow':>12}" if c else "")
-        + f"{'predicted (b)':>15}"
+        f"[sim-demo] path: first point {np.max(np.abs(first - q_now)):.2g} rad from where the "
+        f"robot stood; executed {duration:.2f} s; peak measured |effort| / limit "
+        f"{100 * eff.max():.1f} % ({model.joint_names[int(np.argmax(eff.max(axis=0)))]}; free "
+        f"motion); at the end {off:.2g} rad from the last point"
     )
+
+
+def _table(model, tau_a, tau_b, pred):
+    print(f"{'joint':<22}{'limit':>7}{'(a) start':>11}{'(b) answer':>12}{'predicted (b)':>15}")
     for i, j in enumerate(model.joint_names):
         print(
-            f"{j:<22}{model.effort_limit[i]:>7g}{tau_a[i]:>11.3f}{tau_b[i]:>12.3f}"
-            + (f"{tau_c[i]:>12.3f}" if c else "")
-            + f"{pred[i]:>15.3f}"
+            f"{j:<22}{model.effort_limit[i]:>7g}{tau_a[i]:>11.3f}{tau_b[i]:>12.3f}{pred[i]:>15.3f}"
         )
     ra, rb = (float(np.linalg.norm(t)) for t in (tau_a, tau_b))
-    text = f"(a) {ra:.3f} (b) {rb:.3f} ({100 * (ra - rb) / ra:.1f} % lower)"
-    if c:
-        rc = float(np.linalg.norm(tau_c))
-        text += f" (c) {rc:.3f} ({100 * (ra - rc) / ra:.1f} % lower)"
-    print(f"[sim-demo] rms of the published efforts: {text}")
+    print(f"[sim-demo] rms of the published efforts: (a) {ra:.3f} (b) {rb:.3f} "
+          f"({100 * (ra - rb) / ra:.1f} % lower)")  # fmt: skip
+
+
+def _table_follow(model, tau_a2, tau_c):
+    head = "(a') start"
+    print(f"{'joint':<22}{'limit':>7}{head:>11}{'(c) follow':>12}")
+    for i, j in enumerate(model.joint_names):
+        print(f"{j:<22}{model.effort_limit[i]:>7g}{tau_a2[i]:>11.3f}{tau_c[i]:>12.3f}")
+    ra, rc = (float(np.linalg.norm(t)) for t in (tau_a2, tau_c))
+    print(f"[sim-demo] rms at the turned force: (a') {ra:.3f} (c) {rc:.3f} "
+          f"({100 * (ra - rc) / ra:.1f} % lower)")  # fmt: skip
 
 
 def run(args):
@@ -279,8 +386,20 @@ def main():
     ap.add_argument(
         "--follow",
         action="store_true",
-        help="also run (c): back to the start, then the follow mode over ROS while the force "
-        "ramps (docs/sim.md: not yet a reduction)",
+        help="also run (c): the start presses the turned force (a'), then the follow mode over "
+        "ROS from the start while the force ramps and turns (docs/sim.md \"Run (c)\")",
+    )
+    ap.add_argument(
+        "--turn-deg",
+        type=float,
+        default=20.0,
+        help="with --follow: the surface's (the force's) turn, degrees (|.| <= 60)",
+    )
+    ap.add_argument(
+        "--path",
+        metavar="PATHFILE",
+        help="at the end: the path action over ROS for this path file (the scenario's robot), "
+        "its trajectory executed by the simulated robot from where it stands (free motion)",
     )
     ap.add_argument(
         "--switch",
@@ -288,6 +407,9 @@ def main():
         help="with --follow: the goal's global_view and allow_switch (move to a better branch)",
     )
     args = ap.parse_args()
+    if not (np.isfinite(args.turn_deg) and abs(args.turn_deg) <= 60):
+        print(f"sim_demo: --turn-deg {args.turn_deg} is not within +-60", file=sys.stderr)
+        return 2
     if not (REPO / "config" / f"{args.scenario}.yaml").is_file():
         print(
             f"sim_demo: no config/{args.scenario}.yaml (yumi_right, ur5e_track)", file=sys.stderr

@@ -15,7 +15,9 @@ their positions and velocities (``hermite``). The run:
    waypoints' |w| linear in time between their points; ``settle_time`` at the end.
 
 Recorded along the path part (every ``log_every`` steps): MuJoCo's actuator torques, the
-predicted loads (the timed path's ``loads``, linear in time between its points), the joint
+predicted loads (the timed path's ``loads``, linear in time between its points; the times
+where they step, ``step_times``: the time-optimal timing's acceleration jumps, the path part's
+start and end), the joint
 tracking error (|q - r| of the trajectory, without the force loop's offset; rad | m), the TCP's
 distance from the waypoints' polyline (m) and the contact force error (N).
 The surface is the plane through the first waypoint's TCP position normal to its force; the
@@ -41,6 +43,9 @@ if TYPE_CHECKING:
     from ..path.timed import TimedPath
 
 PLANE_TOLERANCE = 1e-3  # m: the waypoints' distance from the surface plane, at most
+STEP_SHARE = 0.01  # a predicted load that changes by more than this share of a limit between
+# two consecutive points is a step (the timing's acceleration jumps there)
+STEP_WINDOW = 0.05  # s: "away from the steps" = farther than this from every step time
 
 
 def hermite(
@@ -68,6 +73,46 @@ def hermite(
     return at
 
 
+def quintic(
+    times: np.ndarray, P: np.ndarray, V: np.ndarray, A: np.ndarray
+) -> Callable[[float], Tuple[np.ndarray, np.ndarray]]:
+    """(r(t), r'(t)): the quintic Hermite interpolation of the points (positions P, velocities
+    V, accelerations A): what a JointTrajectoryController samples when the points carry
+    accelerations; held at rest at the ends outside [times[0], times[-1]]."""
+
+    def at(t: float) -> Tuple[np.ndarray, np.ndarray]:
+        if t <= times[0]:
+            return P[0].copy(), np.zeros_like(P[0])
+        if t >= times[-1]:
+            return P[-1].copy(), np.zeros_like(P[-1])
+        k = int(np.searchsorted(times, t, side="right")) - 1
+        h = times[k + 1] - times[k]
+        x = (t - times[k]) / h
+        x2, x3, x4, x5 = x**2, x**3, x**4, x**5
+        c = (P[k], h * V[k], h * h * A[k], h * h * A[k + 1], h * V[k + 1], P[k + 1])
+        H = (
+            1 - 10 * x3 + 15 * x4 - 6 * x5,
+            x - 6 * x3 + 8 * x4 - 3 * x5,
+            0.5 * (x2 - 3 * x3 + 3 * x4 - x5),
+            0.5 * (x3 - 2 * x4 + x5),
+            -4 * x3 + 7 * x4 - 3 * x5,
+            10 * x3 - 15 * x4 + 6 * x5,
+        )
+        dH = (
+            -30 * x2 + 60 * x3 - 30 * x4,
+            1 - 18 * x2 + 32 * x3 - 15 * x4,
+            0.5 * (2 * x - 9 * x2 + 12 * x3 - 5 * x4),
+            0.5 * (3 * x2 - 8 * x3 + 5 * x4),
+            -12 * x2 + 28 * x3 - 15 * x4,
+            30 * x2 - 60 * x3 + 30 * x4,
+        )
+        r = sum(hi * ci for hi, ci in zip(H, c))
+        rd = sum(di * ci for di, ci in zip(dH, c)) / h
+        return r, rd
+
+    return at
+
+
 @dataclass
 class PathRun:
     """What the path run measured along the path part (rows: log times)."""
@@ -76,6 +121,9 @@ class PathRun:
     times: np.ndarray  # s, the trajectory's clock (0 = its first point)
     torque: np.ndarray  # N m | N, MuJoCo's actuator forces
     predicted: np.ndarray  # N m | N, the timed path's loads at those times
+    # s: where the predicted loads step (more than STEP_SHARE of a limit between two points:
+    # an acceleration jump of the time-optimal timing), and the path part's start and end
+    step_times: np.ndarray
     effort: np.ndarray  # N m | N
     tracking_error: np.ndarray  # rad | m, max over joints of |q - r(t)|
     path_error: np.ndarray  # m, the TCP's distance from the waypoints' polyline
@@ -147,7 +195,12 @@ class _PathSim:
         self.s, self.timed, self.robot = s, timed, robot
         full = np.array([_full(self.sim, q) for q in timed.positions])
         vel = np.hstack((timed.velocities, np.zeros((len(full), full.shape[1] - robot.nq))))
-        self.ref = hermite(timed.times, full, vel)
+        if s.sampling == "quintic":
+            acc = np.hstack((timed.accelerations, np.zeros_like(vel[:, robot.nq :])))
+            self.ref = quintic(timed.times, full, vel, acc)
+        else:
+            self.ref = hermite(timed.times, full, vel)
+        self.rest_loads = _rest_loads(robot, timed)
         self.sim.surface_contact(False)
         self.sim.set_q(full[0])
         self.servos = JointServos(self.sim, s)
@@ -228,18 +281,44 @@ def _log(rows, ps: _PathSim, t: float, tau, tcp_pts, f_target: float, robot) -> 
     p_base = R.T @ (sim.tcp_position() - t0)
     rows["t"].append(t)
     rows["tau"].append(tau)
-    rows["pred"].append(_loads_at(ps.timed, t))
+    rows["pred"].append(_loads_at(ps.timed, t, ps.rest_loads))
     rows["trk"].append(float(np.max(np.abs(sim.q()[: robot.nq] - r))))
     rows["pth"].append(_polyline_distance(p_base, tcp_pts))
     rows["f"].append(ps.loop.force())
     rows["ft"].append(f_target)
 
 
-def _loads_at(timed: "TimedPath", t: float) -> np.ndarray:
+def _loads_at(timed: "TimedPath", t: float, rest: np.ndarray) -> np.ndarray:
+    """The timed path's loads at t, linear between its points; after the end the robot stands:
+    ``rest``, the last point's loads without its inertial term."""
     assert timed.loads is not None
+    if t > timed.times[-1]:
+        return rest
     return np.array(
         [np.interp(t, timed.times, timed.loads[:, j]) for j in range(timed.loads.shape[1])]
     )
+
+
+def _rest_loads(robot, timed: "TimedPath") -> np.ndarray:
+    """The last point's loads minus M(q) a there (its velocity is 0): the load at rest after the
+    end (the time-optimal timing reaches the last point still decelerating)."""
+    from ..path.dynamics import InverseDynamics
+
+    assert timed.loads is not None and timed.positions is not None
+    assert timed.accelerations is not None
+    ids, q = InverseDynamics(robot), timed.positions[-1]
+    zero = np.zeros(robot.nq)
+    inertial = ids.rnea(q, zero, timed.accelerations[-1]) - ids.rnea(q, zero, zero)
+    return np.asarray(timed.loads[-1], dtype=float) - inertial
+
+
+def _step_times(timed: "TimedPath") -> np.ndarray:
+    assert timed.loads is not None
+    T = np.asarray(timed.times, dtype=float)
+    eff = np.asarray(timed.limits.effort, dtype=float)
+    jump = np.max(np.abs(np.diff(timed.loads, axis=0)) / eff, axis=1) > STEP_SHARE
+    k0 = int(timed.waypoint_points[0])
+    return np.unique(np.r_[T[k0], T[:-1][jump], T[-1]])
 
 
 def _path_result(rows, robot, timed, sat: bool) -> PathRun:
@@ -249,6 +328,7 @@ def _path_result(rows, robot, timed, sat: bool) -> PathRun:
         times=a["t"],
         torque=a["tau"],
         predicted=a["pred"],
+        step_times=_step_times(timed),
         effort=np.asarray(timed.limits.effort, dtype=float),
         tracking_error=a["trk"],
         path_error=a["pth"],
@@ -261,6 +341,8 @@ def _path_result(rows, robot, timed, sat: bool) -> PathRun:
 def summary(run: PathRun) -> Tuple[str, dict]:
     """One line and its figures: peak utilisation measured / predicted, tracking error, TCP
     distance from the path, force error (max and rms)."""
+    diff = np.abs(run.torque - run.predicted) / run.effort
+    near = np.min(np.abs(run.times[:, None] - run.step_times[None, :]), axis=1) <= STEP_WINDOW
     figs = {
         "peak_utilization_measured": float(np.max(run.utilization)),
         "peak_utilization_predicted": float(np.max(run.predicted_utilization)),
@@ -270,6 +352,11 @@ def summary(run: PathRun) -> Tuple[str, dict]:
         "median_torque_difference_share": float(
             np.median(np.max(np.abs(run.torque - run.predicted) / run.effort, axis=1))
         ),
+        # farther than STEP_WINDOW from every step of the predicted loads
+        "max_torque_difference_off_steps_share": float(np.max(diff[~near]))
+        if np.any(~near)
+        else 0.0,
+        "load_steps": int(len(run.step_times)),
         "max_tracking_error": float(np.max(run.tracking_error)),
         "max_path_error": float(np.max(run.path_error)),
         "max_force_error": float(np.max(np.abs(run.force - run.force_target))),
@@ -280,7 +367,10 @@ def summary(run: PathRun) -> Tuple[str, dict]:
         f"path in MuJoCo: peak utilisation {100 * figs['peak_utilization_measured']:.1f} % "
         f"(predicted {100 * figs['peak_utilization_predicted']:.1f} %), largest |MuJoCo - "
         f"predicted| {100 * figs['max_torque_difference_share']:.2f} % of a limit (median "
-        f"{100 * figs['median_torque_difference_share']:.2f} %); tracking "
+        f"{100 * figs['median_torque_difference_share']:.2f} %; "
+        f"{100 * figs['max_torque_difference_off_steps_share']:.2f} % farther than "
+        f"{1000 * STEP_WINDOW:.0f} ms from the {figs['load_steps']} steps of the predicted "
+        f"loads); tracking "
         f"error <= {figs['max_tracking_error']:.2e} rad | m, TCP <= "
         f"{1000 * figs['max_path_error']:.2f} mm from the path; force error <= "
         f"{figs['max_force_error']:.2f} N (rms {figs['rms_force_error']:.2f} N)"
