@@ -48,6 +48,7 @@ setup(
     ],
     extras_require={
         "study": ["ray", "pyarrow", "matplotlib", "threadpoolctl"],
+        "sim": ["mujoco", "matplotlib"],
         "test": ["pytest"],
     },
     zip_safe=True,

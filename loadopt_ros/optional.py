@@ -26,7 +26,8 @@ OPTIONAL: Dict[str, Tuple[str, str]] = {
     "mcap_ros2": ("mcap-ros2-support", "the MCAP solve log's follow records and their replay"),
     "ray": ("ray", "loadopt study (studies on Ray)"),
     "pyarrow": ("pyarrow", "loadopt study's Parquet output and loadopt study plot"),
-    "matplotlib": ("matplotlib", "loadopt study plot"),
+    "matplotlib": ("matplotlib", "loadopt study plot and loadopt sim --plots"),
+    "mujoco": ("mujoco", "the simulated robot (loadopt sim, loadopt_sim_robot; docs/sim.md)"),
 }
 NODE_OPTIONAL = ("toppra", "rosbags", "mcap", "mcap_ros2")  # what the node's features use
 

@@ -270,8 +270,14 @@ def test_readme_interface_table_one_row_per_interface_each_real(node):
     while time.monotonic() < deadline:
         pubs = {t for t, _ in n.get_publisher_names_and_types_by_node(name, ns)}
         subs = {t for t, _ in n.get_subscriber_names_and_types_by_node(name, ns)}
+        # the 100 Hz streams are held by the stream reader node <name>_streams (README)
+        subs |= {t for t, _ in n.get_subscriber_names_and_types_by_node(f"{name}_streams", ns)}
         srvs = {t for t, _ in n.get_service_names_and_types_by_node(name, ns)}
-        if "/diagnostics" in pubs and f"{fqn}/follow/_action/send_goal" in srvs:
+        if (
+            "/diagnostics" in pubs
+            and f"{fqn}/follow/_action/send_goal" in srvs
+            and node.topic("joint_states") in subs
+        ):
             break
         time.sleep(0.2)
 

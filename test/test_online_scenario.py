@@ -110,17 +110,31 @@ def _settled_load(rig, model, streams, what):
     assert np.linalg.norm(own_tcp(model, q) - streams.p) < 1e-3, what
 
 
-def _near_path(model, commands, t_a, t_b, path_distance, speed, what, tol=3e-3):
+def _near_path(rig, model, t_a, t_b, path_distance, speed, what, tol=3e-3):
     """The TCP of every command between t_a and t_b near the path: within ``tol`` where the loop
-    kept 90 % of its rate over the previous 0.5 s; elsewhere (a loop starved on a loaded machine
-    falls behind a moving target and cuts its curve) within tol + speed x 0.5 s."""
-    rows = [(t, q) for t, q in commands if t_a <= t <= t_b]
+    kept its rate over the previous 0.5 s (95 % of the cycles arrived and no gap between two
+    commands above 2.5 cycles) and its status said nothing limited the pose correction over
+    that time; elsewhere (a loop starved on a loaded machine falls behind a moving target and
+    cuts its curve; a joint at its velocity limit, e.g. the YuMi's on the circle, cannot follow
+    at once, and the status says so) within tol + speed x 0.5 s. Returns how many commands were
+    held to ``tol``."""
+    rows = [(t, q) for t, q in rig.commands if t_a <= t <= t_b]
     assert len(rows) > 20, (what, len(rows))
     times = np.array([t for t, _ in rows])
+    gaps = np.diff(times, prepend=times[0])
+    limited = np.array(
+        [t for t, m in rig.status if "pose correction is limited" in m.reason] or [-np.inf]
+    )
     kept = 0
     for t, q in rows:
         d = path_distance(own_tcp(model, q))
-        on_rate = np.sum((times > t - 0.5) & (times <= t)) >= 0.9 * 0.5 / DT and t - t_a >= 0.5
+        window = (times > t - 0.5) & (times <= t)
+        on_rate = (
+            np.sum(window) >= 0.95 * 0.5 / DT
+            and float(np.max(gaps[window])) <= 2.5 * DT
+            and t - t_a >= 0.5
+            and not np.any((limited > t - 0.5) & (limited <= t))
+        )
         kept += on_rate
         assert d < (tol if on_rate else tol + speed * 0.5), (what, d, on_rate)
     return kept
@@ -154,7 +168,7 @@ def test_a_robot_session(scenario_rig, yumi):
         s = np.clip(np.dot(x - a, b - a) / np.dot(b - a, b - a), 0, 1)
         return float(np.linalg.norm(x - (a + s * (b - a))))
 
-    _near_path(model, rig.commands, t_line, time.monotonic(), to_line, 0.02, "line")
+    kept = _near_path(rig, model, t_line, time.monotonic(), to_line, 0.02, "line")
     _settled_load(rig, model, st, "after the line")
     # 4. a circle of 2 cm radius in the y-z plane through b, one turn in 4 s (3.1 cm/s)
     c = b - np.array([0.0, 0.02, 0.0])
@@ -171,7 +185,8 @@ def test_a_robot_session(scenario_rig, yumi):
         r = x - c
         return float(np.hypot(r[0], np.hypot(r[1], r[2]) - 0.02))
 
-    _near_path(model, rig.commands, t_circle, time.monotonic(), to_circle, 0.032, "circle")
+    kept += _near_path(rig, model, t_circle, time.monotonic(), to_circle, 0.032, "circle")
+    assert kept > 100, kept  # the tight tolerance did apply to a good part of both paths
     # 5. a 3 cm pose jump, settled
     st.p = st.p + np.array([-0.03, 0.0, -0.02])
     st.settle(250)

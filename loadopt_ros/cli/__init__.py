@@ -17,7 +17,8 @@ is one module plus one entry in ``VERBS``. Exit codes: 0 the solve succeeded (st
 TIME_BUDGET_REACHED, CONFIGURATION_INDEPENDENT), 1 it ran but did not succeed
 (EFFORT_LIMIT_EXCEEDED, UNREACHABLE) or a replay mismatched, 2 bad input (task file, model,
 log, a flag; also an input so large or so deeply nested that it exhausts memory or the recursion
-limit) or an optional package the verb needs is not installed (one line naming it, ``optional.py``),
+limit) or an optional package the verb needs is not installed (one line naming it,
+``optional.py``),
 3 an internal error (one line, never a traceback), 141 stdout was closed by its reader (e.g.
 ``| head -1``; nothing more is printed).
 """
