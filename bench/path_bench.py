@@ -2,6 +2,8 @@
 
     python -m bench.path_bench          # 20 paths of 50-100 waypoints -> bench/path_bench.json
     python -m bench.path_bench --quick  # 6 paths of 50 waypoints
+    python -m bench.path_bench --baseline 15192bc [--quick]  # CPU time per waypoint of
+                                        # solve_path beside an older commit (bench/baseline.py)
 
 Paths (deterministic, fixed seed): straight lines with constant orientation from the TCP pose of a
 random configuration (the start), in a random direction (elevation within +-30 deg), the tool
@@ -184,7 +186,14 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="6 paths of 50 waypoints")
     ap.add_argument("--out", default=os.path.join(os.path.dirname(__file__), "path_bench.json"))
+    ap.add_argument(
+        "--baseline",
+        metavar="REV",
+        help="time solve_path on the paths beside commit REV in the same run, print the ratios",
+    )
     args = ap.parse_args(argv)
+    if args.baseline:
+        return baseline_main(args.baseline, args.quick)
     t0 = time.perf_counter()
     start_machine = machine()
     print(f"machine at the start: {start_machine}", flush=True)
@@ -217,6 +226,24 @@ def main(argv=None):
             f,
             indent=1,
         )
+
+
+def baseline_main(rev, quick):
+    """``--baseline REV``: CPU time per waypoint of solve_path here and at REV, ratios per robot."""
+    from bench import baseline
+
+    print(f"machine at the start: {machine()}", flush=True)
+    old, new, commit = baseline.timed_pair(rev, ["paths"] + (["--quick"] if quick else []))
+    groups = [(name, lambda r, name=name: r["robot"] == name) for name in ROBOTS]
+    groups.append(("all", lambda r: True))
+    print(f"machine at the end: {machine()}")
+    print(f"old = {commit[:10]}, new = this checkout; per path: robot, waypoints, ms/wp old -> new")
+    by_id = {r["id"]: r for r in old}
+    for r in new:
+        o = by_id[r["id"]]
+        print(f"  {r['robot']:<11} {r['n']:4d} {1e3 * o['cpu']:6.1f} -> {1e3 * r['cpu']:6.1f}  "
+              f"cost {o['cost']} -> {r['cost']}")  # fmt: skip
+    print("\n".join(baseline.ratio_table(old, new, groups, unit="ms per waypoint")))
 
 
 if __name__ == "__main__":

@@ -6,6 +6,8 @@ naive scipy SLSQP, on a deterministic suite of tasks.
     python -m bench.solver_bench --no-collision  # the same tasks with ``collision: false`` (the
                                                  # older suite): bench/solver_bench.json
     python -m bench.solver_bench --quick         # 12 tasks, a shorter reference budget
+    python -m bench.solver_bench --baseline 15192bc [--quick]  # CPU time only, beside an older
+                                                 # commit in the same run (bench/baseline.py)
 
 The reference value of each task is the best of ``search.solve(reference=True)`` and a longer
 run (``LONG_REFERENCE``: twice the seeds and starts, another RNG seed).
@@ -370,7 +372,15 @@ def main(argv=None):
         metavar="JSON",
         help="print the summary of the rows of an earlier run's JSON (no solving)",
     )
+    ap.add_argument(
+        "--baseline",
+        metavar="REV",
+        help="time the suite's default solves (no reference) beside commit REV in the same run "
+        "and print the ratios new/old per group (bench/baseline.py); --quick: 24 of the tasks",
+    )
     args = ap.parse_args(argv)
+    if args.baseline:
+        return baseline_main(args.baseline, args.quick, not args.no_collision)
     if args.summary_of:
         with open(args.summary_of) as f:
             print(summary(json.load(f)["rows"]))
@@ -393,6 +403,28 @@ def main(argv=None):
             f,
             indent=1,
         )
+
+
+def baseline_main(rev, quick, collision):
+    """``--baseline REV``: CPU time per solve of this checkout and REV, ratios per group; with
+    collision on, also collision on / off of this checkout on the same tasks."""
+    from bench import baseline
+
+    args = ["solver"] + (["--quick"] if quick else []) + (["--collision"] if collision else [])
+    print(f"machine at the start: {machine()}", flush=True)
+    old, new, commit = baseline.timed_pair(rev, args)
+    groups = [
+        (f"7-joint {mask}", lambda r, mask=mask: r["nq"] == 7 and r["mask"] == mask)
+        for mask in MASKS
+    ]
+    groups += [("gantry", lambda r: r["robot"] == "gantry"), ("all 7-joint", lambda r: r["nq"] == 7)]
+    print(f"machine at the end: {machine()}")
+    print(f"collision {'on' if collision else 'off'}; old = {commit[:10]}, new = this checkout")
+    print("\n".join(baseline.ratio_table(old, new, groups)))
+    if collision:
+        off = baseline.best_of([baseline.run_worker(baseline.REPO, args[:-1]) for _ in range(2)])
+        print("\ncollision on / off, this checkout (old = collision off, new = collision on):")
+        print("\n".join(baseline.ratio_table(off, new, groups)))
 
 
 if __name__ == "__main__":
