@@ -76,10 +76,16 @@ def _skew(a: Vector) -> Matrix:
     return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
 
 
-def _twists(model: "RobotModel", qp: Vector) -> tuple[Matrix, Vector, Matrix, Matrix, Matrix]:
-    """World twists S (6 x n), TCP position p (world) and LOCAL_WORLD_ALIGNED linear part at p."""
+def _twists(
+    model: "RobotModel", qp: Vector, joint_jacobians: bool = True
+) -> tuple[Matrix, Vector, Matrix, Matrix, Matrix]:
+    """World twists S (6 x n), TCP position p (world) and LOCAL_WORLD_ALIGNED linear part at p.
+    ``joint_jacobians`` False: the joint placements and Jacobians of ``model.data`` are already
+    those of qp (``computeGeneralizedGravityDerivatives`` computes both, the same numbers bit for
+    bit as ``computeJointJacobians``), so that pass is not repeated."""
     m, d = model.pin_model, model.data
-    pin.computeJointJacobians(m, d, qp)
+    if joint_jacobians:
+        pin.computeJointJacobians(m, d, qp)
     pin.updateFramePlacements(m, d)
     S = pin.getFrameJacobian(m, d, model.tcp_id, pin.WORLD)
     p = d.oMf[model.tcp_id].translation.copy()
@@ -130,7 +136,7 @@ def load_terms(model: "RobotModel", q: ArrayLike, wrench: ArrayLike) -> LoadTerm
     qp = model.to_pinocchio(q)
     G = pin.computeGeneralizedGravity(m, d, qp).copy()
     dG = pin.computeGeneralizedGravityDerivatives(m, d, qp).copy()
-    S, p, v, om, dp = _twists(model, qp)
+    S, p, v, om, dp = _twists(model, qp, joint_jacobians=False)
     F, M = _world_wrench(model, w)
     Mo = M + np.array(
         [p[1] * F[2] - p[2] * F[1], p[2] * F[0] - p[0] * F[2], p[0] * F[1] - p[1] * F[0]]

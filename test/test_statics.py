@@ -150,3 +150,29 @@ def test_task_error_jacobian_matches_finite_differences(name):
         ]
     ).T
     assert np.allclose(Je, fd, atol=1e-6)
+
+
+@pytest.mark.parametrize("name", ROBOTS)
+def test_load_terms_kinematics_equal_a_fresh_jacobian_pass(name):
+    """load_terms takes the joint Jacobians and placements from pinocchio's gravity-derivative
+    pass (no computeJointJacobians of its own). That pass leaves data.J and data.oMi equal, bit
+    for bit, to a computeJointJacobians pass on fresh data; and load_terms' p, R, J agree with
+    model.kinematics (its own pass, LOCAL_WORLD_ALIGNED from pinocchio)."""
+    model = ROBOTS[name]()
+    m = model.pin_model
+    w = np.array([1.0, -2.0, -30.0, 0.3, 0.2, -0.1])
+    rng = np.random.default_rng(5)
+    for _ in range(4):
+        q = random_q(model, rng)
+        qp = model.to_pinocchio(q)
+        d1, d2 = m.createData(), m.createData()
+        pin.computeGeneralizedGravityDerivatives(m, d1, qp)
+        pin.computeJointJacobians(m, d2, qp)
+        assert np.array_equal(d1.J, d2.J)
+        for j in range(m.njoints):
+            assert np.array_equal(d1.oMi[j].homogeneous, d2.oMi[j].homogeneous)
+        t = statics.load_terms(model, q, w)
+        p, R, J = model.kinematics(q)
+        np.testing.assert_allclose(t.p, p, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(t.R, R, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(t.J, J, rtol=0, atol=1e-12)
