@@ -1,4 +1,4 @@
-"""``--baseline REV`` of the solver and path benches: this checkout beside an older commit, same run.
+"""``--baseline REV`` of the solver and path benches: this checkout beside an older commit.
 
 The older commit is exported with ``git archive REV | tar -x`` into a temporary folder; both
 checkouts are timed by ``bench/times_worker.py`` in subprocesses of the same interpreter (the same
@@ -36,8 +36,9 @@ def export(rev):
     if commit.returncode != 0:
         raise SystemExit(f"--baseline {rev!r}: not a commit of {REPO} ({commit.stderr.strip()})")
     tmp = tempfile.mkdtemp(prefix="loadopt-baseline-")
-    archive = subprocess.Popen(["git", "-C", REPO, "archive", commit.stdout.strip()],
-                               stdout=subprocess.PIPE)  # fmt: skip
+    archive = subprocess.Popen(
+        ["git", "-C", REPO, "archive", commit.stdout.strip()], stdout=subprocess.PIPE
+    )
     subprocess.run(["tar", "-x", "-C", tmp], stdin=archive.stdout, check=True)
     if archive.wait() != 0:
         raise SystemExit(f"git archive {rev} failed")
@@ -47,8 +48,8 @@ def export(rev):
 def run_worker(tree, args):
     """Returns the worker's JSON rows, run with ``tree`` first on PYTHONPATH."""
     env = dict(os.environ)
-    env["PYTHONPATH"] = os.pathsep.join([tree] + [p for p in
-                                                  env.get("PYTHONPATH", "").split(os.pathsep) if p])  # fmt: skip
+    rest = [p for p in env.get("PYTHONPATH", "").split(os.pathsep) if p]
+    env["PYTHONPATH"] = os.pathsep.join([tree] + rest)
     out = subprocess.run(
         [sys.executable, WORKER] + list(args), env=env, capture_output=True, text=True, cwd=tree
     )

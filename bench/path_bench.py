@@ -229,7 +229,7 @@ def main(argv=None):
 
 
 def baseline_main(rev, quick):
-    """``--baseline REV``: CPU time per waypoint of solve_path here and at REV, ratios per robot."""
+    """``--baseline REV``: CPU time per waypoint of solve_path here and at REV, per robot."""
     from bench import baseline
 
     print(f"machine at the start: {machine()}", flush=True)
@@ -237,7 +237,7 @@ def baseline_main(rev, quick):
     groups = [(name, lambda r, name=name: r["robot"] == name) for name in ROBOTS]
     groups.append(("all", lambda r: True))
     print(f"machine at the end: {machine()}")
-    print(f"old = {commit[:10]}, new = this checkout; per path: robot, waypoints, ms/wp old -> new")
+    print(f"old = {commit[:10]}, new = this checkout; per path: robot, waypoints, ms/wp")
     by_id = {r["id"]: r for r in old}
     for r in new:
         o = by_id[r["id"]]

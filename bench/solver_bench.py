@@ -417,7 +417,10 @@ def baseline_main(rev, quick, collision):
         (f"7-joint {mask}", lambda r, mask=mask: r["nq"] == 7 and r["mask"] == mask)
         for mask in MASKS
     ]
-    groups += [("gantry", lambda r: r["robot"] == "gantry"), ("all 7-joint", lambda r: r["nq"] == 7)]
+    groups += [
+        ("gantry", lambda r: r["robot"] == "gantry"),
+        ("all 7-joint", lambda r: r["nq"] == 7),
+    ]
     print(f"machine at the end: {machine()}")
     print(f"collision {'on' if collision else 'off'}; old = {commit[:10]}, new = this checkout")
     print("\n".join(baseline.ratio_table(old, new, groups)))

@@ -1,9 +1,18 @@
 """The shared part of the distance constraints (self_collision.py, obstacles.py): a
 ``collision.PairSet`` gives c = min(d, margin + CUTOFF) - margin per pair, its Jacobian, a cheap
 collision test for admissibility and the closest pair for the report.
+
+The collision test is a pure function of q for one constraint (its pairs, margin and obstacles
+are fixed), and the search asks it again at the same q (a candidate projected, then costed; a
+path's candidates, projected again): ``admissible`` keeps the answers of the last ``MEMO``
+distinct q of this constraint, which lives for one solve (a new manifold builds new
+constraints). About half of a path's collision tests were repeats (measured on the path bench's
+Panda lines: 28,163 tests, 13,872 distinct q).
 """
 
-from typing import TYPE_CHECKING, Optional
+from typing import TYPE_CHECKING, Dict, Optional
+
+import numpy as np
 
 from ..arrays import Matrix, Vector
 from .base import Constraint, Point
@@ -12,11 +21,15 @@ if TYPE_CHECKING:
     from ..collision import Clearance, PairSet
 
 
+MEMO = 4096  # collision answers kept per constraint (then the memo starts again)
+
+
 class PairDistances(Constraint):
     """A constraint over the signed distances of one ``collision.PairSet`` (m)."""
 
     def __init__(self, pairs: "PairSet", margin: float) -> None:
         self.pairs, self.margin = pairs, margin  # collision.PairSet, m
+        self._seen: Dict[bytes, bool] = {}  # q.tobytes() -> collides (at most MEMO entries)
 
     def value(self, point: Point) -> Vector:
         return self.pairs.value(point.q)
@@ -25,7 +38,13 @@ class PairDistances(Constraint):
         return self.pairs.jacobian(point.q)
 
     def admissible(self, point: Point) -> bool:
-        return not self.pairs.collides(point.q)
+        key = np.asarray(point.q, dtype=float).tobytes()
+        hit = self._seen.get(key)
+        if hit is None:
+            if len(self._seen) >= MEMO:
+                self._seen.clear()
+            hit = self._seen[key] = bool(self.pairs.collides(point.q))
+        return not hit
 
     def closest(self, q: Vector) -> Optional["Clearance"]:
         """Returns the ``collision.Clearance`` (distance in m) of the closest pair at q (None

@@ -13,7 +13,7 @@ admissible on the waypoint's own manifold (``TaskManifold.admissible``, so every
 
 import itertools
 from dataclasses import replace
-from typing import Callable, List, NamedTuple, Sequence, Tuple
+from typing import List, NamedTuple, Sequence, Tuple
 
 import numpy as np
 import pinocchio as pin
@@ -135,13 +135,11 @@ def dedupe(Q: Matrix, radius: float, continuous: Mask, cap: int) -> NDArray[np.i
     Q = np.asarray(Q, dtype=float)
     if len(Q) <= FULL_MATRIX_ROWS:
         D = step_matrix(Q[:, None, :], Q[None, :, :], continuous)
-        dist = np.sqrt(np.einsum("ijk,ijk->ij", D, D))
-        row: Callable[[int, List[int]], Vector] = lambda i, keep: dist[i, keep]  # noqa: E731
-    else:  # distances to the kept rows only: memory k x cap, not k x k
+        return _dedupe_matrix(np.sqrt(np.einsum("ijk,ijk->ij", D, D)), radius, cap)
 
-        def row(i: int, keep: List[int]) -> Vector:
-            D = step_matrix(Q[i][None, :], Q[keep], continuous)
-            return np.sqrt(np.einsum("jk,jk->j", D, D))
+    def row(i: int, keep: List[int]) -> Vector:  # memory k x cap, not k x k
+        D = step_matrix(Q[i][None, :], Q[keep], continuous)
+        return np.sqrt(np.einsum("jk,jk->j", D, D))
 
     while True:
         keep = [0]
@@ -150,6 +148,25 @@ def dedupe(Q: Matrix, radius: float, continuous: Mask, cap: int) -> NDArray[np.i
                 keep.append(i)
                 if len(keep) > cap:
                     break
+        if len(keep) <= cap:
+            return np.array(keep, dtype=int)
+        radius *= 1.5
+
+
+def _dedupe_matrix(dist: Matrix, radius: float, cap: int) -> NDArray[np.int_]:
+    """``dedupe`` from the full distance matrix (k x k): the same greedy rule (row i is kept when
+    its least distance to the rows kept before it exceeds the radius), with that least distance
+    carried along as one vector (updated when a row is kept) instead of recomputed per row."""
+    cols = np.ascontiguousarray(dist.T)  # cols[j][i] = dist[i, j]
+    while True:
+        keep = [0]
+        nearest = cols[0].copy()  # nearest[i] = min of dist[i, j] over the kept rows j so far
+        for i in range(1, len(dist)):
+            if nearest[i] > radius:
+                keep.append(i)
+                if len(keep) > cap:
+                    break
+                np.minimum(nearest, cols[i], out=nearest)
         if len(keep) <= cap:
             return np.array(keep, dtype=int)
         radius *= 1.5
