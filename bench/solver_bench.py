@@ -424,9 +424,18 @@ def baseline_main(rev, quick, collision):
     print(f"machine at the end: {machine()}")
     print(f"collision {'on' if collision else 'off'}; old = {commit[:10]}, new = this checkout")
     print("\n".join(baseline.ratio_table(old, new, groups)))
+    by_id = {r["id"]: r for r in old}
+    print("the 5 tasks of the largest new/old CPU ratio: id robot mask status, ms old -> new")
+    for r in sorted(new, key=lambda r: -r["cpu"] / by_id[r["id"]]["cpu"])[:5]:
+        o = by_id[r["id"]]
+        print(f"  {r['id']:3d} {r['robot']:<11} {r['mask']:8s} {r['status']}: "
+              f"{1e3 * o['cpu']:.1f} -> {1e3 * r['cpu']:.1f}")  # fmt: skip
     if collision:
         off = baseline.best_of([baseline.run_worker(baseline.REPO, args[:-1]) for _ in range(2)])
-        print("\ncollision on / off, this checkout (old = collision off, new = collision on):")
+        print(
+            "\ncollision on / off, this checkout (old = collision off, new = collision on; the "
+            "last column compares the answers of two different problems)"
+        )
         print("\n".join(baseline.ratio_table(off, new, groups)))
 
 

@@ -10,7 +10,8 @@ seeds) and unchanged since commit 15192bc; every record carries a task id and a 
 task (the target pose) so that the caller compares the two checkouts task by task.
 
 Times are CPU time of this process (``time.process_time``) per solve (solver) or per waypoint
-(paths). The solver suite solves every task twice and records the second round (the first pays
+(paths); every solve gets a ``BUDGET`` of 30 s (paths: their default 30 s) so that the work, not
+the wall clock of a loaded machine, ends it. The solver suite solves every task twice and records the second round (the first pays
 for imports and first-call caches); the paths are solved once after one warm-up path.
 """
 
@@ -21,6 +22,10 @@ import time
 from dataclasses import replace
 
 import numpy as np
+
+# s: the solver tasks' time budget here (the default 1 s is wall time: on a loaded machine a
+# solve of 300 ms CPU reaches it, and its CPU time would measure the budget, not the search)
+BUDGET = 30.0
 
 
 def quick_solver_ids(tasks):
@@ -45,7 +50,7 @@ def solver_records(quick, collision):
     for k in ids:
         name, gravity, mask, task = tasks[k]
         m = models.setdefault((name, gravity), load_robot(name, gravity))
-        task = replace(task, collision=collision)
+        task = replace(task, collision=collision, time_budget=BUDGET)
         for _ in range(2):
             c = time.process_time()
             r = search.solve(m, task)
