@@ -11,8 +11,9 @@ task (the target pose) so that the caller compares the two checkouts task by tas
 
 Times are CPU time of this process (``time.process_time``) per solve (solver) or per waypoint
 (paths); every solve gets a ``BUDGET`` of 30 s (paths: their default 30 s) so that the work, not
-the wall clock of a loaded machine, ends it. The solver suite solves every task twice and records the second round (the first pays
-for imports and first-call caches); the paths are solved once after one warm-up path.
+the wall clock of a loaded machine, ends it. The solver suite solves every task twice and
+records the second round (the first pays for imports and first-call caches); the paths are
+solved once after one warm-up path.
 """
 
 import argparse
