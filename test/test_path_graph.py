@@ -112,3 +112,19 @@ def test_periodic_steps_wrap():
     g = LayeredGraph([0.2], [False], "sum")
     g.add(np.array([[np.pi - 0.05]]), np.array([1.0]))
     assert g.add(np.array([[-np.pi + 0.05]]), np.array([1.0])) is not None
+
+
+def test_worst_and_within_equal_numpy_reductions():
+    """graph.worst_and_within (one pass per joint) gives numpy's D.max(axis=2) and
+    np.all(D <= limit, axis=2) exactly, NaN and empty layers included."""
+    from loadopt_ros.path.graph import worst_and_within
+
+    rng = np.random.default_rng(0)
+    for _ in range(100):
+        k, kp, n = (int(v) for v in (rng.integers(0, 20), rng.integers(0, 20), rng.integers(1, 9)))
+        D = np.abs(rng.normal(size=(k, kp, n)))
+        D[rng.random(D.shape) < 0.05] = np.nan
+        limit = np.abs(rng.normal(size=n))
+        W, ok = worst_and_within(D, limit)
+        assert np.array_equal(W, D.max(axis=2), equal_nan=True)
+        assert np.array_equal(ok, np.all(D <= limit, axis=2))

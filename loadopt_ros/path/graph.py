@@ -62,15 +62,29 @@ def _row_ties(Vm: Matrix, Bm: Matrix) -> NDArray[np.intp]:
     return np.argmax(tie & (E <= E.min(axis=1, keepdims=True)), axis=1)
 
 
-def _forward(prev: _Labels, ok: Mask, D: Matrix, C: Vector, objective: str) -> _Labels:
-    """The labels of a layer (costs C) from those of the previous one over the edges ``ok`` with
-    joint steps D (k x kp x n)."""
+def worst_and_within(D: Matrix, limit: Vector) -> Tuple[Matrix, Mask]:
+    """Returns (W, ok) of the |joint steps| D (k x kp x n): W = D.max(axis=2) and ok = every joint
+    j within ``limit[j]`` (k x kp each). One elementwise pass per joint over the k x kp pairs:
+    numpy's reduction along a last axis of 6-7 values costs several times more than these
+    (the same numbers: a maximum and comparisons are exact)."""
+    W = D[..., 0].copy()
+    ok = D[..., 0] <= limit[0]
+    for j in range(1, D.shape[-1]):
+        Dj = D[..., j]
+        np.maximum(W, Dj, out=W)
+        ok &= Dj <= limit[j]
+    return W, ok
+
+
+def _forward(prev: _Labels, ok: Mask, W: Matrix, C: Vector, objective: str) -> _Labels:
+    """The labels of a layer (costs C) from those of the previous one over the edges ``ok`` whose
+    largest joint step is W (k x kp)."""
     ok = ok & (prev.V < np.inf)[None, :]
     Vp = prev.V[None, :]
     Vm = np.where(
         ok, Vp + C[:, None] if objective == "sum" else np.maximum(Vp, C[:, None]), np.inf
     )
-    Bm = np.maximum(prev.B[None, :], D.max(axis=2))
+    Bm = np.maximum(prev.B[None, :], W)
     pred = _row_ties(Vm, Bm)
     has, rows = ok.any(axis=1), np.arange(len(C))
     return _Labels(
@@ -116,11 +130,13 @@ class LayeredGraph:
             self.C.append(np.zeros(1))
             self.labels.append(_first(self.C[0], objective, True))
 
-    def _edges(self, l: int) -> Tuple[Mask, Matrix]:
-        """(ok, D) between layer l - 1 and layer l: feasible edges (k x kp), |joint steps|."""
+    def _edges(self, l: int) -> Tuple[Mask, Matrix, Matrix]:
+        """(ok, W, D) between layer l - 1 and layer l: feasible edges (k x kp), their largest
+        joint step (k x kp) and the |joint steps| (k x kp x n)."""
         Q, Qp = self.Q[l], self.Q[l - 1]
         D = np.abs(step_matrix(Q[:, None, :], Qp[None, :, :], self.continuous))
-        return np.all(D <= self.max_step * (1 + 1e-9), axis=2), D
+        W, ok = worst_and_within(D, self.max_step * (1 + 1e-9))
+        return ok, W, D
 
     def add(self, Q: ArrayLike, C: ArrayLike) -> Optional[Gap]:
         """Adds the next layer (candidates Q, k x n, costs C, k). Returns a Gap (and adds nothing)
@@ -130,12 +146,12 @@ class LayeredGraph:
         if len(self.Q) == 1:
             self.labels.append(_first(self.C[0], self.objective, False))
             return None
-        ok, D = self._edges(len(self.Q) - 1)
+        ok, W, D = self._edges(len(self.Q) - 1)
         prev = self.labels[-1]
         if not (ok & (prev.V < np.inf)[None, :]).any():
             self.Q.pop(), self.C.pop()
             return self._gap(D, prev)
-        self.labels.append(_forward(prev, ok, D, self.C[-1], self.objective))
+        self.labels.append(_forward(prev, ok, W, self.C[-1], self.objective))
         return None
 
     def _gap(self, D: Matrix, prev: _Labels) -> Gap:
@@ -181,8 +197,8 @@ class LayeredGraph:
                 first = _first(Cc, "sum", self.has_start)
                 out.append(first)
                 continue
-            ok, D = self._edges(l)
-            lab = _forward(out[-1], ok & np.isfinite(Cc)[:, None], D, Cc, "sum")
+            ok, W, _ = self._edges(l)
+            lab = _forward(out[-1], ok & np.isfinite(Cc)[:, None], W, Cc, "sum")
             out.append(lab)
         return out
 

@@ -20,6 +20,7 @@ import numpy as np
 
 from .. import joints
 from ..arrays import ArrayLike, Matrix, NDArray, Vector
+from .graph import worst_and_within
 
 if TYPE_CHECKING:
     from ..manifold import TaskManifold
@@ -52,8 +53,7 @@ def _later_layer(man: "TaskManifold", Q: Matrix, prev: Matrix, max_step: Vector)
     first layer put first: the one nearest q_start)."""
     mt = man.multi_turn
     D = np.abs(joints.steps(Q[:, None, :], prev[None, :, :], man.periodic))
-    worst = D.max(axis=2)  # k x kp
-    joinable = np.all(D <= max_step * (1 + 1e-9), axis=2)
+    worst, joinable = worst_and_within(D, max_step * (1 + 1e-9))  # k x kp each
     turns = _nearest_turns(man, Q, prev)  # k x kp x m
     # one integer per turn vector (turns are within +-3 for a range below seven turns)
     codes = (turns + 3) @ (7 ** np.arange(int(mt.sum()), dtype=np.int64))
