@@ -173,3 +173,48 @@ def test_many_multi_turn_joints_keep_the_first_layer_bounded():
     Q, _ = real_candidates(man(two), np.ones((1, 6)), np.ones(1), ref=np.zeros(6))
     assert len(Q) == 4 and len({tuple(r) for r in np.round(Q, 9)}) == 4
     assert np.all(Q >= lo) and np.all(Q <= hi) and np.allclose(Q[:, 2:], 1.0)
+
+
+def test_later_layer_is_the_per_row_rule():
+    """turns._later_layer (all rows at once) against the rule written out per row: for each row
+    of Q, among the predecessors it joins (every joint within max_step by the periodic step; none:
+    its nearest one by the largest step), the first predecessor of each distinct vector of nearest
+    turns, in the predecessors' order; the row's multi-turn joints moved by those turns."""
+    import types
+
+    from loadopt_ros import joints
+    from loadopt_ros.path import turns
+
+    rng = np.random.default_rng(1)
+    for _ in range(100):
+        n = 7
+        mt = rng.random(n) < 0.4
+        cont = ~mt & (rng.random(n) < 0.2)
+        lo = np.where(mt, -2 * np.pi - rng.random(n), -2.5)
+        hi = np.where(mt, 2 * np.pi + rng.random(n), 2.5)
+        man = types.SimpleNamespace(
+            multi_turn=mt, continuous=cont, periodic=mt | cont, lo=lo, hi=hi
+        )
+        k, kp = int(rng.integers(1, 25)), int(rng.integers(1, 25))
+        Q, P = rng.uniform(lo, hi, (k, n)), rng.uniform(lo, hi, (kp, n))
+        near = Q[rng.integers(0, k, kp // 2)] + rng.normal(scale=0.05, size=(kp // 2, n))
+        P[: kp // 2] = near + 2 * np.pi * rng.integers(-1, 2, (kp // 2, n)) * mt
+        max_step = np.full(n, rng.uniform(0.05, 3.0))
+        got = turns._later_layer(man, Q.copy(), P, max_step)
+        assert len(got) == k
+        for q, rows in zip(Q, got):
+            D = np.abs(joints.steps(q[None], P, mt | cont))
+            ok = np.flatnonzero(np.all(D <= max_step * (1 + 1e-9), axis=1))
+            if not ok.size:
+                ok = [int(np.argmin(D.max(axis=1)))]
+            want, seen = [], set()
+            for j in ok:
+                t = np.zeros(n)
+                for i in np.flatnonzero(mt):
+                    k_lo = np.ceil((lo[i] - q[i]) / (2 * np.pi) - 1e-12)
+                    k_hi = np.floor((hi[i] - q[i]) / (2 * np.pi) + 1e-12)
+                    t[i] = np.clip(np.round((P[j, i] - q[i]) / (2 * np.pi)), k_lo, k_hi)
+                if tuple(t) not in seen:
+                    seen.add(tuple(t))
+                    want.append(q + 2 * np.pi * t * mt)
+            np.testing.assert_allclose(rows, np.array(want), rtol=0, atol=1e-12)

@@ -57,17 +57,22 @@ def _later_layer(man: "TaskManifold", Q: Matrix, prev: Matrix, max_step: Vector)
     turns = _nearest_turns(man, Q, prev)  # k x kp x m
     # one integer per turn vector (turns are within +-3 for a range below seven turns)
     codes = (turns + 3) @ (7 ** np.arange(int(mt.sum()), dtype=np.int64))
-    out = []
-    for q, t, c, ok, w in zip(Q, turns, codes, joinable, worst):
-        if not ok.any():  # joined to none: the copy nearest its nearest predecessor (gap report)
-            ok = np.arange(len(w)) == int(np.argmin(w))
-        idx = np.flatnonzero(ok)
-        first = list(dict.fromkeys(c[idx].tolist()).keys())
-        pick = [idx[int(np.argmax(c[idx] == code))] for code in first]
-        rows = np.repeat(q[None], len(pick), axis=0)
-        rows[:, mt] = q[mt] + TWO_PI * t[pick]
-        out.append(rows)
-    return out
+    ok = joinable.copy()
+    none = ~ok.any(axis=1)
+    if none.any():  # joined to none: the copy nearest its nearest predecessor (gap report)
+        ok[none] = False
+        ok[np.flatnonzero(none), np.argmin(worst[none], axis=1)] = True
+    # per row, the first joined predecessor of each turn vector, in the predecessors' order
+    # (all rows at once: one key per (row, turn vector), first occurrences in row-major order)
+    ri, cj = np.nonzero(ok)
+    code = codes[ri, cj]
+    code = code - code.min()
+    key = ri * (int(code.max()) + 1) + code
+    first = np.sort(np.unique(key, return_index=True)[1])
+    ri, cj = ri[first], cj[first]
+    rows = Q[ri].copy()
+    rows[:, mt] = Q[ri][:, mt] + TWO_PI * turns[ri, cj]
+    return np.split(rows, np.cumsum(np.bincount(ri, minlength=len(Q)))[:-1])
 
 
 def real_candidates(
