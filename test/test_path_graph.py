@@ -114,17 +114,21 @@ def test_periodic_steps_wrap():
     assert g.add(np.array([[-np.pi + 0.05]]), np.array([1.0])) is not None
 
 
-def test_worst_and_within_equal_numpy_reductions():
-    """graph.worst_and_within (one pass per joint) gives numpy's D.max(axis=2) and
-    np.all(D <= limit, axis=2) exactly, NaN and empty layers included."""
-    from loadopt_ros.path.graph import worst_and_within
+def test_pair_steps_equal_numpy_reductions_of_the_steps():
+    """graph.pair_steps (one pass per joint) gives, exactly, numpy's reductions of the |joint
+    steps| (joints.steps, continuous joints wrapped): the largest per pair and every joint within
+    its limit; empty layers included."""
+    from loadopt_ros import joints
+    from loadopt_ros.path.graph import pair_steps
 
     rng = np.random.default_rng(0)
     for _ in range(100):
-        k, kp, n = (int(v) for v in (rng.integers(0, 20), rng.integers(0, 20), rng.integers(1, 9)))
-        D = np.abs(rng.normal(size=(k, kp, n)))
-        D[rng.random(D.shape) < 0.05] = np.nan
-        limit = np.abs(rng.normal(size=n))
-        W, ok = worst_and_within(D, limit)
-        assert np.array_equal(W, D.max(axis=2), equal_nan=True)
+        k, kp, n = (int(v) for v in (rng.integers(0, 20), rng.integers(1, 20), rng.integers(1, 9)))
+        Q, P = rng.uniform(-7, 7, size=(k, n)), rng.uniform(-7, 7, size=(kp, n))
+        P[: min(k, kp)] = Q[: min(k, kp)]  # zero steps too
+        continuous = rng.random(n) < 0.4
+        limit = rng.uniform(0.1, 4.0, size=n)
+        D = np.abs(joints.steps(Q[:, None, :], P[None, :, :], continuous))
+        W, ok = pair_steps(Q, P, continuous, limit)
+        assert np.array_equal(W, D.max(axis=2)) if k else W.shape == (0, kp)
         assert np.array_equal(ok, np.all(D <= limit, axis=2))

@@ -25,6 +25,7 @@ from typing import List, NamedTuple, Optional, Tuple
 import numpy as np
 
 from ..arrays import ArrayLike, Mask, Matrix, NDArray, Vector
+from ..joints import TWO_PI
 from .report import step_matrix
 
 TIE_RTOL = 1e-9
@@ -62,17 +63,23 @@ def _row_ties(Vm: Matrix, Bm: Matrix) -> NDArray[np.intp]:
     return np.argmax(tie & (E <= E.min(axis=1, keepdims=True)), axis=1)
 
 
-def worst_and_within(D: Matrix, limit: Vector) -> Tuple[Matrix, Mask]:
-    """Returns (W, ok) of the |joint steps| D (k x kp x n): W = D.max(axis=2) and ok = every joint
-    j within ``limit[j]`` (k x kp each). One elementwise pass per joint over the k x kp pairs:
-    numpy's reduction along a last axis of 6-7 values costs several times more than these
-    (the same numbers: a maximum and comparisons are exact)."""
-    W = D[..., 0].copy()
-    ok = D[..., 0] <= limit[0]
-    for j in range(1, D.shape[-1]):
-        Dj = D[..., j]
-        np.maximum(W, Dj, out=W)
-        ok &= Dj <= limit[j]
+def pair_steps(Q: Matrix, P: Matrix, continuous: Mask, limit: Vector) -> Tuple[Matrix, Mask]:
+    """Returns (W, ok) for every pair of a row of Q (k x n) and a row of P (kp x n), k x kp each:
+    W the largest |joint step| (``joints.steps``: real differences, only the ``continuous``
+    joints wrapped) and ok = every joint j within ``limit[j]``. One contiguous k x kp pass per
+    joint, without the k x kp x n array of steps and numpy's reductions along its last axis of
+    6-7 values (several times slower); the same numbers (the steps and their maximum are exact
+    copies: only the sign of a zero step can differ, and it is taken absolute)."""
+    wrap = bool(np.any(continuous))
+    W = np.zeros((len(Q), len(P)))
+    ok = np.ones((len(Q), len(P)), dtype=bool)
+    for j in range(Q.shape[1]):
+        d = Q[:, j][:, None] - P[:, j][None, :]
+        if wrap and continuous[j]:
+            d -= TWO_PI * np.round(d * (0.5 / np.pi))
+        np.abs(d, out=d)
+        np.maximum(W, d, out=W)
+        ok &= d <= limit[j]
     return W, ok
 
 
@@ -130,13 +137,11 @@ class LayeredGraph:
             self.C.append(np.zeros(1))
             self.labels.append(_first(self.C[0], objective, True))
 
-    def _edges(self, l: int) -> Tuple[Mask, Matrix, Matrix]:
-        """(ok, W, D) between layer l - 1 and layer l: feasible edges (k x kp), their largest
-        joint step (k x kp) and the |joint steps| (k x kp x n)."""
-        Q, Qp = self.Q[l], self.Q[l - 1]
-        D = np.abs(step_matrix(Q[:, None, :], Qp[None, :, :], self.continuous))
-        W, ok = worst_and_within(D, self.max_step * (1 + 1e-9))
-        return ok, W, D
+    def _edges(self, l: int) -> Tuple[Mask, Matrix]:
+        """(ok, W) between layer l - 1 and layer l: feasible edges (k x kp) and their largest
+        joint step (k x kp)."""
+        W, ok = pair_steps(self.Q[l], self.Q[l - 1], self.continuous, self.max_step * (1 + 1e-9))
+        return ok, W
 
     def add(self, Q: ArrayLike, C: ArrayLike) -> Optional[Gap]:
         """Adds the next layer (candidates Q, k x n, costs C, k). Returns a Gap (and adds nothing)
@@ -146,10 +151,12 @@ class LayeredGraph:
         if len(self.Q) == 1:
             self.labels.append(_first(self.C[0], self.objective, False))
             return None
-        ok, W, D = self._edges(len(self.Q) - 1)
+        ok, W = self._edges(len(self.Q) - 1)
         prev = self.labels[-1]
         if not (ok & (prev.V < np.inf)[None, :]).any():
-            self.Q.pop(), self.C.pop()
+            Q, Qp = self.Q.pop(), self.Q[-1]
+            self.C.pop()
+            D = np.abs(step_matrix(Q[:, None, :], Qp[None, :, :], self.continuous))
             return self._gap(D, prev)
         self.labels.append(_forward(prev, ok, W, self.C[-1], self.objective))
         return None
@@ -197,7 +204,7 @@ class LayeredGraph:
                 first = _first(Cc, "sum", self.has_start)
                 out.append(first)
                 continue
-            ok, W, _ = self._edges(l)
+            ok, W = self._edges(l)
             lab = _forward(out[-1], ok & np.isfinite(Cc)[:, None], W, Cc, "sum")
             out.append(lab)
         return out

@@ -20,7 +20,7 @@ import numpy as np
 
 from .. import joints
 from ..arrays import ArrayLike, Matrix, NDArray, Vector
-from .graph import worst_and_within
+from .graph import pair_steps
 
 if TYPE_CHECKING:
     from ..manifold import TaskManifold
@@ -52,8 +52,7 @@ def _later_layer(man: "TaskManifold", Q: Matrix, prev: Matrix, max_step: Vector)
     order of the predecessors (so the DP's lowest-index tie-break keeps following the copy the
     first layer put first: the one nearest q_start)."""
     mt = man.multi_turn
-    D = np.abs(joints.steps(Q[:, None, :], prev[None, :, :], man.periodic))
-    worst, joinable = worst_and_within(D, max_step * (1 + 1e-9))  # k x kp each
+    worst, joinable = pair_steps(Q, prev, man.periodic, max_step * (1 + 1e-9))  # k x kp each
     turns = _nearest_turns(man, Q, prev)  # k x kp x m
     # one integer per turn vector (turns are within +-3 for a range below seven turns)
     codes = (turns + 3) @ (7 ** np.arange(int(mt.sum()), dtype=np.int64))
