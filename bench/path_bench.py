@@ -242,7 +242,7 @@ def baseline_main(rev, quick):
     for r in new:
         o = by_id[r["id"]]
         print(f"  {r['robot']:<11} {r['n']:4d} {1e3 * o['cpu']:6.1f} -> {1e3 * r['cpu']:6.1f}  "
-              f"cost {o['cost']} -> {r['cost']}")  # fmt: skip
+              f"{o['status']} -> {r['status']}, cost {o['cost']} -> {r['cost']}")  # fmt: skip
     print("\n".join(baseline.ratio_table(old, new, groups, unit="ms per waypoint")))
 
 
