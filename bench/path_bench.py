@@ -233,7 +233,12 @@ def baseline_main(rev, quick):
     from bench import baseline
 
     print(f"machine at the start: {machine()}", flush=True)
-    old, new, commit = baseline.timed_pair(rev, ["paths"] + (["--quick"] if quick else []))
+    from bench.times_worker import kept_line_ids
+
+    # the lines this checkout's follower completes (make_paths' rule), the same for both
+    ids = kept_line_ids(6 if quick else 20, quick)
+    args = ["paths", "--ids", ",".join(map(str, ids))] + (["--quick"] if quick else [])
+    old, new, commit = baseline.timed_pair(rev, args)
     groups = [(name, lambda r, name=name: r["robot"] == name) for name in ROBOTS]
     groups.append(("all", lambda r: True))
     print(f"machine at the end: {machine()}")

@@ -1,10 +1,10 @@
 """Solve times of the bench suites in one checkout: the worker that ``--baseline`` runs.
 
     python bench/times_worker.py solver [--quick] [--collision]   # JSON on stdout
-    python bench/times_worker.py paths [--quick]
+    python bench/times_worker.py paths --ids 0,2,3 [--quick]
 
 Run as a script with a checkout first on ``PYTHONPATH``: the suite (``bench.solver_bench.suite``,
-``bench.path_bench.make_paths``) and the solver (``loadopt_ros``) are then that checkout's, so an
+``bench.path_bench.random_line``) and the solver (``loadopt_ros``) are then that checkout's, so an
 older commit is timed with its own code on the same tasks. Both suites are deterministic (fixed
 seeds) and unchanged since commit 15192bc; every record carries a task id and a fingerprint of the
 task (the target pose) so that the caller compares the two checkouts task by task.
@@ -71,17 +71,55 @@ def solver_records(quick, collision):
     return out
 
 
-def path_records(quick):
-    """One record per path: id, robot, n, status, path cost (sum), cpu per waypoint (s)."""
-    from bench.path_bench import make_paths
+def candidate_lines(quick):
+    """Yields (k, robot name, PathTask) for k = 0, 1, ...: the candidate lines of
+    ``bench.path_bench.make_paths`` in its order, before its follower filter (the filter draws
+    no random numbers, so every checkout draws the same lines; which lines the follower completes
+    depends on the checkout's follower, so the caller chooses them once: ``kept_line_ids``)."""
+    from bench.path_bench import ROBOTS, random_line
+    from bench.solver_bench import load_robot
+
+    models = {name: load_robot(name) for name in ROBOTS}
+    rng = np.random.default_rng(11)
+    k = 0
+    while True:
+        name = ROBOTS[k % len(ROBOTS)]
+        count = 50 if quick else int(rng.integers(50, 101))
+        pt, _ = random_line(models[name], name, rng, count)
+        yield k, name, models[name], pt
+        k += 1
+
+
+def kept_line_ids(n_paths, quick):
+    """The first ``n_paths`` candidate lines whose IK follower completes (this checkout's
+    follower: ``make_paths``'s rule), as a list of indices."""
+    from loadopt_ros.path.follower import follow
+
+    ids = []
+    for k, _, model, pt in candidate_lines(quick):
+        if follow(model, pt).complete:
+            ids.append(k)
+            if len(ids) == n_paths:
+                return ids
+    return ids
+
+
+def path_records(quick, ids):
+    """One record per path of ``ids`` (``candidate_lines``): id, robot, n, status, path cost (sum),
+    cpu per waypoint (s)."""
     from loadopt_ros.path import solve_path
 
-    models, paths, _ = make_paths(6 if quick else 20, quick, np.random.default_rng(11))
-    solve_path(models[paths[0][0]], paths[0][1])  # warm-up
+    wanted, lines = set(ids), []
+    for k, name, model, pt in candidate_lines(quick):
+        if k in wanted:
+            lines.append((k, name, model, pt))
+        if k >= max(ids):
+            break
+    solve_path(lines[0][2], lines[0][3])  # warm-up
     out = []
-    for k, (name, pt, _) in enumerate(paths):
+    for k, name, model, pt in lines:
         c = time.process_time()
-        res = solve_path(models[name], pt)
+        res = solve_path(model, pt)
         cpu = time.process_time() - c
         ok = res.q is not None and res.complete
         out.append(
@@ -103,13 +141,14 @@ def main(argv=None):
     ap.add_argument("suite", choices=("solver", "paths"))
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--collision", action="store_true")
+    ap.add_argument("--ids", default="", help="paths: comma-separated line ids (kept_line_ids)")
     args = ap.parse_args(argv)
     import loadopt_ros
 
     if args.suite == "solver":
         rows = solver_records(args.quick, args.collision)
     else:
-        rows = path_records(args.quick)
+        rows = path_records(args.quick, [int(v) for v in args.ids.split(",")])
     json.dump({"loadopt_ros": loadopt_ros.__file__, "rows": rows}, sys.stdout)
 
 
