@@ -114,3 +114,25 @@ def test_a_new_constraint_is_one_class_and_one_registry_line(monkeypatch):
     assert bound.success
     assert abs(bound.tau[0]) <= 0.8 * tau0 + 1e-6
     assert bound.cost >= free.cost - 1e-9
+
+
+def test_pair_distances_admissible_is_coal_with_repeats_and_a_new_pair_set():
+    """PairDistances.admissible keeps its collision answers per q: on yumi_right (self pairs)
+    it equals coal's test (PairSet.collides) at random q, asked again at the same q, and after its
+    PairSet is replaced by one of a much larger margin (the kept answers are forgotten: the same q
+    then collide)."""
+    from loadopt_ros.constraints.self_collision import SelfCollision
+
+    model = shipped("yumi_right")
+    cm = model.collision_model()
+    c = SelfCollision(cm.self_pair_set(0.01), 0.01)
+    rng = np.random.default_rng(4)
+    Q = [random_q(model, rng) for _ in range(25)]
+    want = [not c.pairs.collides(q) for q in Q]
+    assert any(want) and not all(want)  # both kinds occur
+    for _ in range(2):
+        assert [c.admissible(Point(q, None, None)) for q in Q] == want
+    c.pairs = cm.self_pair_set(0.5)
+    wide = [not c.pairs.collides(q) for q in Q]
+    assert wide != want
+    assert [c.admissible(Point(q, None, None)) for q in Q] == wide

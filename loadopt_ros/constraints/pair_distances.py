@@ -28,8 +28,19 @@ class PairDistances(Constraint):
     """A constraint over the signed distances of one ``collision.PairSet`` (m)."""
 
     def __init__(self, pairs: "PairSet", margin: float) -> None:
-        self.pairs, self.margin = pairs, margin  # collision.PairSet, m
         self._seen: Dict[bytes, bool] = {}  # q.tobytes() -> collides (at most MEMO entries)
+        self.pairs, self.margin = pairs, margin  # collision.PairSet, m
+
+    @property
+    def pairs(self) -> "PairSet":
+        """Returns the ``collision.PairSet``; setting another one (the path solver shares one
+        per path) forgets the collision answers kept."""
+        return self._pairs
+
+    @pairs.setter
+    def pairs(self, pairs: "PairSet") -> None:
+        self._pairs = pairs
+        self._seen = {}
 
     def value(self, point: Point) -> Vector:
         return self.pairs.value(point.q)
