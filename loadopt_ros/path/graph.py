@@ -25,6 +25,7 @@ from typing import List, NamedTuple, Optional, Tuple
 import numpy as np
 
 from ..arrays import ArrayLike, Mask, Matrix, NDArray, Vector
+from ..joints import TWO_PI
 from .report import step_matrix
 
 TIE_RTOL = 1e-9
@@ -62,15 +63,35 @@ def _row_ties(Vm: Matrix, Bm: Matrix) -> NDArray[np.intp]:
     return np.argmax(tie & (E <= E.min(axis=1, keepdims=True)), axis=1)
 
 
-def _forward(prev: _Labels, ok: Mask, D: Matrix, C: Vector, objective: str) -> _Labels:
-    """The labels of a layer (costs C) from those of the previous one over the edges ``ok`` with
-    joint steps D (k x kp x n)."""
+def pair_steps(Q: Matrix, P: Matrix, continuous: Mask, limit: Vector) -> Tuple[Matrix, Mask]:
+    """Returns (W, ok) for every pair of a row of Q (k x n) and a row of P (kp x n), k x kp each:
+    W the largest |joint step| (``joints.steps``: real differences, only the ``continuous``
+    joints wrapped) and ok = every joint j within ``limit[j]``. One contiguous k x kp pass per
+    joint, without the k x kp x n array of steps and numpy's reductions along its last axis of
+    6-7 values (several times slower); the same numbers (the steps and their maximum are exact
+    copies: only the sign of a zero step can differ, and it is taken absolute)."""
+    wrap = bool(np.any(continuous))
+    W = np.zeros((len(Q), len(P)))
+    ok = np.ones((len(Q), len(P)), dtype=bool)
+    for j in range(Q.shape[1]):
+        d = Q[:, j][:, None] - P[:, j][None, :]
+        if wrap and continuous[j]:
+            d -= TWO_PI * np.round(d * (0.5 / np.pi))
+        np.abs(d, out=d)
+        np.maximum(W, d, out=W)
+        ok &= d <= limit[j]
+    return W, ok
+
+
+def _forward(prev: _Labels, ok: Mask, W: Matrix, C: Vector, objective: str) -> _Labels:
+    """The labels of a layer (costs C) from those of the previous one over the edges ``ok`` whose
+    largest joint step is W (k x kp)."""
     ok = ok & (prev.V < np.inf)[None, :]
     Vp = prev.V[None, :]
     Vm = np.where(
         ok, Vp + C[:, None] if objective == "sum" else np.maximum(Vp, C[:, None]), np.inf
     )
-    Bm = np.maximum(prev.B[None, :], D.max(axis=2))
+    Bm = np.maximum(prev.B[None, :], W)
     pred = _row_ties(Vm, Bm)
     has, rows = ok.any(axis=1), np.arange(len(C))
     return _Labels(
@@ -117,10 +138,10 @@ class LayeredGraph:
             self.labels.append(_first(self.C[0], objective, True))
 
     def _edges(self, l: int) -> Tuple[Mask, Matrix]:
-        """(ok, D) between layer l - 1 and layer l: feasible edges (k x kp), |joint steps|."""
-        Q, Qp = self.Q[l], self.Q[l - 1]
-        D = np.abs(step_matrix(Q[:, None, :], Qp[None, :, :], self.continuous))
-        return np.all(D <= self.max_step * (1 + 1e-9), axis=2), D
+        """(ok, W) between layer l - 1 and layer l: feasible edges (k x kp) and their largest
+        joint step (k x kp)."""
+        W, ok = pair_steps(self.Q[l], self.Q[l - 1], self.continuous, self.max_step * (1 + 1e-9))
+        return ok, W
 
     def add(self, Q: ArrayLike, C: ArrayLike) -> Optional[Gap]:
         """Adds the next layer (candidates Q, k x n, costs C, k). Returns a Gap (and adds nothing)
@@ -130,12 +151,14 @@ class LayeredGraph:
         if len(self.Q) == 1:
             self.labels.append(_first(self.C[0], self.objective, False))
             return None
-        ok, D = self._edges(len(self.Q) - 1)
+        ok, W = self._edges(len(self.Q) - 1)
         prev = self.labels[-1]
         if not (ok & (prev.V < np.inf)[None, :]).any():
-            self.Q.pop(), self.C.pop()
+            Q, Qp = self.Q.pop(), self.Q[-1]
+            self.C.pop()
+            D = np.abs(step_matrix(Q[:, None, :], Qp[None, :, :], self.continuous))
             return self._gap(D, prev)
-        self.labels.append(_forward(prev, ok, D, self.C[-1], self.objective))
+        self.labels.append(_forward(prev, ok, W, self.C[-1], self.objective))
         return None
 
     def _gap(self, D: Matrix, prev: _Labels) -> Gap:
@@ -181,8 +204,8 @@ class LayeredGraph:
                 first = _first(Cc, "sum", self.has_start)
                 out.append(first)
                 continue
-            ok, D = self._edges(l)
-            lab = _forward(out[-1], ok & np.isfinite(Cc)[:, None], D, Cc, "sum")
+            ok, W = self._edges(l)
+            lab = _forward(out[-1], ok & np.isfinite(Cc)[:, None], W, Cc, "sum")
             out.append(lab)
         return out
 
