@@ -15,13 +15,16 @@ statics.py), one cycle of time dt:
    and sigma_min(J) >= ``sigma_floor`` for the load step when zeta2 is smaller, linearised
    within ``FLOOR_BAND`` x sigma_floor and checked exactly at the step's end: the load often
    falls towards a stretched, singular arm, where the pose correction would need large joint
-   speeds) linearised, c + A dq >= min(c, 0). dq_t is scaled into them first (all but the
-   floor: the pose correction is never traded for load); then the largest alpha in [0, 1]
+   speeds) linearised, c + A dq >= min(c, 0). A joint that dq_t would push past its limit
+   is held there and dq_t solved again with the other joints (``_clamped_correction``, an
+   active set: a joint at its limit must not stall the pose); dq_t is then scaled into the
+   rows (all but the floor: the pose correction is never traded for load); then the largest alpha in [0, 1]
    keeps dq_t + alpha dq_n inside; a row that blocks at once is an active constraint: z is
    projected onto its tangent (at most ``ACTIVE_ITERATIONS`` times) and the step taken along
    what remains.
 4. Re-projection and branch check: one more damped least-squares correction of the held rows
-   at q + dq (the load step's second-order drift; kept in the velocity box), then the held pose
+   at q + dq (the load step's second-order drift; the joint limits by the same active set,
+   kept in the velocity box), then the held pose
    error there must be within branch_tolerance, or within 2 |e_f(q)| + branch_tolerance with
    the correction not cut by the velocity box, every constraint must hold (``admissible``) and
    the objective must not be above its value after the pose correction alone (a backtracking
@@ -122,7 +125,8 @@ class Follower:
         Jf, ef = Je[f], e[f]
         self.held_jacobian = Jf  # the held rows at q (the session's limiter keeps the pose)
         N, sig2 = _null_space(Jf, self.n, self._eye)  # n x d; sigma_min(Jf)^2
-        dq_t = self._pose_correction(Jf, ef, sig2)
+        room_lo, room_hi = np.minimum(self.lo - q, 0.0), np.maximum(self.hi - q, 0.0)
+        dq_t = self._clamped_correction(Jf, ef, sig2, room_lo, room_hi)
         dq_full = dq_t
         G, h, names, pose_rows = self._limit_rows(q, Point(q, e, terms.J, Je, terms))
         s_t = _fraction(G[pose_rows] @ dq_t, h[pose_rows])
@@ -183,6 +187,28 @@ class Follower:
         A.flat[:: ef.size + 1] += lam  # A + lam I
         x = spd_solve(A, ef)
         return -self.settings.pose_gain * (Jf.T.dot(x))
+
+    def _clamped_correction(self, Jf, ef, sig2, lo, hi) -> np.ndarray:
+        """dq_t of step 1 within the joint limits (rad | m; lo <= 0 <= hi the room to them): a
+        joint B the correction would push past its limit is held at the limit (dq_B the room
+        left), its column dropped and the correction solved again by the other joints F for what
+        remains, e_f + J_B dq_B / gain (an active set on the joint limits, at most n rounds):
+        one blocked joint does not scale down the whole correction."""
+        dq = self._pose_correction(Jf, ef, sig2)
+        blocked = np.zeros(self.n, dtype=bool)
+        gain = self.settings.pose_gain
+        for _ in range(self.n):
+            out = ~blocked & ((dq > hi) | (dq < lo))
+            if not out.any():
+                break
+            blocked |= out
+            free = ~blocked
+            dq = np.where(blocked, np.clip(dq, lo, hi), 0.0)
+            if not free.any():
+                break
+            rest = ef + Jf[:, blocked].dot(dq[blocked]) / gain  # the error the free joints fix
+            dq[free] = self._pose_correction(Jf[:, free], rest)
+        return dq
 
     def _limit_rows(self, q, point):
         """(G, h, names, pose_rows): the rows G dq <= h of step 3 (h >= 0), the name of each row
@@ -278,10 +304,11 @@ class Follower:
             return q1, e
         Jc = Je[f]
         sig = sigma_min(Jc) if f.size <= self.n else 0.0
-        dq_c = self._pose_correction(Jc, e[f], sig * sig)
+        lo_p, hi_p = np.minimum(self.lo, q), np.maximum(self.hi, q)
+        room = (np.minimum(lo_p - q1, 0.0), np.maximum(hi_p - q1, 0.0))
+        dq_c = self._clamped_correction(Jc, e[f], sig * sig, *room)
         vdt = self.vmax * self.settings.dt
-        lo = np.maximum(q - vdt, np.minimum(self.lo, q))
-        hi = np.minimum(q + vdt, np.maximum(self.hi, q))
+        lo, hi = np.maximum(q - vdt, lo_p), np.minimum(q + vdt, hi_p)
         c = 1.0
         up, down = dq_c > 0, dq_c < 0
         if up.any():
