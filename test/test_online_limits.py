@@ -7,6 +7,7 @@ stamp-based joint_states age, the unreachable target, absurd wrenches and poses,
 timeout, the settings' bounds."""
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 import solver_common as sc
@@ -268,3 +269,45 @@ def test_reach_sphere_holds_every_sampled_tcp(robot, tight):
         far = max(far, float(np.linalg.norm(p - r.center)))
     assert far <= r.radius + 1e-9, (far, r.radius)
     assert far >= tight * r.radius, (far, r.radius)
+
+
+def _tcp_position_error(model, q, p_target) -> float:
+    """|p_tcp(q) - p_target| (m) by pinocchio's forward kinematics directly (base frame)."""
+    pm = model.pin_model
+    data = pm.createData()
+    pin.framesForwardKinematics(pm, data, model.to_pinocchio(q))
+    bMt = model.oMb.inverse() * data.oMf[model.tcp_id]
+    return float(np.linalg.norm(bMt.translation - p_target))
+
+
+def test_joint_at_its_limit_does_not_stall_the_pose():
+    """Issue 26: the UR5e on its track presses 40 N down; the load step drives track_joint to
+    its limit minus zeta1. The pose must still be held by the other joints (the offline answer
+    holds it with the same track value): the error falls below 0.1 mm (pinocchio's forward
+    kinematics), the session never says unreachable, and every command keeps the velocity and
+    acceleration limits and the joint limits."""
+    from loadopt_ros.online import simulate as sim
+    from loadopt_ros.sim.scenarios import scenario_task
+
+    _, model, task = scenario_task("ur5e_track")
+    q0 = np.asarray(task.q_init, dtype=float)
+    opts = LoadTask(position=task.position, orientation=task.orientation, wrench=np.zeros(6))
+    session = FollowSession(model, opts, FollowSettings())
+    robot = sim.PositionRobot(model.joint_names, q0)
+    pose = sim.constant_pose("", task.position, task.orientation)
+    reading = np.array([0.0, 0.0, 40.0, 0.0, 0.0, 0.0])  # F/T: the surface pushes up
+    wrench = sim.step_wrench("", np.zeros(6), reading, 0.2)
+    tr = sim.run(session, robot, 3.0, pose, wrench)
+    modes = {c.mode for c in tr.cycles}
+    assert modes == {"follow"}, (modes, tr.cycles[-1].reason)
+    np.testing.assert_allclose(tr.cycles[-1].wrench[:3], [0.0, 0.0, -40.0], atol=1e-9)
+    track = model.joint_names.index("track_joint")
+    cmds = np.array([c.q for c in tr.cycles])
+    lo_track = model.lower[track] + task.zeta1
+    assert np.min(cmds[:, track]) <= lo_track + 1e-3, "the scenario no longer reaches the limit"
+    assert np.all(cmds >= model.lower - EPS) and np.all(cmds <= model.upper + EPS)
+    assert_steps(list(cmds), model, start=q0)
+    p_target = np.asarray(task.position, dtype=float)
+    at_limit = np.flatnonzero(cmds[:, track] <= lo_track + 1e-3)
+    late = [_tcp_position_error(model, q, p_target) for q in cmds[at_limit[0] + 100 :]]
+    assert len(late) > 50 and max(late) < 1e-4, max(late, default=None)
