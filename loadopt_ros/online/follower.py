@@ -18,15 +18,15 @@ statics.py), one cycle of time dt:
    speeds) linearised, c + A dq >= min(c, 0). A joint that dq_t would push past its limit
    is held there and dq_t solved again with the other joints (``_clamped_correction``, an
    active set: a joint at its limit must not stall the pose); dq_t is then scaled into the
-   rows (all but the floor: the pose correction is never traded for load); then the largest alpha in [0, 1]
-   keeps dq_t + alpha dq_n inside; a row that blocks at once is an active constraint: z is
-   projected onto its tangent (at most ``ACTIVE_ITERATIONS`` times) and the step taken along
-   what remains.
+   rows (all but the floor: the pose correction is never traded for load); then the largest
+   alpha in [0, 1] keeps dq_t + alpha dq_n inside; a row that blocks at once is an active
+   constraint: z is projected onto its tangent (at most ``ACTIVE_ITERATIONS`` times) and the
+   step taken along what remains.
 4. Re-projection and branch check: one more damped least-squares correction of the held rows
    at q + dq (the load step's second-order drift; the joint limits by the same active set,
-   kept in the velocity box), then the held pose
-   error there must be within branch_tolerance, or within 2 |e_f(q)| + branch_tolerance with
-   the correction not cut by the velocity box, every constraint must hold (``admissible``) and
+   kept in the velocity box), then the held pose error there must be within
+   branch_tolerance, or within 2 |e_f(q)| + branch_tolerance with the correction not cut by
+   the velocity box, every constraint must hold (``admissible``) and
    the objective must not be above its value after the pose correction alone (a backtracking
    line search); otherwise the load step is halved (up to ``HALVINGS`` times, then dropped).
    A step of at most v_max dt per joint whose first-order model holds stays on the
