@@ -16,7 +16,7 @@ from loadopt_ros.online import FollowSession, FollowSettings, PoseInput, WrenchI
 from loadopt_ros.online.limiter import CommandLimiter
 from loadopt_ros.online.session import CycleInputs
 from loadopt_ros.task import LoadTask
-from test_online import Q0, urdf_velocities
+from test_online import Q0, local_optimum, urdf_velocities
 
 DT = 0.01
 RAMP = 0.1  # s, docs/online.md: the default acceleration limit is the URDF velocity / 0.1 s
@@ -311,3 +311,10 @@ def test_joint_at_its_limit_does_not_stall_the_pose():
     at_limit = np.flatnonzero(cmds[:, track] <= lo_track + 1e-3)
     late = [_tcp_position_error(model, q, p_target) for q in cmds[at_limit[0] + 100 :]]
     assert len(late) > 50 and max(late) < 1e-4, max(late, default=None)
+    # and it settles on the optimum the offline SLSQP refinement finds from the start, which
+    # holds the track at the same limit: the status says so
+    best, q_best = local_optimum(model, p_target, task.orientation, task.wrench, q0)
+    assert abs(q_best[track] - lo_track) < 1e-6, q_best
+    assert abs(tr.cost[-1] - best) <= 1e-3 * best, (tr.cost[-1], best)
+    last = tr.cycles[-1]
+    assert last.at_optimum and "track_joint" in last.active, (last.active, last.reason)

@@ -260,8 +260,10 @@ class Follower:
             active = names[k]
             if alpha >= 1.0:
                 return d, ""
-            if room[k] > ACTIVE_EPS or N.shape[1] < 2:
+            if room[k] > ACTIVE_EPS:
                 return alpha * d, active
+            if N.shape[1] < 2:  # the one direction is blocked at once: no step (an optimum)
+                return np.zeros(self.n), active
             blocked.append(G[k] @ N)  # an active row: slide along it
             B = np.array(blocked)
             z = z - B.T @ np.linalg.lstsq(B @ B.T, B @ z, rcond=None)[0]
