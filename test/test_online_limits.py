@@ -318,3 +318,29 @@ def test_joint_at_its_limit_does_not_stall_the_pose():
     assert abs(tr.cost[-1] - best) <= 1e-3 * best, (tr.cost[-1], best)
     last = tr.cycles[-1]
     assert last.at_optimum and "track_joint" in last.active, (last.active, last.reason)
+
+
+def test_pose_correction_solves_again_without_a_joint_at_its_limit():
+    """One cycle (``Follower.step``) at the track's limit minus zeta1 with the target 2 mm
+    further along the track: the track may not move past its limit, so the other joints must
+    take the whole correction (before: the correction was scaled to nothing). The error at the
+    command, by pinocchio's forward kinematics, is second order small."""
+    from loadopt_ros.online.follower import Follower
+    from loadopt_ros.sim.scenarios import scenario_task
+
+    _, model, task = scenario_task("ur5e_track")
+    track = model.joint_names.index("track_joint")
+    q = np.array([0.0, 0.0, -1.4377, 2.4567, -2.589, -1.57, 0.0])
+    q[track] = model.lower[track] + task.zeta1
+    p, quat = model.tcp_pose(q)
+    q_down = q.copy()
+    q_down[track] -= 1e-3
+    along = model.tcp_pose(q_down)[0] - p  # the TCP's motion per mm of track towards the limit
+    target = p + 2.0 * along
+    opts = LoadTask(position=target, orientation=quat, wrench=np.zeros(6))
+    follower = Follower(model, opts, FollowSettings())
+    assert _tcp_position_error(model, q, target) > 1.9e-3
+    step = follower.step(q, np.zeros(6))
+    assert step.q_next[track] >= q[track] - EPS, step.q_next[track] - q[track]
+    assert not step.pose_limited
+    assert _tcp_position_error(model, step.q_next, target) < 1e-5
