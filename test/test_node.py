@@ -539,7 +539,8 @@ def test_integer_values_accepted_for_double_parameters(start_node, yumi_model):
     res = node.set_parameters([Parameter("payload_com", Parameter.Type.INTEGER_ARRAY, [0, 0, 1])])
     assert res[0].successful, res[0].reason
     res = node.set_parameters([Parameter("time_budget", Parameter.Type.BOOL, True)])
-    assert not res[0].successful and "expected 'Type.DOUBLE' got 'Type.BOOL'" in res[0].reason
+    assert not res[0].successful, res[0].reason
+    assert "time_budget is True ('Type.BOOL'), expected 'Type.DOUBLE'" in res[0].reason
     q0 = generic_q(yumi_model)
     r = node.call(make_request(yumi_model, q0, initial=q0))
     assert r.success, r.message

@@ -361,7 +361,10 @@ def test_follow_moving_pose(rig, yumi):
         assert m.rotation_error < 0.02, (i, m.rotation_error)
         window = stamps[max(0, i - 50) : i + 1]
         if i >= 50 and np.max(np.diff(window)) <= 1.5 * DT:
-            assert m.position_error < 1e-3, (i, m.position_error)
+            # at the ideal rate the library's largest error on this line is 0.88 mm (the
+            # acceleration-limited start behind a target that jumps to 5 cm/s); a cycle that
+            # comes up to 0.5 DT late lets the target run 0.25 mm further
+            assert m.position_error < 1e-3 + 0.05 * 0.5 * DT, (i, m.position_error)
             assert m.rotation_error < 0.01, (i, m.rotation_error)
     assert moving[-1].position_error < 1e-3  # the line's end, held
     assert moving[-1].rotation_error < 1e-3

@@ -293,4 +293,6 @@ def test_a_torn_path_write_is_cut_back_and_the_goal_goes_on(tmp_path, yumi, monk
     log.close()
     assert len(read_solve_log(log.path).paths) == 1
     with AnyReader([log.path]) as reader:
-        assert sum(1 for _ in reader.messages()) == 5  # model, its URDF, one goal's 3 records
+        topics = [c.topic for c, _, _ in reader.messages()]
+    # model, its URDF, its fixed joints on /tf_static (once per model), one goal's 3 records
+    assert len(topics) == 6 and topics.count("/tf_static") == 1, topics

@@ -73,6 +73,12 @@ __all__ = [
 class LoadoptNode(Node):
     """Parameters, joint_states, robot_description, the service and the result topic."""
 
+    def _apply_descriptor(self, parameter, descriptor=None, check_read_only=True):
+        """rclpy's descriptor check (type, range, read-only), its type refusal naming the
+        parameter and the value it was given (``param_types.named_type_refusal``)."""
+        result = super()._apply_descriptor(parameter, descriptor, check_read_only)
+        return param_types.named_type_refusal(parameter, result)
+
     def __init__(self, **kwargs):
         super().__init__(NODE_NAME, **kwargs)
         # static types (param_types): an integer start-up value of a double is taken as it

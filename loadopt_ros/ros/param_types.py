@@ -11,8 +11,9 @@ names its real type and a set of another type cannot change it:
   an empty array of any element type (``ros2 param set ... effort_limits "[]"``) as the
   parameter's own empty array (``retyped``, the node's pre-set callback; start-up overrides go
   through the same conversion before the parameters are declared);
-- any other type is refused by rclpy with its reason ("Wrong parameter type, expected
-  'Type.DOUBLE' got 'Type.BOOL'"), the parameter unchanged;
+- any other type is refused by rclpy's type check, its reason naming the parameter and the
+  value (``named_type_refusal``: "Wrong parameter type: time_budget is 'fast'
+  ('Type.STRING'), expected 'Type.DOUBLE'"), the parameter unchanged;
 - the choice parameters (``params.CHOICES``) list their values in the descriptor's
   ``additional_constraints``, ranges are ``floating_point_range`` / ``integer_range``.
 """
@@ -20,9 +21,15 @@ names its real type and a set of another type cannot change it:
 import array
 from typing import Any, Dict, List
 
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    SetParametersResult,
+)
 from rclpy.parameter import Parameter
 
+from ..rules import cut_text
 from .params import CHOICES, PARAMETERS, P
 
 _ARRAYS = (
@@ -110,3 +117,20 @@ def fill_unset(node) -> None:
     for n in unset:
         if PARAMETERS[n].read_only:
             node._parameters[n] = typed(n, PARAMETERS[n].default)
+
+
+def named_type_refusal(param: Parameter, result: SetParametersResult) -> SetParametersResult:
+    """``result`` of rclpy's descriptor check, a type refusal ("Wrong parameter type, expected
+    ...", which names neither) rewritten to name the parameter and its value (cut to the text
+    bound: any peer may set a long value). The text still starts "Wrong parameter type", which
+    rclpy's declare_parameter reads to raise its type exception."""
+    if result.successful or not result.reason.startswith("Wrong parameter type"):
+        return result
+    spec = PARAMETERS.get(param.name)
+    expected = Parameter.Type(spec.ptype) if spec is not None else "its declared type"
+    value = cut_text(repr(param.value))
+    return SetParametersResult(
+        successful=False,
+        reason=f"Wrong parameter type: {param.name} is {value} ('{param.type_}'), expected "
+        f"'{expected}'",
+    )
