@@ -281,7 +281,7 @@ def _tcp_position_error(model, q, p_target) -> float:
 
 
 def test_joint_at_its_limit_does_not_stall_the_pose():
-    """Issue 26: the UR5e on its track presses 40 N down; the load step drives track_joint to
+    """The UR5e on its track presses 40 N down; the load step drives track_joint to
     its limit minus zeta1. The pose must still be held by the other joints (the offline answer
     holds it with the same track value): the error falls below 0.1 mm (pinocchio's forward
     kinematics), the session never says unreachable, and every command keeps the velocity and
