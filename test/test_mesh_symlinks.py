@@ -1,4 +1,4 @@
-"""Symlinked meshes (collision/mesh_paths.followed_into_package, collision/meshfiles): a
+"""Symlinked meshes (collision/ros_packages.followed_into_package, collision/meshfiles): a
 ``colcon build --symlink-install`` workspace's installed meshes are symlinks into ``src/``; they
 are followed into a folder of the same ROS package, never elsewhere. And the marker URIs
 (``mesh_uri``). A real colcon build of each layout: test/test_colcon_meshes.py."""

@@ -10,7 +10,7 @@ open any file the process can read. A mesh file is read only when
   the URDF file's folder; for an absolute or ``file://`` path any of those, or a folder the
   operator allowed (``MeshLimits.roots``, the node's read-only ``mesh_roots``); a symlink
   whose path as written lies below one of those folders is followed into a folder of the same
-  ROS package as that path's (``mesh_paths.followed_into_package``: a ``--symlink-install``
+  ROS package as that path's (``ros_packages.followed_into_package``: a ``--symlink-install``
   workspace), nowhere else;
 - it is a regular file (``fstat`` after ``O_NONBLOCK`` open: no FIFO, device or /proc file);
 - the model's collision mesh files hold at most ``max_bytes`` bytes and ``max_triangles``
@@ -28,7 +28,7 @@ import stat
 from typing import Callable, Dict, Iterable, List, NamedTuple, Optional, Tuple
 
 from ..exceptions import ModelError
-from .mesh_paths import followed_into_package
+from .ros_packages import followed_into_package
 
 MAX_MESH_BYTES = 32 * 2**20  # bytes of all collision mesh files of a model
 MAX_MESH_TRIANGLES = 1_000_000  # triangles of all collision meshes of a model

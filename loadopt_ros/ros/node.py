@@ -35,7 +35,6 @@ from typing import Optional
 
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
-from rclpy.node import Node
 from rclpy.qos import qos_profile_system_default
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
@@ -70,14 +69,8 @@ __all__ = [
 ]
 
 
-class LoadoptNode(Node):
+class LoadoptNode(param_types.NamedTypeRefusals):  # an rclpy Node
     """Parameters, joint_states, robot_description, the service and the result topic."""
-
-    def _apply_descriptor(self, parameter, descriptor=None, check_read_only=True):
-        """rclpy's descriptor check (type, range, read-only), its type refusal naming the
-        parameter and the value it was given (``param_types.named_type_refusal``)."""
-        result = super()._apply_descriptor(parameter, descriptor, check_read_only)
-        return param_types.named_type_refusal(parameter, result)
 
     def __init__(self, **kwargs):
         super().__init__(NODE_NAME, **kwargs)

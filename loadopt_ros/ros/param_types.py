@@ -27,6 +27,7 @@ from rcl_interfaces.msg import (
     ParameterDescriptor,
     SetParametersResult,
 )
+from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from ..rules import cut_text
@@ -134,3 +135,12 @@ def named_type_refusal(param: Parameter, result: SetParametersResult) -> SetPara
         reason=f"Wrong parameter type: {param.name} is {value} ('{param.type_}'), expected "
         f"'{expected}'",
     )
+
+
+class NamedTypeRefusals(Node):
+    """A node whose parameter type refusals name the parameter and its value: rclpy's
+    descriptor check (type, range, read-only) with ``named_type_refusal`` applied."""
+
+    def _apply_descriptor(self, parameter, descriptor=None, check_read_only=True):
+        result = super()._apply_descriptor(parameter, descriptor, check_read_only)
+        return named_type_refusal(parameter, result)
