@@ -19,7 +19,8 @@ import numpy as np
 import pinocchio as pin
 
 from .exceptions import InvalidTask
-from .model import RobotModel, frame_id
+from .frame_ids import frame_id
+from .model import RobotModel
 
 
 def model_frames(model: RobotModel) -> List[str]:

@@ -28,8 +28,8 @@ from typing import Dict, List, Optional
 
 import numpy as np
 
-from . import joints
 from .exceptions import JointNotFound, ModelError
+from .frame_ids import frame_id
 
 MAX_SRDF_BYTES = 16 * 1024 * 1024  # an SRDF larger than this is refused
 
@@ -67,8 +67,6 @@ def _body_joint(model, link, where) -> int:
     """The joint a link (body frame) hangs from (0: the root), or ModelError naming ``where``."""
     if not model.existFrame(link):
         raise ModelError(f"{where}: link {link!r} is not a link of the URDF")
-    from .model import frame_id  # model imports this module
-
     return model.frames[frame_id(model, link)].parentJoint
 
 
@@ -170,23 +168,3 @@ def check_names(model, values, what) -> None:
             raise JointNotFound(
                 f"{what}: {name!r} is not a joint of the robot; joints are {names}"
             )
-
-
-def reselect(model, group=None, held_values=None):
-    """A model like ``model`` (same URDF, frames, locked joints, payload, SRDF, effort and
-    position limits of the joints both have) with the free joints of ``group`` (None: the chain)
-    and the joints off it held at ``held_values`` (else 0 clipped into the limits)."""
-    from .model import RobotModel
-
-    a = dict(model.build_args)
-    effort, position = a.pop("effort"), a.pop("position")
-    out = RobotModel.from_urdf(**a, group=group, held_values=held_values)
-    out.urdf_dir = model.urdf_dir  # meshes relative to the URDF's folder
-    for i, name in enumerate(out.joint_names):
-        if name in effort:
-            out.effort_limit[i] = effort[name]
-        if name in position:
-            out.lower[i], out.upper[i] = position[name]
-    out.joint_classes = joints.classify(out.joint_types, out.lower, out.upper)
-    out.multi_turn = joints.mask(out.joint_classes, joints.JointClass.MULTI_TURN)
-    return out

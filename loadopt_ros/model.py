@@ -30,7 +30,7 @@ import pinocchio as pin
 from . import joints, model_build
 from .arrays import ArrayLike, Matrix, Vector
 from .exceptions import FrameNotFound, ModelError
-from .model_build import frame_id  # noqa: F401  (the frame lookup other modules import here)
+from .frame_ids import frame_id
 from .model_build import joint_kind as _joint_kind
 
 if TYPE_CHECKING:
@@ -180,7 +180,7 @@ class RobotModel:
             effort,
         )
         out.held_joints, out.group = held, group or None
-        out.build_args = dict(  # what groups.reselect builds another joint selection from
+        out.build_args = dict(  # what reselect builds another joint selection from
             urdf=xml, tcp_frame=tcp_frame, base_frame=base_frame, locked_joints=locked_joints,
             gravity=gravity, payload_mass=payload_mass, payload_com=tuple(payload_com),
             srdf=srdf, package_dirs=tuple(package_dirs),
@@ -200,12 +200,32 @@ class RobotModel:
     held_joints: Dict[str, float] = {}  # off the chain / group, held at these values (rad | m)
     group: Optional[str] = None  # the SRDF planning group the free joints come from (None: chain)
 
+    def reselect(
+        self, group: Optional[str] = None, held_values: Optional[Dict[str, float]] = None
+    ) -> "RobotModel":
+        """Returns a model like this one (same URDF, frames, locked joints, payload, SRDF, effort
+        and position limits of the joints both have) with the free joints of ``group`` (None: the
+        chain, ``loadopt_ros.groups``) and the joints off it held at ``held_values`` (rad | m;
+        else 0 clipped into the limits)."""
+        a = dict(self.build_args)
+        effort, position = a.pop("effort"), a.pop("position")
+        out = RobotModel.from_urdf(**a, group=group, held_values=held_values)
+        out.urdf_dir = self.urdf_dir  # meshes relative to the URDF's folder
+        for i, name in enumerate(out.joint_names):
+            if name in effort:
+                out.effort_limit[i] = effort[name]
+            if name in position:
+                out.lower[i], out.upper[i] = position[name]
+        out.joint_classes = joints.classify(out.joint_types, out.lower, out.upper)
+        out.multi_turn = joints.mask(out.joint_classes, joints.JointClass.MULTI_TURN)
+        return out
+
     # ------------------------------------------------------------------ collision geometry
     urdf_dir: Optional[str] = None  # the URDF file's folder (meshes, package:// lookup)
     srdf: Optional[str] = None  # SRDF XML or path: disabled collision pairs
     package_dirs: tuple = ()
     _collision: Union[Literal[False], "CollisionModel", None, ModelError] = False  # not built yet
-    # set by from_urdf: what groups.reselect builds another joint selection from
+    # set by from_urdf: what reselect builds another joint selection from
     build_args: Dict[str, Any]
 
     def collision_model(self) -> Optional["CollisionModel"]:

@@ -12,6 +12,7 @@ import pinocchio as pin
 from . import groups
 from .arrays import Vector
 from .exceptions import FrameNotFound, JointNotFound, ModelError
+from .frame_ids import frame_id
 
 
 def joint_kind(shortname: str) -> Optional[str]:
@@ -24,15 +25,6 @@ def joint_kind(shortname: str) -> Optional[str]:
     if shortname.startswith("JointModelP") and "Planar" not in shortname:
         return "prismatic"
     return None
-
-
-def frame_id(model: Any, name: str) -> int:
-    """Returns the id of frame ``name`` of a pinocchio model: the link (BODY frame) of that name
-    when a joint has the same name too (Z1's ``gripperStator``), else the one frame of that
-    name."""
-    if model.existFrame(name, pin.BODY):
-        return model.getFrameId(name, pin.BODY)
-    return model.getFrameId(name)
 
 
 def read_urdf(urdf: str) -> str:

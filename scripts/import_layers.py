@@ -47,8 +47,9 @@ REPO = Path(__file__).resolve().parent.parent
 # the folders whose .py files are the graph's modules (paths relative to the repository)
 ROOTS = ("loadopt_ros", "bench", "scripts")
 
-# Bottom to top. A module belongs to the layer of its longest matching prefix; a prefix matches a
-# module of that name and every module below it (``loadopt_ros.search`` takes search/*).
+# Bottom to top. An entry ``name`` claims that one module; ``name.*`` claims a package: its
+# ``__init__`` and every module below it. A module claimed by no entry is itself a finding (a new
+# module is placed here when it is added). ``docs/architecture.md`` draws these layers.
 LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     (
         "base",
@@ -59,20 +60,21 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
             "loadopt_ros.yamltext",
             "loadopt_ros.rules",
             "loadopt_ros.joints",
+            "loadopt_ros.frame_ids",
             "loadopt_ros.urdf_bounds",
             "loadopt_ros.urdf_tree",
         ),
     ),
-    ("geometry", ("loadopt_ros.collision",)),
+    ("geometry", ("loadopt_ros.collision.*",)),
     (
         "model",
         (
             "loadopt_ros.groups",
-            "loadopt_ros.model",
             "loadopt_ros.model_build",
+            "loadopt_ros.model",
             "loadopt_ros.statics",
-            "loadopt_ros.robots",
             "loadopt_ros.frames",
+            "loadopt_ros.robots",
         ),
     ),
     (
@@ -82,18 +84,23 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
             "loadopt_ros.option_checks",
             "loadopt_ros.options",
             "loadopt_ros.task",
-            "loadopt_ros.taskfile",
             "loadopt_ros.result",
+            "loadopt_ros.taskfile",
         ),
     ),
-    ("admissible", ("loadopt_ros.manifold", "loadopt_ros.constraints")),
-    ("search", ("loadopt_ros.search",)),
-    ("path", ("loadopt_ros.path",)),
+    ("constraints", ("loadopt_ros.constraints.*",)),
+    ("manifold", ("loadopt_ros.manifold",)),
+    ("search", ("loadopt_ros.search.*",)),
+    ("path", ("loadopt_ros.path.*",)),
     ("facade", ("loadopt_ros",)),
-    ("library", ("loadopt_ros.online", "loadopt_ros.sim", "loadopt_ros.solve_log")),
-    ("front", ("loadopt_ros.study", "loadopt_ros.cli", "loadopt_ros.ros")),
-    ("tools", ("bench", "scripts")),
+    ("library", ("loadopt_ros.online.*", "loadopt_ros.sim.*", "loadopt_ros.solve_log.*")),
+    ("front ends", ("loadopt_ros.study.*", "loadopt_ros.cli.*", "loadopt_ros.ros.*")),
+    ("tools", ("bench.*", "scripts.*")),
 )
+
+# Circles that another change removes: listed here with the reason until it lands (then the
+# entry goes; a listed circle that no longer exists is a finding too, so the list cannot rot).
+KNOWN_CIRCLES: tuple[tuple[str, ...], ...] = ()
 
 
 @dataclass(frozen=True)
@@ -265,15 +272,22 @@ def _strong_from(root, succ, index, low, stack, on_stack, found) -> None:
             found.append(component)
 
 
+def _claims(entry: str, module: str) -> bool:
+    """Whether a ``LAYERS`` entry claims ``module`` (``a.b`` exactly, ``a.b.*`` the package)."""
+    if entry.endswith(".*"):
+        package = entry[:-2]
+        return module == package or module.startswith(package + ".")
+    return module == entry
+
+
 def layer_of(module: str, layers: Sequence[tuple[str, Sequence[str]]] = LAYERS) -> int | None:
-    """The index (0 = bottom) of the layer of ``module``: the one with the longest prefix that
-    names it or a package above it; None when no layer claims it."""
+    """The index (0 = bottom) of the layer that claims ``module``: the most specific entry (the
+    longest) decides; None when no entry claims it."""
     best: tuple[int, int] | None = None
-    for rank, (_, prefixes) in enumerate(layers):
-        for prefix in prefixes:
-            if module == prefix or module.startswith(prefix + "."):
-                if best is None or len(prefix) > best[0]:
-                    best = (len(prefix), rank)
+    for rank, (_, entries) in enumerate(layers):
+        for entry in entries:
+            if _claims(entry, module) and (best is None or len(entry) > best[0]):
+                best = (len(entry), rank)
     return None if best is None else best[1]
 
 
@@ -314,7 +328,7 @@ def report(base: Path = REPO, roots: Iterable[str] = ROOTS, layers=LAYERS) -> li
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--root", type=Path, default=REPO, help="repository folder (default: this)")
+    parser.add_argument("--root", type=Path, default=REPO, help="repository (default: this one)")
     parser.add_argument("--graph", action="store_true", help="print every edge too")
     args = parser.parse_args(argv)
     nodes, edges = build_graph(args.root)

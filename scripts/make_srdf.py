@@ -1,6 +1,6 @@
 """Generate the SRDFs of the shipped robots (robots/<name>.srdf) with the automatic rule of
 ``loadopt_ros.collision.pair_rule`` at the default collision margin (0.01 m): the same code as
-``loadopt srdf URDF`` (``collision.srdf.auto_srdf``). Documented in robots/README.md.
+``loadopt srdf URDF`` (``collision.auto_srdf.auto_srdf``). Documented in robots/README.md.
 
     python scripts/make_srdf.py          # after scripts/make_robots.py
 """
@@ -11,7 +11,7 @@ from collections import Counter
 
 from loadopt_ros import robots
 from loadopt_ros.collision.pair_rule import DEFAULT_MARGIN
-from loadopt_ros.collision.srdf import auto_srdf
+from loadopt_ros.collision.auto_srdf import auto_srdf
 
 OUT = pathlib.Path(__file__).resolve().parent.parent / "robots"
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from loadopt_ros import search
-from loadopt_ros.collision import TRACE_STEP
+from loadopt_ros.search.collision_hooks import TRACE_STEP
 from loadopt_ros.search import DEFAULT
 from loadopt_ros.search.tracing import trace_self_motion
 from loadopt_ros.task import LoadTask
@@ -68,9 +68,9 @@ def test_without_fine_the_same_check_fails(traces):
 
 def test_collision_settings_set_the_fine_step():
     cfg = search.SearchSettings()
-    from loadopt_ros import collision
+    from loadopt_ros.search import collision_hooks
 
-    on = collision.search_settings(cfg)
+    on = collision_hooks.search_settings(cfg)
     assert on.trace_step == cfg.trace_step and on.colliding_step == TRACE_STEP
-    ref = collision.search_settings(search.REFERENCE)
+    ref = collision_hooks.search_settings(search.REFERENCE)
     assert ref.colliding_step == search.REFERENCE.trace_step  # already finer

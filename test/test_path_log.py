@@ -250,7 +250,8 @@ def test_a_failed_log_loses_the_record_and_never_raises(tmp_path, yumi):
 
 
 def test_path_clearance_is_the_least_of_the_waypoints_own_distances(yumi):
-    from loadopt_ros.collision import SLACK, clearance
+    from loadopt_ros.collision import SLACK
+    from loadopt_ros.constraints.pair_distances import clearance
     from loadopt_ros.manifold import TaskManifold
 
     pt = short_path(yumi, n=4)

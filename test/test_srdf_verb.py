@@ -10,11 +10,12 @@ import pytest
 import yaml
 
 from loadopt_ros import cli, robots
-from loadopt_ros.collision import Clearance, blocking_text, read_srdf_reasons
+from loadopt_ros.collision import Clearance, read_srdf_reasons
 from loadopt_ros.collision.pair_rule import DEFAULT_MARGIN, SAMPLES
-from loadopt_ros.collision.srdf import auto_srdf
+from loadopt_ros.collision.auto_srdf import auto_srdf
 from loadopt_ros.result import Status
 from loadopt_ros.search import solve
+from loadopt_ros.search.collision_hooks import blocking_text
 from loadopt_ros.task import LoadTask
 from loadopt_ros.taskfile import load_task_file
 from test_pair_rule import TIAGO, TIAGO_HELD, tiago, tiago_poses
@@ -87,7 +88,7 @@ def test_srdf_options_margin_never_and_bad_input(tmp_path, capsys):
 
 
 def test_the_shipped_srdfs_are_the_rules_output():
-    """robots/*.srdf are what scripts/make_srdf.py writes with collision.srdf.auto_srdf."""
+    """robots/*.srdf are what scripts/make_srdf.py writes with collision.auto_srdf.auto_srdf."""
     for name in robots.model_names():
         info = robots.model_info(name)
         text, _, _ = auto_srdf(

@@ -147,7 +147,7 @@ def _urdf_path(name: str) -> str:
 
 
 def run(args) -> int:
-    from ..collision.srdf import auto_srdf
+    from ..collision.auto_srdf import auto_srdf
 
     problem = _check(args)
     if problem:

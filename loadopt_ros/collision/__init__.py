@@ -33,7 +33,11 @@ Conventions (written once here; docs and the constraints refer to this docstring
 Modules: ``obstacles`` (Obstacle, obstacle_from_dict), ``mesh_paths`` (where meshes are),
 ``pair_rule`` (the automatic disabled pairs and their reasons), ``srdf`` (SRDF read and written),
 ``geometry`` (CollisionModel), ``broadphase`` (SphereBounds), ``distances`` (PairSet,
-Clearance), ``hooks`` (what the search driver asks).
+Clearance), ``always`` (pairs closer than a margin everywhere), ``auto_srdf`` (the automatic
+rule's SRDF), ``robot`` (the ``Robot`` protocol: what this package reads of a model).
+
+This package is geometry: it imports nothing above it (``loadopt_ros.model`` satisfies its
+``robot.Robot``; what the search asks of the collision constraints is ``search.collision_hooks``).
 """
 
 from .distances import CUTOFF, GJK_TOLERANCE, SLACK, Clearance, PairSet
@@ -51,20 +55,6 @@ from .pair_rule import (
     compute_rule,
 )
 from .srdf import read_srdf, read_srdf_reasons, srdf_text
-from .hooks import (
-    TRACE_STEP,
-    active,
-    blocking_text,
-    clearance,
-    mark_checked,
-    constraints_point,
-    no_admissible_result,
-    pose_points,
-    pose_solutions,
-    report,
-    search_settings,
-    start_text,
-)
 from .obstacles import MAX_OBSTACLES, MAX_SIZE, OBSTACLE_KEYS, SHAPES, Obstacle, obstacle_from_dict
 
 __all__ = [
@@ -97,16 +87,4 @@ __all__ = [
     "CUTOFF",
     "SLACK",
     "GJK_TOLERANCE",
-    "TRACE_STEP",
-    "active",
-    "blocking_text",
-    "clearance",
-    "mark_checked",
-    "constraints_point",
-    "no_admissible_result",
-    "pose_points",
-    "pose_solutions",
-    "report",
-    "search_settings",
-    "start_text",
 ]

@@ -12,23 +12,32 @@ margin as security margin) in every one of them. A pair is dropped at its first 
 after the first samples only the few pairs still closer are tested.
 """
 
-from typing import TYPE_CHECKING, Any, Optional, Sequence, Tuple, Union
+from typing import TYPE_CHECKING, Any, Optional, Protocol, Sequence, Tuple, Union
 
 import numpy as np
 import pinocchio as pin
 
 from ..arrays import Matrix
 from .distances import SLACK
+from .robot import Robot
 
 if TYPE_CHECKING:
-    from ..model import RobotModel
+    from .geometry import CollisionModel
     from .obstacles import Obstacle
 
 SAMPLES = 100
 SAMPLE_SEED = 20
 
 
-def _samples(model: "RobotModel") -> Matrix:
+class CheckedRobot(Robot, Protocol):
+    """A ``Robot`` that also has its collision model (``RobotModel.collision_model``)."""
+
+    def collision_model(self) -> Optional["CollisionModel"]:
+        """The collision model (None: no ``<collision>`` elements)."""
+        ...
+
+
+def _samples(model: "Robot") -> Matrix:
     """SAMPLES configurations (our q, one value per free joint) within the joint limits."""
     lo = np.where(np.isfinite(model.lower), model.lower, -np.pi)
     hi = np.where(np.isfinite(model.upper), model.upper, np.pi)
@@ -36,7 +45,7 @@ def _samples(model: "RobotModel") -> Matrix:
 
 
 def _closer_everywhere(
-    model: "RobotModel",
+    model: "Robot",
     geom: Any,
     pairs: Sequence[Tuple[int, int]],
     margin: Union[float, Sequence[float]],
@@ -67,7 +76,7 @@ def _closer_everywhere(
 
 
 def always_closer(
-    model: "RobotModel", margin: float, obstacles: Sequence["Obstacle"] = ()
+    model: "CheckedRobot", margin: float, obstacles: Sequence["Obstacle"] = ()
 ) -> Optional[Tuple[str, str]]:
     """Returns (link, link or obstacle id) of a checked pair closer than ``margin`` (m) in every
     sampled configuration of ``model`` (a RobotModel), self pairs first, then the ``obstacles``'

@@ -12,7 +12,7 @@ from ..arrays import ArrayLike, Matrix, Vector
 from .broadphase import SphereBounds
 
 if TYPE_CHECKING:
-    from ..model import RobotModel
+    from .robot import Robot
 
 
 CUTOFF = 0.05  # m
@@ -61,7 +61,7 @@ class PairSet:
 
     def __init__(
         self,
-        model: "RobotModel",
+        model: "Robot",
         geom: Any,
         pairs: Sequence[Tuple[int, int]],
         names: Sequence[Tuple[str, str]],

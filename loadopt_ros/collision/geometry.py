@@ -11,7 +11,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..exceptions import InvalidTask, ModelError
-from ..model import frame_id
+from ..frame_ids import frame_id
 from .distances import PairSet
 from .mesh_paths import collision_urdf
 from .obstacles import Obstacle
@@ -22,8 +22,8 @@ from .meshfiles import MeshReader
 from .srdf import cut, read_srdf_reasons
 
 if TYPE_CHECKING:
-    from ..model import RobotModel
     from .meshfiles import MeshLimits
+    from .robot import Robot
 
 Pair = Tuple[str, str]  # (link a, link b) sorted
 
@@ -195,7 +195,7 @@ class CollisionModel:
 
     def __init__(
         self,
-        model: "RobotModel",
+        model: "Robot",
         geom: Any,
         links: List[str],
         source: str,
@@ -217,7 +217,7 @@ class CollisionModel:
 
     @classmethod
     def build(
-        cls, model: "RobotModel", srdf: Optional[str] = None, package_dirs: Sequence[str] = ()
+        cls, model: "Robot", srdf: Optional[str] = None, package_dirs: Sequence[str] = ()
     ) -> Optional["CollisionModel"]:
         """Returns the collision model of ``model`` (a RobotModel), None if its URDF has no
         ``<collision>`` elements. ``srdf``: XML string or path (None: the automatic rule)."""

@@ -73,7 +73,7 @@ import pinocchio as pin
 from ..arrays import Matrix, Vector
 
 if TYPE_CHECKING:
-    from ..model import RobotModel
+    from .robot import Robot
 
 SAMPLES = 1000
 SAMPLE_SEED = 14
@@ -419,7 +419,7 @@ def compute_rule(
 
 
 def sampled_range(
-    model: "RobotModel", geom: Any, links: List[str], pair: Pair, samples: int = SAMPLES
+    model: "Robot", geom: Any, links: List[str], pair: Pair, samples: int = SAMPLES
 ) -> Optional[PairStats]:
     """Returns the ``PairStats`` of one link pair over ``samples`` configurations of a
     ``RobotModel``'s free joints (its reduced model and ``geom``; the rule's seed), None if the

@@ -5,18 +5,15 @@ the active ones for a task manifold. Adding a constraint: one file with a ``Cons
 (its ``from_task`` reads what it needs from the manifold's model and task) and one line here.
 """
 
-from typing import TYPE_CHECKING, List, Type
+from typing import List, Type
 
 from .arm_angle import ArmAngle
 from .axis_tolerance import AxisTolerance
-from .base import TOLERANCE, Constraint, Point
+from .base import TOLERANCE, Constraint, Point, TaskView
 from .joint_margin import JointMargin
 from .obstacles import Obstacles
 from .self_collision import SelfCollision
 from .singularity import SingularityMargin, sigma_min
-
-if TYPE_CHECKING:
-    from ..manifold import TaskManifold
 
 REGISTRY: List[Type[Constraint]] = [
     JointMargin,
@@ -43,7 +40,7 @@ __all__ = [
 ]
 
 
-def build(manifold: "TaskManifold") -> List[Constraint]:
+def build(manifold: TaskView) -> List[Constraint]:
     """Returns the active constraints of ``manifold`` (a ``TaskManifold``), in registry order."""
     out = []
     for cls in REGISTRY:

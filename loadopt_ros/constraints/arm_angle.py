@@ -18,12 +18,11 @@ from typing import TYPE_CHECKING, List, Optional, Sequence, Tuple
 import numpy as np
 import pinocchio as pin
 
-from ..arrays import ArrayLike, Matrix, Vector
+from ..arrays import Matrix, Vector
 from ..exceptions import InvalidTask
-from .base import TOLERANCE, Constraint, Point
+from .base import TOLERANCE, Constraint, Point, TaskView
 
 if TYPE_CHECKING:
-    from ..manifold import TaskManifold
     from ..model import RobotModel
 
 # (shoulder, elbow, wrist) joints whose origins define psi
@@ -92,7 +91,7 @@ class ArmAngle(Constraint):
         self.data = model.pin_model.createData()  # own data: model.data is shared
 
     @classmethod
-    def from_task(cls, manifold: "TaskManifold") -> Optional["ArmAngle"]:
+    def from_task(cls, manifold: TaskView) -> Optional["ArmAngle"]:
         lim = manifold.task.arm_angle_limits
         if lim is None:
             return None
@@ -137,30 +136,3 @@ class ArmAngle(Constraint):
     def admissible(self, point: Point) -> bool:
         psi = self.angle(point.q)
         return bool(self.lo - TOLERANCE <= psi <= self.hi + TOLERANCE)
-
-
-def blocking_note(man: "TaskManifold", seeds: ArrayLike, max_seeds: int = 64) -> str:
-    """Returns the part of an UNREACHABLE message that says the arm angle blocks: "" unless the
-    task has ``arm_angle_limits`` and IK from (at most ``max_seeds`` of) ``seeds`` finds
-    configurations that hold the pose and meet every other constraint; then their arm angles'
-    range."""
-    from dataclasses import replace
-
-    from ..manifold import TaskManifold
-
-    lim = man.task.arm_angle_limits
-    if lim is None:
-        return ""
-    free = TaskManifold(man.model, replace(man.task, arm_angle_limits=None))
-    found = [p.q for p in free.project_many(np.asarray(seeds)[:max_seeds]) if p.ok]
-    if not found:
-        return ""
-    arm = ArmAngle.from_task(man)
-    assert arm is not None  # the task has arm_angle_limits
-    angle = arm.angle
-    psi = [angle(q) for q in found]
-    return (
-        f"; the arm angle blocks: {len(found)} IK solutions hold the pose within every other "
-        f"limit, with arm angles in [{min(psi):.3f}, {max(psi):.3f}] rad, none within "
-        f"arm_angle_limits [{lim[0]:g}, {lim[1]:g}] rad"
-    )

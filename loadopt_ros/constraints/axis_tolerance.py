@@ -5,15 +5,12 @@ c = [tol - e_b; tol + e_b] >= 0, d c / d q = [-Je_b; Je_b]. The IK pulls a compo
 while it exceeds its tolerance (``pull_back``).
 """
 
-from typing import TYPE_CHECKING, Optional, Tuple
+from typing import Optional, Tuple
 
 import numpy as np
 
 from ..arrays import Mask, Matrix, NDArray, Vector
-from .base import TOLERANCE, Constraint, Point
-
-if TYPE_CHECKING:
-    from ..manifold import TaskManifold
+from .base import TOLERANCE, Constraint, Point, TaskView
 
 
 class AxisTolerance(Constraint):
@@ -26,7 +23,7 @@ class AxisTolerance(Constraint):
         self.tol = tol  # their tolerances (m | rad)
 
     @classmethod
-    def from_task(cls, manifold: "TaskManifold") -> Optional["AxisTolerance"]:
+    def from_task(cls, manifold: TaskView) -> Optional["AxisTolerance"]:
         rows = manifold.bounded
         return cls(rows, manifold.tol[rows]) if rows.size else None
 

@@ -15,15 +15,16 @@ only in the refinement). Constraints must be deterministic and cheap in ``admiss
 for every traced point.
 """
 
-from typing import TYPE_CHECKING, NamedTuple, Optional, Tuple
+from typing import TYPE_CHECKING, NamedTuple, Optional, Protocol, Tuple
 
 import numpy as np
 
-from ..arrays import Mask, Matrix, Vector
+from ..arrays import Mask, Matrix, NDArray, Vector
 
 if TYPE_CHECKING:
-    from ..manifold import TaskManifold
+    from ..model import RobotModel
     from ..statics import LoadTerms
+    from ..task import LoadTask
 
 TOLERANCE = 1e-6  # m | rad: slack of ``admissible`` on smooth constraints (as the pose tolerance)
 
@@ -36,6 +37,53 @@ class Point(NamedTuple):
     J: Optional[Matrix]  # TCP Jacobian (6 x n), base axes, LOCAL_WORLD_ALIGNED; None: box only
     Je: Optional[Matrix] = None  # d e / d q (6 x n); the refinement sets it
     terms: Optional["LoadTerms"] = None  # statics.LoadTerms at q; the refinement sets it
+
+
+class TaskView(Protocol):
+    """What a constraint's ``from_task`` reads of the task manifold it is built for.
+
+    ``manifold.TaskManifold`` satisfies it (it builds its constraints, ``build(self)``); the
+    constraints sit below the manifold and never import it (``docs/architecture.md``)."""
+
+    @property
+    def model(self) -> "RobotModel":
+        """The robot model (free joints, limits, collision model)."""
+        ...
+
+    @property
+    def task(self) -> "LoadTask":
+        """The task (margins, tolerances, limits, obstacles)."""
+        ...
+
+    @property
+    def lo(self) -> Vector:
+        """Lower joint limits plus zeta1 (n; rad | m)."""
+        ...
+
+    @property
+    def hi(self) -> Vector:
+        """Upper joint limits minus zeta1 (n; rad | m)."""
+        ...
+
+    @property
+    def box_lo(self) -> Vector:
+        """The joint box's lower side (n; rad | m; -inf for the periodic joints)."""
+        ...
+
+    @property
+    def box_hi(self) -> Vector:
+        """The joint box's upper side (n; rad | m; inf for the periodic joints)."""
+        ...
+
+    @property
+    def bounded(self) -> NDArray[np.intp]:
+        """Indices of the free pose components with a tolerance (0..5)."""
+        ...
+
+    @property
+    def tol(self) -> Vector:
+        """The task's axis tolerances (6; m | rad)."""
+        ...
 
 
 class Constraint:
@@ -51,7 +99,7 @@ class Constraint:
     name = "constraint"
 
     @classmethod
-    def from_task(cls, manifold: "TaskManifold") -> Optional["Constraint"]:
+    def from_task(cls, manifold: TaskView) -> Optional["Constraint"]:
         """Returns the constraint for this manifold's task, or None when inactive there."""
         raise NotImplementedError
 

@@ -5,13 +5,10 @@ revolute with a range of a full turn or more) are admissible modulo whole turns,
 admissibility test leaves them out; the search moves answers into the range (``to_box``).
 """
 
-from typing import TYPE_CHECKING, Tuple
+from typing import Tuple
 
 from ..arrays import Mask, Matrix, Vector
-from .base import Constraint, Point
-
-if TYPE_CHECKING:
-    from ..manifold import TaskManifold
+from .base import Constraint, Point, TaskView
 
 
 class JointMargin(Constraint):
@@ -27,7 +24,7 @@ class JointMargin(Constraint):
         self.zeta1 = zeta1
 
     @classmethod
-    def from_task(cls, manifold: "TaskManifold") -> "JointMargin":
+    def from_task(cls, manifold: TaskView) -> "JointMargin":
         return cls(manifold.lo, manifold.hi, manifold.box_lo, manifold.box_hi, manifold.task.zeta1)
 
     def value(self, point: Point) -> None:

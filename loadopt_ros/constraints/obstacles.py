@@ -10,11 +10,11 @@ model has collision geometry (an obstacle for a model without geometry is an err
 from typing import TYPE_CHECKING, List, Optional
 
 from ..exceptions import InvalidTask
+from .base import TaskView
 from .pair_distances import PairDistances
 
 if TYPE_CHECKING:
     from ..collision import PairSet
-    from ..manifold import TaskManifold
 
 
 class Obstacles(PairDistances):
@@ -27,7 +27,7 @@ class Obstacles(PairDistances):
         self.ids = ids  # obstacle ids
 
     @classmethod
-    def from_task(cls, manifold: "TaskManifold") -> Optional["Obstacles"]:
+    def from_task(cls, manifold: TaskView) -> Optional["Obstacles"]:
         task = manifold.task
         if not task.collision or not task.obstacles:
             return None

@@ -1,6 +1,7 @@
 """The shared part of the distance constraints (self_collision.py, obstacles.py): a
 ``collision.PairSet`` gives c = min(d, margin + CUTOFF) - margin per pair, its Jacobian, a cheap
-collision test for admissibility and the closest pair for the report.
+collision test for admissibility and the closest pair for the report; ``clearance``: the
+closest pair over a manifold's distance constraints.
 
 The collision test is a pure function of q for one constraint (its pairs, margin and obstacles
 are fixed), and the search asks it again at the same q (a candidate projected, then costed; a
@@ -10,7 +11,7 @@ constraints). About half of a path's collision tests were repeats (measured on t
 Panda lines: 28,163 tests, 13,872 distinct q).
 """
 
-from typing import TYPE_CHECKING, Dict, Optional
+from typing import TYPE_CHECKING, Dict, Optional, Sequence
 
 import numpy as np
 
@@ -61,3 +62,11 @@ class PairDistances(Constraint):
         """Returns the ``collision.Clearance`` (distance in m) of the closest pair at q (None
         without pairs)."""
         return self.pairs.closest(q)
+
+
+def clearance(constraints: Sequence[Constraint], q: Vector) -> Optional["Clearance"]:
+    """Returns the smallest ``collision.Clearance`` at q (rad | m) over the distance constraints
+    among ``constraints`` (self-collision, obstacles); None when none is active."""
+    near = [c.closest(q) for c in constraints if isinstance(c, PairDistances)]
+    found = [x for x in near if x is not None]
+    return min(found, key=lambda x: x.distance) if found else None

@@ -7,12 +7,10 @@ collision geometry with at least one pair checked at the task's margin (the auto
 pairs depend on it: ``collision.pair_rule``).
 """
 
-from typing import TYPE_CHECKING, Optional
+from typing import Optional
 
+from .base import TaskView
 from .pair_distances import PairDistances
-
-if TYPE_CHECKING:
-    from ..manifold import TaskManifold
 
 
 class SelfCollision(PairDistances):
@@ -21,7 +19,7 @@ class SelfCollision(PairDistances):
     name = "self-collision"
 
     @classmethod
-    def from_task(cls, manifold: "TaskManifold") -> Optional["SelfCollision"]:
+    def from_task(cls, manifold: TaskView) -> Optional["SelfCollision"]:
         task = manifold.task
         if not task.collision:
             return None

@@ -11,10 +11,9 @@ import numpy as np
 from scipy.linalg import lapack
 
 from ..arrays import Matrix, Vector
-from .base import Constraint, Point
+from .base import Constraint, Point, TaskView
 
 if TYPE_CHECKING:
-    from ..manifold import TaskManifold
     from ..model import RobotModel
 
 _dgesdd = lapack.dgesdd
@@ -37,7 +36,7 @@ class SingularityMargin(Constraint):
         self.model, self.zeta2 = model, zeta2
 
     @classmethod
-    def from_task(cls, manifold: "TaskManifold") -> Optional["SingularityMargin"]:
+    def from_task(cls, manifold: TaskView) -> Optional["SingularityMargin"]:
         zeta2 = manifold.task.zeta2
         return cls(manifold.model, zeta2) if zeta2 > 0 else None
 

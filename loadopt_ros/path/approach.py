@@ -9,7 +9,7 @@ default), the timed trajectory is: the approach from q_start to waypoint 0, then
   (continuous joints are already unwrapped next to q_start by the path solver: the short way).
   Both ends lie within the joint box, so the line does (the box is convex).
 - Checked: with collision checking on, the signed distances of the path's pairs (self and the
-  obstacles, ``collision.clearance``) at points no more than ``CHECK_STEP`` apart (largest joint
+  obstacles, ``clearance``) at points no more than ``CHECK_STEP`` apart (largest joint
   change, rad | m) must stay >= the collision margin, or >= the start's own distance when the
   robot already stands closer than the margin (never < 0). A line that fails is not used: the
   trajectory then begins at waypoint 0 and the message names the pair, its distance and where
@@ -29,7 +29,7 @@ from typing import TYPE_CHECKING, List, NamedTuple, Optional
 import numpy as np
 
 from ..arrays import Matrix, Vector
-from ..collision import clearance
+from ..constraints.pair_distances import clearance
 from ..manifold import TaskManifold
 from .timed import Binding, Peak, TimedPath, TimingStatus
 

@@ -3,8 +3,8 @@ action's result and the path log.
 
 Every waypoint's task of a ``PathTask`` shares the geometry (self-collision, the obstacles, the
 margin), so the distance constraints of the first waypoint's manifold hold for all of them; the
-distances come from ``collision.clearance`` (coal's exact signed distances, conventions in
-``loadopt_ros.collision``), evaluated at each configuration of the path.
+distances come from ``constraints.pair_distances.clearance`` (coal's exact signed distances,
+conventions in ``loadopt_ros.collision``), evaluated at each configuration of the path.
 """
 
 from typing import TYPE_CHECKING, NamedTuple, Optional
@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING, NamedTuple, Optional
 import numpy as np
 
 from ..arrays import Matrix
-from ..collision import clearance
+from ..constraints.pair_distances import clearance
 from ..manifold import TaskManifold
 from .spec import PathTask
 

@@ -26,7 +26,6 @@ from typing import Dict, Optional, Tuple
 
 import numpy as np
 
-from .. import groups
 from ..model import RobotModel
 
 HELD_STEP = 1e-4  # rad | m: held values are quantised to this step
@@ -83,13 +82,13 @@ def model_for(model: RobotModel, group: str, msg) -> Tuple[RobotModel, Optional[
     notes = []
     base = model
     if group != model.group:
-        base, _ = _cached(model, (group, ()), lambda: groups.reselect(model, group, None))
+        base, _ = _cached(model, (group, ()), lambda: model.reselect(group, None))
         notes.append(f"group {group!r}: {len(base.joint_names)} free joints")
     held = held_from_joint_states(base, msg)
     if any(abs(v - base.held_joints[n]) > 0.5 * HELD_STEP for n, v in held.items()):
         values = {**base.held_joints, **held}
         key = (group, tuple(sorted(values.items())))
-        base, _ = _cached(model, key, lambda: groups.reselect(model, group, values))
+        base, _ = _cached(model, key, lambda: model.reselect(group, values))
         notes.append("held joints at their joint_states values")
     return base, ("; ".join(notes) or None)
 

@@ -8,18 +8,19 @@ from typing import TYPE_CHECKING, Any, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from .. import collision, objectives
+from .. import objectives
 from ..arrays import ArrayLike, Floats, Rows, Vector
-from ..constraints.arm_angle import blocking_note
 from ..exceptions import InvalidTask
 from ..result import SolveResult, Status
 from ..task import LoadTask
+from . import collision_hooks
 from .problem import BudgetExceeded, Problem, null_space, wrapped_diff
 from .refine import refine
 from .seeding import branch_points, flip_seeds, flip_triples, held_pose_minima, ik_solutions
 from .settings import DEFAULT, REFERENCE, SearchSettings
 from .tiebreak import Candidates, alternatives, choose
 from .tracing import Trace, curve_minima, trace_branches, trace_self_motion
+from .unreachable import blocking_note
 
 if TYPE_CHECKING:
     from ..manifold import Projection
@@ -136,8 +137,8 @@ class _Search:
         deadline = t_start + max(task.time_budget, cfg.min_budget)
         self.prob = Problem(model, task, deadline, cfg.max_evaluations)
         self.man = self.prob.man
-        if collision.active(self.man):
-            self.cfg = cfg = collision.search_settings(cfg)
+        if collision_hooks.active(self.man):
+            self.cfg = cfg = collision_hooks.search_settings(cfg)
         self.rng = np.random.default_rng(cfg.seed)
         n_all = max(cfg.n_seeds, cfg.n_seeds_multistart)
         seeds = self.rng.uniform(self.man.seed_lo, self.man.seed_hi, size=(n_all, self.prob.n))
@@ -197,7 +198,7 @@ def _off_collision(sr: _Search, n_curves: int = 4) -> List[Vector]:
     """Admissible points on the self-motions of IK solutions that hold the pose but collide
     (a colliding start and colliding seeds: the branches' collision-free pieces); [] if none."""
     out = []
-    for q in collision.pose_solutions(sr.man, sr.seeds)[:n_curves]:
+    for q in collision_hooks.pose_solutions(sr.man, sr.seeds)[:n_curves]:
         tr = trace_self_motion(
             sr.prob, q, sr.cfg.trace_step, sr.cfg.max_trace_steps, fine=sr.cfg.colliding_step
         )
@@ -399,7 +400,7 @@ def solve(
     if not isinstance(task, LoadTask):
         raise InvalidTask(f"task must be a LoadTask, got {type(task).__name__}")
     res = _solve(model, task, cfg, t_start)
-    collision.mark_checked(model, task, res)
+    collision_hooks.mark_checked(model, task, res)
     held = getattr(model, "held_joints", None) or {}
     if held:
         res.held_joints = dict(held)
@@ -425,7 +426,7 @@ def _solve(
     q_start = model.neutral() if task.q_init is None else model.check_q(task.q_init, "q_init")
     q0, ok, sols, first = _project_start(sr, q_start)
     if not ok:
-        res = collision.no_admissible_result(sr.man, sr.seeds, t_start)
+        res = collision_hooks.no_admissible_result(sr.man, sr.seeds, t_start)
         if res is not None:
             return res
         msg = _unreachable_message(task, sr.prob) + blocking_note(sr.man, sr.seeds)
@@ -433,7 +434,7 @@ def _solve(
     c0, _, _, _ = sr.prob.evaluate(q0)
     if all(t == "prismatic" for t in model.joint_types):
         res = _configuration_independent(sr, q0, c0, t_start)
-        collision.report(sr.man, res, first)
+        collision_hooks.report(sr.man, res, first)
         return res
     self_motion = _search(sr, q0, c0, sols)
     sr.prob.cap_armed = False
@@ -444,7 +445,7 @@ def _solve(
     res.status, res.message = status_and_message(
         res.exceeds_limits, sr.prob.out_of_time, task.objective, res.cost, c0
     )
-    collision.report(sr.man, res, first)
+    collision_hooks.report(sr.man, res, first)
     assert res.q is not None  # finish sets it for a configuration
     res.alternatives = alternatives(sr.prob, best.kept, res.q, task.max_alternatives)
     return res

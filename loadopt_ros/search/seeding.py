@@ -12,6 +12,7 @@ import numpy as np
 
 from ..arrays import ArrayLike, Matrix, Vector
 from ..manifold import TaskManifold
+from . import collision_hooks
 from .problem import Problem, null_space
 from .tracing import Consider, Trace, curve_minima, trace_branches
 
@@ -26,15 +27,13 @@ def branch_points(
     """Returns the trace start points (rad | m) from ``seeds``: the admissible IK solutions and,
     with a collision constraint active, also those that only collide (their branches'
     collision-free pieces are admissible; the trace marks them)."""
-    from .. import collision
-
     man = prob.man
-    if not collision.active(man):
+    if not collision_hooks.active(man):
         return ik_solutions(prob, seeds, max_iter=max_iter)
     out: List[Vector] = []
     for i in range(0, len(seeds), chunk):
         prob.check_time()
-        out += collision.pose_points(man, man.project_many(seeds[i : i + chunk], max_iter))
+        out += collision_hooks.pose_points(man, man.project_many(seeds[i : i + chunk], max_iter))
     return out
 
 

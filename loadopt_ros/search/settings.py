@@ -40,8 +40,8 @@ class SearchSettings:
     # while a round finds new ones)
     max_evaluations: Optional[int] = None  # evaluation cap (None: none), see the docstring
     colliding_step: Optional[float] = None  # rad: the trace step after an inadmissible point
-    # (None: trace_step); with collision on ``collision.search_settings`` sets it, so that short
-    # admissible pieces between colliding stretches are not stepped over
+    # (None: trace_step); with collision on ``collision_hooks.search_settings`` sets it, so that
+    # short admissible pieces between colliding stretches are not stepped over
 
 
 DEFAULT = SearchSettings()

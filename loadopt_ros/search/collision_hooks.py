@@ -1,36 +1,35 @@
-"""What the search and its report ask of the collision constraints (search/driver.py).
+"""What the search and its report ask of the collision constraints (search/driver.py): whether
+one is active, the IK results a trace may start from, the trace step, the distance report of a
+result and the status-14 answer with its remedy.
 
-Conventions: see the package docstring (``loadopt_ros.collision``).
+The adapter between ``loadopt_ros.collision`` (geometry, distances) and the search: it sits in
+the search layer, above the constraints and the manifold it reads. Conventions: see the
+``loadopt_ros.collision`` package docstring.
 """
 
+import time
+from dataclasses import replace
 from typing import TYPE_CHECKING, List, Optional, Sequence
 
-
 from ..arrays import Matrix, Vector
-from ..constraints.pair_distances import PairDistances
-from .distances import SLACK, Clearance
-from .pair_rule import SAMPLES
+from ..collision.distances import SLACK, Clearance
+from ..collision.pair_rule import SAMPLES
+from ..constraints import Point
+from ..constraints.pair_distances import PairDistances, clearance
+from ..manifold import TaskManifold
+from ..result import SolveResult, Status
 
 if TYPE_CHECKING:
-    from ..constraints import Constraint, Point
-    from ..manifold import Projection, TaskManifold
+    from ..constraints import Constraint
+    from ..manifold import Projection
     from ..model import RobotModel
-    from ..result import SolveResult
-    from ..search.settings import SearchSettings
     from ..task import LoadTask
+    from .settings import SearchSettings
 
 
 def _is_distance(constraint: "Constraint") -> bool:
     """A self-collision or obstacle constraint (the ones with a closest pair)."""
     return isinstance(constraint, PairDistances)
-
-
-def clearance(constraints: Sequence["Constraint"], q: Vector) -> Optional[Clearance]:
-    """Returns the smallest ``Clearance`` at q over the constraints that have ``closest``
-    (self-collision, obstacles); None when none is active."""
-    near = [c.closest(q) for c in constraints if isinstance(c, PairDistances)]
-    found = [x for x in near if x is not None]
-    return min(found, key=lambda x: x.distance) if found else None
 
 
 def start_text(cl: Clearance, margin: float) -> str:
@@ -40,7 +39,7 @@ def start_text(cl: Clearance, margin: float) -> str:
     return f"the start is closer than collision_margin = {margin:g} m: {cl.text()}"
 
 
-def report(man: "TaskManifold", res: "SolveResult", first: "Projection") -> None:
+def report(man: TaskManifold, res: SolveResult, first: "Projection") -> None:
     """Returns None; fills the collision fields of a finished ``SolveResult`` (in place): the
     answer's smallest distance and pair, and the start's: the start's own IK projection ``first``
     when it holds the pose within the joint box (even if it collides), else the start the search
@@ -67,7 +66,7 @@ def report(man: "TaskManifold", res: "SolveResult", first: "Projection") -> None
         )
 
 
-def reduced_text(man: "TaskManifold", cl: Clearance) -> str:
+def reduced_text(man: TaskManifold, cl: Clearance) -> str:
     """The message part for an answer whose closest pair is closer than the collision margin
     because the automatic rule holds it to a smaller one (``pair_rule.REDUCED_MARGIN``: close,
     but it can interpenetrate); "" otherwise."""
@@ -95,12 +94,10 @@ def search_settings(cfg: "SearchSettings") -> "SearchSettings":
     that short collision-free pieces inside colliding stretches are not stepped over
     (bench/collision_bench.py: at 0.5 rad everywhere one ur5e_track task's best piece was missed,
     5.4 % worse); free stretches keep the default step, as with collision off."""
-    from dataclasses import replace
-
     return replace(cfg, colliding_step=min(cfg.trace_step, TRACE_STEP))
 
 
-def mark_checked(model: "RobotModel", task: "LoadTask", res: "SolveResult") -> None:
+def mark_checked(model: "RobotModel", task: "LoadTask", res: SolveResult) -> None:
     """Returns None; sets ``res.collision_checked`` (collision asked for and the model has
     collision geometry); when asked for on a model without ``<collision>`` elements, say so in the
     message."""
@@ -115,13 +112,13 @@ def mark_checked(model: "RobotModel", task: "LoadTask", res: "SolveResult") -> N
         )
 
 
-def active(man: "TaskManifold") -> bool:
+def active(man: TaskManifold) -> bool:
     """Returns whether some collision constraint (self-collision, obstacles) is active on the
     manifold."""
     return any(_is_distance(c) for c in man.constraints)
 
 
-def pose_points(man: "TaskManifold", projections: Sequence["Projection"]) -> List[Vector]:
+def pose_points(man: TaskManifold, projections: Sequence["Projection"]) -> List[Vector]:
     """Returns q (rad | m) of the IK results (``manifold.Projection``) that are admissible or fail
     only a collision constraint: start points of self-motion traces (the trace marks the
     collision-free pieces)."""
@@ -138,19 +135,13 @@ def pose_points(man: "TaskManifold", projections: Sequence["Projection"]) -> Lis
 
 def constraints_point(p: "Projection") -> "Point":
     """Returns the constraints' ``Point`` (q, e, J) of an IK result."""
-    from ..constraints import Point
-
     return Point(p.q, p.e, p.J)
 
 
-def pose_solutions(man: "TaskManifold", seeds: Matrix) -> List[Vector]:
+def pose_solutions(man: TaskManifold, seeds: Matrix) -> List[Vector]:
     """Returns the IK solutions (rad | m) from ``seeds`` admissible but for collision (empty when
     no collision constraint is active): the candidates when every admissible search found
     nothing."""
-    from dataclasses import replace
-
-    from ..manifold import TaskManifold
-
     task = man.task
     if not task.collision or not any(_is_distance(c) for c in man.constraints):
         return []
@@ -159,17 +150,13 @@ def pose_solutions(man: "TaskManifold", seeds: Matrix) -> List[Vector]:
 
 
 def no_admissible_result(
-    man: "TaskManifold", seeds: Matrix, t_start: float
-) -> Optional["SolveResult"]:
+    man: TaskManifold, seeds: Matrix, t_start: float
+) -> Optional[SolveResult]:
     """Returns the ``SolveResult`` of status NO_ADMISSIBLE_CONFIGURATION when the pose is reachable
     within the joint box but every IK solution from ``seeds`` collides (None otherwise: the caller
     reports UNREACHABLE). The message names the least-colliding candidate's closest pair, its
     distance range over a sample of the free joints and the remedy (``blocking_text``); no
     configuration is returned."""
-    import time
-
-    from ..result import SolveResult, Status
-
     task = man.task
     cands = pose_solutions(man, seeds)
     if not cands:
