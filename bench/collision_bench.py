@@ -32,7 +32,7 @@ import numpy as np
 import pinocchio as pin
 
 import coal
-from bench.solver_bench import panda_urdf
+from bench.panda import panda_urdf
 from loadopt_ros import robots, search
 from loadopt_ros.collision import Obstacle
 from loadopt_ros.model import RobotModel

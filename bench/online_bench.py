@@ -27,7 +27,7 @@ import time
 
 import numpy as np
 
-from bench.solver_bench import panda_urdf
+from bench.panda import panda_urdf
 from loadopt_ros import robots, solve
 from loadopt_ros.collision import Obstacle
 from loadopt_ros.constraints import sigma_min

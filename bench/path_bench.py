@@ -233,10 +233,10 @@ def baseline_main(rev, quick):
     from bench import baseline
 
     print(f"machine at the start: {machine()}", flush=True)
-    from bench.times_worker import kept_line_ids
-
-    # the lines this checkout's follower completes (make_paths' rule), the same for both
-    ids = kept_line_ids(6 if quick else 20, quick)
+    # the lines this checkout's follower completes (make_paths' rule), the same for both: asked
+    # of the worker (bench/times_worker.py kept) run on this checkout
+    count = ["kept", "--count", str(6 if quick else 20)] + (["--quick"] if quick else [])
+    ids = baseline.run_worker(baseline.REPO, count)
     args = ["paths", "--ids", ",".join(map(str, ids))] + (["--quick"] if quick else [])
     old, new, commit = baseline.timed_pair(rev, args)
     groups = [(name, lambda r, name=name: r["robot"] == name) for name in ROBOTS]

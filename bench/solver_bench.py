@@ -29,7 +29,6 @@ that keeps the margin; the quality figure is over the tasks that have an admissi
 """
 
 import argparse
-import importlib.metadata
 import json
 import os
 import platform
@@ -40,6 +39,7 @@ from dataclasses import replace
 import numpy as np
 from scipy.optimize import minimize
 
+from bench.panda import panda_urdf
 from loadopt_ros import search
 from loadopt_ros.model import RobotModel
 from loadopt_ros.manifold import TaskManifold
@@ -54,13 +54,6 @@ MASKS = {"fixed": [1, 1, 1, 1, 1, 1], "free_rz": [1, 1, 1, 1, 1, 0], "free_xy": 
 OBJECTIVES = ("rms", "max", "force")
 DENSE_SEEDS = 4000  # IK seeds of the dense check of a NO_ADMISSIBLE_CONFIGURATION task
 PUSH = {"yumi_right": 5.0, "yumi": 5.0, "ur5e_track": 40.0, "panda": 20.0, "gantry": 100.0}
-
-
-def panda_urdf():
-    for f in importlib.metadata.files("example-robot-data"):
-        if str(f).endswith("panda_description/urdf/panda.urdf"):
-            return str(f.locate())
-    raise FileNotFoundError("example-robot-data does not ship panda.urdf")
 
 
 def load_robot(name, gravity=True):

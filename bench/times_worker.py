@@ -2,6 +2,7 @@
 
     python bench/times_worker.py solver [--quick] [--collision]   # JSON on stdout
     python bench/times_worker.py paths --ids 0,2,3 [--quick]
+    python bench/times_worker.py kept --count 20 [--quick]        # the line ids to time
 
 Run as a script with a checkout first on ``PYTHONPATH``: the suite (``bench.solver_bench.suite``,
 ``bench.path_bench.random_line``) and the solver (``loadopt_ros``) are then that checkout's, so an
@@ -138,15 +139,18 @@ def path_records(quick, ids):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("suite", choices=("solver", "paths"))
+    ap.add_argument("suite", choices=("solver", "paths", "kept"))
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--collision", action="store_true")
     ap.add_argument("--ids", default="", help="paths: comma-separated line ids (kept_line_ids)")
+    ap.add_argument("--count", type=int, default=20, help="kept: how many line ids")
     args = ap.parse_args(argv)
     import loadopt_ros
 
     if args.suite == "solver":
         rows = solver_records(args.quick, args.collision)
+    elif args.suite == "kept":
+        rows = kept_line_ids(args.count, args.quick)
     else:
         rows = path_records(args.quick, [int(v) for v in args.ids.split(",")])
     json.dump({"loadopt_ros": loadopt_ros.__file__, "rows": rows}, sys.stdout)

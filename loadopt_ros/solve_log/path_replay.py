@@ -34,7 +34,7 @@ import numpy as np
 
 from ..joints import steps, within_limits
 from .encoding import dump_yaml
-from .replay import (
+from .verdicts import (
     DEFAULT_BUDGET_FACTOR,
     DEFAULT_EQUIVALENT_TOL,
     DEFAULT_TOL,
@@ -45,9 +45,9 @@ from .replay import (
     SKIPPED,
     VERDICTS,
     ReplayOutcome,
-    _close,
-    _run_stem,
+    run_stem,
     with_urdf_file,
+    within_tol,
 )
 
 CANCELLED, TIME_BUDGET_REACHED = 4, 2  # ComputeBestPath result statuses
@@ -159,7 +159,7 @@ def _compare_paths(lp, replayed, new_Q, logged_Q, logged_cost, summary, tols) ->
     tol, equivalent_tol = tols
     diff = np.abs(steps(new_Q, logged_Q.reshape(new_Q.shape), model.continuous))
     i, j = np.unravel_index(int(np.argmax(diff)), diff.shape)
-    if diff[i, j] <= tol and _close(float(res.path_cost), logged_cost, tol):
+    if diff[i, j] <= tol and within_tol(float(res.path_cost), logged_cost, tol):
         return ReplayOutcome(lp, SAME, summary, res)
     q_diff = (
         f"waypoint {i + 1} q[{model.joint_names[j]}] {logged_Q[i, j]:.12g} -> "
@@ -171,8 +171,8 @@ def _compare_paths(lp, replayed, new_Q, logged_Q, logged_cost, summary, tols) ->
     if (
         logged_ok
         and new_ok
-        and _close(at_logged, at_new, equiv)
-        and _close(at_new, logged_cost, equiv)
+        and within_tol(at_logged, at_new, equiv)
+        and within_tol(at_new, logged_cost, equiv)
     ):
         return ReplayOutcome(
             lp,
@@ -219,7 +219,7 @@ def export_paths(paths, out_dir: Path, out, urdfs=None) -> int:
     them, referred to as ``robot.urdf``; None: inline."""
     written = 0
     for lp in paths:
-        stem = _run_stem(lp.file) + "_" if lp.file else ""
+        stem = run_stem(lp.file) + "_" if lp.file else ""
         name = f"{stem}path{lp.sequence_number:04d}"
         d = lp.path
         if d is None:

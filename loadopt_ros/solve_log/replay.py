@@ -50,12 +50,25 @@ import numpy as np
 from .. import joints
 from ..result import Status
 from .encoding import dump_yaml
+from .path_replay import export_paths, replay_paths
 from .reader import LoggedSolve, log_files, read_solve_log
+from .verdicts import (
+    DEFAULT_BUDGET_FACTOR,
+    DEFAULT_EQUIVALENT_TOL,
+    DEFAULT_TOL,
+    EQUIVALENT,
+    MISMATCH,
+    NOT_REPRODUCIBLE,
+    SAME,
+    SKIPPED,
+    VERDICTS,
+    ReplayOutcome,
+    run_stem,
+    within_tol,
+    with_urdf_file,
+)
 
 EXIT_OK, EXIT_MISMATCH, EXIT_INPUT = 0, 1, 2
-DEFAULT_TOL = 1e-9
-DEFAULT_EQUIVALENT_TOL = 1e-7  # relative cost: the refinement's precision on flat optima
-DEFAULT_BUDGET_FACTOR = 10.0
 
 
 def _status_name(code: int) -> str:
@@ -63,27 +76,6 @@ def _status_name(code: int) -> str:
         return Status(int(code)).name
     except ValueError:
         return f"status {code}"
-
-
-SAME, EQUIVALENT, MISMATCH = "same answer", "equivalent answer", "mismatch"
-NOT_REPRODUCIBLE, SKIPPED = "not reproducible", "skipped"
-VERDICTS = (SAME, EQUIVALENT, MISMATCH, NOT_REPRODUCIBLE, SKIPPED)
-
-
-@dataclasses.dataclass
-class ReplayOutcome:
-    """One logged solve replayed. ``verdict``: one of ``VERDICTS`` (module docstring)."""
-
-    solve: LoggedSolve
-    verdict: str
-    detail: str
-    result: object = None  # the replay's SolveResult
-
-
-def _close(a: float, b: float, tol: float) -> bool:
-    if math.isnan(a) and math.isnan(b):
-        return True
-    return abs(a - b) <= tol * max(1.0, abs(b))
 
 
 def _settings(solve: LoggedSolve, model_params: dict, hit_budget: bool):
@@ -129,7 +121,7 @@ def _differences(model, solve, result, logged_q, logged_cost, tol):
         if diff[k] > tol:
             name = result.joint_names[k] if k < len(result.joint_names) else str(k)
             q_diff = f"q[{name}] {logged_q[k]:.12g} -> {new_q[k]:.12g} (|dq| {diff[k]:.3g})"
-    cost_differs = not _close(float(result.cost), logged_cost, tol)
+    cost_differs = not within_tol(float(result.cost), logged_cost, tol)
     return problems, q_diff, cost_differs
 
 
@@ -186,7 +178,7 @@ def replay_solve(
         )
     problems, q_diff, cost_differs = _differences(model, solve, result, logged_q, logged_cost, tol)
     equiv = max(tol, equivalent_tol)
-    if not _close(float(result.cost), logged_cost, equiv):
+    if not within_tol(float(result.cost), logged_cost, equiv):
         problems.append(f"cost {logged_cost:.12g} -> {float(result.cost):.12g}")
     elif cost_differs and not q_diff:
         q_diff = f"cost {logged_cost:.12g} -> {float(result.cost):.12g}"
@@ -212,8 +204,8 @@ def _fresh_verdict(solve, replayed, logged, q_diff, summary, equiv) -> ReplayOut
     if (
         admissible
         and new_admissible
-        and _close(cost_at_logged, cost_at_new, equiv)
-        and _close(cost_at_new, logged_cost, equiv)
+        and within_tol(cost_at_logged, cost_at_new, equiv)
+        and within_tol(cost_at_new, logged_cost, equiv)
     ):
         return ReplayOutcome(
             solve,
@@ -287,8 +279,6 @@ def replay(
         )
     path_counts = {}
     if contents.paths:  # ComputeBestPath goals (path_replay.py)
-        from .path_replay import replay_paths
-
         path_counts = replay_paths(contents.paths, tol, budget_factor, equivalent_tol, out)
     print(
         f"{len(contents.solves)} solves: "
@@ -296,34 +286,6 @@ def replay(
         file=out,
     )
     return EXIT_MISMATCH if counts.get(MISMATCH) or path_counts.get(MISMATCH) else EXIT_OK
-
-
-def _run_stem(path: Path) -> str:
-    stem = path.stem
-    head, _, tail = stem.rpartition("_")
-    return head if tail.isdigit() and head else stem
-
-
-def with_urdf_file(d: dict, log_file, model_id: str, urdfs: dict, out_dir: Path) -> dict:
-    """A task or path file mapping ``d`` whose inline ``robot.urdf_xml`` is written once per
-    distinct URDF next to it (``<run>_<model>.urdf``, ``urdfs``: URDF text -> file name so far)
-    and referred to as ``robot.urdf``; ``d`` unchanged without an inline URDF."""
-    robot = d.get("robot", {})
-    if "urdf_xml" not in robot:
-        return d
-    urdf_name = urdfs.get(robot["urdf_xml"])
-    if urdf_name is None:  # one file per distinct URDF, named after its model
-        base = f"{_run_stem(log_file)}_{model_id or 'model'}"
-        taken = set(urdfs.values())
-        urdf_name = f"{base}.urdf"
-        n = 1
-        while urdf_name in taken:
-            n += 1
-            urdf_name = f"{base}-{n}.urdf"
-        urdfs[robot["urdf_xml"]] = urdf_name
-        (out_dir / urdf_name).write_text(robot["urdf_xml"], encoding="utf-8")
-    robot = {"urdf": urdf_name, **{k: v for k, v in robot.items() if k != "urdf_xml"}}
-    return {**d, "robot": robot}
 
 
 def export(paths, out_dir, urdf_files: bool = False, out=None) -> int:
@@ -343,7 +305,7 @@ def export(paths, out_dir, urdf_files: bool = False, out=None) -> int:
     for solve in contents.solves:
         task = None if solve.task is None else as_solved(solve.task)
         name = (
-            f"{_run_stem(solve.file)}_solve{solve.sequence_number:04d}"
+            f"{run_stem(solve.file)}_solve{solve.sequence_number:04d}"
             if solve.file
             else f"solve{solve.sequence_number:04d}"
         )
@@ -374,8 +336,6 @@ def export(paths, out_dir, urdf_files: bool = False, out=None) -> int:
         written += 1
         print(f"{path}", file=out)
     if contents.paths:  # ComputeBestPath goals as path files (path_replay.py)
-        from .path_replay import export_paths
-
         n = export_paths(contents.paths, out_dir, out, urdfs if urdf_files else None)
         print(f"{n} path files written to {out_dir}", file=out)
     print(f"{written} task files written to {out_dir}", file=out)
