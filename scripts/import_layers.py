@@ -98,9 +98,14 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("tools", ("bench.*", "scripts.*")),
 )
 
+Layers = Sequence[tuple[str, Sequence[str]]]
+
 # Circles that another change removes: listed here with the reason until it lands (then the
 # entry goes; a listed circle that no longer exists is a finding too, so the list cannot rot).
-KNOWN_CIRCLES: tuple[tuple[str, ...], ...] = ()
+KNOWN_CIRCLES: tuple[tuple[str, ...], ...] = (
+    # the request conversion of ros/ is being rebuilt as one module (one way in for a request)
+    ("loadopt_ros.ros.conversions", "loadopt_ros.ros.task_options"),
+)
 
 
 @dataclass(frozen=True)
@@ -210,11 +215,23 @@ def module_edges(name: str, path: Path, modules: Mapping[str, Path], base: Path)
     return sorted(edges.values(), key=lambda e: (e.line, e.target))
 
 
-def build_graph(base: Path = REPO, roots: Iterable[str] = ROOTS) -> tuple[list[str], list[Edge]]:
+@dataclass
+class Graph:
+    """The modules (dotted name -> file) and every import edge between them."""
+
+    modules: dict[str, Path]
+    edges: list[Edge]
+
+    def is_package(self, name: str) -> bool:
+        """Whether ``name`` is a package's ``__init__``."""
+        return self.modules[name].name == "__init__.py"
+
+
+def build_graph(base: Path = REPO, roots: Iterable[str] = ROOTS) -> Graph:
     """All modules under ``base``'s ``roots`` and every import edge between them."""
     modules = find_modules(base, roots)
     edges = [e for name, path in modules.items() for e in module_edges(name, path, modules, base)]
-    return sorted(modules), edges
+    return Graph(modules, edges)
 
 
 def circles(nodes: Sequence[str], edges: Iterable[Edge]) -> list[list[str]]:
@@ -280,7 +297,7 @@ def _claims(entry: str, module: str) -> bool:
     return module == entry
 
 
-def layer_of(module: str, layers: Sequence[tuple[str, Sequence[str]]] = LAYERS) -> int | None:
+def layer_of(module: str, layers: Layers = LAYERS) -> int | None:
     """The index (0 = bottom) of the layer that claims ``module``: the most specific entry (the
     longest) decides; None when no entry claims it."""
     best: tuple[int, int] | None = None
@@ -291,14 +308,18 @@ def layer_of(module: str, layers: Sequence[tuple[str, Sequence[str]]] = LAYERS) 
     return None if best is None else best[1]
 
 
-def unplaced(nodes: Iterable[str], layers: Sequence[tuple[str, Sequence[str]]] = LAYERS) -> list:
+def unplaced(nodes: Iterable[str], layers: Layers = LAYERS) -> list[str]:
     """The modules no layer claims (each module must be in one)."""
     return [n for n in nodes if layer_of(n, layers) is None]
 
 
-def upward(
-    edges: Iterable[Edge], layers: Sequence[tuple[str, Sequence[str]]] = LAYERS
-) -> list[Edge]:
+def stale_entries(nodes: Iterable[str], layers: Layers = LAYERS) -> list[str]:
+    """The layer entries that claim no module (a module moved or removed: the table follows)."""
+    names = list(nodes)
+    return [e for _, entries in layers for e in entries if not any(_claims(e, n) for n in names)]
+
+
+def upward(edges: Iterable[Edge], layers: Layers = LAYERS) -> list[Edge]:
     """The edges from a lower layer to a higher one."""
     ups = []
     for e in edges:
@@ -308,21 +329,47 @@ def upward(
     return ups
 
 
-def report(base: Path = REPO, roots: Iterable[str] = ROOTS, layers=LAYERS) -> list[str]:
-    """Every finding as a line of text: circles, upward edges, modules outside every layer."""
-    nodes, edges = build_graph(base, roots)
+def inward(graph: Graph) -> list[Edge]:
+    """The edges from a module to the ``__init__`` of a package that contains it (its own
+    package's facade, or an enclosing one's). A facade imports its modules, never the other way;
+    a package's ``__main__`` (``python -m package``) is the one module that runs its package's
+    facade."""
+    return [
+        e
+        for e in graph.edges
+        if graph.is_package(e.target)
+        and e.source.startswith(e.target + ".")
+        and not e.source.endswith(".__main__")
+    ]
+
+
+def findings(
+    graph: Graph, layers: Layers = LAYERS, known: Iterable[Iterable[str]] = KNOWN_CIRCLES
+) -> list[str]:
+    """Every finding as a line of text: circles (but the ``known`` ones, which must still
+    exist), upward edges, inward facade imports, modules in no layer, layer entries without a
+    module."""
     lines = []
-    for circle in circles(nodes, edges):
+    expected = {tuple(sorted(c)) for c in known}
+    found = circles(sorted(graph.modules), graph.edges)
+    for circle in found:
+        if tuple(circle) in expected:
+            continue
         inside = set(circle)
-        links = [str(e) for e in edges if e.source in inside and e.target in inside]
         lines.append(f"circle of {len(circle)}: {', '.join(circle)}")
-        lines.extend(f"    {link}" for link in links)
+        lines.extend(f"    {e}" for e in graph.edges if e.source in inside and e.target in inside)
+    gone = expected - {tuple(c) for c in found}
+    lines.extend(f"known circle no longer found (remove it from KNOWN_CIRCLES): {c}" for c in gone)
     names = [name for name, _ in layers]
-    for e in upward(edges, layers):
-        source, target = layer_of(e.source, layers), layer_of(e.target, layers)
-        assert source is not None and target is not None
-        lines.append(f"upward ({names[source]} -> {names[target]}): {e}")
-    lines.extend(f"in no layer: {name}" for name in unplaced(nodes, layers))
+    for e in upward(graph.edges, layers):
+        low, high = layer_of(e.source, layers), layer_of(e.target, layers)
+        assert low is not None and high is not None
+        lines.append(f"upward ({names[low]} -> {names[high]}): {e}")
+    lines.extend(f"facade imported from inside its package: {e}" for e in inward(graph))
+    lines.extend(f"in no layer: {name}" for name in unplaced(graph.modules, layers))
+    lines.extend(
+        f"layer entry without a module: {e}" for e in stale_entries(graph.modules, layers)
+    )
     return lines
 
 
@@ -331,17 +378,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--root", type=Path, default=REPO, help="repository (default: this one)")
     parser.add_argument("--graph", action="store_true", help="print every edge too")
     args = parser.parse_args(argv)
-    nodes, edges = build_graph(args.root)
+    graph = build_graph(args.root)
     if args.graph:
-        for e in edges:
+        for e in graph.edges:
             print(e)
-    found = circles(nodes, edges)
-    in_circles = sum(len(c) for c in found)
-    print(f"{len(nodes)} modules, {len(edges)} imports, {len(found)} circles, "
-          f"{in_circles} modules in circles")  # fmt: skip
-    problems = report(args.root)
-    for line in problems:
-        print(line)
+    found = circles(sorted(graph.modules), graph.edges)
+    print(
+        f"{len(graph.modules)} modules, {len(graph.edges)} imports, {len(found)} circles, "
+        f"{sum(len(c) for c in found)} modules in circles"
+        + "".join(f"\n  circle of {len(c)}: {', '.join(c)}" for c in found)
+    )
+    problems = findings(graph)
+    print("\n".join(problems) if problems else "no finding: no circle but the known ones, every import points down")
     return 1 if problems else 0
 
 

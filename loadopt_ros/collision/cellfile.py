@@ -88,7 +88,7 @@ def _read_cell(path: str, max_bytes: int) -> Tuple[Obstacle, ...]:
     import yaml
 
     from .. import yamltext
-    from ..collision import obstacle_from_dict
+    from .obstacles import obstacle_from_dict
 
     where = f"cell_obstacles_file {_plain(path)!r}"
     data = _read_bounded(path, max_bytes, where)

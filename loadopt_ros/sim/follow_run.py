@@ -141,7 +141,7 @@ def run_follow(
 
 def _result(scenario, model, task, robot, q_cmd, tau_c, w_env, turn, axis, st, modes, reason, pe,
             duration, budget):  # fmt: skip
-    from .. import solve
+    from ..search import solve
     from ..search.problem import Problem
     from ..search.refine import refine
     from ..task import LoadTask
