@@ -389,7 +389,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         + "".join(f"\n  circle of {len(c)}: {', '.join(c)}" for c in found)
     )
     problems = findings(graph)
-    print("\n".join(problems) if problems else "no finding: no circle but the known ones, every import points down")
+    clean = "no finding: no circle but the known ones, every import points down"
+    print("\n".join(problems) if problems else clean)
     return 1 if problems else 0
 
 
