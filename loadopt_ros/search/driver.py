@@ -20,7 +20,7 @@ from .seeding import branch_points, flip_seeds, flip_triples, held_pose_minima, 
 from .settings import DEFAULT, REFERENCE, SearchSettings
 from .tiebreak import Candidates, alternatives, choose
 from .tracing import Trace, curve_minima, trace_branches, trace_self_motion
-from .unreachable import blocking_note
+from .unreachable import blocking_note, unreachable_message
 
 if TYPE_CHECKING:
     from ..manifold import Projection
@@ -206,17 +206,6 @@ def _off_collision(sr: _Search, n_curves: int = 4) -> List[Vector]:
         if out:
             break
     return out
-
-
-def _unreachable_message(task: LoadTask, prob: Problem) -> str:
-    fl = lambda a: [round(float(x), 6) for x in a]  # noqa: E731
-    return (
-        f"no admissible configuration holds the pose (position {fl(task.position)}, "
-        f"orientation {fl(task.orientation)}, fixed_axes {[int(x) for x in task.fixed_axes]}) "
-        f"within the joint limits minus zeta1 = {task.zeta1}"
-        + (f" and sigma_min >= zeta2 = {task.zeta2}" if task.zeta2 > 0 else "")
-        + (": the time budget ran out" if prob.out_of_time else "")
-    )
 
 
 def _configuration_independent(sr: _Search, q0: Vector, c0: float, t_start: float) -> SolveResult:
@@ -429,7 +418,7 @@ def _solve(
         res = collision_hooks.no_admissible_result(sr.man, sr.seeds, t_start)
         if res is not None:
             return res
-        msg = _unreachable_message(task, sr.prob) + blocking_note(sr.man, sr.seeds)
+        msg = unreachable_message(task, sr.prob) + blocking_note(sr.man, sr.seeds)
         return finish(sr.prob, model, task, Status.UNREACHABLE, msg, None, None, np.nan, t_start)
     c0, _, _, _ = sr.prob.evaluate(q0)
     if all(t == "prismatic" for t in model.joint_types):

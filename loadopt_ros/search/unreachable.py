@@ -1,6 +1,6 @@
-"""What an UNREACHABLE answer says beyond "no IK solution": whether the arm angle blocks
-(``blocking_note``, search/driver.py). Above the manifold: it projects again without the arm
-angle limits."""
+"""What an UNREACHABLE answer says (search/driver.py): the pose and the limits that no admissible
+configuration met (``unreachable_message``), and whether the arm angle blocks (``blocking_note``:
+it projects again without the arm angle limits)."""
 
 from dataclasses import replace
 
@@ -9,6 +9,21 @@ import numpy as np
 from ..arrays import ArrayLike
 from ..constraints.arm_angle import ArmAngle
 from ..manifold import TaskManifold
+from ..task import LoadTask
+from .problem import Problem
+
+
+def unreachable_message(task: LoadTask, prob: Problem) -> str:
+    """Returns the UNREACHABLE message: the pose (m, unit quaternion, held axes) and the limits
+    no admissible configuration met, and whether the time budget ran out first."""
+    fl = lambda a: [round(float(x), 6) for x in a]  # noqa: E731
+    return (
+        f"no admissible configuration holds the pose (position {fl(task.position)}, "
+        f"orientation {fl(task.orientation)}, fixed_axes {[int(x) for x in task.fixed_axes]}) "
+        f"within the joint limits minus zeta1 = {task.zeta1}"
+        + (f" and sigma_min >= zeta2 = {task.zeta2}" if task.zeta2 > 0 else "")
+        + (": the time budget ran out" if prob.out_of_time else "")
+    )
 
 
 def blocking_note(man: TaskManifold, seeds: ArrayLike, max_seeds: int = 64) -> str:
