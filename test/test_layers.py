@@ -101,6 +101,15 @@ def test_every_import_form_is_an_edge(tmp_path):
     assert line["pkg.low", "pkg.mid"] == 9 and line["pkg.low", "pkg.high"] == 5
 
 
+def test_a_script_imports_its_sibling_by_its_bare_name(tmp_path):
+    """``scripts/`` puts its own folder on sys.path: ``import b`` there is ``scripts/b.py``; a
+    name that is no sibling is outside the graph."""
+    files = {"scripts/a.py": "import b\nimport json\nfrom b import c\n", "scripts/b.py": "c = 1\n"}
+    graph = LAYERS.build_graph(_write(tmp_path, files), ["scripts"])
+    assert _edges(graph) == {("scripts.a", "scripts.b")}
+    assert [e.line for e in graph.edges] == [1, 3]
+
+
 def test_a_planted_circle_and_an_upward_import_are_reported(tmp_path):
     """The checker names the circle with its edges, the upward import with its layers and
     place, and the facade imported from inside its package (a ``__main__`` may import it)."""
