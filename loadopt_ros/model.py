@@ -22,19 +22,18 @@
 """
 
 import os
-from typing import TYPE_CHECKING, Any, Dict, Literal, NamedTuple, Optional, Sequence, Union
+from typing import Any, Dict, Literal, NamedTuple, Optional, Sequence, Union
 
 import numpy as np
 import pinocchio as pin
 
 from . import joints, model_build
 from .arrays import ArrayLike, Matrix, Vector
+from .collision.geometry import CollisionModel
+from .collision.srdf import read_srdf
 from .exceptions import FrameNotFound, ModelError
 from .frame_ids import frame_id
 from .model_build import joint_kind as _joint_kind
-
-if TYPE_CHECKING:
-    from .collision import CollisionModel
 
 
 class FramePose(NamedTuple):
@@ -191,8 +190,6 @@ class RobotModel:
         out.urdf_dir = urdf_dir
         out.srdf, out.package_dirs = srdf, tuple(package_dirs)
         if srdf is not None:
-            from .collision import read_srdf
-
             read_srdf(srdf)  # a bad SRDF is an error when the model is built, not at a solve
         return out
 
@@ -224,17 +221,15 @@ class RobotModel:
     urdf_dir: Optional[str] = None  # the URDF file's folder (meshes, package:// lookup)
     srdf: Optional[str] = None  # SRDF XML or path: disabled collision pairs
     package_dirs: tuple = ()
-    _collision: Union[Literal[False], "CollisionModel", None, ModelError] = False  # not built yet
+    _collision: Union[Literal[False], CollisionModel, None, ModelError] = False  # not built yet
     # set by from_urdf: what reselect builds another joint selection from
     build_args: Dict[str, Any]
 
-    def collision_model(self) -> Optional["CollisionModel"]:
+    def collision_model(self) -> Optional[CollisionModel]:
         """Returns the ``collision.CollisionModel`` (None: no ``<collision>`` elements), built on
         the first call and kept; a ModelError (a missing mesh, a bad SRDF) is kept and raised again
         at every call."""
         if self._collision is False:
-            from .collision import CollisionModel
-
             try:
                 self._collision = CollisionModel.build(self, self.srdf, self.package_dirs)
             except ModelError as exc:

@@ -13,6 +13,7 @@ import numpy as np
 
 from . import objectives, rules
 from .arrays import Vector
+from .collision.obstacles import MAX_OBSTACLES, Obstacle, obstacle_from_dict
 from .exceptions import InvalidTask
 
 MAX_ALTERNATIVES = 16  # the most alternatives one task may ask for
@@ -143,8 +144,6 @@ def check_margin(m: Any) -> float:
 
 
 def check_obstacles(v: Any) -> Tuple[Any, ...]:
-    from .collision import MAX_OBSTACLES, Obstacle
-
     obs = tuple(v or ())
     if len(obs) > MAX_OBSTACLES:
         raise InvalidTask(f"{len(obs)} obstacles: at most {MAX_OBSTACLES}")
@@ -159,8 +158,6 @@ def check_obstacles(v: Any) -> Tuple[Any, ...]:
 
 
 def read_obstacles(v: Any, key: str) -> Any:
-    from .collision import obstacle_from_dict
-
     if v is None:
         return UNSET
     if not isinstance(v, (list, tuple)):

@@ -11,6 +11,7 @@ import numpy as np
 from scipy.linalg import lapack
 
 from ..arrays import Matrix, Vector
+from ..statics import jacobian_derivative
 from .base import Constraint, Point, TaskView
 
 if TYPE_CHECKING:
@@ -45,8 +46,6 @@ class SingularityMargin(Constraint):
         return sigma_min(point.J) >= self.zeta2
 
     def _svd(self, point: Point) -> Tuple[float, Vector]:
-        from ..statics import jacobian_derivative
-
         J, dJ = jacobian_derivative(self.model, point.q)
         U, s, Vt = np.linalg.svd(J)
         k = min(J.shape) - 1
