@@ -2,8 +2,9 @@
 
 Usage::
 
-    python scripts/import_layers.py           # circles and upward imports; exit 1 if any
-    python scripts/import_layers.py --graph   # also every edge, one ``a -> b`` a line
+    python scripts/import_layers.py                # the circles and every finding; exit 1 if any
+    python scripts/import_layers.py --graph        # also every edge, one ``a -> b`` a line
+    python scripts/import_layers.py --root DIR     # another checkout (e.g. an older commit)
 
 The graph is read from the source with ``ast``, nothing is imported. A module is a ``.py`` file
 under one of ``ROOTS`` (``loadopt_ros/`` and its subpackages, ``bench/``, ``scripts/``), named by
@@ -16,22 +17,29 @@ a literal name:
 - ``import a.b.c`` -> the deepest of ``a.b.c``, ``a.b``, ``a`` that is a module of the graph;
 - ``from a.b import x`` -> ``a.b.x`` when that is a module (a submodule imported by name), else
   ``a.b`` (a name from the module, or from the package's ``__init__``);
-- relative imports are resolved against the importing module's package first;
+- relative imports are resolved against the importing module's package (``from .. import x`` in
+  ``a/b/c.py`` is ``from a import x``);
 - a script's bare ``import name`` is its sibling ``scripts/name.py`` when there is one (the scripts
   put their own folder on ``sys.path``).
 
 Python runs a package's ``__init__`` before any of its submodules; that implicit step is not an
-edge. What a package ``__init__`` is, is decided by the layer rule below: it sits in the layer of
-its package and imports down like any module. So ``loadopt_ros/__init__.py`` (the public API,
-``__all__``) is the ``facade`` layer, above the solver and below the front ends, and a module
-below it that wrote ``from loadopt_ros import solve`` would be an upward import; a subpackage's
-``__init__`` (``collision/__init__.py``) re-exports its own modules and is imported from above.
+edge. Package ``__init__`` modules are facades that import down: each sits in the layer of its
+package, and ``loadopt_ros/__init__.py`` (the public API, ``__all__``) is a layer of its own
+(``facade``), above the solver and below the front ends, so that a module below it that wrote
+``from loadopt_ros import solve`` is an upward import. No module imports the ``__init__`` of a
+package that contains it (it imports the module that defines the name); a package's
+``__main__`` (``python -m package``) is the one module that may.
 
-The layer rule: ``LAYERS`` lists the layers bottom to top, each with the module prefixes that
-belong to it (the longest matching prefix decides). A module may import modules of its own layer
-and of the layers below; an import of a higher layer is an *upward* edge. Separately, the graph
-must have no circle (no strongly connected component of more than one module, no module that
-imports itself), inside a layer included. ``docs/architecture.md`` draws the same layers.
+Findings (``findings``), each one line naming the module, the target and ``file:line``:
+
+- a circle: a strongly connected component of more than one module (or a module importing
+  itself), inside a layer too, with its edges; ``KNOWN_CIRCLES`` lists the ones another change
+  removes, and a listed circle that no longer exists is a finding;
+- an upward edge: a module imports a module of a higher layer of ``LAYERS`` (bottom to top);
+- a facade imported from inside its package (above);
+- a module that no layer claims, and a layer entry that claims no module.
+
+``docs/architecture.md`` draws ``LAYERS`` (``test/test_layers.py`` checks that it draws the same).
 """
 
 from __future__ import annotations
@@ -209,6 +217,8 @@ def module_edges(name: str, path: Path, modules: Mapping[str, Path], base: Path)
     where = str(path.relative_to(base))
     edges: dict[tuple[str, int], Edge] = {}
     for node in ast.walk(tree):
+        if not isinstance(node, (ast.Import, ast.ImportFrom, ast.Call)):
+            continue
         for target in _targets(node, name, path, modules):
             if target is not None:
                 edges.setdefault((target, node.lineno), Edge(name, target, where, node.lineno))
@@ -238,7 +248,7 @@ def circles(nodes: Sequence[str], edges: Iterable[Edge]) -> list[list[str]]:
     """The strongly connected components with more than one module, or one that imports itself
     (Tarjan's algorithm, iterative), each sorted, largest first."""
     succ: dict[str, list[str]] = {n: [] for n in nodes}
-    loops = set()
+    loops: set[str] = set()
     for e in edges:
         succ.setdefault(e.source, []).append(e.target)
         succ.setdefault(e.target, [])
@@ -256,7 +266,15 @@ def circles(nodes: Sequence[str], edges: Iterable[Edge]) -> list[list[str]]:
     return sorted(kept, key=lambda c: (-len(c), c))
 
 
-def _strong_from(root, succ, index, low, stack, on_stack, found) -> None:
+def _strong_from(
+    root: str,
+    succ: Mapping[str, list[str]],
+    index: dict[str, int],
+    low: dict[str, int],
+    stack: list[str],
+    on_stack: set[str],
+    found: list[list[str]],
+) -> None:
     """Tarjan's depth-first pass from ``root`` without recursion (deep graphs, no stack limit)."""
     work = [(root, iter(succ[root]))]
     index[root] = low[root] = len(index)
@@ -279,7 +297,7 @@ def _strong_from(root, succ, index, low, stack, on_stack, found) -> None:
             parent = work[-1][0]
             low[parent] = min(low[parent], low[node])
         if low[node] == index[node]:
-            component = []
+            component: list[str] = []
             while True:
                 top = stack.pop()
                 on_stack.discard(top)
