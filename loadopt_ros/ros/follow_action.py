@@ -86,32 +86,28 @@ class FollowAction:
         return self._running
 
     # ------------------------------------------------------------------ inputs
-    def _on_pose(self, msg: PoseStamped) -> None:
+    def _on_pose(self, msg: PoseStamped, arrival: float) -> None:
         p, o = msg.pose.position, msg.pose.orientation
         value = PoseInput(
-            msg.header.frame_id.lstrip("/"),
-            (p.x, p.y, p.z),
-            (o.x, o.y, o.z, o.w),
-            time.monotonic(),
+            msg.header.frame_id.lstrip("/"), (p.x, p.y, p.z), (o.x, o.y, o.z, o.w), arrival
         )
         with self._lock:
             self._pose = value
 
-    def _on_wrench(self, msg: WrenchStamped) -> None:
+    def _on_wrench(self, msg: WrenchStamped, arrival: float) -> None:
         f, m = msg.wrench.force, msg.wrench.torque
         value = WrenchInput(
-            msg.header.frame_id.lstrip("/"), (f.x, f.y, f.z), (m.x, m.y, m.z), time.monotonic()
+            msg.header.frame_id.lstrip("/"), (f.x, f.y, f.z), (m.x, m.y, m.z), arrival
         )
         with self._lock:
             self._wrench = value
 
     def _inputs(self, t0: float) -> CycleInputs:
         """The latest inputs, times relative to the session's start t0 (s)."""
-        self.node.streams.poll()
+        js, age = self.node.latest_joint_state()  # takes every stream's newest first
         now = time.monotonic()
         with self._lock:
             pose, wrench = self._pose, self._wrench
-        js, age = self.node.latest_joint_state()
         names, positions, js_t = (), (), float("nan")
         if js is not None:
             age = max(age, self._stamp_age(js))

@@ -300,13 +300,13 @@ class LoadoptNode(param_types.NamedTypeRefusals):  # an rclpy Node
             self._publish(old, new)
 
     # ------------------------------------------------------------------ joint states
-    def _on_joint_states(self, msg: JointState):
+    def _on_joint_states(self, msg: JointState, arrival: float) -> None:
         with self._js_lock:
-            self._joint_state = msg
-            self._joint_state_time = time.monotonic()
+            self._joint_state, self._joint_state_time = msg, arrival
 
     def latest_joint_state(self):
-        """(the latest joint_states message or None, its age in s)."""
+        """(the latest joint_states message or None, its age in s); takes what arrived first."""
+        self.streams.poll()
         with self._js_lock:
             msg, t = self._joint_state, self._joint_state_time
         return msg, time.monotonic() - t
