@@ -43,6 +43,7 @@ from ..exceptions import LoadoptError
 from ..online import CycleInputs, PoseInput, WrenchInput
 from . import qos
 from .path_action import _queue_depth, action_qos
+from .stream_cdr import pose_fields, wrench_fields
 
 FEEDBACK_EVERY = 10
 GLOBAL_PERIOD = 1.0  # s between background global solves
@@ -62,8 +63,9 @@ class FollowAction:
         self._models = {}  # model_id -> the action's own RobotModel
         sensor = qos.sensor()
         # on the node's stream reader (follow_streams.py), not its executor
-        node.streams.subscribe(PoseStamped, "target_pose", self._on_pose, sensor)
-        node.streams.subscribe(WrenchStamped, "wrench", self._on_wrench, sensor)
+        # serialized: the two fixed layouts are read from their bytes (stream_cdr.py)
+        node.streams.subscribe(PoseStamped, "target_pose", self._on_pose, sensor, raw=True)
+        node.streams.subscribe(WrenchStamped, "wrench", self._on_wrench, sensor, raw=True)
         self.pub_cmd = node.create_publisher(Float64MultiArray, "~/joint_commands", 10)
         self.pub_traj = node.create_publisher(JointTrajectory, "~/joint_trajectory", 10)
         self.pub_status = node.create_publisher(FollowStatus, "~/follow_status", 10)
@@ -86,19 +88,15 @@ class FollowAction:
         return self._running
 
     # ------------------------------------------------------------------ inputs
-    def _on_pose(self, msg: PoseStamped, arrival: float) -> None:
-        p, o = msg.pose.position, msg.pose.orientation
-        value = PoseInput(
-            msg.header.frame_id.lstrip("/"), (p.x, p.y, p.z), (o.x, o.y, o.z, o.w), arrival
-        )
+    def _on_pose(self, data: bytes, arrival: float) -> None:
+        frame, v = pose_fields(data, PoseStamped)
+        value = PoseInput(frame.lstrip("/"), v[:3], v[3:], arrival)
         with self._lock:
             self._pose = value
 
-    def _on_wrench(self, msg: WrenchStamped, arrival: float) -> None:
-        f, m = msg.wrench.force, msg.wrench.torque
-        value = WrenchInput(
-            msg.header.frame_id.lstrip("/"), (f.x, f.y, f.z), (m.x, m.y, m.z), arrival
-        )
+    def _on_wrench(self, data: bytes, arrival: float) -> None:
+        frame, v = wrench_fields(data, WrenchStamped)
+        value = WrenchInput(frame.lstrip("/"), v[:3], v[3:], arrival)
         with self._lock:
             self._wrench = value
 

@@ -2,7 +2,6 @@
 view and the log (follow_action.py has the interfaces)."""
 
 import array
-import gc
 import statistics
 import time
 
@@ -237,9 +236,6 @@ def run_loop(action, goal_handle, goal, state, session, model, options, result) 
     """Cycle at the session's rate until the duration, a cancel or shutdown (a monotonic
     schedule: an overrun cycle is followed at once, never by two); fill ``result``."""
     loop = _Loop(action, goal_handle, goal, state, session, model, options)
-    # the objects of before the goal (models, modules, messages) out of the collector's reach
-    # while the loop runs: a full collection walks them all (40 ms in bench/follow_node_bench)
-    gc.freeze()
     t0 = next_t = time.monotonic()
     try:
         while True:
@@ -256,6 +252,5 @@ def run_loop(action, goal_handle, goal, state, session, model, options, result) 
                 next_t = time.monotonic()
         loop.brake()
     finally:
-        gc.unfreeze()
         loop.close(result)
     loop.fill(result)

@@ -52,12 +52,14 @@ class StreamReader:
         self._lock = threading.Lock()
         self._closed = False
 
-    def subscribe(self, msg_type: Any, topic: str, callback: Callback, qos: Any) -> Any:
+    def subscribe(
+        self, msg_type: Any, topic: str, callback: Callback, qos: Any, raw: bool = False
+    ) -> Any:
         """A subscription to ``topic`` as the main node resolves it (remapping included);
-        ``callback(msg, arrival)`` gets the newest message of each poll and its arrival
-        (``time.monotonic`` s)."""
+        ``callback(msg, arrival)`` gets the newest message of each poll (its serialized bytes
+        if ``raw``) and its arrival (``time.monotonic`` s)."""
         name = self.main.resolve_topic_name(topic)
-        sub = self.node.create_subscription(msg_type, name, lambda _m: None, qos)
+        sub = self.node.create_subscription(msg_type, name, lambda _m: None, qos, raw=raw)
         with self._lock:
             self._subs.append((sub, callback))
         return sub

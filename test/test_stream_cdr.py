@@ -1,0 +1,117 @@
+"""The follow streams' readers: stream_cdr (the bytes of PoseStamped and WrenchStamped) against
+rclpy's own serialization, the fallback for bytes it does not recognise, the bytes Fast DDS
+delivers, and follow_streams' arrival time."""
+
+import struct
+import time
+
+import numpy as np
+import pytest
+from geometry_msgs.msg import PoseStamped, WrenchStamped
+from rclpy.serialization import serialize_message
+
+from loadopt_ros.ros.follow_streams import arrival_time
+from loadopt_ros.ros.stream_cdr import _fields, pose_fields, wrench_fields
+
+FRAMES = ["", "a", "ab", "abc", "abcd", "tool0", "yumi_body", "yumi_tcp_r_01", "/base", "é_frame"]
+
+
+def _pose(frame: str, v: np.ndarray) -> PoseStamped:
+    m = PoseStamped()
+    m.header.frame_id, m.header.stamp.sec, m.header.stamp.nanosec = frame, 17, 123456789
+    p, o = m.pose.position, m.pose.orientation
+    p.x, p.y, p.z, o.x, o.y, o.z, o.w = (float(x) for x in v)
+    return m
+
+
+def _wrench(frame: str, v: np.ndarray) -> WrenchStamped:
+    m = WrenchStamped()
+    m.header.frame_id = frame
+    f, t = m.wrench.force, m.wrench.torque
+    f.x, f.y, f.z, t.x, t.y, t.z = (float(x) for x in v)
+    return m
+
+
+@pytest.mark.parametrize("frame", FRAMES)
+def test_pose_and_wrench_bytes_match_rclpy(frame: str) -> None:
+    rng = np.random.default_rng(len(frame))
+    for _ in range(20):
+        v = rng.normal(size=7) * 10.0 ** rng.integers(-300, 300, size=7)
+        data = serialize_message(_pose(frame, v))
+        assert _fields(data, 7) is not None  # the fast path, not the fallback
+        assert pose_fields(data, PoseStamped) == (frame, tuple(v))
+        w = v[:6]
+        data = serialize_message(_wrench(frame, w))
+        assert _fields(data, 6) is not None
+        assert wrench_fields(data, WrenchStamped) == (frame, tuple(w))
+
+
+def test_special_values_pass_unchanged() -> None:
+    v = np.array([np.nan, np.inf, -np.inf, -0.0, 5e-324, 1.7976931348623157e308, 1.0])
+    frame, got = pose_fields(serialize_message(_pose("f", v)), PoseStamped)
+    assert frame == "f"
+    assert np.array_equal(np.array(got), v, equal_nan=True)
+    assert np.signbit(got[3])
+
+
+def test_big_endian_bytes() -> None:
+    """CDR big-endian (encapsulation 00 00), written here by hand from the layout."""
+    v = (1.25, -2.5, 3.0, 0.0, 0.0, 0.6, 0.8)
+    frame = b"tool0\x00"
+    body = struct.pack(">iI", 3, 4) + struct.pack(">I", len(frame)) + frame
+    body += b"\x00" * (-len(body) % 8) + struct.pack(">7d", *v)
+    assert pose_fields(b"\x00\x00\x00\x00" + body, PoseStamped) == ("tool0", v)
+
+
+def test_unrecognised_bytes_go_through_rclpy() -> None:
+    """Bytes with trailing padding, or a length that does not fit, are not read by the fast path;
+    rclpy decodes what it can and refuses the rest as before."""
+    v = np.arange(1.0, 8.0)
+    data = serialize_message(_pose("frame", v)) + b"\x00" * 4
+    assert _fields(data, 7) is None
+    assert pose_fields(data, PoseStamped) == ("frame", tuple(v))
+    short = serialize_message(_wrench("w", v[:6]))[:-8]
+    assert _fields(short, 6) is None
+    with pytest.raises(Exception):
+        wrench_fields(short, WrenchStamped)
+
+
+def test_bytes_fast_dds_delivers_take_the_fast_path() -> None:
+    import rclpy
+
+    from loadopt_ros.ros import qos
+
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    try:
+        node = rclpy.create_node("stream_cdr_test", context=ctx)
+        sub = node.create_subscription(
+            PoseStamped, "cdr_pose", lambda _m: None, qos.sensor(), raw=True
+        )
+        pub = node.create_publisher(PoseStamped, "cdr_pose", 10)
+        v = np.array([0.1, 0.2, 0.3, 0.0, 0.0, 0.0, 1.0])
+        taken = None
+        deadline = time.monotonic() + 10.0
+        while taken is None and time.monotonic() < deadline:
+            pub.publish(_pose("yumi_body", v))
+            time.sleep(0.05)
+            with sub.handle:
+                taken = sub.handle.take_message(sub.msg_type, sub.raw)
+        assert taken is not None, "no message over DDS within 10 s"
+        data, info = taken
+        assert _fields(data, 7) == ("yumi_body", tuple(v))
+        # the middleware's reception time: within the 10 s of this test, on the system clock
+        assert 0 < time.time_ns() - info["received_timestamp"] < 10e9
+        node.destroy_node()
+    finally:
+        rclpy.shutdown(context=ctx)
+
+
+def test_arrival_time() -> None:
+    now_ns = 1_000_000_000_000
+    assert arrival_time(
+        {"received_timestamp": now_ns - 250_000_000}, 50.0, now_ns
+    ) == pytest.approx(49.75, abs=1e-9)
+    assert arrival_time({"received_timestamp": 0}, 50.0, now_ns) == 50.0  # none given: the take
+    assert arrival_time(None, 50.0, now_ns) == 50.0
+    assert arrival_time({"received_timestamp": now_ns + 5}, 50.0, now_ns) == 50.0  # never later
