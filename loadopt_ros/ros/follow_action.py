@@ -14,13 +14,14 @@ Interfaces (relative names: remappable with ``--ros-args -r``):
 - publishers ``~/joint_commands`` (std_msgs/Float64MultiArray: the free joints in model order,
   rad | m: a forward position controller's ``commands``), ``~/joint_trajectory``
   (trajectory_msgs/JointTrajectory: one point, time_from_start = the cycle, joint_names set),
-  ``~/follow_status`` (loadopt_interfaces/FollowStatus, every cycle), reliable depth 10;
+  ``~/follow_status`` (loadopt_interfaces/FollowStatus, every cycle while it has a
+  subscriber: not built for nobody), reliable depth 10;
   ``~/branch_proposal`` (loadopt_interfaces/BranchProposal), reliable volatile depth 10 (a new
   goal never receives an earlier goal's proposal).
 
 The loop runs in the goal's executor thread at the goal's rate (a monotonic schedule; a cycle
-that overruns is counted and the next starts at once, never two to catch up). It reads the
-latest inputs the subscriptions stored and ``LoadoptNode.latest_joint_state``; the cycle itself
+that overruns is counted and the next starts at once, never two to catch up). It takes the
+newest message of every stream first (``LoadoptNode.latest_joint_state``); the cycle itself
 is ``online.FollowSession`` on the action's own model copy (built from the serving state at the
 goal's start). Feedback is every ``FEEDBACK_EVERY``-th status. The session's cycles go into the
 solve log (``solve_log.follow_log``) every ``follow_log_every`` cycles, from a writer thread.

@@ -4,6 +4,7 @@ view and the log (follow_action.py has the interfaces)."""
 import array
 import statistics
 import time
+from typing import Any, Optional
 
 import numpy as np
 from builtin_interfaces.msg import Duration
@@ -162,16 +163,17 @@ class _Loop:
         if c.compute_time > self.dt:
             self.overruns += 1
         stamp = self.node.get_clock().now().to_msg()
-        st = self.publish(c, stamp)
+        st = self.publish(c, stamp, logged)
         if self.glob is not None:
             self.global_view(c, inp, stamp)
         if logged:
             self.logger.cycle(self.k, state_before, inp, c, st)
         self.last = c
 
-    def publish(self, c, stamp):
+    def publish(self, c: Any, stamp: Any, logged: bool = False) -> Optional[FollowStatus]:
         """The command (if any), the status and every FEEDBACK_EVERY-th feedback of cycle c;
-        returns the status message."""
+        returns the status message (None when it was not needed: no subscriber, no feedback
+        and not ``logged``)."""
         action = self.action
         if c.q is not None:
             cmd, traj = self.commands.fill(c.q, stamp)
@@ -179,9 +181,14 @@ class _Loop:
             # a robot takes one of the two: a message nobody reads is not built into DDS
             if action.pub_traj.get_subscription_count():
                 action.pub_traj.publish(traj)
+        feedback = self.k % FEEDBACK_EVERY == 1
+        subscribed = action.pub_status.get_subscription_count() > 0
+        if not (subscribed or feedback or logged):
+            return None
         st = status_msg(c, self.k, self.overruns, stamp)
-        action.pub_status.publish(st)
-        if self.k % FEEDBACK_EVERY == 1:
+        if subscribed:
+            action.pub_status.publish(st)
+        if feedback:
             fb = Follow.Feedback()
             fb.status = st
             self.gh.publish_feedback(fb)

@@ -1,0 +1,79 @@
+"""The follow loop's per-cycle messages: the status is built and published only while someone
+subscribes, but always for the feedback cycles and the logged ones; the trajectory only with a
+subscriber; the command always."""
+
+from types import SimpleNamespace
+from typing import Any, List
+
+import numpy as np
+
+from loadopt_ros.online import Cycle
+from loadopt_ros.ros.follow_loop import FEEDBACK_EVERY, _Commands, _Loop
+
+
+class _Publisher:
+    def __init__(self, subscribers: int) -> None:
+        self.subscribers = subscribers
+        self.sent: List[Any] = []
+
+    def get_subscription_count(self) -> int:
+        return self.subscribers
+
+    def publish(self, msg: Any) -> None:
+        self.sent.append(msg)
+
+
+def _loop(status_subscribers: int, traj_subscribers: int = 0) -> Any:
+    loop = _Loop.__new__(_Loop)  # the publishing part only: no session, no node
+    loop.action = SimpleNamespace(
+        pub_cmd=_Publisher(1),
+        pub_traj=_Publisher(traj_subscribers),
+        pub_status=_Publisher(status_subscribers),
+    )
+    loop.feedback: List[Any] = []
+    loop.gh = SimpleNamespace(publish_feedback=loop.feedback.append)
+    loop.commands = _Commands(["a", "b"], 0.01)
+    loop.overruns = 0
+    return loop
+
+
+def _cycle() -> Cycle:
+    q = np.array([0.1, 0.2])
+    return Cycle(q, False, "", "follow", 1.0, False, "", 0.0, 0.0, (), 0.0, None, None, 0.0)
+
+
+def test_status_only_for_a_subscriber_a_feedback_or_the_log() -> None:
+    from builtin_interfaces.msg import Time
+
+    for subs in (0, 1):
+        loop = _loop(subs)
+        built = []
+        for k in range(1, 3 * FEEDBACK_EVERY + 1):
+            loop.k = k
+            logged = k == 5
+            st = loop.publish(_cycle(), Time(), logged)
+            built.append(st is not None)
+            if st is not None:
+                assert st.cycle == k and st.cost == 1.0
+        sent = loop.action.pub_status.sent
+        feedback_cycles = [k for k in range(1, 3 * FEEDBACK_EVERY + 1) if k % FEEDBACK_EVERY == 1]
+        assert [fb.status.cycle for fb in loop.feedback] == feedback_cycles
+        assert len(loop.action.pub_cmd.sent) == 3 * FEEDBACK_EVERY  # every cycle's command
+        assert loop.action.pub_traj.sent == []  # nobody reads the trajectory
+        if subs:
+            assert len(sent) == 3 * FEEDBACK_EVERY and all(built)
+        else:
+            assert sent == []
+            wanted = [k % FEEDBACK_EVERY == 1 or k == 5 for k in range(1, 3 * FEEDBACK_EVERY + 1)]
+            assert built == wanted
+
+
+def test_trajectory_with_a_subscriber() -> None:
+    from builtin_interfaces.msg import Time
+
+    loop = _loop(0, traj_subscribers=1)
+    loop.k = 2
+    loop.publish(_cycle(), Time())
+    (traj,) = loop.action.pub_traj.sent
+    assert list(traj.points[0].positions) == [0.1, 0.2]
+    assert list(loop.action.pub_cmd.sent[0].data) == [0.1, 0.2]
