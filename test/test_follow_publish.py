@@ -24,14 +24,15 @@ class _Publisher:
 
 
 def _loop(status_subscribers: int, traj_subscribers: int = 0) -> Any:
-    loop = _Loop.__new__(_Loop)  # the publishing part only: no session, no node
+    loop: Any = _Loop.__new__(_Loop)  # the publishing part only: no session, no node
     loop.action = SimpleNamespace(
         pub_cmd=_Publisher(1),
         pub_traj=_Publisher(traj_subscribers),
         pub_status=_Publisher(status_subscribers),
     )
-    loop.feedback: List[Any] = []
-    loop.gh = SimpleNamespace(publish_feedback=loop.feedback.append)
+    feedback: List[Any] = []
+    loop.feedback = feedback
+    loop.gh = SimpleNamespace(publish_feedback=feedback.append)
     loop.commands = _Commands(["a", "b"], 0.01)
     loop.overruns = 0
     return loop

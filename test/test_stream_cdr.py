@@ -78,10 +78,11 @@ def test_unrecognised_bytes_go_through_rclpy() -> None:
 
 def test_bytes_fast_dds_delivers_take_the_fast_path() -> None:
     import rclpy
+    from rclpy.context import Context
 
     from loadopt_ros.ros import qos
 
-    ctx = rclpy.Context()
+    ctx = Context()
     rclpy.init(context=ctx)
     try:
         node = rclpy.create_node("stream_cdr_test", context=ctx)
