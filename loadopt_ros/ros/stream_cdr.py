@@ -1,8 +1,8 @@
 """The follow streams' fixed-layout messages straight from their serialized bytes: the frame id
 and the numbers of a ``geometry_msgs/PoseStamped`` (position x y z m, orientation x y z w) or a
 ``geometry_msgs/WrenchStamped`` (force x y z N, torque x y z N m), without building the rclpy
-message (a nested Python object per field: ``PoseStamped`` took 56 us per take here, these
-bytes 4 us, and the follow loop takes one of each every cycle).
+message (a nested Python object per field, several times the take of the bytes:
+``python -m bench.follow_cycle_cost``; the follow loop takes one of each every cycle).
 
 The layout is the OMG CDR (XCDR1) encoding ROS 2's middlewares use: a 4-byte encapsulation
 header (``00 01`` little-endian, ``00 00`` big-endian, then 2 option bytes), then relative to its
