@@ -14,13 +14,14 @@ Interfaces (relative names: remappable with ``--ros-args -r``):
 - publishers ``~/joint_commands`` (std_msgs/Float64MultiArray: the free joints in model order,
   rad | m: a forward position controller's ``commands``), ``~/joint_trajectory``
   (trajectory_msgs/JointTrajectory: one point, time_from_start = the cycle, joint_names set),
-  ``~/follow_status`` (loadopt_interfaces/FollowStatus, every cycle), reliable depth 10;
+  ``~/follow_status`` (loadopt_interfaces/FollowStatus, every cycle while it has a
+  subscriber: not built for nobody), reliable depth 10;
   ``~/branch_proposal`` (loadopt_interfaces/BranchProposal), reliable volatile depth 10 (a new
   goal never receives an earlier goal's proposal).
 
 The loop runs in the goal's executor thread at the goal's rate (a monotonic schedule; a cycle
-that overruns is counted and the next starts at once, never two to catch up). It reads the
-latest inputs the subscriptions stored and ``LoadoptNode.latest_joint_state``; the cycle itself
+that overruns is counted and the next starts at once, never two to catch up). It takes the
+newest message of every stream first (``LoadoptNode.latest_joint_state``); the cycle itself
 is ``online.FollowSession`` on the action's own model copy (built from the serving state at the
 goal's start). Feedback is every ``FEEDBACK_EVERY``-th status. The session's cycles go into the
 solve log (``solve_log.follow_log``) every ``follow_log_every`` cycles, from a writer thread.
@@ -43,6 +44,7 @@ from ..exceptions import LoadoptError
 from ..online import CycleInputs, PoseInput, WrenchInput
 from . import qos
 from .path_action import _queue_depth, action_qos
+from .stream_cdr import pose_fields, wrench_fields
 
 FEEDBACK_EVERY = 10
 GLOBAL_PERIOD = 1.0  # s between background global solves
@@ -62,8 +64,9 @@ class FollowAction:
         self._models = {}  # model_id -> the action's own RobotModel
         sensor = qos.sensor()
         # on the node's stream reader (follow_streams.py), not its executor
-        node.streams.subscribe(PoseStamped, "target_pose", self._on_pose, sensor)
-        node.streams.subscribe(WrenchStamped, "wrench", self._on_wrench, sensor)
+        # serialized: the two fixed layouts are read from their bytes (stream_cdr.py)
+        node.streams.subscribe(PoseStamped, "target_pose", self._on_pose, sensor, raw=True)
+        node.streams.subscribe(WrenchStamped, "wrench", self._on_wrench, sensor, raw=True)
         self.pub_cmd = node.create_publisher(Float64MultiArray, "~/joint_commands", 10)
         self.pub_traj = node.create_publisher(JointTrajectory, "~/joint_trajectory", 10)
         self.pub_status = node.create_publisher(FollowStatus, "~/follow_status", 10)
@@ -86,32 +89,24 @@ class FollowAction:
         return self._running
 
     # ------------------------------------------------------------------ inputs
-    def _on_pose(self, msg: PoseStamped) -> None:
-        p, o = msg.pose.position, msg.pose.orientation
-        value = PoseInput(
-            msg.header.frame_id.lstrip("/"),
-            (p.x, p.y, p.z),
-            (o.x, o.y, o.z, o.w),
-            time.monotonic(),
-        )
+    def _on_pose(self, data: bytes, arrival: float) -> None:
+        frame, v = pose_fields(data, PoseStamped)
+        value = PoseInput(frame.lstrip("/"), v[:3], v[3:], arrival)
         with self._lock:
             self._pose = value
 
-    def _on_wrench(self, msg: WrenchStamped) -> None:
-        f, m = msg.wrench.force, msg.wrench.torque
-        value = WrenchInput(
-            msg.header.frame_id.lstrip("/"), (f.x, f.y, f.z), (m.x, m.y, m.z), time.monotonic()
-        )
+    def _on_wrench(self, data: bytes, arrival: float) -> None:
+        frame, v = wrench_fields(data, WrenchStamped)
+        value = WrenchInput(frame.lstrip("/"), v[:3], v[3:], arrival)
         with self._lock:
             self._wrench = value
 
     def _inputs(self, t0: float) -> CycleInputs:
         """The latest inputs, times relative to the session's start t0 (s)."""
-        self.node.streams.poll()
+        js, age = self.node.latest_joint_state()  # takes every stream's newest first
         now = time.monotonic()
         with self._lock:
             pose, wrench = self._pose, self._wrench
-        js, age = self.node.latest_joint_state()
         names, positions, js_t = (), (), float("nan")
         if js is not None:
             age = max(age, self._stamp_age(js))
