@@ -105,9 +105,7 @@ class NodeStandIn:
 
     def __init__(self, joint_state: Any) -> None:
         self._joint_state = joint_state
-        self.ghosts = types.SimpleNamespace(
-            configuration=lambda *a: None, path=lambda *a: None
-        )
+        self.ghosts = types.SimpleNamespace(configuration=lambda *a: None, path=lambda *a: None)
 
     def latest_joint_state(self) -> Tuple[Any, float]:
         return self._joint_state, 0.01
@@ -181,6 +179,7 @@ def service_way(state: Any) -> Way:
     node = NodeStandIn(_joint_state(model, q))
     response = ComputeBestConfiguration.Response()
     ctx = RequestContext(arrival=time.monotonic())
+    ctx.joint_state, ctx.joint_state_age = node.latest_joint_state()  # as the node does
     return trace(lambda: solve_request(node, req, response, state, ctx), node_labels())
 
 

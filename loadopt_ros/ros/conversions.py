@@ -1,66 +1,64 @@
-"""ROS messages <-> numpy and the solver's types. The only module that knows both sides.
+"""ROS messages -> the solver's requests, and results -> responses: the one way in of a
+ComputeBestConfiguration request, a ComputeBestPath goal and a Follow goal.
+
+Each is read here once, at arrival (``read_request``, ``read_goal``, ``follow_task``): first its
+bounds (lengths only, before any per-element work: ``request_rules``), then every value (a pose
+finite and a unit quaternion, a wrench finite, masks, tolerances, waypoints) and last every option
+by its request rule (``task_options.from_request``, with the node's parameters and the cell's
+obstacles). The result is a ``loadopt_ros.request.TaskRequest`` / ``PathRequest`` of plain values;
+what needs the model the request solves on (its start, its frames, the weights by joint name) is
+done by ``loadopt_ros/request.py`` on that model.
 
 Frames: a request's pose and wrench may be given in any link or fixed frame of the model; they
-are turned into the model's base frame by ``loadopt_ros/frames.py`` (the geometry, for every
-front end). A frame that moves with the robot is evaluated at the starting configuration, and the
-message says so. TF is not consulted: a frame outside the model (e.g. ``world`` of another tree)
-is an error.
+are turned into the model's base frame by ``loadopt_ros/frames.py``. A frame that moves with the
+robot is evaluated at the starting configuration, and the message says so. TF is not consulted:
+a frame outside the model (e.g. ``world`` of another tree) is an error.
 
-Limits: ``check_request_limits`` bounds every array and string of a request before any
-per-element work (``MAX_NAMES`` entries, ``MAX_TEXT`` characters; obstacles: ``cell``'s
-bounds), and messages echo at most ``text.MAX_SHOWN`` values of any input ("…(N more)").
-
-Options (objective, weights, budget, collision switch and margin, obstacles, arm angle limits,
-alternatives; zeta1 and zeta2 from the node): ``task_options.from_request`` turns the request's
-fields into LoadTask arguments; ``fill_response`` reports the distances.
+Path goals (``srv_defs/action/ComputeBestPath.action``, docs/path.md "From ROS"): ``waypoints``
+(PoseStamped[]), or ``path.poses`` when ``waypoints`` is empty (both given: an error; a pose's
+empty frame is the path's ``header.frame_id``, then the base frame); ``fixed_axes`` /
+``axis_tolerance``: empty, 6 values (every waypoint) or 6 per waypoint; ``wrenches``: 1 or one per
+waypoint; ``path_objective`` empty = ``sum``; ``max_joint_step`` / ``max_acceleration`` (empty =
+the node's ``path_max_acceleration``; each within its range ``ACCELERATION_RANGE``) checked
+against the model's free joints by ``request.py``; ``approach`` DEFAULT / ON / OFF. At most
+``path.spec.MAX_WAYPOINTS`` waypoints and wrenches, 6 per waypoint of ``fixed_axes`` /
+``axis_tolerance``. Every error is an ``InvalidTask`` naming the field and the value (waypoint
+indices 0-based, as in the goal); messages echo at most ``echo.MAX_SHOWN`` values of any input.
 """
 
-import re
-from typing import List, Optional, Sequence
+from typing import Any, List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from .. import frames, rules
+from .. import options, request_rules, rules
+from ..echo import MAX_MESSAGE, bounded_message, shown  # noqa: F401  (re-exported)
 from ..exceptions import InvalidTask
-from ..frames import model_frames, pose_in_base, wrench_in_base  # noqa: F401  (re-exported)
+from ..frames import Frames, model_frames  # noqa: F401  (re-exported)
 from ..model import RobotModel
 from ..options import MAX_ALTERNATIVES
+from ..path.spec import MAX_WAYPOINTS, PATH_OBJECTIVES
+from ..request import GivenPose, GivenWrench, PathRequest, TaskRequest, path_task_for, task_for
+from ..request_rules import MAX_NAMES, MAX_TEXT, finite, name_limit  # noqa: F401
+from ..request_rules import weights_by_name  # noqa: F401  (re-exported)
 from ..result import SolveResult, Status
 from ..task import LoadTask
 from . import task_options
-from .cell import check_obstacle_limits
-from .text import duplicates, shown
+from .model_source import check_pair_count
+from .params import PARAMETERS
 
 AXES = rules.AXES
-MAX_NAMES = 256  # entries of any array in a request (joint names, weights, positions)
-MAX_TEXT = 256  # characters of a joint or frame name, and of the objective
-MAX_MESSAGE = 4000  # characters of a response message
+_ACC = PARAMETERS["path_max_acceleration"]
+ACCELERATION_RANGE = (float(_ACC.lo), float(_ACC.hi))  # rad/s^2 | m/s^2: the parameter's range
 
 
-def name_limit(values) -> int:
-    """Entries allowed in a request's name arrays for the node's parameter ``values``:
-    ``MAX_NAMES``, or ``max_joints`` when that is larger (a model of 300 joints takes requests
-    naming all of them)."""
-    return max(MAX_NAMES, int(values.get("max_joints", 0) or 0))
-
-
-def check_request_limits(req, max_names: int = MAX_NAMES) -> None:
+def check_request_limits(req: Any, max_names: int = MAX_NAMES) -> None:
     """Raise InvalidTask if an array or string of ``req`` exceeds the limits (``max_names``
-    entries per array: ``name_limit``); only lengths are looked at, so a huge request costs
-    nothing more than its transport."""
-    arrays = {
-        "joint_weight_names": req.joint_weight_names,
-        "joint_weights": req.joint_weights,
-        "axis_tolerance": req.axis_tolerance,
-        "initial.name": req.initial.name,
-        "initial.position": req.initial.position,
-        "initial.velocity": req.initial.velocity,
-        "initial.effort": req.initial.effort,
-        "arm_angle_limits": req.arm_angle_limits,
-    }
-    for name, arr in arrays.items():
-        if len(arr) > max_names:
-            raise InvalidTask(f"{name} has {len(arr)} entries: at most {max_names}")
+    entries per array: ``name_limit``); only lengths are looked at."""
+    fields = ("joint_weight_names", "joint_weights", "axis_tolerance")
+    arrays = {name: (len(getattr(req, name)), max_names) for name in fields}
+    for name in ("name", "position", "velocity", "effort"):
+        arrays[f"initial.{name}"] = (len(getattr(req.initial, name)), max_names)
+    arrays["arm_angle_limits"] = (len(req.arm_angle_limits), max_names)
     texts = {
         "objective": req.objective,
         "tcp_pose.header.frame_id": req.tcp_pose.header.frame_id,
@@ -69,73 +67,14 @@ def check_request_limits(req, max_names: int = MAX_NAMES) -> None:
     }
     texts.update({f"joint_weight_names[{i}]": n for i, n in enumerate(req.joint_weight_names)})
     texts.update({f"initial.name[{i}]": n for i, n in enumerate(req.initial.name)})
-    for name, text in texts.items():
-        if len(text) > MAX_TEXT:
-            raise InvalidTask(f"{name} has {len(text)} characters: at most {MAX_TEXT}")
+    request_rules.check_lengths(arrays, texts)
     n_alt = int(req.max_alternatives)
     if n_alt > MAX_ALTERNATIVES:
         raise InvalidTask(f"max_alternatives is {n_alt}: at most {MAX_ALTERNATIVES}")
-    check_obstacle_limits(req.obstacles)
+    request_rules.check_obstacle_limits(req.obstacles)
 
 
-def _no_duplicates(what: str, names: Sequence[str]) -> None:
-    dup = duplicates(names)
-    if dup:
-        raise InvalidTask(f"{what} names a joint more than once: {shown(dup)}")
-
-
-_NUMPY_REPR = re.compile(r"np\.(?:float|int|uint|bool)\w*\(([^()]*)\)")
-
-
-def bounded_message(text: str, limit: int = MAX_MESSAGE) -> str:
-    """``text`` without numpy reprs (``np.float64(0.5)`` -> ``0.5``), cut to ``limit``
-    characters, saying how many were left out."""
-    text = re.sub(r"np\.(True|False)_", r"\1", _NUMPY_REPR.sub(r"\1", text))
-    if len(text) <= limit:
-        return text
-    return text[:limit] + f"…({len(text) - limit} more characters)"
-
-
-def finite(name: str, values: Sequence[float]) -> np.ndarray:
-    """``values`` as a float array; InvalidTask naming ``name[i]`` of the first non-finite one."""
-    arr = np.asarray(list(values), dtype=float)
-    for i, v in enumerate(arr):
-        if not np.isfinite(v):
-            raise InvalidTask(f"{name}[{i}] is {v}: every value must be finite")
-    return arr
-
-
-def weights_by_name(values: np.ndarray, weight_names: Sequence[str], names: Sequence[str]):
-    """The weight of each of ``names`` (the model's free joints) from ``values`` (checked finite
-    by the caller), given for ``weight_names``: one each, no duplicates, every one a free joint
-    (a joint not named gets 0); with no ``weight_names``, one value per joint in model order.
-    InvalidTask naming the mismatch."""
-    names = list(names)
-    if len(weight_names) == 0:
-        if len(values) != len(names):
-            raise InvalidTask(
-                f"joint_weights has {len(values)} values, the model has {len(names)} free "
-                f"joints {shown(names)} (or name them in joint_weight_names)"
-            )
-        return values
-    if len(weight_names) != len(values):
-        raise InvalidTask(
-            f"joint_weight_names has {len(weight_names)} names but "
-            f"joint_weights has {len(values)} values"
-        )
-    _no_duplicates("joint_weight_names", weight_names)
-    weights = np.zeros(len(names))
-    for jn, v in zip(weight_names, values):
-        if jn not in names:
-            raise InvalidTask(
-                f"joint_weight_names: {shown([jn])[1:-1]} is not a free joint of the "
-                f"model {shown(names)}"
-            )
-        weights[names.index(jn)] = v
-    return weights
-
-
-def pose_to_arrays(pose, where: str = "tcp_pose") -> (np.ndarray, np.ndarray):
+def pose_to_arrays(pose: Any, where: str = "tcp_pose") -> Tuple[np.ndarray, np.ndarray]:
     """geometry_msgs/Pose -> (position (3,), quaternion x y z w (4,)), checked finite and unit
     (``rules.is_unit_norm``, then normalised); errors name ``<where>.pose.position`` /
     ``.orientation``."""
@@ -152,94 +91,26 @@ def pose_to_arrays(pose, where: str = "tcp_pose") -> (np.ndarray, np.ndarray):
     return p, q / n
 
 
-def wrench_to_array(wrench) -> np.ndarray:
+def _wrench(wrench: Any, where: str) -> np.ndarray:
     f, t = wrench.force, wrench.torque
-    return finite("wrench.wrench", [f.x, f.y, f.z, t.x, t.y, t.z])
+    return finite(where, [f.x, f.y, f.z, t.x, t.y, t.z])
 
 
-def joint_state_positions(msg, joint_names: Sequence[str], what: str) -> np.ndarray:
-    """Positions of ``joint_names`` out of a JointState (any order, extra joints ignored).
-
-    Raises InvalidTask naming the missing joints or a bad value."""
-    if len(msg.position) != len(msg.name):
-        raise InvalidTask(f"{what}: {len(msg.name)} names but {len(msg.position)} positions")
-    _no_duplicates(what, msg.name)
-    index = {n: i for i, n in enumerate(msg.name)}
-    missing = [n for n in joint_names if n not in index]
-    if missing:
-        raise InvalidTask(
-            f"{what} lacks the model joints {shown(missing)} (it has {shown(msg.name)})"
-        )
-    q = np.array([msg.position[index[n]] for n in joint_names], dtype=float)
-    for n, v in zip(joint_names, q):
-        if not np.isfinite(v):
-            raise InvalidTask(f"{what}: position of {n!r} is {v}")
-    return q
+def _initial(msg: Any) -> Optional[Tuple[List[str], List[float]]]:
+    return (list(msg.name), list(msg.position)) if len(msg.name) else None
 
 
-class Frames(frames.Frames):
-    """``frames.Frames`` whose refusals echo at most ``text.MAX_SHOWN`` names (``shown``): the
-    frame lookups of one request or goal."""
-
-    def __init__(self, model: RobotModel, q_start: Optional[np.ndarray]):
-        super().__init__(model, q_start, shown=shown)
-
-
-def joint_weights(msg, names: Sequence[str], default_weights) -> Optional[np.ndarray]:
-    """The weights of a request or goal (``joint_weights`` / ``joint_weight_names``), or the
-    node's defaults when none are given (None: every joint 1); InvalidTask for a negative one."""
-    weights = None
-    if len(msg.joint_weights):
-        wv = finite("joint_weights", msg.joint_weights)
-        weights = weights_by_name(wv, msg.joint_weight_names, names)
-    elif len(msg.joint_weight_names):
-        raise InvalidTask("joint_weight_names given without joint_weights")
-    elif default_weights is not None and len(default_weights):
-        weights = np.asarray(default_weights, dtype=float)
-    if weights is not None:
-        neg = [(names[i], float(v)) for i, v in enumerate(weights) if v < 0]
-        if neg:
-            raise InvalidTask(
-                f"joint_weights: weight of {neg[0][0]!r} is {neg[0][1]}: weights must be >= 0"
-            )
-    return weights
-
-
-def request_to_task(
-    req,
-    model: RobotModel,
-    *,
-    defaults: "task_options.Defaults",
-    q_start: Optional[np.ndarray],
-    given: Optional[dict] = None,
-) -> (LoadTask, List[str]):
-    """Build the solver's LoadTask from a ComputeBestConfiguration request: the pose and wrench
-    (in base axes), the mask, the start ``q_start`` and every option by its request rule
-    (``task_options.from_request`` with ``defaults``, the model's joint names filled in;
-    ``given``: options already resolved, e.g. the geometry checked before the queue).
-
-    Returns (task, notes): notes are remarks for the response message (frame conversions).
-    Raises InvalidTask (or FrameNotFound) naming the bad field and value."""
-    notes: List[str] = []
-    frames = Frames(model, q_start)
-    names = list(model.joint_names)
-
-    # --- pose and wrench ------------------------------------------------------------------
+def _task_request(
+    req: Any, defaults: task_options.Defaults, given: Optional[dict] = None
+) -> TaskRequest:
+    """The TaskRequest of ComputeBestConfiguration request ``req``: the pose, wrench, mask,
+    tolerances, and last every option by its rule (``given``: options already resolved)."""
     position, quat = pose_to_arrays(req.tcp_pose.pose)
-    pose_frame = req.tcp_pose.header.frame_id.lstrip("/")
-    position, quat = pose_in_base(position, quat, pose_frame, frames, "tcp_pose.header.frame_id")
-    if frames.is_moving(pose_frame):
-        notes.append(
-            f"tcp_pose given in moving frame {pose_frame!r}: converted at the start configuration"
-        )
-    wframe = req.wrench.header.frame_id.lstrip("/")
-    w = wrench_in_base(
-        wrench_to_array(req.wrench.wrench), wframe, frames, quat, "wrench.header.frame_id"
+    pose = GivenPose(
+        position, quat, req.tcp_pose.header.frame_id.lstrip("/"), "tcp_pose.header.frame_id"
     )
-    if wframe != model.tcp_frame and frames.is_moving(wframe):
-        notes.append(f"wrench axes of moving frame {wframe!r} taken at the start configuration")
-
-    # --- mask and tolerances ------------------------------------------------------------------
+    w = _wrench(req.wrench.wrench, "wrench.wrench")
+    wrench = GivenWrench(w, req.wrench.header.frame_id.lstrip("/"), "wrench.header.frame_id")
     fixed = np.array([bool(v) for v in req.fixed_axes], dtype=bool)
     tol = np.zeros(6)
     if len(req.axis_tolerance):
@@ -249,24 +120,233 @@ def request_to_task(
                 f"got {len(req.axis_tolerance)}"
             )
         tol = finite("axis_tolerance", req.axis_tolerance)
+    weights = (list(req.joint_weights), list(req.joint_weight_names))
+    initial = _initial(req.initial)
+    opts = task_options.from_request(req, defaults, given=given, skip=task_options.DEFERRED)
+    return TaskRequest(pose, wrench, fixed, tol, opts, weights, initial, req.group)
 
-    opts = task_options.from_request(req, defaults._replace(names=names), given=given)
-    task = LoadTask(
-        position=position,
-        orientation=quat,
-        wrench=w,
-        fixed_axes=fixed,
-        axis_tolerance=tol,
-        q_init=q_start,
-        **opts,
-    )
-    task.validate(names)
-    return task, notes
+
+def read_request(req: Any, state: Any) -> TaskRequest:
+    """The TaskRequest of a ComputeBestConfiguration request at its arrival, for the serving
+    ``state`` (its parameter values, cell and model: the request's obstacles' frames and the
+    collision pair count are checked against it). The bounds are ``check_request_limits``'."""
+    tr = _task_request(req, task_options.Defaults(state.values, cell=state.cell))
+    model, obstacles = state.serving.model, tr.options["obstacles"]
+    request_rules.check_obstacles(model, obstacles[len(state.cell) :])
+    if tr.options["collision"]:
+        check_pair_count(model, len(obstacles))
+    return tr
+
+
+def request_to_task(
+    req: Any,
+    model: RobotModel,
+    *,
+    defaults: task_options.Defaults,
+    q_start: Optional[np.ndarray],
+    given: Optional[dict] = None,
+) -> Tuple[LoadTask, List[str]]:
+    """The LoadTask of a ComputeBestConfiguration request on ``model`` from ``q_start`` and the
+    notes for the response message (frame conversions), in one call (for tests and tools)."""
+    tr = _task_request(req, defaults, given)
+    return task_for(tr, model, q_start, defaults.default_weights)
+
+
+def check_goal_limits(goal: Any, names: int = MAX_NAMES) -> None:
+    """Raise InvalidTask if an array or string of ComputeBestPath ``goal`` exceeds the bounds
+    (module docstring; ``names``: entries per name array, ``name_limit``). Only lengths."""
+    n_max, initial = MAX_WAYPOINTS, goal.initial
+    arrays = {
+        "waypoints": (len(goal.waypoints), n_max),
+        "path.poses": (len(goal.path.poses), n_max),
+        "fixed_axes": (len(goal.fixed_axes), 6 * n_max),
+        "axis_tolerance": (len(goal.axis_tolerance), 6 * n_max),
+        "wrenches": (len(goal.wrenches), n_max),
+        "joint_weight_names": (len(goal.joint_weight_names), names),
+        "joint_weights": (len(goal.joint_weights), names),
+        "max_joint_step": (len(goal.max_joint_step), names),
+    }
+    for name in ("name", "position", "velocity", "effort"):
+        arrays[f"initial.{name}"] = (len(getattr(initial, name)), names)
+    arrays["arm_angle_limits"] = (len(goal.arm_angle_limits), 2)
+    arrays["max_acceleration"] = (len(goal.max_acceleration), names)
+    texts = {
+        "objective": goal.objective,
+        "path_objective": goal.path_objective,
+        "group": goal.group,
+        "path.header.frame_id": goal.path.header.frame_id,
+    }
+    for key, seq in (("waypoints", goal.waypoints), ("path.poses", goal.path.poses)):
+        texts.update({f"{key}[{i}].header.frame_id": p.header.frame_id for i, p in enumerate(seq)})
+    for i, w in enumerate(goal.wrenches):
+        texts[f"wrenches[{i}].header.frame_id"] = w.header.frame_id
+    texts.update({f"joint_weight_names[{i}]": n for i, n in enumerate(goal.joint_weight_names)})
+    texts.update({f"initial.name[{i}]": n for i, n in enumerate(initial.name)})
+    request_rules.check_lengths(arrays, texts)
+    request_rules.check_obstacle_limits(goal.obstacles)
+
+
+def n_waypoints(goal: Any) -> int:
+    """The goal's waypoint count (``waypoints``, else ``path.poses``)."""
+    return len(goal.waypoints) or len(goal.path.poses)
+
+
+def goal_budget(goal: Any, values: dict) -> float:
+    """The goal's time budget (s), or the node's ``path_time_budget`` for 0."""
+    opt = options.BY_NAME["time_budget"]
+    return request_rules.budget(goal.time_budget, opt, options.PATH, values)
+
+
+def _poses(goal: Any) -> Tuple[list, str]:
+    """(the goal's PoseStamped list, its field name)."""
+    if len(goal.waypoints) and len(goal.path.poses):
+        raise InvalidTask(
+            f"give either waypoints ({len(goal.waypoints)}) or path ({len(goal.path.poses)} "
+            "poses), not both"
+        )
+    if len(goal.waypoints):
+        return list(goal.waypoints), "waypoints"
+    if len(goal.path.poses):
+        return list(goal.path.poses), "path.poses"
+    raise InvalidTask("no waypoints: waypoints and path.poses are both empty")
+
+
+def _per_waypoint(
+    name: str, values: Sequence[Any], n: int, default: np.ndarray, flags: bool = False
+) -> List[np.ndarray]:
+    """Empty (``default`` for all), 6 (the same for all) or 6 n values, as n rows of 6."""
+    k = len(values)
+    if k == 0:
+        return [np.array(default) for _ in range(n)]
+    if k not in (6, 6 * n):
+        raise InvalidTask(
+            f"{name} has {k} values: give none, 6 (x y z rx ry rz, every waypoint) or 6 per "
+            f"waypoint ({6 * n} for {n} waypoints)"
+        )
+    arr = (np.array([bool(v) for v in values]) if flags else finite(name, values)).reshape(-1, 6)
+    return [arr[0 if len(arr) == 1 else i].copy() for i in range(n)]
+
+
+def _goal_poses(goal: Any) -> Tuple[List[GivenPose], List[GivenWrench]]:
+    """The waypoint poses and the wrenches of ``goal`` as given (checked finite, unit)."""
+    poses, field = _poses(goal)
+    n = len(poses)
+    if len(goal.wrenches) not in (1, n):
+        raise InvalidTask(
+            f"wrenches has {len(goal.wrenches)} entries: give 1 (every waypoint) or one per "
+            f"waypoint ({n})"
+        )
+    default_frame = goal.path.header.frame_id.lstrip("/") if field == "path.poses" else ""
+    given, wrenches = [], []
+    for i, ps in enumerate(poses):
+        where = f"{field}[{i}]"
+        position, quat = pose_to_arrays(ps.pose, where)
+        frame = ps.header.frame_id.lstrip("/") or default_frame
+        given.append(GivenPose(position, quat, frame, f"{where}.header.frame_id"))
+        if i < len(goal.wrenches):
+            ws = goal.wrenches[i]
+            w = _wrench(ws.wrench, f"wrenches[{i}].wrench")
+            frame = ws.header.frame_id.lstrip("/")
+            wrenches.append(GivenWrench(w, frame, f"wrenches[{i}].header.frame_id"))
+    return given, wrenches
+
+
+def _approach(goal: Any) -> bool:
+    """The goal's approach: DEFAULT and ON -> True, OFF -> False; another value is refused."""
+    allowed = (goal.APPROACH_DEFAULT, goal.APPROACH_ON, goal.APPROACH_OFF)
+    if goal.approach not in allowed:
+        raise InvalidTask(
+            f"approach {goal.approach} is not one of {goal.APPROACH_DEFAULT} (default: on), "
+            f"{goal.APPROACH_ON} (on), {goal.APPROACH_OFF} (off)"
+        )
+    return goal.approach != goal.APPROACH_OFF
+
+
+def read_goal(goal: Any, values: dict, cell: Sequence[Any] = ()) -> PathRequest:
+    """The PathRequest of a ComputeBestPath goal (module docstring) with the node's parameter
+    ``values`` and the cell's obstacles; its bounds are ``check_goal_limits``'. InvalidTask."""
+    poses, wrenches = _goal_poses(goal)
+    n = len(poses)
+    fixed = _per_waypoint("fixed_axes", goal.fixed_axes, n, np.ones(6, dtype=bool), flags=True)
+    tol = _per_waypoint("axis_tolerance", goal.axis_tolerance, n, np.zeros(6))
+    path_objective = goal.path_objective.strip() or "sum"
+    if path_objective not in PATH_OBJECTIVES:
+        raise InvalidTask(
+            f"path_objective {shown([path_objective])[1:-1]} is not one of {list(PATH_OBJECTIVES)}"
+        )
+    own_acc = len(goal.max_acceleration)
+    acc = list(goal.max_acceleration) or list(values.get("path_max_acceleration") or [])
+    acc_name = "max_acceleration" if own_acc else "path_max_acceleration"
+    approach, initial = _approach(goal), _initial(goal.initial)
+    defaults = task_options.Defaults(values, options.PATH, cell=tuple(cell))
+    opts = task_options.from_request(goal, defaults, skip=task_options.DEFERRED)
+    weights = (list(goal.joint_weights), list(goal.joint_weight_names))
+    return PathRequest(
+        poses, wrenches, fixed, tol, opts, weights, list(goal.max_joint_step),
+        (acc, acc_name, ACCELERATION_RANGE), path_objective, bool(goal.connect_start),
+        bool(goal.free_joints_only), approach, initial, goal.group,
+    )  # fmt: skip
+
+
+def goal_to_path_task(
+    goal: Any,
+    model: RobotModel,
+    *,
+    values: dict,
+    default_weights: Optional[Sequence[float]],
+    cell_obstacles: Sequence[Any] = (),
+    q_start: Optional[np.ndarray],
+) -> Tuple[Any, List[str]]:
+    """The PathTask of a ComputeBestPath goal on ``model`` from ``q_start`` and the notes for
+    the result message, in one call (bounds included; for tests and tools)."""
+    check_goal_limits(goal, name_limit(values))
+    pr = read_goal(goal, values, cell_obstacles)
+    return path_task_for(pr, model, q_start, default_weights)
+
+
+# a Follow goal's fields that go into its options request: the mask, the weights' names and every
+# task option the Follow goal has a field for (options.py; time_budget and max_alternatives not)
+MASK_FIELDS = ("fixed_axes", "axis_tolerance", "joint_weight_names")
+
+
+def options_request(goal: Any, model: RobotModel, q_now: np.ndarray) -> Any:
+    """A ComputeBestConfiguration request holding the goal's options, the TCP pose at q_now."""
+    from loadopt_interfaces.srv import ComputeBestConfiguration
+
+    req = ComputeBestConfiguration.Request()
+    fields = goal.get_fields_and_field_types()
+    for name in (*MASK_FIELDS, *options.NAMES):
+        if name in fields:
+            setattr(req, name, getattr(goal, name))
+    if not any(bool(v) for v in goal.fixed_axes):
+        req.fixed_axes = [True] * 6  # all false (the message default): every component held
+    p, quat = model.tcp_pose(q_now)
+    pose = req.tcp_pose.pose
+    pose.position.x, pose.position.y, pose.position.z = (float(v) for v in p)
+    o = pose.orientation
+    o.x, o.y, o.z, o.w = (float(v) for v in quat)
+    return req
+
+
+def follow_task(goal: Any, model: RobotModel, joint_state: Any, state: Any) -> LoadTask:
+    """The options LoadTask of a Follow goal (the service's conversion, so every field means and
+    is checked the same): the TCP pose at the latest ``joint_state`` (the model's neutral
+    configuration without one), a zero wrench (both come from the streams each cycle), the
+    ``state``'s parameter values, cell and default weights. InvalidTask naming a bad option."""
+    q_now = model.neutral()
+    if joint_state is not None:
+        js = (joint_state.name, joint_state.position)
+        q_now = request_rules.positions_by_name(*js, model.joint_names, "joint_states")
+    req = options_request(goal, model, q_now)
+    weights = state.serving.default_weights
+    tr = _task_request(req, task_options.Defaults(state.values, cell=state.cell))
+    request_rules.check_obstacles(model, tr.options["obstacles"][len(state.cell) :])
+    return task_for(tr, model, q_now, weights)[0]
 
 
 def fill_response(
-    resp, result: SolveResult, stamp, extra_message: str = "", checked: bool = False
-):
+    resp: Any, result: SolveResult, stamp: Any, extra_message: str = "", checked: bool = False
+) -> Any:
     """Copy a SolveResult into a ComputeBestConfiguration response; ``checked``: the collision
     constraints were on (the distance report is filled)."""
     resp.success = bool(result.success)
@@ -292,7 +372,7 @@ def fill_response(
     return resp
 
 
-def fill_distances(resp, result: SolveResult, checked: bool) -> None:
+def fill_distances(resp: Any, result: SolveResult, checked: bool) -> None:
     """The distance report: ``collision_checked`` and the answer's and the start's smallest
     signed distance (m) and closest pair (NaN and no names when not checked or not known; the
     answer's also when there is no configuration, as with NO_ADMISSIBLE_CONFIGURATION, whose
@@ -305,7 +385,7 @@ def fill_distances(resp, result: SolveResult, checked: bool) -> None:
     resp.start_closest_pair = [str(n) for n in result.start_closest_pair if n] if checked else []
 
 
-def fill_alternatives(resp, result: SolveResult, stamp) -> None:
+def fill_alternatives(resp: Any, result: SolveResult, stamp: Any) -> None:
     """``result.alternatives`` (NamedTuples q, tau, cost) into the response's ``alternatives``
     (JointState: names, positions, loads in effort) and ``alternative_costs``."""
     from sensor_msgs.msg import JointState
@@ -317,7 +397,8 @@ def fill_alternatives(resp, result: SolveResult, stamp) -> None:
     resp.alternative_costs = [_f(a.cost) for a in alts]
 
 
-def error_response(resp, status: Status, message: str):
+def error_response(resp: Any, status: Status, message: str) -> Any:
+    """``resp`` without a configuration: ``status``, ``message``, the numbers NaN."""
     resp.success = False
     resp.status = int(status)
     resp.message = message
@@ -329,7 +410,7 @@ def error_response(resp, status: Status, message: str):
     return resp
 
 
-def _f(v) -> float:
+def _f(v: Any) -> float:
     try:
         return float(v)
     except (TypeError, ValueError):
@@ -337,12 +418,13 @@ def _f(v) -> float:
 
 
 def joint_state_msg(
-    msg_type,
+    msg_type: Any,
     names: Sequence[str],
     positions: Sequence[float],
     efforts: Optional[Sequence[float]],
-    stamp,
-):
+    stamp: Any,
+) -> Any:
+    """A ``msg_type`` (JointState) of ``names``, ``positions`` and ``efforts`` at ``stamp``."""
     msg = msg_type()
     msg.header.stamp = stamp
     msg.name = list(names)
@@ -350,3 +432,9 @@ def joint_state_msg(
     if efforts is not None:
         msg.effort = [float(v) for v in efforts]
     return msg
+
+
+def joint_state_positions(msg: Any, joint_names: Sequence[str], what: str) -> np.ndarray:
+    """Positions of ``joint_names`` out of a JointState (any order, extra joints ignored);
+    InvalidTask naming the missing joints or a bad value."""
+    return request_rules.positions_by_name(msg.name, msg.position, joint_names, what)

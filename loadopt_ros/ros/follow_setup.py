@@ -1,5 +1,6 @@
-"""A Follow goal -> the session: the options as a LoadTask (the request conversion of the
-service, so every field means and is checked the same), the settings, the action's own model.
+"""A Follow goal -> the session: the settings, the action's own model, the options as a LoadTask
+(``conversions.follow_task``: the request conversion of the service, so every field means and is
+checked the same).
 
 The options' pose is the TCP pose at the latest joint_states (the first target until
 ``target_pose`` arrives; it only builds the task's constraints) and their wrench is zero: both
@@ -8,18 +9,12 @@ come from the streams each cycle.
 
 import numpy as np
 
-from loadopt_interfaces.srv import ComputeBestConfiguration
-
-from .. import options
 from ..exceptions import InvalidTask
 from ..online import FollowSession, FollowSettings
 from ..online.settings import MAX_RATE_HZ
-from . import cell, conversions, task_options
+from . import conversions
 from .model_source import build_serving_model
 
-# the goal's fields that go into its options request: the mask, the weights' names and every
-# task option the Follow goal has a field for (options.py; time_budget and max_alternatives not)
-MASK_FIELDS = ("fixed_axes", "axis_tolerance", "joint_weight_names")
 MAX_VELOCITY_VALUES = 256
 
 
@@ -36,23 +31,6 @@ def follow_model(action, state):
         model = built.model
         action._models = {serving.model_id: model}
     return model
-
-
-def options_request(goal, model, q_now):
-    """A ComputeBestConfiguration request holding the goal's options, the TCP pose at q_now."""
-    req = ComputeBestConfiguration.Request()
-    fields = goal.get_fields_and_field_types()
-    for name in (*MASK_FIELDS, *options.NAMES):
-        if name in fields:
-            setattr(req, name, getattr(goal, name))
-    if not any(bool(v) for v in goal.fixed_axes):
-        req.fixed_axes = [True] * 6  # all false (the message default): every component held
-    p, quat = model.tcp_pose(q_now)
-    pose = req.tcp_pose.pose
-    pose.position.x, pose.position.y, pose.position.z = (float(v) for v in p)
-    o = pose.orientation
-    o.x, o.y, o.z, o.w = (float(v) for v in quat)
-    return req
 
 
 def _goal_number(goal, name, lo, hi, zero_means=None) -> float:
@@ -99,26 +77,16 @@ def proposal_threshold(goal, values) -> float:
 
 
 def session_for_goal(action, goal, state):
-    """(FollowSession, model, options LoadTask) of a goal; InvalidTask naming a bad option."""
+    """(FollowSession, model, options LoadTask) of a goal; InvalidTask naming a bad option. The
+    goal's settings first, then its options (``conversions.follow_task``: one visit each)."""
     if goal.duration < 0 or not np.isfinite(goal.duration):
         raise InvalidTask(f"duration is {goal.duration}: must be >= 0 s (0 = until cancelled)")
-    model = follow_model(action, state)
     values = state.values
-    msg, age = action.node.latest_joint_state()
-    q_now = model.neutral()
-    if msg is not None:
-        q_now = conversions.joint_state_positions(msg, model.joint_names, "joint_states")
-    req = options_request(goal, model, q_now)
-    defaults = task_options.Defaults(
-        values, default_weights=state.serving.default_weights, cell=state.cell
-    )
-    geometry = task_options.from_request(req, defaults, task_options.GEOMETRY)
-    cell.check_obstacles(model, geometry["obstacles"][len(state.cell) :])
-    task, _ = conversions.request_to_task(
-        req, model, defaults=defaults, q_start=q_now, given=geometry
-    )
     settings = settings_for_goal(goal, values)
     if goal.global_view:
         proposal_threshold(goal, values)
+    model = follow_model(action, state)
+    msg, _ = action.node.latest_joint_state()
+    task = conversions.follow_task(goal, model, msg, state)
     session = FollowSession(model, task, settings, measured_wrench=not goal.wrench_is_exerted)
     return session, model, task

@@ -2,7 +2,7 @@
 URDF file, the SRDF; the URDF limits checked before pinocchio sees it; ``build_serving_model``
 (the model, its worker copies, the cell's obstacles and the log's content id).
 
-The cell: ``cell_obstacles_file`` (a YAML file, ``cell.read_cell_file``) is read when the model
+The cell: ``cell_obstacles_file`` (a YAML file, ``collision.cellfile``) is read when the model
 is built or the parameter changes; its obstacles' frames and touch_links are checked against the
 model. The model record of the solve log holds them as the ``cell_obstacles`` entry of the
 parameters (JSON text of the task-file form), next to ``cell_obstacles_file``.
@@ -18,12 +18,13 @@ from typing import Dict, List, NamedTuple, Optional, Tuple
 import numpy as np
 
 from .. import rules
+from ..collision.cellfile import read_cell_file
+from ..echo import duplicates, plain, shown
 from ..exceptions import InvalidTask, LoadoptError, ModelError
 from ..model import RobotModel
+from ..request_rules import check_obstacles
 from ..urdf_bounds import count_urdf
-from .cell import check_obstacles, read_cell_file
 from .params import PARAMETERS
-from .text import duplicates, plain, shown
 
 
 @dataclass(frozen=True)

@@ -366,7 +366,7 @@ class LoadoptNode(param_types.NamedTypeRefusals):  # an rclpy Node
         return response
 
     def _serve(self, request, response, state: ServingState, arrival: float):
-        ctx = RequestContext(arrival=arrival)
+        ctx = RequestContext.at(arrival, self.latest_joint_state())  # the start at arrival
         try:
             solve_request(self, request, response, state, ctx)
         except LoadoptError as exc:

@@ -9,7 +9,7 @@ import tempfile
 from typing import Dict, NamedTuple, Tuple
 
 from .params import NODE_NAME, raw_values
-from .text import plain
+from ..echo import plain
 
 
 def probe_log_dir(log_dir: str) -> str:

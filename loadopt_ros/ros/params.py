@@ -21,7 +21,7 @@ from rcl_interfaces.msg import ParameterType
 from .. import objectives, options, rules
 from ..exceptions import InvalidTask
 from .markers import frame_prefix_problem
-from .text import plain, shown
+from ..echo import plain, shown
 
 NODE_NAME = "loadopt_node"
 P = ParameterType

@@ -49,13 +49,17 @@ from sensor_msgs.msg import JointState
 
 from loadopt_interfaces.action import ComputeBestPath
 
-from ..exceptions import InvalidTask, LoadoptError
+from ..exceptions import LoadoptError
 from ..path import PathStatus, solve_path
 from ..path.clearance import path_clearance
 from ..path.pathfile import path_to_dict
 from ..path.settings import PathSettings
 from ..path.timing import time_path
+from ..request import path_task_for, start_configuration
+from ..request_rules import MIN_S_PER_WAYPOINT, check_path_budget  # noqa: F401  (docs name it)
 from . import conversions, path_conversions, variants
+
+_NO_START = "no start (the IK follower starts at the neutral pose)"
 
 FEEDBACK_HZ = 10.0
 RESULT_TIMEOUT = 60  # s a finished goal's result is kept for a late get_result
@@ -64,7 +68,7 @@ MIN_BUDGET = 0.01  # s: a path gets at least this much of its budget
 POST_S_PER_WAYPOINT = 0.001  # s per waypoint kept from the solve for clearance, result and log
 TIMING_S_PER_WAYPOINT = 0.0015  # s per waypoint kept from the solve for the timing (toppra)
 POST_SHARE = 0.6  # at most this share of the budget is kept from the solve for what follows it
-MIN_S_PER_WAYPOINT = 0.002  # s per waypoint: a smaller budget is refused (it cannot be held)
+START = ("goal.initial", "acceptance", _NO_START, "no start")  # request.start_configuration
 # s per waypoint a complete path needs: the solver's completion reserve and the two above
 COMPLETE_S_PER_WAYPOINT = (
     PathSettings().complete_s_per_waypoint + POST_S_PER_WAYPOINT + TIMING_S_PER_WAYPOINT
@@ -189,32 +193,39 @@ class PathAction:
 
     def _solve(self, goal_handle, acc: Accepted, result) -> None:
         goal, state = goal_handle.request, acc.state
-        path_conversions.check_goal_limits(goal, conversions.name_limit(state.values))
+        values, n = state.values, _n_waypoints(goal)
+        progress = self._feedback(goal_handle, acc)  # made first: one visit per ros/ module
+        conversions.check_goal_limits(goal, conversions.name_limit(values))
         # refused at once: the budget and the waypoint count are known before any conversion
-        acc.time_budget = path_conversions.goal_budget(
-            goal, float(state.values["path_time_budget"])
-        )
-        _check_budget(acc.time_budget, _n_waypoints(goal), time.monotonic() - acc.arrival)
+        acc.time_budget = conversions.goal_budget(goal, values)
+        check_path_budget(acc.time_budget, n, time.monotonic() - acc.arrival)
         if state.serving is None:
             path_conversions.error_result(
                 result, R.STATUS_MODEL_ERROR, f"no robot model: {state.model_error}"
             )
             return
-        serving, values = state.serving, state.values
+        read = conversions.read_goal(goal, values, state.cell)
+        serving = state.serving
         model = serving.path_model  # never the pool's models: their pinocchio Data is in use
         if model is None:
             raise RuntimeError("the serving state has no path model copy (path_copy=False)")
         model, variant = variants.model_for(model, goal.group, acc.joint_state)
         acc.notes += [variant] if variant else []
-        q0 = self._start(goal, acc, model, float(values["stale_joint_states_s"]))
-        pt, notes = path_conversions.goal_to_path_task(
-            goal,
-            model,
-            values=values,
-            default_weights=variants.default_weights(serving, model),
-            cell_obstacles=state.cell,
-            q_start=q0,
+        weights = variants.default_weights(serving, model)
+        js = acc.joint_state
+        js = None if js is None else (js.name, js.position)
+        stale = float(values["stale_joint_states_s"])
+        names = model.joint_names
+        q0, source, note = start_configuration(
+            read.initial, js, acc.joint_state_age, names, stale, START
         )
+        acc.notes += [note] if note else []
+        if q0 is not None:
+            acc.source = source
+            acc.notes.insert(0, f"start: {source}")
+            acc.start_msg = JointState(name=list(names), position=[float(v) for v in q0])
+            acc.start_msg.header.stamp = self.node.get_clock().now().to_msg()
+        pt, notes = path_task_for(read, model, q0, weights)
         acc.notes += notes
         acc.time_budget = pt.template.time_budget
         path_dict = path_to_dict(model, pt)
@@ -223,19 +234,16 @@ class PathAction:
         # the budget counts from acceptance and covers what follows the solve too (clearance,
         # result, log record: POST_S_PER_WAYPOINT per waypoint, docs/path.md "Time budget")
         # and the trajectory's timing (TIMING_S_PER_WAYPOINT), together at most POST_SHARE of it
-        post = min(
-            POST_SHARE * acc.time_budget,
-            _n_waypoints(goal) * (POST_S_PER_WAYPOINT + TIMING_S_PER_WAYPOINT),
-        )
+        post = min(POST_SHARE * acc.time_budget, n * (POST_S_PER_WAYPOINT + TIMING_S_PER_WAYPOINT))
         pt.template.time_budget = max(
             MIN_BUDGET, acc.time_budget - (time.monotonic() - acc.arrival) - post
         )
-        res = solve_path(
-            model,
-            pt,
-            progress=self._feedback(goal_handle, acc),
-            cancel=lambda: goal_handle.is_cancel_requested or self.node.closing,
-        )
+        cancel = lambda: goal_handle.is_cancel_requested or self.node.closing  # noqa: E731
+        res = solve_path(model, pt, progress=progress, cancel=cancel)
+        self._answer_path(acc, result, model, pt, res)
+
+    def _answer_path(self, acc: Accepted, result, model, pt, res) -> None:
+        """The result of a solved path: notes, clearance, timing, result fields, ghosts."""
         if res.status == PathStatus.TIME_BUDGET_REACHED and not res.complete:
             acc.notes.append(_prefix_note(res, pt.n, acc.time_budget))
         if self.node.closing and res.status == PathStatus.CANCELLED:
@@ -247,37 +255,8 @@ class PathAction:
             result, res, clearance, "; ".join(acc.notes), timed, model, pt.free_joints_only
         )
         if res.q is not None and len(res.q):
-            prefix = str(values.get("marker_frame_prefix", ""))
+            prefix = str(acc.state.values.get("marker_frame_prefix", ""))
             self.node.ghosts.path(model, res.q, res.utilization, prefix)
-
-    def _start(self, goal, acc: Accepted, model, stale_s: float):
-        """The start (rad | m) or None: goal.initial, else the joint_states that were fresh at
-        acceptance; ``acc`` gets the source and the note."""
-        if len(goal.initial.name):
-            q = conversions.joint_state_positions(goal.initial, model.joint_names, "initial")
-            acc.source = "goal.initial"
-        else:
-            msg, age = acc.joint_state, acc.joint_state_age
-            why = (
-                "no joint_states received"
-                if msg is None
-                else f"joint_states are stale ({age:.2f} s old > stale_joint_states_s {stale_s} s)"
-                if age > stale_s
-                else ""
-            )
-            if why:
-                acc.notes.append(f"{why}: no start (the IK follower starts at the neutral pose)")
-                return None
-            try:
-                q = conversions.joint_state_positions(msg, model.joint_names, "joint_states")
-            except LoadoptError as exc:
-                acc.notes.append(f"{exc}: no start")
-                return None
-            acc.source = f"joint_states (age {age:.3f} s at acceptance)"
-        stamp = self.node.get_clock().now().to_msg()
-        acc.start_msg = conversions.joint_state_msg(JointState, model.joint_names, q, None, stamp)
-        acc.notes.insert(0, f"start: {acc.source}")
-        return q
 
     def _feedback(self, goal_handle, acc: Accepted):
         """The solver's progress callback: feedback at most FEEDBACK_HZ, and the last one."""
@@ -354,21 +333,6 @@ class PathAction:
                 goal_handle.abort()
         except Exception as exc:  # noqa: BLE001 - e.g. a state transition refused at shutdown
             self.node.get_logger().warning(f"path goal state not set: {exc}")
-
-
-def _check_budget(budget: float, n: int, elapsed: Optional[float] = None) -> None:
-    """Refuse (InvalidTask: INVALID_INPUT) a budget (s) below ``MIN_S_PER_WAYPOINT`` per waypoint:
-    the goal's conversion, the result and the log record alone take ~0.75 ms per waypoint
-    (docs/path.md "Time budget"), so such a budget could not be held. Checked before the goal is
-    converted; ``elapsed`` (s since acceptance) is said in the refusal, so that the node's share
-    of the time to the answer is told apart from rclpy's (de)serialisation and DDS."""
-    need = n * MIN_S_PER_WAYPOINT
-    if budget < need:
-        when = f"; refused {elapsed:.4f} s after acceptance" if elapsed is not None else ""
-        raise InvalidTask(
-            f"time_budget {budget:g} s is too short for {n} waypoints: a path goal needs at "
-            f"least {MIN_S_PER_WAYPOINT * 1000:g} ms per waypoint ({need:g} s){when}"
-        )
 
 
 FEEDBACK_DEPTH = 100  # feedback messages held per reader (10 per second: 10 s of them)

@@ -8,7 +8,7 @@ import numpy as np
 
 from ..task import LoadTask
 from . import task_options
-from .cell import obstacle_to_msg
+from .task_options import obstacle_to_msg
 
 
 def request_message(

@@ -12,6 +12,7 @@ from dataclasses import dataclass, field, replace
 from typing import Callable, Dict, Optional
 
 from ..exceptions import LoadoptError
+from ..request import check_path_max_acceleration
 from .model_source import (
     ServingModel,
     build_serving_model,
@@ -24,7 +25,6 @@ from .model_source import (
 from .node_log import LogHandle
 from .param_files import probe_log_dir
 from .params import LOG_PARAMETERS, MODEL_PARAMETERS
-from .path_conversions import check_path_max_acceleration
 
 
 # a change of these is checked to leave some configuration collision-free (check_some_admissible)

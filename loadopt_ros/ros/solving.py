@@ -5,11 +5,12 @@ took at its arrival (model copies, parameter values) and the node's slot and pub
 time budget counts from arrival: the solver gets what the queue left of it, and a request whose
 budget ran out in the queue is answered at once (STATUS_BUSY, the message says so).
 
-Options: the request's budget and geometry (collision fields with the node's ``collision``,
-``collision_margin`` and ``arm_angle_limits`` values and the state's cell obstacles) are
-resolved at arrival (``early_options``), the other options with the model's weights when the
-solve starts (``task_options.from_request``); all go into the LoadTask, so the logged task (and
-its replay and export) holds every obstacle it was solved with.
+The request is read whole at arrival (``conversions.read_request``: its budget, every value
+and option, the geometry with the node's ``collision``, ``collision_margin`` and
+``arm_angle_limits`` values and the state's cell obstacles, checked before the request waits for a
+solver); its task is made on the model it solves on when a solver takes it
+(``loadopt_ros/request.py``). All options go into the LoadTask, so the logged task (and its replay
+and export) holds every obstacle it was solved with.
 """
 
 import time
@@ -18,14 +19,18 @@ from typing import Optional
 
 from sensor_msgs.msg import JointState
 
-from ..exceptions import InvalidTask, LoadoptError
+from .. import request_rules
+from ..collision import MAX_OBSTACLES
+from ..exceptions import InvalidTask
+from ..request import start_configuration, task_for
 from ..result import Status
 from ..search import REFERENCE, solve
 from ..taskfile import task_to_dict
-from . import cell, conversions, task_options, variants
-from .model_source import check_pair_count
+from . import conversions, variants
 
 MIN_BUDGET = 0.005  # s: a solve needs at least this much of its budget left to start
+_SEEDS = "started from the solver's own IK seeds"
+START = ("request.initial", "arrival", _SEEDS, _SEEDS)  # request.start_configuration
 
 
 def _reference_settings():
@@ -49,9 +54,16 @@ class RequestContext:
     log_note: str = ""
     joint_state: object = None  # the latest joint_states at arrival (or None)
     joint_state_age: float = 0.0  # its age at arrival (s)
+    q_start: object = None  # the start solved from (rad | m) or None
+
+    @classmethod
+    def at(cls, arrival: float, joint_state: tuple) -> "RequestContext":
+        """The context of a request that arrived at ``arrival`` (time.monotonic()) when the
+        latest joint_states were ``joint_state`` (message or None, its age in s)."""
+        return cls(arrival=arrival, joint_state=joint_state[0], joint_state_age=joint_state[1])
 
 
-def trimmed_request(req, max_names: int = conversions.MAX_NAMES):
+def trimmed_request(req, max_names: int = request_rules.MAX_NAMES):
     """A copy of ``req`` without the arrays and texts that exceed the limits (for the log): every
     field of the request is copied (a field added to the .srv too) but a text over
     ``MAX_TEXT`` characters, an array over ``max_names`` entries, an obstacle over its bounds and
@@ -65,42 +77,41 @@ def trimmed_request(req, max_names: int = conversions.MAX_NAMES):
             if max(len(value.name), len(value.position)) <= max_names:
                 out.initial.name, out.initial.position = value.name, value.position
             continue
-        elif isinstance(value, str) and len(value) > conversions.MAX_TEXT:
+        elif isinstance(value, str) and len(value) > request_rules.MAX_TEXT:
             continue
         elif hasattr(value, "__len__") and not isinstance(value, str) and len(value) > max_names:
             continue
         setattr(out, name, value)
     for frame in (out.tcp_pose.header, out.wrench.header):
-        if len(frame.frame_id) > conversions.MAX_TEXT:
+        if len(frame.frame_id) > request_rules.MAX_TEXT:
             frame.frame_id = ""
     return out
 
 
 def _kept_obstacles(obstacles) -> list:
     """The obstacle messages within their bounds (none when there are too many)."""
-    if len(obstacles) > cell.MAX_OBSTACLES:
+    if len(obstacles) > MAX_OBSTACLES:
         return []
     kept = []
     for ob in obstacles:
         try:
-            cell.check_obstacle_limits([ob])
+            request_rules.check_obstacle_limits([ob])
         except InvalidTask:
             continue
         kept.append(ob)
     return kept
 
 
-def early_options(request, state) -> dict:
-    """The request's time budget (s; the node's default for 0) and geometry (collision,
-    margin, obstacles after the cell's, arm-angle limits), resolved at arrival: the budget
-    sets the deadline, the geometry is checked before the request waits for a solver."""
-    defaults = task_options.Defaults(state.values, cell=state.cell)
-    return task_options.from_request(request, defaults, ("time_budget", *task_options.GEOMETRY))
-
-
 def solve_request(node, request, response, state, ctx: RequestContext) -> None:
-    """Answer ``request`` into ``response`` with ``state``; raises LoadoptError for bad input."""
-    max_names = conversions.name_limit(state.values)
+    """Answer ``request`` into ``response`` with ``state``; raises LoadoptError for bad input.
+
+    The request is read whole at arrival (``conversions``: bounds, values, options, its
+    obstacles against the model), waits for a solver with the time its budget leaves, and gets
+    its task on the model it solves on (``variants``; ``loadopt_ros.request``: start, frames,
+    weights). Each ros/ module is entered once on the way (``scripts/request_way.py``)."""
+    values = state.values
+    settings = _reference_settings() if values["search_mode"] == "reference" else None
+    max_names = conversions.name_limit(values)
     try:
         conversions.check_request_limits(request, max_names)
     except InvalidTask:
@@ -112,12 +123,8 @@ def solve_request(node, request, response, state, ctx: RequestContext) -> None:
             response, Status.MODEL_ERROR, f"no robot model: {state.model_error}"
         )
         return
-    ctx.joint_state, ctx.joint_state_age = node.latest_joint_state()  # the start at arrival
-    geometry = early_options(request, state)
-    budget = geometry["time_budget"]
-    cell.check_obstacles(state.serving.model, geometry["obstacles"][len(state.cell) :])
-    if geometry["collision"]:
-        check_pair_count(state.serving.model, len(geometry["obstacles"]))
+    read = conversions.read_request(request, state)
+    budget = read.options["time_budget"]
     deadline = ctx.arrival + budget
     if not node.wait_for_solver(deadline - MIN_BUDGET):
         ctx.queue_wait = time.monotonic() - ctx.arrival
@@ -126,7 +133,24 @@ def solve_request(node, request, response, state, ctx: RequestContext) -> None:
     ctx.queue_wait = time.monotonic() - ctx.arrival
     model = state.pool.get(timeout=10.0)
     try:
-        _solve(node, request, response, state, model, ctx, deadline, geometry)
+        # the request's group, the held joints at their joint_states values (variants.py)
+        model, variant = variants.model_for(model, request.group, ctx.joint_state)
+        weights = variants.default_weights(state.serving, model)
+        js = ctx.joint_state
+        js = None if js is None else (js.name, js.position)
+        stale = float(values["stale_joint_states_s"])
+        q0, source, note = start_configuration(
+            read.initial, js, ctx.joint_state_age, model.joint_names, stale, START
+        )
+        task, notes = task_for(read, model, q0, weights)
+        notes = [n for n in (variant, note) if n] + notes
+        task.time_budget = max(MIN_BUDGET, deadline - time.monotonic())  # what the queue left
+        task_dict = task_to_dict(model, task)
+        task_dict["robot"].pop("urdf_xml", None)  # the log's ModelRecord holds the URDF once
+        ctx.source, ctx.task_dict, ctx.q_start = source or "ik seeds", task_dict, q0
+        ctx.time_budget = task.time_budget
+        result = solve(model, task, settings=settings)
+        _answer(node, response, values, model, result, notes, ctx)
     finally:
         state.pool.put(model)
         node.release_solver()
@@ -141,59 +165,14 @@ def _not_started(node, budget: float, ctx: RequestContext) -> str:
     )
 
 
-def start_configuration(ctx: RequestContext, request, model, stale_s: float):
-    """(q or None, source text, note): request.initial, else the joint_states that were fresh at
-    the request's arrival, else IK seeds."""
-    if len(request.initial.name):
-        q = conversions.joint_state_positions(request.initial, model.joint_names, "initial")
-        return q, "request.initial", ""
-    msg, age = ctx.joint_state, ctx.joint_state_age
-    seeds = "started from the solver's own IK seeds"
-    if msg is None:
-        return None, "ik seeds", f"no joint_states received: {seeds}"
-    if age > stale_s:
-        return (
-            None,
-            "ik seeds",
-            f"joint_states are stale ({age:.2f} s old > stale_joint_states_s {stale_s} s): "
-            f"{seeds}",
-        )
-    try:
-        q = conversions.joint_state_positions(msg, model.joint_names, "joint_states")
-    except LoadoptError as exc:
-        return None, "ik seeds", f"{exc}: {seeds}"
-    return q, f"joint_states (age {age:.3f} s at arrival)", ""
-
-
-def _solve(node, request, response, state, model, ctx: RequestContext, deadline, geometry):
-    values, serving = state.values, state.serving
-    # the request's group, the held joints at their joint_states values (variants.py)
-    model, variant = variants.model_for(model, request.group, ctx.joint_state)
-    q0, source, note = start_configuration(
-        ctx, request, model, float(values["stale_joint_states_s"])
-    )
-    notes = [n for n in (variant, note) if n]
-    task, conv_notes = conversions.request_to_task(
-        request,
-        model,
-        defaults=task_options.Defaults(
-            values, default_weights=variants.default_weights(serving, model)
-        ),
-        q_start=q0,
-        given=geometry,
-    )
-    notes += conv_notes
-    task.time_budget = max(MIN_BUDGET, deadline - time.monotonic())  # what the queue left
+def _answer(node, response, values, model, result, notes, ctx: RequestContext) -> None:
+    """The response, the start's message for the log, the proposal and the ghost markers."""
     stamp = node.get_clock().now().to_msg()
-    if q0 is not None:
-        ctx.start_msg = conversions.joint_state_msg(JointState, model.joint_names, q0, None, stamp)
-    task_dict = task_to_dict(model, task)
-    task_dict["robot"].pop("urdf_xml", None)  # the log's ModelRecord holds the URDF once
-    ctx.source, ctx.task_dict, ctx.time_budget = source, task_dict, task.time_budget
-    settings = _reference_settings() if values["search_mode"] == "reference" else None
-    result = solve(model, task, settings=settings)
+    if ctx.q_start is not None:
+        names = model.joint_names
+        ctx.start_msg = conversions.joint_state_msg(JointState, names, ctx.q_start, None, stamp)
     ctx.evaluations = int(result.evaluations)
-    notes.insert(0, f"start: {source}")
+    notes.insert(0, f"start: {ctx.source}")
     if ctx.queue_wait > 0.01:
         notes.append(f"waited {ctx.queue_wait:.3f} s in the queue")
     checked = result.collision_checked
