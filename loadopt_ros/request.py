@@ -85,6 +85,12 @@ class PathRequest(NamedTuple):
     group: str
 
 
+def bounded_frames(model: RobotModel, q_start: Optional[np.ndarray]) -> Frames:
+    """The frame lookups of one request or goal (``frames.Frames``) whose refusals echo at most
+    ``echo.MAX_SHOWN`` names."""
+    return Frames(model, q_start, shown=shown)
+
+
 def start_configuration(
     initial: Optional[JointValues],
     joint_state: Optional[JointValues],
@@ -128,7 +134,7 @@ def task_for(
     """Returns (the LoadTask of ``req`` on ``model``, notes for the response message: frame
     conversions); ``default_weights``: the node's for the model (None: all 1)."""
     notes: List[str] = []
-    frames = Frames(model, q_start, shown=shown)
+    frames = bounded_frames(model, q_start)
     pose = req.pose
     position, quat = pose_in_base(pose.position, pose.orientation, pose.frame, frames, pose.where)
     if frames.is_moving(pose.frame):
@@ -227,7 +233,7 @@ def path_task_for(
 ) -> Tuple[PathTask, List[str]]:
     """Returns (the PathTask of ``req`` on ``model``, notes for the result message: the frames
     that move with the robot)."""
-    frames = Frames(model, q_start, shown=shown)
+    frames = bounded_frames(model, q_start)
     waypoints = _waypoints(req, frames)
     if req.connect_start and q_start is None:
         raise InvalidTask(

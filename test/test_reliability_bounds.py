@@ -19,7 +19,8 @@ from loadopt_ros import urdf_bounds, yamltext
 from loadopt_ros.collision import cellfile
 from loadopt_ros.exceptions import InvalidTask, ModelError
 from loadopt_ros.path.spec import ACCELERATION_RANGE
-from loadopt_ros.ros import path_conversions
+from loadopt_ros.request import check_path_max_acceleration, max_acceleration
+from loadopt_ros.ros import conversions
 from test_reliability import YUMI, chain_urdf, request_for, rss_mb, yumi
 from test_reliability_files import box_chain, run_cli
 
@@ -248,17 +249,16 @@ def test_goal_max_acceleration_within_the_parameter_range():
     """main: a goal's max_acceleration 1e-7 (the parameter refuses it) gave a 7,190 s
     trajectory, and 1e12 was accepted likewise."""
     model = SimpleNamespace(nq=7, joint_names=[f"j{i}" for i in range(7)])
-    lo, hi = path_conversions.acceleration_range()
+    lo, hi = conversions.ACCELERATION_RANGE
     assert (lo, hi) == (1e-6, 1e6) == ACCELERATION_RANGE  # the parameter's, the path file's
     for bad in (1e-7, 1e12, 0.0, -1.0):
-        goal = SimpleNamespace(max_acceleration=[bad])
         with pytest.raises(InvalidTask, match=r"max_acceleration\[0\].*within \[1e-06, 1e\+06\]"):
-            path_conversions._max_acceleration(goal, {}, model)
+            max_acceleration([bad], "max_acceleration", (lo, hi), model)
     for ok in ([lo], [hi], [2.0] * 7):
-        acc = path_conversions._max_acceleration(SimpleNamespace(max_acceleration=ok), {}, model)
+        acc = max_acceleration(ok, "max_acceleration", (lo, hi), model)
         assert np.allclose(acc, ok)
     with pytest.raises(InvalidTask, match="path_max_acceleration has 3 values"):
-        path_conversions.check_path_max_acceleration(model, {"path_max_acceleration": [1.0] * 3})
+        check_path_max_acceleration(model, {"path_max_acceleration": [1.0] * 3})
 
 
 # ---------------------------------------------------------------------------- path budgets

@@ -15,7 +15,7 @@ from loadopt_ros.ros import conversions as C
 from loadopt_ros.ros import model_source as M
 from loadopt_ros.ros import param_files as PF
 from loadopt_ros.ros import params as P
-from loadopt_ros.ros import text as T
+from loadopt_ros import echo as T
 from loadopt_ros.ros.node import model_from_parameters
 from loadopt_ros.ros.requests import request_message
 from loadopt_ros.ros.task_options import Defaults

@@ -1,5 +1,5 @@
-"""loadopt_ros.ros.cell: Obstacle messages <-> collision.Obstacle, the request's geometry and the
-cell file. No DDS: messages are built directly. The geometry check is independent of the
+"""loadopt_ros.ros.task_options: Obstacle messages <-> collision.Obstacle, the request's geometry
+and the cell file. No DDS: messages are built directly. The geometry check is independent of the
 conversion: coal's distance from a sphere probe to the converted obstacle equals the distance
 written out by hand from the message's own convention (shape_msgs order, a x + b y + c z + d)."""
 
@@ -12,17 +12,13 @@ from loadopt_interfaces.msg import Obstacle as ObstacleMsg
 from loadopt_interfaces.srv import ComputeBestConfiguration
 
 from loadopt_ros.collision import Obstacle, obstacle_from_dict
+from loadopt_ros.collision.cellfile import read_cell_file
 from loadopt_ros.collision.geometry import _obstacle_geometry
 from loadopt_ros.exceptions import InvalidTask
+from loadopt_ros.request_rules import check_obstacles
 from loadopt_ros.ros.model_source import model_from_parameters
-from loadopt_ros.ros import cell
-from loadopt_ros.ros.cell import (
-    check_obstacles,
-    obstacle_from_msg,
-    obstacle_to_msg,
-    read_cell_file,
-)
-from loadopt_ros.ros.task_options import request_geometry
+from loadopt_ros.ros import task_options as cell
+from loadopt_ros.ros.task_options import obstacle_from_msg, obstacle_to_msg, request_geometry
 
 VALUES = {"collision": True, "collision_margin": 0.01, "arm_angle_limits": []}
 

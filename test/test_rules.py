@@ -12,21 +12,13 @@ import pinocchio as pin
 import pytest
 import yaml
 
-from loadopt_ros import frames, rules, task
+from loadopt_ros import frames, request, request_rules, rules, task
 from loadopt_ros.collision import obstacle_from_dict
 from loadopt_ros.constraints.arm_angle import STRUCTURES, find_structure
 from loadopt_ros.exceptions import InvalidTask, LoadoptError
 from loadopt_ros.manifold import TaskManifold
 from loadopt_ros.path.pathfile import path_from_dict
-from loadopt_ros.ros import (
-    cell,
-    conversions,
-    model_source,
-    params,
-    path_conversions,
-    solving,
-    task_options,
-)
+from loadopt_ros.ros import conversions, model_source, params, task_options
 from loadopt_ros.ros.requests import request_message
 from loadopt_ros.study import StudyError, geometry, sweeps
 from loadopt_ros.taskfile import task_from_dict
@@ -65,7 +57,9 @@ def _quaternion_front_ends(q, model):
     p["orientation"] = q.tolist()
     ob = {"id": "b", "shape": "box", "dimensions": [0.1, 0.1, 0.1]}
     ob["pose"] = {"position": [1.0, 0.0, 0.0], "orientation": q.tolist()}
-    msg = cell.obstacle_to_msg(obstacle_from_dict({**ob, "pose": {"position": [1.0, 0, 0]}}))
+    msg = task_options.obstacle_to_msg(
+        obstacle_from_dict({**ob, "pose": {"position": [1.0, 0, 0]}})
+    )
     msg.pose.orientation.x, msg.pose.orientation.y = float(q[0]), float(q[1])
     msg.pose.orientation.z, msg.pose.orientation.w = float(q[2]), float(q[3])
     req = request_message(d["pose"]["position"], q.tolist())
@@ -78,7 +72,7 @@ def _quaternion_front_ends(q, model):
             req, model, defaults=defaults, q_start=None
         ),
         "path goal pose": lambda: conversions.pose_to_arrays(req.tcp_pose.pose, "poses[0]"),
-        "request obstacle": lambda: cell.obstacle_from_msg(msg),
+        "request obstacle": lambda: task_options.obstacle_from_msg(msg),
         "study placement": lambda: geometry.rotation_from(quaternion=q),
         "study orientations": lambda: sweeps.orientations([q.tolist()]),
     }
@@ -137,7 +131,7 @@ def test_arm_angle_range_same_verdict_in_every_front_end(lim, ok):
     lim = [float(v) for v in lim]
     verdicts = {
         "task": _verdict(lambda: task.LoadTask([0, 0, 0], Q0, np.zeros(6), arm_angle_limits=lim)),
-        "request": _verdict(lambda: cell.arm_angle_bounds(lim, "arm_angle_limits")),
+        "request": _verdict(lambda: request_rules.arm_angle_bounds(lim, "arm_angle_limits")),
         "parameter": not params.check_values({"arm_angle_limits": lim})[1],
     }
     assert verdicts == {"task": ok, "request": ok, "parameter": ok}
@@ -149,7 +143,7 @@ def test_arm_angle_clipped_and_the_whole_circle():
     t = task.LoadTask([0, 0, 0], Q0, np.zeros(6), arm_angle_limits=(-math.pi - 0.5e-9, 0.0))
     assert t.arm_angle_limits == (-math.pi, 0.0)
     # a request's [-pi, pi] is no bound (the message's way to say none), a task keeps it
-    assert cell.arm_angle_bounds([-math.pi, math.pi], "arm_angle_limits") is None
+    assert request_rules.arm_angle_bounds([-math.pi, math.pi], "arm_angle_limits") is None
     assert task.LoadTask([0, 0, 0], Q0, np.zeros(6), arm_angle_limits=(-math.pi, math.pi))
     with pytest.raises(InvalidTask, match=r"arm_angle_limits \[1.0, 0.5\] must be \[min, max\]"):
         rules.arm_angle_range(1.0, 0.5)
@@ -174,8 +168,8 @@ def test_arm_angle_structure_one_search(yumi):
     [
         (0.0, 7.0, 7.0),
         (2.5, 2.5, 2.5),
-        (path_conversions.MAX_TIME_BUDGET, 3600.0, 3600.0),
-        (path_conversions.MAX_TIME_BUDGET + 1e-9, 3600.0 + 1e-9, None),
+        (request_rules.MAX_TIME_BUDGET, 3600.0, 3600.0),
+        (request_rules.MAX_TIME_BUDGET + 1e-9, 3600.0 + 1e-9, None),
         (-1e-12, None, None),
         (math.inf, None, None),
         (math.nan, None, None),
@@ -200,10 +194,11 @@ def test_time_budget_same_rule_for_requests_and_goals(budget, request_answer, go
             0
         ].time_budget
 
-    state = SimpleNamespace(values=values, cell=())
-    assert answer(lambda: solving.early_options(req, state)["time_budget"]) == request_answer
+    only = ("time_budget",)
+    at_arrival = lambda: task_options.from_request(req, defaults, only)["time_budget"]  # noqa: E731
+    assert answer(at_arrival) == request_answer
     assert answer(service) == request_answer
-    assert answer(lambda: path_conversions.goal_budget(goal, 7.0)) == goal_answer
+    assert answer(lambda: conversions.goal_budget(goal, 7.0)) == goal_answer
     assert answer(lambda: rules.time_budget(budget, 7.0)) == request_answer
 
 
@@ -212,7 +207,7 @@ def test_time_budget_messages_stay_the_same():
         rules.time_budget(-1.0, 1.0)
     assert str(e.value) == "time_budget is -1.0: must be >= 0 s (0 = the node's default)"
     with pytest.raises(InvalidTask) as e:
-        path_conversions.goal_budget(SimpleNamespace(time_budget=5000.0), 1.0)
+        conversions.goal_budget(SimpleNamespace(time_budget=5000.0), 1.0)
     assert str(e.value) == (
         "time_budget is 5000.0: must be within [0, 3600] s (0 = the node's path_time_budget)"
     )
@@ -244,7 +239,7 @@ def test_unknown_frame_refused_in_the_core_and_bounded_in_the_node(yumi):
     with pytest.raises(InvalidTask, match="pose 'world2' is not a frame of the model") as core:
         frames.Frames(yumi, None).transform("world2", "pose")
     with pytest.raises(InvalidTask, match="more") as node:
-        conversions.Frames(yumi, None).transform("world2", "pose")
+        request.bounded_frames(yumi, None).transform("world2", "pose")
     assert str(core.value).startswith(str(node.value).split(", or one of")[0])
 
 
@@ -252,12 +247,12 @@ def test_unknown_frame_lists_the_likely_frames_first(yumi):
     """The node shows 8 of the model's frames: the TCP and base frames and the names close
     to the wrong one come first, not the first links of the model."""
     with pytest.raises(InvalidTask) as exc:
-        conversions.Frames(yumi, None).transform("world", "pose")
+        request.bounded_frames(yumi, None).transform("world", "pose")
     listed = str(exc.value).split("or one of [")[1]
     assert listed.startswith(f"{yumi.tcp_frame!r}, {yumi.base_frame!r}"), listed
     assert "more)" in listed  # still bounded
     with pytest.raises(InvalidTask) as exc:
-        conversions.Frames(yumi, None).transform("yumi_link_7", "pose")
+        request.bounded_frames(yumi, None).transform("yumi_link_7", "pose")
     listed = str(exc.value).split("or one of [")[1].split(", ")
     assert "'yumi_link_7_r'" in listed[:3], listed  # the close name among the first
     everything = frames.frames_for_message(yumi, frames.model_frames(yumi), "x")

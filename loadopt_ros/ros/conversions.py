@@ -33,7 +33,7 @@ import numpy as np
 from .. import options, request_rules, rules
 from ..echo import MAX_MESSAGE, bounded_message, shown  # noqa: F401  (re-exported)
 from ..exceptions import InvalidTask
-from ..frames import Frames, model_frames  # noqa: F401  (re-exported)
+from ..frames import model_frames  # noqa: F401  (re-exported)
 from ..model import RobotModel
 from ..options import MAX_ALTERNATIVES
 from ..path.spec import MAX_WAYPOINTS, PATH_OBJECTIVES
@@ -191,9 +191,10 @@ def n_waypoints(goal: Any) -> int:
     return len(goal.waypoints) or len(goal.path.poses)
 
 
-def goal_budget(goal: Any, values: dict) -> float:
-    """The goal's time budget (s), or the node's ``path_time_budget`` for 0."""
+def goal_budget(goal: Any, default_budget: float) -> float:
+    """The goal's time budget (s), or the node's ``path_time_budget`` ``default_budget`` for 0."""
     opt = options.BY_NAME["time_budget"]
+    values = {"path_time_budget": default_budget}
     return request_rules.budget(goal.time_budget, opt, options.PATH, values)
 
 

@@ -197,7 +197,7 @@ class PathAction:
         progress = self._feedback(goal_handle, acc)  # made first: one visit per ros/ module
         conversions.check_goal_limits(goal, conversions.name_limit(values))
         # refused at once: the budget and the waypoint count are known before any conversion
-        acc.time_budget = conversions.goal_budget(goal, values)
+        acc.time_budget = conversions.goal_budget(goal, float(values["path_time_budget"]))
         check_path_budget(acc.time_budget, n, time.monotonic() - acc.arrival)
         if state.serving is None:
             path_conversions.error_result(
