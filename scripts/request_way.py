@@ -160,7 +160,7 @@ def _start(model: Any) -> Any:
 
 
 def service_way(state: Any) -> Way:
-    """A request with a start, weights by name and an obstacle of its own (collision off)."""
+    """A request with a start, weights by name and an obstacle of its own (collision on)."""
     from loadopt_ros.collision import Obstacle
     from loadopt_ros.ros.requests import request_message
     from loadopt_ros.ros.solving import RequestContext, solve_request
@@ -174,7 +174,7 @@ def service_way(state: Any) -> Way:
     req = request_message(
         p, quat, (0.0, 0.0, -5.0, 0.0, 0.0, 0.0), initial=(names, q),
         joint_weights=[1.0] * len(names), joint_weight_names=names,
-        obstacles=[box], collision=False, time_budget=0.2,
+        obstacles=[box], collision=True, time_budget=0.2,
     )  # fmt: skip
     node = NodeStandIn(_joint_state(model, q))
     response = ComputeBestConfiguration.Response()

@@ -54,7 +54,6 @@ class RequestContext:
     log_note: str = ""
     joint_state: object = None  # the latest joint_states at arrival (or None)
     joint_state_age: float = 0.0  # its age at arrival (s)
-    q_start: object = None  # the start solved from (rad | m) or None
 
     @classmethod
     def at(cls, arrival: float, joint_state: tuple) -> "RequestContext":
@@ -147,8 +146,16 @@ def solve_request(node, request, response, state, ctx: RequestContext) -> None:
         task.time_budget = max(MIN_BUDGET, deadline - time.monotonic())  # what the queue left
         task_dict = task_to_dict(model, task)
         task_dict["robot"].pop("urdf_xml", None)  # the log's ModelRecord holds the URDF once
-        ctx.source, ctx.task_dict, ctx.q_start = source or "ik seeds", task_dict, q0
-        ctx.time_budget = task.time_budget
+        ctx.source, ctx.task_dict, ctx.time_budget = (
+            source or "ik seeds",
+            task_dict,
+            task.time_budget,
+        )
+        if q0 is not None:  # the start for the log (a JointState: no ros/ module entered)
+            ctx.start_msg = JointState(
+                name=list(model.joint_names), position=[float(v) for v in q0]
+            )
+            ctx.start_msg.header.stamp = node.get_clock().now().to_msg()
         result = solve(model, task, settings=settings)
         _answer(node, response, values, model, result, notes, ctx)
     finally:
@@ -167,10 +174,6 @@ def _not_started(node, budget: float, ctx: RequestContext) -> str:
 
 def _answer(node, response, values, model, result, notes, ctx: RequestContext) -> None:
     """The response, the start's message for the log, the proposal and the ghost markers."""
-    stamp = node.get_clock().now().to_msg()
-    if ctx.q_start is not None:
-        names = model.joint_names
-        ctx.start_msg = conversions.joint_state_msg(JointState, names, ctx.q_start, None, stamp)
     ctx.evaluations = int(result.evaluations)
     notes.insert(0, f"start: {ctx.source}")
     if ctx.queue_wait > 0.01:
