@@ -130,10 +130,10 @@ def solve_request(node, request, response, state, ctx: RequestContext) -> None:
         conversions.error_response(response, Status.BUSY, _not_started(node, budget, ctx))
         return
     ctx.queue_wait = time.monotonic() - ctx.arrival
-    model = state.pool.get(timeout=10.0)
+    worker = state.pool.get(timeout=10.0)
     try:
         # the request's group, the held joints at their joint_states values (variants.py)
-        model, variant = variants.model_for(model, request.group, ctx.joint_state)
+        model, variant = variants.model_for(worker, request.group, ctx.joint_state)
         weights = variants.default_weights(state.serving, model)
         js = ctx.joint_state
         js = None if js is None else (js.name, js.position)
@@ -146,11 +146,8 @@ def solve_request(node, request, response, state, ctx: RequestContext) -> None:
         task.time_budget = max(MIN_BUDGET, deadline - time.monotonic())  # what the queue left
         task_dict = task_to_dict(model, task)
         task_dict["robot"].pop("urdf_xml", None)  # the log's ModelRecord holds the URDF once
-        ctx.source, ctx.task_dict, ctx.time_budget = (
-            source or "ik seeds",
-            task_dict,
-            task.time_budget,
-        )
+        ctx.source, ctx.task_dict = source or "ik seeds", task_dict
+        ctx.time_budget = task.time_budget
         if q0 is not None:  # the start for the log (a JointState: no ros/ module entered)
             ctx.start_msg = JointState(
                 name=list(model.joint_names), position=[float(v) for v in q0]
@@ -159,7 +156,7 @@ def solve_request(node, request, response, state, ctx: RequestContext) -> None:
         result = solve(model, task, settings=settings)
         _answer(node, response, values, model, result, notes, ctx)
     finally:
-        state.pool.put(model)
+        state.pool.put(worker)
         node.release_solver()
 
 
