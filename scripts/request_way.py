@@ -136,13 +136,14 @@ def node_labels() -> Dict[Any, str]:
     return out
 
 
-def serving_state() -> Any:
-    """The node's default parameters on ``yumi_right``, its model and one worker."""
+def serving_state(**given: Any) -> Any:
+    """The node's default parameters on ``yumi_right`` (``given``: other values), its model and
+    one worker."""
     from loadopt_ros.ros.params import PARAMETERS
     from loadopt_ros.ros.serving import ServingState, try_model, with_pool
 
     values = {name: spec.default for name, spec in PARAMETERS.items()}
-    values.update(log_enabled=False, time_budget=0.2, path_time_budget=2.0)
+    values.update({"log_enabled": False, "time_budget": 0.2, "path_time_budget": 2.0, **given})
     serving, error = try_model(values, "", 0)
     if serving is None:
         raise SystemExit(f"the model could not be built: {error}")
