@@ -263,9 +263,12 @@ def _approach(goal: Any) -> bool:
     return goal.approach != goal.APPROACH_OFF
 
 
-def read_goal(goal: Any, values: dict, cell: Sequence[Any] = ()) -> PathRequest:
+def read_goal(
+    goal: Any, values: dict, cell: Sequence[Any] = (), given: Optional[dict] = None
+) -> PathRequest:
     """The PathRequest of a ComputeBestPath goal (module docstring) with the node's parameter
-    ``values`` and the cell's obstacles; its bounds are ``check_goal_limits``'. InvalidTask."""
+    ``values`` and the cell's obstacles (``given``: options already resolved, e.g. the budget
+    checked at acceptance); its bounds are ``check_goal_limits``'. InvalidTask."""
     poses, wrenches = _goal_poses(goal)
     n = len(poses)
     fixed = _per_waypoint("fixed_axes", goal.fixed_axes, n, np.ones(6, dtype=bool), flags=True)
@@ -280,7 +283,7 @@ def read_goal(goal: Any, values: dict, cell: Sequence[Any] = ()) -> PathRequest:
     acc_name = "max_acceleration" if own_acc else "path_max_acceleration"
     approach, initial = _approach(goal), _initial(goal.initial)
     defaults = task_options.Defaults(values, options.PATH, cell=tuple(cell))
-    opts = task_options.from_request(goal, defaults, skip=task_options.DEFERRED)
+    opts = task_options.from_request(goal, defaults, given=given, skip=task_options.DEFERRED)
     weights = (list(goal.joint_weights), list(goal.joint_weight_names))
     return PathRequest(
         poses, wrenches, fixed, tol, opts, weights, list(goal.max_joint_step),

@@ -204,7 +204,7 @@ class PathAction:
                 result, R.STATUS_MODEL_ERROR, f"no robot model: {state.model_error}"
             )
             return
-        read = conversions.read_goal(goal, values, state.cell)
+        read = conversions.read_goal(goal, values, state.cell, {"time_budget": acc.time_budget})
         serving = state.serving
         model = serving.path_model  # never the pool's models: their pinocchio Data is in use
         if model is None:
