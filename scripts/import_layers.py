@@ -71,6 +71,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
             "loadopt_ros.frame_ids",
             "loadopt_ros.urdf_bounds",
             "loadopt_ros.urdf_tree",
+            "loadopt_ros.echo",
         ),
     ),
     ("geometry", ("loadopt_ros.collision.*",)),
@@ -94,12 +95,14 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
             "loadopt_ros.task",
             "loadopt_ros.result",
             "loadopt_ros.taskfile",
+            "loadopt_ros.request_rules",
         ),
     ),
     ("constraints", ("loadopt_ros.constraints.*",)),
     ("manifold", ("loadopt_ros.manifold",)),
     ("search", ("loadopt_ros.search.*",)),
     ("path", ("loadopt_ros.path.*",)),
+    ("request", ("loadopt_ros.request",)),
     ("facade", ("loadopt_ros",)),
     ("library", ("loadopt_ros.online.*", "loadopt_ros.sim.*", "loadopt_ros.solve_log.*")),
     ("front ends", ("loadopt_ros.study.*", "loadopt_ros.cli.*", "loadopt_ros.ros.*")),
@@ -110,10 +113,7 @@ Layers = Sequence[tuple[str, Sequence[str]]]
 
 # Circles that another change removes: listed here with the reason until it lands (then the
 # entry goes; a listed circle that no longer exists is a finding too, so the list cannot rot).
-KNOWN_CIRCLES: tuple[tuple[str, ...], ...] = (
-    # the request conversion of ros/ is being rebuilt as one module (one way in for a request)
-    ("loadopt_ros.ros.conversions", "loadopt_ros.ros.task_options"),
-)
+KNOWN_CIRCLES: tuple[tuple[str, ...], ...] = ()
 
 
 @dataclass(frozen=True)
