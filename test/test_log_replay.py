@@ -237,3 +237,24 @@ def test_replay_uses_the_node_search_mode_and_the_logged_count():
         search.REFERENCE.n_multistart
     )
     assert replay._settings(old, None, True) is None  # reported NOT REPRODUCIBLE
+
+
+def test_urdf_file_of_a_solve_read_from_no_file(tmp_path):
+    """``with_urdf_file`` names the URDF after the run when the solve came from a file, after the
+    model alone when it did not (``log_file`` None: it used to fail on ``None.stem``), and writes
+    each distinct URDF once."""
+    urdfs = {}
+    d = {"robot": {"urdf_xml": "<robot name='a'/>", "tcp_frame": "tool0"}, "pose": {}}
+    out = replay.with_urdf_file(d, None, "m1", urdfs, tmp_path)
+    assert out["robot"] == {"urdf": "m1.urdf", "tcp_frame": "tool0"}
+    assert (tmp_path / "m1.urdf").read_text(encoding="utf-8") == "<robot name='a'/>"
+    run = tmp_path / "loadopt_2026_01_01-00_00_00_3.mcap"
+    again = replay.with_urdf_file(d, run, "m2", urdfs, tmp_path)
+    assert again["robot"]["urdf"] == "m1.urdf"  # the same URDF text: the same file
+    other = {"robot": {"urdf_xml": "<robot name='b'/>"}}
+    named = replay.with_urdf_file(other, run, "m2", urdfs, tmp_path)
+    assert named["robot"] == {"urdf": "loadopt_2026_01_01-00_00_00_m2.urdf"}
+    assert sorted(p.name for p in tmp_path.iterdir()) == [
+        "loadopt_2026_01_01-00_00_00_m2.urdf",
+        "m1.urdf",
+    ]

@@ -7,7 +7,10 @@ the text a ``ros2msg`` schema holds (the root definition, then every dependency 
 import os
 import re
 from pathlib import Path
-from typing import List
+from typing import List, Tuple
+
+# one record ready for the file: (topic, type name, CDR bytes, publish time ns)
+Payload = Tuple[str, str, bytes, int]
 
 INTERFACE_PACKAGE = "loadopt_interfaces"
 SERVICE_TYPE = "ComputeBestConfiguration"
@@ -117,7 +120,7 @@ def _dependencies(text: str, package: str) -> List[str]:
     """The types the fields of a .msg text use, named as rosbag2 names them: as the field spells
     the type (``std_msgs/Header``), a bare name prefixed with ``package`` (``pkg/Name``); sorted
     (rosbag2 keeps them in a ``std::set``)."""
-    deps = set()
+    deps: set[str] = set()
     for m in _ROSBAG2_FIELD.finditer(text):
         typ = m.group(1)
         if typ in _ROSBAG2_PRIMITIVES or typ in _PRIMITIVES:
@@ -126,7 +129,7 @@ def _dependencies(text: str, package: str) -> List[str]:
     return sorted(deps)
 
 
-def _split_name(name: str):
+def _split_name(name: str) -> Tuple[str, str, str]:
     """(package, kind, type) of ``pkg/Name``, ``pkg/msg/Name``, ``pkg/srv/Name_Part`` or
     ``pkg/action/Name_Part``."""
     parts = name.split("/")
@@ -199,7 +202,7 @@ def complete_definition(type_name: str) -> str:
         root = _event_text(package, name[: -len("_Event")])
     else:
         root = _msg_text(type_name)
-    seen = set()
+    seen: set[str] = set()
 
     def expand(text: str, context: str) -> str:
         out = text

@@ -7,10 +7,13 @@ neither needs ROS at run time.
 import json
 import re
 from pathlib import Path
-from typing import Any, Dict
+from typing import TYPE_CHECKING, Any, Dict, Iterable, List, Optional, Tuple, Union
 
 import numpy as np
 import yaml
+
+if TYPE_CHECKING:
+    from mcap.records import Schema
 
 from .definitions import (
     ACTION_PART,
@@ -76,7 +79,7 @@ def dump_yaml(value: Any) -> str:
     )
 
 
-def message_to_dict(msg) -> Any:
+def message_to_dict(msg: Any) -> Any:
     """A ROS message object (rclpy generated class, or anything with the fields as attributes /
     keys) as nested dicts and lists of plain values, the form the CDR encoder takes."""
     if hasattr(msg, "get_fields_and_field_types"):
@@ -122,7 +125,7 @@ class Encoders:
     A field a value does not give gets its type's default (0, "", false, empty).
     """
 
-    def __init__(self):
+    def __init__(self) -> None:
         from .. import optional
 
         optional.require("rosbags")  # MissingDependency: the log says why it is off
@@ -142,19 +145,19 @@ class Encoders:
             name = self._known[type_name] = normalize_msgtype(type_name)
         return name
 
-    def encode(self, type_name: str, value) -> bytes:
+    def encode(self, type_name: str, value: Any) -> bytes:
         name = self._name(type_name)
         msg = self._build(name, message_to_dict(value))
         return bytes(self._store.serialize_cdr(msg, name))
 
-    def _build(self, name: str, value):
+    def _build(self, name: str, value: Optional[Dict[str, Any]]) -> Any:
         _consts, fields = self._store.fielddefs[name]
         value = value or {}
         return self._store.types[name](
             **{f: self._value(kind, value.get(f)) for f, kind in fields}
         )
 
-    def _value(self, kind, value):
+    def _value(self, kind: Any, value: Any) -> Any:
         """A field value in the form rosbags serialises (``kind``: its (Nodetype, args))."""
         from rosbags.interfaces import Nodetype
 
@@ -170,7 +173,7 @@ class Encoders:
         return [self._value(sub, v) for v in items]
 
 
-def _base(typ: str, value):
+def _base(typ: str, value: Any) -> Union[str, bool, float, int]:
     """A primitive value of ROS type ``typ`` (None = its default)."""
     if typ in ("string", "wstring"):
         return "" if value is None else str(value)
@@ -181,7 +184,13 @@ def _base(typ: str, value):
     return int(value) if value is not None else 0
 
 
-def bounded(value, path: str, cut: Dict[str, int], items=RECORD_MAX_ITEMS, chars=RECORD_MAX_CHARS):
+def bounded(
+    value: Any,
+    path: str,
+    cut: Dict[str, int],
+    items: int = RECORD_MAX_ITEMS,
+    chars: int = RECORD_MAX_CHARS,
+) -> Any:
     """``value`` (plain dicts / lists / strings) with every list longer than ``items`` cut to its
     first ``items`` values and every string longer than ``chars`` to its first ``chars``
     characters; ``cut`` gets ``path -> original length`` of each (``a.b[2]`` paths)."""
@@ -198,7 +207,12 @@ def bounded(value, path: str, cut: Dict[str, int], items=RECORD_MAX_ITEMS, chars
     return value
 
 
-def summarised(messages, record: dict, text_field: str, max_record_bytes: int):
+def summarised(
+    messages: Iterable[Tuple[str, Any]],
+    record: Dict[str, Any],
+    text_field: str,
+    max_record_bytes: int,
+) -> Tuple[List[Any], Dict[str, Any]]:
     """One record group (a solve's or a path goal's) summarised to fit ``max_record_bytes``:
     ``messages`` ``[(name, plain value)]`` (the request and response, or the goal and result)
     ``bounded`` under their names, the record's ``start`` bounded, its ``text_field`` (the task or
@@ -219,11 +233,11 @@ def summarised(messages, record: dict, text_field: str, max_record_bytes: int):
     return out, record
 
 
-def ros_time(ns: int) -> dict:
+def ros_time(ns: int) -> Dict[str, int]:
     return {"sec": int(ns // 1_000_000_000), "nanosec": int(ns % 1_000_000_000)}
 
 
-def joint_state_dict(start) -> dict:
+def joint_state_dict(start: Any) -> Dict[str, Any]:
     if start is None:
         return {}
     if isinstance(start, (tuple, list)) and len(start) == 2:
@@ -232,7 +246,7 @@ def joint_state_dict(start) -> dict:
     return message_to_dict(start)
 
 
-def field_of(msg, name, default):
+def field_of(msg: Any, name: str, default: Any) -> Any:
     if isinstance(msg, dict):
         return msg.get(name, default)
     return getattr(msg, name, default)
@@ -241,7 +255,7 @@ def field_of(msg, name, default):
 _SRV_TYPE = re.compile(r"\b([a-zA-Z][a-zA-Z0-9_]*)/(?:srv|action)/([A-Z][A-Za-z0-9_]*)")
 
 
-def for_mcap_ros2(name: str, text: str):
+def for_mcap_ros2(name: str, text: str) -> Tuple[str, str]:
     """(name, text) of a schema in the form mcap_ros2's parser takes: a service part's name
     joined (``Name_Request`` -> ``NameRequest``, likewise an action's ``Name_Goal``, ``_Result``,
     ``_Feedback``) and ``pkg/srv/Name`` / ``pkg/action/Name`` spelled ``pkg/Name`` (its .msg
@@ -265,7 +279,7 @@ class Decoders:
     between files (older logs), never within one.
     """
 
-    def __init__(self):
+    def __init__(self) -> None:
         from .. import optional
 
         optional.require("rosbags")  # MissingDependency: the log says why it is off
@@ -274,7 +288,7 @@ class Decoders:
         self._store = get_typestore(Stores.EMPTY)
         self._by_schema: Dict[int, str] = {}  # schema id -> the rosbags type name
 
-    def _name(self, schema) -> str:
+    def _name(self, schema: "Schema") -> str:
         name = self._by_schema.get(schema.id)
         if name is None:
             from rosbags.typesys import get_types_from_msg
@@ -285,12 +299,12 @@ class Decoders:
             name = self._by_schema[schema.id] = normalize_msgtype(schema.name)
         return name
 
-    def decode(self, schema, data: bytes):
+    def decode(self, schema: "Schema", data: bytes) -> Any:
         """The message of CDR ``data`` under ``schema`` (an mcap Schema record)."""
         return _plain_message(self._store.deserialize_cdr(bytes(data), self._name(schema)))
 
 
-def _plain_message(value):
+def _plain_message(value: Any) -> Any:
     """A rosbags message (dataclass) as nested SimpleNamespaces of plain values."""
     from types import SimpleNamespace
 

@@ -13,7 +13,7 @@ taking an existing one) and ``trim_folder`` keeps the folder's log files within 
 import datetime
 import os
 from pathlib import Path
-from typing import List
+from typing import List, Tuple
 
 
 def provisional_end() -> bytes:
@@ -32,7 +32,7 @@ class CommitFile:
     writes them, plus ``end`` (not counted as written), with one ``os.pwrite`` at the committed
     position, then fsyncs. The next commit starts where ``end`` started, overwriting it."""
 
-    def __init__(self, fd: int, path: Path, fsync: bool):
+    def __init__(self, fd: int, path: Path, fsync: bool) -> None:
         self.path = path
         self.fd = fd
         self.position = 0
@@ -40,7 +40,7 @@ class CommitFile:
         self.fsync = fsync
         self.end = b""  # the end written by the last commit (at ``position``)
 
-    def write(self, data) -> int:
+    def write(self, data: bytes) -> int:
         self.pending += data
         return len(data)
 
@@ -90,7 +90,9 @@ class CommitFile:
 _pwrite = os.pwrite  # tests replace it to simulate a full disk
 
 
-def create_file(log_dir: Path, started: datetime.datetime, stem: str, index: int):
+def create_file(
+    log_dir: Path, started: datetime.datetime, stem: str, index: int
+) -> Tuple[int, Path, str]:
     """(fd, path, stem) of a new file, created with O_EXCL so that no two writers share one.
 
     The first file of a run (``stem`` "") is ``loadopt_<start time>_0.mcap``; when that name is
@@ -111,7 +113,9 @@ def create_file(log_dir: Path, started: datetime.datetime, stem: str, index: int
     raise FileExistsError(f"no free file name for {base} in {log_dir}")
 
 
-def trim_folder(log_dir: Path, current: Path, current_bytes: int, cap: int, removed: List) -> int:
+def trim_folder(
+    log_dir: Path, current: Path, current_bytes: int, cap: int, removed: List[Path]
+) -> int:
     """Remove the oldest of the folder's other log files (``loadopt_*.mcap``; modification time,
     then name) until they and ``current`` (``current_bytes`` long, never removed, even when it
     alone is over the cap) total at most ``cap`` bytes; each removed path is appended to

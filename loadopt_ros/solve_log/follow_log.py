@@ -18,8 +18,20 @@ import json
 import queue
 import threading
 import time
+from typing import TYPE_CHECKING, Any, Dict, Iterable, List, Optional, Sequence, Tuple, Union
 
+from .definitions import Payload
 from .encoding import Encoders, message_to_dict, ros_time
+from .log_target import RecordLog
+
+if TYPE_CHECKING:
+    from ..model import RobotModel
+    from ..online.replay import ReplayResult
+    from ..online.settings import FollowSettings
+    from ..task import LoadTask
+
+Queued = Tuple[str, str, Any, int]  # (channel leaf, type name, plain value, publish time ns)
+FollowRecordDict = Dict[str, Any]  # a decoded FollowRecord (read_follow_records)
 
 RECORD_TYPE = "loadopt_interfaces/msg/FollowRecord"
 STATUS_TYPE = "loadopt_interfaces/msg/FollowStatus"
@@ -28,29 +40,39 @@ COMMIT_PERIOD = 0.5  # s
 MAX_QUEUE = 10000  # records waiting; more are dropped (counted)
 
 
-def _topic(log, leaf):
+def _topic(log: RecordLog, leaf: str) -> str:
     return f"{log.node_name.rstrip('/')}/follow/{leaf}"
 
 
 class FollowLogWriter:
     """Queued, grouped commits of one session's records to a ``SolveLog``."""
 
-    def __init__(self, log, model_id: str):
+    def __init__(self, log: RecordLog, model_id: str) -> None:
         self.log, self.model_id = log, model_id
         self._enc = Encoders()
-        self._q = queue.Queue(MAX_QUEUE)
+        self._q: "queue.Queue[Optional[Queued]]" = queue.Queue(MAX_QUEUE)
         self.dropped = 0
         self.written = 0
         self._thread = threading.Thread(target=self._run, name="follow-log", daemon=True)
         self._thread.start()
 
-    def put(self, leaf: str, type_name: str, value) -> None:
+    def put(self, leaf: str, type_name: str, value: Any) -> None:
         try:
             self._q.put_nowait((leaf, type_name, message_to_dict(value), time.time_ns()))
         except queue.Full:
             self.dropped += 1
 
-    def record(self, session_id, kind, cycle, state, inputs, command, held, reason) -> None:
+    def record(
+        self,
+        session_id: str,
+        kind: str,
+        cycle: int,
+        state: Any,
+        inputs: Any,
+        command: Optional[Sequence[float]],
+        held: bool,
+        reason: str,
+    ) -> None:
         self.put(
             "record",
             RECORD_TYPE,
@@ -68,10 +90,10 @@ class FollowLogWriter:
             },
         )
 
-    def _run(self):
+    def _run(self) -> None:
         stop = False
         while not stop:
-            batch = []
+            batch: List[Queued] = []
             deadline = time.monotonic() + COMMIT_PERIOD
             while time.monotonic() < deadline:
                 try:
@@ -85,8 +107,8 @@ class FollowLogWriter:
             if batch:
                 self._commit(batch)
 
-    def _commit(self, batch):
-        payloads = []
+    def _commit(self, batch: List[Queued]) -> None:
+        payloads: List[Payload] = []
         for leaf, type_name, value, t in batch:
             try:
                 payloads.append(
@@ -99,7 +121,7 @@ class FollowLogWriter:
         else:
             self.dropped += len(payloads)
 
-    def close(self, timeout=5.0):
+    def close(self, timeout: float = 5.0) -> Tuple[bool, str]:
         """Commit what is queued; (ok, message)."""
         self._q.put(None)
         self._thread.join(timeout)
@@ -109,13 +131,15 @@ class FollowLogWriter:
         return self.dropped == 0, msg
 
 
-def session_inputs(model, options) -> dict:
+def session_inputs(model: "RobotModel", options: "LoadTask") -> Dict[str, Any]:
     """What a session record keeps to rebuild the session offline: the options as a task-file
     dict with the robot inline (URDF, SRDF) and the model's effort and position limits (the
     node's overrides are not part of a task file)."""
     from ..taskfile import task_to_dict
 
-    fl = lambda a: [float(v) for v in a]  # noqa: E731
+    def fl(a: Iterable[float]) -> List[float]:
+        return [float(v) for v in a]
+
     return {
         "task": task_to_dict(model, options),
         "effort_limits": fl(model.effort_limit),
@@ -124,7 +148,9 @@ def session_inputs(model, options) -> dict:
     }
 
 
-def session_from_record(record: dict):
+def session_from_record(
+    record: FollowRecordDict,
+) -> Tuple["RobotModel", "LoadTask", "FollowSettings", bool]:
     """(model, options, FollowSettings, measured_wrench) of a decoded session record."""
     import numpy as np
 
@@ -140,7 +166,9 @@ def session_from_record(record: dict):
     return model, options, FollowSettings(**settings), measured
 
 
-def replay_follow_log(paths):
+def replay_follow_log(
+    paths: Union[str, Iterable[str]],
+) -> List[Tuple[str, "ReplayResult"]]:
     """Every logged follow session of ``paths`` run again: [(session id, ReplayResult)]."""
     from ..online.replay import replay
 
@@ -153,18 +181,21 @@ def replay_follow_log(paths):
     return out
 
 
-def read_follow_records(paths):
+def read_follow_records(
+    paths: Union[str, Iterable[str]],
+) -> Tuple[List[FollowRecordDict], List[FollowRecordDict]]:
     """(session records, cycle records) of the log files ``paths``, decoded: dicts with the
     FollowRecord fields, ``state`` and ``inputs`` parsed from JSON."""
     from mcap.reader import make_reader
     from mcap_ros2.decoder import DecoderFactory
 
-    sessions, cycles = [], []
+    sessions: List[FollowRecordDict] = []
+    cycles: List[FollowRecordDict] = []
     for path in [paths] if isinstance(paths, str) else paths:
         with open(path, "rb") as f:
             reader = make_reader(f, decoder_factories=[DecoderFactory()])
             for schema, channel, msg, dec in reader.iter_decoded_messages():
-                if schema.name != RECORD_TYPE:
+                if schema is None or schema.name != RECORD_TYPE:
                     continue
                 d = {
                     k: getattr(dec, k)

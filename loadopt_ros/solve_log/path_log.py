@@ -26,9 +26,15 @@ why), and the goal's result is sent all the same.
 
 import threading
 import time
-from typing import Optional, Sequence
+from typing import Any, Dict, List, Optional, Sequence
 
-from .definitions import DEFAULT_ACTION, PATH_GOAL_TYPE, PATH_RECORD_TYPE, PATH_RESULT_TYPE
+from .definitions import (
+    DEFAULT_ACTION,
+    PATH_GOAL_TYPE,
+    PATH_RECORD_TYPE,
+    PATH_RESULT_TYPE,
+    Payload,
+)
 from .encoding import (
     Encoders,
     dump_json,
@@ -37,22 +43,23 @@ from .encoding import (
     ros_time,
     summarised,
 )
+from .log_target import RecordLog
 
 _ENCODERS = Encoders()  # the path records' CDR encoders (types registered on first use)
 _ENCODE_LOCK = threading.Lock()  # a BUSY answer may be logged while a path's record is
 
 
-def _encode(type_name: str, value) -> bytes:
+def _encode(type_name: str, value: Any) -> bytes:
     with _ENCODE_LOCK:
         return _ENCODERS.encode(type_name, value)
 
 
-def action_topic(log, leaf: str) -> str:
+def action_topic(log: RecordLog, leaf: str) -> str:
     """``<node>/compute_best_path/<leaf>`` of the log's node."""
     return f"{log.node_name.rstrip('/')}/{DEFAULT_ACTION}/{leaf}"
 
 
-def record_topic(log) -> str:
+def record_topic(log: RecordLog) -> str:
     """``<node>/solve_log/path`` of the log's node."""
     return f"{log.node_name.rstrip('/')}/solve_log/path"
 
@@ -61,12 +68,12 @@ def path_record(
     stamp_ns: int,
     goal_id: Sequence[int],
     model_id: str,
-    start,
+    start: Any,
     start_source: str,
-    path_dict: Optional[dict],
-    result,
-    stats: dict,
-) -> dict:
+    path_dict: Optional[Dict[str, Any]],
+    result: Any,
+    stats: Dict[str, Any],
+) -> Dict[str, Any]:
     """The PathRecord of one goal as a dict (``sequence_number`` set by ``log_path``).
     ``result``: the ComputeBestPath result message (or its dict)."""
     res = message_to_dict(result)
@@ -91,7 +98,7 @@ def path_record(
     }
 
 
-def waypoints_covered(res: dict) -> int:
+def waypoints_covered(res: Dict[str, Any]) -> int:
     """Waypoints a result (as a dict) covers: its ``waypoint_positions`` rows (the result
     schema with a timed trajectory), else, in the older schema, its trajectory's points (one
     per waypoint then)."""
@@ -101,7 +108,9 @@ def waypoints_covered(res: dict) -> int:
     return len((res.get("trajectory") or {}).get("points") or [])
 
 
-def _payloads(log, goal, result, record, stamp_ns, now):
+def _payloads(
+    log: RecordLog, goal: Any, result: Any, record: Dict[str, Any], stamp_ns: int, now: int
+) -> List[Payload]:
     return [
         (action_topic(log, "goal"), PATH_GOAL_TYPE, _encode(PATH_GOAL_TYPE, goal), stamp_ns),
         (action_topic(log, "result"), PATH_RESULT_TYPE, _encode(PATH_RESULT_TYPE, result), now),
@@ -109,14 +118,22 @@ def _payloads(log, goal, result, record, stamp_ns, now):
     ]
 
 
-def _summarised(log, goal, result, record, stamp_ns, now):
+def _summarised(
+    log: RecordLog, goal: Any, result: Any, record: Dict[str, Any], stamp_ns: int, now: int
+) -> List[Payload]:
     (goal, result), record = summarised(
         (("goal", goal), ("result", result)), record, "path", log.max_record_bytes
     )
     return _payloads(log, goal, result, record, stamp_ns, now)
 
 
-def log_path(log, goal, result, record: dict, stamp_ns: Optional[int] = None) -> bool:
+def log_path(
+    log: Optional[RecordLog],
+    goal: Any,
+    result: Any,
+    record: Dict[str, Any],
+    stamp_ns: Optional[int] = None,
+) -> bool:
     """Commit one goal's three records (module docstring) to the SolveLog ``log``; True once they
     are on disk. ``goal`` / ``result``: the action's Goal and Result messages (or dicts);
     ``record``: ``path_record(...)``. Never raises."""

@@ -29,11 +29,14 @@ export
 
 import math
 from pathlib import Path
+from typing import TYPE_CHECKING, Dict, Optional, Sequence, TextIO, Tuple
 
 import numpy as np
 
+from ..arrays import Matrix
 from ..joints import steps, within_limits
 from .encoding import dump_yaml
+from .reader import LoggedPath
 from .replay import (
     DEFAULT_BUDGET_FACTOR,
     DEFAULT_EQUIVALENT_TOL,
@@ -50,6 +53,10 @@ from .replay import (
     with_urdf_file,
 )
 
+if TYPE_CHECKING:
+    from ..model import RobotModel
+    from ..path import PathResult, PathTask
+
 CANCELLED, TIME_BUDGET_REACHED = 4, 2  # ComputeBestPath result statuses
 
 
@@ -62,7 +69,7 @@ def _status_name(code: int) -> str:
         return "BUSY" if int(code) == 13 else f"status {code}"
 
 
-def logged_joint_path(lp) -> np.ndarray:
+def logged_joint_path(lp: LoggedPath) -> np.ndarray:
     """The logged result's joint path (k x n, one row per waypoint covered), rad | m: its
     ``waypoint_positions`` (the result schema with a timed trajectory), or, in logs of the older
     schema (no ``load_joint_names``), its trajectory's points (one per waypoint there)."""
@@ -76,7 +83,7 @@ def logged_joint_path(lp) -> np.ndarray:
     return np.array([[float(v) for v in p.positions] for p in points], dtype=float)
 
 
-def _fresh_cost(model, pt, Q):
+def _fresh_cost(model: "RobotModel", pt: "PathTask", Q: Matrix) -> Tuple[float, bool]:
     """(path objective of Q under ``pt`` evaluated afresh, every waypoint admissible and every
     step within max_joint_step)."""
     from ..path.solver import path_objective
@@ -91,13 +98,16 @@ def _fresh_cost(model, pt, Q):
         man = prob.man
         ok = ok and bool(adm) and within_limits(q, man.lo, man.hi, man.multi_turn)
     if len(Q) > 1:
+        max_step = pt.max_joint_step
+        assert max_step is not None  # PathTask.validate filled it (solve_path ran)
         dq = np.abs(steps(Q[1:], Q[:-1], model.continuous))
-        ok = ok and bool(np.all(dq <= pt.max_joint_step * (1 + 1e-9) + 1e-12))
+        ok = ok and bool(np.all(dq <= max_step * (1 + 1e-9) + 1e-12))
+
     return path_objective(np.array(costs), pt.path_objective), ok
 
 
 def replay_path(
-    lp,
+    lp: LoggedPath,
     tol: float = DEFAULT_TOL,
     budget_factor: float = DEFAULT_BUDGET_FACTOR,
     equivalent_tol: float = DEFAULT_EQUIVALENT_TOL,
@@ -140,7 +150,7 @@ def replay_path(
     )
 
 
-def _no_path_task(lp) -> ReplayOutcome:
+def _no_path_task(lp: LoggedPath) -> ReplayOutcome:
     """The SKIPPED outcome of a logged goal without a path task (answered before one existed,
     or left out of a summarised record)."""
     why = "left out of a summarised record" if lp.stats.get("log_truncated") else "none"
@@ -149,7 +159,15 @@ def _no_path_task(lp) -> ReplayOutcome:
     )
 
 
-def _compare_paths(lp, replayed, new_Q, logged_Q, logged_cost, summary, tols) -> ReplayOutcome:
+def _compare_paths(
+    lp: LoggedPath,
+    replayed: Tuple["RobotModel", "PathTask", "PathResult"],
+    new_Q: Matrix,
+    logged_Q: Matrix,
+    logged_cost: float,
+    summary: str,
+    tols: Tuple[float, float],
+) -> ReplayOutcome:
     """The verdict on a replayed path of the logged shape: SAME within ``tol`` (rad or m on the
     joints, relative above 1 on the path cost), EQUIVALENT when both paths are admissible and
     their fresh path costs agree within ``equivalent_tol``, else MISMATCH naming the largest
@@ -191,10 +209,16 @@ def _compare_paths(lp, replayed, new_Q, logged_Q, logged_cost, summary, tols) ->
     return ReplayOutcome(lp, MISMATCH, f"{q_diff} ({why}): {summary}", res)
 
 
-def replay_paths(paths, tol, budget_factor, equivalent_tol, out) -> dict:
+def replay_paths(
+    paths: Sequence[LoggedPath],
+    tol: float,
+    budget_factor: float,
+    equivalent_tol: float,
+    out: Optional[TextIO],
+) -> Dict[str, int]:
     """Replay every logged path, one line each, then the summary line; returns the verdict
     counts."""
-    counts = {}
+    counts: Dict[str, int] = {}
     for lp in paths:
         try:
             outcome = replay_path(lp, tol, budget_factor, equivalent_tol)
@@ -213,7 +237,12 @@ def replay_paths(paths, tol, budget_factor, equivalent_tol, out) -> dict:
     return counts
 
 
-def export_paths(paths, out_dir: Path, out, urdfs=None) -> int:
+def export_paths(
+    paths: Sequence[LoggedPath],
+    out_dir: Path,
+    out: Optional[TextIO],
+    urdfs: Optional[Dict[str, str]] = None,
+) -> int:
     """Write each logged path task as a path file in ``out_dir``; returns how many. ``urdfs``
     (``--urdf-files``; URDF text -> file name, shared with the solves): each URDF once next to
     them, referred to as ``robot.urdf``; None: inline."""

@@ -4,10 +4,11 @@ models, solves and path goals of one or more files.
 Tolerates a file cut anywhere (a killed writer): every record before the cut is returned.
 """
 
+import os
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Dict, Iterable, List, Optional
+from typing import TYPE_CHECKING, Any, Dict, Iterable, List, Optional, Tuple, Type, Union
 
 import yaml
 
@@ -23,13 +24,16 @@ from .definitions import (
 )
 from .encoding import Decoders, load_text
 
+if TYPE_CHECKING:
+    from mcap.records import Message
+
 
 @dataclass
 class LoggedModel:
     model_id: str
     node_name: str
     urdf: str
-    parameters: dict  # the ros__parameters mapping
+    parameters: Dict[str, Any]  # the ros__parameters mapping
     stamp_ns: int
 
 
@@ -51,14 +55,14 @@ class LoggedSolve:
     evaluations: int
     solve_time: float
     time_budget: float
-    stats: dict
-    request: Any = None
+    stats: Dict[str, Any]
+    request: Any = None  # a decoded message (encoding.Decoders): attribute access
     response: Any = None
     file: Optional[Path] = None
     model_urdf: str = ""  # the URDF of the solve's ModelRecord (model_id), if in the files read
 
     @property
-    def task(self) -> Optional[dict]:
+    def task(self) -> Optional[Dict[str, Any]]:
         """The task-file mapping (None when the request was rejected before a task existed).
 
         The node logs the task without its robot's URDF (the solve's ModelRecord holds it once);
@@ -74,7 +78,7 @@ class LoggedPath:
 
     sequence_number: int
     stamp_ns: int
-    record: Any
+    record: Any  # a decoded message (encoding.Decoders): attribute access
     goal: Any = None
     result: Any = None
     file: Optional[Path] = None
@@ -82,25 +86,25 @@ class LoggedPath:
 
     @property
     def model_id(self) -> str:
-        return self.record.model_id
+        return str(self.record.model_id)
 
     @property
     def status(self) -> int:
         return int(self.record.status)
 
     @property
-    def stats(self) -> dict:
+    def stats(self) -> Dict[str, Any]:
         return load_text(self.record.stats) or {}
 
     @property
-    def path(self) -> Optional[dict]:
+    def path(self) -> Optional[Dict[str, Any]]:
         """The path-file mapping as the node resolved the goal (None when the goal was answered
         before a path task existed), with the robot's URDF put back as ``robot.urdf_xml`` from
         the goal's ModelRecord, so that it is a complete path file."""
         return _with_model_urdf(self.record.path, self.model_urdf)
 
 
-def _with_model_urdf(text: str, model_urdf: str) -> Optional[dict]:
+def _with_model_urdf(text: str, model_urdf: str) -> Optional[Dict[str, Any]]:
     """The logged task or path file mapping of ``text`` (None when empty), with the model
     record's URDF put back as ``robot.urdf_xml`` when its robot names no model of its own."""
     if not text.strip():
@@ -121,13 +125,13 @@ class SolveLogContents:
     problems: List[str] = field(default_factory=list)
 
 
-def _file_order(path: Path):
+def _file_order(path: Path) -> Tuple[str, int]:
     """Sort key: the run's name, then the rotation index as a number (``_2`` before ``_10``)."""
     m = re.match(r"^(.*)_(\d+)\.mcap$", path.name)
     return (m.group(1), int(m.group(2))) if m else (path.stem, -1)
 
 
-def log_files(paths: Iterable) -> List[Path]:
+def log_files(paths: Iterable[Union[str, "os.PathLike[str]"]]) -> List[Path]:
     """The ``.mcap`` files named, folders expanded to their ``*.mcap`` (run by run, each in
     rotation order); a leading ``~`` is the home folder."""
     files: List[Path] = []
@@ -137,7 +141,7 @@ def log_files(paths: Iterable) -> List[Path]:
     return files
 
 
-def read_solve_log(*paths) -> SolveLogContents:
+def read_solve_log(*paths: Union[str, "os.PathLike[str]"]) -> SolveLogContents:
     """Read solve-log files (or folders of them). Tolerates a file cut anywhere (a killed
     writer): every record before the cut is returned, ``complete`` turns false."""
     out = SolveLogContents()
@@ -196,7 +200,7 @@ def _read_file(path: Path, out: SolveLogContents) -> _FileRecords:
     return found
 
 
-def _take_message(found: _FileRecords, rec, out: SolveLogContents) -> None:
+def _take_message(found: _FileRecords, rec: "Message", out: SolveLogContents) -> None:
     """Decode one MCAP message and file it by its schema: a model into ``out.models``, a service
     event, a SolveRecord or a path part into ``found`` (other types are skipped)."""
     schema = found.schemas[found.channels[rec.channel_id].schema_id]
@@ -216,16 +220,17 @@ def _take_message(found: _FileRecords, rec, out: SolveLogContents) -> None:
         found.path_parts.setdefault(rec.sequence, {})[_PATH_PARTS[schema.name]] = msg
 
 
-def _stamp_ns(stamp) -> int:
+def _stamp_ns(stamp: Any) -> int:
     """A builtin_interfaces Time as integer nanoseconds."""
     return stamp.sec * 1_000_000_000 + stamp.nanosec
 
 
-def _logged_model(msg) -> LoggedModel:
+def _logged_model(msg: Any) -> LoggedModel:
     """A decoded ModelRecord as a LoggedModel (its parameters: the ros__parameters mapping of
     the first node entry, empty when none)."""
     params = yaml.safe_load(msg.parameters) or {}
-    inner = next(iter(params.values()), {}) if params else {}
+    inner: Any = next(iter(params.values()), {}) if params else {}
+
     return LoggedModel(
         msg.model_id,
         msg.node_name,
@@ -235,7 +240,7 @@ def _logged_model(msg) -> LoggedModel:
     )
 
 
-def _logged_solve(msg, event: Dict[str, Any], path: Path) -> LoggedSolve:
+def _logged_solve(msg: Any, event: Dict[str, Any], path: Path) -> LoggedSolve:
     """A decoded SolveRecord with its service ``event`` (``request`` / ``response``, each may be
     missing) as a LoggedSolve of the file ``path``."""
     return LoggedSolve(
@@ -279,7 +284,7 @@ def _logged_paths(path_parts: Dict[int, Dict[str, Any]], path: Path) -> List[Log
 _PATH_PARTS = {PATH_GOAL_TYPE: "goal", PATH_RESULT_TYPE: "result", PATH_RECORD_TYPE: "record"}
 
 
-def struct_error():
+def struct_error() -> Type[Exception]:
     import struct
 
     return struct.error

@@ -42,15 +42,24 @@ Exit codes (as ``loadopt solve``): 0 everything matched / was written, 1 a misma
 
 import dataclasses
 import math
+import os
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING, Any, Dict, Iterable, List, Optional, TextIO, Tuple, Union
 
 import numpy as np
 
 from .. import joints
-from ..result import Status
+from ..result import SolveResult, Status
 from .encoding import dump_yaml
-from .reader import LoggedSolve, log_files, read_solve_log
+from .reader import LoggedPath, LoggedSolve, SolveLogContents, log_files, read_solve_log
+
+if TYPE_CHECKING:
+    from ..model import RobotModel
+    from ..search import SearchSettings
+    from ..task import LoadTask
+
+LogPaths = Iterable[Union[str, "os.PathLike[str]"]]  # files or folders of solve logs
 
 EXIT_OK, EXIT_MISMATCH, EXIT_INPUT = 0, 1, 2
 DEFAULT_TOL = 1e-9
@@ -74,10 +83,10 @@ VERDICTS = (SAME, EQUIVALENT, MISMATCH, NOT_REPRODUCIBLE, SKIPPED)
 class ReplayOutcome:
     """One logged solve replayed. ``verdict``: one of ``VERDICTS`` (module docstring)."""
 
-    solve: LoggedSolve
+    solve: Union[LoggedSolve, LoggedPath]
     verdict: str
     detail: str
-    result: object = None  # the replay's SolveResult
+    result: object = None  # the replay's SolveResult (a PathResult for a path)
 
 
 def _close(a: float, b: float, tol: float) -> bool:
@@ -86,7 +95,9 @@ def _close(a: float, b: float, tol: float) -> bool:
     return abs(a - b) <= tol * max(1.0, abs(b))
 
 
-def _settings(solve: LoggedSolve, model_params: dict, hit_budget: bool):
+def _settings(
+    solve: LoggedSolve, model_params: Optional[Dict[str, Any]], hit_budget: bool
+) -> Optional["SearchSettings"]:
     """The search settings of the logged solve: the node's search mode, and for a solve that hit
     its budget the evaluation cap at its logged count (None when nothing was logged)."""
     from .. import search
@@ -101,7 +112,7 @@ def _settings(solve: LoggedSolve, model_params: dict, hit_budget: bool):
     return cfg
 
 
-def _point_cost(model, task, q):
+def _point_cost(model: "RobotModel", task: "LoadTask", q: Any) -> Tuple[float, bool]:
     """(cost, admissible) of configuration q under the logged task, evaluated afresh."""
     from ..search import Problem
 
@@ -113,7 +124,14 @@ def _point_cost(model, task, q):
     return float(c), bool(ok) and joints.within_limits(q, man.lo, man.hi, man.multi_turn)
 
 
-def _differences(model, solve, result, logged_q, logged_cost, tol):
+def _differences(
+    model: "RobotModel",
+    solve: LoggedSolve,
+    result: SolveResult,
+    logged_q: List[float],
+    logged_cost: float,
+    tol: float,
+) -> Tuple[List[str], str, bool]:
     """(status / length problems, configuration difference text or "", cost differs)."""
     problems = []
     if int(result.status) != int(solve.status):
@@ -133,7 +151,7 @@ def _differences(model, solve, result, logged_q, logged_cost, tol):
     return problems, q_diff, cost_differs
 
 
-def as_solved(task: dict) -> dict:
+def as_solved(task: Dict[str, Any]) -> Dict[str, Any]:
     """A logged task as it was solved: one logged before collision checking (no ``collision``
     key) was solved without it, so it replays and exports with ``collision: false``."""
     return task if "collision" in task else {**task, "collision": False}
@@ -144,7 +162,7 @@ def replay_solve(
     tol: float = DEFAULT_TOL,
     budget_factor: float = DEFAULT_BUDGET_FACTOR,
     base_dir: str = ".",
-    model_params: dict = None,
+    model_params: Optional[Dict[str, Any]] = None,
     equivalent_tol: float = DEFAULT_EQUIVALENT_TOL,
 ) -> ReplayOutcome:
     """Solve ``solve``'s task again and compare with what the node answered (module docstring).
@@ -195,11 +213,19 @@ def replay_solve(
         return ReplayOutcome(
             solve, verdict, "; ".join(problems + [q_diff]).strip("; ") or summary, result
         )
-    logged = (logged_q, logged_cost)
-    return _fresh_verdict(solve, (model, task, result), logged, q_diff, summary, equiv)
+    return _fresh_verdict(
+        solve, (model, task, result), (logged_q, logged_cost), q_diff, summary, equiv
+    )
 
 
-def _fresh_verdict(solve, replayed, logged, q_diff, summary, equiv) -> ReplayOutcome:
+def _fresh_verdict(
+    solve: LoggedSolve,
+    replayed: Tuple["RobotModel", "LoadTask", SolveResult],
+    logged: Tuple[List[float], float],
+    q_diff: str,
+    summary: str,
+    equiv: float,
+) -> ReplayOutcome:
     """The verdict on a replayed configuration that differs from the logged one by ``q_diff``:
     EQUIVALENT when both are admissible and their costs, evaluated afresh, agree with each other
     and with the logged cost within the relative tolerance ``equiv``, else MISMATCH saying why.
@@ -231,7 +257,9 @@ def _fresh_verdict(solve, replayed, logged, q_diff, summary, equiv) -> ReplayOut
     return ReplayOutcome(solve, MISMATCH, f"{q_diff} ({why})", result)
 
 
-def _read_logs(verb: str, paths, notes_to):
+def _read_logs(
+    verb: str, paths: LogPaths, notes_to: Optional[TextIO]
+) -> Optional[SolveLogContents]:
     """The solves of the logs ``paths`` (files or folders), or None after saying why there are
     none.
     Reader notes (unfinished files) go to ``notes_to`` when given."""
@@ -254,10 +282,10 @@ def _read_logs(verb: str, paths, notes_to):
 
 
 def replay(
-    paths,
+    paths: LogPaths,
     tol: float = DEFAULT_TOL,
     budget_factor: float = DEFAULT_BUDGET_FACTOR,
-    out=None,
+    out: Optional[TextIO] = None,
     equivalent_tol: float = DEFAULT_EQUIVALENT_TOL,
 ) -> int:
     """Replay every solve in the files / folders ``paths``; print one line per solve and a
@@ -266,7 +294,7 @@ def replay(
     contents = _read_logs("replay", paths, out)
     if contents is None:
         return EXIT_INPUT
-    counts = {}
+    counts: Dict[str, int] = {}
     for solve in contents.solves:
         model = contents.models.get(solve.model_id)
         try:
@@ -285,7 +313,7 @@ def replay(
             f"start {solve.start_source or '-'}): {outcome.verdict.upper()}: {outcome.detail}",
             file=out,
         )
-    path_counts = {}
+    path_counts: Dict[str, int] = {}
     if contents.paths:  # ComputeBestPath goals (path_replay.py)
         from .path_replay import replay_paths
 
@@ -304,16 +332,25 @@ def _run_stem(path: Path) -> str:
     return head if tail.isdigit() and head else stem
 
 
-def with_urdf_file(d: dict, log_file, model_id: str, urdfs: dict, out_dir: Path) -> dict:
+def with_urdf_file(
+    d: Dict[str, Any],
+    log_file: Optional[Path],
+    model_id: str,
+    urdfs: Dict[str, str],
+    out_dir: Path,
+) -> Dict[str, Any]:
     """A task or path file mapping ``d`` whose inline ``robot.urdf_xml`` is written once per
-    distinct URDF next to it (``<run>_<model>.urdf``, ``urdfs``: URDF text -> file name so far)
-    and referred to as ``robot.urdf``; ``d`` unchanged without an inline URDF."""
+    distinct URDF next to it (``<run>_<model>.urdf``, ``<model>.urdf`` for a solve read from no
+    file: ``log_file`` None; ``urdfs``: URDF text -> file name so far) and referred to as
+    ``robot.urdf``; ``d`` unchanged without an inline URDF."""
     robot = d.get("robot", {})
     if "urdf_xml" not in robot:
         return d
     urdf_name = urdfs.get(robot["urdf_xml"])
     if urdf_name is None:  # one file per distinct URDF, named after its model
-        base = f"{_run_stem(log_file)}_{model_id or 'model'}"
+        run = f"{_run_stem(log_file)}_" if log_file is not None else ""
+        base = f"{run}{model_id or 'model'}"
+
         taken = set(urdfs.values())
         urdf_name = f"{base}.urdf"
         n = 1
@@ -326,7 +363,12 @@ def with_urdf_file(d: dict, log_file, model_id: str, urdfs: dict, out_dir: Path)
     return {**d, "robot": robot}
 
 
-def export(paths, out_dir, urdf_files: bool = False, out=None) -> int:
+def export(
+    paths: LogPaths,
+    out_dir: Union[str, "os.PathLike[str]"],
+    urdf_files: bool = False,
+    out: Optional[TextIO] = None,
+) -> int:
     """Write each logged solve as a task file in ``out_dir``; return the exit code."""
     out = out or sys.stdout
     contents = _read_logs("export", paths, None)
@@ -339,7 +381,7 @@ def export(paths, out_dir, urdf_files: bool = False, out=None) -> int:
         print(f"loadopt export: cannot create {out_dir}: {exc.strerror}", file=sys.stderr)
         return EXIT_INPUT
     written = 0
-    urdfs = {}
+    urdfs: Dict[str, str] = {}
     for solve in contents.solves:
         task = None if solve.task is None else as_solved(solve.task)
         name = (

@@ -9,7 +9,15 @@ cut, the task dropped when it is over half the bound, what was cut named in the 
 """
 
 import math
-from .definitions import REQUEST_RECEIVED, RESPONSE_SENT, SERVICE_EVENT_TYPE, SOLVE_RECORD_TYPE
+from typing import Any, Dict, List, Optional, Sequence, Tuple
+
+from .definitions import (
+    REQUEST_RECEIVED,
+    RESPONSE_SENT,
+    SERVICE_EVENT_TYPE,
+    SOLVE_RECORD_TYPE,
+    Payload,
+)
 from .encoding import (
     Encoders,
     dump_json,
@@ -19,16 +27,28 @@ from .encoding import (
     ros_time,
     summarised,
 )
+from .log_target import RecordLog
+
+Parts = Tuple[Dict[str, Any], Dict[str, Any]]  # the request's and the response's event info
 
 
-def _stat(stats: dict, default, *names):
+def _stat(stats: Dict[str, Any], default: Any, *names: str) -> Any:
     for key in names:
         if key in stats and stats[key] is not None:
             return stats[key]
     return default
 
 
-def solve_record(request, response, start, start_source, task_dict, stats, model_id, stamp_ns):
+def solve_record(
+    request: Any,
+    response: Any,
+    start: Any,
+    start_source: Optional[str],
+    task_dict: Optional[Dict[str, Any]],
+    stats: Dict[str, Any],
+    model_id: str,
+    stamp_ns: int,
+) -> Dict[str, Any]:
     """The SolveRecord of one solve as a dict (``sequence_number`` is set by the caller)."""
     status = _stat(stats, field_of(response, "status", 0), "status")
     budget = _stat(stats, field_of(request, "time_budget", 0.0), "time_budget")
@@ -50,31 +70,31 @@ def solve_record(request, response, start, start_source, task_dict, stats, model
     }
 
 
-def solve_topic(log) -> str:
+def solve_topic(log: RecordLog) -> str:
     """``<node>/solve_log/solve`` of the log's node."""
     return f"{log.node_name.rstrip('/')}/solve_log/solve"
 
 
-def event_topic(log) -> str:
+def event_topic(log: RecordLog) -> str:
     """``<service>/_service_event`` of the log's service."""
     return f"{log.service_name.rstrip('/')}/_service_event"
 
 
 def solve_payloads(
-    log,
+    log: RecordLog,
     encoders: Encoders,
-    request,
-    response,
-    start,
-    start_source,
-    task_dict,
-    stats,
-    model_id,
-    stamp_ns,
-    now,
-    sequence_number,
-    client_gid,
-):
+    request: Any,
+    response: Any,
+    start: Any,
+    start_source: Optional[str],
+    task_dict: Optional[Dict[str, Any]],
+    stats: Dict[str, Any],
+    model_id: str,
+    stamp_ns: int,
+    now: int,
+    sequence_number: int,
+    client_gid: Sequence[int],
+) -> List[Payload]:
     """[(topic, type, CDR bytes, publish time)] of one solve for the SolveLog ``log`` (its
     ``node_name``, ``service_name``, ``max_record_bytes``): its two service events and its
     SolveRecord, summarised when over ``max_record_bytes`` (``_bounded_payloads``)."""
@@ -86,7 +106,7 @@ def solve_payloads(
         request, response, start, start_source, task_dict, stats, model_id, stamp_ns
     )
     record["sequence_number"] = sequence_number
-    parts = (
+    parts: Parts = (
         dict(info, event_type=REQUEST_RECEIVED, stamp=ros_time(stamp_ns)),
         dict(info, event_type=RESPONSE_SENT, stamp=ros_time(now)),
     )
@@ -96,7 +116,16 @@ def solve_payloads(
     return _bounded_payloads(log, encoders, parts, req, res, record, now, stamp_ns)
 
 
-def _encode_solve(log, encoders, parts, req, res, record, now, stamp_ns):
+def _encode_solve(
+    log: RecordLog,
+    encoders: Encoders,
+    parts: Parts,
+    req: Any,
+    res: Any,
+    record: Dict[str, Any],
+    now: int,
+    stamp_ns: int,
+) -> List[Payload]:
     enc = encoders.encode
     topic = event_topic(log)
     req_event = {"info": parts[0], "request": [req], "response": []}
@@ -108,7 +137,16 @@ def _encode_solve(log, encoders, parts, req, res, record, now, stamp_ns):
     ]
 
 
-def _bounded_payloads(log, encoders, parts, req, res, record, now, stamp_ns):
+def _bounded_payloads(
+    log: RecordLog,
+    encoders: Encoders,
+    parts: Parts,
+    req: Any,
+    res: Any,
+    record: Dict[str, Any],
+    now: int,
+    stamp_ns: int,
+) -> List[Payload]:
     """The solve summarised to fit ``max_record_bytes``: every array of the request, the
     response and the start cut to its first ``RECORD_MAX_ITEMS`` values, every string to its
     first ``RECORD_MAX_CHARS`` characters, the task dropped if it is over half the bound; the

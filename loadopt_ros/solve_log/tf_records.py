@@ -25,11 +25,12 @@ Schemas are ros2msg complete definitions as for the other records (``definitions
 """
 
 import threading
-from typing import Dict, List, Mapping, Optional, Sequence, Tuple
+from typing import Any, Dict, List, Mapping, Optional, Protocol, Sequence
 
 from ..urdf_tree import UrdfTree, quaternion_xyzw
-from .definitions import DESCRIPTION_TOPIC, STRING_TYPE, TF_TOPIC, TF_TYPE
+from .definitions import DESCRIPTION_TOPIC, STRING_TYPE, TF_TOPIC, TF_TYPE, Payload
 from .encoding import Encoders, ros_time
+from .log_target import RecordLog
 
 _ENCODERS: List[Encoders] = []  # the path poses' encoders, made at first use (needs rosbags)
 _ENCODE_LOCK = threading.Lock()
@@ -38,13 +39,13 @@ _ENCODE_LOCK = threading.Lock()
 class ModelFrames:
     """The URDF tree of one logged model and its locked joint values (rad | m)."""
 
-    def __init__(self, urdf_xml: str, locked: Optional[Mapping[str, float]] = None):
+    def __init__(self, urdf_xml: str, locked: Optional[Mapping[str, float]] = None) -> None:
         self.tree = UrdfTree.from_urdf(urdf_xml)
         self.locked = {str(k): float(v) for k, v in (locked or {}).items()}
 
     def tf_message(
         self, positions: Mapping[str, float], prefix: str, stamp_ns: int, static: bool = False
-    ) -> dict:
+    ) -> Dict[str, Any]:
         """The TFMessage (a dict) of the configuration ``positions`` (joint name -> value): the
         transforms of the joints that move (``static``: of the URDF's fixed joints, for
         ``/tf_static``; they do not depend on ``positions``)."""
@@ -70,17 +71,25 @@ class ModelFrames:
         return {"transforms": transforms}
 
 
-def static_payload(encoders, frames: "ModelFrames", prefix: str, now: int) -> bytes:
+class FramesLog(RecordLog, Protocol):
+    """A solve log that also holds its models' URDF trees (``SolveLog.model_frames``)."""
+
+    def model_frames(self, model_id: str) -> Optional["ModelFrames"]:
+        """The URDF tree of a logged model (None: not logged, or no tree)."""
+        ...
+
+
+def static_payload(encoders: Encoders, frames: "ModelFrames", prefix: str, now: int) -> bytes:
     """The CDR of the model's ``/tf_static`` message (its fixed joints, stamp ``now``)."""
     return encoders.encode(TF_TYPE, frames.tf_message({}, prefix, now, static=True))
 
 
-def description_payload(encoders, urdf_xml: str, now: int) -> Tuple[str, str, bytes, int]:
+def description_payload(encoders: Encoders, urdf_xml: str, now: int) -> Payload:
     """(topic, type, CDR, log time) of the model's ``/robot_description``."""
     return DESCRIPTION_TOPIC, STRING_TYPE, encoders.encode(STRING_TYPE, {"data": urdf_xml}), now
 
 
-def solve_configuration(response) -> Optional[Dict[str, float]]:
+def solve_configuration(response: Any) -> Optional[Dict[str, float]]:
     """The response's configuration (name -> position), None when it has none."""
     conf = response.get("configuration") if isinstance(response, dict) else None
     if conf is None and not isinstance(response, dict):
@@ -94,7 +103,7 @@ def solve_configuration(response) -> Optional[Dict[str, float]]:
     return {str(n): float(v) for n, v in zip(names, positions)}
 
 
-def path_configurations(result) -> List[Dict[str, float]]:
+def path_configurations(result: Any) -> List[Dict[str, float]]:
     """Every waypoint's configuration (name -> position) of a path result's trajectory (the
     points ``waypoint_points`` names, when the result has them)."""
     traj = result.get("trajectory") if isinstance(result, dict) else result.trajectory
@@ -119,13 +128,13 @@ def path_configurations(result) -> List[Dict[str, float]]:
 
 
 def tf_payloads(
-    encoders,
+    encoders: Encoders,
     frames: ModelFrames,
     configurations: Sequence[Mapping[str, float]],
     prefix: str,
     start_ns: int,
     end_ns: int,
-) -> List[Tuple[str, str, bytes, int]]:
+) -> List[Payload]:
     """[(topic, type, CDR, publish time)]: one ``/tf`` message per configuration, publish times
     and header stamps spread evenly over [start_ns, end_ns] (a single one at ``end_ns``); the
     writer gives the group its write time as log time."""
@@ -146,7 +155,9 @@ def _path_encoders() -> Encoders:
     return _ENCODERS[0]
 
 
-def log_path_poses(log, model_id: str, result, start_ns: int, end_ns: int) -> bool:
+def log_path_poses(
+    log: Optional[FramesLog], model_id: str, result: Any, start_ns: int, end_ns: int
+) -> bool:
     """The waypoints of a path ``result`` (its trajectory's positions, by joint name) on ``/tf``
     of the SolveLog ``log``, stamps spread over [start_ns, end_ns] (the goal's acceptance to
     its result), committed as one group (log time: the write time). True once on disk (False:

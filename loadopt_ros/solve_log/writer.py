@@ -11,7 +11,7 @@ import os
 import threading
 import time
 from pathlib import Path
-from typing import Any, Dict, List, Optional, Sequence
+from typing import TYPE_CHECKING, Any, Dict, List, Mapping, Optional, Sequence, Union
 
 from .definitions import (
     CHANNEL_QOS,
@@ -25,6 +25,7 @@ from .definitions import (
     STRING_TYPE,
     TF_STATIC_TOPIC,
     TF_TYPE,
+    Payload,
     complete_definition,
 )
 from .encoding import Encoders, dump_yaml, ros_time
@@ -37,6 +38,9 @@ from .tf_records import (
     static_payload,
     tf_payloads,
 )
+
+if TYPE_CHECKING:
+    from mcap.writer import Writer
 
 
 class SolveLog:
@@ -65,7 +69,7 @@ class SolveLog:
 
     def __init__(
         self,
-        log_dir=None,
+        log_dir: Union[str, "os.PathLike[str]", None] = None,
         max_file_bytes: int = DEFAULT_MAX_FILE_BYTES,
         enabled: bool = True,
         node_name: str = DEFAULT_NODE_NAME,
@@ -74,7 +78,7 @@ class SolveLog:
         max_total_bytes: Optional[int] = None,
         max_record_bytes: int = DEFAULT_MAX_RECORD_BYTES,
         tf_prefix: str = DEFAULT_TF_PREFIX,
-    ):
+    ) -> None:
         self._lock = threading.RLock()
         self.node_name = node_name if node_name.startswith("/") else "/" + node_name
         service = service_name or f"{self.node_name.rstrip('/')}/{DEFAULT_SERVICE}"
@@ -87,11 +91,11 @@ class SolveLog:
         self.status = "disabled"
         self.message = "solve log disabled (log_enabled is false)"
         self._file: Optional[CommitFile] = None
-        self._writer = None
+        self._writer: Optional["Writer"] = None
         self._schemas: Dict[str, int] = {}
         self._channels: Dict[str, int] = {}
         self._models: Dict[str, bytes] = {}  # model_id -> serialized ModelRecord
-        self._models_in_file: set = set()
+        self._models_in_file: set[str] = set()
         self._sequence = 0
         self._encoders = Encoders()
         self._solves_in_file = 0
@@ -139,16 +143,20 @@ class SolveLog:
         self.log_dir.mkdir(parents=True, exist_ok=True)
         fd, path, self._stem = create_file(self.log_dir, self._started, self._stem, self._index)
         self._file = CommitFile(fd, path, self.fsync)
-        self._writer = Writer(
-            self._file, chunk_size=1 << 30, compression=CompressionType.NONE, use_chunking=True
+        # mcap types the stream as a file; CommitFile has what it calls (write, tell, flush)
+        writer = self._writer = Writer(
+            self._file,  # type: ignore[arg-type]
+            chunk_size=1 << 30,
+            compression=CompressionType.NONE,
+            use_chunking=True,
         )
-        self._writer.start(profile="ros2", library="loadopt_ros solve_log")
+        writer.start(profile="ros2", library="loadopt_ros solve_log")
         self._schemas.clear()
         self._channels.clear()
         self._models_in_file.clear()
         self._solves_in_file = 0
         self._last_log_time = 0
-        self._writer.add_metadata(
+        writer.add_metadata(
             "loadopt_solve_log",
             {
                 "node_name": self.node_name,
@@ -158,7 +166,7 @@ class SolveLog:
                 "pid": str(os.getpid()),
             },
         )
-        self._writer.flush()
+        writer.flush()
         self._file.commit(self._end)
         self.path = path
         self.paths.append(path)
@@ -188,15 +196,22 @@ class SolveLog:
             return
         self._others_bytes = trim_folder(self.log_dir, self.path, current, cap, self.removed)
 
+    def _open(self) -> "tuple[Writer, CommitFile]":
+        """The open file's writer and stream (a closed or failed log has none: RuntimeError)."""
+        if self._writer is None or self._file is None:
+            raise RuntimeError(f"the solve log has no open file ({self.status})")
+        return self._writer, self._file
+
     def _channel(
         self, topic: str, type_name: str, durability: str = "volatile", depth: int = 10
     ) -> int:
+        writer = self._open()[0]
         if topic not in self._channels:
             if type_name not in self._schemas:
-                self._schemas[type_name] = self._writer.register_schema(
+                self._schemas[type_name] = writer.register_schema(
                     type_name, "ros2msg", complete_definition(type_name).encode()
                 )
-            self._channels[topic] = self._writer.register_channel(
+            self._channels[topic] = writer.register_channel(
                 topic,
                 "cdr",
                 self._schemas[type_name],
@@ -216,15 +231,16 @@ class SolveLog:
         return self._last_log_time
 
     def _write_model(self, model_id: str, now: int) -> None:
+        writer = self._open()[0]
         ch = self._channel(self._topic("model"), MODEL_RECORD_TYPE, "transient_local", 1)
-        self._writer.add_message(ch, self._log_time(now), self._models[model_id], now)
+        writer.add_message(ch, self._log_time(now), self._models[model_id], now)
         if model_id in self._descriptions:
             ch = self._channel(DESCRIPTION_TOPIC, STRING_TYPE, "transient_local", 1)
-            self._writer.add_message(ch, self._log_time(now), self._descriptions[model_id], now)
+            writer.add_message(ch, self._log_time(now), self._descriptions[model_id], now)
         if model_id in self._frames:  # the fixed joints, once per model and file
             data = static_payload(self._encoders, self._frames[model_id], self.tf_prefix, now)
             ch = self._channel(TF_STATIC_TOPIC, TF_TYPE, "transient_local", 1)
-            self._writer.add_message(ch, self._log_time(now), data, now)
+            writer.add_message(ch, self._log_time(now), data, now)
         self._models_in_file.add(model_id)
 
     def _rotate_if_full(self) -> None:
@@ -234,7 +250,7 @@ class SolveLog:
         self._index += 1  # the next file is opened by the next record (no empty files)
 
     def _finish_file(self) -> None:
-        writer, f = self._writer, self._file
+        writer, f = self._open()
         self._writer, self._file = None, None
         writer.finish()
         f.commit()
@@ -246,7 +262,7 @@ class SolveLog:
         self,
         model_id: str,
         urdf_xml: str,
-        parameters: Dict[str, Any],
+        parameters: Mapping[str, Any],
         locked_joints: Optional[Dict[str, float]] = None,
     ) -> bool:
         """Record a model the node built: its URDF and every node parameter value (and the URDF
@@ -282,8 +298,9 @@ class SolveLog:
                 if self._file is None:
                     self._open_file()
                 self._write_model(str(model_id), now)
-                self._writer.flush()
-                self._file.commit(self._end)
+                writer, stream = self._open()
+                writer.flush()
+                stream.commit(self._end)
                 self.message = f"solve log: {self.path}"
                 self._enforce_total()
                 return True
@@ -293,12 +310,12 @@ class SolveLog:
 
     def log_solve(
         self,
-        request,
-        response,
-        start_joint_state=None,
+        request: Any,
+        response: Any,
+        start_joint_state: Any = None,
         start_source: str = "",
-        task_dict: Optional[dict] = None,
-        stats: Optional[dict] = None,
+        task_dict: Optional[Dict[str, Any]] = None,
+        stats: Optional[Dict[str, Any]] = None,
         model_id: str = "",
         stamp_ns: Optional[int] = None,
         sequence_number: Optional[int] = None,
@@ -348,7 +365,9 @@ class SolveLog:
                 return False
             return self._commit_group(payloads, str(model_id), int(sequence_number), now)
 
-    def _add_frames(self, model_id: str, urdf_xml: str, locked, now: int) -> None:
+    def _add_frames(
+        self, model_id: str, urdf_xml: str, locked: Optional[Mapping[str, float]], now: int
+    ) -> None:
         """The model's /robot_description record and URDF tree; a URDF the tree cannot read
         keeps the model record and logs no /tf for it (``message`` says why)."""
         self._descriptions[model_id] = description_payload(self._encoders, urdf_xml, now)[2]
@@ -358,7 +377,13 @@ class SolveLog:
             self._frames.pop(model_id, None)
             self.message = f"solve log: no /tf for model {model_id!r}: {exc}"
 
-    def _tf(self, model_id: str, configurations, start_ns: int, end_ns: int):
+    def _tf(
+        self,
+        model_id: str,
+        configurations: Sequence[Mapping[str, float]],
+        start_ns: int,
+        end_ns: int,
+    ) -> List[Payload]:
         frames = self._frames.get(model_id)
         if frames is None or not configurations:
             return []
@@ -376,7 +401,9 @@ class SolveLog:
             self._sequence += 1
             return self._sequence
 
-    def log_records(self, payloads, model_id: str, sequence_number: int) -> bool:
+    def log_records(
+        self, payloads: Sequence[Payload], model_id: str, sequence_number: int
+    ) -> bool:
         """Commit one group of already encoded records ``[(topic, type name, CDR bytes, publish
         time ns)]`` (the path log's goal, result and PathRecord: ``path_log``) as one unit, with
         the durability of ``log_solve`` (log time: now, ``_log_time``); the model record of
@@ -388,23 +415,26 @@ class SolveLog:
                 payloads, str(model_id), int(sequence_number), time.time_ns()
             )
 
-    def _commit_group(self, payloads, model_id: str, sequence_number: int, now: int) -> bool:
+    def _commit_group(
+        self, payloads: Sequence[Payload], model_id: str, sequence_number: int, now: int
+    ) -> bool:
         try:
             if self._file is None:
                 self._open_file()
             if model_id and model_id in self._models and model_id not in self._models_in_file:
                 self._write_model(model_id, now)
             log_time = self._log_time(now)
+            writer, stream = self._open()
             for topic, type_name, data, t in payloads:
-                self._writer.add_message(
+                writer.add_message(
                     self._channel(topic, type_name),
                     log_time,
                     data,
                     int(t),
                     sequence=int(sequence_number) & 0xFFFFFFFF,
                 )
-            self._writer.flush()
-            self._file.commit(self._end)
+            writer.flush()
+            stream.commit(self._end)
             self._solves_in_file += 1
             self.message = f"solve log: {self.path}"
             self._enforce_total()
@@ -432,8 +462,8 @@ class SolveLog:
             except Exception as exc:  # noqa: BLE001
                 self._fail(f"closing {self.path}", exc)
 
-    def __enter__(self):
+    def __enter__(self) -> "SolveLog":
         return self
 
-    def __exit__(self, *exc):
+    def __exit__(self, *exc: object) -> None:
         self.close()
