@@ -11,11 +11,15 @@ address), 130 interrupted (finished tasks are kept: rerun with ``--resume``).
 
 import argparse
 import sys
+from typing import TYPE_CHECKING, Optional
+
+if TYPE_CHECKING:
+    from .spec import Study
 
 EXIT_OK, EXIT_INPUT, EXIT_INTERRUPTED = 0, 2, 130
 
 
-def add_parser(subparsers) -> None:
+def add_parser(subparsers: "argparse._SubParsersAction[argparse.ArgumentParser]") -> None:
     """Register the ``study`` verb on the ``loadopt`` sub-command parsers."""
     p = subparsers.add_parser(
         "study",
@@ -53,7 +57,7 @@ def _err(msg: str) -> int:
     return EXIT_INPUT
 
 
-def describe(study) -> str:
+def describe(study: "Study") -> str:
     """``N tasks = a tools x b placements x ...`` (the sizes of the sweeps)."""
     sizes = [
         (len(study.tools), "tools"),
@@ -72,7 +76,7 @@ def describe(study) -> str:
     )
 
 
-def _check_numbers(args):
+def _check_numbers(args: argparse.Namespace) -> Optional[str]:
     if args.workers is not None and args.workers < 0:
         return "--workers must be >= 0"
     if args.chunk is not None and args.chunk < 1:
@@ -84,7 +88,7 @@ def _check_numbers(args):
     return None
 
 
-def _run_plot(args) -> int:
+def _run_plot(args: argparse.Namespace) -> int:
     from .plot import PlotError, plot_study
 
     if not args.file:
@@ -98,7 +102,7 @@ def _run_plot(args) -> int:
     return EXIT_OK
 
 
-def _dry_run(study) -> int:
+def _dry_run(study: "Study") -> int:
     """Every task checked as a worker checks it before solving (``solving.invalid_tasks``):
     exit 2 naming the first bad task and the count if any would fail as a row."""
     from .solving import invalid_tasks
@@ -114,7 +118,7 @@ def _dry_run(study) -> int:
     return EXIT_OK
 
 
-def _run_study(args) -> int:
+def _run_study(args: argparse.Namespace) -> int:
     from .errors import StudyError
     from .runner import RunSettings, run_study, summary_path
     from .spec import load_study
@@ -161,7 +165,7 @@ def _run_study(args) -> int:
     return EXIT_OK
 
 
-def run(args) -> int:
+def run(args: argparse.Namespace) -> int:
     """Entry of ``loadopt study`` (both forms). A missing optional package (pyarrow, matplotlib,
     ray: ``loadopt_ros/optional.py``) is one line naming it and the install command."""
     from .. import optional

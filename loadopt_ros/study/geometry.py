@@ -14,12 +14,13 @@ only turn the base about the vertical (yaw); a tilted mount is refused (``StudyE
 ``rpy`` is the URDF convention: fixed axes x, y, z, R = Rz(yaw) Ry(pitch) Rx(roll) (rad).
 """
 
-from typing import NamedTuple
+from typing import NamedTuple, Optional, Tuple
 
 import numpy as np
 from scipy.spatial.transform import Rotation
 
 from .. import rules
+from ..arrays import ArrayLike, Vector
 from .errors import StudyError
 
 
@@ -42,7 +43,11 @@ class Placement(NamedTuple):
 IDENTITY = Placement("base", np.zeros(3), np.eye(3))
 
 
-def rotation_from(rpy=None, quaternion=None, where="placement") -> np.ndarray:
+def rotation_from(
+    rpy: Optional[ArrayLike] = None,
+    quaternion: Optional[ArrayLike] = None,
+    where: str = "placement",
+) -> np.ndarray:
     """3 x 3 rotation from ``rpy`` (rad, URDF fixed-axis order) or a unit ``quaternion``
     (x y z w)."""
     if rpy is not None and quaternion is not None:
@@ -74,7 +79,9 @@ def check_upright(rotation: np.ndarray, where: str) -> None:
         )
 
 
-def to_base(placement: Placement, position, orientation, wrench):
+def to_base(
+    placement: Placement, position: ArrayLike, orientation: ArrayLike, wrench: ArrayLike
+) -> Tuple[Vector, Vector, Vector]:
     """(position m, quaternion x y z w, wrench N | N m) moved from the study frame into the robot's
     base frame. The identity placement returns the inputs unchanged (bit for bit)."""
     position = np.asarray(position, dtype=float)

@@ -12,13 +12,16 @@ way (temporary, fsync, rename) and the parts folder is removed.
 import json
 import os
 import shutil
-from typing import List
+from typing import TYPE_CHECKING, Callable, List
 
 from .errors import StudyError
 from .solving import TaskRow
 
+if TYPE_CHECKING:
+    import pyarrow as pa
 
-def _fsync_write(path: str, write) -> None:
+
+def _fsync_write(path: str, write: Callable[[str], object]) -> None:
     tmp = path + ".tmp"
     write(tmp)
     with open(tmp, "rb") as f:
@@ -29,7 +32,7 @@ def _fsync_write(path: str, write) -> None:
 class Journal:
     """The part files of one output; ``rows`` are the tasks already finished (after ``open``)."""
 
-    def __init__(self, output: str, fingerprint: str, n_tasks: int, name: str):
+    def __init__(self, output: str, fingerprint: str, n_tasks: int, name: str) -> None:
         self.output = os.fspath(output)
         self.parts = self.output + ".parts"
         self.meta = {"name": name, "fingerprint": fingerprint, "n_tasks": n_tasks}
@@ -97,7 +100,7 @@ class Journal:
         _fsync_write(path, lambda p: pq.write_table(table, p))
         self.rows.extend(rows)
 
-    def finalise(self, table) -> None:
+    def finalise(self, table: "pa.Table") -> None:
         """Write the final file (temporary, fsync, rename) and remove the parts folder."""
         import pyarrow.parquet as pq
 

@@ -18,11 +18,18 @@
 
 import os
 import re
-from typing import Dict, List
+from typing import TYPE_CHECKING, Any, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
 from ..exceptions import LoadoptError
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from matplotlib.cm import ScalarMappable
+
+Columns = Dict[str, List[Any]]  # the output's columns by name (table.py; pyarrow to_pydict)
+Segment = List[Tuple[float, float]]  # a line segment's two (u, v) ends (m)
 
 
 class PlotError(LoadoptError):
@@ -48,7 +55,7 @@ MAX_PANELS = 12
 UTILISATION_LABEL = "max joint utilisation (fraction of the effort limit)"
 
 
-def _read(path: str) -> Dict[str, list]:
+def _read(path: str) -> Columns:
     import pyarrow.parquet as pq
     from .table import read_metadata
 
@@ -63,7 +70,7 @@ def _read(path: str) -> Dict[str, list]:
     return table.to_pydict()
 
 
-def _rows_of(d, tool: str, placement: str) -> List[int]:
+def _rows_of(d: Columns, tool: str, placement: str) -> List[int]:
     return [
         i
         for i, (t, p) in enumerate(zip(d["tool"], d["placement"]))
@@ -75,7 +82,7 @@ def _safe(name: str) -> str:
     return re.sub(r"[^A-Za-z0-9_.-]+", "_", name)
 
 
-def _metric(d, idx):
+def _metric(d: Columns, idx: Sequence[int]) -> Tuple[np.ndarray, str]:
     """(values, label) of the rows ``idx``: force capability (N) or max utilisation (fraction)."""
     if d["objective"][idx[0]] == "force":
         fnorm = np.array([np.linalg.norm([d[k][i] for k in ("fx", "fy", "fz")]) for i in idx])
@@ -84,13 +91,13 @@ def _metric(d, idx):
     return values, UTILISATION_LABEL
 
 
-def _feasible(d, idx, limit) -> np.ndarray:
+def _feasible(d: Columns, idx: Sequence[int], limit: float) -> np.ndarray:
     return np.array(
         [d["status"][i] == "SUCCESS" and d["max_utilization"][i] <= limit for i in idx]
     )
 
 
-def _panel_title(d, i) -> str:
+def _panel_title(d: Columns, i: int) -> str:
     f = [d[k][i] for k in ("fx", "fy", "fz")]
     return (
         f"{d['objective'][i]}, axes {d['fixed_axes'][i]}, "
@@ -99,12 +106,12 @@ def _panel_title(d, i) -> str:
     )
 
 
-def _cell_edges(uu, vv, ok) -> list:
+def _cell_edges(uu: np.ndarray, vv: np.ndarray, ok: np.ndarray) -> List[Segment]:
     """Line segments around the feasible cells (each cell edge with an infeasible neighbour)."""
     hu = np.diff(uu).min() / 2 if uu.size > 1 else 0.5
     hv = np.diff(vv).min() / 2 if vv.size > 1 else 0.5
     nv, nu = ok.shape
-    segs = []
+    segs: List[Segment] = []
     for j in range(nv):
         for i in range(nu):
             if not ok[j, i]:
@@ -121,7 +128,9 @@ def _cell_edges(uu, vv, ok) -> list:
     return segs
 
 
-def _draw_grid(ax, d, idx, values, feasible):
+def _draw_grid(
+    ax: "Axes", d: Columns, idx: Sequence[int], values: np.ndarray, feasible: np.ndarray
+) -> "ScalarMappable":
     from matplotlib.collections import LineCollection
 
     gi = np.array([d["grid_i"][i] for i in idx])
@@ -142,7 +151,9 @@ def _draw_grid(ax, d, idx, values, feasible):
     return mesh
 
 
-def _draw_points(ax, d, idx, values, feasible):
+def _draw_points(
+    ax: "Axes", d: Columns, idx: Sequence[int], values: np.ndarray, feasible: np.ndarray
+) -> "ScalarMappable":
     x = np.array([d["x"][i] for i in idx])
     y = np.array([d["y"][i] for i in idx])
     ax.scatter(x[~np.isfinite(values)], y[~np.isfinite(values)], c="0.8", s=20)
@@ -154,7 +165,7 @@ def _draw_points(ax, d, idx, values, feasible):
         cmap="viridis",
         s=70,
         linewidths=1.8,
-        edgecolors=np.where(feasible[fin], "k", "none"),
+        edgecolors=np.where(feasible[fin], "k", "none").tolist(),
     )
     ax.margins(0.15)
     ax.set_xlabel("x (m)")
@@ -162,7 +173,7 @@ def _draw_points(ax, d, idx, values, feasible):
     return sc
 
 
-def _clim(values):
+def _clim(values: np.ndarray) -> Optional[Tuple[float, float]]:
     """(lo, hi) of the finite ``values``, at least 1 % of the value (or 1e-3) wide, so that a
     constant quantity stays one colour instead of showing rounding noise; None if none is
     finite."""
@@ -177,13 +188,13 @@ def _clim(values):
     return lo, hi
 
 
-def colour_scales(d) -> Dict[str, tuple]:
+def colour_scales(d: Columns) -> Dict[str, Tuple[float, float]]:
     """{quantity label: (lo, hi)}: one colour range per quantity (force capability, utilisation)
     over every row of the study, whatever its tool or placement."""
     groups: Dict[bool, List[int]] = {}
     for i, objective in enumerate(d["objective"]):
         groups.setdefault(objective == "force", []).append(i)
-    scales = {}
+    scales: Dict[str, Tuple[float, float]] = {}
     for idx in groups.values():
         values, label = _metric(d, idx)
         clim = _clim(values)
@@ -192,14 +203,21 @@ def colour_scales(d) -> Dict[str, tuple]:
     return scales
 
 
-def _panels(d, idx) -> List[List[int]]:
+def _panels(d: Columns, idx: Sequence[int]) -> List[List[int]]:
     groups: Dict[tuple, List[int]] = {}
     for i in idx:
         groups.setdefault(tuple(d[k][i] for k in PANEL_KEYS), []).append(i)
     return list(groups.values())[:MAX_PANELS]
 
 
-def _map_figure(d, idx, title, limit, path, scales):
+def _map_figure(
+    d: Columns,
+    idx: Sequence[int],
+    title: str,
+    limit: float,
+    path: str,
+    scales: Dict[str, Tuple[float, float]],
+) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -218,7 +236,8 @@ def _map_figure(d, idx, title, limit, path, scales):
         if label in scales:
             art.set_clim(*scales[label])
         cbar = fig.colorbar(art, ax=ax, label=label)
-        cbar.formatter.set_useOffset(False)
+        # a colorbar's default formatter is a ScalarFormatter (typed as the Formatter base)
+        cbar.formatter.set_useOffset(False)  # type: ignore[attr-defined]
         ax.set_title(_panel_title(d, p[0]) + f"\nfeasible {feas.sum()}/{len(p)}", fontsize=9)
         ax.set_aspect("equal", adjustable="box" if grid else "datalim")
     for ax in axes.ravel()[len(panels) :]:
@@ -234,7 +253,7 @@ def _map_figure(d, idx, title, limit, path, scales):
     plt.close(fig)
 
 
-def _bars(d, limit, path):
+def _bars(d: Columns, limit: float, path: str) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -246,7 +265,8 @@ def _bars(d, limit, path):
     width = 0.8 / len(tools)
     x = np.arange(len(places))
     for k, tool in enumerate(tools):
-        share, med = [], []
+        share: List[float] = []
+        med: List[float] = []
         for pl in places:
             idx = _rows_of(d, tool, pl)
             feas = _feasible(d, idx, limit) if idx else np.zeros(0, bool)

@@ -2,13 +2,21 @@
 
 import sys
 import time
+from typing import Optional, TextIO
 
 
 class Progress:
     """``update(n)`` after n more tasks finished; ``close()`` ends the line. Silent unless
     ``enabled`` (default: the stream is a terminal)."""
 
-    def __init__(self, total: int, done: int = 0, stream=None, enabled=None, width: int = 30):
+    def __init__(
+        self,
+        total: int,
+        done: int = 0,
+        stream: Optional[TextIO] = None,
+        enabled: Optional[bool] = None,
+        width: int = 30,
+    ) -> None:
         self.stream = stream or sys.stderr
         self.enabled = self.stream.isatty() if enabled is None else enabled
         self.total, self.done, self.start_done = total, done, done

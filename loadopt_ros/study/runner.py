@@ -18,7 +18,7 @@ import socket
 import time
 from collections import deque
 from dataclasses import dataclass, field
-from typing import List, Optional
+from typing import Any, Callable, Deque, Dict, List, Optional, Sequence, Tuple
 
 from ..result import Status
 from .journal import Journal
@@ -31,6 +31,8 @@ from .table import study_table
 LOOPBACK = "127.0.0.1"
 # Set in this process before Ray starts, inherited by every Ray process it starts. The second
 # makes Ray on Linux take 127.0.0.1 as the node IP (its gRPC servers then bind to it).
+OnRows = Callable[[List[TaskRow]], None]  # called with each finished chunk's rows
+
 RAY_ENV = {"RAY_USAGE_STATS_ENABLED": "0", "RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER": "0"}
 
 
@@ -60,7 +62,7 @@ class RunReport:
     wall_s: float
     rate: float
     workers: int
-    summary: StudySummary = field(repr=False, default=None)
+    summary: StudySummary = field(repr=False)
     first_rows_s: float = 0.0  # s from the start until the first chunk was back (startup)
 
 
@@ -99,7 +101,7 @@ def start_ray(settings: RunSettings, n_cpus: int) -> bool:
 
     if ray.is_initialized():
         return False
-    common = {"log_to_driver": False, "configure_logging": False}
+    common: Dict[str, Any] = {"log_to_driver": False, "configure_logging": False}
     if settings.address:
         probe(settings.address)
         ray.init(address=settings.address, **common)
@@ -116,24 +118,24 @@ def start_ray(settings: RunSettings, n_cpus: int) -> bool:
     return True
 
 
-def _worker_class():
+def _worker_class() -> Any:  # a Ray actor class (ray.remote makes its type dynamic)
     import ray
 
     @ray.remote(num_cpus=1, max_restarts=2, max_task_retries=1)
     class StudyWorker:
         """A Ray actor that keeps the tools' robot models (solving.ModelCache)."""
 
-        def __init__(self, tool_dicts, base_dir):
+        def __init__(self, tool_dicts: Sequence[Dict[str, Any]], base_dir: str) -> None:
             self.cache = ModelCache(tool_dicts, base_dir)
             self._limits = single_threaded()  # for the actor's lifetime
 
-        def solve(self, specs):
+        def solve(self, specs: Sequence[TaskSpec]) -> List[TaskRow]:
             return solve_chunk(self.cache, specs)
 
     return StudyWorker
 
 
-def _chunks(specs: List[TaskSpec], size: int) -> deque:
+def _chunks(specs: List[TaskSpec], size: int) -> Deque[List[TaskSpec]]:
     return deque(specs[i : i + size] for i in range(0, len(specs), size))
 
 
@@ -143,7 +145,9 @@ def _chunk_size(settings: RunSettings, n_todo: int, workers: int) -> int:
     return max(1, min(16, n_todo // max(1, 8 * workers)))
 
 
-def _run_ray(study, todo, settings, workers, on_rows) -> None:
+def _run_ray(
+    study: Study, todo: List[TaskSpec], settings: RunSettings, workers: int, on_rows: OnRows
+) -> None:
     """Solve ``todo`` on ``workers`` actors; ``on_rows(rows)`` as each chunk finishes."""
     import ray
     from ray.exceptions import RayError
@@ -152,7 +156,7 @@ def _run_ray(study, todo, settings, workers, on_rows) -> None:
     tools = [t.task_dict for t in study.tools]
     actors = [cls.remote(tools, study.base_dir) for _ in range(workers)]
     queue = _chunks(todo, _chunk_size(settings, len(todo), workers))
-    pending = {}
+    pending: Dict[Any, Tuple[Any, List[TaskSpec]]] = {}  # object ref -> (actor, chunk)
     for _ in range(settings.inflight):
         for a in actors:
             if queue:
@@ -175,7 +179,7 @@ def _run_ray(study, todo, settings, workers, on_rows) -> None:
         ray.kill(a)
 
 
-def _run_local(study, todo, on_rows) -> None:
+def _run_local(study: Study, todo: List[TaskSpec], on_rows: OnRows) -> None:
     cache = ModelCache([t.task_dict for t in study.tools], study.base_dir)
     with single_threaded():
         for chunk in _chunks(todo, 8):
@@ -196,7 +200,7 @@ def summary_path(output: str) -> str:
     return root + ".summary.json"
 
 
-def joint_names(study: Study) -> dict:
+def joint_names(study: Study) -> Dict[str, List[str]]:
     """Tool name -> the names of its free joints (the order of the ``q`` column)."""
     cache = ModelCache([t.task_dict for t in study.tools], study.base_dir)
     return {t.name: list(cache.get(i)[0].joint_names) for i, t in enumerate(study.tools)}
@@ -227,7 +231,7 @@ def _already_done(study: Study, journal: Journal) -> Optional[StudySummary]:
     return summarise(table, study.name)
 
 
-def _solve(study: Study, todo: List[TaskSpec], settings: RunSettings, on_rows) -> int:
+def _solve(study: Study, todo: List[TaskSpec], settings: RunSettings, on_rows: OnRows) -> int:
     """Solve ``todo`` (in-process for workers == 0, else on Ray); the number of workers used."""
     if not todo:
         return 0
@@ -249,7 +253,7 @@ def _solve(study: Study, todo: List[TaskSpec], settings: RunSettings, on_rows) -
 def run_study(
     study: Study,
     output: str,
-    settings: RunSettings = None,
+    settings: Optional[RunSettings] = None,
     resume: bool = False,
     overwrite: bool = False,
 ) -> RunReport:
@@ -270,7 +274,7 @@ def run_study(
     todo = [s for s in study.specs() if s.index not in done]
     progress = Progress(study.n_tasks, len(done), enabled=settings.progress)
 
-    first = []
+    first: List[float] = []
 
     def on_rows(rows: List[TaskRow]) -> None:
         if not first:

@@ -13,7 +13,7 @@ loop around itself). The numbers therefore equal ``search.solve`` under
 
 import math
 from dataclasses import dataclass, replace
-from typing import List, Sequence
+from typing import TYPE_CHECKING, Any, ContextManager, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -22,6 +22,11 @@ from ..result import SolveResult, Status
 from ..search import solve
 from ..taskfile import task_from_dict
 from .spec import TaskSpec
+
+if TYPE_CHECKING:
+    from ..model import RobotModel
+    from ..task import LoadTask
+    from .spec import Study
 
 
 @dataclass(frozen=True)
@@ -75,18 +80,18 @@ def row_from_result(index: int, res: SolveResult, joint_names: Sequence[str]) ->
 class ModelCache:
     """Tool index -> (RobotModel, base LoadTask), each built once from its task-file mapping."""
 
-    def __init__(self, tool_dicts: Sequence[dict], base_dir: str = "."):
+    def __init__(self, tool_dicts: Sequence[Dict[str, Any]], base_dir: str = ".") -> None:
         self.tool_dicts = list(tool_dicts)
         self.base_dir = base_dir
-        self._built = {}
+        self._built: Dict[int, Tuple["RobotModel", "LoadTask"]] = {}
 
-    def get(self, tool: int):
+    def get(self, tool: int) -> Tuple["RobotModel", "LoadTask"]:
         if tool not in self._built:
             self._built[tool] = task_from_dict(self.tool_dicts[tool], self.base_dir)
         return self._built[tool]
 
 
-def build_task(cache: ModelCache, spec: TaskSpec):
+def build_task(cache: ModelCache, spec: TaskSpec) -> Tuple["RobotModel", "LoadTask"]:
     """(model, LoadTask) of one spec: the tool's base task with the spec's pose, wrench, mask and
     objective."""
     model, base = cache.get(spec.tool)
@@ -101,13 +106,14 @@ def build_task(cache: ModelCache, spec: TaskSpec):
     return model, task
 
 
-def invalid_tasks(study, base_dir: str = ".") -> List[tuple]:
+def invalid_tasks(study: "Study", base_dir: str = ".") -> List[Tuple[int, str]]:
     """(task index, message) of every task that would be an INVALID_INPUT or MODEL_ERROR row:
     ``build_task`` and ``LoadTask.validate``, as ``solve_spec`` does before solving (what
     ``--dry-run`` checks). Tasks that differ only in their position (finite by the sweep's
     checks) are checked once, on the first of them; the others get the same verdict."""
     cache = ModelCache([t.task_dict for t in study.tools], base_dir)
-    verdict, out = {}, []
+    verdict: Dict[Tuple[int, ...], Optional[str]] = {}
+    out: List[Tuple[int, str]] = []
     for t in study.tasks:
         key = t[1:-1]  # every index but the task's own and the position's
         if key not in verdict:
@@ -117,8 +123,9 @@ def invalid_tasks(study, base_dir: str = ".") -> List[tuple]:
                 verdict[key] = None
             except LoadoptError as exc:
                 verdict[key] = str(exc)
-        if verdict[key] is not None:
-            out.append((t.index, verdict[key]))
+        message = verdict[key]
+        if message is not None:
+            out.append((t.index, message))
     return out
 
 
@@ -136,9 +143,9 @@ def solve_spec(cache: ModelCache, spec: TaskSpec) -> TaskRow:
         return error_row(spec.index, Status.INTERNAL_ERROR, f"{type(exc).__name__}: {exc}")
 
 
-def single_threaded():
+def single_threaded() -> ContextManager[object]:
     """Limit BLAS / OpenMP to one thread (a context manager; also effective without ``with``)."""
-    from threadpoolctl import threadpool_limits
+    from threadpoolctl import threadpool_limits  # type: ignore[import-untyped]  # no hints
 
     return threadpool_limits(limits=1)
 

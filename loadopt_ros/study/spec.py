@@ -25,7 +25,18 @@ import json
 import os
 from dataclasses import dataclass, field
 from itertools import product
-from typing import List, NamedTuple
+from typing import (
+    TYPE_CHECKING,
+    Any,
+    Dict,
+    Iterable,
+    List,
+    NamedTuple,
+    Optional,
+    Sequence,
+    Tuple,
+    Union,
+)
 
 import numpy as np
 import yaml
@@ -34,8 +45,13 @@ from .. import yamltext
 from ..exceptions import LoadoptError
 from ..taskfile import task_from_dict
 from . import checks, sweeps
+from .checks import Raw
 from .errors import StudyError
-from .geometry import IDENTITY, to_base
+from .geometry import IDENTITY, Placement, to_base
+
+if TYPE_CHECKING:
+    from ..model import RobotModel
+    from ..task import LoadTask
 
 TOP_KEYS = ("name", "description", "task", "sweep")
 SWEEP_KEYS = (
@@ -54,14 +70,14 @@ class Tool(NamedTuple):
     """A robot variant: ``name`` and the self-contained task-file mapping solved with it."""
 
     name: str
-    task_dict: dict
+    task_dict: Dict[str, Any]
 
 
 class TaskSpec(NamedTuple):
     """What a worker solves: the task ``index``, the ``tool`` index, and the pose (m, x y z w) and
     wrench (N, N m) already in the robot's base frame, the mask and the objective."""
 
-    index: int
+    index: int  # type: ignore[assignment]  # the field shadows tuple.index (API name)
     tool: int
     position: tuple
     orientation: tuple
@@ -73,7 +89,7 @@ class TaskSpec(NamedTuple):
 class StudyTask(NamedTuple):
     """Indices of one task into the study's sweeps."""
 
-    index: int
+    index: int  # type: ignore[assignment]  # the field shadows tuple.index (API name)
     tool: int
     placement: int
     objective: int
@@ -91,14 +107,14 @@ class Study:
     base_dir: str
     combine: str
     tools: List[Tool]
-    placements: list
+    placements: List[Placement]
     objectives: List[str]
     masks: np.ndarray
     wrenches: np.ndarray
     orientations: np.ndarray
     positions: sweeps.PositionSweep
     tasks: List[StudyTask]
-    _specs: list = field(default=None, repr=False, compare=False)
+    _specs: Optional[List[TaskSpec]] = field(default=None, repr=False, compare=False)
 
     @property
     def n_tasks(self) -> int:
@@ -112,7 +128,10 @@ class Study:
             self.orientations[t.orientation],
             self.wrenches[t.wrench],
         )
-        fl = lambda a: tuple(float(x) for x in a)  # noqa: E731
+
+        def fl(a: Iterable[float]) -> Tuple[float, ...]:
+            return tuple(float(x) for x in a)
+
         return TaskSpec(
             t.index,
             t.tool,
@@ -139,17 +158,17 @@ class Study:
         return hashlib.sha256(blob.encode()).hexdigest()
 
 
-def _enumerate(sizes, combine) -> List[StudyTask]:
+def _enumerate(sizes: Sequence[int], combine: str) -> List[StudyTask]:
     """Index tuples over (tool, placement, objective, fixed, wrench, orientation, position)."""
     if combine == "product":
-        combos = product(*(range(n) for n in sizes))
+        combos: Iterable[Tuple[int, ...]] = product(*(range(n) for n in sizes))
     else:
         n = max(sizes)
         combos = (tuple(k if s > 1 else 0 for s in sizes) for k in range(n))
     return [StudyTask(i, *c) for i, c in enumerate(combos)]
 
 
-def _check_zip(named_sizes) -> None:
+def _check_zip(named_sizes: Dict[str, int]) -> None:
     n = max(named_sizes.values())
     bad = [k for k, s in named_sizes.items() if s not in (1, n)]
     if bad:
@@ -159,7 +178,7 @@ def _check_zip(named_sizes) -> None:
         )
 
 
-def _base_task(v, study_dir):
+def _base_task(v: Raw, study_dir: str) -> Tuple[Dict[str, Any], str]:
     """(task-file mapping, its folder) from ``task`` (a path or an inline mapping)."""
     if isinstance(v, str):
         path = v if os.path.isabs(v) else os.path.join(study_dir, v)
@@ -175,7 +194,7 @@ def _base_task(v, study_dir):
     return checks.mapping(v, "task"), study_dir
 
 
-def _inline_urdf(robot, base_dir) -> dict:
+def _inline_urdf(robot: Raw, base_dir: str) -> Dict[str, Any]:
     """The robot mapping with a ``urdf`` path replaced by its text, so that a worker on another
     machine needs no file of this one."""
     robot = dict(robot)
@@ -188,7 +207,7 @@ def _inline_urdf(robot, base_dir) -> dict:
     return robot
 
 
-def _check_task(d, base_dir, where):
+def _check_task(d: Dict[str, Any], base_dir: str, where: str) -> Tuple["RobotModel", "LoadTask"]:
     """Build (model, task) once here so that a bad base task or tool fails before anything runs."""
     try:
         return task_from_dict(d, base_dir)
@@ -196,7 +215,7 @@ def _check_task(d, base_dir, where):
         raise StudyError(f"{where}: {exc}") from None
 
 
-def _tools(v, base, base_dir) -> List[Tool]:
+def _tools(v: Raw, base: Dict[str, Any], base_dir: str) -> List[Tool]:
     """Robot variants: the base task with each item's keys (but ``name``) overriding ``robot``."""
     if v is None:
         d = dict(base, robot=_inline_urdf(base.get("robot", {}), base_dir))
@@ -225,7 +244,9 @@ def _tools(v, base, base_dir) -> List[Tool]:
     return out
 
 
-def _sweep_values(sw, tools, base_dir, task_dir) -> dict:
+def _sweep_values(
+    sw: Dict[str, Any], tools: List[Tool], base_dir: str, task_dir: str
+) -> Dict[str, Any]:
     """Every sweep's values, defaults from the base task (that of the first tool)."""
     base = _check_task(tools[0].task_dict, task_dir, "task")[1]
     upright = any(t.task_dict["robot"].get("gravity", True) for t in tools)
@@ -262,7 +283,7 @@ def _sweep_values(sw, tools, base_dir, task_dir) -> dict:
     }
 
 
-def study_from_dict(d, base_dir=".", default_name="study") -> Study:
+def study_from_dict(d: Raw, base_dir: str = ".", default_name: str = "study") -> Study:
     """A ``Study`` from a parsed study file; relative paths resolve against ``base_dir``."""
     checks.mapping(d, "the study file")
     checks.no_unknown(d, TOP_KEYS, "the study file")
@@ -297,7 +318,7 @@ def study_from_dict(d, base_dir=".", default_name="study") -> Study:
     return Study(name, task_dir, combine, tools, tasks=tasks, **v)
 
 
-def load_study(path) -> Study:
+def load_study(path: Union[str, "os.PathLike[str]"]) -> Study:
     """Read a study file (YAML); every bad key or value raises ``StudyError`` naming it."""
     path = os.fspath(path)
     try:

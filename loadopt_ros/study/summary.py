@@ -7,9 +7,14 @@ their load / force figures. Printed by the CLI and written next to the output as
 import json
 import math
 from dataclasses import asdict, dataclass, field
-from typing import Dict, List
+from typing import TYPE_CHECKING, Any, Callable, Dict, List, Sequence
 
 import numpy as np
+
+if TYPE_CHECKING:
+    import pyarrow as pa  # no type hints: its names are Any to mypy
+
+Columns = Dict[str, List[Any]]  # a table's columns by name (pyarrow to_pydict)
 
 
 @dataclass
@@ -48,7 +53,7 @@ class StudySummary:
     groups: List[GroupSummary] = field(default_factory=list)
 
 
-def _extreme(d, i) -> Extreme:
+def _extreme(d: Columns, i: int) -> Extreme:
     return Extreme(
         int(d["task"][i]),
         float(d["cost"][i]),
@@ -58,13 +63,13 @@ def _extreme(d, i) -> Extreme:
     )
 
 
-def _stat(fn, values) -> float:
+def _stat(fn: Callable[[np.ndarray], Any], values: Sequence[float]) -> float:
     v = np.asarray(values, dtype=float)
     v = v[np.isfinite(v)]
     return float(fn(v)) if v.size else math.nan
 
 
-def _groups(d) -> List[GroupSummary]:
+def _groups(d: Columns) -> List[GroupSummary]:
     keys = sorted(
         set(zip(d["tool"], d["placement"])),
         key=lambda k: (d["tool"].index(k[0]), d["placement"].index(k[1])),
@@ -93,7 +98,7 @@ def _groups(d) -> List[GroupSummary]:
     return out
 
 
-def summarise(table, name: str) -> StudySummary:
+def summarise(table: "pa.Table", name: str) -> StudySummary:
     """The summary of a study table (table.py columns)."""
     d = table.select(
         [
@@ -128,7 +133,7 @@ def summarise(table, name: str) -> StudySummary:
     return summ
 
 
-def _fmt(v, spec=".3g") -> str:
+def _fmt(v: float, spec: str = ".3g") -> str:
     return format(v, spec) if math.isfinite(v) else "-"
 
 
@@ -158,7 +163,7 @@ def format_summary(s: StudySummary) -> str:
 
 
 def write_summary(s: StudySummary, path: str) -> None:
-    def clean(v):
+    def clean(v: Any) -> Any:
         if isinstance(v, float):
             return v if math.isfinite(v) else None
         if isinstance(v, dict):

@@ -27,6 +27,7 @@ import numpy as np
 
 from .. import rules
 from . import checks
+from .checks import Raw
 from .errors import StudyError
 from .geometry import Placement, check_upright, rotation_from
 
@@ -42,7 +43,7 @@ class PositionSweep(NamedTuple):
     layer: np.ndarray
 
 
-def _no_grid(points, kind) -> PositionSweep:
+def _no_grid(points: np.ndarray, kind: str) -> PositionSweep:
     n = len(points)
     return PositionSweep(
         kind,
@@ -53,7 +54,7 @@ def _no_grid(points, kind) -> PositionSweep:
     )
 
 
-def _plane(d, where) -> PositionSweep:
+def _plane(d: Raw, where: str) -> PositionSweep:
     checks.mapping(d, where)
     checks.no_unknown(d, ("origin", "u", "v", "nu", "nv"), where)
     for key in ("origin", "u", "v", "nu", "nv"):
@@ -64,7 +65,10 @@ def _plane(d, where) -> PositionSweep:
     checks.at_most(nu * nv, f"{where} (nu x nv)")
     a = np.linspace(0.0, 1.0, nu) if nu > 1 else np.zeros(1)
     b = np.linspace(0.0, 1.0, nv) if nv > 1 else np.zeros(1)
+    ii: np.ndarray  # the grid's indices: 2-D here, raveled below
+    jj: np.ndarray
     jj, ii = np.meshgrid(np.arange(nv), np.arange(nu), indexing="ij")  # i (along u) fastest
+
     ii, jj = ii.ravel(), jj.ravel()
     points = o + a[ii, None] * u + b[jj, None] * v
     uv = np.stack([a[ii] * np.linalg.norm(u), b[jj] * np.linalg.norm(v)], axis=1)
@@ -72,7 +76,7 @@ def _plane(d, where) -> PositionSweep:
     return PositionSweep("plane", points, grid, uv, np.zeros(len(points), dtype=np.int32))
 
 
-def _box(d, where) -> PositionSweep:
+def _box(d: Raw, where: str) -> PositionSweep:
     checks.mapping(d, where)
     checks.no_unknown(d, ("min", "max", "n"), where)
     for key in ("min", "max", "n"):
@@ -93,12 +97,12 @@ def _box(d, where) -> PositionSweep:
     )
 
 
-def _point_list(v, where) -> np.ndarray:
+def _point_list(v: Raw, where: str) -> np.ndarray:
     items = checks.nonempty_list(v, where)
     return np.array([checks.vector(p, 3, f"{where}[{i}]") for i, p in enumerate(items)])
 
 
-def _read_points_file(path, where) -> np.ndarray:
+def _read_points_file(path: str, where: str) -> np.ndarray:
     if not os.path.isfile(path):
         raise StudyError(f"{where}: file {path!r} does not exist")
     if path.endswith(".parquet"):
@@ -124,7 +128,7 @@ def _read_points_file(path, where) -> np.ndarray:
     return pts
 
 
-def positions(d, base_dir, where="sweep.positions") -> PositionSweep:
+def positions(d: Raw, base_dir: str, where: str = "sweep.positions") -> PositionSweep:
     """Parse ``sweep.positions`` (see the module docstring)."""
     checks.mapping(d, where)
     kinds = [k for k in ("plane", "box", "list", "file") if k in d]
@@ -146,7 +150,7 @@ def positions(d, base_dir, where="sweep.positions") -> PositionSweep:
     return _no_grid(_read_points_file(path, f"{where}.file"), "file")
 
 
-def orientations(v, where="sweep.orientations") -> np.ndarray:
+def orientations(v: Raw, where: str = "sweep.orientations") -> np.ndarray:
     """Quaternions (N x 4, x y z w) from quaternion or ``{rpy: [...]}`` items."""
     out = []
     for i, item in enumerate(checks.nonempty_list(v, where)):
@@ -167,7 +171,7 @@ def orientations(v, where="sweep.orientations") -> np.ndarray:
     return np.array(out)
 
 
-def wrenches(d, where="sweep.wrenches") -> np.ndarray:
+def wrenches(d: Raw, where: str = "sweep.wrenches") -> np.ndarray:
     """Wrenches (N x 6, N and N m, study frame)."""
     checks.mapping(d, where)
     checks.no_unknown(d, ("directions", "magnitudes", "moment", "list"), where)
@@ -194,7 +198,7 @@ def wrenches(d, where="sweep.wrenches") -> np.ndarray:
     return np.array(out)
 
 
-def _placement_item(item, i, where, upright) -> Placement:
+def _placement_item(item: Raw, i: int, where: str, upright: bool) -> Placement:
     w = f"{where}[{i}]"
     checks.mapping(item, w)
     checks.no_unknown(item, ("name", "xyz", "rpy", "quaternion"), w)
@@ -212,7 +216,7 @@ def _placement_item(item, i, where, upright) -> Placement:
     return Placement(name, xyz, rot)
 
 
-def _placement_line(d, where, upright) -> List[Placement]:
+def _placement_line(d: Raw, where: str, upright: bool) -> List[Placement]:
     checks.mapping(d, where)
     checks.no_unknown(d, ("from", "to", "n", "rpy", "name"), where)
     for key in ("from", "to", "n"):
@@ -230,7 +234,7 @@ def _placement_line(d, where, upright) -> List[Placement]:
     return out
 
 
-def placements(v, upright: bool, where="sweep.placements") -> List[Placement]:
+def placements(v: Raw, upright: bool, where: str = "sweep.placements") -> List[Placement]:
     """Base placements (pose of the robot's base in the study frame), unique names."""
     if isinstance(v, dict) and "line" in v:
         checks.no_unknown(v, ("line",), where)
@@ -245,7 +249,7 @@ def placements(v, upright: bool, where="sweep.placements") -> List[Placement]:
     return out
 
 
-def masks(v, where="sweep.fixed_axes") -> np.ndarray:
+def masks(v: Raw, where: str = "sweep.fixed_axes") -> np.ndarray:
     """fixed_axes masks (N x 6 of 0/1)."""
     out = []
     for i, m in enumerate(checks.nonempty_list(v, where)):
@@ -257,7 +261,7 @@ def masks(v, where="sweep.fixed_axes") -> np.ndarray:
     return np.array(out, dtype=np.int8)
 
 
-def objectives(v, where="sweep.objectives") -> List[str]:
+def objectives(v: Raw, where: str = "sweep.objectives") -> List[str]:
     """The objective names of a sweep, each one registered (``options.objective_names``, the
     rule of the task option: read at call time, so an objective registered after import is
     accepted); StudyError otherwise."""

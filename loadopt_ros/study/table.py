@@ -14,23 +14,27 @@ No column depends on time or on which worker solved the task, so two runs of a s
 
 import json
 from dataclasses import fields
-from typing import Dict, List, Sequence
+from types import ModuleType
+from typing import TYPE_CHECKING, Any, Dict, List, Sequence
 
 import numpy as np
 
 from .solving import TaskRow
 from .spec import Study
 
+if TYPE_CHECKING:
+    import pyarrow as pa  # no type hints: its names are Any to mypy
+
 RESULT_FIELDS = [f.name for f in fields(TaskRow)]
 
 
-def _pa():
+def _pa() -> ModuleType:
     import pyarrow as pa  # lazily: the node and the solver never need pyarrow
 
     return pa
 
 
-def result_schema():
+def result_schema() -> "pa.Schema":
     pa = _pa()
     types = {
         "index": pa.int64(),
@@ -45,7 +49,7 @@ def result_schema():
     return pa.schema([(n, types.get(n, pa.float64())) for n in RESULT_FIELDS])
 
 
-def rows_to_table(rows: Sequence[TaskRow]):
+def rows_to_table(rows: Sequence[TaskRow]) -> "pa.Table":
     """Arrow table of result rows (the part files of a run)."""
     pa = _pa()
     cols = {n: [getattr(r, n) for r in rows] for n in RESULT_FIELDS}
@@ -53,15 +57,17 @@ def rows_to_table(rows: Sequence[TaskRow]):
     return pa.table(cols, schema=result_schema())
 
 
-def table_to_rows(table) -> List[TaskRow]:
+def table_to_rows(table: "pa.Table") -> List[TaskRow]:
     d = table.to_pydict()
-    return [
-        TaskRow(**{n: (tuple(d[n][i]) if n == "q" else d[n][i]) for n in RESULT_FIELDS})
-        for i in range(table.num_rows)
-    ]
+    return [TaskRow(**_row_fields(d, i)) for i in range(table.num_rows)]
 
 
-def _input_columns(study: Study) -> Dict[str, list]:
+def _row_fields(d: Dict[str, List[Any]], i: int) -> Dict[str, Any]:
+    """Row ``i``'s TaskRow fields of a table's columns (``to_pydict``)."""
+    return {n: (tuple(d[n][i]) if n == "q" else d[n][i]) for n in RESULT_FIELDS}
+
+
+def _input_columns(study: Study) -> Dict[str, List[Any]]:
     """The inputs of every task, in task order (study frame)."""
     t = np.array([list(x) for x in study.tasks], dtype=np.int64).reshape(-1, 8)
     pos, pl = study.positions, study.placements
@@ -92,7 +98,7 @@ def _input_columns(study: Study) -> Dict[str, list]:
     return cols
 
 
-def study_metadata(study: Study, joint_names: Dict[str, list]) -> dict:
+def study_metadata(study: Study, joint_names: Dict[str, List[str]]) -> Dict[str, Any]:
     return {
         "name": study.name,
         "fingerprint": study.fingerprint(),
@@ -103,7 +109,9 @@ def study_metadata(study: Study, joint_names: Dict[str, list]) -> dict:
     }
 
 
-def study_table(study: Study, rows: Sequence[TaskRow], joint_names: Dict[str, list]):
+def study_table(
+    study: Study, rows: Sequence[TaskRow], joint_names: Dict[str, List[str]]
+) -> "pa.Table":
     """The final table: every task's inputs and its result, in task order. ``rows`` must hold
     exactly one row per task."""
     pa = _pa()
@@ -123,7 +131,7 @@ def study_table(study: Study, rows: Sequence[TaskRow], joint_names: Dict[str, li
     return table.replace_schema_metadata(meta)
 
 
-def read_metadata(table_or_schema) -> dict:
+def read_metadata(table_or_schema: "pa.Table | pa.Schema") -> Dict[str, Any]:
     schema = getattr(table_or_schema, "schema", table_or_schema)
     raw = (schema.metadata or {}).get(b"loadopt.study")
     return json.loads(raw) if raw else {}
