@@ -26,6 +26,7 @@ limit) or an optional package the verb needs is not installed (one line naming i
 import argparse
 import os
 import sys
+from typing import Optional, Sequence
 
 from . import cell, export, path, replay, sim, solve, srdf, study
 from ..exceptions import LoadoptError
@@ -77,7 +78,7 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def main(argv=None) -> int:
+def main(argv: Optional[Sequence[str]] = None) -> int:
     """Run one verb; returns its exit code."""
     args = build_parser().parse_args(argv)
     try:

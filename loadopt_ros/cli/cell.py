@@ -5,10 +5,11 @@ The node refuses a bad cell file with one text whatever the reason (a DDS peer m
 path, ``collision.cellfile``); on the node's host the operator runs this verb for the reason.
 """
 
+import argparse
 import sys
 
 from ..exceptions import InvalidTask
-from .common import EXIT_INPUT, EXIT_OK
+from .common import EXIT_INPUT, EXIT_OK, Subparsers
 
 DEFAULT_MAX_BYTES = 4 * 2**20  # the node's max_urdf_bytes default, which bounds cell files
 MAX_MAX_BYTES = 2**30  # the largest --max-bytes (the node's max_urdf_bytes allows as much)
@@ -17,7 +18,6 @@ MAX_MAX_BYTES = 2**30  # the largest --max-bytes (the node's max_urdf_bytes allo
 def byte_count(text: str) -> int:
     """``--max-bytes``: a whole number of bytes, written as an integer or as 1e6; 1 to
     ``MAX_MAX_BYTES`` (argparse's error, exit 2, otherwise)."""
-    import argparse
     import math
 
     try:
@@ -31,7 +31,7 @@ def byte_count(text: str) -> int:
     return int(value)
 
 
-def add_parser(sub):
+def add_parser(sub: Subparsers) -> None:
     p = sub.add_parser("cell", help="check a cell file and print its obstacles or the reason")
     p.add_argument("file", help="cell file (YAML or JSON with the key 'obstacles')")
     p.add_argument(
@@ -43,7 +43,7 @@ def add_parser(sub):
     p.set_defaults(run=run)
 
 
-def run(args) -> int:
+def run(args: argparse.Namespace) -> int:
     from ..collision.cellfile import read_cell_file
 
     try:

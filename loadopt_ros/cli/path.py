@@ -11,18 +11,25 @@ bar on stderr when stderr is a terminal (not with ``--quiet``). Exit codes as ``
 success (SUCCESS, TIME_BUDGET_REACHED), 1 ran without success (EFFORT_LIMIT_EXCEEDED,
 UNREACHABLE, NO_CONNECTION, CANCELLED), 2 bad input, 3 internal error."""
 
+import argparse
 import math
 import sys
+from typing import TYPE_CHECKING, Any, Dict, TextIO
 
 import numpy as np
 
 from ..exceptions import InvalidTask
-from .common import solve_and_print
+from .common import Subparsers, solve_and_print
+
+if TYPE_CHECKING:
+    from ..model import RobotModel
+    from ..path import PathResult, PathTask, Progress
+    from ..path.timed import TimedPath
 
 BAR_WIDTH = 30
 
 
-def add_parser(sub):
+def add_parser(sub: Subparsers) -> None:
     """Register the ``path`` verb."""
     p = sub.add_parser("path", help="least-load joint path along a path file (docs/path.md)")
     p.add_argument("pathfile", help="path file (YAML or JSON), see docs/path.md")
@@ -52,7 +59,6 @@ def add_parser(sub):
 def _acceleration(text: str) -> float:
     """``--max-acceleration``'s type: a number within ``path.spec.ACCELERATION_RANGE``
     (argparse's error, exit 2, before anything is solved)."""
-    import argparse
 
     from ..path.spec import ACCELERATION_RANGE
 
@@ -71,7 +77,14 @@ def _acceleration(text: str) -> float:
 class TimedRun:
     """A path result with its timing: what ``solve_and_print`` prints."""
 
-    def __init__(self, model, pt, res, timed, table_timing=False):
+    def __init__(
+        self,
+        model: "RobotModel",
+        pt: "PathTask",
+        res: "PathResult",
+        timed: "TimedPath",
+        table_timing: bool = False,
+    ) -> None:
         self.model, self.pt, self.res, self.timed = model, pt, res, timed
         self.table_timing = table_timing
 
@@ -79,18 +92,19 @@ class TimedRun:
     def success(self) -> bool:
         return self.res.success
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> Dict[str, Any]:
         d = self.res.to_dict()
         d["trajectory"] = trajectory_dict(self.model, self.timed, self.pt.free_joints_only)
         d["timing"] = self.timed.to_dict()
         return d
 
 
-def trajectory_dict(model, timed, free_only: bool) -> dict:
+def trajectory_dict(model: "RobotModel", timed: "TimedPath", free_only: bool) -> Dict[str, Any]:
     """The trajectory as a JointTrajectory-like dict (time_from_start in s)."""
     if not timed.timed:
         return {"joint_names": list(timed.joint_names), "points": []}
     names, P, V, _ = timed.rows(model, free_only)
+    assert P is not None and V is not None  # a timed path has both (path/timed.py)
     points = [
         {"positions": P[k].tolist(), "velocities": V[k].tolist(), "time_from_start": float(t)}
         for k, t in enumerate(timed.times)
@@ -98,16 +112,19 @@ def trajectory_dict(model, timed, free_only: bool) -> dict:
     return {"joint_names": names, "points": points}
 
 
-def format_timing(timed) -> str:
+def format_timing(timed: "TimedPath") -> str:
     """The timing table: per free joint its limits and the highest utilisation of each kind
     (fractions, 1 = at the limit) along the timed trajectory."""
     lines = [f"timing:   {timed.summary()}"]
     if not timed.timed:
         return "\n".join(lines)
     lim = timed.limits
-    vel = np.max(np.abs(timed.velocities), axis=0) / lim.velocity
-    acc = np.max(np.abs(timed.accelerations), axis=0) / lim.acceleration
-    eff = np.max(np.abs(timed.loads), axis=0) / lim.effort
+    velocities, accelerations, loads = timed.velocities, timed.accelerations, timed.loads
+    # a timed path has all three (path/timed.py)
+    assert velocities is not None and accelerations is not None and loads is not None
+    vel = np.max(np.abs(velocities), axis=0) / lim.velocity
+    acc = np.max(np.abs(accelerations), axis=0) / lim.acceleration
+    eff = np.max(np.abs(loads), axis=0) / lim.effort
     lines += [
         "",
         f"{'joint':<24} {'v max':>8} {'a max':>8} {'tau max':>9} {'util v':>7} {'util a':>7} "
@@ -120,17 +137,17 @@ def format_timing(timed) -> str:
     return "\n".join(lines)
 
 
-def _num(v, width, fmt=".4g") -> str:
+def _num(v: float, width: int, fmt: str = ".4g") -> str:
     return f"{v:{width}{fmt}}" if np.isfinite(v) and v != 0 or v == 0 else f"{'-':>{width}}"
 
 
 class ProgressBar:
     """A one-line progress bar on ``stream`` (redrawn with carriage returns)."""
 
-    def __init__(self, stream):
+    def __init__(self, stream: TextIO) -> None:
         self.stream = stream
 
-    def __call__(self, p):
+    def __call__(self, p: "Progress") -> None:
         n = max(p.n_waypoints, 1)
         full = int(BAR_WIDTH * p.waypoints_done / n)
         cost = f"{p.best_cost:.4g}" if math.isfinite(p.best_cost) else "-"
@@ -143,7 +160,7 @@ class ProgressBar:
         self.stream.flush()
 
 
-def format_path(res) -> str:
+def format_path(res: "PathResult") -> str:
     """Human-readable table of a PathResult; ``max util`` is the waypoint's largest utilisation,
     a fraction of the effort limit (1.000 = at the limit), as everywhere."""
     lines = [f"status:   {res.status.name} ({int(res.status)})", f"message:  {res.message}"]
@@ -156,8 +173,10 @@ def format_path(res) -> str:
         f"{'wp':>4} {'cost':>11} {'max util':>10} {'step to next':>13}  q",
     ]
     per = res.max_joint_step is not None
+    util, costs = res.utilization, res.costs
+    assert util is not None and costs is not None  # set with q (path/report.py)
     for i in range(len(res.q)):
-        u = res.utilization[i]
+        u = util[i]
         # a fraction of the effort limit (1 = at the limit), as in `loadopt solve` and the action
         umax = f"{max(u[~_nan(u)]):10.3f}" if (~_nan(u)).any() else f"{'-':>10}"
         nxt = (
@@ -166,21 +185,22 @@ def format_path(res) -> str:
             else " " * 13
         )
         qs = " ".join(f"{v:7.3f}" for v in res.q[i])
-        lines.append(f"{i + 1:4d} {res.costs[i]:11.5g} {umax} {nxt}  {qs}")
+        lines.append(f"{i + 1:4d} {costs[i]:11.5g} {umax} {nxt}  {qs}")
+
     return "\n".join(lines)
 
 
-def _nan(u):
+def _nan(u: np.ndarray) -> np.ndarray:
     return np.isnan(u)
 
 
-def run(args) -> int:
+def run(args: argparse.Namespace) -> int:
     """Solve the path file; print; the exit code (module docstring)."""
     from ..path import solve_path
     from ..path.pathfile import load_path_file
     from ..path.timing import time_path
 
-    def compute():
+    def compute() -> TimedRun:
         model, pt = load_path_file(args.pathfile)
         if args.no_approach:
             pt.approach = False
@@ -189,11 +209,11 @@ def run(args) -> int:
         timed = time_path(model, pt, res, max_acceleration=args.max_acceleration)
         return TimedRun(model, pt, res, timed, args.timed)
 
-    def bad_input(exc):
+    def bad_input(exc: Exception) -> str:
         kind = "invalid path file" if isinstance(exc, InvalidTask) else "model error"
         return f"{kind} {args.pathfile}: {exc}"
 
-    def table(run_):
+    def table(run_: TimedRun) -> str:
         if run_.table_timing:
             return format_path(run_.res) + "\n\n" + format_timing(run_.timed)
         return format_path(run_.res) + "\n\ntiming:   " + run_.timed.summary()

@@ -5,10 +5,13 @@ the factor) is a bad flag: exit 2, before any log is read."""
 import argparse
 import math
 
+from typing import Callable
+
 from ..solve_log.replay import DEFAULT_BUDGET_FACTOR, DEFAULT_EQUIVALENT_TOL, DEFAULT_TOL, replay
+from .common import Subparsers
 
 
-def _number(positive: bool):
+def _number(positive: bool) -> Callable[[str], float]:
     """An argparse type: a finite float >= 0 (> 0 with ``positive``)."""
 
     def parse(text: str) -> float:
@@ -25,7 +28,7 @@ def _number(positive: bool):
     return parse
 
 
-def add_parser(sub):
+def add_parser(sub: Subparsers) -> None:
     p = sub.add_parser(
         "replay", help="solve every logged request again and compare (MCAP solve log)"
     )
@@ -52,5 +55,5 @@ def add_parser(sub):
     p.set_defaults(run=run)
 
 
-def run(args) -> int:
+def run(args: argparse.Namespace) -> int:
     return replay(args.logs, args.tol, args.budget_factor, equivalent_tol=args.equivalent_tol)

@@ -11,18 +11,26 @@ Exit codes: 0 every difference MuJoCo - predicted is within 2 % of its joint's e
 1 one is not (the table says which), 2 bad input.
 """
 
+import argparse
 import os
 import re
 import sys
+from typing import TYPE_CHECKING, Any, Dict, List
 
 from ..exceptions import LoadoptError
-from .common import EXIT_FAILED, EXIT_INPUT, EXIT_OK
+from .common import EXIT_FAILED, EXIT_INPUT, EXIT_OK, Subparsers
+
+if TYPE_CHECKING:
+    from ..sim import SimSettings
+    from ..sim.follow_run import FollowRun
+
+PathFigures = Dict[str, Any]  # one executed path's figures (sim/report.py run_path_file)
 
 BEGIN = "<!-- sim-results:begin -->"
 END = "<!-- sim-results:end -->"
 
 
-def add_parser(sub):
+def add_parser(sub: Subparsers) -> None:
     p = sub.add_parser(
         "sim", help="press in MuJoCo: start posture vs the service's answer, torques measured"
     )
@@ -66,7 +74,7 @@ def add_parser(sub):
     p.set_defaults(run=run)
 
 
-def _names(args):
+def _names(args: argparse.Namespace) -> List[str]:
     from ..sim.scenarios import SCENARIOS
 
     names = args.scenarios or ([] if args.path else list(SCENARIOS))
@@ -81,7 +89,7 @@ def _names(args):
     return names
 
 
-def _settings(args, **kw):
+def _settings(args: argparse.Namespace, **kw: Any) -> "SimSettings":
     from ..sim import SimSettings
 
     if args.servo_bandwidth is not None:
@@ -103,7 +111,7 @@ def update_doc(path: str, body: str) -> None:
         f.write(text)
 
 
-def run(args) -> int:
+def run(args: argparse.Namespace) -> int:
     from ..sim import report
     from ..sim.scenarios import SCENARIOS
 
@@ -122,14 +130,14 @@ def run(args) -> int:
         if args.plots:
             for path in report.plot(result, args.plots):
                 print(f"wrote {path}", file=sys.stderr)
-    follows = []
+    follows: List["FollowRun"] = []
     if args.follow:
         from ..sim import follow_run
 
         for name in names:
             follows.append(follow_run.run_follow(name))
             print(follow_run.markdown(follows[-1]), flush=True)
-    paths = []
+    paths: List[PathFigures] = []
     for path_file in args.path:
         run_, text, figs = report.run_path_file(path_file, _settings(args))
         paths.append(figs)
@@ -152,7 +160,7 @@ def run(args) -> int:
     return EXIT_OK if worst <= report.AGREEMENT_TARGET else EXIT_FAILED
 
 
-def _follow_lines(follows):
+def _follow_lines(follows: List["FollowRun"]) -> List[str]:
     from ..sim import follow_run
 
     if not follows:
@@ -160,13 +168,13 @@ def _follow_lines(follows):
     return ["**Run (c)** (`--follow`):"] + [follow_run.markdown(r) for r in follows]
 
 
-def _follow_worst(follows):
+def _follow_worst(follows: List["FollowRun"]) -> List[float]:
     from ..sim import follow_run
 
     return [follow_run.worst_agreement(r) for r in follows]
 
 
-def _path_lines(paths):
+def _path_lines(paths: List[PathFigures]) -> List[str]:
     if not paths:
         return []
     rows = [

@@ -16,15 +16,16 @@ configurations says it cannot finish in time; a sample that runs longer than ``P
 prints a progress line on stderr every ``PROGRESS_S``. Exit code 2 for every bad file or flag.
 """
 
+import argparse
 import math
 import os
 import sys
 import time
 from collections import Counter
-from typing import Optional, Tuple
+from typing import Dict, Optional, TextIO, Tuple
 
 from ..exceptions import LoadoptError
-from .common import EXIT_INPUT, EXIT_OK
+from .common import EXIT_INPUT, EXIT_OK, Subparsers
 
 MAX_SAMPLES = 100_000  # the sample costs ~1 ms per configuration on a 25-link robot
 DEFAULT_BUDGET = 600.0  # s: --time-budget
@@ -33,7 +34,7 @@ PROGRESS_S = 5.0  # s between two progress lines
 ESTIMATE_AFTER = 20  # configurations measured before the time the sample needs is estimated
 
 
-def add_parser(sub):
+def add_parser(sub: Subparsers) -> None:
     from ..collision.pair_rule import DEFAULT_MARGIN, SAMPLE_SEED, SAMPLES
 
     p = sub.add_parser(
@@ -81,7 +82,7 @@ def add_parser(sub):
     p.set_defaults(run=run)
 
 
-def _check(args) -> str:
+def _check(args: argparse.Namespace) -> str:
     """The problem with the arguments, "" if none."""
     if not (math.isfinite(args.margin) and 0.0 <= args.margin <= 1.0):
         return f"--margin {args.margin}: must be within 0..1 m"
@@ -101,7 +102,7 @@ class SampleProgress:
     ``ESTIMATE_AFTER`` configurations after the first progress call (the sample's own set-up
     left out) says the sample needs more."""
 
-    def __init__(self, budget: float, out=None) -> None:
+    def __init__(self, budget: float, out: Optional[TextIO] = None) -> None:
         self.budget, self.out = budget, out or sys.stderr
         self.t0 = self.last = time.perf_counter()
         self.first: Optional[Tuple[int, float]] = None  # (configurations, time) at the first call
@@ -146,7 +147,7 @@ def _urdf_path(name: str) -> str:
     )
 
 
-def run(args) -> int:
+def run(args: argparse.Namespace) -> int:
     from ..collision.srdf import auto_srdf
 
     problem = _check(args)
@@ -154,7 +155,7 @@ def run(args) -> int:
         print(f"loadopt: {problem}", file=sys.stderr)
         return EXIT_INPUT
     t0 = time.perf_counter()
-    reduced: dict = {}
+    reduced: Dict[Tuple[str, str], Tuple[float, str]] = {}  # pair -> (margin m, why)
     try:
         path = _urdf_path(args.urdf)
         text, reasons, checked = auto_srdf(
