@@ -19,16 +19,31 @@ step of it is taken in the null space N of the held task rows:
 + 1e-12 (scale-free Levenberg damping).
 """
 
+from typing import TYPE_CHECKING, Optional, Tuple
+
 import numpy as np
 from scipy.linalg import lapack
+
+if TYPE_CHECKING:
+    from ..statics import LoadTerms
 
 P_MAX = 12.0  # the p of the p-norm that stands for the max in ``max`` and ``force``
 
 
-def residual_model(objective, terms, weights, tau_max, dq_t, q=None, q_target=None):
+def residual_model(
+    objective: str,
+    terms: "LoadTerms",
+    weights: np.ndarray,
+    tau_max: np.ndarray,
+    dq_t: np.ndarray,
+    q: Optional[np.ndarray] = None,
+    q_target: Optional[np.ndarray] = None,
+) -> Tuple[np.ndarray, np.ndarray]:
     """(r, R) with r the residual after the pose correction dq_t and R = d r / d q (k x n)."""
     if objective == "target":
+        assert q is not None and q_target is not None  # the "target" objective gives both
         return q + dq_t - q_target, np.eye(q.size)
+
     tau = terms.tau + terms.dtau @ dq_t
     if objective == "rms":
         s = np.sqrt(weights)
@@ -54,7 +69,7 @@ def residual_model(objective, terms, weights, tau_max, dq_t, q=None, q_target=No
     return omega * r_full, omega[:, None] * R_full
 
 
-def lm_step(r, R, N, damping) -> np.ndarray:
+def lm_step(r: np.ndarray, R: np.ndarray, N: np.ndarray, damping: float) -> np.ndarray:
     """z = -(B^T B + mu I)^-1 B^T r with B = R N (see the module docstring)."""
     d = N.shape[1]
     if d == 0:
@@ -66,7 +81,7 @@ def lm_step(r, R, N, damping) -> np.ndarray:
     return -spd_solve(H, B.T.dot(r))
 
 
-def spd_solve(A, b) -> np.ndarray:
+def spd_solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
     """x = A^-1 b for a symmetric positive definite A: a Cholesky solve straight through LAPACK
     (dposv; a quarter of np.linalg.solve's cost at these sizes, where the wrapper is most of
     it), np.linalg.solve where the factorisation fails (A not positive definite in floating

@@ -36,18 +36,26 @@ statics.py), one cycle of time dt:
 the same inputs give the same step.
 """
 
-from typing import NamedTuple, Optional
+from typing import TYPE_CHECKING, Callable, List, NamedTuple, Optional, Tuple
 
 import numpy as np
 import pinocchio as pin
 from scipy.linalg import lapack
 
 from .. import objectives
+from ..arrays import ArrayLike, Floats
 from ..constraints import Point, SingularityMargin, sigma_min
 from ..manifold import TaskManifold, pose_error_jacobian, quat_to_matrix
 from ..statics import load_terms
 from .descent import lm_step, residual_model, spd_solve
 from .settings import FollowSettings
+
+if TYPE_CHECKING:
+    from ..model import RobotModel
+    from ..task import LoadTask
+
+CostAt = Callable[[np.ndarray, np.ndarray], float]  # cost(q, the TCP Jacobian J at q)
+LimitRows = Tuple[np.ndarray, np.ndarray, List[str], np.ndarray]  # (G, h, names, pose_rows)
 
 SIGMA_DAMP = 0.005  # sigma_min of Je_f below which the pose correction is damped more
 ACTIVE_ITERATIONS = 3
@@ -79,7 +87,9 @@ class Follower:
     zeta1, zeta2, collision, margin, obstacles, arm-angle limits: a ``LoadTask`` whose pose and
     wrench are only the first target; ``set_target`` and ``step``'s wrench replace them)."""
 
-    def __init__(self, model, task, settings: Optional[FollowSettings] = None):
+    def __init__(
+        self, model: "RobotModel", task: "LoadTask", settings: Optional[FollowSettings] = None
+    ) -> None:
         self.model, self.task = model, task
         self.settings = settings or FollowSettings()
         self.man = TaskManifold(model, task)
@@ -104,7 +114,7 @@ class Follower:
             [f"position limit of {j} (minus zeta1)" for j in joints],
         )
 
-    def set_target(self, position, orientation_xyzw) -> None:
+    def set_target(self, position: ArrayLike, orientation_xyzw: Floats) -> None:
         """The commanded pose (m; unit quaternion x y z w), base frame."""
         man = self.man
         man.p_target = np.asarray(position, dtype=float).copy()
@@ -112,7 +122,13 @@ class Follower:
         man._RtT = np.ascontiguousarray(man.R_target.T)
 
     # ------------------------------------------------------------------ the cycle
-    def step(self, q, wrench, objective=None, q_target=None) -> Step:
+    def step(
+        self,
+        q: ArrayLike,
+        wrench: ArrayLike,
+        objective: Optional[str] = None,
+        q_target: Optional[np.ndarray] = None,
+    ) -> Step:
         """One cycle from q (see the module docstring). ``objective`` overrides the task's
         (``"target"`` with ``q_target``: move along the self-motion towards q_target)."""
         cfg, man = self.settings, self.man
@@ -160,7 +176,9 @@ class Follower:
             remaining=remaining,
         )
 
-    def _cost_function(self, w, objective, q_target):
+    def _cost_function(
+        self, w: np.ndarray, objective: str, q_target: Optional[np.ndarray]
+    ) -> CostAt:
         """cost(q, J): the objective the load step lowers (the distance to q_target for a
         switch), from the base-axes TCP Jacobian J at q and G(q)."""
         if objective == "target":
@@ -168,14 +186,16 @@ class Follower:
         model, name = self.model, self.objective
         pm, data = model.pin_model, model.data
 
-        def cost(q, J):
+        def cost(q: np.ndarray, J: np.ndarray) -> float:
             qp = q if model.plain_layout else model.to_pinocchio(q)
             G = pin.computeGeneralizedGravity(pm, data, qp)
             return objectives.cost(name, G, w.dot(J), self.weights, self.tau_max)
 
         return cost
 
-    def _pose_correction(self, Jf, ef, sig2=None) -> np.ndarray:
+    def _pose_correction(
+        self, Jf: np.ndarray, ef: np.ndarray, sig2: Optional[float] = None
+    ) -> np.ndarray:
         """dq_t of step 1 (rad | m); ``sig2`` the smallest eigenvalue of Jf Jf^T
         (sigma_min(Jf)^2) when the caller has it."""
         if not ef.size:
@@ -188,7 +208,9 @@ class Follower:
         x = spd_solve(A, ef)
         return -self.settings.pose_gain * (Jf.T.dot(x))
 
-    def _clamped_correction(self, Jf, ef, sig2, lo, hi) -> np.ndarray:
+    def _clamped_correction(
+        self, Jf: np.ndarray, ef: np.ndarray, sig2: float, lo: np.ndarray, hi: np.ndarray
+    ) -> np.ndarray:
         """dq_t of step 1 within the joint limits (rad | m; lo <= 0 <= hi the room to them): a
         joint B the correction would push past its limit is held at the limit (dq_B the room
         left), its column dropped and the correction solved again by the other joints F for what
@@ -210,7 +232,7 @@ class Follower:
             dq[free] = self._pose_correction(Jf[:, free], rest)
         return dq
 
-    def _limit_rows(self, q, point):
+    def _limit_rows(self, q: np.ndarray, point: Point) -> LimitRows:
         """(G, h, names, pose_rows): the rows G dq <= h of step 3 (h >= 0), the name of each row
         and which rows also bound the pose correction (all but the sigma floor)."""
         vdt = self.vmax * self.settings.dt
@@ -227,20 +249,25 @@ class Follower:
             rows.append(-A)
             rhs.append(np.maximum(v, 0.0))  # c + A dq >= min(c, 0)
             names += [c.name] * v.size
+        assert point.J is not None  # the cycle's point carries its Jacobian
         self._sigma = sigma_min(point.J) if self.floor is not None else np.inf
+
         if self._sigma < FLOOR_BAND * self.floor_value:
-            c = self.floor
-            sig, grad = c._svd(point)  # sigma_min and its exact gradient in one pass
+            fl = self.floor
+            assert fl is not None  # _sigma is finite only with a floor
+            sig, grad = fl._svd(point)  # sigma_min and its exact gradient in one pass
             rows.append(-grad[None, :])
-            rhs.append(np.array([max(sig - c.zeta2, 0.0)]))
-            names.append(f"sigma_floor {c.zeta2:g}")
+            rhs.append(np.array([max(sig - fl.zeta2, 0.0)]))
+            names.append(f"sigma_floor {fl.zeta2:g}")
         h = np.concatenate(rhs)
         pose_rows = np.ones(h.size, dtype=bool)
         if len(names) > h.size - 1 and names[-1].startswith("sigma_floor"):
             pose_rows[-1] = False  # the floor holds back the load step only
         return np.vstack(rows), h, names, pose_rows
 
-    def _limited(self, N, dq_n, G, room, names):
+    def _limited(
+        self, N: np.ndarray, dq_n: np.ndarray, G: np.ndarray, room: np.ndarray, names: List[str]
+    ) -> Tuple[np.ndarray, str]:
         """(the load step inside the rows, the name of the blocking constraint or "")."""
         if not np.any(dq_n):
             return dq_n, ""
@@ -275,7 +302,15 @@ class Follower:
         alpha = min(1.0, float(np.min(room[grow] / g[grow]))) if grow.any() else 1.0
         return max(alpha, 0.0) * d, active
 
-    def _branch_checked(self, q, dq_t, dq_n, ef, f, cost_at):
+    def _branch_checked(
+        self,
+        q: np.ndarray,
+        dq_t: np.ndarray,
+        dq_n: np.ndarray,
+        ef: np.ndarray,
+        f: np.ndarray,
+        cost_at: CostAt,
+    ) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(q_next, dq_n', e_next) with dq_n' halved until step 4 passes (dropped after
         HALVINGS): the branch check, and no increase of ``cost_at`` (the objective at a
         configuration, from the J the re-projection computed) against the pose correction
@@ -296,7 +331,9 @@ class Follower:
             dq_n = 0.5 * dq_n
         return q_t, np.zeros(self.n), e_t
 
-    def _reprojected(self, q, q1, f):
+    def _reprojected(
+        self, q: np.ndarray, q1: np.ndarray, f: np.ndarray
+    ) -> Tuple[np.ndarray, np.ndarray]:
         """(q1 + c dq_c, e there): one damped least-squares correction of the held rows at q1,
         c <= 1 so that every joint stays within its velocity and position box around q."""
         e, Je, _ = self.man.error_jacobian(q1)
@@ -324,7 +361,7 @@ class Follower:
         self._J_next = J2
         return q2, e2
 
-    def _admissible(self, q, e) -> bool:
+    def _admissible(self, q: np.ndarray, e: np.ndarray) -> bool:
         """Every constraint at q (the axis tolerance is the pose correction's), and the sigma
         floor unless the cycle started below it."""
         point = Point(q, e, self._J_next)
@@ -336,7 +373,7 @@ class Follower:
         return sigma_min(self._J_next) >= floor
 
 
-def _null_space(Jf, n, eye):
+def _null_space(Jf: np.ndarray, n: int, eye: np.ndarray) -> Tuple[np.ndarray, float]:
     """(N, sig2): an orthonormal basis N (n x d, columns) of the null space of the held rows Jf
     (m x n; the rank rule of search.problem.null_space) and sigma_min(Jf)^2 (1.0 without rows),
     from one SVD (the pose correction's damping needs the second, the load step the first)."""
@@ -350,7 +387,7 @@ def _null_space(Jf, n, eye):
     return Vt[rank:].T, smin * smin
 
 
-def _fraction(g, h) -> float:
+def _fraction(g: np.ndarray, h: np.ndarray) -> float:
     """The largest s in [0, 1] with s g <= h (h >= 0)."""
     grow = g > h
     if not grow.any():

@@ -20,12 +20,22 @@ dropped as stale (the reason says which).
 
 import multiprocessing
 import time
-from concurrent.futures import ProcessPoolExecutor
-from typing import NamedTuple, Optional
+from concurrent.futures import Future, ProcessPoolExecutor
+from typing import TYPE_CHECKING, Any, Dict, NamedTuple, Optional, Sequence, Tuple
 
 import numpy as np
 
-_MODEL = None
+from ..arrays import ArrayLike
+
+if TYPE_CHECKING:
+    from ..model import RobotModel
+    from ..task import LoadTask
+    from .follower import Follower
+
+# a background solve's answer: (q or None, cost, status, message, solve time s)
+Answer = Tuple[Optional[np.ndarray], float, int, str, float]
+
+_MODEL: Optional["RobotModel"] = None  # the worker process's model (_init)
 BUDGET = 5.0  # s per background solve (it delays no cycle; a better answer is worth waiting for)
 POSE_POSITION = 1e-3  # m: a proposal farther off the current target is stale
 POSE_ROTATION = 1e-2  # rad
@@ -43,7 +53,9 @@ class Proposal(NamedTuple):
     message: str
 
 
-def _init(robot: dict, effort_limits, position_limits) -> None:
+def _init(
+    robot: Dict[str, Any], effort_limits: ArrayLike, position_limits: Sequence[ArrayLike]
+) -> None:
     global _MODEL
     from ..taskfile import robot_from_dict
 
@@ -53,20 +65,23 @@ def _init(robot: dict, effort_limits, position_limits) -> None:
     _MODEL = model
 
 
-def _solve(task):
+def _solve(task: "LoadTask") -> Answer:
     from ..search import solve
 
+    assert _MODEL is not None, "the worker's initializer (_init) sets the model"
     res = solve(_MODEL, task)
     q = None if res.q is None else np.asarray(res.q, dtype=float)
     return q, float(res.cost), int(res.status), res.message, float(res.solve_time)
 
 
-def robot_dict(model) -> dict:
+def robot_dict(model: "RobotModel") -> Dict[str, Any]:
     """The task-file ``robot`` mapping of a model (URDF and SRDF inline)."""
     from ..taskfile import task_to_dict
     from ..task import LoadTask
 
-    probe = LoadTask(position=np.zeros(3), orientation=[0, 0, 0, 1], wrench=np.zeros(6))
+    probe = LoadTask(
+        position=np.zeros(3), orientation=np.array([0.0, 0.0, 0.0, 1.0]), wrench=np.zeros(6)
+    )
     return task_to_dict(model, probe)["robot"]
 
 
@@ -74,8 +89,12 @@ class GlobalView:
     """One worker process solving the follow session's task in the background."""
 
     def __init__(
-        self, model, threshold: float = 0.05, min_distance: float = 0.05, budget: float = BUDGET
-    ):
+        self,
+        model: "RobotModel",
+        threshold: float = 0.05,
+        min_distance: float = 0.05,
+        budget: float = BUDGET,
+    ) -> None:
         self.threshold, self.min_distance = float(threshold), float(min_distance)
         self.budget = float(budget)
         ctx = multiprocessing.get_context("spawn")
@@ -85,7 +104,7 @@ class GlobalView:
             initializer=_init,
             initargs=(robot_dict(model), model.effort_limit, (model.lower, model.upper)),
         )
-        self._future = None
+        self._future: Optional["Future[Answer]"] = None
         self._submitted = 0.0
         self.solves = 0
 
@@ -93,7 +112,7 @@ class GlobalView:
     def busy(self) -> bool:
         return self._future is not None and not self._future.done()
 
-    def submit(self, task) -> bool:
+    def submit(self, task: "LoadTask") -> bool:
         """Start a global solve of ``task`` (a LoadTask; its time budget replaced by ``budget``
         s) unless one runs; True if started."""
         if self._future is not None:
@@ -104,7 +123,7 @@ class GlobalView:
         self._submitted = time.monotonic()
         return True
 
-    def poll(self, q_now, current_cost: float) -> Optional[Proposal]:
+    def poll(self, q_now: ArrayLike, current_cost: float) -> Optional[Proposal]:
         """The finished solve's proposal (None while it runs, when it is not better by the
         threshold, or too close to q_now); the next ``submit`` may start afterwards."""
         fut = self._future
@@ -124,7 +143,16 @@ class GlobalView:
         self._pool.shutdown(wait=False, cancel_futures=True)
 
 
-def proposal(q, cost, q_now, current_cost, threshold, min_distance, solve_time=0.0, message=""):
+def proposal(
+    q: Optional[ArrayLike],
+    cost: float,
+    q_now: ArrayLike,
+    current_cost: float,
+    threshold: float,
+    min_distance: float,
+    solve_time: float = 0.0,
+    message: str = "",
+) -> Optional[Proposal]:
     """The ``Proposal`` of a global answer (q, cost) against the held (q_now, current_cost), or
     None (no answer, not better by ``threshold``, or within ``min_distance``)."""
     if q is None or not np.isfinite(cost) or not np.isfinite(current_cost):
@@ -144,7 +172,9 @@ def proposal(q, cost, q_now, current_cost, threshold, min_distance, solve_time=0
     )
 
 
-def recheck(prop: Proposal, follower, q_now, wrench, threshold: float):
+def recheck(
+    prop: Proposal, follower: "Follower", q_now: ArrayLike, wrench: ArrayLike, threshold: float
+) -> Tuple[Optional[Proposal], str]:
     """(the proposal with its costs and gain at the current task, "") or (None, why it is stale):
     the module docstring's test, with ``follower`` holding the current target, w the solver's
     wrench (N, N m) now and q_now the configuration the cycle holds."""
@@ -161,7 +191,7 @@ def recheck(prop: Proposal, follower, q_now, wrench, threshold: float):
             "the current one"
         )
 
-    def cost(q, J_q):
+    def cost(q: np.ndarray, J_q: np.ndarray) -> float:
         import pinocchio as pin
 
         qp = q if model.plain_layout else model.to_pinocchio(q)

@@ -31,7 +31,11 @@ A hold is ``limit(q_prev, d_prev, q_prev)``: the robot brakes at the acceleratio
 stop, never stops dead (``stopped`` says when it has).
 """
 
+from typing import Optional, Tuple
+
 import numpy as np
+
+from ..arrays import ArrayLike
 
 STOPPED = 1e-12  # rad | m per cycle: a step below this is a stop
 REGULARISE = 1e-4  # m^2 per rad^2: the joint-space term of the pose-weighted projection
@@ -41,12 +45,14 @@ class CommandLimiter:
     """The step limits of one session: velocity (rad/s | m/s), acceleration (rad/s^2 | m/s^2),
     joint limits (rad | m, +-inf for none), the cycle time dt (s)."""
 
-    def __init__(self, vmax, amax, lo, hi, dt: float):
+    def __init__(
+        self, vmax: ArrayLike, amax: ArrayLike, lo: ArrayLike, hi: ArrayLike, dt: float
+    ) -> None:
         self.vdt = np.asarray(vmax, dtype=float) * dt
         self.adt2 = np.asarray(amax, dtype=float) * dt * dt
         self.lo, self.hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
 
-    def _braking(self, room) -> np.ndarray:
+    def _braking(self, room: np.ndarray) -> np.ndarray:
         """The largest step towards a limit with ``room`` left that can still stop before it."""
         a = self.adt2
         room = np.maximum(room, 0.0)
@@ -58,7 +64,7 @@ class CommandLimiter:
         s[finite] = a_f * (np.sqrt(2.25 + 2.0 * room[finite] / a_f) - 1.5)
         return s
 
-    def box(self, q_prev, d_prev):
+    def box(self, q_prev: np.ndarray, d_prev: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
         """(lo, hi): the bounds on this cycle's step d (rad | m)."""
         up, down = self._braking(self.hi - q_prev), self._braking(q_prev - self.lo)
         lo = np.maximum(np.maximum(-self.vdt, d_prev - self.adt2), -down)
@@ -69,7 +75,7 @@ class CommandLimiter:
         hi = np.where(bad, np.minimum(self.vdt, up), hi)
         return lo, np.maximum(hi, lo)
 
-    def approach(self, want, remaining) -> np.ndarray:
+    def approach(self, want: np.ndarray, remaining: np.ndarray) -> np.ndarray:
         """The wanted step ``want`` scaled so that the robot can still stop within
         ``remaining`` (module docstring; rad | m)."""
         want, r = np.asarray(want, dtype=float), np.abs(np.asarray(remaining, dtype=float))
@@ -81,7 +87,13 @@ class CommandLimiter:
         sigma = A * (np.sqrt(2.25 + 2.0 / A) - 1.5)
         return want * min(1.0, sigma * nr / nw)
 
-    def limit(self, q_prev, d_prev, q_wanted, J=None):
+    def limit(
+        self,
+        q_prev: ArrayLike,
+        d_prev: ArrayLike,
+        q_wanted: ArrayLike,
+        J: Optional[np.ndarray] = None,
+    ) -> Tuple[np.ndarray, np.ndarray]:
         """(q_cmd, d): the command next to q_wanted that the limits allow, and its step. With
         J (k x n, the held rows of the task Jacobian) "next to" is measured by the pose: d
         minimises |J (d - d*)|^2 + REGULARISE |d - d*|^2 in the box (``box_qp``), so that a
@@ -107,11 +119,13 @@ class CommandLimiter:
         return q_prev + d, d
 
     @staticmethod
-    def stopped(d) -> bool:
+    def stopped(d: ArrayLike) -> bool:
         return bool(np.all(np.abs(np.asarray(d, dtype=float)) <= STOPPED))
 
 
-def box_qp(H, target, lo, hi, iterations: int = 20) -> np.ndarray:
+def box_qp(
+    H: np.ndarray, target: np.ndarray, lo: np.ndarray, hi: np.ndarray, iterations: int = 20
+) -> np.ndarray:
     """x in [lo, hi] minimising (x - target)^T H (x - target) (H positive definite): an active
     set on the bounds (a bound is released when the gradient points inside); always feasible."""
     x = np.clip(target, lo, hi)

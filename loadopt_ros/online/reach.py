@@ -9,10 +9,13 @@ unreachable by any configuration; inside it may still be (``FollowSession`` also
 error stall).
 """
 
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 import pinocchio as pin
+
+if TYPE_CHECKING:
+    from ..model import RobotModel
 
 
 class Reach(NamedTuple):
@@ -20,7 +23,7 @@ class Reach(NamedTuple):
     radius: float  # m
 
 
-def reach_sphere(model) -> Reach:
+def reach_sphere(model: "RobotModel") -> Reach:
     """The ``Reach`` of the model's TCP (module docstring)."""
     m = model.pin_model
     frame = m.frames[m.getFrameId(model.tcp_frame)]
@@ -39,7 +42,7 @@ def reach_sphere(model) -> Reach:
     return Reach(np.array(center, dtype=float), radius)
 
 
-def _travel(m, j: int) -> float:
+def _travel(m: "pin.Model", j: int) -> float:  # pinocchio has no type hints: Any
     """The largest |position| a prismatic joint j reaches (m; 0 for a revolute one)."""
     name = m.joints[j].shortname()
     if "Prismatic" not in name and name not in ("JointModelPX", "JointModelPY", "JointModelPZ"):

@@ -8,15 +8,22 @@ fresh session of the same model, options and settings, and compares the commands
 by default: the cycle is deterministic, numpy and pinocchio on one machine give the same bits).
 """
 
-from typing import List, NamedTuple, Optional
+from typing import TYPE_CHECKING, Any, Dict, List, NamedTuple, Sequence
 
 import numpy as np
 
 from .session import Cycle, CycleInputs, FollowSession
+from .settings import FollowSettings
 from .streams import PoseInput, WrenchInput
 
+if TYPE_CHECKING:
+    from ..model import RobotModel
+    from ..task import LoadTask
 
-def cycle_record(state_before: dict, inp: CycleInputs, cycle: Cycle) -> dict:
+Record = Dict[str, Any]  # plain values (JSON-able): a cycle record, a state, inputs
+
+
+def cycle_record(state_before: Record, inp: CycleInputs, cycle: Cycle) -> Record:
     """One cycle as plain values (JSON-able)."""
     return {
         "state": state_before,
@@ -27,7 +34,7 @@ def cycle_record(state_before: dict, inp: CycleInputs, cycle: Cycle) -> dict:
     }
 
 
-def inputs_to_dict(inp: CycleInputs) -> dict:
+def inputs_to_dict(inp: CycleInputs) -> Record:
     return {
         "t": float(inp.t),
         "joint_names": list(inp.joint_names),
@@ -38,7 +45,7 @@ def inputs_to_dict(inp: CycleInputs) -> dict:
     }
 
 
-def inputs_from_dict(d: dict) -> CycleInputs:
+def inputs_from_dict(d: Record) -> CycleInputs:
     pose = d.get("pose")
     wrench = d.get("wrench")
     return CycleInputs(
@@ -60,11 +67,17 @@ class ReplayResult(NamedTuple):
 
 
 def replay(
-    model, options, settings, records, measured_wrench=True, tolerance: Optional[float] = 0.0
+    model: "RobotModel",
+    options: "LoadTask",
+    settings: FollowSettings,
+    records: Sequence[Record],
+    measured_wrench: bool = True,
+    tolerance: float = 0.0,
 ) -> ReplayResult:
     """Run every record's cycle again (see the module docstring); ``tolerance`` rad | m."""
     session = FollowSession(model, options, settings, measured_wrench)
-    bad, worst = [], 0.0
+    bad: List[int] = []
+    worst = 0.0
     for i, rec in enumerate(records):
         session.restore(dict(rec["state"]))
         c = session.cycle(inputs_from_dict(rec["inputs"]))

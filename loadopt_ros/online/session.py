@@ -37,16 +37,24 @@ commands.
 
 import time
 from dataclasses import asdict, dataclass
-from typing import NamedTuple, Optional
+from typing import TYPE_CHECKING, Any, Dict, List, NamedTuple, Optional, Tuple, Union
 
 import numpy as np
 
+from ..arrays import ArrayLike
 from .follower import Follower
 from .limiter import CommandLimiter
 from .reach import reach_sphere
 from .settings import FollowSettings
 from .streams import PoseInput, StreamError, WrenchInput, joint_positions, pose_in_base
 from .streams import tool_wrench
+
+if TYPE_CHECKING:
+    from ..model import RobotModel
+    from ..task import LoadTask
+
+# good inputs of a cycle: (q measured, pose position m, quaternion x y z w, joint_states age s)
+Checked = Tuple[np.ndarray, np.ndarray, np.ndarray, float]
 
 LAG_CYCLES = 5  # cycles a position controller and the network may lag the command by
 SWITCH_DONE = 1e-3
@@ -79,15 +87,17 @@ class CycleInputs(NamedTuple):
 class SessionState:
     """The session's memory between cycles (rad | m, s)."""
 
-    q_ref: Optional[list] = None  # last command
-    d_prev: Optional[list] = None  # last command step (rad | m per cycle)
-    target: Optional[list] = None  # the commanded pose of the last cycle (m, quaternion xyzw)
+    q_ref: Optional[List[float]] = None  # last command
+    d_prev: Optional[List[float]] = None  # last command step (rad | m per cycle)
+    target: Optional[List[float]] = (
+        None  # the commanded pose of the last cycle (m, quaternion xyzw)
+    )
     stall_best: float = float("inf")  # the smallest pose error since the target came
     stall_since: float = 0.0
     unreachable: str = ""  # why the current target is unreachable ("" while it is not)
     cycles: int = 0
     held: int = 0  # cycles that held
-    switch_target: Optional[list] = None
+    switch_target: Optional[List[float]] = None
     switch_best: float = float("inf")
     switch_since: float = 0.0
 
@@ -117,11 +127,11 @@ class FollowSession:
 
     def __init__(
         self,
-        model,
-        options,
+        model: "RobotModel",
+        options: "LoadTask",
         settings: Optional[FollowSettings] = None,
         measured_wrench: bool = True,
-    ):
+    ) -> None:
         self.model = model
         self.settings = settings or FollowSettings()
         self.follower = Follower(model, options, self.settings)
@@ -134,30 +144,33 @@ class FollowSession:
             vmax, self.settings.joint_accelerations(model), f.lo, f.hi, self.settings.dt
         )
         self.reach = reach_sphere(model)
-        self.given_up = None  # (q, task key) of the last switch given up
-        self._task_key = None  # position, quaternion, wrench of the last cycle that stepped
+        self.given_up: Optional[Tuple[np.ndarray, Optional[np.ndarray]]] = None  # (q, task key)
+        # of the last switch given up
+        self._task_key: Optional[np.ndarray] = (
+            None  # position, quaternion, wrench of the last cycle that stepped
+        )
         held = set(int(k) for k in f.man.fixed)
         self._position_held = {0, 1, 2} <= held
 
     # ------------------------------------------------------------------ state
-    def state(self) -> dict:
+    def state(self) -> Dict[str, Any]:
         """The session's state as plain values (the log keeps it; ``restore`` takes it)."""
         return asdict(self._state)
 
-    def restore(self, state: dict) -> None:
+    def restore(self, state: Dict[str, Any]) -> None:
         self._state = SessionState(**state)
 
     @property
     def q_ref(self) -> Optional[np.ndarray]:
         return None if self._state.q_ref is None else np.array(self._state.q_ref)
 
-    def switch_to(self, q_target, t: float) -> None:
+    def switch_to(self, q_target: ArrayLike, t: float) -> None:
         """Start moving along the self-motion towards q_target (rad | m, model order)."""
         s = self._state
         s.switch_target = [float(v) for v in np.asarray(q_target, dtype=float)]
         s.switch_best, s.switch_since = float("inf"), float(t)
 
-    def may_switch_to(self, q_target) -> str:
+    def may_switch_to(self, q_target: ArrayLike) -> str:
         """Returns "" if a switch towards q_target may start, else why not: one towards (nearly)
         the same configuration was given up and the task (pose, wrench) has not changed since."""
         if self.given_up is None or self._task_key is None:
@@ -202,7 +215,7 @@ class FollowSession:
             return None
         return self._hold("stopping")
 
-    def _checked(self, inp: CycleInputs):
+    def _checked(self, inp: CycleInputs) -> Union[str, Checked]:
         """(q_measured, pose position, quaternion, joint_states age) of good inputs, or the
         reason to hold (str); StreamError for a bad value."""
         cfg = self.settings
@@ -234,7 +247,9 @@ class FollowSession:
             )
         return q_meas, p, quat, age
 
-    def _start_point(self, q_meas, q, age, notes):
+    def _start_point(
+        self, q_meas: np.ndarray, q: np.ndarray, age: float, notes: List[str]
+    ) -> np.ndarray:
         """The configuration the step starts from: the last command q, or the measured one at the
         start and when the robot did not follow (a resynchronisation, said in ``notes``)."""
         cfg = self.settings
@@ -261,8 +276,9 @@ class FollowSession:
         why = s.unreachable or self._outside_reach(p)
         if why:
             return self._hold(why, "unreachable")
-        notes: list = []
+        notes: List[str] = []
         q_prev = q_meas if s.q_ref is None else self.q_ref
+        assert q_prev is not None and inp.wrench is not None  # _checked: both are there
         tracking = float(np.max(np.abs(q_meas - q_prev)))
         q = self._start_point(q_meas, q_prev, age, notes)
         w = tool_wrench(self.model, q, inp.wrench, self.measured_wrench)
@@ -310,22 +326,25 @@ class FollowSession:
             0.0,
         )
 
-    def _held_jacobian(self, q):
+    def _held_jacobian(self, q: np.ndarray) -> np.ndarray:
         """The held rows of the task Jacobian at q (the limiter keeps the pose by them)."""
         man = self.follower.man
         return man.error_jacobian(q)[1][man.fixed]
 
-    def _command(self, q_meas, q_wanted, J=None) -> np.ndarray:
+    def _command(
+        self, q_meas: Optional[np.ndarray], q_wanted: ArrayLike, J: Optional[np.ndarray] = None
+    ) -> np.ndarray:
         """The limited command towards q_wanted (from the last command, or from the measured
         position at rest for the first); it becomes the last command."""
         s = self._state
         q_prev = q_meas if s.q_ref is None else self.q_ref
+        assert q_prev is not None  # the first command starts from a measured position
         d_prev = np.zeros(q_prev.size) if s.d_prev is None else np.array(s.d_prev)
         q_cmd, d = self.limiter.limit(q_prev, d_prev, q_wanted, J)
         s.q_ref, s.d_prev = [float(v) for v in q_cmd], [float(v) for v in d]
         return q_cmd
 
-    def _pose_errors(self, q):
+    def _pose_errors(self, q: np.ndarray) -> Tuple[float, float]:
         """(position m, rotation rad) of the held components of the pose error at q."""
         man = self.follower.man
         e = man.error_jacobian(q)[0]
@@ -336,7 +355,7 @@ class FollowSession:
             float(np.linalg.norm(e[rot])) if rot else 0.0,
         )
 
-    def _new_target(self, p, quat, t) -> None:
+    def _new_target(self, p: np.ndarray, quat: np.ndarray, t: float) -> None:
         """A target that moved ends an unreachable state and restarts the stall watch."""
         s = self._state
         key = [float(v) for v in np.concatenate((p, quat))]
@@ -345,7 +364,7 @@ class FollowSession:
         s.target, s.unreachable = key, ""
         s.stall_best, s.stall_since = float("inf"), float(t)
 
-    def _outside_reach(self, p) -> str:
+    def _outside_reach(self, p: np.ndarray) -> str:
         if not self._position_held:
             return ""
         r = self.reach
@@ -357,7 +376,7 @@ class FollowSession:
             f"most {r.radius:.4g} m; holding until a new target comes"
         )
 
-    def _watch_stall(self, pe, re, t) -> None:
+    def _watch_stall(self, pe: float, re: float, t: float) -> None:
         """Unreachable when the pose error stays large without shrinking (module docstring)."""
         s = self._state
         err = max(pe / STALL_POSITION, re / STALL_ROTATION)
@@ -370,7 +389,7 @@ class FollowSession:
                 "new target comes"
             )
 
-    def _switch_progress(self, q_next, t) -> str:
+    def _switch_progress(self, q_next: np.ndarray, t: float) -> str:
         s = self._state
         dist = float(np.max(np.abs(q_next - np.array(s.switch_target))))
         if dist <= SWITCH_DONE:
@@ -395,7 +414,10 @@ class FollowSession:
         if s.q_ref is None:
             mode, text, q = "wait", why, None
         else:
-            q = self._command(None, self.q_ref)
+            q_ref = self.q_ref
+            assert q_ref is not None  # s.q_ref is set
+            q = self._command(None, q_ref)
+
             text = why if mode == "unreachable" else f"holding the last command: {why}"
         nan = float("nan")
         return Cycle(q, True, text, mode, nan, False, "", nan, nan, (), nan, None, None, 0.0)

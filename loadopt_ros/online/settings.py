@@ -4,11 +4,14 @@ Units: Hz, s, rad | m (per joint, model order of the free joints), rad/s | m/s, 
 """
 
 from dataclasses import dataclass
-from typing import Optional, Sequence
+from typing import TYPE_CHECKING, Optional, Sequence
 
 import numpy as np
 
 from ..exceptions import InvalidTask
+
+if TYPE_CHECKING:
+    from ..model import RobotModel
 
 DEFAULT_RATE_HZ = 100.0
 DEFAULT_VELOCITY = 1.0  # rad/s | m/s for a joint whose URDF gives no (or a zero) velocity limit
@@ -62,7 +65,7 @@ class FollowSettings:
     branch_tolerance: float = 1e-4
     sigma_floor: float = 0.01
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         for name, lo, hi in (
             ("rate_hz", 1.0, MAX_RATE_HZ),
             ("velocity_scale", 1e-6, 1.0),
@@ -89,14 +92,14 @@ class FollowSettings:
         """The cycle time (s)."""
         return 1.0 / self.rate_hz
 
-    def joint_velocities(self, model) -> np.ndarray:
+    def joint_velocities(self, model: "RobotModel") -> np.ndarray:
         """Velocity limits (rad/s | m/s, model order): the goal's, each at most the URDF's, times
         ``velocity_scale``; InvalidTask for a wrong count or a non-positive value."""
         urdf = urdf_velocities(model)
         v = _per_joint("velocity_limits", self.velocity_limits, model)
         return (urdf if v is None else np.minimum(v, urdf)) * self.velocity_scale
 
-    def joint_accelerations(self, model) -> np.ndarray:
+    def joint_accelerations(self, model: "RobotModel") -> np.ndarray:
         """Acceleration limits (rad/s^2 | m/s^2, model order): the given ones, each at most the
         default urdf velocity / RAMP_TIME (also used where none is given)."""
         top = urdf_velocities(model) / RAMP_TIME
@@ -104,7 +107,9 @@ class FollowSettings:
         return top if a is None else np.minimum(a, top)
 
 
-def _per_joint(name, values, model) -> Optional[np.ndarray]:
+def _per_joint(
+    name: str, values: Optional[Sequence[float]], model: "RobotModel"
+) -> Optional[np.ndarray]:
     """values as a model-order array (None when not given); InvalidTask naming a wrong count or
     a value that is not finite and > 0."""
     if values is None or len(values) == 0:
@@ -122,7 +127,7 @@ def _per_joint(name, values, model) -> Optional[np.ndarray]:
     return v
 
 
-def urdf_velocities(model) -> np.ndarray:
+def urdf_velocities(model: "RobotModel") -> np.ndarray:
     """The URDF's ``<limit velocity=>`` per free joint (rad/s | m/s); ``DEFAULT_VELOCITY`` where it
     is missing or zero."""
     m = model.pin_model

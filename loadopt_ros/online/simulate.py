@@ -7,10 +7,11 @@ a wrench given as functions of time, one cycle per dt, returning every cycle's c
 errors (``Trace``).
 """
 
-from typing import Callable, List, NamedTuple, Optional
+from typing import Callable, List, NamedTuple, Optional, Sequence
 
 import numpy as np
 
+from ..arrays import ArrayLike
 from .session import Cycle, CycleInputs, FollowSession
 from .streams import PoseInput, WrenchInput
 
@@ -18,13 +19,13 @@ from .streams import PoseInput, WrenchInput
 class PositionRobot:
     """Joint positions (rad | m) that take each command ``lag`` cycles later."""
 
-    def __init__(self, joint_names, q0, lag: int = 0):
+    def __init__(self, joint_names: Sequence[str], q0: ArrayLike, lag: int = 0) -> None:
         self.joint_names = tuple(joint_names)
         self.q = np.asarray(q0, dtype=float).copy()
         self._queue: List[np.ndarray] = []
         self.lag = int(lag)
 
-    def command(self, q) -> None:
+    def command(self, q: Optional[ArrayLike]) -> None:
         if q is None:
             return
         self._queue.append(np.asarray(q, dtype=float).copy())
@@ -89,29 +90,43 @@ def run(
     )
 
 
-def constant_pose(frame, position, orientation):
+def constant_pose(
+    frame: str, position: Sequence[float], orientation: Sequence[float]
+) -> Callable[[float], PoseInput]:
     """A pose stream that sends one value at t = 0."""
     value = (frame, tuple(position), tuple(orientation))
     return lambda t: PoseInput(*value, 0.0)
 
 
-def line_pose(frame, start, end, speed, orientation):
+def line_pose(
+    frame: str,
+    start: ArrayLike,
+    end: ArrayLike,
+    speed: float,
+    orientation: Sequence[float],
+) -> Callable[[float], PoseInput]:
     """A pose stream moving from ``start`` to ``end`` (m) at ``speed`` (m/s), sent every cycle."""
     start, end = np.asarray(start, float), np.asarray(end, float)
     length = float(np.linalg.norm(end - start))
 
-    def pose(t):
+    def pose(t: float) -> PoseInput:
         s = min(1.0, speed * t / length) if length > 0 else 1.0
         return PoseInput(frame, tuple(start + s * (end - start)), tuple(orientation), t)
 
     return pose
 
 
-def step_wrench(frame, before, after, t_step, period=0.01):
+def step_wrench(
+    frame: str,
+    before: Sequence[float],
+    after: Sequence[float],
+    t_step: float,
+    period: float = 0.01,
+) -> Callable[[float], WrenchInput]:
     """A wrench stream (N, N m: [F; M] in ``frame``) sent every ``period`` s, stepping from
     ``before`` to ``after`` at ``t_step``."""
 
-    def wrench(t):
+    def wrench(t: float) -> WrenchInput:
         ts = np.floor(t / period) * period
         v = before if ts < t_step else after
         return WrenchInput(frame, tuple(v[:3]), tuple(v[3:]), ts)

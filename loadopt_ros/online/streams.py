@@ -22,7 +22,7 @@ in the base frame and p_tcp the TCP position:
 (the moment about the TCP of a force F acting at p is M + (p - p_tcp) x F).
 """
 
-from typing import NamedTuple, Optional, Tuple
+from typing import TYPE_CHECKING, NamedTuple, Sequence, Tuple
 
 import math
 
@@ -30,6 +30,10 @@ import numpy as np
 import pinocchio as pin
 
 from .. import rules
+from ..arrays import ArrayLike
+
+if TYPE_CHECKING:
+    from ..model import RobotModel
 
 QUAT_SLACK = 1e-2  # |norm - 1| normalised (a stream: wider than rules.QUATERNION_TOLERANCE)
 # beyond these a stream value is no physical reading for an arm (the cycle holds, saying so)
@@ -40,15 +44,15 @@ MAX_POSITION = 1e3  # m from the frame's origin
 
 class PoseInput(NamedTuple):
     frame: str
-    position: Tuple[float, float, float]  # m
-    orientation: Tuple[float, float, float, float]  # x y z w
+    position: Tuple[float, ...]  # m: x y z
+    orientation: Tuple[float, ...]  # x y z w
     time: float  # s, when it arrived (the session's clock)
 
 
 class WrenchInput(NamedTuple):
     frame: str
-    force: Tuple[float, float, float]  # N
-    torque: Tuple[float, float, float]  # N m, about the frame's origin
+    force: Tuple[float, ...]  # N: x y z
+    torque: Tuple[float, ...]  # N m: x y z, about the frame's origin
     time: float  # s, when it arrived
 
 
@@ -56,7 +60,7 @@ class StreamError(ValueError):
     """A stream value the cycle cannot use; the message says which and why."""
 
 
-def _frame_id(model, frame: str, what: str) -> int:
+def _frame_id(model: "RobotModel", frame: str, what: str) -> int:
     m = model.pin_model
     kinds = (pin.FrameType.BODY, pin.FrameType.OP_FRAME)
     if frame in ("", model.base_frame):
@@ -70,7 +74,7 @@ def _frame_id(model, frame: str, what: str) -> int:
     return m.getFrameId(frame)
 
 
-def _finite(what: str, values, bound: float = np.inf, unit: str = "") -> np.ndarray:
+def _finite(what: str, values: ArrayLike, bound: float = np.inf, unit: str = "") -> np.ndarray:
     arr = np.asarray(values, dtype=float).ravel()
     finite = np.isfinite(arr)
     if not finite.all():
@@ -85,7 +89,7 @@ def _finite(what: str, values, bound: float = np.inf, unit: str = "") -> np.ndar
     return arr
 
 
-def pose_in_base(model, pose: PoseInput) -> Tuple[np.ndarray, np.ndarray]:
+def pose_in_base(model: "RobotModel", pose: PoseInput) -> Tuple[np.ndarray, np.ndarray]:
     """(position m, quaternion x y z w) of the commanded pose in the base frame; StreamError for
     a non-finite value, a bad quaternion, a frame not in the model or one that moves."""
     p = _finite("pose.position", pose.position, MAX_POSITION, "m")
@@ -111,7 +115,9 @@ def pose_in_base(model, pose: PoseInput) -> Tuple[np.ndarray, np.ndarray]:
     return R @ p + fp, np.array(pin.Quaternion(Rq).coeffs())
 
 
-def tool_wrench(model, q, wrench: WrenchInput, measured: bool = True) -> np.ndarray:
+def tool_wrench(
+    model: "RobotModel", q: ArrayLike, wrench: WrenchInput, measured: bool = True
+) -> np.ndarray:
     """w (6: N, N m; base axes, about the TCP, exerted by the tool) from a wrench stream value at
     configuration q (the module docstring's formula); StreamError for a bad value or frame."""
     F = _finite("wrench.force", wrench.force, MAX_FORCE, "N")
@@ -128,7 +134,9 @@ def tool_wrench(model, q, wrench: WrenchInput, measured: bool = True) -> np.ndar
     return sign * np.concatenate((Fb, Mb))
 
 
-def joint_positions(names, positions, joint_names) -> Optional[np.ndarray]:
+def joint_positions(
+    names: Sequence[str], positions: Sequence[float], joint_names: Sequence[str]
+) -> np.ndarray:
     """The free joints' positions (model order) from a joint_states (names, positions);
     StreamError naming a missing joint or a non-finite value."""
     index = {n: i for i, n in enumerate(names)}
