@@ -26,11 +26,14 @@ Counting is thread-safe (solver threads, the path and follow actions and the tim
 import os
 import shutil
 import threading
-from typing import Dict, List, Optional
+from typing import TYPE_CHECKING, Any, Dict, List, Optional, Tuple
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
 from ..result import Status
+
+if TYPE_CHECKING:
+    from .serving import ServingState
 
 PERIOD_S = 1.0  # s between two arrays
 LOW_FREE_MIB = 100.0  # MiB: less free space in the log folder is a warning
@@ -41,7 +44,7 @@ OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.E
 OVERRUN_S = 0.1  # s: an answer this much later than its budget after arrival is over budget
 
 
-def over_budget(wall_s: float, queue_wait: float, solver_budget) -> bool:
+def over_budget(wall_s: float, queue_wait: float, solver_budget: Optional[float]) -> bool:
     """True if an answer ``wall_s`` s after arrival is more than ``OVERRUN_S`` past its budget
     (``queue_wait`` + the ``solver_budget`` the queue left, s; None: no solve started)."""
     return solver_budget is not None and wall_s > queue_wait + solver_budget + OVERRUN_S
@@ -61,7 +64,7 @@ class Counts:
                 self.total[k] = self.total.get(k, 0) + 1
                 self.period[k] = self.period.get(k, 0) + 1
 
-    def take(self):
+    def take(self) -> Tuple[Dict[str, int], Dict[str, int]]:
         """(totals, this period's counts), the period restarted."""
         with self._lock:
             period, self.period = self.period, {}
@@ -72,7 +75,9 @@ def _kv(values: Dict[str, object]) -> List[KeyValue]:
     return [KeyValue(key=k, value=str(v)) for k, v in values.items()]
 
 
-def _status(name: str, hw: str, level, message: str, values: Dict[str, object]):
+def _status(
+    name: str, hw: str, level: bytes, message: str, values: Dict[str, object]
+) -> DiagnosticStatus:
     return DiagnosticStatus(
         level=level,
         name=f"{hw}: {name}",
@@ -85,7 +90,8 @@ def _status(name: str, hw: str, level, message: str, values: Dict[str, object]):
 class NodeDiagnostics:
     """The ``/diagnostics`` publisher of ``node`` (a LoadoptNode) and the counters it reports."""
 
-    def __init__(self, node) -> None:
+    # ``node``: a LoadoptNode (node.py imports this module: Any, not imported)
+    def __init__(self, node: Any) -> None:
         self.node = node
         self.solves = Counts()
         self.paths = Counts()
@@ -162,7 +168,7 @@ class NodeDiagnostics:
         return _status("paths", hw, OK, f"{values['served']} path goals answered", values)
 
 
-def model_status(hw: str, state) -> DiagnosticStatus:
+def model_status(hw: str, state: "ServingState") -> DiagnosticStatus:
     """The ``model`` entry of a ServingState."""
     if state.serving is None:
         text = f"no robot model: {state.model_error}; requests get MODEL_ERROR"
@@ -178,7 +184,7 @@ def model_status(hw: str, state) -> DiagnosticStatus:
     return _status("model", hw, OK, f"serving {values['joints']} joints", values)
 
 
-def log_status(hw: str, state) -> DiagnosticStatus:
+def log_status(hw: str, state: "ServingState") -> DiagnosticStatus:
     """The ``log`` entry of a ServingState."""
     handle = state.log
     log = handle.log if handle is not None else None

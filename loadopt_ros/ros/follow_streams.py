@@ -23,9 +23,13 @@ no command-line arguments of its own (a rule is applied once).
 
 import threading
 import time
+from typing import Any, Callable, List, Optional, Tuple
 
 import rclpy
 from rclpy.exceptions import InvalidHandle
+from rclpy.node import Node
+from rclpy.qos import QoSProfile
+from rclpy.subscription import Subscription
 
 POLL_PERIOD = 0.005  # s between the reader thread's takes
 LOOP_QUIET = 0.015  # s: the thread does not take while a follow loop took within this time
@@ -35,7 +39,7 @@ class StreamReader:
     """The reader node and its thread; ``subscribe`` adds a stream, ``poll`` takes what arrived,
     ``close`` stops it."""
 
-    def __init__(self, node):
+    def __init__(self, node: Node) -> None:
         self.main = node
         self.node = rclpy.create_node(
             f"{node.get_name()}_streams",
@@ -45,14 +49,16 @@ class StreamReader:
             start_parameter_services=False,
             enable_rosout=False,
         )
-        self._subs = []
+        self._subs: List[Tuple[Subscription, Callable[[Any], None]]] = []  # Any: a message
         self._loop_poll = 0.0
         self._lock = threading.Lock()
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, name="loadopt-streams", daemon=True)
         self._thread.start()
 
-    def subscribe(self, msg_type, topic: str, callback, qos):
+    def subscribe(
+        self, msg_type: type, topic: str, callback: Callable[[Any], None], qos: QoSProfile
+    ) -> Subscription:
         """A subscription to ``topic`` as the main node resolves it (remapping included);
         ``callback(msg)`` gets the newest message of each poll."""
         name = self.main.resolve_topic_name(topic)
@@ -94,7 +100,7 @@ class StreamReader:
             pass
 
 
-def _newest(sub):
+def _newest(sub: Subscription) -> Optional[Any]:  # Any: a message of the sub's type
     """The newest message waiting on ``sub`` (the older ones are dropped), or None."""
     newest = None
     try:

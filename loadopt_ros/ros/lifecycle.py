@@ -13,6 +13,8 @@ import signal
 import sys
 import threading
 import traceback
+from types import FrameType
+from typing import Any, Callable, List, Optional
 
 import rclpy
 from rclpy.executors import MultiThreadedExecutor
@@ -23,7 +25,7 @@ class StartupError(Exception):
     """An invalid start-up parameter value: the node exits non-zero with this one line."""
 
 
-def _spin(executor, done: threading.Event):
+def _spin(executor: MultiThreadedExecutor, done: threading.Event) -> None:
     try:
         executor.spin()
     except Exception:  # noqa: BLE001 - ExternalShutdownException, ShutdownException at exit
@@ -32,15 +34,16 @@ def _spin(executor, done: threading.Event):
         done.set()
 
 
-def _install_signal_handlers(stop: threading.Event):
-    def handler(signum, _frame):
+def _install_signal_handlers(stop: threading.Event) -> None:
+    def handler(signum: int, _frame: Optional[FrameType]) -> None:
         stop.set()
 
     signal.signal(signal.SIGINT, handler)
     signal.signal(signal.SIGTERM, handler)
 
 
-def _shutdown(node, executor, spin_thread: threading.Thread):
+# ``node``: a LoadoptNode (node.py, which imports this module: named by what it has, not imported)
+def _shutdown(node: Any, executor: MultiThreadedExecutor, spin_thread: threading.Thread) -> None:
     """Bounded: solves get 2 s, the log is closed with its summary, the executor stops; if ROS
     teardown still hangs after that, the process exits anyway (nothing is left to lose)."""
     left = node.begin_shutdown(grace_s=2.0)
@@ -59,7 +62,7 @@ def _shutdown(node, executor, spin_thread: threading.Thread):
     rclpy.try_shutdown()
 
 
-def run(make_node, args=None) -> int:
+def run(make_node: Callable[[], Any], args: Optional[List[str]] = None) -> int:
     """Run the node ``make_node()`` builds (a ``LoadoptNode``: ``executor_threads``,
     ``begin_shutdown``, ``close_log``) until SIGINT or SIGTERM; the exit code (module docstring).
     ``args``: the command line for ``rclpy.init`` (None = ``sys.argv``)."""

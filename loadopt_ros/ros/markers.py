@@ -28,8 +28,8 @@ they are built and published off the answering thread (``GhostPublisher``).
 
 import math
 import threading
-from functools import lru_cache
-from typing import List, Optional, Sequence
+from functools import lru_cache, partial
+from typing import TYPE_CHECKING, Callable, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 from geometry_msgs.msg import Point
@@ -37,7 +37,20 @@ from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
 from ..collision.mesh_paths import mesh_uri
-from ..urdf_tree import UrdfTree, quaternion_xyzw
+from ..arrays import ArrayLike, Floats
+from ..urdf_tree import UrdfTree, Visual, quaternion_xyzw
+
+if TYPE_CHECKING:
+    from builtin_interfaces.msg import Time
+    from rclpy.node import Node
+    from rclpy.publisher import Publisher
+    from rclpy.qos import QoSProfile
+
+    from ..model import RobotModel
+
+# a marker builder: (model, q or qs, utilization, prefix, stamp) -> MarkerArray
+Builder = Callable[..., MarkerArray]
+Offer = Tuple["RobotModel", np.ndarray, Optional[ArrayLike], str]  # a builder's arguments
 
 GHOST_ALPHA = 0.6
 NO_LOAD_GREY = (0.6, 0.6, 0.6)
@@ -84,7 +97,11 @@ def _pose(marker: Marker, T: np.ndarray) -> None:
 
 
 def _visual_marker(
-    vis, T: np.ndarray, colour: ColorRGBA, urdf_dir=None, package_dirs=()
+    vis: Visual,
+    T: np.ndarray,
+    colour: ColorRGBA,
+    urdf_dir: Optional[str] = None,
+    package_dirs: Sequence[str] = (),
 ) -> Marker:
     m = Marker()
     if vis.kind == "mesh":
@@ -105,7 +122,14 @@ def _visual_marker(
     return m
 
 
-def ghost(model, q, utilization, ns: str, frame_id: str, stamp) -> List[Marker]:
+def ghost(
+    model: "RobotModel",
+    q: Floats,
+    utilization: ArrayLike,
+    ns: str,
+    frame_id: str,
+    stamp: "Time",
+) -> List[Marker]:
     """The markers of one configuration ``q`` (free joints, model order, rad | m) of the
     solver's RobotModel ``model``; ``utilization`` per free joint (a fraction, NaN: no limit)."""
     tree = tree_of(model.urdf_xml)
@@ -114,7 +138,7 @@ def ghost(model, q, utilization, ns: str, frame_id: str, stamp) -> List[Marker]:
     base = poses.get(model.base_frame, np.eye(4))
     to_base = np.linalg.inv(base)
     util = dict(zip(model.joint_names, [float(u) for u in np.ravel(utilization)]))
-    out = []
+    out: List[Marker] = []
     for vis in tree.visuals:
         colour = utilisation_colour(util.get(tree.moving_joint_of(vis.link), math.nan))
         T = to_base @ poses[vis.link] @ vis.origin
@@ -124,7 +148,7 @@ def ghost(model, q, utilization, ns: str, frame_id: str, stamp) -> List[Marker]:
     return out
 
 
-def base_frame_id(model, prefix: str) -> str:
+def base_frame_id(model: "RobotModel", prefix: str) -> str:
     """The markers' frame: the prefix and the model's base frame (the URDF root if the base
     frame is not a link of the URDF)."""
     tree = tree_of(model.urdf_xml)
@@ -132,13 +156,15 @@ def base_frame_id(model, prefix: str) -> str:
     return prefix + base
 
 
-def _delete_all(frame_id: str, stamp) -> Marker:
+def _delete_all(frame_id: str, stamp: "Time") -> Marker:
     m = Marker(action=Marker.DELETEALL)
     m.header.frame_id, m.header.stamp = frame_id, stamp
     return m
 
 
-def configuration_markers(model, q, utilization, prefix: str, stamp) -> MarkerArray:
+def configuration_markers(
+    model: "RobotModel", q: Floats, utilization: ArrayLike, prefix: str, stamp: "Time"
+) -> MarkerArray:
     """``~/best_configuration_markers``: DELETEALL, then the ghost of ``q``."""
     frame_id = base_frame_id(model, prefix)
     markers = [_delete_all(frame_id, stamp)]
@@ -160,7 +186,7 @@ def chosen_waypoints(utilization: np.ndarray) -> List[int]:
     return sorted(chosen)[:MAX_PATH_GHOSTS]
 
 
-def _row_max(utilization) -> List[float]:
+def _row_max(utilization: np.ndarray) -> List[float]:
     rows = []
     for row in np.atleast_2d(np.asarray(utilization, dtype=float)):
         finite = row[np.isfinite(row)]
@@ -168,14 +194,19 @@ def _row_max(utilization) -> List[float]:
     return rows
 
 
-def tcp_points(model, qs: Sequence) -> np.ndarray:
+def tcp_points(model: "RobotModel", qs: Sequence[Floats]) -> np.ndarray:
     """The TCP position (m, base frame) of every waypoint, by the solver's forward kinematics
     (uses the model's pinocchio Data: call it in the thread that owns the model)."""
     return np.array([model.fk(np.asarray(q, dtype=float))[0] for q in qs]).reshape(-1, 3)
 
 
 def path_markers(
-    model, qs: Sequence, utilization, prefix: str, stamp, tcp: Optional[np.ndarray] = None
+    model: "RobotModel",
+    qs: Sequence[Floats],
+    utilization: ArrayLike,
+    prefix: str,
+    stamp: "Time",
+    tcp: Optional[np.ndarray] = None,
 ) -> MarkerArray:
     """``~/best_path_markers`` of a path's waypoints ``qs`` (k x n, rad | m) and their
     ``utilization`` (k x n fractions): DELETEALL, the TCP trace, the chosen waypoints' ghosts.
@@ -201,7 +232,7 @@ def path_markers(
     return MarkerArray(markers=markers)
 
 
-def _label(p, worst: float, ns: str, i: int, frame_id: str, stamp) -> Marker:
+def _label(p: np.ndarray, worst: float, ns: str, i: int, frame_id: str, stamp: "Time") -> Marker:
     m = Marker(type=Marker.TEXT_VIEW_FACING, ns=ns, id=100000)
     m.header.frame_id, m.header.stamp = frame_id, stamp
     m.pose.position.x, m.pose.position.y = float(p[0]), float(p[1])
@@ -224,24 +255,34 @@ class GhostPublisher:
 
     FLUSH_S = 0.5
 
-    def __init__(self, node, qos):
+    def __init__(self, node: "Node", qos: "QoSProfile") -> None:
         self.node = node
         self.configuration_pub = node.create_publisher(
             MarkerArray, "~/best_configuration_markers", qos
         )
         self.path_pub = node.create_publisher(MarkerArray, "~/best_path_markers", qos)
-        self._pending = {}  # publisher -> (builder, arguments) of its latest unpublished answer
+        self._pending: Dict[
+            "Publisher", Tuple[Builder, Offer]
+        ] = {}  # publisher -> (builder, arguments) of its latest unpublished answer
         self._lock = threading.Lock()
         self._publishing = threading.Lock()  # answers go out in the order they were offered
         self._timer = node.create_timer(self.FLUSH_S, self.flush)
 
-    def configuration(self, model, q, utilization, prefix: str) -> None:
+    def configuration(
+        self, model: "RobotModel", q: ArrayLike, utilization: Optional[ArrayLike], prefix: str
+    ) -> None:
         """The ghost of a solve's configuration ``q`` on ``~/best_configuration_markers``
         (the ghost reads the model's URDF and attributes only, never its pinocchio Data)."""
         q = np.array(q, dtype=float)
         self._offer(self.configuration_pub, configuration_markers, (model, q, utilization, prefix))
 
-    def path(self, model, qs, utilization, prefix: str) -> None:
+    def path(
+        self,
+        model: "RobotModel",
+        qs: Sequence[Floats],
+        utilization: Optional[ArrayLike],
+        prefix: str,
+    ) -> None:
         """The trace and chosen ghosts of a path's waypoints on ``~/best_path_markers``; the TCP
         positions are computed here, in the thread that owns ``model``."""
         try:
@@ -250,9 +291,9 @@ class GhostPublisher:
             self.node.get_logger().warning(f"path markers not built: {exc}")
             return
         args = (model, np.array(qs, dtype=float), utilization, prefix)
-        self._offer(self.path_pub, lambda *a, **k: path_markers(*a, tcp=tcp, **k), args)
+        self._offer(self.path_pub, partial(path_markers, tcp=tcp), args)
 
-    def _offer(self, pub, build, args) -> None:
+    def _offer(self, pub: "Publisher", build: Builder, args: Offer) -> None:
         """Keep the answer's inputs; with a subscriber, build and publish them in a thread of
         their own, so that marker building never holds an answer back (a ghost has at most
         ``urdf_bounds.MAX_VISUALS`` markers)."""
@@ -273,7 +314,15 @@ class GhostPublisher:
             for pub, (build, args) in ready:
                 self._publish(pub, build, *args)
 
-    def _publish(self, pub, build, model, q, utilization, prefix) -> None:
+    def _publish(
+        self,
+        pub: "Publisher",
+        build: Builder,
+        model: "RobotModel",
+        q: np.ndarray,
+        utilization: Optional[ArrayLike],
+        prefix: str,
+    ) -> None:
         try:
             util = np.full(np.shape(q), math.nan) if utilization is None else utilization
             pub.publish(build(model, q, util, prefix, self.node.get_clock().now().to_msg()))

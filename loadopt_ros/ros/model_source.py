@@ -13,7 +13,7 @@ import json
 import os
 import stat
 from dataclasses import dataclass, replace
-from typing import Dict, List, NamedTuple, Optional, Tuple
+from typing import TYPE_CHECKING, Any, Dict, List, NamedTuple, Optional, Tuple
 
 import numpy as np
 
@@ -24,6 +24,9 @@ from ..urdf_bounds import count_urdf
 from .cell import check_obstacles, read_cell_file
 from .params import PARAMETERS
 from .text import duplicates, plain, shown
+
+if TYPE_CHECKING:
+    from ..collision.meshfiles import MeshLimits
 
 
 @dataclass(frozen=True)
@@ -95,7 +98,7 @@ class ModelInputs(NamedTuple):
 
     xml: str
     source: str
-    tcp: Optional[str]
+    tcp: str
     base: Optional[str]
     locked: Dict[str, float]
     default_weights: List[float]
@@ -105,7 +108,7 @@ class ModelInputs(NamedTuple):
     srdf_source: str = ""  # where the SRDF came from (parameter, topic, shipped file, none)
 
 
-def _locked_joints(values) -> Dict[str, float]:
+def _locked_joints(values: Dict[str, Any]) -> Dict[str, float]:
     names = list(values.get("locked_joints.names") or [])
     pos = list(values.get("locked_joints.positions") or [])
     if len(names) != len(pos):
@@ -120,7 +123,7 @@ def _locked_joints(values) -> Dict[str, float]:
 
 
 def model_inputs(
-    values: Dict[str, object], topic_description: str = "", topic_semantic: str = ""
+    values: Dict[str, Any], topic_description: str = "", topic_semantic: str = ""
 ) -> ModelInputs:
     """Resolve where the URDF comes from: the robot_description parameter, else the
     robot_description topic, else robot_model (shipped name or a file). Limits checked here."""
@@ -173,7 +176,9 @@ def model_inputs(
 TOPIC_SRDF = "the robot_description_semantic topic"
 
 
-def _semantic(values, topic_semantic: str, max_bytes: int) -> Tuple[Optional[str], str]:
+def _semantic(
+    values: Dict[str, Any], topic_semantic: str, max_bytes: int
+) -> Tuple[Optional[str], str]:
     """(the SRDF XML or None, where it came from): the robot_description_semantic parameter
     (XML or a file path), else the latest robot_description_semantic topic message (XML only:
     a peer's text never names a file), else None (the caller's shipped SRDF or the automatic
@@ -201,7 +206,7 @@ def _semantic(values, topic_semantic: str, max_bytes: int) -> Tuple[Optional[str
     return srdf, (source if srdf is not None else "none (the automatic pair rule)")
 
 
-def _build(inputs: ModelInputs, values) -> RobotModel:
+def _build(inputs: ModelInputs, values: Dict[str, Any]) -> RobotModel:
     com = list(values.get("payload_com") or [0.0, 0.0, 0.0])
     if len(com) != 3:
         raise LoadoptError(f"payload_com must have 3 values (m, TCP frame), got {shown(com)}")
@@ -219,7 +224,8 @@ def _build(inputs: ModelInputs, values) -> RobotModel:
         urdf_dir=inputs.urdf_dir,
         group=inputs.group,
     )
-    model.mesh_limits = mesh_limits(values)
+    # an optional attribute of the model that collision/geometry.py reads with getattr
+    model.mesh_limits = mesh_limits(values)  # type: ignore[attr-defined]
     # with collision on, the collision model now, so that a missing mesh or a bad SRDF is a model
     # error when the parameter is set, not an error at the first solve; with collision off a
     # missing mesh is no error (a request asking for collision is then answered MODEL_ERROR);
@@ -231,12 +237,12 @@ def _build(inputs: ModelInputs, values) -> RobotModel:
     return model
 
 
-def mesh_limits(values: Dict[str, object]):
+def mesh_limits(values: Dict[str, Any]) -> "MeshLimits":
     """The ``collision.meshfiles.MeshLimits`` of the read-only parameters ``max_mesh_bytes``,
     ``max_mesh_triangles``, ``mesh_roots`` and ``max_collision_pairs``."""
     from ..collision.meshfiles import MeshLimits
 
-    def get(name):
+    def get(name: str) -> Any:
         return values.get(name, PARAMETERS[name].default)
 
     roots = tuple(os.path.abspath(os.path.expanduser(r)) for r in get("mesh_roots") or () if r)
@@ -319,10 +325,10 @@ def _weights(default_weights: List[float], model: RobotModel) -> Optional[np.nda
 
 
 def build_serving_model(
-    values: Dict[str, object],
+    values: Dict[str, Any],
     topic_description: str = "",
     copies: int = 0,
-    check_zeta=True,
+    check_zeta: bool = True,
     cell: Optional[tuple] = None,
     path_copy: bool = False,
     topic_semantic: str = "",
@@ -348,7 +354,7 @@ def build_serving_model(
     return with_cell(serving, cell, str(values.get("cell_obstacles_file") or ""))
 
 
-def read_cell(values: Dict[str, object], detail: bool = False) -> tuple:
+def read_cell(values: Dict[str, Any], detail: bool = False) -> tuple:
     """The obstacles of the ``cell_obstacles_file`` parameter (() when empty), a file of at most
     ``max_urdf_bytes`` bytes; InvalidTask with the one refusal text of ``read_cell_file`` (a
     change from a DDS peer), or with ``detail`` the reason and the bad value (start-up: the
@@ -374,7 +380,7 @@ def with_cell(serving: ServingModel, cell: tuple, path: str) -> ServingModel:
     return replace(serving, model_id=model_id, parameters=parameters)
 
 
-def check_some_admissible(model: RobotModel, values: Dict[str, object], cell: tuple) -> None:
+def check_some_admissible(model: RobotModel, values: Dict[str, Any], cell: tuple) -> None:
     """LoadoptError if, with collision on, a checked pair (self, or against the cell's
     obstacles) is closer than ``collision_margin`` in every sampled configuration
     (``collision.always``): every later request would fail. Names the pair and the way out."""
@@ -401,7 +407,7 @@ def check_some_admissible(model: RobotModel, values: Dict[str, object], cell: tu
     )
 
 
-def check_arm_angle(model: RobotModel, limits) -> None:
+def check_arm_angle(model: RobotModel, limits: Optional[List[float]]) -> None:
     """InvalidTask if ``limits`` (the arm_angle_limits parameter) is not empty and the model has
     no known shoulder-elbow-wrist structure among its free joints."""
     from ..constraints.arm_angle import STRUCTURES, find_structure
@@ -415,7 +421,7 @@ def check_arm_angle(model: RobotModel, limits) -> None:
         )
 
 
-def model_content_id(urdf_xml: str, values: Dict[str, object]) -> str:
+def model_content_id(urdf_xml: str, values: Dict[str, Any]) -> str:
     """The model's id in the solve log: a content hash (SHA-256, 16 hex digits) of the URDF and
     every parameter value, so the same model gets the same id in every process and run."""
     text = json.dumps(

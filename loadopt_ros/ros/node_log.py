@@ -7,16 +7,34 @@ replaced one is closed only when the last solve that took it has written its rec
 """
 
 import threading
-from typing import Optional
+from typing import TYPE_CHECKING, Any, Dict, Optional, Protocol, Tuple
+
+from rclpy.impl.rcutils_logger import RcutilsLogger
 
 from .model_source import ServingModel
 from .solving import RequestContext
+
+if TYPE_CHECKING:
+    from ..solve_log import SolveLog
+
+
+class LogState(Protocol):
+    """What ``write_log`` reads of a ``serving.ServingState`` (which imports this module)."""
+
+    @property
+    def serving(self) -> Optional[ServingModel]: ...
+
+    @property
+    def log(self) -> Optional["LogHandle"]: ...
+
+    @property
+    def log_error(self) -> str: ...
 
 
 class LogHandle:
     """A SolveLog shared by the solves that took it: ``retire`` closes it once no solve uses it."""
 
-    def __init__(self, log):
+    def __init__(self, log: "SolveLog") -> None:
         self.log = log
         self._users = 0
         self._retired = False
@@ -51,7 +69,9 @@ class LogHandle:
             pass
 
 
-def open_log(values, serving: Optional[ServingModel], node_name: str, logger):
+def open_log(
+    values: Dict[str, Any], serving: Optional[ServingModel], node_name: str, logger: RcutilsLogger
+) -> Tuple[Optional[LogHandle], str]:
     """(LogHandle or None, the reason there is none) for the parameter ``values`` (``log_enabled``,
     ``log_dir``, ``log_max_file_mb`` and ``log_max_total_mb`` in MiB, ``log_fsync``); the model
     record of ``serving`` is written into a new log. ``node_name``: the node's fully qualified
@@ -62,7 +82,7 @@ def open_log(values, serving: Optional[ServingModel], node_name: str, logger):
         from ..solve_log import SolveLog, default_log_dir
     except ImportError as exc:
         return None, f"solve log unavailable: {exc}"
-    kwargs = dict(
+    kwargs: Dict[str, Any] = dict(
         max_file_bytes=int(float(values["log_max_file_mb"]) * 2**20),
         node_name=node_name,
         fsync=bool(values["log_fsync"]),
@@ -83,7 +103,7 @@ def open_log(values, serving: Optional[ServingModel], node_name: str, logger):
     return handle, ""
 
 
-def log_model(handle: LogHandle, serving: ServingModel, logger) -> None:
+def log_model(handle: LogHandle, serving: ServingModel, logger: RcutilsLogger) -> None:
     """The model record of ``serving`` (its URDF and parameter values) into the log."""
     try:
         handle.log.log_model(
@@ -96,7 +116,14 @@ def log_model(handle: LogHandle, serving: ServingModel, logger) -> None:
         logger.error(f"solve log: could not write the model record: {exc}")
 
 
-def write_log(request, response, ctx: RequestContext, state, wall_s: float, logger) -> None:
+def write_log(
+    request: Any,
+    response: Any,
+    ctx: RequestContext,
+    state: LogState,
+    wall_s: float,
+    logger: RcutilsLogger,
+) -> None:
     """One answered request into the log of ``state`` (the ``ServingState`` it was solved with);
     sets ``response.logged`` and ``response.log_message``. ``wall_s``: s from arrival."""
     if state.log is None:

@@ -34,7 +34,7 @@ def probe_log_dir(log_dir: str) -> str:
     return ""
 
 
-def parameters_from_yaml(path) -> Tuple[Dict[str, object], str]:
+def parameters_from_yaml(path: str) -> Tuple[Dict[str, object], str]:
     """(flat parameter values, namespace) of a ROS 2 parameter file, read the way rcl reads it
     (``rclpy.parameter.parameter_dict_from_yaml_file``: every node entry of the file, ``/**``
     first). The namespace is that of the file's ``/<ns>/loadopt_node`` entry ("" if none), as

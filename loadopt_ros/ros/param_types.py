@@ -19,7 +19,7 @@ names its real type and a set of another type cannot change it:
 """
 
 import array
-from typing import Any, Dict, List
+from typing import Any, Dict, List, Optional
 
 from rcl_interfaces.msg import (
     FloatingPointRange,
@@ -52,11 +52,12 @@ def descriptor(name: str) -> ParameterDescriptor:
     desc.dynamic_typing = False
     if name in CHOICES:
         desc.additional_constraints = "one of: " + ", ".join(CHOICES[name])
-    if spec.lo is not None and spec.ptype == P.PARAMETER_INTEGER:
-        desc.integer_range = [IntegerRange(from_value=int(spec.lo), to_value=int(spec.hi), step=0)]
-    elif spec.lo is not None and spec.ptype == P.PARAMETER_DOUBLE:
+    lo, hi = spec.lo, spec.hi
+    if lo is not None and hi is not None and spec.ptype == P.PARAMETER_INTEGER:
+        desc.integer_range = [IntegerRange(from_value=int(lo), to_value=int(hi), step=0)]
+    elif lo is not None and hi is not None and spec.ptype == P.PARAMETER_DOUBLE:
         desc.floating_point_range = [
-            FloatingPointRange(from_value=float(spec.lo), to_value=float(spec.hi), step=0.0)
+            FloatingPointRange(from_value=float(lo), to_value=float(hi), step=0.0)
         ]
     return desc
 
@@ -105,7 +106,7 @@ def default_value(name: str) -> Any:
     return spec.default
 
 
-def fill_unset(node) -> None:
+def fill_unset(node: Node) -> None:
     """Give every parameter of ``node`` that is declared but unset its typed default: through
     ``set_parameters`` (a parameter event, the pre-set callback) for the writable ones; a
     read-only one (``mesh_roots``) is stored as rclpy's declaration stores a value (its
@@ -141,6 +142,11 @@ class NamedTypeRefusals(Node):
     """A node whose parameter type refusals name the parameter and its value: rclpy's
     descriptor check (type, range, read-only) with ``named_type_refusal`` applied."""
 
-    def _apply_descriptor(self, parameter, descriptor=None, check_read_only=True):
+    def _apply_descriptor(
+        self,
+        parameter: Parameter,
+        descriptor: Optional[ParameterDescriptor] = None,
+        check_read_only: bool = True,
+    ) -> SetParametersResult:
         result = super()._apply_descriptor(parameter, descriptor, check_read_only)
         return named_type_refusal(parameter, result)

@@ -14,7 +14,7 @@ value is ``text``.
 
 import copy
 import math
-from typing import Dict, List, NamedTuple, Optional, Tuple
+from typing import Dict, List, Mapping, NamedTuple, Optional, Protocol, Tuple
 
 from rcl_interfaces.msg import ParameterType
 
@@ -22,6 +22,16 @@ from .. import objectives, options, rules
 from ..exceptions import InvalidTask
 from .markers import frame_prefix_problem
 from .text import plain, shown
+
+
+class Valued(Protocol):
+    """What ``raw_values`` reads of a parameter: rclpy's Parameter, a parameter file's value."""
+
+    @property
+    def value(self) -> object:
+        """The plain Python value (None: not set)."""
+        ...
+
 
 NODE_NAME = "loadopt_node"
 P = ParameterType
@@ -340,11 +350,11 @@ CHOICES = {
 MAX_NAME_LIST = 1024  # entries of a string-array parameter
 
 
-def raw_values(params) -> Dict[str, object]:
+def raw_values(params: Mapping[str, Valued]) -> Dict[str, object]:
     """{name: plain Python value} of rclpy Parameter objects (empty byte arrays -> []). An unset
     value (PARAMETER_NOT_SET, None: what rcl makes of a parameter file's empty array ``[]``, as
     ``ros2 param dump`` writes it) is the parameter's default."""
-    out = {}
+    out: Dict[str, object] = {}
     for name, p in params.items():
         v = p.value
         if v is None and name in PARAMETERS:
@@ -361,18 +371,19 @@ def raw_values(params) -> Dict[str, object]:
     return out
 
 
-def _number(name: str, v, spec: Spec) -> Tuple[object, str]:
+def _number(name: str, v: object, spec: Spec) -> Tuple[object, str]:
     if isinstance(v, bool) or not isinstance(v, (int, float)):
         return v, f"{name} is {plain(v)!r}: must be a number"
     if spec.ptype == P.PARAMETER_INTEGER and not isinstance(v, int):
         return v, f"{name} is {v}: must be an integer"
     x = float(v)
-    if not math.isfinite(x) or (spec.lo is not None and not spec.lo <= x <= spec.hi):
+    lo, hi = spec.lo, spec.hi
+    if not math.isfinite(x) or (lo is not None and hi is not None and not lo <= x <= hi):
         return v, f"{name} is {v}: must be finite and within [{spec.lo:g}, {spec.hi:g}]"
     return (int(v) if spec.ptype == P.PARAMETER_INTEGER else x), ""
 
 
-def _array(name: str, v, spec: Spec) -> Tuple[object, str]:
+def _array(name: str, v: object, spec: Spec) -> Tuple[object, str]:
     if not isinstance(v, (list, tuple)):
         return v, f"{name} is {plain(v)!r}: must be a list"
     if len(v) > MAX_NAME_LIST:
@@ -389,7 +400,7 @@ def _array(name: str, v, spec: Spec) -> Tuple[object, str]:
     return out, ""
 
 
-def coerce(name: str, v) -> Tuple[object, str]:
+def coerce(name: str, v: object) -> Tuple[object, str]:
     """(value of the declared kind, problem text or ""): integers become floats for double
     parameters, ranges and types are checked."""
     spec = PARAMETERS[name]
@@ -425,7 +436,7 @@ def check_values(values: Dict[str, object]) -> Tuple[Dict[str, object], List[str
         )
     elif isinstance(lim, list) and lim and "arm_angle_limits" in typed:
         try:
-            rules.arm_angle_range(*lim, shown=shown)
+            rules.arm_angle_range(lim[0], lim[1], shown=shown)
         except InvalidTask as e:
             problems.append(str(e))
     prefix = out.get("marker_frame_prefix")

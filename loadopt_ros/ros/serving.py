@@ -9,9 +9,10 @@ state serving. The node publishes the result with one assignment (``LoadoptNode.
 
 import queue
 from dataclasses import dataclass, field, replace
-from typing import Callable, Dict, Optional
+from typing import Any, Callable, Dict, Optional, Set, Tuple
 
 from ..exceptions import LoadoptError
+from ..model import RobotModel
 from .model_source import (
     ServingModel,
     build_serving_model,
@@ -44,10 +45,10 @@ class ServingState:
 
     serving: Optional[ServingModel]
     model_error: str
-    pool: Optional[queue.Queue]
+    pool: Optional["queue.Queue[RobotModel]"]
     log: Optional[LogHandle]
     log_error: str
-    values: Dict[str, object] = field(default_factory=dict)
+    values: Dict[str, Any] = field(default_factory=dict)  # parameter values (plain, any type)
     cell: tuple = ()
 
 
@@ -55,13 +56,15 @@ def with_pool(state: ServingState) -> ServingState:
     """``state`` with a pool holding its model and its worker copies (unchanged without model)."""
     if state.serving is None:
         return state
-    pool = queue.Queue()
+    pool: "queue.Queue[RobotModel]" = queue.Queue()
     for m in (state.serving.model,) + state.serving.copies:
         pool.put(m)
     return replace(state, model_error="", pool=pool)
 
 
-def try_model(values, topic_description: str, copies: int, topic_semantic: str = ""):
+def try_model(
+    values: Dict[str, Any], topic_description: str, copies: int, topic_semantic: str = ""
+) -> Tuple[Optional[ServingModel], str]:
     """(ServingModel or None, error text) for the parameter ``values`` (``topic_description``,
     ``topic_semantic``: the last robot_description / robot_description_semantic message, used
     when the parameter is empty; ``copies``: worker copies besides the model). zeta1 is checked
@@ -84,7 +87,7 @@ def try_model(values, topic_description: str, copies: int, topic_semantic: str =
     return serving, ""
 
 
-def checked(serving: ServingModel, values, cell: tuple) -> ServingModel:
+def checked(serving: ServingModel, values: Dict[str, Any], cell: tuple) -> ServingModel:
     """``serving`` with the cell ``cell``, after every check of the values against the model:
     ``zeta1``, ``arm_angle_limits``, ``path_max_acceleration``'s length, the cell's frames
     (LoadoptError naming the bad value)."""
@@ -97,11 +100,11 @@ def checked(serving: ServingModel, values, cell: tuple) -> ServingModel:
 
 def next_state(
     old: ServingState,
-    values,
-    changed: set,
-    build: Callable[[dict], tuple],
-    open_log: Callable[[dict, Optional[ServingModel]], tuple],
-):
+    values: Dict[str, Any],
+    changed: Set[str],
+    build: Callable[[Dict[str, Any]], Tuple[Optional[ServingModel], str]],
+    open_log: Callable[[Dict[str, Any], Optional[ServingModel]], Tuple[Optional[LogHandle], str]],
+) -> Tuple[Optional[ServingState], str]:
     """(the state for ``values``, "") or (None, reason): every check before anything
     changes. ``changed``: the names of the changed parameters; ``build(values)`` is
     ``try_model`` for the node, ``open_log(values, serving)`` its ``node_log.open_log``."""

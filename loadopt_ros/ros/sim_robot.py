@@ -22,6 +22,7 @@ with the bad value and ignored; it never stops the process.
 
 import sys
 import threading
+from typing import List, Optional
 
 import numpy as np
 from geometry_msgs.msg import WrenchStamped
@@ -130,7 +131,7 @@ class SimRobotNode(Node):
         pass
 
 
-def main(args=None) -> int:
+def main(args: Optional[List[str]] = None) -> int:
     """Run until SIGINT / SIGTERM (exit 0); 2 on a bad start-up parameter."""
     return lifecycle.run(SimRobotNode, args)
 

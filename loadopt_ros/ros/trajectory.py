@@ -22,12 +22,23 @@ loads along the timed trajectory, M qdd + C qd + G + J^T w(s), at each point),
 ``waypoint_positions`` (the solved configurations). NaN in a limit field: no limit.
 """
 
+from typing import TYPE_CHECKING, Any, Iterable, List, Optional
+
 import numpy as np
+
+from ..arrays import ArrayLike
+
+if TYPE_CHECKING:
+    from trajectory_msgs.msg import JointTrajectory
+
+    from ..model import RobotModel
+    from ..path import PathResult
+    from ..path.timed import TimedPath
 
 NAN = float("nan")
 
 
-def _nanoseconds(times) -> list:
+def _nanoseconds(times: Iterable[float]) -> List[int]:
     """Whole nanoseconds, strictly increasing."""
     ns = [int(round(float(t) * 1e9)) for t in times]
     for k in range(1, len(ns)):
@@ -35,7 +46,9 @@ def _nanoseconds(times) -> list:
     return ns
 
 
-def fill_trajectory(traj, model, timed, free_only: bool) -> None:
+def fill_trajectory(
+    traj: "JointTrajectory", model: "RobotModel", timed: Optional["TimedPath"], free_only: bool
+) -> None:
     """``traj`` (a JointTrajectory) from ``timed`` (module docstring)."""
     from builtin_interfaces.msg import Duration
     from trajectory_msgs.msg import JointTrajectoryPoint
@@ -45,6 +58,7 @@ def fill_trajectory(traj, model, timed, free_only: bool) -> None:
         traj.joint_names = [] if timed is None else list(timed.joint_names)
         return
     names, P, V, _ = timed.rows(model, free_only)
+    assert P is not None and V is not None  # a timed path has both (path/timed.py)
     traj.joint_names = names
     for k, ns in enumerate(_nanoseconds(timed.times)):
         traj.points.append(
@@ -56,15 +70,15 @@ def fill_trajectory(traj, model, timed, free_only: bool) -> None:
         )
 
 
-def _flat(a) -> list:
+def _flat(a: Optional[ArrayLike]) -> List[float]:
     return [] if a is None else [float(v) for v in np.asarray(a, dtype=float).ravel()]
 
 
-def _nan_inf(a) -> list:
+def _nan_inf(a: ArrayLike) -> List[float]:
     return [float(v) if np.isfinite(v) else NAN for v in np.asarray(a, dtype=float)]
 
 
-def fill_timing(res_msg, path_result, timed) -> None:
+def fill_timing(res_msg: Any, path_result: "PathResult", timed: Optional["TimedPath"]) -> None:
     """The result's timing, loads and limits fields from ``timed`` (a ``TimedPath`` or None)."""
     res_msg.load_joint_names = list(path_result.joint_names)
     res_msg.waypoint_loads = _flat(path_result.tau)

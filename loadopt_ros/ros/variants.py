@@ -22,24 +22,31 @@ variant of the same free joints only; another group's request gives its own weig
 """
 
 from collections import OrderedDict
-from typing import Dict, Optional, Tuple
+from typing import TYPE_CHECKING, Any, Callable, Dict, Hashable, List, Optional, Tuple, TypeVar
 
 import numpy as np
 
 from .. import groups
 from ..model import RobotModel
 
+if TYPE_CHECKING:
+    from sensor_msgs.msg import JointState
+
+    from .model_source import ServingModel
+
+T = TypeVar("T")
+
 HELD_STEP = 1e-4  # rad | m: held values are quantised to this step
 MAX_VARIANTS = 4  # models per worker model (a model with collision geometry can be large)
 
 
-def held_from_joint_states(model: RobotModel, msg) -> Dict[str, float]:
+def held_from_joint_states(model: RobotModel, msg: Optional["JointState"]) -> Dict[str, float]:
     """{name: value} of the model's held (non-continuous) joints that ``msg`` (a JointState or
     None) gives with a finite position, quantised to HELD_STEP."""
     if msg is None or not model.held_joints:
         return {}
     pos = dict(zip(msg.name, msg.position)) if len(msg.name) == len(msg.position) else {}
-    out = {}
+    out: Dict[str, float] = {}
     for name in model.held_joints:
         v = pos.get(name)
         if v is None or not np.isfinite(v) or _is_continuous(model, name):
@@ -48,7 +55,7 @@ def held_from_joint_states(model: RobotModel, msg) -> Dict[str, float]:
     return out
 
 
-def _is_continuous(model, name) -> bool:
+def _is_continuous(model: RobotModel, name: str) -> bool:
     """A held continuous joint (URDF type continuous), read from the URDF text once."""
     kinds = model.__dict__.get("_held_kinds")
     if kinds is None:
@@ -60,11 +67,11 @@ def _is_continuous(model, name) -> bool:
     return kinds.get(name, False)
 
 
-def _cache(model) -> "OrderedDict":
+def _cache(model: RobotModel) -> "OrderedDict[Hashable, Any]":
     return model.__dict__.setdefault("_variants", OrderedDict())
 
 
-def _cached(model, key, build):
+def _cached(model: RobotModel, key: Hashable, build: Callable[[], T]) -> Tuple[T, bool]:
     cache = _cache(model)
     if key in cache:
         cache.move_to_end(key)
@@ -76,11 +83,13 @@ def _cached(model, key, build):
     return out, False
 
 
-def model_for(model: RobotModel, group: str, msg) -> Tuple[RobotModel, Optional[str]]:
+def model_for(
+    model: RobotModel, group: Optional[str], msg: Optional["JointState"]
+) -> Tuple[RobotModel, Optional[str]]:
     """(the model to solve on, a note for the message or None) for a request with ``group``
     (empty: the model's) and the latest joint_states ``msg`` (or None)."""
     group = (group or "").strip() or model.group
-    notes = []
+    notes: List[str] = []
     base = model
     if group != model.group:
         base, _ = _cached(model, (group, ()), lambda: groups.reselect(model, group, None))
@@ -94,7 +103,7 @@ def model_for(model: RobotModel, group: str, msg) -> Tuple[RobotModel, Optional[
     return base, ("; ".join(notes) or None)
 
 
-def default_weights(serving, model):
+def default_weights(serving: "ServingModel", model: RobotModel) -> Optional[np.ndarray]:
     """The node's default joint weights when ``model`` has the serving model's free joints,
     else None (all 1)."""
     if list(model.joint_names) == list(serving.model.joint_names):
