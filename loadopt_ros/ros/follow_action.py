@@ -29,9 +29,11 @@ solve log (``solve_log.follow_log``) every ``follow_log_every`` cycles, from a w
 import threading
 import time
 import traceback
+from typing import TYPE_CHECKING, Any, Dict, Optional, Tuple
 
 from geometry_msgs.msg import PoseStamped, WrenchStamped
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
+from rclpy.action.server import ServerGoalHandle
 from rclpy.callback_groups import ReentrantCallbackGroup
 from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
@@ -44,6 +46,12 @@ from ..online import CycleInputs, PoseInput, WrenchInput
 from . import qos
 from .path_action import _queue_depth, action_qos
 
+if TYPE_CHECKING:
+    from ..model import RobotModel
+    from ..online import FollowSession
+    from ..task import LoadTask
+    from .serving import ServingState
+
 FEEDBACK_EVERY = 10
 GLOBAL_PERIOD = 1.0  # s between background global solves
 R = Follow.Result
@@ -52,14 +60,15 @@ R = Follow.Result
 class FollowAction:
     """The follow action server, its topics and the running session (one at a time)."""
 
-    def __init__(self, node):
+    # ``node``: the LoadoptNode (node.py imports this module: Any, not imported)
+    def __init__(self, node: Any) -> None:
         self.node = node
         self.group = ReentrantCallbackGroup()
         self._lock = threading.Lock()
         self._busy = threading.Lock()
-        self._pose = None
-        self._wrench = None
-        self._models = {}  # model_id -> the action's own RobotModel
+        self._pose: Optional[PoseInput] = None
+        self._wrench: Optional[WrenchInput] = None
+        self._models: Dict[str, "RobotModel"] = {}  # model_id -> the action's own RobotModel
         sensor = qos.sensor()
         # on the node's stream reader (follow_streams.py), not its executor
         node.streams.subscribe(PoseStamped, "target_pose", self._on_pose, sensor)
@@ -125,7 +134,7 @@ class FollowAction:
             None if wrench is None else wrench._replace(time=wrench.time - t0),
         )
 
-    def _stamp_age(self, js) -> float:
+    def _stamp_age(self, js: Any) -> float:  # a sensor_msgs JointState
         """s since the joint_states header stamp (the node's clock); a zero stamp (a publisher
         that sets none): 0, so that the arrival time counts (docs/online.md)."""
         st = js.header.stamp
@@ -135,7 +144,7 @@ class FollowAction:
         return (now - (st.sec * 1_000_000_000 + st.nanosec)) * 1e-9
 
     # ------------------------------------------------------------------ the goal
-    def _execute(self, goal_handle):
+    def _execute(self, goal_handle: ServerGoalHandle) -> Any:  # a Follow result message
         result = R()
         if not self._busy.acquire(blocking=False):
             _error(result, R.STATUS_BUSY, "busy: a follow session is running (one at a time)")
@@ -160,13 +169,15 @@ class FollowAction:
         self.node.get_logger().info(f"follow: status {result.status}: {result.message[:400]}")
         return result
 
-    def _session(self, goal, state):
+    def _session(
+        self, goal: Any, state: "ServingState"
+    ) -> Tuple["FollowSession", "RobotModel", "LoadTask"]:
         """(FollowSession, model, task options) for the goal; LoadoptError for a bad option."""
         from .follow_setup import session_for_goal
 
         return session_for_goal(self, goal, state)
 
-    def _run(self, goal_handle, state, result) -> None:
+    def _run(self, goal_handle: ServerGoalHandle, state: "ServingState", result: Any) -> None:
         if state.serving is None:
             _error(result, R.STATUS_MODEL_ERROR, f"no robot model: {state.model_error}")
             return
@@ -177,11 +188,11 @@ class FollowAction:
         run_loop(self, goal_handle, goal, state, session, model, options, result)
 
 
-def _error(result, status, message) -> None:
+def _error(result: Any, status: int, message: str) -> None:
     result.success, result.status, result.message = False, int(status), str(message)[:2000]
 
 
-def _finish(goal_handle, result) -> None:
+def _finish(goal_handle: ServerGoalHandle, result: Any) -> None:
     """CANCELED for a cancelled goal, SUCCEEDED for a success, ABORTED otherwise (also a session
     that node shutdown stopped: the client did not cancel it)."""
     try:

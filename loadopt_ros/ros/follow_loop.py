@@ -4,6 +4,7 @@ view and the log (follow_action.py has the interfaces)."""
 import array
 import statistics
 import time
+from typing import TYPE_CHECKING, Any, List, Optional, Sequence, Tuple
 
 import numpy as np
 from builtin_interfaces.msg import Duration
@@ -13,15 +14,28 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from loadopt_interfaces.action import Follow
 from loadopt_interfaces.msg import BranchProposal, FollowStatus
 
-from ..online.global_view import GlobalView, recheck
+from ..arrays import ArrayLike
+from ..online.global_view import GlobalView, Proposal, recheck
+from ..online.session import Cycle, CycleInputs, FollowSession
 from ..task import LoadTask
 from .follow_setup import proposal_threshold
+
+if TYPE_CHECKING:
+    from builtin_interfaces.msg import Time
+    from rclpy.action.server import ServerGoalHandle
+
+    from ..model import RobotModel
+    from .follow_log_writer import FollowLogger
+    from .serving import ServingState
+
+# ``action`` below: the FollowAction (follow_action.py imports this module: Any, not imported);
+# ``goal`` / ``result``: the Follow goal and result messages (generated, untyped)
 
 R = Follow.Result
 FEEDBACK_EVERY = 10
 
 
-def status_msg(cycle, k, overruns, stamp) -> FollowStatus:
+def status_msg(cycle: Cycle, k: int, overruns: int, stamp: "Time") -> FollowStatus:
     """The FollowStatus of cycle number k (``online.Cycle``)."""
     m = FollowStatus()
     m.header.stamp = stamp
@@ -39,7 +53,7 @@ class _Commands:
     """The command messages of one goal, built once and refilled every cycle (a new message and
     its Duration per cycle cost more than the cycle's maths)."""
 
-    def __init__(self, names, dt):
+    def __init__(self, names: Sequence[str], dt: float) -> None:
         self.cmd = Float64MultiArray()
         self.traj = JointTrajectory()
         self.traj.joint_names = list(names)
@@ -48,7 +62,7 @@ class _Commands:
         self.point.time_from_start = Duration(sec=sec, nanosec=int(round((dt - sec) * 1e9)))
         self.traj.points = [self.point]
 
-    def fill(self, q, stamp):
+    def fill(self, q: ArrayLike, stamp: "Time") -> Tuple[Float64MultiArray, JointTrajectory]:
         data = array.array("d", np.asarray(q, dtype=float).tobytes())
         self.cmd.data = data
         self.point.positions = data
@@ -56,7 +70,9 @@ class _Commands:
         return self.cmd, self.traj
 
 
-def proposal_msg(names, prop, switching, stamp) -> BranchProposal:
+def proposal_msg(
+    names: Sequence[str], prop: Proposal, switching: bool, stamp: "Time"
+) -> BranchProposal:
     m = BranchProposal()
     m.header.stamp = stamp
     m.joint_names = list(names)
@@ -71,7 +87,7 @@ class _Global:
 
     PERIOD = 1.0
 
-    def __init__(self, model, options, threshold):
+    def __init__(self, model: "RobotModel", options: LoadTask, threshold: float) -> None:
         # the threshold is applied by ``recheck`` at the task of the result's arrival, not at
         # the task the solve started from
         self.view = GlobalView(model, -np.inf)
@@ -82,7 +98,9 @@ class _Global:
         self.dropped = 0
         self.note = ""
 
-    def tick(self, session, cycle, inp, t):
+    def tick(
+        self, session: FollowSession, cycle: Cycle, inp: CycleInputs, t: float
+    ) -> Optional[Proposal]:
         """A Proposal or None; submits the next solve when due."""
         prop = None
         if session.q_ref is not None and np.isfinite(cycle.cost):
@@ -105,9 +123,16 @@ class _Global:
             if self.view.submit(task):
                 self.last = t
         if prop is not None:
+            # a proposal implies q_ref (poll); a held cycle's wrench is None, which recheck
+            # turns into NaN costs and so a dropped proposal
             prop, why = recheck(
-                prop, session.follower, session.q_ref, cycle.wrench, self.threshold
+                prop,
+                session.follower,
+                session.q_ref,  # type: ignore[arg-type]
+                cycle.wrench,  # type: ignore[arg-type]
+                self.threshold,
             )
+
             why = why or (session.may_switch_to(prop.q) if prop is not None else "")
             if why:
                 prop, self.note = None, why
@@ -120,26 +145,36 @@ class _Global:
 class _Loop:
     """One goal's loop state: the session, its publishers' owner, the counters."""
 
-    def __init__(self, action, goal_handle, goal, state, session, model, options):
+    def __init__(
+        self,
+        action: Any,
+        goal_handle: "ServerGoalHandle",
+        goal: Any,
+        state: "ServingState",
+        session: FollowSession,
+        model: "RobotModel",
+        options: LoadTask,
+    ) -> None:
         self.action, self.gh, self.goal, self.session = action, goal_handle, goal, session
         self.node = action.node
         self.dt = session.settings.dt
         self.names = list(model.joint_names)
-        self.glob = None
+        self.glob: Optional[_Global] = None
         if goal.global_view:
             threshold = proposal_threshold(goal, state.values)
             self.glob = _Global(model, options, threshold)
-        self.logger = None
+        self.logger: Optional["FollowLogger"] = None
         if state.log is not None:
             from .follow_log_writer import FollowLogger
 
             self.logger = FollowLogger(state, goal, session, model, options, self.node)
         self.k = self.overruns = 0
-        self.times, self.last = [], None
+        self.times: List[float] = []
+        self.last: Optional[Cycle] = None
         self.commands = _Commands(self.names, self.dt)
         self.braking = 0  # the braking cycles after the loop (brake)
 
-    def stop_reason(self, t0):
+    def stop_reason(self, t0: float) -> Optional[Tuple[int, str]]:
         """(status, message) when the loop must end, else None."""
         gh = self.gh
         if self.node.closing and not gh.is_cancel_requested:
@@ -150,7 +185,7 @@ class _Loop:
             return R.STATUS_DONE, f"done: {self.goal.duration:g} s"
         return None
 
-    def one_cycle(self, t0) -> None:
+    def one_cycle(self, t0: float) -> None:
         """Inputs, the cycle, the command, status, feedback, the global view, the log."""
         session = self.session
         inp = self.action._inputs(t0)
@@ -166,10 +201,11 @@ class _Loop:
         if self.glob is not None:
             self.global_view(c, inp, stamp)
         if logged:
-            self.logger.cycle(self.k, state_before, inp, c, st)
+            # logged: there is a logger and the state before the cycle
+            self.logger.cycle(self.k, state_before, inp, c, st)  # type: ignore[union-attr, arg-type]
         self.last = c
 
-    def publish(self, c, stamp):
+    def publish(self, c: Cycle, stamp: "Time") -> FollowStatus:
         """The command (if any), the status and every FEEDBACK_EVERY-th feedback of cycle c;
         returns the status message."""
         action = self.action
@@ -200,8 +236,9 @@ class _Loop:
             if sleep > 0:
                 time.sleep(sleep)
 
-    def global_view(self, c, inp, stamp) -> None:
-        prop = self.glob.tick(self.session, c, inp, inp.t)
+    def global_view(self, c: Cycle, inp: CycleInputs, stamp: "Time") -> None:
+        # called with a global view only (one_cycle)
+        prop = self.glob.tick(self.session, c, inp, inp.t)  # type: ignore[union-attr]
         if prop is None:
             return
         switching = bool(self.goal.allow_switch) and not self.session.switching
@@ -211,13 +248,13 @@ class _Loop:
         if self.logger is not None:
             self.logger.proposal(prop, switching)
 
-    def close(self, result) -> None:
+    def close(self, result: Any) -> None:
         if self.glob is not None:
             self.glob.view.close()
         if self.logger is not None:
             result.logged, result.log_message = self.logger.close()
 
-    def fill(self, result) -> None:
+    def fill(self, result: Any) -> None:
         result.success = result.status == R.STATUS_DONE
         result.cycles, result.overruns = self.k - self.braking, self.overruns  # loop cycles
         result.held_cycles = int(self.session.state()["held"])
@@ -232,7 +269,16 @@ class _Loop:
             result.compute_time_max = float(max(self.times))
 
 
-def run_loop(action, goal_handle, goal, state, session, model, options, result) -> None:
+def run_loop(
+    action: Any,
+    goal_handle: "ServerGoalHandle",
+    goal: Any,
+    state: "ServingState",
+    session: FollowSession,
+    model: "RobotModel",
+    options: LoadTask,
+    result: Any,
+) -> None:
     """Cycle at the session's rate until the duration, a cancel or shutdown (a monotonic
     schedule: an overrun cycle is followed at once, never by two); fill ``result``."""
     loop = _Loop(action, goal_handle, goal, state, session, model, options)

@@ -6,6 +6,8 @@ The options' pose is the TCP pose at the latest joint_states (the first target u
 come from the streams each cycle.
 """
 
+from typing import TYPE_CHECKING, Any, Dict, List, Optional, Tuple
+
 import numpy as np
 
 from loadopt_interfaces.srv import ComputeBestConfiguration
@@ -17,16 +19,25 @@ from ..online.settings import MAX_RATE_HZ
 from . import cell, conversions, task_options
 from .model_source import build_serving_model
 
+if TYPE_CHECKING:
+    from ..model import RobotModel
+    from ..task import LoadTask
+    from .serving import ServingState
+
+# ``action`` below: the FollowAction (follow_action.py imports this module: Any, not imported);
+# ``goal``: a loadopt_interfaces Follow goal message (generated, untyped)
+
 # the goal's fields that go into its options request: the mask, the weights' names and every
 # task option the Follow goal has a field for (options.py; time_budget and max_alternatives not)
 MASK_FIELDS = ("fixed_axes", "axis_tolerance", "joint_weight_names")
 MAX_VELOCITY_VALUES = 256
 
 
-def follow_model(action, state):
+def follow_model(action: Any, state: "ServingState") -> "RobotModel":
     """The action's own RobotModel for the state's model (built once per model id: its pinocchio
     Data is never the solver pool's)."""
     serving = state.serving
+    assert serving is not None  # a follow goal is accepted with a model only
     model = action._models.get(serving.model_id)
     if model is None:
         node = action.node
@@ -38,7 +49,7 @@ def follow_model(action, state):
     return model
 
 
-def options_request(goal, model, q_now):
+def options_request(goal: Any, model: "RobotModel", q_now: np.ndarray) -> Any:
     """A ComputeBestConfiguration request holding the goal's options, the TCP pose at q_now."""
     req = ComputeBestConfiguration.Request()
     fields = goal.get_fields_and_field_types()
@@ -55,7 +66,9 @@ def options_request(goal, model, q_now):
     return req
 
 
-def _goal_number(goal, name, lo, hi, zero_means=None) -> float:
+def _goal_number(
+    goal: Any, name: str, lo: float, hi: float, zero_means: Optional[float] = None
+) -> float:
     """The goal's field ``name`` as a float within [lo, hi] (``zero_means`` replaces 0);
     InvalidTask naming the field for NaN or a value out of range."""
     v = float(getattr(goal, name))
@@ -67,14 +80,14 @@ def _goal_number(goal, name, lo, hi, zero_means=None) -> float:
     return v
 
 
-def _goal_limits(goal, name):
+def _goal_limits(goal: Any, name: str) -> Optional[List[float]]:
     values = list(getattr(goal, name))
     if len(values) > MAX_VELOCITY_VALUES:
         raise InvalidTask(f"{name} has {len(values)} values: at most {MAX_VELOCITY_VALUES}")
     return values or None
 
 
-def settings_for_goal(goal, values) -> FollowSettings:
+def settings_for_goal(goal: Any, values: Dict[str, Any]) -> FollowSettings:
     """The goal's FollowSettings: every number bounded as docs/online.md says, NaN refused with
     the field named (InvalidTask)."""
     rate = _goal_number(goal, "rate_hz", 1.0, MAX_RATE_HZ, values["follow_rate_hz"])
@@ -92,13 +105,15 @@ def settings_for_goal(goal, values) -> FollowSettings:
     )
 
 
-def proposal_threshold(goal, values) -> float:
+def proposal_threshold(goal: Any, values: Dict[str, Any]) -> float:
     """The goal's proposal_threshold in [0, 1] (0: the follow_proposal_threshold parameter)."""
     default = values["follow_proposal_threshold"]
     return _goal_number(goal, "proposal_threshold", 0.0, 1.0, default)
 
 
-def session_for_goal(action, goal, state):
+def session_for_goal(
+    action: Any, goal: Any, state: "ServingState"
+) -> Tuple[FollowSession, "RobotModel", "LoadTask"]:
     """(FollowSession, model, options LoadTask) of a goal; InvalidTask naming a bad option."""
     if goal.duration < 0 or not np.isfinite(goal.duration):
         raise InvalidTask(f"duration is {goal.duration}: must be >= 0 s (0 = until cancelled)")
