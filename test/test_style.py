@@ -156,3 +156,33 @@ def test_strict_modules_fully_hinted():
         if counts.hinted != counts.total:
             short.append(f"{module}: {counts.hinted}/{counts.total}")
     assert not short, short
+
+
+FRONT_ENDS = ("solve_log", "study", "cli", "online", "ros")
+
+
+def test_front_ends_strict_or_named_not_checked():
+    """Every module of the front ends (``loadopt_ros/<front end>/``) is strict (checked by mypy,
+    every signature hinted: ``test_strict_modules_fully_hinted``) or named in mypy.ini's "Not
+    checked yet" header (``ros/node.py``): no front-end module is unchecked silently."""
+    import re
+
+    with open(os.path.join(ROOT, "mypy.ini"), encoding="utf-8") as f:
+        text = f.read()
+    header = text[text.index("# Not checked yet") : text.index("[mypy]")]
+    named = set(re.findall(r"\b([a-z_]+/[a-z_]+\.py)\b", header))
+    strict = set(_strict_modules())
+    unlisted, both = [], []
+    for folder in FRONT_ENDS:
+        for name in sorted(os.listdir(os.path.join(ROOT, "loadopt_ros", folder))):
+            if not name.endswith(".py"):
+                continue
+            stem = name[:-3]
+            module = f"loadopt_ros.{folder}" + ("" if stem == "__init__" else f".{stem}")
+            listed = f"{folder}/{name}" in named
+            if module in strict and listed:
+                both.append(module)
+            elif module not in strict and not listed:
+                unlisted.append(module)
+    assert not unlisted, f"front-end modules neither strict nor named not checked: {unlisted}"
+    assert not both, f"strict modules still named not checked in mypy.ini: {both}"
