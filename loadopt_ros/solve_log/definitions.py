@@ -7,10 +7,12 @@ the text a ``ros2msg`` schema holds (the root definition, then every dependency 
 import os
 import re
 from pathlib import Path
-from typing import List, Tuple
+from typing import List, Mapping, Sequence, Tuple
 
 # one record ready for the file: (topic, type name, CDR bytes, publish time ns)
 Payload = Tuple[str, str, bytes, int]
+Payloads = Sequence[Payload]  # a group of records committed together
+Positions = Mapping[str, float]  # joint name -> rad | m
 
 INTERFACE_PACKAGE = "loadopt_interfaces"
 SERVICE_TYPE = "ComputeBestConfiguration"

@@ -13,7 +13,10 @@ taking an existing one) and ``trim_folder`` keeps the folder's log files within 
 import datetime
 import os
 from pathlib import Path
-from typing import List, Tuple
+from typing import TYPE_CHECKING, List, Tuple
+
+if TYPE_CHECKING:
+    from mcap.writer import Writer
 
 
 def provisional_end() -> bytes:
@@ -88,6 +91,21 @@ class CommitFile:
 
 
 _pwrite = os.pwrite  # tests replace it to simulate a full disk
+
+
+def mcap_writer(stream: CommitFile) -> "Writer":
+    """A started MCAP writer (profile ros2, uncompressed chunks) over ``stream``."""
+    from mcap.writer import CompressionType, Writer
+
+    # mcap types the stream as a file; CommitFile has what it calls (write, tell, flush)
+    writer = Writer(
+        stream,  # type: ignore[arg-type]
+        chunk_size=1 << 30,
+        compression=CompressionType.NONE,
+        use_chunking=True,
+    )
+    writer.start(profile="ros2", library="loadopt_ros solve_log")
+    return writer
 
 
 def create_file(

@@ -25,11 +25,13 @@ from .definitions import (
     STRING_TYPE,
     TF_STATIC_TOPIC,
     TF_TYPE,
-    Payload,
+    Payloads,
+    Positions,
     complete_definition,
 )
 from .encoding import Encoders, dump_yaml, ros_time
-from .files import CommitFile, create_file, default_log_dir, provisional_end, trim_folder
+from .files import CommitFile, create_file, default_log_dir, mcap_writer, provisional_end
+from .files import trim_folder
 from .solve_record import solve_payloads
 from .tf_records import (
     ModelFrames,
@@ -138,19 +140,10 @@ class SolveLog:
 
     # -- file ---------------------------------------------------------------------------------
     def _open_file(self) -> None:
-        from mcap.writer import CompressionType, Writer
-
         self.log_dir.mkdir(parents=True, exist_ok=True)
         fd, path, self._stem = create_file(self.log_dir, self._started, self._stem, self._index)
         self._file = CommitFile(fd, path, self.fsync)
-        # mcap types the stream as a file; CommitFile has what it calls (write, tell, flush)
-        writer = self._writer = Writer(
-            self._file,  # type: ignore[arg-type]
-            chunk_size=1 << 30,
-            compression=CompressionType.NONE,
-            use_chunking=True,
-        )
-        writer.start(profile="ros2", library="loadopt_ros solve_log")
+        writer = self._writer = mcap_writer(self._file)
         self._schemas.clear()
         self._channels.clear()
         self._models_in_file.clear()
@@ -359,14 +352,18 @@ class SolveLog:
                     client_gid,
                 )
                 conf = solve_configuration(response)
-                payloads += self._tf(str(model_id), [conf] if conf else [], now, now)
+                frames = self._frames.get(str(model_id))
+                if conf and frames is not None:  # the proposal on /tf
+                    payloads += tf_payloads(
+                        self._encoders, frames, [conf], self.tf_prefix, now, now
+                    )
             except Exception as exc:  # noqa: BLE001 - a bad record loses this solve only
                 self.message = f"solve log: solve not logged: {type(exc).__name__}: {exc}"
                 return False
             return self._commit_group(payloads, str(model_id), int(sequence_number), now)
 
     def _add_frames(
-        self, model_id: str, urdf_xml: str, locked: Optional[Mapping[str, float]], now: int
+        self, model_id: str, urdf_xml: str, locked: Positions | None, now: int
     ) -> None:
         """The model's /robot_description record and URDF tree; a URDF the tree cannot read
         keeps the model record and logs no /tf for it (``message`` says why)."""
@@ -376,20 +373,6 @@ class SolveLog:
         except Exception as exc:  # noqa: BLE001 - the model record is logged all the same
             self._frames.pop(model_id, None)
             self.message = f"solve log: no /tf for model {model_id!r}: {exc}"
-
-    def _tf(
-        self,
-        model_id: str,
-        configurations: Sequence[Mapping[str, float]],
-        start_ns: int,
-        end_ns: int,
-    ) -> List[Payload]:
-        frames = self._frames.get(model_id)
-        if frames is None or not configurations:
-            return []
-        return tf_payloads(
-            self._encoders, frames, configurations, self.tf_prefix, start_ns, end_ns
-        )
 
     def model_frames(self, model_id: str) -> Optional[ModelFrames]:
         """The URDF tree of a logged model (None: not logged, or its URDF has no tree)."""
@@ -401,9 +384,7 @@ class SolveLog:
             self._sequence += 1
             return self._sequence
 
-    def log_records(
-        self, payloads: Sequence[Payload], model_id: str, sequence_number: int
-    ) -> bool:
+    def log_records(self, payloads: Payloads, model_id: str, sequence_number: int) -> bool:
         """Commit one group of already encoded records ``[(topic, type name, CDR bytes, publish
         time ns)]`` (the path log's goal, result and PathRecord: ``path_log``) as one unit, with
         the durability of ``log_solve`` (log time: now, ``_log_time``); the model record of
@@ -416,7 +397,7 @@ class SolveLog:
             )
 
     def _commit_group(
-        self, payloads: Sequence[Payload], model_id: str, sequence_number: int, now: int
+        self, payloads: Payloads, model_id: str, sequence_number: int, now: int
     ) -> bool:
         try:
             if self._file is None:
