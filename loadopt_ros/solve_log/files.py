@@ -13,7 +13,10 @@ taking an existing one) and ``trim_folder`` keeps the folder's log files within 
 import datetime
 import os
 from pathlib import Path
-from typing import List
+from typing import TYPE_CHECKING, List, Tuple
+
+if TYPE_CHECKING:
+    from mcap.writer import Writer
 
 
 def provisional_end() -> bytes:
@@ -32,7 +35,7 @@ class CommitFile:
     writes them, plus ``end`` (not counted as written), with one ``os.pwrite`` at the committed
     position, then fsyncs. The next commit starts where ``end`` started, overwriting it."""
 
-    def __init__(self, fd: int, path: Path, fsync: bool):
+    def __init__(self, fd: int, path: Path, fsync: bool) -> None:
         self.path = path
         self.fd = fd
         self.position = 0
@@ -40,7 +43,7 @@ class CommitFile:
         self.fsync = fsync
         self.end = b""  # the end written by the last commit (at ``position``)
 
-    def write(self, data) -> int:
+    def write(self, data: bytes) -> int:
         self.pending += data
         return len(data)
 
@@ -90,7 +93,24 @@ class CommitFile:
 _pwrite = os.pwrite  # tests replace it to simulate a full disk
 
 
-def create_file(log_dir: Path, started: datetime.datetime, stem: str, index: int):
+def mcap_writer(stream: CommitFile) -> "Writer":
+    """A started MCAP writer (profile ros2, uncompressed chunks) over ``stream``."""
+    from mcap.writer import CompressionType, Writer
+
+    # mcap types the stream as a file; CommitFile has what it calls (write, tell, flush)
+    writer = Writer(
+        stream,  # type: ignore[arg-type]
+        chunk_size=1 << 30,
+        compression=CompressionType.NONE,
+        use_chunking=True,
+    )
+    writer.start(profile="ros2", library="loadopt_ros solve_log")
+    return writer
+
+
+def create_file(
+    log_dir: Path, started: datetime.datetime, stem: str, index: int
+) -> Tuple[int, Path, str]:
     """(fd, path, stem) of a new file, created with O_EXCL so that no two writers share one.
 
     The first file of a run (``stem`` "") is ``loadopt_<start time>_0.mcap``; when that name is
@@ -111,7 +131,9 @@ def create_file(log_dir: Path, started: datetime.datetime, stem: str, index: int
     raise FileExistsError(f"no free file name for {base} in {log_dir}")
 
 
-def trim_folder(log_dir: Path, current: Path, current_bytes: int, cap: int, removed: List) -> int:
+def trim_folder(
+    log_dir: Path, current: Path, current_bytes: int, cap: int, removed: List[Path]
+) -> int:
     """Remove the oldest of the folder's other log files (``loadopt_*.mcap``; modification time,
     then name) until they and ``current`` (``current_bytes`` long, never removed, even when it
     alone is over the cap) total at most ``cap`` bytes; each removed path is appended to

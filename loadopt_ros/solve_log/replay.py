@@ -42,16 +42,18 @@ Exit codes (as ``loadopt solve``): 0 everything matched / was written, 1 a misma
 
 import dataclasses
 import math
+import os
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING, Any, Dict, Iterable, List, Optional, TextIO, Tuple, Union
 
 import numpy as np
 
 from .. import joints
-from ..result import Status
+from ..result import SolveResult, Status
 from .encoding import dump_yaml
 from .path_replay import export_paths, replay_paths
-from .reader import LoggedSolve, log_files, read_solve_log
+from .reader import LoggedSolve, SolveLogContents, log_files, read_solve_log
 from .verdicts import (
     DEFAULT_BUDGET_FACTOR,
     DEFAULT_EQUIVALENT_TOL,
@@ -68,6 +70,13 @@ from .verdicts import (
     with_urdf_file,
 )
 
+if TYPE_CHECKING:
+    from ..model import RobotModel
+    from ..search import SearchSettings
+    from ..task import LoadTask
+
+LogPaths = Iterable[Union[str, "os.PathLike[str]"]]  # files or folders of solve logs
+
 EXIT_OK, EXIT_MISMATCH, EXIT_INPUT = 0, 1, 2
 
 
@@ -78,7 +87,9 @@ def _status_name(code: int) -> str:
         return f"status {code}"
 
 
-def _settings(solve: LoggedSolve, model_params: dict, hit_budget: bool):
+def _settings(
+    solve: LoggedSolve, model_params: Optional[Dict[str, Any]], hit_budget: bool
+) -> Optional["SearchSettings"]:
     """The search settings of the logged solve: the node's search mode, and for a solve that hit
     its budget the evaluation cap at its logged count (None when nothing was logged)."""
     from .. import search
@@ -93,7 +104,7 @@ def _settings(solve: LoggedSolve, model_params: dict, hit_budget: bool):
     return cfg
 
 
-def _point_cost(model, task, q):
+def _point_cost(model: "RobotModel", task: "LoadTask", q: Any) -> Tuple[float, bool]:
     """(cost, admissible) of configuration q under the logged task, evaluated afresh."""
     from ..search import Problem
 
@@ -105,7 +116,14 @@ def _point_cost(model, task, q):
     return float(c), bool(ok) and joints.within_limits(q, man.lo, man.hi, man.multi_turn)
 
 
-def _differences(model, solve, result, logged_q, logged_cost, tol):
+def _differences(
+    model: "RobotModel",
+    solve: LoggedSolve,
+    result: SolveResult,
+    logged_q: List[float],
+    logged_cost: float,
+    tol: float,
+) -> Tuple[List[str], str, bool]:
     """(status / length problems, configuration difference text or "", cost differs)."""
     problems = []
     if int(result.status) != int(solve.status):
@@ -125,7 +143,7 @@ def _differences(model, solve, result, logged_q, logged_cost, tol):
     return problems, q_diff, cost_differs
 
 
-def as_solved(task: dict) -> dict:
+def as_solved(task: Dict[str, Any]) -> Dict[str, Any]:
     """A logged task as it was solved: one logged before collision checking (no ``collision``
     key) was solved without it, so it replays and exports with ``collision: false``."""
     return task if "collision" in task else {**task, "collision": False}
@@ -136,7 +154,7 @@ def replay_solve(
     tol: float = DEFAULT_TOL,
     budget_factor: float = DEFAULT_BUDGET_FACTOR,
     base_dir: str = ".",
-    model_params: dict = None,
+    model_params: Optional[Dict[str, Any]] = None,
     equivalent_tol: float = DEFAULT_EQUIVALENT_TOL,
 ) -> ReplayOutcome:
     """Solve ``solve``'s task again and compare with what the node answered (module docstring).
@@ -187,11 +205,19 @@ def replay_solve(
         return ReplayOutcome(
             solve, verdict, "; ".join(problems + [q_diff]).strip("; ") or summary, result
         )
-    logged = (logged_q, logged_cost)
-    return _fresh_verdict(solve, (model, task, result), logged, q_diff, summary, equiv)
+    return _fresh_verdict(
+        solve, (model, task, result), (logged_q, logged_cost), q_diff, summary, equiv
+    )
 
 
-def _fresh_verdict(solve, replayed, logged, q_diff, summary, equiv) -> ReplayOutcome:
+def _fresh_verdict(
+    solve: LoggedSolve,
+    replayed: Tuple["RobotModel", "LoadTask", SolveResult],
+    logged: Tuple[List[float], float],
+    q_diff: str,
+    summary: str,
+    equiv: float,
+) -> ReplayOutcome:
     """The verdict on a replayed configuration that differs from the logged one by ``q_diff``:
     EQUIVALENT when both are admissible and their costs, evaluated afresh, agree with each other
     and with the logged cost within the relative tolerance ``equiv``, else MISMATCH saying why.
@@ -223,7 +249,9 @@ def _fresh_verdict(solve, replayed, logged, q_diff, summary, equiv) -> ReplayOut
     return ReplayOutcome(solve, MISMATCH, f"{q_diff} ({why})", result)
 
 
-def _read_logs(verb: str, paths, notes_to):
+def _read_logs(
+    verb: str, paths: LogPaths, notes_to: Optional[TextIO]
+) -> Optional[SolveLogContents]:
     """The solves of the logs ``paths`` (files or folders), or None after saying why there are
     none.
     Reader notes (unfinished files) go to ``notes_to`` when given."""
@@ -246,10 +274,10 @@ def _read_logs(verb: str, paths, notes_to):
 
 
 def replay(
-    paths,
+    paths: LogPaths,
     tol: float = DEFAULT_TOL,
     budget_factor: float = DEFAULT_BUDGET_FACTOR,
-    out=None,
+    out: Optional[TextIO] = None,
     equivalent_tol: float = DEFAULT_EQUIVALENT_TOL,
 ) -> int:
     """Replay every solve in the files / folders ``paths``; print one line per solve and a
@@ -258,7 +286,7 @@ def replay(
     contents = _read_logs("replay", paths, out)
     if contents is None:
         return EXIT_INPUT
-    counts = {}
+    counts: Dict[str, int] = {}
     for solve in contents.solves:
         model = contents.models.get(solve.model_id)
         try:
@@ -277,7 +305,7 @@ def replay(
             f"start {solve.start_source or '-'}): {outcome.verdict.upper()}: {outcome.detail}",
             file=out,
         )
-    path_counts = {}
+    path_counts: Dict[str, int] = {}
     if contents.paths:  # ComputeBestPath goals (path_replay.py)
         path_counts = replay_paths(contents.paths, tol, budget_factor, equivalent_tol, out)
     print(
@@ -288,7 +316,12 @@ def replay(
     return EXIT_MISMATCH if counts.get(MISMATCH) or path_counts.get(MISMATCH) else EXIT_OK
 
 
-def export(paths, out_dir, urdf_files: bool = False, out=None) -> int:
+def export(
+    paths: LogPaths,
+    out_dir: Union[str, "os.PathLike[str]"],
+    urdf_files: bool = False,
+    out: Optional[TextIO] = None,
+) -> int:
     """Write each logged solve as a task file in ``out_dir``; return the exit code."""
     out = out or sys.stdout
     contents = _read_logs("export", paths, None)
@@ -301,7 +334,7 @@ def export(paths, out_dir, urdf_files: bool = False, out=None) -> int:
         print(f"loadopt export: cannot create {out_dir}: {exc.strerror}", file=sys.stderr)
         return EXIT_INPUT
     written = 0
-    urdfs = {}
+    urdfs: Dict[str, str] = {}
     for solve in contents.solves:
         task = None if solve.task is None else as_solved(solve.task)
         name = (

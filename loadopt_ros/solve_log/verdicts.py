@@ -7,8 +7,9 @@ The verdicts and tolerances are documented in ``replay.py``'s docstring.
 import dataclasses
 import math
 from pathlib import Path
+from typing import Any, Dict, Optional, Union
 
-from .reader import LoggedSolve
+from .reader import LoggedPath, LoggedSolve
 
 DEFAULT_TOL = 1e-9
 DEFAULT_EQUIVALENT_TOL = 1e-7  # relative cost: the refinement's precision on flat optima
@@ -23,10 +24,10 @@ VERDICTS = (SAME, EQUIVALENT, MISMATCH, NOT_REPRODUCIBLE, SKIPPED)
 class ReplayOutcome:
     """One logged solve replayed. ``verdict``: one of ``VERDICTS`` (module docstring)."""
 
-    solve: LoggedSolve
+    solve: Union[LoggedSolve, LoggedPath]
     verdict: str
     detail: str
-    result: object = None  # the replay's SolveResult
+    result: object = None  # the replay's SolveResult (a PathResult for a path)
 
 
 def within_tol(a: float, b: float, tol: float) -> bool:
@@ -44,16 +45,24 @@ def run_stem(path: Path) -> str:
     return head if tail.isdigit() and head else stem
 
 
-def with_urdf_file(d: dict, log_file, model_id: str, urdfs: dict, out_dir: Path) -> dict:
+def with_urdf_file(
+    d: Dict[str, Any],
+    log_file: Optional[Path],
+    model_id: str,
+    urdfs: Dict[str, str],
+    out_dir: Path,
+) -> Dict[str, Any]:
     """A task or path file mapping ``d`` whose inline ``robot.urdf_xml`` is written once per
-    distinct URDF next to it (``<run>_<model>.urdf``, ``urdfs``: URDF text -> file name so far)
-    and referred to as ``robot.urdf``; ``d`` unchanged without an inline URDF."""
+    distinct URDF next to it (``<run>_<model>.urdf``, ``<model>.urdf`` for a solve read from no
+    file: ``log_file`` None; ``urdfs``: URDF text -> file name so far) and referred to as
+    ``robot.urdf``; ``d`` unchanged without an inline URDF."""
     robot = d.get("robot", {})
     if "urdf_xml" not in robot:
         return d
     urdf_name = urdfs.get(robot["urdf_xml"])
     if urdf_name is None:  # one file per distinct URDF, named after its model
-        base = f"{run_stem(log_file)}_{model_id or 'model'}"
+        run = f"{run_stem(log_file)}_" if log_file is not None else ""
+        base = f"{run}{model_id or 'model'}"
         taken = set(urdfs.values())
         urdf_name = f"{base}.urdf"
         n = 1
