@@ -11,7 +11,8 @@ Rules (``free_joint_names``):
   ``<chain base_link="A" tip_link="B"/>`` (the joints between the two links), ``<joint
   name="J"/>``, ``<link name="L"/>`` (the joint whose child is L) and ``<group name="G"/>``
   (nested, recursively; a cycle is an error). Fixed joints of a group are ignored, as MoveIt
-  does.
+  does. The SRDF (XML text or a path) is read by ``robot_xml.parse_srdf``, the one SRDF reader
+  (bounded file read, no entities).
 - ``locked_joints`` (``RobotModel.from_urdf``) still override: a locked joint is held at its
   given value even when it is on the chain or in the group.
 
@@ -21,42 +22,18 @@ limits. A held value moves bodies and masses, so it is part of the model (rebuil
 changes: ``ros/model_source.py``).
 """
 
-import os
-import re
-import xml.etree.ElementTree as ET
 from typing import Dict, List, Optional
 
 import numpy as np
 
 from . import joints
 from .exceptions import JointNotFound, ModelError
-
-MAX_SRDF_BYTES = 16 * 1024 * 1024  # an SRDF larger than this is refused
-
-
-def _srdf_root(srdf):
-    """The parsed SRDF (XML text or a path); no entity expansion."""
-    if not isinstance(srdf, str) or not srdf.strip():
-        raise ModelError(f"srdf must be an SRDF XML string or a file path, got {srdf!r}")
-    text = srdf
-    if not srdf.lstrip().startswith("<"):
-        if not os.path.isfile(srdf):
-            raise ModelError(f"SRDF file {srdf!r} does not exist")
-        if os.path.getsize(srdf) > MAX_SRDF_BYTES:
-            raise ModelError(f"SRDF file {srdf!r} is larger than {MAX_SRDF_BYTES} bytes")
-        with open(srdf, "r", encoding="utf-8") as f:
-            text = f.read()
-    if re.search(r"<!(DOCTYPE|ENTITY)", text):
-        raise ModelError("the SRDF declares a DOCTYPE or ENTITY: not allowed (no expansion)")
-    try:
-        return ET.fromstring(text)
-    except ET.ParseError as exc:
-        raise ModelError(f"the SRDF could not be parsed: {exc}") from None
+from .robot_xml import parse_srdf
 
 
 def group_names(srdf) -> List[str]:
     """The planning groups an SRDF defines, in file order."""
-    return [g.get("name") for g in _srdf_root(srdf).findall("group") if g.get("name")]
+    return [g.get("name") for g in parse_srdf(srdf).findall("group") if g.get("name")]
 
 
 def _movable(model, jid) -> bool:
@@ -121,7 +98,7 @@ def group_joint_ids(model, srdf, name: str) -> List[int]:
     """The movable joints (pinocchio ids, model order, no duplicates) of SRDF group ``name``."""
     if srdf is None:
         raise ModelError(f"group {name!r} needs an SRDF (robot_description_semantic / srdf)")
-    groups = {g.get("name"): list(g) for g in _srdf_root(srdf).findall("group")}
+    groups = {g.get("name"): list(g) for g in parse_srdf(srdf).findall("group")}
     ids = sorted({j for j in _group_ids(model, groups, name, []) if j > 0})
     ids = [j for j in ids if _movable(model, j)]
     if not ids:

@@ -16,6 +16,7 @@ from scipy.linalg import lapack
 from . import constraints, joints, rules
 from .arrays import ArrayLike, Mask, Matrix, Vector
 from .exceptions import InvalidTask
+from .rotations import quat_to_matrix
 from .task import LoadTask
 
 if TYPE_CHECKING:
@@ -41,18 +42,6 @@ def _damped_steps(Je: Matrix, res: Matrix, lam: Vector) -> Matrix:
 
 
 POSE_TOL = 1e-6  # m | rad: a held component is satisfied when |e_k| <= POSE_TOL
-
-
-def quat_to_matrix(quat_xyzw: Sequence[float] | Vector) -> Matrix:
-    """Returns the rotation matrix (3 x 3) of a unit quaternion (x, y, z, w)."""
-    x, y, z, w = quat_xyzw
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-        ]
-    )
 
 
 def _log3(R: Matrix) -> Vector:

@@ -3,7 +3,8 @@
 
 The registry below holds only each model's name and one-line description. Everything a request
 needs (base and TCP frame, locked joints, default joint weights) is read from the model's
-parameter file, ``loadopt_node: ros__parameters:``, so the node and the library cannot disagree.
+parameter file, ``loadopt_node: ros__parameters:`` (``paramfile``, the one reader of parameter
+files), so the node and the library cannot disagree.
 Figures and their sources: ``robots/README.md``.
 
 Where the files are: ``robots/`` and ``config/`` next to the ``loadopt_ros`` package in a source
@@ -15,13 +16,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Dict, List, Optional, Union
 
-import yaml
-
-from . import yamltext
 from .exceptions import ModelError
+from .paramfile import parameters_from_file
 
 PACKAGE = "loadopt_ros"
-NODE_NAME = "loadopt_node"
 
 # name -> description. URDF robots/<name>.urdf, parameters config/<name>.yaml.
 _MODELS: Dict[str, str] = {
@@ -115,45 +113,6 @@ def load_parameters(name: str) -> dict:
     ``locked_joints.names``)."""
     _check_name(name)
     return parameters_from_file(config_dir() / f"{name}.yaml", what=f"of model {name!r}")
-
-
-NODE_KEYS = (NODE_NAME, "/" + NODE_NAME, "/**/" + NODE_NAME, "/**")
-
-
-def parameters_from_file(path, what: str = "") -> dict:
-    """The node's ``ros__parameters`` in a ROS 2 parameter file, flat (dotted names).
-
-    The node's entry may be keyed ``loadopt_node``, ``/loadopt_node``, ``/**/loadopt_node``,
-    ``/**`` or ``/<namespace>/loadopt_node`` (as ``ros2 param dump`` writes it)."""
-    try:
-        with open(path) as f:
-            doc = yamltext.load(f.read())
-        keys = (
-            [k for k in doc if str(k).endswith("/" + NODE_NAME)] if isinstance(doc, dict) else []
-        )
-        key = next(k for k in (*NODE_KEYS, *keys) if isinstance(doc, dict) and k in doc)
-        params = doc[key]["ros__parameters"]
-    except StopIteration:
-        raise ModelError(
-            f"parameter file {path} {what} has no entry for the node (one of {list(NODE_KEYS)})"
-        ) from None
-    except yaml.YAMLError as exc:
-        raise ModelError(
-            f"parameter file {path} {what} is not valid YAML: {yamltext.describe_error(exc)}"
-        ) from None
-    except (OSError, KeyError, TypeError) as exc:
-        raise ModelError(f"parameter file {path} {what} is unreadable: {exc}") from None
-    return _flatten(params)
-
-
-def _flatten(tree: dict, prefix: str = "") -> dict:
-    flat = {}
-    for key, value in tree.items():
-        if isinstance(value, dict):
-            flat.update(_flatten(value, f"{prefix}{key}."))
-        else:
-            flat[f"{prefix}{key}"] = value
-    return flat
 
 
 def model_info(name: str) -> ShippedModel:

@@ -8,15 +8,15 @@ visual) and ``<collision>`` elements (at most ``MAX_COLLISIONS`` = 1024). XML en
 (a DOCTYPE with ``<!ENTITY``: the billion laughs, external entities such as ``file:///etc/passwd``)
 are refused at the declaration, before anything is expanded or fetched. The pass stops at the
 first bound passed, so a 4 MB URDF of 60,000 visuals is refused after reading only its first
-1025. Files are read only as regular files of at most ``max_bytes`` (``read_bounded``: the size
-from ``fstat`` before any byte is read, ``O_NONBLOCK``: a FIFO never blocks).
+1025. Files are read only as regular files of at most ``max_bytes`` (``read_bounded``, over
+``boundedfile``: the size from ``fstat`` before any byte is read, ``O_NONBLOCK``: a FIFO never
+blocks).
 """
 
-import os
-import stat
 from typing import Dict, NamedTuple
 from xml.parsers import expat
 
+from . import boundedfile
 from .exceptions import ModelError
 
 MAX_URDF_BYTES = 4 * 2**20  # the node's max_urdf_bytes default
@@ -85,27 +85,20 @@ def count_urdf(xml: str, source: str, max_joints: int = MAX_JOINTS) -> UrdfCount
 
 
 def read_bounded(path: str, max_bytes: int, what: str) -> bytes:
-    """Returns the bytes of the regular file ``path`` of 1 to ``max_bytes`` bytes, its size taken
-    from ``fstat`` before anything is read (a 1 GB file costs nothing). Raises ModelError naming
-    ``what`` (missing, unreadable, not a regular file, empty as /proc files report, too large)."""
+    """Returns the bytes of the regular file ``path`` of 1 to ``max_bytes`` bytes
+    (``boundedfile.read_bounded``: the size from ``fstat`` before anything is read, a 1 GB file
+    costs nothing). Raises ModelError naming ``what`` (missing, unreadable, not a regular file,
+    empty as /proc files report, too large)."""
     try:
-        fd = os.open(os.path.expanduser(path), os.O_RDONLY | os.O_NONBLOCK | os.O_NOCTTY)
+        return boundedfile.read_bounded(path, max_bytes)
+    except boundedfile.FileRefused as exc:
+        if exc.kind == "special":
+            raise ModelError(f"{what} is not a regular file") from None
+        if exc.kind == "grew":
+            raise ModelError(f"{what} has more than {max_bytes} bytes") from None
+        raise ModelError(f"{what} has {exc.size} bytes: 1 to {max_bytes} allowed") from None
     except (OSError, ValueError) as exc:
         raise ModelError(f"cannot read {what}: {getattr(exc, 'strerror', None) or exc}") from None
-    try:
-        info = os.fstat(fd)
-        if not stat.S_ISREG(info.st_mode):
-            raise ModelError(f"{what} is not a regular file")
-        if not 0 < info.st_size <= max_bytes:
-            raise ModelError(f"{what} has {info.st_size} bytes: 1 to {max_bytes} allowed")
-        data = os.read(fd, info.st_size + 1)
-    except OSError as exc:
-        raise ModelError(f"cannot read {what}: {exc.strerror or exc}") from None
-    finally:
-        os.close(fd)
-    if len(data) > max_bytes:
-        raise ModelError(f"{what} has more than {max_bytes} bytes")
-    return data
 
 
 def read_urdf(

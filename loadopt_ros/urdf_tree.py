@@ -1,73 +1,32 @@
-"""A URDF's kinematic tree and visual geometry, read from the XML alone (no pinocchio).
-
-What the answers are drawn with: the log's ``/tf`` records (``solve_log.tf_records``) and the
-node's ghost markers (``ros/markers.py``) need every link of the URDF, also those of locked and
+"""A URDF's whole link tree and visual geometry: every link and joint, also those of locked and
 fixed joints, which the solver's reduced pinocchio model folds away.
 
-Conventions (URDF): a joint's ``<origin xyz rpy>`` places its frame in the parent link's frame,
-``rpy`` fixed-axis roll-pitch-yaw (R = Rz(yaw) Ry(pitch) Rx(roll)); the child link's frame is the
+What the answers are drawn with: the log's ``/tf`` records (``solve_log.tf_records``) and the
+node's ghost markers (``ros/markers.py``). The tree (links, joints, parents, visuals) is read
+from the XML (``robot_xml.parse_urdf``, the one URDF reader); the link poses are pinocchio's
+forward kinematics of the full URDF model (``pin.buildModelFromXML``: every joint, none locked
+or reduced), the only forward kinematics of the package.
+
+Conventions (URDF): a joint's ``<origin xyz rpy>`` places its frame in the parent link's frame
+(``rotations``: rpy fixed-axis, R = Rz(yaw) Ry(pitch) Rx(roll)); the child link's frame is the
 joint frame moved by the joint value about / along ``<axis>`` (default x, normalised): revolute
 and continuous rotate by q (rad), prismatic translate by q (m), fixed do not move; a ``<mimic>``
 joint takes multiplier * q(joint) + offset. Floating and planar joints (more than one value) are
-drawn at their zero pose. A joint without a value in the configuration is at 0. Transforms are
-4 x 4 homogeneous matrices (m); quaternions x y z w.
+drawn at their zero pose (pinocchio's neutral configuration). A joint without a value in the
+configuration is at 0. Transforms are 4 x 4 homogeneous matrices (m); quaternions x y z w.
 """
 
 import math
-import xml.etree.ElementTree as ET
 from dataclasses import dataclass
-from typing import Dict, List, Mapping, Optional, Tuple
+from typing import Any, Dict, List, Mapping, Optional, Tuple
 
 import numpy as np
+import pinocchio as pin
+
+from .robot_xml import parse_urdf
+from .rotations import rpy_to_matrix
 
 MOVING = ("revolute", "continuous", "prismatic")
-
-
-def rpy_matrix(roll: float, pitch: float, yaw: float) -> np.ndarray:
-    """R = Rz(yaw) Ry(pitch) Rx(roll) (rad), the URDF's fixed-axis rpy."""
-    cr, sr, cp, sp, cy, sy = (
-        math.cos(roll),
-        math.sin(roll),
-        math.cos(pitch),
-        math.sin(pitch),
-        math.cos(yaw),
-        math.sin(yaw),
-    )
-    return np.array(
-        [
-            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-            [-sp, cp * sr, cp * cr],
-        ]
-    )
-
-
-def axis_angle_matrix(axis: np.ndarray, angle: float) -> np.ndarray:
-    """Rotation by ``angle`` (rad) about the unit vector ``axis`` (Rodrigues)."""
-    x, y, z = axis
-    c, s = math.cos(angle), math.sin(angle)
-    k = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
-    return np.eye(3) + s * k + (1.0 - c) * (k @ k)
-
-
-def quaternion_xyzw(R: np.ndarray) -> Tuple[float, float, float, float]:
-    """The unit quaternion (x, y, z, w), w >= 0, of a rotation matrix."""
-    tr = R[0, 0] + R[1, 1] + R[2, 2]
-    if tr > 0:
-        s = 2.0 * math.sqrt(tr + 1.0)
-        q = ((R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s, s / 4)
-    elif R[0, 0] >= R[1, 1] and R[0, 0] >= R[2, 2]:
-        s = 2.0 * math.sqrt(1.0 + R[0, 0] - R[1, 1] - R[2, 2])
-        q = (s / 4, (R[0, 1] + R[1, 0]) / s, (R[0, 2] + R[2, 0]) / s, (R[2, 1] - R[1, 2]) / s)
-    elif R[1, 1] >= R[2, 2]:
-        s = 2.0 * math.sqrt(1.0 + R[1, 1] - R[0, 0] - R[2, 2])
-        q = ((R[0, 1] + R[1, 0]) / s, s / 4, (R[1, 2] + R[2, 1]) / s, (R[0, 2] - R[2, 0]) / s)
-    else:
-        s = 2.0 * math.sqrt(1.0 + R[2, 2] - R[0, 0] - R[1, 1])
-        q = ((R[0, 2] + R[2, 0]) / s, (R[1, 2] + R[2, 1]) / s, s / 4, (R[1, 0] - R[0, 1]) / s)
-    n = math.sqrt(sum(v * v for v in q))
-    sign = -1.0 if q[3] < 0 else 1.0
-    return tuple(sign * v / n for v in q)
 
 
 def _floats(text: Optional[str], default, count: int) -> List[float]:
@@ -84,14 +43,14 @@ def _origin(elem) -> np.ndarray:
     T = np.eye(4)
     o = None if elem is None else elem.find("origin")
     if o is not None:
-        T[:3, :3] = rpy_matrix(*_floats(o.get("rpy"), (0, 0, 0), 3))
+        T[:3, :3] = rpy_to_matrix(*_floats(o.get("rpy"), (0, 0, 0), 3))
         T[:3, 3] = _floats(o.get("xyz"), (0, 0, 0), 3)
     return T
 
 
 @dataclass(frozen=True)
 class TreeJoint:
-    """One URDF joint: ``origin`` (4 x 4, parent link -> joint frame), unit ``axis``,
+    """One URDF joint: ``origin`` (4 x 4, parent link -> joint frame at value 0), unit ``axis``,
     ``mimic`` (joint name, multiplier, offset) or None."""
 
     name: str
@@ -101,15 +60,6 @@ class TreeJoint:
     origin: np.ndarray
     axis: np.ndarray
     mimic: Optional[Tuple[str, float, float]] = None
-
-    def motion(self, value: float) -> np.ndarray:
-        """The joint's own motion at ``value`` (rad | m) as a 4 x 4 transform."""
-        M = np.eye(4)
-        if self.type in ("revolute", "continuous"):
-            M[:3, :3] = axis_angle_matrix(self.axis, value)
-        elif self.type == "prismatic":
-            M[:3, 3] = self.axis * value
-        return M
 
 
 @dataclass(frozen=True)
@@ -155,26 +105,63 @@ def _visual(link: str, v, colours: Dict[str, tuple]) -> Optional[Visual]:
     return None
 
 
+def _kinematics(urdf_xml: str, links: List[str]) -> Tuple[Any, Dict[str, int]]:
+    """(pinocchio's model of the whole URDF, {link: its BODY frame id}); ValueError when
+    pinocchio cannot build the URDF."""
+    try:
+        model = pin.buildModelFromXML(urdf_xml)
+    except Exception as exc:  # pinocchio raises ValueError / RuntimeError on a bad URDF
+        raise ValueError(f"URDF could not be built by pinocchio: {exc}") from None
+    missing = [ln for ln in links if not model.existFrame(ln, pin.FrameType.BODY)]
+    if missing:
+        raise ValueError(f"links {missing[:8]} are not links of pinocchio's model of the URDF")
+    return model, {ln: model.getFrameId(ln, pin.FrameType.BODY) for ln in links}
+
+
+def _ordered(root: str, joints: List[TreeJoint]) -> List[TreeJoint]:
+    """The joints in tree order from ``root`` (breadth first, file order among siblings)."""
+    ordered, frontier = [], [root]
+    by_parent: Dict[str, List[TreeJoint]] = {}
+    for j in joints:
+        by_parent.setdefault(j.parent, []).append(j)
+    while frontier:
+        link = frontier.pop(0)
+        for j in by_parent.get(link, []):
+            ordered.append(j)
+            frontier.append(j.child)
+    return ordered
+
+
 class UrdfTree:
-    """The links and joints of a URDF, joints in tree order (every parent before its child)."""
+    """The links and joints of a URDF, joints in tree order (every parent before its child);
+    ``model``: pinocchio's model of the whole URDF (the link poses' kinematics)."""
 
     def __init__(
-        self, root: str, joints: List[TreeJoint], visuals: List[Visual], links: List[str]
+        self,
+        root: str,
+        joints: List[TreeJoint],
+        visuals: List[Visual],
+        links: List[str],
+        model: Any,
+        frame_ids: Dict[str, int],
     ):
         self.root = root
         self.joints = joints
         self.visuals = visuals
         self.links = links
         self.parent_joint = {j.child: j for j in joints}
+        self.model, self._frame_ids = model, frame_ids
+        self._slots = [
+            (model.joints[model.getJointId(j.name)], j.name)
+            for j in joints
+            if j.type in MOVING and model.existJointName(j.name)
+        ]
 
     @classmethod
     def from_urdf(cls, urdf_xml: str) -> "UrdfTree":
         """Parse the URDF text; ValueError names what is wrong (no single root, a joint naming
-        an unknown link, a bad number)."""
-        try:
-            robot = ET.fromstring(urdf_xml)
-        except ET.ParseError as exc:
-            raise ValueError(f"URDF is not XML: {exc}") from None
+        an unknown link, a bad number, a URDF pinocchio cannot build)."""
+        robot = parse_urdf(urdf_xml)
         colours = {}
         for m in robot.findall("material"):
             c = m.find("color")
@@ -191,22 +178,15 @@ class UrdfTree:
         roots = [ln for ln in links if ln not in children]
         if len(roots) != 1:
             raise ValueError(f"URDF has {len(roots)} root links {roots[:8]}, not one")
-        ordered, frontier = [], [roots[0]]
-        by_parent: Dict[str, List[TreeJoint]] = {}
-        for j in joints.values():
-            by_parent.setdefault(j.parent, []).append(j)
-        while frontier:
-            link = frontier.pop(0)
-            for j in by_parent.get(link, []):
-                ordered.append(j)
-                frontier.append(j.child)
         visuals = [
             vis
             for ln in robot.findall("link")
             for v in ln.findall("visual")
             if (vis := _visual(ln.get("name", ""), v, colours)) is not None
         ]
-        return cls(roots[0], ordered, visuals, links)
+        model, frame_ids = _kinematics(urdf_xml, links)
+        ordered = _ordered(roots[0], list(joints.values()))
+        return cls(roots[0], ordered, visuals, links, model, frame_ids)
 
     def joint_values(self, positions: Mapping[str, float]) -> Dict[str, float]:
         """Every joint's value: ``positions`` by name, mimic joints from their leader, others 0."""
@@ -217,19 +197,34 @@ class UrdfTree:
                 values[j.name] = mult * values.get(leader, 0.0) + offset
         return values
 
+    def _placements(self, positions: Mapping[str, float]) -> Dict[str, Any]:
+        """{link: pinocchio SE3 of the link in the root link's frame} at ``positions``."""
+        values = self.joint_values(positions)
+        q = pin.neutral(self.model)
+        for jm, name in self._slots:
+            v = values[name]
+            if jm.nq == 1:
+                q[jm.idx_q] = v
+            elif jm.nq == 2 and jm.nv == 1:  # continuous: (cos, sin)
+                q[jm.idx_q], q[jm.idx_q + 1] = math.cos(v), math.sin(v)
+        data = self.model.createData()  # per call: a tree is shared between threads
+        pin.framesForwardKinematics(self.model, data, q)
+        root = data.oMf[self._frame_ids[self.root]]
+        return {ln: root.actInv(data.oMf[f]) for ln, f in self._frame_ids.items()}
+
     def local_transforms(
         self, positions: Mapping[str, float]
     ) -> List[Tuple[str, str, np.ndarray]]:
         """[(parent link, child link, 4 x 4 parent -> child)] of every joint, tree order."""
-        values = self.joint_values(positions)
-        return [(j.parent, j.child, j.origin @ j.motion(values[j.name])) for j in self.joints]
+        M = self._placements(positions)
+        return [
+            (j.parent, j.child, np.array(M[j.parent].actInv(M[j.child]).homogeneous))
+            for j in self.joints
+        ]
 
     def link_poses(self, positions: Mapping[str, float]) -> Dict[str, np.ndarray]:
         """Every link's 4 x 4 pose in the root link's frame."""
-        poses = {self.root: np.eye(4)}
-        for parent, child, T in self.local_transforms(positions):
-            poses[child] = poses[parent] @ T
-        return poses
+        return {ln: np.array(T.homogeneous) for ln, T in self._placements(positions).items()}
 
     def moving_joint_of(self, link: str) -> Optional[str]:
         """The nearest revolute / continuous / prismatic joint at or above ``link`` (the joint

@@ -114,27 +114,15 @@ def check_shape(text, max_depth: int, max_entries: int, max_nodes: int) -> None:
 
 
 def read_text(path, max_bytes: int = MAX_FILE_BYTES) -> str:
-    """The UTF-8 text of the regular file ``path`` of at most ``max_bytes`` bytes, its size taken
-    from ``fstat`` before anything is read (a 1 GB file costs nothing). Raises OSError, whose
-    ``strerror`` says what is wrong (missing, not a regular file, too large, not UTF-8)."""
+    """The UTF-8 text of the regular file ``path`` of at most ``max_bytes`` bytes
+    (``boundedfile.read_bounded``: its size taken from ``fstat`` before anything is read, a 1 GB
+    file costs nothing). Raises OSError, whose ``strerror`` says what is wrong (missing, not a
+    regular file, too large, not UTF-8)."""
     import errno
-    import os
-    import stat
 
-    fd = os.open(os.fspath(path), os.O_RDONLY | os.O_NONBLOCK | os.O_NOCTTY)
-    try:
-        info = os.fstat(fd)
-        if not stat.S_ISREG(info.st_mode):
-            raise OSError(errno.EINVAL, "not a regular file")
-        if info.st_size == 0:  # empty, or a /proc file (they report 0 bytes): never read
-            raise OSError(errno.ENODATA, "an empty file (0 bytes)")
-        if info.st_size > max_bytes:
-            raise OSError(errno.EFBIG, f"{info.st_size} bytes: at most {max_bytes}")
-        data = os.read(fd, info.st_size + 1)
-    finally:
-        os.close(fd)
-    if len(data) > max_bytes:
-        raise OSError(errno.EFBIG, f"more than {max_bytes} bytes")
+    from .boundedfile import read_bounded
+
+    data = read_bounded(path, max_bytes, expand_user=False)
     try:
         return data.decode("utf-8")
     except UnicodeDecodeError:

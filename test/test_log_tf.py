@@ -22,7 +22,8 @@ from loadopt_ros.solve_log import SolveLog, read_solve_log
 from loadopt_ros.solve_log.definitions import STRING_TYPE, TF_TYPE
 from loadopt_ros.solve_log.tf_records import log_path_poses
 from loadopt_ros.taskfile import load_task_file
-from loadopt_ros.urdf_tree import UrdfTree, quaternion_xyzw, rpy_matrix
+from loadopt_ros.rotations import matrix_to_quat, rpy_to_matrix
+from loadopt_ros.urdf_tree import UrdfTree
 
 from solver_common import random_q, shipped
 from test_log_schemas import foxglove_resolves
@@ -78,9 +79,9 @@ def test_rpy_and_quaternion_against_pinocchio():
     rng = np.random.default_rng(3)
     for _ in range(50):
         rpy = rng.uniform(-np.pi, np.pi, 3)
-        R = rpy_matrix(*rpy)
+        R = rpy_to_matrix(*rpy)
         assert np.allclose(R, pin.rpy.rpyToMatrix(*rpy), atol=1e-12)
-        x, y, z, w = quaternion_xyzw(R)
+        x, y, z, w = matrix_to_quat(R)
         assert w >= 0 and np.allclose(pin.Quaternion(w, x, y, z).toRotationMatrix(), R)
 
 

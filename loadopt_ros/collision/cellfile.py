@@ -55,32 +55,24 @@ def cell_file_refusal(path: str, max_bytes: int) -> str:
 
 
 def _read_bounded(path: str, max_bytes: int, where: str) -> bytes:
-    """The bytes of a regular file of at most ``max_bytes`` (O_NONBLOCK: a FIFO never blocks)."""
-    import os
-    import stat
+    """The bytes of a regular file of at most ``max_bytes`` (``boundedfile.read_bounded``:
+    O_NONBLOCK, a FIFO never blocks), InvalidTask naming ``where`` otherwise."""
+    from .. import boundedfile
 
     try:
-        fd = os.open(os.path.expanduser(path), os.O_RDONLY | os.O_NONBLOCK | os.O_NOCTTY)
+        return boundedfile.read_bounded(path, max_bytes)
+    except boundedfile.FileRefused as exc:
+        texts = {
+            "special": f"{where} is not a regular file",
+            "empty": f"{where} is empty",
+            "too_large": f"{where} has {exc.size} bytes: at most {max_bytes}",
+            "grew": f"{where} has more than {max_bytes} bytes",
+        }
+        raise InvalidTask(texts[exc.kind]) from None
     except (OSError, ValueError) as exc:
         raise InvalidTask(
             f"cannot read {where}: {getattr(exc, 'strerror', None) or exc}"
         ) from None
-    try:
-        info = os.fstat(fd)
-        if not stat.S_ISREG(info.st_mode):
-            raise InvalidTask(f"{where} is not a regular file")
-        if info.st_size == 0:  # /proc files report 0 bytes: never read
-            raise InvalidTask(f"{where} is empty")
-        if info.st_size > max_bytes:
-            raise InvalidTask(f"{where} has {info.st_size} bytes: at most {max_bytes}")
-        data = os.read(fd, info.st_size + 1)  # never a buffer of max_bytes (it may be 1e12)
-    except OSError as exc:
-        raise InvalidTask(f"cannot read {where}: {exc.strerror or exc}") from None
-    finally:
-        os.close(fd)
-    if len(data) > max_bytes:
-        raise InvalidTask(f"{where} has more than {max_bytes} bytes")
-    return data
 
 
 def _read_cell(path: str, max_bytes: int) -> Tuple[Obstacle, ...]:

@@ -33,11 +33,11 @@ as given when nothing is found.
 """
 
 import os
-import xml.etree.ElementTree as ET
 from functools import lru_cache
 from typing import TYPE_CHECKING, Any, List, Optional, Sequence, Tuple
 
 from ..exceptions import ModelError
+from ..robot_xml import parse_urdf, to_text
 
 if TYPE_CHECKING:
     from .meshfiles import MeshReader
@@ -134,7 +134,7 @@ def collision_urdf(
     from .meshfiles import MeshReader
 
     reader = reader or MeshReader()
-    root = ET.fromstring(xml)
+    root = parse_urdf(xml)
     if any(_namespaced_urdf_tag(el.tag) for el in root.iter()):
         raise ModelError("the URDF's elements are in an XML namespace (xmlns=...): not supported")
     folders = package_folders(urdf_dir, package_dirs)
@@ -150,7 +150,7 @@ def collision_urdf(
                 found.append(path)
     if not found:
         return xml, []
-    return ET.tostring(root, encoding="unicode"), found
+    return to_text(root), found
 
 
 _URDF_TAGS = ("robot", "link", "collision", "geometry", "mesh")

@@ -50,7 +50,6 @@ import hashlib
 import math
 import os
 import threading
-import xml.etree.ElementTree as ET
 from collections import OrderedDict
 from typing import (
     TYPE_CHECKING,
@@ -71,6 +70,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..arrays import Matrix, Vector
+from ..robot_xml import parse_urdf
 
 if TYPE_CHECKING:
     from ..model import RobotModel
@@ -236,7 +236,7 @@ def adjacent_pairs(
     """Returns MoveIt's adjacent pairs over the URDF's joint graph (module docstring), plus
     ``rigid`` (pairs on one rigid body)."""
     graph: Dict[str, set] = {}
-    for j in ET.fromstring(xml).iter("joint"):
+    for j in parse_urdf(xml).iter("joint"):
         p, c = j.find("parent"), j.find("child")
         if p is None or c is None:
             continue

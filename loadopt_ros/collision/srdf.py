@@ -2,55 +2,24 @@
 pairs written (``srdf_text``: what ``loadopt srdf`` and ``scripts/make_srdf.py`` write).
 
 Only ``<disable_collisions link1= link2= reason=/>`` is read (any reason; other elements such as
-groups are ignored here); entity declarations are refused (no expansion).
+groups are ignored here), through ``robot_xml.parse_srdf`` (the one SRDF reader: a bounded file
+read, entity declarations refused, no expansion).
 """
 
 import os
-import re
-import xml.etree.ElementTree as ET
 from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple, cast
 from xml.sax.saxutils import quoteattr
 
 from ..exceptions import ModelError
+from ..robot_xml import cut, parse_srdf, parse_urdf
 from .pair_rule import ALWAYS_FRACTION
-
-
-def cut(text: Any, limit: int = 64) -> str:
-    """Returns a name from a URDF or SRDF for a message: at most ``limit`` characters."""
-    text = str(text)
-    return text if len(text) <= limit else text[:limit] + f"…({len(text) - limit} more characters)"
-
-
-def _srdf_root(srdf: Any) -> ET.Element:
-    if not isinstance(srdf, str) or not srdf.strip():
-        raise ModelError(f"srdf must be an SRDF XML string or a file path, got {cut(repr(srdf))}")
-    text = srdf
-    if not srdf.lstrip().startswith("<"):
-        from ..urdf_bounds import MAX_URDF_BYTES, read_bounded
-
-        if not os.path.isfile(srdf):
-            raise ModelError(f"SRDF file {cut(srdf, 256)!r} does not exist")
-        what = f"SRDF file {cut(srdf, 256)!r}"
-        try:
-            text = read_bounded(srdf, MAX_URDF_BYTES, what).decode("utf-8")
-        except UnicodeDecodeError:
-            raise ModelError(f"{what} is not UTF-8 text") from None
-    if re.search(r"<!(DOCTYPE|ENTITY)", text):
-        raise ModelError("the SRDF declares a DOCTYPE or ENTITY: not allowed (no expansion)")
-    try:
-        root = ET.fromstring(text)
-    except ET.ParseError as exc:
-        raise ModelError(f"the SRDF could not be parsed: {exc}") from None
-    if root.tag != "robot":
-        raise ModelError(f"the SRDF's root element is <{cut(root.tag)}>, expected <robot>")
-    return root
 
 
 def read_srdf_reasons(srdf: str) -> Dict[Tuple[str, str], str]:
     """Returns {(link1, link2) sorted: reason} of an SRDF's ``disable_collisions`` (XML string or a
     path; a missing reason is ""). A malformed SRDF is a ``ModelError``."""
     out: Dict[Tuple[str, str], str] = {}
-    for el in _srdf_root(srdf).iter("disable_collisions"):
+    for el in parse_srdf(srdf).iter("disable_collisions"):
         a, b = el.get("link1"), el.get("link2")
         if not a or not b:
             raise ModelError(
@@ -70,8 +39,8 @@ def read_srdf(srdf: str) -> List[Tuple[str, str]]:
 def robot_name(urdf_xml: str) -> str:
     """The ``name`` of the URDF's ``<robot>`` (MoveIt matches the SRDF's against it)."""
     try:
-        return ET.fromstring(urdf_xml).get("name") or "robot"
-    except ET.ParseError:
+        return parse_urdf(urdf_xml).get("name") or "robot"
+    except ValueError:
         return "robot"
 
 

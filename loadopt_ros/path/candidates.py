@@ -19,6 +19,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..arrays import Mask, Matrix, NDArray, Vector
+from ..rotations import quat_to_matrix
 from ..search import DEFAULT, flip_triples
 from ..search.problem import BudgetExceeded, Problem
 from ..search.seeding import branch_points, flip_seeds
@@ -61,7 +62,7 @@ def _held_task(task: LoadTask, offset: Vector) -> LoadTask:
     """The fully held task at the target moved by ``offset`` (e = offset there, base axes)."""
     if not (~task.fixed_axes).any():
         return task
-    R = pin.exp3(offset[3:]) @ _matrix(task.orientation)
+    R = pin.exp3(offset[3:]) @ quat_to_matrix(task.orientation)
     return replace(
         task,
         position=task.position + offset[:3],
@@ -69,11 +70,6 @@ def _held_task(task: LoadTask, offset: Vector) -> LoadTask:
         fixed_axes=np.ones(6, dtype=bool),
         axis_tolerance=np.zeros(6),
     )
-
-
-def _matrix(quat_xyzw: Sequence[float] | Vector) -> Matrix:
-    x, y, z, w = quat_xyzw
-    return pin.Quaternion(w, x, y, z).toRotationMatrix()
 
 
 def trace_points(

@@ -37,7 +37,8 @@ from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
 from ..collision.mesh_paths import mesh_uri
-from ..urdf_tree import UrdfTree, quaternion_xyzw
+from ..rotations import matrix_to_quat
+from ..urdf_tree import UrdfTree
 
 GHOST_ALPHA = 0.6
 NO_LOAD_GREY = (0.6, 0.6, 0.6)
@@ -80,7 +81,7 @@ def utilisation_colour(u: float, alpha: float = GHOST_ALPHA) -> ColorRGBA:
 def _pose(marker: Marker, T: np.ndarray) -> None:
     p, q = marker.pose.position, marker.pose.orientation
     p.x, p.y, p.z = (float(v) for v in T[:3, 3])
-    q.x, q.y, q.z, q.w = quaternion_xyzw(T[:3, :3])
+    q.x, q.y, q.z, q.w = matrix_to_quat(T[:3, :3])
 
 
 def _visual_marker(

@@ -38,15 +38,15 @@ def parameters_from_yaml(path) -> Tuple[Dict[str, object], str]:
     """(flat parameter values, namespace) of a ROS 2 parameter file, read the way rcl reads it
     (``rclpy.parameter.parameter_dict_from_yaml_file``: every node entry of the file, ``/**``
     first). The namespace is that of the file's ``/<ns>/loadopt_node`` entry ("" if none), as
-    ``ros2 param dump`` writes it, so that a node started in it gets the file's values."""
+    ``ros2 param dump`` writes it (found by ``paramfile``, the one reader of parameter files), so
+    that a node started in it gets the file's values."""
     from rclpy.parameter import parameter_dict_from_yaml_file, parameter_value_to_python
 
-    from .. import yamltext
+    from .. import paramfile
 
     msgs = parameter_dict_from_yaml_file(str(path), use_wildcard=True)
     values = {name: parameter_value_to_python(m.value) for name, m in msgs.items()}
-    with open(path) as f:
-        keys = [k for k in (yamltext.load(f.read()) or {}) if str(k).endswith("/" + NODE_NAME)]
+    keys = paramfile.namespaced_keys(paramfile.load_document(path))
     namespace = ""
     if keys and "*" not in keys[0]:
         namespace = keys[0][: -len(NODE_NAME) - 1]

@@ -6,7 +6,6 @@ tip, the F/T sensor and the surface (conventions: ``loadopt_ros.sim`` docstring)
 actuators, the sensor, the tip and the surface).
 """
 
-import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Dict, List, NamedTuple, Optional
 
@@ -15,6 +14,8 @@ import numpy as np
 
 from ..collision.mesh_paths import collision_urdf
 from ..exceptions import ModelError
+from ..robot_xml import add_child, parse_urdf, to_text
+from ..rotations import quat_z_onto
 from .settings import SimSettings
 
 if TYPE_CHECKING:
@@ -85,7 +86,7 @@ class SimRobot:
         n = n / np.linalg.norm(n)
         mocap = self.model.body_mocapid[self.model.geom_bodyid[self.surface_geom]]
         self.data.mocap_pos[mocap] = np.asarray(point, dtype=float) - thickness * n
-        self.data.mocap_quat[mocap] = _quat_z_to(n)
+        self.data.mocap_quat[mocap] = quat_z_onto(n)
 
     def surface_contact(self, on: bool) -> None:
         """Switches the surface's contacts on or off (off while the robot moves to its press
@@ -102,30 +103,19 @@ def mujoco_urdf(robot: "RobotModel") -> str:
     ``<mujoco><compiler/>`` element keeping every link a body (``fusestatic="false"``: the TCP
     frame stays a body) and mesh paths as given."""
     xml, _ = collision_urdf(robot.urdf_xml, robot.urdf_dir, robot.package_dirs)
-    root = ET.fromstring(xml)
+    root = parse_urdf(xml)
     for link in root.iter("link"):
         for vis in list(link.findall("visual")):
             link.remove(vis)
     for old in list(root.findall("mujoco")):
         root.remove(old)
-    mj = ET.SubElement(root, "mujoco")
-    ET.SubElement(
+    mj = add_child(root, "mujoco")
+    add_child(
         mj,
         "compiler",
         dict(fusestatic="false", discardvisual="true", strippath="false", balanceinertia="false"),
     )
-    return ET.tostring(root, encoding="unicode")
-
-
-def _quat_z_to(d: np.ndarray) -> np.ndarray:
-    """Unit quaternion (w x y z) turning the z axis onto the unit vector d."""
-    z = np.array([0.0, 0.0, 1.0])
-    c = float(np.dot(z, d))
-    if c < -1 + 1e-12:
-        return np.array([0.0, 1.0, 0.0, 0.0])
-    axis = np.cross(z, d)
-    q = np.array([1.0 + c, *axis])
-    return q / np.linalg.norm(q)
+    return to_text(root)
 
 
 def _add_tip(spec, robot: "RobotModel", s: SimSettings) -> None:
@@ -179,7 +169,7 @@ def _add_surface(spec, surface: Surface, s: SimSettings) -> None:
     # a mocap body: fixed in the world, but placeable between steps (place_surface); MuJoCo
     # never recomputes a world geom's placement after compiling
     body = spec.worldbody.add_body(
-        name=SURFACE + "_body", mocap=True, pos=centre.tolist(), quat=_quat_z_to(n).tolist()
+        name=SURFACE + "_body", mocap=True, pos=centre.tolist(), quat=quat_z_onto(n).tolist()
     )
     body.add_geom(
         name=SURFACE,

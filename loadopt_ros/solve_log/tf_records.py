@@ -27,7 +27,8 @@ Schemas are ros2msg complete definitions as for the other records (``definitions
 import threading
 from typing import Dict, List, Mapping, Optional, Sequence, Tuple
 
-from ..urdf_tree import UrdfTree, quaternion_xyzw
+from ..rotations import matrix_to_quat
+from ..urdf_tree import UrdfTree
 from .definitions import DESCRIPTION_TOPIC, STRING_TYPE, TF_TOPIC, TF_TYPE
 from .encoding import Encoders, ros_time
 
@@ -56,7 +57,7 @@ class ModelFrames:
         for joint, (parent, child, T) in zip(self.tree.joints, local):
             if (joint.type == "fixed") != static:
                 continue
-            x, y, z, w = quaternion_xyzw(T[:3, :3])
+            x, y, z, w = matrix_to_quat(T[:3, :3])
             transforms.append(
                 {
                     "header": {"stamp": stamp, "frame_id": prefix + parent},

@@ -20,6 +20,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from .. import rules
+from ..rotations import matrix_to_rpy
 from .errors import StudyError
 
 
@@ -36,7 +37,7 @@ class Placement(NamedTuple):
 
     def rpy(self) -> np.ndarray:
         """Roll, pitch, yaw (rad) of the rotation (URDF convention)."""
-        return Rotation.from_matrix(self.rotation).as_euler("xyz")
+        return matrix_to_rpy(self.rotation)
 
 
 IDENTITY = Placement("base", np.zeros(3), np.eye(3))

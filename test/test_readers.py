@@ -1,0 +1,424 @@
+"""One reader per format: the package's source holds one URDF / SRDF XML reader (``robot_xml``),
+one set of rotation helpers (``rotations``), one bounded file read (``boundedfile``) and one
+parameter-file reader (``paramfile``); forward kinematics is pinocchio's. The scan below reads
+the source (ast: every import, wherever it stands) and fails when a module outside the reader
+imports an XML parser, or defines a rotation conversion of its own; the readers are checked
+against independent computations (scipy's rotations, a chain of URDF origins composed here).
+"""
+
+import ast
+import os
+import re
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from scipy.spatial.transform import Rotation
+
+from loadopt_ros import boundedfile, paramfile, robots, rotations, yamltext
+from loadopt_ros.collision import read_srdf
+from loadopt_ros.exceptions import InvalidTask, ModelError
+from loadopt_ros.urdf_tree import UrdfTree
+
+PACKAGE = Path(__file__).resolve().parents[1] / "loadopt_ros"
+
+# Modules that may import an XML parser, and why (paths relative to the package folder).
+XML_READERS = {
+    "robot_xml.py": "the URDF and SRDF element trees",
+    "urdf_bounds.py": "the streaming size count (expat) every URDF passes before it is parsed",
+    "collision/ros_packages.py": "package.xml (a ROS package's name), not a robot format",
+}
+XML_MODULES = ("xml.etree", "xml.dom", "xml.sax", "xml.parsers", "lxml", "defusedxml")
+XML_WRITERS = ("xml.sax.saxutils",)  # escaping for the SRDF writer: no parsing
+ROTATION_NAME = re.compile(r"quat|xyzw|wxyz|rpy|euler|axis_angle|rodrigues|rotvec", re.I)
+ROTATION_CALLS = {
+    "Quaternion",
+    "toRotationMatrix",
+    "rpyToMatrix",
+    "matrixToRpy",
+    "from_quat",
+    "from_euler",
+    "from_matrix",
+    "from_rotvec",
+    "as_quat",
+    "as_euler",
+    "as_matrix",
+    "as_rotvec",
+}
+ROTATION_MODULE = "rotations.py"
+ALLOWED_ROTATION_NAMES = {
+    ("rules.py", "quaternion_norm"): "the unit-norm input rule, not a conversion",
+}
+
+
+def _modules(root: Path):
+    for path in sorted(root.rglob("*.py")):
+        yield path.relative_to(root).as_posix(), ast.parse(path.read_text(), str(path))
+
+
+def _imported(tree: ast.AST):
+    """Every module name an import statement or an import_module("...") call names."""
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            yield from (a.name for a in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.module and not node.level:
+            yield node.module
+            yield from (f"{node.module}.{a.name}" for a in node.names)
+        elif isinstance(node, ast.Call) and node.args:
+            arg = node.args[0]
+            if isinstance(arg, ast.Constant) and isinstance(arg.value, str):
+                name = getattr(node.func, "attr", getattr(node.func, "id", ""))
+                if name in ("import_module", "__import__"):
+                    yield arg.value
+
+
+def xml_violations(root: Path = PACKAGE):
+    """[(module, XML module it imports)] outside ``XML_READERS``."""
+    out = []
+    for rel, tree in _modules(root):
+        if rel in XML_READERS:
+            continue
+        for name in _imported(tree):
+            if name.startswith(XML_WRITERS):
+                continue
+            if any(name == m or name.startswith(m + ".") for m in XML_MODULES):
+                out.append((rel, name))
+    return sorted(set(out))
+
+
+def _calls(fn: ast.AST):
+    for node in ast.walk(fn):
+        if isinstance(node, ast.Call):
+            yield getattr(node.func, "attr", getattr(node.func, "id", ""))
+
+
+def _matrix_literal(fn: ast.AST) -> bool:
+    """A 3 x 3 nested list literal with computed entries (a rotation written out)."""
+    for node in ast.walk(fn):
+        if isinstance(node, (ast.List, ast.Tuple)) and len(node.elts) == 3:
+            rows = node.elts
+            if all(isinstance(r, (ast.List, ast.Tuple)) and len(r.elts) == 3 for r in rows):
+                cells = [c for r in rows for c in r.elts]
+                if any(isinstance(c, ast.BinOp) for c in cells):
+                    return True
+    return False
+
+
+def _statements(fn: ast.FunctionDef) -> int:
+    body = fn.body
+    if body and isinstance(body[0], ast.Expr) and isinstance(body[0].value, ast.Constant):
+        body = body[1:]
+    return len(body)
+
+
+def rotation_violations(root: Path = PACKAGE):
+    """[(module, function, why)] of rotation conversions defined outside ``rotations``: a
+    function named for one (quat, rpy, euler, ...) that does not delegate to ``rotations``, a
+    wrapper of at most 3 statements around pinocchio's / scipy's conversions, or a rotation
+    matrix written out."""
+    out = []
+    for rel, tree in _modules(root):
+        if rel == ROTATION_MODULE:
+            continue
+        ours = {
+            a.asname or a.name
+            for node in ast.walk(tree)
+            if isinstance(node, ast.ImportFrom) and (node.module or "").endswith("rotations")
+            for a in node.names
+        }
+        for fn in ast.walk(tree):
+            if not isinstance(fn, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                continue
+            calls = set(_calls(fn))
+            if (rel, fn.name) in ALLOWED_ROTATION_NAMES:
+                continue
+            if ROTATION_NAME.search(fn.name) and not calls & ours:
+                out.append((rel, fn.name, "named for a rotation conversion"))
+            elif _statements(fn) <= 3 and calls & ROTATION_CALLS:
+                out.append((rel, fn.name, "a wrapper of a library rotation conversion"))
+            elif _matrix_literal(fn):
+                out.append((rel, fn.name, "a rotation matrix written out"))
+    return sorted(set(out))
+
+
+def test_only_the_reader_modules_import_an_xml_parser():
+    assert xml_violations() == []
+
+
+def test_only_the_rotation_module_defines_rotation_conversions():
+    assert rotation_violations() == []
+
+
+def test_the_scan_catches_a_sixth_reader(tmp_path):
+    """A planted XML reader and planted quaternion helpers are found (the scan can fail)."""
+    pkg = tmp_path / "pkg"
+    (pkg / "collision").mkdir(parents=True)
+    (pkg / "collision" / "sneaky.py").write_text(
+        "def links(xml):\n"
+        "    from xml.etree import ElementTree\n"
+        "    return [e.get('name') for e in ElementTree.fromstring(xml).iter('link')]\n"
+    )
+    (pkg / "late.py").write_text(
+        "import importlib\nET = importlib.import_module('xml.etree.ElementTree')\n"
+    )
+    (pkg / "helpers.py").write_text(
+        "import numpy as np\nimport pinocchio as pin\n"
+        "def to_xyzw(R):\n    return pin.Quaternion(R).coeffs()\n"
+        "def _m(q):\n    return pin.Quaternion(q[3], q[0], q[1], q[2]).toRotationMatrix()\n"
+        "def spin(c, s):\n    return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1 + 0 * c]])\n"
+    )
+    assert xml_violations(pkg) == [
+        ("collision/sneaky.py", "xml.etree"),
+        ("collision/sneaky.py", "xml.etree.ElementTree"),
+        ("late.py", "xml.etree.ElementTree"),
+    ]
+    assert [(m, f) for m, f, _ in rotation_violations(pkg)] == [
+        ("helpers.py", "_m"),
+        ("helpers.py", "spin"),
+        ("helpers.py", "to_xyzw"),
+    ]
+
+
+# ------------------------------------------------------------------ rotations vs scipy
+
+
+def _random_rotations(n, seed):
+    return Rotation.random(n, random_state=np.random.default_rng(seed))
+
+
+def test_quaternion_helpers_match_scipy_in_both_orders():
+    rots = _random_rotations(200, 5)
+    for r in rots:
+        xyzw = r.as_quat()  # scipy: scalar last, the package's order
+        wxyz = r.as_quat(scalar_first=True)
+        R = r.as_matrix()
+        assert np.allclose(rotations.quat_to_matrix(xyzw), R, atol=1e-12)
+        assert np.allclose(rotations.quat_to_matrix(-xyzw), R, atol=1e-12)  # q and -q
+        q = np.array(rotations.matrix_to_quat(R))
+        assert q[3] >= 0 and np.isclose(np.linalg.norm(q), 1.0)
+        assert np.allclose(q, xyzw if xyzw[3] >= 0 else -xyzw, atol=1e-9)
+        assert np.array_equal(rotations.xyzw_to_wxyz(xyzw), wxyz)
+        assert np.array_equal(rotations.wxyz_to_xyzw(wxyz), xyzw)
+
+
+def test_rpy_helpers_match_scipy_extrinsic_xyz():
+    rng = np.random.default_rng(6)
+    for rpy in rng.uniform([-np.pi, -np.pi / 2, -np.pi], [np.pi, np.pi / 2, np.pi], (200, 3)):
+        R = Rotation.from_euler("xyz", rpy).as_matrix()
+        assert np.allclose(rotations.rpy_to_matrix(*rpy), R, atol=1e-12)
+        # R = Rz(yaw) Ry(pitch) Rx(roll), each factor by scipy's single-axis rotations
+        Rz, Ry, Rx = (Rotation.from_rotvec(a * v).as_matrix() for a, v in zip(rpy[::-1], np.eye(3)[::-1]))
+        assert np.allclose(Rz @ Ry @ Rx, R, atol=1e-12)
+        assert np.allclose(rotations.matrix_to_rpy(R), rpy, atol=1e-9)
+
+
+def test_shortest_arc_turns_z_onto_the_direction():
+    for d in [*np.random.default_rng(8).normal(size=(50, 3)), [0, 0, -1.0], [0, 0, 1.0]]:
+        d = np.asarray(d, float) / np.linalg.norm(d)
+        w, x, y, z = rotations.quat_z_onto(d)
+        turned = Rotation.from_quat([x, y, z, w]).apply([0, 0, 1.0])
+        assert np.allclose(turned, d, atol=1e-12)
+
+
+# ------------------------------------------------------------------ the URDF tree vs a chain composed here
+
+
+def _origin(el):
+    """4 x 4 of an <origin> child, composed with scipy (independent of the package)."""
+    T = np.eye(4)
+    o = el.find("origin")
+    if o is not None:
+        T[:3, :3] = Rotation.from_euler("xyz", [float(v) for v in o.get("rpy", "0 0 0").split()]).as_matrix()
+        T[:3, 3] = [float(v) for v in o.get("xyz", "0 0 0").split()]
+    return T
+
+
+def chain_poses(urdf_xml, values):
+    """{link: 4 x 4 in the root's frame}: every joint's origin, then its motion (rotation about
+    or translation along the normalised axis), composed from the XML with scipy."""
+    robot = ET.fromstring(urdf_xml)
+    joints = robot.findall("joint")
+    children = {j.find("child").get("link") for j in joints}
+    root = next(ln.get("name") for ln in robot.findall("link") if ln.get("name") not in children)
+    poses, todo = {root: np.eye(4)}, list(joints)
+    while todo:
+        j = next(j for j in todo if j.find("parent").get("link") in poses)
+        todo.remove(j)
+        axis_el = j.find("axis")
+        axis = np.array([float(v) for v in (axis_el.get("xyz") if axis_el is not None else "1 0 0").split()])
+        axis = axis / np.linalg.norm(axis)
+        M = np.eye(4)
+        v = values.get(j.get("name"), 0.0)
+        if j.get("type") in ("revolute", "continuous"):
+            M[:3, :3] = Rotation.from_rotvec(axis * v).as_matrix()
+        elif j.get("type") == "prismatic":
+            M[:3, 3] = axis * v
+        poses[j.find("child").get("link")] = poses[j.find("parent").get("link")] @ _origin(j) @ M
+    return poses
+
+
+def _values(urdf_xml, rng):
+    """Random joint values within the limits (+-3 where unbounded), mimic joints from their
+    leader (the URDF rule, computed here)."""
+    out, mimic = {}, {}
+    for j in ET.fromstring(urdf_xml).findall("joint"):
+        lim = j.find("limit")
+        lo = float(lim.get("lower", -3)) if lim is not None and j.get("type") != "continuous" else -3.0
+        hi = float(lim.get("upper", 3)) if lim is not None and j.get("type") != "continuous" else 3.0
+        out[j.get("name")] = float(rng.uniform(max(lo, -3.0), min(hi, 3.0)))
+        m = j.find("mimic")
+        if m is not None:
+            mimic[j.get("name")] = (m.get("joint"), float(m.get("multiplier", 1)), float(m.get("offset", 0)))
+    given = dict(out)
+    for name, (leader, mult, off) in mimic.items():
+        given.pop(name)
+        out[name] = mult * out[leader] + off
+    return given, out
+
+
+def _zoo_urdfs():
+    """A few arms of example-robot-data (pinned in requirements.lock, ``bench/zoo.py``)."""
+    from bench.zoo import ROBOTS, urdf_path
+
+    wanted = ("panda", "ur5", "kinova_j2s6s200", "tiago")
+    return [(r.name, urdf_path(r)) for r in ROBOTS if r.name in wanted]
+
+
+CASES = [(n, str(robots.model_info(n).urdf_path)) for n in robots.model_names()] + _zoo_urdfs()
+
+
+@pytest.mark.parametrize("name, path", CASES, ids=[c[0] for c in CASES])
+def test_urdf_tree_link_poses_match_a_chain_composed_from_the_xml(name, path):
+    urdf = Path(path).read_text()
+    tree = UrdfTree.from_urdf(urdf)
+    rng = np.random.default_rng(21)
+    for _ in range(4):
+        given, values = _values(urdf, rng)
+        poses, expected = tree.link_poses(given), chain_poses(urdf, values)
+        assert set(poses) == set(expected) == set(tree.links)
+        for link, T in poses.items():
+            assert np.allclose(T, expected[link], atol=1e-9), (name, link)
+        for parent, child, T in tree.local_transforms(given):
+            assert np.allclose(T, np.linalg.inv(expected[parent]) @ expected[child], atol=1e-9)
+
+
+def test_tree_with_a_mimic_and_a_floating_joint_against_the_chain():
+    urdf = """<robot name="m">
+      <link name="a"/><link name="b"/><link name="c"/><link name="d"/>
+      <joint name="j1" type="revolute"><parent link="a"/><child link="b"/>
+        <origin xyz="0.1 0 1" rpy="0.3 -0.2 0.5"/><axis xyz="1 1 0"/>
+        <limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+      <joint name="j2" type="prismatic"><parent link="b"/><child link="c"/>
+        <origin xyz="0 0.2 0" rpy="0 1.2 0"/><axis xyz="0 2 0"/>
+        <mimic joint="j1" multiplier="-2" offset="0.5"/>
+        <limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+      <joint name="free" type="floating"><parent link="c"/><child link="d"/>
+        <origin xyz="1 2 3" rpy="0.1 0.2 0.3"/></joint></robot>"""
+    tree = UrdfTree.from_urdf(urdf)
+    poses = tree.link_poses({"j1": 0.4, "free": 7.0})  # a floating joint is drawn at zero
+    expected = chain_poses(urdf, {"j1": 0.4, "j2": -2 * 0.4 + 0.5})
+    for link in "abcd":
+        assert np.allclose(poses[link], expected[link], atol=1e-12), link
+
+
+# ------------------------------------------------------------------ one bounded read, its callers' texts
+
+
+@pytest.fixture()
+def files(tmp_path):
+    fifo = tmp_path / "fifo"
+    os.mkfifo(fifo)
+    empty = tmp_path / "empty"
+    empty.write_bytes(b"")
+    big = tmp_path / "big"
+    big.write_bytes(b"x" * 101)
+    return {"fifo": str(fifo), "empty": str(empty), "big": str(big), "dir": str(tmp_path)}
+
+
+def test_bounded_read_refuses_special_empty_and_large_files_without_reading(files):
+    kinds = {}
+    for key in ("fifo", "empty", "big", "dir"):
+        with pytest.raises(boundedfile.FileRefused) as err:
+            boundedfile.read_bounded(files[key], 100)
+        kinds[key] = (err.value.kind, err.value.strerror)
+    assert kinds["fifo"][0] == kinds["dir"][0] == "special"  # a FIFO never blocks
+    assert kinds["empty"] == ("empty", "an empty file (0 bytes)")
+    assert kinds["big"] == ("too_large", "101 bytes: at most 100")
+    assert boundedfile.read_bounded(files["big"], 101) == b"x" * 101
+    with pytest.raises(FileNotFoundError):
+        boundedfile.read_bounded(files["dir"] + "/missing", 100)
+
+
+def test_every_caller_words_the_one_read_as_before(files):
+    from loadopt_ros.collision.cellfile import _read_bounded
+    from loadopt_ros.urdf_bounds import read_bounded
+
+    with pytest.raises(ModelError, match="^the URDF is not a regular file$"):
+        read_bounded(files["fifo"], 100, "the URDF")
+    with pytest.raises(ModelError, match="^the URDF has 0 bytes: 1 to 100 allowed$"):
+        read_bounded(files["empty"], 100, "the URDF")
+    with pytest.raises(ModelError, match="^the URDF has 101 bytes: 1 to 100 allowed$"):
+        read_bounded(files["big"], 100, "the URDF")
+    with pytest.raises(ModelError, match="^cannot read the URDF: No such file or directory$"):
+        read_bounded(files["dir"] + "/missing", 100, "the URDF")
+    with pytest.raises(InvalidTask, match="^cell is empty$"):
+        _read_bounded(files["empty"], 100, "cell")
+    with pytest.raises(InvalidTask, match="^cell has 101 bytes: at most 100$"):
+        _read_bounded(files["big"], 100, "cell")
+    with pytest.raises(InvalidTask, match="^cell is not a regular file$"):
+        _read_bounded(files["fifo"], 100, "cell")
+    with pytest.raises(OSError, match="an empty file"):
+        yamltext.read_text(files["empty"])
+    with pytest.raises(OSError, match="not a regular file"):
+        yamltext.read_text(files["fifo"])
+
+
+# ------------------------------------------------------------------ one SRDF reader
+
+
+def test_group_selection_and_disabled_pairs_read_an_srdf_the_same_way(files, tmp_path):
+    """groups and collision both read through robot_xml.parse_srdf: a FIFO is refused (the
+    group reader once opened it with open() and blocked), the same texts for every SRDF."""
+    from loadopt_ros import groups
+
+    for srdf, match in [
+        (files["fifo"], "is not a regular file"),
+        (files["empty"], "has 0 bytes: 1 to"),
+        ("/nonexistent/robot.srdf", "does not exist"),
+        ('<!DOCTYPE r [<!ENTITY a "x">]><robot/>', "ENTITY"),
+        ("<srdf/>", "root element is <srdf>"),
+        ("<robot>", "could not be parsed"),
+    ]:
+        with pytest.raises(ModelError, match=match) as a:
+            groups.group_names(srdf)
+        with pytest.raises(ModelError, match=match) as b:
+            read_srdf(srdf)
+        assert str(a.value) == str(b.value)
+    big = tmp_path / "big.srdf"
+    big.write_text("<robot>" + " " * (4 * 2**20) + "</robot>")  # one bound for both: 4 MiB
+    for read in (groups.group_names, read_srdf):
+        with pytest.raises(ModelError, match=f"1 to {4 * 2**20} allowed"):
+            read(str(big))
+
+
+# ------------------------------------------------------------------ one parameter-file reader
+
+
+def test_parameter_files_are_read_by_one_reader(tmp_path):
+    path = tmp_path / "p.yaml"
+    path.write_text("/arm/loadopt_node:\n  ros__parameters:\n    a: {b: 1}\n    c: x\n")
+    assert paramfile.parameters_from_file(path) == {"a.b": 1, "c": "x"}
+    assert robots.parameters_from_file is paramfile.parameters_from_file
+    assert paramfile.namespaced_keys(paramfile.load_document(path)) == ["/arm/loadopt_node"]
+    alias = tmp_path / "alias.yaml"
+    alias.write_text("x: &a {ros__parameters: {}}\nloadopt_node: *a\n")
+    with pytest.raises(ModelError, match="alias"):
+        paramfile.parameters_from_file(alias)
+    fifo = tmp_path / "fifo"
+    os.mkfifo(fifo)
+    with pytest.raises(ModelError, match="not a regular file"):  # open() used to block here
+        paramfile.parameters_from_file(fifo)
+    shipped = robots.load_parameters("yumi_right")
+    assert shipped["tcp_frame"] and not any(isinstance(v, dict) for v in shipped.values())
