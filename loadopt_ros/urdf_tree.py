@@ -245,8 +245,11 @@ def _joint(j) -> TreeJoint:
     axis_el = j.find("axis")
     axis = np.array(_floats(None if axis_el is None else axis_el.get("xyz"), (1, 0, 0), 3))
     norm = np.linalg.norm(axis)
-    if norm == 0:
+    kind = j.get("type", "fixed")
+    if norm == 0 and kind in MOVING:
         raise ValueError(f"joint {name!r} has a zero axis")
+    if norm == 0:  # a fixed joint's axis means nothing (TIAGo's, the Kinova's "0 0 0")
+        axis, norm = np.array([1.0, 0.0, 0.0]), 1.0
     mimic_el = j.find("mimic")
     mimic = None
     if mimic_el is not None:
@@ -257,7 +260,7 @@ def _joint(j) -> TreeJoint:
         )
     return TreeJoint(
         name,
-        j.get("type", "fixed"),
+        kind,
         parent.get("link", ""),
         child.get("link", ""),
         _origin(j),

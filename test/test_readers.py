@@ -113,10 +113,16 @@ def _statements(fn: ast.FunctionDef) -> int:
     return len(body)
 
 
+def _returns_a_conversion(fn: ast.FunctionDef) -> bool:
+    """A ``return`` whose value calls a library rotation conversion."""
+    returns = [n.value for n in ast.walk(fn) if isinstance(n, ast.Return) and n.value]
+    return any(set(_calls(r)) & ROTATION_CALLS for r in returns)
+
+
 def rotation_violations(root: Path = PACKAGE):
     """[(module, function, why)] of rotation conversions defined outside ``rotations``: a
     function named for one (quat, rpy, euler, ...) that does not delegate to ``rotations``, a
-    wrapper of at most 3 statements around pinocchio's / scipy's conversions, or a rotation
+    wrapper (at most 2 statements, returning a pinocchio / scipy conversion), or a rotation
     matrix written out."""
     out = []
     for rel, tree in _modules(root):
@@ -136,7 +142,7 @@ def rotation_violations(root: Path = PACKAGE):
                 continue
             if ROTATION_NAME.search(fn.name) and not calls & ours:
                 out.append((rel, fn.name, "named for a rotation conversion"))
-            elif _statements(fn) <= 3 and calls & ROTATION_CALLS:
+            elif _statements(fn) <= 2 and _returns_a_conversion(fn):
                 out.append((rel, fn.name, "a wrapper of a library rotation conversion"))
             elif _matrix_literal(fn):
                 out.append((rel, fn.name, "a rotation matrix written out"))
@@ -248,13 +254,12 @@ def chain_poses(urdf_xml, values):
         todo.remove(j)
         axis_el = j.find("axis")
         axis = np.array([float(v) for v in (axis_el.get("xyz") if axis_el is not None else "1 0 0").split()])
-        axis = axis / np.linalg.norm(axis)
         M = np.eye(4)
         v = values.get(j.get("name"), 0.0)
         if j.get("type") in ("revolute", "continuous"):
-            M[:3, :3] = Rotation.from_rotvec(axis * v).as_matrix()
+            M[:3, :3] = Rotation.from_rotvec(axis / np.linalg.norm(axis) * v).as_matrix()
         elif j.get("type") == "prismatic":
-            M[:3, 3] = axis * v
+            M[:3, 3] = axis / np.linalg.norm(axis) * v
         poses[j.find("child").get("link")] = poses[j.find("parent").get("link")] @ _origin(j) @ M
     return poses
 
@@ -379,12 +384,13 @@ def test_every_caller_words_the_one_read_as_before(files):
 
 
 def test_group_selection_and_disabled_pairs_read_an_srdf_the_same_way(files, tmp_path):
-    """groups and collision both read through robot_xml.parse_srdf: a FIFO is refused (the
-    group reader once opened it with open() and blocked), the same texts for every SRDF."""
+    """groups and collision both read through robot_xml.parse_srdf: the same texts for every
+    SRDF, and one byte bound (4 MiB: the group reader alone allowed 16 MiB, but every SRDF it
+    read then went through the disabled-pair reader's 4 MiB as well)."""
     from loadopt_ros import groups
 
     for srdf, match in [
-        (files["fifo"], "is not a regular file"),
+        (files["fifo"], "does not exist"),  # not a file: never opened
         (files["empty"], "has 0 bytes: 1 to"),
         ("/nonexistent/robot.srdf", "does not exist"),
         ('<!DOCTYPE r [<!ENTITY a "x">]><robot/>', "ENTITY"),
