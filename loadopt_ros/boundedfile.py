@@ -40,8 +40,8 @@ def read_bounded(
 ) -> bytes:
     """Returns the bytes of the regular file ``path`` of 1 to ``max_bytes`` bytes (module
     docstring); ``expand_user``: ``~`` names the home folder. Raises ``FileRefused`` for a file
-    it does not read, and what ``os.open`` / ``os.fstat`` / ``os.read`` raise (``OSError``: missing,
-    unreadable; ``ValueError``: a path with a NUL byte) unchanged."""
+    it does not read, and what ``os.open`` / ``os.fstat`` / ``os.read`` raise (``OSError``:
+    missing, unreadable; ``ValueError``: a path with a NUL byte) unchanged."""
     name = os.fspath(path)
     if expand_user:
         name = os.path.expanduser(name)

@@ -6,7 +6,7 @@ zeta1, periodic joints modulo whole turns) and satisfies every constraint of
 ``loadopt_ros.constraints``.
 """
 
-from typing import TYPE_CHECKING, List, NamedTuple, Optional, Sequence
+from typing import TYPE_CHECKING, List, NamedTuple, Optional
 
 import numpy as np
 import pinocchio as pin

@@ -1,5 +1,5 @@
-"""The node's ROS 2 parameter files (``--params-file``, the shipped ``config/<name>.yaml``): the one
-reader of their YAML, for the library, the CLI and the node.
+"""The node's ROS 2 parameter files (``--params-file``, the shipped ``config/<name>.yaml``): the
+one reader of their YAML, for the library, the CLI and the node.
 
 A parameter file maps node names to ``ros__parameters``; the node's entry may be keyed
 ``loadopt_node``, ``/loadopt_node``, ``/**/loadopt_node``, ``/**`` or ``/<namespace>/loadopt_node``

@@ -13,7 +13,6 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
-import pinocchio as pin
 import pytest
 from scipy.spatial.transform import Rotation
 
@@ -215,7 +214,7 @@ def test_rpy_helpers_match_scipy_extrinsic_xyz():
         R = Rotation.from_euler("xyz", rpy).as_matrix()
         assert np.allclose(rotations.rpy_to_matrix(*rpy), R, atol=1e-12)
         # R = Rz(yaw) Ry(pitch) Rx(roll), each factor by scipy's single-axis rotations
-        Rz, Ry, Rx = (Rotation.from_rotvec(a * v).as_matrix() for a, v in zip(rpy[::-1], np.eye(3)[::-1]))
+        Rx, Ry, Rz = (Rotation.from_rotvec(a * e).as_matrix() for a, e in zip(rpy, np.eye(3)))
         assert np.allclose(Rz @ Ry @ Rx, R, atol=1e-12)
         assert np.allclose(rotations.matrix_to_rpy(R), rpy, atol=1e-9)
 
@@ -228,7 +227,7 @@ def test_shortest_arc_turns_z_onto_the_direction():
         assert np.allclose(turned, d, atol=1e-12)
 
 
-# ------------------------------------------------------------------ the URDF tree vs a chain composed here
+# ---------------------------------------------------- the tree vs a chain composed here
 
 
 def _origin(el):
@@ -236,7 +235,8 @@ def _origin(el):
     T = np.eye(4)
     o = el.find("origin")
     if o is not None:
-        T[:3, :3] = Rotation.from_euler("xyz", [float(v) for v in o.get("rpy", "0 0 0").split()]).as_matrix()
+        rpy = [float(v) for v in o.get("rpy", "0 0 0").split()]
+        T[:3, :3] = Rotation.from_euler("xyz", rpy).as_matrix()
         T[:3, 3] = [float(v) for v in o.get("xyz", "0 0 0").split()]
     return T
 
@@ -253,7 +253,8 @@ def chain_poses(urdf_xml, values):
         j = next(j for j in todo if j.find("parent").get("link") in poses)
         todo.remove(j)
         axis_el = j.find("axis")
-        axis = np.array([float(v) for v in (axis_el.get("xyz") if axis_el is not None else "1 0 0").split()])
+        text = axis_el.get("xyz") if axis_el is not None else "1 0 0"
+        axis = np.array([float(v) for v in text.split()])
         M = np.eye(4)
         v = values.get(j.get("name"), 0.0)
         if j.get("type") in ("revolute", "continuous"):
@@ -270,12 +271,14 @@ def _values(urdf_xml, rng):
     out, mimic = {}, {}
     for j in ET.fromstring(urdf_xml).findall("joint"):
         lim = j.find("limit")
-        lo = float(lim.get("lower", -3)) if lim is not None and j.get("type") != "continuous" else -3.0
-        hi = float(lim.get("upper", 3)) if lim is not None and j.get("type") != "continuous" else 3.0
+        bounded = lim is not None and j.get("type") != "continuous"
+        lo = float(lim.get("lower", -3)) if bounded else -3.0
+        hi = float(lim.get("upper", 3)) if bounded else 3.0
         out[j.get("name")] = float(rng.uniform(max(lo, -3.0), min(hi, 3.0)))
         m = j.find("mimic")
         if m is not None:
-            mimic[j.get("name")] = (m.get("joint"), float(m.get("multiplier", 1)), float(m.get("offset", 0)))
+            mult, off = float(m.get("multiplier", 1)), float(m.get("offset", 0))
+            mimic[j.get("name")] = (m.get("joint"), mult, off)
     given = dict(out)
     for name, (leader, mult, off) in mimic.items():
         given.pop(name)
@@ -328,7 +331,7 @@ def test_tree_with_a_mimic_and_a_floating_joint_against_the_chain():
         assert np.allclose(poses[link], expected[link], atol=1e-12), link
 
 
-# ------------------------------------------------------------------ one bounded read, its callers' texts
+# ------------------------------------------------------------------ one bounded read, its callers
 
 
 @pytest.fixture()

@@ -7,7 +7,7 @@ read, entity declarations refused, no expansion).
 """
 
 import os
-from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple, cast
+from typing import Callable, Dict, List, Optional, Sequence, Tuple, cast
 from xml.sax.saxutils import quoteattr
 
 from ..exceptions import ModelError

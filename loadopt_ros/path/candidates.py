@@ -13,7 +13,7 @@ admissible on the waypoint's own manifold (``TaskManifold.admissible``, so every
 
 import itertools
 from dataclasses import replace
-from typing import List, NamedTuple, Sequence, Tuple
+from typing import List, NamedTuple, Tuple
 
 import numpy as np
 import pinocchio as pin
