@@ -6,7 +6,8 @@ A parameter file maps node names to ``ros__parameters``; the node's entry may be
 (as ``ros2 param dump`` writes it). The file is read through ``yamltext`` (a regular UTF-8 file
 of at most ``yamltext.MAX_FILE_BYTES``, aliases refused, nesting bounded). The node itself takes
 the values as rcl parses them (``ros/param_files.py``), with the namespace of the entry found
-here.
+here. A solve log's model record carries the node's parameters in the same form
+(``first_entry_parameters``).
 """
 
 from pathlib import Path
@@ -58,6 +59,15 @@ def parameters_from_file(path: PathLike, what: str = "") -> Dict[str, Any]:
     except (OSError, KeyError, TypeError) as exc:
         raise ModelError(f"parameter file {path} {what} is unreadable: {exc}") from None
     return flatten(params)
+
+
+def first_entry_parameters(text: str) -> Dict[str, Any]:
+    """Returns the ``ros__parameters`` mapping (nested) of the first node entry of parameter-file
+    text (a solve log's model record, ``solve_log.reader``), {} when there is none. The text is
+    read by ``yamltext.load`` (aliases refused, nesting bounded): raises ``yaml.YAMLError``."""
+    doc = yamltext.load(text) or {}
+    inner = next(iter(doc.values()), {}) if doc else {}
+    return dict((inner or {}).get("ros__parameters", {}))
 
 
 def flatten(tree: Dict[str, Any], prefix: str = "") -> Dict[str, Any]:

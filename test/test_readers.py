@@ -431,3 +431,14 @@ def test_parameter_files_are_read_by_one_reader(tmp_path):
         paramfile.parameters_from_file(fifo)
     shipped = robots.load_parameters("yumi_right")
     assert shipped["tcp_frame"] and not any(isinstance(v, dict) for v in shipped.values())
+
+
+def test_a_logged_model_record_reads_its_parameters_through_the_reader():
+    from loadopt_ros.solve_log.encoding import dump_yaml
+
+    params = {"tcp_frame": "tool0", "locked_joints": {"names": ["a"], "positions": [0.5]}}
+    text = dump_yaml({"/arm/loadopt_node": {"ros__parameters": params}})
+    assert paramfile.first_entry_parameters(text) == params
+    assert paramfile.first_entry_parameters("") == {}
+    with pytest.raises(yamltext.AliasRefused):  # a crafted log: no expansion
+        paramfile.first_entry_parameters("n: {ros__parameters: {a: &x [1], b: *x}}")

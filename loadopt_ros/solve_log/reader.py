@@ -9,8 +9,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Dict, Iterable, List, Optional
 
-import yaml
-
+from ..paramfile import first_entry_parameters
 from .definitions import (
     MODEL_RECORD_TYPE,
     PATH_GOAL_TYPE,
@@ -224,13 +223,11 @@ def _stamp_ns(stamp) -> int:
 def _logged_model(msg) -> LoggedModel:
     """A decoded ModelRecord as a LoggedModel (its parameters: the ros__parameters mapping of
     the first node entry, empty when none)."""
-    params = yaml.safe_load(msg.parameters) or {}
-    inner = next(iter(params.values()), {}) if params else {}
     return LoggedModel(
         msg.model_id,
         msg.node_name,
         msg.urdf,
-        dict((inner or {}).get("ros__parameters", {})),
+        first_entry_parameters(msg.parameters),
         _stamp_ns(msg.stamp),
     )
 
