@@ -442,3 +442,20 @@ def test_a_logged_model_record_reads_its_parameters_through_the_reader():
     assert paramfile.first_entry_parameters("") == {}
     with pytest.raises(yamltext.AliasRefused):  # a crafted log: no expansion
         paramfile.first_entry_parameters("n: {ros__parameters: {a: &x [1], b: *x}}")
+
+
+def test_the_nodes_robot_model_file_is_one_refusal_over_the_bounded_read(files, tmp_path):
+    from loadopt_ros.ros.model_source import read_urdf_file
+
+    text = "<robot name='r'><link name='a'/></robot>"
+    good = tmp_path / "r.urdf"
+    good.write_text(text)
+    assert read_urdf_file(str(good), 100) == text
+    nul, notxml = str(good) + "\0", tmp_path / "x.urdf"
+    notxml.write_text("robot")
+    for path in (files["fifo"], files["empty"], files["big"], files["dir"], nul, str(notxml)):
+        with pytest.raises(ModelError) as err:
+            read_urdf_file(path, 100)
+        assert "is neither a shipped robot model nor a readable regular URDF file of at most " in (
+            str(err.value)
+        )

@@ -11,13 +11,13 @@ parameters (JSON text of the task-file form), next to ``cell_obstacles_file``.
 import hashlib
 import json
 import os
-import stat
 from dataclasses import dataclass, replace
 from typing import Dict, List, NamedTuple, Optional, Tuple
 
 import numpy as np
 
 from .. import rules
+from ..boundedfile import read_bounded
 from ..exceptions import InvalidTask, LoadoptError, ModelError
 from ..model import RobotModel
 from ..urdf_bounds import count_urdf
@@ -68,25 +68,14 @@ def read_urdf_file(path: str, max_bytes: int) -> str:
         f"regular URDF file of at most max_urdf_bytes {max_bytes}"
     )
     try:
-        fd = os.open(os.path.expanduser(path), os.O_RDONLY | os.O_NONBLOCK | os.O_NOCTTY)
-    except (OSError, ValueError):
-        raise refused from None
-    try:
-        info = os.fstat(fd)
-        if not stat.S_ISREG(info.st_mode) or not 0 < info.st_size <= max_bytes:
-            raise refused
-        data = os.read(fd, max_bytes + 1)
-        if len(data) > max_bytes or not data.lstrip().startswith(b"<"):
+        data = read_bounded(path, max_bytes)
+        if not data.lstrip().startswith(b"<"):
             raise refused
         text = data.decode("utf-8")
         count_urdf(text, "robot_model", 2**31)  # well-formed XML, else the same refusal
         return text
-    except ModelError:
+    except (ModelError, OSError, ValueError):  # ValueError: a NUL byte, UnicodeDecodeError
         raise refused from None
-    except (OSError, UnicodeDecodeError):
-        raise refused from None
-    finally:
-        os.close(fd)
 
 
 # ---------------------------------------------------------------------------- model
