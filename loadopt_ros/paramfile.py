@@ -66,7 +66,7 @@ def first_entry_parameters(text: str) -> Dict[str, Any]:
     text (a solve log's model record, ``solve_log.reader``), {} when there is none. The text is
     read by ``yamltext.load`` (aliases refused, nesting bounded): raises ``yaml.YAMLError``."""
     doc = yamltext.load(text) or {}
-    inner = next(iter(doc.values()), {}) if doc else {}
+    inner: Any = next(iter(doc.values()), {}) if doc else {}
     return dict((inner or {}).get("ros__parameters", {}))
 
 

@@ -24,9 +24,9 @@ folder of this machine, so that a peer learns nothing about which files exist.
 """
 
 import os
-import stat
 from typing import Callable, Dict, Iterable, List, NamedTuple, Optional, Tuple
 
+from ..boundedfile import regular_file
 from ..exceptions import ModelError
 from .ros_packages import followed_into_package
 
@@ -111,24 +111,16 @@ class MeshReader:
         """Count the file ``real`` into the totals: False if it is not a regular file or the
         totals would exceed the bounds."""
         try:
-            fd = os.open(real, os.O_RDONLY | os.O_NONBLOCK | os.O_NOCTTY)
-        except OSError:
+            with regular_file(real, expand_user=False) as (fd, size):
+                if size == 0 or self.bytes + size > self.limits.max_bytes:
+                    return False
+                head = os.pread(fd, 84, 0)
+                tris = stl_triangles(head, size, lambda: os.pread(fd, size, 0))
+        except OSError:  # missing, unreadable, not a regular file (FileRefused)
             return False
-        try:
-            info = os.fstat(fd)
-            if not stat.S_ISREG(info.st_mode) or info.st_size == 0:
-                return False
-            if self.bytes + info.st_size > self.limits.max_bytes:
-                return False
-            head = os.pread(fd, 84, 0)
-            tris = stl_triangles(head, info.st_size, lambda: os.pread(fd, info.st_size, 0))
-        except OSError:
-            return False
-        finally:
-            os.close(fd)
         if tris is not None and self.triangles + tris > self.limits.max_triangles:
             return False
-        self.bytes += info.st_size
+        self.bytes += size
         self.triangles += tris or 0
         self._seen[real] = tris
         return True
