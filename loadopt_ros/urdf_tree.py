@@ -18,18 +18,19 @@ configuration is at 0. Transforms are 4 x 4 homogeneous matrices (m); quaternion
 
 import math
 from dataclasses import dataclass
-from typing import Any, Dict, List, Mapping, Optional, Tuple
+from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
 import pinocchio as pin
 
-from .robot_xml import parse_urdf
+from .robot_xml import Element, parse_urdf
 from .rotations import rpy_to_matrix
 
 MOVING = ("revolute", "continuous", "prismatic")
+Colour = Tuple[float, float, float, float]  # rgba, 0..1
 
 
-def _floats(text: Optional[str], default, count: int) -> List[float]:
+def _floats(text: Optional[str], default: Sequence[float], count: int) -> List[float]:
     if text is None or not text.split():
         return list(default)
     values = [float(v) for v in text.split()]
@@ -38,7 +39,7 @@ def _floats(text: Optional[str], default, count: int) -> List[float]:
     return values
 
 
-def _origin(elem) -> np.ndarray:
+def _origin(elem: Optional[Element]) -> np.ndarray:
     """The 4 x 4 transform of an ``<origin>`` child of ``elem`` (identity when absent)."""
     T = np.eye(4)
     o = None if elem is None else elem.find("origin")
@@ -74,20 +75,26 @@ class Visual:
     kind: str
     size: Tuple[float, ...]
     filename: str = ""
-    rgba: Optional[Tuple[float, float, float, float]] = None
+    rgba: Optional[Colour] = None
 
 
-def _visual(link: str, v, colours: Dict[str, tuple]) -> Optional[Visual]:
+def _rgba(text: Optional[str]) -> Colour:
+    """A ``<color rgba>`` (four numbers 0..1; grey when absent)."""
+    r, g, b, a = _floats(text, (0.5, 0.5, 0.5, 1), 4)
+    return r, g, b, a
+
+
+def _visual(link: str, v: Element, colours: Dict[str, Colour]) -> Optional[Visual]:
     geo = v.find("geometry")
     if geo is None or not len(geo):
         return None
     g = geo[0]
     mat = v.find("material")
-    rgba = None
+    rgba: Optional[Colour] = None
     if mat is not None:
         colour = mat.find("color")
         if colour is not None:
-            rgba = tuple(_floats(colour.get("rgba"), (0.5, 0.5, 0.5, 1), 4))
+            rgba = _rgba(colour.get("rgba"))
         else:
             rgba = colours.get(mat.get("name", ""))
     if g.tag == "mesh":
@@ -162,11 +169,11 @@ class UrdfTree:
         """Parse the URDF text; ValueError names what is wrong (no single root, a joint naming
         an unknown link, a bad number, a URDF pinocchio cannot build)."""
         robot = parse_urdf(urdf_xml)
-        colours = {}
+        colours: Dict[str, Colour] = {}
         for m in robot.findall("material"):
             c = m.find("color")
             if c is not None:
-                colours[m.get("name", "")] = tuple(_floats(c.get("rgba"), (0.5,) * 4, 4))
+                colours[m.get("name", "")] = _rgba(c.get("rgba"))
         links = [ln.get("name", "") for ln in robot.findall("link")]
         joints = {}
         for j in robot.findall("joint"):
@@ -237,14 +244,14 @@ class UrdfTree:
         return None
 
 
-def _joint(j) -> TreeJoint:
+def _joint(j: Element) -> TreeJoint:
     name = j.get("name", "")
     parent, child = j.find("parent"), j.find("child")
     if parent is None or child is None:
         raise ValueError(f"joint {name!r} has no parent or child link")
     axis_el = j.find("axis")
     axis = np.array(_floats(None if axis_el is None else axis_el.get("xyz"), (1, 0, 0), 3))
-    norm = np.linalg.norm(axis)
+    norm = float(np.linalg.norm(axis))
     kind = j.get("type", "fixed")
     if norm == 0 and kind in MOVING:
         raise ValueError(f"joint {name!r} has a zero axis")
