@@ -405,6 +405,11 @@ def test_group_selection_and_disabled_pairs_read_an_srdf_the_same_way(files, tmp
         with pytest.raises(ModelError, match=match) as b:
             read_srdf(srdf)
         assert str(a.value) == str(b.value)
+    latin = tmp_path / "latin.srdf"  # the group reader raised UnicodeDecodeError, no ModelError
+    latin.write_bytes("<robot name='é'/>".encode("latin-1"))
+    for read in (groups.group_names, read_srdf):
+        with pytest.raises(ModelError, match="is not UTF-8 text"):
+            read(str(latin))
     big = tmp_path / "big.srdf"
     big.write_text("<robot>" + " " * (4 * 2**20) + "</robot>")  # one bound for both: 4 MiB
     for read in (groups.group_names, read_srdf):
