@@ -112,3 +112,21 @@ def test_tree_with_a_mimic_and_a_floating_joint_against_the_chain():
     expected = chain_poses(urdf, {"j1": 0.4, "j2": -2 * 0.4 + 0.5})
     for link in "abcd":
         assert np.allclose(poses[link], expected[link], atol=1e-12), link
+
+
+def test_a_urdf_pinocchio_cannot_build_is_a_value_error():
+    urdf = """<robot name="x"><link name="a"/><link name="b"/>
+      <joint name="j" type="weird"><parent link="a"/><child link="b"/></joint></robot>"""
+    with pytest.raises(ValueError, match="URDF could not be built by pinocchio"):
+        UrdfTree.from_urdf(urdf)
+    with pytest.raises(ValueError, match="URDF is not XML"):
+        UrdfTree.from_urdf("<robot")
+
+
+def test_a_fixed_joints_zero_axis_is_no_error_a_moving_ones_is():
+    fixed = """<robot name="x"><link name="a"/><link name="b"/>
+      <joint name="j" type="fixed"><parent link="a"/><child link="b"/><axis xyz="0 0 0"/>
+      <origin xyz="0 0 1"/></joint></robot>"""
+    assert np.allclose(UrdfTree.from_urdf(fixed).link_poses({})["b"][:3, 3], [0, 0, 1])
+    with pytest.raises(ValueError, match="zero axis"):
+        UrdfTree.from_urdf(fixed.replace('type="fixed"', 'type="revolute"'))
