@@ -2,8 +2,8 @@
 one set of rotation helpers (``rotations``), one bounded file read (``boundedfile``) and one
 parameter-file reader (``paramfile``); forward kinematics is pinocchio's (``urdf_tree``). The scan
 below reads the source (ast: every import, wherever it stands) and fails when a module outside
-the readers imports an XML parser or defines a rotation conversion of its own; the readers'
-callers keep their refusal texts. The math is checked in test_rotations.py (against scipy) and
+the readers imports an XML parser or defines a rotation conversion of its own, or when any
+module composes a kinematic chain by hand; the readers' callers keep their refusal texts. The math is checked in test_rotations.py (against scipy) and
 test_urdf_tree.py (against a chain of URDF origins composed there).
 """
 
@@ -149,12 +149,48 @@ def test_only_the_reader_modules_import_an_xml_parser():
     assert xml_violations() == []
 
 
+def _chained(node: ast.AST) -> bool:
+    """``X[a] = X[b] @ ...``: a pose composed from another entry of the same table."""
+    if not (isinstance(node, ast.Assign) and len(node.targets) == 1):
+        return False
+    target, value = node.targets[0], node.value
+    while isinstance(value, ast.BinOp) and isinstance(value.op, ast.MatMult):
+        value = value.left
+    return (
+        isinstance(target, ast.Subscript)
+        and isinstance(value, ast.Subscript)
+        and isinstance(target.value, ast.Name)
+        and isinstance(value.value, ast.Name)
+        and target.value.id == value.value.id
+        and node.value is not value
+    )
+
+
+def fk_violations(root: Path = PACKAGE):
+    """[(module, function)] that compose a kinematic chain by hand: in a loop, a table's entry
+    set to another entry of the same table times a transform (pinocchio's FK is the only one)."""
+    out = []
+    for rel, tree in _modules(root):
+        for fn in ast.walk(tree):
+            if not isinstance(fn, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                continue
+            loops = [n for n in ast.walk(fn) if isinstance(n, (ast.For, ast.While))]
+            if any(_chained(n) for loop in loops for n in ast.walk(loop)):
+                out.append((rel, fn.name))
+    return sorted(set(out))
+
+
 def test_only_the_rotation_module_defines_rotation_conversions():
     assert rotation_violations() == []
 
 
+def test_forward_kinematics_only_through_pinocchio():
+    assert fk_violations() == []
+
+
 def test_the_scan_catches_a_sixth_reader(tmp_path):
-    """A planted XML reader and planted quaternion helpers are found (the scan can fail)."""
+    """A planted XML reader, planted quaternion helpers and a planted FK chain are found (the
+    scan can fail)."""
     pkg = tmp_path / "pkg"
     (pkg / "collision").mkdir(parents=True)
     (pkg / "collision" / "sneaky.py").write_text(
@@ -170,6 +206,9 @@ def test_the_scan_catches_a_sixth_reader(tmp_path):
         "def to_xyzw(R):\n    return pin.Quaternion(R).coeffs()\n"
         "def _m(q):\n    return pin.Quaternion(q[3], q[0], q[1], q[2]).toRotationMatrix()\n"
         "def spin(c, s):\n    return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1 + 0 * c]])\n"
+        "def poses(joints):\n    out = {'root': np.eye(4)}\n"
+        "    for parent, child, T in joints:\n        out[child] = out[parent] @ T @ np.eye(4)\n"
+        "    return out\n"
     )
     assert xml_violations(pkg) == [
         ("collision/sneaky.py", "xml.etree"),
@@ -181,6 +220,7 @@ def test_the_scan_catches_a_sixth_reader(tmp_path):
         ("helpers.py", "spin"),
         ("helpers.py", "to_xyzw"),
     ]
+    assert fk_violations(pkg) == [("helpers.py", "poses")]
 
 
 # ------------------------------------------------------------------ one bounded read, its callers
