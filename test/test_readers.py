@@ -3,8 +3,9 @@ one set of rotation helpers (``rotations``), one bounded file read (``boundedfil
 parameter-file reader (``paramfile``); forward kinematics is pinocchio's (``urdf_tree``). The scan
 below reads the source (ast: every import, wherever it stands) and fails when a module outside
 the readers imports an XML parser or defines a rotation conversion of its own, or when any
-module composes a kinematic chain by hand; the readers' callers keep their refusal texts. The math is checked in test_rotations.py (against scipy) and
-test_urdf_tree.py (against a chain of URDF origins composed there).
+module composes a kinematic chain by hand; the readers' callers keep their refusal texts. The
+math is checked in test_rotations.py (against scipy) and test_urdf_tree.py (against a chain of
+URDF origins composed there).
 """
 
 import ast

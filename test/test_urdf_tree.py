@@ -1,6 +1,7 @@
 """The URDF tree's link poses (pinocchio's forward kinematics of the whole URDF) against a chain
 of the URDF's origins and joint motions composed here from the XML with scipy, for every shipped
-robot and a few arms of example-robot-data (pinned in requirements.lock, ``bench/zoo.py``)."""
+robot and every robot of the zoo (example-robot-data, pinned in requirements.lock,
+``bench/zoo.py``)."""
 
 import xml.etree.ElementTree as ET
 from pathlib import Path
@@ -70,11 +71,11 @@ def _values(urdf_xml, rng):
 
 
 def _zoo_urdfs():
-    """A few arms of example-robot-data (pinned in requirements.lock, ``bench/zoo.py``)."""
+    """Every robot of the zoo (example-robot-data, pinned in requirements.lock, ``bench/zoo.py``):
+    8 of its 21 have a fixed joint with a zero axis, which the tree once refused."""
     from bench.zoo import ROBOTS, urdf_path
 
-    wanted = ("panda", "ur5", "kinova_j2s6s200", "tiago")
-    return [(r.name, urdf_path(r)) for r in ROBOTS if r.name in wanted]
+    return [(r.name, urdf_path(r)) for r in ROBOTS]
 
 
 CASES = [(n, str(robots.model_info(n).urdf_path)) for n in robots.model_names()] + _zoo_urdfs()
