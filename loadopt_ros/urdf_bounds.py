@@ -13,7 +13,7 @@ first bound passed, so a 4 MB URDF of 60,000 visuals is refused after reading on
 blocks).
 """
 
-from typing import Dict, NamedTuple
+from typing import Any, Dict, List, NamedTuple, NoReturn
 from xml.parsers import expat
 
 from . import boundedfile
@@ -55,9 +55,9 @@ def count_urdf(xml: str, source: str, max_joints: int = MAX_JOINTS) -> UrdfCount
         "collision": (MAX_COLLISIONS, f"MAX_COLLISIONS {MAX_COLLISIONS} <collision> elements"),
     }
     counts: Dict[str, int] = dict.fromkeys(bounds, 0)
-    stack = []
+    stack: List[str] = []
 
-    def start(name, _attrs):
+    def start(name: str, _attrs: Any) -> None:
         if name in counts and stack and stack[0] == "robot":
             if name in ("visual", "collision") or len(stack) == 1:
                 counts[name] += 1
@@ -66,7 +66,7 @@ def count_urdf(xml: str, source: str, max_joints: int = MAX_JOINTS) -> UrdfCount
                     raise _Refused(f"{source} has more than {what}")
         stack.append(name)
 
-    def refuse_entity(*_args):
+    def refuse_entity(*_args: Any) -> NoReturn:
         raise _Refused(f"{source} declares XML entities, which a URDF does not need")
 
     parser = expat.ParserCreate()

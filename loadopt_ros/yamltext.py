@@ -16,20 +16,21 @@ file with far too many entries is refused after reading only as far as the bound
 (``collision.cellfile``).
 """
 
-from typing import Any
+from pathlib import Path
+from typing import Any, Iterator, List, Union
 
 import yaml
 
+Text = Union[str, bytes]  # YAML or JSON text
 MAX_PROBLEM = 120  # characters of PyYAML's problem text in an error message
 MAX_DEPTH = 64  # collections nested in any user file
 MAX_FILE_BYTES = 16 * 2**20  # a user file (task, path, study); a 5000-waypoint path is ~1 MB
-_BASE = yaml.SafeLoader  # the pure-Python composer: compose_node can be overridden
 
 
 class AliasRefused(yaml.YAMLError):
     """The text holds a YAML alias (``*name``); its 1-based line and column."""
 
-    def __init__(self, line: int, column: int):
+    def __init__(self, line: int, column: int) -> None:
         super().__init__(f"a YAML alias (*name) at line {line}, column {column}: not allowed")
         self.line, self.column = line, column
 
@@ -38,22 +39,22 @@ class ShapeRefused(yaml.YAMLError):
     """The text nests deeper or holds more entries than allowed; ``what`` says which bound, at
     the 1-based line and column where it was passed."""
 
-    def __init__(self, what: str, line: int, column: int):
+    def __init__(self, what: str, line: int, column: int) -> None:
         super().__init__(f"{what} at line {line}, column {column}")
         self.what, self.line, self.column = what, line, column
 
 
-def _refuse(what: str, mark) -> ShapeRefused:
+def _refuse(what: str, mark: Any) -> ShapeRefused:
     return ShapeRefused(what, mark.line + 1, mark.column + 1)
 
 
-class _NoAliasLoader(_BASE):
+class _NoAliasLoader(yaml.SafeLoader):  # the pure-Python composer: compose_node overridable
     """SafeLoader that refuses an alias when it is composed (before any expansion) and a
     collection nested deeper than ``MAX_DEPTH``."""
 
     _depth = 0
 
-    def compose_node(self, parent, index):
+    def compose_node(self, parent: Any, index: Any) -> Any:
         if self.check_event(yaml.AliasEvent):
             mark = self.peek_event().start_mark
             raise AliasRefused(mark.line + 1, mark.column + 1)
@@ -69,7 +70,7 @@ class _NoAliasLoader(_BASE):
         return super().compose_node(parent, index)
 
 
-def _events(text):
+def _events(text: Text) -> Iterator[Any]:
     """The parse events of ``text``: libyaml's parser when PyYAML has it (the same events,
     faster), else PyYAML's own; nothing is composed."""
     loader_class = getattr(yaml, "CSafeLoader", None) or yaml.SafeLoader
@@ -81,14 +82,16 @@ def _events(text):
         loader.dispose()
 
 
-def check_shape(text, max_depth: int, max_entries: int, max_nodes: int) -> None:
+def check_shape(text: Text, max_depth: int, max_entries: int, max_nodes: int) -> None:
     """Refuse ``text`` (str or bytes, YAML or JSON) that nests collections deeper than
     ``max_depth``, has a sequence or mapping with more than ``max_entries`` entries, or more than
     ``max_nodes`` values in all, counted in one streaming pass over its parse events: it stops at
     the first bound passed, so a huge file costs only as much as its first ``max_nodes`` values.
     Raises ``ShapeRefused`` (or a ``yaml.YAMLError`` for text that does not parse, or
     ``AliasRefused``)."""
-    open_ = []  # per open collection: [values so far, values allowed] (a mapping: keys too)
+    open_: List[
+        List[int]
+    ] = []  # per open collection: [values so far, values allowed] (a mapping: keys too)
     nodes = 0
     for ev in _events(text):
         if isinstance(ev, yaml.AliasEvent):
@@ -113,7 +116,7 @@ def check_shape(text, max_depth: int, max_entries: int, max_nodes: int) -> None:
             open_.append([0, per * max_entries])
 
 
-def read_text(path, max_bytes: int = MAX_FILE_BYTES) -> str:
+def read_text(path: Union[str, Path], max_bytes: int = MAX_FILE_BYTES) -> str:
     """The UTF-8 text of the regular file ``path`` of at most ``max_bytes`` bytes
     (``boundedfile.read_bounded``: its size taken from ``fstat`` before anything is read, a 1 GB
     file costs nothing). Raises OSError, whose ``strerror`` says what is wrong (missing, not a
@@ -129,7 +132,7 @@ def read_text(path, max_bytes: int = MAX_FILE_BYTES) -> str:
         raise OSError(errno.EILSEQ, "not UTF-8 text") from None
 
 
-def load(text) -> Any:
+def load(text: Text) -> Any:
     """The value of YAML (or JSON) ``text`` (str or bytes), aliases refused and nesting bounded
     (``MAX_DEPTH``). Raises ``yaml.YAMLError`` (``AliasRefused`` for an alias, ``ShapeRefused``
     for the nesting); ``describe_error`` gives its text."""
