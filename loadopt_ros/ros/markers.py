@@ -38,7 +38,8 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from ..collision.mesh_paths import mesh_uri
 from ..arrays import ArrayLike, Floats
-from ..urdf_tree import UrdfTree, Visual, quaternion_xyzw
+from ..rotations import matrix_to_quat
+from ..urdf_tree import UrdfTree, Visual
 
 if TYPE_CHECKING:
     from builtin_interfaces.msg import Time
@@ -93,7 +94,7 @@ def utilisation_colour(u: float, alpha: float = GHOST_ALPHA) -> ColorRGBA:
 def _pose(marker: Marker, T: np.ndarray) -> None:
     p, q = marker.pose.position, marker.pose.orientation
     p.x, p.y, p.z = (float(v) for v in T[:3, 3])
-    q.x, q.y, q.z, q.w = quaternion_xyzw(T[:3, :3])
+    q.x, q.y, q.z, q.w = matrix_to_quat(T[:3, :3])
 
 
 def _visual_marker(

@@ -10,8 +10,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Dict, Iterable, List, Optional, Tuple, Type, Union
 
-import yaml
-
+from ..paramfile import first_entry_parameters
 from .definitions import (
     MODEL_RECORD_TYPE,
     PATH_GOAL_TYPE,
@@ -228,14 +227,11 @@ def _stamp_ns(stamp: Any) -> int:
 def _logged_model(msg: Any) -> LoggedModel:
     """A decoded ModelRecord as a LoggedModel (its parameters: the ros__parameters mapping of
     the first node entry, empty when none)."""
-    params = yaml.safe_load(msg.parameters) or {}
-    inner: Any = next(iter(params.values()), {}) if params else {}
-
     return LoggedModel(
         msg.model_id,
         msg.node_name,
         msg.urdf,
-        dict((inner or {}).get("ros__parameters", {})),
+        first_entry_parameters(msg.parameters),
         _stamp_ns(msg.stamp),
     )
 

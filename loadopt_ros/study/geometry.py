@@ -21,6 +21,7 @@ from scipy.spatial.transform import Rotation
 
 from .. import rules
 from ..arrays import ArrayLike, Vector
+from ..rotations import matrix_to_rpy
 from .errors import StudyError
 
 
@@ -37,7 +38,7 @@ class Placement(NamedTuple):
 
     def rpy(self) -> np.ndarray:
         """Roll, pitch, yaw (rad) of the rotation (URDF convention)."""
-        return Rotation.from_matrix(self.rotation).as_euler("xyz")
+        return matrix_to_rpy(self.rotation)
 
 
 IDENTITY = Placement("base", np.zeros(3), np.eye(3))
