@@ -221,6 +221,22 @@ class TaskManifold:
         Je = np.concatenate((J[:3], pin.Jlog3(Re).dot(Re.T).dot(J[3:])))
         return ErrorJacobian(e, Je, J)
 
+    def error_at(self, q: Vector) -> Vector:
+        """Returns the task error (6; m, rad) at q (rad | m): ``error_jacobian(q).e`` bit for
+        bit (the same pinocchio pass), without the Jacobians' products."""
+        model = self.model
+        m, d = model.pin_model, model.data
+        qp = q if model.plain_layout else model.to_pinocchio(q)
+        pin.computeFrameJacobian(m, d, qp, model.tcp_id, pin.LOCAL_WORLD_ALIGNED)
+        oMf = d.oMf[model.tcp_id]
+        if model.base_is_root:
+            p, R = oMf.translation, oMf.rotation
+        else:
+            Rb = model.R_base
+            p = Rb.T @ (oMf.translation - model.oMb.translation)
+            R = Rb.T @ oMf.rotation
+        return np.concatenate((p - self.p_target, pin.log3(R.dot(self._RtT))))
+
     def residual(self, e: Vector) -> float:
         """Returns max |Psi e| and the excess of bounded components over their tolerance (m |
         rad)."""

@@ -36,6 +36,7 @@ statics.py), one cycle of time dt:
 the same inputs give the same step.
 """
 
+import math
 from typing import NamedTuple, Optional
 
 import numpy as np
@@ -98,6 +99,13 @@ class Follower:
         self.floor_value = floor if self.floor is not None else 0.0
         self.lo, self.hi = self.man.box_lo, self.man.box_hi  # periodic joints unbounded
         self._eye = np.eye(self.n)
+        # what does not change within a session, computed once (the cycle's numpy calls cost
+        # more than their arithmetic at these sizes)
+        f = self.man.fixed
+        self._all_held = f.size == 6  # Je[f] is Je itself: no copy
+        self._pos, self._rot = f[f < 3], f[f >= 3]  # held position / rotation components
+        self._vdt = self.vmax * self.settings.dt  # rad | m per cycle
+        self._box_rows = np.vstack((self._eye, -self._eye))  # the velocity and position rows
         joints = list(model.joint_names) * 2
         self._names = (
             [f"velocity limit of {j}" for j in joints],
@@ -122,40 +130,45 @@ class Follower:
         e = man.error(terms.p, terms.R)
         Je = pose_error_jacobian(terms.R, terms.J, man.R_target)
         f = man.fixed
-        Jf, ef = Je[f], e[f]
+        Jf, ef = (Je, e) if self._all_held else (Je[f], e[f])
         self.held_jacobian = Jf  # the held rows at q (the session's limiter keeps the pose)
         N, sig2 = _null_space(Jf, self.n, self._eye)  # n x d; sigma_min(Jf)^2
         room_lo, room_hi = np.minimum(self.lo - q, 0.0), np.maximum(self.hi - q, 0.0)
         dq_t = self._clamped_correction(Jf, ef, sig2, room_lo, room_hi)
         dq_full = dq_t
-        G, h, names, pose_rows = self._limit_rows(q, Point(q, e, terms.J, Je, terms))
-        s_t = _fraction(G[pose_rows] @ dq_t, h[pose_rows])
-        dq_t = s_t * dq_t
+        point = Point(q, e, terms.J, Je, terms)
+        G, h, pose_rows = self._limit_rows(q, point, room_lo, room_hi)
+        s_t = _fraction(G[:pose_rows].dot(dq_t), h[:pose_rows])
+        if s_t != 1.0:
+            dq_t = s_t * dq_t
         obj = objective or self.objective
         r, R = residual_model(obj, terms, self.weights, self.tau_max, dq_t, q, q_target)
-        dq_n = N @ lm_step(r, R, N, cfg.step_damping) if np.any(R) else np.zeros(self.n)
-        step_norm = float(np.max(np.abs(dq_n))) if dq_n.size else 0.0
+        dq_n = N.dot(lm_step(r, R, N, cfg.step_damping)) if R.any() else np.zeros(self.n)
+        step_norm = float(np.abs(dq_n).max()) if dq_n.size else 0.0
+        active = ""
         if step_norm <= cfg.optimum_step:
             dq_n = np.zeros(self.n)  # at the optimum: no load step (and no line search)
-        remaining = dq_full + dq_n
-        dq_n, active = self._limited(N, dq_n, G, np.maximum(h - G @ dq_t, 0.0), names)
-        cost_at = self._cost_function(w, obj, q_target)
-        q_next, dq_n, e_next = self._branch_checked(q, dq_t, dq_n, ef, f, cost_at)
+            remaining = dq_full + dq_n
+        else:
+            remaining = dq_full + dq_n
+            room = np.maximum(h - G.dot(dq_t), 0.0)
+            dq_n, active = self._limited(N, dq_n, G, room)
+        q_next, dq_n, e_next = self._branch_checked(q, dq_t, dq_n, ef, f, (w, obj, q_target))
         cost = objectives.cost(self.objective, terms.G, terms.a, self.weights, self.tau_max)
-        pos = [k for k in f if k < 3]
-        rot = [k for k in f if k >= 3]
-        over = np.isfinite(self.tau_max) & (np.abs(terms.tau) > self.tau_max)
+        over = np.abs(terms.tau) > self.tau_max  # False where tau_max is inf
+        names = self.model.joint_names
+        e_p, e_r = e_next[self._pos], e_next[self._rot]
         return Step(
             q_next=q_next,
             dq=q_next - q,
             cost=float(cost),
             tau=terms.tau,
-            position_error=float(np.linalg.norm(e_next[pos])) if pos else 0.0,
-            rotation_error=float(np.linalg.norm(e_next[rot])) if rot else 0.0,
-            at_optimum=step_norm <= cfg.optimum_step or (bool(active) and not np.any(dq_n)),
+            position_error=math.sqrt(e_p.dot(e_p)),  # np.linalg.norm's formula
+            rotation_error=math.sqrt(e_r.dot(e_r)),
+            at_optimum=step_norm <= cfg.optimum_step or (bool(active) and not dq_n.any()),
             active=active,
             pose_limited=s_t < 1.0,
-            overloaded=tuple(self.model.joint_names[i] for i in np.flatnonzero(over)),
+            overloaded=tuple(names[i] for i in np.flatnonzero(over)) if over.any() else (),
             step_norm=step_norm,
             remaining=remaining,
         )
@@ -210,82 +223,92 @@ class Follower:
             dq[free] = self._pose_correction(Jf[:, free], rest)
         return dq
 
-    def _limit_rows(self, q, point):
-        """(G, h, names, pose_rows): the rows G dq <= h of step 3 (h >= 0), the name of each row
-        and which rows also bound the pose correction (all but the sigma floor)."""
-        vdt = self.vmax * self.settings.dt
-        lo = np.maximum(-vdt, np.minimum(self.lo - q, 0.0))
-        hi = np.minimum(vdt, np.maximum(self.hi - q, 0.0))
-        rows, rhs = [self._eye, -self._eye], [hi, -lo]
-        by_speed = np.concatenate((hi >= vdt, lo <= -vdt))  # else a position limit binds
-        names = [
-            self._names[0][i] if by_speed[i] else self._names[1][i] for i in range(2 * self.n)
-        ]
+    def _limit_rows(self, q, point, room_lo, room_hi):
+        """(G, h, pose_rows): the rows G dq <= h of step 3 (h >= 0); the first ``pose_rows``
+        also bound the pose correction (all but the sigma floor). ``room_lo`` <= 0 <= ``room_hi``:
+        the room to the joint limits (rad | m). ``row_name(k)`` names row k afterwards."""
+        vdt = self._vdt
+        lo = np.maximum(-vdt, room_lo)
+        hi = np.minimum(vdt, room_hi)
+        self._rows_box = (lo, hi)
+        rows, rhs = [self._box_rows], [hi, -lo]
+        self._row_names = []  # (first row, name) of each constraint after the joint boxes
+        k = 2 * self.n
         for c in self.ineq:
             v = np.asarray(c.value(point), dtype=float)
             A = np.asarray(c.jacobian(point), dtype=float)
             rows.append(-A)
             rhs.append(np.maximum(v, 0.0))  # c + A dq >= min(c, 0)
-            names += [c.name] * v.size
+            self._row_names.append((k, c.name))
+            k += v.size
         self._sigma = sigma_min(point.J) if self.floor is not None else np.inf
+        pose_rows = k
         if self._sigma < FLOOR_BAND * self.floor_value:
             c = self.floor
             sig, grad = c._svd(point)  # sigma_min and its exact gradient in one pass
             rows.append(-grad[None, :])
             rhs.append(np.array([max(sig - c.zeta2, 0.0)]))
-            names.append(f"sigma_floor {c.zeta2:g}")
-        h = np.concatenate(rhs)
-        pose_rows = np.ones(h.size, dtype=bool)
-        if len(names) > h.size - 1 and names[-1].startswith("sigma_floor"):
-            pose_rows[-1] = False  # the floor holds back the load step only
-        return np.vstack(rows), h, names, pose_rows
+            self._row_names.append((k, f"sigma_floor {c.zeta2:g}"))
+        return np.concatenate(rows), np.concatenate(rhs), pose_rows
 
-    def _limited(self, N, dq_n, G, room, names):
+    def row_name(self, k: int) -> str:
+        """The name of row k of the last ``_limit_rows``."""
+        n = self.n
+        if k < 2 * n:
+            lo, hi = self._rows_box
+            by_speed = hi[k] >= self._vdt[k] if k < n else lo[k - n] <= -self._vdt[k - n]
+            return self._names[0 if by_speed else 1][k]
+        return next(name for first, name in reversed(self._row_names) if first <= k)
+
+    def _limited(self, N, dq_n, G, room):
         """(the load step inside the rows, the name of the blocking constraint or "")."""
-        if not np.any(dq_n):
+        if not dq_n.any():
             return dq_n, ""
-        z = N.T @ dq_n
+        z = N.T.dot(dq_n)
         blocked = []
         active = ""
         for _ in range(ACTIVE_ITERATIONS):
-            d = N @ z
-            g = G @ d
+            d = N.dot(z)
+            g = G.dot(d)
             grow = g > 0
             if not grow.any():
                 return d, active
             ratio = np.full(g.size, np.inf)
             ratio[grow] = room[grow] / g[grow]
-            k = int(np.argmin(ratio))
+            k = int(ratio.argmin())
             alpha = float(ratio[k])
-            active = names[k]
+            active = self.row_name(k)
             if alpha >= 1.0:
                 return d, ""
             if room[k] > ACTIVE_EPS:
                 return alpha * d, active
             if N.shape[1] < 2:  # the one direction is blocked at once: no step (an optimum)
                 return np.zeros(self.n), active
-            blocked.append(G[k] @ N)  # an active row: slide along it
+            blocked.append(G[k].dot(N))  # an active row: slide along it
             B = np.array(blocked)
             z = z - B.T @ np.linalg.lstsq(B @ B.T, B @ z, rcond=None)[0]
             if not np.any(np.abs(z) > 1e-15):
                 return np.zeros(self.n), active
-        d = N @ z
-        g = G @ d
+        d = N.dot(z)
+        g = G.dot(d)
         grow = g > 0
         alpha = min(1.0, float(np.min(room[grow] / g[grow]))) if grow.any() else 1.0
         return max(alpha, 0.0) * d, active
 
-    def _branch_checked(self, q, dq_t, dq_n, ef, f, cost_at):
+    def _branch_checked(self, q, dq_t, dq_n, ef, f, cost_args):
         """(q_next, dq_n', e_next) with dq_n' halved until step 4 passes (dropped after
-        HALVINGS): the branch check, and no increase of ``cost_at`` (the objective at a
-        configuration, from the J the re-projection computed) against the pose correction
-        alone (a backtracking line search: the Gauss-Newton model overshoots where the loads
-        are far from zero). q_next includes the re-projection, kept inside the velocity box."""
+        HALVINGS): the branch check, and no increase of the objective at a configuration
+        (``_cost_function(*cost_args)``, from the J the re-projection computed) against the
+        pose correction alone (a backtracking line search: the Gauss-Newton model overshoots
+        where the loads are far from zero). q_next includes the re-projection, kept inside the
+        velocity box."""
+        if not dq_n.any():
+            q_t, e_t = self._reprojected(q, q + dq_t, f, final_jacobian=False)
+            return q_t, dq_n, e_t
         tol = self.settings.branch_tolerance
         allowed = 2.0 * float(np.max(np.abs(ef), initial=0.0)) + tol
         q_t, e_t = self._reprojected(q, q + dq_t, f)
-        if not np.any(dq_n):
-            return q_t, dq_n, e_t
+        cost_at = self._cost_function(*cost_args)
         c_t = cost_at(q_t, self._J_next)
         for _ in range(HALVINGS + 1):
             q_next, e = self._reprojected(q, q + dq_t + dq_n, f)
@@ -296,31 +319,36 @@ class Follower:
             dq_n = 0.5 * dq_n
         return q_t, np.zeros(self.n), e_t
 
-    def _reprojected(self, q, q1, f):
+    def _reprojected(self, q, q1, f, final_jacobian: bool = True):
         """(q1 + c dq_c, e there): one damped least-squares correction of the held rows at q1,
-        c <= 1 so that every joint stays within its velocity and position box around q."""
-        e, Je, _ = self.man.error_jacobian(q1)
+        c <= 1 so that every joint stays within its velocity and position box around q.
+        ``final_jacobian`` False: the TCP Jacobian at the result is not needed (``_J_next`` is
+        left as it was), only the error there."""
+        man = self.man
+        e, Je, J1 = man.error_jacobian(q1)
         self._clipped = False
         if not f.size:
-            self._J_next = _
+            self._J_next = J1
             return q1, e
-        Jc = Je[f]
+        Jc, ec = (Je, e) if self._all_held else (Je[f], e[f])
         sig = sigma_min(Jc) if f.size <= self.n else 0.0
         lo_p, hi_p = np.minimum(self.lo, q), np.maximum(self.hi, q)
         room = (np.minimum(lo_p - q1, 0.0), np.maximum(hi_p - q1, 0.0))
-        dq_c = self._clamped_correction(Jc, e[f], sig * sig, *room)
-        vdt = self.vmax * self.settings.dt
+        dq_c = self._clamped_correction(Jc, ec, sig * sig, *room)
+        vdt = self._vdt
         lo, hi = np.maximum(q - vdt, lo_p), np.minimum(q + vdt, hi_p)
         c = 1.0
         up, down = dq_c > 0, dq_c < 0
         if up.any():
-            c = min(c, float(np.min((hi[up] - q1[up]) / dq_c[up])))
+            c = min(c, float(((hi[up] - q1[up]) / dq_c[up]).min()))
         if down.any():
-            c = min(c, float(np.min((lo[down] - q1[down]) / dq_c[down])))
+            c = min(c, float(((lo[down] - q1[down]) / dq_c[down]).min()))
         c = max(0.0, c)
         self._clipped = c < 1.0
         q2 = q1 + c * dq_c
-        e2, _, J2 = self.man.error_jacobian(q2)
+        if not final_jacobian:
+            return q2, man.error_at(q2)
+        e2, _, J2 = man.error_jacobian(q2)
         self._J_next = J2
         return q2, e2
 
