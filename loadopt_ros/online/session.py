@@ -35,6 +35,7 @@ Everything a cycle depends on is in ``CycleInputs`` and ``SessionState`` (``stat
 commands.
 """
 
+import math
 import time
 from dataclasses import asdict, dataclass
 from typing import NamedTuple, Optional
@@ -135,7 +136,9 @@ class FollowSession:
         )
         self.reach = reach_sphere(model)
         self.given_up = None  # (q, task key) of the last switch given up
-        self._task_key = None  # position, quaternion, wrench of the last cycle that stepped
+        self._task = None  # (position, quaternion, wrench) of the last cycle that stepped
+        self._arrays = (None, None, None, None)  # (q_ref, its array, d_prev, its array)
+        self._target_quat = None  # the follower's target orientation (set when it changes)
         held = set(int(k) for k in f.man.fixed)
         self._position_held = {0, 1, 2} <= held
 
@@ -149,7 +152,25 @@ class FollowSession:
 
     @property
     def q_ref(self) -> Optional[np.ndarray]:
-        return None if self._state.q_ref is None else np.array(self._state.q_ref)
+        return None if self._state.q_ref is None else self._as_arrays()[0].copy()
+
+    def _as_arrays(self):
+        """(q_ref, d_prev) of the state as arrays (None where the state has none), made once
+        per command (the state keeps plain lists; these are read-only views of them)."""
+        s, (q_list, q, d_list, d) = self._state, self._arrays
+        if q_list is not s.q_ref or d_list is not s.d_prev:
+            q = None if s.q_ref is None else np.array(s.q_ref)
+            d = None if s.d_prev is None else np.array(s.d_prev)
+            for a in (q, d):
+                if a is not None:
+                    a.flags.writeable = False
+            self._arrays = (s.q_ref, q, s.d_prev, d)
+        return q, d
+
+    @property
+    def _task_key(self) -> Optional[np.ndarray]:
+        """Position, quaternion, wrench of the last cycle that stepped (14 values)."""
+        return None if self._task is None else np.concatenate(self._task)
 
     def switch_to(self, q_target, t: float) -> None:
         """Start moving along the self-motion towards q_target (rad | m, model order)."""
@@ -243,9 +264,9 @@ class FollowSession:
         # the command may run ahead of joint_states that are ``age`` old by the joints' speed
         lead = self.follower.vmax * (max(age, 0.0) + LAG_CYCLES * cfg.dt)
         off = np.abs(q_meas - q)
-        if np.any(off > cfg.resync_tolerance + lead):
+        if (off > cfg.resync_tolerance + lead).any():
             notes.append(
-                f"resynchronised to joint_states ({float(np.max(off)):.3g} off the command; "
+                f"resynchronised to joint_states ({float(off.max()):.3g} off the command; "
                 "the command ramps there within the limits)"
             )
             return q_meas
@@ -262,17 +283,17 @@ class FollowSession:
         if why:
             return self._hold(why, "unreachable")
         notes: list = []
-        q_prev = q_meas if s.q_ref is None else self.q_ref
-        tracking = float(np.max(np.abs(q_meas - q_prev)))
+        q_prev = q_meas if s.q_ref is None else self._as_arrays()[0]
+        tracking = float(np.abs(q_meas - q_prev).max())
         q = self._start_point(q_meas, q_prev, age, notes)
         w = tool_wrench(self.model, q, inp.wrench, self.measured_wrench)
-        self._task_key = np.concatenate((p, quat, w))
-        self.follower.set_target(p, quat)
+        self._task = (p, quat, w)
+        self._set_target(p, quat)
         mode, objective, target = "follow", None, None
         if s.switch_target is not None:
             mode, objective, target = "switch", "target", np.array(s.switch_target)
         step = self.follower.step(q, w, objective, target)
-        if not np.all(np.isfinite(step.q_next)):
+        if not np.isfinite(step.q_next).all():
             return self._hold("the step is not finite (numerical failure); holding")
         if mode == "switch":
             notes.append(self._switch_progress(step.q_next, inp.t))
@@ -288,7 +309,7 @@ class FollowSession:
         Jf = self.follower.held_jacobian if q is q_prev else self._held_jacobian(q_prev)
         q_cmd = self._command(q_meas, want, Jf)
         pe, re = step.position_error, step.rotation_error
-        if np.max(np.abs(q_cmd - step.q_next)) > 1e-12:
+        if np.abs(q_cmd - step.q_next).max() > 1e-12:
             pe, re = self._pose_errors(q_cmd)
             notes.append("the command is limited by the acceleration limits")
         self._watch_stall(pe, re, inp.t)
@@ -310,6 +331,16 @@ class FollowSession:
             0.0,
         )
 
+    def _set_target(self, p, quat) -> None:
+        """The follower's target pose (its rotation matrix made again only when the orientation
+        changed)."""
+        f, key = self.follower, quat.tolist()
+        if key != self._target_quat:
+            f.set_target(p, quat)
+            self._target_quat = key
+        else:
+            f.man.p_target = p  # this cycle's own array (pose_in_base makes a new one)
+
     def _held_jacobian(self, q):
         """The held rows of the task Jacobian at q (the limiter keeps the pose by them)."""
         man = self.follower.man
@@ -319,10 +350,11 @@ class FollowSession:
         """The limited command towards q_wanted (from the last command, or from the measured
         position at rest for the first); it becomes the last command."""
         s = self._state
-        q_prev = q_meas if s.q_ref is None else self.q_ref
-        d_prev = np.zeros(q_prev.size) if s.d_prev is None else np.array(s.d_prev)
+        q_ref, d_ref = self._as_arrays()
+        q_prev = q_meas if q_ref is None else q_ref
+        d_prev = np.zeros(q_prev.size) if d_ref is None else d_ref
         q_cmd, d = self.limiter.limit(q_prev, d_prev, q_wanted, J)
-        s.q_ref, s.d_prev = [float(v) for v in q_cmd], [float(v) for v in d]
+        s.q_ref, s.d_prev = q_cmd.tolist(), d.tolist()
         return q_cmd
 
     def _pose_errors(self, q):
@@ -339,8 +371,9 @@ class FollowSession:
     def _new_target(self, p, quat, t) -> None:
         """A target that moved ends an unreachable state and restarts the stall watch."""
         s = self._state
-        key = [float(v) for v in np.concatenate((p, quat))]
-        if s.target is not None and np.max(np.abs(np.subtract(key, s.target))) <= TARGET_CHANGE:
+        key = p.tolist() + quat.tolist()
+        old = s.target
+        if old is not None and max(map(abs, map(float.__sub__, key, old))) <= TARGET_CHANGE:
             return
         s.target, s.unreachable = key, ""
         s.stall_best, s.stall_since = float("inf"), float(t)
@@ -349,7 +382,8 @@ class FollowSession:
         if not self._position_held:
             return ""
         r = self.reach
-        dist = float(np.linalg.norm(np.asarray(p) - r.center))
+        d = np.asarray(p) - r.center
+        dist = math.sqrt(d.dot(d))  # np.linalg.norm's formula
         if dist <= r.radius:
             return ""
         return (

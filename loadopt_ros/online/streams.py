@@ -24,6 +24,7 @@ in the base frame and p_tcp the TCP position:
 
 from typing import NamedTuple, Optional, Tuple
 
+import functools
 import math
 
 import numpy as np
@@ -71,12 +72,14 @@ def _frame_id(model, frame: str, what: str) -> int:
 
 
 def _finite(what: str, values, bound: float = np.inf, unit: str = "") -> np.ndarray:
-    arr = np.asarray(values, dtype=float).ravel()
-    finite = np.isfinite(arr)
-    if not finite.all():
-        bad = int(np.flatnonzero(~finite)[0])
-        raise StreamError(f"{what}[{bad}] is {arr[bad]}: every value must be finite")
-    norm = math.sqrt(float(arr.dot(arr)))  # np.linalg.norm's own formula for a vector
+    arr = np.array(values, dtype=float).ravel()
+    sq = float(arr.dot(arr))  # np.linalg.norm's own formula for a vector, squared
+    if not math.isfinite(sq):  # a value not finite, or finite ones whose squares overflow
+        finite = np.isfinite(arr)
+        if not finite.all():
+            bad = int(np.flatnonzero(~finite)[0])
+            raise StreamError(f"{what}[{bad}] is {arr[bad]}: every value must be finite")
+    norm = math.sqrt(sq)
     if norm > bound:
         raise StreamError(
             f"{what} {arr.tolist()} has the norm {norm:.4g} {unit} > {bound:g} {unit}: not a "
@@ -90,7 +93,7 @@ def pose_in_base(model, pose: PoseInput) -> Tuple[np.ndarray, np.ndarray]:
     a non-finite value, a bad quaternion, a frame not in the model or one that moves."""
     p = _finite("pose.position", pose.position, MAX_POSITION, "m")
     quat = _finite("pose.orientation", pose.orientation)
-    norm = rules.quaternion_norm(quat)
+    norm = math.sqrt(float(quat.dot(quat)))  # rules.quaternion_norm's value, bit for bit
     if not rules.is_unit_norm(norm, QUAT_SLACK):
         raise StreamError(
             f"pose.orientation {quat.tolist()} is not a unit quaternion ({norm:.4g})"
@@ -131,14 +134,25 @@ def tool_wrench(model, q, wrench: WrenchInput, measured: bool = True) -> np.ndar
 def joint_positions(names, positions, joint_names) -> Optional[np.ndarray]:
     """The free joints' positions (model order) from a joint_states (names, positions);
     StreamError naming a missing joint or a non-finite value."""
+    if len(positions) < len(names):
+        raise StreamError(f"joint_states has {len(names)} names and {len(positions)} positions")
+    q = np.array(positions, dtype=float)[_order(tuple(names), tuple(joint_names))]
+    if not math.isfinite(float(q.dot(q))):  # else every position is finite
+        bad = np.flatnonzero(~np.isfinite(q))
+        if bad.size:
+            name = joint_names[int(bad[0])]
+            raise StreamError(f"joint_states position of {name!r} is {q[bad[0]]}")
+    return q
+
+
+@functools.lru_cache(maxsize=16)
+def _order(names: Tuple[str, ...], joint_names: Tuple[str, ...]) -> np.ndarray:
+    """Where each of ``joint_names`` is among ``names`` (a joint_states' names; the same each
+    message, so computed once); StreamError naming the missing joints."""
     index = {n: i for i, n in enumerate(names)}
     missing = [j for j in joint_names if j not in index]
     if missing:
         raise StreamError(f"joint_states lack the joints {missing[:8]}")
-    if len(positions) < len(names):
-        raise StreamError(f"joint_states has {len(names)} names and {len(positions)} positions")
-    q = np.array([positions[index[j]] for j in joint_names], dtype=float)
-    bad = np.flatnonzero(~np.isfinite(q))
-    if bad.size:
-        raise StreamError(f"joint_states position of {joint_names[int(bad[0])]!r} is {q[bad[0]]}")
-    return q
+    order = np.array([index[j] for j in joint_names], dtype=np.intp)
+    order.flags.writeable = False
+    return order
