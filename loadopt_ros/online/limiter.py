@@ -31,6 +31,8 @@ A hold is ``limit(q_prev, d_prev, q_prev)``: the robot brakes at the acceleratio
 stop, never stops dead (``stopped`` says when it has).
 """
 
+import math
+
 import numpy as np
 
 STOPPED = 1e-12  # rad | m per cycle: a step below this is a stop
@@ -45,39 +47,36 @@ class CommandLimiter:
         self.vdt = np.asarray(vmax, dtype=float) * dt
         self.adt2 = np.asarray(amax, dtype=float) * dt * dt
         self.lo, self.hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
+        self._neg_vdt = -self.vdt
 
     def _braking(self, room) -> np.ndarray:
-        """The largest step towards a limit with ``room`` left that can still stop before it."""
+        """The largest step towards a limit with ``room`` left that can still stop before it
+        (inf for an unbounded joint: the formula gives inf without a floating-point warning)."""
         a = self.adt2
-        room = np.maximum(room, 0.0)
-        finite = np.isfinite(room)
-        if finite.all():  # the usual case: no np.errstate (it costs more than the formula)
-            return a * (np.sqrt(2.25 + 2.0 * room / a) - 1.5)
-        s = np.full(room.shape, np.inf)
-        a_f = a[finite]
-        s[finite] = a_f * (np.sqrt(2.25 + 2.0 * room[finite] / a_f) - 1.5)
-        return s
+        return a * (np.sqrt(2.25 + 2.0 * np.maximum(room, 0.0) / a) - 1.5)
 
     def box(self, q_prev, d_prev):
         """(lo, hi): the bounds on this cycle's step d (rad | m)."""
         up, down = self._braking(self.hi - q_prev), self._braking(q_prev - self.lo)
-        lo = np.maximum(np.maximum(-self.vdt, d_prev - self.adt2), -down)
+        lo = np.maximum(np.maximum(self._neg_vdt, d_prev - self.adt2), -down)
         hi = np.minimum(np.minimum(self.vdt, d_prev + self.adt2), up)
         # a joint whose bounds cross (too fast towards a limit): the position limit wins
         bad = lo > hi
-        lo = np.where(bad, np.maximum(-self.vdt, -down), lo)
-        hi = np.where(bad, np.minimum(self.vdt, up), hi)
-        return lo, np.maximum(hi, lo)
+        if bad.any():
+            lo = np.where(bad, np.maximum(self._neg_vdt, -down), lo)
+            hi = np.where(bad, np.minimum(self.vdt, up), hi)
+            return lo, np.maximum(hi, lo)
+        return lo, hi
 
     def approach(self, want, remaining) -> np.ndarray:
         """The wanted step ``want`` scaled so that the robot can still stop within
         ``remaining`` (module docstring; rad | m)."""
         want, r = np.asarray(want, dtype=float), np.abs(np.asarray(remaining, dtype=float))
-        nw, nr = float(np.linalg.norm(want)), float(np.linalg.norm(r))
+        nw, nr = math.sqrt(want.dot(want)), math.sqrt(r.dot(r))  # np.linalg.norm's formula
         if nw == 0.0 or nr == 0.0:
             return want if nr > 0.0 else np.zeros_like(want)
         moving = r > 0
-        A = float(np.min(self.adt2[moving] / r[moving]))
+        A = float((self.adt2[moving] / r[moving]).min())
         sigma = A * (np.sqrt(2.25 + 2.0 / A) - 1.5)
         return want * min(1.0, sigma * nr / nw)
 
@@ -90,7 +89,7 @@ class CommandLimiter:
         d_prev = np.asarray(d_prev, dtype=float)
         want = np.asarray(q_wanted, dtype=float) - q_prev
         lo, hi = self.box(q_prev, d_prev)
-        if np.all((want >= lo) & (want <= hi)):
+        if ((want >= lo) & (want <= hi)).all():
             return q_prev + want, want
         if J is not None and np.size(J):
             H = J.T @ J + REGULARISE * np.eye(want.size)
