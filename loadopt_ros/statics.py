@@ -148,19 +148,16 @@ def load_terms(model: "RobotModel", q: ArrayLike, wrench: ArrayLike) -> LoadTerm
     dS = ((v @ SF) @ om.T + (om @ SF) @ v.T + (om @ _skew(Mo)) @ om.T) * model.ancestor
     dW = (om @ SF.T) @ dp.T  # [i, k] = w_i . (dp_k x F) = (F x w_i) . dp_k
     da = dS + dW
-    Rb = model.R_base
     oMf = d.oMf[model.tcp_id]
-    return LoadTerms(
-        G=G,
-        dG=dG,
-        a=a,
-        da=da,
-        tau=G + a,
-        dtau=dG + da,
-        p=Rb.T @ (oMf.translation - model.oMb.translation),
-        R=Rb.T @ oMf.rotation,
-        J=np.vstack((Rb.T @ dp.T, Rb.T @ om.T)),
-    )
+    if model.base_is_root:  # R_base = I, oMb at the origin: the products below are exact
+        # copies: pinocchio's translation and rotation are views into model.data
+        p_b, R_b = oMf.translation.copy(), oMf.rotation.copy()
+        J = np.concatenate((dp.T, om.T))
+    else:
+        Rb = model.R_base
+        p_b, R_b = Rb.T @ (oMf.translation - model.oMb.translation), Rb.T @ oMf.rotation
+        J = np.concatenate((Rb.T @ dp.T, Rb.T @ om.T))
+    return LoadTerms(G=G, dG=dG, a=a, da=da, tau=G + a, dtau=dG + da, p=p_b, R=R_b, J=J)
 
 
 def joint_loads_derivative(

@@ -53,6 +53,7 @@ from .settings import FollowSettings
 SIGMA_DAMP = 0.005  # sigma_min of Je_f below which the pose correction is damped more
 ACTIVE_ITERATIONS = 3
 HALVINGS = 6
+_count = np.count_nonzero  # "any" of a small array, a fifth of ndarray.any's cost
 FLOOR_BAND = 1.5  # the sigma floor's row is linearised within 1.5 x sigma_floor (checked always)
 ACTIVE_EPS = 1e-9  # rad | m: a limit row with less room than this blocks at once
 
@@ -105,6 +106,7 @@ class Follower:
         self._all_held = f.size == 6  # Je[f] is Je itself: no copy
         self._pos, self._rot = f[f < 3], f[f >= 3]  # held position / rotation components
         self._vdt = self.vmax * self.settings.dt  # rad | m per cycle
+        self._neg_vdt = -self._vdt
         self._box_rows = np.vstack((self._eye, -self._eye))  # the velocity and position rows
         joints = list(model.joint_names) * 2
         self._names = (
@@ -143,7 +145,7 @@ class Follower:
             dq_t = s_t * dq_t
         obj = objective or self.objective
         r, R = residual_model(obj, terms, self.weights, self.tau_max, dq_t, q, q_target)
-        dq_n = N.dot(lm_step(r, R, N, cfg.step_damping)) if R.any() else np.zeros(self.n)
+        dq_n = N.dot(lm_step(r, R, N, cfg.step_damping)) if _count(R) else np.zeros(self.n)
         step_norm = float(np.abs(dq_n).max()) if dq_n.size else 0.0
         active = ""
         if step_norm <= cfg.optimum_step:
@@ -165,10 +167,10 @@ class Follower:
             tau=terms.tau,
             position_error=math.sqrt(e_p.dot(e_p)),  # np.linalg.norm's formula
             rotation_error=math.sqrt(e_r.dot(e_r)),
-            at_optimum=step_norm <= cfg.optimum_step or (bool(active) and not dq_n.any()),
+            at_optimum=step_norm <= cfg.optimum_step or (bool(active) and not _count(dq_n)),
             active=active,
             pose_limited=s_t < 1.0,
-            overloaded=tuple(names[i] for i in np.flatnonzero(over)) if over.any() else (),
+            overloaded=tuple(names[i] for i in np.flatnonzero(over)) if _count(over) else (),
             step_norm=step_norm,
             remaining=remaining,
         )
@@ -208,16 +210,18 @@ class Follower:
         remains, e_f + J_B dq_B / gain (an active set on the joint limits, at most n rounds):
         one blocked joint does not scale down the whole correction."""
         dq = self._pose_correction(Jf, ef, sig2)
+        if not _count((dq > hi) | (dq < lo)):
+            return dq  # the usual case: no joint pushed past its limit
         blocked = np.zeros(self.n, dtype=bool)
         gain = self.settings.pose_gain
         for _ in range(self.n):
             out = ~blocked & ((dq > hi) | (dq < lo))
-            if not out.any():
+            if not _count(out):
                 break
             blocked |= out
             free = ~blocked
             dq = np.where(blocked, np.clip(dq, lo, hi), 0.0)
-            if not free.any():
+            if not _count(free):
                 break
             rest = ef + Jf[:, blocked].dot(dq[blocked]) / gain  # the error the free joints fix
             dq[free] = self._pose_correction(Jf[:, free], rest)
@@ -228,7 +232,7 @@ class Follower:
         also bound the pose correction (all but the sigma floor). ``room_lo`` <= 0 <= ``room_hi``:
         the room to the joint limits (rad | m). ``row_name(k)`` names row k afterwards."""
         vdt = self._vdt
-        lo = np.maximum(-vdt, room_lo)
+        lo = np.maximum(self._neg_vdt, room_lo)
         hi = np.minimum(vdt, room_hi)
         self._rows_box = (lo, hi)
         rows, rhs = [self._box_rows], [hi, -lo]
@@ -262,7 +266,7 @@ class Follower:
 
     def _limited(self, N, dq_n, G, room):
         """(the load step inside the rows, the name of the blocking constraint or "")."""
-        if not dq_n.any():
+        if not _count(dq_n):
             return dq_n, ""
         z = N.T.dot(dq_n)
         blocked = []
@@ -271,7 +275,7 @@ class Follower:
             d = N.dot(z)
             g = G.dot(d)
             grow = g > 0
-            if not grow.any():
+            if not _count(grow):
                 return d, active
             ratio = np.full(g.size, np.inf)
             ratio[grow] = room[grow] / g[grow]
@@ -302,7 +306,7 @@ class Follower:
         pose correction alone (a backtracking line search: the Gauss-Newton model overshoots
         where the loads are far from zero). q_next includes the re-projection, kept inside the
         velocity box."""
-        if not dq_n.any():
+        if not _count(dq_n):
             q_t, e_t = self._reprojected(q, q + dq_t, f, final_jacobian=False)
             return q_t, dq_n, e_t
         tol = self.settings.branch_tolerance
@@ -339,9 +343,9 @@ class Follower:
         lo, hi = np.maximum(q - vdt, lo_p), np.minimum(q + vdt, hi_p)
         c = 1.0
         up, down = dq_c > 0, dq_c < 0
-        if up.any():
+        if _count(up):
             c = min(c, float(((hi[up] - q1[up]) / dq_c[up]).min()))
-        if down.any():
+        if _count(down):
             c = min(c, float(((lo[down] - q1[down]) / dq_c[down]).min()))
         c = max(0.0, c)
         self._clipped = c < 1.0
@@ -373,7 +377,7 @@ def _null_space(Jf, n, eye):
     _, s, Vt, info = lapack.dgesdd(Jf)  # what np.linalg.svd calls, without its wrapper
     if info != 0:
         _, s, Vt = np.linalg.svd(Jf)  # LinAlgError where LAPACK did not converge
-    rank = int(np.sum(s > 1e-9 * max(1.0, s[0])))
+    rank = _count(s > 1e-9 * max(1.0, s[0]))
     smin = float(s[-1]) if Jf.shape[0] <= n else 0.0
     return Vt[rank:].T, smin * smin
 
@@ -381,6 +385,6 @@ def _null_space(Jf, n, eye):
 def _fraction(g, h) -> float:
     """The largest s in [0, 1] with s g <= h (h >= 0)."""
     grow = g > h
-    if not grow.any():
+    if not _count(grow):
         return 1.0
     return float(max(0.0, min(1.0, np.min(h[grow] / g[grow]))))
