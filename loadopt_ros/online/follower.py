@@ -198,7 +198,8 @@ class Follower:
         A = Jf.dot(Jf.T)
         if sig2 is None:
             sig2 = float(np.linalg.eigvalsh(A)[0])
-        lam = self.settings.damping + max(0.0, SIGMA_DAMP**2 - max(sig2, 0.0))
+        extra = SIGMA_DAMP**2 - (sig2 if sig2 > 0.0 else 0.0)
+        lam = self.settings.damping + (extra if extra > 0.0 else 0.0)
         A.flat[:: ef.size + 1] += lam  # A + lam I
         x = spd_solve(A, ef)
         return -self.settings.pose_gain * (Jf.T.dot(x))
@@ -344,10 +345,12 @@ class Follower:
         c = 1.0
         up, down = dq_c > 0, dq_c < 0
         if _count(up):
-            c = min(c, float(((hi[up] - q1[up]) / dq_c[up]).min()))
+            c_up = float(((hi[up] - q1[up]) / dq_c[up]).min())
+            c = c_up if c_up < c else c
         if _count(down):
-            c = min(c, float(((lo[down] - q1[down]) / dq_c[down]).min()))
-        c = max(0.0, c)
+            c_down = float(((lo[down] - q1[down]) / dq_c[down]).min())
+            c = c_down if c_down < c else c
+        c = c if c > 0.0 else 0.0
         self._clipped = c < 1.0
         q2 = q1 + c * dq_c
         if not final_jacobian:

@@ -211,9 +211,8 @@ class FollowSession:
             out = self._hold(f"numerical failure ({type(exc).__name__}: {exc}); holding")
         if out.held:
             s.held += 1
-        return out._replace(
-            compute_time=time.perf_counter() - t0, cpu_time=time.thread_time() - c0
-        )
+        # the two times in place of the last two fields (Cycle._replace costs more)
+        return Cycle(*out[:-2], time.perf_counter() - t0, time.thread_time() - c0)
 
     def stop(self) -> Optional[Cycle]:
         """One braking command towards a stop (the end of a session: cancel, duration, shutdown),
@@ -293,7 +292,8 @@ class FollowSession:
         if s.switch_target is not None:
             mode, objective, target = "switch", "target", np.array(s.switch_target)
         step = self.follower.step(q, w, objective, target)
-        if not np.isfinite(step.q_next).all():
+        qn = step.q_next
+        if not math.isfinite(qn.dot(qn)) and not np.isfinite(qn).all():
             return self._hold("the step is not finite (numerical failure); holding")
         if mode == "switch":
             notes.append(self._switch_progress(step.q_next, inp.t))
@@ -317,7 +317,7 @@ class FollowSession:
         return Cycle(
             q_cmd,
             False,
-            "; ".join(n for n in notes if n),
+            "; ".join(filter(None, notes)),
             mode,
             step.cost,
             step.at_optimum and mode == "follow" and at_pose,

@@ -34,6 +34,7 @@ from .. import rules
 
 QUAT_SLACK = 1e-2  # |norm - 1| normalised (a stream: wider than rules.QUATERNION_TOLERANCE)
 # beyond these a stream value is no physical reading for an arm (the cycle holds, saying so)
+NEAR = 0.99  # a squared norm below NEAR x bound^2 is within the bound without its root
 MAX_FORCE = 1e5  # N
 MAX_TORQUE = 1e5  # N m
 MAX_POSITION = 1e3  # m from the frame's origin
@@ -72,13 +73,17 @@ def _frame_id(model, frame: str, what: str) -> int:
 
 
 def _finite(what: str, values, bound: float = np.inf, unit: str = "") -> np.ndarray:
-    arr = np.array(values, dtype=float).ravel()
+    arr = np.array(values, dtype=float)
+    if arr.ndim != 1:
+        arr = arr.ravel()
     sq = float(arr.dot(arr))  # np.linalg.norm's own formula for a vector, squared
     if not math.isfinite(sq):  # a value not finite, or finite ones whose squares overflow
         finite = np.isfinite(arr)
         if not finite.all():
             bad = int(np.flatnonzero(~finite)[0])
             raise StreamError(f"{what}[{bad}] is {arr[bad]}: every value must be finite")
+    if sq < NEAR * bound * bound:  # far inside the bound (the usual case): no square root
+        return arr
     norm = math.sqrt(sq)
     if norm > bound:
         raise StreamError(
