@@ -55,6 +55,7 @@ ACTIVE_ITERATIONS = 3
 HALVINGS = 6
 _count = np.count_nonzero  # "any" of a small array, a fifth of ndarray.any's cost
 FLOOR_BAND = 1.5  # the sigma floor's row is linearised within 1.5 x sigma_floor (checked always)
+SKIP_MARGIN = 1e-9  # relative and absolute margin of a singular value bound over rounding
 ACTIVE_EPS = 1e-9  # rad | m: a limit row with less room than this blocks at once
 
 
@@ -108,6 +109,8 @@ class Follower:
         self._vdt = self.vmax * self.settings.dt  # rad | m per cycle
         self._neg_vdt = -self._vdt
         self._box_rows = np.vstack((self._eye, -self._eye))  # the velocity and position rows
+        self._sigma_ref: Optional[tuple] = None  # (J, sigma_min(J)) last computed (floor)
+        self._held_sigma = 0.0  # sigma_min of this cycle's held rows
         joints = list(model.joint_names) * 2
         self._names = (
             [f"velocity limit of {j}" for j in joints],
@@ -135,6 +138,7 @@ class Follower:
         Jf, ef = (Je, e) if self._all_held else (Je[f], e[f])
         self.held_jacobian = Jf  # the held rows at q (the session's limiter keeps the pose)
         N, sig2 = _null_space(Jf, self.n, self._eye)  # n x d; sigma_min(Jf)^2
+        self._held_sigma = math.sqrt(sig2)
         room_lo, room_hi = np.minimum(self.lo - q, 0.0), np.maximum(self.hi - q, 0.0)
         dq_t = self._clamped_correction(Jf, ef, sig2, room_lo, room_hi)
         dq_full = dq_t
@@ -246,7 +250,7 @@ class Follower:
             rhs.append(np.maximum(v, 0.0))  # c + A dq >= min(c, 0)
             self._row_names.append((k, c.name))
             k += v.size
-        self._sigma = sigma_min(point.J) if self.floor is not None else np.inf
+        self._sigma = self._floor_sigma(point.J) if self.floor is not None else np.inf
         pose_rows = k
         if self._sigma < FLOOR_BAND * self.floor_value:
             c = self.floor
@@ -255,6 +259,32 @@ class Follower:
             rhs.append(np.array([max(sig - c.zeta2, 0.0)]))
             self._row_names.append((k, f"sigma_floor {c.zeta2:g}"))
         return np.concatenate(rows), np.concatenate(rhs), pose_rows
+
+    def _floor_sigma(self, J: np.ndarray) -> float:
+        """sigma_min(J), or a lower bound of it that is at least FLOOR_BAND x sigma_floor (then
+        neither the floor row nor the floor check at the step's end is needed, which is all
+        that the value decides): by Weyl's inequality sigma_min moves by at most ||dJ||_F from
+        the last J whose sigma_min was computed (SKIP_MARGIN above the rounding)."""
+        ref = self._sigma_ref
+        if ref is not None:
+            D = J - ref[0]
+            lower = ref[1] - math.sqrt(np.vdot(D, D))
+            if lower >= FLOOR_BAND * self.floor_value * (1.0 + SKIP_MARGIN) + SKIP_MARGIN:
+                return lower
+        sig = sigma_min(J)
+        self._sigma_ref = (J, sig)
+        return sig
+
+    def _damping_sigma2(self, Jc: np.ndarray) -> float:
+        """sigma_min(Jc)^2 for the pose correction's damping of the held rows Jc, or SIGMA_DAMP^2
+        when Weyl's inequality from this cycle's held rows (``held_jacobian``, whose sigma_min
+        the null space gave) shows sigma_min(Jc) >= SIGMA_DAMP: the damping is then the same
+        (no extra term), without a singular value decomposition."""
+        D = Jc - self.held_jacobian
+        if self._held_sigma - math.sqrt(np.vdot(D, D)) >= SIGMA_DAMP * (1.0 + SKIP_MARGIN):
+            return SIGMA_DAMP**2
+        sig = sigma_min(Jc) if Jc.shape[0] <= self.n else 0.0
+        return sig * sig
 
     def row_name(self, k: int) -> str:
         """The name of row k of the last ``_limit_rows``."""
@@ -336,10 +366,9 @@ class Follower:
             self._J_next = J1
             return q1, e
         Jc, ec = (Je, e) if self._all_held else (Je[f], e[f])
-        sig = sigma_min(Jc) if f.size <= self.n else 0.0
         lo_p, hi_p = np.minimum(self.lo, q), np.maximum(self.hi, q)
         room = (np.minimum(lo_p - q1, 0.0), np.maximum(hi_p - q1, 0.0))
-        dq_c = self._clamped_correction(Jc, ec, sig * sig, *room)
+        dq_c = self._clamped_correction(Jc, ec, self._damping_sigma2(Jc), *room)
         vdt = self._vdt
         lo, hi = np.maximum(q - vdt, lo_p), np.minimum(q + vdt, hi_p)
         c = 1.0
