@@ -215,6 +215,12 @@ class TaskManifold:
             p = Rb.T @ (oMf.translation - model.oMb.translation)
             R = Rb.T @ oMf.rotation
             J = np.vstack((Rb.T @ J[:3], Rb.T @ J[3:]))
+        return self.error_and_jacobian(p, R, J)
+
+    def error_and_jacobian(self, p: Vector, R: Matrix, J: Matrix) -> ErrorJacobian:
+        """Returns ``ErrorJacobian`` (e, Je, J) of the TCP pose (p (m), R) and its base-axes
+        LOCAL_WORLD_ALIGNED Jacobian J (6 x n): ``error`` and ``pose_error_jacobian`` in one
+        pass."""
         # ndarray.dot: a third of the call overhead of @ at these sizes
         Re = R.dot(self._RtT)
         e = np.concatenate((p - self.p_target, pin.log3(Re)))

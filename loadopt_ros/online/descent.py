@@ -61,7 +61,7 @@ def lm_step(r, R, N, damping) -> np.ndarray:
         return np.zeros(0)
     B = R @ N
     H = B.T @ B
-    mu = damping * float(np.trace(H)) / d + 1e-12
+    mu = damping * float(H.trace()) / d + 1e-12
     H.flat[:: d + 1] += mu  # H + mu I
     return -spd_solve(H, B.T.dot(r))
 

@@ -45,7 +45,7 @@ from scipy.linalg import lapack
 
 from .. import objectives
 from ..constraints import Point, SingularityMargin, sigma_min
-from ..manifold import TaskManifold, pose_error_jacobian, quat_to_matrix
+from ..manifold import TaskManifold, quat_to_matrix
 from ..statics import load_terms
 from .descent import lm_step, residual_model, spd_solve
 from .settings import FollowSettings
@@ -132,8 +132,7 @@ class Follower:
         q = np.asarray(q, dtype=float)
         w = np.asarray(wrench, dtype=float)
         terms = load_terms(self.model, q, w)
-        e = man.error(terms.p, terms.R)
-        Je = pose_error_jacobian(terms.R, terms.J, man.R_target)
+        e, Je, _ = man.error_and_jacobian(terms.p, terms.R, terms.J)
         f = man.fixed
         Jf, ef = (Je, e) if self._all_held else (Je[f], e[f])
         self.held_jacobian = Jf  # the held rows at q (the session's limiter keeps the pose)
@@ -244,8 +243,7 @@ class Follower:
         self._row_names = []  # (first row, name) of each constraint after the joint boxes
         k = 2 * self.n
         for c in self.ineq:
-            v = np.asarray(c.value(point), dtype=float)
-            A = np.asarray(c.jacobian(point), dtype=float)
+            v, A = c.value(point), c.jacobian(point)  # arrays (the Constraint contract)
             rows.append(-A)
             rhs.append(np.maximum(v, 0.0))  # c + A dq >= min(c, 0)
             self._row_names.append((k, c.name))

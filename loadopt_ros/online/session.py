@@ -139,6 +139,7 @@ class FollowSession:
         self._task = None  # (position, quaternion, wrench) of the last cycle that stepped
         self._arrays = (None, None, None, None)  # (q_ref, its array, d_prev, its array)
         self._target_quat = None  # the follower's target orientation (set when it changes)
+        self._lag_time = LAG_CYCLES * self.settings.dt  # s
         held = set(int(k) for k in f.man.fixed)
         self._position_held = {0, 1, 2} <= held
 
@@ -261,7 +262,7 @@ class FollowSession:
         if self._state.q_ref is None:
             return q_meas
         # the command may run ahead of joint_states that are ``age`` old by the joints' speed
-        lead = self.follower.vmax * (max(age, 0.0) + LAG_CYCLES * cfg.dt)
+        lead = self.follower.vmax * ((age if age > 0.0 else 0.0) + self._lag_time)
         off = np.abs(q_meas - q)
         if (off > cfg.resync_tolerance + lead).any():
             notes.append(
