@@ -203,19 +203,27 @@ class TaskManifold:
         """Returns ``ErrorJacobian`` (e, Je, J) at q (rad | m) from one pinocchio pass (the frame
         Jacobian with the TCP placement): e the task error, Je = de/dq (6 x n), J the base-axes
         LOCAL_WORLD_ALIGNED Jacobian."""
+        return self.error_and_jacobian(*self._tcp_state(q))
+
+    def error_at(self, q: Vector) -> Vector:
+        """Returns ``error_jacobian(q).e`` (6; m, rad) bit for bit, without the Jacobian's
+        products."""
+        p, R, _ = self._tcp_state(q)
+        return np.concatenate((p - self.p_target, pin.log3(R.dot(self._RtT))))
+
+    def _tcp_state(self, q: Vector) -> tuple[Vector, Matrix, Matrix]:
+        """(p, R, J) of the TCP at q in base axes from one pinocchio pass (p and R may be views
+        into ``model.data``: use them before the next pass)."""
         model = self.model
         m, d = model.pin_model, model.data
         qp = q if model.plain_layout else model.to_pinocchio(q)
         J = pin.computeFrameJacobian(m, d, qp, model.tcp_id, pin.LOCAL_WORLD_ALIGNED)
         oMf = d.oMf[model.tcp_id]
         if model.base_is_root:
-            p, R = oMf.translation, oMf.rotation
-        else:
-            Rb = model.R_base
-            p = Rb.T @ (oMf.translation - model.oMb.translation)
-            R = Rb.T @ oMf.rotation
-            J = np.vstack((Rb.T @ J[:3], Rb.T @ J[3:]))
-        return self.error_and_jacobian(p, R, J)
+            return oMf.translation, oMf.rotation, J
+        Rb = model.R_base
+        p = Rb.T @ (oMf.translation - model.oMb.translation)
+        return p, Rb.T @ oMf.rotation, np.vstack((Rb.T @ J[:3], Rb.T @ J[3:]))
 
     def error_and_jacobian(self, p: Vector, R: Matrix, J: Matrix) -> ErrorJacobian:
         """Returns ``ErrorJacobian`` (e, Je, J) of the TCP pose (p (m), R) and its base-axes
@@ -226,22 +234,6 @@ class TaskManifold:
         e = np.concatenate((p - self.p_target, pin.log3(Re)))
         Je = np.concatenate((J[:3], pin.Jlog3(Re).dot(Re.T).dot(J[3:])))
         return ErrorJacobian(e, Je, J)
-
-    def error_at(self, q: Vector) -> Vector:
-        """Returns the task error (6; m, rad) at q (rad | m): ``error_jacobian(q).e`` bit for
-        bit (the same pinocchio pass), without the Jacobians' products."""
-        model = self.model
-        m, d = model.pin_model, model.data
-        qp = q if model.plain_layout else model.to_pinocchio(q)
-        pin.computeFrameJacobian(m, d, qp, model.tcp_id, pin.LOCAL_WORLD_ALIGNED)
-        oMf = d.oMf[model.tcp_id]
-        if model.base_is_root:
-            p, R = oMf.translation, oMf.rotation
-        else:
-            Rb = model.R_base
-            p = Rb.T @ (oMf.translation - model.oMb.translation)
-            R = Rb.T @ oMf.rotation
-        return np.concatenate((p - self.p_target, pin.log3(R.dot(self._RtT))))
 
     def residual(self, e: Vector) -> float:
         """Returns max |Psi e| and the excess of bounded components over their tolerance (m |
