@@ -36,6 +36,7 @@ commands.
 """
 
 import math
+import operator
 import time
 from dataclasses import asdict, dataclass
 from typing import NamedTuple, Optional
@@ -374,7 +375,7 @@ class FollowSession:
         s = self._state
         key = p.tolist() + quat.tolist()
         old = s.target
-        if old is not None and max(map(abs, map(float.__sub__, key, old))) <= TARGET_CHANGE:
+        if old is not None and max(map(abs, map(operator.sub, key, old))) <= TARGET_CHANGE:
             return
         s.target, s.unreachable = key, ""
         s.stall_best, s.stall_since = float("inf"), float(t)
