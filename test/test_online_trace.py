@@ -66,3 +66,33 @@ def test_the_trace_exercises_the_limits(setup):
     assert np.sum(room <= 0.05 + 1e-9) >= 2  # zeta1 = 0.05 rad, reached by two joints or more
     switching = [r["state"]["switch_target"] is not None for r in trace["force_free_rz_switch"]]
     assert sum(switching) >= 100
+
+
+def test_singular_value_shortcuts_keep_the_decisions(setup):
+    """The cycle skips an SVD where Weyl's inequality decides (follower ``_floor_sigma``,
+    ``_damping_sigma2``): checked against numpy's own SVD on Jacobians near a reference, some
+    near enough for the bound to decide, some not."""
+    from loadopt_ros.online import FollowSession
+    from loadopt_ros.online import follower as fm
+
+    model, scenarios, _ = setup
+    f = FollowSession(model, scenarios["rms_line_ramp"].task(model)).follower
+    band = fm.FLOOR_BAND * f.floor_value
+    rng = np.random.default_rng(7)
+    J0 = model.kinematics(REC.Q0)[2]
+    skipped = 0
+    for scale in (1e-6, 1e-4, 1e-2, 0.1, 0.3):
+        for _ in range(20):
+            J = J0 + scale * rng.standard_normal(J0.shape)
+            exact = float(np.linalg.svd(J, compute_uv=False)[-1])
+            lower = f._floor_sigma(J)
+            assert lower <= exact + 1e-12
+            assert (lower < band) == (exact < band)  # the floor row and check: same decision
+            skipped += lower != exact
+            f.held_jacobian, f._held_sigma = J0, float(np.linalg.svd(J0, compute_uv=False)[-1])
+            s2 = f._damping_sigma2(J)
+            if s2 == fm.SIGMA_DAMP**2:
+                assert exact >= fm.SIGMA_DAMP
+            else:
+                assert abs(s2 - exact**2) <= 1e-12
+    assert skipped > 0
