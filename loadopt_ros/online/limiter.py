@@ -48,16 +48,23 @@ class CommandLimiter:
         self.adt2 = np.asarray(amax, dtype=float) * dt * dt
         self.lo, self.hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
         self._neg_vdt = -self.vdt
+        # both braking bounds in one pass: room [hi - q; q - lo] = [hi; -lo] - [q; -q]
+        self._a2 = np.concatenate((self.adt2, self.adt2))
+        self._hi_neg_lo = np.concatenate((self.hi, -self.lo))
+        self._signs = np.concatenate((np.ones(self.vdt.size), -np.ones(self.vdt.size)))
 
-    def _braking(self, room) -> np.ndarray:
-        """The largest step towards a limit with ``room`` left that can still stop before it
-        (inf for an unbounded joint: the formula gives inf without a floating-point warning)."""
-        a = self.adt2
-        return a * (np.sqrt(2.25 + 2.0 * np.maximum(room, 0.0) / a) - 1.5)
+    def _braking(self, q_prev) -> tuple:
+        """(up, down): the largest step towards the upper / lower limit that can still stop
+        before it (inf for an unbounded joint: the formula gives inf without a floating-point
+        warning)."""
+        a, n = self._a2, q_prev.size
+        room = self._hi_neg_lo - np.concatenate((q_prev, q_prev)) * self._signs
+        s = a * (np.sqrt(2.25 + 2.0 * np.maximum(room, 0.0) / a) - 1.5)
+        return s[:n], s[n:]
 
     def box(self, q_prev, d_prev):
         """(lo, hi): the bounds on this cycle's step d (rad | m)."""
-        up, down = self._braking(self.hi - q_prev), self._braking(q_prev - self.lo)
+        up, down = self._braking(q_prev)
         lo = np.maximum(np.maximum(self._neg_vdt, d_prev - self.adt2), -down)
         hi = np.minimum(np.minimum(self.vdt, d_prev + self.adt2), up)
         # a joint whose bounds cross (too fast towards a limit): the position limit wins
