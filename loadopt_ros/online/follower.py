@@ -32,8 +32,13 @@ statics.py), one cycle of time dt:
    A step of at most v_max dt per joint whose first-order model holds stays on the
    self-motion branch it started on.
 
-``Follower.step`` returns a ``Step``; it keeps no state between cycles (the session does), so
-the same inputs give the same step.
+``Follower.step`` returns a ``Step``; it keeps no state between cycles that changes a step (the
+session does), so the same inputs give the same step. What it keeps saves work only: the last
+TCP Jacobian whose sigma_min was computed, so that the next cycle's sigma_min is bounded by
+Weyl's inequality (|sigma_min(J) - sigma_min(J_ref)| <= ||J - J_ref||_F) and a singular value
+decomposition is done only where the bound does not decide the floor (and, from the cycle's
+held rows, the re-projection's damping); per session, the indices, boxes and rows that do not
+change per cycle.
 """
 
 import math
