@@ -16,7 +16,8 @@ step of it is taken in the null space N of the held task rows:
   self-motion towards a configuration.
 
 ``lm_step`` returns z = -(B^T B + mu I)^-1 B^T r (B = dr/dq N), mu = damping * trace(B^T B) / d
-+ 1e-12 (scale-free Levenberg damping).
++ 1e-12 (scale-free Levenberg damping). ``null_space`` gives N (and sigma_min of the held rows
+from the same SVD), ``step_fraction`` how much of a step the limit rows allow.
 """
 
 from typing import TYPE_CHECKING, Optional, Tuple
@@ -76,7 +77,7 @@ def lm_step(r: np.ndarray, R: np.ndarray, N: np.ndarray, damping: float) -> np.n
         return np.zeros(0)
     B = R @ N
     H = B.T @ B
-    mu = damping * float(np.trace(H)) / d + 1e-12
+    mu = damping * float(H.trace()) / d + 1e-12
     H.flat[:: d + 1] += mu  # H + mu I
     return -spd_solve(H, B.T.dot(r))
 
@@ -90,3 +91,25 @@ def spd_solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
     if info != 0:
         return np.linalg.solve(A, b)
     return x
+
+
+def null_space(Jf: np.ndarray, n: int, eye: np.ndarray) -> Tuple[np.ndarray, float]:
+    """(N, sig2): an orthonormal basis N (n x d, columns) of the null space of the held rows Jf
+    (m x n; the rank rule of search.problem.null_space) and sigma_min(Jf)^2 (1.0 without rows),
+    from one SVD (the pose correction's damping needs the second, the load step the first)."""
+    if Jf.shape[0] == 0:
+        return eye, 1.0
+    _, s, Vt, info = lapack.dgesdd(Jf)  # what np.linalg.svd calls, without its wrapper
+    if info != 0:
+        _, s, Vt = np.linalg.svd(Jf)  # LinAlgError where LAPACK did not converge
+    rank = np.count_nonzero(s > 1e-9 * max(1.0, s[0]))
+    smin = float(s[-1]) if Jf.shape[0] <= n else 0.0
+    return Vt[rank:].T, smin * smin
+
+
+def step_fraction(g: np.ndarray, h: np.ndarray) -> float:
+    """The largest s in [0, 1] with s g <= h (h >= 0)."""
+    grow = g > h
+    if not np.count_nonzero(grow):
+        return 1.0
+    return float(max(0.0, min(1.0, np.min(h[grow] / g[grow]))))

@@ -32,22 +32,27 @@ statics.py), one cycle of time dt:
    A step of at most v_max dt per joint whose first-order model holds stays on the
    self-motion branch it started on.
 
-``Follower.step`` returns a ``Step``; it keeps no state between cycles (the session does), so
-the same inputs give the same step.
+``Follower.step`` returns a ``Step``; it keeps no state between cycles that changes a step (the
+session does), so the same inputs give the same step. What it keeps saves work only: the last
+TCP Jacobian whose sigma_min was computed, so that the next cycle's sigma_min is bounded by
+Weyl's inequality (|sigma_min(J) - sigma_min(J_ref)| <= ||J - J_ref||_F) and a singular value
+decomposition is done only where the bound does not decide the floor (and, from the cycle's
+held rows, the re-projection's damping); per session, the indices, boxes and rows that do not
+change per cycle.
 """
 
+import math
 from typing import TYPE_CHECKING, Callable, List, NamedTuple, Optional, Tuple
 
 import numpy as np
 import pinocchio as pin
-from scipy.linalg import lapack
 
 from .. import objectives
 from ..arrays import ArrayLike, Floats
 from ..constraints import Point, SingularityMargin, sigma_min
-from ..manifold import TaskManifold, pose_error_jacobian, quat_to_matrix
+from ..manifold import TaskManifold, quat_to_matrix
 from ..statics import load_terms
-from .descent import lm_step, residual_model, spd_solve
+from .descent import lm_step, null_space, residual_model, spd_solve, step_fraction
 from .settings import FollowSettings
 
 if TYPE_CHECKING:
@@ -60,7 +65,9 @@ LimitRows = Tuple[np.ndarray, np.ndarray, List[str], np.ndarray]  # (G, h, names
 SIGMA_DAMP = 0.005  # sigma_min of Je_f below which the pose correction is damped more
 ACTIVE_ITERATIONS = 3
 HALVINGS = 6
+_count = np.count_nonzero  # "any" of a small array, a fifth of ndarray.any's cost
 FLOOR_BAND = 1.5  # the sigma floor's row is linearised within 1.5 x sigma_floor (checked always)
+SKIP_MARGIN = 1e-9  # relative and absolute margin of a singular value bound over rounding
 ACTIVE_EPS = 1e-9  # rad | m: a limit row with less room than this blocks at once
 
 
@@ -108,6 +115,16 @@ class Follower:
         self.floor_value = floor if self.floor is not None else 0.0
         self.lo, self.hi = self.man.box_lo, self.man.box_hi  # periodic joints unbounded
         self._eye = np.eye(self.n)
+        # what does not change within a session, computed once (the cycle's numpy calls cost
+        # more than their arithmetic at these sizes)
+        f = self.man.fixed
+        self._all_held = f.size == 6  # Je[f] is Je itself: no copy
+        self._pos, self._rot = f[f < 3], f[f >= 3]  # held position / rotation components
+        self._vdt = self.vmax * self.settings.dt  # rad | m per cycle
+        self._neg_vdt = -self._vdt
+        self._box_rows = np.vstack((self._eye, -self._eye))  # the velocity and position rows
+        self._sigma_ref: Optional[tuple] = None  # (J, sigma_min(J)) last computed (floor)
+        self._held_sigma = 0.0  # sigma_min of this cycle's held rows
         joints = list(model.joint_names) * 2
         self._names = (
             [f"velocity limit of {j}" for j in joints],
@@ -135,43 +152,48 @@ class Follower:
         q = np.asarray(q, dtype=float)
         w = np.asarray(wrench, dtype=float)
         terms = load_terms(self.model, q, w)
-        e = man.error(terms.p, terms.R)
-        Je = pose_error_jacobian(terms.R, terms.J, man.R_target)
+        e, Je, _ = man.error_and_jacobian(terms.p, terms.R, terms.J)
         f = man.fixed
-        Jf, ef = Je[f], e[f]
+        Jf, ef = (Je, e) if self._all_held else (Je[f], e[f])
         self.held_jacobian = Jf  # the held rows at q (the session's limiter keeps the pose)
-        N, sig2 = _null_space(Jf, self.n, self._eye)  # n x d; sigma_min(Jf)^2
+        N, sig2 = null_space(Jf, self.n, self._eye)  # n x d; sigma_min(Jf)^2
+        self._held_sigma = math.sqrt(sig2)
         room_lo, room_hi = np.minimum(self.lo - q, 0.0), np.maximum(self.hi - q, 0.0)
         dq_t = self._clamped_correction(Jf, ef, sig2, room_lo, room_hi)
         dq_full = dq_t
-        G, h, names, pose_rows = self._limit_rows(q, Point(q, e, terms.J, Je, terms))
-        s_t = _fraction(G[pose_rows] @ dq_t, h[pose_rows])
-        dq_t = s_t * dq_t
+        point = Point(q, e, terms.J, Je, terms)
+        G, h, pose_rows = self._limit_rows(q, point, room_lo, room_hi)
+        s_t = step_fraction(G[:pose_rows].dot(dq_t), h[:pose_rows])
+        if s_t != 1.0:
+            dq_t = s_t * dq_t
         obj = objective or self.objective
         r, R = residual_model(obj, terms, self.weights, self.tau_max, dq_t, q, q_target)
-        dq_n = N @ lm_step(r, R, N, cfg.step_damping) if np.any(R) else np.zeros(self.n)
-        step_norm = float(np.max(np.abs(dq_n))) if dq_n.size else 0.0
+        dq_n = N.dot(lm_step(r, R, N, cfg.step_damping)) if _count(R) else np.zeros(self.n)
+        step_norm = float(np.abs(dq_n).max()) if dq_n.size else 0.0
+        active = ""
         if step_norm <= cfg.optimum_step:
             dq_n = np.zeros(self.n)  # at the optimum: no load step (and no line search)
-        remaining = dq_full + dq_n
-        dq_n, active = self._limited(N, dq_n, G, np.maximum(h - G @ dq_t, 0.0), names)
-        cost_at = self._cost_function(w, obj, q_target)
-        q_next, dq_n, e_next = self._branch_checked(q, dq_t, dq_n, ef, f, cost_at)
+            remaining = dq_full + dq_n
+        else:
+            remaining = dq_full + dq_n
+            room = np.maximum(h - G.dot(dq_t), 0.0)
+            dq_n, active = self._limited(N, dq_n, G, room)
+        q_next, dq_n, e_next = self._branch_checked(q, dq_t, dq_n, ef, f, (w, obj, q_target))
         cost = objectives.cost(self.objective, terms.G, terms.a, self.weights, self.tau_max)
-        pos = [k for k in f if k < 3]
-        rot = [k for k in f if k >= 3]
-        over = np.isfinite(self.tau_max) & (np.abs(terms.tau) > self.tau_max)
+        over = np.abs(terms.tau) > self.tau_max  # False where tau_max is inf
+        names = self.model.joint_names
+        e_p, e_r = e_next[self._pos], e_next[self._rot]
         return Step(
             q_next=q_next,
             dq=q_next - q,
             cost=float(cost),
             tau=terms.tau,
-            position_error=float(np.linalg.norm(e_next[pos])) if pos else 0.0,
-            rotation_error=float(np.linalg.norm(e_next[rot])) if rot else 0.0,
-            at_optimum=step_norm <= cfg.optimum_step or (bool(active) and not np.any(dq_n)),
+            position_error=math.sqrt(e_p.dot(e_p)),  # np.linalg.norm's formula
+            rotation_error=math.sqrt(e_r.dot(e_r)),
+            at_optimum=step_norm <= cfg.optimum_step or (bool(active) and not _count(dq_n)),
             active=active,
             pose_limited=s_t < 1.0,
-            overloaded=tuple(self.model.joint_names[i] for i in np.flatnonzero(over)),
+            overloaded=tuple(names[i] for i in np.flatnonzero(over)) if _count(over) else (),
             step_norm=step_norm,
             remaining=remaining,
         )
@@ -203,7 +225,8 @@ class Follower:
         A = Jf.dot(Jf.T)
         if sig2 is None:
             sig2 = float(np.linalg.eigvalsh(A)[0])
-        lam = self.settings.damping + max(0.0, SIGMA_DAMP**2 - max(sig2, 0.0))
+        extra = SIGMA_DAMP**2 - (sig2 if sig2 > 0.0 else 0.0)
+        lam = self.settings.damping + (extra if extra > 0.0 else 0.0)
         A.flat[:: ef.size + 1] += lam  # A + lam I
         x = spd_solve(A, ef)
         return -self.settings.pose_gain * (Jf.T.dot(x))
@@ -217,87 +240,123 @@ class Follower:
         remains, e_f + J_B dq_B / gain (an active set on the joint limits, at most n rounds):
         one blocked joint does not scale down the whole correction."""
         dq = self._pose_correction(Jf, ef, sig2)
+        if not _count((dq > hi) | (dq < lo)):
+            return dq  # the usual case: no joint pushed past its limit
         blocked = np.zeros(self.n, dtype=bool)
         gain = self.settings.pose_gain
         for _ in range(self.n):
             out = ~blocked & ((dq > hi) | (dq < lo))
-            if not out.any():
+            if not _count(out):
                 break
             blocked |= out
             free = ~blocked
             dq = np.where(blocked, np.clip(dq, lo, hi), 0.0)
-            if not free.any():
+            if not _count(free):
                 break
             rest = ef + Jf[:, blocked].dot(dq[blocked]) / gain  # the error the free joints fix
             dq[free] = self._pose_correction(Jf[:, free], rest)
         return dq
 
-    def _limit_rows(self, q: np.ndarray, point: Point) -> LimitRows:
-        """(G, h, names, pose_rows): the rows G dq <= h of step 3 (h >= 0), the name of each row
-        and which rows also bound the pose correction (all but the sigma floor)."""
-        vdt = self.vmax * self.settings.dt
-        lo = np.maximum(-vdt, np.minimum(self.lo - q, 0.0))
-        hi = np.minimum(vdt, np.maximum(self.hi - q, 0.0))
-        rows, rhs = [self._eye, -self._eye], [hi, -lo]
-        by_speed = np.concatenate((hi >= vdt, lo <= -vdt))  # else a position limit binds
-        names = [
-            self._names[0][i] if by_speed[i] else self._names[1][i] for i in range(2 * self.n)
-        ]
+    def _limit_rows(
+        self, q: np.ndarray, point: Point, room_lo: np.ndarray, room_hi: np.ndarray
+    ) -> Tuple[np.ndarray, np.ndarray, int]:
+        """(G, h, pose_rows): the rows G dq <= h of step 3 (h >= 0); the first ``pose_rows``
+        also bound the pose correction (all but the sigma floor). ``room_lo`` <= 0 <= ``room_hi``:
+        the room to the joint limits (rad | m). ``row_name(k)`` names row k afterwards."""
+        vdt = self._vdt
+        lo = np.maximum(self._neg_vdt, room_lo)
+        hi = np.minimum(vdt, room_hi)
+        self._rows_box = (lo, hi)
+        rows, rhs = [self._box_rows], [hi, -lo]
+        self._row_names = []  # (first row, name) of each constraint after the joint boxes
+        k = 2 * self.n
         for c in self.ineq:
-            v = np.asarray(c.value(point), dtype=float)
-            A = np.asarray(c.jacobian(point), dtype=float)
+            v, A = c.value(point), c.jacobian(point)  # arrays (the Constraint contract)
+            assert v is not None and A is not None
             rows.append(-A)
             rhs.append(np.maximum(v, 0.0))  # c + A dq >= min(c, 0)
-            names += [c.name] * v.size
+            self._row_names.append((k, c.name))
+            k += v.size
         assert point.J is not None  # the cycle's point carries its Jacobian
-        self._sigma = sigma_min(point.J) if self.floor is not None else np.inf
-
+        self._sigma = self._floor_sigma(point.J) if self.floor is not None else np.inf
+        pose_rows = k
         if self._sigma < FLOOR_BAND * self.floor_value:
             fl = self.floor
             assert fl is not None  # _sigma is finite only with a floor
             sig, grad = fl._svd(point)  # sigma_min and its exact gradient in one pass
             rows.append(-grad[None, :])
             rhs.append(np.array([max(sig - fl.zeta2, 0.0)]))
-            names.append(f"sigma_floor {fl.zeta2:g}")
-        h = np.concatenate(rhs)
-        pose_rows = np.ones(h.size, dtype=bool)
-        if len(names) > h.size - 1 and names[-1].startswith("sigma_floor"):
-            pose_rows[-1] = False  # the floor holds back the load step only
-        return np.vstack(rows), h, names, pose_rows
+            self._row_names.append((k, f"sigma_floor {fl.zeta2:g}"))
+        return np.concatenate(rows), np.concatenate(rhs), pose_rows
+
+    def _floor_sigma(self, J: np.ndarray) -> float:
+        """sigma_min(J), or a lower bound of it that is at least FLOOR_BAND x sigma_floor (then
+        neither the floor row nor the floor check at the step's end is needed, which is all
+        that the value decides): by Weyl's inequality sigma_min moves by at most ||dJ||_F from
+        the last J whose sigma_min was computed (SKIP_MARGIN above the rounding)."""
+        ref = self._sigma_ref
+        if ref is not None:
+            D = J - ref[0]
+            lower = ref[1] - math.sqrt(np.vdot(D, D))
+            if lower >= FLOOR_BAND * self.floor_value * (1.0 + SKIP_MARGIN) + SKIP_MARGIN:
+                return lower
+        sig = sigma_min(J)
+        self._sigma_ref = (J, sig)
+        return sig
+
+    def _damping_sigma2(self, Jc: np.ndarray) -> float:
+        """sigma_min(Jc)^2 for the pose correction's damping of the held rows Jc, or SIGMA_DAMP^2
+        when Weyl's inequality from this cycle's held rows (``held_jacobian``, whose sigma_min
+        the null space gave) shows sigma_min(Jc) >= SIGMA_DAMP: the damping is then the same
+        (no extra term), without a singular value decomposition."""
+        D = Jc - self.held_jacobian
+        if self._held_sigma - math.sqrt(np.vdot(D, D)) >= SIGMA_DAMP * (1.0 + SKIP_MARGIN):
+            return SIGMA_DAMP**2
+        sig = sigma_min(Jc) if Jc.shape[0] <= self.n else 0.0
+        return sig * sig
+
+    def row_name(self, k: int) -> str:
+        """The name of row k of the last ``_limit_rows``."""
+        n = self.n
+        if k < 2 * n:
+            lo, hi = self._rows_box
+            by_speed = hi[k] >= self._vdt[k] if k < n else lo[k - n] <= -self._vdt[k - n]
+            return self._names[0 if by_speed else 1][k]
+        return next(name for first, name in reversed(self._row_names) if first <= k)
 
     def _limited(
-        self, N: np.ndarray, dq_n: np.ndarray, G: np.ndarray, room: np.ndarray, names: List[str]
+        self, N: np.ndarray, dq_n: np.ndarray, G: np.ndarray, room: np.ndarray
     ) -> Tuple[np.ndarray, str]:
         """(the load step inside the rows, the name of the blocking constraint or "")."""
-        if not np.any(dq_n):
+        if not _count(dq_n):
             return dq_n, ""
-        z = N.T @ dq_n
+        z = N.T.dot(dq_n)
         blocked = []
         active = ""
         for _ in range(ACTIVE_ITERATIONS):
-            d = N @ z
-            g = G @ d
+            d = N.dot(z)
+            g = G.dot(d)
             grow = g > 0
-            if not grow.any():
+            if not _count(grow):
                 return d, active
             ratio = np.full(g.size, np.inf)
             ratio[grow] = room[grow] / g[grow]
-            k = int(np.argmin(ratio))
+            k = int(ratio.argmin())
             alpha = float(ratio[k])
-            active = names[k]
+            active = self.row_name(k)
             if alpha >= 1.0:
                 return d, ""
             if room[k] > ACTIVE_EPS:
                 return alpha * d, active
             if N.shape[1] < 2:  # the one direction is blocked at once: no step (an optimum)
                 return np.zeros(self.n), active
-            blocked.append(G[k] @ N)  # an active row: slide along it
+            blocked.append(G[k].dot(N))  # an active row: slide along it
             B = np.array(blocked)
             z = z - B.T @ np.linalg.lstsq(B @ B.T, B @ z, rcond=None)[0]
             if not np.any(np.abs(z) > 1e-15):
                 return np.zeros(self.n), active
-        d = N @ z
-        g = G @ d
+        d = N.dot(z)
+        g = G.dot(d)
         grow = g > 0
         alpha = min(1.0, float(np.min(room[grow] / g[grow]))) if grow.any() else 1.0
         return max(alpha, 0.0) * d, active
@@ -309,18 +368,21 @@ class Follower:
         dq_n: np.ndarray,
         ef: np.ndarray,
         f: np.ndarray,
-        cost_at: CostAt,
+        cost_args: Tuple[np.ndarray, str, Optional[np.ndarray]],
     ) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(q_next, dq_n', e_next) with dq_n' halved until step 4 passes (dropped after
-        HALVINGS): the branch check, and no increase of ``cost_at`` (the objective at a
-        configuration, from the J the re-projection computed) against the pose correction
-        alone (a backtracking line search: the Gauss-Newton model overshoots where the loads
-        are far from zero). q_next includes the re-projection, kept inside the velocity box."""
+        HALVINGS): the branch check, and no increase of the objective at a configuration
+        (``_cost_function(*cost_args)``, from the J the re-projection computed) against the
+        pose correction alone (a backtracking line search: the Gauss-Newton model overshoots
+        where the loads are far from zero). q_next includes the re-projection, kept inside the
+        velocity box."""
+        if not _count(dq_n):
+            q_t, e_t = self._reprojected(q, q + dq_t, f, final_jacobian=False)
+            return q_t, dq_n, e_t
         tol = self.settings.branch_tolerance
         allowed = 2.0 * float(np.max(np.abs(ef), initial=0.0)) + tol
         q_t, e_t = self._reprojected(q, q + dq_t, f)
-        if not np.any(dq_n):
-            return q_t, dq_n, e_t
+        cost_at = self._cost_function(*cost_args)
         c_t = cost_at(q_t, self._J_next)
         for _ in range(HALVINGS + 1):
             q_next, e = self._reprojected(q, q + dq_t + dq_n, f)
@@ -332,32 +394,38 @@ class Follower:
         return q_t, np.zeros(self.n), e_t
 
     def _reprojected(
-        self, q: np.ndarray, q1: np.ndarray, f: np.ndarray
+        self, q: np.ndarray, q1: np.ndarray, f: np.ndarray, final_jacobian: bool = True
     ) -> Tuple[np.ndarray, np.ndarray]:
         """(q1 + c dq_c, e there): one damped least-squares correction of the held rows at q1,
-        c <= 1 so that every joint stays within its velocity and position box around q."""
-        e, Je, _ = self.man.error_jacobian(q1)
+        c <= 1 so that every joint stays within its velocity and position box around q.
+        ``final_jacobian`` False: the TCP Jacobian at the result is not needed (``_J_next`` is
+        left as it was), only the error there."""
+        man = self.man
+        e, Je, J1 = man.error_jacobian(q1)
         self._clipped = False
         if not f.size:
-            self._J_next = _
+            self._J_next = J1
             return q1, e
-        Jc = Je[f]
-        sig = sigma_min(Jc) if f.size <= self.n else 0.0
+        Jc, ec = (Je, e) if self._all_held else (Je[f], e[f])
         lo_p, hi_p = np.minimum(self.lo, q), np.maximum(self.hi, q)
         room = (np.minimum(lo_p - q1, 0.0), np.maximum(hi_p - q1, 0.0))
-        dq_c = self._clamped_correction(Jc, e[f], sig * sig, *room)
-        vdt = self.vmax * self.settings.dt
+        dq_c = self._clamped_correction(Jc, ec, self._damping_sigma2(Jc), *room)
+        vdt = self._vdt
         lo, hi = np.maximum(q - vdt, lo_p), np.minimum(q + vdt, hi_p)
         c = 1.0
         up, down = dq_c > 0, dq_c < 0
-        if up.any():
-            c = min(c, float(np.min((hi[up] - q1[up]) / dq_c[up])))
-        if down.any():
-            c = min(c, float(np.min((lo[down] - q1[down]) / dq_c[down])))
-        c = max(0.0, c)
+        if _count(up):
+            c_up = float(((hi[up] - q1[up]) / dq_c[up]).min())
+            c = c_up if c_up < c else c
+        if _count(down):
+            c_down = float(((lo[down] - q1[down]) / dq_c[down]).min())
+            c = c_down if c_down < c else c
+        c = c if c > 0.0 else 0.0
         self._clipped = c < 1.0
         q2 = q1 + c * dq_c
-        e2, _, J2 = self.man.error_jacobian(q2)
+        if not final_jacobian:
+            return q2, man.error_at(q2)
+        e2, _, J2 = man.error_jacobian(q2)
         self._J_next = J2
         return q2, e2
 
@@ -371,25 +439,3 @@ class Follower:
         if self.floor is None or self._sigma < floor:
             return True
         return sigma_min(self._J_next) >= floor
-
-
-def _null_space(Jf: np.ndarray, n: int, eye: np.ndarray) -> Tuple[np.ndarray, float]:
-    """(N, sig2): an orthonormal basis N (n x d, columns) of the null space of the held rows Jf
-    (m x n; the rank rule of search.problem.null_space) and sigma_min(Jf)^2 (1.0 without rows),
-    from one SVD (the pose correction's damping needs the second, the load step the first)."""
-    if Jf.shape[0] == 0:
-        return eye, 1.0
-    _, s, Vt, info = lapack.dgesdd(Jf)  # what np.linalg.svd calls, without its wrapper
-    if info != 0:
-        _, s, Vt = np.linalg.svd(Jf)  # LinAlgError where LAPACK did not converge
-    rank = int(np.sum(s > 1e-9 * max(1.0, s[0])))
-    smin = float(s[-1]) if Jf.shape[0] <= n else 0.0
-    return Vt[rank:].T, smin * smin
-
-
-def _fraction(g: np.ndarray, h: np.ndarray) -> float:
-    """The largest s in [0, 1] with s g <= h (h >= 0)."""
-    grow = g > h
-    if not grow.any():
-        return 1.0
-    return float(max(0.0, min(1.0, np.min(h[grow] / g[grow]))))

@@ -35,18 +35,21 @@ Everything a cycle depends on is in ``CycleInputs`` and ``SessionState`` (``stat
 commands.
 """
 
+import math
+import operator
 import time
-from dataclasses import asdict, dataclass
-from typing import TYPE_CHECKING, Any, Dict, List, NamedTuple, Optional, Tuple, Union
+from dataclasses import asdict
+from typing import TYPE_CHECKING, Any, Dict, List, Optional, Tuple, Union
 
 import numpy as np
 
 from ..arrays import ArrayLike
+from .cycle_data import Cycle, CycleInputs, SessionState
 from .follower import Follower
 from .limiter import CommandLimiter
 from .reach import reach_sphere
 from .settings import FollowSettings
-from .streams import PoseInput, StreamError, WrenchInput, joint_positions, pose_in_base
+from .streams import StreamError, joint_positions, pose_in_base
 from .streams import tool_wrench
 
 if TYPE_CHECKING:
@@ -72,56 +75,6 @@ TASK_POSE = 1e-3
 TASK_WRENCH = 0.5  # N | N m
 
 
-class CycleInputs(NamedTuple):
-    """What one cycle sees (times in s on the session's clock)."""
-
-    t: float
-    joint_names: tuple = ()
-    joint_positions: tuple = ()
-    joint_time: float = float("nan")  # when the positions were true (the node: the header stamp)
-    pose: Optional[PoseInput] = None
-    wrench: Optional[WrenchInput] = None
-
-
-@dataclass
-class SessionState:
-    """The session's memory between cycles (rad | m, s)."""
-
-    q_ref: Optional[List[float]] = None  # last command
-    d_prev: Optional[List[float]] = None  # last command step (rad | m per cycle)
-    target: Optional[List[float]] = (
-        None  # the commanded pose of the last cycle (m, quaternion xyzw)
-    )
-    stall_best: float = float("inf")  # the smallest pose error since the target came
-    stall_since: float = 0.0
-    unreachable: str = ""  # why the current target is unreachable ("" while it is not)
-    cycles: int = 0
-    held: int = 0  # cycles that held
-    switch_target: Optional[List[float]] = None
-    switch_best: float = float("inf")
-    switch_since: float = 0.0
-
-
-class Cycle(NamedTuple):
-    """One cycle's command and status (units as ``follower.Step``)."""
-
-    q: Optional[np.ndarray]  # the command (None: nothing to command yet)
-    held: bool
-    reason: str  # why it held, or what else to know ("" when nothing)
-    mode: str  # "follow" | "hold" | "switch" | "wait"
-    cost: float
-    at_optimum: bool
-    active: str
-    position_error: float
-    rotation_error: float
-    overloaded: tuple
-    tracking_error: float  # max |q_measured - q_ref| (rad | m)
-    wrench: Optional[np.ndarray]  # the solver's w used (N, N m)
-    tau: Optional[np.ndarray]
-    compute_time: float  # s of this cycle's computation, wall clock (not part of replay)
-    cpu_time: float = 0.0  # s of CPU time of the cycle's thread (what a loaded machine hides)
-
-
 class FollowSession:
     """One follow session over a ``Follower`` (the task options) and its settings."""
 
@@ -144,11 +97,20 @@ class FollowSession:
             vmax, self.settings.joint_accelerations(model), f.lo, f.hi, self.settings.dt
         )
         self.reach = reach_sphere(model)
-        self.given_up: Optional[Tuple[np.ndarray, Optional[np.ndarray]]] = None  # (q, task key)
-        # of the last switch given up
-        self._task_key: Optional[np.ndarray] = (
-            None  # position, quaternion, wrench of the last cycle that stepped
-        )
+        # (q, task key) of the last switch given up
+        self.given_up: Optional[Tuple[np.ndarray, Optional[np.ndarray]]] = None
+        # (position, quaternion, wrench) of the last cycle that stepped
+        self._task: Optional[Tuple[np.ndarray, np.ndarray, np.ndarray]] = None
+        # (q_ref, its array, d_prev, its array)
+        self._arrays: Tuple[
+            Optional[List[float]],
+            Optional[np.ndarray],
+            Optional[List[float]],
+            Optional[np.ndarray],
+        ] = (None, None, None, None)
+        # the follower's target orientation (set when it changes)
+        self._target_quat: Optional[List[float]] = None
+        self._lag_time = LAG_CYCLES * self.settings.dt  # s
         held = set(int(k) for k in f.man.fixed)
         self._position_held = {0, 1, 2} <= held
 
@@ -162,7 +124,26 @@ class FollowSession:
 
     @property
     def q_ref(self) -> Optional[np.ndarray]:
-        return None if self._state.q_ref is None else np.array(self._state.q_ref)
+        q = self._as_arrays()[0]
+        return None if q is None else q.copy()
+
+    def _as_arrays(self) -> Tuple[Optional[np.ndarray], Optional[np.ndarray]]:
+        """(q_ref, d_prev) of the state as arrays (None where the state has none), made once
+        per command (the state keeps plain lists; these are read-only views of them)."""
+        s, (q_list, q, d_list, d) = self._state, self._arrays
+        if q_list is not s.q_ref or d_list is not s.d_prev:
+            q = None if s.q_ref is None else np.array(s.q_ref)
+            d = None if s.d_prev is None else np.array(s.d_prev)
+            for a in (q, d):
+                if a is not None:
+                    a.flags.writeable = False
+            self._arrays = (s.q_ref, q, s.d_prev, d)
+        return q, d
+
+    @property
+    def _task_key(self) -> Optional[np.ndarray]:
+        """Position, quaternion, wrench of the last cycle that stepped (14 values)."""
+        return None if self._task is None else np.concatenate(self._task)
 
     def switch_to(self, q_target: ArrayLike, t: float) -> None:
         """Start moving along the self-motion towards q_target (rad | m, model order)."""
@@ -203,9 +184,8 @@ class FollowSession:
             out = self._hold(f"numerical failure ({type(exc).__name__}: {exc}); holding")
         if out.held:
             s.held += 1
-        return out._replace(
-            compute_time=time.perf_counter() - t0, cpu_time=time.thread_time() - c0
-        )
+        # the two times in place of the last two fields (Cycle._replace costs more)
+        return Cycle(*out[:-2], time.perf_counter() - t0, time.thread_time() - c0)
 
     def stop(self) -> Optional[Cycle]:
         """One braking command towards a stop (the end of a session: cancel, duration, shutdown),
@@ -256,11 +236,11 @@ class FollowSession:
         if self._state.q_ref is None:
             return q_meas
         # the command may run ahead of joint_states that are ``age`` old by the joints' speed
-        lead = self.follower.vmax * (max(age, 0.0) + LAG_CYCLES * cfg.dt)
+        lead = self.follower.vmax * ((age if age > 0.0 else 0.0) + self._lag_time)
         off = np.abs(q_meas - q)
-        if np.any(off > cfg.resync_tolerance + lead):
+        if (off > cfg.resync_tolerance + lead).any():
             notes.append(
-                f"resynchronised to joint_states ({float(np.max(off)):.3g} off the command; "
+                f"resynchronised to joint_states ({float(off.max()):.3g} off the command; "
                 "the command ramps there within the limits)"
             )
             return q_meas
@@ -277,18 +257,19 @@ class FollowSession:
         if why:
             return self._hold(why, "unreachable")
         notes: List[str] = []
-        q_prev = q_meas if s.q_ref is None else self.q_ref
+        q_prev = q_meas if s.q_ref is None else self._as_arrays()[0]
         assert q_prev is not None and inp.wrench is not None  # _checked: both are there
-        tracking = float(np.max(np.abs(q_meas - q_prev)))
+        tracking = float(np.abs(q_meas - q_prev).max())
         q = self._start_point(q_meas, q_prev, age, notes)
         w = tool_wrench(self.model, q, inp.wrench, self.measured_wrench)
-        self._task_key = np.concatenate((p, quat, w))
-        self.follower.set_target(p, quat)
+        self._task = (p, quat, w)
+        self._set_target(p, quat)
         mode, objective, target = "follow", None, None
         if s.switch_target is not None:
             mode, objective, target = "switch", "target", np.array(s.switch_target)
         step = self.follower.step(q, w, objective, target)
-        if not np.all(np.isfinite(step.q_next)):
+        qn = step.q_next
+        if not math.isfinite(qn.dot(qn)) and not np.isfinite(qn).all():
             return self._hold("the step is not finite (numerical failure); holding")
         if mode == "switch":
             notes.append(self._switch_progress(step.q_next, inp.t))
@@ -304,7 +285,7 @@ class FollowSession:
         Jf = self.follower.held_jacobian if q is q_prev else self._held_jacobian(q_prev)
         q_cmd = self._command(q_meas, want, Jf)
         pe, re = step.position_error, step.rotation_error
-        if np.max(np.abs(q_cmd - step.q_next)) > 1e-12:
+        if np.abs(q_cmd - step.q_next).max() > 1e-12:
             pe, re = self._pose_errors(q_cmd)
             notes.append("the command is limited by the acceleration limits")
         self._watch_stall(pe, re, inp.t)
@@ -312,7 +293,7 @@ class FollowSession:
         return Cycle(
             q_cmd,
             False,
-            "; ".join(n for n in notes if n),
+            "; ".join(filter(None, notes)),
             mode,
             step.cost,
             step.at_optimum and mode == "follow" and at_pose,
@@ -326,6 +307,16 @@ class FollowSession:
             0.0,
         )
 
+    def _set_target(self, p: np.ndarray, quat: np.ndarray) -> None:
+        """The follower's target pose (its rotation matrix made again only when the orientation
+        changed)."""
+        f, key = self.follower, quat.tolist()
+        if key != self._target_quat:
+            f.set_target(p, quat)
+            self._target_quat = key
+        else:
+            f.man.p_target = p  # this cycle's own array (pose_in_base makes a new one)
+
     def _held_jacobian(self, q: np.ndarray) -> np.ndarray:
         """The held rows of the task Jacobian at q (the limiter keeps the pose by them)."""
         man = self.follower.man
@@ -337,11 +328,12 @@ class FollowSession:
         """The limited command towards q_wanted (from the last command, or from the measured
         position at rest for the first); it becomes the last command."""
         s = self._state
-        q_prev = q_meas if s.q_ref is None else self.q_ref
+        q_ref, d_ref = self._as_arrays()
+        q_prev = q_meas if q_ref is None else q_ref
         assert q_prev is not None  # the first command starts from a measured position
-        d_prev = np.zeros(q_prev.size) if s.d_prev is None else np.array(s.d_prev)
+        d_prev = np.zeros(q_prev.size) if d_ref is None else d_ref
         q_cmd, d = self.limiter.limit(q_prev, d_prev, q_wanted, J)
-        s.q_ref, s.d_prev = [float(v) for v in q_cmd], [float(v) for v in d]
+        s.q_ref, s.d_prev = q_cmd.tolist(), d.tolist()
         return q_cmd
 
     def _pose_errors(self, q: np.ndarray) -> Tuple[float, float]:
@@ -358,8 +350,9 @@ class FollowSession:
     def _new_target(self, p: np.ndarray, quat: np.ndarray, t: float) -> None:
         """A target that moved ends an unreachable state and restarts the stall watch."""
         s = self._state
-        key = [float(v) for v in np.concatenate((p, quat))]
-        if s.target is not None and np.max(np.abs(np.subtract(key, s.target))) <= TARGET_CHANGE:
+        key = p.tolist() + quat.tolist()
+        old = s.target
+        if old is not None and max(map(abs, map(operator.sub, key, old))) <= TARGET_CHANGE:
             return
         s.target, s.unreachable = key, ""
         s.stall_best, s.stall_since = float("inf"), float(t)
@@ -368,7 +361,8 @@ class FollowSession:
         if not self._position_held:
             return ""
         r = self.reach
-        dist = float(np.linalg.norm(np.asarray(p) - r.center))
+        d = np.asarray(p) - r.center
+        dist = math.sqrt(d.dot(d))  # np.linalg.norm's formula
         if dist <= r.radius:
             return ""
         return (
