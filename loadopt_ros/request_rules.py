@@ -12,6 +12,8 @@ by ``ros/conversions.py``; tests and tools call them without DDS).
   within [0, 1] m), the arm-angle limits (none, or [min, max] rad: ``rules.arm_angle_range``;
   [-pi, pi] or wider is no bound), the weights (by name or one per free joint, each >= 0).
 - A path goal's budget: at least ``MIN_S_PER_WAYPOINT`` per waypoint.
+- Obstacles on the model: frames and touch_links of the model (``check_obstacles``), the pairs
+  they add within the model's ``max_collision_pairs`` (``check_pair_count``).
 
 Every refusal is an ``InvalidTask`` naming the field and the value (``echo``: bounded).
 """
@@ -22,7 +24,7 @@ from typing import Any, Mapping, Optional, Sequence, Tuple
 import numpy as np
 
 from . import rules
-from .collision import MAX_OBSTACLES, Obstacle
+from .collision import MAX_OBSTACLES, Obstacle, meshfiles
 from .echo import duplicates, plain, shown
 from .exceptions import InvalidTask
 from .options import PATH, NodeParam, Option, parameter_default
@@ -284,6 +286,25 @@ def check_obstacles(model: Any, obstacles: Sequence[Obstacle], what: str = "obst
                     f"{what} {ob.id!r}: touch_links names {plain(link)!r}, not a link of the "
                     f"model {shown(names)}"
                 )
+
+
+def check_pair_count(model: Any, n_obstacles: int, what: str = "obstacles") -> None:
+    """InvalidTask if the self pairs and the robot geometries x ``n_obstacles`` obstacles (an
+    upper bound of the obstacle pairs: touch_links are not taken off) exceed the model's
+    ``max_collision_pairs`` (its ``mesh_limits.max_pairs``); ``model`` a RobotModel."""
+    if not n_obstacles:
+        return
+    cm = model.collision_model()
+    if cm is None:
+        return
+    bound = (getattr(model, "mesh_limits", None) or meshfiles.DEFAULT).max_pairs
+    n = len(cm.self_pairs) + cm.geom.ngeoms * n_obstacles
+    if n > bound:
+        raise InvalidTask(
+            f"{n_obstacles} {what} give {n} collision pairs to check ({len(cm.self_pairs)} self "
+            f"pairs + {cm.geom.ngeoms} robot geometries x {n_obstacles} obstacles): more than "
+            f"max_collision_pairs {bound}"
+        )
 
 
 def check_path_budget(budget: float, n: int, elapsed: Optional[float] = None) -> None:

@@ -1,5 +1,7 @@
 """A URDF's size counted before anything builds from it: the one streaming pass (expat) that the
-node (``ros/model_source.py``) and the CLI verbs (``loadopt srdf``, task files) run first.
+node (``ros/model_source.py``) and the CLI verbs (``loadopt srdf``, task files) run first, and the
+node's checks of a URDF text (``check_urdf_text``: bytes, XML, joints) and of a ``robot_model``
+file (``read_urdf_file``: one refusal text for every reason).
 
 Counted under ``<robot>``: ``<joint>`` elements (at most ``max_joints``, the node's read-only
 parameter, default 64), ``<link>`` elements (at most ``max_joints + 1``: a tree of n joints has
@@ -17,6 +19,7 @@ from typing import Any, Dict, List, NamedTuple, NoReturn
 from xml.parsers import expat
 
 from . import boundedfile
+from .echo import plain
 from .exceptions import ModelError
 
 MAX_URDF_BYTES = 4 * 2**20  # the node's max_urdf_bytes default
@@ -112,3 +115,40 @@ def read_urdf(
         raise ModelError(f"{what} is not UTF-8 text") from None
     count_urdf(xml, what, max_joints)
     return xml
+
+
+def check_urdf_text(xml: str, max_bytes: int, max_joints: int, source: str) -> None:
+    """Refuse a URDF that is not XML, larger than ``max_bytes``, declares entities, or has more
+    than ``max_joints`` ``<joint>`` elements under ``<robot>`` (or more links, visuals or
+    collisions than ``urdf_bounds`` allows): a streaming expat count, before pinocchio builds
+    anything. Raises ModelError naming ``source``."""
+    if len(xml) > max_bytes or len(xml.encode("utf-8", "replace")) > max_bytes:
+        raise ModelError(
+            f"{source} is {len(xml)} characters: more than max_urdf_bytes {max_bytes}"
+        )
+    if not xml.lstrip().startswith("<"):
+        raise ModelError(
+            f"{source} is not URDF XML (it does not start with '<'): robot_description holds "
+            "XML only; give a file path in robot_model"
+        )
+    if count_urdf(xml, source, max_joints).joints == 0:
+        raise ModelError(f"{source}: no <robot> with <joint> elements found")
+
+
+def read_urdf_file(path: str, max_bytes: int) -> str:
+    """The text of a regular file of 1 to ``max_bytes`` bytes (files of /proc report 0 and are
+    never read). One error text whether the file is missing, unreadable, not a regular file, too
+    large or not URDF XML: a peer learns only whether a path holds a URDF."""
+    refused = ModelError(
+        f"robot_model {plain(path, 256)!r} is neither a shipped robot model nor a readable "
+        f"regular URDF file of at most max_urdf_bytes {max_bytes}"
+    )
+    try:
+        data = boundedfile.read_bounded(path, max_bytes)
+        if not data.lstrip().startswith(b"<"):
+            raise refused
+        text = data.decode("utf-8")
+        count_urdf(text, "robot_model", 2**31)  # well-formed XML, else the same refusal
+        return text
+    except (ModelError, OSError, ValueError):  # ValueError: a NUL byte, UnicodeDecodeError
+        raise refused from None

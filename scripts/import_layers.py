@@ -88,6 +88,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
             "loadopt_ros.statics",
             "loadopt_ros.frames",
             "loadopt_ros.robots",
+            "loadopt_ros.variants",
         ),
     ),
     (

@@ -344,3 +344,46 @@ def test_pose_correction_solves_again_without_a_joint_at_its_limit():
     assert step.q_next[track] >= q[track] - EPS, step.q_next[track] - q[track]
     assert not step.pose_limited
     assert _tcp_position_error(model, step.q_next, target) < 1e-5
+
+
+def _goal(**kw):
+    from types import SimpleNamespace
+
+    fields = dict(rate_hz=0.0, velocity_scale=1.0, velocity_limits=[], acceleration_limits=[])
+    return SimpleNamespace(**{**fields, **kw})
+
+
+FOLLOW_VALUES = {
+    "follow_rate_hz": 50.0,
+    "follow_joint_states_timeout": 0.2,
+    "follow_wrench_timeout": 0.3,
+    "follow_pose_timeout": 0.0,
+}
+
+
+def test_goal_settings_take_the_parameters_and_name_a_bad_field():
+    """A Follow goal's values -> FollowSettings without DDS: 0 takes the node's rate, the
+    timeouts are the node's, an empty limit list is None; every bad number is refused naming
+    the field and the value."""
+    from loadopt_ros.online.settings import MAX_VELOCITY_VALUES, settings_for_goal
+
+    s = settings_for_goal(_goal(), FOLLOW_VALUES)
+    assert (s.rate_hz, s.velocity_limits, s.acceleration_limits) == (50.0, None, None)
+    assert (s.joint_states_timeout, s.wrench_timeout, s.pose_timeout) == (0.2, 0.3, 0.0)
+    goal = _goal(rate_hz=250.0, velocity_scale=0.5, velocity_limits=[1.0])
+    s = settings_for_goal(goal, FOLLOW_VALUES)
+    assert (s.rate_hz, s.velocity_scale, list(s.velocity_limits)) == (250.0, 0.5, [1.0])
+    refused = [
+        (dict(rate_hz=float("nan")), "rate_hz is nan: must be within [1, 1000], or 0"),
+        (dict(rate_hz=0.5), "rate_hz is 0.5: must be within [1, 1000]"),
+        (dict(velocity_scale=0.0), "velocity_scale is 0.0: must be within (0, 1]"),
+        (dict(velocity_scale=float("inf")), "velocity_scale is inf"),
+        (
+            dict(acceleration_limits=[1.0] * (MAX_VELOCITY_VALUES + 1)),
+            f"acceleration_limits has {MAX_VELOCITY_VALUES + 1} values: at most",
+        ),
+    ]
+    for fields, text in refused:
+        with pytest.raises(InvalidTask) as err:
+            settings_for_goal(_goal(**fields), FOLLOW_VALUES)
+        assert text in str(err.value), (fields, str(err.value))

@@ -343,7 +343,7 @@ def test_a_logged_model_record_reads_its_parameters_through_the_reader():
 
 
 def test_the_nodes_robot_model_file_is_one_refusal_over_the_bounded_read(files, tmp_path):
-    from loadopt_ros.ros.model_source import read_urdf_file
+    from loadopt_ros.urdf_bounds import read_urdf_file
 
     text = "<robot name='r'><link name='a'/></robot>"
     good = tmp_path / "r.urdf"

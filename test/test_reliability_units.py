@@ -12,6 +12,7 @@ from loadopt_interfaces.srv import ComputeBestConfiguration as Srv
 from loadopt_ros.exceptions import InvalidTask, ModelError
 from loadopt_ros.result import SolveResult, Status
 from loadopt_ros.ros import conversions as C
+from loadopt_ros import urdf_bounds as U
 from loadopt_ros.ros import model_source as M
 from loadopt_ros.ros import param_files as PF
 from loadopt_ros.ros import params as P
@@ -88,16 +89,16 @@ def test_alternatives_mapped_into_the_response():
 def test_urdf_limits_before_any_model_is_built():
     joint = '<joint name="j" type="fixed"><parent link="a"/><child link="b"/></joint>'
     ok = f'<robot name="r"><link name="a"/><link name="b"/>{joint}</robot>'
-    M.check_urdf_text(ok, 10**6, 1, "x")
+    U.check_urdf_text(ok, 10**6, 1, "x")
     with pytest.raises(ModelError, match="more than max_joints 1"):
-        M.check_urdf_text(ok.replace("</robot>", joint + "</robot>"), 10**6, 1, "x")
+        U.check_urdf_text(ok.replace("</robot>", joint + "</robot>"), 10**6, 1, "x")
     with pytest.raises(ModelError, match="more than max_urdf_bytes 50"):
-        M.check_urdf_text(ok, 50, 10, "x")
+        U.check_urdf_text(ok, 50, 10, "x")
     with pytest.raises(ModelError, match="not URDF XML"):
-        M.check_urdf_text("/tmp/robot.urdf", 10**6, 10, "robot_description")
+        U.check_urdf_text("/tmp/robot.urdf", 10**6, 10, "robot_description")
     laughs = '<!DOCTYPE r [<!ENTITY a "aa"><!ENTITY b "&a;&a;">]><robot>&b;</robot>'
     with pytest.raises(ModelError, match="entities"):
-        M.check_urdf_text(laughs, 10**6, 10, "x")
+        U.check_urdf_text(laughs, 10**6, 10, "x")
 
 
 def test_log_dir_probe(tmp_path):

@@ -1,4 +1,4 @@
-"""The model a request solves on (loadopt_ros/ros/variants.py): the request's group, the held
+"""The model a request solves on (loadopt_ros/variants.py): the request's group, the held
 joints at their joint_states values (quantised), the per-worker LRU cache; checked against
 models built directly (RobotModel.from_urdf with the same selection and values)."""
 
@@ -9,7 +9,7 @@ import pytest
 
 from loadopt_ros import robots, search
 from loadopt_ros.model import RobotModel
-from loadopt_ros.ros import variants
+from loadopt_ros import variants
 from loadopt_ros.ros.model_source import model_from_parameters
 from loadopt_ros.statics import joint_loads
 from loadopt_ros.task import LoadTask

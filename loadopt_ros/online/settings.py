@@ -1,10 +1,12 @@
-"""``FollowSettings``: the rate, the step limits and the stream timeouts of a follow session.
+"""``FollowSettings``: the rate, the step limits and the stream timeouts of a follow session;
+``settings_for_goal``: a Follow goal's values (and the node's ``follow_*`` parameters) -> the
+settings, each number bounded, the bad field named.
 
 Units: Hz, s, rad | m (per joint, model order of the free joints), rad/s | m/s, rad/s^2 | m/s^2.
 """
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Optional, Sequence
+from typing import TYPE_CHECKING, Any, List, Mapping, Optional, Sequence
 
 import numpy as np
 
@@ -17,6 +19,7 @@ DEFAULT_RATE_HZ = 100.0
 DEFAULT_VELOCITY = 1.0  # rad/s | m/s for a joint whose URDF gives no (or a zero) velocity limit
 RAMP_TIME = 0.1  # s: the default acceleration limit takes a joint from rest to its URDF velocity
 MAX_RATE_HZ = 1000.0
+MAX_VELOCITY_VALUES = 256  # values of a goal's velocity_limits / acceleration_limits
 
 
 @dataclass
@@ -133,3 +136,46 @@ def urdf_velocities(model: "RobotModel") -> np.ndarray:
     m = model.pin_model
     v = np.array([m.velocityLimit[m.joints[j].idx_v] for j in range(1, m.njoints)], dtype=float)
     return np.where(np.isfinite(v) & (v > 0), v, DEFAULT_VELOCITY)
+
+
+def goal_number(
+    goal: Any, name: str, lo: float, hi: float, zero_means: Optional[float] = None
+) -> float:
+    """The goal's field ``name`` as a float within [lo, hi] (``zero_means`` replaces 0);
+    InvalidTask naming the field for NaN or a value out of range."""
+    v = float(getattr(goal, name))
+    if v == 0.0 and zero_means is not None:
+        return float(zero_means)
+    if not np.isfinite(v) or not lo <= v <= hi:
+        unset = "" if zero_means is None else ", or 0 for the default"
+        raise InvalidTask(f"{name} is {v}: must be within [{lo:g}, {hi:g}]{unset}")
+    return v
+
+
+def _goal_limits(goal: Any, name: str) -> Optional[List[float]]:
+    """The goal's per-joint limits ``name`` (None when empty); InvalidTask for more than
+    ``MAX_VELOCITY_VALUES`` values."""
+    values = list(getattr(goal, name))
+    if len(values) > MAX_VELOCITY_VALUES:
+        raise InvalidTask(f"{name} has {len(values)} values: at most {MAX_VELOCITY_VALUES}")
+    return values or None
+
+
+def settings_for_goal(goal: Any, values: Mapping[str, Any]) -> FollowSettings:
+    """The goal's FollowSettings: every number bounded as docs/online.md says, NaN refused with
+    the field named (InvalidTask). ``goal``: a Follow goal (``loadopt_interfaces/action/Follow``)
+    or any object with its fields; ``values``: the node's parameter values (``follow_*``), whose
+    rate a goal's 0 takes and whose stream timeouts apply."""
+    rate = goal_number(goal, "rate_hz", 1.0, MAX_RATE_HZ, values["follow_rate_hz"])
+    scale = goal.velocity_scale
+    if not np.isfinite(scale) or not 0.0 < scale <= 1.0:
+        raise InvalidTask(f"velocity_scale is {scale}: must be within (0, 1]")
+    return FollowSettings(
+        rate_hz=rate,
+        velocity_limits=_goal_limits(goal, "velocity_limits"),
+        velocity_scale=float(scale),
+        acceleration_limits=_goal_limits(goal, "acceleration_limits"),
+        joint_states_timeout=float(values["follow_joint_states_timeout"]),
+        wrench_timeout=float(values["follow_wrench_timeout"]),
+        pose_timeout=float(values["follow_pose_timeout"]),
+    )

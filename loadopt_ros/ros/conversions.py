@@ -40,10 +40,10 @@ from ..path.spec import MAX_WAYPOINTS, PATH_OBJECTIVES
 from ..request import GivenPose, GivenWrench, PathRequest, TaskRequest, path_task_for, task_for
 from ..request_rules import MAX_NAMES, MAX_TEXT, finite, name_limit  # noqa: F401
 from ..request_rules import weights_by_name  # noqa: F401  (re-exported)
+from ..request_rules import check_pair_count
 from ..result import SolveResult, Status
 from ..task import LoadTask
 from . import task_options
-from .model_source import check_pair_count
 from .params import PARAMETERS
 
 AXES = rules.AXES

@@ -1,5 +1,6 @@
 """Where the robot model comes from: robot_description (parameter or topic), a shipped model or a
-URDF file, the SRDF; the URDF limits checked before pinocchio sees it; ``build_serving_model``
+URDF file, the SRDF; the URDF limits checked before pinocchio sees it (``urdf_bounds``:
+``check_urdf_text``, ``read_urdf_file``); ``build_serving_model``
 (the model, its worker copies, the cell's obstacles and the log's content id).
 
 The cell: ``cell_obstacles_file`` (a YAML file, ``collision.cellfile``) is read when the model
@@ -19,11 +20,10 @@ import numpy as np
 from .. import rules
 from ..collision.cellfile import read_cell_file
 from ..echo import duplicates, plain, shown
-from ..boundedfile import read_bounded
 from ..exceptions import InvalidTask, LoadoptError, ModelError
 from ..model import RobotModel
-from ..request_rules import check_obstacles
-from ..urdf_bounds import count_urdf
+from ..request_rules import check_obstacles, check_pair_count
+from ..urdf_bounds import check_urdf_text, read_urdf_file
 from .params import PARAMETERS
 
 if TYPE_CHECKING:
@@ -42,44 +42,6 @@ class ServingModel:
     copies: Tuple[RobotModel, ...] = ()
     path_model: Optional[RobotModel] = None  # the path action's own copy (ros/path_action.py)
     source: str = ""  # where the URDF and the SRDF came from (ModelInputs.source, srdf_source)
-
-
-# ---------------------------------------------------------------------------- URDF limits
-def check_urdf_text(xml: str, max_bytes: int, max_joints: int, source: str) -> None:
-    """Refuse a URDF that is not XML, larger than ``max_bytes``, declares entities, or has more
-    than ``max_joints`` ``<joint>`` elements under ``<robot>`` (or more links, visuals or
-    collisions than ``urdf_bounds`` allows): a streaming expat count, before pinocchio builds
-    anything. Raises ModelError naming ``source``."""
-    if len(xml) > max_bytes or len(xml.encode("utf-8", "replace")) > max_bytes:
-        raise ModelError(
-            f"{source} is {len(xml)} characters: more than max_urdf_bytes {max_bytes}"
-        )
-    if not xml.lstrip().startswith("<"):
-        raise ModelError(
-            f"{source} is not URDF XML (it does not start with '<'): robot_description holds "
-            "XML only; give a file path in robot_model"
-        )
-    if count_urdf(xml, source, max_joints).joints == 0:
-        raise ModelError(f"{source}: no <robot> with <joint> elements found")
-
-
-def read_urdf_file(path: str, max_bytes: int) -> str:
-    """The text of a regular file of 1 to ``max_bytes`` bytes (files of /proc report 0 and are
-    never read). One error text whether the file is missing, unreadable, not a regular file, too
-    large or not URDF XML: a peer learns only whether a path holds a URDF."""
-    refused = ModelError(
-        f"robot_model {plain(path, 256)!r} is neither a shipped robot model nor a readable "
-        f"regular URDF file of at most max_urdf_bytes {max_bytes}"
-    )
-    try:
-        data = read_bounded(path, max_bytes)
-        if not data.lstrip().startswith(b"<"):
-            raise refused
-        text = data.decode("utf-8")
-        count_urdf(text, "robot_model", 2**31)  # well-formed XML, else the same refusal
-        return text
-    except (ModelError, OSError, ValueError):  # ValueError: a NUL byte, UnicodeDecodeError
-        raise refused from None
 
 
 # ---------------------------------------------------------------------------- model
@@ -242,27 +204,6 @@ def mesh_limits(values: Dict[str, Any]) -> "MeshLimits":
         roots,
         int(get("max_collision_pairs")),
     )
-
-
-def check_pair_count(model: RobotModel, n_obstacles: int, what: str = "obstacles") -> None:
-    """InvalidTask if the self pairs and the robot geometries x ``n_obstacles`` obstacles (an
-    upper bound of the obstacle pairs: touch_links are not taken off) exceed the model's
-    ``max_collision_pairs`` (its ``mesh_limits.max_pairs``)."""
-    if not n_obstacles:
-        return
-    cm = model.collision_model()
-    if cm is None:
-        return
-    from ..collision.meshfiles import DEFAULT
-
-    bound = (getattr(model, "mesh_limits", None) or DEFAULT).max_pairs
-    n = len(cm.self_pairs) + cm.geom.ngeoms * n_obstacles
-    if n > bound:
-        raise InvalidTask(
-            f"{n_obstacles} {what} give {n} collision pairs to check ({len(cm.self_pairs)} self "
-            f"pairs + {cm.geom.ngeoms} robot geometries x {n_obstacles} obstacles): more than "
-            f"max_collision_pairs {bound}"
-        )
 
 
 def check_finite_loads(model: RobotModel) -> None:

@@ -57,7 +57,8 @@ from ..path.settings import PathSettings
 from ..path.timing import time_path
 from ..request import path_task_for, start_configuration
 from ..request_rules import MIN_S_PER_WAYPOINT, check_path_budget  # noqa: F401  (docs name it)
-from . import conversions, path_conversions, variants
+from .. import variants
+from . import conversions, path_conversions
 
 _NO_START = "no start (the IK follower starts at the neutral pose)"
 

@@ -26,7 +26,8 @@ from ..request import start_configuration, task_for
 from ..result import Status
 from ..search import REFERENCE, solve
 from ..taskfile import task_to_dict
-from . import conversions, variants
+from .. import variants
+from . import conversions
 
 MIN_BUDGET = 0.005  # s: a solve needs at least this much of its budget left to start
 _SEEDS = "started from the solver's own IK seeds"

@@ -22,24 +22,42 @@ variant of the same free joints only; another group's request gives its own weig
 """
 
 from collections import OrderedDict
-from typing import TYPE_CHECKING, Any, Callable, Dict, Hashable, List, Optional, Tuple, TypeVar
+from typing import Any, Callable, Dict, Hashable, List, Optional, Protocol, Sequence, Tuple
+from typing import TypeVar
 
 import numpy as np
 
-from ..model import RobotModel
-
-if TYPE_CHECKING:
-    from sensor_msgs.msg import JointState
-
-    from .model_source import ServingModel
+from .model import RobotModel
 
 T = TypeVar("T")
+
+
+class JointState(Protocol):
+    """What is read of a joint_states message (``sensor_msgs/JointState``): names and positions
+    (rad | m), in the same order."""
+
+    @property
+    def name(self) -> Sequence[str]: ...
+
+    @property
+    def position(self) -> Sequence[float]: ...
+
+
+class Serving(Protocol):
+    """What ``default_weights`` reads of the node's serving model (``ros/model_source.py``
+    ServingModel): its model and its default joint weights (None: all 1)."""
+
+    @property
+    def model(self) -> RobotModel: ...
+
+    @property
+    def default_weights(self) -> Optional[np.ndarray]: ...
 
 HELD_STEP = 1e-4  # rad | m: held values are quantised to this step
 MAX_VARIANTS = 4  # models per worker model (a model with collision geometry can be large)
 
 
-def held_from_joint_states(model: RobotModel, msg: Optional["JointState"]) -> Dict[str, float]:
+def held_from_joint_states(model: RobotModel, msg: Optional[JointState]) -> Dict[str, float]:
     """{name: value} of the model's held (non-continuous) joints that ``msg`` (a JointState or
     None) gives with a finite position, quantised to HELD_STEP."""
     if msg is None or not model.held_joints:
@@ -83,7 +101,7 @@ def _cached(model: RobotModel, key: Hashable, build: Callable[[], T]) -> Tuple[T
 
 
 def model_for(
-    model: RobotModel, group: Optional[str], msg: Optional["JointState"]
+    model: RobotModel, group: Optional[str], msg: Optional[JointState]
 ) -> Tuple[RobotModel, Optional[str]]:
     """(the model to solve on, a note for the message or None) for a request with ``group``
     (empty: the model's) and the latest joint_states ``msg`` (or None)."""
@@ -102,7 +120,7 @@ def model_for(
     return base, ("; ".join(notes) or None)
 
 
-def default_weights(serving: "ServingModel", model: RobotModel) -> Optional[np.ndarray]:
+def default_weights(serving: Serving, model: RobotModel) -> Optional[np.ndarray]:
     """The node's default joint weights when ``model`` has the serving model's free joints,
     else None (all 1)."""
     if list(model.joint_names) == list(serving.model.joint_names):
