@@ -53,6 +53,7 @@ class Serving(Protocol):
     @property
     def default_weights(self) -> Optional[np.ndarray]: ...
 
+
 HELD_STEP = 1e-4  # rad | m: held values are quantised to this step
 MAX_VARIANTS = 4  # models per worker model (a model with collision geometry can be large)
 

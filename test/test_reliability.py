@@ -305,7 +305,7 @@ def test_10_loads_checked_at_several_configurations():
     finite loads, while 1e308 kg (outside the descriptor's range, built directly) does not."""
     from loadopt_ros.exceptions import LoadoptError
     from loadopt_ros.model import RobotModel
-    from loadopt_ros.ros.model_source import check_finite_loads
+    from loadopt_ros.model_checks import check_finite_loads
 
     from loadopt_ros.robots import model_info
 

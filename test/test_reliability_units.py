@@ -12,8 +12,8 @@ from loadopt_interfaces.srv import ComputeBestConfiguration as Srv
 from loadopt_ros.exceptions import InvalidTask, ModelError
 from loadopt_ros.result import SolveResult, Status
 from loadopt_ros.ros import conversions as C
+from loadopt_ros import model_checks as MC
 from loadopt_ros import urdf_bounds as U
-from loadopt_ros.ros import model_source as M
 from loadopt_ros.ros import param_files as PF
 from loadopt_ros.ros import params as P
 from loadopt_ros import echo as T
@@ -127,10 +127,10 @@ def test_parameter_coercion():
 
 def test_zeta1_that_leaves_no_range_is_refused():
     model = model_from_parameters(load_parameters("yumi_right"))
-    M.check_zeta1(model, 0.05)
+    MC.check_zeta1(model, 0.05)
     half = float(np.min(model.upper - model.lower)) / 2
     with pytest.raises(Exception, match="leaves no position range"):
-        M.check_zeta1(model, half)
+        MC.check_zeta1(model, half)
 
 
 @pytest.mark.parametrize(

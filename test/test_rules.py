@@ -18,7 +18,8 @@ from loadopt_ros.constraints.arm_angle import STRUCTURES, find_structure
 from loadopt_ros.exceptions import InvalidTask, LoadoptError
 from loadopt_ros.manifold import TaskManifold
 from loadopt_ros.path.pathfile import path_from_dict
-from loadopt_ros.ros import conversions, model_source, params, task_options
+from loadopt_ros import model_checks
+from loadopt_ros.ros import conversions, params, task_options
 from loadopt_ros.ros.requests import request_message
 from loadopt_ros.study import StudyError, geometry, sweeps
 from loadopt_ros.taskfile import task_from_dict
@@ -104,11 +105,11 @@ def test_zeta1_of_half_a_range_is_refused_by_the_solver_and_the_node():
     assert rules.joints_without_range(model.lower, model.upper, 0.5).tolist() == [0]
     for zeta1, ok in ((0.5 - 1e-9, True), (0.5, False), (0.6, False)):
         assert _verdict(lambda: _limited(model, zeta1)) is ok, zeta1
-        assert _verdict(lambda: model_source.check_zeta1(model, zeta1)) is ok, zeta1
+        assert _verdict(lambda: model_checks.check_zeta1(model, zeta1)) is ok, zeta1
     with pytest.raises(InvalidTask, match="leaves no range for joint 'yumi_joint_1_r'"):
         _limited(model, 0.5)
     with pytest.raises(LoadoptError, match=r"leaves no position range on the joints \['yumi_j"):
-        model_source.check_zeta1(model, 0.5)
+        model_checks.check_zeta1(model, 0.5)
     free = np.array([-np.inf, -1.0]), np.array([np.inf, np.inf])
     assert rules.joints_without_range(*free, 10.0).size == 0  # an unlimited side: always a range
 
@@ -151,13 +152,13 @@ def test_arm_angle_clipped_and_the_whole_circle():
 
 def test_arm_angle_structure_one_search(yumi):
     assert find_structure(yumi.joint_names) == STRUCTURES[0]
-    model_source.check_arm_angle(yumi, [-1.0, 0.5])
+    model_checks.check_arm_angle(yumi, [-1.0, 0.5])
     names = ["yumi_joint_2_r", "yumi_joint_3_r"]  # no wrist joint
     assert find_structure(names) is None
     ur = shipped("ur5e_track")
     assert find_structure(ur.joint_names) is None
     with pytest.raises(InvalidTask, match="shoulder-elbow-wrist"):
-        model_source.check_arm_angle(ur, [-1.0, 0.5])
+        model_checks.check_arm_angle(ur, [-1.0, 0.5])
     t = task.LoadTask([0.4, 0.1, 0.4], [1, 0, 0, 0], np.zeros(6), arm_angle_limits=(-1.0, 0.5))
     with pytest.raises(InvalidTask, match="shoulder-elbow-wrist"):
         TaskManifold(ur, t)

@@ -17,11 +17,11 @@ from typing import TYPE_CHECKING, Any, Dict, List, NamedTuple, Optional, Tuple
 
 import numpy as np
 
-from .. import rules
 from ..collision.cellfile import read_cell_file
 from ..echo import duplicates, plain, shown
-from ..exceptions import InvalidTask, LoadoptError, ModelError
+from ..exceptions import LoadoptError, ModelError
 from ..model import RobotModel
+from ..model_checks import check_finite_loads, check_zeta1
 from ..request_rules import check_obstacles, check_pair_count
 from ..urdf_bounds import check_urdf_text, read_urdf_file
 from .params import PARAMETERS
@@ -206,39 +206,6 @@ def mesh_limits(values: Dict[str, Any]) -> "MeshLimits":
     )
 
 
-def check_finite_loads(model: RobotModel) -> None:
-    """Refuse a model whose gravity loads are not finite at the neutral configuration and at 25,
-    50 and 75 % of every joint range (e.g. payload_mass 1e308)."""
-    from ..statics import joint_loads
-
-    configs = [model.neutral()]
-    for frac in (0.25, 0.5, 0.75):
-        q = model.lower + frac * (model.upper - model.lower)
-        configs.append(np.where(np.isfinite(q), q, frac))
-    for q in configs:
-        tau = joint_loads(model, q, np.zeros(6))
-        if not np.all(np.isfinite(tau)):
-            raise LoadoptError(
-                f"the joint loads are not finite (G(q) = {shown(tau.tolist())} at q = "
-                f"{shown(q.tolist())}): check payload_mass {model.payload_mass} and payload_com"
-            )
-
-
-def check_zeta1(model: RobotModel, zeta1: float) -> None:
-    """Refuse a zeta1 that leaves a joint no admissible range (``rules.joints_without_range``:
-    upper - lower <= 2 zeta1); LoadoptError naming the joints and their range (rad | m)."""
-    span = model.upper - model.lower
-    bad = [
-        f"{model.joint_names[i]} ({span[i]:.4g})"
-        for i in rules.joints_without_range(model.lower, model.upper, zeta1)
-    ]
-    if bad:
-        raise LoadoptError(
-            f"zeta1 {zeta1} leaves no position range on the joints {shown(bad)} "
-            "(their range, rad | m, must exceed 2 zeta1)"
-        )
-
-
 def _weights(default_weights: List[float], model: RobotModel) -> Optional[np.ndarray]:
     if not default_weights:
         return None
@@ -309,47 +276,6 @@ def with_cell(serving: ServingModel, cell: tuple, path: str) -> ServingModel:
     parameters["cell_obstacles"] = json.dumps([ob.to_dict() for ob in cell])
     model_id = model_content_id(serving.model.urdf_xml, parameters)
     return replace(serving, model_id=model_id, parameters=parameters)
-
-
-def check_some_admissible(model: RobotModel, values: Dict[str, Any], cell: tuple) -> None:
-    """LoadoptError if, with collision on, a checked pair (self, or against the cell's
-    obstacles) is closer than ``collision_margin`` in every sampled configuration
-    (``collision.always``): every later request would fail. Names the pair and the way out."""
-    from ..collision.always import SAMPLES, always_closer
-
-    if not values.get("collision", True):
-        return
-    margin = float(values.get("collision_margin", PARAMETERS["collision_margin"].default))
-    pair = always_closer(model, margin, cell)
-    if pair is None:
-        return
-    a, b = (plain(x) for x in pair)
-    is_obstacle = b in {ob.id for ob in cell}
-    way_out = (
-        f"add {a!r} to the touch_links of obstacle {b!r} (cell_obstacles_file) or move it"
-        if is_obstacle
-        else "disable the pair in the SRDF (robot_description_semantic, disable_collisions) if "
-        "the links may touch"
-    )
-    raise LoadoptError(
-        f"{a!r} and {b!r} are closer than collision_margin {margin:g} m in all {SAMPLES} sampled "
-        f"configurations within the joint limits, so every request would fail: {way_out}, or "
-        "lower collision_margin"
-    )
-
-
-def check_arm_angle(model: RobotModel, limits: Optional[List[float]]) -> None:
-    """InvalidTask if ``limits`` (the arm_angle_limits parameter) is not empty and the model has
-    no known shoulder-elbow-wrist structure among its free joints."""
-    from ..constraints.arm_angle import STRUCTURES, find_structure
-
-    if not limits:
-        return
-    if find_structure(model.joint_names) is None:
-        raise InvalidTask(
-            f"arm_angle_limits {shown(limits)}: the robot has no shoulder-elbow-wrist structure "
-            f"among its free joints (known: {[list(s) for s in STRUCTURES]}); leave it empty"
-        )
 
 
 def model_content_id(urdf_xml: str, values: Dict[str, Any]) -> str:

@@ -14,15 +14,8 @@ from typing import Any, Callable, Dict, Optional, Set, Tuple
 from ..exceptions import LoadoptError
 from ..request import check_path_max_acceleration
 from ..model import RobotModel
-from .model_source import (
-    ServingModel,
-    build_serving_model,
-    check_arm_angle,
-    check_some_admissible,
-    check_zeta1,
-    read_cell,
-    with_cell,
-)
+from ..model_checks import check_arm_angle, check_some_admissible, check_zeta1
+from .model_source import ServingModel, build_serving_model, read_cell, with_cell
 from .node_log import LogHandle
 from .param_files import probe_log_dir
 from .params import LOG_PARAMETERS, MODEL_PARAMETERS
