@@ -1,5 +1,5 @@
-"""The one bounded file read of the package: URDFs and SRDFs (``urdf_bounds``,
-``ros/model_source.py``), user YAML files (``yamltext.read_text``), cell files
+"""The one bounded file read of the package: URDFs and SRDFs (``urdf_bounds``, the node's
+``robot_model`` and SRDF files too), user YAML files (``yamltext.read_text``), cell files
 (``collision.cellfile``) and the collision meshes' check (``collision.meshfiles``) open files
 here.
 

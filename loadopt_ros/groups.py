@@ -19,7 +19,7 @@ Rules (``free_joint_names``):
 Held values (``held_value``): the caller's value for the joint (the node: the latest
 ``joint_states``), else the joint's neutral value (0 rad | m, continuous 0 rad), clipped into its
 limits. A held value moves bodies and masses, so it is part of the model (rebuilt when it
-changes: ``ros/model_source.py``).
+changes: ``variants.py``).
 """
 
 from typing import Dict, List, Optional
