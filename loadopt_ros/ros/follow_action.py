@@ -21,7 +21,8 @@ Interfaces (relative names: remappable with ``--ros-args -r``):
 
 The loop runs in the goal's executor thread at the goal's rate (a monotonic schedule; a cycle
 that overruns is counted and the next starts at once, never two to catch up). It takes the
-newest message of every stream first (``LoadoptNode.latest_joint_state``); the cycle itself
+newest message of every stream first (``LoadoptNode.latest_joint_state``; joint_states read
+from its bytes: stream_cdr.joint_fields); the cycle itself
 is ``online.FollowSession`` on the action's own model copy (built from the serving state at the
 goal's start). Feedback is every ``FEEDBACK_EVERY``-th status. The session's cycles go into the
 solve log (``solve_log.follow_log``) every ``follow_log_every`` cycles, from a writer thread.
@@ -30,10 +31,12 @@ solve log (``solve_log.follow_log``) every ``follow_log_every`` cycles, from a w
 import threading
 import time
 import traceback
+from typing import Optional
 
 from geometry_msgs.msg import PoseStamped, WrenchStamped
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import ReentrantCallbackGroup
+from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 
@@ -44,7 +47,7 @@ from ..exceptions import LoadoptError
 from ..online import CycleInputs, PoseInput, WrenchInput
 from . import qos
 from .path_action import _queue_depth, action_qos
-from .stream_cdr import pose_fields, wrench_fields
+from .stream_cdr import JointFields, joint_fields, pose_fields, wrench_fields
 
 FEEDBACK_EVERY = 10
 GLOBAL_PERIOD = 1.0  # s between background global solves
@@ -62,6 +65,8 @@ class FollowAction:
         self._pose = None
         self._wrench = None
         self._models = {}  # model_id -> the action's own RobotModel
+        self._js_data: Optional[bytes] = None  # the joint_states last read, and its fields
+        self._js_fields = JointFields(0, 0, (), ())
         sensor = qos.sensor()
         # on the node's stream reader (follow_streams.py), not its executor
         # serialized: the two fixed layouts are read from their bytes (stream_cdr.py)
@@ -101,16 +106,24 @@ class FollowAction:
         with self._lock:
             self._wrench = value
 
+    def _joint_state(self, data: bytes) -> JointFields:
+        """The fields of joint_states ``data``, read once per message (a cycle with no new
+        message reuses them)."""
+        if data is not self._js_data:
+            self._js_fields, self._js_data = joint_fields(data, JointState), data
+        return self._js_fields
+
     def _inputs(self, t0: float) -> CycleInputs:
         """The latest inputs, times relative to the session's start t0 (s)."""
-        js, age = self.node.latest_joint_state()  # takes every stream's newest first
+        data, age = self.node.latest_joint_state(raw=True)  # takes every stream's newest first
         now = time.monotonic()
         with self._lock:
             pose, wrench = self._pose, self._wrench
         names, positions, js_t = (), (), float("nan")
-        if js is not None:
-            age = max(age, self._stamp_age(js))
-            names, positions, js_t = tuple(js.name), tuple(js.position), now - age - t0
+        if data is not None:
+            js = self._joint_state(data)
+            age = max(age, self._stamp_age(js.sec, js.nanosec))
+            names, positions, js_t = js.names, js.positions, now - age - t0
         return CycleInputs(
             now - t0,
             names,
@@ -120,14 +133,13 @@ class FollowAction:
             None if wrench is None else wrench._replace(time=wrench.time - t0),
         )
 
-    def _stamp_age(self, js) -> float:
+    def _stamp_age(self, sec: int, nanosec: int) -> float:
         """s since the joint_states header stamp (the node's clock); a zero stamp (a publisher
         that sets none): 0, so that the arrival time counts (docs/online.md)."""
-        st = js.header.stamp
-        if st.sec == 0 and st.nanosec == 0:
+        if sec == 0 and nanosec == 0:
             return 0.0
         now = self.node.get_clock().now().nanoseconds
-        return (now - (st.sec * 1_000_000_000 + st.nanosec)) * 1e-9
+        return (now - (sec * 1_000_000_000 + nanosec)) * 1e-9
 
     # ------------------------------------------------------------------ the goal
     def _execute(self, goal_handle):

@@ -4,10 +4,10 @@ view and the log (follow_action.py has the interfaces)."""
 import array
 import statistics
 import time
-from typing import Any, Optional
+from typing import Any, Optional, Tuple
 
 import numpy as np
-from builtin_interfaces.msg import Duration
+from builtin_interfaces.msg import Duration, Time
 from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
@@ -16,6 +16,7 @@ from loadopt_interfaces.msg import BranchProposal, FollowStatus
 
 from ..online.global_view import GlobalView, recheck
 from ..task import LoadTask
+from .cdr_write import CommandBytes, duration_parts, split_ns, status_bytes
 from .follow_setup import proposal_threshold
 
 R = Follow.Result
@@ -37,24 +38,29 @@ def status_msg(cycle, k, overruns, stamp) -> FollowStatus:
 
 
 class _Commands:
-    """The command messages of one goal, built once and refilled every cycle (a new message and
-    its Duration per cycle cost more than the cycle's maths)."""
+    """The command messages of one goal as rclpy messages: what cdr_write.CommandBytes falls
+    back to (and what its bytes are tested against)."""
 
-    def __init__(self, names, dt):
+    def __init__(self, names: Any, dt: float) -> None:
         self.cmd = Float64MultiArray()
         self.traj = JointTrajectory()
         self.traj.joint_names = list(names)
         self.point = JointTrajectoryPoint()
-        sec = int(dt)
-        self.point.time_from_start = Duration(sec=sec, nanosec=int(round((dt - sec) * 1e9)))
+        sec, nanosec = duration_parts(dt)
+        self.point.time_from_start = Duration(sec=sec, nanosec=nanosec)
         self.traj.points = [self.point]
 
-    def fill(self, q, stamp):
+    def fill(self, q: Any, sec: int, nanosec: int) -> Tuple[Float64MultiArray, JointTrajectory]:
         data = array.array("d", np.asarray(q, dtype=float).tobytes())
         self.cmd.data = data
         self.point.positions = data
-        self.traj.header.stamp = stamp
+        self.traj.header.stamp = Time(sec=sec, nanosec=nanosec)
         return self.cmd, self.traj
+
+
+def command_bytes(names: Any, dt: float) -> CommandBytes:
+    """The goal's command writer (cdr_write.py), the rclpy messages as its fallback."""
+    return CommandBytes(names, duration_parts(dt), _Commands(names, dt).fill)
 
 
 def proposal_msg(names, prop, switching, stamp) -> BranchProposal:
@@ -137,7 +143,7 @@ class _Loop:
             self.logger = FollowLogger(state, goal, session, model, options, self.node)
         self.k = self.overruns = 0
         self.times, self.last = [], None
-        self.commands = _Commands(self.names, self.dt)
+        self.commands = command_bytes(self.names, self.dt)
         self.braking = 0  # the braking cycles after the loop (brake)
 
     def stop_reason(self, t0):
@@ -162,37 +168,41 @@ class _Loop:
         self.times.append(c.compute_time)
         if c.compute_time > self.dt:
             self.overruns += 1
-        stamp = self.node.get_clock().now().to_msg()
-        st = self.publish(c, stamp, logged)
+        stamp_ns = self.node.get_clock().now().nanoseconds
+        st = self.publish(c, stamp_ns, logged)
         if self.glob is not None:
-            self.global_view(c, inp, stamp)
+            self.global_view(c, inp, stamp_ns)
         if logged:
             self.logger.cycle(self.k, state_before, inp, c, st)
         self.last = c
 
-    def publish(self, c: Any, stamp: Any, logged: bool = False) -> Optional[FollowStatus]:
-        """The command (if any), the status and every FEEDBACK_EVERY-th feedback of cycle c;
-        returns the status message (None when it was not needed: no subscriber, no feedback
-        and not ``logged``)."""
+    def publish(self, c: Any, stamp_ns: int, logged: bool = False) -> Optional[FollowStatus]:
+        """The command (if any), the status and every FEEDBACK_EVERY-th feedback of cycle c,
+        stamped ``stamp_ns`` (the node's clock, ns); the command and the status go out as their
+        serialized bytes (cdr_write.py). Returns the status message, built only for a feedback
+        or ``logged`` cycle (else None)."""
         action = self.action
+        sec, nanosec = split_ns(stamp_ns)
         if c.q is not None:
-            cmd, traj = self.commands.fill(c.q, stamp)
-            action.pub_cmd.publish(cmd)
             # a robot takes one of the two: a message nobody reads is not built into DDS
-            if action.pub_traj.get_subscription_count():
-                action.pub_traj.publish(traj)
+            traj = action.pub_traj.get_subscription_count() > 0
+            cmd_bytes, traj_bytes = self.commands.fill(c.q, sec, nanosec, traj)
+            action.pub_cmd.publish(cmd_bytes)
+            if traj:
+                action.pub_traj.publish(traj_bytes)
         feedback = self.k % FEEDBACK_EVERY == 1
-        subscribed = action.pub_status.get_subscription_count() > 0
-        if not (subscribed or feedback or logged):
-            return None
-        st = status_msg(c, self.k, self.overruns, stamp)
-        if subscribed:
-            action.pub_status.publish(st)
+        st = self._status(c, sec, nanosec) if feedback or logged else None
+        if action.pub_status.get_subscription_count() > 0:
+            whole = lambda: st if st is not None else self._status(c, sec, nanosec)  # noqa: E731
+            action.pub_status.publish(status_bytes(c, self.k, self.overruns, sec, nanosec, whole))
         if feedback:
             fb = Follow.Feedback()
             fb.status = st
             self.gh.publish_feedback(fb)
         return st
+
+    def _status(self, c: Any, sec: int, nanosec: int) -> FollowStatus:
+        return status_msg(c, self.k, self.overruns, Time(sec=sec, nanosec=nanosec))
 
     def brake(self) -> None:
         """At the session's end: braking commands at the acceleration limit until the robot is
@@ -201,19 +211,21 @@ class _Loop:
         while (c := self.session.stop()) is not None:
             self.k += 1
             self.braking += 1
-            self.publish(c, self.node.get_clock().now().to_msg())
+            self.publish(c, self.node.get_clock().now().nanoseconds)
             next_t += self.dt
             sleep = next_t - time.monotonic()
             if sleep > 0:
                 time.sleep(sleep)
 
-    def global_view(self, c, inp, stamp) -> None:
+    def global_view(self, c: Any, inp: Any, stamp_ns: int) -> None:
         prop = self.glob.tick(self.session, c, inp, inp.t)
         if prop is None:
             return
         switching = bool(self.goal.allow_switch) and not self.session.switching
         if switching:
             self.session.switch_to(prop.q, inp.t)
+        sec, nanosec = split_ns(stamp_ns)
+        stamp = Time(sec=sec, nanosec=nanosec)
         self.action.pub_proposal.publish(proposal_msg(self.names, prop, switching, stamp))
         if self.logger is not None:
             self.logger.proposal(prop, switching)

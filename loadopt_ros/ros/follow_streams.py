@@ -30,6 +30,7 @@ from typing import Any, Callable, List, Optional, Tuple
 
 import rclpy
 from rclpy.exceptions import InvalidHandle
+from rclpy.serialization import deserialize_message
 
 Callback = Callable[[Any, float], None]
 
@@ -81,6 +82,30 @@ class StreamReader:
             self.node.destroy_node()
         except Exception:  # noqa: BLE001 - teardown at shutdown is best effort
             pass
+
+
+class LatestMessage:
+    """The newest serialized message of one stream (a ``raw`` subscription's callback: ``put``)
+    and its arrival; ``get`` decodes it with rclpy only for a caller that wants the message."""
+
+    def __init__(self, msg_type: Any) -> None:
+        self.msg_type = msg_type
+        self._lock = threading.Lock()
+        self._data: Optional[bytes] = None
+        self._arrival = 0.0
+
+    def put(self, data: bytes, arrival: float) -> None:
+        with self._lock:
+            self._data, self._arrival = data, arrival
+
+    def get(self, raw: bool = False) -> Tuple[Any, float]:
+        """(the newest message, its bytes if ``raw``, or None; s since its arrival)."""
+        with self._lock:
+            data, arrival = self._data, self._arrival
+        age = time.monotonic() - arrival
+        if data is None or raw:
+            return data, age
+        return deserialize_message(data, self.msg_type), age
 
 
 def arrival_time(info: Optional[dict], now_mono: float, now_ns: int) -> float:

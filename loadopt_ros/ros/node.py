@@ -31,7 +31,6 @@ import threading
 import time
 import traceback
 from dataclasses import replace
-from typing import Optional
 
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
@@ -52,7 +51,7 @@ from .model_source import build_serving_model, model_from_parameters, read_cell
 from .node_log import LogHandle
 from .params import NODE_NAME, PARAMETERS, check_values, raw_values
 from .follow_action import FollowAction
-from .follow_streams import StreamReader
+from .follow_streams import LatestMessage, StreamReader
 from .path_action import PathAction
 from .serving import ServingState, checked, next_state, try_model, with_pool
 from .solving import RequestContext, solve_request
@@ -96,9 +95,7 @@ class LoadoptNode(param_types.NamedTypeRefusals):  # an rclpy Node
         self._closing = threading.Event()
         self._state_lock = threading.Lock()  # held only to swap or take the state
         self._change_lock = threading.RLock()  # held while a change is built and checked
-        self._js_lock = threading.Lock()
-        self._joint_state: Optional[JointState] = None
-        self._joint_state_time = 0.0
+        self._joint_state = LatestMessage(JointState)  # joint_states, as bytes
         self._topic_description = ""
         self._topic_semantic = ""  # the last robot_description_semantic message
         self._state = ServingState(None, "not built yet", None, None, "")
@@ -162,7 +159,8 @@ class LoadoptNode(param_types.NamedTypeRefusals):  # an rclpy Node
         best_effort, latched = qos.sensor(), qos.latched()
         # the 100 Hz streams on a reader of their own (follow_streams.py: not this executor)
         self.streams = StreamReader(self)
-        self.streams.subscribe(JointState, "joint_states", self._on_joint_states, best_effort)
+        js = self._joint_state
+        self.streams.subscribe(JointState, "joint_states", js.put, best_effort, raw=True)
         self.create_subscription(
             String,
             "robot_description",
@@ -300,16 +298,11 @@ class LoadoptNode(param_types.NamedTypeRefusals):  # an rclpy Node
             self._publish(old, new)
 
     # ------------------------------------------------------------------ joint states
-    def _on_joint_states(self, msg: JointState, arrival: float) -> None:
-        with self._js_lock:
-            self._joint_state, self._joint_state_time = msg, arrival
-
-    def latest_joint_state(self):
-        """(the latest joint_states message or None, its age in s); takes what arrived first."""
+    def latest_joint_state(self, raw: bool = False):
+        """(the latest joint_states message, its serialized bytes if ``raw``, or None; its age
+        in s); takes what arrived first."""
         self.streams.poll()
-        with self._js_lock:
-            msg, t = self._joint_state, self._joint_state_time
-        return msg, time.monotonic() - t
+        return self._joint_state.get(raw)
 
     # ------------------------------------------------------------------ service
     def _admit(self) -> str:

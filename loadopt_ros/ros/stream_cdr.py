@@ -1,8 +1,9 @@
-"""The follow streams' fixed-layout messages straight from their serialized bytes: the frame id
-and the numbers of a ``geometry_msgs/PoseStamped`` (position x y z m, orientation x y z w) or a
-``geometry_msgs/WrenchStamped`` (force x y z N, torque x y z N m), without building the rclpy
-message (a nested Python object per field, several times the take of the bytes:
-``python -m bench.follow_cycle_cost``; the follow loop takes one of each every cycle).
+"""The follow streams' messages straight from their serialized bytes: the frame id and the
+numbers of a ``geometry_msgs/PoseStamped`` (position x y z m, orientation x y z w) or a
+``geometry_msgs/WrenchStamped`` (force x y z N, torque x y z N m), and the stamp, names and
+positions of a ``sensor_msgs/JointState``, without building the rclpy message (a nested Python
+object per field, several times the take of the bytes: ``python -m bench.follow_cycle_cost``;
+the follow loop takes one of each every cycle). cdr_write.py writes the same encoding.
 
 The layout is the OMG CDR (XCDR1) encoding ROS 2's middlewares use: a 4-byte encapsulation
 header (``00 01`` little-endian, ``00 00`` big-endian, then 2 option bytes), then relative to its
@@ -14,7 +15,7 @@ recognising the bytes.
 """
 
 import struct
-from typing import Any, Optional, Tuple
+from typing import Any, NamedTuple, Optional, Tuple
 
 from rclpy.serialization import deserialize_message
 
@@ -55,3 +56,81 @@ def wrench_fields(data: bytes, msg_type: Any) -> Decoded:
     msg = deserialize_message(data, msg_type)
     f, t = msg.wrench.force, msg.wrench.torque
     return msg.header.frame_id, (f.x, f.y, f.z, t.x, t.y, t.z)
+
+
+class JointFields(NamedTuple):
+    """What the follow loop reads of a JointState: the header stamp (int32 s, uint32 ns), the
+    names and the positions (rad | m)."""
+
+    sec: int
+    nanosec: int
+    names: Tuple[str, ...]
+    positions: Tuple[float, ...]
+
+
+class _Cursor:
+    """A CDR reader over ``data`` (offsets relative to the encapsulation's end); IndexError /
+    struct.error / UnicodeDecodeError / ValueError when the bytes do not fit."""
+
+    def __init__(self, data: bytes) -> None:
+        self.data, self.pos = data, 0
+        self.order = "<" if data[1] == 1 else ">"
+        self.u32s = struct.Struct(self.order + "I")
+
+    def u32(self) -> int:
+        self.pos += -self.pos % 4
+        (v,) = self.u32s.unpack_from(self.data, HEADER + self.pos)
+        self.pos += 4
+        return int(v)
+
+    def string(self) -> str:
+        length = self.u32()
+        start = HEADER + self.pos
+        if length < 1 or start + length > len(self.data) or self.data[start + length - 1]:
+            raise ValueError("not a CDR string")
+        self.pos += length
+        return self.data[start : start + length - 1].decode("utf-8")
+
+    def f64s(self) -> Tuple[float, ...]:
+        n = self.u32()
+        if n == 0:
+            return ()
+        self.pos += -self.pos % 8
+        if HEADER + self.pos + 8 * n > len(self.data):
+            raise ValueError("sequence past the end")
+        out = struct.unpack_from(f"{self.order}{n}d", self.data, HEADER + self.pos)
+        self.pos += 8 * n
+        return out
+
+
+def _joint_fields(data: bytes) -> Optional[JointFields]:
+    """The JointFields of XCDR1 bytes, or None if they are not XCDR1 or do not fit exactly."""
+    if len(data) < HEADER + 12 or data[0] != 0 or data[1] not in (0, 1):
+        return None
+    try:
+        c = _Cursor(data)
+        sec, nanosec = struct.unpack_from(c.order + "iI", data, HEADER)
+        c.pos = 8
+        c.string()  # frame_id
+        count = c.u32()
+        if 4 * count > len(data):
+            return None
+        names = tuple(c.string() for _ in range(count))
+        positions = c.f64s()
+        c.f64s()  # velocity
+        c.f64s()  # effort
+    except (IndexError, ValueError, struct.error):  # UnicodeDecodeError is a ValueError
+        return None
+    if HEADER + c.pos != len(data):
+        return None
+    return JointFields(sec, nanosec, names, positions)
+
+
+def joint_fields(data: bytes, msg_type: Any) -> JointFields:
+    """The stamp, names and positions of a serialized JointState (``msg_type``'s bytes)."""
+    out = _joint_fields(data)
+    if out is not None:
+        return out
+    msg = deserialize_message(data, msg_type)
+    st = msg.header.stamp
+    return JointFields(st.sec, st.nanosec, tuple(msg.name), tuple(msg.position))

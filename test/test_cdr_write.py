@@ -1,0 +1,199 @@
+"""The follow loop's per-cycle messages written as bytes (cdr_write.py) against rclpy's own
+serializer for many random messages (names of every length mod 8 for the alignment, empty
+arrays, NaN, infinities, big values, non-ASCII text), the fallback for what the writer does not
+take, and a separate rclpy node receiving exactly the values over DDS."""
+
+import math
+import time
+from typing import Any, List, Sequence, Tuple
+
+import numpy as np
+import pytest
+from builtin_interfaces.msg import Time
+from rclpy.serialization import deserialize_message, serialize_message
+from std_msgs.msg import Float64MultiArray
+from trajectory_msgs.msg import JointTrajectory
+
+from loadopt_interfaces.msg import FollowStatus
+from loadopt_ros.online import Cycle
+from loadopt_ros.ros.cdr_write import duration_parts, split_ns, status_bytes
+from loadopt_ros.ros.follow_loop import _Commands, command_bytes, status_msg
+
+ALPHABET = list("abcdefghijklmnopqrstuvwxyz_0123456789") + ["é", "ß", "轴", " ", "/"]
+
+
+def _text(rng: np.random.Generator, longest: int = 23) -> str:
+    return "".join(rng.choice(ALPHABET, size=int(rng.integers(0, longest + 1))))
+
+
+def _values(rng: np.random.Generator, n: int) -> np.ndarray:
+    v = rng.normal(size=n) * 10.0 ** rng.integers(-300, 300, size=n)
+    specials = [np.nan, np.inf, -np.inf, -0.0, 5e-324, 1.7976931348623157e308]
+    for i in range(n):
+        if rng.random() < 0.15:
+            v[i] = specials[int(rng.integers(len(specials)))]
+    return v
+
+
+def _stamp(rng: np.random.Generator) -> Tuple[int, int]:
+    return int(rng.integers(-(2**31), 2**31)), int(rng.integers(0, 10**9))
+
+
+def _commands(names: Sequence[str], dt: float, q: Any, sec: int, ns: int) -> Tuple[bytes, bytes]:
+    """rclpy's bytes of the two command messages, built independently of the writer."""
+    cmd, traj = _Commands(names, dt).fill(q, sec, ns)
+    return serialize_message(cmd), serialize_message(traj)
+
+
+def test_command_bytes_match_rclpy() -> None:
+    rng = np.random.default_rng(7)
+    for trial in range(300):
+        n = trial % 10  # 0 joints: empty arrays
+        names = [_text(rng) for _ in range(n)]
+        dt = float(rng.choice([0.01, 0.001, 0.02, 1.0, 2.5]))
+        writer = command_bytes(names, dt)
+        for _ in range(3):  # a template refilled
+            q, (sec, ns) = _values(rng, n), _stamp(rng)
+            cmd, traj = writer.fill(q, sec, ns, True)
+            assert (cmd, traj) == _commands(names, dt, q, sec, ns)
+            assert writer.fill(q, sec, ns, False) == (cmd, b"")
+
+
+def test_command_values_survive_the_bytes() -> None:
+    names = ["a", "bcd", "joint_7"]
+    q = np.array([np.nan, -0.0, 1e308])
+    cmd, traj = command_bytes(names, 0.01).fill(q, 12, 345, True)
+    m = deserialize_message(cmd, Float64MultiArray)
+    assert np.array_equal(np.array(m.data), q, equal_nan=True) and np.signbit(m.data[1])
+    t = deserialize_message(traj, JointTrajectory)
+    assert list(t.joint_names) == names and (t.header.stamp.sec, t.header.stamp.nanosec) == (12, 345)
+    (point,) = t.points
+    assert np.array_equal(np.array(point.positions), q, equal_nan=True)
+    assert (point.time_from_start.sec, point.time_from_start.nanosec) == (0, 10_000_000)
+    assert list(point.velocities) == [] and list(point.effort) == []
+
+
+def test_commands_fall_back_to_rclpy() -> None:
+    """A name with a NUL (rclpy cuts it there), positions of another count, a stamp out of
+    int32: the bytes are rclpy's."""
+    q = np.array([0.5, -0.25])
+    for names, qq, sec in (
+        (["a\x00b", "c"], q, 5),
+        (["a", "b"], np.array([1.0, 2.0, 3.0]), 5),
+        (["a", "b"], q, 2**31),
+    ):
+        writer = command_bytes(names, 0.01)
+        if sec >= 2**31:
+            with pytest.raises(Exception):  # rclpy refuses it too: no bytes of our own
+                writer.fill(qq, sec, 0, True)
+            continue
+        assert writer.fill(qq, sec, 7, True) == _commands(names, 0.01, qq, sec, 7)
+
+
+def _cycle(rng: np.random.Generator) -> Cycle:
+    e = _values(rng, 6)
+    overloaded = tuple(_text(rng, 9) for _ in range(int(rng.integers(0, 4))))
+    return Cycle(
+        None,
+        bool(rng.random() < 0.5),
+        _text(rng, 40) if rng.random() < 0.7 else "x" * 1003,  # cut to 1000
+        str(rng.choice(["follow", "hold", "switch", "wait", "unreachable"])),
+        e[0],
+        bool(rng.random() < 0.5),
+        _text(rng),
+        e[1],
+        e[2],
+        overloaded,
+        e[3],
+        None,
+        None,
+        e[4],
+    )
+
+
+def test_status_bytes_match_rclpy() -> None:
+    rng = np.random.default_rng(11)
+    for _ in range(500):
+        c, (sec, ns) = _cycle(rng), _stamp(rng)
+        k, overruns = int(rng.integers(0, 2**63)) * 2 + 1, int(rng.integers(0, 2**40))
+        want = serialize_message(status_msg(c, k, overruns, Time(sec=sec, nanosec=ns)))
+
+        def never() -> Any:
+            raise AssertionError("the writer fell back")
+
+        assert status_bytes(c, k, overruns, sec, ns, never) == want
+
+
+def test_status_falls_back_to_rclpy() -> None:
+    rng = np.random.default_rng(3)
+    c = _cycle(rng)._replace(reason="held: a\x00b", overloaded=("j1",))
+    called: List[int] = []
+
+    def fallback() -> FollowStatus:
+        called.append(1)
+        return status_msg(c, 4, 0, Time(sec=1, nanosec=2))
+
+    got = status_bytes(c, 4, 0, 1, 2, fallback)
+    assert called and got == serialize_message(fallback())
+    assert deserialize_message(got, FollowStatus).reason == "held: a"  # rclpy cuts at the NUL
+
+
+def test_time_parts() -> None:
+    assert split_ns(1_700_000_000_123_456_789) == (1_700_000_000, 123_456_789)
+    assert split_ns(0) == (0, 0)
+    assert duration_parts(0.01) == (0, 10_000_000)
+    assert duration_parts(2.5) == (2, 500_000_000)
+    assert duration_parts(math.nextafter(1.0, 0.0)) == (1, 0)
+
+
+def _receive(node: Any, executor: Any, pubs: List[Any], data: List[bytes], got: List[List[Any]]):
+    deadline = time.monotonic() + 20.0
+    while not all(got) and time.monotonic() < deadline:
+        for pub, d in zip(pubs, data):
+            pub.publish(d)
+        executor.spin_once(timeout_sec=0.05)
+
+
+def test_a_separate_node_receives_the_values() -> None:
+    """The bytes published by one rclpy node (the follow loop's publishers: reliable depth 10)
+    and received as messages by a node of another context over DDS."""
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+
+    ctx_pub, ctx_sub = Context(), Context()
+    rclpy.init(context=ctx_pub)
+    rclpy.init(context=ctx_sub)
+    try:
+        pub_node = rclpy.create_node("cdr_write_pub", context=ctx_pub)
+        sub_node = rclpy.create_node("cdr_write_sub", context=ctx_sub)
+        types = (Float64MultiArray, JointTrajectory, FollowStatus)
+        got: List[List[Any]] = [[] for _ in types]
+        for T, box, topic in zip(types, got, ("cmd", "traj", "status")):
+            sub_node.create_subscription(T, f"cdr_write_{topic}", box.append, 10)
+        pubs = [pub_node.create_publisher(T, f"cdr_write_{t}", 10)
+                for T, t in zip(types, ("cmd", "traj", "status"))]
+        names = ["joint_1", "j2", "yumi_joint_3_r"]
+        q = np.array([0.125, -1e-300, np.nan])
+        cmd, traj = command_bytes(names, 0.01).fill(q, 1_700_000_000, 999_999_999, True)
+        c = _cycle(np.random.default_rng(5))._replace(overloaded=("j2", "joint_1"))
+        status = status_bytes(c, 123, 4, 1_700_000_000, 1, lambda: None)
+        executor = SingleThreadedExecutor(context=ctx_sub)
+        executor.add_node(sub_node)
+        _receive(sub_node, executor, pubs, [cmd, traj, status], got)
+        assert all(got), "not every message arrived over DDS within 20 s"
+        assert np.array_equal(np.array(got[0][0].data), q, equal_nan=True)
+        t = got[1][0]
+        assert list(t.joint_names) == names and t.header.stamp.nanosec == 999_999_999
+        assert np.array_equal(np.array(t.points[0].positions), q, equal_nan=True)
+        s = got[2][0]
+        assert (s.cycle, s.overruns, s.mode, s.reason) == (123, 4, c.mode, c.reason[:1000])
+        assert list(s.overloaded) == ["j2", "joint_1"] and s.held == c.held
+        for name in ("cost", "position_error", "rotation_error", "tracking_error"):
+            assert np.array_equal(getattr(s, name), getattr(c, name), equal_nan=True)
+        executor.shutdown()
+        pub_node.destroy_node()
+        sub_node.destroy_node()
+    finally:
+        rclpy.shutdown(context=ctx_pub)
+        rclpy.shutdown(context=ctx_sub)
