@@ -14,6 +14,11 @@ stream message costs to take:
    ``PoseStamped``, ``WrenchStamped`` and ``JointState`` (7 joints) over Fast DDS on loopback,
    as an rclpy message and as serialized bytes (``raw``), in microseconds: publish + take minus
    publish alone, each the median of ``--takes`` rounds.
+4. A publish of each per-cycle message of the follow loop (``~/joint_commands``
+   Float64MultiArray, ``~/joint_trajectory`` JointTrajectory, ``~/follow_status`` FollowStatus;
+   7 joints) with a subscriber matched, as the loop built it before (the rclpy message filled,
+   then published) and as it does now (its CDR bytes written by ``loadopt_ros.ros.cdr_write``,
+   then published), in microseconds per message: the median of ``--takes`` rounds.
 
 No figure here is a target: they explain bench/follow_node_bench's (docs/benchmarks.md "Follow
 mode over DDS"). On a shared machine the cold figures depend on what else runs.
@@ -147,6 +152,72 @@ def _take_us(node: Any, T: Any, msg: Any, raw: bool, rounds: int, profile: Any) 
     return 1e6 * (float(np.median(both)) - float(np.median(alone))) / 2.0
 
 
+def publish_costs(rounds: int) -> Dict[str, Dict[str, float]]:
+    """{message: {"message": us, "bytes": us}} of one fill + publish of the loop's messages."""
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    import rclpy
+    from builtin_interfaces.msg import Time
+    from rclpy.context import Context
+
+    from loadopt_interfaces.msg import FollowStatus
+    from loadopt_ros.online import Cycle
+    from loadopt_ros.ros.cdr_write import status_bytes
+    from loadopt_ros.ros.follow_loop import _Commands, command_bytes, status_msg
+
+    names = [f"yumi_joint_{i}_r" for i in range(7)]
+    q = np.array(Q0)
+    c = Cycle(q, False, "", "follow", 12.5, False, "velocity limit of yumi_joint_2_r", 1e-6,
+              2e-6, (), 3e-4, None, None, 4e-4)
+    msgs, writer = _Commands(names, 0.01), command_bytes(names, 0.01)
+    ways: Dict[str, Dict[str, Callable[[], Any]]] = {
+        "Float64MultiArray": {
+            "message": lambda: msgs.fill(q, 5, 6)[0],
+            "bytes": lambda: writer.fill(q, 5, 6, False)[0],
+        },
+        "JointTrajectory": {
+            "message": lambda: msgs.fill(q, 5, 6)[1],
+            "bytes": lambda: writer.fill(q, 5, 6, True)[1],
+        },
+        "FollowStatus": {
+            "message": lambda: status_msg(c, 9, 0, Time(sec=5, nanosec=6)),
+            "bytes": lambda: status_bytes(c, 9, 0, 5, 6, lambda: None),
+        },
+    }
+    types = {"Float64MultiArray": type(msgs.cmd), "JointTrajectory": type(msgs.traj),
+             "FollowStatus": FollowStatus}
+    ctx = Context()
+    rclpy.init(context=ctx)
+    out: Dict[str, Dict[str, float]] = {}
+    try:
+        node = rclpy.create_node("follow_publish_cost", context=ctx)
+        for name, T in types.items():
+            topic = f"follow_publish_cost_{name}"
+            node.create_subscription(T, topic, lambda _m: None, 10, raw=True)
+            pub = node.create_publisher(T, topic, 10)
+            deadline = time.monotonic() + 10.0
+            while pub.get_subscription_count() == 0 and time.monotonic() < deadline:
+                time.sleep(0.05)
+            out[name] = {kind: _publish_us(pub, make, rounds) for kind, make in ways[name].items()}
+        node.destroy_node()
+    finally:
+        rclpy.shutdown(context=ctx)
+    return out
+
+
+def _publish_us(pub: Any, make: Callable[[], Any], rounds: int) -> float:
+    times = []
+    for _ in range(rounds):
+        t0 = time.perf_counter()
+        pub.publish(make())
+        times.append(time.perf_counter() - t0)
+    return 1e6 * float(np.median(times))
+
+
+def _ros_figures(f: Dict[str, Any], takes: int) -> None:
+    f["take_us"] = take_costs(takes)
+    f["publish_us"] = publish_costs(takes)
+
+
 def main(argv: Optional[List[str]] = None) -> int:
     ap = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -166,13 +237,13 @@ def main(argv: Optional[List[str]] = None) -> int:
         f[f"cycle_cpu_ms_{name}"] = {"median": float(np.median(ms)), "mean": float(np.mean(ms))}
     f["python_calls_per_cycle"] = calls_per_cycle(model, min(args.cycles, 200))
     if "ROS_DOMAIN_ID" in os.environ:
-        f["take_us"] = take_costs(args.takes)
+        _ros_figures(f, args.takes)
     else:  # a private domain id in 1..100
         import domain_coordinator
 
         with domain_coordinator.domain_id() as domain:
             os.environ["ROS_DOMAIN_ID"] = str(domain)
-            f["take_us"] = take_costs(args.takes)
+            _ros_figures(f, args.takes)
     text = json.dumps(f, indent=1)
     print(text)
     if args.json:

@@ -1,14 +1,19 @@
 """The follow loop's per-cycle messages written as bytes (cdr_write.py) against rclpy's own
 serializer for many random messages (names of every length mod 8 for the alignment, empty
 arrays, NaN, infinities, big values, non-ASCII text), the fallback for what the writer does not
-take, and a separate rclpy node receiving exactly the values over DDS."""
+take, and a separate rclpy node receiving exactly the values over DDS.
+
+Byte for byte where it means something: rclpy's serializer leaves its buffer's old contents in
+the alignment padding and sizes its bytes by an estimate (up to a few bytes more at the end), so
+the comparison is (1) every byte outside the writer's padding equal to rclpy's, the padding
+zeros and rclpy's bytes at most SLACK longer, and (2) rclpy's deserializer reading the writer's
+bytes back into exactly the fields (bit for bit: NaN, -0.0)."""
 
 import math
 import time
 from typing import Any, List, Sequence, Tuple
 
 import numpy as np
-import pytest
 from builtin_interfaces.msg import Time
 from rclpy.serialization import deserialize_message, serialize_message
 from std_msgs.msg import Float64MultiArray
@@ -16,8 +21,10 @@ from trajectory_msgs.msg import JointTrajectory
 
 from loadopt_interfaces.msg import FollowStatus
 from loadopt_ros.online import Cycle
-from loadopt_ros.ros.cdr_write import duration_parts, split_ns, status_bytes
+from loadopt_ros.ros.cdr_write import duration_parts, split_ns, status_bytes, status_writer
 from loadopt_ros.ros.follow_loop import _Commands, command_bytes, status_msg
+
+SLACK = 16  # bytes rclpy's size estimate may add after the last field
 
 ALPHABET = list("abcdefghijklmnopqrstuvwxyz_0123456789") + ["é", "ß", "轴", " ", "/"]
 
@@ -39,10 +46,41 @@ def _stamp(rng: np.random.Generator) -> Tuple[int, int]:
     return int(rng.integers(-(2**31), 2**31)), int(rng.integers(0, 10**9))
 
 
-def _commands(names: Sequence[str], dt: float, q: Any, sec: int, ns: int) -> Tuple[bytes, bytes]:
-    """rclpy's bytes of the two command messages, built independently of the writer."""
-    cmd, traj = _Commands(names, dt).fill(q, sec, ns)
-    return serialize_message(cmd), serialize_message(traj)
+def _commands(names: Sequence[str], dt: float, q: Any, sec: int, ns: int) -> Tuple[Any, Any]:
+    """The two command messages as rclpy messages, built independently of the writer."""
+    return _Commands(names, dt).fill(q, sec, ns)
+
+
+def _same_bytes(mine: bytes, pads: List[Tuple[int, int]], rclpy_bytes: bytes) -> None:
+    """``mine`` is rclpy's bytes but for the padding (zeros in mine) and rclpy's slack."""
+    assert len(mine) <= len(rclpy_bytes) <= len(mine) + SLACK
+    theirs = bytearray(rclpy_bytes[: len(mine)])
+    for a, b in pads:
+        assert mine[a:b] == b"\x00" * (b - a)
+        theirs[a:b] = b"\x00" * (b - a)
+    assert mine == bytes(theirs)
+
+
+def _bits(values: Any) -> bytes:
+    return np.asarray(list(values), dtype="<f8").tobytes()
+
+
+def _same_fields(a: Any, b: Any) -> None:
+    """Two rosidl messages field by field, float64 arrays and floats bit for bit."""
+    for name in a.get_fields_and_field_types():
+        x, y = getattr(a, name), getattr(b, name)
+        if hasattr(x, "get_fields_and_field_types"):
+            _same_fields(x, y)
+        elif isinstance(x, float):
+            assert _bits([x]) == _bits([y]), name
+        elif isinstance(x, list) and x and hasattr(x[0], "get_fields_and_field_types"):
+            assert len(x) == len(y)
+            for u, v in zip(x, y):
+                _same_fields(u, v)
+        elif hasattr(x, "typecode") or isinstance(x, np.ndarray):
+            assert _bits(x) == _bits(y), name
+        else:
+            assert x == y, name
 
 
 def test_command_bytes_match_rclpy() -> None:
@@ -52,10 +90,15 @@ def test_command_bytes_match_rclpy() -> None:
         names = [_text(rng) for _ in range(n)]
         dt = float(rng.choice([0.01, 0.001, 0.02, 1.0, 2.5]))
         writer = command_bytes(names, dt)
+        assert writer.traj is not None
         for _ in range(3):  # a template refilled
             q, (sec, ns) = _values(rng, n), _stamp(rng)
             cmd, traj = writer.fill(q, sec, ns, True)
-            assert (cmd, traj) == _commands(names, dt, q, sec, ns)
+            want_cmd, want_traj = _commands(names, dt, q, sec, ns)
+            _same_bytes(cmd, writer.cmd.pads, serialize_message(want_cmd))
+            _same_bytes(traj, writer.traj.pads, serialize_message(want_traj))
+            _same_fields(deserialize_message(cmd, Float64MultiArray), want_cmd)
+            _same_fields(deserialize_message(traj, JointTrajectory), want_traj)
             assert writer.fill(q, sec, ns, False) == (cmd, b"")
 
 
@@ -83,11 +126,18 @@ def test_commands_fall_back_to_rclpy() -> None:
         (["a", "b"], q, 2**31),
     ):
         writer = command_bytes(names, 0.01)
-        if sec >= 2**31:
-            with pytest.raises(Exception):  # rclpy refuses it too: no bytes of our own
-                writer.fill(qq, sec, 0, True)
-            continue
-        assert writer.fill(qq, sec, 7, True) == _commands(names, 0.01, qq, sec, 7)
+        cmd, traj = writer.fill(qq, sec, 7, True)
+        want_cmd, want_traj = _commands(names, 0.01, qq, sec, 7)
+        if sec >= 2**31:  # whatever rclpy makes of it (it does not check the range)
+            want = deserialize_message(serialize_message(want_traj), JointTrajectory)
+            _same_fields(deserialize_message(traj, JointTrajectory), want)
+        _same_fields(deserialize_message(cmd, Float64MultiArray), want_cmd)
+        got_traj = deserialize_message(traj, JointTrajectory)
+        assert _bits(got_traj.points[0].positions) == _bits(qq)
+        assert got_traj.header.stamp.sec == sec - (2**32 if sec >= 2**31 else 0)  # rclpy wraps
+    got = deserialize_message(command_bytes(["a\x00b", "c"], 0.01).fill(q, 1, 2, True)[1],
+                              JointTrajectory)
+    assert list(got.joint_names) == ["a", "c"]  # what rclpy puts on the wire
 
 
 def _cycle(rng: np.random.Generator) -> Cycle:
@@ -116,12 +166,13 @@ def test_status_bytes_match_rclpy() -> None:
     for _ in range(500):
         c, (sec, ns) = _cycle(rng), _stamp(rng)
         k, overruns = int(rng.integers(0, 2**63)) * 2 + 1, int(rng.integers(0, 2**40))
-        want = serialize_message(status_msg(c, k, overruns, Time(sec=sec, nanosec=ns)))
-
-        def never() -> Any:
-            raise AssertionError("the writer fell back")
-
-        assert status_bytes(c, k, overruns, sec, ns, never) == want
+        msg = status_msg(c, k, overruns, Time(sec=sec, nanosec=ns))
+        w = status_writer(c, k, overruns, sec, ns)
+        assert w is not None  # not the fallback
+        mine = status_bytes(c, k, overruns, sec, ns, lambda: None)
+        assert mine == w.bytes()
+        _same_bytes(mine, w.pads, serialize_message(msg))
+        _same_fields(deserialize_message(mine, FollowStatus), msg)
 
 
 def test_status_falls_back_to_rclpy() -> None:
@@ -134,7 +185,7 @@ def test_status_falls_back_to_rclpy() -> None:
         return status_msg(c, 4, 0, Time(sec=1, nanosec=2))
 
     got = status_bytes(c, 4, 0, 1, 2, fallback)
-    assert called and got == serialize_message(fallback())
+    assert called and status_writer(c, 4, 0, 1, 2) is None
     assert deserialize_message(got, FollowStatus).reason == "held: a"  # rclpy cuts at the NUL
 
 

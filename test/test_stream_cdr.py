@@ -1,4 +1,5 @@
-"""The follow streams' readers: stream_cdr (the bytes of PoseStamped and WrenchStamped) against
+"""The follow streams' readers: stream_cdr (the bytes of PoseStamped, WrenchStamped and
+JointState) against
 rclpy's own serialization, the fallback for bytes it does not recognise, the bytes Fast DDS
 delivers, and follow_streams' arrival time."""
 
@@ -9,9 +10,18 @@ import numpy as np
 import pytest
 from geometry_msgs.msg import PoseStamped, WrenchStamped
 from rclpy.serialization import serialize_message
+from sensor_msgs.msg import JointState
 
-from loadopt_ros.ros.follow_streams import arrival_time
-from loadopt_ros.ros.stream_cdr import _fields, pose_fields, wrench_fields
+from loadopt_ros.ros.follow_streams import LatestMessage, arrival_time
+from loadopt_ros.ros.stream_cdr import (
+    SLACK,
+    JointFields,
+    _fields,
+    _joint_fields,
+    joint_fields,
+    pose_fields,
+    wrench_fields,
+)
 
 FRAMES = ["", "a", "ab", "abc", "abcd", "tool0", "yumi_body", "yumi_tcp_r_01", "/base", "é_frame"]
 
@@ -116,3 +126,105 @@ def test_arrival_time() -> None:
     assert arrival_time({"received_timestamp": 0}, 50.0, now_ns) == 50.0  # none given: the take
     assert arrival_time(None, 50.0, now_ns) == 50.0
     assert arrival_time({"received_timestamp": now_ns + 5}, 50.0, now_ns) == 50.0  # never later
+
+
+def _joint_state(rng: np.random.Generator, n: int) -> JointState:
+    m = JointState()
+    m.header.stamp.sec = int(rng.integers(-(2**31), 2**31))
+    m.header.stamp.nanosec = int(rng.integers(0, 10**9))
+    m.header.frame_id = FRAMES[int(rng.integers(len(FRAMES)))]
+    m.name = [FRAMES[int(rng.integers(len(FRAMES)))] + "j" * int(rng.integers(0, 9)) for _ in range(n)]
+    m.position = [float(x) for x in rng.normal(size=n) * 10.0 ** rng.integers(-300, 300, size=n)]
+    # velocity and effort: absent, or of any length (the reader skips them)
+    m.velocity = [float(x) for x in rng.normal(size=int(rng.choice([0, n, 3])))]
+    m.effort = [float(x) for x in rng.normal(size=int(rng.choice([0, n, 1])))]
+    return m
+
+
+def test_joint_state_bytes_match_rclpy() -> None:
+    rng = np.random.default_rng(2)
+    for trial in range(400):
+        n = trial % 9
+        m = _joint_state(rng, n)
+        if trial % 7 == 3:
+            m.position = []  # names without positions: passed on as they are
+        want = JointFields(
+            m.header.stamp.sec, m.header.stamp.nanosec, tuple(m.name), tuple(m.position)
+        )
+        data = serialize_message(m)
+        assert _joint_fields(data) == want  # the fast path, not the fallback
+        assert joint_fields(data, JointState) == want
+
+
+def test_joint_state_special_values_and_big_endian() -> None:
+    v = [np.nan, np.inf, -np.inf, -0.0, 5e-324, 1.7976931348623157e308, 1.0]
+    m = JointState(name=[f"j{i}" for i in range(7)], position=v)
+    got = _joint_fields(serialize_message(m))
+    assert got is not None and np.array_equal(np.array(got.positions), v, equal_nan=True)
+    assert np.signbit(got.positions[3])
+    # big-endian (encapsulation 00 00), written by hand from the layout: stamp, frame "b",
+    # names ["ab"], positions [1.5], velocity [], effort []
+    body = struct.pack(">iI", 7, 9) + struct.pack(">I", 2) + b"b\x00" + b"\x00\x00"
+    body += struct.pack(">I", 1) + struct.pack(">I", 3) + b"ab\x00" + b"\x00"
+    body += struct.pack(">I", 1) + struct.pack(">d", 1.5) + struct.pack(">II", 0, 0)
+    assert _joint_fields(b"\x00\x00\x00\x00" + body) == JointFields(7, 9, ("ab",), (1.5,))
+
+
+def test_unrecognised_joint_state_bytes_go_through_rclpy() -> None:
+    m = JointState(name=["a", "b"], position=[1.0, 2.0])
+    m.header.stamp.sec = 3
+    data = serialize_message(m)
+    want = JointFields(3, 0, ("a", "b"), (1.0, 2.0))
+    assert _joint_fields(data + b"\x00" * 4) == want  # within rclpy's slack
+    assert _joint_fields(data + b"\x00" * (SLACK + 8)) is None  # more: not this layout
+    assert joint_fields(data + b"\x00" * (SLACK + 8), JointState) == want
+    for bad in (data[:40], data[:20], data[:1] + b"\x07" + data[2:]):  # cut, another kind
+        assert _joint_fields(bad) is None
+    huge = bytearray(data)
+    huge[4 + 16 : 4 + 20] = struct.pack("<I", 2**31)  # a name count that does not fit
+    assert _joint_fields(bytes(huge)) is None
+    with pytest.raises(Exception):
+        joint_fields(bytes(huge), JointState)
+
+
+def test_latest_message_decodes_on_demand() -> None:
+    box = LatestMessage(JointState)
+    assert box.get()[0] is None and box.get(raw=True)[0] is None
+    m = JointState(name=["a"], position=[0.5])
+    data = serialize_message(m)
+    box.put(data, time.monotonic() - 2.0)
+    raw, age = box.get(raw=True)
+    assert raw is data and 2.0 <= age < 60.0
+    msg, _ = box.get()
+    assert isinstance(msg, JointState) and list(msg.name) == ["a"] and list(msg.position) == [0.5]
+
+
+def test_joint_state_bytes_fast_dds_delivers_take_the_fast_path() -> None:
+    import rclpy
+    from rclpy.context import Context
+
+    from loadopt_ros.ros import qos
+
+    ctx = Context()
+    rclpy.init(context=ctx)
+    try:
+        node = rclpy.create_node("stream_cdr_js_test", context=ctx)
+        sub = node.create_subscription(
+            JointState, "cdr_js", lambda _m: None, qos.sensor(), raw=True
+        )
+        pub = node.create_publisher(JointState, "cdr_js", 10)
+        m = _joint_state(np.random.default_rng(1), 7)
+        taken = None
+        deadline = time.monotonic() + 10.0
+        while taken is None and time.monotonic() < deadline:
+            pub.publish(m)
+            time.sleep(0.05)
+            with sub.handle:
+                taken = sub.handle.take_message(sub.msg_type, sub.raw)
+        assert taken is not None, "no message over DDS within 10 s"
+        got = _joint_fields(taken[0])
+        assert got is not None and got.names == tuple(m.name)
+        assert got.positions == tuple(m.position)
+        node.destroy_node()
+    finally:
+        rclpy.shutdown(context=ctx)

@@ -30,13 +30,19 @@ _U64_MAX = 2**64 - 1
 
 
 class Writer:
-    """A CDR little-endian body, alignment counted from the encapsulation's end."""
+    """A CDR little-endian body, alignment counted from the encapsulation's end; ``pads``: the
+    (start, end) of every alignment padding (zeros here; rclpy's serializer leaves whatever its
+    buffer held there)."""
 
     def __init__(self) -> None:
         self.buf = bytearray(ENCAPSULATION)
+        self.pads: List[Tuple[int, int]] = []
 
     def _align(self, size: int) -> None:
-        self.buf += b"\x00" * (-(len(self.buf) - 4) % size)
+        pad = -(len(self.buf) - 4) % size
+        if pad:
+            self.pads.append((len(self.buf), len(self.buf) + pad))
+            self.buf += b"\x00" * pad
 
     def offset(self) -> int:
         """The next byte's index in ``bytes()`` (the encapsulation included)."""
@@ -92,7 +98,7 @@ class _Template:
     float64 (at ``data_at``) are rewritten per message."""
 
     def __init__(self, w: Writer, stamp_at: Optional[int], data_at: int, n: int) -> None:
-        self.buf = bytearray(w.buf)
+        self.buf, self.pads = bytearray(w.buf), list(w.pads)
         self.stamp_at, self.data_at, self.end = stamp_at, data_at, data_at + 8 * n
 
     def fill(self, q_le: bytes, sec: int, nanosec: int) -> bytes:
@@ -166,6 +172,12 @@ def status_bytes(
     """A FollowStatus of cycle number ``k`` (``online.Cycle``) as bytes, the same fields as
     follow_loop.status_msg; ``fallback()`` gives that rclpy message for what the writer does
     not take."""
+    w = status_writer(cycle, k, overruns, sec, nanosec)
+    return serialize_message(fallback()) if w is None else w.bytes()
+
+
+def status_writer(cycle: Any, k: int, overruns: int, sec: int, nanosec: int) -> Optional[Writer]:
+    """The Writer of status_bytes, or None for what it does not take."""
     reason = cycle.reason[:1000]
     texts: List[str] = [cycle.mode, reason, cycle.active, *cycle.overloaded]
     if not (
@@ -174,7 +186,7 @@ def status_bytes(
         and 0 <= overruns <= _U64_MAX
         and _int32(sec)
     ):
-        return serialize_message(fallback())
+        return None
     w = Writer()
     w.stamp(sec, nanosec)
     w.string("")  # frame_id
@@ -190,7 +202,7 @@ def status_bytes(
     w.strings(list(cycle.overloaded))
     w.f64(float(cycle.compute_time))
     w.u64(int(overruns))
-    return w.bytes()
+    return w
 
 
 def split_ns(ns: int) -> Tuple[int, int]:

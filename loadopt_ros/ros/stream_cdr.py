@@ -58,6 +58,12 @@ def wrench_fields(data: bytes, msg_type: Any) -> Decoded:
     return msg.header.frame_id, (f.x, f.y, f.z, t.x, t.y, t.z)
 
 
+# bytes after a JointState's last field that are read as its end, not as another layout:
+# ``rclpy.serialization.serialize_message`` (rmw_serialize) sizes its bytes by an estimate that
+# counts the alignment of the three float64 sequences even when they are empty (up to 12 bytes)
+SLACK = 16
+
+
 class JointFields(NamedTuple):
     """What the follow loop reads of a JointState: the header stamp (int32 s, uint32 ns), the
     names and the positions (rad | m)."""
@@ -104,7 +110,8 @@ class _Cursor:
 
 
 def _joint_fields(data: bytes) -> Optional[JointFields]:
-    """The JointFields of XCDR1 bytes, or None if they are not XCDR1 or do not fit exactly."""
+    """The JointFields of XCDR1 bytes, or None if they are not XCDR1, do not fit or leave more
+    than SLACK bytes after the last field."""
     if len(data) < HEADER + 12 or data[0] != 0 or data[1] not in (0, 1):
         return None
     try:
@@ -121,7 +128,7 @@ def _joint_fields(data: bytes) -> Optional[JointFields]:
         c.f64s()  # effort
     except (IndexError, ValueError, struct.error):  # UnicodeDecodeError is a ValueError
         return None
-    if HEADER + c.pos != len(data):
+    if not 0 <= len(data) - HEADER - c.pos <= SLACK:
         return None
     return JointFields(sec, nanosec, names, positions)
 
