@@ -166,8 +166,22 @@ def publish_costs(rounds: int) -> Dict[str, Dict[str, float]]:
 
     names = [f"yumi_joint_{i}_r" for i in range(7)]
     q = np.array(Q0)
-    c = Cycle(q, False, "", "follow", 12.5, False, "velocity limit of yumi_joint_2_r", 1e-6,
-              2e-6, (), 3e-4, None, None, 4e-4)
+    c = Cycle(
+        q,
+        False,
+        "",
+        "follow",
+        12.5,
+        False,
+        "velocity limit of yumi_joint_2_r",
+        1e-6,
+        2e-6,
+        (),
+        3e-4,
+        None,
+        None,
+        4e-4,
+    )
     msgs, writer = _Commands(names, 0.01), command_bytes(names, 0.01)
     ways: Dict[str, Dict[str, Callable[[], Any]]] = {
         "Float64MultiArray": {
@@ -183,8 +197,11 @@ def publish_costs(rounds: int) -> Dict[str, Dict[str, float]]:
             "bytes": lambda: status_bytes(c, 9, 0, 5, 6, lambda: None),
         },
     }
-    types = {"Float64MultiArray": type(msgs.cmd), "JointTrajectory": type(msgs.traj),
-             "FollowStatus": FollowStatus}
+    types = {
+        "Float64MultiArray": type(msgs.cmd),
+        "JointTrajectory": type(msgs.traj),
+        "FollowStatus": FollowStatus,
+    }
     ctx = Context()
     rclpy.init(context=ctx)
     out: Dict[str, Dict[str, float]] = {}

@@ -109,7 +109,10 @@ def test_command_values_survive_the_bytes() -> None:
     m = deserialize_message(cmd, Float64MultiArray)
     assert np.array_equal(np.array(m.data), q, equal_nan=True) and np.signbit(m.data[1])
     t = deserialize_message(traj, JointTrajectory)
-    assert list(t.joint_names) == names and (t.header.stamp.sec, t.header.stamp.nanosec) == (12, 345)
+    assert list(t.joint_names) == names and (t.header.stamp.sec, t.header.stamp.nanosec) == (
+        12,
+        345,
+    )
     (point,) = t.points
     assert np.array_equal(np.array(point.positions), q, equal_nan=True)
     assert (point.time_from_start.sec, point.time_from_start.nanosec) == (0, 10_000_000)
@@ -135,8 +138,9 @@ def test_commands_fall_back_to_rclpy() -> None:
         got_traj = deserialize_message(traj, JointTrajectory)
         assert _bits(got_traj.points[0].positions) == _bits(qq)
         assert got_traj.header.stamp.sec == sec - (2**32 if sec >= 2**31 else 0)  # rclpy wraps
-    got = deserialize_message(command_bytes(["a\x00b", "c"], 0.01).fill(q, 1, 2, True)[1],
-                              JointTrajectory)
+    got = deserialize_message(
+        command_bytes(["a\x00b", "c"], 0.01).fill(q, 1, 2, True)[1], JointTrajectory
+    )
     assert list(got.joint_names) == ["a", "c"]  # what rclpy puts on the wire
 
 
@@ -222,8 +226,10 @@ def test_a_separate_node_receives_the_values() -> None:
         got: List[List[Any]] = [[] for _ in types]
         for T, box, topic in zip(types, got, ("cmd", "traj", "status")):
             sub_node.create_subscription(T, f"cdr_write_{topic}", box.append, 10)
-        pubs = [pub_node.create_publisher(T, f"cdr_write_{t}", 10)
-                for T, t in zip(types, ("cmd", "traj", "status"))]
+        pubs = [
+            pub_node.create_publisher(T, f"cdr_write_{t}", 10)
+            for T, t in zip(types, ("cmd", "traj", "status"))
+        ]
         names = ["joint_1", "j2", "yumi_joint_3_r"]
         q = np.array([0.125, -1e-300, np.nan])
         cmd, traj = command_bytes(names, 0.01).fill(q, 1_700_000_000, 999_999_999, True)

@@ -62,7 +62,10 @@ def test_status_only_for_a_subscriber_a_feedback_or_the_log() -> None:
             built.append(st is not None)
             if st is not None:
                 assert st.cycle == k and st.cost == 1.0
-                assert (st.header.stamp.sec, st.header.stamp.nanosec) == (1_700_000_000, 250_000_000)
+                assert (st.header.stamp.sec, st.header.stamp.nanosec) == (
+                    1_700_000_000,
+                    250_000_000,
+                )
         sent = [deserialize_message(b, FollowStatus) for b in loop.action.pub_status.sent]
         feedback_cycles = [k for k in cycles if k % FEEDBACK_EVERY == 1]
         assert [fb.status.cycle for fb in loop.feedback] == feedback_cycles

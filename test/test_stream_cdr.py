@@ -133,7 +133,9 @@ def _joint_state(rng: np.random.Generator, n: int) -> JointState:
     m.header.stamp.sec = int(rng.integers(-(2**31), 2**31))
     m.header.stamp.nanosec = int(rng.integers(0, 10**9))
     m.header.frame_id = FRAMES[int(rng.integers(len(FRAMES)))]
-    m.name = [FRAMES[int(rng.integers(len(FRAMES)))] + "j" * int(rng.integers(0, 9)) for _ in range(n)]
+    m.name = [
+        FRAMES[int(rng.integers(len(FRAMES)))] + "j" * int(rng.integers(0, 9)) for _ in range(n)
+    ]
     m.position = [float(x) for x in rng.normal(size=n) * 10.0 ** rng.integers(-300, 300, size=n)]
     # velocity and effort: absent, or of any length (the reader skips them)
     m.velocity = [float(x) for x in rng.normal(size=int(rng.choice([0, n, 3])))]
