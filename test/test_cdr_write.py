@@ -254,3 +254,28 @@ def test_a_separate_node_receives_the_values() -> None:
     finally:
         rclpy.shutdown(context=ctx_pub)
         rclpy.shutdown(context=ctx_sub)
+
+
+def test_clock_ns_reads_the_node_clock() -> None:
+    import rclpy
+    from rclpy.clock import ClockType
+    from rclpy.context import Context
+    from rclpy.time import Time as RclpyTime
+
+    from loadopt_ros.ros.cdr_write import clock_ns
+
+    ctx = Context()
+    rclpy.init(context=ctx)
+    try:
+        node = rclpy.create_node("clock_ns_test", context=ctx)
+        clock = node.get_clock()
+        before = clock.now().nanoseconds
+        mid = clock_ns(clock)
+        assert before <= mid <= clock.now().nanoseconds
+        assert abs(mid - time.time_ns()) < 5e9  # the system clock, no sim time
+        clock._set_ros_time_is_active(True)  # what use_sim_time does with a /clock message
+        clock.set_ros_time_override(RclpyTime(seconds=12.5, clock_type=ClockType.ROS_TIME))
+        assert clock_ns(clock) == 12_500_000_000 == clock.now().nanoseconds
+        node.destroy_node()
+    finally:
+        rclpy.shutdown(context=ctx)

@@ -5,6 +5,7 @@ delivers, and follow_streams' arrival time."""
 
 import struct
 import time
+from typing import Any, List
 
 import numpy as np
 import pytest
@@ -227,6 +228,68 @@ def test_joint_state_bytes_fast_dds_delivers_take_the_fast_path() -> None:
         got = _joint_fields(taken[0])
         assert got is not None and got.names == tuple(m.name)
         assert got.positions == tuple(m.position)
+        node.destroy_node()
+    finally:
+        rclpy.shutdown(context=ctx)
+
+
+def test_joint_state_names_read_once_per_change() -> None:
+    """A stream of messages read with the names kept between them gives what each alone gives,
+    also when the names change (other names of the same byte length, another count, the other
+    byte order)."""
+    rng = np.random.default_rng(4)
+    known: List[Any] = []
+    base = _joint_state(rng, 7)
+    renamed = [n[::-1] for n in base.name]  # the same lengths, other bytes
+    for k in range(60):
+        m = _joint_state(rng, 7)
+        m.name = list(base.name) if k % 10 < 7 else (renamed if k % 10 == 7 else m.name[: k % 5])
+        data = serialize_message(m)
+        got = _joint_fields(data, known)
+        assert got == _joint_fields(data) and got is not None
+        assert got.names == tuple(m.name)
+    # the same name bytes, read big-endian: not taken from the little-endian ones
+    body = struct.pack(">iI", 0, 0) + struct.pack(">I", 1) + b"\x00" + b"\x00" * 3
+    body += struct.pack(">I", 1) + struct.pack(">I", 2) + b"a\x00" + b"\x00" * 2
+    body += struct.pack(">III", 0, 0, 0)
+    known_le = [("<", 16), struct.pack(">I", 1) + struct.pack(">I", 2) + b"a\x00", ("z",)]
+    assert _joint_fields(b"\x00\x00\x00\x00" + body, known_le) == JointFields(0, 0, ("a",), ())
+
+
+def test_stream_reader_keeps_the_newest_only() -> None:
+    """The reader's subscriptions are depth 1 whatever the profile says, and a poll after a burst
+    gives the burst's last message."""
+    import rclpy
+    from rclpy.context import Context
+
+    from loadopt_ros.ros import qos
+    from loadopt_ros.ros.follow_streams import StreamReader
+
+    ctx = Context()
+    rclpy.init(context=ctx)
+    try:
+        node = rclpy.create_node("stream_reader_test", context=ctx)
+        reader = StreamReader(node)
+        got: List[Any] = []
+        sub = reader.subscribe(
+            JointState, "reader_js", lambda m, t: got.append(m), qos.sensor(), raw=True
+        )
+        assert sub.qos_profile.depth == 1
+        pub = node.create_publisher(JointState, "reader_js", 10)
+        deadline = time.monotonic() + 10.0
+        while not got and time.monotonic() < deadline:
+            pub.publish(JointState(name=["warm-up"]))
+            time.sleep(0.05)
+            reader.poll()
+        assert got, "no message over DDS within 10 s"
+        got.clear()
+        for i in range(20):
+            pub.publish(JointState(name=["a"], position=[float(i)]))
+        time.sleep(0.5)
+        reader.poll()
+        reader.poll()  # nothing new: no callback
+        assert len(got) == 1 and joint_fields(got[0], JointState).positions == (19.0,)
+        reader.close()
         node.destroy_node()
     finally:
         rclpy.shutdown(context=ctx)

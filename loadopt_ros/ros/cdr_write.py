@@ -216,3 +216,10 @@ def duration_parts(dt: float) -> Tuple[int, int]:
     sec = int(math.floor(dt))
     nanosec = int(round((dt - sec) * 1e9))
     return (sec + 1, 0) if nanosec >= 1_000_000_000 else (sec, nanosec)
+
+
+def clock_ns(clock: Any) -> int:
+    """``clock.now().nanoseconds`` of an rclpy Clock (sim time included) without the Time
+    object it builds (several times the clock's read, twice per follow cycle)."""
+    with clock.handle:
+        return int(clock.handle.get_now().nanoseconds)

@@ -31,7 +31,7 @@ solve log (``solve_log.follow_log``) every ``follow_log_every`` cycles, from a w
 import threading
 import time
 import traceback
-from typing import Optional
+from typing import Any, List, Optional
 
 from geometry_msgs.msg import PoseStamped, WrenchStamped
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
@@ -47,6 +47,7 @@ from ..exceptions import LoadoptError
 from ..online import CycleInputs, PoseInput, WrenchInput
 from . import qos
 from .path_action import _queue_depth, action_qos
+from .cdr_write import clock_ns
 from .stream_cdr import JointFields, joint_fields, pose_fields, wrench_fields
 
 FEEDBACK_EVERY = 10
@@ -67,6 +68,7 @@ class FollowAction:
         self._models = {}  # model_id -> the action's own RobotModel
         self._js_data: Optional[bytes] = None  # the joint_states last read, and its fields
         self._js_fields = JointFields(0, 0, (), ())
+        self._js_names: List[Any] = []  # the names last read (stream_cdr.joint_fields)
         sensor = qos.sensor()
         # on the node's stream reader (follow_streams.py), not its executor
         # serialized: the two fixed layouts are read from their bytes (stream_cdr.py)
@@ -110,7 +112,8 @@ class FollowAction:
         """The fields of joint_states ``data``, read once per message (a cycle with no new
         message reuses them)."""
         if data is not self._js_data:
-            self._js_fields, self._js_data = joint_fields(data, JointState), data
+            self._js_fields = joint_fields(data, JointState, self._js_names)
+            self._js_data = data
         return self._js_fields
 
     def _inputs(self, t0: float) -> CycleInputs:
@@ -138,8 +141,7 @@ class FollowAction:
         that sets none): 0, so that the arrival time counts (docs/online.md)."""
         if sec == 0 and nanosec == 0:
             return 0.0
-        now = self.node.get_clock().now().nanoseconds
-        return (now - (sec * 1_000_000_000 + nanosec)) * 1e-9
+        return (clock_ns(self.node.get_clock()) - (sec * 1_000_000_000 + nanosec)) * 1e-9
 
     # ------------------------------------------------------------------ the goal
     def _execute(self, goal_handle):

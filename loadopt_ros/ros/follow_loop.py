@@ -16,7 +16,7 @@ from loadopt_interfaces.msg import BranchProposal, FollowStatus
 
 from ..online.global_view import GlobalView, recheck
 from ..task import LoadTask
-from .cdr_write import CommandBytes, duration_parts, split_ns, status_bytes
+from .cdr_write import CommandBytes, clock_ns, duration_parts, split_ns, status_bytes
 from .follow_setup import proposal_threshold
 
 R = Follow.Result
@@ -168,7 +168,7 @@ class _Loop:
         self.times.append(c.compute_time)
         if c.compute_time > self.dt:
             self.overruns += 1
-        stamp_ns = self.node.get_clock().now().nanoseconds
+        stamp_ns = clock_ns(self.node.get_clock())
         st = self.publish(c, stamp_ns, logged)
         if self.glob is not None:
             self.global_view(c, inp, stamp_ns)
@@ -211,7 +211,7 @@ class _Loop:
         while (c := self.session.stop()) is not None:
             self.k += 1
             self.braking += 1
-            self.publish(c, self.node.get_clock().now().nanoseconds)
+            self.publish(c, clock_ns(self.node.get_clock()))
             next_t += self.dt
             sleep = next_t - time.monotonic()
             if sleep > 0:

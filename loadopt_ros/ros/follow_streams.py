@@ -3,7 +3,9 @@
 the same namespace and context whose subscriptions no executor waits on. They are taken on
 demand (``poll``): by the follow loop at the start of each cycle and by
 ``LoadoptNode.latest_joint_state`` (a service call's start, a goal's start), so the reader costs
-nothing between two takes and a take sees the newest message.
+nothing between two takes and a take sees the newest message. Each subscription keeps only the
+newest message (KEEP_LAST, depth 1, whatever depth the profile given says: an older one is
+replaced, never blocks), so a take is one call (``Subscription.handle.take_message``).
 
 Why: an rclpy executor costs far more per message than the message itself. The node's
 multi-threaded executor waits on every entity of the node (the service, two actions, the
@@ -12,8 +14,7 @@ streams of 100 messages per second that took 44 % of a core with no goal running
 single-threaded executor on the three subscriptions alone still 14 %, and a thread taking every
 5 ms still woke 200 times a second (docs/benchmarks.md "Follow mode over DDS"). A take
 (``Subscription.handle.take_message``, what rclpy's executor itself calls) of an empty queue
-costs microseconds, and the middleware keeps each stream's newest messages until then (depth
-10, KEEP_LAST: older ones are dropped, never blocked).
+costs microseconds, and the middleware keeps each stream's newest message until then.
 
 Arrival time: the middleware's reception time of the message (``received_timestamp`` of the
 take's message info, ns on the system clock), as ``time.monotonic`` s; where the middleware
@@ -28,8 +29,11 @@ import threading
 import time
 from typing import Any, Callable, List, Optional, Tuple
 
+import copy
+
 import rclpy
 from rclpy.exceptions import InvalidHandle
+from rclpy.qos import HistoryPolicy
 from rclpy.serialization import deserialize_message
 
 Callback = Callable[[Any, float], None]
@@ -60,7 +64,9 @@ class StreamReader:
         ``callback(msg, arrival)`` gets the newest message of each poll (its serialized bytes
         if ``raw``) and its arrival (``time.monotonic`` s)."""
         name = self.main.resolve_topic_name(topic)
-        sub = self.node.create_subscription(msg_type, name, lambda _m: None, qos, raw=raw)
+        newest_only = copy.copy(qos)
+        newest_only.history, newest_only.depth = HistoryPolicy.KEEP_LAST, 1
+        sub = self.node.create_subscription(msg_type, name, lambda _m: None, newest_only, raw=raw)
         with self._lock:
             self._subs.append((sub, callback))
         return sub
@@ -119,13 +125,10 @@ def arrival_time(info: Optional[dict], now_mono: float, now_ns: int) -> float:
 
 
 def _newest(sub: Any) -> Optional[Tuple[Any, float]]:
-    """(the newest message waiting on ``sub``, its arrival) (the older ones are dropped), or
-    None."""
-    newest = None
+    """(the message waiting on ``sub``, its arrival), or None (depth 1: it is the newest)."""
     try:
         with sub.handle:
-            while (taken := sub.handle.take_message(sub.msg_type, sub.raw)) is not None:
-                newest = taken
+            newest = sub.handle.take_message(sub.msg_type, sub.raw)
     except InvalidHandle:  # destroyed at shutdown
         return None
     if newest is None:

@@ -15,7 +15,7 @@ recognising the bytes.
 """
 
 import struct
-from typing import Any, NamedTuple, Optional, Tuple
+from typing import Any, List, NamedTuple, Optional, Tuple
 
 from rclpy.serialization import deserialize_message
 
@@ -89,13 +89,33 @@ class _Cursor:
         self.pos += 4
         return int(v)
 
-    def string(self) -> str:
+    def skip_string(self) -> int:
+        """Steps over a string; its first byte's index in ``data``."""
         length = self.u32()
         start = HEADER + self.pos
         if length < 1 or start + length > len(self.data) or self.data[start + length - 1]:
             raise ValueError("not a CDR string")
         self.pos += length
-        return self.data[start : start + length - 1].decode("utf-8")
+        return start
+
+    def string(self) -> str:
+        start = self.skip_string()
+        return self.data[start : HEADER + self.pos - 1].decode("utf-8")
+
+    def names(self, known: List[Any]) -> Tuple[str, ...]:
+        """A string sequence; ``known`` = [(byte order, offset), its bytes, the strings] of the
+        last one read, reused (and not decoded again) when these bytes are the same at the
+        same offset, else replaced."""
+        key, begin = (self.order, self.pos), HEADER + self.pos
+        if known and known[0] == key and self.data.startswith(known[1], begin):
+            self.pos += len(known[1])
+            return known[2]  # type: ignore[no-any-return]
+        count = self.u32()
+        if 4 * count > len(self.data):
+            raise ValueError("a count that does not fit")
+        names = tuple(self.string() for _ in range(count))
+        known[:] = [key, self.data[begin : HEADER + self.pos], names]
+        return names
 
     def f64s(self) -> Tuple[float, ...]:
         n = self.u32()
@@ -109,20 +129,17 @@ class _Cursor:
         return out
 
 
-def _joint_fields(data: bytes) -> Optional[JointFields]:
+def _joint_fields(data: bytes, known: Optional[List[Any]] = None) -> Optional[JointFields]:
     """The JointFields of XCDR1 bytes, or None if they are not XCDR1, do not fit or leave more
-    than SLACK bytes after the last field."""
+    than SLACK bytes after the last field; ``known``: the names last read (``_Cursor.names``)."""
     if len(data) < HEADER + 12 or data[0] != 0 or data[1] not in (0, 1):
         return None
     try:
         c = _Cursor(data)
         sec, nanosec = struct.unpack_from(c.order + "iI", data, HEADER)
         c.pos = 8
-        c.string()  # frame_id
-        count = c.u32()
-        if 4 * count > len(data):
-            return None
-        names = tuple(c.string() for _ in range(count))
+        c.skip_string()  # frame_id (not used)
+        names = c.names([] if known is None else known)
         positions = c.f64s()
         c.f64s()  # velocity
         c.f64s()  # effort
@@ -133,9 +150,11 @@ def _joint_fields(data: bytes) -> Optional[JointFields]:
     return JointFields(sec, nanosec, names, positions)
 
 
-def joint_fields(data: bytes, msg_type: Any) -> JointFields:
-    """The stamp, names and positions of a serialized JointState (``msg_type``'s bytes)."""
-    out = _joint_fields(data)
+def joint_fields(data: bytes, msg_type: Any, known: Optional[List[Any]] = None) -> JointFields:
+    """The stamp, names and positions of a serialized JointState (``msg_type``'s bytes);
+    ``known``: a list kept by the caller between messages, the names last read (a stream's
+    joint names rarely change: bytes equal to the last ones are not decoded again)."""
+    out = _joint_fields(data, known)
     if out is not None:
         return out
     msg = deserialize_message(data, msg_type)
