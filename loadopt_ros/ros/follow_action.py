@@ -8,14 +8,15 @@ with a reason (``STATUS_BUSY``) rather than silently replacing the first.
 
 Interfaces (relative names: remappable with ``--ros-args -r``):
 - subscriptions ``target_pose`` (geometry_msgs/PoseStamped) and ``wrench``
-  (geometry_msgs/WrenchStamped), best effort depth 10 (match reliable and sensor-data
+  (geometry_msgs/WrenchStamped), best effort depth 1 (match reliable and sensor-data
   publishers), on the node's stream reader (follow_streams.py); conventions:
   ``loadopt_ros.online.streams``;
 - publishers ``~/joint_commands`` (std_msgs/Float64MultiArray: the free joints in model order,
   rad | m: a forward position controller's ``commands``), ``~/joint_trajectory``
   (trajectory_msgs/JointTrajectory: one point, time_from_start = the cycle, joint_names set),
   ``~/follow_status`` (loadopt_interfaces/FollowStatus, every cycle while it has a
-  subscriber: not built for nobody), reliable depth 10;
+  subscriber: not built for nobody), reliable depth 10, each cycle's command and status
+  published as its CDR bytes (cdr_write.py: rclpy's serializer only for an unusual value);
   ``~/branch_proposal`` (loadopt_interfaces/BranchProposal), reliable volatile depth 10 (a new
   goal never receives an earlier goal's proposal).
 
