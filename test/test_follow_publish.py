@@ -2,6 +2,7 @@
 (as its bytes), and built as a message only for the feedback cycles and the logged ones; the
 trajectory only with a subscriber; the command always."""
 
+import math
 from types import SimpleNamespace
 from typing import Any, List
 
@@ -12,6 +13,7 @@ from trajectory_msgs.msg import JointTrajectory
 
 from loadopt_interfaces.msg import FollowStatus
 from loadopt_ros.online import Cycle
+from loadopt_ros.ros import follow_loop
 from loadopt_ros.ros.follow_loop import FEEDBACK_EVERY, _Loop, command_bytes
 
 
@@ -39,6 +41,7 @@ def _loop(status_subscribers: int, traj_subscribers: int = 0) -> Any:
     loop.gh = SimpleNamespace(publish_feedback=feedback.append)
     loop.commands = command_bytes(["a", "b"], 0.01)
     loop.overruns = 0
+    loop.counted, loop.readers = -math.inf, (False, False)
     return loop
 
 
@@ -91,3 +94,18 @@ def test_trajectory_with_a_subscriber() -> None:
     assert traj.header.stamp.sec == 1_700_000_000
     cmd = deserialize_message(loop.action.pub_cmd.sent[0], Float64MultiArray)
     assert list(cmd.data) == [0.1, 0.2]
+
+
+def test_subscriber_counts_read_every_period(monkeypatch: Any) -> None:
+    """A subscriber that comes (or goes) is seen at the next read of the counts: every cycle with
+    a period of 0, never again with an infinite one."""
+    for period, seen in ((0.0, True), (math.inf, False)):
+        monkeypatch.setattr(follow_loop, "COUNT_PERIOD", period)
+        loop = _loop(0)
+        loop.k = 2
+        loop.publish(_cycle(), STAMP_NS)  # the first cycle reads the counts
+        loop.action.pub_status.subscribers = loop.action.pub_traj.subscribers = 1
+        loop.k = 3
+        loop.publish(_cycle(), STAMP_NS)
+        assert len(loop.action.pub_status.sent) == int(seen)
+        assert len(loop.action.pub_traj.sent) == int(seen)

@@ -15,7 +15,8 @@ Interfaces (relative names: remappable with ``--ros-args -r``):
   rad | m: a forward position controller's ``commands``), ``~/joint_trajectory``
   (trajectory_msgs/JointTrajectory: one point, time_from_start = the cycle, joint_names set),
   ``~/follow_status`` (loadopt_interfaces/FollowStatus, every cycle while it has a
-  subscriber: not built for nobody), reliable depth 10, each cycle's command and status
+  subscriber: not built for nobody; the trajectory's and the status' subscriber counts are read
+  every ``follow_loop.COUNT_PERIOD`` = 0.1 s), reliable depth 10, each cycle's command and status
   published as its CDR bytes (cdr_write.py: rclpy's serializer only for an unusual value);
   ``~/branch_proposal`` (loadopt_interfaces/BranchProposal), reliable volatile depth 10 (a new
   goal never receives an earlier goal's proposal).

@@ -2,11 +2,13 @@
 view and the log (follow_action.py has the interfaces)."""
 
 import array
+import math
 import statistics
 import time
 from typing import Any, Optional, Tuple
 
 import numpy as np
+from action_msgs.msg import GoalStatus
 from builtin_interfaces.msg import Duration, Time
 from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
@@ -21,6 +23,8 @@ from .follow_setup import proposal_threshold
 
 R = Follow.Result
 FEEDBACK_EVERY = 10
+COUNT_PERIOD = 0.1  # s between two reads of the trajectory's and the status' subscriber counts
+_ACTIVE = (GoalStatus.STATUS_ACCEPTED, GoalStatus.STATUS_EXECUTING, GoalStatus.STATUS_CANCELING)
 
 
 def status_msg(cycle, k, overruns, stamp) -> FollowStatus:
@@ -145,13 +149,15 @@ class _Loop:
         self.times, self.last = [], None
         self.commands = command_bytes(self.names, self.dt)
         self.braking = 0  # the braking cycles after the loop (brake)
+        self.counted, self.readers = -math.inf, (False, False)  # (see readers)
 
     def stop_reason(self, t0):
         """(status, message) when the loop must end, else None."""
-        gh = self.gh
-        if self.node.closing and not gh.is_cancel_requested:
+        status = self.gh.status  # one read of the goal's state (a lock and a call each)
+        cancel_requested = status == GoalStatus.STATUS_CANCELING
+        if self.node.closing and not cancel_requested:
             return R.STATUS_CANCELLED, "stopped: the node is shutting down"
-        if gh.is_cancel_requested or not gh.is_active:
+        if cancel_requested or status not in _ACTIVE:
             return R.STATUS_CANCELLED, "cancelled"
         if self.goal.duration > 0 and time.monotonic() - t0 >= self.goal.duration:
             return R.STATUS_DONE, f"done: {self.goal.duration:g} s"
@@ -183,16 +189,16 @@ class _Loop:
         or ``logged`` cycle (else None)."""
         action = self.action
         sec, nanosec = split_ns(stamp_ns)
+        traj, status = self.subscribed()
         if c.q is not None:
             # a robot takes one of the two: a message nobody reads is not built into DDS
-            traj = action.pub_traj.get_subscription_count() > 0
             cmd_bytes, traj_bytes = self.commands.fill(c.q, sec, nanosec, traj)
             action.pub_cmd.publish(cmd_bytes)
             if traj:
                 action.pub_traj.publish(traj_bytes)
         feedback = self.k % FEEDBACK_EVERY == 1
         st = self._status(c, sec, nanosec) if feedback or logged else None
-        if action.pub_status.get_subscription_count() > 0:
+        if status:
             whole = lambda: st if st is not None else self._status(c, sec, nanosec)  # noqa: E731
             action.pub_status.publish(status_bytes(c, self.k, self.overruns, sec, nanosec, whole))
         if feedback:
@@ -200,6 +206,17 @@ class _Loop:
             fb.status = st
             self.gh.publish_feedback(fb)
         return st
+
+    def subscribed(self) -> Tuple[bool, bool]:
+        """Whether (~/joint_trajectory, ~/follow_status) have a subscriber, read every
+        COUNT_PERIOD s (a new subscriber gets the messages from at most that much later)."""
+        now = time.monotonic()
+        if now - self.counted >= COUNT_PERIOD:
+            action = self.action
+            traj = action.pub_traj.get_subscription_count() > 0
+            self.readers = traj, action.pub_status.get_subscription_count() > 0
+            self.counted = now
+        return self.readers
 
     def _status(self, c: Any, sec: int, nanosec: int) -> FollowStatus:
         return status_msg(c, self.k, self.overruns, Time(sec=sec, nanosec=nanosec))
