@@ -27,7 +27,7 @@ import subprocess
 import sys
 import tempfile
 from pathlib import Path
-from typing import Dict, List, Optional
+from typing import Any, Dict, List, Optional
 
 REPO = Path(__file__).resolve().parent.parent
 SECTIONS = [
@@ -69,7 +69,7 @@ def instrument(source: str, out_path: str) -> str:
     return source.replace(CLOSE, dump, 1)
 
 
-def run(repo: Path, seconds: float) -> Dict[str, float]:
+def run(repo: Path, seconds: float) -> Dict[str, Any]:
     """The figures of one benchmark run of checkout ``repo``, instrumented."""
     with tempfile.TemporaryDirectory(prefix="follow_sections_") as tmp:
         # the checkout's tree, its package copied and instrumented, the rest linked; the
@@ -95,8 +95,7 @@ def run(repo: Path, seconds: float) -> Dict[str, float]:
     for key in ("cycles_lost_pct", "node_cpu_per_cycle_ms", "cycle_compute_median_ms"):
         out[key] = float(bench[key])
     out["loop_thread_ms"] = float(bench["threads_ms_per_cycle"][0][1])
-    out["machine"] = bench["machine"]  # type: ignore[assignment]
-    return out
+    return {**out, "machine": str(bench["machine"])}
 
 
 def main(argv: Optional[List[str]] = None) -> int:
