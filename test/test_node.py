@@ -476,6 +476,35 @@ def test_best_effort_joint_states_publisher_is_used_as_the_start(yumi_node, yumi
     assert resp.initial_cost == pytest.approx(rms_cost(model, q_pub, [5, 0, 0, 0, 0, 0]), rel=1e-6)
 
 
+def test_malformed_joint_states_bytes_do_not_stop_the_node(yumi_node, yumi_model, ros):
+    """A peer publishing bytes on joint_states that do not decode as a JointState: the service
+    answers from its own start (the bytes count as no message) and the node stays up."""
+    model = yumi_model
+    pub_node = ros.create_node("test_js_malformed")
+    pub = pub_node.create_publisher(JointState, yumi_node.topic("joint_states"), 10)
+    stop = threading.Event()
+
+    def publish():
+        while not stop.is_set():
+            pub.publish(b"\x00\x01\x00\x00" + b"\xff" * 40)  # serialized bytes, published raw
+            time.sleep(0.02)
+
+    th = threading.Thread(target=publish, daemon=True)
+    th.start()
+    try:
+        time.sleep(1.0)
+        resp = yumi_node.call(make_request(model, generic_q(model, 0.4)))
+    finally:
+        stop.set()
+        th.join()
+        pub_node.destroy_node()
+    assert resp.success, resp.message
+    assert "start: joint_states" not in resp.message
+    assert yumi_node.proc.alive()
+    resp = yumi_node.call(make_request(model, generic_q(model, 0.4)))
+    assert resp.success, resp.message
+
+
 def test_model_from_transient_local_robot_description_topic(start_node, ros):
     from rclpy.qos import DurabilityPolicy, QoSProfile
     from std_msgs.msg import String

@@ -8,20 +8,23 @@ with a reason (``STATUS_BUSY``) rather than silently replacing the first.
 
 Interfaces (relative names: remappable with ``--ros-args -r``):
 - subscriptions ``target_pose`` (geometry_msgs/PoseStamped) and ``wrench``
-  (geometry_msgs/WrenchStamped), best effort depth 10 (match reliable and sensor-data
+  (geometry_msgs/WrenchStamped), best effort depth 1 (match reliable and sensor-data
   publishers), on the node's stream reader (follow_streams.py); conventions:
   ``loadopt_ros.online.streams``;
 - publishers ``~/joint_commands`` (std_msgs/Float64MultiArray: the free joints in model order,
   rad | m: a forward position controller's ``commands``), ``~/joint_trajectory``
   (trajectory_msgs/JointTrajectory: one point, time_from_start = the cycle, joint_names set),
   ``~/follow_status`` (loadopt_interfaces/FollowStatus, every cycle while it has a
-  subscriber: not built for nobody), reliable depth 10;
+  subscriber: not built for nobody; the trajectory's and the status' subscriber counts are read
+  every ``follow_loop.COUNT_PERIOD`` = 0.1 s), reliable depth 10, each cycle's command and status
+  published as its CDR bytes (cdr_write.py: rclpy's serializer only for an unusual value);
   ``~/branch_proposal`` (loadopt_interfaces/BranchProposal), reliable volatile depth 10 (a new
   goal never receives an earlier goal's proposal).
 
 The loop runs in the goal's executor thread at the goal's rate (a monotonic schedule; a cycle
 that overruns is counted and the next starts at once, never two to catch up). It takes the
-newest message of every stream first (``LoadoptNode.latest_joint_state``); the cycle itself
+newest message of every stream first (``LoadoptNode.latest_joint_state``; joint_states read
+from its bytes: stream_cdr.joint_fields); the cycle itself
 is ``online.FollowSession`` on the action's own model copy (built from the serving state at the
 goal's start). Feedback is every ``FEEDBACK_EVERY``-th status. The session's cycles go into the
 solve log (``solve_log.follow_log``) every ``follow_log_every`` cycles, from a writer thread.
@@ -30,12 +33,13 @@ solve log (``solve_log.follow_log``) every ``follow_log_every`` cycles, from a w
 import threading
 import time
 import traceback
-from typing import TYPE_CHECKING, Any, Dict, Optional, Tuple
+from typing import TYPE_CHECKING, Any, Dict, List, Optional, Tuple
 
 from geometry_msgs.msg import PoseStamped, WrenchStamped
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.action.server import ServerGoalHandle
 from rclpy.callback_groups import ReentrantCallbackGroup
+from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 
@@ -46,7 +50,14 @@ from ..exceptions import LoadoptError
 from ..online import CycleInputs, PoseInput, WrenchInput
 from . import qos
 from .path_action import _queue_depth, action_qos
-from .stream_cdr import pose_fields, wrench_fields
+from .cdr_write import clock_ns
+from .stream_cdr import (
+    JointFields,
+    UndecodableMessage,
+    joint_fields,
+    pose_fields,
+    wrench_fields,
+)
 
 if TYPE_CHECKING:
     from ..model import RobotModel
@@ -71,6 +82,9 @@ class FollowAction:
         self._pose: Optional[PoseInput] = None
         self._wrench: Optional[WrenchInput] = None
         self._models: Dict[str, "RobotModel"] = {}  # model_id -> the action's own RobotModel
+        self._js_data: Optional[bytes] = None  # the joint_states last read, and its fields
+        self._js_fields = JointFields(0, 0, (), ())
+        self._js_names: List[Any] = []  # the names last read (stream_cdr.joint_fields)
         sensor = qos.sensor()
         # on the node's stream reader (follow_streams.py), not its executor
         # serialized: the two fixed layouts are read from their bytes (stream_cdr.py)
@@ -99,27 +113,56 @@ class FollowAction:
 
     # ------------------------------------------------------------------ inputs
     def _on_pose(self, data: bytes, arrival: float) -> None:
-        frame, v = pose_fields(data, PoseStamped)
+        try:
+            frame, v = pose_fields(data, PoseStamped)
+        except UndecodableMessage as exc:  # dropped: the pose timeout reports a silent stream
+            self._undecodable("target_pose", exc)
+            return
         value = PoseInput(frame.lstrip("/"), v[:3], v[3:], arrival)
         with self._lock:
             self._pose = value
 
     def _on_wrench(self, data: bytes, arrival: float) -> None:
-        frame, v = wrench_fields(data, WrenchStamped)
+        try:
+            frame, v = wrench_fields(data, WrenchStamped)
+        except UndecodableMessage as exc:  # dropped: the wrench timeout reports it
+            self._undecodable("wrench", exc)
+            return
         value = WrenchInput(frame.lstrip("/"), v[:3], v[3:], arrival)
         with self._lock:
             self._wrench = value
 
+    def _undecodable(self, topic: str, exc: Exception) -> None:
+        """A stream message that did not decode: dropped, said at most every 5 s."""
+        self.node.get_logger().warning(
+            f"{topic}: message dropped: {exc}", throttle_duration_sec=5.0
+        )
+
+    def _joint_state(self, data: bytes) -> Optional[JointFields]:
+        """The fields of joint_states ``data``, read once per message (a cycle with no new
+        message reuses them); None for bytes that do not decode (as if none had come)."""
+        if data is not self._js_data:
+            try:
+                self._js_fields = joint_fields(data, JointState, self._js_names)
+            except UndecodableMessage as exc:
+                self._undecodable("joint_states", exc)
+                return None
+            self._js_data = data
+        return self._js_fields
+
     def _inputs(self, t0: float) -> CycleInputs:
         """The latest inputs, times relative to the session's start t0 (s)."""
-        js, age = self.node.latest_joint_state()  # takes every stream's newest first
+        data, age = self.node.latest_joint_state(raw=True)  # takes every stream's newest first
         now = time.monotonic()
         with self._lock:
             pose, wrench = self._pose, self._wrench
-        names, positions, js_t = (), (), float("nan")
+        names: Tuple[str, ...] = ()
+        positions: Tuple[float, ...] = ()
+        js_t = float("nan")
+        js = None if data is None else self._joint_state(data)
         if js is not None:
-            age = max(age, self._stamp_age(js))
-            names, positions, js_t = tuple(js.name), tuple(js.position), now - age - t0
+            age = max(age, self._stamp_age(js.sec, js.nanosec))
+            names, positions, js_t = js.names, js.positions, now - age - t0
         return CycleInputs(
             now - t0,
             names,
@@ -129,14 +172,12 @@ class FollowAction:
             None if wrench is None else wrench._replace(time=wrench.time - t0),
         )
 
-    def _stamp_age(self, js: Any) -> float:  # a sensor_msgs JointState
+    def _stamp_age(self, sec: int, nanosec: int) -> float:
         """s since the joint_states header stamp (the node's clock); a zero stamp (a publisher
         that sets none): 0, so that the arrival time counts (docs/online.md)."""
-        st = js.header.stamp
-        if st.sec == 0 and st.nanosec == 0:
+        if sec == 0 and nanosec == 0:
             return 0.0
-        now = self.node.get_clock().now().nanoseconds
-        return (now - (st.sec * 1_000_000_000 + st.nanosec)) * 1e-9
+        return (clock_ns(self.node.get_clock()) - (sec * 1_000_000_000 + nanosec)) * 1e-9
 
     # ------------------------------------------------------------------ the goal
     def _execute(self, goal_handle: ServerGoalHandle) -> Any:  # a Follow result message

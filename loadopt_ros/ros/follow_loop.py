@@ -2,12 +2,14 @@
 view and the log (follow_action.py has the interfaces)."""
 
 import array
+import math
 import statistics
 import time
 from typing import TYPE_CHECKING, Any, List, Optional, Sequence, Tuple
 
 import numpy as np
-from builtin_interfaces.msg import Duration
+from action_msgs.msg import GoalStatus
+from builtin_interfaces.msg import Duration, Time
 from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
@@ -18,6 +20,7 @@ from ..arrays import ArrayLike
 from ..online.global_view import GlobalView, Proposal, recheck
 from ..online.session import Cycle, CycleInputs, FollowSession
 from ..task import LoadTask
+from .cdr_write import CommandBytes, clock_ns, duration_parts, split_ns, status_bytes
 from .follow_setup import proposal_threshold
 
 if TYPE_CHECKING:
@@ -33,6 +36,8 @@ if TYPE_CHECKING:
 
 R = Follow.Result
 FEEDBACK_EVERY = 10
+COUNT_PERIOD = 0.1  # s between two reads of the trajectory's and the status' subscriber counts
+_ACTIVE = (GoalStatus.STATUS_ACCEPTED, GoalStatus.STATUS_EXECUTING, GoalStatus.STATUS_CANCELING)
 
 
 def status_msg(cycle: Cycle, k: int, overruns: int, stamp: "Time") -> FollowStatus:
@@ -50,24 +55,31 @@ def status_msg(cycle: Cycle, k: int, overruns: int, stamp: "Time") -> FollowStat
 
 
 class _Commands:
-    """The command messages of one goal, built once and refilled every cycle (a new message and
-    its Duration per cycle cost more than the cycle's maths)."""
+    """The command messages of one goal as rclpy messages: what cdr_write.CommandBytes falls
+    back to (and what its bytes are tested against)."""
 
     def __init__(self, names: Sequence[str], dt: float) -> None:
         self.cmd = Float64MultiArray()
         self.traj = JointTrajectory()
         self.traj.joint_names = list(names)
         self.point = JointTrajectoryPoint()
-        sec = int(dt)
-        self.point.time_from_start = Duration(sec=sec, nanosec=int(round((dt - sec) * 1e9)))
+        sec, nanosec = duration_parts(dt)
+        self.point.time_from_start = Duration(sec=sec, nanosec=nanosec)
         self.traj.points = [self.point]
 
-    def fill(self, q: ArrayLike, stamp: "Time") -> Tuple[Float64MultiArray, JointTrajectory]:
+    def fill(
+        self, q: ArrayLike, sec: int, nanosec: int
+    ) -> Tuple[Float64MultiArray, JointTrajectory]:
         data = array.array("d", np.asarray(q, dtype=float).tobytes())
         self.cmd.data = data
         self.point.positions = data
-        self.traj.header.stamp = stamp
+        self.traj.header.stamp = Time(sec=sec, nanosec=nanosec)
         return self.cmd, self.traj
+
+
+def command_bytes(names: Sequence[str], dt: float) -> CommandBytes:
+    """The goal's command writer (cdr_write.py), the rclpy messages as its fallback."""
+    return CommandBytes(names, duration_parts(dt), _Commands(names, dt).fill)
 
 
 def proposal_msg(
@@ -171,15 +183,17 @@ class _Loop:
         self.k = self.overruns = 0
         self.times: List[float] = []
         self.last: Optional[Cycle] = None
-        self.commands = _Commands(self.names, self.dt)
+        self.commands = command_bytes(self.names, self.dt)
         self.braking = 0  # the braking cycles after the loop (brake)
+        self.counted, self.readers = -math.inf, (False, False)  # (see readers)
 
     def stop_reason(self, t0: float) -> Optional[Tuple[int, str]]:
         """(status, message) when the loop must end, else None."""
-        gh = self.gh
-        if self.node.closing and not gh.is_cancel_requested:
+        status = self.gh.status  # one read of the goal's state (a lock and a call each)
+        cancel_requested = status == GoalStatus.STATUS_CANCELING
+        if self.node.closing and not cancel_requested:
             return R.STATUS_CANCELLED, "stopped: the node is shutting down"
-        if gh.is_cancel_requested or not gh.is_active:
+        if cancel_requested or status not in _ACTIVE:
             return R.STATUS_CANCELLED, "cancelled"
         if self.goal.duration > 0 and time.monotonic() - t0 >= self.goal.duration:
             return R.STATUS_DONE, f"done: {self.goal.duration:g} s"
@@ -196,38 +210,53 @@ class _Loop:
         self.times.append(c.compute_time)
         if c.compute_time > self.dt:
             self.overruns += 1
-        stamp = self.node.get_clock().now().to_msg()
-        st = self.publish(c, stamp, logged)
+        stamp_ns = clock_ns(self.node.get_clock())
+        st = self.publish(c, stamp_ns, logged)
         if self.glob is not None:
-            self.global_view(c, inp, stamp)
+            self.global_view(c, inp, stamp_ns)
         if logged:
             # logged: there is a logger and the state before the cycle
             self.logger.cycle(self.k, state_before, inp, c, st)  # type: ignore[union-attr, arg-type]
         self.last = c
 
-    def publish(self, c: Cycle, stamp: "Time", logged: bool = False) -> Optional[FollowStatus]:
-        """The command (if any), the status and every FEEDBACK_EVERY-th feedback of cycle c;
-        returns the status message (None when it was not needed: no subscriber, no feedback
-        and not ``logged``)."""
+    def publish(self, c: Cycle, stamp_ns: int, logged: bool = False) -> Optional[FollowStatus]:
+        """The command (if any), the status and every FEEDBACK_EVERY-th feedback of cycle c,
+        stamped ``stamp_ns`` (the node's clock, ns); the command and the status go out as their
+        serialized bytes (cdr_write.py). Returns the status message, built only for a feedback
+        or ``logged`` cycle (else None)."""
         action = self.action
+        sec, nanosec = split_ns(stamp_ns)
+        traj, status = self.subscribed()
         if c.q is not None:
-            cmd, traj = self.commands.fill(c.q, stamp)
-            action.pub_cmd.publish(cmd)
             # a robot takes one of the two: a message nobody reads is not built into DDS
-            if action.pub_traj.get_subscription_count():
-                action.pub_traj.publish(traj)
+            cmd_bytes, traj_bytes = self.commands.fill(c.q, sec, nanosec, traj)
+            action.pub_cmd.publish(cmd_bytes)
+            if traj:
+                action.pub_traj.publish(traj_bytes)
         feedback = self.k % FEEDBACK_EVERY == 1
-        subscribed = action.pub_status.get_subscription_count() > 0
-        if not (subscribed or feedback or logged):
-            return None
-        st = status_msg(c, self.k, self.overruns, stamp)
-        if subscribed:
-            action.pub_status.publish(st)
+        st = self._status(c, sec, nanosec) if feedback or logged else None
+        if status:
+            whole = lambda: st if st is not None else self._status(c, sec, nanosec)  # noqa: E731
+            action.pub_status.publish(status_bytes(c, self.k, self.overruns, sec, nanosec, whole))
         if feedback:
             fb = Follow.Feedback()
             fb.status = st
             self.gh.publish_feedback(fb)
         return st
+
+    def subscribed(self) -> Tuple[bool, bool]:
+        """Whether (~/joint_trajectory, ~/follow_status) have a subscriber, read every
+        COUNT_PERIOD s (a new subscriber gets the messages from at most that much later)."""
+        now = time.monotonic()
+        if now - self.counted >= COUNT_PERIOD:
+            action = self.action
+            traj = action.pub_traj.get_subscription_count() > 0
+            self.readers = traj, action.pub_status.get_subscription_count() > 0
+            self.counted = now
+        return self.readers
+
+    def _status(self, c: Any, sec: int, nanosec: int) -> FollowStatus:
+        return status_msg(c, self.k, self.overruns, Time(sec=sec, nanosec=nanosec))
 
     def brake(self) -> None:
         """At the session's end: braking commands at the acceleration limit until the robot is
@@ -236,13 +265,13 @@ class _Loop:
         while (c := self.session.stop()) is not None:
             self.k += 1
             self.braking += 1
-            self.publish(c, self.node.get_clock().now().to_msg())
+            self.publish(c, clock_ns(self.node.get_clock()))
             next_t += self.dt
             sleep = next_t - time.monotonic()
             if sleep > 0:
                 time.sleep(sleep)
 
-    def global_view(self, c: Cycle, inp: CycleInputs, stamp: "Time") -> None:
+    def global_view(self, c: Cycle, inp: CycleInputs, stamp_ns: int) -> None:
         # called with a global view only (one_cycle)
         prop = self.glob.tick(self.session, c, inp, inp.t)  # type: ignore[union-attr]
         if prop is None:
@@ -250,6 +279,8 @@ class _Loop:
         switching = bool(self.goal.allow_switch) and not self.session.switching
         if switching:
             self.session.switch_to(prop.q, inp.t)
+        sec, nanosec = split_ns(stamp_ns)
+        stamp = Time(sec=sec, nanosec=nanosec)
         self.action.pub_proposal.publish(proposal_msg(self.names, prop, switching, stamp))
         if self.logger is not None:
             self.logger.proposal(prop, switching)
