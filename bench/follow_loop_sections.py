@@ -41,32 +41,34 @@ SECTIONS = [
     (r"st = self\.publish\(c, stamp(_ns)?, logged\)", "publish"),
     (r"self\.logger\.cycle\(self\.k, state_before, inp, c, st\)", "log"),
 ]
-CLOSE = "    def close(self, result) -> None:\n"
+# the loop's close (typed or not: any checkout)
+CLOSE = re.compile(r"^    def close\(self, result(: Any)?\) -> None:\n", re.M)
 
 
 def instrument(source: str, out_path: str) -> str:
     """follow_loop.py's text with each section timed; the sums go to ``out_path`` (JSON) when
     the goal's loop closes."""
     for pattern, key in SECTIONS:
-        m = re.search(r"^( +)(" + pattern + r")$", source, re.M)
+        m = re.search(r"^( +)(" + pattern + r")((?:  #.*)?)$", source, re.M)
         if m is None:
             raise SystemExit(f"follow_loop.py: no line for section {key!r} ({pattern})")
-        ind, line = m.group(1), m.group(2)
+        ind, line = m.group(1), m.group(2) + m.group(m.re.groups)  # with its comment
         timed = (
             f"{ind}_t0 = time.thread_time()\n{ind}{line}\n"
             f"{ind}_SECTIONS[{key!r}] = _SECTIONS.get({key!r}, 0.0) + time.thread_time() - _t0"
         )
         source = source[: m.start()] + timed + source[m.end() :]
-    if CLOSE not in source or "\nR = Follow.Result\n" not in source:
+    close = CLOSE.search(source)
+    if close is None or "\nR = Follow.Result\n" not in source:
         raise SystemExit("follow_loop.py: no _Loop.close or no R = Follow.Result")
     source = source.replace("\nR = Follow.Result\n", "\nR = Follow.Result\n_SECTIONS = {}\n", 1)
     dump = (
-        f"{CLOSE}        import json as _json\n"
+        f"{close.group(0)}        import json as _json\n"
         f"        _SECTIONS['cycles'] = self.k\n"
         f"        with open({out_path!r}, 'w') as _f:\n"
         f"            _json.dump(_SECTIONS, _f)\n"
     )
-    return source.replace(CLOSE, dump, 1)
+    return source.replace(close.group(0), dump, 1)
 
 
 def run(repo: Path, seconds: float) -> Dict[str, Any]:
