@@ -4,41 +4,51 @@ clients, tests and tools). The goal's way in (bounds, waypoints, frames, options
 trajectory ``ros/trajectory.py``.
 """
 
-from typing import Sequence
+from typing import TYPE_CHECKING, Any, Iterable, Optional, Sequence
 
 import numpy as np
 
 from .. import options
+from ..arrays import Floats
 from ..echo import bounded_message
-from ..path import PathTask
+from ..path import PathResult, PathTask
 from . import task_options, trajectory
 from .conversions import check_goal_limits, goal_budget, goal_to_path_task  # noqa: F401
+
+if TYPE_CHECKING:
+    from ..model import RobotModel
+    from ..path.clearance import PathClearance
+    from ..path.timed import TimedPath
 
 NAN = float("nan")
 
 
 def fill_result(
-    res_msg,
-    result,
-    clearance=None,
+    res_msg: Any,  # a ComputeBestPath result (generated message, no type hints)
+    result: PathResult,
+    clearance: Optional["PathClearance"] = None,
     extra_message: str = "",
-    timed=None,
-    model=None,
-    free_only=False,
-):
+    timed: Optional["TimedPath"] = None,
+    model: Optional["RobotModel"] = None,
+    free_only: bool = False,
+) -> Any:
     """Copy a ``PathResult`` (the path's ``PathClearance`` or None, its ``TimedPath`` or None
-    and the model the trajectory's locked joints come from) into a ComputeBestPath result
-    message (``ros/trajectory.py``)."""
+    and the model the trajectory's locked joints come from, needed with ``timed``) into a
+    ComputeBestPath result message (``ros/trajectory.py``)."""
     res_msg.success = bool(result.success)
     res_msg.status = int(result.status)
     res_msg.message = bounded_message(
         result.message + (("; " + extra_message) if extra_message else "")
     )
-    trajectory.fill_trajectory(res_msg.trajectory, model, timed, free_only)
-    if timed is None:
+    if timed is not None:
+        assert model is not None, "a timed path's trajectory needs its model (locked joints)"
+        trajectory.fill_trajectory(res_msg.trajectory, model, timed, free_only)
+    else:
+        res_msg.trajectory.points = []
         res_msg.trajectory.joint_names = list(result.joint_names)
     trajectory.fill_timing(res_msg, result, timed if result.q is not None else None)
     if result.q is not None:
+        assert result.costs is not None  # a result with a path has its costs (path/report.py)
         res_msg.waypoint_costs = [float(c) for c in result.costs]
         res_msg.utilization = [float(v) for v in np.asarray(result.utilization).ravel()]
     res_msg.complete = bool(result.complete)
@@ -60,7 +70,7 @@ def fill_result(
     return res_msg
 
 
-def fill_clearance(res_msg, clearance) -> None:
+def fill_clearance(res_msg: Any, clearance: Optional["PathClearance"]) -> None:
     """The result's distance fields: checked (smallest distance, pair, waypoint) or not (NaN,
     empty, -1)."""
     res_msg.collision_checked = clearance is not None
@@ -72,7 +82,7 @@ def fill_clearance(res_msg, clearance) -> None:
     res_msg.min_distance_waypoint = int(clearance.waypoint)
 
 
-def error_result(res_msg, status: int, message: str):
+def error_result(res_msg: Any, status: int, message: str) -> Any:
     """A result without a path: ``status`` and ``message`` (bounded), the numbers NaN."""
     res_msg.success = False
     res_msg.status = int(status)
@@ -88,7 +98,9 @@ def error_result(res_msg, status: int, message: str):
     return res_msg
 
 
-def goal_from_path_task(pt: PathTask, joint_names: Sequence[str], time_budget: float = 0.0):
+def goal_from_path_task(
+    pt: PathTask, joint_names: Sequence[str], time_budget: float = 0.0
+) -> Any:  # a ComputeBestPath goal (generated message, no type hints)
     """The ComputeBestPath goal that asks the node for ``pt`` (poses and wrenches in the base
     frame, the start ``pt.q_start`` as ``initial``, the task's geometry; the node adds its cell's
     obstacles), for clients, tests and tools. ``time_budget`` 0: the node's
@@ -130,7 +142,7 @@ def goal_from_path_task(pt: PathTask, joint_names: Sequence[str], time_budget: f
     return goal
 
 
-def _joint_state(names, positions):
+def _joint_state(names: Iterable[str], positions: Floats) -> Any:  # a sensor_msgs JointState
     from sensor_msgs.msg import JointState
 
     return JointState(name=list(names), position=[float(v) for v in positions])

@@ -2,35 +2,36 @@
 request from plain values, ``request_from_task`` the one that asks the node for a ``LoadTask``
 (the inverse of ``conversions.request_to_task``)."""
 
-from typing import Optional, Sequence
+from typing import Any, Iterable, Optional, Sequence, Tuple
 
 import numpy as np
 
+from ..collision import Obstacle
 from ..task import LoadTask
 from . import task_options
 from .task_options import obstacle_to_msg
 
 
 def request_message(
-    position,
-    orientation,
-    wrench=(0.0,) * 6,
-    fixed_axes=(True,) * 6,
+    position: Iterable[float],
+    orientation: Iterable[float],
+    wrench: Iterable[float] = (0.0,) * 6,
+    fixed_axes: Iterable[bool] = (True,) * 6,
     objective: str = "",
-    initial: Optional[tuple] = None,
+    initial: Optional[Tuple[Iterable[str], Iterable[float]]] = None,
     time_budget: float = 0.0,
-    axis_tolerance=(),
-    joint_weights=(),
-    joint_weight_names=(),
+    axis_tolerance: Iterable[float] = (),
+    joint_weights: Iterable[float] = (),
+    joint_weight_names: Iterable[str] = (),
     pose_frame: str = "",
     wrench_frame: str = "",
     max_alternatives: int = 0,
     collision: Optional[bool] = None,
     collision_margin: float = -1.0,
-    obstacles=(),
-    arm_angle_limits=(),
+    obstacles: Iterable[Obstacle] = (),
+    arm_angle_limits: Iterable[float] = (),
     group: str = "",
-):
+) -> Any:  # a ComputeBestConfiguration request (generated message, no type hints)
     """A ComputeBestConfiguration request (the inverse of ``request_to_task``), for clients, tests
     and tools. ``initial``: (joint names, positions) or None (= the node uses joint_states).
     ``collision``: None = COLLISION_DEFAULT, True / False = COLLISION_ON / OFF;
@@ -69,7 +70,7 @@ def request_message(
     return req
 
 
-def request_from_task(task: LoadTask, joint_names: Sequence[str], geometry: bool = False):
+def request_from_task(task: LoadTask, joint_names: Sequence[str], geometry: bool = False) -> Any:
     """The request that asks the node for ``task`` (start ``task.q_init`` as ``initial``): its
     pose, mask and wrench, and its options by their request rules (``task_options.to_request``;
     zeta1 and zeta2 are the node's). Without ``geometry`` the collision switch, margin,
