@@ -20,6 +20,7 @@ from typing import Any, Dict, List, NamedTuple, Optional, Sequence, Tuple
 import numpy as np
 
 from . import options, request_rules
+from .arrays import Floats
 from .echo import shown
 from .exceptions import InvalidTask, LoadoptError
 from .frames import Frames, pose_in_base, wrench_in_base
@@ -129,7 +130,7 @@ def task_for(
     req: TaskRequest,
     model: RobotModel,
     q_start: Optional[np.ndarray],
-    default_weights: Optional[Sequence[float]],
+    default_weights: Optional[Floats],
 ) -> Tuple[LoadTask, List[str]]:
     """Returns (the LoadTask of ``req`` on ``model``, notes for the response message: frame
     conversions); ``default_weights``: the node's for the model (None: all 1)."""
@@ -229,7 +230,7 @@ def path_task_for(
     req: PathRequest,
     model: RobotModel,
     q_start: Optional[np.ndarray],
-    default_weights: Optional[Sequence[float]],
+    default_weights: Optional[Floats],
 ) -> Tuple[PathTask, List[str]]:
     """Returns (the PathTask of ``req`` on ``model``, notes for the result message: the frames
     that move with the robot)."""

@@ -22,6 +22,7 @@ from typing import Any, Mapping, Optional, Sequence, Tuple
 import numpy as np
 
 from . import rules
+from .arrays import Floats
 from .collision import MAX_OBSTACLES, Obstacle
 from .echo import duplicates, plain, shown
 from .exceptions import InvalidTask
@@ -135,7 +136,7 @@ def joint_weights(
     values: Sequence[float],
     weight_names: Sequence[str],
     names: Sequence[str],
-    default_weights: Optional[Sequence[float]],
+    default_weights: Optional[Floats],
 ) -> Optional[np.ndarray]:
     """Returns the weights of a request or goal (``joint_weights`` ``values`` by
     ``joint_weight_names``), or the node's ``default_weights`` when none are given (None: every

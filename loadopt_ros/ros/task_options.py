@@ -45,6 +45,7 @@ from typing import Any, Callable, Dict, NamedTuple, Optional, Sequence, Tuple
 import numpy as np
 
 from .. import options, request_rules, rules
+from ..arrays import Floats
 from ..collision import Obstacle
 from ..echo import plain, shown
 from ..exceptions import InvalidTask
@@ -74,8 +75,8 @@ class Defaults(NamedTuple):
     values: Dict[str, Any]
     scope: str = TASK
     names: Sequence[str] = ()
-    default_weights: Optional[Sequence[float]] = None
-    cell: Sequence[Any] = ()
+    default_weights: Optional[Floats] = None
+    cell: Sequence[Obstacle] = ()
 
 
 parameter = request_rules.node_parameter
@@ -163,14 +164,16 @@ def from_request(
     return out
 
 
-def request_geometry(msg: Any, values: Dict[str, Any], cell_obstacles: Sequence[Any]) -> dict:
+def request_geometry(
+    msg: Any, values: Dict[str, Any], cell_obstacles: Sequence[Obstacle]
+) -> Dict[str, Any]:
     """Returns the LoadTask keyword arguments ``collision``, ``collision_margin``, ``obstacles``
     and ``arm_angle_limits`` of a request or goal ``msg``, the node's parameter ``values`` and
     the cell's obstacles (``from_request`` of ``GEOMETRY``)."""
     return from_request(msg, Defaults(values, cell=cell_obstacles), GEOMETRY)
 
 
-def _finite(where: str, values: Any) -> Tuple[float, ...]:
+def _finite(where: str, values: Sequence[float]) -> Tuple[float, ...]:
     return tuple(float(v) for v in request_rules.finite(where, values))
 
 
@@ -231,8 +234,9 @@ def obstacle_from_msg(msg: Any, index: int = 0, what: str = "obstacles") -> Obst
         raise InvalidTask(f"{what}[{index}].id is empty: every obstacle needs a unique id")
     shape, dimensions = _shape(msg, where)
     p, o = msg.pose.position, msg.pose.orientation
-    position = _finite(f"{where}: pose.position", (p.x, p.y, p.z))
-    quat = _finite(f"{where}: pose.orientation", (o.x, o.y, o.z, o.w))
+    x, y, z = _finite(f"{where}: pose.position", (p.x, p.y, p.z))
+    qx, qy, qz, qw = _finite(f"{where}: pose.orientation", (o.x, o.y, o.z, o.w))
+    quat = (qx, qy, qz, qw)
     norm = rules.quaternion_norm(quat)
     if norm == 0.0:
         quat = (0.0, 0.0, 0.0, 1.0)
@@ -246,7 +250,7 @@ def obstacle_from_msg(msg: Any, index: int = 0, what: str = "obstacles") -> Obst
             id=msg.id,
             shape=shape,
             dimensions=dimensions,
-            position=position,
+            position=(x, y, z),
             orientation=quat,
             frame=msg.frame_id.lstrip("/"),
             touch_links=tuple(msg.touch_links),
@@ -300,7 +304,11 @@ def _write(opt: Option, msg: Any, value: Any) -> None:
 
 
 def to_request(
-    msg: Any, opts: Any, scope: str = TASK, skip: Sequence[str] = (), whole_circle: bool = False
+    msg: Any,  # a request or goal (generated message, no type hints)
+    opts: options.TaskOptions,
+    scope: str = TASK,
+    skip: Sequence[str] = (),
+    whole_circle: bool = False,
 ) -> Any:
     """Returns ``msg`` (a request or goal) with the options of ``opts`` (a TaskOptions or
     LoadTask) in their fields, but those of ``skip`` and the node-only ones (zeta1, zeta2: the
