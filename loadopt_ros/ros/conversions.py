@@ -26,28 +26,32 @@ against the model's free joints by ``request.py``; ``approach`` DEFAULT / ON / O
 indices 0-based, as in the goal); messages echo at most ``echo.MAX_SHOWN`` values of any input.
 """
 
-from typing import Any, List, Optional, Sequence, Tuple
+from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
 from .. import options, request_rules, rules
+from ..arrays import Floats
 from ..echo import MAX_MESSAGE, bounded_message, shown  # noqa: F401  (re-exported)
+from ..collision import Obstacle
 from ..exceptions import InvalidTask
 from ..frames import model_frames  # noqa: F401  (re-exported)
 from ..model import RobotModel
 from ..options import MAX_ALTERNATIVES
+from ..path import PathTask
 from ..path.spec import MAX_WAYPOINTS, PATH_OBJECTIVES
 from ..request import GivenPose, GivenWrench, PathRequest, TaskRequest, path_task_for, task_for
-from ..request_rules import MAX_NAMES, MAX_TEXT, finite, name_limit  # noqa: F401
-from ..request_rules import weights_by_name  # noqa: F401  (re-exported)
+from ..request_rules import MAX_NAMES, MAX_TEXT, finite, name_limit, weights_by_name  # noqa: F401
 from ..result import SolveResult, Status
 from ..task import LoadTask
 from . import task_options
+from .task_options import ServingView
 from .model_source import check_pair_count
 from .params import PARAMETERS
 
 AXES = rules.AXES
 _ACC = PARAMETERS["path_max_acceleration"]
+assert _ACC.lo is not None and _ACC.hi is not None  # a bounded parameter (ros/params.py)
 ACCELERATION_RANGE = (float(_ACC.lo), float(_ACC.hi))  # rad/s^2 | m/s^2: the parameter's range
 
 
@@ -101,7 +105,7 @@ def _initial(msg: Any) -> Optional[Tuple[List[str], List[float]]]:
 
 
 def _task_request(
-    req: Any, defaults: task_options.Defaults, given: Optional[dict] = None
+    req: Any, defaults: task_options.Defaults, given: Optional[Dict[str, Any]] = None
 ) -> TaskRequest:
     """The TaskRequest of ComputeBestConfiguration request ``req``: the pose, wrench, mask,
     tolerances, and last every option by its rule (``given``: options already resolved)."""
@@ -126,10 +130,11 @@ def _task_request(
     return TaskRequest(pose, wrench, fixed, tol, opts, weights, initial, req.group)
 
 
-def read_request(req: Any, state: Any) -> TaskRequest:
+def read_request(req: Any, state: ServingView) -> TaskRequest:
     """The TaskRequest of a ComputeBestConfiguration request at its arrival, for the serving
     ``state`` (its parameter values, cell and model: the request's obstacles' frames and the
     collision pair count are checked against it). The bounds are ``check_request_limits``'."""
+    assert state.serving is not None  # asked only of a node that serves (solving.py)
     tr = _task_request(req, task_options.Defaults(state.values, cell=state.cell))
     model, obstacles = state.serving.model, tr.options["obstacles"]
     request_rules.check_obstacles(model, obstacles[len(state.cell) :])
@@ -144,7 +149,7 @@ def request_to_task(
     *,
     defaults: task_options.Defaults,
     q_start: Optional[np.ndarray],
-    given: Optional[dict] = None,
+    given: Optional[Dict[str, Any]] = None,
 ) -> Tuple[LoadTask, List[str]]:
     """The LoadTask of a ComputeBestConfiguration request on ``model`` from ``q_start`` and the
     notes for the response message (frame conversions), in one call (for tests and tools)."""
@@ -198,7 +203,7 @@ def goal_budget(goal: Any, default_budget: float) -> float:
     return request_rules.budget(goal.time_budget, opt, options.PATH, values)
 
 
-def _poses(goal: Any) -> Tuple[list, str]:
+def _poses(goal: Any) -> Tuple[List[Any], str]:  # geometry_msgs PoseStamped messages
     """(the goal's PoseStamped list, its field name)."""
     if len(goal.waypoints) and len(goal.path.poses):
         raise InvalidTask(
@@ -264,7 +269,7 @@ def _approach(goal: Any) -> bool:
 
 
 def read_goal(
-    goal: Any, values: dict, cell: Sequence[Any] = (), given: Optional[dict] = None
+    goal: Any, values: dict, cell: Sequence[Obstacle] = (), given: Optional[dict] = None
 ) -> PathRequest:
     """The PathRequest of a ComputeBestPath goal (module docstring) with the node's parameter
     ``values`` and the cell's obstacles (``given``: options already resolved, e.g. the budget
@@ -296,11 +301,11 @@ def goal_to_path_task(
     goal: Any,
     model: RobotModel,
     *,
-    values: dict,
-    default_weights: Optional[Sequence[float]],
-    cell_obstacles: Sequence[Any] = (),
+    values: Dict[str, Any],
+    default_weights: Optional[Floats],
+    cell_obstacles: Sequence[Obstacle] = (),
     q_start: Optional[np.ndarray],
-) -> Tuple[Any, List[str]]:
+) -> Tuple[PathTask, List[str]]:
     """The PathTask of a ComputeBestPath goal on ``model`` from ``q_start`` and the notes for
     the result message, in one call (bounds included; for tests and tools)."""
     check_goal_limits(goal, name_limit(values))
@@ -332,7 +337,7 @@ def options_request(goal: Any, model: RobotModel, q_now: np.ndarray) -> Any:
     return req
 
 
-def follow_task(goal: Any, model: RobotModel, joint_state: Any, state: Any) -> LoadTask:
+def follow_task(goal: Any, model: RobotModel, joint_state: Any, state: ServingView) -> LoadTask:
     """The options LoadTask of a Follow goal (the service's conversion, so every field means and
     is checked the same): the TCP pose at the latest ``joint_state`` (the model's neutral
     configuration without one), a zero wrench (both come from the streams each cycle), the
@@ -342,6 +347,7 @@ def follow_task(goal: Any, model: RobotModel, joint_state: Any, state: Any) -> L
         js = (joint_state.name, joint_state.position)
         q_now = request_rules.positions_by_name(*js, model.joint_names, "joint_states")
     req = options_request(goal, model, q_now)
+    assert state.serving is not None  # the model came from it (follow_setup.follow_model)
     weights = state.serving.default_weights
     tr = _task_request(req, task_options.Defaults(state.values, cell=state.cell))
     request_rules.check_obstacles(model, tr.options["obstacles"][len(state.cell) :])
@@ -424,8 +430,8 @@ def _f(v: Any) -> float:
 def joint_state_msg(
     msg_type: Any,
     names: Sequence[str],
-    positions: Sequence[float],
-    efforts: Optional[Sequence[float]],
+    positions: Floats,
+    efforts: Optional[Floats],
     stamp: Any,
 ) -> Any:
     """A ``msg_type`` (JointState) of ``names``, ``positions`` and ``efforts`` at ``stamp``."""

@@ -13,27 +13,62 @@ solver); its task is made on the model it solves on when a solver takes it
 and export) holds every obstacle it was solved with.
 """
 
+import queue
 import time
 from dataclasses import dataclass, field
-from typing import Optional
+from typing import Any, Dict, List, Optional, Protocol, Sequence, Tuple
 
+from rclpy.clock import Clock
 from sensor_msgs.msg import JointState
 
 from .. import request_rules
 from ..collision import MAX_OBSTACLES
 from ..exceptions import InvalidTask
+from ..model import RobotModel
 from ..request import start_configuration, task_for
-from ..result import Status
-from ..search import REFERENCE, solve
+from ..result import SolveResult, Status
+from ..search import REFERENCE, SearchSettings, solve
 from ..taskfile import task_to_dict
 from . import conversions, variants
+from .markers import GhostPublisher
+from .task_options import ServingView
 
 MIN_BUDGET = 0.005  # s: a solve needs at least this much of its budget left to start
 _SEEDS = "started from the solver's own IK seeds"
 START = ("request.initial", "arrival", _SEEDS, _SEEDS)  # request.start_configuration
 
 
-def _reference_settings():
+class SolvingNode(Protocol):
+    """What a request uses of the LoadoptNode (node.py imports this module): the solver slots,
+    the clock, the proposal publisher and the ghost markers."""
+
+    @property
+    def closing(self) -> bool: ...
+
+    @property
+    def ghosts(self) -> GhostPublisher: ...
+
+    def wait_for_solver(self, deadline: float) -> bool: ...
+
+    def release_solver(self) -> None: ...
+
+    def publish_proposal(self, msg: JointState) -> None: ...
+
+    def get_clock(self) -> Clock: ...
+
+
+class SolvingState(ServingView, Protocol):
+    """What a request's solve reads of a ``serving.ServingState`` (not imported: serving imports
+    this module through node_log): the conversion's view, the model copies and the model error."""
+
+    @property
+    def model_error(self) -> str: ...
+
+    @property
+    def pool(self) -> Optional["queue.Queue[RobotModel]"]: ...
+
+
+def _reference_settings() -> SearchSettings:
     from dataclasses import replace
 
     return replace(REFERENCE, min_budget=0.0)  # the request's budget still holds
@@ -47,22 +82,24 @@ class RequestContext:
     queue_wait: float = 0.0  # s until a solver took it
     start_msg: JointState = field(default_factory=JointState)
     source: str = ""
-    task_dict: Optional[dict] = None
+    task_dict: Optional[Dict[str, Any]] = None
     time_budget: Optional[float] = None
     evaluations: int = 0
-    logged_request: object = None  # a bounded copy when the request broke the limits
+    logged_request: Any = None  # a bounded copy when the request broke the limits (a message)
     log_note: str = ""
-    joint_state: object = None  # the latest joint_states at arrival (or None)
+    joint_state: Optional[JointState] = None  # the latest joint_states at arrival
     joint_state_age: float = 0.0  # its age at arrival (s)
 
     @classmethod
-    def at(cls, arrival: float, joint_state: tuple) -> "RequestContext":
+    def at(
+        cls, arrival: float, joint_state: Tuple[Optional[JointState], float]
+    ) -> "RequestContext":
         """The context of a request that arrived at ``arrival`` (time.monotonic()) when the
         latest joint_states were ``joint_state`` (message or None, its age in s)."""
         return cls(arrival=arrival, joint_state=joint_state[0], joint_state_age=joint_state[1])
 
 
-def trimmed_request(req, max_names: int = request_rules.MAX_NAMES):
+def trimmed_request(req: Any, max_names: int = request_rules.MAX_NAMES) -> Any:  # a request
     """A copy of ``req`` without the arrays and texts that exceed the limits (for the log): every
     field of the request is copied (a field added to the .srv too) but a text over
     ``MAX_TEXT`` characters, an array over ``max_names`` entries, an obstacle over its bounds and
@@ -87,11 +124,11 @@ def trimmed_request(req, max_names: int = request_rules.MAX_NAMES):
     return out
 
 
-def _kept_obstacles(obstacles) -> list:
+def _kept_obstacles(obstacles: Sequence[Any]) -> List[Any]:  # Obstacle messages
     """The obstacle messages within their bounds (none when there are too many)."""
     if len(obstacles) > MAX_OBSTACLES:
         return []
-    kept = []
+    kept: List[Any] = []
     for ob in obstacles:
         try:
             request_rules.check_obstacle_limits([ob])
@@ -101,7 +138,9 @@ def _kept_obstacles(obstacles) -> list:
     return kept
 
 
-def solve_request(node, request, response, state, ctx: RequestContext) -> None:
+def solve_request(
+    node: SolvingNode, request: Any, response: Any, state: SolvingState, ctx: RequestContext
+) -> None:  # a ComputeBestConfiguration request and response (generated messages)
     """Answer ``request`` into ``response`` with ``state``; raises LoadoptError for bad input.
 
     The request is read whole at arrival (``conversions``: bounds, values, options, its
@@ -130,6 +169,7 @@ def solve_request(node, request, response, state, ctx: RequestContext) -> None:
         conversions.error_response(response, Status.BUSY, _not_started(node, budget, ctx))
         return
     ctx.queue_wait = time.monotonic() - ctx.arrival
+    assert state.pool is not None  # a serving state has its model copies (serving.py)
     worker = state.pool.get(timeout=10.0)
     try:
         # the request's group, the held joints at their joint_states values (variants.py)
@@ -160,7 +200,7 @@ def solve_request(node, request, response, state, ctx: RequestContext) -> None:
         node.release_solver()
 
 
-def _not_started(node, budget: float, ctx: RequestContext) -> str:
+def _not_started(node: SolvingNode, budget: float, ctx: RequestContext) -> str:
     if node.closing:
         return "not solved: the node is shutting down"
     return (
@@ -169,7 +209,15 @@ def _not_started(node, budget: float, ctx: RequestContext) -> str:
     )
 
 
-def _answer(node, response, values, model, result, notes, ctx: RequestContext) -> None:
+def _answer(
+    node: SolvingNode,
+    response: Any,
+    values: Dict[str, Any],
+    model: RobotModel,
+    result: SolveResult,
+    notes: List[str],
+    ctx: RequestContext,
+) -> None:
     """The response, the start's message for the log, the proposal and the ghost markers."""
     ctx.evaluations = int(result.evaluations)
     notes.insert(0, f"start: {ctx.source}")
@@ -185,8 +233,9 @@ def _answer(node, response, values, model, result, notes, ctx: RequestContext) -
         )
 
 
-def _proposal(model, result, stamp) -> JointState:
+def _proposal(model: RobotModel, result: SolveResult, stamp: Any) -> JointState:
     """The proposal on ~/best_configuration: free, locked and held joints (their loads NaN)."""
+    assert result.q is not None  # proposed only when solved (_answer)
     fixed = {**model.locked_joints, **model.held_joints}
     names = list(model.joint_names) + list(fixed)
     pos = list(result.q) + [float(v) for v in fixed.values()]

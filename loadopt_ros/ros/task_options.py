@@ -40,7 +40,7 @@ tests).
 """
 
 import math
-from typing import Any, Callable, Dict, NamedTuple, Optional, Sequence, Tuple
+from typing import Any, Callable, Dict, NamedTuple, Optional, Protocol, Sequence, Tuple
 
 import numpy as np
 
@@ -56,6 +56,7 @@ from ..request_rules import (  # noqa: F401  (the .srv constants, re-exported)
     COLLISION_ON,
     MAX_TIME_BUDGET,
 )
+from .model_source import ServingModel
 
 DEFERRED = tuple(o.name for o in options.OPTIONS if o.request == "weights")
 # shape_msgs/SolidPrimitive
@@ -77,6 +78,21 @@ class Defaults(NamedTuple):
     names: Sequence[str] = ()
     default_weights: Optional[Floats] = None
     cell: Sequence[Obstacle] = ()
+
+
+class ServingView(Protocol):
+    """What a request's conversion reads of a ``serving.ServingState`` (not imported: serving
+    imports, through node_log and solving, the modules that convert a request): the model, the
+    parameter values and the cell's obstacles."""
+
+    @property
+    def serving(self) -> Optional[ServingModel]: ...
+
+    @property
+    def values(self) -> Dict[str, Any]: ...
+
+    @property
+    def cell(self) -> Tuple[Obstacle, ...]: ...
 
 
 parameter = request_rules.node_parameter
