@@ -29,7 +29,7 @@ they are built and published off the answering thread (``GhostPublisher``).
 import math
 import threading
 from functools import lru_cache, partial
-from typing import TYPE_CHECKING, Callable, Dict, List, Optional, Sequence, Tuple
+from typing import TYPE_CHECKING, Callable, Dict, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 from geometry_msgs.msg import Point
@@ -37,7 +37,7 @@ from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
 from ..collision.mesh_paths import mesh_uri
-from ..arrays import ArrayLike, Floats
+from ..arrays import ArrayLike, Floats, Matrix
 from ..rotations import matrix_to_quat
 from ..urdf_tree import UrdfTree, Visual
 
@@ -49,6 +49,7 @@ if TYPE_CHECKING:
 
     from ..model import RobotModel
 
+Waypoints = Union[Matrix, Sequence[Floats]]  # a path's configurations, k x n (rad | m)
 # a marker builder: (model, q or qs, utilization, prefix, stamp) -> MarkerArray
 Builder = Callable[..., MarkerArray]
 Offer = Tuple["RobotModel", np.ndarray, Optional[ArrayLike], str]  # a builder's arguments
@@ -195,7 +196,7 @@ def _row_max(utilization: np.ndarray) -> List[float]:
     return rows
 
 
-def tcp_points(model: "RobotModel", qs: Sequence[Floats]) -> np.ndarray:
+def tcp_points(model: "RobotModel", qs: Waypoints) -> np.ndarray:
     """The TCP position (m, base frame) of every waypoint, by the solver's forward kinematics
     (uses the model's pinocchio Data: call it in the thread that owns the model)."""
     return np.array([model.fk(np.asarray(q, dtype=float))[0] for q in qs]).reshape(-1, 3)
@@ -203,7 +204,7 @@ def tcp_points(model: "RobotModel", qs: Sequence[Floats]) -> np.ndarray:
 
 def path_markers(
     model: "RobotModel",
-    qs: Sequence[Floats],
+    qs: Waypoints,
     utilization: ArrayLike,
     prefix: str,
     stamp: "Time",
@@ -280,7 +281,7 @@ class GhostPublisher:
     def path(
         self,
         model: "RobotModel",
-        qs: Sequence[Floats],
+        qs: Waypoints,
         utilization: Optional[ArrayLike],
         prefix: str,
     ) -> None:

@@ -40,17 +40,23 @@ import threading
 import time
 import traceback
 from dataclasses import dataclass, field
-from typing import Optional
+from typing import Any, Callable, Dict, List, Optional, Protocol, Tuple
 
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
+from rclpy.action.server import ServerGoalHandle
 from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.clock import Clock
+from rclpy.impl.rcutils_logger import RcutilsLogger
+from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
 from loadopt_interfaces.action import ComputeBestPath
 
 from ..exceptions import LoadoptError
-from ..path import PathStatus, solve_path
+from ..model import RobotModel
+from ..path import PathResult, PathStatus, PathTask, Progress, solve_path
 from ..path.clearance import path_clearance
 from ..path.pathfile import path_to_dict
 from ..path.settings import PathSettings
@@ -58,6 +64,8 @@ from ..path.timing import time_path
 from ..request import path_task_for, start_configuration
 from ..request_rules import MIN_S_PER_WAYPOINT, check_path_budget  # noqa: F401  (docs name it)
 from . import conversions, path_conversions, variants
+from .markers import GhostPublisher
+from .serving import ServingState
 
 _NO_START = "no start (the IK follower starts at the neutral pose)"
 
@@ -74,37 +82,59 @@ COMPLETE_S_PER_WAYPOINT = (
     PathSettings().complete_s_per_waypoint + POST_S_PER_WAYPOINT + TIMING_S_PER_WAYPOINT
 )
 R = ComputeBestPath.Result
+# ``goal`` and ``result`` below: ComputeBestPath goal and result messages (generated, untyped)
+
+
+class PathNode(Protocol):
+    """What the action uses of the LoadoptNode (node.py imports this module), an rclpy Node."""
+
+    @property
+    def closing(self) -> bool: ...
+
+    @property
+    def ghosts(self) -> GhostPublisher: ...
+
+    def latest_joint_state(self) -> Tuple[Optional[JointState], float]: ...
+
+    def _take_state(self) -> ServingState: ...
+
+    def get_clock(self) -> Clock: ...
+
+    def get_logger(self) -> RcutilsLogger: ...
+
+    def get_parameter(self, name: str) -> Parameter: ...
 
 
 @dataclass
 class Accepted:
     """What a goal took at acceptance."""
 
-    state: object  # node.ServingState (its log acquired)
+    state: ServingState  # its log acquired
     arrival: float  # time.monotonic()
     stamp_ns: int  # time.time_ns()
     joint_state: Optional[JointState]
     joint_state_age: float
     start_msg: JointState = field(default_factory=JointState)
     source: str = "none"
-    path_dict: Optional[dict] = None
+    path_dict: Optional[Dict[str, Any]] = None
     time_budget: float = 0.0
     feedback: int = 0
-    notes: list = field(default_factory=list)
+    notes: List[str] = field(default_factory=list)
 
 
 class PathAction:
     """The action server of one node (created in ``LoadoptNode._create_interfaces``)."""
 
-    def __init__(self, node):
+    def __init__(self, node: PathNode) -> None:
         self.node = node
         self._busy = threading.Lock()  # held while a path solves
         self._running_id = ""
         self._lock = threading.Lock()
-        self._accepted = {}  # goal id bytes -> Accepted (between acceptance and execution)
+        self._accepted: Dict[bytes, Accepted] = {}  # goal id -> Accepted (until execution)
         self._in_flight = 0
         self.group = ReentrantCallbackGroup()
         qos = action_qos(_queue_depth(node))
+        assert isinstance(node, Node)  # the LoadoptNode is an rclpy Node
         self.server = ActionServer(
             node,
             ComputeBestPath,
@@ -119,17 +149,17 @@ class PathAction:
         )
 
     # ------------------------------------------------------------------ goal life cycle
-    def _on_goal(self, _goal) -> GoalResponse:
+    def _on_goal(self, _goal: Any) -> GoalResponse:
         """Accept (a second path is then answered BUSY), unless the node is shutting down or
         MAX_PENDING goals are between acceptance and answer already."""
         if self.node.closing or self.in_flight() >= MAX_PENDING:
             return GoalResponse.REJECT
         return GoalResponse.ACCEPT
 
-    def _on_cancel(self, _goal_handle) -> CancelResponse:
+    def _on_cancel(self, _goal_handle: ServerGoalHandle) -> CancelResponse:
         return CancelResponse.ACCEPT
 
-    def _on_accepted(self, goal_handle) -> None:
+    def _on_accepted(self, goal_handle: ServerGoalHandle) -> None:
         """Take the serving state and joint_states now (acceptance), then execute."""
         msg, age = self.node.latest_joint_state()
         acc = Accepted(self.node._take_state(), time.monotonic(), time.time_ns(), msg, age)
@@ -143,7 +173,7 @@ class PathAction:
         with self._lock:
             return self._in_flight
 
-    def _execute(self, goal_handle):
+    def _execute(self, goal_handle: ServerGoalHandle) -> Any:
         with self._lock:
             acc = self._accepted.pop(bytes(goal_handle.goal_id.uuid))
         result = R()
@@ -166,7 +196,7 @@ class PathAction:
             self.node.get_logger().warning(text[:600])
         return result
 
-    def _answer(self, goal_handle, acc: Accepted, result) -> None:
+    def _answer(self, goal_handle: ServerGoalHandle, acc: Accepted, result: Any) -> None:
         """Fill ``result``: BUSY, or the path, or the error; never raises."""
         if not self._busy.acquire(blocking=False):
             path_conversions.error_result(
@@ -191,7 +221,7 @@ class PathAction:
             self._running_id = ""
             self._busy.release()
 
-    def _solve(self, goal_handle, acc: Accepted, result) -> None:
+    def _solve(self, goal_handle: ServerGoalHandle, acc: Accepted, result: Any) -> None:
         goal, state = goal_handle.request, acc.state
         values, n = state.values, _n_waypoints(goal)
         progress = self._feedback(goal_handle, acc)  # made first: one visit per ros/ module
@@ -242,7 +272,9 @@ class PathAction:
         res = solve_path(model, pt, progress=progress, cancel=cancel)
         self._answer_path(acc, result, model, pt, res)
 
-    def _answer_path(self, acc: Accepted, result, model, pt, res) -> None:
+    def _answer_path(
+        self, acc: Accepted, result: Any, model: RobotModel, pt: PathTask, res: PathResult
+    ) -> None:
         """The result of a solved path: notes, clearance, timing, result fields, ghosts."""
         if res.status == PathStatus.TIME_BUDGET_REACHED and not res.complete:
             acc.notes.append(_prefix_note(res, pt.n, acc.time_budget))
@@ -258,11 +290,13 @@ class PathAction:
             prefix = str(acc.state.values.get("marker_frame_prefix", ""))
             self.node.ghosts.path(model, res.q, res.utilization, prefix)
 
-    def _feedback(self, goal_handle, acc: Accepted):
+    def _feedback(
+        self, goal_handle: ServerGoalHandle, acc: Accepted
+    ) -> Callable[[Progress], None]:
         """The solver's progress callback: feedback at most FEEDBACK_HZ, and the last one."""
         last = [-1.0]
 
-        def progress(p) -> None:
+        def progress(p: Progress) -> None:
             now = time.monotonic()
             if p.stage != "done" and now - last[0] < 1.0 / FEEDBACK_HZ:
                 return
@@ -280,7 +314,7 @@ class PathAction:
         return progress
 
     # ------------------------------------------------------------------ log and end
-    def _log(self, goal_handle, acc: Accepted, result) -> None:
+    def _log(self, goal_handle: ServerGoalHandle, acc: Accepted, result: Any) -> None:
         handle = acc.state.log
         if handle is None:
             result.logged, result.log_message = False, acc.state.log_error or "solve log not open"
@@ -321,7 +355,7 @@ class PathAction:
         if not ok:
             self.node.get_logger().error(f"path goal not logged: {result.log_message}")
 
-    def _finish(self, goal_handle, result) -> None:
+    def _finish(self, goal_handle: ServerGoalHandle, result: Any) -> None:
         """The goal's terminal state: CANCELED for a cancelled path, SUCCEEDED for a success,
         ABORTED otherwise."""
         try:
@@ -338,7 +372,7 @@ class PathAction:
 FEEDBACK_DEPTH = 100  # feedback messages held per reader (10 per second: 10 s of them)
 
 
-def _prefix_note(res, n: int, budget: float) -> str:
+def _prefix_note(res: PathResult, n: int, budget: float) -> str:
     """The note of a result that is a prefix only: how many waypoints, and the budget a complete
     path would roughly need (``COMPLETE_S_PER_WAYPOINT`` per waypoint), so that a prefix is never
     mistaken for the path."""
@@ -351,7 +385,7 @@ def _prefix_note(res, n: int, budget: float) -> str:
     )
 
 
-def action_qos(depth: int) -> dict:
+def action_qos(depth: int) -> Dict[str, QoSProfile]:
     """The action server's QoS keyword arguments (README's interface table): the goal, result
     and cancel services reliable, volatile, keep last ``depth`` (``service_queue_depth``, 1000)
     so that a burst of goals, result requests or cancels is held by DDS until the executor takes
@@ -359,7 +393,7 @@ def action_qos(depth: int) -> dict:
     last ``FEEDBACK_DEPTH``; status reliable, transient local, keep last 1 (each status message
     is the complete list of goals, so the latest one is all a late client needs)."""
 
-    def profile(n, durability=DurabilityPolicy.VOLATILE):
+    def profile(n: int, durability: DurabilityPolicy = DurabilityPolicy.VOLATILE) -> QoSProfile:
         return QoSProfile(
             depth=int(n),
             history=HistoryPolicy.KEEP_LAST,
@@ -376,7 +410,7 @@ def action_qos(depth: int) -> dict:
     }
 
 
-def _queue_depth(node) -> int:
+def _queue_depth(node: PathNode) -> int:
     """The node's ``service_queue_depth`` parameter (read-only), 1000 if it is not declared."""
     try:
         return int(node.get_parameter("service_queue_depth").value)
@@ -384,9 +418,9 @@ def _queue_depth(node) -> int:
         return 1000
 
 
-def _n_waypoints(goal) -> int:
+def _n_waypoints(goal: Any) -> int:
     return len(goal.waypoints) or len(goal.path.poses)
 
 
-def _short_id(goal_handle) -> str:
+def _short_id(goal_handle: ServerGoalHandle) -> str:
     return bytes(goal_handle.goal_id.uuid).hex()[:8]
