@@ -31,10 +31,11 @@ import threading
 import time
 import traceback
 from dataclasses import replace
-from typing import Optional
+from typing import Any, Dict, List, Optional, Tuple
 
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
+from rclpy.parameter import Parameter
 from rclpy.qos import qos_profile_system_default
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
@@ -48,7 +49,7 @@ from . import conversions, lifecycle, node_log, param_types, qos
 from .lifecycle import StartupError
 from .diagnostics import NodeDiagnostics, over_budget
 from .markers import GhostPublisher
-from .model_source import build_serving_model, model_from_parameters, read_cell
+from .model_source import ServingModel, build_serving_model, model_from_parameters, read_cell
 from .node_log import LogHandle
 from .params import NODE_NAME, PARAMETERS, check_values, raw_values
 from .follow_action import FollowAction
@@ -72,7 +73,7 @@ __all__ = [
 class LoadoptNode(param_types.NamedTypeRefusals):  # an rclpy Node
     """Parameters, joint_states, robot_description, the service and the result topic."""
 
-    def __init__(self, **kwargs):
+    def __init__(self, **kwargs: Any) -> None:
         super().__init__(NODE_NAME, **kwargs)
         # static types (param_types): an integer start-up value of a double is taken as it
         param_types.retype_overrides(getattr(self, "_parameter_overrides", {}))
@@ -112,16 +113,16 @@ class LoadoptNode(param_types.NamedTypeRefusals):  # an rclpy Node
             f"(solver_workers {self.workers}, max_queue {self.max_queue})"
         )
 
-    def _unset_to_defaults(self):
+    def _unset_to_defaults(self) -> None:
         """A parameter rcl hands over unset (a parameter file's ``[]``, as ``ros2 param dump``
         writes empty arrays; an empty-array default) takes its default, typed, so that
         get_parameters shows what is used (``param_types.fill_unset``)."""
         param_types.fill_unset(self)
 
-    def _parameters_now(self):
+    def _parameters_now(self) -> Dict[str, Parameter]:
         return {n: self.get_parameter(n) for n in PARAMETERS}
 
-    def _start_state(self, values):
+    def _start_state(self, values: Dict[str, Any]) -> None:
         try:
             cell = read_cell(values, detail=True)  # the operator's own start-up values
         except LoadoptError as exc:
@@ -141,23 +142,22 @@ class LoadoptNode(param_types.NamedTypeRefusals):  # an rclpy Node
         # never stops the service; every response says why it was not logged); a change to one
         # at run time is refused
         log, log_error = self._open_log(values, serving)
-        self._state = with_pool(
-            ServingState(
-                serving, error if serving is None else "", None, log, log_error, values, cell
-            )
-        )
+        error = error if serving is None else ""
+        self._state = with_pool(ServingState(serving, error, None, log, log_error, values, cell))
 
-    def _try_model(self, values):
+    def _try_model(self, values: Dict[str, Any]) -> Tuple[Optional[ServingModel], str]:
         """(ServingModel or None, error text) from the values and the last robot_description."""
         return try_model(values, self._topic_description, self.workers - 1, self._topic_semantic)
 
-    def _open_log(self, values, serving):
+    def _open_log(
+        self, values: Dict[str, Any], serving: Optional[ServingModel]
+    ) -> Tuple[Optional[LogHandle], str]:
         """(LogHandle or None, the reason there is none): ``node_log.open_log``."""
         return node_log.open_log(
             values, serving, self.get_fully_qualified_name(), self.get_logger()
         )
 
-    def _create_interfaces(self, values):
+    def _create_interfaces(self, values: Dict[str, Any]) -> None:
         self._srv_group = ReentrantCallbackGroup()
         best_effort, latched = qos.sensor(), qos.latched()
         # the 100 Hz streams on a reader of their own (follow_streams.py: not this executor)
@@ -200,7 +200,7 @@ class LoadoptNode(param_types.NamedTypeRefusals):  # an rclpy Node
         return self.workers + self.max_queue + 4 + 2 + 2  # + the follow loop and its BUSY
 
     # ------------------------------------------------------------------ parameters
-    def _on_set_parameters(self, params):
+    def _on_set_parameters(self, params: List[Parameter]) -> SetParametersResult:
         """Validate everything, then publish the new state; never raises into the executor."""
         try:
             return self._set_parameters(params)
@@ -209,7 +209,7 @@ class LoadoptNode(param_types.NamedTypeRefusals):  # an rclpy Node
             self.get_logger().error(f"parameter change failed: {text}")
             return SetParametersResult(successful=False, reason=f"internal error: {text}")
 
-    def _set_parameters(self, params):
+    def _set_parameters(self, params: List[Parameter]) -> SetParametersResult:
         with self._change_lock:  # changes one at a time; requests keep taking the old state
             if self._closing.is_set():
                 return SetParametersResult(successful=False, reason="the node is shutting down")
@@ -247,7 +247,7 @@ class LoadoptNode(param_types.NamedTypeRefusals):  # an rclpy Node
         if old.log is not None and old.log is not new.log:
             old.log.retire()
 
-    def _configure_introspection(self, mode: str):
+    def _configure_introspection(self, mode: str) -> None:
         try:
             from rclpy.service_introspection import ServiceIntrospectionState as S
         except ImportError:  # pragma: no cover - older rclpy
@@ -256,7 +256,7 @@ class LoadoptNode(param_types.NamedTypeRefusals):  # an rclpy Node
         self._srv.configure_introspection(self.get_clock(), qos_profile_system_default, state)
 
     # ------------------------------------------------------------------ robot_description topic
-    def _on_robot_description(self, msg: String):
+    def _on_robot_description(self, msg: String) -> None:
         """A URDF on the topic: used when the robot_description parameter is empty (the
         parameter wins); a change rebuilds the model like a parameter change."""
         try:
@@ -264,7 +264,7 @@ class LoadoptNode(param_types.NamedTypeRefusals):  # an rclpy Node
         except Exception as exc:  # noqa: BLE001 - a bad message never kills the node
             self.get_logger().error(f"robot_description topic: {type(exc).__name__}: {exc}")
 
-    def _on_robot_description_semantic(self, msg: String):
+    def _on_robot_description_semantic(self, msg: String) -> None:
         """An SRDF on the topic (latched, as MoveIt's move_group publishes it): used when the
         robot_description_semantic parameter is empty, with the same checks and rebuild."""
         try:
@@ -274,7 +274,7 @@ class LoadoptNode(param_types.NamedTypeRefusals):  # an rclpy Node
                 f"robot_description_semantic topic: {type(exc).__name__}: {exc}"
             )
 
-    def _take_robot_description(self, msg: String, topic: str):
+    def _take_robot_description(self, msg: String, topic: str) -> None:
         with self._change_lock:
             old = self._state
             # kept: a later parameter change builds with it
@@ -304,7 +304,7 @@ class LoadoptNode(param_types.NamedTypeRefusals):  # an rclpy Node
         with self._js_lock:
             self._joint_state, self._joint_state_time = msg, arrival
 
-    def latest_joint_state(self):
+    def latest_joint_state(self) -> Tuple[Optional[JointState], float]:
         """(the latest joint_states message or None, its age in s); takes what arrived first."""
         self.streams.poll()
         with self._js_lock:
@@ -340,7 +340,7 @@ class LoadoptNode(param_types.NamedTypeRefusals):  # an rclpy Node
                 state.log.acquire()
         return state
 
-    def _on_request(self, request, response):
+    def _on_request(self, request: Any, response: Any) -> Any:  # the service's messages
         arrival = time.monotonic()
         refused = self._admit()
         if refused:
@@ -365,7 +365,7 @@ class LoadoptNode(param_types.NamedTypeRefusals):  # an rclpy Node
             self.get_logger().warning(text)
         return response
 
-    def _serve(self, request, response, state: ServingState, arrival: float):
+    def _serve(self, request: Any, response: Any, state: ServingState, arrival: float) -> None:
         ctx = RequestContext.at(arrival, self.latest_joint_state())  # the start at arrival
         try:
             solve_request(self, request, response, state, ctx)
@@ -409,7 +409,7 @@ class LoadoptNode(param_types.NamedTypeRefusals):  # an rclpy Node
         self._pub.publish(msg)
 
     # ------------------------------------------------------------------ shutdown
-    def destroy_node(self):
+    def destroy_node(self) -> None:
         self.streams.close()
         return super().destroy_node()
 
@@ -440,7 +440,7 @@ class LoadoptNode(param_types.NamedTypeRefusals):  # an rclpy Node
                 state.log.close_now()
 
 
-def main(args=None):
+def main(args: Optional[List[str]] = None) -> int:
     """Run the node until SIGINT or SIGTERM; exit 0 then, 2 on an invalid start-up value
     (``lifecycle.run``)."""
     return lifecycle.run(LoadoptNode, args)

@@ -14,7 +14,7 @@ value is ``text``.
 
 import copy
 import math
-from typing import Dict, List, Mapping, NamedTuple, Optional, Protocol, Tuple
+from typing import Any, Dict, List, Mapping, NamedTuple, Optional, Protocol, Tuple
 
 from rcl_interfaces.msg import ParameterType
 
@@ -417,7 +417,7 @@ def coerce(name: str, v: object) -> Tuple[object, str]:
     return v, ""
 
 
-def check_values(values: Dict[str, object]) -> Tuple[Dict[str, object], List[str]]:
+def check_values(values: Dict[str, object]) -> Tuple[Dict[str, Any], List[str]]:
     """(coerced values, problems): every parameter's type, range and choice, and the shape of
     arm_angle_limits."""
     out, problems, typed = {}, [], set()
