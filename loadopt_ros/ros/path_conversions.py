@@ -20,6 +20,7 @@ if TYPE_CHECKING:
     from ..path.clearance import PathClearance
     from ..path.timed import TimedPath
 
+# ``res_msg`` below: a ComputeBestPath result message (generated, no type hints: Any)
 NAN = float("nan")
 
 

@@ -11,6 +11,8 @@ from ..task import LoadTask
 from . import task_options
 from .task_options import obstacle_to_msg
 
+# the requests returned below are ComputeBestConfiguration requests (generated, no type hints: Any)
+
 
 def request_message(
     position: Iterable[float],
