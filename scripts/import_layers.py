@@ -101,6 +101,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
             "loadopt_ros.result",
             "loadopt_ros.taskfile",
             "loadopt_ros.request_rules",
+            "loadopt_ros.node_parameters",
         ),
     ),
     ("constraints", ("loadopt_ros.constraints.*",)),
