@@ -1,5 +1,5 @@
 """A URDF's size counted before anything builds from it: the one streaming pass (expat) that the
-node (``ros/model_source.py``) and the CLI verbs (``loadopt srdf``, task files) run first, and the
+node (``model_parameters.py``) and the CLI verbs (``loadopt srdf``, task files) run first, and the
 node's checks of a URDF text (``check_urdf_text``: bytes, XML, joints) and of a ``robot_model``
 file (``read_urdf_file``: one refusal text for every reason).
 

@@ -63,7 +63,7 @@ def demo(args, log_dir):
 
     from loadopt_interfaces.srv import ComputeBestConfiguration
     from loadopt_ros.ros.requests import request_message
-    from loadopt_ros.ros.node import model_from_parameters
+    from loadopt_ros.model_parameters import model_from_parameters
     from loadopt_ros.ros.param_files import parameters_from_yaml
 
     values, namespace = parameters_from_yaml(args.params_file)

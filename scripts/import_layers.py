@@ -108,7 +108,10 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("manifold", ("loadopt_ros.manifold",)),
     ("search", ("loadopt_ros.search.*",)),
     ("path", ("loadopt_ros.path.*",)),
-    ("request", ("loadopt_ros.request", "loadopt_ros.model_checks")),
+    (
+        "request",
+        ("loadopt_ros.request", "loadopt_ros.model_checks", "loadopt_ros.model_parameters"),
+    ),
     ("facade", ("loadopt_ros",)),
     ("library", ("loadopt_ros.online.*", "loadopt_ros.sim.*", "loadopt_ros.solve_log.*")),
     ("front ends", ("loadopt_ros.study.*", "loadopt_ros.cli.*", "loadopt_ros.ros.*")),

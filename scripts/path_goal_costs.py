@@ -31,8 +31,8 @@ def _goal(a):
     from loadopt_ros.path import PathTask, line_waypoints
     from loadopt_ros.robots import load_parameters
     from loadopt_ros.ros import path_conversions as pc
-    from loadopt_ros.ros.node import model_from_parameters
-    from loadopt_ros.ros.params import PARAMETERS
+    from loadopt_ros.model_parameters import model_from_parameters
+    from loadopt_ros.node_parameters import PARAMETERS
 
     params = load_parameters("yumi_right")
     model = model_from_parameters(params)

@@ -47,7 +47,7 @@ def node_command():
 
 def served_model(robot):
     """The RobotModel the node builds from config/<robot>.yaml (same code path as the node)."""
-    from loadopt_ros.ros.node import model_from_parameters
+    from loadopt_ros.model_parameters import model_from_parameters
     from loadopt_ros.robots import load_parameters
 
     return model_from_parameters(load_parameters(robot))

@@ -174,7 +174,7 @@ def section_load(rclpy, tmp, model):
 
 
 def section_burst(rclpy, tmp, _model):
-    from loadopt_ros.ros.node import model_from_parameters
+    from loadopt_ros.model_parameters import model_from_parameters
     from loadopt_ros.robots import load_parameters
 
     gantry = model_from_parameters(load_parameters("gantry"))
@@ -535,7 +535,7 @@ def main():
         os.environ["ROS_DOMAIN_ID"] = str(domain)
         import rclpy
 
-        from loadopt_ros.ros.node import model_from_parameters
+        from loadopt_ros.model_parameters import model_from_parameters
         from loadopt_ros.robots import load_parameters
 
         rclpy.init()

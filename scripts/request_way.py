@@ -139,7 +139,7 @@ def node_labels() -> Dict[Any, str]:
 def serving_state(**given: Any) -> Any:
     """The node's default parameters on ``yumi_right`` (``given``: other values), its model and
     one worker."""
-    from loadopt_ros.ros.params import PARAMETERS
+    from loadopt_ros.node_parameters import PARAMETERS
     from loadopt_ros.ros.serving import ServingState, try_model, with_pool
 
     values = {name: spec.default for name, spec in PARAMETERS.items()}

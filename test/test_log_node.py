@@ -11,7 +11,7 @@ from rosbags.typesys.msg import normalize_msgtype
 
 
 from loadopt_ros.ros.requests import request_message
-from loadopt_ros.ros.node import model_from_parameters
+from loadopt_ros.model_parameters import model_from_parameters
 from loadopt_ros.robots import load_parameters
 from loadopt_ros.solve_log import SOLVE_RECORD_TYPE, read_solve_log
 

@@ -13,7 +13,7 @@ from sensor_msgs.msg import JointState
 from loadopt_interfaces.srv import ComputeBestConfiguration as Srv
 from loadopt_ros.ros.requests import request_message
 from loadopt_ros.model import RobotModel
-from loadopt_ros.ros.node import model_from_parameters
+from loadopt_ros.model_parameters import model_from_parameters
 from loadopt_ros.robots import load_parameters, model_info, robots_dir
 from loadopt_ros.statics import joint_loads
 

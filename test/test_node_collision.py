@@ -17,8 +17,7 @@ from loadopt_interfaces.srv import ComputeBestConfiguration as Srv
 from loadopt_ros.collision import Obstacle
 from loadopt_ros.robots import load_parameters
 from loadopt_ros.ros.requests import request_message
-from loadopt_ros.ros.node import model_from_parameters
-from loadopt_ros.ros.model_source import read_cell
+from loadopt_ros.model_parameters import model_from_parameters, read_cell
 
 REPO = Path(__file__).resolve().parent.parent
 CELL = REPO / "config" / "cells" / "ur5e_track_cell.yaml"

@@ -16,7 +16,7 @@ from loadopt_ros.path import Waypoint, path_task
 from loadopt_ros.path.pathfile import path_from_dict, path_to_dict
 from loadopt_ros.robots import load_parameters
 from loadopt_ros.ros import params, task_options
-from loadopt_ros.ros.model_source import model_from_parameters
+from loadopt_ros.model_parameters import model_from_parameters
 from loadopt_ros.ros.requests import request_message
 from loadopt_ros.task import LoadTask
 from loadopt_ros.taskfile import task_from_dict, task_to_dict

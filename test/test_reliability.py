@@ -20,7 +20,7 @@ from rclpy.qos import QoSProfile
 from conftest import REPO, NodeProcess
 from loadopt_interfaces.srv import ComputeBestConfiguration as Srv
 from loadopt_ros.ros.requests import request_message
-from loadopt_ros.ros.node import model_from_parameters
+from loadopt_ros.model_parameters import model_from_parameters
 from loadopt_ros.robots import load_parameters
 
 YUMI = str(REPO / "config" / "yumi_right.yaml")

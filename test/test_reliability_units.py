@@ -17,7 +17,7 @@ from loadopt_ros import urdf_bounds as U
 from loadopt_ros.ros import param_files as PF
 from loadopt_ros.ros import params as P
 from loadopt_ros import echo as T
-from loadopt_ros.ros.node import model_from_parameters
+from loadopt_ros.model_parameters import model_from_parameters
 from loadopt_ros.ros.requests import request_message
 from loadopt_ros.ros.task_options import Defaults
 from loadopt_ros.robots import load_parameters

@@ -16,7 +16,7 @@ from loadopt_ros.collision.cellfile import read_cell_file
 from loadopt_ros.collision.geometry import _obstacle_geometry
 from loadopt_ros.exceptions import InvalidTask
 from loadopt_ros.request_rules import check_obstacles
-from loadopt_ros.ros.model_source import model_from_parameters
+from loadopt_ros.model_parameters import model_from_parameters
 from loadopt_ros.ros import task_options as cell
 from loadopt_ros.ros.task_options import obstacle_from_msg, obstacle_to_msg, request_geometry
 

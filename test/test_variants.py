@@ -10,7 +10,7 @@ import pytest
 from loadopt_ros import robots, search
 from loadopt_ros.model import RobotModel
 from loadopt_ros import variants
-from loadopt_ros.ros.model_source import model_from_parameters
+from loadopt_ros.model_parameters import model_from_parameters
 from loadopt_ros.statics import joint_loads
 from loadopt_ros.task import LoadTask
 from test_groups import ARM, SRDF, tiago_urdf

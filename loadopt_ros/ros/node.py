@@ -48,7 +48,8 @@ from . import conversions, lifecycle, node_log, param_types, qos
 from .lifecycle import StartupError
 from .diagnostics import NodeDiagnostics, over_budget
 from .markers import GhostPublisher
-from .model_source import build_serving_model, model_from_parameters, read_cell
+from ..model_parameters import read_cell
+from .model_source import build_serving_model
 from .node_log import LogHandle
 from .params import NODE_NAME, PARAMETERS, check_values, raw_values
 from .follow_action import FollowAction
@@ -60,7 +61,6 @@ from .solving import RequestContext, solve_request
 __all__ = [
     "LoadoptNode",
     "main",
-    "model_from_parameters",
     "build_serving_model",
     "PARAMETERS",
     "ServingState",

@@ -9,8 +9,9 @@ descriptors are ``param_types``). Model parameters rebuild the robot model
 (an integer is accepted for a double), ranges, the URDF's size and joint count (before pinocchio
 sees it), loads that stay finite, a ``zeta1`` that leaves every joint a range, a writable
 ``log_dir`` (``param_files.probe_log_dir``). No rclpy here except the parameter type constants.
-Where the model comes from (URDF, SRDF, the cell file) and how it is built is ``model_source``;
-what messages echo of a value is ``echo``.
+Where the model comes from (URDF, SRDF, the cell file) and how it is built is
+``loadopt_ros/model_parameters.py`` (``model_source`` serves it); what messages echo of a value
+is ``echo``.
 """
 
 import copy

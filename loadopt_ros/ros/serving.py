@@ -15,7 +15,8 @@ from ..exceptions import LoadoptError
 from ..request import check_path_max_acceleration
 from ..model import RobotModel
 from ..model_checks import check_arm_angle, check_some_admissible, check_zeta1
-from .model_source import ServingModel, build_serving_model, read_cell, with_cell
+from ..model_parameters import read_cell
+from .model_source import ServingModel, build_serving_model, with_cell
 from .node_log import LogHandle
 from .param_files import probe_log_dir
 from .params import LOG_PARAMETERS, MODEL_PARAMETERS
