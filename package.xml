@@ -27,6 +27,7 @@
   <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>trajectory_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>      <!-- /diagnostics -->
+  <exec_depend>action_msgs</exec_depend>          <!-- the follow loop reads its goal's GoalStatus -->
   <!-- Python libraries, with the rosdep keys rosdistro's rosdep/python.yaml has (checked against
        ros/rosdistro, 2026-08); the versions this package is tested with are pinned in
        requirements.lock. pin (pinocchio's PyPI name, with coal), mcap, mcap-ros2-support, ray,
