@@ -69,6 +69,42 @@ def test_a_capped_search_repeats_a_time_limited_one(robot, index):
     assert compared, "no budget was short enough to stop the search"
 
 
+class _ClockAfter:
+    """A stand-in for the ``time`` module of search/problem.py whose clock passes every deadline
+    from its k-th reading on: the time budget runs out at a chosen clock check."""
+
+    def __init__(self, k):
+        self.k, self.readings = k, 0
+
+    def perf_counter(self):
+        self.readings += 1
+        return 1e18 if self.readings >= self.k else 0.0
+
+
+@pytest.mark.parametrize("robot, index", [("yumi_right", 2), ("ur5e_track", 3)])
+def test_a_clock_stop_at_any_check_is_the_capped_stop(robot, index, monkeypatch):
+    """Wherever the clock runs out (every clock reading of the first 80), the search capped at
+    the evaluations the timed one made answers the same q, cost and status: the clock stop does
+    not depend on when a check that follows no new evaluation happens to run."""
+    from loadopt_ros.search import problem
+
+    model, task = fixture_task(robot, index)
+    compared = 0
+    for k in range(1, 81):
+        with monkeypatch.context() as m:
+            m.setattr(problem, "time", _ClockAfter(k))
+            timed = search.solve(model, task)
+        if timed.status != Status.TIME_BUDGET_REACHED:
+            assert timed.evaluations == 0, k  # stopped before the search proper: no replay
+            continue
+        compared += 1
+        cfg = dataclasses.replace(search.DEFAULT, max_evaluations=timed.evaluations)
+        capped = search.solve(model, task, settings=cfg)
+        assert capped.status == timed.status and capped.evaluations == timed.evaluations, k
+        assert np.array_equal(capped.q, timed.q) and capped.cost == timed.cost, k
+    assert compared >= 75
+
+
 def _rms_at(model, q, w, weights):
     tau = joint_loads(model, q, w)
     return float(np.sqrt(np.sum(weights * tau * tau)))

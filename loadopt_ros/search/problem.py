@@ -85,6 +85,7 @@ class Problem:
         self.max_evaluations = None if max_evaluations is None else int(max_evaluations)
         self.cap_armed = False
         self._evaluations = 0
+        self._checked_at = -1  # evaluation count at the last clock check
         self.out_of_time = False
         self.worst: Tuple[float, Optional[Vector]] = (-np.inf, None)
         self.pm, self.pd = model.pin_model, model.data
@@ -104,8 +105,20 @@ class Problem:
         self._evaluations = value
 
     def check_time(self) -> None:
-        """Returns None; raises ``BudgetExceeded`` past the deadline (``time.perf_counter``, s)."""
-        if time.perf_counter() > self.deadline:
+        """Returns None; raises ``BudgetExceeded`` past the deadline (``time.perf_counter``, s),
+        or with an armed cap once ``max_evaluations`` are made.
+
+        Once the cap is armed (the search proper) only the first check after an evaluation looks:
+        a search stopped by its clock then stops at the first check after its N-th evaluation,
+        which is exactly where the search capped at N stops (the replay of a time-limited solve
+        relies on it). Between two evaluations the search proper runs at most one IK chunk or
+        one trace step's corrector, so the clock is still looked at every few milliseconds."""
+        if self.cap_armed and self._evaluations == self._checked_at:
+            return
+        self._checked_at = self._evaluations
+        cap = self.max_evaluations
+        spent = self.cap_armed and cap is not None and self._evaluations >= cap
+        if spent or time.perf_counter() > self.deadline:
             self.out_of_time = True
             raise BudgetExceeded()
 
