@@ -21,7 +21,13 @@ from trajectory_msgs.msg import JointTrajectory
 
 from loadopt_interfaces.msg import FollowStatus
 from loadopt_ros.online import Cycle
-from loadopt_ros.ros.cdr_write import duration_parts, split_ns, status_bytes, status_writer
+from loadopt_ros.ros.cdr_write import (
+    StatusBytes,
+    duration_parts,
+    split_ns,
+    status_bytes,
+    status_writer,
+)
 from loadopt_ros.ros.follow_loop import _Commands, command_bytes, status_msg
 
 SLACK = 16  # bytes rclpy's size estimate may add after the last field
@@ -177,6 +183,45 @@ def test_status_bytes_match_rclpy() -> None:
         assert mine == w.bytes()
         _same_bytes(mine, w.pads, serialize_message(msg))
         _same_fields(deserialize_message(mine, FollowStatus), msg)
+
+
+def test_status_bytes_in_place_match_the_writer() -> None:
+    """StatusBytes (the loop's: the strings' layout kept, the other fields rewritten) gives
+    status_bytes' bytes whether the strings change from one cycle to the next or not, and
+    falls back to rclpy's serializer as status_bytes does."""
+    rng = np.random.default_rng(17)
+    sb = StatusBytes()
+    base = _cycle(rng)
+    for i in range(600):
+        if rng.random() < 0.2:
+            base = _cycle(rng)  # new strings: a new layout
+        e = _values(rng, 6)
+        c = base._replace(
+            held=bool(rng.random() < 0.5),
+            cost=e[0],
+            at_optimum=bool(rng.random() < 0.5),
+            position_error=e[1],
+            rotation_error=e[2],
+            tracking_error=e[3],
+            compute_time=e[4],
+        )
+        sec, ns = _stamp(rng)
+        k, overruns = int(rng.integers(0, 2**63)) * 2 + 1, int(rng.integers(0, 2**40))
+        if i % 97 == 5:
+            sec = 2**31  # out of int32: rclpy's bytes, then the layout again
+        msg = status_msg(c, k, overruns, Time(sec=sec, nanosec=ns))
+        got = sb(c, k, overruns, sec, ns, lambda: msg)
+        want = status_bytes(c, k, overruns, sec, ns, lambda: msg)
+        if sec < 2**31:
+            assert got == want
+            _same_fields(deserialize_message(got, FollowStatus), msg)
+        else:  # rclpy's serializer (its padding bytes differ from call to call)
+            _same_fields(
+                deserialize_message(got, FollowStatus), deserialize_message(want, FollowStatus)
+            )
+    nul = base._replace(reason="held: a\x00b")
+    msg = status_msg(nul, 4, 0, Time(sec=1, nanosec=2))
+    assert deserialize_message(sb(nul, 4, 0, 1, 2, lambda: msg), FollowStatus).reason == "held: a"
 
 
 def test_status_falls_back_to_rclpy() -> None:

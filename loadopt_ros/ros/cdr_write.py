@@ -18,7 +18,7 @@ always rclpy's.
 
 import math
 import struct
-from typing import Any, Callable, List, Optional, Sequence, Tuple
+from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 from rclpy.serialization import serialize_message
@@ -37,6 +37,7 @@ class Writer:
     def __init__(self) -> None:
         self.buf = bytearray(ENCAPSULATION)
         self.pads: List[Tuple[int, int]] = []
+        self.at: Dict[str, int] = {}  # named field offsets, where the writer's user records them
 
     def _align(self, size: int) -> None:
         pad = -(len(self.buf) - 4) % size
@@ -177,7 +178,8 @@ def status_bytes(
 
 
 def status_writer(cycle: Any, k: int, overruns: int, sec: int, nanosec: int) -> Optional[Writer]:
-    """The Writer of status_bytes, or None for what it does not take."""
+    """The Writer of status_bytes, or None for what it does not take; ``at`` of the writer: the
+    offset of each field that is not a string (StatusBytes rewrites them in place)."""
     reason = cycle.reason[:1000]
     texts: List[str] = [cycle.mode, reason, cycle.active, *cycle.overloaded]
     if not (
@@ -188,21 +190,76 @@ def status_writer(cycle: Any, k: int, overruns: int, sec: int, nanosec: int) -> 
     ):
         return None
     w = Writer()
+    at = w.at
     w.stamp(sec, nanosec)
+    at["stamp"] = w.offset() - 8
     w.string("")  # frame_id
     w.u64(int(k))
+    at["cycle"] = w.offset() - 8
     w.string(cycle.mode)
+    at["held"] = w.offset()
     w.boolean(bool(cycle.held))
     w.string(reason)
     w.f64(float(cycle.cost))
+    at["cost"] = w.offset() - 8
+    at["at_optimum"] = w.offset()
     w.boolean(bool(cycle.at_optimum))
     w.string(cycle.active)
     for v in (cycle.position_error, cycle.rotation_error, cycle.tracking_error):
         w.f64(float(v))
+    at["errors"] = w.offset() - 24  # the three are contiguous (8-aligned each)
     w.strings(list(cycle.overloaded))
     w.f64(float(cycle.compute_time))
+    at["tail"] = w.offset() - 8  # compute_time, then overruns at the next 8-aligned byte
     w.u64(int(overruns))
     return w
+
+
+_F64 = struct.Struct("<d")
+_U64 = struct.Struct("<Q")
+_ERRORS = struct.Struct("<3d")
+_TAIL = struct.Struct("<dQ")
+
+
+class StatusBytes:
+    """status_bytes for one goal's cycles (``__call__`` takes its arguments): the bytes of the
+    last status are kept with the offsets of its fields that are not strings, and while the
+    strings (mode, reason, active, overloaded) stay the same, as they do cycle after cycle while
+    the robot follows, only those fields are rewritten in place (the same bytes as
+    status_writer's: the layout depends on the strings alone)."""
+
+    def __init__(self) -> None:
+        self._key: Optional[Tuple[Any, ...]] = None
+        self._buf = bytearray()
+        self._at: Dict[str, int] = {}
+
+    def __call__(
+        self,
+        cycle: Any,
+        k: int,
+        overruns: int,
+        sec: int,
+        nanosec: int,
+        fallback: Callable[[], Any],
+    ) -> bytes:
+        key = (cycle.mode, cycle.reason, cycle.active, cycle.overloaded)
+        ok = 0 <= k <= _U64_MAX and 0 <= overruns <= _U64_MAX and _int32(sec)
+        if not ok or key != self._key:
+            w = status_writer(cycle, k, overruns, sec, nanosec)
+            if w is None:
+                return serialize_message(fallback())
+            self._key, self._buf, self._at = key, w.buf, w.at
+            return w.bytes()
+        buf, at = self._buf, self._at
+        _STAMP.pack_into(buf, at["stamp"], sec, nanosec)
+        _U64.pack_into(buf, at["cycle"], k)
+        buf[at["held"]] = 1 if cycle.held else 0
+        _F64.pack_into(buf, at["cost"], cycle.cost)
+        buf[at["at_optimum"]] = 1 if cycle.at_optimum else 0
+        e = (cycle.position_error, cycle.rotation_error, cycle.tracking_error)
+        _ERRORS.pack_into(buf, at["errors"], *e)
+        _TAIL.pack_into(buf, at["tail"], cycle.compute_time, overruns)
+        return bytes(buf)
 
 
 def split_ns(ns: int) -> Tuple[int, int]:

@@ -20,7 +20,7 @@ from ..arrays import ArrayLike
 from ..online.global_view import GlobalView, Proposal, recheck
 from ..online.session import Cycle, CycleInputs, FollowSession
 from ..task import LoadTask
-from .cdr_write import CommandBytes, clock_ns, duration_parts, split_ns, status_bytes
+from .cdr_write import CommandBytes, StatusBytes, clock_ns, duration_parts, split_ns
 from .follow_setup import proposal_threshold
 
 if TYPE_CHECKING:
@@ -184,6 +184,7 @@ class _Loop:
         self.times: List[float] = []
         self.last: Optional[Cycle] = None
         self.commands = command_bytes(self.names, self.dt)
+        self.status_bytes = StatusBytes()  # the status' bytes, rewritten in place per cycle
         self.braking = 0  # the braking cycles after the loop (brake)
         self.counted, self.readers = -math.inf, (False, False)  # (see readers)
 
@@ -237,7 +238,9 @@ class _Loop:
         st = self._status(c, sec, nanosec) if feedback or logged else None
         if status:
             whole = lambda: st if st is not None else self._status(c, sec, nanosec)  # noqa: E731
-            action.pub_status.publish(status_bytes(c, self.k, self.overruns, sec, nanosec, whole))
+            action.pub_status.publish(
+                self.status_bytes(c, self.k, self.overruns, sec, nanosec, whole)
+            )
         if feedback:
             fb = Follow.Feedback()
             fb.status = st
