@@ -14,6 +14,7 @@ from trajectory_msgs.msg import JointTrajectory
 from loadopt_interfaces.msg import FollowStatus
 from loadopt_ros.online import Cycle
 from loadopt_ros.ros import follow_loop
+from loadopt_ros.ros.cdr_write import StatusBytes
 from loadopt_ros.ros.follow_loop import FEEDBACK_EVERY, _Loop, command_bytes
 
 
@@ -40,6 +41,7 @@ def _loop(status_subscribers: int, traj_subscribers: int = 0) -> Any:
     loop.feedback = feedback
     loop.gh = SimpleNamespace(publish_feedback=feedback.append)
     loop.commands = command_bytes(["a", "b"], 0.01)
+    loop.status_bytes = StatusBytes()
     loop.overruns = 0
     loop.counted, loop.readers = -math.inf, (False, False)
     return loop
