@@ -50,9 +50,11 @@ import pinocchio as pin
 from .. import objectives
 from ..arrays import ArrayLike, Floats
 from ..constraints import Point, SingularityMargin, sigma_min
+from ..constraints.pair_distances import PairDistances
 from ..manifold import TaskManifold, quat_to_matrix
 from ..statics import load_terms
 from .descent import lm_step, null_space, residual_model, spd_solve, step_fraction
+from .distance_bound import DistanceBound
 from .settings import FollowSettings
 
 if TYPE_CHECKING:
@@ -110,6 +112,10 @@ class Follower:
         )
         self.vmax = self.settings.joint_velocities(model)
         self.ineq = [c for c in self.man.constraints if c.bounds() is None]
+        # distance constraints whose rows a cycle computes only when they may bind
+        self._bounds = [
+            DistanceBound(model, c) if isinstance(c, PairDistances) else None for c in self.ineq
+        ]
         floor = self.settings.sigma_floor
         self.floor = SingularityMargin(model, floor) if task.zeta2 < floor else None
         self.floor_value = floor if self.floor is not None else 0.0
@@ -162,7 +168,7 @@ class Follower:
         dq_t = self._clamped_correction(Jf, ef, sig2, room_lo, room_hi)
         dq_full = dq_t
         point = Point(q, e, terms.J, Je, terms)
-        G, h, pose_rows = self._limit_rows(q, point, room_lo, room_hi)
+        G, h, pose_rows = self._limit_rows(q, point, room_lo, room_hi, dq_t)
         s_t = step_fraction(G[:pose_rows].dot(dq_t), h[:pose_rows])
         if s_t != 1.0:
             dq_t = s_t * dq_t
@@ -176,6 +182,8 @@ class Follower:
             remaining = dq_full + dq_n
         else:
             remaining = dq_full + dq_n
+            if self._partial:  # the rows left out for the pose correction: all of them now
+                G, h, _ = self._limit_rows(q, point, room_lo, room_hi)
             room = np.maximum(h - G.dot(dq_t), 0.0)
             dq_n, active = self._limited(N, dq_n, G, room)
         q_next, dq_n, e_next = self._branch_checked(q, dq_t, dq_n, ef, f, (w, obj, q_target))
@@ -258,11 +266,18 @@ class Follower:
         return dq
 
     def _limit_rows(
-        self, q: np.ndarray, point: Point, room_lo: np.ndarray, room_hi: np.ndarray
+        self,
+        q: np.ndarray,
+        point: Point,
+        room_lo: np.ndarray,
+        room_hi: np.ndarray,
+        dq_t: Optional[np.ndarray] = None,
     ) -> Tuple[np.ndarray, np.ndarray, int]:
         """(G, h, pose_rows): the rows G dq <= h of step 3 (h >= 0); the first ``pose_rows``
         also bound the pose correction (all but the sigma floor). ``room_lo`` <= 0 <= ``room_hi``:
-        the room to the joint limits (rad | m). ``row_name(k)`` names row k afterwards."""
+        the room to the joint limits (rad | m). ``row_name(k)`` names row k afterwards. With
+        ``dq_t``: a distance constraint that cannot bind dq_t (distance_bound.py) is left out
+        (``_partial`` says so; only the pose correction's scaling may use such rows)."""
         vdt = self._vdt
         lo = np.maximum(self._neg_vdt, room_lo)
         hi = np.minimum(vdt, room_hi)
@@ -270,9 +285,15 @@ class Follower:
         rows, rhs = [self._box_rows], [hi, -lo]
         self._row_names = []  # (first row, name) of each constraint after the joint boxes
         k = 2 * self.n
-        for c in self.ineq:
+        self._partial = False
+        for c, bound in zip(self.ineq, self._bounds):
+            if bound is not None and dq_t is not None and bound.cannot_bind(q, dq_t):
+                self._partial = True
+                continue
             v, A = c.value(point), c.jacobian(point)  # arrays (the Constraint contract)
             assert v is not None and A is not None
+            if bound is not None:
+                bound.remember(q, v)
             rows.append(-A)
             rhs.append(np.maximum(v, 0.0))  # c + A dq >= min(c, 0)
             self._row_names.append((k, c.name))
