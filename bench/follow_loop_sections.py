@@ -10,8 +10,10 @@ CPU time of its thread (``time.thread_time``) spent in each section of a cycle: 
 streams' takes and their decoding), the library cycle (``FollowSession.cycle``), the stamp (the
 node's clock), the publishing (command, trajectory, status, feedback) and the log. Printed (and
 written with ``--json``) as ms per cycle beside the benchmark's own figures; ``outside_library``
-is their sum without the library's. The copy is instrumented by pattern (the lines of
-``one_cycle``), so a checkout whose ``one_cycle`` reads otherwise is refused by name.
+is their sum without the library's; ``gc`` (ms) and ``gc_collections`` per cycle: the garbage
+collector's collections in the node process (any thread; within the sections). The copy is
+instrumented by pattern (the lines of ``one_cycle``), so a checkout whose ``one_cycle`` reads
+otherwise is refused by name.
 
 The instrumentation itself costs about a microsecond per section per cycle (ten thread-clock
 reads). On a shared machine every figure depends on what else runs: alternate two checkouts and
@@ -41,6 +43,22 @@ SECTIONS = [
     (r"st = self\.publish\(c, stamp(_ns)?, logged\)", "publish"),
     (r"self\.logger\.cycle\(self\.k, state_before, inp, c, st\)", "log"),
 ]
+# the collector's collections and their CPU in the node process (any thread: gc.callbacks)
+GC_COUNT = """_SECTIONS = {}
+import gc as _gc
+_GC_T0 = [0.0]
+
+
+def _gc_count(phase, _info):
+    if phase == "start":
+        _GC_T0[0] = time.thread_time()
+        _SECTIONS["gc_collections"] = _SECTIONS.get("gc_collections", 0.0) + 1.0
+    else:
+        _SECTIONS["gc"] = _SECTIONS.get("gc", 0.0) + time.thread_time() - _GC_T0[0]
+
+
+_gc.callbacks.append(_gc_count)
+"""
 # the loop's close (typed or not: any checkout)
 CLOSE = re.compile(r"^    def close\(self, result(: Any)?\) -> None:\n", re.M)
 
@@ -61,7 +79,7 @@ def instrument(source: str, out_path: str) -> str:
     close = CLOSE.search(source)
     if close is None or "\nR = Follow.Result\n" not in source:
         raise SystemExit("follow_loop.py: no _Loop.close or no R = Follow.Result")
-    source = source.replace("\nR = Follow.Result\n", "\nR = Follow.Result\n_SECTIONS = {}\n", 1)
+    source = source.replace("\nR = Follow.Result\n", "\nR = Follow.Result\n" + GC_COUNT, 1)
     dump = (
         f"{close.group(0)}        import json as _json\n"
         f"        _SECTIONS['cycles'] = self.k\n"
@@ -93,7 +111,11 @@ def run(repo: Path, seconds: float) -> Dict[str, Any]:
             sums = json.load(f)
     cycles = max(int(sums.pop("cycles")), 1)
     out: Dict[str, float] = {k: 1000.0 * v / cycles for k, v in sums.items()}
-    out["outside_library"] = sum(v for k, v in out.items() if k != "library")
+    # the collections are counted within the sections they ran in (or in other threads)
+    out["gc_collections"] = out["gc_collections"] / 1000.0 if "gc_collections" in out else 0.0
+    out["outside_library"] = sum(
+        v for k, v in out.items() if k not in ("library", "gc", "gc_collections")
+    )
     for key in ("cycles_lost_pct", "node_cpu_per_cycle_ms", "cycle_compute_median_ms"):
         out[key] = float(bench[key])
     out["loop_thread_ms"] = float(bench["threads_ms_per_cycle"][0][1])

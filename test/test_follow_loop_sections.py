@@ -17,7 +17,8 @@ def test_every_section_timed_and_dumped() -> None:
     compile(out, str(LOOP), "exec")
     for _, key in SECTIONS:
         assert out.count(f"_SECTIONS[{key!r}] = _SECTIONS.get({key!r}, 0.0)") == 1
-    assert out.count("time.thread_time()") == 2 * len(SECTIONS)
+    assert out.count("time.thread_time()") == 2 * len(SECTIONS) + 2  # + the collector's
+    assert "_gc.callbacks.append(_gc_count)" in out
     assert "_json.dump(_SECTIONS, _f)" in out and "'/tmp/x.json'" in out
     # the loop's own lines are all still there
     assert all(line in out for line in source.splitlines())
