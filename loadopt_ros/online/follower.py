@@ -37,8 +37,10 @@ session does), so the same inputs give the same step. What it keeps saves work o
 TCP Jacobian whose sigma_min was computed, so that the next cycle's sigma_min is bounded by
 Weyl's inequality (|sigma_min(J) - sigma_min(J_ref)| <= ||J - J_ref||_F) and a singular value
 decomposition is done only where the bound does not decide the floor (and, from the cycle's
-held rows, the re-projection's damping); per session, the indices, boxes and rows that do not
-change per cycle.
+held rows, the re-projection's damping); each distance constraint's values where they were last
+computed, so that its rows are left out of the pose correction's scaling (and computed only for
+a load step) while a Lipschitz bound shows they cannot bind it (distance_bound.py); per
+session, the indices, boxes and rows that do not change per cycle.
 """
 
 import math
