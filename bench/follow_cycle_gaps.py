@@ -21,6 +21,19 @@ refill). If the arithmetic is as fast after a sleep as back to back while the cy
 core runs at its speed after a sleep and what the cycle loses is its caches (its code and data
 evicted while the core ran something else, inside or outside this machine).
 
+What it showed on this project's 2-core KVM machine (AMD EPYC, its guest halts a vCPU at once
+when idle: cpuidle haltpoll with guest_halt_poll_ns 0) under the other developers' load: the
+arithmetic kernel costs the same after every kind of gap (the core's speed does not change),
+while the cycle costs 2-4x its back-to-back CPU after a sleep of 3 ms or more (less after 1
+ms), the same pinned to one core and with the collector frozen or off (the collector runs
+about once in 200 cycles): the cycle's code and data are evicted from the core's caches
+between two cycles, and every part of the cycle pays, the first ones most (the stream checks
+about 6x, the pinocchio and LAPACK calls 3-4x). A busy wait in place of the sleep kept the
+cost high too on that loaded machine (other processes ran on the core meanwhile); on an idle
+machine the busy wait against the sleep says whether the host evicts them while the vCPU is
+halted. What lowers the cold cycle is less distinct code and data per cycle (whole calls left
+out, e.g. the collision distances while they cannot bind), not a faster hot path.
+
 ``parts``: the thread CPU per cycle (ms) of the cycle's main parts (each wrapped in a
 ``time.thread_time`` pair, nested parts included in their callers), back to back and with the
 8 ms sleep, and the garbage collector's collections per cycle (``gc.callbacks``): where the cold
