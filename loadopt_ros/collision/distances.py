@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING, Any, List, NamedTuple, Optional, Sequence, Tup
 import numpy as np
 import pinocchio as pin
 
-from ..arrays import ArrayLike, Matrix, Vector
+from ..arrays import ArrayLike, Matrix, NDArray, Vector
 from .broadphase import SphereBounds
 
 if TYPE_CHECKING:
@@ -186,6 +186,12 @@ class PairSet:
                 d[k] = pin.computeDistance(geom, gdata, k).min_distance
             self._d, self._jac, self._key = d, None, key
         return self._d
+
+    def within(self, q: ArrayLike, band: float) -> NDArray[np.intp]:
+        """Returns the indices (sorted) of the pairs whose ``distances`` at q (exact within the
+        cutoff, else the broad-phase lower bound) are below their margin + CUTOFF + ``band``
+        (m)."""
+        return np.flatnonzero(self.distances(q) < self.margins + (CUTOFF + band))
 
     def value(self, q: ArrayLike) -> Vector:
         """Returns min(d, margin + CUTOFF) - margin per pair, each with its own margin (>= 0

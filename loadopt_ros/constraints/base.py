@@ -118,6 +118,13 @@ class Constraint:
         inequalities."""
         return None
 
+    def rows_near(self, point: Point, band: float) -> Optional[NDArray[np.intp]]:
+        """Returns the indices (sorted) of the rows that can matter to a local refinement starting
+        at ``point``: for a constraint whose rows are constant beyond a cutoff (the distance
+        constraints: c = CUTOFF, zero Jacobian), the rows within the cutoff plus ``band`` (its
+        unit) there; None (the default): every row."""
+        return None
+
     def admissible(self, point: Point) -> bool:
         """Returns whether c(q) >= -TOLERANCE componentwise."""
         value = self.value(point)

@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING, Dict, Optional, Sequence
 
 import numpy as np
 
-from ..arrays import Matrix, Vector
+from ..arrays import Matrix, NDArray, Vector
 from .base import Constraint, Point
 
 if TYPE_CHECKING:
@@ -48,6 +48,12 @@ class PairDistances(Constraint):
 
     def jacobian(self, point: Point) -> Matrix:
         return self.pairs.jacobian(point.q)
+
+    def rows_near(self, point: Point, band: float) -> Optional[NDArray[np.intp]]:
+        """Returns the pairs (sorted indices) whose signed distance at ``point`` is below their
+        margin + CUTOFF + ``band`` (m): the exact distance within the cutoff, the broad phase's
+        lower bound beyond it (``PairSet.distances``), so no pair closer than that is left out."""
+        return self.pairs.within(point.q, band)
 
     def admissible(self, point: Point) -> bool:
         key = np.asarray(point.q, dtype=float).tobytes()

@@ -89,40 +89,74 @@ def _padded(jac: Matrix, extra: int) -> Matrix:
 
 
 MAX_ROWS = 1000  # inequality rows one constraint gives SLSQP (the closest pairs at the start)
+BAND = 0.05  # m: pairs within their margin + CUTOFF + BAND at the start are SLSQP rows
+TRIGGER = 0.0  # m: a pair left out that ends below its margin + TRIGGER asks for a re-solve
+RESOLVES = 2  # re-solves with the rows grown; then one with every row
+
+Rows = List[Optional[NDArray[np.intp]]]  # per row constraint: the rows SLSQP sees (None: all)
 
 
-def _rows(c: Constraint, ev: _Evaluations, x0: Vector) -> Optional[NDArray[np.intp]]:
-    """Row indices of constraint ``c`` SLSQP sees: all, or for a constraint of more than
-    ``MAX_ROWS`` rows (thousands of collision pairs) the ``MAX_ROWS`` smallest at ``x0``. One
-    SLSQP iteration costs O(rows n^2): 0.8 s with 43,000 pairs and 64 joints, not interruptible.
-    The rows left out are not lost: the refined point's admissibility is checked on every pair
-    (``prob.evaluate``)."""
-    value = c.value(ev.at(x0))
-    if value is None or len(value) <= MAX_ROWS:
-        return None
+def _row_constraints(man: "TaskManifold") -> List[Constraint]:
+    """The manifold's constraints with rows (not boxes), in their order."""
+    return [c for c in man.constraints if c.bounds() is None]
+
+
+def _capped(
+    c: Constraint, point: Point, keep: Optional[NDArray[np.intp]]
+) -> Optional[NDArray[np.intp]]:
+    """``keep`` (None: every row), or for more than ``MAX_ROWS`` rows the ``MAX_ROWS`` smallest
+    at ``point``. One SLSQP iteration costs O(rows n^2): 0.8 s with 43,000 pairs and 64 joints,
+    not interruptible."""
+    value = _value(c, point)
+    if (len(value) if keep is None else len(keep)) <= MAX_ROWS:
+        return keep
     return np.sort(np.argsort(value, kind="stable")[:MAX_ROWS])
 
 
+def _start_rows(prob: Problem, ev: _Evaluations, x0: Vector) -> Rows:
+    """The rows SLSQP sees first, per row constraint: for the distance constraints the pairs
+    within margin + CUTOFF + ``BAND`` at x0 (``Constraint.rows_near``; the others are the constant
+    CUTOFF with a zero Jacobian there: 80-97 % of the pairs of the solver bench's free-axis
+    solves, each an SLSQP row costing O(n^2) per iteration), every row of the others."""
+    point = ev.at(x0)
+    return [_capped(c, point, c.rows_near(point, BAND)) for c in _row_constraints(prob.man)]
+
+
+def _grown_rows(prob: Problem, ev: _Evaluations, x: Vector, rows: Rows) -> Optional[Rows]:
+    """None when no row left out of ``rows`` matters at SLSQP's answer x (every pair left out is
+    beyond its margin + ``TRIGGER``: x is then a stationary point of the problem with every row,
+    the rows left out inactive there), else the rows grown by the pairs within margin + CUTOFF +
+    ``BAND`` at x."""
+    point, grown, needed = ev.at(x), list(rows), False
+    for k, c in enumerate(_row_constraints(prob.man)):
+        keep = rows[k]
+        if keep is None:
+            continue
+        out = np.setdiff1d(np.arange(len(_value(c, point))), keep, assume_unique=True)
+        if out.size and np.min(_value(c, point)[out]) < TRIGGER:
+            near = c.rows_near(point, BAND)
+            grown[k] = _capped(c, point, None if near is None else np.union1d(keep, near))
+            needed = True
+    return grown if needed else None
+
+
 def _slsqp_constraints(
-    prob: Problem, ev: _Evaluations, form: objectives.SmoothForm, extra: int
+    prob: Problem, ev: _Evaluations, form: objectives.SmoothForm, extra: int, rows: Rows
 ) -> List[Dict[str, Any]]:
-    """SLSQP's constraint list: held task rows (eq), manifold constraints (ineq; ``_rows``),
+    """SLSQP's constraint list: held task rows (eq), manifold constraints (ineq; their ``rows``),
     epigraph."""
     man = prob.man
     cons: List[Dict[str, Any]] = []
     if man.fixed.size:
-        rows = man.fixed
+        held = man.fixed
         cons.append(
             {
                 "type": "eq",
-                "fun": lambda x: ev.error(x)[0][rows],
-                "jac": lambda x: _padded(ev.error(x)[1][rows], extra),
+                "fun": lambda x: ev.error(x)[0][held],
+                "jac": lambda x: _padded(ev.error(x)[1][held], extra),
             }
         )
-    for c in man.constraints:
-        if c.bounds() is not None:
-            continue
-        keep = _rows(c, ev, form.x0)
+    for c, keep in zip(_row_constraints(man), rows):
         if keep is not None:
             kept: NDArray[np.intp] = keep
 
@@ -132,7 +166,8 @@ def _slsqp_constraints(
             def kept_jac(x: Vector, c: Constraint = c, keep: NDArray[np.intp] = kept) -> Matrix:
                 return _padded(c.jacobian(ev.at(x))[keep], extra)
 
-            cons.append({"type": "ineq", "fun": kept_fun, "jac": kept_jac})
+            if kept.size:
+                cons.append({"type": "ineq", "fun": kept_fun, "jac": kept_jac})
             continue
 
         def fun(x: Vector, c: Constraint = c) -> Vector:
@@ -192,22 +227,42 @@ def refine(
         q0 = man.to_box(q0)  # SLSQP keeps the box bounds: periodic joints far from them
     c_start, _, _, _ = prob.evaluate(q0)
     form = objectives.get(prob.objective).smooth_form(q0, c_start, prob.weights, prob.tau_max)
-    extra = form.x0.size - q0.size
     ev = _Evaluations(prob)
-    try:
-        res = minimize(
-            lambda x: form.fun(x, ev.terms(x)),
-            form.x0,
-            jac=True,
-            method="SLSQP",
-            constraints=_slsqp_constraints(prob, ev, form, extra),
-            bounds=_slsqp_bounds(man, form, box),
-            options={"maxiter": maxiter, "ftol": 1e-12},
-        )
-        x = res.x
-    except (ValueError, np.linalg.LinAlgError):
-        x = form.x0
+    x = _slsqp(prob, ev, form, _slsqp_bounds(man, form, box), maxiter)
     prob.check_time()
     q = man.project(x[: prob.n]).q
     c, _, _, ok = prob.evaluate(q)
     return Refined(q, c, ok)
+
+
+def _slsqp(
+    prob: Problem,
+    ev: _Evaluations,
+    form: objectives.SmoothForm,
+    bounds: List[objectives.Bound],
+    maxiter: int,
+) -> Vector:
+    """Returns SLSQP's answer x from ``form.x0`` (x0 itself when SLSQP fails): first with the
+    ``_start_rows``; when a pair left out ends below its margin + ``TRIGGER`` (``_grown_rows``),
+    again from x0 with the rows grown (at most ``RESOLVES`` times, then with every row)."""
+    extra = form.x0.size - prob.n
+    rows = _start_rows(prob, ev, form.x0)
+    for attempt in range(RESOLVES + 2):
+        try:
+            res = minimize(
+                lambda x: form.fun(x, ev.terms(x)),
+                form.x0,
+                jac=True,
+                method="SLSQP",
+                constraints=_slsqp_constraints(prob, ev, form, extra, rows),
+                bounds=bounds,
+                options={"maxiter": maxiter, "ftol": 1e-12},
+            )
+            x: Vector = res.x
+        except (ValueError, np.linalg.LinAlgError):
+            x = form.x0
+        grown = _grown_rows(prob, ev, x, rows)
+        if grown is None:
+            return x
+        rows = grown if attempt < RESOLVES else [None] * len(rows)
+    return x
