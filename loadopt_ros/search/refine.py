@@ -89,7 +89,7 @@ def _padded(jac: Matrix, extra: int) -> Matrix:
 
 
 MAX_ROWS = 1000  # inequality rows one constraint gives SLSQP (the closest pairs at the start)
-BAND = 0.05  # m: pairs within their margin + CUTOFF + BAND at the start are SLSQP rows
+BAND = 0.1  # m: pairs within their margin + CUTOFF + BAND at the start are SLSQP rows
 TRIGGER = 0.0  # m: a pair left out that ends below its margin + TRIGGER asks for a re-solve
 RESOLVES = 2  # re-solves with the rows grown; then one with every row
 
