@@ -78,3 +78,70 @@ class SphereBounds:
             c = centres[self._pother]
             bound[self._pk] = np.einsum("ga,ga->g", n, c) - h - self._rother
         return bound
+
+
+class MotionBounds:
+    """How far a pair's signed distance can move with the joints (m): |d(q) - d(q')| <=
+    sum_j L[k, j] |q_j - q'_j| for pair k (``L``: pairs x nv, m per rad | m per m), for a pair
+    apart at q (d > 0).
+
+    A joint that supports both geometries moves them together (L = 0). Another joint j moves
+    every point of the geometry g it supports by at most R |dq_j| (revolute; R bounds the
+    distance of g's points from the joint's origin, on its axis: the lengths of the joint
+    placements from j to g's joint, each prismatic joint on the way at its largest extension, plus
+    |c_g| + r_g of the bounding sphere) or |dq_j| (prismatic), whatever the other joints do; a
+    signed distance of two bodies apart moves by at most the largest motion of their points. A
+    pair with an unbounded geometry on a moving body, or a model with other joint types (more
+    than one velocity), gets no bound (``usable`` false)."""
+
+    def __init__(
+        self, model: Any, joint: Any, centres: Any, radii: Any, I: ArrayLike, J: ArrayLike
+    ) -> None:
+        self.L, self.usable = _pair_levers(model, joint, centres, radii, I, J)
+
+    def lower(self, q: Vector, Qref: Any, dref: Vector) -> Vector:
+        """Returns dref - L |q - Qref| per pair (m): a lower bound of each pair's distance at q
+        from its distance dref at Qref (pairs x nv; -inf where dref is -inf)."""
+        return dref - np.einsum("kj,kj->k", self.L, np.abs(q - Qref))
+
+
+def _joint_kind(jm: Any) -> str:
+    """'R' (revolute, one velocity), 'P' (prismatic) or '' (another joint type)."""
+    name = jm.shortname()
+    if jm.nv != 1 or not name.startswith("JointModel"):
+        return ""
+    kind = name[len("JointModel") :][:1]
+    return kind if kind in ("R", "P") else ""
+
+
+def _geometry_levers(model: Any, joint: Any, centres: Any, radii: Any) -> Any:
+    """L per geometry (g x nv, see ``MotionBounds``; inf where no bound holds)."""
+    nv = model.nv
+    kinds = [""] + [_joint_kind(model.joints[j]) for j in range(1, model.njoints)]
+    seg = np.zeros(model.njoints)
+    for k in range(1, model.njoints):
+        seg[k] = np.linalg.norm(model.jointPlacements[k].translation)
+        if kinds[k] == "P":
+            iq = model.joints[k].idx_q
+            seg[k] += max(abs(model.lowerPositionLimit[iq]), abs(model.upperPositionLimit[iq]))
+    out = np.zeros((len(joint), nv))
+    for g, pj in enumerate(np.asarray(joint).tolist()):
+        chain = [j for j in model.supports[pj] if j > 0]
+        for a, j in enumerate(chain):
+            reach = seg[chain[a + 1 :]].sum() + np.linalg.norm(centres[g]) + radii[g]
+            lever = {"R": reach, "P": 1.0}.get(kinds[j], np.inf)
+            out[g, model.joints[j].idx_v] = lever if np.isfinite(lever) else np.inf
+    return out
+
+
+def _pair_levers(
+    model: Any, joint: Any, centres: Any, radii: Any, I: ArrayLike, J: ArrayLike
+) -> Any:
+    """(L: pairs x nv, usable: pairs) of ``MotionBounds``."""
+    Lg = _geometry_levers(model, joint, centres, radii)
+    I, J = np.asarray(I, dtype=int), np.asarray(J, dtype=int)
+    La, Lb = Lg[I], Lg[J]
+    common = (La > 0) & (Lb > 0)  # a joint that supports both
+    L = np.where(common, 0.0, La + Lb)
+    usable = np.all(np.isfinite(L), axis=1)
+    return np.where(usable[:, None], L, 0.0), usable

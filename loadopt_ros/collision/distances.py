@@ -9,7 +9,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..arrays import ArrayLike, Matrix, NDArray, Vector
-from .broadphase import SphereBounds
+from .broadphase import MotionBounds, SphereBounds
 
 if TYPE_CHECKING:
     from .robot import Robot
@@ -84,7 +84,7 @@ class PairSet:
         out.model, out.geom, out.names, out.pairs = self.model, self.geom, self.names, self.pairs
         out._joint, out._support, out._I, out._J = self._joint, self._support, self._I, self._J
         out._S1, out._S2 = self._S1, self._S2
-        out._bounds = self._bounds
+        out._bounds, out._motion = self._bounds, self._motion
         out._setup(margin, self, margins)
         return out
 
@@ -116,6 +116,12 @@ class PairSet:
                 req.gjk_tolerance = GJK_TOLERANCE  # the default 1e-6 leaves gradients too noisy
         self._key = None
         self._guesses = None
+        self._forget_far()
+
+    def _forget_far(self) -> None:
+        """Forgets the exact distances kept of the pairs beyond the cutoff (``distances``)."""
+        self._qref = np.zeros((len(self.pairs), self.model.pin_model.nv))
+        self._dref = np.full(len(self.pairs), -np.inf)
 
     def fresh(self) -> "PairSet":
         """Returns this PairSet with coal's warm starts as new (returns self). coal starts GJK from
@@ -132,6 +138,7 @@ class PairSet:
             for req, (g, sf) in zip(requests, self._guesses):
                 req.cached_gjk_guess, req.cached_support_func_guess = g, sf
         self._key = None  # no distances cached from the previous solve either
+        self._forget_far()
         return self
 
     def _spheres(self, geom: Any) -> None:
@@ -144,6 +151,8 @@ class PairSet:
         self._I = np.array([i for i, _ in self.pairs], dtype=int)
         self._J = np.array([j for _, j in self.pairs], dtype=int)
         self._bounds = SphereBounds(geom, self._I, self._J)
+        b = self._bounds
+        self._motion = MotionBounds(m, self._joint, b.centres, b.radii, self._I, self._J)
         support = self._support[self._joint]  # geometry -> its body's supporting joints' columns
         self._S1, self._S2 = support[self._I], support[self._J]
 
@@ -172,20 +181,37 @@ class PairSet:
 
     def distances(self, q: ArrayLike) -> Vector:
         """Returns the signed distance of every pair whose broad-phase bound is below its margin +
-        CUTOFF (m), and that lower bound (>= its margin + CUTOFF) for the others; computed once
-        per q."""
+        CUTOFF (m), and a lower bound (>= its margin + CUTOFF) for the others; computed once per q.
+        The lower bound is the sphere bound, or for a pair whose exact distance was beyond the
+        cutoff at an earlier q of this solve that distance less how far the joints moved since
+        (``MotionBounds``) when that is larger: such a pair needs no exact distance until the
+        joints have moved enough (2-5 of every 7 exact distances the sphere bound asks for on
+        the solver bench are beyond the cutoff)."""
         key = np.asarray(q, dtype=float).tobytes()
         if key != self._key:
             m, data, thr = self.model.pin_model, self.data, self.margins + CUTOFF
             pin.forwardKinematics(m, data, self.model.to_pinocchio(q))
             pin.updateGeometryPlacements(m, data, self.geom, self.gdata)
             d = self._bounds(data)
-            self._near = np.flatnonzero(d < thr).tolist()
+            cand = d < thr
+            qv = np.asarray(q, dtype=float)
+            lb = self._motion.lower(qv, self._qref, self._dref)
+            far = cand & (lb >= thr)
+            d[far] = lb[far]  # >= thr > the sphere bound
+            self._near = np.flatnonzero(cand & ~far).tolist()
             geom, gdata = self.geom, self.gdata
             for k in self._near:
                 d[k] = pin.computeDistance(geom, gdata, k).min_distance
+            self._keep_far(qv, d)
             self._d, self._jac, self._key = d, None, key
         return self._d
+
+    def _keep_far(self, q: Vector, d: Vector) -> None:
+        """Keeps (q, d) of the pairs just computed exactly beyond the cutoff (``distances``)."""
+        near = np.asarray(self._near, dtype=int)
+        kept = near[(d[near] >= self.margins[near] + CUTOFF) & self._motion.usable[near]]
+        self._qref[kept] = q
+        self._dref[kept] = d[kept]
 
     def within(self, q: ArrayLike, band: float) -> NDArray[np.intp]:
         """Returns the indices (sorted) of the pairs whose ``distances`` at q (exact within the
