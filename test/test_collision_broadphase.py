@@ -144,3 +144,55 @@ def test_closest_pair_is_the_all_pairs_minimum(models, name):
             assert (cl.name_a, cl.name_b) == ps.names[int(np.argmin(ref))] or abs(
                 ref[ps.names.index((cl.name_a, cl.name_b))] - ref.min()
             ) <= 1e-6
+
+
+@pytest.mark.parametrize("name", ["yumi", "ur5e_track", "panda"])
+@pytest.mark.parametrize("kind", ["self", "obstacles"])
+def test_motion_bound_holds_against_coal(models, name, kind):
+    """``MotionBounds``: d(q2) >= d(q1) - L |q2 - q1| for every usable pair apart at q1, with
+    coal's distances over every pair at both (steps of 0.01-0.5 rad | m; ur5e_track has a
+    prismatic track), and the bound is not void (it proves some pairs beyond the cutoff)."""
+    model = models[name]
+    cm = model.collision_model()
+    ps = cm.self_pair_set(0.01) if kind == "self" else cm.obstacle_pair_set(OBSTACLES, 0.01)
+    motion = ps._motion
+    assert motion.usable.any()
+    thr = 0.01 + collision.CUTOFF
+    rng = np.random.default_rng(21)
+    proved = 0
+    for scale in (0.01, 0.1, 0.5):
+        for q1 in rng.uniform(model.lower, model.upper, size=(6, model.nq)):
+            q2 = np.clip(q1 + rng.normal(scale=scale, size=model.nq), model.lower, model.upper)
+            d1, d2 = _all_pairs_coal(ps, model, q1), _all_pairs_coal(ps, model, q2)
+            Q1 = np.tile(q1, (len(d1), 1))
+            lb = motion.lower(q2, Q1, np.where(motion.usable & (d1 > 0), d1, -np.inf))
+            assert np.all(lb <= d2 + 1e-9), np.array(ps.names)[lb > d2 + 1e-9]
+            proved += int(np.sum(lb >= thr))
+    assert proved > 0
+
+
+@pytest.mark.parametrize("name", ["yumi", "panda"])
+def test_distances_along_small_steps_with_the_motion_bound(models, name):
+    """Along a walk of small steps (as SLSQP's iterates) ``PairSet.distances`` keeps the
+    distances of pairs beyond the cutoff and skips their exact distance while the joints move
+    little: still every pair within the cutoff exact and every other a lower bound at or above
+    it (coal over every pair at every step); fewer exact distances than without the bound."""
+    model = models[name]
+    ps = model.collision_model().self_pair_set(0.01).fresh()
+    thr = ps.margins + collision.CUTOFF
+    rng = np.random.default_rng(22)
+    for q in rng.uniform(model.lower + 0.3, model.upper - 0.3, size=(200, model.nq)):
+        # a start where the sphere bound asks for exact distances of pairs beyond the cutoff
+        if np.sum(ps._lower_bounds(q) < thr) > np.sum(_all_pairs_coal(ps, model, q) < thr) + 2:
+            break
+    exact = sphere = 0
+    for _ in range(30):
+        q = np.clip(q + rng.normal(scale=0.01, size=model.nq), model.lower, model.upper)
+        ref = _all_pairs_coal(ps, model, q)
+        d = ps.distances(q)
+        near = ref < thr
+        assert np.allclose(d[near], ref[near], atol=1e-6)
+        assert np.all(d[~near] >= thr[~near]) and np.all(d[~near] <= ref[~near] + 1e-6)
+        exact += len(ps._near)
+        sphere += int(np.sum(ps._lower_bounds(q) < thr))
+    assert exact < sphere
