@@ -245,17 +245,19 @@ class PairSet:
         pin.computeJointJacobians(m.pin_model, self.data, m.to_pinocchio(q))
         Jw = self.data.J
         results = self.gdata.distanceResults
-        W = np.array(
-            [
-                (r.normal, r.getNearestPoint1(), r.getNearestPoint2())
-                for r in (results[k] for k in near)
-            ]
-        )  # pairs x (n, p1, p2) x 3
-        N, P1, P2 = W[:, 0], W[:, 1], W[:, 2]
+        out: List[Any] = []
+        for k in near:
+            r = results[k]
+            out += (r.normal, r.getNearestPoint2(), r.getNearestPoint1())
+        W = np.array(out).reshape(-1, 3, 3)  # pairs x (n, p2, p1) x 3
+        N = W[:, 0]
         nv = N.dot(Jw[:3])
-        Jw_ang = Jw[3:]
-        row2 = (nv + _cross(P2, N).dot(Jw_ang)) * self._S2[near]
-        row1 = (nv + _cross(P1, N).dot(Jw_ang)) * self._S1[near]
+        # (p2 x n, p1 x n) . w of every pair in one product: pairs x 2 x nv
+        A = _cross(W[:, 1:].reshape(-1, 3), np.repeat(N, 2, axis=0)).dot(Jw[3:])
+        A = A.reshape(len(near), 2, -1)
+        idx = np.asarray(near, dtype=int)
+        row2 = (nv + A[:, 0]) * self._S2[idx]
+        row1 = (nv + A[:, 1]) * self._S1[idx]
         return row2 - row1
 
     def closest(self, q: ArrayLike) -> Optional[Clearance]:
