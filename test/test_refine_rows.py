@@ -75,6 +75,9 @@ def test_a_pair_left_out_below_its_margin_asks_for_a_resolve(tasks):
     rows[k] = np.setdiff1d(np.arange(len(pairs)), bad)  # every pair but the violated ones
     grown = refine_module._grown_rows(prob, ev, q, rows)
     assert grown is not None and set(bad) <= set(grown[k].tolist())
+    # the later refinements of the solve start with them, wherever they start
+    far = np.zeros(model.nq) + 0.5 * (model.lower + model.upper)
+    assert set(bad) <= set(cons[k].rows_near(refine_module._Evaluations(prob).at(far), 0.0))
     rows[k] = np.arange(len(pairs))
     assert refine_module._grown_rows(prob, ev, q, rows) is None
     rows[k] = np.flatnonzero(value < refine_module.BAND)  # far pairs left out, none violated

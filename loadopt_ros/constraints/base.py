@@ -125,6 +125,11 @@ class Constraint:
         unit) there; None (the default): every row."""
         return None
 
+    def want_rows(self, rows: NDArray[np.intp]) -> None:
+        """Returns None; asks ``rows_near`` to return ``rows`` as well from now on (the rows a
+        refinement needed that ``rows_near`` had left out: the next refinements of the same solve
+        start with them). The default (every row is returned): nothing to do."""
+
     def admissible(self, point: Point) -> bool:
         """Returns whether c(q) >= -TOLERANCE componentwise."""
         value = self.value(point)

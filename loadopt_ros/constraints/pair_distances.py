@@ -42,6 +42,7 @@ class PairDistances(Constraint):
     def pairs(self, pairs: "PairSet") -> None:
         self._pairs = pairs
         self._seen = {}
+        self._wanted = np.zeros(0, dtype=np.intp)
 
     def value(self, point: Point) -> Vector:
         return self.pairs.value(point.q)
@@ -52,8 +53,12 @@ class PairDistances(Constraint):
     def rows_near(self, point: Point, band: float) -> Optional[NDArray[np.intp]]:
         """Returns the pairs (sorted indices) whose signed distance at ``point`` is below their
         margin + CUTOFF + ``band`` (m): the exact distance within the cutoff, the broad phase's
-        lower bound beyond it (``PairSet.distances``), so no pair closer than that is left out."""
-        return self.pairs.within(point.q, band)
+        lower bound beyond it (``PairSet.distances``), so no pair closer than that is left out;
+        and the pairs ``want_rows`` was given in this solve."""
+        return np.union1d(self.pairs.within(point.q, band), self._wanted)
+
+    def want_rows(self, rows: NDArray[np.intp]) -> None:
+        self._wanted = np.union1d(self._wanted, np.asarray(rows, dtype=np.intp))
 
     def admissible(self, point: Point) -> bool:
         key = np.asarray(point.q, dtype=float).tobytes()

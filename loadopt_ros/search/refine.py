@@ -89,7 +89,7 @@ def _padded(jac: Matrix, extra: int) -> Matrix:
 
 
 MAX_ROWS = 1000  # inequality rows one constraint gives SLSQP (the closest pairs at the start)
-BAND = 0.1  # m: pairs within their margin + CUTOFF + BAND at the start are SLSQP rows
+BAND = 0.2  # m: pairs within their margin + CUTOFF + BAND at the start are SLSQP rows
 TRIGGER = 0.0  # m: a pair left out that ends below its margin + TRIGGER asks for a re-solve
 RESOLVES = 2  # re-solves with the rows grown; then one with every row
 
@@ -134,6 +134,7 @@ def _grown_rows(prob: Problem, ev: _Evaluations, x: Vector, rows: Rows) -> Optio
             continue
         out = np.setdiff1d(np.arange(len(_value(c, point))), keep, assume_unique=True)
         if out.size and np.min(_value(c, point)[out]) < TRIGGER:
+            c.want_rows(out[_value(c, point)[out] < TRIGGER])  # and in later refinements
             near = c.rows_near(point, BAND)
             grown[k] = _capped(c, point, None if near is None else np.union1d(keep, near))
             needed = True
@@ -242,16 +243,19 @@ def _slsqp(
     bounds: List[objectives.Bound],
     maxiter: int,
 ) -> Vector:
-    """Returns SLSQP's answer x from ``form.x0`` (x0 itself when SLSQP fails): first with the
-    ``_start_rows``; when a pair left out ends below its margin + ``TRIGGER`` (``_grown_rows``),
-    again from x0 with the rows grown (at most ``RESOLVES`` times, then with every row)."""
+    """Returns SLSQP's answer x from ``form.x0`` (its start itself when SLSQP fails): first with
+    the ``_start_rows``; when a pair left out ends below its margin + ``TRIGGER``
+    (``_grown_rows``: such pairs are rows of the later refinements of the solve, too), again from
+    that answer with the rows grown (at most ``RESOLVES`` times, then with every row). The
+    answer's admissibility is checked on every pair afterwards (``prob.evaluate``) in any case."""
     extra = form.x0.size - prob.n
     rows = _start_rows(prob, ev, form.x0)
+    start = form.x0
     for attempt in range(RESOLVES + 2):
         try:
             res = minimize(
                 lambda x: form.fun(x, ev.terms(x)),
-                form.x0,
+                start,
                 jac=True,
                 method="SLSQP",
                 constraints=_slsqp_constraints(prob, ev, form, extra, rows),
@@ -260,9 +264,10 @@ def _slsqp(
             )
             x: Vector = res.x
         except (ValueError, np.linalg.LinAlgError):
-            x = form.x0
+            x = start
         grown = _grown_rows(prob, ev, x, rows)
         if grown is None:
             return x
         rows = grown if attempt < RESOLVES else [None] * len(rows)
+        start = x
     return x
