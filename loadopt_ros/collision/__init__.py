@@ -24,7 +24,11 @@ Conventions (written once here; docs and the constraints refer to this docstring
 - Culling: in the refinement, a bounding-sphere lower bound per pair (vectorised,
   ``broadphase.SphereBounds``; for a half-space obstacle the signed distance of the other
   geometry's sphere from the plane) selects the pairs within margin + ``CUTOFF`` (0.05 m); only
-  those get the exact distance and a gradient row, the others a constant value and a zero row.
+  those get the exact distance and a gradient row, the others a constant value and a zero row;
+  a pair found beyond it keeps its exact distance while that distance less a bound on how far
+  the joints moved (``broadphase.MotionBounds``) stays beyond it. SLSQP gets as rows only the
+  pairs near at its start, with a re-solve when one left out ends below its margin
+  (``search.refine``).
   ``admissible`` runs coal's collision test with the margin as security margin (one C++ call
   for every pair, stop at the first hit), not the exact distance. The self pairs' GeometryModel
   and broad-phase arrays are built once per collision model; each solve gets its own pinocchio
@@ -32,9 +36,9 @@ Conventions (written once here; docs and the constraints refer to this docstring
 
 Modules: ``obstacles`` (Obstacle, obstacle_from_dict), ``mesh_paths`` (where meshes are),
 ``pair_rule`` (the automatic disabled pairs and their reasons), ``srdf`` (SRDF read and written),
-``geometry`` (CollisionModel), ``broadphase`` (SphereBounds), ``distances`` (PairSet,
-Clearance), ``always`` (pairs closer than a margin everywhere), ``auto_srdf`` (the automatic
-rule's SRDF), ``robot`` (the ``Robot`` protocol: what this package reads of a model).
+``geometry`` (CollisionModel), ``broadphase`` (SphereBounds, MotionBounds), ``distances``
+(PairSet, Clearance), ``always`` (pairs closer than a margin everywhere), ``auto_srdf`` (the
+automatic rule's SRDF), ``robot`` (the ``Robot`` protocol: what this package reads of a model).
 
 This package is geometry: it imports nothing above it (``loadopt_ros.model`` satisfies its
 ``robot.Robot``; what the search asks of the collision constraints is ``search.collision_hooks``).
