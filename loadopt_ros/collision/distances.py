@@ -198,20 +198,22 @@ class PairSet:
             lb = self._motion.lower(qv, self._qref, self._dref)
             far = cand & (lb >= thr)
             d[far] = lb[far]  # >= thr > the sphere bound
-            self._near = np.flatnonzero(cand & ~far).tolist()
+            near = np.flatnonzero(cand & ~far)
+            self._near = near.tolist()
             geom, gdata = self.geom, self.gdata
             for k in self._near:
                 d[k] = pin.computeDistance(geom, gdata, k).min_distance
-            self._keep_far(qv, d)
+            self._keep_far(qv, d, near)
             self._d, self._jac, self._key = d, None, key
         return self._d
 
-    def _keep_far(self, q: Vector, d: Vector) -> None:
-        """Keeps (q, d) of the pairs just computed exactly beyond the cutoff (``distances``)."""
-        near = np.asarray(self._near, dtype=int)
+    def _keep_far(self, q: Vector, d: Vector, near: NDArray[np.intp]) -> None:
+        """Keeps (q, d) of the pairs ``near`` just computed exactly that are beyond the cutoff
+        (``distances``)."""
         kept = near[(d[near] >= self.margins[near] + CUTOFF) & self._motion.usable[near]]
-        self._qref[kept] = q
-        self._dref[kept] = d[kept]
+        if kept.size:
+            self._qref[kept] = q
+            self._dref[kept] = d[kept]
 
     def within(self, q: ArrayLike, band: float) -> NDArray[np.intp]:
         """Returns the indices (sorted) of the pairs whose ``distances`` at q (exact within the
