@@ -118,6 +118,18 @@ class Constraint:
         inequalities."""
         return None
 
+    def rows_near(self, point: Point, band: float) -> Optional[NDArray[np.intp]]:
+        """Returns the indices (sorted) of the rows that can matter to a local refinement starting
+        at ``point``: for a constraint whose rows are constant beyond a cutoff (the distance
+        constraints: c = CUTOFF, zero Jacobian), the rows within the cutoff plus ``band`` (its
+        unit) there; None (the default): every row."""
+        return None
+
+    def want_rows(self, rows: NDArray[np.intp]) -> None:
+        """Returns None; asks ``rows_near`` to return ``rows`` as well from now on (the rows a
+        refinement needed that ``rows_near`` had left out: the next refinements of the same solve
+        start with them). The default (every row is returned): nothing to do."""
+
     def admissible(self, point: Point) -> bool:
         """Returns whether c(q) >= -TOLERANCE componentwise."""
         value = self.value(point)

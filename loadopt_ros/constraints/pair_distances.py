@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING, Dict, Optional, Sequence
 
 import numpy as np
 
-from ..arrays import Matrix, Vector
+from ..arrays import Matrix, NDArray, Vector
 from .base import Constraint, Point
 
 if TYPE_CHECKING:
@@ -42,12 +42,23 @@ class PairDistances(Constraint):
     def pairs(self, pairs: "PairSet") -> None:
         self._pairs = pairs
         self._seen = {}
+        self._wanted = np.zeros(0, dtype=np.intp)
 
     def value(self, point: Point) -> Vector:
         return self.pairs.value(point.q)
 
     def jacobian(self, point: Point) -> Matrix:
         return self.pairs.jacobian(point.q)
+
+    def rows_near(self, point: Point, band: float) -> Optional[NDArray[np.intp]]:
+        """Returns the pairs (sorted indices) whose signed distance at ``point`` is below their
+        margin + CUTOFF + ``band`` (m): the exact distance within the cutoff, the broad phase's
+        lower bound beyond it (``PairSet.distances``), so no pair closer than that is left out;
+        and the pairs ``want_rows`` was given in this solve."""
+        return np.union1d(self.pairs.within(point.q, band), self._wanted)
+
+    def want_rows(self, rows: NDArray[np.intp]) -> None:
+        self._wanted = np.union1d(self._wanted, np.asarray(rows, dtype=np.intp))
 
     def admissible(self, point: Point) -> bool:
         key = np.asarray(point.q, dtype=float).tobytes()
