@@ -13,7 +13,7 @@ import pinocchio as pin
 
 from scipy.linalg import lapack
 
-from . import constraints, joints, rules
+from . import _native_ik, constraints, joints, rules
 from .arrays import ArrayLike, Mask, Matrix, Vector
 from .exceptions import InvalidTask
 from .rotations import quat_to_matrix
@@ -139,6 +139,14 @@ class TaskManifold:
         self._box = next(c for c in self.constraints if isinstance(c, constraints.JointMargin))
         self._axis = next(
             (c for c in self.constraints if isinstance(c, constraints.AxisTolerance)), None
+        )
+        axis = self._axis
+        self._native = _native_ik.kernel(  # the compiled IK; None: the Python one
+            model,
+            self.fixed,
+            axis.rows if axis is not None else (),
+            axis.tol if axis is not None else np.zeros(0),
+            (self.lo, self.hi, self._lo_in, self._hi_in),
         )
 
     def _periodic_joints(self, model: "RobotModel") -> None:
@@ -332,10 +340,13 @@ class TaskManifold:
         set, up to two re-solves), so that the others keep converging. A seed whose residual has
         not halved in 4 iterations is given up (another seed will do). Bounded free components are
         pulled back only while they exceed their tolerance. Returns one ``Projection`` per seed, in
-        order; ``ok`` is ``admissible``."""
+        order; ``ok`` is ``admissible``. Runs compiled where ``loadopt_ros._native_ik`` says so
+        (the same iteration, seed by seed; ``LOADOPT_NATIVE=0``: always in Python)."""
         Q = self.clamp(np.atleast_2d(np.asarray(Q0, dtype=float)))
         k = Q.shape[0]
-        if k == 1:
+        if self._native is not None:
+            E, J = self._native.iterate_many(Q, max_iter, tol, self.p_target, self._RtT)
+        elif k == 1:
             E, J = self._iterate_one(Q, max_iter, tol)
         else:
             E, J = self._iterate_batch(Q, max_iter, tol)

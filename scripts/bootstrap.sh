@@ -101,6 +101,18 @@ else
   echo "$hs" > "$STAMPS/srv"
 fi
 
+# --- 5b. the compiled IK kernel loadopt_ros/_native (native/, against the pin wheel's pinocchio) ---
+# A failed build is a warning, not an error: the package then runs its Python IK (same answers).
+NBUILD="$ROOT/build/native"
+hn="$(hash_of requirements.lock native/CMakeLists.txt native/src/*)"
+if stamp_ok native "$hn" && ls "$ROOT"/loadopt_ros/_native.*.so >/dev/null 2>&1; then
+  say "loadopt_ros._native: up to date"
+elif ! bash "$ROOT/scripts/build_native.sh" "$VPY" "$NBUILD"; then
+  say "warning: the compiled IK did not build (log: $NBUILD.log); the Python IK will run"
+else
+  echo "$hn" > "$STAMPS/native"
+fi
+
 # --- 6. the loadopt_ros package itself (editable: console scripts loadopt, loadopt_node) -------
 hp="$(hash_of requirements.lock setup.py setup.cfg package.xml)"
 if stamp_ok pkg "$hp" && [ -x "$VENV/lib/loadopt_ros/loadopt_node" ]; then

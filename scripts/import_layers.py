@@ -105,7 +105,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
         ),
     ),
     ("constraints", ("loadopt_ros.constraints.*",)),
-    ("manifold", ("loadopt_ros.manifold",)),
+    ("manifold", ("loadopt_ros.manifold", "loadopt_ros._native_ik")),
     ("search", ("loadopt_ros.search.*",)),
     ("path", ("loadopt_ros.path.*",)),
     (

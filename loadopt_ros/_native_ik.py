@@ -1,0 +1,136 @@
+"""The compiled IK kernel and the switch between it and the Python IK.
+
+``loadopt_ros._native`` is a C++ extension (``native/``, pybind11 over pinocchio's C++ API from
+the ``pin`` wheel) that scripts/bootstrap.sh builds into this folder. It runs the iteration of
+``TaskManifold.project_many`` (loadopt_ros/manifold.py owns the algorithm, the conventions and
+the units) seed by seed in C++: the same error, damping, active set, step-length rule, clamp and
+stall rule, the held rows and the bounded free components' pull-back. The Python iteration stays
+as the fallback and is used when
+
+- the extension is missing or does not import (a plain ``pip install`` or a colcon build of the
+  package does not build it): never an error, ``native_error()`` says why;
+- the environment variable ``LOADOPT_NATIVE`` is ``0`` (read when a ``TaskManifold`` is made);
+- the model is not of the plain layout (continuous joints, whose pinocchio configuration is
+  cos/sin pairs), or the compiled model disagrees with pinocchio's Python one at a check
+  configuration (then once a warning).
+
+Both give the same answers within the solve log's replay tolerance (test/test_native_ik.py
+checks native against Python, and both against pinocchio's forward kinematics).
+"""
+
+import logging
+import os
+import weakref
+from typing import TYPE_CHECKING, Any, Optional, Sequence, Tuple
+
+import numpy as np
+
+from .arrays import Vector
+
+if TYPE_CHECKING:
+    from .model import RobotModel
+
+_log = logging.getLogger(__name__)
+
+try:  # pinocchio first: it loads the libraries the extension links to
+    import pinocchio as pin
+
+    from . import _native  # type: ignore[attr-defined]
+
+    _IMPORT_ERROR = ""
+except Exception as exc:  # any import failure leaves the Python IK in charge
+    _native = None
+    _IMPORT_ERROR = f"{type(exc).__name__}: {exc}"
+
+ENV_SWITCH = "LOADOPT_NATIVE"  # "0": the Python IK even when the extension is built
+_CHECK_TOL = 1e-9  # m | rad: compiled vs Python kinematics at the check configuration
+_kinematics: "weakref.WeakKeyDictionary[RobotModel, Any]" = weakref.WeakKeyDictionary()
+
+
+def available() -> bool:
+    """Whether the compiled extension imported (regardless of ``LOADOPT_NATIVE``)."""
+    return _native is not None
+
+
+def native_error() -> str:
+    """Why the extension did not import ("" when it did)."""
+    return _IMPORT_ERROR
+
+
+def enabled() -> bool:
+    """Whether new manifolds use the compiled IK: built, and ``LOADOPT_NATIVE`` is not ``0``."""
+    return _native is not None and os.environ.get(ENV_SWITCH, "1").strip() != "0"
+
+
+def kernel(
+    model: "RobotModel",
+    fixed: Sequence[int],
+    bounded: Sequence[int],
+    tol: Vector,
+    box: Tuple[Vector, Vector, Vector, Vector],
+) -> Optional[Any]:
+    """The compiled IK (``_native.IkKernel``) of one task on ``model``: the held components
+    ``fixed`` and the bounded free ones ``bounded`` (0..5) with their tolerances ``tol`` (m |
+    rad), ``box`` = (lo, hi, lo_in, hi_in) the joint box (rad | m) and the active set's "at a
+    limit" thresholds. None where the Python IK runs (see the module docstring)."""
+    if not enabled() or not model.plain_layout:
+        return None
+    kin = _model_kinematics(model)
+    if kin is None:
+        return None
+    lo, hi, lo_in, hi_in = (np.asarray(v, dtype=float) for v in box)
+    return _native.IkKernel(
+        kin,
+        [int(i) for i in fixed],
+        [int(i) for i in bounded],
+        np.asarray(tol, dtype=float),
+        lo,
+        hi,
+        lo_in,
+        hi_in,
+    )
+
+
+def _model_kinematics(model: "RobotModel") -> Optional[Any]:
+    """The compiled kinematics of ``model`` (one per model, cached), None if it fails its
+    check."""
+    if model in _kinematics:
+        return _kinematics[model]
+    kin = None
+    try:
+        kin = _native.Kinematics(
+            model.pin_model.saveToString(),
+            int(model.tcp_id),
+            np.asarray(model.R_base, dtype=float),
+            np.asarray(model.oMb.translation, dtype=float),
+        )
+        err = _check(model, kin)
+        if err > _CHECK_TOL:
+            _log.warning(
+                "compiled IK disabled for this model: its kinematics differ from pinocchio's "
+                "by %.3g (tolerance %.1g)",
+                err,
+                _CHECK_TOL,
+            )
+            kin = None
+    except (RuntimeError, ValueError) as exc:
+        _log.warning("compiled IK disabled for this model: %s", exc)
+        kin = None
+    _kinematics[model] = kin
+    return kin
+
+
+def _check(model: "RobotModel", kin: Any) -> float:
+    """The largest difference (m | rad) between the compiled and the Python TCP pose and
+    Jacobian at a fixed configuration inside the limits."""
+    lo = np.where(np.isfinite(model.lower), model.lower, -1.0)
+    hi = np.where(np.isfinite(model.upper), model.upper, 1.0)
+    q = lo + (hi - lo) * np.linspace(0.3, 0.7, model.nq)
+    probe = _native.IkKernel(kin, [], [], np.zeros(0), lo, hi, lo, hi)
+    e, _, J = probe.error_jacobian(q, np.zeros(3), np.eye(3))
+    p, R, Jp = model.kinematics(q)
+    return max(
+        float(np.abs(e[:3] - p).max()),
+        float(np.abs(e[3:] - pin.log3(R)).max()),
+        float(np.abs(J - Jp).max()),
+    )
