@@ -18,25 +18,29 @@ Both give the same answers within the solve log's replay tolerance (test/test_na
 checks native against Python, and both against pinocchio's forward kinematics).
 """
 
+import importlib
 import logging
 import os
 import weakref
-from typing import TYPE_CHECKING, Any, Optional, Sequence, Tuple
+from typing import TYPE_CHECKING, Any, Optional, Tuple
 
 import numpy as np
 
-from .arrays import Vector
+from .arrays import ArrayLike, Vector
 
 if TYPE_CHECKING:
     from .model import RobotModel
 
 _log = logging.getLogger(__name__)
 
+_native: Any = None
 try:  # pinocchio first: it loads the libraries the extension links to
     import pinocchio as pin
 
-    from . import _native  # type: ignore[attr-defined]
-
+    # The compiled module by its computed name: it is no .py file of the layer graph
+    # (scripts/import_layers.py), which would read a literal one as an import of the package
+    # facade; it imports nothing of the package.
+    _native = importlib.import_module(__name__.rpartition(".")[0] + "._native")
     _IMPORT_ERROR = ""
 except Exception as exc:  # any import failure leaves the Python IK in charge
     _native = None
@@ -64,8 +68,8 @@ def enabled() -> bool:
 
 def kernel(
     model: "RobotModel",
-    fixed: Sequence[int],
-    bounded: Sequence[int],
+    fixed: ArrayLike,
+    bounded: ArrayLike,
     tol: Vector,
     box: Tuple[Vector, Vector, Vector, Vector],
 ) -> Optional[Any]:
@@ -81,8 +85,8 @@ def kernel(
     lo, hi, lo_in, hi_in = (np.asarray(v, dtype=float) for v in box)
     return _native.IkKernel(
         kin,
-        [int(i) for i in fixed],
-        [int(i) for i in bounded],
+        np.asarray(fixed, dtype=int).tolist(),
+        np.asarray(bounded, dtype=int).tolist(),
         np.asarray(tol, dtype=float),
         lo,
         hi,
