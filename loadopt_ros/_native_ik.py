@@ -14,7 +14,9 @@ as the fallback and is used when
   cos/sin pairs), or the compiled model disagrees with pinocchio's Python one at a check
   configuration (then once a warning).
 
-Both give the same answers within the solve log's replay tolerance (test/test_native_ik.py
+Each kernel has its own pinocchio Data and runs without the GIL: manifolds may project in
+parallel threads, one manifold from one thread at a time (as in Python, where a model's Data is
+shared). Both give the same answers within the solve log's replay tolerance (test/test_native_ik.py
 checks native against Python, and both against pinocchio's forward kinematics).
 """
 
