@@ -35,8 +35,10 @@ target_link_libraries(_native PRIVATE loadopt_pinocchio)
 target_compile_options(_native PRIVATE -ffp-contract=off -fno-fast-math)
 # pinocchio's libraries are found where the venv has them, without LD_LIBRARY_PATH.
 get_filename_component(_pin_libdir "${PINOCCHIO_DEFAULT_LIBRARY}" DIRECTORY)
-set_target_properties(_native PROPERTIES INSTALL_RPATH "${_pin_libdir}" BUILD_WITH_INSTALL_RPATH ON)
+set_target_properties(_native PROPERTIES
+  INSTALL_RPATH "${_pin_libdir}" BUILD_WITH_INSTALL_RPATH ON)
 
-set(LOADOPT_PACKAGE_DIR "${CMAKE_CURRENT_SOURCE_DIR}/../loadopt_ros" CACHE PATH
+get_filename_component(_package_dir "${CMAKE_CURRENT_SOURCE_DIR}/../loadopt_ros" ABSOLUTE)
+set(LOADOPT_PACKAGE_DIR "${_package_dir}" CACHE PATH
     "where the module is installed (the loadopt_ros package folder)")
 install(TARGETS _native LIBRARY DESTINATION "${LOADOPT_PACKAGE_DIR}")

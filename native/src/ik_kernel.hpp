@@ -62,7 +62,8 @@ class IkKernel {
  private:
   double held_rows(const Vector6d& e, const Matrix6Xd& Je);  // fills res_, Jr_; returns |r|^2
   void lm_step(const Eigen::VectorXd& q, double r2);          // fills dq_
-  void damped_step(const Eigen::MatrixXd& Jr, double lam);     // dq_ = -Jr^T (Jr Jr^T + lam I)^-1 r
+  // dq_ = -Jr^T (Jr Jr^T + lam I)^-1 r
+  void damped_step(const Eigen::MatrixXd& Jr, double lam);
   void freeze_outward(double lam);
 
   std::shared_ptr<const Kinematics> kin_;

@@ -65,7 +65,7 @@ py::tuple error_jacobian(IkKernel& self, const Eigen::VectorXd& q,
 }  // namespace
 
 PYBIND11_MODULE(_native, mod) {
-  mod.doc() = "loadopt_ros's compiled IK kernel (built from native/; see loadopt_ros/_native_ik.py)";
+  mod.doc() = "loadopt_ros's compiled IK (built from native/; see loadopt_ros/_native_ik.py)";
   py::class_<Kinematics, std::shared_ptr<Kinematics>>(mod, "Kinematics")
       .def(py::init<const std::string&, std::size_t, const Eigen::Matrix3d&,
                     const Eigen::Vector3d&>(),
