@@ -21,8 +21,12 @@ py::tuple iterate_many(IkKernel& self, py::array_t<double> Q, int max_iter, doub
                        const Eigen::Vector3d& p_target, const Eigen::Matrix3d& R_target_T) {
   const int n = self.nq();
   if (Q.ndim() != 2 || Q.shape(1) != n) {
-    throw std::invalid_argument("native IK: Q must be k x " + std::to_string(n) + ", got ndim " +
-                                std::to_string(Q.ndim()));
+    std::string shape;
+    for (py::ssize_t d = 0; d < Q.ndim(); ++d) {
+      shape += (d ? " x " : "") + std::to_string(Q.shape(d));
+    }
+    throw std::invalid_argument("native IK: Q must be k x " + std::to_string(n) + ", got " +
+                                (shape.empty() ? "a scalar" : shape));
   }
   if (!(Q.flags() & py::array::c_style) || !Q.writeable()) {
     throw std::invalid_argument("native IK: Q must be a writeable C-ordered float64 array");
