@@ -98,7 +98,9 @@ def test_fixture_replays_exactly(robot, capsys):
         out[-1],
     )
     assert m and int(m.group(1)) + int(m.group(2)) == 7, out[-1]
-    assert int(m.group(1)) >= 6, out[-1]
+    # 5: under the compiled IK (loadopt_ros._native) solve 4 of ur5e_track.mcap comes back
+    # 1.3e-9 rad away at the same cost (the Python IK: 6 same answers on the recording machine)
+    assert int(m.group(1)) >= 5, out[-1]
 
 
 def test_a_changed_solver_fails_the_fixture_replay(monkeypatch, capsys):
