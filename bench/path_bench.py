@@ -1,7 +1,7 @@
 """Path benchmark: ``solve_path`` against two baselines on the same paths, in the same run.
 
     python -m bench.path_bench          # 20 paths of 50-100 waypoints -> bench/path_bench.json
-    python -m bench.path_bench --quick  # 6 paths of 50 waypoints
+    python -m bench.path_bench --quick  # 6 lines + 7 paths of the other kinds, 50 waypoints
     python -m bench.path_bench --baseline 15192bc [--quick]  # CPU time per waypoint of
                                         # solve_path beside an older commit (bench/baseline.py)
 
@@ -12,6 +12,12 @@ pushing down (5 N YuMi, 40 N UR5e, 20 N panda), every pose fully held, the defau
 (example-robot-data) in turn. A generated line is kept only when baseline (a) reaches every
 waypoint (so that both baselines are defined); the bench counts the lines it dropped and whether
 ``solve_path`` found a path on them.
+
+Beside the lines, the other kinds of ``bench/path_kinds.py`` (hole grids on yumi_right and
+panda, free-rz rows on ur5e_track and yumi_right, turning arcs on all three; 50 waypoints with
+``--quick``, 80 without; per kind and robot the first 1 (``--quick``) or 2 candidates the
+follower completes). ``python -m bench.path_reference`` compares every path with a ladder-graph
+reference of the bench's own (dense sampling, exact DP).
 
 Baselines: (a) the IK follower (``loadopt_ros.path.follower``: each waypoint's IK from the previous
 configuration, jump threshold = max_joint_step; like MoveIt's Cartesian path), (b) every waypoint
@@ -27,6 +33,7 @@ import time
 
 import numpy as np
 
+from bench import path_kinds
 from bench.solver_bench import load_robot, machine
 from loadopt_ros import search
 from loadopt_ros.path import PathTask, line_waypoints, solve_path
@@ -124,6 +131,23 @@ def make_paths(n_paths, quick, rng):
     return models, paths, dropped
 
 
+def kind_paths(models, quick):
+    """(kind, robot name, PathTask) of the other kinds (bench/path_kinds.py) the follower
+    completes: 1 per kind and robot of 50 waypoints (quick), else 2 of 80."""
+    rows = path_kinds.kept(
+        models, 50 if quick else 80, 1 if quick else 2, lambda m, pt: follow(m, pt).complete
+    )
+    return [(path_kinds.from_id(pid)[0], name, pt) for pid, name, pt in rows]
+
+
+def bench_paths(quick):
+    """Every path of the bench as (kind, robot name, model, PathTask): the lines, then the
+    other kinds."""
+    models, paths, _ = make_paths(6 if quick else 20, quick, np.random.default_rng(11))
+    out = [("line", name, models[name], pt) for name, pt, _ in paths]
+    return out + [(kd, name, models[name], pt) for kd, name, pt in kind_paths(models, quick)]
+
+
 def median(xs):
     """Median of the non-None values (nan for none)."""
     xs = [x for x in xs if x is not None]
@@ -136,7 +160,7 @@ def row_text(r):
     bc = f"{b['cost']:9.2f} {b['largest_step']:5.2f}" if b.get("cost") is not None else " " * 15
     nan = float("nan")
     return (
-        f"{r['robot']:<11} {r['n']:4d} {r['length']:5.2f} | path {p.get('cost', nan):9.2f} "
+        f"{r.get('kind', 'line'):<11} {r['robot']:<11} {r['n']:4d} {r['length']:5.2f} | path {p.get('cost', nan):9.2f} "
         f"w {p.get('worst', nan):7.3f} s {p.get('largest_step', nan):5.3f} "
         f"{1e3 * p['time'] / r['n']:6.1f} ms/wp | (a) {a['cost']:9.2f} w {a['worst']:7.3f} "
         f"s {a['largest_step']:5.3f} | (b) {bc} {1e3 * b['time'] / r['n']:6.1f} ms/wp"
@@ -203,7 +227,13 @@ def main(argv=None):
     rows = []
     for name, pt, length in paths:
         m = models[name]
-        r = {"robot": name, "n": pt.n, "length": length}
+        r = {"kind": "line", "robot": name, "n": pt.n, "length": length}
+        r["path"], r["a"], r["b"] = run_path(m, pt), run_baseline_a(m, pt), run_baseline_b(m, pt)
+        rows.append(r)
+        print(row_text(r), flush=True)
+    for kind, name, pt in kind_paths(models, args.quick):
+        m = models[name]
+        r = {"kind": kind, "robot": name, "n": pt.n, "length": float("nan")}
         r["path"], r["a"], r["b"] = run_path(m, pt), run_baseline_a(m, pt), run_baseline_b(m, pt)
         rows.append(r)
         print(row_text(r), flush=True)
@@ -240,13 +270,15 @@ def baseline_main(rev, quick):
     args = ["paths", "--ids", ",".join(map(str, ids))] + (["--quick"] if quick else [])
     old, new, commit = baseline.timed_pair(rev, args)
     groups = [(name, lambda r, name=name: r["robot"] == name) for name in ROBOTS]
+    kinds = ["line"] + list(path_kinds.KIND_IDS)
+    groups += [(kd, lambda r, kd=kd: r.get("kind", "line") == kd) for kd in kinds]
     groups.append(("all", lambda r: True))
     print(f"machine at the end: {machine()}")
     print(f"old = {commit[:10]}, new = this checkout; per path: robot, waypoints, ms/wp")
     by_id = {r["id"]: r for r in old}
     for r in new:
         o = by_id[r["id"]]
-        print(f"  {r['robot']:<11} {r['n']:4d} {1e3 * o['cpu']:6.1f} -> {1e3 * r['cpu']:6.1f}  "
+        print(f"  {r.get('kind', 'line'):<11} {r['robot']:<11} {r['n']:4d} {1e3 * o['cpu']:6.1f} -> {1e3 * r['cpu']:6.1f}  "
               f"{o['status']} -> {r['status']}, cost {o['cost']} -> {r['cost']}")  # fmt: skip
     print("\n".join(baseline.ratio_table(old, new, groups, unit="ms per waypoint")))
 

@@ -2,7 +2,8 @@
 
     python bench/times_worker.py solver [--quick] [--collision]   # JSON on stdout
     python bench/times_worker.py paths --ids 0,2,3 [--quick]
-    python bench/times_worker.py kept --count 20 [--quick]        # the line ids to time
+    python bench/times_worker.py kept --count 20 [--quick]        # the path ids to time
+                                        # (lines < 1000, then bench/path_kinds.py's >= 1000)
 
 Run as a script with a checkout first on ``PYTHONPATH``: the suite (``bench.solver_bench.suite``,
 ``bench.path_bench.random_line``) and the solver (``loadopt_ros``) are then that checkout's, so an
@@ -91,6 +92,48 @@ def candidate_lines(quick):
         k += 1
 
 
+def _path_kinds():
+    """``bench/path_kinds.py`` of this file's checkout, loaded by its file name: the same other
+    kinds of paths whatever checkout is first on PYTHONPATH (it uses only the path API 15192bc
+    already had)."""
+    import importlib.util
+    import os
+
+    here = os.path.join(os.path.dirname(os.path.abspath(__file__)), "path_kinds.py")
+    spec = importlib.util.spec_from_file_location("bench_path_kinds", here)
+    assert spec is not None and spec.loader is not None
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def kind_ids(quick):
+    """The ids (``path_kinds.path_id``, >= 1000) of the other kinds' paths the bench runs (this
+    checkout's follower: ``bench.path_bench.kind_paths``'s rule)."""
+    from bench.path_bench import ROBOTS
+    from bench.solver_bench import load_robot
+    from loadopt_ros.path.follower import follow
+
+    kinds = _path_kinds()
+    models = {name: load_robot(name) for name in ROBOTS}
+    rows = kinds.kept(
+        models, 50 if quick else 80, 1 if quick else 2, lambda m, pt: follow(m, pt).complete
+    )
+    return [pid for pid, _, _ in rows]
+
+
+def kind_lines(quick, ids):
+    """[(id, robot name, model, PathTask)] of the other kinds' paths ``ids``."""
+    from bench.solver_bench import load_robot
+
+    kinds, models, out = _path_kinds(), {}, []
+    for pid in ids:
+        kind, name, k = kinds.from_id(pid)
+        m = models.setdefault(name, load_robot(name))
+        out.append((pid, name, m, kinds.candidate(kind, name, m, k, 50 if quick else 80)))
+    return out
+
+
 def kept_line_ids(n_paths, quick):
     """The first ``n_paths`` candidate lines whose IK follower completes (this checkout's
     follower: ``make_paths``'s rule), as a list of indices."""
@@ -110,12 +153,14 @@ def path_records(quick, ids):
     cpu per waypoint (s)."""
     from loadopt_ros.path import solve_path
 
-    wanted, lines = set(ids), []
-    for k, name, model, pt in candidate_lines(quick):
+    line_ids = [k for k in ids if k < 1000]
+    wanted, lines = set(line_ids), []
+    for k, name, model, pt in candidate_lines(quick) if line_ids else ():
         if k in wanted:
             lines.append((k, name, model, pt))
-        if k >= max(ids):
+        if k >= max(line_ids):
             break
+    lines += kind_lines(quick, [k for k in ids if k >= 1000])
     solve_path(lines[0][2], lines[0][3])  # warm-up
     out = []
     for k, name, model, pt in lines:
@@ -127,6 +172,7 @@ def path_records(quick, ids):
             {
                 "id": k,
                 "robot": name,
+                "kind": "line" if k < 1000 else _path_kinds().from_id(k)[0],
                 "n": pt.n,
                 "status": res.status.name,
                 "cost": float(np.sum(res.costs)) if ok else None,
@@ -150,7 +196,7 @@ def main(argv=None):
     if args.suite == "solver":
         rows = solver_records(args.quick, args.collision)
     elif args.suite == "kept":
-        rows = kept_line_ids(args.count, args.quick)
+        rows = kept_line_ids(args.count, args.quick) + kind_ids(args.quick)
     else:
         rows = path_records(args.quick, [int(v) for v in args.ids.split(",")])
     json.dump({"loadopt_ros": loadopt_ros.__file__, "rows": rows}, sys.stdout)

@@ -1,0 +1,249 @@
+"""A ladder-graph reference of a path, the path bench's own: dense samples, exact DP.
+
+    python -m bench.path_reference --quick            # the quick bench's paths: solver vs reference
+    python -m bench.path_reference --quick --converge # + the reference at twice the density
+
+Per waypoint a dense sample of its admissible self-motion, built here and not by the solver's
+candidate code (``loadopt_ros.path.candidates``, ``search.tracing``):
+
+1. *Held poses.* A fully held waypoint is its own held pose; a waypoint with the rotation about
+   the base z axis free (free rz) is sampled on ``rz_samples`` fully held poses, its orientation
+   turned about base z by 2 pi k / rz_samples (k = 0 .. rz_samples - 1).
+2. *Seeds.* ``seeds`` uniform random configurations per held pose (own RNG stream, seed 7) are
+   projected onto it (``TaskManifold.project_many``, 60 iterations): every IK branch a random seed
+   reaches.
+3. *Propagation.* The previous waypoint's samples are projected onto this waypoint's own manifold
+   (free rz: the rotation moves freely), so a branch followed so far stays sampled.
+4. *Densification along the self-motion.* Around every sample so far, ``walk`` steps of
+   +-``step`` (joint-space norm, rad | m) along each vector of an orthonormal basis of the null
+   space of the held rows of the task Jacobian (own SVD), each projected: points along the branch
+   on both sides (a 7-joint arm holding a full pose: 1-D self-motion; free rz: 2-D).
+5. *Admissibility and cost* on the waypoint's own ``Problem`` (``Problem.evaluate``: the limits
+   minus zeta1, the sigma floor, collision with its margin, the pose held; the rms cost of the
+   joint loads): the same rules and the same cost as the solver's. Multi-turn joints
+   (``loadopt_ros.joints``) enter by their real values, every copy within the limits when there
+   are at most 8 combinations.
+6. *De-duplication*: greedy, a sample is kept when farther than ``radius`` (joint-space norm)
+   from every kept one (cost order: the cheapest first).
+
+The path: an exact dynamic programme (Viterbi) over the layers, edges where every joint moves by
+at most ``max_joint_step`` (real steps; continuous joints wrapped), the path objective the sum of
+the waypoints' costs (the solver's: ``loadopt_ros.path.graph``), no start layer (the bench's paths
+do not connect the start).
+
+Density: ``DENSITY`` (level 1); ``--converge`` repeats with ``DENSER`` (twice the seeds and rz
+samples, half the step and radius) and prints by how much the denser reference lowers the cost.
+"""
+
+import argparse
+import time
+from dataclasses import dataclass, replace
+from typing import List, NamedTuple, Tuple
+
+import numpy as np
+import pinocchio as pin
+
+from loadopt_ros import joints
+from loadopt_ros.constraints.pair_distances import PairDistances
+from loadopt_ros.search.problem import Problem
+
+
+@dataclass(frozen=True)
+class Density:
+    seeds: int = 150  # random seeds per held pose and waypoint
+    rz_samples: int = 24  # held poses of a free-rz waypoint (15 deg apart)
+    step: float = 0.08  # rad | m, densification step along the self-motion
+    walk: int = 2  # densification steps each way
+    radius: float = 0.04  # rad | m, de-duplication radius
+    cap: int = 1200  # samples kept per waypoint at most (the cheapest)
+
+
+DENSITY = Density()
+DENSER = Density(seeds=300, rz_samples=48, step=0.04, walk=4, radius=0.02, cap=2400)
+
+
+class Reference(NamedTuple):
+    cost: float  # the path objective (sum of the waypoints' rms costs); inf: no path
+    Q: np.ndarray  # the path (n_waypoints x n), rad | m
+    samples: List[int]  # admissible samples per waypoint
+    cpu: float  # s of this process
+
+
+def _held_poses(task, n_rz):
+    """The fully held tasks a waypoint is sampled on (module docstring, 1)."""
+    if task.fixed_axes.all():
+        return [task]
+    if not (task.fixed_axes[:5].all() and not task.fixed_axes[5]):
+        raise ValueError(f"fixed_axes {task.fixed_axes.astype(int)}: only full or free rz")
+    R = pin.Quaternion(np.asarray(task.orientation, float)).normalized().toRotationMatrix()
+    out = []
+    for k in range(n_rz):
+        Rk = pin.exp3(np.array([0.0, 0.0, 2 * np.pi * k / n_rz])) @ R
+        quat = np.asarray(pin.Quaternion(Rk).coeffs())
+        out.append(replace(task, orientation=quat, fixed_axes=np.ones(6, bool)))
+    return out
+
+
+def _projected(man, Q):
+    """The rows of Q projected onto ``man`` that hold its pose (k x n)."""
+    if len(Q) == 0:
+        return Q
+    rows = [p.q for p in man.project_many(Q, 60) if man.residual(p.e) <= 1e-9]
+    return np.array(rows).reshape(-1, Q.shape[1])
+
+
+def _null_basis(prob, q):
+    """Orthonormal basis (d x n) of the null space of the held rows of de/dq at q."""
+    _, Jh, _ = prob.held_jacobian(q)
+    _, s, Vt = np.linalg.svd(Jh)
+    rank = int(np.sum(s > 1e-9 * max(1.0, s[0])))
+    return Vt[rank:]
+
+
+def _densified(prob, Q, d: Density):
+    """Seeds along the self-motion around every row of Q (module docstring, 4)."""
+    out = []
+    for q in Q:
+        for v in _null_basis(prob, q):
+            for s in range(1, d.walk + 1):
+                out += [q + s * d.step * v, q - s * d.step * v]
+    return np.array(out).reshape(-1, Q.shape[1])
+
+
+def _with_copies(man, Q):
+    """Q with every copy of its multi-turn joints within the limits (<= 8 combinations)."""
+    mt = man.multi_turn
+    if not mt.any() or len(Q) == 0:
+        return Q
+    every = joints.copies(Q, man.lo, man.hi, mt)
+    return every if len(every) <= 8 * len(Q) else Q
+
+
+def _dedupe(Q, C, radius, cap, continuous):
+    """(Q, C) greedily de-duplicated in cost order (module docstring, 6), at most ``cap`` rows."""
+    order = np.argsort(C, kind="stable")
+    Q, C = Q[order], C[order]
+    keep: List[int] = []
+    for i in range(len(Q)):
+        if keep:
+            D = Q[keep] - Q[i]
+            D[:, continuous] = np.arctan2(np.sin(D[:, continuous]), np.cos(D[:, continuous]))
+            if np.min(np.einsum("ij,ij->i", D, D)) <= radius * radius:
+                continue
+        keep.append(i)
+        if len(keep) == cap:
+            break
+    return Q[keep], C[keep]
+
+
+def layer(prob, held, prev, rng, d: Density):
+    """(Q, C) of one waypoint's admissible samples (module docstring, 1-6)."""
+    n = prob.n
+    man = prob.man
+    pts = [_projected(man, prev)] if prev is not None and len(prev) else []
+    for sub in held:
+        hm = Problem(prob.model, sub, np.inf).man
+        pts.append(_projected(hm, rng.uniform(hm.seed_lo, hm.seed_hi, size=(d.seeds, n))))
+    Q = np.vstack(pts) if pts else np.zeros((0, n))
+    Q = np.vstack([Q, _projected(man, _densified(prob, Q, d))])
+    Q = _with_copies(man, Q)
+    C = np.empty(len(Q))
+    ok = np.zeros(len(Q), bool)
+    for i, q in enumerate(Q):
+        C[i], _, _, ok[i] = prob.evaluate(q)
+    return _dedupe(Q[ok], C[ok], d.radius, d.cap, man.continuous)
+
+
+def viterbi(layers, max_step, continuous):
+    """(cost, path indices) of the least-sum path over ``layers`` [(Q, C)] whose every joint
+    moves by at most ``max_step`` (rad | m; continuous joints wrapped); (inf, []) if none."""
+    lim = np.asarray(max_step) * (1 + 1e-9)
+    V = layers[0][1].copy()
+    preds = []
+    for (Qp, _), (Q, C) in zip(layers[:-1], layers[1:]):
+        ok = np.ones((len(Q), len(Qp)), bool)
+        for j in range(Q.shape[1]):
+            dj = Q[:, j][:, None] - Qp[:, j][None, :]
+            if continuous[j]:
+                dj = np.arctan2(np.sin(dj), np.cos(dj))
+            ok &= np.abs(dj) <= lim[j]
+        M = np.where(ok, V[None, :], np.inf)
+        pred = np.argmin(M, axis=1)
+        V = C + M[np.arange(len(Q)), pred]
+        preds.append(pred)
+    if not np.isfinite(V).any():
+        return np.inf, []
+    idx = [int(np.argmin(V))]
+    for pred in preds[::-1]:
+        idx.append(int(pred[idx[-1]]))
+    return float(np.min(V)), idx[::-1]
+
+
+def reference(model, pt, d: Density = DENSITY, seed: int = 7) -> Reference:
+    """The ladder-graph reference of PathTask ``pt`` (validated) at density ``d``."""
+    c0 = time.process_time()
+    rng = np.random.default_rng(seed)
+    layers: List[Tuple[np.ndarray, np.ndarray]] = []
+    pairs: dict = {}
+    prev = None
+    for task in pt.tasks:
+        prob = Problem(model, task, np.inf)
+        for c in prob.man.constraints:  # one collision PairSet for the path (memory)
+            if isinstance(c, PairDistances):
+                c.pairs = pairs.setdefault((c.margin, len(task.obstacles)), c.pairs)
+        Q, C = layer(prob, _held_poses(task, d.rz_samples), prev, rng, d)
+        layers.append((Q, C))
+        prev = Q
+    cont = Problem(model, pt.tasks[0], np.inf).man.continuous
+    cost, idx = viterbi(layers, pt.max_joint_step, cont)
+    Q = np.array([layers[i][0][j] for i, j in enumerate(idx)]) if idx else np.zeros((0, model.nq))
+    return Reference(cost, Q, [len(c) for _, c in layers], time.process_time() - c0)
+
+
+def gap_percent(cost, ref):
+    """100 (cost - ref) / ref (nan when either is missing)."""
+    if cost is None or not np.isfinite(ref):
+        return float("nan")
+    return 100.0 * (cost - ref) / ref
+
+
+def main(argv=None):
+    """Solve the bench's paths, print solver cost, reference cost, gap and CPU per waypoint."""
+    from bench.path_bench import bench_paths, run_path
+
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="the quick bench's paths")
+    ap.add_argument("--converge", action="store_true", help="also at DENSER: the change")
+    ap.add_argument("--only", default="", help="comma-separated kinds (line, hole_grid, ...)")
+    args = ap.parse_args(argv)
+    only = [k for k in args.only.split(",") if k]
+    print(f"density {DENSITY}" + (f"; denser {DENSER}" if args.converge else ""), flush=True)
+    gaps = []
+    for kind, name, model, pt in bench_paths(args.quick):
+        if only and kind not in only:
+            continue
+        r = run_path(model, pt)
+        ref = reference(model, pt)
+        g = gap_percent(r.get("cost"), ref.cost)
+        gaps.append(g)
+        line = (
+            f"{kind:<12} {name:<11} {pt.n:4d} | solver {r.get('cost', float('nan')):9.3f} "
+            f"{1e3 * r['cpu'] / pt.n:6.1f} ms/wp CPU | reference {ref.cost:9.3f} "
+            f"(samples median {int(np.median(ref.samples))}, {ref.cpu:5.0f} s) | gap {g:+6.2f} %"
+        )
+        if args.converge:
+            dense = reference(model, pt, DENSER)
+            line += (
+                f" | denser {dense.cost:9.3f} ({100 * (dense.cost - ref.cost) / ref.cost:+.3f} %,"
+                f" samples median {int(np.median(dense.samples))})"
+            )
+        print(line, flush=True)
+    ok = [g for g in gaps if np.isfinite(g)]
+    print(
+        f"paths {len(gaps)}; within 0.5 % of the reference (or below): "
+        f"{sum(g <= 0.5 for g in ok)}/{len(gaps)}; gap max {max(ok, default=float('nan')):+.2f} %"
+    )
+
+
+if __name__ == "__main__":
+    main()
