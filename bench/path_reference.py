@@ -144,8 +144,14 @@ def layer(prob, held, prev, rng, d: Density):
     for sub in held:
         hm = Problem(prob.model, sub, np.inf).man
         pts.append(_projected(hm, rng.uniform(hm.seed_lo, hm.seed_hi, size=(d.seeds, n))))
-    Q = np.vstack(pts) if pts else np.zeros((0, n))
-    Q = np.vstack([Q, _projected(man, _densified(prob, Q, d))])
+    Q, C = _admissible(prob, np.vstack(pts) if pts else np.zeros((0, n)), d)
+    Q, C = _admissible(prob, np.vstack([Q, _projected(man, _densified(prob, Q, d))]), d)
+    return Q, C
+
+
+def _admissible(prob, Q, d: Density):
+    """(Q, C): the admissible rows of Q and their copies (module docstring, 5), de-duplicated."""
+    man = prob.man
     Q = _with_copies(man, Q)
     C = np.empty(len(Q))
     ok = np.zeros(len(Q), bool)

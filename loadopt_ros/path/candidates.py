@@ -19,6 +19,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..arrays import Mask, Matrix, NDArray, Vector
+from ..joints import TWO_PI
 from ..rotations import quat_to_matrix
 from ..search import DEFAULT, flip_triples
 from ..search.problem import BudgetExceeded, Problem
@@ -72,6 +73,18 @@ def _held_task(task: LoadTask, offset: Vector) -> LoadTask:
     )
 
 
+def _nearest_offsets(prob: Problem, known: Matrix, offsets: List[Vector]) -> NDArray[np.int_]:
+    """Per row of ``known``: the index of the sampled offset nearest its own free components
+    (its pose error on the waypoint's manifold, m | rad; rotations compared modulo a turn)."""
+    free = ~prob.task.fixed_axes
+    O = np.array(offsets)[:, free]  # s x f
+    E = np.array([prob.man.error_at(q) for q in known])[:, free]  # k x f
+    D = E[:, None, :] - O[None, :, :]
+    rot = np.flatnonzero(free)[None, None, :] >= 3
+    D = np.where(rot, np.arctan2(np.sin(D), np.cos(D)), D)
+    return np.argmin(np.einsum("ksf,ksf->ks", D, D), axis=1)
+
+
 def trace_points(
     prob: Problem,
     known: Matrix,
@@ -87,14 +100,21 @@ def trace_points(
     subsets = flip_triples(prob.model) if cfg.flip_points else []
     out: List[Matrix] = []
     costs: List[Vector] = []
-    for offset in _offsets(prob.task, cfg.free_samples):
+    offsets = _offsets(prob.task, cfg.free_samples)
+    # with free components each known point (on the waypoint's own manifold) starts a trace only
+    # on the sampled held pose nearest its free components: projected onto every sampled pose
+    # they were most of a free-rz waypoint's IK work, and mostly landed on branches already
+    # traced from another known point there (random seeds still search every sampled pose)
+    near = _nearest_offsets(prob, known, offsets) if len(offsets) > 1 and len(known) else None
+    for s, offset in enumerate(offsets):
         sub = Problem(prob.model, _held_task(prob.task, offset), deadline)
         curves: List[Trace] = []
         seeds = rng.uniform(sub.man.seed_lo, sub.man.seed_hi, size=(cfg.n_seeds, prob.n))
+        mine = known if near is None else known[near == s]
         try:
             # with collision on, IK solutions that only collide start traces too (their
             # collision-free pieces count), as in search.solve
-            pts = branch_points(sub, known, max_iter=10) if len(known) else []
+            pts = branch_points(sub, mine, max_iter=10) if len(mine) else []
             trace_branches(sub, curves, pts + branch_points(sub, seeds), search_cfg, _noop)
             if subsets and curves:
                 flips = flip_seeds(sub, curves, cfg.flip_points, subsets)
@@ -130,8 +150,7 @@ def dedupe(Q: Matrix, radius: float, continuous: Mask, cap: int) -> NDArray[np.i
         return np.zeros(0, dtype=int)
     Q = np.asarray(Q, dtype=float)
     if len(Q) <= FULL_MATRIX_ROWS:
-        D = step_matrix(Q[:, None, :], Q[None, :, :], continuous)
-        return _dedupe_matrix(np.sqrt(np.einsum("ijk,ijk->ij", D, D)), radius, cap)
+        return _dedupe_matrix(np.sqrt(_squared_distances(Q, continuous)), radius, cap)
 
     def row(i: int, keep: List[int]) -> Vector:  # memory k x cap, not k x k
         D = step_matrix(Q[i][None, :], Q[keep], continuous)
@@ -147,6 +166,20 @@ def dedupe(Q: Matrix, radius: float, continuous: Mask, cap: int) -> NDArray[np.i
         if len(keep) <= cap:
             return np.array(keep, dtype=int)
         radius *= 1.5
+
+
+def _squared_distances(Q: Matrix, continuous: Mask) -> Matrix:
+    """Returns the k x k squared joint-space distances of the rows of Q (``step_matrix``'s steps,
+    only ``continuous`` joints wrapped), summed joint by joint in one k x k array instead of the
+    k x k x n array of steps (a third of a free-rz waypoint's de-duplication time)."""
+    cont = np.asarray(continuous, dtype=bool)
+    D2 = np.zeros((len(Q), len(Q)))
+    for j in range(Q.shape[1]):
+        d = Q[:, j][:, None] - Q[:, j][None, :]
+        if cont[j]:  # the wrap of joints.steps, the same numbers
+            d -= TWO_PI * np.round(d * (0.5 / np.pi))
+        D2 += d * d
+    return D2
 
 
 def _dedupe_matrix(dist: Matrix, radius: float, cap: int) -> NDArray[np.int_]:

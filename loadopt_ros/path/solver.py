@@ -33,6 +33,7 @@ from dataclasses import replace
 from typing import TYPE_CHECKING, Callable, Dict, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
+import pinocchio as pin
 
 from ..arrays import Matrix, Vector
 
@@ -153,7 +154,7 @@ class _PathSearch:
         prev = modular_unique(prob.man, prev)  # copies project alike
         rows = [p for p in prob.man.project_many(prev, self.cfg.propagate_iter) if p.ok]
         Q = np.array([p.q for p in rows]).reshape(-1, prob.n)
-        return Q, np.array([prob.cost_at(p.q, p.e, p.J)[0] for p in rows])
+        return Q, np.array([_admissible_cost(prob, p.q, p.J) for p in rows])
 
     def candidates(self, prob: Problem, i: int) -> Candidates:
         """Returns waypoint i's admissible, distinct candidates in source order."""
@@ -178,6 +179,18 @@ class _PathSearch:
         Q, C = real_candidates(prob.man, Q[keep], C[keep], prev, self.pt.q_start, self.step)
         keep = dedupe(Q, cfg.dedupe * self.h, prob.man.continuous, cfg.max_candidates)
         return Candidates(Q[keep], C[keep], traced)
+
+
+def _admissible_cost(prob: Problem, q: Vector, J: Matrix) -> float:
+    """Returns ``Problem.cost_at``'s cost at q (rad | m) whose TCP Jacobian J is known and which
+    ``project_many`` already found admissible: the same cost, counted and recorded alike, without
+    checking the constraints (collision) a second time."""
+    qp = q if prob.model.plain_layout else prob.model.to_pinocchio(q)
+    G = pin.computeGeneralizedGravity(prob.pm, prob.pd, qp)
+    c = prob.cost_of(G, prob.w.dot(J))
+    prob.evaluations += 1
+    prob.record(q, c)
+    return c
 
 
 def _unreachable(i: int, n: int, task: "LoadTask") -> str:
