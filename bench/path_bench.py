@@ -160,7 +160,8 @@ def row_text(r):
     bc = f"{b['cost']:9.2f} {b['largest_step']:5.2f}" if b.get("cost") is not None else " " * 15
     nan = float("nan")
     return (
-        f"{r.get('kind', 'line'):<11} {r['robot']:<11} {r['n']:4d} {r['length']:5.2f} | path {p.get('cost', nan):9.2f} "
+        f"{r.get('kind', 'line'):<11} {r['robot']:<11} {r['n']:4d} {r['length']:5.2f} | "
+        f"path {p.get('cost', nan):9.2f} "
         f"w {p.get('worst', nan):7.3f} s {p.get('largest_step', nan):5.3f} "
         f"{1e3 * p['time'] / r['n']:6.1f} ms/wp | (a) {a['cost']:9.2f} w {a['worst']:7.3f} "
         f"s {a['largest_step']:5.3f} | (b) {bc} {1e3 * b['time'] / r['n']:6.1f} ms/wp"
@@ -278,7 +279,8 @@ def baseline_main(rev, quick):
     by_id = {r["id"]: r for r in old}
     for r in new:
         o = by_id[r["id"]]
-        print(f"  {r.get('kind', 'line'):<11} {r['robot']:<11} {r['n']:4d} {1e3 * o['cpu']:6.1f} -> {1e3 * r['cpu']:6.1f}  "
+        print(f"  {r.get('kind', 'line'):<11} {r['robot']:<11} {r['n']:4d} "
+              f"{1e3 * o['cpu']:6.1f} -> {1e3 * r['cpu']:6.1f}  "
               f"{o['status']} -> {r['status']}, cost {o['cost']} -> {r['cost']}")  # fmt: skip
     print("\n".join(baseline.ratio_table(old, new, groups, unit="ms per waypoint")))
 

@@ -142,7 +142,9 @@ def from_id(pid: int) -> Tuple[str, str, int]:
     return kind, sorted(PUSH)[(pid % 1000) // 100], pid % 100
 
 
-def kept(models, count: int, per_robot: int, complete: Callable) -> List[Tuple[int, str, PathTask]]:
+def kept(
+    models, count: int, per_robot: int, complete: Callable
+) -> List[Tuple[int, str, PathTask]]:
     """Per kind and robot the first ``per_robot`` candidates for which ``complete(model, pt)``
     holds (the bench's rule: the IK follower reaches every waypoint), as (id, robot, PathTask),
     at most 40 candidates tried each."""

@@ -1,7 +1,7 @@
 """A ladder-graph reference of a path, the path bench's own: dense samples, exact DP.
 
-    python -m bench.path_reference --quick            # the quick bench's paths: solver vs reference
-    python -m bench.path_reference --quick --converge # + the reference at twice the density
+    python -m bench.path_reference --quick             # the quick bench's paths: solver, reference
+    python -m bench.path_reference --quick --converge  # + the reference at twice the density
 
 Per waypoint a dense sample of its admissible self-motion, built here and not by the solver's
 candidate code (``loadopt_ros.path.candidates``, ``search.tracing``):
