@@ -32,10 +32,14 @@ the waypoints' costs (the solver's: ``loadopt_ros.path.graph``), no start layer 
 do not connect the start).
 
 Density: ``DENSITY`` (level 1); ``--converge`` repeats with ``DENSER`` (twice the seeds and rz
-samples, half the step and radius) and prints by how much the denser reference lowers the cost.
+samples, half the step and radius, twice the cap) and prints by how much the denser reference
+changes the cost. Rows go to ``--out`` (bench/path_reference.json); ``--reuse`` an earlier JSON
+takes its reference costs (matched by the path's fingerprint) and re-solves only.
 """
 
 import argparse
+import json
+import os
 import time
 from dataclasses import dataclass, replace
 from typing import List, NamedTuple, Tuple
@@ -213,6 +217,45 @@ def gap_percent(cost, ref):
     return 100.0 * (cost - ref) / ref
 
 
+def _fingerprint(kind, name, pt):
+    """A path's identity across runs: kind, robot, waypoints, first position (m, 9 digits)."""
+    return [kind, name, pt.n] + [round(float(v), 9) for v in pt.waypoints[0].position]
+
+
+def _reference_row(kind, name, model, pt, converge, reuse):
+    """The reference figures of one path: computed, or taken from ``reuse`` (fingerprint ->
+    row of an earlier run's JSON)."""
+    fp = _fingerprint(kind, name, pt)
+    old = reuse.get(json.dumps(fp))
+    if old is not None and (not converge or old.get("denser") is not None):
+        return dict(old, reused=True)
+    ref = reference(model, pt)
+    row = {
+        "fingerprint": fp,
+        "reference": ref.cost,
+        "samples_median": float(np.median(ref.samples)),
+    }
+    row.update(reference_cpu=ref.cpu, denser=None)
+    if converge:
+        dense = reference(model, pt, DENSER)
+        row.update(denser=dense.cost, denser_samples_median=float(np.median(dense.samples)))
+    return row
+
+
+def _line(kind, name, pt, r, row):
+    """The printed line of one path."""
+    g = gap_percent(r.get("cost"), row["reference"])
+    line = (
+        f"{kind:<12} {name:<11} {pt.n:4d} | solver {r.get('cost', float('nan')):9.3f} "
+        f"{1e3 * r['cpu'] / pt.n:6.1f} ms/wp CPU | reference {row['reference']:9.3f} (samples "
+        f"median {int(row['samples_median'])}, {row['reference_cpu']:4.0f} s) | gap {g:+6.2f} %"
+    )
+    if row.get("denser") is not None:
+        ch = 100 * (row["denser"] - row["reference"]) / row["reference"]
+        line += f" | denser {row['denser']:9.3f} ({ch:+.3f} %)"
+    return line, g
+
+
 def main(argv=None):
     """Solve the bench's paths, print solver cost, reference cost, gap and CPU per waypoint."""
     from bench.path_bench import bench_paths, run_path
@@ -221,34 +264,34 @@ def main(argv=None):
     ap.add_argument("--quick", action="store_true", help="the quick bench's paths")
     ap.add_argument("--converge", action="store_true", help="also at DENSER: the change")
     ap.add_argument("--only", default="", help="comma-separated kinds (line, hole_grid, ...)")
+    ap.add_argument(
+        "--out", default=os.path.join(os.path.dirname(__file__), "path_reference.json")
+    )
+    ap.add_argument("--reuse", help="a JSON of an earlier run: its reference costs, re-solve only")
     args = ap.parse_args(argv)
     only = [k for k in args.only.split(",") if k]
+    reuse = {}
+    if args.reuse:
+        with open(args.reuse) as f:
+            reuse = {json.dumps(r["fingerprint"]): r for r in json.load(f)["rows"]}
     print(f"density {DENSITY}" + (f"; denser {DENSER}" if args.converge else ""), flush=True)
-    gaps = []
+    gaps, rows = [], []
     for kind, name, model, pt in bench_paths(args.quick):
         if only and kind not in only:
             continue
         r = run_path(model, pt)
-        ref = reference(model, pt)
-        g = gap_percent(r.get("cost"), ref.cost)
+        row = _reference_row(kind, name, model, pt, args.converge, reuse)
+        line, g = _line(kind, name, pt, r, row)
+        rows.append(dict(row, solver=r.get("cost"), solver_cpu_per_wp=r["cpu"] / pt.n, gap=g))
         gaps.append(g)
-        line = (
-            f"{kind:<12} {name:<11} {pt.n:4d} | solver {r.get('cost', float('nan')):9.3f} "
-            f"{1e3 * r['cpu'] / pt.n:6.1f} ms/wp CPU | reference {ref.cost:9.3f} "
-            f"(samples median {int(np.median(ref.samples))}, {ref.cpu:5.0f} s) | gap {g:+6.2f} %"
-        )
-        if args.converge:
-            dense = reference(model, pt, DENSER)
-            line += (
-                f" | denser {dense.cost:9.3f} ({100 * (dense.cost - ref.cost) / ref.cost:+.3f} %,"
-                f" samples median {int(np.median(dense.samples))})"
-            )
         print(line, flush=True)
     ok = [g for g in gaps if np.isfinite(g)]
     print(
         f"paths {len(gaps)}; within 0.5 % of the reference (or below): "
         f"{sum(g <= 0.5 for g in ok)}/{len(gaps)}; gap max {max(ok, default=float('nan')):+.2f} %"
     )
+    with open(args.out, "w") as f:
+        json.dump({"density": str(DENSITY), "rows": rows}, f, indent=1)
 
 
 if __name__ == "__main__":
