@@ -74,11 +74,17 @@ def refine_path(
     start: Optional[Vector] = None,
     done: Optional[Callable[[int], None]] = None,
 ) -> int:
-    """Gauss-Seidel passes over the path (Q: k x n, C: k, both updated in place). ``stop()`` is
+    """Gauss-Seidel passes over the path (Q: k x n, C: k, both updated in place):
+    ``refine_sweeps``, then more while a pass gains (``PathSettings.refine_gain``). ``stop()`` is
     checked before each waypoint, ``done(i)`` called after waypoint i; ``start``: a fixed
     neighbour of the first waypoint. Returns the number of waypoints improved."""
-    improved = 0
-    for _ in range(cfg.refine_sweeps):
+    improved, gained = 0, np.inf
+    if cfg.refine_sweeps <= 0:
+        return 0
+    for sweep in range(max(cfg.refine_sweeps, cfg.refine_max_sweeps)):
+        before = float(np.sum(C))
+        if sweep >= cfg.refine_sweeps and not gained > cfg.refine_gain * abs(before):
+            break
         for i in range(len(Q)):
             if stop():
                 return improved
@@ -91,4 +97,5 @@ def refine_path(
                 improved += 1
             if done is not None:
                 done(i)
+        gained = before - float(np.sum(C))
     return improved

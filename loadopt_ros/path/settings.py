@@ -33,6 +33,12 @@ class PathSettings:
     max_candidates: int = 300  # per waypoint (the duplicate radius grows until it fits)
     dedupe: float = 0.25  # duplicate radius as a fraction of the trace step
     refine_sweeps: int = 1  # passes of the per-waypoint refinement over the path (0: none)
+    # more passes, up to refine_max_sweeps in all, while the last one lowered the sum of the
+    # waypoints' costs by more than refine_gain (a fraction): a pass moves each waypoint by at
+    # most max_joint_step, so a DP path far from the continuous optimum (free rz: the sampled
+    # rotations) needs several; a path the first pass barely changed gets no second one
+    refine_max_sweeps: int = 3
+    refine_gain: float = 0.01
     refine_iter: int = 30  # SLSQP iterations per waypoint and pass
     # the time budget (solver.py): the search (tracing, refinement) stops this long per waypoint
     # before the budget, which the completion from projected candidates then uses; past the
