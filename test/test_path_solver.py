@@ -357,3 +357,22 @@ def test_an_unreachable_waypoint_met_after_the_budget_is_spent_is_time_budget_re
         "configuration of it found in time)"
     ), res.message
     assert not res.complete and len(res.q) == 6
+
+
+def test_refinement_passes_repeat_while_they_gain(yumi):
+    """``refine_gain``: no pass after the first when the gain must exceed everything, every pass
+    up to ``refine_max_sweeps`` when any gain counts; more passes never raise the path's cost."""
+    from dataclasses import replace
+
+    from loadopt_ros.path import DEFAULT_PATH
+
+    pt = line_path(yumi, 1, count=8)
+    out = {}
+    for gain in (np.inf, -np.inf):
+        cfg = replace(DEFAULT_PATH, refine_max_sweeps=3, refine_gain=gain)
+        seen = []
+        res = solve_path(yumi, pt, cfg, progress=lambda p: seen.append(p.stage))
+        assert res.complete
+        out[gain] = (seen.count("refine"), res.path_cost)
+    assert out[np.inf][0] == pt.n and out[-np.inf][0] == 3 * pt.n
+    assert out[-np.inf][1] <= out[np.inf][1] * (1 + 1e-12)
