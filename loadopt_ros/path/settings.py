@@ -29,7 +29,7 @@ class PathSettings:
         128  # random IK seeds of the last try at a waypoint without candidates
     )
     propagate_iter: int = 10  # IK iterations projecting the previous candidates
-    free_samples: int = 5  # sampled values per free rotation / bounded free component
+    free_samples: int = 3  # sampled values per free rotation / bounded free component
     max_candidates: int = 300  # per waypoint (the duplicate radius grows until it fits)
     dedupe: float = 0.25  # duplicate radius as a fraction of the trace step
     refine_sweeps: int = 1  # passes of the per-waypoint refinement over the path (0: none)
