@@ -226,19 +226,17 @@ def _reference_row(kind, name, model, pt, converge, reuse):
     """The reference figures of one path: computed, or taken from ``reuse`` (fingerprint ->
     row of an earlier run's JSON)."""
     fp = _fingerprint(kind, name, pt)
-    old = reuse.get(json.dumps(fp))
-    if old is not None and (not converge or old.get("denser") is not None):
-        return dict(old, reused=True)
-    ref = reference(model, pt)
-    row = {
-        "fingerprint": fp,
-        "reference": ref.cost,
-        "samples_median": float(np.median(ref.samples)),
-    }
-    row.update(reference_cpu=ref.cpu, denser=None)
-    if converge:
+    row = reuse.get(json.dumps(fp))
+    if row is None:
+        ref = reference(model, pt)
+        row = {"fingerprint": fp, "reference": ref.cost, "reference_cpu": ref.cpu}
+        row.update(samples_median=float(np.median(ref.samples)), denser=None)
+    else:
+        row = dict(row, reused=True)
+    if converge and row.get("denser") is None:
         dense = reference(model, pt, DENSER)
         row.update(denser=dense.cost, denser_samples_median=float(np.median(dense.samples)))
+        row.update(denser_cpu=dense.cpu)
     return row
 
 

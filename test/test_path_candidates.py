@@ -42,3 +42,34 @@ def test_dedupe_is_the_greedy_rule(monkeypatch, full_matrix):
         got = dedupe(Q, radius, continuous, cap)
         assert got.tolist() == brute_force(Q, radius, continuous, cap)
     assert dedupe(np.zeros((0, 7)), 1.0, np.zeros(7, bool), 5).size == 0
+
+
+def test_known_points_go_to_the_sampled_rotation_nearest_their_own():
+    """A free-rz waypoint whose target is the TCP pose of q turned by theta about base z: q's
+    free rotation is -theta, so ``_nearest_offsets`` picks the sampled angle nearest -theta
+    modulo a turn (brute force over the samples here)."""
+    import pinocchio as pin
+
+    from bench.solver_bench import load_robot
+    from loadopt_ros.search.problem import Problem
+    from loadopt_ros.task import LoadTask
+
+    m = load_robot("panda")
+    rng = np.random.default_rng(5)
+    for _ in range(8):
+        q = rng.uniform(m.lower + 0.2, m.upper - 0.2)
+        p, quat = m.tcp_pose(q)
+        theta = rng.uniform(-np.pi, np.pi)
+        R = pin.exp3(np.array([0.0, 0.0, theta])) @ pin.Quaternion(np.asarray(quat)).matrix()
+        task = LoadTask(
+            position=p,
+            orientation=np.asarray(pin.Quaternion(R).coeffs()),
+            wrench=[0, 0, -5.0, 0, 0, 0],
+            fixed_axes=[1, 1, 1, 1, 1, 0],
+        )
+        prob = Problem(m, task, np.inf)
+        offsets = candidates._offsets(task, 3)
+        got = candidates._nearest_offsets(prob, q[None], offsets)[0]
+        ang = [o[5] for o in offsets]
+        diff = [abs(np.arctan2(np.sin(-theta - a), np.cos(-theta - a))) for a in ang]
+        assert got == int(np.argmin(diff))
