@@ -262,12 +262,14 @@ def main(argv=None):
     ap.add_argument("--quick", action="store_true", help="the quick bench's paths")
     ap.add_argument("--converge", action="store_true", help="also at DENSER: the change")
     ap.add_argument("--only", default="", help="comma-separated kinds (line, hole_grid, ...)")
+    ap.add_argument("--robots", default="", help="comma-separated robots (default: all)")
     ap.add_argument(
         "--out", default=os.path.join(os.path.dirname(__file__), "path_reference.json")
     )
     ap.add_argument("--reuse", help="a JSON of an earlier run: its reference costs, re-solve only")
     args = ap.parse_args(argv)
     only = [k for k in args.only.split(",") if k]
+    robots = [k for k in args.robots.split(",") if k]
     reuse = {}
     if args.reuse:
         with open(args.reuse) as f:
@@ -275,7 +277,7 @@ def main(argv=None):
     print(f"density {DENSITY}" + (f"; denser {DENSER}" if args.converge else ""), flush=True)
     gaps, rows = [], []
     for kind, name, model, pt in bench_paths(args.quick):
-        if only and kind not in only:
+        if (only and kind not in only) or (robots and name not in robots):
             continue
         r = run_path(model, pt)
         row = _reference_row(kind, name, model, pt, args.converge, reuse)
