@@ -29,10 +29,16 @@ class PathSettings:
         128  # random IK seeds of the last try at a waypoint without candidates
     )
     propagate_iter: int = 10  # IK iterations projecting the previous candidates
-    free_samples: int = 5  # sampled values per free rotation / bounded free component
+    free_samples: int = 3  # sampled values per free rotation / bounded free component
     max_candidates: int = 300  # per waypoint (the duplicate radius grows until it fits)
     dedupe: float = 0.25  # duplicate radius as a fraction of the trace step
     refine_sweeps: int = 1  # passes of the per-waypoint refinement over the path (0: none)
+    # more passes, up to refine_max_sweeps in all, while the last one lowered the sum of the
+    # waypoints' costs by more than refine_gain (a fraction): a pass moves each waypoint by at
+    # most max_joint_step, so a DP path far from the continuous optimum (free rz: the sampled
+    # rotations) needs several; a path the first pass barely changed gets no second one
+    refine_max_sweeps: int = 3
+    refine_gain: float = 0.01
     refine_iter: int = 30  # SLSQP iterations per waypoint and pass
     # the time budget (solver.py): the search (tracing, refinement) stops this long per waypoint
     # before the budget, which the completion from projected candidates then uses; past the
