@@ -17,9 +17,12 @@ step of it is taken in the null space N of the held task rows:
 
 ``lm_step`` returns z = -(B^T B + mu I)^-1 B^T r (B = dr/dq N), mu = damping * trace(B^T B) / d
 + 1e-12 (scale-free Levenberg damping). ``null_space`` gives N (and sigma_min of the held rows
-from the same SVD), ``step_fraction`` how much of a step the limit rows allow.
+from the same SVD), ``null_direction`` the one
+direction of a full-rank (n - 1) x n Jf by one LU solve, ``step_fraction`` how much of a step the
+limit rows allow.
 """
 
+import math
 from typing import TYPE_CHECKING, Optional, Tuple
 
 import numpy as np
@@ -28,6 +31,7 @@ from scipy.linalg import lapack
 if TYPE_CHECKING:
     from ..statics import LoadTerms
 
+COS_MIN = 0.2  # null_direction: the chosen joint's least share of the null direction
 P_MAX = 12.0  # the p of the p-norm that stands for the max in ``max`` and ``force``
 
 
@@ -75,6 +79,11 @@ def lm_step(r: np.ndarray, R: np.ndarray, N: np.ndarray, damping: float) -> np.n
     d = N.shape[1]
     if d == 0:
         return np.zeros(0)
+    if d == 1:  # the same formula in scalars: no LAPACK call for a 1 x 1 system
+        b = R.dot(N[:, 0])
+        h = float(b.dot(b))
+        mu = damping * h + 1e-12
+        return np.array([-float(b.dot(r)) / (h + mu)])
     B = R @ N
     H = B.T @ B
     mu = damping * float(H.trace()) / d + 1e-12
@@ -105,6 +114,31 @@ def null_space(Jf: np.ndarray, n: int, eye: np.ndarray) -> Tuple[np.ndarray, flo
     rank = np.count_nonzero(s > 1e-9 * max(1.0, s[0]))
     smin = float(s[-1]) if Jf.shape[0] <= n else 0.0
     return Vt[rank:].T, smin * smin
+
+
+def null_direction(Jf: np.ndarray, rhs: np.ndarray) -> Optional[Tuple[np.ndarray, float]]:
+    """(t, lower) for held rows Jf = [B b] (m x (m + 1)): t the unit null-space direction with
+    t[m] > 0 from one LU solve B x = -b (dgesv, as search.tracing.tangent does), lower a lower
+    bound of sigma_min(Jf): 1 / ||B^-1||_F (sigma_min(Jf) >= sigma_min(B) as Jf Jf^T >= B B^T;
+    B^-1 from the same solve: ``rhs`` is m x (m + 1), zeros then the identity, and is not
+    changed). Only Jf decides the result (no state), so a replayed cycle gives the same bits.
+    None where the solve fails, is not finite, or t[m] < COS_MIN |t| (x ill-conditioned: the
+    caller then takes the SVD)."""
+    m = Jf.shape[0]
+    b = rhs.copy()
+    b[:, 0] = -Jf[:, m]
+    _, _, x, info = lapack.dgesv(Jf[:, :m], b)
+    if info != 0:
+        return None
+    x0, inv = x[:, 0], x[:, 1:]
+    nt = math.sqrt(1.0 + x0.dot(x0))
+    fro = math.sqrt(np.vdot(inv, inv))
+    if not (math.isfinite(nt) and math.isfinite(fro) and fro > 0.0) or 1.0 < COS_MIN * nt:
+        return None
+    t = np.empty(m + 1)
+    t[:m] = x0
+    t[m] = 1.0
+    return t / nt, 1.0 / fro
 
 
 def step_fraction(g: np.ndarray, h: np.ndarray) -> float:

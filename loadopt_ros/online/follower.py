@@ -55,7 +55,8 @@ from ..constraints import Point, SingularityMargin, sigma_min
 from ..constraints.pair_distances import PairDistances
 from ..manifold import TaskManifold, quat_to_matrix
 from ..statics import load_terms
-from .descent import lm_step, null_space, residual_model, spd_solve, step_fraction
+from .descent import lm_step, null_direction, null_space, residual_model, spd_solve
+from .descent import step_fraction
 from .distance_bound import DistanceBound
 from .settings import FollowSettings
 
@@ -73,6 +74,9 @@ _count = np.count_nonzero  # "any" of a small array, a fifth of ndarray.any's co
 FLOOR_BAND = 1.5  # the sigma floor's row is linearised within 1.5 x sigma_floor (checked always)
 SKIP_MARGIN = 1e-9  # relative and absolute margin of a singular value bound over rounding
 ACTIVE_EPS = 1e-9  # rad | m: a limit row with less room than this blocks at once
+# rad | m: a re-projection whose whole move from q (pose correction and its own) stays within
+# this per joint is computed from the kinematics at q to first order (``_linear_reprojection``)
+LINEAR_STEP = 1e-7
 
 
 class Step(NamedTuple):
@@ -132,7 +136,10 @@ class Follower:
         self._neg_vdt = -self._vdt
         self._box_rows = np.vstack((self._eye, -self._eye))  # the velocity and position rows
         self._sigma_ref: Optional[tuple] = None  # (J, sigma_min(J)) last computed (floor)
-        self._held_sigma = 0.0  # sigma_min of this cycle's held rows
+        self._held_sigma = 0.0  # sigma_min of this cycle's held rows (or a lower bound)
+        # the right-hand sides of null_direction's solve: zeros, then the identity
+        m = f.size
+        self._null_rhs = np.hstack((np.zeros((m, 1)), np.eye(m))) if m == self.n - 1 else None
         joints = list(model.joint_names) * 2
         self._names = (
             [f"velocity limit of {j}" for j in joints],
@@ -164,7 +171,8 @@ class Follower:
         f = man.fixed
         Jf, ef = (Je, e) if self._all_held else (Je[f], e[f])
         self.held_jacobian = Jf  # the held rows at q (the session's limiter keeps the pose)
-        N, sig2 = null_space(Jf, self.n, self._eye)  # n x d; sigma_min(Jf)^2
+        self._e0, self._Je0 = e, Je  # the linear re-projection's model at q
+        N, sig2 = self._null_space(Jf)  # n x d; sigma_min(Jf)^2 or a lower bound >= SIGMA_DAMP^2
         self._held_sigma = math.sqrt(sig2)
         room_lo, room_hi = np.minimum(self.lo - q, 0.0), np.maximum(self.hi - q, 0.0)
         dq_t = self._clamped_correction(Jf, ef, sig2, room_lo, room_hi)
@@ -327,11 +335,30 @@ class Follower:
         self._sigma_ref = (J, sig)
         return sig
 
+    def _null_space(self, Jf: np.ndarray) -> Tuple[np.ndarray, float]:
+        """(N, sig2) as ``descent.null_space``, but for held rows of one row fewer than joints
+        whose sigma_min the LU solve of ``null_direction`` bounds from below by at least
+        SIGMA_DAMP (and the rank rule's threshold, with sigma_max <= ||Jf||_F), the one
+        direction from that solve and sig2 that lower bound squared: what the pose correction's
+        damping (then without an extra term) and ``_damping_sigma2`` need, without an SVD. Jf
+        alone decides which (no state: a replayed cycle takes the same path)."""
+        m = Jf.shape[0]
+        if m == self.n - 1:
+            assert self._null_rhs is not None  # made for this many held rows
+            out = null_direction(Jf, self._null_rhs)
+            if out is not None:
+                t, lower = out
+                margin = 1.0 + SKIP_MARGIN
+                top = math.sqrt(np.vdot(Jf, Jf))
+                if lower >= SIGMA_DAMP * margin and lower >= 1e-9 * max(1.0, top) * margin:
+                    return t[:, None], lower * lower
+        return null_space(Jf, self.n, self._eye)
+
     def _damping_sigma2(self, Jc: np.ndarray) -> float:
         """sigma_min(Jc)^2 for the pose correction's damping of the held rows Jc, or SIGMA_DAMP^2
         when Weyl's inequality from this cycle's held rows (``held_jacobian``, whose sigma_min
-        the null space gave) shows sigma_min(Jc) >= SIGMA_DAMP: the damping is then the same
-        (no extra term), without a singular value decomposition."""
+        or a lower bound of it the null space gave) shows sigma_min(Jc) >= SIGMA_DAMP: the
+        damping is then the same (no extra term), without a singular value decomposition."""
         D = Jc - self.held_jacobian
         if self._held_sigma - math.sqrt(np.vdot(D, D)) >= SIGMA_DAMP * (1.0 + SKIP_MARGIN):
             return SIGMA_DAMP**2
@@ -400,6 +427,9 @@ class Follower:
         where the loads are far from zero). q_next includes the re-projection, kept inside the
         velocity box."""
         if not _count(dq_n):
+            first = self._linear_reprojection(q, dq_t, f)
+            if first is not None:
+                return first[0], dq_n, first[1]
             q_t, e_t = self._reprojected(q, q + dq_t, f, final_jacobian=False)
             return q_t, dq_n, e_t
         tol = self.settings.branch_tolerance
@@ -430,6 +460,43 @@ class Follower:
             self._J_next = J1
             return q1, e
         Jc, ec = (Je, e) if self._all_held else (Je[f], e[f])
+        q2 = self._boxed_correction(q, q1, Jc, ec)
+        if not final_jacobian:
+            return q2, man.error_at(q2)
+        e2, _, J2 = man.error_jacobian(q2)
+        self._J_next = J2
+        return q2, e2
+
+    def _linear_reprojection(
+        self, q: np.ndarray, dq_t: np.ndarray, f: np.ndarray
+    ) -> Optional[Tuple[np.ndarray, np.ndarray]]:
+        """``_reprojected(q, q + dq_t, f, final_jacobian=False)`` from the error and its
+        Jacobian at q (``_e0``, ``_Je0``) to first order, without a kinematics pass, where the
+        whole move from q stays within LINEAR_STEP per joint (None elsewhere, and without held
+        rows): e(q + d) = e + Je d + O(|d|^2), and the remainder is at most about n^2
+        LINEAR_STEP^2 (1 + the arm's reach) (second derivatives of the pose of a chain of
+        revolute and prismatic joints), 1e-12 for 7 joints and a 1 m reach."""
+        if not f.size:
+            return None
+        if _count(np.abs(dq_t) > LINEAR_STEP):
+            return None
+        e, Je = self._e0, self._Je0
+        e1 = e + Je.dot(dq_t)
+        Jc, ec = (Je, e1) if self._all_held else (Je[f], e1[f])
+        self._clipped = False
+        q1 = q + dq_t
+        q2 = self._boxed_correction(q, q1, Jc, ec)
+        d = q2 - q
+        if _count(np.abs(d) > LINEAR_STEP):
+            return None
+        return q2, e + Je.dot(d)
+
+    def _boxed_correction(
+        self, q: np.ndarray, q1: np.ndarray, Jc: np.ndarray, ec: np.ndarray
+    ) -> np.ndarray:
+        """q1 + c dq_c: the damped least-squares correction dq_c of the held rows (Jc, ec) at q1,
+        c <= 1 so that every joint stays within its velocity and position box around q
+        (``_clipped`` says whether c < 1)."""
         lo_p, hi_p = np.minimum(self.lo, q), np.maximum(self.hi, q)
         room = (np.minimum(lo_p - q1, 0.0), np.maximum(hi_p - q1, 0.0))
         dq_c = self._clamped_correction(Jc, ec, self._damping_sigma2(Jc), *room)
@@ -445,12 +512,7 @@ class Follower:
             c = c_down if c_down < c else c
         c = c if c > 0.0 else 0.0
         self._clipped = c < 1.0
-        q2 = q1 + c * dq_c
-        if not final_jacobian:
-            return q2, man.error_at(q2)
-        e2, _, J2 = man.error_jacobian(q2)
-        self._J_next = J2
-        return q2, e2
+        return q1 + c * dq_c
 
     def _admissible(self, q: np.ndarray, e: np.ndarray) -> bool:
         """Every constraint at q (the axis tolerance is the pose correction's), and the sigma
