@@ -129,13 +129,20 @@ class JacobianDerivative(NamedTuple):
     dJ: Matrix  # d J[:, i] / d q_k (6 x n x n)
 
 
-def load_terms(model: "RobotModel", q: ArrayLike, wrench: ArrayLike) -> LoadTerms:
-    """Returns the ``LoadTerms`` at q (units in its fields; derivatives: module docstring)."""
+def load_terms(
+    model: "RobotModel", q: ArrayLike, wrench: ArrayLike, gravity_pass: bool = True
+) -> LoadTerms:
+    """Returns the ``LoadTerms`` at q (units in its fields; derivatives: module docstring).
+    ``gravity_pass`` False: G is the one the derivatives' pass leaves in ``model.data.g``
+    (pinocchio's own recursion, equal to computeGeneralizedGravity's within rounding, ~1e-14
+    N m, not bit for bit), one pinocchio pass fewer (the follow cycle's choice)."""
     q, w = _check(model, q, wrench)
     m, d = model.pin_model, model.data
     qp = model.to_pinocchio(q)
-    G = pin.computeGeneralizedGravity(m, d, qp).copy()
+    G = pin.computeGeneralizedGravity(m, d, qp).copy() if gravity_pass else None
     dG = pin.computeGeneralizedGravityDerivatives(m, d, qp).copy()
+    if G is None:
+        G = d.g.copy()
     S, p, v, om, dp = _twists(model, qp, joint_jacobians=False)
     F, M = _world_wrench(model, w)
     Mo = M + np.array(

@@ -180,3 +180,25 @@ def test_commands_equal_with_and_without_the_cheap_paths(
     for a, b in zip(fast, slow):
         assert abs(a[1] - b[1]) <= 1e-12 and abs(a[2] - b[2]) <= 1e-12
         assert a[3] == b[3]
+
+
+def test_load_terms_without_the_gravity_pass(model: RobotModel) -> None:
+    """G from the derivatives' pass equals pinocchio's computeGeneralizedGravity (1e-12 N m) and
+    everything else is the same bit for bit, on random configurations and wrenches."""
+    import pinocchio as pin
+
+    from loadopt_ros.statics import load_terms
+
+    rng = np.random.default_rng(21)
+    lo, hi = np.maximum(model.lower, -np.pi), np.minimum(model.upper, np.pi)
+    for _ in range(100):
+        q = lo + rng.random(7) * (hi - lo)
+        w = rng.normal(size=6) * 20.0
+        full, one = load_terms(model, q, w), load_terms(model, q, w, gravity_pass=False)
+        G = pin.computeGeneralizedGravity(
+            model.pin_model, model.pin_model.createData(), model.to_pinocchio(q)
+        )
+        assert float(np.abs(one.G - G).max()) <= 1e-12
+        assert float(np.abs(one.tau - full.tau).max()) <= 1e-12
+        for name in ("dG", "a", "da", "dtau", "p", "R", "J"):
+            assert np.array_equal(getattr(one, name), getattr(full, name)), name

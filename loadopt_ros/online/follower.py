@@ -166,7 +166,7 @@ class Follower:
         cfg, man = self.settings, self.man
         q = np.asarray(q, dtype=float)
         w = np.asarray(wrench, dtype=float)
-        terms = load_terms(self.model, q, w)
+        terms = load_terms(self.model, q, w, gravity_pass=False)  # G from the derivatives' pass
         e, Je, _ = man.error_and_jacobian(terms.p, terms.R, terms.J)
         f = man.fixed
         Jf, ef = (Je, e) if self._all_held else (Je[f], e[f])
