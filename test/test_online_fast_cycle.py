@@ -202,3 +202,22 @@ def test_load_terms_without_the_gravity_pass(model: RobotModel) -> None:
         assert float(np.abs(one.tau - full.tau).max()) <= 1e-12
         for name in ("dG", "a", "da", "dtau", "p", "R", "J"):
             assert np.array_equal(getattr(one, name), getattr(full, name)), name
+
+
+def test_pose_correction_factor_reuse_gives_the_same_bits(model: RobotModel) -> None:
+    """A second pose correction with the same held rows and damping takes the last Cholesky
+    factor (dpotrs) and gives the same bits as a fresh solve (dposv) by another follower."""
+    rng = np.random.default_rng(31)
+    f, g = _session(model).follower, _session(model).follower
+    for _ in range(50):
+        Jf = rng.normal(size=(6, 7))
+        e1, e2 = rng.normal(size=6) * 1e-3, rng.normal(size=6) * 1e-3
+        f._pose_correction(Jf, e1, 1.0)
+        reused = f._pose_correction(Jf, e2, 1.0)
+        assert f._factor is not None and f._factor[0] is Jf
+        g._factor = None
+        fresh = g._pose_correction(Jf, e2, 1.0)
+        assert np.array_equal(reused, fresh)
+        A = Jf @ Jf.T + f.settings.damping * np.eye(6)
+        want = -f.settings.pose_gain * Jf.T @ np.linalg.solve(A, e2)
+        assert float(np.abs(reused - want).max()) <= 1e-12

@@ -102,6 +102,15 @@ def spd_solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
     return x
 
 
+def spd_solve_factor(A: np.ndarray, b: np.ndarray) -> Tuple[np.ndarray, Optional[np.ndarray]]:
+    """(x, the Cholesky factor of A) as ``spd_solve`` (the factor None where np.linalg.solve
+    was taken): lapack.dpotrs(factor, b2) solves A x2 = b2 with the same bits as dposv."""
+    c, x, info = lapack.dposv(A, b)
+    if info != 0:
+        return np.linalg.solve(A, b), None
+    return x, c
+
+
 def null_space(Jf: np.ndarray, n: int, eye: np.ndarray) -> Tuple[np.ndarray, float]:
     """(N, sig2): an orthonormal basis N (n x d, columns) of the null space of the held rows Jf
     (m x n; the rank rule of search.problem.null_space) and sigma_min(Jf)^2 (1.0 without rows),

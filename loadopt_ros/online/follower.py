@@ -48,6 +48,7 @@ from typing import TYPE_CHECKING, Callable, List, NamedTuple, Optional, Tuple
 
 import numpy as np
 import pinocchio as pin
+from scipy.linalg import lapack
 
 from .. import objectives
 from ..arrays import ArrayLike, Floats
@@ -55,7 +56,8 @@ from ..constraints import Point, SingularityMargin, sigma_min
 from ..constraints.pair_distances import PairDistances
 from ..manifold import TaskManifold, quat_to_matrix
 from ..statics import load_terms
-from .descent import lm_step, null_direction, null_space, residual_model, spd_solve
+
+from .descent import lm_step, null_direction, null_space, residual_model, spd_solve_factor
 from .descent import step_fraction
 from .distance_bound import DistanceBound
 from .settings import FollowSettings
@@ -139,6 +141,8 @@ class Follower:
         self._held_sigma = 0.0  # sigma_min of this cycle's held rows (or a lower bound)
         # the right-hand sides of null_direction's solve: zeros, then the identity
         m = f.size
+        # (Jf, lam, the Cholesky factor of Jf Jf^T + lam I) of the last pose correction solve
+        self._factor: Optional[tuple] = None
         self._null_rhs = np.hstack((np.zeros((m, 1)), np.eye(m))) if m == self.n - 1 else None
         joints = list(model.joint_names) * 2
         self._names = (
@@ -240,14 +244,26 @@ class Follower:
         (sigma_min(Jf)^2) when the caller has it."""
         if not ef.size:
             return np.zeros(self.n)
+        gain = self.settings.pose_gain
+        if sig2 is not None:
+            extra = SIGMA_DAMP**2 - (sig2 if sig2 > 0.0 else 0.0)
+            lam = self.settings.damping + (extra if extra > 0.0 else 0.0)
+            last = self._factor
+            if last is not None and last[0] is Jf and last[1] == lam:
+                # the same Jf Jf^T + lam I as the last solve: its Cholesky factor again
+                # (dposv is dpotrf then dpotrs: the same bits)
+                x, info = lapack.dpotrs(last[2], ef)
+                if info == 0:
+                    return -gain * (Jf.T.dot(x))
         A = Jf.dot(Jf.T)
         if sig2 is None:
             sig2 = float(np.linalg.eigvalsh(A)[0])
         extra = SIGMA_DAMP**2 - (sig2 if sig2 > 0.0 else 0.0)
         lam = self.settings.damping + (extra if extra > 0.0 else 0.0)
         A.flat[:: ef.size + 1] += lam  # A + lam I
-        x = spd_solve(A, ef)
-        return -self.settings.pose_gain * (Jf.T.dot(x))
+        x, factor = spd_solve_factor(A, ef)
+        self._factor = None if factor is None else (Jf, lam, factor)
+        return -gain * (Jf.T.dot(x))
 
     def _clamped_correction(
         self, Jf: np.ndarray, ef: np.ndarray, sig2: float, lo: np.ndarray, hi: np.ndarray
