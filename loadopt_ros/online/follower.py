@@ -39,8 +39,14 @@ Weyl's inequality (|sigma_min(J) - sigma_min(J_ref)| <= ||J - J_ref||_F) and a s
 decomposition is done only where the bound does not decide the floor (and, from the cycle's
 held rows, the re-projection's damping); each distance constraint's values where they were last
 computed, so that its rows are left out of the pose correction's scaling (and computed only for
-a load step) while a Lipschitz bound shows they cannot bind it (distance_bound.py); per
-session, the indices, boxes and rows that do not change per cycle.
+a load step) while a Lipschitz bound shows they cannot bind it (distance_bound.py); the last
+pose correction's Cholesky factor (the re-projection at rest solves the same matrix); per
+session, the indices, boxes and rows that do not change per cycle. Without state: the one
+null direction of full-rank held rows by one LU solve, with a lower bound of sigma_min from the
+same solve (``_null_space``; the SVD where the bound does not decide), and at rest (a move of
+at most LINEAR_STEP) the re-projection from the kinematics at q to first order
+(``_linear_reprojection``): a cycle after a sleep costs by the calls it makes (cold caches), so
+these leave whole calls out, each within 1e-12 of what it replaces (test_online_fast_cycle.py).
 """
 
 import math
