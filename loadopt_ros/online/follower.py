@@ -143,6 +143,7 @@ class Follower:
         self._vdt = self.vmax * self.settings.dt  # rad | m per cycle
         self._neg_vdt = -self._vdt
         self._box_rows = np.vstack((self._eye, -self._eye))  # the velocity and position rows
+        self._box_rows.flags.writeable = False  # a cycle's G may be this array itself
         self._sigma_ref: Optional[tuple] = None  # (J, sigma_min(J)) last computed (floor)
         self._held_sigma = 0.0  # sigma_min of this cycle's held rows (or a lower bound)
         # the right-hand sides of null_direction's solve: zeros, then the identity
@@ -340,7 +341,8 @@ class Follower:
             rows.append(-grad[None, :])
             rhs.append(np.array([max(sig - fl.zeta2, 0.0)]))
             self._row_names.append((k, f"sigma_floor {fl.zeta2:g}"))
-        return np.concatenate(rows), np.concatenate(rhs), pose_rows
+        G = rows[0] if len(rows) == 1 else np.concatenate(rows)  # the boxes alone: no copy
+        return G, np.concatenate(rhs), pose_rows
 
     def _floor_sigma(self, J: np.ndarray) -> float:
         """sigma_min(J), or a lower bound of it that is at least FLOOR_BAND x sigma_floor (then
