@@ -32,7 +32,7 @@ stop, never stops dead (``stopped`` says when it has).
 """
 
 import math
-from typing import Optional, Tuple
+from typing import List, Optional, Tuple
 
 import numpy as np
 
@@ -57,6 +57,14 @@ class CommandLimiter:
         self._a2 = np.concatenate((self.adt2, self.adt2))
         self._hi_neg_lo = np.concatenate((self.hi, -self.lo))
         self._signs = np.concatenate((np.ones(self.vdt.size), -np.ones(self.vdt.size)))
+        # the same limits as plain floats: a cycle's box in scalars over the joints (the same
+        # IEEE operations as the arrays', so the same bits, without a numpy call per operation);
+        # a zero a dt^2 (an underflow) keeps the array path and its inf / nan arithmetic
+        self._rows = list(
+            zip(self.vdt.tolist(), self.adt2.tolist(), self.lo.tolist(), self.hi.tolist())
+        )
+        self._adt2_list = self.adt2.tolist()
+        self._scalar = all(a > 0.0 for a in self._adt2_list)
 
     def _braking(self, q_prev: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
         """(up, down): the largest step towards the upper / lower limit that can still stop
@@ -69,6 +77,30 @@ class CommandLimiter:
 
     def box(self, q_prev: np.ndarray, d_prev: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
         """(lo, hi): the bounds on this cycle's step d (rad | m)."""
+        if self._scalar:
+            lo_list, hi_list = self._box_floats(q_prev.tolist(), d_prev.tolist())
+            return np.array(lo_list), np.array(hi_list)
+        return self._box_arrays(q_prev, d_prev)
+
+    def _box_floats(self, q_prev: List[float], d_prev: List[float]) -> Tuple[List[float], ...]:
+        """``box`` in plain floats, joint by joint (the braking formula of ``_braking``; every
+        a dt^2 > 0)."""
+        sqrt = math.sqrt
+        los, his = [], []
+        for (v, a, qlo, qhi), q, dp in zip(self._rows, q_prev, d_prev):
+            room_up, room_down = qhi - q, q - qlo  # q - lo: the bits of -lo - (-q)
+            up = a * (sqrt(2.25 + 2.0 * (room_up if room_up > 0.0 else 0.0) / a) - 1.5)
+            down = a * (sqrt(2.25 + 2.0 * (room_down if room_down > 0.0 else 0.0) / a) - 1.5)
+            lo, hi = max(-v, dp - a, -down), min(v, dp + a, up)
+            if lo > hi:  # too fast towards a limit: the position limit wins
+                lo = max(-v, -down)
+                hi = max(min(v, up), lo)
+            los.append(lo)
+            his.append(hi)
+        return los, his
+
+    def _box_arrays(self, q_prev: np.ndarray, d_prev: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
+        """``box`` in arrays (also for a zero a dt^2)."""
         up, down = self._braking(q_prev)
         lo = np.maximum(np.maximum(self._neg_vdt, d_prev - self.adt2), -down)
         hi = np.minimum(np.minimum(self.vdt, d_prev + self.adt2), up)
@@ -87,9 +119,10 @@ class CommandLimiter:
         nw, nr = math.sqrt(want.dot(want)), math.sqrt(r.dot(r))  # np.linalg.norm's formula
         if nw == 0.0 or nr == 0.0:
             return want if nr > 0.0 else np.zeros_like(want)
-        moving = r > 0
-        A = float((self.adt2[moving] / r[moving]).min())
-        sigma = A * (np.sqrt(2.25 + 2.0 / A) - 1.5)
+        # min over the moving joints of a dt^2 / |r| (plain floats: the same divisions)
+        A = min(a / ri for a, ri in zip(self._adt2_list, r.tolist()) if ri > 0.0)
+        # A = 0 (an a dt^2 that underflowed): the arrays' 0 * inf = nan, and min(1, nan) = 1
+        sigma = A * (math.sqrt(2.25 + 2.0 / A) - 1.5) if A > 0.0 else math.nan
         return want * min(1.0, sigma * nr / nw)
 
     def limit(
@@ -106,9 +139,15 @@ class CommandLimiter:
         q_prev = np.asarray(q_prev, dtype=float)
         d_prev = np.asarray(d_prev, dtype=float)
         want = np.asarray(q_wanted, dtype=float) - q_prev
-        lo, hi = self.box(q_prev, d_prev)
-        if ((want >= lo) & (want <= hi)).all():
-            return q_prev + want, want
+        if self._scalar:
+            lo_list, hi_list = self._box_floats(q_prev.tolist(), d_prev.tolist())
+            if all(lo <= w <= hi for lo, w, hi in zip(lo_list, want.tolist(), hi_list)):
+                return q_prev + want, want
+            lo, hi = np.array(lo_list), np.array(hi_list)
+        else:
+            lo, hi = self._box_arrays(q_prev, d_prev)
+            if ((want >= lo) & (want <= hi)).all():
+                return q_prev + want, want
         if J is not None and np.size(J):
             H = J.T @ J + REGULARISE * np.eye(want.size)
             d = box_qp(H, want, lo, hi)
