@@ -124,3 +124,33 @@ def test_underflowed_acceleration_keeps_the_array_path():
         step = lim.approach(np.full(3, 1e-3), np.full(3, 1e-2))
     assert lo.shape == hi.shape == (3,)
     assert np.array_equal(step, np.full(3, 1e-3))  # min(1, nan): the wanted step
+
+
+def test_resync_decision_in_floats_is_the_arrays():
+    """The session's resynchronisation test (|q_meas - q| > tolerance + vmax (age + lag), per
+    joint) in plain floats against the same formula in arrays, near the threshold."""
+    import solver_common as sc
+    from loadopt_ros.online import FollowSession, FollowSettings
+    from loadopt_ros.task import LoadTask
+
+    model = sc.shipped("yumi_right")
+    q0 = model.neutral()
+    p, quat = model.tcp_pose(q0)
+    session = FollowSession(
+        model, LoadTask(position=p, orientation=quat, wrench=np.zeros(6)), FollowSettings()
+    )
+    session._state.q_ref = q0.tolist()
+    rng = np.random.default_rng(3)
+    vmax, tol, lag = session.follower.vmax, session.settings.resync_tolerance, session._lag_time
+    resyncs = 0
+    for _ in range(300):
+        age = float(rng.choice([-0.01, 0.0, rng.uniform(0.0, 0.3)]))
+        limit = tol + vmax * (max(age, 0.0) + lag)
+        q_meas = q0 + rng.choice([-1.0, 1.0], q0.size) * limit * rng.uniform(0.9, 1.1, q0.size)
+        off = np.abs(q_meas - q0)
+        notes: list = []
+        start = session._start_point(q_meas, q0, off.tolist(), age, notes)
+        expect = bool((off > limit).any())
+        assert (start is q_meas) == expect and bool(notes) == expect
+        resyncs += expect
+    assert 0 < resyncs < 300

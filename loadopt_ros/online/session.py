@@ -111,6 +111,7 @@ class FollowSession:
         # the follower's target orientation (set when it changes)
         self._target_quat: Optional[List[float]] = None
         self._lag_time = LAG_CYCLES * self.settings.dt  # s
+        self._vmax_list = f.vmax.tolist()  # rad/s | m/s (the resync test in plain floats)
         held = set(int(k) for k in f.man.fixed)
         self._position_held = {0, 1, 2} <= held
 
@@ -228,19 +229,19 @@ class FollowSession:
         return q_meas, p, quat, age
 
     def _start_point(
-        self, q_meas: np.ndarray, q: np.ndarray, age: float, notes: List[str]
+        self, q_meas: np.ndarray, q: np.ndarray, off: List[float], age: float, notes: List[str]
     ) -> np.ndarray:
         """The configuration the step starts from: the last command q, or the measured one at the
-        start and when the robot did not follow (a resynchronisation, said in ``notes``)."""
-        cfg = self.settings
+        start and when the robot did not follow (a resynchronisation, said in ``notes``); off:
+        |q_meas - q| per joint (rad | m)."""
         if self._state.q_ref is None:
             return q_meas
         # the command may run ahead of joint_states that are ``age`` old by the joints' speed
-        lead = self.follower.vmax * ((age if age > 0.0 else 0.0) + self._lag_time)
-        off = np.abs(q_meas - q)
-        if (off > cfg.resync_tolerance + lead).any():
+        # (plain floats over the joints: the same products and sums as in arrays)
+        lag, tol = (age if age > 0.0 else 0.0) + self._lag_time, self.settings.resync_tolerance
+        if any(o > tol + v * lag for o, v in zip(off, self._vmax_list)):
             notes.append(
-                f"resynchronised to joint_states ({float(off.max()):.3g} off the command; "
+                f"resynchronised to joint_states ({max(off):.3g} off the command; "
                 "the command ramps there within the limits)"
             )
             return q_meas
@@ -259,8 +260,10 @@ class FollowSession:
         notes: List[str] = []
         q_prev = q_meas if s.q_ref is None else self._as_arrays()[0]
         assert q_prev is not None and inp.wrench is not None  # _checked: both are there
-        tracking = float(np.abs(q_meas - q_prev).max())
-        q = self._start_point(q_meas, q_prev, age, notes)
+        # |q_meas - q_prev| per joint (0 at the first command, which starts from q_meas)
+        off = [abs(a - b) for a, b in zip(q_meas.tolist(), s.q_ref or q_meas.tolist())]
+        tracking = max(off)
+        q = self._start_point(q_meas, q_prev, off, age, notes)
         w = tool_wrench(self.model, q, inp.wrench, self.measured_wrench)
         self._task = (p, quat, w)
         self._set_target(p, quat)
