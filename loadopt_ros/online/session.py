@@ -288,7 +288,8 @@ class FollowSession:
         Jf = self.follower.held_jacobian if q is q_prev else self._held_jacobian(q_prev)
         q_cmd = self._command(q_meas, want, Jf)
         pe, re = step.position_error, step.rotation_error
-        if np.abs(q_cmd - step.q_next).max() > 1e-12:
+        # |q_cmd - q_next| > 1e-12 for a joint (plain floats: the same differences)
+        if any(abs(a - b) > 1e-12 for a, b in zip(q_cmd.tolist(), qn.tolist())):
             pe, re = self._pose_errors(q_cmd)
             notes.append("the command is limited by the acceleration limits")
         self._watch_stall(pe, re, inp.t)
