@@ -120,7 +120,7 @@ class CommandLimiter:
         if nw == 0.0 or nr == 0.0:
             return want if nr > 0.0 else np.zeros_like(want)
         # min over the moving joints of a dt^2 / |r| (plain floats: the same divisions)
-        A = min(a / ri for a, ri in zip(self._adt2_list, r.tolist()) if ri > 0.0)
+        A = min([a / ri for a, ri in zip(self._adt2_list, r.tolist()) if ri > 0.0])
         # A = 0 (an a dt^2 that underflowed): the arrays' 0 * inf = nan, and min(1, nan) = 1
         sigma = A * (math.sqrt(2.25 + 2.0 / A) - 1.5) if A > 0.0 else math.nan
         return want * min(1.0, sigma * nr / nw)
@@ -141,7 +141,7 @@ class CommandLimiter:
         want = np.asarray(q_wanted, dtype=float) - q_prev
         if self._scalar:
             lo_list, hi_list = self._box_floats(q_prev.tolist(), d_prev.tolist())
-            if all(lo <= w <= hi for lo, w, hi in zip(lo_list, want.tolist(), hi_list)):
+            if all([lo <= w <= hi for lo, w, hi in zip(lo_list, want.tolist(), hi_list)]):
                 return q_prev + want, want
             lo, hi = np.array(lo_list), np.array(hi_list)
         else:

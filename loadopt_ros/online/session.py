@@ -239,7 +239,7 @@ class FollowSession:
         # the command may run ahead of joint_states that are ``age`` old by the joints' speed
         # (plain floats over the joints: the same products and sums as in arrays)
         lag, tol = (age if age > 0.0 else 0.0) + self._lag_time, self.settings.resync_tolerance
-        if any(o > tol + v * lag for o, v in zip(off, self._vmax_list)):
+        if any([o > tol + v * lag for o, v in zip(off, self._vmax_list)]):
             notes.append(
                 f"resynchronised to joint_states ({max(off):.3g} off the command; "
                 "the command ramps there within the limits)"
@@ -289,7 +289,7 @@ class FollowSession:
         q_cmd = self._command(q_meas, want, Jf)
         pe, re = step.position_error, step.rotation_error
         # |q_cmd - q_next| > 1e-12 for a joint (plain floats: the same differences)
-        if any(abs(a - b) > 1e-12 for a, b in zip(q_cmd.tolist(), qn.tolist())):
+        if any([abs(a - b) > 1e-12 for a, b in zip(q_cmd.tolist(), qn.tolist())]):
             pe, re = self._pose_errors(q_cmd)
             notes.append("the command is limited by the acceleration limits")
         self._watch_stall(pe, re, inp.t)
