@@ -300,12 +300,11 @@ def test_N11_refinement_gives_slsqp_a_bounded_number_of_rows():
         def value(self, point):
             return np.arange(5000.0)[::-1]
 
-    class Ev:
-        def at(self, x):
-            return None
-
-    rows = refine._rows(Many(), Ev(), np.zeros(3))
-    assert len(rows) == refine.MAX_ROWS and rows.max() == 4999 and rows.min() == 4000
+    for keep in (None, np.arange(5000)):  # every row, or the rows a re-solve grew to
+        rows = refine._capped(Many(), None, keep)
+        assert len(rows) == refine.MAX_ROWS and rows.max() == 4999 and rows.min() == 4000
+    few = np.arange(10)
+    assert refine._capped(Many(), None, few) is few  # within the bound: as asked
 
 
 # ---------------------------------------------------------------------------- N6 N9 N14 studies
