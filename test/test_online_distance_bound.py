@@ -16,8 +16,8 @@ from loadopt_ros.task import LoadTask
 Q0 = np.array([-0.5882, -1.199, -0.5882, -0.7348, -1.0123, 0.0419, -0.7994])  # rad
 
 
-@pytest.fixture(scope="module")
-def model() -> RobotModel:
+def yumi_with_srdf() -> RobotModel:
+    """The shipped yumi_right with its SRDF (its self pairs checked)."""
     info = model_info("yumi_right")
     return RobotModel.from_urdf(
         str(info.urdf_path),
@@ -26,6 +26,11 @@ def model() -> RobotModel:
         info.locked_joints,
         srdf=str(info.urdf_path.with_suffix(".srdf")),
     )
+
+
+@pytest.fixture(scope="module")
+def model() -> RobotModel:
+    return yumi_with_srdf()
 
 
 def _session(model: RobotModel, q0: np.ndarray = Q0) -> FollowSession:

@@ -9,32 +9,16 @@ from typing import Tuple
 import numpy as np
 import pytest
 
-from loadopt_ros.online import CycleInputs, FollowSession, FollowSettings, PoseInput, WrenchInput
+from loadopt_ros.online import CycleInputs, PoseInput, WrenchInput
 from loadopt_ros.online import follower as follower_module
 from loadopt_ros.online.descent import COS_MIN, lm_step, null_direction
 from loadopt_ros.model import RobotModel
-from loadopt_ros.robots import model_info
-from loadopt_ros.task import LoadTask
-
-Q0 = np.array([-0.5882, -1.199, -0.5882, -0.7348, -1.0123, 0.0419, -0.7994])  # rad
+from test_online_distance_bound import Q0, _session, yumi_with_srdf
 
 
 @pytest.fixture(scope="module")
 def model() -> RobotModel:
-    info = model_info("yumi_right")
-    return RobotModel.from_urdf(
-        str(info.urdf_path),
-        info.tcp_frame,
-        info.base_frame,
-        info.locked_joints,
-        srdf=str(info.urdf_path.with_suffix(".srdf")),
-    )
-
-
-def _session(model: RobotModel, q0: np.ndarray = Q0) -> FollowSession:
-    p, quat = model.tcp_pose(q0)
-    task = LoadTask(position=p, orientation=quat, wrench=np.zeros(6), q_init=q0)
-    return FollowSession(model, task, FollowSettings(), measured_wrench=True)
+    return yumi_with_srdf()
 
 
 def test_null_direction_is_the_svd_null_vector() -> None:
