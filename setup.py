@@ -54,7 +54,9 @@ setup(
     zip_safe=True,
     maintainer="loadopt_ros maintainers",
     maintainer_email="maintainers@loadopt.dev",
-    description="Load-minimising robot configurations for contact tasks (ROS 2 node + offline CLI).",
+    description=(
+        "Load-minimising robot configurations for contact tasks (ROS 2 node + offline CLI)."
+    ),
     license="Apache-2.0",
     entry_points={
         "console_scripts": [

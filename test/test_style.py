@@ -8,7 +8,7 @@ import sys
 import textwrap
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-CHECKED = ["loadopt_ros", "test", "bench", "scripts"]
+CHECKED = ["loadopt_ros", "test", "bench", "scripts", "setup.py"]
 
 
 def _ruff(*args):
