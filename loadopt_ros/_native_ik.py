@@ -97,6 +97,67 @@ def kernel(
     )
 
 
+_OBJECTIVES = {"rms": 0, "max": 1, "force": 2}  # the compiled costs (native/src/trace_kernel.cpp)
+_gravity_ok: "weakref.WeakKeyDictionary[RobotModel, bool]" = weakref.WeakKeyDictionary()
+
+
+def trace_kernel(
+    model: "RobotModel",
+    fixed: ArrayLike,
+    box: Tuple[Vector, Vector],
+    periodic: ArrayLike,
+    wrench: Vector,
+    weights: Vector,
+    tau_max: Vector,
+    objective: str,
+) -> Optional[Any]:
+    """The compiled self-motion steps (``_native.TraceKernel``, loadopt_ros/search/tracing.py
+    owns the algorithm) of one task on ``model``: held components ``fixed`` (n - 1 of them),
+    ``box`` = (box_lo, box_hi) the joint box (rad | m; periodic joints unbounded), ``periodic``
+    the joints compared modulo a turn, ``wrench`` (base axes; N, N m), the objective's
+    ``weights``, ``tau_max`` and name. None where the Python trace runs: as ``kernel``, and for
+    another number of held rows or an objective without a compiled cost."""
+    fixed = np.asarray(fixed, dtype=int)
+    if not enabled() or not model.plain_layout or fixed.size != model.nq - 1:
+        return None
+    kin = _model_kinematics(model)
+    if kin is None or objective not in _OBJECTIVES or not _gravity_agrees(model, kin):
+        return None
+    return _native.TraceKernel(
+        kin,
+        fixed.tolist(),
+        np.asarray(box[0], dtype=float),
+        np.asarray(box[1], dtype=float),
+        [bool(v) for v in np.asarray(periodic)],
+        np.asarray(wrench, dtype=float),
+        np.asarray(weights, dtype=float),
+        np.asarray(tau_max, dtype=float),
+        _OBJECTIVES[objective],
+    )
+
+
+def _gravity_agrees(model: "RobotModel", kin: Any) -> bool:
+    """Whether the compiled gravity loads equal pinocchio's Python ones (within 1e-9 of their
+    rms, N m | N) at the check configuration of ``_check`` (once per model)."""
+    if model not in _gravity_ok:
+        lo = np.where(np.isfinite(model.lower), model.lower, -1.0)
+        hi = np.where(np.isfinite(model.upper), model.upper, 1.0)
+        q = lo + (hi - lo) * np.linspace(0.3, 0.7, model.nq)
+        n = model.nq
+        inf = np.full(n, np.inf)
+        probe = _native.TraceKernel(
+            kin, list(range(n - 1)), -inf, inf, [False] * n, np.zeros(6), np.ones(n), inf, 0
+        )
+        G = pin.computeGeneralizedGravity(model.pin_model, model.data, q)
+        err = abs(probe.cost(q, np.zeros((6, n))) - float(np.sqrt(G.dot(G))))
+        _gravity_ok[model] = bool(err <= _CHECK_TOL * max(1.0, float(np.abs(G).max())))
+        if not _gravity_ok[model]:
+            _log.warning(
+                "compiled trace disabled for this model: gravity loads differ by %.3g", err
+            )
+    return _gravity_ok[model]
+
+
 def _model_kinematics(model: "RobotModel") -> Optional[Any]:
     """The compiled kinematics of ``model`` (one per model, cached), None if it fails its
     check."""

@@ -6,12 +6,12 @@ budget is spent. The small vector helpers here respect periodic joints
 """
 
 import time
-from typing import TYPE_CHECKING, NamedTuple, Optional, Tuple
+from typing import TYPE_CHECKING, Any, Dict, NamedTuple, Optional, Tuple
 
 import numpy as np
 import pinocchio as pin
 
-from .. import joints, objectives
+from .. import _native_ik, joints, objectives
 from ..arrays import ArrayLike, Matrix, Vector
 from ..task import LoadTask
 from ..manifold import TaskManifold
@@ -89,6 +89,7 @@ class Problem:
         self.out_of_time = False
         self.worst: Tuple[float, Optional[Vector]] = (-np.inf, None)
         self.pm, self.pd = model.pin_model, model.data
+        self._tracers: Dict[int, Tuple[TaskManifold, Any]] = {}  # id(man) -> (man, kernel)
 
     @property
     def evaluations(self) -> int:
@@ -161,6 +162,19 @@ class Problem:
         if ok:
             self.record(q, c)
         return CostAt(c, ok)
+
+    def trace_kernel(self) -> Optional[Any]:
+        """Returns the compiled self-motion trace of the current manifold (``search.tracing``;
+        ``_native_ik.trace_kernel``, made once per manifold), None where the Python one runs."""
+        man = self.man
+        hit = self._tracers.get(id(man))
+        if hit is None or hit[0] is not man:
+            kern = _native_ik.trace_kernel(
+                self.model, man.fixed, (man.box_lo, man.box_hi), man.periodic, self.w,
+                self.weights, self.tau_max, self.objective,
+            )  # fmt: skip
+            hit = self._tracers[id(man)] = (man, kern)
+        return hit[1]
 
     def held_jacobian(self, q: Vector) -> HeldJacobian:
         """Returns ``HeldJacobian`` at q: e, the held rows of de/dq (m x n) and J."""

@@ -4,7 +4,18 @@ A *branch* is one connected self-motion curve; ``trace_branches`` traces every m
 lies on no curve traced so far. Arc length in rad | m (joint-space norm, periodic joints wrapped).
 """
 
-from typing import TYPE_CHECKING, Callable, Dict, List, NamedTuple, Optional, Sequence, Tuple, cast
+from typing import (
+    TYPE_CHECKING,
+    Any,
+    Callable,
+    Dict,
+    List,
+    NamedTuple,
+    Optional,
+    Sequence,
+    Tuple,
+    cast,
+)
 
 import numpy as np
 from scipy.linalg import lapack
@@ -117,7 +128,6 @@ def trace_self_motion(
     Stops at a joint limit, when the curve closes, after ``max_steps`` per direction, or when the
     budget runs out. Returns a ``Trace`` (s, Q, C, ok): signed arc length (rad), points, costs and
     admissibility, ordered by s."""
-    man = prob.man
     n = prob.n
     e, Jf, J = prob.held_jacobian(q0)
     N = null_space(Jf, n)
@@ -126,49 +136,152 @@ def trace_self_motion(
         return Trace(np.zeros(1), np.array([q0]), np.array([c0]), np.array([ok0]))
     t0 = N[0] if direction is None else N.T @ (N @ direction)
     t0 = t0 / np.linalg.norm(t0)
-    Jf0 = Jf
-    pts: Dict[int, List[Tuple[float, Vector, float, bool]]] = {1: [], -1: []}
-    closed = False
+    kern = prob.trace_kernel() if N.shape[0] == 1 else None
+    pts: Dict[int, List[_Point]] = {1: [], -1: []}
     for sign in (1, -1):
+        start = _State(q0.copy(), sign * t0, None, 0.0, step, ok0)
+        if kern is None:
+            closed = _direction(prob, q0, start, sign, step, max_steps, fine, pts[sign])
+        else:
+            closed = _direction_native(
+                prob, kern, q0, start, sign, step, max_steps, fine, pts[sign]
+            )
         if closed:
             break
-        q, t, s, Jf = q0.copy(), sign * t0, 0.0, Jf0
-        kappa = None  # curvature estimate dt/ds: second-order predictor, fewer corrector steps
-        h = step
-        ok_prev = ok0
-        for _ in range(max_steps):
-            prob.check_time()
-            qp = q + h * t if kappa is None else q + h * t + (0.5 * h * h) * kappa
-            qn, e, Jfn, Jn, okc = correct(prob, qp)
-            tn = tangent(Jfn, t, n) if okc else None
-            if tn is None or np.dot(tn, t) < 0.5:
-                if h > step / 16:
-                    h *= 0.5
-                    continue
-                break
-            if not man.in_box(qn):
-                break
-            c, ok = prob.cost_at(qn, e, Jn)
-            if fine is not None and ok_prev and not ok and h > fine:
-                h = fine  # admissible -> inadmissible: cross again at the fine step
-                continue
-            ds = norm(wrapped_diff(man, qn, q))
-            s += sign * ds
-            if ds > 1e-12:
-                kappa = (tn - t) / ds
-            q, t = qn, tn
-            pts[sign].append((s, q.copy(), c, ok))
-            ok_prev = ok
-            h = min(step if ok or fine is None else min(step, fine), 1.5 * h)
-            if abs(s) > 3 * step and norm(wrapped_diff(man, q, q0)) < 0.75 * step:
-                closed = True
-                break
     seq = pts[-1][::-1] + [(0.0, q0.copy(), c0, ok0)] + pts[1]
     S = np.array([p[0] for p in seq])
     Q = np.array([p[1] for p in seq])
     C = np.array([p[2] for p in seq])
     OK = np.array([p[3] for p in seq])
     return Trace(S, Q, C, OK)
+
+
+_Point = Tuple[float, Vector, float, bool]  # (s, q, cost, admissible) of a traced point
+
+
+class _State(NamedTuple):
+    """The loop state of one traced direction: at q (on the curve) with unit tangent t."""
+
+    q: Vector  # rad | m
+    t: Vector  # unit tangent
+    kappa: Optional[Vector]  # curvature estimate dt/ds (None: none yet)
+    s: float  # signed arc length (rad | m)
+    h: float  # the next step (rad | m)
+    ok_prev: bool  # the last point was admissible
+
+
+def _direction(
+    prob: Problem,
+    q0: Vector,
+    st: _State,
+    sign: int,
+    step: float,
+    max_steps: int,
+    fine: Optional[float],
+    out: List[_Point],
+) -> bool:
+    """The Python loop of one direction of ``trace_self_motion`` from ``st``; appends the points
+    to ``out``; returns whether the curve closed."""
+    man, n = prob.man, prob.n
+    q, t, kappa, s, h, ok_prev = st
+    for _ in range(max_steps):
+        prob.check_time()
+        qp = q + h * t if kappa is None else q + h * t + (0.5 * h * h) * kappa
+        qn, e, Jfn, Jn, okc = correct(prob, qp)
+        tn = tangent(Jfn, t, n) if okc else None
+        if tn is None or np.dot(tn, t) < 0.5:
+            if h > step / 16:
+                h *= 0.5
+                continue
+            break
+        if not man.in_box(qn):
+            break
+        c, ok = prob.cost_at(qn, e, Jn)
+        if fine is not None and ok_prev and not ok and h > fine:
+            h = fine  # admissible -> inadmissible: cross again at the fine step
+            continue
+        ds = norm(wrapped_diff(man, qn, q))
+        s += sign * ds
+        if ds > 1e-12:
+            kappa = (tn - t) / ds
+        q, t = qn, tn
+        out.append((s, q.copy(), c, ok))
+        ok_prev = ok
+        h = min(step if ok or fine is None else min(step, fine), 1.5 * h)
+        if abs(s) > 3 * step and norm(wrapped_diff(man, q, q0)) < 0.75 * step:
+            return True
+    return False
+
+
+_RUN_POINTS = 12  # points per compiled run: those past the first wrong guess are recomputed
+_END_POINTS, _END_CLOSED = 0, 3  # the compiled run's ends (native/src/trace_kernel.hpp RunEnd)
+
+
+def _direction_native(
+    prob: Problem,
+    kern: Any,
+    q0: Vector,
+    st: _State,
+    sign: int,
+    step: float,
+    max_steps: int,
+    fine: Optional[float],
+    out: List[_Point],
+) -> bool:
+    """``_direction`` with the steps compiled (``Problem.trace_kernel``): the same points within
+    rounding. Each run takes every point as admissible as the one before; the points are checked
+    here in order (``TaskManifold.admissible``, counted and recorded as ``Problem.cost_at``
+    does), and the run restarts after the first one where that was wrong: from the point before
+    it at the fine step (``fine``'s rule), or from it. Returns whether the curve closed."""
+    man, left = prob.man, max_steps
+    zero = np.zeros(prob.n)
+    while left > 0:
+        prob.check_time()
+        cap = prob.max_evaluations
+        k = _RUN_POINTS
+        if prob.cap_armed and cap is not None:
+            k = max(1, min(k, cap - prob.evaluations))
+        run = kern.run(
+            st.q, st.t, zero if st.kappa is None else st.kappa, st.kappa is not None, st.s,
+            st.h, st.ok_prev, q0, float(sign), step, -1.0 if fine is None else fine, left, k,
+            man.p_target, man.R_target.T,
+        )  # fmt: skip
+        used, st, closed, more = _take_run(prob, run, st, step, fine, out)
+        left -= used
+        if closed or not more:
+            return closed
+    return False
+
+
+def _take_run(
+    prob: Problem,
+    run: Tuple[Any, ...],
+    st: _State,
+    step: float,
+    fine: Optional[float],
+    out: List[_Point],
+) -> Tuple[int, _State, bool, bool]:
+    """The points of one compiled run checked in order: returns (loop iterations used, the state
+    to go on from, closed, whether to go on)."""
+    end, Q, T, K, HK, S, H, IT, E, J, C = run
+    man = prob.man
+    for i in range(len(C)):
+        ok = man.admissible(Q[i], E[i], J[i])
+        prob.evaluations += 1
+        c = float(C[i])
+        if ok:
+            prob.record(Q[i], c)
+        if ok != st.ok_prev and fine is not None and st.ok_prev and H[i] > fine:
+            if i > 0:  # admissible -> inadmissible: cross again at the fine step
+                st = _State(Q[i - 1], T[i - 1], K[i - 1] if HK[i - 1] else None, S[i - 1], 0, True)
+            return int(IT[i]), st._replace(h=fine), False, True
+        out.append((float(S[i]), Q[i].copy(), c, ok))
+        if ok != st.ok_prev or i == len(C) - 1:
+            h = min(step if ok or fine is None else min(step, fine), 1.5 * H[i])
+            nxt = _State(Q[i], T[i], K[i] if HK[i] else None, float(S[i]), h, ok)
+            closed = i == len(C) - 1 and end == _END_CLOSED
+            return int(IT[i]), nxt, closed, not closed and (ok != st.ok_prev or end == _END_POINTS)
+    return 0, st, False, False  # no point: the direction ended
 
 
 def on_curves(man: "TaskManifold", q: Vector, curves: Sequence[Matrix], radius: float) -> bool:

@@ -6,6 +6,7 @@
 #include <pybind11/stl.h>
 
 #include "ik_kernel.hpp"
+#include "trace_module.hpp"
 
 namespace py = pybind11;
 using loadopt::IkKernel;
@@ -91,4 +92,5 @@ PYBIND11_MODULE(_native, mod) {
            py::arg("p_target"), py::arg("R_target_T"))
       .def("error_jacobian", &error_jacobian, py::arg("q"), py::arg("p_target"),
            py::arg("R_target_T"));
+  loadopt::bind_trace(mod);  // the compiled self-motion trace (trace_module.cpp)
 }

@@ -1,0 +1,155 @@
+"""The compiled self-motion steps (loadopt_ros._native.TraceKernel, search/tracing.py's
+``_direction_native``) against the Python loop (``_direction``) on many fully held poses of four
+robots, three objectives, collision on and off: the same points, costs and admissibility; the
+compiled cost against Problem.cost_at's; the evaluation cap stopping both after the same count;
+LOADOPT_NATIVE=0 running the Python loop. In CI (CI=true) the extension must have been built."""
+
+import os
+import zlib
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from loadopt_ros import _native_ik
+from loadopt_ros.search.problem import BudgetExceeded, Problem
+from loadopt_ros.search.settings import DEFAULT
+from loadopt_ros.search import collision_hooks
+from loadopt_ros.search.tracing import trace_self_motion
+from loadopt_ros.task import LoadTask
+from loadopt_ros.model import RobotModel
+
+from solver_common import PANDA_LOCKED, panda, panda_urdf, random_q, shipped
+
+SAME = 1e-9  # rad | m: native and Python points agree within this
+
+
+def _panda_on_link1():
+    """A base frame that is not the root (the kernel's base transform)."""
+    locked = dict(PANDA_LOCKED, panda_joint1=0.4)
+    return RobotModel.from_urdf(panda_urdf(), "panda_hand_tcp", "panda_link1", locked)
+
+
+ROBOTS = {
+    "yumi_right": lambda: shipped("yumi_right"),
+    "ur5e_track": lambda: shipped("ur5e_track"),
+    "panda": panda,
+    "panda_link1_base": _panda_on_link1,
+}
+_models: dict = {}
+
+
+def _model(name):
+    if name not in _models:
+        _models[name] = ROBOTS[name]()
+    return _models[name]
+
+
+def _need_native():
+    if not _native_ik.available():
+        assert os.environ.get("CI") != "true", _native_ik.native_error()
+        pytest.skip(f"loadopt_ros._native not built: {_native_ik.native_error()}")
+
+
+def _task(model, rng, objective, collision):
+    q = random_q(model, rng, 0.15)
+    p, quat = model.tcp_pose(q)
+    return LoadTask(
+        position=p,
+        orientation=quat,
+        wrench=[0, 0, -20, 0, 1, 0],
+        objective=objective,
+        collision=collision,
+        joint_weights=rng.uniform(0.5, 2.0, size=model.nq),
+    ), q
+
+
+def _problem(model, task, native, cap=None):
+    prob = Problem(model, task, deadline=np.inf, max_evaluations=cap)
+    if not native:
+        prob.trace_kernel = lambda: None  # the Python loop
+    else:
+        assert prob.trace_kernel() is not None
+    return prob
+
+
+def _trace(model, task, q, native, fine, cap=None):
+    prob = _problem(model, task, native, cap)
+    prob.cap_armed = cap is not None
+    try:
+        tr = trace_self_motion(prob, q, DEFAULT.trace_step, DEFAULT.max_trace_steps, fine=fine)
+    except BudgetExceeded:
+        tr = None
+    return tr, prob
+
+
+def _same_trace(a, b):
+    assert len(a.S) == len(b.S)
+    np.testing.assert_allclose(a.S, b.S, rtol=0, atol=SAME)
+    np.testing.assert_allclose(a.Q, b.Q, rtol=0, atol=SAME)
+    np.testing.assert_allclose(a.C, b.C, rtol=1e-9, atol=1e-12)
+    assert list(a.OK) == list(b.OK)
+
+
+@pytest.mark.parametrize("collision", [False, True])
+@pytest.mark.parametrize("name", list(ROBOTS))
+def test_native_trace_matches_python(name, collision):
+    _need_native()
+    model = _model(name)
+    rng = np.random.default_rng(zlib.crc32(f"{name}/{collision}".encode()))
+    fine = collision_hooks.search_settings(DEFAULT).colliding_step if collision else None
+    n_points = n_bad = n_closed = 0
+    for k in range(6):
+        task, q = _task(model, rng, ("rms", "max", "force")[k % 3], collision)
+        a, pa = _trace(model, task, q, True, fine)
+        b, pb = _trace(model, task, q, False, fine)
+        _same_trace(a, b)
+        assert pa.evaluations == pb.evaluations
+        assert pa.worst[0] == pytest.approx(pb.worst[0], rel=1e-9, abs=1e-12)
+        n_points += len(a.S)
+        n_bad += int((~a.OK).sum())
+        n_closed += int(np.linalg.norm(a.Q[0] - a.Q[-1]) < DEFAULT.trace_step)
+    assert n_points >= 60  # the comparison ran on many points
+    if collision or name == "ur5e_track":
+        assert n_bad > 0  # and on inadmissible stretches (collisions, the singularity margin)
+
+
+@pytest.mark.parametrize("name", ["yumi_right", "panda"])
+def test_native_trace_stops_at_the_same_evaluation_cap(name):
+    _need_native()
+    model = _model(name)
+    rng = np.random.default_rng(3)
+    fine = collision_hooks.search_settings(DEFAULT).colliding_step
+    for cap in (1, 2, 7, 25, 60):
+        task, q = _task(model, rng, "rms", True)
+        a, pa = _trace(model, task, q, True, fine, cap)
+        b, pb = _trace(model, task, q, False, fine, cap)
+        assert (a is None) == (b is None)
+        assert pa.evaluations == pb.evaluations <= cap
+        if a is not None:
+            _same_trace(a, b)
+
+
+def test_native_cost_matches_cost_at():
+    _need_native()
+    rng = np.random.default_rng(8)
+    for name in ROBOTS:
+        model = _model(name)
+        for objective in ("rms", "max", "force"):
+            task, _ = _task(model, rng, objective, False)
+            prob = _problem(model, task, True)
+            kern = prob.trace_kernel()
+            for _ in range(10):
+                q = random_q(model, rng, 0.0)
+                e, _, J = prob.held_jacobian(q)
+                c = prob.cost_at(q, e, J).cost
+                assert kern.cost(q, J) == pytest.approx(c, rel=1e-12, abs=1e-12)
+
+
+def test_no_native_trace_where_it_does_not_apply(monkeypatch):
+    model = _model("yumi_right")
+    task, _ = _task(model, np.random.default_rng(2), "rms", False)
+    free = Problem(model, replace(task, fixed_axes=[1, 1, 1, 1, 0, 0]), np.inf)
+    assert free.trace_kernel() is None  # d = 2: the Python loop
+    monkeypatch.setenv("LOADOPT_NATIVE", "0")
+    assert Problem(model, task, np.inf).trace_kernel() is None
