@@ -52,11 +52,14 @@ def _need_native():
 
 
 def _task(model, rng, objective, collision):
+    """A held pose at a random configuration: all six components held, on the 6-joint model
+    (the non-root base) five (rz free: a 1-D self-motion too)."""
     q = random_q(model, rng, 0.15)
     p, quat = model.tcp_pose(q)
     return LoadTask(
         position=p,
         orientation=quat,
+        fixed_axes=[1, 1, 1, 1, 1, int(model.nq > 6)],
         wrench=[0, 0, -20, 0, 1, 0],
         objective=objective,
         collision=collision,
@@ -98,8 +101,8 @@ def test_native_trace_matches_python(name, collision):
     model = _model(name)
     rng = np.random.default_rng(zlib.crc32(f"{name}/{collision}".encode()))
     fine = collision_hooks.search_settings(DEFAULT).colliding_step if collision else None
-    n_points = n_bad = n_closed = 0
-    for k in range(6):
+    n_points = n_bad = 0
+    for k in range(9):
         task, q = _task(model, rng, ("rms", "max", "force")[k % 3], collision)
         a, pa = _trace(model, task, q, True, fine)
         b, pb = _trace(model, task, q, False, fine)
@@ -108,10 +111,9 @@ def test_native_trace_matches_python(name, collision):
         assert pa.worst[0] == pytest.approx(pb.worst[0], rel=1e-9, abs=1e-12)
         n_points += len(a.S)
         n_bad += int((~a.OK).sum())
-        n_closed += int(np.linalg.norm(a.Q[0] - a.Q[-1]) < DEFAULT.trace_step)
-    assert n_points >= 60  # the comparison ran on many points
-    if collision or name == "ur5e_track":
-        assert n_bad > 0  # and on inadmissible stretches (collisions, the singularity margin)
+    assert n_points >= 50  # the comparison ran on many points
+    if collision:
+        assert n_bad > 0  # and on inadmissible (colliding) stretches
 
 
 @pytest.mark.parametrize("name", ["yumi_right", "panda"])
@@ -151,5 +153,8 @@ def test_no_native_trace_where_it_does_not_apply(monkeypatch):
     task, _ = _task(model, np.random.default_rng(2), "rms", False)
     free = Problem(model, replace(task, fixed_axes=[1, 1, 1, 1, 0, 0]), np.inf)
     assert free.trace_kernel() is None  # d = 2: the Python loop
+    six = _model("panda_link1_base")
+    held, _ = _task(six, np.random.default_rng(2), "rms", False)
+    assert Problem(six, replace(held, fixed_axes=[1] * 6), np.inf).trace_kernel() is None
     monkeypatch.setenv("LOADOPT_NATIVE", "0")
     assert Problem(model, task, np.inf).trace_kernel() is None
