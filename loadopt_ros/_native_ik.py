@@ -18,6 +18,10 @@ Each kernel has its own pinocchio Data and runs without the GIL: manifolds may p
 parallel threads, one manifold from one thread at a time (as in Python, where a model's Data is
 shared). Both give the same answers within the solve log's replay tolerance (test/test_native_ik.py
 checks native against Python, and both against pinocchio's forward kinematics).
+
+``trace_kernel`` is the same switch for the compiled steps of a self-motion trace
+(``_native.TraceKernel``; loadopt_ros/search/tracing.py owns the algorithm), with one more check
+per model: the compiled gravity loads against pinocchio's Python ones.
 """
 
 import importlib

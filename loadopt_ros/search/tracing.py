@@ -2,6 +2,12 @@
 
 A *branch* is one connected self-motion curve; ``trace_branches`` traces every manifold point that
 lies on no curve traced so far. Arc length in rad | m (joint-space norm, periodic joints wrapped).
+
+The steps of a 1-D self-motion (n - 1 held rows) run compiled where ``loadopt_ros._native`` is
+built (``Problem.trace_kernel``, native/src/trace_kernel.cpp: predictor, corrector, tangent,
+joint box, cost, closure, for a run of points); whether each point is admissible is decided here,
+by ``TaskManifold.admissible`` as in the Python loop, which runs otherwise (LOADOPT_NATIVE=0, d >
+1, another layout). Both give the same points within rounding (test/test_native_trace.py).
 """
 
 from typing import (
