@@ -11,7 +11,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from loadopt_ros import _native_ik
+from loadopt_ros import _native_ik, search
 from loadopt_ros.search.problem import BudgetExceeded, Problem
 from loadopt_ros.search.settings import DEFAULT
 from loadopt_ros.search import collision_hooks
@@ -45,10 +45,14 @@ def _model(name):
     return _models[name]
 
 
-def _need_native():
+@pytest.fixture
+def native(monkeypatch):
+    """The compiled trace switched on (whatever LOADOPT_NATIVE the run has); skips where the
+    extension is not built (outside CI)."""
     if not _native_ik.available():
         assert os.environ.get("CI") != "true", _native_ik.native_error()
         pytest.skip(f"loadopt_ros._native not built: {_native_ik.native_error()}")
+    monkeypatch.setenv(_native_ik.ENV_SWITCH, "1")
 
 
 def _task(model, rng, objective, collision):
@@ -96,8 +100,7 @@ def _same_trace(a, b):
 
 @pytest.mark.parametrize("collision", [False, True])
 @pytest.mark.parametrize("name", list(ROBOTS))
-def test_native_trace_matches_python(name, collision):
-    _need_native()
+def test_native_trace_matches_python(native, name, collision):
     model = _model(name)
     rng = np.random.default_rng(zlib.crc32(f"{name}/{collision}".encode()))
     fine = collision_hooks.search_settings(DEFAULT).colliding_step if collision else None
@@ -117,8 +120,7 @@ def test_native_trace_matches_python(name, collision):
 
 
 @pytest.mark.parametrize("name", ["yumi_right", "panda"])
-def test_native_trace_stops_at_the_same_evaluation_cap(name):
-    _need_native()
+def test_native_trace_stops_at_the_same_evaluation_cap(native, name):
     model = _model(name)
     rng = np.random.default_rng(3)
     fine = collision_hooks.search_settings(DEFAULT).colliding_step
@@ -132,8 +134,7 @@ def test_native_trace_stops_at_the_same_evaluation_cap(name):
             _same_trace(a, b)
 
 
-def test_native_cost_matches_cost_at():
-    _need_native()
+def test_native_cost_matches_cost_at(native):
     rng = np.random.default_rng(8)
     for name in ROBOTS:
         model = _model(name)
@@ -148,7 +149,7 @@ def test_native_cost_matches_cost_at():
                 assert kern.cost(q, J) == pytest.approx(c, rel=1e-12, abs=1e-12)
 
 
-def test_no_native_trace_where_it_does_not_apply(monkeypatch):
+def test_no_native_trace_where_it_does_not_apply(native, monkeypatch):
     model = _model("yumi_right")
     task, _ = _task(model, np.random.default_rng(2), "rms", False)
     free = Problem(model, replace(task, fixed_axes=[1, 1, 1, 1, 0, 0]), np.inf)
@@ -158,3 +159,22 @@ def test_no_native_trace_where_it_does_not_apply(monkeypatch):
     assert Problem(six, replace(held, fixed_axes=[1] * 6), np.inf).trace_kernel() is None
     monkeypatch.setenv("LOADOPT_NATIVE", "0")
     assert Problem(model, task, np.inf).trace_kernel() is None
+
+
+@pytest.mark.parametrize("name", ["yumi_right", "ur5e_track", "panda"])
+def test_solve_answers_the_same_with_either_trace(native, monkeypatch, name):
+    """Whole solves of fully held poses, collision on: the compiled steps and the Python loop
+    give the same status and cost (within 1e-9 relative: SLSQP from starts equal within
+    rounding; the tie-break may pick an equal-cost copy, so q is not compared)."""
+    model = _model(name)
+    rng = np.random.default_rng(zlib.crc32(name.encode()))
+    for k in range(3):
+        task, q = _task(model, rng, ("rms", "max", "force")[k], True)
+        task = replace(task, q_init=q, time_budget=30.0)
+        a = search.solve(model, task)
+        monkeypatch.setattr(Problem, "trace_kernel", lambda self: None)
+        b = search.solve(model, task)
+        monkeypatch.undo()
+        monkeypatch.setenv(_native_ik.ENV_SWITCH, "1")
+        assert a.status == b.status
+        assert a.cost == pytest.approx(b.cost, rel=1e-9, abs=1e-12)
