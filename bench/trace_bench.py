@@ -8,7 +8,8 @@ random configuration, traced from that configuration with the default step and, 
 the colliding step (``collision_hooks.search_settings``), as the solver traces a start. The two
 loops alternate in blocks of ``--calls`` traces, ``--rounds`` times (the problem, its manifold
 and collision model made before); per case the lowest CPU time per trace over the rounds is kept
-(a loaded machine slows some blocks, never speeds one up).
+(a loaded machine slows some blocks, never speeds one up); the collision answers the distance
+constraints keep are forgotten before each trace.
 Printed: points per trace, milliseconds per trace of each and the ratio compiled / Python, and
 whether both gave the same points (within 1e-9 rad) and admissibility. No figure of it is
 asserted anywhere.
@@ -22,6 +23,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from loadopt_ros.constraints.pair_distances import PairDistances
 from loadopt_ros.search import collision_hooks
 from loadopt_ros.search.problem import Problem
 from loadopt_ros.search.settings import DEFAULT
@@ -43,14 +45,25 @@ def _problem(model, task, native):
     return prob
 
 
+def _forget_collisions(prob):
+    """Empties the distance constraints' memo of collision answers (setting ``pairs`` resets
+    it), so that a repeated trace checks its points again as the first one did."""
+    for c in prob.man.constraints:
+        if isinstance(c, PairDistances):
+            c.pairs = c.pairs
+
+
 def _per_trace(prob, q, cfg, calls):
     """CPU s per trace (the problem, its manifold and collision model made before)."""
-    t0 = time.process_time()
+    total = 0.0
     for _ in range(calls):
+        _forget_collisions(prob)
+        t0 = time.process_time()
         tr = trace_self_motion(
             prob, q, cfg.trace_step, cfg.max_trace_steps, fine=cfg.colliding_step
         )
-    return (time.process_time() - t0) / calls, tr
+        total += time.process_time() - t0
+    return total / calls, tr
 
 
 def main(argv=None):
