@@ -27,7 +27,10 @@ def tasks():
 
 
 def _rows_seen(monkeypatch):
-    """Counts the inequality rows SLSQP gets per run (a list, one entry per run)."""
+    """Counts the inequality rows SLSQP gets per run (a list, one entry per run), through
+    ``scipy.optimize.minimize`` (the refinement's own SLSQP loop gives the same x bit for bit:
+    test/test_slsqp_loop.py)."""
+    monkeypatch.setenv("LOADOPT_SLSQP_LOOP", "0")
     seen = []
     minimize = refine_module.minimize
 

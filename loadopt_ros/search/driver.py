@@ -15,7 +15,7 @@ from ..result import SolveResult, Status
 from ..task import LoadTask
 from . import collision_hooks
 from .problem import BudgetExceeded, Problem, null_space, wrapped_diff
-from .refine import refine
+from .refine import BasinStop, refine
 from .seeding import branch_points, flip_seeds, flip_triples, held_pose_minima, ik_solutions
 from .settings import DEFAULT, REFERENCE, SearchSettings
 from .tiebreak import Candidates, alternatives, choose
@@ -285,8 +285,11 @@ def _multistart_starts(sr: _Search, q0: Vector, sols: List[Vector]) -> List[Vect
     return starts
 
 
-def _polish(sr: _Search, results: List[Tuple[float, int, Vector]]) -> None:
-    """The best ``n_polish`` distinct short runs continue to convergence."""
+def _polish(
+    sr: _Search, results: List[Tuple[float, int, Vector]], stop: Optional[BasinStop] = None
+) -> None:
+    """The best ``n_polish`` distinct short runs continue to convergence (their answers known
+    basins of ``stop`` from then on)."""
     results.sort(key=lambda x: (x[0], x[1]))
     polish: List[Vector] = []
     for _, _, q_ in results:
@@ -296,12 +299,16 @@ def _polish(sr: _Search, results: List[Tuple[float, int, Vector]]) -> None:
             polish.append(q_)
     for qs in polish:
         sr.prob.check_time()
-        sr.incumbent.consider_optimum(*refine(sr.prob, qs, sr.cfg.slsqp_iter))
+        q_, c_, ok_ = refine(sr.prob, qs, sr.cfg.slsqp_iter)
+        sr.incumbent.consider_optimum(q_, c_, ok_)
+        if ok_ and stop is not None:
+            stop.add(q_)
 
 
-def _basin_hops(sr: _Search) -> None:
+def _basin_hops(sr: _Search, stop: Optional[BasinStop] = None) -> None:
     """Basin hopping from the best point: a random step in the null space of the held rows, back
-    onto the manifold, a short SLSQP; a better result becomes the centre."""
+    onto the manifold, a short SLSQP; a better result becomes the centre. A hop whose SLSQP
+    comes within ``stop``'s radius of a known basin ends there (``BasinStop``)."""
     prob, cfg, best = sr.prob, sr.cfg, sr.incumbent
     hop_rng = np.random.default_rng(cfg.seed + 1)
     for _ in range(cfg.n_hops):
@@ -315,26 +322,44 @@ def _basin_hops(sr: _Search) -> None:
         if not okh:
             continue
         c_before = best.c
-        best.consider_optimum(*refine(prob, qh, cfg.multistart_iter or cfg.slsqp_iter))
+        q_, c_, ok_ = refine(
+            prob, qh, cfg.multistart_iter or cfg.slsqp_iter, stop=stop and stop.reset()
+        )
+        if stop is not None and stop.fired:
+            best.consider(q_, c_, ok_)
+            continue
+        best.consider_optimum(q_, c_, ok_)
+        if ok_ and stop is not None:
+            stop.add(q_)
         if best.c < c_before and cfg.multistart_iter:
             best.consider_optimum(*refine(prob, best.q, cfg.slsqp_iter))
 
 
 def _search_multistart(sr: _Search, q0: Vector, sols: List[Vector]) -> None:
-    """d >= 2 or bounded components: SLSQP from many starts, polish, basin hopping."""
+    """d >= 2 or bounded components: SLSQP from many starts, polish, basin hopping. A run whose
+    iterate comes within ``basin_stop`` of an earlier run's answer ends there (``BasinStop``):
+    that basin is kept, and polished if it is among the best."""
     prob, cfg = sr.prob, sr.cfg
     sols = sols + ik_solutions(prob, sr.extra_seeds)
     results: List[Tuple[float, int, Vector]] = []
+    stop = BasinStop(prob, cfg.basin_stop) if cfg.basin_stop > 0 else None
     for qs in _multistart_starts(sr, q0, sols):
         prob.check_time()
-        q_, c_, ok_ = refine(prob, qs, cfg.multistart_iter or cfg.slsqp_iter)
+        q_, c_, ok_ = refine(
+            prob, qs, cfg.multistart_iter or cfg.slsqp_iter, stop=stop and stop.reset()
+        )
+        if stop is not None and stop.fired:
+            sr.incumbent.consider(q_, c_, ok_)
+            continue
         sr.incumbent.consider_optimum(q_, c_, ok_)
         if ok_:
             results.append((c_, len(results), q_))
+            if stop is not None:
+                stop.add(q_)
     if cfg.multistart_iter:
-        _polish(sr, results)
+        _polish(sr, results, stop)
     if cfg.n_hops:
-        _basin_hops(sr)
+        _basin_hops(sr, stop)
 
 
 def _search(sr: _Search, q0: Vector, c0: float, sols: List[Vector]) -> Optional[Dict[str, Any]]:

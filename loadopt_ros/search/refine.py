@@ -16,7 +16,8 @@ from ..arrays import Matrix, NDArray, Vector
 from ..constraints import Constraint, Point
 from ..manifold import pose_error_jacobian
 from ..statics import load_terms
-from .problem import Problem
+from . import slsqp_loop
+from .problem import Problem, wrapped_diff
 
 if TYPE_CHECKING:
     from ..manifold import TaskManifold
@@ -29,6 +30,37 @@ class Refined(NamedTuple):
     q: Vector  # configuration after SLSQP and the IK polish (rad | m)
     cost: float  # objective value there
     ok: bool  # admissible
+
+
+class BasinStop:
+    """``refine``'s ``stop``: ends a refinement once its iterate comes within ``radius`` (rad | m,
+    joint-space norm, periodic joints wrapped) of a configuration in ``known`` (the results of
+    the solve's earlier refinements): it is descending into a basin already found, whose point is
+    kept and refined further by the search anyway (search/driver.py). ``fired`` says whether it
+    ended the last refinement it was asked about."""
+
+    def __init__(self, prob: Problem, radius: float) -> None:
+        self.prob, self.radius = prob, float(radius)
+        self.known: List[Vector] = []
+        self._Q = np.zeros((0, prob.n))
+        self.fired = False
+
+    def add(self, q: Vector) -> None:
+        """Returns None; ``q`` (rad | m) is a known basin from now on."""
+        self.known.append(np.array(q, dtype=float))
+        self._Q = np.array(self.known)
+
+    def reset(self) -> "BasinStop":
+        """Returns itself, ``fired`` cleared (before a refinement)."""
+        self.fired = False
+        return self
+
+    def __call__(self, x: Vector) -> bool:
+        if self.radius <= 0.0 or not self.known:
+            return False
+        d = wrapped_diff(self.prob.man, self._Q, x[: self.prob.n])
+        self.fired = bool(np.min(np.einsum("ij,ij->i", d, d)) < self.radius * self.radius)
+        return self.fired
 
 
 class _Evaluations:
@@ -216,24 +248,147 @@ def refine(
     q0: Vector,
     maxiter: int = 60,
     box: Optional[Tuple[Vector, Vector]] = None,
+    stop: Optional[BasinStop] = None,
 ) -> Refined:
     """Returns the ``Refined`` point (q in rad | m, cost, admissible) of SLSQP from q0 on the
     smooth form of the objective, analytic gradients, then the IK polish.
     ``maxiter``: SLSQP iterations; ``box``: optional extra bounds (lo, hi) on q (rad | m, n each;
     the path refinement's neighbour steps), in q0's representation of the periodic joints. With
     ``box`` q0 is taken as it is (the path's real values, multi-turn joints within their limits);
-    without, multi-turn joints are first moved into their range (``to_box``)."""
+    without, multi-turn joints are first moved into their range (``to_box``). ``stop``: ends
+    SLSQP early when it returns True after an iteration (``BasinStop``; ``stop.fired`` then)."""
     man = prob.man
     if box is None:
         q0 = man.to_box(q0)  # SLSQP keeps the box bounds: periodic joints far from them
     c_start, _, _, _ = prob.evaluate(q0)
     form = objectives.get(prob.objective).smooth_form(q0, c_start, prob.weights, prob.tau_max)
     ev = _Evaluations(prob)
-    x = _slsqp(prob, ev, form, _slsqp_bounds(man, form, box), maxiter)
+    x = _slsqp(prob, ev, form, _slsqp_bounds(man, form, box), maxiter, stop)
     prob.check_time()
     q = man.project(x[: prob.n]).q
     c, _, _, ok = prob.evaluate(q)
     return Refined(q, c, ok)
+
+
+class _Blocks(slsqp_loop.Iterate):
+    """The refinement's SLSQP problem at an iterate for ``slsqp_loop.run``: the objective's
+    smooth form, then the rows of ``_slsqp_constraints`` in its order (held task rows, the
+    manifold constraints' ``rows``, the epigraph), each block written into SLSQP's arrays."""
+
+    def __init__(
+        self,
+        prob: Problem,
+        ev: _Evaluations,
+        form: objectives.SmoothForm,
+        rows: Rows,
+        x0: Vector,
+    ) -> None:
+        self.ev, self.form, self.n = ev, form, prob.n
+        self._fg_key: Optional[bytes] = None
+        blocks: List[Tuple[Any, Any]] = []  # (values(x), jacobian(x) -> (dq, dt or None))
+        man = prob.man
+        if man.fixed.size:
+            held = man.fixed
+            blocks.append((lambda x: ev.error(x)[0][held], lambda x: (ev.error(x)[1][held], None)))
+        for c, keep in zip(_row_constraints(man), rows):
+            if keep is None:
+                blocks.append(
+                    (
+                        lambda x, c=c: _value(c, ev.at(x)),
+                        lambda x, c=c: (c.jacobian(ev.at(x)), None),
+                    )
+                )
+            elif keep.size:
+                blocks.append(
+                    (
+                        lambda x, c=c, k=keep: _value(c, ev.at(x))[k],
+                        lambda x, c=c, k=keep: (c.jacobian(ev.at(x))[k], None),
+                    )
+                )
+        if form.epigraph is not None:
+            blocks.append(
+                (
+                    lambda x: ev.epigraph(form, x)[0],
+                    lambda x: (ev.epigraph(form, x)[1], ev.epigraph(form, x)[2]),
+                )
+            )
+        sizes = [len(values(x0)) for values, _ in blocks]
+        starts = np.cumsum([0] + sizes)
+        self.blocks = [(v, j, int(r), int(r) + k) for (v, j), k, r in zip(blocks, sizes, starts)]
+        self.m_eq = sizes[0] if man.fixed.size else 0
+        self.m = int(sum(sizes))
+
+    def _fg(self, x: Vector) -> Tuple[float, Vector]:
+        key = x.tobytes()
+        if key != self._fg_key:
+            self._f, self._g = self.form.fun(x, self.ev.terms(x))
+            self._fg_key = key
+        return self._f, self._g
+
+    def value(self, x: Vector) -> float:
+        return float(self._fg(x)[0])
+
+    def gradient(self, x: Vector) -> Vector:
+        return np.asarray(self._fg(x)[1], dtype=float)
+
+    def fill_values(self, x: Vector, d: Vector) -> None:
+        for values, _, r0, r1 in self.blocks:
+            if r1 > r0:
+                d[r0:r1] = values(x)
+
+    def fill_jacobian(self, x: Vector, C: Matrix) -> None:
+        n = self.n
+        for _, jacobian, r0, r1 in self.blocks:
+            if r1 > r0:
+                dq, dt = jacobian(x)
+                C[r0:r1, :n] = dq
+                C[r0:r1, n:] = 0.0 if dt is None else dt[:, None]
+
+
+def _slsqp_once(
+    prob: Problem,
+    ev: _Evaluations,
+    form: objectives.SmoothForm,
+    bounds: List[objectives.Bound],
+    rows: Rows,
+    start: Vector,
+    maxiter: int,
+    stop: Optional[BasinStop] = None,
+) -> Vector:
+    """One SLSQP run from ``start`` with the constraint ``rows``: SLSQP's answer x, or the start
+    when SLSQP fails. Through ``slsqp_loop.run`` where it is available, else
+    ``scipy.optimize.minimize`` (the same x bit for bit)."""
+    extra = form.x0.size - prob.n
+    try:
+        if slsqp_loop.available():
+            it = _Blocks(prob, ev, form, rows, np.clip(start, *_finite(bounds)))
+            return slsqp_loop.run(it, start, bounds, maxiter, 1e-12, stop)[0]
+
+        def callback(intermediate_result: Any) -> None:
+            if stop is not None and stop(intermediate_result.x):
+                raise StopIteration
+
+        res = minimize(
+            lambda x: form.fun(x, ev.terms(x)),
+            start,
+            jac=True,
+            method="SLSQP",
+            constraints=_slsqp_constraints(prob, ev, form, extra, rows),
+            bounds=bounds,
+            options={"maxiter": maxiter, "ftol": 1e-12},
+            callback=callback if stop is not None else None,
+        )
+        x: Vector = res.x
+        return x
+    except (ValueError, np.linalg.LinAlgError):
+        return start
+
+
+def _finite(bounds: List[objectives.Bound]) -> Tuple[Vector, Vector]:
+    """(lo, hi) of SLSQP bounds with +-inf for none."""
+    lo = np.array([-np.inf if a is None else a for a, _ in bounds], dtype=float)
+    hi = np.array([np.inf if b is None else b for _, b in bounds], dtype=float)
+    return lo, hi
 
 
 def _slsqp(
@@ -242,29 +397,19 @@ def _slsqp(
     form: objectives.SmoothForm,
     bounds: List[objectives.Bound],
     maxiter: int,
+    stop: Optional[BasinStop] = None,
 ) -> Vector:
     """Returns SLSQP's answer x from ``form.x0`` (its start itself when SLSQP fails): first with
     the ``_start_rows``; when a pair left out ends below its margin + ``TRIGGER``
     (``_grown_rows``: such pairs are rows of the later refinements of the solve, too), again from
     that answer with the rows grown (at most ``RESOLVES`` times, then with every row). The
     answer's admissibility is checked on every pair afterwards (``prob.evaluate``) in any case."""
-    extra = form.x0.size - prob.n
     rows = _start_rows(prob, ev, form.x0)
     start = form.x0
     for attempt in range(RESOLVES + 2):
-        try:
-            res = minimize(
-                lambda x: form.fun(x, ev.terms(x)),
-                start,
-                jac=True,
-                method="SLSQP",
-                constraints=_slsqp_constraints(prob, ev, form, extra, rows),
-                bounds=bounds,
-                options={"maxiter": maxiter, "ftol": 1e-12},
-            )
-            x: Vector = res.x
-        except (ValueError, np.linalg.LinAlgError):
-            x = start
+        x = _slsqp_once(prob, ev, form, bounds, rows, start, maxiter, stop)
+        if stop is not None and stop.fired:
+            return x
         grown = _grown_rows(prob, ev, x, rows)
         if grown is None:
             return x

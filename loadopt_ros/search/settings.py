@@ -38,6 +38,8 @@ class SearchSettings:
     flip_iter: int = 6  # IK iterations per branch-neighbour seed (they start near the manifold)
     flip_rounds: int = 1  # rounds of branch-neighbour seeds (the next from the new branches only,
     # while a round finds new ones)
+    basin_stop: float = 0.0  # rad | m (joint-space norm): d >= 2, a multistart or hop SLSQP run
+    # ends once its iterate is this close to an earlier run's answer (0: off; refine.BasinStop)
     max_evaluations: Optional[int] = None  # evaluation cap (None: none), see the docstring
     colliding_step: Optional[float] = None  # rad: the trace step after an inadmissible point
     # (None: trace_step); with collision on ``collision_hooks.search_settings`` sets it, so that
