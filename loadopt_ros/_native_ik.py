@@ -140,3 +140,14 @@ def _check(model: "RobotModel", kin: Any) -> float:
         float(np.abs(e[3:] - pin.log3(R)).max()),
         float(np.abs(J - Jp).max()),
     )
+
+
+def model_kinematics(model: "RobotModel") -> Optional[Any]:
+    """The compiled kinematics of ``model`` (shared by its compiled kernels; None if the model
+    failed its check or the extension is missing): search/native_terms.py uses it."""
+    return _model_kinematics(model) if _native is not None else None
+
+
+def module() -> Any:
+    """The compiled extension module (None when it did not import)."""
+    return _native

@@ -15,8 +15,7 @@ from .. import objectives
 from ..arrays import Matrix, NDArray, Vector
 from ..constraints import Constraint, Point
 from ..manifold import pose_error_jacobian
-from ..statics import load_terms
-from . import slsqp_loop
+from . import native_terms, slsqp_loop
 from .problem import Problem, wrapped_diff
 
 if TYPE_CHECKING:
@@ -69,6 +68,7 @@ class _Evaluations:
 
     def __init__(self, prob: Problem) -> None:
         self.prob = prob
+        self._terms = native_terms.terms_function(prob.model, prob.w)
         self._key: Optional[bytes] = None
         self._epi_key: Optional[bytes] = None
 
@@ -79,7 +79,7 @@ class _Evaluations:
             prob, man = self.prob, self.prob.man
             prob.check_time()  # every SLSQP iterate: one iteration with many pairs costs 0.1 s
             q = x[: prob.n]
-            t = load_terms(prob.model, q, prob.w)
+            t = self._terms(q)
             e = man.error(t.p, t.R)
             self._point = Point(q, e, t.J, pose_error_jacobian(t.R, t.J, man.R_target), t)
             prob.evaluations += 1

@@ -7,6 +7,10 @@
 
 #include "ik_kernel.hpp"
 
+namespace loadopt {
+void bind_refine(pybind11::module_& mod);  // refine_bind.cpp
+}
+
 namespace py = pybind11;
 using loadopt::IkKernel;
 using loadopt::Kinematics;
@@ -91,4 +95,5 @@ PYBIND11_MODULE(_native, mod) {
            py::arg("p_target"), py::arg("R_target_T"))
       .def("error_jacobian", &error_jacobian, py::arg("q"), py::arg("p_target"),
            py::arg("R_target_T"));
+  loadopt::bind_refine(mod);
 }
