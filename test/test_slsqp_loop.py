@@ -120,7 +120,7 @@ def test_a_basin_stop_ends_the_refinement_near_the_known_basin(tasks, monkeypatc
     prob, stop = _refined(task, model, monkeypatch, switch, stop_radius=0.05)
     full = refine_module.refine(prob, task.q_init, 60)
     n_full = prob.evaluations
-    stop.add(full.q)
+    stop.add(full.q, full.cost)
     prob.evaluations = 0
     early = refine_module.refine(prob, task.q_init, 60, stop=stop.reset())
     assert stop.fired

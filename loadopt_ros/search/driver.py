@@ -302,7 +302,7 @@ def _polish(
         q_, c_, ok_ = refine(sr.prob, qs, sr.cfg.slsqp_iter)
         sr.incumbent.consider_optimum(q_, c_, ok_)
         if ok_ and stop is not None:
-            stop.add(q_)
+            stop.add(q_, c_)
 
 
 def _basin_hops(sr: _Search, stop: Optional[BasinStop] = None) -> None:
@@ -330,7 +330,7 @@ def _basin_hops(sr: _Search, stop: Optional[BasinStop] = None) -> None:
             continue
         best.consider_optimum(q_, c_, ok_)
         if ok_ and stop is not None:
-            stop.add(q_)
+            stop.add(q_, c_)
         if best.c < c_before and cfg.multistart_iter:
             best.consider_optimum(*refine(prob, best.q, cfg.slsqp_iter))
 
@@ -355,7 +355,7 @@ def _search_multistart(sr: _Search, q0: Vector, sols: List[Vector]) -> None:
         if ok_:
             results.append((c_, len(results), q_))
             if stop is not None:
-                stop.add(q_)
+                stop.add(q_, c_)
     if cfg.multistart_iter:
         _polish(sr, results, stop)
     if cfg.n_hops:

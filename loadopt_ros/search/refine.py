@@ -6,7 +6,7 @@ The held task rows are equality constraints; every constraint of the manifold
 last. The result is projected back onto the manifold (IK) and evaluated.
 """
 
-from typing import TYPE_CHECKING, Any, Dict, List, NamedTuple, Optional, Tuple
+from typing import TYPE_CHECKING, Any, Callable, Dict, List, NamedTuple, Optional, Tuple
 
 import numpy as np
 from scipy.optimize import minimize
@@ -34,20 +34,24 @@ class Refined(NamedTuple):
 class BasinStop:
     """``refine``'s ``stop``: ends a refinement once its iterate comes within ``radius`` (rad | m,
     joint-space norm, periodic joints wrapped) of a configuration in ``known`` (the results of
-    the solve's earlier refinements): it is descending into a basin already found, whose point is
-    kept and refined further by the search anyway (search/driver.py). ``fired`` says whether it
-    ended the last refinement it was asked about."""
+    the solve's earlier refinements) whose cost is no higher than the iterate's: it is
+    descending into a basin already found, whose point is kept and refined further by the
+    search anyway (search/driver.py). ``fired`` says whether it ended the last refinement it was
+    asked about."""
 
     def __init__(self, prob: Problem, radius: float) -> None:
         self.prob, self.radius = prob, float(radius)
         self.known: List[Vector] = []
         self._Q = np.zeros((0, prob.n))
+        self._C = np.zeros(0)
         self.fired = False
+        self.cost_at: Optional[Callable[[Vector], float]] = None  # set by refine per run
 
-    def add(self, q: Vector) -> None:
-        """Returns None; ``q`` (rad | m) is a known basin from now on."""
+    def add(self, q: Vector, cost: float) -> None:
+        """Returns None; ``q`` (rad | m) of cost ``cost`` is a known basin from now on."""
         self.known.append(np.array(q, dtype=float))
         self._Q = np.array(self.known)
+        self._C = np.append(self._C, float(cost))
 
     def reset(self) -> "BasinStop":
         """Returns itself, ``fired`` cleared (before a refinement)."""
@@ -58,7 +62,11 @@ class BasinStop:
         if self.radius <= 0.0 or not self.known:
             return False
         d = wrapped_diff(self.prob.man, self._Q, x[: self.prob.n])
-        self.fired = bool(np.min(np.einsum("ij,ij->i", d, d)) < self.radius * self.radius)
+        near = np.einsum("ij,ij->i", d, d) < self.radius * self.radius
+        if not near.any():
+            return False
+        c = self.cost_at(x) if self.cost_at is not None else -np.inf
+        self.fired = bool(np.any(self._C[near] <= c))
         return self.fired
 
 
@@ -263,6 +271,8 @@ def refine(
     c_start, _, _, _ = prob.evaluate(q0)
     form = objectives.get(prob.objective).smooth_form(q0, c_start, prob.weights, prob.tau_max)
     ev = _Evaluations(prob)
+    if stop is not None:  # the cost at the iterate (its load terms are those SLSQP just asked for)
+        stop.cost_at = lambda x: prob.cost_of(ev.terms(x).G, ev.terms(x).a)
     x = _slsqp(prob, ev, form, _slsqp_bounds(man, form, box), maxiter, stop)
     prob.check_time()
     q = man.project(x[: prob.n]).q
