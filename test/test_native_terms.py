@@ -9,6 +9,7 @@ import pytest
 
 from bench.solver_bench import load_robot
 from loadopt_ros import statics
+from loadopt_ros.manifold import pose_error, pose_error_jacobian
 from loadopt_ros.search import native_terms
 
 ROBOTS = ("yumi_right", "ur5e_track", "panda")
@@ -73,6 +74,32 @@ def test_compiled_terms_are_the_python_terms_to_rounding(name):
             x, y = np.asarray(getattr(a, field)), np.asarray(getattr(b, field))
             assert x.shape == y.shape, field
             assert np.abs(x - y).max() <= 1e-12 * max(1.0, float(np.abs(y).max())), field
+
+
+@pytest.mark.parametrize("name", ROBOTS)
+def test_compiled_task_error_against_finite_differences(name):
+    """e = [p - p*, log3(R R*^T)] and de/dq of the compiled iterate against the manifold's
+    functions and central differences of e (the TCP pose from RobotModel.tcp_pose)."""
+    model = load_robot(name, True)
+    rng = np.random.default_rng(3)
+    R_t = pin.exp3(rng.normal(size=3))
+    p_t = rng.normal(size=3)
+    f = native_terms.iterate_function(model, W, p_t, R_t)
+
+    def e_of(q):
+        p, quat = model.tcp_pose(q)
+        R = pin.Quaternion(quat[3], *quat[:3]).toRotationMatrix()
+        return pose_error(p, R, p_t, R_t)
+
+    h = 1e-6
+    for q in _configs(model):
+        t, e, Je = f(q)
+        assert np.allclose(e, e_of(q), atol=1e-10)
+        assert np.allclose(Je, pose_error_jacobian(t.R, t.J, R_t), atol=1e-12)
+        for k in range(model.nq):
+            d = np.zeros(model.nq)
+            d[k] = h
+            assert np.allclose(Je[:, k], (e_of(q + d) - e_of(q - d)) / (2 * h), atol=1e-6)
 
 
 def test_python_terms_when_the_native_switch_is_off(monkeypatch):

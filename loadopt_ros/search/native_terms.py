@@ -3,8 +3,9 @@
 ``loadopt_ros._native.RefineTerms`` (native/src/refine_terms.cpp, pybind11 over pinocchio's C++
 API, built with the compiled IK by scripts/bootstrap.sh) computes ``statics.load_terms`` (G, dG,
 a, da, tau, dtau, the TCP pose and Jacobian; statics.py owns the formulas, conventions and
-units) in one call instead of ~40 numpy and pinocchio calls. ``terms_function`` gives the
-refinement the compiled one, and ``statics.load_terms`` itself where
+units) and the task error with its Jacobian (``manifold.pose_error``, ``pose_error_jacobian``)
+in one call instead of ~50 numpy and pinocchio calls. ``iterate_function`` gives the refinement
+the compiled one, and the Python functions where
 
 - the extension is missing, or ``LOADOPT_NATIVE`` is ``0`` (``_native_ik.enabled``);
 - the model is not of the plain layout, or its compiled kinematics failed their check
@@ -18,12 +19,13 @@ compiled terms against finite differences of tau and of the TCP pose, and agains
 
 import logging
 import weakref
-from typing import TYPE_CHECKING, Any, Callable, Optional
+from typing import TYPE_CHECKING, Any, Callable, Optional, Tuple
 
 import numpy as np
 
 from .. import _native_ik
-from ..arrays import Vector
+from ..arrays import Matrix, Vector
+from ..manifold import pose_error, pose_error_jacobian
 from ..statics import LoadTerms, load_terms
 
 if TYPE_CHECKING:
@@ -34,22 +36,42 @@ _CHECK_TOL = 1e-9  # relative (to max(1, |value|)): compiled vs Python terms at 
 _kernels: "weakref.WeakKeyDictionary[RobotModel, Any]" = weakref.WeakKeyDictionary()
 
 
-def terms_function(model: "RobotModel", wrench: Vector) -> Callable[[Vector], LoadTerms]:
-    """Returns q -> ``LoadTerms`` at q (rad | m) for ``wrench`` (N, N m; statics.py's w): the
-    compiled terms where available (module docstring), else ``statics.load_terms``."""
-    w = np.asarray(wrench, dtype=float).ravel()
-    kern = _kernel(model) if w.size == 6 else None
-    if kern is None:
-        return lambda q: load_terms(model, q, w)
-    F, M = model.R_base @ w[:3], model.R_base @ w[3:]
+Iterate = Tuple[LoadTerms, Vector, Matrix]  # the load terms, the task error e (6) and de/dq
 
-    def compiled(q: Vector) -> LoadTerms:
-        if not np.all(np.isfinite(q)) or np.shape(q) != (model.nq,):
-            return load_terms(model, q, w)  # its error names the bad value
-        G, dG, a, da, tau, dtau, p, R, J = kern.compute(q, F, M)
-        return LoadTerms(G=G, dG=dG, a=a, da=da, tau=tau, dtau=dtau, p=p, R=R, J=J)
+
+def iterate_function(
+    model: "RobotModel", wrench: Vector, p_target: Vector, R_target: Matrix
+) -> Callable[[Vector], Iterate]:
+    """Returns q -> (``LoadTerms``, e, de/dq) at q (rad | m) for ``wrench`` (N, N m; statics.py's
+    w) and the target pose (p* (m), R*; base axes; e as ``manifold.pose_error``, de/dq as
+    ``manifold.pose_error_jacobian``): compiled where available (module docstring), else
+    ``statics.load_terms`` and the manifold's functions."""
+    w = np.asarray(wrench, dtype=float).ravel()
+    p_t, R_t = np.asarray(p_target, dtype=float), np.asarray(R_target, dtype=float)
+    kern = _kernel(model) if w.size == 6 else None
+
+    def python(q: Vector) -> Iterate:
+        t = load_terms(model, q, w)
+        return t, pose_error(t.p, t.R, p_t, R_t), pose_error_jacobian(t.R, t.J, R_t)
+
+    if kern is None:
+        return python
+    F, M, R_t_T = model.R_base @ w[:3], model.R_base @ w[3:], np.ascontiguousarray(R_t.T)
+    n = model.nq
+
+    def compiled(q: Vector) -> Iterate:
+        if q.shape != (n,) or not np.isfinite(q).all():
+            return python(q)  # statics.load_terms' checks and NaN terms
+        G, dG, a, da, tau, dtau, p, R, J, e, Je = kern.compute(q, F, M, p_t, R_t_T)
+        return LoadTerms(G=G, dG=dG, a=a, da=da, tau=tau, dtau=dtau, p=p, R=R, J=J), e, Je
 
     return compiled
+
+
+def terms_function(model: "RobotModel", wrench: Vector) -> Callable[[Vector], LoadTerms]:
+    """Returns q -> ``LoadTerms`` at q (rad | m) for ``wrench``: ``iterate_function``'s terms."""
+    f = iterate_function(model, wrench, np.zeros(3), np.eye(3))
+    return lambda q: f(np.asarray(q, dtype=float))[0]
 
 
 def native_in_use(model: "RobotModel") -> bool:
@@ -91,11 +113,14 @@ def _check(model: "RobotModel", kern: Any) -> float:
     hi = np.where(np.isfinite(model.upper), model.upper, 1.0)
     q = lo + (hi - lo) * np.linspace(0.7, 0.3, model.nq)
     w = np.array([11.0, -23.0, 37.0, 1.3, -2.9, 0.7])
+    p_t, R_t = np.array([0.1, -0.2, 0.3]), np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0, 0, 1]])
     ref = load_terms(model, q, w)
-    got = kern.compute(q, model.R_base @ w[:3], model.R_base @ w[3:])
-    names = ("G", "dG", "a", "da", "tau", "dtau", "p", "R", "J")
+    want = [np.asarray(v) for v in ref] + [
+        pose_error(ref.p, ref.R, p_t, R_t),
+        pose_error_jacobian(ref.R, ref.J, R_t),
+    ]
+    got = kern.compute(q, model.R_base @ w[:3], model.R_base @ w[3:], p_t, R_t.T.copy())
     err = 0.0
-    for name, value in zip(names, got):
-        r = np.asarray(getattr(ref, name))
+    for value, r in zip(got, want):
         err = max(err, float(np.max(np.abs(value - r) / np.maximum(1.0, np.abs(r)))))
     return err

@@ -14,7 +14,6 @@ from scipy.optimize import minimize
 from .. import objectives
 from ..arrays import Matrix, NDArray, Vector
 from ..constraints import Constraint, Point
-from ..manifold import pose_error_jacobian
 from . import native_terms, slsqp_loop
 from .problem import Problem, wrapped_diff
 
@@ -76,7 +75,10 @@ class _Evaluations:
 
     def __init__(self, prob: Problem) -> None:
         self.prob = prob
-        self._terms = native_terms.terms_function(prob.model, prob.w)
+        man = prob.man
+        self._iterate = native_terms.iterate_function(
+            prob.model, prob.w, man.p_target, man.R_target
+        )
         self._key: Optional[bytes] = None
         self._epi_key: Optional[bytes] = None
 
@@ -84,12 +86,11 @@ class _Evaluations:
         """Returns the ``Point`` at the iterate x (q = x[:n], with Je and the load terms)."""
         key = x.tobytes()
         if key != self._key:
-            prob, man = self.prob, self.prob.man
+            prob = self.prob
             prob.check_time()  # every SLSQP iterate: one iteration with many pairs costs 0.1 s
             q = x[: prob.n]
-            t = self._terms(q)
-            e = man.error(t.p, t.R)
-            self._point = Point(q, e, t.J, pose_error_jacobian(t.R, t.J, man.R_target), t)
+            t, e, Je = self._iterate(q)
+            self._point = Point(q, e, t.J, Je, t)
             prob.evaluations += 1
             self._key = key
         return self._point

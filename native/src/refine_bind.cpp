@@ -16,13 +16,14 @@ void bind_refine(py::module_& mod) {
       .def(
           "compute",
           [](RefineTerms& self, const Eigen::VectorXd& q, const Eigen::Vector3d& F,
-             const Eigen::Vector3d& M) {
+             const Eigen::Vector3d& M, const Eigen::Vector3d& p_target,
+             const Eigen::Matrix3d& R_target_T) {
             LoadTermsOut out;
-            self.compute(q, F, M, out);
+            self.compute(q, F, M, p_target, R_target_T, out);
             return py::make_tuple(out.G, out.dG, out.a, out.da, out.tau, out.dtau, out.p, out.R,
-                                  out.J);
+                                  out.J, Eigen::VectorXd(out.e), out.Je);
           },
-          py::arg("q"), py::arg("F"), py::arg("M"));
+          py::arg("q"), py::arg("F"), py::arg("M"), py::arg("p_target"), py::arg("R_target_T"));
 }
 
 }  // namespace loadopt

@@ -9,6 +9,7 @@
 #include <pinocchio/algorithm/jacobian.hpp>
 #include <pinocchio/algorithm/rnea-derivatives.hpp>
 #include <pinocchio/algorithm/rnea.hpp>
+#include <pinocchio/spatial.hpp>
 
 namespace loadopt {
 
@@ -32,7 +33,8 @@ RefineTerms::RefineTerms(std::shared_ptr<const Kinematics> kin, const Eigen::Mat
 }
 
 void RefineTerms::compute(const Eigen::Ref<const Eigen::VectorXd>& q, const Eigen::Vector3d& F,
-                          const Eigen::Vector3d& M, LoadTermsOut& out) {
+                          const Eigen::Vector3d& M, const Eigen::Vector3d& p_target,
+                          const Eigen::Matrix3d& R_target_T, LoadTermsOut& out) {
   const Kinematics& k = *kin_;
   if (q.size() != n_) {
     throw std::invalid_argument("native refine terms: q has " + std::to_string(q.size()) +
@@ -78,6 +80,16 @@ void RefineTerms::compute(const Eigen::Ref<const Eigen::VectorXd>& q, const Eige
   }
   out.tau = out.G + out.a;
   out.dtau = out.dG + out.da;
+  // manifold.pose_error and pose_error_jacobian (the IK kernel's error_jacobian)
+  const Eigen::Matrix3d Re = out.R * R_target_T;
+  out.e.head<3>() = out.p - p_target;
+  out.e.tail<3>() = pinocchio::log3(Re);
+  Eigen::Matrix3d Jl;
+  pinocchio::Jlog3(Re, Jl);
+  const Eigen::Matrix3d JlRt = Jl * Re.transpose();
+  out.Je.resize(6, n_);
+  out.Je.topRows(3) = out.J.topRows(3);
+  out.Je.bottomRows(3) = JlRt * out.J.bottomRows(3);
 }
 
 }  // namespace loadopt

@@ -25,6 +25,8 @@ struct LoadTermsOut {
   Eigen::Vector3d p;          // TCP position (m), base axes
   Eigen::Matrix3d R;          // TCP rotation, base axes
   RowMatrixXd J;              // 6 x n [linear; angular], LOCAL_WORLD_ALIGNED, base axes
+  Vector6d e;                 // task error [p - p*, log3(R R*^T)] (m, rad), base axes
+  RowMatrixXd Je;             // de/dq (6 x n), manifold.pose_error_jacobian
 };
 
 class RefineTerms {
@@ -32,9 +34,11 @@ class RefineTerms {
   // ancestor(i, k) = 1 where free joint k is a strict ancestor of free joint i (RobotModel).
   RefineTerms(std::shared_ptr<const Kinematics> kin, const Eigen::MatrixXd& ancestor);
 
-  // The terms at q for the wrench (F, M) in WORLD axes (N, N m; M about the TCP).
+  // The terms at q for the wrench (F, M) in WORLD axes (N, N m; M about the TCP), and the task
+  // error for the target (p*, R*^T) in base axes.
   void compute(const Eigen::Ref<const Eigen::VectorXd>& q, const Eigen::Vector3d& F,
-               const Eigen::Vector3d& M, LoadTermsOut& out);
+               const Eigen::Vector3d& M, const Eigen::Vector3d& p_target,
+               const Eigen::Matrix3d& R_target_T, LoadTermsOut& out);
 
   int nq() const { return n_; }
 
