@@ -26,7 +26,7 @@ from typing import TYPE_CHECKING, Callable, List, NamedTuple, Optional, Sequence
 
 import numpy as np
 
-from .arrays import ArrayLike, Matrix, Vector
+from .arrays import ArrayLike, Matrix, NDArray, Vector
 from .exceptions import InvalidTask
 
 if TYPE_CHECKING:
@@ -88,22 +88,41 @@ def epigraph_constraints(
     ``max``:   minimise t  s.t.  t -+ lambda_i tau_i / tau_max_i >= 0.
     ``force``: minimise -t s.t.  1 -+ (G_i + t a_i) / tau_max_i >= 0   (t = s).
     Only weighted joints enter."""
-    sel = np.flatnonzero(weights > 0)
-    T = tau_max[sel]
-    if objective == "max":
-        k = weights[sel] / T
-        tau = (G + a)[sel]
-        dtau = (dG + da)[sel]
-        c = np.concatenate((t - k * tau, t + k * tau))
-        dq = np.vstack((-(k[:, None] * dtau), k[:, None] * dtau))
-        dt = np.ones(2 * sel.size)
-        return Epigraph(c, dq, dt)
-    tau = (G + t * a)[sel] / T
-    dtau = (dG + t * da)[sel] / T[:, None]
-    c = np.concatenate((1.0 - tau, 1.0 + tau))
-    dq = np.vstack((-dtau, dtau))
-    dt = np.concatenate((-a[sel] / T, a[sel] / T))
-    return Epigraph(c, dq, dt)
+    return EpigraphRows(objective, weights, tau_max)(G, dG, a, da, t)
+
+
+class EpigraphRows:
+    """``epigraph_constraints`` of one objective, weights and limits, their selection of the
+    weighted joints made once (the refinement evaluates it at every SLSQP iterate); the same
+    operations in the same order, so the same numbers bit for bit."""
+
+    def __init__(self, objective: str, weights: Vector, tau_max: Vector) -> None:
+        self.objective = objective
+        sel = np.flatnonzero(weights > 0)
+        self.sel = None if sel.size == len(weights) else sel  # None: every joint
+        self.T = tau_max[sel]
+        self.T_col = self.T[:, None]
+        self.k = weights[sel] / self.T
+        self.k_col = self.k[:, None]
+        self.ones = np.ones(2 * sel.size)
+
+    def _pick(self, v: NDArray[np.float64]) -> NDArray[np.float64]:
+        return v if self.sel is None else v[self.sel]
+
+    def __call__(self, G: Vector, dG: Matrix, a: Vector, da: Matrix, t: float) -> "Epigraph":
+        """Returns the ``Epigraph`` rows at the load terms (G, dG, a, da) and t."""
+        if self.objective == "max":
+            tau = self._pick(G + a)
+            dtau = self._pick(dG + da)
+            k = self.k
+            c = np.concatenate((t - k * tau, t + k * tau))
+            kd = self.k_col * dtau
+            return Epigraph(c, np.vstack((-kd, kd)), self.ones.copy())
+        tau = self._pick(G + t * a) / self.T
+        dtau = self._pick(dG + t * da) / self.T_col
+        c = np.concatenate((1.0 - tau, 1.0 + tau))
+        a_T = self._pick(a) / self.T
+        return Epigraph(c, np.vstack((-dtau, dtau)), np.concatenate((-a_T, a_T)))
 
 
 Bound = tuple[Optional[float], Optional[float]]
@@ -183,9 +202,11 @@ class _Epigraph(Objective):
             g[n] = self.sign
             return self.sign * x[n], g
 
+        rows = EpigraphRows(self.name, weights, tau_max)
+
         def epigraph(x: Vector, terms: "LoadTerms") -> Epigraph:
             t = terms
-            return epigraph_constraints(self.name, t.G, t.dG, t.a, t.da, x[n], weights, tau_max)
+            return rows(t.G, t.dG, t.a, t.da, x[n])
 
         return SmoothForm(np.append(q0, self.sign * c_start), fun, epigraph, self.t_bounds())
 

@@ -106,6 +106,42 @@ def test_epigraph_is_tight_at_the_cost_and_its_derivatives_match(name):
     assert np.allclose(c_q - cons, dq @ dqv, atol=1e-9)
 
 
+@pytest.mark.parametrize("name", ["max", "force"])
+@pytest.mark.parametrize("zero", [False, True])
+def test_epigraph_rows_reused_are_the_docstring_rows(name, zero):
+    """``EpigraphRows`` (the selection made once, evaluated many times) gives the rows of the
+    docstring's formulas, written out here joint by joint, with and without unweighted joints."""
+    n = 6
+    G, a, W, T = _case(n)
+    if zero:
+        W = W.copy()
+        W[[1, 4]] = 0.0
+    rows = objectives.EpigraphRows(name, W, T)
+    for _ in range(3):
+        dG, da = RNG.normal(size=(n, n)), RNG.normal(size=(n, n))
+        t = float(RNG.uniform(0.5, 2.0))
+        c, dq, dt = rows(G, dG, a, da, t)
+        want_c, want_dq, want_dt = [], [], []
+        for sign in (-1.0, 1.0):
+            for i in range(n):
+                if W[i] <= 0:
+                    continue
+                if name == "max":
+                    k = W[i] / T[i]
+                    want_c.append(t + sign * k * (G[i] + a[i]))
+                    want_dq.append(sign * k * (dG[i] + da[i]))
+                    want_dt.append(1.0)
+                else:
+                    want_c.append(1.0 + sign * (G[i] + t * a[i]) / T[i])
+                    want_dq.append(sign * (dG[i] + t * da[i]) / T[i])
+                    want_dt.append(sign * a[i] / T[i])
+        assert np.allclose(c, want_c, rtol=1e-14, atol=1e-14)
+        assert np.allclose(dq, want_dq, rtol=1e-14, atol=1e-14)
+        assert np.allclose(dt, want_dt, rtol=1e-14, atol=1e-14)
+        ref = objectives.epigraph_constraints(name, G, dG, a, da, t, W, T)
+        assert all(np.array_equal(x, y) for x, y in zip((c, dq, dt), ref))
+
+
 def test_registry_names_and_errors():
     assert OBJECTIVES == objectives.NAMES == ("rms", "max", "force")
     for name in objectives.NAMES:
