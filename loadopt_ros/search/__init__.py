@@ -30,8 +30,10 @@ Algorithm of ``solve`` (deterministic: fixed RNG seed, fixed order; bounded by
    or more) are compared modulo 2 pi and never stop a trace; the answer is moved by whole turns to
    the admissible copy nearest the start (same pose, same loads).
    SLSQP works on the smooth form of each objective (rms: tau^T Lambda tau; max/force: epigraph,
-   objectives.epigraph_constraints) with analytic gradients (statics.load_terms) and the held task
-   rows as equality constraints; the result is polished by Newton and checked admissible.
+   objectives.epigraph_constraints) with analytic gradients (statics.load_terms; compiled in
+   ``native_terms`` where the extension is built) and the held task rows as equality
+   constraints, its iteration driven by ``slsqp_loop``; the result is polished by Newton and
+   checked admissible.
 4. The best admissible point (never worse than the projected start) is returned, with the worst
    point seen, and the load along the self-motion through the start (``self_motion``).
 
@@ -43,7 +45,8 @@ along the self-motion from the start; hill climbing in higher dimensions), kept 
 
 Modules: ``settings`` (SearchSettings, DEFAULT, REFERENCE), ``problem`` (the problem object and
 vector helpers), ``seeding`` (IK seeds, branch-neighbour seeds), ``tracing`` (self-motion
-continuation), ``refine`` (SLSQP), ``driver`` (``solve``), ``reference`` (``method_search``).
+continuation), ``refine`` (SLSQP), ``slsqp_loop`` (SLSQP's iteration), ``native_terms`` (the
+compiled load terms), ``driver`` (``solve``), ``reference`` (``method_search``).
 """
 
 from .driver import solve
