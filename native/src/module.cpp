@@ -8,6 +8,10 @@
 #include "ik_kernel.hpp"
 #include "trace_module.hpp"
 
+namespace loadopt {
+void bind_refine(pybind11::module_& mod);  // refine_bind.cpp
+}
+
 namespace py = pybind11;
 using loadopt::IkKernel;
 using loadopt::Kinematics;
@@ -93,4 +97,5 @@ PYBIND11_MODULE(_native, mod) {
       .def("error_jacobian", &error_jacobian, py::arg("q"), py::arg("p_target"),
            py::arg("R_target_T"));
   loadopt::bind_trace(mod);  // the compiled self-motion trace (trace_module.cpp)
+  loadopt::bind_refine(mod);
 }
