@@ -144,7 +144,12 @@ def held_pose_minima(
         _, Jf, _ = prob.held_jacobian(pts[0])
         if null_space(Jf, prob.n).shape[0] != 1:
             return []
-        trace_branches(prob, curves, pts, cfg, consider)
+        # The Python loop, not the compiled steps: these minima start the short multistart SLSQP
+        # runs, whose ends at the iteration limit amplify rounding-level differences of a start;
+        # with the compiled steps here the ur5e_track fixture's free-rz `max` solve (a near tie of
+        # two optima 1.3e-6 relative apart) ended on the other optimum, and on a third under
+        # OPENBLAS_CORETYPE=Sandybridge. With the Python loop it replays under every kernel.
+        trace_branches(prob, curves, pts, cfg, consider, compiled=False)
     finally:
         prob.man = man
     cands = []

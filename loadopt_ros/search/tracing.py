@@ -121,13 +121,15 @@ def trace_self_motion(
     max_steps: int,
     direction: Optional[Vector] = None,
     fine: Optional[float] = None,
+    compiled: bool = True,
 ) -> Trace:
     """Trace the self-motion through q0 in both directions.
 
     ``fine`` (rad, optional): a step from an admissible to an inadmissible point is redone at
     ``fine``, and after an inadmissible point the step is at most ``fine`` until the next
     admissible one (collision on: the transitions and the short admissible pieces inside
-    colliding stretches are sampled at ``fine``, free stretches at ``step``).
+    colliding stretches are sampled at ``fine``, free stretches at ``step``). ``compiled``:
+    False keeps the Python loop even where the compiled steps are available.
 
     Predictor: a step h along the unit null-space tangent (for d > 1 the projection of the previous
     tangent, i.e. a smoothly continued direction). Corrector: min-norm Newton onto the held rows.
@@ -142,7 +144,7 @@ def trace_self_motion(
         return Trace(np.zeros(1), np.array([q0]), np.array([c0]), np.array([ok0]))
     t0 = N[0] if direction is None else N.T @ (N @ direction)
     t0 = t0 / np.linalg.norm(t0)
-    kern = prob.trace_kernel() if N.shape[0] == 1 else None
+    kern = prob.trace_kernel() if compiled and N.shape[0] == 1 else None
     pts: Dict[int, List[_Point]] = {1: [], -1: []}
     for sign in (1, -1):
         start = _State(q0.copy(), sign * t0, None, 0.0, step, ok0)
@@ -321,16 +323,23 @@ def trace_branches(
     points: Sequence[Vector],
     cfg: "SearchSettings",
     consider: Consider,
+    compiled: bool = True,
 ) -> None:
     """Returns None; the branches of a 1-D self-motion: each manifold point of ``points`` off every
-    traced curve is a new branch, traced at once and appended to ``curves``."""
+    traced curve is a new branch, traced at once and appended to ``curves`` (``compiled``: as
+    ``trace_self_motion``'s)."""
     for x in points:
         prob.check_time()
         if on_curves(prob.man, x, [c.Q for c in curves], 1.5 * cfg.trace_step):
             continue
         curves.append(
             trace_self_motion(
-                prob, x, cfg.trace_step, cfg.max_trace_steps, fine=cfg.colliding_step
+                prob,
+                x,
+                cfg.trace_step,
+                cfg.max_trace_steps,
+                fine=cfg.colliding_step,
+                compiled=compiled,
             )
         )
         for qq, cc, oo in zip(curves[-1].Q, curves[-1].C, curves[-1].OK):
