@@ -128,7 +128,7 @@ PARTS = [
     ("loadopt_ros.online.follower", "Follower.step"),
     ("loadopt_ros.online.follower", "load_terms"),
     ("loadopt_ros.online.follower", "null_space"),
-    ("loadopt_ros.online.follower", "Follower._limit_rows"),
+    ("loadopt_ros.online.correction", "Corrections._limit_rows"),
     ("loadopt_ros.constraints.pair_distances", "PairDistances.value"),
     ("loadopt_ros.constraints.pair_distances", "PairDistances.jacobian"),
     ("loadopt_ros.online.follower", "Follower._branch_checked"),

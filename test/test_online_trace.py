@@ -69,11 +69,11 @@ def test_the_trace_exercises_the_limits(setup):
 
 
 def test_singular_value_shortcuts_keep_the_decisions(setup):
-    """The cycle skips an SVD where Weyl's inequality decides (follower ``_floor_sigma``,
+    """The cycle skips an SVD where Weyl's inequality decides (correction.py ``_floor_sigma``,
     ``_damping_sigma2``): checked against numpy's own SVD on Jacobians near a reference, some
     near enough for the bound to decide, some not."""
     from loadopt_ros.online import FollowSession
-    from loadopt_ros.online import follower as fm
+    from loadopt_ros.online import correction as fm
 
     model, scenarios, _ = setup
     f = FollowSession(model, scenarios["rms_line_ramp"].task(model)).follower
