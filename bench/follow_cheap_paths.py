@@ -7,10 +7,12 @@ sensor reading) run cycle by cycle in turn, each cycle after a 9 ms sleep (as at
 node: the caches go cold): one as shipped, one with the cheap paths turned off (the null
 direction by SVD instead of the LU solve, the full re-projection with two pinocchio passes
 instead of the first-order one, and with it the second Cholesky factorisation, G by its own
-pinocchio pass). Printed (and written with ``--json``): the thread CPU time per cycle (ms,
-median and mean, the first 20 left out) of each, and their ratio. Both sessions see the same
-machine at the same minutes, so the ratio holds on a shared machine better than two runs of
-bench/follow_cycle_cost do; the absolute figures still depend on the load (given beside them).
+pinocchio pass, the cycle's terms at q by the Python path instead of the one compiled call of
+online/native_terms.py where the extension is built). Printed (and written with ``--json``):
+the thread CPU time per cycle (ms, median and mean, the first 20 left out) of each, and their
+ratio. Both sessions see the same machine at the same minutes, so the ratio holds on a shared
+machine better than two runs of bench/follow_cycle_cost do; the absolute figures still depend on
+the load (given beside them).
 """
 
 import argparse
@@ -32,11 +34,12 @@ def _slow(session: Any) -> None:
     f = session.follower
     f._linear_reprojection = lambda *a: None
     f._null_space = lambda Jf: fm.null_space(Jf, f.n, f._eye)
+    f._terms.native = None  # the Python path of native_terms.CycleTerms
 
 
 def run(cycles: int) -> Dict[str, Any]:
     from loadopt_ros.online import CycleInputs, PoseInput, WrenchInput
-    from loadopt_ros.online import follower as fm
+    from loadopt_ros.online import native_terms as fm
 
     model = load_robot("yumi_right")
     sessions = {"shipped": _session(model), "without": _session(model)}

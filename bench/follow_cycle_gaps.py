@@ -126,7 +126,7 @@ PARTS = [
     ("loadopt_ros.online.session", "FollowSession._checked"),
     ("loadopt_ros.online.session", "tool_wrench"),
     ("loadopt_ros.online.follower", "Follower.step"),
-    ("loadopt_ros.online.follower", "load_terms"),
+    ("loadopt_ros.online.native_terms", "CycleTerms.at"),
     ("loadopt_ros.online.follower", "null_space"),
     ("loadopt_ros.online.correction", "Corrections._limit_rows"),
     ("loadopt_ros.constraints.pair_distances", "PairDistances.value"),

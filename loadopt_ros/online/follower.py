@@ -47,6 +47,8 @@ same solve (``_null_space``; the SVD where the bound does not decide), and at re
 at most LINEAR_STEP) the re-projection from the kinematics at q to first order
 (``_linear_reprojection``): a cycle after a sleep costs by the calls it makes (cold caches), so
 these leave whole calls out, each within 1e-12 of what it replaces (test_online_fast_cycle.py).
+The load terms, e and Je at q come from one compiled call where the extension is built
+(native_terms.py; within 1e-9 of the Python path, test_follow_native_terms.py).
 """
 
 import math
@@ -60,11 +62,11 @@ from ..arrays import ArrayLike, Floats
 from ..constraints import Point, SingularityMargin, sigma_min
 from ..constraints.pair_distances import PairDistances
 from ..manifold import TaskManifold, quat_to_matrix
-from ..statics import load_terms
 
 from .correction import SIGMA_DAMP, SKIP_MARGIN, Corrections, _count
 from .descent import lm_step, null_direction, null_space, residual_model, step_fraction
 from .distance_bound import DistanceBound
+from .native_terms import CycleTerms
 from .settings import FollowSettings
 
 if TYPE_CHECKING:
@@ -110,6 +112,7 @@ class Follower(Corrections):
         self.model, self.task = model, task
         self.settings = settings or FollowSettings()
         self.man = TaskManifold(model, task)
+        self._terms = CycleTerms(model, self.man)  # one compiled call where it runs
         self.n = model.nq
         self.weights = task.weights(self.n)
         self.tau_max = model.effort_limit
@@ -171,8 +174,7 @@ class Follower(Corrections):
         cfg, man = self.settings, self.man
         q = np.asarray(q, dtype=float)
         w = np.asarray(wrench, dtype=float)
-        terms = load_terms(self.model, q, w, gravity_pass=False)  # G from the derivatives' pass
-        e, Je, _ = man.error_and_jacobian(terms.p, terms.R, terms.J)
+        terms, e, Je = self._terms.at(q, w)  # load terms, e and Je at q (native_terms.py)
         f = man.fixed
         Jf, ef = (Je, e) if self._all_held else (Je[f], e[f])
         self.held_jacobian = Jf  # the held rows at q (the session's limiter keeps the pose)

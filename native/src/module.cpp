@@ -5,6 +5,7 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include "follow_terms.hpp"
 #include "ik_kernel.hpp"
 
 namespace py = pybind11;
@@ -91,4 +92,5 @@ PYBIND11_MODULE(_native, mod) {
            py::arg("p_target"), py::arg("R_target_T"))
       .def("error_jacobian", &error_jacobian, py::arg("q"), py::arg("p_target"),
            py::arg("R_target_T"));
+  loadopt::bind_follow_terms(mod);  // follow_terms.cpp
 }

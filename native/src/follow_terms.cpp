@@ -1,0 +1,138 @@
+// See follow_terms.hpp; each block names the Python lines of loadopt_ros/statics.py or
+// loadopt_ros/manifold.py it mirrors, so that the two can be read side by side.
+#include "follow_terms.hpp"
+
+#include <stdexcept>
+#include <string>
+
+#include <pinocchio/algorithm/frames.hpp>
+#include <pinocchio/algorithm/jacobian.hpp>
+#include <pinocchio/algorithm/rnea-derivatives.hpp>
+#include <pinocchio/spatial.hpp>
+#include <pybind11/eigen.h>
+#include <pybind11/numpy.h>
+
+namespace loadopt {
+
+namespace {
+
+using RowMatrixXd = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+
+// rows i of X (n x 3) crossed with a: X_i x a
+Eigen::MatrixXd cross_rows(const Eigen::MatrixXd& X, const Eigen::Vector3d& a) {
+  Eigen::MatrixXd out(X.rows(), 3);
+  for (Eigen::Index i = 0; i < X.rows(); ++i) {
+    out.row(i) = Eigen::Vector3d(X.row(i).transpose()).cross(a).transpose();
+  }
+  return out;
+}
+
+}  // namespace
+
+FollowTerms::FollowTerms(std::shared_ptr<const Kinematics> kin, const Eigen::MatrixXd& ancestor)
+    : kin_(std::move(kin)), data_(kin_->model), ancestor_(ancestor), n_(kin_->nq()) {
+  if (ancestor_.rows() != n_ || ancestor_.cols() != n_) {
+    throw std::invalid_argument("native follow terms: ancestor must be " + std::to_string(n_) +
+                                " x " + std::to_string(n_) + ", got " +
+                                std::to_string(ancestor_.rows()) + " x " +
+                                std::to_string(ancestor_.cols()));
+  }
+  G.resize(n_);
+  a.resize(n_);
+  dG.resize(n_, n_);
+  da.resize(n_, n_);
+  J.resize(6, n_);
+  Je.resize(6, n_);
+  S_.resize(6, n_);
+  om_.resize(n_, 3);
+  v_.resize(n_, 3);
+  dp_.resize(n_, 3);
+}
+
+void FollowTerms::compute(const Eigen::Ref<const Eigen::VectorXd>& q,
+                          const Eigen::Matrix<double, 6, 1>& w, const Eigen::Vector3d& p_target,
+                          const Eigen::Matrix3d& R_target_T) {
+  const Kinematics& k = *kin_;
+  // load_terms: dG (and G in data.g) from the derivatives' pass, which leaves the joint
+  // placements and Jacobians of q in data; _twists: the frame placement and WORLD twists
+  dG.setZero();
+  pinocchio::computeGeneralizedGravityDerivatives(k.model, data_, q, dG);
+  G = data_.g;
+  pinocchio::updateFramePlacements(k.model, data_);
+  S_.setZero();
+  pinocchio::getFrameJacobian(k.model, data_, k.tcp, pinocchio::WORLD, S_);
+  const pinocchio::SE3& oMf = data_.oMf[k.tcp];
+  const Eigen::Vector3d pw = oMf.translation();
+  v_ = S_.topRows<3>().transpose();
+  om_ = S_.bottomRows<3>().transpose();
+  dp_ = v_ + cross_rows(om_, pw);  // v_i + w_i x p
+  // _world_wrench, then a = v F + om Mo and da = dS + dW
+  const Eigen::Matrix3d Rb = k.R_base_T.transpose();
+  const Eigen::Vector3d F = Rb * w.head<3>();
+  const Eigen::Vector3d M = Rb * w.tail<3>();
+  const Eigen::Vector3d Mo = M + pw.cross(F);
+  a = v_ * F + om_ * Mo;
+  const Eigen::MatrixXd vF = cross_rows(v_, F), omF = cross_rows(om_, F);
+  const Eigen::MatrixXd omMo = cross_rows(om_, Mo);
+  da = (vF * om_.transpose() + omF * v_.transpose() + omMo * om_.transpose())
+           .cwiseProduct(ancestor_);
+  da.noalias() -= omF * dp_.transpose();  // (F x w_i) . dp_k = -(w_i x F) . dp_k
+  // the TCP pose and Jacobian in base axes
+  if (k.base_is_root) {
+    p = pw;
+    R = oMf.rotation();
+    J.topRows<3>() = dp_.transpose();
+    J.bottomRows<3>() = om_.transpose();
+  } else {
+    p.noalias() = k.R_base_T * (pw - k.p_base);
+    R.noalias() = k.R_base_T * oMf.rotation();
+    J.topRows<3>().noalias() = k.R_base_T * dp_.transpose();
+    J.bottomRows<3>().noalias() = k.R_base_T * om_.transpose();
+  }
+  // TaskManifold.error_and_jacobian
+  const Eigen::Matrix3d Re = R * R_target_T;
+  e.head<3>() = p - p_target;
+  e.tail<3>() = pinocchio::log3(Re);
+  Eigen::Matrix3d Jl;
+  pinocchio::Jlog3(Re, Jl);
+  const Eigen::Matrix3d JlRt = Jl * Re.transpose();
+  Je.topRows<3>() = J.topRows<3>();
+  Je.bottomRows<3>().noalias() = JlRt * J.bottomRows<3>();
+}
+
+namespace {
+
+// (G, dG, a, da, tau, dtau, p, R, J, e, Je) at q: statics.LoadTerms' nine fields in their
+// order, then the task error and its Jacobian
+pybind11::tuple terms(FollowTerms& self, const Eigen::VectorXd& q,
+                      const Eigen::Matrix<double, 6, 1>& w, const Eigen::Vector3d& p_target,
+                      const Eigen::Matrix3d& R_target_T) {
+  const int n = self.nq();
+  if (q.size() != n) {
+    throw std::invalid_argument("native follow terms: q has " + std::to_string(q.size()) +
+                                " values, the model " + std::to_string(n) + " joints");
+  }
+  {
+    pybind11::gil_scoped_release nogil;  // its own pinocchio Data
+    self.compute(q, w, p_target, R_target_T);
+  }
+  const Eigen::VectorXd tau = self.G + self.a;
+  const RowMatrixXd dtau = self.dG + self.da;
+  return pybind11::make_tuple(self.G, RowMatrixXd(self.dG), self.a, RowMatrixXd(self.da), tau,
+                              dtau, self.p, RowMatrixXd(self.R), RowMatrixXd(self.J),
+                              Eigen::VectorXd(self.e), RowMatrixXd(self.Je));
+}
+
+}  // namespace
+
+void bind_follow_terms(pybind11::module_& mod) {
+  namespace py = pybind11;
+  py::class_<FollowTerms>(mod, "FollowTerms")
+      .def(py::init<std::shared_ptr<Kinematics>, const Eigen::MatrixXd&>(),
+           py::arg("kinematics"), py::arg("ancestor"))
+      .def_property_readonly("nq", &FollowTerms::nq)
+      .def("terms", &terms, py::arg("q"), py::arg("wrench"), py::arg("p_target"),
+           py::arg("R_target_T"));
+}
+
+}  // namespace loadopt
