@@ -4,6 +4,7 @@ Panda, the Panda from its link 1 on: a base frame that is not the root, ur5e_tra
 track): G against pinocchio-Python's computeGeneralizedGravity, J^T w against pinocchio's frame
 Jacobian, the TCP pose against pinocchio's forward kinematics, the task error against scipy's
 rotation vector, and dG, d(J^T w) and de/dq against central finite differences of those; the
+held-row outputs (null direction, pose correction, Cholesky factor) against numpy; the
 compiled terms against the Python path (1e-9); a session's commands the same with and without
 them (1e-9); the fallbacks (LOADOPT_NATIVE=0, arguments of the wrong size, a failed check)."""
 
@@ -19,6 +20,7 @@ from loadopt_ros.exceptions import InvalidTask
 from loadopt_ros.manifold import TaskManifold, quat_to_matrix
 from loadopt_ros.model import RobotModel
 from loadopt_ros.online import native_terms
+from loadopt_ros.online.descent import null_direction
 from loadopt_ros.online.native_terms import CycleTerms
 from loadopt_ros.task import LoadTask
 from solver_common import random_q
@@ -115,6 +117,48 @@ def test_compiled_terms_against_pinocchio_and_finite_differences(name: str) -> N
         _close(t.da, _fd(load, q), 1e-6)
         _close(t.dtau, _fd(gravity, q) + _fd(load, q), 1e-6)
         _close(Je, _fd(error, q), 1e-6)
+
+
+@pytest.mark.parametrize("name", list(ROBOTS))
+def test_compiled_held_steps_against_numpy(name: str) -> None:
+    """The held outputs (6 held rows of 7 joints): t the unit null vector of numpy's SVD (up to
+    sign, t[6] > 0), lower <= numpy's sigma_min(Jf), top = ||Jf||_F, dq_t = -gain Jf^T x with x
+    from numpy's dense solve, U^T U = Jf Jf^T + damping I with U upper triangular; None where
+    fewer or more rows are held."""
+    _need_native()
+    model = _model(name)
+    rng = np.random.default_rng(zlib.crc32(f"held/{name}".encode()))
+    fixed = np.array([0, 1, 2, 3, 4, 5]) if model.nq == 7 else np.arange(model.nq - 1)
+    damping, gain = 1e-6, 0.8
+    taken = 0
+    for _ in range(40):
+        q = random_q(model, rng)
+        ct = _terms(model, q, rng)
+        ct.set_held(fixed, damping, gain)
+        _, e, Je = ct.at(q, rng.uniform(-20.0, 20.0, 6))
+        assert ct.held is not None
+        t, lower, top, dq, U = ct.held
+        Jf, ef = Je[fixed], e[fixed]
+        _, sv, Vt = np.linalg.svd(Jf)
+        v = Vt[-1] * np.sign(Vt[-1][-1])
+        if t is not None:
+            taken += 1
+            assert float(np.abs(t - v).max()) <= 1e-9 and t[-1] > 0.0
+            assert lower <= sv[-1] * (1.0 + 1e-12)
+        else:  # the LU direction refused: so does the Python one
+            m = fixed.size
+            assert null_direction(Jf, np.hstack((np.zeros((m, 1)), np.eye(m)))) is None
+        assert abs(top - np.linalg.norm(Jf)) <= 1e-12 * top
+        A = Jf @ Jf.T + damping * np.eye(fixed.size)
+        assert dq is not None and U is not None
+        _close(dq, -gain * Jf.T @ np.linalg.solve(A, ef), 1e-9)
+        assert np.array_equal(U, np.triu(U))
+        _close(U.T @ U, A, 1e-12)
+    assert taken >= 10
+    ct2 = _terms(model, q, rng)
+    ct2.set_held(fixed[:-1], damping, gain)
+    ct2.at(q, np.zeros(6))
+    assert ct2.held is None
 
 
 @pytest.mark.parametrize("name", list(ROBOTS))

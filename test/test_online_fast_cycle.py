@@ -108,6 +108,7 @@ def _hold(model: RobotModel, fast: bool, cycles: int, monkeypatch: pytest.Monkey
     a short line; ``fast`` False: the LU direction and the first-order re-projection off."""
     s = _session(model)
     f = s.follower
+    f._terms.native = None  # the Python path (the compiled one: test_follow_native_terms.py)
     counts = {"lu": 0, "linear": 0}
     if fast:
         base_dir, base_lin = follower_module.null_direction, f._linear_reprojection

@@ -95,14 +95,21 @@ class Corrections:
         return -gain * (Jf.T.dot(x))
 
     def _clamped_correction(
-        self, Jf: np.ndarray, ef: np.ndarray, sig2: float, lo: np.ndarray, hi: np.ndarray
+        self,
+        Jf: np.ndarray,
+        ef: np.ndarray,
+        sig2: float,
+        lo: np.ndarray,
+        hi: np.ndarray,
+        dq0: Optional[np.ndarray] = None,
     ) -> np.ndarray:
         """dq_t of step 1 within the joint limits (rad | m; lo <= 0 <= hi the room to them): a
         joint B the correction would push past its limit is held at the limit (dq_B the room
         left), its column dropped and the correction solved again by the other joints F for what
         remains, e_f + J_B dq_B / gain (an active set on the joint limits, at most n rounds):
-        one blocked joint does not scale down the whole correction."""
-        dq = self._pose_correction(Jf, ef, sig2)
+        one blocked joint does not scale down the whole correction. ``dq0``: the first
+        ``_pose_correction(Jf, ef, sig2)`` where the caller has it (the compiled call's)."""
+        dq = self._pose_correction(Jf, ef, sig2) if dq0 is None else dq0
         if not _count((dq > hi) | (dq < lo)):
             return dq  # the usual case: no joint pushed past its limit
         blocked = np.zeros(self.n, dtype=bool)

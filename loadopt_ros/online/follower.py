@@ -47,8 +47,10 @@ same solve (``_null_space``; the SVD where the bound does not decide), and at re
 at most LINEAR_STEP) the re-projection from the kinematics at q to first order
 (``_linear_reprojection``): a cycle after a sleep costs by the calls it makes (cold caches), so
 these leave whole calls out, each within 1e-12 of what it replaces (test_online_fast_cycle.py).
-The load terms, e and Je at q come from one compiled call where the extension is built
-(native_terms.py; within 1e-9 of the Python path, test_follow_native_terms.py).
+The load terms, e and Je at q come from one compiled call where the extension is built, and
+with them, for n - 1 held rows, the LU null direction and the first pose correction with its
+Cholesky factor (``_compiled_start``; native_terms.py; within 1e-9 of the Python path,
+test_follow_native_terms.py).
 """
 
 import math
@@ -113,6 +115,7 @@ class Follower(Corrections):
         self.settings = settings or FollowSettings()
         self.man = TaskManifold(model, task)
         self._terms = CycleTerms(model, self.man)  # one compiled call where it runs
+        self._terms.set_held(self.man.fixed, self.settings.damping, self.settings.pose_gain)
         self.n = model.nq
         self.weights = task.weights(self.n)
         self.tau_max = model.effort_limit
@@ -179,10 +182,15 @@ class Follower(Corrections):
         Jf, ef = (Je, e) if self._all_held else (Je[f], e[f])
         self.held_jacobian = Jf  # the held rows at q (the session's limiter keeps the pose)
         self._e0, self._Je0 = e, Je  # the linear re-projection's model at q
-        N, sig2 = self._null_space(Jf)  # n x d; sigma_min(Jf)^2 or a lower bound >= SIGMA_DAMP^2
+        start = self._compiled_start(Jf)
+        if start is None:
+            N, sig2 = self._null_space(Jf)  # n x d; sigma_min(Jf)^2 or a lower bound
+            dq0 = None
+        else:
+            N, sig2, dq0 = start
         self._held_sigma = math.sqrt(sig2)
         room_lo, room_hi = np.minimum(self.lo - q, 0.0), np.maximum(self.hi - q, 0.0)
-        dq_t = self._clamped_correction(Jf, ef, sig2, room_lo, room_hi)
+        dq_t = self._clamped_correction(Jf, ef, sig2, room_lo, room_hi, dq0)
         dq_full = dq_t
         point = Point(q, e, terms.J, Je, terms)
         G, h, pose_rows = self._limit_rows(q, point, room_lo, room_hi, dq_t)
@@ -239,6 +247,23 @@ class Follower(Corrections):
             return objectives.cost(name, G, w.dot(J), self.weights, self.tau_max)
 
         return cost
+
+    def _compiled_start(self, Jf: np.ndarray) -> Optional[Tuple[np.ndarray, float, np.ndarray]]:
+        """(N, sig2, dq_t) of ``_null_space`` and the first ``_pose_correction`` from the
+        compiled call's held outputs (native_terms.py), where ``_null_space`` takes the LU
+        direction (the same rule on the same lower bound; the damping then has no extra term,
+        as the compiled solve assumes), its Cholesky factor kept for a reuse; else None."""
+        held = self._terms.held
+        if held is None:
+            return None
+        t, lower, top, dq, U = held
+        if t is None or dq is None:
+            return None
+        margin = 1.0 + SKIP_MARGIN
+        if not (lower >= SIGMA_DAMP * margin and lower >= 1e-9 * max(1.0, top) * margin):
+            return None
+        self._factor = (Jf, self.settings.damping, U)
+        return t[:, None], lower * lower, dq
 
     def _null_space(self, Jf: np.ndarray) -> Tuple[np.ndarray, float]:
         """(N, sig2) as ``descent.null_space``, but for held rows of one row fewer than joints

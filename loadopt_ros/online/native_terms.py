@@ -6,7 +6,11 @@ task error and its Jacobian there (``TaskManifold.error_and_jacobian``). In Pyth
 about twenty pinocchio and numpy calls; ``_native.FollowTerms`` (native/src/follow_terms.cpp,
 the same formulas in C++ over pinocchio's C++ API) gives all of them from one call. A cycle
 after the follow loop's sleep costs by the calls it makes (cold caches), so one call for twenty
-is what lowers the node's CPU per cycle.
+is what lowers the node's CPU per cycle. With the held rows set (``set_held``: n - 1 held
+components, the follower's usual case) the same call also gives the cycle's first steps on them
+(``held``): the null direction of descent.null_direction by one LU solve with its lower bound of
+sigma_min, ||Jf||_F, and the pose correction -gain Jf^T (Jf Jf^T + damping I)^-1 e_f with its
+Cholesky factor (follower.py takes them where the lower bound decides, as it does in Python).
 
 ``CycleTerms.at`` takes the compiled call where ``_native_ik`` allows compiled kinematics for
 the model (the extension built, ``LOADOPT_NATIVE`` not ``0``, the plain layout, the compiled
@@ -19,12 +23,15 @@ Units: statics.py (loads N m | N, wrench in base axes) and manifold.py (e in m, 
 """
 
 import logging
-from typing import TYPE_CHECKING, Any, Optional, Tuple
+import math
+from typing import TYPE_CHECKING, Any, List, Optional, Tuple
 
 import numpy as np
 
 from .. import _native_ik
 from ..statics import LoadTerms, load_terms
+
+from .descent import COS_MIN, null_direction, spd_solve_factor
 
 if TYPE_CHECKING:
     from ..manifold import TaskManifold
@@ -69,14 +76,39 @@ class CycleTerms:
                 )
                 native = None
         self.native = native  # None: the Python path
+        # (t or None, lower, ||Jf||_F, dq_t or None, the upper Cholesky factor or None) of the
+        # last ``at`` with held rows set (None: none set, or the Python path)
+        self.held: Optional[tuple] = None
 
     def at(self, q: np.ndarray, w: np.ndarray) -> Terms:
         """(load terms, e, Je) at q (rad | m, float array) for the wrench w (6, N and N m)."""
         native, man = self.native, self.man
         if native is None or q.shape != self._shape_q or w.shape != (6,):
+            self.held = None
             return self.python(q, w)
         t = native.terms(q, w, man.p_target, man._RtT)
+        self.held = t[11]
         return LoadTerms(*t[:9]), t[9], t[10]
+
+    def set_held(self, fixed: np.ndarray, damping: float, gain: float) -> None:
+        """The held rows (pose components, n - 1 of them; others: no held outputs) and the pose
+        correction's damping and gain of ``held``; checked once against the Python formulas at
+        the check configuration (off, with a warning, where they differ by more than
+        CHECK_TOL)."""
+        native = self.native
+        if native is None or len(fixed) != self.model.nq - 1:
+            return
+        native.set_held([int(k) for k in fixed], COS_MIN, float(damping), float(gain))
+        err = self._held_difference(fixed, damping, gain)
+        if not err <= CHECK_TOL:
+            _log.warning(
+                "compiled held-row steps disabled for this model: they differ from the Python "
+                "ones by %.3g (relative; tolerance %.1g)",
+                err,
+                CHECK_TOL,
+            )
+            native.set_held([], COS_MIN, 0.0, 1.0)
+            self.held = None
 
     def python(self, q: np.ndarray, w: np.ndarray) -> Terms:
         """``at`` by the Python path (the fallback and the reference)."""
@@ -84,19 +116,48 @@ class CycleTerms:
         e, Je, _ = self.man.error_and_jacobian(terms.p, terms.R, terms.J)
         return terms, e, Je
 
-    def _difference(self, native: Any) -> float:
-        """The largest difference between the compiled and the Python terms at a fixed
-        configuration inside the limits and a fixed wrench, relative to max(1, their size)."""
+    def _held_difference(self, fixed: np.ndarray, damping: float, gain: float) -> float:
+        """The largest difference of ``held`` from descent.null_direction and the damped
+        least-squares solve at the check configuration (inf where one of them fails)."""
+        q, w = self._check_point()
+        _, e, Je = self.at(q, w)
+        held = self.held
+        assert held is not None
+        t, lower, top, dq, U = held
+        Jf, ef = Je[fixed], e[fixed]
+        m = Jf.shape[0]
+        ref = null_direction(Jf, np.hstack((np.zeros((m, 1)), np.eye(m))))
+        A = Jf.dot(Jf.T)
+        A.flat[:: m + 1] += damping
+        x, factor = spd_solve_factor(A, ef)
+        if (ref is None) != (t is None) or (factor is None) != (dq is None):
+            return math.inf  # one of them failed where the other did not
+        pairs: List[Tuple[Any, Any]] = [(top, math.sqrt(np.vdot(Jf, Jf)))]
+        if ref is not None:
+            pairs += [(t, ref[0]), (lower, ref[1])]
+        if factor is not None:
+            pairs += [(dq, -gain * Jf.T.dot(x)), (np.triu(U), np.triu(factor))]
+        return max(_relative(a, b) for a, b in pairs)
+
+    def _check_point(self) -> Tuple[np.ndarray, np.ndarray]:
+        """A fixed configuration inside the limits and a fixed wrench."""
         model = self.model
         lo = np.where(np.isfinite(model.lower), model.lower, -1.0)
         hi = np.where(np.isfinite(model.upper), model.upper, 1.0)
         q = lo + (hi - lo) * np.linspace(0.35, 0.65, model.nq)
-        w = np.array([3.0, -2.0, 5.0, 0.4, -0.3, 0.2])
+        return q, np.array([3.0, -2.0, 5.0, 0.4, -0.3, 0.2])
+
+    def _difference(self, native: Any) -> float:
+        """The largest difference between the compiled and the Python terms at a fixed
+        configuration inside the limits and a fixed wrench, relative to max(1, their size)."""
+        q, w = self._check_point()
         t = native.terms(q, w, self.man.p_target, self.man._RtT)
         ref, e, Je = self.python(q, w)
-        err = 0.0
-        for a, b in zip(t, (*ref, e, Je)):
-            b = np.asarray(b)
-            scale = max(1.0, float(np.abs(b).max(initial=0.0)))
-            err = max(err, float(np.abs(np.asarray(a) - b).max(initial=0.0)) / scale)
-        return err
+        return max(_relative(a, b) for a, b in zip(t, (*ref, e, Je)))
+
+
+def _relative(a: Any, b: Any) -> float:
+    """max |a - b| relative to max(1, max |b|)."""
+    b = np.asarray(b, dtype=float)
+    scale = max(1.0, float(np.abs(b).max(initial=0.0)))
+    return float(np.abs(np.asarray(a, dtype=float) - b).max(initial=0.0)) / scale

@@ -2,8 +2,12 @@
 // loadopt_ros/manifold.py it mirrors, so that the two can be read side by side.
 #include "follow_terms.hpp"
 
+#include <cmath>
 #include <stdexcept>
 #include <string>
+
+#include <Eigen/Cholesky>
+#include <Eigen/LU>
 
 #include <pinocchio/algorithm/frames.hpp>
 #include <pinocchio/algorithm/jacobian.hpp>
@@ -11,6 +15,7 @@
 #include <pinocchio/spatial.hpp>
 #include <pybind11/eigen.h>
 #include <pybind11/numpy.h>
+#include <pybind11/stl.h>
 
 namespace loadopt {
 
@@ -98,12 +103,74 @@ void FollowTerms::compute(const Eigen::Ref<const Eigen::VectorXd>& q,
   const Eigen::Matrix3d JlRt = Jl * Re.transpose();
   Je.topRows<3>() = J.topRows<3>();
   Je.bottomRows<3>().noalias() = JlRt * J.bottomRows<3>();
+  if (!fixed_.empty()) held_steps();
+}
+
+void FollowTerms::set_held(const std::vector<int>& fixed, double cos_min, double damping,
+                           double gain) {
+  if (!fixed.empty() && static_cast<int>(fixed.size()) != n_ - 1) {
+    throw std::invalid_argument("native follow terms: " + std::to_string(fixed.size()) +
+                                " held rows, the null direction needs n - 1 = " +
+                                std::to_string(n_ - 1));
+  }
+  for (int k : fixed) {
+    if (k < 0 || k > 5) {
+      throw std::invalid_argument("native follow terms: pose component " + std::to_string(k) +
+                                  " is not in 0..5");
+    }
+  }
+  fixed_ = fixed;
+  cos_min_ = cos_min;
+  damping_ = damping;
+  gain_ = gain;
+  const int m = static_cast<int>(fixed_.size());
+  Jf_.resize(m, n_);
+  ef_.resize(m);
+  rhs_ = Eigen::MatrixXd::Zero(m, m + 1);
+  rhs_.rightCols(m).setIdentity();
+  t.resize(n_);
+  dq_t.resize(n_);
+  U.resize(m, m);
+}
+
+// descent.null_direction, then follower._pose_correction's first solve
+void FollowTerms::held_steps() {
+  const int m = static_cast<int>(fixed_.size());
+  for (int i = 0; i < m; ++i) {
+    Jf_.row(i) = Je.row(fixed_[i]);
+    ef_[i] = e[fixed_[i]];
+  }
+  top = std::sqrt(Jf_.squaredNorm());
+  valid = false;
+  const Eigen::PartialPivLU<Eigen::MatrixXd> lu(Jf_.leftCols(m));
+  bool singular = false;
+  for (int i = 0; i < m; ++i) singular = singular || lu.matrixLU()(i, i) == 0.0;
+  if (!singular) {
+    rhs_.col(0) = -Jf_.col(m);
+    const Eigen::MatrixXd x = lu.solve(rhs_);
+    const double nt = std::sqrt(1.0 + x.col(0).squaredNorm());
+    const double fro = std::sqrt(x.rightCols(m).squaredNorm());
+    if (std::isfinite(nt) && std::isfinite(fro) && fro > 0.0 && !(1.0 < cos_min_ * nt)) {
+      t.head(m) = x.col(0) / nt;
+      t[m] = 1.0 / nt;
+      lower = 1.0 / fro;
+      valid = true;
+    }
+  }
+  Eigen::MatrixXd A = Jf_ * Jf_.transpose();
+  A.diagonal().array() += damping_;
+  const Eigen::LLT<Eigen::MatrixXd> llt(A);
+  chol_ok = llt.info() == Eigen::Success;
+  if (chol_ok) {
+    dq_t.noalias() = -gain_ * (Jf_.transpose() * llt.solve(ef_));
+    U = llt.matrixU();
+  }
 }
 
 namespace {
 
-// (G, dG, a, da, tau, dtau, p, R, J, e, Je) at q: statics.LoadTerms' nine fields in their
-// order, then the task error and its Jacobian
+// (G, dG, a, da, tau, dtau, p, R, J, e, Je, held) at q: statics.LoadTerms' nine fields in
+// their order, the task error and its Jacobian, then the held rows' outputs (None without)
 pybind11::tuple terms(FollowTerms& self, const Eigen::VectorXd& q,
                       const Eigen::Matrix<double, 6, 1>& w, const Eigen::Vector3d& p_target,
                       const Eigen::Matrix3d& R_target_T) {
@@ -118,9 +185,20 @@ pybind11::tuple terms(FollowTerms& self, const Eigen::VectorXd& q,
   }
   const Eigen::VectorXd tau = self.G + self.a;
   const RowMatrixXd dtau = self.dG + self.da;
+  pybind11::object held = pybind11::none();
+  if (self.has_held()) {
+    // (t or None, lower, top, dq_t or None, U or None)
+    pybind11::object t = pybind11::none(), dq = pybind11::none(), U = pybind11::none();
+    if (self.valid) t = pybind11::cast(self.t);
+    if (self.chol_ok) {
+      dq = pybind11::cast(self.dq_t);
+      U = pybind11::cast(RowMatrixXd(self.U));
+    }
+    held = pybind11::make_tuple(t, self.lower, self.top, dq, U);
+  }
   return pybind11::make_tuple(self.G, RowMatrixXd(self.dG), self.a, RowMatrixXd(self.da), tau,
                               dtau, self.p, RowMatrixXd(self.R), RowMatrixXd(self.J),
-                              Eigen::VectorXd(self.e), RowMatrixXd(self.Je));
+                              Eigen::VectorXd(self.e), RowMatrixXd(self.Je), held);
 }
 
 }  // namespace
@@ -131,6 +209,8 @@ void bind_follow_terms(pybind11::module_& mod) {
       .def(py::init<std::shared_ptr<Kinematics>, const Eigen::MatrixXd&>(),
            py::arg("kinematics"), py::arg("ancestor"))
       .def_property_readonly("nq", &FollowTerms::nq)
+      .def("set_held", &FollowTerms::set_held, py::arg("fixed"), py::arg("cos_min"),
+           py::arg("damping"), py::arg("gain"))
       .def("terms", &terms, py::arg("q"), py::arg("wrench"), py::arg("p_target"),
            py::arg("R_target_T"));
 }

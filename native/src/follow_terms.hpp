@@ -13,9 +13,18 @@
 //   p, R, J             the TCP pose and LOCAL_WORLD_ALIGNED Jacobian in base axes
 //   e, Je               e = [p - p*, log3(R R*^T)], Je = [J_lin; Jlog3(Re) Re^T J_ang]
 // w = [F; M] (N, N m) in base axes, the wrench the tool exerts on its environment.
+// With held rows set (set_held: m = n - 1 held pose components), also the cycle's first steps
+// on them (loadopt_ros/online/descent.py null_direction, follower.py _pose_correction):
+//   t, lower            the unit null direction of Jf = [B b] with t[m] > 0 from one LU solve
+//                       B x = -b, and 1 / ||B^-1||_F (valid = false where the Python returns None)
+//   top                 ||Jf||_F
+//   dq_t, U             -gain Jf^T (Jf Jf^T + damping I)^-1 e_f and the upper Cholesky factor
+//                       (the damping without its extra term: what the caller uses only where
+//                       lower shows sigma_min(Jf) >= SIGMA_DAMP; chol_ok = false if it failed)
 #pragma once
 
 #include <memory>
+#include <vector>
 
 #include <Eigen/Core>
 #include <pinocchio/multibody.hpp>
@@ -36,6 +45,11 @@ class FollowTerms {
   void compute(const Eigen::Ref<const Eigen::VectorXd>& q, const Eigen::Matrix<double, 6, 1>& w,
                const Eigen::Vector3d& p_target, const Eigen::Matrix3d& R_target_T);
 
+  // The held rows (pose components 0..5, n - 1 of them), the COS_MIN of the null direction,
+  // the pose correction's damping and gain; an empty ``fixed`` turns the held outputs off.
+  void set_held(const std::vector<int>& fixed, double cos_min, double damping, double gain);
+  bool has_held() const { return !fixed_.empty(); }
+
   int nq() const { return n_; }
 
   // the outputs of the last compute
@@ -45,8 +59,18 @@ class FollowTerms {
   Eigen::Matrix3d R;
   Matrix6Xd J, Je;
   Vector6d e;
+  bool valid = false, chol_ok = false;  // the held outputs (see above)
+  Eigen::VectorXd t, dq_t;
+  double lower = 0.0, top = 0.0;
+  Eigen::MatrixXd U;
 
  private:
+  void held_steps();
+  std::vector<int> fixed_;
+  double cos_min_ = 0.2, damping_ = 0.0, gain_ = 1.0;
+  Eigen::MatrixXd Jf_, rhs_;
+  Eigen::VectorXd ef_;
+
   std::shared_ptr<const Kinematics> kin_;
   pinocchio::Data data_;
   Eigen::MatrixXd ancestor_;
