@@ -96,8 +96,8 @@ class CycleTerms:
         the check configuration (off, with a warning, where they differ by more than
         CHECK_TOL)."""
         native = self.native
-        if native is None or len(fixed) != self.model.nq - 1:
-            return
+        if native is None or len(fixed) != self.model.nq - 1 or not hasattr(native, "set_held"):
+            return  # (an extension built before set_held: the terms only)
         native.set_held([int(k) for k in fixed], COS_MIN, float(damping), float(gain))
         err = self._held_difference(fixed, damping, gain)
         if not err <= CHECK_TOL:
