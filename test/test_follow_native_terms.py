@@ -162,6 +162,55 @@ def test_compiled_held_steps_against_numpy(name: str) -> None:
 
 
 @pytest.mark.parametrize("name", list(ROBOTS))
+def test_compiled_linear_reprojection_equals_the_python_one(name: str) -> None:
+    """The compiled first-order re-projection (from the cycle's compiled e, Je and factor)
+    against the follower's Python one on the same cycle: q2 and e2 within 1e-12, the same
+    clipping, None for the same moves (beyond LINEAR_STEP), and None from the compiled call
+    where the correction pushes a joint past its limit (the Python active set takes it)."""
+    _need_native()
+    from loadopt_ros.online import FollowSession, FollowSettings
+    from loadopt_ros.online.correction import LINEAR_STEP
+
+    model = _model(name)
+    rng = np.random.default_rng(zlib.crc32(f"linear/{name}".encode()))
+    compared = 0
+    for _ in range(30):
+        q = random_q(model, rng, 0.2)
+        p, quat = model.tcp_pose(q)
+        task = LoadTask(position=p, orientation=quat, wrench=np.zeros(6), q_init=q)
+        f = FollowSession(model, task, FollowSettings()).follower
+        p_off, quat_off = model.tcp_pose(q + 1e-8 * rng.normal(size=q.size))
+        f.set_target(p_off, quat_off)
+        f.step(q, np.zeros(6))  # the cycle's compiled outputs at q
+        if f.man.fixed.size != model.nq - 1:  # 6 held rows of 6 joints: no held outputs
+            assert not f._compiled_cycle
+            return
+        if not f._compiled_cycle:
+            continue
+        for scale in (1e-9, 5e-8, 3e-7):
+            dq_t = scale * rng.uniform(-1.0, 1.0, q.size)
+            got = f._linear_reprojection(q, dq_t, f.man.fixed)
+            clipped = f._clipped
+            f._compiled_cycle = False
+            want = f._linear_reprojection(q, dq_t, f.man.fixed)
+            f._compiled_cycle = True
+            assert (got is None) == (want is None)
+            if want is None:
+                assert scale > LINEAR_STEP / 2  # only a move beyond the linear range
+                continue
+            assert got is not None
+            compared += 1
+            assert float(np.abs(got[0] - want[0]).max()) <= 1e-12
+            assert float(np.abs(got[1] - want[1]).max()) <= 1e-12
+            assert clipped == f._clipped
+    assert compared >= 20
+    # every joint at both its limits (lo = hi = q): the correction (the target is 1e-8 off)
+    # pushes a joint past one, and the compiled call declines
+    native = f._terms.native
+    assert native.linear_reprojection(q, np.zeros(q.size), q, q, f._vdt, LINEAR_STEP) is None
+
+
+@pytest.mark.parametrize("name", list(ROBOTS))
 def test_compiled_terms_equal_the_python_path(name: str) -> None:
     _need_native()
     model = _model(name)

@@ -20,6 +20,7 @@ from ..manifold import TaskManifold
 
 from .descent import spd_solve_factor
 from .distance_bound import DistanceBound
+from .native_terms import CycleTerms
 from .settings import FollowSettings
 
 if TYPE_CHECKING:
@@ -65,6 +66,8 @@ class Corrections:
     _sigma: float
     _clipped: bool
     _J_next: np.ndarray
+    _compiled_cycle: bool  # this cycle's null direction and pose correction were compiled
+    _terms: CycleTerms  # the compiled call (native_terms.py)
 
     def _pose_correction(
         self, Jf: np.ndarray, ef: np.ndarray, sig2: Optional[float] = None
@@ -231,6 +234,16 @@ class Corrections:
         revolute and prismatic joints), 1e-12 for 7 joints and a 1 m reach."""
         if not f.size:
             return None
+        if self._compiled_cycle and self._held_sigma >= SIGMA_DAMP * (1.0 + SKIP_MARGIN):
+            # the compiled call's (native_terms.py): the same steps from its e, Je and factor
+            native = self._terms.native
+            assert native is not None  # _compiled_cycle: this cycle's held outputs came from it
+            out = native.linear_reprojection(q, dq_t, self.lo, self.hi, self._vdt, LINEAR_STEP)
+            if out is not None:  # None: a joint pushed past its limit (the active set below)
+                if not out[0]:
+                    return None
+                self._clipped = out[3]
+                return out[1], out[2]
         if _count(np.abs(dq_t) > LINEAR_STEP):
             return None
         e, Je = self._e0, self._Je0

@@ -49,7 +49,8 @@ at most LINEAR_STEP) the re-projection from the kinematics at q to first order
 these leave whole calls out, each within 1e-12 of what it replaces (test_online_fast_cycle.py).
 The load terms, e and Je at q come from one compiled call where the extension is built, and
 with them, for n - 1 held rows, the LU null direction and the first pose correction with its
-Cholesky factor (``_compiled_start``; native_terms.py; within 1e-9 of the Python path,
+Cholesky factor (``_compiled_start``), and from these the at-rest first-order re-projection
+(``_linear_reprojection``'s compiled branch; native_terms.py; within 1e-9 of the Python path,
 test_follow_native_terms.py).
 """
 
@@ -150,6 +151,7 @@ class Follower(Corrections):
         m = f.size
         # (Jf, lam, the Cholesky factor of Jf Jf^T + lam I) of the last pose correction solve
         self._factor: Optional[tuple] = None
+        self._compiled_cycle = False  # this cycle's first steps came from the compiled call
         self._null_rhs = np.hstack((np.zeros((m, 1)), np.eye(m))) if m == self.n - 1 else None
         joints = list(model.joint_names) * 2
         self._names = (
@@ -183,6 +185,7 @@ class Follower(Corrections):
         self.held_jacobian = Jf  # the held rows at q (the session's limiter keeps the pose)
         self._e0, self._Je0 = e, Je  # the linear re-projection's model at q
         start = self._compiled_start(Jf)
+        self._compiled_cycle = start is not None
         if start is None:
             N, sig2 = self._null_space(Jf)  # n x d; sigma_min(Jf)^2 or a lower bound
             dq0 = None

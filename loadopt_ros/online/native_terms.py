@@ -10,7 +10,10 @@ is what lowers the node's CPU per cycle. With the held rows set (``set_held``: n
 components, the follower's usual case) the same call also gives the cycle's first steps on them
 (``held``): the null direction of descent.null_direction by one LU solve with its lower bound of
 sigma_min, ||Jf||_F, and the pose correction -gain Jf^T (Jf Jf^T + damping I)^-1 e_f with its
-Cholesky factor (follower.py takes them where the lower bound decides, as it does in Python).
+Cholesky factor (follower.py takes them where the lower bound decides, as it does in Python);
+from that call's e, Je and factor, ``linear_reprojection`` gives correction.py's at-rest
+first-order re-projection in one more call (None where the correction pushes a joint past its
+limit: the Python active set takes that cycle).
 
 ``CycleTerms.at`` takes the compiled call where ``_native_ik`` allows compiled kinematics for
 the model (the extension built, ``LOADOPT_NATIVE`` not ``0``, the plain layout, the compiled

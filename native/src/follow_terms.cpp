@@ -159,12 +159,53 @@ void FollowTerms::held_steps() {
   }
   Eigen::MatrixXd A = Jf_ * Jf_.transpose();
   A.diagonal().array() += damping_;
-  const Eigen::LLT<Eigen::MatrixXd> llt(A);
-  chol_ok = llt.info() == Eigen::Success;
+  llt_.compute(A);
+  chol_ok = llt_.info() == Eigen::Success;
   if (chol_ok) {
-    dq_t.noalias() = -gain_ * (Jf_.transpose() * llt.solve(ef_));
-    U = llt.matrixU();
+    dq_t.noalias() = -gain_ * (Jf_.transpose() * llt_.solve(ef_));
+    U = llt_.matrixU();
   }
+}
+
+// follower.py _linear_reprojection with _boxed_correction (its usual path: no joint pushed past
+// its limit by the correction, the damping without an extra term, the last factor again)
+int FollowTerms::linear_reprojection(const Eigen::Ref<const Eigen::VectorXd>& q,
+                                     const Eigen::Ref<const Eigen::VectorXd>& dq,
+                                     const Eigen::Ref<const Eigen::VectorXd>& lo,
+                                     const Eigen::Ref<const Eigen::VectorXd>& hi,
+                                     const Eigen::Ref<const Eigen::VectorXd>& vdt,
+                                     double linear_step) {
+  if ((dq.array().abs() > linear_step).any()) return 0;
+  const int m = static_cast<int>(fixed_.size());
+  const Vector6d e1 = e + Je * dq;
+  Eigen::VectorXd ec(m);
+  for (int i = 0; i < m; ++i) ec[i] = e1[fixed_[i]];
+  const Eigen::VectorXd q1 = q + dq;
+  const Eigen::VectorXd lo_p = lo.cwiseMin(q), hi_p = hi.cwiseMax(q);
+  const Eigen::VectorXd room_lo = (lo_p - q1).cwiseMin(0.0);
+  const Eigen::VectorXd room_hi = (hi_p - q1).cwiseMax(0.0);
+  const Eigen::VectorXd dq_c = -gain_ * (Jf_.transpose() * llt_.solve(ec));
+  if ((dq_c.array() > room_hi.array()).any() || (dq_c.array() < room_lo.array()).any()) {
+    return -1;
+  }
+  const Eigen::VectorXd blo = (q - vdt).cwiseMax(lo_p), bhi = (q + vdt).cwiseMin(hi_p);
+  double c = 1.0;
+  for (int i = 0; i < n_; ++i) {
+    double r = 1.0;
+    if (dq_c[i] > 0) {
+      r = (bhi[i] - q1[i]) / dq_c[i];
+    } else if (dq_c[i] < 0) {
+      r = (blo[i] - q1[i]) / dq_c[i];
+    }
+    c = r < c ? r : c;
+  }
+  c = c > 0.0 ? c : 0.0;
+  clipped = c < 1.0;
+  q2 = q1 + c * dq_c;
+  const Eigen::VectorXd d = q2 - q;
+  if ((d.array().abs() > linear_step).any()) return 0;
+  e2 = e + Je * d;
+  return 1;
 }
 
 namespace {
@@ -209,6 +250,24 @@ void bind_follow_terms(pybind11::module_& mod) {
       .def(py::init<std::shared_ptr<Kinematics>, const Eigen::MatrixXd&>(),
            py::arg("kinematics"), py::arg("ancestor"))
       .def_property_readonly("nq", &FollowTerms::nq)
+      .def(
+          "linear_reprojection",
+          [](FollowTerms& self, const Eigen::VectorXd& q, const Eigen::VectorXd& dq,
+             const Eigen::VectorXd& lo, const Eigen::VectorXd& hi, const Eigen::VectorXd& vdt,
+             double linear_step) -> py::object {
+            const int n = self.nq();
+            if (!self.has_held() || q.size() != n || dq.size() != n || lo.size() != n ||
+                hi.size() != n || vdt.size() != n) {
+              throw std::invalid_argument("native follow terms: linear_reprojection needs held "
+                                          "rows and n values per argument");
+            }
+            const int status = self.linear_reprojection(q, dq, lo, hi, vdt, linear_step);
+            if (status < 0) return py::none();
+            if (status == 0) return py::make_tuple(false);
+            return py::make_tuple(true, self.q2, Eigen::VectorXd(self.e2), self.clipped);
+          },
+          py::arg("q"), py::arg("dq_t"), py::arg("lo"), py::arg("hi"), py::arg("vdt"),
+          py::arg("linear_step"))
       .def("set_held", &FollowTerms::set_held, py::arg("fixed"), py::arg("cos_min"),
            py::arg("damping"), py::arg("gain"))
       .def("terms", &terms, py::arg("q"), py::arg("wrench"), py::arg("p_target"),

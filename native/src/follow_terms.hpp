@@ -26,6 +26,7 @@
 #include <memory>
 #include <vector>
 
+#include <Eigen/Cholesky>
 #include <Eigen/Core>
 #include <pinocchio/multibody.hpp>
 #include <pybind11/pybind11.h>
@@ -50,6 +51,19 @@ class FollowTerms {
   void set_held(const std::vector<int>& fixed, double cos_min, double damping, double gain);
   bool has_held() const { return !fixed_.empty(); }
 
+  // follower.py _linear_reprojection from the last compute with held rows (its e, Je and
+  // Cholesky factor; the caller checks that the damping had no extra term): 0 where a move
+  // leaves linear_step (the Python returns None), 1 with q2, e2 and clipped set, -1 where the
+  // correction pushes a joint past its limit (the Python active set: the caller takes it).
+  int linear_reprojection(const Eigen::Ref<const Eigen::VectorXd>& q,
+                          const Eigen::Ref<const Eigen::VectorXd>& dq_t,
+                          const Eigen::Ref<const Eigen::VectorXd>& lo,
+                          const Eigen::Ref<const Eigen::VectorXd>& hi,
+                          const Eigen::Ref<const Eigen::VectorXd>& vdt, double linear_step);
+  Eigen::VectorXd q2;
+  Vector6d e2;
+  bool clipped = false;
+
   int nq() const { return n_; }
 
   // the outputs of the last compute
@@ -69,6 +83,7 @@ class FollowTerms {
   std::vector<int> fixed_;
   double cos_min_ = 0.2, damping_ = 0.0, gain_ = 1.0;
   Eigen::MatrixXd Jf_, rhs_;
+  Eigen::LLT<Eigen::MatrixXd> llt_;
   Eigen::VectorXd ef_;
 
   std::shared_ptr<const Kinematics> kin_;
