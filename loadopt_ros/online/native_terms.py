@@ -99,8 +99,10 @@ class CycleTerms:
         the check configuration (off, with a warning, where they differ by more than
         CHECK_TOL)."""
         native = self.native
-        if native is None or len(fixed) != self.model.nq - 1 or not hasattr(native, "set_held"):
-            return  # (an extension built before set_held: the terms only)
+        if native is None or len(fixed) != self.model.nq - 1:
+            return
+        if not (hasattr(native, "set_held") and hasattr(native, "linear_reprojection")):
+            return  # an extension built before these: the terms only
         native.set_held([int(k) for k in fixed], COS_MIN, float(damping), float(gain))
         err = self._held_difference(fixed, damping, gain)
         if not err <= CHECK_TOL:
