@@ -5,6 +5,7 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include "follow_terms.hpp"
 #include "ik_kernel.hpp"
 #include "trace_module.hpp"
 
@@ -98,4 +99,5 @@ PYBIND11_MODULE(_native, mod) {
            py::arg("R_target_T"));
   loadopt::bind_trace(mod);  // the compiled self-motion trace (trace_module.cpp)
   loadopt::bind_refine(mod);
+  loadopt::bind_follow_terms(mod);  // follow_terms.cpp
 }
