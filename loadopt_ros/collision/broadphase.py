@@ -12,7 +12,7 @@ geometry b it is n . c_b - h - r_b <= d, the signed distance of b's sphere from 
 that is left out (against coal called on every pair).
 """
 
-from typing import Any, List
+from typing import Any, List, Optional
 
 import numpy as np
 
@@ -99,10 +99,13 @@ class MotionBounds:
     ) -> None:
         self.L, self.usable = _pair_levers(model, joint, centres, radii, I, J)
 
-    def lower(self, q: Vector, Qref: Any, dref: Vector) -> Vector:
+    def lower(self, q: Vector, Qref: Any, dref: Vector, rows: Optional[Any] = None) -> Vector:
         """Returns dref - L |q - Qref| per pair (m): a lower bound of each pair's distance at q
-        from its distance dref at Qref (pairs x nv; -inf where dref is -inf)."""
-        return dref - np.einsum("kj,kj->k", self.L, np.abs(q - Qref))
+        from its distance dref at Qref (pairs x nv; -inf where dref is -inf); with ``rows``
+        (pair indices) for those pairs only, in that order (the same figures)."""
+        if rows is None:
+            return dref - np.einsum("kj,kj->k", self.L, np.abs(q - Qref))
+        return dref[rows] - np.einsum("kj,kj->k", self.L[rows], np.abs(q - Qref[rows]))
 
 
 def _joint_kind(jm: Any) -> str:

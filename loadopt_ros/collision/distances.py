@@ -35,16 +35,12 @@ class Clearance(NamedTuple):
 # ------------------------------------------------------------------ obstacles
 
 
-def _cross(a: Matrix, b: Matrix) -> Matrix:
-    """Row-wise a x b of k x 3 arrays (np.cross costs several times more at these sizes)."""
-    return np.stack(
-        (
-            a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1],
-            a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2],
-            a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0],
-        ),
-        axis=1,
-    )
+def _cross(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
+    """a x b over the last axis (3) of arrays that broadcast (np.cross costs several times more
+    at these sizes)."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack((a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0), axis=-1)
 
 
 class PairSet:
@@ -56,7 +52,7 @@ class PairSet:
     interpenetrate keep ``pair_rule.REDUCED_MARGIN``, ``CollisionModel.self_pair_set``)."""
 
     _key: Optional[bytes]  # the q of the cached distances
-    _guesses: Optional[List[Tuple[Any, Any]]]  # coal's first warm starts (``fresh``)
+    _guesses: Optional[Any]  # a GeometryData holding coal's first requests (``fresh``)
     _jac: Optional[Matrix]  # the Jacobian at the cached q, once asked for
 
     def __init__(
@@ -128,15 +124,16 @@ class PairSet:
         the result its request kept from the pair's previous query, so a distance moves in its last
         bits with the queries before it; a PairSet kept for the next solve starts every solve from
         the same guesses, so that a solve's answer depends on its inputs only (a study worker, a
-        replay and a node that solved other requests before give the same bits)."""
-        requests = list(self.gdata.collisionRequests) + list(self.gdata.distanceRequests)
-        if self._guesses is None:  # first solve: the guesses as pinocchio made them
-            self._guesses = [
-                (r.cached_gjk_guess.copy(), r.cached_support_func_guess.copy()) for r in requests
-            ]
-        else:
-            for req, (g, sf) in zip(requests, self._guesses):
-                req.cached_gjk_guess, req.cached_support_func_guess = g, sf
+        replay and a node that solved other requests before give the same bits). The requests
+        (guesses included) are kept as whole vectors in a spare GeometryData and copied back in
+        C++ (0.8 ms -> 5 us per solve for yumi's 378 pairs, against a Python loop over them)."""
+        if self._guesses is None:  # first solve: the requests as they are now, kept aside
+            self._guesses = pin.GeometryData(self.geom)
+            self._guesses.collisionRequests = self.gdata.collisionRequests
+            self._guesses.distanceRequests = self.gdata.distanceRequests
+        else:  # the kept requests back: two C++ vector copies, no Python loop over the pairs
+            self.gdata.collisionRequests = self._guesses.collisionRequests
+            self.gdata.distanceRequests = self._guesses.distanceRequests
         self._key = None  # no distances cached from the previous solve either
         self._forget_far()
         return self
@@ -193,12 +190,12 @@ class PairSet:
             pin.forwardKinematics(m, data, self.model.to_pinocchio(q))
             pin.updateGeometryPlacements(m, data, self.geom, self.gdata)
             d = self._bounds(data)
-            cand = d < thr
+            cand = np.flatnonzero(d < thr)
             qv = np.asarray(q, dtype=float)
-            lb = self._motion.lower(qv, self._qref, self._dref)
-            far = cand & (lb >= thr)
-            d[far] = lb[far]  # >= thr > the sphere bound
-            near = np.flatnonzero(cand & ~far)
+            lb = self._motion.lower(qv, self._qref, self._dref, cand)  # of the candidates only
+            far = lb >= thr[cand]
+            d[cand[far]] = lb[far]  # >= thr > the sphere bound
+            near = cand[~far]
             self._near = near.tolist()
             geom, gdata = self.geom, self.gdata
             for k in self._near:
@@ -251,11 +248,11 @@ class PairSet:
         for k in near:
             r = results[k]
             out += (r.normal, r.getNearestPoint2(), r.getNearestPoint1())
-        W = np.array(out).reshape(-1, 3, 3)  # pairs x (n, p2, p1) x 3
+        W = np.concatenate(out).reshape(-1, 3, 3)  # pairs x (n, p2, p1) x 3
         N = W[:, 0]
         nv = N.dot(Jw[:3])
         # (p2 x n, p1 x n) . w of every pair in one product: pairs x 2 x nv
-        A = _cross(W[:, 1:].reshape(-1, 3), np.repeat(N, 2, axis=0)).dot(Jw[3:])
+        A = _cross(W[:, 1:], N[:, None, :]).reshape(-1, 3).dot(Jw[3:])
         A = A.reshape(len(near), 2, -1)
         idx = np.asarray(near, dtype=int)
         row2 = (nv + A[:, 0]) * self._S2[idx]
