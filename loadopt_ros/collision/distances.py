@@ -35,12 +35,15 @@ class Clearance(NamedTuple):
 # ------------------------------------------------------------------ obstacles
 
 
+_NEXT, _PREV = np.array([1, 2, 0]), np.array([2, 0, 1])  # (a x b)_i = a_i+1 b_i+2 - a_i+2 b_i+1
+
+
 def _cross(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
-    """a x b over the last axis (3) of arrays that broadcast (np.cross costs several times more
-    at these sizes)."""
-    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
-    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
-    return np.stack((a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0), axis=-1)
+    """a x b over the last axis (3) of arrays that broadcast: the same products and differences
+    as the formula, in 7 array operations (np.take of the components; slices and a stack cost
+    about twice as much here, np.cross more)."""
+    take = np.take
+    return take(a, _NEXT, -1) * take(b, _PREV, -1) - take(a, _PREV, -1) * take(b, _NEXT, -1)
 
 
 class PairSet:
