@@ -29,7 +29,7 @@ target_compile_definitions(loadopt_pinocchio INTERFACE
 target_link_libraries(loadopt_pinocchio INTERFACE
   "${PINOCCHIO_DEFAULT_LIBRARY}" Eigen3::Eigen Boost::serialization)
 
-pybind11_add_module(_native MODULE src/module.cpp src/ik_kernel.cpp)
+pybind11_add_module(_native MODULE src/module.cpp src/ik_kernel.cpp src/collision_rows.cpp)
 target_link_libraries(_native PRIVATE loadopt_pinocchio)
 # No -march and no FP contraction: the same instructions, so the same answers, on every x86-64 CPU.
 target_compile_options(_native PRIVATE -ffp-contract=off -fno-fast-math)

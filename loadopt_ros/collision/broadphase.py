@@ -63,11 +63,19 @@ class SphereBounds:
         self._pn, self._ph = np.array(n).reshape(-1, 3), np.array(h)
         self._rother = r[self._pother]
 
-    def __call__(self, data: Any) -> Vector:
+    def __call__(self, data: Any, native: Any = None) -> Vector:
         """Returns the bound of every pair (m) at the joint placements of ``data`` (pinocchio Data
         after forwardKinematics). ``oMi.tolist()``: iterating pinocchio's vector wrapper directly
-        costs ~6 us more for 8 joints."""
-        H = np.array([M.homogeneous for M in data.oMi.tolist()])[self._joint]
+        costs ~6 us more for 8 joints. ``native``: ``loadopt_ros._native.sphere_bounds`` (the
+        same formula in C++, one call instead of ~15 array operations; the same bounds within a
+        few ulps), None for numpy."""
+        Hj = np.array([M.homogeneous for M in data.oMi.tolist()])
+        if native is not None:
+            return native(
+                Hj, self._joint, self.centres, self._I, self._J, self._rr, self._pk,
+                self._pplane, self._pother, self._pn, self._ph, self._rother,
+            )  # fmt: skip
+        H = Hj[self._joint]
         centres = np.matmul(H, self._c1)[:, :3, 0]
         diff = centres[self._I] - centres[self._J]
         bound = np.sqrt(np.einsum("ij,ij->i", diff, diff)) - self._rr  # -inf with a half-space

@@ -3,6 +3,8 @@
 Conventions: see the package docstring (``loadopt_ros.collision``).
 """
 
+import importlib
+import os
 from typing import TYPE_CHECKING, Any, List, NamedTuple, Optional, Sequence, Tuple
 
 import numpy as np
@@ -18,6 +20,27 @@ if TYPE_CHECKING:
 CUTOFF = 0.05  # m
 SLACK = 1e-5  # m: admissibility tolerance on d >= margin (the refinement's SLSQP accuracy)
 GJK_TOLERANCE = 1e-9  # m: coal's GJK/EPA tolerance for the exact distances
+
+try:  # the compiled rows and bounds (native/src/collision_rows.cpp), by the module's computed
+    # name as in loadopt_ros/_native_ik.py (the extension is no .py file of the layer graph)
+    _NATIVE: Any = importlib.import_module(__name__.split(".")[0] + "._native")
+except Exception:  # not built: numpy
+    _NATIVE = None
+_PAIR_ROWS: Any = getattr(_NATIVE, "pair_rows", None)  # None: built before it had them
+_SPHERE_BOUNDS: Any = getattr(_NATIVE, "sphere_bounds", None)
+
+
+def _pair_rows() -> Any:
+    """``loadopt_ros._native.pair_rows``, or None for the numpy rows of ``PairSet._rows``: the
+    extension not built (or built before it had them) or ``LOADOPT_NATIVE=0``, the switch of
+    the compiled IK. Both give the same rows within a few ulps (sums in another order)."""
+    return None if os.environ.get("LOADOPT_NATIVE", "1") == "0" else _PAIR_ROWS
+
+
+def _sphere_bounds() -> Any:
+    """``loadopt_ros._native.sphere_bounds`` for ``SphereBounds.__call__``, or None (numpy), as
+    ``_pair_rows``."""
+    return None if os.environ.get("LOADOPT_NATIVE", "1") == "0" else _SPHERE_BOUNDS
 
 
 class Clearance(NamedTuple):
@@ -115,6 +138,7 @@ class PairSet:
                 req.gjk_tolerance = GJK_TOLERANCE  # the default 1e-6 leaves gradients too noisy
         self._key = None
         self._guesses = None
+        self._native_rows, self._native_bounds = _pair_rows(), _sphere_bounds()
         self._forget_far()
 
     def _forget_far(self) -> None:
@@ -138,6 +162,7 @@ class PairSet:
             self.gdata.collisionRequests = self._guesses.collisionRequests
             self.gdata.distanceRequests = self._guesses.distanceRequests
         self._key = None  # no distances cached from the previous solve either
+        self._native_rows, self._native_bounds = _pair_rows(), _sphere_bounds()
         self._forget_far()
         return self
 
@@ -177,7 +202,7 @@ class PairSet:
         m, d = self.model.pin_model, self.data
         pin.forwardKinematics(m, d, self.model.to_pinocchio(q))
         pin.updateGeometryPlacements(m, d, self.geom, self.gdata)
-        return self._bounds(d)
+        return self._bounds(d, self._native_bounds)
 
     def distances(self, q: ArrayLike) -> Vector:
         """Returns the signed distance of every pair whose broad-phase bound is below its margin +
@@ -192,7 +217,7 @@ class PairSet:
             m, data, thr = self.model.pin_model, self.data, self.margins + CUTOFF
             pin.forwardKinematics(m, data, self.model.to_pinocchio(q))
             pin.updateGeometryPlacements(m, data, self.geom, self.gdata)
-            d = self._bounds(data)
+            d = self._bounds(data, self._native_bounds)
             cand = np.flatnonzero(d < thr)
             qv = np.asarray(q, dtype=float)
             lb = self._motion.lower(qv, self._qref, self._dref, cand)  # of the candidates only
@@ -252,12 +277,14 @@ class PairSet:
             r = results[k]
             out += (r.normal, r.getNearestPoint2(), r.getNearestPoint1())
         W = np.concatenate(out).reshape(-1, 3, 3)  # pairs x (n, p2, p1) x 3
+        idx = np.asarray(near, dtype=np.int64)
+        if self._native_rows is not None:
+            return self._native_rows(W, Jw, self._S1, self._S2, idx)
         N = W[:, 0]
         nv = N.dot(Jw[:3])
         # (p2 x n, p1 x n) . w of every pair in one product: pairs x 2 x nv
         A = _cross(W[:, 1:], N[:, None, :]).reshape(-1, 3).dot(Jw[3:])
         A = A.reshape(len(near), 2, -1)
-        idx = np.asarray(near, dtype=int)
         row2 = (nv + A[:, 0]) * self._S2[idx]
         row1 = (nv + A[:, 1]) * self._S1[idx]
         return row2 - row1

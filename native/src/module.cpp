@@ -8,6 +8,9 @@
 #include "ik_kernel.hpp"
 
 namespace py = pybind11;
+namespace loadopt {
+void add_collision(py::module_& mod);  // collision_rows.cpp
+}
 using loadopt::IkKernel;
 using loadopt::Kinematics;
 using loadopt::Matrix6Xd;
@@ -91,4 +94,5 @@ PYBIND11_MODULE(_native, mod) {
            py::arg("p_target"), py::arg("R_target_T"))
       .def("error_jacobian", &error_jacobian, py::arg("q"), py::arg("p_target"),
            py::arg("R_target_T"));
+  loadopt::add_collision(mod);
 }
