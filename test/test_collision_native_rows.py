@@ -145,3 +145,50 @@ def test_bad_bound_arrays_are_errors():
         f(H, np.array([0, 2]), *ok[1:], e, e, e, np.zeros((0, 3)), z, z)
     with pytest.raises(ValueError, match="geometry index 3 outside 0..1"):
         f(H, ok[0], ok[1], np.array([3]), *ok[3:], e, e, e, np.zeros((0, 3)), z, z)
+
+
+@pytest.mark.skipif(D._motion_native() is None, reason="loadopt_ros._native without keep_far")
+@pytest.mark.parametrize("name", ["yumi", "panda", "ur5e_track"])
+def test_native_motion_bound_selects_the_numpy_pairs(models, name):
+    """Along walks of small steps (SLSQP's iterates) a PairSet with the compiled motion bound
+    and a sibling with the numpy one ask coal for the same pairs and give the same distances
+    (1e-12 m), and the motion bound proves pairs far on the way; every pair within the cutoff
+    is coal's all-pairs distance (1e-6 m apart, 1e-4 m for EPA's penetration depths)."""
+    from test_collision_broadphase import _all_pairs_coal
+
+    model = models[name]
+    rng = np.random.default_rng(34)
+    proved = 0
+    for ps in _sets(model, name):
+        ref = ps.sibling(ps.margin, ps.margins)
+        ref._native_motion = None
+        thr = ps.margins + collision.CUTOFF
+        for q in rng.uniform(model.lower + 0.3, model.upper - 0.3, size=(4, model.nq)):
+            for _ in range(15):
+                q = np.clip(q + rng.normal(scale=0.01, size=model.nq), model.lower, model.upper)
+                a, b = ps.distances(q).copy(), ref.distances(q)
+                assert ps._near == ref._near
+                assert np.abs(a - b).max() <= 1e-12
+                proved += int(np.sum(ps._lower_bounds(q) < thr)) - len(ps._near)
+                exact = _all_pairs_coal(ps, model, q)
+                inside, apart = exact < thr, exact > 0  # penetration depths: EPA, looser
+                assert np.allclose(a[inside & apart], exact[inside & apart], atol=1e-6)
+                assert np.allclose(a[inside], exact[inside], atol=1e-4)
+                assert np.all(a[~inside] >= thr[~inside])
+    assert proved > 0
+
+
+def test_bad_motion_arrays_are_errors():
+    native = D._motion_native()
+    if native is None:
+        pytest.skip("loadopt_ros._native without keep_far")
+    d, thr, L, q = np.zeros(3), np.ones(3), np.ones((3, 2)), np.zeros(2)
+    Q, dref = np.zeros((3, 2)), np.full(3, 2.0)
+    assert list(native.near_pairs(d, thr, L, q, Q, dref)) == []  # every pair proved far
+    assert np.array_equal(d, [2.0, 2.0, 2.0])
+    with pytest.raises(ValueError, match="d must be a writeable C-ordered float64 array of 3"):
+        native.near_pairs(np.zeros(3, dtype=np.float32), thr, L, q, Q, dref)
+    with pytest.raises(ValueError, match="Qref must be a writeable C-ordered float64 array"):
+        native.keep_far(np.array([0]), d, thr, np.ones(3), q, np.zeros((3, 2)).T, dref)
+    with pytest.raises(ValueError, match="pair index 3 outside 0..2"):
+        native.keep_far(np.array([3]), d, thr, np.ones(3), q, Q, dref)

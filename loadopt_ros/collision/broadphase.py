@@ -106,6 +106,7 @@ class MotionBounds:
         self, model: Any, joint: Any, centres: Any, radii: Any, I: ArrayLike, J: ArrayLike
     ) -> None:
         self.L, self.usable = _pair_levers(model, joint, centres, radii, I, J)
+        self.usable_f = self.usable.astype(float)  # for the compiled keep_far
 
     def lower(self, q: Vector, Qref: Any, dref: Vector, rows: Optional[Any] = None) -> Vector:
         """Returns dref - L |q - Qref| per pair (m): a lower bound of each pair's distance at q

@@ -37,6 +37,15 @@ def _pair_rows() -> Any:
     return None if os.environ.get("LOADOPT_NATIVE", "1") == "0" else _PAIR_ROWS
 
 
+def _motion_native() -> Any:
+    """``loadopt_ros._native`` when it has the motion bound's ``near_pairs`` and ``keep_far``
+    (the same selection as ``PairSet._near_pairs`` / ``_keep_far`` in numpy, the bound summed
+    in another order), or None, as ``_pair_rows``."""
+    if os.environ.get("LOADOPT_NATIVE", "1") == "0" or not hasattr(_NATIVE, "keep_far"):
+        return None
+    return _NATIVE
+
+
 def _sphere_bounds() -> Any:
     """``loadopt_ros._native.sphere_bounds`` for ``SphereBounds.__call__``, or None (numpy), as
     ``_pair_rows``."""
@@ -139,6 +148,7 @@ class PairSet:
         self._key = None
         self._guesses = None
         self._native_rows, self._native_bounds = _pair_rows(), _sphere_bounds()
+        self._native_motion = _motion_native()
         self._forget_far()
 
     def _forget_far(self) -> None:
@@ -163,6 +173,7 @@ class PairSet:
             self.gdata.distanceRequests = self._guesses.distanceRequests
         self._key = None  # no distances cached from the previous solve either
         self._native_rows, self._native_bounds = _pair_rows(), _sphere_bounds()
+        self._native_motion = _motion_native()
         self._forget_far()
         return self
 
@@ -218,12 +229,8 @@ class PairSet:
             pin.forwardKinematics(m, data, self.model.to_pinocchio(q))
             pin.updateGeometryPlacements(m, data, self.geom, self.gdata)
             d = self._bounds(data, self._native_bounds)
-            cand = np.flatnonzero(d < thr)
-            qv = np.asarray(q, dtype=float)
-            lb = self._motion.lower(qv, self._qref, self._dref, cand)  # of the candidates only
-            far = lb >= thr[cand]
-            d[cand[far]] = lb[far]  # >= thr > the sphere bound
-            near = cand[~far]
+            qv = np.ascontiguousarray(q, dtype=float)
+            near = self._near_pairs(d, thr, qv)
             self._near = near.tolist()
             geom, gdata = self.geom, self.gdata
             for k in self._near:
@@ -232,9 +239,27 @@ class PairSet:
             self._d, self._jac, self._key = d, None, key
         return self._d
 
+    def _near_pairs(self, d: Vector, thr: Vector, q: Vector) -> NDArray[np.intp]:
+        """The pairs (ascending) whose sphere bound d is below thr and that the motion bound
+        does not prove at or beyond it; d of the pairs it proves far becomes that bound (>= thr
+        > the sphere bound)."""
+        native = self._native_motion
+        if native is not None:
+            return native.near_pairs(d, thr, self._motion.L, q, self._qref, self._dref)
+        cand = np.flatnonzero(d < thr)
+        lb = self._motion.lower(q, self._qref, self._dref, cand)  # of the candidates only
+        far = lb >= thr[cand]
+        d[cand[far]] = lb[far]
+        return cand[~far]
+
     def _keep_far(self, q: Vector, d: Vector, near: NDArray[np.intp]) -> None:
         """Keeps (q, d) of the pairs ``near`` just computed exactly that are beyond the cutoff
         (``distances``)."""
+        native = self._native_motion
+        if native is not None:
+            thr = self.margins + CUTOFF
+            native.keep_far(near, d, thr, self._motion.usable_f, q, self._qref, self._dref)
+            return
         kept = near[(d[near] >= self.margins[near] + CUTOFF) & self._motion.usable[near]]
         if kept.size:
             self._qref[kept] = q

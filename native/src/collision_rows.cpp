@@ -1,5 +1,5 @@
-// The distance constraints' gradient rows and sphere bounds in C++ (loadopt_ros._native
-// .pair_rows, .sphere_bounds). The rows' formula,
+// The distance constraints' gradient rows, sphere bounds and motion bound in C++
+// (loadopt_ros._native .pair_rows, .sphere_bounds, .near_pairs, .keep_far). The rows' formula,
 // its conventions and the Python fallback are PairSet._rows in
 // loadopt_ros/collision/distances.py: for a pair with normal n (from geometry 1 to 2) and
 // witness points p1, p2 (world, m), row = n . (J_p2 - J_p1) over nv columns, where pinocchio's
@@ -10,6 +10,7 @@
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 #include <string>
@@ -163,6 +164,89 @@ py::array_t<double> sphere_bounds(const Array& H, const Index& joint, const Arra
   return out;
 }
 
+// A writeable C-ordered float64 array of the given shape, changed in place (no copy).
+py::array_t<double> inout(py::array a, const char* name, py::ssize_t rows, py::ssize_t cols) {
+  const bool ok = py::isinstance<py::array_t<double>>(a) && (a.flags() & py::array::c_style) &&
+                  a.writeable() && a.shape(0) == rows && (cols < 0 ? a.ndim() == 1
+                                                                   : a.ndim() == 2 &&
+                                                                         a.shape(1) == cols);
+  if (!ok) {
+    throw std::invalid_argument(std::string("motion bound: ") + name +
+                                " must be a writeable C-ordered float64 array of " +
+                                std::to_string(rows) +
+                                (cols < 0 ? "" : " x " + std::to_string(cols)) + ", got " +
+                                shape_of(a));
+  }
+  return py::reinterpret_borrow<py::array_t<double>>(a);
+}
+
+// PairSet.distances' motion bound (broadphase.MotionBounds owns it): for every pair k with
+// d[k] < thr[k] (d: the sphere bounds, changed in place), lb = dref[k] - sum_j L[k, j]
+// |q_j - Qref[k, j]|; where lb >= thr[k] the pair is far (d[k] = lb), else it is returned
+// among the pairs that need coal's exact distance (ascending).
+py::array_t<long long> near_pairs(py::array d_in, const Array& thr, const Array& L,
+                                  const Array& q, const Array& Qref, const Array& dref) {
+  const py::ssize_t pairs = thr.shape(0), nv = q.shape(0);
+  auto d_arr = inout(d_in, "d", pairs, -1);
+  auto d = d_arr.mutable_unchecked<1>();
+  if (thr.ndim() != 1 || q.ndim() != 1 || L.ndim() != 2 || L.shape(0) != pairs ||
+      L.shape(1) != nv || Qref.ndim() != 2 || Qref.shape(0) != pairs ||
+      Qref.shape(1) != nv || dref.ndim() != 1 || dref.shape(0) != pairs) {
+    throw std::invalid_argument("near_pairs: inconsistent array shapes");
+  }
+  auto t = thr.unchecked<1>();
+  auto l = L.unchecked<2>();
+  auto qq = q.unchecked<1>();
+  auto Q = Qref.unchecked<2>();
+  auto r = dref.unchecked<1>();
+  std::vector<long long> near;
+  for (py::ssize_t k = 0; k < pairs; ++k) {
+    if (!(d(k) < t(k))) continue;
+    double move = 0.0;
+    for (py::ssize_t j = 0; j < nv; ++j) move += l(k, j) * std::fabs(qq(j) - Q(k, j));
+    const double lb = r(k) - move;
+    if (lb >= t(k)) {
+      d(k) = lb;
+    } else {
+      near.push_back(k);
+    }
+  }
+  py::array_t<long long> out(static_cast<py::ssize_t>(near.size()));
+  std::copy(near.begin(), near.end(), out.mutable_data());
+  return out;
+}
+
+// PairSet._keep_far: the pairs ``near`` whose exact distance d is at or beyond thr and whose
+// motion bound is usable keep (q, d) as their reference (Qref, dref changed in place).
+void keep_far(const Index& near, const Array& d, const Array& thr, const Array& usable,
+              const Array& q, py::array Qref_in, py::array dref_in) {
+  const py::ssize_t pairs = thr.shape(0), nv = q.shape(0);
+  auto Q_arr = inout(Qref_in, "Qref", pairs, nv);
+  auto r_arr = inout(dref_in, "dref", pairs, -1);
+  auto Q = Q_arr.mutable_unchecked<2>();
+  auto r = r_arr.mutable_unchecked<1>();
+  if (d.ndim() != 1 || d.shape(0) != pairs || usable.ndim() != 1 ||
+      usable.shape(0) != pairs || near.ndim() != 1) {
+    throw std::invalid_argument("keep_far: inconsistent array shapes");
+  }
+  auto n = near.unchecked<1>();
+  auto dd = d.unchecked<1>();
+  auto t = thr.unchecked<1>();
+  auto u = usable.unchecked<1>();
+  auto qq = q.unchecked<1>();
+  for (py::ssize_t i = 0; i < n.shape(0); ++i) {
+    const long long k = n(i);
+    if (k < 0 || k >= pairs) {
+      throw std::invalid_argument("keep_far: pair index " + std::to_string(k) + " outside 0.." +
+                                  std::to_string(pairs - 1));
+    }
+    if (dd(k) >= t(k) && u(k) != 0.0) {
+      for (py::ssize_t j = 0; j < nv; ++j) Q(k, j) = qq(j);
+      r(k) = dd(k);
+    }
+  }
+}
+
 }  // namespace
 
 void add_collision(py::module_& mod) {
@@ -173,6 +257,12 @@ void add_collision(py::module_& mod) {
           py::arg("I"), py::arg("J"), py::arg("rr"), py::arg("pk"), py::arg("pplane"),
           py::arg("pother"), py::arg("pn"), py::arg("ph"), py::arg("rother"),
           "Sphere lower bounds of the pairs' distances (see broadphase.SphereBounds)");
+  mod.def("near_pairs", &near_pairs, py::arg("d"), py::arg("thr"), py::arg("L"), py::arg("q"),
+          py::arg("Qref"), py::arg("dref"),
+          "The candidate pairs the motion bound does not prove far (see PairSet.distances)");
+  mod.def("keep_far", &keep_far, py::arg("near"), py::arg("d"), py::arg("thr"),
+          py::arg("usable"), py::arg("q"), py::arg("Qref"), py::arg("dref"),
+          "Keeps the exact distances beyond the cutoff as motion-bound references");
 }
 
 }  // namespace loadopt
