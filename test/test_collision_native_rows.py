@@ -192,3 +192,25 @@ def test_bad_motion_arrays_are_errors():
         native.keep_far(np.array([0]), d, thr, np.ones(3), q, np.zeros((3, 2)).T, dref)
     with pytest.raises(ValueError, match="pair index 3 outside 0..2"):
         native.keep_far(np.array([3]), d, thr, np.ones(3), q, Q, dref)
+
+
+@pytest.mark.skipif(D._SPHERE_BOUNDS is None, reason="loadopt_ros._native without sphere_bounds")
+def test_prefiltered_collision_test_gives_coals_all_pairs_answer(models):
+    """yumi's 378 pairs take the sphere prefilter; its answers equal coal's all-pairs
+    computeCollisions (a sibling GeometryData) on random configurations and at half of each."""
+    import pinocchio as pin
+
+    model = models["yumi"]
+    ps = model.collision_model().self_pair_set(0.01)
+    assert len(ps.pairs) >= D.PREFILTER_PAIRS and ps._native_bounds is not None
+    ref = ps.sibling(ps.margin, ps.margins)
+    rng = np.random.default_rng(35)
+    hits = 0
+    for q in rng.uniform(model.lower, model.upper, size=(300, model.nq)):
+        for qq in (q, 0.5 * q):
+            want = pin.computeCollisions(
+                model.pin_model, ref.data, ref.geom, ref.gdata, model.to_pinocchio(qq), True
+            )
+            assert ps.collides(qq) == bool(want)
+            hits += int(want)
+    assert 20 < hits < 580

@@ -20,6 +20,12 @@ if TYPE_CHECKING:
 CUTOFF = 0.05  # m
 SLACK = 1e-5  # m: admissibility tolerance on d >= margin (the refinement's SLSQP accuracy)
 GJK_TOLERANCE = 1e-9  # m: coal's GJK/EPA tolerance for the exact distances
+# ``PairSet.collides``' sphere prefilter: coal's all-pairs test costs ~0.1 us a pair plus GJK on
+# the close ones, the prefilter ~15 us plus coal on its candidates. On the solver bench's own
+# traces (3,420 tests): yumi's 378 pairs 42 -> 19 us a test, the Panda's 82 25 -> 22 us, and
+# ur5e_track's 86 (half of its tests collide: the all-pairs call stops early) 14 -> 24 us.
+PREFILTER_PAIRS = 200
+PREFILTER_GUARD = 1e-4  # m: beyond coal's GJK tolerance on a security-margin collision test
 
 try:  # the compiled rows and bounds (native/src/collision_rows.cpp), by the module's computed
     # name as in loadopt_ros/_native_ik.py (the extension is no .py file of the layer graph)
@@ -197,15 +203,25 @@ class PairSet:
 
     def collides(self, q: ArrayLike) -> bool:
         """Returns whether some pair is closer than its margin - SLACK: coal's collision test with
-        the margin as security margin, every pair in one C++ call that stops at the first hit
-        (2.5-4x faster than this module's sphere broad phase in Python, measured on yumi and the
-        Panda)."""
+        the margin as security margin, every pair in one C++ call that stops at the first hit;
+        with the compiled sphere bounds and at least ``PREFILTER_PAIRS`` pairs, coal's test of
+        only the pairs whose sphere bound is below margin - SLACK + ``PREFILTER_GUARD`` (the
+        others cannot be that close), closest bound first, stopping at the first hit: the same
+        answer (test_collision_native_rows against the all-pairs call)."""
         m = self.model
-        return bool(
-            pin.computeCollisions(
-                m.pin_model, self.data, self.geom, self.gdata, m.to_pinocchio(q), True
+        if self._native_bounds is None or len(self.pairs) < PREFILTER_PAIRS:
+            return bool(
+                pin.computeCollisions(
+                    m.pin_model, self.data, self.geom, self.gdata, m.to_pinocchio(q), True
+                )
             )
-        )
+        bound = self._lower_bounds(q)
+        cand = np.flatnonzero(bound < self.margins - (SLACK - PREFILTER_GUARD))
+        geom, gdata = self.geom, self.gdata
+        for k in cand[np.argsort(bound[cand], kind="stable")].tolist():
+            if pin.computeCollision(geom, gdata, k):
+                return True
+        return False
 
     def _lower_bounds(self, q: ArrayLike) -> Vector:
         """Sphere lower bounds of every pair's distance at q (m; -inf for unbounded shapes);
