@@ -3,6 +3,8 @@
 Conventions: see the package docstring (``loadopt_ros.collision``).
 """
 
+import importlib
+import os
 from typing import TYPE_CHECKING, Any, List, NamedTuple, Optional, Sequence, Tuple
 
 import numpy as np
@@ -18,6 +20,42 @@ if TYPE_CHECKING:
 CUTOFF = 0.05  # m
 SLACK = 1e-5  # m: admissibility tolerance on d >= margin (the refinement's SLSQP accuracy)
 GJK_TOLERANCE = 1e-9  # m: coal's GJK/EPA tolerance for the exact distances
+# ``PairSet.collides``' sphere prefilter: coal's all-pairs test costs ~0.1 us a pair plus GJK on
+# the close ones, the prefilter ~15 us plus coal on its candidates. On the solver bench's own
+# traces (3,420 tests): yumi's 378 pairs 42 -> 19 us a test, the Panda's 82 25 -> 22 us, and
+# ur5e_track's 86 (half of its tests collide: the all-pairs call stops early) 14 -> 24 us.
+PREFILTER_PAIRS = 200
+PREFILTER_GUARD = 1e-4  # m: beyond coal's GJK tolerance on a security-margin collision test
+
+try:  # the compiled rows and bounds (native/src/collision_rows.cpp), by the module's computed
+    # name as in loadopt_ros/_native_ik.py (the extension is no .py file of the layer graph)
+    _NATIVE: Any = importlib.import_module(__name__.split(".")[0] + "._native")
+except Exception:  # not built: numpy
+    _NATIVE = None
+_PAIR_ROWS: Any = getattr(_NATIVE, "pair_rows", None)  # None: built before it had them
+_SPHERE_BOUNDS: Any = getattr(_NATIVE, "sphere_bounds", None)
+
+
+def _pair_rows() -> Any:
+    """``loadopt_ros._native.pair_rows``, or None for the numpy rows of ``PairSet._rows``: the
+    extension not built (or built before it had them) or ``LOADOPT_NATIVE=0``, the switch of
+    the compiled IK. Both give the same rows within a few ulps (sums in another order)."""
+    return None if os.environ.get("LOADOPT_NATIVE", "1") == "0" else _PAIR_ROWS
+
+
+def _motion_native() -> Any:
+    """``loadopt_ros._native`` when it has the motion bound's ``near_pairs`` and ``keep_far``
+    (the same selection as ``PairSet._near_pairs`` / ``_keep_far`` in numpy, the bound summed
+    in another order), or None, as ``_pair_rows``."""
+    if os.environ.get("LOADOPT_NATIVE", "1") == "0" or not hasattr(_NATIVE, "keep_far"):
+        return None
+    return _NATIVE
+
+
+def _sphere_bounds() -> Any:
+    """``loadopt_ros._native.sphere_bounds`` for ``SphereBounds.__call__``, or None (numpy), as
+    ``_pair_rows``."""
+    return None if os.environ.get("LOADOPT_NATIVE", "1") == "0" else _SPHERE_BOUNDS
 
 
 class Clearance(NamedTuple):
@@ -35,16 +73,15 @@ class Clearance(NamedTuple):
 # ------------------------------------------------------------------ obstacles
 
 
-def _cross(a: Matrix, b: Matrix) -> Matrix:
-    """Row-wise a x b of k x 3 arrays (np.cross costs several times more at these sizes)."""
-    return np.stack(
-        (
-            a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1],
-            a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2],
-            a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0],
-        ),
-        axis=1,
-    )
+_NEXT, _PREV = np.array([1, 2, 0]), np.array([2, 0, 1])  # (a x b)_i = a_i+1 b_i+2 - a_i+2 b_i+1
+
+
+def _cross(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
+    """a x b over the last axis (3) of arrays that broadcast: the same products and differences
+    as the formula, in 7 array operations (np.take of the components; slices and a stack cost
+    about twice as much here, np.cross more)."""
+    take = np.take
+    return take(a, _NEXT, -1) * take(b, _PREV, -1) - take(a, _PREV, -1) * take(b, _NEXT, -1)
 
 
 class PairSet:
@@ -56,7 +93,7 @@ class PairSet:
     interpenetrate keep ``pair_rule.REDUCED_MARGIN``, ``CollisionModel.self_pair_set``)."""
 
     _key: Optional[bytes]  # the q of the cached distances
-    _guesses: Optional[List[Tuple[Any, Any]]]  # coal's first warm starts (``fresh``)
+    _guesses: Optional[Any]  # a GeometryData holding coal's first requests (``fresh``)
     _jac: Optional[Matrix]  # the Jacobian at the cached q, once asked for
 
     def __init__(
@@ -116,6 +153,8 @@ class PairSet:
                 req.gjk_tolerance = GJK_TOLERANCE  # the default 1e-6 leaves gradients too noisy
         self._key = None
         self._guesses = None
+        self._native_rows, self._native_bounds = _pair_rows(), _sphere_bounds()
+        self._native_motion = _motion_native()
         self._forget_far()
 
     def _forget_far(self) -> None:
@@ -128,16 +167,19 @@ class PairSet:
         the result its request kept from the pair's previous query, so a distance moves in its last
         bits with the queries before it; a PairSet kept for the next solve starts every solve from
         the same guesses, so that a solve's answer depends on its inputs only (a study worker, a
-        replay and a node that solved other requests before give the same bits)."""
-        requests = list(self.gdata.collisionRequests) + list(self.gdata.distanceRequests)
-        if self._guesses is None:  # first solve: the guesses as pinocchio made them
-            self._guesses = [
-                (r.cached_gjk_guess.copy(), r.cached_support_func_guess.copy()) for r in requests
-            ]
-        else:
-            for req, (g, sf) in zip(requests, self._guesses):
-                req.cached_gjk_guess, req.cached_support_func_guess = g, sf
+        replay and a node that solved other requests before give the same bits). The requests
+        (guesses included) are kept as whole vectors in a spare GeometryData and copied back in
+        C++ (0.8 ms -> 5 us per solve for yumi's 378 pairs, against a Python loop over them)."""
+        if self._guesses is None:  # first solve: the requests as they are now, kept aside
+            self._guesses = pin.GeometryData(self.geom)
+            self._guesses.collisionRequests = self.gdata.collisionRequests
+            self._guesses.distanceRequests = self.gdata.distanceRequests
+        else:  # the kept requests back: two C++ vector copies, no Python loop over the pairs
+            self.gdata.collisionRequests = self._guesses.collisionRequests
+            self.gdata.distanceRequests = self._guesses.distanceRequests
         self._key = None  # no distances cached from the previous solve either
+        self._native_rows, self._native_bounds = _pair_rows(), _sphere_bounds()
+        self._native_motion = _motion_native()
         self._forget_far()
         return self
 
@@ -161,15 +203,25 @@ class PairSet:
 
     def collides(self, q: ArrayLike) -> bool:
         """Returns whether some pair is closer than its margin - SLACK: coal's collision test with
-        the margin as security margin, every pair in one C++ call that stops at the first hit
-        (2.5-4x faster than this module's sphere broad phase in Python, measured on yumi and the
-        Panda)."""
+        the margin as security margin, every pair in one C++ call that stops at the first hit;
+        with the compiled sphere bounds and at least ``PREFILTER_PAIRS`` pairs, coal's test of
+        only the pairs whose sphere bound is below margin - SLACK + ``PREFILTER_GUARD`` (the
+        others cannot be that close), closest bound first, stopping at the first hit: the same
+        answer (test_collision_native_rows against the all-pairs call)."""
         m = self.model
-        return bool(
-            pin.computeCollisions(
-                m.pin_model, self.data, self.geom, self.gdata, m.to_pinocchio(q), True
+        if self._native_bounds is None or len(self.pairs) < PREFILTER_PAIRS:
+            return bool(
+                pin.computeCollisions(
+                    m.pin_model, self.data, self.geom, self.gdata, m.to_pinocchio(q), True
+                )
             )
-        )
+        bound = self._lower_bounds(q)
+        cand = np.flatnonzero(bound < self.margins - (SLACK - PREFILTER_GUARD))
+        geom, gdata = self.geom, self.gdata
+        for k in cand[np.argsort(bound[cand], kind="stable")].tolist():
+            if pin.computeCollision(geom, gdata, k):
+                return True
+        return False
 
     def _lower_bounds(self, q: ArrayLike) -> Vector:
         """Sphere lower bounds of every pair's distance at q (m; -inf for unbounded shapes);
@@ -177,7 +229,7 @@ class PairSet:
         m, d = self.model.pin_model, self.data
         pin.forwardKinematics(m, d, self.model.to_pinocchio(q))
         pin.updateGeometryPlacements(m, d, self.geom, self.gdata)
-        return self._bounds(d)
+        return self._bounds(d, self._native_bounds)
 
     def distances(self, q: ArrayLike) -> Vector:
         """Returns the signed distance of every pair whose broad-phase bound is below its margin +
@@ -192,13 +244,9 @@ class PairSet:
             m, data, thr = self.model.pin_model, self.data, self.margins + CUTOFF
             pin.forwardKinematics(m, data, self.model.to_pinocchio(q))
             pin.updateGeometryPlacements(m, data, self.geom, self.gdata)
-            d = self._bounds(data)
-            cand = d < thr
-            qv = np.asarray(q, dtype=float)
-            lb = self._motion.lower(qv, self._qref, self._dref)
-            far = cand & (lb >= thr)
-            d[far] = lb[far]  # >= thr > the sphere bound
-            near = np.flatnonzero(cand & ~far)
+            d = self._bounds(data, self._native_bounds)
+            qv = np.ascontiguousarray(q, dtype=float)
+            near = self._near_pairs(d, thr, qv)
             self._near = near.tolist()
             geom, gdata = self.geom, self.gdata
             for k in self._near:
@@ -207,9 +255,27 @@ class PairSet:
             self._d, self._jac, self._key = d, None, key
         return self._d
 
+    def _near_pairs(self, d: Vector, thr: Vector, q: Vector) -> NDArray[np.intp]:
+        """The pairs (ascending) whose sphere bound d is below thr and that the motion bound
+        does not prove at or beyond it; d of the pairs it proves far becomes that bound (>= thr
+        > the sphere bound)."""
+        native = self._native_motion
+        if native is not None:
+            return native.near_pairs(d, thr, self._motion.L, q, self._qref, self._dref)
+        cand = np.flatnonzero(d < thr)
+        lb = self._motion.lower(q, self._qref, self._dref, cand)  # of the candidates only
+        far = lb >= thr[cand]
+        d[cand[far]] = lb[far]
+        return cand[~far]
+
     def _keep_far(self, q: Vector, d: Vector, near: NDArray[np.intp]) -> None:
         """Keeps (q, d) of the pairs ``near`` just computed exactly that are beyond the cutoff
         (``distances``)."""
+        native = self._native_motion
+        if native is not None:
+            thr = self.margins + CUTOFF
+            native.keep_far(near, d, thr, self._motion.usable_f, q, self._qref, self._dref)
+            return
         kept = near[(d[near] >= self.margins[near] + CUTOFF) & self._motion.usable[near]]
         if kept.size:
             self._qref[kept] = q
@@ -251,13 +317,15 @@ class PairSet:
         for k in near:
             r = results[k]
             out += (r.normal, r.getNearestPoint2(), r.getNearestPoint1())
-        W = np.array(out).reshape(-1, 3, 3)  # pairs x (n, p2, p1) x 3
+        W = np.concatenate(out).reshape(-1, 3, 3)  # pairs x (n, p2, p1) x 3
+        idx = np.asarray(near, dtype=np.int64)
+        if self._native_rows is not None:
+            return self._native_rows(W, Jw, self._S1, self._S2, idx)
         N = W[:, 0]
         nv = N.dot(Jw[:3])
         # (p2 x n, p1 x n) . w of every pair in one product: pairs x 2 x nv
-        A = _cross(W[:, 1:].reshape(-1, 3), np.repeat(N, 2, axis=0)).dot(Jw[3:])
+        A = _cross(W[:, 1:], N[:, None, :]).reshape(-1, 3).dot(Jw[3:])
         A = A.reshape(len(near), 2, -1)
-        idx = np.asarray(near, dtype=int)
         row2 = (nv + A[:, 0]) * self._S2[idx]
         row1 = (nv + A[:, 1]) * self._S1[idx]
         return row2 - row1

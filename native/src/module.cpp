@@ -14,6 +14,9 @@ void bind_refine(pybind11::module_& mod);  // refine_bind.cpp
 }
 
 namespace py = pybind11;
+namespace loadopt {
+void add_collision(py::module_& mod);  // collision_rows.cpp
+}
 using loadopt::IkKernel;
 using loadopt::Kinematics;
 using loadopt::Matrix6Xd;
@@ -100,4 +103,5 @@ PYBIND11_MODULE(_native, mod) {
   loadopt::bind_trace(mod);  // the compiled self-motion trace (trace_module.cpp)
   loadopt::bind_refine(mod);
   loadopt::bind_follow_terms(mod);  // follow_terms.cpp
+  loadopt::add_collision(mod);
 }
