@@ -10,8 +10,10 @@ collision model and its pair rule are built once per model), ``--rounds`` times,
 the lower CPU time (``time.process_time``) of each is kept; each solve gets a 30 s budget
 (``bench.times_worker.BUDGET``) so that the work, not the wall clock, ends it. Printed per group
 (the 7-joint masks): CPU median / p95 of off and on and the ratios on / off of the medians and
-the p95s. ``--quick``: the 24 tasks of ``--baseline --quick``. Run with another checkout first
-on ``PYTHONPATH`` to time that checkout's solver on the same tasks.
+the p95s. ``--quick``: the 24 tasks of ``--baseline --quick``. To time another checkout's solver
+on the same tasks, run it by path from outside every checkout (``python -m`` would put the
+current folder first on ``sys.path``): ``cd /tmp && PYTHONPATH=CHECKOUT python
+CHECKOUT/bench/collision_ratio.py --quick``.
 """
 
 import argparse
