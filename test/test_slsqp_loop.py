@@ -131,3 +131,17 @@ def test_a_basin_stop_ends_the_refinement_near_the_known_basin(tasks, monkeypatc
     prob, stop = _refined(task, model, monkeypatch, switch, stop_radius=0.05)
     again = refine_module.refine(prob, task.q_init, 60, stop=stop)
     assert not stop.fired and again.q.tobytes() == full.q.tobytes()
+
+
+def test_another_scipy_release_falls_back_to_minimize(monkeypatch):
+    """The loop repeats one scipy release's SLSQP loop: under another minor release (or the
+    switch at 0) ``available()`` is False, so the refinement calls ``minimize``."""
+    assert slsqp_loop.available()  # the pinned scipy (requirements.lock)
+    assert slsqp_loop._scipy_minor("1.17.1") == (1, 17)
+    assert slsqp_loop._scipy_minor("1.18.0rc1") == (1, 18)
+    monkeypatch.setattr(slsqp_loop.scipy, "__version__", "1.18.0")
+    assert not slsqp_loop.available()
+    monkeypatch.setattr(slsqp_loop.scipy, "__version__", "1.17.3")
+    assert slsqp_loop.available()
+    monkeypatch.setenv(slsqp_loop.ENV_SWITCH, "0")
+    assert not slsqp_loop.available()

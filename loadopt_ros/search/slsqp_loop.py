@@ -11,14 +11,18 @@ one ``Iterate`` object per SLSQP run. It passes the compiled step the same array
 order (equality rows first), at the same points as ``minimize`` does, so it returns the same x
 bit for bit (test/test_slsqp_loop.py checks it against ``minimize``).
 
-The compiled step is a private scipy function: ``available()`` is False when it does not import
-or ``LOADOPT_SLSQP_LOOP`` is ``0``; the refinement then calls ``minimize`` (search/refine.py).
+The compiled step is a private scipy function, and ``run`` repeats the loop of one scipy
+release's ``_minimize_slsqp``: ``available()`` is False when the step does not import, when scipy
+is another minor release than the one the loop was checked against (``CHECKED_SCIPY``, the
+version requirements.lock pins), or when ``LOADOPT_SLSQP_LOOP`` is ``0``; the refinement then
+calls ``minimize`` (search/refine.py).
 """
 
 import os
 from typing import Any, Callable, List, Optional, Tuple
 
 import numpy as np
+import scipy
 
 from ..arrays import Matrix, Vector
 
@@ -28,12 +32,21 @@ except ImportError:  # pragma: no cover - another scipy
     _step = None
 
 ENV_SWITCH = "LOADOPT_SLSQP_LOOP"  # "0": scipy.optimize.minimize even where the step imports
+CHECKED_SCIPY = (1, 17)  # the scipy minor release whose _minimize_slsqp loop run repeats
+
+
+def _scipy_minor(version: str) -> Tuple[int, ...]:
+    """Returns (major, minor) of a scipy version string ("1.17.1" -> (1, 17))."""
+    parts = version.split(".")[:2]
+    return tuple(int("".join(ch for ch in p if ch.isdigit()) or 0) for p in parts)
 
 
 def available() -> bool:
-    """Whether ``run`` can be used: the compiled step imported and ``LOADOPT_SLSQP_LOOP`` is not
-    ``0``."""
-    return _step is not None and os.environ.get(ENV_SWITCH, "1").strip() != "0"
+    """Whether ``run`` can be used: the compiled step imported, scipy is the checked release and
+    ``LOADOPT_SLSQP_LOOP`` is not ``0``."""
+    if _step is None or _scipy_minor(scipy.__version__) != CHECKED_SCIPY:
+        return False
+    return os.environ.get(ENV_SWITCH, "1").strip() != "0"
 
 
 class Iterate:
