@@ -287,13 +287,13 @@ def test_path_budget_refused_at_once_and_a_prefix_says_so(start_node):
     # the node's own account is the check; send to result adds rclpy's (de)serialisation of the
     # 5000 poses, 2.06 s once with five developers' work beside the suite (before: 4.9-8.7 s)
     assert node_s < 0.1 and seconds < 3.0, (node_s, seconds)
-    r, seconds = timed_goal(client, line_goal(model, 2000, budget=4.5)[0])
+    r, seconds = timed_goal(client, line_goal(model, 2000, budget=4.1)[0])
     k = len(r.waypoint_points)
-    print(f"2000 waypoints, budget 4.5 s: {k} waypoints after {seconds:.2f} s: {r.message[:300]}")
+    print(f"2000 waypoints, budget 4.1 s: {k} waypoints after {seconds:.2f} s: {r.message[:300]}")
     assert r.status == R.STATUS_TIME_BUDGET_REACHED and not r.complete, r.message
     assert f"INCOMPLETE: {k} of 2000 waypoints" in r.message, r.message
     assert "a complete path of 2000 waypoints needs about 17 s" in r.message, r.message
-    assert seconds < 2 * 4.5 + 1.5, seconds  # test_path_bounds' LOAD_FACTOR and OVERSHOOT_S
+    assert seconds < 2 * 4.1 + 1.5, seconds  # test_path_bounds' LOAD_FACTOR and OVERSHOOT_S
 
 
 # ---------------------------------------------------------------------------- budget under load
