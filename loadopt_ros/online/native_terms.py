@@ -47,8 +47,8 @@ Terms = Tuple[LoadTerms, np.ndarray, np.ndarray]  # (load terms, e (6), Je (6 x 
 
 
 def compiled_terms(model: "RobotModel") -> Optional[Any]:
-    """A ``_native.FollowTerms`` of ``model`` (its own pinocchio Data), or None where the Python
-    path runs (see the module docstring)."""
+    """A ``_native.FollowTerms`` of ``model`` (computing in its thread's pinocchio Data of the
+    model), or None where the Python path runs (see the module docstring)."""
     if not _native_ik.enabled() or not model.plain_layout:
         return None
     native: Any = _native_ik._native

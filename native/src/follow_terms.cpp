@@ -35,7 +35,7 @@ Eigen::MatrixXd cross_rows(const Eigen::MatrixXd& X, const Eigen::Vector3d& a) {
 }  // namespace
 
 FollowTerms::FollowTerms(std::shared_ptr<const Kinematics> kin, const Eigen::MatrixXd& ancestor)
-    : kin_(std::move(kin)), data_(kin_->model), ancestor_(ancestor), n_(kin_->nq()) {
+    : kin_(std::move(kin)), ancestor_(ancestor), n_(kin_->nq()) {
   if (ancestor_.rows() != n_ || ancestor_.cols() != n_) {
     throw std::invalid_argument("native follow terms: ancestor must be " + std::to_string(n_) +
                                 " x " + std::to_string(n_) + ", got " +
@@ -58,15 +58,16 @@ void FollowTerms::compute(const Eigen::Ref<const Eigen::VectorXd>& q,
                           const Eigen::Matrix<double, 6, 1>& w, const Eigen::Vector3d& p_target,
                           const Eigen::Matrix3d& R_target_T) {
   const Kinematics& k = *kin_;
+  pinocchio::Data& data = k.scratch();
   // load_terms: dG (and G in data.g) from the derivatives' pass, which leaves the joint
   // placements and Jacobians of q in data; _twists: the frame placement and WORLD twists
   dG.setZero();
-  pinocchio::computeGeneralizedGravityDerivatives(k.model, data_, q, dG);
-  G = data_.g;
-  pinocchio::updateFramePlacements(k.model, data_);
+  pinocchio::computeGeneralizedGravityDerivatives(k.model, data, q, dG);
+  G = data.g;
+  pinocchio::updateFramePlacements(k.model, data);
   S_.setZero();
-  pinocchio::getFrameJacobian(k.model, data_, k.tcp, pinocchio::WORLD, S_);
-  const pinocchio::SE3& oMf = data_.oMf[k.tcp];
+  pinocchio::getFrameJacobian(k.model, data, k.tcp, pinocchio::WORLD, S_);
+  const pinocchio::SE3& oMf = data.oMf[k.tcp];
   const Eigen::Vector3d pw = oMf.translation();
   v_ = S_.topRows<3>().transpose();
   om_ = S_.bottomRows<3>().transpose();
@@ -221,7 +222,7 @@ pybind11::tuple terms(FollowTerms& self, const Eigen::VectorXd& q,
                                 " values, the model " + std::to_string(n) + " joints");
   }
   {
-    pybind11::gil_scoped_release nogil;  // its own pinocchio Data
+    pybind11::gil_scoped_release nogil;  // it computes in its thread's Data
     self.compute(q, w, p_target, R_target_T);
   }
   const Eigen::VectorXd tau = self.G + self.a;

@@ -87,7 +87,6 @@ class FollowTerms {
   Eigen::VectorXd ef_;
 
   std::shared_ptr<const Kinematics> kin_;
-  pinocchio::Data data_;
   Eigen::MatrixXd ancestor_;
   int n_;
   Matrix6Xd S_;                 // WORLD twists of the joints at the TCP frame

@@ -2,6 +2,7 @@
 // its comment, so that the two can be read side by side.
 #include "ik_kernel.hpp"
 
+#include <atomic>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
@@ -15,8 +16,13 @@
 
 namespace loadopt {
 
+namespace {
+std::atomic<std::uint64_t> next_kinematics_id{1};
+}  // namespace
+
 Kinematics::Kinematics(const std::string& model_text, std::size_t tcp_frame,
-                       const Eigen::Matrix3d& R_base, const Eigen::Vector3d& p_base_world) {
+                       const Eigen::Matrix3d& R_base, const Eigen::Vector3d& p_base_world)
+    : id_(next_kinematics_id.fetch_add(1)) {
   model.loadFromString(model_text);
   if (model.nq != model.nv) {
     throw std::invalid_argument("native IK: the model has nq = " + std::to_string(model.nq) +
@@ -34,8 +40,21 @@ Kinematics::Kinematics(const std::string& model_text, std::size_t tcp_frame,
   base_is_root = R_base == Eigen::Matrix3d::Identity() && p_base_world.isZero(0.0);
 }
 
+pinocchio::Data& Kinematics::scratch() const {
+  // the thread's last (Kinematics id, Data): ids are never reused, so a stale entry never matches
+  thread_local std::uint64_t last_id = 0;
+  thread_local pinocchio::Data* last = nullptr;
+  if (last_id == id_) return *last;
+  std::lock_guard<std::mutex> lock(mutex_);
+  auto& slot = scratch_[std::this_thread::get_id()];
+  if (!slot) slot = std::make_unique<pinocchio::Data>(model);
+  last_id = id_;
+  last = slot.get();
+  return *last;
+}
+
 IkKernel::IkKernel(std::shared_ptr<const Kinematics> kin, TaskSpec spec)
-    : kin_(std::move(kin)), data_(kin_->model), spec_(std::move(spec)) {
+    : kin_(std::move(kin)), spec_(std::move(spec)) {
   n_ = kin_->nq();
   m_ = static_cast<int>(spec_.fixed.size() + spec_.bounded.size());
   auto check = [&](const Eigen::VectorXd& v, const char* name) {
@@ -78,9 +97,10 @@ void IkKernel::error_jacobian(const Eigen::Ref<const Eigen::VectorXd>& q,
                               const Eigen::Vector3d& p_target, const Eigen::Matrix3d& R_target_T,
                               Vector6d& e, Matrix6Xd& Je, Matrix6Xd& J) {
   const Kinematics& k = *kin_;
+  pinocchio::Data& data = k.scratch();
   Jw_.setZero();
-  pinocchio::computeFrameJacobian(k.model, data_, q, k.tcp, pinocchio::LOCAL_WORLD_ALIGNED, Jw_);
-  const pinocchio::SE3& oMf = data_.oMf[k.tcp];
+  pinocchio::computeFrameJacobian(k.model, data, q, k.tcp, pinocchio::LOCAL_WORLD_ALIGNED, Jw_);
+  const pinocchio::SE3& oMf = data.oMf[k.tcp];
   Eigen::Vector3d p;
   Eigen::Matrix3d R;
   if (k.base_is_root) {

@@ -7,8 +7,12 @@
 // clamp to the joint box; a seed whose residual has not halved in 4 iterations is given up.
 #pragma once
 
+#include <cstdint>
 #include <memory>
+#include <mutex>
 #include <string>
+#include <thread>
+#include <unordered_map>
 #include <vector>
 
 #include <Eigen/Core>
@@ -19,7 +23,11 @@ namespace loadopt {
 using Matrix6Xd = Eigen::Matrix<double, 6, Eigen::Dynamic>;
 using Vector6d = Eigen::Matrix<double, 6, 1>;
 
-// The kinematic model of one robot (read-only, shared by the task kernels of that robot).
+// The kinematic model of one robot (read-only, shared by the task kernels of that robot), and
+// the pinocchio Data its kernels compute in: one per thread, shared by the kernels of this robot
+// on that thread. A kernel uses it only within one call (it computes what it reads there), so
+// the kernels need none of their own: a path keeps a kernel per waypoint, and a Data of a
+// 7-joint arm is ~100 KB.
 struct Kinematics {
   pinocchio::Model model;
   pinocchio::FrameIndex tcp = 0;
@@ -32,9 +40,17 @@ struct Kinematics {
   Kinematics(const std::string& model_text, std::size_t tcp_frame, const Eigen::Matrix3d& R_base,
              const Eigen::Vector3d& p_base_world);
   int nq() const { return model.nq; }
+
+  // The calling thread's Data of this model (made on its first call from that thread).
+  pinocchio::Data& scratch() const;
+
+ private:
+  std::uint64_t id_;  // unique over the process's Kinematics (the thread's last-used cache key)
+  mutable std::mutex mutex_;
+  mutable std::unordered_map<std::thread::id, std::unique_ptr<pinocchio::Data>> scratch_;
 };
 
-// The IK data of one (robot, task): residual rows, joint box; its own pinocchio Data.
+// The IK data of one (robot, task): residual rows, joint box.
 struct TaskSpec {
   std::vector<int> fixed;    // held pose components (0..5)
   std::vector<int> bounded;  // bounded free components (0..5)
@@ -67,7 +83,6 @@ class IkKernel {
   void freeze_outward(double lam);
 
   std::shared_ptr<const Kinematics> kin_;
-  pinocchio::Data data_;
   TaskSpec spec_;
   int n_, m_;
   Eigen::VectorXd res_, dq_;

@@ -48,7 +48,7 @@ py::tuple iterate_many(IkKernel& self, py::array_t<double> Q, int max_iter, doub
   double* e = E.mutable_data();
   double* jp = J.mutable_data();
   {
-    py::gil_scoped_release nogil;  // the kernel has its own pinocchio Data
+    py::gil_scoped_release nogil;  // the kernels compute in their thread's Data
     Vector6d ei;
     Matrix6Xd Ji(6, n);
     for (py::ssize_t i = 0; i < k; ++i) {

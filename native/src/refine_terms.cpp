@@ -22,7 +22,7 @@ Eigen::Matrix3d skew(const Eigen::Vector3d& a) {
 }  // namespace
 
 RefineTerms::RefineTerms(std::shared_ptr<const Kinematics> kin, const Eigen::MatrixXd& ancestor)
-    : kin_(std::move(kin)), data_(kin_->model), ancestor_(ancestor) {
+    : kin_(std::move(kin)), ancestor_(ancestor) {
   n_ = kin_->nq();
   if (ancestor_.rows() != n_ || ancestor_.cols() != n_) {
     throw std::invalid_argument("native refine terms: ancestor must be " + std::to_string(n_) +
@@ -36,20 +36,21 @@ void RefineTerms::compute(const Eigen::Ref<const Eigen::VectorXd>& q, const Eige
                           const Eigen::Vector3d& M, const Eigen::Vector3d& p_target,
                           const Eigen::Matrix3d& R_target_T, LoadTermsOut& out) {
   const Kinematics& k = *kin_;
+  pinocchio::Data& data = k.scratch();
   if (q.size() != n_) {
     throw std::invalid_argument("native refine terms: q has " + std::to_string(q.size()) +
                                 " values, the model " + std::to_string(n_) + " joints");
   }
-  // G, then dG (whose pass leaves the joint placements and Jacobians of q in data_)
-  out.G = pinocchio::computeGeneralizedGravity(k.model, data_, q);
+  // G, then dG (whose pass leaves the joint placements and Jacobians of q in data)
+  out.G = pinocchio::computeGeneralizedGravity(k.model, data, q);
   dG_.setZero();
-  pinocchio::computeGeneralizedGravityDerivatives(k.model, data_, q, dG_);
+  pinocchio::computeGeneralizedGravityDerivatives(k.model, data, q, dG_);
   out.dG = dG_;
   // _twists(joint_jacobians=False)
-  pinocchio::updateFramePlacements(k.model, data_);
+  pinocchio::updateFramePlacements(k.model, data);
   S_.setZero();
-  pinocchio::getFrameJacobian(k.model, data_, k.tcp, pinocchio::WORLD, S_);
-  const pinocchio::SE3& oMf = data_.oMf[k.tcp];
+  pinocchio::getFrameJacobian(k.model, data, k.tcp, pinocchio::WORLD, S_);
+  const pinocchio::SE3& oMf = data.oMf[k.tcp];
   const Eigen::Vector3d p = oMf.translation();
   const Eigen::MatrixXd v = S_.topRows<3>();     // 3 x n (columns v_i)
   const Eigen::MatrixXd om = S_.bottomRows<3>();  // 3 x n (columns w_i)

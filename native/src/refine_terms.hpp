@@ -44,7 +44,6 @@ class RefineTerms {
 
  private:
   std::shared_ptr<const Kinematics> kin_;
-  pinocchio::Data data_;
   Eigen::MatrixXd ancestor_;
   int n_;
   pinocchio::Data::Matrix6x S_;

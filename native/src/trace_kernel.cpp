@@ -50,7 +50,7 @@ double force_scale(const Eigen::VectorXd& G, const Eigen::VectorXd& a, const Tra
 }  // namespace
 
 TraceKernel::TraceKernel(std::shared_ptr<const Kinematics> kin, TraceSpec spec)
-    : kin_(kin), ik_(kin, ik_spec(spec, kin->nq())), data_(kin->model), spec_(std::move(spec)) {
+    : kin_(kin), ik_(kin, ik_spec(spec, kin->nq())), spec_(std::move(spec)) {
   n_ = kin_->nq();
   m_ = static_cast<int>(spec_.fixed.size());
   if (m_ != n_ - 1) {
@@ -151,7 +151,7 @@ double TraceKernel::wrapped_norm(const Eigen::VectorXd& a, const Eigen::VectorXd
 
 // Problem.cost_at's cost (objectives.cost at tau = G + J^T w)
 double TraceKernel::cost(const Eigen::VectorXd& q, const Matrix6Xd& J) {
-  const Eigen::VectorXd G = pinocchio::computeGeneralizedGravity(kin_->model, data_, q);
+  const Eigen::VectorXd G = pinocchio::computeGeneralizedGravity(kin_->model, kin_->scratch(), q);
   const Eigen::VectorXd a = J.transpose() * spec_.wrench;
   const Eigen::VectorXd tau = G + a;
   if (spec_.objective == 0) {

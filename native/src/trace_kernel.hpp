@@ -91,8 +91,7 @@ class TraceKernel {
   double wrapped_norm(const Eigen::VectorXd& a, const Eigen::VectorXd& b) const;
 
   std::shared_ptr<const Kinematics> kin_;
-  IkKernel ik_;  // its error_jacobian (own pinocchio Data)
-  pinocchio::Data data_;
+  IkKernel ik_;  // its error_jacobian
   TraceSpec spec_;
   int n_, m_;
   Eigen::VectorXd qc_, tn_, r_;

@@ -46,7 +46,7 @@ py::tuple run(TraceKernel& self, const Eigen::VectorXd& q, const Eigen::VectorXd
   std::vector<TracePoint> pts;
   RunEnd end;
   {
-    py::gil_scoped_release nogil;  // the kernel has its own pinocchio Data
+    py::gil_scoped_release nogil;  // the kernels compute in their thread's Data
     end = self.run(st, q0, lim, p_target, R_target_T, pts);
   }
   const auto k = static_cast<py::ssize_t>(pts.size());
