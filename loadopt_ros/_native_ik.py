@@ -17,8 +17,9 @@ as the fallback and is used when
 The kernels run without the GIL and compute in a pinocchio Data of their model's per thread
 (``Kinematics``; one Data of a 7-joint arm is ~100 KB, and a path keeps a manifold per
 waypoint): manifolds may project in parallel threads, one manifold from one thread at a time (as
-in Python, where a model's Data is shared). Both give the same answers within the solve log's replay tolerance (test/test_native_ik.py
-checks native against Python, and both against pinocchio's forward kinematics).
+in Python, where a model's Data is shared). Both give the same answers within the solve log's
+replay tolerance (test/test_native_ik.py checks native against Python, and both against
+pinocchio's forward kinematics).
 
 ``trace_kernel`` is the same switch for the compiled steps of a self-motion trace
 (``_native.TraceKernel``; loadopt_ros/search/tracing.py owns the algorithm), with one more check

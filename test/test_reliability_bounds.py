@@ -265,8 +265,11 @@ def test_goal_max_acceleration_within_the_parameter_range():
 def test_path_budget_refused_at_once_and_a_prefix_says_so(start_node):
     """main: a budget below 2 ms per waypoint took 4.9-8.7 s to refuse (every waypoint was
     converted first), and 5000 waypoints with 10 s returned 10 of them with no word on what a
-    complete path needs. The refusal now comes before any conversion; a prefix result says
-    "INCOMPLETE: k of n" and the budget a complete path needs."""
+    complete path needs. The refusal now comes before any conversion; a result that is a prefix
+    says "INCOMPLETE: k of n" and the budget a complete path needs, a complete one says neither.
+    Whether 2000 waypoints in 4.1 s (just above the least budget) come back whole depends on the
+    machine's speed (the IK follower takes ~0.7 ms a waypoint here, idle); the prefix itself is
+    forced in ``test_a_prefix_result_is_a_prefix_and_its_note_says_so``."""
     from test_node import shipped_model
     from test_path_action import Client, line_goal
     from test_path_bounds import R, timed_goal
@@ -290,10 +293,40 @@ def test_path_budget_refused_at_once_and_a_prefix_says_so(start_node):
     r, seconds = timed_goal(client, line_goal(model, 2000, budget=4.1)[0])
     k = len(r.waypoint_points)
     print(f"2000 waypoints, budget 4.1 s: {k} waypoints after {seconds:.2f} s: {r.message[:300]}")
-    assert r.status == R.STATUS_TIME_BUDGET_REACHED and not r.complete, r.message
-    assert f"INCOMPLETE: {k} of 2000 waypoints" in r.message, r.message
-    assert "a complete path of 2000 waypoints needs about 17 s" in r.message, r.message
+    assert r.status in (R.STATUS_SUCCESS, R.STATUS_TIME_BUDGET_REACHED), r.message
+    assert 1 <= k <= 2000 and r.complete == (k == 2000), (k, r.complete)
+    said = f"INCOMPLETE: {k} of 2000 waypoints" in r.message
+    assert said == (not r.complete), r.message
+    assert ("a complete path of 2000 waypoints needs about 17 s" in r.message) == said, r.message
     assert seconds < 2 * 4.1 + 1.5, seconds  # test_path_bounds' LOAD_FACTOR and OVERSHOOT_S
+
+
+def test_a_prefix_result_is_a_prefix_and_its_note_says_so():
+    """A budget the IK follower cannot cover (5000 waypoints in 0.05 s, 10 us a waypoint; in the
+    library, below the node's least budget) ends with a prefix: TIME_BUDGET_REACHED, not
+    complete, k < n waypoints, each within the path's joint step of the one before; the node's
+    note of such a result names k of n and the budget a complete path needs."""
+    from test_node import shipped_model
+    from test_path_action import Q_START, WRENCH
+
+    from loadopt_ros.path.report import PathStatus, largest_step
+    from loadopt_ros.path.solver import solve_path
+    from loadopt_ros.path.spec import PathTask, line_waypoints
+    from loadopt_ros.ros.path_action import _prefix_note
+
+    model = shipped_model("yumi_right")
+    wps = line_waypoints((0.40, -0.10, 0.20), (0.40, -0.30, 0.20), 5000, [1, 0, 0, 0])
+    pt = PathTask(waypoints=wps, wrench=WRENCH, q_start=Q_START)
+    pt.template.time_budget = 0.05
+    res = solve_path(model, pt)
+    k = 0 if res.q is None else len(res.q)
+    assert res.status == PathStatus.TIME_BUDGET_REACHED and not res.complete, res.message
+    assert 1 <= k < 5000, k
+    step = largest_step(res.q, model.continuous)
+    assert step is None or step.size <= pt.max_joint_step[step.joint] + 1e-9, step
+    note = _prefix_note(res, 5000, 10.0)
+    assert f"INCOMPLETE: {k} of 5000 waypoints within time_budget 10 s" in note, note
+    assert "a complete path of 5000 waypoints needs about 42.5 s" in note, note
 
 
 # ---------------------------------------------------------------------------- budget under load
