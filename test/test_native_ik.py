@@ -219,3 +219,59 @@ def test_the_package_works_when_the_extension_does_not_import():
     )
     assert out.returncode == 0, out.stderr
     assert out.stdout.startswith("False True True ModuleNotFoundError: import of"), out.stdout
+
+
+def test_kernels_of_one_model_on_several_threads_give_the_serial_answers(monkeypatch):
+    """The kernels of a model compute in one pinocchio Data per thread: four threads projecting
+    the seeds of four tasks of one model at once, each many times, give bit for bit the answers
+    of the same calls made one after the other (a Data shared between threads would mix their
+    placements and Jacobians)."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    _need_native()
+    monkeypatch.setenv("LOADOPT_NATIVE", "1")
+    model = _model("yumi_right")
+    rng = np.random.default_rng(5)
+    mans = [
+        TaskManifold(model, _task(model, random_q(model, rng, 0.15), mask))
+        for mask in ("fixed", "free_rz", "bounded_rz", "fixed")
+    ]
+    seeds = [_seeds(m, rng, 60) for m in mans]
+
+    def run(i):
+        return [np.concatenate([r.q, r.e]) for r in mans[i].project_many(seeds[i])]
+
+    serial = [run(i) for i in range(4)]
+    with ThreadPoolExecutor(4) as pool:
+        for _ in range(5):
+            for got, want in zip(pool.map(run, range(4)), serial):
+                np.testing.assert_array_equal(np.array(got), np.array(want))
+
+
+def test_a_kernel_per_waypoint_does_not_copy_the_model_data():
+    """A path keeps one manifold, with its compiled IK kernel, per waypoint: 2000 kernels of
+    yumi_right take well below one pinocchio Data (~100 kB) each (before they shared the
+    thread's Data: 108 kB each, 216 kB a trace kernel)."""
+    from pathlib import Path
+
+    _need_native()
+    model = _model("yumi_right")
+    kin = _native_ik._model_kinematics(model)
+    assert kin is not None
+    lo = np.where(np.isfinite(model.lower), model.lower, -1.0)
+    hi = np.where(np.isfinite(model.upper), model.upper, 1.0)
+
+    def rss_kb():
+        line = [x for x in Path("/proc/self/status").read_text().splitlines() if "VmRSS" in x]
+        return int(line[0].split()[1])
+
+    before = rss_kb()
+    native = _native_ik.module()
+    kernels = [native.IkKernel(kin, [0, 1, 2, 3, 4, 5], [], np.zeros(0), lo, hi, lo, hi)]
+    kernels += [
+        native.IkKernel(kin, [0, 1, 2], [], np.zeros(0), lo, hi, lo, hi) for _ in range(1999)
+    ]
+    per_kernel = (rss_kb() - before) / len(kernels)
+    assert per_kernel < 20.0, per_kernel  # kB
+    e, _, _ = kernels[-1].error_jacobian((lo + hi) / 2, np.zeros(3), np.eye(3))
+    assert np.all(np.isfinite(e))
