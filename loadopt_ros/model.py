@@ -277,8 +277,8 @@ class RobotModel:
     def neutral(self) -> Vector:
         """Returns the mid-range (n; rad | m) of finite limits, 0 where a limit is infinite."""
         lo, hi = self.lower, self.upper
-        mid = np.where(np.isfinite(lo) & np.isfinite(hi), 0.5 * (lo + hi), 0.0)
-        return mid
+        fin = np.isfinite(lo) & np.isfinite(hi)
+        return 0.5 * (np.where(fin, lo, 0.0) + np.where(fin, hi, 0.0))  # no inf - inf
 
     # ------------------------------------------------------------------ kinematics
     def frame_pose(self, q: ArrayLike, frame: str) -> FramePose:

@@ -111,7 +111,7 @@ def flip_seeds(
     man, n = prob.man, prob.n
     rev = np.array([t != "prismatic" for t in prob.model.joint_types])
     fin = np.isfinite(man.lo) & np.isfinite(man.hi) & ~man.periodic & rev
-    mid = np.where(fin, 0.5 * (man.lo + man.hi), 0.0)
+    mid = 0.5 * (np.where(fin, man.lo, 0.0) + np.where(fin, man.hi, 0.0))  # no inf - inf
     out = []
     for c in curves:
         Q = c.Q
