@@ -143,6 +143,8 @@ class SmoothForm(NamedTuple):
     fun: Callable[[Vector, "LoadTerms"], tuple[float, Vector]]  # (x, terms) -> (f, df/dx)
     epigraph: Optional[Callable[[Vector, "LoadTerms"], Epigraph]]  # (x, terms) -> c >= 0, or None
     extra_bounds: List[Bound]  # SLSQP bounds of the extra variables
+    scale: float = 1.0  # rms: f = tau^T Lambda tau / scale ((N m)^2 / (N m)^2); else 1
+    rows: Optional["EpigraphRows"] = None  # the epigraph rows ``epigraph`` evaluates, or None
 
 
 class Objective:
@@ -183,7 +185,7 @@ class Rms(Objective):
             f, g = rms_squared_gradient(terms.tau, terms.dtau, weights)
             return f / scale, g / scale
 
-        return SmoothForm(q0.copy(), fun, None, [])
+        return SmoothForm(q0.copy(), fun, None, [], scale)
 
 
 class _Epigraph(Objective):
@@ -208,7 +210,8 @@ class _Epigraph(Objective):
             t = terms
             return rows(t.G, t.dG, t.a, t.da, x[n])
 
-        return SmoothForm(np.append(q0, self.sign * c_start), fun, epigraph, self.t_bounds())
+        x0 = np.append(q0, self.sign * c_start)
+        return SmoothForm(x0, fun, epigraph, self.t_bounds(), 1.0, rows)
 
     def t_bounds(self) -> List[Bound]:
         """Returns the SLSQP bound of t (dimensionless; None: unbounded)."""

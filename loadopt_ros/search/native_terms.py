@@ -19,7 +19,7 @@ compiled terms against finite differences of tau and of the TCP pose, and agains
 
 import logging
 import weakref
-from typing import TYPE_CHECKING, Any, Callable, Optional, Tuple
+from typing import TYPE_CHECKING, Any, Callable, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -30,6 +30,7 @@ from ..statics import LoadTerms, load_terms
 
 if TYPE_CHECKING:
     from ..model import RobotModel
+    from ..objectives import SmoothForm
 
 _log = logging.getLogger(__name__)
 _CHECK_TOL = 1e-9  # relative (to max(1, |value|)): compiled vs Python terms at the check point
@@ -72,6 +73,59 @@ def terms_function(model: "RobotModel", wrench: Vector) -> Callable[[Vector], Lo
     """Returns q -> ``LoadTerms`` at q (rad | m) for ``wrench``: ``iterate_function``'s terms."""
     f = iterate_function(model, wrench, np.zeros(3), np.eye(3))
     return lambda q: f(np.asarray(q, dtype=float))[0]
+
+
+OBJECTIVE_CODES = {"rms": 0, "max": 1, "force": 2}  # RefineIterate's objective numbers
+_iterates: "weakref.WeakKeyDictionary[RobotModel, Any]" = weakref.WeakKeyDictionary()
+
+
+def refine_iterate(
+    model: "RobotModel",
+    wrench: Vector,
+    p_target: Vector,
+    R_target: Matrix,
+    held: Sequence[int],
+    objective: str,
+    form: "SmoothForm",
+    weights: Vector,
+) -> Optional[Any]:
+    """Returns the model's compiled SLSQP iterate (``loadopt_ros._native.RefineIterate``,
+    native/src/refine_terms.hpp: the load terms and task error as ``iterate_function``, then the
+    objective's smooth form ``form`` (f, df/dx), the ``held`` rows of e with de/dq and the
+    epigraph rows written straight into SLSQP's arrays) configured for this refinement, the
+    epigraph rows right after the held ones (``RefineIterate.configure``'s ``epigraph_row``
+    moves them); None where ``iterate_function`` would give the Python terms or the objective
+    has no compiled form. One per model: the refinement configures it anew each run."""
+    w = np.asarray(wrench, dtype=float).ravel()
+    code = OBJECTIVE_CODES.get(objective)
+    if code is None or w.size != 6 or (code != 0) != (form.rows is not None):
+        return None
+    if _kernel(model) is None:  # the compiled terms and their check (module docstring)
+        return None
+    it = _iterates.get(model)
+    if it is None:
+        kin = _native_ik.model_kinematics(model)
+        it = _native_ik.module().RefineIterate(kin, np.asarray(model.ancestor, dtype=float))
+        _iterates[model] = it
+    rows, n = form.rows, model.nq
+    if rows is None:
+        sel, k, T = [], np.zeros(0), np.zeros(0)
+    else:
+        sel = list(range(n)) if rows.sel is None else [int(i) for i in rows.sel]
+        k, T = rows.k, rows.T
+    it.configure(
+        model.R_base @ w[:3], model.R_base @ w[3:], np.asarray(p_target, dtype=float),
+        np.ascontiguousarray(np.asarray(R_target, dtype=float).T), [int(h) for h in held], code,
+        sel, np.asarray(k, dtype=float), np.asarray(T, dtype=float),
+        np.asarray(weights, dtype=float), float(form.scale), len(held),
+    )  # fmt: skip
+    return it
+
+
+def iterate_terms(it: Any) -> Iterate:
+    """Returns (``LoadTerms``, e, de/dq) of a ``refine_iterate`` kernel's last computed x."""
+    G, dG, a, da, tau, dtau, p, R, J, e, Je = it.terms()
+    return LoadTerms(G=G, dG=dG, a=a, da=da, tau=tau, dtau=dtau, p=p, R=R, J=J), e, Je
 
 
 def native_in_use(model: "RobotModel") -> bool:

@@ -71,28 +71,57 @@ class BasinStop:
 
 class _Evaluations:
     """The load terms, task error and its Jacobian at the SLSQP iterate, computed once per x (SLSQP
-    asks for objective and constraints at the same x), and the epigraph constraints per x."""
+    asks for objective and constraints at the same x), and the epigraph constraints per x.
 
-    def __init__(self, prob: Problem) -> None:
+    With ``form`` and the compiled terms (``native_terms.refine_iterate``) a finite x is computed
+    by the compiled iterate ``kernel``, which also writes the objective, held and epigraph rows
+    (``native`` says it holds x; the ``Point`` is then made only when asked for); otherwise
+    ``native_terms.iterate_function``."""
+
+    def __init__(self, prob: Problem, form: Optional[objectives.SmoothForm] = None) -> None:
         self.prob = prob
         man = prob.man
         self._iterate = native_terms.iterate_function(
             prob.model, prob.w, man.p_target, man.R_target
         )
+        self.kernel = None
+        if form is not None:
+            self.kernel = native_terms.refine_iterate(
+                prob.model, prob.w, man.p_target, man.R_target, man.fixed, prob.objective,
+                form, prob.weights,
+            )  # fmt: skip
+        self._nx = -1 if form is None else form.x0.size
+        self.native = False
+        self._point: Optional[Point] = None
         self._key: Optional[bytes] = None
         self._epi_key: Optional[bytes] = None
 
-    def at(self, x: Vector) -> Point:
-        """Returns the ``Point`` at the iterate x (q = x[:n], with Je and the load terms)."""
+    def fresh(self, x: Vector) -> bool:
+        """Returns ``native`` at x, the terms at x computed first where x is new (one evaluation,
+        after a look at the clock: every SLSQP iterate; one iteration with many pairs costs 0.1
+        s)."""
         key = x.tobytes()
         if key != self._key:
             prob = self.prob
-            prob.check_time()  # every SLSQP iterate: one iteration with many pairs costs 0.1 s
-            q = x[: prob.n]
-            t, e, Je = self._iterate(q)
-            self._point = Point(q, e, t.J, Je, t)
+            prob.check_time()
+            kern = self.kernel
+            if kern is not None and x.size == self._nx and np.isfinite(x).all():
+                kern.compute(x)
+                self.native, self._point = True, None
+            else:
+                q = x[: prob.n]
+                t, e, Je = self._iterate(q)
+                self.native, self._point = False, Point(q, e, t.J, Je, t)
             prob.evaluations += 1
             self._key = key
+        return self.native
+
+    def at(self, x: Vector) -> Point:
+        """Returns the ``Point`` at the iterate x (q = x[:n], with Je and the load terms)."""
+        self.fresh(x)
+        if self._point is None:
+            t, e, Je = native_terms.iterate_terms(self.kernel)
+            self._point = Point(x[: self.prob.n], e, t.J, Je, t)
         return self._point
 
     def terms(self, x: Vector) -> "LoadTerms":
@@ -271,7 +300,7 @@ def refine(
         q0 = man.to_box(q0)  # SLSQP keeps the box bounds: periodic joints far from them
     c_start, _, _, _ = prob.evaluate(q0)
     form = objectives.get(prob.objective).smooth_form(q0, c_start, prob.weights, prob.tau_max)
-    ev = _Evaluations(prob)
+    ev = _Evaluations(prob, form)
     if stop is not None:  # the cost at the iterate (its load terms are those SLSQP just asked for)
         stop.cost_at = lambda x: prob.cost_of(ev.terms(x).G, ev.terms(x).a)
     x = _slsqp(prob, ev, form, _slsqp_bounds(man, form, box), maxiter, stop)
@@ -328,6 +357,12 @@ class _Blocks(slsqp_loop.Iterate):
         self.blocks = [(v, j, int(r), int(r) + k) for (v, j), k, r in zip(blocks, sizes, starts)]
         self.m_eq = sizes[0] if man.fixed.size else 0
         self.m = int(sum(sizes))
+        # with the compiled iterate: the Python blocks are the manifold constraints' rows only
+        self._python = self.blocks[(1 if man.fixed.size else 0) :]
+        if form.epigraph is not None:
+            self._python = self._python[:-1]
+            if ev.kernel is not None:
+                ev.kernel.set_epigraph_row(self.blocks[-1][2])
 
     def _fg(self, x: Vector) -> Tuple[float, Vector]:
         key = x.tobytes()
@@ -348,12 +383,36 @@ class _Blocks(slsqp_loop.Iterate):
                 d[r0:r1] = values(x)
 
     def fill_jacobian(self, x: Vector, C: Matrix) -> None:
+        self._fill_jacobian(x, C, self.blocks)
+
+    def _fill_jacobian(self, x: Vector, C: Matrix, blocks: List[Tuple[Any, Any, int, int]]) -> None:
         n = self.n
-        for _, jacobian, r0, r1 in self.blocks:
+        for _, jacobian, r0, r1 in blocks:
             if r1 > r0:
                 dq, dt = jacobian(x)
                 C[r0:r1, :n] = dq
                 C[r0:r1, n:] = 0.0 if dt is None else dt[:, None]
+
+    def values_at(self, x: Vector, d: Vector) -> float:
+        """f(x), the rows into d: the compiled iterate's objective, held and epigraph rows and
+        the Python blocks' where it holds x (``_Evaluations.fresh``), else every block's."""
+        if not self.ev.fresh(x):
+            return super().values_at(x, d)
+        assert self.ev.kernel is not None
+        f = float(self.ev.kernel.values(d))
+        for values, _, r0, r1 in self._python:
+            if r1 > r0:
+                d[r0:r1] = values(x)
+        return f
+
+    def derivatives_at(self, x: Vector, C: Matrix) -> Vector:
+        """df/dx, the rows' Jacobian into C (as ``values_at``)."""
+        if not self.ev.fresh(x):
+            return super().derivatives_at(x, C)
+        assert self.ev.kernel is not None
+        g: Vector = self.ev.kernel.derivatives(C)
+        self._fill_jacobian(x, C, self._python)
+        return g
 
 
 def _slsqp_once(

@@ -74,6 +74,22 @@ class Iterate:
         """Returns None; writes the constraint Jacobian at x into C."""
         raise NotImplementedError
 
+    def values_at(self, x: Vector, d: Vector) -> float:
+        """Returns f(x), the constraint values at x written into d (``value``, ``fill_values``;
+        an Iterate may do both in one step)."""
+        fx = self.value(x)
+        if self.m:
+            self.fill_values(x, d)
+        return fx
+
+    def derivatives_at(self, x: Vector, C: Matrix) -> Vector:
+        """Returns df/dx, the constraint Jacobian at x written into C (``gradient``,
+        ``fill_jacobian``)."""
+        g = self.gradient(x)
+        if self.m:
+            self.fill_jacobian(x, C)
+        return g
+
 
 Bound = Tuple[Optional[float], Optional[float]]
 Stop = Callable[[Vector], bool]  # after each major iteration: True ends the run at that x
@@ -138,22 +154,16 @@ def run(
     mult = np.zeros(max(1, m + 2 * n + 2), dtype=np.float64)
     C = np.zeros((max(1, m), n), dtype=np.float64, order="F")
     d = np.zeros(max(1, m), dtype=np.float64)
-    fx, g = it.value(x), it.gradient(x)
-    if m:
-        it.fill_jacobian(x, C)
-        it.fill_values(x, d)
+    fx = it.values_at(x, d)
+    g = it.derivatives_at(x, C)
     iter_prev = 0
     while True:
         _step(state, fx, g, C, d, x, mult, xl, xu, buffer, indices)
         mode = state["mode"]
         if mode == 1:
-            fx = it.value(x)
-            if m:
-                it.fill_values(x, d)
+            fx = it.values_at(x, d)
         elif mode == -1:
-            g = it.gradient(x)
-            if m:
-                it.fill_jacobian(x, C)
+            g = it.derivatives_at(x, C)
         if state["iter"] > iter_prev and stop is not None and stop(np.copy(x)):
             return x, -2
         if abs(mode) != 1:

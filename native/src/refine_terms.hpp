@@ -9,6 +9,7 @@
 #pragma once
 
 #include <memory>
+#include <vector>
 
 #include <Eigen/Core>
 #include <pinocchio/multibody.hpp>
@@ -49,6 +50,59 @@ class RefineTerms {
   int n_;
   pinocchio::Data::Matrix6x S_;
   Eigen::MatrixXd dG_;
+};
+
+// The refinement's SLSQP functions at one iterate x = [q; t] (search/refine.py, objectives.py
+// own the formulas): the objective's smooth form f(x) and df/dx, the held task rows e[held] with
+// de/dq, and the epigraph rows of ``max`` / ``force`` with d/dq and d/dt, written into SLSQP's
+// arrays. The epigraph rows take the operations of objectives.EpigraphRows in its order (the
+// same bits); ``rms`` sums in index order (numpy's dot and matrix product leave the order to
+// the BLAS kernel: the same value within rounding).
+class RefineIterate {
+ public:
+  enum Objective { kRms = 0, kMax = 1, kForce = 2 };
+
+  RefineIterate(std::shared_ptr<const Kinematics> kin, const Eigen::MatrixXd& ancestor);
+
+  // The problem of one refinement: the wrench (F, M) in WORLD axes, the target (p*, R*^T), the
+  // held rows of e, the objective with its selected joints ``sel`` and their k (max: lambda/T)
+  // and T (force), rms weights and scale, and the first row of the epigraph block.
+  void configure(const Eigen::Vector3d& F, const Eigen::Vector3d& M,
+                 const Eigen::Vector3d& p_target, const Eigen::Matrix3d& R_target_T,
+                 const std::vector<int>& held, int objective, const std::vector<int>& sel,
+                 const Eigen::VectorXd& k, const Eigen::VectorXd& T,
+                 const Eigen::VectorXd& weights, double scale, int epigraph_row);
+
+  // Moves the epigraph block to start at ``row`` (after the held rows and the Python rows).
+  void set_epigraph_row(int row);
+
+  // The load terms and task error at q = x[:n] (t = x[n] for the epigraph forms).
+  void compute(const Eigen::Ref<const Eigen::VectorXd>& x);
+
+  // f at the last x; the held and epigraph rows of d (SLSQP's constraint values) written.
+  double values(double* d) const;
+  // df/dx into g (len(x)); the held and epigraph rows of C (m x len(x), column stride ldc)
+  // written, every entry of those rows.
+  void derivatives(double* g, double* C, long ldc) const;
+
+  const LoadTermsOut& terms() const { return out_; }
+  int nq() const { return n_; }
+  int nx() const { return n_ + (objective_ == kRms ? 0 : 1); }
+  int epigraph_rows() const { return objective_ == kRms ? 0 : 2 * int(sel_.size()); }
+  int held_rows() const { return int(held_.size()); }
+  int epigraph_row() const { return epigraph_row_; }
+
+ private:
+  RefineTerms terms_;
+  LoadTermsOut out_;
+  int n_;
+  Eigen::Vector3d F_, M_, p_target_;
+  Eigen::Matrix3d R_target_T_;
+  std::vector<int> held_, sel_;
+  int objective_ = kRms;
+  Eigen::VectorXd k_, T_, weights_;
+  double scale_ = 1.0, t_ = 0.0;
+  int epigraph_row_ = 0;
 };
 
 }  // namespace loadopt
