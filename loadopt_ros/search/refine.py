@@ -105,8 +105,7 @@ class _Evaluations:
             prob = self.prob
             prob.check_time()
             kern = self.kernel
-            if kern is not None and x.size == self._nx and np.isfinite(x).all():
-                kern.compute(x)
+            if kern is not None and x.size == self._nx and kern.compute(x):  # finite x
                 self.native, self._point = True, None
             else:
                 q = x[: prob.n]
@@ -123,6 +122,15 @@ class _Evaluations:
             t, e, Je = native_terms.iterate_terms(self.kernel)
             self._point = Point(x[: self.prob.n], e, t.J, Je, t)
         return self._point
+
+    def objective(self, form: objectives.SmoothForm, x: Vector) -> Tuple[float, Vector]:
+        """Returns (f, df/dx) of the smooth form at x (the compiled iterate's where it holds
+        x)."""
+        if self.fresh(x):
+            assert self.kernel is not None
+            f, g = self.kernel.objective()
+            return float(f), g
+        return form.fun(x, self.terms(x))
 
     def terms(self, x: Vector) -> "LoadTerms":
         """Returns the load terms at the iterate x."""
@@ -367,7 +375,7 @@ class _Blocks(slsqp_loop.Iterate):
     def _fg(self, x: Vector) -> Tuple[float, Vector]:
         key = x.tobytes()
         if key != self._fg_key:
-            self._f, self._g = self.form.fun(x, self.ev.terms(x))
+            self._f, self._g = self.ev.objective(self.form, x)
             self._fg_key = key
         return self._f, self._g
 
@@ -439,7 +447,7 @@ def _slsqp_once(
                 raise StopIteration
 
         res = minimize(
-            lambda x: form.fun(x, ev.terms(x)),
+            lambda x: ev.objective(form, x),
             start,
             jac=True,
             method="SLSQP",

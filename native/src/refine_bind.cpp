@@ -98,6 +98,12 @@ void bind_refine(py::module_& mod) {
             return g;
           },
           py::arg("C"))
+      .def("objective",
+           [](const RefineIterate& self) {
+             py::array_t<double> g(self.nx());
+             const double f = self.objective(g.mutable_data());
+             return py::make_tuple(f, g);
+           })
       .def("terms", [](const RefineIterate& self) { return terms_tuple(self.terms()); });
 }
 

@@ -166,23 +166,21 @@ void RefineIterate::set_epigraph_row(int row) {
   epigraph_row_ = row;
 }
 
-void RefineIterate::compute(const Eigen::Ref<const Eigen::VectorXd>& x) {
+bool RefineIterate::compute(const Eigen::Ref<const Eigen::VectorXd>& x) {
   if (x.size() != nx()) {
     throw std::invalid_argument("native refine iterate: x has " + std::to_string(x.size()) +
                                 " values, the problem " + std::to_string(nx()));
   }
+  if (!x.allFinite()) return false;
   terms_.compute(x.head(n_), F_, M_, p_target_, R_target_T_, out_);
   t_ = objective_ == kRms ? 0.0 : x[n_];
+  return true;
 }
 
 double RefineIterate::values(double* d) const {
   for (size_t r = 0; r < held_.size(); ++r) d[r] = out_.e[held_[r]];
   const size_t ns = sel_.size();
-  if (objective_ == kRms) {  // objectives.rms_squared_gradient
-    double f = 0.0;
-    for (int i = 0; i < n_; ++i) f += (weights_[i] * out_.tau[i]) * out_.tau[i];
-    return f / scale_;
-  }
+  if (objective_ == kRms) return rms_value();
   double* c = d + epigraph_row_;
   for (size_t i = 0; i < ns; ++i) {
     const int s = sel_[i];
@@ -199,8 +197,13 @@ double RefineIterate::values(double* d) const {
   return objective_ == kMax ? t_ : -1.0 * t_;
 }
 
-void RefineIterate::derivatives(double* g, double* C, long ldc) const {
-  const int nx_ = nx();
+double RefineIterate::rms_value() const {  // objectives.rms_squared_gradient
+  double f = 0.0;
+  for (int i = 0; i < n_; ++i) f += (weights_[i] * out_.tau[i]) * out_.tau[i];
+  return f / scale_;
+}
+
+void RefineIterate::gradient(double* g) const {
   if (objective_ == kRms) {  // 2 (lambda tau)^T dtau / scale
     for (int j = 0; j < n_; ++j) {
       double s = 0.0;
@@ -211,6 +214,17 @@ void RefineIterate::derivatives(double* g, double* C, long ldc) const {
     for (int j = 0; j < n_; ++j) g[j] = 0.0;
     g[n_] = objective_ == kMax ? 1.0 : -1.0;
   }
+}
+
+double RefineIterate::objective(double* g) const {
+  gradient(g);
+  if (objective_ == kRms) return rms_value();
+  return objective_ == kMax ? t_ : -1.0 * t_;
+}
+
+void RefineIterate::derivatives(double* g, double* C, long ldc) const {
+  const int nx_ = nx();
+  gradient(g);
   for (size_t r = 0; r < held_.size(); ++r) {
     for (int j = 0; j < n_; ++j) C[r + j * ldc] = out_.Je(held_[r], j);
     for (int j = n_; j < nx_; ++j) C[r + j * ldc] = 0.0;

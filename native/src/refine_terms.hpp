@@ -76,11 +76,14 @@ class RefineIterate {
   // Moves the epigraph block to start at ``row`` (after the held rows and the Python rows).
   void set_epigraph_row(int row);
 
-  // The load terms and task error at q = x[:n] (t = x[n] for the epigraph forms).
-  void compute(const Eigen::Ref<const Eigen::VectorXd>& x);
+  // The load terms and task error at q = x[:n] (t = x[n] for the epigraph forms); false, and
+  // nothing computed, when x has a non-finite value (the caller's Python terms then).
+  bool compute(const Eigen::Ref<const Eigen::VectorXd>& x);
 
   // f at the last x; the held and epigraph rows of d (SLSQP's constraint values) written.
   double values(double* d) const;
+  // f and df/dx (len(x)) at the last x alone.
+  double objective(double* g) const;
   // df/dx into g (len(x)); the held and epigraph rows of C (m x len(x), column stride ldc)
   // written, every entry of those rows.
   void derivatives(double* g, double* C, long ldc) const;
@@ -93,6 +96,9 @@ class RefineIterate {
   int epigraph_row() const { return epigraph_row_; }
 
  private:
+  double rms_value() const;
+  void gradient(double* g) const;
+
   RefineTerms terms_;
   LoadTermsOut out_;
   int n_;
