@@ -19,12 +19,12 @@ compiled terms against finite differences of tau and of the TCP pose, and agains
 
 import logging
 import weakref
-from typing import TYPE_CHECKING, Any, Callable, Optional, Sequence, Tuple
+from typing import TYPE_CHECKING, Any, Callable, Optional, Tuple
 
 import numpy as np
 
 from .. import _native_ik
-from ..arrays import Matrix, Vector
+from ..arrays import Matrix, NDArray, Vector
 from ..manifold import pose_error, pose_error_jacobian
 from ..statics import LoadTerms, load_terms
 
@@ -84,7 +84,7 @@ def refine_iterate(
     wrench: Vector,
     p_target: Vector,
     R_target: Matrix,
-    held: Sequence[int],
+    held: "NDArray[np.intp]",
     objective: str,
     form: "SmoothForm",
     weights: Vector,

@@ -6,6 +6,7 @@ The held task rows are equality constraints; every constraint of the manifold
 last. The result is projected back onto the manifold (IK) and evaluated.
 """
 
+import weakref
 from typing import TYPE_CHECKING, Any, Callable, Dict, List, NamedTuple, Optional, Tuple
 
 import numpy as np
@@ -81,9 +82,7 @@ class _Evaluations:
     def __init__(self, prob: Problem, form: Optional[objectives.SmoothForm] = None) -> None:
         self.prob = prob
         man = prob.man
-        self._iterate = native_terms.iterate_function(
-            prob.model, prob.w, man.p_target, man.R_target
-        )
+        self._iterate: Optional[Callable[[Vector], native_terms.Iterate]] = None  # made if needed
         self.kernel = None
         if form is not None:
             self.kernel = native_terms.refine_iterate(
@@ -109,6 +108,11 @@ class _Evaluations:
                 self.native, self._point = True, None
             else:
                 q = x[: prob.n]
+                if self._iterate is None:
+                    man = prob.man
+                    self._iterate = native_terms.iterate_function(
+                        prob.model, prob.w, man.p_target, man.R_target
+                    )
                 t, e, Je = self._iterate(q)
                 self.native, self._point = False, Point(q, e, t.J, Je, t)
             prob.evaluations += 1
@@ -289,6 +293,38 @@ def _slsqp_bounds(
     return q_bounds + list(form.extra_bounds)
 
 
+class _Bounds(NamedTuple):
+    """SLSQP's bounds of one refinement: the list (``_slsqp_bounds``) and its arrays."""
+
+    bounds: List[objectives.Bound]
+    arrays: Optional[slsqp_loop.BoundArrays]  # lo, hi (+-inf for none), xl, xu (NaN for none);
+    # None for bounds SLSQP refuses (its error then ends the run: _slsqp_once)
+
+
+# manifold -> {the objective's extra bounds: _Bounds}: without a ``box`` the bounds of every
+# refinement of a manifold are the same (its box constraints' constant limits)
+_BoundsMemo = Dict[Tuple[objectives.Bound, ...], "_Bounds"]
+_BOUNDS: "weakref.WeakKeyDictionary[TaskManifold, _BoundsMemo]" = weakref.WeakKeyDictionary()
+
+
+def _bounds_of(
+    man: "TaskManifold", form: objectives.SmoothForm, box: Optional[Tuple[Vector, Vector]]
+) -> _Bounds:
+    """Returns the ``_Bounds`` of ``_slsqp_bounds(man, form, box)`` (made once per manifold and
+    objective form where ``box`` is None)."""
+    key = tuple(form.extra_bounds)
+    memo = _BOUNDS.setdefault(man, {}) if box is None else {}
+    hit = memo.get(key)
+    if hit is None:
+        bounds = _slsqp_bounds(man, form, box)
+        try:
+            arrays: Optional[slsqp_loop.BoundArrays] = slsqp_loop.bound_arrays(bounds, len(bounds))
+        except ValueError:
+            arrays = None
+        hit = memo[key] = _Bounds(bounds, arrays)
+    return hit
+
+
 def refine(
     prob: Problem,
     q0: Vector,
@@ -311,11 +347,32 @@ def refine(
     ev = _Evaluations(prob, form)
     if stop is not None:  # the cost at the iterate (its load terms are those SLSQP just asked for)
         stop.cost_at = lambda x: prob.cost_of(ev.terms(x).G, ev.terms(x).a)
-    x = _slsqp(prob, ev, form, _slsqp_bounds(man, form, box), maxiter, stop)
+    x = _slsqp(prob, ev, form, _bounds_of(man, form, box), maxiter, stop)
     prob.check_time()
     q = man.project(x[: prob.n]).q
     c, _, _, ok = prob.evaluate(q)
     return Refined(q, c, ok)
+
+
+_Block = Tuple[Any, Any, int, int]  # values(x), jacobian(x) -> (dq, dt or None), rows r0:r1
+
+
+def _block_sizes(
+    prob: Problem, form: objectives.SmoothForm, blocks: List[Tuple[Any, Any]], x0: Vector
+) -> List[int]:
+    """The rows of each of ``_Blocks``' blocks: the held task rows and the epigraph rows (two per
+    weighted joint) by their count, the manifold constraints' by their values at x0."""
+    held, epi = prob.man.fixed.size > 0, form.epigraph is not None
+    sizes = [len(values(x0)) for values, _ in blocks[int(held) : len(blocks) - int(epi)]]
+    if held:
+        sizes.insert(0, int(prob.man.fixed.size))
+    if epi:
+        rows = form.rows
+        if rows is None:
+            sizes.append(len(blocks[-1][0](x0)))
+        else:
+            sizes.append(2 * (prob.n if rows.sel is None else int(rows.sel.size)))
+    return sizes
 
 
 class _Blocks(slsqp_loop.Iterate):
@@ -360,7 +417,7 @@ class _Blocks(slsqp_loop.Iterate):
                     lambda x: (ev.epigraph(form, x)[1], ev.epigraph(form, x)[2]),
                 )
             )
-        sizes = [len(values(x0)) for values, _ in blocks]
+        sizes = _block_sizes(prob, form, blocks, x0)
         starts = np.cumsum([0] + sizes)
         self.blocks = [(v, j, int(r), int(r) + k) for (v, j), k, r in zip(blocks, sizes, starts)]
         self.m_eq = sizes[0] if man.fixed.size else 0
@@ -393,7 +450,7 @@ class _Blocks(slsqp_loop.Iterate):
     def fill_jacobian(self, x: Vector, C: Matrix) -> None:
         self._fill_jacobian(x, C, self.blocks)
 
-    def _fill_jacobian(self, x: Vector, C: Matrix, blocks: List[Tuple[Any, Any, int, int]]) -> None:
+    def _fill_jacobian(self, x: Vector, C: Matrix, blocks: List[_Block]) -> None:
         n = self.n
         for _, jacobian, r0, r1 in blocks:
             if r1 > r0:
@@ -427,7 +484,7 @@ def _slsqp_once(
     prob: Problem,
     ev: _Evaluations,
     form: objectives.SmoothForm,
-    bounds: List[objectives.Bound],
+    bounds: _Bounds,
     rows: Rows,
     start: Vector,
     maxiter: int,
@@ -439,8 +496,9 @@ def _slsqp_once(
     extra = form.x0.size - prob.n
     try:
         if slsqp_loop.available():
-            it = _Blocks(prob, ev, form, rows, np.clip(start, *_finite(bounds)))
-            return slsqp_loop.run(it, start, bounds, maxiter, 1e-12, stop)[0]
+            arrays = bounds.arrays or slsqp_loop.bound_arrays(bounds.bounds, start.size)
+            it = _Blocks(prob, ev, form, rows, np.clip(start, arrays[0], arrays[1]))
+            return slsqp_loop.run(it, start, bounds.bounds, maxiter, 1e-12, stop, arrays)[0]
 
         def callback(intermediate_result: Any) -> None:
             if stop is not None and stop(intermediate_result.x):
@@ -452,7 +510,7 @@ def _slsqp_once(
             jac=True,
             method="SLSQP",
             constraints=_slsqp_constraints(prob, ev, form, extra, rows),
-            bounds=bounds,
+            bounds=bounds.bounds,
             options={"maxiter": maxiter, "ftol": 1e-12},
             callback=callback if stop is not None else None,
         )
@@ -462,18 +520,11 @@ def _slsqp_once(
         return start
 
 
-def _finite(bounds: List[objectives.Bound]) -> Tuple[Vector, Vector]:
-    """(lo, hi) of SLSQP bounds with +-inf for none."""
-    lo = np.array([-np.inf if a is None else a for a, _ in bounds], dtype=float)
-    hi = np.array([np.inf if b is None else b for _, b in bounds], dtype=float)
-    return lo, hi
-
-
 def _slsqp(
     prob: Problem,
     ev: _Evaluations,
     form: objectives.SmoothForm,
-    bounds: List[objectives.Bound],
+    bounds: _Bounds,
     maxiter: int,
     stop: Optional[BasinStop] = None,
 ) -> Vector:

@@ -95,7 +95,10 @@ Bound = Tuple[Optional[float], Optional[float]]
 Stop = Callable[[Vector], bool]  # after each major iteration: True ends the run at that x
 
 
-def _bound_arrays(bounds: List[Bound], n: int) -> Tuple[Vector, Vector, Vector, Vector]:
+BoundArrays = Tuple[Vector, Vector, Vector, Vector]  # lo, hi (+-inf for none), xl, xu (NaN)
+
+
+def bound_arrays(bounds: List[Bound], n: int) -> BoundArrays:
     """(lo, hi, xl, xu): the bounds with +-inf for none (for the start's clip) and with NaN for
     none (the compiled step's convention), as ``_minimize_slsqp`` builds them."""
     if not bounds:
@@ -137,14 +140,19 @@ def run(
     maxiter: int,
     ftol: float,
     stop: Optional[Stop] = None,
+    arrays: Optional[BoundArrays] = None,
 ) -> Tuple[Vector, int]:
     """Returns (x, exit mode) of SLSQP from x0 (the exit modes of ``scipy.optimize.minimize``'s
     SLSQP: 0 converged, 9 iteration limit, ...; -2: ended by ``stop``). ``bounds``: (lo, hi) per
-    variable, None for none; ``stop(x)``: asked after each major iteration."""
+    variable, None for none; ``arrays``: ``bound_arrays(bounds, len(x0))`` if the caller has
+    them (refinements with the same bounds); ``stop(x)``: asked after each major iteration."""
     assert _step is not None, "slsqp_loop.run without the compiled step (see available())"
     x = np.asarray(x0, dtype=float).ravel().copy()
     n, m, meq = x.size, it.m, it.m_eq
-    lo, hi, xl, xu = _bound_arrays(bounds, n)
+    lo, hi, xl, xu = bound_arrays(bounds, n) if arrays is None else arrays
+    if lo.size != n:
+        raise IndexError("SLSQP: the bounds do not match x0")
+    xl, xu = xl.copy(), xu.copy()  # the step's own (it is given writeable arrays)
     if np.all(lo == hi):
         raise ValueError("SLSQP: every variable is fixed by its bounds")
     x = np.clip(x, lo, hi)
