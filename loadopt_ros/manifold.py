@@ -6,6 +6,7 @@ zeta1, periodic joints modulo whole turns) and satisfies every constraint of
 ``loadopt_ros.constraints``.
 """
 
+import math
 from typing import TYPE_CHECKING, List, NamedTuple, Optional
 
 import numpy as np
@@ -182,14 +183,22 @@ class TaskManifold:
         if not self._turn.any():
             return q
         two_pi = 2 * np.pi
-        for i in np.flatnonzero(self._turn):
-            r = self._mid[i] if ref is None else ref[i]
-            k_lo = np.ceil((self.lo[i] - q[i]) / two_pi)
-            k_hi = np.floor((self.hi[i] - q[i]) / two_pi)
+        # Python floats (the same IEEE operations as numpy's scalars, a tenth of their cost);
+        # numpy's where a value is not finite
+        for i in np.flatnonzero(self._turn).tolist():
+            qi, lo, hi = float(q[i]), float(self.lo[i]), float(self.hi[i])
+            r = float(self._mid[i] if ref is None else ref[i])
+            if not (math.isfinite(qi) and math.isfinite(r)):
+                k_lo = np.ceil((lo - qi) / two_pi)
+                k_hi = np.floor((hi - qi) / two_pi)
+                if k_lo > k_hi:
+                    continue
+                q[i] += two_pi * np.clip(np.round((r - qi) / two_pi), k_lo, k_hi)
+                continue
+            k_lo, k_hi = math.ceil((lo - qi) / two_pi), math.floor((hi - qi) / two_pi)
             if k_lo > k_hi:
                 continue
-            k = np.clip(np.round((r - q[i]) / two_pi), k_lo, k_hi)
-            q[i] += two_pi * k
+            q[i] = qi + two_pi * min(max(round((r - qi) / two_pi), k_lo), k_hi)
         return q
 
     def error(self, p: Vector, R: Matrix) -> Vector:

@@ -55,11 +55,13 @@ def force_scale(G: Vector, a: Vector, weights: Vector, tau_max: Vector) -> float
     gravity alone exceeds a limit, inf without any limited weighted joint); joints without a known
     limit are ignored."""
     sel = (weights > 0) & np.isfinite(tau_max)
-    if not np.any(sel):
+    if not sel.any():
         return float("inf")
     G, a, T = G[sel], a[sel], tau_max[sel]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        U = np.where(np.abs(a) > 1e-12, (T - np.sign(a) * G) / np.abs(a), np.inf)
+    abs_a = np.abs(a)
+    pushes = abs_a > 1e-12
+    # the quotient only where |a| > 1e-12 (elsewhere inf): no division by zero to silence
+    U = np.where(pushes, (T - np.sign(a) * G) / np.where(pushes, abs_a, 1.0), np.inf)
     s = float(np.min(U))
     over = float(np.max((np.abs(G) - T) / T))
     if over > 0:
@@ -193,6 +195,7 @@ class _Epigraph(Objective):
 
     needs_limits = True
     sign = 1.0
+    _memo: Optional[tuple[tuple[bytes, bytes], EpigraphRows]] = None
 
     def smooth_form(
         self, q0: Vector, c_start: float, weights: Vector, tau_max: Vector
@@ -204,7 +207,7 @@ class _Epigraph(Objective):
             g[n] = self.sign
             return self.sign * x[n], g
 
-        rows = EpigraphRows(self.name, weights, tau_max)
+        rows = self._rows(weights, tau_max)
 
         def epigraph(x: Vector, terms: "LoadTerms") -> Epigraph:
             t = terms
@@ -212,6 +215,17 @@ class _Epigraph(Objective):
 
         x0 = np.append(q0, self.sign * c_start)
         return SmoothForm(x0, fun, epigraph, self.t_bounds(), 1.0, rows)
+
+    def _rows(self, weights: Vector, tau_max: Vector) -> EpigraphRows:
+        """Returns the ``EpigraphRows`` of these weights and limits (the last ones kept: a search
+        refines with the same ones many times; they are never changed in place)."""
+        key = (weights.tobytes(), tau_max.tobytes())
+        memo = self._memo
+        if memo is not None and memo[0] == key:
+            return memo[1]
+        rows = EpigraphRows(self.name, weights, tau_max)
+        self._memo = (key, rows)
+        return rows
 
     def t_bounds(self) -> List[Bound]:
         """Returns the SLSQP bound of t (dimensionless; None: unbounded)."""

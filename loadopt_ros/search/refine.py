@@ -200,8 +200,12 @@ def _start_rows(prob: Problem, ev: _Evaluations, x0: Vector) -> Rows:
     within margin + CUTOFF + ``BAND`` at x0 (``Constraint.rows_near``; the others are the constant
     CUTOFF with a zero Jacobian there: 80-97 % of the pairs of the solver bench's free-axis
     solves, each an SLSQP row costing O(n^2) per iteration), every row of the others."""
+    cons = _row_constraints(prob.man)
+    if not cons:
+        ev.fresh(x0)  # evaluated as with rows (the run's first iterate)
+        return []
     point = ev.at(x0)
-    return [_capped(c, point, c.rows_near(point, BAND)) for c in _row_constraints(prob.man)]
+    return [_capped(c, point, c.rows_near(point, BAND)) for c in cons]
 
 
 def _grown_rows(prob: Problem, ev: _Evaluations, x: Vector, rows: Rows) -> Optional[Rows]:
@@ -209,6 +213,9 @@ def _grown_rows(prob: Problem, ev: _Evaluations, x: Vector, rows: Rows) -> Optio
     beyond its margin + ``TRIGGER``: x is then a stationary point of the problem with every row,
     the rows left out inactive there), else the rows grown by the pairs within margin + CUTOFF +
     ``BAND`` at x."""
+    if not rows:
+        ev.fresh(x)  # evaluated as with rows
+        return None
     point, grown, needed = ev.at(x), list(rows), False
     for k, c in enumerate(_row_constraints(prob.man)):
         keep = rows[k]
