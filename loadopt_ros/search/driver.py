@@ -153,8 +153,20 @@ class _Search:
         return self.best
 
     def distinct(self, q: Vector, others: Sequence[Vector], radius: float = 1e-2) -> bool:
-        """q is farther than ``radius`` (rad | m, periodic joints wrapped) from every other."""
-        return all(np.linalg.norm(wrapped_diff(self.man, q, x)) > radius for x in others)
+        """q is farther than ``radius`` (rad | m, periodic joints wrapped) from every other:
+        all distances at once; one within 1e-9 relative of ``radius`` (where the batch's
+        rounding could decide) is taken again one by one, so the answer is that of the
+        one-by-one norms."""
+        if len(others) < 2:
+            return all(np.linalg.norm(wrapped_diff(self.man, q, x)) > radius for x in others)
+        D = wrapped_diff(self.man, q, np.asarray(others))
+        dist = np.sqrt(np.einsum("ij,ij->i", D, D))
+        if np.any(dist <= radius * (1.0 - 1e-9)):
+            return False
+        close = np.flatnonzero(~(dist > radius * (1.0 + 1e-9)))  # and NaN
+        return all(
+            np.linalg.norm(wrapped_diff(self.man, q, others[int(i)])) > radius for i in close
+        )
 
 
 def _project_start(
