@@ -12,6 +12,14 @@ the compiled one, and the Python functions where
   (``_native_ik``), or the compiled terms differ from ``statics.load_terms`` at a check
   configuration by more than ``_CHECK_TOL`` relative (then once a warning).
 
+``refine_iterate`` gives the refinement's SLSQP loop ``RefineIterate`` (the same terms, then the
+objective's smooth form with its gradient, the held rows of e with de/dq and the epigraph rows of
+``max`` / ``force``, written straight into SLSQP's arrays: one compiled call per iterate and one
+per derivative request instead of ~15 Python calls; search/refine.py ``_Evaluations``). Its
+epigraph rows and held rows are those of objectives.py and manifold.py bit for bit (the same
+operations), the ``rms`` objective's sums are in index order (numpy leaves theirs to the BLAS
+kernel: the same value within rounding).
+
 The two agree to rounding (~1e-15 relative: other summation orders), not bit for bit; the
 answers agree within the solve log's replay tolerance (test/test_native_terms.py checks the
 compiled terms against finite differences of tau and of the TCP pose, and against Python).
