@@ -22,7 +22,7 @@ Adding an objective: one subclass here (cost, its smooth SLSQP form, a message) 
 ``REGISTRY``; the task, the node and the CLI take their list of names from ``NAMES``.
 """
 
-from typing import TYPE_CHECKING, Callable, List, NamedTuple, Optional, Sequence
+from typing import TYPE_CHECKING, Any, Callable, List, NamedTuple, Optional, Sequence
 
 import numpy as np
 
@@ -54,10 +54,10 @@ def force_scale(G: Vector, a: Vector, weights: Vector, tau_max: Vector) -> float
     """Returns s(q) of the module docstring (a multiple of w, dimensionless; may be negative when
     gravity alone exceeds a limit, inf without any limited weighted joint); joints without a known
     limit are ignored."""
-    sel = (weights > 0) & np.isfinite(tau_max)
-    if not sel.any():
+    sel, T = _limited(weights, tau_max)
+    if T.size == 0:
         return float("inf")
-    G, a, T = G[sel], a[sel], tau_max[sel]
+    G, a = G[sel], a[sel]
     abs_a = np.abs(a)
     pushes = abs_a > 1e-12
     # the quotient only where |a| > 1e-12 (elsewhere inf): no division by zero to silence
@@ -67,6 +67,22 @@ def force_scale(G: Vector, a: Vector, weights: Vector, tau_max: Vector) -> float
     if over > 0:
         return min(s, 0.0) - over
     return s
+
+
+# the last (weights, tau_max) bytes and their _limited, swapped as one tuple (thread-safe)
+_LIMITED: List[Any] = [(None, None)]
+
+
+def _limited(weights: Vector, tau_max: Vector) -> tuple[NDArray[np.bool_], Vector]:
+    """(mask, tau_max[mask]) of the weighted joints with a known limit (the last ones kept:
+    a search asks with the same ones many times)."""
+    key = (weights.tobytes(), tau_max.tobytes())
+    memo = _LIMITED[0]
+    if memo[0] != key:
+        sel = (weights > 0) & np.isfinite(tau_max)
+        memo = _LIMITED[0] = (key, (sel, tau_max[sel]))
+    out: tuple[NDArray[np.bool_], Vector] = memo[1]
+    return out
 
 
 def cost(objective: str, G: Vector, a: Vector, weights: Vector, tau_max: Vector) -> float:

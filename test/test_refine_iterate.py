@@ -166,3 +166,20 @@ def test_refinement_with_and_without_the_compiled_iterate(tasks, k, monkeypatch)
         assert abs(a.cost - b.cost) <= 1e-9 * abs(b.cost) and np.allclose(a.q, b.q, atol=1e-6)
     else:
         assert na == nb and a.cost == b.cost and a.q.tobytes() == b.q.tobytes()
+
+
+def test_problems_sharing_a_model_reconfigure_its_iterate(tasks):
+    """One compiled iterate per model, configured per refinement (the settings of the last one
+    kept): refinements of three problems on one model, interleaved, give each problem's own
+    answers (those on a model of its own)."""
+    shared = load_robot(tasks[0][0], tasks[0][1])
+
+    def refined(model, k):
+        task = replace(tasks[k][3], collision=False)
+        prob = Problem(model, task, time.perf_counter() + 60)
+        r = refine_module.refine(prob, task.q_init, 20)
+        return r.q.tobytes(), r.cost, prob.evaluations
+
+    alone = {k: refined(load_robot(tasks[k][0], tasks[k][1]), k) for k in (0, 1, 2)}
+    for k in (0, 1, 2, 1, 0, 2, 2):
+        assert refined(shared, k) == alone[k]

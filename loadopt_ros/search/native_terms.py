@@ -85,6 +85,8 @@ def terms_function(model: "RobotModel", wrench: Vector) -> Callable[[Vector], Lo
 
 OBJECTIVE_CODES = {"rms": 0, "max": 1, "force": 2}  # RefineIterate's objective numbers
 _iterates: "weakref.WeakKeyDictionary[RobotModel, Any]" = weakref.WeakKeyDictionary()
+# model -> the settings its iterate was last configured with (bytes of each), but the rms scale
+_configured: "weakref.WeakKeyDictionary[RobotModel, Tuple[Any, ...]]" = weakref.WeakKeyDictionary()
 
 
 def refine_iterate(
@@ -103,7 +105,8 @@ def refine_iterate(
     epigraph rows written straight into SLSQP's arrays) configured for this refinement, the
     epigraph rows right after the held ones (``RefineIterate.configure``'s ``epigraph_row``
     moves them); None where ``iterate_function`` would give the Python terms or the objective
-    has no compiled form. One per model: the refinement configures it anew each run."""
+    has no compiled form. One per model: configured anew for each refinement (only its rms
+    scale where the rest is the last refinement's)."""
     w = np.asarray(wrench, dtype=float).ravel()
     code = OBJECTIVE_CODES.get(objective)
     if code is None or w.size != 6 or (code != 0) != (form.rows is not None):
@@ -116,17 +119,24 @@ def refine_iterate(
         it = _native_ik.module().RefineIterate(kin, np.asarray(model.ancestor, dtype=float))
         _iterates[model] = it
     rows, n = form.rows, model.nq
+    p_t, R_t = np.asarray(p_target, dtype=float), np.asarray(R_target, dtype=float)
     if rows is None:
-        sel, k, T = [], np.zeros(0), np.zeros(0)
+        sel, k, T = np.zeros(0, dtype=np.intp), np.zeros(0), np.zeros(0)
     else:
-        sel = list(range(n)) if rows.sel is None else [int(i) for i in rows.sel]
+        sel = np.arange(n) if rows.sel is None else rows.sel
         k, T = rows.k, rows.T
+    weights = np.asarray(weights, dtype=float)
+    key = tuple(np.asarray(v).tobytes() for v in (w, p_t, R_t, held, sel, k, T, weights)) + (code,)
+    if _configured.get(model) == key:  # the same problem as the last refinement's
+        if code == 0:
+            it.set_scale(float(form.scale))
+        return it
     it.configure(
-        model.R_base @ w[:3], model.R_base @ w[3:], np.asarray(p_target, dtype=float),
-        np.ascontiguousarray(np.asarray(R_target, dtype=float).T), [int(h) for h in held], code,
-        sel, np.asarray(k, dtype=float), np.asarray(T, dtype=float),
-        np.asarray(weights, dtype=float), float(form.scale), len(held),
+        model.R_base @ w[:3], model.R_base @ w[3:], p_t, np.ascontiguousarray(R_t.T),
+        [int(h) for h in held], code, [int(i) for i in sel], np.asarray(k, dtype=float),
+        np.asarray(T, dtype=float), weights, float(form.scale), len(held),
     )  # fmt: skip
+    _configured[model] = key
     return it
 
 

@@ -18,6 +18,7 @@ version requirements.lock pins), or when ``LOADOPT_SLSQP_LOOP`` is ``0``; the re
 calls ``minimize`` (search/refine.py).
 """
 
+import functools
 import os
 from typing import Any, Callable, List, Optional, Tuple
 
@@ -41,10 +42,16 @@ def _scipy_minor(version: str) -> Tuple[int, ...]:
     return tuple(int("".join(ch for ch in p if ch.isdigit()) or 0) for p in parts)
 
 
+@functools.lru_cache(maxsize=4)
+def _minor_of(version: str) -> Tuple[int, ...]:
+    """``_scipy_minor``, once per version string (``available`` is asked every refinement)."""
+    return _scipy_minor(version)
+
+
 def available() -> bool:
     """Whether ``run`` can be used: the compiled step imported, scipy is the checked release and
     ``LOADOPT_SLSQP_LOOP`` is not ``0``."""
-    if _step is None or _scipy_minor(scipy.__version__) != CHECKED_SCIPY:
+    if _step is None or _minor_of(scipy.__version__) != CHECKED_SCIPY:
         return False
     return os.environ.get(ENV_SWITCH, "1").strip() != "0"
 

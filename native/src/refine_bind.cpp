@@ -73,6 +73,7 @@ void bind_refine(py::module_& mod) {
           py::arg("F"), py::arg("M"), py::arg("p_target"), py::arg("R_target_T"), py::arg("held"),
           py::arg("objective"), py::arg("sel"), py::arg("k"), py::arg("T"), py::arg("weights"),
           py::arg("scale"), py::arg("epigraph_row"))
+      .def("set_scale", &RefineIterate::set_scale, py::arg("scale"))
       .def("set_epigraph_row", &RefineIterate::set_epigraph_row, py::arg("row"))
       .def("compute", &RefineIterate::compute, py::arg("x"))
       .def(

@@ -157,6 +157,14 @@ void RefineIterate::configure(const Eigen::Vector3d& F, const Eigen::Vector3d& M
   epigraph_row_ = epigraph_row;
 }
 
+void RefineIterate::set_scale(double scale) {
+  if (!(scale > 0.0)) {
+    throw std::invalid_argument("native refine iterate: the scale must be positive, got " +
+                                std::to_string(scale));
+  }
+  scale_ = scale;
+}
+
 void RefineIterate::set_epigraph_row(int row) {
   if (row < int(held_.size())) {
     throw std::invalid_argument("native refine iterate: the epigraph rows must follow the " +

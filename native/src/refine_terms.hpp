@@ -73,6 +73,9 @@ class RefineIterate {
                  const Eigen::VectorXd& k, const Eigen::VectorXd& T,
                  const Eigen::VectorXd& weights, double scale, int epigraph_row);
 
+  // The rms scale of the next refinement (its other settings as configured).
+  void set_scale(double scale);
+
   // Moves the epigraph block to start at ``row`` (after the held rows and the Python rows).
   void set_epigraph_row(int row);
 
