@@ -92,6 +92,7 @@ class _Evaluations:
         self._nx = -1 if form is None else form.x0.size
         self.native = False
         self._point: Optional[Point] = None
+        self._terms: Optional["LoadTerms"] = None  # the compiled iterate's, once asked for
         self._key: Optional[bytes] = None
         self._epi_key: Optional[bytes] = None
 
@@ -104,6 +105,7 @@ class _Evaluations:
             prob = self.prob
             prob.check_time()
             kern = self.kernel
+            self._terms = None
             if kern is not None and x.size == self._nx and kern.compute(x):  # finite x
                 self.native, self._point = True, None
             else:
@@ -120,11 +122,13 @@ class _Evaluations:
         return self.native
 
     def at(self, x: Vector) -> Point:
-        """Returns the ``Point`` at the iterate x (q = x[:n], with Je and the load terms)."""
+        """Returns the ``Point`` at the iterate x (q = x[:n], with e, J and Je; with the load
+        terms where Python computed them, ``terms`` gives them in any case)."""
         self.fresh(x)
-        if self._point is None:
-            t, e, Je = native_terms.iterate_terms(self.kernel)
-            self._point = Point(x[: self.prob.n], e, t.J, Je, t)
+        if self._point is None:  # the constraints' rows need no load terms
+            assert self.kernel is not None
+            e, J, Je = self.kernel.error_terms()
+            self._point = Point(x[: self.prob.n], e, J, Je, None)
         return self._point
 
     def objective(self, form: objectives.SmoothForm, x: Vector) -> Tuple[float, Vector]:
@@ -139,7 +143,10 @@ class _Evaluations:
     def terms(self, x: Vector) -> "LoadTerms":
         """Returns the load terms at the iterate x."""
         terms = self.at(x).terms
-        assert terms is not None
+        if terms is None:  # the compiled iterate's, fetched once per x
+            if self._terms is None:
+                self._terms = native_terms.iterate_terms(self.kernel)[0]
+            terms = self._terms
         return terms
 
     def error(self, x: Vector) -> Tuple[Vector, Matrix]:

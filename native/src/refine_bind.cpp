@@ -105,7 +105,11 @@ void bind_refine(py::module_& mod) {
              const double f = self.objective(g.mutable_data());
              return py::make_tuple(f, g);
            })
-      .def("terms", [](const RefineIterate& self) { return terms_tuple(self.terms()); });
+      .def("terms", [](const RefineIterate& self) { return terms_tuple(self.terms()); })
+      .def("error_terms", [](const RefineIterate& self) {
+        const LoadTermsOut& out = self.terms();
+        return py::make_tuple(Eigen::VectorXd(out.e), out.J, out.Je);
+      });
 }
 
 }  // namespace loadopt
