@@ -28,6 +28,12 @@ pytestmark = pytest.mark.skipif(
 TASKS = (1, 3, 5, 25, 27, 29, 39, 41)
 
 
+@pytest.fixture(autouse=True)
+def compiled(monkeypatch):
+    """The compiled terms on (also in a run under LOADOPT_NATIVE=0)."""
+    monkeypatch.delenv("LOADOPT_NATIVE", raising=False)
+
+
 @pytest.fixture(scope="module")
 def tasks():
     return suite(quick=False)
