@@ -22,7 +22,7 @@ Adding an objective: one subclass here (cost, its smooth SLSQP form, a message) 
 ``REGISTRY``; the task, the node and the CLI take their list of names from ``NAMES``.
 """
 
-from typing import TYPE_CHECKING, Callable, List, NamedTuple, Optional, Sequence
+from typing import TYPE_CHECKING, Any, Callable, List, NamedTuple, Optional, Sequence
 
 import numpy as np
 
@@ -54,17 +54,35 @@ def force_scale(G: Vector, a: Vector, weights: Vector, tau_max: Vector) -> float
     """Returns s(q) of the module docstring (a multiple of w, dimensionless; may be negative when
     gravity alone exceeds a limit, inf without any limited weighted joint); joints without a known
     limit are ignored."""
-    sel = (weights > 0) & np.isfinite(tau_max)
-    if not np.any(sel):
+    sel, T = _limited(weights, tau_max)
+    if T.size == 0:
         return float("inf")
-    G, a, T = G[sel], a[sel], tau_max[sel]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        U = np.where(np.abs(a) > 1e-12, (T - np.sign(a) * G) / np.abs(a), np.inf)
+    G, a = G[sel], a[sel]
+    abs_a = np.abs(a)
+    pushes = abs_a > 1e-12
+    # the quotient only where |a| > 1e-12 (elsewhere inf): no division by zero to silence
+    U = np.where(pushes, (T - np.sign(a) * G) / np.where(pushes, abs_a, 1.0), np.inf)
     s = float(np.min(U))
     over = float(np.max((np.abs(G) - T) / T))
     if over > 0:
         return min(s, 0.0) - over
     return s
+
+
+# the last (weights, tau_max) bytes and their _limited, swapped as one tuple (thread-safe)
+_LIMITED: List[Any] = [(None, None)]
+
+
+def _limited(weights: Vector, tau_max: Vector) -> tuple[NDArray[np.bool_], Vector]:
+    """(mask, tau_max[mask]) of the weighted joints with a known limit (the last ones kept:
+    a search asks with the same ones many times)."""
+    key = (weights.tobytes(), tau_max.tobytes())
+    memo = _LIMITED[0]
+    if memo[0] != key:
+        sel = (weights > 0) & np.isfinite(tau_max)
+        memo = _LIMITED[0] = (key, (sel, tau_max[sel]))
+    out: tuple[NDArray[np.bool_], Vector] = memo[1]
+    return out
 
 
 def cost(objective: str, G: Vector, a: Vector, weights: Vector, tau_max: Vector) -> float:
@@ -143,6 +161,8 @@ class SmoothForm(NamedTuple):
     fun: Callable[[Vector, "LoadTerms"], tuple[float, Vector]]  # (x, terms) -> (f, df/dx)
     epigraph: Optional[Callable[[Vector, "LoadTerms"], Epigraph]]  # (x, terms) -> c >= 0, or None
     extra_bounds: List[Bound]  # SLSQP bounds of the extra variables
+    scale: float = 1.0  # rms: f = tau^T Lambda tau / scale ((N m)^2 / (N m)^2); else 1
+    rows: Optional["EpigraphRows"] = None  # the epigraph rows ``epigraph`` evaluates, or None
 
 
 class Objective:
@@ -183,7 +203,7 @@ class Rms(Objective):
             f, g = rms_squared_gradient(terms.tau, terms.dtau, weights)
             return f / scale, g / scale
 
-        return SmoothForm(q0.copy(), fun, None, [])
+        return SmoothForm(q0.copy(), fun, None, [], scale)
 
 
 class _Epigraph(Objective):
@@ -191,6 +211,7 @@ class _Epigraph(Objective):
 
     needs_limits = True
     sign = 1.0
+    _memo: Optional[tuple[tuple[bytes, bytes], EpigraphRows]] = None
 
     def smooth_form(
         self, q0: Vector, c_start: float, weights: Vector, tau_max: Vector
@@ -202,13 +223,25 @@ class _Epigraph(Objective):
             g[n] = self.sign
             return self.sign * x[n], g
 
-        rows = EpigraphRows(self.name, weights, tau_max)
+        rows = self._rows(weights, tau_max)
 
         def epigraph(x: Vector, terms: "LoadTerms") -> Epigraph:
             t = terms
             return rows(t.G, t.dG, t.a, t.da, x[n])
 
-        return SmoothForm(np.append(q0, self.sign * c_start), fun, epigraph, self.t_bounds())
+        x0 = np.append(q0, self.sign * c_start)
+        return SmoothForm(x0, fun, epigraph, self.t_bounds(), 1.0, rows)
+
+    def _rows(self, weights: Vector, tau_max: Vector) -> EpigraphRows:
+        """Returns the ``EpigraphRows`` of these weights and limits (the last ones kept: a search
+        refines with the same ones many times; they are never changed in place)."""
+        key = (weights.tobytes(), tau_max.tobytes())
+        memo = self._memo
+        if memo is not None and memo[0] == key:
+            return memo[1]
+        rows = EpigraphRows(self.name, weights, tau_max)
+        self._memo = (key, rows)
+        return rows
 
     def t_bounds(self) -> List[Bound]:
         """Returns the SLSQP bound of t (dimensionless; None: unbounded)."""

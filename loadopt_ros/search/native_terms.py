@@ -12,6 +12,14 @@ the compiled one, and the Python functions where
   (``_native_ik``), or the compiled terms differ from ``statics.load_terms`` at a check
   configuration by more than ``_CHECK_TOL`` relative (then once a warning).
 
+``refine_iterate`` gives the refinement's SLSQP loop ``RefineIterate`` (the same terms, then the
+objective's smooth form with its gradient, the held rows of e with de/dq and the epigraph rows of
+``max`` / ``force``, written straight into SLSQP's arrays: one compiled call per iterate and one
+per derivative request instead of ~15 Python calls; search/refine.py ``_Evaluations``). Its
+epigraph rows and held rows are those of objectives.py and manifold.py bit for bit (the same
+operations), the ``rms`` objective's sums are in index order (numpy leaves theirs to the BLAS
+kernel: the same value within rounding).
+
 The two agree to rounding (~1e-15 relative: other summation orders), not bit for bit; the
 answers agree within the solve log's replay tolerance (test/test_native_terms.py checks the
 compiled terms against finite differences of tau and of the TCP pose, and against Python).
@@ -24,12 +32,13 @@ from typing import TYPE_CHECKING, Any, Callable, Optional, Tuple
 import numpy as np
 
 from .. import _native_ik
-from ..arrays import Matrix, Vector
+from ..arrays import Matrix, NDArray, Vector
 from ..manifold import pose_error, pose_error_jacobian
 from ..statics import LoadTerms, load_terms
 
 if TYPE_CHECKING:
     from ..model import RobotModel
+    from ..objectives import SmoothForm
 
 _log = logging.getLogger(__name__)
 _CHECK_TOL = 1e-9  # relative (to max(1, |value|)): compiled vs Python terms at the check point
@@ -72,6 +81,69 @@ def terms_function(model: "RobotModel", wrench: Vector) -> Callable[[Vector], Lo
     """Returns q -> ``LoadTerms`` at q (rad | m) for ``wrench``: ``iterate_function``'s terms."""
     f = iterate_function(model, wrench, np.zeros(3), np.eye(3))
     return lambda q: f(np.asarray(q, dtype=float))[0]
+
+
+OBJECTIVE_CODES = {"rms": 0, "max": 1, "force": 2}  # RefineIterate's objective numbers
+_iterates: "weakref.WeakKeyDictionary[RobotModel, Any]" = weakref.WeakKeyDictionary()
+# model -> the settings its iterate was last configured with (bytes of each), but the rms scale
+_configured: "weakref.WeakKeyDictionary[RobotModel, Tuple[Any, ...]]" = weakref.WeakKeyDictionary()
+
+
+def refine_iterate(
+    model: "RobotModel",
+    wrench: Vector,
+    p_target: Vector,
+    R_target: Matrix,
+    held: "NDArray[np.intp]",
+    objective: str,
+    form: "SmoothForm",
+    weights: Vector,
+) -> Optional[Any]:
+    """Returns the model's compiled SLSQP iterate (``loadopt_ros._native.RefineIterate``,
+    native/src/refine_terms.hpp: the load terms and task error as ``iterate_function``, then the
+    objective's smooth form ``form`` (f, df/dx), the ``held`` rows of e with de/dq and the
+    epigraph rows written straight into SLSQP's arrays) configured for this refinement, the
+    epigraph rows right after the held ones (``RefineIterate.configure``'s ``epigraph_row``
+    moves them); None where ``iterate_function`` would give the Python terms or the objective
+    has no compiled form. One per model: configured anew for each refinement (only its rms
+    scale where the rest is the last refinement's)."""
+    w = np.asarray(wrench, dtype=float).ravel()
+    code = OBJECTIVE_CODES.get(objective)
+    if code is None or w.size != 6 or (code != 0) != (form.rows is not None):
+        return None
+    if _kernel(model) is None:  # the compiled terms and their check (module docstring)
+        return None
+    it = _iterates.get(model)
+    if it is None:
+        kin = _native_ik.model_kinematics(model)
+        it = _native_ik.module().RefineIterate(kin, np.asarray(model.ancestor, dtype=float))
+        _iterates[model] = it
+    rows, n = form.rows, model.nq
+    p_t, R_t = np.asarray(p_target, dtype=float), np.asarray(R_target, dtype=float)
+    if rows is None:
+        sel, k, T = np.zeros(0, dtype=np.intp), np.zeros(0), np.zeros(0)
+    else:
+        sel = np.arange(n) if rows.sel is None else rows.sel
+        k, T = rows.k, rows.T
+    weights = np.asarray(weights, dtype=float)
+    key = tuple(np.asarray(v).tobytes() for v in (w, p_t, R_t, held, sel, k, T, weights)) + (code,)
+    if _configured.get(model) == key:  # the same problem as the last refinement's
+        if code == 0:
+            it.set_scale(float(form.scale))
+        return it
+    it.configure(
+        model.R_base @ w[:3], model.R_base @ w[3:], p_t, np.ascontiguousarray(R_t.T),
+        [int(h) for h in held], code, [int(i) for i in sel], np.asarray(k, dtype=float),
+        np.asarray(T, dtype=float), weights, float(form.scale), len(held),
+    )  # fmt: skip
+    _configured[model] = key
+    return it
+
+
+def iterate_terms(it: Any) -> Iterate:
+    """Returns (``LoadTerms``, e, de/dq) of a ``refine_iterate`` kernel's last computed x."""
+    G, dG, a, da, tau, dtau, p, R, J, e, Je = it.terms()
+    return LoadTerms(G=G, dG=dG, a=a, da=da, tau=tau, dtau=dtau, p=p, R=R, J=J), e, Je
 
 
 def native_in_use(model: "RobotModel") -> bool:

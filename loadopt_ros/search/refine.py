@@ -6,6 +6,7 @@ The held task rows are equality constraints; every constraint of the manifold
 last. The result is projected back onto the manifold (IK) and evaluated.
 """
 
+import weakref
 from typing import TYPE_CHECKING, Any, Callable, Dict, List, NamedTuple, Optional, Tuple
 
 import numpy as np
@@ -71,34 +72,81 @@ class BasinStop:
 
 class _Evaluations:
     """The load terms, task error and its Jacobian at the SLSQP iterate, computed once per x (SLSQP
-    asks for objective and constraints at the same x), and the epigraph constraints per x."""
+    asks for objective and constraints at the same x), and the epigraph constraints per x.
 
-    def __init__(self, prob: Problem) -> None:
+    With ``form`` and the compiled terms (``native_terms.refine_iterate``) a finite x is computed
+    by the compiled iterate ``kernel``, which also writes the objective, held and epigraph rows
+    (``native`` says it holds x; the ``Point`` is then made only when asked for); otherwise
+    ``native_terms.iterate_function``."""
+
+    def __init__(self, prob: Problem, form: Optional[objectives.SmoothForm] = None) -> None:
         self.prob = prob
         man = prob.man
-        self._iterate = native_terms.iterate_function(
-            prob.model, prob.w, man.p_target, man.R_target
-        )
+        self._iterate: Optional[Callable[[Vector], native_terms.Iterate]] = None  # made if needed
+        self.kernel = None
+        if form is not None:
+            self.kernel = native_terms.refine_iterate(
+                prob.model, prob.w, man.p_target, man.R_target, man.fixed, prob.objective,
+                form, prob.weights,
+            )  # fmt: skip
+        self._nx = -1 if form is None else form.x0.size
+        self.native = False
+        self._point: Optional[Point] = None
+        self._terms: Optional["LoadTerms"] = None  # the compiled iterate's, once asked for
         self._key: Optional[bytes] = None
         self._epi_key: Optional[bytes] = None
 
-    def at(self, x: Vector) -> Point:
-        """Returns the ``Point`` at the iterate x (q = x[:n], with Je and the load terms)."""
+    def fresh(self, x: Vector) -> bool:
+        """Returns ``native`` at x, the terms at x computed first where x is new (one evaluation,
+        after a look at the clock: every SLSQP iterate; one iteration with many pairs costs 0.1
+        s)."""
         key = x.tobytes()
         if key != self._key:
             prob = self.prob
-            prob.check_time()  # every SLSQP iterate: one iteration with many pairs costs 0.1 s
-            q = x[: prob.n]
-            t, e, Je = self._iterate(q)
-            self._point = Point(q, e, t.J, Je, t)
+            prob.check_time()
+            kern = self.kernel
+            self._terms = None
+            if kern is not None and x.size == self._nx and kern.compute(x):  # finite x
+                self.native, self._point = True, None
+            else:
+                q = x[: prob.n]
+                if self._iterate is None:
+                    man = prob.man
+                    self._iterate = native_terms.iterate_function(
+                        prob.model, prob.w, man.p_target, man.R_target
+                    )
+                t, e, Je = self._iterate(q)
+                self.native, self._point = False, Point(q, e, t.J, Je, t)
             prob.evaluations += 1
             self._key = key
+        return self.native
+
+    def at(self, x: Vector) -> Point:
+        """Returns the ``Point`` at the iterate x (q = x[:n], with e, J and Je; with the load
+        terms where Python computed them, ``terms`` gives them in any case)."""
+        self.fresh(x)
+        if self._point is None:  # the constraints' rows need no load terms
+            assert self.kernel is not None
+            e, J, Je = self.kernel.error_terms()
+            self._point = Point(x[: self.prob.n], e, J, Je, None)
         return self._point
+
+    def objective(self, form: objectives.SmoothForm, x: Vector) -> Tuple[float, Vector]:
+        """Returns (f, df/dx) of the smooth form at x (the compiled iterate's where it holds
+        x)."""
+        if self.fresh(x):
+            assert self.kernel is not None
+            f, g = self.kernel.objective()
+            return float(f), g
+        return form.fun(x, self.terms(x))
 
     def terms(self, x: Vector) -> "LoadTerms":
         """Returns the load terms at the iterate x."""
         terms = self.at(x).terms
-        assert terms is not None
+        if terms is None:  # the compiled iterate's, fetched once per x
+            if self._terms is None:
+                self._terms = native_terms.iterate_terms(self.kernel)[0]
+            terms = self._terms
         return terms
 
     def error(self, x: Vector) -> Tuple[Vector, Matrix]:
@@ -159,8 +207,12 @@ def _start_rows(prob: Problem, ev: _Evaluations, x0: Vector) -> Rows:
     within margin + CUTOFF + ``BAND`` at x0 (``Constraint.rows_near``; the others are the constant
     CUTOFF with a zero Jacobian there: 80-97 % of the pairs of the solver bench's free-axis
     solves, each an SLSQP row costing O(n^2) per iteration), every row of the others."""
+    cons = _row_constraints(prob.man)
+    if not cons:
+        ev.fresh(x0)  # evaluated as with rows (the run's first iterate)
+        return []
     point = ev.at(x0)
-    return [_capped(c, point, c.rows_near(point, BAND)) for c in _row_constraints(prob.man)]
+    return [_capped(c, point, c.rows_near(point, BAND)) for c in cons]
 
 
 def _grown_rows(prob: Problem, ev: _Evaluations, x: Vector, rows: Rows) -> Optional[Rows]:
@@ -168,6 +220,9 @@ def _grown_rows(prob: Problem, ev: _Evaluations, x: Vector, rows: Rows) -> Optio
     beyond its margin + ``TRIGGER``: x is then a stationary point of the problem with every row,
     the rows left out inactive there), else the rows grown by the pairs within margin + CUTOFF +
     ``BAND`` at x."""
+    if not rows:
+        ev.fresh(x)  # evaluated as with rows
+        return None
     point, grown, needed = ev.at(x), list(rows), False
     for k, c in enumerate(_row_constraints(prob.man)):
         keep = rows[k]
@@ -252,6 +307,38 @@ def _slsqp_bounds(
     return q_bounds + list(form.extra_bounds)
 
 
+class _Bounds(NamedTuple):
+    """SLSQP's bounds of one refinement: the list (``_slsqp_bounds``) and its arrays."""
+
+    bounds: List[objectives.Bound]
+    arrays: Optional[slsqp_loop.BoundArrays]  # lo, hi (+-inf for none), xl, xu (NaN for none);
+    # None for bounds SLSQP refuses (its error then ends the run: _slsqp_once)
+
+
+# manifold -> {the objective's extra bounds: _Bounds}: without a ``box`` the bounds of every
+# refinement of a manifold are the same (its box constraints' constant limits)
+_BoundsMemo = Dict[Tuple[objectives.Bound, ...], "_Bounds"]
+_BOUNDS: "weakref.WeakKeyDictionary[TaskManifold, _BoundsMemo]" = weakref.WeakKeyDictionary()
+
+
+def _bounds_of(
+    man: "TaskManifold", form: objectives.SmoothForm, box: Optional[Tuple[Vector, Vector]]
+) -> _Bounds:
+    """Returns the ``_Bounds`` of ``_slsqp_bounds(man, form, box)`` (made once per manifold and
+    objective form where ``box`` is None)."""
+    key = tuple(form.extra_bounds)
+    memo = _BOUNDS.setdefault(man, {}) if box is None else {}
+    hit = memo.get(key)
+    if hit is None:
+        bounds = _slsqp_bounds(man, form, box)
+        try:
+            arrays: Optional[slsqp_loop.BoundArrays] = slsqp_loop.bound_arrays(bounds, len(bounds))
+        except ValueError:
+            arrays = None
+        hit = memo[key] = _Bounds(bounds, arrays)
+    return hit
+
+
 def refine(
     prob: Problem,
     q0: Vector,
@@ -271,14 +358,35 @@ def refine(
         q0 = man.to_box(q0)  # SLSQP keeps the box bounds: periodic joints far from them
     c_start, _, _, _ = prob.evaluate(q0)
     form = objectives.get(prob.objective).smooth_form(q0, c_start, prob.weights, prob.tau_max)
-    ev = _Evaluations(prob)
+    ev = _Evaluations(prob, form)
     if stop is not None:  # the cost at the iterate (its load terms are those SLSQP just asked for)
         stop.cost_at = lambda x: prob.cost_of(ev.terms(x).G, ev.terms(x).a)
-    x = _slsqp(prob, ev, form, _slsqp_bounds(man, form, box), maxiter, stop)
+    x = _slsqp(prob, ev, form, _bounds_of(man, form, box), maxiter, stop)
     prob.check_time()
     q = man.project(x[: prob.n]).q
     c, _, _, ok = prob.evaluate(q)
     return Refined(q, c, ok)
+
+
+_Block = Tuple[Any, Any, int, int]  # values(x), jacobian(x) -> (dq, dt or None), rows r0:r1
+
+
+def _block_sizes(
+    prob: Problem, form: objectives.SmoothForm, blocks: List[Tuple[Any, Any]], x0: Vector
+) -> List[int]:
+    """The rows of each of ``_Blocks``' blocks: the held task rows and the epigraph rows (two per
+    weighted joint) by their count, the manifold constraints' by their values at x0."""
+    held, epi = prob.man.fixed.size > 0, form.epigraph is not None
+    sizes = [len(values(x0)) for values, _ in blocks[int(held) : len(blocks) - int(epi)]]
+    if held:
+        sizes.insert(0, int(prob.man.fixed.size))
+    if epi:
+        rows = form.rows
+        if rows is None:
+            sizes.append(len(blocks[-1][0](x0)))
+        else:
+            sizes.append(2 * (prob.n if rows.sel is None else int(rows.sel.size)))
+    return sizes
 
 
 class _Blocks(slsqp_loop.Iterate):
@@ -323,16 +431,22 @@ class _Blocks(slsqp_loop.Iterate):
                     lambda x: (ev.epigraph(form, x)[1], ev.epigraph(form, x)[2]),
                 )
             )
-        sizes = [len(values(x0)) for values, _ in blocks]
+        sizes = _block_sizes(prob, form, blocks, x0)
         starts = np.cumsum([0] + sizes)
         self.blocks = [(v, j, int(r), int(r) + k) for (v, j), k, r in zip(blocks, sizes, starts)]
         self.m_eq = sizes[0] if man.fixed.size else 0
         self.m = int(sum(sizes))
+        # with the compiled iterate: the Python blocks are the manifold constraints' rows only
+        self._python = self.blocks[(1 if man.fixed.size else 0) :]
+        if form.epigraph is not None:
+            self._python = self._python[:-1]
+            if ev.kernel is not None:
+                ev.kernel.set_epigraph_row(self.blocks[-1][2])
 
     def _fg(self, x: Vector) -> Tuple[float, Vector]:
         key = x.tobytes()
         if key != self._fg_key:
-            self._f, self._g = self.form.fun(x, self.ev.terms(x))
+            self._f, self._g = self.ev.objective(self.form, x)
             self._fg_key = key
         return self._f, self._g
 
@@ -348,19 +462,43 @@ class _Blocks(slsqp_loop.Iterate):
                 d[r0:r1] = values(x)
 
     def fill_jacobian(self, x: Vector, C: Matrix) -> None:
+        self._fill_jacobian(x, C, self.blocks)
+
+    def _fill_jacobian(self, x: Vector, C: Matrix, blocks: List[_Block]) -> None:
         n = self.n
-        for _, jacobian, r0, r1 in self.blocks:
+        for _, jacobian, r0, r1 in blocks:
             if r1 > r0:
                 dq, dt = jacobian(x)
                 C[r0:r1, :n] = dq
                 C[r0:r1, n:] = 0.0 if dt is None else dt[:, None]
+
+    def values_at(self, x: Vector, d: Vector) -> float:
+        """f(x), the rows into d: the compiled iterate's objective, held and epigraph rows and
+        the Python blocks' where it holds x (``_Evaluations.fresh``), else every block's."""
+        if not self.ev.fresh(x):
+            return super().values_at(x, d)
+        assert self.ev.kernel is not None
+        f = float(self.ev.kernel.values(d))
+        for values, _, r0, r1 in self._python:
+            if r1 > r0:
+                d[r0:r1] = values(x)
+        return f
+
+    def derivatives_at(self, x: Vector, C: Matrix) -> Vector:
+        """df/dx, the rows' Jacobian into C (as ``values_at``)."""
+        if not self.ev.fresh(x):
+            return super().derivatives_at(x, C)
+        assert self.ev.kernel is not None
+        g: Vector = self.ev.kernel.derivatives(C)
+        self._fill_jacobian(x, C, self._python)
+        return g
 
 
 def _slsqp_once(
     prob: Problem,
     ev: _Evaluations,
     form: objectives.SmoothForm,
-    bounds: List[objectives.Bound],
+    bounds: _Bounds,
     rows: Rows,
     start: Vector,
     maxiter: int,
@@ -372,20 +510,21 @@ def _slsqp_once(
     extra = form.x0.size - prob.n
     try:
         if slsqp_loop.available():
-            it = _Blocks(prob, ev, form, rows, np.clip(start, *_finite(bounds)))
-            return slsqp_loop.run(it, start, bounds, maxiter, 1e-12, stop)[0]
+            arrays = bounds.arrays or slsqp_loop.bound_arrays(bounds.bounds, start.size)
+            it = _Blocks(prob, ev, form, rows, np.clip(start, arrays[0], arrays[1]))
+            return slsqp_loop.run(it, start, bounds.bounds, maxiter, 1e-12, stop, arrays)[0]
 
         def callback(intermediate_result: Any) -> None:
             if stop is not None and stop(intermediate_result.x):
                 raise StopIteration
 
         res = minimize(
-            lambda x: form.fun(x, ev.terms(x)),
+            lambda x: ev.objective(form, x),
             start,
             jac=True,
             method="SLSQP",
             constraints=_slsqp_constraints(prob, ev, form, extra, rows),
-            bounds=bounds,
+            bounds=bounds.bounds,
             options={"maxiter": maxiter, "ftol": 1e-12},
             callback=callback if stop is not None else None,
         )
@@ -395,18 +534,11 @@ def _slsqp_once(
         return start
 
 
-def _finite(bounds: List[objectives.Bound]) -> Tuple[Vector, Vector]:
-    """(lo, hi) of SLSQP bounds with +-inf for none."""
-    lo = np.array([-np.inf if a is None else a for a, _ in bounds], dtype=float)
-    hi = np.array([np.inf if b is None else b for _, b in bounds], dtype=float)
-    return lo, hi
-
-
 def _slsqp(
     prob: Problem,
     ev: _Evaluations,
     form: objectives.SmoothForm,
-    bounds: List[objectives.Bound],
+    bounds: _Bounds,
     maxiter: int,
     stop: Optional[BasinStop] = None,
 ) -> Vector:

@@ -18,6 +18,7 @@ version requirements.lock pins), or when ``LOADOPT_SLSQP_LOOP`` is ``0``; the re
 calls ``minimize`` (search/refine.py).
 """
 
+import functools
 import os
 from typing import Any, Callable, List, Optional, Tuple
 
@@ -41,10 +42,16 @@ def _scipy_minor(version: str) -> Tuple[int, ...]:
     return tuple(int("".join(ch for ch in p if ch.isdigit()) or 0) for p in parts)
 
 
+@functools.lru_cache(maxsize=4)
+def _minor_of(version: str) -> Tuple[int, ...]:
+    """``_scipy_minor``, once per version string (``available`` is asked every refinement)."""
+    return _scipy_minor(version)
+
+
 def available() -> bool:
     """Whether ``run`` can be used: the compiled step imported, scipy is the checked release and
     ``LOADOPT_SLSQP_LOOP`` is not ``0``."""
-    if _step is None or _scipy_minor(scipy.__version__) != CHECKED_SCIPY:
+    if _step is None or _minor_of(scipy.__version__) != CHECKED_SCIPY:
         return False
     return os.environ.get(ENV_SWITCH, "1").strip() != "0"
 
@@ -74,12 +81,31 @@ class Iterate:
         """Returns None; writes the constraint Jacobian at x into C."""
         raise NotImplementedError
 
+    def values_at(self, x: Vector, d: Vector) -> float:
+        """Returns f(x), the constraint values at x written into d (``value``, ``fill_values``;
+        an Iterate may do both in one step)."""
+        fx = self.value(x)
+        if self.m:
+            self.fill_values(x, d)
+        return fx
+
+    def derivatives_at(self, x: Vector, C: Matrix) -> Vector:
+        """Returns df/dx, the constraint Jacobian at x written into C (``gradient``,
+        ``fill_jacobian``)."""
+        g = self.gradient(x)
+        if self.m:
+            self.fill_jacobian(x, C)
+        return g
+
 
 Bound = Tuple[Optional[float], Optional[float]]
 Stop = Callable[[Vector], bool]  # after each major iteration: True ends the run at that x
 
 
-def _bound_arrays(bounds: List[Bound], n: int) -> Tuple[Vector, Vector, Vector, Vector]:
+BoundArrays = Tuple[Vector, Vector, Vector, Vector]  # lo, hi (+-inf for none), xl, xu (NaN)
+
+
+def bound_arrays(bounds: List[Bound], n: int) -> BoundArrays:
     """(lo, hi, xl, xu): the bounds with +-inf for none (for the start's clip) and with NaN for
     none (the compiled step's convention), as ``_minimize_slsqp`` builds them."""
     if not bounds:
@@ -121,14 +147,19 @@ def run(
     maxiter: int,
     ftol: float,
     stop: Optional[Stop] = None,
+    arrays: Optional[BoundArrays] = None,
 ) -> Tuple[Vector, int]:
     """Returns (x, exit mode) of SLSQP from x0 (the exit modes of ``scipy.optimize.minimize``'s
     SLSQP: 0 converged, 9 iteration limit, ...; -2: ended by ``stop``). ``bounds``: (lo, hi) per
-    variable, None for none; ``stop(x)``: asked after each major iteration."""
+    variable, None for none; ``arrays``: ``bound_arrays(bounds, len(x0))`` if the caller has
+    them (refinements with the same bounds); ``stop(x)``: asked after each major iteration."""
     assert _step is not None, "slsqp_loop.run without the compiled step (see available())"
     x = np.asarray(x0, dtype=float).ravel().copy()
     n, m, meq = x.size, it.m, it.m_eq
-    lo, hi, xl, xu = _bound_arrays(bounds, n)
+    lo, hi, xl, xu = bound_arrays(bounds, n) if arrays is None else arrays
+    if lo.size != n:
+        raise IndexError("SLSQP: the bounds do not match x0")
+    xl, xu = xl.copy(), xu.copy()  # the step's own (it is given writeable arrays)
     if np.all(lo == hi):
         raise ValueError("SLSQP: every variable is fixed by its bounds")
     x = np.clip(x, lo, hi)
@@ -138,22 +169,16 @@ def run(
     mult = np.zeros(max(1, m + 2 * n + 2), dtype=np.float64)
     C = np.zeros((max(1, m), n), dtype=np.float64, order="F")
     d = np.zeros(max(1, m), dtype=np.float64)
-    fx, g = it.value(x), it.gradient(x)
-    if m:
-        it.fill_jacobian(x, C)
-        it.fill_values(x, d)
+    fx = it.values_at(x, d)
+    g = it.derivatives_at(x, C)
     iter_prev = 0
     while True:
         _step(state, fx, g, C, d, x, mult, xl, xu, buffer, indices)
         mode = state["mode"]
         if mode == 1:
-            fx = it.value(x)
-            if m:
-                it.fill_values(x, d)
+            fx = it.values_at(x, d)
         elif mode == -1:
-            g = it.gradient(x)
-            if m:
-                it.fill_jacobian(x, C)
+            g = it.derivatives_at(x, C)
         if state["iter"] > iter_prev and stop is not None and stop(np.copy(x)):
             return x, -2
         if abs(mode) != 1:
