@@ -32,8 +32,18 @@ target_link_libraries(loadopt_pinocchio INTERFACE
 pybind11_add_module(_native MODULE src/module.cpp src/ik_kernel.cpp
   src/trace_kernel.cpp src/trace_module.cpp
   src/refine_terms.cpp src/refine_bind.cpp src/follow_terms.cpp
-  src/collision_rows.cpp)
+  src/collision_rows.cpp src/collision_coal.cpp src/collision_coal_bind.cpp)
 target_link_libraries(_native PRIVATE loadopt_pinocchio)
+# collision_coal.cpp: pinocchio's pair queries on the pin wheel's boost.python objects, with the
+# definitions of the wheel's pinocchio_collision and coal targets (they shape GeometryData).
+find_library(PINOCCHIO_COLLISION_LIBRARY pinocchio_collision REQUIRED)
+find_library(COAL_LIBRARY coal REQUIRED)
+find_library(BOOST_PYTHON_LIBRARY
+  boost_python${Python3_VERSION_MAJOR}${Python3_VERSION_MINOR} REQUIRED)
+set_source_files_properties(src/collision_coal.cpp PROPERTIES COMPILE_DEFINITIONS
+  "PINOCCHIO_WITH_COLLISION;PINOCCHIO_WITH_HPP_FCL;COAL_BACKWARD_COMPATIBILITY_WITH_HPP_FCL;COAL_HAS_OCTOMAP;COAL_HAVE_OCTOMAP;OCTOMAP_MAJOR_VERSION=1;OCTOMAP_MINOR_VERSION=10;OCTOMAP_PATCH_VERSION=0")
+target_link_libraries(_native PRIVATE
+  "${PINOCCHIO_COLLISION_LIBRARY}" "${COAL_LIBRARY}" "${BOOST_PYTHON_LIBRARY}")
 # No -march and no FP contraction: the same instructions, so the same answers, on every x86-64 CPU.
 target_compile_options(_native PRIVATE -ffp-contract=off -fno-fast-math)
 # pinocchio's libraries are found where the venv has them, without LD_LIBRARY_PATH.

@@ -249,7 +249,10 @@ void keep_far(const Index& near, const Array& d, const Array& thr, const Array& 
 
 }  // namespace
 
+void add_collision_coal(py::module_& mod);  // collision_coal_bind.cpp
+
 void add_collision(py::module_& mod) {
+  add_collision_coal(mod);
   mod.def("pair_rows", &pair_rows, py::arg("W"), py::arg("Jw"), py::arg("S1"), py::arg("S2"),
           py::arg("idx"),
           "Gradient rows n . (J_p2 - J_p1) of the distance pairs idx (see PairSet._rows)");

@@ -1,0 +1,71 @@
+// loadopt_ros._native .coal_distances, .coal_first_collision, .coal_closest: the pybind11 side of
+// collision_coal.cpp (arrays in and out; the boost.python objects passed through as PyObject*).
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+
+#include <stdexcept>
+#include <string>
+#include <utility>
+
+#include "collision_coal.hpp"
+
+namespace py = pybind11;
+
+namespace loadopt {
+namespace {
+
+using Array = py::array_t<double, py::array::c_style | py::array::forcecast>;
+using Index = py::array_t<long long, py::array::c_style | py::array::forcecast>;
+
+void need_vector(const py::array& a, const char* fn, const char* name) {
+  if (a.ndim() != 1) {
+    throw std::invalid_argument(std::string(fn) + ": " + name + " must be a vector, got " +
+                                std::to_string(a.ndim()) + " dimensions");
+  }
+}
+
+py::tuple coal_distances(py::object geom, py::object gdata, const Index& idx) {
+  need_vector(idx, "coal_distances", "idx");
+  const auto n = static_cast<std::size_t>(idx.shape(0));
+  py::array_t<double> d(static_cast<py::ssize_t>(n));
+  py::array_t<double> W({static_cast<py::ssize_t>(n), py::ssize_t{3}, py::ssize_t{3}});
+  coal_pairs::distances(geom.ptr(), gdata.ptr(), idx.data(), n, d.mutable_data(),
+                        W.mutable_data());
+  return py::make_tuple(std::move(d), std::move(W));
+}
+
+long long coal_first_collision(py::object geom, py::object gdata, const Index& order) {
+  need_vector(order, "coal_first_collision", "order");
+  return coal_pairs::first_collision(geom.ptr(), gdata.ptr(), order.data(),
+                                     static_cast<std::size_t>(order.shape(0)));
+}
+
+py::tuple coal_closest(py::object geom, py::object gdata, const Index& order,
+                       const Array& bound) {
+  need_vector(order, "coal_closest", "order");
+  need_vector(bound, "coal_closest", "bound");
+  double best = 0.0;
+  const long long k =
+      coal_pairs::closest(geom.ptr(), gdata.ptr(), order.data(),
+                          static_cast<std::size_t>(order.shape(0)), bound.data(),
+                          static_cast<std::size_t>(bound.shape(0)), &best);
+  return py::make_tuple(k, best);
+}
+
+}  // namespace
+
+void add_collision_coal(py::module_& mod) {
+  mod.def("coal_distances", &coal_distances, py::arg("geom"), py::arg("gdata"), py::arg("idx"),
+          "(d, W): pinocchio.computeDistance of the pairs idx, W per pair (normal, nearest "
+          "point 2, nearest point 1) (see PairSet.distances)");
+  mod.def("coal_first_collision", &coal_first_collision, py::arg("geom"), py::arg("gdata"),
+          py::arg("order"),
+          "Position in order of the first pair pinocchio.computeCollision finds in collision, "
+          "or -1 (see PairSet.collides)");
+  mod.def("coal_closest", &coal_closest, py::arg("geom"), py::arg("gdata"), py::arg("order"),
+          py::arg("bound"),
+          "(pair, distance) of the smallest distance, visiting order while bound is below the "
+          "best (see PairSet.closest)");
+}
+
+}  // namespace loadopt
