@@ -52,6 +52,17 @@ def _motion_native() -> Any:
     return _NATIVE
 
 
+def _coal_native() -> Any:
+    """``loadopt_ros._native`` when it has the compiled pair queries ``coal_distances``,
+    ``coal_first_collision`` and ``coal_closest`` (native/src/collision_coal.cpp: pinocchio's
+    own computeDistance / computeCollision on the same GeometryModel and GeometryData, one call
+    per iterate instead of a Python loop over the pairs; the same bits), or None for the Python
+    loops, as ``_pair_rows``."""
+    if os.environ.get("LOADOPT_NATIVE", "1") == "0" or not hasattr(_NATIVE, "coal_distances"):
+        return None
+    return _NATIVE
+
+
 def _sphere_bounds() -> Any:
     """``loadopt_ros._native.sphere_bounds`` for ``SphereBounds.__call__``, or None (numpy), as
     ``_pair_rows``."""
@@ -95,6 +106,8 @@ class PairSet:
     _key: Optional[bytes]  # the q of the cached distances
     _guesses: Optional[Any]  # a GeometryData holding coal's first requests (``fresh``)
     _jac: Optional[Matrix]  # the Jacobian at the cached q, once asked for
+    _near_idx: NDArray[np.intp]  # the pairs given exact distances at the cached q
+    _W: Optional[NDArray[np.float64]]  # their witness data (``_exact``)
 
     def __init__(
         self,
@@ -154,7 +167,7 @@ class PairSet:
         self._key = None
         self._guesses = None
         self._native_rows, self._native_bounds = _pair_rows(), _sphere_bounds()
-        self._native_motion = _motion_native()
+        self._native_motion, self._native_coal = _motion_native(), _coal_native()
         self._forget_far()
 
     def _forget_far(self) -> None:
@@ -179,7 +192,7 @@ class PairSet:
             self.gdata.distanceRequests = self._guesses.distanceRequests
         self._key = None  # no distances cached from the previous solve either
         self._native_rows, self._native_bounds = _pair_rows(), _sphere_bounds()
-        self._native_motion = _motion_native()
+        self._native_motion, self._native_coal = _motion_native(), _coal_native()
         self._forget_far()
         return self
 
@@ -218,7 +231,10 @@ class PairSet:
         bound = self._lower_bounds(q)
         cand = np.flatnonzero(bound < self.margins - (SLACK - PREFILTER_GUARD))
         geom, gdata = self.geom, self.gdata
-        for k in cand[np.argsort(bound[cand], kind="stable")].tolist():
+        order = cand[np.argsort(bound[cand], kind="stable")]
+        if self._native_coal is not None:
+            return bool(self._native_coal.coal_first_collision(geom, gdata, order) >= 0)
+        for k in order.tolist():
             if pin.computeCollision(geom, gdata, k):
                 return True
         return False
@@ -247,13 +263,23 @@ class PairSet:
             d = self._bounds(data, self._native_bounds)
             qv = np.ascontiguousarray(q, dtype=float)
             near = self._near_pairs(d, thr, qv)
-            self._near = near.tolist()
-            geom, gdata = self.geom, self.gdata
-            for k in self._near:
-                d[k] = pin.computeDistance(geom, gdata, k).min_distance
+            self._near, self._near_idx = near.tolist(), near
+            self._exact(d, near)
             self._keep_far(qv, d, near)
             self._d, self._jac, self._key = d, None, key
         return self._d
+
+    def _exact(self, d: Vector, near: NDArray[np.intp]) -> None:
+        """coal's distances of the pairs ``near`` into d, with their witness data (pairs x (n,
+        p2, p1) x 3, m) kept in ``_W`` by the compiled queries (None: ``_rows`` reads them from
+        the GeometryData's distance results)."""
+        geom, gdata = self.geom, self.gdata
+        if self._native_coal is not None:
+            d[near], self._W = self._native_coal.coal_distances(geom, gdata, near)
+            return
+        self._W = None
+        for k in self._near:
+            d[k] = pin.computeDistance(geom, gdata, k).min_distance
 
     def _near_pairs(self, d: Vector, thr: Vector, q: Vector) -> NDArray[np.intp]:
         """The pairs (ascending) whose sphere bound d is below thr and that the motion bound
@@ -298,26 +324,32 @@ class PairSet:
         if self._jac is None:
             m = self.model
             J = np.zeros((len(self.pairs), m.nq))
-            near = [k for k in self._near if d[k] < self.margins[k] + CUTOFF]
-            if near:
-                J[near] = self._rows(q, near)
+            idx = self._near_idx
+            sel = d[idx] < self.margins[idx] + CUTOFF
+            if sel.any():
+                W = None if self._W is None else self._W[sel]
+                J[idx[sel]] = self._rows(q, idx[sel], W)
             self._jac = J
         return self._jac
 
-    def _rows(self, q: ArrayLike, near: List[int]) -> Matrix:
-        """n . (J_p2 - J_p1) for the pairs ``near``. With pinocchio's WORLD-frame joint
-        Jacobian (linear part: velocity of the body point at the world origin) the velocity of a
-        body point p is v + w x p, so n . v_p = n . v + (p x n) . w, over the columns of the
-        body's supporting joints."""
+    def _rows(
+        self, q: ArrayLike, near: Sequence[int], W: Optional[NDArray[np.float64]] = None
+    ) -> Matrix:
+        """n . (J_p2 - J_p1) for the pairs ``near``, from their witness data W (pairs x (n, p2,
+        p1) x 3; read from the GeometryData's distance results when not given). With
+        pinocchio's WORLD-frame joint Jacobian (linear part: velocity of the body point at the
+        world origin) the velocity of a body point p is v + w x p, so n . v_p = n . v + (p x n)
+        . w, over the columns of the body's supporting joints."""
         m = self.model
         pin.computeJointJacobians(m.pin_model, self.data, m.to_pinocchio(q))
         Jw = self.data.J
-        results = self.gdata.distanceResults
-        out: List[Any] = []
-        for k in near:
-            r = results[k]
-            out += (r.normal, r.getNearestPoint2(), r.getNearestPoint1())
-        W = np.concatenate(out).reshape(-1, 3, 3)  # pairs x (n, p2, p1) x 3
+        if W is None:
+            results = self.gdata.distanceResults
+            out: List[Any] = []
+            for k in np.asarray(near).tolist():  # boost.python indexes by int only
+                r = results[k]
+                out += (r.normal, r.getNearestPoint2(), r.getNearestPoint1())
+            W = np.concatenate(out).reshape(-1, 3, 3)  # pairs x (n, p2, p1) x 3
         idx = np.asarray(near, dtype=np.int64)
         if self._native_rows is not None:
             return self._native_rows(W, Jw, self._S1, self._S2, idx)
@@ -338,14 +370,18 @@ class PairSet:
             return None
         bound = self._lower_bounds(q)
         geom, gdata = self.geom, self.gdata
+        order = np.argsort(bound, kind="stable")
+        self._key = None
+        if self._native_coal is not None:
+            best_k, best = self._native_coal.coal_closest(geom, gdata, order, bound)
+            return Clearance(float(best), *self.names[best_k])
         best, best_k = np.inf, -1
-        for k in np.argsort(bound, kind="stable").tolist():
+        for k in order.tolist():
             if bound[k] >= best:
                 break
             d = pin.computeDistance(geom, gdata, k).min_distance
             if d < best:
                 best, best_k = d, k
-        self._key = None
         return Clearance(float(best), *self.names[best_k])
 
 

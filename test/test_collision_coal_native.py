@@ -1,0 +1,165 @@
+"""The compiled pair queries (loadopt_ros._native .coal_distances, .coal_first_collision,
+.coal_closest; native/src/collision_coal.cpp) against the Python loops over pinocchio's own
+Python calls (``pin.computeDistance`` / ``pin.computeCollision``, LOADOPT_NATIVE=0's path) on
+many random configurations and walks of yumi (two arms), the Panda with its SRDF and a floor,
+and ur5e_track: the same bits (the same pinocchio and coal code on the same state), and within
+coal's tolerance of coal's own all-pairs distances by its Python module (an independent call);
+bad objects and indices are errors that name them."""
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from loadopt_ros import collision
+from loadopt_ros.collision import Obstacle
+from loadopt_ros.collision import distances as D
+from solver_common import panda, panda_urdf, shipped
+
+pytestmark = pytest.mark.skipif(
+    D._coal_native() is None, reason="loadopt_ros._native without coal_distances (not built)"
+)
+
+FLOOR = (Obstacle("floor", "plane", (0, 0, 1, 0.0)),)
+NAMES = ["yumi", "panda", "ur5e_track"]
+
+
+@pytest.fixture(scope="module")
+def models():
+    srdf = panda_urdf().replace("urdf/panda.urdf", "srdf/panda.srdf")
+    return {
+        "yumi": shipped("yumi"),
+        "ur5e_track": shipped("ur5e_track"),
+        "panda": panda(srdf=srdf),
+    }
+
+
+def _pairs(model, name):
+    """(compiled, Python) PairSets of the same pairs, both with fresh warm starts: the robot's
+    self pairs, and for the Panda also its links against a floor."""
+    cm = model.collision_model()
+    sets = [cm.self_pair_set(0.01)]
+    if name == "panda":
+        sets.append(cm.obstacle_pair_set(FLOOR, 0.01))
+    out = []
+    for ps in sets:
+        ref = ps.sibling(ps.margin, ps.margins)
+        ps.fresh(), ref.fresh()
+        ref._native_coal = None
+        assert ps._native_coal is not None
+        out.append((ps, ref))
+    return out
+
+
+def _witness(ps, idx):
+    """(n, p2, p1) of the pairs idx from the GeometryData's distance results (pinocchio's
+    Python accessors)."""
+    res = ps.gdata.distanceResults
+    return np.array(
+        [[res[k].normal, res[k].getNearestPoint2(), res[k].getNearestPoint1()] for k in idx]
+    ).reshape(-1, 3, 3)
+
+
+def _walks(model, rng, starts, steps):
+    """Random configurations, each followed by a walk of small steps (SLSQP's iterates)."""
+    for q in rng.uniform(model.lower, model.upper, size=(starts, model.nq)):
+        yield q
+        for _ in range(steps):
+            q = np.clip(q + rng.normal(scale=0.02, size=model.nq), model.lower, model.upper)
+            yield q
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_compiled_distances_are_the_python_loops_bits(models, name):
+    """distances, the witness data and the Jacobian of the compiled queries equal those of the
+    Python loop bit for bit along the same sequence of configurations (coal's warm starts
+    carried alike), and the distances within the cutoff are coal's all-pairs distances."""
+    from test_collision_broadphase import _all_pairs_coal
+
+    model = models[name]
+    rng = np.random.default_rng(41)
+    exact = 0
+    for ps, ref in _pairs(model, name):
+        thr = ps.margins + collision.CUTOFF
+        for q in _walks(model, rng, 12, 10):
+            a, b = ps.distances(q), ref.distances(q)
+            assert ps._near == ref._near
+            assert np.array_equal(a, b)
+            assert ref._W is None and ps._W.shape == (len(ps._near), 3, 3)
+            assert np.array_equal(ps._W, _witness(ref, ref._near))
+            assert np.array_equal(ps.jacobian(q), ref.jacobian(q))
+            exact += len(ps._near)
+            if rng.uniform() < 0.2:  # coal's own Python distance, an independent call
+                want = _all_pairs_coal(ps, model, q)
+                inside, apart = want < thr, want > 0  # penetration depths: EPA, looser
+                assert np.allclose(a[inside & apart], want[inside & apart], atol=1e-6)
+                assert np.allclose(a[inside], want[inside], atol=1e-4)
+    assert exact > 100
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_compiled_collision_test_is_the_python_loops_answer(models, name, monkeypatch):
+    """collides with the compiled loop gives the Python loop's answer and coal's all-pairs
+    computeCollisions' (every set through the prefilter here, so that every robot exercises
+    it), on random configurations and at half of each."""
+    monkeypatch.setattr(D, "PREFILTER_PAIRS", 0)
+    model = models[name]
+    rng = np.random.default_rng(42)
+    hits = tests = 0
+    for ps, ref in _pairs(model, name):
+        whole = ps.sibling(ps.margin, ps.margins)
+        for q in rng.uniform(model.lower, model.upper, size=(150, model.nq)):
+            for qq in (q, 0.5 * q):
+                want = pin.computeCollisions(
+                    model.pin_model, whole.data, whole.geom, whole.gdata,
+                    model.to_pinocchio(qq), True,
+                )
+                got = ps.collides(qq)
+                assert got == ref.collides(qq) == bool(want)
+                hits, tests = hits + int(got), tests + 1
+    assert 0 < hits < tests
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_compiled_closest_is_the_python_loops_clearance(models, name):
+    """closest with the compiled loop gives the Python loop's Clearance (the same distance bits,
+    the same pair) and no pair is closer by coal's all-pairs distances."""
+    from test_collision_broadphase import _all_pairs_coal
+
+    model = models[name]
+    rng = np.random.default_rng(43)
+    for ps, ref in _pairs(model, name):
+        for q in _walks(model, rng, 15, 2):
+            got, want = ps.closest(q), ref.closest(q)
+            assert got == want
+            assert got.distance <= _all_pairs_coal(ps, model, q).min() + 1e-4
+
+
+def test_bad_objects_and_indices_are_errors(models):
+    native = D._coal_native()
+    ps = models["panda"].collision_model().self_pair_set(0.01)
+    n = len(ps.pairs)
+    q = 0.5 * (models["panda"].lower + models["panda"].upper)
+    ps.distances(q)  # placements at q
+    d, W = native.coal_distances(ps.geom, ps.gdata, np.array([0, n - 1]))
+    assert d.shape == (2,) and W.shape == (2, 3, 3)
+    assert native.coal_distances(ps.geom, ps.gdata, np.zeros(0, int))[0].shape == (0,)
+    with pytest.raises(ValueError, match=f"pair index {n} is not in \\[0, {n}\\)"):
+        native.coal_distances(ps.geom, ps.gdata, np.array([0, n]))
+    with pytest.raises(ValueError, match="pair index -1"):
+        native.coal_first_collision(ps.geom, ps.gdata, np.array([-1]))
+    with pytest.raises(ValueError, match="expected a pinocchio.GeometryData, got Data"):
+        native.coal_distances(ps.geom, ps.data, np.array([0]))
+    with pytest.raises(ValueError, match="expected a pinocchio.GeometryModel, got str"):
+        native.coal_first_collision("geom", ps.gdata, np.array([0]))
+    with pytest.raises(ValueError, match=f"closest: 3 bounds for {n} pairs"):
+        native.coal_closest(ps.geom, ps.gdata, np.array([0]), np.zeros(3))
+    with pytest.raises(ValueError, match="idx must be a vector, got 2 dimensions"):
+        native.coal_distances(ps.geom, ps.gdata, np.zeros((1, 1), int))
+    other = pin.GeometryData(models["yumi"].collision_model().self_pair_set(0.01).geom)
+    with pytest.raises(ValueError, match="the GeometryData has \\d+ pairs, its GeometryModel"):
+        native.coal_distances(ps.geom, other, np.array([0]))
+
+
+def test_switched_off_by_loadopt_native(monkeypatch):
+    monkeypatch.setenv("LOADOPT_NATIVE", "0")
+    assert D._coal_native() is None
