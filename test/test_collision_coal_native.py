@@ -163,3 +163,18 @@ def test_bad_objects_and_indices_are_errors(models):
 def test_switched_off_by_loadopt_native(monkeypatch):
     monkeypatch.setenv("LOADOPT_NATIVE", "0")
     assert D._coal_native() is None
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_joint_homogeneous_is_pinocchios_homogeneous(models, name):
+    """joint_homogeneous reads the same matrices as pinocchio's SE3.homogeneous, bit for bit."""
+    native = D._coal_native()
+    model = models[name]
+    data = model.pin_model.createData()
+    rng = np.random.default_rng(44)
+    for q in rng.uniform(model.lower, model.upper, size=(20, model.nq)):
+        pin.forwardKinematics(model.pin_model, data, model.to_pinocchio(q))
+        want = np.array([M.homogeneous for M in data.oMi.tolist()])
+        assert np.array_equal(native.joint_homogeneous(data), want)
+    with pytest.raises(ValueError, match="expected a pinocchio.Data, got GeometryData"):
+        native.joint_homogeneous(pin.GeometryData(pin.GeometryModel()))

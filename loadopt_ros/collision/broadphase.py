@@ -63,13 +63,17 @@ class SphereBounds:
         self._pn, self._ph = np.array(n).reshape(-1, 3), np.array(h)
         self._rother = r[self._pother]
 
-    def __call__(self, data: Any, native: Any = None) -> Vector:
+    def __call__(self, data: Any, native: Any = None, placements: Any = None) -> Vector:
         """Returns the bound of every pair (m) at the joint placements of ``data`` (pinocchio Data
         after forwardKinematics). ``oMi.tolist()``: iterating pinocchio's vector wrapper directly
         costs ~6 us more for 8 joints. ``native``: ``loadopt_ros._native.sphere_bounds`` (the
         same formula in C++, one call instead of ~15 array operations; the same bounds within a
-        few ulps), None for numpy."""
-        Hj = np.array([M.homogeneous for M in data.oMi.tolist()])
+        few ulps), None for numpy. ``placements``: ``loadopt_ros._native.joint_homogeneous``
+        (the same matrices read in C++, one call instead of one per joint), None for Python."""
+        if placements is not None:
+            Hj = placements(data)
+        else:
+            Hj = np.array([M.homogeneous for M in data.oMi.tolist()])
         if native is not None:
             return native(
                 Hj, self._joint, self.centres, self._I, self._J, self._rr, self._pk,

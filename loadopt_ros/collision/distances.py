@@ -168,6 +168,7 @@ class PairSet:
         self._guesses = None
         self._native_rows, self._native_bounds = _pair_rows(), _sphere_bounds()
         self._native_motion, self._native_coal = _motion_native(), _coal_native()
+        self._native_placements = getattr(self._native_coal, "joint_homogeneous", None)
         self._forget_far()
 
     def _forget_far(self) -> None:
@@ -193,6 +194,7 @@ class PairSet:
         self._key = None  # no distances cached from the previous solve either
         self._native_rows, self._native_bounds = _pair_rows(), _sphere_bounds()
         self._native_motion, self._native_coal = _motion_native(), _coal_native()
+        self._native_placements = getattr(self._native_coal, "joint_homogeneous", None)
         self._forget_far()
         return self
 
@@ -245,7 +247,7 @@ class PairSet:
         m, d = self.model.pin_model, self.data
         pin.forwardKinematics(m, d, self.model.to_pinocchio(q))
         pin.updateGeometryPlacements(m, d, self.geom, self.gdata)
-        return self._bounds(d, self._native_bounds)
+        return self._bounds(d, self._native_bounds, self._native_placements)
 
     def distances(self, q: ArrayLike) -> Vector:
         """Returns the signed distance of every pair whose broad-phase bound is below its margin +
@@ -260,7 +262,7 @@ class PairSet:
             m, data, thr = self.model.pin_model, self.data, self.margins + CUTOFF
             pin.forwardKinematics(m, data, self.model.to_pinocchio(q))
             pin.updateGeometryPlacements(m, data, self.geom, self.gdata)
-            d = self._bounds(data, self._native_bounds)
+            d = self._bounds(data, self._native_bounds, self._native_placements)
             qv = np.ascontiguousarray(q, dtype=float)
             near = self._near_pairs(d, thr, qv)
             self._near, self._near_idx = near.tolist(), near

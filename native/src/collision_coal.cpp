@@ -112,5 +112,22 @@ long long closest(PyObject* geom, PyObject* gdata, const long long* order, std::
   return best_k;
 }
 
+std::size_t joint_homogeneous(PyObject* data, double* H) {
+  const pinocchio::Data& d = wrapped<pinocchio::Data>(data, "Data");
+  const std::size_t n = d.oMi.size();
+  if (H == nullptr) return n;
+  for (std::size_t j = 0; j < n; ++j) {
+    const pinocchio::SE3& M = d.oMi[j];
+    double* h = H + 16 * j;
+    for (int r = 0; r < 3; ++r) {
+      for (int c = 0; c < 3; ++c) h[4 * r + c] = M.rotation()(r, c);
+      h[4 * r + 3] = M.translation()[r];
+    }
+    h[12] = h[13] = h[14] = 0.0;
+    h[15] = 1.0;
+  }
+  return n;
+}
+
 }  // namespace coal_pairs
 }  // namespace loadopt

@@ -27,5 +27,9 @@ long long first_collision(PyObject* geom, PyObject* gdata, const long long* orde
 long long closest(PyObject* geom, PyObject* gdata, const long long* order, std::size_t n,
                   const double* bound, std::size_t nbound, double* best);
 
+// The joint placements of a pinocchio Data (after forwardKinematics) as homogeneous matrices:
+// H[16 j ..] = oMi[j] row-major, j < njoints (the number returned; H may be null to ask it).
+std::size_t joint_homogeneous(PyObject* data, double* H);
+
 }  // namespace coal_pairs
 }  // namespace loadopt

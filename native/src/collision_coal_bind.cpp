@@ -52,6 +52,13 @@ py::tuple coal_closest(py::object geom, py::object gdata, const Index& order,
   return py::make_tuple(k, best);
 }
 
+py::array_t<double> joint_homogeneous(py::object data) {
+  const auto n = coal_pairs::joint_homogeneous(data.ptr(), nullptr);
+  py::array_t<double> H({static_cast<py::ssize_t>(n), py::ssize_t{4}, py::ssize_t{4}});
+  coal_pairs::joint_homogeneous(data.ptr(), H.mutable_data());
+  return H;
+}
+
 }  // namespace
 
 void add_collision_coal(py::module_& mod) {
@@ -66,6 +73,9 @@ void add_collision_coal(py::module_& mod) {
           py::arg("bound"),
           "(pair, distance) of the smallest distance, visiting order while bound is below the "
           "best (see PairSet.closest)");
+  mod.def("joint_homogeneous", &joint_homogeneous, py::arg("data"),
+          "The joint placements oMi of a pinocchio.Data as njoints x 4 x 4 homogeneous "
+          "matrices (see broadphase.SphereBounds)");
 }
 
 }  // namespace loadopt
