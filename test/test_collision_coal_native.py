@@ -44,7 +44,7 @@ def _pairs(model, name):
     for ps in sets:
         ref = ps.sibling(ps.margin, ps.margins)
         ps.fresh(), ref.fresh()
-        ref._native_coal = None
+        ref._native_coal = ref._queries = None
         assert ps._native_coal is not None
         out.append((ps, ref))
     return out

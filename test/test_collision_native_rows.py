@@ -161,7 +161,7 @@ def test_native_motion_bound_selects_the_numpy_pairs(models, name):
     proved = 0
     for ps in _sets(model, name):
         ref = ps.sibling(ps.margin, ps.margins)
-        ref._native_motion = None
+        ref._native_motion = ref._queries = None  # the numpy motion bound
         thr = ps.margins + collision.CUTOFF
         for q in rng.uniform(model.lower + 0.3, model.upper - 0.3, size=(4, model.nq)):
             for _ in range(15):

@@ -166,10 +166,21 @@ class PairSet:
                 req.gjk_tolerance = GJK_TOLERANCE  # the default 1e-6 leaves gradients too noisy
         self._key = None
         self._guesses = None
+        self._switches()
+        self._forget_far()
+
+    def _switches(self) -> None:
+        """The compiled parts to use (each None: the numpy / Python path), as switched now by
+        LOADOPT_NATIVE; ``_queries``: the compiled distance step when every part of it is."""
         self._native_rows, self._native_bounds = _pair_rows(), _sphere_bounds()
         self._native_motion, self._native_coal = _motion_native(), _coal_native()
         self._native_placements = getattr(self._native_coal, "joint_homogeneous", None)
-        self._forget_far()
+        self._queries = None
+        steps = getattr(self._native_coal, "PairQueries", None)
+        native = (steps, self._native_bounds, self._native_motion)
+        if all(x is not None for x in native):
+            m = self._motion
+            self._queries = steps(self.geom, self._bounds, self.margins + CUTOFF, m.L, m.usable_f)
 
     def _forget_far(self) -> None:
         """Forgets the exact distances kept of the pairs beyond the cutoff (``distances``)."""
@@ -192,9 +203,7 @@ class PairSet:
             self.gdata.collisionRequests = self._guesses.collisionRequests
             self.gdata.distanceRequests = self._guesses.distanceRequests
         self._key = None  # no distances cached from the previous solve either
-        self._native_rows, self._native_bounds = _pair_rows(), _sphere_bounds()
-        self._native_motion, self._native_coal = _motion_native(), _coal_native()
-        self._native_placements = getattr(self._native_coal, "joint_homogeneous", None)
+        self._switches()
         self._forget_far()
         return self
 
@@ -259,15 +268,18 @@ class PairSet:
         the solver bench are beyond the cutoff)."""
         key = np.asarray(q, dtype=float).tobytes()
         if key != self._key:
-            m, data, thr = self.model.pin_model, self.data, self.margins + CUTOFF
+            m, data = self.model.pin_model, self.data
             pin.forwardKinematics(m, data, self.model.to_pinocchio(q))
             pin.updateGeometryPlacements(m, data, self.geom, self.gdata)
-            d = self._bounds(data, self._native_bounds, self._native_placements)
             qv = np.ascontiguousarray(q, dtype=float)
-            near = self._near_pairs(d, thr, qv)
+            if self._queries is not None:  # the steps below in one compiled call
+                d, near, self._W = self._queries.step(data, self.gdata, qv, self._qref, self._dref)
+            else:
+                d = self._bounds(data, self._native_bounds, self._native_placements)
+                near = self._near_pairs(d, self.margins + CUTOFF, qv)
+                self._exact(d, near)
+                self._keep_far(qv, d, near)
             self._near, self._near_idx = near.tolist(), near
-            self._exact(d, near)
-            self._keep_far(qv, d, near)
             self._d, self._jac, self._key = d, None, key
         return self._d
 
@@ -280,7 +292,7 @@ class PairSet:
             d[near], self._W = self._native_coal.coal_distances(geom, gdata, near)
             return
         self._W = None
-        for k in self._near:
+        for k in near.tolist():
             d[k] = pin.computeDistance(geom, gdata, k).min_distance
 
     def _near_pairs(self, d: Vector, thr: Vector, q: Vector) -> NDArray[np.intp]:

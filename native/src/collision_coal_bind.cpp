@@ -6,8 +6,10 @@
 #include <stdexcept>
 #include <string>
 #include <utility>
+#include <vector>
 
 #include "collision_coal.hpp"
+#include "collision_rows.hpp"
 
 namespace py = pybind11;
 
@@ -59,6 +61,61 @@ py::array_t<double> joint_homogeneous(py::object data) {
   return H;
 }
 
+// PairSet.distances after the forward kinematics and geometry placements, in one call: the sphere
+// bounds at data's joint placements, the motion bound's choice of the pairs that need coal,
+// coal's distances of those (with their witness data) and the motion-bound references kept; the
+// same functions in the same order as the Python steps, so the same bits. The arrays that do
+// not change within a solve (the broad phase's, thr = margin + CUTOFF, L, usable) are held.
+class PairQueries {
+ public:
+  PairQueries(py::object geom, py::object sphere, rows::Array thr, rows::Array L,
+              rows::Array usable)
+      : geom_(std::move(geom)),
+        joint_(sphere.attr("_joint")),
+        centres_(sphere.attr("centres")),
+        I_(sphere.attr("_I")),
+        J_(sphere.attr("_J")),
+        rr_(sphere.attr("_rr")),
+        pk_(sphere.attr("_pk")),
+        pplane_(sphere.attr("_pplane")),
+        pother_(sphere.attr("_pother")),
+        pn_(sphere.attr("_pn")),
+        ph_(sphere.attr("_ph")),
+        rother_(sphere.attr("_rother")),
+        thr_(std::move(thr)),
+        L_(std::move(L)),
+        usable_(std::move(usable)) {}
+
+  // (d, near, W) at data's placements; Qref, dref: the motion bound's references (in place).
+  py::tuple step(py::object data, py::object gdata, const rows::Array& q, py::array Qref,
+                 py::array dref) const {
+    const auto nj = coal_pairs::joint_homogeneous(data.ptr(), nullptr);
+    rows::Array H({static_cast<py::ssize_t>(nj), py::ssize_t{4}, py::ssize_t{4}});
+    coal_pairs::joint_homogeneous(data.ptr(), H.mutable_data());
+    rows::Array d(sphere_bounds(H, joint_, centres_, I_, J_, rr_, pk_, pplane_, pother_, pn_,
+                                ph_, rother_));
+    rows::Index near(near_pairs(d, thr_, L_, q, Qref, dref));
+    const auto n = static_cast<std::size_t>(near.shape(0));
+    py::array_t<double> W({static_cast<py::ssize_t>(n), py::ssize_t{3}, py::ssize_t{3}});
+    std::vector<double> dk(n);
+    coal_pairs::distances(geom_.ptr(), gdata.ptr(), near.data(), n, dk.data(),
+                          W.mutable_data());
+    double* dd = d.mutable_data();
+    for (std::size_t i = 0; i < n; ++i) dd[near.data()[i]] = dk[i];
+    keep_far(near, d, thr_, usable_, q, std::move(Qref), std::move(dref));
+    return py::make_tuple(std::move(d), std::move(near), std::move(W));
+  }
+
+ private:
+  py::object geom_;
+  rows::Index joint_;
+  rows::Array centres_;
+  rows::Index I_, J_;
+  rows::Array rr_;
+  rows::Index pk_, pplane_, pother_;
+  rows::Array pn_, ph_, rother_, thr_, L_, usable_;
+};
+
 }  // namespace
 
 void add_collision_coal(py::module_& mod) {
@@ -76,6 +133,14 @@ void add_collision_coal(py::module_& mod) {
   mod.def("joint_homogeneous", &joint_homogeneous, py::arg("data"),
           "The joint placements oMi of a pinocchio.Data as njoints x 4 x 4 homogeneous "
           "matrices (see broadphase.SphereBounds)");
+  py::class_<PairQueries>(mod, "PairQueries",
+                          "PairSet.distances' compiled steps after the placements")
+      .def(py::init<py::object, py::object, rows::Array, rows::Array, rows::Array>(),
+           py::arg("geom"), py::arg("sphere"), py::arg("thr"), py::arg("L"), py::arg("usable"))
+      .def("step", &PairQueries::step, py::arg("data"), py::arg("gdata"), py::arg("q"),
+           py::arg("Qref"), py::arg("dref"),
+           "(d, near, W): the bounds, the pairs needing coal, their distances and witness "
+           "data (see PairSet.distances)");
 }
 
 }  // namespace loadopt

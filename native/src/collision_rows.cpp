@@ -16,6 +16,8 @@
 #include <string>
 #include <vector>
 
+#include "collision_rows.hpp"
+
 namespace py = pybind11;
 
 namespace loadopt {
@@ -83,6 +85,8 @@ py::array_t<double> pair_rows(const Array& W, const Array& Jw, const Array& S1, 
   }
   return out;
 }
+
+}  // namespace
 
 // The sphere lower bounds of broadphase.SphereBounds.__call__ (which owns the formula): H, the
 // joints' world placements (joints x 4 x 4); per geometry its joint and sphere centre (in the
@@ -164,6 +168,8 @@ py::array_t<double> sphere_bounds(const Array& H, const Index& joint, const Arra
   return out;
 }
 
+namespace {
+
 // A writeable C-ordered float64 array of the given shape, changed in place (no copy).
 py::array_t<double> inout(py::array a, const char* name, py::ssize_t rows, py::ssize_t cols) {
   const bool ok = py::isinstance<py::array_t<double>>(a) && (a.flags() & py::array::c_style) &&
@@ -179,6 +185,8 @@ py::array_t<double> inout(py::array a, const char* name, py::ssize_t rows, py::s
   }
   return py::reinterpret_borrow<py::array_t<double>>(a);
 }
+
+}  // namespace
 
 // PairSet.distances' motion bound (broadphase.MotionBounds owns it): for every pair k with
 // d[k] < thr[k] (d: the sphere bounds, changed in place), lb = dref[k] - sum_j L[k, j]
@@ -246,8 +254,6 @@ void keep_far(const Index& near, const Array& d, const Array& thr, const Array& 
     }
   }
 }
-
-}  // namespace
 
 void add_collision_coal(py::module_& mod);  // collision_coal_bind.cpp
 
