@@ -155,6 +155,11 @@ def test_bad_objects_and_indices_are_errors(models):
         native.coal_closest(ps.geom, ps.gdata, np.array([0]), np.zeros(3))
     with pytest.raises(ValueError, match="idx must be a vector, got 2 dimensions"):
         native.coal_distances(ps.geom, ps.gdata, np.zeros((1, 1), int))
+    Jw = np.zeros((6, models["panda"].nq))
+    with pytest.raises(ValueError, match="PairQueries.jacobian: inconsistent array shapes"):
+        ps._queries.jacobian(Jw, np.zeros(n - 1), np.array([0]), np.zeros((1, 3, 3)), 7)
+    with pytest.raises(ValueError, match=f"PairQueries.jacobian: pair index {n} outside"):
+        ps._queries.jacobian(Jw, np.zeros(n), np.array([n]), np.zeros((1, 3, 3)), 7)
     other = pin.GeometryData(models["yumi"].collision_model().self_pair_set(0.01).geom)
     with pytest.raises(ValueError, match="the GeometryData has \\d+ pairs, its GeometryModel"):
         native.coal_distances(ps.geom, other, np.array([0]))

@@ -180,7 +180,8 @@ class PairSet:
         native = (steps, self._native_bounds, self._native_motion)
         if all(x is not None for x in native):
             m = self._motion
-            self._queries = steps(self.geom, self._bounds, self.margins + CUTOFF, m.L, m.usable_f)
+            thr = self.margins + CUTOFF
+            self._queries = steps(self.geom, self._bounds, thr, m.L, m.usable_f, self._S1, self._S2)
 
     def _forget_far(self) -> None:
         """Forgets the exact distances kept of the pairs beyond the cutoff (``distances``)."""
@@ -335,7 +336,11 @@ class PairSet:
     def jacobian(self, q: ArrayLike) -> Matrix:
         """Returns d value / d q (pairs x n): n . (J_p2 - J_p1) within the cutoff, 0 beyond."""
         d = self.distances(q)
-        if self._jac is None:
+        if self._jac is None and self._queries is not None and self._W is not None:
+            m = self.model  # the lines below in one compiled call, after the joint Jacobians
+            pin.computeJointJacobians(m.pin_model, self.data, m.to_pinocchio(q))
+            self._jac = self._queries.jacobian(self.data.J, d, self._near_idx, self._W, m.nq)
+        elif self._jac is None:
             m = self.model
             J = np.zeros((len(self.pairs), m.nq))
             idx = self._near_idx

@@ -3,6 +3,7 @@
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 
+#include <algorithm>
 #include <stdexcept>
 #include <string>
 #include <utility>
@@ -69,7 +70,7 @@ py::array_t<double> joint_homogeneous(py::object data) {
 class PairQueries {
  public:
   PairQueries(py::object geom, py::object sphere, rows::Array thr, rows::Array L,
-              rows::Array usable)
+              rows::Array usable, rows::Array S1, rows::Array S2)
       : geom_(std::move(geom)),
         joint_(sphere.attr("_joint")),
         centres_(sphere.attr("centres")),
@@ -84,7 +85,9 @@ class PairQueries {
         rother_(sphere.attr("_rother")),
         thr_(std::move(thr)),
         L_(std::move(L)),
-        usable_(std::move(usable)) {}
+        usable_(std::move(usable)),
+        S1_(std::move(S1)),
+        S2_(std::move(S2)) {}
 
   // (d, near, W) at data's placements; Qref, dref: the motion bound's references (in place).
   py::tuple step(py::object data, py::object gdata, const rows::Array& q, py::array Qref,
@@ -106,6 +109,49 @@ class PairQueries {
     return py::make_tuple(std::move(d), std::move(near), std::move(W));
   }
 
+  // PairSet.jacobian from step's d, near and W and the WORLD joint Jacobian Jw (6 x nv): the
+  // pairs of near with d < thr get pair_rows' row, the others 0 (pairs x ncols).
+  py::array_t<double> jacobian(const rows::Array& Jw, const rows::Array& d,
+                               const rows::Index& near, const rows::Array& W,
+                               py::ssize_t ncols) const {
+    const py::ssize_t pairs = thr_.shape(0), n = near.shape(0);
+    if (d.ndim() != 1 || d.shape(0) != pairs || W.ndim() != 3 || W.shape(0) != n ||
+        near.ndim() != 1) {
+      throw std::invalid_argument("PairQueries.jacobian: inconsistent array shapes");
+    }
+    std::vector<long long> sel;
+    const long long* nk = near.data();
+    for (py::ssize_t i = 0; i < n; ++i) {
+      if (nk[i] < 0 || nk[i] >= pairs) {
+        throw std::invalid_argument("PairQueries.jacobian: pair index " +
+                                    std::to_string(nk[i]) + " outside 0.." +
+                                    std::to_string(pairs - 1));
+      }
+      if (d.data()[nk[i]] < thr_.data()[nk[i]]) sel.push_back(i);
+    }
+    const auto k = static_cast<py::ssize_t>(sel.size());
+    rows::Array Ws({k, py::ssize_t{3}, py::ssize_t{3}});
+    rows::Index idx(k);
+    for (py::ssize_t r = 0; r < k; ++r) {
+      std::copy(W.data() + 9 * sel[r], W.data() + 9 * sel[r] + 9, Ws.mutable_data() + 9 * r);
+      idx.mutable_data()[r] = nk[sel[r]];
+    }
+    py::array_t<double> J({pairs, ncols});
+    std::fill(J.mutable_data(), J.mutable_data() + pairs * ncols, 0.0);
+    if (k == 0) return J;
+    rows::Array R(pair_rows(Ws, Jw, S1_, S2_, idx));
+    const py::ssize_t nv = R.shape(1);
+    if (nv != ncols) {
+      throw std::invalid_argument("PairQueries.jacobian: " + std::to_string(nv) +
+                                  " Jacobian columns for " + std::to_string(ncols));
+    }
+    for (py::ssize_t r = 0; r < k; ++r) {
+      std::copy(R.data() + nv * r, R.data() + nv * (r + 1),
+                J.mutable_data() + ncols * idx.data()[r]);
+    }
+    return J;
+  }
+
  private:
   py::object geom_;
   rows::Index joint_;
@@ -113,7 +159,7 @@ class PairQueries {
   rows::Index I_, J_;
   rows::Array rr_;
   rows::Index pk_, pplane_, pother_;
-  rows::Array pn_, ph_, rother_, thr_, L_, usable_;
+  rows::Array pn_, ph_, rother_, thr_, L_, usable_, S1_, S2_;
 };
 
 }  // namespace
@@ -135,8 +181,13 @@ void add_collision_coal(py::module_& mod) {
           "matrices (see broadphase.SphereBounds)");
   py::class_<PairQueries>(mod, "PairQueries",
                           "PairSet.distances' compiled steps after the placements")
-      .def(py::init<py::object, py::object, rows::Array, rows::Array, rows::Array>(),
-           py::arg("geom"), py::arg("sphere"), py::arg("thr"), py::arg("L"), py::arg("usable"))
+      .def(py::init<py::object, py::object, rows::Array, rows::Array, rows::Array, rows::Array,
+                    rows::Array>(),
+           py::arg("geom"), py::arg("sphere"), py::arg("thr"), py::arg("L"), py::arg("usable"),
+           py::arg("S1"), py::arg("S2"))
+      .def("jacobian", &PairQueries::jacobian, py::arg("Jw"), py::arg("d"), py::arg("near"),
+           py::arg("W"), py::arg("ncols"),
+           "d value / d q (pairs x ncols) from step's d, near, W (see PairSet.jacobian)")
       .def("step", &PairQueries::step, py::arg("data"), py::arg("gdata"), py::arg("q"),
            py::arg("Qref"), py::arg("dref"),
            "(d, near, W): the bounds, the pairs needing coal, their distances and witness "

@@ -32,6 +32,8 @@ std::string shape_of(const py::array& a) {
   return s.empty() ? "a scalar" : s;
 }
 
+}  // namespace
+
 // W: k x 3 x 3 (per pair: n, p2, p1), Jw: 6 x nv, S1, S2: pairs x nv, idx: k pair indices.
 py::array_t<double> pair_rows(const Array& W, const Array& Jw, const Array& S1, const Array& S2,
                               const Index& idx) {
@@ -85,8 +87,6 @@ py::array_t<double> pair_rows(const Array& W, const Array& Jw, const Array& S1, 
   }
   return out;
 }
-
-}  // namespace
 
 // The sphere lower bounds of broadphase.SphereBounds.__call__ (which owns the formula): H, the
 // joints' world placements (joints x 4 x 4); per geometry its joint and sphere centre (in the

@@ -1,4 +1,4 @@
-// The sphere bounds and the motion bound of collision_rows.cpp, for the one-call distance step
+// The gradient rows, sphere bounds and motion bound of collision_rows.cpp, for the one-call distance step
 // of collision_coal_bind.cpp (PairQueries.step); the Python side is PairSet.distances.
 #pragma once
 
@@ -10,6 +10,9 @@ using Array = pybind11::array_t<double, pybind11::array::c_style | pybind11::arr
 using Index = pybind11::array_t<long long, pybind11::array::c_style | pybind11::array::forcecast>;
 }  // namespace rows
 
+pybind11::array_t<double> pair_rows(const rows::Array& W, const rows::Array& Jw,
+                                    const rows::Array& S1, const rows::Array& S2,
+                                    const rows::Index& idx);
 pybind11::array_t<double> sphere_bounds(const rows::Array& H, const rows::Index& joint,
                                         const rows::Array& centres, const rows::Index& I,
                                         const rows::Index& J, const rows::Array& rr,
