@@ -20,8 +20,9 @@ if TYPE_CHECKING:
 CUTOFF = 0.05  # m
 SLACK = 1e-5  # m: admissibility tolerance on d >= margin (the refinement's SLSQP accuracy)
 GJK_TOLERANCE = 1e-9  # m: coal's GJK/EPA tolerance for the exact distances
-# ``PairSet.collides``' sphere prefilter: coal's all-pairs test costs ~0.1 us a pair plus GJK on
-# the close ones, the prefilter ~15 us plus coal on its candidates. On the solver bench's own
+# ``PairSet.collides``' sphere prefilter in Python (the compiled one, ``PairQueries.collides``, is
+# taken for every set): coal's all-pairs test costs ~0.1 us a pair plus GJK on the close ones,
+# the prefilter ~15 us plus coal on its candidates. On the solver bench's own
 # traces (3,420 tests): yumi's 378 pairs 42 -> 19 us a test, the Panda's 82 25 -> 22 us, and
 # ur5e_track's 86 (half of its tests collide: the all-pairs call stops early) 14 -> 24 us.
 PREFILTER_PAIRS = 200
@@ -176,6 +177,7 @@ class PairSet:
         self._native_motion, self._native_coal = _motion_native(), _coal_native()
         self._native_placements = getattr(self._native_coal, "joint_homogeneous", None)
         self._queries = None
+        self._limit = self.margins - (SLACK - PREFILTER_GUARD)  # the prefilter's bound
         steps = getattr(self._native_coal, "PairQueries", None)
         native = (steps, self._native_bounds, self._native_motion)
         if all(x is not None for x in native):
@@ -232,8 +234,17 @@ class PairSet:
         with the compiled sphere bounds and at least ``PREFILTER_PAIRS`` pairs, coal's test of
         only the pairs whose sphere bound is below margin - SLACK + ``PREFILTER_GUARD`` (the
         others cannot be that close), closest bound first, stopping at the first hit: the same
-        answer (test_collision_native_rows against the all-pairs call)."""
+        answer (test_collision_native_rows against the all-pairs call). With the compiled
+        distance step (``PairQueries``) the prefilter is one compiled call and is taken for every
+        set: on the solver bench's traces 2-4x faster than coal's all-pairs call for the Panda's
+        82 pairs and ur5e_track's 86 too (``bench.collision_calls``; the same answers,
+        test_collision_coal_native)."""
         m = self.model
+        if self._queries is not None:  # the prefilter below in one compiled call
+            pm, d = m.pin_model, self.data
+            pin.forwardKinematics(pm, d, m.to_pinocchio(q))
+            pin.updateGeometryPlacements(pm, d, self.geom, self.gdata)
+            return bool(self._queries.collides(d, self.gdata, self._limit))
         if self._native_bounds is None or len(self.pairs) < PREFILTER_PAIRS:
             return bool(
                 pin.computeCollisions(
@@ -241,7 +252,7 @@ class PairSet:
                 )
             )
         bound = self._lower_bounds(q)
-        cand = np.flatnonzero(bound < self.margins - (SLACK - PREFILTER_GUARD))
+        cand = np.flatnonzero(bound < self._limit)
         geom, gdata = self.geom, self.gdata
         order = cand[np.argsort(bound[cand], kind="stable")]
         if self._native_coal is not None:

@@ -92,11 +92,7 @@ class PairQueries {
   // (d, near, W) at data's placements; Qref, dref: the motion bound's references (in place).
   py::tuple step(py::object data, py::object gdata, const rows::Array& q, py::array Qref,
                  py::array dref) const {
-    const auto nj = coal_pairs::joint_homogeneous(data.ptr(), nullptr);
-    rows::Array H({static_cast<py::ssize_t>(nj), py::ssize_t{4}, py::ssize_t{4}});
-    coal_pairs::joint_homogeneous(data.ptr(), H.mutable_data());
-    rows::Array d(sphere_bounds(H, joint_, centres_, I_, J_, rr_, pk_, pplane_, pother_, pn_,
-                                ph_, rother_));
+    rows::Array d = bounds(data);
     rows::Index near(near_pairs(d, thr_, L_, q, Qref, dref));
     const auto n = static_cast<std::size_t>(near.shape(0));
     py::array_t<double> W({static_cast<py::ssize_t>(n), py::ssize_t{3}, py::ssize_t{3}});
@@ -107,6 +103,26 @@ class PairQueries {
     for (std::size_t i = 0; i < n; ++i) dd[near.data()[i]] = dk[i];
     keep_far(near, d, thr_, usable_, q, std::move(Qref), std::move(dref));
     return py::make_tuple(std::move(d), std::move(near), std::move(W));
+  }
+
+  // PairSet.collides with the sphere prefilter: the pairs whose sphere bound at data's
+  // placements is below limit (one per pair, m), closest bound first (ties in index order, as
+  // numpy's stable argsort), asked of coal in turn until one collides.
+  bool collides(py::object data, py::object gdata, const rows::Array& limit) const {
+    const py::ssize_t pairs = thr_.shape(0);
+    if (limit.ndim() != 1 || limit.shape(0) != pairs) {
+      throw std::invalid_argument("PairQueries.collides: limit must have one entry per pair");
+    }
+    const rows::Array d = bounds(data);
+    const double* b = d.data();
+    const double* lim = limit.data();
+    std::vector<long long> cand;
+    for (py::ssize_t k = 0; k < pairs; ++k) {
+      if (b[k] < lim[k]) cand.push_back(k);
+    }
+    std::stable_sort(cand.begin(), cand.end(),
+                     [b](long long i, long long j) { return b[i] < b[j]; });
+    return coal_pairs::first_collision(geom_.ptr(), gdata.ptr(), cand.data(), cand.size()) >= 0;
   }
 
   // PairSet.jacobian from step's d, near and W and the WORLD joint Jacobian Jw (6 x nv): the
@@ -153,6 +169,15 @@ class PairQueries {
   }
 
  private:
+  // The sphere bounds of every pair at data's joint placements (m).
+  rows::Array bounds(py::object data) const {
+    const auto nj = coal_pairs::joint_homogeneous(data.ptr(), nullptr);
+    rows::Array H({static_cast<py::ssize_t>(nj), py::ssize_t{4}, py::ssize_t{4}});
+    coal_pairs::joint_homogeneous(data.ptr(), H.mutable_data());
+    return rows::Array(sphere_bounds(H, joint_, centres_, I_, J_, rr_, pk_, pplane_, pother_,
+                                     pn_, ph_, rother_));
+  }
+
   py::object geom_;
   rows::Index joint_;
   rows::Array centres_;
@@ -185,6 +210,10 @@ void add_collision_coal(py::module_& mod) {
                     rows::Array>(),
            py::arg("geom"), py::arg("sphere"), py::arg("thr"), py::arg("L"), py::arg("usable"),
            py::arg("S1"), py::arg("S2"))
+      .def("collides", &PairQueries::collides, py::arg("data"), py::arg("gdata"),
+           py::arg("limit"),
+           "coal's collision test of the pairs whose sphere bound is below limit, closest "
+           "first (see PairSet.collides)")
       .def("jacobian", &PairQueries::jacobian, py::arg("Jw"), py::arg("d"), py::arg("near"),
            py::arg("W"), py::arg("ncols"),
            "d value / d q (pairs x ncols) from step's d, near, W (see PairSet.jacobian)")
