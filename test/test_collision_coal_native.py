@@ -110,8 +110,12 @@ def test_compiled_collision_test_is_the_python_loops_answer(models, name, monkey
         for q in rng.uniform(model.lower, model.upper, size=(150, model.nq)):
             for qq in (q, 0.5 * q):
                 want = pin.computeCollisions(
-                    model.pin_model, whole.data, whole.geom, whole.gdata,
-                    model.to_pinocchio(qq), True,
+                    model.pin_model,
+                    whole.data,
+                    whole.geom,
+                    whole.gdata,
+                    model.to_pinocchio(qq),
+                    True,
                 )
                 got = ps.collides(qq)
                 assert got == ref.collides(qq) == bool(want)

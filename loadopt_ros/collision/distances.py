@@ -178,12 +178,14 @@ class PairSet:
         self._native_placements = getattr(self._native_coal, "joint_homogeneous", None)
         self._queries = None
         self._limit = self.margins - (SLACK - PREFILTER_GUARD)  # the prefilter's bound
-        steps = getattr(self._native_coal, "PairQueries", None)
+        steps: Any = getattr(self._native_coal, "PairQueries", None)
         native = (steps, self._native_bounds, self._native_motion)
         if all(x is not None for x in native):
             m = self._motion
             thr = self.margins + CUTOFF
-            self._queries = steps(self.geom, self._bounds, thr, m.L, m.usable_f, self._S1, self._S2)
+            self._queries = steps(
+                self.geom, self._bounds, thr, m.L, m.usable_f, self._S1, self._S2
+            )
 
     def _forget_far(self) -> None:
         """Forgets the exact distances kept of the pairs beyond the cutoff (``distances``)."""
@@ -363,7 +365,10 @@ class PairSet:
         return self._jac
 
     def _rows(
-        self, q: ArrayLike, near: Sequence[int], W: Optional[NDArray[np.float64]] = None
+        self,
+        q: ArrayLike,
+        near: "Sequence[int] | NDArray[np.intp]",
+        W: Optional[NDArray[np.float64]] = None,
     ) -> Matrix:
         """n . (J_p2 - J_p1) for the pairs ``near``, from their witness data W (pairs x (n, p2,
         p1) x 3; read from the GeometryData's distance results when not given). With
