@@ -159,6 +159,11 @@ def test_bad_objects_and_indices_are_errors(models):
         native.coal_closest(ps.geom, ps.gdata, np.array([0]), np.zeros(3))
     with pytest.raises(ValueError, match="idx must be a vector, got 2 dimensions"):
         native.coal_distances(ps.geom, ps.gdata, np.zeros((1, 1), int))
+    pm, nq = models["panda"].pin_model, models["panda"].pin_model.nq
+    with pytest.raises(ValueError, match=f"place: q has {nq + 1} coordinates for nq {nq}"):
+        ps._queries.collides(pm, ps.data, ps.gdata, np.zeros(nq + 1), ps._limit)
+    with pytest.raises(ValueError, match="expected a pinocchio.Model, got Data"):
+        ps._queries.collides(ps.data, ps.data, ps.gdata, np.zeros(nq), ps._limit)
     Jw = np.zeros((6, models["panda"].nq))
     with pytest.raises(ValueError, match="PairQueries.jacobian: inconsistent array shapes"):
         ps._queries.jacobian(Jw, np.zeros(n - 1), np.array([0]), np.zeros((1, 3, 3)), 7)

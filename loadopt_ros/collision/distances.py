@@ -243,10 +243,10 @@ class PairSet:
         test_collision_coal_native)."""
         m = self.model
         if self._queries is not None:  # the prefilter below in one compiled call
-            pm, d = m.pin_model, self.data
-            pin.forwardKinematics(pm, d, m.to_pinocchio(q))
-            pin.updateGeometryPlacements(pm, d, self.geom, self.gdata)
-            return bool(self._queries.collides(d, self.gdata, self._limit))
+            qp = m.to_pinocchio(q)  # the placements at qp, in the same call
+            return bool(
+                self._queries.collides(m.pin_model, self.data, self.gdata, qp, self._limit)
+            )
         if self._native_bounds is None or len(self.pairs) < PREFILTER_PAIRS:
             return bool(
                 pin.computeCollisions(
@@ -282,13 +282,15 @@ class PairSet:
         the solver bench are beyond the cutoff)."""
         key = np.asarray(q, dtype=float).tobytes()
         if key != self._key:
-            m, data = self.model.pin_model, self.data
-            pin.forwardKinematics(m, data, self.model.to_pinocchio(q))
-            pin.updateGeometryPlacements(m, data, self.geom, self.gdata)
-            qv = np.ascontiguousarray(q, dtype=float)
-            if self._queries is not None:  # the steps below in one compiled call
-                d, near, self._W = self._queries.step(data, self.gdata, qv, self._qref, self._dref)
+            m, data, gdata = self.model.pin_model, self.data, self.gdata
+            qp, qv = self.model.to_pinocchio(q), np.ascontiguousarray(q, dtype=float)
+            if self._queries is not None:  # the placements and steps below in one compiled call
+                d, near, self._W = self._queries.step(
+                    m, data, gdata, qp, qv, self._qref, self._dref
+                )
             else:
+                pin.forwardKinematics(m, data, qp)
+                pin.updateGeometryPlacements(m, data, self.geom, gdata)
                 d = self._bounds(data, self._native_bounds, self._native_placements)
                 near = self._near_pairs(d, self.margins + CUTOFF, qv)
                 self._exact(d, near)

@@ -13,6 +13,8 @@
 // those of the wheel's pinocchio_collision target (CMakeLists.txt).
 #include <boost/python.hpp>
 
+#include <pinocchio/algorithm/geometry.hpp>
+#include <pinocchio/algorithm/kinematics.hpp>
 #include <pinocchio/collision/collision.hpp>
 #include <pinocchio/collision/distance.hpp>
 
@@ -110,6 +112,20 @@ long long closest(PyObject* geom, PyObject* gdata, const long long* order, std::
     }
   }
   return best_k;
+}
+
+void place(PyObject* model, PyObject* data, PyObject* geom, PyObject* gdata, const double* q,
+           std::size_t nq) {
+  const pinocchio::Model& m = wrapped<pinocchio::Model>(model, "Model");
+  pinocchio::Data& d = wrapped<pinocchio::Data>(data, "Data");
+  const Geometry g = geometry(geom, gdata);
+  if (nq != static_cast<std::size_t>(m.nq) || d.oMi.size() != static_cast<std::size_t>(m.njoints)) {
+    throw std::invalid_argument("place: q has " + std::to_string(nq) + " coordinates for nq " +
+                                std::to_string(m.nq) + " (or the Data is not the Model's)");
+  }
+  const Eigen::VectorXd qv = Eigen::Map<const Eigen::VectorXd>(q, m.nq);
+  pinocchio::forwardKinematics(m, d, qv);
+  pinocchio::updateGeometryPlacements(m, d, g.model, g.data);
 }
 
 std::size_t joint_homogeneous(PyObject* data, double* H) {

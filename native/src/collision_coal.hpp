@@ -27,6 +27,11 @@ long long first_collision(PyObject* geom, PyObject* gdata, const long long* orde
 long long closest(PyObject* geom, PyObject* gdata, const long long* order, std::size_t n,
                   const double* bound, std::size_t nbound, double* best);
 
+// pinocchio::forwardKinematics(model, data, q) and updateGeometryPlacements(model, data, geom,
+// gdata): the library's instances the Python bindings call (q: nq pinocchio coordinates).
+void place(PyObject* model, PyObject* data, PyObject* geom, PyObject* gdata, const double* q,
+           std::size_t nq);
+
 // The joint placements of a pinocchio Data (after forwardKinematics) as homogeneous matrices:
 // H[16 j ..] = oMi[j] row-major, j < njoints (the number returned; H may be null to ask it).
 std::size_t joint_homogeneous(PyObject* data, double* H);

@@ -89,9 +89,11 @@ class PairQueries {
         S1_(std::move(S1)),
         S2_(std::move(S2)) {}
 
-  // (d, near, W) at data's placements; Qref, dref: the motion bound's references (in place).
-  py::tuple step(py::object data, py::object gdata, const rows::Array& q, py::array Qref,
-                 py::array dref) const {
+  // (d, near, W) at q (qpin: its pinocchio coordinates; the joint and geometry placements are
+  // left at it); Qref, dref: the motion bound's references (in place).
+  py::tuple step(py::object model, py::object data, py::object gdata, const rows::Array& qpin,
+                 const rows::Array& q, py::array Qref, py::array dref) const {
+    place(model, data, gdata, qpin);
     rows::Array d = bounds(data);
     rows::Index near(near_pairs(d, thr_, L_, q, Qref, dref));
     const auto n = static_cast<std::size_t>(near.shape(0));
@@ -108,7 +110,9 @@ class PairQueries {
   // PairSet.collides with the sphere prefilter: the pairs whose sphere bound at data's
   // placements is below limit (one per pair, m), closest bound first (ties in index order, as
   // numpy's stable argsort), asked of coal in turn until one collides.
-  bool collides(py::object data, py::object gdata, const rows::Array& limit) const {
+  bool collides(py::object model, py::object data, py::object gdata, const rows::Array& qpin,
+                const rows::Array& limit) const {
+    place(model, data, gdata, qpin);
     const py::ssize_t pairs = thr_.shape(0);
     if (limit.ndim() != 1 || limit.shape(0) != pairs) {
       throw std::invalid_argument("PairQueries.collides: limit must have one entry per pair");
@@ -169,6 +173,13 @@ class PairQueries {
   }
 
  private:
+  void place(const py::object& model, const py::object& data, const py::object& gdata,
+             const rows::Array& qpin) const {
+    if (qpin.ndim() != 1) throw std::invalid_argument("PairQueries: q must be a vector");
+    coal_pairs::place(model.ptr(), data.ptr(), geom_.ptr(), gdata.ptr(), qpin.data(),
+                      static_cast<std::size_t>(qpin.shape(0)));
+  }
+
   // The sphere bounds of every pair at data's joint placements (m).
   rows::Array bounds(py::object data) const {
     const auto nj = coal_pairs::joint_homogeneous(data.ptr(), nullptr);
@@ -210,15 +221,15 @@ void add_collision_coal(py::module_& mod) {
                     rows::Array>(),
            py::arg("geom"), py::arg("sphere"), py::arg("thr"), py::arg("L"), py::arg("usable"),
            py::arg("S1"), py::arg("S2"))
-      .def("collides", &PairQueries::collides, py::arg("data"), py::arg("gdata"),
-           py::arg("limit"),
+      .def("collides", &PairQueries::collides, py::arg("model"), py::arg("data"),
+           py::arg("gdata"), py::arg("qpin"), py::arg("limit"),
            "coal's collision test of the pairs whose sphere bound is below limit, closest "
            "first (see PairSet.collides)")
       .def("jacobian", &PairQueries::jacobian, py::arg("Jw"), py::arg("d"), py::arg("near"),
            py::arg("W"), py::arg("ncols"),
            "d value / d q (pairs x ncols) from step's d, near, W (see PairSet.jacobian)")
-      .def("step", &PairQueries::step, py::arg("data"), py::arg("gdata"), py::arg("q"),
-           py::arg("Qref"), py::arg("dref"),
+      .def("step", &PairQueries::step, py::arg("model"), py::arg("data"), py::arg("gdata"),
+           py::arg("qpin"), py::arg("q"), py::arg("Qref"), py::arg("dref"),
            "(d, near, W): the bounds, the pairs needing coal, their distances and witness "
            "data (see PairSet.distances)");
 }

@@ -1,5 +1,5 @@
-// The gradient rows, sphere bounds and motion bound of collision_rows.cpp, for the one-call distance step
-// of collision_coal_bind.cpp (PairQueries.step); the Python side is PairSet.distances.
+// The gradient rows, sphere bounds and motion bound of collision_rows.cpp, for the one-call
+// distance steps of collision_coal_bind.cpp (PairQueries); the Python side is PairSet.
 #pragma once
 
 #include <pybind11/numpy.h>
