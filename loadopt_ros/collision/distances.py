@@ -20,8 +20,9 @@ if TYPE_CHECKING:
 CUTOFF = 0.05  # m
 SLACK = 1e-5  # m: admissibility tolerance on d >= margin (the refinement's SLSQP accuracy)
 GJK_TOLERANCE = 1e-9  # m: coal's GJK/EPA tolerance for the exact distances
-# ``PairSet.collides``' sphere prefilter: coal's all-pairs test costs ~0.1 us a pair plus GJK on
-# the close ones, the prefilter ~15 us plus coal on its candidates. On the solver bench's own
+# ``PairSet.collides``' sphere prefilter in Python (the compiled one, ``PairQueries.collides``, is
+# taken for every set): coal's all-pairs test costs ~0.1 us a pair plus GJK on the close ones,
+# the prefilter ~15 us plus coal on its candidates. On the solver bench's own
 # traces (3,420 tests): yumi's 378 pairs 42 -> 19 us a test, the Panda's 82 25 -> 22 us, and
 # ur5e_track's 86 (half of its tests collide: the all-pairs call stops early) 14 -> 24 us.
 PREFILTER_PAIRS = 200
@@ -48,6 +49,17 @@ def _motion_native() -> Any:
     (the same selection as ``PairSet._near_pairs`` / ``_keep_far`` in numpy, the bound summed
     in another order), or None, as ``_pair_rows``."""
     if os.environ.get("LOADOPT_NATIVE", "1") == "0" or not hasattr(_NATIVE, "keep_far"):
+        return None
+    return _NATIVE
+
+
+def _coal_native() -> Any:
+    """``loadopt_ros._native`` when it has the compiled pair queries ``coal_distances``,
+    ``coal_first_collision`` and ``coal_closest`` (native/src/collision_coal.cpp: pinocchio's
+    own computeDistance / computeCollision on the same GeometryModel and GeometryData, one call
+    per iterate instead of a Python loop over the pairs; the same bits), or None for the Python
+    loops, as ``_pair_rows``."""
+    if os.environ.get("LOADOPT_NATIVE", "1") == "0" or not hasattr(_NATIVE, "coal_distances"):
         return None
     return _NATIVE
 
@@ -95,6 +107,8 @@ class PairSet:
     _key: Optional[bytes]  # the q of the cached distances
     _guesses: Optional[Any]  # a GeometryData holding coal's first requests (``fresh``)
     _jac: Optional[Matrix]  # the Jacobian at the cached q, once asked for
+    _near_idx: NDArray[np.intp]  # the pairs given exact distances at the cached q
+    _W: Optional[NDArray[np.float64]]  # their witness data (``_exact``)
 
     def __init__(
         self,
@@ -153,9 +167,25 @@ class PairSet:
                 req.gjk_tolerance = GJK_TOLERANCE  # the default 1e-6 leaves gradients too noisy
         self._key = None
         self._guesses = None
-        self._native_rows, self._native_bounds = _pair_rows(), _sphere_bounds()
-        self._native_motion = _motion_native()
+        self._switches()
         self._forget_far()
+
+    def _switches(self) -> None:
+        """The compiled parts to use (each None: the numpy / Python path), as switched now by
+        LOADOPT_NATIVE; ``_queries``: the compiled distance step when every part of it is."""
+        self._native_rows, self._native_bounds = _pair_rows(), _sphere_bounds()
+        self._native_motion, self._native_coal = _motion_native(), _coal_native()
+        self._native_placements = getattr(self._native_coal, "joint_homogeneous", None)
+        self._queries = None
+        self._limit = self.margins - (SLACK - PREFILTER_GUARD)  # the prefilter's bound
+        steps: Any = getattr(self._native_coal, "PairQueries", None)
+        native = (steps, self._native_bounds, self._native_motion)
+        if all(x is not None for x in native):
+            m = self._motion
+            thr = self.margins + CUTOFF
+            self._queries = steps(
+                self.geom, self._bounds, thr, m.L, m.usable_f, self._S1, self._S2
+            )
 
     def _forget_far(self) -> None:
         """Forgets the exact distances kept of the pairs beyond the cutoff (``distances``)."""
@@ -178,8 +208,7 @@ class PairSet:
             self.gdata.collisionRequests = self._guesses.collisionRequests
             self.gdata.distanceRequests = self._guesses.distanceRequests
         self._key = None  # no distances cached from the previous solve either
-        self._native_rows, self._native_bounds = _pair_rows(), _sphere_bounds()
-        self._native_motion = _motion_native()
+        self._switches()
         self._forget_far()
         return self
 
@@ -207,8 +236,17 @@ class PairSet:
         with the compiled sphere bounds and at least ``PREFILTER_PAIRS`` pairs, coal's test of
         only the pairs whose sphere bound is below margin - SLACK + ``PREFILTER_GUARD`` (the
         others cannot be that close), closest bound first, stopping at the first hit: the same
-        answer (test_collision_native_rows against the all-pairs call)."""
+        answer (test_collision_native_rows against the all-pairs call). With the compiled
+        distance step (``PairQueries``) the prefilter is one compiled call and is taken for every
+        set: on the solver bench's traces 2-4x faster than coal's all-pairs call for the Panda's
+        82 pairs and ur5e_track's 86 too (``bench.collision_calls``; the same answers,
+        test_collision_coal_native)."""
         m = self.model
+        if self._queries is not None:  # the prefilter below in one compiled call
+            qp = m.to_pinocchio(q)  # the placements at qp, in the same call
+            return bool(
+                self._queries.collides(m.pin_model, self.data, self.gdata, qp, self._limit)
+            )
         if self._native_bounds is None or len(self.pairs) < PREFILTER_PAIRS:
             return bool(
                 pin.computeCollisions(
@@ -216,9 +254,12 @@ class PairSet:
                 )
             )
         bound = self._lower_bounds(q)
-        cand = np.flatnonzero(bound < self.margins - (SLACK - PREFILTER_GUARD))
+        cand = np.flatnonzero(bound < self._limit)
         geom, gdata = self.geom, self.gdata
-        for k in cand[np.argsort(bound[cand], kind="stable")].tolist():
+        order = cand[np.argsort(bound[cand], kind="stable")]
+        if self._native_coal is not None:
+            return bool(self._native_coal.coal_first_collision(geom, gdata, order) >= 0)
+        for k in order.tolist():
             if pin.computeCollision(geom, gdata, k):
                 return True
         return False
@@ -229,7 +270,7 @@ class PairSet:
         m, d = self.model.pin_model, self.data
         pin.forwardKinematics(m, d, self.model.to_pinocchio(q))
         pin.updateGeometryPlacements(m, d, self.geom, self.gdata)
-        return self._bounds(d, self._native_bounds)
+        return self._bounds(d, self._native_bounds, self._native_placements)
 
     def distances(self, q: ArrayLike) -> Vector:
         """Returns the signed distance of every pair whose broad-phase bound is below its margin +
@@ -241,19 +282,34 @@ class PairSet:
         the solver bench are beyond the cutoff)."""
         key = np.asarray(q, dtype=float).tobytes()
         if key != self._key:
-            m, data, thr = self.model.pin_model, self.data, self.margins + CUTOFF
-            pin.forwardKinematics(m, data, self.model.to_pinocchio(q))
-            pin.updateGeometryPlacements(m, data, self.geom, self.gdata)
-            d = self._bounds(data, self._native_bounds)
-            qv = np.ascontiguousarray(q, dtype=float)
-            near = self._near_pairs(d, thr, qv)
-            self._near = near.tolist()
-            geom, gdata = self.geom, self.gdata
-            for k in self._near:
-                d[k] = pin.computeDistance(geom, gdata, k).min_distance
-            self._keep_far(qv, d, near)
+            m, data, gdata = self.model.pin_model, self.data, self.gdata
+            qp, qv = self.model.to_pinocchio(q), np.ascontiguousarray(q, dtype=float)
+            if self._queries is not None:  # the placements and steps below in one compiled call
+                d, near, self._W = self._queries.step(
+                    m, data, gdata, qp, qv, self._qref, self._dref
+                )
+            else:
+                pin.forwardKinematics(m, data, qp)
+                pin.updateGeometryPlacements(m, data, self.geom, gdata)
+                d = self._bounds(data, self._native_bounds, self._native_placements)
+                near = self._near_pairs(d, self.margins + CUTOFF, qv)
+                self._exact(d, near)
+                self._keep_far(qv, d, near)
+            self._near, self._near_idx = near.tolist(), near
             self._d, self._jac, self._key = d, None, key
         return self._d
+
+    def _exact(self, d: Vector, near: NDArray[np.intp]) -> None:
+        """coal's distances of the pairs ``near`` into d, with their witness data (pairs x (n,
+        p2, p1) x 3, m) kept in ``_W`` by the compiled queries (None: ``_rows`` reads them from
+        the GeometryData's distance results)."""
+        geom, gdata = self.geom, self.gdata
+        if self._native_coal is not None:
+            d[near], self._W = self._native_coal.coal_distances(geom, gdata, near)
+            return
+        self._W = None
+        for k in near.tolist():
+            d[k] = pin.computeDistance(geom, gdata, k).min_distance
 
     def _near_pairs(self, d: Vector, thr: Vector, q: Vector) -> NDArray[np.intp]:
         """The pairs (ascending) whose sphere bound d is below thr and that the motion bound
@@ -295,29 +351,42 @@ class PairSet:
     def jacobian(self, q: ArrayLike) -> Matrix:
         """Returns d value / d q (pairs x n): n . (J_p2 - J_p1) within the cutoff, 0 beyond."""
         d = self.distances(q)
-        if self._jac is None:
+        if self._jac is None and self._queries is not None and self._W is not None:
+            m = self.model  # the lines below in one compiled call, after the joint Jacobians
+            pin.computeJointJacobians(m.pin_model, self.data, m.to_pinocchio(q))
+            self._jac = self._queries.jacobian(self.data.J, d, self._near_idx, self._W, m.nq)
+        elif self._jac is None:
             m = self.model
             J = np.zeros((len(self.pairs), m.nq))
-            near = [k for k in self._near if d[k] < self.margins[k] + CUTOFF]
-            if near:
-                J[near] = self._rows(q, near)
+            idx = self._near_idx
+            sel = d[idx] < self.margins[idx] + CUTOFF
+            if sel.any():
+                W = None if self._W is None else self._W[sel]
+                J[idx[sel]] = self._rows(q, idx[sel], W)
             self._jac = J
         return self._jac
 
-    def _rows(self, q: ArrayLike, near: List[int]) -> Matrix:
-        """n . (J_p2 - J_p1) for the pairs ``near``. With pinocchio's WORLD-frame joint
-        Jacobian (linear part: velocity of the body point at the world origin) the velocity of a
-        body point p is v + w x p, so n . v_p = n . v + (p x n) . w, over the columns of the
-        body's supporting joints."""
+    def _rows(
+        self,
+        q: ArrayLike,
+        near: "Sequence[int] | NDArray[np.intp]",
+        W: Optional[NDArray[np.float64]] = None,
+    ) -> Matrix:
+        """n . (J_p2 - J_p1) for the pairs ``near``, from their witness data W (pairs x (n, p2,
+        p1) x 3; read from the GeometryData's distance results when not given). With
+        pinocchio's WORLD-frame joint Jacobian (linear part: velocity of the body point at the
+        world origin) the velocity of a body point p is v + w x p, so n . v_p = n . v + (p x n)
+        . w, over the columns of the body's supporting joints."""
         m = self.model
         pin.computeJointJacobians(m.pin_model, self.data, m.to_pinocchio(q))
         Jw = self.data.J
-        results = self.gdata.distanceResults
-        out: List[Any] = []
-        for k in near:
-            r = results[k]
-            out += (r.normal, r.getNearestPoint2(), r.getNearestPoint1())
-        W = np.concatenate(out).reshape(-1, 3, 3)  # pairs x (n, p2, p1) x 3
+        if W is None:
+            results = self.gdata.distanceResults
+            out: List[Any] = []
+            for k in np.asarray(near).tolist():  # boost.python indexes by int only
+                r = results[k]
+                out += (r.normal, r.getNearestPoint2(), r.getNearestPoint1())
+            W = np.concatenate(out).reshape(-1, 3, 3)  # pairs x (n, p2, p1) x 3
         idx = np.asarray(near, dtype=np.int64)
         if self._native_rows is not None:
             return self._native_rows(W, Jw, self._S1, self._S2, idx)
@@ -338,14 +407,18 @@ class PairSet:
             return None
         bound = self._lower_bounds(q)
         geom, gdata = self.geom, self.gdata
+        order = np.argsort(bound, kind="stable")
+        self._key = None
+        if self._native_coal is not None:
+            best_k, best = self._native_coal.coal_closest(geom, gdata, order, bound)
+            return Clearance(float(best), *self.names[best_k])
         best, best_k = np.inf, -1
-        for k in np.argsort(bound, kind="stable").tolist():
+        for k in order.tolist():
             if bound[k] >= best:
                 break
             d = pin.computeDistance(geom, gdata, k).min_distance
             if d < best:
                 best, best_k = d, k
-        self._key = None
         return Clearance(float(best), *self.names[best_k])
 
 

@@ -16,6 +16,8 @@
 #include <string>
 #include <vector>
 
+#include "collision_rows.hpp"
+
 namespace py = pybind11;
 
 namespace loadopt {
@@ -29,6 +31,8 @@ std::string shape_of(const py::array& a) {
   for (py::ssize_t d = 0; d < a.ndim(); ++d) s += (d ? " x " : "") + std::to_string(a.shape(d));
   return s.empty() ? "a scalar" : s;
 }
+
+}  // namespace
 
 // W: k x 3 x 3 (per pair: n, p2, p1), Jw: 6 x nv, S1, S2: pairs x nv, idx: k pair indices.
 py::array_t<double> pair_rows(const Array& W, const Array& Jw, const Array& S1, const Array& S2,
@@ -164,6 +168,8 @@ py::array_t<double> sphere_bounds(const Array& H, const Index& joint, const Arra
   return out;
 }
 
+namespace {
+
 // A writeable C-ordered float64 array of the given shape, changed in place (no copy).
 py::array_t<double> inout(py::array a, const char* name, py::ssize_t rows, py::ssize_t cols) {
   const bool ok = py::isinstance<py::array_t<double>>(a) && (a.flags() & py::array::c_style) &&
@@ -179,6 +185,8 @@ py::array_t<double> inout(py::array a, const char* name, py::ssize_t rows, py::s
   }
   return py::reinterpret_borrow<py::array_t<double>>(a);
 }
+
+}  // namespace
 
 // PairSet.distances' motion bound (broadphase.MotionBounds owns it): for every pair k with
 // d[k] < thr[k] (d: the sphere bounds, changed in place), lb = dref[k] - sum_j L[k, j]
@@ -247,9 +255,10 @@ void keep_far(const Index& near, const Array& d, const Array& thr, const Array& 
   }
 }
 
-}  // namespace
+void add_collision_coal(py::module_& mod);  // collision_coal_bind.cpp
 
 void add_collision(py::module_& mod) {
+  add_collision_coal(mod);
   mod.def("pair_rows", &pair_rows, py::arg("W"), py::arg("Jw"), py::arg("S1"), py::arg("S2"),
           py::arg("idx"),
           "Gradient rows n . (J_p2 - J_p1) of the distance pairs idx (see PairSet._rows)");
