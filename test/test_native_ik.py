@@ -272,6 +272,7 @@ def test_a_kernel_per_waypoint_does_not_copy_the_model_data():
         native.IkKernel(kin, [0, 1, 2], [], np.zeros(0), lo, hi, lo, hi) for _ in range(1999)
     ]
     per_kernel = (rss_kb() - before) / len(kernels)
+    print(f"{len(kernels)} IK kernels of yumi_right: {per_kernel:.1f} kB each (RSS)")
     assert per_kernel < 20.0, per_kernel  # kB
     e, _, _ = kernels[-1].error_jacobian((lo + hi) / 2, np.zeros(3), np.eye(3))
     assert np.all(np.isfinite(e))
