@@ -107,6 +107,7 @@ class PairSet:
     _key: Optional[bytes]  # the q of the cached distances
     _guesses: Optional[Any]  # a GeometryData holding coal's first requests (``fresh``)
     _jac: Optional[Matrix]  # the Jacobian at the cached q, once asked for
+    _value: Optional[Vector]  # ``value`` at the cached q, once asked for
     _near_idx: NDArray[np.intp]  # the pairs given exact distances at the cached q
     _W: Optional[NDArray[np.float64]]  # their witness data (``_exact``)
 
@@ -296,7 +297,7 @@ class PairSet:
                 self._exact(d, near)
                 self._keep_far(qv, d, near)
             self._near, self._near_idx = near.tolist(), near
-            self._d, self._jac, self._key = d, None, key
+            self._d, self._jac, self._value, self._key = d, None, None, key
         return self._d
 
     def _exact(self, d: Vector, near: NDArray[np.intp]) -> None:
@@ -345,8 +346,12 @@ class PairSet:
 
     def value(self, q: ArrayLike) -> Vector:
         """Returns min(d, margin + CUTOFF) - margin per pair, each with its own margin (>= 0
-        where admissible)."""
-        return np.minimum(self.distances(q), self.margins + CUTOFF) - self.margins
+        where admissible); computed once per q, as ``distances`` (the array is kept: SLSQP asks
+        for it again at the same iterate, for the values and the row selection)."""
+        d = self.distances(q)
+        if self._value is None:
+            self._value = np.minimum(d, self.margins + CUTOFF) - self.margins
+        return self._value
 
     def jacobian(self, q: ArrayLike) -> Matrix:
         """Returns d value / d q (pairs x n): n . (J_p2 - J_p1) within the cutoff, 0 beyond."""

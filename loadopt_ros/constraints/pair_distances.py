@@ -55,7 +55,8 @@ class PairDistances(Constraint):
         margin + CUTOFF + ``band`` (m): the exact distance within the cutoff, the broad phase's
         lower bound beyond it (``PairSet.distances``), so no pair closer than that is left out;
         and the pairs ``want_rows`` was given in this solve."""
-        return np.union1d(self.pairs.within(point.q, band), self._wanted)
+        near = self.pairs.within(point.q, band)  # sorted, unique
+        return np.union1d(near, self._wanted) if self._wanted.size else near
 
     def want_rows(self, rows: NDArray[np.intp]) -> None:
         self._wanted = np.union1d(self._wanted, np.asarray(rows, dtype=np.intp))

@@ -228,9 +228,12 @@ def _grown_rows(prob: Problem, ev: _Evaluations, x: Vector, rows: Rows) -> Optio
         keep = rows[k]
         if keep is None:
             continue
-        out = np.setdiff1d(np.arange(len(_value(c, point))), keep, assume_unique=True)
-        if out.size and np.min(_value(c, point)[out]) < TRIGGER:
-            c.want_rows(out[_value(c, point)[out] < TRIGGER])  # and in later refinements
+        value = _value(c, point)
+        left = np.ones(len(value), dtype=bool)  # the rows left out of keep, in index order
+        left[keep] = False
+        out = np.flatnonzero(left)
+        if out.size and np.min(value[out]) < TRIGGER:
+            c.want_rows(out[value[out] < TRIGGER])  # and in later refinements
             near = c.rows_near(point, BAND)
             grown[k] = _capped(c, point, None if near is None else np.union1d(keep, near))
             needed = True
