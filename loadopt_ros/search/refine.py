@@ -15,6 +15,7 @@ from scipy.optimize import minimize
 from .. import objectives
 from ..arrays import Matrix, NDArray, Vector
 from ..constraints import Constraint, Point
+from ..constraints.pair_distances import PairDistances
 from . import native_terms, slsqp_loop
 from .problem import Problem, wrapped_diff
 
@@ -392,6 +393,16 @@ def _block_sizes(
     return sizes
 
 
+def _rows_point(ev: _Evaluations, c: Constraint, n: int) -> Callable[[Vector], Point]:
+    """x -> the ``Point`` the rows of c are evaluated at in ``_Blocks``: for a distance
+    constraint (``PairDistances``, which reads q only) q = x[:n] without the task error and
+    Jacobians (the compiled iterate's ``error_terms`` are not fetched for it; ``_Blocks`` has
+    evaluated x first in any case), else ``ev.at``."""
+    if isinstance(c, PairDistances):
+        return lambda x: Point(x[:n], None, None)
+    return ev.at
+
+
 class _Blocks(slsqp_loop.Iterate):
     """The refinement's SLSQP problem at an iterate for ``slsqp_loop.run``: the objective's
     smooth form, then the rows of ``_slsqp_constraints`` in its order (held task rows, the
@@ -413,18 +424,19 @@ class _Blocks(slsqp_loop.Iterate):
             held = man.fixed
             blocks.append((lambda x: ev.error(x)[0][held], lambda x: (ev.error(x)[1][held], None)))
         for c, keep in zip(_row_constraints(man), rows):
+            at = _rows_point(ev, c, prob.n)
             if keep is None:
                 blocks.append(
                     (
-                        lambda x, c=c: _value(c, ev.at(x)),
-                        lambda x, c=c: (c.jacobian(ev.at(x)), None),
+                        lambda x, c=c, at=at: _value(c, at(x)),
+                        lambda x, c=c, at=at: (c.jacobian(at(x)), None),
                     )
                 )
             elif keep.size:
                 blocks.append(
                     (
-                        lambda x, c=c, k=keep: _value(c, ev.at(x))[k],
-                        lambda x, c=c, k=keep: (c.jacobian(ev.at(x))[k], None),
+                        lambda x, c=c, k=keep, at=at: _value(c, at(x))[k],
+                        lambda x, c=c, k=keep, at=at: (c.jacobian(at(x))[k], None),
                     )
                 )
         if form.epigraph is not None:
