@@ -192,3 +192,51 @@ def test_joint_homogeneous_is_pinocchios_homogeneous(models, name):
         assert np.array_equal(native.joint_homogeneous(data), want)
     with pytest.raises(ValueError, match="expected a pinocchio.Data, got GeometryData"):
         native.joint_homogeneous(pin.GeometryData(pin.GeometryModel()))
+
+
+_HISTORY = """
+import sys
+sys.path.insert(0, "test")
+from dataclasses import replace
+import numpy as np
+from loadopt_ros.search import solve
+from loadopt_ros.taskfile import task_from_dict
+from test_study_ray import _study
+from test_study_common import REPO, base_task
+if sys.argv[1] == "after_another_model":
+    from loadopt_ros.manifold import TaskManifold
+    from loadopt_ros.task import LoadTask
+    from solver_common import shipped
+    m = shipped("yumi_right")
+    p, quat = m.tcp_pose((m.lower + m.upper) / 2)
+    TaskManifold(m, LoadTask(position=p, orientation=quat, wrench=[0] * 6))
+study = _study()
+model, base = task_from_dict(base_task(), str(REPO / "examples"))
+s = study.spec(study.tasks[12])
+task = replace(base, position=np.array(s.position), wrench=np.array(s.wrench),
+               orientation=np.array(s.orientation), fixed_axes=np.array(s.fixed_axes),
+               objective=s.objective)
+r = solve(model, task)
+print(repr(r.cost), r.q.tobytes().hex())
+"""
+
+
+def test_a_solve_does_not_depend_on_another_models_pair_set_made_before():
+    """A study's worker and its in-process loop gave different last bits for one task when a
+    collision manifold of another model had been made first in the process (the compiled
+    prefiltered collision test, now unused): the same solve, alone and after such a manifold,
+    in two new processes, gives the same cost and q bit for bit."""
+    import os
+    import subprocess
+    import sys
+
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    out = []
+    for mode in ("alone", "after_another_model"):
+        run = subprocess.run(
+            [sys.executable, "-c", _HISTORY, mode],
+            cwd=root, capture_output=True, text=True, timeout=300,
+        )  # fmt: skip
+        assert run.returncode == 0, run.stderr[-2000:]
+        out.append(run.stdout.strip().splitlines()[-1])
+    assert out[0] == out[1], out
