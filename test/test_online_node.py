@@ -48,6 +48,7 @@ class Rig:
         self.pub_pose = node.create_publisher(PoseStamped, f"/{ns}/target_pose", 10)
         self.pub_wrench = node.create_publisher(WrenchStamped, f"/{ns}/wrench", 10)
         self.status, self.commands, self.joint_states, self.goals = [], [], [], []
+        self.published = []  # wall-clock times (s, the status stamps' clock) of pose publications
         node.create_subscription(
             FollowStatus,
             f"{handle.fqn}/follow_status",
@@ -108,6 +109,7 @@ class Rig:
         o = ps.pose.orientation
         o.x, o.y, o.z, o.w = (float(v) for v in quat)
         self.pub_pose.publish(ps)
+        self.published.append(time.time())
         ws = WrenchStamped()
         ws.wrench.force.x, ws.wrench.force.y, ws.wrench.force.z = (float(v) for v in force)
         self.pub_wrench.publish(ws)
@@ -318,6 +320,21 @@ def _replay_log(rig, yumi, res_cycles):
     assert res.cycles == len(cycles) and not res.mismatches, res
 
 
+def _kept_rate(rig, moving, stamps, i):
+    """Whether the loop and its input kept their 100 Hz rate for the 50 cycles up to status i:
+    no two statuses more than 1.5 cycles apart, no pose publication gap over 1.5 cycles in that
+    time plus the pose's delivery (a test process starved between two publications hands the
+    node a target several cycles ahead), and no resynchronisation in it (a robot process that
+    fell behind: the command restarts from the measured position)."""
+    t0, t1 = stamps[i - 50], stamps[i]
+    if np.max(np.diff(stamps[i - 50 : i + 1])) > 1.5 * DT:
+        return False
+    pubs = np.array([t for t in rig.published if t0 - 0.1 <= t <= t1])
+    if len(pubs) < 2 or pubs[0] > t0 or np.max(np.diff(pubs)) > 1.5 * DT:
+        return False
+    return not any("resynchronised" in m.reason for m in moving[i - 50 : i + 1])
+
+
 def test_follow_moving_pose(rig, yumi):
     """A 10 cm line at 5 cm/s: the pose error stays below 1 mm / 0.01 rad where the loop keeps
     its rate (a starved loop's lag bounded by what it explains, its turn by 0.02 rad), the end
@@ -346,9 +363,9 @@ def test_follow_moving_pose(rig, yumi):
     # times the nominal cycle, so a loop starved by a loaded machine falls behind the target; the
     # error must be what that lag explains: below 1 mm + 5 cm/s x (the time since the loop last
     # was within 1 mm + LAG_ALLOWANCE, the pose's delivery from a starved publisher); and below
-    # 1 mm wherever the loop kept its rate for the previous 0.5 s
+    # 1 mm wherever the loop and the pose's publisher kept their rate for the previous 0.5 s
     stamps = np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in moving])
-    last_ok = stamps[0]
+    last_ok, strict = stamps[0], 0
     for i, m in enumerate(moving):
         lag = stamps[i] - last_ok + LAG_ALLOWANCE
         assert m.position_error < 1e-3 + 0.05 * lag, (i, m.position_error)
@@ -359,13 +376,14 @@ def test_follow_moving_pose(rig, yumi):
         # 0.010 rad in the library with every other cycle 40 ms late,
         # test_online.py::test_moving_pose_starved_loop; 0.0005 rad at the rate)
         assert m.rotation_error < 0.02, (i, m.rotation_error)
-        window = stamps[max(0, i - 50) : i + 1]
-        if i >= 50 and np.max(np.diff(window)) <= 1.5 * DT:
+        if i >= 50 and _kept_rate(rig, moving, stamps, i):
             # at the ideal rate the library's largest error on this line is 0.88 mm (the
             # acceleration-limited start behind a target that jumps to 5 cm/s); a cycle that
             # comes up to 0.5 DT late lets the target run 0.25 mm further
-            assert m.position_error < 1e-3 + 0.05 * 0.5 * DT, (i, m.position_error)
-            assert m.rotation_error < 0.01, (i, m.rotation_error)
+            why, strict = (i, m.position_error, m.rotation_error, m.reason), strict + 1
+            assert m.position_error < 1e-3 + 0.05 * 0.5 * DT, why
+            assert m.rotation_error < 0.01, why
+    print(f"moving pose: {strict} of {len(moving)} statuses checked at the full rate")
     assert moving[-1].position_error < 1e-3  # the line's end, held
     assert moving[-1].rotation_error < 1e-3
     assert assert_command_steps(rig, yumi) <= 10
