@@ -9,6 +9,7 @@ reported; every such step said in the status and at most 10 of them), overload r
 streams held with a reason, cancel, and the session in the MCAP log replaying to the same
 commands."""
 
+import gc
 import subprocess
 import sys
 import time
@@ -115,14 +116,22 @@ class Rig:
         self.pub_wrench.publish(ws)
 
     def spin(self, seconds, stream=None):
-        """Spin for ``seconds``; ``stream(t)`` publishes every 10 ms (t from the call)."""
+        """Spin for ``seconds``; ``stream(t)`` publishes every 10 ms (t from the call). The
+        garbage collector is off meanwhile: in the whole suite's process a full collection can
+        stall the publisher for a fraction of a second, and the node would see the target jump."""
         t0 = time.monotonic()
         next_pub = t0
-        while (now := time.monotonic()) - t0 < seconds:
-            if stream is not None and now >= next_pub:
-                stream(now - t0)
-                next_pub += 0.01
-            self.h.executor.spin_once(timeout_sec=0.002)
+        collecting = gc.isenabled()
+        gc.disable()
+        try:
+            while (now := time.monotonic()) - t0 < seconds:
+                if stream is not None and now >= next_pub:
+                    stream(now - t0)
+                    next_pub += 0.01
+                self.h.executor.spin_once(timeout_sec=0.002)
+        finally:
+            if collecting:
+                gc.enable()
 
     def spin_until_commands(self, stream, timeout=20.0):
         """Spin (publishing) until the session commands (it waits for joint_states, the pose and
@@ -320,19 +329,23 @@ def _replay_log(rig, yumi, res_cycles):
     assert res.cycles == len(cycles) and not res.mismatches, res
 
 
-def _kept_rate(rig, moving, stamps, i):
-    """Whether the loop and its input kept their 100 Hz rate for the 50 cycles up to status i:
-    no two statuses more than 1.5 cycles apart, no pose publication gap over 1.5 cycles in that
-    time plus the pose's delivery (a test process starved between two publications hands the
-    node a target several cycles ahead), and no resynchronisation in it (a robot process that
-    fell behind: the command restarts from the measured position)."""
+def _publisher_lag(rig, moving, stamps, i):
+    """For status i: None where the loop did not keep its 100 Hz rate for the 50 cycles before
+    (two statuses more than 1.5 cycles apart), where a resynchronisation fell in them (a robot
+    process that fell behind: the command restarts from the measured position) or where the
+    test's pose publisher stalled in them for over 5 cycles; else how much longer than a cycle
+    its largest gap between two pose publications there was (s; a publisher starved for that
+    long hands the node a target that far ahead, 5 cm/s x that)."""
     t0, t1 = stamps[i - 50], stamps[i]
     if np.max(np.diff(stamps[i - 50 : i + 1])) > 1.5 * DT:
-        return False
+        return None
+    if any("resynchronised" in m.reason for m in moving[i - 50 : i + 1]):
+        return None
     pubs = np.array([t for t in rig.published if t0 - 0.1 <= t <= t1])
-    if len(pubs) < 2 or pubs[0] > t0 or np.max(np.diff(pubs)) > 1.5 * DT:
-        return False
-    return not any("resynchronised" in m.reason for m in moving[i - 50 : i + 1])
+    if len(pubs) < 2 or pubs[0] > t0:
+        return None
+    extra = max(0.0, float(np.max(np.diff(pubs))) - DT)
+    return extra if extra <= 5 * DT else None
 
 
 def test_follow_moving_pose(rig, yumi):
@@ -363,7 +376,8 @@ def test_follow_moving_pose(rig, yumi):
     # times the nominal cycle, so a loop starved by a loaded machine falls behind the target; the
     # error must be what that lag explains: below 1 mm + 5 cm/s x (the time since the loop last
     # was within 1 mm + LAG_ALLOWANCE, the pose's delivery from a starved publisher); and below
-    # 1 mm wherever the loop and the pose's publisher kept their rate for the previous 0.5 s
+    # 1 mm (plus what a late publication explains) wherever the loop kept its rate for the
+    # previous 0.5 s
     stamps = np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in moving])
     last_ok, strict = stamps[0], 0
     for i, m in enumerate(moving):
@@ -376,12 +390,14 @@ def test_follow_moving_pose(rig, yumi):
         # 0.010 rad in the library with every other cycle 40 ms late,
         # test_online.py::test_moving_pose_starved_loop; 0.0005 rad at the rate)
         assert m.rotation_error < 0.02, (i, m.rotation_error)
-        if i >= 50 and _kept_rate(rig, moving, stamps, i):
+        extra = _publisher_lag(rig, moving, stamps, i) if i >= 50 else None
+        if extra is not None:
             # at the ideal rate the library's largest error on this line is 0.88 mm (the
             # acceleration-limited start behind a target that jumps to 5 cm/s); a cycle that
-            # comes up to 0.5 DT late lets the target run 0.25 mm further
-            why, strict = (i, m.position_error, m.rotation_error, m.reason), strict + 1
-            assert m.position_error < 1e-3 + 0.05 * 0.5 * DT, why
+            # comes up to 0.5 DT late lets the target run 0.25 mm further, a publication
+            # ``extra`` s late 5 cm/s x extra
+            why, strict = (i, m.position_error, m.rotation_error, extra, m.reason), strict + 1
+            assert m.position_error < 1e-3 + 0.05 * (0.5 * DT + extra), why
             assert m.rotation_error < 0.01, why
     print(f"moving pose: {strict} of {len(moving)} statuses checked at the full rate")
     assert moving[-1].position_error < 1e-3  # the line's end, held
