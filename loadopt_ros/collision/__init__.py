@@ -38,12 +38,17 @@ Modules: ``obstacles`` (Obstacle, obstacle_from_dict), ``mesh_paths`` (where mes
 ``pair_rule`` (the automatic disabled pairs and their reasons), ``srdf`` (SRDF read and written),
 ``geometry`` (CollisionModel), ``broadphase`` (SphereBounds, MotionBounds), ``distances``
 (PairSet, Clearance), ``always`` (pairs closer than a margin everywhere), ``auto_srdf`` (the
-automatic rule's SRDF), ``robot`` (the ``Robot`` protocol: what this package reads of a model).
+automatic rule's SRDF), ``box_support`` (coal's box support factor, pinned), ``robot`` (the
+``Robot`` protocol: what this package reads of a model).
+
+Importing this package first pins coal's process-wide box support factor (``box_support``), so
+that distances of pairs with a box do not depend on the box query a process made first.
 
 This package is geometry: it imports nothing above it (``loadopt_ros.model`` satisfies its
 ``robot.Robot``; what the search asks of the collision constraints is ``search.collision_hooks``).
 """
 
+from .box_support import BOX_INFLATE, box_inflation, pin_box_support  # pins it: first import
 from .distances import CUTOFF, GJK_TOLERANCE, SLACK, Clearance, PairSet
 from .geometry import CollisionModel, auto_disabled, collision_geometry, load_geometry
 from .mesh_paths import package_folders, resolve_mesh
@@ -62,6 +67,9 @@ from .srdf import read_srdf, read_srdf_reasons, srdf_text
 from .obstacles import MAX_OBSTACLES, MAX_SIZE, OBSTACLE_KEYS, SHAPES, Obstacle, obstacle_from_dict
 
 __all__ = [
+    "BOX_INFLATE",
+    "box_inflation",
+    "pin_box_support",
     "Obstacle",
     "obstacle_from_dict",
     "OBSTACLE_KEYS",

@@ -237,12 +237,18 @@ class PairSet:
         with the compiled sphere bounds and at least ``PREFILTER_PAIRS`` pairs, coal's test of
         only the pairs whose sphere bound is below margin - SLACK + ``PREFILTER_GUARD`` (the
         others cannot be that close), closest bound first, stopping at the first hit: the same
-        answer (test_collision_native_rows against the all-pairs call). The compiled form of
-        this test (``PairQueries.collides``, one call) is not used: in a process where another
-        model's PairSet was made first, solves through it differed in their last bits from the
-        same solves in a new process (a study's workers against its in-process loop), and the
-        cause is not found (docs/collision.md)."""
+        answer (test_collision_native_rows against the all-pairs call). With the compiled
+        distance step (``PairQueries``) the prefilter is one compiled call and is taken for every
+        set: on the solver bench's traces 2-4x faster than coal's all-pairs call for the Panda's
+        82 pairs and ur5e_track's 86 too (``bench.collision_calls``; the same answers,
+        test_collision_coal_native). Which pairs coal is asked about does not change later
+        answers: coal's box support factor is pinned at import (``box_support``)."""
         m = self.model
+        if self._queries is not None:  # the prefilter below in one compiled call
+            qp = m.to_pinocchio(q)  # the placements at qp, in the same call
+            return bool(
+                self._queries.collides(m.pin_model, self.data, self.gdata, qp, self._limit)
+            )
         if self._native_bounds is None or len(self.pairs) < PREFILTER_PAIRS:
             return bool(
                 pin.computeCollisions(
