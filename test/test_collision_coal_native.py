@@ -240,3 +240,68 @@ def test_a_solve_does_not_depend_on_another_models_pair_set_made_before():
         assert run.returncode == 0, run.stderr[-2000:]
         out.append(run.stdout.strip().splitlines()[-1])
     assert out[0] == out[1], out
+
+
+# The PairSet of the history test's solve (examples/yumi_push.yaml: yumi_right, 122 pairs), its
+# first distances at Q0 after one collision test at Q1 (the solve's first): by coal's all-pairs
+# test (which starts with yumi_body_0's box, unrotated), by the compiled prefiltered test
+# (whose first candidate is a rotated box), after coal's own Python distance of a rotated box
+# (a generic first support direction), or with no test before. Before coal's box support
+# factor was pinned (loadopt_ros/collision/box_support.py) the first differed from the others
+# at 8 box-cylinder pairs by 1e-17 to 3e-12 m.
+_FIRST_QUERY = """
+import sys
+sys.path.insert(0, "test")
+import numpy as np
+import pinocchio as pin
+from loadopt_ros.taskfile import task_from_dict
+from test_study_common import REPO, base_task
+Q1 = np.frombuffer(bytes.fromhex(sys.argv[2]), float)
+Q0 = np.frombuffer(bytes.fromhex(sys.argv[3]), float)
+model, base = task_from_dict(base_task(), str(REPO / "examples"))
+ps = model.collision_model().self_pair_set(base.collision_margin)
+m, qp = model.pin_model, model.to_pinocchio(Q1)
+if sys.argv[1] == "all_pairs":
+    hit = pin.computeCollisions(m, ps.data, ps.geom, ps.gdata, qp, True)
+elif sys.argv[1] == "prefiltered":
+    hit = ps._queries.collides(m, ps.data, ps.gdata, qp, ps._limit)
+elif sys.argv[1] == "coal_python":
+    import coal
+    R = pin.rpy.rpyToMatrix(0.3, -0.4, 0.5)
+    far = coal.Transform3s(np.eye(3), np.array([1.0, 0.0, 0.0]))
+    coal.distance(coal.Cylinder(0.05, 0.2), far, coal.Box(0.1, 0.1, 0.1),
+                  coal.Transform3s(R, np.zeros(3)), coal.DistanceRequest(),
+                  coal.DistanceResult())
+d = ps.distances(Q0)
+print(d.tobytes().hex(), ps._W.tobytes().hex())
+"""
+_Q1 = (
+    "fdda13dcdabffbbf1a04a768183303c0a0bbb59c6343e9bf7b69ce8eba69f23f1126937dbbc0b7bf1735aa2e7b"
+    "dafe3ff568559fbd7eeebf"
+)
+_Q0 = (
+    "c1af2b03ce14044069ef21507ef5dcbf8035eab611f2d2bf58fb5a651ac1ef3f2d211835fa22abbf2fbf81d0a9"
+    "c50040023df34131b30640"
+)
+
+
+def test_pair_distances_do_not_depend_on_the_collision_test_before():
+    """The same PairSet distances (values and witness data, bit for bit) at Q0 in four new
+    processes whose first box query differed: coal's all-pairs collision test, the compiled
+    prefiltered one, coal's Python distance of a rotated box, none."""
+    import hashlib
+    import os
+    import subprocess
+    import sys
+
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    out = {}
+    for first in ("all_pairs", "prefiltered", "coal_python", "none"):
+        run = subprocess.run(
+            [sys.executable, "-c", _FIRST_QUERY, first, _Q1, _Q0],
+            cwd=root, capture_output=True, text=True, timeout=300,
+        )  # fmt: skip
+        assert run.returncode == 0, run.stderr[-2000:]
+        out[first] = run.stdout.strip().splitlines()[-1]
+    digest = {k: hashlib.sha1(v.encode()).hexdigest()[:12] for k, v in out.items()}
+    assert len(set(out.values())) == 1, digest
