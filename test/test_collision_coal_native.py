@@ -223,9 +223,10 @@ print(repr(r.cost), r.q.tobytes().hex())
 
 def test_a_solve_does_not_depend_on_another_models_pair_set_made_before():
     """A study's worker and its in-process loop gave different last bits for one task when a
-    collision manifold of another model had been made first in the process (the compiled
-    prefiltered collision test, now unused): the same solve, alone and after such a manifold,
-    in two new processes, gives the same cost and q bit for bit."""
+    collision manifold of another model had been made first in the process (with the compiled
+    prefiltered collision test: the process's first box query set coal's box support factor
+    otherwise, loadopt_ros/collision/box_support.py): the same solve, alone and after such a
+    manifold, in two new processes, gives the same cost and q bit for bit."""
     import os
     import subprocess
     import sys
@@ -248,7 +249,7 @@ def test_a_solve_does_not_depend_on_another_models_pair_set_made_before():
 # (whose first candidate is a rotated box), after coal's own Python distance of a rotated box
 # (a generic first support direction), or with no test before. Before coal's box support
 # factor was pinned (loadopt_ros/collision/box_support.py) the first differed from the others
-# at 8 box-cylinder pairs by 1e-17 to 3e-12 m.
+# at 8 box-cylinder pairs by 2e-18 to 3e-12 m (scripts/box_factor_effect.py).
 _FIRST_QUERY = """
 import sys
 sys.path.insert(0, "test")

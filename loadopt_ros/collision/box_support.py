@@ -7,11 +7,12 @@ support direction by ``inflate``, a function-local ``static const`` initialised 
 direction of the first call in the process: 1 + 1e-10 when that direction (in the box's frame)
 has a zero component, 1 otherwise. Every later query with a box uses that value, so the signed
 distances, witness points and collision answers of every pair with a box moved in their last
-bits (1e-17 to 3e-12 m on yumi's box-cylinder pairs; 5e-11 m for a box over a half-space) with
-whichever box query the process happened to make first. A solve whose first box query was the
-compiled prefiltered collision test (its first candidate a rotated box: a generic direction)
-differed from the same solve after coal's all-pairs test (which starts with yumi_body_0,
-unrotated, from coal's default GJK guess (1, 0, 0)) or after another model's collision manifold.
+bits (2e-18 to 3e-12 m at 8 of yumi_right's 122 pairs, scripts/box_factor_effect.py; h 1e-10
+for a box of half-side h over a half-space) with whichever box query the process happened to
+make first. A solve whose first box query was the compiled prefiltered collision test (its
+first candidate a rotated box: a generic direction) differed from the same solve after coal's
+all-pairs test (which starts with yumi_body_0, unrotated, from coal's default GJK guess
+(1, 0, 0)) or after another model's collision manifold.
 
 coal has two such factors, one per template instance of the support function: ``NoSweptSphere``
 (GJK and EPA) and ``WithSweptSphere`` (the half-space and plane functions). ``pin_box_support``
