@@ -245,9 +245,10 @@ def test_a_solve_does_not_depend_on_another_models_pair_set_made_before():
 
 # The PairSet of the history test's solve (examples/yumi_push.yaml: yumi_right, 122 pairs), its
 # first distances at Q0 after one collision test at Q1 (the solve's first): by coal's all-pairs
-# test (which starts with yumi_body_0's box, unrotated), by the compiled prefiltered test
-# (whose first candidate is a rotated box), after coal's own Python distance of a rotated box
-# (a generic first support direction), or with no test before. Before coal's box support
+# test (which starts with yumi_body_0's box first in its pair), by the compiled prefiltered
+# test (whose first box query is a cylinder against a gripper box: the box second, a rotated
+# pair), after coal's own Python distance of a rotated box second in its pair (a generic first
+# support direction), or with no test before. Before coal's box support
 # factor was pinned (loadopt_ros/collision/box_support.py) the first differed from the others
 # at 8 box-cylinder pairs by 2e-18 to 3e-12 m (scripts/box_factor_effect.py).
 _FIRST_QUERY = """

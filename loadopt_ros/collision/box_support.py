@@ -9,15 +9,17 @@ has a zero component, 1 otherwise. Every later query with a box uses that value,
 distances, witness points and collision answers of every pair with a box moved in their last
 bits (2e-18 to 3e-12 m at 8 of yumi_right's 122 pairs, scripts/box_factor_effect.py; h 1e-10
 for a box of half-side h over a half-space) with whichever box query the process happened to
-make first. A solve whose first box query was the compiled prefiltered collision test (its
-first candidate a rotated box: a generic direction) differed from the same solve after coal's
-all-pairs test (which starts with yumi_body_0, unrotated, from coal's default GJK guess
-(1, 0, 0)) or after another model's collision manifold.
+make first. GJK's first direction is coal's default guess (1, 0, 0) in the frame of the
+pair's first shape: zero components for a box first in its pair, a generic direction for a box
+second in a rotated pair. A solve whose first box query was the compiled prefiltered collision
+test's (a cylinder against the gripper's boxes) differed from the same solve after coal's
+all-pairs test (which starts with yumi_body_0's box against a cylinder) or after another
+model's collision manifold.
 
 coal has two such factors, one per template instance of the support function: ``NoSweptSphere``
 (GJK and EPA) and ``WithSweptSphere`` (the half-space and plane functions). ``pin_box_support``
-makes the first call of each with a direction that has zero components (an unrotated box from
-coal's default guess, and a box over a half-space with normal z), so that both are
+makes the first call of each with a direction that has zero components (a box first in its
+pair, from coal's default guess, and a box over a half-space with normal z), so that both are
 ``BOX_INFLATE`` = 1 + 1e-10, the value coal's default start gives. It runs when
 ``loadopt_ros.collision`` is imported, before any geometry of a model is queried; a process that
 queried a box through coal before that import keeps what its first query gave, which
