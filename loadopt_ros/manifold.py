@@ -45,23 +45,11 @@ def _damped_steps(Je: Matrix, res: Matrix, lam: Vector) -> Matrix:
 POSE_TOL = 1e-6  # m | rad: a held component is satisfied when |e_k| <= POSE_TOL
 
 
-def _log3(R: Matrix) -> Vector:
-    import pinocchio as pin
-
-    return np.asarray(pin.log3(R))
-
-
-def _jlog3(R: Matrix) -> Matrix:
-    import pinocchio as pin
-
-    return np.asarray(pin.Jlog3(R))
-
-
 def pose_error(p: Vector, R: Matrix, p_target: Vector, R_target: Matrix) -> Vector:
     """Returns e = [p - p*, log3(R R*^T)] (6; m, rad), base axes."""
     e = np.empty(6)
     e[:3] = p - p_target
-    e[3:] = _log3(R @ R_target.T)
+    e[3:] = pin.log3(R @ R_target.T)
     return e
 
 
@@ -71,7 +59,7 @@ def pose_error_jacobian(R: Matrix, J: Matrix, R_target: Matrix) -> Matrix:
     Re = R @ R_target.T
     out = np.empty_like(J)
     out[:3] = J[:3]
-    out[3:] = _jlog3(Re) @ Re.T @ J[3:]
+    out[3:] = np.asarray(pin.Jlog3(Re)) @ Re.T @ J[3:]
     return out
 
 
@@ -248,10 +236,6 @@ class TaskManifold:
         if self._axis is not None:
             r = max(r, self._axis.excess(e))
         return float(r)
-
-    def sigma_min(self, J: Matrix) -> float:
-        """Returns the smallest singular value of J (m | 1, see ``constraints.sigma_min``)."""
-        return constraints.sigma_min(J)
 
     def admissible(self, q: Vector, e: Vector, J: Matrix, tol: float = POSE_TOL) -> bool:
         """Returns whether the held components are within ``tol`` and every constraint satisfied at

@@ -1,4 +1,4 @@
-"""The refinement's SLSQP rows of the distance constraints (search/refine.py): only the pairs
+"""The refinement's SLSQP rows of the distance constraints (search/slsqp_rows.py): only the pairs
 within margin + CUTOFF + BAND at the start, a re-solve when a pair left out ends below its
 margin. Checked against the same refinement with every pair as a row (BAND = inf), and at a
 colliding configuration against coal's own collision test."""
@@ -13,6 +13,7 @@ import pytest
 from bench.solver_bench import load_robot, suite
 from loadopt_ros import search
 from loadopt_ros.constraints.pair_distances import PairDistances
+from loadopt_ros.search import slsqp_rows
 
 # the module (``loadopt_ros.search.refine`` the attribute is the function of that name)
 refine_module = importlib.import_module("loadopt_ros.search.refine")
@@ -49,11 +50,11 @@ def test_pairs_left_out_leave_the_refined_answer(tasks, monkeypatch, k):
     task = replace(task, time_budget=60.0)
     seen = _rows_seen(monkeypatch)
     out = {}
-    for band in (refine_module.BAND, np.inf):
-        monkeypatch.setattr(refine_module, "BAND", band)
+    for band in (slsqp_rows.BAND, np.inf):
+        monkeypatch.setattr(slsqp_rows, "BAND", band)
         prob = search.Problem(model, task, deadline=time.perf_counter() + 60)
         out[band] = refine_module.refine(prob, task.q_init)
-    few, every = out[refine_module.BAND], out[np.inf]
+    few, every = out[slsqp_rows.BAND], out[np.inf]
     assert few.ok == every.ok
     assert few.cost == pytest.approx(every.cost, rel=1e-7, abs=1e-9)
     assert np.allclose(few.q, every.q, atol=1e-4)
@@ -64,7 +65,7 @@ def test_a_pair_left_out_below_its_margin_asks_for_a_resolve(tasks):
     name, gravity, _, task = tasks[TASKS[0]]
     model = load_robot(name, gravity)
     prob = search.Problem(model, task, deadline=time.perf_counter() + 60)
-    cons = refine_module._row_constraints(prob.man)
+    cons = slsqp_rows.row_constraints(prob.man)
     k = next(i for i, c in enumerate(cons) if isinstance(c, PairDistances))
     pairs = cons[k].pairs
     rng = np.random.default_rng(5)
@@ -76,12 +77,12 @@ def test_a_pair_left_out_below_its_margin_asks_for_a_resolve(tasks):
     assert bad.size  # coal's collision test and the distances agree on a violated pair
     rows = [None] * len(cons)
     rows[k] = np.setdiff1d(np.arange(len(pairs)), bad)  # every pair but the violated ones
-    grown = refine_module._grown_rows(prob, ev, q, rows)
+    grown = slsqp_rows.grown_rows(prob, ev, q, rows)
     assert grown is not None and set(bad) <= set(grown[k].tolist())
     # the later refinements of the solve start with them, wherever they start
     far = np.zeros(model.nq) + 0.5 * (model.lower + model.upper)
     assert set(bad) <= set(cons[k].rows_near(refine_module._Evaluations(prob).at(far), 0.0))
     rows[k] = np.arange(len(pairs))
-    assert refine_module._grown_rows(prob, ev, q, rows) is None
-    rows[k] = np.flatnonzero(value < refine_module.BAND)  # far pairs left out, none violated
-    assert refine_module._grown_rows(prob, ev, q, rows) is None
+    assert slsqp_rows.grown_rows(prob, ev, q, rows) is None
+    rows[k] = np.flatnonzero(value < slsqp_rows.BAND)  # far pairs left out, none violated
+    assert slsqp_rows.grown_rows(prob, ev, q, rows) is None

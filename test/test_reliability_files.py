@@ -294,17 +294,17 @@ def test_N11_refinement_gives_slsqp_a_bounded_number_of_rows():
     smallest at its start."""
     import importlib
 
-    refine = importlib.import_module("loadopt_ros.search.refine")
+    rows_module = importlib.import_module("loadopt_ros.search.slsqp_rows")
 
     class Many:
         def value(self, point):
             return np.arange(5000.0)[::-1]
 
     for keep in (None, np.arange(5000)):  # every row, or the rows a re-solve grew to
-        rows = refine._capped(Many(), None, keep)
-        assert len(rows) == refine.MAX_ROWS and rows.max() == 4999 and rows.min() == 4000
+        rows = rows_module.capped(Many(), None, keep)
+        assert len(rows) == rows_module.MAX_ROWS and rows.max() == 4999 and rows.min() == 4000
     few = np.arange(10)
-    assert refine._capped(Many(), None, few) is few  # within the bound: as asked
+    assert rows_module.capped(Many(), None, few) is few  # within the bound: as asked
 
 
 # ---------------------------------------------------------------------------- N6 N9 N14 studies

@@ -28,7 +28,7 @@ Conventions (written once here; docs and the constraints refer to this docstring
   a pair found beyond it keeps its exact distance while that distance less a bound on how far
   the joints moved (``broadphase.MotionBounds``) stays beyond it. SLSQP gets as rows only the
   pairs near at its start, with a re-solve when one left out ends below its margin
-  (``search.refine``).
+  (``search.slsqp_rows``).
   ``admissible`` runs coal's collision test with the margin as security margin (one C++ call
   for every pair, stop at the first hit), not the exact distance. The self pairs' GeometryModel
   and broad-phase arrays are built once per collision model; each solve gets its own pinocchio

@@ -3,7 +3,8 @@
 The held task rows are equality constraints; every constraint of the manifold
 (``loadopt_ros.constraints``) enters as SLSQP bounds (box constraints) or as inequalities
 ``c(q) >= 0`` with their Jacobians; the objective's epigraph constraints (``max``, ``force``) come
-last. The result is projected back onto the manifold (IK) and evaluated.
+last. Which rows SLSQP sees and how they are written into its arrays: ``search/slsqp_rows.py``.
+The result is projected back onto the manifold (IK) and evaluated.
 """
 
 import weakref
@@ -15,9 +16,9 @@ from scipy.optimize import minimize
 from .. import objectives
 from ..arrays import Matrix, NDArray, Vector
 from ..constraints import Constraint, Point
-from ..constraints.pair_distances import PairDistances
 from . import native_terms, slsqp_loop
 from .problem import Problem, wrapped_diff
+from .slsqp_rows import RESOLVES, Blocks, Rows, grown_rows, row_constraints, row_value, start_rows
 
 if TYPE_CHECKING:
     from ..manifold import TaskManifold
@@ -166,79 +167,9 @@ class _Evaluations:
         return self._epi
 
 
-def _value(c: Constraint, point: Point) -> Vector:
-    """c(q) of a constraint with rows (not a box)."""
-    value = c.value(point)
-    assert value is not None
-    return value
-
-
 def _padded(jac: Matrix, extra: int) -> Matrix:
     """d c / d q padded with zero columns for the objective's extra SLSQP variables."""
     return np.hstack((jac, np.zeros((jac.shape[0], extra)))) if extra else jac
-
-
-MAX_ROWS = 1000  # inequality rows one constraint gives SLSQP (the closest pairs at the start)
-BAND = 0.2  # m: pairs within their margin + CUTOFF + BAND at the start are SLSQP rows
-TRIGGER = 0.0  # m: a pair left out that ends below its margin + TRIGGER asks for a re-solve
-RESOLVES = 2  # re-solves with the rows grown; then one with every row
-
-Rows = List[Optional[NDArray[np.intp]]]  # per row constraint: the rows SLSQP sees (None: all)
-
-
-def _row_constraints(man: "TaskManifold") -> List[Constraint]:
-    """The manifold's constraints with rows (not boxes), in their order."""
-    return [c for c in man.constraints if c.bounds() is None]
-
-
-def _capped(
-    c: Constraint, point: Point, keep: Optional[NDArray[np.intp]]
-) -> Optional[NDArray[np.intp]]:
-    """``keep`` (None: every row), or for more than ``MAX_ROWS`` rows the ``MAX_ROWS`` smallest
-    at ``point``. One SLSQP iteration costs O(rows n^2): 0.8 s with 43,000 pairs and 64 joints,
-    not interruptible."""
-    value = _value(c, point)
-    if (len(value) if keep is None else len(keep)) <= MAX_ROWS:
-        return keep
-    return np.sort(np.argsort(value, kind="stable")[:MAX_ROWS])
-
-
-def _start_rows(prob: Problem, ev: _Evaluations, x0: Vector) -> Rows:
-    """The rows SLSQP sees first, per row constraint: for the distance constraints the pairs
-    within margin + CUTOFF + ``BAND`` at x0 (``Constraint.rows_near``; the others are the constant
-    CUTOFF with a zero Jacobian there: 80-97 % of the pairs of the solver bench's free-axis
-    solves, each an SLSQP row costing O(n^2) per iteration), every row of the others."""
-    cons = _row_constraints(prob.man)
-    if not cons:
-        ev.fresh(x0)  # evaluated as with rows (the run's first iterate)
-        return []
-    point = ev.at(x0)
-    return [_capped(c, point, c.rows_near(point, BAND)) for c in cons]
-
-
-def _grown_rows(prob: Problem, ev: _Evaluations, x: Vector, rows: Rows) -> Optional[Rows]:
-    """None when no row left out of ``rows`` matters at SLSQP's answer x (every pair left out is
-    beyond its margin + ``TRIGGER``: x is then a stationary point of the problem with every row,
-    the rows left out inactive there), else the rows grown by the pairs within margin + CUTOFF +
-    ``BAND`` at x."""
-    if not rows:
-        ev.fresh(x)  # evaluated as with rows
-        return None
-    point, grown, needed = ev.at(x), list(rows), False
-    for k, c in enumerate(_row_constraints(prob.man)):
-        keep = rows[k]
-        if keep is None:
-            continue
-        value = _value(c, point)
-        left = np.ones(len(value), dtype=bool)  # the rows left out of keep, in index order
-        left[keep] = False
-        out = np.flatnonzero(left)
-        if out.size and np.min(value[out]) < TRIGGER:
-            c.want_rows(out[value[out] < TRIGGER])  # and in later refinements
-            near = c.rows_near(point, BAND)
-            grown[k] = _capped(c, point, None if near is None else np.union1d(keep, near))
-            needed = True
-    return grown if needed else None
 
 
 def _slsqp_constraints(
@@ -257,12 +188,12 @@ def _slsqp_constraints(
                 "jac": lambda x: _padded(ev.error(x)[1][held], extra),
             }
         )
-    for c, keep in zip(_row_constraints(man), rows):
+    for c, keep in zip(row_constraints(man), rows):
         if keep is not None:
             kept: NDArray[np.intp] = keep
 
             def kept_fun(x: Vector, c: Constraint = c, keep: NDArray[np.intp] = kept) -> Vector:
-                return _value(c, ev.at(x))[keep]
+                return row_value(c, ev.at(x))[keep]
 
             def kept_jac(x: Vector, c: Constraint = c, keep: NDArray[np.intp] = kept) -> Matrix:
                 return _padded(c.jacobian(ev.at(x))[keep], extra)
@@ -272,7 +203,7 @@ def _slsqp_constraints(
             continue
 
         def fun(x: Vector, c: Constraint = c) -> Vector:
-            return _value(c, ev.at(x))
+            return row_value(c, ev.at(x))
 
         def jac(x: Vector, c: Constraint = c) -> Matrix:
             return _padded(c.jacobian(ev.at(x)), extra)
@@ -372,143 +303,6 @@ def refine(
     return Refined(q, c, ok)
 
 
-_Block = Tuple[Any, Any, int, int]  # values(x), jacobian(x) -> (dq, dt or None), rows r0:r1
-
-
-def _block_sizes(
-    prob: Problem, form: objectives.SmoothForm, blocks: List[Tuple[Any, Any]], x0: Vector
-) -> List[int]:
-    """The rows of each of ``_Blocks``' blocks: the held task rows and the epigraph rows (two per
-    weighted joint) by their count, the manifold constraints' by their values at x0."""
-    held, epi = prob.man.fixed.size > 0, form.epigraph is not None
-    sizes = [len(values(x0)) for values, _ in blocks[int(held) : len(blocks) - int(epi)]]
-    if held:
-        sizes.insert(0, int(prob.man.fixed.size))
-    if epi:
-        rows = form.rows
-        if rows is None:
-            sizes.append(len(blocks[-1][0](x0)))
-        else:
-            sizes.append(2 * (prob.n if rows.sel is None else int(rows.sel.size)))
-    return sizes
-
-
-def _rows_point(ev: _Evaluations, c: Constraint, n: int) -> Callable[[Vector], Point]:
-    """x -> the ``Point`` the rows of c are evaluated at in ``_Blocks``: for a distance
-    constraint (``PairDistances``, which reads q only) q = x[:n] without the task error and
-    Jacobians (the compiled iterate's ``error_terms`` are not fetched for it; ``_Blocks`` has
-    evaluated x first in any case), else ``ev.at``."""
-    if isinstance(c, PairDistances):
-        return lambda x: Point(x[:n], None, None)
-    return ev.at
-
-
-class _Blocks(slsqp_loop.Iterate):
-    """The refinement's SLSQP problem at an iterate for ``slsqp_loop.run``: the objective's
-    smooth form, then the rows of ``_slsqp_constraints`` in its order (held task rows, the
-    manifold constraints' ``rows``, the epigraph), each block written into SLSQP's arrays."""
-
-    def __init__(
-        self,
-        prob: Problem,
-        ev: _Evaluations,
-        form: objectives.SmoothForm,
-        rows: Rows,
-        x0: Vector,
-    ) -> None:
-        self.ev, self.form, self.n = ev, form, prob.n
-        self._fg_key: Optional[bytes] = None
-        blocks: List[Tuple[Any, Any]] = []  # (values(x), jacobian(x) -> (dq, dt or None))
-        man = prob.man
-        if man.fixed.size:
-            held = man.fixed
-            blocks.append((lambda x: ev.error(x)[0][held], lambda x: (ev.error(x)[1][held], None)))
-        for c, keep in zip(_row_constraints(man), rows):
-            at = _rows_point(ev, c, prob.n)
-            if keep is None:
-                blocks.append(
-                    (
-                        lambda x, c=c, at=at: _value(c, at(x)),
-                        lambda x, c=c, at=at: (c.jacobian(at(x)), None),
-                    )
-                )
-            elif keep.size:
-                blocks.append(
-                    (
-                        lambda x, c=c, k=keep, at=at: _value(c, at(x))[k],
-                        lambda x, c=c, k=keep, at=at: (c.jacobian(at(x))[k], None),
-                    )
-                )
-        if form.epigraph is not None:
-            blocks.append(
-                (
-                    lambda x: ev.epigraph(form, x)[0],
-                    lambda x: (ev.epigraph(form, x)[1], ev.epigraph(form, x)[2]),
-                )
-            )
-        sizes = _block_sizes(prob, form, blocks, x0)
-        starts = np.cumsum([0] + sizes)
-        self.blocks = [(v, j, int(r), int(r) + k) for (v, j), k, r in zip(blocks, sizes, starts)]
-        self.m_eq = sizes[0] if man.fixed.size else 0
-        self.m = int(sum(sizes))
-        # with the compiled iterate: the Python blocks are the manifold constraints' rows only
-        self._python = self.blocks[(1 if man.fixed.size else 0) :]
-        if form.epigraph is not None:
-            self._python = self._python[:-1]
-            if ev.kernel is not None:
-                ev.kernel.set_epigraph_row(self.blocks[-1][2])
-
-    def _fg(self, x: Vector) -> Tuple[float, Vector]:
-        key = x.tobytes()
-        if key != self._fg_key:
-            self._f, self._g = self.ev.objective(self.form, x)
-            self._fg_key = key
-        return self._f, self._g
-
-    def value(self, x: Vector) -> float:
-        return float(self._fg(x)[0])
-
-    def gradient(self, x: Vector) -> Vector:
-        return np.asarray(self._fg(x)[1], dtype=float)
-
-    def fill_values(self, x: Vector, d: Vector) -> None:
-        for values, _, r0, r1 in self.blocks:
-            if r1 > r0:
-                d[r0:r1] = values(x)
-
-    def fill_jacobian(self, x: Vector, C: Matrix) -> None:
-        self._fill_jacobian(x, C, self.blocks)
-
-    def _fill_jacobian(self, x: Vector, C: Matrix, blocks: List[_Block]) -> None:
-        n = self.n
-        for _, jacobian, r0, r1 in blocks:
-            if r1 > r0:
-                dq, dt = jacobian(x)
-                C[r0:r1, :n] = dq
-                C[r0:r1, n:] = 0.0 if dt is None else dt[:, None]
-
-    def values_at(self, x: Vector, d: Vector) -> float:
-        """f(x), the rows into d: the compiled iterate's objective, held and epigraph rows and
-        the Python blocks' where it holds x (``_Evaluations.fresh``), else every block's."""
-        if not self.ev.fresh(x):
-            return super().values_at(x, d)
-        assert self.ev.kernel is not None
-        f = float(self.ev.kernel.values(d))
-        for values, _, r0, r1 in self._python:
-            if r1 > r0:
-                d[r0:r1] = values(x)
-        return f
-
-    def derivatives_at(self, x: Vector, C: Matrix) -> Vector:
-        """df/dx, the rows' Jacobian into C (as ``values_at``)."""
-        if not self.ev.fresh(x):
-            return super().derivatives_at(x, C)
-        assert self.ev.kernel is not None
-        g: Vector = self.ev.kernel.derivatives(C)
-        self._fill_jacobian(x, C, self._python)
-        return g
-
-
 def _slsqp_once(
     prob: Problem,
     ev: _Evaluations,
@@ -526,7 +320,7 @@ def _slsqp_once(
     try:
         if slsqp_loop.available():
             arrays = bounds.arrays or slsqp_loop.bound_arrays(bounds.bounds, start.size)
-            it = _Blocks(prob, ev, form, rows, np.clip(start, arrays[0], arrays[1]))
+            it = Blocks(prob, ev, form, rows, np.clip(start, arrays[0], arrays[1]))
             return slsqp_loop.run(it, start, bounds.bounds, maxiter, 1e-12, stop, arrays)[0]
 
         def callback(intermediate_result: Any) -> None:
@@ -558,17 +352,17 @@ def _slsqp(
     stop: Optional[BasinStop] = None,
 ) -> Vector:
     """Returns SLSQP's answer x from ``form.x0`` (its start itself when SLSQP fails): first with
-    the ``_start_rows``; when a pair left out ends below its margin + ``TRIGGER``
-    (``_grown_rows``: such pairs are rows of the later refinements of the solve, too), again from
+    the ``slsqp_rows.start_rows``; when a pair left out ends below its margin + ``TRIGGER``
+    (``grown_rows``: such pairs are rows of the later refinements of the solve, too), again from
     that answer with the rows grown (at most ``RESOLVES`` times, then with every row). The
     answer's admissibility is checked on every pair afterwards (``prob.evaluate``) in any case."""
-    rows = _start_rows(prob, ev, form.x0)
+    rows = start_rows(prob, ev, form.x0)
     start = form.x0
     for attempt in range(RESOLVES + 2):
         x = _slsqp_once(prob, ev, form, bounds, rows, start, maxiter, stop)
         if stop is not None and stop.fired:
             return x
-        grown = _grown_rows(prob, ev, x, rows)
+        grown = grown_rows(prob, ev, x, rows)
         if grown is None:
             return x
         rows = grown if attempt < RESOLVES else [None] * len(rows)
