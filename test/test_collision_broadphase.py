@@ -104,7 +104,7 @@ def test_half_space_bound_is_the_sphere_distance_from_the_plane(models):
     objs = ps.geom.geometryObjects
     for k, (i, j) in enumerate(ps.pairs):
         o = objs[i]  # the robot geometry; j is the plane on the base
-        centre = (d.oMi[o.parentJoint] * o.placement).act(np.asarray(o.geometry.aabb_center))
+        centre = d.oMi[o.parentJoint].act(b.centres[i])  # the sphere's centre, joint frame
         plane_z = (d.oMi[objs[j].parentJoint] * objs[j].placement).translation[2] + 0.05
         assert bound[k] == pytest.approx(centre[2] - plane_z - b.radii[i], abs=1e-12)
 
@@ -196,3 +196,85 @@ def test_distances_along_small_steps_with_the_motion_bound(models, name):
         exact += len(ps._near)
         sphere += int(np.sum(ps._lower_bounds(q) < thr))
     assert exact < sphere
+
+
+def _aabb_sphere(o):
+    """coal's own bounding sphere of a geometry (its local AABB's centre and radius), m."""
+    o.geometry.computeLocalAABB()
+    return np.asarray(o.geometry.aabb_center, dtype=float), float(o.geometry.aabb_radius)
+
+
+@pytest.mark.parametrize("name", ["yumi", "ur5e_track", "panda"])
+def test_enclosing_spheres_hold_their_geometry_and_are_tighter(models, name):
+    """``broadphase.enclosing_sphere``: never larger than coal's AABB sphere, smaller for the
+    cylinders and convex hulls; every hull vertex inside; and, checked by coal itself, a small
+    ball just outside the sphere in any of 200 directions does not touch the geometry."""
+    objs = models[name].collision_model().geom.geometryObjects
+    rng = np.random.default_rng(31)
+    tighter = 0
+    for o in objs:
+        g = o.geometry
+        c, r = collision.broadphase.enclosing_sphere(g)
+        _, r0 = _aabb_sphere(o)
+        assert r <= r0
+        kind = type(g).__name__
+        if kind in ("Cylinder", "Convex"):
+            assert r < r0 - 1e-4, o.name
+            tighter += 1
+        if kind == "Convex":
+            V = collision.broadphase._hull_vertices(g)
+            assert np.all(np.linalg.norm(V - c, axis=1) <= r), o.name
+        u = rng.normal(size=(200, 3))
+        u /= np.linalg.norm(u, axis=1)[:, None]
+        ball = coal.Sphere(1e-4)
+        for p in c + (r + 2e-4) * u:
+            req, res = coal.DistanceRequest(), coal.DistanceResult()
+            d = coal.distance(
+                g, coal.Transform3s(), ball, coal.Transform3s(np.eye(3), p), req, res
+            )
+            assert d > 0, (o.name, d)
+    assert tighter > 0
+
+
+@pytest.mark.parametrize("name", ["yumi", "ur5e_track", "panda"])
+def test_sphere_bounds_are_lower_bounds_of_coal_on_many_configurations(models, name):
+    """The bound of every pair (self pairs, and the cell with a floor plane) below coal's exact
+    distance on 150 random configurations, and it proves more pairs beyond the cutoff than the
+    bound with coal's AABB spheres would."""
+    model = models[name]
+    cm = model.collision_model()
+    rng = np.random.default_rng(32)
+    floor = (Obstacle("floor", "plane", (0, 0, 1, -0.02)),) + OBSTACLES[2:]
+    for ps in (cm.self_pair_set(0.01), cm.obstacle_pair_set(floor, 0.01)):
+        objs = ps.geom.geometryObjects
+        finite = np.isfinite(ps._bounds.radii)
+        # coal's AABB spheres in the joints' frames (the half-spaces' left out: no finite sphere)
+        c0 = np.array(
+            [
+                o.placement.act(_aabb_sphere(o)[0]) if f else np.zeros(3)
+                for o, f in zip(objs, finite)
+            ]
+        )
+        r0 = np.array([_aabb_sphere(o)[1] if f else 0.0 for o, f in zip(objs, finite)])
+        I, J = np.array(ps.pairs).T
+        both = finite[I] & finite[J]
+        thr = 0.01 + collision.CUTOFF
+        culled = culled_aabb = 0
+        m, d = model.pin_model, model.pin_model.createData()
+        for q in rng.uniform(model.lower, model.upper, size=(150, model.nq)):
+            ref = _all_pairs_coal(ps, model, q)
+            bound = ps._lower_bounds(q)
+            sep = ref >= 0
+            assert np.all(bound[sep] <= ref[sep] + 1e-9), np.array(ps.names)[sep][
+                bound[sep] > ref[sep] + 1e-9
+            ]
+            assert np.all(bound[~sep] < 0)
+            pin.forwardKinematics(m, d, model.to_pinocchio(q))
+            w = np.array([d.oMi[o.parentJoint].act(c) for o, c in zip(objs, c0)])
+            old = np.linalg.norm(w[I] - w[J], axis=1) - r0[I] - r0[J]
+            culled += int(np.sum(bound[both] >= thr))
+            culled_aabb += int(np.sum(old[both] >= thr))
+        print(
+            name, len(ps.pairs), "pairs: proved beyond the cutoff", culled, "against", culled_aabb
+        )
+        assert culled > culled_aabb

@@ -1,9 +1,14 @@
 """Broad phase of the distance constraints: conservative sphere lower bounds of every pair's
 signed distance (m). ``SphereBounds``.
 
-Each geometry g has a bounding sphere: centre c_g (coal's local AABB centre, in its joint's
-frame) and radius r_g (coal's ``aabb_radius``, the radius of the sphere about that centre that
-holds the local AABB). The bound of a pair (a, b) is |c_a - c_b| - r_a - r_b <= d (m). For a
+Each geometry g has a bounding sphere: centre c_g (in its joint's frame) and radius r_g, the
+smaller of two spheres that hold it (``enclosing_sphere``): coal's (the local AABB's centre and
+``aabb_radius``, the radius of the sphere about that centre that holds the local AABB) and the
+shape's own: a sphere itself, a cylinder's sqrt(r^2 + h^2 / 4) and a capsule's r + h / 2 about
+the shape's centre, a convex hull's about a centre from the Badoiu-Clarkson iteration over its
+vertices with the largest vertex distance from it as radius (the hull of the vertices is the
+geometry coal measures, so a sphere that holds every vertex holds it), each plus the shape's
+swept-sphere radius and ``SPHERE_PAD``. The bound of a pair (a, b) is |c_a - c_b| - r_a - r_b <= d (m). For a
 half-space {x : n . x <= h} (coal's ``Halfspace``, n unit, an obstacle plane) against a bounded
 geometry b it is n . c_b - h - r_b <= d, the signed distance of b's sphere from the plane
 (both in world axes). A pair of two half-spaces has the bound -inf (always computed exactly).
@@ -12,11 +17,63 @@ geometry b it is n . c_b - h - r_b <= d, the signed distance of b's sphere from 
 that is left out (against coal called on every pair).
 """
 
-from typing import Any, List, Optional
+import math
+from typing import Any, List, Optional, Tuple
 
 import numpy as np
 
 from ..arrays import ArrayLike, Vector
+
+SPHERE_PAD = 1e-9  # m added to a computed radius: the rounding of its distances, with room
+CENTRE_ITERATIONS = 200  # Badoiu-Clarkson steps for a convex hull's centre (any centre is safe)
+
+
+def _hull_vertices(g: Any) -> Optional[Vector]:
+    """The vertices of a coal convex hull (k x 3, its frame; m), None for another shape."""
+    if not hasattr(g, "points") or not hasattr(g, "num_points"):
+        return None
+    P = g.points()
+    return np.array([np.asarray(P[i], dtype=float) for i in range(int(g.num_points))])
+
+
+def _vertex_sphere(V: Vector) -> Tuple[Vector, float]:
+    """(centre, radius) of a sphere that holds the points V (k x 3, m): the centre after
+    ``CENTRE_ITERATIONS`` Badoiu-Clarkson steps (each moves it 1 / (i + 2) of the way to the
+    farthest point: towards the smallest enclosing sphere), the radius the largest distance of
+    a point from that centre. Elementwise operations only (no reductions whose order a CPU's
+    vector kernels could change), so the same sphere on every machine."""
+    x, y, z = V[:, 0], V[:, 1], V[:, 2]
+    c = np.array([0.5 * (x.min() + x.max()), 0.5 * (y.min() + y.max()), 0.5 * (z.min() + z.max())])
+    for i in range(CENTRE_ITERATIONS):
+        far = V[int(np.argmax((x - c[0]) ** 2 + (y - c[1]) ** 2 + (z - c[2]) ** 2))]
+        c = c + (far - c) / (i + 2)
+    r2 = float(np.max((x - c[0]) ** 2 + (y - c[1]) ** 2 + (z - c[2]) ** 2))
+    return c, math.sqrt(r2)
+
+
+def enclosing_sphere(g: Any) -> Tuple[Vector, float]:
+    """Returns (centre in the geometry's frame, radius) (m) of a sphere that holds the coal
+    geometry g: the smaller of coal's local AABB sphere and the shape's own (module
+    docstring); radius inf for an unbounded shape (a half-space)."""
+    g.computeLocalAABB()
+    c0, r0 = np.asarray(g.aabb_center, dtype=float).copy(), float(g.aabb_radius)
+    if not math.isfinite(r0):
+        return c0, r0
+    kind = type(g).__name__
+    swept = float(getattr(g, "swept_sphere_radius", 0.0) or 0.0)
+    c, r = np.zeros(3), math.inf
+    if kind == "Sphere":
+        r = float(g.radius)
+    elif kind == "Cylinder":
+        r = math.hypot(float(g.radius), float(g.halfLength))
+    elif kind == "Capsule":
+        r = float(g.radius) + float(g.halfLength)
+    else:
+        V = _hull_vertices(g)
+        if V is not None and len(V):
+            c, r = _vertex_sphere(V)
+    r += swept + SPHERE_PAD
+    return (c, r) if r < r0 else (c0, r0)
 
 
 class SphereBounds:
@@ -27,10 +84,9 @@ class SphereBounds:
         objs = geom.geometryObjects
         c, r = np.zeros((len(objs), 3)), np.zeros(len(objs))
         for g, o in enumerate(objs):
-            o.geometry.computeLocalAABB()
-            r[g] = o.geometry.aabb_radius
+            centre, r[g] = enclosing_sphere(o.geometry)
             if np.isfinite(r[g]):  # a half-space is unbounded: always a candidate
-                c[g] = o.placement.act(np.asarray(o.geometry.aabb_center))
+                c[g] = o.placement.act(centre)
         self.centres, self.radii = c, r  # in the joints' frames (m)
         self._c1 = np.hstack((c, np.ones((len(objs), 1))))[:, :, None]  # homogeneous, g x 4 x 1
         self._joint = np.array([o.parentJoint for o in objs], dtype=int)
