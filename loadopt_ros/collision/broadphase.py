@@ -8,10 +8,11 @@ shape's own: a sphere itself, a cylinder's sqrt(r^2 + h^2 / 4) and a capsule's r
 the shape's centre, a convex hull's about a centre from the Badoiu-Clarkson iteration over its
 vertices with the largest vertex distance from it as radius (the hull of the vertices is the
 geometry coal measures, so a sphere that holds every vertex holds it), each plus the shape's
-swept-sphere radius and ``SPHERE_PAD``. The bound of a pair (a, b) is |c_a - c_b| - r_a - r_b <= d (m). For a
-half-space {x : n . x <= h} (coal's ``Halfspace``, n unit, an obstacle plane) against a bounded
-geometry b it is n . c_b - h - r_b <= d, the signed distance of b's sphere from the plane
-(both in world axes). A pair of two half-spaces has the bound -inf (always computed exactly).
+swept-sphere radius and ``SPHERE_PAD``. The bound of a pair (a, b) is
+|c_a - c_b| - r_a - r_b <= d (m). For a half-space {x : n . x <= h} (coal's ``Halfspace``, n
+unit, an obstacle plane) against a bounded geometry b it is n . c_b - h - r_b <= d, the signed
+distance of b's sphere from the plane (both in world axes). A pair of two half-spaces has the
+bound -inf (always computed exactly).
 ``PairSet`` computes the exact distance only for the pairs whose bound is below margin + CUTOFF;
 ``test/test_collision_broadphase.py`` checks on random configurations that no pair closer than
 that is left out (against coal called on every pair).

@@ -62,7 +62,11 @@ def row_value(c: Constraint, point: Point) -> Vector:
 
 
 MAX_ROWS = 1000  # inequality rows one constraint gives SLSQP (the closest pairs at the start)
-BAND = 0.2  # m: pairs within their margin + CUTOFF + BAND at the start are SLSQP rows
+# m: pairs within their margin + CUTOFF + BAND at the start are SLSQP rows. 0.05 (was 0.2): on
+# the quick solver bench's 7-joint free-axis tasks 2-3x fewer rows per SLSQP run (a row costs
+# SLSQP's step ~0.2 us per call, cProfile), +0-1 re-solves per solve for a pair left out, the
+# snapshot's answers within 1.2e-10 relative cost (scripts/solver_snapshot.py)
+BAND = 0.05
 TRIGGER = 0.0  # m: a pair left out that ends below its margin + TRIGGER asks for a re-solve
 RESOLVES = 2  # re-solves with the rows grown; then one with every row
 
