@@ -38,6 +38,20 @@ def panda(**kw) -> RobotModel:
     return RobotModel.from_urdf(panda_urdf(), "panda_hand_tcp", locked_joints=PANDA_LOCKED, **kw)
 
 
+def panda_srdf() -> str:
+    """panda.srdf beside panda.urdf in example-robot-data."""
+    return panda_urdf().replace("urdf/panda.urdf", "srdf/panda.srdf")
+
+
+def collision_models() -> dict:
+    """The collision tests' three robots: yumi (two arms), ur5e_track, the Panda with its SRDF."""
+    return {
+        "yumi": shipped("yumi"),
+        "ur5e_track": shipped("ur5e_track"),
+        "panda": panda(srdf=panda_srdf()),
+    }
+
+
 def rrc(**kw) -> RobotModel:
     return RobotModel.from_urdf(
         os.path.join(DATA, "solver_rrc.urdf"), "tool", base_frame="base", **kw

@@ -14,7 +14,7 @@ from loadopt_ros.collision import Obstacle, obstacle_from_dict
 from loadopt_ros.exceptions import InvalidTask, ModelError
 from loadopt_ros.manifold import TaskManifold
 from loadopt_ros.task import LoadTask
-from solver_common import panda, panda_urdf, shipped
+from solver_common import panda, panda_srdf, panda_urdf, shipped
 
 PUSH = [0.0, 0.0, -5.0, 0.0, 0.0, 0.0]
 
@@ -141,7 +141,7 @@ def test_yumi_wrist_geometry_is_tight():
 
 
 def test_panda_meshes_through_package_urls_and_its_srdf():
-    srdf = panda_urdf().replace("urdf/panda.urdf", "srdf/panda.srdf")
+    srdf = panda_srdf()
     model = panda(srdf=srdf)
     cm = model.collision_model()
     assert cm.source == "srdf" and cm.geom.ngeoms >= 9

@@ -12,7 +12,7 @@ import pytest
 import coal
 from loadopt_ros import collision
 from loadopt_ros.collision import Obstacle
-from solver_common import panda, panda_urdf, shipped
+from solver_common import collision_models
 
 OBSTACLES = (
     Obstacle("table", "plane", (0, 0, 1, 0.05)),
@@ -42,18 +42,9 @@ def _all_pairs_coal(ps, model, q):
     return out
 
 
-def _models():
-    srdf = panda_urdf().replace("urdf/panda.urdf", "srdf/panda.srdf")
-    return {
-        "yumi": shipped("yumi"),
-        "ur5e_track": shipped("ur5e_track"),
-        "panda": panda(srdf=srdf),
-    }
-
-
 @pytest.fixture(scope="module")
 def models():
-    return _models()
+    return collision_models()
 
 
 @pytest.mark.parametrize("name", ["yumi", "ur5e_track", "panda"])

@@ -13,7 +13,7 @@ import pytest
 from loadopt_ros import collision
 from loadopt_ros.collision import Obstacle
 from loadopt_ros.collision import distances as D
-from solver_common import panda, panda_urdf, shipped
+from solver_common import collision_models
 
 pytestmark = pytest.mark.skipif(
     D._coal_native() is None, reason="loadopt_ros._native without coal_distances (not built)"
@@ -25,12 +25,7 @@ NAMES = ["yumi", "panda", "ur5e_track"]
 
 @pytest.fixture(scope="module")
 def models():
-    srdf = panda_urdf().replace("urdf/panda.urdf", "srdf/panda.srdf")
-    return {
-        "yumi": shipped("yumi"),
-        "ur5e_track": shipped("ur5e_track"),
-        "panda": panda(srdf=srdf),
-    }
+    return collision_models()
 
 
 def _pairs(model, name):

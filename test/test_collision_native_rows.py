@@ -10,7 +10,7 @@ import pytest
 from loadopt_ros import collision
 from loadopt_ros.collision import Obstacle
 from loadopt_ros.collision import distances as D
-from solver_common import panda, panda_urdf, shipped
+from solver_common import collision_models
 
 pytestmark = pytest.mark.skipif(
     D._PAIR_ROWS is None, reason="loadopt_ros._native without pair_rows (not built)"
@@ -21,12 +21,7 @@ FLOOR = (Obstacle("floor", "plane", (0, 0, 1, 0.0)),)
 
 @pytest.fixture(scope="module")
 def models():
-    srdf = panda_urdf().replace("urdf/panda.urdf", "srdf/panda.srdf")
-    return {
-        "yumi": shipped("yumi"),
-        "ur5e_track": shipped("ur5e_track"),
-        "panda": panda(srdf=srdf),
-    }
+    return collision_models()
 
 
 def _sets(model, name):

@@ -301,7 +301,7 @@ def test_panda_with_a_floor_keeps_the_margin_and_converges():
     branch and every command keeps every pair >= the margin (coal's exact distances)."""
     from loadopt_ros.collision import Obstacle
 
-    srdf = sc.panda_urdf().replace("urdf/panda.urdf", "srdf/panda.srdf")
+    srdf = sc.panda_srdf()
     panda = sc.panda(srdf=srdf)
     floor = (Obstacle("floor", "plane", (0, 0, 1, 0.0), touch_links=("panda_link0",)),)
     q0 = np.array([0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.785])
