@@ -45,6 +45,7 @@ from dataclasses import dataclass, replace
 from typing import List, NamedTuple, Tuple
 
 import numpy as np
+from scipy.spatial import cKDTree
 import pinocchio as pin
 
 from loadopt_ros import joints
@@ -71,6 +72,7 @@ class Reference(NamedTuple):
     Q: np.ndarray  # the path (n_waypoints x n), rad | m
     samples: List[int]  # admissible samples per waypoint
     cpu: float  # s of this process
+    radius: List[float]  # de-duplication radius used per waypoint (rad | m; > Density.radius: cap)
 
 
 def _held_poses(task, n_rz):
@@ -104,14 +106,21 @@ def _null_basis(prob, q):
     return Vt[rank:]
 
 
-def _densified(prob, Q, d: Density):
-    """Seeds along the self-motion around every row of Q (module docstring, 4)."""
+def _densified(prob, Q, d: Density, radius):
+    """Seeds along the self-motion around every row of Q (module docstring, 4), less those within
+    ``radius`` of a row of Q (their projection would duplicate it)."""
     out = []
     for q in Q:
         for v in _null_basis(prob, q):
             for s in range(1, d.walk + 1):
                 out += [q + s * d.step * v, q - s * d.step * v]
-    return np.array(out).reshape(-1, Q.shape[1])
+    S = np.array(out).reshape(-1, Q.shape[1])
+    if len(S) == 0 or len(Q) == 0:
+        return S
+    tree, _ = _tree(Q, prob.man.continuous)
+    X, _ = _points(np.vstack([Q, S]), prob.man.continuous)
+    dist, _ = tree.query(X[len(Q) :], k=1)
+    return S[dist > radius]
 
 
 def _with_copies(man, Q):
@@ -123,45 +132,105 @@ def _with_copies(man, Q):
     return every if len(every) <= 8 * len(Q) else Q
 
 
+def _points(Q, continuous):
+    """Q as points of a KD-tree whose distances are the joint-space norm with the continuous
+    joints wrapped (toroidal box of 2 pi on those, a box far larger than any range on the rest),
+    and that box (None without continuous joints)."""
+    if not np.any(continuous):
+        return Q, None
+    X = Q - Q.min(axis=0)
+    X[:, continuous] = np.mod(Q[:, continuous], 2 * np.pi)
+    box = np.where(continuous, 2 * np.pi, 1e6)
+    return X, box
+
+
+def _tree(Q, continuous):
+    """A KD-tree of the rows of Q (``_points``)."""
+    X, box = _points(Q, continuous)
+    return cKDTree(X, boxsize=box), X
+
+
+def _greedy(tree, n, radius):
+    """Indices 0 .. n - 1 kept greedily in order: one is kept unless a kept one is within
+    ``radius`` (inclusive)."""
+    pairs = tree.query_pairs(radius, output_type="ndarray")
+    blocked = np.zeros(n, bool)
+    keep: List[int] = []
+    if len(pairs) == 0:
+        return list(range(n))
+    lo, hi = np.minimum(pairs[:, 0], pairs[:, 1]), np.maximum(pairs[:, 0], pairs[:, 1])
+    order = np.argsort(lo, kind="stable")
+    lo, hi = lo[order], hi[order]
+    starts = np.searchsorted(lo, np.arange(n + 1))
+    for i in range(n):
+        if blocked[i]:
+            continue
+        keep.append(i)
+        blocked[hi[starts[i] : starts[i + 1]]] = True
+    return keep
+
+
 def _dedupe(Q, C, radius, cap, continuous):
-    """(Q, C) greedily de-duplicated in cost order (module docstring, 6), at most ``cap`` rows."""
+    """(Q, C, radius) greedily de-duplicated in cost order (module docstring, 6): the radius grows
+    by 1.25x until at most ``cap`` rows are kept (the radius used is returned)."""
     order = np.argsort(C, kind="stable")
     Q, C = Q[order], C[order]
-    keep: List[int] = []
-    for i in range(len(Q)):
-        if keep:
-            D = Q[keep] - Q[i]
-            D[:, continuous] = np.arctan2(np.sin(D[:, continuous]), np.cos(D[:, continuous]))
-            if np.min(np.einsum("ij,ij->i", D, D)) <= radius * radius:
-                continue
-        keep.append(i)
-        if len(keep) == cap:
-            break
-    return Q[keep], C[keep]
+    if len(Q) == 0:
+        return Q, C, radius
+    tree, _ = _tree(Q, continuous)
+    while True:
+        keep = _greedy(tree, len(Q), radius)
+        if len(keep) <= cap:
+            return Q[keep], C[keep], radius
+        radius *= 1.25
 
 
 def layer(prob, held, prev, rng, d: Density):
-    """(Q, C) of one waypoint's admissible samples (module docstring, 1-6)."""
+    """(Q, C, radius) of one waypoint's admissible samples (module docstring, 1-6) and the
+    de-duplication radius used (``d.radius`` unless the cap made it grow)."""
     n = prob.n
     man = prob.man
     pts = [_projected(man, prev)] if prev is not None and len(prev) else []
     for sub in held:
         hm = Problem(prob.model, sub, np.inf).man
         pts.append(_projected(hm, rng.uniform(hm.seed_lo, hm.seed_hi, size=(d.seeds, n))))
-    Q, C = _admissible(prob, np.vstack(pts) if pts else np.zeros((0, n)), d)
-    Q, C = _admissible(prob, np.vstack([Q, _projected(man, _densified(prob, Q, d))]), d)
-    return Q, C
+    Q, C, r = _admissible(prob, np.vstack(pts) if pts else np.zeros((0, n)), d, d.radius)
+    S = _projected(man, _densified(prob, Q, d, r))
+    return _admissible(prob, np.vstack([Q, S]), d, r)
 
 
-def _admissible(prob, Q, d: Density):
-    """(Q, C): the admissible rows of Q and their copies (module docstring, 5), de-duplicated."""
+def _admissible(prob, Q, d: Density, radius):
+    """(Q, C, radius): the admissible rows of Q and their copies (module docstring, 5),
+    de-duplicated at ``radius`` or more (``_dedupe``)."""
     man = prob.man
     Q = _with_copies(man, Q)
     C = np.empty(len(Q))
     ok = np.zeros(len(Q), bool)
     for i, q in enumerate(Q):
         C[i], _, _, ok[i] = prob.evaluate(q)
-    return _dedupe(Q[ok], C[ok], d.radius, d.cap, man.continuous)
+    return _dedupe(Q[ok], C[ok], radius, d.cap, man.continuous)
+
+
+def _edges(Q, Qp, lim, continuous):
+    """(k x kp) whether every joint moves from a row of Qp to a row of Q by at most ``lim``."""
+    ok = np.ones((len(Q), len(Qp)), bool)
+    for j in range(Q.shape[1]):
+        dj = Q[:, j][:, None] - Qp[:, j][None, :]
+        if continuous[j]:
+            dj = np.arctan2(np.sin(dj), np.cos(dj))
+        ok &= np.abs(dj) <= lim[j]
+    return ok
+
+
+def _forward(V, Qp, Q, C, lim, continuous, rows=1024):
+    """(V, pred) of layer (Q, C) from the previous layer's values V at Qp (inf: unreachable),
+    ``rows`` rows of the k x kp edge matrix at a time (memory)."""
+    Vn, pred = np.full(len(Q), np.inf), np.zeros(len(Q), np.intp)
+    for a in range(0, len(Q), rows):
+        M = np.where(_edges(Q[a : a + rows], Qp, lim, continuous), V[None, :], np.inf)
+        p = np.argmin(M, axis=1)
+        pred[a : a + rows], Vn[a : a + rows] = p, C[a : a + rows] + M[np.arange(len(p)), p]
+    return Vn, pred
 
 
 def viterbi(layers, max_step, continuous):
@@ -171,16 +240,14 @@ def viterbi(layers, max_step, continuous):
     V = layers[0][1].copy()
     preds = []
     for (Qp, _), (Q, C) in zip(layers[:-1], layers[1:]):
-        ok = np.ones((len(Q), len(Qp)), bool)
-        for j in range(Q.shape[1]):
-            dj = Q[:, j][:, None] - Qp[:, j][None, :]
-            if continuous[j]:
-                dj = np.arctan2(np.sin(dj), np.cos(dj))
-            ok &= np.abs(dj) <= lim[j]
-        M = np.where(ok, V[None, :], np.inf)
-        pred = np.argmin(M, axis=1)
-        V = C + M[np.arange(len(Q)), pred]
+        V, pred = _forward(V, Qp, Q, C, lim, continuous)
         preds.append(pred)
+    return _backtrack(V, preds)
+
+
+def _backtrack(V, preds):
+    """(least value, indices per layer) from the last layer's values V and the predecessors of
+    every later layer; (inf, []) when V has no finite value."""
     if not np.isfinite(V).any():
         return np.inf, []
     idx = [int(np.argmin(V))]
@@ -190,24 +257,39 @@ def viterbi(layers, max_step, continuous):
 
 
 def reference(model, pt, d: Density = DENSITY, seed: int = 7) -> Reference:
-    """The ladder-graph reference of PathTask ``pt`` (validated) at density ``d``."""
+    """The ladder-graph reference of PathTask ``pt`` (validated) at density ``d``: the layers
+    built in order, each one's samples that no sample of the previous layer reaches within the
+    steps dropped (no path passes them; module docstring, 7), the exact DP over the rest."""
     c0 = time.process_time()
     rng = np.random.default_rng(seed)
+    cont = Problem(model, pt.tasks[0], np.inf).man.continuous
+    lim = np.asarray(pt.max_joint_step) * (1 + 1e-9)
     layers: List[Tuple[np.ndarray, np.ndarray]] = []
     pairs: dict = {}
-    prev = None
+    V, preds, radii = np.zeros(0), [], []
     for task in pt.tasks:
         prob = Problem(model, task, np.inf)
         for c in prob.man.constraints:  # one collision PairSet for the path (memory)
             if isinstance(c, PairDistances):
                 c.pairs = pairs.setdefault((c.margin, len(task.obstacles)), c.pairs)
-        Q, C = layer(prob, _held_poses(task, d.rz_samples), prev, rng, d)
+        Q, C, r = layer(
+            prob, _held_poses(task, d.rz_samples), layers[-1][0] if layers else None, rng, d
+        )
+        radii.append(r)
+        if layers:
+            V, pred = _forward(V, layers[-1][0], Q, C, lim, cont)
+            reach = np.isfinite(V)
+            Q, C, V = Q[reach], C[reach], V[reach]
+            preds.append(pred[reach])
+        else:
+            V = C.copy()
         layers.append((Q, C))
-        prev = Q
-    cont = Problem(model, pt.tasks[0], np.inf).man.continuous
-    cost, idx = viterbi(layers, pt.max_joint_step, cont)
+        if len(Q) == 0:
+            break
+    cost, idx = _backtrack(V, preds) if len(layers) == pt.n else (np.inf, [])
     Q = np.array([layers[i][0][j] for i, j in enumerate(idx)]) if idx else np.zeros((0, model.nq))
-    return Reference(cost, Q, [len(c) for _, c in layers], time.process_time() - c0)
+    n_s = [len(c) for _, c in layers]
+    return Reference(cost, Q, n_s, time.process_time() - c0, radii)
 
 
 def gap_percent(cost, ref):

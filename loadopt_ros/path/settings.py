@@ -30,6 +30,11 @@ class PathSettings:
     )
     propagate_iter: int = 10  # IK iterations projecting the previous candidates
     free_samples: int = 3  # sampled values per free rotation / bounded free component
+    # basin points (basins.py): a line search along the self-motion from this many of the
+    # cheapest local cost minima among a waypoint's candidates (0: off), its step this fraction of
+    # trace_step
+    basin_points: int = 6
+    basin_step: float = 0.5
     max_candidates: int = 300  # per waypoint (the duplicate radius grows until it fits)
     dedupe: float = 0.25  # duplicate radius as a fraction of the trace step
     refine_sweeps: int = 1  # passes of the per-waypoint refinement over the path (0: none)

@@ -41,6 +41,7 @@ from ..exceptions import InvalidTask
 from ..constraints.pair_distances import PairDistances
 from ..search.driver import held_note
 from ..search.problem import Problem
+from .basins import basin_points
 from .candidates import Candidates, dedupe, trace_points
 from .follower import follow_step
 from .graph import Gap, LayeredGraph
@@ -173,6 +174,18 @@ class _PathSearch:
             wide = replace(cfg, n_seeds=cfg.unreachable_seeds)
             Q, C = trace_points(prob, Q, wide, self.h, self.rng, self.hard_deadline)
             traced = True
+        if cfg.basin_points > 0 and len(C):
+            B = basin_points(
+                prob,
+                Q,
+                C,
+                self.h,
+                cfg.basin_points,
+                cfg.basin_step,
+                cfg.propagate_iter,
+                _admissible_cost,
+            )
+            Q, C = np.vstack([Q, B[0]]), np.concatenate([C, B[1]])
         # duplicates modulo a turn first (bounded memory), then the real copies (turns.py)
         keep = dedupe(Q, cfg.dedupe * self.h, prob.man.periodic, cfg.max_candidates)
         prev = self.layers.Q[-1] if self.layers.Q else None
