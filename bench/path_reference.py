@@ -48,7 +48,6 @@ import numpy as np
 from scipy.spatial import cKDTree
 import pinocchio as pin
 
-from loadopt_ros import joints
 from loadopt_ros.constraints.pair_distances import PairDistances
 from loadopt_ros.search.problem import Problem
 
@@ -60,11 +59,12 @@ class Density:
     step: float = 0.08  # rad | m, densification step along the self-motion
     walk: int = 2  # densification steps each way
     radius: float = 0.04  # rad | m, de-duplication radius
-    cap: int = 1200  # samples kept per waypoint at most (the cheapest)
+    cap: int = 4000  # samples kept per waypoint at most (else the radius grows)
+    fill: int = 60  # densification rounds at most (each from the samples the last one added)
 
 
 DENSITY = Density()
-DENSER = Density(seeds=300, rz_samples=48, step=0.04, walk=4, radius=0.02, cap=2400)
+DENSER = Density(seeds=300, rz_samples=48, step=0.04, walk=4, radius=0.02, cap=8000, fill=120)
 
 
 class Reference(NamedTuple):
@@ -73,6 +73,7 @@ class Reference(NamedTuple):
     samples: List[int]  # admissible samples per waypoint
     cpu: float  # s of this process
     radius: List[float]  # de-duplication radius used per waypoint (rad | m; > Density.radius: cap)
+    fits: bool  # the path fits every multi-turn joint's limits (_real_path)
 
 
 def _held_poses(task, n_rz):
@@ -106,30 +107,21 @@ def _null_basis(prob, q):
     return Vt[rank:]
 
 
-def _densified(prob, Q, d: Density, radius):
+def _densified(prob, Q, d: Density, radius, known):
     """Seeds along the self-motion around every row of Q (module docstring, 4), less those within
-    ``radius`` of a row of Q (their projection would duplicate it)."""
+    ``radius`` of a row of ``known`` (their projection would duplicate it)."""
     out = []
     for q in Q:
         for v in _null_basis(prob, q):
             for s in range(1, d.walk + 1):
                 out += [q + s * d.step * v, q - s * d.step * v]
     S = np.array(out).reshape(-1, Q.shape[1])
-    if len(S) == 0 or len(Q) == 0:
+    if len(S) == 0 or len(known) == 0:
         return S
-    tree, _ = _tree(Q, prob.man.continuous)
-    X, _ = _points(np.vstack([Q, S]), prob.man.continuous)
-    dist, _ = tree.query(X[len(Q) :], k=1)
+    tree, _ = _tree(known, prob.man.periodic)
+    X, _ = _points(np.vstack([known, S]), prob.man.periodic)
+    dist, _ = tree.query(X[len(known) :], k=1)
     return S[dist > radius]
-
-
-def _with_copies(man, Q):
-    """Q with every copy of its multi-turn joints within the limits (<= 8 combinations)."""
-    mt = man.multi_turn
-    if not mt.any() or len(Q) == 0:
-        return Q
-    every = joints.copies(Q, man.lo, man.hi, mt)
-    return every if len(every) <= 8 * len(Q) else Q
 
 
 def _points(Q, continuous):
@@ -138,7 +130,7 @@ def _points(Q, continuous):
     and that box (None without continuous joints)."""
     if not np.any(continuous):
         return Q, None
-    X = Q - Q.min(axis=0)
+    X = Q + 1e5  # joint values are far below 1e5 rad | m: in [0, 1e6), the same shift always
     X[:, continuous] = np.mod(Q[:, continuous], 2 * np.pi)
     box = np.where(continuous, 2 * np.pi, 1e6)
     return X, box
@@ -171,17 +163,17 @@ def _greedy(tree, n, radius):
 
 
 def _dedupe(Q, C, radius, cap, continuous):
-    """(Q, C, radius) greedily de-duplicated in cost order (module docstring, 6): the radius grows
-    by 1.25x until at most ``cap`` rows are kept (the radius used is returned)."""
+    """(Q, C, radius, kept) greedily de-duplicated in cost order (module docstring, 6): the radius
+    grows by 1.25x until at most ``cap`` rows are kept (the radius used is returned; ``kept``:
+    the indices of the kept rows in the input)."""
     order = np.argsort(C, kind="stable")
-    Q, C = Q[order], C[order]
     if len(Q) == 0:
-        return Q, C, radius
-    tree, _ = _tree(Q, continuous)
+        return Q, C, radius, order
+    tree, _ = _tree(Q[order], continuous)
     while True:
-        keep = _greedy(tree, len(Q), radius)
+        keep = order[_greedy(tree, len(Q), radius)]
         if len(keep) <= cap:
-            return Q[keep], C[keep], radius
+            return Q[keep], C[keep], radius, keep
         radius *= 1.25
 
 
@@ -194,21 +186,30 @@ def layer(prob, held, prev, rng, d: Density):
     for sub in held:
         hm = Problem(prob.model, sub, np.inf).man
         pts.append(_projected(hm, rng.uniform(hm.seed_lo, hm.seed_hi, size=(d.seeds, n))))
-    Q, C, r = _admissible(prob, np.vstack(pts) if pts else np.zeros((0, n)), d, d.radius)
-    S = _projected(man, _densified(prob, Q, d, r))
-    return _admissible(prob, np.vstack([Q, S]), d, r)
+    Q, C = _admissible(prob, np.vstack(pts) if pts else np.zeros((0, n)))
+    Q, C, r, _ = _dedupe(Q, C, d.radius, d.cap, man.periodic)
+    new = Q
+    for _ in range(d.fill):  # module docstring, 4: until the walk adds no sample
+        Qn, Cn = _admissible(prob, _projected(man, _densified(prob, new, d, r, Q)))
+        if len(Qn) == 0:
+            break
+        m = len(Q)
+        Q, C, r, kept = _dedupe(
+            np.vstack([Q, Qn]), np.concatenate([C, Cn]), r, d.cap, man.periodic
+        )
+        new = Q[kept >= m]
+        if len(new) == 0:
+            break
+    return Q, C, r
 
 
-def _admissible(prob, Q, d: Density, radius):
-    """(Q, C, radius): the admissible rows of Q and their copies (module docstring, 5),
-    de-duplicated at ``radius`` or more (``_dedupe``)."""
-    man = prob.man
-    Q = _with_copies(man, Q)
+def _admissible(prob, Q):
+    """(Q, C): the admissible rows of Q (module docstring, 5) and their costs."""
     C = np.empty(len(Q))
     ok = np.zeros(len(Q), bool)
     for i, q in enumerate(Q):
         C[i], _, _, ok[i] = prob.evaluate(q)
-    return _dedupe(Q[ok], C[ok], radius, d.cap, man.continuous)
+    return Q[ok], C[ok]
 
 
 def _edges(Q, Qp, lim, continuous):
@@ -262,7 +263,8 @@ def reference(model, pt, d: Density = DENSITY, seed: int = 7) -> Reference:
     steps dropped (no path passes them; module docstring, 7), the exact DP over the rest."""
     c0 = time.process_time()
     rng = np.random.default_rng(seed)
-    cont = Problem(model, pt.tasks[0], np.inf).man.continuous
+    man0 = Problem(model, pt.tasks[0], np.inf).man
+    cont = man0.periodic  # multi-turn joints modulo a turn too: _real_path
     lim = np.asarray(pt.max_joint_step) * (1 + 1e-9)
     layers: List[Tuple[np.ndarray, np.ndarray]] = []
     pairs: dict = {}
@@ -288,8 +290,32 @@ def reference(model, pt, d: Density = DENSITY, seed: int = 7) -> Reference:
             break
     cost, idx = _backtrack(V, preds) if len(layers) == pt.n else (np.inf, [])
     Q = np.array([layers[i][0][j] for i, j in enumerate(idx)]) if idx else np.zeros((0, model.nq))
+    Q, fits = _real_path(Q, man0)
     n_s = [len(c) for _, c in layers]
-    return Reference(cost, Q, n_s, time.process_time() - c0, radii)
+    return Reference(cost, Q, n_s, time.process_time() - c0, radii, fits)
+
+
+def _real_path(Q, man):
+    """(Q, fits): the path Q (k x n) with its periodic joints unwrapped along it (each step the
+    wrapped one) and each multi-turn joint moved by whole turns into its limits minus zeta1 (the
+    turn nearest the DP's values); ``fits`` False when a multi-turn joint's span along the path
+    exceeds its range (then the DP's cost is a bound, not a path)."""
+    Q = np.array(Q, dtype=float)
+    p = man.periodic
+    for i in range(1, len(Q)):
+        d = Q[i, p] - Q[i - 1, p]
+        Q[i, p] = Q[i - 1, p] + d - 2 * np.pi * np.round(d / (2 * np.pi))
+    fits = True
+    for j in np.flatnonzero(man.multi_turn):
+        if len(Q) == 0:
+            break
+        k_lo = np.ceil((man.lo[j] - Q[:, j].min()) / (2 * np.pi) - 1e-12)
+        k_hi = np.floor((man.hi[j] - Q[:, j].max()) / (2 * np.pi) + 1e-12)
+        if k_lo > k_hi:
+            fits = False
+            continue
+        Q[:, j] += 2 * np.pi * float(np.clip(0.0, k_lo, k_hi))
+    return Q, fits
 
 
 def gap_percent(cost, ref):
