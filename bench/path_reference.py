@@ -100,9 +100,12 @@ def _projected(man, Q):
 
 
 def _null_basis(prob, q):
-    """Orthonormal basis (d x n) of the null space of the held rows of de/dq at q."""
-    _, Jh, _ = prob.held_jacobian(q)
-    _, s, Vt = np.linalg.svd(Jh)
+    """Orthonormal basis (d x n) of the null space of all six rows of de/dq at q: the
+    self-motion of the pose the sample holds (with free rz: at its own rotation, so the walk
+    follows the held-pose curves of module docstring, 1, and the rz samples and the propagation
+    span the rest)."""
+    _, Je, _ = prob.man.error_jacobian(q)
+    _, s, Vt = np.linalg.svd(Je)
     rank = int(np.sum(s > 1e-9 * max(1.0, s[0])))
     return Vt[rank:]
 

@@ -31,17 +31,20 @@ from .candidates import _squared_distances
 Cost = Callable[[Problem, Vector, Matrix], float]  # (prob, q, TCP Jacobian) -> cost
 
 
-def local_minima(Q: Matrix, C: Vector, radius: float, periodic: np.ndarray, k: int) -> List[int]:
+def local_minima(
+    Q: Matrix, C: Vector, radius: float, periodic: np.ndarray, k: int, within: float
+) -> List[int]:
     """Returns the indices of the rows of Q no other row within ``radius`` (joint-space norm,
-    ``periodic`` joints wrapped) undercuts, the ``k`` cheapest, cheapest first (ties: lower
-    index)."""
+    ``periodic`` joints wrapped) undercuts and whose cost is within the fraction ``within`` of
+    the least, the ``k`` cheapest, cheapest first (ties: lower index). Only the rows of such
+    costs are compared: a row that undercuts one of them is one of them."""
     if len(Q) == 0 or k <= 0:
         return []
-    D2 = _squared_distances(Q, periodic)
-    near = D2 <= radius * radius
-    Cn = np.where(near, C[None, :], np.inf)
-    is_min = C <= Cn.min(axis=1)
-    idx = np.flatnonzero(is_min)
+    sel = np.flatnonzero(C <= C.min() + within * abs(C.min()))
+    D2 = _squared_distances(Q[sel], periodic)
+    Cs = C[sel]
+    is_min = Cs <= np.where(D2 <= radius * radius, Cs[None, :], np.inf).min(axis=1)
+    idx = sel[is_min]
     return [int(i) for i in idx[np.argsort(C[idx], kind="stable")][:k]]
 
 
@@ -76,13 +79,21 @@ def _vertex(cm: float, c0: float, cp: float) -> float:
 
 
 def basin_points(
-    prob: Problem, Q: Matrix, C: Vector, h: float, k: int, step: float, iters: int, cost: Cost
+    prob: Problem,
+    Q: Matrix,
+    C: Vector,
+    h: float,
+    k: int,
+    within: float,
+    step: float,
+    iters: int,
+    cost: Cost,
 ) -> Tuple[Matrix, Vector]:
     """Returns (Q, C) of the admissible points of the line searches from the ``k`` cheapest local
     minima of the candidates (Q, C) (module docstring): ``h`` the trace step, ``step`` the line
     search's step as a fraction of it, ``iters`` IK iterations per projection."""
     n = prob.n
-    mins = local_minima(Q, C, 1.5 * h, prob.man.periodic, k)
+    mins = local_minima(Q, C, 1.5 * h, prob.man.periodic, k, within)
     if not mins:
         return np.zeros((0, n)), np.zeros(0)
     s = step * h

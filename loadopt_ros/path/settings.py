@@ -34,6 +34,7 @@ class PathSettings:
     # cheapest local cost minima among a waypoint's candidates (0: off), its step this fraction of
     # trace_step
     basin_points: int = 6
+    basin_within: float = 0.05  # only minima within this fraction of the waypoint's least cost
     basin_step: float = 0.5
     max_candidates: int = 300  # per waypoint (the duplicate radius grows until it fits)
     dedupe: float = 0.25  # duplicate radius as a fraction of the trace step

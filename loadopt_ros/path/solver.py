@@ -181,6 +181,7 @@ class _PathSearch:
                 C,
                 self.h,
                 cfg.basin_points,
+                cfg.basin_within,
                 cfg.basin_step,
                 cfg.propagate_iter,
                 _admissible_cost,
