@@ -13,7 +13,7 @@ admissible on the waypoint's own manifold (``TaskManifold.admissible``, so every
 
 import itertools
 from dataclasses import replace
-from typing import List, NamedTuple, Tuple
+from typing import List, NamedTuple, Optional, Tuple
 
 import numpy as np
 import pinocchio as pin
@@ -36,6 +36,7 @@ class Candidates(NamedTuple):
     Q: Matrix  # admissible candidates (k x n), rad | m
     C: Vector  # their costs
     traced: bool  # this waypoint's branches were traced
+    basin: Optional[Mask] = None  # rows that are basin points of this waypoint (basins.py)
 
 
 def _offsets(task: LoadTask, k: int) -> List[Vector]:

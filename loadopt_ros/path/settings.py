@@ -30,11 +30,13 @@ class PathSettings:
     )
     propagate_iter: int = 10  # IK iterations projecting the previous candidates
     free_samples: int = 3  # sampled values per free rotation / bounded free component
-    # basin points (basins.py): a line search along the self-motion from this many of the
-    # cheapest local cost minima among a waypoint's candidates (0: off), its step this fraction of
-    # trace_step
-    basin_points: int = 6
-    basin_within: float = 0.05  # only minima within this fraction of the waypoint's least cost
+    # basin points (basins.py, docs/path.md "Basin points"): a line search along the
+    # self-motion from this many of the cheapest local cost minima among a waypoint's candidates
+    # (0: off, the default: measured, it lowers the bench's YuMi turning arc by 1.0 % but raises
+    # a fixture path by 1.9 %), only minima within basin_within of the waypoint's least cost,
+    # its step basin_step x trace_step
+    basin_points: int = 0
+    basin_within: float = 0.05
     basin_step: float = 0.5
     max_candidates: int = 300  # per waypoint (the duplicate radius grows until it fits)
     dedupe: float = 0.25  # duplicate radius as a fraction of the trace step

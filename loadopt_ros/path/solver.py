@@ -35,7 +35,7 @@ from typing import TYPE_CHECKING, Callable, Dict, List, Optional, Sequence, Tupl
 import numpy as np
 import pinocchio as pin
 
-from ..arrays import Matrix, Vector
+from ..arrays import Mask, Matrix, Vector
 
 from ..exceptions import InvalidTask
 from ..constraints.pair_distances import PairDistances
@@ -53,6 +53,7 @@ from .turns import modular_unique, real_candidates
 
 if TYPE_CHECKING:
     from ..collision import PairSet
+    from ..manifold import TaskManifold
     from ..model import RobotModel
     from ..task import LoadTask
 
@@ -90,6 +91,7 @@ class _PathSearch:
         self.h = cfg.trace_step
         self.probs: List[Problem] = []
         self.costs: List[Vector] = []
+        self.basin: List[Mask] = []  # per waypoint: which candidates are basin points
         q0 = model.neutral() if pt.q_start is None else model.check_q(pt.q_start, "q_start")
         self.follower = [q0]  # the follower's configurations (the start first)
         self.follower_costs: List[float] = []
@@ -174,6 +176,7 @@ class _PathSearch:
             wide = replace(cfg, n_seeds=cfg.unreachable_seeds)
             Q, C = trace_points(prob, Q, wide, self.h, self.rng, self.hard_deadline)
             traced = True
+        B = np.zeros((0, prob.n)), np.zeros(0)
         if cfg.basin_points > 0 and len(C):
             B = basin_points(
                 prob,
@@ -192,7 +195,19 @@ class _PathSearch:
         prev = self.layers.Q[-1] if self.layers.Q else None
         Q, C = real_candidates(prob.man, Q[keep], C[keep], prev, self.pt.q_start, self.step)
         keep = dedupe(Q, cfg.dedupe * self.h, prob.man.continuous, cfg.max_candidates)
-        return Candidates(Q[keep], C[keep], traced)
+        return Candidates(Q[keep], C[keep], traced, _rows_of(prob.man, Q[keep], B[0]))
+
+
+def _rows_of(man: "TaskManifold", Q: Matrix, B: Matrix) -> Mask:
+    """Returns which rows of Q are rows of B (modulo whole turns on the periodic joints: the
+    copies ``real_candidates`` made of them)."""
+    out = np.zeros(len(Q), dtype=bool)
+    for b in B:
+        d = Q - b
+        p = man.periodic
+        d[:, p] -= 2 * np.pi * np.round(d[:, p] / (2 * np.pi))
+        out |= np.max(np.abs(d), axis=1) <= 1e-9
+    return out
 
 
 def _admissible_cost(prob: Problem, q: Vector, J: Matrix) -> float:
@@ -299,6 +314,43 @@ def _dp_path(sr: _PathSearch) -> Tuple[Matrix, Vector]:
     return Q, C
 
 
+def _other_basin_path(sr: _PathSearch) -> Optional[Tuple[Matrix, Vector]]:
+    """The DP path over the candidates without the basin points (basins.py), or None when it
+    is in the DP path's basins: every joint within ``2 max_joint_step`` of the DP path's at
+    every waypoint (then the refinement ends alike), or when there is none."""
+    lay = sr.layers
+    g = LayeredGraph(sr.step, lay.continuous, sr.pt.path_objective, None, lay.multi_turn)
+    for i in range(lay.n_waypoints):
+        C = np.where(sr.basin[i], np.inf, sr.costs[i])
+        if not np.isfinite(C).any() or g.add(lay.candidates(i), C) is not None:
+            return None
+    idx = g.path()
+    Q = np.array([lay.candidates(i)[j] for i, j in enumerate(idx)])
+    C = np.array([sr.costs[i][j] for i, j in enumerate(idx)])
+    Q0 = np.array([lay.candidates(i)[j] for i, j in enumerate(lay.path())])
+    far = np.abs(step_matrix(Q, Q0, lay.continuous)) > 2 * sr.step
+    return (Q, C) if far.any() else None
+
+
+def _second_opinion(
+    sr: _PathSearch, Q: Matrix, C: Vector, start: Optional[Vector], halt: Callable[[], bool]
+) -> Tuple[Matrix, Vector]:
+    """(Q, C): the refined DP path, or the refined DP path without the basin points when that
+    one lies in other basins and ends cheaper (the graph ranks basins by their candidates, the
+    refinement can change the order; docs/path.md "Basin points")."""
+    if sr.cfg.basin_points <= 0 or halt():
+        return Q, C
+    other = _other_basin_path(sr)
+    if other is None:
+        return Q, C
+    Q2, C2 = other
+    refine_path(sr.probs, Q2, C2, sr.step, sr.cfg, halt, start, None)
+    kind = sr.pt.path_objective
+    if path_objective(C2, kind) < path_objective(C, kind) - 1e-12:
+        return Q2, C2
+    return Q, C
+
+
 def _build_layers(sr: _PathSearch) -> Optional[Stop]:
     """Steps 1-2 over every waypoint. Returns None when done, else (status, message) of a stop."""
     pt = sr.pt
@@ -330,6 +382,7 @@ def _build_layers(sr: _PathSearch) -> Optional[Stop]:
             return PathStatus.NO_CONNECTION, _gap_message(i - 1, sr.model, gap, sr.step)
         sr.probs.append(prob)
         sr.costs.append(cand.C)
+        sr.basin.append(np.zeros(len(cand.C), bool) if cand.basin is None else cand.basin)
         best = sr.layers.best()[1]
         sr.progress(Progress(i + 1, pt.n, best, sr.elapsed(), "candidates"))
     return None
@@ -424,6 +477,7 @@ def solve_path(
             sr.progress(Progress(i + 1, path_task.n, cost, sr.elapsed(), "refine"))
 
         refine_path(sr.probs, Q, C, sr.step, sr.cfg, halt, start, done)
+        Q, C = _second_opinion(sr, Q, C, start, halt)
         if sr.cancel():
             stop = (PathStatus.CANCELLED, "cancelled during the refinement")
     res = _report(sr, Q, PathStatus.SUCCESS, "", len(Q) == path_task.n)
