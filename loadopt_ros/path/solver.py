@@ -91,7 +91,9 @@ class _PathSearch:
         self.h = cfg.trace_step
         self.probs: List[Problem] = []
         self.costs: List[Vector] = []
-        self.basin: List[Mask] = []  # per waypoint: which candidates are basin points
+        # per waypoint: which candidates are basin points or their projections (basins.py)
+        self.basin: List[Mask] = []
+        self.from_basins: Matrix = np.zeros((0, model.nq))  # this waypoint's projections of them
         q0 = model.neutral() if pt.q_start is None else model.check_q(pt.q_start, "q_start")
         self.follower = [q0]  # the follower's configurations (the start first)
         self.follower_costs: List[float] = []
@@ -155,13 +157,19 @@ class _PathSearch:
             V = self.layers.labels[-1].V
             prev = prev[np.argsort(V, kind="stable")[: self.cfg.after_budget_candidates]]
         prev = modular_unique(prob.man, prev)  # copies project alike
-        rows = [p for p in prob.man.project_many(prev, self.cfg.propagate_iter) if p.ok]
+        proj = prob.man.project_many(prev, self.cfg.propagate_iter)
+        rows = [p for p in proj if p.ok]
         Q = np.array([p.q for p in rows]).reshape(-1, prob.n)
+        if self.basin and self.basin[-1].any():  # the basin points' line (_second_opinion)
+            old = self.layers.candidates(i - 1)[self.basin[-1]]
+            mine = _rows_of(prob.man, prev, old)[[p.ok for p in proj]]
+            self.from_basins = Q[mine]
         return Q, np.array([_admissible_cost(prob, p.q, p.J) for p in rows])
 
     def candidates(self, prob: Problem, i: int) -> Candidates:
         """Returns waypoint i's admissible, distinct candidates in source order."""
         cfg = self.cfg
+        self.from_basins = np.zeros((0, prob.n))
         parts = [self._follower_point(prob, i), self._projected(prob, i)]
         # the previous candidates as projected: one per class modulo a turn (copies alike)
         n_prev = len(modular_unique(prob.man, self.layers.candidates(i - 1))) if i > 0 else 0
@@ -195,7 +203,8 @@ class _PathSearch:
         prev = self.layers.Q[-1] if self.layers.Q else None
         Q, C = real_candidates(prob.man, Q[keep], C[keep], prev, self.pt.q_start, self.step)
         keep = dedupe(Q, cfg.dedupe * self.h, prob.man.continuous, cfg.max_candidates)
-        return Candidates(Q[keep], C[keep], traced, _rows_of(prob.man, Q[keep], B[0]))
+        line = _rows_of(prob.man, Q[keep], np.vstack([self.from_basins, B[0]]))
+        return Candidates(Q[keep], C[keep], traced, line)
 
 
 def _rows_of(man: "TaskManifold", Q: Matrix, B: Matrix) -> Mask:
@@ -315,7 +324,8 @@ def _dp_path(sr: _PathSearch) -> Tuple[Matrix, Vector]:
 
 
 def _other_basin_path(sr: _PathSearch) -> Optional[Tuple[Matrix, Vector]]:
-    """The DP path over the candidates without the basin points (basins.py), or None when it
+    """The DP path over the candidates without the basin points (basins.py) and their
+    projections onto later waypoints, or None when it
     is in the DP path's basins: every joint within ``2 max_joint_step`` of the DP path's at
     every waypoint (then the refinement ends alike), or when there is none."""
     lay = sr.layers
