@@ -2,6 +2,8 @@
 
     python -m bench.path_reference --quick             # the quick bench's paths: solver, reference
     python -m bench.path_reference --quick --converge  # + the reference at twice the density
+    python -m bench.path_reference --quick --reuse bench/path_reference.json --set basin_points=6
+                                                       # the solver with other PathSettings
 
 Per waypoint a dense sample of its admissible self-motion, built here and not by the solver's
 candidate code (``loadopt_ros.path.candidates``, ``search.tracing``):
@@ -12,29 +14,44 @@ candidate code (``loadopt_ros.path.candidates``, ``search.tracing``):
 2. *Seeds.* ``seeds`` uniform random configurations per held pose (own RNG stream, seed 7) are
    projected onto it (``TaskManifold.project_many``, 60 iterations): every IK branch a random seed
    reaches.
-3. *Propagation.* The previous waypoint's samples are projected onto this waypoint's own manifold
-   (free rz: the rotation moves freely), so a branch followed so far stays sampled.
-4. *Densification along the self-motion.* Around every sample so far, ``walk`` steps of
-   +-``step`` (joint-space norm, rad | m) along each vector of an orthonormal basis of the null
-   space of the held rows of the task Jacobian (own SVD), each projected: points along the branch
-   on both sides (a 7-joint arm holding a full pose: 1-D self-motion; free rz: 2-D).
+3. *Propagation.* The previous waypoint's samples (those a path reaches, 7) are projected onto
+   this waypoint's own manifold (free rz: the rotation moves freely), so a branch followed so far
+   stays sampled.
+4. *The walk along the self-motion*, until it adds nothing: around every sample added last,
+   ``walk`` steps of +-``step`` (joint-space norm, rad | m) along each vector of an orthonormal
+   basis of the null space of the six rows of the task Jacobian at the sample (own SVD: the
+   self-motion of the pose the sample holds; free rz: at its own rotation, so the walk follows
+   the held-pose curves of 1), each projected; a step that lands within the de-duplication radius
+   of a sample already kept is not projected (it would duplicate it). Repeated from the samples
+   each round adds, at most ``fill`` rounds: every branch a seed or the propagation touched is
+   sampled end to end (a UR arm on its track: the track position and the arm's self-motion over
+   the whole branch, not only +-2 steps around the seeds).
 5. *Admissibility and cost* on the waypoint's own ``Problem`` (``Problem.evaluate``: the limits
    minus zeta1, the sigma floor, collision with its margin, the pose held; the rms cost of the
-   joint loads): the same rules and the same cost as the solver's. Multi-turn joints
-   (``loadopt_ros.joints``) enter by their real values, every copy within the limits when there
-   are at most 8 combinations.
-6. *De-duplication*: greedy, a sample is kept when farther than ``radius`` (joint-space norm)
-   from every kept one (cost order: the cheapest first).
+   joint loads): the same rules and the same cost as the solver's.
+6. *De-duplication*: greedy, a sample is kept when farther than ``radius`` (joint-space norm;
+   continuous and multi-turn joints (``loadopt_ros.joints``) modulo a turn: a joint's copies a
+   turn apart are one sample) from every kept one (cost order: the cheapest first). Should more
+   than ``cap`` remain, the radius grows by 1.25x until they fit (coverage kept, density lowered
+   evenly; the radius used per waypoint is in ``Reference.radius``). Before, the cap kept the
+   1200 cheapest: on the UR5e track the kept set shrank to the cheap part of the branches and the
+   turning arc lost every path at waypoint 27.
+7. *Reachability.* A sample that no sample of the previous waypoint reaches within the steps is
+   dropped (no path passes it: exact).
 
 The path: an exact dynamic programme (Viterbi) over the layers, edges where every joint moves by
-at most ``max_joint_step`` (real steps; continuous joints wrapped), the path objective the sum of
-the waypoints' costs (the solver's: ``loadopt_ros.path.graph``), no start layer (the bench's paths
-do not connect the start).
+at most ``max_joint_step`` (continuous and multi-turn joints modulo a turn), the path objective the
+sum of the waypoints' costs (the solver's: ``loadopt_ros.path.graph``), no start layer (the
+bench's paths do not connect the start). The path found is then unwrapped and each multi-turn
+joint moved by whole turns into its limits minus zeta1 (``_real_path``: its real steps are the
+DP's; ``Reference.fits`` False when a joint's span along the path exceeds its range, none on the
+bench); copies have the same cost.
 
-Density: ``DENSITY`` (level 1); ``--converge`` repeats with ``DENSER`` (twice the seeds and rz
-samples, half the step and radius, twice the cap) and prints by how much the denser reference
-changes the cost. Rows go to ``--out`` (bench/path_reference.json); ``--reuse`` an earlier JSON
-takes its reference costs (matched by the path's fingerprint) and re-solves only.
+Density: ``DENSITY`` (level 1: 150 seeds per held pose, 24 rz samples, walk 2 x 0.08, radius
+0.04, cap 4000, fill 60 rounds); ``--converge`` repeats with ``DENSER`` (twice the seeds and rz
+samples, half the step and radius, twice the cap and rounds) and prints by how much the denser
+reference changes the cost. Rows go to ``--out`` (bench/path_reference.json); ``--reuse`` an
+earlier JSON takes its reference costs (matched by the path's fingerprint) and re-solves only.
 """
 
 import argparse
@@ -365,6 +382,29 @@ def _line(kind, name, pt, r, row):
     return line, g
 
 
+def _settings(pairs):
+    """The default PathSettings with the ``KEY=VALUE`` fields of ``pairs`` (the field's type)."""
+    from loadopt_ros.path.settings import DEFAULT_PATH
+
+    kw = {}
+    for kv in pairs:
+        key, _, val = kv.partition("=")
+        if not hasattr(DEFAULT_PATH, key):
+            raise SystemExit(f"--set {kv!r}: PathSettings has no field {key!r}")
+        kw[key] = type(getattr(DEFAULT_PATH, key))(val)
+    return replace(DEFAULT_PATH, **kw)
+
+
+def _run_with(model, pt, cfg):
+    """``bench.path_bench.run_path``'s cost and CPU of ``solve_path`` with settings ``cfg``."""
+    from loadopt_ros.path import solve_path
+
+    c = time.process_time()
+    res = solve_path(model, pt, cfg)
+    cpu = time.process_time() - c
+    return {"cost": res.path_cost if res.complete else None, "cpu": cpu}
+
+
 def main(argv=None):
     """Solve the bench's paths, print solver cost, reference cost, gap and CPU per waypoint."""
     from bench.path_bench import bench_paths, run_path
@@ -378,6 +418,13 @@ def main(argv=None):
         "--out", default=os.path.join(os.path.dirname(__file__), "path_reference.json")
     )
     ap.add_argument("--reuse", help="a JSON of an earlier run: its reference costs, re-solve only")
+    ap.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="a PathSettings field of the solver runs (e.g. basin_points=6; repeatable)",
+    )
     args = ap.parse_args(argv)
     only = [k for k in args.only.split(",") if k]
     robots = [k for k in args.robots.split(",") if k]
@@ -390,7 +437,7 @@ def main(argv=None):
     for kind, name, model, pt in bench_paths(args.quick):
         if (only and kind not in only) or (robots and name not in robots):
             continue
-        r = run_path(model, pt)
+        r = run_path(model, pt) if not args.set else _run_with(model, pt, _settings(args.set))
         row = _reference_row(kind, name, model, pt, args.converge, reuse)
         line, g = _line(kind, name, pt, r, row)
         rows.append(dict(row, solver=r.get("cost"), solver_cpu_per_wp=r["cpu"] / pt.n, gap=g))
