@@ -104,3 +104,47 @@ def test_reference_path_is_admissible_and_within_the_steps():
         costs.append(c)
     assert sum(costs) == pytest.approx(ref.cost, rel=1e-12)
     assert np.all(np.abs(np.diff(ref.Q, axis=0)) <= pt.max_joint_step * (1 + 1e-9))
+
+
+def test_dedupe_cap_grows_the_radius_and_keeps_coverage():
+    """Over the cap the radius grows (1.25x) instead of the cheapest rows being kept: every row
+    is within the radius used of a kept row, the kept rows pairwise farther than it (continuous
+    joints wrapped), and the kept ones are the greedy rule's at that radius."""
+    from bench.path_reference import _dedupe
+
+    rng = np.random.default_rng(5)
+    cont = np.array([True, False, False])
+    Q = rng.uniform(-3.0, 3.0, (400, 3))
+    C = rng.uniform(0.0, 1.0, 400)
+
+    def dist(a, b):
+        d = a - b
+        d[..., cont] = np.arctan2(np.sin(d[..., cont]), np.cos(d[..., cont]))
+        return np.sqrt(np.sum(d * d, axis=-1))
+
+    Qk, Ck, r, kept = _dedupe(Q, C, 0.1, 50, cont)
+    assert len(Qk) <= 50 and r > 0.1
+    assert np.all(dist(Q[:, None, :], Qk[None, :, :]).min(axis=1) <= r + 1e-12)
+    D = dist(Qk[:, None, :], Qk[None, :, :]) + np.eye(len(Qk)) * 1e9
+    assert D.min() > r
+    assert np.array_equal(Q[kept], Qk) and np.array_equal(C[kept], Ck)
+
+
+def test_reference_on_multi_turn_joints_is_real_and_within_limits():
+    """yumi_right (two multi-turn joints, sampled modulo a turn): the reference path of a short
+    turning arc holds every pose admissibly at its real values, within the limits minus zeta1,
+    its real steps within max_joint_step, its cost the sum of the waypoints' costs."""
+    m = load_robot("yumi_right")
+    full = path_kinds.candidate("turning_arc", "yumi_right", m, 0, 50)
+    pt = PathTask(waypoints=full.waypoints[:4], wrench=full.wrench, q_start=full.q_start)
+    pt.validate(m)
+    ref = reference(m, pt, Density(seeds=40, step=0.1, walk=1, radius=0.08, cap=300, fill=5))
+    assert np.isfinite(ref.cost) and ref.fits
+    costs = []
+    for task, q in zip(pt.tasks, ref.Q):
+        prob = Problem(m, task, np.inf)
+        c, _, _, ok = prob.evaluate(q)
+        assert ok and np.all(q >= prob.man.lo - 1e-12) and np.all(q <= prob.man.hi + 1e-12)
+        costs.append(c)
+    assert sum(costs) == pytest.approx(ref.cost, rel=1e-12)
+    assert np.all(np.abs(np.diff(ref.Q, axis=0)) <= pt.max_joint_step * (1 + 1e-9))
