@@ -329,7 +329,8 @@ def _other_basin_path(sr: _PathSearch) -> Optional[Tuple[Matrix, Vector]]:
     is in the DP path's basins: every joint within ``2 max_joint_step`` of the DP path's at
     every waypoint (then the refinement ends alike), or when there is none."""
     lay = sr.layers
-    g = LayeredGraph(sr.step, lay.continuous, sr.pt.path_objective, None, lay.multi_turn)
+    start = sr.pt.q_start if sr.pt.connect_start else None
+    g = LayeredGraph(sr.step, lay.continuous, sr.pt.path_objective, start, lay.multi_turn)
     for i in range(lay.n_waypoints):
         C = np.where(sr.basin[i], np.inf, sr.costs[i])
         if not np.isfinite(C).any() or g.add(lay.candidates(i), C) is not None:
