@@ -210,13 +210,12 @@ class _PathSearch:
 def _rows_of(man: "TaskManifold", Q: Matrix, B: Matrix) -> Mask:
     """Returns which rows of Q are rows of B (modulo whole turns on the periodic joints: the
     copies ``real_candidates`` made of them)."""
-    out = np.zeros(len(Q), dtype=bool)
-    for b in B:
-        d = Q - b
-        p = man.periodic
-        d[:, p] -= 2 * np.pi * np.round(d[:, p] / (2 * np.pi))
-        out |= np.max(np.abs(d), axis=1) <= 1e-9
-    return out
+    if len(B) == 0 or len(Q) == 0:
+        return np.zeros(len(Q), dtype=bool)
+    d = Q[:, None, :] - B[None, :, :]
+    p = man.periodic
+    d[:, :, p] -= 2 * np.pi * np.round(d[:, :, p] / (2 * np.pi))
+    return np.any(np.max(np.abs(d), axis=2) <= 1e-9, axis=1)
 
 
 def _admissible_cost(prob: Problem, q: Vector, J: Matrix) -> float:
@@ -329,6 +328,9 @@ def _other_basin_path(sr: _PathSearch) -> Optional[Tuple[Matrix, Vector]]:
     is in the DP path's basins: every joint within ``2 max_joint_step`` of the DP path's at
     every waypoint (then the refinement ends alike), or when there is none."""
     lay = sr.layers
+    main = lay.path()
+    if not any(sr.basin[i][j] for i, j in enumerate(main)):
+        return None  # the DP path has none of them: it is the path without them
     start = sr.pt.q_start if sr.pt.connect_start else None
     g = LayeredGraph(sr.step, lay.continuous, sr.pt.path_objective, start, lay.multi_turn)
     for i in range(lay.n_waypoints):
@@ -338,7 +340,7 @@ def _other_basin_path(sr: _PathSearch) -> Optional[Tuple[Matrix, Vector]]:
     idx = g.path()
     Q = np.array([lay.candidates(i)[j] for i, j in enumerate(idx)])
     C = np.array([sr.costs[i][j] for i, j in enumerate(idx)])
-    Q0 = np.array([lay.candidates(i)[j] for i, j in enumerate(lay.path())])
+    Q0 = np.array([lay.candidates(i)[j] for i, j in enumerate(main)])
     far = np.abs(step_matrix(Q, Q0, lay.continuous)) > 2 * sr.step
     return (Q, C) if far.any() else None
 
