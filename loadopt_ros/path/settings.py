@@ -32,9 +32,9 @@ class PathSettings:
     free_samples: int = 3  # sampled values per free rotation / bounded free component
     # basin points (basins.py, docs/path.md "Basin points"): a line search along the
     # self-motion from this many of the cheapest local cost minima among a waypoint's candidates
-    # (0: off, the default: measured, it lowers the bench's YuMi turning arc by 1.0 % but raises
-    # a fixture path by 1.9 %), only minima within basin_within of the waypoint's least cost,
-    # its step basin_step x trace_step
+    # (0: off, the default: 6 brings the bench's YuMi turning arc down 1.0 % to its reference
+    # but costs about +18 % solve CPU per waypoint on the quick path bench), only minima within
+    # basin_within of the waypoint's least cost, its step basin_step x trace_step
     basin_points: int = 0
     basin_within: float = 0.05
     basin_step: float = 0.5
