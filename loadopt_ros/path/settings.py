@@ -10,7 +10,8 @@ one fixed RNG stream) and from branch-neighbour seeds (``search.seeding.flip_see
 waypoints: the first, every ``retrace_every``-th, the
 last, and any waypoint where the projection lost more than half of the previous candidates. A
 waypoint with no candidate at all gets one more trace with ``unreachable_seeds`` random seeds
-before it is reported unreachable.
+before it is reported unreachable. With ``basin_points`` > 0 (off by default) a fourth source
+follows: line searches along the self-motion from the candidates' local cost minima (basins.py).
 """
 
 from dataclasses import dataclass
