@@ -110,6 +110,12 @@ def basin_points(
     t = np.array([_vertex(Cs[r], C[starts[r]], Cs[m + r]) for r in range(m)])
     has = np.isfinite(t)
     Qv, Cv = _projected(prob, Q0[has] + (s * t[has])[:, None] * Vd[has], iters, cost)
-    Qa, Ca = np.vstack([Qs, Qv]), np.concatenate([Cs, Cv])
-    ok = np.isfinite(Ca)
-    return Qa[ok], Ca[ok]
+    # per line search the cheapest admissible of its points (-s, +s, the vertex), if below the
+    # start: one candidate per basin and direction
+    Qa = np.stack([Qs[:m], Qs[m:], np.zeros((m, n))])
+    Ca = np.stack([Cs[:m], Cs[m:], np.full(m, np.inf)])
+    Qa[2, has], Ca[2, has] = Qv, Cv
+    b = np.argmin(Ca, axis=0)
+    Qb, Cb = Qa[b, np.arange(m)], Ca[b, np.arange(m)]
+    ok = Cb < C[starts]
+    return Qb[ok], Cb[ok]
