@@ -45,9 +45,8 @@ def test_local_minima_are_the_brute_force_ones(seed):
 
 def test_basin_points_are_admissible_and_near_the_scanned_minimum():
     """On a Panda pose, a candidate a little off a cost minimum of the self-motion: the line
-    search's points hold the pose, are admissible, and the cheapest is within 2 % of the
-    least cost of a dense scan (step 0.01) of the self-motion through it, and cheaper than the
-    start."""
+    search's point holds the pose, is admissible, cheaper than the start and within 2 % of the
+    least cost of a dense scan (step 0.01) of the self-motion through it."""
     m = load_robot("panda")
     q0 = np.array([0.3, 0.4, -0.2, -1.8, 0.1, 2.0, 0.5])
     p, quat = m.tcp_pose(q0)
@@ -74,7 +73,7 @@ def test_basin_points_are_admissible_and_near_the_scanned_minimum():
     q1 = prob.man.project_many((start + 0.1 * np.linalg.svd(Je)[2][-1])[None], 30)[0].q
     c1 = prob.evaluate(q1)[0]
     Q, C = basin_points(prob, q1[None], np.array([c1]), 0.3, 1, 0.05, 0.5, 10, _admissible_cost)
-    assert len(Q) >= 2
+    assert len(Q) == 1  # one candidate per line search (one minimum, a 1-D self-motion)
     for q, c in zip(Q, C):
         cc, _, _, ok = prob.evaluate(q)
         assert ok and cc == pytest.approx(c, rel=1e-12)
@@ -86,7 +85,7 @@ def test_basin_points_are_admissible_and_near_the_scanned_minimum():
 def test_basin_points_on_logged_yumi_paths_no_worse(which):
     """The two logged YuMi paths (test/data/path_yumi_right.mcap): with basin points (and the
     second opinion) the path is complete, within the steps, and costs no more than without
-    (measured: 49.132 against 49.218, and 5.013 both)."""
+    (measured: 49.218 and 5.013 both)."""
     lps = [lp for lp in reader.read_solve_log("test/data/path_yumi_right.mcap").paths if lp.path]
     res = {}
     for k in (0, 6):
