@@ -15,10 +15,11 @@ direction of the self-motion (an orthonormal basis of the null space of the held
 Jacobian): the points at +-``basin_step * trace_step`` (joint-space norm, rad | m) projected onto
 the waypoint, and the vertex of the parabola through the three costs (within +-2 of those steps)
 projected. The cheapest admissible of a line search's points, if cheaper than its start, is a
-candidate (one per basin and direction: the fewer candidates, the less the projection carries). The points of a waypoint are
-candidates of the next one through the projection of the previous candidates, where they are
-local minima again: each basin's minimum is followed along the path at the cost of a few
-projections per basin and waypoint (a full trace at every waypoint costs the whole branch).
+candidate (one per basin and direction: the fewer candidates, the less the projection carries).
+The points of a waypoint are candidates of the next one through the projection of the previous
+candidates, where they are local minima again: each basin's minimum is followed along the path
+at the cost of a few projections per basin and waypoint (a full trace at every waypoint costs
+the whole branch). A second refinement guards the graph's choice (``solver._second_opinion``).
 """
 
 from typing import Callable, List, Tuple
