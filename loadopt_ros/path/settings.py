@@ -10,7 +10,8 @@ one fixed RNG stream) and from branch-neighbour seeds (``search.seeding.flip_see
 waypoints: the first, every ``retrace_every``-th, the
 last, and any waypoint where the projection lost more than half of the previous candidates. A
 waypoint with no candidate at all gets one more trace with ``unreachable_seeds`` random seeds
-before it is reported unreachable.
+before it is reported unreachable. With ``basin_points`` > 0 (off by default) a fourth source
+follows: line searches along the self-motion from the candidates' local cost minima (basins.py).
 """
 
 from dataclasses import dataclass
@@ -30,6 +31,14 @@ class PathSettings:
     )
     propagate_iter: int = 10  # IK iterations projecting the previous candidates
     free_samples: int = 3  # sampled values per free rotation / bounded free component
+    # basin points (basins.py, docs/path.md "Basin points"): a line search along the
+    # self-motion from this many of the cheapest local cost minima among a waypoint's candidates
+    # (0: off, the default: 6 brings the bench's YuMi turning arc down 1.0 % to its reference
+    # but costs about +18 % solve CPU per waypoint on the quick path bench), only minima within
+    # basin_within of the waypoint's least cost, its step basin_step x trace_step
+    basin_points: int = 0
+    basin_within: float = 0.05
+    basin_step: float = 0.5
     max_candidates: int = 300  # per waypoint (the duplicate radius grows until it fits)
     dedupe: float = 0.25  # duplicate radius as a fraction of the trace step
     refine_sweeps: int = 1  # passes of the per-waypoint refinement over the path (0: none)

@@ -35,12 +35,13 @@ from typing import TYPE_CHECKING, Callable, Dict, List, Optional, Sequence, Tupl
 import numpy as np
 import pinocchio as pin
 
-from ..arrays import Matrix, Vector
+from ..arrays import Mask, Matrix, Vector
 
 from ..exceptions import InvalidTask
 from ..constraints.pair_distances import PairDistances
 from ..search.driver import held_note
 from ..search.problem import Problem
+from .basins import basin_points
 from .candidates import Candidates, dedupe, trace_points
 from .follower import follow_step
 from .graph import Gap, LayeredGraph
@@ -52,6 +53,7 @@ from .turns import modular_unique, real_candidates
 
 if TYPE_CHECKING:
     from ..collision import PairSet
+    from ..manifold import TaskManifold
     from ..model import RobotModel
     from ..task import LoadTask
 
@@ -89,6 +91,9 @@ class _PathSearch:
         self.h = cfg.trace_step
         self.probs: List[Problem] = []
         self.costs: List[Vector] = []
+        # per waypoint: which candidates are basin points or their projections (basins.py)
+        self.basin: List[Mask] = []
+        self.from_basins: Matrix = np.zeros((0, model.nq))  # this waypoint's projections of them
         q0 = model.neutral() if pt.q_start is None else model.check_q(pt.q_start, "q_start")
         self.follower = [q0]  # the follower's configurations (the start first)
         self.follower_costs: List[float] = []
@@ -152,13 +157,19 @@ class _PathSearch:
             V = self.layers.labels[-1].V
             prev = prev[np.argsort(V, kind="stable")[: self.cfg.after_budget_candidates]]
         prev = modular_unique(prob.man, prev)  # copies project alike
-        rows = [p for p in prob.man.project_many(prev, self.cfg.propagate_iter) if p.ok]
+        proj = prob.man.project_many(prev, self.cfg.propagate_iter)
+        rows = [p for p in proj if p.ok]
         Q = np.array([p.q for p in rows]).reshape(-1, prob.n)
+        if self.basin and self.basin[-1].any():  # the basin points' line (_second_opinion)
+            old = self.layers.candidates(i - 1)[self.basin[-1]]
+            mine = _rows_of(prob.man, prev, old)[[p.ok for p in proj]]
+            self.from_basins = Q[mine]
         return Q, np.array([_admissible_cost(prob, p.q, p.J) for p in rows])
 
     def candidates(self, prob: Problem, i: int) -> Candidates:
         """Returns waypoint i's admissible, distinct candidates in source order."""
         cfg = self.cfg
+        self.from_basins = np.zeros((0, prob.n))
         parts = [self._follower_point(prob, i), self._projected(prob, i)]
         # the previous candidates as projected: one per class modulo a turn (copies alike)
         n_prev = len(modular_unique(prob.man, self.layers.candidates(i - 1))) if i > 0 else 0
@@ -173,12 +184,38 @@ class _PathSearch:
             wide = replace(cfg, n_seeds=cfg.unreachable_seeds)
             Q, C = trace_points(prob, Q, wide, self.h, self.rng, self.hard_deadline)
             traced = True
+        B = np.zeros((0, prob.n)), np.zeros(0)
+        if cfg.basin_points > 0 and len(C):
+            B = basin_points(
+                prob,
+                Q,
+                C,
+                self.h,
+                cfg.basin_points,
+                cfg.basin_within,
+                cfg.basin_step,
+                cfg.propagate_iter,
+                _admissible_cost,
+            )
+            Q, C = np.vstack([Q, B[0]]), np.concatenate([C, B[1]])
         # duplicates modulo a turn first (bounded memory), then the real copies (turns.py)
         keep = dedupe(Q, cfg.dedupe * self.h, prob.man.periodic, cfg.max_candidates)
         prev = self.layers.Q[-1] if self.layers.Q else None
         Q, C = real_candidates(prob.man, Q[keep], C[keep], prev, self.pt.q_start, self.step)
         keep = dedupe(Q, cfg.dedupe * self.h, prob.man.continuous, cfg.max_candidates)
-        return Candidates(Q[keep], C[keep], traced)
+        line = _rows_of(prob.man, Q[keep], np.vstack([self.from_basins, B[0]]))
+        return Candidates(Q[keep], C[keep], traced, line)
+
+
+def _rows_of(man: "TaskManifold", Q: Matrix, B: Matrix) -> Mask:
+    """Returns which rows of Q are rows of B (modulo whole turns on the periodic joints: the
+    copies ``real_candidates`` made of them)."""
+    if len(B) == 0 or len(Q) == 0:
+        return np.zeros(len(Q), dtype=bool)
+    d = Q[:, None, :] - B[None, :, :]
+    p = man.periodic
+    d[:, :, p] -= 2 * np.pi * np.round(d[:, :, p] / (2 * np.pi))
+    return np.any(np.max(np.abs(d), axis=2) <= 1e-9, axis=1)
 
 
 def _admissible_cost(prob: Problem, q: Vector, J: Matrix) -> float:
@@ -285,6 +322,48 @@ def _dp_path(sr: _PathSearch) -> Tuple[Matrix, Vector]:
     return Q, C
 
 
+def _other_basin_path(sr: _PathSearch) -> Optional[Tuple[Matrix, Vector]]:
+    """The DP path over the candidates without the basin points (basins.py) and their
+    projections onto later waypoints, or None when it
+    is in the DP path's basins: every joint within ``2 max_joint_step`` of the DP path's at
+    every waypoint (then the refinement ends alike), or when there is none."""
+    lay = sr.layers
+    main = lay.path()
+    if not any(sr.basin[i][j] for i, j in enumerate(main)):
+        return None  # the DP path has none of them: it is the path without them
+    start = sr.pt.q_start if sr.pt.connect_start else None
+    g = LayeredGraph(sr.step, lay.continuous, sr.pt.path_objective, start, lay.multi_turn)
+    for i in range(lay.n_waypoints):
+        C = np.where(sr.basin[i], np.inf, sr.costs[i])
+        if not np.isfinite(C).any() or g.add(lay.candidates(i), C) is not None:
+            return None
+    idx = g.path()
+    Q = np.array([lay.candidates(i)[j] for i, j in enumerate(idx)])
+    C = np.array([sr.costs[i][j] for i, j in enumerate(idx)])
+    Q0 = np.array([lay.candidates(i)[j] for i, j in enumerate(main)])
+    far = np.abs(step_matrix(Q, Q0, lay.continuous)) > 2 * sr.step
+    return (Q, C) if far.any() else None
+
+
+def _second_opinion(
+    sr: _PathSearch, Q: Matrix, C: Vector, start: Optional[Vector], halt: Callable[[], bool]
+) -> Tuple[Matrix, Vector]:
+    """(Q, C): the refined DP path, or the refined DP path without the basin points when that
+    one lies in other basins and ends cheaper (the graph ranks basins by their candidates, the
+    refinement can change the order; docs/path.md "Basin points")."""
+    if sr.cfg.basin_points <= 0 or halt():
+        return Q, C
+    other = _other_basin_path(sr)
+    if other is None:
+        return Q, C
+    Q2, C2 = other
+    refine_path(sr.probs, Q2, C2, sr.step, sr.cfg, halt, start, None)
+    kind = sr.pt.path_objective
+    if path_objective(C2, kind) < path_objective(C, kind) - 1e-12:
+        return Q2, C2
+    return Q, C
+
+
 def _build_layers(sr: _PathSearch) -> Optional[Stop]:
     """Steps 1-2 over every waypoint. Returns None when done, else (status, message) of a stop."""
     pt = sr.pt
@@ -316,6 +395,7 @@ def _build_layers(sr: _PathSearch) -> Optional[Stop]:
             return PathStatus.NO_CONNECTION, _gap_message(i - 1, sr.model, gap, sr.step)
         sr.probs.append(prob)
         sr.costs.append(cand.C)
+        sr.basin.append(np.zeros(len(cand.C), bool) if cand.basin is None else cand.basin)
         best = sr.layers.best()[1]
         sr.progress(Progress(i + 1, pt.n, best, sr.elapsed(), "candidates"))
     return None
@@ -410,6 +490,7 @@ def solve_path(
             sr.progress(Progress(i + 1, path_task.n, cost, sr.elapsed(), "refine"))
 
         refine_path(sr.probs, Q, C, sr.step, sr.cfg, halt, start, done)
+        Q, C = _second_opinion(sr, Q, C, start, halt)
         if sr.cancel():
             stop = (PathStatus.CANCELLED, "cancelled during the refinement")
     res = _report(sr, Q, PathStatus.SUCCESS, "", len(Q) == path_task.n)
