@@ -19,7 +19,7 @@ candidate (one per basin and direction: the fewer candidates, the less the proje
 The points of a waypoint are candidates of the next one through the projection of the previous
 candidates, where they are local minima again: each basin's minimum is followed along the path
 at the cost of a few projections per basin and waypoint (a full trace at every waypoint costs
-the whole branch). A second refinement guards the graph's choice (``solver._second_opinion``).
+the whole branch). A second refinement guards the graph's choice (``second_opinion.py``).
 """
 
 from typing import Callable, List, Tuple

@@ -20,13 +20,16 @@ The programme is forward and incremental: ``add`` processes one layer, so after 
 best connected path to it is known (``best``, ``path``): what a cancel returns.
 """
 
-from typing import List, NamedTuple, Optional, Tuple
+from typing import TYPE_CHECKING, List, NamedTuple, Optional, Tuple
 
 import numpy as np
 
 from ..arrays import ArrayLike, Mask, Matrix, NDArray, Vector
 from ..joints import TWO_PI
 from .report import step_matrix
+
+if TYPE_CHECKING:
+    from ..model import RobotModel
 
 TIE_RTOL = 1e-9
 
@@ -223,3 +226,21 @@ class LayeredGraph:
     def candidates(self, i: int) -> Matrix:
         """Returns the candidates (k x n; rad | m) of waypoint layer i."""
         return self.Q[i + int(self.has_start)]
+
+
+def gap_message(i: int, model: "RobotModel", gap: Gap, step: Vector) -> str:
+    unit = "m" if model.joint_types[gap.joint] == "prismatic" else "rad"
+    j, name = gap.joint, model.joint_names[gap.joint]
+    where = "the start and waypoint 1" if i < 0 else f"waypoints {i + 1} and {i + 2}"
+    if gap.unwind:
+        return (
+            f"no connection between {where} within max_joint_step: the path would have to "
+            f"unwind joint {j + 1} ({name}) by a turn there: it spans more than one turn (limits "
+            f"[{model.lower[j]:.4g}, {model.upper[j]:.4g}] rad) and the position "
+            f"{gap.modular:.3g} rad away modulo a turn lies outside them, so its real step is "
+            f"{gap.size:.3g} rad, max_joint_step there {step[j]:.3g} rad"
+        )
+    return (
+        f"no connection between {where} within max_joint_step: smallest step {gap.size:.3g} "
+        f"{unit} on joint {j + 1} ({name}), max_joint_step there {step[j]:.3g} {unit}"
+    )

@@ -15,12 +15,15 @@ only after a waypoint's full search; when the budget cut it short, the status is
 
 from dataclasses import dataclass, field
 from enum import IntEnum
-from typing import Any, Dict, List, NamedTuple, Optional
+from typing import TYPE_CHECKING, Any, Dict, List, NamedTuple, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
 from .. import joints
-from ..arrays import ArrayLike, Matrix
+from ..arrays import ArrayLike, Matrix, Vector
+
+if TYPE_CHECKING:
+    from ..task import LoadTask
 
 
 class PathStatus(IntEnum):
@@ -153,3 +156,27 @@ def _row(rows: Optional[Matrix], i: int) -> Any:
 
 def _floats(x: Optional[ArrayLike]) -> Optional[List[float]]:
     return None if x is None else [float(v) for v in np.asarray(x).ravel()]
+
+
+def path_objective(costs: Union[Sequence[float], Vector], kind: str) -> float:
+    """Returns the ``sum`` or ``max`` of the waypoints' costs (nan for none)."""
+    if len(costs) == 0:
+        return float("nan")
+    return float(np.sum(costs) if kind == "sum" else np.max(costs))
+
+
+def unreachable_message(i: int, n: int, task: "LoadTask") -> str:
+    fl = lambda a: [round(float(x), 6) for x in a]  # noqa: E731
+    return (
+        f"waypoint {i + 1} of {n} is unreachable: no admissible configuration holds its pose "
+        f"(position {fl(task.position)}, orientation {fl(task.orientation)}, fixed_axes "
+        f"{[int(x) for x in task.fixed_axes]}) within the joint limits minus zeta1 = {task.zeta1}"
+    )
+
+
+def cut_short(i: int, n: int, what: str) -> Tuple[PathStatus, str]:
+    """(TIME_BUDGET_REACHED, message) for waypoint i (0-based) of n whose search the budget cut."""
+    return PathStatus.TIME_BUDGET_REACHED, (
+        f"time budget spent at waypoint {i + 1} of {n} before its search finished ({what}): "
+        "the path is the best connected prefix (a complete path needs a larger time_budget)"
+    )

@@ -30,7 +30,7 @@ budget").
 
 import time
 from dataclasses import replace
-from typing import TYPE_CHECKING, Callable, Dict, List, Optional, Sequence, Tuple, Union
+from typing import TYPE_CHECKING, Callable, Dict, List, Optional, Tuple
 
 import numpy as np
 import pinocchio as pin
@@ -44,9 +44,19 @@ from ..search.problem import Problem
 from .basins import basin_points
 from .candidates import Candidates, dedupe, trace_points
 from .follower import follow_step
-from .graph import Gap, LayeredGraph
+from .graph import LayeredGraph, gap_message
 from .refine import refine_path
-from .report import PathResult, PathStatus, Progress, largest_step, step_matrix
+from .report import (
+    PathResult,
+    PathStatus,
+    Progress,
+    cut_short,
+    largest_step,
+    path_objective,
+    step_matrix,
+    unreachable_message,
+)
+from .second_opinion import second_opinion
 from .settings import DEFAULT_PATH, PathSettings
 from .spec import PathTask
 from .turns import modular_unique, real_candidates
@@ -160,7 +170,7 @@ class _PathSearch:
         proj = prob.man.project_many(prev, self.cfg.propagate_iter)
         rows = [p for p in proj if p.ok]
         Q = np.array([p.q for p in rows]).reshape(-1, prob.n)
-        if self.basin and self.basin[-1].any():  # the basin points' line (_second_opinion)
+        if self.basin and self.basin[-1].any():  # the basin points' line (second_opinion.py)
             old = self.layers.candidates(i - 1)[self.basin[-1]]
             mine = _rows_of(prob.man, prev, old)[[p.ok for p in proj]]
             self.from_basins = Q[mine]
@@ -230,40 +240,6 @@ def _admissible_cost(prob: Problem, q: Vector, J: Matrix) -> float:
     return c
 
 
-def _unreachable(i: int, n: int, task: "LoadTask") -> str:
-    fl = lambda a: [round(float(x), 6) for x in a]  # noqa: E731
-    return (
-        f"waypoint {i + 1} of {n} is unreachable: no admissible configuration holds its pose "
-        f"(position {fl(task.position)}, orientation {fl(task.orientation)}, fixed_axes "
-        f"{[int(x) for x in task.fixed_axes]}) within the joint limits minus zeta1 = {task.zeta1}"
-    )
-
-
-def _gap_message(i: int, model: "RobotModel", gap: Gap, step: Vector) -> str:
-    unit = "m" if model.joint_types[gap.joint] == "prismatic" else "rad"
-    j, name = gap.joint, model.joint_names[gap.joint]
-    where = "the start and waypoint 1" if i < 0 else f"waypoints {i + 1} and {i + 2}"
-    if gap.unwind:
-        return (
-            f"no connection between {where} within max_joint_step: the path would have to "
-            f"unwind joint {j + 1} ({name}) by a turn there: it spans more than one turn (limits "
-            f"[{model.lower[j]:.4g}, {model.upper[j]:.4g}] rad) and the position "
-            f"{gap.modular:.3g} rad away modulo a turn lies outside them, so its real step is "
-            f"{gap.size:.3g} rad, max_joint_step there {step[j]:.3g} rad"
-        )
-    return (
-        f"no connection between {where} within max_joint_step: smallest step {gap.size:.3g} "
-        f"{unit} on joint {j + 1} ({name}), max_joint_step there {step[j]:.3g} {unit}"
-    )
-
-
-def path_objective(costs: Union[Sequence[float], Vector], kind: str) -> float:
-    """Returns the ``sum`` or ``max`` of the waypoints' costs (nan for none)."""
-    if len(costs) == 0:
-        return float("nan")
-    return float(np.sum(costs) if kind == "sum" else np.max(costs))
-
-
 def _continuous(sr: _PathSearch, Q: Matrix) -> Matrix:
     """The joint path with each continuous joint unwrapped next to its predecessor (so the
     trajectory has no 2 pi jumps). Multi-turn joints keep the real values the graph chose (within
@@ -322,48 +298,6 @@ def _dp_path(sr: _PathSearch) -> Tuple[Matrix, Vector]:
     return Q, C
 
 
-def _other_basin_path(sr: _PathSearch) -> Optional[Tuple[Matrix, Vector]]:
-    """The DP path over the candidates without the basin points (basins.py) and their
-    projections onto later waypoints, or None when it
-    is in the DP path's basins: every joint within ``2 max_joint_step`` of the DP path's at
-    every waypoint (then the refinement ends alike), or when there is none."""
-    lay = sr.layers
-    main = lay.path()
-    if not any(sr.basin[i][j] for i, j in enumerate(main)):
-        return None  # the DP path has none of them: it is the path without them
-    start = sr.pt.q_start if sr.pt.connect_start else None
-    g = LayeredGraph(sr.step, lay.continuous, sr.pt.path_objective, start, lay.multi_turn)
-    for i in range(lay.n_waypoints):
-        C = np.where(sr.basin[i], np.inf, sr.costs[i])
-        if not np.isfinite(C).any() or g.add(lay.candidates(i), C) is not None:
-            return None
-    idx = g.path()
-    Q = np.array([lay.candidates(i)[j] for i, j in enumerate(idx)])
-    C = np.array([sr.costs[i][j] for i, j in enumerate(idx)])
-    Q0 = np.array([lay.candidates(i)[j] for i, j in enumerate(main)])
-    far = np.abs(step_matrix(Q, Q0, lay.continuous)) > 2 * sr.step
-    return (Q, C) if far.any() else None
-
-
-def _second_opinion(
-    sr: _PathSearch, Q: Matrix, C: Vector, start: Optional[Vector], halt: Callable[[], bool]
-) -> Tuple[Matrix, Vector]:
-    """(Q, C): the refined DP path, or the refined DP path without the basin points when that
-    one lies in other basins and ends cheaper (the graph ranks basins by their candidates, the
-    refinement can change the order; docs/path.md "Basin points")."""
-    if sr.cfg.basin_points <= 0 or halt():
-        return Q, C
-    other = _other_basin_path(sr)
-    if other is None:
-        return Q, C
-    Q2, C2 = other
-    refine_path(sr.probs, Q2, C2, sr.step, sr.cfg, halt, start, None)
-    kind = sr.pt.path_objective
-    if path_objective(C2, kind) < path_objective(C, kind) - 1e-12:
-        return Q2, C2
-    return Q, C
-
-
 def _build_layers(sr: _PathSearch) -> Optional[Stop]:
     """Steps 1-2 over every waypoint. Returns None when done, else (status, message) of a stop."""
     pt = sr.pt
@@ -386,13 +320,13 @@ def _build_layers(sr: _PathSearch) -> Optional[Stop]:
         cand = sr.candidates(prob, i)
         if len(cand.C) == 0:
             if _search_cut(sr):
-                return _cut_short(i, pt.n, "no admissible configuration of it found in time")
-            return PathStatus.UNREACHABLE, _unreachable(i, pt.n, task)
+                return cut_short(i, pt.n, "no admissible configuration of it found in time")
+            return PathStatus.UNREACHABLE, unreachable_message(i, pt.n, task)
         gap = sr.layers.add(cand.Q, cand.C)
         if gap is not None:
             if _search_cut(sr):
-                return _cut_short(i, pt.n, _gap_message(i - 1, sr.model, gap, sr.step))
-            return PathStatus.NO_CONNECTION, _gap_message(i - 1, sr.model, gap, sr.step)
+                return cut_short(i, pt.n, gap_message(i - 1, sr.model, gap, sr.step))
+            return PathStatus.NO_CONNECTION, gap_message(i - 1, sr.model, gap, sr.step)
         sr.probs.append(prob)
         sr.costs.append(cand.C)
         sr.basin.append(np.zeros(len(cand.C), bool) if cand.basin is None else cand.basin)
@@ -406,14 +340,6 @@ def _search_cut(sr: _PathSearch) -> bool:
     searched in part only, so neither "unreachable" nor "no connection" is established."""
     sr.out_of_time = sr.out_of_time or time.perf_counter() > sr.deadline
     return sr.out_of_time
-
-
-def _cut_short(i: int, n: int, what: str) -> Stop:
-    """(TIME_BUDGET_REACHED, message) for waypoint i (0-based) of n whose search the budget cut."""
-    return PathStatus.TIME_BUDGET_REACHED, (
-        f"time budget spent at waypoint {i + 1} of {n} before its search finished ({what}): "
-        "the path is the best connected prefix (a complete path needs a larger time_budget)"
-    )
 
 
 def _summary(res: PathResult, model: "RobotModel") -> str:
@@ -490,7 +416,7 @@ def solve_path(
             sr.progress(Progress(i + 1, path_task.n, cost, sr.elapsed(), "refine"))
 
         refine_path(sr.probs, Q, C, sr.step, sr.cfg, halt, start, done)
-        Q, C = _second_opinion(sr, Q, C, start, halt)
+        Q, C = second_opinion(sr, Q, C, start, halt)
         if sr.cancel():
             stop = (PathStatus.CANCELLED, "cancelled during the refinement")
     res = _report(sr, Q, PathStatus.SUCCESS, "", len(Q) == path_task.n)

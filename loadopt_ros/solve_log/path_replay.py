@@ -86,7 +86,7 @@ def logged_joint_path(lp: LoggedPath) -> np.ndarray:
 def _fresh_cost(model: "RobotModel", pt: "PathTask", Q: Matrix) -> Tuple[float, bool]:
     """(path objective of Q under ``pt`` evaluated afresh, every waypoint admissible and every
     step within max_joint_step)."""
-    from ..path.solver import path_objective
+    from ..path.report import path_objective
     from ..search import Problem
 
     costs, ok = [], True
