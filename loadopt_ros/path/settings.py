@@ -10,7 +10,7 @@ one fixed RNG stream) and from branch-neighbour seeds (``search.seeding.flip_see
 waypoints: the first, every ``retrace_every``-th, the
 last, and any waypoint where the projection lost more than half of the previous candidates. A
 waypoint with no candidate at all gets one more trace with ``unreachable_seeds`` random seeds
-before it is reported unreachable. With ``basin_points`` > 0 (off by default) a fourth source
+before it is reported unreachable. With ``basin_points`` > 0 (6 by default) a fourth source
 follows: line searches along the self-motion from the candidates' local cost minima (basins.py).
 """
 
@@ -33,10 +33,10 @@ class PathSettings:
     free_samples: int = 3  # sampled values per free rotation / bounded free component
     # basin points (basins.py, docs/path.md "Basin points"): a line search along the
     # self-motion from this many of the cheapest local cost minima among a waypoint's candidates
-    # (0: off, the default: 6 brings the bench's YuMi turning arc down 1.0 % to its reference
-    # but costs about +18 % solve CPU per waypoint on the quick path bench), only minima within
+    # (0: off; 6 brings the bench's YuMi turning arc down 1.0 % to its reference, at a CPU cost
+    # within the quick path bench's run-to-run spread, docs/path.md), only minima within
     # basin_within of the waypoint's least cost, its step basin_step x trace_step
-    basin_points: int = 0
+    basin_points: int = 6
     basin_within: float = 0.05
     basin_step: float = 0.5
     max_candidates: int = 300  # per waypoint (the duplicate radius grows until it fits)

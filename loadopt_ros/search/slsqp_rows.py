@@ -62,11 +62,12 @@ def row_value(c: Constraint, point: Point) -> Vector:
 
 
 MAX_ROWS = 1000  # inequality rows one constraint gives SLSQP (the closest pairs at the start)
-# m: pairs within their margin + CUTOFF + BAND at the start are SLSQP rows. 0.05 (was 0.2): on
-# the quick solver bench's 7-joint free-axis tasks 2-3x fewer rows per SLSQP run (a row costs
-# SLSQP's step ~0.2 us per call, cProfile), +0-1 re-solves per solve for a pair left out, the
-# snapshot's answers within 1.2e-10 relative cost (scripts/solver_snapshot.py)
-BAND = 0.05
+# m: pairs within their margin + CUTOFF + BAND at the start are SLSQP rows. 0.05 gave 2-3x
+# fewer rows per SLSQP run on the quick solver bench's free-axis tasks, but a fixture solve
+# (test/data/ur5e_track.mcap solve 3) then replayed differently under OPENBLAS_CORETYPE=Sandybridge
+# (cost 6e-7 relative lower, a wrist joint 1.6e-4 rad away): which pairs become rows decided
+# on the last bits of a distance, so 0.2 stays
+BAND = 0.2
 TRIGGER = 0.0  # m: a pair left out that ends below its margin + TRIGGER asks for a re-solve
 RESOLVES = 2  # re-solves with the rows grown; then one with every row
 
