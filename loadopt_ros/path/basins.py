@@ -27,7 +27,7 @@ from typing import Callable, List, Tuple
 import numpy as np
 
 from ..arrays import Matrix, Vector
-from ..search.problem import Problem
+from ..search.problem import Problem, null_space
 from .candidates import _squared_distances
 
 Cost = Callable[[Problem, Vector, Matrix], float]  # (prob, q, TCP Jacobian) -> cost
@@ -53,11 +53,7 @@ def local_minima(
 def _null_basis(prob: Problem, q: Vector) -> Matrix:
     """Returns an orthonormal basis (d x n) of the null space of the held rows of de/dq at q."""
     _, Jh, _ = prob.held_jacobian(q)
-    if Jh.shape[0] == 0:
-        return np.eye(prob.n)
-    _, s, Vt = np.linalg.svd(Jh)
-    rank = int(np.sum(s > 1e-9 * max(1.0, s[0])))
-    return Vt[rank:]
+    return null_space(Jh, prob.n)
 
 
 def _projected(prob: Problem, S: Matrix, iters: int, cost: Cost) -> Tuple[Matrix, Vector]:

@@ -35,6 +35,7 @@ from typing import TYPE_CHECKING, Callable, Dict, List, Optional, Tuple
 import numpy as np
 import pinocchio as pin
 
+from .. import joints
 from ..arrays import Mask, Matrix, Vector
 
 from ..exceptions import InvalidTask
@@ -222,9 +223,7 @@ def _rows_of(man: "TaskManifold", Q: Matrix, B: Matrix) -> Mask:
     copies ``real_candidates`` made of them)."""
     if len(B) == 0 or len(Q) == 0:
         return np.zeros(len(Q), dtype=bool)
-    d = Q[:, None, :] - B[None, :, :]
-    p = man.periodic
-    d[:, :, p] -= 2 * np.pi * np.round(d[:, :, p] / (2 * np.pi))
+    d = joints.steps(Q[:, None, :], B[None, :, :], man.periodic)  # whole turns off, periodic
     return np.any(np.max(np.abs(d), axis=2) <= 1e-9, axis=1)
 
 
